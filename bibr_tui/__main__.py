@@ -1,0 +1,3 @@
+from bibr_tui.cli import main
+
+raise SystemExit(main())

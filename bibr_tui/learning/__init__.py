@@ -1,0 +1,1 @@
+"""Learning: per-agent Random Forest policies, rollouts, and the scripted demonstrator."""

@@ -1,0 +1,153 @@
+"""A scripted demonstrator: the best response of paper §IV-A, as key presses.
+
+For the demonstrated agent(s) ``D`` — ``{i}`` in BIBR, ``{0, 1}`` in joint
+mode — it searches joint states for the cheapest way to bring every agent of
+``D`` to its goal while every other agent follows its fixed policy (or holds
+when it has none). In BIBR this is exactly β^i[θ^{-i}] of §IV-A (the other
+agent's policy is fixed); in joint mode the search runs over both agents'
+actions.
+
+Cost, compared lexicographically: (1) the sum over ``D`` of steps (ticks before
+each agent is done), (2) turns, (3) bumps + collisions. A* with the admissible,
+consistent heuristic "sum of grid distances to the goals" finds an optimum;
+ties between equally cheap plans are broken by a seeded random draw, so the
+demonstrator is deterministic for a seed. Agents move at constant speed (§V-A),
+so an agent that must wait pushes against a wall or the other agent: the cost
+counts that as bumps or collisions.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import random
+from collections.abc import Sequence
+
+from bibr_tui.learning.rollout import Policy
+from bibr_tui.world.dynamics import ACTIONS, Actions, Positions, step
+from bibr_tui.world.maps import GridMap
+
+KEYS = ({"up": "w", "down": "s", "left": "a", "right": "d"},
+        {"up": "up", "down": "down", "left": "left", "right": "right"})
+
+
+class NoBestResponse(Exception):
+    """The demonstrated agent(s) cannot reach their goals against the other's policy."""
+
+
+def plan_best_response(
+    world: GridMap,
+    positions: Positions,
+    demonstrated: Sequence[int],
+    others: Sequence[Policy | None],
+    *,
+    headings: tuple[str | None, str | None] = (None, None),
+    seed: int = 0,
+    max_expansions: int = 2_000_000,
+) -> list[Actions]:
+    """The cheapest sequence of joint headings for ``demonstrated`` (see module doc).
+
+    ``others[j]`` drives agent ``j`` when ``j`` is not demonstrated (``None``:
+    hold). Returned tuples hold the demonstrated agents' headings; other agents'
+    entries are ``None`` (their policies act at run time). Raises
+    :class:`NoBestResponse` when no plan exists.
+    """
+    demo = tuple(sorted(set(demonstrated)))
+    goals = world.goals
+    dist = [world.distances_to(goals[i]) for i in (0, 1)]
+    rng = random.Random(seed)
+    counter = itertools.count()
+
+    def h(pos: Positions) -> int:
+        return sum(dist[i].get(pos[i], 0) for i in demo)
+
+    def finished(pos: Positions) -> bool:
+        return all(pos[i] == goals[i] for i in demo)
+
+    State = tuple  # (positions, heading0, heading1)
+    start: State = (positions, headings[0], headings[1])
+    best: dict[State, tuple[int, int, int]] = {start: (0, 0, 0)}
+    parent: dict[State, tuple[State, Actions]] = {}
+    heap = [(h(positions), 0, 0, rng.random(), next(counter), start)]
+    expansions = 0
+    while heap:
+        f, turns, bumps, _, _, state = heapq.heappop(heap)
+        pos, h0, h1 = state
+        g = best[state]
+        if (f - h(pos), turns, bumps) != g:
+            continue  # stale entry
+        if finished(pos):
+            plan: list[Actions] = []
+            while state in parent:
+                state, acts = parent[state]
+                plan.append(acts)
+            plan.reverse()
+            return plan
+        expansions += 1
+        if expansions > max_expansions:
+            break
+        steps = g[0] + sum(1 for i in demo if pos[i] != goals[i])
+        choices = [ACTIONS if (i in demo and pos[i] != goals[i]) else (None,) for i in (0, 1)]
+        other_act = [None, None]
+        for j in (0, 1):
+            if j not in demo and pos[j] != goals[j] and others[j] is not None:
+                other_act[j] = others[j](pos)
+        for a0 in choices[0]:
+            for a1 in choices[1]:
+                acts = (a0 if 0 in demo else other_act[0], a1 if 1 in demo else other_act[1])
+                res = step(world, pos, acts)
+                nt = turns + (a0 is not None and h0 is not None and a0 != h0) + (a1 is not None and h1 is not None and a1 != h1)
+                nb = bumps + sum(res.bumped[i] + res.blocked[i] for i in demo)
+                nh0 = a0 if a0 is not None else h0
+                nh1 = a1 if a1 is not None else h1
+                nxt = (res.positions, nh0, nh1)
+                cost = (steps, nt, nb)
+                old = best.get(nxt)
+                if old is None or cost < old:
+                    best[nxt] = cost
+                    parent[nxt] = (state, (a0, a1))
+                    heapq.heappush(heap, (steps + h(res.positions), nt, nb, rng.random(), next(counter), nxt))
+    raise NoBestResponse(f"no way for agent(s) {list(demo)} to reach their goals from {positions}")
+
+
+class ScriptedDemonstrator:
+    """Yields one heading per demonstrated agent per tick, like a person pressing keys.
+
+    It follows its plan while the world does what the plan expects and plans
+    again from the current state otherwise (dynamics are deterministic, so in a
+    headless game it never needs to).
+    """
+
+    def __init__(self, world: GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
+                 seed: int = 0):
+        self.world = world
+        self.demonstrated = tuple(demonstrated)
+        self.others = tuple(others)
+        self.seed = seed
+        self._plan: list[Actions] = []
+        self._expected: list[Positions] = []
+        self._k = 0
+        self.replans = 0
+
+    def _make_plan(self, positions: Positions, headings: tuple[str | None, str | None]) -> None:
+        self._plan = plan_best_response(self.world, positions, self.demonstrated, self.others,
+                                        headings=headings, seed=self.seed + self.replans)
+        self._expected = []
+        pos = positions
+        for acts in self._plan:
+            self._expected.append(pos)
+            full = tuple(acts[i] if i in self.demonstrated else
+                         (None if (self.others[i] is None or pos[i] == self.world.goals[i]) else self.others[i](pos))
+                         for i in (0, 1))
+            pos = step(self.world, pos, full).positions  # type: ignore[arg-type]
+        self._k = 0
+
+    def headings(self, positions: Positions, current: tuple[str | None, str | None] = (None, None)) -> Actions:
+        """Headings for the next tick (``None`` for agents it does not drive)."""
+        if self._k >= len(self._plan) or self._expected[self._k] != positions:
+            if self._plan:
+                self.replans += 1
+            self._make_plan(positions, current)
+        acts = self._plan[self._k]
+        self._k += 1
+        return acts

@@ -1,0 +1,96 @@
+"""Per-agent Random Forest policies (paper §V-B: "a Random Forest Classifier,
+composed of 10 trees and splitting nodes on the state").
+
+Features are the joint state ``[row0, col0, row1, col1]``; the label is that
+agent's action. A rollout or a best-response search asks the policy for one
+state at a time, and scikit-learn's ``predict`` costs about 0.6 ms per call
+(input validation and thread dispatch), while a batched ``predict`` over every
+joint state costs tens of milliseconds per agent on the bundled maps. So
+:class:`ForestPolicy` walks the fitted trees' node arrays directly, once per
+state, and caches the answer. It reproduces ``RandomForestClassifier.predict``
+bit for bit (tested on every joint state):
+
+- each tree's leaf value is its class-probability row (scikit-learn ≥ 1.4 stores
+  fractions in ``tree_.value`` and ``DecisionTreeClassifier.predict_proba``
+  returns them as they are);
+- the forest adds the rows in estimator order starting from zeros, divides by the
+  number of trees, and takes the first maximum (``numpy.argmax``);
+- features are compared as ``x <= threshold``; our features are small integers,
+  exact in the float32 that scikit-learn converts them to.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+from bibr_tui.world.dynamics import ACTIONS, Positions
+
+if TYPE_CHECKING:
+    from sklearn.ensemble import RandomForestClassifier
+
+ACTION_INDEX = {a: k for k, a in enumerate(ACTIONS)}
+
+
+def features(positions: Positions) -> list[int]:
+    return [positions[0][0], positions[0][1], positions[1][0], positions[1][1]]
+
+
+class ForestPolicy:
+    """Exact, cached evaluation of a fitted ``RandomForestClassifier``."""
+
+    def __init__(self, forest: "RandomForestClassifier"):
+        self.forest = forest
+        self.classes: list[str] = [ACTIONS[int(c)] for c in forest.classes_]
+        self._n_trees = len(forest.estimators_)
+        self._trees = []
+        for est in forest.estimators_:
+            t = est.tree_
+            self._trees.append((
+                t.children_left.tolist(),
+                t.children_right.tolist(),
+                t.feature.tolist(),
+                t.threshold.tolist(),
+                [row[0] for row in t.value.tolist()],
+            ))
+        self._cache: dict[Positions, str] = {}
+
+    def __call__(self, positions: Positions) -> str:
+        hit = self._cache.get(positions)
+        if hit is not None:
+            return hit
+        x = features(positions)
+        n = len(self.classes)
+        acc = [0.0] * n
+        for left, right, feat, thr, value in self._trees:
+            node = 0
+            while left[node] != -1:
+                node = left[node] if x[feat[node]] <= thr[node] else right[node]
+            v = value[node]
+            for k in range(n):
+                acc[k] += v[k]
+        best = 0
+        best_p = acc[0] / self._n_trees
+        for k in range(1, n):
+            p = acc[k] / self._n_trees
+            if p > best_p:
+                best, best_p = k, p
+        action = self.classes[best]
+        self._cache[positions] = action
+        return action
+
+    def predict_many(self, states: Sequence[Positions]) -> list[str]:
+        return [self(s) for s in states]
+
+
+def fit_policy(X: Sequence[Sequence[int]], y: Sequence[str], *, random_state: int,
+               n_estimators: int = 10) -> ForestPolicy:
+    """Fit one agent's forest on state rows ``X`` and action labels ``y``."""
+    import numpy as np
+    from sklearn.ensemble import RandomForestClassifier
+
+    if len(X) == 0:
+        raise ValueError("no training rows")
+    forest = RandomForestClassifier(n_estimators=n_estimators, random_state=random_state)
+    forest.fit(np.asarray(X, dtype=np.int64), np.asarray([ACTION_INDEX[a] for a in y], dtype=np.int64))
+    return ForestPolicy(forest)

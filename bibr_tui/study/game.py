@@ -1,0 +1,288 @@
+"""One game: Algorithm 1 (BIBR) and the joint baseline, free of any UI.
+
+A game is a sequence of rounds (paper §V-B/C). In round ``k``:
+
+- **who demonstrates**: joint — both agents; BIBR — agent 0 (left) in round 1,
+  then alternating (Alg. 1: "Switch manipulators i ← −i");
+- **what drives the other agent** during a BIBR demonstration: its current policy
+  θ_{k−1}^{−i} (Alg. 1: "Use θ_{k−1}^{−i} to control other manipulator −i"), or
+  holding still at its start while it has none (θ₀, "arbitrary initialisation");
+- the person gives ``demos_per_round`` complete demonstrations (abandoned and
+  timed-out ones are recorded but do not count and are not training data);
+- the demonstrated agent(s) are trained: one Random Forest per agent on the
+  current round's complete demonstrations (the paper does not aggregate rounds;
+  ``aggregate_rounds=True`` trains on every round in which the agent was
+  demonstrated), rows = ticks in which that agent was driven by the person;
+- the learned policies are rolled out. The game ends on a successful rollout
+  (when ``stop_on_success``, Experiment 2) or after ``max_rounds``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from bibr_tui.learning.policy import ForestPolicy, features, fit_policy
+from bibr_tui.learning.rollout import horizon_for, rollout
+from bibr_tui.study.seeds import derive
+from bibr_tui.world.dynamics import ACTIONS
+from bibr_tui.world.episode import Episode, EpisodeRecorder, Tick
+from bibr_tui.world.maps import GridMap
+
+METHODS = ("bibr", "joint")
+GAME_STATUSES = ("in_progress", "succeeded", "rounds_exhausted", "abandoned")
+KEYMAP: dict[str, tuple[int, str]] = {
+    "w": (0, "up"), "a": (0, "left"), "s": (0, "down"), "d": (0, "right"),
+    "up": (1, "up"), "left": (1, "left"), "down": (1, "down"), "right": (1, "right"),
+}
+
+
+@dataclass(frozen=True)
+class GameSettings:
+    demos_per_round: int = 5
+    max_rounds: int = 5
+    stop_on_success: bool = True
+    aggregate_rounds: bool = False
+    n_estimators: int = 10
+
+    def __post_init__(self) -> None:
+        if self.demos_per_round < 1 or self.max_rounds < 1 or self.n_estimators < 1:
+            raise ValueError("demos_per_round, max_rounds and n_estimators must be at least 1")
+
+
+def demonstrated_agents(method: str, round_index: int) -> tuple[int, ...]:
+    """Who the person drives in round ``round_index`` (1-based)."""
+    if method == "joint":
+        return (0, 1)
+    if method == "bibr":
+        return (0,) if round_index % 2 == 1 else (1,)
+    raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+
+
+@dataclass
+class TrainingInfo:
+    agent: int
+    random_state: int
+    rows: int
+    classes: list[str]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"agent": self.agent, "random_state": self.random_state, "rows": self.rows, "classes": self.classes}
+
+
+@dataclass
+class Round:
+    index: int
+    demonstrated_agents: tuple[int, ...]
+    demonstrations: list[Episode] = field(default_factory=list)
+    rollout: Episode | None = None
+    training: list[TrainingInfo] = field(default_factory=list)
+
+    @property
+    def complete(self) -> list[Episode]:
+        return [e for e in self.demonstrations if e.status == "complete"]
+
+
+@dataclass
+class RoundResult:
+    """What learning produced at the end of a round (computed off the UI thread)."""
+
+    policies: dict[int, ForestPolicy]
+    training: list[TrainingInfo]
+    rollout: Episode
+
+
+class LiveDemonstration:
+    """A demonstration in progress: latched headings, ticks and the key log.
+
+    The person's key sets the heading of the agent it belongs to; every tick,
+    each agent moves one cell in its latched heading (§V-A: constant speed).
+    Several keys inside one tick: the last one per agent wins. The clock
+    (``t_ms``) starts at the first movement key.
+    """
+
+    def __init__(self, game: "Game"):
+        self.game = game
+        self.world = game.world
+        self.demonstrated = game.current_round.demonstrated_agents
+        self.controllers = game.controllers()
+        self.policies = list(game.policies)
+        self.recorder = EpisodeRecorder(self.world, "demonstration")
+        self.headings: list[str | None] = [None, None]
+        self.started = False
+
+    @property
+    def positions(self):
+        return self.recorder.positions
+
+    @property
+    def ticks(self) -> list[Tick]:
+        return self.recorder.ticks
+
+    def press(self, key: str, t_ms: float) -> bool:
+        """A movement key. Returns False (ignored) for the automatic agent's keys."""
+        agent, action = KEYMAP[key]
+        if agent not in self.demonstrated:
+            return False
+        if not self.started:
+            self.started = True
+            t_ms = 0.0
+        self.recorder.log_key(t_ms, key)
+        if not self.recorder.done(agent):
+            self.headings[agent] = action
+        return True
+
+    def set_heading(self, agent: int, action: str, t_ms: float) -> None:
+        """Latch a heading as the key for it would (used by scripted participants)."""
+        key = next(k for k, v in KEYMAP.items() if v == (agent, action))
+        self.press(key, t_ms)
+
+    def tick(self, t_ms: float) -> Tick:
+        pos = self.recorder.positions
+        acts: list[str | None] = [None, None]
+        for i in (0, 1):
+            if i in self.demonstrated:
+                acts[i] = self.headings[i]
+            elif self.policies[i] is not None and pos[i] != self.world.goals[i]:
+                acts[i] = self.policies[i](pos)
+        return self.recorder.tick((acts[0], acts[1]), self.controllers, t_ms)
+
+    @property
+    def finished(self) -> bool:
+        """All demonstrated agents are done (§V-B: "until the goal is reached")."""
+        return all(self.recorder.done(i) for i in self.demonstrated)
+
+    def finish(self, status: str, extra: dict[str, Any] | None = None) -> Episode:
+        if status == "complete" and not self.finished:
+            raise ValueError("a demonstration is complete only when its demonstrated agents are done")
+        return self.recorder.finish(status, extra=extra)
+
+
+class Game:
+    def __init__(self, world: GridMap, method: str, *, label: str, seed: int, index: int,
+                 practice: bool = False, settings: GameSettings | None = None):
+        if method not in METHODS:
+            raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+        self.world = world
+        self.method = method
+        self.label = label
+        self.seed = seed
+        self.index = index
+        self.practice = practice
+        self.settings = settings or GameSettings()
+        self.policies: list[ForestPolicy | None] = [None, None]
+        self.rounds: list[Round] = [Round(1, demonstrated_agents(method, 1))]
+        self.status = "in_progress"
+
+    # --- where the game stands -------------------------------------------------
+    @property
+    def current_round(self) -> Round:
+        return self.rounds[-1]
+
+    @property
+    def over(self) -> bool:
+        return self.status != "in_progress"
+
+    def controllers(self) -> tuple[str, str]:
+        demo = self.current_round.demonstrated_agents
+        return tuple("human" if i in demo else ("policy" if self.policies[i] is not None else "hold")
+                     for i in (0, 1))  # type: ignore[return-value]
+
+    @property
+    def demonstrations_needed(self) -> int:
+        return max(0, self.settings.demos_per_round - len(self.current_round.complete))
+
+    # --- demonstrations --------------------------------------------------------
+    def new_demonstration(self) -> LiveDemonstration:
+        if self.over:
+            raise RuntimeError("the game is over")
+        if self.demonstrations_needed == 0:
+            raise RuntimeError("this round has all its demonstrations; learn first")
+        return LiveDemonstration(self)
+
+    def add_demonstration(self, episode: Episode) -> None:
+        if episode.kind != "demonstration":
+            raise ValueError("not a demonstration")
+        self.current_round.demonstrations.append(episode)
+
+    # --- learning and rollout ---------------------------------------------------
+    def training_rows(self, agent: int) -> tuple[list[list[int]], list[str]]:
+        rounds = self.rounds if self.settings.aggregate_rounds else [self.current_round]
+        X: list[list[int]] = []
+        y: list[str] = []
+        for rnd in rounds:
+            if agent not in rnd.demonstrated_agents:
+                continue
+            for ep in rnd.complete:
+                for t in ep.ticks:
+                    a = t.actions[agent]
+                    if a is not None and t.controllers[agent] == "human":
+                        X.append(features(t.positions))
+                        y.append(a)
+        return X, y
+
+    def forest_seed(self, round_index: int, agent: int) -> int:
+        return derive(self.seed, "forest", self.index, round_index, agent)
+
+    def compute_round(self) -> RoundResult:
+        """Train the demonstrated agents and roll out. Pure: mutates nothing."""
+        rnd = self.current_round
+        if self.demonstrations_needed:
+            raise RuntimeError(f"round {rnd.index} needs {self.demonstrations_needed} more demonstrations")
+        new: dict[int, ForestPolicy] = {}
+        info = []
+        for agent in rnd.demonstrated_agents:
+            X, y = self.training_rows(agent)
+            rs = self.forest_seed(rnd.index, agent)
+            new[agent] = fit_policy(X, y, random_state=rs, n_estimators=self.settings.n_estimators)
+            info.append(TrainingInfo(agent, rs, len(X), sorted(set(y), key=ACTIONS.index)))
+        policies = tuple(new.get(i, self.policies[i]) for i in (0, 1))
+        ep = rollout(self.world, policies, horizon=horizon_for(self.world))
+        return RoundResult(new, info, ep)
+
+    def apply_round(self, result: RoundResult) -> None:
+        """Store a round's result, then end the game or open the next round."""
+        rnd = self.current_round
+        for agent, pol in result.policies.items():
+            self.policies[agent] = pol
+        rnd.training = result.training
+        rnd.rollout = result.rollout
+        if result.rollout.status == "success" and self.settings.stop_on_success:
+            self.status = "succeeded"
+        elif rnd.index >= self.settings.max_rounds:
+            self.status = "rounds_exhausted"
+        else:
+            nxt = rnd.index + 1
+            self.rounds.append(Round(nxt, demonstrated_agents(self.method, nxt)))
+
+    def learn(self) -> RoundResult:
+        result = self.compute_round()
+        self.apply_round(result)
+        return result
+
+    def abandon(self) -> None:
+        if not self.over:
+            self.status = "abandoned"
+
+    # --- record ---------------------------------------------------------------
+    def to_json(self) -> dict[str, Any]:
+        w = self.world
+        return {
+            "label": self.label,
+            "map": w.name,
+            "map_sha256": w.sha256,
+            "map_rows": list(w.rows),
+            "method": self.method,
+            "practice": self.practice,
+            "status": self.status,
+            "rounds": [
+                {
+                    "index": r.index,
+                    "demonstrated_agents": list(r.demonstrated_agents),
+                    "demonstrations": [e.to_json(w) for e in r.demonstrations],
+                    "rollout": r.rollout.to_json(w) if r.rollout is not None else None,
+                    "training": [t.to_json() for t in r.training],
+                }
+                for r in self.rounds
+            ],
+        }

@@ -1,0 +1,165 @@
+"""Session records: the data contract (``schema/session.schema.json``) and crash-safe storage.
+
+One JSON file per session, ``<data dir>/sessions/<session_id>.json``, rewritten
+atomically after every demonstration and every rollout: the new content goes to
+a temporary file in the same folder (``.<session_id>.json.<random>.tmp``,
+never matched by ``*.json``), is flushed and fsync'ed, and replaces the old file
+with ``os.replace``; then the folder is fsync'ed so the rename itself survives a
+power cut. A reader therefore sees either the previous or the new complete file.
+
+Data dir: ``--data-dir`` > ``$BIBR_TUI_DATA_DIR`` > the platform's user data
+dir for "bibr-tui" (platformdirs). It is created with mode 0700, files 0600.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import secrets
+import tempfile
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from bibr_tui import __version__
+
+SCHEMA_VERSION = 1
+ENV_DATA_DIR = "BIBR_TUI_DATA_DIR"
+PARTICIPANT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,39}$")
+PARTICIPANT_RULE = "1-40 characters of A-Z a-z 0-9 _ -, starting with a letter or digit"
+CONDITIONS = ("bibr", "joint", "within")
+
+
+def default_data_dir() -> Path:
+    from platformdirs import user_data_dir
+
+    return Path(user_data_dir("bibr-tui", appauthor=False))
+
+
+def resolve_data_dir(cli_value: str | os.PathLike[str] | None = None) -> Path:
+    if cli_value:
+        return Path(cli_value).expanduser()
+    env = os.environ.get(ENV_DATA_DIR)
+    if env:
+        return Path(env).expanduser()
+    return default_data_dir()
+
+
+def validate_participant_id(pid: str) -> str:
+    if not PARTICIPANT_RE.match(pid):
+        raise ValueError(f"participant id {pid!r} is not valid: use {PARTICIPANT_RULE}")
+    return pid
+
+
+def new_participant_id() -> str:
+    """A pseudonymous id such as ``p-7k3q9x``."""
+    alphabet = "abcdefghjkmnpqrstuvwxyz23456789"
+    return "p-" + "".join(secrets.choice(alphabet) for _ in range(6))
+
+
+def utc_now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds").replace("+00:00", "Z")
+
+
+def new_session_id(participant_id: str, now: datetime | None = None) -> str:
+    now = now or datetime.now(timezone.utc)
+    return f"{participant_id}_{now.strftime('%Y%m%dT%H%M%SZ')}_{secrets.token_hex(3)}"
+
+
+@dataclass
+class Session:
+    """A session in memory; ``games`` are :class:`bibr_tui.study.game.Game` objects."""
+
+    session_id: str
+    participant_id: str
+    protocol: str
+    condition: str
+    seed: int
+    settings: dict[str, Any]
+    simulated: bool = False
+    games: list[Any] = field(default_factory=list)
+    survey: dict[str, Any] | None = None
+    started_at: str = field(default_factory=utc_now)
+    finished_at: str | None = None
+    app_version: str = __version__
+
+    def __post_init__(self) -> None:
+        validate_participant_id(self.participant_id)
+        if self.condition not in CONDITIONS:
+            raise ValueError(f"unknown condition {self.condition!r} (known: {', '.join(CONDITIONS)})")
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "session_id": self.session_id,
+            "participant_id": self.participant_id,
+            "simulated": self.simulated,
+            "protocol": self.protocol,
+            "condition": self.condition,
+            "seed": self.seed,
+            "app_version": self.app_version,
+            "started_at": self.started_at,
+            "finished_at": self.finished_at,
+            "settings": dict(self.settings),
+            "games": [g.to_json() for g in self.games],
+            "survey": self.survey,
+        }
+
+
+def atomic_write_text(path: Path, text: str, mode: int = 0o600) -> None:
+    """Write ``text`` to ``path`` so that a crash leaves the old or the new file, never a mix."""
+    folder = path.parent
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    try:
+        dir_fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(dir_fd)
+    except OSError:
+        pass
+    finally:
+        os.close(dir_fd)
+
+
+class SessionStore:
+    """The sessions folder of a data dir."""
+
+    def __init__(self, data_dir: Path):
+        self.data_dir = Path(data_dir)
+        self.sessions_dir = self.data_dir / "sessions"
+
+    def ensure(self) -> None:
+        for d in (self.data_dir, self.sessions_dir):
+            d.mkdir(mode=0o700, parents=True, exist_ok=True)
+
+    def path_for(self, session_id: str) -> Path:
+        if "/" in session_id or "\\" in session_id or session_id.startswith("."):
+            raise ValueError(f"session id {session_id!r} cannot be a file name")
+        return self.sessions_dir / f"{session_id}.json"
+
+    def save(self, session: Session) -> Path:
+        self.ensure()
+        path = self.path_for(session.session_id)
+        atomic_write_text(path, json.dumps(session.to_json(), ensure_ascii=False, separators=(",", ":")))
+        return path
+
+    def session_files(self) -> list[Path]:
+        if not self.sessions_dir.is_dir():
+            return []
+        return sorted(p for p in self.sessions_dir.glob("*.json") if not p.name.startswith("."))

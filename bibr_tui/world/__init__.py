@@ -1,0 +1,1 @@
+"""The GridWorld: maps, the two-agent dynamics, episodes and metrics. No UI imports."""

@@ -1,0 +1,248 @@
+"""Episodes (demonstrations and rollouts), their per-tick record, and metrics.
+
+The metric definitions (paper §V-A and Table I), per agent ``i``, computed from
+the per-tick record only:
+
+- ``steps[i]``: ticks at whose start agent ``i`` was not done ("we count a step
+  for each agent every 20 milliseconds before it reaches its goal");
+- ``turns[i]``: ticks whose action for ``i`` is not null and differs from
+  ``i``'s previous non-null action ("a turn for each agent when it changes its
+  direction"); the first heading is not a turn;
+- ``bumps[i]``: ticks in which ``i``'s move was blocked by a wall or the map edge;
+- ``collisions[i]``: ticks in which ``i``'s move was blocked by the other agent.
+
+A tick's ``positions`` are those before its moves; the next tick's positions
+(or the episode's ``final_positions``) are those after them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from bibr_tui.world.dynamics import ACTIONS, Actions, Positions, step
+from bibr_tui.world.maps import GridMap
+
+CONTROLLERS = ("human", "policy", "hold", "done")
+DEMO_STATUSES = ("complete", "abandoned", "timed_out")
+ROLLOUT_STATUSES = ("success", "failure")
+
+
+@dataclass(frozen=True, slots=True)
+class Tick:
+    t_ms: float
+    positions: Positions
+    actions: Actions
+    controllers: tuple[str, str]
+    bumped: tuple[bool, bool]
+    blocked: tuple[bool, bool]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "t_ms": self.t_ms,
+            "positions": [list(self.positions[0]), list(self.positions[1])],
+            "actions": list(self.actions),
+            "controllers": list(self.controllers),
+            "bumped": list(self.bumped),
+            "blocked": list(self.blocked),
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> "Tick":
+        p = d["positions"]
+        return cls(
+            t_ms=d["t_ms"],
+            positions=((p[0][0], p[0][1]), (p[1][0], p[1][1])),
+            actions=(d["actions"][0], d["actions"][1]),
+            controllers=(d["controllers"][0], d["controllers"][1]),
+            bumped=(bool(d["bumped"][0]), bool(d["bumped"][1])),
+            blocked=(bool(d["blocked"][0]), bool(d["blocked"][1])),
+        )
+
+
+@dataclass(frozen=True)
+class Metrics:
+    steps: tuple[int, int]
+    turns: tuple[int, int]
+    bumps: tuple[int, int]
+    collisions: tuple[int, int]
+
+    def to_json(self) -> dict[str, list[int]]:
+        return {k: list(getattr(self, k)) for k in ("steps", "turns", "bumps", "collisions")}
+
+
+def compute_metrics(world: GridMap, ticks: list[Tick] | tuple[Tick, ...]) -> Metrics:
+    """The metrics of the module docstring, from the per-tick record."""
+    steps = [0, 0]
+    turns = [0, 0]
+    bumps = [0, 0]
+    collisions = [0, 0]
+    last: list[str | None] = [None, None]
+    for t in ticks:
+        for i in (0, 1):
+            if t.positions[i] != world.goals[i]:
+                steps[i] += 1
+            a = t.actions[i]
+            if a is not None:
+                if last[i] is not None and a != last[i]:
+                    turns[i] += 1
+                last[i] = a
+            bumps[i] += t.bumped[i]
+            collisions[i] += t.blocked[i]
+    return Metrics(tuple(steps), tuple(turns), tuple(bumps), tuple(collisions))  # type: ignore[arg-type]
+
+
+@dataclass
+class Episode:
+    """A demonstration or a rollout, as recorded."""
+
+    kind: str
+    status: str
+    start_positions: Positions
+    ticks: list[Tick]
+    final_positions: Positions
+    metrics: Metrics
+    keys: list[dict[str, Any]] | None = None  # demonstrations: raw key log [{t_ms, key}]
+    horizon: int | None = None  # rollouts
+    end_reason: str | None = None  # rollouts: "success" | "loop" | "horizon"
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def success_flags(self, world: GridMap) -> tuple[bool, bool]:
+        return (self.final_positions[0] == world.goals[0], self.final_positions[1] == world.goals[1])
+
+    def to_json(self, world: GridMap) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "kind": self.kind,
+            "status": self.status,
+            "start_positions": [list(self.start_positions[0]), list(self.start_positions[1])],
+            "ticks": [t.to_json() for t in self.ticks],
+            "final_positions": [list(self.final_positions[0]), list(self.final_positions[1])],
+            "metrics": self.metrics.to_json(),
+        }
+        if self.kind == "demonstration":
+            d["keys"] = list(self.keys or [])
+        else:
+            flags = self.success_flags(world)
+            d["success"] = all(flags)
+            d["success_rate"] = (flags[0] + flags[1]) / 2
+            d["horizon"] = self.horizon
+            d["end_reason"] = self.end_reason
+        d.update(self.extra)
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> "Episode":
+        sp, fp = d["start_positions"], d["final_positions"]
+        m = d["metrics"]
+        known = {"kind", "status", "start_positions", "ticks", "final_positions", "metrics", "keys",
+                 "success", "success_rate", "horizon", "end_reason"}
+        return cls(
+            kind=d["kind"],
+            status=d["status"],
+            start_positions=((sp[0][0], sp[0][1]), (sp[1][0], sp[1][1])),
+            ticks=[Tick.from_json(t) for t in d["ticks"]],
+            final_positions=((fp[0][0], fp[0][1]), (fp[1][0], fp[1][1])),
+            metrics=Metrics(*(tuple(m[k]) for k in ("steps", "turns", "bumps", "collisions"))),  # type: ignore[arg-type]
+            keys=d.get("keys"),
+            horizon=d.get("horizon"),
+            end_reason=d.get("end_reason"),
+            extra={k: v for k, v in d.items() if k not in known},
+        )
+
+
+class EpisodeRecorder:
+    """Builds an :class:`Episode` tick by tick through the rules of :mod:`dynamics`.
+
+    The only way ticks are made, so every recorded position follows from the
+    recorded actions (replay equality holds by construction, and is tested).
+    """
+
+    def __init__(self, world: GridMap, kind: str, start: Positions | None = None):
+        if kind not in ("demonstration", "rollout"):
+            raise ValueError(f"unknown episode kind {kind!r}")
+        self.world = world
+        self.kind = kind
+        self.start: Positions = start if start is not None else world.starts
+        self.positions: Positions = self.start
+        self.ticks: list[Tick] = []
+        self.keys: list[dict[str, Any]] = []
+
+    def done(self, agent: int) -> bool:
+        return self.positions[agent] == self.world.goals[agent]
+
+    @property
+    def all_done(self) -> bool:
+        return self.done(0) and self.done(1)
+
+    def tick(self, actions: Actions, controllers: tuple[str, str], t_ms: float) -> Tick:
+        """Record one tick: done agents get a null action and the controller ``done``."""
+        acts = list(actions)
+        ctrl = list(controllers)
+        for i in (0, 1):
+            if self.done(i):
+                acts[i] = None
+                ctrl[i] = "done"
+            elif acts[i] is not None and acts[i] not in ACTIONS:
+                raise ValueError(f"unknown action {acts[i]!r}")
+        result = step(self.world, self.positions, (acts[0], acts[1]))
+        t = Tick(
+            t_ms=t_ms,
+            positions=self.positions,
+            actions=(acts[0], acts[1]),
+            controllers=(ctrl[0], ctrl[1]),
+            bumped=result.bumped,
+            blocked=result.blocked,
+        )
+        self.ticks.append(t)
+        self.positions = result.positions
+        return t
+
+    def log_key(self, t_ms: float, key: str) -> None:
+        self.keys.append({"t_ms": t_ms, "key": key})
+
+    def finish(self, status: str, *, horizon: int | None = None, end_reason: str | None = None,
+               extra: dict[str, Any] | None = None) -> Episode:
+        allowed = DEMO_STATUSES if self.kind == "demonstration" else ROLLOUT_STATUSES
+        if status not in allowed:
+            raise ValueError(f"status {status!r} is not one of {allowed} for a {self.kind}")
+        return Episode(
+            kind=self.kind,
+            status=status,
+            start_positions=self.start,
+            ticks=list(self.ticks),
+            final_positions=self.positions,
+            metrics=compute_metrics(self.world, self.ticks),
+            keys=list(self.keys) if self.kind == "demonstration" else None,
+            horizon=horizon,
+            end_reason=end_reason,
+            extra=dict(extra or {}),
+        )
+
+
+def replay(world: GridMap, episode: Episode) -> list[Positions]:
+    """Positions after each tick, recomputed from the recorded actions alone."""
+    pos = episode.start_positions
+    out = []
+    for t in episode.ticks:
+        pos = step(world, pos, t.actions).positions
+        out.append(pos)
+    return out
+
+
+def check_replay(world: GridMap, episode: Episode) -> list[str]:
+    """Differences between the record and a replay of its actions (empty: consistent)."""
+    errors = []
+    pos = episode.start_positions
+    for n, t in enumerate(episode.ticks):
+        if t.positions != pos:
+            errors.append(f"tick {n}: recorded positions {t.positions} but replay gives {pos}")
+            pos = t.positions
+        r = step(world, pos, t.actions)
+        if r.bumped != t.bumped or r.blocked != t.blocked:
+            errors.append(f"tick {n}: recorded bumped/blocked {t.bumped}/{t.blocked}, replay {r.bumped}/{r.blocked}")
+        pos = r.positions
+    if pos != episode.final_positions:
+        errors.append(f"final positions {episode.final_positions} but replay gives {pos}")
+    if compute_metrics(world, episode.ticks) != episode.metrics:
+        errors.append("stored metrics differ from those recomputed from the ticks")
+    return errors
