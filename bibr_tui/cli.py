@@ -65,6 +65,89 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{PROG}: error: {message}\n")
 
 
+def _positive(kind):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if v <= 0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be positive")
+        return v
+    return parse
+
+
+def _add_session_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--participant", metavar="ID", help="participant id (default: a generated pseudonymous id)")
+    p.add_argument("--condition", choices=("bibr", "joint"), help="force the method instead of drawing it at random")
+    p.add_argument("--seed", type=int, help="seed of every random choice of the session (default: random, recorded)")
+    p.add_argument("--tick-ms", type=_positive(float), default=None, metavar="MS",
+                   help="milliseconds per tick: one cell of movement (default: %(default)s → 100)")
+    p.add_argument("--time-limit", type=_positive(float), default=None, metavar="S",
+                   help="seconds before a demonstration times out and is repeated (default: 60)")
+    p.add_argument("--data-dir", metavar="DIR", help="where sessions are stored (default: $BIBR_TUI_DATA_DIR or "
+                                                     "the user data folder)")
+    p.add_argument("--theme", metavar="NAME", help="Textual theme, e.g. ansi-dark for the terminal's 16 colours")
+
+
+def _app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
+    from bibr_tui.study.records import SessionStore, resolve_data_dir, validate_participant_id
+    from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
+    from bibr_tui.ui.app import AppConfig
+
+    if args.participant is not None:
+        try:
+            validate_participant_id(args.participant)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+    data_dir = resolve_data_dir(args.data_dir)
+    try:
+        SessionStore(data_dir).ensure()
+    except OSError as exc:
+        raise UserError(f"cannot use data dir {data_dir}: {exc.strerror or exc}") from None
+    return AppConfig(protocol=protocol, data_dir=data_dir, participant=args.participant, condition=args.condition,
+                     seed=args.seed, tick_ms=args.tick_ms or DEFAULT_TICK_MS,
+                     time_limit_s=args.time_limit or DEFAULT_TIME_LIMIT_S, theme=args.theme,
+                     skip_welcome=skip_welcome)
+
+
+def _run_app(config) -> int:
+    from bibr_tui.ui.app import create_app
+
+    if config.theme:
+        from textual.theme import BUILTIN_THEMES
+
+        if config.theme not in BUILTIN_THEMES:
+            raise UserError(f"unknown theme {config.theme!r} (known: {', '.join(sorted(BUILTIN_THEMES))})")
+    app = create_app(config)
+    app.run()
+    if app.study is not None:
+        print(f"Session saved: {app.study.path}")
+    return 0
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from bibr_tui.study.protocol import factorial
+
+    return _run_app(_app_config(args, factorial(), skip_welcome=False))
+
+
+def cmd_play(args: argparse.Namespace) -> int:
+    from bibr_tui.study.protocol import play
+    from bibr_tui.world import maps
+
+    try:
+        world = maps.resolve_map(args.map)
+    except maps.MapError as exc:
+        raise UserError(f"the map is not valid:\n{exc}") from None
+    except FileNotFoundError as exc:
+        raise UserError(str(exc)) from None
+    method = args.method or args.condition or "bibr"
+    map_ref = args.map if args.map in maps.bundled_map_paths() else str(Path(args.map).resolve())
+    args.condition = method
+    return _run_app(_app_config(args, play(map_ref, method, label=world.name), skip_welcome=True))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
@@ -82,6 +165,20 @@ def build_parser() -> argparse.ArgumentParser:
                                               "exit 0 if all are valid, 2 otherwise.")
     p_check.add_argument("paths", nargs="+", metavar="PATH")
     p_maps.set_defaults(func=cmd_maps)
+
+    p_study = sub.add_parser("study", help="run a study session (the default: Experiment 2, factorial)",
+                             description="Run a study session: welcome and consent, instructions, a practice "
+                                         "round, the symmetric and asymmetric games in random order, the exit "
+                                         "survey.")
+    _add_session_flags(p_study)
+    p_study.set_defaults(func=cmd_study)
+
+    p_play = sub.add_parser("play", help="play one game on any map, no survey",
+                            description="Play one game on a bundled map or a map file; recorded with protocol 'play'.")
+    p_play.add_argument("map", metavar="MAP", help="a bundled map name (see 'bibr-tui maps') or a map file")
+    p_play.add_argument("--method", choices=("bibr", "joint"), help="BIBR (one block at a time, the default) or joint")
+    _add_session_flags(p_play)
+    p_play.set_defaults(func=cmd_play)
     return parser
 
 
@@ -89,8 +186,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
+        # `bibr-tui` alone runs a study session with the default protocol.
+        args = parser.parse_args(["study", *(argv if argv is not None else sys.argv[1:])])
     try:
         return int(args.func(args))
     except UserError as exc:

@@ -1,0 +1,145 @@
+"""The Textual app and the one factory that the CLI and the tests both use."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from textual.app import App
+from textual.binding import Binding
+
+from bibr_tui.study.game import Game
+from bibr_tui.study.protocol import Protocol
+from bibr_tui.study.records import SessionStore, new_participant_id
+from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S, StudyRun
+from bibr_tui.ui.screens.game import GameScreen
+from bibr_tui.ui.screens.modals import CardScreen, QuitScreen
+from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
+from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
+
+
+@dataclass
+class AppConfig:
+    protocol: Protocol
+    data_dir: Path
+    participant: str | None = None
+    condition: str | None = None
+    seed: int | None = None
+    tick_ms: float = DEFAULT_TICK_MS
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S
+    #: tests advance ticks themselves with ``app.advance(n)``
+    manual_clock: bool = False
+    theme: str | None = None
+    #: ``bibr-tui play``: no welcome/consent screen
+    skip_welcome: bool = False
+
+
+class BibrApp(App[None]):
+    CSS_PATH = "app.tcss"
+    TITLE = "bibr-tui"
+    ENABLE_COMMAND_PALETTE = False
+    BINDINGS = [Binding("ctrl+q", "request_quit", "Quit", priority=True)]
+
+    def __init__(self, config: AppConfig):
+        super().__init__()
+        self.config = config
+        self.store = SessionStore(config.data_dir)
+        self.study: StudyRun | None = None
+        self.quit_requested = False
+        if config.theme:
+            self.theme = config.theme
+
+    def on_mount(self) -> None:
+        if self.config.skip_welcome:
+            self.start_run(self.config.participant or new_participant_id())
+        else:
+            self.push_screen(WelcomeScreen(
+                participant=self.config.participant or new_participant_id(),
+                consent=self.config.protocol.consent,
+                data_dir=str(self.store.sessions_dir),
+                on_start=self.start_run,
+            ))
+
+    # --- the flow --------------------------------------------------------------------------
+    def start_run(self, participant_id: str) -> None:
+        c = self.config
+        self.study = StudyRun(c.protocol, self.store, participant_id=participant_id, condition=c.condition,
+                            seed=c.seed, tick_ms=c.tick_ms, time_limit_s=c.time_limit_s)
+        self.study.save()
+        methods = [spec.method for spec in self.study.plan]
+        self.switch_or_push(InstructionsScreen(world=self.study.worlds[0], methods=methods, on_begin=self.next_game))
+
+    def switch_or_push(self, screen) -> None:
+        if len(self.screen_stack) > 1:
+            self.switch_screen(screen)
+        else:
+            self.push_screen(screen)
+
+    def next_game(self) -> None:
+        assert self.study is not None
+        game = self.study.next_game()
+        if game is None:
+            self.after_games()
+            return
+        screen = GameScreen(self.study, game, self.game_done, manual=self.config.manual_clock)
+        self.switch_or_push(screen)
+
+    def game_done(self, game: Game) -> None:
+        assert self.study is not None
+        if self.study._next < self.study.games_total:
+            nxt = self.study.plan[self.study._next]
+            status = {"succeeded": "The learned policy succeeded.", "rounds_exhausted": "All rounds are used.",
+                      "abandoned": "The game was given up."}.get(game.status, "")
+            self.push_screen(CardScreen(f"{game.label} is over", f"{status}\n\nNext: the {nxt.label} game."),
+                             lambda _: self.next_game())
+        else:
+            self.after_games()
+
+    def after_games(self) -> None:
+        assert self.study is not None
+        if self.config.protocol.survey and self.study.survey_labels:
+            self.switch_or_push(SurveyScreen(self.study.survey_labels, self.survey_done))
+        else:
+            self.show_thanks()
+
+    def survey_done(self, ratings: dict[str, int], comments: dict[str, str]) -> None:
+        assert self.study is not None
+        self.study.set_survey(ratings, comments)
+        self.show_thanks()
+
+    def show_thanks(self) -> None:
+        assert self.study is not None
+        path = self.study.finish()
+        self.switch_or_push(ThanksScreen(self.study.summaries(), str(path)))
+
+    # --- quitting -----------------------------------------------------------------------------
+    def action_request_quit(self) -> None:
+        if isinstance(self.screen, QuitScreen):
+            return
+        saved = str(self.study.path) if self.study is not None else None
+        self.push_screen(QuitScreen(saved), self._quit_answer)
+
+    def _quit_answer(self, quit_: bool | None) -> None:
+        if not quit_:
+            return
+        self.quit_requested = True
+        for screen in self.screen_stack:
+            if isinstance(screen, GameScreen):
+                screen.record_partial()
+        if self.study is not None:
+            self.study.save()
+        self.exit()
+
+    # --- tests ------------------------------------------------------------------------------------
+    def advance(self, n: int = 1) -> None:
+        """Manual clock: run ``n`` ticks of the game screen (demonstration or rollout)."""
+        for screen in reversed(self.screen_stack):
+            if isinstance(screen, GameScreen):
+                screen.ticker.advance(n)
+                return
+        raise RuntimeError("no game screen")
+
+
+def create_app(config: AppConfig) -> BibrApp:
+    """The one way to build the app: used by the CLI and by the tests."""
+    return BibrApp(config)

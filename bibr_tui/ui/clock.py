@@ -1,0 +1,117 @@
+"""The demonstration clock: a fixed tick on an absolute schedule.
+
+Textual's ``set_interval`` keeps an absolute schedule but silently skips ticks
+that are late; a demonstration must not lose a tick (each one moves the agents).
+:class:`Ticker` schedules tick ``k`` at ``start + paused + k × period`` with
+``loop.call_at``: it never drifts, a late tick fires as soon as it can (and is
+counted as late), and no tick is dropped.
+
+Time is *active time*: milliseconds since :meth:`start`, less the time spent
+paused, so a demonstration's ``t_ms`` stays on the tick grid across pauses.
+
+In manual mode nothing is scheduled: tests call :meth:`advance`, and tick ``k``
+happens at exactly ``k × period``. Textual's Pilot has no fake clock.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable
+
+#: A tick is *late* when it fires more than this fraction of a period after its schedule.
+LATE_FRACTION = 0.25
+
+TickCallback = Callable[[int, float, bool], None]
+
+
+class Ticker:
+    def __init__(self, period_ms: float, callback: TickCallback, *, manual: bool = False):
+        if period_ms <= 0:
+            raise ValueError("the tick period must be positive")
+        self.period_ms = float(period_ms)
+        self.callback = callback
+        self.manual = manual
+        self.k = 0
+        self.late = 0
+        self.running = False
+        self.paused = False
+        self._t0 = 0.0
+        self._paused_total = 0.0
+        self._paused_at = 0.0
+        self._handle: asyncio.TimerHandle | None = None
+        self._manual_ms = 0.0
+
+    def _now(self) -> float:
+        return asyncio.get_running_loop().time()
+
+    def now_ms(self) -> float:
+        """Active milliseconds since start."""
+        if self.manual:
+            return self._manual_ms
+        if not self.running:
+            return 0.0
+        end = self._paused_at if self.paused else self._now()
+        return (end - self._t0 - self._paused_total) * 1000.0
+
+    def start(self) -> None:
+        self.k = 0
+        self.late = 0
+        self.running = True
+        self.paused = False
+        self._paused_total = 0.0
+        self._manual_ms = 0.0
+        if not self.manual:
+            self._t0 = self._now()
+            self._schedule()
+
+    def _schedule(self) -> None:
+        when = self._t0 + self._paused_total + (self.k + 1) * self.period_ms / 1000.0
+        self._handle = asyncio.get_running_loop().call_at(when, self._fire)
+
+    def _fire(self) -> None:
+        self._handle = None
+        if not self.running or self.paused:
+            return
+        self.k += 1
+        t_ms = (self._now() - self._t0 - self._paused_total) * 1000.0
+        late = t_ms - self.k * self.period_ms > LATE_FRACTION * self.period_ms
+        self.late += late
+        # Schedule first: the callback may stop or pause the ticker.
+        self._schedule()
+        self.callback(self.k, round(t_ms, 3), late)
+
+    def advance(self, n: int = 1) -> None:
+        """Manual mode: fire ``n`` ticks now."""
+        if not self.manual:
+            raise RuntimeError("advance() is for the manual clock")
+        for _ in range(n):
+            if not self.running or self.paused:
+                return
+            self.k += 1
+            self._manual_ms = self.k * self.period_ms
+            self.callback(self.k, self._manual_ms, False)
+
+    def pause(self) -> None:
+        if not self.running or self.paused:
+            return
+        self.paused = True
+        if not self.manual:
+            self._paused_at = self._now()
+            if self._handle is not None:
+                self._handle.cancel()
+                self._handle = None
+
+    def resume(self) -> None:
+        if not self.running or not self.paused:
+            return
+        self.paused = False
+        if not self.manual:
+            self._paused_total += self._now() - self._paused_at
+            self._schedule()
+
+    def stop(self) -> None:
+        self.running = False
+        self.paused = False
+        if self._handle is not None:
+            self._handle.cancel()
+            self._handle = None

@@ -1,0 +1,410 @@
+"""The game screen: round cards, demonstrations on a fixed tick, learning, the rollout.
+
+Phases of one round: a card says who the person steers → demonstrations until
+the round has ``demos_per_round`` complete ones → learning in a worker thread
+(the UI keeps drawing) → the rollout, animated with fading trails → a result
+card. The game ends on a successful rollout or after its last round.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from rich.text import Text
+from textual import events, work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Center, Middle
+from textual.screen import Screen
+from textual.widgets import Footer, LoadingIndicator, Static
+
+from bibr_tui.study.game import Game, LiveDemonstration, RoundResult
+from bibr_tui.study.run import StudyRun
+from bibr_tui.ui.clock import Ticker
+from bibr_tui.ui.maze import MazeView
+from bibr_tui.ui.screens.modals import CardScreen, HelpScreen
+from bibr_tui.world.episode import Episode, compute_metrics
+
+#: Lines of the screen that are not the maze: title, stats, message, footer.
+CHROME_LINES = 4
+AGENT_LABEL = ("left block (blue square, W A S D)", "right block (yellow disc, arrow keys)")
+SHORT = ("Left", "Right")
+MOVE_KEYS: dict[str, str] = {"w": "w", "a": "a", "s": "s", "d": "d",
+                             "up": "up", "down": "down", "left": "left", "right": "right"}
+#: Movement keys are ignored this long after a demonstration ends (a held key must not start the next).
+SETTLE_S = 0.6
+COUNTDOWN_STEPS = 3
+COUNTDOWN_STEP_S = 0.5
+
+
+def movement_key(key: str) -> str | None:
+    """``w``/``W`` (Shift, Caps Lock) and arrows (also with Shift) → our key names."""
+    if key.startswith("shift+"):
+        key = key[len("shift+"):]
+    if len(key) == 1:
+        key = key.lower()
+    return MOVE_KEYS.get(key)
+
+
+def who_text(game: Game) -> str:
+    demo = game.current_round.demonstrated_agents
+    if len(demo) == 2:
+        return "You steer BOTH blocks at once: the left with W A S D, the right with the arrow keys."
+    i = demo[0]
+    other = 1 - i
+    how = "follows what it has learned" if game.policies[other] is not None else "waits at its start (not taught yet)"
+    return f"You steer the {AGENT_LABEL[i]}. The {SHORT[other].lower()} block moves by itself: it {how}."
+
+
+class GameScreen(Screen[None]):
+    BINDINGS = [
+        Binding("p", "pause", "Pause"),
+        Binding("r", "restart", "Restart demo"),
+        Binding("question_mark", "help", "Help", key_display="?"),
+        Binding("f1", "help", "Help", show=False),
+        Binding("enter", "skip", "Skip rollout", show=False),
+    ]
+
+    def __init__(self, study: StudyRun, game: Game, on_done: Callable[[Game], None], *, manual: bool = False):
+        super().__init__()
+        self.study = study
+        self.game = game
+        self.on_done = on_done
+        self.world = game.world
+        self.manual = manual
+        self.ticker = Ticker(study.tick_ms, self._on_tick, manual=self.manual)
+        self.phase = "card"
+        self.live: LiveDemonstration | None = None
+        self.rollout_ep: Episode | None = None
+        self._paused_by: str | None = None
+        self._settle_until = 0.0
+        self._last_hint = 0.0
+        self._too_small = False
+        self._countdown = 0
+
+    # --- layout -------------------------------------------------------------------------
+    def compose(self) -> ComposeResult:
+        yield Static(id="hud-title", markup=False)
+        yield Static(id="hud-stats", markup=False)
+        with Middle(id="stage"):
+            with Center():
+                yield MazeView(self.world, id="maze")
+        yield Static(id="too-small", markup=False)
+        yield LoadingIndicator(id="learning")
+        yield Static(id="message", markup=False)
+        yield Footer()
+
+    @property
+    def maze(self) -> MazeView:
+        return self.query_one(MazeView)
+
+    def on_mount(self) -> None:
+        self.query_one("#learning").display = False
+        self.query_one("#too-small").display = False
+        self._fit()
+        self._round_card()
+
+    # --- text ---------------------------------------------------------------------------
+    def _title(self) -> None:
+        g = self.game
+        rnd = g.current_round
+        n_done = len(rnd.complete)
+        n_total = g.settings.demos_per_round
+        games = f"Game {g.index}/{self.study.games_total}"
+        if g.practice:
+            games += " (practice)"
+        demo = f"Demo {min(n_done + 1, n_total)}/{n_total}" if self.phase in ("ready", "running", "paused") else \
+            ("Rollout" if self.phase in ("rollout", "result") else "Learning" if self.phase == "learning" else "")
+        parts = [games, g.label, "BIBR" if g.method == "bibr" else "joint",
+                 f"Round {rnd.index}/{g.settings.max_rounds}"]
+        if demo:
+            parts.append(demo)
+        self._title_text = " · ".join(parts)
+        self._clock(None)
+
+    def _clock(self, t_ms: float | None) -> None:
+        clock = f" · {t_ms / 1000:4.1f} s" if t_ms is not None else ""
+        self.query_one("#hud-title", Static).update(Text(self._title_text + clock, style="bold"))
+
+    def _stats(self, ticks, t_ms: float | None, controllers: tuple[str, str]) -> None:
+        m = compute_metrics(self.world, ticks)
+        cells = []
+        for i in (0, 1):
+            role = {"human": "you", "policy": "auto", "hold": "waits", "done": "done"}.get(controllers[i], controllers[i])
+            cells.append(f"{SHORT[i]}, {role}: {m.steps[i]} steps {m.turns[i]} turns {m.bumps[i]} bumps")
+        self.query_one("#hud-stats", Static).update(Text(" │ ".join(cells)))
+        if t_ms is not None and self.phase in ("running", "rollout"):
+            self._clock(t_ms)
+
+    def _message(self, text: str) -> None:
+        self.query_one("#message", Static).update(Text(text))
+
+    # --- round flow -----------------------------------------------------------------------
+    def _round_card(self) -> None:
+        self.phase = "card"
+        g = self.game
+        rnd = g.current_round
+        self._title()
+        self.maze.reset()
+        self._stats([], None, g.controllers())
+        title = f"{g.label}: round {rnd.index} of {g.settings.max_rounds}"
+        body = Text(who_text(g) + "\n\n" +
+                    f"Give {g.settings.demos_per_round} demonstrations: bring your block"
+                    f"{'s' if len(rnd.demonstrated_agents) == 2 else ''} to "
+                    f"{'their goals' if len(rnd.demonstrated_agents) == 2 else 'its goal'}. "
+                    "A demonstration starts with your first movement key; the blocks then keep moving.")
+        self.app.push_screen(CardScreen(title, body), lambda _: self._new_demo())
+
+
+    def _new_demo(self, note: str = "") -> None:
+        self.live = self.game.new_demonstration()
+        self.phase = "ready"
+        self.maze.reset()
+        self._title()
+        self._stats([], 0.0, self.live.controllers)
+        demo = self.live.demonstrated
+        keys = "W A S D and the arrow keys" if len(demo) == 2 else ("W A S D" if demo[0] == 0 else "the arrow keys")
+        self._message(f"{note}Press {keys} to start.")
+
+    def on_key(self, event: events.Key) -> None:
+        key = movement_key(event.key)
+        if key is None:
+            return
+        event.stop()
+        event.prevent_default()
+        if self.phase not in ("ready", "running") or self.live is None or self._too_small:
+            return
+        if not self.manual and time.monotonic() < self._settle_until:
+            return
+        t_ms = self.ticker.now_ms() if self.phase == "running" else 0.0
+        accepted = self.live.press(key, t_ms)
+        if not accepted:
+            now = time.monotonic()
+            if now - self._last_hint > 2.0:
+                self._last_hint = now
+                other = 1 - self.live.demonstrated[0]
+                mine = "W A S D" if self.live.demonstrated[0] == 0 else "the arrow keys"
+                self.notify(f"The {SHORT[other].lower()} block moves by itself this round. Steer with {mine}.",
+                            timeout=2, markup=False)
+            return
+        if self.phase == "ready":
+            self.phase = "running"
+            self._title()
+            self._message("")
+            self.ticker.start()
+
+    def _on_tick(self, k: int, t_ms: float, late: bool) -> None:
+        if self.phase == "rollout":
+            self._rollout_step(k)
+            return
+        live = self.live
+        if self.phase != "running" or live is None:
+            return
+        live.tick(t_ms)
+        self.maze.move(live.positions)
+        self._stats(live.ticks, t_ms, live.controllers)
+        if live.finished:
+            self._end_demo("complete")
+        elif t_ms >= self.study.time_limit_s * 1000:
+            self._end_demo("timed_out")
+
+    def _end_demo(self, status: str) -> None:
+        live = self.live
+        assert live is not None
+        self.ticker.stop()
+        ep = live.finish(status, extra={"late_ticks": self.ticker.late, "tick_ms": self.ticker.period_ms})
+        self.game.add_demonstration(ep)
+        self.study.save()
+        self.live = None
+        self._settle_until = time.monotonic() + SETTLE_S
+        if status == "timed_out":
+            self.notify(f"Time is up ({self.study.time_limit_s:g} s). This demonstration will be repeated.",
+                        severity="warning", markup=False)
+        if self.game.over:  # abandoned
+            self._finish_game()
+        elif self.game.demonstrations_needed == 0:
+            self._learn()
+        else:
+            done = len(self.game.current_round.complete)
+            self._new_demo(f"Demonstration {done} done. " if status == "complete" else "")
+
+    # --- learning -----------------------------------------------------------------------------
+    def _learn(self) -> None:
+        self.phase = "learning"
+        self._title()
+        self._message("Learning from your demonstrations…")
+        self.query_one("#learning").display = True
+        self._compute()
+
+    @work(thread=True, exclusive=True, group="learn")
+    def _compute(self) -> None:
+        result = self.game.compute_round()
+        self.app.call_from_thread(self._learned, result)
+
+    def _learned(self, result: RoundResult) -> None:
+        self.query_one("#learning").display = False
+        self.game.apply_round(result)
+        self.study.save()
+        self.rollout_ep = result.rollout
+        self.phase = "rollout"
+        self._title()
+        self.maze.reset()
+        self._stats([], 0.0, ("policy", "policy"))
+        self._message("Rollout: the learned policies play on their own. (Enter skips)")
+        self.ticker.start()
+
+    def _rollout_step(self, k: int) -> None:
+        ep = self.rollout_ep
+        assert ep is not None
+        n = len(ep.ticks)
+        if k > n:
+            self._end_rollout()
+            return
+        t = ep.ticks[k - 1]
+        after = ep.ticks[k].positions if k < n else ep.final_positions
+        shade = min(2, (3 * (k - 1)) // max(1, n))
+        for i in (0, 1):
+            if t.positions[i] != after[i]:
+                self.maze.set_trail(t.positions[i], i, shade)
+        self.maze.move(after)
+        self._stats(ep.ticks[:k], k * self.ticker.period_ms, t.controllers)
+        if k == n:
+            self._end_rollout()
+
+    def action_skip(self) -> None:
+        if self.phase == "rollout" and self.rollout_ep is not None:
+            self.ticker.stop()
+            ep = self.rollout_ep
+            for k in range(self.ticker.k + 1, len(ep.ticks) + 1):
+                self._rollout_step(k)
+                if self.phase != "rollout":
+                    break
+
+    def _end_rollout(self) -> None:
+        if self.phase != "rollout":
+            return
+        self.ticker.stop()
+        self.phase = "result"
+        ep = self.rollout_ep
+        assert ep is not None
+        flags = ep.success_flags(self.world)
+        n_ok = sum(flags)
+        head = {2: "Both blocks reached their goals.", 1: "One block reached its goal.",
+                0: "Neither block reached its goal."}[n_ok]
+        m = ep.metrics
+        lines = [head, ""]
+        for i in (0, 1):
+            lines.append(f"{SHORT[i]:5s}  {'goal' if flags[i] else 'no goal':7s}  steps {m.steps[i]:3d}"
+                         f"  turns {m.turns[i]:2d}  bumps {m.bumps[i]:2d}")
+        g = self.game
+        lines.append("")
+        if g.over:
+            lines.append("This game is over." if g.status != "succeeded" else "The learned policy works: this game is over.")
+        else:
+            nxt = g.current_round
+            lines.append(f"Next: round {nxt.index}. " + who_text(g))
+        rnd_index = g.rounds[-1].index if g.over else g.current_round.index - 1
+        self.app.push_screen(CardScreen(f"{g.label}: rollout of round {rnd_index}", Text("\n".join(lines))),
+                             lambda _: self._after_result())
+
+    def _after_result(self) -> None:
+        if self.game.over:
+            self._finish_game()
+        else:
+            self._round_card()
+
+    def _finish_game(self) -> None:
+        self.phase = "over"
+        self.ticker.stop()
+        self.on_done(self.game)
+
+    # --- pause, restart, help, resize -------------------------------------------------------------
+    def action_pause(self) -> None:
+        if self.phase in ("running", "rollout") and not self.ticker.paused:
+            self._pause("user")
+        elif self._paused_by == "user":
+            self._countdown_resume()
+
+    def _pause(self, why: str) -> None:
+        self.ticker.pause()
+        self._paused_by = why
+        self._countdown = 0
+        if why == "user":
+            self._message("Paused. Press p to resume.")
+
+    def _countdown_resume(self) -> None:
+        if self.manual:
+            self._resume_now()
+            return
+        self._countdown = COUNTDOWN_STEPS
+        self._paused_by = "countdown"
+        self._tick_countdown()
+
+    def _tick_countdown(self) -> None:
+        if self._paused_by != "countdown":
+            return
+        if self._countdown <= 0:
+            self._resume_now()
+            return
+        self._message(f"Moving again in {self._countdown}…")
+        self._countdown -= 1
+        self.set_timer(COUNTDOWN_STEP_S, self._tick_countdown)
+
+    def _resume_now(self) -> None:
+        self._paused_by = None
+        self._message("")
+        self.ticker.resume()
+
+    def action_restart(self) -> None:
+        if self.phase == "running" and self.live is not None and self.live.started:
+            self._end_demo_abandoned()
+
+    def _end_demo_abandoned(self) -> None:
+        self._paused_by = None
+        self._end_demo("abandoned")
+        self.notify("Demonstration restarted. The partial one is kept as abandoned.", timeout=2, markup=False)
+
+    def action_help(self) -> None:
+        self.app.push_screen(HelpScreen())
+
+    def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
+        if self.phase in ("running", "rollout") and self.ticker.running and not self.ticker.paused:
+            self._pause("modal")
+
+    def on_screen_resume(self, event: events.ScreenResume) -> None:
+        if self._paused_by == "modal":
+            self._countdown_resume()
+
+    def _fit(self) -> bool:
+        w, h = self.size.width, self.size.height - CHROME_LINES
+        fits = self.maze.fit(w, h) if w > 0 and h > 0 else False
+        need = self.maze.min_size
+        self._too_small = not fits
+        msg = self.query_one("#too-small", Static)
+        msg.display = not fits
+        self.query_one("#stage").display = fits
+        if not fits:
+            msg.update(Text(f"The terminal is too small for this map: it needs at least "
+                            f"{need.width} x {need.height + CHROME_LINES} (columns x rows); it is "
+                            f"{self.size.width} x {self.size.height}. Enlarge the window; the clock is paused.",
+                            justify="center"))
+        return fits
+
+    def on_resize(self, event: events.Resize) -> None:
+        fits = self._fit()
+        if self.phase in ("running", "rollout") and self.ticker.running:
+            if not self.ticker.paused:
+                self._pause("resize")
+            if fits and self._paused_by in ("resize", "countdown"):
+                self._countdown_resume()
+
+    # --- leaving ---------------------------------------------------------------------------------
+    def record_partial(self) -> None:
+        """Quitting in the middle of a demonstration: keep it as abandoned."""
+        if self.live is not None and self.live.started and self.phase in ("running",):
+            self.ticker.stop()
+            ep = self.live.finish("abandoned", extra={"late_ticks": self.ticker.late, "tick_ms": self.ticker.period_ms})
+            self.game.add_demonstration(ep)
+            self.live = None
+            self.study.save()

@@ -1,0 +1,121 @@
+"""The exit survey (§V-C-3: difficulty 1–5, 5 the most difficult, and an explanation) and the thank-you screen."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from rich.text import Text
+from textual import events
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Center, Vertical, VerticalScroll
+from textual.screen import Screen
+from textual.widgets import Button, DataTable, Footer, Input, RadioButton, RadioSet, Static
+
+from bibr_tui.study.run import GameSummary
+
+RATING_LABELS = ("1", "2", "3", "4", "5")
+
+
+class SurveyScreen(Screen[None]):
+    BINDINGS = [Binding("ctrl+s", "submit", "Submit")]
+
+    def __init__(self, labels: list[str], on_submit: Callable[[dict[str, int], dict[str, str]], None]):
+        super().__init__()
+        self.labels = labels
+        self.on_submit = on_submit
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="survey"):
+            yield Static(Text("Exit survey", style="bold"), classes="heading")
+            yield Static(Text("For each game: how difficult was it to give the demonstrations? "
+                              "Choose 1 (very easy) to 5 (very difficult) with the keys 1-5 or the "
+                              "buttons, and say why in a few words."), classes="para")
+            for k, label in enumerate(self.labels):
+                with Vertical(classes="question", id=f"q{k}"):
+                    yield Static(Text.assemble((f"The {label} game", "bold"),
+                                               " — 1 = very easy … 5 = very difficult"))
+                    with RadioSet(id=f"rating{k}"):
+                        for text in RATING_LABELS:
+                            yield RadioButton(text)
+                    yield Input(placeholder="Why? (optional)", id=f"comment{k}")
+            yield Static(id="survey-error", markup=False)
+            with Center():
+                yield Button("Submit", id="submit", variant="primary")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.query_one("#rating0", RadioSet).focus()
+
+    def _question_of_focus(self) -> int | None:
+        node = self.focused
+        while node is not None:
+            if isinstance(node, Vertical) and node.has_class("question") and node.id:
+                return int(node.id[1:])
+            node = node.parent
+        return None
+
+    def on_key(self, event: events.Key) -> None:
+        if event.key in "12345" and len(event.key) == 1 and not isinstance(self.focused, Input):
+            k = self._question_of_focus()
+            if k is None:
+                k = next((i for i in range(len(self.labels)) if self.rating(i) is None), 0)
+            buttons = list(self.query_one(f"#rating{k}", RadioSet).query(RadioButton))
+            buttons[int(event.key) - 1].value = True
+            event.stop()
+
+    def rating(self, k: int) -> int | None:
+        idx = self.query_one(f"#rating{k}", RadioSet).pressed_index
+        return None if idx < 0 else idx + 1
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        if event.button.id == "submit":
+            self.action_submit()
+
+    def action_submit(self) -> None:
+        ratings: dict[str, int] = {}
+        comments: dict[str, str] = {}
+        missing = []
+        for k, label in enumerate(self.labels):
+            r = self.rating(k)
+            if r is None:
+                missing.append(label)
+            else:
+                ratings[label] = r
+            comments[label] = self.query_one(f"#comment{k}", Input).value
+        if missing:
+            self.query_one("#survey-error", Static).update(
+                Text(f"Please rate every game (1-5). Missing: {', '.join(missing)}.", style="bold red"))
+            return
+        self.on_submit(ratings, comments)
+
+
+def _pair(p: tuple[int, int] | None) -> str:
+    return "-" if p is None else f"{p[0]} / {p[1]}"
+
+
+class ThanksScreen(Screen[None]):
+    BINDINGS = [Binding("q", "app.quit", "Quit")]
+
+    def __init__(self, summaries: list[GameSummary], path: str, *, title: str = "Thank you!"):
+        super().__init__()
+        self.summaries = summaries
+        self.path = path
+        self.title_text = title
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="thanks"):
+            yield Static(Text(self.title_text, style="bold"), classes="heading")
+            yield Static(Text("Your games (left / right block, final rollout):"), classes="para")
+            yield DataTable(id="summary", show_cursor=False, zebra_stripes=True)
+            yield Static(Text(f"Session file: {self.path}"), classes="para", id="session-path")
+            yield Static(Text("Press q to quit.", style="italic"), classes="para")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        t = self.query_one(DataTable)
+        t.add_columns("game", "method", "rounds", "success", "steps", "turns", "bumps")
+        for s in self.summaries:
+            t.add_row(*(Text(x) for x in (
+                s.label + (" (practice)" if s.practice else ""), s.method, str(s.rounds_used),
+                "yes" if s.success else "no", _pair(s.steps), _pair(s.turns), _pair(s.bumps))))

@@ -1,0 +1,107 @@
+"""Welcome and instructions."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Center, VerticalScroll
+from textual.screen import Screen
+from textual.widgets import Button, Footer, Input, Static
+
+from bibr_tui.study.records import PARTICIPANT_RULE, validate_participant_id
+from bibr_tui.ui.maze import MazeView
+from bibr_tui.world.maps import GridMap
+
+INTRO = (
+    "Two blocks must reach their goals, past the walls and past each other. You show the computer "
+    "how with the keyboard; after every few demonstrations it learns from you and tries on its own."
+)
+
+
+class WelcomeScreen(Screen[None]):
+    BINDINGS = [Binding("ctrl+s", "start", "Start")]
+
+    def __init__(self, *, participant: str, consent: str, data_dir: str, on_start: Callable[[str], None]):
+        super().__init__()
+        self.participant = participant
+        self.consent = consent
+        self.data_dir = data_dir
+        self.on_start = on_start
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="welcome"):
+            yield Static(Text("bibr-tui: teaching two blocks by demonstration", style="bold"), id="welcome-title")
+            yield Static(Text(INTRO), classes="para")
+            yield Static(Text("Consent", style="bold"), classes="heading")
+            yield Static(Text(self.consent), classes="para", id="consent")
+            yield Static(Text("Participant id (keep the suggested one, or type the one you were given):"),
+                         classes="heading")
+            yield Input(value=self.participant, id="participant", max_length=40)
+            yield Static(id="pid-error", markup=False)
+            with Center():
+                yield Button("I agree — start", id="start", variant="primary")
+            yield Static(Text(f"Data is stored in {self.data_dir}", style="dim"), id="data-dir")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.query_one("#start", Button).focus()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        if event.button.id == "start":
+            self.action_start()
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        self.action_start()
+
+    def action_start(self) -> None:
+        pid = self.query_one("#participant", Input).value.strip()
+        try:
+            validate_participant_id(pid)
+        except ValueError:
+            self.query_one("#pid-error", Static).update(
+                Text(f"That id cannot be used: {PARTICIPANT_RULE}.", style="bold red"))
+            self.query_one("#participant", Input).focus()
+            return
+        self.on_start(pid)
+
+
+def method_text(method: str) -> str:
+    if method == "joint":
+        return ("Your method: JOINT. Steer both blocks at once, the left with W A S D and the right "
+                "with the arrow keys, in every round.")
+    return ("Your method: BIBR (one at a time). Teach one block at a time while the other moves by "
+            "itself: in round 1 you steer the left block (W A S D); in round 2 the right block "
+            "(arrow keys) while the left one does what it learned from you; and so on, alternating.")
+
+
+KEYMAP_TEXT = (
+    "W A S D: the left block (blue square ██, goal [ ]).  Arrows: the right block (yellow disc ◖◗, goal ( )).\n"
+    "A block keeps moving in the direction of its last key, one cell per tick: you choose directions, "
+    "not steps. Walls stop it (a bump), and so does the other block.  p pause · r restart · ? help · Ctrl+Q quit"
+)
+
+
+class InstructionsScreen(Screen[None]):
+    BINDINGS = [Binding("enter", "begin", "Begin")]
+
+    def __init__(self, *, world: GridMap, methods: list[str], on_begin: Callable[[], None]):
+        super().__init__()
+        self.world = world
+        self.methods = methods
+        self.on_begin = on_begin
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="instructions"):
+            yield Static(Text("How to play", style="bold"), classes="heading")
+            yield MazeView(self.world, id="instr-maze")
+            yield Static(Text(KEYMAP_TEXT), id="keymap")
+            for m in dict.fromkeys(self.methods):
+                yield Static(Text(method_text(m)), classes="para")
+            yield Static(Text("Press Enter to begin.", style="italic"), classes="para")
+        yield Footer()
+
+    def action_begin(self) -> None:
+        self.on_begin()
