@@ -151,6 +151,7 @@ def cmd_play(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
+        epilog="Without a COMMAND, bibr-tui runs 'study' (the flags of 'bibr-tui study --help' apply).",
         description="Teach two agents a bilateral GridWorld task by demonstration: jointly (both "
                     "hands) or by Bilateral Iterated Best Response (one agent at a time).",
     )
@@ -184,10 +185,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(argv if argv is not None else sys.argv[1:])
+    commands = {"maps", "study", "play"}
+    if not argv or (argv[0] not in commands and argv[0] not in ("-h", "--help", "--version")):
+        # `bibr-tui [study flags]` runs a study session with the default protocol.
+        argv = ["study", *argv]
     args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        # `bibr-tui` alone runs a study session with the default protocol.
-        args = parser.parse_args(["study", *(argv if argv is not None else sys.argv[1:])])
     try:
         return int(args.func(args))
     except UserError as exc:

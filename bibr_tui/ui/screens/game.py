@@ -77,6 +77,7 @@ class GameScreen(Screen[None]):
         self.phase = "card"
         self.live: LiveDemonstration | None = None
         self.rollout_ep: Episode | None = None
+        self._rollout_round = None
         self._paused_by: str | None = None
         self._settle_until = 0.0
         self._last_hint = 0.0
@@ -109,6 +110,8 @@ class GameScreen(Screen[None]):
     def _title(self) -> None:
         g = self.game
         rnd = g.current_round
+        if self.phase in ("rollout", "result") and self._rollout_round is not None:
+            rnd = self._rollout_round
         n_done = len(rnd.complete)
         n_total = g.settings.demos_per_round
         games = f"Game {g.index}/{self.study.games_total}"
@@ -244,6 +247,7 @@ class GameScreen(Screen[None]):
 
     def _learned(self, result: RoundResult) -> None:
         self.query_one("#learning").display = False
+        self._rollout_round = self.game.current_round
         self.game.apply_round(result)
         self.study.save()
         self.rollout_ep = result.rollout
@@ -294,6 +298,9 @@ class GameScreen(Screen[None]):
                 0: "Neither block reached its goal."}[n_ok]
         m = ep.metrics
         lines = [head, ""]
+        untaught = [SHORT[i].lower() for i in (0, 1) if ep.ticks and ep.ticks[0].controllers[i] == "hold"]
+        if untaught:
+            lines[1:1] = [f"(The {untaught[0]} block has not been taught yet: it waited at its start.)", ""]
         for i in (0, 1):
             lines.append(f"{SHORT[i]:5s}  {'goal' if flags[i] else 'no goal':7s}  steps {m.steps[i]:3d}"
                          f"  turns {m.turns[i]:2d}  bumps {m.bumps[i]:2d}")
@@ -304,7 +311,7 @@ class GameScreen(Screen[None]):
         else:
             nxt = g.current_round
             lines.append(f"Next: round {nxt.index}. " + who_text(g))
-        rnd_index = g.rounds[-1].index if g.over else g.current_round.index - 1
+        rnd_index = self._rollout_round.index if self._rollout_round is not None else g.current_round.index
         self.app.push_screen(CardScreen(f"{g.label}: rollout of round {rnd_index}", Text("\n".join(lines))),
                              lambda _: self._after_result())
 
