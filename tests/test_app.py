@@ -241,3 +241,28 @@ async def test_participant_ids_with_markup_are_refused_and_shown_literally(data_
         assert isinstance(app.screen, WelcomeScreen)
         assert "That id cannot be used" in str(app.screen.query_one("#pid-error").render())
         assert session_files(data_dir) == []
+
+
+async def test_survey_text_with_markup_is_shown_and_stored_literally(data_dir):
+    app = create_app(config(data_dir, participant="lit"))
+    literal = "[bold]hard[/] [link=https://example.org]x[/link]"
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        app.start_run("lit")
+        await pilot.pause()
+        app.after_games()
+        await pilot.pause()
+        survey = app.screen
+        for k in range(2):
+            survey.query_one(f"#rating{k}").focus()
+            await pilot.press("4")
+        box = survey.query_one("#comment0")
+        box.focus()
+        box.value = literal
+        await pilot.pause()
+        shown = app.export_screenshot().replace("&#160;", " ")
+        assert "[bold]hard[/]" in shown
+        await pilot.click("#submit")
+        await pilot.pause()
+    record = json.loads(session_files(data_dir)[0].read_text())
+    assert literal in record["survey"]["comments"].values()
