@@ -126,10 +126,102 @@ def _run_app(config) -> int:
     return 0
 
 
-def cmd_study(args: argparse.Namespace) -> int:
-    from bibr_tui.study.protocol import factorial
+def _protocol(name_or_path: str):
+    from bibr_tui.study.protocol import ProtocolError, load_protocol
 
-    return _run_app(_app_config(args, factorial(), skip_welcome=False))
+    try:
+        return load_protocol(name_or_path)
+    except ProtocolError as exc:
+        raise UserError(str(exc)) from None
+    except FileNotFoundError as exc:
+        raise UserError(str(exc)) from None
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    if args.resume:
+        from bibr_tui.study.game import ResumeError
+        from bibr_tui.study.records import SessionStore, resolve_data_dir
+        from bibr_tui.study.run import StudyRun
+
+        store = SessionStore(resolve_data_dir(args.data_dir))
+        try:
+            study = StudyRun.resume(store, args.resume)
+        except (ResumeError, FileNotFoundError, ValueError) as exc:
+            raise UserError(str(exc)) from None
+        config = _app_config(args, study.protocol, skip_welcome=True)
+        config.resume = study
+        return _run_app(config)
+    protocol = _protocol(args.protocol)
+    if args.condition and args.condition not in protocol.conditions:
+        raise UserError(f"--condition {args.condition} does not fit protocol {protocol.name!r} "
+                        f"(conditions: {', '.join(protocol.conditions)})")
+    return _run_app(_app_config(args, protocol, skip_welcome=False))
+
+
+def cmd_protocols(args: argparse.Namespace) -> int:
+    from bibr_tui.study.protocol import ProtocolError, bundled_protocol_paths, load_protocol
+
+    if args.protocols_cmd == "check":
+        bad = 0
+        for p in args.paths:
+            try:
+                load_protocol(p)
+            except (ProtocolError, FileNotFoundError) as exc:
+                print(exc if isinstance(exc, ProtocolError) else f"{p}:1: {exc}")
+                bad += 1
+        if not bad:
+            print(f"{len(args.paths)} protocol file{'s' if len(args.paths) != 1 else ''} valid")
+        return 2 if bad else 0
+    for name, path in bundled_protocol_paths().items():
+        pr = load_protocol(str(path))
+        games = ", ".join(f"{g.label}{' (practice)' if g.practice else ''}" for g in pr.games)
+        print(f"{name:10s}  {'/'.join(pr.conditions):10s}  {games}")
+        print(f"{'':10s}  {pr.description}")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from bibr_tui.study.records import SessionStore, resolve_data_dir
+    from bibr_tui.study.simulate import NoiseModel, simulate
+
+    protocol = _protocol(args.protocol)
+    try:
+        noise = NoiseModel(reaction_ticks=args.reaction_ticks, wrong_turn=args.wrong_turn, attention=args.attention)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    store = SessionStore(resolve_data_dir(args.data_dir))
+    with Progress(TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  transient=False, console=None) as bar:
+        task = bar.add_task("participants", total=args.participants)
+        try:
+            paths = simulate(protocol, store, participants=args.participants, seed=args.seed, noise=noise,
+                             jobs=args.jobs, tick_ms=args.tick_ms or 100,
+                             progress=lambda _p: bar.advance(task))
+        except FileExistsError as exc:
+            raise UserError(str(exc)) from None
+    print(f"{len(paths)} simulated session{'s' if len(paths) != 1 else ''} in {store.sessions_dir}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from bibr_tui.study import report
+    from bibr_tui.study.records import resolve_data_dir
+
+    data_dir = resolve_data_dir(args.data_dir)
+    loaded = report.load_sessions(data_dir)
+    if args.format == "csv":
+        sys.stdout.write(report.to_csv(report.episode_rows(loaded, include_simulated=args.include_simulated)))
+    else:
+        built = report.build(loaded, include_simulated=args.include_simulated)
+        if args.format == "json":
+            print(report.to_json(built))
+        else:
+            report.print_text(built)
+    for path, why in loaded.unreadable:
+        print(f"{PROG}: skipped {path}: {why}", file=sys.stderr)
+    return 0
 
 
 def cmd_play(args: argparse.Namespace) -> int:
@@ -168,9 +260,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_maps.set_defaults(func=cmd_maps)
 
     p_study = sub.add_parser("study", help="run a study session (the default: Experiment 2, factorial)",
-                             description="Run a study session: welcome and consent, instructions, a practice "
-                                         "round, the symmetric and asymmetric games in random order, the exit "
-                                         "survey.")
+                             description="Run a study session: welcome and consent, instructions, the "
+                                         "protocol's games, the exit survey.")
+    p_study.add_argument("--protocol", default="factorial", metavar="NAME|PATH",
+                         help="a bundled protocol (factorial, pilot; see 'bibr-tui protocols') or a TOML file "
+                              "(default: factorial)")
+    p_study.add_argument("--resume", metavar="SESSION_ID", help="continue an unfinished session of the data dir")
     _add_session_flags(p_study)
     p_study.set_defaults(func=cmd_study)
 
@@ -180,13 +275,46 @@ def build_parser() -> argparse.ArgumentParser:
     p_play.add_argument("--method", choices=("bibr", "joint"), help="BIBR (one block at a time, the default) or joint")
     _add_session_flags(p_play)
     p_play.set_defaults(func=cmd_play)
+
+    p_prot = sub.add_parser("protocols", help="list the bundled protocols, or check protocol files",
+                            description="List the bundled protocols, or check protocol files (docs/protocols.md).")
+    prot_sub = p_prot.add_subparsers(dest="protocols_cmd", metavar="check")
+    p_pc = prot_sub.add_parser("check", help="validate protocol files (PATH:LINE: message; exit 2 if any)")
+    p_pc.add_argument("paths", nargs="+", metavar="PATH")
+    p_prot.set_defaults(func=cmd_protocols)
+
+    p_sim = sub.add_parser("simulate", help="run simulated participants headless",
+                           description="Simulated participants (the scripted demonstrator with the noise model of "
+                                       "docs/simulation.md) run a protocol and record session files "
+                                       "(simulated: true, ids sim-SEED-N).")
+    p_sim.add_argument("--participants", type=_positive(int), required=True, metavar="N")
+    p_sim.add_argument("--seed", type=int, required=True, metavar="S")
+    p_sim.add_argument("--protocol", default="factorial", metavar="NAME|PATH")
+    p_sim.add_argument("--data-dir", metavar="DIR")
+    p_sim.add_argument("--jobs", type=_positive(int), default=1, metavar="J", help="parallel processes (default 1)")
+    p_sim.add_argument("--tick-ms", type=_positive(float), default=None, metavar="MS")
+    p_sim.add_argument("--reaction-ticks", type=float, default=0.5, metavar="T",
+                       help="mean reaction delay of a heading change, in ticks (default 0.5)")
+    p_sim.add_argument("--wrong-turn", type=float, default=0.03, metavar="P",
+                       help="probability that a heading change starts with a wrong key (default 0.03)")
+    p_sim.add_argument("--attention", type=float, default=1.0, metavar="A",
+                       help="divided-attention strength of two-handed play (default 1.0; 0 = none)")
+    p_sim.set_defaults(func=cmd_simulate)
+
+    p_rep = sub.add_parser("report", help="the paper's tables and figures from the session files",
+                           description="Table I and Fig. 3-7 of the paper from every session file of the data dir "
+                                       "(definitions: docs/report.md).")
+    p_rep.add_argument("--data-dir", metavar="DIR")
+    p_rep.add_argument("--include-simulated", action="store_true", help="also use simulated sessions")
+    p_rep.add_argument("--format", choices=("text", "csv", "json"), default="text")
+    p_rep.set_defaults(func=cmd_report)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(argv if argv is not None else sys.argv[1:])
-    commands = {"maps", "study", "play"}
+    commands = {"maps", "study", "play", "protocols", "simulate", "report"}
     if not argv or (argv[0] not in commands and argv[0] not in ("-h", "--help", "--version")):
         # `bibr-tui [study flags]` runs a study session with the default protocol.
         argv = ["study", *argv]

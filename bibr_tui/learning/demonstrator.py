@@ -68,10 +68,12 @@ def plan_best_response(
     start: State = (positions, headings[0], headings[1])
     best: dict[State, tuple[int, int, int]] = {start: (0, 0, 0)}
     parent: dict[State, tuple[State, Actions]] = {}
-    heap = [(h(positions), 0, 0, rng.random(), next(counter), start)]
+    # Entries: (f, turns, bumps, -steps, random tie-break, counter, state). Among equally good
+    # entries the deepest goes first (fewer plateau expansions), then a seeded random draw.
+    heap = [(h(positions), 0, 0, 0, rng.random(), next(counter), start)]
     expansions = 0
     while heap:
-        f, turns, bumps, _, _, state = heapq.heappop(heap)
+        f, turns, bumps, _, _, _, state = heapq.heappop(heap)
         pos, h0, h1 = state
         g = best[state]
         if (f - h(pos), turns, bumps) != g:
@@ -106,7 +108,7 @@ def plan_best_response(
                 if old is None or cost < old:
                     best[nxt] = cost
                     parent[nxt] = (state, (a0, a1))
-                    heapq.heappush(heap, (steps + h(res.positions), nt, nb, rng.random(), next(counter), nxt))
+                    heapq.heappush(heap, (steps + h(res.positions), nt, nb, -steps, rng.random(), next(counter), nxt))
     raise NoBestResponse(f"no way for agent(s) {list(demo)} to reach their goals from {positions}")
 
 

@@ -158,6 +158,10 @@ class LiveDemonstration:
         return self.recorder.finish(status, extra=extra)
 
 
+class ResumeError(ValueError):
+    """A recorded game cannot be rebuilt exactly (e.g. another scikit-learn version)."""
+
+
 class Game:
     def __init__(self, world: GridMap, method: str, *, label: str, seed: int, index: int,
                  practice: bool = False, settings: GameSettings | None = None):
@@ -263,6 +267,41 @@ class Game:
     def abandon(self) -> None:
         if not self.over:
             self.status = "abandoned"
+
+    # --- resume ---------------------------------------------------------------
+    @classmethod
+    def from_record(cls, world: GridMap, rec: dict[str, Any], *, seed: int, index: int,
+                    settings: GameSettings) -> "Game":
+        """Rebuild a recorded game; every learned round is retrained from its stored
+        demonstrations with its stored seeds, and must reproduce the stored training
+        and rollout exactly, so the policies are those before the interruption."""
+        if rec["map_sha256"] != world.sha256:
+            raise ResumeError(f"game {rec['label']!r} was played on another version of map {rec['map']!r}")
+        g = cls(world, rec["method"], label=rec["label"], seed=seed, index=index, practice=rec["practice"],
+                settings=settings)
+        g.rounds = []
+        for r in rec["rounds"]:
+            rnd = Round(r["index"], tuple(r["demonstrated_agents"]),
+                        [Episode.from_json(e) for e in r["demonstrations"]])
+            if rnd.demonstrated_agents != demonstrated_agents(g.method, rnd.index):
+                raise ResumeError(f"round {rnd.index} of {rec['label']!r} names the wrong demonstrator")
+            g.rounds.append(rnd)
+            if r.get("rollout") is not None:
+                result = g.compute_round()
+                stored = [TrainingInfo(**t) for t in r.get("training", [])]
+                if [t.to_json() for t in result.training] != [t.to_json() for t in stored]:
+                    raise ResumeError(f"round {rnd.index} of {rec['label']!r}: retraining does not match the record")
+                if result.rollout.to_json(world) != r["rollout"]:
+                    raise ResumeError(f"round {rnd.index} of {rec['label']!r}: the retrained policies roll out "
+                                      "differently than recorded (another scikit-learn version?)")
+                for agent, pol in result.policies.items():
+                    g.policies[agent] = pol
+                rnd.training = result.training
+                rnd.rollout = result.rollout
+        if rec["status"] not in GAME_STATUSES:
+            raise ResumeError(f"unknown game status {rec['status']!r}")
+        g.status = rec["status"]
+        return g
 
     # --- record ---------------------------------------------------------------
     def to_json(self) -> dict[str, Any]:

@@ -1,27 +1,42 @@
 """Study protocols: which games a participant plays, in which order, with which method.
 
-The paper's Experiment 2 (§V-C) is :func:`factorial`: a practice round on the
-symmetric layout, then the symmetric and the asymmetric game in random order,
-one method per participant drawn with equal probability, 5 demonstrations per
-round, at most 5 rounds, a game ending on a successful rollout, then an exit
-survey. ``bibr-tui play`` uses :func:`play`: one game, no survey.
+A protocol is a TOML file (format: docs/protocols.md). Bundled:
+
+- ``factorial`` — Experiment 2 (§V-C): a practice round on the symmetric layout,
+  then the symmetric and the asymmetric game in random order, one method per
+  participant drawn with equal probability, 5 demonstrations per round, at most
+  5 rounds, a game ending on a successful rollout, an exit survey;
+- ``pilot`` — Experiment 1 (§V-B): the ``pilot`` map, every participant plays
+  both methods in random order, 6 rounds × 5 demonstrations, no early stop
+  (condition ``within``).
+
+``bibr-tui play`` builds a one-game protocol with :func:`play`.
 """
 
 from __future__ import annotations
 
 import random
-from dataclasses import dataclass, field
+import re
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
 
 from bibr_tui.study.game import METHODS, GameSettings
 from bibr_tui.study.seeds import derive
 
-CONSENT = (
-    "This is a study of how people teach two robot arms by demonstration. You will steer two "
-    "blocks on a grid with the keyboard, and a computer will learn from what you do. It takes "
-    "about 15 minutes. Taking part is voluntary: you may stop at any time (Ctrl+Q), and what you "
-    "have done so far is kept. Only your moves, timings and survey answers are recorded, under a "
-    "pseudonymous id; nothing leaves this computer."
-)
+ASSIGNMENTS = ("random", "balanced")
+METHOD_RULES = ("participant", *METHODS)
+DEFAULT_QUESTION = "How difficult was it to give the demonstrations in the {label} game?"
+DEFAULT_COMMENT = "Why? (optional)"
+
+
+class ProtocolError(ValueError):
+    """A protocol file that is not valid: ``PATH:LINE: message``."""
+
+    def __init__(self, path: str, line: int, message: str):
+        self.path, self.line, self.message = path, line, message
+        super().__init__(f"{path}:{line}: {message}")
 
 
 @dataclass(frozen=True)
@@ -32,57 +47,249 @@ class GameSpec:
     method: str = "participant"
     practice: bool = False
     settings: GameSettings = field(default_factory=GameSettings)
+    #: "fixed" games keep their place; "shuffle" games swap places among themselves
+    order: str = "fixed"
 
 
 @dataclass(frozen=True)
 class Protocol:
     name: str
-    #: games played first, in this order (e.g. practice)
-    fixed_games: tuple[GameSpec, ...]
-    #: games played after them, in an order shuffled per participant when ``shuffle``
     games: tuple[GameSpec, ...]
-    shuffle: bool = True
+    description: str = ""
     survey: bool = True
-    consent: str = CONSENT
-    #: "random" (the paper: equal probability per participant)
+    survey_question: str = DEFAULT_QUESTION
+    survey_comment: str = DEFAULT_COMMENT
+    consent: str = ""
+    instructions: str = ""
+    #: "random" (the paper: equal probability per participant) or "balanced" (permuted blocks)
     assignment: str = "random"
+    #: the conditions a participant can be assigned; ("within",) when every game names its method
     conditions: tuple[str, ...] = METHODS
+    source: str = "<builtin>"
+
+    @property
+    def within(self) -> bool:
+        return self.conditions == ("within",)
 
     def choose_condition(self, seed: int, forced: str | None = None) -> str:
+        """The paper's rule: equal probability per participant (balanced assignment: :mod:`assignment`)."""
         if forced is not None:
             if forced not in self.conditions:
-                raise ValueError(f"condition {forced!r} is not one of {', '.join(self.conditions)}")
+                raise ValueError(f"condition {forced!r} is not one of {', '.join(self.conditions)} "
+                                 f"for protocol {self.name!r}")
             return forced
+        if len(self.conditions) == 1:
+            return self.conditions[0]
         return random.Random(derive(seed, "condition")).choice(self.conditions)
 
     def plan(self, seed: int, condition: str) -> list[GameSpec]:
-        """The games of one participant, in playing order, methods resolved."""
-        rest = list(self.games)
-        if self.shuffle:
-            random.Random(derive(seed, "order")).shuffle(rest)
+        """One participant's games in playing order, methods resolved.
+
+        Games marked ``order = "shuffle"`` are shuffled among their own places
+        with a draw from the session seed (§V-C: "a random ordering of a symmetric
+        and asymmetric task"); fixed games keep theirs.
+        """
+        games = list(self.games)
+        slots = [k for k, g in enumerate(games) if g.order == "shuffle"]
+        moved = [games[k] for k in slots]
+        random.Random(derive(seed, "order")).shuffle(moved)
+        for k, g in zip(slots, moved):
+            games[k] = g
         out = []
-        for spec in [*self.fixed_games, *rest]:
+        for spec in games:
             method = condition if spec.method == "participant" else spec.method
             if method not in METHODS:
                 raise ValueError(f"game {spec.label!r}: method {method!r} is not one of {', '.join(METHODS)}")
-            out.append(GameSpec(spec.label, spec.map, method, spec.practice, spec.settings))
+            out.append(replace(spec, method=method))
         return out
 
     @property
     def settings(self) -> GameSettings:
-        """The settings of the protocol's main games (recorded in the session)."""
-        return (self.games or self.fixed_games)[0].settings
+        """The settings of the protocol's first non-practice game (recorded in the session)."""
+        main = [g for g in self.games if not g.practice] or list(self.games)
+        return main[0].settings
+
+
+# --- TOML -------------------------------------------------------------------------------------
+
+TOP_KEYS = {"name", "description", "assignment", "conditions", "consent", "instructions", "defaults",
+            "games", "survey"}
+SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_rounds", "n_estimators"}
+GAME_KEYS = {"label", "map", "method", "practice", "order"} | SETTING_KEYS
+SURVEY_KEYS = {"enabled", "question", "comment"}
+NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,39}$")
+LABEL_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9 _-]{0,39}$")
+
+
+def _key_lines(text: str) -> dict[tuple[str, str], int]:
+    """Line of each ``key`` in each table (``""``, ``"defaults"``, ``"games.2"``, …) of simple TOML."""
+    lines: dict[tuple[str, str], int] = {}
+    table = ""
+    counts: dict[str, int] = {}
+    for n, raw in enumerate(text.splitlines(), 1):
+        line = raw.strip()
+        if m := re.match(r"^\[\[\s*([A-Za-z0-9_.-]+)\s*\]\]", line):
+            name = m.group(1)
+            counts[name] = counts.get(name, 0) + 1
+            table = f"{name}.{counts[name]}"
+            lines[(table, "")] = n
+        elif m := re.match(r"^\[\s*([A-Za-z0-9_.-]+)\s*\]", line):
+            table = m.group(1)
+            lines[(table, "")] = n
+        elif m := re.match(r"^([A-Za-z0-9_-]+)\s*=", line):
+            lines.setdefault((table, m.group(1)), n)
+    return lines
+
+
+def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
+    """Parse and validate a protocol; raise :class:`ProtocolError` (``PATH:LINE: message``)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+)", str(exc))
+        raise ProtocolError(path, int(m.group(1)) if m else 1, f"not valid TOML: {exc}") from None
+    where = _key_lines(text)
+
+    def fail(table: str, key: str, message: str) -> None:
+        line = where.get((table, key)) or where.get((table, "")) or 1
+        raise ProtocolError(path, line, message)
+
+    def check_keys(obj: dict[str, Any], allowed: set[str], table: str, what: str) -> None:
+        for k in obj:
+            if k not in allowed:
+                fail(table, k, f"unknown key {k!r} in {what} (known: {', '.join(sorted(allowed))})")
+
+    def typed(obj: dict[str, Any], key: str, kind: type | tuple[type, ...], table: str, default: Any = None) -> Any:
+        if key not in obj:
+            return default
+        v = obj[key]
+        if kind is int and (isinstance(v, bool) or not isinstance(v, int)):
+            fail(table, key, f"{key} must be a whole number, not {v!r}")
+        if not isinstance(v, kind):
+            names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+            fail(table, key, f"{key} must be a {names.replace('str', 'string').replace('bool', 'true/false')}, not {v!r}")
+        return v
+
+    check_keys(data, TOP_KEYS, "", "the protocol")
+    name = typed(data, "name", str, "")
+    if name is None:
+        fail("", "", "missing key 'name'")
+    if not NAME_RE.match(name):
+        fail("", "name", f"name {name!r} must be 1-40 of a-z 0-9 _ - (starting with a letter or digit)")
+    assignment = typed(data, "assignment", str, "", "random")
+    if assignment not in ASSIGNMENTS:
+        fail("", "assignment", f"assignment must be one of {', '.join(ASSIGNMENTS)}, not {assignment!r}")
+    conditions = typed(data, "conditions", list, "", list(METHODS))
+    if conditions == ["within"]:
+        pass
+    elif not conditions or any(c not in METHODS for c in conditions) or len(set(conditions)) != len(conditions):
+        fail("", "conditions", f"conditions must be distinct methods of {', '.join(METHODS)}, or [\"within\"]")
+
+    defaults_raw = typed(data, "defaults", dict, "defaults", {})
+    check_keys(defaults_raw, SETTING_KEYS, "defaults", "[defaults]")
+
+    def settings_from(obj: dict[str, Any], table: str, base: GameSettings) -> GameSettings:
+        values = {}
+        for k in ("demos_per_round", "max_rounds", "n_estimators"):
+            v = typed(obj, k, int, table)
+            if v is not None:
+                if not 1 <= v <= 100:
+                    fail(table, k, f"{k} must be between 1 and 100, not {v}")
+                values[k] = v
+        for k in ("stop_on_success", "aggregate_rounds"):
+            v = typed(obj, k, bool, table)
+            if v is not None:
+                values[k] = v
+        return replace(base, **values)
+
+    defaults = settings_from(defaults_raw, "defaults", GameSettings())
+    games_raw = typed(data, "games", list, "")
+    if not games_raw:
+        fail("", "", "a protocol needs at least one [[games]] table")
+    games = []
+    labels: set[str] = set()
+    from bibr_tui.world.maps import bundled_map_paths
+
+    bundled = bundled_map_paths()
+    for n, g in enumerate(games_raw, 1):
+        table = f"games.{n}"
+        if not isinstance(g, dict):
+            fail("", "games", "games must be [[games]] tables")
+        check_keys(g, GAME_KEYS, table, f"game {n}")
+        label = typed(g, "label", str, table)
+        if label is None:
+            fail(table, "", f"game {n} needs a label")
+        if not LABEL_RE.match(label):
+            fail(table, "label", f"label {label!r} must be 1-40 of letters, digits, space _ -")
+        if label in labels:
+            fail(table, "label", f"duplicate game label {label!r}")
+        labels.add(label)
+        map_ref = typed(g, "map", str, table)
+        if map_ref is None:
+            fail(table, "", f"game {label!r} needs a map")
+        if map_ref not in bundled:
+            mp = Path(map_ref)
+            if not mp.is_absolute() and path not in ("<protocol>", "<builtin>"):
+                mp = Path(path).parent / mp
+            if not mp.is_file():
+                fail(table, "map", f"map {map_ref!r} is neither a bundled map ({', '.join(bundled)}) nor a file")
+            map_ref = str(mp)
+        method = typed(g, "method", str, table, "participant")
+        if method not in METHOD_RULES:
+            fail(table, "method", f"method must be one of {', '.join(METHOD_RULES)}, not {method!r}")
+        if conditions == ["within"] and method == "participant":
+            fail(table, "method", "with conditions = [\"within\"] every game names its method (bibr or joint)")
+        order = typed(g, "order", str, table, "fixed")
+        if order not in ("fixed", "shuffle"):
+            fail(table, "order", f"order must be fixed or shuffle, not {order!r}")
+        practice = typed(g, "practice", bool, table, False)
+        games.append(GameSpec(label, map_ref, method, practice, settings_from(g, table, defaults), order))
+
+    survey_raw = typed(data, "survey", dict, "survey", {})
+    check_keys(survey_raw, SURVEY_KEYS, "survey", "[survey]")
+    return Protocol(
+        name=name,
+        games=tuple(games),
+        description=typed(data, "description", str, "", ""),
+        survey=typed(survey_raw, "enabled", bool, "survey", True),
+        survey_question=typed(survey_raw, "question", str, "survey", DEFAULT_QUESTION),
+        survey_comment=typed(survey_raw, "comment", str, "survey", DEFAULT_COMMENT),
+        consent=typed(data, "consent", str, "", ""),
+        instructions=typed(data, "instructions", str, "", ""),
+        assignment=assignment,
+        conditions=tuple(conditions),
+        source=path,
+    )
+
+
+def bundled_protocols_dir() -> Path:
+    return Path(__file__).resolve().parent.parent / "protocols"
+
+
+def bundled_protocol_paths() -> dict[str, Path]:
+    return {p.stem: p for p in sorted(bundled_protocols_dir().glob("*.toml"))}
+
+
+def load_protocol(name_or_path: str) -> Protocol:
+    """A bundled protocol by name or a protocol file. Raises ProtocolError or FileNotFoundError."""
+    bundled = bundled_protocol_paths()
+    path = bundled.get(name_or_path) or Path(name_or_path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no bundled protocol or file named {name_or_path!r} "
+                                f"(bundled: {', '.join(bundled) or 'none'})")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ProtocolError(str(path), 1, "not UTF-8") from None
+    return parse_protocol(text, str(path))
 
 
 def factorial() -> Protocol:
-    """Experiment 2 (§V-C)."""
-    main = GameSettings(demos_per_round=5, max_rounds=5, stop_on_success=True)
-    practice = GameSettings(demos_per_round=5, max_rounds=1, stop_on_success=True)
-    return Protocol(
-        name="factorial",
-        fixed_games=(GameSpec("practice", "practice", practice=True, settings=practice),),
-        games=(GameSpec("symmetric", "symmetric", settings=main), GameSpec("asymmetric", "asymmetric", settings=main)),
-    )
+    return load_protocol("factorial")
+
+
+def pilot() -> Protocol:
+    return load_protocol("pilot")
 
 
 def play(map_name: str, method: str, *, label: str | None = None) -> Protocol:
@@ -90,9 +297,7 @@ def play(map_name: str, method: str, *, label: str | None = None) -> Protocol:
     settings = GameSettings(demos_per_round=5, max_rounds=5, stop_on_success=True)
     return Protocol(
         name="play",
-        fixed_games=(GameSpec(label or map_name, map_name, method=method, settings=settings),),
-        games=(),
-        shuffle=False,
+        games=(GameSpec(label or map_name, map_name, method=method, settings=settings),),
         survey=False,
         conditions=(method,),
     )

@@ -30,6 +30,8 @@ ENV_DATA_DIR = "BIBR_TUI_DATA_DIR"
 PARTICIPANT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,39}$")
 PARTICIPANT_RULE = "1-40 characters of A-Z a-z 0-9 _ -, starting with a letter or digit"
 CONDITIONS = ("bibr", "joint", "within")
+#: Session files larger than this are refused rather than loaded.
+MAX_SESSION_BYTES = 64 * 2**20
 
 
 def default_data_dir() -> Path:
@@ -84,6 +86,9 @@ class Session:
     started_at: str = field(default_factory=utc_now)
     finished_at: str | None = None
     app_version: str = __version__
+    #: where the protocol came from ("bundled" or a file path) and how the condition was assigned
+    protocol_source: str = "bundled"
+    assignment: str = "random"
 
     def __post_init__(self) -> None:
         validate_participant_id(self.participant_id)
@@ -102,6 +107,8 @@ class Session:
             "app_version": self.app_version,
             "started_at": self.started_at,
             "finished_at": self.finished_at,
+            "protocol_source": self.protocol_source,
+            "assignment": self.assignment,
             "settings": dict(self.settings),
             "games": [g.to_json() for g in self.games],
             "survey": self.survey,
@@ -159,7 +166,34 @@ class SessionStore:
         atomic_write_text(path, json.dumps(session.to_json(), ensure_ascii=False, separators=(",", ":")))
         return path
 
+    def load(self, session_id: str) -> dict[str, Any]:
+        path = self.path_for(session_id)
+        if not path.is_file():
+            raise FileNotFoundError(f"no session {session_id!r} in {self.sessions_dir}")
+        if path.stat().st_size > MAX_SESSION_BYTES:
+            raise ValueError(f"{path}: larger than {MAX_SESSION_BYTES // 2**20} MiB; not loaded")
+        return json.loads(path.read_text(encoding="utf-8"))
+
     def session_files(self) -> list[Path]:
         if not self.sessions_dir.is_dir():
             return []
         return sorted(p for p in self.sessions_dir.glob("*.json") if not p.name.startswith("."))
+
+
+def unfinished_sessions(store: SessionStore) -> list[dict[str, Any]]:
+    """Sessions of this data dir that a participant could resume (unreadable files are skipped here;
+    ``bibr-tui report`` names them)."""
+    out = []
+    for path in store.session_files():
+        try:
+            if path.stat().st_size > MAX_SESSION_BYTES:
+                continue
+            rec = json.loads(path.read_text(encoding="utf-8"))
+            if rec.get("schema_version") != SCHEMA_VERSION or rec.get("finished_at") or rec.get("simulated") \
+                    or rec.get("protocol") == "play" or not rec.get("games"):
+                continue
+            out.append({"session_id": rec["session_id"], "participant_id": rec["participant_id"],
+                        "protocol": rec["protocol"], "started_at": rec["started_at"]})
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            continue
+    return out

@@ -15,7 +15,9 @@ from typing import Any
 
 from bibr_tui.learning.rollout import HORIZON_PER_FREE_CELL
 from bibr_tui.study.game import Game
-from bibr_tui.study.protocol import GameSpec, Protocol
+from bibr_tui.study.assignment import balanced_condition
+from bibr_tui.study.game import ResumeError
+from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocols_dir, load_protocol
 from bibr_tui.study.records import Session, SessionStore, new_participant_id, new_session_id, utc_now
 from bibr_tui.world.maps import GridMap, resolve_map
 
@@ -40,25 +42,38 @@ class GameSummary:
 class StudyRun:
     def __init__(self, protocol: Protocol, store: SessionStore, *, participant_id: str | None = None,
                  condition: str | None = None, seed: int | None = None, tick_ms: float = DEFAULT_TICK_MS,
-                 time_limit_s: float = DEFAULT_TIME_LIMIT_S, simulated: bool = False):
+                 time_limit_s: float = DEFAULT_TIME_LIMIT_S, simulated: bool = False,
+                 session_id: str | None = None, balanced_in_process: bool = False):
         self.protocol = protocol
         self.store = store
         self.seed = int(seed) if seed is not None else secrets.randbits(31)
+        pid = participant_id or new_participant_id()
+        sid = session_id or new_session_id(pid)
+        if store.path_for(sid).exists():
+            raise FileExistsError(f"session {sid} exists already in {store.sessions_dir}; it is never overwritten")
+        assignment = "forced" if condition is not None else protocol.assignment
+        if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1 \
+                and not balanced_in_process:
+            store.ensure()
+            condition = balanced_condition(store.data_dir, protocol.name, protocol.conditions,
+                                           participant=pid, session_id=sid)
         self.condition = protocol.choose_condition(self.seed, condition)
         self.plan: list[GameSpec] = protocol.plan(self.seed, self.condition)
         # Load every map now: a broken map is an error before the participant starts.
         self.worlds: list[GridMap] = [resolve_map(spec.map) for spec in self.plan]
         self.tick_ms = tick_ms
         self.time_limit_s = time_limit_s
-        pid = participant_id or new_participant_id()
         s = protocol.settings
         self.session = Session(
-            session_id=new_session_id(pid),
+            session_id=sid,
             participant_id=pid,
             protocol=protocol.name,
             condition=self.condition,
             seed=self.seed,
             simulated=simulated,
+            protocol_source="bundled" if protocol.source in ("<builtin>",) or
+            Path(protocol.source).parent == bundled_protocols_dir() else protocol.source,
+            assignment=assignment,
             settings={
                 "tick_ms": tick_ms,
                 "demos_per_round": s.demos_per_round,
@@ -71,6 +86,56 @@ class StudyRun:
             },
         )
         self._next = 0
+
+    # --- resume -------------------------------------------------------------------
+    @classmethod
+    def resume(cls, store: SessionStore, session_id: str, protocol: Protocol | None = None) -> "StudyRun":
+        """Continue an unfinished session at its first unfinished demonstration."""
+        from bibr_tui.study.records import SCHEMA_VERSION
+
+        rec = store.load(session_id)
+        if rec.get("schema_version") != SCHEMA_VERSION:
+            raise ResumeError(f"session {session_id}: schema version {rec.get('schema_version')!r}, "
+                              f"this bibr-tui reads {SCHEMA_VERSION}")
+        if rec.get("finished_at"):
+            raise ResumeError(f"session {session_id} is finished; nothing to resume")
+        if protocol is None:
+            src = rec.get("protocol_source", "bundled")
+            if rec["protocol"] == "play":
+                raise ResumeError("sessions of 'bibr-tui play' cannot be resumed; start a new game")
+            protocol = load_protocol(rec["protocol"] if src == "bundled" else src)
+        if protocol.name != rec["protocol"]:
+            raise ResumeError(f"session {session_id} ran protocol {rec['protocol']!r}, not {protocol.name!r}")
+        self = cls.__new__(cls)
+        self.protocol = protocol
+        self.store = store
+        self.seed = int(rec["seed"])
+        self.condition = rec["condition"]
+        self.plan = protocol.plan(self.seed, self.condition)
+        self.worlds = [resolve_map(spec.map) for spec in self.plan]
+        st = rec["settings"]
+        self.tick_ms = st["tick_ms"]
+        self.time_limit_s = st.get("time_limit_s", DEFAULT_TIME_LIMIT_S)
+        self.session = Session(
+            session_id=rec["session_id"], participant_id=rec["participant_id"], protocol=rec["protocol"],
+            condition=rec["condition"], seed=self.seed, settings=dict(st), simulated=rec["simulated"],
+            survey=rec.get("survey"), started_at=rec["started_at"], app_version=rec["app_version"],
+            protocol_source=rec.get("protocol_source", "bundled"), assignment=rec.get("assignment", "random"),
+        )
+        if len(rec["games"]) > len(self.plan):
+            raise ResumeError(f"session {session_id} has more games than protocol {protocol.name!r}")
+        for k, grec in enumerate(rec["games"]):
+            spec = self.plan[k]
+            if (grec["label"], grec["method"]) != (spec.label, spec.method):
+                raise ResumeError(f"game {k + 1} of {session_id} is {grec['label']}/{grec['method']}, "
+                                  f"the protocol says {spec.label}/{spec.method}")
+            self.games.append(Game.from_record(self.worlds[k], grec, seed=self.seed, index=k + 1,
+                                               settings=spec.settings))
+        self._next = len(self.games)
+        self.resumed = True
+        return self
+
+    resumed = False
 
     # --- games ------------------------------------------------------------------
     @property

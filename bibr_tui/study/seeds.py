@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import hashlib
 
-PURPOSES = ("forest", "demonstrator", "order", "condition", "noise")
+PURPOSES = ("forest", "demonstrator", "order", "condition", "noise", "participant", "assignment")
 
 
 def derive(seed: int, purpose: str, *path: int) -> int:

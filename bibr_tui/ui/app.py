@@ -8,9 +8,9 @@ from pathlib import Path
 from textual.app import App
 from textual.binding import Binding
 
-from bibr_tui.study.game import Game
+from bibr_tui.study.game import Game, ResumeError
 from bibr_tui.study.protocol import Protocol
-from bibr_tui.study.records import SessionStore, new_participant_id
+from bibr_tui.study.records import SessionStore, new_participant_id, unfinished_sessions
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S, StudyRun
 from bibr_tui.ui.screens.game import GameScreen
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen
@@ -32,6 +32,8 @@ class AppConfig:
     theme: str | None = None
     #: ``bibr-tui play``: no welcome/consent screen
     skip_welcome: bool = False
+    #: a session rebuilt by ``StudyRun.resume`` to continue
+    resume: StudyRun | None = None
 
 
 class BibrApp(App[None]):
@@ -50,7 +52,9 @@ class BibrApp(App[None]):
             self.theme = config.theme
 
     def on_mount(self) -> None:
-        if self.config.skip_welcome:
+        if self.config.resume is not None:
+            self.continue_run(self.config.resume)
+        elif self.config.skip_welcome:
             self.start_run(self.config.participant or new_participant_id())
         else:
             self.push_screen(WelcomeScreen(
@@ -58,7 +62,36 @@ class BibrApp(App[None]):
                 consent=self.config.protocol.consent,
                 data_dir=str(self.store.sessions_dir),
                 on_start=self.start_run,
+                unfinished=unfinished_sessions(self.store),
+                on_resume=self.resume_session,
             ))
+
+    def resume_session(self, session_id: str) -> None:
+        try:
+            study = StudyRun.resume(self.store, session_id)
+        except (ResumeError, FileNotFoundError, ValueError) as exc:
+            self.notify(str(exc), severity="error", markup=False, timeout=8)
+            return
+        self.continue_run(study)
+
+    def continue_run(self, study: StudyRun) -> None:
+        """Carry on a resumed session at its first unfinished demonstration."""
+        self.study = study
+        game = study.current_game
+        if game is not None and not game.over:
+            rnd = game.current_round
+            where = (f"Game {game.index} of {study.games_total} ({game.label}), round {rnd.index}, "
+                     f"demonstration {len(rnd.complete) + 1} of {game.settings.demos_per_round}.")
+            screen = GameScreen(study, game, self.game_done, manual=self.config.manual_clock, autostart=False)
+            self.switch_or_push(screen)
+            self.push_screen(CardScreen(f"Resuming session {study.session.session_id}",
+                                        f"Participant {study.session.participant_id}. Continuing at: {where}\n\n"
+                                        "The learned policies were rebuilt from the stored demonstrations."),
+                             lambda _: screen.start())
+        elif study._next < study.games_total:
+            self.next_game()
+        else:
+            self.after_games()
 
     # --- the flow --------------------------------------------------------------------------
     def start_run(self, participant_id: str) -> None:
@@ -66,8 +99,10 @@ class BibrApp(App[None]):
         self.study = StudyRun(c.protocol, self.store, participant_id=participant_id, condition=c.condition,
                             seed=c.seed, tick_ms=c.tick_ms, time_limit_s=c.time_limit_s)
         self.study.save()
-        methods = [spec.method for spec in self.study.plan]
-        self.switch_or_push(InstructionsScreen(world=self.study.worlds[0], methods=methods, on_begin=self.next_game))
+        methods = [spec.method for spec in self.study.plan if not spec.practice] or \
+            [spec.method for spec in self.study.plan]
+        self.switch_or_push(InstructionsScreen(world=self.study.worlds[0], methods=methods, on_begin=self.next_game,
+                                               extra=self.config.protocol.instructions))
 
     def switch_or_push(self, screen) -> None:
         if len(self.screen_stack) > 1:
@@ -98,7 +133,9 @@ class BibrApp(App[None]):
     def after_games(self) -> None:
         assert self.study is not None
         if self.config.protocol.survey and self.study.survey_labels:
-            self.switch_or_push(SurveyScreen(self.study.survey_labels, self.survey_done))
+            self.switch_or_push(SurveyScreen(self.study.survey_labels, self.survey_done,
+                                             question=self.config.protocol.survey_question,
+                                             comment=self.config.protocol.survey_comment))
         else:
             self.show_thanks()
 

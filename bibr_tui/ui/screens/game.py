@@ -66,8 +66,10 @@ class GameScreen(Screen[None]):
         Binding("enter", "skip", "Skip rollout", show=False),
     ]
 
-    def __init__(self, study: StudyRun, game: Game, on_done: Callable[[Game], None], *, manual: bool = False):
+    def __init__(self, study: StudyRun, game: Game, on_done: Callable[[Game], None], *, manual: bool = False,
+                 autostart: bool = True):
         super().__init__()
+        self.autostart = autostart
         self.study = study
         self.game = game
         self.on_done = on_done
@@ -104,7 +106,20 @@ class GameScreen(Screen[None]):
         self.query_one("#learning").display = False
         self.query_one("#too-small").display = False
         self._fit()
-        self._round_card()
+        self._title()
+        if self.autostart:
+            self.start()
+
+    def start(self) -> None:
+        """Begin (or, resumed, continue) the game: learning if the round's demonstrations are all in."""
+        if self.phase != "card" or self.live is not None:
+            return
+        if self.game.demonstrations_needed == 0 and self.game.current_round.rollout is None:
+            self._learn()
+        elif self.game.current_round.demonstrations:
+            self._new_demo()  # resumed in the middle of a round: no round card
+        else:
+            self._round_card()
 
     # --- text ---------------------------------------------------------------------------
     def _title(self) -> None:

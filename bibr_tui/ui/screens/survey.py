@@ -20,25 +20,27 @@ RATING_LABELS = ("1", "2", "3", "4", "5")
 class SurveyScreen(Screen[None]):
     BINDINGS = [Binding("ctrl+s", "submit", "Submit")]
 
-    def __init__(self, labels: list[str], on_submit: Callable[[dict[str, int], dict[str, str]], None]):
+    def __init__(self, labels: list[str], on_submit: Callable[[dict[str, int], dict[str, str]], None], *,
+                 question: str = "How difficult was it to give the demonstrations in the {label} game?",
+                 comment: str = "Why? (optional)"):
         super().__init__()
         self.labels = labels
         self.on_submit = on_submit
+        self.question = question
+        self.comment = comment
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="survey"):
             yield Static(Text("Exit survey", style="bold"), classes="heading")
-            yield Static(Text("For each game: how difficult was it to give the demonstrations? "
-                              "Choose 1 (very easy) to 5 (very difficult) with the keys 1-5 or the "
-                              "buttons, and say why in a few words."), classes="para")
+            yield Static(Text("For each game choose 1 (very easy) to 5 (very difficult) with the keys 1-5 "
+                              "or the buttons, and say why in a few words."), classes="para")
             for k, label in enumerate(self.labels):
                 with Vertical(classes="question", id=f"q{k}"):
-                    yield Static(Text.assemble((f"The {label} game", "bold"),
-                                               " — 1 = very easy … 5 = very difficult"))
+                    yield Static(Text(self.question.replace("{label}", label), style="bold"))
                     with RadioSet(id=f"rating{k}"):
                         for text in RATING_LABELS:
                             yield RadioButton(text)
-                    yield Input(placeholder="Why? (optional)", id=f"comment{k}")
+                    yield Input(placeholder=self.comment, id=f"comment{k}")
             yield Static(id="survey-error", markup=False)
             with Center():
                 yield Button("Submit", id="submit", variant="primary")

@@ -9,7 +9,8 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Center, VerticalScroll
 from textual.screen import Screen
-from textual.widgets import Button, Footer, Input, Static
+from textual.widgets import Button, Footer, Input, OptionList, Static
+from textual.widgets.option_list import Option
 
 from bibr_tui.study.records import PARTICIPANT_RULE, validate_participant_id
 from bibr_tui.ui.maze import MazeView
@@ -24,12 +25,15 @@ INTRO = (
 class WelcomeScreen(Screen[None]):
     BINDINGS = [Binding("ctrl+s", "start", "Start")]
 
-    def __init__(self, *, participant: str, consent: str, data_dir: str, on_start: Callable[[str], None]):
+    def __init__(self, *, participant: str, consent: str, data_dir: str, on_start: Callable[[str], None],
+                 unfinished: list[dict] | None = None, on_resume: Callable[[str], None] | None = None):
         super().__init__()
         self.participant = participant
         self.consent = consent
         self.data_dir = data_dir
         self.on_start = on_start
+        self.unfinished = unfinished or []
+        self.on_resume = on_resume
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="welcome"):
@@ -43,6 +47,14 @@ class WelcomeScreen(Screen[None]):
             yield Static(id="pid-error", markup=False)
             with Center():
                 yield Button("I agree — start", id="start", variant="primary")
+            if self.unfinished:
+                yield Static(Text("Unfinished sessions in this data dir (for the researcher):", style="bold"),
+                             classes="heading")
+                yield OptionList(*(Option(Text(f"{u['participant_id']}  ·  {u['protocol']}  ·  started "
+                                               f"{u['started_at']}  ·  {u['session_id']}"), id=u["session_id"])
+                                   for u in self.unfinished), id="unfinished")
+                with Center():
+                    yield Button("Resume the selected session", id="resume")
             yield Static(Text(f"Data is stored in {self.data_dir}", style="dim"), id="data-dir")
         yield Footer()
 
@@ -52,6 +64,12 @@ class WelcomeScreen(Screen[None]):
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "start":
             self.action_start()
+        elif event.button.id == "resume" and self.on_resume is not None:
+            opts = self.query_one("#unfinished", OptionList)
+            if opts.highlighted is None:
+                self.notify("Select a session first.", markup=False)
+                return
+            self.on_resume(opts.get_option_at_index(opts.highlighted).id)
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         self.action_start()
@@ -87,19 +105,25 @@ KEYMAP_TEXT = (
 class InstructionsScreen(Screen[None]):
     BINDINGS = [Binding("enter", "begin", "Begin")]
 
-    def __init__(self, *, world: GridMap, methods: list[str], on_begin: Callable[[], None]):
+    def __init__(self, *, world: GridMap, methods: list[str], on_begin: Callable[[], None], extra: str = ""):
         super().__init__()
         self.world = world
         self.methods = methods
         self.on_begin = on_begin
+        self.extra = extra
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="instructions"):
             yield Static(Text("How to play", style="bold"), classes="heading")
             yield MazeView(self.world, id="instr-maze")
             yield Static(Text(KEYMAP_TEXT), id="keymap")
-            for m in dict.fromkeys(self.methods):
-                yield Static(Text(method_text(m)), classes="para")
+            if len(set(self.methods)) > 1:
+                yield Static(Text("You will play one game with each method: " +
+                                  " Then: ".join(method_text(m) for m in dict.fromkeys(self.methods))), classes="para")
+            else:
+                yield Static(Text(method_text(self.methods[0])), classes="para")
+            if self.extra:
+                yield Static(Text(self.extra), classes="para")
             yield Static(Text("Press Enter to begin.", style="italic"), classes="para")
         yield Footer()
 
