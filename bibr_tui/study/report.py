@@ -290,10 +290,10 @@ def build(loaded: Loaded, *, include_simulated: bool = False) -> dict[str, Any]:
                     for d in r["demonstrations"]:
                         if d["status"] != "complete":
                             continue
-                        mine |= visited_cells(d)
-                        for t in d["ticks"]:
-                            for p in t["positions"]:
-                                visits[(p[0], p[1])] += 1
+                        cells = visited_cells(d)
+                        mine |= cells
+                        for cell in cells:
+                            visits[cell] += 1
                 pooled |= mine
                 if n_free:
                     per_subject.append(len(mine) / n_free)
@@ -400,6 +400,8 @@ HEAT_SHADES = " ░▒▓█"
 def heat_map(rows: list[str], visits: dict[tuple[int, int], int]):
     from rich.text import Text
 
+    """Walls ``██``; free cells by the number of complete demonstrations that visited them:
+    ``··`` none, then ``░ ▒ ▓ █`` up to the most-visited cell."""
     top = max(visits.values(), default=0)
     out = Text()
     for r, row in enumerate(rows):
@@ -411,7 +413,7 @@ def heat_map(rows: list[str], visits: dict[tuple[int, int], int]):
             if v == 0:
                 out.append("··", style="grey50")
             else:
-                k = 1 + min(3, int(4 * v / (top + 1)))
+                k = 1 + min(3, (4 * (v - 1)) // top) if top else 1
                 out.append(HEAT_SHADES[k] * 2, style="bold orange1")
         out.append("\n")
     return out
@@ -431,6 +433,8 @@ def print_text(report: dict[str, Any], console=None) -> None:
     for u in report["unreadable"]:
         console.print(Text(f"  unreadable: {u['path']}: {u['reason']}", style="yellow"))
 
+    if not inc["within_sessions"]:
+        console.print(Text("Table I: no within-subject (Experiment 1, pilot) sessions."))
     t = Table(title=Text("Table I — pilot (Experiment 1): demonstrations and learned rollouts, mean ± SEM"))
     for col in ("", "method", "trials", "successes %", "success rate", "time steps", "turns", "bumps"):
         t.add_column(Text(col))
@@ -438,13 +442,17 @@ def print_text(report: dict[str, Any], console=None) -> None:
         for m in METHODS:
             d = report["pilot"][m][kind]
             t.add_row(*(Text(x) for x in (
-                "Demonstrations" if kind == "demonstrations" else "Learned", m, str(d["count"]),
+                "demos" if kind == "demonstrations" else "learned", m, str(d["count"]),
                 _fmt(d.get("success_percent")) if kind == "rollouts" else "n/a",
                 _fmt(d.get("success_rate")) if kind == "rollouts" else "n/a",
                 _fmt(d["steps"]), _fmt(d["turns"]), _fmt(d["bumps"]))))
-    console.print(t)
+    if inc["within_sessions"]:
+        console.print(t)
 
     fac = report["factorial"]
+    if not fac:
+        console.print(Text("Fig. 3-7: no between-subject (Experiment 2, factorial) sessions."))
+        return
     t3 = Table(title=Text("Fig. 3 — factorial (Experiment 2): subjects whose learned policy succeeded"))
     for col in ("map", "method", "subjects", "after first full round", "by the last round"):
         t3.add_column(Text(col))
@@ -476,5 +484,5 @@ def print_text(report: dict[str, Any], console=None) -> None:
             cov = fac[map_name][m]["coverage"]["pooled"]
             console.print(Text(f"Fig. 7 — coverage of the complete demonstrations: {map_name}, {m}: "
                                f"{_frac(cov)} of {fac[map_name][m]['coverage']['free_cells']} free cells "
-                               "(·· never visited; ░▒▓█ more visits)", style="bold"))
+                               "(·· never visited; ░▒▓█ visited by more demonstrations)", style="bold"))
             console.print(heat_map(report["_maps"][map_name], visits))

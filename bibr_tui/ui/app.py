@@ -82,12 +82,11 @@ class BibrApp(App[None]):
             rnd = game.current_round
             where = (f"Game {game.index} of {study.games_total} ({game.label}), round {rnd.index}, "
                      f"demonstration {len(rnd.complete) + 1} of {game.settings.demos_per_round}.")
-            screen = GameScreen(study, game, self.game_done, manual=self.config.manual_clock, autostart=False)
-            self.switch_or_push(screen)
-            self.push_screen(CardScreen(f"Resuming session {study.session.session_id}",
-                                        f"Participant {study.session.participant_id}. Continuing at: {where}\n\n"
-                                        "The learned policies were rebuilt from the stored demonstrations."),
-                             lambda _: screen.start())
+            intro = (f"Resuming session {study.session.session_id}",
+                     f"Participant {study.session.participant_id}. Continuing at: {where}\n\n"
+                     "The learned policies were rebuilt from the stored demonstrations.")
+            self.switch_or_push(GameScreen(study, game, self.game_done, manual=self.config.manual_clock,
+                                           intro=intro))
         elif study._next < study.games_total:
             self.next_game()
         else:

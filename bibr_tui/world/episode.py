@@ -111,6 +111,11 @@ class Episode:
         return (self.final_positions[0] == world.goals[0], self.final_positions[1] == world.goals[1])
 
     def to_json(self, world: GridMap) -> dict[str, Any]:
+        """The record of this episode. Episodes do not change once finished, so the dict is
+        built once and reused: the session file is rewritten after every demonstration."""
+        cached = self.__dict__.get("_json")
+        if cached is not None and cached[0] is world:
+            return cached[1]
         d: dict[str, Any] = {
             "kind": self.kind,
             "status": self.status,
@@ -128,6 +133,7 @@ class Episode:
             d["horizon"] = self.horizon
             d["end_reason"] = self.end_reason
         d.update(self.extra)
+        self.__dict__["_json"] = (world, d)
         return d
 
     @classmethod

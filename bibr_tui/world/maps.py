@@ -99,8 +99,13 @@ class GridMap:
         return sorted(self.free)
 
     def distances_to(self, goal: Cell, blocked: frozenset[Cell] = frozenset()) -> dict[Cell, int]:
-        """Grid distance (4-neighbour moves) from every reachable cell to ``goal``."""
-        return _bfs(self.free - blocked, goal)
+        """Grid distance (4-neighbour moves) from every reachable cell to ``goal`` (cached; do not mutate)."""
+        cache = self.__dict__.setdefault("_distance_cache", {})
+        key = (goal, blocked)
+        hit = cache.get(key)
+        if hit is None:
+            hit = cache[key] = _bfs(self.free - blocked, goal)
+        return hit
 
 
 def _bfs(free: frozenset[Cell], source: Cell) -> dict[Cell, int]:

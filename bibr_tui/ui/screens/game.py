@@ -67,9 +67,10 @@ class GameScreen(Screen[None]):
     ]
 
     def __init__(self, study: StudyRun, game: Game, on_done: Callable[[Game], None], *, manual: bool = False,
-                 autostart: bool = True):
+                 intro: tuple[str, str] | None = None):
         super().__init__()
-        self.autostart = autostart
+        #: a card to show before starting (e.g. where a resumed session goes on)
+        self.intro = intro
         self.study = study
         self.game = game
         self.on_done = on_done
@@ -107,7 +108,9 @@ class GameScreen(Screen[None]):
         self.query_one("#too-small").display = False
         self._fit()
         self._title()
-        if self.autostart:
+        if self.intro is not None:
+            self.app.push_screen(CardScreen(*self.intro), lambda _: self.start())
+        else:
             self.start()
 
     def start(self) -> None:

@@ -1,0 +1,48 @@
+"""Balanced assignment stays balanced when two processes share a data dir."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+from collections import Counter
+
+from bibr_tui.study.assignment import BLOCK_REPEATS, balanced_condition
+
+
+def assign_many(data_dir, who, n, out):
+    got = [balanced_condition(data_dir, "factorial", ("bibr", "joint"), participant=f"{who}-{k}",
+                              session_id=f"{who}-{k}") for k in range(n)]
+    out.put(got)
+
+
+def test_two_processes_share_the_blocks_without_losing_or_doubling_a_slot(data_dir):
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    procs = [ctx.Process(target=assign_many, args=(data_dir, who, 12, q)) for who in ("a", "b")]
+    for p in procs:
+        p.start()
+    results = [q.get(timeout=60) for _ in procs]
+    for p in procs:
+        p.join(timeout=60)
+    allgot = results[0] + results[1]
+    assert Counter(allgot) == {"bibr": 12, "joint": 12}, "24 slots = 6 full blocks of 4"
+    state = json.loads((data_dir / "assignment" / "factorial.json").read_text())
+    assert len(state["assigned"]) == 24 and state["blocks"] == 6
+    log = [a["condition"] for a in state["assigned"]]
+    block = 2 * BLOCK_REPEATS
+    for k in range(0, 24, block):
+        assert Counter(log[k:k + block]) == {"bibr": BLOCK_REPEATS, "joint": BLOCK_REPEATS}
+
+
+def test_a_balanced_protocol_assigns_through_the_data_dir(data_dir, tmp_path):
+    from bibr_tui.study.protocol import load_protocol, parse_protocol
+    from bibr_tui.study.records import SessionStore
+    from bibr_tui.study.run import StudyRun
+
+    text = (load_protocol("factorial").source and open(load_protocol("factorial").source).read())
+    p = parse_protocol(text.replace('assignment = "random"', 'assignment = "balanced"'), "<protocol>")
+    store = SessionStore(data_dir)
+    got = [StudyRun(p, store, participant_id=f"p{k}", seed=k).condition for k in range(8)]
+    assert Counter(got) == {"bibr": 4, "joint": 4}
+    runs = [StudyRun(p, store, participant_id=f"q{k}", seed=k, condition="joint") for k in range(2)]
+    assert all(r.session.assignment == "forced" for r in runs)

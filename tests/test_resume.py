@@ -1,0 +1,113 @@
+"""Resume: policies are rebuilt identically and the session goes on where it stopped."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from bibr_tui.study.game import ResumeError
+from bibr_tui.study.protocol import load_protocol
+from bibr_tui.study.records import SessionStore
+from bibr_tui.study.run import StudyRun
+from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
+
+
+def states(world):
+    return [(a, b) for a, b in itertools.product(world.free_cells, repeat=2) if a != b]
+
+
+def play_until(run, demos_total):
+    """Play noisy demonstrations (learning when a round is full) until ``demos_total`` are recorded."""
+    n = 0
+    game = run.next_game()
+    while n < demos_total:
+        if game.over:
+            game = run.next_game()
+        if game.demonstrations_needed == 0:
+            game.learn()
+            run.save()
+            continue
+        game.add_demonstration(noisy_demonstration(game, n, NoiseModel(reaction_ticks=1.0)))
+        run.save()
+        n += 1
+    return game
+
+
+def test_resume_rebuilds_identical_policies_and_continues_at_the_next_demonstration(data_dir):
+    store = SessionStore(data_dir)
+    run = StudyRun(load_protocol("factorial"), store, participant_id="r1", seed=21, condition="bibr")
+    game = play_until(run, 5 + 5 + 5 + 3)  # practice (1 round), two rounds of game 2, 3 demos of round 3
+    assert game.index == 2 and game.current_round.index == 3 and len(game.current_round.complete) == 3
+
+    again = StudyRun.resume(store, run.session.session_id)
+    g2 = again.current_game
+    assert (g2.index, g2.current_round.index, g2.demonstrations_needed) == (2, 3, 2)
+    assert g2.controllers() == game.controllers() == ("human", "policy")
+    for old, new in zip(game.policies, g2.policies):
+        assert old is not None and new is not None
+        s = states(game.world)
+        assert old.predict_many(s) == new.predict_many(s)
+    # and it carries on: two more demonstrations finish the round, then the game goes on
+    for k in range(2):
+        g2.add_demonstration(noisy_demonstration(g2, 100 + k, NoiseModel()))
+    g2.learn()
+    again.save()
+    assert StudyRun.resume(store, run.session.session_id).current_game.rounds[2].rollout is not None
+
+
+def test_a_finished_session_is_not_resumed(data_dir):
+    store = SessionStore(data_dir)
+    run = StudyRun(load_protocol("factorial"), store, participant_id="r2", seed=1, condition="joint")
+    run.finish()
+    with pytest.raises(ResumeError, match="finished"):
+        StudyRun.resume(store, run.session.session_id)
+
+
+def test_a_record_whose_rollout_does_not_replay_is_refused(data_dir):
+    import json
+
+    store = SessionStore(data_dir)
+    run = StudyRun(load_protocol("factorial"), store, participant_id="r3", seed=2, condition="joint")
+    play_until(run, 6)
+    path = run.path
+    rec = json.loads(path.read_text())
+    ro = rec["games"][0]["rounds"][0]["rollout"]
+    ro["ticks"][0]["actions"][0] = "up" if ro["ticks"][0]["actions"][0] != "up" else "down"
+    path.write_text(json.dumps(rec))
+    with pytest.raises(ResumeError, match="roll out differently"):
+        StudyRun.resume(store, run.session.session_id)
+
+
+async def test_the_app_resumes_at_the_first_unfinished_demonstration(data_dir):
+    import json
+
+    from bibr_tui.ui.app import AppConfig, create_app
+    from bibr_tui.ui.screens.modals import CardScreen
+    from bibr_tui.ui.screens.welcome import WelcomeScreen
+    from ui_driver import game_screen, play_demonstration
+
+    store = SessionStore(data_dir)
+    run = StudyRun(load_protocol("factorial"), store, participant_id="r4", seed=8, condition="joint")
+    play_until(run, 5 + 2)  # practice done, two demonstrations of game 2
+    sid = run.session.session_id
+
+    app = create_app(AppConfig(protocol=load_protocol("factorial"), data_dir=data_dir, manual_clock=True))
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        assert isinstance(app.screen, WelcomeScreen)
+        opts = app.screen.query_one("#unfinished")
+        assert opts.option_count == 1 and opts.get_option_at_index(0).id == sid
+        opts.highlighted = 0
+        await pilot.click("#resume")
+        await pilot.pause()
+        assert isinstance(app.screen, CardScreen), "a card says where the session goes on"
+        await pilot.press("enter")
+        await pilot.pause()
+        screen = game_screen(app)
+        assert screen.phase == "ready", (screen.phase, app.screen_stack, screen.game.demonstrations_needed, len(screen.game.current_round.demonstrations))
+        assert screen.game.index == 2 and screen.game.demonstrations_needed == 3
+        await play_demonstration(pilot, app, seed=3)
+        assert screen.game.demonstrations_needed == 2
+    rec = json.loads(store.path_for(sid).read_text())
+    assert len(rec["games"][1]["rounds"][0]["demonstrations"]) == 3
