@@ -184,4 +184,4 @@ def test_text_shows_tables_and_heat_maps_and_text_literally(hand_made, capsys):
         assert title in out
     assert "[red]tiny[/red]" in out, "names from the files are printed as they are, never as markup"
     heat = out[out.index("Fig. 7"):]
-    assert "██" in heat and any(shade in heat for shade in "░▒▓█")
+    assert "##" in heat and any(shade in heat for shade in "░▒▓█")

@@ -42,7 +42,7 @@ def test_jobs_2_gives_the_same_files_as_jobs_1(tmp_path, session_validator):
     pa = simulate(proto, a, participants=3, seed=5, noise=NoiseModel(), jobs=1)
     pb = simulate(proto, b, participants=3, seed=5, noise=NoiseModel(), jobs=2)
     assert [p.rsplit("/", 1)[1] for p in pa] == [p.rsplit("/", 1)[1] for p in pb] == \
-        ["sim-5-001.json", "sim-5-002.json", "sim-5-003.json"]
+        ["sim-small-5-001.json", "sim-small-5-002.json", "sim-small-5-003.json"]
     for x, y in zip(pa, pb):
         rx, ry = json.loads(open(x).read()), json.loads(open(y).read())
         session_validator.validate(rx)

@@ -400,14 +400,14 @@ HEAT_SHADES = " ░▒▓█"
 def heat_map(rows: list[str], visits: dict[tuple[int, int], int]):
     from rich.text import Text
 
-    """Walls ``██``; free cells by the number of complete demonstrations that visited them:
+    """Walls ``##``; free cells by the number of complete demonstrations that visited them:
     ``··`` none, then ``░ ▒ ▓ █`` up to the most-visited cell."""
     top = max(visits.values(), default=0)
     out = Text()
     for r, row in enumerate(rows):
         for c, ch in enumerate(row):
             if ch == "#":
-                out.append("██", style="grey37")
+                out.append("##", style="grey42")
                 continue
             v = visits.get((r, c), 0)
             if v == 0:
@@ -484,5 +484,5 @@ def print_text(report: dict[str, Any], console=None) -> None:
             cov = fac[map_name][m]["coverage"]["pooled"]
             console.print(Text(f"Fig. 7 — coverage of the complete demonstrations: {map_name}, {m}: "
                                f"{_frac(cov)} of {fac[map_name][m]['coverage']['free_cells']} free cells "
-                               "(·· never visited; ░▒▓█ visited by more demonstrations)", style="bold"))
+                               "(## wall, ·· never visited, ░▒▓█ visited by more demonstrations)", style="bold"))
             console.print(heat_map(report["_maps"][map_name], visits))

@@ -3,7 +3,8 @@
 A simulated participant runs a protocol headless through the same
 :class:`~bibr_tui.study.run.StudyRun`, :class:`~bibr_tui.study.game.Game` and
 :class:`~bibr_tui.study.game.LiveDemonstration` as the app, and records the same
-session files (``simulated: true``, ``survey: null``, ids ``sim-<seed>-<n>``).
+session files (``simulated: true``, ``survey: null``, participant ids
+``sim-<seed>-<n>``, session ids ``sim-<protocol>-<seed>-<n>``).
 
 The noise model (docs/simulation.md) acts on the *heading changes* the
 demonstrator wants. Whenever the best response asks agent ``i`` to take a new
@@ -120,18 +121,23 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
     """Run participant ``number`` of a simulation with seed ``seed``; return its session file."""
     pseed = derive(seed, "participant", number)
     pid = f"sim-{seed}-{number:03d}"
+    sid = session_id_for(protocol, seed, number)
     if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1:
         # permuted blocks, computed in-process so that --jobs cannot change who gets what
         block_no, pos = divmod(number - 1, 2 * len(protocol.conditions))
         block = [c for c in protocol.conditions for _ in range(2)]
         random.Random(derive(seed, "assignment", block_no)).shuffle(block)
         condition = block[pos]
-    run = StudyRun(protocol, store, participant_id=pid, session_id=pid, condition=condition, seed=pseed,
+    run = StudyRun(protocol, store, participant_id=pid, session_id=sid, condition=condition, seed=pseed,
                    tick_ms=tick_ms, simulated=True, balanced_in_process=True)
     run.session.settings["noise"] = asdict(noise)
     while (game := run.next_game()) is not None:
         play_noisy_game(game, derive(pseed, "noise", game.index), noise, on_change=run.save, tick_ms=tick_ms)
     return run.finish()
+
+
+def session_id_for(protocol: Protocol, seed: int, number: int) -> str:
+    return f"sim-{protocol.name}-{seed}-{number:03d}"
 
 
 def play_noisy_game(game: Game, seed: int, noise: NoiseModel, *, on_change: Callable[[], object],
@@ -164,8 +170,8 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
              progress: Callable[[str], None] | None = None) -> list[str]:
     """Simulate ``participants`` participants; ``jobs`` processes give the same files as one."""
     store.ensure()
-    clash = [f"sim-{seed}-{n:03d}" for n in range(1, participants + 1)
-             if store.path_for(f"sim-{seed}-{n:03d}").exists()]
+    clash = [session_id_for(protocol, seed, n) for n in range(1, participants + 1)
+             if store.path_for(session_id_for(protocol, seed, n)).exists()]
     if clash:
         raise FileExistsError(f"{len(clash)} simulated session(s) with seed {seed} exist already in "
                               f"{store.sessions_dir} (e.g. {clash[0]}); use another --seed or --data-dir")
