@@ -237,7 +237,10 @@ def cmd_play(args: argparse.Namespace) -> int:
     method = args.method or args.condition or "bibr"
     map_ref = args.map if args.map in maps.bundled_map_paths() else str(Path(args.map).resolve())
     args.condition = method
-    return _run_app(_app_config(args, play(map_ref, method, label=world.name), skip_welcome=True))
+    config = _app_config(args, play(map_ref, method, label=world.name), skip_welcome=True)
+    config.autoplay = args.autoplay
+    config.exit_after = args.exit_after
+    return _run_app(config)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -273,6 +276,10 @@ def build_parser() -> argparse.ArgumentParser:
                             description="Play one game on a bundled map or a map file; recorded with protocol 'play'.")
     p_play.add_argument("map", metavar="MAP", help="a bundled map name (see 'bibr-tui maps') or a map file")
     p_play.add_argument("--method", choices=("bibr", "joint"), help="BIBR (one block at a time, the default) or joint")
+    p_play.add_argument("--autoplay", action="store_true",
+                        help="the scripted demonstrator plays through the real UI at the real tick (a demo for "
+                             "lab screens, the load of the benchmarks); cards turn by themselves")
+    p_play.add_argument("--exit-after", action="store_true", help="leave when the game is over (for scripts)")
     _add_session_flags(p_play)
     p_play.set_defaults(func=cmd_play)
 

@@ -18,6 +18,10 @@ from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
 
 
+#: Seconds a card stays up in autoplay.
+AUTO_CARD_S = 1.0
+
+
 @dataclass
 class AppConfig:
     protocol: Protocol
@@ -34,6 +38,10 @@ class AppConfig:
     skip_welcome: bool = False
     #: a session rebuilt by ``StudyRun.resume`` to continue
     resume: StudyRun | None = None
+    #: the scripted demonstrator plays through the real UI at the real tick; cards turn by themselves
+    autoplay: bool = False
+    #: leave the app once the thank-you screen is reached
+    exit_after: bool = False
 
 
 class BibrApp(App[None]):
@@ -48,6 +56,8 @@ class BibrApp(App[None]):
         self.store = SessionStore(config.data_dir)
         self.study: StudyRun | None = None
         self.quit_requested = False
+        #: cards turn by themselves after this many seconds (autoplay), else they wait for Enter
+        self.auto_continue_s: float | None = AUTO_CARD_S if config.autoplay else None
         if config.theme:
             self.theme = config.theme
 
@@ -102,6 +112,8 @@ class BibrApp(App[None]):
             [spec.method for spec in self.study.plan]
         self.switch_or_push(InstructionsScreen(world=self.study.worlds[0], methods=methods, on_begin=self.next_game,
                                                extra=self.config.protocol.instructions))
+        if self.config.autoplay:
+            self.set_timer(AUTO_CARD_S, self.next_game)
 
     def switch_or_push(self, screen) -> None:
         if len(self.screen_stack) > 1:
@@ -115,7 +127,8 @@ class BibrApp(App[None]):
         if game is None:
             self.after_games()
             return
-        screen = GameScreen(self.study, game, self.game_done, manual=self.config.manual_clock)
+        screen = GameScreen(self.study, game, self.game_done, manual=self.config.manual_clock,
+                            autoplay=self.config.autoplay)
         self.switch_or_push(screen)
 
     def game_done(self, game: Game) -> None:
@@ -147,6 +160,8 @@ class BibrApp(App[None]):
         assert self.study is not None
         path = self.study.finish()
         self.switch_or_push(ThanksScreen(self.study.summaries(), str(path)))
+        if self.config.exit_after:
+            self.set_timer(AUTO_CARD_S, self.exit)
 
     # --- quitting -----------------------------------------------------------------------------
     def action_request_quit(self) -> None:

@@ -19,7 +19,9 @@ from textual.containers import Center, Middle
 from textual.screen import Screen
 from textual.widgets import Footer, LoadingIndicator, Static
 
+from bibr_tui.learning.demonstrator import KEYS, NoBestResponse, ScriptedDemonstrator
 from bibr_tui.study.game import Game, LiveDemonstration, RoundResult
+from bibr_tui.study.seeds import derive
 from bibr_tui.study.run import StudyRun
 from bibr_tui.ui.clock import Ticker
 from bibr_tui.ui.maze import MazeView
@@ -34,6 +36,8 @@ MOVE_KEYS: dict[str, str] = {"w": "w", "a": "a", "s": "s", "d": "d",
                              "up": "up", "down": "down", "left": "left", "right": "right"}
 #: Movement keys are ignored this long after a demonstration ends (a held key must not start the next).
 SETTLE_S = 0.6
+#: Autoplay waits this long on a fresh demonstration before its first key.
+AUTOPLAY_START_S = 0.4
 COUNTDOWN_STEPS = 3
 COUNTDOWN_STEP_S = 0.5
 
@@ -67,8 +71,10 @@ class GameScreen(Screen[None]):
     ]
 
     def __init__(self, study: StudyRun, game: Game, on_done: Callable[[Game], None], *, manual: bool = False,
-                 intro: tuple[str, str] | None = None):
+                 intro: tuple[str, str] | None = None, autoplay: bool = False):
         super().__init__()
+        self.autoplay = autoplay
+        self.autopilot = None
         #: a card to show before starting (e.g. where a resumed session goes on)
         self.intro = intro
         self.study = study
@@ -187,6 +193,9 @@ class GameScreen(Screen[None]):
         demo = self.live.demonstrated
         keys = "W A S D and the arrow keys" if len(demo) == 2 else ("W A S D" if demo[0] == 0 else "the arrow keys")
         self._message(f"{note}Press {keys} to start.")
+        if self.autoplay:
+            self.autopilot = None
+            self.set_timer(AUTOPLAY_START_S, self._autopilot_start)
 
     def on_key(self, event: events.Key) -> None:
         key = movement_key(event.key)
@@ -194,9 +203,14 @@ class GameScreen(Screen[None]):
             return
         event.stop()
         event.prevent_default()
+        if self.autoplay:
+            return  # autoplay: the scripted demonstrator has the keys
+        self._move_key(key)
+
+    def _move_key(self, key: str) -> None:
         if self.phase not in ("ready", "running") or self.live is None or self._too_small:
             return
-        if not self.manual and time.monotonic() < self._settle_until:
+        if not self.manual and not self.autoplay and time.monotonic() < self._settle_until:
             return
         t_ms = self.ticker.now_ms() if self.phase == "running" else 0.0
         accepted = self.live.press(key, t_ms)
@@ -214,6 +228,7 @@ class GameScreen(Screen[None]):
             self._title()
             self._message("")
             self.ticker.start()
+            self.live.t0_monotonic = time.monotonic()
 
     def _on_tick(self, k: int, t_ms: float, late: bool) -> None:
         if self.phase == "rollout":
@@ -222,6 +237,8 @@ class GameScreen(Screen[None]):
         live = self.live
         if self.phase != "running" or live is None:
             return
+        if self.autopilot is not None:
+            self._autopilot_keys()
         live.tick(t_ms)
         self.maze.move(live.positions)
         self._stats(live.ticks, t_ms, live.controllers)
@@ -234,7 +251,7 @@ class GameScreen(Screen[None]):
         live = self.live
         assert live is not None
         self.ticker.stop()
-        ep = live.finish(status, extra={"late_ticks": self.ticker.late, "tick_ms": self.ticker.period_ms})
+        ep = live.finish(status, extra=self._timing())
         self.game.add_demonstration(ep)
         self.study.save()
         self.live = None
@@ -249,6 +266,34 @@ class GameScreen(Screen[None]):
         else:
             done = len(self.game.current_round.complete)
             self._new_demo(f"Demonstration {done} done. " if status == "complete" else "")
+
+    def _timing(self) -> dict:
+        """Timing facts of a demonstration: its tick, its late ticks, and the CLOCK_MONOTONIC second of
+        its first key (to line the record up with other recordings of the same machine)."""
+        t0 = getattr(self.live, "t0_monotonic", None)
+        return {"late_ticks": self.ticker.late, "tick_ms": self.ticker.period_ms,
+                **({"t0_monotonic_s": round(t0, 6)} if t0 is not None and not self.manual else {})}
+
+    # --- autoplay -------------------------------------------------------------------------------
+    def _autopilot_start(self) -> None:
+        live = self.live
+        if live is None or self.phase != "ready":
+            return
+        n = len(self.game.current_round.demonstrations)
+        self.autopilot = ScriptedDemonstrator(self.world, live.demonstrated, live.policies,
+                                              seed=derive(self.study.seed, "demonstrator", self.game.index, 1000 + n))
+        self._autopilot_keys()
+
+    def _autopilot_keys(self) -> None:
+        live = self.live
+        assert live is not None and self.autopilot is not None
+        try:
+            heads = self.autopilot.headings(live.positions, (live.headings[0], live.headings[1]))
+        except NoBestResponse:
+            return  # keep going the same way: the time limit ends it
+        for i in live.demonstrated:
+            if heads[i] is not None and heads[i] != live.headings[i]:
+                self._move_key(KEYS[i][heads[i]])
 
     # --- learning -----------------------------------------------------------------------------
     def _learn(self) -> None:
@@ -429,7 +474,7 @@ class GameScreen(Screen[None]):
         """Quitting in the middle of a demonstration: keep it as abandoned."""
         if self.live is not None and self.live.started and self.phase in ("running",):
             self.ticker.stop()
-            ep = self.live.finish("abandoned", extra={"late_ticks": self.ticker.late, "tick_ms": self.ticker.period_ms})
+            ep = self.live.finish("abandoned", extra=self._timing())
             self.game.add_demonstration(ep)
             self.live = None
             self.study.save()

@@ -31,8 +31,15 @@ class CardScreen(ModalScreen[None]):
             yield Static(self.body, id="card-body")
             yield Static(Text(self.hint, style="italic"), id="card-hint")
 
+    def on_mount(self) -> None:
+        # autoplay (a demo on a lab screen, the benchmarks' load) turns the cards by itself
+        auto = getattr(self.app, "auto_continue_s", None)
+        if auto is not None:
+            self.set_timer(auto, self.action_continue)
+
     def action_continue(self) -> None:
-        self.dismiss(None)
+        if self.is_current:
+            self.dismiss(None)
 
 
 HELP_TEXT = """\
