@@ -237,7 +237,8 @@ def cmd_play(args: argparse.Namespace) -> int:
     method = args.method or args.condition or "bibr"
     map_ref = args.map if args.map in maps.bundled_map_paths() else str(Path(args.map).resolve())
     args.condition = method
-    config = _app_config(args, play(map_ref, method, label=world.name), skip_welcome=True)
+    config = _app_config(args, play(map_ref, method, label=world.name, demos_per_round=args.demos_per_round,
+                                    max_rounds=args.max_rounds), skip_welcome=True)
     config.autoplay = args.autoplay
     config.exit_after = args.exit_after
     return _run_app(config)
@@ -280,6 +281,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the scripted demonstrator plays through the real UI at the real tick (a demo for "
                              "lab screens, the load of the benchmarks); cards turn by themselves")
     p_play.add_argument("--exit-after", action="store_true", help="leave when the game is over (for scripts)")
+    p_play.add_argument("--demos-per-round", type=_positive(int), default=5, metavar="N",
+                        help="demonstrations per round (default 5, as in the paper)")
+    p_play.add_argument("--max-rounds", type=_positive(int), default=5, metavar="K",
+                        help="rounds at most (default 5)")
     _add_session_flags(p_play)
     p_play.set_defaults(func=cmd_play)
 

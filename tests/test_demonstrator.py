@@ -76,3 +76,34 @@ def test_no_best_response_when_the_other_agent_blocks_for_good():
     blocker = lambda pos: "up"  # noqa: E731  - steps into the corridor, then pushes the wall
     with pytest.raises(NoBestResponse):
         plan_best_response(w, w.starts, [0], (None, blocker), seed=0)
+
+
+@pytest.mark.parametrize("name", ["symmetric", "asymmetric", "pilot"])
+def test_the_joint_cost_to_go_table_obeys_the_bellman_equation_of_the_real_rules(name):
+    """The vectorised transitions must be those of world.dynamics.step: check the table against it."""
+    import itertools
+    import math
+    import random
+
+    from bibr_tui.learning.demonstrator import JointValues
+    from bibr_tui.world.dynamics import ACTIONS
+
+    w = resolve_map(name)
+    jv = JointValues.of(w)
+    assert jv.value(w.goals) == 0
+    rng = random.Random(0)
+    states = [(a, b) for a, b in itertools.product(w.free_cells, repeat=2) if a != b]
+    for s in rng.sample(states, 3000) + [w.starts]:
+        if s == w.goals:
+            continue
+        c = sum(1 for i in (0, 1) if s[i] != w.goals[i])
+        choices = [ACTIONS if s[i] != w.goals[i] else (None,) for i in (0, 1)]
+        succ = [step(w, s, (a0, a1)).positions for a0 in choices[0] for a1 in choices[1]]
+        best = min((c + jv.value(t) for t in succ if t != s), default=math.inf)
+        assert jv.value(s) == best, s
+    plan = plan_best_response(w, w.starts, [0, 1], (None, None), seed=0)
+    pos, cost = w.starts, 0
+    for acts in plan:
+        cost += sum(1 for i in (0, 1) if pos[i] != w.goals[i])
+        pos = step(w, pos, acts).positions
+    assert jv.value(w.starts) == cost, "the table and A* agree on the optimum"

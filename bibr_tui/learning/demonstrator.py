@@ -24,7 +24,7 @@ import random
 from collections.abc import Sequence
 
 from bibr_tui.learning.rollout import Policy
-from bibr_tui.world.dynamics import ACTIONS, Actions, Positions, step
+from bibr_tui.world.dynamics import ACTIONS, DELTAS, Actions, Positions, step
 from bibr_tui.world.maps import GridMap
 
 KEYS = ({"up": "w", "down": "s", "left": "a", "right": "d"},
@@ -115,9 +115,9 @@ def plan_best_response(
 class ScriptedDemonstrator:
     """Yields one heading per demonstrated agent per tick, like a person pressing keys.
 
-    It follows its plan while the world does what the plan expects and plans
-    again from the current state otherwise (dynamics are deterministic, so in a
-    headless game it never needs to).
+    In BIBR it follows an A* plan while the world does what the plan expects and
+    plans again from the current state otherwise. In joint play it looks each tick
+    up in the map's exact cost-to-go table (:class:`JointValues`).
     """
 
     def __init__(self, world: GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
@@ -130,6 +130,7 @@ class ScriptedDemonstrator:
         self._expected: list[Positions] = []
         self._k = 0
         self.replans = 0
+        self._joint: JointValues | None = None
 
     def _make_plan(self, positions: Positions, headings: tuple[str | None, str | None]) -> None:
         self._plan = plan_best_response(self.world, positions, self.demonstrated, self.others,
@@ -146,6 +147,10 @@ class ScriptedDemonstrator:
 
     def headings(self, positions: Positions, current: tuple[str | None, str | None] = (None, None)) -> Actions:
         """Headings for the next tick (``None`` for agents it does not drive)."""
+        if len(self.demonstrated) == 2:
+            if self._joint is None:
+                self._joint = JointValues.of(self.world)
+            return self._joint.best_headings(positions, current, self.seed)
         if self._k >= len(self._plan) or self._expected[self._k] != positions:
             if self._plan:
                 self.replans += 1
@@ -153,3 +158,107 @@ class ScriptedDemonstrator:
         acts = self._plan[self._k]
         self._k += 1
         return acts
+
+
+# --- joint play: an exact cost-to-go table -------------------------------------------------------
+
+_JOINT_VALUES: dict[tuple, "JointValues"] = {}
+_ACTION_NO = {a: k for k, a in enumerate(ACTIONS)}
+
+
+class JointValues:
+    """The exact joint cost-to-go of a map: for every joint state, the least sum of both agents'
+    remaining steps (the demonstrator's first cost) over both agents' actions.
+
+    Joint replanning with A* costs ~0.2 s per plan on the symmetric map (the doorway conflict
+    widens the search), and a noisy simulated participant replans at every late turn. This table is
+    computed once per map layout (cached per process): every transition of every joint state for
+    all 16 joint actions, vectorised with NumPy, with the same rules as :func:`step` (a test
+    compares them), then a Dijkstra over the reversed graph (scipy.sparse.csgraph). A best response
+    is then one lookup per tick.
+    """
+
+    def __init__(self, world: GridMap):
+        import numpy as np
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        self.world = world
+        cells = world.free_cells
+        self.index = {cell: k for k, cell in enumerate(cells)}
+        F = len(cells)
+        nxt = np.full((F, 4), -1, dtype=np.int64)
+        for k, (r, c) in enumerate(cells):
+            for a, act in enumerate(ACTIONS):
+                dr, dc = DELTAS[act]
+                nxt[k, a] = self.index.get((r + dr, c + dc), -1)
+        g0, g1 = self.index[world.goals[0]], self.index[world.goals[1]]
+        i, j = np.divmod(np.arange(F * F, dtype=np.int64), F)
+        valid = i != j
+        i, j = i[valid], j[valid]
+        src_state = i * F + j
+        done0, done1 = i == g0, j == g1
+        cost = (~done0).astype(np.int64) + (~done1).astype(np.int64)
+        srcs, dsts, ws = [], [], []
+        for a0 in range(4):
+            for a1 in range(4):
+                t0 = np.where(done0, -2, nxt[i, a0])
+                t1 = np.where(done1, -2, nxt[j, a1])
+                m0, m1 = t0 >= 0, t1 >= 0
+                both = m0 & m1
+                clash = both & ((t0 == t1) | ((t0 == j) & (t1 == i)))
+                b0 = clash | (m0 & ~m1 & (t0 == j))
+                b1 = clash | (m1 & ~m0 & (t1 == i))
+                ni = np.where(m0 & ~b0, t0, i)
+                nj = np.where(m1 & ~b1, t1, j)
+                keep = (cost > 0) & ((ni != i) | (nj != j))
+                srcs.append(src_state[keep])
+                dsts.append((ni * F + nj)[keep])
+                ws.append(cost[keep])
+        src = np.concatenate(srcs)
+        dst = np.concatenate(dsts)
+        w = np.concatenate(ws)
+        pairs, first = np.unique(src * (F * F) + dst, return_index=True)  # one edge per (s, s')
+        src, dst, w = src[first], dst[first], w[first]
+        reverse = coo_matrix((w.astype(float), (dst, src)), shape=(F * F, F * F)).tocsr()
+        self.values = dijkstra(reverse, directed=True, indices=g0 * F + g1)
+        self.F = F
+
+    @classmethod
+    def of(cls, world: GridMap) -> "JointValues":
+        key = (world.rows, world.goals)
+        hit = _JOINT_VALUES.get(key)
+        if hit is None:
+            hit = _JOINT_VALUES[key] = cls(world)
+        return hit
+
+    def value(self, positions: Positions) -> float:
+        return float(self.values[self.index[positions[0]] * self.F + self.index[positions[1]]])
+
+    def best_headings(self, positions: Positions, headings: tuple[str | None, str | None],
+                      seed: int) -> Actions:
+        """Headings for the next tick on a cheapest way home: among the joint actions that keep
+        the cost-to-go optimal, the fewest turns, then the fewest bumps and collisions, then a
+        draw that is fixed for (seed, state, action) — so a state always gets the same answer."""
+        import math
+
+        world = self.world
+        v = self.value(positions)
+        if math.isinf(v):
+            raise NoBestResponse(f"no way for both agents to reach their goals from {positions}")
+        c = sum(1 for i in (0, 1) if positions[i] != world.goals[i])
+        choices = [ACTIONS if positions[i] != world.goals[i] else (None,) for i in (0, 1)]
+        best: list[tuple[tuple, Actions]] = []
+        for a0 in choices[0]:
+            for a1 in choices[1]:
+                res = step(world, positions, (a0, a1))
+                if res.positions == positions or c + self.value(res.positions) != v:
+                    continue
+                turns = sum(1 for a, h in ((a0, headings[0]), (a1, headings[1]))
+                            if a is not None and h is not None and a != h)
+                # ints only: str hashes are salted per process, and --jobs must not change results
+                draw = hash((seed, positions, _ACTION_NO.get(a0, -1), _ACTION_NO.get(a1, -1)))
+                key = (turns, sum(res.bumped) + sum(res.blocked), draw)
+                best.append((key, (a0, a1)))
+        best.sort()
+        return best[0][1]

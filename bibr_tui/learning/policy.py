@@ -59,20 +59,24 @@ class ForestPolicy:
         hit = self._cache.get(positions)
         if hit is not None:
             return hit
-        x = features(positions)
-        n = len(self.classes)
-        acc = [0.0] * n
+        (r0, c0), (r1, c1) = positions
+        x = (r0, c0, r1, c1)
+        acc: list[float] | None = None
         for left, right, feat, thr, value in self._trees:
             node = 0
-            while left[node] != -1:
-                node = left[node] if x[feat[node]] <= thr[node] else right[node]
+            child = left[0]
+            while child != -1:
+                node = child if x[feat[node]] <= thr[node] else right[node]
+                child = left[node]
             v = value[node]
-            for k in range(n):
-                acc[k] += v[k]
+            # numpy starts from zeros: 0.0 + v == v, then adds tree by tree in estimator order
+            acc = list(v) if acc is None else [a + b for a, b in zip(acc, v)]
+        assert acc is not None
+        n = self._n_trees
         best = 0
-        best_p = acc[0] / self._n_trees
-        for k in range(1, n):
-            p = acc[k] / self._n_trees
+        best_p = acc[0] / n
+        for k in range(1, len(acc)):
+            p = acc[k] / n
             if p > best_p:
                 best, best_p = k, p
         action = self.classes[best]

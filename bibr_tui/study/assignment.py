@@ -17,8 +17,6 @@ import random
 import secrets
 from pathlib import Path
 
-from filelock import FileLock
-
 from bibr_tui.study.records import atomic_write_text
 
 BLOCK_REPEATS = 2
@@ -27,6 +25,8 @@ LOCK_TIMEOUT_S = 30
 
 def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...], *, participant: str,
                        session_id: str) -> str:
+    from filelock import FileLock  # only balanced protocols pay for it
+
     folder = Path(data_dir) / "assignment"
     folder.mkdir(mode=0o700, parents=True, exist_ok=True)
     path = folder / f"{protocol}.json"

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import random
 import re
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -143,6 +142,8 @@ def _key_lines(text: str) -> dict[tuple[str, str], int]:
 
 def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
     """Parse and validate a protocol; raise :class:`ProtocolError` (``PATH:LINE: message``)."""
+    import tomllib
+
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -292,9 +293,10 @@ def pilot() -> Protocol:
     return load_protocol("pilot")
 
 
-def play(map_name: str, method: str, *, label: str | None = None) -> Protocol:
+def play(map_name: str, method: str, *, label: str | None = None, demos_per_round: int = 5,
+         max_rounds: int = 5) -> Protocol:
     """One game on any map, no survey (``bibr-tui play``)."""
-    settings = GameSettings(demos_per_round=5, max_rounds=5, stop_on_success=True)
+    settings = GameSettings(demos_per_round=demos_per_round, max_rounds=max_rounds, stop_on_success=True)
     return Protocol(
         name="play",
         games=(GameSpec(label or map_name, map_name, method=method, settings=settings),),

@@ -83,7 +83,10 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
         t_key = 0.0 if not live.started else (k - 0.5) * tick_ms
         if not stuck:
             try:
-                want = demo.headings(live.positions, (live.headings[0], live.headings[1]))
+                # the participant's intention (what it has decided to press) breaks ties, not the
+                # heading still latched while its reaction is under way
+                intended = tuple(aim.get(i) or live.headings[i] for i in (0, 1))
+                want = demo.headings(live.positions, intended)
             except NoBestResponse:
                 stuck = True
                 want = (None, None)

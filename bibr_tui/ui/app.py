@@ -14,8 +14,7 @@ from bibr_tui.study.records import SessionStore, new_participant_id, unfinished_
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S, StudyRun
 from bibr_tui.ui.screens.game import GameScreen
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen
-from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
-from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
+from bibr_tui.ui.screens.welcome import InstructionsScreen
 
 
 #: Seconds a card stays up in autoplay.
@@ -67,6 +66,8 @@ class BibrApp(App[None]):
         elif self.config.skip_welcome:
             self.start_run(self.config.participant or new_participant_id())
         else:
+            from bibr_tui.ui.screens.welcome import WelcomeScreen
+
             self.push_screen(WelcomeScreen(
                 participant=self.config.participant or new_participant_id(),
                 consent=self.config.protocol.consent,
@@ -107,7 +108,8 @@ class BibrApp(App[None]):
         c = self.config
         self.study = StudyRun(c.protocol, self.store, participant_id=participant_id, condition=c.condition,
                             seed=c.seed, tick_ms=c.tick_ms, time_limit_s=c.time_limit_s)
-        self.study.save()
+        # nothing is recorded yet: the first file can wait until the first frame is on screen
+        self.call_after_refresh(self.study.save)
         methods = [spec.method for spec in self.study.plan if not spec.practice] or \
             [spec.method for spec in self.study.plan]
         self.switch_or_push(InstructionsScreen(world=self.study.worlds[0], methods=methods, on_begin=self.next_game,
@@ -145,6 +147,8 @@ class BibrApp(App[None]):
     def after_games(self) -> None:
         assert self.study is not None
         if self.config.protocol.survey and self.study.survey_labels:
+            from bibr_tui.ui.screens.survey import SurveyScreen
+
             self.switch_or_push(SurveyScreen(self.study.survey_labels, self.survey_done,
                                              question=self.config.protocol.survey_question,
                                              comment=self.config.protocol.survey_comment))
@@ -158,6 +162,8 @@ class BibrApp(App[None]):
 
     def show_thanks(self) -> None:
         assert self.study is not None
+        from bibr_tui.ui.screens.survey import ThanksScreen
+
         path = self.study.finish()
         self.switch_or_push(ThanksScreen(self.study.summaries(), str(path)))
         if self.config.exit_after:

@@ -17,6 +17,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Center, Middle
 from textual.screen import Screen
+from textual.widget import Widget
 from textual.widgets import Footer, LoadingIndicator, Static
 
 from bibr_tui.learning.demonstrator import KEYS, NoBestResponse, ScriptedDemonstrator
@@ -36,10 +37,31 @@ MOVE_KEYS: dict[str, str] = {"w": "w", "a": "a", "s": "s", "d": "d",
                              "up": "up", "down": "down", "left": "left", "right": "right"}
 #: Movement keys are ignored this long after a demonstration ends (a held key must not start the next).
 SETTLE_S = 0.6
+#: The HUD's counters are repainted at most this often while the blocks move.
+HUD_PERIOD_MS = 200
 #: Autoplay waits this long on a fresh demonstration before its first key.
 AUTOPLAY_START_S = 0.4
 COUNTDOWN_STEPS = 3
 COUNTDOWN_STEP_S = 0.5
+
+
+class HudLine(Widget):
+    """One line of text that changes every tick. Unlike ``Static.update``, which asks for a new
+    layout of the whole screen, changing it repaints just this line."""
+
+    DEFAULT_CSS = "HudLine { height: 1; width: 1fr; }"
+
+    def __init__(self, *, id: str | None = None):
+        super().__init__(id=id)
+        self._text = Text()
+
+    def show(self, text: Text) -> None:
+        if text != self._text:
+            self._text = text
+            self.refresh()
+
+    def render(self) -> Text:
+        return self._text
 
 
 def movement_key(key: str) -> str | None:
@@ -83,6 +105,8 @@ class GameScreen(Screen[None]):
         self.world = game.world
         self.manual = manual
         self.ticker = Ticker(study.tick_ms, self._on_tick, manual=self.manual)
+        # the HUD's counters change every tick; a person reads them at a few Hz (and each repaint costs bytes)
+        self._hud_every = max(1, round(HUD_PERIOD_MS / study.tick_ms)) if not manual else 1
         self.phase = "card"
         self.live: LiveDemonstration | None = None
         self.rollout_ep: Episode | None = None
@@ -95,8 +119,8 @@ class GameScreen(Screen[None]):
 
     # --- layout -------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
-        yield Static(id="hud-title", markup=False)
-        yield Static(id="hud-stats", markup=False)
+        yield HudLine(id="hud-title")
+        yield HudLine(id="hud-stats")
         with Middle(id="stage"):
             with Center():
                 yield MazeView(self.world, id="maze")
@@ -152,7 +176,7 @@ class GameScreen(Screen[None]):
 
     def _clock(self, t_ms: float | None) -> None:
         clock = f" · {t_ms / 1000:4.1f} s" if t_ms is not None else ""
-        self.query_one("#hud-title", Static).update(Text(self._title_text + clock, style="bold"))
+        self.query_one("#hud-title", HudLine).show(Text(self._title_text + clock, style="bold"))
 
     def _stats(self, ticks, t_ms: float | None, controllers: tuple[str, str]) -> None:
         m = compute_metrics(self.world, ticks)
@@ -160,7 +184,7 @@ class GameScreen(Screen[None]):
         for i in (0, 1):
             role = {"human": "you", "policy": "auto", "hold": "waits", "done": "done"}.get(controllers[i], controllers[i])
             cells.append(f"{SHORT[i]}, {role}: {m.steps[i]} steps {m.turns[i]} turns {m.bumps[i]} bumps")
-        self.query_one("#hud-stats", Static).update(Text(" │ ".join(cells)))
+        self.query_one("#hud-stats", HudLine).show(Text(" │ ".join(cells)))
         if t_ms is not None and self.phase in ("running", "rollout"):
             self._clock(t_ms)
 
@@ -241,7 +265,8 @@ class GameScreen(Screen[None]):
             self._autopilot_keys()
         live.tick(t_ms)
         self.maze.move(live.positions)
-        self._stats(live.ticks, t_ms, live.controllers)
+        if k % self._hud_every == 0 or live.finished:
+            self._stats(live.ticks, t_ms, live.controllers)
         if live.finished:
             self._end_demo("complete")
         elif t_ms >= self.study.time_limit_s * 1000:
@@ -335,7 +360,8 @@ class GameScreen(Screen[None]):
             if t.positions[i] != after[i]:
                 self.maze.set_trail(t.positions[i], i, shade)
         self.maze.move(after)
-        self._stats(ep.ticks[:k], k * self.ticker.period_ms, t.controllers)
+        if k % self._hud_every == 0 or k == n:
+            self._stats(ep.ticks[:k], k * self.ticker.period_ms, t.controllers)
         if k == n:
             self._end_rollout()
 
