@@ -121,6 +121,11 @@ def _run_app(config) -> int:
             raise UserError(f"unknown theme {config.theme!r} (known: {', '.join(sorted(BUILTIN_THEMES))})")
     app = create_app(config)
     app.run()
+    if app.crash_report is not None:
+        saved = f"Everything completed is saved in {app.study.path}. " if app.study is not None else ""
+        print(f"{PROG}: the app stopped on an unexpected error. {saved}A crash report is in {app.crash_report}; "
+              "please send it to the developers.", file=sys.stderr)
+        return 1
     if app.study is not None:
         print(f"Session saved: {app.study.path}")
     return 0
@@ -140,13 +145,13 @@ def _protocol(name_or_path: str):
 def cmd_study(args: argparse.Namespace) -> int:
     if args.resume:
         from bibr_tui.study.game import ResumeError
-        from bibr_tui.study.records import SessionStore, resolve_data_dir
+        from bibr_tui.study.records import SessionBusy, SessionStore, resolve_data_dir
         from bibr_tui.study.run import StudyRun
 
         store = SessionStore(resolve_data_dir(args.data_dir))
         try:
             study = StudyRun.resume(store, args.resume)
-        except (ResumeError, FileNotFoundError, ValueError) as exc:
+        except (ResumeError, FileNotFoundError, ValueError, SessionBusy) as exc:
             raise UserError(str(exc)) from None
         config = _app_config(args, study.protocol, skip_welcome=True)
         config.resume = study

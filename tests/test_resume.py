@@ -39,6 +39,7 @@ def test_resume_rebuilds_identical_policies_and_continues_at_the_next_demonstrat
     run = StudyRun(load_protocol("factorial"), store, participant_id="r1", seed=21, condition="bibr")
     game = play_until(run, 5 + 5 + 5 + 3)  # practice (1 round), two rounds of game 2, 3 demos of round 3
     assert game.index == 2 and game.current_round.index == 3 and len(game.current_round.complete) == 3
+    run.close()  # the interruption: the process that held the session lets go of it
 
     again = StudyRun.resume(store, run.session.session_id)
     g2 = again.current_game
@@ -53,6 +54,7 @@ def test_resume_rebuilds_identical_policies_and_continues_at_the_next_demonstrat
         g2.add_demonstration(noisy_demonstration(g2, 100 + k, NoiseModel()))
     g2.learn()
     again.save()
+    again.close()
     assert StudyRun.resume(store, run.session.session_id).current_game.rounds[2].rollout is not None
 
 
@@ -70,6 +72,7 @@ def test_a_record_whose_rollout_does_not_replay_is_refused(data_dir):
     store = SessionStore(data_dir)
     run = StudyRun(load_protocol("factorial"), store, participant_id="r3", seed=2, condition="joint")
     play_until(run, 6)
+    run.close()
     path = run.path
     rec = json.loads(path.read_text())
     ro = rec["games"][0]["rounds"][0]["rollout"]
@@ -90,6 +93,7 @@ async def test_the_app_resumes_at_the_first_unfinished_demonstration(data_dir):
     store = SessionStore(data_dir)
     run = StudyRun(load_protocol("factorial"), store, participant_id="r4", seed=8, condition="joint")
     play_until(run, 5 + 2)  # practice done, two demonstrations of game 2
+    run.close()
     sid = run.session.session_id
 
     app = create_app(AppConfig(protocol=load_protocol("factorial"), data_dir=data_dir, manual_clock=True))

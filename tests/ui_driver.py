@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from textual import events
+
 from bibr_tui.learning.demonstrator import KEYS, ScriptedDemonstrator
 from bibr_tui.ui.screens.game import GameScreen
 from bibr_tui.ui.screens.modals import CardScreen
@@ -12,6 +14,14 @@ def game_screen(app) -> GameScreen:
         if isinstance(s, GameScreen):
             return s
     raise AssertionError(f"no game screen in {app.screen_stack}")
+
+
+async def press(pilot, app, keys) -> None:
+    """Key presses through the terminal driver, exactly as Pilot sends them, but one wait for all
+    of a tick's keys instead of two per key (Pilot's press waits ≥ 40 ms per key)."""
+    for key in keys:
+        app._driver.send_message(events.Key(key, key if len(key) == 1 else None))
+    await pilot.pause()
 
 
 async def settle(pilot, app) -> None:
@@ -27,9 +37,9 @@ async def play_demonstration(pilot, app, seed: int = 0) -> None:
     demo = ScriptedDemonstrator(screen.world, live.demonstrated, live.policies, seed=seed)
     while screen.live is live:
         heads = demo.headings(live.positions, (live.headings[0], live.headings[1]))
-        for i in live.demonstrated:
-            if heads[i] is not None and heads[i] != live.headings[i]:
-                await pilot.press(KEYS[i][heads[i]])
+        keys = [KEYS[i][heads[i]] for i in live.demonstrated if heads[i] is not None and heads[i] != live.headings[i]]
+        if keys:
+            await press(pilot, app, keys)
         app.advance(1)
     await settle(pilot, app)
 

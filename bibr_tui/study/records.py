@@ -34,6 +34,10 @@ CONDITIONS = ("bibr", "joint", "within")
 MAX_SESSION_BYTES = 64 * 2**20
 
 
+class SessionBusy(RuntimeError):
+    """Another process holds the session."""
+
+
 def default_data_dir() -> Path:
     from platformdirs import user_data_dir
 
@@ -166,6 +170,20 @@ class SessionStore:
         atomic_write_text(path, json.dumps(session.to_json(), ensure_ascii=False, separators=(",", ":")))
         return path
 
+    def lock(self, session_id: str):
+        """Hold ``sessions/.<session_id>.lock`` (filelock: an OS lock, gone with the process), so two
+        bibr-tui instances never write the same session file. Raises SessionBusy."""
+        from filelock import FileLock, Timeout
+
+        self.ensure()
+        lock = FileLock(str(self.sessions_dir / f".{session_id}.lock"), timeout=0)
+        try:
+            lock.acquire()
+        except Timeout:
+            raise SessionBusy(f"session {session_id} is open in another bibr-tui; it is never written "
+                              "by two at once") from None
+        return lock
+
     def load(self, session_id: str) -> dict[str, Any]:
         path = self.path_for(session_id)
         if not path.is_file():
@@ -180,20 +198,14 @@ class SessionStore:
         return sorted(p for p in self.sessions_dir.glob("*.json") if not p.name.startswith("."))
 
 
-def unfinished_sessions(store: SessionStore) -> list[dict[str, Any]]:
-    """Sessions of this data dir that a participant could resume (unreadable files are skipped here;
-    ``bibr-tui report`` names them)."""
-    out = []
-    for path in store.session_files():
-        try:
-            if path.stat().st_size > MAX_SESSION_BYTES:
-                continue
-            rec = json.loads(path.read_text(encoding="utf-8"))
-            if rec.get("schema_version") != SCHEMA_VERSION or rec.get("finished_at") or rec.get("simulated") \
-                    or rec.get("protocol") == "play" or not rec.get("games"):
-                continue
-            out.append({"session_id": rec["session_id"], "participant_id": rec["participant_id"],
-                        "protocol": rec["protocol"], "started_at": rec["started_at"]})
-        except (OSError, ValueError, KeyError, TypeError, AttributeError):
-            continue
-    return out
+def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple[str, str]]]:
+    """Unfinished sessions a participant could resume (not simulated, not ``play``), and the files
+    of the sessions folder that cannot be read, each with the reason (they are never touched)."""
+    from bibr_tui.study.report import load_sessions
+
+    loaded = load_sessions(store.data_dir)
+    unfinished = [{"session_id": r["session_id"], "participant_id": r["participant_id"],
+                   "protocol": r["protocol"], "started_at": r.get("started_at", "?")}
+                  for r in loaded.sessions
+                  if not r["finished_at"] and not r["simulated"] and r["protocol"] != "play" and r["games"]]
+    return unfinished, loaded.unreadable

@@ -86,6 +86,8 @@ class StudyRun:
             },
         )
         self._next = 0
+        #: taken with the first write (so the first frame need not wait for it), held to the end
+        self._lock = None
 
     # --- resume -------------------------------------------------------------------
     @classmethod
@@ -107,6 +109,7 @@ class StudyRun:
         if protocol.name != rec["protocol"]:
             raise ResumeError(f"session {session_id} ran protocol {rec['protocol']!r}, not {protocol.name!r}")
         self = cls.__new__(cls)
+        self._lock = store.lock(rec["session_id"])
         self.protocol = protocol
         self.store = store
         self.seed = int(rec["seed"])
@@ -168,6 +171,8 @@ class StudyRun:
         return self.store.path_for(self.session.session_id)
 
     def save(self) -> Path:
+        if self._lock is None:
+            self._lock = self.store.lock(self.session.session_id)
         return self.store.save(self.session)
 
     @property
@@ -187,7 +192,15 @@ class StudyRun:
 
     def finish(self) -> Path:
         self.session.finished_at = utc_now()
-        return self.save()
+        path = self.save()
+        self.close()
+        return path
+
+    def close(self) -> None:
+        """Let another process open this session (the lock also goes when the process dies)."""
+        lock = getattr(self, "_lock", None)
+        if lock is not None and lock.is_locked:
+            lock.release(force=True)
 
     def abandon_current(self) -> None:
         g = self.current_game

@@ -10,9 +10,8 @@ from textual.binding import Binding
 
 from bibr_tui.study.game import Game, ResumeError
 from bibr_tui.study.protocol import Protocol
-from bibr_tui.study.records import SessionStore, new_participant_id, unfinished_sessions
+from bibr_tui.study.records import SessionBusy, SessionStore, new_participant_id, scan_sessions
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S, StudyRun
-from bibr_tui.ui.screens.game import GameScreen
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen
 
@@ -55,6 +54,7 @@ class BibrApp(App[None]):
         self.store = SessionStore(config.data_dir)
         self.study: StudyRun | None = None
         self.quit_requested = False
+        self.crash_report: Path | None = None
         #: cards turn by themselves after this many seconds (autoplay), else they wait for Enter
         self.auto_continue_s: float | None = AUTO_CARD_S if config.autoplay else None
         if config.theme:
@@ -68,19 +68,21 @@ class BibrApp(App[None]):
         else:
             from bibr_tui.ui.screens.welcome import WelcomeScreen
 
+            unfinished, unreadable = scan_sessions(self.store)
             self.push_screen(WelcomeScreen(
                 participant=self.config.participant or new_participant_id(),
                 consent=self.config.protocol.consent,
                 data_dir=str(self.store.sessions_dir),
                 on_start=self.start_run,
-                unfinished=unfinished_sessions(self.store),
+                unfinished=unfinished,
+                unreadable=unreadable,
                 on_resume=self.resume_session,
             ))
 
     def resume_session(self, session_id: str) -> None:
         try:
             study = StudyRun.resume(self.store, session_id)
-        except (ResumeError, FileNotFoundError, ValueError) as exc:
+        except (ResumeError, FileNotFoundError, ValueError, SessionBusy) as exc:
             self.notify(str(exc), severity="error", markup=False, timeout=8)
             return
         self.continue_run(study)
@@ -96,6 +98,8 @@ class BibrApp(App[None]):
             intro = (f"Resuming session {study.session.session_id}",
                      f"Participant {study.session.participant_id}. Continuing at: {where}\n\n"
                      "The learned policies were rebuilt from the stored demonstrations.")
+            from bibr_tui.ui.screens.game import GameScreen
+
             self.switch_or_push(GameScreen(study, game, self.game_done, manual=self.config.manual_clock,
                                            intro=intro))
         elif study._next < study.games_total:
@@ -129,6 +133,8 @@ class BibrApp(App[None]):
         if game is None:
             self.after_games()
             return
+        from bibr_tui.ui.screens.game import GameScreen
+
         screen = GameScreen(self.study, game, self.game_done, manual=self.config.manual_clock,
                             autoplay=self.config.autoplay)
         self.switch_or_push(screen)
@@ -180,21 +186,70 @@ class BibrApp(App[None]):
         if not quit_:
             return
         self.quit_requested = True
-        for screen in self.screen_stack:
-            if isinstance(screen, GameScreen):
-                screen.record_partial()
+        for screen in self.game_screens():
+            screen.record_partial()
         if self.study is not None:
             self.study.save()
         self.exit()
 
+    # --- unexpected errors ----------------------------------------------------------------------
+    def _handle_exception(self, error: Exception) -> None:
+        """Any unhandled exception: keep the data, write a crash report, then let Textual exit
+        (it restores the terminal); the CLI tells the person where both are."""
+        try:
+            for screen in self.game_screens():
+                screen.record_partial()
+            if self.study is not None:
+                self.study.save()
+        except Exception:  # noqa: BLE001 - the report below still gets written
+            pass
+        try:
+            self.crash_report = write_crash_report(self.store.data_dir, error,
+                                                   self.study.session.session_id if self.study else None)
+        except OSError:
+            self.crash_report = None
+        super()._handle_exception(error)
+        if self.crash_report is not None:
+            self._exit_renderables.clear()  # the traceback is in the report, not on a participant's screen
+
     # --- tests ------------------------------------------------------------------------------------
+    def game_screens(self) -> list:
+        """The game screens on the stack (the module is imported when first needed: the first
+        frame does not need it)."""
+        from bibr_tui.ui.screens.game import GameScreen
+
+        return [s for s in self.screen_stack if isinstance(s, GameScreen)]
+
     def advance(self, n: int = 1) -> None:
         """Manual clock: run ``n`` ticks of the game screen (demonstration or rollout)."""
-        for screen in reversed(self.screen_stack):
-            if isinstance(screen, GameScreen):
-                screen.ticker.advance(n)
-                return
-        raise RuntimeError("no game screen")
+        screens = self.game_screens()
+        if not screens:
+            raise RuntimeError("no game screen")
+        screens[-1].ticker.advance(n)
+
+
+def write_crash_report(data_dir: Path, error: BaseException, session_id: str | None) -> Path:
+    """``<data dir>/logs/crash-<UTC time>-<pid>.txt``: traceback, versions, session id."""
+    import os
+    import platform
+    import traceback
+    from datetime import datetime, timezone
+
+    import textual
+
+    from bibr_tui import __version__
+    from bibr_tui.study.records import atomic_write_text
+
+    logs = Path(data_dir) / "logs"
+    logs.mkdir(mode=0o700, parents=True, exist_ok=True)
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    path = logs / f"crash-{stamp}-{os.getpid()}.txt"
+    text = (f"bibr-tui {__version__} crash report\n"
+            f"time: {stamp}\nsession: {session_id or '-'}\n"
+            f"python: {platform.python_version()} ({platform.platform()})\ntextual: {textual.__version__}\n\n"
+            + "".join(traceback.format_exception(type(error), error, error.__traceback__)))
+    atomic_write_text(path, text)
+    return path
 
 
 def create_app(config: AppConfig) -> BibrApp:

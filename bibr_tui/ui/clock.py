@@ -25,12 +25,16 @@ TickCallback = Callable[[int, float, bool], None]
 
 
 class Ticker:
-    def __init__(self, period_ms: float, callback: TickCallback, *, manual: bool = False):
+    def __init__(self, period_ms: float, callback: TickCallback, *, manual: bool = False,
+                 on_error: Callable[[Exception], None] | None = None):
         if period_ms <= 0:
             raise ValueError("the tick period must be positive")
         self.period_ms = float(period_ms)
         self.callback = callback
         self.manual = manual
+        #: ticks run as bare event-loop callbacks, where an exception would only be logged:
+        #: hand it to the app instead (crash report, data saved)
+        self.on_error = on_error
         self.k = 0
         self.late = 0
         self.running = False
@@ -78,7 +82,16 @@ class Ticker:
         self.late += late
         # Schedule first: the callback may stop or pause the ticker.
         self._schedule()
-        self.callback(self.k, round(t_ms, 3), late)
+        self._call(self.k, round(t_ms, 3), late)
+
+    def _call(self, k: int, t_ms: float, late: bool) -> None:
+        try:
+            self.callback(k, t_ms, late)
+        except Exception as exc:
+            self.stop()
+            if self.on_error is None:
+                raise
+            self.on_error(exc)
 
     def advance(self, n: int = 1) -> None:
         """Manual mode: fire ``n`` ticks now."""
@@ -89,7 +102,7 @@ class Ticker:
                 return
             self.k += 1
             self._manual_ms = self.k * self.period_ms
-            self.callback(self.k, self._manual_ms, False)
+            self._call(self.k, self._manual_ms, False)
 
     def pause(self) -> None:
         if not self.running or self.paused:

@@ -104,7 +104,8 @@ class GameScreen(Screen[None]):
         self.on_done = on_done
         self.world = game.world
         self.manual = manual
-        self.ticker = Ticker(study.tick_ms, self._on_tick, manual=self.manual)
+        self.ticker = Ticker(study.tick_ms, self._on_tick, manual=self.manual,
+                             on_error=lambda exc: self.app._handle_exception(exc))
         # the HUD's counters change every tick; a person reads them at a few Hz (and each repaint costs bytes)
         self._hud_every = max(1, round(HUD_PERIOD_MS / study.tick_ms)) if not manual else 1
         self.phase = "card"

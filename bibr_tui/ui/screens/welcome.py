@@ -26,13 +26,15 @@ class WelcomeScreen(Screen[None]):
     BINDINGS = [Binding("ctrl+s", "start", "Start")]
 
     def __init__(self, *, participant: str, consent: str, data_dir: str, on_start: Callable[[str], None],
-                 unfinished: list[dict] | None = None, on_resume: Callable[[str], None] | None = None):
+                 unfinished: list[dict] | None = None, on_resume: Callable[[str], None] | None = None,
+                 unreadable: list[tuple[str, str]] | None = None):
         super().__init__()
         self.participant = participant
         self.consent = consent
         self.data_dir = data_dir
         self.on_start = on_start
         self.unfinished = unfinished or []
+        self.unreadable = unreadable or []
         self.on_resume = on_resume
 
     def compose(self) -> ComposeResult:
@@ -55,6 +57,13 @@ class WelcomeScreen(Screen[None]):
                                    for u in self.unfinished), id="unfinished")
                 with Center():
                     yield Button("Resume the selected session", id="resume")
+            if self.unreadable:
+                lines = [f"{len(self.unreadable)} file(s) in the sessions folder cannot be read and are left as "
+                         "they are (for the researcher):"]
+                lines += [f"  {path}: {why}" for path, why in self.unreadable[:10]]
+                if len(self.unreadable) > 10:
+                    lines.append(f"  … and {len(self.unreadable) - 10} more (bibr-tui report lists them all)")
+                yield Static(Text("\n".join(lines), style="yellow"), id="unreadable")
             yield Static(Text(f"Data is stored in {self.data_dir}", style="dim"), id="data-dir")
         yield Footer()
 
