@@ -20,6 +20,11 @@ def config(data_dir, **kw):
     return AppConfig(**{**base, **kw})
 
 
+def play_app(data_dir, method="bibr", map_name="symmetric", **kw):
+    """The app as `bibr-tui play MAP --method METHOD` builds it, on the manual clock."""
+    return create_app(config(data_dir, protocol=play(map_name, method), condition=method, skip_welcome=True, **kw))
+
+
 def session_files(data_dir):
     return sorted((data_dir / "sessions").glob("*.json"))
 
@@ -116,7 +121,7 @@ async def start_play(pilot, app):
 
 
 async def test_bibr_keys_of_the_automatic_agent_only_show_a_hint(data_dir):
-    app = create_app(config(data_dir, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True))
+    app = play_app(data_dir)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
         await pilot.press("left", "up")
@@ -128,7 +133,7 @@ async def test_bibr_keys_of_the_automatic_agent_only_show_a_hint(data_dir):
 
 
 async def test_the_last_key_inside_a_tick_wins_and_there_is_no_queue(data_dir):
-    app = create_app(config(data_dir, protocol=play("symmetric", "joint"), condition="joint", skip_welcome=True))
+    app = play_app(data_dir, "joint")
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
         await pilot.press("d", "s", "d", "down", "left")
@@ -140,7 +145,7 @@ async def test_the_last_key_inside_a_tick_wins_and_there_is_no_queue(data_dir):
 
 
 async def test_restart_keeps_the_partial_demonstration_as_abandoned(data_dir):
-    app = create_app(config(data_dir, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True))
+    app = play_app(data_dir)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
         await pilot.press("d")
@@ -155,8 +160,7 @@ async def test_restart_keeps_the_partial_demonstration_as_abandoned(data_dir):
 
 
 async def test_a_demonstration_over_the_time_limit_times_out_and_is_repeated(data_dir):
-    app = create_app(config(data_dir, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True,
-                            tick_ms=100, time_limit_s=1.0))
+    app = play_app(data_dir, tick_ms=100, time_limit_s=1.0)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
         await pilot.press("w")  # push against the wall
@@ -168,7 +172,7 @@ async def test_a_demonstration_over_the_time_limit_times_out_and_is_repeated(dat
 
 
 async def test_pause_stops_the_clock(data_dir):
-    app = create_app(config(data_dir, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True))
+    app = play_app(data_dir)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
         await pilot.press("d")
@@ -182,7 +186,7 @@ async def test_pause_stops_the_clock(data_dir):
 
 
 async def test_quit_asks_first_and_keeps_the_partial_demonstration(data_dir):
-    app = create_app(config(data_dir, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True))
+    app = play_app(data_dir)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
         await pilot.press("d")
@@ -203,7 +207,7 @@ async def test_quit_asks_first_and_keeps_the_partial_demonstration(data_dir):
 
 
 async def test_a_too_small_terminal_says_what_size_is_needed_and_pauses(data_dir):
-    app = create_app(config(data_dir, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True))
+    app = play_app(data_dir)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
         await pilot.press("d")
@@ -221,7 +225,7 @@ async def test_a_too_small_terminal_says_what_size_is_needed_and_pauses(data_dir
 
 
 async def test_larger_terminals_get_larger_cells(data_dir):
-    app = create_app(config(data_dir, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True))
+    app = play_app(data_dir)
     async with app.run_test(size=(200, 50)) as pilot:
         screen = await start_play(pilot, app)
         assert screen.maze.cell_size == (6, 3)
