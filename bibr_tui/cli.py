@@ -82,7 +82,7 @@ def _add_session_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--condition", choices=("bibr", "joint"), help="force the method instead of drawing it at random")
     p.add_argument("--seed", type=int, help="seed of every random choice of the session (default: random, recorded)")
     p.add_argument("--tick-ms", type=_positive(float), default=None, metavar="MS",
-                   help="milliseconds per tick: one cell of movement (default: %(default)s → 100)")
+                   help="milliseconds per tick: one cell of movement (default: 100)")
     p.add_argument("--time-limit", type=_positive(float), default=None, metavar="S",
                    help="seconds before a demonstration times out and is repeated (default: 60)")
     p.add_argument("--data-dir", metavar="DIR", help="where sessions are stored (default: $BIBR_TUI_DATA_DIR or "
