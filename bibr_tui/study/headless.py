@@ -55,16 +55,22 @@ def scripted_demonstration(game: Game, seed: int, *, tick_ms: float = DEFAULT_TI
     return live.finish("timed_out")
 
 
-def play_game(game: Game, seed: int, *, on_change: Callable[[], None] | None = None,
-              tick_ms: float = DEFAULT_TICK_MS) -> Game:
-    """Play a whole game with the scripted demonstrator; call ``on_change`` after
-    every demonstration and every rollout (where the app saves the session)."""
+def play_game(game: Game, seed: int, *, on_change: Callable[[], object] | None = None,
+              tick_ms: float = DEFAULT_TICK_MS,
+              demonstrate: Callable[[Game, int], Episode] | None = None) -> Game:
+    """Play a whole game: ``demonstrate(game, seed)`` gives each demonstration (default: the
+    noiseless scripted demonstrator); ``on_change`` runs after every demonstration and every
+    rollout (where the app saves the session). After ``MAX_CONSECUTIVE_TIMEOUTS`` time-outs in a
+    row the participant gives the game up."""
+    if demonstrate is None:
+        def demonstrate(g: Game, s: int) -> Episode:
+            return scripted_demonstration(g, s, tick_ms=tick_ms)
     timeouts = 0
     n = 0
     while not game.over:
         while game.demonstrations_needed and not game.over:
             n += 1
-            ep = scripted_demonstration(game, derive(seed, "demonstrator", game.index, n), tick_ms=tick_ms)
+            ep = demonstrate(game, derive(seed, "demonstrator", game.index, n))
             game.add_demonstration(ep)
             timeouts = timeouts + 1 if ep.status == "timed_out" else 0
             if timeouts >= MAX_CONSECUTIVE_TIMEOUTS:

@@ -135,10 +135,7 @@ class StudyRun:
             self.games.append(Game.from_record(self.worlds[k], grec, seed=self.seed, index=k + 1,
                                                settings=spec.settings))
         self._next = len(self.games)
-        self.resumed = True
         return self
-
-    resumed = False
 
     # --- games ------------------------------------------------------------------
     @property

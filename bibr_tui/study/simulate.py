@@ -35,7 +35,7 @@ from pathlib import Path
 
 from bibr_tui.learning.demonstrator import NoBestResponse, ScriptedDemonstrator
 from bibr_tui.study.game import Game
-from bibr_tui.study.headless import MAX_CONSECUTIVE_TIMEOUTS
+from bibr_tui.study.headless import play_game
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S, StudyRun
@@ -145,21 +145,9 @@ def session_id_for(protocol: Protocol, seed: int, number: int) -> str:
 
 def play_noisy_game(game: Game, seed: int, noise: NoiseModel, *, on_change: Callable[[], object],
                     tick_ms: float = DEFAULT_TICK_MS) -> None:
-    timeouts = 0
-    n = 0
-    while not game.over:
-        while game.demonstrations_needed and not game.over:
-            n += 1
-            ep = noisy_demonstration(game, derive(seed, "demonstrator", game.index, n), noise, tick_ms=tick_ms)
-            game.add_demonstration(ep)
-            timeouts = timeouts + 1 if ep.status == "timed_out" else 0
-            if timeouts >= MAX_CONSECUTIVE_TIMEOUTS:
-                game.abandon()
-            on_change()
-        if game.over:
-            break
-        game.learn()
-        on_change()
+    """A whole game by a simulated participant (the headless player with noisy demonstrations)."""
+    play_game(game, seed, on_change=on_change, tick_ms=tick_ms,
+              demonstrate=lambda g, s: noisy_demonstration(g, s, noise, tick_ms=tick_ms))
 
 
 def _worker(args: tuple) -> str:
