@@ -203,7 +203,7 @@ def bench_learning(quick: bool) -> dict:
     from bibr_tui.learning.rollout import rollout
 
     reps = 3 if quick else 9
-    learn, learn_naive, speed = [], [], []
+    learn, learn_naive = [], []
     naive_ms, fast_ms = [], []
     for map_name in ("pilot", "symmetric", "asymmetric"):
         g = _round_ready_game(map_name, 1)

@@ -8,11 +8,10 @@ import pytest
 
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.ui.app import AppConfig, create_app
-from bibr_tui.ui.screens.game import GameScreen
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen
 from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
-from ui_driver import game_screen, play_demonstration, play_game, settle
+from ui_driver import game_screen, play_game
 
 
 def config(data_dir, **kw):

@@ -15,12 +15,11 @@ from pathlib import Path
 import pytest
 from textual import events
 
-from bibr_tui.study.protocol import factorial, load_protocol, play
+from bibr_tui.study.protocol import factorial, play
 from bibr_tui.study.records import SessionBusy, SessionStore
 from bibr_tui.study.run import StudyRun
 from bibr_tui.ui.app import AppConfig, create_app
 from bibr_tui.ui.screens.game import GameScreen
-from ui_driver import game_screen
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -12,7 +12,7 @@ import pytest
 
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.ui.app import AppConfig, create_app
-from ui_driver import game_screen, play_demonstration, play_round, settle
+from ui_driver import game_screen, play_demonstration, settle
 
 
 @pytest.fixture

@@ -259,7 +259,7 @@ def build(loaded: Loaded, *, include_simulated: bool = False) -> dict[str, Any]:
         factorial[map_name] = {}
         heat[map_name] = {}
         try:
-            world = parse_map(f"name: x\n\n" + "\n".join(maps_rows[map_name]) + "\n")
+            world = parse_map("name: x\n\n" + "\n".join(maps_rows[map_name]) + "\n")
             n_free = len(world.free)
         except MapError:
             world, n_free = None, 0

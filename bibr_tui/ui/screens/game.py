@@ -111,6 +111,7 @@ class GameScreen(Screen[None]):
         self.phase = "card"
         self.live: LiveDemonstration | None = None
         self.rollout_ep: Episode | None = None
+        self._t0_monotonic: float | None = None
         self._rollout_round = None
         self._paused_by: str | None = None
         self._settle_until = 0.0
@@ -211,6 +212,7 @@ class GameScreen(Screen[None]):
 
     def _new_demo(self, note: str = "") -> None:
         self.live = self.game.new_demonstration()
+        self._t0_monotonic: float | None = None
         self.phase = "ready"
         self.maze.reset()
         self._title()
@@ -253,7 +255,7 @@ class GameScreen(Screen[None]):
             self._title()
             self._message("")
             self.ticker.start()
-            self.live.t0_monotonic = time.monotonic()
+            self._t0_monotonic = time.monotonic()
 
     def _on_tick(self, k: int, t_ms: float, late: bool) -> None:
         if self.phase == "rollout":
@@ -296,7 +298,7 @@ class GameScreen(Screen[None]):
     def _timing(self) -> dict:
         """Timing facts of a demonstration: its tick, its late ticks, and the CLOCK_MONOTONIC second of
         its first key (to line the record up with other recordings of the same machine)."""
-        t0 = getattr(self.live, "t0_monotonic", None)
+        t0 = self._t0_monotonic
         return {"late_ticks": self.ticker.late, "tick_ms": self.ticker.period_ms,
                 **({"t0_monotonic_s": round(t0, 6)} if t0 is not None and not self.manual else {})}
 
