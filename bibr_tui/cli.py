@@ -38,22 +38,39 @@ def cmd_maps(args: argparse.Namespace) -> int:
             print(f"{len(args.paths)} map file{'s' if len(args.paths) != 1 else ''} valid")
         return 2 if problems else 0
 
+    from bibr_tui.world.motion import MOTIONS, MotionError, make_world
+    from bibr_tui.world.paths import plans_conflict, shortest_plan
+
     rows = []
     for name, path in maps.bundled_map_paths().items():
         try:
             m = maps.load_map(path)
         except maps.MapError as exc:  # a broken bundled map is a bug; say so, keep listing
-            rows.append((name, "-", "-", f"INVALID: {exc.problems[0]}"))
+            rows.append((name, "-", "-", "-", "-", "-", f"INVALID: {exc.problems[0]}"))
             continue
-        dist = [m.distances_to(m.goals[i])[m.starts[i]] for i in (0, 1)]
-        rows.append((m.name, f"{m.height}x{m.width}", f"{dist[0]}/{dist[1]}", m.description))
+        for k, motion in enumerate(MOTIONS):
+            label = (m.name, f"{m.height}x{m.width}") if k == 0 else ("", "")
+            desc = m.description if k == 0 else ""
+            try:
+                w = make_world(m, motion)
+            except MotionError:
+                rows.append((*label, motion, "-", "-", "too large", desc))
+                continue
+            plans = (shortest_plan(w, 0), shortest_plan(w, 1))
+            if plans[0] is None or plans[1] is None:
+                rows.append((*label, motion, "-", "-", "unreachable", desc))
+                continue
+            cells = [f"{p.ticks} / {p.turns}" for p in plans]
+            rows.append((*label, motion, *cells, "conflict" if plans_conflict(w, plans) else "no conflict", desc))
     if not rows:
         return _fail(f"no bundled maps found in {maps.bundled_maps_dir()}")
-    head = ("name", "rows x cols", "shortest (left/right)", "description")
-    widths = [max(len(r[k]) for r in [head, *rows]) for k in range(3)]
+    head = ("name", "rows x cols", "motion", "left ticks / turns", "right ticks / turns", "shortest plans", "description")
+    widths = [max(len(r[k]) for r in [head, *rows]) for k in range(6)]
     for r in [head, *rows]:
-        print("  ".join(r[k].ljust(widths[k]) for k in range(3)) + "  " + r[3])
-    print(f"\nBundled maps folder: {maps.bundled_maps_dir()}")
+        print("  ".join(r[k].ljust(widths[k]) for k in range(6)) + "  " + r[6])
+    print("\nticks / turns: each block's shortest plan alone (fewest ticks, then turns); 'conflict': the two plans,"
+          "\nfollowed together from the first tick, would block or collide. Bundled maps folder:"
+          f"\n{maps.bundled_maps_dir()}")
     return 0
 
 
@@ -77,12 +94,29 @@ def _positive(kind):
     return parse
 
 
+#: the motion models (bibr_tui.world.motion.MOTIONS; not imported here to keep start-up light)
+_MOTION_NAMES = ("pixels", "cells")
+#: bibr_tui.study.run.MIN_TICK_MS
+_MIN_TICK_MS = 5.0
+
+
+def _tick_ms(text: str) -> float:
+    v = _positive(float)(text)
+    if v < _MIN_TICK_MS:
+        raise argparse.ArgumentTypeError(f"{text} ms is too short a tick for this machine to hold; "
+                                         f"use at least {_MIN_TICK_MS:g} ms")
+    return v
+
+
 def _add_session_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--participant", metavar="ID", help="participant id (default: a generated pseudonymous id)")
     p.add_argument("--condition", choices=("bibr", "joint"), help="force the method instead of drawing it at random")
     p.add_argument("--seed", type=int, help="seed of every random choice of the session (default: random, recorded)")
-    p.add_argument("--tick-ms", type=_positive(float), default=None, metavar="MS",
-                   help="milliseconds per tick: one cell of movement (default: 100)")
+    p.add_argument("--tick-ms", type=_tick_ms, default=None, metavar="MS",
+                   help="milliseconds per tick (default: the motion model's, 20 for pixels, 100 for cells)")
+    p.add_argument("--motion", choices=_MOTION_NAMES, default=None,
+                   help="motion model of every game: pixels (the paper's: 2 px per tick in 30 px cells) or "
+                        "cells (one cell per tick); default: the protocol's (pixels)")
     p.add_argument("--time-limit", type=_positive(float), default=None, metavar="S",
                    help="seconds before a demonstration times out and is repeated (default: 60)")
     p.add_argument("--data-dir", metavar="DIR", help="where sessions are stored (default: $BIBR_TUI_DATA_DIR or "
@@ -92,7 +126,7 @@ def _add_session_flags(p: argparse.ArgumentParser) -> None:
 
 def _app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
     from bibr_tui.study.records import SessionStore, resolve_data_dir, validate_participant_id
-    from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
+    from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S
     from bibr_tui.ui.app import AppConfig
 
     if args.participant is not None:
@@ -106,7 +140,7 @@ def _app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
     except OSError as exc:
         raise UserError(f"cannot use data dir {data_dir}: {exc.strerror or exc}") from None
     return AppConfig(protocol=protocol, data_dir=data_dir, participant=args.participant, condition=args.condition,
-                     seed=args.seed, tick_ms=args.tick_ms or DEFAULT_TICK_MS,
+                     seed=args.seed, tick_ms=args.tick_ms, motion=args.motion,
                      time_limit_s=args.time_limit or DEFAULT_TIME_LIMIT_S, theme=args.theme,
                      skip_welcome=skip_welcome)
 
@@ -142,6 +176,19 @@ def _protocol(name_or_path: str):
         raise UserError(str(exc)) from None
 
 
+def _check_worlds(protocol, motion: str | None) -> None:
+    """Every map of the protocol under its motion model (``--motion`` overrides): a map too large for
+    the pixel model is an error before the first screen."""
+    from bibr_tui.world import maps
+    from bibr_tui.world.motion import MotionError, make_world
+
+    for spec in protocol.games:
+        try:
+            make_world(maps.resolve_map(spec.map), motion or spec.settings.motion)
+        except (MotionError, maps.MapError, FileNotFoundError) as exc:
+            raise UserError(f"game {spec.label!r}: {exc}") from None
+
+
 def cmd_study(args: argparse.Namespace) -> int:
     if args.resume:
         from bibr_tui.study.game import ResumeError
@@ -160,6 +207,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     if args.condition and args.condition not in protocol.conditions:
         raise UserError(f"--condition {args.condition} does not fit protocol {protocol.name!r} "
                         f"(conditions: {', '.join(protocol.conditions)})")
+    _check_worlds(protocol, args.motion)
     return _run_app(_app_config(args, protocol, skip_welcome=False))
 
 
@@ -192,8 +240,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from bibr_tui.study.simulate import NoiseModel, simulate
 
     protocol = _protocol(args.protocol)
+    _check_worlds(protocol, args.motion)
     try:
-        noise = NoiseModel(reaction_ticks=args.reaction_ticks, wrong_turn=args.wrong_turn, attention=args.attention)
+        noise = NoiseModel(timing_sd_ms=args.timing_sd_ms, reaction_ms=args.reaction_ms, wrong_turn=args.wrong_turn,
+                           attention=args.attention)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     store = SessionStore(resolve_data_dir(args.data_dir))
@@ -202,7 +252,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         task = bar.add_task("participants", total=args.participants)
         try:
             paths = simulate(protocol, store, participants=args.participants, seed=args.seed, noise=noise,
-                             jobs=args.jobs, tick_ms=args.tick_ms or 100,
+                             jobs=args.jobs, tick_ms=args.tick_ms, motion=args.motion,
                              progress=lambda _p: bar.advance(task))
         except FileExistsError as exc:
             raise UserError(str(exc)) from None
@@ -219,7 +269,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.format == "csv":
         sys.stdout.write(report.to_csv(report.episode_rows(loaded, include_simulated=args.include_simulated)))
     else:
-        built = report.build(loaded, include_simulated=args.include_simulated)
+        built = report.build(loaded, include_simulated=args.include_simulated, motion=args.motion)
         if args.format == "json":
             print(report.to_json(built))
         else:
@@ -242,8 +292,10 @@ def cmd_play(args: argparse.Namespace) -> int:
     method = args.method or args.condition or "bibr"
     map_ref = args.map if args.map in maps.bundled_map_paths() else str(Path(args.map).resolve())
     args.condition = method
-    config = _app_config(args, play(map_ref, method, label=world.name, demos_per_round=args.demos_per_round,
-                                    max_rounds=args.max_rounds), skip_welcome=True)
+    protocol = play(map_ref, method, label=world.name, demos_per_round=args.demos_per_round,
+                    max_rounds=args.max_rounds)
+    _check_worlds(protocol, args.motion)
+    config = _app_config(args, protocol, skip_welcome=True)
     config.autoplay = args.autoplay
     config.exit_after = args.exit_after
     return _run_app(config)
@@ -309,11 +361,17 @@ def build_parser() -> argparse.ArgumentParser:
     p_sim.add_argument("--protocol", default="factorial", metavar="NAME|PATH")
     p_sim.add_argument("--data-dir", metavar="DIR")
     p_sim.add_argument("--jobs", type=_positive(int), default=1, metavar="J", help="parallel processes (default 1)")
-    p_sim.add_argument("--tick-ms", type=_positive(float), default=None, metavar="MS")
-    p_sim.add_argument("--reaction-ticks", type=float, default=0.5, metavar="T",
-                       help="mean reaction delay of a heading change, in ticks (default 0.5)")
+    p_sim.add_argument("--tick-ms", type=_tick_ms, default=None, metavar="MS",
+                       help="milliseconds per tick (default: the motion model's, 20 for pixels, 100 for cells)")
+    p_sim.add_argument("--motion", choices=_MOTION_NAMES, default=None,
+                       help="motion model of every game (default: the protocol's, pixels)")
+    p_sim.add_argument("--timing-sd-ms", type=float, default=30.0, metavar="MS",
+                       help="spread (SD) of a planned turn's key press around its moment, in ms (default 30)")
+    p_sim.add_argument("--reaction-ms", type=float, default=250.0, metavar="MS",
+                       help="mean delay of an unplanned correction (after a bump or a missed turn), in ms "
+                            "(default 250)")
     p_sim.add_argument("--wrong-turn", type=float, default=0.03, metavar="P",
-                       help="probability that a heading change starts with a wrong key (default 0.03)")
+                       help="probability that a planned turn starts with a wrong key (default 0.03)")
     p_sim.add_argument("--attention", type=float, default=1.0, metavar="A",
                        help="divided-attention strength of two-handed play (default 1.0; 0 = none)")
     p_sim.set_defaults(func=cmd_simulate)
@@ -324,6 +382,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_rep.add_argument("--data-dir", metavar="DIR")
     p_rep.add_argument("--include-simulated", action="store_true", help="also use simulated sessions")
     p_rep.add_argument("--format", choices=("text", "csv", "json"), default="text")
+    p_rep.add_argument("--motion", choices=_MOTION_NAMES, default="pixels",
+                       help="report the sessions of this motion model (default pixels; sessions recorded before "
+                            "motion models, schema 1, are cells); CSV has every session, with a motion column")
     p_rep.set_defaults(func=cmd_report)
     return parser
 

@@ -83,7 +83,6 @@ def test_the_joint_cost_to_go_table_obeys_the_bellman_equation_of_the_real_rules
     """The vectorised transitions must be those of world.dynamics.step: check the table against it."""
     import itertools
     import math
-    import random
 
     from bibr_tui.learning.demonstrator import JointValues
     from bibr_tui.world.dynamics import ACTIONS
@@ -91,9 +90,8 @@ def test_the_joint_cost_to_go_table_obeys_the_bellman_equation_of_the_real_rules
     w = resolve_map(name)
     jv = JointValues.of(w)
     assert jv.value(w.goals) == 0
-    rng = random.Random(0)
     states = [(a, b) for a, b in itertools.product(w.free_cells, repeat=2) if a != b]
-    for s in rng.sample(states, 3000) + [w.starts]:
+    for s in states:  # every joint state of the map
         if s == w.goals:
             continue
         c = sum(1 for i in (0, 1) if s[i] != w.goals[i])

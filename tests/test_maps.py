@@ -118,3 +118,41 @@ def test_directory_is_named(tmp_path):
 def test_resolve_unknown_name_lists_the_bundled_maps():
     with pytest.raises(FileNotFoundError, match="bundled: asymmetric"):
         maps.resolve_map("nope")
+
+
+@pytest.mark.parametrize("motion", ["pixels", "cells"])
+@pytest.mark.parametrize("name, conflict", [("symmetric", True), ("practice", True), ("asymmetric", True),
+                                            ("pilot", False)])
+def test_the_paper_s_maps_need_coordination_but_for_the_pilot(name, conflict, motion):
+    """§I: "Crossing this doorway requires coordination between the two agents"; Fig. 2's pilot mazes are
+    disjoint. Each block's shortest plan, followed together from the first tick, blocks or collides."""
+    from bibr_tui.world.motion import make_world
+    from bibr_tui.world.paths import plans_conflict, shortest_plan
+
+    w = make_world(maps.resolve_map(name), motion)
+    plans = (shortest_plan(w, 0), shortest_plan(w, 1))
+    assert plans_conflict(w, plans) is conflict
+    # and the plans are what they claim: they bring each block home alone
+    for p in plans:
+        pos = w.starts[p.agent]
+        for a in p.headings:
+            nxt = w.moved(pos, a)
+            assert w.fits(nxt)
+            pos = nxt
+        assert w.done(p.agent, pos)
+
+
+def test_the_paper_s_maps_are_8_by_10_and_their_motions_differ_as_described():
+    from bibr_tui.world.motion import make_world
+    from bibr_tui.world.paths import shortest_plan
+
+    for name in ("symmetric", "asymmetric", "pilot", "practice"):
+        m = maps.resolve_map(name)
+        assert (m.height, m.width) == (8, 10)
+    sym = make_world(maps.resolve_map("symmetric"), "pixels")
+    a, b = shortest_plan(sym, 0), shortest_plan(sym, 1)
+    mirror = {"left": "right", "right": "left", "up": "up", "down": "down"}
+    assert b.headings == tuple(mirror[h] for h in a.headings), "symmetric: the same actions up to reflection"
+    asym = make_world(maps.resolve_map("asymmetric"), "pixels")
+    a, b = shortest_plan(asym, 0), shortest_plan(asym, 1)
+    assert a.turns == 0 and b.turns >= 5 and b.ticks > 1.5 * a.ticks, "asymmetric: markedly different motions"

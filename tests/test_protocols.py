@@ -21,7 +21,7 @@ EXPECTED = {
     "string_number.toml": "3: demos_per_round must be a whole number, not 'five'",
     "unknown_key.toml": "2: unknown key 'colour' in the protocol (known: assignment, conditions, consent, defaults, "
                         "description, games, instructions, name, survey)",
-    "unknown_map.toml": "4: map 'no-such-map' is neither a bundled map (asymmetric, pilot, practice, symmetric) nor a file",
+    "unknown_map.toml": "4: map 'no-such-map' is neither a bundled map (asymmetric-large, asymmetric, pilot-large, pilot, practice, symmetric-large, symmetric) nor a file",
     "within_without_methods.toml": "3: with conditions = [\"within\"] every game names its method (bibr or joint)",
     "zero_rounds.toml": "3: max_rounds must be between 1 and 100, not 0",
 }

@@ -107,9 +107,14 @@ def hand_made(data_dir):
 
 def test_exclusions_are_counted_and_unreadable_files_named(hand_made):
     loaded = report.load_sessions(hand_made)
-    rep = report.build(loaded)
+    rep = report.build(loaded, motion="cells")
     assert rep["excluded"] == {"unreadable": 3, "simulated_sessions": 1, "unfinished_sessions": 1,
-                               "play_sessions": 0, "practice_games": 1, "games_not_finished": 0}
+                               "play_sessions": 0, "other_motion_sessions": 0, "practice_games": 1,
+                               "games_not_finished": 0}
+    # version-1 files are the cells model: a pixel-world report counts them as another motion model
+    pixels = report.build(loaded)
+    assert pixels["excluded"]["other_motion_sessions"] == len(loaded.sessions) > 0
+    assert pixels["included"]["between_sessions"] == pixels["included"]["within_sessions"] == 0
     reasons = {u["path"].rsplit("/", 1)[1]: u["reason"] for u in rep["unreadable"]}
     assert reasons["old.json"].startswith("schema_version 0")
     assert reasons["dir.json"] == "not a regular file"
@@ -118,7 +123,7 @@ def test_exclusions_are_counted_and_unreadable_files_named(hand_made):
 
 
 def test_table_1_by_hand(hand_made):
-    p = report.build(report.load_sessions(hand_made))["pilot"]
+    p = report.build(report.load_sessions(hand_made), motion="cells")["pilot"]
     bd, br = p["bibr"]["demonstrations"], p["bibr"]["rollouts"]
     assert bd["count"] == 2
     assert (bd["steps"]["mean"], bd["steps"]["sem"]) == (11.0, pytest.approx(1.0))
@@ -131,7 +136,7 @@ def test_table_1_by_hand(hand_made):
 
 
 def test_figures_3_to_7_by_hand(hand_made):
-    f = report.build(report.load_sessions(hand_made))["factorial"]["tiny"]
+    f = report.build(report.load_sessions(hand_made), motion="cells")["factorial"]["tiny"]
     b, j = f["bibr"], f["joint"]
     assert (b["subjects"], b["first_full_round"], b["first_full_round_success"], b["final_success"]) == (2, 2, 0.5, 0.5)
     assert (j["subjects"], j["first_full_round"], j["first_full_round_success"], j["final_success"]) == (2, 1, 0.5, 1.0)
@@ -151,7 +156,7 @@ def test_figures_3_to_7_by_hand(hand_made):
 
 
 def test_simulated_sessions_only_when_asked(hand_made):
-    rep = report.build(report.load_sessions(hand_made), include_simulated=True)
+    rep = report.build(report.load_sessions(hand_made), include_simulated=True, motion="cells")
     assert rep["factorial"]["tiny"]["joint"]["subjects"] == 3 and rep["excluded"]["simulated_sessions"] == 0
 
 
@@ -167,7 +172,7 @@ def test_csv_is_one_tidy_row_per_episode(hand_made, capsys):
 
 
 def test_json_has_the_documented_keys(hand_made, capsys):
-    assert main(["report", "--data-dir", str(hand_made), "--format", "json"]) == 0
+    assert main(["report", "--data-dir", str(hand_made), "--format", "json", "--motion", "cells"]) == 0
     rep = json.loads(capsys.readouterr().out)
     for key in ("subjects", "first_full_round_success", "final_success"):
         assert key in rep["factorial"]["tiny"]["bibr"]
@@ -178,7 +183,7 @@ def test_text_shows_tables_and_heat_maps_and_text_literally(hand_made, capsys):
     for name in "ABCD":
         f = hand_made / "sessions" / f"{name}.json"
         f.write_text(f.read_text().replace('"map": "tiny"', '"map": "[red]tiny[/red]"'))
-    assert main(["report", "--data-dir", str(hand_made)]) == 0
+    assert main(["report", "--data-dir", str(hand_made), "--motion", "cells"]) == 0
     out = capsys.readouterr().out
     for title in ("Table I", "Fig. 3", "Fig. 4", "Fig. 7"):
         assert title in out

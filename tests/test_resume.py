@@ -13,8 +13,37 @@ from bibr_tui.study.run import StudyRun
 from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
 
 
-def states(world):
-    return [(a, b) for a, b in itertools.product(world.free_cells, repeat=2) if a != b]
+def states(world, n=5000):
+    """Joint states to compare policies on: every one in the cells model, a seeded sample of the
+    pixel world's millions."""
+    import random
+
+    if not world.pixels:
+        return [(a, b) for a, b in itertools.product(world.all_positions(), repeat=2) if a != b]
+    rng = random.Random(0)
+    pos = world.all_positions()
+    out = []
+    while len(out) < n:
+        a, b = rng.choice(pos), rng.choice(pos)
+        if not world.overlap(a, b):
+            out.append((a, b))
+    return out
+
+
+NO_EARLY_STOP = """
+name = "no-early-stop"
+conditions = ["bibr", "joint"]
+[defaults]
+stop_on_success = false
+[[games]]
+label = "practice"
+map = "practice"
+practice = true
+max_rounds = 1
+[[games]]
+label = "symmetric"
+map = "symmetric"
+"""
 
 
 def play_until(run, demos_total):
@@ -28,15 +57,16 @@ def play_until(run, demos_total):
             game.learn()
             run.save()
             continue
-        game.add_demonstration(noisy_demonstration(game, n, NoiseModel(reaction_ticks=1.0)))
+        game.add_demonstration(noisy_demonstration(game, n, NoiseModel(timing_sd_ms=40.0, reaction_ms=300.0)))
         run.save()
         n += 1
     return game
 
 
-def test_resume_rebuilds_identical_policies_and_continues_at_the_next_demonstration(data_dir):
+def test_resume_rebuilds_identical_policies_and_continues_at_the_next_demonstration(data_dir, tmp_path):
     store = SessionStore(data_dir)
-    run = StudyRun(load_protocol("factorial"), store, participant_id="r1", seed=21, condition="bibr")
+    (tmp_path / "p.toml").write_text(NO_EARLY_STOP)
+    run = StudyRun(load_protocol(str(tmp_path / "p.toml")), store, participant_id="r1", seed=21, condition="bibr")
     game = play_until(run, 5 + 5 + 5 + 3)  # practice (1 round), two rounds of game 2, 3 demos of round 3
     assert game.index == 2 and game.current_round.index == 3 and len(game.current_round.complete) == 3
     run.close()  # the interruption: the process that held the session lets go of it

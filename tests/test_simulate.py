@@ -61,12 +61,14 @@ def test_the_noise_makes_joint_demonstrations_noisier_than_none(tmp_path):
     from bibr_tui.study.game import Game
     from bibr_tui.study.simulate import noisy_demonstration
     from bibr_tui.world.maps import resolve_map
+    from bibr_tui.world.motion import make_world
 
-    w = resolve_map("asymmetric")
+    # the pilot map needs no coordination: a noiseless joint demonstration never has to wait (bump)
+    w = make_world(resolve_map("pilot"), "pixels")
     quiet = [noisy_demonstration(Game(w, "joint", label="a", seed=0, index=1), k,
-                                 NoiseModel(reaction_ticks=0, wrong_turn=0, attention=0)) for k in range(5)]
+                                 NoiseModel(timing_sd_ms=0, reaction_ms=0, wrong_turn=0, attention=0)) for k in range(5)]
     noisy = [noisy_demonstration(Game(w, "joint", label="a", seed=0, index=1), k,
-                                 NoiseModel(reaction_ticks=1, wrong_turn=0.2, attention=2)) for k in range(5)]
+                                 NoiseModel(timing_sd_ms=60, reaction_ms=400, wrong_turn=0.2, attention=2)) for k in range(5)]
     bumps = lambda eps: sum(sum(e.metrics.bumps) for e in eps)  # noqa: E731
     assert bumps(quiet) == 0 and bumps(noisy) > 0
     assert all(e.status == "complete" for e in quiet + noisy)

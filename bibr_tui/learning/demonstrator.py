@@ -14,6 +14,15 @@ ties between equally cheap plans are broken by a seeded random draw, so the
 demonstrator is deterministic for a seed. Agents move at constant speed (§V-A),
 so an agent that must wait pushes against a wall or the other agent: the cost
 counts that as bumps or collisions.
+
+In the pixel world (:mod:`bibr_tui.world.motion`) the demonstrator plans at the
+level of cells and executes in pixels (:class:`PixelDemonstrator`): each tick it
+takes the cell that holds each block's centre, asks the cell-level best response
+which way to go from there (joint: the exact joint cost-to-go table; BIBR: the
+shortest way around the cells the other block covers), and turns the block in
+the middle of the turning window — when it is centred in its cell — as a person
+aiming at the opening would. It also says how many ticks ahead each turn is due,
+so that a simulated participant can be early or late (:mod:`bibr_tui.study.headless`).
 """
 
 from __future__ import annotations
@@ -23,9 +32,12 @@ import itertools
 import random
 from collections.abc import Sequence
 
+from typing import NamedTuple
+
 from bibr_tui.learning.rollout import Policy
 from bibr_tui.world.dynamics import ACTIONS, DELTAS, Actions, Positions, step
-from bibr_tui.world.maps import GridMap
+from bibr_tui.world.maps import Cell, GridMap
+from bibr_tui.world.motion import OPPOSITE, World, as_world
 
 KEYS = ({"up": "w", "down": "s", "left": "a", "right": "d"},
         {"up": "up", "down": "down", "left": "left", "right": "right"})
@@ -120,8 +132,17 @@ class ScriptedDemonstrator:
     up in the map's exact cost-to-go table (:class:`JointValues`).
     """
 
-    def __init__(self, world: GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
+    def __new__(cls, world: World | GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
+                seed: int = 0):
+        if cls is ScriptedDemonstrator and as_world(world).pixels:
+            return PixelDemonstrator(as_world(world), demonstrated, others, seed=seed)
+        return super().__new__(cls)
+
+    def __init__(self, world: World | GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
                  seed: int = 0):
+        world = as_world(world)
+        self.cells_world = world
+        world = world.map
         self.world = world
         self.demonstrated = tuple(demonstrated)
         self.others = tuple(others)
@@ -144,6 +165,13 @@ class ScriptedDemonstrator:
                          for i in (0, 1))
             pos = step(self.world, pos, full).positions  # type: ignore[arg-type]
         self._k = 0
+
+    def intents(self, positions: Positions, current: tuple[str | None, str | None] = (None, None)
+                ) -> tuple["Intent | None", "Intent | None"]:
+        """What each demonstrated block should do (cells: every heading is due this tick)."""
+        acts = self.headings(positions, current)
+        return tuple(Intent(acts[i], 0, True) if i in self.demonstrated and acts[i] is not None else None
+                     for i in (0, 1))  # type: ignore[return-value]
 
     def headings(self, positions: Positions, current: tuple[str | None, str | None] = (None, None)) -> Actions:
         """Headings for the next tick (``None`` for agents it does not drive)."""
@@ -247,6 +275,8 @@ class JointValues:
         if math.isinf(v):
             raise NoBestResponse(f"no way for both agents to reach their goals from {positions}")
         c = sum(1 for i in (0, 1) if positions[i] != world.goals[i])
+        if c == 0:
+            return (None, None)
         choices = [ACTIONS if positions[i] != world.goals[i] else (None,) for i in (0, 1)]
         best: list[tuple[tuple, Actions]] = []
         for a0 in choices[0]:
@@ -262,3 +292,239 @@ class JointValues:
                 best.append((key, (a0, a1)))
         best.sort()
         return best[0][1]
+
+
+# --- the pixel world: plan in cells, execute in pixels ------------------------------------------------
+
+class Intent(NamedTuple):
+    """A heading a demonstrated block should take: ``due`` ticks from now (0: now). ``planned``: it was
+    foreseeable (a turn at a cell's middle), as opposed to a correction after a surprise (a bump, a
+    block that is out of line)."""
+
+    heading: str
+    due: int
+    planned: bool
+
+
+_SIGN = {"up": -1, "down": 1, "left": -1, "right": 1}
+_CELL_STEP = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
+
+
+class PixelDemonstrator:
+    """The scripted demonstrator of the pixel world (module docstring).
+
+    Per tick and demonstrated block: the cell ``C`` of its centre; the cell-level heading ``a`` from
+    ``C`` (cached per situation, so a lookup happens when a block changes cell); then, in pixels:
+
+    - the block must be *in line* with ``C`` across ``a`` (its cross coordinate within the 12 px
+      band of ``C``) to go that way; if it is and it is already moving across, the turn is due when
+      it is centred in ``C`` (the middle of the turning window);
+    - if it is not in line and its heading brings it into line, the turn is due at the centre too;
+      otherwise (pushed into a wall after an early turn, or past the opening after a late one) the
+      correction is to head back towards the centre of ``C`` — unplanned;
+    - in its goal cell, it heads on until it lies inside.
+    """
+
+    def __init__(self, world: World, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
+                 seed: int = 0):
+        self.world = world
+        self.grid = world.map
+        self.demonstrated = tuple(demonstrated)
+        self.others = tuple(others)
+        self.seed = seed
+        self.replans = 0
+        m = world.motion
+        self._cp, self._step = m.cell_px, m.step_px
+        self._slack = m.cell_px - m.block_px
+        self._centre = self._slack // 2
+        self._cache: dict[tuple, tuple[str | None, str | None]] = {}
+        self._joint: JointValues | None = None
+
+    # --- cell level ------------------------------------------------------------------------------
+    def _cell_actions(self, positions: Positions, current: tuple[str | None, str | None]
+                      ) -> tuple[str | None, str | None]:
+        w = self.world
+        cells = (w.cell_of(positions[0]), w.cell_of(positions[1]))
+        done = (w.done(0, positions[0]), w.done(1, positions[1]))
+        if len(self.demonstrated) == 2 and cells[0] != cells[1]:
+            key = ("joint", cells, done, current)
+            hit = self._cache.get(key)
+            if hit is None:
+                if self._joint is None:
+                    self._joint = JointValues.of(self.grid)
+                try:
+                    hit = self._joint.best_headings(cells, current, self.seed)
+                except NoBestResponse:
+                    hit = (current[0], current[1])
+                self._cache[key] = hit
+            return hit
+        out: list[str | None] = [None, None]
+        for i in self.demonstrated:
+            other = 1 - i
+            if self.others[other] is not None and not done[other]:
+                # the other block moves by its policy: plan around where it will be
+                key = ("bibr", i, cells[i], cells[other], current[i])
+                hit = self._cache.get(key)
+                if hit is None:
+                    hit = (self._space_time_step(i, positions, cells[i], current[i]), None)
+                    self._cache[key] = hit
+                out[i] = hit[0]
+                continue
+            blocked = frozenset(c for c in w.cells_under(positions[other]) if c != cells[i])
+            key = ("solo", i, cells[i], blocked, current[i])
+            hit = self._cache.get(key)
+            if hit is None:
+                hit = (self._solo_step(i, cells[i], blocked, current[i]), None)
+                self._cache[key] = hit
+            out[i] = hit[0]
+        return (out[0], out[1])
+
+    #: how far ahead (in cells crossed) the BIBR demonstrator foresees the other block
+    LOOKAHEAD_CELLS = 10
+
+    def _space_time_step(self, i: int, positions: Positions, cell: Cell, heading: str | None) -> str | None:
+        """The first cell step of the quickest way to the goal around the other block's *predicted*
+        path: its policy rolled forward while this block stays where it is (the policy is fixed,
+        §IV-A), cell by cell in time; waiting is pushing against a wall of the current cell. Beyond
+        the look-ahead the other block is taken to stay where the prediction leaves it."""
+        w, grid = self.world, self.grid
+        other = 1 - i
+        goal = grid.goals[i]
+        if cell == goal:
+            return None
+        span = w.motion.ticks_per_cell
+        horizon = self.LOOKAHEAD_CELLS * span
+        policy = self.others[other]
+        pos = positions
+        occupied: list[set[Cell]] = []  # per cell-step T: the cells the other covers around T
+        ticks_cells: list[frozenset[Cell]] = [frozenset(w.cells_under(pos[other]))]
+        for _ in range(horizon):
+            acts: list[str | None] = [None, None]
+            if not w.done(other, pos[other]):
+                acts[other] = policy(pos)  # type: ignore[misc]
+            pos = w.step(pos, (acts[0], acts[1])).positions
+            ticks_cells.append(frozenset(w.cells_under(pos[other])))
+        for T in range(self.LOOKAHEAD_CELLS + 1):
+            lo, hi = max(0, (T - 1) * span), min(horizon, (T + 1) * span)
+            occupied.append(set().union(*ticks_cells[lo:hi + 1]))
+        final = frozenset(c for c in ticks_cells[-1] if c != cell)
+        rest = grid.distances_to(goal, final)
+        free = grid.free
+
+        def can_wait(c: Cell) -> bool:
+            return any((c[0] + dr, c[1] + dc) not in free for dr, dc in _CELL_STEP.values())
+
+        # layered BFS over (cell, T); parent keeps the first step
+        layer: dict[Cell, str | None] = {cell: None}
+        best: tuple[int, int, str | None] | None = None
+        for T in range(self.LOOKAHEAD_CELLS + 1):
+            if goal in layer:
+                best = (T, T, layer[goal])
+                break
+            if T == self.LOOKAHEAD_CELLS:
+                # beyond the look-ahead the other block stays where the prediction leaves it
+                for c, first in sorted(layer.items()):
+                    d = rest.get(c)
+                    if d is not None and (best is None or T + d < best[0]):
+                        best = (T + d, T, first)
+                break
+            nxt: dict[Cell, str | None] = {}
+            for c, first in sorted(layer.items()):
+                options = []
+                if can_wait(c):
+                    options.append(("wait", c))
+                for a, (dr, dc) in _CELL_STEP.items():
+                    n = (c[0] + dr, c[1] + dc)
+                    if n in free:
+                        options.append((a, n))
+                for a, n in options:
+                    if n in occupied[T + 1] or n in nxt:
+                        continue
+                    nxt[n] = first if first is not None else a
+            layer = nxt
+            if not layer:
+                break
+        if best is None or best[2] is None:
+            return self._solo_step(i, cell, frozenset(), heading)
+        first = best[2]
+        if first != "wait":
+            return first
+        # wait: push against a wall of this cell (the current heading first)
+        walls = [a for a, (dr, dc) in _CELL_STEP.items() if (cell[0] + dr, cell[1] + dc) not in free]
+        return heading if heading in walls else walls[0]
+
+    def _solo_step(self, i: int, cell: Cell, blocked: frozenset[Cell], heading: str | None) -> str | None:
+        """One cell step on a shortest way around ``blocked``; the current heading first, then a draw
+        fixed by (seed, cell). ``None``: at the goal cell, or no way (keep going: a push or a wait)."""
+        goal = self.grid.goals[i]
+        if cell == goal:
+            return None
+        dist = self.grid.distances_to(goal, blocked)
+        here = dist.get(cell)
+        if here is None:
+            return heading
+        best = []
+        for a, (dr, dc) in _CELL_STEP.items():
+            n = (cell[0] + dr, cell[1] + dc)
+            if dist.get(n) == here - 1:
+                best.append((a != heading, hash((self.seed, cell, ACTIONS.index(a))), a))
+        return min(best)[2] if best else heading
+
+    # --- pixel level -----------------------------------------------------------------------------
+    def intents(self, positions: Positions, current: tuple[str | None, str | None] = (None, None)
+                ) -> tuple[Intent | None, Intent | None]:
+        w = self.world
+        acts = self._cell_actions(positions, current)
+        out: list[Intent | None] = [None, None]
+        for i in self.demonstrated:
+            if w.done(i, positions[i]):
+                continue
+            out[i] = self._execute(i, positions[i], w.cell_of(positions[i]), acts[i], current[i])
+        return (out[0], out[1])
+
+    def _execute(self, i: int, pos: tuple[int, int], cell: Cell, a: str | None, h: str | None) -> Intent | None:
+        cp, step, slack, centre = self._cp, self._step, self._slack, self._centre
+        x, y = pos
+        lo_x, lo_y = cell[1] * cp, cell[0] * cp
+        if a is None:
+            # in the goal cell: head on until the block lies inside it
+            if cell != self.grid.goals[i]:
+                return None if h is None else Intent(h, 0, False)
+            for coord, lo, neg, posd in ((x, lo_x, "left", "right"), (y, lo_y, "up", "down")):
+                if coord < lo:
+                    return Intent(posd, 0, h != posd)
+                if coord > lo + slack:
+                    return Intent(neg, 0, h != neg)
+            return None
+        horizontal = a in ("left", "right")
+        cross, lo = (y, lo_y) if horizontal else (x, lo_x)
+        cross_moves = (h in ("up", "down")) if horizontal else (h in ("left", "right"))
+        to_centre = lo + centre - cross
+        if h == a:
+            if self.world.fits(self.world.moved(pos, a)) or lo <= cross <= lo + slack:
+                return Intent(a, 0, True)
+            # pushing into a wall out of line (an early turn): back towards the middle of the cell
+            return Intent(self._towards(horizontal, to_centre), 0, False)
+        if h is None or not cross_moves:
+            return Intent(a, 0, True)  # the first key, or a reversal
+        # moving across ``a``'s direction: turn in the middle of the window
+        if to_centre != 0 and (to_centre > 0) == (_SIGN[h] > 0):
+            return Intent(a, abs(to_centre) // step, True)
+        if lo <= cross <= lo + slack:
+            return Intent(a, 0, True)
+        # past the opening (a late turn): back towards it
+        return Intent(self._towards(horizontal, to_centre), 0, False)
+
+    @staticmethod
+    def _towards(horizontal: bool, delta: int) -> str:
+        if horizontal:  # the cross coordinate is y
+            return "down" if delta > 0 else "up"
+        return "right" if delta > 0 else "left"
+
+    def headings(self, positions: Positions, current: tuple[str | None, str | None] = (None, None)) -> Actions:
+        """Noiseless key presses: each intent at the tick it is due (else the current heading)."""
+        out: list[str | None] = [None, None]
+        for i, it in enumerate(self.intents(positions, current)):
+            if it is not None:
+                out[i] = it.heading if it.due == 0 else current[i]
+        return (out[0], out[1])

@@ -28,6 +28,7 @@ from bibr_tui.study.seeds import derive
 from bibr_tui.world.dynamics import ACTIONS
 from bibr_tui.world.episode import Episode, EpisodeRecorder, Tick
 from bibr_tui.world.maps import GridMap
+from bibr_tui.world.motion import DEFAULT_MOTION, MOTIONS, World, as_world
 
 METHODS = ("bibr", "joint")
 GAME_STATUSES = ("in_progress", "succeeded", "rounds_exhausted", "abandoned")
@@ -44,10 +45,14 @@ class GameSettings:
     stop_on_success: bool = True
     aggregate_rounds: bool = False
     n_estimators: int = 10
+    #: the motion model (bibr_tui.world.motion): "pixels" (the paper's game) or "cells"
+    motion: str = DEFAULT_MOTION
 
     def __post_init__(self) -> None:
         if self.demos_per_round < 1 or self.max_rounds < 1 or self.n_estimators < 1:
             raise ValueError("demos_per_round, max_rounds and n_estimators must be at least 1")
+        if self.motion not in MOTIONS:
+            raise ValueError(f"unknown motion model {self.motion!r} (known: {', '.join(MOTIONS)})")
 
 
 def demonstrated_agents(method: str, round_index: int) -> tuple[int, ...]:
@@ -143,7 +148,7 @@ class LiveDemonstration:
         for i in (0, 1):
             if i in self.demonstrated:
                 acts[i] = self.headings[i]
-            elif self.policies[i] is not None and pos[i] != self.world.goals[i]:
+            elif self.policies[i] is not None and not self.world.done(i, pos[i]):
                 acts[i] = self.policies[i](pos)
         return self.recorder.tick((acts[0], acts[1]), self.controllers, t_ms)
 
@@ -163,10 +168,11 @@ class ResumeError(ValueError):
 
 
 class Game:
-    def __init__(self, world: GridMap, method: str, *, label: str, seed: int, index: int,
+    def __init__(self, world: World | GridMap, method: str, *, label: str, seed: int, index: int,
                  practice: bool = False, settings: GameSettings | None = None):
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+        world = as_world(world)
         self.world = world
         self.method = method
         self.label = label
@@ -270,11 +276,16 @@ class Game:
 
     # --- resume ---------------------------------------------------------------
     @classmethod
-    def from_record(cls, world: GridMap, rec: dict[str, Any], *, seed: int, index: int,
+    def from_record(cls, world: World | GridMap, rec: dict[str, Any], *, seed: int, index: int,
                     settings: GameSettings) -> "Game":
         """Rebuild a recorded game; every learned round is retrained from its stored
         demonstrations with its stored seeds, and must reproduce the stored training
         and rollout exactly, so the policies are those before the interruption."""
+        world = as_world(world)
+        recorded = (rec.get("motion") or {}).get("motion", "cells")
+        if recorded != world.motion.name:
+            raise ResumeError(f"game {rec['label']!r} was played in the {recorded} motion model, "
+                              f"not {world.motion.name}")
         if rec["map_sha256"] != world.sha256:
             raise ResumeError(f"game {rec['label']!r} was played on another version of map {rec['map']!r}")
         g = cls(world, rec["method"], label=rec["label"], seed=seed, index=index, practice=rec["practice"],
@@ -307,21 +318,47 @@ class Game:
     def to_json(self) -> dict[str, Any]:
         w = self.world
         return {
-            "label": self.label,
-            "map": w.name,
-            "map_sha256": w.sha256,
-            "map_rows": list(w.rows),
-            "method": self.method,
-            "practice": self.practice,
-            "status": self.status,
+            **self._head(),
             "rounds": [
                 {
-                    "index": r.index,
-                    "demonstrated_agents": list(r.demonstrated_agents),
+                    **self._round_head(r),
                     "demonstrations": [e.to_json(w) for e in r.demonstrations],
                     "rollout": r.rollout.to_json(w) if r.rollout is not None else None,
-                    "training": [t.to_json() for t in r.training],
                 }
                 for r in self.rounds
             ],
         }
+
+    def to_json_text(self) -> str:
+        """``json.dumps(self.to_json())`` (compact), reusing each finished episode's text."""
+        w = self.world
+        rounds = []
+        for r in self.rounds:
+            demos = ",".join(e.to_json_text(w) for e in r.demonstrations)
+            roll = r.rollout.to_json_text(w) if r.rollout is not None else "null"
+            rounds.append(_dumps(self._round_head(r))[:-1] + f',"demonstrations":[{demos}],"rollout":{roll}}}')
+        return _dumps(self._head())[:-1] + ',"rounds":[' + ",".join(rounds) + "]}"
+
+    def _head(self) -> dict[str, Any]:
+        w = self.world
+        return {
+            "label": self.label,
+            "map": w.name,
+            "map_sha256": w.sha256,
+            "map_rows": list(w.rows),
+            "motion": w.motion.to_json(),
+            "method": self.method,
+            "practice": self.practice,
+            "status": self.status,
+        }
+
+    @staticmethod
+    def _round_head(r: Round) -> dict[str, Any]:
+        return {"index": r.index, "demonstrated_agents": list(r.demonstrated_agents),
+                "training": [t.to_json() for t in r.training]}
+
+
+def _dumps(obj: Any) -> str:
+    import json
+
+    return json.dumps(obj, ensure_ascii=False, separators=(",", ":"))

@@ -8,24 +8,30 @@ at 0 and the first tick fires one tick later. If no best response exists (the
 other agent's policy blocks the way for good), the participant keeps its
 heading until the time limit and the demonstration is ``timed_out``.
 
-The noise model (docs/simulation.md) acts on the *heading changes* the
-demonstrator wants. Whenever the best response asks agent ``i`` to take a new
-heading:
+The noise model (docs/simulation.md) acts on the key presses the demonstrator
+wants, in milliseconds, so it means the same at any tick and in either motion
+model. The demonstrator says, per block, which heading it wants and in how many
+ticks it is due (:class:`~bibr_tui.learning.demonstrator.Intent`):
 
-1. **reaction delay** — the key is pressed ``d`` ticks late, ``d`` geometric
-   with mean ``reaction_ticks`` (P(d = k) = (1 − q) qᵏ, q = m / (1 + m)); the
-   block keeps going the old way meanwhile (a late turn, often a bump);
-2. **wrong turn** — with probability ``wrong_turn``, the participant first
-   presses one of the other directions for one tick, then corrects;
-3. **divided attention** (joint play only, the paper's bilateral deficit, §I–II)
-   — with strength ``attention`` ≥ 0, the mean delay becomes
-   ``reaction_ticks × (1 + attention)``, the wrong-turn probability
-   ``wrong_turn × (1 + attention)``, and when both hands must change heading in
-   the same tick the second waits a further geometric delay of mean
-   ``attention`` ticks (one key at a time).
+1. **timing of a planned turn** — a turn the participant sees coming (at the
+   middle of a cell's turning window in the pixel world; every heading change in
+   the cells model) is pressed at its due time plus an error drawn from
+   N(0, ``timing_sd_ms``): early presses push the block into the corner's wall
+   (bumps), late ones overshoot the opening;
+2. **reaction to a surprise** — a correction nobody planned (after an early or
+   late turn, a bump, the other block in the way) waits a reaction time,
+   geometric in ticks with mean ``reaction_ms``;
+3. **wrong turn** — with probability ``wrong_turn``, a planned turn first goes
+   one of the two other ways for one tick, then is corrected;
+4. **divided attention** (joint play only, the paper's bilateral deficit, §I–II)
+   — with strength ``attention`` ≥ 0, the timing spread, the reaction time and
+   the wrong-turn probability are multiplied by ``1 + attention``, and when both
+   hands must press in the same tick the second waits a further reaction time of
+   mean ``attention × reaction_ms``.
 
-After any deviation the demonstrator plans again from where the blocks really
-are. The parameters are flags; none was tuned to the paper's numbers.
+The first key of a demonstration is not delayed: the clock starts with it. After
+any deviation the demonstrator decides again from where the blocks really are.
+The parameters are flags; none was tuned to the paper's numbers.
 """
 
 from __future__ import annotations
@@ -47,13 +53,16 @@ MAX_CONSECUTIVE_TIMEOUTS = 3
 
 @dataclass(frozen=True)
 class NoiseModel:
-    reaction_ticks: float = 0.5
+    #: spread (SD) of the press of a planned turn around its due moment
+    timing_sd_ms: float = 30.0
+    #: mean delay of an unplanned correction
+    reaction_ms: float = 250.0
     wrong_turn: float = 0.03
     attention: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.reaction_ticks < 0 or not 0 <= self.wrong_turn <= 1 or self.attention < 0:
-            raise ValueError("noise: reaction_ticks >= 0, 0 <= wrong_turn <= 1, attention >= 0")
+        if self.timing_sd_ms < 0 or self.reaction_ms < 0 or not 0 <= self.wrong_turn <= 1 or self.attention < 0:
+            raise ValueError("noise: timing_sd_ms >= 0, reaction_ms >= 0, 0 <= wrong_turn <= 1, attention >= 0")
 
 
 def geometric(rng: random.Random, mean: float) -> int:
@@ -73,41 +82,52 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
     live = game.new_demonstration()
     demo = ScriptedDemonstrator(game.world, live.demonstrated, live.policies, seed=seed)
     joint = len(live.demonstrated) == 2
-    mean_delay = noise.reaction_ticks * (1 + noise.attention if joint else 1)
-    p_wrong = min(1.0, noise.wrong_turn * (1 + noise.attention if joint else 1))
-    # per agent: list of (tick, heading) presses still to come, and the heading they aim at
+    scale = 1 + noise.attention if joint else 1.0
+    sd_ticks = noise.timing_sd_ms * scale / tick_ms
+    reaction_ticks = noise.reaction_ms * scale / tick_ms
+    p_wrong = min(1.0, noise.wrong_turn * scale)
+    # per block: the presses still to come [(tick, heading)], and the heading they aim at
     queue: dict[int, list[tuple[int, str]]] = {i: [] for i in live.demonstrated}
     aim: dict[int, str | None] = {i: None for i in live.demonstrated}
     max_ticks = int(time_limit_s * 1000 // tick_ms)
     stuck = False
     for k in range(1, max_ticks + 1):
         t_key = 0.0 if not live.started else (k - 0.5) * tick_ms
-        if not stuck:
+        # the participant's intention (what it has decided to press) breaks ties, not the heading
+        # still latched while its reaction is under way
+        intended = (aim.get(0) or live.headings[0], aim.get(1) or live.headings[1])
+        if stuck:
+            wants: tuple = (None, None)
+        else:
             try:
-                # the participant's intention (what it has decided to press) breaks ties, not the
-                # heading still latched while its reaction is under way
-                intended = tuple(aim.get(i) or live.headings[i] for i in (0, 1))
-                want = demo.headings(live.positions, intended)
-            except NoBestResponse:
-                stuck = True
-                want = (None, None)
-            changes = [i for i in live.demonstrated if want[i] is not None and want[i] != aim[i]]
-            for n, i in enumerate(changes):
-                aim[i] = want[i]
-                if live.headings[i] == want[i]:
-                    queue[i] = []
-                    continue
-                # the first heading of a demonstration has no reaction delay: the clock starts at the key
-                d = 0 if live.headings[i] is None else geometric(rng, mean_delay)
-                if joint and n == 1:
-                    d += geometric(rng, noise.attention)
-                presses = []
-                if live.headings[i] is not None and rng.random() < p_wrong:
-                    wrong = rng.choice([a for a in ACTIONS if a not in (want[i], live.headings[i])])
-                    presses.append((k + d, wrong))
-                    d += 1
-                presses.append((k + d, want[i]))
-                queue[i] = presses
+                wants = demo.intents(live.positions, intended)
+            except NoBestResponse:  # the other block's policy blocks the way for good: the time limit ends it
+                stuck, wants = True, (None, None)
+        n_new = 0
+        for i in live.demonstrated:
+            it = wants[i]
+            if it is None or it.heading == aim[i]:
+                continue
+            aim[i] = it.heading
+            if live.headings[i] == it.heading:
+                queue[i] = []
+                continue
+            if live.headings[i] is None:
+                d = 0  # the first key starts the clock
+            elif it.planned:
+                d = max(0, it.due + round(rng.gauss(0.0, sd_ticks))) if sd_ticks > 0 else it.due
+            else:
+                d = geometric(rng, reaction_ticks)
+            if joint and n_new == 1:  # one key at a time: the second hand waits
+                d += geometric(rng, noise.attention * noise.reaction_ms / tick_ms)
+            n_new += 1
+            presses = []
+            if it.planned and live.headings[i] is not None and rng.random() < p_wrong:
+                wrong = rng.choice([a for a in ACTIONS if a not in (it.heading, live.headings[i])])
+                presses.append((k + d, wrong))
+                d += 1
+            presses.append((k + d, it.heading))
+            queue[i] = presses
         for i in live.demonstrated:
             while queue[i] and queue[i][0][0] <= k:
                 _, heading = queue[i].pop(0)
@@ -120,7 +140,7 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
     return live.finish("timed_out", extra={"tick_ms": tick_ms, "late_ticks": 0})
 
 
-NOISELESS = NoiseModel(reaction_ticks=0.0, wrong_turn=0.0, attention=0.0)
+NOISELESS = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, attention=0.0)
 
 
 def scripted_demonstration(game: Game, seed: int, *, tick_ms: float = DEFAULT_TICK_MS,

@@ -113,7 +113,7 @@ class Protocol:
 
 TOP_KEYS = {"name", "description", "assignment", "conditions", "consent", "instructions", "defaults",
             "games", "survey"}
-SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_rounds", "n_estimators"}
+SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_rounds", "n_estimators", "motion"}
 GAME_KEYS = {"label", "map", "method", "practice", "order"} | SETTING_KEYS
 SURVEY_KEYS = {"enabled", "question", "comment"}
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,39}$")
@@ -201,6 +201,13 @@ def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
             v = typed(obj, k, bool, table)
             if v is not None:
                 values[k] = v
+        motion = typed(obj, "motion", str, table)
+        if motion is not None:
+            from bibr_tui.world.motion import MOTIONS
+
+            if motion not in MOTIONS:
+                fail(table, "motion", f"motion must be one of {', '.join(MOTIONS)}, not {motion!r}")
+            values["motion"] = motion
         return replace(base, **values)
 
     defaults = settings_from(defaults_raw, "defaults", GameSettings())
@@ -294,9 +301,10 @@ def pilot() -> Protocol:
 
 
 def play(map_name: str, method: str, *, label: str | None = None, demos_per_round: int = 5,
-         max_rounds: int = 5) -> Protocol:
+         max_rounds: int = 5, motion: str | None = None) -> Protocol:
     """One game on any map, no survey (``bibr-tui play``)."""
-    settings = GameSettings(demos_per_round=demos_per_round, max_rounds=max_rounds, stop_on_success=True)
+    settings = GameSettings(demos_per_round=demos_per_round, max_rounds=max_rounds, stop_on_success=True,
+                            **({"motion": motion} if motion else {}))
     return Protocol(
         name="play",
         games=(GameSpec(label or map_name, map_name, method=method, settings=settings),),

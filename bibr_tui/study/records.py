@@ -25,7 +25,10 @@ from typing import Any
 
 from bibr_tui import __version__
 
-SCHEMA_VERSION = 1
+#: 2: the motion model (pixels by default) in settings and games; positions in its units.
+SCHEMA_VERSION = 2
+#: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models).
+READABLE_SCHEMA_VERSIONS = (1, 2)
 ENV_DATA_DIR = "BIBR_TUI_DATA_DIR"
 PARTICIPANT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,39}$")
 PARTICIPANT_RULE = "1-40 characters of A-Z a-z 0-9 _ -, starting with a letter or digit"
@@ -100,6 +103,15 @@ class Session:
             raise ValueError(f"unknown condition {self.condition!r} (known: {', '.join(CONDITIONS)})")
 
     def to_json(self) -> dict[str, Any]:
+        return {**self._head(), "games": [g.to_json() for g in self.games]}
+
+    def to_json_text(self) -> str:
+        """``json.dumps(self.to_json())`` (compact) without re-serialising finished episodes:
+        a pilot session at the 20 ms tick holds some 70 episodes of 200-300 ticks."""
+        games = ",".join(g.to_json_text() for g in self.games)
+        return json.dumps(self._head(), ensure_ascii=False, separators=(",", ":"))[:-1] + f',"games":[{games}]}}'
+
+    def _head(self) -> dict[str, Any]:
         return {
             "schema_version": SCHEMA_VERSION,
             "session_id": self.session_id,
@@ -114,7 +126,6 @@ class Session:
             "protocol_source": self.protocol_source,
             "assignment": self.assignment,
             "settings": dict(self.settings),
-            "games": [g.to_json() for g in self.games],
             "survey": self.survey,
         }
 
@@ -167,7 +178,7 @@ class SessionStore:
     def save(self, session: Session) -> Path:
         self.ensure()
         path = self.path_for(session.session_id)
-        atomic_write_text(path, json.dumps(session.to_json(), ensure_ascii=False, separators=(",", ":")))
+        atomic_write_text(path, session.to_json_text())
         return path
 
     def lock(self, session_id: str):

@@ -32,11 +32,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.study.records import MAX_SESSION_BYTES, SCHEMA_VERSION, SessionStore
+from bibr_tui.study.records import MAX_SESSION_BYTES, READABLE_SCHEMA_VERSIONS, SessionStore
 from bibr_tui.world.maps import MapError, parse_map
 
 METHODS = ("bibr", "joint")
-CSV_COLUMNS = ("session", "participant", "simulated", "condition", "protocol", "game", "map", "method", "practice",
+CSV_COLUMNS = ("session", "participant", "simulated", "condition", "protocol", "motion", "game", "map", "method",
+               "practice",
                "round", "kind", "index", "status", "steps_0", "steps_1", "turns_0", "turns_1", "bumps_0", "bumps_1",
                "collisions_0", "collisions_1", "success", "success_rate")
 
@@ -53,8 +54,9 @@ def _check_record(rec: Any) -> str | None:
     """The first structural problem of a session record (None: usable)."""
     if not isinstance(rec, dict):
         return "not a JSON object"
-    if rec.get("schema_version") != SCHEMA_VERSION:
-        return f"schema_version {rec.get('schema_version')!r}, this bibr-tui reads {SCHEMA_VERSION}"
+    if rec.get("schema_version") not in READABLE_SCHEMA_VERSIONS:
+        return (f"schema_version {rec.get('schema_version')!r}, this bibr-tui reads "
+                f"{', '.join(map(str, READABLE_SCHEMA_VERSIONS))}")
     for key in ("session_id", "participant_id", "simulated", "protocol", "condition", "games", "finished_at"):
         if key not in rec:
             return f"missing {key!r}"
@@ -182,13 +184,30 @@ def agent_mean(ep: dict[str, Any], metric: str, agents: Iterable[int]) -> float:
     return sum(vals) / len(vals)
 
 
-def visited_cells(ep: dict[str, Any]) -> set[tuple[int, int]]:
+def session_motion(rec: dict[str, Any]) -> dict[str, Any]:
+    """The motion model of a session (version-1 files: the cells model)."""
+    st = rec.get("settings") or {}
+    if "motion" not in st:
+        return {"motion": "cells", "cell_px": 1, "block_px": 1}
+    return st
+
+
+def visited_cells(ep: dict[str, Any], motion: dict[str, Any] | None = None) -> set[tuple[int, int]]:
+    """Map cells visited: those holding a block's centre (cells model: the block's cell)."""
+    if motion is None or motion.get("motion", "cells") == "cells":
+        def cell(p):
+            return (p[0], p[1])
+    else:
+        cp, half = motion["cell_px"], motion["block_px"] // 2
+
+        def cell(p):
+            return ((p[1] + half) // cp, (p[0] + half) // cp)
     cells = set()
     for t in ep["ticks"]:
         for p in t["positions"]:
-            cells.add((p[0], p[1]))
+            cells.add(cell(p))
     for p in ep["final_positions"]:
-        cells.add((p[0], p[1]))
+        cells.add(cell(p))
     return cells
 
 
@@ -199,13 +218,17 @@ def first_full_round(method: str) -> int:
 
 # --- the report ----------------------------------------------------------------------------------------
 
-def build(loaded: Loaded, *, include_simulated: bool = False) -> dict[str, Any]:
+def build(loaded: Loaded, *, include_simulated: bool = False, motion: str = "pixels") -> dict[str, Any]:
+    """The report over the sessions of one motion model (the others are counted as excluded: a step
+    of 2 px and a step of one cell do not average)."""
     excluded = {"unreadable": len(loaded.unreadable), "simulated_sessions": 0, "unfinished_sessions": 0,
-                "play_sessions": 0, "practice_games": 0, "games_not_finished": 0}
+                "play_sessions": 0, "other_motion_sessions": 0, "practice_games": 0, "games_not_finished": 0}
     within: list[dict] = []
     between: list[dict] = []
     for s in loaded.sessions:
-        if s["simulated"] and not include_simulated:
+        if session_motion(s)["motion"] != motion:
+            excluded["other_motion_sessions"] += 1
+        elif s["simulated"] and not include_simulated:
             excluded["simulated_sessions"] += 1
         elif not s["finished_at"]:
             excluded["unfinished_sessions"] += 1
@@ -290,7 +313,7 @@ def build(loaded: Loaded, *, include_simulated: bool = False) -> dict[str, Any]:
                     for d in r["demonstrations"]:
                         if d["status"] != "complete":
                             continue
-                        cells = visited_cells(d)
+                        cells = visited_cells(d, session_motion(s))
                         mine |= cells
                         for cell in cells:
                             visits[cell] += 1
@@ -326,7 +349,7 @@ def build(loaded: Loaded, *, include_simulated: bool = False) -> dict[str, Any]:
             factorial[map_name][m].pop("_values")
     return {
         "included": {"within_sessions": len(within), "between_sessions": len(between),
-                     "simulated_included": include_simulated},
+                     "simulated_included": include_simulated, "motion": motion},
         "excluded": excluded,
         "unreadable": [{"path": p, "reason": why} for p, why in loaded.unreadable],
         "pilot": pilot,
@@ -351,7 +374,8 @@ def episode_rows(loaded: Loaded, *, include_simulated: bool = False) -> list[dic
                     m = ep["metrics"]
                     rows.append({
                         "session": s["session_id"], "participant": s["participant_id"], "simulated": s["simulated"],
-                        "condition": s["condition"], "protocol": s["protocol"], "game": g["label"], "map": g["map"],
+                        "condition": s["condition"], "protocol": s["protocol"],
+                        "motion": session_motion(s)["motion"], "game": g["label"], "map": g["map"],
                         "method": g["method"], "practice": g["practice"], "round": r["index"], "kind": ep["kind"],
                         "index": k, "status": ep["status"],
                         **{f"{name}_{i}": m[name][i] for name in ("steps", "turns", "bumps", "collisions") for i in (0, 1)},

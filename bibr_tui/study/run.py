@@ -9,7 +9,7 @@ go through it, so they write the same files.
 from __future__ import annotations
 
 import secrets
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,10 +19,22 @@ from bibr_tui.study.assignment import balanced_condition
 from bibr_tui.study.game import ResumeError
 from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocols_dir, load_protocol
 from bibr_tui.study.records import Session, SessionStore, new_participant_id, new_session_id, utc_now
-from bibr_tui.world.maps import GridMap, resolve_map
+from bibr_tui.world.maps import resolve_map
+from bibr_tui.world.motion import World, get_motion, make_world
 
-DEFAULT_TICK_MS = 100
+#: The tick of the default (pixel) motion model: the paper's 20 ms (the cells model's is 100 ms).
+DEFAULT_TICK_MS = 20
+#: The shortest tick period accepted: below it the event loop cannot hold the schedule.
+MIN_TICK_MS = 5.0
 DEFAULT_TIME_LIMIT_S = 60.0
+
+
+def with_motion(plan: list[GameSpec], motion: str | None) -> list[GameSpec]:
+    """The plan with every game in ``motion`` (``None``: as the protocol says)."""
+    if motion is None:
+        return plan
+    get_motion(motion)
+    return [replace(spec, settings=replace(spec.settings, motion=motion)) for spec in plan]
 
 
 @dataclass(frozen=True)
@@ -41,9 +53,9 @@ class GameSummary:
 
 class StudyRun:
     def __init__(self, protocol: Protocol, store: SessionStore, *, participant_id: str | None = None,
-                 condition: str | None = None, seed: int | None = None, tick_ms: float = DEFAULT_TICK_MS,
+                 condition: str | None = None, seed: int | None = None, tick_ms: float | None = None,
                  time_limit_s: float = DEFAULT_TIME_LIMIT_S, simulated: bool = False,
-                 session_id: str | None = None, balanced_in_process: bool = False):
+                 session_id: str | None = None, balanced_in_process: bool = False, motion: str | None = None):
         self.protocol = protocol
         self.store = store
         self.seed = int(seed) if seed is not None else secrets.randbits(31)
@@ -58,10 +70,15 @@ class StudyRun:
             condition = balanced_condition(store.data_dir, protocol.name, protocol.conditions,
                                            participant=pid, session_id=sid)
         self.condition = protocol.choose_condition(self.seed, condition)
-        self.plan: list[GameSpec] = protocol.plan(self.seed, self.condition)
-        # Load every map now: a broken map is an error before the participant starts.
-        self.worlds: list[GridMap] = [resolve_map(spec.map) for spec in self.plan]
-        self.tick_ms = tick_ms
+        self.plan: list[GameSpec] = with_motion(protocol.plan(self.seed, self.condition), motion)
+        # Load every map now: a broken map, or one too large for its motion model, is an error before
+        # the participant starts.
+        self.worlds: list[World] = [make_world(resolve_map(spec.map), spec.settings.motion) for spec in self.plan]
+        main = get_motion(motion or protocol.settings.motion)
+        self.tick_ms = float(tick_ms) if tick_ms is not None else main.tick_ms
+        if self.tick_ms < MIN_TICK_MS:
+            raise ValueError(f"a tick of {self.tick_ms:g} ms is too short for this machine to hold; "
+                             f"use at least {MIN_TICK_MS:g} ms")
         self.time_limit_s = time_limit_s
         s = protocol.settings
         self.session = Session(
@@ -75,7 +92,10 @@ class StudyRun:
             Path(protocol.source).parent == bundled_protocols_dir() else protocol.source,
             assignment=assignment,
             settings={
-                "tick_ms": tick_ms,
+                **main.to_json(),
+                # --motion given: every game of the session is in it (a resume keeps it so)
+                "motion_forced": motion is not None,
+                "tick_ms": self.tick_ms,
                 "demos_per_round": s.demos_per_round,
                 "max_rounds": s.max_rounds,
                 "n_estimators": s.n_estimators,
@@ -97,8 +117,8 @@ class StudyRun:
 
         rec = store.load(session_id)
         if rec.get("schema_version") != SCHEMA_VERSION:
-            raise ResumeError(f"session {session_id}: schema version {rec.get('schema_version')!r}, "
-                              f"this bibr-tui reads {SCHEMA_VERSION}")
+            raise ResumeError(f"session {session_id}: schema version {rec.get('schema_version')!r}; this bibr-tui "
+                              f"resumes version {SCHEMA_VERSION} (older sessions still load, report and replay)")
         if rec.get("finished_at"):
             raise ResumeError(f"session {session_id} is finished; nothing to resume")
         if protocol is None:
@@ -114,9 +134,10 @@ class StudyRun:
         self.store = store
         self.seed = int(rec["seed"])
         self.condition = rec["condition"]
-        self.plan = protocol.plan(self.seed, self.condition)
-        self.worlds = [resolve_map(spec.map) for spec in self.plan]
         st = rec["settings"]
+        self.plan = with_motion(protocol.plan(self.seed, self.condition),
+                                st["motion"] if st.get("motion_forced") else None)
+        self.worlds = [make_world(resolve_map(spec.map), spec.settings.motion) for spec in self.plan]
         self.tick_ms = st["tick_ms"]
         self.time_limit_s = st.get("time_limit_s", DEFAULT_TIME_LIMIT_S)
         self.session = Session(

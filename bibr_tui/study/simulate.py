@@ -25,7 +25,8 @@ from bibr_tui.study.seeds import derive
 
 
 def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, number: int, noise: NoiseModel, *,
-                         tick_ms: float = DEFAULT_TICK_MS, condition: str | None = None) -> Path:
+                         tick_ms: float | None = None, condition: str | None = None,
+                         motion: str | None = None) -> Path:
     """Run participant ``number`` of a simulation with seed ``seed``; return its session file."""
     pseed = derive(seed, "participant", number)
     pid = f"sim-{seed}-{number:03d}"
@@ -37,10 +38,10 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
         random.Random(derive(seed, "assignment", block_no)).shuffle(block)
         condition = block[pos]
     run = StudyRun(protocol, store, participant_id=pid, session_id=sid, condition=condition, seed=pseed,
-                   tick_ms=tick_ms, simulated=True, balanced_in_process=True)
+                   tick_ms=tick_ms, simulated=True, balanced_in_process=True, motion=motion)
     run.session.settings["noise"] = asdict(noise)
     while (game := run.next_game()) is not None:
-        play_noisy_game(game, derive(pseed, "noise", game.index), noise, on_change=run.save, tick_ms=tick_ms)
+        play_noisy_game(game, derive(pseed, "noise", game.index), noise, on_change=run.save, tick_ms=run.tick_ms)
     return run.finish()
 
 
@@ -56,14 +57,14 @@ def play_noisy_game(game: Game, seed: int, noise: NoiseModel, *, on_change: Call
 
 
 def _worker(args: tuple) -> str:
-    protocol, data_dir, seed, number, noise, tick_ms, condition = args
+    protocol, data_dir, seed, number, noise, tick_ms, condition, motion = args
     return str(simulate_participant(protocol, SessionStore(Path(data_dir)), seed, number, noise,
-                                    tick_ms=tick_ms, condition=condition))
+                                    tick_ms=tick_ms, condition=condition, motion=motion))
 
 
 def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed: int, noise: NoiseModel,
-             jobs: int = 1, tick_ms: float = DEFAULT_TICK_MS, condition: str | None = None,
-             progress: Callable[[str], None] | None = None) -> list[str]:
+             jobs: int = 1, tick_ms: float | None = None, condition: str | None = None,
+             progress: Callable[[str], None] | None = None, motion: str | None = None) -> list[str]:
     """Simulate ``participants`` participants; ``jobs`` processes give the same files as one."""
     store.ensure()
     clash = [session_id_for(protocol, seed, n) for n in range(1, participants + 1)
@@ -71,7 +72,8 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
     if clash:
         raise FileExistsError(f"{len(clash)} simulated session(s) with seed {seed} exist already in "
                               f"{store.sessions_dir} (e.g. {clash[0]}); use another --seed or --data-dir")
-    tasks = [(protocol, str(store.data_dir), seed, n, noise, tick_ms, condition) for n in range(1, participants + 1)]
+    tasks = [(protocol, str(store.data_dir), seed, n, noise, tick_ms, condition, motion)
+             for n in range(1, participants + 1)]
     out: list[str] = []
     if jobs <= 1:
         for t in tasks:

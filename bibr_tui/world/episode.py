@@ -13,6 +13,13 @@ the per-tick record only:
 
 A tick's ``positions`` are those before its moves; the next tick's positions
 (or the episode's ``final_positions``) are those after them.
+
+A rollout that ends early on a repeated state (``end_reason = "loop"``) records
+its ticks up to the repeat and ``loop_start``, the tick whose positions the final
+ones repeat. The policies are deterministic, so from there it would cycle
+through ticks ``loop_start … end`` until its horizon; its metrics count that
+whole trajectory up to the horizon, as if it had run (the paper's learned
+trajectories are measured whole).
 """
 
 from __future__ import annotations
@@ -20,8 +27,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from bibr_tui.world.dynamics import ACTIONS, Actions, Positions, step
+import json
+
 from bibr_tui.world.maps import GridMap
+from bibr_tui.world.motion import ACTIONS, Actions, Positions, World, as_world
 
 CONTROLLERS = ("human", "policy", "hold", "done")
 DEMO_STATUSES = ("complete", "abandoned", "timed_out")
@@ -71,16 +80,27 @@ class Metrics:
         return {k: list(getattr(self, k)) for k in ("steps", "turns", "bumps", "collisions")}
 
 
-def compute_metrics(world: GridMap, ticks: list[Tick] | tuple[Tick, ...]) -> Metrics:
-    """The metrics of the module docstring, from the per-tick record."""
+def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...], *,
+                    horizon: int | None = None, loop_start: int | None = None) -> Metrics:
+    """The metrics of the module docstring, from the per-tick record. With ``loop_start`` (a rollout
+    ended on a repeated state), ticks ``loop_start …`` repeat until ``horizon`` ticks are counted."""
+    w = as_world(world)
+    done = w.done
     steps = [0, 0]
     turns = [0, 0]
     bumps = [0, 0]
     collisions = [0, 0]
     last: list[str | None] = [None, None]
-    for t in ticks:
+    seq: list[Tick] | tuple[Tick, ...] = ticks
+    if loop_start is not None and horizon is not None and len(ticks) < horizon:
+        n = len(ticks)
+        cycle = n - loop_start
+        if not 0 <= loop_start < n:
+            raise ValueError(f"loop_start {loop_start} outside the {n} recorded ticks")
+        seq = [*ticks, *(ticks[loop_start + (j - n) % cycle] for j in range(n, horizon))]
+    for t in seq:
         for i in (0, 1):
-            if t.positions[i] != world.goals[i]:
+            if not done(i, t.positions[i]):
                 steps[i] += 1
             a = t.actions[i]
             if a is not None:
@@ -106,11 +126,23 @@ class Episode:
     horizon: int | None = None  # rollouts
     end_reason: str | None = None  # rollouts: "success" | "loop" | "horizon"
     extra: dict[str, Any] = field(default_factory=dict)
+    loop_start: int | None = None  # rollouts ended by "loop": the tick the final positions repeat
 
-    def success_flags(self, world: GridMap) -> tuple[bool, bool]:
-        return (self.final_positions[0] == world.goals[0], self.final_positions[1] == world.goals[1])
+    def success_flags(self, world: World | GridMap) -> tuple[bool, bool]:
+        w = as_world(world)
+        return (w.done(0, self.final_positions[0]), w.done(1, self.final_positions[1]))
 
-    def to_json(self, world: GridMap) -> dict[str, Any]:
+    def to_json_text(self, world: World | GridMap) -> str:
+        """:meth:`to_json` as compact JSON text, built once (a session file is rewritten after every
+        demonstration, and at a 20 ms tick its episodes are most of its megabytes)."""
+        cached = self.__dict__.get("_text")
+        if cached is not None and cached[0] is world:
+            return cached[1]
+        text = json.dumps(self.to_json(world), ensure_ascii=False, separators=(",", ":"))
+        self.__dict__["_text"] = (world, text)
+        return text
+
+    def to_json(self, world: World | GridMap) -> dict[str, Any]:
         """The record of this episode. Episodes do not change once finished, so the dict is
         built once and reused: the session file is rewritten after every demonstration."""
         cached = self.__dict__.get("_json")
@@ -132,6 +164,8 @@ class Episode:
             d["success_rate"] = (flags[0] + flags[1]) / 2
             d["horizon"] = self.horizon
             d["end_reason"] = self.end_reason
+            if self.loop_start is not None:
+                d["loop_start"] = self.loop_start
         d.update(self.extra)
         self.__dict__["_json"] = (world, d)
         return d
@@ -141,7 +175,7 @@ class Episode:
         sp, fp = d["start_positions"], d["final_positions"]
         m = d["metrics"]
         known = {"kind", "status", "start_positions", "ticks", "final_positions", "metrics", "keys",
-                 "success", "success_rate", "horizon", "end_reason"}
+                 "success", "success_rate", "horizon", "end_reason", "loop_start"}
         return cls(
             kind=d["kind"],
             status=d["status"],
@@ -153,6 +187,7 @@ class Episode:
             horizon=d.get("horizon"),
             end_reason=d.get("end_reason"),
             extra={k: v for k, v in d.items() if k not in known},
+            loop_start=d.get("loop_start"),
         )
 
 
@@ -163,9 +198,10 @@ class EpisodeRecorder:
     recorded actions (replay equality holds by construction, and is tested).
     """
 
-    def __init__(self, world: GridMap, kind: str, start: Positions | None = None):
+    def __init__(self, world: World | GridMap, kind: str, start: Positions | None = None):
         if kind not in ("demonstration", "rollout"):
             raise ValueError(f"unknown episode kind {kind!r}")
+        world = as_world(world)
         self.world = world
         self.kind = kind
         self.start: Positions = start if start is not None else world.starts
@@ -174,7 +210,7 @@ class EpisodeRecorder:
         self.keys: list[dict[str, Any]] = []
 
     def done(self, agent: int) -> bool:
-        return self.positions[agent] == self.world.goals[agent]
+        return self.world.done(agent, self.positions[agent])
 
     @property
     def all_done(self) -> bool:
@@ -190,7 +226,7 @@ class EpisodeRecorder:
                 ctrl[i] = "done"
             elif acts[i] is not None and acts[i] not in ACTIONS:
                 raise ValueError(f"unknown action {acts[i]!r}")
-        result = step(self.world, self.positions, (acts[0], acts[1]))
+        result = self.world.step(self.positions, (acts[0], acts[1]))
         t = Tick(
             t_ms=t_ms,
             positions=self.positions,
@@ -207,7 +243,7 @@ class EpisodeRecorder:
         self.keys.append({"t_ms": t_ms, "key": key})
 
     def finish(self, status: str, *, horizon: int | None = None, end_reason: str | None = None,
-               extra: dict[str, Any] | None = None) -> Episode:
+               extra: dict[str, Any] | None = None, loop_start: int | None = None) -> Episode:
         allowed = DEMO_STATUSES if self.kind == "demonstration" else ROLLOUT_STATUSES
         if status not in allowed:
             raise ValueError(f"status {status!r} is not one of {allowed} for a {self.kind}")
@@ -217,38 +253,47 @@ class EpisodeRecorder:
             start_positions=self.start,
             ticks=list(self.ticks),
             final_positions=self.positions,
-            metrics=compute_metrics(self.world, self.ticks),
+            metrics=compute_metrics(self.world, self.ticks, horizon=horizon, loop_start=loop_start),
             keys=list(self.keys) if self.kind == "demonstration" else None,
             horizon=horizon,
             end_reason=end_reason,
             extra=dict(extra or {}),
+            loop_start=loop_start,
         )
 
 
-def replay(world: GridMap, episode: Episode) -> list[Positions]:
+def replay(world: World | GridMap, episode: Episode) -> list[Positions]:
     """Positions after each tick, recomputed from the recorded actions alone."""
+    w = as_world(world)
     pos = episode.start_positions
     out = []
     for t in episode.ticks:
-        pos = step(world, pos, t.actions).positions
+        pos = w.step(pos, t.actions).positions
         out.append(pos)
     return out
 
 
-def check_replay(world: GridMap, episode: Episode) -> list[str]:
+def check_replay(world: World | GridMap, episode: Episode) -> list[str]:
     """Differences between the record and a replay of its actions (empty: consistent)."""
+    world = as_world(world)
     errors = []
     pos = episode.start_positions
     for n, t in enumerate(episode.ticks):
         if t.positions != pos:
             errors.append(f"tick {n}: recorded positions {t.positions} but replay gives {pos}")
             pos = t.positions
-        r = step(world, pos, t.actions)
+        r = world.step(pos, t.actions)
         if r.bumped != t.bumped or r.blocked != t.blocked:
             errors.append(f"tick {n}: recorded bumped/blocked {t.bumped}/{t.blocked}, replay {r.bumped}/{r.blocked}")
         pos = r.positions
     if pos != episode.final_positions:
         errors.append(f"final positions {episode.final_positions} but replay gives {pos}")
-    if compute_metrics(world, episode.ticks) != episode.metrics:
+    if episode.loop_start is not None:
+        if not 0 <= episode.loop_start < len(episode.ticks) or \
+                episode.ticks[episode.loop_start].positions != episode.final_positions:
+            errors.append(f"loop_start {episode.loop_start}: its positions are not the final ones")
+            return errors
+    if compute_metrics(world, episode.ticks, horizon=episode.horizon, loop_start=episode.loop_start) \
+            != episode.metrics:
         errors.append("stored metrics differ from those recomputed from the ticks")
     return errors
