@@ -304,3 +304,13 @@ def as_world(world: "World | GridMap") -> World:
 def make_world(grid: GridMap, motion: str | Motion = DEFAULT_MOTION) -> World:
     m = motion if isinstance(motion, Motion) else get_motion(motion)
     return World(grid, m) if m.name != "cells" else as_world(grid)
+
+
+def world_for_record(game: dict[str, Any]) -> World:
+    """The world a recorded game was played in, from the record alone (its ``map_rows`` and
+    ``motion``; version-1 records have no motion: the cells model)."""
+    from bibr_tui.world.maps import parse_map
+
+    rows = game["map_rows"]
+    grid = parse_map("name: recorded\n\n" + "\n".join(rows) + "\n", f"<map of game {game.get('label', '?')!r}>")
+    return make_world(grid, (game.get("motion") or {}).get("motion", "cells"))
