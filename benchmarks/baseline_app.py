@@ -30,9 +30,10 @@ class Minimal(App):
 
 
 class StaticMaze(App):
-    def __init__(self, rows: list[str], tick_ms: float, seconds: float, ticks_out: str):
+    def __init__(self, rows: list[str], tick_ms: float, seconds: float, ticks_out: str, cw: int = 8, ch: int = 2):
         super().__init__()
         self.rows = rows
+        self.cw, self.ch = cw, ch
         self.tick_ms = tick_ms
         self.n = int(seconds * 1000 / tick_ms)
         self.ticks_out = ticks_out
@@ -45,9 +46,11 @@ class StaticMaze(App):
     def text(self, k: int) -> str:
         agent = self.free[k % len(self.free)]
         lines = []
+        w = " " * self.cw
         for r, row in enumerate(self.rows):
-            lines.append("".join("[b blue]██[/]" if (r, c) == agent else ("[on grey50]  [/]" if ch == "#" else "  ")
-                                 for c, ch in enumerate(row)))
+            line = "".join(f"[b blue]{'█' * self.cw}[/]" if (r, c) == agent else (f"[on grey50]{w}[/]" if ch == "#" else w)
+                           for c, ch in enumerate(row))
+            lines.extend([line] * self.ch)
         return "\n".join(lines)
 
     def on_mount(self) -> None:
@@ -73,10 +76,12 @@ if __name__ == "__main__":
     ap.add_argument("--seconds", type=float, default=10)
     ap.add_argument("--ticks-out", default="/dev/null")
     ap.add_argument("--map", default="symmetric")
+    ap.add_argument("--cell", default="8x2", help="terminal columns x rows per map cell (ours at 80x24: 8x2)")
     a = ap.parse_args()
     if a.kind == "minimal":
         Minimal(a.hold).run()
     else:
         from bibr_tui.world.maps import resolve_map
 
-        StaticMaze(list(resolve_map(a.map).rows), a.tick_ms, a.seconds, a.ticks_out).run()
+        cw, ch = (int(v) for v in a.cell.split("x"))
+        StaticMaze(list(resolve_map(a.map).rows), a.tick_ms, a.seconds, a.ticks_out, cw, ch).run()

@@ -5,13 +5,17 @@
 
 Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs/benchmarks.md):
 
-  tick_jitter_p99_ms, dropped_ticks, bytes_per_tick_median, cpu_percent, peak_rss_mb
-      ``bibr-tui play … --autoplay --exit-after --tick-ms 50`` in a real pseudo-terminal (80x24);
-      tick times from the session file it writes, bytes from the pty master. Baseline: a Static
-      re-rendered every tick by ``set_interval`` (benchmarks/baseline_app.py) in the same pty.
+  tick_jitter_p99_ms, dropped_ticks, bytes_per_s_moving, cpu_percent_moving, peak_rss_mb
+      ``bibr-tui play symmetric --method joint --autoplay --exit-after`` in a real pseudo-terminal (80x24),
+      the pixel world at 20 ms; the ``cells_*`` rows: the same with ``--motion cells`` at 100 ms. Tick
+      times from the session file it writes, bytes from the pty master, CPU from /proc while the blocks
+      move. Baseline: a Static re-rendered every 20 ms by ``set_interval`` (benchmarks/baseline_app.py).
   round_learn_ms        fit both forests of a round of 5 demonstrations + the full rollout (median over
-                        the bundled maps); baseline: the same with sklearn ``predict`` per step.
+                        the bundled maps, pixel world; cells_*: the cells model); baseline: the same with
+                        sklearn ``predict`` per step.
   rollout_speedup_vs_naive   the rollout alone, fitted forests, vs ``predict`` per step (identical asserted).
+  save_ms_end_of_pilot  median of the last ten session saves of a full simulated pilot session (20 ms tick);
+                        baseline: re-serialising the whole session for each save.
   startup_ratio_vs_textual   exec → first frame of ``bibr-tui play`` vs a minimal Textual app, both in a pty.
   light_commands_ms     ``bibr-tui --version`` + ``bibr-tui maps`` (neither imports sklearn nor textual);
                         baseline: ``python -c pass``.
@@ -124,70 +128,86 @@ def p99(xs: list[float]) -> float:
 
 # --- the autoplay group ------------------------------------------------------------------------
 
-def bench_autoplay(quick: bool) -> dict:
-    tick = 50.0
+def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str) -> dict:
+    """One ``--autoplay`` joint game in a real pty (both blocks move in every demonstration)."""
     tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
     demos = "2" if quick else "5"
-    argv = [sys.executable, "-m", "bibr_tui", "play", "symmetric", "--method", "bibr", "--autoplay", "--exit-after",
-            "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp), "--demos-per-round", demos]
+    argv = [sys.executable, "-m", "bibr_tui", "play", map_name, "--method", "joint", "--autoplay", "--exit-after",
+            "--motion", motion, "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
+            "--demos-per-round", demos, "--max-rounds", "1"]
     run = run_pty(argv, timeout=300)
     (path,) = list((tmp / "sessions").glob("*.json"))
     rec = json.loads(path.read_text())
-    jit, per_tick, dropped, n_ticks = [], [], 0, 0
+    jit, dropped, n_ticks, late = [], 0, 0, 0
     windows = []
     for g in rec["games"]:
         for r in g["rounds"]:
             for d in r["demonstrations"]:
                 ts = [t["t_ms"] for t in d["ticks"]]
                 n_ticks += len(ts)
+                late += d.get("late_ticks", 0)
                 jit += [abs(t - (k + 1) * tick) for k, t in enumerate(ts)]
                 dropped += max(0, round(ts[-1] / tick) - len(ts))
                 t0 = d["t0_monotonic_s"]
                 windows.append((t0, t0 + ts[-1] / 1000))
-                for k in range(1, len(ts) + 1):
-                    per_tick.append(bytes_in(run["chunks"], t0 + (k - 1) * tick / 1000, t0 + k * tick / 1000))
-    # Baseline: the naive Static maze, same tick, same pty, for a comparable number of ticks.
-    bt = Path(tempfile.mkdtemp()) / "ticks.json"
-    seconds = max(5.0, min(20.0, n_ticks * tick / 1000))
-    base = run_pty([sys.executable, str(HERE / "baseline_app.py"), "static", "--tick-ms", str(tick),
-                    "--seconds", str(seconds), "--ticks-out", str(bt)], timeout=120)
-    b = json.loads(bt.read_text())
-    # set_interval skips late ticks: measure each fired tick against its nearest slot, count the skipped
-    # slots as dropped, and the bytes between one fired tick and the next
-    bt_ms = b["t_ms"]
-    bjit = [abs(t - round(t / tick) * tick) for t in bt_ms]
-    edges = [b["t0_monotonic_s"] + t / 1000 for t in bt_ms]
-    bper = [bytes_in(base["chunks"], a, z) for a, z in zip(edges, edges[1:])]
-    bdropped = max(0, round(bt_ms[-1] / tick) - len(bt_ms))
+    moving_s = sum(z - a for a, z in windows)
+    moving_bytes = sum(bytes_in(run["chunks"], a, z) for a, z in windows)
     shutil.rmtree(tmp, ignore_errors=True)
-    # CPU while the agents move: cpu-time samples (every 0.1 s) that fall inside demonstrations
+    # CPU while the blocks move: cpu-time samples (every 0.1 s) that fall inside demonstrations
     sm = run["samples"]
     busy = span = 0.0
     for (ta, ca), (tb, cb) in zip(sm, sm[1:]):
         if any(a <= ta and tb <= z for a, z in windows):
             busy += cb - ca
             span += tb - ta
+    return {"jitter_p99": p99(jit), "dropped": dropped, "bytes_per_s": moving_bytes / moving_s if moving_s else 0.0,
+            "cpu_moving": 100 * busy / span if span else float("nan"), "cpu_all": 100 * run["cpu_s"] / run["wall_s"],
+            "rss": run["peak_rss_mb"], "ticks": n_ticks, "late": late, "wall_s": run["wall_s"]}
+
+
+def bench_autoplay(quick: bool) -> dict:
+    px = _autoplay_run(quick, "pixels", 20.0, "symmetric")
+    cl = _autoplay_run(quick, "cells", 100.0, "symmetric")
+    # Baseline: the naive Static maze re-rendered every 20 ms tick by set_interval, in the same pty.
+    tick = 20.0
+    bt = Path(tempfile.mkdtemp()) / "ticks.json"
+    seconds = 5.0 if quick else 15.0
+    base = run_pty([sys.executable, str(HERE / "baseline_app.py"), "static", "--tick-ms", str(tick),
+                    "--seconds", str(seconds), "--ticks-out", str(bt)], timeout=120)
+    b = json.loads(bt.read_text())
+    # set_interval skips late ticks: measure each fired tick against its nearest slot, count the skipped
+    # slots as dropped, and the bytes per second while it runs
+    bt_ms = b["t_ms"]
+    bjit = [abs(t - round(t / tick) * tick) for t in bt_ms]
+    t0 = b["t0_monotonic_s"]
+    b_bytes_s = bytes_in(base["chunks"], t0, t0 + bt_ms[-1] / 1000) / (bt_ms[-1] / 1000)
+    bdropped = max(0, round(bt_ms[-1] / tick) - len(bt_ms))
+    bcpu = 100 * base["cpu_s"] / base["wall_s"]
     return {
-        "tick_jitter_p99_ms": (p99(jit), p99(bjit)),
-        "dropped_ticks": (dropped, bdropped),
-        "bytes_per_tick_median": (statistics.median(per_tick), statistics.median(bper)),
-        "cpu_percent": (100 * run["cpu_s"] / run["wall_s"], 100 * base["cpu_s"] / base["wall_s"]),
-        "peak_rss_mb": (run["peak_rss_mb"], base["peak_rss_mb"]),
-        "_autoplay": {"ticks": n_ticks, "wall_s": run["wall_s"], "cpu_s": run["cpu_s"], "baseline_ticks": len(b["t_ms"]),
-                      "cpu_percent_while_moving": 100 * busy / span if span else None},
+        "tick_jitter_p99_ms": (px["jitter_p99"], p99(bjit)),
+        "dropped_ticks": (px["dropped"], bdropped),
+        "bytes_per_s_moving": (px["bytes_per_s"], b_bytes_s),
+        "cpu_percent_moving": (px["cpu_moving"], bcpu),
+        "peak_rss_mb": (px["rss"], base["peak_rss_mb"]),
+        "cells_tick_jitter_p99_ms": (cl["jitter_p99"], p99(bjit)),
+        "cells_dropped_ticks": (cl["dropped"], bdropped),
+        "cells_bytes_per_s_moving": (cl["bytes_per_s"], b_bytes_s),
+        "cells_cpu_percent_moving": (cl["cpu_moving"], bcpu),
+        "_autoplay": {"pixels": px, "cells": cl, "baseline_ticks": len(bt_ms)},
     }
 
 
 # --- learning ---------------------------------------------------------------------------------------------
 
-def _round_ready_game(map_name: str, seed: int):
+def _round_ready_game(map_name: str, seed: int, motion: str = "pixels"):
     from bibr_tui.study.game import Game
     from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
     from bibr_tui.world.maps import resolve_map
+    from bibr_tui.world.motion import get_motion, make_world
 
-    g = Game(resolve_map(map_name), "joint", label=map_name, seed=seed, index=1)
+    g = Game(make_world(resolve_map(map_name), motion), "joint", label=map_name, seed=seed, index=1)
     for k in range(5):
-        g.add_demonstration(noisy_demonstration(g, k, NoiseModel()))
+        g.add_demonstration(noisy_demonstration(g, k, NoiseModel(), tick_ms=get_motion(motion).tick_ms))
     return g
 
 
@@ -198,15 +218,15 @@ def naive_policy(forest):
     return lambda pos: ACTIONS[int(forest.predict([features(pos)])[0])]
 
 
-def bench_learning(quick: bool) -> dict:
-    from bibr_tui.learning.policy import ForestPolicy
+def _learning(quick: bool, motion: str) -> dict:
+    from bibr_tui.learning.policy import ForestPolicy, fit_policy
     from bibr_tui.learning.rollout import rollout
 
     reps = 3 if quick else 9
     learn, learn_naive = [], []
     naive_ms, fast_ms = [], []
     for map_name in ("pilot", "symmetric", "asymmetric"):
-        g = _round_ready_game(map_name, 1)
+        g = _round_ready_game(map_name, 1, motion)
         g.compute_round()  # warm up imports
         for _ in range(reps):
             t = time.perf_counter()
@@ -215,8 +235,6 @@ def bench_learning(quick: bool) -> dict:
             forests = [res.policies[i].forest for i in (0, 1)]
             t = time.perf_counter()
             # the naive round: the same fits, a rollout calling predict per step
-            from bibr_tui.learning.policy import fit_policy
-
             for i in (0, 1):
                 X, y = g.training_rows(i)
                 fit_policy(X, y, random_state=g.forest_seed(1, i))
@@ -233,11 +251,54 @@ def bench_learning(quick: bool) -> dict:
             assert [tk.positions for tk in naive.ticks] == [tk.positions for tk in fast.ticks], "trajectories differ"
             assert naive.final_positions == fast.final_positions
     fm, nm = statistics.median(fast_ms), statistics.median(naive_ms)
+    return {"learn": (statistics.median(learn), statistics.median(learn_naive)), "speedup": (nm / fm, 1.0),
+            "rollout_ms": {"fast": fm, "naive": nm}}
+
+
+def bench_learning(quick: bool) -> dict:
+    px, cl = _learning(quick, "pixels"), _learning(quick, "cells")
     return {
-        "round_learn_ms": (statistics.median(learn), statistics.median(learn_naive)),
-        "rollout_speedup_vs_naive": (nm / fm, 1.0),
-        "_rollout_ms": {"fast": fm, "naive": nm},
+        "round_learn_ms": px["learn"],
+        "rollout_speedup_vs_naive": px["speedup"],
+        "cells_round_learn_ms": cl["learn"],
+        "cells_rollout_speedup_vs_naive": cl["speedup"],
+        "_rollout_ms": {"pixels": px["rollout_ms"], "cells": cl["rollout_ms"]},
     }
+
+
+def bench_save(quick: bool) -> dict:
+    """A session save after each demonstration and rollout of a full pilot session (2 games x 6 rounds x
+    5 demonstrations at 20 ms); the figure is the median of the last ten saves. Baseline: the same
+    session re-serialised whole (``json.dumps(session.to_json())``) and written the same way."""
+    from bibr_tui.study.protocol import load_protocol
+    from bibr_tui.study.records import SessionStore, atomic_write_text
+    from bibr_tui.study.run import StudyRun
+    from bibr_tui.study.seeds import derive
+    from bibr_tui.study.simulate import NoiseModel, play_noisy_game
+
+    d = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
+    run = StudyRun(load_protocol("pilot"), SessionStore(d), participant_id="sv", seed=5, simulated=True)
+    times: list[float] = []
+
+    def save():
+        t = time.perf_counter()
+        run.save()
+        times.append((time.perf_counter() - t) * 1000)
+
+    games = 1 if quick else 99
+    while (g := run.next_game()) is not None and games > 0:
+        games -= 1
+        play_noisy_game(g, derive(5, "noise", g.index), NoiseModel(), on_change=save, tick_ms=run.tick_ms)
+    whole = []
+    for _ in range(5):
+        t = time.perf_counter()
+        atomic_write_text(run.path, json.dumps(run.session.to_json(), ensure_ascii=False, separators=(",", ":")))
+        whole.append((time.perf_counter() - t) * 1000)
+    size = run.path.stat().st_size
+    run.close()
+    shutil.rmtree(d, ignore_errors=True)
+    return {"save_ms_end_of_pilot": (statistics.median(times[-10:]), statistics.median(whole)),
+            "_save": {"saves": len(times), "file_mb": size / 2**20, "max_ms": max(times)}}
 
 
 # --- startup and light commands --------------------------------------------------------------------
@@ -300,10 +361,17 @@ def bench_simulate(quick: bool) -> dict:
 TARGETS = {
     "tick_jitter_p99_ms": ("<=", 3.0),
     "dropped_ticks": ("<=", 0),
-    "bytes_per_tick_median": ("<=", 1000),
-    "cpu_percent": ("<=", 10.0),
+    "bytes_per_s_moving": ("<=", 20000),
+    "cpu_percent_moving": ("<=", 15.0),
     "round_learn_ms": ("<=", 50.0),
     "rollout_speedup_vs_naive": (">=", 20.0),
+    "save_ms_end_of_pilot": ("<=", 50.0),
+    "cells_tick_jitter_p99_ms": ("<=", 3.0),
+    "cells_dropped_ticks": ("<=", 0),
+    "cells_bytes_per_s_moving": ("<=", 20000),
+    "cells_cpu_percent_moving": ("<=", 15.0),
+    "cells_round_learn_ms": ("<=", 50.0),
+    "cells_rollout_speedup_vs_naive": (">=", 20.0),
     "startup_ratio_vs_textual": ("<=", 1.5),
     "light_commands_ms": ("<=", 300.0),
     "simulate_51_s": ("<=", 60.0),
@@ -317,7 +385,7 @@ def main() -> int:
     ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
     args = ap.parse_args()
     results: dict = {}
-    for bench in (bench_light, bench_learning, bench_startup, bench_autoplay, bench_simulate):
+    for bench in (bench_light, bench_learning, bench_save, bench_startup, bench_autoplay, bench_simulate):
         t = time.perf_counter()
         results.update(bench(args.quick))
         print(f"  {bench.__name__}: {time.perf_counter() - t:.1f} s", file=sys.stderr)
