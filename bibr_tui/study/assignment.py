@@ -8,6 +8,13 @@
   participant takes the next slot. The file is read and rewritten under a file
   lock (filelock), so two instances sharing a data dir never hand out the same
   slot, and after every full block each condition has been given equally often.
+
+A slot counts once its session is *finished*. A slot whose session did not finish
+and is not open in any bibr-tui (its lock is free) — a participant who quit after
+the welcome screen, or part-way — is released once it is ``RELEASE_AFTER_S`` old,
+and its condition goes to the next participants first, so the blocks stay
+balanced over completed sessions. (A released session that a researcher later
+resumes and finishes then counts on top: the log says which slots were released.)
 """
 
 from __future__ import annotations
@@ -21,6 +28,38 @@ from bibr_tui.study.records import atomic_write_text
 
 BLOCK_REPEATS = 2
 LOCK_TIMEOUT_S = 30
+#: A slot younger than this is never released (its session may not have written its first file yet).
+RELEASE_AFTER_S = 15 * 60
+
+
+def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
+    """The entry's session did not finish and nobody has it open, and it is old enough to say so."""
+    from datetime import datetime
+
+    from bibr_tui.study.records import SessionBusy, SessionStore
+
+    when = entry.get("at")
+    if when is None:
+        return False
+    try:
+        age = now - datetime.fromisoformat(when.replace("Z", "+00:00")).timestamp()
+    except ValueError:
+        return False
+    if age < RELEASE_AFTER_S:
+        return False
+    store = SessionStore(Path(data_dir))
+    path = store.path_for(entry["session_id"])
+    try:
+        if path.is_file() and json.loads(path.read_text(encoding="utf-8")).get("finished_at"):
+            return False
+    except (OSError, ValueError):
+        return False  # unreadable: keep the slot; a person should look at it
+    try:
+        lock = store.lock(entry["session_id"])
+    except SessionBusy:
+        return False  # open in a running bibr-tui
+    lock.release(force=True)
+    return True
 
 
 def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...], *, participant: str,
@@ -38,6 +77,22 @@ def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...
         else:
             state = {"protocol": protocol, "conditions": list(conditions), "seed": secrets.randbits(31),
                      "blocks": 0, "block": [], "position": 0, "assigned": []}
+        import time
+
+        from bibr_tui.study.records import utc_now
+
+        now = time.time()
+        state.setdefault("reissue", [])
+        for entry in state["assigned"]:
+            if not entry.get("released") and _is_released(data_dir, entry, now):
+                entry["released"] = utc_now()
+                state["reissue"].append(entry["condition"])
+        if state["reissue"]:
+            condition = state["reissue"].pop(0)
+            state["assigned"].append({"participant": participant, "session_id": session_id, "condition": condition,
+                                      "at": utc_now(), "reissued": True})
+            atomic_write_text(path, json.dumps(state, indent=1))
+            return condition
         if state["position"] >= len(state["block"]):
             block = [c for c in conditions for _ in range(BLOCK_REPEATS)]
             random.Random(f"{state['seed']}:{state['blocks']}").shuffle(block)
@@ -46,6 +101,7 @@ def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...
             state["position"] = 0
         condition = state["block"][state["position"]]
         state["position"] += 1
-        state["assigned"].append({"participant": participant, "session_id": session_id, "condition": condition})
+        state["assigned"].append({"participant": participant, "session_id": session_id, "condition": condition,
+                                  "at": utc_now()})
         atomic_write_text(path, json.dumps(state, indent=1))
     return condition

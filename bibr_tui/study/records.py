@@ -183,7 +183,11 @@ class SessionStore:
 
     def lock(self, session_id: str):
         """Hold ``sessions/.<session_id>.lock`` (filelock: an OS lock, gone with the process), so two
-        bibr-tui instances never write the same session file. Raises SessionBusy."""
+        bibr-tui instances never write the same session file. Raises SessionBusy.
+
+        Beside it, ``.<session_id>.owner`` names the holder (pid, host, since). A process that died
+        holding the lock (kill -9, a power cut) leaves its owner file behind; the next holder takes
+        over and says so in ``lock.note``."""
         from filelock import FileLock, Timeout
 
         self.ensure()
@@ -193,6 +197,21 @@ class SessionStore:
         except Timeout:
             raise SessionBusy(f"session {session_id} is open in another bibr-tui; it is never written "
                               "by two at once") from None
+        owner = self.sessions_dir / f".{session_id}.owner"
+        note = None
+        try:
+            old = json.loads(owner.read_text(encoding="utf-8"))
+            if old.get("pid") != os.getpid() or old.get("host") != _host():
+                note = (f"took over session {session_id} from process {old.get('pid')} on {old.get('host')} "
+                        f"(holding it since {old.get('since')}), which is no longer running")
+        except (OSError, ValueError, AttributeError):
+            pass
+        try:
+            atomic_write_text(owner, json.dumps({"pid": os.getpid(), "host": _host(), "since": utc_now()}))
+        except OSError:
+            pass  # the owner file is a courtesy; the OS lock is what protects the session
+        lock.note = note  # type: ignore[attr-defined]
+        lock.owner_path = owner  # type: ignore[attr-defined]
         return lock
 
     def load(self, session_id: str) -> dict[str, Any]:
@@ -207,6 +226,53 @@ class SessionStore:
         if not self.sessions_dir.is_dir():
             return []
         return sorted(p for p in self.sessions_dir.glob("*.json") if not p.name.startswith("."))
+
+
+def _host() -> str:
+    import socket
+
+    return socket.gethostname()
+
+
+#: A temporary file of :func:`atomic_write_text` (``.<name>.<random>.tmp``) left by a killed writer.
+LEFTOVER_PATTERN = re.compile(r"^\..+\.json\.[A-Za-z0-9_]+\.tmp$")
+
+
+@dataclass(frozen=True)
+class Leftover:
+    path: Path
+    size: int
+    age_s: float
+
+    def describe(self) -> str:
+        return f"{self.path} ({self.size} bytes, {_age(self.age_s)} old)"
+
+
+def _age(seconds: float) -> str:
+    for unit, n in (("d", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= n:
+            return f"{seconds / n:.0f} {unit}"
+    return f"{seconds:.0f} s"
+
+
+def find_leftovers(data_dir: Path) -> list[Leftover]:
+    """Temporary files of interrupted writes (a kill -9 during a save) in the data dir's
+    ``sessions/`` and ``assignment/``: never read as data, never removed automatically."""
+    import time
+
+    out = []
+    now = time.time()
+    for folder in (Path(data_dir) / "sessions", Path(data_dir) / "assignment"):
+        if not folder.is_dir():
+            continue
+        for p in sorted(folder.iterdir()):
+            if LEFTOVER_PATTERN.match(p.name) and p.is_file():
+                try:
+                    st = p.stat()
+                except OSError:
+                    continue
+                out.append(Leftover(p, st.st_size, max(0.0, now - st.st_mtime)))
+    return out
 
 
 def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple[str, str]]]:

@@ -218,7 +218,18 @@ class StudyRun:
         """Let another process open this session (the lock also goes when the process dies)."""
         lock = getattr(self, "_lock", None)
         if lock is not None and lock.is_locked:
+            owner = getattr(lock, "owner_path", None)
+            if owner is not None:
+                try:
+                    owner.unlink()
+                except OSError:
+                    pass
             lock.release(force=True)
+
+    @property
+    def lock_note(self) -> str | None:
+        """Said when this session's lock was taken over from a process that died holding it."""
+        return getattr(self._lock, "note", None) if self._lock is not None else None
 
     def abandon_current(self) -> None:
         g = self.current_game

@@ -40,9 +40,36 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
     run = StudyRun(protocol, store, participant_id=pid, session_id=sid, condition=condition, seed=pseed,
                    tick_ms=tick_ms, simulated=True, balanced_in_process=True, motion=motion)
     run.session.settings["noise"] = asdict(noise)
+
+    def save() -> None:
+        retrying_save(run.save, run.path)
+
     while (game := run.next_game()) is not None:
-        play_noisy_game(game, derive(pseed, "noise", game.index), noise, on_change=run.save, tick_ms=run.tick_ms)
-    return run.finish()
+        play_noisy_game(game, derive(pseed, "noise", game.index), noise, on_change=save, tick_ms=run.tick_ms)
+    return retrying_save(run.finish, run.path)
+
+
+#: Pauses between the attempts of a failing save of a simulated session (then it gives up).
+SAVE_RETRY_S = (0.2, 0.5, 1.0, 2.0)
+
+
+class SaveFailed(OSError):
+    """A simulated session could not be saved after every retry."""
+
+
+def retrying_save(save: Callable[[], Path], path: Path) -> Path:
+    """``save()``, tried again after each pause of ``SAVE_RETRY_S`` on an OSError (a full disk, a data dir
+    that went away); then :class:`SaveFailed` naming the path. What was recorded stays in memory meanwhile."""
+    import time
+
+    for pause in (*SAVE_RETRY_S, None):
+        try:
+            return save()
+        except OSError as exc:
+            if pause is None:
+                raise SaveFailed(f"cannot save {path}: {exc.strerror or exc}") from exc
+            time.sleep(pause)
+    raise AssertionError("unreachable")
 
 
 def session_id_for(protocol: Protocol, seed: int, number: int) -> str:
