@@ -21,6 +21,13 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
                         baseline: ``python -c pass``.
   simulate_51_s         ``bibr-tui simulate --participants 51 --jobs 2`` (factorial); baseline: ``--jobs 1``
                         on a sixth of the participants, scaled.
+  report_1000_s, report_1000_rss_mb, report_1000_csv_s, report_1000_csv_rss_mb, report_ms_per_session
+                        ``bibr-tui report --include-simulated`` (text) and ``--format csv`` on 1,000 factorial
+                        sessions of the pixel world (6 simulated sessions, seed 1, copied under new ids): wall
+                        time and peak RSS (the process's own ru_maxrss); baseline: a bare Python loop that reads
+                        and ``json.loads`` every file one at a time. Per session: (time - the same command's
+                        time on one session) / (sessions - 1). ``--quick``: 50 sessions, the per-session
+                        part scaled to 1,000.
 
 Benchmarks never gate CI: CI runs ``--quick`` as a smoke check that each one executes.
 """
@@ -358,6 +365,70 @@ def bench_simulate(quick: bool) -> dict:
             "_simulate": {"participants": n, "jobs2_s": t2, "jobs1_scaled_s": t1, "scaled_to_51": quick}}
 
 
+def bench_report(quick: bool) -> dict:
+    exe = shutil.which("bibr-tui", path=str(Path(sys.executable).parent))
+    cmd = [exe] if exe else [sys.executable, "-m", "bibr_tui"]
+    n = 50 if quick else 1000
+    src = tempfile.mkdtemp(prefix="bibr-bench-")
+    # seed 1: participants 1-4 are BIBR, 5-6 joint (both of joint's games run to 5 rounds: the larger files)
+    subprocess.run([*cmd, "simulate", "--participants", "6", "--seed", "1", "--jobs", "2", "--data-dir", src],
+                   check=True, capture_output=True)
+    texts = [p.read_text(encoding="utf-8") for p in sorted((Path(src) / "sessions").glob("*.json"))]
+    ids = [(rec["session_id"], rec["participant_id"]) for rec in map(json.loads, texts)]
+    d = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
+    (d / "sessions").mkdir()
+    for k in range(n):
+        j = k % len(texts)
+        new = f"bench-{k:04d}"
+        text = texts[j].replace(f'"session_id":"{ids[j][0]}"', f'"session_id":"{new}"', 1)
+        text = text.replace(f'"participant_id":"{ids[j][1]}"', f'"participant_id":"{new}"', 1)
+        (d / "sessions" / f"{new}.json").write_text(text, encoding="utf-8")
+    on_disk = sum(p.stat().st_size for p in (d / "sessions").iterdir())
+    shutil.rmtree(src, ignore_errors=True)
+
+    def run(argv):
+        """(wall s, peak RSS MiB) of one process: its own ru_maxrss from wait4."""
+        t = time.perf_counter()
+        p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _, status, usage = os.wait4(p.pid, 0)
+        dt = time.perf_counter() - t
+        p.returncode = os.waitstatus_to_exitcode(status)
+        assert p.returncode == 0, f"{argv} exited {p.returncode}"
+        return dt, usage.ru_maxrss / 1024
+
+    base = ("import json, pathlib, sys\n"
+            "for p in sorted(pathlib.Path(sys.argv[1]).glob('*.json')):\n"
+            "    json.loads(p.read_bytes())\n")
+    one = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
+    (one / "sessions").mkdir()
+    shutil.copy(d / "sessions" / "bench-0000.json", one / "sessions")
+    # what is paid once (start-up, imports, the maps' positions, the statistics): the same command on
+    # a data dir of one session; per session = (time - that) / (sessions - 1)
+    t0, _ = run([*cmd, "report", "--data-dir", str(one), "--include-simulated"])
+    c0, _ = run([*cmd, "report", "--data-dir", str(one), "--include-simulated", "--format", "csv"])
+    b0, _ = run([sys.executable, "-c", base, str(one / "sessions")])
+    tb, rb = run([sys.executable, "-c", base, str(d / "sessions")])
+    tt, rt = run([*cmd, "report", "--data-dir", str(d), "--include-simulated"])
+    tc, rc = run([*cmd, "report", "--data-dir", str(d), "--include-simulated", "--format", "csv"])
+    shutil.rmtree(d, ignore_errors=True)
+    shutil.rmtree(one, ignore_errors=True)
+
+    def at_1000(t, once):  # quick: the one-session run plus the per-session part scaled to 1,000 sessions
+        return once + (t - once) * 999 / (n - 1)
+
+    per = {k: 1000 * (t - t1) / (n - 1) for k, t, t1 in (("text", tt, t0), ("csv", tc, c0), ("json_loads", tb, b0))}
+    return {
+        "report_1000_s": (at_1000(tt, t0), at_1000(tb, b0)),
+        "report_1000_rss_mb": (rt, rb),
+        "report_1000_csv_s": (at_1000(tc, c0), at_1000(tb, b0)),
+        "report_1000_csv_rss_mb": (rc, rb),
+        "report_ms_per_session": (per["text"], per["json_loads"]),
+        "_report": {"sessions": n, "mb_on_disk": on_disk / 2**20, "text_s": tt, "csv_s": tc, "json_loads_s": tb,
+                    "one_session_s": {"text": t0, "csv": c0, "json_loads": b0}, "ms_per_session": per,
+                    "scaled_to_1000": quick},
+    }
+
+
 TARGETS = {
     "tick_jitter_p99_ms": ("<=", 3.0),
     "dropped_ticks": ("<=", 0),
@@ -376,6 +447,11 @@ TARGETS = {
     "light_commands_ms": ("<=", 300.0),
     "simulate_51_s": ("<=", 60.0),
     "peak_rss_mb": ("<=", 250.0),
+    "report_1000_s": ("<=", 60.0),
+    "report_1000_rss_mb": ("<=", 400.0),
+    "report_1000_csv_s": ("<=", 60.0),
+    "report_1000_csv_rss_mb": ("<=", 400.0),
+    "report_ms_per_session": ("<=", 60.0),
 }
 
 
@@ -385,7 +461,8 @@ def main() -> int:
     ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
     args = ap.parse_args()
     results: dict = {}
-    for bench in (bench_light, bench_learning, bench_save, bench_startup, bench_autoplay, bench_simulate):
+    for bench in (bench_light, bench_learning, bench_save, bench_startup, bench_autoplay, bench_simulate,
+                  bench_report):
         t = time.perf_counter()
         results.update(bench(args.quick))
         print(f"  {bench.__name__}: {time.perf_counter() - t:.1f} s", file=sys.stderr)

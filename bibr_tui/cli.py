@@ -256,7 +256,31 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                              progress=lambda _p: bar.advance(task))
         except FileExistsError as exc:
             raise UserError(str(exc)) from None
+        except OSError as exc:  # SaveFailed after its retries, or the data dir cannot be made
+            print(f"{PROG}: {exc}", file=sys.stderr)
+            return 1
     print(f"{len(paths)} simulated session{'s' if len(paths) != 1 else ''} in {store.sessions_dir}")
+    return 0
+
+
+def cmd_clean(args: argparse.Namespace) -> int:
+    from bibr_tui.study.records import find_leftovers, resolve_data_dir
+
+    data_dir = resolve_data_dir(args.data_dir)
+    if not args.leftovers:
+        raise UserError("say what to clean: --leftovers (temporary files of interrupted saves)")
+    found = find_leftovers(data_dir)
+    if not found:
+        print(f"no leftovers in {data_dir}")
+        return 0
+    for lo in found:
+        try:
+            if not args.dry_run:
+                lo.path.unlink()
+        except OSError as exc:
+            print(f"{PROG}: cannot remove {lo.path}: {exc.strerror or exc}", file=sys.stderr)
+            continue
+        print(("would remove " if args.dry_run else "removed ") + lo.describe())
     return 0
 
 
@@ -265,16 +289,18 @@ def cmd_report(args: argparse.Namespace) -> int:
     from bibr_tui.study.records import resolve_data_dir
 
     data_dir = resolve_data_dir(args.data_dir)
-    loaded = report.load_sessions(data_dir)
-    if args.format == "csv":
-        sys.stdout.write(report.to_csv(report.episode_rows(loaded, include_simulated=args.include_simulated)))
+    if args.format == "csv" and not args.paper:
+        unreadable = report.write_episode_csv(data_dir, sys.stdout, include_simulated=args.include_simulated)
     else:
-        built = report.build(loaded, include_simulated=args.include_simulated, motion=args.motion)
+        built = report.build_from_dir(data_dir, include_simulated=args.include_simulated, motion=args.motion)
+        unreadable = [(u["path"], u["reason"]) for u in built["unreadable"]]
         if args.format == "json":
             print(report.to_json(built))
+        elif args.format == "csv":
+            sys.stdout.write(report.paper_csv(built))
         else:
-            report.print_text(built)
-    for path, why in loaded.unreadable:
+            report.print_text(built, paper=args.paper)
+    for path, why in unreadable:
         print(f"{PROG}: skipped {path}: {why}", file=sys.stderr)
     return 0
 
@@ -377,22 +403,36 @@ def build_parser() -> argparse.ArgumentParser:
     p_sim.set_defaults(func=cmd_simulate)
 
     p_rep = sub.add_parser("report", help="the paper's tables and figures from the session files",
-                           description="Table I and Fig. 3-7 of the paper from every session file of the data dir "
-                                       "(definitions: docs/report.md).")
+                           description="Table I and Fig. 3-7 of the paper from every session file of the data dir, "
+                                       "read one file at a time (definitions: docs/report.md).")
     p_rep.add_argument("--data-dir", metavar="DIR")
     p_rep.add_argument("--include-simulated", action="store_true", help="also use simulated sessions")
     p_rep.add_argument("--format", choices=("text", "csv", "json"), default="text")
     p_rep.add_argument("--motion", choices=_MOTION_NAMES, default="pixels",
                        help="report the sessions of this motion model (default pixels; sessions recorded before "
                             "motion models, schema 1, are cells); CSV has every session, with a motion column")
+    p_rep.add_argument("--paper", action="store_true",
+                       help="every figure the paper publishes beside the same figure from the data dir, with n, "
+                            "the paper's ± and whether the BIBR-vs-joint direction agrees (text; with --format csv "
+                            "one row per figure; JSON always has it under 'paper')")
     p_rep.set_defaults(func=cmd_report)
+
+    p_clean = sub.add_parser("clean", help="remove leftovers of interrupted saves from the data dir",
+                             description="Temporary files (.<session>.json.<random>.tmp) left in the data dir "
+                                         "when a save was interrupted (kill -9, power cut) are never read as "
+                                         "sessions and never removed automatically; this removes them. "
+                                         "Session files are never touched.")
+    p_clean.add_argument("--leftovers", action="store_true", help="remove the temporary files of interrupted saves")
+    p_clean.add_argument("--dry-run", action="store_true", help="only list what would be removed")
+    p_clean.add_argument("--data-dir", metavar="DIR")
+    p_clean.set_defaults(func=cmd_clean)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(argv if argv is not None else sys.argv[1:])
-    commands = {"maps", "study", "play", "protocols", "simulate", "report"}
+    commands = {"maps", "study", "play", "protocols", "simulate", "report", "clean"}
     if not argv or (argv[0] not in commands and argv[0] not in ("-h", "--help", "--version")):
         # `bibr-tui [study flags]` runs a study session with the default protocol.
         argv = ["study", *argv]

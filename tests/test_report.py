@@ -127,6 +127,10 @@ def test_table_1_by_hand(hand_made):
     bd, br = p["bibr"]["demonstrations"], p["bibr"]["rollouts"]
     assert bd["count"] == 2
     assert (bd["steps"]["mean"], bd["steps"]["sem"]) == (11.0, pytest.approx(1.0))
+    assert bd["steps"]["half_width"] == pytest.approx(1.96), "Table I's ± is 1.96 x SEM"
+    assert br["success_percent"] == {"n": 1, "successes": 0, "mean": 0.0, "sem": 0.0, "half_width": 0.0,
+                                     "interval": "1.96binomial"}
+    assert p["bibr"]["subjects"] == p["joint"]["subjects"] == 1
     assert (bd["turns"]["mean"], bd["bumps"]["mean"]) == (2.0, 1.0)
     assert br["count"] == 1 and br["success_percent"]["mean"] == 0.0 and br["success_rate"]["mean"] == 0.5
     assert (br["steps"]["mean"], br["bumps"]["mean"]) == (15.0, 2.0)
@@ -145,14 +149,25 @@ def test_figures_3_to_7_by_hand(hand_made):
     assert j["turns"]["mean"] == 1.5 and j["turns"]["half_width"] == pytest.approx(0.98)
     assert b["difficulty"]["mean"] == 3.0 and b["difficulty"]["half_width"] == pytest.approx(12.7062, abs=1e-4)
     assert j["difficulty"]["mean"] == 4.0
-    assert b["coverage"]["pooled"] == 0.5 and j["coverage"]["pooled"] == 0.6
-    assert b["coverage"]["per_subject"]["mean"] == pytest.approx(0.35)
+    # coverage counts the demonstrated block(s) only: in B's BIBR round 1 only agent 0 is the person's
+    # (it stays on (1,1)); agent 1's (2,1) (2,2) are not counted. A: (1,1) (1,2) (1,3); B: (1,1)
+    assert b["coverage"]["pooled"] == 0.3 and j["coverage"]["pooled"] == 0.6
+    assert (b["coverage"]["visited_positions"], b["coverage"]["allowable_positions"]) == (3, 10)
+    assert b["coverage"]["units"] == "cells"
+    assert b["coverage"]["per_subject"]["mean"] == pytest.approx(0.2)
     assert j["coverage"]["per_subject"]["mean"] == pytest.approx(0.4)
     t = f["tests"]
     assert t["first_full_round_success"]["p"] == pytest.approx(1.0)
     assert t["final_success"]["p"] == pytest.approx(1.0)
     assert t["steps"]["p"] is None, "one BIBR value: no Welch test"
     assert t["difficulty"]["u"] == 1.0
+
+
+def test_heat_map_is_drawn_from_the_coverage_counts(hand_made):
+    rep = report.build(report.load_sessions(hand_made), motion="cells")
+    # cells model: one position per cell, the value is the number of complete demonstrations there
+    assert rep["_heat"]["tiny"]["bibr"] == {(1, 1): 2, (1, 2): 1, (1, 3): 1}
+    assert rep["_heat"]["tiny"]["joint"] == {(1, 1): 2, (1, 2): 1, (1, 4): 1, (1, 5): 1, (2, 1): 2, (2, 2): 1}
 
 
 def test_simulated_sessions_only_when_asked(hand_made):
@@ -176,7 +191,8 @@ def test_json_has_the_documented_keys(hand_made, capsys):
     rep = json.loads(capsys.readouterr().out)
     for key in ("subjects", "first_full_round_success", "final_success"):
         assert key in rep["factorial"]["tiny"]["bibr"]
-    assert set(rep["pilot"]["joint"]) == {"demonstrations", "rollouts"}
+    assert set(rep["pilot"]["joint"]) == {"subjects", "demonstrations", "rollouts", "time"}
+    assert {r["id"] for r in rep["paper"]} >= {"table1.learned.success_percent", "fig7.coverage.asymmetric"}
 
 
 def test_text_shows_tables_and_heat_maps_and_text_literally(hand_made, capsys):
