@@ -242,8 +242,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     protocol = _protocol(args.protocol)
     _check_worlds(protocol, args.motion)
     try:
-        noise = NoiseModel(timing_sd_ms=args.timing_sd_ms, reaction_ms=args.reaction_ms, wrong_turn=args.wrong_turn,
-                           attention=args.attention)
+        if args.noise == "none":
+            from bibr_tui.study.headless import NO_NOISE as noise
+        else:
+            noise = NoiseModel(timing_sd_ms=args.timing_sd_ms, reaction_ms=args.reaction_ms,
+                               wrong_turn=args.wrong_turn, bimanual_window_ms=args.bimanual_window_ms,
+                               bimanual_delay_ms=args.bimanual_delay_ms, mirror_intrusion=args.mirror_intrusion)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     store = SessionStore(resolve_data_dir(args.data_dir))
@@ -391,15 +395,24 @@ def build_parser() -> argparse.ArgumentParser:
                        help="milliseconds per tick (default: the motion model's, 20 for pixels, 100 for cells)")
     p_sim.add_argument("--motion", choices=_MOTION_NAMES, default=None,
                        help="motion model of every game (default: the protocol's, pixels)")
+    p_sim.add_argument("--noise", choices=("model", "none"), default="model",
+                       help="model: the noise model of docs/simulation.md (its flags below); none: the scripted "
+                            "optimum, every key on time")
     p_sim.add_argument("--timing-sd-ms", type=float, default=30.0, metavar="MS",
                        help="spread (SD) of a planned turn's key press around its moment, in ms (default 30)")
     p_sim.add_argument("--reaction-ms", type=float, default=250.0, metavar="MS",
                        help="mean delay of an unplanned correction (after a bump or a missed turn), in ms "
                             "(default 250)")
-    p_sim.add_argument("--wrong-turn", type=float, default=0.03, metavar="P",
-                       help="probability that a planned turn starts with a wrong key (default 0.03)")
-    p_sim.add_argument("--attention", type=float, default=1.0, metavar="A",
-                       help="divided-attention strength of two-handed play (default 1.0; 0 = none)")
+    p_sim.add_argument("--wrong-turn", type=float, default=0.02, metavar="P",
+                       help="probability that a planned turn starts with a wrong key (default 0.02)")
+    p_sim.add_argument("--bimanual-window-ms", type=float, default=100.0, metavar="MS",
+                       help="joint play: two presses closer than this are one two-handed act (default 100)")
+    p_sim.add_argument("--bimanual-delay-ms", type=float, default=150.0, metavar="MS",
+                       help="joint play: mean extra delay of the later of two different (not mirror-image) "
+                            "presses (default 150)")
+    p_sim.add_argument("--mirror-intrusion", type=float, default=0.1, metavar="P",
+                       help="joint play: probability that the later of two different presses first copies the "
+                            "other hand's mirror image (default 0.1)")
     p_sim.set_defaults(func=cmd_simulate)
 
     p_rep = sub.add_parser("report", help="the paper's tables and figures from the session files",

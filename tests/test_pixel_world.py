@@ -200,13 +200,13 @@ def test_the_noiseless_scripted_demonstrator_teaches_every_paper_map(name, metho
 def test_a_late_turn_overshoots_and_an_early_one_bumps():
     """The noise acts in milliseconds: presses far from the turning window's middle go wrong."""
     from bibr_tui.study.game import Game
-    from bibr_tui.study.headless import NoiseModel, noisy_demonstration
+    from bibr_tui.study.headless import NO_NOISE, NoiseModel, noisy_demonstration
 
     w = make_world(resolve_map("pilot"), "pixels")
     exact = noisy_demonstration(Game(w, "bibr", label="p", seed=0, index=1), 1,
-                                NoiseModel(timing_sd_ms=0, reaction_ms=0, wrong_turn=0, attention=0))
+                                NO_NOISE)
     sloppy = [noisy_demonstration(Game(w, "bibr", label="p", seed=0, index=1), k,
-                                  NoiseModel(timing_sd_ms=120, reaction_ms=250, wrong_turn=0, attention=0))
+                                  NoiseModel(timing_sd_ms=120, reaction_ms=250, wrong_turn=0))
               for k in range(6)]
     assert exact.metrics.bumps[0] == 0
     assert sum(e.metrics.bumps[0] for e in sloppy) > 0

@@ -7,6 +7,7 @@ import pytest
 from bibr_tui.cli import main
 from bibr_tui.study.protocol import load_protocol
 from bibr_tui.study.records import SessionStore
+from bibr_tui.study.headless import NO_NOISE
 from bibr_tui.study.simulate import NoiseModel, geometric, simulate
 
 
@@ -66,9 +67,9 @@ def test_the_noise_makes_joint_demonstrations_noisier_than_none(tmp_path):
     # the pilot map needs no coordination: a noiseless joint demonstration never has to wait (bump)
     w = make_world(resolve_map("pilot"), "pixels")
     quiet = [noisy_demonstration(Game(w, "joint", label="a", seed=0, index=1), k,
-                                 NoiseModel(timing_sd_ms=0, reaction_ms=0, wrong_turn=0, attention=0)) for k in range(5)]
+                                 NO_NOISE) for k in range(5)]
     noisy = [noisy_demonstration(Game(w, "joint", label="a", seed=0, index=1), k,
-                                 NoiseModel(timing_sd_ms=60, reaction_ms=400, wrong_turn=0.2, attention=2)) for k in range(5)]
+                                 NoiseModel(timing_sd_ms=60, reaction_ms=400, wrong_turn=0.2)) for k in range(5)]
     bumps = lambda eps: sum(sum(e.metrics.bumps) for e in eps)  # noqa: E731
     assert bumps(quiet) == 0 and bumps(noisy) > 0
     assert all(e.status == "complete" for e in quiet + noisy)
@@ -92,3 +93,66 @@ def test_cli_simulate_then_report(tmp_path, capsys):
                for meth in ("bibr", "joint")) == 4
     assert main(["report", "--data-dir", d]) == 0
     assert "2 simulated sessions" in capsys.readouterr().out.replace("\n", " ")
+
+
+def test_two_hands_pay_for_different_presses_not_for_mirror_images():
+    """Bimanual coordination (docs/simulation.md): mirror-symmetric presses are grouped at no cost,
+    different ones interfere."""
+    from bibr_tui.study.game import Game
+    from bibr_tui.study.headless import noisy_demonstration
+    from bibr_tui.world.maps import resolve_map
+    from bibr_tui.world.motion import make_world
+
+    only_hands = NoiseModel(timing_sd_ms=0, reaction_ms=250, wrong_turn=0, bimanual_delay_ms=300,
+                            mirror_intrusion=0)
+
+    from bibr_tui.world.maps import parse_map
+
+    # both blocks go right, then turn at the same moment: the same way up (homologous fingers: w and the
+    # up arrow, a mirror image), or one up and one down (different)
+    rows = {"mirror": ["...a.#...b", "A....#B...", ".....#...."],
+            "different": ["...a.#....", "A....#B...", ".....#...b"]}
+
+    def extra_steps(name):
+        w = make_world(parse_map("name: t\n\n" + "\n".join(rows[name]) + "\n"), "pixels")
+        calm = noisy_demonstration(Game(w, "joint", label=name, seed=0, index=1), 1, NO_NOISE)
+        hands = noisy_demonstration(Game(w, "joint", label=name, seed=0, index=1), 1, only_hands)
+        return sum(hands.metrics.steps) - sum(calm.metrics.steps)
+
+    assert extra_steps("mirror") == 0, "mirror images: no two-handed cost"
+    assert extra_steps("different") > 0, "different presses at once: the later waits"
+
+
+def test_with_no_noise_joint_and_one_handed_demonstrations_take_the_same_path():
+    """The joint and the BIBR demonstrator plan the same way: on the pilot mazes (no coordination) each
+    block's noiseless demonstration has the same steps and turns either way."""
+    from bibr_tui.study.game import Game
+    from bibr_tui.study.headless import noisy_demonstration
+    from bibr_tui.world.maps import resolve_map
+    from bibr_tui.world.motion import make_world
+
+    w = make_world(resolve_map("pilot"), "pixels")
+    joint = noisy_demonstration(Game(w, "joint", label="p", seed=0, index=1), 3, NO_NOISE)
+    left = noisy_demonstration(Game(w, "bibr", label="p", seed=0, index=1), 3, NO_NOISE)
+    from bibr_tui.study.game import GameSettings
+
+    right = noisy_demonstration(Game(w, "bibr", label="p", seed=0, index=1, settings=GameSettings(bibr_first="right")),
+                                3, NO_NOISE)
+    assert (joint.metrics.steps[0], joint.metrics.turns[0]) == (left.metrics.steps[0], left.metrics.turns[0])
+    assert (joint.metrics.steps[1], joint.metrics.turns[1]) == (right.metrics.steps[1], right.metrics.turns[1])
+    assert sum(joint.metrics.bumps) == sum(left.metrics.bumps) == 0
+
+
+def test_simulate_noise_none_is_the_scripted_optimum(tmp_path):
+    d = str(tmp_path / "none")
+    assert main(["simulate", "--participants", "2", "--seed", "4", "--protocol", "pilot", "--noise", "none",
+                 "--data-dir", d]) == 0
+    for p in sorted((tmp_path / "none" / "sessions").glob("*.json")):
+        rec = json.loads(p.read_text())
+        assert rec["settings"]["noise"]["timing_sd_ms"] == 0 and rec["settings"]["noise"]["reaction_ms"] == 0
+        for g in rec["games"]:
+            for r in g["rounds"]:
+                for e in r["demonstrations"]:
+                    assert e["status"] == "complete"
+                    if not g["practice"]:  # the pilot's mazes need no waiting (the practice doorway does)
+                        assert e["metrics"]["bumps"] == [0, 0]

@@ -32,13 +32,14 @@ Policy = Callable[[Positions], str]
 HORIZON_PER_FREE_CELL = 2
 
 
-def horizon_for(world: World | GridMap) -> int:
+def horizon_for(world: World | GridMap, per_free_cell: int = HORIZON_PER_FREE_CELL) -> int:
     w = as_world(world)
-    return HORIZON_PER_FREE_CELL * len(w.map.free) * w.motion.ticks_per_cell
+    return per_free_cell * len(w.map.free) * w.motion.ticks_per_cell
 
 
 def rollout(world: World | GridMap, policies: tuple[Policy | None, Policy | None], *,
-            horizon: int | None = None, tick_ms: float = 0.0) -> Episode:
+            horizon: int | None = None, tick_ms: float = 0.0,
+            controllers: tuple[str, str] | None = None) -> Episode:
     """Roll both policies out from the starts (``None`` = hold still).
 
     ``t_ms`` of tick ``k`` is ``k * tick_ms``: the schedule at which the UI
@@ -49,7 +50,8 @@ def rollout(world: World | GridMap, policies: tuple[Policy | None, Policy | None
         horizon = horizon_for(w)
     rec = EpisodeRecorder(w, "rollout")
     seen = {rec.positions: 0}
-    controllers = tuple("policy" if p is not None else "hold" for p in policies)
+    if controllers is None:
+        controllers = tuple("policy" if p is not None else "hold" for p in policies)  # type: ignore[assignment]
     end = "horizon"
     loop_start = None
     done = w.done

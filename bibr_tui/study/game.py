@@ -31,6 +31,12 @@ from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import DEFAULT_MOTION, MOTIONS, World, as_world
 
 METHODS = ("bibr", "joint")
+#: §IV-B leaves open which manipulator is taught first ("i ← 1"): the left block, the right, or a draw
+#: per participant from the session seed
+BIBR_FIRST = ("left", "right", "random")
+#: what a block without a learned policy does (θ₀, "initialized arbitrarily", §III-B): hold still at
+#: its start, or follow an arbitrary fixed policy (one action per state, drawn from the seed)
+UNTRAINED = ("hold", "arbitrary")
 GAME_STATUSES = ("in_progress", "succeeded", "rounds_exhausted", "abandoned")
 KEYMAP: dict[str, tuple[int, str]] = {
     "w": (0, "up"), "a": (0, "left"), "s": (0, "down"), "d": (0, "right"),
@@ -47,21 +53,47 @@ class GameSettings:
     n_estimators: int = 10
     #: the motion model (bibr_tui.world.motion): "pixels" (the paper's game) or "cells"
     motion: str = DEFAULT_MOTION
+    bibr_first: str = "left"
+    untrained: str = "hold"
+    #: the rollout horizon: this many times (free cells) × (ticks to cross a cell)
+    horizon_per_free_cell: int = 2
 
     def __post_init__(self) -> None:
-        if self.demos_per_round < 1 or self.max_rounds < 1 or self.n_estimators < 1:
-            raise ValueError("demos_per_round, max_rounds and n_estimators must be at least 1")
+        if self.demos_per_round < 1 or self.max_rounds < 1 or self.n_estimators < 1 or self.horizon_per_free_cell < 1:
+            raise ValueError("demos_per_round, max_rounds, n_estimators and horizon_per_free_cell must be at least 1")
+        if self.bibr_first not in BIBR_FIRST:
+            raise ValueError(f"unknown bibr_first {self.bibr_first!r} (known: {', '.join(BIBR_FIRST)})")
+        if self.untrained not in UNTRAINED:
+            raise ValueError(f"unknown untrained {self.untrained!r} (known: {', '.join(UNTRAINED)})")
         if self.motion not in MOTIONS:
             raise ValueError(f"unknown motion model {self.motion!r} (known: {', '.join(MOTIONS)})")
 
 
-def demonstrated_agents(method: str, round_index: int) -> tuple[int, ...]:
-    """Who the person drives in round ``round_index`` (1-based)."""
+def demonstrated_agents(method: str, round_index: int, first: int = 0) -> tuple[int, ...]:
+    """Who the person drives in round ``round_index`` (1-based); in BIBR block ``first`` starts."""
     if method == "joint":
         return (0, 1)
     if method == "bibr":
-        return (0,) if round_index % 2 == 1 else (1,)
+        return (first,) if round_index % 2 == 1 else (1 - first,)
     raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+
+
+def first_agent(settings: "GameSettings", seed: int) -> int:
+    """The block BIBR teaches first: left (0), right (1), or a draw per participant."""
+    if settings.bibr_first == "random":
+        return derive(seed, "bibr-first") & 1
+    return 0 if settings.bibr_first == "left" else 1
+
+
+class ArbitraryPolicy:
+    """θ₀ = an arbitrary fixed policy (§III-B, "Both policies are initialized arbitrarily"): one action
+    per joint state, drawn from a seed (ints only: str hashes are salted per process)."""
+
+    def __init__(self, seed: int):
+        self.seed = seed
+
+    def __call__(self, positions) -> str:
+        return ACTIONS[hash((self.seed, positions)) % len(ACTIONS)]
 
 
 @dataclass
@@ -111,7 +143,7 @@ class LiveDemonstration:
         self.world = game.world
         self.demonstrated = game.current_round.demonstrated_agents
         self.controllers = game.controllers()
-        self.policies = list(game.policies)
+        self.policies = [game.acting(0), game.acting(1)]
         self.recorder = EpisodeRecorder(self.world, "demonstration")
         self.headings: list[str | None] = [None, None]
         self.started = False
@@ -180,9 +212,24 @@ class Game:
         self.index = index
         self.practice = practice
         self.settings = settings or GameSettings()
+        #: the learned policies (None: not taught yet)
         self.policies: list[ForestPolicy | None] = [None, None]
-        self.rounds: list[Round] = [Round(1, demonstrated_agents(method, 1))]
+        self.first = first_agent(self.settings, seed)
+        #: θ₀ of each block: what it does before it is taught (None: hold still)
+        self.initial = [ArbitraryPolicy(derive(seed, "theta0", index, i)) if self.settings.untrained == "arbitrary"
+                        else None for i in (0, 1)]
+        self.rounds: list[Round] = [Round(1, demonstrated_agents(method, 1, self.first))]
         self.status = "in_progress"
+
+    def acting(self, agent: int):
+        """The policy that drives ``agent`` when the person does not: learned, else θ₀ (None: hold)."""
+        learned = self.policies[agent]
+        return learned if learned is not None else self.initial[agent]
+
+    def controller_of(self, agent: int) -> str:
+        if self.policies[agent] is not None:
+            return "policy"
+        return "arbitrary" if self.initial[agent] is not None else "hold"
 
     # --- where the game stands -------------------------------------------------
     @property
@@ -195,8 +242,7 @@ class Game:
 
     def controllers(self) -> tuple[str, str]:
         demo = self.current_round.demonstrated_agents
-        return tuple("human" if i in demo else ("policy" if self.policies[i] is not None else "hold")
-                     for i in (0, 1))  # type: ignore[return-value]
+        return tuple("human" if i in demo else self.controller_of(i) for i in (0, 1))  # type: ignore[return-value]
 
     @property
     def demonstrations_needed(self) -> int:
@@ -246,8 +292,10 @@ class Game:
             rs = self.forest_seed(rnd.index, agent)
             new[agent] = fit_policy(X, y, random_state=rs, n_estimators=self.settings.n_estimators)
             info.append(TrainingInfo(agent, rs, len(X), sorted(set(y), key=ACTIONS.index)))
-        policies = tuple(new.get(i, self.policies[i]) for i in (0, 1))
-        ep = rollout(self.world, policies, horizon=horizon_for(self.world))
+        policies = tuple(new.get(i, self.acting(i)) for i in (0, 1))
+        controllers = tuple("policy" if i in new else self.controller_of(i) for i in (0, 1))
+        ep = rollout(self.world, policies, horizon=horizon_for(self.world, self.settings.horizon_per_free_cell),
+                     controllers=controllers)
         return RoundResult(new, info, ep)
 
     def apply_round(self, result: RoundResult) -> None:
@@ -263,7 +311,7 @@ class Game:
             self.status = "rounds_exhausted"
         else:
             nxt = rnd.index + 1
-            self.rounds.append(Round(nxt, demonstrated_agents(self.method, nxt)))
+            self.rounds.append(Round(nxt, demonstrated_agents(self.method, nxt, self.first)))
 
     def learn(self) -> RoundResult:
         result = self.compute_round()
@@ -294,7 +342,7 @@ class Game:
         for r in rec["rounds"]:
             rnd = Round(r["index"], tuple(r["demonstrated_agents"]),
                         [Episode.from_json(e) for e in r["demonstrations"]])
-            if rnd.demonstrated_agents != demonstrated_agents(g.method, rnd.index):
+            if rnd.demonstrated_agents != demonstrated_agents(g.method, rnd.index, g.first):
                 raise ResumeError(f"round {rnd.index} of {rec['label']!r} names the wrong demonstrator")
             g.rounds.append(rnd)
             if r.get("rollout") is not None:
@@ -348,6 +396,8 @@ class Game:
             "map_rows": list(w.rows),
             "motion": w.motion.to_json(),
             "method": self.method,
+            "first_agent": self.first,
+            "untrained": self.settings.untrained,
             "practice": self.practice,
             "status": self.status,
         }

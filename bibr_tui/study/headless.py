@@ -8,10 +8,11 @@ at 0 and the first tick fires one tick later. If no best response exists (the
 other agent's policy blocks the way for good), the participant keeps its
 heading until the time limit and the demonstration is ``timed_out``.
 
-The noise model (docs/simulation.md) acts on the key presses the demonstrator
-wants, in milliseconds, so it means the same at any tick and in either motion
-model. The demonstrator says, per block, which heading it wants and in how many
-ticks it is due (:class:`~bibr_tui.learning.demonstrator.Intent`):
+The noise model (docs/simulation.md, where every default has its source) acts
+on the key presses the demonstrator wants, in milliseconds, so it means the same
+at any tick and in either motion model. The demonstrator says, per block, which
+heading it wants and in how many ticks it is due
+(:class:`~bibr_tui.learning.demonstrator.Intent`):
 
 1. **timing of a planned turn** — a turn the participant sees coming (at the
    middle of a cell's turning window in the pixel world; every heading change in
@@ -21,17 +22,21 @@ ticks it is due (:class:`~bibr_tui.learning.demonstrator.Intent`):
 2. **reaction to a surprise** — a correction nobody planned (after an early or
    late turn, a bump, the other block in the way) waits a reaction time,
    geometric in ticks with mean ``reaction_ms``;
-3. **wrong turn** — with probability ``wrong_turn``, a planned turn first goes
-   one of the two other ways for one tick, then is corrected;
-4. **divided attention** (joint play only, the paper's bilateral deficit, §I–II)
-   — with strength ``attention`` ≥ 0, the timing spread, the reaction time and
-   the wrong-turn probability are multiplied by ``1 + attention``, and when both
-   hands must press in the same tick the second waits a further reaction time of
-   mean ``attention × reaction_ms``.
+3. **wrong key** — with probability ``wrong_turn``, a planned turn first goes one
+   of the two other ways for one tick, then is corrected;
+4. **two hands at once** (joint play only) — the cost depends on what the hands
+   do, as the bimanual-coordination literature finds: when both hands must press
+   within ``bimanual_window_ms`` of each other, mirror-symmetric presses (left
+   hand ``a`` with right hand ``→``, ``w`` with ``↑`` …: homologous fingers) are
+   grouped at no cost; different ones interfere: the later press waits a further
+   delay, geometric with mean ``bimanual_delay_ms``, and with probability
+   ``mirror_intrusion`` the hand first presses the mirror image of the other
+   hand's key (an assimilation error), corrected after a reaction time.
 
 The first key of a demonstration is not delayed: the clock starts with it. After
 any deviation the demonstrator decides again from where the blocks really are.
-The parameters are flags; none was tuned to the paper's numbers.
+Nothing here was tuned to the paper's numbers; :data:`NO_NOISE` is the scripted
+optimum.
 """
 
 from __future__ import annotations
@@ -57,12 +62,23 @@ class NoiseModel:
     timing_sd_ms: float = 30.0
     #: mean delay of an unplanned correction
     reaction_ms: float = 250.0
-    wrong_turn: float = 0.03
-    attention: float = 1.0
+    #: probability that a planned turn starts with a wrong key
+    wrong_turn: float = 0.02
+    #: two presses closer than this are one bimanual act
+    bimanual_window_ms: float = 100.0
+    #: mean extra delay of the later of two different (non-mirror) presses
+    bimanual_delay_ms: float = 150.0
+    #: probability that the later of two different presses first copies the other hand's mirror image
+    mirror_intrusion: float = 0.1
 
     def __post_init__(self) -> None:
-        if self.timing_sd_ms < 0 or self.reaction_ms < 0 or not 0 <= self.wrong_turn <= 1 or self.attention < 0:
-            raise ValueError("noise: timing_sd_ms >= 0, reaction_ms >= 0, 0 <= wrong_turn <= 1, attention >= 0")
+        if min(self.timing_sd_ms, self.reaction_ms, self.bimanual_window_ms, self.bimanual_delay_ms) < 0 \
+                or not 0 <= self.wrong_turn <= 1 or not 0 <= self.mirror_intrusion <= 1:
+            raise ValueError("noise: times >= 0 ms, 0 <= wrong_turn <= 1, 0 <= mirror_intrusion <= 1")
+
+
+#: Keys of homologous fingers (WASD and the arrows): a press of one hand and its mirror image of the other.
+MIRROR = {"left": "right", "right": "left", "up": "up", "down": "down"}
 
 
 def geometric(rng: random.Random, mean: float) -> int:
@@ -82,13 +98,14 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
     live = game.new_demonstration()
     demo = ScriptedDemonstrator(game.world, live.demonstrated, live.policies, seed=seed)
     joint = len(live.demonstrated) == 2
-    scale = 1 + noise.attention if joint else 1.0
-    sd_ticks = noise.timing_sd_ms * scale / tick_ms
-    reaction_ticks = noise.reaction_ms * scale / tick_ms
-    p_wrong = min(1.0, noise.wrong_turn * scale)
-    # per block: the presses still to come [(tick, heading)], and the heading they aim at
+    sd_ticks = noise.timing_sd_ms / tick_ms
+    reaction_ticks = noise.reaction_ms / tick_ms
+    window = noise.bimanual_window_ms / tick_ms
+    # per block: the presses still to come [(tick, heading)], the heading they aim at, and the tick and
+    # heading of the last press decided
     queue: dict[int, list[tuple[int, str]]] = {i: [] for i in live.demonstrated}
     aim: dict[int, str | None] = {i: None for i in live.demonstrated}
+    decided: dict[int, tuple[int, str] | None] = {i: None for i in live.demonstrated}
     max_ticks = int(time_limit_s * 1000 // tick_ms)
     stuck = False
     for k in range(1, max_ticks + 1):
@@ -103,7 +120,6 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
                 wants = demo.intents(live.positions, intended)
             except NoBestResponse:  # the other block's policy blocks the way for good: the time limit ends it
                 stuck, wants = True, (None, None)
-        n_new = 0
         for i in live.demonstrated:
             it = wants[i]
             if it is None or it.heading == aim[i]:
@@ -112,22 +128,29 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
             if live.headings[i] == it.heading:
                 queue[i] = []
                 continue
-            if live.headings[i] is None:
+            first_key = live.headings[i] is None
+            if first_key:
                 d = 0  # the first key starts the clock
             elif it.planned:
                 d = max(0, it.due + round(rng.gauss(0.0, sd_ticks))) if sd_ticks > 0 else it.due
             else:
                 d = geometric(rng, reaction_ticks)
-            if joint and n_new == 1:  # one key at a time: the second hand waits
-                d += geometric(rng, noise.attention * noise.reaction_ms / tick_ms)
-            n_new += 1
             presses = []
-            if it.planned and live.headings[i] is not None and rng.random() < p_wrong:
+            other = decided.get(1 - i)
+            if joint and not first_key and other is not None and abs(k + d - other[0]) <= window \
+                    and MIRROR[it.heading] != other[1]:
+                # two different presses at once: the later waits, and may first copy the other's mirror image
+                d += geometric(rng, noise.bimanual_delay_ms / tick_ms)
+                if rng.random() < noise.mirror_intrusion and MIRROR[other[1]] != live.headings[i]:
+                    presses.append((k + d, MIRROR[other[1]]))
+                    d += max(1, geometric(rng, reaction_ticks))
+            elif it.planned and not first_key and rng.random() < noise.wrong_turn:
                 wrong = rng.choice([a for a in ACTIONS if a not in (it.heading, live.headings[i])])
                 presses.append((k + d, wrong))
                 d += 1
             presses.append((k + d, it.heading))
             queue[i] = presses
+            decided[i] = (k + d, it.heading)
         for i in live.demonstrated:
             while queue[i] and queue[i][0][0] <= k:
                 _, heading = queue[i].pop(0)
@@ -140,7 +163,9 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
     return live.finish("timed_out", extra={"tick_ms": tick_ms, "late_ticks": 0})
 
 
-NOISELESS = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, attention=0.0)
+NO_NOISE = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, bimanual_window_ms=0.0,
+                      bimanual_delay_ms=0.0, mirror_intrusion=0.0)
+NOISELESS = NO_NOISE
 
 
 def scripted_demonstration(game: Game, seed: int, *, tick_ms: float = DEFAULT_TICK_MS,

@@ -113,7 +113,8 @@ class Protocol:
 
 TOP_KEYS = {"name", "description", "assignment", "conditions", "consent", "instructions", "defaults",
             "games", "survey"}
-SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_rounds", "n_estimators", "motion"}
+SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_rounds", "n_estimators", "motion",
+                "bibr_first", "untrained", "horizon_per_free_cell"}
 GAME_KEYS = {"label", "map", "method", "practice", "order"} | SETTING_KEYS
 SURVEY_KEYS = {"enabled", "question", "comment"}
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,39}$")
@@ -191,7 +192,7 @@ def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
 
     def settings_from(obj: dict[str, Any], table: str, base: GameSettings) -> GameSettings:
         values = {}
-        for k in ("demos_per_round", "max_rounds", "n_estimators"):
+        for k in ("demos_per_round", "max_rounds", "n_estimators", "horizon_per_free_cell"):
             v = typed(obj, k, int, table)
             if v is not None:
                 if not 1 <= v <= 100:
@@ -208,6 +209,14 @@ def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
             if motion not in MOTIONS:
                 fail(table, "motion", f"motion must be one of {', '.join(MOTIONS)}, not {motion!r}")
             values["motion"] = motion
+        from bibr_tui.study.game import BIBR_FIRST, UNTRAINED
+
+        for key, known in (("bibr_first", BIBR_FIRST), ("untrained", UNTRAINED)):
+            v = typed(obj, key, str, table)
+            if v is not None:
+                if v not in known:
+                    fail(table, key, f"{key} must be one of {', '.join(known)}, not {v!r}")
+                values[key] = v
         return replace(base, **values)
 
     defaults = settings_from(defaults_raw, "defaults", GameSettings())

@@ -13,7 +13,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.learning.rollout import HORIZON_PER_FREE_CELL
 from bibr_tui.study.game import Game
 from bibr_tui.study.assignment import balanced_condition
 from bibr_tui.study.game import ResumeError
@@ -102,7 +101,9 @@ class StudyRun:
                 "stop_on_success": s.stop_on_success,
                 "aggregate_rounds": s.aggregate_rounds,
                 "time_limit_s": time_limit_s,
-                "horizon_per_free_cell": HORIZON_PER_FREE_CELL,
+                "horizon_per_free_cell": s.horizon_per_free_cell,
+                "bibr_first": s.bibr_first,
+                "untrained": s.untrained,
             },
         )
         self._next = 0

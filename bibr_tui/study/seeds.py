@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import hashlib
 
-PURPOSES = ("forest", "demonstrator", "order", "condition", "noise", "participant", "assignment")
+PURPOSES = ("forest", "demonstrator", "order", "condition", "noise", "participant", "assignment", "bibr-first",
+            "theta0")
 
 
 def derive(seed: int, purpose: str, *path: int) -> int:

@@ -32,7 +32,7 @@ import json
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import ACTIONS, Actions, Positions, World, as_world
 
-CONTROLLERS = ("human", "policy", "hold", "done")
+CONTROLLERS = ("human", "policy", "arbitrary", "hold", "done")
 DEMO_STATUSES = ("complete", "abandoned", "timed_out")
 ROLLOUT_STATUSES = ("success", "failure")
 
