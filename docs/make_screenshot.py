@@ -1,4 +1,5 @@
-"""Regenerate docs/screenshot.svg: a rollout with its fading trails, 80x24 (run from the repo root)."""
+"""Regenerate docs/screenshot.svg: a rollout in the pixel world with its fading trails, 80x24 (run from the repo
+root)."""
 
 import asyncio
 import sys
@@ -23,7 +24,8 @@ async def main() -> None:
         while screen.phase == "ready":
             await play_demonstration(pilot, app, 0)
         await settle(pilot, app)
-        app.advance(45)
+        # about two thirds of the rollout: the blocks past the doorway, the trails light to dark behind them
+        app.advance(2 * len(screen.rollout_ep.ticks) // 3)
         await pilot.pause()
         app.save_screenshot("docs/screenshot.svg")
 

@@ -1,4 +1,5 @@
-"""The study app end to end, headless with Pilot and the manual clock."""
+"""The study app end to end, headless with Pilot and the manual clock (the default: the pixel
+world at 20 ms a tick)."""
 
 from __future__ import annotations
 
@@ -8,10 +9,13 @@ import pytest
 
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.ui.app import AppConfig, create_app
-from bibr_tui.ui.screens.modals import CardScreen, QuitScreen
+from bibr_tui.ui.maze import MazeView
+from bibr_tui.ui.screens import game as game_module
+from bibr_tui.ui.screens.game import rollout_stride
+from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, QuitScreen
 from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
-from ui_driver import game_screen, play_game
+from ui_driver import LEFT_PATH_SYMMETRIC, game_screen, play_game, play_keys, play_rollout
 
 
 def config(data_dir, **kw):
@@ -53,6 +57,9 @@ async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_d
         await pilot.press("enter")
         await pilot.pause()
         for n in range(3):  # practice, then the two games
+            screen = game_screen(app)
+            assert screen.ticker.period_ms == 20 and screen.maze.world.pixels
+            assert screen.maze.cell_size == (10, 3), "100 x 30: the 8 x 10 world at 10 x 3 a cell"
             await play_game(pilot, app, seed=10 * n)
             await pilot.pause()
             if n < 2:
@@ -74,6 +81,16 @@ async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_d
     assert len(record["games"][0]["rounds"]) == 1, "practice is one round"
     assert all(g["status"] == "succeeded" for g in record["games"][1:])
     assert record["survey"]["ratings"] == {record["games"][1]["label"]: 2, record["games"][2]["label"]: 3}
+    assert record["settings"]["motion"] == "pixels" and record["settings"]["tick_ms"] == 20
+    for g in record["games"]:
+        assert g["motion"]["motion"] == "pixels"
+        for rnd in g["rounds"]:
+            for demo in rnd["demonstrations"]:
+                assert demo["tick_ms"] == 20 and demo["late_ticks"] == 0
+                # the manual clock: tick k at exactly k x 20 ms; positions on the 2-px lattice
+                assert [t["t_ms"] for t in demo["ticks"]] == [20.0 * (k + 1) for k in range(len(demo["ticks"]))]
+                assert all(c % 2 == 0 for t in demo["ticks"] for p in t["positions"] for c in p)
+            assert rnd["rollout"] is not None
     assert "[bold]hard[/] [link=http://x]x[/link]" in record["survey"]["comments"].values()
     assert record["finished_at"] is not None
 
@@ -159,14 +176,15 @@ async def test_restart_keeps_the_partial_demonstration_as_abandoned(data_dir):
 
 
 async def test_a_demonstration_over_the_time_limit_times_out_and_is_repeated(data_dir):
-    app = play_app(data_dir, tick_ms=100, time_limit_s=1.0)
+    app = play_app(data_dir, time_limit_s=1.0)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
-        await pilot.press("w")  # push against the wall
-        app.advance(10)
+        await pilot.press("w")  # up: 6 px to the map's edge in 3 ticks, then push against it
+        app.advance(50)  # 1 s at 20 ms
         await pilot.pause()
         demos = screen.game.current_round.demonstrations
-        assert [d.status for d in demos] == ["timed_out"] and demos[0].metrics.bumps[0] == 10
+        assert [d.status for d in demos] == ["timed_out"]
+        assert len(demos[0].ticks) == 50 and demos[0].metrics.bumps[0] == 47
         assert screen.phase == "ready" and screen.game.demonstrations_needed == 5
 
 
@@ -215,7 +233,7 @@ async def test_a_too_small_terminal_says_what_size_is_needed_and_pauses(data_dir
         await pilot.pause()
         assert screen.ticker.paused
         text = str(screen.query_one("#too-small").render())
-        assert "66 x 17" in text and "50 x 15" in text
+        assert "40 x 20" in text and "50 x 15" in text, text  # the 8 x 10 world at 4 x 2 a cell, and 4 lines
         await pilot.resize_terminal(80, 24)
         await pilot.pause()
         assert not screen.ticker.paused, "manual clock: the countdown is immediate"
@@ -223,14 +241,26 @@ async def test_a_too_small_terminal_says_what_size_is_needed_and_pauses(data_dir
         assert len(screen.live.ticks) == 2
 
 
-async def test_larger_terminals_get_larger_cells(data_dir):
+async def test_larger_terminals_get_larger_cells_and_redraw_the_blocks(data_dir):
     app = play_app(data_dir)
-    async with app.run_test(size=(200, 50)) as pilot:
+    async with app.run_test(size=(160, 48)) as pilot:
         screen = await start_play(pilot, app)
-        assert screen.maze.cell_size == (6, 3)
+        maze = screen.maze
+        assert maze.cell_size == (16, 5)
+        await pilot.press("d")
+        app.advance(8)  # 16 px: the block (x 22..40) straddles columns 0 and 1 of the map
+        assert screen.live.positions[0] == (22, 6)
+        wide = maze.text_lines()
         await pilot.resize_terminal(80, 24)
         await pilot.pause()
-        assert screen.maze.cell_size == (2, 1)
+        assert maze.cell_size == (8, 2) and maze.region.width == 80
+        small = maze.text_lines()
+        assert len(small) == 16 and len(wide) == 40
+        # the block is drawn at its pixel position at either scale: x 22..40 px is 11.7..21.3 columns
+        # at 16 a cell, 5.9..10.7 at 8 a cell
+        assert {x for line in wide for x, c in enumerate(line) if c == "█"} == set(range(12, 21))
+        drawn = {x for line in small[:2] for x, c in enumerate(line) if c != " " and x < 40}
+        assert min(drawn) in (5, 6) and max(drawn) in (10, 11)
 
 
 async def test_participant_ids_with_markup_are_refused_and_shown_literally(data_dir):
@@ -269,3 +299,145 @@ async def test_survey_text_with_markup_is_shown_and_stored_literally(data_dir):
         await pilot.pause()
     record = json.loads(session_files(data_dir)[0].read_text())
     assert literal in record["survey"]["comments"].values()
+
+
+async def test_the_default_is_the_pixel_world_at_20_ms(data_dir):
+    app = play_app(data_dir)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start_play(pilot, app)
+        assert screen.study.tick_ms == 20 and screen.ticker.period_ms == 20
+        assert screen.world.pixels and screen.maze.cell_size == (8, 2), "8 x 10 cells fill 80 columns"
+        await pilot.press("d")
+        app.advance(15)  # 15 ticks of 2 px: one cell
+        assert screen.live.positions[0] == (36, 6)
+        assert [t.t_ms for t in screen.live.ticks] == [20.0 * k for k in range(1, 16)]
+        # every tick moved the block on screen
+        seen = set()
+        for _ in range(10):
+            app.advance(1)
+            seen.add("\n".join(screen.maze.text_lines()))
+        assert len(seen) >= 5
+    record = json.loads(session_files(data_dir)[0].read_text())
+    assert record["settings"]["tick_ms"] == 20 and record["settings"]["motion"] == "pixels"
+
+
+async def test_the_cells_model_and_its_tick_from_the_config(data_dir):
+    app = play_app(data_dir, motion="cells")
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start_play(pilot, app)
+        assert screen.ticker.period_ms == 100 and not screen.world.pixels
+        assert screen.maze.cell_size == (8, 2)
+        await pilot.press("d")
+        app.advance(2)
+        assert screen.live.positions[0] == (0, 2)
+        line = screen.maze.text_lines()[0]
+        assert line[16:24] == "█" * 8, "a block fills its cell"
+    record = json.loads(session_files(data_dir)[0].read_text())
+    assert record["settings"]["tick_ms"] == 100 and record["settings"]["motion"] == "cells"
+
+
+async def five_demonstrations(pilot, app):
+    """Round 1 of BIBR on symmetric: the left block's shortest way, five times, then learning."""
+    screen = await start_play(pilot, app)
+    for _ in range(5):
+        assert screen.phase == "ready"
+        await play_keys(pilot, app, LEFT_PATH_SYMMETRIC)
+    demos = screen.game.rounds[0].demonstrations
+    assert [d.status for d in demos] == ["complete"] * 5
+    assert demos[0].metrics.steps[0] == 207 and demos[0].metrics.turns[0] == 4
+    assert screen.phase == "rollout"
+    return screen
+
+
+async def test_the_rollout_is_animated_with_trails_in_real_time(data_dir):
+    app = play_app(data_dir)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await five_demonstrations(pilot, app)
+        ep = screen.rollout_ep
+        n = len(ep.ticks)
+        assert rollout_stride(n, 20) == 1, "a rollout of under 10 s is shown in real time"
+        app.advance(n // 2)
+        maze = screen.maze
+        assert maze.positions == ep.ticks[n // 2].positions
+        half = "".join(maze.text_lines())
+        assert "░" in half and maze.trails and all(a == 0 for a, _, _ in maze.trails), "only the left block moved"
+        await play_rollout(pilot, app)
+        card = app.screen
+        assert isinstance(card, CardScreen)
+        assert "▓" in "".join(maze.text_lines()) and "▒" in "".join(maze.text_lines())
+        # the HUD's last counts are the whole rollout's
+        stats = str(screen.query_one("#hud-stats").render())
+        m = ep.metrics
+        assert f"Left, done: {m.steps[0]}/{m.turns[0]}/{m.bumps[0]}" in stats, stats
+        assert f"Right, waits: {m.steps[1]}/{m.turns[1]}/{m.bumps[1]}" in stats and "(steps/turns/bumps)" in stats
+        assert m.steps[1] == ep.horizon, "the waiting block's steps run to the horizon"
+
+
+def trails_of(world, ep, upto):
+    """The trails the first ``upto`` ticks of a rollout leave: (agent, shade, rect before the move)."""
+    n = len(ep.ticks)
+    out = []
+    for j, t in enumerate(ep.ticks[:upto]):
+        after = ep.ticks[j + 1].positions if j + 1 < n else ep.final_positions
+        for i in (0, 1):
+            if t.positions[i] != after[i]:
+                out.append((i, min(2, 3 * j // n), world.rect(t.positions[i])))
+    return out
+
+
+async def test_a_long_rollout_is_shown_several_ticks_a_frame_and_enter_skips(data_dir, monkeypatch):
+    # 1 s at most: the ~200-tick rollout (4 s of game time) goes 5 ticks a frame
+    monkeypatch.setattr(game_module, "ROLLOUT_MAX_S", 1.0)
+    app = play_app(data_dir)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await five_demonstrations(pilot, app)
+        ep = screen.rollout_ep
+        n = len(ep.ticks)
+        stride = rollout_stride(n, 20)
+        assert stride == -(-n * 20 // 1000) and stride > 1
+        assert f"at {stride}x speed" in str(screen.query_one("#message").render())
+        app.advance(3)
+        assert screen.maze.positions == ep.ticks[3 * stride].positions
+        # each shown tick left its trail (the rect of every block that moved in it), none skipped
+        assert screen.maze.trails == trails_of(screen.world, ep, 3 * stride)
+        await pilot.press("enter")
+        await pilot.pause()
+        assert isinstance(app.screen, CardScreen) and screen.phase == "result"
+        assert screen.maze.positions == ep.final_positions
+        assert screen.maze.trails == trails_of(screen.world, ep, n)
+
+
+def test_rollouts_are_at_most_about_10_seconds():
+    assert rollout_stride(250, 20) == 1  # 5 s: real time
+    assert rollout_stride(500, 20) == 1
+    assert rollout_stride(501, 20) == 2
+    assert rollout_stride(1800, 20) == 4  # the bundled maps' horizon: 36 s shown in 9 s
+    assert rollout_stride(800, 100) == 8  # cells model, 100 ms
+    for n in (1, 37, 499, 1234, 1800, 3000):
+        frames = -(-n // rollout_stride(n, 20))
+        assert frames * 20 <= 10_000
+
+
+async def test_help_and_instructions_describe_the_pixel_world(data_dir):
+    app = play_app(data_dir)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert isinstance(app.screen, InstructionsScreen)
+        preview = app.screen.query_one(MazeView)
+        assert preview.world.pixels and preview.cell_size == (4, 2), "the smallest game scale, beside the text"
+        assert app.screen.query_one("#instr-top").styles.layout.name == "horizontal"
+        keymap = str(app.screen.query_one("#keymap").render())
+        for words in ("solid blue", "shaded yellow", "constant speed", "140 ms", "narrow corridor"):
+            assert words in keymap, words
+        await pilot.press("enter")
+        await pilot.pause()
+        card = str(app.screen.query_one("#card-body").render())
+        assert "constant speed" in card and "solid blue" in card
+        await pilot.press("enter")
+        await pilot.pause()
+        await pilot.press("question_mark")
+        await pilot.pause()
+        assert isinstance(app.screen, HelpScreen)
+        text = " ".join(str(app.screen.query_one("#card-body").render()).split())
+        for words in ("solid blue", "shaded yellow", "constant speed", "140 ms", "╭──╮", "┌──┐"):
+            assert words in text, words

@@ -12,7 +12,7 @@ import pytest
 
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.ui.app import AppConfig, create_app
-from ui_driver import game_screen, play_demonstration, settle
+from ui_driver import LEFT_PATH_SYMMETRIC, game_screen, play_keys, settle
 
 
 @pytest.fixture
@@ -33,16 +33,56 @@ def test_welcome(snap_compare, rel_data_dir):
     assert snap_compare(app, terminal_size=(80, 24))
 
 
-def test_demonstration_in_progress(snap_compare, rel_data_dir):
+async def halfway(pilot):
+    """Joint play on symmetric: the left block right to column 3 (45 ticks of 2 px), then 8 ticks
+    down, the right block 8 ticks left: both are halfway between two cells (16 px of 30 over),
+    the left one across rows 0 and 1, the right one across columns 8 and 9."""
+    await pilot.pause()
+    await pilot.press("enter", "enter")
+    await pilot.pause()
+    await pilot.press("d")
+    pilot.app.advance(45)
+    await pilot.press("s", "left")
+    pilot.app.advance(8)
+    await pilot.pause()
+    assert game_screen(pilot.app).live.positions == ((96, 22), (260, 6))
+
+
+def test_demonstration_halfway_between_cells(snap_compare, rel_data_dir):
+    app = make(rel_data_dir, protocol=play("symmetric", "joint"), condition="joint")
+    assert snap_compare(app, terminal_size=(80, 24), run_before=halfway)
+
+
+def test_demonstration_halfway_between_cells_large(snap_compare, rel_data_dir):
+    app = make(rel_data_dir, protocol=play("symmetric", "joint"), condition="joint")
+    assert snap_compare(app, terminal_size=(160, 48), run_before=halfway)
+
+
+def test_demonstration_in_the_16_colour_theme(snap_compare, rel_data_dir):
+    app = make(rel_data_dir, protocol=play("symmetric", "joint"), condition="joint", theme="ansi-dark")
+    assert snap_compare(app, terminal_size=(80, 24), run_before=halfway)
+
+
+async def demonstrate_round_1(pilot):
+    """BIBR round 1 on symmetric: five times the left block's shortest way, then learning."""
+    app = pilot.app
+    await pilot.pause()
+    await pilot.press("enter", "enter")
+    await pilot.pause()
+    screen = game_screen(app)
+    while screen.phase == "ready":
+        await play_keys(pilot, app, LEFT_PATH_SYMMETRIC)
+    await settle(pilot, app)
+    assert screen.phase == "rollout"
+    return screen
+
+
+def test_rollout_with_trails(snap_compare, rel_data_dir):
     async def run_before(pilot):
+        screen = await demonstrate_round_1(pilot)
+        pilot.app.advance(150)
         await pilot.pause()
-        await pilot.press("enter", "enter")
-        await pilot.pause()
-        await pilot.press("d")
-        app.advance(6)
-        await pilot.press("s")
-        app.advance(2)
-        await pilot.pause()
+        assert screen.phase == "rollout"
 
     app = make(rel_data_dir)
     assert snap_compare(app, terminal_size=(80, 24), run_before=run_before)
@@ -50,17 +90,26 @@ def test_demonstration_in_progress(snap_compare, rel_data_dir):
 
 def test_rollout_result(snap_compare, rel_data_dir):
     async def run_before(pilot):
-        await pilot.pause()
-        await pilot.press("enter")
-        await pilot.pause()
-        screen = game_screen(app)
-        await pilot.press("enter")
-        await pilot.pause()
-        while screen.phase == "ready":
-            await play_demonstration(pilot, app, 0)
-        await settle(pilot, app)
+        screen = await demonstrate_round_1(pilot)
         while screen.phase == "rollout":
-            app.advance(1)
+            pilot.app.advance(1)
+        await pilot.pause()
+
+    app = make(rel_data_dir)
+    assert snap_compare(app, terminal_size=(80, 24), run_before=run_before)
+
+
+def test_instructions_with_the_map(snap_compare, rel_data_dir):
+    app = make(rel_data_dir)
+    assert snap_compare(app, terminal_size=(80, 24))
+
+
+def test_help(snap_compare, rel_data_dir):
+    async def run_before(pilot):
+        await pilot.pause()
+        await pilot.press("enter", "enter")
+        await pilot.pause()
+        await pilot.press("question_mark")
         await pilot.pause()
 
     app = make(rel_data_dir)
@@ -89,16 +138,3 @@ def test_terminal_too_small(snap_compare, rel_data_dir):
 
     app = make(rel_data_dir)
     assert snap_compare(app, terminal_size=(60, 16), run_before=run_before)
-
-
-def test_demonstration_in_the_16_colour_theme_with_large_cells(snap_compare, rel_data_dir):
-    async def run_before(pilot):
-        await pilot.pause()
-        await pilot.press("enter", "enter")
-        await pilot.pause()
-        await pilot.press("d")
-        app.advance(4)
-        await pilot.pause()
-
-    app = make(rel_data_dir, theme="ansi-dark")
-    assert snap_compare(app, terminal_size=(140, 40), run_before=run_before)

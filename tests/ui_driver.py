@@ -1,11 +1,14 @@
-"""Drive the real app with Pilot, pressing only keys the scripted demonstrator would press."""
+"""Drive the real app with Pilot, pressing only keys the scripted demonstrator would press (or a
+fixed key script), on the manual clock."""
 
 from __future__ import annotations
+
+import math
 
 from textual import events
 
 from bibr_tui.learning.demonstrator import KEYS, ScriptedDemonstrator
-from bibr_tui.ui.screens.game import GameScreen
+from bibr_tui.ui.screens.game import GameScreen, rollout_stride
 from bibr_tui.ui.screens.modals import CardScreen
 
 
@@ -54,10 +57,7 @@ async def play_round(pilot, app, seed: int = 0) -> None:
         await play_demonstration(pilot, app, seed + n)
         n += 1
     await settle(pilot, app)
-    assert screen.phase == "rollout", screen.phase
-    while screen.phase == "rollout":
-        app.advance(1)
-    await pilot.pause()
+    await play_rollout(pilot, app)
     assert isinstance(app.screen, CardScreen)  # the result card
     await pilot.press("enter")
     await pilot.pause()
@@ -69,3 +69,38 @@ async def play_game(pilot, app, seed: int = 0) -> None:
     while screen.phase != "over":
         await play_round(pilot, app, seed + 100 * k)
         k += 1
+
+
+async def play_rollout(pilot, app) -> int:
+    """Run the rollout animation to its result card; returns the clock ticks it took, which must be
+    the rollout's ticks shown ``rollout_stride`` at a time."""
+    screen = game_screen(app)
+    assert screen.phase == "rollout", screen.phase
+    n = len(screen.rollout_ep.ticks)
+    already = screen.ticker.k
+    frames = 0
+    while screen.phase == "rollout":
+        app.advance(1)
+        frames += 1
+    assert already + frames == math.ceil(n / rollout_stride(n, screen.study.tick_ms)), (already, frames, n)
+    await pilot.pause()
+    return frames
+
+
+#: The left block's shortest way on ``symmetric`` in the pixel world, as (key, ticks): right along
+#: row 0 to column 3 (x 6 → 96), down to row 3, right to column 6, down to row 7, right into the goal
+#: (7, 7), which it is inside of after 12 of the last 15 ticks: 207 ticks, 4 turns.
+LEFT_PATH_SYMMETRIC = [("d", 45), ("s", 45), ("d", 45), ("s", 60), ("d", 15)]
+
+
+async def play_keys(pilot, app, script) -> None:
+    """Press each key of ``script`` and run its number of ticks (fewer if the demonstration ends)."""
+    screen = game_screen(app)
+    live = screen.live
+    for key, ticks in script:
+        await press(pilot, app, [key])
+        for _ in range(ticks):
+            if screen.live is not live:
+                break
+            app.advance(1)
+    await settle(pilot, app)

@@ -11,7 +11,7 @@ from textual.binding import Binding
 from bibr_tui.study.game import Game, ResumeError
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.records import SessionBusy, SessionStore, new_participant_id, scan_sessions
-from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S, StudyRun
+from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen
 
@@ -27,7 +27,10 @@ class AppConfig:
     participant: str | None = None
     condition: str | None = None
     seed: int | None = None
-    tick_ms: float = DEFAULT_TICK_MS
+    #: the tick period; None: the motion model's (20 ms for pixels, 100 ms for cells)
+    tick_ms: float | None = None
+    #: the motion model of every game ("pixels" or "cells"); None: as the protocol says
+    motion: str | None = None
     time_limit_s: float = DEFAULT_TIME_LIMIT_S
     #: tests advance ticks themselves with ``app.advance(n)``
     manual_clock: bool = False
@@ -111,13 +114,14 @@ class BibrApp(App[None]):
     def start_run(self, participant_id: str) -> None:
         c = self.config
         self.study = StudyRun(c.protocol, self.store, participant_id=participant_id, condition=c.condition,
-                            seed=c.seed, tick_ms=c.tick_ms, time_limit_s=c.time_limit_s)
+                            seed=c.seed, tick_ms=c.tick_ms, time_limit_s=c.time_limit_s, motion=c.motion)
         # nothing is recorded yet: the first file can wait until the first frame is on screen
         self.call_after_refresh(self.study.save)
         methods = [spec.method for spec in self.study.plan if not spec.practice] or \
             [spec.method for spec in self.study.plan]
         self.switch_or_push(InstructionsScreen(world=self.study.worlds[0], methods=methods, on_begin=self.next_game,
-                                               extra=self.config.protocol.instructions))
+                                               extra=self.config.protocol.instructions,
+                                               tick_ms=self.study.tick_ms))
         if self.config.autoplay:
             self.set_timer(AUTO_CARD_S, self.next_game)
 

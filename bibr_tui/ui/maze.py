@@ -1,29 +1,62 @@
-"""The maze, drawn with Textual's line API.
+"""The maze, drawn with Textual's line API at sub-character precision.
 
-Each map cell is ``cw × ch`` terminal cells (``cw = 2 × ch``, so cells look
-square). ``render_line`` builds one strip per terminal line from cached
-segments; moving an agent refreshes only the regions of the cells that changed,
-so a tick repaints a handful of cells instead of the whole maze.
+Each map cell is ``cw × ch`` terminal cells (integers, chosen by :meth:`MazeView.fit`
+from the space there is: the largest that fits, with ``ch ≤ cw ≤ 4·ch``). A block is
+the rectangle :meth:`World.rect` gives, in world units (pixels, or cells for the
+cells model), mapped onto the terminal grid and drawn with eighth-block characters:
 
-Colours come from component classes (so themes, including the 16-colour
-``ansi-dark``, can restyle them), and every kind of cell also has its own glyph,
-so the picture reads without colour:
+* a character the block covers completely is its *fill*: ``█`` (left block) or
+  ``▓`` (right block);
+* a character it covers over its whole height but only the left part of its width
+  is a left eighth ``▏▎▍▌▋▊▉`` in the block's colour; only the right part: the
+  complementary left eighth in ``reverse`` (the colours swap, so the floor is drawn
+  by the glyph and the block by the background). Likewise vertically with the lower
+  eighths ``▁▂▃▄▅▆▇`` (top part covered: reversed). ``reverse`` also works in the
+  16-colour theme, where the floor is the terminal's default background;
+* a character covered partly in both directions (a corner) gets whichever of blank,
+  horizontal eighth, vertical eighth or fill has the smallest area error — except that
+  a horizontal eighth counts double when the block has no fully covered line: it is a
+  full-height bar, and at 2 lines per cell (80×24), where a block 1.2 lines tall mostly
+  has only partial lines, bars at its ends would stick out above and below it (an
+  "H"). There the block stays a rectangle whose sides snap to whole columns and whose
+  top and bottom move in eighths;
+* where both blocks touch one character, the larger coverage wins.
 
-======================  ==================  ======================
-thing                   small (2×1)         larger
-======================  ==================  ======================
-left agent (blue)       ``██`` a square     a filled rectangle
-right agent (yellow)    ``◖◗`` a disc       rounded ▗██▖ / ▝██▘
-left goal               ``[]``              a square box ┌─┐
-right goal              ``()``              a rounded box ╭─╮
-wall                    solid background    solid background
-trail (rollouts)        ``░`` ``▒`` ``▓``   light (early) to dark (late), as in Fig. 1
-======================  ==================  ======================
+At 80×24 a cell is 8 × 2 characters: 2 px is 1.07 eighths of a line, so every vertical
+2-px move changes the picture; horizontally 2 px is 0.53 of a column, and with the
+sides snapping to columns (above) at least every second horizontal move changes it.
+From 3 lines a cell on, blocks have fully covered lines and their sides move in
+eighths too (2 px = 4.3 eighths of a column at 16 × 5): every move changes the picture.
+
+Glyphs read without colour: the left block is solid (``█``), the right one shaded
+(``▓``). When the right block has no fully covered character (at 2 or 3 lines per cell
+it is only 1.2–1.8 lines tall, so mostly straddles two lines), the line it covers most
+is drawn ``▓`` across its fully covered columns, so it is always told apart by its
+shading; its other edges keep their eighths. Goals are outlines of their cell: the left
+goal square (``┌┐└┘─│``), the right goal rounded (``╭╮╰╯``). Walls are a solid
+background. A thin frame (``▁ ▔ ▕ ▏``) marks the map's edge where there is room.
+Rollout trails shade the characters the block passed (their centres inside its
+rectangle), light to dark ``░ ▒ ▓`` from early to late, as in Fig. 1; they are kept
+as world-unit rectangles, so a rescale redraws them.
+
+Repainting: the picture is kept as one list of ``(glyph, style key)`` per terminal
+line. A move recomputes only the characters under the blocks' old and new rectangles,
+compares them with what is shown, and refreshes the Regions of the characters that
+changed (one region per run of changes on a line); a line becomes a cached Strip.
+
+The widget is drawn by a row of :class:`MazeTile` children of about ``TILE_COLUMNS``
+characters each (whole map columns: two at 80×24, one at 160×48; and one per frame side),
+each a line-API widget showing its slice of those strips. Why: for a changed span of a
+line, Textual writes the line from the start of the widget that holds it (Textual 8.2,
+``ChopsUpdate.render_segments``), so in one 80-column widget a move of the right block
+re-sent the whole line, twice per frame when both blocks moved. With tiles, a change
+re-sends at most a tile's width. Floor and wall styles carry no foreground colour, which
+keeps their escape codes short.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
+from collections.abc import Iterable
 
 from rich.segment import Segment
 from rich.style import Style
@@ -31,60 +64,190 @@ from textual.geometry import Region, Size
 from textual.strip import Strip
 from textual.widget import Widget
 
-from bibr_tui.world.maps import Cell, GridMap
+from bibr_tui.world.maps import GridMap
+from bibr_tui.world.motion import Position, Positions, World, as_world
 
-#: (cell width, cell height) in terminal cells, smallest first.
-SCALES: tuple[tuple[int, int], ...] = ((2, 1), (4, 2), (6, 3), (8, 4))
+#: ``LEFT[k]``: the left k eighths of a character; ``LOWER[k]``: the lower k eighths.
+LEFT = " ▏▎▍▌▋▊▉█"
+LOWER = " ▁▂▃▄▅▆▇█"
+FILL = ("█", "▓")
 TRAIL_SHADES = ("░", "▒", "▓")
+#: The smallest cell (columns, lines) per motion model: below it a pixel block is under one
+#: line tall and the two blocks cannot be told apart by their glyphs.
+MIN_CELL = {"pixels": (4, 2), "cells": (2, 1)}
+#: A cell is at most this many times as wide (in columns) as it is tall (in lines).
+MAX_ASPECT = 4
+#: About this many characters per tile (whole map columns; see the module docstring): narrower tiles
+#: send fewer bytes per change, fewer tiles cost less CPU per frame. At 80 x 24 (8 columns a cell) a
+#: tile is 2 map columns: 16 KB/s and 13 % of a core measured, against 14.5 KB/s and 16 % with a tile
+#: per map column, and 34 KB/s and 10 % with no tiles.
+TILE_COLUMNS = 16
+
+Char = tuple[int, int]  # (x, y) of a terminal cell inside the map area
+Glyph = tuple[str, str, int]  # (text, style key, covered area)
 
 
-@lru_cache(maxsize=256)
-def glyph_lines(kind: str, cw: int, ch: int) -> tuple[str, ...]:
-    """The text of one map cell of ``kind``, one string per terminal line."""
-    return tuple(_glyph_lines(kind, cw, ch))
+def choose_cell(map_w: int, map_h: int, width: int, height: int, minimum: tuple[int, int]) -> tuple[int, int] | None:
+    """The cell size ``(cw, ch)`` for a ``map_w × map_h`` map in ``width × height`` terminal cells:
+    the roughly square-looking one (``min(cw, 2·ch)``, a character being about twice as tall as
+    wide) that is largest, then the one that fills most; ``ch ≤ cw ≤ MAX_ASPECT·ch``.
+    ``None`` if not even ``minimum`` fits."""
+    best = None
+    best_key = None
+    min_cw, min_ch = minimum
+    for ch in range(min_ch, height // map_h + 1):
+        for cw in range(max(ch, min_cw), min(MAX_ASPECT * ch, width // map_w) + 1):
+            key = (min(cw, 2 * ch), cw * ch, -abs(cw - 2 * ch))
+            if best_key is None or key > best_key:
+                best, best_key = (cw, ch), key
+    return best
 
 
-def _glyph_lines(kind: str, cw: int, ch: int) -> list[str]:
+def _eighths(length: int, unit: int) -> int:
+    """``round(8 · length / unit)`` in integers (halves round up)."""
+    return (16 * length + unit) // (2 * unit)
+
+
+def _span(lo: int, hi: int, unit: int) -> tuple[int, int]:
+    """The characters ``[first, last]`` that ``[lo, hi)`` touches (units of ``unit`` per character)."""
+    return lo // unit, (hi - 1) // unit
+
+
+def block_glyphs(agent: int, rect: tuple[int, int, int, int], cw: int, ch: int, cell_px: int) -> dict[Char, Glyph]:
+    """The characters of one block (see the module docstring). Blank characters are left out.
+
+    ``rect`` is in world units; with ``cell_px`` units per map cell, a character is
+    ``cell_px / cw`` units wide and ``cell_px / ch`` tall. Everything is scaled to integers:
+    x by ``cw`` and y by ``ch``, so a character is ``cell_px`` scaled units each way.
+    """
+    u = cell_px
+    x0, y0, x1, y1 = rect[0] * cw, rect[1] * ch, rect[2] * cw, rect[3] * ch
+    fill = FILL[agent]
+    key, rkey = f"agent{agent}", f"agent{agent}~"
+    cx_first, cx_last = _span(x0, x1, u)
+    cy_first, cy_last = _span(y0, y1, u)
+    cols = []  # per column: (x, covered length, side) — side: 0 full, 1 left part, 2 right part, 3 middle
+    for cx in range(cx_first, cx_last + 1):
+        a, b = max(x0, cx * u), min(x1, (cx + 1) * u)
+        side = 0 if (a == cx * u and b == (cx + 1) * u) else 1 if a == cx * u else 2 if b == (cx + 1) * u else 3
+        cols.append((cx, b - a, side))
+    rows = []  # per line: (y, covered length, side) — side: 0 full, 1 top part, 2 bottom part, 3 middle
+    for cy in range(cy_first, cy_last + 1):
+        a, b = max(y0, cy * u), min(y1, (cy + 1) * u)
+        side = 0 if (a == cy * u and b == (cy + 1) * u) else 1 if a == cy * u else 2 if b == (cy + 1) * u else 3
+        rows.append((cy, b - a, side))
+
+    def horizontal(lx: int, sx: int) -> tuple[str, str] | None:
+        k = _eighths(lx, u)
+        if sx == 3:
+            return (fill, key) if 2 * lx >= u else None
+        if k <= 0:
+            return None
+        if k >= 8:
+            return (fill, key)
+        return (LEFT[k], key) if sx == 1 else (LEFT[8 - k], rkey)
+
+    def vertical(ly: int, sy: int) -> tuple[str, str] | None:
+        k = _eighths(ly, u)
+        if sy == 3:
+            return (fill, key) if 2 * ly >= u else None
+        if k <= 0:
+            return None
+        if k >= 8:
+            return (fill, key)
+        # the lower eighths: the block's top edge is in this line (bottom part covered) → as is;
+        # its bottom edge (top part covered) → the complementary eighth, reversed
+        return (LOWER[k], key) if sy == 2 else (LOWER[8 - k], rkey)
+
+    out: dict[Char, Glyph] = {}
+    any_full = False
+    uu = u * u
+    # A corner's horizontal eighth is a full-height bar: it continues the block's side where the
+    # block has fully covered lines; where it has none (at 2 lines a cell, mostly), it would stick
+    # out above and below the block's top and bottom eighths, so it counts double. Likewise the
+    # vertical eighth without a fully covered column (only for blocks under one column wide).
+    h_weight = 1 if any(sy == 0 for _, _, sy in rows) else 2
+    v_weight = 1 if any(sx == 0 for _, _, sx in cols) else 2
+    for cy, ly, sy in rows:
+        for cx, lx, sx in cols:
+            area = lx * ly
+            if sx == 0 and sy == 0:
+                g: tuple[str, str] | None = (fill, key)
+                any_full = True
+            elif sy == 0:
+                g = horizontal(lx, sx)
+            elif sx == 0:
+                g = vertical(ly, sy)
+            else:
+                # a corner: blank, horizontal eighth (full height), vertical eighth (full width) or
+                # fill, whichever has the smallest area error (in units of uu; see the weights above)
+                errors = (
+                    (area, 0),  # blank: the covered lx × ly is missing
+                    (h_weight * lx * (u - ly), 1),  # horizontal eighth: draws lx × u
+                    (v_weight * ly * (u - lx), 2),  # vertical eighth: draws u × ly
+                    (uu - area, 3),  # fill
+                )
+                choice = min(errors)[1]
+                g = horizontal(lx, sx) if choice == 1 else vertical(ly, sy) if choice == 2 else \
+                    (fill, key) if choice == 3 else None
+            if g is not None:
+                out[(cx, cy)] = (g[0], g[1], area)
+    if agent == 1 and not any_full and rows:
+        # glyph-only reading: the right block always shows its shading somewhere
+        cy, ly, _ = max(rows, key=lambda r: (r[1], -r[0]))
+        for cx, lx, sx in cols:
+            if sx == 0:
+                out[(cx, cy)] = (fill, key, lx * ly)
+    return out
+
+
+def goal_lines(agent: int, cw: int, ch: int) -> list[str]:
+    """The outline of a goal cell, one string per terminal line."""
     inner = cw - 2
-    if kind in ("floor", "wall"):
-        return [" " * cw] * ch
-    if kind == "agent0":
-        return ["█" * cw] * ch
-    if kind == "agent1":
-        if ch == 1:
-            return ["◖" + "█" * inner + "◗"]
-        # rounded corners from quadrant blocks: a disc as far as block characters go
-        return ["▗" + "█" * inner + "▖", *(["█" * cw] * (ch - 2)), "▝" + "█" * inner + "▘"]
-    if kind in ("goal0", "goal1"):
-        if ch == 1:
-            return ["[" + " " * inner + "]"] if kind == "goal0" else ["(" + " " * inner + ")"]
-        tl, tr, bl, br = ("┌", "┐", "└", "┘") if kind == "goal0" else ("╭", "╮", "╰", "╯")
-        return [tl + "─" * inner + tr, *(["│" + " " * inner + "│"] * (ch - 2)), bl + "─" * inner + br]
-    if kind.startswith("trail"):
-        shade = TRAIL_SHADES[int(kind[-1])]
-        return [shade * cw] * ch
-    raise ValueError(kind)
+    if ch == 1:
+        return ["[" + " " * inner + "]"] if agent == 0 else ["(" + " " * inner + ")"]
+    tl, tr, bl, br = ("┌", "┐", "└", "┘") if agent == 0 else ("╭", "╮", "╰", "╯")
+    return [tl + "─" * inner + tr, *(["│" + " " * inner + "│"] * (ch - 2)), bl + "─" * inner + br]
+
+
+class MazeTile(Widget):
+    """One vertical slice of a :class:`MazeView`: columns ``x0 … x0 + width`` of its lines."""
+
+    DEFAULT_CSS = "MazeTile { height: 100%; }"
+    can_focus = False
+
+    def __init__(self, maze: "MazeView"):
+        super().__init__()
+        self.maze = maze
+        #: the columns of the maze this tile shows
+        self.x0 = 0
+        self.columns = 0
+
+    def render_line(self, y: int) -> Strip:
+        return self.maze.full_line(y).crop(self.x0, self.x0 + self.columns)
 
 
 class MazeView(Widget):
-    """A map with two agents, goals, and (in rollouts) fading trails."""
+    """A world (either motion model) with two blocks, goals, and (in rollouts) fading trails."""
 
     COMPONENT_CLASSES = {
-        "maze--floor", "maze--wall", "maze--agent0", "maze--agent1", "maze--goal0", "maze--goal1",
+        "maze--floor", "maze--wall", "maze--frame", "maze--agent0", "maze--agent1", "maze--goal0", "maze--goal1",
         "maze--trail0", "maze--trail1",
     }
     DEFAULT_CSS = """
-    MazeView { width: auto; height: auto; }
+    MazeView { width: auto; height: auto; layout: horizontal; }
     MazeView > .maze--floor { background: $surface; }
     MazeView > .maze--wall { background: $foreground 55%; }
-    MazeView > .maze--agent0 { color: #3d8bff; background: $surface; text-style: bold; }
-    MazeView > .maze--agent1 { color: #ffd21f; background: $surface; text-style: bold; }
+    MazeView > .maze--frame { color: $foreground 55%; background: $surface; }
+    MazeView > .maze--agent0 { color: #3d8bff; background: $surface; }
+    MazeView > .maze--agent1 { color: #ffd21f; background: $surface; }
     MazeView > .maze--goal0 { color: #3d8bff; background: $surface; text-style: bold; }
     MazeView > .maze--goal1 { color: #ffd21f; background: $surface; text-style: bold; }
-    MazeView > .maze--trail0 { color: #3d8bff; background: $surface; }
-    MazeView > .maze--trail1 { color: #ffd21f; background: $surface; }
+    MazeView > .maze--trail0 { color: #3d8bff 70%; background: $surface; }
+    MazeView > .maze--trail1 { color: #ffd21f 70%; background: $surface; }
     MazeView:ansi > .maze--floor { background: ansi_default; }
     MazeView:ansi > .maze--wall { background: ansi_white; }
+    MazeView:ansi > .maze--frame { color: ansi_white; background: ansi_default; }
     MazeView:ansi > .maze--agent0, MazeView:ansi > .maze--goal0, MazeView:ansi > .maze--trail0 {
         color: ansi_bright_blue; background: ansi_default;
     }
@@ -95,143 +258,307 @@ class MazeView(Widget):
 
     can_focus = False
 
-    def __init__(self, world: GridMap, *, id: str | None = None, classes: str | None = None):
+    def __init__(self, world: World | GridMap, *, minimum: tuple[int, int] | None = None, id: str | None = None,
+                 classes: str | None = None):
+        """``minimum``: the smallest cell (columns, lines) :meth:`fit` may choose; by default
+        :data:`MIN_CELL` of the world's motion model (a still preview may go smaller)."""
         super().__init__(id=id, classes=classes)
-        self.world = world
-        self.positions = world.starts
-        self.scale_index = 0
-        #: cell -> (agent, shade 0..2) for rollout trails
-        self.trails: dict[Cell, tuple[int, int]] = {}
+        self.world: World = as_world(world)
+        self.positions: Positions = self.world.starts
+        self.minimum: tuple[int, int] = minimum or MIN_CELL[self.world.motion.name]
+        self._cell = self.minimum
+        #: frame lines/columns drawn around the map (0 or 1 each): (sides, top and bottom)
+        self._frame = (0, 0)
+        #: rollout trails as (agent, shade 0..2, rect in world units), in the order drawn
+        self.trails: list[tuple[int, int, tuple[int, int, int, int]]] = []
+        self._trail_chars: dict[Char, tuple[int, int]] = {}
+        self._glyphs: list[dict[Char, Glyph]] = [{}, {}]
+        self._base: list[list[tuple[str, str]]] = []
+        self._rows: list[list[tuple[str, str]]] = []
         self._line_cache: dict[int, Strip] = {}
         self._styles: dict[str, Style] | None = None
-        self._kinds = self._base_kinds()
+        #: frame side, one tile per map column, frame side
+        self._tiles = [MazeTile(self) for _ in range(self.world.width + 2)]
+        self._cells_per_tile = 1
+        self._place_tiles()
+        self._rebuild()
+
+    def compose(self):
+        yield from self._tiles
+
+    def _place_tiles(self) -> None:
+        cw, _ = self._cell
+        ox, _ = self._frame
+        size = self.full_size
+        self.styles.width = size.width
+        self.styles.height = size.height
+        w = self.world.width
+        per = self._cells_per_tile = max(1, round(TILE_COLUMNS / cw))
+        inner = [(ox + k * cw, cw * min(per, w - k)) for k in range(0, w, per)]
+        # frame side, the map's tiles, frame side, then unused ones (hidden)
+        spans = [(0, ox), *inner, (size.width - ox, ox)] + [(size.width, 0)] * (w - len(inner))
+        for tile, (x0, width) in zip(self._tiles, spans):
+            tile.x0, tile.columns = x0, width
+            tile.styles.width = width
+            tile.display = width > 0
 
     # --- geometry ---------------------------------------------------------------------
     @property
     def cell_size(self) -> tuple[int, int]:
-        return SCALES[self.scale_index]
+        """Terminal columns × lines per map cell."""
+        return self._cell
 
-    def size_at(self, scale_index: int) -> Size:
-        cw, ch = SCALES[scale_index]
+    @property
+    def map_size(self) -> Size:
+        cw, ch = self._cell
         return Size(self.world.width * cw, self.world.height * ch)
 
-    def fit(self, width: int, height: int) -> bool:
-        """Choose the largest scale that fits ``width × height``; False if none does."""
-        best = None
-        for k in range(len(SCALES)):
-            s = self.size_at(k)
-            if s.width <= width and s.height <= height:
-                best = k
-        fits = best is not None
-        best = 0 if best is None else best
-        if best != self.scale_index or self.styles.width is None:
-            self.scale_index = best
-            size = self.size_at(best)
-            self.styles.width = size.width
-            self.styles.height = size.height
-            self._line_cache.clear()
-            self.refresh(layout=True)
-        return fits
+    @property
+    def full_size(self) -> Size:
+        m = self.map_size
+        sx, sy = self._frame
+        return Size(m.width + 2 * sx, m.height + 2 * sy)
 
     @property
     def min_size(self) -> Size:
-        return self.size_at(0)
+        """The smallest space the map can be drawn in (no frame)."""
+        cw, ch = self.minimum
+        return Size(self.world.width * cw, self.world.height * ch)
+
+    def fit(self, width: int, height: int) -> bool:
+        """Choose the cell size for ``width × height`` terminal cells; False if not even the smallest fits."""
+        w, h = self.world.width, self.world.height
+        cell = choose_cell(w, h, width, height, self.minimum)
+        fits = cell is not None
+        cell = cell or self.minimum
+        top = int(h * cell[1] + 2 <= height)
+        frame = (top * int(w * cell[0] + 2 <= width), top)  # sides only with top and bottom
+        if cell != self._cell or frame != self._frame:
+            self._cell, self._frame = cell, frame
+            self._place_tiles()
+            self._rebuild()
+            self.refresh(layout=True)
+        return fits
 
     def get_content_width(self, container: Size, viewport: Size) -> int:
-        return self.size_at(self.scale_index).width
+        return self.full_size.width
 
     def get_content_height(self, container: Size, viewport: Size, width: int) -> int:
-        return self.size_at(self.scale_index).height
+        return self.full_size.height
 
-    # --- state ------------------------------------------------------------------------
-    def _base_kinds(self) -> dict[Cell, str]:
-        kinds: dict[Cell, str] = {}
-        for r, row in enumerate(self.world.rows):
-            for c, chr_ in enumerate(row):
-                kinds[(r, c)] = "wall" if chr_ == "#" else "floor"
-        return kinds
+    def char_box(self, rect: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+        """The characters ``(x0, y0, x1, y1)`` (inclusive) a world-unit rectangle touches."""
+        cw, ch = self._cell
+        u = self.world.motion.cell_px
+        cx0, cx1 = _span(rect[0] * cw, rect[2] * cw, u)
+        cy0, cy1 = _span(rect[1] * ch, rect[3] * ch, u)
+        return cx0, cy0, cx1, cy1
 
-    def kind_at(self, cell: Cell) -> str:
-        for i in (0, 1):
-            if self.positions[i] == cell:
-                return f"agent{i}"
-        for i in (0, 1):
-            if self.world.goals[i] == cell:
-                return f"goal{i}"
-        trail = self.trails.get(cell)
-        if trail is not None:
-            return f"trail{trail[0]}{trail[1]}"
-        return self._kinds[cell]
+    def _trail_chars_of(self, rect: tuple[int, int, int, int]) -> list[Char]:
+        """The characters whose centres lie inside ``rect``."""
+        cw, ch = self._cell
+        u = self.world.motion.cell_px
+        x0, y0, x1, y1 = rect[0] * cw * 2, rect[1] * ch * 2, rect[2] * cw * 2, rect[3] * ch * 2
+        xs = [cx for cx in range(x0 // (2 * u), x1 // (2 * u) + 1) if x0 <= (2 * cx + 1) * u < x1]
+        ys = [cy for cy in range(y0 // (2 * u), y1 // (2 * u) + 1) if y0 <= (2 * cy + 1) * u < y1]
+        return [(cx, cy) for cy in ys for cx in xs]
 
-    def _refresh_cells(self, cells) -> None:
-        cw, ch = self.cell_size
-        for r, c in set(cells):
-            for y in range(r * ch, (r + 1) * ch):
-                self._line_cache.pop(y, None)
-            self.refresh(Region(c * cw, r * ch, cw, ch))
+    # --- the picture ------------------------------------------------------------------
+    def _rebuild(self) -> None:
+        """Everything from scratch: base layer, trails, blocks (a new scale, style or reset)."""
+        cw, ch = self._cell
+        w = self.world
+        base: list[list[tuple[str, str]]] = []
+        for r, row in enumerate(w.rows):
+            for _sub in range(ch):
+                line: list[tuple[str, str]] = []
+                for chr_ in row:
+                    line.extend([(" ", "wall" if chr_ == "#" else "floor")] * cw)
+                base.append(line)
+        for agent in (0, 1):
+            gr, gc = w.map.goals[agent]
+            for sub, text in enumerate(goal_lines(agent, cw, ch)):
+                line = base[gr * ch + sub]
+                for j, glyph in enumerate(text):
+                    if glyph != " ":
+                        line[gc * cw + j] = (glyph, f"goal{agent}")
+        self._base = base
+        self._trail_chars = {}
+        for agent, shade, rect in self.trails:
+            for c in self._trail_chars_of(rect):
+                self._trail_chars[c] = (agent, shade)
+        self._glyphs = [self._block(i, self.positions[i]) for i in (0, 1)]
+        self._rows = [[self._char_at(x, y) for x in range(len(line))] for y, line in enumerate(base)]
+        self._line_cache.clear()
+        for tile in self._tiles:
+            tile.refresh()
 
-    def move(self, positions) -> None:
-        """Show the agents at ``positions``, repainting only the cells that changed."""
+    def _block(self, agent: int, pos: Position) -> dict[Char, Glyph]:
+        cw, ch = self._cell
+        return block_glyphs(agent, self.world.rect(pos), cw, ch, self.world.motion.cell_px)
+
+    def _char_at(self, x: int, y: int) -> tuple[str, str]:
+        g0 = self._glyphs[0].get((x, y))
+        g1 = self._glyphs[1].get((x, y))
+        g = (g0 if g0[2] >= g1[2] else g1) if g0 is not None and g1 is not None else g0 or g1
+        if g is not None:
+            return (g[0], g[1])
+        base = self._base[y][x]
+        if base[1] == "floor":
+            t = self._trail_chars.get((x, y))
+            if t is not None:
+                return (TRAIL_SHADES[t[1]], f"trail{t[0]}")
+        return base
+
+    def _update(self, chars: Iterable[Char]) -> None:
+        """Recompose ``chars`` and refresh the regions of those that changed."""
+        by_line: dict[int, set[int]] = {}
+        height = len(self._rows)
+        width = len(self._rows[0]) if height else 0
+        for x, y in chars:
+            if 0 <= y < height and 0 <= x < width:
+                by_line.setdefault(y, set()).add(x)
+        ox, oy = self._frame
+        for y, xs in by_line.items():
+            row = self._rows[y]
+            changed = []
+            for x in sorted(xs):
+                new = self._char_at(x, y)
+                if row[x] != new:
+                    row[x] = new
+                    changed.append(x)
+            if not changed:
+                continue
+            self._line_cache.pop(y + oy, None)
+            start = prev = changed[0]
+            for x in changed[1:]:
+                if x - prev > 4:  # a gap: a separate region, so the unchanged middle is not resent
+                    self._refresh_span(start + ox, y + oy, prev - start + 1)
+                    start = x
+                prev = x
+            self._refresh_span(start + ox, y + oy, prev - start + 1)
+
+    def _refresh_span(self, x: int, y: int, width: int) -> None:
+        """Repaint ``width`` characters of line ``y`` from column ``x`` (in the tiles that show them)."""
+        end = x + width
+        ox = self._frame[0]
+        cw = self._cell[0]
+        # tile 0 is the left frame side, tile k + 1 map columns k·per … (k + 1)·per − 1, then the right side
+        first = 0 if x < ox else min(len(self._tiles) - 1, 1 + (x - ox) // (cw * self._cells_per_tile))
+        for tile in self._tiles[first:]:
+            if tile.x0 >= end:
+                break
+            a, b = max(x, tile.x0), min(end, tile.x0 + tile.columns)
+            if a < b:
+                tile.refresh(Region(a - tile.x0, y, b - a, 1))
+
+    def _box_chars(self, boxes: Iterable[tuple[int, int, int, int]]) -> set[Char]:
+        out: set[Char] = set()
+        for x0, y0, x1, y1 in boxes:
+            out.update((x, y) for y in range(y0, y1 + 1) for x in range(x0, x1 + 1))
+        return out
+
+    def move(self, positions: Positions) -> None:
+        """Show the blocks at ``positions``, repainting only the characters that changed."""
         if positions == self.positions:
             return
         old = self.positions
         self.positions = positions
-        self._refresh_cells([*old, *positions])
+        boxes = []
+        for i in (0, 1):
+            if old[i] != positions[i]:
+                boxes.append(self.char_box(self.world.rect(old[i])))
+                boxes.append(self.char_box(self.world.rect(positions[i])))
+        # where the blocks share a character the larger coverage wins: both boxes are recomposed
+        self._glyphs = [self._block(i, positions[i]) if old[i] != positions[i] else self._glyphs[i] for i in (0, 1)]
+        if boxes:
+            self._update(self._box_chars(boxes))
 
-    def set_trail(self, cell: Cell, agent: int, shade: int) -> None:
-        if self.trails.get(cell) != (agent, shade):
-            self.trails[cell] = (agent, shade)
-            self._refresh_cells([cell])
+    def add_trail(self, agent: int, pos: Position, shade: int) -> None:
+        """Shade the characters under the block of ``agent`` at ``pos`` (a rollout's trail)."""
+        rect = self.world.rect(pos)
+        self.trails.append((agent, shade, rect))
+        changed = []
+        for c in self._trail_chars_of(rect):
+            if self._trail_chars.get(c) != (agent, shade):
+                self._trail_chars[c] = (agent, shade)
+                changed.append(c)
+        if changed:
+            self._update(changed)
 
     def clear_trails(self) -> None:
-        cells = list(self.trails)
+        chars = list(self._trail_chars)
         self.trails.clear()
-        self._refresh_cells(cells)
+        self._trail_chars.clear()
+        self._update(chars)
 
-    def reset(self, positions=None) -> None:
+    def reset(self, positions: Positions | None = None) -> None:
         self.clear_trails()
         self.move(positions if positions is not None else self.world.starts)
+
+    # --- reading it back (tests, screenshots) -------------------------------------------
+    def text_lines(self) -> list[str]:
+        """The map area as text, one string per line (glyphs only: what reads without colour)."""
+        return ["".join(t for t, _ in row) for row in self._rows]
+
+    def cells_of(self, key: str) -> set[Char]:
+        """The map-area characters drawn with style ``key`` (``agent0``, ``agent1~`` (reversed), ``goal1``, …)."""
+        return {(x, y) for y, row in enumerate(self._rows) for x, (_, k) in enumerate(row) if k == key}
 
     # --- drawing ----------------------------------------------------------------------
     def notify_style_update(self) -> None:
         super().notify_style_update()
         self._styles = None
         self._line_cache.clear()
+        for tile in self._tiles:
+            tile.refresh()
 
-    def _style(self, kind: str) -> Style:
+    def _style(self, key: str) -> Style:
         if self._styles is None:
             self._styles = {}
-        st = self._styles.get(kind)
+        st = self._styles.get(key)
         if st is None:
-            comp = "maze--trail" + kind[5] if kind.startswith("trail") else f"maze--{kind}"
-            st = self.get_component_rich_style(comp)
-            self._styles[kind] = st
+            if key.endswith("~"):  # the complementary eighth: the block's colours swapped
+                st = self._style(key[:-1]) + Style(reverse=True)
+            else:
+                st = self.get_component_rich_style(f"maze--{key}")
+                if key in ("floor", "wall"):  # blank characters: only the background shows
+                    st = Style(bgcolor=st.bgcolor)
+            self._styles[key] = st
         return st
 
     def render_line(self, y: int) -> Strip:
+        return self.full_line(y)
+
+    def full_line(self, y: int) -> Strip:
+        """Line ``y`` of the widget (frame included), cached until something on it changes."""
         strip = self._line_cache.get(y)
         if strip is not None:
             return strip
-        cw, ch = self.cell_size
-        r, sub = divmod(y, ch)
-        if r >= self.world.height:
-            return Strip.blank(self.size.width)
-        segments: list[Segment] = []
-        run_text = ""
-        run_style: Style | None = None
-        for c in range(self.world.width):
-            kind = self.kind_at((r, c))
-            text = glyph_lines(kind, cw, ch)[sub]
-            # trail kinds are "trail<agent><shade>": the style is the agent's, the glyph the shade's
-            style = self._style(kind[:6] if kind.startswith("trail") else kind)
-            if style == run_style:
-                run_text += text
-            else:
-                if run_text:
-                    segments.append(Segment(run_text, run_style))
-                run_text, run_style = text, style
-        if run_text:
-            segments.append(Segment(run_text, run_style))
-        strip = Strip(segments, self.world.width * cw)
+        ox, oy = self._frame
+        size = self.full_size
+        if oy and y in (0, size.height - 1):
+            glyph = "▁" if y == 0 else "▔"
+            segments = [Segment(" " * ox + glyph * self.map_size.width + " " * ox, self._style("frame"))]
+        elif not 0 <= y - oy < len(self._rows):
+            return Strip.blank(size.width)
+        else:
+            segments = []
+            if ox:
+                segments.append(Segment("▕", self._style("frame")))
+            run: list[str] = []
+            run_key: str | None = None
+            for text, key in self._rows[y - oy]:
+                if key != run_key:
+                    if run:
+                        segments.append(Segment("".join(run), self._style(run_key)))  # type: ignore[arg-type]
+                    run, run_key = [text], key
+                else:
+                    run.append(text)
+            if run:
+                segments.append(Segment("".join(run), self._style(run_key)))  # type: ignore[arg-type]
+            if ox:
+                segments.append(Segment("▏", self._style("frame")))
+        strip = Strip(segments, size.width)
         self._line_cache[y] = strip
         return strip

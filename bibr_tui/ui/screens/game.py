@@ -4,10 +4,17 @@ Phases of one round: a card says who the person steers → demonstrations until
 the round has ``demos_per_round`` complete ones → learning in a worker thread
 (the UI keeps drawing) → the rollout, animated with fading trails → a result
 card. The game ends on a successful rollout or after its last round.
+
+The clock ticks at the session's ``tick_ms`` (20 ms in the pixel world). A rollout
+is animated on the same clock, ``rollout_stride`` of its ticks per clock tick: in
+real time when it lasts at most ``ROLLOUT_MAX_S``, faster otherwise, so that a
+rollout that runs to its horizon (1,530–1,590 ticks on the bundled maps, about
+31 s of game time) is shown in under 8 s (4 ticks a frame). Enter skips the rest.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -26,12 +33,12 @@ from bibr_tui.study.seeds import derive
 from bibr_tui.study.run import StudyRun
 from bibr_tui.ui.clock import Ticker
 from bibr_tui.ui.maze import MazeView
-from bibr_tui.ui.screens.modals import CardScreen, HelpScreen
+from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
 from bibr_tui.world.episode import Episode, compute_metrics
 
 #: Lines of the screen that are not the maze: title, stats, message, footer.
 CHROME_LINES = 4
-AGENT_LABEL = ("left block (blue square, W A S D)", "right block (yellow disc, arrow keys)")
+AGENT_LABEL = ("left block (solid blue, W A S D)", "right block (shaded yellow, arrow keys)")
 SHORT = ("Left", "Right")
 MOVE_KEYS: dict[str, str] = {"w": "w", "a": "a", "s": "s", "d": "d",
                              "up": "up", "down": "down", "left": "left", "right": "right"}
@@ -43,6 +50,14 @@ HUD_PERIOD_MS = 200
 AUTOPLAY_START_S = 0.4
 COUNTDOWN_STEPS = 3
 COUNTDOWN_STEP_S = 0.5
+#: A rollout animation lasts at most about this long: longer rollouts are shown several ticks a frame.
+ROLLOUT_MAX_S = 10.0
+
+
+def rollout_stride(n_ticks: int, tick_ms: float) -> int:
+    """Rollout ticks shown per clock tick: 1 (real time) if the rollout lasts at most
+    ``ROLLOUT_MAX_S``, else just enough that it takes no longer."""
+    return max(1, math.ceil(n_ticks * tick_ms / (ROLLOUT_MAX_S * 1000.0)))
 
 
 class HudLine(Widget):
@@ -73,10 +88,25 @@ def movement_key(key: str) -> str | None:
     return MOVE_KEYS.get(key)
 
 
+ROLES = {"human": "you", "policy": "auto", "hold": "waits", "done": "done"}
+
+
+def stats_text(m, controllers: tuple[str, str], width: int) -> str:
+    """The HUD's counters: in words when they fit ``width``, else as steps/turns/bumps."""
+    roles = [ROLES.get(c, c) for c in controllers]
+    full = " │ ".join(f"{SHORT[i]}, {roles[i]}: {m.steps[i]} steps {m.turns[i]} turns {m.bumps[i]} bumps"
+                      for i in (0, 1))
+    if len(full) <= width:
+        return full
+    return " │ ".join(f"{SHORT[i]}, {roles[i]}: {m.steps[i]}/{m.turns[i]}/{m.bumps[i]}" for i in (0, 1)) + \
+        "  (steps/turns/bumps)"
+
+
 def who_text(game: Game) -> str:
     demo = game.current_round.demonstrated_agents
     if len(demo) == 2:
-        return "You steer BOTH blocks at once: the left with W A S D, the right with the arrow keys."
+        return ("You steer BOTH blocks at once: the left one (solid blue) with W A S D, the right one "
+                "(shaded yellow) with the arrow keys.")
     i = demo[0]
     other = 1 - i
     how = "follows what it has learned" if game.policies[other] is not None else "waits at its start (not taught yet)"
@@ -118,6 +148,9 @@ class GameScreen(Screen[None]):
         self._last_hint = 0.0
         self._too_small = False
         self._countdown = 0
+        #: rollout animation: ticks shown so far, and how many per clock tick
+        self._rollout_shown = 0
+        self._rollout_stride = 1
 
     # --- layout -------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -180,13 +213,10 @@ class GameScreen(Screen[None]):
         clock = f" · {t_ms / 1000:4.1f} s" if t_ms is not None else ""
         self.query_one("#hud-title", HudLine).show(Text(self._title_text + clock, style="bold"))
 
-    def _stats(self, ticks, t_ms: float | None, controllers: tuple[str, str]) -> None:
-        m = compute_metrics(self.world, ticks)
-        cells = []
-        for i in (0, 1):
-            role = {"human": "you", "policy": "auto", "hold": "waits", "done": "done"}.get(controllers[i], controllers[i])
-            cells.append(f"{SHORT[i]}, {role}: {m.steps[i]} steps {m.turns[i]} turns {m.bumps[i]} bumps")
-        self.query_one("#hud-stats", HudLine).show(Text(" │ ".join(cells)))
+    def _stats(self, ticks, t_ms: float | None, controllers: tuple[str, str], metrics=None) -> None:
+        m = metrics if metrics is not None else compute_metrics(self.world, ticks)
+        hud = self.query_one("#hud-stats", HudLine)
+        hud.show(Text(stats_text(m, controllers, hud.content_size.width or 78)))
         if t_ms is not None and self.phase in ("running", "rollout"):
             self._clock(t_ms)
 
@@ -206,7 +236,8 @@ class GameScreen(Screen[None]):
                     f"Give {g.settings.demos_per_round} demonstrations: bring your block"
                     f"{'s' if len(rnd.demonstrated_agents) == 2 else ''} to "
                     f"{'their goals' if len(rnd.demonstrated_agents) == 2 else 'its goal'}. "
-                    "A demonstration starts with your first movement key; the blocks then keep moving.")
+                    "A demonstration starts with your first movement key. "
+                    + glide_text(self.world, self.study.tick_ms))
         self.app.push_screen(CardScreen(title, body), lambda _: self._new_demo())
 
 
@@ -346,36 +377,44 @@ class GameScreen(Screen[None]):
         self._title()
         self.maze.reset()
         self._stats([], 0.0, ("policy", "policy"))
-        self._message("Rollout: the learned policies play on their own. (Enter skips)")
+        n = len(self.rollout_ep.ticks)
+        self._rollout_shown = 0
+        self._rollout_stride = rollout_stride(n, self.study.tick_ms)
+        speed = f" at {self._rollout_stride}x speed" if self._rollout_stride > 1 else ""
+        self._message(f"Rollout{speed}: the learned policies play on their own. (Enter skips)")
         self.ticker.start()
 
     def _rollout_step(self, k: int) -> None:
+        """Clock tick ``k`` of the rollout animation: show its next ``rollout_stride`` ticks."""
+        self._show_rollout_until(k * self._rollout_stride, hud=k % self._hud_every == 0)
+
+    def _show_rollout_until(self, end: int, *, hud: bool) -> None:
         ep = self.rollout_ep
         assert ep is not None
         n = len(ep.ticks)
-        if k > n:
+        end = min(end, n)
+        ticks = ep.ticks
+        for j in range(self._rollout_shown, end):
+            t = ticks[j]
+            after = ticks[j + 1].positions if j + 1 < n else ep.final_positions
+            shade = min(2, (3 * j) // max(1, n))
+            for i in (0, 1):
+                if t.positions[i] != after[i]:
+                    self.maze.add_trail(i, t.positions[i], shade)
+        self._rollout_shown = max(self._rollout_shown, end)
+        self.maze.move(ticks[end].positions if end < n else ep.final_positions)
+        if end >= n:
+            # the whole trajectory's counts (a rollout stopped on a repeated state counts to its horizon)
+            self._stats(ticks, n * self.ticker.period_ms, ticks[-1].controllers if ticks else ("policy", "policy"),
+                        metrics=ep.metrics)
             self._end_rollout()
-            return
-        t = ep.ticks[k - 1]
-        after = ep.ticks[k].positions if k < n else ep.final_positions
-        shade = min(2, (3 * (k - 1)) // max(1, n))
-        for i in (0, 1):
-            if t.positions[i] != after[i]:
-                self.maze.set_trail(t.positions[i], i, shade)
-        self.maze.move(after)
-        if k % self._hud_every == 0 or k == n:
-            self._stats(ep.ticks[:k], k * self.ticker.period_ms, t.controllers)
-        if k == n:
-            self._end_rollout()
+        elif hud and end > 0:
+            self._stats(ticks[:end], end * self.ticker.period_ms, ticks[end - 1].controllers)
 
     def action_skip(self) -> None:
         if self.phase == "rollout" and self.rollout_ep is not None:
             self.ticker.stop()
-            ep = self.rollout_ep
-            for k in range(self.ticker.k + 1, len(ep.ticks) + 1):
-                self._rollout_step(k)
-                if self.phase != "rollout":
-                    break
+            self._show_rollout_until(len(self.rollout_ep.ticks), hud=True)
 
     def _end_rollout(self) -> None:
         if self.phase != "rollout":
@@ -389,17 +428,25 @@ class GameScreen(Screen[None]):
         head = {2: "Both blocks reached their goals.", 1: "One block reached its goal.",
                 0: "Neither block reached its goal."}[n_ok]
         m = ep.metrics
-        lines = [head, ""]
+        lines = [head]
         untaught = [SHORT[i].lower() for i in (0, 1) if ep.ticks and ep.ticks[0].controllers[i] == "hold"]
         if untaught:
-            lines[1:1] = [f"(The {untaught[0]} block has not been taught yet: it waited at its start.)", ""]
+            lines.append(f"(The {untaught[0]} block has not been taught yet: it waited at its start.)")
+        if ep.end_reason == "loop" and ep.loop_start is not None:
+            cycle = len(ep.ticks) - ep.loop_start
+            what = "the blocks no longer move" if cycle == 1 else \
+                f"the blocks repeat the same {cycle} ticks over and over"
+            lines.append(f"From tick {ep.loop_start} on {what}, so the animation stops there; the counts below "
+                         f"run on to the rollout's limit of {ep.horizon} ticks.")
+        lines.append("")
         for i in (0, 1):
-            lines.append(f"{SHORT[i]:5s}  {'goal' if flags[i] else 'no goal':7s}  steps {m.steps[i]:3d}"
-                         f"  turns {m.turns[i]:2d}  bumps {m.bumps[i]:2d}")
+            lines.append(f"{SHORT[i]:5s}  {'goal' if flags[i] else 'no goal':7s}  steps {m.steps[i]:4d}"
+                         f"  turns {m.turns[i]:3d}  bumps {m.bumps[i]:4d}")
         g = self.game
         lines.append("")
         if g.over:
-            lines.append("This game is over." if g.status != "succeeded" else "The learned policy works: this game is over.")
+            lines.append("This game is over." if g.status != "succeeded" else
+                         "The learned policy works: this game is over.")
         else:
             nxt = g.current_round
             lines.append(f"Next: round {nxt.index}. " + who_text(g))
@@ -465,7 +512,7 @@ class GameScreen(Screen[None]):
         self.notify("Demonstration restarted. The partial one is kept as abandoned.", timeout=2, markup=False)
 
     def action_help(self) -> None:
-        self.app.push_screen(HelpScreen())
+        self.app.push_screen(HelpScreen(self.world, self.study.tick_ms))
 
     def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
         if self.phase in ("running", "rollout") and self.ticker.running and not self.ticker.paused:
@@ -486,7 +533,8 @@ class GameScreen(Screen[None]):
         if not fits:
             msg.update(Text(f"The terminal is too small for this map: it needs at least "
                             f"{need.width} x {need.height + CHROME_LINES} (columns x rows); it is "
-                            f"{self.size.width} x {self.size.height}. Enlarge the window; the clock is paused.",
+                            f"{self.size.width} x {self.size.height}. Enlarge the window (80 x 24 or more shows "
+                            "the blocks best); the clock is paused.",
                             justify="center"))
         return fits
 

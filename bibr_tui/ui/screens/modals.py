@@ -5,9 +5,12 @@ from __future__ import annotations
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal, Vertical
+from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Button, Static
+
+from bibr_tui.world.maps import GridMap
+from bibr_tui.world.motion import World, as_world
 
 
 class CardScreen(ModalScreen[None]):
@@ -42,29 +45,51 @@ class CardScreen(ModalScreen[None]):
             self.dismiss(None)
 
 
-HELP_TEXT = """\
-Keys while you demonstrate
+def glide_text(world: World | GridMap, tick_ms: float) -> str:
+    """How the blocks move, for the cards, the help and the instructions."""
+    w = as_world(world)
+    m = w.motion
+    if w.pixels:
+        cell_s = m.ticks_per_cell * tick_ms / 1000
+        window_ms = m.turning_window * tick_ms
+        return (f"The blocks glide at a constant speed (one cell in {cell_s:.1f} s) in the direction of their "
+                "last key: you choose directions, not steps. A turn into a narrow corridor or doorway must be "
+                f"timed: press the key while the block is lined up with the opening (a window of about "
+                f"{window_ms:.0f} ms); too early or too late, it stops against the wall.")
+    return (f"The blocks keep moving, one cell every {tick_ms:.0f} ms, in the direction of their last key: "
+            "you choose directions, not steps.")
 
-  W A S D        steer the LEFT block (blue square): up, left, down, right
-  arrow keys     steer the RIGHT block (yellow disc)
-  p              pause / resume (a short countdown before the blocks move again)
-  r              restart this demonstration (the partial one is kept as abandoned)
-  ? or F1        this help
-  Ctrl+Q         quit (everything you completed is already saved)
 
-How it works
+GLYPHS_TEXT = ("The left block is solid blue ███, its goal a square outline ┌──┐; the right block is "
+               "shaded yellow ▓▓▓, its goal a rounded outline ╭──╮. Walls are solid grey.")
 
-  A demonstration starts with your first movement key. From then on every
-  block you steer keeps moving, one cell per tick, in the direction of its
-  last key: you choose directions, not steps. It ends when your block(s)
-  reach their goals: [ ] for the left block, ( ) for the right one.
 
-  After each round of demonstrations the computer learns one policy per
-  block from what you did and plays it back: that is the rollout.
-"""
+def help_text(world: World | GridMap, tick_ms: float) -> str:
+    import textwrap
+
+    def para(text: str) -> str:
+        return textwrap.fill(text, width=64, initial_indent="  ", subsequent_indent="  ")
+
+    return (
+        "Keys\n"
+        "  W A S D     steer the left block (solid blue ███)\n"
+        "  arrow keys  steer the right block (shaded yellow ▓▓▓)\n"
+        "  p           pause / resume (with a countdown)\n"
+        "  r           restart the demonstration (kept as abandoned)\n"
+        "  ? or F1     this help\n"
+        "  Ctrl+Q      quit (what you completed is saved)\n\n"
+        "How it works\n"
+        + para("A demonstration starts with your first movement key. " + glide_text(world, tick_ms)
+               + " It ends when your block(s) are inside their goals: the square outline ┌──┐ is the left "
+               "block's, the rounded ╭──╮ the right block's.") + "\n"
+        + para("After each round of demonstrations the computer learns one policy per block from what you "
+               "did and plays it back: that is the rollout.")
+    )
 
 
 class HelpScreen(ModalScreen[None]):
+    """The keys and the rules, for the world being played."""
+
     BINDINGS = [
         Binding("escape", "close", "Close"),
         Binding("question_mark", "close", "Close", show=False),
@@ -72,10 +97,15 @@ class HelpScreen(ModalScreen[None]):
         Binding("enter", "close", "Close", show=False),
     ]
 
+    def __init__(self, world: World | GridMap, tick_ms: float):
+        super().__init__()
+        self.text = help_text(world, tick_ms)
+
     def compose(self) -> ComposeResult:
-        with Vertical(id="card"):
+        # scrolls when the terminal is too short for it (80 x 24 just fits)
+        with VerticalScroll(id="card"):
             yield Static(Text("Help", style="bold"), id="card-title")
-            yield Static(Text(HELP_TEXT), id="card-body")
+            yield Static(Text(self.text), id="card-body")
             yield Static(Text("Press Enter, ? or Esc to close", style="italic"), id="card-hint")
 
     def action_close(self) -> None:

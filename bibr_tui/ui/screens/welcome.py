@@ -5,16 +5,19 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from rich.text import Text
+from textual import events
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Center, VerticalScroll
+from textual.containers import Center, Horizontal, Vertical, VerticalScroll
 from textual.screen import Screen
 from textual.widgets import Button, Footer, Input, OptionList, Static
 from textual.widgets.option_list import Option
 
 from bibr_tui.study.records import PARTICIPANT_RULE, validate_participant_id
 from bibr_tui.ui.maze import MazeView
+from bibr_tui.ui.screens.modals import GLYPHS_TEXT, glide_text
 from bibr_tui.world.maps import GridMap
+from bibr_tui.world.motion import World, as_world
 
 INTRO = (
     "Two blocks must reach their goals, past the walls and past each other. You show the computer "
@@ -104,19 +107,24 @@ def method_text(method: str) -> str:
             "(arrow keys) while the left one does what it learned from you; and so on, alternating.")
 
 
-KEYMAP_TEXT = (
-    "W A S D: the left block (blue square ██, goal [ ]).  Arrows: the right block (yellow disc ◖◗, goal ( )).\n"
-    "A block keeps moving in the direction of its last key, one cell per tick: you choose directions, "
-    "not steps. Walls stop it (a bump), and so does the other block.  p pause · r restart · ? help · Ctrl+Q quit"
-)
+def keymap_text(world: World | GridMap, tick_ms: float) -> str:
+    return ("W A S D steer the left block, the arrow keys the right block. " + GLYPHS_TEXT + "\n\n"
+            + glide_text(world, tick_ms) + " Walls stop a block (a bump), and so does the other block.\n\n"
+            "p pause · r restart · ? help · Ctrl+Q quit")
+
+
+#: Beside the map preview the text gets at least this many columns; narrower screens stack them.
+TEXT_MIN_COLS = 32
 
 
 class InstructionsScreen(Screen[None]):
     BINDINGS = [Binding("enter", "begin", "Begin")]
 
-    def __init__(self, *, world: GridMap, methods: list[str], on_begin: Callable[[], None], extra: str = ""):
+    def __init__(self, *, world: World | GridMap, methods: list[str], on_begin: Callable[[], None], extra: str = "",
+                 tick_ms: float | None = None):
         super().__init__()
-        self.world = world
+        self.world = as_world(world)
+        self.tick_ms = tick_ms if tick_ms is not None else self.world.motion.tick_ms
         self.methods = methods
         self.on_begin = on_begin
         self.extra = extra
@@ -124,8 +132,10 @@ class InstructionsScreen(Screen[None]):
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="instructions"):
             yield Static(Text("How to play", style="bold"), classes="heading")
-            yield MazeView(self.world, id="instr-maze")
-            yield Static(Text(KEYMAP_TEXT), id="keymap")
+            with Horizontal(id="instr-top"):
+                yield MazeView(self.world, id="instr-maze")
+                with Vertical(id="instr-keys"):
+                    yield Static(Text(keymap_text(self.world, self.tick_ms)), id="keymap")
             if len(set(self.methods)) > 1:
                 yield Static(Text("You will play one game with each method: " +
                                   " Then: ".join(method_text(m) for m in dict.fromkeys(self.methods))), classes="para")
@@ -135,6 +145,21 @@ class InstructionsScreen(Screen[None]):
                 yield Static(Text(self.extra), classes="para")
             yield Static(Text("Press Enter to begin.", style="italic"), classes="para")
         yield Footer()
+
+    def on_resize(self, event: events.Resize) -> None:
+        """The map beside the keys when there is room for both (80 x 24: a 40 x 16 map and 32 columns
+        of text), else above them; the map at most half the width and the screen's height."""
+        maze = self.query_one(MazeView)
+        inner = max(1, self.size.width - 6)  # padding 2 a side and a scroll bar
+        min_w = maze.min_size.width
+        beside = inner >= min_w + 2 + TEXT_MIN_COLS
+        self.query_one("#instr-top").styles.layout = "horizontal" if beside else "vertical"
+        self.query_one("#instr-keys").styles.margin = (0, 0, 0, 2) if beside else (1, 0, 0, 0)
+        width = max(min_w, min(inner - 2 - TEXT_MIN_COLS, inner // 2 + 2)) if beside else inner
+        # cells no taller than square (2 lines per 4 columns) in a preview
+        cw = width // self.world.width
+        height = min(self.size.height - 4, (cw // 2) * self.world.height + 2)
+        maze.fit(width, max(maze.min_size.height, height))
 
     def action_begin(self) -> None:
         self.on_begin()
