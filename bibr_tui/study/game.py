@@ -201,11 +201,13 @@ class ResumeError(ValueError):
 
 class Game:
     def __init__(self, world: World | GridMap, method: str, *, label: str, seed: int, index: int,
-                 practice: bool = False, settings: GameSettings | None = None):
+                 practice: bool = False, settings: GameSettings | None = None, tick_ms: float | None = None):
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
         world = as_world(world)
         self.world = world
+        #: the session's tick: a rollout's t_ms is its animation schedule, k × tick_ms
+        self.tick_ms = float(tick_ms) if tick_ms is not None else world.motion.tick_ms
         self.method = method
         self.label = label
         self.seed = seed
@@ -295,7 +297,7 @@ class Game:
         policies = tuple(new.get(i, self.acting(i)) for i in (0, 1))
         controllers = tuple("policy" if i in new else self.controller_of(i) for i in (0, 1))
         ep = rollout(self.world, policies, horizon=horizon_for(self.world, self.settings.horizon_per_free_cell),
-                     controllers=controllers)
+                     controllers=controllers, tick_ms=self.tick_ms)
         return RoundResult(new, info, ep)
 
     def apply_round(self, result: RoundResult) -> None:
@@ -325,7 +327,7 @@ class Game:
     # --- resume ---------------------------------------------------------------
     @classmethod
     def from_record(cls, world: World | GridMap, rec: dict[str, Any], *, seed: int, index: int,
-                    settings: GameSettings) -> "Game":
+                    settings: GameSettings, tick_ms: float | None = None) -> "Game":
         """Rebuild a recorded game; every learned round is retrained from its stored
         demonstrations with its stored seeds, and must reproduce the stored training
         and rollout exactly, so the policies are those before the interruption."""
@@ -337,7 +339,7 @@ class Game:
         if rec["map_sha256"] != world.sha256:
             raise ResumeError(f"game {rec['label']!r} was played on another version of map {rec['map']!r}")
         g = cls(world, rec["method"], label=rec["label"], seed=seed, index=index, practice=rec["practice"],
-                settings=settings)
+                settings=settings, tick_ms=tick_ms)
         g.rounds = []
         for r in rec["rounds"]:
             rnd = Round(r["index"], tuple(r["demonstrated_agents"]),

@@ -155,7 +155,7 @@ class StudyRun:
                 raise ResumeError(f"game {k + 1} of {session_id} is {grec['label']}/{grec['method']}, "
                                   f"the protocol says {spec.label}/{spec.method}")
             self.games.append(Game.from_record(self.worlds[k], grec, seed=self.seed, index=k + 1,
-                                               settings=spec.settings))
+                                               settings=spec.settings, tick_ms=self.tick_ms))
         self._next = len(self.games)
         return self
 
@@ -179,7 +179,7 @@ class StudyRun:
         spec = self.plan[self._next]
         self._next += 1
         game = Game(self.worlds[self._next - 1], spec.method, label=spec.label, seed=self.seed,
-                    index=self._next, practice=spec.practice, settings=spec.settings)
+                    index=self._next, practice=spec.practice, settings=spec.settings, tick_ms=self.tick_ms)
         self.games.append(game)
         self.save()
         return game
