@@ -77,7 +77,16 @@ def test_forest_seeds_derive_from_the_session_seed_and_are_recorded():
     b = play_game(Game(w, "joint", label="p", seed=7, index=1), seed=7)
     c = Game(w, "joint", label="p", seed=8, index=1)
     assert a.to_json() == b.to_json()
-    assert a.rounds[0].training[0].random_state == a.forest_seed(1, 0) != c.forest_seed(1, 0)
+    # docs/model.md: random_state of agent i in round k of game g is the first four bytes of
+    # SHA-256 of "seed:forest:g:k:i", masked to 31 bits
+    import hashlib
+
+    def documented(seed, g, k, i):
+        return int.from_bytes(hashlib.sha256(f"{seed}:forest:{g}:{k}:{i}".encode()).digest()[:4], "big") & 0x7FFF_FFFF
+
+    for rnd in a.rounds:
+        assert [t.random_state for t in rnd.training] == [documented(7, 1, rnd.index, t.agent) for t in rnd.training]
+    assert a.rounds[0].training[0].random_state != c.forest_seed(1, 0) == documented(8, 1, 1, 0)
 
 
 def save(session, store) -> dict:
@@ -115,5 +124,140 @@ def test_a_headless_game_succeeds_within_5_rounds_with_a_valid_session_file(
 def test_the_rollout_in_the_file_is_what_the_stored_policies_do():
     w = resolve_map("symmetric")
     g = play_game(Game(w, "bibr", label="s", seed=4, index=1), seed=4)
-    again = rollout(w, tuple(g.policies))
+    again = rollout(w, tuple(g.policies), tick_ms=g.tick_ms)
     assert again.to_json(w) == g.rounds[-1].rollout.to_json(w)
+
+
+# --- resume: a recorded game rebuilt from its record (Game.from_record) -------------------------------
+
+from bibr_tui.study.game import GAME_STATUSES, ResumeError  # noqa: E402
+from bibr_tui.world.motion import make_world  # noqa: E402
+from helpers import world as grid  # noqa: E402
+
+LANES = grid("#######", "#A...a#", "#b...B#", "#######", name="lanes")
+SMALL = GameSettings(demos_per_round=1, max_rounds=3, stop_on_success=False)
+
+
+def lanes_game(method="bibr", motion="cells"):
+    """Two rounds learned and one demonstration of round 3 given (cells: 4 ticks per run)."""
+    w = make_world(LANES, motion)
+    g = Game(w, method, label="lanes", seed=5, index=1, settings=SMALL)
+    for _ in range(2):
+        live = g.new_demonstration()
+        for key in ("d", "left"):
+            live.press(key, 0.0)
+        while not live.finished:
+            live.tick(100.0 * (len(live.ticks) + 1))
+        g.add_demonstration(live.finish("complete"))
+        g.learn()
+    return w, g
+
+
+@pytest.mark.parametrize("motion", ["cells", "pixels"])
+@pytest.mark.parametrize("method", ["bibr", "joint"])
+def test_from_record_rebuilds_the_game_and_its_policies(method, motion):
+    w, g = lanes_game(method, motion)
+    rec = json.loads(json.dumps(g.to_json()))
+    assert json.loads(g.to_json_text()) == g.to_json(), "the cached text is the record"
+    back = Game.from_record(w, rec, seed=5, index=1, settings=SMALL)
+    assert back.to_json() == g.to_json()
+    assert back.status == "in_progress" and back.current_round.index == 3
+    assert back.controllers() == g.controllers()
+    states = [(a, b) for a in w.all_positions()[::7] for b in w.all_positions()[::5] if not w.overlap(a, b)]
+    for old, new in zip(g.policies, back.policies):
+        assert old is not None and new is not None
+        assert old.predict_many(states) == new.predict_many(states)
+
+
+def test_from_record_refuses_a_record_it_cannot_rebuild_exactly():
+    w, g = lanes_game()
+    good = g.to_json()
+
+    def tampered(change):
+        rec = json.loads(json.dumps(good))
+        change(rec)
+        return rec
+
+    def refuse(rec, match, world=w):
+        with pytest.raises(ResumeError, match=match):
+            Game.from_record(world, rec, seed=5, index=1, settings=SMALL)
+
+    refuse(tampered(lambda r: r["motion"].update(motion="pixels")), "played in the pixels motion model, not cells")
+    refuse(good, "played in the cells motion model, not pixels", world=make_world(LANES, "pixels"))
+    refuse(tampered(lambda r: r.update(map_sha256="0" * 64)), "another version of map 'lanes'")
+    refuse(tampered(lambda r: r["rounds"][1].update(demonstrated_agents=[0])), "round 2 of 'lanes' names the wrong")
+    refuse(tampered(lambda r: r["rounds"][0]["training"][0].update(rows=3)), "round 1 of 'lanes': retraining does not")
+    refuse(tampered(lambda r: r["rounds"][0]["training"][0].update(random_state=1)), "retraining does not match")
+
+    def other_rollout(r):
+        r["rounds"][1]["rollout"]["ticks"][0]["actions"][1] = "up"
+    refuse(tampered(other_rollout), "round 2 of 'lanes': the retrained policies roll out differently")
+    refuse(tampered(lambda r: r.update(status="paused")), "unknown game status 'paused'")
+    # a version-1 record has no motion: the cells model
+    v1 = tampered(lambda r: r.pop("motion"))
+    assert Game.from_record(w, v1, seed=5, index=1, settings=SMALL).to_json()["motion"]["motion"] == "cells"
+    for status in GAME_STATUSES:
+        assert Game.from_record(w, tampered(lambda r: r.update(status=status)), seed=5, index=1,
+                                settings=SMALL).status == status
+
+
+def test_abandon_ends_a_game_in_progress_only():
+    _, g = lanes_game()
+    g.abandon()
+    assert g.status == "abandoned" and g.over
+    with pytest.raises(RuntimeError, match="over"):
+        g.new_demonstration()
+    _, done = lanes_game()
+    done.status = "succeeded"
+    done.abandon()
+    assert done.status == "succeeded", "a finished game stays as it ended"
+
+
+def test_a_full_round_asks_to_learn_and_a_complete_demonstration_needs_its_agents_home():
+    _, g = lanes_game()
+    live = g.new_demonstration()
+    live.press("d", 0.0)
+    live.tick(100.0)
+    with pytest.raises(ValueError, match="complete only when"):
+        live.finish("complete")
+    assert live.press("left", 10.0) is False, "in round 3 of BIBR the right agent's keys are not the person's"
+    g.add_demonstration(live.finish("abandoned"))
+    with pytest.raises(ValueError, match="not a demonstration"):
+        g.add_demonstration(g.rounds[0].rollout)
+    w = make_world(LANES, "cells")
+    g2 = Game(w, "bibr", label="x", seed=1, index=1, settings=SMALL)
+    live = g2.new_demonstration()
+    live.press("d", 0.0)
+    while not live.finished:
+        live.tick(100.0)
+    g2.add_demonstration(live.finish("complete"))
+    with pytest.raises(RuntimeError, match="learn first"):
+        g2.new_demonstration()
+
+
+def test_the_game_ends_on_the_first_successful_rollout_when_it_stops_on_success():
+    w = make_world(LANES, "cells")
+    g = Game(w, "joint", label="x", seed=1, index=1, settings=GameSettings(demos_per_round=1, max_rounds=3))
+    live = g.new_demonstration()
+    for key in ("d", "left"):
+        live.press(key, 0.0)
+    while not live.finished:
+        live.tick(100.0)
+    g.add_demonstration(live.finish("complete"))
+    g.learn()
+    # both single-class forests ("always right", "always left") bring the blocks home
+    assert g.rounds[0].rollout.status == "success" and g.status == "succeeded" and len(g.rounds) == 1
+
+
+@pytest.mark.parametrize("bad", [dict(demos_per_round=0), dict(max_rounds=0), dict(n_estimators=0),
+                                 dict(motion="hexagons")])
+def test_settings_out_of_range_are_refused(bad):
+    with pytest.raises(ValueError):
+        GameSettings(**bad)
+
+
+def test_unknown_methods_are_refused():
+    with pytest.raises(ValueError, match="unknown method"):
+        demonstrated_agents("solo", 1)
+    with pytest.raises(ValueError, match="unknown method"):
+        Game(LANES, "solo", label="x", seed=1, index=1)
