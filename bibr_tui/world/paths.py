@@ -34,6 +34,114 @@ class Plan:
 
 
 def shortest_plan(world: World, agent: int) -> Plan | None:
+    """Fewest ticks, then fewest turns (module docstring)."""
+    if world.pixels:
+        return _pixel_plan(world, agent)
+    return _state_plan(world, agent)
+
+
+def _pixel_plan(world: World, agent: int) -> Plan | None:
+    """The pixel lattice as an array: a breadth-first search from the start and one from the goal
+    positions give the positions on some shortest plan; the fewest turns are then counted over those
+    alone, tick by tick. (A search over (position, heading) directly takes ten times as long, and
+    ``bibr-tui maps`` runs it for every bundled map.)"""
+    from collections import deque
+
+    m = world.motion
+    s, b, cp = m.step_px, m.block_px, m.cell_px
+    off = ((cp - b) // 2) % s
+    nx = (world.map.width * cp - b - off) // s + 1
+    ny = (world.map.height * cp - b - off) // s + 1
+    free = world.map.free
+    spans: dict[tuple[int, int], bool] = {}
+
+    def span(v: int) -> tuple[int, int]:
+        return (v // cp, (v + b - 1) // cp)
+
+    fits = bytearray(nx * ny)
+    done = bytearray(nx * ny)
+    for j in range(ny):
+        r0, r1 = span(off + s * j)
+        for i in range(nx):
+            c0, c1 = span(off + s * i)
+            key = (r0 * 1000 + r1, c0 * 1000 + c1)
+            ok = spans.get(key)
+            if ok is None:
+                ok = spans[key] = all((r, c) in free for r in range(r0, r1 + 1) for c in range(c0, c1 + 1))
+            if ok:
+                k = j * nx + i
+                fits[k] = 1
+                done[k] = world.done(agent, (off + s * i, off + s * j))
+    moves = (("up", -nx), ("down", nx), ("left", -1), ("right", 1))
+
+    def neighbours(k: int):
+        i = k % nx
+        for a, d in moves:
+            if (d == -1 and i == 0) or (d == 1 and i == nx - 1):
+                continue
+            n = k + d
+            if 0 <= n < nx * ny and fits[n]:
+                yield a, n
+
+    def bfs(sources: list[int]) -> list[int]:
+        dist = [-1] * (nx * ny)
+        q = deque(sources)
+        for k in sources:
+            dist[k] = 0
+        while q:
+            k = q.popleft()
+            for _, n in neighbours(k):
+                if dist[n] < 0:
+                    dist[n] = dist[k] + 1
+                    q.append(n)
+        return dist
+
+    sx, sy = world.starts[agent]
+    start = ((sy - off) // s) * nx + (sx - off) // s
+    if done[start]:
+        return Plan(agent, ())
+    from_start = bfs([start])
+    goals = [k for k in range(nx * ny) if done[k] and from_start[k] >= 0]
+    if not goals:
+        return None
+    total = min(from_start[k] for k in goals)
+    to_goal = bfs(goals)
+    # fewest turns over the positions on shortest plans, layer by layer. Each state (k, heading) keeps
+    # (turns, rank, parent): rank orders the kept paths of a layer lexicographically in ACTIONS order,
+    # so ties go to the same plan as a search over every path would give.
+    layers: list[dict[tuple[int, str], tuple[int, int, tuple[int, str] | None]]] = []
+    first: dict[tuple[int, str], tuple[int, int, tuple[int, str] | None]] = {}
+    for a, n in neighbours(start):
+        if to_goal[n] == total - 1:
+            first[(n, a)] = (0, ACTIONS.index(a), None)
+    layers.append(first)
+    for _ in range(total - 1):
+        prev = layers[-1]
+        nxt: dict[tuple[int, str], tuple[int, tuple[int, int], tuple[int, str]]] = {}
+        for key, (turns, rank, _) in prev.items():
+            k, h = key
+            for a, n in neighbours(k):
+                if to_goal[n] != to_goal[k] - 1:
+                    continue
+                cand = (turns + (a != h), (rank, ACTIONS.index(a)), key)
+                old = nxt.get((n, a))
+                if old is None or cand[:2] < old[:2]:
+                    nxt[(n, a)] = cand
+        by_path = sorted(nxt, key=lambda st: nxt[st][1])
+        layers.append({st: (nxt[st][0], r, nxt[st][2]) for r, st in enumerate(by_path)})
+    ends = [(v[0], v[1], st) for st, v in layers[-1].items() if done[st[0]]]
+    if not ends:
+        return None
+    st: tuple[int, str] | None = min(ends)[2]
+    out = []
+    for lay in reversed(layers):
+        assert st is not None
+        out.append(st[1])
+        st = lay[st][2]
+    return Plan(agent, tuple(reversed(out)))
+
+
+def _state_plan(world: World, agent: int) -> Plan | None:
     """Breadth-first over (position, heading), a tick per layer, keeping the fewest turns per state."""
     start = world.starts[agent]
     if world.done(agent, start):
