@@ -7,6 +7,7 @@ must not pay for scikit-learn or Textual (each costs over a second to import).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -155,14 +156,45 @@ def _run_app(config) -> int:
             raise UserError(f"unknown theme {config.theme!r} (known: {', '.join(sorted(BUILTIN_THEMES))})")
     app = create_app(config)
     app.run()
+    # after a SIGHUP there may be no terminal left to print to: every line below is best effort
+    if app.study is not None and app.study.lock_note:
+        _say(f"{PROG}: note: {app.study.lock_note}", sys.stderr)
+    if app.save_error is not None:
+        _say(f"{PROG}: the session could not be saved anywhere before leaving ({app.save_error}); what was "
+             "recorded since its last save is lost.", sys.stderr)
+    if app.rescued_to is not None:
+        _say(f"{PROG}: the data dir could not be written; the session was saved in {app.rescued_to} instead "
+             "(its record says it moved).", sys.stderr)
     if app.crash_report is not None:
         saved = f"Everything completed is saved in {app.study.path}. " if app.study is not None else ""
-        print(f"{PROG}: the app stopped on an unexpected error. {saved}A crash report is in {app.crash_report}; "
-              "please send it to the developers.", file=sys.stderr)
+        _say(f"{PROG}: the app stopped on an unexpected error. {saved}A crash report is in {app.crash_report}; "
+             "please send it to the developers.", sys.stderr)
         return 1
+    if app.stopped_by is not None and app.stopped_by != "quit":
+        study = app.study
+        if study is not None:
+            _say(f"{PROG}: stopped by {app.stopped_by}; the session is saved in {study.path} (a demonstration in "
+                 f"progress is kept as abandoned). Resume it with: {PROG} study --resume "
+                 f"{study.session.session_id} --data-dir {study.store.data_dir}", sys.stderr)
+        # Ended by a signal: the session is saved, its lock released, the terminal restored. Leave now:
+        # the interpreter's clean-up of a session's worth of objects takes another 0.3-0.4 s, and a
+        # learning thread still running would be waited for.
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(app.return_code or 1)
     if app.study is not None:
-        print(f"Session saved: {app.study.path}")
+        _say(f"Session saved: {app.study.path}", sys.stdout)
     return 0
+
+
+def _say(line: str, stream) -> None:
+    try:
+        print(line, file=stream, flush=True)
+    except OSError:  # the terminal is gone (SIGHUP)
+        pass
 
 
 def _protocol(name_or_path: str):
@@ -306,6 +338,13 @@ def cmd_report(args: argparse.Namespace) -> int:
             report.print_text(built, paper=args.paper)
     for path, why in unreadable:
         print(f"{PROG}: skipped {path}: {why}", file=sys.stderr)
+    from bibr_tui.study.records import find_leftovers
+
+    leftovers = find_leftovers(data_dir)
+    for lo in leftovers:
+        print(f"{PROG}: leftover of an interrupted save (never read): {lo.describe()}", file=sys.stderr)
+    if leftovers:
+        print(f"{PROG}: remove leftovers with: {PROG} clean --leftovers --data-dir {data_dir}", file=sys.stderr)
     return 0
 
 

@@ -107,7 +107,7 @@ def test_an_open_session_keeps_its_slot(data_dir, monkeypatch):
         lock.release(force=True)
     state = json.loads((data_dir / "assignment" / "g.json").read_text())
     assert not any(e.get("released") for e in state["assigned"])
-    assert {first, second} == {"bibr", "joint"}, "the block goes on as usual"
+    assert [first, second] == state["block"][:2] and not state.get("reissue"), "the block goes on as usual"
 
 
 @pytest.fixture

@@ -65,6 +65,8 @@ async def test_an_unexpected_exception_keeps_the_data_and_writes_a_crash_report(
     rec = json.loads(session_files(data_dir)[0].read_text())
     (demo,) = rec["games"][0]["rounds"][0]["demonstrations"]
     assert demo["status"] == "abandoned" and len(demo["ticks"]) == 2, "the partial demonstration is kept"
+    assert rec["stopped_by"] == "crash" and [s["by"] for s in rec["stops"]] == ["crash"]
+    assert not (data_dir / "sessions" / f".{rec['session_id']}.owner").exists(), "the lock is released"
 
 
 # 3. corrupt or foreign files ----------------------------------------------------------------------------

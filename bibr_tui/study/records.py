@@ -33,6 +33,8 @@ ENV_DATA_DIR = "BIBR_TUI_DATA_DIR"
 PARTICIPANT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,39}$")
 PARTICIPANT_RULE = "1-40 characters of A-Z a-z 0-9 _ -, starting with a letter or digit"
 CONDITIONS = ("bibr", "joint", "within")
+#: Why a session stopped before its end (``stopped_by``).
+STOP_REASONS = ("quit", "SIGTERM", "SIGHUP", "SIGINT", "crash")
 #: Session files larger than this are refused rather than loaded.
 MAX_SESSION_BYTES = 64 * 2**20
 
@@ -96,6 +98,13 @@ class Session:
     #: where the protocol came from ("bundled" or a file path) and how the condition was assigned
     protocol_source: str = "bundled"
     assignment: str = "random"
+    #: why the last run of this session ended before it finished: "quit" | "SIGTERM" | "SIGHUP" | "SIGINT" |
+    #: "crash"; None while it runs (a file left with None and no live lock: killed hard, e.g. kill -9)
+    stopped_by: str | None = None
+    #: every such stop, kept across resumes: [{at, by}]
+    stops: list[dict[str, Any]] = field(default_factory=list)
+    #: the session file's moves to another data dir after a failed save: [{at, from, to, error}]
+    moves: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         validate_participant_id(self.participant_id)
@@ -127,6 +136,9 @@ class Session:
             "assignment": self.assignment,
             "settings": dict(self.settings),
             "survey": self.survey,
+            "stopped_by": self.stopped_by,
+            "stops": [dict(x) for x in self.stops],
+            "moves": [dict(x) for x in self.moves],
         }
 
 

@@ -8,7 +8,10 @@ go through it, so they write the same files.
 
 from __future__ import annotations
 
+import errno
+import os
 import secrets
+import stat
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -109,6 +112,9 @@ class StudyRun:
         self._next = 0
         #: taken with the first write (so the first frame need not wait for it), held to the end
         self._lock = None
+        #: the device of the sessions folder at the first save: a save finding it gone, or on another
+        #: device (its disk unmounted), fails instead of writing somewhere nobody will look
+        self._saved_dev: int | None = None
 
     # --- resume -------------------------------------------------------------------
     @classmethod
@@ -146,7 +152,10 @@ class StudyRun:
             condition=rec["condition"], seed=self.seed, settings=dict(st), simulated=rec["simulated"],
             survey=rec.get("survey"), started_at=rec["started_at"], app_version=rec["app_version"],
             protocol_source=rec.get("protocol_source", "bundled"), assignment=rec.get("assignment", "random"),
+            # a resumed session runs again: stopped_by is set anew when this run stops; the history stays
+            stops=list(rec.get("stops") or []), moves=list(rec.get("moves") or []),
         )
+        self._saved_dev = _folder_dev(store.sessions_dir)
         if len(rec["games"]) > len(self.plan):
             raise ResumeError(f"session {session_id} has more games than protocol {protocol.name!r}")
         for k, grec in enumerate(rec["games"]):
@@ -154,8 +163,19 @@ class StudyRun:
             if (grec["label"], grec["method"]) != (spec.label, spec.method):
                 raise ResumeError(f"game {k + 1} of {session_id} is {grec['label']}/{grec['method']}, "
                                   f"the protocol says {spec.label}/{spec.method}")
-            self.games.append(Game.from_record(self.worlds[k], grec, seed=self.seed, index=k + 1,
-                                               settings=spec.settings, tick_ms=self.tick_ms))
+            # the stalls of a rollout's animation (the UI's, docs/data-format.md) are not part of what
+            # retraining reproduces: compared without them, then put back
+            stalls = {r["index"]: r["rollout"]["stalls"] for r in grec["rounds"]
+                      if r.get("rollout") and r["rollout"].get("stalls")}
+            if stalls:
+                grec = {**grec, "rounds": [{**r, "rollout": {k: v for k, v in r["rollout"].items() if k != "stalls"}}
+                                           if r["index"] in stalls else r for r in grec["rounds"]]}
+            game = Game.from_record(self.worlds[k], grec, seed=self.seed, index=k + 1, settings=spec.settings,
+                                    tick_ms=self.tick_ms)
+            for rnd in game.rounds:
+                if rnd.index in stalls and rnd.rollout is not None:
+                    set_stalls(rnd.rollout, stalls[rnd.index])
+            self.games.append(game)
         self._next = len(self.games)
         return self
 
@@ -172,8 +192,8 @@ class StudyRun:
     def games_total(self) -> int:
         return len(self.plan)
 
-    def next_game(self) -> Game | None:
-        """Start the next game of the plan (None when all are played)."""
+    def next_game(self, *, save: bool = True) -> Game | None:
+        """Start the next game of the plan (None when all are played); ``save=False``: the caller saves."""
         if self._next >= len(self.plan):
             return None
         spec = self.plan[self._next]
@@ -181,7 +201,8 @@ class StudyRun:
         game = Game(self.worlds[self._next - 1], spec.method, label=spec.label, seed=self.seed,
                     index=self._next, practice=spec.practice, settings=spec.settings, tick_ms=self.tick_ms)
         self.games.append(game)
-        self.save()
+        if save:
+            self.save()
         return game
 
     # --- recording ----------------------------------------------------------------
@@ -190,15 +211,95 @@ class StudyRun:
         return self.store.path_for(self.session.session_id)
 
     def save(self) -> Path:
+        """Write the whole session (atomically). Raises OSError when it cannot (a full or read-only disk,
+        the data dir removed or unmounted, no permission); the session stays in memory, complete, so a
+        later save (or :meth:`move_to`) writes everything."""
+        folder = self.store.sessions_dir
+        if self._saved_dev is not None:
+            dev = _folder_dev(folder)
+            if dev is None:
+                raise FileNotFoundError(errno.ENOENT, "the sessions folder is gone (removed, or its disk "
+                                        "unmounted)", str(folder))
+            if dev != self._saved_dev:
+                raise OSError(errno.ENODEV, "the sessions folder is now on another disk (was its disk "
+                              "unmounted?)", str(folder))
         if self._lock is None:
             self._lock = self.store.lock(self.session.session_id)
-        return self.store.save(self.session)
+        path = self.store.save(self.session)
+        if self._saved_dev is None:
+            self._saved_dev = _folder_dev(folder)
+        return path
+
+    def move_to(self, data_dir: Path, error: str = "") -> Path:
+        """Go on saving in another data dir (``<data_dir>/sessions/<session_id>.json``) after a failed save;
+        the record's ``moves`` says from where, to where and why. The old file, if any, is left as it was
+        (an earlier, shorter version of the session). Raises OSError (then nothing changed) or SessionBusy.
+        The same data dir again (remounted, or its folder made anew by hand) is accepted as it is now."""
+        data_dir = Path(data_dir).expanduser().absolute()
+        new = SessionStore(data_dir)
+        if new.sessions_dir == self.store.sessions_dir:
+            new.ensure()
+            self._saved_dev = None
+            return self.save()
+        target = new.path_for(self.session.session_id)
+        if target.exists():
+            raise FileExistsError(errno.EEXIST, "a session file of this id is there already; it is never "
+                                  "overwritten", str(target))
+        new.ensure()
+        lock = new.lock(self.session.session_id)
+        move = {"at": utc_now(), "from": str(self.store.sessions_dir), "to": str(new.sessions_dir), "error": error}
+        self.session.moves.append(move)
+        try:
+            path = new.save(self.session)
+        except BaseException:
+            self.session.moves.pop()
+            _release(lock)
+            raise
+        self.close()  # the old lock (its folder may be gone: best effort)
+        self._lock = lock
+        self.store = new
+        self._saved_dev = _folder_dev(new.sessions_dir)
+        return path
+
+    def stop(self, by: str) -> None:
+        """Say why this run of the session ends before its end (``stopped_by``, and a line in ``stops``);
+        a finished session is not stopped. The caller saves."""
+        from bibr_tui.study.records import STOP_REASONS
+
+        if by not in STOP_REASONS:
+            raise ValueError(f"unknown stop reason {by!r}")
+        if self.session.finished_at or self.session.stopped_by is not None:
+            return
+        self.session.stopped_by = by
+        self.session.stops.append({"at": utc_now(), "by": by})
+
+    def rescue_save(self) -> Path:
+        """The last save before the process ends (a signal, a crash): the data dir, else a rescue folder
+        (``~/bibr-tui-rescue``, then the temporary folder's), moving the session there. Raises OSError only
+        when every place failed."""
+        import tempfile
+
+        try:
+            return self.save()
+        except OSError as exc:
+            first = exc
+        places = [Path(tempfile.gettempdir()) / "bibr-tui-rescue"]
+        try:
+            places.insert(0, Path.home() / "bibr-tui-rescue")
+        except RuntimeError:  # no home folder
+            pass
+        for place in places:
+            try:
+                return self.move_to(place, error=save_error_text(first))
+            except (OSError, RuntimeError):
+                continue
+        raise first
 
     @property
     def survey_labels(self) -> list[str]:
         return [spec.label for spec in self.plan if not spec.practice]
 
-    def set_survey(self, ratings: dict[str, int], comments: dict[str, str]) -> None:
+    def set_survey(self, ratings: dict[str, int], comments: dict[str, str], *, save: bool = True) -> None:
         labels = self.survey_labels
         missing = [lbl for lbl in labels if lbl not in ratings]
         if missing:
@@ -207,25 +308,24 @@ class StudyRun:
             if lbl not in labels or not (isinstance(r, int) and 1 <= r <= 5):
                 raise ValueError(f"rating for {lbl!r} must be 1-5")
         self.session.survey = {"ratings": dict(ratings), "comments": {k: str(v) for k, v in comments.items()}}
-        self.save()
+        if save:
+            self.save()
 
-    def finish(self) -> Path:
-        self.session.finished_at = utc_now()
+    def finish(self, *, save: bool = True) -> Path:
+        """Mark the session finished; save it and let the lock go (``save=False``: the caller does both,
+        with :meth:`save` and :meth:`close`)."""
+        if not self.session.finished_at:
+            self.session.finished_at = utc_now()
+        self.session.stopped_by = None
+        if not save:
+            return self.path
         path = self.save()
         self.close()
         return path
 
     def close(self) -> None:
         """Let another process open this session (the lock also goes when the process dies)."""
-        lock = getattr(self, "_lock", None)
-        if lock is not None and lock.is_locked:
-            owner = getattr(lock, "owner_path", None)
-            if owner is not None:
-                try:
-                    owner.unlink()
-                except OSError:
-                    pass
-            lock.release(force=True)
+        _release(getattr(self, "_lock", None))
 
     @property
     def lock_note(self) -> str | None:
@@ -254,3 +354,49 @@ class StudyRun:
 
     def describe(self) -> dict[str, Any]:
         return {"session_id": self.session.session_id, "path": str(self.path), "condition": self.condition}
+
+
+def save_error_text(exc: BaseException) -> str:
+    """An OSError in words: its strerror (``No space left on device``), else its text."""
+    return getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+
+
+def _folder_dev(folder: Path) -> int | None:
+    try:
+        st = os.stat(folder)
+    except OSError:
+        return None
+    return st.st_dev if stat.S_ISDIR(st.st_mode) else None
+
+
+def _release(lock) -> None:
+    """Release a session lock and remove its owner file; best effort (the folder may be gone)."""
+    if lock is None:
+        return
+    try:
+        if not lock.is_locked:
+            return
+    except OSError:
+        pass
+    owner = getattr(lock, "owner_path", None)
+    if owner is not None:
+        try:
+            owner.unlink()
+        except OSError:
+            pass
+    try:
+        lock.release(force=True)
+    except OSError:
+        pass
+
+
+def set_stalls(episode, stalls: list[dict[str, Any]]) -> None:
+    """Record the clock's stalls in a finished episode (``stalls: [{t_ms, length_ms}]``), dropping its cached
+    JSON (episodes cache their record as they do not change once finished, except for this)."""
+    if stalls:
+        episode.extra["stalls"] = [dict(x) for x in stalls]
+    else:
+        episode.extra.pop("stalls", None)
+    episode.__dict__.pop("_json", None)
+    episode.__dict__.pop("_text", None)
+

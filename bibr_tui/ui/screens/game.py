@@ -30,7 +30,7 @@ from textual.widgets import Footer, LoadingIndicator, Static
 from bibr_tui.learning.demonstrator import KEYS, NoBestResponse, ScriptedDemonstrator
 from bibr_tui.study.game import Game, LiveDemonstration, RoundResult
 from bibr_tui.study.seeds import derive
-from bibr_tui.study.run import StudyRun
+from bibr_tui.study.run import StudyRun, set_stalls
 from bibr_tui.ui.clock import Ticker
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
@@ -77,6 +77,32 @@ class HudLine(Widget):
 
     def render(self) -> Text:
         return self._text
+
+
+async def in_daemon_thread(fn: Callable[[], object]):
+    """``await`` ``fn()`` run in a daemon thread (which the process does not wait for when it ends)."""
+    import asyncio
+    import threading
+
+    loop = asyncio.get_running_loop()
+    fut = loop.create_future()
+
+    def deliver(ok: bool, value) -> None:
+        if not fut.done():
+            fut.set_result(value) if ok else fut.set_exception(value)
+
+    def run() -> None:
+        try:
+            value, ok = fn(), True
+        except BaseException as exc:  # noqa: BLE001 - handed to the awaiting task
+            value, ok = exc, False
+        try:
+            loop.call_soon_threadsafe(deliver, ok, value)
+        except RuntimeError:  # the loop is closed: the app has ended
+            pass
+
+    threading.Thread(target=run, name="bibr-learn", daemon=True).start()
+    return await fut
 
 
 def movement_key(key: str) -> str | None:
@@ -135,7 +161,7 @@ class GameScreen(Screen[None]):
         self.world = game.world
         self.manual = manual
         self.ticker = Ticker(study.tick_ms, self._on_tick, manual=self.manual,
-                             on_error=lambda exc: self.app._handle_exception(exc))
+                             on_error=lambda exc: self.app._handle_exception(exc), on_stall=self._on_stall)
         # the HUD's counters change every tick; a person reads them at a few Hz (and each repaint costs bytes)
         self._hud_every = max(1, round(HUD_PERIOD_MS / study.tick_ms)) if not manual else 1
         self.phase = "card"
@@ -151,6 +177,8 @@ class GameScreen(Screen[None]):
         #: rollout animation: ticks shown so far, and how many per clock tick
         self._rollout_shown = 0
         self._rollout_stride = 1
+        #: stalls of the rollout animation on screen: [{t_ms (of the rollout tick shown), length_ms}]
+        self._rollout_stalls: list[dict] = []
 
     # --- layout -------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -312,8 +340,12 @@ class GameScreen(Screen[None]):
         self.ticker.stop()
         ep = live.finish(status, extra=self._timing())
         self.game.add_demonstration(ep)
-        self.study.save()
         self.live = None
+        self.phase = "saving"
+        self.app.save_study(lambda: self._after_demo_saved(status))
+
+    def _after_demo_saved(self, status: str) -> None:
+        """The demonstration is safe on disk: go on (a failed save waits here until it is)."""
         self._settle_until = time.monotonic() + SETTLE_S
         if status == "timed_out":
             self.notify(f"Time is up ({self.study.time_limit_s:g} s). This demonstration will be repeated.",
@@ -331,7 +363,23 @@ class GameScreen(Screen[None]):
         its first key (to line the record up with other recordings of the same machine)."""
         t0 = self._t0_monotonic
         return {"late_ticks": self.ticker.late, "tick_ms": self.ticker.period_ms,
+                "stalls": [dict(x) for x in self.ticker.stalls],
                 **({"t0_monotonic_s": round(t0, 6)} if t0 is not None and not self.manual else {})}
+
+    # --- stalls -------------------------------------------------------------------------------
+    def _on_stall(self, t_ms: float, length_ms: float) -> None:
+        """The clock stalled (the process was stopped, the machine asleep or overloaded): the ticker paused
+        itself instead of firing the missed ticks; go on as after ``p``, with a countdown. The stall is in
+        the ticker's list (demonstrations) or added to the rollout's record."""
+        if self.phase == "rollout" and self.rollout_ep is not None:
+            shown = self._rollout_shown
+            self._rollout_stalls.append({"t_ms": round(shown * self.ticker.period_ms, 3),
+                                         "length_ms": length_ms})
+        self._paused_by = "stall"
+        self.notify(f"The clock stood still for {length_ms / 1000:.1f} s (the computer was asleep, stopped or "
+                    "busy). The blocks waited; they move again after a countdown.", severity="warning",
+                    timeout=4, markup=False)
+        self._countdown_resume()
 
     # --- autoplay -------------------------------------------------------------------------------
     def _autopilot_start(self) -> None:
@@ -362,17 +410,24 @@ class GameScreen(Screen[None]):
         self.query_one("#learning").display = True
         self._compute()
 
-    @work(thread=True, exclusive=True, group="learn")
-    def _compute(self) -> None:
-        result = self.game.compute_round()
-        self.app.call_from_thread(self._learned, result)
+    @work(exclusive=True, group="learn")
+    async def _compute(self) -> None:
+        """Learning in a daemon thread, awaited by a Textual worker (tests wait for the worker): a signal
+        or Ctrl+Q during learning ends the app at once, without waiting for the forests (a thread
+        worker's pool is joined when the process exits)."""
+        result = await in_daemon_thread(self.game.compute_round)
+        self._learned(result)
 
     def _learned(self, result: RoundResult) -> None:
         self.query_one("#learning").display = False
         self._rollout_round = self.game.current_round
         self.game.apply_round(result)
-        self.study.save()
+        self.phase = "saving"
+        self.app.save_study(lambda: self._start_rollout(result))
+
+    def _start_rollout(self, result: RoundResult) -> None:
         self.rollout_ep = result.rollout
+        self._rollout_stalls = []
         self.phase = "rollout"
         self._title()
         self.maze.reset()
@@ -420,6 +475,17 @@ class GameScreen(Screen[None]):
         if self.phase != "rollout":
             return
         self.ticker.stop()
+        ep = self.rollout_ep
+        assert ep is not None
+        if self._rollout_stalls:
+            # the rollout was saved when it was learned; its animation's stalls are added now
+            set_stalls(ep, self._rollout_stalls)
+            self.phase = "saving"
+            self.app.save_study(self._show_result)
+        else:
+            self._show_result()
+
+    def _show_result(self) -> None:
         self.phase = "result"
         ep = self.rollout_ep
         assert ep is not None
@@ -547,11 +613,22 @@ class GameScreen(Screen[None]):
                 self._countdown_resume()
 
     # --- leaving ---------------------------------------------------------------------------------
-    def record_partial(self) -> None:
-        """Quitting in the middle of a demonstration: keep it as abandoned."""
+    def record_partial(self, *, save: bool = True) -> bool:
+        """Quitting in the middle of a demonstration: keep it as abandoned (in memory; saved unless
+        ``save=False``, when the caller saves). Also a rollout animation's stalls. True if anything changed."""
+        changed = False
         if self.live is not None and self.live.started and self.phase in ("running",):
             self.ticker.stop()
             ep = self.live.finish("abandoned", extra=self._timing())
             self.game.add_demonstration(ep)
             self.live = None
+            self.phase = "over"
+            changed = True
+        elif self.phase == "rollout" and self.rollout_ep is not None and self._rollout_stalls:
+            self.ticker.stop()
+            set_stalls(self.rollout_ep, self._rollout_stalls)
+            self._rollout_stalls = []
+            changed = True
+        if changed and save:
             self.study.save()
+        return changed

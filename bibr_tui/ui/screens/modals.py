@@ -7,7 +7,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import Button, Static
+from textual.widgets import Button, Input, Static
 
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import World, as_world
@@ -43,6 +43,9 @@ class CardScreen(ModalScreen[None]):
     def action_continue(self) -> None:
         if self.is_current:
             self.dismiss(None)
+        elif getattr(self.app, "auto_continue_s", None) is not None and self.is_attached:
+            # autoplay, and another dialog (a failed save) is over this card: try again later
+            self.set_timer(self.app.auto_continue_s, self.action_continue)
 
 
 def glide_text(world: World | GridMap, tick_ms: float) -> str:
@@ -122,13 +125,17 @@ class QuitScreen(ModalScreen[bool]):
         Binding("ctrl+q", "answer(True)", "Quit", show=False),
     ]
 
-    def __init__(self, saved_path: str | None):
+    def __init__(self, saved_path: str | None, *, unsaved: bool = False):
         super().__init__()
         self.saved_path = saved_path
+        self.unsaved = unsaved
 
     def compose(self) -> ComposeResult:
         where = f"Everything you completed is saved in\n{self.saved_path}" if self.saved_path else \
             "Nothing has been recorded yet."
+        if self.unsaved:
+            where = ("The last changes could not be saved yet (see the message about saving). Quitting waits "
+                     "until they are saved, there or elsewhere.")
         with Vertical(id="card"):
             yield Static(Text("Quit bibr-tui?", style="bold"), id="card-title")
             yield Static(Text(where), id="card-body")
@@ -141,3 +148,101 @@ class QuitScreen(ModalScreen[bool]):
 
     def action_answer(self, quit_: bool) -> None:
         self.dismiss(quit_)
+
+
+class SaveFailedScreen(ModalScreen[None]):
+    """A save failed: the study waits here, with everything in memory, until the session is safe on disk.
+
+    The app retries by itself every ``retry_s`` seconds; Retry tries now; "Save elsewhere…" takes a folder
+    (the session then goes on in ``FOLDER/sessions/``, and its record says it moved). The app dismisses
+    this screen once a save succeeded (:meth:`BibrApp.save_study`)."""
+
+    BINDINGS = [
+        Binding("r", "retry", "Retry"),
+        Binding("e", "elsewhere", "Save elsewhere…"),
+        Binding("escape", "hide_elsewhere", "Back", show=False),
+    ]
+
+    def __init__(self, path: str, error: str, *, retry_s: float, suggestion: str):
+        super().__init__()
+        self.path = path
+        self.error = error
+        self.retry_s = retry_s
+        self.suggestion = suggestion
+        self.attempts = 1
+        #: a save succeeded while another dialog was over this one: leave when on top again
+        self.saved_meanwhile = False
+
+    @staticmethod
+    def sentence(path: str, error: str) -> str:
+        return f"bibr-tui cannot save {path}: {error.rstrip('.')}."
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="card"):
+            yield Static(Text("The session could not be saved", style="bold"), id="card-title")
+            yield Static(Text(self.sentence(self.path, self.error)), id="save-error")
+            yield Static(Text(
+                "Nothing is lost: everything is kept in memory, and the study waits here until it is saved. "
+                "Please call the researcher.\n\n"
+                f"Researcher: free some space or fix the disk, then Retry (also tried every {self.retry_s:g} s), "
+                "or save elsewhere: the session goes on in FOLDER/sessions/ (FOLDER is then its --data-dir; "
+                "the record says it moved)."), id="card-body")
+            yield Static(id="save-status", markup=False)
+            with Horizontal(id="card-buttons"):
+                yield Button("Retry (r)", id="retry", variant="primary")
+                yield Button("Save elsewhere… (e)", id="elsewhere")
+            yield Input(value=self.suggestion, id="save-folder", placeholder="a folder, e.g. /media/usb/bibr-data")
+            yield Static(Text("Type a folder and press Enter (Esc: back).", style="italic"), id="save-folder-hint")
+
+    def on_mount(self) -> None:
+        self.query_one("#save-folder").display = False
+        self.query_one("#save-folder-hint").display = False
+        self.set_interval(self.retry_s, self._auto_retry)
+
+    def on_screen_resume(self) -> None:
+        if self.saved_meanwhile:
+            self.dismiss(None)
+            self.app._run_after_save()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        event.stop()
+        if event.button.id == "retry":
+            self.action_retry()
+        else:
+            self.action_elsewhere()
+
+    def _auto_retry(self) -> None:
+        self.app.retry_save(auto=True)
+
+    def action_retry(self) -> None:
+        self.app.retry_save()
+
+    def action_elsewhere(self) -> None:
+        box = self.query_one("#save-folder", Input)
+        box.display = True
+        hint = self.query_one("#save-folder-hint")
+        hint.display = True
+        box.focus()
+        self.call_after_refresh(hint.scroll_visible)
+
+    def action_hide_elsewhere(self) -> None:
+        self.query_one("#save-folder").display = False
+        self.query_one("#save-folder-hint").display = False
+        self.query_one("#retry", Button).focus()
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        folder = event.value.strip()
+        if folder:
+            self.app.save_elsewhere(folder)
+
+    def failed(self, path: str, error: str, *, auto: bool = False) -> None:
+        """Another attempt failed (the app says so)."""
+        import time
+
+        self.attempts += 1
+        self.path, self.error = path, error
+        self.query_one("#save-error", Static).update(Text(self.sentence(path, error)))
+        how = "automatic attempt" if auto else "attempt"
+        self.query_one("#save-status", Static).update(
+            Text(f"{how.capitalize()} {self.attempts} at {time.strftime('%H:%M:%S')} failed too.", style="yellow"))

@@ -30,7 +30,7 @@ class WelcomeScreen(Screen[None]):
 
     def __init__(self, *, participant: str, consent: str, data_dir: str, on_start: Callable[[str], None],
                  unfinished: list[dict] | None = None, on_resume: Callable[[str], None] | None = None,
-                 unreadable: list[tuple[str, str]] | None = None):
+                 unreadable: list[tuple[str, str]] | None = None, leftovers: list | None = None):
         super().__init__()
         self.participant = participant
         self.consent = consent
@@ -38,6 +38,8 @@ class WelcomeScreen(Screen[None]):
         self.on_start = on_start
         self.unfinished = unfinished or []
         self.unreadable = unreadable or []
+        #: temporary files of interrupted saves (records.Leftover), listed with their age
+        self.leftovers = leftovers or []
         self.on_resume = on_resume
 
     def compose(self) -> ComposeResult:
@@ -67,6 +69,14 @@ class WelcomeScreen(Screen[None]):
                 if len(self.unreadable) > 10:
                     lines.append(f"  … and {len(self.unreadable) - 10} more (bibr-tui report lists them all)")
                 yield Static(Text("\n".join(lines), style="yellow"), id="unreadable")
+            if self.leftovers:
+                lines = [f"{len(self.leftovers)} leftover(s) of interrupted saves (temporary files, never read as "
+                         "sessions; for the researcher):"]
+                lines += [f"  {lo.describe()}" for lo in self.leftovers[:10]]
+                if len(self.leftovers) > 10:
+                    lines.append(f"  … and {len(self.leftovers) - 10} more")
+                lines.append("Remove them with: bibr-tui clean --leftovers (add --dry-run to see the list first)")
+                yield Static(Text("\n".join(lines), style="yellow"), id="leftovers")
             yield Static(Text(f"Data is stored in {self.data_dir}", style="dim"), id="data-dir")
         yield Footer()
 
