@@ -44,7 +44,8 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
     def save() -> None:
         retrying_save(run.save, run.path)
 
-    while (game := run.next_game()) is not None:
+    while (game := run.next_game(save=False)) is not None:
+        save()
         play_noisy_game(game, derive(pseed, "noise", game.index), noise, on_change=save, tick_ms=run.tick_ms)
     return retrying_save(run.finish, run.path)
 
