@@ -163,6 +163,8 @@ def test_from_record_rebuilds_the_game_and_its_policies(method, motion):
     assert back.to_json() == g.to_json()
     assert back.status == "in_progress" and back.current_round.index == 3
     assert back.controllers() == g.controllers()
+    assert back.settings == SMALL and back.demonstrations_needed == g.demonstrations_needed == 1
+    assert (back.label, back.method, back.practice, back.seed, back.index) == ("lanes", method, False, 5, 1)
     states = [(a, b) for a in w.all_positions()[::7] for b in w.all_positions()[::5] if not w.overlap(a, b)]
     for old, new in zip(g.policies, back.policies):
         assert old is not None and new is not None
@@ -193,6 +195,9 @@ def test_from_record_refuses_a_record_it_cannot_rebuild_exactly():
         r["rounds"][1]["rollout"]["ticks"][0]["actions"][1] = "up"
     refuse(tampered(other_rollout), "round 2 of 'lanes': the retrained policies roll out differently")
     refuse(tampered(lambda r: r.update(status="paused")), "unknown game status 'paused'")
+    refuse(tampered(lambda r: r["rounds"][0].pop("training")), "round 1 of 'lanes': retraining does not match")
+    practice = tampered(lambda r: r.update(practice=True))
+    assert Game.from_record(w, practice, seed=5, index=1, settings=SMALL).practice is True
     # a version-1 record has no motion: the cells model
     v1 = tampered(lambda r: r.pop("motion"))
     assert Game.from_record(w, v1, seed=5, index=1, settings=SMALL).to_json()["motion"]["motion"] == "cells"
@@ -222,7 +227,7 @@ def test_a_full_round_asks_to_learn_and_a_complete_demonstration_needs_its_agent
         live.finish("complete")
     assert live.press("left", 10.0) is False, "in round 3 of BIBR the right agent's keys are not the person's"
     g.add_demonstration(live.finish("abandoned"))
-    with pytest.raises(ValueError, match="not a demonstration"):
+    with pytest.raises(ValueError, match="^not a demonstration$"):
         g.add_demonstration(g.rounds[0].rollout)
     w = make_world(LANES, "cells")
     g2 = Game(w, "bibr", label="x", seed=1, index=1, settings=SMALL)
@@ -261,3 +266,81 @@ def test_unknown_methods_are_refused():
         demonstrated_agents("solo", 1)
     with pytest.raises(ValueError, match="unknown method"):
         Game(LANES, "solo", label="x", seed=1, index=1)
+
+
+# --- the headless player (study/headless.py) ---------------------------------------------------------------
+
+def test_three_timed_out_demonstrations_in_a_row_give_the_game_up():
+    """headless.play_game: after MAX_CONSECUTIVE_TIMEOUTS (3) time-outs in a row the participant gives
+    up; a complete demonstration in between starts the count again. on_change runs after every
+    demonstration (and every rollout)."""
+    w = make_world(LANES, "cells")
+    g = Game(w, "bibr", label="x", seed=1, index=1, settings=GameSettings(demos_per_round=2, max_rounds=2))
+    script = iter(["timed_out", "timed_out", "complete", "timed_out", "timed_out", "timed_out", "complete"])
+    changes = []
+
+    def demonstrate(game, seed):
+        live = game.new_demonstration()
+        live.press("d", 0.0)
+        status = next(script)
+        while status == "complete" and not live.finished or not live.ticks:
+            live.tick(100.0 * (len(live.ticks) + 1))
+        return live.finish(status)
+
+    play_game(g, seed=1, demonstrate=demonstrate, on_change=lambda: changes.append(g.status))
+    assert g.status == "abandoned"
+    assert [d.status for d in g.rounds[0].demonstrations] == [
+        "timed_out", "timed_out", "complete", "timed_out", "timed_out", "timed_out"]
+    assert len(changes) == 6 and changes[-1] == "abandoned"
+
+
+@pytest.mark.parametrize("limit_s, status, ticks", [(0.3, "timed_out", 3), (0.4, "complete", 4)])
+def test_a_scripted_demonstration_keeps_the_time_limit_and_the_tick_schedule(limit_s, status, ticks):
+    """Lanes, cells model at 100 ms: agent 0 needs 4 ticks. The first key is at 0 ms and starts the
+    clock, tick k is at k × 100 ms; a 0.3 s limit allows 3 ticks."""
+    w = make_world(LANES, "cells")
+    g = Game(w, "bibr", label="x", seed=1, index=1, settings=SMALL)
+    ep = scripted_demonstration(g, seed=0, tick_ms=100.0, time_limit_s=limit_s)
+    assert ep.status == status and len(ep.ticks) == ticks
+    assert [t.t_ms for t in ep.ticks] == [100.0 * (k + 1) for k in range(ticks)]
+    assert ep.keys == [{"t_ms": 0.0, "key": "d"}]
+    assert ep.extra == {"tick_ms": 100.0, "late_ticks": 0}
+    assert [t.actions[0] for t in ep.ticks] == ["right"] * ticks
+
+
+def test_play_game_saves_after_every_demonstration_and_every_rollout():
+    w = make_world(LANES, "cells")
+    g = Game(w, "joint", label="x", seed=1, index=1, settings=GameSettings(demos_per_round=2, max_rounds=2))
+    events = []
+    play_game(g, seed=3, tick_ms=100.0,
+              on_change=lambda: events.append("rollout" if g.current_round.rollout or g.over else "demo"))
+    # joint, both single-class forests bring the blocks home: one round, two demonstrations, one rollout
+    assert g.status == "succeeded" and len(g.rounds) == 1
+    assert events == ["demo", "demo", "rollout"]
+
+
+def test_the_clock_of_a_demonstration_starts_at_its_first_movement_key():
+    """LiveDemonstration: the first key accepted is logged at 0 ms whatever the caller's clock says;
+    later keys keep their time. press() says whether the key was the person's."""
+    w = make_world(LANES, "cells")
+    g = Game(w, "bibr", label="x", seed=1, index=1, settings=SMALL)
+    live = g.new_demonstration()
+    assert live.press("left", 500.0) is False, "agent 1 is not demonstrated in round 1: ignored"
+    assert live.press("d", 740.0) is True
+    assert live.press("s", 790.0) is True
+    assert live.recorder.keys == [{"t_ms": 0.0, "key": "d"}, {"t_ms": 790.0, "key": "s"}]
+    assert live.headings == ["down", None]
+
+
+def test_the_number_of_trees_is_the_game_s_setting():
+    w = make_world(LANES, "cells")
+    g = Game(w, "joint", label="x", seed=1, index=1,
+             settings=GameSettings(demos_per_round=1, max_rounds=1, n_estimators=3))
+    live = g.new_demonstration()
+    for key in ("d", "left"):
+        live.press(key, 0.0)
+    while not live.finished:
+        live.tick(100.0)
+    g.add_demonstration(live.finish("complete"))
+    g.learn()
+    assert [len(p.forest.estimators_) for p in g.policies] == [3, 3]

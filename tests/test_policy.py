@@ -54,9 +54,40 @@ def test_a_single_class_forest_always_answers_that_class():
 
 
 def test_fit_without_rows_is_refused():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="^no training rows$"):
         fit_policy([], [], random_state=0)
+    # one row is enough
+    assert fit_policy([[1, 1, 5, 5]], ["up"], random_state=0)(((1, 1), (5, 5))) == "up"
 
 
-def test_labels_are_encoded_by_action_index():
-    assert [ACTION_INDEX[a] for a in ACTIONS] == [0, 1, 2, 3]
+def test_labels_are_encoded_by_action_index_and_decoded_back():
+    """The forest is fitted on integer labels (ACTION_INDEX) and ForestPolicy decodes its classes
+    back to action names: four well-separated clusters of states, one per action, must each get
+    their own action back, and a forest that saw only some actions names exactly those, in the
+    order up, down, left, right."""
+    clusters = {"up": ((1, 1), (9, 9)), "down": ((1, 8), (9, 9)), "left": ((8, 1), (9, 9)), "right": ((8, 8), (9, 9))}
+    X, y = [], []
+    for action, ((r, c), (r1, c1)) in clusters.items():
+        for dr in (0, 1):
+            for dc in (0, 1):
+                X.append([r + dr, c + dc, r1, c1])
+                y.append(action)
+    p = fit_policy(X, y, random_state=0)
+    assert p.classes == ["up", "down", "left", "right"]
+    assert {a: p(state) for a, state in clusters.items()} == {a: a for a in clusters}
+    assert sorted(int(c) for c in p.forest.classes_) == [0, 1, 2, 3]
+    two = fit_policy([[1, 1, 9, 9], [1, 2, 9, 9], [8, 8, 9, 9], [8, 7, 9, 9]], ["right", "right", "down", "down"],
+                     random_state=0)
+    assert two.classes == ["down", "right"]
+    assert two(((1, 1), (9, 9))) == "right" and two(((8, 8), (9, 9))) == "down"
+    assert ACTION_INDEX == {"up": 0, "down": 1, "left": 2, "right": 3}, "the encoding stored in no file, but fixed"
+
+
+def test_the_forest_has_the_paper_s_ten_trees_and_a_fixed_seed():
+    """§V-B: "a Random Forest Classifier, composed of 10 trees"; the same seed gives the same forest."""
+    X = [[r, c, 5, 5] for r in range(4) for c in range(4)]
+    y = [ACTIONS[(r + c) % 4] for r in range(4) for c in range(4)]
+    a, b = fit_policy(X, y, random_state=3), fit_policy(X, y, random_state=3)
+    assert len(a.forest.estimators_) == 10 and a.forest.random_state == 3
+    states = [((r, c), (5, 5)) for r in range(4) for c in range(4)]
+    assert a.predict_many(states) == b.predict_many(states)

@@ -3,11 +3,12 @@ from __future__ import annotations
 import json
 import os
 import stat
+from pathlib import Path
 
 import pytest
 
 from bibr_tui.study import records
-from bibr_tui.study.records import Session, SessionStore, atomic_write_text
+from bibr_tui.study.records import Session, SessionStore, atomic_write_text, scan_sessions
 
 
 def make_session(**kw):
@@ -72,3 +73,165 @@ def test_generated_participant_ids_are_valid():
 def test_session_ids_that_are_not_file_names_are_refused(data_dir):
     with pytest.raises(ValueError):
         SessionStore(data_dir).path_for("../x")
+
+
+def test_scan_sessions_offers_only_unfinished_real_sessions_with_games_and_names_unreadable_files(data_dir):
+    """records.scan_sessions: a participant may resume a session that is not finished, not simulated,
+    not a `play` session and has a game; every file that cannot be read is named, with a reason."""
+    from bibr_tui.study.protocol import factorial, play
+    from bibr_tui.study.run import StudyRun
+
+    store = SessionStore(data_dir)
+
+    def make(pid, protocol=None, *, simulated=False, game=True, finish=False):
+        run = StudyRun(protocol or factorial(), store, participant_id=pid, seed=1, condition="joint",
+                       simulated=simulated)
+        if game:
+            run.next_game()
+        run.save()
+        if finish:
+            run.finish()
+        run.close()
+        return run.session
+
+    good = make("resume-me")
+    make("finished", finish=True)
+    make("simulated", simulated=True)
+    make("played", play("symmetric", "joint"))
+    make("no-games", game=False)
+    (store.sessions_dir / "broken.json").write_text("{")
+    (store.sessions_dir / f".{good.session_id}.json.x1.tmp").write_text("{")  # a crash's leftover
+    unfinished, unreadable = scan_sessions(store)
+    assert unfinished == [{"session_id": good.session_id, "participant_id": "resume-me", "protocol": "factorial",
+                           "started_at": good.started_at}]
+    # a file without its start time is still offered, the time shown as "?"
+    path = store.path_for(good.session_id)
+    rec = json.loads(path.read_text())
+    del rec["started_at"]
+    path.write_text(json.dumps(rec))
+    assert [u["started_at"] for u in scan_sessions(store)[0]] == ["?"]
+    assert [Path(p).name for p, _ in unreadable] == ["broken.json"]
+    assert all(reason for _, reason in unreadable)
+
+
+def test_participant_ids_are_p_dash_six_unambiguous_characters():
+    """records.new_participant_id: "p-" and 6 of a-z 2-9 without the look-alikes i, l, o (nor 0, 1)."""
+    import re
+
+    alphabet = set("abcdefghjkmnpqrstuvwxyz23456789")
+    ids = [records.new_participant_id() for _ in range(300)]
+    assert all(re.fullmatch(r"p-[a-z2-9]{6}", i) for i in ids), ids[:3]
+    used = {ch for i in ids for ch in i[2:]}
+    assert used <= alphabet and len(used) > 20, "drawn from the whole alphabet"
+    assert len(set(ids)) == len(ids)
+
+
+def test_the_default_data_dir_is_the_platform_s_folder_named_bibr_tui():
+    from platformdirs import user_data_dir
+
+    assert records.default_data_dir().name == "bibr-tui"
+    assert records.default_data_dir() == Path(user_data_dir("bibr-tui", appauthor=False))
+
+
+def test_hidden_json_files_are_not_sessions(data_dir):
+    store = SessionStore(data_dir)
+    path = store.save(make_session())
+    (store.sessions_dir / ".hidden.json").write_text("{}")
+    assert store.session_files() == [path]
+
+
+def test_session_ids_are_participant_utc_time_and_six_hex_digits(monkeypatch):
+    """records.new_session_id: "<participant>_<YYYYmmddTHHMMSSZ in UTC>_<6 hex digits>"."""
+    import re
+    import time
+    from datetime import datetime, timezone
+
+    fixed = datetime(2026, 1, 2, 3, 4, 5, tzinfo=timezone.utc)
+    sid = records.new_session_id("p-1", fixed)
+    assert re.fullmatch(r"p-1_20260102T030405Z_[0-9a-f]{6}", sid), sid
+    # without a time: now, in UTC whatever the local time zone
+    monkeypatch.setenv("TZ", "Etc/GMT+5")
+    time.tzset()
+    try:
+        before = datetime.now(timezone.utc).replace(microsecond=0)
+        stamp = records.new_session_id("p-1").split("_")[1]
+        after = datetime.now(timezone.utc)
+    finally:
+        monkeypatch.delenv("TZ")
+        time.tzset()
+    got = datetime.strptime(stamp, "%Y%m%dT%H%M%SZ").replace(tzinfo=timezone.utc)
+    assert before <= got <= after
+
+
+def test_loading_a_missing_or_oversized_session_says_why(data_dir):
+    store = SessionStore(data_dir)
+    store.ensure()
+    with pytest.raises(FileNotFoundError, match="no session 'nope' in"):
+        store.load("nope")
+    limit = records.MAX_SESSION_BYTES
+    assert limit == 64 * 2**20
+    at_limit = store.path_for("at-limit")
+    with open(at_limit, "wb") as f:  # valid JSON of exactly the limit: loaded
+        f.write(b"{}" + b" " * (limit - 2))
+    assert store.load("at-limit") == {}
+    over = store.path_for("over")
+    with open(over, "wb") as f:
+        f.truncate(limit + 1)
+    with pytest.raises(ValueError, match=r"over.json: larger than 64 MiB; not loaded"):
+        store.load("over")
+
+
+def test_a_session_is_locked_by_one_holder_and_a_second_is_refused_at_once(data_dir):
+    """SessionStore.lock: sessions/.<id>.lock, held with an OS lock; another holder is refused at once
+    (timeout 0) with SessionBusy, and the session is free again once released."""
+    import time
+
+    store = SessionStore(data_dir)
+    first = store.lock("p-1_x")
+    assert (store.sessions_dir / ".p-1_x.lock").exists()
+    t0 = time.monotonic()
+    with pytest.raises(records.SessionBusy, match="session p-1_x is open in another bibr-tui; it is never "
+                                                  "written by two at once"):
+        store.lock("p-1_x")
+    assert time.monotonic() - t0 < 0.9, "refused at once, not after waiting"
+    first.release()
+    store.lock("p-1_x").release()
+
+
+def test_file_names_of_sessions_and_folders():
+    """path_for refuses ids that are no plain file name; ensure() makes the whole data dir path."""
+    store = SessionStore(Path("/nonexistent"))
+    for bad in ("a/b", "a\\b", ".hidden", "../x"):
+        with pytest.raises(ValueError, match=r"^session id .* cannot be a file name$"):
+            store.path_for(bad)
+    assert store.path_for("p-1_x").name == "p-1_x.json"
+
+
+def test_the_data_dir_is_made_with_its_parents(tmp_path):
+    store = SessionStore(tmp_path / "a" / "b" / "data")
+    store.ensure()
+    assert store.sessions_dir.is_dir()
+    assert stat.S_IMODE(os.stat(tmp_path / "a" / "b" / "data").st_mode) == 0o700
+
+
+def test_session_records_name_their_condition_assignment_and_start_time(monkeypatch):
+    import re
+    import time
+    from datetime import datetime, timezone
+
+    with pytest.raises(ValueError, match=r"^unknown condition 'solo' \(known: bibr, joint, within\)$"):
+        make_session(condition="solo")
+    rec = json.loads(make_session().to_json_text())
+    assert rec["assignment"] == "random" and rec["protocol_source"] == "bundled"
+    monkeypatch.setenv("TZ", "Etc/GMT-3")
+    time.tzset()
+    try:
+        before = datetime.now(timezone.utc).replace(microsecond=0)
+        stamp = records.utc_now()
+        after = datetime.now(timezone.utc)
+    finally:
+        monkeypatch.delenv("TZ")
+        time.tzset()
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", stamp), stamp
+    got = datetime.strptime(stamp, "%Y-%m-%dT%H:%M:%SZ").replace(tzinfo=timezone.utc)
+    assert before <= got <= after, "UTC, whatever the local time zone"
