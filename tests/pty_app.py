@@ -93,7 +93,10 @@ class PtyApp:
     def kill(self, sig: int) -> float:
         """Send ``sig``; seconds until the process ended."""
         os.kill(self.pid, sig)
-        return self.wait_exit(10)
+        took = self.wait_exit(10)
+        # the process is gone, but its last bytes may still be in the pty: let the reader drain them
+        self._reader.join(timeout=3)
+        return took
 
     def hang_up(self) -> float:
         """Close the terminal (the pty's master side), as a closed window or a dropped SSH link; the kernel
