@@ -128,3 +128,15 @@ def test_collisions_and_loop_start_read_back_as_recorded():
     assert [t.bumped for t in back.ticks] == [(False, False), (False, False)]
     assert back.loop_start == 0 and back.extra == {}
     assert back.to_json(W) == ep.to_json(W) and check_replay(W, back) == []
+
+
+def test_a_record_is_made_for_the_world_it_is_asked_for():
+    """The cached JSON of an episode belongs to one world: asked for another (other goals), the
+    success flags are those of that world."""
+    other = world("#######", "#A...B#", "#.....#", "#a...b#", "#######")  # the goals swapped sides
+    rec = EpisodeRecorder(W, "rollout", ((3, 5), (3, 1)))  # on W's goals
+    rec.tick((None, None), ("hold", "hold"), 0.0)
+    ep = rec.finish("success", horizon=3, end_reason="success")
+    assert json.loads(ep.to_json_text(W))["success"] is True
+    assert json.loads(ep.to_json_text(other))["success"] is False
+    assert json.loads(ep.to_json_text(W))["success"] is True
