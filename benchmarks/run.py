@@ -28,6 +28,12 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
                         and ``json.loads`` every file one at a time. Per session: (time - the same command's
                         time on one session) / (sessions - 1). ``--quick``: 50 sessions, the per-session
                         part scaled to 1,000.
+  serve_8_tick_jitter_p99_ms, serve_8_dropped_ticks, serve_8_cpu_percent_per_session
+                        8 browsers at once on one ``bibr-tui serve`` (headless websocket clients speaking
+                        textual-serve's protocol, 120x34, every frame read), each its own ``play symmetric
+                        --method joint --autoplay`` at 20 ms: tick times from the session files, CPU per app
+                        process from /proc while blocks move; baseline: one session served alone. ``--quick``:
+                        2 browsers, one demonstration each.
 
 Benchmarks never gate CI: CI runs ``--quick`` as a smoke check that each one executes.
 """
@@ -284,7 +290,7 @@ def bench_save(quick: bool) -> dict:
     from bibr_tui.study.simulate import NoiseModel, play_noisy_game
 
     d = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
-    run = StudyRun(load_protocol("pilot"), SessionStore(d), participant_id="sv", seed=5, simulated=True)
+    run = StudyRun.new(load_protocol("pilot"), SessionStore(d), participant_id="sv", seed=5, simulated=True)
     times: list[float] = []
 
     def save():
@@ -429,6 +435,141 @@ def bench_report(quick: bool) -> dict:
     }
 
 
+# --- the served study (bibr-tui serve) ------------------------------------------------------------------
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                kids.append(int(stat.parent.name))
+        except (OSError, IndexError, ValueError):
+            pass
+    return kids
+
+
+def _serve_run(sessions: int, demos: int) -> dict:
+    """``sessions`` browsers at once against one server (``python -m bibr_tui.serve``, the server of ``bibr-tui
+    serve``), each a headless websocket client speaking textual-serve's protocol (a 120x34 terminal, every
+    frame read) to its own ``play symmetric --method joint --autoplay`` session at the 20 ms tick."""
+    import asyncio
+    import itertools
+    import math
+    import re
+    import shlex
+
+    import aiohttp
+
+    tick = 20.0
+    tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-serve-"))
+    cmd = shlex.join([sys.executable, "-m", "bibr_tui", "play", "symmetric", "--method", "joint", "--autoplay",
+                      "--exit-after", "--tick-ms", str(tick), "--data-dir", str(tmp),
+                      "--demos-per-round", str(demos), "--max-rounds", "1"])
+    server = subprocess.Popen([sys.executable, "-m", "bibr_tui.serve", cmd], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    url = re.search(r"http://[^/\s]+/", server.stdout.readline()).group(0)
+    samples: dict[int, list[tuple[float, float]]] = {}
+    rss: dict[int, float] = {}
+    received = [0] * sessions
+
+    async def client(k: int) -> None:
+        async with aiohttp.ClientSession() as http, http.ws_connect(url + "ws?width=120&height=34",
+                                                                    max_msg_size=0) as ws:
+            await ws.send_str(json.dumps(["resize", {"width": 120, "height": 34}]))
+            await ws.send_str(json.dumps(["focus"]))
+            async for m in ws:
+                if m.type == aiohttp.WSMsgType.BINARY:
+                    received[k] += len(m.data)
+
+    async def sample(done: asyncio.Event) -> None:
+        while not done.is_set():
+            now = time.monotonic()
+            for pid in _children(server.pid):
+                st = proc_stats(pid)
+                if st:
+                    samples.setdefault(pid, []).append((now, st[0]))
+                    rss[pid] = max(rss.get(pid, 0.0), st[1])
+            server_st = proc_stats(server.pid)
+            if server_st:
+                samples.setdefault(-1, []).append((now, server_st[0]))
+            await asyncio.sleep(0.2)
+
+    async def main() -> float:
+        done = asyncio.Event()
+        sampler = asyncio.create_task(sample(done))
+        t = time.monotonic()
+        await asyncio.wait_for(asyncio.gather(*(client(k) for k in range(sessions))), 600)
+        wall = time.monotonic() - t
+        done.set()
+        await sampler
+        return wall
+
+    try:
+        wall = asyncio.run(main())
+    finally:
+        server.send_signal(15)
+        server.communicate(timeout=60)
+    recs = [json.loads(p.read_text()) for p in (tmp / "sessions").glob("*.json") if not p.name.startswith(".")]
+    shutil.rmtree(tmp, ignore_errors=True)
+    assert len(recs) == sessions, f"{len(recs)} of {sessions} served sessions recorded"
+    jit, dropped, late, windows = [], 0, 0, []
+    for rec in recs:
+        for g in rec["games"]:
+            for r in g["rounds"]:
+                for d in r["demonstrations"]:
+                    ts = [t["t_ms"] for t in d["ticks"]]
+                    late += d.get("late_ticks", 0)
+                    jit += [abs(t - (k + 1) * tick) for k, t in enumerate(ts)]
+                    dropped += max(0, round(ts[-1] / tick) - len(ts))
+                    t0 = d["t0_monotonic_s"]
+                    windows.append((t0, t0 + ts[-1] / 1000))
+
+    def cpu_moving(sm):  # CPU percent over the samples that fall inside a demonstration (of any session)
+        busy = span = 0.0
+        for (ta, ca), (tb, cb) in itertools.pairwise(sm):
+            if any(a <= ta and tb <= z for a, z in windows):
+                busy += cb - ca
+                span += tb - ta
+        return 100 * busy / span if span else float("nan")
+
+    apps = [cpu_moving(sm) for pid, sm in samples.items() if pid != -1 and len(sm) > 2]
+    apps = [c for c in apps if not math.isnan(c)]
+    moving_s = sum(z - a for a, z in windows) / sessions
+    return {"sessions": sessions, "jitter_p99": p99(jit), "jitter_max": max(jit), "dropped": dropped, "late": late,
+            "cpu_per_session_moving": statistics.mean(apps) if apps else float("nan"),
+            "cpu_per_session_max": max(apps) if apps else float("nan"),
+            "server_cpu_moving": cpu_moving(samples.get(-1, [])),
+            "ws_bytes_per_s_per_session": statistics.mean(received) / wall, "moving_s_per_session": moving_s,
+            "peak_rss_mb_per_session": max(rss.values()) if rss else float("nan"),
+            "load_avg_1min_after": os.getloadavg()[0], "wall_s": wall, "processes_sampled": len(apps)}
+
+
+def bench_serve(quick: bool) -> dict:
+    """8 browsers at once (quick: 2, one demonstration each), beside one alone; targets at the default tick."""
+    try:
+        import aiohttp  # noqa: F401
+        import textual_serve  # noqa: F401
+    except ImportError as exc:
+        print(f"  bench_serve: skipped, the web extra is not installed ({exc.name})", file=sys.stderr)
+        nan = float("nan")
+        return {k: (nan, nan) for k in ("serve_8_tick_jitter_p99_ms", "serve_8_dropped_ticks",
+                                        "serve_8_cpu_percent_per_session")}
+    demos = 1 if quick else 5
+    many = _serve_run(2 if quick else 8, demos)
+    if quick:  # a smoke check: no baseline run
+        print("  bench_serve: --quick serves 2 browsers (not 8), one demonstration each, no baseline",
+              file=sys.stderr)
+        one = {"jitter_p99": float("nan"), "dropped": float("nan"), "cpu_per_session_moving": float("nan")}
+    else:
+        one = _serve_run(1, demos)
+    return {
+        "serve_8_tick_jitter_p99_ms": (many["jitter_p99"], one["jitter_p99"]),
+        "serve_8_dropped_ticks": (many["dropped"], one["dropped"]),
+        "serve_8_cpu_percent_per_session": (many["cpu_per_session_moving"], one["cpu_per_session_moving"]),
+        "_serve": {"many": many, "one": one, "quick_sessions": 2 if quick else None},
+    }
+
+
 TARGETS = {
     "tick_jitter_p99_ms": ("<=", 3.0),
     "dropped_ticks": ("<=", 0),
@@ -452,6 +593,9 @@ TARGETS = {
     "report_1000_csv_s": ("<=", 60.0),
     "report_1000_csv_rss_mb": ("<=", 400.0),
     "report_ms_per_session": ("<=", 60.0),
+    "serve_8_tick_jitter_p99_ms": ("<=", 3.0),
+    "serve_8_dropped_ticks": ("<=", 0),
+    "serve_8_cpu_percent_per_session": ("<=", 25.0),
 }
 
 
@@ -462,7 +606,7 @@ def main() -> int:
     args = ap.parse_args()
     results: dict = {}
     for bench in (bench_light, bench_learning, bench_save, bench_startup, bench_autoplay, bench_simulate,
-                  bench_report):
+                  bench_report, bench_serve):
         t = time.perf_counter()
         results.update(bench(args.quick))
         print(f"  {bench.__name__}: {time.perf_counter() - t:.1f} s", file=sys.stderr)

@@ -13,11 +13,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from bibr_tui import __version__
+from bibr_tui.errors import BibrError
 
 PROG = "bibr-tui"
 
 
-class UserError(Exception):
+class UserError(BibrError):
     """A mistake of the person at the keyboard: one line, exit 2, no traceback."""
 
 
@@ -123,6 +124,12 @@ def _add_session_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data-dir", metavar="DIR", help="where sessions are stored (default: $BIBR_TUI_DATA_DIR or "
                                                      "the user data folder)")
     p.add_argument("--theme", metavar="NAME", help="Textual theme, e.g. ansi-dark for the terminal's 16 colours")
+    p.add_argument("--kiosk", action="store_true",
+                   help="a participant sees only their own session: no data path, no list of other sessions, "
+                        "no resume (on when served in a browser; the researcher resumes from a terminal)")
+    p.add_argument("--transport", choices=("terminal", "web"), default="terminal",
+                   help="how the keys arrive, recorded with each demonstration's timing (bibr-tui serve sets web; "
+                        "web also makes Ctrl+X the quit key, since browsers take Ctrl+Q)")
 
 
 def _app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
@@ -143,7 +150,7 @@ def _app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
     return AppConfig(protocol=protocol, data_dir=data_dir, participant=args.participant, condition=args.condition,
                      seed=args.seed, tick_ms=args.tick_ms, motion=args.motion,
                      time_limit_s=args.time_limit or DEFAULT_TIME_LIMIT_S, theme=args.theme,
-                     skip_welcome=skip_welcome)
+                     skip_welcome=skip_welcome, kiosk=args.kiosk, transport=args.transport)
 
 
 def _run_app(config) -> int:
@@ -198,39 +205,37 @@ def _say(line: str, stream) -> None:
 
 
 def _protocol(name_or_path: str):
-    from bibr_tui.study.protocol import ProtocolError, load_protocol
+    from bibr_tui.study.protocol import load_protocol
 
-    try:
-        return load_protocol(name_or_path)
-    except ProtocolError as exc:
-        raise UserError(str(exc)) from None
-    except FileNotFoundError as exc:
-        raise UserError(str(exc)) from None
+    return load_protocol(name_or_path)  # ProtocolError, ProtocolNotFound: BibrErrors, caught by main
 
 
 def _check_worlds(protocol, motion: str | None) -> None:
     """Every map of the protocol under its motion model (``--motion`` overrides): a map too large for
     the pixel model is an error before the first screen."""
     from bibr_tui.world import maps
-    from bibr_tui.world.motion import MotionError, make_world
+    from bibr_tui.world.motion import make_world
 
     for spec in protocol.games:
         try:
             make_world(maps.resolve_map(spec.map), motion or spec.settings.motion)
-        except (MotionError, maps.MapError, FileNotFoundError) as exc:
+        except BibrError as exc:  # MapError, MapNotFound, MotionError
             raise UserError(f"game {spec.label!r}: {exc}") from None
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    if args.resume and args.kiosk:
+        raise UserError("--kiosk does not resume sessions: a researcher resumes one from a terminal, without --kiosk")
     if args.resume:
-        from bibr_tui.study.game import ResumeError
-        from bibr_tui.study.records import SessionBusy, SessionStore, resolve_data_dir
+        from bibr_tui.study.records import SessionStore, resolve_data_dir
         from bibr_tui.study.run import StudyRun
 
         store = SessionStore(resolve_data_dir(args.data_dir))
         try:
-            study = StudyRun.resume(store, args.resume)
-        except (ResumeError, FileNotFoundError, ValueError, SessionBusy) as exc:
+            study = StudyRun.resume(store, args.resume)  # ResumeError, SessionBusy: BibrErrors, caught by main
+        except BibrError:
+            raise
+        except (FileNotFoundError, ValueError) as exc:  # the session file: not there, not a session's JSON
             raise UserError(str(exc)) from None
         config = _app_config(args, study.protocol, skip_welcome=True)
         config.resume = study
@@ -269,19 +274,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from bibr_tui.study.records import SessionStore, resolve_data_dir
+    from bibr_tui.study.run import SessionExists
     from bibr_tui.study.simulate import NoiseModel, simulate
 
     protocol = _protocol(args.protocol)
     _check_worlds(protocol, args.motion)
-    try:
-        if args.noise == "none":
-            from bibr_tui.study.headless import NO_NOISE as noise
-        else:
-            noise = NoiseModel(timing_sd_ms=args.timing_sd_ms, reaction_ms=args.reaction_ms,
-                               wrong_turn=args.wrong_turn, bimanual_window_ms=args.bimanual_window_ms,
-                               bimanual_delay_ms=args.bimanual_delay_ms, mirror_intrusion=args.mirror_intrusion)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    if args.noise == "none":
+        from bibr_tui.study.headless import NO_NOISE as noise
+    else:  # NoiseError (a BibrError) for a parameter out of range
+        noise = NoiseModel(timing_sd_ms=args.timing_sd_ms, reaction_ms=args.reaction_ms,
+                           wrong_turn=args.wrong_turn, bimanual_window_ms=args.bimanual_window_ms,
+                           bimanual_delay_ms=args.bimanual_delay_ms, mirror_intrusion=args.mirror_intrusion)
     store = SessionStore(resolve_data_dir(args.data_dir))
     with Progress(TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   transient=False, console=None) as bar:
@@ -290,8 +293,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             paths = simulate(protocol, store, participants=args.participants, seed=args.seed, noise=noise,
                              jobs=args.jobs, tick_ms=args.tick_ms, motion=args.motion,
                              progress=lambda _p: bar.advance(task))
-        except FileExistsError as exc:
-            raise UserError(str(exc)) from None
+        except SessionExists:
+            raise
         except OSError as exc:  # SaveFailed after its retries, or the data dir cannot be made
             print(f"{PROG}: {exc}", file=sys.stderr)
             return 1
@@ -322,30 +325,42 @@ def cmd_clean(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     from bibr_tui.study import report
-    from bibr_tui.study.records import resolve_data_dir
+    from bibr_tui.study.records import find_leftovers, resolve_data_dir
 
-    data_dir = resolve_data_dir(args.data_dir)
+    data_dirs = [resolve_data_dir(d) for d in (args.data_dir or [None])]
+    for d in data_dirs:
+        if not d.exists():
+            print(f"{PROG}: no data dir {d} (nothing read from it)", file=sys.stderr)
     if args.format == "csv" and not args.paper:
-        unreadable = report.write_episode_csv(data_dir, sys.stdout, include_simulated=args.include_simulated)
+        written = report.write_episode_csv(data_dirs, sys.stdout, include_simulated=args.include_simulated)
+        unreadable, sources = written.unreadable, written.sources
     else:
-        built = report.build_from_dir(data_dir, include_simulated=args.include_simulated, motion=args.motion)
-        unreadable = [(u["path"], u["reason"]) for u in built["unreadable"]]
+        built = report.build_from_dirs(data_dirs, include_simulated=args.include_simulated, motion=args.motion)
+        unreadable, sources = built.unreadable, built.sources
         if args.format == "json":
             print(report.to_json(built))
         elif args.format == "csv":
             sys.stdout.write(report.paper_csv(built))
         else:
             report.print_text(built, paper=args.paper)
+    for sid, paths in sources.duplicates:
+        print(f"{PROG}: duplicate: session {sid} is identical in {', '.join(paths)}; counted once, from {paths[0]}",
+              file=sys.stderr)
     for path, why in unreadable:
         print(f"{PROG}: skipped {path}: {why}", file=sys.stderr)
-    from bibr_tui.study.records import find_leftovers
-
-    leftovers = find_leftovers(data_dir)
-    for lo in leftovers:
-        print(f"{PROG}: leftover of an interrupted save (never read): {lo.describe()}", file=sys.stderr)
-    if leftovers:
-        print(f"{PROG}: remove leftovers with: {PROG} clean --leftovers --data-dir {data_dir}", file=sys.stderr)
+    for data_dir in data_dirs:
+        leftovers = find_leftovers(data_dir)
+        for lo in leftovers:
+            print(f"{PROG}: leftover of an interrupted save (never read): {lo.describe()}", file=sys.stderr)
+        if leftovers:
+            print(f"{PROG}: remove leftovers with: {PROG} clean --leftovers --data-dir {data_dir}", file=sys.stderr)
     return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from bibr_tui.export.command import run
+
+    return run(args)
 
 
 def cmd_play(args: argparse.Namespace) -> int:
@@ -354,10 +369,8 @@ def cmd_play(args: argparse.Namespace) -> int:
 
     try:
         world = maps.resolve_map(args.map)
-    except maps.MapError as exc:
+    except maps.MapError as exc:  # MapNotFound: a BibrError, caught by main
         raise UserError(f"the map is not valid:\n{exc}") from None
-    except FileNotFoundError as exc:
-        raise UserError(str(exc)) from None
     method = args.method or args.condition or "bibr"
     map_ref = args.map if args.map in maps.bundled_map_paths() else str(Path(args.map).resolve())
     args.condition = method
@@ -370,16 +383,68 @@ def cmd_play(args: argparse.Namespace) -> int:
     return _run_app(config)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog=PROG,
-        epilog="Without a COMMAND, bibr-tui runs 'study' (the flags of 'bibr-tui study --help' apply).",
-        description="Teach two agents a bilateral GridWorld task by demonstration: jointly (both "
-                    "hands) or by Bilateral Iterated Best Response (one agent at a time).",
-    )
-    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+def _port(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 0 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"{text} is not a port number (0-65535; 0: any free port)")
+    return v
 
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    """The study in a browser (bibr_tui/serve.py, docs/serve.md): checks first, then serve until Ctrl+C."""
+    try:
+        from bibr_tui import serve
+    except ModuleNotFoundError as exc:
+        raise UserError(f"'serve' needs the web extra ({exc.name} is not installed): "
+                        "python -m pip install 'bibr-tui[web]'") from None
+    from bibr_tui.study.records import SessionStore, resolve_data_dir
+
+    protocol = _protocol(args.protocol)
+    if args.condition and args.condition not in protocol.conditions:
+        raise UserError(f"--condition {args.condition} does not fit protocol {protocol.name!r} "
+                        f"(conditions: {', '.join(protocol.conditions)})")
+    _check_worlds(protocol, args.motion)
+    if args.theme:
+        from textual.theme import BUILTIN_THEMES
+
+        if args.theme not in BUILTIN_THEMES:
+            raise UserError(f"unknown theme {args.theme!r} (known: {', '.join(sorted(BUILTIN_THEMES))})")
+    data_dir = resolve_data_dir(args.data_dir)
+    try:
+        SessionStore(data_dir).ensure()
+    except OSError as exc:
+        raise UserError(f"cannot use data dir {data_dir}: {exc.strerror or exc}") from None
+    args.data_dir = str(data_dir)
+    return serve.run(args)  # ServeError: a BibrError, caught by main
+
+
+def _episode(text: str) -> int | str:
+    """``--episode``: a number from 1, or ``rollout``."""
+    return text if text == "rollout" else _positive(int)(text)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """A recorded episode drawn again (bibr_tui/ui/screens/replay.py, docs/replay.md); only reads."""
+    from bibr_tui.ui.screens.replay import check_selection, load_session
+
+    record, _path = load_session(args.session, args.data_dir)  # ReplayError: a BibrError, caught by main
+    check_selection(record, args.game, args.round, args.episode)
+    if args.theme:
+        from textual.theme import BUILTIN_THEMES
+
+        if args.theme not in BUILTIN_THEMES:
+            raise UserError(f"unknown theme {args.theme!r} (known: {', '.join(sorted(BUILTIN_THEMES))})")
+    from bibr_tui.ui.replay_app import ReplayApp
+
+    ReplayApp(record, game=args.game, round=args.round, episode=args.episode, theme=args.theme).run()
+    return 0
+
+
+def _add_maps_parser(sub) -> None:
+    """The sub-command ``maps`` and ``maps check``."""
     p_maps = sub.add_parser("maps", help="list the bundled maps, or check map files",
                             description="List the bundled maps, or check map files (format: maps/README.md).")
     maps_sub = p_maps.add_subparsers(dest="maps_cmd", metavar="check")
@@ -389,6 +454,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_check.add_argument("paths", nargs="+", metavar="PATH")
     p_maps.set_defaults(func=cmd_maps)
 
+
+def _add_study_parser(sub) -> None:
+    """The sub-command ``study``."""
     p_study = sub.add_parser("study", help="run a study session (the default: Experiment 2, factorial)",
                              description="Run a study session: welcome and consent, instructions, the "
                                          "protocol's games, the exit survey.")
@@ -399,6 +467,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_session_flags(p_study)
     p_study.set_defaults(func=cmd_study)
 
+
+def _add_play_parser(sub) -> None:
+    """The sub-command ``play``."""
     p_play = sub.add_parser("play", help="play one game on any map, no survey",
                             description="Play one game on a bundled map or a map file; recorded with protocol 'play'.")
     p_play.add_argument("map", metavar="MAP", help="a bundled map name (see 'bibr-tui maps') or a map file")
@@ -414,6 +485,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_session_flags(p_play)
     p_play.set_defaults(func=cmd_play)
 
+
+def _add_protocols_parser(sub) -> None:
+    """The sub-command ``protocols`` and ``protocols check``."""
     p_prot = sub.add_parser("protocols", help="list the bundled protocols, or check protocol files",
                             description="List the bundled protocols, or check protocol files (docs/protocols.md).")
     prot_sub = p_prot.add_subparsers(dest="protocols_cmd", metavar="check")
@@ -421,6 +495,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_pc.add_argument("paths", nargs="+", metavar="PATH")
     p_prot.set_defaults(func=cmd_protocols)
 
+
+def _add_simulate_parser(sub) -> None:
+    """The sub-command ``simulate``."""
     p_sim = sub.add_parser("simulate", help="run simulated participants headless",
                            description="Simulated participants (the scripted demonstrator with the noise model of "
                                        "docs/simulation.md) run a protocol and record session files "
@@ -454,12 +531,21 @@ def build_parser() -> argparse.ArgumentParser:
                             "other hand's mirror image (default 0.1)")
     p_sim.set_defaults(func=cmd_simulate)
 
+
+def _add_report_parser(sub) -> None:
+    """The sub-command ``report``."""
     p_rep = sub.add_parser("report", help="the paper's tables and figures from the session files",
-                           description="Table I and Fig. 3-7 of the paper from every session file of the data dir, "
-                                       "read one file at a time (definitions: docs/report.md).")
-    p_rep.add_argument("--data-dir", metavar="DIR")
+                           description="Table I and Fig. 3-7 of the paper from every session file of the data "
+                                       "dir(s), read one file at a time (definitions: docs/report.md).")
+    p_rep.add_argument("--data-dir", metavar="DIR", action="append",
+                       help="a data dir to read (default: $BIBR_TUI_DATA_DIR, else the platform's); give it more "
+                            "than once for several (a lab's laptops): a session found in several is counted once "
+                            "if the copies are identical, and skipped, every copy named, if they differ")
     p_rep.add_argument("--include-simulated", action="store_true", help="also use simulated sessions")
-    p_rep.add_argument("--format", choices=("text", "csv", "json"), default="text")
+    p_rep.add_argument("--format", choices=("text", "csv", "json"), default="text",
+                       help="text: rich tables and heat maps (default); csv: one row per episode (with --paper: "
+                            "one row per figure); json: every figure, the paper's beside them, and 'sources' (the "
+                            "data dirs, duplicates, conflicts, skipped files)")
     p_rep.add_argument("--motion", choices=_MOTION_NAMES, default="pixels",
                        help="report the sessions of this motion model (default pixels; sessions recorded before "
                             "motion models, schema 1, are cells); CSV has every session, with a motion column")
@@ -469,6 +555,16 @@ def build_parser() -> argparse.ArgumentParser:
                             "one row per figure; JSON always has it under 'paper')")
     p_rep.set_defaults(func=cmd_report)
 
+
+def _add_export_parser(sub) -> None:
+    """The sub-command ``export`` (bibr_tui/export/command.py)."""
+    from bibr_tui.export.command import add_export_parser
+
+    add_export_parser(sub).set_defaults(func=cmd_export)
+
+
+def _add_clean_parser(sub) -> None:
+    """The sub-command ``clean``."""
     p_clean = sub.add_parser("clean", help="remove leftovers of interrupted saves from the data dir",
                              description="Temporary files (.<session>.json.<random>.tmp) left in the data dir "
                                          "when a save was interrupted (kill -9, power cut) are never read as "
@@ -478,20 +574,92 @@ def build_parser() -> argparse.ArgumentParser:
     p_clean.add_argument("--dry-run", action="store_true", help="only list what would be removed")
     p_clean.add_argument("--data-dir", metavar="DIR")
     p_clean.set_defaults(func=cmd_clean)
+
+
+def _add_serve_parser(sub) -> None:
+    """The sub-command ``serve``."""
+    p_serve = sub.add_parser("serve", help="the study in a web browser, one session per tab (extra: web)",
+                             description="Serve the study to web browsers (textual-serve; needs the 'web' "
+                                         "extra): every browser tab runs its own kiosk session (no data path, "
+                                         "no other sessions, no resume), all saved in one data dir. Listens on "
+                                         "loopback only by default; see docs/serve.md for safe remote access "
+                                         "(an SSH tunnel, or a reverse proxy with authentication).")
+    p_serve.add_argument("--host", default="127.0.0.1",
+                         help="address to listen on (default 127.0.0.1: this machine only; any other prints a "
+                              "warning)")
+    p_serve.add_argument("--port", type=_port, default=8000, help="TCP port (default 8000; 0: any free port)")
+    p_serve.add_argument("--protocol", default="factorial", metavar="NAME|PATH",
+                         help="the protocol of every session (default: factorial)")
+    p_serve.add_argument("--condition", choices=("bibr", "joint"),
+                         help="force the method of every session instead of drawing it per participant")
+    p_serve.add_argument("--tick-ms", type=_tick_ms, default=None, metavar="MS",
+                         help="milliseconds per tick (default: the motion model's, 20 for pixels, 100 for cells)")
+    p_serve.add_argument("--motion", choices=_MOTION_NAMES, default=None,
+                         help="motion model of every game (default: the protocol's, pixels)")
+    p_serve.add_argument("--time-limit", type=_positive(float), default=None, metavar="S",
+                         help="seconds before a demonstration times out and is repeated (default: 60)")
+    p_serve.add_argument("--data-dir", metavar="DIR", help="where every session is stored (default: "
+                                                           "$BIBR_TUI_DATA_DIR or the user data folder)")
+    p_serve.add_argument("--theme", metavar="NAME", help="Textual theme of every session")
+    p_serve.set_defaults(func=cmd_serve)
+
+
+def _add_replay_parser(sub) -> None:
+    """The sub-command ``replay``."""
+    p_replay = sub.add_parser("replay", help="watch a recorded demonstration or rollout again",
+                              description="Draw a recorded episode of a session again, in the game's maze, at "
+                                          "its recorded speed: pause, step tick by tick, x0.25-x4, the counters "
+                                          "and trails at every tick (docs/replay.md). Without --game, --round "
+                                          "and --episode, a list of the session's episodes to choose from. "
+                                          "Only reads the session file.")
+    p_replay.add_argument("session", metavar="SESSION",
+                          help="a session id of the data dir (or the start of one), or the path of a session file")
+    p_replay.add_argument("--game", type=_positive(int), metavar="G", help="the game, 1-based in the order played")
+    p_replay.add_argument("--round", type=_positive(int), metavar="R", help="the round of that game")
+    p_replay.add_argument("--episode", type=_episode, metavar="E",
+                          help="the round's episode: its demonstrations 1..n in the order recorded (also "
+                               "abandoned and timed-out ones), then the rollout n+1 (or 'rollout')")
+    p_replay.add_argument("--data-dir", metavar="DIR", help="where sessions are stored (default: "
+                                                            "$BIBR_TUI_DATA_DIR or the user data folder)")
+    p_replay.add_argument("--theme", metavar="NAME",
+                          help="Textual theme, e.g. ansi-dark for the terminal's 16 colours")
+    p_replay.set_defaults(func=cmd_replay)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog=PROG,
+        epilog="Without a COMMAND, bibr-tui runs 'study' (the flags of 'bibr-tui study --help' apply).",
+        description="Teach two agents a bilateral GridWorld task by demonstration: jointly (both "
+                    "hands) or by Bilateral Iterated Best Response (one agent at a time).",
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_maps_parser(sub)
+    _add_study_parser(sub)
+    _add_play_parser(sub)
+    _add_protocols_parser(sub)
+    _add_simulate_parser(sub)
+    _add_report_parser(sub)
+    _add_export_parser(sub)
+    _add_clean_parser(sub)
+    _add_serve_parser(sub)
+    _add_replay_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(argv if argv is not None else sys.argv[1:])
-    commands = {"maps", "study", "play", "protocols", "simulate", "report", "clean"}
+    commands = {"maps", "study", "play", "protocols", "simulate", "report", "clean", "serve", "export", "replay"}
     if not argv or (argv[0] not in commands and argv[0] not in ("-h", "--help", "--version")):
         # `bibr-tui [study flags]` runs a study session with the default protocol.
         argv = ["study", *argv]
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except UserError as exc:
-        return _fail(str(exc))
+    except BibrError as exc:  # every error a person can act on: one line, its exit code, no traceback
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
         return 130

@@ -38,7 +38,7 @@ from bibr_tui.study.seeds import derive
 from bibr_tui.study.simulate import NoiseModel, play_noisy_game
 
 store = SessionStore(Path(sys.argv[1]))
-run = StudyRun(load_protocol("factorial"), store, participant_id="k9", session_id=sys.argv[2],
+run = StudyRun.new(load_protocol("factorial"), store, participant_id="k9", session_id=sys.argv[2],
                seed=int(sys.argv[3]), simulated=True)
 def saved():
     run.save()
@@ -105,8 +105,9 @@ def trial(k: int, rng: random.Random, data_dir: Path, validator) -> list[str]:
 
 
 def run_trials(trials: int, seed: int, data_dir: Path) -> dict:
-    import jsonschema
     from importlib.resources import files
+
+    import jsonschema
 
     schema = json.loads(files("bibr_tui").joinpath("schema/session.schema.json").read_text())
     validator = jsonschema.Draft202012Validator(schema)

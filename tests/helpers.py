@@ -11,3 +11,11 @@ def world(*rows: str, name: str = "t"):
 
 # A 1-row corridor world: agents face each other.
 CORRIDOR = ("#######", "#A...B#", "#b###a#", "#######")
+
+
+def make_app(*, data_dir, manual_clock: bool = True, **config):
+    """The app as the CLI builds it (``create_app`` over an ``AppConfig``), on the manual clock unless
+    ``manual_clock=False``: the one way the tests build it."""
+    from bibr_tui.ui.app import AppConfig, create_app
+
+    return create_app(AppConfig(data_dir=data_dir, manual_clock=manual_clock, **config))

@@ -8,28 +8,30 @@ import json
 import pytest
 
 from bibr_tui.study.protocol import factorial, play
-from bibr_tui.ui.app import AppConfig, create_app
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens import game as game_module
 from bibr_tui.ui.screens.game import rollout_stride
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, QuitScreen
 from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
+from builders import session_files
+from helpers import make_app
 from ui_driver import LEFT_PATH_SYMMETRIC, game_screen, play_game, play_keys, play_rollout
 
 
-def config(data_dir, **kw):
-    base = dict(protocol=factorial(), data_dir=data_dir, seed=3, manual_clock=True)
-    return AppConfig(**{**base, **kw})
+def study_app(data_dir, **kw):
+    """The app as `bibr-tui study` builds it (the factorial protocol, seed 3), on the manual clock."""
+    return make_app(**{"protocol": factorial(), "data_dir": data_dir, "seed": 3, **kw})
 
 
 def play_app(data_dir, method="bibr", map_name="symmetric", **kw):
     """The app as `bibr-tui play MAP --method METHOD` builds it, on the manual clock."""
-    return create_app(config(data_dir, protocol=play(map_name, method), condition=method, skip_welcome=True, **kw))
+    return study_app(data_dir, protocol=play(map_name, method), condition=method, skip_welcome=True, **kw)
 
 
-def session_files(data_dir):
-    return sorted((data_dir / "sessions").glob("*.json"))
+def typed(text: str) -> list[str]:
+    """The keys that type ``text``: one per character (Pilot turns a character into its key)."""
+    return list(text)
 
 
 async def answer_survey(pilot, app, comments=("", "")):
@@ -37,17 +39,18 @@ async def answer_survey(pilot, app, comments=("", "")):
     for k, comment in enumerate(comments):
         app.screen.query_one(f"#rating{k}").focus()
         await pilot.press(str(k + 2))
-        app.screen.query_one(f"#comment{k}").focus()
+        box = app.screen.query_one(f"#comment{k}")
+        box.focus()
         if comment:
-            await pilot.press(*list(comment)) if all(len(c) == 1 and c.isalnum() for c in comment) else None
-            app.screen.query_one(f"#comment{k}").value = comment
+            await pilot.press(*typed(comment))
+        assert box.value == comment, "what was typed is what the field holds"
     await pilot.click("#submit")
     await pilot.pause()
 
 
 @pytest.mark.parametrize("condition", ["bibr", "joint"])
 async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_dir, session_validator):
-    app = create_app(config(data_dir, condition=condition, participant="p-e2e"))
+    app = study_app(data_dir, condition=condition, participant="p-e2e")
     async with app.run_test(size=(100, 30)) as pilot:
         await pilot.pause()
         assert isinstance(app.screen, WelcomeScreen)
@@ -96,7 +99,7 @@ async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_d
 
 
 async def test_play_runs_one_game_without_survey(data_dir, session_validator):
-    app = create_app(config(data_dir, protocol=play("asymmetric", "joint"), condition="joint", skip_welcome=True))
+    app = study_app(data_dir, protocol=play("asymmetric", "joint"), condition="joint", skip_welcome=True)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         await pilot.press("enter")
@@ -113,8 +116,8 @@ async def test_the_same_seed_and_keys_give_the_same_session(data_dir, tmp_path):
     records = []
     for k in range(2):
         d = tmp_path / f"d{k}"
-        app = create_app(config(d, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True,
-                                participant="same"))
+        app = study_app(d, protocol=play("symmetric", "bibr"), condition="bibr", skip_welcome=True,
+                                participant="same")
         async with app.run_test(size=(80, 24)) as pilot:
             await pilot.pause()
             await pilot.press("enter")
@@ -264,7 +267,7 @@ async def test_larger_terminals_get_larger_cells_and_redraw_the_blocks(data_dir)
 
 
 async def test_participant_ids_with_markup_are_refused_and_shown_literally(data_dir):
-    app = create_app(config(data_dir))
+    app = study_app(data_dir)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         inp = app.screen.query_one("#participant")
@@ -277,13 +280,11 @@ async def test_participant_ids_with_markup_are_refused_and_shown_literally(data_
 
 
 async def test_survey_text_with_markup_is_shown_and_stored_literally(data_dir):
-    app = create_app(config(data_dir, participant="lit"))
+    app = study_app(data_dir, participant="lit")
     literal = "[bold]hard[/] [link=https://example.org]x[/link]"
     async with app.run_test(size=(100, 30)) as pilot:
         await pilot.pause()
-        app.start_run("lit")
-        await pilot.pause()
-        app.after_games()
+        app.start_flow(at="survey", participant="lit")
         await pilot.pause()
         survey = app.screen
         for k in range(2):
@@ -291,7 +292,8 @@ async def test_survey_text_with_markup_is_shown_and_stored_literally(data_dir):
             await pilot.press("4")
         box = survey.query_one("#comment0")
         box.focus()
-        box.value = literal
+        await pilot.press(*typed(literal))
+        assert box.value == literal
         await pilot.pause()
         shown = app.export_screenshot().replace("&#160;", " ")
         assert "[bold]hard[/]" in shown

@@ -42,7 +42,7 @@ def test_a_balanced_protocol_assigns_through_the_data_dir(data_dir, tmp_path):
     text = (load_protocol("factorial").source and open(load_protocol("factorial").source).read())
     p = parse_protocol(text.replace('assignment = "random"', 'assignment = "balanced"'), "<protocol>")
     store = SessionStore(data_dir)
-    got = [StudyRun(p, store, participant_id=f"p{k}", seed=k).condition for k in range(8)]
+    got = [StudyRun.new(p, store, participant_id=f"p{k}", seed=k).condition for k in range(8)]
     assert Counter(got) == {"bibr": 4, "joint": 4}
-    runs = [StudyRun(p, store, participant_id=f"q{k}", seed=k, condition="joint") for k in range(2)]
+    runs = [StudyRun.new(p, store, participant_id=f"q{k}", seed=k, condition="joint") for k in range(2)]
     assert all(r.session.assignment == "forced" for r in runs)

@@ -7,15 +7,8 @@ from hypothesis import strategies as st
 
 from bibr_tui.world.dynamics import ACTIONS, step
 from bibr_tui.world.episode import EpisodeRecorder, check_replay, replay
+from builders import LANES, OPEN
 from helpers import world
-
-OPEN = world(
-    "#######",
-    "#A...B#",
-    "#.....#",
-    "#b...a#",
-    "#######",
-)
 
 
 def test_a_move_into_a_wall_is_a_bump_and_does_not_move():
@@ -228,7 +221,7 @@ def test_rect_cells_under_and_positions_count_in_both_models():
     """Lanes map: rows 1 and 2, columns 1-5 free (10 cells). Pixels: an 18 px block fits anywhere with
     x in 30..162 and y in 30..72 (it may straddle the two free rows), on the even lattice:
     67 x 22 = 1474 positions."""
-    lanes = world("#######", "#A...a#", "#b...B#", "#######")
+    lanes = LANES
     cells, pixels = make_world(lanes, "cells"), make_world(lanes, "pixels")
     assert cells.rect((2, 3)) == (3, 2, 4, 3)
     assert pixels.rect((36, 66)) == (36, 66, 54, 84)
@@ -239,7 +232,7 @@ def test_rect_cells_under_and_positions_count_in_both_models():
     assert pixels.cells_under((50, 50)) == [(1, 1), (1, 2), (2, 1), (2, 2)]
     assert pixels.cell_of((50, 50)) == (1, 1) and pixels.cell_of((52, 52)) == (2, 2)  # the centre's cell
     assert cells.cells_under((2, 3)) == [(2, 3)] and cells.cell_of((2, 3)) == (2, 3)
-    assert lanes.is_free((1, 1)) and not lanes.is_free((0, 0)) and not lanes.is_free((9, 9))
+    assert (1, 1) in lanes.free and (0, 0) not in lanes.free and (9, 9) not in lanes.free
     # a 3 x 3 map without walls: the block may lie flush with every edge, x and y in 0..72 (= 90 − 18)
     edge = make_world(world("A.a", "B.b", "..."), "pixels")
     assert edge.positions_count() == 37 * 37
@@ -309,7 +302,7 @@ def test_the_pixel_model_takes_maps_up_to_12_by_16_cells():
 
 def test_a_pixel_block_is_done_only_inside_its_goal_cell_on_every_side():
     """Lanes, goal a = cell (1,5): x 150..162 and y 30..42 (18 px within 30)."""
-    w = make_world(world("#######", "#A...a#", "#b...B#", "#######"), "pixels")
+    w = make_world(LANES, "pixels")
     inside = [(150, 30), (162, 30), (150, 42), (162, 42), (156, 36)]
     outside = [(148, 36), (164, 36), (156, 28), (156, 44)]
     assert all(w.done(0, p) for p in inside)

@@ -10,15 +10,10 @@ import pytest
 
 from bibr_tui.world.episode import Episode, EpisodeRecorder, Metrics, check_replay, replay
 from bibr_tui.world.motion import make_world
+from builders import OPEN
 from helpers import world
 
-W = world(
-    "#######",
-    "#A...B#",
-    "#.....#",
-    "#b...a#",
-    "#######",
-)
+W = OPEN
 
 
 def demo():

@@ -7,11 +7,13 @@ import json
 import pytest
 
 from bibr_tui.learning.rollout import rollout
-from bibr_tui.study.game import Game, GameSettings, demonstrated_agents
+from bibr_tui.study.game import GAME_STATUSES, Game, GameSettings, ResumeError, demonstrated_agents
 from bibr_tui.study.headless import play_game, scripted_demonstration
 from bibr_tui.study.records import Session, SessionStore
 from bibr_tui.world.episode import Episode, check_replay
-from bibr_tui.world.maps import resolve_map, parse_map
+from bibr_tui.world.maps import parse_map, resolve_map
+from bibr_tui.world.motion import make_world
+from builders import LANES, demonstrate
 
 
 def test_bibr_demonstrates_the_left_agent_first_then_alternates():
@@ -130,11 +132,6 @@ def test_the_rollout_in_the_file_is_what_the_stored_policies_do():
 
 # --- resume: a recorded game rebuilt from its record (Game.from_record) -------------------------------
 
-from bibr_tui.study.game import GAME_STATUSES, ResumeError  # noqa: E402
-from bibr_tui.world.motion import make_world  # noqa: E402
-from helpers import world as grid  # noqa: E402
-
-LANES = grid("#######", "#A...a#", "#b...B#", "#######", name="lanes")
 SMALL = GameSettings(demos_per_round=1, max_rounds=3, stop_on_success=False)
 
 
@@ -143,12 +140,7 @@ def lanes_game(method="bibr", motion="cells"):
     w = make_world(LANES, motion)
     g = Game(w, method, label="lanes", seed=5, index=1, settings=SMALL)
     for _ in range(2):
-        live = g.new_demonstration()
-        for key in ("d", "left"):
-            live.press(key, 0.0)
-        while not live.finished:
-            live.tick(100.0 * (len(live.ticks) + 1))
-        g.add_demonstration(live.finish("complete"))
+        demonstrate(g, t_ms=lambda k: 100.0 * k)
         g.learn()
     return w, g
 
@@ -231,11 +223,7 @@ def test_a_full_round_asks_to_learn_and_a_complete_demonstration_needs_its_agent
         g.add_demonstration(g.rounds[0].rollout)
     w = make_world(LANES, "cells")
     g2 = Game(w, "bibr", label="x", seed=1, index=1, settings=SMALL)
-    live = g2.new_demonstration()
-    live.press("d", 0.0)
-    while not live.finished:
-        live.tick(100.0)
-    g2.add_demonstration(live.finish("complete"))
+    demonstrate(g2, ("d",))
     with pytest.raises(RuntimeError, match="learn first"):
         g2.new_demonstration()
 
@@ -243,12 +231,7 @@ def test_a_full_round_asks_to_learn_and_a_complete_demonstration_needs_its_agent
 def test_the_game_ends_on_the_first_successful_rollout_when_it_stops_on_success():
     w = make_world(LANES, "cells")
     g = Game(w, "joint", label="x", seed=1, index=1, settings=GameSettings(demos_per_round=1, max_rounds=3))
-    live = g.new_demonstration()
-    for key in ("d", "left"):
-        live.press(key, 0.0)
-    while not live.finished:
-        live.tick(100.0)
-    g.add_demonstration(live.finish("complete"))
+    demonstrate(g)
     g.learn()
     # both single-class forests ("always right", "always left") bring the blocks home
     assert g.rounds[0].rollout.status == "success" and g.status == "succeeded" and len(g.rounds) == 1
@@ -336,11 +319,6 @@ def test_the_number_of_trees_is_the_game_s_setting():
     w = make_world(LANES, "cells")
     g = Game(w, "joint", label="x", seed=1, index=1,
              settings=GameSettings(demos_per_round=1, max_rounds=1, n_estimators=3))
-    live = g.new_demonstration()
-    for key in ("d", "left"):
-        live.press(key, 0.0)
-    while not live.finished:
-        live.tick(100.0)
-    g.add_demonstration(live.finish("complete"))
+    demonstrate(g)
     g.learn()
     assert [len(p.forest.estimators_) for p in g.policies] == [3, 3]

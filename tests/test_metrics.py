@@ -8,15 +8,9 @@ import pytest
 
 from bibr_tui.world.episode import EpisodeRecorder, Metrics, check_replay, compute_metrics
 from bibr_tui.world.motion import make_world
-from helpers import world
+from builders import OPEN
 
-W = world(
-    "#######",
-    "#A...B#",
-    "#.....#",
-    "#b...a#",
-    "#######",
-)
+W = OPEN
 
 
 def run(actions_seq, start=None):

@@ -14,7 +14,7 @@ from bibr_tui.cli import main
 from bibr_tui.study.protocol import factorial
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun
-from bibr_tui.ui.app import AppConfig, create_app
+from helpers import make_app
 
 
 def leftover(data_dir: Path, hours: float = 3) -> Path:
@@ -27,7 +27,7 @@ def leftover(data_dir: Path, hours: float = 3) -> Path:
 
 
 def unfinished_session(data_dir: Path) -> str:
-    run = StudyRun(factorial(), SessionStore(data_dir), participant_id="note", seed=3, condition="bibr")
+    run = StudyRun.new(factorial(), SessionStore(data_dir), participant_id="note", seed=3, condition="bibr")
     run.next_game()
     run.save()
     run.close()
@@ -44,7 +44,7 @@ def dead_owner(data_dir: Path, sid: str) -> int:
 
 async def test_the_welcome_screen_lists_leftovers_with_their_age_and_how_to_remove_them(data_dir):
     tmp = leftover(data_dir)
-    app = create_app(AppConfig(protocol=factorial(), data_dir=data_dir, manual_clock=True))
+    app = make_app(protocol=factorial(), data_dir=data_dir)
     async with app.run_test(size=(100, 40)) as pilot:
         await pilot.pause()
         text = str(app.screen.query_one("#leftovers").render())
@@ -69,8 +69,8 @@ async def test_a_lock_taken_over_from_a_dead_process_is_a_notification_in_the_ap
     sid = unfinished_session(data_dir)
     pid = dead_owner(data_dir, sid)
     study = StudyRun.resume(SessionStore(data_dir), sid)
-    app = create_app(AppConfig(protocol=study.protocol, data_dir=data_dir, manual_clock=True, resume=study,
-                               skip_welcome=True))
+    app = make_app(protocol=study.protocol, data_dir=data_dir, resume=study,
+                               skip_welcome=True)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         notes = [n.message for n in app._notifications]

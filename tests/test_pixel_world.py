@@ -133,11 +133,11 @@ def test_blocks_never_enter_walls_or_each_other_move_at_most_2_px_and_stay_done(
 
 def test_forest_policy_equals_sklearn_predict_on_pixel_states():
     import numpy as np
+    from sklearn.ensemble import RandomForestClassifier
 
     from bibr_tui.learning.policy import ACTION_INDEX, ForestPolicy, features
     from bibr_tui.study.game import Game
     from bibr_tui.study.headless import scripted_demonstration
-    from sklearn.ensemble import RandomForestClassifier
 
     g = Game(SYM, "joint", label="s", seed=1, index=1)
     eps = [scripted_demonstration(g, k, tick_ms=20) for k in range(3)]
@@ -221,7 +221,8 @@ def test_a_pixel_session_records_the_motion_validates_and_its_text_is_its_json(d
     from bibr_tui.study.records import SessionStore
     from bibr_tui.study.run import StudyRun
 
-    run = StudyRun(load_protocol("factorial"), SessionStore(data_dir), participant_id="px", seed=4, condition="bibr")
+    run = StudyRun.new(load_protocol("factorial"), SessionStore(data_dir), participant_id="px", seed=4,
+                       condition="bibr")
     game = run.next_game()
     play_game(game, 1, on_change=run.save, tick_ms=run.tick_ms)
     path = run.finish()
@@ -263,7 +264,7 @@ def test_version_1_files_still_load_report_and_replay(data_dir, session_validato
             for r in g["rounds"]:
                 for e in [*r["demonstrations"], *([r["rollout"]] if r["rollout"] else [])]:
                     assert check_replay(w, Episode.from_json(e)) == []
-    rep = report.build(loaded, include_simulated=True, motion="cells")
+    rep = report.build(loaded, include_simulated=True, motion="cells").to_json()
     assert rep["included"]["between_sessions"] == 2
     with pytest.raises(ResumeError, match="schema version 1"):
         StudyRun.resume(SessionStore(data_dir), loaded.sessions[0]["session_id"])

@@ -76,7 +76,7 @@ def test_the_options_are_recorded_in_the_session(data_dir):
     from bibr_tui.study.records import SessionStore
     from bibr_tui.study.run import StudyRun
 
-    run = StudyRun(parse_protocol(OPTIONS), SessionStore(data_dir), participant_id="o", seed=1)
+    run = StudyRun.new(parse_protocol(OPTIONS), SessionStore(data_dir), participant_id="o", seed=1)
     run.next_game()
     rec = json.loads(run.path.read_text())
     st = rec["settings"]

@@ -62,7 +62,7 @@ def test_factorial_is_experiment_2():
 
 def test_pilot_is_experiment_1():
     p = load_protocol("pilot")
-    assert p.within
+    assert p.conditions == ("within",)
     games = [g for g in p.games if not g.practice]
     assert {g.method for g in games} == {"bibr", "joint"} and {g.map for g in games} == {"pilot"}
     assert all(g.settings.max_rounds == 6 and g.settings.demos_per_round == 5 and not g.settings.stop_on_success

@@ -84,7 +84,7 @@ def test_scan_sessions_offers_only_unfinished_real_sessions_with_games_and_names
     store = SessionStore(data_dir)
 
     def make(pid, protocol=None, *, simulated=False, game=True, finish=False):
-        run = StudyRun(protocol or factorial(), store, participant_id=pid, seed=1, condition="joint",
+        run = StudyRun.new(protocol or factorial(), store, participant_id=pid, seed=1, condition="joint",
                        simulated=simulated)
         if game:
             run.next_game()
@@ -235,3 +235,78 @@ def test_session_records_name_their_condition_assignment_and_start_time(monkeypa
     assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", stamp), stamp
     got = datetime.strptime(stamp, "%Y-%m-%dT%H:%M:%SZ").replace(tzinfo=timezone.utc)
     assert before <= got <= after, "UTC, whatever the local time zone"
+
+
+# --- reading session files: study/sources.py --------------------------------------------------------------
+
+def _write_record(folder: Path, sid: str, **kw) -> Path:
+    rec = {**make_session(session_id=sid).to_json(), **kw}
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{sid}.json"
+    path.write_text(json.dumps(rec))
+    return path
+
+
+def test_session_sources_are_read_in_the_order_of_the_dirs_and_names_with_their_problems(tmp_path):
+    """iter_session_sources: a SessionSource per file (record or problem), the dirs in the order given."""
+    from bibr_tui.study.sources import SessionSource, iter_session_sources
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    _write_record(a / "sessions", "s2")
+    _write_record(a / "sessions", "s1")
+    _write_record(b / "sessions", "s0", simulated=True)
+    (b / "sessions" / "bad.json").write_text("[1, 2]")
+    got = list(iter_session_sources([a, b]))
+    assert [(s.path.name, s.data_dir, s.session_id) for s in got] == [
+        ("s1.json", a, "s1"), ("s2.json", a, "s2"), ("bad.json", b, "bad"), ("s0.json", b, "s0")]
+    assert got[0].record["session_id"] == "s1" and got[0].problem is None and got[0].duplicate_of == ()
+    assert got[2].record is None and got[2].problem == "not a JSON object"
+    with pytest.raises(AttributeError):
+        got[0].problem = "x"  # frozen
+    assert isinstance(got[0], SessionSource)
+    # simulated sessions only when asked; a file with a problem is always named
+    assert [s.session_id for s in iter_session_sources([a, b], include_simulated=False)] == ["s1", "s2", "bad"]
+
+
+def test_a_renamed_copy_of_a_session_is_not_counted_twice(tmp_path):
+    from bibr_tui.study.sources import iter_session_sources
+
+    first = _write_record(tmp_path / "a" / "sessions", "s1")
+    renamed = tmp_path / "b" / "sessions" / "s1 (copy).json"
+    renamed.parent.mkdir(parents=True)
+    renamed.write_bytes(first.read_bytes())
+    got = list(iter_session_sources([tmp_path / "a", tmp_path / "b"]))
+    assert got[0].record is not None
+    assert got[1].record is None and got[1].problem == f"holds session s1, already read from {first}; skipped"
+
+
+def test_one_size_check_for_every_reader(tmp_path):
+    """The report, the resume list and SessionStore.load refuse the same files: over MAX_SESSION_BYTES."""
+    from bibr_tui.study.sources import SessionTooLarge, read_bounded, read_session
+
+    store = SessionStore(tmp_path)
+    store.ensure()
+    big = store.path_for("big")
+    with open(big, "wb") as f:
+        f.truncate(records.MAX_SESSION_BYTES + 1)
+    with pytest.raises(SessionTooLarge, match="big.json: larger than 64 MiB; not loaded"):
+        read_bounded(big)
+    assert read_session(big) == (None, f"{records.MAX_SESSION_BYTES + 1} bytes, over the 64 MiB limit")
+    assert scan_sessions(store)[1] == [(str(big), f"{records.MAX_SESSION_BYTES + 1} bytes, over the 64 MiB limit")]
+
+
+def test_records_and_report_do_not_import_each_other():
+    """study/sources.py is the one reader; records (the writer) and report (a reader) stand on it."""
+    import ast
+    import inspect
+
+    from bibr_tui.study import report, sources
+
+    def imported(mod):
+        tree = ast.parse(inspect.getsource(mod))
+        return {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module} | {
+            a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+
+    assert "bibr_tui.study.report" not in imported(records)
+    assert "bibr_tui.study.records" not in imported(report)
+    assert not {m for m in imported(sources) if m.startswith("bibr_tui")}, "sources imports nothing of the project"

@@ -18,14 +18,12 @@ from textual import events
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.study.records import SessionBusy, SessionStore
 from bibr_tui.study.run import StudyRun
-from bibr_tui.ui.app import AppConfig, create_app
 from bibr_tui.ui.screens.game import GameScreen
+from builders import session_files
+from helpers import make_app
+from ui_driver import settle
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def session_files(data_dir):
-    return sorted((data_dir / "sessions").glob("*.json"))
 
 
 # 1. kill -9 -------------------------------------------------------------------------------------------
@@ -48,8 +46,7 @@ async def test_an_unexpected_exception_keeps_the_data_and_writes_a_crash_report(
 
     original = GameScreen._on_tick
     monkeypatch.setattr(GameScreen, "_on_tick", boom)
-    app = create_app(AppConfig(protocol=play("symmetric", "bibr"), data_dir=data_dir, manual_clock=True,
-                               skip_welcome=True, condition="bibr", participant="crash"))
+    app = make_app(protocol=play("symmetric", "bibr"), data_dir=data_dir, skip_welcome=True, condition="bibr", participant="crash")
     with pytest.raises(RuntimeError, match="a bug"):
         async with app.run_test(size=(80, 24)) as pilot:
             await pilot.pause()
@@ -75,7 +72,7 @@ async def test_an_unexpected_exception_keeps_the_data_and_writes_a_crash_report(
 def dirty_data_dir(data_dir):
     folder = data_dir / "sessions"
     folder.mkdir(parents=True)
-    good = StudyRun(factorial(), SessionStore(data_dir), participant_id="ok", seed=1, condition="joint")
+    good = StudyRun.new(factorial(), SessionStore(data_dir), participant_id="ok", seed=1, condition="joint")
     good.next_game()
     good.save()
     good.close()
@@ -111,7 +108,7 @@ def test_report_names_every_bad_file_and_changes_none(dirty_data_dir, capsys):
 
 async def test_the_welcome_screen_names_bad_files_and_still_offers_the_good_session(dirty_data_dir):
     data_dir, _ = dirty_data_dir
-    app = create_app(AppConfig(protocol=factorial(), data_dir=data_dir, manual_clock=True))
+    app = make_app(protocol=factorial(), data_dir=data_dir)
     async with app.run_test(size=(100, 40)) as pilot:
         await pilot.pause()
         text = str(app.screen.query_one("#unreadable").render())
@@ -131,7 +128,7 @@ def hold_session(data_dir, sid, ready, release):
 
 def test_two_processes_never_open_the_same_session(data_dir):
     store = SessionStore(data_dir)
-    run = StudyRun(factorial(), store, participant_id="two", seed=2, condition="bibr")
+    run = StudyRun.new(factorial(), store, participant_id="two", seed=2, condition="bibr")
     run.next_game()
     run.save()
     sid = run.session.session_id
@@ -181,8 +178,8 @@ STORM_KEYS = ["a", "w", "s", "d", "W", "A", "up", "down", "left", "right", "ente
 
 async def test_a_storm_of_5000_random_keys_on_every_screen_breaks_nothing(data_dir, session_validator):
     rng = random.Random(6)
-    app = create_app(AppConfig(protocol=factorial(), data_dir=data_dir, manual_clock=True, seed=4,
-                               participant="storm"))
+    app = make_app(protocol=factorial(), data_dir=data_dir, seed=4,
+                               participant="storm")
     screens: set[str] = set()
     sent = 0
 
@@ -195,7 +192,7 @@ async def test_a_storm_of_5000_random_keys_on_every_screen_breaks_nothing(data_d
                     app.post_message(events.Paste("[bold]pasted[/] text ✓ " * rng.randint(1, 3)))
                 else:
                     key = rng.choice(keys)
-                    app._driver.send_message(events.Key(key, key if len(key) == 1 else None))
+                    app.post_message(events.Key(key, key if len(key) == 1 else None))
                 sent += 1
             await pilot.pause()
             if not app.is_running:
@@ -204,13 +201,13 @@ async def test_a_storm_of_5000_random_keys_on_every_screen_breaks_nothing(data_d
             for gs in [s for s in app.screen_stack if isinstance(s, GameScreen)]:
                 if gs.phase in ("running", "rollout"):
                     app.advance(rng.randint(1, 6))
-            await app.workers.wait_for_complete()
+            await settle(pilot, app)
 
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         await storm(pilot, 2500, 20)      # welcome, instructions, cards, demonstrations, help, dialogs
         if app.is_running and app.study is not None:
-            app.after_games()             # on to the survey: storm it, then the thank-you screen
+            app.start_flow(app.study, at="survey")  # on to the survey: storm it, then the thank-you screen
             await pilot.pause()
             await storm(pilot, 1500, 50, avoid={"q"})  # after a submit, q would quit the thank-you screen
         if app.is_running and app.study is not None:
@@ -240,8 +237,8 @@ async def test_a_session_opens_no_network_connection(data_dir, monkeypatch):
     monkeypatch.setattr(socket.socket, "connect", refuse)
     monkeypatch.setattr(socket.socket, "connect_ex", refuse)
     monkeypatch.setattr(socket, "create_connection", refuse)
-    app = create_app(AppConfig(protocol=play("pilot", "joint", demos_per_round=1), data_dir=data_dir,
-                               manual_clock=True, skip_welcome=True, condition="joint"))
+    app = make_app(protocol=play("pilot", "joint", demos_per_round=1), data_dir=data_dir,
+                               skip_welcome=True, condition="joint")
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         await pilot.press("enter")

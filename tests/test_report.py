@@ -107,12 +107,12 @@ def hand_made(data_dir):
 
 def test_exclusions_are_counted_and_unreadable_files_named(hand_made):
     loaded = report.load_sessions(hand_made)
-    rep = report.build(loaded, motion="cells")
+    rep = report.build(loaded, motion="cells").to_json()
     assert rep["excluded"] == {"unreadable": 3, "simulated_sessions": 1, "unfinished_sessions": 1,
                                "play_sessions": 0, "other_motion_sessions": 0, "practice_games": 1,
                                "games_not_finished": 0}
     # version-1 files are the cells model: a pixel-world report counts them as another motion model
-    pixels = report.build(loaded)
+    pixels = report.build(loaded).to_json()
     assert pixels["excluded"]["other_motion_sessions"] == len(loaded.sessions) > 0
     assert pixels["included"]["between_sessions"] == pixels["included"]["within_sessions"] == 0
     reasons = {u["path"].rsplit("/", 1)[1]: u["reason"] for u in rep["unreadable"]}
@@ -123,7 +123,7 @@ def test_exclusions_are_counted_and_unreadable_files_named(hand_made):
 
 
 def test_table_1_by_hand(hand_made):
-    p = report.build(report.load_sessions(hand_made), motion="cells")["pilot"]
+    p = report.build(report.load_sessions(hand_made), motion="cells").to_json()["pilot"]
     bd, br = p["bibr"]["demonstrations"], p["bibr"]["rollouts"]
     assert bd["count"] == 2
     assert (bd["steps"]["mean"], bd["steps"]["sem"]) == (11.0, pytest.approx(1.0))
@@ -140,7 +140,7 @@ def test_table_1_by_hand(hand_made):
 
 
 def test_figures_3_to_7_by_hand(hand_made):
-    f = report.build(report.load_sessions(hand_made), motion="cells")["factorial"]["tiny"]
+    f = report.build(report.load_sessions(hand_made), motion="cells").to_json()["factorial"]["tiny"]
     b, j = f["bibr"], f["joint"]
     assert (b["subjects"], b["first_full_round"], b["first_full_round_success"], b["final_success"]) == (2, 2, 0.5, 0.5)
     assert (j["subjects"], j["first_full_round"], j["first_full_round_success"], j["final_success"]) == (2, 1, 0.5, 1.0)
@@ -166,12 +166,12 @@ def test_figures_3_to_7_by_hand(hand_made):
 def test_heat_map_is_drawn_from_the_coverage_counts(hand_made):
     rep = report.build(report.load_sessions(hand_made), motion="cells")
     # cells model: one position per cell, the value is the number of complete demonstrations there
-    assert rep["_heat"]["tiny"]["bibr"] == {(1, 1): 2, (1, 2): 1, (1, 3): 1}
-    assert rep["_heat"]["tiny"]["joint"] == {(1, 1): 2, (1, 2): 1, (1, 4): 1, (1, 5): 1, (2, 1): 2, (2, 2): 1}
+    assert rep.heat["tiny"]["bibr"] == {(1, 1): 2, (1, 2): 1, (1, 3): 1}
+    assert rep.heat["tiny"]["joint"] == {(1, 1): 2, (1, 2): 1, (1, 4): 1, (1, 5): 1, (2, 1): 2, (2, 2): 1}
 
 
 def test_simulated_sessions_only_when_asked(hand_made):
-    rep = report.build(report.load_sessions(hand_made), include_simulated=True, motion="cells")
+    rep = report.build(report.load_sessions(hand_made), include_simulated=True, motion="cells").to_json()
     assert rep["factorial"]["tiny"]["joint"]["subjects"] == 3 and rep["excluded"]["simulated_sessions"] == 0
 
 
@@ -206,3 +206,119 @@ def test_text_shows_tables_and_heat_maps_and_text_literally(hand_made, capsys):
     assert "[red]tiny[/red]" in out, "names from the files are printed as they are, never as markup"
     heat = out[out.index("Fig. 7"):]
     assert "##" in heat and any(shade in heat for shade in "░▒▓█")
+
+
+# --- several data dirs (a lab's laptops copied into one folder tree) -------------------------------------
+
+def tree_hashes(*roots):
+    """sha256 of every file under the roots (and the names of the folders), to see that nothing changed."""
+    import hashlib
+
+    out = {}
+    for root in roots:
+        for p in sorted(root.rglob("*")):
+            out[str(p)] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
+    return out
+
+
+@pytest.fixture
+def two_laptops(hand_made, tmp_path):
+    """laptop-1: the hand-made data dir; laptop-2: a byte-identical copy of C, a copy of D that differs
+    (one more second recorded), a corrupt file and a session of its own (G, finished, between)."""
+    lab = tmp_path / "lab"
+    one = lab / "laptop-1"
+    lab.mkdir()
+    hand_made.rename(one)
+    two = lab / "laptop-2" / "sessions"
+    two.mkdir(parents=True)
+    (two / "C.json").write_bytes((one / "sessions" / "C.json").read_bytes())
+    d = json.loads((one / "sessions" / "D.json").read_text())
+    d["finished_at"] = "2026-01-01T00:10:01Z"
+    (two / "D.json").write_text(json.dumps(d))
+    (two / "corrupt.json").write_bytes(b'{"schema_version": 1, "session_id": "X", \x00')
+    g = json.loads((one / "sessions" / "C.json").read_text())
+    g["session_id"] = g["participant_id"] = "G"
+    (two / "G.json").write_text(json.dumps(g))
+    return one, lab / "laptop-2"
+
+
+def test_an_identical_copy_in_another_data_dir_is_counted_once_and_named(two_laptops, capsys):
+    one, two = two_laptops
+    single = report.build_from_dir(one, motion="cells").to_json()
+    rep = report.build_from_dirs([one, two], motion="cells").to_json()
+    # C is in both dirs, identical: counted once. D conflicts (both skipped); G is new.
+    joint = rep["factorial"]["tiny"]["joint"]
+    assert single["factorial"]["tiny"]["joint"]["subjects"] == 2  # C and D
+    assert joint["subjects"] == 2, "C once (not twice), D skipped, G added"
+    src = rep["sources"]
+    assert src["duplicates"] == [{"session_id": "C", "used": str(one / "sessions" / "C.json"),
+                                  "copies": [str(two / "sessions" / "C.json")]}]
+    assert [(d["path"], d["files"]) for d in src["data_dirs"]] == [(str(one), 10), (str(two), 4)]
+    assert src["files"] == 14
+    assert main(["report", "--data-dir", str(one), "--data-dir", str(two), "--motion", "cells"]) == 0
+    out = capsys.readouterr()
+    assert f"duplicate: session C is identical in {one / 'sessions' / 'C.json'}, {two / 'sessions' / 'C.json'}" \
+        in " ".join(out.out.split())
+    assert "duplicate: session C" in out.err
+
+
+def test_a_differing_copy_is_a_conflict_both_skipped_and_named(two_laptops, capsys):
+    one, two = two_laptops
+    paths = [str(one / "sessions" / "D.json"), str(two / "sessions" / "D.json")]
+    rep = report.build_from_dirs([one, two], motion="cells").to_json()
+    assert rep["sources"]["conflicts"] == [{"session_id": "D", "paths": paths}]
+    skipped = {u["path"]: u["reason"] for u in rep["unreadable"]}
+    for p in paths:
+        assert skipped[p].startswith("conflict: session D is in 2 data dirs with different content")
+        assert all(q in skipped[p] for q in paths), "the problem names every copy"
+    # D's game (joint, succeeded in round 3, 9/11 steps) is in no figure: C and G are the joint subjects
+    joint = rep["factorial"]["tiny"]["joint"]
+    assert joint["final_successes"] == 2 and joint["steps"]["mean"] == 8.0
+    assert main(["report", "--data-dir", str(one), "--data-dir", str(two), "--format", "json",
+                 "--motion", "cells"]) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out)["sources"]["conflicts"][0]["session_id"] == "D"
+    assert f"skipped {paths[0]}: conflict" in out.err and f"skipped {paths[1]}: conflict" in out.err
+
+
+def test_a_corrupt_file_in_one_data_dir_is_named_and_the_rest_reported(two_laptops, capsys):
+    one, two = two_laptops
+    corrupt = str(two / "sessions" / "corrupt.json")
+    rep = report.build_from_dirs([one, two], motion="cells").to_json()
+    skipped = {s["path"]: s["reason"] for s in rep["sources"]["skipped"]}
+    assert skipped[corrupt].startswith("not valid JSON")
+    assert rep["included"]["between_sessions"] == 4, "A B C G (D in conflict)"
+    assert main(["report", "--data-dir", str(one), "--data-dir", str(two), "--motion", "cells"]) == 0
+    out = capsys.readouterr()
+    assert f"skipped {corrupt}: not valid JSON" in out.err
+    assert "Fig. 3" in out.out and "corrupt.json" in out.out
+
+
+def test_reading_several_data_dirs_changes_no_file_in_any_of_them(two_laptops, capsys):
+    one, two = two_laptops
+    before = tree_hashes(one, two)
+    for fmt in ("text", "json", "csv"):
+        assert main(["report", "--data-dir", str(one), "--data-dir", str(two), "--format", fmt]) == 0
+    assert main(["report", "--data-dir", str(one), "--data-dir", str(two), "--paper", "--format", "csv"]) == 0
+    report.load_sessions([one, two])
+    capsys.readouterr()
+    assert tree_hashes(one, two) == before
+
+
+def test_a_data_dir_given_twice_is_read_once(hand_made):
+    twice = report.build_from_dirs([hand_made, hand_made / "sessions" / ".."], motion="cells").to_json()
+    once = report.build_from_dir(hand_made, motion="cells").to_json()
+    assert twice["sources"]["duplicates"] == [] and len(twice["sources"]["data_dirs"]) == 1
+    twice.pop("sources"), once.pop("sources")
+    assert twice == once
+
+
+def test_a_missing_data_dir_is_said_and_the_others_reported(hand_made, tmp_path, capsys):
+    missing = tmp_path / "no-such-laptop"
+    assert main(["report", "--data-dir", str(hand_made), "--data-dir", str(missing), "--format", "json",
+                 "--motion", "cells"]) == 0
+    out = capsys.readouterr()
+    assert f"no data dir {missing}" in out.err
+    rep = json.loads(out.out)
+    assert rep["included"]["between_sessions"] == 4
+    assert rep["sources"]["data_dirs"][1] == {"path": str(missing), "files": 0}

@@ -119,7 +119,8 @@ def pixel_dir(data_dir):
 # --- the pixel world by hand ----------------------------------------------------------------------------
 
 def test_pixel_world_coverage_counts_the_demonstrated_blocks_positions(pixel_dir):
-    rep = report.build_from_dir(pixel_dir)
+    built = report.build_from_dir(pixel_dir)
+    rep = built.to_json()
     fb, fj = rep["factorial"]["tinypx"]["bibr"], rep["factorial"]["tinypx"]["joint"]
     # BIBR: P1 {a b c} (round 1, agent 0) + {d e f} (round 2, agent 1) = 6;
     # P2 {a (36,38) (36,40)} + {d (36,64) (36,62)} + {a b c} = 8; union: 6 + 8 - |{a b c d}| = 10
@@ -131,11 +132,12 @@ def test_pixel_world_coverage_counts_the_demonstrated_blocks_positions(pixel_dir
     assert fj["coverage"]["per_subject"]["mean"] == pytest.approx(8 / ALLOWABLE)
     # the heat map: the same counts summed per cell over the cell's 11 x 11 positions (block centre in
     # the cell). Cell (1, 1): a 3, b 2, c 2, (36,38) 1, (36,40) 1; cell (2, 1): d 2, e f (36,64) (36,62) 1.
-    assert rep["_heat"]["tinypx"]["bibr"] == {(1, 1): 9 / 121, (2, 1): 6 / 121}
+    assert built.heat["tinypx"]["bibr"] == {(1, 1): 9 / 121, (2, 1): 6 / 121}
 
 
 def test_pixel_world_figures_3_to_6(pixel_dir):
-    rep = report.build_from_dir(pixel_dir)
+    built = report.build_from_dir(pixel_dir)
+    rep = built.to_json()
     fb, fj = rep["factorial"]["tinypx"]["bibr"], rep["factorial"]["tinypx"]["joint"]
     # BIBR: P1 succeeds in round 2 (the first full round), P2 in round 3
     assert (fb["subjects"], fb["first_full_round_successes"], fb["final_successes"]) == (2, 1, 2)
@@ -156,7 +158,7 @@ def test_pixel_world_figures_3_to_6(pixel_dir):
 
 def test_demonstration_time_is_the_last_ticks_t_ms(pixel_dir):
     """Active time = the last tick's t_ms (here far from ticks x tick_ms = 40 ms: the hand-made ticks are late)."""
-    t = report.build_from_dir(pixel_dir)["factorial"]["tinypx"]
+    t = report.build_from_dir(pixel_dir).to_json()["factorial"]["tinypx"]
     tb, tj = t["bibr"]["time"], t["joint"]["time"]
     # BIBR complete demonstrations: 2.5 3.0 | 4.0 2.0 6.0; rounds: 2.5 + 1.5 (abandoned), 3.0 | 4.0 2.0 6.0;
     # to the first full round (rounds 1-2): 7.0 | 6.0; games: 7.0 | 12.0
@@ -173,16 +175,16 @@ def test_demonstration_time_is_the_last_ticks_t_ms(pixel_dir):
 
 
 def test_streaming_and_in_memory_reports_are_the_same(pixel_dir):
-    streamed = report.public(report.build_from_dir(pixel_dir))
-    loaded = report.public(report.build(report.load_sessions(pixel_dir)))
+    streamed = report.build_from_dir(pixel_dir).to_json()
+    loaded = report.build(report.load_sessions(pixel_dir)).to_json()
     assert json.dumps(streamed, sort_keys=True) == json.dumps(loaded, sort_keys=True)
 
 
 # --- the paper's definitions ----------------------------------------------------------------------------
 
 def test_binomial_plus_minus_reproduces_table_1():
-    assert report.binomial(18, 42)["half_width"] == pytest.approx(14.97, abs=0.005)
-    assert report.binomial(28, 42)["half_width"] == pytest.approx(14.26, abs=0.005)
+    assert report.binomial(18, 42).half_width == pytest.approx(14.97, abs=0.005)
+    assert report.binomial(28, 42).half_width == pytest.approx(14.26, abs=0.005)
     assert 1.96 * math.sqrt(.4286 * .5714 / 42) * 100 == pytest.approx(14.97, abs=0.005)
 
 
@@ -210,7 +212,7 @@ def within_sessions():
 
 
 def test_table_1_from_the_papers_counts(data_dir):
-    rep = report.build_from_dir(write(data_dir, within_sessions()))
+    rep = report.build_from_dir(write(data_dir, within_sessions())).to_json()
     rb, rj = rep["pilot"]["bibr"]["rollouts"], rep["pilot"]["joint"]["rollouts"]
     assert (rb["count"], rj["count"]) == (42, 42)
     assert (round(rj["success_percent"]["mean"], 2), round(rj["success_percent"]["half_width"], 2)) == (42.86, 14.97)
@@ -272,7 +274,7 @@ def test_paper_rows_agree_or_not_by_direction(data_dir, capsys):
     for s in sessions:
         s["games"][0]["map"] = "asymmetric"  # the paper's task (any grid: the name decides)
     write(data_dir, sessions)
-    rep = report.build_from_dir(data_dir)
+    rep = report.build_from_dir(data_dir).to_json()
     rows = {r["id"]: r for r in rep["paper"]}
     cov = rows["fig7.coverage.asymmetric"]
     # BIBR 10 / 1474 vs joint 10 / 1474: equal, so not the paper's BIBR < joint
@@ -339,7 +341,7 @@ def test_a_record_that_breaks_half_way_changes_no_figure(pixel_dir, capsys):
     bad["session_id"] = "P9"
     bad["games"][0]["rounds"][1]["demonstrations"][0]["ticks"][0]["positions"] = None
     write(pixel_dir, [bad])
-    rep = report.build_from_dir(pixel_dir)
+    rep = report.build_from_dir(pixel_dir).to_json()
     assert rep["factorial"]["tinypx"]["bibr"]["subjects"] == 2
     assert any(u["path"].endswith("P9.json") and u["reason"].startswith("malformed") for u in rep["unreadable"])
     assert main(["report", "--data-dir", str(pixel_dir), "--format", "json"]) == 0
@@ -386,4 +388,4 @@ def test_memory_does_not_grow_with_the_number_of_sessions(tmp_path):
 
     csv_many = _peak(lambda: report.write_episode_csv(tmp_path / "many", Sink()))
     assert Sink.chars > 0 and csv_many < 1.3 * few, (few, csv_many)
-    assert report.build_from_dir(tmp_path / "many")["factorial"]["tinypx"]["joint"]["subjects"] == 8
+    assert report.build_from_dir(tmp_path / "many").to_json()["factorial"]["tinypx"]["joint"]["subjects"] == 8

@@ -11,6 +11,7 @@ from bibr_tui.study.protocol import load_protocol
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun
 from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
+from helpers import make_app
 
 
 def states(world, n=5000):
@@ -66,7 +67,7 @@ def play_until(run, demos_total):
 def test_resume_rebuilds_identical_policies_and_continues_at_the_next_demonstration(data_dir, tmp_path):
     store = SessionStore(data_dir)
     (tmp_path / "p.toml").write_text(NO_EARLY_STOP)
-    run = StudyRun(load_protocol(str(tmp_path / "p.toml")), store, participant_id="r1", seed=21, condition="bibr")
+    run = StudyRun.new(load_protocol(str(tmp_path / "p.toml")), store, participant_id="r1", seed=21, condition="bibr")
     game = play_until(run, 5 + 5 + 5 + 3)  # practice (1 round), two rounds of game 2, 3 demos of round 3
     assert game.index == 2 and game.current_round.index == 3 and len(game.current_round.complete) == 3
     run.close()  # the interruption: the process that held the session lets go of it
@@ -90,7 +91,7 @@ def test_resume_rebuilds_identical_policies_and_continues_at_the_next_demonstrat
 
 def test_a_finished_session_is_not_resumed(data_dir):
     store = SessionStore(data_dir)
-    run = StudyRun(load_protocol("factorial"), store, participant_id="r2", seed=1, condition="joint")
+    run = StudyRun.new(load_protocol("factorial"), store, participant_id="r2", seed=1, condition="joint")
     run.finish()
     with pytest.raises(ResumeError, match="finished"):
         StudyRun.resume(store, run.session.session_id)
@@ -100,7 +101,7 @@ def test_a_record_whose_rollout_does_not_replay_is_refused(data_dir):
     import json
 
     store = SessionStore(data_dir)
-    run = StudyRun(load_protocol("factorial"), store, participant_id="r3", seed=2, condition="joint")
+    run = StudyRun.new(load_protocol("factorial"), store, participant_id="r3", seed=2, condition="joint")
     play_until(run, 6)
     run.close()
     path = run.path
@@ -115,18 +116,17 @@ def test_a_record_whose_rollout_does_not_replay_is_refused(data_dir):
 async def test_the_app_resumes_at_the_first_unfinished_demonstration(data_dir):
     import json
 
-    from bibr_tui.ui.app import AppConfig, create_app
     from bibr_tui.ui.screens.modals import CardScreen
     from bibr_tui.ui.screens.welcome import WelcomeScreen
     from ui_driver import game_screen, play_demonstration
 
     store = SessionStore(data_dir)
-    run = StudyRun(load_protocol("factorial"), store, participant_id="r4", seed=8, condition="joint")
+    run = StudyRun.new(load_protocol("factorial"), store, participant_id="r4", seed=8, condition="joint")
     play_until(run, 5 + 2)  # practice done, two demonstrations of game 2
     run.close()
     sid = run.session.session_id
 
-    app = create_app(AppConfig(protocol=load_protocol("factorial"), data_dir=data_dir, manual_clock=True))
+    app = make_app(protocol=load_protocol("factorial"), data_dir=data_dir)
     async with app.run_test(size=(100, 30)) as pilot:
         await pilot.pause()
         assert isinstance(app.screen, WelcomeScreen)

@@ -14,15 +14,9 @@ from bibr_tui.learning.rollout import horizon_for, rollout
 from bibr_tui.world.episode import check_replay
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import make_world
-from helpers import world
+from builders import OPEN
 
-W = world(
-    "#######",
-    "#A...B#",
-    "#.....#",
-    "#b...a#",
-    "#######",
-)
+W = OPEN
 #: counted by hand: three rows of five floor cells
 W_FREE_CELLS = 15
 TICKS_PER_CELL = {"cells": 1, "pixels": 15}

@@ -20,8 +20,9 @@ import pytest
 
 from bibr_tui.study.protocol import play
 from bibr_tui.ui import app as app_module
-from bibr_tui.ui.app import AppConfig, create_app
 from bibr_tui.ui.screens.modals import CardScreen, SaveFailedScreen
+from builders import demos, read_record
+from helpers import make_app
 from ui_driver import game_screen, play_demonstration, play_rollout, settle
 
 
@@ -61,14 +62,6 @@ def fill(disk: Path) -> Path:
     return filler
 
 
-def record(path: Path) -> dict:
-    return json.loads(path.read_text())
-
-
-def demos(rec: dict) -> list[dict]:
-    return [d for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
-
-
 async def start(pilot, app):
     await pilot.pause()
     await pilot.press("enter")        # instructions
@@ -80,9 +73,9 @@ async def start(pilot, app):
 
 
 def new_app(data_dir: Path, **kw):
-    return create_app(AppConfig(protocol=play("symmetric", "joint", demos_per_round=2, max_rounds=1),
-                                data_dir=data_dir, manual_clock=True, skip_welcome=True, condition="joint",
-                                participant="disk", seed=3, **kw))
+    return make_app(protocol=play("symmetric", "joint", demos_per_round=2, max_rounds=1),
+                                data_dir=data_dir, skip_welcome=True, condition="joint",
+                                participant="disk", seed=3, **kw)
 
 
 async def test_a_full_disk_holds_the_study_in_a_dialog_until_a_retry_saves_everything(small_disk, monkeypatch):
@@ -101,7 +94,7 @@ async def test_a_full_disk_holds_the_study_in_a_dialog_until_a_retry_saves_every
         gs = game_screen(app)
         assert gs.phase == "saving" and gs.live is None, "the study waits: no next demonstration yet"
         assert len(gs.game.current_round.demonstrations) == 1, "the demonstration is kept in memory"
-        assert demos(record(path)) == [], "… and not on disk yet"
+        assert demos(read_record(path)) == [], "… and not on disk yet"
         await pilot.press("d")            # a movement key does nothing while the dialog is up
         await pilot.pause(0.7)            # automatic retries (every 0.2 s here) fail too
         assert isinstance(app.screen, SaveFailedScreen) and screen.attempts >= 3, screen.attempts
@@ -110,7 +103,7 @@ async def test_a_full_disk_holds_the_study_in_a_dialog_until_a_retry_saves_every
         await pilot.pause(0.5)            # the next automatic retry saves
         assert not isinstance(app.screen, SaveFailedScreen)
         assert gs.phase == "ready", gs.phase
-        (d,) = demos(record(path))
+        (d,) = demos(read_record(path))
         assert d["status"] == "complete"
         # the Retry key, with the automatic retry out of the way
         monkeypatch.setattr(app_module, "SAVE_RETRY_S", 3600)
@@ -127,7 +120,7 @@ async def test_a_full_disk_holds_the_study_in_a_dialog_until_a_retry_saves_every
         assert not isinstance(app.screen, SaveFailedScreen)
         assert gs.phase == "learning" or gs.phase in ("rollout", "result", "saving"), gs.phase
         await settle(pilot, app)
-        assert len(demos(record(path))) == 2
+        assert len(demos(read_record(path))) == 2
         assert not list(path.parent.glob(".*.tmp")), "failed writes leave no temporary file"
 
 
@@ -160,7 +153,7 @@ async def test_a_read_only_disk_and_save_elsewhere_the_session_goes_on_in_the_ne
         assert not isinstance(app.screen, SaveFailedScreen)
         new = elsewhere / "sessions" / old.name
         assert app.study.path == new and new.is_file()
-        rec = record(new)
+        rec = read_record(new)
         (move,) = rec["moves"]
         assert move["from"] == str(old.parent) and move["to"] == str(new.parent)
         assert move["error"] == "Read-only file system"
@@ -173,7 +166,7 @@ async def test_a_read_only_disk_and_save_elsewhere_the_session_goes_on_in_the_ne
         await play_rollout(pilot, app)
         await pilot.press("enter")
         await settle(pilot, app)
-    rec = record(new)
+    rec = read_record(new)
     session_validator.validate(rec)
     assert len(demos(rec)) == 2 and rec["games"][0]["rounds"][0]["rollout"] is not None
     assert rec["finished_at"] is not None and rec["stopped_by"] is None
@@ -200,7 +193,7 @@ async def test_a_removed_data_dir_is_named_and_can_be_made_again(small_disk):
         await pilot.press("enter")
         await settle(pilot, app)
         assert not isinstance(app.screen, SaveFailedScreen)
-        rec = record(path)
+        rec = read_record(path)
         assert len(demos(rec)) == 1 and rec["moves"] == [], "made again in place: not a move"
 
 
@@ -224,8 +217,8 @@ async def test_an_unmounted_disk_is_named_and_the_session_moves_elsewhere(tmp_pa
             await pilot.press("enter")
             await settle(pilot, app)
             new = tmp_path / "rescue" / "sessions" / path.name
-            assert app.study.path == new and len(demos(record(new))) == 1
-            assert record(new)["moves"][0]["error"] == "the sessions folder is gone (removed, or its disk unmounted)"
+            assert app.study.path == new and len(demos(read_record(new))) == 1
+            assert read_record(new)["moves"][0]["error"] == "the sessions folder is gone (removed, or its disk unmounted)"
     finally:
         subprocess.run(["umount", "-l", str(disk)], capture_output=True)
 
@@ -246,7 +239,7 @@ async def test_quitting_while_a_save_fails_waits_for_the_save(small_disk, monkey
         filler.unlink()
         await pilot.press("r")
         await pilot.pause()
-    rec = record(path)
+    rec = read_record(path)
     assert [d["status"] for d in demos(rec)] == ["abandoned"]
     assert rec["stopped_by"] == "quit" and [s["by"] for s in rec["stops"]] == ["quit"]
     assert not (path.parent / f".{rec['session_id']}.owner").exists(), "the lock is released"
@@ -317,4 +310,4 @@ async def test_a_save_that_succeeds_under_another_dialog_lets_the_study_go_on_wh
         await settle(pilot, app)
         assert not isinstance(app.screen, (SaveFailedScreen, QuitScreen)), app.screen_stack
         assert game_screen(app).phase == "ready"
-        assert len(demos(record(app.study.path))) == 1
+        assert len(demos(read_record(app.study.path))) == 1

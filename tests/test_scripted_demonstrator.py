@@ -13,6 +13,7 @@ import pytest
 
 from bibr_tui.learning.demonstrator import PixelDemonstrator, ScriptedDemonstrator, plan_best_response
 from bibr_tui.world.motion import make_world
+from builders import LANES
 from helpers import world
 
 # Agent 0 (A) goes right two cells, then down two cells, to a; agent 1 (B) has its own lane.
@@ -24,14 +25,6 @@ ELL = world(
     "#b...B#",
     "#######",
 )
-OPEN = world(
-    "#######",
-    "#A...B#",
-    "#.....#",
-    "#b...a#",
-    "#######",
-)
-LANES = world("#######", "#A...a#", "#b...B#", "#######")
 # agent 0 must go round the wall in the middle, above or below: a mirror image, a true tie
 PILLAR = world(
     "#######",

@@ -17,6 +17,7 @@ import pytest
 
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun
+from builders import demos, only_record
 from pty_app import PtyApp
 
 #: SIGTERM / SIGHUP / SIGINT to exit: the promise
@@ -38,15 +39,6 @@ def start_study(tmp_path: Path, data: Path) -> PtyApp:
     app.send("d")                               # the first key starts the demonstration
     time.sleep(0.6)                             # 30 ticks into it
     return app
-
-
-def read_session(data: Path) -> dict:
-    (path,) = sorted((data / "sessions").glob("*.json"))
-    return json.loads(path.read_text())
-
-
-def demos(rec):
-    return [d for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
 
 
 def check_stopped(rec: dict, data: Path, name: str, n_abandoned: int = 1) -> None:
@@ -71,7 +63,7 @@ def test_a_signal_keeps_the_demonstration_as_abandoned_and_ends_the_app_within_a
         assert app.exit_status == 128 + getattr(signal, name)
         assert all(seq in tail for seq in RESTORE), "the terminal is restored"
         assert f"stopped by {name}".encode() in tail and b"--resume" in tail
-        check_stopped(read_session(data), data, name)
+        check_stopped(only_record(data), data, name)
     finally:
         app.close()
 
@@ -83,7 +75,7 @@ def test_closing_the_terminal_is_a_sighup_and_the_session_resumes_as_before(tmp_
         took = app.hang_up()
         print(f"terminal closed: exit {took * 1000:.0f} ms later, status {app.exit_status}")
         assert took < EXIT_S
-        rec = read_session(data)
+        rec = only_record(data)
         check_stopped(rec, data, "SIGHUP")
     finally:
         app.close()
@@ -100,7 +92,7 @@ def test_closing_the_terminal_is_a_sighup_and_the_session_resumes_as_before(tmp_
         assert took < EXIT_S
     finally:
         again.close()
-    rec = read_session(data)
+    rec = only_record(data)
     check_stopped(rec, data, "SIGTERM", n_abandoned=2)
     assert [s["by"] for s in rec["stops"]] == ["SIGHUP", "SIGTERM"]
     StudyRun.resume(SessionStore(data), rec["session_id"]).close()

@@ -5,10 +5,11 @@ import json
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.study.headless import NO_NOISE, geometric
 from bibr_tui.study.protocol import load_protocol
 from bibr_tui.study.records import SessionStore
-from bibr_tui.study.headless import NO_NOISE
-from bibr_tui.study.simulate import NoiseModel, geometric, simulate
+from bibr_tui.study.simulate import NoiseModel, simulate
+from builders import SMALL_PROTOCOL
 
 
 def strip_times(rec):
@@ -18,28 +19,13 @@ def strip_times(rec):
     return rec
 
 
-SMALL = """
-name = "small"
-conditions = ["bibr", "joint"]
-[defaults]
-demos_per_round = 2
-max_rounds = 2
-[[games]]
-label = "one"
-map = "pilot"
-order = "shuffle"
-[[games]]
-label = "two"
-map = "asymmetric"
-order = "shuffle"
-"""
 
 
 def test_jobs_2_gives_the_same_files_as_jobs_1(tmp_path, session_validator):
     from bibr_tui.study.protocol import parse_protocol
 
     a, b = SessionStore(tmp_path / "a"), SessionStore(tmp_path / "b")
-    proto = parse_protocol(SMALL, "<protocol>")
+    proto = parse_protocol(SMALL_PROTOCOL, "<protocol>")
     pa = simulate(proto, a, participants=3, seed=5, noise=NoiseModel(), jobs=1)
     pb = simulate(proto, b, participants=3, seed=5, noise=NoiseModel(), jobs=2)
     assert [p.rsplit("/", 1)[1] for p in pa] == [p.rsplit("/", 1)[1] for p in pb] == \
@@ -100,7 +86,6 @@ def test_two_hands_pay_for_different_presses_not_for_mirror_images():
     different ones interfere."""
     from bibr_tui.study.game import Game
     from bibr_tui.study.headless import noisy_demonstration
-    from bibr_tui.world.maps import resolve_map
     from bibr_tui.world.motion import make_world
 
     only_hands = NoiseModel(timing_sd_ms=0, reaction_ms=250, wrong_turn=0, bimanual_delay_ms=300,

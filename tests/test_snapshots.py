@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from bibr_tui.study.protocol import factorial, play
-from bibr_tui.ui.app import AppConfig, create_app
+from helpers import make_app
 from ui_driver import LEFT_PATH_SYMMETRIC, game_screen, play_keys, settle
 
 
@@ -25,7 +25,7 @@ def rel_data_dir(tmp_path, monkeypatch):
 def make(data_dir, **kw):
     base = dict(protocol=play("symmetric", "bibr"), data_dir=data_dir, seed=5, manual_clock=True,
                 participant="snap", condition="bibr", skip_welcome=True)
-    return create_app(AppConfig(**{**base, **kw}))
+    return make_app(**{**base, **kw})
 
 
 def test_welcome(snap_compare, rel_data_dir):
@@ -119,9 +119,7 @@ def test_help(snap_compare, rel_data_dir):
 def test_survey(snap_compare, rel_data_dir):
     async def run_before(pilot):
         await pilot.pause()
-        app.start_run("snap")
-        await pilot.pause()
-        app.after_games()
+        app.start_flow(at="survey", participant="snap")
         await pilot.pause()
         await pilot.press("3")
         await pilot.pause()

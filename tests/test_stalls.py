@@ -18,6 +18,7 @@ import time
 import pytest
 
 from bibr_tui.ui.clock import STALL_PERIODS, Ticker
+from helpers import make_app
 
 # --- the ticker -------------------------------------------------------------------------------------
 
@@ -77,14 +78,12 @@ async def test_without_on_stall_the_ticker_fires_every_missed_tick_as_before():
 @pytest.mark.parametrize("motion", ["pixels", "cells"])
 async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_dir, motion, monkeypatch):
     from bibr_tui.study.protocol import play
-    from bibr_tui.ui.app import AppConfig, create_app
     from bibr_tui.ui.screens import game as game_module
     from ui_driver import game_screen, settle
 
     monkeypatch.setattr(game_module, "COUNTDOWN_STEP_S", 0.3)
-    app = create_app(AppConfig(protocol=play("symmetric", "joint", demos_per_round=2), data_dir=data_dir,
-                               skip_welcome=True, condition="joint", participant="stall", motion=motion,
-                               time_limit_s=2.0))
+    app = make_app(protocol=play("symmetric", "joint", demos_per_round=2), data_dir=data_dir, manual_clock=False,
+                   skip_welcome=True, condition="joint", participant="stall", motion=motion, time_limit_s=2.0)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         await pilot.press("enter")
@@ -107,7 +106,7 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
             if any(st["t_ms"] == 4 * period for st in gs.ticker.stalls):
                 break
             await asyncio.sleep(0.005)
-        assert gs.ticker.paused and gs._paused_by == "countdown", "paused as after p, counting down"
+        assert gs.ticker.paused and gs.paused_by == "countdown", "paused as after p, counting down"
         k_at_stall = gs.ticker.k
         await asyncio.sleep(0.2)  # the countdown lasts 0.9 s here
         assert gs.ticker.k == k_at_stall, "no tick during the countdown"
@@ -134,7 +133,7 @@ def test_rollout_stalls_are_kept_and_a_session_with_them_still_resumes(data_dir)
     from bibr_tui.study.run import StudyRun, set_stalls
 
     store = SessionStore(data_dir)
-    run = StudyRun(factorial(), store, participant_id="rs", seed=4, condition="bibr")
+    run = StudyRun.new(factorial(), store, participant_id="rs", seed=4, condition="bibr")
     game = run.next_game()
     for n in range(game.demonstrations_needed):
         game.add_demonstration(scripted_demonstration(game, n, tick_ms=run.tick_ms))
@@ -169,9 +168,11 @@ def test_sigstop_sigcont_of_the_app_pauses_the_blocks_and_the_record_says_so(tmp
         found = None
         mark = 0
         for attempt in range(4):
-            # a new demonstration is on screen; autoplay's first key comes 0.4 s later: stop it inside
+            # a new demonstration is on screen; autoplay's first key comes 0.4 s later, plus the scripted
+            # demonstrator's set-up (its first joint table: ~0.3 s in cells): stop it inside the
+            # demonstration (about 5 s in pixels, 1.8 s in cells)
             mark = app.wait_for("to start", 60, since=mark)
-            time.sleep(0.4 + (0.6 if motion == "pixels" else 0.3))
+            time.sleep(0.4 + (0.6 if motion == "pixels" else 0.8))
             os.kill(app.pid, signal.SIGSTOP)
             time.sleep(stop_s)
             os.kill(app.pid, signal.SIGCONT)

@@ -40,9 +40,9 @@ import pytest
 
 from bibr_tui.study.game import Game, GameSettings, TrainingInfo
 from bibr_tui.world.motion import make_world
-from helpers import world
+from builders import LANES
 
-GRID = world("#######", "#A...a#", "#b...B#", "#######", name="lanes")
+GRID = LANES
 
 
 class Geometry:

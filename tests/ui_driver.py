@@ -7,7 +7,8 @@ import math
 
 from textual import events
 
-from bibr_tui.learning.demonstrator import KEYS, ScriptedDemonstrator
+from bibr_tui.ui.app import FLOW
+from bibr_tui.ui.autopilot import Autopilot
 from bibr_tui.ui.screens.game import GameScreen, rollout_stride
 from bibr_tui.ui.screens.modals import CardScreen
 
@@ -23,13 +24,16 @@ async def press(pilot, app, keys) -> None:
     """Key presses through the terminal driver, exactly as Pilot sends them, but one wait for all
     of a tick's keys instead of two per key (Pilot's press waits ≥ 40 ms per key)."""
     for key in keys:
-        app._driver.send_message(events.Key(key, key if len(key) == 1 else None))
+        app.post_message(events.Key(key, key if len(key) == 1 else None))
     await pilot.pause()
 
 
 async def settle(pilot, app) -> None:
+    """Wait until the app is idle: every worker done but the study flow's (which runs to the end)."""
     await pilot.pause()
-    await app.workers.wait_for_complete()
+    others = [w for w in app.workers if w.group != FLOW]
+    if others:  # (an empty list would mean every worker to wait_for_complete)
+        await app.workers.wait_for_complete(others)
     await pilot.pause()
 
 
@@ -37,10 +41,9 @@ async def play_demonstration(pilot, app, seed: int = 0) -> None:
     screen = game_screen(app)
     live = screen.live
     assert live is not None and screen.phase == "ready"
-    demo = ScriptedDemonstrator(screen.world, live.demonstrated, live.policies, seed=seed)
+    autopilot = Autopilot(screen.world, live, seed=seed)
     while screen.live is live:
-        heads = demo.headings(live.positions, (live.headings[0], live.headings[1]))
-        keys = [KEYS[i][heads[i]] for i in live.demonstrated if heads[i] is not None and heads[i] != live.headings[i]]
+        keys = autopilot.keys()
         if keys:
             await press(pilot, app, keys)
         app.advance(1)

@@ -31,20 +31,20 @@ import heapq
 import itertools
 import random
 from collections.abc import Sequence
-
 from typing import NamedTuple
 
-from bibr_tui.learning.rollout import Policy
+from bibr_tui.errors import BibrError
+from bibr_tui.learning.rollout import Policy, follow_policy
 from bibr_tui.world.dynamics import ACTIONS, DELTAS, Actions, Positions, step
 from bibr_tui.world.maps import Cell, GridMap
-from bibr_tui.world.motion import OPPOSITE, World, as_world
-
-KEYS = ({"up": "w", "down": "s", "left": "a", "right": "d"},
-        {"up": "up", "down": "down", "left": "left", "right": "right"})
+from bibr_tui.world.motion import World, as_world
 
 
-class NoBestResponse(Exception):
-    """The demonstrated agent(s) cannot reach their goals against the other's policy."""
+class NoBestResponse(BibrError):
+    """The demonstrated agent(s) cannot reach their goals against the other's policy (a state of the game,
+    not bad input)."""
+
+    exit_code = 1
 
 
 def plan_best_response(
@@ -66,6 +66,7 @@ def plan_best_response(
     """
     demo = tuple(sorted(set(demonstrated)))
     goals = world.goals
+    cells = as_world(world)  # the cells model: done = at the goal cell
     dist = [world.distances_to(goals[i]) for i in (0, 1)]
     rng = random.Random(seed)
     counter = itertools.count()
@@ -102,10 +103,7 @@ def plan_best_response(
             break
         steps = g[0] + sum(1 for i in demo if pos[i] != goals[i])
         choices = [ACTIONS if (i in demo and pos[i] != goals[i]) else (None,) for i in (0, 1)]
-        other_act = [None, None]
-        for j in (0, 1):
-            if j not in demo and pos[j] != goals[j] and others[j] is not None:
-                other_act[j] = others[j](pos)
+        other_act = [None if j in demo else follow_policy(cells, j, others[j], pos) for j in (0, 1)]
         for a0 in choices[0]:
             for a1 in choices[1]:
                 acts = (a0 if 0 in demo else other_act[0], a1 if 1 in demo else other_act[1])
@@ -140,10 +138,7 @@ class ScriptedDemonstrator:
 
     def __init__(self, world: World | GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
                  seed: int = 0):
-        world = as_world(world)
-        self.cells_world = world
-        world = world.map
-        self.world = world
+        self.world = as_world(world).map
         self.demonstrated = tuple(demonstrated)
         self.others = tuple(others)
         self.seed = seed
@@ -157,11 +152,11 @@ class ScriptedDemonstrator:
         self._plan = plan_best_response(self.world, positions, self.demonstrated, self.others,
                                         headings=headings, seed=self.seed + self.replans)
         self._expected = []
+        cells = as_world(self.world)
         pos = positions
         for acts in self._plan:
             self._expected.append(pos)
-            full = tuple(acts[i] if i in self.demonstrated else
-                         (None if (self.others[i] is None or pos[i] == self.world.goals[i]) else self.others[i](pos))
+            full = tuple(acts[i] if i in self.demonstrated else follow_policy(cells, i, self.others[i], pos)
                          for i in (0, 1))
             pos = step(self.world, pos, full).positions  # type: ignore[arg-type]
         self._k = 0
@@ -400,8 +395,7 @@ class PixelDemonstrator:
         ticks_cells: list[frozenset[Cell]] = [frozenset(w.cells_under(pos[other]))]
         for _ in range(horizon):
             acts: list[str | None] = [None, None]
-            if not w.done(other, pos[other]):
-                acts[other] = policy(pos)  # type: ignore[misc]
+            acts[other] = follow_policy(w, other, policy, pos)
             pos = w.step(pos, (acts[0], acts[1])).positions
             ticks_cells.append(frozenset(w.cells_under(pos[other])))
         for T in range(self.LOOKAHEAD_CELLS + 1):

@@ -32,6 +32,17 @@ Policy = Callable[[Positions], str]
 HORIZON_PER_FREE_CELL = 2
 
 
+def follow_policy(world: World, agent: int, policy: Policy | None, positions: Positions) -> str | None:
+    """What block ``agent`` does this tick when the person is not driving it: its policy's action for
+    the joint state; ``None`` (it holds still) without a policy (θ₀ = hold, §III-B) or once it is done.
+
+    The one rule for the other block of a BIBR demonstration, both blocks of a rollout and the blocks
+    the scripted demonstrator plans around."""
+    if policy is None or world.done(agent, positions[agent]):
+        return None
+    return policy(positions)
+
+
 def horizon_for(world: World | GridMap, per_free_cell: int = HORIZON_PER_FREE_CELL) -> int:
     w = as_world(world)
     return per_free_cell * len(w.map.free) * w.motion.ticks_per_cell
@@ -54,10 +65,9 @@ def rollout(world: World | GridMap, policies: tuple[Policy | None, Policy | None
         controllers = tuple("policy" if p is not None else "hold" for p in policies)  # type: ignore[assignment]
     end = "horizon"
     loop_start = None
-    done = w.done
     while len(rec.ticks) < horizon:
         pos = rec.positions
-        actions = tuple(None if (p is None or done(i, pos[i])) else p(pos) for i, p in enumerate(policies))
+        actions = tuple(follow_policy(w, i, p, pos) for i, p in enumerate(policies))
         rec.tick(actions, controllers, len(rec.ticks) * tick_ms)  # type: ignore[arg-type]
         if rec.all_done:
             end = "success"

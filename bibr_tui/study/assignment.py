@@ -24,7 +24,15 @@ import random
 import secrets
 from pathlib import Path
 
+from bibr_tui.errors import BibrError
 from bibr_tui.study.records import atomic_write_text
+
+
+class AssignmentMismatch(BibrError, ValueError):
+    """The data dir's assignment state was kept for other conditions of the protocol (a state, exit 1)."""
+
+    exit_code = 1
+
 
 BLOCK_REPEATS = 2
 LOCK_TIMEOUT_S = 30
@@ -73,7 +81,7 @@ def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...
         if path.exists():
             state = json.loads(path.read_text(encoding="utf-8"))
             if state.get("conditions") != list(conditions):
-                raise ValueError(f"{path}: kept for conditions {state.get('conditions')}, not {list(conditions)}")
+                raise AssignmentMismatch(f"{path}: kept for conditions {state.get('conditions')}, not {list(conditions)}")
         else:
             state = {"protocol": protocol, "conditions": list(conditions), "seed": secrets.randbits(31),
                      "blocks": 0, "block": [], "position": 0, "assigned": []}

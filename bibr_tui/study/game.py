@@ -22,9 +22,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from bibr_tui.errors import BibrError
 from bibr_tui.learning.policy import ForestPolicy, features, fit_policy
-from bibr_tui.learning.rollout import horizon_for, rollout
+from bibr_tui.learning.rollout import follow_policy, horizon_for, rollout
 from bibr_tui.study.seeds import derive
+from bibr_tui.world.blocks import KEYMAP, key_for
 from bibr_tui.world.dynamics import ACTIONS
 from bibr_tui.world.episode import Episode, EpisodeRecorder, Tick
 from bibr_tui.world.maps import GridMap
@@ -38,10 +40,6 @@ BIBR_FIRST = ("left", "right", "random")
 #: its start, or follow an arbitrary fixed policy (one action per state, drawn from the seed)
 UNTRAINED = ("hold", "arbitrary")
 GAME_STATUSES = ("in_progress", "succeeded", "rounds_exhausted", "abandoned")
-KEYMAP: dict[str, tuple[int, str]] = {
-    "w": (0, "up"), "a": (0, "left"), "s": (0, "down"), "d": (0, "right"),
-    "up": (1, "up"), "left": (1, "left"), "down": (1, "down"), "right": (1, "right"),
-}
 
 
 @dataclass(frozen=True)
@@ -139,7 +137,6 @@ class LiveDemonstration:
     """
 
     def __init__(self, game: "Game"):
-        self.game = game
         self.world = game.world
         self.demonstrated = game.current_round.demonstrated_agents
         self.controllers = game.controllers()
@@ -171,17 +168,14 @@ class LiveDemonstration:
 
     def set_heading(self, agent: int, action: str, t_ms: float) -> None:
         """Latch a heading as the key for it would (used by scripted participants)."""
-        key = next(k for k, v in KEYMAP.items() if v == (agent, action))
-        self.press(key, t_ms)
+        self.press(key_for(agent, action), t_ms)
 
     def tick(self, t_ms: float) -> Tick:
         pos = self.recorder.positions
         acts: list[str | None] = [None, None]
         for i in (0, 1):
-            if i in self.demonstrated:
-                acts[i] = self.headings[i]
-            elif self.policies[i] is not None and not self.world.done(i, pos[i]):
-                acts[i] = self.policies[i](pos)
+            acts[i] = (self.headings[i] if i in self.demonstrated
+                       else follow_policy(self.world, i, self.policies[i], pos))
         return self.recorder.tick((acts[0], acts[1]), self.controllers, t_ms)
 
     @property
@@ -195,7 +189,7 @@ class LiveDemonstration:
         return self.recorder.finish(status, extra=extra)
 
 
-class ResumeError(ValueError):
+class ResumeError(BibrError, ValueError):
     """A recorded game cannot be rebuilt exactly (e.g. another scikit-learn version)."""
 
 

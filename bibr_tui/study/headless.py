@@ -45,6 +45,7 @@ import random
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from bibr_tui.errors import BibrError
 from bibr_tui.learning.demonstrator import NoBestResponse, ScriptedDemonstrator
 from bibr_tui.study.game import Game
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
@@ -54,6 +55,10 @@ from bibr_tui.world.episode import Episode
 
 #: Consecutive timed-out demonstrations after which a scripted participant gives up the game.
 MAX_CONSECUTIVE_TIMEOUTS = 3
+
+
+class NoiseError(BibrError, ValueError):
+    """A noise model's parameter out of its range (``bibr-tui simulate`` flags)."""
 
 
 @dataclass(frozen=True)
@@ -74,7 +79,7 @@ class NoiseModel:
     def __post_init__(self) -> None:
         if min(self.timing_sd_ms, self.reaction_ms, self.bimanual_window_ms, self.bimanual_delay_ms) < 0 \
                 or not 0 <= self.wrong_turn <= 1 or not 0 <= self.mirror_intrusion <= 1:
-            raise ValueError("noise: times >= 0 ms, 0 <= wrong_turn <= 1, 0 <= mirror_intrusion <= 1")
+            raise NoiseError("noise: times >= 0 ms, 0 <= wrong_turn <= 1, 0 <= mirror_intrusion <= 1")
 
 
 #: Keys of homologous fingers (WASD and the arrows): a press of one hand and its mirror image of the other.

@@ -19,8 +19,9 @@ import random
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
+from bibr_tui.errors import BibrError
 from bibr_tui.study.game import METHODS, GameSettings
 from bibr_tui.study.seeds import derive
 
@@ -30,12 +31,20 @@ DEFAULT_QUESTION = "How difficult was it to give the demonstrations in the {labe
 DEFAULT_COMMENT = "Why? (optional)"
 
 
-class ProtocolError(ValueError):
+class ProtocolError(BibrError, ValueError):
     """A protocol file that is not valid: ``PATH:LINE: message``."""
 
     def __init__(self, path: str, line: int, message: str):
-        self.path, self.line, self.message = path, line, message
+        self.path, self.line, self.detail = path, line, message
         super().__init__(f"{path}:{line}: {message}")
+
+
+class ProtocolNotFound(BibrError, FileNotFoundError):
+    """No bundled protocol and no file of that name."""
+
+
+class ConditionError(BibrError, ValueError):
+    """A forced condition (``--condition``) that the protocol does not have."""
 
 
 @dataclass(frozen=True)
@@ -66,15 +75,11 @@ class Protocol:
     conditions: tuple[str, ...] = METHODS
     source: str = "<builtin>"
 
-    @property
-    def within(self) -> bool:
-        return self.conditions == ("within",)
-
     def choose_condition(self, seed: int, forced: str | None = None) -> str:
         """The paper's rule: equal probability per participant (balanced assignment: :mod:`assignment`)."""
         if forced is not None:
             if forced not in self.conditions:
-                raise ValueError(f"condition {forced!r} is not one of {', '.join(self.conditions)} "
+                raise ConditionError(f"condition {forced!r} is not one of {', '.join(self.conditions)} "
                                  f"for protocol {self.name!r}")
             return forced
         if len(self.conditions) == 1:
@@ -141,6 +146,67 @@ def _key_lines(text: str) -> dict[tuple[str, str], int]:
     return lines
 
 
+class _Reader:
+    """Reads the tables of one protocol file; every problem is a :class:`ProtocolError` at the line of
+    the key (else of its table)."""
+
+    def __init__(self, path: str, text: str):
+        self.path = path
+        self.where = _key_lines(text)
+
+    def fail(self, table: str, key: str, message: str) -> NoReturn:
+        line = self.where.get((table, key)) or self.where.get((table, "")) or 1
+        raise ProtocolError(self.path, line, message)
+
+    def check_keys(self, obj: dict[str, Any], allowed: set[str], table: str, what: str) -> None:
+        for k in obj:
+            if k not in allowed:
+                self.fail(table, k, f"unknown key {k!r} in {what} (known: {', '.join(sorted(allowed))})")
+
+    def typed(self, obj: dict[str, Any], key: str, kind: type | tuple[type, ...], table: str,
+              default: Any = None) -> Any:
+        """``obj[key]`` if it is a ``kind`` (``default`` when missing)."""
+        if key not in obj:
+            return default
+        v = obj[key]
+        if kind is int and (isinstance(v, bool) or not isinstance(v, int)):
+            self.fail(table, key, f"{key} must be a whole number, not {v!r}")
+        if not isinstance(v, kind):
+            names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+            self.fail(table, key, f"{key} must be a {names.replace('str', 'string').replace('bool', 'true/false')}, "
+                                  f"not {v!r}")
+        return v
+
+    def one_of(self, obj: dict[str, Any], key: str, known, table: str, default: Any = None) -> Any:
+        """A string setting that must be one of ``known``."""
+        v = self.typed(obj, key, str, table, default)
+        if v is not None and v not in known:
+            self.fail(table, key, f"{key} must be one of {', '.join(known)}, not {v!r}")
+        return v
+
+    def settings(self, obj: dict[str, Any], table: str, base: GameSettings) -> GameSettings:
+        """``base`` with the game settings that ``obj`` (``[defaults]`` or a game) sets."""
+        from bibr_tui.study.game import BIBR_FIRST, UNTRAINED
+        from bibr_tui.world.motion import MOTIONS
+
+        values = {}
+        for k in ("demos_per_round", "max_rounds", "n_estimators", "horizon_per_free_cell"):
+            v = self.typed(obj, k, int, table)
+            if v is not None:
+                if not 1 <= v <= 100:
+                    self.fail(table, k, f"{k} must be between 1 and 100, not {v}")
+                values[k] = v
+        for k in ("stop_on_success", "aggregate_rounds"):
+            v = self.typed(obj, k, bool, table)
+            if v is not None:
+                values[k] = v
+        for key, known in (("motion", MOTIONS), ("bibr_first", BIBR_FIRST), ("untrained", UNTRAINED)):
+            v = self.one_of(obj, key, known, table)
+            if v is not None:
+                values[key] = v
+        return replace(base, **values)
+
+
 def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
     """Parse and validate a protocol; raise :class:`ProtocolError` (``PATH:LINE: message``)."""
     import tomllib
@@ -150,133 +216,91 @@ def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+)", str(exc))
         raise ProtocolError(path, int(m.group(1)) if m else 1, f"not valid TOML: {exc}") from None
-    where = _key_lines(text)
-
-    def fail(table: str, key: str, message: str) -> None:
-        line = where.get((table, key)) or where.get((table, "")) or 1
-        raise ProtocolError(path, line, message)
-
-    def check_keys(obj: dict[str, Any], allowed: set[str], table: str, what: str) -> None:
-        for k in obj:
-            if k not in allowed:
-                fail(table, k, f"unknown key {k!r} in {what} (known: {', '.join(sorted(allowed))})")
-
-    def typed(obj: dict[str, Any], key: str, kind: type | tuple[type, ...], table: str, default: Any = None) -> Any:
-        if key not in obj:
-            return default
-        v = obj[key]
-        if kind is int and (isinstance(v, bool) or not isinstance(v, int)):
-            fail(table, key, f"{key} must be a whole number, not {v!r}")
-        if not isinstance(v, kind):
-            names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
-            fail(table, key, f"{key} must be a {names.replace('str', 'string').replace('bool', 'true/false')}, not {v!r}")
-        return v
-
-    check_keys(data, TOP_KEYS, "", "the protocol")
-    name = typed(data, "name", str, "")
+    r = _Reader(path, text)
+    r.check_keys(data, TOP_KEYS, "", "the protocol")
+    name = r.typed(data, "name", str, "")
     if name is None:
-        fail("", "", "missing key 'name'")
+        r.fail("", "", "missing key 'name'")
     if not NAME_RE.match(name):
-        fail("", "name", f"name {name!r} must be 1-40 of a-z 0-9 _ - (starting with a letter or digit)")
-    assignment = typed(data, "assignment", str, "", "random")
-    if assignment not in ASSIGNMENTS:
-        fail("", "assignment", f"assignment must be one of {', '.join(ASSIGNMENTS)}, not {assignment!r}")
-    conditions = typed(data, "conditions", list, "", list(METHODS))
-    if conditions == ["within"]:
-        pass
-    elif not conditions or any(c not in METHODS for c in conditions) or len(set(conditions)) != len(conditions):
-        fail("", "conditions", f"conditions must be distinct methods of {', '.join(METHODS)}, or [\"within\"]")
-
-    defaults_raw = typed(data, "defaults", dict, "defaults", {})
-    check_keys(defaults_raw, SETTING_KEYS, "defaults", "[defaults]")
-
-    def settings_from(obj: dict[str, Any], table: str, base: GameSettings) -> GameSettings:
-        values = {}
-        for k in ("demos_per_round", "max_rounds", "n_estimators", "horizon_per_free_cell"):
-            v = typed(obj, k, int, table)
-            if v is not None:
-                if not 1 <= v <= 100:
-                    fail(table, k, f"{k} must be between 1 and 100, not {v}")
-                values[k] = v
-        for k in ("stop_on_success", "aggregate_rounds"):
-            v = typed(obj, k, bool, table)
-            if v is not None:
-                values[k] = v
-        motion = typed(obj, "motion", str, table)
-        if motion is not None:
-            from bibr_tui.world.motion import MOTIONS
-
-            if motion not in MOTIONS:
-                fail(table, "motion", f"motion must be one of {', '.join(MOTIONS)}, not {motion!r}")
-            values["motion"] = motion
-        from bibr_tui.study.game import BIBR_FIRST, UNTRAINED
-
-        for key, known in (("bibr_first", BIBR_FIRST), ("untrained", UNTRAINED)):
-            v = typed(obj, key, str, table)
-            if v is not None:
-                if v not in known:
-                    fail(table, key, f"{key} must be one of {', '.join(known)}, not {v!r}")
-                values[key] = v
-        return replace(base, **values)
-
-    defaults = settings_from(defaults_raw, "defaults", GameSettings())
-    games_raw = typed(data, "games", list, "")
-    if not games_raw:
-        fail("", "", "a protocol needs at least one [[games]] table")
-    games = []
-    labels: set[str] = set()
-    from bibr_tui.world.maps import bundled_map_paths
-
-    bundled = bundled_map_paths()
-    for n, g in enumerate(games_raw, 1):
-        table = f"games.{n}"
-        if not isinstance(g, dict):
-            fail("", "games", "games must be [[games]] tables")
-        check_keys(g, GAME_KEYS, table, f"game {n}")
-        label = typed(g, "label", str, table)
-        if label is None:
-            fail(table, "", f"game {n} needs a label")
-        if not LABEL_RE.match(label):
-            fail(table, "label", f"label {label!r} must be 1-40 of letters, digits, space _ -")
-        if label in labels:
-            fail(table, "label", f"duplicate game label {label!r}")
-        labels.add(label)
-        map_ref = typed(g, "map", str, table)
-        if map_ref is None:
-            fail(table, "", f"game {label!r} needs a map")
-        if map_ref not in bundled:
-            mp = Path(map_ref)
-            if not mp.is_absolute() and path not in ("<protocol>", "<builtin>"):
-                mp = Path(path).parent / mp
-            if not mp.is_file():
-                fail(table, "map", f"map {map_ref!r} is neither a bundled map ({', '.join(bundled)}) nor a file")
-            map_ref = str(mp)
-        method = typed(g, "method", str, table, "participant")
-        if method not in METHOD_RULES:
-            fail(table, "method", f"method must be one of {', '.join(METHOD_RULES)}, not {method!r}")
-        if conditions == ["within"] and method == "participant":
-            fail(table, "method", "with conditions = [\"within\"] every game names its method (bibr or joint)")
-        order = typed(g, "order", str, table, "fixed")
-        if order not in ("fixed", "shuffle"):
-            fail(table, "order", f"order must be fixed or shuffle, not {order!r}")
-        practice = typed(g, "practice", bool, table, False)
-        games.append(GameSpec(label, map_ref, method, practice, settings_from(g, table, defaults), order))
-
-    survey_raw = typed(data, "survey", dict, "survey", {})
-    check_keys(survey_raw, SURVEY_KEYS, "survey", "[survey]")
+        r.fail("", "name", f"name {name!r} must be 1-40 of a-z 0-9 _ - (starting with a letter or digit)")
+    assignment = r.one_of(data, "assignment", ASSIGNMENTS, "", "random")
+    conditions = _conditions(r, data)
+    defaults_raw = r.typed(data, "defaults", dict, "defaults", {})
+    r.check_keys(defaults_raw, SETTING_KEYS, "defaults", "[defaults]")
+    games = _games(r, data, conditions, r.settings(defaults_raw, "defaults", GameSettings()))
+    survey_raw = r.typed(data, "survey", dict, "survey", {})
+    r.check_keys(survey_raw, SURVEY_KEYS, "survey", "[survey]")
     return Protocol(
         name=name,
-        games=tuple(games),
-        description=typed(data, "description", str, "", ""),
-        survey=typed(survey_raw, "enabled", bool, "survey", True),
-        survey_question=typed(survey_raw, "question", str, "survey", DEFAULT_QUESTION),
-        survey_comment=typed(survey_raw, "comment", str, "survey", DEFAULT_COMMENT),
-        consent=typed(data, "consent", str, "", ""),
-        instructions=typed(data, "instructions", str, "", ""),
+        games=games,
+        description=r.typed(data, "description", str, "", ""),
+        survey=r.typed(survey_raw, "enabled", bool, "survey", True),
+        survey_question=r.typed(survey_raw, "question", str, "survey", DEFAULT_QUESTION),
+        survey_comment=r.typed(survey_raw, "comment", str, "survey", DEFAULT_COMMENT),
+        consent=r.typed(data, "consent", str, "", ""),
+        instructions=r.typed(data, "instructions", str, "", ""),
         assignment=assignment,
         conditions=tuple(conditions),
         source=path,
     )
+
+
+def _conditions(r: _Reader, data: dict[str, Any]) -> list[str]:
+    """``conditions``: distinct methods (between participants), or ``["within"]``."""
+    conditions = r.typed(data, "conditions", list, "", list(METHODS))
+    if conditions == ["within"]:
+        return conditions
+    if not conditions or any(c not in METHODS for c in conditions) or len(set(conditions)) != len(conditions):
+        r.fail("", "conditions", f"conditions must be distinct methods of {', '.join(METHODS)}, or [\"within\"]")
+    return conditions
+
+
+def _games(r: _Reader, data: dict[str, Any], conditions: list[str], defaults: GameSettings) -> tuple[GameSpec, ...]:
+    """The ``[[games]]`` tables, in the file's order; labels unique."""
+    from bibr_tui.world.maps import bundled_map_paths
+
+    games_raw = r.typed(data, "games", list, "")
+    if not games_raw:
+        r.fail("", "", "a protocol needs at least one [[games]] table")
+    games: list[GameSpec] = []
+    bundled = bundled_map_paths()
+    for n, g in enumerate(games_raw, 1):
+        if not isinstance(g, dict):
+            r.fail("", "games", "games must be [[games]] tables")
+        games.append(_game(r, g, n, {spec.label for spec in games}, bundled, conditions, defaults))
+    return tuple(games)
+
+
+def _game(r: _Reader, g: dict[str, Any], n: int, labels: set[str], bundled: dict[str, Path],
+          conditions: list[str], defaults: GameSettings) -> GameSpec:
+    """Game ``n`` (a ``[[games]]`` table); ``labels``: the labels of the games before it."""
+    table = f"games.{n}"
+    r.check_keys(g, GAME_KEYS, table, f"game {n}")
+    label = r.typed(g, "label", str, table)
+    if label is None:
+        r.fail(table, "", f"game {n} needs a label")
+    if not LABEL_RE.match(label):
+        r.fail(table, "label", f"label {label!r} must be 1-40 of letters, digits, space _ -")
+    if label in labels:
+        r.fail(table, "label", f"duplicate game label {label!r}")
+    map_ref = r.typed(g, "map", str, table)
+    if map_ref is None:
+        r.fail(table, "", f"game {label!r} needs a map")
+    if map_ref not in bundled:
+        mp = Path(map_ref)
+        if not mp.is_absolute() and r.path not in ("<protocol>", "<builtin>"):
+            mp = Path(r.path).parent / mp
+        if not mp.is_file():
+            r.fail(table, "map", f"map {map_ref!r} is neither a bundled map ({', '.join(bundled)}) nor a file")
+        map_ref = str(mp)
+    method = r.one_of(g, "method", METHOD_RULES, table, "participant")
+    if conditions == ["within"] and method == "participant":
+        r.fail(table, "method", "with conditions = [\"within\"] every game names its method (bibr or joint)")
+    order = r.typed(g, "order", str, table, "fixed")
+    if order not in ("fixed", "shuffle"):
+        r.fail(table, "order", f"order must be fixed or shuffle, not {order!r}")
+    practice = r.typed(g, "practice", bool, table, False)
+    return GameSpec(label, map_ref, method, practice, r.settings(g, table, defaults), order)
 
 
 def bundled_protocols_dir() -> Path:
@@ -292,7 +316,7 @@ def load_protocol(name_or_path: str) -> Protocol:
     bundled = bundled_protocol_paths()
     path = bundled.get(name_or_path) or Path(name_or_path)
     if not path.is_file():
-        raise FileNotFoundError(f"no bundled protocol or file named {name_or_path!r} "
+        raise ProtocolNotFound(f"no bundled protocol or file named {name_or_path!r} "
                                 f"(bundled: {', '.join(bundled) or 'none'})")
     try:
         text = path.read_text(encoding="utf-8")

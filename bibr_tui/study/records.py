@@ -24,23 +24,32 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui import __version__
+from bibr_tui.errors import BibrError
+
+# the limits of what is read are study/sources.py's, named here too (records.MAX_SESSION_BYTES)
+from bibr_tui.study.sources import MAX_SESSION_BYTES as MAX_SESSION_BYTES
+from bibr_tui.study.sources import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VERSIONS
+from bibr_tui.study.sources import (
+    SESSIONS_FOLDER,
+    iter_session_sources,
+    read_bounded,
+    session_paths,
+)
 
 #: 2: the motion model (pixels by default) in settings and games; positions in its units.
 SCHEMA_VERSION = 2
-#: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models).
-READABLE_SCHEMA_VERSIONS = (1, 2)
 ENV_DATA_DIR = "BIBR_TUI_DATA_DIR"
 PARTICIPANT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,39}$")
 PARTICIPANT_RULE = "1-40 characters of A-Z a-z 0-9 _ -, starting with a letter or digit"
 CONDITIONS = ("bibr", "joint", "within")
 #: Why a session stopped before its end (``stopped_by``).
-STOP_REASONS = ("quit", "SIGTERM", "SIGHUP", "SIGINT", "crash")
-#: Session files larger than this are refused rather than loaded.
-MAX_SESSION_BYTES = 64 * 2**20
+STOP_REASONS = ("quit", "SIGTERM", "SIGHUP", "SIGINT", "exit", "crash")
 
 
-class SessionBusy(RuntimeError):
-    """Another process holds the session."""
+class SessionBusy(BibrError, RuntimeError):
+    """Another process holds the session (a state, not bad input: exit 1)."""
+
+    exit_code = 1
 
 
 def default_data_dir() -> Path:
@@ -176,7 +185,7 @@ class SessionStore:
 
     def __init__(self, data_dir: Path):
         self.data_dir = Path(data_dir)
-        self.sessions_dir = self.data_dir / "sessions"
+        self.sessions_dir = self.data_dir / SESSIONS_FOLDER
 
     def ensure(self) -> None:
         for d in (self.data_dir, self.sessions_dir):
@@ -230,14 +239,10 @@ class SessionStore:
         path = self.path_for(session_id)
         if not path.is_file():
             raise FileNotFoundError(f"no session {session_id!r} in {self.sessions_dir}")
-        if path.stat().st_size > MAX_SESSION_BYTES:
-            raise ValueError(f"{path}: larger than {MAX_SESSION_BYTES // 2**20} MiB; not loaded")
-        return json.loads(path.read_text(encoding="utf-8"))
+        return json.loads(read_bounded(path).decode("utf-8"))  # over the limit: SessionTooLarge (ValueError)
 
     def session_files(self) -> list[Path]:
-        if not self.sessions_dir.is_dir():
-            return []
-        return sorted(p for p in self.sessions_dir.glob("*.json") if not p.name.startswith("."))
+        return session_paths(self.data_dir)
 
 
 def _host() -> str:
@@ -290,11 +295,13 @@ def find_leftovers(data_dir: Path) -> list[Leftover]:
 def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple[str, str]]]:
     """Unfinished sessions a participant could resume (not simulated, not ``play``), and the files
     of the sessions folder that cannot be read, each with the reason (they are never touched)."""
-    from bibr_tui.study.report import load_sessions
-
-    loaded = load_sessions(store.data_dir)
-    unfinished = [{"session_id": r["session_id"], "participant_id": r["participant_id"],
-                   "protocol": r["protocol"], "started_at": r.get("started_at", "?")}
-                  for r in loaded.sessions
-                  if not r["finished_at"] and not r["simulated"] and r["protocol"] != "play" and r["games"]]
-    return unfinished, loaded.unreadable
+    unfinished: list[dict[str, Any]] = []
+    unreadable: list[tuple[str, str]] = []
+    for src in iter_session_sources([store.data_dir], include_simulated=False):
+        r = src.record
+        if r is None:
+            unreadable.append((str(src.path), src.problem or "unreadable"))
+        elif not r["finished_at"] and r["protocol"] != "play" and r["games"]:
+            unfinished.append({"session_id": r["session_id"], "participant_id": r["participant_id"],
+                               "protocol": r["protocol"], "started_at": r.get("started_at", "?")})
+    return unfinished, unreadable

@@ -16,11 +16,19 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.study.game import Game
+from bibr_tui.errors import BibrError
 from bibr_tui.study.assignment import balanced_condition
-from bibr_tui.study.game import ResumeError
+from bibr_tui.study.game import Game, ResumeError
 from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocols_dir, load_protocol
-from bibr_tui.study.records import Session, SessionStore, new_participant_id, new_session_id, utc_now
+from bibr_tui.study.records import (
+    SCHEMA_VERSION,
+    STOP_REASONS,
+    Session,
+    SessionStore,
+    new_participant_id,
+    new_session_id,
+    utc_now,
+)
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import World, get_motion, make_world
 
@@ -29,6 +37,14 @@ DEFAULT_TICK_MS = 20
 #: The shortest tick period accepted: below it the event loop cannot hold the schedule.
 MIN_TICK_MS = 5.0
 DEFAULT_TIME_LIMIT_S = 60.0
+
+
+class SessionExists(BibrError, FileExistsError):
+    """A new session's id is taken in the data dir (a session file is never overwritten)."""
+
+
+class BadTick(BibrError, ValueError):
+    """A tick period the event loop cannot hold (``--tick-ms``)."""
 
 
 def with_motion(plan: list[GameSpec], motion: str | None) -> list[GameSpec]:
@@ -54,130 +70,115 @@ class GameSummary:
 
 
 class StudyRun:
-    def __init__(self, protocol: Protocol, store: SessionStore, *, participant_id: str | None = None,
-                 condition: str | None = None, seed: int | None = None, tick_ms: float | None = None,
-                 time_limit_s: float = DEFAULT_TIME_LIMIT_S, simulated: bool = False,
-                 session_id: str | None = None, balanced_in_process: bool = False, motion: str | None = None):
+    """One session: its protocol, where it is saved, its plan of games and the games played so far.
+
+    Built by :meth:`new` (a new session) or :meth:`resume` (one read back from its file); ``__init__``
+    only puts together parts that are already built and checked."""
+
+    def __init__(self, protocol: Protocol, store: SessionStore, session: Session, plan: list[GameSpec],
+                 worlds: list[World], *, tick_ms: float, time_limit_s: float, lock=None,
+                 saved_dev: int | None = None):
         self.protocol = protocol
         self.store = store
-        self.seed = int(seed) if seed is not None else secrets.randbits(31)
+        self.session = session
+        self.plan = plan
+        self.worlds = worlds
+        self.tick_ms = tick_ms
+        self.time_limit_s = time_limit_s
+        #: taken with the first write (so the first frame need not wait for it), held to the end
+        self._lock = lock
+        #: the device of the sessions folder at the first save: a save finding it gone, or on another
+        #: device (its disk unmounted), fails instead of writing somewhere nobody will look
+        self._saved_dev = saved_dev
+
+    @property
+    def seed(self) -> int:
+        return self.session.seed
+
+    @property
+    def condition(self) -> str:
+        return self.session.condition
+
+    # --- a new session ----------------------------------------------------------------
+    @classmethod
+    def new(cls, protocol: Protocol, store: SessionStore, *, participant_id: str | None = None,
+            condition: str | None = None, seed: int | None = None, tick_ms: float | None = None,
+            time_limit_s: float = DEFAULT_TIME_LIMIT_S, simulated: bool = False,
+            session_id: str | None = None, balanced_in_process: bool = False,
+            motion: str | None = None) -> "StudyRun":
+        """A new session of ``protocol``, not yet saved (the first save writes it and takes its lock).
+
+        ``condition`` forces the condition, else the protocol's assignment chooses it (``balanced``: from
+        the data dir's other sessions, unless ``balanced_in_process``, when the caller balances);
+        ``motion`` puts every game in that motion model. Raises SessionExists when ``session_id`` is taken
+        (a session file is never overwritten), and before the participant starts ConditionError,
+        MapError, MotionError or BadTick when the condition, a map, the motion model or the tick cannot be
+        played (all BibrErrors)."""
+        seed = int(seed) if seed is not None else secrets.randbits(31)
         pid = participant_id or new_participant_id()
         sid = session_id or new_session_id(pid)
         if store.path_for(sid).exists():
-            raise FileExistsError(f"session {sid} exists already in {store.sessions_dir}; it is never overwritten")
+            raise SessionExists(f"session {sid} exists already in {store.sessions_dir}; it is never overwritten")
         assignment = "forced" if condition is not None else protocol.assignment
         if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1 \
                 and not balanced_in_process:
             store.ensure()
             condition = balanced_condition(store.data_dir, protocol.name, protocol.conditions,
                                            participant=pid, session_id=sid)
-        self.condition = protocol.choose_condition(self.seed, condition)
-        self.plan: list[GameSpec] = with_motion(protocol.plan(self.seed, self.condition), motion)
+        condition = protocol.choose_condition(seed, condition)
+        plan = with_motion(protocol.plan(seed, condition), motion)
         # Load every map now: a broken map, or one too large for its motion model, is an error before
         # the participant starts.
-        self.worlds: list[World] = [make_world(resolve_map(spec.map), spec.settings.motion) for spec in self.plan]
+        worlds = _worlds(plan)
         main = get_motion(motion or protocol.settings.motion)
-        self.tick_ms = float(tick_ms) if tick_ms is not None else main.tick_ms
-        if self.tick_ms < MIN_TICK_MS:
-            raise ValueError(f"a tick of {self.tick_ms:g} ms is too short for this machine to hold; "
-                             f"use at least {MIN_TICK_MS:g} ms")
-        self.time_limit_s = time_limit_s
-        s = protocol.settings
-        self.session = Session(
+        tick_ms = float(tick_ms) if tick_ms is not None else main.tick_ms
+        if tick_ms < MIN_TICK_MS:
+            raise BadTick(f"a tick of {tick_ms:g} ms is too short for this machine to hold; "
+                          f"use at least {MIN_TICK_MS:g} ms")
+        session = Session(
             session_id=sid,
             participant_id=pid,
             protocol=protocol.name,
-            condition=self.condition,
-            seed=self.seed,
+            condition=condition,
+            seed=seed,
             simulated=simulated,
-            protocol_source="bundled" if protocol.source in ("<builtin>",) or
-            Path(protocol.source).parent == bundled_protocols_dir() else protocol.source,
+            protocol_source=_protocol_source(protocol),
             assignment=assignment,
-            settings={
-                **main.to_json(),
-                # --motion given: every game of the session is in it (a resume keeps it so)
-                "motion_forced": motion is not None,
-                "tick_ms": self.tick_ms,
-                "demos_per_round": s.demos_per_round,
-                "max_rounds": s.max_rounds,
-                "n_estimators": s.n_estimators,
-                "stop_on_success": s.stop_on_success,
-                "aggregate_rounds": s.aggregate_rounds,
-                "time_limit_s": time_limit_s,
-                "horizon_per_free_cell": s.horizon_per_free_cell,
-                "bibr_first": s.bibr_first,
-                "untrained": s.untrained,
-            },
+            settings=_session_settings(protocol, main.to_json(), motion_forced=motion is not None,
+                                       tick_ms=tick_ms, time_limit_s=time_limit_s),
         )
-        self._next = 0
-        #: taken with the first write (so the first frame need not wait for it), held to the end
-        self._lock = None
-        #: the device of the sessions folder at the first save: a save finding it gone, or on another
-        #: device (its disk unmounted), fails instead of writing somewhere nobody will look
-        self._saved_dev: int | None = None
+        return cls(protocol, store, session, plan, worlds, tick_ms=tick_ms, time_limit_s=time_limit_s)
 
     # --- resume -------------------------------------------------------------------
     @classmethod
     def resume(cls, store: SessionStore, session_id: str, protocol: Protocol | None = None) -> "StudyRun":
-        """Continue an unfinished session at its first unfinished demonstration."""
-        from bibr_tui.study.records import SCHEMA_VERSION
-
+        """Continue an unfinished session at its first unfinished demonstration (``protocol``: the one it
+        ran, else read from where the record says). Raises ResumeError when the record cannot be
+        continued with this protocol, SessionBusy when another process has it open."""
         rec = store.load(session_id)
-        if rec.get("schema_version") != SCHEMA_VERSION:
-            raise ResumeError(f"session {session_id}: schema version {rec.get('schema_version')!r}; this bibr-tui "
-                              f"resumes version {SCHEMA_VERSION} (older sessions still load, report and replay)")
-        if rec.get("finished_at"):
-            raise ResumeError(f"session {session_id} is finished; nothing to resume")
-        if protocol is None:
-            src = rec.get("protocol_source", "bundled")
-            if rec["protocol"] == "play":
-                raise ResumeError("sessions of 'bibr-tui play' cannot be resumed; start a new game")
-            protocol = load_protocol(rec["protocol"] if src == "bundled" else src)
-        if protocol.name != rec["protocol"]:
-            raise ResumeError(f"session {session_id} ran protocol {rec['protocol']!r}, not {protocol.name!r}")
-        self = cls.__new__(cls)
-        self._lock = store.lock(rec["session_id"])
-        self.protocol = protocol
-        self.store = store
-        self.seed = int(rec["seed"])
-        self.condition = rec["condition"]
-        st = rec["settings"]
-        self.plan = with_motion(protocol.plan(self.seed, self.condition),
-                                st["motion"] if st.get("motion_forced") else None)
-        self.worlds = [make_world(resolve_map(spec.map), spec.settings.motion) for spec in self.plan]
-        self.tick_ms = st["tick_ms"]
-        self.time_limit_s = st.get("time_limit_s", DEFAULT_TIME_LIMIT_S)
-        self.session = Session(
-            session_id=rec["session_id"], participant_id=rec["participant_id"], protocol=rec["protocol"],
-            condition=rec["condition"], seed=self.seed, settings=dict(st), simulated=rec["simulated"],
-            survey=rec.get("survey"), started_at=rec["started_at"], app_version=rec["app_version"],
-            protocol_source=rec.get("protocol_source", "bundled"), assignment=rec.get("assignment", "random"),
-            # a resumed session runs again: stopped_by is set anew when this run stops; the history stays
-            stops=list(rec.get("stops") or []), moves=list(rec.get("moves") or []),
-        )
-        self._saved_dev = _folder_dev(store.sessions_dir)
-        if len(rec["games"]) > len(self.plan):
-            raise ResumeError(f"session {session_id} has more games than protocol {protocol.name!r}")
-        for k, grec in enumerate(rec["games"]):
-            spec = self.plan[k]
-            if (grec["label"], grec["method"]) != (spec.label, spec.method):
-                raise ResumeError(f"game {k + 1} of {session_id} is {grec['label']}/{grec['method']}, "
-                                  f"the protocol says {spec.label}/{spec.method}")
-            # the stalls of a rollout's animation (the UI's, docs/data-format.md) are not part of what
-            # retraining reproduces: compared without them, then put back
-            stalls = {r["index"]: r["rollout"]["stalls"] for r in grec["rounds"]
-                      if r.get("rollout") and r["rollout"].get("stalls")}
-            if stalls:
-                grec = {**grec, "rounds": [{**r, "rollout": {k: v for k, v in r["rollout"].items() if k != "stalls"}}
-                                           if r["index"] in stalls else r for r in grec["rounds"]]}
-            game = Game.from_record(self.worlds[k], grec, seed=self.seed, index=k + 1, settings=spec.settings,
-                                    tick_ms=self.tick_ms)
-            for rnd in game.rounds:
-                if rnd.index in stalls and rnd.rollout is not None:
-                    set_stalls(rnd.rollout, stalls[rnd.index])
-            self.games.append(game)
-        self._next = len(self.games)
-        return self
+        protocol = _resumable_protocol(rec, session_id, protocol)
+        lock = store.lock(rec["session_id"])
+        try:
+            seed, condition, st = int(rec["seed"]), rec["condition"], rec["settings"]
+            plan = with_motion(protocol.plan(seed, condition), st["motion"] if st.get("motion_forced") else None)
+            worlds = _worlds(plan)
+            tick_ms = st["tick_ms"]
+            session = Session(
+                session_id=rec["session_id"], participant_id=rec["participant_id"], protocol=rec["protocol"],
+                condition=condition, seed=seed, settings=dict(st), simulated=rec["simulated"],
+                survey=rec.get("survey"), started_at=rec["started_at"], app_version=rec["app_version"],
+                protocol_source=rec.get("protocol_source", "bundled"), assignment=rec.get("assignment", "random"),
+                # a resumed session runs again: stopped_by is set anew when this run stops; the history stays
+                stops=list(rec.get("stops") or []), moves=list(rec.get("moves") or []),
+            )
+            session.games.extend(_games_from_record(rec, session_id, protocol, plan, worlds, seed=seed,
+                                                    tick_ms=tick_ms))
+        except BaseException:
+            _release(lock)
+            raise
+        return cls(protocol, store, session, plan, worlds, tick_ms=tick_ms,
+                   time_limit_s=st.get("time_limit_s", DEFAULT_TIME_LIMIT_S), lock=lock,
+                   saved_dev=_folder_dev(store.sessions_dir))
 
     # --- games ------------------------------------------------------------------
     @property
@@ -192,14 +193,24 @@ class StudyRun:
     def games_total(self) -> int:
         return len(self.plan)
 
+    @property
+    def games_started(self) -> int:
+        """How many games of the plan have been started (the next one is ``plan[games_started]``)."""
+        return len(self.games)
+
+    @property
+    def next_spec(self) -> GameSpec | None:
+        """The plan's next game, None when every game has been started."""
+        return self.plan[self.games_started] if self.games_started < len(self.plan) else None
+
     def next_game(self, *, save: bool = True) -> Game | None:
         """Start the next game of the plan (None when all are played); ``save=False``: the caller saves."""
-        if self._next >= len(self.plan):
+        spec = self.next_spec
+        if spec is None:
             return None
-        spec = self.plan[self._next]
-        self._next += 1
-        game = Game(self.worlds[self._next - 1], spec.method, label=spec.label, seed=self.seed,
-                    index=self._next, practice=spec.practice, settings=spec.settings, tick_ms=self.tick_ms)
+        k = self.games_started
+        game = Game(self.worlds[k], spec.method, label=spec.label, seed=self.seed,
+                    index=k + 1, practice=spec.practice, settings=spec.settings, tick_ms=self.tick_ms)
         self.games.append(game)
         if save:
             self.save()
@@ -264,8 +275,6 @@ class StudyRun:
     def stop(self, by: str) -> None:
         """Say why this run of the session ends before its end (``stopped_by``, and a line in ``stops``);
         a finished session is not stopped. The caller saves."""
-        from bibr_tui.study.records import STOP_REASONS
-
         if by not in STOP_REASONS:
             raise ValueError(f"unknown stop reason {by!r}")
         if self.session.finished_at or self.session.stopped_by is not None:
@@ -325,7 +334,7 @@ class StudyRun:
 
     def close(self) -> None:
         """Let another process open this session (the lock also goes when the process dies)."""
-        _release(getattr(self, "_lock", None))
+        _release(self._lock)
 
     @property
     def lock_note(self) -> str | None:
@@ -352,8 +361,80 @@ class StudyRun:
             ))
         return out
 
-    def describe(self) -> dict[str, Any]:
-        return {"session_id": self.session.session_id, "path": str(self.path), "condition": self.condition}
+
+def _worlds(plan: list[GameSpec]) -> list[World]:
+    return [make_world(resolve_map(spec.map), spec.settings.motion) for spec in plan]
+
+
+def _protocol_source(protocol: Protocol) -> str:
+    """"bundled" for the protocols that come with bibr-tui, else the protocol file's path."""
+    if protocol.source in ("<builtin>",) or Path(protocol.source).parent == bundled_protocols_dir():
+        return "bundled"
+    return protocol.source
+
+
+def _session_settings(protocol: Protocol, motion: dict[str, Any], *, motion_forced: bool, tick_ms: float,
+                      time_limit_s: float) -> dict[str, Any]:
+    """The record's ``settings``: the motion model's, then the protocol's that a resume needs again."""
+    s = protocol.settings
+    return {
+        **motion,
+        # --motion given: every game of the session is in it (a resume keeps it so)
+        "motion_forced": motion_forced,
+        "tick_ms": tick_ms,
+        "demos_per_round": s.demos_per_round,
+        "max_rounds": s.max_rounds,
+        "n_estimators": s.n_estimators,
+        "stop_on_success": s.stop_on_success,
+        "aggregate_rounds": s.aggregate_rounds,
+        "time_limit_s": time_limit_s,
+        "horizon_per_free_cell": s.horizon_per_free_cell,
+        "bibr_first": s.bibr_first,
+        "untrained": s.untrained,
+    }
+
+
+def _resumable_protocol(rec: dict[str, Any], session_id: str, protocol: Protocol | None) -> Protocol:
+    """The protocol to continue the session ``rec`` with; ResumeError when it cannot be continued."""
+    if rec.get("schema_version") != SCHEMA_VERSION:
+        raise ResumeError(f"session {session_id}: schema version {rec.get('schema_version')!r}; this bibr-tui "
+                          f"resumes version {SCHEMA_VERSION} (older sessions still load, report and replay)")
+    if rec.get("finished_at"):
+        raise ResumeError(f"session {session_id} is finished; nothing to resume")
+    if protocol is None:
+        src = rec.get("protocol_source", "bundled")
+        if rec["protocol"] == "play":
+            raise ResumeError("sessions of 'bibr-tui play' cannot be resumed; start a new game")
+        protocol = load_protocol(rec["protocol"] if src == "bundled" else src)
+    if protocol.name != rec["protocol"]:
+        raise ResumeError(f"session {session_id} ran protocol {rec['protocol']!r}, not {protocol.name!r}")
+    return protocol
+
+
+def _games_from_record(rec: dict[str, Any], session_id: str, protocol: Protocol, plan: list[GameSpec],
+                       worlds: list[World], *, seed: int, tick_ms: float) -> list[Game]:
+    """The record's games rebuilt (each retrained from its demonstrations) and checked against the plan."""
+    if len(rec["games"]) > len(plan):
+        raise ResumeError(f"session {session_id} has more games than protocol {protocol.name!r}")
+    games = []
+    for k, grec in enumerate(rec["games"]):
+        spec = plan[k]
+        if (grec["label"], grec["method"]) != (spec.label, spec.method):
+            raise ResumeError(f"game {k + 1} of {session_id} is {grec['label']}/{grec['method']}, "
+                              f"the protocol says {spec.label}/{spec.method}")
+        # the stalls of a rollout's animation (the UI's, docs/data-format.md) are not part of what
+        # retraining reproduces: compared without them, then put back
+        stalls = {r["index"]: r["rollout"]["stalls"] for r in grec["rounds"]
+                  if r.get("rollout") and r["rollout"].get("stalls")}
+        if stalls:
+            grec = {**grec, "rounds": [{**r, "rollout": {k: v for k, v in r["rollout"].items() if k != "stalls"}}
+                                       if r["index"] in stalls else r for r in grec["rounds"]]}
+        game = Game.from_record(worlds[k], grec, seed=seed, index=k + 1, settings=spec.settings, tick_ms=tick_ms)
+        for rnd in game.rounds:
+            if rnd.index in stalls and rnd.rollout is not None:
+                set_stalls(rnd.rollout, stalls[rnd.index])
+        games.append(game)
+    return games
 
 
 def save_error_text(exc: BaseException) -> str:

@@ -16,11 +16,12 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
+from bibr_tui.errors import BibrError
 from bibr_tui.study.game import Game
-from bibr_tui.study.headless import NoiseModel, geometric, noisy_demonstration, play_game  # noqa: F401 (re-exported)
+from bibr_tui.study.headless import NoiseModel, noisy_demonstration, play_game
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.records import SessionStore
-from bibr_tui.study.run import DEFAULT_TICK_MS, StudyRun
+from bibr_tui.study.run import DEFAULT_TICK_MS, SessionExists, StudyRun
 from bibr_tui.study.seeds import derive
 
 
@@ -37,7 +38,7 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
         block = [c for c in protocol.conditions for _ in range(2)]
         random.Random(derive(seed, "assignment", block_no)).shuffle(block)
         condition = block[pos]
-    run = StudyRun(protocol, store, participant_id=pid, session_id=sid, condition=condition, seed=pseed,
+    run = StudyRun.new(protocol, store, participant_id=pid, session_id=sid, condition=condition, seed=pseed,
                    tick_ms=tick_ms, simulated=True, balanced_in_process=True, motion=motion)
     run.session.settings["noise"] = asdict(noise)
 
@@ -54,8 +55,10 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
 SAVE_RETRY_S = (0.2, 0.5, 1.0, 2.0)
 
 
-class SaveFailed(OSError):
+class SaveFailed(BibrError, OSError):
     """A simulated session could not be saved after every retry."""
+
+    exit_code = 1
 
 
 def retrying_save(save: Callable[[], Path], path: Path) -> Path:
@@ -98,8 +101,8 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
     clash = [session_id_for(protocol, seed, n) for n in range(1, participants + 1)
              if store.path_for(session_id_for(protocol, seed, n)).exists()]
     if clash:
-        raise FileExistsError(f"{len(clash)} simulated session(s) with seed {seed} exist already in "
-                              f"{store.sessions_dir} (e.g. {clash[0]}); use another --seed or --data-dir")
+        raise SessionExists(f"{len(clash)} simulated session(s) with seed {seed} exist already in "
+                            f"{store.sessions_dir} (e.g. {clash[0]}); use another --seed or --data-dir")
     tasks = [(protocol, str(store.data_dir), seed, n, noise, tick_ms, condition, motion)
              for n in range(1, participants + 1)]
     out: list[str] = []

@@ -10,13 +10,12 @@ from pathlib import Path
 from textual.app import App
 from textual.binding import Binding
 
-from bibr_tui.study.game import Game, ResumeError
+from bibr_tui.errors import BibrError
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.records import SessionBusy, SessionStore, find_leftovers, new_participant_id, scan_sessions
 from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun, save_error_text
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen, SaveFailedScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen
-
 
 #: Seconds a card stays up in autoplay.
 AUTO_CARD_S = 1.0
@@ -25,6 +24,40 @@ SAVE_RETRY_S = 3.0
 #: The signals that end the app: the demonstration in progress is kept as abandoned, the session saved
 #: and its lock released (SIGINT: only from outside, e.g. ``kill -INT``; Ctrl+C is a key in the app).
 STOP_SIGNALS = ("SIGTERM", "SIGHUP", "SIGINT")
+#: the worker group of the study flow
+FLOW = "flow"
+#: what the card between two games says of the game that ended
+GAME_END = {"succeeded": "The learned policy succeeded.", "rounds_exhausted": "All rounds are used.",
+            "abandoned": "The game was given up."}
+
+
+def stage_of(study: StudyRun) -> str:
+    """Where a session stands: "instructions" (no game started), "games" (a game to play or to go on
+    with), "survey" (every game over), "thanks" (the survey answered or the session finished)."""
+    if study.session.finished_at or study.session.survey:
+        return "thanks"
+    if not study.games:
+        return "instructions"
+    if study.next_spec is not None or not study.games[-1].over:
+        return "games"
+    return "survey"
+
+
+def study_methods(study: StudyRun) -> list[str]:
+    """The methods the participant will use (the practice game's only if there is nothing else)."""
+    return [spec.method for spec in study.plan if not spec.practice] or [spec.method for spec in study.plan]
+
+
+def resume_card(study: StudyRun) -> tuple[str, str]:
+    """The card that says where a resumed session goes on."""
+    game = study.current_game
+    assert game is not None
+    rnd = game.current_round
+    where = (f"Game {game.index} of {study.games_total} ({game.label}), round {rnd.index}, "
+             f"demonstration {len(rnd.complete) + 1} of {game.settings.demos_per_round}.")
+    return (f"Resuming session {study.session.session_id}",
+            f"Participant {study.session.participant_id}. Continuing at: {where}\n\n"
+            "The learned policies were rebuilt from the stored demonstrations.")
 
 
 @dataclass
@@ -52,6 +85,16 @@ class AppConfig:
     exit_after: bool = False
     #: handle SIGTERM, SIGHUP and SIGINT (None: when the app runs in a terminal, not under Pilot)
     handle_signals: bool | None = None
+    #: a participant sees only their own session: no data path, no list of other sessions, no resume
+    #: (``bibr-tui serve`` turns it on; the researcher resumes from a terminal)
+    kiosk: bool = False
+    #: how the keys reach the app: "terminal", or "web" (a browser through ``bibr-tui serve``; network
+    #: delay enters the key timing). Recorded with every demonstration's timing.
+    transport: str = "terminal"
+
+
+TRANSPORTS = ("terminal", "web")
+#: the quit key per transport (a browser takes Ctrl+Q for itself: Firefox quits on it)
 
 
 class BibrApp(App[None]):
@@ -59,6 +102,8 @@ class BibrApp(App[None]):
     TITLE = "bibr-tui"
     ENABLE_COMMAND_PALETTE = False
     BINDINGS = [Binding("ctrl+q", "request_quit", "Quit", priority=True)]
+    #: the quit key as the screens write it
+    QUIT_KEY_TEXT = "Ctrl+Q"
 
     def __init__(self, config: AppConfig):
         super().__init__()
@@ -83,134 +128,143 @@ class BibrApp(App[None]):
         if config.theme:
             self.theme = config.theme
 
+    @property
+    def quit_key_text(self) -> str:
+        return self.QUIT_KEY_TEXT
+
+    def watch_app_focus(self, focused: bool) -> None:
+        """The terminal window or the browser tab lost the focus (another window, a hidden tab): the
+        blocks stop, and go on after the usual countdown when it is back."""
+        for screen in self.game_screens():
+            screen.focus_changed(focused)
+
     def on_mount(self) -> None:
         handle = self.config.handle_signals
         if handle or (handle is None and not self.is_headless):
             self._install_signal_handlers()
-        if self.config.resume is not None:
-            self.continue_run(self.config.resume)
-        elif self.config.skip_welcome:
-            self.start_run(self.config.participant or new_participant_id())
-        else:
-            from bibr_tui.ui.screens.welcome import WelcomeScreen
-
-            unfinished, unreadable = scan_sessions(self.store)
-            self.push_screen(WelcomeScreen(
-                leftovers=find_leftovers(self.store.data_dir),
-                participant=self.config.participant or new_participant_id(),
-                consent=self.config.protocol.consent,
-                data_dir=str(self.store.sessions_dir),
-                on_start=self.start_run,
-                unfinished=unfinished,
-                unreadable=unreadable,
-                on_resume=self.resume_session,
-            ))
-
-    def resume_session(self, session_id: str) -> None:
-        try:
-            study = StudyRun.resume(self.store, session_id)
-        except (ResumeError, FileNotFoundError, ValueError, SessionBusy) as exc:
-            self.notify(str(exc), severity="error", markup=False, timeout=8)
-            return
-        self.continue_run(study)
-
-    def continue_run(self, study: StudyRun) -> None:
-        """Carry on a resumed session at its first unfinished demonstration."""
-        self.study = study
-        self._show_lock_note()
-        game = study.current_game
-        if game is not None and not game.over:
-            rnd = game.current_round
-            where = (f"Game {game.index} of {study.games_total} ({game.label}), round {rnd.index}, "
-                     f"demonstration {len(rnd.complete) + 1} of {game.settings.demos_per_round}.")
-            intro = (f"Resuming session {study.session.session_id}",
-                     f"Participant {study.session.participant_id}. Continuing at: {where}\n\n"
-                     "The learned policies were rebuilt from the stored demonstrations.")
-            from bibr_tui.ui.screens.game import GameScreen
-
-            self.switch_or_push(GameScreen(study, game, self.game_done, manual=self.config.manual_clock,
-                                           intro=intro))
-        elif study._next < study.games_total:
-            self.next_game()
-        else:
-            self.after_games()
+        self.start_flow(self.config.resume)
 
     # --- the flow --------------------------------------------------------------------------
-    def start_run(self, participant_id: str) -> None:
-        c = self.config
-        self.study = StudyRun(c.protocol, self.store, participant_id=participant_id, condition=c.condition,
-                            seed=c.seed, tick_ms=c.tick_ms, time_limit_s=c.time_limit_s, motion=c.motion)
-        # nothing is recorded yet: the first file can wait until the first frame is on screen
-        self.call_after_refresh(self.save_study)
-        methods = [spec.method for spec in self.study.plan if not spec.practice] or \
-            [spec.method for spec in self.study.plan]
-        self.switch_or_push(InstructionsScreen(world=self.study.worlds[0], methods=methods, on_begin=self.next_game,
-                                               extra=self.config.protocol.instructions,
-                                               tick_ms=self.study.tick_ms))
-        if self.config.autoplay:
-            self.set_timer(AUTO_CARD_S, self.next_game)
+    def start_flow(self, study: StudyRun | None = None, *, at: str | None = None,
+                   participant: str | None = None) -> None:
+        """Run the study flow (:meth:`flow`) in a worker: for ``study`` where it stands, else a new session
+        (``participant`` given: no welcome screen). ``at`` ("games", "survey", "thanks") starts it there
+        instead (tests jump to the survey with it). A flow already running is cancelled and its screens
+        closed."""
+        for worker in self.workers:
+            if worker.group == FLOW:
+                worker.cancel()
+        while len(self.screen_stack) > 1:
+            self.pop_screen()
+        self.run_worker(self.flow(study, at=at, participant=participant), group=FLOW, name="study flow",
+                        exclusive=True)
 
-    def switch_or_push(self, screen) -> None:
-        if len(self.screen_stack) > 1:
-            self.switch_screen(screen)
-        else:
-            self.push_screen(screen)
-
-    def next_game(self) -> None:
-        assert self.study is not None
-        game = self.study.next_game(save=False)
-        if game is None:
-            self.after_games()
-            return
-        from bibr_tui.ui.screens.game import GameScreen
-
-        def show() -> None:
-            self.switch_or_push(GameScreen(self.study, game, self.game_done, manual=self.config.manual_clock,
-                                           autoplay=self.config.autoplay))
-
-        self.save_study(show)
-
-    def game_done(self, game: Game) -> None:
-        assert self.study is not None
-        if self.study._next < self.study.games_total:
-            nxt = self.study.plan[self.study._next]
-            status = {"succeeded": "The learned policy succeeded.", "rounds_exhausted": "All rounds are used.",
-                      "abandoned": "The game was given up."}.get(game.status, "")
-            self.push_screen(CardScreen(f"{game.label} is over", f"{status}\n\nNext: the {nxt.label} game."),
-                             lambda _: self.next_game())
-        else:
-            self.after_games()
-
-    def after_games(self) -> None:
-        assert self.study is not None
-        if self.config.protocol.survey and self.study.survey_labels:
+    async def flow(self, study: StudyRun | None = None, *, at: str | None = None,
+                   participant: str | None = None) -> None:
+        """The whole study, one step after the other: welcome → instructions → the games → survey →
+        thanks; each screen is shown with ``push_screen_wait`` and dismisses with its result. A resumed
+        session enters the same walk where it stands (:func:`stage_of`)."""
+        resumed = study is not None
+        if study is None:
+            if participant is None and self.config.skip_welcome:
+                participant = self.config.participant or new_participant_id()
+            study = await self.new_or_resumed(participant)
+            resumed = study.session.games != []
+        self.study = study
+        self._show_lock_note()
+        stage = at or stage_of(study)
+        if stage == "instructions":
+            await self.show(InstructionsScreen(world=study.worlds[0], methods=study_methods(study),
+                                               extra=self.config.protocol.instructions, tick_ms=study.tick_ms))
+            stage = "games"
+        if stage == "games":
+            await self.play_games(study, resumed=resumed)
+            stage = "survey"
+        if stage == "survey" and self.config.protocol.survey and study.survey_labels:
             from bibr_tui.ui.screens.survey import SurveyScreen
 
-            self.switch_or_push(SurveyScreen(self.study.survey_labels, self.survey_done,
-                                             question=self.config.protocol.survey_question,
-                                             comment=self.config.protocol.survey_comment))
-        else:
-            self.show_thanks()
+            ratings, comments = await self.show(SurveyScreen(
+                study.survey_labels, question=self.config.protocol.survey_question,
+                comment=self.config.protocol.survey_comment))
+            study.set_survey(ratings, comments, save=False)
+        await self.thank(study)
 
-    def survey_done(self, ratings: dict[str, int], comments: dict[str, str]) -> None:
-        assert self.study is not None
-        self.study.set_survey(ratings, comments, save=False)
-        self.show_thanks()
+    async def show(self, screen):
+        """Push ``screen`` and wait for what it dismisses with."""
+        return await self.push_screen_wait(screen)
 
-    def show_thanks(self) -> None:
-        assert self.study is not None
+    async def new_or_resumed(self, participant: str | None) -> StudyRun:
+        """A new session for ``participant``, or (no participant) the welcome screen's choice: a new
+        session, or an unfinished one resumed (a resume that fails says why and shows the welcome again)."""
+        from bibr_tui.ui.screens.welcome import WelcomeScreen
+
+        while participant is None:
+            kiosk = self.config.kiosk
+            unfinished, unreadable = ([], []) if kiosk else scan_sessions(self.store)
+            choice, value = await self.show(WelcomeScreen(
+                leftovers=[] if kiosk else find_leftovers(self.store.data_dir),
+                participant=self.config.participant or new_participant_id(),
+                consent=self.config.protocol.consent.replace("Ctrl+Q", self.quit_key_text),
+                data_dir=None if kiosk else str(self.store.sessions_dir),
+                unfinished=unfinished, unreadable=unreadable))
+            if choice == "start":
+                participant = value
+                break
+            if self.config.kiosk:  # (the kiosk's welcome lists no sessions)
+                continue
+            try:
+                return StudyRun.resume(self.store, value)
+            except (BibrError, FileNotFoundError, ValueError) as exc:
+                self.notify(str(exc), severity="error", markup=False, timeout=8)
+        c = self.config
+        study = StudyRun.new(c.protocol, self.store, participant_id=participant, condition=c.condition, seed=c.seed,
+                             tick_ms=c.tick_ms, time_limit_s=c.time_limit_s, motion=c.motion)
+        # nothing is recorded yet: the first file can wait until the first frame is on screen
+        self.call_after_refresh(self.save_study)
+        return study
+
+    async def play_games(self, study: StudyRun, *, resumed: bool) -> None:
+        """Every game of the plan that is not over, each on its game screen; a card between games."""
+        from bibr_tui.ui.screens.game import GameScreen
+
+        game = study.current_game
+        intro = resume_card(study) if resumed and game is not None and not game.over else None
+        if intro is None:
+            game = None
+        while True:
+            if game is None:
+                game = study.next_game(save=False)
+                if game is None:
+                    return
+                await self.saved()
+            await self.show(GameScreen(study, game, manual=self.config.manual_clock, intro=intro,
+                                       autoplay=self.config.autoplay))
+            nxt = study.next_spec
+            if nxt is None:
+                return
+            await self.show(CardScreen(f"{game.label} is over",
+                                       f"{GAME_END.get(game.status, '')}\n\nNext: the {nxt.label} game."))
+            game, intro = None, None
+
+    async def thank(self, study: StudyRun) -> None:
+        """The session ends: saved, its lock released, the summary shown."""
         from bibr_tui.ui.screens.survey import ThanksScreen
 
-        study = self.study
         study.finish(save=False)
+        await self.saved()
+        study.close()
+        await self.push_screen(ThanksScreen(study.summaries(), None if self.config.kiosk else str(study.path),
+                                            record=study.session.to_json()))
+        if self.config.exit_after:
+            self.set_timer(AUTO_CARD_S, self.exit)
 
-        def thanks() -> None:
-            study.close()
-            self.switch_or_push(ThanksScreen(study.summaries(), str(study.path)))
-            if self.config.exit_after:
-                self.set_timer(AUTO_CARD_S, self.exit)
+    async def saved(self) -> None:
+        """Return once the session is safe on disk (at once, or after a failed save's dialog)."""
+        import asyncio
 
-        self.save_study(thanks)
+        done = asyncio.get_running_loop().create_future()
+        self.save_study(lambda: done.done() or done.set_result(None))
+        await done
 
     # --- saving -------------------------------------------------------------------------------
     def save_study(self, then: Callable[[], None] | None = None) -> bool:
@@ -296,6 +350,8 @@ class BibrApp(App[None]):
         if isinstance(self.screen, QuitScreen):
             return
         saved = str(self.study.path) if self.study is not None else None
+        if saved is not None and self.config.kiosk:
+            saved = "this study's data folder"
         self.push_screen(QuitScreen(saved, unsaved=self._save_screen is not None), self._quit_answer)
 
     def _quit_answer(self, quit_: bool | None) -> None:
@@ -306,7 +362,7 @@ class BibrApp(App[None]):
             self.exit()
             return
         for screen in self.game_screens():
-            screen.record_partial(save=False)
+            screen.record_partial()
         self.study.stop("quit")
         self.stopped_by = "quit"
         study = self.study
@@ -331,7 +387,10 @@ class BibrApp(App[None]):
         """SIGTERM, SIGHUP, SIGINT: keep the demonstration in progress as abandoned, save (in a rescue
         folder if the data dir fails), release the lock and leave (Textual restores the terminal)."""
         if self.stopped_by is not None and self.stopped_by != "quit":
-            return  # a second signal while leaving
+            # a second signal while leaving, or a signal after a crash or an unasked exit: everything
+            # was kept then; just leave
+            self.exit(return_code=128 + getattr(signal, name))
+            return
         self.stopped_by = name
         try:
             self._keep_everything(name)
@@ -345,7 +404,7 @@ class BibrApp(App[None]):
         if study is None:
             return
         for screen in self.game_screens():
-            screen.record_partial(save=False)
+            screen.record_partial()
         if not study.session.finished_at:
             study.stop(why)
         old = study.store.sessions_dir
@@ -358,6 +417,16 @@ class BibrApp(App[None]):
             self.rescued_to = path
             self.store = study.store
         study.close()
+
+    def on_exit_app(self, event) -> None:
+        """An exit the app did not ask for — textual-serve's page sends a quit message when its tab
+        closes, Textual turns it into this — keeps everything as a signal does (``stopped_by: "exit"``).
+        (Runs before Textual's own handler ends the message loop.)"""
+        study = self.study
+        if self.stopped_by is not None or self.quit_requested or study is None or study.session.finished_at:
+            return
+        self.stopped_by = "exit"
+        self._keep_everything("exit")
 
     # --- unexpected errors ----------------------------------------------------------------------
     def _handle_exception(self, error: Exception) -> None:
@@ -417,6 +486,16 @@ def write_crash_report(data_dir: Path, error: BaseException, session_id: str | N
     return path
 
 
+class WebBibrApp(BibrApp):
+    """The app in a browser (``bibr-tui serve``): Ctrl+X quits, since the browser takes Ctrl+Q."""
+
+    BINDINGS = [Binding("ctrl+q", "request_quit", "Quit", priority=True, show=False),
+                Binding("ctrl+x", "request_quit", "Quit", priority=True)]
+    QUIT_KEY_TEXT = "Ctrl+X"
+
+
 def create_app(config: AppConfig) -> BibrApp:
     """The one way to build the app: used by the CLI and by the tests."""
-    return BibrApp(config)
+    if config.transport not in TRANSPORTS:
+        raise ValueError(f"transport must be one of {', '.join(TRANSPORTS)}, not {config.transport!r}")
+    return WebBibrApp(config) if config.transport == "web" else BibrApp(config)

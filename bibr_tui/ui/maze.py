@@ -113,6 +113,33 @@ def _span(lo: int, hi: int, unit: int) -> tuple[int, int]:
     return lo // unit, (hi - 1) // unit
 
 
+def _coverage(lo: int, hi: int, u: int) -> list[tuple[int, int, int]]:
+    """Per character that ``[lo, hi)`` touches: (index, covered length, side) — side 0 full, 1 the
+    low part (left / top) covered, 2 the high part (right / bottom), 3 the middle."""
+    first, last = _span(lo, hi, u)
+    out = []
+    for c in range(first, last + 1):
+        a, b = max(lo, c * u), min(hi, (c + 1) * u)
+        side = 0 if (a == c * u and b == (c + 1) * u) else 1 if a == c * u else 2 if b == (c + 1) * u else 3
+        out.append((c, b - a, side))
+    return out
+
+
+def _edge(eighths: str, length: int, side: int, u: int, fill: str, key: str, rkey: str) -> tuple[str, str] | None:
+    """The character of a block's edge that covers ``length`` of ``u`` on one axis: blank, an eighth
+    block (``eighths``: LEFT or LOWER) as is or reversed (the complementary eighth, ``rkey``), or fill.
+    LEFT eighths are drawn as is for a left part (side 1); LOWER ones for a bottom part (side 2)."""
+    k = _eighths(length, u)
+    if side == 3:
+        return (fill, key) if 2 * length >= u else None
+    if k <= 0:
+        return None
+    if k >= 8:
+        return (fill, key)
+    as_is = 1 if eighths is LEFT else 2
+    return (eighths[k], key) if side == as_is else (eighths[8 - k], rkey)
+
+
 def block_glyphs(agent: int, rect: tuple[int, int, int, int], cw: int, ch: int, cell_px: int) -> dict[Char, Glyph]:
     """The characters of one block (see the module docstring). Blank characters are left out.
 
@@ -124,40 +151,16 @@ def block_glyphs(agent: int, rect: tuple[int, int, int, int], cw: int, ch: int, 
     x0, y0, x1, y1 = rect[0] * cw, rect[1] * ch, rect[2] * cw, rect[3] * ch
     fill = FILL[agent]
     key, rkey = f"agent{agent}", f"agent{agent}~"
-    cx_first, cx_last = _span(x0, x1, u)
-    cy_first, cy_last = _span(y0, y1, u)
-    cols = []  # per column: (x, covered length, side) — side: 0 full, 1 left part, 2 right part, 3 middle
-    for cx in range(cx_first, cx_last + 1):
-        a, b = max(x0, cx * u), min(x1, (cx + 1) * u)
-        side = 0 if (a == cx * u and b == (cx + 1) * u) else 1 if a == cx * u else 2 if b == (cx + 1) * u else 3
-        cols.append((cx, b - a, side))
-    rows = []  # per line: (y, covered length, side) — side: 0 full, 1 top part, 2 bottom part, 3 middle
-    for cy in range(cy_first, cy_last + 1):
-        a, b = max(y0, cy * u), min(y1, (cy + 1) * u)
-        side = 0 if (a == cy * u and b == (cy + 1) * u) else 1 if a == cy * u else 2 if b == (cy + 1) * u else 3
-        rows.append((cy, b - a, side))
+    cols = _coverage(x0, x1, u)
+    rows = _coverage(y0, y1, u)
 
     def horizontal(lx: int, sx: int) -> tuple[str, str] | None:
-        k = _eighths(lx, u)
-        if sx == 3:
-            return (fill, key) if 2 * lx >= u else None
-        if k <= 0:
-            return None
-        if k >= 8:
-            return (fill, key)
-        return (LEFT[k], key) if sx == 1 else (LEFT[8 - k], rkey)
+        return _edge(LEFT, lx, sx, u, fill, key, rkey)
 
     def vertical(ly: int, sy: int) -> tuple[str, str] | None:
-        k = _eighths(ly, u)
-        if sy == 3:
-            return (fill, key) if 2 * ly >= u else None
-        if k <= 0:
-            return None
-        if k >= 8:
-            return (fill, key)
         # the lower eighths: the block's top edge is in this line (bottom part covered) → as is;
         # its bottom edge (top part covered) → the complementary eighth, reversed
-        return (LOWER[k], key) if sy == 2 else (LOWER[8 - k], rkey)
+        return _edge(LOWER, ly, sy, u, fill, key, rkey)
 
     out: dict[Char, Glyph] = {}
     any_full = False

@@ -24,10 +24,9 @@ trajectories are measured whole).
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from typing import Any
-
-import json
 
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import ACTIONS, Actions, Positions, World, as_world
@@ -80,24 +79,14 @@ class Metrics:
         return {k: list(getattr(self, k)) for k in ("steps", "turns", "bumps", "collisions")}
 
 
-def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...], *,
-                    horizon: int | None = None, loop_start: int | None = None) -> Metrics:
-    """The metrics of the module docstring, from the per-tick record. With ``loop_start`` (a rollout
-    ended on a repeated state), ticks ``loop_start …`` repeat until ``horizon`` ticks are counted."""
-    w = as_world(world)
-    done = w.done
+def _count(done, seq, every: list[Metrics] | None = None) -> Metrics:
+    """The one counting loop of the metrics (module docstring) over the ticks ``seq``; with ``every``,
+    the metrics after each tick are appended to it too."""
     steps = [0, 0]
     turns = [0, 0]
     bumps = [0, 0]
     collisions = [0, 0]
     last: list[str | None] = [None, None]
-    seq: list[Tick] | tuple[Tick, ...] = ticks
-    if loop_start is not None and horizon is not None and len(ticks) < horizon:
-        n = len(ticks)
-        cycle = n - loop_start
-        if not 0 <= loop_start < n:
-            raise ValueError(f"loop_start {loop_start} outside the {n} recorded ticks")
-        seq = [*ticks, *(ticks[loop_start + (j - n) % cycle] for j in range(n, horizon))]
     for t in seq:
         for i in (0, 1):
             if not done(i, t.positions[i]):
@@ -109,7 +98,32 @@ def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...]
                 last[i] = a
             bumps[i] += t.bumped[i]
             collisions[i] += t.blocked[i]
+        if every is not None:
+            every.append(Metrics((steps[0], steps[1]), (turns[0], turns[1]), (bumps[0], bumps[1]),
+                                 (collisions[0], collisions[1])))
     return Metrics(tuple(steps), tuple(turns), tuple(bumps), tuple(collisions))  # type: ignore[arg-type]
+
+
+def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...], *,
+                    horizon: int | None = None, loop_start: int | None = None) -> Metrics:
+    """The metrics of the module docstring, from the per-tick record. With ``loop_start`` (a rollout
+    ended on a repeated state), ticks ``loop_start …`` repeat until ``horizon`` ticks are counted."""
+    w = as_world(world)
+    seq: list[Tick] | tuple[Tick, ...] = ticks
+    if loop_start is not None and horizon is not None and len(ticks) < horizon:
+        n = len(ticks)
+        cycle = n - loop_start
+        if not 0 <= loop_start < n:
+            raise ValueError(f"loop_start {loop_start} outside the {n} recorded ticks")
+        seq = [*ticks, *(ticks[loop_start + (j - n) % cycle] for j in range(n, horizon))]
+    return _count(w.done, seq)
+
+
+def metrics_by_tick(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...]) -> list[Metrics]:
+    """The metrics after 0, 1, …, len(ticks) ticks (a replay's counters at every tick)."""
+    out = [Metrics((0, 0), (0, 0), (0, 0), (0, 0))]
+    _count(as_world(world).done, ticks, out)
+    return out
 
 
 @dataclass

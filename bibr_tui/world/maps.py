@@ -27,6 +27,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from bibr_tui.errors import BibrError
+
 Cell = tuple[int, int]
 
 WALL = "#"
@@ -59,12 +61,16 @@ class MapProblem:
         return f"{self.path}:{self.line}:{self.col}: {self.message}"
 
 
-class MapError(ValueError):
+class MapError(BibrError, ValueError):
     """A map file that is not valid; carries every problem found."""
 
     def __init__(self, problems: list[MapProblem]):
         self.problems = problems
         super().__init__("\n".join(str(p) for p in problems))
+
+
+class MapNotFound(BibrError, FileNotFoundError):
+    """No bundled map and no file of that name."""
 
 
 @dataclass(frozen=True)
@@ -79,8 +85,6 @@ class GridMap:
     sha256: str
     source: str
     free: frozenset[Cell] = field(repr=False)
-    #: Line of the map file on which grid row 0 stands (for error messages).
-    first_grid_line: int = 1
 
     @property
     def height(self) -> int:
@@ -89,9 +93,6 @@ class GridMap:
     @property
     def width(self) -> int:
         return len(self.rows[0])
-
-    def is_free(self, cell: Cell) -> bool:
-        return cell in self.free
 
     @property
     def free_cells(self) -> list[Cell]:
@@ -134,120 +135,43 @@ def _decode(data: bytes, path: str) -> tuple[str | None, list[MapProblem]]:
     return text, []
 
 
+class _Problems(list):
+    """The problems found so far in one map file (``PATH:LINE:COL: message`` each)."""
+
+    def __init__(self, path: str):
+        super().__init__()
+        self.path = path
+
+    def add(self, line: int, col: int, message: str) -> None:
+        self.append(MapProblem(self.path, line, col, message))
+
+    def stop(self) -> MapError:
+        """The error to raise now: every problem so far."""
+        return MapError(list(self))
+
+    def check(self) -> None:
+        if self:
+            raise self.stop()
+
+
 def parse_map(data: bytes | str, path: str = "<map>") -> GridMap:
-    """Parse and validate a map; raise :class:`MapError` with every problem found."""
-    problems: list[MapProblem] = []
+    """Parse and validate a map; raise :class:`MapError` with every problem found.
 
-    def problem(line: int, col: int, message: str) -> None:
-        problems.append(MapProblem(path, line, col, message))
-
-    if isinstance(data, bytes):
-        if len(data) > MAX_FILE_BYTES:
-            raise MapError([MapProblem(path, 1, 1, f"file is {len(data)} bytes; a map is at most {MAX_FILE_BYTES}")])
-        text, problems = _decode(data, path)
-        if text is None:
-            raise MapError(problems)
-    else:
-        text = data
-    lines = text.replace("\r\n", "\n").split("\n")
-    while lines and lines[-1].strip() == "":
-        lines.pop()
-    if not lines:
-        raise MapError([MapProblem(path, 1, 1, "empty file")])
-
-    # Header: `key: value` lines, then one blank line, then the grid.
-    header: dict[str, str] = {}
-    i = 0
-    while i < len(lines) and lines[i].strip() != "":
-        line = lines[i]
-        key, sep, value = line.partition(":")
-        if not sep or key.strip() != key or not key:
-            break
-        if key not in HEADER_KEYS:
-            problem(i + 1, 1, f"unknown header key {key!r} (known: {', '.join(HEADER_KEYS)})")
-        elif key in header:
-            problem(i + 1, 1, f"duplicate header key {key!r}")
-        else:
-            header[key] = value.strip()
-        i += 1
-    if not header and not problems:
-        problem(1, 1, "missing header: the file must start with 'name: NAME', then a blank line, then the grid")
-        raise MapError(problems)
-    if "name" not in header:
-        problem(1, 1, "missing header key 'name'")
-    elif not NAME_RE.match(header["name"]):
-        problem(1, 1, f"map name {header['name']!r} must be 1-40 of a-z 0-9 _ - (starting with a letter or digit)")
-    if i < len(lines) and lines[i].strip() != "":
-        problem(i + 1, 1, "expected a blank line between the header and the grid")
-        raise MapError(problems)
-    while i < len(lines) and lines[i].strip() == "":
-        i += 1
-    first = i
+    The steps: the file's lines, the header, the grid's cells, one start and one goal per agent, and
+    every goal reachable (also with the other agent parked); each step reports every problem it
+    finds, and the file stops at the first step that found any it cannot get past."""
+    problems = _Problems(path)
+    lines = _lines(data, path)
+    header, first = _header(lines, problems)
     grid_lines = lines[first:]
-    if not grid_lines:
-        problem(len(lines) + 1, 1, "no grid after the header")
-        raise MapError(problems)
-
-    width = len(grid_lines[0])
-    starts: dict[int, list[Cell]] = {0: [], 1: []}
-    goals: dict[int, list[Cell]] = {0: [], 1: []}
-    free: set[Cell] = set()
-    for r, row in enumerate(grid_lines):
-        ln = first + r + 1
-        if row.strip() == "":
-            problem(ln, 1, "blank line inside the grid")
-            continue
-        if len(row) != width:
-            problem(ln, min(len(row), width) + 1, f"ragged row: {len(row)} cells, the first row has {width}")
-        for c, ch in enumerate(row):
-            if ch not in GRID_CHARS:
-                shown = repr(ch) if ch.isprintable() and ch != " " else f"U+{ord(ch):04X}"
-                problem(ln, c + 1, f"unknown character {shown} (use # . A B a b)")
-                continue
-            if ch != WALL:
-                free.add((r, c))
-            if ch in START_CHARS:
-                starts[START_CHARS[ch]].append((r, c))
-            elif ch in GOAL_CHARS:
-                goals[GOAL_CHARS[ch]].append((r, c))
-    height = len(grid_lines)
-    if not (MIN_SIDE <= height <= MAX_ROWS) or not (MIN_SIDE <= width <= MAX_COLS):
-        problem(first + 1, 1, f"grid is {height} rows x {width} columns; allowed {MIN_SIDE}-{MAX_ROWS} rows and {MIN_SIDE}-{MAX_COLS} columns")
-
-    def at(cell: Cell) -> tuple[int, int]:
-        return first + cell[0] + 1, cell[1] + 1
-
-    for agent in (0, 1):
-        start_ch = "AB"[agent]
-        goal_ch = "ab"[agent]
-        for kind, ch, cells in (("start", start_ch, starts[agent]), ("goal", goal_ch, goals[agent])):
-            if not cells:
-                problem(first + 1, 1, f"missing {kind} '{ch}' of {AGENT_NAMES[agent]}")
-            for extra in cells[1:]:
-                problem(*at(extra), f"duplicate {kind} '{ch}' of {AGENT_NAMES[agent]} (first at {at(cells[0])[0]}:{at(cells[0])[1]})")
-    if problems:
-        raise MapError(problems)
-
+    starts, goals, free = _scan_grid(grid_lines, first, problems)
+    _check_starts_and_goals(starts, goals, first, problems)
+    problems.check()
     start = (starts[0][0], starts[1][0])
     goal = (goals[0][0], goals[1][0])
     frozen = frozenset(free)
-    for agent in (0, 1):
-        other = 1 - agent
-        name = AGENT_NAMES[agent]
-        reach = _bfs(frozen, start[agent])
-        if goal[agent] not in reach:
-            problem(*at(goal[agent]), f"goal '{'ab'[agent]}' of {name} is unreachable from its start")
-            continue
-        # BIBR's round 1 holds the other agent at its start (paper Alg. 1, θ0), and
-        # a done agent stays on its goal: the task must stay solvable with either parked.
-        for parked, what in ((start[other], "start"), (goal[other], "goal")):
-            if parked == start[agent]:
-                continue
-            if goal[agent] not in _bfs(frozen - {parked}, start[agent]):
-                problem(*at(goal[agent]), f"goal '{'ab'[agent]}' of {name} is unreachable while {AGENT_NAMES[other]} stands on its {what}")
-    if problems:
-        raise MapError(problems)
-
+    _check_reachable(frozen, start, goal, first, problems)
+    problems.check()
     return GridMap(
         name=header["name"],
         description=header.get("description", ""),
@@ -257,8 +181,130 @@ def parse_map(data: bytes | str, path: str = "<map>") -> GridMap:
         sha256=layout_sha256(grid_lines),
         source=path,
         free=frozen,
-        first_grid_line=first + 1,
     )
+
+
+def _lines(data: bytes | str, path: str) -> list[str]:
+    """The file's lines (bytes: at most MAX_FILE_BYTES of UTF-8), trailing blank lines dropped."""
+    if isinstance(data, bytes):
+        if len(data) > MAX_FILE_BYTES:
+            raise MapError([MapProblem(path, 1, 1, f"file is {len(data)} bytes; a map is at most {MAX_FILE_BYTES}")])
+        text, decode_problems = _decode(data, path)
+        if text is None:
+            raise MapError(decode_problems)
+    else:
+        text = data
+    lines = text.replace("\r\n", "\n").split("\n")
+    while lines and lines[-1].strip() == "":
+        lines.pop()
+    if not lines:
+        raise MapError([MapProblem(path, 1, 1, "empty file")])
+    return lines
+
+
+def _header(lines: list[str], problems: _Problems) -> tuple[dict[str, str], int]:
+    """The header (``key: value`` lines, then a blank line) and the index of the grid's first line."""
+    header: dict[str, str] = {}
+    i = 0
+    while i < len(lines) and lines[i].strip() != "":
+        key, sep, value = lines[i].partition(":")
+        if not sep or key.strip() != key or not key:
+            break
+        if key not in HEADER_KEYS:
+            problems.add(i + 1, 1, f"unknown header key {key!r} (known: {', '.join(HEADER_KEYS)})")
+        elif key in header:
+            problems.add(i + 1, 1, f"duplicate header key {key!r}")
+        else:
+            header[key] = value.strip()
+        i += 1
+    if not header and not problems:
+        problems.add(1, 1, "missing header: the file must start with 'name: NAME', then a blank line, then the grid")
+        raise problems.stop()
+    if "name" not in header:
+        problems.add(1, 1, "missing header key 'name'")
+    elif not NAME_RE.match(header["name"]):
+        problems.add(1, 1, f"map name {header['name']!r} must be 1-40 of a-z 0-9 _ - (starting with a letter or "
+                           "digit)")
+    if i < len(lines) and lines[i].strip() != "":
+        problems.add(i + 1, 1, "expected a blank line between the header and the grid")
+        raise problems.stop()
+    while i < len(lines) and lines[i].strip() == "":
+        i += 1
+    if i == len(lines):
+        problems.add(len(lines) + 1, 1, "no grid after the header")
+        raise problems.stop()
+    return header, i
+
+
+def _scan_grid(grid_lines: list[str], first: int, problems: _Problems
+               ) -> tuple[dict[int, list[Cell]], dict[int, list[Cell]], set[Cell]]:
+    """Every start, goal and free cell of the grid (``first``: its first line's index in the file)."""
+    width = len(grid_lines[0])
+    starts: dict[int, list[Cell]] = {0: [], 1: []}
+    goals: dict[int, list[Cell]] = {0: [], 1: []}
+    free: set[Cell] = set()
+    for r, row in enumerate(grid_lines):
+        ln = first + r + 1
+        if row.strip() == "":
+            problems.add(ln, 1, "blank line inside the grid")
+            continue
+        if len(row) != width:
+            problems.add(ln, min(len(row), width) + 1, f"ragged row: {len(row)} cells, the first row has {width}")
+        for c, ch in enumerate(row):
+            if ch not in GRID_CHARS:
+                shown = repr(ch) if ch.isprintable() and ch != " " else f"U+{ord(ch):04X}"
+                problems.add(ln, c + 1, f"unknown character {shown} (use # . A B a b)")
+                continue
+            if ch != WALL:
+                free.add((r, c))
+            if ch in START_CHARS:
+                starts[START_CHARS[ch]].append((r, c))
+            elif ch in GOAL_CHARS:
+                goals[GOAL_CHARS[ch]].append((r, c))
+    height = len(grid_lines)
+    if not (MIN_SIDE <= height <= MAX_ROWS) or not (MIN_SIDE <= width <= MAX_COLS):
+        problems.add(first + 1, 1, f"grid is {height} rows x {width} columns; allowed {MIN_SIDE}-{MAX_ROWS} rows "
+                                   f"and {MIN_SIDE}-{MAX_COLS} columns")
+    return starts, goals, free
+
+
+def _at(first: int, cell: Cell) -> tuple[int, int]:
+    """A grid cell's (line, column) in the file."""
+    return first + cell[0] + 1, cell[1] + 1
+
+
+def _check_starts_and_goals(starts: dict[int, list[Cell]], goals: dict[int, list[Cell]], first: int,
+                            problems: _Problems) -> None:
+    """Exactly one start and one goal per agent."""
+    for agent in (0, 1):
+        start_ch = "AB"[agent]
+        goal_ch = "ab"[agent]
+        for kind, ch, cells in (("start", start_ch, starts[agent]), ("goal", goal_ch, goals[agent])):
+            if not cells:
+                problems.add(first + 1, 1, f"missing {kind} '{ch}' of {AGENT_NAMES[agent]}")
+            for extra in cells[1:]:
+                line, col = _at(first, cells[0])
+                problems.add(*_at(first, extra), f"duplicate {kind} '{ch}' of {AGENT_NAMES[agent]} (first at "
+                                                 f"{line}:{col})")
+
+
+def _check_reachable(free: frozenset[Cell], start: tuple[Cell, Cell], goal: tuple[Cell, Cell], first: int,
+                     problems: _Problems) -> None:
+    """Each goal reachable from its start, also while the other agent stands on its start or its goal."""
+    for agent in (0, 1):
+        other = 1 - agent
+        name = AGENT_NAMES[agent]
+        if goal[agent] not in _bfs(free, start[agent]):
+            problems.add(*_at(first, goal[agent]), f"goal '{'ab'[agent]}' of {name} is unreachable from its start")
+            continue
+        # BIBR's round 1 holds the other agent at its start (paper Alg. 1, θ0), and
+        # a done agent stays on its goal: the task must stay solvable with either parked.
+        for parked, what in ((start[other], "start"), (goal[other], "goal")):
+            if parked == start[agent]:
+                continue
+            if goal[agent] not in _bfs(free - {parked}, start[agent]):
+                problems.add(*_at(first, goal[agent]), f"goal '{'ab'[agent]}' of {name} is unreachable while "
+                                                       f"{AGENT_NAMES[other]} stands on its {what}")
 
 
 def layout_sha256(rows: list[str] | tuple[str, ...]) -> str:
@@ -315,4 +361,4 @@ def resolve_map(name_or_path: str) -> GridMap:
     if path.exists():
         return load_map(path)
     known = ", ".join(bundled) or "none"
-    raise FileNotFoundError(f"no bundled map or file named {name_or_path!r} (bundled: {known})")
+    raise MapNotFound(f"no bundled map or file named {name_or_path!r} (bundled: {known})")

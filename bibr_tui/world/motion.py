@@ -48,6 +48,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
+from bibr_tui.errors import BibrError
 from bibr_tui.world.maps import Cell, GridMap
 
 ACTIONS: tuple[str, ...] = ("up", "down", "left", "right")
@@ -72,7 +73,7 @@ class StepResult(NamedTuple):
     blocked: tuple[bool, bool]
 
 
-class MotionError(ValueError):
+class MotionError(BibrError, ValueError):
     """An unknown motion model, or a map it cannot take."""
 
 

@@ -40,78 +40,95 @@ def shortest_plan(world: World, agent: int) -> Plan | None:
     return _state_plan(world, agent)
 
 
-def _pixel_plan(world: World, agent: int) -> Plan | None:
-    """The pixel lattice as an array: a breadth-first search from the start and one from the goal
-    positions give the positions on some shortest plan; the fewest turns are then counted over those
-    alone, tick by tick. (A search over (position, heading) directly takes ten times as long, and
-    ``bibr-tui maps`` runs it for every bundled map.)"""
-    from collections import deque
+class _Lattice:
+    """The block's positions of the pixel world as flat arrays: index ``k = j * nx + i`` is the
+    position ``(off + step·i, off + step·j)``; ``fits[k]``: the block lies on floor there, ``done[k]``:
+    inside ``agent``'s goal."""
 
-    m = world.motion
-    s, b, cp = m.step_px, m.block_px, m.cell_px
-    off = ((cp - b) // 2) % s
-    nx = (world.map.width * cp - b - off) // s + 1
-    ny = (world.map.height * cp - b - off) // s + 1
-    free = world.map.free
-    spans: dict[tuple[int, int], bool] = {}
+    def __init__(self, world: World, agent: int):
+        m = world.motion
+        s, b, cp = m.step_px, m.block_px, m.cell_px
+        self.step = s
+        self.off = off = ((cp - b) // 2) % s
+        self.nx = nx = (world.map.width * cp - b - off) // s + 1
+        self.ny = ny = (world.map.height * cp - b - off) // s + 1
+        free = world.map.free
+        spans: dict[tuple[int, int], bool] = {}
 
-    def span(v: int) -> tuple[int, int]:
-        return (v // cp, (v + b - 1) // cp)
+        def span(v: int) -> tuple[int, int]:
+            return (v // cp, (v + b - 1) // cp)
 
-    fits = bytearray(nx * ny)
-    done = bytearray(nx * ny)
-    for j in range(ny):
-        r0, r1 = span(off + s * j)
-        for i in range(nx):
-            c0, c1 = span(off + s * i)
-            key = (r0 * 1000 + r1, c0 * 1000 + c1)
-            ok = spans.get(key)
-            if ok is None:
-                ok = spans[key] = all((r, c) in free for r in range(r0, r1 + 1) for c in range(c0, c1 + 1))
-            if ok:
-                k = j * nx + i
-                fits[k] = 1
-                done[k] = world.done(agent, (off + s * i, off + s * j))
-    moves = (("up", -nx), ("down", nx), ("left", -1), ("right", 1))
+        self.fits = bytearray(nx * ny)
+        self.done = bytearray(nx * ny)
+        for j in range(ny):
+            r0, r1 = span(off + s * j)
+            for i in range(nx):
+                c0, c1 = span(off + s * i)
+                key = (r0 * 1000 + r1, c0 * 1000 + c1)
+                ok = spans.get(key)
+                if ok is None:
+                    ok = spans[key] = all((r, c) in free for r in range(r0, r1 + 1) for c in range(c0, c1 + 1))
+                if ok:
+                    k = j * nx + i
+                    self.fits[k] = 1
+                    self.done[k] = world.done(agent, (off + s * i, off + s * j))
+        self.moves = (("up", -nx), ("down", nx), ("left", -1), ("right", 1))
 
-    def neighbours(k: int):
+    def index(self, pos: Position) -> int:
+        return ((pos[1] - self.off) // self.step) * self.nx + (pos[0] - self.off) // self.step
+
+    def neighbours(self, k: int):
+        nx = self.nx
         i = k % nx
-        for a, d in moves:
+        for a, d in self.moves:
             if (d == -1 and i == 0) or (d == 1 and i == nx - 1):
                 continue
             n = k + d
-            if 0 <= n < nx * ny and fits[n]:
+            if 0 <= n < nx * self.ny and self.fits[n]:
                 yield a, n
 
-    def bfs(sources: list[int]) -> list[int]:
-        dist = [-1] * (nx * ny)
+    def bfs(self, sources: list[int]) -> list[int]:
+        """Ticks from the nearest of ``sources`` to every position (-1: unreachable)."""
+        from collections import deque
+
+        dist = [-1] * (self.nx * self.ny)
         q = deque(sources)
         for k in sources:
             dist[k] = 0
         while q:
             k = q.popleft()
-            for _, n in neighbours(k):
+            for _, n in self.neighbours(k):
                 if dist[n] < 0:
                     dist[n] = dist[k] + 1
                     q.append(n)
         return dist
 
-    sx, sy = world.starts[agent]
-    start = ((sy - off) // s) * nx + (sx - off) // s
-    if done[start]:
+
+def _pixel_plan(world: World, agent: int) -> Plan | None:
+    """The pixel lattice as an array: a breadth-first search from the start and one from the goal
+    positions give the positions on some shortest plan; the fewest turns are then counted over those
+    alone, tick by tick. (A search over (position, heading) directly takes ten times as long, and
+    ``bibr-tui maps`` runs it for every bundled map.)"""
+    lat = _Lattice(world, agent)
+    start = lat.index(world.starts[agent])
+    if lat.done[start]:
         return Plan(agent, ())
-    from_start = bfs([start])
-    goals = [k for k in range(nx * ny) if done[k] and from_start[k] >= 0]
+    from_start = lat.bfs([start])
+    goals = [k for k in range(lat.nx * lat.ny) if lat.done[k] and from_start[k] >= 0]
     if not goals:
         return None
-    total = min(from_start[k] for k in goals)
-    to_goal = bfs(goals)
-    # fewest turns over the positions on shortest plans, layer by layer. Each state (k, heading) keeps
-    # (turns, rank, parent): rank orders the kept paths of a layer lexicographically in ACTIONS order,
-    # so ties go to the same plan as a search over every path would give.
+    headings = _fewest_turns(lat, start, min(from_start[k] for k in goals), lat.bfs(goals))
+    return None if headings is None else Plan(agent, headings)
+
+
+def _fewest_turns(lat: _Lattice, start: int, total: int, to_goal: list[int]) -> tuple[str, ...] | None:
+    """The headings of the shortest plan (``total`` ticks) with the fewest turns, over the positions on
+    shortest plans only, layer by layer. Each state (k, heading) keeps (turns, rank, parent): rank
+    orders the kept paths of a layer lexicographically in ACTIONS order, so ties go to the same plan
+    as a search over every path would give."""
     layers: list[dict[tuple[int, str], tuple[int, int, tuple[int, str] | None]]] = []
     first: dict[tuple[int, str], tuple[int, int, tuple[int, str] | None]] = {}
-    for a, n in neighbours(start):
+    for a, n in lat.neighbours(start):
         if to_goal[n] == total - 1:
             first[(n, a)] = (0, ACTIONS.index(a), None)
     layers.append(first)
@@ -120,7 +137,7 @@ def _pixel_plan(world: World, agent: int) -> Plan | None:
         nxt: dict[tuple[int, str], tuple[int, tuple[int, int], tuple[int, str]]] = {}
         for key, (turns, rank, _) in prev.items():
             k, h = key
-            for a, n in neighbours(k):
+            for a, n in lat.neighbours(k):
                 if to_goal[n] != to_goal[k] - 1:
                     continue
                 cand = (turns + (a != h), (rank, ACTIONS.index(a)), key)
@@ -129,7 +146,7 @@ def _pixel_plan(world: World, agent: int) -> Plan | None:
                     nxt[(n, a)] = cand
         by_path = sorted(nxt, key=lambda st: nxt[st][1])
         layers.append({st: (nxt[st][0], r, nxt[st][2]) for r, st in enumerate(by_path)})
-    ends = [(v[0], v[1], st) for st, v in layers[-1].items() if done[st[0]]]
+    ends = [(v[0], v[1], st) for st, v in layers[-1].items() if lat.done[st[0]]]
     if not ends:
         return None
     st: tuple[int, str] | None = min(ends)[2]
@@ -138,7 +155,7 @@ def _pixel_plan(world: World, agent: int) -> Plan | None:
         assert st is not None
         out.append(st[1])
         st = lay[st][2]
-    return Plan(agent, tuple(reversed(out)))
+    return tuple(reversed(out))
 
 
 def _state_plan(world: World, agent: int) -> Plan | None:

@@ -67,7 +67,7 @@ GLYPHS_TEXT = ("The left block is solid blue ███, its goal a square outlin
                "shaded yellow ▓▓▓, its goal a rounded outline ╭──╮. Walls are solid grey.")
 
 
-def help_text(world: World | GridMap, tick_ms: float) -> str:
+def help_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") -> str:
     import textwrap
 
     def para(text: str) -> str:
@@ -80,7 +80,7 @@ def help_text(world: World | GridMap, tick_ms: float) -> str:
         "  p           pause / resume (with a countdown)\n"
         "  r           restart the demonstration (kept as abandoned)\n"
         "  ? or F1     this help\n"
-        "  Ctrl+Q      quit (what you completed is saved)\n\n"
+        f"  {quit_key:<10s}  quit (what you completed is saved)\n\n"
         "How it works\n"
         + para("A demonstration starts with your first movement key. " + glide_text(world, tick_ms)
                + " It ends when your block(s) are inside their goals: the square outline ┌──┐ is the left "
@@ -100,9 +100,9 @@ class HelpScreen(ModalScreen[None]):
         Binding("enter", "close", "Close", show=False),
     ]
 
-    def __init__(self, world: World | GridMap, tick_ms: float):
+    def __init__(self, world: World | GridMap, tick_ms: float, *, quit_key: str = "Ctrl+Q"):
         super().__init__()
-        self.text = help_text(world, tick_ms)
+        self.text = help_text(world, tick_ms, quit_key)
 
     def compose(self) -> ComposeResult:
         # scrolls when the terminal is too short for it (80 x 24 just fits)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 from rich.text import Text
 from textual import events
 from textual.app import ComposeResult
@@ -17,15 +15,16 @@ from bibr_tui.study.run import GameSummary
 RATING_LABELS = ("1", "2", "3", "4", "5")
 
 
-class SurveyScreen(Screen[None]):
+class SurveyScreen(Screen[tuple[dict[str, int], dict[str, str]]]):
+    """The exit survey; dismisses with ``(ratings, comments)`` once every game is rated."""
+
     BINDINGS = [Binding("ctrl+s", "submit", "Submit")]
 
-    def __init__(self, labels: list[str], on_submit: Callable[[dict[str, int], dict[str, str]], None], *,
+    def __init__(self, labels: list[str], *,
                  question: str = "How difficult was it to give the demonstrations in the {label} game?",
                  comment: str = "Why? (optional)"):
         super().__init__()
         self.labels = labels
-        self.on_submit = on_submit
         self.question = question
         self.comment = comment
 
@@ -89,7 +88,8 @@ class SurveyScreen(Screen[None]):
             self.query_one("#survey-error", Static).update(
                 Text(f"Please rate every game (1-5). Missing: {', '.join(missing)}.", style="bold red"))
             return
-        self.on_submit(ratings, comments)
+        if self.is_current:
+            self.dismiss((ratings, comments))
 
 
 def _pair(p: tuple[int, int] | None) -> str:
@@ -97,21 +97,33 @@ def _pair(p: tuple[int, int] | None) -> str:
 
 
 class ThanksScreen(Screen[None]):
-    BINDINGS = [Binding("q", "app.quit", "Quit")]
+    BINDINGS = [Binding("q", "app.quit", "Quit"), Binding("v", "replay", "Watch again")]
 
-    def __init__(self, summaries: list[GameSummary], path: str, *, title: str = "Thank you!"):
+    def __init__(self, summaries: list[GameSummary], path: str | None, *, title: str = "Thank you!",
+                 record: dict | None = None):
         super().__init__()
         self.summaries = summaries
         self.path = path
         self.title_text = title
+        #: the finished session's record: ``v`` lists its demonstrations and rollouts to watch again
+        self.record = record
+
+    def action_replay(self) -> None:
+        if self.record is None:
+            return
+        from bibr_tui.ui.screens.replay import EpisodeListScreen
+
+        self.app.push_screen(EpisodeListScreen(self.record))
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="thanks"):
             yield Static(Text(self.title_text, style="bold"), classes="heading")
             yield Static(Text("Your games (left / right block, final rollout):"), classes="para")
             yield DataTable(id="summary", show_cursor=False, zebra_stripes=True)
-            yield Static(Text(f"Session file: {self.path}"), classes="para", id="session-path")
-            yield Static(Text("Press q to quit.", style="italic"), classes="para")
+            if self.path is not None:  # (not in kiosk mode)
+                yield Static(Text(f"Session file: {self.path}"), classes="para", id="session-path")
+            yield Static(Text("Press v to watch a demonstration or rollout again, q to quit." if self.record
+                              else "Press q to quit.", style="italic"), classes="para")
         yield Footer()
 
     def on_mount(self) -> None:

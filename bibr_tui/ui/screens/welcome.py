@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from pathlib import Path
 
 from rich.text import Text
 from textual import events
@@ -25,22 +25,23 @@ INTRO = (
 )
 
 
-class WelcomeScreen(Screen[None]):
+class WelcomeScreen(Screen[tuple[str, str]]):
+    """Consent and the participant id. Dismisses with ``("start", participant_id)`` or, for the
+    researcher, ``("resume", session_id)`` of an unfinished session."""
+
     BINDINGS = [Binding("ctrl+s", "start", "Start")]
 
-    def __init__(self, *, participant: str, consent: str, data_dir: str, on_start: Callable[[str], None],
-                 unfinished: list[dict] | None = None, on_resume: Callable[[str], None] | None = None,
+    def __init__(self, *, participant: str, consent: str, data_dir: str | None,
+                 unfinished: list[dict] | None = None,
                  unreadable: list[tuple[str, str]] | None = None, leftovers: list | None = None):
         super().__init__()
         self.participant = participant
         self.consent = consent
         self.data_dir = data_dir
-        self.on_start = on_start
         self.unfinished = unfinished or []
         self.unreadable = unreadable or []
         #: temporary files of interrupted saves (records.Leftover), listed with their age
         self.leftovers = leftovers or []
-        self.on_resume = on_resume
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="welcome"):
@@ -60,8 +61,9 @@ class WelcomeScreen(Screen[None]):
                 yield OptionList(*(Option(Text(f"{u['participant_id']}  ·  {u['protocol']}  ·  started "
                                                f"{u['started_at']}  ·  {u['session_id']}"), id=u["session_id"])
                                    for u in self.unfinished), id="unfinished")
-                with Center():
+                with Center(id="session-buttons"):
                     yield Button("Resume the selected session", id="resume")
+                    yield Button("Watch it again", id="replay")
             if self.unreadable:
                 lines = [f"{len(self.unreadable)} file(s) in the sessions folder cannot be read and are left as "
                          "they are (for the researcher):"]
@@ -77,7 +79,8 @@ class WelcomeScreen(Screen[None]):
                     lines.append(f"  … and {len(self.leftovers) - 10} more")
                 lines.append("Remove them with: bibr-tui clean --leftovers (add --dry-run to see the list first)")
                 yield Static(Text("\n".join(lines), style="yellow"), id="leftovers")
-            yield Static(Text(f"Data is stored in {self.data_dir}", style="dim"), id="data-dir")
+            if self.data_dir is not None:  # (not in kiosk mode)
+                yield Static(Text(f"Data is stored in {self.data_dir}", style="dim"), id="data-dir")
         yield Footer()
 
     def on_mount(self) -> None:
@@ -86,12 +89,27 @@ class WelcomeScreen(Screen[None]):
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "start":
             self.action_start()
-        elif event.button.id == "resume" and self.on_resume is not None:
+        elif event.button.id in ("resume", "replay"):
             opts = self.query_one("#unfinished", OptionList)
             if opts.highlighted is None:
                 self.notify("Select a session first.", markup=False)
                 return
-            self.on_resume(opts.get_option_at_index(opts.highlighted).id)
+            session_id = opts.get_option_at_index(opts.highlighted).id
+            if event.button.id == "resume":
+                self.dismiss(("resume", session_id))
+            else:
+                self.replay(session_id)
+
+    def replay(self, session_id: str) -> None:
+        """The researcher watches the demonstrations and rollouts of an unfinished session (read only)."""
+        from bibr_tui.ui.screens.replay import EpisodeListScreen, ReplayError, load_session
+
+        try:
+            record, _ = load_session(str(Path(self.data_dir or ".") / f"{session_id}.json"))
+        except ReplayError as exc:
+            self.notify(str(exc), severity="error", markup=False, timeout=8)
+            return
+        self.app.push_screen(EpisodeListScreen(record))
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         self.action_start()
@@ -105,7 +123,7 @@ class WelcomeScreen(Screen[None]):
                 Text(f"That id cannot be used: {PARTICIPANT_RULE}.", style="bold red"))
             self.query_one("#participant", Input).focus()
             return
-        self.on_start(pid)
+        self.dismiss(("start", pid))
 
 
 def method_text(method: str) -> str:
@@ -117,10 +135,10 @@ def method_text(method: str) -> str:
             "(arrow keys) while the left one does what it learned from you; and so on, alternating.")
 
 
-def keymap_text(world: World | GridMap, tick_ms: float) -> str:
+def keymap_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") -> str:
     return ("W A S D steer the left block, the arrow keys the right block. " + GLYPHS_TEXT + "\n\n"
             + glide_text(world, tick_ms) + " Walls stop a block (a bump), and so does the other block.\n\n"
-            "p pause · r restart · ? help · Ctrl+Q quit")
+            f"p pause · r restart · ? help · {quit_key} quit")
 
 
 #: Beside the map preview the text gets at least this many columns; narrower screens stack them.
@@ -128,16 +146,22 @@ TEXT_MIN_COLS = 32
 
 
 class InstructionsScreen(Screen[None]):
+    """How to play; Enter dismisses it (in autoplay it turns by itself, as the cards do)."""
+
     BINDINGS = [Binding("enter", "begin", "Begin")]
 
-    def __init__(self, *, world: World | GridMap, methods: list[str], on_begin: Callable[[], None], extra: str = "",
+    def __init__(self, *, world: World | GridMap, methods: list[str], extra: str = "",
                  tick_ms: float | None = None):
         super().__init__()
         self.world = as_world(world)
         self.tick_ms = tick_ms if tick_ms is not None else self.world.motion.tick_ms
         self.methods = methods
-        self.on_begin = on_begin
         self.extra = extra
+
+    def on_mount(self) -> None:
+        auto = getattr(self.app, "auto_continue_s", None)
+        if auto is not None:
+            self.set_timer(auto, self.action_begin)
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="instructions"):
@@ -145,7 +169,7 @@ class InstructionsScreen(Screen[None]):
             with Horizontal(id="instr-top"):
                 yield MazeView(self.world, id="instr-maze")
                 with Vertical(id="instr-keys"):
-                    yield Static(Text(keymap_text(self.world, self.tick_ms)), id="keymap")
+                    yield Static(Text(keymap_text(self.world, self.tick_ms, getattr(self.app, "quit_key_text", "Ctrl+Q"))), id="keymap")
             if len(set(self.methods)) > 1:
                 yield Static(Text("You will play one game with each method: " +
                                   " Then: ".join(method_text(m) for m in dict.fromkeys(self.methods))), classes="para")
@@ -172,4 +196,5 @@ class InstructionsScreen(Screen[None]):
         maze.fit(width, max(maze.min_size.height, height))
 
     def action_begin(self) -> None:
-        self.on_begin()
+        if self.is_current:
+            self.dismiss(None)

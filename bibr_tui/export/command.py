@@ -1,0 +1,367 @@
+"""``bibr-tui export``: the session files of one or more data dirs as tidy tables or datasets.
+
+The data dirs are read through :func:`bibr_tui.study.sources.iter_session_sources` (one record in
+memory at a time; duplicates across dirs used once, conflicts skipped and named), and each session
+is written out before the next is read. Nothing is ever written into a data dir: the export folder
+may not be one, nor lie inside one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from bibr_tui.errors import BibrError
+
+PROG = "bibr-tui"
+FORMATS = ("csv", "parquet", "minari", "npz")
+TABLE_FORMATS = ("csv", "parquet")
+MANIFEST = "manifest.json"
+DEFAULT_MINARI_NAME = "bibr/study"
+DEFAULT_NPZ_NAME = "demonstrations"
+#: rows-building errors of a record that passed the loader's checks but holds something unexpected
+_MALFORMED = (KeyError, TypeError, IndexError, ValueError, AttributeError)
+
+
+class ExportRefused(BibrError):
+    """The export folder cannot be used as it is (exit 2)."""
+
+
+def add_export_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``export`` on the sub-parsers of the ``bibr-tui`` command."""
+    p = sub.add_parser(
+        "export", help="the session files as tidy tables (CSV, Parquet) or imitation-learning datasets",
+        description="Write the sessions of one or more data dirs as tidy tables for pandas and R: sessions, "
+                    "games, rounds, episodes, ticks (one row per block per tick), keys (the raw key log), "
+                    "survey, and datadictionary.csv (docs/export.md); or, with --format minari / npz, as "
+                    "demonstration datasets. Data dirs are only read; a session file that cannot be used is "
+                    "named with the reason and skipped.")
+    p.add_argument("dir", metavar="DIR",
+                   help="the folder to write (created; refused if it exists and is not empty, unless --force); "
+                        "--format minari: the Minari datasets root")
+    p.add_argument("--data-dir", metavar="D", action="append", dest="data_dirs",
+                   help="a data dir to read; give it several times for several machines' copies (default: "
+                        "$BIBR_TUI_DATA_DIR or the user data folder)")
+    p.add_argument("--include-simulated", action="store_true",
+                   help="also export simulated sessions (bibr-tui simulate); left out by default")
+    p.add_argument("--format", choices=FORMATS, default="csv",
+                   help="csv (default) or parquet (needs the parquet extra): the tidy tables; minari: a Minari "
+                        "dataset (needs the datasets extra); npz: the trajectories in the layout of imitation's "
+                        "(numpy only)")
+    p.add_argument("--force", action="store_true",
+                   help="write into DIR even if it is not empty: csv / parquet replace the export's own files "
+                        "and leave other files alone; an existing Minari dataset or .npz file is never replaced")
+    p.add_argument("--name", metavar="NAME",
+                   help=f"--format minari: the datasets' name, [namespace/]name (default {DEFAULT_MINARI_NAME}: "
+                        f"datasets {DEFAULT_MINARI_NAME}-demos-v0 and -rollouts-v0); --format npz: the file's name "
+                        f"without .npz (default {DEFAULT_NPZ_NAME}: {DEFAULT_NPZ_NAME}.npz and "
+                        f"{DEFAULT_NPZ_NAME}-rollouts.npz)")
+    p.add_argument("--motion", choices=("pixels", "cells"), default=None,
+                   help="--format minari / npz: export the episodes of this motion model only (needed when the "
+                        "sessions mix both: their positions are in different units); the tables always hold both")
+    p.add_argument("--no-rollouts", action="store_true",
+                   help="--format minari / npz: the demonstrations only, without the learned policies' rollouts")
+    return p
+
+
+def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | None = None) -> int:
+    """The ``export`` command; returns its exit code. A :class:`BibrError` ends it with one line."""
+    from bibr_tui.study.records import resolve_data_dir
+
+    out = out or sys.stdout
+    warn = _warner(err)
+    data_dirs = [resolve_data_dir(d) for d in (args.data_dirs or [None])]
+    try:
+        if args.format in TABLE_FORMATS and (args.motion or args.no_rollouts or args.name):
+            raise BibrError(f"--name, --motion and --no-rollouts apply to --format minari and npz; the "
+                            f"{args.format} tables hold every episode of both motion models (filter on their "
+                            "motion column)")
+        if args.format in TABLE_FORMATS:
+            result = export_tables(data_dirs, Path(args.dir), fmt=args.format, include_simulated=args.include_simulated,
+                                   force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn)
+        else:
+            result = export_dataset(data_dirs, Path(args.dir), fmt=args.format, name=args.name, motion=args.motion,
+                                    include_simulated=args.include_simulated, include_rollouts=not args.no_rollouts,
+                                    force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn)
+    except BibrError as exc:
+        print(f"{PROG}: error: {exc}", file=err or sys.stderr)
+        return exc.exit_code
+    for line in result.lines():
+        print(line, file=out)
+    return 0
+
+
+def _warner(err: TextIO | None) -> Callable[[str], None]:
+    """Messages on ``err``, or on ``sys.stderr`` as it is when they come (the progress bar redirects it
+    so that they print above the bar)."""
+    def warn(message: str) -> None:
+        print(f"{PROG}: {message}", file=err or sys.stderr)
+    return warn
+
+
+# --- the export folder ----------------------------------------------------------------------------------
+
+
+def check_target(target: Path, data_dirs: Sequence[Path], *, force: bool) -> None:
+    """Refuse a target that is (inside) a data dir, is not a folder, or is a non-empty folder without
+    ``force``. Creates it when missing."""
+    real = Path(os.path.realpath(target))
+    for d in data_dirs:
+        rd = Path(os.path.realpath(d))
+        if real.is_relative_to(rd):
+            raise ExportRefused(f"{target} is inside the data dir {d}; nothing is written into a data dir, "
+                                "choose another folder")
+    if (real / "sessions").is_dir():
+        raise ExportRefused(f"{target} holds a sessions/ folder: it is a data dir; nothing is written into a "
+                            "data dir, choose another folder")
+    if target.exists() and not target.is_dir():
+        raise ExportRefused(f"{target} exists and is not a folder")
+    if target.is_dir():
+        try:
+            entries = [e for e in target.iterdir()]
+        except OSError as exc:
+            raise ExportRefused(f"cannot read {target}: {exc.strerror or exc}") from None
+        if entries and not force:
+            raise ExportRefused(f"{target} exists and is not empty ({len(entries)} entries); choose a new folder "
+                                "or add --force to replace the export's files in it")
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ExportRefused(f"cannot create {target}: {exc.strerror or exc}") from None
+
+
+# --- reading ----------------------------------------------------------------------------------------------
+
+
+@dataclass
+class Reading:
+    """What was read of the data dirs: the counts, and every file skipped with the reason."""
+
+    data_dirs: list[Path]
+    files: int = 0
+    sessions: int = 0
+    duplicates: list[tuple[str, list[str]]] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+
+    def describe(self) -> str:
+        """"exported 3 sessions (6 files in 2 data dirs; 2 skipped, 1 duplicate)"."""
+        return (f"exported {_n(self.sessions, 'session')} ({_n(self.files, 'file')} in "
+                f"{_n(len(self.data_dirs), 'data dir')}; {len(self.skipped)} skipped, "
+                f"{_n(len(self.duplicates), 'duplicate')})")
+
+    def to_json(self) -> dict[str, Any]:
+        return {"data_dirs": [str(d) for d in self.data_dirs], "files": self.files, "sessions": self.sessions,
+                "duplicates": [{"session_id": s, "copies": c} for s, c in self.duplicates],
+                "skipped": [{"path": p, "reason": why} for p, why in self.skipped]}
+
+
+def _distinct(data_dirs: Sequence[Path]) -> list[Path]:
+    from bibr_tui.study.sources import distinct_data_dirs
+
+    return distinct_data_dirs([Path(d) for d in data_dirs])
+
+
+def _n(count: int, word: str) -> str:
+    return f"{count} {word}{'s' if count != 1 else ''}"
+
+
+def _records(data_dirs: Sequence[Path], reading: Reading, *, include_simulated: bool,
+             warn: Callable[[str], None], advance: Callable[[int], None] = lambda n: None,
+             ) -> Iterator[tuple[Any, dict[str, Any]]]:
+    """``(source, record)`` of every usable session, naming each skipped file and each duplicate on
+    ``warn`` as it comes."""
+    from bibr_tui.study.sources import gc_paused, iter_session_sources, sessions_folder
+
+    for d in data_dirs:
+        if not sessions_folder(d).is_dir():
+            warn(f"no sessions/ folder in {d}: nothing read from it (is it a data dir?)")
+    with gc_paused():
+        for src in iter_session_sources(list(data_dirs), include_simulated=include_simulated):
+            n_files = 1 + len(src.duplicate_of)
+            reading.files += n_files
+            advance(n_files)
+            if src.duplicate_of:
+                copies = [str(src.path), *map(str, src.duplicate_of)]
+                reading.duplicates.append((src.session_id, copies))
+                warn(f"duplicate: session {src.session_id} is identical in {len(copies)} data dirs "
+                     f"({', '.join(copies)}); exported once, from {src.path}")
+            if src.record is None:
+                reading.skipped.append((str(src.path), src.problem or "unreadable"))
+                warn(f"skipped {src.path}: {src.problem}")
+                continue
+            yield src, src.record
+            del src
+
+
+def count_files(data_dirs: Sequence[Path]) -> int:
+    from bibr_tui.study.sources import session_paths
+
+    return sum(len(session_paths(d)) for d in _distinct(data_dirs))
+
+
+# --- tables ----------------------------------------------------------------------------------------------
+
+
+@dataclass
+class Exported:
+    target: Path
+    fmt: str
+    reading: Reading
+    counts: dict[str, int]
+    files: list[Path]
+
+    def lines(self) -> list[str]:
+        head = f"{self.reading.describe()} to {self.target} as {self.fmt}:"
+        width = max(map(len, self.counts))
+        return [head, *(f"  {name:<{width}}  {n:>10,} rows" for name, n in self.counts.items())]
+
+
+def export_tables(data_dirs: Sequence[Path], target: Path, *, fmt: str = "csv", include_simulated: bool = False,
+                  force: bool = False, progress: Callable[[int], Any] | None = None,
+                  warn: Callable[[str], None] = lambda m: None) -> Exported:
+    """Write the tidy tables of every usable session of ``data_dirs`` into ``target`` (module
+    docstrings of :mod:`.tables` and :mod:`.writers`). ``progress(total)`` gives a context manager
+    whose value is called with the number of files read so far, as they are read."""
+    from contextlib import nullcontext
+
+    from bibr_tui import __version__
+    from bibr_tui.export.dictionary import TABLE_BY_NAME
+    from bibr_tui.export.tables import session_rows
+    from bibr_tui.export.writers import SINKS, import_pyarrow, prepare
+    from bibr_tui.study.records import utc_now
+
+    if fmt == "parquet":
+        import_pyarrow()  # the missing extra is said before anything is written
+    data_dirs = _distinct(data_dirs)
+    check_target(target, data_dirs, force=force)
+    reading = Reading(data_dirs)
+    try:
+        sink = SINKS[fmt](target)
+    except OSError as exc:
+        raise BibrError(f"cannot write in {target}: {exc.strerror or exc}", exit_code=1) from None
+    try:
+        with (progress(count_files(data_dirs)) if progress else nullcontext(lambda n: None)) as advance:
+            for src, rec in _records(data_dirs, reading, include_simulated=include_simulated, warn=warn,
+                                     advance=advance):
+                try:
+                    rows = session_rows(rec, data_dir=str(src.data_dir), copies=1 + len(src.duplicate_of))
+                    prepared = {name: prepare(TABLE_BY_NAME[name], rs) for name, rs in rows.items()}
+                except _MALFORMED as exc:
+                    reading.skipped.append((str(src.path), f"malformed: {type(exc).__name__}: {exc}"))
+                    warn(f"skipped {src.path}: {reading.skipped[-1][1]}")
+                    continue
+                sink.add(prepared)
+                reading.sessions += 1
+                del src, rec, rows, prepared  # one record in memory at a time
+        files = sink.close()
+    except BaseException as exc:
+        sink.abort()
+        if isinstance(exc, OSError):  # a full disk, a folder gone: the export is incomplete, nothing is left of it
+            raise BibrError(f"cannot write in {target}: {exc.strerror or exc}; the export was not completed and "
+                            "its partial files were removed", exit_code=1) from None
+        raise
+    manifest = {"app_version": __version__, "exported_at": utc_now(), "format": fmt,
+                "include_simulated": include_simulated, **reading.to_json(), "rows": dict(sink.counts),
+                "files": [p.name for p in files]}
+    part = target / f".{MANIFEST}.partial"
+    part.write_text(json.dumps(manifest, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+    os.replace(part, target / MANIFEST)  # files get the umask's permissions, like any file the person writes
+    return Exported(target, fmt, reading, dict(sink.counts), [*files, target / MANIFEST])
+
+
+# --- datasets ----------------------------------------------------------------------------------------------
+
+
+@dataclass
+class DatasetExported:
+    fmt: str
+    reading: Reading
+    summary: dict[str, Any]
+
+    def lines(self) -> list[str]:
+        r = self.reading
+        s = self.summary
+        parts = s.get("datasets") or s.get("files") or {}
+        out = [f"{r.describe()} as {self.fmt}, motion model {s.get('motion') or '-'}:"]
+        for part, d in parts.items():
+            if not d.get("episodes"):
+                out.append(f"  {part:<8}  no episodes, not written")
+                continue
+            name = f"{d['id']} in {d['path']}" if d.get("id") else d["path"]
+            out.append(f"  {part:<8}  {d['episodes']:>6,} episodes  {d['steps']:>10,} steps  {name}")
+        return out
+
+
+def export_dataset(data_dirs: Sequence[Path], target: Path, *, fmt: str, name: str | None = None,
+                   motion: str | None = None, include_simulated: bool = False, include_rollouts: bool = True,
+                   force: bool = False, progress: Callable[[int], Any] | None = None,
+                   warn: Callable[[str], None] = lambda m: None) -> DatasetExported:
+    """``--format minari`` / ``npz``: the sessions handed, one at a time, to the exporters of
+    :mod:`bibr_tui.export.datasets` (docs/datasets.md). Minari's datasets root is ``target``; the
+    ``.npz`` files are ``target/<name>.npz`` and ``target/<name>-rollouts.npz``. Neither ever writes
+    over an existing dataset or file."""
+    from contextlib import nullcontext
+
+    from bibr_tui.export import datasets
+
+    data_dirs = _distinct(data_dirs)
+    if fmt == "minari":
+        datasets.dataset_ids(name or DEFAULT_MINARI_NAME)  # a bad name is said before anything is read
+    check_target(target, data_dirs, force=force)
+    reading = Reading(data_dirs)
+    with (progress(count_files(data_dirs)) if progress else nullcontext(lambda n: None)) as advance:
+        def sessions() -> Iterator[dict[str, Any]]:
+            for _src, rec in _records(data_dirs, reading, include_simulated=include_simulated, warn=warn,
+                                      advance=advance):
+                reading.sessions += 1
+                yield rec
+
+        if fmt == "npz":
+            summary = datasets.export_npz(sessions(), target / f"{name or DEFAULT_NPZ_NAME}.npz",
+                                          include_rollouts=include_rollouts, motion=motion)
+        else:
+            summary = datasets.export_minari(sessions(), name or DEFAULT_MINARI_NAME, root=target,
+                                             include_rollouts=include_rollouts, motion=motion)
+    by_reason: dict[str, list[str]] = {}
+    for sk in summary.get("skipped") or []:
+        by_reason.setdefault(sk["reason"], []).append(sk["session"])
+    for reason, sids in by_reason.items():
+        named = list(dict.fromkeys(sids))
+        warn(f"{len(sids)} episode{'s' if len(sids) != 1 else ''} left out ({reason}) of {len(named)} "
+             f"session{'s' if len(named) != 1 else ''}: {', '.join(named[:3])}{', …' if len(named) > 3 else ''}")
+    return DatasetExported(fmt, reading, summary)
+
+
+# --- progress ------------------------------------------------------------------------------------------------
+
+
+def _progress_factory(err: TextIO):
+    """A rich progress bar on ``err``, only when it is a terminal (never in logs or pipes)."""
+    if not (hasattr(err, "isatty") and err.isatty()):
+        return None
+    from contextlib import contextmanager
+
+    @contextmanager
+    def bar(total: int):
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+
+        with Progress(TextColumn("exporting"), BarColumn(), MofNCompleteColumn(), TextColumn("session files"),
+                      TimeElapsedColumn(), console=Console(file=err), transient=True) as p:
+            task = p.add_task("export", total=total)
+            yield lambda n: p.advance(task, n)
+            p.update(task, completed=total)
+
+    return bar

@@ -1,0 +1,494 @@
+"""Demonstration datasets for imitation learning: Minari, and an ``.npz`` in ``imitation``'s layout.
+
+Both are built from the session records alone (docs/data-format.md, schema 1 and 2), no environment
+is needed at collection time. One episode of a dataset is one recorded episode (a demonstration or a
+rollout) with at least one tick; its ``T`` ticks give
+
+- ``observations`` (``T + 1`` rows): the joint state ``[x0, y0, x1, y1]`` (pixels) or
+  ``[row0, col0, row1, col1]`` (cells) — the learning code's features (``learning/policy.py``):
+  each tick's ``positions``, then the episode's ``final_positions``;
+- ``actions`` (``T`` rows): per block, the code of the heading it moved in during that tick
+  (:data:`ACTION_NAMES`: 0 = none, the block stays, 1–4 = up, down, left, right). The game latches
+  a heading at a key press and a recorded heading never goes back to none, so these codes also
+  replay exactly through :mod:`bibr_tui.env`, whose 0 means "keep the heading";
+- ``rewards``: −1 for each block not yet home at the tick's start, so an episode's return is
+  −(steps₀ + steps₁) of Table I over the recorded ticks;
+- ``terminations``: true on the last step when both blocks are home; ``truncations``: true on the
+  last step otherwise (a demonstration abandoned or timed out; a BIBR demonstration complete with
+  the automatic block not home; a rollout that reached its horizon or repeated a state);
+- ``infos``: ``t_ms``, the controller of each block (``human``, ``policy``, ``hold``,
+  ``arbitrary``, ``done``), ``bumped`` and ``blocked`` of that tick (docs/datasets.md gives the
+  alignment of each format).
+
+Demonstrations and rollouts are kept apart: two Minari datasets ``<name>-demos-v0`` and
+``<name>-rollouts-v0``, two ``.npz`` files. Every episode carries its metadata (session,
+participant, method, map, game, round, status, …: :func:`episode_metadata`).
+
+Minari and pyarrow are the optional extra ``datasets`` (``pip install 'bibr-tui[datasets]'``); the
+``.npz`` needs numpy only. This module imports neither at import time: :mod:`bibr_tui.env` takes
+its action and observation encoding from here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import tempfile
+import warnings
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bibr_tui.errors import BibrError
+from bibr_tui.world.maps import MAX_COLS, MAX_ROWS
+from bibr_tui.world.motion import (
+    ACTIONS,
+    MAX_PIXEL_COLS,
+    MAX_PIXEL_ROWS,
+    get_motion,
+    world_for_record,
+)
+
+#: the PettingZoo agents (block 0, block 1) and the action codes shared by the datasets and the env
+AGENTS: tuple[str, str] = ("left", "right")
+#: action code → heading: 0 = no heading (datasets: the block has no heading; env: keep the latched
+#: heading), 1..4 = the headings in the learning code's order
+ACTION_NAMES: tuple[str | None, ...] = (None, *ACTIONS)
+ACTION_CODES: dict[str | None, int] = {a: k for k, a in enumerate(ACTION_NAMES)}
+N_ACTIONS = len(ACTION_NAMES)
+
+DATASETS_EXTRA = "pip install 'bibr-tui[datasets]'"
+#: a dataset name for Minari: ``[namespace/]name`` (the ``-demos-vN`` / ``-rollouts-vN`` tail is ours)
+DATASET_NAME_RE = re.compile(r"^(?:[A-Za-z0-9][A-Za-z0-9_.-]*/)?[A-Za-z0-9][A-Za-z0-9_.-]*$")
+PARTS = ("demos", "rollouts")
+
+
+def position_high(motion: str) -> tuple[int, int, int, int]:
+    """The largest value of each observation component under ``motion`` on any map it takes.
+
+    Fixed per motion model (not per map), so every dataset and env of one motion model has the
+    same observation space (Minari combines only datasets with equal spaces)."""
+    m = get_motion(motion)
+    if m.name == "cells":
+        hi = (MAX_ROWS - 1, MAX_COLS - 1)  # [row, col]
+    else:
+        hi = (MAX_PIXEL_COLS * m.cell_px - m.block_px, MAX_PIXEL_ROWS * m.cell_px - m.block_px)  # [x, y]
+    return (hi[0], hi[1], hi[0], hi[1])
+
+
+def encode_actions(actions: Iterable[str | None]) -> list[int]:
+    """A tick's recorded ``actions`` as action codes (``[None, "up"]`` → ``[0, 1]``)."""
+    try:
+        return [ACTION_CODES[a] for a in actions]
+    except KeyError as exc:
+        raise BibrError(f"unknown recorded action {exc.args[0]!r}") from None
+
+
+def motion_of(game: dict[str, Any]) -> str:
+    """A recorded game's motion model (version-1 records have none: cells)."""
+    return (game.get("motion") or {}).get("motion", "cells")
+
+
+@dataclass(frozen=True)
+class RecordedEpisode:
+    """One episode of a session, with the context its dataset rows need."""
+
+    session: dict[str, Any]
+    game: dict[str, Any]
+    game_number: int  # 1-based, in the order played
+    round: dict[str, Any]
+    number: int  # demonstrations: 1-based attempt in its round; rollouts: 1
+    episode: dict[str, Any]
+
+    @property
+    def kind(self) -> str:
+        return self.episode["kind"]
+
+    @property
+    def motion(self) -> str:
+        return motion_of(self.game)
+
+
+def iter_episodes(sessions: Iterable[dict[str, Any]], *, include_rollouts: bool = True) -> Iterator[RecordedEpisode]:
+    """Every episode of ``sessions`` in record order: per game, per round, its demonstrations then
+    its rollout."""
+    for s in sessions:
+        for gn, g in enumerate(s["games"], start=1):
+            for r in g["rounds"]:
+                for k, e in enumerate(r["demonstrations"], start=1):
+                    yield RecordedEpisode(s, g, gn, r, k, e)
+                if include_rollouts and r.get("rollout") is not None:
+                    yield RecordedEpisode(s, g, gn, r, 1, r["rollout"])
+
+
+def _done_test(game: dict[str, Any]):
+    """``done(agent, position)`` of a recorded game's world (its ``map_rows`` and motion model)."""
+    return world_for_record(game).done
+
+
+def episode_metadata(rec: RecordedEpisode, world_done=None) -> dict[str, Any]:
+    """The metadata kept with each dataset episode (JSON values)."""
+    s, g, r, e = rec.session, rec.game, rec.round, rec.episode
+    done = world_done or _done_test(g)
+    final = e["final_positions"]
+    home = [bool(done(0, tuple(final[0]))), bool(done(1, tuple(final[1])))]
+    return {
+        "session": s["session_id"],
+        "participant": s["participant_id"],
+        "simulated": bool(s.get("simulated", False)),
+        "protocol": s.get("protocol"),
+        "condition": s.get("condition"),
+        "schema_version": s.get("schema_version"),
+        "game": rec.game_number,
+        "game_label": g["label"],
+        "map": g["map"],
+        "map_sha256": g["map_sha256"],
+        "motion": rec.motion,
+        "method": g["method"],
+        "practice": bool(g.get("practice", False)),
+        "round": r["index"],
+        "demonstrated_agents": list(r["demonstrated_agents"]),
+        "kind": e["kind"],
+        "number": rec.number,
+        "status": e["status"],
+        "end_reason": e.get("end_reason"),
+        "home": home,
+        "ticks": len(e["ticks"]),
+        "tick_ms": float(s.get("settings", {}).get("tick_ms", get_motion(rec.motion).tick_ms)),
+    }
+
+
+@dataclass
+class EpisodeArrays:
+    """One episode as the arrays of both formats (numpy)."""
+
+    observations: Any  # (T+1, 4) int64
+    actions: Any  # (T, 2) int64
+    rewards: Any  # (T,) float64
+    terminations: Any  # (T,) bool
+    truncations: Any  # (T,) bool
+    t_ms: Any  # (T,) float64
+    controllers: Any  # (T, 2) str
+    bumped: Any  # (T, 2) bool
+    blocked: Any  # (T, 2) bool
+    metadata: dict[str, Any]
+
+    @property
+    def terminated(self) -> bool:
+        return bool(self.terminations[-1])
+
+
+def episode_arrays(rec: RecordedEpisode, world_done=None) -> EpisodeArrays:
+    """The arrays of one recorded episode (it must have at least one tick)."""
+    import numpy as np
+
+    done = world_done or _done_test(rec.game)
+    e = rec.episode
+    ticks = e["ticks"]
+    if not ticks:
+        raise ValueError("an episode without ticks has no transition")
+    obs = np.array([[*t["positions"][0], *t["positions"][1]] for t in ticks]
+                   + [[*e["final_positions"][0], *e["final_positions"][1]]], dtype=np.int64)
+    acts = np.array([encode_actions(t["actions"]) for t in ticks], dtype=np.int64)
+    rew = np.array([-float(sum(not done(i, tuple(t["positions"][i])) for i in (0, 1))) for t in ticks])
+    meta = episode_metadata(rec, done)
+    both_home = all(meta["home"])
+    term = np.zeros(len(ticks), dtype=bool)
+    trunc = np.zeros(len(ticks), dtype=bool)
+    term[-1] = both_home
+    trunc[-1] = not both_home
+    return EpisodeArrays(
+        observations=obs, actions=acts, rewards=rew, terminations=term, truncations=trunc,
+        t_ms=np.array([float(t["t_ms"]) for t in ticks], dtype=np.float64),
+        controllers=np.array([t["controllers"] for t in ticks], dtype=str).reshape(-1, 2),
+        bumped=np.array([t["bumped"] for t in ticks], dtype=bool),
+        blocked=np.array([t["blocked"] for t in ticks], dtype=bool),
+        metadata=meta,
+    )
+
+
+@dataclass
+class _Collected:
+    parts: dict[str, list[EpisodeArrays]]
+    motion: str | None
+    skipped: list[dict[str, Any]]
+
+
+def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion: str | None,
+             on_episode: Callable[[RecordedEpisode], None] | None) -> _Collected:
+    if motion is not None:
+        get_motion(motion)  # a clear error for an unknown name
+    first: str | None = None  # where the motion model was first seen (motion=None)
+    parts: dict[str, list[EpisodeArrays]] = {p: [] for p in PARTS}
+    skipped: list[dict[str, Any]] = []
+    dones: dict[tuple[str, tuple[str, ...]], Any] = {}
+    for rec in iter_episodes(sessions, include_rollouts=include_rollouts):
+        if on_episode is not None:
+            on_episode(rec)
+        where = {"session": rec.session["session_id"], "game": rec.game_number, "round": rec.round["index"],
+                 "kind": rec.kind, "number": rec.number}
+        if motion is None:
+            motion, first = rec.motion, rec.session["session_id"]
+        elif rec.motion != motion and first is not None:
+            raise BibrError(f"the sessions mix motion models ({motion} in {first}, {rec.motion} in "
+                            f"{rec.session['session_id']}), whose positions are in different units; export one "
+                            "motion model at a time (motion='pixels' or motion='cells')")
+        if rec.motion != motion:
+            skipped.append({**where, "reason": f"motion model {rec.motion}, not {motion}"})
+            continue
+        if not rec.episode["ticks"]:
+            skipped.append({**where, "reason": "no ticks"})
+            continue
+        key = (rec.motion, tuple(rec.game["map_rows"]))
+        done = dones.get(key)
+        if done is None:
+            done = dones[key] = _done_test(rec.game)
+        parts["demos" if rec.kind == "demonstration" else "rollouts"].append(episode_arrays(rec, done))
+    return _Collected(parts, motion, skipped)
+
+
+# --- Minari --------------------------------------------------------------------------------------
+
+def _require_minari():
+    try:
+        import minari  # noqa: F401
+        import pyarrow  # noqa: F401
+        from gymnasium import spaces  # noqa: F401
+    except ImportError as exc:
+        raise BibrError(f"Minari datasets need the optional extra 'datasets' ({exc.name} is not installed): "
+                        f"{DATASETS_EXTRA}") from None
+
+
+def dataset_ids(name: str) -> dict[str, str]:
+    """The Minari dataset ids that :func:`export_minari` writes for ``name``: ``study`` →
+    ``study-demos-v0`` and ``study-rollouts-v0``; a version given stays: ``bibr/study-v2`` →
+    ``bibr/study-demos-v2`` and ``bibr/study-rollouts-v2``."""
+    m = re.fullmatch(r"(.*?)(?:-v(\d+))?", name)
+    base, version = (m.group(1), m.group(2) or "0") if m else (name, "0")
+    if not DATASET_NAME_RE.match(base):
+        raise BibrError(f"bad dataset name {name!r}: use letters, digits, '_', '.', '-', optionally one "
+                        "'namespace/' in front and '-v<version>' at the end (it becomes <name>-demos-v<version> "
+                        "and <name>-rollouts-v<version>)")
+    return {p: f"{base}-{p}-v{int(version)}" for p in PARTS}
+
+
+@contextlib.contextmanager
+def _datasets_root(root: str | os.PathLike[str] | None):
+    """Minari reads its folder from ``MINARI_DATASETS_PATH``; point it at ``root`` for a while."""
+    if root is None:
+        yield
+        return
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(Path(root).expanduser().resolve())
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
+def spaces_for(motion: str):
+    """``(observation_space, action_space)`` of a Minari dataset: ``Box`` of the joint state and
+    ``MultiDiscrete([5, 5])`` (one action code per block)."""
+    import numpy as np
+    from gymnasium import spaces
+
+    high = np.array(position_high(motion), dtype=np.int64)
+    obs = spaces.Box(low=np.zeros(4, dtype=np.int64), high=high, shape=(4,), dtype=np.int64)
+    return obs, spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
+
+
+def _buffer(ep: EpisodeArrays, episode_id: int):
+    import numpy as np
+    from minari.data_collector import EpisodeBuffer
+
+    tick_ms = ep.metadata["tick_ms"]
+    home = ep.metadata["home"]
+    # infos[k] describes tick k (the controllers that chose actions[k], its bumps); the last entry
+    # belongs to the final observation, which no action follows
+    last_ctrl = ["done" if home[i] else "none" for i in (0, 1)]
+    infos = {
+        "t_ms": [*ep.t_ms.tolist(), float(ep.t_ms[-1]) + tick_ms],
+        "controller_left": [*ep.controllers[:, 0].tolist(), last_ctrl[0]],
+        "controller_right": [*ep.controllers[:, 1].tolist(), last_ctrl[1]],
+        "bumped": np.concatenate([ep.bumped, np.zeros((1, 2), dtype=bool)]),
+        "blocked": np.concatenate([ep.blocked, np.zeros((1, 2), dtype=bool)]),
+    }
+    return EpisodeBuffer(id=episode_id, observations=ep.observations, actions=ep.actions,
+                         rewards=list(ep.rewards), terminations=list(ep.terminations),
+                         truncations=list(ep.truncations), infos=infos)
+
+
+DESCRIPTIONS = {
+    "demos": "Demonstrations of the bilateral GridWorld task of Chen et al. (CASE 2017), recorded by "
+             "bibr-tui: observations = the joint state of both blocks, actions = one heading code per "
+             "block (0 none, 1 up, 2 down, 3 left, 4 right).",
+    "rollouts": "Rollouts of the learned Random Forest policies of the bilateral GridWorld task of Chen et "
+                "al. (CASE 2017), recorded by bibr-tui.",
+}
+
+
+def export_minari(sessions: Iterable[dict[str, Any]], dataset_id: str, *, include_rollouts: bool = True,
+                  motion: str | None = None, root: str | os.PathLike[str] | None = None,
+                  author: str | None = None, author_email: str | None = None, code_permalink: str | None = None,
+                  on_episode: Callable[[RecordedEpisode], None] | None = None) -> dict[str, Any]:
+    """Write the episodes of ``sessions`` as Minari datasets ``<dataset_id>-demos-v0`` and (with
+    ``include_rollouts``) ``<dataset_id>-rollouts-v0`` (:func:`dataset_ids`; a ``-v<N>`` at the end
+    of ``dataset_id`` is kept as their version), in the arrow format, without an environment.
+
+    ``motion`` picks the motion model when the sessions mix both (an error otherwise: positions of
+    the two are in different units). ``root`` is the datasets folder (default: Minari's,
+    ``MINARI_DATASETS_PATH`` or ``~/.minari/datasets``). A dataset that exists already is never
+    written over. ``on_episode`` is called once per recorded episode (a progress bar).
+
+    Returns a summary: ``{"motion", "datasets": {part: {"id", "path", "episodes", "steps"}},
+    "skipped": [{session, game, round, kind, number, reason}]}``; a part without episodes is not
+    written (``"id": None``)."""
+    ids = dataset_ids(dataset_id)
+    _require_minari()
+    import minari
+    from minari.storage import get_dataset_path
+
+    if not include_rollouts:
+        ids.pop("rollouts")
+    with _datasets_root(root):
+        taken = [i for i in ids.values() if get_dataset_path(i).exists()]
+        if taken:
+            raise BibrError(f"Minari dataset {taken[0]} exists already in {get_dataset_path()}; "
+                            "choose another name (nothing was written)")
+        got = _collect(sessions, include_rollouts, motion, on_episode)
+        summary: dict[str, Any] = {"motion": got.motion, "datasets": {}, "skipped": got.skipped}
+        for part, did in ids.items():
+            eps = got.parts[part]
+            if not eps:
+                summary["datasets"][part] = {"id": None, "path": None, "episodes": 0, "steps": 0}
+                continue
+            assert got.motion is not None
+            obs_space, act_space = spaces_for(got.motion)
+            with warnings.catch_warnings():
+                # we pass no env on purpose; the author fields are the caller's to give
+                warnings.filterwarnings("ignore", message=r".*(code_permalink|author|author_email|eval_env)` is set to None")
+                warnings.filterwarnings("ignore", message=r"env_spec is None")
+                ds = minari.create_dataset_from_buffers(
+                    dataset_id=did, buffer=[_buffer(ep, k) for k, ep in enumerate(eps)],
+                    observation_space=obs_space, action_space=act_space,
+                    algorithm_name="human demonstrations" if part == "demos" else "Random Forest policies (BIBR)",
+                    author=author, author_email=author_email, code_permalink=code_permalink,
+                    description=DESCRIPTIONS[part], data_format="arrow",
+                )
+            ds.storage.update_episode_metadata([ep.metadata for ep in eps], range(len(eps)))
+            summary["datasets"][part] = {"id": did, "path": str(get_dataset_path(did)), "episodes": len(eps),
+                                         "steps": int(sum(len(ep.t_ms) for ep in eps))}
+    return summary
+
+
+# --- .npz in imitation's layout -----------------------------------------------------------------
+
+#: per-episode metadata kept as one array each in the .npz (``episode_<key>``), besides the JSON
+NPZ_EPISODE_KEYS = ("session", "participant", "simulated", "game", "game_label", "map", "motion", "method",
+                    "practice", "round", "kind", "number", "status", "end_reason")
+
+
+def rollouts_path(path: str | os.PathLike[str]) -> Path:
+    """Where :func:`export_npz` writes the rollouts of a demonstrations file ``path``."""
+    p = _npz_path(path)
+    return p.with_name(p.name[: -len(".npz")] + "-rollouts.npz")
+
+
+def _npz_path(path: str | os.PathLike[str]) -> Path:
+    p = Path(path).expanduser()
+    return p if p.name.endswith(".npz") else p.with_name(p.name + ".npz")
+
+
+def npz_arrays(eps: list[EpisodeArrays]) -> dict[str, Any]:
+    """The arrays of one ``.npz``: imitation's ``obs, acts, infos, terminal, indices, rews`` (the
+    layout its ``imitation.data.serialize.load`` reads), then pickle-free copies of the infos and
+    the episodes' metadata."""
+    import numpy as np
+
+    lengths = [len(ep.t_ms) for ep in eps]
+    infos = np.empty(sum(lengths), dtype=object)
+    k = 0
+    for ep in eps:
+        for j in range(len(ep.t_ms)):
+            infos[k] = {"t_ms": float(ep.t_ms[j]), "controllers": ep.controllers[j].tolist(),
+                        "bumped": [bool(b) for b in ep.bumped[j]], "blocked": [bool(b) for b in ep.blocked[j]]}
+            k += 1
+    out: dict[str, Any] = {
+        "obs": np.concatenate([ep.observations for ep in eps]),
+        "acts": np.concatenate([ep.actions for ep in eps]),
+        "infos": infos,
+        "terminal": np.array([ep.terminated for ep in eps], dtype=bool),
+        "indices": np.cumsum(lengths[:-1], dtype=np.int64),
+        "rews": np.concatenate([ep.rewards for ep in eps]),
+        # the same infos without pickle (np.load(..., allow_pickle=False) reads these)
+        "t_ms": np.concatenate([ep.t_ms for ep in eps]),
+        "controllers": np.concatenate([ep.controllers for ep in eps]),
+        "bumped": np.concatenate([ep.bumped for ep in eps]),
+        "blocked": np.concatenate([ep.blocked for ep in eps]),
+        "truncated": np.array([bool(ep.truncations[-1]) for ep in eps], dtype=bool),
+        "episode_metadata": np.array(json.dumps([ep.metadata for ep in eps], ensure_ascii=False)),
+    }
+    for key in NPZ_EPISODE_KEYS:
+        vals = [ep.metadata[key] for ep in eps]
+        if all(isinstance(v, bool) for v in vals):
+            out[f"episode_{key}"] = np.array(vals, dtype=bool)
+        elif all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+            out[f"episode_{key}"] = np.array(vals, dtype=np.int64)
+        else:
+            out[f"episode_{key}"] = np.array(["" if v is None else str(v) for v in vals], dtype=str)
+    return out
+
+
+def _write_new(path: Path, arrays: dict[str, Any]) -> None:
+    """Write ``arrays`` to ``path`` as a compressed .npz; never over an existing file."""
+    import numpy as np
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        try:
+            os.link(tmp, path)  # fails if path exists: nothing is written over
+        except FileExistsError:
+            raise BibrError(f"{path} exists already; choose another file (nothing was written over)") from None
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def export_npz(sessions: Iterable[dict[str, Any]], path: str | os.PathLike[str], *, include_rollouts: bool = True,
+               motion: str | None = None,
+               on_episode: Callable[[RecordedEpisode], None] | None = None) -> dict[str, Any]:
+    """Write the demonstrations of ``sessions`` to ``path`` (``.npz`` is added if missing) and, with
+    ``include_rollouts``, the rollouts to ``<stem>-rollouts.npz`` beside it, in the layout of the
+    ``imitation`` library's trajectories (loadable with ``imitation.data.serialize.load``; numpy
+    alone reads it). Files that exist are never written over. ``motion`` as in
+    :func:`export_minari`.
+
+    Returns ``{"motion", "files": {part: {"path", "episodes", "steps"}}, "skipped": [...]}``."""
+    targets = {"demos": _npz_path(path)}
+    if include_rollouts:
+        targets["rollouts"] = rollouts_path(path)
+    taken = [p for p in targets.values() if p.exists()]
+    if taken:
+        raise BibrError(f"{taken[0]} exists already; choose another file (nothing was written)")
+    got = _collect(sessions, include_rollouts, motion, on_episode)
+    summary: dict[str, Any] = {"motion": got.motion, "files": {}, "skipped": got.skipped}
+    for part, target in targets.items():
+        eps = got.parts[part]
+        if not eps:
+            summary["files"][part] = {"path": None, "episodes": 0, "steps": 0}
+            continue
+        _write_new(target, npz_arrays(eps))
+        summary["files"][part] = {"path": str(target), "episodes": len(eps),
+                                  "steps": int(sum(len(ep.t_ms) for ep in eps))}
+    return summary

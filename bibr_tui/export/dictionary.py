@@ -1,0 +1,286 @@
+"""The export's tables and columns, defined once.
+
+Every column of every table of ``bibr-tui export`` is one :class:`Column` below: its name, type,
+unit, meaning and the paper's section it comes from. The writers take their headers and the
+Parquet schema from here (a row lacking a column is a bug and fails loudly), ``datadictionary.csv``
+is :func:`dictionary_rows`, and the table in docs/export.md is :func:`markdown_table` (a test keeps
+the two equal). Add a column here and nowhere else but the row builder of :mod:`.tables`.
+
+Types: ``string``, ``int``, ``float``, ``bool``; every column may be empty (null) where the meaning
+says so. Section numbers are those of Chen et al., CASE 2017 (none: the app's own bookkeeping).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+TYPES = ("string", "int", "float", "bool")
+
+
+@dataclass(frozen=True)
+class Column:
+    name: str
+    type: str
+    unit: str
+    meaning: str
+    #: the paper's section, table or figure; empty: the app's own bookkeeping
+    paper: str = ""
+
+    def __post_init__(self) -> None:
+        if self.type not in TYPES:
+            raise ValueError(f"column {self.name}: unknown type {self.type!r}")
+
+
+@dataclass(frozen=True)
+class Table:
+    name: str
+    #: one line: what a row is
+    row: str
+    #: the columns that identify a row
+    key: tuple[str, ...]
+    columns: tuple[Column, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.columns)
+
+
+def _c(name: str, type_: str, unit: str, meaning: str, paper: str = "") -> Column:
+    return Column(name, type_, unit, meaning, paper)
+
+
+_SESSION_ID = _c("session_id", "string", "", "the session: `<participant>_<UTC time>_<6 hex>` (simulated: "
+                 "`sim-<protocol>-<seed>-<n>`); the session file's name")
+_GAME = _c("game", "int", "", "the game's number in the session, from 1, in the order played (practice included)",
+           "§V-B, §V-C")
+_ROUND = _c("round", "int", "", "the round's number in its game, from 1", "§IV-B, §V-B")
+_EPISODE = _c("episode", "int", "", "the episode's number in its round, from 1: the demonstrations in the order "
+              "given (every attempt, also abandoned and timed-out ones), then the rollout", "§V-B")
+_MOTION = _c("motion", "string", "", "the motion model: `pixels` (the paper's: 2 px per 20 ms tick in 30 px "
+             "cells) or `cells` (one cell per tick; every schema-1 file)", "§V-A")
+_UNITS = _c("units", "string", "", "the unit of every position of the row: `px` (pixels model) or `cell` "
+            "(cells model)", "§V-A")
+
+
+def _pair(stem: str, type_: str, unit: str, meaning: str, paper: str = "") -> tuple[Column, Column]:
+    """``stem_0`` and ``stem_1``: one column per block (0 the left, WASD; 1 the right, arrows)."""
+    return (_c(f"{stem}_0", type_, unit, f"{meaning}, left block (0)", paper),
+            _c(f"{stem}_1", type_, unit, f"{meaning}, right block (1)", paper))
+
+
+def _xy(stem: str, meaning: str) -> tuple[Column, ...]:
+    out: list[Column] = []
+    for i, side in ((0, "left block (0)"), (1, "right block (1)")):
+        out.append(_c(f"{stem}_x_{i}", "int", "units", f"{meaning}, {side}: horizontal, to the right from the "
+                      "map's left edge (pixels: of the block's top-left corner; cells: the column)", "§V-A"))
+        out.append(_c(f"{stem}_y_{i}", "int", "units", f"{meaning}, {side}: vertical, down from the map's top "
+                      "edge (pixels: of the block's top-left corner; cells: the row)", "§V-A"))
+    return tuple(out)
+
+
+SESSIONS = Table("sessions", "one session file (one participant's run of a protocol)", ("session_id",), (
+    _SESSION_ID,
+    _c("participant_id", "string", "", "the participant's pseudonymous id"),
+    _c("simulated", "bool", "", "true for sessions of `bibr-tui simulate` (the scripted demonstrator with noise)"),
+    _c("protocol", "string", "", "the protocol's name: `factorial` (Experiment 2), `pilot` (Experiment 1), "
+       "`play`, or a protocol file's", "§V-B, §V-C"),
+    _c("condition", "string", "", "the participant's method: `bibr`, `joint`, or `within` when each game has "
+       "its own (Experiment 1)", "§V-B, §V-C"),
+    _c("seed", "int", "", "the seed every random number of the session derives from"),
+    _c("schema_version", "int", "", "the session file's schema version (1: before motion models, cells)"),
+    _c("app_version", "string", "", "the bibr-tui version that recorded the session"),
+    _c("started_at", "string", "ISO 8601 UTC", "when the session started"),
+    _c("finished_at", "string", "ISO 8601 UTC", "when the session finished; empty while unfinished"),
+    _c("finished", "bool", "", "finished_at is set (`bibr-tui report` uses only finished sessions)"),
+    _c("protocol_source", "string", "", "`bundled` or the path of the protocol file"),
+    _c("assignment", "string", "", "how the condition was drawn (`random`, `balanced`, …)", "§V-C"),
+    _MOTION,
+    _UNITS,
+    _c("tick_ms", "float", "ms", "milliseconds per tick (the paper's 20 ms for pixels)", "§V-A"),
+    _c("demos_per_round", "int", "", "demonstrations asked for per round (the paper's 5)", "§V-B"),
+    _c("max_rounds", "int", "", "rounds per game at most", "§V-B, §V-C"),
+    _c("n_estimators", "int", "", "trees of each random forest policy", "§V-B"),
+    _c("time_limit_s", "float", "s", "seconds before a demonstration times out and is repeated"),
+    _c("stop_on_success", "bool", "", "a game ends at its first successful rollout"),
+    _c("aggregate_rounds", "bool", "", "each round's policy learns from every round so far (not the last only)",
+       "§IV-B"),
+    _c("horizon_per_free_cell", "int", "ticks", "a rollout's tick limit per free cell of the map"),
+    _c("stopped_by", "string", "", "why the last run of an unfinished session ended: `quit`, `SIGTERM`, "
+       "`SIGHUP`, `SIGINT`, `crash`; empty otherwise"),
+    _c("n_stops", "int", "", "stops of the session before its end, across resumes"),
+    _c("n_moves", "int", "", "moves of the session file to another data dir after a failed save"),
+    _c("n_games", "int", "", "games recorded"),
+    _c("has_survey", "bool", "", "the exit survey was answered", "§V-C-3"),
+    _c("data_dir", "string", "", "the data dir the file was read from"),
+    _c("copies", "int", "", "identical copies of this session file found in the data dirs (1: no duplicate)"),
+))
+
+GAMES = Table("games", "one game of a session", ("session_id", "game"), (
+    _SESSION_ID, _GAME,
+    _c("label", "string", "", "the game's label in the protocol (`symmetric`, `asymmetric`, …); the survey's "
+       "key", "§V-C"),
+    _c("map", "string", "", "the map's name", "§V-A, Fig. 1, Fig. 2"),
+    _c("map_sha256", "string", "", "SHA-256 of the map's grid (rows joined by newlines, one after the last)"),
+    _c("map_rows", "int", "cells", "the map's height", "§V-A"),
+    _c("map_cols", "int", "cells", "the map's width", "§V-A"),
+    _MOTION, _UNITS,
+    _c("cell_px", "int", "units", "a map cell's side (30 in pixels, 1 in cells)", "§V-A"),
+    _c("step_px", "int", "units", "a moving block's advance per tick (2 in pixels, 1 in cells)", "§V-A"),
+    _c("block_px", "int", "units", "a block's side (18 in pixels, 1 in cells)"),
+    _c("method", "string", "", "`bibr` (one block demonstrated at a time) or `joint` (both at once)", "§IV-B, §V"),
+    _c("practice", "bool", "", "the practice game (left out of the paper's analysis)", "§V-C"),
+    _c("status", "string", "", "`in_progress`, `succeeded` (a rollout succeeded and the protocol stops on "
+       "success), `rounds_exhausted`, `abandoned`"),
+    _c("n_rounds", "int", "", "rounds recorded"),
+))
+
+ROUNDS = Table("rounds", "one round of a game: its demonstrations, then the rollout of the policy learned",
+               ("session_id", "game", "round"), (
+    _SESSION_ID, _GAME, _ROUND,
+    *_pair("demonstrated", "bool", "", "the person demonstrated this block in the round (BIBR: one; joint: "
+           "both)", "§IV-B"),
+    _c("n_demonstrations", "int", "", "demonstrations recorded in the round, every attempt"),
+    _c("n_complete", "int", "", "complete demonstrations (the ones learned from)", "§V-B"),
+    _c("has_rollout", "bool", "", "the round's policy was learned and rolled out"),
+    _c("rollout_status", "string", "", "`success` or `failure`; empty without rollout", "§V-B"),
+    _c("rollout_success_rate", "float", "", "share of blocks home at the rollout's end: 0, 0.5 or 1",
+       "Table I"),
+    *_pair("training_rows", "int", "rows", "state-action rows the block's forest was fitted on at the end of "
+           "the round; empty when not fitted", "§IV-B"),
+    *_pair("training_random_state", "int", "", "the random_state of that forest"),
+))
+
+EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "game", "round", "episode"), (
+    _SESSION_ID, _GAME, _ROUND, _EPISODE,
+    _c("kind", "string", "", "`demonstration` (a person's) or `rollout` (the learned policy's)", "§V-B"),
+    _c("attempt", "int", "", "the episode's number among its kind in the round, from 1 (the rollout: 1)"),
+    _c("status", "string", "", "demonstration: `complete`, `abandoned`, `timed_out`; rollout: `success`, "
+       "`failure`"),
+    _MOTION, _UNITS,
+    _c("n_ticks", "int", "ticks", "ticks recorded (rows of `ticks` per block)", "§V-A"),
+    _c("duration_ms", "float", "ms", "the last tick's t_ms (demonstration: its active time from the first "
+       "movement key; rollout: the animation's schedule); empty without ticks"),
+    _c("n_keys", "int", "", "key presses logged (rows of `keys`); empty for rollouts"),
+    *_xy("start", "the position before the first tick"),
+    *_xy("final", "the position after the last tick"),
+    *_pair("steps", "int", "ticks", "steps: ticks at whose start the block was not home", "§V-A, Table I"),
+    *_pair("turns", "int", "", "turns: ticks whose action differs from the block's previous one",
+           "§V-A, Table I"),
+    *_pair("bumps", "int", "", "bumps: ticks whose move a wall or the map's edge stopped", "Table I"),
+    *_pair("collisions", "int", "", "ticks whose move the other block stopped"),
+    _c("success", "bool", "", "rollout: both blocks home at the end; empty for demonstrations", "§V-C-1"),
+    _c("success_rate", "float", "", "rollout: share of blocks home, 0 / 0.5 / 1; empty for demonstrations",
+       "Table I"),
+    _c("horizon", "int", "ticks", "rollout: its tick limit; empty for demonstrations"),
+    _c("end_reason", "string", "", "rollout: `success`, `loop` (a repeated state: the policy cycles) or "
+       "`horizon`; empty for demonstrations"),
+    _c("loop_start", "int", "", "rollout ended by `loop`: the tick (from 0) whose positions the final ones "
+       "repeat; the metrics count the cycle up to the horizon"),
+    _c("transport", "string", "", "demonstration in the app: how the keys arrived, `terminal` or `web` (a "
+       "browser via bibr-tui serve: network delay is in the key times); empty if not recorded"),
+    _c("late_ticks", "int", "ticks", "demonstration in the app: ticks that fired over a quarter period late; "
+       "empty if not recorded"),
+    _c("n_stalls", "int", "", "times the app's clock stood still during the episode (recorded stalls)"),
+    _c("stalled_ms", "float", "ms", "the stalls' total length"),
+))
+
+TICKS = Table("ticks", "one block in one tick of an episode (two rows per tick)",
+              ("session_id", "game", "round", "episode", "tick", "block"), (
+    _SESSION_ID, _GAME, _ROUND, _EPISODE,
+    _c("kind", "string", "", "`demonstration` or `rollout`", "§V-B"),
+    _c("tick", "int", "", "the tick's number in the episode, from 0"),
+    _c("block", "int", "", "0: the left block (blue, W A S D); 1: the right block (yellow, arrow keys)",
+       "§V-A"),
+    _MOTION, _UNITS,
+    _c("x", "int", "units", "the block's position before the tick's move, horizontal, to the right (pixels: "
+       "its top-left corner's; cells: the column)", "§V-A"),
+    _c("y", "int", "units", "the block's position before the tick's move, vertical, down (pixels: its "
+       "top-left corner's; cells: the row)", "§V-A"),
+    _c("action", "string", "", "the block's heading in the tick: `up`, `down`, `left`, `right`; empty when it "
+       "has none (not started, held, or home)", "§III-B, §V-A"),
+    _c("controller", "string", "", "who moved the block: `human`, `policy` (the learned policy; BIBR's other "
+       "block), `hold` (stays), `done` (home), `arbitrary`", "§IV-B"),
+    _c("bumped", "bool", "", "a wall or the map's edge stopped the block's move (a bump)", "Table I"),
+    _c("blocked", "bool", "", "the other block stopped the block's move (a collision)"),
+    _c("t_ms", "float", "ms", "the tick's time: demonstration, from its first movement key; rollout, the "
+       "animation's schedule (tick × tick_ms)", "§V-A"),
+))
+
+KEYS = Table("keys", "one key press of a demonstration's raw key log",
+             ("session_id", "game", "round", "episode", "key_index"), (
+    _SESSION_ID, _GAME, _ROUND, _EPISODE,
+    _c("key_index", "int", "", "the press's number in the episode's log, from 0"),
+    _c("t_ms", "float", "ms", "when the key was pressed, on the episode's time axis (from the first movement "
+       "key)"),
+    _c("key", "string", "", "the key: `w a s d` (left block) or `up down left right` (arrow keys, right "
+       "block)", "§V-A"),
+    _c("block", "int", "", "the block the key steers (0 left, 1 right); empty for another key", "§V-A"),
+    _c("heading", "string", "", "the heading the key latches: `up`, `down`, `left`, `right`", "§V-A"),
+))
+
+SURVEY = Table("survey", "one answer of the exit survey: a game's difficulty rating or its comment",
+               ("session_id", "label", "item"), (
+    _SESSION_ID,
+    _c("label", "string", "", "the game's label the answer is about (`symmetric`, `asymmetric`, …)", "§V-C-3"),
+    _c("game", "int", "", "the number of the non-practice game with that label; empty when none", "§V-C-3"),
+    _c("method", "string", "", "that game's method, `bibr` or `joint`", "§V-C-3, Fig. 6"),
+    _c("item", "string", "", "`rating` or `comment`"),
+    _c("rating", "int", "1-5", "the difficulty, 1 (easiest) to 5 (most difficult); empty for a comment",
+       "§V-C-3, Fig. 6"),
+    _c("comment", "string", "", "the free-text explanation of the rating; empty for a rating", "§V-C-3"),
+))
+
+TABLES: tuple[Table, ...] = (SESSIONS, GAMES, ROUNDS, EPISODES, TICKS, KEYS, SURVEY)
+TABLE_BY_NAME: dict[str, Table] = {t.name: t for t in TABLES}
+
+DICTIONARY_NAME = "datadictionary"
+DICTIONARY_COLUMNS = ("column", "table", "type", "unit", "meaning", "paper_section")
+
+
+def dictionary_rows() -> list[dict[str, str]]:
+    """``datadictionary.csv``: one row per column of every table."""
+    return [{"column": c.name, "table": t.name, "type": c.type, "unit": c.unit, "meaning": c.meaning,
+             "paper_section": c.paper}
+            for t in TABLES for c in t.columns]
+
+
+def markdown_table() -> str:
+    """The data dictionary as the Markdown tables of docs/export.md (one per table)."""
+    out: list[str] = []
+    for t in TABLES:
+        out.append(f"### `{t.name}` — {t.row}")
+        out.append("")
+        out.append(f"Key: {', '.join(f'`{k}`' for k in t.key)}.")
+        out.append("")
+        out.append("| column | type | unit | meaning | paper |")
+        out.append("|---|---|---|---|---|")
+        for c in t.columns:
+            meaning = c.meaning.replace("|", "\\|")
+            out.append(f"| `{c.name}` | {c.type} | {c.unit} | {meaning} | {c.paper or '—'} |")
+        out.append("")
+    return "\n".join(out).rstrip("\n") + "\n"
+
+
+#: docs/export.md holds :func:`markdown_table` between these two lines
+DOC_BEGIN = "<!-- data dictionary: generated by `python -m bibr_tui.export.dictionary`; do not edit -->"
+DOC_END = "<!-- end of the data dictionary -->"
+
+
+def update_doc(text: str) -> str:
+    """``text`` (docs/export.md) with the part between :data:`DOC_BEGIN` and :data:`DOC_END` regenerated."""
+    head, sep, rest = text.partition(DOC_BEGIN)
+    if not sep:
+        raise ValueError(f"no line {DOC_BEGIN!r}")
+    _, sep2, tail = rest.partition(DOC_END)
+    if not sep2:
+        raise ValueError(f"no line {DOC_END!r}")
+    return f"{head}{DOC_BEGIN}\n\n{markdown_table()}\n{DOC_END}{tail}"
+
+
+if __name__ == "__main__":  # regenerate docs/export.md's dictionary: python -m bibr_tui.export.dictionary [PATH]
+    import sys
+    from pathlib import Path
+
+    path = Path(sys.argv[1] if len(sys.argv) > 1 else "docs/export.md")
+    path.write_text(update_doc(path.read_text(encoding="utf-8")), encoding="utf-8")
+    print(f"updated {path}")

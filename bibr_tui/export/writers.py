@@ -1,0 +1,249 @@
+"""Writing the tidy tables: CSV (the standard library) or Parquet (pyarrow, the ``parquet`` extra).
+
+A sink takes one session's rows at a time (:meth:`Sink.add`) and writes them as they come, so an
+export never holds more than one session. Each table is written to a hidden partial file
+(``.<table>.<ext>.partial``) in the export folder and renamed to its name by :meth:`Sink.close`;
+an export that fails or is interrupted removes its partial files (:meth:`Sink.abort`) and leaves
+the tables of an earlier export as they were.
+
+Values are coerced to their column's type from :mod:`.dictionary` before anything of the session
+is written (:func:`prepare`): a session whose record holds a value of the wrong type raises
+``TypeError`` and is skipped whole, never half-written.
+
+CSV: UTF-8, a header row, ``\\n`` line ends, RFC 4180 quoting; ``true`` / ``false`` for booleans
+(pandas and R read both as logical), an empty field for null, floats as Python's shortest repr.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from bibr_tui.errors import BibrError
+from bibr_tui.export.dictionary import (
+    DICTIONARY_COLUMNS,
+    DICTIONARY_NAME,
+    TABLES,
+    Table,
+    dictionary_rows,
+)
+from bibr_tui.export.tables import Row
+
+PARQUET_HINT = "pip install 'bibr-tui[parquet]'"
+
+
+class MissingExtra(BibrError):
+    """An optional dependency is not installed; the message names the pip command."""
+
+
+def _to_int(v: Any) -> int:
+    if isinstance(v, bool):
+        raise TypeError(f"{v!r} is not an integer")
+    if isinstance(v, float):
+        if not v.is_integer():
+            raise TypeError(f"{v!r} is not an integer")
+        return int(v)
+    if isinstance(v, int):
+        return v
+    raise TypeError(f"{v!r} is not an integer")
+
+
+def _to_float(v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise TypeError(f"{v!r} is not a number")
+    return float(v)
+
+
+def _to_bool(v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise TypeError(f"{v!r} is not true or false")
+    return v
+
+
+def _to_str(v: Any) -> str:
+    if not isinstance(v, str):
+        raise TypeError(f"{v!r} is not a string")
+    return v
+
+
+_COERCE = {"int": _to_int, "float": _to_float, "bool": _to_bool, "string": _to_str}
+
+
+def prepare(table: Table, rows: Iterable[Row]) -> list[tuple]:
+    """The rows as tuples in the table's column order, each value of its column's type or None.
+    KeyError: a row lacks a column (a bug of :mod:`.tables`); TypeError: a value of the wrong type."""
+    coerce = [(c.name, _COERCE[c.type]) for c in table.columns]
+    out = []
+    for row in rows:
+        try:
+            out.append(tuple(None if (v := row[name]) is None else f(v) for name, f in coerce))
+        except TypeError as exc:
+            bad = next(name for name, f in coerce if not _ok(f, row[name]))
+            raise TypeError(f"{table.name}.{bad}: {exc}") from None
+    return out
+
+
+def _ok(f, v) -> bool:
+    try:
+        v is None or f(v)
+        return True
+    except TypeError:
+        return False
+
+
+def _csv_value(v: Any) -> Any:
+    if v is None:
+        return ""
+    if v is True:
+        return "true"
+    if v is False:
+        return "false"
+    if isinstance(v, float):
+        return repr(v)
+    return v
+
+
+class Sink:
+    """Where the tables go; :meth:`add` one session's prepared rows, then :meth:`close`."""
+
+    ext = ""
+
+    def __init__(self, folder: Path):
+        self.folder = Path(folder)
+        self.counts = {t.name: 0 for t in TABLES}
+        self._partials: dict[Path, Path] = {}
+
+    def _partial(self, name: str) -> Path:
+        final = self.folder / name
+        part = self.folder / f".{name}.partial"
+        self._partials[part] = final
+        return part
+
+    def add(self, prepared: dict[str, list[tuple]]) -> None:
+        for t in TABLES:
+            rows = prepared[t.name]
+            if rows:
+                self._write(t, rows)
+                self.counts[t.name] += len(rows)
+
+    def _write(self, table: Table, rows: list[tuple]) -> None:
+        raise NotImplementedError
+
+    def _finish(self) -> None:
+        raise NotImplementedError
+
+    def _write_dictionary(self) -> None:
+        with open(self._partial(f"{DICTIONARY_NAME}.csv"), "w", encoding="utf-8", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=DICTIONARY_COLUMNS, lineterminator="\n")
+            w.writeheader()
+            w.writerows(dictionary_rows())
+
+    def close(self) -> list[Path]:
+        """Finish every file and give each its name; returns the files written."""
+        self._finish()
+        self._write_dictionary()
+        out = []
+        for part, final in self._partials.items():
+            os.replace(part, final)
+            out.append(final)
+        self._partials.clear()
+        return out
+
+    def abort(self) -> None:
+        try:
+            self._finish()
+        except Exception:  # noqa: BLE001, S110 (the export already failed; only the partial files matter now)
+            pass
+        for part in self._partials:
+            try:
+                part.unlink()
+            except FileNotFoundError:
+                pass
+        self._partials.clear()
+
+
+class CsvSink(Sink):
+    ext = "csv"
+
+    def __init__(self, folder: Path):
+        super().__init__(folder)
+        self._files = {}
+        self._writers = {}
+        for t in TABLES:
+            f = open(self._partial(f"{t.name}.csv"), "w", encoding="utf-8", newline="")  # noqa: SIM115 (closed by close/abort)
+            self._files[t.name] = f
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(t.names)
+            self._writers[t.name] = w
+
+    def _write(self, table: Table, rows: list[tuple]) -> None:
+        self._writers[table.name].writerows([_csv_value(v) for v in row] for row in rows)
+
+    def _finish(self) -> None:
+        for f in self._files.values():
+            if not f.closed:
+                f.flush()
+                os.fsync(f.fileno())
+                f.close()
+
+
+def import_pyarrow():
+    """``(pyarrow, pyarrow.parquet)``, or :class:`MissingExtra` naming the pip command."""
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        raise MissingExtra(f"--format parquet needs pyarrow, which is not installed: {PARQUET_HINT}") from None
+    return pyarrow, pyarrow.parquet
+
+
+def arrow_schema(table: Table):
+    pa, _ = import_pyarrow()
+    types = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    return pa.schema([pa.field(c.name, types[c.type], nullable=True,
+                               metadata={"unit": c.unit, "meaning": c.meaning, "paper_section": c.paper})
+                      for c in table.columns],
+                     metadata={"table": table.name, "row": table.row})
+
+
+class ParquetSink(Sink):
+    """One Parquet file per table, a row group per :data:`BATCH_ROWS` rows (buffered until then)."""
+
+    ext = "parquet"
+    BATCH_ROWS = 65536
+
+    def __init__(self, folder: Path):
+        super().__init__(folder)
+        self._pa, pq = import_pyarrow()
+        self._schemas = {t.name: arrow_schema(t) for t in TABLES}
+        self._writers = {t.name: pq.ParquetWriter(str(self._partial(f"{t.name}.parquet")), self._schemas[t.name])
+                         for t in TABLES}
+        self._buffers: dict[str, list[tuple]] = {t.name: [] for t in TABLES}
+
+    def _write(self, table: Table, rows: list[tuple]) -> None:
+        buf = self._buffers[table.name]
+        buf.extend(rows)
+        if len(buf) >= self.BATCH_ROWS:
+            self._flush(table.name)
+
+    def _flush(self, name: str) -> None:
+        buf = self._buffers[name]
+        if not buf:
+            return
+        schema = self._schemas[name]
+        columns = list(zip(*buf))
+        arrays = [self._pa.array(col, type=field.type) for col, field in zip(columns, schema)]
+        self._writers[name].write_table(self._pa.Table.from_arrays(arrays, schema=schema))
+        buf.clear()
+
+    def _finish(self) -> None:
+        for name, w in self._writers.items():
+            if w.is_open:
+                self._flush(name)
+                w.close()
+
+
+SINKS = {"csv": CsvSink, "parquet": ParquetSink}

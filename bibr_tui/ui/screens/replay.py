@@ -1,0 +1,606 @@
+"""Replaying a recorded episode: the game's maze, at the recorded speed, one tick at a time.
+
+:class:`ReplayScreen` draws one demonstration or rollout of a session record with the same
+:class:`~bibr_tui.ui.maze.MazeView` as the game: the blocks at every recorded tick, the trails
+of the ticks shown so far (light to dark, as the game's rollout and the paper's Fig. 1), the
+HUD's steps, turns and bumps per block up to the tick shown (paper §V-A), and a timeline. Any
+Textual app can push it; it reads nothing of the app, and dismisses itself on Escape or ``q``.
+:class:`EpisodeListScreen` lists a session's episodes to choose one from.
+
+Addressing an episode: ``game`` is 1-based in the order played (the record's ``games``),
+``round`` the round's ``index``, ``episode`` the round's episodes in the order they were
+recorded: its demonstrations ``1 … n`` (every attempt, also abandoned and timed-out ones), then
+its rollout ``n + 1`` (also ``"rollout"``).
+
+Time: frame ``k`` is the positions after ``k`` ticks (``ticks[k].positions``, and the episode's
+``final_positions`` after the last). A demonstration's tick ``j`` has the ``t_ms`` at which it
+moved the blocks, measured from the first movement key (paused time left out,
+docs/app.md), so frame ``k ≥ 1`` is shown at ``ticks[k - 1].t_ms``; a rollout is shown on its
+animation schedule, frame ``k`` at ``k × tick_ms`` (its recorded ``t_ms``; records made before
+that was recorded have 0 there). ×1 is the recorded speed; ×0.25 … ×4 scale it.
+
+The playback clock: a Textual interval timer (``FRAME_S``) reads the wall clock and moves the
+playback position by the time passed × the speed, then shows the last frame due — so a late or
+dropped timer call (``set_interval`` drops them) delays the picture, never the schedule. With
+``manual_clock=True`` there is no timer: tests call :meth:`ReplayScreen.advance` with the wall
+milliseconds to let pass, and every frame is deterministic.
+"""
+
+from __future__ import annotations
+
+import bisect
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from itertools import pairwise
+from pathlib import Path
+from typing import Any
+
+from rich.text import Text
+from textual import events
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Center, Middle
+from textual.screen import Screen
+from textual.widgets import DataTable, Footer, Static
+
+from bibr_tui.errors import BibrError
+from bibr_tui.ui import texts
+from bibr_tui.ui.maze import MazeView
+from bibr_tui.ui.widgets import HudLine
+from bibr_tui.world.blocks import BLOCKS
+from bibr_tui.world.episode import Episode, Metrics, compute_metrics, metrics_by_tick
+from bibr_tui.world.motion import World, world_for_record
+
+#: The playback speeds, slowest first (``+`` / ``-`` step through them).
+SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
+#: The playback timer's period (seconds): 50 pictures a second, the pixel world's tick.
+FRAME_S = 0.02
+#: Lines of the screen that are not the maze: title, counters, timeline, message, footer.
+CHROME_LINES = 5
+SHORT = tuple(block.name for block in BLOCKS)
+#: the controllers of a tick (docs/data-format.md), in the HUD's words
+ROLES = {"human": "person", "policy": "policy", "hold": "waits", "done": "done", "arbitrary": "arbitrary"}
+
+
+class ReplayError(BibrError, ValueError):
+    """A session or an episode that cannot be replayed: one line for the person, exit 2."""
+
+
+# --- the record: finding a session and an episode (no Textual here) -----------------------------
+
+def load_session(session: str, data_dir: str | os.PathLike[str] | None = None) -> tuple[dict[str, Any], Path]:
+    """The record of ``session`` — a session id of the data dir (or a unique start of one), or the
+    path of a session file — and its path. Only reads; a file that is not a usable session record is
+    a :class:`ReplayError` naming why."""
+    from bibr_tui.study.records import SessionStore, resolve_data_dir
+    from bibr_tui.study.sources import read_session
+
+    given = Path(session).expanduser()
+    if session.endswith(".json") or "/" in session or os.sep in session or given.is_file():
+        if not given.is_file():
+            raise ReplayError(f"no session file {session}")
+        path = given
+    else:
+        store = SessionStore(resolve_data_dir(data_dir))
+        try:
+            path = store.path_for(session)
+        except ValueError as exc:
+            raise ReplayError(str(exc)) from None
+        if not path.is_file():
+            ids = [p.stem for p in store.session_files()]
+            starts = [s for s in ids if s.startswith(session)]
+            if len(starts) == 1:
+                path = store.path_for(starts[0])
+            elif starts:
+                raise ReplayError(f"session {session!r} is ambiguous in {store.sessions_dir}: "
+                                  f"{', '.join(starts[:4])}{', …' if len(starts) > 4 else ''}")
+            else:
+                raise ReplayError(f"no session {session!r} in {store.sessions_dir} ({len(ids)} session"
+                                  f"{'s' if len(ids) != 1 else ''} there; give a session id from there, "
+                                  "or the path of a session file)")
+    record, why = read_session(path)
+    if record is None:
+        raise ReplayError(f"{path} cannot be replayed: {why}")
+    return record, path
+
+
+@dataclass(frozen=True)
+class EpisodeRef:
+    """One episode of a session record, as the chooser lists it."""
+
+    game: int
+    round: int
+    episode: int
+    kind: str
+    status: str
+    ticks: int
+    #: the last tick's recorded time (demonstrations) or ticks × tick_ms (rollouts), in ms
+    duration_ms: float
+    label: str
+    method: str
+    practice: bool
+    #: rollouts: "success" | "loop" | "horizon" (None for demonstrations)
+    end_reason: str | None = None
+
+    @property
+    def outcome(self) -> str:
+        if self.kind == "rollout" and self.end_reason and self.end_reason != self.status:
+            return f"{self.status} ({self.end_reason})"
+        return self.status.replace("_", " ")
+
+
+def tick_ms_of(record: dict[str, Any], episode: dict[str, Any] | None = None) -> float:
+    """The tick period of an episode: its own ``tick_ms`` (demonstrations record it), else the
+    session's, else the motion model's (version-1 records: the cells model's 100 ms)."""
+    for source in (episode or {}, record.get("settings") or {}):
+        v = source.get("tick_ms")
+        if isinstance(v, (int, float)) and v > 0:
+            return float(v)
+    return 20.0 if (record.get("settings") or {}).get("motion") == "pixels" else 100.0
+
+
+def _round_episodes(rnd: dict[str, Any]) -> list[dict[str, Any]]:
+    return [*rnd["demonstrations"], *([rnd["rollout"]] if rnd.get("rollout") else [])]
+
+
+def episodes_of(record: dict[str, Any]) -> list[EpisodeRef]:
+    """Every episode of the record, in the order recorded (per round: demonstrations, then the rollout)."""
+    out = []
+    for g, game in enumerate(record["games"], 1):
+        for rnd in game["rounds"]:
+            for e, ep in enumerate(_round_episodes(rnd), 1):
+                n = len(ep["ticks"])
+                if ep["kind"] == "rollout":
+                    duration = n * tick_ms_of(record, ep)
+                else:
+                    duration = float(ep["ticks"][-1]["t_ms"]) if n else 0.0
+                out.append(EpisodeRef(g, rnd["index"], e, ep["kind"], ep["status"], n, duration, game["label"],
+                                      game["method"], bool(game.get("practice")), ep.get("end_reason")))
+    return out
+
+
+def game_label(game: dict[str, Any]) -> str:
+    """A game's label, marked when it is the practice game (and does not say so already)."""
+    label = str(game["label"])
+    return f"{label} (practice)" if game.get("practice") and "practice" not in label else label
+
+
+def _games_text(record: dict[str, Any]) -> str:
+    labels = ", ".join(g["label"] for g in record["games"][:6]) + (", …" if len(record["games"]) > 6 else "")
+    return f"games 1-{len(record['games'])} ({labels})" if record["games"] else "no games"
+
+
+def check_selection(record: dict[str, Any], game: int | None = None, round: int | None = None,
+                    episode: int | str | None = None) -> None:
+    """That each of ``game``, ``round``, ``episode`` that is given exists in the record (a round
+    without a game: in some game; an episode without a round: in some round), else a ReplayError."""
+    sid = record.get("session_id", "?")
+    games = record["games"]
+    if game is not None and not 1 <= game <= len(games):
+        raise ReplayError(f"game {game}: session {sid} has {_games_text(record)}")
+    chosen = [games[game - 1]] if game is not None else games
+    rounds = [r for g in chosen for r in g["rounds"]]
+    if round is not None:
+        rounds = [r for r in rounds if r["index"] == round]
+        if not rounds:
+            if game is not None:
+                g = games[game - 1]
+                have = f"rounds 1-{len(g['rounds'])}" if g["rounds"] else "no rounds yet"
+                raise ReplayError(f"round {round}: game {game} ({g['label']}) of session {sid} has {have}")
+            raise ReplayError(f"round {round}: no game of session {sid} has that round")
+    if episode is not None:
+        if episode != "rollout" and (not isinstance(episode, int) or episode < 1):
+            raise ReplayError(f"episode {episode!r}: give a number from 1, or 'rollout'")
+        if not any(_pick(r, episode) is not None for r in rounds):
+            if game is not None and round is not None:
+                raise ReplayError(f"episode {episode}: round {round} of game {game} "
+                                  f"({games[game - 1]['label']}) has {_episodes_text(rounds[0])}")
+            raise ReplayError(f"episode {episode}: no round of session {sid} has that episode")
+
+
+def _episodes_text(rnd: dict[str, Any]) -> str:
+    n = len(rnd["demonstrations"])
+    demos = f"demonstrations 1-{n}" if n > 1 else ("demonstration 1" if n == 1 else "no demonstrations")
+    roll = f" and the rollout {n + 1}" if rnd.get("rollout") else " and no rollout yet"
+    return demos + roll
+
+
+def _pick(rnd: dict[str, Any], episode: int | str) -> tuple[int, dict[str, Any]] | None:
+    """``(number, episode record)`` of ``episode`` in the round, or None."""
+    eps = _round_episodes(rnd)
+    if episode == "rollout":
+        return (len(eps), eps[-1]) if rnd.get("rollout") else None
+    if isinstance(episode, int) and 1 <= episode <= len(eps):
+        return episode, eps[episode - 1]
+    return None
+
+
+def find_episode(record: dict[str, Any], game: int, round: int,
+                 episode: int | str) -> tuple[dict[str, Any], dict[str, Any], int, dict[str, Any]]:
+    """``(game record, round record, episode number, episode record)``, or a ReplayError saying what exists."""
+    check_selection(record, game, round, episode)
+    g = record["games"][game - 1]
+    rnd = next(r for r in g["rounds"] if r["index"] == round)
+    picked = _pick(rnd, episode)
+    assert picked is not None  # check_selection said so
+    return g, rnd, picked[0], picked[1]
+
+
+# --- the episode's timeline and counts ----------------------------------------------------------
+
+def frame_times(ep: Episode, tick_ms: float) -> list[float]:
+    """``T[k]``: when (ms from the episode's start) the positions after ``k`` ticks are shown (the
+    module docstring). A demonstration whose ``t_ms`` ever decrease, or are all 0, is shown on the
+    tick schedule instead."""
+    n = len(ep.ticks)
+    schedule = [k * tick_ms for k in range(n + 1)]
+    if ep.kind != "demonstration" or n == 0:
+        return schedule
+    times = [0.0, *(float(t.t_ms) for t in ep.ticks)]
+    if any(b < a for a, b in pairwise(times)) or times[-1] <= 0:
+        return schedule
+    return times
+
+
+def prefix_metrics(world: World, ep: Episode) -> list[Metrics]:
+    """The counters after 0, 1, …, n ticks; at the end a rollout stopped on a repeated state
+    counts on to its horizon (docs/model.md)."""
+    out = metrics_by_tick(world, ep.ticks)
+    if ep.loop_start is not None and ep.horizon is not None:
+        out[-1] = compute_metrics(world, ep.ticks, horizon=ep.horizon, loop_start=ep.loop_start)
+    return out
+
+
+def stats_text(m: Metrics, controllers: tuple[str, str], width: int) -> str:
+    """Each block's counters, as the game's HUD writes them, with the replay's words for who drove."""
+    return texts.stats_text(m, controllers, width, ROLES)
+
+
+def speed_text(speed: float) -> str:
+    return f"×{speed:g}"
+
+
+# --- the screens --------------------------------------------------------------------------------
+
+class _Line(HudLine):
+    """One line of text that changes every frame; changing it repaints only this line."""
+
+    DEFAULT_CSS = "_Line { height: 1; width: 1fr; padding: 0 1; }"
+
+
+class ReplayScreen(Screen[None]):
+    """A recorded episode, drawn and played back (the module docstring). Push it on any app:
+    ``app.push_screen(ReplayScreen(record, game, round, episode))``; it dismisses with ``None``."""
+
+    DEFAULT_CSS = """
+    ReplayScreen { background: $surface; }
+    ReplayScreen #replay-title { background: $primary-background; color: $text; text-style: bold; }
+    ReplayScreen #replay-message { color: $text-accent; }
+    ReplayScreen #replay-stage { height: 1fr; }
+    ReplayScreen #replay-too-small { height: 1fr; content-align: center middle; padding: 1 2;
+                                     color: $text-warning; }
+    """
+    BINDINGS = [
+        Binding("space", "toggle", "Play/Pause"),
+        Binding("right,full_stop", "step(1)", "Step", key_display="→"),
+        Binding("left,comma", "step(-1)", "Back", key_display="←"),
+        Binding("plus,equals_sign", "speed(1)", "Speed", key_display="+/-"),
+        Binding("minus", "speed(-1)", "Slower", show=False),
+        Binding("home", "jump(0)", "Start", key_display="Home"),
+        Binding("end", "jump(1)", "End", key_display="End"),
+        Binding("escape,q", "close", "Close", key_display="q"),
+    ]
+
+    def __init__(self, record: dict[str, Any], game: int, round: int, episode: int | str, *,
+                 manual_clock: bool = False, speed: float = 1.0, play: bool = True,
+                 clock: Callable[[], float] = time.monotonic):
+        """``record``: a session record (the JSON of a session file); ``game`` 1-based in the order
+        played, ``round`` the round's index, ``episode`` 1 … n its demonstrations, n + 1 (or
+        ``"rollout"``) its rollout. ``manual_clock``: no timer, :meth:`advance` moves time (tests).
+        ``play``: start playing at once. ``clock``: seconds of a monotonic clock (the timer's)."""
+        if speed not in SPEEDS:
+            raise ValueError(f"speed {speed} is not one of {SPEEDS}")
+        super().__init__()
+        self.record = record
+        g, _rnd, number, ep_rec = find_episode(record, game, round, episode)
+        self.game_record = g
+        self.game_no, self.round_no, self.episode_no = game, round, number
+        self.world = world_for_record(g)
+        self.episode = Episode.from_json(ep_rec)
+        self.tick_ms = tick_ms_of(record, ep_rec)
+        self.n = len(self.episode.ticks)
+        self.times = frame_times(self.episode, self.tick_ms)
+        self.metrics = prefix_metrics(self.world, self.episode)
+        self.manual_clock = manual_clock
+        self._clock = clock
+        #: the frame shown (0 … n) and the playback position on the episode's time axis (ms)
+        self.frame = 0
+        self.position_ms = 0.0
+        self.speed = speed
+        self.playing = play
+        self._last_wall: float | None = None
+        self._timer = None
+        #: trails are drawn for the ticks 0 … _trailed - 1
+        self._trailed = 0
+
+    # --- layout ------------------------------------------------------------------------------
+    def compose(self) -> ComposeResult:
+        yield _Line(id="replay-title")
+        yield _Line(id="replay-stats")
+        with Middle(id="replay-stage"), Center():
+            yield MazeView(self.world, id="replay-maze")
+        yield Static(id="replay-too-small", markup=False)
+        yield _Line(id="replay-timeline")
+        yield _Line(id="replay-message")
+        yield Footer()
+
+    @property
+    def maze(self) -> MazeView:
+        return self.query_one("#replay-maze", MazeView)
+
+    def on_mount(self) -> None:
+        self.query_one("#replay-too-small").display = False
+        self._fit()
+        self.query_one("#replay-title", _Line).show(Text(self.title_text(), no_wrap=True, overflow="ellipsis"))
+        self.maze.reset(self.episode.start_positions)
+        self._show(0)
+        if not self.manual_clock:
+            self._timer = self.set_interval(FRAME_S, self._on_frame, pause=True)
+        if self.playing and self.n > 0:
+            self._play()
+        else:
+            self.playing = False
+            self._render_hud()
+
+    def title_text(self) -> str:
+        rec, g, ep = self.record, self.game_record, self.episode
+        games = len(rec["games"])
+        name = f"Game {self.game_no}/{games} {game_label(g)}"
+        rnd = next(r for r in g["rounds"] if r["index"] == self.round_no)
+        what = "Rollout" if ep.kind == "rollout" else f"Demo {self.episode_no}/{len(rnd['demonstrations'])}"
+        method = "BIBR" if g.get("method") == "bibr" else str(g.get("method", "?"))
+        return " · ".join(["Replay", str(rec.get("participant_id", "?")), name, method, f"Round {self.round_no}",
+                           what])
+
+    # --- what is shown -----------------------------------------------------------------------
+    def positions_at(self, k: int):
+        """The blocks' positions after ``k`` ticks."""
+        return self.episode.ticks[k].positions if k < self.n else self.episode.final_positions
+
+    def _trail_ticks(self, start: int, end: int) -> None:
+        """Add the trails of ticks ``start … end - 1``: where a block was when it moved (the game's rollout)."""
+        ticks, n = self.episode.ticks, self.n
+        maze = self.maze
+        for j in range(start, end):
+            before, after = ticks[j].positions, self.positions_at(j + 1)
+            shade = min(2, (3 * j) // max(1, n))
+            for i in (0, 1):
+                if before[i] != after[i]:
+                    maze.add_trail(i, before[i], shade)
+
+    def _show(self, k: int) -> None:
+        """Show frame ``k``: the blocks, the trails of the ticks before it, the counters."""
+        k = max(0, min(self.n, k))
+        maze = self.maze
+        if k < self._trailed:
+            maze.clear_trails()
+            self._trailed = 0
+        self._trail_ticks(self._trailed, k)
+        self._trailed = k
+        maze.move(self.positions_at(k))
+        self.frame = k
+        self._render_hud()
+
+    def controllers_at(self, k: int) -> tuple[str, str]:
+        if not self.n:
+            return ("done", "done")
+        return self.episode.ticks[min(k, self.n - 1)].controllers
+
+    def _render_hud(self) -> None:
+        k = self.frame
+        stats = self.query_one("#replay-stats", _Line)
+        stats.show(Text(stats_text(self.metrics[k], self.controllers_at(k), stats.content_size.width or 78),
+                        no_wrap=True, overflow="ellipsis"))
+        self.query_one("#replay-timeline", _Line).show(self.timeline_text())
+        self.query_one("#replay-message", _Line).show(Text(self.message_text(), no_wrap=True, overflow="ellipsis"))
+
+    def timeline_text(self) -> Text:
+        """``tick 123/456  t 2.46 s  ×1  playing`` and a bar of the part shown."""
+        k, n = self.frame, self.n
+        state = "playing" if self.playing else ("end" if k >= n else "paused")
+        head = f"tick {k}/{n}  t {self.times[k] / 1000:.2f} s  {speed_text(self.speed)}  {state}"
+        width = self.query_one("#replay-timeline", _Line).content_size.width or 78
+        bar_w = width - len(head) - 2
+        text = Text(head, no_wrap=True, overflow="ellipsis")
+        if bar_w >= 8:
+            done = round(bar_w * k / n) if n else bar_w
+            text.append("  ")
+            text.append("━" * done, style="bold")
+            text.append("─" * (bar_w - done), style="dim")
+        return text
+
+    def message_text(self) -> str:
+        """Before the end: what was recorded; at the end: how it ended."""
+        ep = self.episode
+        if self.frame < self.n:
+            if ep.kind == "rollout":
+                how = ep.status + (f" ({ep.end_reason})" if ep.end_reason and ep.end_reason != ep.status else "")
+                return f"Rollout, {how}: {self.n} ticks, {self.times[-1] / 1000:.2f} s."
+            return (f"{ep.status.replace('_', ' ').capitalize()} demonstration: {self.n} ticks, "
+                    f"{self.times[-1] / 1000:.2f} s.")
+        if ep.kind == "rollout":
+            flags = ep.success_flags(self.world)
+            head = {2: "Both blocks reached their goals.", 1: "One block reached its goal.",
+                    0: "Neither block reached its goal."}[sum(flags)]
+            if ep.end_reason == "loop" and ep.loop_start is not None:
+                return f"{head} Repeats from tick {ep.loop_start}; counted on to tick {ep.horizon}."
+            return head
+        return {"complete": "The demonstration is complete.", "abandoned": "The demonstration was abandoned.",
+                "timed_out": "The demonstration timed out."}.get(ep.status, ep.status)
+
+    # --- the clock ---------------------------------------------------------------------------
+    def advance(self, wall_ms: float) -> None:
+        """Let ``wall_ms`` milliseconds of wall time pass (the manual clock of tests; the timer calls it too)."""
+        if not self.playing:
+            return
+        self.position_ms = min(self.times[-1], self.position_ms + wall_ms * self.speed)
+        k = bisect.bisect_right(self.times, self.position_ms) - 1
+        if k >= self.n:
+            self.position_ms = self.times[-1]
+            self._pause()
+            self._show(self.n)
+        elif k != self.frame:
+            self._show(k)
+
+    def _on_frame(self) -> None:
+        now = self._clock()
+        last, self._last_wall = self._last_wall, now
+        if last is not None:
+            self.advance((now - last) * 1000.0)
+
+    def _play(self) -> None:
+        if self.frame >= self.n:  # at the end: from the start again
+            self.position_ms = 0.0
+            self._show(0)
+        self.playing = True
+        self._last_wall = self._clock()
+        if self._timer is not None:
+            self._timer.resume()
+        self._render_hud()
+
+    def _pause(self) -> None:
+        self.playing = False
+        self._last_wall = None
+        if self._timer is not None:
+            self._timer.pause()
+        self._render_hud()
+
+    # --- keys --------------------------------------------------------------------------------
+    def action_toggle(self) -> None:
+        if self.playing:
+            self._pause()
+        elif self.n > 0:
+            self._play()
+
+    def action_step(self, delta: int) -> None:
+        """One tick forward or back; playback pauses."""
+        if self.playing:
+            self._pause()
+        k = max(0, min(self.n, self.frame + delta))
+        self.position_ms = self.times[k]
+        self._show(k)
+
+    def action_speed(self, delta: int) -> None:
+        i = SPEEDS.index(self.speed)
+        self.speed = SPEEDS[max(0, min(len(SPEEDS) - 1, i + delta))]
+        self._render_hud()
+
+    def action_jump(self, to_end: int) -> None:
+        """To the start (playing on if it was) or to the end (paused there)."""
+        if to_end:
+            if self.playing:
+                self._pause()
+            self.position_ms = self.times[-1]
+            self._show(self.n)
+        else:
+            self.position_ms = 0.0
+            self._show(0)
+            if self.playing:
+                self._last_wall = self._clock()
+
+    def action_close(self) -> None:
+        if self._timer is not None:
+            self._timer.stop()
+        self.dismiss(None)
+
+    # --- size, and screens on top --------------------------------------------------------------
+    def _fit(self) -> bool:
+        w, h = self.size.width, self.size.height - CHROME_LINES
+        fits = self.maze.fit(w, h) if w > 0 and h > 0 else False
+        msg = self.query_one("#replay-too-small", Static)
+        msg.display = not fits
+        self.query_one("#replay-stage").display = fits
+        if not fits:
+            need = self.maze.min_size
+            msg.update(Text(f"The terminal is too small for this map: it needs at least {need.width} x "
+                            f"{need.height + CHROME_LINES} (columns x rows); it is {self.size.width} x "
+                            f"{self.size.height}.", justify="center"))
+        return fits
+
+    def on_resize(self, event: events.Resize) -> None:
+        self._fit()
+        self._render_hud()
+
+    def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
+        # another screen on top (a dialog of the app): nobody sees the replay, so it waits
+        if self.playing:
+            self._pause()
+
+
+class EpisodeListScreen(Screen[None]):
+    """A session's episodes, one row each (game, round, episode, kind, outcome, ticks, time); Enter
+    replays the row's episode in a :class:`ReplayScreen`, Escape / ``q`` dismisses the list."""
+
+    DEFAULT_CSS = """
+    EpisodeListScreen { background: $surface; }
+    EpisodeListScreen #episodes-title { height: auto; padding: 0 1; background: $primary-background;
+                                        text-style: bold; }
+    EpisodeListScreen #episodes-hint { height: auto; padding: 0 1; color: $text-muted; }
+    EpisodeListScreen DataTable { height: 1fr; }
+    """
+    BINDINGS = [Binding("escape,q", "close", "Close", key_display="q"),
+                Binding("enter", "replay", "Replay", show=True)]
+
+    def __init__(self, record: dict[str, Any], *, game: int | None = None, round: int | None = None,
+                 episode: int | str | None = None, manual_clock: bool = False):
+        """Only the episodes of ``game`` / ``round`` / ``episode`` where given (each checked: a ReplayError
+        if the record has none such)."""
+        check_selection(record, game, round, episode)
+        super().__init__()
+        self.record = record
+        self.manual_clock = manual_clock
+        self.refs = [e for e in episodes_of(record)
+                     if (game is None or e.game == game) and (round is None or e.round == round)
+                     and (episode is None or e.episode == episode
+                          or (episode == "rollout" and e.kind == "rollout"))]
+
+    def compose(self) -> ComposeResult:
+        rec = self.record
+        sim = " (simulated)" if rec.get("simulated") else ""
+        yield Static(Text(f"Replay · {rec.get('session_id', '?')} · participant {rec.get('participant_id', '?')}"
+                          f"{sim} · {len(self.refs)} episodes", no_wrap=True, overflow="ellipsis"),
+                     id="episodes-title", markup=False)
+        yield DataTable(id="episodes", cursor_type="row", zebra_stripes=True)
+        yield Static(Text("↑ ↓ choose an episode, Enter replays it, q closes."), id="episodes-hint", markup=False)
+        yield Footer()
+
+    def on_mount(self) -> None:
+        t = self.query_one(DataTable)
+        t.add_columns("game", "method", "round", "ep", "kind", "outcome", "ticks", "time")
+        games = self.record["games"]
+        for e in self.refs:
+            t.add_row(f"{e.game} {game_label(games[e.game - 1])}", e.method, str(e.round), str(e.episode),
+                      "demo" if e.kind == "demonstration" else e.kind, e.outcome, str(e.ticks),
+                      f"{e.duration_ms / 1000:.1f} s", key=f"{e.game}:{e.round}:{e.episode}")
+        t.focus()
+
+    def selected(self) -> EpisodeRef | None:
+        t = self.query_one(DataTable)
+        if not self.refs:
+            return None
+        return self.refs[t.cursor_row]
+
+    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+        event.stop()
+        self.action_replay()
+
+    def action_replay(self) -> None:
+        e = self.selected()
+        if e is not None:
+            self.app.push_screen(ReplayScreen(self.record, e.game, e.round, e.episode,
+                                              manual_clock=self.manual_clock))
+
+    def action_close(self) -> None:
+        self.dismiss(None)

@@ -1,0 +1,117 @@
+"""What the game screen says, as pure functions of the core's objects (no widgets, no state).
+
+Kept apart from the screen so that each sentence can be read, changed and tested on its own; the
+blocks are named, coloured and keyed by :mod:`bibr_tui.world.blocks` only.
+"""
+
+from __future__ import annotations
+
+from bibr_tui.study.game import Game
+from bibr_tui.world.blocks import BLOCKS, keys_text
+from bibr_tui.world.episode import Episode
+from bibr_tui.world.motion import World
+
+#: a block's controller → the HUD's word for it
+ROLES = {"human": "you", "policy": "auto", "hold": "waits", "done": "done", "arbitrary": "auto"}
+
+
+def stats_text(m, controllers: tuple[str, str], width: int, roles_words: dict[str, str] = ROLES) -> str:
+    """The HUD's counters: in words when they fit ``width``, else as steps/turns/bumps. ``roles_words``:
+    a controller → the word for it (the game says "you", a replay "person")."""
+    roles = [roles_words.get(c, c) for c in controllers]
+    full = " │ ".join(f"{BLOCKS[i].name}, {roles[i]}: {m.steps[i]} steps {m.turns[i]} turns {m.bumps[i]} bumps"
+                      for i in (0, 1))
+    if len(full) <= width:
+        return full
+    return " │ ".join(f"{BLOCKS[i].name}, {roles[i]}: {m.steps[i]}/{m.turns[i]}/{m.bumps[i]}" for i in (0, 1)) + \
+        "  (steps/turns/bumps)"
+
+
+def who_text(game: Game) -> str:
+    """Who steers what in the game's current round."""
+    demo = game.current_round.demonstrated_agents
+    if len(demo) == 2:
+        return (f"You steer BOTH blocks at once: the left one ({BLOCKS[0].colour_words}) with "
+                f"{BLOCKS[0].keys_text}, the right one ({BLOCKS[1].colour_words}) with {BLOCKS[1].keys_text}.")
+    i = demo[0]
+    other = 1 - i
+    how = "follows what it has learned" if game.policies[other] is not None else "waits at its start (not taught yet)"
+    return f"You steer the {BLOCKS[i].label}. The {BLOCKS[other].name.lower()} block moves by itself: it {how}."
+
+
+def title_text(game: Game, games_total: int, phase: str, round_index: int, demo_shown: int | None) -> str:
+    """The title line: game, map, method, round and (demonstrating) the demonstration's number,
+    ("rollout"/"result") "Rollout", ("learning") "Learning"."""
+    n_total = game.settings.demos_per_round
+    games = f"Game {game.index}/{games_total}" + (" (practice)" if game.practice else "")
+    parts = [games, game.label, "BIBR" if game.method == "bibr" else "joint",
+             f"Round {round_index}/{game.settings.max_rounds}"]
+    if phase in ("ready", "running") and demo_shown is not None:
+        parts.append(f"Demo {min(demo_shown, n_total)}/{n_total}")
+    elif phase in ("rollout", "result"):
+        parts.append("Rollout")
+    elif phase == "learning":
+        parts.append("Learning")
+    return " · ".join(parts)
+
+
+def round_card(game: Game, glide: str) -> tuple[str, str]:
+    """The card at the start of a round: its title and body."""
+    rnd = game.current_round
+    both = len(rnd.demonstrated_agents) == 2
+    title = f"{game.label}: round {rnd.index} of {game.settings.max_rounds}"
+    body = (who_text(game) + "\n\n" +
+            f"Give {game.settings.demos_per_round} demonstrations: bring your block{'s' if both else ''} to "
+            f"{'their goals' if both else 'its goal'}. A demonstration starts with your first movement key. " + glide)
+    return title, body
+
+
+def start_prompt(demonstrated, note: str = "") -> str:
+    """Under the maze before a demonstration's first key."""
+    return f"{note}Press {keys_text(demonstrated)} to start."
+
+
+def wrong_block_hint(demonstrated: int) -> str:
+    """A key of the block that moves by itself was pressed."""
+    other = 1 - demonstrated
+    mine = BLOCKS[demonstrated].keys_text
+    return f"The {BLOCKS[other].name.lower()} block moves by itself this round. Steer with {mine}."
+
+
+def result_lines(ep: Episode, world: World, game: Game) -> list[str]:
+    """The result card of a rollout: who reached the goal, why the animation stopped, the counts, what
+    comes next."""
+    flags = ep.success_flags(world)
+    lines = [{2: "Both blocks reached their goals.", 1: "One block reached its goal.",
+              0: "Neither block reached its goal."}[sum(flags)]]
+    untaught = [BLOCKS[i].name.lower() for i in (0, 1) if ep.ticks and ep.ticks[0].controllers[i] == "hold"]
+    if untaught:
+        lines.append(f"(The {untaught[0]} block has not been taught yet: it waited at its start.)")
+    if ep.end_reason == "loop" and ep.loop_start is not None:
+        cycle = len(ep.ticks) - ep.loop_start
+        what = "the blocks no longer move" if cycle == 1 else \
+            f"the blocks repeat the same {cycle} ticks over and over"
+        lines.append(f"From tick {ep.loop_start} on {what}, so the animation stops there; the counts below "
+                     f"run on to the rollout's limit of {ep.horizon} ticks.")
+    lines.append("")
+    m = ep.metrics
+    for i in (0, 1):
+        lines.append(f"{BLOCKS[i].name:5s}  {'goal' if flags[i] else 'no goal':7s}  steps {m.steps[i]:4d}"
+                     f"  turns {m.turns[i]:3d}  bumps {m.bumps[i]:4d}")
+    lines.append("")
+    if game.over:
+        lines.append("This game is over." if game.status != "succeeded" else
+                     "The learned policy works: this game is over.")
+    else:
+        lines.append(f"Next: round {game.current_round.index}. " + who_text(game))
+    return lines
+
+
+def stall_text(length_ms: float) -> str:
+    return (f"The clock stood still for {length_ms / 1000:.1f} s (the computer was asleep, stopped or "
+            "busy). The blocks waited; they move again after a countdown.")
+
+
+def too_small_text(need_w: int, need_h: int, w: int, h: int) -> str:
+    return (f"The terminal is too small for this map: it needs at least {need_w} x {need_h} (columns x rows); "
+            f"it is {w} x {h}. Enlarge the window (80 x 24 or more shows the blocks best); the clock is paused.")

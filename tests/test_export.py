@@ -1,0 +1,428 @@
+"""bibr-tui export: the tidy tables read back with the standard library, against the session JSON,
+row by row — every tick of every episode, every key, every survey answer — for both motion models
+and the version-1 files; Parquet equal to CSV; the export folder's refusals; bad files skipped."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+from bibr_tui.cli import main
+from bibr_tui.export.dictionary import (
+    DICTIONARY_COLUMNS,
+    DOC_BEGIN,
+    DOC_END,
+    TABLE_BY_NAME,
+    TABLES,
+    dictionary_rows,
+    markdown_table,
+)
+from bibr_tui.study.headless import NO_NOISE
+from bibr_tui.study.protocol import parse_protocol
+from bibr_tui.study.records import SessionStore
+from bibr_tui.study.simulate import NoiseModel, simulate
+
+V1 = Path(__file__).parent / "data" / "v1"
+DOC = Path(__file__).parent.parent / "docs" / "export.md"
+
+SMALL = """
+name = "small"
+conditions = ["bibr", "joint"]
+[defaults]
+demos_per_round = 2
+max_rounds = 2
+[[games]]
+label = "warm-up"
+map = "pilot"
+practice = true
+[[games]]
+label = "one"
+map = "symmetric"
+[[games]]
+label = "two"
+map = "asymmetric"
+"""
+
+#: the keys of docs/data-format.md, written out here rather than taken from bibr_tui.world.blocks
+KEYS = {"w": (0, "up"), "s": (0, "down"), "a": (0, "left"), "d": (0, "right"),
+        "up": (1, "up"), "down": (1, "down"), "left": (1, "left"), "right": (1, "right")}
+SURVEY = {"ratings": {"one": 2, "two": 5},
+          "comments": {"one": " easy, \"mostly\"\n", "two": "two hands…\nexhausting; à la fin, 50 %"}}
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory) -> Path:
+    """A data dir: 2 simulated participants in pixels, 1 in cells, and one person's session (a copy of
+    a simulated one, with an exit survey whose comments need CSV quoting)."""
+    root = tmp_path_factory.mktemp("lab")
+    store = SessionStore(root / "data")
+    proto = parse_protocol(SMALL, "<protocol>")
+    simulate(proto, store, participants=2, seed=5, noise=NoiseModel())
+    simulate(proto, store, participants=1, seed=6, noise=NO_NOISE, motion="cells")
+    rec = json.loads((store.sessions_dir / "sim-small-5-001.json").read_text())
+    rec.update(session_id="p-person_20260101T000000Z_abcdef", participant_id="p-person", simulated=False,
+               survey=SURVEY)
+    (store.sessions_dir / f"{rec['session_id']}.json").write_text(json.dumps(rec), encoding="utf-8")
+    return store.data_dir
+
+
+def records(data_dir: Path) -> list[dict]:
+    return [json.loads(p.read_text(encoding="utf-8")) for p in sorted((data_dir / "sessions").glob("*.json"))]
+
+
+def read_table(folder: Path, name: str) -> list[dict]:
+    """A CSV table read with the csv module, each value parsed by its type in the data dictionary."""
+    types = {c.name: c.type for c in TABLE_BY_NAME[name].columns}
+    parse = {"int": int, "float": float, "string": str, "bool": {"true": True, "false": False}.__getitem__}
+    with open(folder / f"{name}.csv", encoding="utf-8", newline="") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == TABLE_BY_NAME[name].names
+        return [{k: (None if v == "" else parse[types[k]](v)) for k, v in row.items()} for row in reader]
+
+
+def export(*argv: str) -> int:
+    return main(["export", *map(str, argv)])
+
+
+def xy(pos, motion):
+    """docs/export.md: x horizontal, y vertical; cells are recorded [row, col]."""
+    return (pos[1], pos[0]) if motion == "cells" else (pos[0], pos[1])
+
+
+def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
+    """Every table of ``out`` against the session records, row by row; returns the rows per table."""
+    tables = {t.name: read_table(out, t.name) for t in TABLES}
+    keyed = {}
+    for t in TABLES:
+        rows = tables[t.name]
+        keyed[t.name] = {tuple(r[k] for k in t.key): r for r in rows}
+        assert len(keyed[t.name]) == len(rows), f"{t.name}: a key is not unique"
+    expected = {t.name: 0 for t in TABLES}
+    for s in recs:
+        sid = s["session_id"]
+        row = keyed["sessions"][(sid,)]
+        assert (row["participant_id"], row["simulated"], row["protocol"], row["condition"], row["seed"]) == \
+            (s["participant_id"], s["simulated"], s["protocol"], s["condition"], s["seed"])
+        assert row["finished"] is bool(s["finished_at"]) and row["n_games"] == len(s["games"])
+        assert row["motion"] == s["settings"].get("motion", "cells")
+        assert row["tick_ms"] == s["settings"]["tick_ms"] and row["has_survey"] is (s["survey"] is not None)
+        expected["sessions"] += 1
+        for g_no, g in enumerate(s["games"], 1):
+            motion = (g.get("motion") or {}).get("motion", "cells")
+            grow = keyed["games"][(sid, g_no)]
+            assert (grow["label"], grow["map"], grow["method"], grow["practice"], grow["status"], grow["motion"],
+                    grow["units"], grow["map_rows"], grow["n_rounds"]) == \
+                (g["label"], g["map"], g["method"], g["practice"], g["status"], motion,
+                 {"pixels": "px", "cells": "cell"}[motion], len(g["map_rows"]), len(g["rounds"]))
+            expected["games"] += 1
+            for r in g["rounds"]:
+                rrow = keyed["rounds"][(sid, g_no, r["index"])]
+                assert (rrow["demonstrated_0"], rrow["demonstrated_1"]) == \
+                    (0 in r["demonstrated_agents"], 1 in r["demonstrated_agents"])
+                assert rrow["n_demonstrations"] == len(r["demonstrations"])
+                assert rrow["rollout_status"] == (r["rollout"]["status"] if r["rollout"] else None)
+                for t in r["training"]:
+                    assert rrow[f"training_rows_{t['agent']}"] == t["rows"]
+                expected["rounds"] += 1
+                eps = [*r["demonstrations"], *([r["rollout"]] if r["rollout"] else [])]
+                for e_no, ep in enumerate(eps, 1):
+                    key = (sid, g_no, r["index"], e_no)
+                    erow = keyed["episodes"][key]
+                    assert (erow["kind"], erow["status"], erow["n_ticks"]) == (ep["kind"], ep["status"],
+                                                                              len(ep["ticks"]))
+                    for name in ("steps", "turns", "bumps", "collisions"):
+                        assert [erow[f"{name}_0"], erow[f"{name}_1"]] == ep["metrics"][name]
+                    for i in (0, 1):
+                        assert (erow[f"start_x_{i}"], erow[f"start_y_{i}"]) == xy(ep["start_positions"][i], motion)
+                        assert (erow[f"final_x_{i}"], erow[f"final_y_{i}"]) == xy(ep["final_positions"][i], motion)
+                    assert erow["success"] == ep.get("success") and erow["horizon"] == ep.get("horizon")
+                    assert erow["end_reason"] == ep.get("end_reason")
+                    assert erow["n_keys"] == (len(ep["keys"]) if ep["kind"] == "demonstration" else None)
+                    expected["episodes"] += 1
+                    for t_no, tick in enumerate(ep["ticks"]):
+                        for i in (0, 1):
+                            trow = keyed["ticks"][(*key, t_no, i)]
+                            assert (trow["x"], trow["y"]) == xy(tick["positions"][i], motion)
+                            assert (trow["action"], trow["controller"], trow["bumped"], trow["blocked"]) == \
+                                (tick["actions"][i], tick["controllers"][i], tick["bumped"][i], tick["blocked"][i])
+                            assert trow["t_ms"] == tick["t_ms"] and trow["kind"] == ep["kind"]
+                            assert trow["motion"] == motion
+                            expected["ticks"] += 1
+                    for k_no, k in enumerate(ep.get("keys") or []):
+                        krow = keyed["keys"][(*key, k_no)]
+                        assert (krow["t_ms"], krow["key"], krow["block"], krow["heading"]) == \
+                            (k["t_ms"], k["key"], *KEYS[k["key"]])
+                        expected["keys"] += 1
+        for label, rating in ((s["survey"] or {}).get("ratings") or {}).items():
+            srow = keyed["survey"][(sid, label, "rating")]
+            game = next(n for n, g in enumerate(s["games"], 1) if g["label"] == label and not g["practice"])
+            assert (srow["rating"], srow["comment"], srow["game"]) == (rating, None, game)
+            assert srow["method"] == s["games"][game - 1]["method"]
+            expected["survey"] += 1
+        for label, comment in ((s["survey"] or {}).get("comments") or {}).items():
+            srow = keyed["survey"][(sid, label, "comment")]
+            assert (srow["comment"], srow["rating"]) == (comment, None)
+            expected["survey"] += 1
+    assert {name: len(rows) for name, rows in tables.items()} == expected
+    return expected
+
+
+def test_every_row_of_every_table_matches_the_session_files(lab, tmp_path, capsys):
+    out = tmp_path / "export"
+    assert export(out, "--data-dir", lab, "--include-simulated") == 0
+    stdout, stderr = capsys.readouterr()
+    recs = records(lab)
+    assert {r["settings"]["motion"] for r in recs} == {"pixels", "cells"}
+    counts = check_tables(out, recs)
+    assert counts["ticks"] > 1000 and counts["keys"] > 50 and counts["survey"] == 4
+    assert stderr == ""
+    assert "exported 4 sessions" in stdout and f"{counts['ticks']:>10,} rows" in stdout
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["rows"] == counts and manifest["sessions"] == 4 and manifest["skipped"] == []
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [f"{t.name}.csv" for t in TABLES] + ["datadictionary.csv", "manifest.json"])
+
+
+def test_simulated_sessions_are_left_out_unless_asked(lab, tmp_path):
+    assert export(tmp_path / "e", "--data-dir", lab) == 0
+    assert [r["session_id"] for r in read_table(tmp_path / "e", "sessions")] == ["p-person_20260101T000000Z_abcdef"]
+    check_tables(tmp_path / "e", [r for r in records(lab) if not r["simulated"]])
+
+
+def test_version_1_files_export_as_the_cells_model(tmp_path):
+    data = tmp_path / "v1data"
+    (data / "sessions").mkdir(parents=True)
+    for p in V1.glob("*.json"):
+        shutil.copy(p, data / "sessions" / p.name)
+    assert export(tmp_path / "e", "--data-dir", data, "--include-simulated") == 0
+    recs = records(data)
+    assert {r["schema_version"] for r in recs} == {1}
+    counts = check_tables(tmp_path / "e", recs)
+    assert counts["sessions"] == 2 and counts["ticks"] > 0
+    ticks = read_table(tmp_path / "e", "ticks")
+    assert {(t["motion"], t["units"]) for t in ticks} == {("cells", "cell")}
+    games = read_table(tmp_path / "e", "games")
+    assert {(g["cell_px"], g["step_px"], g["block_px"]) for g in games} == {(1, 1, 1)}
+
+
+def test_parquet_holds_the_same_rows_and_types_as_csv(lab, tmp_path):
+    import pyarrow.parquet as pq
+
+    assert export(tmp_path / "c", "--data-dir", lab, "--include-simulated") == 0
+    assert export(tmp_path / "p", "--data-dir", lab, "--include-simulated", "--format", "parquet") == 0
+    types = {"int": "int64", "float": "double", "bool": "bool", "string": "string"}
+    for t in TABLES:
+        table = pq.read_table(tmp_path / "p" / f"{t.name}.parquet")
+        assert table.schema.names == list(t.names)
+        assert [str(f.type) for f in table.schema] == [types[c.type] for c in t.columns]
+        assert table.schema.field("session_id").metadata[b"meaning"].startswith(b"the session")
+        assert table.to_pylist() == read_table(tmp_path / "c", t.name), t.name
+    assert (tmp_path / "p" / "datadictionary.csv").read_text() == (tmp_path / "c" / "datadictionary.csv").read_text()
+
+
+def test_parquet_without_pyarrow_names_the_pip_command(lab, tmp_path, monkeypatch, capsys):
+    for name in [m for m in sys.modules if m == "pyarrow" or m.startswith("pyarrow.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow -> ImportError
+    assert export(tmp_path / "p", "--data-dir", lab, "--format", "parquet") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'bibr-tui[parquet]'" in err
+    assert not (tmp_path / "p").exists()
+
+
+def test_a_non_empty_folder_is_refused_unless_force(lab, tmp_path, capsys):
+    out = tmp_path / "e"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert export(out, "--data-dir", lab) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not empty" in err and "--force" in err
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    assert export(out, "--data-dir", lab, "--force") == 0
+    assert (out / "notes.txt").read_text() == "mine"
+    assert len(read_table(out, "sessions")) == 1
+    # again with --force: the export's own files are replaced, not appended to
+    assert export(out, "--data-dir", lab, "--force", "--include-simulated") == 0
+    assert len(read_table(out, "sessions")) == 4
+    assert not [p for p in out.iterdir() if p.name.endswith(".partial")]
+
+
+def test_nothing_is_written_into_a_data_dir(lab, tmp_path, capsys):
+    def snapshot(d: Path):
+        return {str(p.relative_to(d)): (hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else None)
+                for p in sorted(d.rglob("*"))}
+
+    before = snapshot(lab)
+    assert export(lab / "export", "--data-dir", lab) == 2
+    assert "inside the data dir" in capsys.readouterr().err
+    assert export(lab, "--data-dir", lab, "--force") == 2
+    other = tmp_path / "other-data"
+    (other / "sessions").mkdir(parents=True)
+    assert export(other, "--data-dir", lab, "--force") == 2
+    assert "is a data dir" in capsys.readouterr().err
+    assert export(tmp_path / "e", "--data-dir", lab, "--include-simulated") == 0
+    assert snapshot(lab) == before
+
+
+def test_a_bad_file_is_named_and_skipped_and_the_export_goes_on(lab, tmp_path, capsys):
+    data = tmp_path / "data"
+    shutil.copytree(lab, data)
+    sessions = data / "sessions"
+    (sessions / "broken.json").write_text('{"schema_version": 2, "session_id": ', encoding="utf-8")
+    rec = json.loads((sessions / "sim-small-5-002.json").read_text())
+    rec["session_id"] = "sim-small-5-wrongtype"
+    rec["games"][1]["rounds"][0]["demonstrations"][0]["ticks"][3]["positions"][0][0] = "far left"
+    (sessions / "sim-small-5-wrongtype.json").write_text(json.dumps(rec), encoding="utf-8")
+    assert export(tmp_path / "e", "--data-dir", data, "--include-simulated") == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2
+    assert any(str(sessions / "broken.json") in line and "not valid JSON" in line for line in err)
+    assert any(str(sessions / "sim-small-5-wrongtype.json") in line and "ticks.x" in line for line in err)
+    # skipped whole: not a row of it in any table
+    assert "sim-small-5-wrongtype" not in "".join((tmp_path / "e" / f"{t.name}.csv").read_text() for t in TABLES)
+    check_tables(tmp_path / "e", records(lab))
+    manifest = json.loads((tmp_path / "e" / "manifest.json").read_text())
+    assert len(manifest["skipped"]) == 2
+
+
+def test_several_data_dirs_duplicates_once_conflicts_named(lab, tmp_path, capsys):
+    a, b = tmp_path / "laptop-a", tmp_path / "laptop-b"
+    shutil.copytree(lab, a)
+    (b / "sessions").mkdir(parents=True)
+    shutil.copy(a / "sessions" / "sim-small-5-001.json", b / "sessions")  # identical: a duplicate
+    rec = json.loads((a / "sessions" / "sim-small-5-002.json").read_text())
+    rec["finished_at"] = None
+    (b / "sessions" / "sim-small-5-002.json").write_text(json.dumps(rec))  # differs: a conflict
+    extra = json.loads((a / "sessions" / "sim-small-6-001.json").read_text())
+    (a / "sessions" / "sim-small-6-001.json").unlink()
+    (b / "sessions" / "sim-small-6-001.json").write_text(json.dumps(extra))  # only on laptop b
+    assert export(tmp_path / "e", "--data-dir", a, "--data-dir", b, "--include-simulated") == 0
+    out, err = capsys.readouterr()
+    assert "duplicate: session sim-small-5-001" in err
+    conflict = [line for line in err.splitlines() if "conflict" in line]
+    assert len(conflict) == 2 and all("sim-small-5-002" in line for line in conflict)
+    sessions = {r["session_id"]: r for r in read_table(tmp_path / "e", "sessions")}
+    assert sorted(sessions) == ["p-person_20260101T000000Z_abcdef", "sim-small-5-001", "sim-small-6-001"]
+    assert sessions["sim-small-5-001"]["copies"] == 2 and sessions["sim-small-6-001"]["data_dir"] == str(b)
+    check_tables(tmp_path / "e", [r for r in records(lab) if r["session_id"] != "sim-small-5-002"])
+    assert "exported 3 sessions (6 files in 2 data dirs; 2 skipped, 1 duplicate)" in out
+
+
+def test_the_data_dictionary_is_one_definition(lab, tmp_path):
+    assert export(tmp_path / "e", "--data-dir", lab) == 0
+    with open(tmp_path / "e" / "datadictionary.csv", encoding="utf-8", newline="") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == DICTIONARY_COLUMNS
+        rows = list(reader)
+    assert rows == dictionary_rows()
+    for t in TABLES:
+        assert [r["column"] for r in rows if r["table"] == t.name] == list(t.names)
+        with open(tmp_path / "e" / f"{t.name}.csv", encoding="utf-8", newline="") as f:
+            assert next(csv.reader(f)) == list(t.names)
+    assert all(r["meaning"] and r["type"] in ("string", "int", "float", "bool") for r in rows)
+
+
+def test_docs_export_md_holds_the_generated_dictionary():
+    text = DOC.read_text(encoding="utf-8")
+    inside = text.split(DOC_BEGIN, 1)[1].split(DOC_END, 1)[0]
+    assert inside.strip() == markdown_table().strip(), "regenerate it: python -m bibr_tui.export.dictionary"
+
+
+def test_an_empty_data_dir_gives_empty_tables_with_their_headers(tmp_path, capsys):
+    assert export(tmp_path / "e", "--data-dir", tmp_path / "nothing-here") == 0
+    out, err = capsys.readouterr()
+    assert "exported 0 sessions" in out and f"no sessions/ folder in {tmp_path / 'nothing-here'}" in err
+    for t in TABLES:
+        assert read_table(tmp_path / "e", t.name) == []
+
+
+def test_no_progress_bar_when_stderr_is_not_a_terminal():
+    import io
+
+    from bibr_tui.export.command import _progress_factory
+
+    assert _progress_factory(io.StringIO()) is None
+
+
+def test_help_describes_every_flag(capsys):
+    with pytest.raises(SystemExit):
+        main(["export", "--help"])
+    text = capsys.readouterr().out
+    for flag in ("--data-dir", "--include-simulated", "--format", "--force", "--name"):
+        assert flag in text
+
+
+def test_one_session_in_memory_at_a_time(lab, tmp_path, monkeypatch):
+    """Each session's rows are written and its record let go before the next file is read."""
+    import dataclasses
+    import weakref
+
+    from bibr_tui.study import sources
+
+    class Record(dict):
+        pass
+
+    real = sources.iter_session_sources
+    alive: list = []
+    partial = tmp_path / "e" / ".ticks.csv.partial"
+    sizes = []
+
+    def one_at_a_time(dirs, *, include_simulated=True):
+        for src in real(dirs, include_simulated=include_simulated):
+            assert [r for r in alive if r() is not None] == [], "an earlier record is still in memory"
+            sizes.append(partial.stat().st_size if partial.exists() else 0)
+            rec = Record(src.record)
+            alive.append(weakref.ref(rec))
+            yield dataclasses.replace(src, record=rec)
+            del rec, src
+
+    monkeypatch.setattr(sources, "iter_session_sources", one_at_a_time)
+    assert export(tmp_path / "e", "--data-dir", lab, "--include-simulated") == 0
+    assert len(alive) == 4 and sizes[0] < sizes[1] < sizes[2] < sizes[3]
+
+
+def test_a_progress_bar_on_a_terminal(lab, tmp_path):
+    import io
+
+    from bibr_tui.export.command import _progress_factory, export_tables
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    term = Terminal()
+    result = export_tables([lab], tmp_path / "e", include_simulated=True, progress=_progress_factory(term))
+    assert result.reading.sessions == 4
+    assert "exporting" in term.getvalue() and "4/4" in term.getvalue()
+
+
+def test_a_failed_write_leaves_no_partial_table(lab, tmp_path, monkeypatch, capsys):
+    from bibr_tui.export import writers
+
+    real = writers.CsvSink._write
+    calls = []
+
+    def full_disk(self, table, rows):
+        calls.append(table.name)
+        if len(calls) == 9:
+            raise OSError(28, "No space left on device")
+        return real(self, table, rows)
+
+    monkeypatch.setattr(writers.CsvSink, "_write", full_disk)
+    out = tmp_path / "e"
+    assert export(out, "--data-dir", lab, "--include-simulated") == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err
+    assert list(out.iterdir()) == []
+
+
+def test_a_data_dir_given_twice_is_read_once(lab, tmp_path, capsys):
+    assert export(tmp_path / "e", "--data-dir", lab, "--data-dir", f"{lab}/", "--include-simulated") == 0
+    out, err = capsys.readouterr()
+    assert "exported 4 sessions (4 files in 1 data dir; 0 skipped, 0 duplicates)" in out and err == ""
