@@ -255,6 +255,7 @@ def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion:
 def _require_minari():
     try:
         import minari  # noqa: F401
+        import PIL  # noqa: F401  (minari's arrow storage imports it)
         import pyarrow  # noqa: F401
         from gymnasium import spaces  # noqa: F401
     except ImportError as exc:

@@ -24,6 +24,10 @@ SAVE_RETRY_S = 3.0
 #: The signals that end the app: the demonstration in progress is kept as abandoned, the session saved
 #: and its lock released (SIGINT: only from outside, e.g. ``kill -INT``; Ctrl+C is a key in the app).
 STOP_SIGNALS = ("SIGTERM", "SIGHUP", "SIGINT")
+#: seconds after a stop signal (its session saved) before the process ends even if Textual's shutdown has
+#: not: SIGHUP means the terminal is gone (nothing to restore, and the shutdown can wait on it for ever);
+#: otherwise the terminal is restored first (it takes 0.13-0.25 s)
+EXIT_WATCHDOG_S = {"SIGHUP": 0.5, "other": 2.0, "second": 1.0}
 #: the worker group of the study flow
 FLOW = "flow"
 #: what the card between two games says of the game that ended
@@ -386,16 +390,33 @@ class BibrApp(App[None]):
     def _on_signal(self, name: str) -> None:
         """SIGTERM, SIGHUP, SIGINT: keep the demonstration in progress as abandoned, save (in a rescue
         folder if the data dir fails), release the lock and leave (Textual restores the terminal)."""
+        code = 128 + getattr(signal, name)
         if self.stopped_by is not None and self.stopped_by != "quit":
             # a second signal while leaving, or a signal after a crash or an unasked exit: everything
             # was kept then; just leave
-            self.exit(return_code=128 + getattr(signal, name))
+            self._exit_watchdog(code, EXIT_WATCHDOG_S["second"])
+            self.exit(return_code=code)
             return
         self.stopped_by = name
         try:
             self._keep_everything(name)
         finally:
-            self.exit(return_code=128 + getattr(signal, name))
+            self._exit_watchdog(code, EXIT_WATCHDOG_S.get(name, EXIT_WATCHDOG_S["other"]))
+            self.exit(return_code=code)
+
+    def _exit_watchdog(self, code: int, after_s: float) -> None:
+        """End the process ``after_s`` from now if Textual's shutdown has not. The session is saved and its
+        lock released by then; but the shutdown writes to the terminal, and a terminal that has gone away
+        (a closed window, a dropped SSH link) can leave it waiting for ever on its output queue (seen under
+        load, py-spy: ``WriterThread.stop`` blocked in ``Queue.put``). Not under Pilot (tests)."""
+        if self.is_headless:
+            return
+        import os
+        import threading
+
+        timer = threading.Timer(after_s, os._exit, args=(code,))
+        timer.daemon = True
+        timer.start()
 
     def _keep_everything(self, why: str) -> None:
         """The last save before the process ends: the partial demonstration as abandoned, ``stopped_by``,
@@ -443,6 +464,7 @@ class BibrApp(App[None]):
         except OSError:
             self.crash_report = None
         super()._handle_exception(error)
+        self._exit_watchdog(1, EXIT_WATCHDOG_S["other"])  # (a broken terminal can hold the shutdown too)
         if self.crash_report is not None:
             self._exit_renderables.clear()  # the traceback is in the report, not on a participant's screen
 
