@@ -110,10 +110,8 @@ def _tick_ms(text: str) -> float:
     return v
 
 
-def _add_session_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--participant", metavar="ID", help="participant id (default: a generated pseudonymous id)")
-    p.add_argument("--condition", choices=("bibr", "joint"), help="force the method instead of drawing it at random")
-    p.add_argument("--seed", type=int, help="seed of every random choice of the session (default: random, recorded)")
+def _add_game_flags(p: argparse.ArgumentParser) -> None:
+    """The tick, the motion model and the time limit of every game (study, play, serve)."""
     p.add_argument("--tick-ms", type=_tick_ms, default=None, metavar="MS",
                    help="milliseconds per tick (default: the motion model's, 20 for pixels, 100 for cells)")
     p.add_argument("--motion", choices=_MOTION_NAMES, default=None,
@@ -121,6 +119,13 @@ def _add_session_flags(p: argparse.ArgumentParser) -> None:
                         "cells (one cell per tick); default: the protocol's (pixels)")
     p.add_argument("--time-limit", type=_positive(float), default=None, metavar="S",
                    help="seconds before a demonstration times out and is repeated (default: 60)")
+
+
+def _add_session_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--participant", metavar="ID", help="participant id (default: a generated pseudonymous id)")
+    p.add_argument("--condition", choices=("bibr", "joint"), help="force the method instead of drawing it at random")
+    p.add_argument("--seed", type=int, help="seed of every random choice of the session (default: random, recorded)")
+    _add_game_flags(p)
     p.add_argument("--data-dir", metavar="DIR", help="where sessions are stored (default: $BIBR_TUI_DATA_DIR or "
                                                      "the user data folder)")
     p.add_argument("--theme", metavar="NAME", help="Textual theme, e.g. ansi-dark for the terminal's 16 colours")
@@ -592,12 +597,7 @@ def _add_serve_parser(sub) -> None:
                          help="the protocol of every session (default: factorial)")
     p_serve.add_argument("--condition", choices=("bibr", "joint"),
                          help="force the method of every session instead of drawing it per participant")
-    p_serve.add_argument("--tick-ms", type=_tick_ms, default=None, metavar="MS",
-                         help="milliseconds per tick (default: the motion model's, 20 for pixels, 100 for cells)")
-    p_serve.add_argument("--motion", choices=_MOTION_NAMES, default=None,
-                         help="motion model of every game (default: the protocol's, pixels)")
-    p_serve.add_argument("--time-limit", type=_positive(float), default=None, metavar="S",
-                         help="seconds before a demonstration times out and is repeated (default: 60)")
+    _add_game_flags(p_serve)
     p_serve.add_argument("--data-dir", metavar="DIR", help="where every session is stored (default: "
                                                            "$BIBR_TUI_DATA_DIR or the user data folder)")
     p_serve.add_argument("--theme", metavar="NAME", help="Textual theme of every session")
