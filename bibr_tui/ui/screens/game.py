@@ -40,10 +40,6 @@ from bibr_tui.ui.widgets import HudLine
 from bibr_tui.world.blocks import KEYMAP
 from bibr_tui.world.episode import Episode, compute_metrics
 
-#: kept for importers of the old names
-stats_text = texts.stats_text
-who_text = texts.who_text
-
 #: Lines of the screen that are not the maze: title, stats, message, footer.
 CHROME_LINES = 4
 #: Movement keys are ignored this long after a demonstration ends (a held key must not start the next).
@@ -243,8 +239,7 @@ class GameScreen(Screen[Game]):
     def _new_demo(self, note: str = "") -> None:
         self.live = self.game.new_demonstration()
         self._t0_monotonic = None
-        self.phase = Phase.READY
-        self._title()  # the demonstration's number changed
+        self.phase = Phase.READY  # (its watcher writes the title with the demonstration's number)
         self.maze.reset()
         self._stats([], 0.0, self.live.controllers)
         self._message(texts.start_prompt(self.live.demonstrated, note))
