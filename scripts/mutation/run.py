@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import configparser
+import hashlib
 import io
 import json
 import os
@@ -105,6 +106,83 @@ def read_results(work: Path) -> dict[str, str]:
     return out
 
 
+def module_of(name: str) -> str:
+    """bibr_tui.world.maps.x__bfs__mutmut_3 -> bibr_tui.world.maps"""
+    return re.split(r"\.x[ǁ_]", name, maxsplit=1)[0]
+
+
+def mutation_of(work: Path, name: str) -> str:
+    """The lines a mutant changes, as ``- old`` / ``+ new`` (stripped) joined by `` / ``.
+
+    An entry of equivalent.toml pins this text: mutmut numbers a function's mutants afresh when the
+    function changes, so a name alone could come to mean another mutation.
+    """
+    from mutmut.mutation.diff_apply import get_diff_for_mutant
+
+    here = os.getcwd()
+    os.chdir(work)
+    try:
+        diff = get_diff_for_mutant(name, path=Path(module_of(name).replace(".", "/") + ".py"))
+    finally:
+        os.chdir(here)
+    return " / ".join(f"{line[0]} {line[1:].strip()}" for line in diff.splitlines()
+                      if line[:1] in "+-" and not line.startswith(("+++", "---")))
+
+
+def load_equivalent(work: Path, candidates: list[str]) -> tuple[dict[str, str], list[str]]:
+    """The candidates that equivalent.toml lists with the same mutation -> the reason; and the stale
+    entries among them (listed for another mutation: the mutant counts as alive until checked again)."""
+    table = tomllib.loads((HERE / "equivalent.toml").read_text(encoding="utf-8"))["equivalent"]
+    eq: dict[str, str] = {}
+    stale = []
+    for name in candidates:
+        entry = table.get(name)
+        if entry is None:
+            continue
+        if mutation_of(work, name) == entry["mutation"]:
+            eq[name] = entry["why"]
+        else:
+            stale.append(name)
+    return eq, stale
+
+
+def in_sample(name: str, fraction: float) -> bool:
+    """A fixed sample of mutants: the same names for every run, whatever the order or the machine."""
+    digest = hashlib.sha256(name.encode("utf-8")).digest()
+    return int.from_bytes(digest[:8], "big") < fraction * 2**64
+
+
+def interval(killed: int, n: int) -> tuple[float, float]:
+    """95 % Clopper-Pearson interval of a score estimated from a sample of n mutants (scipy)."""
+    from scipy.stats import binomtest
+
+    ci = binomtest(killed, n).proportion_ci(confidence_level=0.95, method="exact")
+    return ci.low, ci.high
+
+
+def stratified(by_file: dict[str, Counter]) -> tuple[float, float, float] | None:
+    """The score of the whole scope estimated from per-module samples (stratified sampling).
+
+    Module m has N_m mutants, of which n_m were checked; its non-equivalent share and its score p_m are
+    estimated from them. The estimate is the sum of the modules' estimated non-equivalent mutants times
+    p_m over their sum; its variance sums (W_m^2 p_m (1 - p_m) / (n_m - 1)) (1 - n_m / N_m) (finite
+    population correction: a module checked in full adds none). The interval is the normal one.
+    """
+    strata = []
+    for c in by_file.values():
+        checked = c["killed"] + c["alive"] + c["equivalent"]
+        n = c["killed"] + c["alive"]
+        if n:
+            strata.append((c["mutants"] * n / checked, n, c["killed"] / n, checked / c["mutants"]))
+    total = sum(w for w, *_ in strata)
+    if not total:
+        return None
+    est = sum(w * p for w, _, p, _ in strata) / total
+    var = sum((w / total) ** 2 * p * (1 - p) / max(n - 1, 1) * (1 - f) for w, n, p, f in strata)
+    half = 1.959964 * var ** 0.5
+    return est, max(0.0, est - half), min(1.0, est + half)
+
+
 def alive_in(report: dict) -> set[str]:
     """The mutants a report's run left alive (checked and not killed)."""
     return {n for n, st in report["statuses"].items() if st not in KILLED and st != "not checked"}
@@ -146,6 +224,9 @@ def main(argv: list[str] | None = None) -> int:
                     "--rerun-survivors-of) or of this run's, each killed (by which test), equivalent or alive")
     ap.add_argument("--pending", nargs="+", metavar="MODULE", help="run only the mutants of these modules "
                     "(e.g. bibr_tui.world.motion) that an earlier, interrupted run in --work did not check")
+    ap.add_argument("--sample", type=float, metavar="FRACTION", help="with --pending: run only this fraction of "
+                    "the unchecked mutants, a fixed sample (the mutants whose name's SHA-256 falls below it), so "
+                    "the score of a module too big for the time at hand is estimated, with its 95 %% interval")
     ap.add_argument("mutants", nargs="*", help="re-run only these mutant names or globs")
     args = ap.parse_args(argv)
     try:
@@ -177,6 +258,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.pending:
             pending = [n for n, st in read_results(work).items()
                        if st == "not checked" and any(n.startswith(m + ".") for m in args.pending)]
+            if args.sample is not None:
+                pending = [n for n in pending if in_sample(n, args.sample)]
             print(f"mutation: {len(pending)} mutants of {', '.join(args.pending)} not checked yet", flush=True)
             if not pending:
                 names = None
@@ -202,29 +285,40 @@ def main(argv: list[str] | None = None) -> int:
         rerun = alive_in(baseline)
         results = {**baseline["statuses"],
                    **{n: st for n, st in results.items() if n in rerun and st != "not checked"}}
-    equivalent = tomllib.loads((HERE / "equivalent.toml").read_text())["equivalent"]
     counts = Counter(results.values())
     checked = {n: st for n, st in results.items() if st != "not checked"}
-    eq = {n: equivalent[n] for n in checked if n in equivalent and checked[n] not in KILLED}
+    eq, stale = load_equivalent(work, sorted(n for n, st in checked.items() if st not in KILLED))
     killed = sum(1 for st in checked.values() if st in KILLED)
     denominator = len(checked) - len(eq)
     survivors = sorted(n for n, st in checked.items() if st not in KILLED and n not in eq)
     score = killed / denominator if denominator else 1.0
     by_file: dict[str, Counter] = {}
     for n, st in results.items():
-        module = re.split(r"\.x[ǁ_]", n, maxsplit=1)[0]
+        module = module_of(n)
         c = by_file.setdefault(module, Counter())
         c["mutants"] += 1
         c["not checked" if st == "not checked" else "killed" if st in KILLED else
           "equivalent" if n in eq else "alive"] += 1
     print(f"\nmutation: {len(results)} mutants, {dict(counts)}")
-    print(f"  {'module':32s} {'mutants':>7s} {'killed':>7s} {'equiv.':>7s} {'alive':>7s} {'unchecked':>9s}")
+    print(f"  {'module':32s} {'mutants':>7s} {'killed':>7s} {'equiv.':>7s} {'alive':>7s} {'unchecked':>9s}  score")
     for module, c in sorted(by_file.items()):
+        n = c["killed"] + c["alive"]
+        note = "" if not n else f"  {100 * c['killed'] / n:5.1f} %"
+        if n and c["not checked"]:
+            low, high = interval(c["killed"], n)
+            note += f" (sample of {n}: 95 % interval {100 * low:.1f}-{100 * high:.1f} %)"
         print(f"  {module:32s} {c['mutants']:7d} {c['killed']:7d} {c['equivalent']:7d} {c['alive']:7d} "
-              f"{c['not checked']:9d}")
+              f"{c['not checked']:9d}{note}")
+    estimate = stratified(by_file)
+    if estimate is not None and any(c["not checked"] for c in by_file.values()):
+        est, low, high = estimate
+        print(f"mutation: estimated score of the whole scope {100 * est:.1f} % (95 % interval {100 * low:.1f}-"
+              f"{100 * high:.1f} %), each module weighted by its size; modules with no checked mutant left out")
     print(f"mutation: score {killed}/{denominator} = {100 * score:.1f} % of the checked non-equivalent mutants "
           f"killed ({len(checked)} checked, {len(eq)} equivalent, {len(survivors)} alive)"
           + ("" if args.no_run else f", {elapsed / 60:.1f} min"))
+    for n in stale:
+        print(f"  stale equivalent entry (listed for another mutation, counted alive): {n}")
     if args.diffs:
         for n in survivors:
             print(f"\n--- {n}: {results[n]}\n{diff_of(work, n)}")
@@ -237,8 +331,10 @@ def main(argv: list[str] | None = None) -> int:
             "scope": args.scope, "source_rev": args.source_rev, "tests_rev": args.tests_rev,
             "with_tests": args.with_tests, "seconds": round(elapsed),
             "counts": dict(counts), "killed": killed, "denominator": denominator, "score": score,
+            "estimate": None if estimate is None else dict(zip(("score", "low", "high"), estimate)),
             "modules": {m: dict(c) for m, c in sorted(by_file.items())},
-            "equivalent": eq, "alive": {n: results[n] for n in survivors},
+            "equivalent": eq, "stale_equivalent": stale, "alive": {n: results[n] for n in survivors},
+            "mutation": {n: mutation_of(work, n) for n in survivors},
             "killed_by": {n: killed_by[n] for n in results if n in killed_by}, "statuses": results,
         }, indent=1))
     if args.markdown:
