@@ -156,3 +156,160 @@ def test_the_paper_s_maps_are_8_by_10_and_their_motions_differ_as_described():
     asym = make_world(maps.resolve_map("asymmetric"), "pixels")
     a, b = shortest_plan(asym, 0), shortest_plan(asym, 1)
     assert a.turns == 0 and b.turns >= 5 and b.ticks > 1.5 * a.ticks, "asymmetric: markedly different motions"
+
+
+# A valid grid: A at (1,1), a at (1,3), B at (2,1), b at (2,3); after "name: ...\n\n" its first row is
+# line 3 of the file.
+GRID = "#####\n#A.a#\n#B.b#\n#####\n"
+
+
+def _problems(text):
+    """Every problem ``parse_map`` finds in ``text``, as ``bibr-tui maps check`` prints them."""
+    with pytest.raises(maps.MapError) as e:
+        maps.parse_map(text.encode())
+    return [str(p) for p in e.value.problems]
+
+
+def test_every_unreachable_goal_is_reported_not_only_the_first():
+    """Each agent is walled into its own cell: both goals are reported, each at its goal's line and
+    column (row 1 is line 4, row 3 line 6; column 3 is column 4 of the file)."""
+    text = "name: x\n\n#####\n#A#a#\n#####\n#B#b#\n#####\n"
+    assert _problems(text) == [
+        "<map>:4:4: goal 'a' of agent 0 (left) is unreachable from its start",
+        "<map>:6:4: goal 'b' of agent 1 (right) is unreachable from its start",
+    ]
+
+
+def test_a_goal_cut_off_while_the_other_agent_stands_on_its_goal_is_reported():
+    """maps/README.md: each goal stays reachable while the other agent stands on its start or its goal.
+    A's corridor to a (row 1) passes b at (1,3); B waits below b at (2,3), off the corridor. So a is
+    reachable with B on its start, not with B on its goal; a is at line 4, column 6."""
+    text = "name: x\n\n#######\n#A.b.a#\n###B###\n#######\n"
+    assert _problems(text) == [
+        "<map>:4:6: goal 'a' of agent 0 (left) is unreachable while agent 1 (right) stands on its goal",
+    ]
+
+
+def test_a_header_line_is_key_colon_value_with_nothing_between_key_and_colon():
+    """maps/README.md: "Each header line is `key: value`". A line whose key has a space before the colon
+    is not a header line: the header ends above it, and the blank line must come there (line 2)."""
+    text = "name: x\ndescription : two rooms\n\n" + GRID
+    assert _problems(text) == ["<map>:2:1: expected a blank line between the header and the grid"]
+
+
+def test_a_repeated_header_key_is_reported_at_its_own_line():
+    """maps/README.md: "Unknown or repeated keys are errors". The second 'name' is on line 3."""
+    text = "name: x\ndescription: d\nname: y\n\n" + GRID
+    assert _problems(text) == ["<map>:3:1: duplicate header key 'name'"]
+
+
+def test_a_header_without_a_name_is_reported():
+    """maps/README.md: `name` is required; a header of a description alone lacks it (line 1, column 1)."""
+    text = "description: two rooms\n\n" + GRID
+    assert _problems(text) == ["<map>:1:1: missing header key 'name'"]
+
+
+def test_a_space_in_the_grid_is_an_unknown_character_shown_as_its_code_point():
+    """maps/README.md: "tabs and spaces are unknown characters". A space prints as nothing, so the message
+    names it U+0020; it is row 1, column 2 of the grid: line 4, column 3."""
+    text = "name: x\n\n#####\n#A a#\n#B.b#\n#####\n"
+    assert _problems(text) == ["<map>:4:3: unknown character U+0020 (use # . A B a b)"]
+
+
+def _room(height, width):
+    """A walled room of ``height`` x ``width`` cells, A a and B b in its first two inner rows."""
+    inner = "." * (width - 4)
+    rows = ["#" * width, "#Aa" + inner + "#", "#Bb" + inner + "#"]
+    rows += ["#" + "." * (width - 2) + "#"] * (height - 4) + ["#" * width]
+    return "name: x\n\n" + "\n".join(rows) + "\n"
+
+
+def test_the_grid_may_be_32_rows_by_64_columns_and_no_larger():
+    """maps/README.md: 3-32 rows and 3-64 columns; the size is reported at the grid's first line (3)."""
+    m = maps.parse_map(_room(32, 64).encode())
+    assert (m.height, m.width) == (32, 64)
+    assert _problems(_room(33, 64)) == [
+        "<map>:3:1: grid is 33 rows x 64 columns; allowed 3-32 rows and 3-64 columns"]
+    assert _problems(_room(32, 65)) == [
+        "<map>:3:1: grid is 32 rows x 65 columns; allowed 3-32 rows and 3-64 columns"]
+
+
+def test_bundled_maps_are_looked_for_inside_the_installed_package_first(tmp_path, monkeypatch):
+    """pyproject.toml's wheel puts the repo's maps/ at bibr_tui/maps; a source checkout has them in maps/
+    beside bibr_tui/. The module is placed (by its __file__) in a made-up installation."""
+    site = tmp_path.resolve() / "site"
+    monkeypatch.setattr(maps, "__file__", str(site / "bibr_tui" / "world" / "maps.py"))
+    assert maps.bundled_maps_dir() == site / "maps"
+    (site / "bibr_tui" / "maps").mkdir(parents=True)
+    assert maps.bundled_maps_dir() == site / "bibr_tui" / "maps"
+
+
+def test_a_directory_is_reported_at_line_1_column_1(tmp_path):
+    assert [str(x) for x in maps.check_file(tmp_path)] == [f"{tmp_path}:1:1: is a directory, not a map file"]
+
+
+def test_a_map_file_of_exactly_64_kib_is_not_too_big(tmp_path):
+    """maps/README.md: "at most 64 KiB". A valid map padded with blank lines to 64 x 1024 = 65536 bytes."""
+    p = tmp_path / "full.txt"
+    text = ("name: x\n\n" + GRID).encode()
+    p.write_bytes(text + b"\n" * (64 * 1024 - len(text)))
+    assert p.stat().st_size == 65536
+    assert maps.check_file(p) == []
+
+
+def test_a_file_that_cannot_be_read_is_reported_with_the_system_s_reason(tmp_path):
+    p = tmp_path / "gone.txt"
+    assert [str(x) for x in maps.check_file(p)] == [f"{p}:1:1: cannot read: No such file or directory"]
+
+
+def test_the_layout_hash_is_the_sha256_of_the_rows_each_ending_in_a_newline():
+    """docs/data-format.md: map_sha256 is the SHA-256 of the grid, rows joined by \\n, one after the last.
+    The value is `printf '#####\\n#A.a#\\n#B.b#\\n#####\\n' | sha256sum`."""
+    m = maps.parse_map(("name: x\ndescription: any\n\n" + GRID).encode())
+    assert m.sha256 == "e1efc9007c58bda1b26140f0ba62025fe03da9b0b85d488016d37ccb6e6db2de"
+
+
+def test_load_map_raises_a_map_error_carrying_every_problem(tmp_path):
+    with pytest.raises(maps.MapError) as e:
+        maps.load_map(tmp_path)
+    assert str(e.value) == f"{tmp_path}:1:1: is a directory, not a map file"
+    bad = BAD / "too_small.txt"
+    with pytest.raises(maps.MapError) as e:
+        maps.load_map(bad)
+    assert [str(p) for p in e.value.problems] == [f"{bad}:{line}" for line in EXPECTED["too_small.txt"]]
+
+
+def test_a_map_loaded_from_a_file_names_that_file(tmp_path):
+    p = tmp_path / "corridor.txt"
+    p.write_text("name: corridor\n\n" + GRID)
+    assert maps.load_map(p).source == str(p)
+    m = maps.resolve_map(str(p))
+    assert (m.name, m.source, m.starts, m.goals) == ("corridor", str(p), ((1, 1), (2, 1)), ((1, 3), (2, 3)))
+
+
+def test_an_unknown_map_name_lists_the_bundled_maps_or_none(tmp_path, monkeypatch):
+    shelf = tmp_path / "shelf"
+    shelf.mkdir()
+    monkeypatch.setattr(maps, "bundled_maps_dir", lambda: shelf)
+    missing = str(tmp_path / "nope")
+    with pytest.raises(maps.MapNotFound) as e:
+        maps.resolve_map(missing)
+    assert str(e.value) == f"no bundled map or file named {missing!r} (bundled: none)"
+    for name in ("beta", "alpha"):
+        (shelf / f"{name}.txt").write_text(f"name: {name}\n\n" + GRID)
+    with pytest.raises(maps.MapNotFound) as e:
+        maps.resolve_map(missing)
+    assert str(e.value) == f"no bundled map or file named {missing!r} (bundled: alpha, beta)"
+
+
+def test_distances_to_a_goal_are_worked_out_once_per_goal_and_blocked_cells():
+    """GridMap.distances_to is cached (its docstring): the same table comes back for the same goal and
+    blocked cells. To a at (1,3) in GRID: (1,2) and (2,3) are 1 away, (1,1) and (2,2) 2, (2,1) 3; with
+    (1,2) blocked, (1,1) is 4 away, round by row 2."""
+    m = maps.parse_map(("name: x\n\n" + GRID).encode())
+    d = m.distances_to((1, 3))
+    assert d == {(1, 3): 0, (1, 2): 1, (2, 3): 1, (1, 1): 2, (2, 2): 2, (2, 1): 3}
+    assert m.distances_to((1, 3)) is d
+    around = m.distances_to((1, 3), frozenset({(1, 2)}))
+    assert around == {(1, 3): 0, (2, 3): 1, (2, 2): 2, (2, 1): 3, (1, 1): 4}
+    assert m.distances_to((1, 3), frozenset({(1, 2)})) is around

@@ -34,21 +34,28 @@ class Plan:
 
 
 def shortest_plan(world: World, agent: int) -> Plan | None:
-    """Fewest ticks, then fewest turns (module docstring)."""
-    if world.pixels:
-        return _pixel_plan(world, agent)
-    return _state_plan(world, agent)
+    """Fewest ticks, then fewest turns, then the first tick that differs in the order up, down, left,
+    right (module docstring); the same search for both motion models."""
+    lat = _Lattice(world, agent)
+    start = lat.index(world.starts[agent])
+    from_start = lat.bfs([start])
+    goals = [k for k in range(lat.nx * lat.ny) if lat.done[k] and from_start[k] >= 0]
+    if not goals:
+        return None
+    return Plan(agent, _fewest_turns(lat, start, min(from_start[k] for k in goals), lat.bfs(goals)))
 
 
 class _Lattice:
-    """The block's positions of the pixel world as flat arrays: index ``k = j * nx + i`` is the
-    position ``(off + step·i, off + step·j)``; ``fits[k]``: the block lies on floor there, ``done[k]``:
-    inside ``agent``'s goal."""
+    """A block's positions as flat arrays: index ``k = j * nx + i`` is the position ``step·i``
+    across and ``step·j`` down from ``off`` (pixels: the top-left pixel ``(x, y)``; cells: the cell
+    ``(row, col) = (j, i)``, with one-pixel cells and blocks); ``fits[k]``: the block lies on floor
+    there, ``done[k]``: inside ``agent``'s goal. (A map's start is never its own goal: ``maps``.)"""
 
     def __init__(self, world: World, agent: int):
         m = world.motion
         s, b, cp = m.step_px, m.block_px, m.cell_px
         self.step = s
+        self.xy = world.pixels
         self.off = off = ((cp - b) // 2) % s
         self.nx = nx = (world.map.width * cp - b - off) // s + 1
         self.ny = ny = (world.map.height * cp - b - off) // s + 1
@@ -71,11 +78,13 @@ class _Lattice:
                 if ok:
                     k = j * nx + i
                     self.fits[k] = 1
-                    self.done[k] = world.done(agent, (off + s * i, off + s * j))
+                    x, y = off + s * i, off + s * j
+                    self.done[k] = world.done(agent, (x, y) if self.xy else (y, x))
         self.moves = (("up", -nx), ("down", nx), ("left", -1), ("right", 1))
 
     def index(self, pos: Position) -> int:
-        return ((pos[1] - self.off) // self.step) * self.nx + (pos[0] - self.off) // self.step
+        x, y = pos if self.xy else (pos[1], pos[0])
+        return ((y - self.off) // self.step) * self.nx + (x - self.off) // self.step
 
     def neighbours(self, k: int):
         nx = self.nx
@@ -104,26 +113,11 @@ class _Lattice:
         return dist
 
 
-def _pixel_plan(world: World, agent: int) -> Plan | None:
-    """The pixel lattice as an array: a breadth-first search from the start and one from the goal
-    positions give the positions on some shortest plan; the fewest turns are then counted over those
-    alone, tick by tick. (A search over (position, heading) directly takes ten times as long, and
-    ``bibr-tui maps`` runs it for every bundled map.)"""
-    lat = _Lattice(world, agent)
-    start = lat.index(world.starts[agent])
-    if lat.done[start]:
-        return Plan(agent, ())
-    from_start = lat.bfs([start])
-    goals = [k for k in range(lat.nx * lat.ny) if lat.done[k] and from_start[k] >= 0]
-    if not goals:
-        return None
-    headings = _fewest_turns(lat, start, min(from_start[k] for k in goals), lat.bfs(goals))
-    return None if headings is None else Plan(agent, headings)
-
-
-def _fewest_turns(lat: _Lattice, start: int, total: int, to_goal: list[int]) -> tuple[str, ...] | None:
+def _fewest_turns(lat: _Lattice, start: int, total: int, to_goal: list[int]) -> tuple[str, ...]:
     """The headings of the shortest plan (``total`` ticks) with the fewest turns, over the positions on
-    shortest plans only, layer by layer. Each state (k, heading) keeps (turns, rank, parent): rank
+    shortest plans only, layer by layer: a breadth-first search from the start and one from the goal
+    positions give those positions. (A search over (position, heading) directly takes ten times as
+    long in pixels, and ``bibr-tui maps`` runs it for every bundled map.) Each state (k, heading) keeps (turns, rank, parent): rank
     orders the kept paths of a layer lexicographically in ACTIONS order, so ties go to the same plan
     as a search over every path would give."""
     layers: list[dict[tuple[int, str], tuple[int, int, tuple[int, str] | None]]] = []
@@ -147,8 +141,6 @@ def _fewest_turns(lat: _Lattice, start: int, total: int, to_goal: list[int]) -> 
         by_path = sorted(nxt, key=lambda st: nxt[st][1])
         layers.append({st: (nxt[st][0], r, nxt[st][2]) for r, st in enumerate(by_path)})
     ends = [(v[0], v[1], st) for st, v in layers[-1].items() if lat.done[st[0]]]
-    if not ends:
-        return None
     st: tuple[int, str] | None = min(ends)[2]
     out = []
     for lay in reversed(layers):
@@ -156,46 +148,6 @@ def _fewest_turns(lat: _Lattice, start: int, total: int, to_goal: list[int]) -> 
         out.append(st[1])
         st = lay[st][2]
     return tuple(reversed(out))
-
-
-def _state_plan(world: World, agent: int) -> Plan | None:
-    """Breadth-first over (position, heading), a tick per layer, keeping the fewest turns per state."""
-    start = world.starts[agent]
-    if world.done(agent, start):
-        return Plan(agent, ())
-    # state -> (turns, parent state, heading); a layer holds the states first reached at that tick
-    seen: dict[tuple[Position, str], tuple[int, tuple | None]] = {}
-    layer: dict[tuple[Position, str], int] = {}
-    for a in ACTIONS:
-        n = world.moved(start, a)
-        if world.fits(n):
-            layer[(n, a)] = 0
-            seen[(n, a)] = (0, None)
-    while layer:
-        hits = [s for s in layer if world.done(agent, s[0])]
-        if hits:
-            end = min(hits, key=lambda s: (layer[s], ACTIONS.index(s[1])))
-            out = []
-            s: tuple | None = end
-            while s is not None:
-                out.append(s[1])
-                s = seen[s][1]
-            return Plan(agent, tuple(reversed(out)))
-        nxt: dict[tuple[Position, str], int] = {}
-        for (pos, h), turns in layer.items():
-            for a in ACTIONS:
-                n = world.moved(pos, a)
-                if not world.fits(n):
-                    continue
-                key = (n, a)
-                t = turns + (a != h)
-                if key in seen and key not in nxt:
-                    continue
-                if key not in nxt or t < nxt[key]:
-                    nxt[key] = t
-                    seen[key] = (t, (pos, h))
-        layer = nxt
-    return None
 
 
 def plans_conflict(world: World, plans: tuple[Plan, Plan]) -> bool:
