@@ -742,3 +742,18 @@ def test_an_error_of_the_whole_file_or_table_stays_at_its_line_whatever_a_text_h
     assert error('name = "x"\ndescription = ' + fake) == f"{P}:1: a protocol needs at least one [[games]] table"
     assert error('name = "x"\n[[games]]\nmap = ' + fake) == f"{P}:2: game 1 needs a label"
     assert error('name = "x"\n[[games]]\nlabel = "a"\nmethod = ' + fake) == f"{P}:2: game 'a' needs a map"
+
+
+def test_a_top_level_setting_of_the_wrong_type_is_reported_at_its_own_line():
+    """`defaults = 3` is the key `defaults` of the top table, on line 2 (it used to be reported at line 1:
+    the key was looked up in a table named "defaults", which the file does not have)."""
+    text = 'name = "x"\ndefaults = 3\n' + GAME_A
+    assert error(text) == f"{P}:2: defaults must be a dict, not 3"
+    text = 'name = "x"\nsurvey = "no"\n' + GAME_A
+    assert error(text) == f"{P}:2: survey must be a dict, not 'no'"
+
+
+def test_a_misspelt_table_is_reported_at_its_header():
+    """`[survy]` on line 6 is an unknown key of the protocol; the researcher is sent to line 6, not 1."""
+    text = 'name = "x"\n' + GAME_A + '\n[survy]\nenabled = false\n'
+    assert error(text) == (f"{P}:6: unknown key 'survy' in the protocol (known: {TOP})")

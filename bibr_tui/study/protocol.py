@@ -155,7 +155,9 @@ class _Reader:
         self.where = _key_lines(text)
 
     def fail(self, table: str, key: str, message: str) -> NoReturn:
-        line = self.where.get((table, key)) or self.where.get((table, "")) or 1
+        w = self.where
+        # the key in its table, else a table of that name (a misspelt ``[survy]``), else the table
+        line = w.get((table, key)) or w.get((key, "")) or w.get((table, "")) or 1
         raise ProtocolError(self.path, line, message)
 
     def check_keys(self, obj: dict[str, Any], allowed: set[str], table: str, what: str) -> None:
@@ -225,10 +227,10 @@ def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
         r.fail("", "name", f"name {name!r} must be 1-40 of a-z 0-9 _ - (starting with a letter or digit)")
     assignment = r.one_of(data, "assignment", ASSIGNMENTS, "", "random")
     conditions = _conditions(r, data)
-    defaults_raw = r.typed(data, "defaults", dict, "defaults", {})
+    defaults_raw = r.typed(data, "defaults", dict, "", {})
     r.check_keys(defaults_raw, SETTING_KEYS, "defaults", "[defaults]")
     games = _games(r, data, conditions, r.settings(defaults_raw, "defaults", GameSettings()))
-    survey_raw = r.typed(data, "survey", dict, "survey", {})
+    survey_raw = r.typed(data, "survey", dict, "", {})
     r.check_keys(survey_raw, SURVEY_KEYS, "survey", "[survey]")
     return Protocol(
         name=name,
