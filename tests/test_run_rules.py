@@ -293,3 +293,7 @@ def test_an_old_unfinished_slot_is_released_and_its_condition_goes_to_the_next_p
     old, new = state["assigned"]
     assert old["released"]
     assert (new["participant"], new["session_id"], new["condition"], new["reissued"]) == ("p2", "s2", "joint", True)
+    # to see that nobody has the old session open, the assigner takes its lock for a moment: it leaves no
+    # owner file naming itself (a later resume would report a takeover from this process) and no lock
+    assert sorted(f.name for f in (data_dir / "sessions").iterdir() if "old_" in f.name) in (
+        [], [".old_20200101T000000Z_abcdef.lock"])

@@ -44,7 +44,7 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
     """The entry's session did not finish and nobody has it open, and it is old enough to say so."""
     from datetime import datetime
 
-    from bibr_tui.study.records import SessionBusy, SessionStore
+    from bibr_tui.study.records import SessionBusy, SessionStore, release_lock
 
     when = entry.get("at")
     if when is None:
@@ -66,7 +66,7 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
         lock = store.lock(entry["session_id"])
     except SessionBusy:
         return False  # open in a running bibr-tui
-    lock.release(force=True)
+    release_lock(lock)  # and its owner file: the session was never this process's
     return True
 
 

@@ -305,3 +305,24 @@ def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple
             unfinished.append({"session_id": r["session_id"], "participant_id": r["participant_id"],
                                "protocol": r["protocol"], "started_at": r.get("started_at", "?")})
     return unfinished, unreadable
+
+
+def release_lock(lock) -> None:
+    """Release a session lock and remove its owner file; best effort (the folder may be gone)."""
+    if lock is None:
+        return
+    try:
+        if not lock.is_locked:
+            return
+    except OSError:
+        pass
+    owner = getattr(lock, "owner_path", None)
+    if owner is not None:
+        try:
+            owner.unlink()
+        except OSError:
+            pass
+    try:
+        lock.release(force=True)
+    except OSError:
+        pass

@@ -27,6 +27,7 @@ from bibr_tui.study.records import (
     SessionStore,
     new_participant_id,
     new_session_id,
+    release_lock,
     utc_now,
 )
 from bibr_tui.world.maps import resolve_map
@@ -174,7 +175,7 @@ class StudyRun:
             session.games.extend(_games_from_record(rec, session_id, protocol, plan, worlds, seed=seed,
                                                     tick_ms=tick_ms))
         except BaseException:
-            _release(lock)
+            release_lock(lock)
             raise
         return cls(protocol, store, session, plan, worlds, tick_ms=tick_ms,
                    time_limit_s=st.get("time_limit_s", DEFAULT_TIME_LIMIT_S), lock=lock,
@@ -264,7 +265,7 @@ class StudyRun:
             path = new.save(self.session)
         except BaseException:
             self.session.moves.pop()
-            _release(lock)
+            release_lock(lock)
             raise
         self.close()  # the old lock (its folder may be gone: best effort)
         self._lock = lock
@@ -334,7 +335,7 @@ class StudyRun:
 
     def close(self) -> None:
         """Let another process open this session (the lock also goes when the process dies)."""
-        _release(self._lock)
+        release_lock(self._lock)
 
     @property
     def lock_note(self) -> str | None:
@@ -448,27 +449,6 @@ def _folder_dev(folder: Path) -> int | None:
     except OSError:
         return None
     return st.st_dev if stat.S_ISDIR(st.st_mode) else None
-
-
-def _release(lock) -> None:
-    """Release a session lock and remove its owner file; best effort (the folder may be gone)."""
-    if lock is None:
-        return
-    try:
-        if not lock.is_locked:
-            return
-    except OSError:
-        pass
-    owner = getattr(lock, "owner_path", None)
-    if owner is not None:
-        try:
-            owner.unlink()
-        except OSError:
-            pass
-    try:
-        lock.release(force=True)
-    except OSError:
-        pass
 
 
 def set_stalls(episode, stalls: list[dict[str, Any]]) -> None:
