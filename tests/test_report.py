@@ -322,3 +322,78 @@ def test_a_missing_data_dir_is_said_and_the_others_reported(hand_made, tmp_path,
     rep = json.loads(out.out)
     assert rep["included"]["between_sessions"] == 4
     assert rep["sources"]["data_dirs"][1] == {"path": str(missing), "files": 0}
+
+
+# --- the statistics' edge cases ------------------------------------------------------------------------------
+
+def test_welch_without_variance_has_no_t_and_without_two_values_no_test():
+    """Welch's t = (mean_a - mean_b) / sqrt(s_a^2 / n_a + s_b^2 / n_b): with {3, 3} and {5, 5} both variances
+    are 0 and t is undefined (JSON: t null, p null); with one value in a group there is no sample variance at
+    all, and no test (no t key)."""
+    assert report.welch([3, 3], [5, 5]).to_json() == {"test": "welch_t", "t": None, "p": None}
+    assert report.welch([3], [5, 6]).to_json() == {"test": "welch_t", "p": None}
+
+
+def test_episode_csv_takes_one_data_dir_as_a_path_or_a_string(hand_made):
+    """write_episode_csv(data_dir): one dir, given as a Path or as a str, is that dir (not a list of the
+    characters of its name): the 20 episodes of A B C D W counted in test_csv_is_one_tidy_row_per_episode."""
+    for arg in (hand_made, str(hand_made)):
+        buf = io.StringIO()
+        written = report.write_episode_csv(arg, buf)
+        assert written.rows == 20 and len(buf.getvalue().splitlines()) == 1 + 20
+        assert [d for d, _ in written.sources.data_dirs] == [str(hand_made)]
+
+
+def test_paper_values_pointing_both_ways_are_paper_inconsistent():
+    """docs/report.md, `agrees`: "paper inconsistent when the paper's own values for a figure point both ways".
+    A figure whose BIBR value 1 has a conflicting 3 beside joint's 2: 1 < 2 and 3 > 2, both directions."""
+    fig = {"bibr": {"value": 1, "conflicts": [{"value": 3, "where": "x"}]}, "joint": {"value": 2}}
+    dirs = report._paper_directions(fig)
+    assert dirs == ["bibr<joint", "bibr>joint"]
+    assert report._agreement(fig, 0.5, dirs, "bibr<joint") == "paper inconsistent"
+
+
+def test_fig_4_and_5_take_the_last_successful_rollout_of_a_game(data_dir):
+    """docs/report.md, Fig. 4 and 5: "the steps and the turns of each game's final successful rollout". A
+    joint game succeeds in round 1 (8/8 steps, 2/2 turns), fails round 2 and succeeds again in round 3
+    (12/14 steps, 1/5 turns): its figures are round 3's means, 13 steps and 3 turns; it succeeded after
+    the first full round (round 1) and by the last."""
+    folder = data_dir / "sessions"
+    folder.mkdir(parents=True)
+    rounds = [rnd(1, [0, 1], [], rollout_ok((8, 8), (2, 2))), rnd(2, [0, 1], [], FAIL),
+              rnd(3, [0, 1], [], rollout_ok((12, 14), (1, 5)))]
+    (folder / "J.json").write_text(json.dumps(session("J", "joint", [game("g", "joint", rounds, "succeeded")])))
+    j = report.build_from_dir(data_dir, motion="cells").to_json()["factorial"]["tiny"]["joint"]
+    assert (j["steps"]["n"], j["steps"]["mean"], j["turns"]["mean"]) == (1, 13.0, 3.0)
+    assert (j["first_full_round_success"], j["final_success"]) == (1.0, 1.0)
+
+
+def test_a_record_in_memory_that_breaks_is_named_by_its_id_or_a_question_mark():
+    """build() of records in memory (no file paths): a record that breaks while its figures are computed is
+    unreadable under its session_id, or "?" when it has none; the error is named. Both records lack
+    "simulated", the first thing the selection reads after the motion model."""
+    from bibr_tui.study.sources import Loaded
+
+    rep = report.build(Loaded(sessions=[{"session_id": "K"}, {}]), motion="cells")
+    assert rep.unreadable == (("K", "malformed: KeyError('simulated')"), ("?", "malformed: KeyError('simulated')"))
+
+
+def test_session_minutes_count_a_zero_length_session_and_drop_a_negative_one(data_dir):
+    """Minutes = finished_at - started_at (docs/report.md); a session that ends when it starts lasts 0
+    minutes and counts; one that ends 5 minutes before it starts is not a length and is left out. With a
+    10-minute session: (0 + 10) / 2 = 5.0 over n = 2."""
+    folder = data_dir / "sessions"
+    folder.mkdir(parents=True)
+    for sid, end in (("X", "2026-01-01T00:00:00Z"), ("Y", "2025-12-31T23:55:00Z"), ("Z", "2026-01-01T00:10:00Z")):
+        s = session(sid, "joint", [game("g", "joint", [rnd(1, [0, 1], [], FAIL)], "rounds_exhausted")])
+        s["finished_at"] = end
+        (folder / f"{sid}.json").write_text(json.dumps(s))
+    minutes = report.build_from_dir(data_dir, motion="cells").to_json()["participants"]["minutes"]
+    assert (minutes["n"], minutes["mean"]) == (2, 5.0)
+
+
+def test_report_builder_defaults_to_the_pixel_world_without_simulated_sessions():
+    """docs/report.md: --motion defaults to pixels; simulated sessions only when asked. An empty builder's
+    report says so."""
+    inc = report.ReportBuilder().result().to_json()["included"]
+    assert inc == {"within_sessions": 0, "between_sessions": 0, "simulated_included": False, "motion": "pixels"}

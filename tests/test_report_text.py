@@ -1,0 +1,1559 @@
+"""The report's output written out literally: `bibr-tui report` as text, CSV and JSON, and `report --paper`
+(text and CSV), on the hand-made data of tests/test_report.py.
+
+What a researcher reads and what their scripts parse is the interface, so every line is pinned. Each
+figure was worked out by hand from the fixture before the line was accepted; the comments say where
+each line's numbers come from (the docstrings of tests/test_report.py work Table I and Fig. 3-7 out
+too). The paper's numbers were checked against /work/shared/paper/bibr-paper.txt (Table I, §V, §V-C).
+
+The fixture `hand_made` (tests/test_report.py), cells model, map `tiny` (2 rows x 5 free cells, 10 cells):
+  A  bibr   practice game (left out) + game g: round 1 demo of agent 0 over (1,1) (1,2) (1,3) (ticks at 0
+            and 100 ms: 0.1 s), rollout fails; round 2 no demo, rollout succeeds (steps 10/12, turns 1/3);
+            rating 2
+  B  bibr   round 1 demo of agent 0 staying on (1,1) (agent 1, the computer's, (2,1) (2,2)), one tick at
+            0 ms: 0 s; rollouts fail in rounds 1 and 2; rating 4
+  C  joint  round 1 demo of both blocks (1,1) (1,2) / (2,1) (2,2) (0 s), rollout succeeds (8/8, turns 2/2);
+            rating 5
+  D  joint  round 1 demo (1,1) (1,4) (1,5) / (2,1) (0.1 s); fails rounds 1, 2; succeeds round 3 (9/11,
+            turns 0/2); rating 3
+  W  within pilot-bibr: complete demos of agent 0 with steps 10 and 12, turns 1 and 3, bumps 0 and 2 (and
+            an abandoned one), rollout fails with rate 0.5, steps 10/20, turns 0/0, bumps 1/3;
+            pilot-joint: one demo (steps 20/30, turns 4/6, bumps 1/3), rollout succeeds (22/24, turns 2/2)
+  E  unfinished (joint), F simulated (joint); broken.json, old.json (schema 0), dir.json: unreadable;
+  .A.json.x.tmp: a leftover, never read. Every session lasts 10 min (00:00 to 00:10).
+
+Normalised explicitly: the data dir is given as the relative path `bibr-data` (the test runs in its
+parent folder), so no temporary path is printed; the text's lines are compared without trailing blanks
+(rich pads centred titles); a leftover's age on stderr reads `N s old`; JSON floats are rounded to 6
+decimals. The text is 160 columns wide (docs/report.md: not a terminal, COLUMNS unset).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+import test_report
+from bibr_tui.cli import main
+from bibr_tui.study import report as study_report
+
+hand_made = test_report.hand_made  # the fixture
+
+_TERMINAL_ENV = ("COLUMNS", "LINES", "FORCE_COLOR", "NO_COLOR", "TTY_COMPATIBLE", "TTY_INTERACTIVE", "TERM")
+
+
+@pytest.fixture
+def here(hand_made, monkeypatch):
+    """Run in the data dir's parent: `--data-dir bibr-data` prints relative paths. No terminal settings."""
+    monkeypatch.chdir(hand_made.parent)
+    for k in _TERMINAL_ENV:
+        monkeypatch.delenv(k, raising=False)
+    return hand_made
+
+
+@pytest.fixture
+def paper_maps(here):
+    """The same data with A B C D's map named `asymmetric` (one of the paper's tasks, any grid: the name
+    decides): the `--paper` rows of that task then have our figures; `symmetric` has no data."""
+    for name in "ABCD":
+        f = here / "sessions" / f"{name}.json"
+        f.write_text(f.read_text().replace('"map": "tiny"', '"map": "asymmetric"'))
+    return here
+
+
+def report(capsys, *args):
+    assert main(["report", "--data-dir", "bibr-data", *args]) == 0
+    return capsys.readouterr()
+
+
+def lines(text):
+    return "\n".join(line.rstrip() for line in text.splitlines()) + "\n"
+
+
+def rounded(x):
+    if isinstance(x, float):
+        return round(x, 6)
+    if isinstance(x, dict):
+        return {k: rounded(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [rounded(v) for v in x]
+    return x
+
+
+# Header: 1 within session (W), 4 between (A B C D); left out: 3 unreadable files, F simulated, E
+# unfinished, A's practice game. Table I (W): BIBR demos steps 10, 12 -> 11.00 +- 1.96 x SEM (SD 1.41,
+# SEM 1) = 1.96; turns 1, 3 -> 2.00 +- 1.96; bumps 0, 2 -> 1.00 +- 1.96; joint one demo: 25 (20/30),
+# 5 (4/6), 2 (1/3), no +-. Learned: BIBR 1 rollout, failed: 0 % +- 1.96 sqrt(0 x 1 / 1) = 0.00, rate 0.50,
+# steps 15 (10/20), turns 0, bumps 2 (1/3); joint: 100 % +- 0.00, rate 1.00, steps 23, turns 2, bumps 0.
+# Fig. 3: BIBR A (round 2 <= first full round 2) and B (never): 50 % +- 1.96 sqrt(.25 / 2) = 69.30 both
+# columns; joint C (round 1) and D (round 3): 50 % +- 69.30 after round 1, 100 % +- 0.00 by the last.
+# Fig. 4-7: BIBR one success pool value, A's 11 steps (10/12) and 2 turns (1/3); joint C 8 and D 10
+# steps -> 9.00 +- 1.96, turns 2 and 1 -> 1.50 +- 1.96 x 0.5 = 0.98; difficulty BIBR 2, 4 -> 3.00 +-
+# t(.975, 1) x 1 = 12.71, joint 5, 3 -> 4.00 +- 12.71; coverage BIBR {(1,1) (1,2) (1,3)} = 3 of 10 cells
+# (B's agent 1 is the computer's), joint {(1,1) (1,2) (2,1) (2,2) (1,4) (1,5)} = 6 of 10.
+# Tests: Fisher [[1,1],[1,1]] p = 1; [[1,1],[2,0]]: both tables of the margins have probability 1/2, p = 1;
+# steps and turns: one BIBR value, no test; Mann-Whitney BIBR {2,4} vs joint {3,5}: U = 1, P(U <= 1) =
+# 2 of the 6 rankings, two-sided 0.667; coverage per subject BIBR 0.3, 0.1 vs joint 0.4, 0.4: Welch
+# t = -0.2 / sqrt(0.02 / 2) = -2 with 1 degree of freedom (Cauchy): p = 1 - 2 atan(2) / pi = 0.295.
+# Time (s, last tick's t_ms): W's demos have one tick at 0 ms: 0.00 (BIBR 2 complete demos, SD 0: +-
+# 0.00; 1 round; its only round is 1 < the first full round 2: no data; 1 game); joint 0.00 (n=1) in
+# every column (round 1 learned). tiny: BIBR A 0.1 s, B 0 s, joint C 0 s, D 0.1 s, per demonstration,
+# round, first full round and game alike: 0.05 +- 1.96 x 0.05 = 0.098 -> 0.10 (n=2).
+# Heat maps: the counts per cell (complete demonstrations that visited it), hottest 2, shades in quarters
+# of the hottest (docs/report.md): BIBR (1,1) 2 -> 2/2 in the top quarter -> █, (1,2) (1,3) 1 -> 1/2, the
+# third quarter [1/2, 3/4) -> ▓; joint (1,1) (2,1) 2 -> █; (1,2) (1,4) (1,5) (2,2) 1 -> ▓; unvisited free
+# cells ··, walls ##.
+TEXT = """\
+bibr-tui report
+Sessions used (cells motion model): 1 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
+Left out: 3 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 1 practice games, 0 games not finished
+  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
+  unreadable: bibr-data/sessions/dir.json: not a regular file
+  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+Table I — pilot (Experiment 1): demonstrations and learned rollouts, mean ± 1.96 SEM (successes: ± 1.96
+                                             binomial SE)
+┏━━━━━━━━━┳━━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━┓
+┃         ┃ method ┃ trials ┃ successes %   ┃ success rate ┃ time steps   ┃ turns       ┃ bumps       ┃
+┡━━━━━━━━━╇━━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━┩
+│ demos   │ bibr   │ 2      │ n/a           │ n/a          │ 11.00 ± 1.96 │ 2.00 ± 1.96 │ 1.00 ± 1.96 │
+│ demos   │ joint  │ 1      │ n/a           │ n/a          │ 25.00        │ 5.00        │ 2.00        │
+│ learned │ bibr   │ 1      │ 0.00 ± 0.00   │ 0.50         │ 15.00        │ 0.00        │ 2.00        │
+│ learned │ joint  │ 1      │ 100.00 ± 0.00 │ 1.00         │ 23.00        │ 2.00        │ 0.00        │
+└─────────┴────────┴────────┴───────────────┴──────────────┴──────────────┴─────────────┴─────────────┘
+ Fig. 3 — factorial (Experiment 2): subjects whose learned policy succeeded
+                            (± 1.96 binomial SE)
+┏━━━━━━┳━━━━━━━━┳━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
+┃ map  ┃ method ┃ subjects ┃ after first full round    ┃ by the last round ┃
+┡━━━━━━╇━━━━━━━━╇━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
+│ tiny │ bibr   │ 2        │ 50.00 ± 69.30 % (round 2) │ 50.00 ± 69.30 %   │
+│ tiny │ joint  │ 2        │ 50.00 ± 69.30 % (round 1) │ 100.00 ± 0.00 %   │
+└──────┴────────┴──────────┴───────────────────────────┴───────────────────┘
+Fig. 4–7 — final successful rollout (mean ± 1.96 SEM), difficulty (mean ± 95 %
+                   CI), coverage of the allowable positions
+┏━━━━━━┳━━━━━━━━┳━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━┓
+┃ map  ┃ method ┃ n ┃ steps       ┃ turns       ┃ difficulty (1–5) ┃ coverage ┃
+┡━━━━━━╇━━━━━━━━╇━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━┩
+│ tiny │ bibr   │ 1 │ 11.00       │ 2.00        │ 3.00 ± 12.71     │ 30.00 %  │
+│ tiny │ joint  │ 2 │ 9.00 ± 1.96 │ 1.50 ± 0.98 │ 4.00 ± 12.71     │ 60.00 %  │
+└──────┴────────┴───┴─────────────┴─────────────┴──────────────────┴──────────┘
+                                                        Tests between methods (bibr vs joint)
+┏━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┓
+┃ map  ┃ first full round (Fisher) ┃ last round (Fisher) ┃ steps (Welch) ┃ turns (Welch) ┃ difficulty (Mann–Whitney) ┃ coverage per subject (Welch) ┃
+┡━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┩
+│ tiny │ p = 1                     │ p = 1               │ –             │ –             │ p = 0.667                 │ p = 0.295                    │
+└──────┴───────────────────────────┴─────────────────────┴───────────────┴───────────────┴───────────────────────────┴──────────────────────────────┘
+             Demonstration time — seconds of active time (first movement key to last tick), mean ± 1.96 SEM (n)
+┏━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
+┃ experiment  ┃ map         ┃ method ┃ per demonstration ┃ per round         ┃ to the first full round ┃ per game          ┃
+┡━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
+│ 1 (Table I) │ pilot games │ bibr   │ 0.00 ± 0.00 (n=2) │ 0.00 (n=1)        │ no data                 │ 0.00 (n=1)        │
+│ 1 (Table I) │ pilot games │ joint  │ 0.00 (n=1)        │ 0.00 (n=1)        │ 0.00 (n=1)              │ 0.00 (n=1)        │
+│ 2           │ tiny        │ bibr   │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2)       │ 0.05 ± 0.10 (n=2) │
+│ 2           │ tiny        │ joint  │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2)       │ 0.05 ± 0.10 (n=2) │
+└─────────────┴─────────────┴────────┴───────────────────┴───────────────────┴─────────────────────────┴───────────────────┘
+Fig. 7 — coverage by the demonstrated block(s): tiny, bibr: 30.00 % of 10 allowable cells (2 complete demonstrations; ## wall, ·· no position visited, ░▒▓█ more
+demonstrations per position)
+##############
+##██▓▓▓▓····##
+##··········##
+##############
+
+Fig. 7 — coverage by the demonstrated block(s): tiny, joint: 60.00 % of 10 allowable cells (2 complete demonstrations; ## wall, ·· no position visited, ░▒▓█
+more demonstrations per position)
+##############
+##██▓▓··▓▓▓▓##
+##██▓▓······##
+##############
+
+"""
+
+ERR = """\
+bibr-tui: skipped bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
+bibr-tui: skipped bibr-data/sessions/dir.json: not a regular file
+bibr-tui: skipped bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+bibr-tui: leftover of an interrupted save (never read): bibr-data/sessions/.A.json.x.tmp (1 bytes, N s old)
+bibr-tui: remove leftovers with: bibr-tui clean --leftovers --data-dir bibr-data
+"""
+
+
+def test_text_report_literally(here, capsys):
+    out = report(capsys, "--motion", "cells")
+    assert lines(out.out) == TEXT
+    assert re.sub(r"\d+ s old", "N s old", out.err) == ERR
+
+
+# The pixel report of the same (version-1, cells) files: every one of the 7 readable sessions is of
+# another motion model; nothing to show but the two sentences that say so.
+PIXELS_TEXT = """\
+bibr-tui report
+Sessions used (pixels motion model): 0 within (Experiment 1), 0 between (Experiment 2); simulated sessions excluded.
+Left out: 3 unreadable, 0 simulated sessions, 0 unfinished sessions, 0 play sessions, 7 other motion sessions, 0 practice games, 0 games not finished
+  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
+  unreadable: bibr-data/sessions/dir.json: not a regular file
+  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+Table I: no within-subject (Experiment 1, pilot) sessions.
+Fig. 3-7: no between-subject (Experiment 2, factorial) sessions.
+"""
+
+
+def test_text_report_of_another_motion_model_says_there_is_no_data(here, capsys):
+    assert lines(report(capsys).out) == PIXELS_TEXT
+
+
+# One row per episode of the finished, non-simulated sessions A B C D W (E unfinished, F simulated:
+# none), practice kept and flagged; the metrics as recorded (steps_0 steps_1 ...); success and
+# success_rate empty for demonstrations. Counted by hand in tests/test_report.py: 20 rows.
+CSV = """\
+session,participant,simulated,condition,protocol,motion,game,map,method,practice,round,kind,index,status,steps_0,steps_1,turns_0,turns_1,bumps_0,bumps_1,collisions_0,collisions_1,success,success_rate
+A,A,False,bibr,factorial,cells,practice,tiny,bibr,True,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
+A,A,False,bibr,factorial,cells,practice,tiny,bibr,True,1,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
+A,A,False,bibr,factorial,cells,g,tiny,bibr,False,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
+A,A,False,bibr,factorial,cells,g,tiny,bibr,False,1,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
+A,A,False,bibr,factorial,cells,g,tiny,bibr,False,2,rollout,1,success,10,12,1,3,0,0,0,0,True,1.0
+B,B,False,bibr,factorial,cells,g,tiny,bibr,False,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
+B,B,False,bibr,factorial,cells,g,tiny,bibr,False,1,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
+B,B,False,bibr,factorial,cells,g,tiny,bibr,False,2,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
+C,C,False,joint,factorial,cells,g,tiny,joint,False,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
+C,C,False,joint,factorial,cells,g,tiny,joint,False,1,rollout,1,success,8,8,2,2,0,0,0,0,True,1.0
+D,D,False,joint,factorial,cells,g,tiny,joint,False,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
+D,D,False,joint,factorial,cells,g,tiny,joint,False,1,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
+D,D,False,joint,factorial,cells,g,tiny,joint,False,2,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
+D,D,False,joint,factorial,cells,g,tiny,joint,False,3,rollout,1,success,9,11,0,2,0,0,0,0,True,1.0
+W,W,False,within,pilot,cells,pilot-bibr,tiny,bibr,False,1,demonstration,1,complete,10,99,1,0,0,0,0,0,,
+W,W,False,within,pilot,cells,pilot-bibr,tiny,bibr,False,1,demonstration,2,complete,12,50,3,0,2,0,0,0,,
+W,W,False,within,pilot,cells,pilot-bibr,tiny,bibr,False,1,demonstration,3,abandoned,5,5,0,0,0,0,0,0,,
+W,W,False,within,pilot,cells,pilot-bibr,tiny,bibr,False,1,rollout,1,failure,10,20,0,0,1,3,0,0,False,0.5
+W,W,False,within,pilot,cells,pilot-joint,tiny,joint,False,1,demonstration,1,complete,20,30,4,6,1,3,0,0,,
+W,W,False,within,pilot,cells,pilot-joint,tiny,joint,False,1,rollout,1,success,22,24,2,2,0,0,0,0,True,1.0
+"""
+
+
+def test_episode_csv_literally(here, capsys):
+    out = report(capsys, "--format", "csv")
+    assert out.out == CSV
+
+
+# `--paper` on the data with map `asymmetric`. The paper's side: Table I (bibr-paper.txt lines 153-156),
+# §V (90 started, 51 = 27 + 24 completed, 15 minutes, 72000 locations), §V-C-1 (55.55 / 29.17,
+# 77.78 / 91.67, 81.48 / 87.5, ultimate failure 22.22 / 16.67), §V-C-2 (254.00 +- 10.52 / 278.08 +-
+# 12.22, 17.10 +- 4.51 / 30.62 +- 5.10), §V-C-3 (2.11 +- 0.43 / 3.42 +- 0.52), Fig. 7 (44.93 / 48.72,
+# 52.27 / 58.70), the abstract (8.63 %, 44.15 %). Ours: Experiment 1 subjects 1 / 1 (W); started 5
+# (A B C D and the unfinished E), completed 2 / 2; minutes 10, 10, 10, 10 -> 10.00 +- 0.00 (n=4);
+# positions: symmetric 52 cells (docs/report.md), asymmetric = our `asymmetric` data's 10 cells; Table I
+# as above, directions vs the paper's: steps 11 < 25 yes, turns 2 < 5 yes, bumps 1 < 2 yes, successes
+# 0 < 100 (paper 66.67 > 42.86) no, p Fisher [[0,1],[1,0]] = 1, rate 0.5 < 1 no, steps 15 < 23 yes,
+# turns 0 < 2 yes, bumps 2 > 0 no. Fig. 3 asymmetric: after the first full round 50 = 50 (paper BIBR
+# higher) no, p 1; last round 50 < 100 yes (the paper's 81.48 and 77.5 are both below 87.5), p 1;
+# ultimate failure: B failed its game: BIBR 1 of 2 = 50.00 +- 69.30, joint 0 of 2, 50 > 0 as the
+# paper's 22.22 > 16.67: yes, p Fisher [[1,1],[0,2]] = 1. Fig. 4: 11 (n=1) > 9 (paper BIBR fewer) no,
+# no test; fewer steps 100 (9 - 11) / 9 = -22.22 % no; Fig. 5: 2 > 1.5 no; fewer turns 100 (1.5 - 2) /
+# 1.5 = -33.33 % no; Fig. 6 3 < 4 yes, p 0.67; Fig. 7 30 % < 60 % (n = 2 subjects each) yes, p 0.3
+# (0.295); time to the first full round 0.05 = 0.05, the paper's claim BIBR longer: no, Welch of
+# {0.1, 0} vs {0, 0.1}: t = 0, p = 1. The symmetric rows: no data (the claims "no significant
+# difference" too: no p).
+PAPER_TEXT = """\
+bibr-tui report
+Sessions used (cells motion model): 1 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
+Left out: 3 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 1 practice games, 0 games not finished
+  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
+  unreadable: bibr-data/sessions/dir.json: not a regular file
+  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+ The paper (Chen et al., CASE 2017) beside this data dir — the paper's ± on both sides: 1.96 SEM (Table I, Fig. 4, 5, time), 1.96 binomial SE (success %), 95 %
+                                                                          CI (Fig. 6)
+┏━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━┳━━━━━━━━┓
+┃ where              ┃ quantity              ┃ BIBR paper            ┃ BIBR here             ┃ joint paper           ┃ joint here           ┃ agrees  ┃ p here ┃
+┡━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━╇━━━━━━━━┩
+│ §V, §V-B           │ Experiment 1 subjects │ 7                     │ 1                     │ 7                     │ 1                    │ –       │ –      │
+│                    │ (each played both     │                       │                       │                       │                      │         │        │
+│                    │ methods)              │                       │                       │                       │                      │         │        │
+│ §V                 │ Experiment 2          │ both: 90              │ both: 5               │                       │                      │ –       │ –      │
+│                    │ participants who      │                       │                       │                       │                      │         │        │
+│                    │ started               │                       │                       │                       │                      │         │        │
+│ §V, §V-C-1, Fig. 3 │ Experiment 2          │ 27                    │ 2                     │ 24                    │ 2                    │ –       │ –      │
+│ caption            │ participants who      │                       │                       │                       │                      │         │        │
+│                    │ completed             │                       │                       │                       │                      │         │        │
+│ §V                 │ minutes per           │ both: 15.00           │ both: 10.00 ± 0.00    │                       │                      │ –       │ –      │
+│                    │ participant (whole    │                       │ (n=4)                 │                       │                      │         │        │
+│                    │ session)              │                       │                       │                       │                      │         │        │
+│ §V-A               │ positions a block can │ both: 72,000          │ both: 52              │                       │                      │ –       │ –      │
+│                    │ take — symmetric      │                       │                       │                       │                      │         │        │
+│ §V-A               │ positions a block can │ both: 72,000          │ both: 10              │                       │                      │ –       │ –      │
+│                    │ take — asymmetric     │                       │                       │                       │                      │         │        │
+│ Table I            │ demonstrations:       │ 210                   │ 2                     │ 210                   │ 1                    │ –       │ –      │
+│                    │ trials                │                       │                       │                       │                      │         │        │
+│ Table I            │ demonstrations: time  │ 178.83 ± 1.87 (n=210) │ 11.00 ± 1.96 (n=2)    │ 238.40 ± 5.42 (n=210) │ 25.00 (n=1)          │ yes     │ –      │
+│                    │ steps                 │                       │                       │                       │                      │         │        │
+│ Table I            │ demonstrations: turns │ 6.86 ± 0.95 (n=210)   │ 2.00 ± 1.96 (n=2)     │ 52.67 ± 4.27 (n=210)  │ 5.00 (n=1)           │ yes     │ –      │
+│ Table I            │ demonstrations: bumps │ 1.06 ± 0.45 (n=210)   │ 1.00 ± 1.96 (n=2)     │ 23.73 ± 2.26 (n=210)  │ 2.00 (n=1)           │ yes     │ –      │
+│ Table I            │ learned rollouts:     │ 42                    │ 1                     │ 42                    │ 1                    │ –       │ –      │
+│                    │ trials                │                       │                       │                       │                      │         │        │
+│ Table I            │ learned rollouts:     │ 66.67 ± 14.26 %       │ 0.00 ± 0.00 % (n=1)   │ 42.86 ± 14.97 %       │ 100.00 ± 0.00 %      │ no      │ 1      │
+│                    │ successes             │ (n=42)                │                       │ (n=42)                │ (n=1)                │         │        │
+│ Table I            │ learned rollouts:     │ 0.80 ± 0.09 (n=42)    │ 0.50 (n=1)            │ 0.44 ± 0.15 (n=42)    │ 1.00 (n=1)           │ no      │ –      │
+│                    │ success rate (0, 0.5, │                       │                       │                       │                      │         │        │
+│                    │ 1)                    │                       │                       │                       │                      │         │        │
+│ Table I            │ learned rollouts:     │ 180.55 ± 2.82 (n=42)  │ 15.00 (n=1)           │ 215.08 ± 7.34 (n=42)  │ 23.00 (n=1)          │ yes     │ –      │
+│                    │ time steps            │                       │                       │                       │                      │         │        │
+│ Table I            │ learned rollouts:     │ 7.38 ± 1.03 (n=42)    │ 0.00 (n=1)            │ 31.67 ± 6.12 (n=42)   │ 2.00 (n=1)           │ yes     │ –      │
+│                    │ turns                 │                       │                       │                       │                      │         │        │
+│ Table I            │ learned rollouts:     │ 1.33 ± 0.46 (n=42)    │ 2.00 (n=1)            │ 7.26 ± 0.81 (n=42)    │ 0.00 (n=1)           │ no      │ –      │
+│                    │ bumps                 │                       │                       │                       │                      │         │        │
+│ Fig. 3a            │ success after the     │ not given (n=27)      │ no data               │ not given (n=24)      │ no data              │ –       │ –      │
+│                    │ first full round —    │                       │                       │                       │                      │         │        │
+│                    │ symmetric             │                       │                       │                       │                      │         │        │
+│ §V-C-1, Fig. 3b    │ success after the     │ 55.55 % (n=27)        │ 50.00 ± 69.30 % (n=2) │ 29.17 % (n=24)        │ 50.00 ± 69.30 %      │ no      │ 1      │
+│ caption, abstract  │ first full round —    │                       │                       │                       │ (n=2)                │         │        │
+│                    │ asymmetric            │                       │                       │                       │                      │         │        │
+│ §V-C-1             │ success by the last   │ 77.78 % (n=27) ‡      │ no data               │ 91.67 % (n=24)        │ no data              │ no data │ –      │
+│                    │ (5th) round —         │                       │                       │                       │                      │         │        │
+│                    │ symmetric             │                       │                       │                       │                      │         │        │
+│ §V-C-1             │ success by the last   │ 81.48 % (n=27) ‡      │ 50.00 ± 69.30 % (n=2) │ 87.50 % (n=24)        │ 100.00 ± 0.00 %      │ yes     │ 1      │
+│                    │ (5th) round —         │                       │                       │                       │ (n=2)                │         │        │
+│                    │ asymmetric            │                       │                       │                       │                      │         │        │
+│ §V-C-1             │ ultimate failure rate │ 22.22 % (n=27)        │ 50.00 ± 69.30 % (n=2) │ 16.67 % (n=24)        │ 0.00 ± 0.00 % (n=2)  │ yes     │ 1      │
+│                    │ (a game never         │                       │                       │                       │                      │         │        │
+│                    │ completed by the 5th  │                       │                       │                       │                      │         │        │
+│                    │ round)                │                       │                       │                       │                      │         │        │
+│ §V-C-2, Fig. 4     │ steps of the final    │ not given (n=22)      │ no data               │ not given (n=22)      │ no data              │ no data │ –      │
+│                    │ successful rollout —  │                       │                       │                       │                      │         │        │
+│                    │ symmetric             │                       │                       │                       │                      │         │        │
+│ §V-C-2, Fig. 4     │ steps of the final    │ 254.00 ± 10.52 (n=21) │ 11.00 (n=1)           │ 278.08 ± 12.22 (n=21) │ 9.00 ± 1.96 (n=2)    │ no      │ –      │
+│ caption            │ successful rollout —  │                       │                       │                       │                      │         │        │
+│                    │ asymmetric            │                       │                       │                       │                      │         │        │
+│ abstract           │ BIBR's steps fewer    │ both: 8.63 %          │ both: -22.22 %        │                       │                      │ no      │ –      │
+│                    │ than joint's, of      │                       │                       │                       │                      │         │        │
+│                    │ joint's — asymmetric  │                       │                       │                       │                      │         │        │
+│ §V-C-2, Fig. 5     │ turns of the final    │ not given (n=22)      │ no data               │ not given (n=22)      │ no data              │ no data │ –      │
+│                    │ successful rollout —  │                       │                       │                       │                      │         │        │
+│                    │ symmetric             │                       │                       │                       │                      │         │        │
+│ §V-C-2, Fig. 5     │ turns of the final    │ 17.10 ± 4.51 (n=21)   │ 2.00 (n=1)            │ 30.62 ± 5.10 (n=21)   │ 1.50 ± 0.98 (n=2)    │ no      │ –      │
+│ caption            │ successful rollout —  │                       │                       │                       │                      │         │        │
+│                    │ asymmetric            │                       │                       │                       │                      │         │        │
+│ abstract           │ BIBR's turns fewer    │ both: 44.15 %         │ both: -33.33 %        │                       │                      │ no      │ –      │
+│                    │ than joint's, of      │                       │                       │                       │                      │         │        │
+│                    │ joint's — asymmetric  │                       │                       │                       │                      │         │        │
+│ §V-C-3, Fig. 6     │ difficulty rating     │ not given (n=27)      │ no data               │ not given (n=24)      │ no data              │ no data │ –      │
+│                    │ (1-5, 5 hardest) —    │                       │                       │                       │                      │         │        │
+│                    │ symmetric             │                       │                       │                       │                      │         │        │
+│ §V-C-3, Fig. 6     │ difficulty rating     │ 2.11 ± 0.43 (n=27)    │ 3.00 ± 12.71 (n=2)    │ 3.42 ± 0.52 (n=24)    │ 4.00 ± 12.71 (n=2)   │ yes     │ 0.67   │
+│ caption            │ (1-5, 5 hardest) —    │                       │                       │                       │                      │         │        │
+│                    │ asymmetric            │                       │                       │                       │                      │         │        │
+│ Fig. 7 caption     │ coverage of the       │ 44.93 % (n=27)        │ no data               │ 48.72 % (n=24)        │ no data              │ no data │ –      │
+│                    │ allowable state space │                       │                       │                       │                      │         │        │
+│                    │ by the demonstrations │                       │                       │                       │                      │         │        │
+│                    │ — symmetric           │                       │                       │                       │                      │         │        │
+│ §V-C-4, Fig. 7     │ coverage of the       │ 52.27 % (n=27)        │ 30.00 % (n=2)         │ 58.70 % (n=24)        │ 60.00 % (n=2)        │ yes     │ 0.3    │
+│ caption            │ allowable state space │                       │                       │                       │                      │         │        │
+│                    │ by the demonstrations │                       │                       │                       │                      │         │        │
+│                    │ — asymmetric          │                       │                       │                       │                      │         │        │
+│ §V-C-2             │ demonstration time to │ BIBR takes twice the  │ no data               │                       │ no data              │ no data │ –      │
+│                    │ the first full round  │ time                  │                       │                       │                      │         │        │
+│                    │ — symmetric           │                       │                       │                       │                      │         │        │
+│ §V-C-2             │ demonstration time to │ BIBR takes twice the  │ 0.05 ± 0.10 (n=2)     │                       │ 0.05 ± 0.10 (n=2)    │ no      │ 1      │
+│                    │ the first full round  │ time                  │                       │                       │                      │         │        │
+│                    │ — asymmetric          │                       │                       │                       │                      │         │        │
+└────────────────────┴───────────────────────┴───────────────────────┴───────────────────────┴───────────────────────┴──────────────────────┴─────────┴────────┘
+‡ fig3.final.symmetric (bibr): the paper also prints 81.48 — Fig. 3 caption and §V-C-2 (22 BIBR subjects complete the symmetric game: 22 of 27)
+‡ fig3.final.asymmetric (bibr): the paper also prints 77.5 — Fig. 3 caption ("77.5% of BIBR subjects"; 21 of 27 = 77.78 %)
+'agrees': the direction of BIBR vs joint is the paper's (yes / no); 'n.s.': the paper claims no significant difference, ours at p ≥ 0.05; '–': the paper gives
+no direction. Where the paper contradicts itself: docs/report.md.
+"""
+
+
+def test_paper_table_literally(paper_maps, capsys):
+    assert lines(report(capsys, "--paper", "--motion", "cells").out) == PAPER_TEXT
+
+
+# The same rows as CSV (numbers unrounded: 69.29646... = 100 x 1.96 x sqrt(.25 / 2), 12.7062... = t(.975,
+# 1), 0.29516... = 1 - 2 atan(2) / pi, -22.2222... = 100 x (9 - 11) / 9); only `agrees` is filled where
+# the paper or we give no direction ('–').
+PAPER_CSV = """\
+id,where,quantity,map,unit,interval,paper_bibr,paper_bibr_pm,paper_bibr_n,ours_bibr,ours_bibr_pm,ours_bibr_n,paper_joint,paper_joint_pm,paper_joint_n,ours_joint,ours_joint_pm,ours_joint_n,paper_total,ours_total,ours_total_n,paper_direction,ours_direction,agrees,p,paper_conflicts
+participants.pilot,"§V, §V-B",Experiment 1 subjects (each played both methods),,subjects,,7,,,1,,,7,,,1,,,,,,,,–,,
+participants.started,§V,Experiment 2 participants who started,,participants,,,,,2,,,,,,3,,,90,5,,,,–,,
+participants.completed,"§V, §V-C-1, Fig. 3 caption",Experiment 2 participants who completed,,participants,,27,,,2,,,24,,,2,,,51,4,,,,–,,
+participants.minutes,§V,minutes per participant (whole session),,min,,,,,,,,,,,,,,15,10.0,4,,,–,,
+positions.per_block.symmetric,§V-A,positions a block can take,symmetric,positions,,,,,,,,,,,,,,72000,52,,,,–,,
+positions.per_block.asymmetric,§V-A,positions a block can take,asymmetric,positions,,,,,,,,,,,,,,72000,10,,,,–,,
+table1.demonstrations.trials,Table I,demonstrations: trials,,demonstrations,,210,,,2,,,210,,,1,,,,,,,,–,,
+table1.demonstrations.steps,Table I,demonstrations: time steps,,steps,1.96 SEM,178.83,1.87,210,11.0,1.96,2,238.4,5.42,210,25.0,,1,,,,bibr<joint,bibr<joint,yes,,
+table1.demonstrations.turns,Table I,demonstrations: turns,,turns,1.96 SEM,6.86,0.95,210,2.0,1.96,2,52.67,4.27,210,5.0,,1,,,,bibr<joint,bibr<joint,yes,,
+table1.demonstrations.bumps,Table I,demonstrations: bumps,,bumps,1.96 SEM,1.06,0.45,210,1.0,1.96,2,23.73,2.26,210,2.0,,1,,,,bibr<joint,bibr<joint,yes,,
+table1.learned.trials,Table I,learned rollouts: trials,,rollouts,,42,,,1,,,42,,,1,,,,,,,,–,,
+table1.learned.success_percent,Table I,learned rollouts: successes,,%,1.96 binomial SE,66.67,14.26,42,0.0,0.0,1,42.86,14.97,42,100.0,0.0,1,,,,bibr>joint,bibr<joint,no,1.0,
+table1.learned.success_rate,Table I,"learned rollouts: success rate (0, 0.5, 1)",,rate,1.96 SEM,0.8,0.09,42,0.5,,1,0.44,0.15,42,1.0,,1,,,,bibr>joint,bibr<joint,no,,
+table1.learned.steps,Table I,learned rollouts: time steps,,steps,1.96 SEM,180.55,2.82,42,15.0,,1,215.08,7.34,42,23.0,,1,,,,bibr<joint,bibr<joint,yes,,
+table1.learned.turns,Table I,learned rollouts: turns,,turns,1.96 SEM,7.38,1.03,42,0.0,,1,31.67,6.12,42,2.0,,1,,,,bibr<joint,bibr<joint,yes,,
+table1.learned.bumps,Table I,learned rollouts: bumps,,bumps,1.96 SEM,1.33,0.46,42,2.0,,1,7.26,0.81,42,0.0,,1,,,,bibr<joint,bibr>joint,no,,
+fig3.first_full_round.symmetric,Fig. 3a,success after the first full round,symmetric,%,,,,27,,,0,,,24,,,0,,,,,,–,,
+fig3.first_full_round.asymmetric,"§V-C-1, Fig. 3b caption, abstract",success after the first full round,asymmetric,%,,55.55,,27,50.0,69.29646455628166,2,29.17,,24,50.0,69.29646455628166,2,,,,bibr>joint,bibr=joint,no,1.0,
+fig3.final.symmetric,§V-C-1,success by the last (5th) round,symmetric,%,,77.78,,27,,,0,91.67,,24,,,0,,,,bibr<joint,,no data,,bibr 81.48 (Fig. 3 caption and §V-C-2 (22 BIBR subjects complete the symmetric game: 22 of 27))
+fig3.final.asymmetric,§V-C-1,success by the last (5th) round,asymmetric,%,,81.48,,27,50.0,69.29646455628166,2,87.5,,24,100.0,0.0,2,,,,bibr<joint,bibr<joint,yes,1.0,"bibr 77.5 (Fig. 3 caption (""77.5% of BIBR subjects""; 21 of 27 = 77.78 %))"
+fig3.ultimate_failure,§V-C-1,ultimate failure rate (a game never completed by the 5th round),,%,,22.22,,27,50.0,69.29646455628166,2,16.67,,24,0.0,0.0,2,,,,bibr>joint,bibr>joint,yes,1.0,
+fig4.steps.symmetric,"§V-C-2, Fig. 4",steps of the final successful rollout,symmetric,steps,1.96 SEM,,,22,,,0,,,22,,,0,,,,,,no data,,
+fig4.steps.asymmetric,"§V-C-2, Fig. 4 caption",steps of the final successful rollout,asymmetric,steps,1.96 SEM,254.0,10.52,21,11.0,,1,278.08,12.22,21,9.0,1.96,2,,,,bibr<joint,bibr>joint,no,,
+abstract.steps_fewer,abstract,"BIBR's steps fewer than joint's, of joint's",asymmetric,%,,,,,,,,,,,,,,8.63,-22.22222222222222,,bibr<joint,bibr>joint,no,,
+fig5.turns.symmetric,"§V-C-2, Fig. 5",turns of the final successful rollout,symmetric,turns,1.96 SEM,,,22,,,0,,,22,,,0,,,,,,no data,,
+fig5.turns.asymmetric,"§V-C-2, Fig. 5 caption",turns of the final successful rollout,asymmetric,turns,1.96 SEM,17.1,4.51,21,2.0,,1,30.62,5.1,21,1.5,0.98,2,,,,bibr<joint,bibr>joint,no,,
+abstract.turns_fewer,abstract,"BIBR's turns fewer than joint's, of joint's",asymmetric,%,,,,,,,,,,,,,,44.15,-33.333333333333336,,bibr<joint,bibr>joint,no,,
+fig6.difficulty.symmetric,"§V-C-3, Fig. 6","difficulty rating (1-5, 5 hardest)",symmetric,rating,95 % CI,,,27,,,0,,,24,,,0,,,,,,no data,,
+fig6.difficulty.asymmetric,"§V-C-3, Fig. 6 caption","difficulty rating (1-5, 5 hardest)",asymmetric,rating,95 % CI,2.11,0.43,27,3.0,12.706204736174694,2,3.42,0.52,24,4.0,12.706204736174694,2,,,,bibr<joint,bibr<joint,yes,0.6666666666666666,
+fig7.coverage.symmetric,Fig. 7 caption,coverage of the allowable state space by the demonstrations,symmetric,%,,44.93,,27,,,0,48.72,,24,,,0,,,,bibr<joint,,no data,,
+fig7.coverage.asymmetric,"§V-C-4, Fig. 7 caption",coverage of the allowable state space by the demonstrations,asymmetric,%,,52.27,,27,30.0,,2,58.7,,24,60.0,,2,,,,bibr<joint,bibr<joint,yes,0.2951672353008665,
+time.first_full_round.symmetric,§V-C-2,demonstration time to the first full round,symmetric,s,1.96 SEM,,,,,,0,,,,,,0,,,,bibr>joint,,no data,,
+time.first_full_round.asymmetric,§V-C-2,demonstration time to the first full round,asymmetric,s,1.96 SEM,,,,0.05,0.098,2,,,,0.05,0.098,2,,,,bibr>joint,bibr=joint,no,1.0,
+"""
+
+
+def test_paper_csv_literally(paper_maps, capsys):
+    assert report(capsys, "--paper", "--format", "csv", "--motion", "cells").out == PAPER_CSV
+
+
+# The JSON (map `asymmetric`) but its `paper` rows, whose texts from paper_figures.toml are in the two
+# tables above. Figures as in the text report (unrounded); `started` 2 / 3 (E is joint); sources:
+# 10 session files listed (A-F, W, broken, old, dir; the hidden leftover is not), 7 read.
+# Left out of the comparison: participants.ultimate_failure_test.odds_ratio, the odds ratio of
+# [[1, 1], [0, 2]] = 1 x 2 / (1 x 0), infinite, which the report writes as `Infinity`: not JSON
+# (RFC 8259 has no infinity; a strict parser rejects the file). Reported, not pinned.
+JSON = {'included': {'within_sessions': 1, 'between_sessions': 4, 'simulated_included': False, 'motion': 'cells'},
+     'excluded': {'unreadable': 3,
+                  'simulated_sessions': 1,
+                  'unfinished_sessions': 1,
+                  'play_sessions': 0,
+                  'other_motion_sessions': 0,
+                  'practice_games': 1,
+                  'games_not_finished': 0},
+     'unreadable': [{'path': 'bibr-data/sessions/broken.json',
+                     'reason': 'not valid JSON (Expecting value at line 1)'},
+                    {'path': 'bibr-data/sessions/dir.json', 'reason': 'not a regular file'},
+                    {'path': 'bibr-data/sessions/old.json', 'reason': 'schema_version 0, this bibr-tui reads 1, 2'}],
+     'participants': {'pilot': {'bibr': 1, 'joint': 1},
+                      'started': {'bibr': 2, 'joint': 3},
+                      'completed': {'bibr': 2, 'joint': 2},
+                      'ultimate_failure': {'bibr': {'n': 2,
+                                                    'successes': 1,
+                                                    'mean': 50.0,
+                                                    'sem': 35.355339,
+                                                    'half_width': 69.296465,
+                                                    'interval': '1.96binomial'},
+                                           'joint': {'n': 2,
+                                                     'successes': 0,
+                                                     'mean': 0.0,
+                                                     'sem': 0.0,
+                                                     'half_width': 0.0,
+                                                     'interval': '1.96binomial'}},
+                      'ultimate_failure_test': {'test': 'fisher_exact', 'p': 1.0},
+                      'minutes': {'n': 4, 'mean': 10.0, 'sem': 0.0, 'half_width': 0.0, 'interval': '1.96sem'}},
+     'pilot': {'bibr': {'subjects': 1,
+                        'demonstrations': {'count': 2,
+                                           'steps': {'n': 2,
+                                                     'mean': 11.0,
+                                                     'sem': 1.0,
+                                                     'half_width': 1.96,
+                                                     'interval': '1.96sem'},
+                                           'turns': {'n': 2,
+                                                     'mean': 2.0,
+                                                     'sem': 1.0,
+                                                     'half_width': 1.96,
+                                                     'interval': '1.96sem'},
+                                           'bumps': {'n': 2,
+                                                     'mean': 1.0,
+                                                     'sem': 1.0,
+                                                     'half_width': 1.96,
+                                                     'interval': '1.96sem'}},
+                        'rollouts': {'count': 1,
+                                     'success_percent': {'n': 1,
+                                                         'successes': 0,
+                                                         'mean': 0.0,
+                                                         'sem': 0.0,
+                                                         'half_width': 0.0,
+                                                         'interval': '1.96binomial'},
+                                     'success_rate': {'n': 1,
+                                                      'mean': 0.5,
+                                                      'sem': None,
+                                                      'half_width': None,
+                                                      'interval': '1.96sem'},
+                                     'steps': {'n': 1,
+                                               'mean': 15.0,
+                                               'sem': None,
+                                               'half_width': None,
+                                               'interval': '1.96sem'},
+                                     'turns': {'n': 1,
+                                               'mean': 0.0,
+                                               'sem': None,
+                                               'half_width': None,
+                                               'interval': '1.96sem'},
+                                     'bumps': {'n': 1,
+                                               'mean': 2.0,
+                                               'sem': None,
+                                               'half_width': None,
+                                               'interval': '1.96sem'}},
+                        'time': {'per_demonstration': {'n': 2,
+                                                       'mean': 0.0,
+                                                       'sem': 0.0,
+                                                       'half_width': 0.0,
+                                                       'interval': '1.96sem'},
+                                 'per_round': {'n': 1,
+                                               'mean': 0.0,
+                                               'sem': None,
+                                               'half_width': None,
+                                               'interval': '1.96sem'},
+                                 'first_full_round': {'n': 0,
+                                                      'mean': None,
+                                                      'sem': None,
+                                                      'half_width': None,
+                                                      'interval': '1.96sem'},
+                                 'per_game': {'n': 1,
+                                              'mean': 0.0,
+                                              'sem': None,
+                                              'half_width': None,
+                                              'interval': '1.96sem'}}},
+               'joint': {'subjects': 1,
+                         'demonstrations': {'count': 1,
+                                            'steps': {'n': 1,
+                                                      'mean': 25.0,
+                                                      'sem': None,
+                                                      'half_width': None,
+                                                      'interval': '1.96sem'},
+                                            'turns': {'n': 1,
+                                                      'mean': 5.0,
+                                                      'sem': None,
+                                                      'half_width': None,
+                                                      'interval': '1.96sem'},
+                                            'bumps': {'n': 1,
+                                                      'mean': 2.0,
+                                                      'sem': None,
+                                                      'half_width': None,
+                                                      'interval': '1.96sem'}},
+                         'rollouts': {'count': 1,
+                                      'success_percent': {'n': 1,
+                                                          'successes': 1,
+                                                          'mean': 100.0,
+                                                          'sem': 0.0,
+                                                          'half_width': 0.0,
+                                                          'interval': '1.96binomial'},
+                                      'success_rate': {'n': 1,
+                                                       'mean': 1.0,
+                                                       'sem': None,
+                                                       'half_width': None,
+                                                       'interval': '1.96sem'},
+                                      'steps': {'n': 1,
+                                                'mean': 23.0,
+                                                'sem': None,
+                                                'half_width': None,
+                                                'interval': '1.96sem'},
+                                      'turns': {'n': 1,
+                                                'mean': 2.0,
+                                                'sem': None,
+                                                'half_width': None,
+                                                'interval': '1.96sem'},
+                                      'bumps': {'n': 1,
+                                                'mean': 0.0,
+                                                'sem': None,
+                                                'half_width': None,
+                                                'interval': '1.96sem'}},
+                         'time': {'per_demonstration': {'n': 1,
+                                                        'mean': 0.0,
+                                                        'sem': None,
+                                                        'half_width': None,
+                                                        'interval': '1.96sem'},
+                                  'per_round': {'n': 1,
+                                                'mean': 0.0,
+                                                'sem': None,
+                                                'half_width': None,
+                                                'interval': '1.96sem'},
+                                  'first_full_round': {'n': 1,
+                                                       'mean': 0.0,
+                                                       'sem': None,
+                                                       'half_width': None,
+                                                       'interval': '1.96sem'},
+                                  'per_game': {'n': 1,
+                                               'mean': 0.0,
+                                               'sem': None,
+                                               'half_width': None,
+                                               'interval': '1.96sem'}}},
+               'tests': {'demonstrations': {'steps': {'test': 'welch_t', 'p': None},
+                                            'turns': {'test': 'welch_t', 'p': None},
+                                            'bumps': {'test': 'welch_t', 'p': None}},
+                         'rollouts': {'success_percent': {'test': 'fisher_exact', 'odds_ratio': 0.0, 'p': 1.0},
+                                      'success_rate': {'test': 'welch_t', 'p': None},
+                                      'steps': {'test': 'welch_t', 'p': None},
+                                      'turns': {'test': 'welch_t', 'p': None},
+                                      'bumps': {'test': 'welch_t', 'p': None}}}},
+     'factorial': {'asymmetric': {'bibr': {'subjects': 2,
+                                           'first_full_round': 2,
+                                           'first_full_round_success': 0.5,
+                                           'first_full_round_successes': 1,
+                                           'first_full_round_success_percent': {'n': 2,
+                                                                                'successes': 1,
+                                                                                'mean': 50.0,
+                                                                                'sem': 35.355339,
+                                                                                'half_width': 69.296465,
+                                                                                'interval': '1.96binomial'},
+                                           'final_success': 0.5,
+                                           'final_successes': 1,
+                                           'final_success_percent': {'n': 2,
+                                                                     'successes': 1,
+                                                                     'mean': 50.0,
+                                                                     'sem': 35.355339,
+                                                                     'half_width': 69.296465,
+                                                                     'interval': '1.96binomial'},
+                                           'steps': {'n': 1,
+                                                     'mean': 11.0,
+                                                     'sem': None,
+                                                     'half_width': None,
+                                                     'interval': '1.96sem'},
+                                           'turns': {'n': 1,
+                                                     'mean': 2.0,
+                                                     'sem': None,
+                                                     'half_width': None,
+                                                     'interval': '1.96sem'},
+                                           'difficulty': {'n': 2,
+                                                          'mean': 3.0,
+                                                          'sem': 1.0,
+                                                          'half_width': 12.706205,
+                                                          'interval': 't95'},
+                                           'coverage': {'pooled': 0.3,
+                                                        'per_subject': {'n': 2, 'mean': 0.2, 'sem': 0.1},
+                                                        'visited_positions': 3,
+                                                        'allowable_positions': 10,
+                                                        'units': 'cells',
+                                                        'demonstrations': 2},
+                                           'time': {'per_demonstration': {'n': 2,
+                                                                          'mean': 0.05,
+                                                                          'sem': 0.05,
+                                                                          'half_width': 0.098,
+                                                                          'interval': '1.96sem'},
+                                                    'per_round': {'n': 2,
+                                                                  'mean': 0.05,
+                                                                  'sem': 0.05,
+                                                                  'half_width': 0.098,
+                                                                  'interval': '1.96sem'},
+                                                    'first_full_round': {'n': 2,
+                                                                         'mean': 0.05,
+                                                                         'sem': 0.05,
+                                                                         'half_width': 0.098,
+                                                                         'interval': '1.96sem'},
+                                                    'per_game': {'n': 2,
+                                                                 'mean': 0.05,
+                                                                 'sem': 0.05,
+                                                                 'half_width': 0.098,
+                                                                 'interval': '1.96sem'}}},
+                                  'joint': {'subjects': 2,
+                                            'first_full_round': 1,
+                                            'first_full_round_success': 0.5,
+                                            'first_full_round_successes': 1,
+                                            'first_full_round_success_percent': {'n': 2,
+                                                                                 'successes': 1,
+                                                                                 'mean': 50.0,
+                                                                                 'sem': 35.355339,
+                                                                                 'half_width': 69.296465,
+                                                                                 'interval': '1.96binomial'},
+                                            'final_success': 1.0,
+                                            'final_successes': 2,
+                                            'final_success_percent': {'n': 2,
+                                                                      'successes': 2,
+                                                                      'mean': 100.0,
+                                                                      'sem': 0.0,
+                                                                      'half_width': 0.0,
+                                                                      'interval': '1.96binomial'},
+                                            'steps': {'n': 2,
+                                                      'mean': 9.0,
+                                                      'sem': 1.0,
+                                                      'half_width': 1.96,
+                                                      'interval': '1.96sem'},
+                                            'turns': {'n': 2,
+                                                      'mean': 1.5,
+                                                      'sem': 0.5,
+                                                      'half_width': 0.98,
+                                                      'interval': '1.96sem'},
+                                            'difficulty': {'n': 2,
+                                                           'mean': 4.0,
+                                                           'sem': 1.0,
+                                                           'half_width': 12.706205,
+                                                           'interval': 't95'},
+                                            'coverage': {'pooled': 0.6,
+                                                         'per_subject': {'n': 2, 'mean': 0.4, 'sem': 0.0},
+                                                         'visited_positions': 6,
+                                                         'allowable_positions': 10,
+                                                         'units': 'cells',
+                                                         'demonstrations': 2},
+                                            'time': {'per_demonstration': {'n': 2,
+                                                                           'mean': 0.05,
+                                                                           'sem': 0.05,
+                                                                           'half_width': 0.098,
+                                                                           'interval': '1.96sem'},
+                                                     'per_round': {'n': 2,
+                                                                   'mean': 0.05,
+                                                                   'sem': 0.05,
+                                                                   'half_width': 0.098,
+                                                                   'interval': '1.96sem'},
+                                                     'first_full_round': {'n': 2,
+                                                                          'mean': 0.05,
+                                                                          'sem': 0.05,
+                                                                          'half_width': 0.098,
+                                                                          'interval': '1.96sem'},
+                                                     'per_game': {'n': 2,
+                                                                  'mean': 0.05,
+                                                                  'sem': 0.05,
+                                                                  'half_width': 0.098,
+                                                                  'interval': '1.96sem'}}},
+                                  'tests': {'first_full_round_success': {'test': 'fisher_exact',
+                                                                         'odds_ratio': 1.0,
+                                                                         'p': 1.0},
+                                            'final_success': {'test': 'fisher_exact', 'odds_ratio': 0.0, 'p': 1.0},
+                                            'steps': {'test': 'welch_t', 'p': None},
+                                            'turns': {'test': 'welch_t', 'p': None},
+                                            'difficulty': {'test': 'mann_whitney_u', 'u': 1.0, 'p': 0.666667},
+                                            'coverage_per_subject': {'test': 'welch_t', 't': -2.0, 'p': 0.295167},
+                                            'time_first_full_round': {'test': 'welch_t', 't': 0.0, 'p': 1.0}}}},
+     'sources': {'data_dirs': [{'path': 'bibr-data', 'files': 10}],
+                 'files': 10,
+                 'sessions_read': 7,
+                 'duplicates': [],
+                 'conflicts': [],
+                 'skipped': [{'path': 'bibr-data/sessions/broken.json',
+                              'reason': 'not valid JSON (Expecting value at line 1)'},
+                             {'path': 'bibr-data/sessions/dir.json', 'reason': 'not a regular file'},
+                             {'path': 'bibr-data/sessions/old.json',
+                              'reason': 'schema_version 0, this bibr-tui reads 1, 2'}]}}
+
+# Each `paper` row but the texts copied from paper_figures.toml (where, quantity, note, paper).
+PAPER_ROWS = [{'id': 'participants.pilot',
+      'task': None,
+      'map': None,
+      'metric': 'participants.pilot',
+      'unit': 'subjects',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 1, 'pm': None, 'n': None}, 'joint': {'value': 1, 'pm': None, 'n': None}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'participants.started',
+      'task': None,
+      'map': None,
+      'metric': 'participants.started',
+      'unit': 'participants',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 2, 'pm': None, 'n': None},
+               'joint': {'value': 3, 'pm': None, 'n': None},
+               'total': {'value': 5, 'pm': None, 'n': None}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'participants.completed',
+      'task': None,
+      'map': None,
+      'metric': 'participants.completed',
+      'unit': 'participants',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 2, 'pm': None, 'n': None},
+               'joint': {'value': 2, 'pm': None, 'n': None},
+               'total': {'value': 4, 'pm': None, 'n': None}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'participants.minutes',
+      'task': None,
+      'map': None,
+      'metric': 'participants.minutes',
+      'unit': 'min',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'total': {'value': 10.0, 'pm': 0.0, 'n': 4}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'positions.per_block.symmetric',
+      'task': 'symmetric',
+      'map': 'symmetric',
+      'metric': 'positions.per_block',
+      'unit': 'positions',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'total': {'value': 52, 'pm': None, 'n': None}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'positions.per_block.asymmetric',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'positions.per_block',
+      'unit': 'positions',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'total': {'value': 10, 'pm': None, 'n': None}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'table1.demonstrations.trials',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.demonstrations.count',
+      'unit': 'demonstrations',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 2, 'pm': None, 'n': None}, 'joint': {'value': 1, 'pm': None, 'n': None}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'table1.demonstrations.steps',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.demonstrations.steps',
+      'unit': 'steps',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 11.0, 'pm': 1.96, 'n': 2}, 'joint': {'value': 25.0, 'pm': None, 'n': 1}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'yes',
+      'p': None},
+     {'id': 'table1.demonstrations.turns',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.demonstrations.turns',
+      'unit': 'turns',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 2.0, 'pm': 1.96, 'n': 2}, 'joint': {'value': 5.0, 'pm': None, 'n': 1}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'yes',
+      'p': None},
+     {'id': 'table1.demonstrations.bumps',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.demonstrations.bumps',
+      'unit': 'bumps',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 1.0, 'pm': 1.96, 'n': 2}, 'joint': {'value': 2.0, 'pm': None, 'n': 1}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'yes',
+      'p': None},
+     {'id': 'table1.learned.trials',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.rollouts.count',
+      'unit': 'rollouts',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 1, 'pm': None, 'n': None}, 'joint': {'value': 1, 'pm': None, 'n': None}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'table1.learned.success_percent',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.rollouts.success_percent',
+      'unit': '%',
+      'interval': '1.96 binomial SE',
+      'ours_interval': '1.96 binomial SE',
+      'claim': None,
+      'ours': {'bibr': {'value': 0.0, 'pm': 0.0, 'n': 1}, 'joint': {'value': 100.0, 'pm': 0.0, 'n': 1}},
+      'paper_direction': ['bibr>joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'no',
+      'p': 1.0},
+     {'id': 'table1.learned.success_rate',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.rollouts.success_rate',
+      'unit': 'rate',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 0.5, 'pm': None, 'n': 1}, 'joint': {'value': 1.0, 'pm': None, 'n': 1}},
+      'paper_direction': ['bibr>joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'no',
+      'p': None},
+     {'id': 'table1.learned.steps',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.rollouts.steps',
+      'unit': 'steps',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 15.0, 'pm': None, 'n': 1}, 'joint': {'value': 23.0, 'pm': None, 'n': 1}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'yes',
+      'p': None},
+     {'id': 'table1.learned.turns',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.rollouts.turns',
+      'unit': 'turns',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 0.0, 'pm': None, 'n': 1}, 'joint': {'value': 2.0, 'pm': None, 'n': 1}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'yes',
+      'p': None},
+     {'id': 'table1.learned.bumps',
+      'task': None,
+      'map': None,
+      'metric': 'pilot.rollouts.bumps',
+      'unit': 'bumps',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 2.0, 'pm': None, 'n': 1}, 'joint': {'value': 0.0, 'pm': None, 'n': 1}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr>joint',
+      'agrees': 'no',
+      'p': None},
+     {'id': 'fig3.first_full_round.symmetric',
+      'task': 'symmetric',
+      'map': 'symmetric',
+      'metric': 'factorial.first_full_round_success',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 binomial SE',
+      'claim': None,
+      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': '–',
+      'p': None},
+     {'id': 'fig3.first_full_round.asymmetric',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.first_full_round_success',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 binomial SE',
+      'claim': None,
+      'ours': {'bibr': {'value': 50.0, 'pm': 69.296465, 'n': 2}, 'joint': {'value': 50.0, 'pm': 69.296465, 'n': 2}},
+      'paper_direction': ['bibr>joint'],
+      'ours_direction': 'bibr=joint',
+      'agrees': 'no',
+      'p': 1.0},
+     {'id': 'fig3.final.symmetric',
+      'task': 'symmetric',
+      'map': 'symmetric',
+      'metric': 'factorial.final_success',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 binomial SE',
+      'claim': None,
+      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': None,
+      'agrees': 'no data',
+      'p': None},
+     {'id': 'fig3.final.asymmetric',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.final_success',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 binomial SE',
+      'claim': None,
+      'ours': {'bibr': {'value': 50.0, 'pm': 69.296465, 'n': 2}, 'joint': {'value': 100.0, 'pm': 0.0, 'n': 2}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'yes',
+      'p': 1.0},
+     {'id': 'fig3.ultimate_failure',
+      'task': None,
+      'map': None,
+      'metric': 'factorial.ultimate_failure',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 binomial SE',
+      'claim': None,
+      'ours': {'bibr': {'value': 50.0, 'pm': 69.296465, 'n': 2}, 'joint': {'value': 0.0, 'pm': 0.0, 'n': 2}},
+      'paper_direction': ['bibr>joint'],
+      'ours_direction': 'bibr>joint',
+      'agrees': 'yes',
+      'p': 1.0},
+     {'id': 'fig4.steps.symmetric',
+      'task': 'symmetric',
+      'map': 'symmetric',
+      'metric': 'factorial.steps',
+      'unit': 'steps',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': 'no significant difference',
+      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': 'no data',
+      'p': None},
+     {'id': 'fig4.steps.asymmetric',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.steps',
+      'unit': 'steps',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': 'small but statistically significant difference',
+      'ours': {'bibr': {'value': 11.0, 'pm': None, 'n': 1}, 'joint': {'value': 9.0, 'pm': 1.96, 'n': 2}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr>joint',
+      'agrees': 'no',
+      'p': None},
+     {'id': 'abstract.steps_fewer',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.steps_fewer',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'total': {'value': -22.222222, 'pm': None, 'n': None}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr>joint',
+      'agrees': 'no',
+      'p': None},
+     {'id': 'fig5.turns.symmetric',
+      'task': 'symmetric',
+      'map': 'symmetric',
+      'metric': 'factorial.turns',
+      'unit': 'turns',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': 'no significant difference',
+      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': 'no data',
+      'p': None},
+     {'id': 'fig5.turns.asymmetric',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.turns',
+      'unit': 'turns',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': 'statistically significant difference',
+      'ours': {'bibr': {'value': 2.0, 'pm': None, 'n': 1}, 'joint': {'value': 1.5, 'pm': 0.98, 'n': 2}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr>joint',
+      'agrees': 'no',
+      'p': None},
+     {'id': 'abstract.turns_fewer',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.turns_fewer',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'total': {'value': -33.333333, 'pm': None, 'n': None}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr>joint',
+      'agrees': 'no',
+      'p': None},
+     {'id': 'fig6.difficulty.symmetric',
+      'task': 'symmetric',
+      'map': 'symmetric',
+      'metric': 'factorial.difficulty',
+      'unit': 'rating',
+      'interval': '95 % CI',
+      'ours_interval': '95 % CI (t)',
+      'claim': 'no significant difference; BIBR not perceived as more difficult',
+      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
+      'paper_direction': None,
+      'ours_direction': None,
+      'agrees': 'no data',
+      'p': None},
+     {'id': 'fig6.difficulty.asymmetric',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.difficulty',
+      'unit': 'rating',
+      'interval': '95 % CI',
+      'ours_interval': '95 % CI (t)',
+      'claim': 'joint significantly more difficult',
+      'ours': {'bibr': {'value': 3.0, 'pm': 12.706205, 'n': 2}, 'joint': {'value': 4.0, 'pm': 12.706205, 'n': 2}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'yes',
+      'p': 0.666667},
+     {'id': 'fig7.coverage.symmetric',
+      'task': 'symmetric',
+      'map': 'symmetric',
+      'metric': 'factorial.coverage',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': None,
+      'agrees': 'no data',
+      'p': None},
+     {'id': 'fig7.coverage.asymmetric',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.coverage',
+      'unit': '%',
+      'interval': None,
+      'ours_interval': '1.96 SEM',
+      'claim': None,
+      'ours': {'bibr': {'value': 30.0, 'pm': None, 'n': 2}, 'joint': {'value': 60.0, 'pm': None, 'n': 2}},
+      'paper_direction': ['bibr<joint'],
+      'ours_direction': 'bibr<joint',
+      'agrees': 'yes',
+      'p': 0.295167},
+     {'id': 'time.first_full_round.symmetric',
+      'task': 'symmetric',
+      'map': 'symmetric',
+      'metric': 'factorial.time_first_full_round',
+      'unit': 's',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': 'BIBR takes twice the time',
+      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
+      'paper_direction': ['bibr>joint'],
+      'ours_direction': None,
+      'agrees': 'no data',
+      'p': None},
+     {'id': 'time.first_full_round.asymmetric',
+      'task': 'asymmetric',
+      'map': 'asymmetric',
+      'metric': 'factorial.time_first_full_round',
+      'unit': 's',
+      'interval': '1.96 SEM',
+      'ours_interval': '1.96 SEM',
+      'claim': 'BIBR takes twice the time',
+      'ours': {'bibr': {'value': 0.05, 'pm': 0.098, 'n': 2}, 'joint': {'value': 0.05, 'pm': 0.098, 'n': 2}},
+      'paper_direction': ['bibr>joint'],
+      'ours_direction': 'bibr=joint',
+      'agrees': 'no',
+      'p': 1.0}]
+
+
+def test_json_literally(paper_maps, capsys):
+    out = report(capsys, "--format", "json", "--motion", "cells").out
+    assert out.startswith('{\n  "included": {\n    "within_sessions": 1,\n'), "indented by 2"
+    rep = json.loads(out)
+    paper = rep.pop("paper")
+    rep["participants"]["ultimate_failure_test"].pop("odds_ratio", None)  # see above
+    assert rounded(rep) == JSON
+    assert rounded([{k: v for k, v in r.items() if k not in ("where", "quantity", "note", "paper")}
+                    for r in paper]) == PAPER_ROWS
+    notes = {r["id"]: r["note"] for r in paper}
+    assert notes["participants.started"] == (
+        '"Out of the 90 total participants to initialize an instance of the experiment, 51 completed the entire '
+        'experiment"; the paper does not split the 90 by method.')
+    assert notes["table1.learned.steps"] is None
+    assert paper[0]["paper"] == {"bibr": {"value": 7}, "joint": {"value": 7}}
+    assert (paper[0]["where"], paper[0]["quantity"]) == ("§V, §V-B", "Experiment 1 subjects (each played both methods)")
+
+
+# --- the text in the other cases -------------------------------------------------------------------------
+
+def test_text_is_as_wide_as_COLUMNS_when_it_is_set(here, capsys, monkeypatch):
+    """Not a terminal but COLUMNS=100: rich's width, 100 (160 only when COLUMNS is unset, docs/report.md)."""
+    monkeypatch.setenv("COLUMNS", "100")
+    out = lines(report(capsys, "--motion", "cells").out).splitlines()
+    assert max(len(line) for line in out) == 100
+    k = out.index("Fig. 7 — coverage by the demonstrated block(s): tiny, bibr: 30.00 % of 10 allowable cells (2")
+    assert out[k + 1] == "complete demonstrations; ## wall, ·· no position visited, ░▒▓█ more demonstrations per position)"
+
+
+def test_text_says_when_simulated_sessions_are_included(here, capsys):
+    """With --include-simulated F (joint, succeeded) is a fifth between session and nothing is left out as
+    simulated."""
+    out = lines(report(capsys, "--motion", "cells", "--include-simulated").out).splitlines()
+    assert out[:3] == [
+        "bibr-tui report",
+        "Sessions used (cells motion model): 1 within (Experiment 1), 5 between (Experiment 2); simulated sessions "
+        "included.",
+        "Left out: 3 unreadable, 0 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion "
+        "sessions, 1 practice games, 0 games not finished"]
+
+
+# Only W (A B C D removed): Table I and the pilot rows of the time table as in TEXT, then the sentence
+# for Experiment 2; no practice game left out (it was A's).
+PILOT_ONLY_TEXT = """\
+bibr-tui report
+Sessions used (cells motion model): 1 within (Experiment 1), 0 between (Experiment 2); simulated sessions excluded.
+Left out: 3 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 0 practice games, 0 games not finished
+  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
+  unreadable: bibr-data/sessions/dir.json: not a regular file
+  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+Table I — pilot (Experiment 1): demonstrations and learned rollouts, mean ± 1.96 SEM (successes: ± 1.96
+                                             binomial SE)
+┏━━━━━━━━━┳━━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━┓
+┃         ┃ method ┃ trials ┃ successes %   ┃ success rate ┃ time steps   ┃ turns       ┃ bumps       ┃
+┡━━━━━━━━━╇━━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━┩
+│ demos   │ bibr   │ 2      │ n/a           │ n/a          │ 11.00 ± 1.96 │ 2.00 ± 1.96 │ 1.00 ± 1.96 │
+│ demos   │ joint  │ 1      │ n/a           │ n/a          │ 25.00        │ 5.00        │ 2.00        │
+│ learned │ bibr   │ 1      │ 0.00 ± 0.00   │ 0.50         │ 15.00        │ 0.00        │ 2.00        │
+│ learned │ joint  │ 1      │ 100.00 ± 0.00 │ 1.00         │ 23.00        │ 2.00        │ 0.00        │
+└─────────┴────────┴────────┴───────────────┴──────────────┴──────────────┴─────────────┴─────────────┘
+      Demonstration time — seconds of active time (first movement key to last tick), mean ± 1.96 SEM (n)
+┏━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┓
+┃ experiment  ┃ map         ┃ method ┃ per demonstration ┃ per round  ┃ to the first full round ┃ per game   ┃
+┡━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━┩
+│ 1 (Table I) │ pilot games │ bibr   │ 0.00 ± 0.00 (n=2) │ 0.00 (n=1) │ no data                 │ 0.00 (n=1) │
+│ 1 (Table I) │ pilot games │ joint  │ 0.00 (n=1)        │ 0.00 (n=1) │ 0.00 (n=1)              │ 0.00 (n=1) │
+└─────────────┴─────────────┴────────┴───────────────────┴────────────┴─────────────────────────┴────────────┘
+Fig. 3-7: no between-subject (Experiment 2, factorial) sessions.
+"""
+
+
+def test_text_with_pilot_sessions_only(here, capsys):
+    for name in "ABCD":
+        (here / "sessions" / f"{name}.json").unlink()
+    assert lines(report(capsys, "--motion", "cells").out) == PILOT_ONLY_TEXT
+
+
+# Without W: "0 within", the sentence for Table I, Fig. 3-7 as in TEXT, the time table without its pilot
+# rows, the heat maps as in TEXT.
+NO_PILOT_TEXT = """\
+bibr-tui report
+Sessions used (cells motion model): 0 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
+Left out: 3 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 1 practice games, 0 games not finished
+  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
+  unreadable: bibr-data/sessions/dir.json: not a regular file
+  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+Table I: no within-subject (Experiment 1, pilot) sessions.
+ Fig. 3 — factorial (Experiment 2): subjects whose learned policy succeeded
+                            (± 1.96 binomial SE)
+┏━━━━━━┳━━━━━━━━┳━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
+┃ map  ┃ method ┃ subjects ┃ after first full round    ┃ by the last round ┃
+┡━━━━━━╇━━━━━━━━╇━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
+│ tiny │ bibr   │ 2        │ 50.00 ± 69.30 % (round 2) │ 50.00 ± 69.30 %   │
+│ tiny │ joint  │ 2        │ 50.00 ± 69.30 % (round 1) │ 100.00 ± 0.00 %   │
+└──────┴────────┴──────────┴───────────────────────────┴───────────────────┘
+Fig. 4–7 — final successful rollout (mean ± 1.96 SEM), difficulty (mean ± 95 %
+                   CI), coverage of the allowable positions
+┏━━━━━━┳━━━━━━━━┳━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━┓
+┃ map  ┃ method ┃ n ┃ steps       ┃ turns       ┃ difficulty (1–5) ┃ coverage ┃
+┡━━━━━━╇━━━━━━━━╇━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━┩
+│ tiny │ bibr   │ 1 │ 11.00       │ 2.00        │ 3.00 ± 12.71     │ 30.00 %  │
+│ tiny │ joint  │ 2 │ 9.00 ± 1.96 │ 1.50 ± 0.98 │ 4.00 ± 12.71     │ 60.00 %  │
+└──────┴────────┴───┴─────────────┴─────────────┴──────────────────┴──────────┘
+                                                        Tests between methods (bibr vs joint)
+┏━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┓
+┃ map  ┃ first full round (Fisher) ┃ last round (Fisher) ┃ steps (Welch) ┃ turns (Welch) ┃ difficulty (Mann–Whitney) ┃ coverage per subject (Welch) ┃
+┡━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┩
+│ tiny │ p = 1                     │ p = 1               │ –             │ –             │ p = 0.667                 │ p = 0.295                    │
+└──────┴───────────────────────────┴─────────────────────┴───────────────┴───────────────┴───────────────────────────┴──────────────────────────────┘
+         Demonstration time — seconds of active time (first movement key to last tick), mean ± 1.96 SEM (n)
+┏━━━━━━━━━━━━┳━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
+┃ experiment ┃ map  ┃ method ┃ per demonstration ┃ per round         ┃ to the first full round ┃ per game          ┃
+┡━━━━━━━━━━━━╇━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
+│ 2          │ tiny │ bibr   │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2)       │ 0.05 ± 0.10 (n=2) │
+│ 2          │ tiny │ joint  │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2)       │ 0.05 ± 0.10 (n=2) │
+└────────────┴──────┴────────┴───────────────────┴───────────────────┴─────────────────────────┴───────────────────┘
+Fig. 7 — coverage by the demonstrated block(s): tiny, bibr: 30.00 % of 10 allowable cells (2 complete demonstrations; ## wall, ·· no position visited, ░▒▓█ more
+demonstrations per position)
+##############
+##██▓▓▓▓····##
+##··········##
+##############
+
+Fig. 7 — coverage by the demonstrated block(s): tiny, joint: 60.00 % of 10 allowable cells (2 complete demonstrations; ## wall, ·· no position visited, ░▒▓█
+more demonstrations per position)
+##############
+##██▓▓··▓▓▓▓##
+##██▓▓······##
+##############
+
+"""
+
+
+def test_text_without_pilot_sessions(here, capsys):
+    (here / "sessions" / "W.json").unlink()
+    assert lines(report(capsys, "--motion", "cells").out) == NO_PILOT_TEXT
+
+
+# Two data dirs (tests/test_report.py's `two_laptops`): laptop-2 holds an identical C, a differing D, a
+# corrupt file and G (a copy of C under another id). 10 + 4 files; read: A B C E F W of laptop-1 and G
+# (C once; D in conflict, skipped in both): 7. Between sessions A B C G: 4. Unreadable: both D copies,
+# laptop-1's three, laptop-2's corrupt.json: 6.
+LAPTOPS_HEAD = """\
+bibr-tui report
+Sessions used (cells motion model): 1 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
+Left out: 6 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 1 practice games, 0 games not finished
+  unreadable: lab/laptop-1/sessions/D.json: conflict: session D is in 2 data dirs with different content (lab/laptop-1/sessions/D.json,
+lab/laptop-2/sessions/D.json); every copy skipped
+  unreadable: lab/laptop-2/sessions/D.json: conflict: session D is in 2 data dirs with different content (lab/laptop-1/sessions/D.json,
+lab/laptop-2/sessions/D.json); every copy skipped
+  unreadable: lab/laptop-1/sessions/broken.json: not valid JSON (Expecting value at line 1)
+  unreadable: lab/laptop-1/sessions/dir.json: not a regular file
+  unreadable: lab/laptop-1/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+  unreadable: lab/laptop-2/sessions/corrupt.json: not valid JSON (Expecting property name enclosed in double quotes at line 1)
+Data dirs (14 session files, 7 sessions read): lab/laptop-1 (10 files), lab/laptop-2 (4 files)
+  duplicate: session C is identical in lab/laptop-1/sessions/C.json, lab/laptop-2/sessions/C.json; counted once, from lab/laptop-1/sessions/C.json
+  conflict: session D differs between lab/laptop-1/sessions/D.json, lab/laptop-2/sessions/D.json; every copy skipped (pass only the data dir whose copy is
+right)
+"""
+
+two_laptops = test_report.two_laptops  # the fixture
+
+
+def test_text_names_the_data_dirs_their_duplicates_and_conflicts(two_laptops, capsys, monkeypatch):
+    one, _ = two_laptops
+    monkeypatch.chdir(one.parent.parent)
+    for k in _TERMINAL_ENV:
+        monkeypatch.delenv(k, raising=False)
+    assert main(["report", "--data-dir", "lab/laptop-1", "--data-dir", "lab/laptop-2", "--motion", "cells"]) == 0
+    out = lines(capsys.readouterr().out)
+    assert out[:len(LAPTOPS_HEAD)] == LAPTOPS_HEAD
+    monkeypatch.setenv("FORCE_COLOR", "1")
+    monkeypatch.setenv("TERM", "xterm-256color")
+    assert main(["report", "--data-dir", "lab/laptop-1", "--data-dir", "lab/laptop-2", "--motion", "cells"]) == 0
+    coloured = capsys.readouterr().out.splitlines()
+    assert coloured[12:15] == [  # the duplicate in the default colour, the conflict in yellow (SGR 33)
+        "  duplicate: session C is identical in lab/laptop-1/sessions/C.json, lab/laptop-2/sessions/C.json; counted "
+        "once, from lab/laptop-1/sessions/C.json",
+        "\x1b[33m  conflict: session D differs between lab/laptop-1/sessions/D.json, lab/laptop-2/sessions/D.json; "
+        "every copy skipped (pass only the data dir whose copy is \x1b[0m",
+        "\x1b[33mright)\x1b[0m"]
+
+
+def odd_sessions(folder, map_name):
+    """Instead of the fixture's sessions: U (bibr, finished) with a game on `map_name`, a map without blocks
+    (no geometry), and a second game still in progress; P, a finished play session; Q, an unfinished one."""
+    for name in "ABCDWEF":
+        (folder / f"{name}.json").unlink()
+    tr = test_report
+    g = tr.game("g", "bibr", [tr.rnd(1, [0], [tr.demo([(1, 1), (1, 2)])], tr.FAIL)], "rounds_exhausted",
+                map_name=map_name)
+    g["map_rows"] = ["#####", "#...#", "#####"]
+    unfinished = tr.game("g2", "bibr", [tr.rnd(1, [0], [], None)], "in_progress")
+    played = tr.game("g", "bibr", [tr.rnd(1, [0], [tr.demo([(1, 1), (1, 2)])], tr.FAIL)], "rounds_exhausted")
+    sessions = [tr.session("U", "bibr", [g, unfinished], survey=tr.survey(3)),
+                tr.session("P", "bibr", [played], protocol="play"),
+                tr.session("Q", "bibr", [tr.game("g", "bibr", [tr.rnd(1, [0], [], None)], "in_progress")],
+                           protocol="play", finished=False)]
+    for rec in sessions:
+        (folder / f"{rec['session_id']}.json").write_text(json.dumps(rec))
+
+
+# odd_sessions on map `nomap`. Left out: 1 play session (P), 1 unfinished (Q), U's game in progress; Q is
+# not counted as started (a play session is not Experiment 2). U: 1 BIBR subject, no success: 0 % +- 0.00
+# (round 2); no success pool; its rating 3.00 (n=1, no +-); time: one demonstration of one tick at 0 ms
+# (0.00, n=1), no round 2 (no data). Nobody played joint: "no data" and no test ('–'). The heat map draws
+# the walls and three unvisited cells.
+# In the two Fig. 7 lines the number of allowable positions is printed as "None" (a display bug,
+# reported, not pinned: replaced by "?" before the comparison).
+ODD_TEXT = """\
+bibr-tui report
+Sessions used (cells motion model): 0 within (Experiment 1), 1 between (Experiment 2); simulated sessions excluded.
+Left out: 3 unreadable, 0 simulated sessions, 1 unfinished sessions, 1 play sessions, 0 other motion sessions, 0 practice games, 1 games not finished
+  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
+  unreadable: bibr-data/sessions/dir.json: not a regular file
+  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+Table I: no within-subject (Experiment 1, pilot) sessions.
+Fig. 3 — factorial (Experiment 2): subjects whose learned policy succeeded
+                           (± 1.96 binomial SE)
+┏━━━━━━━┳━━━━━━━━┳━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
+┃ map   ┃ method ┃ subjects ┃ after first full round  ┃ by the last round ┃
+┡━━━━━━━╇━━━━━━━━╇━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
+│ nomap │ bibr   │ 1        │ 0.00 ± 0.00 % (round 2) │ 0.00 ± 0.00 %     │
+│ nomap │ joint  │ 0        │ no data                 │ no data           │
+└───────┴────────┴──────────┴─────────────────────────┴───────────────────┘
+Fig. 4–7 — final successful rollout (mean ± 1.96 SEM), difficulty (mean
+            ± 95 % CI), coverage of the allowable positions
+┏━━━━━━━┳━━━━━━━━┳━━━┳━━━━━━━━━┳━━━━━━━━━┳━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━┓
+┃ map   ┃ method ┃ n ┃ steps   ┃ turns   ┃ difficulty (1–5) ┃ coverage ┃
+┡━━━━━━━╇━━━━━━━━╇━━━╇━━━━━━━━━╇━━━━━━━━━╇━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━┩
+│ nomap │ bibr   │ 0 │ no data │ no data │ 3.00             │ no data  │
+│ nomap │ joint  │ 0 │ no data │ no data │ no data          │ no data  │
+└───────┴────────┴───┴─────────┴─────────┴──────────────────┴──────────┘
+                                                        Tests between methods (bibr vs joint)
+┏━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┓
+┃ map   ┃ first full round (Fisher) ┃ last round (Fisher) ┃ steps (Welch) ┃ turns (Welch) ┃ difficulty (Mann–Whitney) ┃ coverage per subject (Welch) ┃
+┡━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┩
+│ nomap │ –                         │ –                   │ –             │ –             │ –                         │ –                            │
+└───────┴───────────────────────────┴─────────────────────┴───────────────┴───────────────┴───────────────────────────┴──────────────────────────────┘
+  Demonstration time — seconds of active time (first movement key to last tick), mean ± 1.96 SEM (n)
+┏━━━━━━━━━━━━┳━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┓
+┃ experiment ┃ map   ┃ method ┃ per demonstration ┃ per round  ┃ to the first full round ┃ per game   ┃
+┡━━━━━━━━━━━━╇━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━┩
+│ 2          │ nomap │ bibr   │ 0.00 (n=1)        │ 0.00 (n=1) │ no data                 │ 0.00 (n=1) │
+│ 2          │ nomap │ joint  │ no data           │ no data    │ no data                 │ no data    │
+└────────────┴───────┴────────┴───────────────────┴────────────┴─────────────────────────┴────────────┘
+Fig. 7 — coverage by the demonstrated block(s): nomap, bibr: no data of ? allowable positions (1 complete demonstrations; ## wall, ·· no position visited,
+░▒▓█ more demonstrations per position)
+##########
+##······##
+##########
+
+Fig. 7 — coverage by the demonstrated block(s): nomap, joint: no data of ? allowable positions (0 complete demonstrations; ## wall, ·· no position visited,
+░▒▓█ more demonstrations per position)
+##########
+##······##
+##########
+
+"""
+
+
+def test_text_of_play_sessions_unfinished_games_and_a_map_without_geometry(here, capsys):
+    odd_sessions(here / "sessions", "nomap")
+    out = lines(report(capsys, "--motion", "cells").out)
+    assert out.count("no data of None allowable positions") == 2
+    assert out.replace("no data of None allowable positions", "no data of ? allowable positions") == ODD_TEXT
+    rep = json.loads(report(capsys, "--motion", "cells", "--format", "json").out)
+    assert rep["participants"]["started"] == rep["participants"]["completed"] == {"bibr": 1, "joint": 0}
+    # nobody played joint: a percentage of 0 subjects has n 0 and no value
+    assert rep["factorial"]["nomap"]["joint"]["first_full_round_success_percent"] == {
+        "n": 0, "successes": 0, "mean": None, "sem": None, "half_width": None, "interval": "1.96binomial"}
+
+
+# odd_sessions on map `symmetric`, the paper's task: its --paper rows with our (few) figures. Positions: our
+# map has no geometry, so the bundled `symmetric` map's 52 cells (docs/report.md). Fig. 3: U 0 of 1 =
+# 0.0 +- 0.0 (n 1), joint n 0; the first full round's paper value is "not given": no direction ('–');
+# Fig. 4, 5 (nobody succeeded) and the time to round 2 (there is none): n 0 on both sides; Fig. 6: 3.0
+# (n 1, no +-); Fig. 7: no coverage (value empty), n = 1 subject. No direction of ours: "no data".
+ODD_PAPER_ROWS = """\
+positions.per_block.symmetric,§V-A,positions a block can take,symmetric,positions,,,,,,,,,,,,,,72000,52,,,,–,,
+fig3.first_full_round.symmetric,Fig. 3a,success after the first full round,symmetric,%,,,,27,0.0,0.0,1,,,24,,,0,,,,,,–,,
+fig3.final.symmetric,§V-C-1,success by the last (5th) round,symmetric,%,,77.78,,27,0.0,0.0,1,91.67,,24,,,0,,,,bibr<joint,,no data,,bibr 81.48 (Fig. 3 caption and §V-C-2 (22 BIBR subjects complete the symmetric game: 22 of 27))
+fig4.steps.symmetric,"§V-C-2, Fig. 4",steps of the final successful rollout,symmetric,steps,1.96 SEM,,,22,,,0,,,22,,,0,,,,,,no data,,
+fig5.turns.symmetric,"§V-C-2, Fig. 5",turns of the final successful rollout,symmetric,turns,1.96 SEM,,,22,,,0,,,22,,,0,,,,,,no data,,
+fig6.difficulty.symmetric,"§V-C-3, Fig. 6","difficulty rating (1-5, 5 hardest)",symmetric,rating,95 % CI,,,27,3.0,,1,,,24,,,0,,,,,,no data,,
+fig7.coverage.symmetric,Fig. 7 caption,coverage of the allowable state space by the demonstrations,symmetric,%,,44.93,,27,,,1,48.72,,24,,,0,,,,bibr<joint,,no data,,
+time.first_full_round.symmetric,§V-C-2,demonstration time to the first full round,symmetric,s,1.96 SEM,,,,,,0,,,,,,0,,,,bibr>joint,,no data,,
+"""
+
+
+def test_paper_rows_where_we_have_no_figure_say_n_0(here, capsys):
+    odd_sessions(here / "sessions", "symmetric")
+    out = report(capsys, "--paper", "--format", "csv", "--motion", "cells").out
+    assert "".join(line + "\n" for line in out.splitlines() if ",symmetric," in line) == ODD_PAPER_ROWS
+
+
+def test_episode_csv_with_simulated_sessions(here, capsys):
+    """--include-simulated: F's one episode (its round-1 rollout: 1/1 steps, 0/0 turns, success) between D's
+    and W's rows, in the order the files are listed."""
+    out = report(capsys, "--format", "csv", "--include-simulated").out
+    f = "F,F,True,joint,factorial,cells,g,tiny,joint,False,1,rollout,1,success,1,1,0,0,0,0,0,0,True,1.0\n"
+    assert out == CSV.replace("W,W,False", f + "W,W,False", 1)
+
+
+def test_text_colours(here, capsys, monkeypatch):
+    """In a 256-colour terminal (FORCE_COLOR, TERM=xterm-256color): the title bold, unreadable files in
+    yellow (SGR 33), the Fig. 7 caption bold, walls grey42 (xterm colour 242), unvisited cells grey50 (244),
+    visited cells bold orange1 (214)."""
+    monkeypatch.setenv("FORCE_COLOR", "1")
+    monkeypatch.setenv("TERM", "xterm-256color")
+    out = report(capsys, "--motion", "cells").out.splitlines()
+    assert out[0] == "\x1b[1mbibr-tui report\x1b[0m"
+    assert out[3] == "\x1b[33m  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)\x1b[0m"
+    k = out.index("\x1b[1mFig. 7 — coverage by the demonstrated block(s): tiny, bibr: 30.00 % of 10 allowable cells (2 "
+                  "complete demonstrations; ## wall, ·· no position visited, ░▒▓█ more\x1b[0m")
+    wall, dots = "\x1b[38;5;242m##\x1b[0m", "\x1b[38;5;244m··\x1b[0m"
+    assert out[k + 1] == "\x1b[1mdemonstrations per position)\x1b[0m"
+    assert out[k + 2:k + 6] == [
+        wall * 7,
+        wall + "\x1b[1;38;5;214m██\x1b[0m" + "\x1b[1;38;5;214m▓▓\x1b[0m" * 2 + dots * 2 + wall,
+        wall + dots * 5 + wall,
+        wall * 7]
+
+
+def test_paper_agrees_for_claims_of_no_significant_difference_and_for_equal_means(data_dir):
+    """Six between sessions (cells, the tiny map's rows), each game succeeding in its first full round:
+    symmetric: BIBR steps 11 (10/12) and 12 (11/13), turns 1 and 3; joint steps 21 and 22, turns 2 and 4;
+    asymmetric: one BIBR and one joint game, both 9 steps, 2 and 4 turns.
+
+    Fig. 4 symmetric (the paper: "no significant difference"): Welch t = (11.5 - 21.5) / sqrt(0.5/2 + 0.5/2)
+    = -14.142 with (0.25 + 0.25)^2 / (0.25^2 + 0.25^2) = 2 degrees of freedom, where P(|T| > t) =
+    1 - t / sqrt(2 + t^2) = 1 - 14.142 / 14.213 = 0.00496 < 0.05: "n.s.: no". Fig. 5 symmetric: t =
+    (2 - 3) / sqrt(2/2 + 2/2) = -0.7071, 2 degrees of freedom, p = 1 - 0.7071 / sqrt(2.5) = 0.5528: "n.s.:
+    yes". The abstract's fewer steps on asymmetric: 100 (9 - 9) / 9 = 0 %, "bibr=joint", not the paper's
+    BIBR fewer: "no"; fewer turns: 100 (4 - 2) / 4 = 50 %, "bibr<joint" as the paper's: "yes"."""
+    tr = test_report
+    folder = data_dir / "sessions"
+    folder.mkdir(parents=True)
+    games = [("bibr", "symmetric", (10, 12), (1, 1)), ("bibr", "symmetric", (11, 13), (3, 3)),
+             ("joint", "symmetric", (21, 21), (2, 2)), ("joint", "symmetric", (22, 22), (4, 4)),
+             ("bibr", "asymmetric", (9, 9), (2, 2)), ("joint", "asymmetric", (9, 9), (4, 4))]
+    for k, (method, map_name, steps, turns) in enumerate(games):
+        rounds = ([tr.rnd(1, [0], [], tr.FAIL), tr.rnd(2, [1], [], tr.rollout_ok(steps, turns))] if method == "bibr"
+                  else [tr.rnd(1, [0, 1], [], tr.rollout_ok(steps, turns))])
+        rec = tr.session(f"S{k}", method, [tr.game("g", method, rounds, "succeeded", map_name=map_name)])
+        (folder / f"S{k}.json").write_text(json.dumps(rec))
+    rows = {r["id"]: r for r in study_report.build_from_dir(data_dir, motion="cells").to_json()["paper"]}
+    got = {k: (rows[k]["agrees"], rows[k]["ours_direction"], rows[k]["p"] and round(rows[k]["p"], 4))
+           for k in ("fig4.steps.symmetric", "fig5.turns.symmetric", "abstract.steps_fewer", "abstract.turns_fewer")}
+    assert got == {"fig4.steps.symmetric": ("n.s.: no", "bibr<joint", 0.005),
+                   "fig5.turns.symmetric": ("n.s.: yes", "bibr<joint", 0.5528),
+                   "abstract.steps_fewer": ("no", "bibr=joint", None),
+                   "abstract.turns_fewer": ("yes", "bibr<joint", None)}
+    assert rows["abstract.steps_fewer"]["ours"]["total"] == {"value": 0.0, "pm": None, "n": None}
+    assert rows["abstract.turns_fewer"]["ours"]["total"] == {"value": 50.0, "pm": None, "n": None}
+
+
+def test_a_record_that_breaks_is_skipped_and_named_by_every_format(here, capsys):
+    """M.json passes the reader's checks but a round lacks its "index" (docs/data-format.md: every round has
+    one): the CSV and the figures both skip it, named on stderr with the error; the CSV still has the 20
+    rows of the others, the text lists it under the unreadable files."""
+    rec = test_report.session("M", "bibr", [test_report.game("g", "bibr", [test_report.rnd(
+        1, [0], [test_report.demo([(1, 1), (1, 2)])], test_report.FAIL)], "rounds_exhausted")])
+    del rec["games"][0]["rounds"][0]["index"]
+    (here / "sessions" / "M.json").write_text(json.dumps(rec))
+    skipped = "bibr-tui: skipped bibr-data/sessions/M.json: malformed: KeyError('index')\n"
+    out = report(capsys, "--format", "csv")
+    assert out.out == CSV and skipped in out.err
+    out = report(capsys, "--motion", "cells")
+    assert skipped in out.err
+    assert "  unreadable: bibr-data/sessions/M.json: malformed: KeyError('index')\n" in out.out
+
+
+# The head of the --paper table in a 400-column terminal: nothing is squeezed, so the columns are as wide as
+# their longest cell but `where` (wrapped at 18 columns) and `quantity` (at 30).
+PAPER_WIDE_HEAD = """\
+┏━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━┳━━━━━━━━┓
+┃ where              ┃ quantity                       ┃ BIBR paper                ┃ BIBR here                ┃ joint paper            ┃ joint here            ┃ agrees  ┃ p here ┃
+┡━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━╇━━━━━━━━┩
+│ §V, §V-B           │ Experiment 1 subjects (each    │ 7                         │ 1                        │ 7                      │ 1                     │ –       │ –      │
+│                    │ played both methods)           │                           │                          │                        │                       │         │        │
+│ §V                 │ Experiment 2 participants who  │ both: 90                  │ both: 5                  │                        │                       │ –       │ –      │
+│                    │ started                        │                           │                          │                        │                       │         │        │
+│ §V, §V-C-1, Fig. 3 │ Experiment 2 participants who  │ 27                        │ 2                        │ 24                     │ 2                     │ –       │ –      │
+│ caption            │ completed                      │                           │                          │                        │                       │         │        │
+"""
+
+
+def test_paper_table_wraps_where_and_quantity_in_a_wide_terminal(here, capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "400")
+    out = lines(report(capsys, "--paper", "--motion", "cells").out)
+    assert PAPER_WIDE_HEAD in out
+
+
+def test_text_names_the_data_dirs_when_there_are_two(here, capsys):
+    """Two data dirs, no session in both: the text still lists them with their files (10 in bibr-data, none
+    in a dir that does not exist, which stderr names); 7 sessions read (A-F, W)."""
+    assert main(["report", "--data-dir", "bibr-data", "--data-dir", "elsewhere", "--motion", "cells"]) == 0
+    out = capsys.readouterr()
+    assert "Data dirs (10 session files, 7 sessions read): bibr-data (10 files), elsewhere (0 files)\n" in out.out
+    assert "bibr-tui: no data dir elsewhere (nothing read from it)\n" in out.err
