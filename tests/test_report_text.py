@@ -414,9 +414,9 @@ def test_paper_csv_literally(paper_maps, capsys):
 # The JSON (map `asymmetric`) but its `paper` rows, whose texts from paper_figures.toml are in the two
 # tables above. Figures as in the text report (unrounded); `started` 2 / 3 (E is joint); sources:
 # 10 session files listed (A-F, W, broken, old, dir; the hidden leftover is not), 7 read.
-# Left out of the comparison: participants.ultimate_failure_test.odds_ratio, the odds ratio of
-# [[1, 1], [0, 2]] = 1 x 2 / (1 x 0), infinite, which the report writes as `Infinity`: not JSON
-# (RFC 8259 has no infinity; a strict parser rejects the file). Reported, not pinned.
+# participants.ultimate_failure_test.odds_ratio is the odds ratio of [[1, 1], [0, 2]] = 1 x 2 / (1 x 0),
+# infinite: null in the JSON (RFC 8259 has no infinity; the report wrote `Infinity` until 2026-12-14,
+# which a strict parser rejects).
 JSON = {'included': {'within_sessions': 1, 'between_sessions': 4, 'simulated_included': False, 'motion': 'cells'},
      'excluded': {'unreadable': 3,
                   'simulated_sessions': 1,
@@ -1159,9 +1159,12 @@ PAPER_ROWS = [{'id': 'participants.pilot',
 def test_json_literally(paper_maps, capsys):
     out = report(capsys, "--format", "json", "--motion", "cells").out
     assert out.startswith('{\n  "included": {\n    "within_sessions": 1,\n'), "indented by 2"
-    rep = json.loads(out)
+    def no_constant(name):
+        raise ValueError(f"{name} is not JSON")
+
+    rep = json.loads(out, parse_constant=no_constant)
     paper = rep.pop("paper")
-    rep["participants"]["ultimate_failure_test"].pop("odds_ratio", None)  # see above
+    assert rep["participants"]["ultimate_failure_test"].pop("odds_ratio") is None, "infinite: null"
     assert rounded(rep) == JSON
     assert rounded([{k: v for k, v in r.items() if k not in ("where", "quantity", "note", "paper")}
                     for r in paper]) == PAPER_ROWS

@@ -221,8 +221,10 @@ def mann_whitney(a: list[float], b: list[float]) -> MethodTest:
 
 
 def _num(x: Any) -> float | None:
+    """A statistic for the JSON: None when it is not a finite number (RFC 8259 has no NaN or infinity;
+    Fisher's odds ratio is infinite whenever one off-diagonal cell of the table is 0)."""
     x = float(x)
-    return None if math.isnan(x) else x
+    return x if math.isfinite(x) else None
 
 
 # --- episodes ------------------------------------------------------------------------------------------
