@@ -1,0 +1,141 @@
+"""The rules of a session's lock and owner file, of leftovers of interrupted saves and of their ages
+(bibr_tui/study/records.py), and of the lock a study run takes on its first save (bibr_tui/study/run.py).
+
+Expected values come from the docstrings of ``SessionStore.lock`` (the owner file names the holder: pid,
+host, since; a holder that is not this process is taken over, and ``lock.note`` says so) and of
+``find_leftovers`` (``sessions/`` and ``assignment/``), and are worked out by hand below.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import socket
+import time
+from pathlib import Path
+
+from bibr_tui.study.records import Leftover, SessionStore, find_leftovers
+from test_run_rules import new_run
+
+# ---------------------------------------------------------------- ages of leftovers
+
+
+def test_a_leftover_s_age_is_said_in_days_hours_minutes_or_seconds():
+    """2 d = 172,800 s; 2 h = 7,200 s; 2 min = 120 s; under a minute in seconds."""
+    p = Path("sessions") / ".s.json.ab12.tmp"
+    assert Leftover(p, 5, 172800.0).describe() == f"{p} (5 bytes, 2 d old)"
+    assert Leftover(p, 5, 7200.0).describe() == f"{p} (5 bytes, 2 h old)"
+    assert Leftover(p, 5, 120.0).describe() == f"{p} (5 bytes, 2 min old)"
+    assert Leftover(p, 5, 30.0).describe() == f"{p} (5 bytes, 30 s old)"
+
+
+# ---------------------------------------------------------------- finding leftovers
+
+
+def test_a_leftover_in_assignment_is_found_when_there_is_no_sessions_folder(tmp_path):
+    """Only ``assignment/`` exists: its one temporary file (7 bytes) is still listed."""
+    (tmp_path / "assignment").mkdir()
+    tmp = tmp_path / "assignment" / ".assignment.json.k2j3_x.tmp"
+    tmp.write_text("partial")
+    found = find_leftovers(tmp_path)
+    assert [(lo.path, lo.size) for lo in found] == [(tmp, 7)]
+
+
+def test_a_leftover_dated_in_the_future_is_zero_seconds_old(tmp_path):
+    """A clock set back after the write: mtime 1000 s ahead of now; the age is clamped at 0, not negative
+    and not 1."""
+    (tmp_path / "sessions").mkdir()
+    tmp = tmp_path / "sessions" / ".s.json.ab12.tmp"
+    tmp.write_text("x")
+    future = time.time() + 1000
+    os.utime(tmp, (future, future))
+    (lo,) = find_leftovers(tmp_path)
+    assert lo.age_s == 0.0
+    assert lo.describe().endswith("(1 bytes, 0 s old)")
+
+
+# ---------------------------------------------------------------- the lock and its owner file
+
+
+def _write_owner(store: SessionStore, sid: str, pid, host: str, since: str = "2026-01-01T00:00:00Z") -> None:
+    store.ensure()
+    (store.sessions_dir / f".{sid}.owner").write_text(json.dumps({"pid": pid, "host": host, "since": since}))
+
+
+def test_a_fresh_lock_has_no_note(tmp_path):
+    """No owner file before: nothing was taken over, ``note`` is None (not an empty text)."""
+    lock = SessionStore(tmp_path).lock("s1")
+    try:
+        assert lock.note is None
+    finally:
+        lock.release(force=True)
+
+
+def test_the_owner_file_names_this_process_and_host(tmp_path):
+    """The owner file holds exactly pid, host and since (an ISO time in UTC, ending in Z)."""
+    store = SessionStore(tmp_path)
+    lock = store.lock("s1")
+    try:
+        owner = json.loads((store.sessions_dir / ".s1.owner").read_text(encoding="utf-8"))
+    finally:
+        lock.release(force=True)
+    assert set(owner) == {"pid", "host", "since"}
+    assert owner["pid"] == os.getpid()
+    assert owner["host"] == socket.gethostname()
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", owner["since"])
+
+
+def test_an_owner_file_of_this_very_process_is_not_a_take_over(tmp_path):
+    """Same pid and same host as ours: the holder is us, no note."""
+    store = SessionStore(tmp_path)
+    _write_owner(store, "s1", os.getpid(), socket.gethostname())
+    lock = store.lock("s1")
+    try:
+        assert lock.note is None
+    finally:
+        lock.release(force=True)
+
+
+def test_an_owner_file_of_another_process_on_this_host_is_a_take_over_with_its_text(tmp_path):
+    """Another pid on our host: a take-over, said word for word with its pid, host and since."""
+    store = SessionStore(tmp_path)
+    host = socket.gethostname()
+    other = os.getpid() + 1
+    _write_owner(store, "s1", other, host)
+    lock = store.lock("s1")
+    try:
+        assert lock.note == (f"took over session s1 from process {other} on {host} "
+                             "(holding it since 2026-01-01T00:00:00Z), which is no longer running")
+    finally:
+        lock.release(force=True)
+
+
+def test_an_owner_file_of_our_pid_on_another_host_is_a_take_over(tmp_path):
+    """Our pid on another host (a shared data dir): another process, a take-over."""
+    store = SessionStore(tmp_path)
+    _write_owner(store, "s1", os.getpid(), "elsewhere.example")
+    lock = store.lock("s1")
+    try:
+        assert lock.note == (f"took over session s1 from process {os.getpid()} on elsewhere.example "
+                             "(holding it since 2026-01-01T00:00:00Z), which is no longer running")
+    finally:
+        lock.release(force=True)
+
+
+# ---------------------------------------------------------------- a run's first save takes its session's lock
+
+
+def test_a_run_s_first_save_locks_its_own_session(tmp_path, data_dir):
+    """After the first save the sessions folder holds the session file and the owner file of that session
+    (``.<session_id>.owner``), naming this process."""
+    run = new_run(tmp_path, data_dir)
+    try:
+        run.save()
+        sid = run.session.session_id
+        owner = run.store.sessions_dir / f".{sid}.owner"
+        assert owner.is_file()
+        assert json.loads(owner.read_text(encoding="utf-8"))["pid"] == os.getpid()
+        assert not (run.store.sessions_dir / ".None.owner").exists()
+    finally:
+        run.close()
