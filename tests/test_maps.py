@@ -313,3 +313,9 @@ def test_distances_to_a_goal_are_worked_out_once_per_goal_and_blocked_cells():
     around = m.distances_to((1, 3), frozenset({(1, 2)}))
     assert around == {(1, 3): 0, (2, 3): 1, (2, 2): 2, (2, 1): 3, (1, 1): 4}
     assert m.distances_to((1, 3), frozenset({(1, 2)})) is around
+
+
+def test_a_map_without_a_description_has_an_empty_one():
+    """maps/README.md: `description` is optional; `bibr-tui maps` prints it, so a map without one has ''."""
+    assert maps.parse_map(("name: x\n\n" + GRID).encode()).description == ""
+    assert maps.parse_map(("name: x\ndescription: two rooms\n\n" + GRID).encode()).description == "two rooms"
