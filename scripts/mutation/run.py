@@ -83,12 +83,13 @@ def copy_tree(work: Path, source_rev: str | None, tests_rev: str | None, with_te
         shutil.copy2(REPO / t, work / t)
 
 
-def write_config(work: Path, scope: str) -> list[str]:
+def write_config(work: Path, scope: str, only_tests: list[str] | None = None) -> list[str]:
     cfg = configparser.ConfigParser()
     cfg.read(HERE / "setup.cfg")
     sec = cfg["mutmut"]
     sec["only_mutate"] = "\n" + "\n".join(SCOPES[scope])
-    tests = [t for t in sec["pytest_add_cli_args_test_selection"].split() if (work / t).is_file()]
+    tests = only_tests or sec["pytest_add_cli_args_test_selection"].split()
+    tests = [t for t in tests if (work / t).is_file()]
     sec["pytest_add_cli_args_test_selection"] = "\n" + "\n".join(tests)
     with open(work / "setup.cfg", "w") as f:
         cfg.write(f)
@@ -222,6 +223,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="run only the mutants that an earlier --report left alive; the others keep its verdict")
     ap.add_argument("--markdown", type=Path, help="write the list of the baseline's survivors (with "
                     "--rerun-survivors-of) or of this run's, each killed (by which test), equivalent or alive")
+    ap.add_argument("--only-tests", nargs="+", metavar="FILE", help="run these test files only (a new folder's "
+                    "setup.cfg): with --rerun-survivors-of, whether new tests kill what the old ones left alive, "
+                    "without running the old ones again")
     ap.add_argument("--pending", nargs="+", metavar="MODULE", help="run only the mutants of these modules "
                     "(e.g. bibr_tui.world.motion) that an earlier, interrupted run in --work did not check")
     ap.add_argument("--sample", type=float, metavar="FRACTION", help="with --pending: run only this fraction of "
@@ -229,6 +233,9 @@ def main(argv: list[str] | None = None) -> int:
                     "the score of a module too big for the time at hand is estimated, with its 95 %% interval")
     ap.add_argument("mutants", nargs="*", help="re-run only these mutant names or globs")
     args = ap.parse_args(argv)
+    bad = [t for t in args.only_tests or [] if not (REPO / t).is_file()]
+    if bad:  # nargs="+" also takes the mutant names that follow it
+        ap.error(f"--only-tests: not a test file: {', '.join(bad)} (give mutant names before --only-tests)")
     try:
         import mutmut  # noqa: F401
     except ImportError:
@@ -250,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
             cfg.read(work / "setup.cfg")
             tests = cfg["mutmut"]["pytest_add_cli_args_test_selection"].split()
         else:
-            tests = write_config(work, args.scope)
+            tests = write_config(work, args.scope, args.only_tests)
         (work / "mutants").mkdir(exist_ok=True)
         shutil.copy2(HERE / "kill_recorder.py", work / "mutants" / "bibr_kill_recorder.py")
         print(f"mutation: scope {args.scope} in {work}; tests: {' '.join(Path(t).name for t in tests)}", flush=True)
@@ -299,15 +306,17 @@ def main(argv: list[str] | None = None) -> int:
         c["mutants"] += 1
         c["not checked" if st == "not checked" else "killed" if st in KILLED else
           "equivalent" if n in eq else "alive"] += 1
+        c["timeout"] += st == "timeout"
     print(f"\nmutation: {len(results)} mutants, {dict(counts)}")
-    print(f"  {'module':32s} {'mutants':>7s} {'killed':>7s} {'equiv.':>7s} {'alive':>7s} {'unchecked':>9s}  score")
+    print(f"  {'module':32s} {'mutants':>7s} {'killed':>7s} {'(t/o)':>6s} {'equiv.':>7s} {'alive':>7s} "
+          f"{'unchecked':>9s}  score")
     for module, c in sorted(by_file.items()):
         n = c["killed"] + c["alive"]
         note = "" if not n else f"  {100 * c['killed'] / n:5.1f} %"
         if n and c["not checked"]:
             low, high = interval(c["killed"], n)
             note += f" (sample of {n}: 95 % interval {100 * low:.1f}-{100 * high:.1f} %)"
-        print(f"  {module:32s} {c['mutants']:7d} {c['killed']:7d} {c['equivalent']:7d} {c['alive']:7d} "
+        print(f"  {module:32s} {c['mutants']:7d} {c['killed']:7d} {c['timeout']:6d} {c['equivalent']:7d} {c['alive']:7d} "
               f"{c['not checked']:9d}{note}")
     estimate = stratified(by_file)
     if estimate is not None and any(c["not checked"] for c in by_file.values()):
@@ -317,6 +326,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"mutation: score {killed}/{denominator} = {100 * score:.1f} % of the checked non-equivalent mutants "
           f"killed ({len(checked)} checked, {len(eq)} equivalent, {len(survivors)} alive)"
           + ("" if args.no_run else f", {elapsed / 60:.1f} min"))
+    timeouts = sum(1 for st in checked.values() if st == "timeout")
+    if timeouts:
+        print(f"mutation: {timeouts} of the kills are timeouts; counted as survivors instead: "
+              f"{killed - timeouts}/{denominator} = {100 * (killed - timeouts) / denominator:.1f} %")
     for n in stale:
         print(f"  stale equivalent entry (listed for another mutation, counted alive): {n}")
     if args.diffs:
