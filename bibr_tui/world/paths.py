@@ -117,9 +117,9 @@ def _fewest_turns(lat: _Lattice, start: int, total: int, to_goal: list[int]) -> 
     """The headings of the shortest plan (``total`` ticks) with the fewest turns, over the positions on
     shortest plans only, layer by layer: a breadth-first search from the start and one from the goal
     positions give those positions. (A search over (position, heading) directly takes ten times as
-    long in pixels, and ``bibr-tui maps`` runs it for every bundled map.) Each state (k, heading) keeps (turns, rank, parent): rank
-    orders the kept paths of a layer lexicographically in ACTIONS order, so ties go to the same plan
-    as a search over every path would give."""
+    long in pixels, and ``bibr-tui maps`` runs it for every bundled map.) Each state (k, heading)
+    keeps (turns, rank, parent): rank orders the kept paths of a layer lexicographically in ACTIONS
+    order, so ties go to the same plan as a search over every path would give."""
     layers: list[dict[tuple[int, str], tuple[int, int, tuple[int, str] | None]]] = []
     first: dict[tuple[int, str], tuple[int, int, tuple[int, str] | None]] = {}
     for a, n in lat.neighbours(start):

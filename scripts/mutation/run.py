@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import configparser
+import functools
 import hashlib
 import io
 import json
@@ -112,6 +113,7 @@ def module_of(name: str) -> str:
     return re.split(r"\.x[ǁ_]", name, maxsplit=1)[0]
 
 
+@functools.lru_cache(maxsize=None)
 def mutation_of(work: Path, name: str) -> str:
     """The lines a mutant changes, as ``- old`` / ``+ new`` (stripped) joined by `` / ``.
 
@@ -316,7 +318,8 @@ def main(argv: list[str] | None = None) -> int:
         if n and c["not checked"]:
             low, high = interval(c["killed"], n)
             note += f" (sample of {n}: 95 % interval {100 * low:.1f}-{100 * high:.1f} %)"
-        print(f"  {module:32s} {c['mutants']:7d} {c['killed']:7d} {c['timeout']:6d} {c['equivalent']:7d} {c['alive']:7d} "
+        print(f"  {module:32s} {c['mutants']:7d} {c['killed']:7d} {c['timeout']:6d} {c['equivalent']:7d} "
+              f"{c['alive']:7d} "
               f"{c['not checked']:9d}{note}")
     estimate = stratified(by_file)
     if estimate is not None and any(c["not checked"] for c in by_file.values()):
