@@ -83,6 +83,23 @@ def test_a_participant_with_no_way_home_keeps_its_heading_until_the_time_limit(m
     assert len(told) == 2
 
 
+@pytest.mark.parametrize("limit_s, tick_ms, n", [
+    (2.01, 10.0, 201),   # 2.01 × 1000 is 2009.9999999999998 in floating point: still the tick at 2010 ms
+    (1.005, 10.0, 101),  # not a whole number of ticks: the tick at 1010 ms is the first past 1005 ms
+    (0.06, 20.0, 3),     # exactly 3 ticks: the third, at 60 ms, is at the limit and ends it
+])
+def test_the_first_tick_at_or_past_the_time_limit_ends_a_demonstration(monkeypatch, limit_s, tick_ms, n):
+    """The app's rule (ui/screens/game.py: a tick whose time is at or past the limit times the
+    demonstration out), for the simulated participant too: ticks at tick_ms, 2 tick_ms, …; the first
+    with k × tick_ms ≥ the limit is the last, so a 2.01 s limit at 10 ms runs 201 ticks, never 200
+    (the old floor(2009.99… / 10))."""
+    demonstrator_says(monkeypatch, [(planned("right"), None), NoBestResponse("no way")])
+    g = Game(make_world(OPEN, "cells"), "bibr", label="t", seed=0, index=1, settings=GameSettings(motion="cells"))
+    ep = noisy_demonstration(g, 1, NO_NOISE, tick_ms=tick_ms, time_limit_s=limit_s)
+    assert ep.status == "timed_out"
+    assert len(ep.ticks) == n
+
+
 # --- what the demonstrator is told ---------------------------------------------------------------------
 
 @pytest.mark.parametrize("method", ["joint", "bibr"])
@@ -190,3 +207,50 @@ def test_the_correction_after_a_mirror_intrusion_waits_a_reaction_time(monkeypat
                        bimanual_delay_ms=0.0, mirror_intrusion=0.6)
     ep = noisy_demonstration(joint_game(), 1, noise, tick_ms=TICK, time_limit_s=0.7)
     assert keys(ep) == [(0.0, "d"), (0.0, "up"), (350.0, "w"), (550.0, "s")]
+
+
+def test_a_press_called_off_is_no_press_for_the_other_hand_to_coordinate_with(monkeypatch):
+    """Joint, ALWAYS_INTRUDES. Tick 1: first keys "d" and "left" (0 ms). Tick 2: the right block wants
+    "down" in 3 ticks (tick 5). Tick 3: it wants "left" again, the heading it has: the "down" is called
+    off and never pressed. Tick 4: the left block wants "up" at once. The right hand's last press is
+    then its "left" of tick 1 (3 ticks before, within the window, not the mirror image of "up"): the
+    left hand's "up" is the later of the two and would copy the mirror image of "left", but that is
+    "right", the left block's heading already, so "w" goes at tick 4, (4 - 0.5) × 100 = 350 ms. Had the
+    called-off "down" counted, "up" would have met it one tick away and first pressed its mirror image
+    "s" at 350 ms, "w" only at 450 ms."""
+    demonstrator_says(monkeypatch, [(planned("right"), planned("left")), (None, planned("down", 3)),
+                                    (None, planned("left")), (planned("up"), None)])
+    ep = noisy_demonstration(joint_game(), 1, ALWAYS_INTRUDES, tick_ms=TICK, time_limit_s=0.6)
+    assert keys(ep) == [(0.0, "d"), (0.0, "left"), (350.0, "w")]
+
+
+def test_of_two_different_presses_the_later_one_waits_whichever_hand_decided_first(monkeypatch):
+    """Joint, ALWAYS_INTRUDES. Tick 1: first keys "d" and "left". Tick 2: the left block decides
+    "down" for tick 5 (450 ms). Tick 3: the right block decides "up" at once, tick 3 (250 ms): two
+    ticks before the left hand's press, within the window, and "up" is not the mirror image of "down".
+    The *later* press is the left hand's, though it was decided first: it is the one that copies the
+    other hand's mirror image ("w" for "up", at its own moment, tick 5, 450 ms) and is corrected a tick
+    later ("s", tick 6, 550 ms); the right hand's "up" goes on time at 250 ms. (The rule of
+    docs/simulation.md, "the later waits"; before the fix the hand that decided second paid: "down"
+    at 250 ms, "up" at 350 ms, "s" at 450 ms.)"""
+    demonstrator_says(monkeypatch, [(planned("right"), planned("left")), (planned("down", 3), None),
+                                    (None, planned("up"))])
+    ep = noisy_demonstration(joint_game(), 1, ALWAYS_INTRUDES, tick_ms=TICK, time_limit_s=0.7)
+    assert keys(ep) == [(0.0, "d"), (0.0, "left"), (250.0, "up"), (450.0, "w"), (550.0, "s")]
+
+
+def test_the_later_press_waits_the_bimanual_delay(monkeypatch):
+    """As above, without intrusions (P = 0) and with a mean bimanual delay of 100 ms = 1 tick. The
+    draws, in turn: tick 2, the left hand's wrong-key draw (0.5, not < 0: no wrong key; the right
+    hand's "left" of tick 1 is 4 ticks from tick 5, outside the window); tick 3, the left hand's
+    geometric delay, counting draws below 1 / (1 + 1) = 0.5: 0.1 counts, 0.9 stops: 1 tick; its
+    intrusion draw (0.5, not < 0); the right hand's wrong-key draw (0.5). So the later press, the
+    left hand's "s" due at tick 5, goes at tick 6 (550 ms); the right hand's "up" at tick 3 (250 ms)
+    does not wait."""
+    draws(monkeypatch, randoms=[0.5, 0.1, 0.9])
+    demonstrator_says(monkeypatch, [(planned("right"), planned("left")), (planned("down", 3), None),
+                                    (None, planned("up"))])
+    noise = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, bimanual_window_ms=300.0,
+                       bimanual_delay_ms=100.0, mirror_intrusion=0.0)
+    ep = noisy_demonstration(joint_game(), 1, noise, tick_ms=TICK, time_limit_s=0.7)
+    assert keys(ep) == [(0.0, "d"), (0.0, "left"), (250.0, "up"), (550.0, "s")]

@@ -96,6 +96,19 @@ def geometric(rng: random.Random, mean: float) -> int:
     return k
 
 
+def _later_press(rng: random.Random, presses: list[tuple[int, str]], other_heading: str, heading_now: str | None,
+                 noise: NoiseModel, tick_ms: float) -> list[tuple[int, str]]:
+    """The later of two different presses of one bimanual act (``presses``: the hand's presses to come,
+    its intended key last) when the other hand presses ``other_heading``: they wait a further delay,
+    and may first go the mirror image of the other hand's key, corrected after a reaction time."""
+    delay = geometric(rng, noise.bimanual_delay_ms / tick_ms)
+    out = [(t + delay, h) for t, h in presses]
+    if rng.random() < noise.mirror_intrusion and MIRROR[other_heading] != heading_now:
+        correction = max(1, geometric(rng, noise.reaction_ms / tick_ms))
+        out = [(out[0][0], MIRROR[other_heading])] + [(t + correction, h) for t, h in out]
+    return out
+
+
 def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: float = DEFAULT_TICK_MS,
                         time_limit_s: float = DEFAULT_TIME_LIMIT_S) -> Episode:
     """One demonstration by a simulated participant (module docstring)."""
@@ -106,14 +119,16 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
     sd_ticks = noise.timing_sd_ms / tick_ms
     reaction_ticks = noise.reaction_ms / tick_ms
     window = noise.bimanual_window_ms / tick_ms
-    # per block: the presses still to come [(tick, heading)], the heading they aim at, and the tick and
-    # heading of the last press decided
+    # per block: the presses still to come [(tick, heading)], the heading they aim at, the tick and
+    # heading of the last press decided (to come or made), and of the last press made
     queue: dict[int, list[tuple[int, str]]] = {i: [] for i in live.demonstrated}
     aim: dict[int, str | None] = {i: None for i in live.demonstrated}
     decided: dict[int, tuple[int, str] | None] = {i: None for i in live.demonstrated}
-    max_ticks = int(time_limit_s * 1000 // tick_ms)
+    pressed: dict[int, tuple[int, str] | None] = {i: None for i in live.demonstrated}
     stuck = False
-    for k in range(1, max_ticks + 1):
+    k = 0
+    while True:
+        k += 1
         t_key = 0.0 if not live.started else (k - 0.5) * tick_ms
         # the participant's intention (what it has decided to press) breaks ties, not the heading
         # still latched while its reaction is under way
@@ -131,7 +146,10 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
                 continue
             aim[i] = it.heading
             if live.headings[i] == it.heading:
+                # the block goes that way already: the presses still to come are called off, and the
+                # other hand no longer has them to coordinate with
                 queue[i] = []
+                decided[i] = pressed[i]
                 continue
             first_key = live.headings[i] is None
             if first_key:
@@ -140,16 +158,21 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
                 d = max(0, it.due + round(rng.gauss(0.0, sd_ticks))) if sd_ticks > 0 else it.due
             else:
                 d = geometric(rng, reaction_ticks)
-            presses = []
-            other = decided.get(1 - i)
+            j = 1 - i
+            other = decided.get(j)
             if joint and not first_key and other is not None and abs(k + d - other[0]) <= window \
                     and MIRROR[it.heading] != other[1]:
                 # two different presses at once: the later waits, and may first copy the other's mirror image
-                d += geometric(rng, noise.bimanual_delay_ms / tick_ms)
-                if rng.random() < noise.mirror_intrusion and MIRROR[other[1]] != live.headings[i]:
-                    presses.append((k + d, MIRROR[other[1]]))
-                    d += max(1, geometric(rng, reaction_ticks))
-            elif it.planned and not first_key and rng.random() < noise.wrong_turn:
+                if k + d >= other[0]:
+                    queue[i] = _later_press(rng, [(k + d, it.heading)], other[1], live.headings[i], noise,
+                                            tick_ms)
+                    decided[i] = queue[i][-1]
+                    continue
+                # the other hand's press, still to come (a press made is never later than now), is the later
+                queue[j] = _later_press(rng, queue[j], it.heading, live.headings[j], noise, tick_ms)
+                decided[j] = queue[j][-1]
+            presses = []
+            if it.planned and not first_key and rng.random() < noise.wrong_turn:
                 wrong = rng.choice([a for a in ACTIONS if a not in (it.heading, live.headings[i])])
                 presses.append((k + d, wrong))
                 d += 1
@@ -158,14 +181,15 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
             decided[i] = (k + d, it.heading)
         for i in live.demonstrated:
             while queue[i] and queue[i][0][0] <= k:
-                _, heading = queue[i].pop(0)
-                live.set_heading(i, heading, t_key)
+                pressed[i] = queue[i].pop(0)
+                live.set_heading(i, pressed[i][1], t_key)
         if not live.started:
             live.set_heading(live.demonstrated[0], "up", 0.0)
         live.tick(k * tick_ms)
         if live.finished:
             return live.finish("complete", extra={"tick_ms": tick_ms, "late_ticks": 0})
-    return live.finish("timed_out", extra={"tick_ms": tick_ms, "late_ticks": 0})
+        if k * tick_ms >= time_limit_s * 1000:  # the app's rule: the first tick at or past the limit ends it
+            return live.finish("timed_out", extra={"tick_ms": tick_ms, "late_ticks": 0})
 
 
 NO_NOISE = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, bimanual_window_ms=0.0,
