@@ -127,12 +127,19 @@ LABEL_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9 _-]{0,39}$")
 
 
 def _key_lines(text: str) -> dict[tuple[str, str], int]:
-    """Line of each ``key`` in each table (``""``, ``"defaults"``, ``"games.2"``, …) of simple TOML."""
+    """Line of each ``key`` in each table (``""``, ``"defaults"``, ``"games.2"``, …) of simple TOML. The
+    lines of a multi-line string (a consent text) are text, never a table or a key."""
     lines: dict[tuple[str, str], int] = {}
     table = ""
     counts: dict[str, int] = {}
+    open_string = ""  # the delimiter of a multi-line string still open at the end of the line before
     for n, raw in enumerate(text.splitlines(), 1):
         line = raw.strip()
+        if open_string:
+            # the closing delimiter (in a basic string, not one after a backslash)
+            if (line.replace("\\\\", "").replace('\\"', "") if open_string == '"""' else line).count(open_string) % 2:
+                open_string = ""
+            continue
         if m := re.match(r"^\[\[\s*([A-Za-z0-9_.-]+)\s*\]\]", line):
             name = m.group(1)
             counts[name] = counts.get(name, 0) + 1
@@ -143,6 +150,8 @@ def _key_lines(text: str) -> dict[tuple[str, str], int]:
             lines[(table, "")] = n
         elif m := re.match(r"^([A-Za-z0-9_-]+)\s*=", line):
             lines.setdefault((table, m.group(1)), n)
+            value = line[m.end():].lstrip()
+            open_string = next((d for d in ('"""', "'''") if value.startswith(d) and value.count(d) % 2), "")
     return lines
 
 
