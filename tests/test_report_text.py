@@ -108,7 +108,7 @@ def rounded(x):
 TEXT = """\
 bibr-tui report
 Sessions used (cells motion model): 1 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 1 practice games, 0 games not finished
+Left out: 3 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 1 practice game, 0 games not finished
   unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
   unreadable: bibr-data/sessions/dir.json: not a regular file
   unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
@@ -256,7 +256,7 @@ def test_episode_csv_literally(here, capsys):
 PAPER_TEXT = """\
 bibr-tui report
 Sessions used (cells motion model): 1 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 1 practice games, 0 games not finished
+Left out: 3 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 1 practice game, 0 games not finished
   unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
   unreadable: bibr-data/sessions/dir.json: not a regular file
   unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
@@ -1196,8 +1196,8 @@ def test_text_says_when_simulated_sessions_are_included(here, capsys):
         "bibr-tui report",
         "Sessions used (cells motion model): 1 within (Experiment 1), 5 between (Experiment 2); simulated sessions "
         "included.",
-        "Left out: 3 unreadable, 0 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion "
-        "sessions, 1 practice games, 0 games not finished"]
+        "Left out: 3 unreadable, 0 simulated sessions, 1 unfinished session, 0 play sessions, 0 other motion "
+        "sessions, 1 practice game, 0 games not finished"]
 
 
 # Only W (A B C D removed): Table I and the pilot rows of the time table as in TEXT, then the sentence
@@ -1205,7 +1205,7 @@ def test_text_says_when_simulated_sessions_are_included(here, capsys):
 PILOT_ONLY_TEXT = """\
 bibr-tui report
 Sessions used (cells motion model): 1 within (Experiment 1), 0 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 0 practice games, 0 games not finished
+Left out: 3 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 0 practice games, 0 games not finished
   unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
   unreadable: bibr-data/sessions/dir.json: not a regular file
   unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
@@ -1241,7 +1241,7 @@ def test_text_with_pilot_sessions_only(here, capsys):
 NO_PILOT_TEXT = """\
 bibr-tui report
 Sessions used (cells motion model): 0 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 1 practice games, 0 games not finished
+Left out: 3 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 1 practice game, 0 games not finished
   unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
   unreadable: bibr-data/sessions/dir.json: not a regular file
   unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
@@ -1304,7 +1304,7 @@ def test_text_without_pilot_sessions(here, capsys):
 LAPTOPS_HEAD = """\
 bibr-tui report
 Sessions used (cells motion model): 1 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
-Left out: 6 unreadable, 1 simulated sessions, 1 unfinished sessions, 0 play sessions, 0 other motion sessions, 1 practice games, 0 games not finished
+Left out: 6 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 1 practice game, 0 games not finished
   unreadable: lab/laptop-1/sessions/D.json: conflict: session D is in 2 data dirs with different content (lab/laptop-1/sessions/D.json,
 lab/laptop-2/sessions/D.json); every copy skipped
   unreadable: lab/laptop-2/sessions/D.json: conflict: session D is in 2 data dirs with different content (lab/laptop-1/sessions/D.json,
@@ -1366,12 +1366,11 @@ def odd_sessions(folder, map_name):
 # (round 2); no success pool; its rating 3.00 (n=1, no +-); time: one demonstration of one tick at 0 ms
 # (0.00, n=1), no round 2 (no data). Nobody played joint: "no data" and no test ('–'). The heat map draws
 # the walls and three unvisited cells.
-# In the two Fig. 7 lines the number of allowable positions is printed as "None" (a display bug,
-# reported, not pinned: replaced by "?" before the comparison).
+# The map cannot be rebuilt (it has no blocks), so Fig. 7's captions say its allowable positions are unknown.
 ODD_TEXT = """\
 bibr-tui report
 Sessions used (cells motion model): 0 within (Experiment 1), 1 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 0 simulated sessions, 1 unfinished sessions, 1 play sessions, 0 other motion sessions, 0 practice games, 1 games not finished
+Left out: 3 unreadable, 0 simulated sessions, 1 unfinished session, 1 play session, 0 other motion sessions, 0 practice games, 1 game not finished
   unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
   unreadable: bibr-data/sessions/dir.json: not a regular file
   unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
@@ -1405,14 +1404,14 @@ Fig. 4–7 — final successful rollout (mean ± 1.96 SEM), difficulty (mean
 │ 2          │ nomap │ bibr   │ 0.00 (n=1)        │ 0.00 (n=1) │ no data                 │ 0.00 (n=1) │
 │ 2          │ nomap │ joint  │ no data           │ no data    │ no data                 │ no data    │
 └────────────┴───────┴────────┴───────────────────┴────────────┴─────────────────────────┴────────────┘
-Fig. 7 — coverage by the demonstrated block(s): nomap, bibr: no data of ? allowable positions (1 complete demonstrations; ## wall, ·· no position visited,
-░▒▓█ more demonstrations per position)
+Fig. 7 — coverage by the demonstrated block(s): nomap, bibr: no data: the recorded map cannot be rebuilt, so its allowable positions are unknown (1 complete
+demonstration; ## wall, ·· no position visited, ░▒▓█ more demonstrations per position)
 ##########
 ##······##
 ##########
 
-Fig. 7 — coverage by the demonstrated block(s): nomap, joint: no data of ? allowable positions (0 complete demonstrations; ## wall, ·· no position visited,
-░▒▓█ more demonstrations per position)
+Fig. 7 — coverage by the demonstrated block(s): nomap, joint: no data: the recorded map cannot be rebuilt, so its allowable positions are unknown (0 complete
+demonstrations; ## wall, ·· no position visited, ░▒▓█ more demonstrations per position)
 ##########
 ##······##
 ##########
@@ -1423,8 +1422,8 @@ Fig. 7 — coverage by the demonstrated block(s): nomap, joint: no data of ? all
 def test_text_of_play_sessions_unfinished_games_and_a_map_without_geometry(here, capsys):
     odd_sessions(here / "sessions", "nomap")
     out = lines(report(capsys, "--motion", "cells").out)
-    assert out.count("no data of None allowable positions") == 2
-    assert out.replace("no data of None allowable positions", "no data of ? allowable positions") == ODD_TEXT
+    assert "None" not in out
+    assert out == ODD_TEXT
     rep = json.loads(report(capsys, "--motion", "cells", "--format", "json").out)
     assert rep["participants"]["started"] == rep["participants"]["completed"] == {"bibr": 1, "joint": 0}
     # nobody played joint: a percentage of 0 subjects has n 0 and no value

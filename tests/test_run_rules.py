@@ -212,6 +212,8 @@ def test_the_survey_is_stored_as_ratings_and_comments(tmp_path, data_dir):
 @pytest.mark.parametrize("ratings,message", [
     ({"lanes": 6}, "rating for 'lanes' must be 1-5"),
     ({"lanes": 0}, "rating for 'lanes' must be 1-5"),
+    ({"lanes": True}, "rating for 'lanes' must be 1-5"),   # a bool is an int in Python, not a rating
+    ({"lanes": 3.0}, "rating for 'lanes' must be 1-5"),
     ({"lanes": 3, "other": 2}, "rating for 'other' must be 1-5"),
     ({}, "a difficulty rating is required for lanes"),
 ])

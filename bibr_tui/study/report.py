@@ -1288,6 +1288,14 @@ def _fmt(d: dict[str, Any] | None, key: str = "half_width", digits: int = 2, n: 
     return out + (f" (n={d['n']})" if n else "")
 
 
+def _count(n: int, things: str) -> str:
+    """``n`` and a plural phrase, singular for one: "1 play session", "2 play sessions"."""
+    if n == 1:
+        things = things.replace("sessions", "session").replace("games", "game").replace("demonstrations",
+                                                                                          "demonstration")
+    return f"{n} {things}"
+
+
 def _frac(x: float | None) -> str:
     return "no data" if x is None else f"{100 * x:.2f} %"
 
@@ -1423,7 +1431,7 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
     console.print(Text(f"Sessions used ({inc['motion']} motion model): {inc['within_sessions']} within "
                        f"(Experiment 1), {inc['between_sessions']} between (Experiment 2); simulated sessions "
                        f"{'included' if inc['simulated_included'] else 'excluded'}."))
-    console.print(Text("Left out: " + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in exc.items())))
+    console.print(Text("Left out: " + ", ".join(_count(v, k.replace("_", " ")) for k, v in exc.items())))
     for u in data["unreadable"]:
         console.print(Text(f"  unreadable: {u['path']}: {u['reason']}", style="yellow"))
     _print_sources(report.sources, console)
@@ -1523,9 +1531,11 @@ def _print_heat_maps(report: Report, fac: dict[str, Any], console) -> None:
     for map_name in fac:
         for m in METHODS:
             cov = fac[map_name][m]["coverage"]
-            console.print(Text(f"Fig. 7 — coverage by the demonstrated block(s): {map_name}, {m}: "
-                               f"{_frac(cov['pooled'])} of {cov['allowable_positions']} allowable "
-                               f"{cov['units'] or 'positions'} ({cov['demonstrations']} complete demonstrations; "
+            share = ("no data: the recorded map cannot be rebuilt, so its allowable positions are unknown"
+                     if cov["allowable_positions"] is None else
+                     f"{_frac(cov['pooled'])} of {cov['allowable_positions']} allowable {cov['units'] or 'positions'}")
+            console.print(Text(f"Fig. 7 — coverage by the demonstrated block(s): {map_name}, {m}: {share} "
+                               f"({_count(cov['demonstrations'], 'complete demonstrations')}; "
                                "## wall, ·· no position visited, ░▒▓█ more demonstrations per position)",
                                style="bold"))
             console.print(heat_map(list(report.maps[map_name]), report.heat[map_name][m]))

@@ -315,7 +315,7 @@ class StudyRun:
         if missing:
             raise ValueError(f"a difficulty rating is required for {', '.join(missing)}")
         for lbl, r in ratings.items():
-            if lbl not in labels or not (isinstance(r, int) and 1 <= r <= 5):
+            if lbl not in labels or isinstance(r, bool) or not (isinstance(r, int) and 1 <= r <= 5):
                 raise ValueError(f"rating for {lbl!r} must be 1-5")
         self.session.survey = {"ratings": dict(ratings), "comments": {k: str(v) for k, v in comments.items()}}
         if save:
