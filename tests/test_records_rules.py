@@ -15,7 +15,10 @@ import socket
 import time
 from pathlib import Path
 
+import pytest
+
 from bibr_tui.study.records import Leftover, SessionStore, find_leftovers
+from bibr_tui.study.sources import SessionSource
 from test_run_rules import new_run
 
 # ---------------------------------------------------------------- ages of leftovers
@@ -139,3 +142,13 @@ def test_a_run_s_first_save_locks_its_own_session(tmp_path, data_dir):
         assert not (run.store.sessions_dir / ".None.owner").exists()
     finally:
         run.close()
+
+
+def test_a_session_source_has_a_record_or_a_problem_never_both_or_neither(tmp_path):
+    """A file read is used (its record) or skipped (its problem): every reader lists a skipped file
+    with its problem, so a source with neither would be skipped without a reason."""
+    p = tmp_path / "sessions" / "s.json"
+    assert SessionSource(p, tmp_path, "s", None, "not valid JSON").skipped == (str(p), "not valid JSON")
+    for record, problem in ((None, None), ({"session_id": "s"}, "not valid JSON")):
+        with pytest.raises(ValueError, match="either a record or a problem"):
+            SessionSource(p, tmp_path, "s", record, problem)

@@ -192,7 +192,7 @@ def _records(data_dirs: Sequence[Path], reading: Reading, *, include_simulated: 
                 warn(f"duplicate: session {src.session_id} is identical in {len(copies)} data dirs "
                      f"({', '.join(copies)}); exported once, from {src.path}")
             if src.record is None:
-                reading.skipped.append((str(src.path), src.problem or "unreadable"))
+                reading.skipped.append(src.skipped)
                 warn(f"skipped {src.path}: {src.problem}")
                 continue
             yield src, src.record

@@ -174,8 +174,7 @@ class _Reader:
             if k not in allowed:
                 self.fail(table, k, f"unknown key {k!r} in {what} (known: {', '.join(sorted(allowed))})")
 
-    def typed(self, obj: dict[str, Any], key: str, kind: type | tuple[type, ...], table: str,
-              default: Any = None) -> Any:
+    def typed(self, obj: dict[str, Any], key: str, kind: type, table: str, default: Any = None) -> Any:
         """``obj[key]`` if it is a ``kind`` (``default`` when missing)."""
         if key not in obj:
             return default
@@ -183,9 +182,8 @@ class _Reader:
         if kind is int and (isinstance(v, bool) or not isinstance(v, int)):
             self.fail(table, key, f"{key} must be a whole number, not {v!r}")
         if not isinstance(v, kind):
-            names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
-            self.fail(table, key, f"{key} must be a {names.replace('str', 'string').replace('bool', 'true/false')}, "
-                                  f"not {v!r}")
+            name = {"str": "string", "bool": "true/false"}.get(kind.__name__, kind.__name__)
+            self.fail(table, key, f"{key} must be a {name}, not {v!r}")
         return v
 
     def one_of(self, obj: dict[str, Any], key: str, known, table: str, default: Any = None) -> Any:

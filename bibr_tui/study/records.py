@@ -300,7 +300,7 @@ def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple
     for src in iter_session_sources([store.data_dir], include_simulated=False):
         r = src.record
         if r is None:
-            unreadable.append((str(src.path), src.problem or "unreadable"))
+            unreadable.append(src.skipped)
         elif not r["finished_at"] and r["protocol"] != "play" and r["games"]:
             unfinished.append({"session_id": r["session_id"], "participant_id": r["participant_id"],
                                "protocol": r["protocol"], "started_at": r.get("started_at", "?")})

@@ -889,7 +889,7 @@ class ReportBuilder:
     def add_source(self, src: SessionSource) -> None:
         """A file as :func:`~bibr_tui.study.sources.iter_session_sources` read it."""
         if src.record is None:
-            self.add_unreadable(str(src.path), src.problem or "unreadable")
+            self.add_unreadable(*src.skipped)
         else:
             self.add(src.record, str(src.path))
 
@@ -1020,7 +1020,7 @@ def write_episode_csv(data_dirs: Path | Sequence[Path], out: TextIO, *,
             log.add(src)
             rec = src.record
             if rec is None:
-                unreadable.append((str(src.path), src.problem or "unreadable"))
+                unreadable.append(src.skipped)
                 continue
             if not _rows_wanted(rec, include_simulated):
                 continue

@@ -105,12 +105,11 @@ class StudyRun:
     def new(cls, protocol: Protocol, store: SessionStore, *, participant_id: str | None = None,
             condition: str | None = None, seed: int | None = None, tick_ms: float | None = None,
             time_limit_s: float = DEFAULT_TIME_LIMIT_S, simulated: bool = False,
-            session_id: str | None = None, balanced_in_process: bool = False,
-            motion: str | None = None) -> "StudyRun":
+            session_id: str | None = None, motion: str | None = None) -> "StudyRun":
         """A new session of ``protocol``, not yet saved (the first save writes it and takes its lock).
 
         ``condition`` forces the condition, else the protocol's assignment chooses it (``balanced``: from
-        the data dir's other sessions, unless ``balanced_in_process``, when the caller balances);
+        the data dir's other sessions);
         ``motion`` puts every game in that motion model. Raises SessionExists when ``session_id`` is taken
         (a session file is never overwritten), and before the participant starts ConditionError,
         MapError, MotionError or BadTick when the condition, a map, the motion model or the tick cannot be
@@ -121,8 +120,7 @@ class StudyRun:
         if store.path_for(sid).exists():
             raise SessionExists(f"session {sid} exists already in {store.sessions_dir}; it is never overwritten")
         assignment = "forced" if condition is not None else protocol.assignment
-        if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1 \
-                and not balanced_in_process:
+        if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1:
             store.ensure()
             condition = balanced_condition(store.data_dir, protocol.name, protocol.conditions,
                                            participant=pid, session_id=sid)

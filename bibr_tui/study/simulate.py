@@ -39,7 +39,7 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
         random.Random(derive(seed, "assignment", block_no)).shuffle(block)
         condition = block[pos]
     run = StudyRun.new(protocol, store, participant_id=pid, session_id=sid, condition=condition, seed=pseed,
-                   tick_ms=tick_ms, simulated=True, balanced_in_process=True, motion=motion)
+                   tick_ms=tick_ms, simulated=True, motion=motion)
     run.session.settings["noise"] = asdict(noise)
 
     def save() -> None:

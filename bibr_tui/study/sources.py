@@ -72,6 +72,15 @@ class SessionSource:
     problem: str | None
     duplicate_of: tuple[Path, ...] = ()
 
+    def __post_init__(self) -> None:
+        if (self.record is None) == (self.problem is None):
+            raise ValueError("a session source has either a record or a problem")
+
+    @property
+    def skipped(self) -> tuple[str, str]:
+        """``(path, problem)`` of a file that is not used (its record is None)."""
+        return str(self.path), str(self.problem)
+
     @property
     def conflict(self) -> bool:
         """Skipped because another data dir holds a different file for the same session id."""
@@ -357,7 +366,7 @@ def load_sessions(data_dir: Path | Sequence[Path]) -> Loaded:
     for src in iter_session_sources(dirs):
         log.add(src)
         if src.record is None:
-            out.unreadable.append((str(src.path), src.problem or "unreadable"))
+            out.unreadable.append(src.skipped)
         else:
             out.sessions.append(src.record)
     out.sources = log.summary()
