@@ -443,3 +443,37 @@ async def test_help_and_instructions_describe_the_pixel_world(data_dir):
         text = " ".join(str(app.screen.query_one("#card-body").render()).split())
         for words in ("solid blue", "shaded yellow", "constant speed", "140 ms", "╭──╮", "┌──┐"):
             assert words in text, words
+
+
+async def test_a_protocol_without_consent_text_shows_no_consent_heading_and_a_plain_start(data_dir):
+    """A protocol file may leave consent out (docs/protocols.md): the welcome then has no "Consent" heading
+    over nothing, and its button says "Start", not "I agree"; one demonstration a round is singular."""
+    from bibr_tui.study.protocol import parse_protocol
+
+    proto = parse_protocol('name = "tiny"\nconditions = ["joint"]\n[defaults]\ndemos_per_round = 1\n'
+                           'max_rounds = 1\n[[games]]\nlabel = "one"\nmap = "symmetric"\n')
+    app = study_app(data_dir, protocol=proto, condition="joint")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert isinstance(app.screen, WelcomeScreen)
+        assert not app.screen.query("#consent")
+        assert "Consent" not in [str(s.render()) for s in app.screen.query(".heading")]
+        assert str(app.screen.query_one("#start").label) == "Start"
+        await pilot.click("#start")
+        await pilot.pause()
+        await pilot.press("enter")
+        await pilot.pause()
+        assert isinstance(app.screen, CardScreen)
+        text = " ".join(str(s.render()) for s in app.screen.query("Static"))
+        assert "Give 1 demonstration:" in text
+
+
+async def test_the_bundled_consent_is_agreed_to(data_dir):
+    async with study_app(data_dir).run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert app_consent(pilot.app).startswith("This is a study of how people teach two robot arms")
+        assert str(pilot.app.screen.query_one("#start").label) == "I agree — start"
+
+
+def app_consent(app) -> str:
+    return str(app.screen.query_one("#consent").render())

@@ -55,13 +55,18 @@ def title_text(game: Game, games_total: int, phase: str, round_index: int, demo_
     return " · ".join(parts)
 
 
+def demonstrations(n: int) -> str:
+    """"1 demonstration", "5 demonstrations"."""
+    return f"{n} demonstration{'' if n == 1 else 's'}"
+
+
 def round_card(game: Game, glide: str) -> tuple[str, str]:
     """The card at the start of a round: its title and body."""
     rnd = game.current_round
     both = len(rnd.demonstrated_agents) == 2
     title = f"{game.label}: round {rnd.index} of {game.settings.max_rounds}"
     body = (who_text(game) + "\n\n" +
-            f"Give {game.settings.demos_per_round} demonstrations: bring your block{'s' if both else ''} to "
+            f"Give {demonstrations(game.settings.demos_per_round)}: bring your block{'s' if both else ''} to "
             f"{'their goals' if both else 'its goal'}. A demonstration starts with your first movement key. " + glide)
     return title, body
 

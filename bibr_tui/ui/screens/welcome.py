@@ -47,14 +47,15 @@ class WelcomeScreen(Screen[tuple[str, str]]):
         with VerticalScroll(id="welcome"):
             yield Static(Text("bibr-tui: teaching two blocks by demonstration", style="bold"), id="welcome-title")
             yield Static(Text(INTRO), classes="para")
-            yield Static(Text("Consent", style="bold"), classes="heading")
-            yield Static(Text(self.consent), classes="para", id="consent")
+            if self.consent.strip():  # a protocol may have no consent text: then no heading over nothing
+                yield Static(Text("Consent", style="bold"), classes="heading")
+                yield Static(Text(self.consent), classes="para", id="consent")
             yield Static(Text("Participant id (keep the suggested one, or type the one you were given):"),
                          classes="heading")
             yield Input(value=self.participant, id="participant", max_length=40)
             yield Static(id="pid-error", markup=False)
             with Center():
-                yield Button("I agree — start", id="start", variant="primary")
+                yield Button("I agree — start" if self.consent.strip() else "Start", id="start", variant="primary")
             if self.unfinished:
                 yield Static(Text("Unfinished sessions in this data dir (for the researcher):", style="bold"),
                              classes="heading")
