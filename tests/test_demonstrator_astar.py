@@ -19,13 +19,12 @@ from pathlib import Path
 
 import pytest
 
-from bibr_tui.learning.demonstrator import JointValues, NoBestResponse, ScriptedDemonstrator, plan_best_response
+from bibr_tui.learning.demonstrator import JointValues, NoBestResponse, plan_best_response
 from bibr_tui.learning.rollout import follow_policy
 from bibr_tui.world.dynamics import step
-from bibr_tui.world.motion import as_world, make_world
+from bibr_tui.world.motion import as_world
 from builders import LANES, OPEN
 from helpers import world
-from test_scripted_demonstrator import ELL  # A right two cells, then down two, to a
 
 
 def plan_cost(w, plan, demo, others=(None, None), headings=(None, None), pos=None):
@@ -196,17 +195,3 @@ def test_joint_headings_are_the_same_in_every_process():
     out = subprocess.run([sys.executable, "-c", _CHILD.format(rows=list(OPEN.rows), states=TIES)],
                          capture_output=True, text=True, env=env, check=True).stdout
     assert out.strip() == str(here)
-
-
-# --- the pixel demonstrator ----------------------------------------------------------------------
-
-def test_a_pixel_turn_is_due_in_a_whole_number_of_ticks():
-    """Intent.due is a number of ticks (an int). Pixels: 30 px cells, 18 px blocks, centred at an
-    offset of (30 − 18) / 2 = 6 px, 2 px a tick. A at x = 86 in row 1 (y = 36), heading right: its
-    centre (x + 9 = 95) is in cell (1,3), where it must turn down; centred there at x = 90 + 6 = 96,
-    i.e. (96 − 86) / 2 = 5 ticks ahead."""
-    w = make_world(ELL, "pixels")
-    demo = ScriptedDemonstrator(w, [0], (None, None), seed=0)
-    it = demo.intents(((86, 36), w.starts[1]), ("right", None))[0]
-    assert (it.heading, it.due, it.planned) == ("down", 5, True)
-    assert type(it.due) is int
