@@ -46,3 +46,22 @@ def test_a_balanced_protocol_assigns_through_the_data_dir(data_dir, tmp_path):
     assert Counter(got) == {"bibr": 4, "joint": 4}
     runs = [StudyRun.new(p, store, participant_id=f"q{k}", seed=k, condition="joint") for k in range(2)]
     assert all(r.session.assignment == "forced" for r in runs)
+
+
+def test_simulated_participants_of_a_balanced_protocol_are_recorded_as_balanced(data_dir):
+    """simulate balances in permuted blocks of its own (so that --jobs cannot change who gets what) and
+    passes the condition on: the session must still say it was assigned by the protocol's rule,
+    "balanced" (docs/protocols.md: "forced" is for --condition), and within each block of 4 the two
+    conditions come twice each."""
+    from bibr_tui.study.headless import NO_NOISE
+    from bibr_tui.study.protocol import parse_protocol
+    from bibr_tui.study.records import SessionStore
+    from bibr_tui.study.simulate import simulate_participant
+    from builders import SMALL_PROTOCOL
+
+    p = parse_protocol(SMALL_PROTOCOL.replace('name = "small"', 'name = "small"\nassignment = "balanced"'))
+    assert p.assignment == "balanced"
+    store = SessionStore(data_dir)
+    recs = [json.loads(simulate_participant(p, store, 7, n, NO_NOISE).read_text()) for n in range(1, 5)]
+    assert [r["assignment"] for r in recs] == ["balanced"] * 4
+    assert Counter(r["condition"] for r in recs) == {"bibr": 2, "joint": 2}

@@ -105,11 +105,13 @@ class StudyRun:
     def new(cls, protocol: Protocol, store: SessionStore, *, participant_id: str | None = None,
             condition: str | None = None, seed: int | None = None, tick_ms: float | None = None,
             time_limit_s: float = DEFAULT_TIME_LIMIT_S, simulated: bool = False,
-            session_id: str | None = None, motion: str | None = None) -> "StudyRun":
+            session_id: str | None = None, motion: str | None = None,
+            assigned_by: str | None = None) -> "StudyRun":
         """A new session of ``protocol``, not yet saved (the first save writes it and takes its lock).
 
-        ``condition`` forces the condition, else the protocol's assignment chooses it (``balanced``: from
-        the data dir's other sessions);
+        ``condition`` forces the condition (recorded as assignment "forced", or as ``assigned_by`` when
+        the caller chose it by the protocol's rule), else the protocol's assignment chooses it
+        (``balanced``: from the data dir's other sessions);
         ``motion`` puts every game in that motion model. Raises SessionExists when ``session_id`` is taken
         (a session file is never overwritten), and before the participant starts ConditionError,
         MapError, MotionError or BadTick when the condition, a map, the motion model or the tick cannot be
@@ -119,7 +121,7 @@ class StudyRun:
         sid = session_id or new_session_id(pid)
         if store.path_for(sid).exists():
             raise SessionExists(f"session {sid} exists already in {store.sessions_dir}; it is never overwritten")
-        assignment = "forced" if condition is not None else protocol.assignment
+        assignment = protocol.assignment if condition is None else assigned_by or "forced"
         if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1:
             store.ensure()
             condition = balanced_condition(store.data_dir, protocol.name, protocol.conditions,

@@ -32,14 +32,15 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
     pseed = derive(seed, "participant", number)
     pid = f"sim-{seed}-{number:03d}"
     sid = session_id_for(protocol, seed, number)
+    assigned_by = None
     if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1:
         # permuted blocks, computed in-process so that --jobs cannot change who gets what
         block_no, pos = divmod(number - 1, 2 * len(protocol.conditions))
         block = [c for c in protocol.conditions for _ in range(2)]
         random.Random(derive(seed, "assignment", block_no)).shuffle(block)
-        condition = block[pos]
+        condition, assigned_by = block[pos], "balanced"
     run = StudyRun.new(protocol, store, participant_id=pid, session_id=sid, condition=condition, seed=pseed,
-                   tick_ms=tick_ms, simulated=True, motion=motion)
+                       tick_ms=tick_ms, simulated=True, motion=motion, assigned_by=assigned_by)
     run.session.settings["noise"] = asdict(noise)
 
     def save() -> None:
