@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from bibr_tui.study.records import Leftover, SessionStore, find_leftovers
+from bibr_tui.study.records import Leftover, SessionStore, find_leftovers, release_lock
 from bibr_tui.study.sources import SessionSource
 from test_run_rules import new_run
 
@@ -152,3 +152,18 @@ def test_a_session_source_has_a_record_or_a_problem_never_both_or_neither(tmp_pa
     for record, problem in ((None, None), ({"session_id": "s"}, "not valid JSON")):
         with pytest.raises(ValueError, match="either a record or a problem"):
             SessionSource(p, tmp_path, "s", record, problem)
+
+
+def test_release_lock_releases_a_lock_however_often_it_was_acquired(tmp_path):
+    """filelock counts re-entrant acquires, and a plain release() only counts one down: release_lock
+    ends the session's hold for good (and removes the owner file), so that another process — here
+    another lock object on the same file, as a second bibr-tui would make — can take the session."""
+    store = SessionStore(tmp_path)
+    lock = store.lock("s1")
+    lock.acquire()  # a second, re-entrant hold
+    assert lock.is_locked
+    release_lock(lock)
+    assert not lock.is_locked
+    assert not (store.sessions_dir / ".s1.owner").exists()
+    other = store.lock("s1")  # would raise SessionBusy while the first were held
+    release_lock(other)

@@ -239,6 +239,66 @@ def test_of_two_different_presses_the_later_one_waits_whichever_hand_decided_fir
     assert keys(ep) == [(0.0, "d"), (0.0, "left"), (250.0, "up"), (450.0, "w"), (550.0, "s")]
 
 
+def test_the_later_press_of_the_hand_that_decided_first_copies_no_mirror_image_it_is_heading_already(
+        monkeypatch):
+    """Joint, ALWAYS_INTRUDES. Tick 1: first keys "w" (the left block up, into the wall) and "left".
+    Tick 2: the left block decides "down" for tick 5. Tick 3: the right block decides "up" at once:
+    within the window, not the mirror image of "down", and earlier: the left hand's press is the later
+    one. Its intrusion would be the mirror image of "up", "w" — the heading the left block has: no
+    error to make, so "s" goes on time at tick 5, 450 ms."""
+    demonstrator_says(monkeypatch, [(planned("up"), planned("left")), (planned("down", 3), None),
+                                    (None, planned("up"))])
+    ep = noisy_demonstration(joint_game(), 1, ALWAYS_INTRUDES, tick_ms=TICK, time_limit_s=0.7)
+    assert keys(ep) == [(0.0, "w"), (0.0, "left"), (250.0, "up"), (450.0, "s")]
+
+
+def test_the_last_press_made_still_counts_after_a_later_one_is_called_off(monkeypatch):
+    """Joint, ALWAYS_INTRUDES. Tick 1: first keys "d" and "left". Tick 2: the right block "up" at once
+    (150 ms; within the window of the left hand's "d" of tick 1 and later, but the mirror image of "d"
+    is "left", its heading already: no intrusion). Tick 3: it decides "right" for tick 6; tick 4 it
+    wants "up" again, its heading: the "right" is called off, and the right hand's last press is its
+    "up" of tick 2 again. Tick 5: the left block wants "down" at once: 5 - 2 = 3 ticks after that "up",
+    within the window, not its mirror image, and later: the left hand first presses the mirror image
+    of "up", "w" (450 ms), then "s" a tick later (550 ms)."""
+    demonstrator_says(monkeypatch, [(planned("right"), planned("left")), (None, planned("up")),
+                                    (None, planned("right", 3)), (None, planned("up")), (planned("down"), None)])
+    ep = noisy_demonstration(joint_game(), 1, ALWAYS_INTRUDES, tick_ms=TICK, time_limit_s=0.7)
+    assert keys(ep) == [(0.0, "d"), (0.0, "left"), (150.0, "up"), (450.0, "w"), (550.0, "s")]
+
+
+def test_a_probability_of_0_never_happens_even_on_a_draw_of_0(monkeypatch):
+    """random() is uniform on [0, 1): an event of probability P happens when the draw is < P, so at
+    P = 0 never, even on a draw of exactly 0.0 (with <= it would happen once in 2^53 draws, and every
+    time on this stand-in, whose draws are all 0.0). Joint, P = 0 for a wrong key and for an intrusion.
+    Tick 1: first keys "d" and "left". Tick 2: the left block "down" at once (its wrong-key draw: 0.0,
+    not < 0), then the right block "up" at once: the same tick, not the mirror image of "down", so
+    the right hand's is the later press (the left hand decides first); its intrusion draw 0.0 is not
+    < 0 either. Both keys at tick 2, 150 ms, and nothing else."""
+    draws(monkeypatch, randoms=[0.0] * 10)
+    noise = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, bimanual_window_ms=300.0,
+                       bimanual_delay_ms=0.0, mirror_intrusion=0.0)
+    demonstrator_says(monkeypatch, [(planned("right"), planned("left")), (planned("down"), planned("up"))])
+    ep = noisy_demonstration(joint_game(), 1, noise, tick_ms=TICK, time_limit_s=0.4)
+    assert keys(ep) == [(0.0, "d"), (0.0, "left"), (150.0, "s"), (150.0, "up")]
+
+
+def test_a_wrong_key_goes_at_the_planned_moment_and_the_right_one_a_tick_later(monkeypatch):
+    """docs/simulation.md --wrong-turn: "a planned turn first goes one of the two other ways for one
+    tick, then the right one". BIBR, left block, P = 1, no other noise. Tick 1: first key "d" (never
+    wrong: the first key starts the clock). Tick 2: "down" due in 2 ticks: the wrong key at tick 4
+    (350 ms), one of the two ways that are neither "down" nor the heading "right" ("w" or "a"), and
+    "s" at tick 5 (450 ms)."""
+    g = Game(make_world(OPEN, "cells"), "bibr", label="t", seed=0, index=1, settings=GameSettings(motion="cells"))
+    noise = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=1.0, bimanual_window_ms=0.0,
+                       bimanual_delay_ms=0.0, mirror_intrusion=0.0)
+    for seed in range(4):
+        demonstrator_says(monkeypatch, [(planned("right"), None), (planned("down", 2), None)])
+        ep = noisy_demonstration(g, seed, noise, tick_ms=TICK, time_limit_s=0.6)
+        (t0, k0), (t1, wrong), (t2, right) = keys(ep)
+        assert (t0, k0, t1, t2, right) == (0.0, "d", 350.0, 450.0, "s")
+        assert wrong in ("w", "a")
+
+
 def test_the_later_press_waits_the_bimanual_delay(monkeypatch):
     """As above, without intrusions (P = 0) and with a mean bimanual delay of 100 ms = 1 tick. The
     draws, in turn: tick 2, the left hand's wrong-key draw (0.5, not < 0: no wrong key; the right
