@@ -480,11 +480,12 @@ def test_texts_are_read():
 def test_the_lines_of_a_multi_line_text_are_no_tables_or_keys_for_the_error_s_line(quote):
     """A consent text whose lines look like TOML ("[1] …", "instructions = …") is text: a top-level key
     after it is still reported at its own line (read as a table "[1]", the key would be looked for in
-    the wrong table and the error put at line 1). Lines: 1 name, 2 consent opens, 3-5 the text (an
-    escaped quote on 5 in the basic string), 6 closes it, 7 the bad key."""
+    the wrong table and the error put at line 1). Lines: 1 name, 2 consent opens, 3-5 the text (on 4,
+    in the basic string, an escaped quote before two quotes: no closing delimiter, so line 5 is still
+    text), 6 closes it, 7 the bad key."""
     escaped = '\\"""' if quote == '"""' else "no escapes here"
-    text = (f'name = "x"\nconsent = {quote}\n[1] Your data stays on this computer.\ninstructions = "I"\n'
-            f'{escaped}\n{quote}\ninstructions = 3\n' + GAME_A)
+    text = (f'name = "x"\nconsent = {quote}\n[1] Your data stays on this computer.\n{escaped}\n'
+            f'instructions = "I"\n{quote}\ninstructions = 3\n' + GAME_A)
     assert error(text) == f"{P}:7: instructions must be a string, not 3"
 
 

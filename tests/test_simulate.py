@@ -37,6 +37,19 @@ def test_jobs_2_gives_the_same_files_as_jobs_1(tmp_path, session_validator):
         assert strip_times(rx) == strip_times(ry)
 
 
+def test_a_simulated_participant_is_the_same_for_the_same_seed(tmp_path):
+    """docs/simulation.md: the same --seed gives the same sessions. One participant of the small
+    protocol, twice in two data dirs, jobs 1: the same session seed, condition and key logs (the
+    session's own seed is derived from --seed and the participant's number, never drawn afresh)."""
+    from bibr_tui.study.protocol import parse_protocol
+    from bibr_tui.study.simulate import simulate_participant
+
+    proto = parse_protocol(SMALL_PROTOCOL, "<protocol>")
+    recs = [json.loads(simulate_participant(proto, SessionStore(tmp_path / d), 5, 1, NoiseModel()).read_text())
+            for d in ("a", "b")]
+    assert strip_times(recs[0]) == strip_times(recs[1])
+
+
 def test_simulated_sessions_are_never_overwritten(tmp_path):
     store = SessionStore(tmp_path)
     simulate(load_protocol("factorial"), store, participants=1, seed=9, noise=NoiseModel())
