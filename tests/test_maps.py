@@ -105,6 +105,14 @@ def test_crlf_and_bom_are_accepted_and_hash_the_same():
     assert a.rows == b.rows and a.sha256 == b.sha256
 
 
+def test_parse_map_refuses_oversized_bytes_at_line_1_column_1():
+    """parse_map's own limit (its docstring: bytes are at most MAX_FILE_BYTES of UTF-8), for a caller
+    that hands it bytes without check_file: the whole file is the problem, reported at 1:1."""
+    with pytest.raises(maps.MapError) as err:
+        maps.parse_map(b"#" * (maps.MAX_FILE_BYTES + 1), "big.txt")
+    assert str(err.value) == f"big.txt:1:1: file is {maps.MAX_FILE_BYTES + 1} bytes; a map is at most {maps.MAX_FILE_BYTES}"
+
+
 def test_oversized_file_is_refused_before_reading(tmp_path):
     p = tmp_path / "big.txt"
     p.write_bytes(b"#" * (maps.MAX_FILE_BYTES + 1))
