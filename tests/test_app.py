@@ -73,6 +73,8 @@ async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_d
         assert isinstance(app.screen, ThanksScreen)
         shown = app.screen.query_one("#session-path").render()
         assert str(session_files(data_dir)[0]) in str(shown)
+        footer = [b.binding.description for b in app.screen.active_bindings.values() if b.binding.show]
+        assert footer.count("Quit") == 1, footer  # not "q Quit" beside "^q Quit"
     (path,) = session_files(data_dir)
     record = json.loads(path.read_text())
     session_validator.validate(record)

@@ -97,7 +97,8 @@ def _pair(p: tuple[int, int] | None) -> str:
 
 
 class ThanksScreen(Screen[None]):
-    BINDINGS = [Binding("q", "app.quit", "Quit"), Binding("v", "replay", "Watch again")]
+    # q quits at once (the screen says so); the footer shows the app's ^q Quit only, not two Quits
+    BINDINGS = [Binding("q", "app.quit", "Quit", show=False), Binding("v", "replay", "Watch again")]
 
     def __init__(self, summaries: list[GameSummary], path: str | None, *, title: str = "Thank you!",
                  record: dict | None = None):
