@@ -489,6 +489,14 @@ def test_the_lines_of_a_multi_line_text_are_no_tables_or_keys_for_the_error_s_li
     assert error(text) == f"{P}:7: instructions must be a string, not 3"
 
 
+def test_a_multi_line_string_in_an_array_is_text_too():
+    """The same for a multi-line string that opens on a line of its own inside an array: its "[x]" line
+    is no table, and the unknown key after the array is reported at its own line, 6 (keys are checked
+    before the array's values)."""
+    text = 'name = "x"\nconditions = [\n"""\n[x]\n""", "bibr"]\nsurvy = 3\n' + GAME_A
+    assert error(text) == f"{P}:6: unknown key 'survy' in the protocol (known: {TOP})"
+
+
 def test_balanced_assignment_is_read():
     assert parse_protocol('name = "x"\nassignment = "balanced"\n' + GAME_A).assignment == "balanced"
 

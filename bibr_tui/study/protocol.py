@@ -152,6 +152,8 @@ def _key_lines(text: str) -> dict[tuple[str, str], int]:
             lines.setdefault((table, m.group(1)), n)
             value = line[m.end():].lstrip()
             open_string = next((d for d in ('"""', "'''") if value.startswith(d) and value.count(d) % 2), "")
+        else:  # a line of a value that spans lines (an array): it may open a multi-line string too
+            open_string = next((d for d in ('"""', "'''") if line.startswith(d) and line.count(d) % 2), "")
     return lines
 
 
