@@ -36,10 +36,12 @@ NOISE = NoiseModel(timing_sd_ms=5.0, reaction_ms=40.0, wrong_turn=0.0, bimanual_
                    bimanual_delay_ms=70.0, mirror_intrusion=0.0)
 
 
-@pytest.fixture(scope="module")
-def four(tmp_path_factory):
-    """``simulate`` of 4 participants (seed 1) of TINY_BALANCED with --jobs 1, the progress calls kept."""
-    data = tmp_path_factory.mktemp("four")
+@pytest.fixture
+def four(tmp_path):
+    """``simulate`` of 4 participants (seed 1) of TINY_BALANCED with --jobs 1, the progress calls kept.
+    Made anew for every test (not once per module): mutmut ties the code a fixture runs to the first test
+    that used it, and a shared result would leave the other tests' rules out of its runs."""
+    data = tmp_path / "four"
     seen: list[str] = []
     paths = simulate.simulate(parse_protocol(TINY_BALANCED), SessionStore(data), participants=4, seed=1,
                               noise=NOISE, progress=seen.append)
