@@ -13,40 +13,9 @@ import shutil
 
 import pytest
 
-from bibr_tui.study.protocol import load_protocol
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun, save_error_text
-
-LANES_MAP = """name: lanes
-
-#######
-#A...a#
-#b...B#
-#######
-"""
-
-
-def protocol(tmp_path, *, top: str = ""):
-    """A one-game protocol "tiny" on the lanes map; ``top``: extra top-level lines (e.g. the assignment)."""
-    (tmp_path / "lanes.txt").write_text(LANES_MAP)
-    (tmp_path / "tiny.toml").write_text(f"""
-name = "tiny"
-conditions = ["bibr", "joint"]
-{top}
-[defaults]
-demos_per_round = 1
-max_rounds = 1
-motion = "cells"
-[[games]]
-label = "lanes"
-map = "{tmp_path / 'lanes.txt'}"
-""")
-    return load_protocol(str(tmp_path / "tiny.toml"))
-
-
-def new_run(tmp_path, data_dir, **kwargs) -> StudyRun:
-    kwargs.setdefault("condition", "joint")
-    return StudyRun.new(protocol(tmp_path), SessionStore(data_dir), participant_id="p1", seed=3, **kwargs)
+from test_run_rules import new_run, protocol  # the one-game protocol on the two-lane map
 
 
 def saved_then_closed(tmp_path, data_dir) -> StudyRun:

@@ -26,12 +26,14 @@ LANES_MAP = """name: lanes
 """
 
 
-def protocol(tmp_path, *, defaults: str = 'motion = "cells"', game: str = ""):
-    """A one-game protocol on the lanes map: one round of one demonstration, conditions bibr and joint."""
+def protocol(tmp_path, *, defaults: str = 'motion = "cells"', game: str = "", top: str = ""):
+    """A one-game protocol on the lanes map: one round of one demonstration, conditions bibr and joint;
+    ``top``: more top-level lines (e.g. the assignment)."""
     (tmp_path / "lanes.txt").write_text(LANES_MAP)
     (tmp_path / "tiny.toml").write_text(f"""
 name = "tiny"
 conditions = ["bibr", "joint"]
+{top}
 [defaults]
 demos_per_round = 1
 max_rounds = 1
