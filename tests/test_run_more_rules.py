@@ -15,7 +15,7 @@ import pytest
 
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun, save_error_text
-from test_run_rules import new_run, protocol  # the one-game protocol on the two-lane map
+from test_run_rules import new_run, protocol, resumed  # the one-game protocol on the two-lane map
 
 
 def saved_then_closed(tmp_path, data_dir) -> StudyRun:
@@ -26,10 +26,6 @@ def saved_then_closed(tmp_path, data_dir) -> StudyRun:
     return run
 
 
-def resume(run: StudyRun) -> StudyRun:
-    return StudyRun.resume(SessionStore(run.store.data_dir), run.session.session_id)
-
-
 # --- resume ---------------------------------------------------------------------------------------------
 
 def test_a_resumed_session_keeps_when_it_started(tmp_path, data_dir):
@@ -38,7 +34,7 @@ def test_a_resumed_session_keeps_when_it_started(tmp_path, data_dir):
     run = saved_then_closed(tmp_path, data_dir)
     first = json.loads(run.path.read_text())["started_at"]
     assert isinstance(first, str) and first
-    again = resume(run)
+    again = resumed(run)
     try:
         assert again.session.started_at == first
         again.save()
@@ -56,7 +52,7 @@ def test_a_record_without_its_assignment_resumes_as_random(tmp_path, data_dir, s
     del rec["assignment"]
     session_validator.validate(rec)  # still a valid session record
     run.path.write_text(json.dumps(rec))
-    again = resume(run)
+    again = resumed(run)
     try:
         assert again.session.assignment == "random"
         again.save()
@@ -73,7 +69,7 @@ def test_a_record_without_a_time_limit_resumes_with_the_60_s_limit(tmp_path, dat
     del rec["settings"]["time_limit_s"]
     session_validator.validate(rec)
     run.path.write_text(json.dumps(rec))
-    again = resume(run)
+    again = resumed(run)
     try:
         assert again.time_limit_s == 60.0
     finally:
