@@ -1,0 +1,227 @@
+"""Reading untrusted files and showing untrusted text: the bounds every reader shares.
+
+Everything bibr-tui reads from a data dir, a protocol or a map file may have been written by hand,
+copied half-way, or made by someone hostile. The readers stand on three rules here:
+
+- :func:`read_regular` reads only regular files (never a FIFO, a device such as ``/dev/zero`` or a
+  directory), opened without blocking, and at most ``max_bytes`` of them;
+- :func:`loads_json` and :func:`loads_toml` refuse nesting deeper than :data:`MAX_DEPTH` *before*
+  parsing (the parsers are recursive: 200,000 brackets raise ``RecursionError``), integers longer
+  than :data:`MAX_INT_DIGITS` digits (Python refuses more than 4,300 with a ``ValueError`` deep in
+  the caller) and, in JSON, ``NaN``/``Infinity`` and floats that overflow to infinity;
+- :func:`terminal_safe` turns every control character (C0, DEL, C1), lone surrogate and bidirectional
+  override of a text into a visible stand-in, so a text read from a file can never move the cursor,
+  retitle the window or clear the screen.
+
+Each refusal is an :class:`UnsafeInput` (a :class:`~bibr_tui.errors.BibrError`, exit 2) whose
+message is one line a person can act on. This module imports nothing of the project but the errors,
+so every layer may use it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import stat
+import unicodedata
+from pathlib import Path
+from typing import Any
+
+from bibr_tui.errors import BibrError
+
+#: The deepest nesting of arrays and objects (tables) accepted in a JSON or TOML file. A session
+#: record nests about 8 deep (session → games → rounds → episodes → ticks → positions → [x, y]).
+MAX_DEPTH = 64
+#: The most digits an integer in a file may have (a seed has at most 10; Python's own limit is 4,300).
+MAX_INT_DIGITS = 64
+
+
+class UnsafeInput(BibrError):
+    """A file or a text outside the bounds above; the message says which bound, in one line."""
+
+
+class NotRegularFile(UnsafeInput):
+    """Not a regular file: a FIFO, a device, a socket or a directory."""
+
+
+class TooLarge(UnsafeInput):
+    """A file over its reader's size limit (refused from its size, before it is read)."""
+
+    def __init__(self, size: int, limit: int) -> None:
+        super().__init__(f"{size} bytes, over the {_size_words(limit)} limit")
+        self.size = size
+        self.limit = limit
+
+
+def _size_words(n: int) -> str:
+    return f"{n // 2**20} MiB" if n >= 2**20 and n % 2**20 == 0 else f"{n:,} bytes"
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a device"),
+                       (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_regular(path: str | os.PathLike[str], max_bytes: int) -> bytes:
+    """The bytes of a regular file of at most ``max_bytes``.
+
+    :class:`NotRegularFile` for anything else — checked on the opened descriptor (so a file swapped
+    for a FIFO between a check and the open is caught), opened with ``O_NONBLOCK`` so that opening
+    a FIFO with no writer does not hang; :class:`TooLarge` from the size before reading, and for a
+    file that grew past the limit while being read. ``OSError`` (missing, permission, a loop of
+    links) passes through for the caller to word."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = _kind(st.st_mode)
+            raise NotRegularFile(f"{kind}" if kind == "not a regular file" else f"{kind}, not a regular file")
+        if st.st_size > max_bytes:
+            raise TooLarge(st.st_size, max_bytes)
+        with os.fdopen(fd, "rb", closefd=True) as f:
+            fd = -1
+            data = f.read(max_bytes + 1)
+    finally:
+        if fd >= 0:
+            os.close(fd)
+    if len(data) > max_bytes:
+        raise TooLarge(len(data), max_bytes)
+    return data
+
+
+def nesting_depth(text: str, *, comments: bool = False) -> int:
+    """The deepest nesting of ``[``/``{`` in ``text`` outside quoted strings (JSON's ``"…"``, and
+    with ``comments`` TOML's ``'…'`` and ``#`` comments too). A linear scan: no recursion, whatever
+    the input. Unbalanced closers are ignored; the parser reports those."""
+    depth = deepest = 0
+    quote = ""
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if quote:
+            if ch == "\\" and quote == '"':
+                i += 1
+            elif ch == quote:
+                quote = ""
+        elif ch == '"' or (comments and ch == "'"):
+            quote = ch
+        elif comments and ch == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+        i += 1
+    return deepest
+
+
+def _check_depth(text: str, max_depth: int, *, comments: bool) -> None:
+    depth = nesting_depth(text, comments=comments)
+    if depth > max_depth:
+        raise UnsafeInput(f"nested {depth} deep, over the limit of {max_depth}")
+
+
+def _bounded_int(digits: str) -> int:
+    count = len(digits.lstrip("+-"))
+    if count > MAX_INT_DIGITS:
+        raise UnsafeInput(f"an integer of {count} digits, over the limit of {MAX_INT_DIGITS}")
+    return int(digits)
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise UnsafeInput(f"a number out of range ({text[:20]}{'…' if len(text) > 20 else ''})")
+    return value
+
+
+def _no_constant(name: str) -> Any:
+    raise UnsafeInput(f"{name} is not a number JSON allows")
+
+
+def loads_json(data: bytes | str, *, max_depth: int = MAX_DEPTH) -> Any:
+    """``json.loads`` within the bounds: :class:`UnsafeInput` for deep nesting, long integers,
+    ``NaN``/``Infinity`` and overflowing floats; ``UnicodeDecodeError`` for bytes that are not UTF-8
+    and ``json.JSONDecodeError`` for malformed JSON, as ``json.loads`` raises them."""
+    text = data.decode("utf-8") if isinstance(data, (bytes, bytearray)) else data
+    _check_depth(text, max_depth, comments=False)
+    return json.loads(text, parse_int=_bounded_int, parse_float=_finite_float, parse_constant=_no_constant)
+
+
+def loads_toml(text: str, *, max_depth: int = MAX_DEPTH) -> dict[str, Any]:
+    """``tomllib.loads`` within the bounds: :class:`UnsafeInput` for deep nesting or an integer
+    longer than :data:`MAX_INT_DIGITS` digits; ``tomllib.TOMLDecodeError`` as usual. (Ranges of
+    values, ``inf`` and ``nan`` included, are the caller's to check.)"""
+    import tomllib
+
+    _check_depth(text, max_depth, comments=True)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        raise
+    except ValueError as exc:  # tomllib's int() of more than 4,300 digits
+        raise UnsafeInput(f"an integer over the limit of {MAX_INT_DIGITS} digits ({exc})"[:200]) from None
+    _check_ints(data)
+    return data
+
+
+def _check_ints(value: Any) -> None:
+    """Refuse integers longer than :data:`MAX_INT_DIGITS` in a parsed TOML value (its depth is
+    already bounded; tomllib has no hook for integers)."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, int):
+        if abs(value) >= 10**MAX_INT_DIGITS:
+            raise UnsafeInput(f"an integer of {len(str(abs(value)))} digits, over the limit of {MAX_INT_DIGITS}")
+    elif isinstance(value, dict):
+        for v in value.values():
+            _check_ints(v)
+    elif isinstance(value, list):
+        for v in value:
+            _check_ints(v)
+
+
+_BIDI = frozenset(chr(c) for c in (*range(0x202A, 0x202F), *range(0x2066, 0x206A), 0x200E, 0x200F, 0x061C))
+
+
+def _stand_in(ch: str) -> str:
+    code = ord(ch)
+    if code < 0x20:
+        return chr(0x2400 + code)  # the control pictures: ␛ for ESC, ␊ for LF
+    if code == 0x7F:
+        return "\u2421"  # ␡
+    return "\ufffd"
+
+
+def terminal_safe(text: Any) -> str:
+    """``text`` (anything: it is ``str()``-ed) with every control character, lone surrogate and
+    bidirectional override replaced by a visible stand-in: ESC becomes ``␛``, LF ``␊``, C1 controls,
+    surrogates and bidi overrides ``�``. Printable text, tabs included, is unchanged but for tabs,
+    which become ``␉`` too (a terminal expands a tab to a width the layout did not measure)."""
+    s = str(text)
+    if s.isprintable():
+        return s
+    return "".join(_stand_in(ch) if _unsafe(ch) else ch for ch in s)
+
+
+def _unsafe(ch: str) -> bool:
+    if ch.isprintable():
+        return False
+    if ch == " ":
+        return False
+    category = unicodedata.category(ch)
+    if category in ("Cc", "Cs") or ch in _BIDI:
+        return True
+    return category in ("Zl", "Zp")
+
+
+def read_json_file(path: str | os.PathLike[str], max_bytes: int, *, max_depth: int = MAX_DEPTH) -> Any:
+    """:func:`read_regular` then :func:`loads_json` (the errors of both pass through)."""
+    return loads_json(read_regular(Path(path), max_bytes), max_depth=max_depth)
