@@ -601,6 +601,17 @@ def _add_serve_parser(sub) -> None:
     p_serve.add_argument("--data-dir", metavar="DIR", help="where every session is stored (default: "
                                                            "$BIBR_TUI_DATA_DIR or the user data folder)")
     p_serve.add_argument("--theme", metavar="NAME", help="Textual theme of every session")
+    p_serve.add_argument("--max-sessions", type=_positive(int), metavar="N",
+                         help="sessions at once, over which the page says the study is full (default: 2 per CPU "
+                              "core, measured to keep every participant's tick as good as one alone's; "
+                              "docs/serve.md)")
+    p_serve.add_argument("--allow-origin", action="append", metavar="ORIGIN",
+                         help="also accept the websocket of a page at ORIGIN (scheme://host[:port], e.g. a reverse "
+                              "proxy's https://study.example.org); repeatable. By default only this server's own "
+                              "page may open a session")
+    p_serve.add_argument("--max-app-memory", type=_positive(int), metavar="MB",
+                         help="memory (address space) of each session's app process (default 1536; an app "
+                              "peaks at about 550)")
     p_serve.set_defaults(func=cmd_serve)
 
 

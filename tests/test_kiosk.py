@@ -4,6 +4,7 @@ study in a browser). The server itself is tested in test_serve.py / test_browser
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 from textual import events
 
@@ -173,3 +174,55 @@ async def test_a_finished_session_is_not_marked_stopped_by_its_own_exit(data_dir
         await pilot.pause()
     rec = json.loads(session_files(data_dir)[0].read_text())
     assert rec["finished_at"] and rec["stopped_by"] is None
+
+
+async def test_a_failed_save_in_the_kiosk_asks_for_the_researcher_shows_no_path_and_logs_it_for_the_server(
+        data_dir, tmp_path, monkeypatch, capfd):
+    """A browser participant's failed save: "please call the researcher", no path, no home folder, no
+    "Save elsewhere…"; the retries go on; the path and the error go to stderr, which bibr-tui serve passes
+    on to its console (tests/test_serve.py). A terminal's dialog is unchanged (tests/test_save_failures.py)."""
+    import errno
+
+    from bibr_tui.ui import app as app_module
+    from bibr_tui.ui.screens.modals import SaveFailedScreen
+    from ui_driver import play_demonstration
+
+    monkeypatch.setattr(app_module, "SAVE_RETRY_S", 0.2)
+    app = make_app(protocol=play("symmetric", "joint"), data_dir=data_dir, skip_welcome=True, condition="joint",
+                   participant="kiosk-disk", seed=2, transport="web", kiosk=True)
+    async with app.run_test(size=(100, 36)) as pilot:
+        await pilot.pause()
+        await pilot.press("enter", "enter")
+        await settle(pilot, app)
+        study = app.study
+        real_save, failing = study.save, [True]
+
+        def save():
+            if failing[0]:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            return real_save()
+
+        monkeypatch.setattr(study, "save", save)
+        await play_demonstration(pilot, app)
+        screen = app.screen
+        assert isinstance(screen, SaveFailedScreen)
+        shown = app.export_screenshot().replace("&#160;", " ")
+        assert "call the researcher" in shown
+        for private in (str(data_dir), str(study.path), "bibr-tui-rescue", str(Path.home()), "elsewhere", "FOLDER"):
+            assert private not in shown, private
+        assert not screen.query("#save-folder") and not screen.query("#elsewhere")
+        await pilot.press("e")  # the researcher's key does nothing here
+        await pilot.pause()
+        assert not app.screen.query("Input")
+        outside = tmp_path / "made-by-a-participant"
+        assert app.save_elsewhere(str(outside)) is False and not outside.exists()
+        await pilot.pause(0.7)  # the automatic retries go on
+        assert isinstance(app.screen, SaveFailedScreen) and screen.attempts >= 3
+        failing[0] = False
+        await pilot.pause(0.5)
+        assert not isinstance(app.screen, SaveFailedScreen)
+    err = capfd.readouterr().err
+    assert f"bibr-tui: cannot save {study.path}: No space left on device; the participant was asked to call you" in err
+    assert f"bibr-tui: saved {study.path} again, after" in err
+    (ep,) = json.loads(study.path.read_text())["games"][0]["rounds"][0]["demonstrations"]
+    assert ep["status"] == "complete"

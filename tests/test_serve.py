@@ -349,7 +349,7 @@ def test_junk_on_the_websocket_ends_nothing_and_another_session_still_works(tmp_
                 await a.send("resize", {"width": 90, "height": 30})
                 await a.drawn(more_than=1000)
                 # terminal junk as keys: what would end the app's input (a key code beyond Unicode,
-                # textual 8.2) is dropped; the rest reaches this participant's own app only
+                # textual 8.2) is dropped, and so is every other sequence the game does not use
                 await a.keys("\x1b[999999999999A")
                 await a.keys("\x1b[1114112u")
                 await a.keys("\x1b[<0;9999;-5M\x1b]52;c;!!\x07\x1bP\x1b[?1049l\x00\xff")
@@ -365,7 +365,9 @@ def test_junk_on_the_websocket_ends_nothing_and_another_session_still_works(tmp_
     finally:
         code, out, err = s.stop()
     assert code == 0
-    assert "a connection sent 23 malformed websocket frames (ignored)" in err
+    assert "a connection sent 21 malformed websocket frames (ignored)" in err
+    # (the two key frames that would end the app's input are dropped by the key whitelist, logged once)
+    assert err.count("key input the study does not use was dropped") == 1
     assert "Traceback" not in out + err
     assert sorted(statuses(r) for r in sessions(tmp_path)) == [[], ["abandoned"]]
 
@@ -390,3 +392,273 @@ def test_a_server_killed_outright_still_leaves_the_demonstration_abandoned_and_n
                          for p in pids), what="the app to leave")
     (rec,) = sessions(tmp_path)
     assert (rec["stopped_by"], statuses(rec)) == ("SIGHUP", ["abandoned"])
+
+
+# --- kiosk means kiosk (issue 21): keys, resizes, frames, origins, places, memory, the watchdog --------
+
+PROBE = Path(__file__).resolve().parent / "served_probe.py"
+
+
+class Probed:
+    """A server of tests/served_probe.py, a Textual app that writes each key and terminal size it gets."""
+
+    def __init__(self, tmp_path: Path, *options: str):
+        self.log = tmp_path / "probe.jsonl"
+        self.log.touch()
+        cmd = shlex.join([sys.executable, str(PROBE), str(self.log)])
+        self.served = Served([sys.executable, "-m", "bibr_tui.serve", cmd, *options])
+        self.url = self.served.url
+
+    def seen(self) -> list[dict]:
+        return [json.loads(line) for line in self.log.read_text().splitlines()]
+
+    def keys(self) -> list[str]:
+        return [e["key"] for e in self.seen() if "key" in e]
+
+    def sizes(self) -> list[list[int]]:
+        return [e["size"] for e in self.seen() if "size" in e]
+
+    async def wait_keys(self, *keys: str, timeout: float = 20) -> None:
+        deadline = time.monotonic() + timeout
+        while self.keys()[-len(keys):] != list(keys):
+            assert time.monotonic() < deadline, f"the app got ...{self.keys()[-20:]}, not ...{list(keys)}"
+            await asyncio.sleep(0.05)
+
+    def stop(self) -> tuple[int, str, str]:
+        return self.served.stop()
+
+
+async def _connected(c: Client, p: Probed) -> None:
+    await c.send("resize", {"width": 100, "height": 32})
+    deadline = time.monotonic() + 30
+    while not p.sizes():
+        assert time.monotonic() < deadline, "the app did not start"
+        await asyncio.sleep(0.05)
+
+
+def test_an_in_band_resize_in_the_keys_never_reaches_the_app_and_every_size_is_capped(tmp_path):
+    p = Probed(tmp_path)
+    try:
+        async def go():
+            async with aiohttp.ClientSession() as session, Client(session, p.url) as c:
+                await _connected(c, p)
+                await c.keys("\x1b[48;10000;20000;0;0t")          # Textual's in-band resize (mode 2048)
+                await c.keys("\x1b[200~\x1b[48;9000;9000;0;0t\x1b[201~")  # inside a bracketed paste
+                await c.keys("\x1b")                              # an ESC, then the rest in the next frame
+                await c.keys("[48;8000;8000;0;0t")
+                await c.keys("x" * (serve.MAX_STDIN_CHARS - 3) + "\x1b[48;7000;7000;0;0t")  # cut inside it
+                await c.keys(";7000;7000;0;0t")
+                await c.send("resize", {"width": 10000, "height": 20000})  # the meta channel
+                await c.keys("z")
+                await p.wait_keys("z")
+        run(go())
+    finally:
+        code, _out, err = p.stop()
+    assert code == 0 and "Traceback" not in err
+    assert p.sizes()[0] == [100, 32]
+    assert max(w for w, _ in p.sizes()) <= serve.MAX_COLUMNS and max(h for _, h in p.sizes()) <= serve.MAX_ROWS, \
+        p.sizes()
+    assert p.sizes()[-1] == [serve.MAX_COLUMNS, serve.MAX_ROWS]
+    assert "escape" in p.keys()  # the lone ESC is still the Escape key
+    assert "key input the study does not use was dropped (logged once per session)" in err
+    assert err.count("was dropped") == 1
+
+
+def test_a_kitty_key_beyond_unicode_is_dropped_and_the_app_still_answers_keys(tmp_path):
+    p = Probed(tmp_path)
+    try:
+        async def go():
+            async with aiohttp.ClientSession() as session, Client(session, p.url) as c:
+                await _connected(c, p)
+                await c.keys("\x1b[97;1;99999999u")  # its text field is chr(99999999): Textual's input thread died
+                await c.keys("\x1b[1114112u\x1b[999999999999A\x1b[<0;99999;5M\x1b[9999;9999R")
+                await c.keys("a")
+                await p.wait_keys("a")
+                # every key the game needs, in the forms xterm.js sends, arrives as that key
+                await c.keys("\x1b[A\x1bOB\x1b[1;2C\x1b[D\x1bOP\r\t\x1b[Z\x7f\x18W?\x1b[97;5u\x1b[27u")
+                await p.wait_keys("up", "down", "shift+right", "left", "f1", "enter", "tab", "shift+tab",
+                                  "backspace", "ctrl+x", "W", "question_mark", "ctrl+a", "escape")
+        run(go())
+    finally:
+        code, _out, err = p.stop()
+    assert code == 0 and "Traceback" not in err
+    assert p.keys()[0] == "a", p.keys()  # nothing of the dropped sequences came through as keys
+
+
+def test_the_key_whitelist_passes_each_key_the_game_needs_as_one_key_of_textual():
+    from textual import events
+    from textual._xterm_parser import XTermParser
+
+    wanted = {"\x1b[A": "up", "\x1bOA": "up", "\x1b[1;5D": "ctrl+left", "\x1bOP": "f1", "\x1b[H": "home",
+              "\x1b[F": "end", "\x1b[3~": "delete", "\x1b[5~": "pageup", "\x1b[Z": "shift+tab", "\r": "enter",
+              "\t": "tab", "\x7f": "backspace", "\x08": "backspace", "\x13": "ctrl+s", "\x18": "ctrl+x",
+              "\x1b": "escape", "\x1b[13u": "enter", "\x1b[120;5u": "ctrl+x", "d": "d", "é": "é", " ": "space"}
+    for text, key in wanted.items():
+        kept, dropped = serve.filter_keys(text)
+        assert not dropped, (text, dropped)
+        parser = XTermParser()
+        got = [e.key for e in [*parser.feed(kept), *parser.tick()] if isinstance(e, events.Key)]
+        assert got == [key], (text, got)
+    for text in ["\x1b[48;10000;20000;0;0t", "\x1b[97;1;99999999u", "\x1b[1114112u", "\x1b[200~", "\x1b[I",
+                 "\x1b]0;title\x07", "\x1bP", "\x1b[?1049l", "\x00", "\x03", "\x1b[9999;9999R", "\x1b[<0;9999;1M",
+                 "\x1b[57399u", "\x1b[97;99u", "\x1ba", "\x1b[12", "\ud800"]:
+        kept, dropped = serve.filter_keys(text)
+        assert "\x1b" not in kept and dropped, (text, kept)
+
+
+def test_a_frame_nested_deep_is_refused_before_parsing_and_the_session_goes_on(tmp_path):
+    p = Probed(tmp_path)
+    try:
+        async def go():
+            async with aiohttp.ClientSession() as session, Client(session, p.url) as c:
+                await _connected(c, p)
+                await c.ws.send_str("[" * 10_000)  # json.loads raised RecursionError in the server
+                await c.ws.send_str('["stdin", "' + "[" * 10_000 + '"]')  # brackets in a string are text
+                await c.ws.send_str("{" * 60_000)
+                await c.keys("q")
+                await p.wait_keys("q")
+                assert not c.closed
+        run(go())
+    finally:
+        code, _out, err = p.stop()
+    assert code == 0
+    assert "Traceback" not in err and "RecursionError" not in err and "a connection failed" not in err
+    assert "a connection sent 2 malformed websocket frames (ignored)" in err
+    assert p.keys().count("left_square_bracket") == serve.MAX_STDIN_CHARS
+
+
+@pytest.mark.parametrize("frame,ok", [("[[1]]", True), ("[[[1]]]", False), ('["stdin", "[{"]', True), ('["resize", {"width": 80}]', True),
+                                      ('["a", [], {}]', False), ('"\\"[[["', True), ("[" * 100_000, False)])
+def test_parse_frame_counts_brackets_outside_strings(frame, ok):
+    assert (serve.parse_frame(frame) is not None) is ok
+
+
+def test_a_websocket_from_another_origin_is_refused_with_403_and_a_log_line(tmp_path):
+    p = Probed(tmp_path, "--allow-origin", "https://Study.Example.org:443/")
+    try:
+        async def go():
+            async with aiohttp.ClientSession() as session:
+                for origin in ("http://evil.example", "null", "http://evil.example", p.url.replace("127.0.0.1",
+                               "127.0.0.2").rstrip("/"), "https://study.example.org:8443"):
+                    with pytest.raises(aiohttp.WSServerHandshakeError) as refused:
+                        await session.ws_connect(urljoin(p.url, "ws"), headers={"Origin": origin})
+                    assert refused.value.status == 403, origin
+                assert len(children(p.served.proc.pid)) == 0, "no app was started"
+                for origin, key in ((p.url.rstrip("/"), "o"), ("https://study.example.org", "p")):  # its own; allowed
+                    ws = await session.ws_connect(urljoin(p.url, "ws"), headers={"Origin": origin})
+                    await ws.send_str(json.dumps(["resize", {"width": 80, "height": 24}]))
+                    await ws.send_str(json.dumps(["stdin", key]))
+                    await p.wait_keys(key)
+                    await ws.close()
+        run(go())
+    finally:
+        code, _out, err = p.stop()
+    assert code == 0
+    assert "refused a websocket from Origin 'http://evil.example': not this page's host" in err
+    assert err.count("'http://evil.example'") == 1  # once per Origin
+    assert "refused a websocket from Origin 'null'" in err
+    assert p.keys() == ["o", "p"]
+
+
+def test_over_max_sessions_the_page_and_the_websocket_say_the_study_is_full(tmp_path):
+    p = Probed(tmp_path, "--max-sessions", "1")
+    try:
+        async def go():
+            async with aiohttp.ClientSession() as session:
+                async with session.get(p.url) as r:
+                    assert r.status == 200 and "static/js/textual.js" in await r.text()
+                async with Client(session, p.url) as c:
+                    await _connected(c, p)
+                    async with session.get(p.url) as r:
+                        page = await r.text()
+                        assert r.status == 503 and serve.FULL_TEXT in page and "textual.js" not in page
+                    ws = await session.ws_connect(urljoin(p.url, "ws"))
+                    first = await asyncio.wait_for(ws.receive(), 10)
+                    assert first.type == aiohttp.WSMsgType.BINARY and b"The study is full" in first.data
+                    closing = await asyncio.wait_for(ws.receive(), 10)
+                    assert closing.type == aiohttp.WSMsgType.CLOSE and ws.close_code == serve.FULL_CLOSE_CODE
+                    await c.keys("k")
+                    await p.wait_keys("k")  # the session in progress is not disturbed
+                # its place is free again once its app has left
+                deadline = time.monotonic() + 30
+                while True:
+                    async with session.get(p.url) as r:
+                        if r.status == 200:
+                            break
+                    assert time.monotonic() < deadline, "the place did not come free"
+                    await asyncio.sleep(0.2)
+                async with Client(session, p.url) as c:
+                    await c.keys("m")
+                    await p.wait_keys("m")
+        run(go())
+    finally:
+        code, _out, err = p.stop()
+    assert code == 0 and "Traceback" not in err
+    assert "a connection was told the study is full (--max-sessions 1)" in err
+
+
+def test_the_default_session_limit_is_two_per_core_and_bad_flags_are_one_line(tmp_path, capsys):
+    assert serve.default_max_sessions() == 2 * len(os.sched_getaffinity(0))
+    assert serve.limits_from(argparse.Namespace()).max_sessions == serve.default_max_sessions()
+    assert main(["serve", "--port", "0", "--allow-origin", "https://x.org/path", "--data-dir", str(tmp_path)]) == 2
+    assert "--allow-origin 'https://x.org/path' is not an origin" in _one_error_line(capsys)
+    for flag in ("--max-sessions", "--max-app-memory"):
+        with pytest.raises(SystemExit):
+            main(["serve", flag, "0"])
+        assert "must be positive" in capsys.readouterr().err
+
+
+def test_every_app_runs_under_the_memory_limit(tmp_path):
+    p = Probed(tmp_path, "--max-app-memory", "700")
+    try:
+        async def go():
+            async with aiohttp.ClientSession() as session, Client(session, p.url) as c:
+                await _connected(c, p)
+                (pid,) = await asyncio.to_thread(children, p.served.proc.pid)
+                limits = Path(f"/proc/{pid}/limits").read_text()
+                (line,) = [x for x in limits.splitlines() if x.startswith("Max address space")]
+                assert line.split()[3:5] == [str(700 * 1024 * 1024)] * 2, line
+        run(go())
+    finally:
+        p.stop()
+    served = serve_play(tmp_path / "data")  # the real app, at the default limit, in the largest terminal
+    try:
+        async def real():
+            async with aiohttp.ClientSession() as session, Client(session, served.url) as c:
+                await c.send("resize", {"width": serve.MAX_COLUMNS, "height": serve.MAX_ROWS})
+                await c.drawn()
+                (pid,) = await asyncio.to_thread(children, served.proc.pid)
+                limits = Path(f"/proc/{pid}/limits").read_text()
+                assert str(serve.DEFAULT_APP_MEMORY_MB * 1024 * 1024) in limits
+                await c.keys("\r")
+                await c.drawn(more_than=1000)
+        run(real())
+    finally:
+        code, _out, err = served.stop()
+    assert code == 0 and "MemoryError" not in err and "Traceback" not in err
+
+
+def test_an_app_that_does_not_leave_after_sighup_is_asked_again_and_saves_before_it_ends(tmp_path):
+    """A real app whose loop cannot get to its SIGHUP in time (stopped here: SIGSTOP): the server waits
+    ``--stop-wait``, then sends SIGTERM and SIGCONT and waits again; the app saves the demonstration in
+    progress as abandoned. (It was killed after the first wait, and that save was lost.)"""
+    cmd = shlex.join([sys.executable, "-m", "bibr_tui", "play", "symmetric", "--method", "joint", "--seed", "1",
+                      "--data-dir", str(tmp_path)])
+    s = Served([sys.executable, "-m", "bibr_tui.serve", cmd, "--stop-wait", "2", "--term-wait", "40"])
+    try:
+        async def go():
+            async with aiohttp.ClientSession() as session, Client(session, s.url) as c:
+                await start_demonstration(c)
+                (pid,) = await asyncio.to_thread(children, s.proc.pid)
+                os.kill(pid, signal.SIGSTOP)
+            # the tab is closed: SIGHUP to a process that cannot act on it yet
+        run(go())
+        wait_for(lambda: any(r.get("stopped_by") for r in sessions(tmp_path)), timeout=40, what="the last save")
+    finally:
+        code, _out, err = s.stop()
+    assert code == 0
+    (rec,) = sessions(tmp_path)
+    # (of the two signals waiting for it, the app acts on the first it gets to and leaves)
+    assert rec["stopped_by"] in ("SIGHUP", "SIGTERM") and statuses(rec) == ["abandoned"]
+    assert "has not left 2 s after SIGHUP: SIGTERM, waiting 40 s more for its save" in err
+    assert "killed" not in err

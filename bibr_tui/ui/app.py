@@ -294,10 +294,25 @@ class BibrApp(App[None]):
 
     def _save_failed(self, exc: OSError) -> None:
         assert self.study is not None
-        screen = SaveFailedScreen(str(self.study.path), save_error_text(exc), retry_s=SAVE_RETRY_S,
-                                  suggestion=str(Path("~/bibr-tui-rescue").expanduser()))
+        kiosk = self.config.kiosk
+        screen = SaveFailedScreen(str(self.study.path), save_error_text(exc), retry_s=SAVE_RETRY_S, kiosk=kiosk,
+                                  suggestion="" if kiosk else str(Path("~/bibr-tui-rescue").expanduser()))
         self._save_screen = screen
+        self._tell_researcher(f"cannot save {self.study.path}: {save_error_text(exc).rstrip('.')}; the participant "
+                              f"was asked to call you, and saving is retried every {SAVE_RETRY_S:g} s")
         self.push_screen(screen)
+
+    def _tell_researcher(self, text: str) -> None:
+        """A served kiosk's message for the researcher, never on the participant's screen: on the app's stderr,
+        which ``bibr-tui serve`` passes on to its console line by line (bibr_tui/serve.py)."""
+        if not (self.config.kiosk and self.config.transport == "web"):
+            return
+        import os
+
+        try:
+            os.write(2, f"bibr-tui: {text}\n".encode("utf-8", "replace"))
+        except OSError:
+            pass
 
     def retry_save(self, *, auto: bool = False) -> bool:
         """Retry (the dialog's button, and every few seconds)."""
@@ -308,13 +323,15 @@ class BibrApp(App[None]):
         except OSError as exc:
             self._save_screen.failed(str(self.study.path), save_error_text(exc), auto=auto)
             return False
+        self._tell_researcher(f"saved {self.study.path} again, after {self._save_screen.attempts} failed attempts")
         self._saved()
         return True
 
     def save_elsewhere(self, folder: str) -> bool:
-        """Go on saving in ``folder`` (as a data dir: ``folder/sessions/<id>.json``); the record says it moved."""
-        if self.study is None or self._save_screen is None:
-            return True
+        """Go on saving in ``folder`` (as a data dir: ``folder/sessions/<id>.json``); the record says it moved.
+        Never in a kiosk: a participant does not choose the server's folders."""
+        if self.study is None or self._save_screen is None or self.config.kiosk:
+            return self.study is None or self._save_screen is None
         error = self._save_screen.error
         try:
             self.study.move_to(Path(folder), error=error)

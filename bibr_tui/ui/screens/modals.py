@@ -155,7 +155,11 @@ class SaveFailedScreen(ModalScreen[None]):
 
     The app retries by itself every ``retry_s`` seconds; Retry tries now; "Save elsewhere…" takes a folder
     (the session then goes on in ``FOLDER/sessions/``, and its record says it moved). The app dismisses
-    this screen once a save succeeded (:meth:`BibrApp.save_study`)."""
+    this screen once a save succeeded (:meth:`BibrApp.save_study`).
+
+    In a kiosk (a participant in a browser) it shows no path, no folder and no "Save elsewhere…": the
+    participant is asked to call the researcher, the retries go on, and the app tells the server's
+    console where and why the save failed."""
 
     BINDINGS = [
         Binding("r", "retry", "Retry"),
@@ -163,8 +167,9 @@ class SaveFailedScreen(ModalScreen[None]):
         Binding("escape", "hide_elsewhere", "Back", show=False),
     ]
 
-    def __init__(self, path: str, error: str, *, retry_s: float, suggestion: str):
+    def __init__(self, path: str, error: str, *, retry_s: float, suggestion: str, kiosk: bool = False):
         super().__init__()
+        self.kiosk = kiosk
         self.path = path
         self.error = error
         self.retry_s = retry_s
@@ -177,7 +182,23 @@ class SaveFailedScreen(ModalScreen[None]):
     def sentence(path: str, error: str) -> str:
         return f"bibr-tui cannot save {path}: {error.rstrip('.')}."
 
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        return not (self.kiosk and action in ("elsewhere", "hide_elsewhere"))
+
+    def _compose_kiosk(self) -> ComposeResult:
+        with VerticalScroll(id="card"):
+            yield Static(Text("The session could not be saved just now", style="bold"), id="card-title")
+            yield Static(Text(
+                "Please call the researcher.\n\nNothing is lost: everything you did is kept, and saving is tried "
+                f"again every {self.retry_s:g} s. The study goes on as soon as it is saved."), id="card-body")
+            yield Static(id="save-status", markup=False)
+            with Horizontal(id="card-buttons"):
+                yield Button("Retry (r)", id="retry", variant="primary")
+
     def compose(self) -> ComposeResult:
+        if self.kiosk:
+            yield from self._compose_kiosk()
+            return
         with VerticalScroll(id="card"):
             yield Static(Text("The session could not be saved", style="bold"), id="card-title")
             yield Static(Text(self.sentence(self.path, self.error)), id="save-error")
@@ -195,8 +216,9 @@ class SaveFailedScreen(ModalScreen[None]):
             yield Static(Text("Type a folder and press Enter (Esc: back).", style="italic"), id="save-folder-hint")
 
     def on_mount(self) -> None:
-        self.query_one("#save-folder").display = False
-        self.query_one("#save-folder-hint").display = False
+        if not self.kiosk:
+            self.query_one("#save-folder").display = False
+            self.query_one("#save-folder-hint").display = False
         self.set_interval(self.retry_s, self._auto_retry)
 
     def on_screen_resume(self) -> None:
@@ -218,6 +240,8 @@ class SaveFailedScreen(ModalScreen[None]):
         self.app.retry_save()
 
     def action_elsewhere(self) -> None:
+        if self.kiosk:
+            return
         box = self.query_one("#save-folder", Input)
         box.display = True
         hint = self.query_one("#save-folder-hint")
@@ -226,6 +250,8 @@ class SaveFailedScreen(ModalScreen[None]):
         self.call_after_refresh(hint.scroll_visible)
 
     def action_hide_elsewhere(self) -> None:
+        if self.kiosk:
+            return
         self.query_one("#save-folder").display = False
         self.query_one("#save-folder-hint").display = False
         self.query_one("#retry", Button).focus()
@@ -242,7 +268,8 @@ class SaveFailedScreen(ModalScreen[None]):
 
         self.attempts += 1
         self.path, self.error = path, error
-        self.query_one("#save-error", Static).update(Text(self.sentence(path, error)))
+        if not self.kiosk:
+            self.query_one("#save-error", Static).update(Text(self.sentence(path, error)))
         how = "automatic attempt" if auto else "attempt"
         self.query_one("#save-status", Static).update(
             Text(f"{how.capitalize()} {self.attempts} at {time.strftime('%H:%M:%S')} failed too.", style="yellow"))

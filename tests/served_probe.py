@@ -1,0 +1,34 @@
+"""A Textual app for tests/test_serve.py to serve: it writes every key and every terminal size it gets to
+the file named by its argument, one JSON line each, so a test sees what the server let through to a real
+Textual driver and parser."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from textual import events
+from textual.app import App, ComposeResult
+from textual.widgets import Static
+
+
+class Probe(App[None]):
+    def __init__(self, out: str):
+        super().__init__()
+        self.out = open(out, "a", buffering=1, encoding="utf-8")  # noqa: SIM115 - open for the app's life
+
+    def compose(self) -> ComposeResult:
+        yield Static("probe")
+
+    def _write(self, **what: object) -> None:
+        self.out.write(json.dumps(what) + "\n")
+
+    def on_resize(self, event: events.Resize) -> None:
+        self._write(size=[event.size.width, event.size.height])
+
+    def on_key(self, event: events.Key) -> None:
+        self._write(key=event.key)
+
+
+if __name__ == "__main__":
+    Probe(sys.argv[1]).run()
