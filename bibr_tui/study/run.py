@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import BibrError
+from bibr_tui.study import participants
 from bibr_tui.study.assignment import balanced_condition
 from bibr_tui.study.game import Game, ResumeError
 from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocols_dir, load_protocol
@@ -96,6 +97,9 @@ class StudyRun:
     def seed(self) -> int:
         return self.session.seed
 
+        #: a new session's participant claim (participants.claim): held from the re-entry check until the
+        #: first save has written the file, so two processes cannot both start the same participant
+        self._claim = None
     @property
     def condition(self) -> str:
         return self.session.condition
@@ -106,7 +110,7 @@ class StudyRun:
             condition: str | None = None, seed: int | None = None, tick_ms: float | None = None,
             time_limit_s: float = DEFAULT_TIME_LIMIT_S, simulated: bool = False,
             session_id: str | None = None, motion: str | None = None,
-            assigned_by: str | None = None) -> "StudyRun":
+            assigned_by: str | None = None, allow_repeat: bool = False) -> "StudyRun":
         """A new session of ``protocol``, not yet saved (the first save writes it and takes its lock).
 
         ``condition`` forces the condition (recorded as assignment "forced", or as ``assigned_by`` when
@@ -115,7 +119,14 @@ class StudyRun:
         ``motion`` puts every game in that motion model. Raises SessionExists when ``session_id`` is taken
         (a session file is never overwritten), and before the participant starts ConditionError,
         MapError, MotionError or BadTick when the condition, a map, the motion model or the tick cannot be
-        played (all BibrErrors)."""
+        played (all BibrErrors).
+
+        One participant, one condition (:mod:`bibr_tui.study.participants`): a participant id that has a
+        session in the data dir already raises ParticipantHasSession (ParticipantBusy while another process
+        is starting the same id), unless ``allow_repeat``: then ``settings.repeat_of`` names the earlier
+        sessions and, without ``condition``, the earlier session's condition is kept (assignment
+        "repeat"). Not for simulated sessions nor ``play``. The check holds the participant's claim until
+        the first save has written the file."""
         seed = int(seed) if seed is not None else secrets.randbits(31)
         pid = participant_id or new_participant_id()
         sid = session_id or new_session_id(pid)
@@ -126,6 +137,24 @@ class StudyRun:
             store.ensure()
             condition = balanced_condition(store.data_dir, protocol.name, protocol.conditions,
                                            participant=pid, session_id=sid)
+        held, prior = _participant_guard(protocol, store, pid, simulated=simulated, allow_repeat=allow_repeat)
+        try:
+            run = cls._new(protocol, store, pid, sid, seed, condition=condition, tick_ms=tick_ms,
+                           time_limit_s=time_limit_s, simulated=simulated, motion=motion, assigned_by=assigned_by,
+                           prior=prior)
+        except BaseException:
+            participants.release(held)
+            raise
+        run._claim = held
+        return run
+
+    @classmethod
+    def _new(cls, protocol: Protocol, store: SessionStore, pid: str, sid: str, seed: int, *, condition: str | None,
+             tick_ms: float | None, time_limit_s: float, simulated: bool, motion: str | None,
+             assigned_by: str | None, prior: list) -> "StudyRun":
+        """:meth:`new` once the participant may start (``prior``: the sessions an allowed repeat repeats)."""
+        if prior and condition is None:
+            condition, assigned_by = _repeat_condition(protocol, prior)
         condition = protocol.choose_condition(seed, condition)
         plan = with_motion(protocol.plan(seed, condition), motion)
         # Load every map now: a broken map, or one too large for its motion model, is an error before
@@ -153,6 +182,8 @@ class StudyRun:
     # --- resume -------------------------------------------------------------------
     @classmethod
     def resume(cls, store: SessionStore, session_id: str, protocol: Protocol | None = None) -> "StudyRun":
+        if prior:
+            session.settings["repeat_of"] = [p.session_id for p in prior]
         """Continue an unfinished session at its first unfinished demonstration (``protocol``: the one it
         ran, else read from where the record says). Raises ResumeError when the record cannot be
         continued with this protocol, SessionBusy when another process has it open."""
@@ -238,6 +269,9 @@ class StudyRun:
         if self._lock is None:
             self._lock = self.store.lock(self.session.session_id)
         path = self.store.save(self.session)
+        if self._claim is not None:  # the file is there: a second start of this participant now sees it
+            participants.release(self._claim)
+            self._claim = None
         if self._saved_dev is None:
             self._saved_dev = _folder_dev(folder)
         return path
@@ -336,6 +370,8 @@ class StudyRun:
     def close(self) -> None:
         """Let another process open this session (the lock also goes when the process dies)."""
         release_lock(self._lock)
+        participants.release(self._claim)
+        self._claim = None
 
     @property
     def lock_note(self) -> str | None:
@@ -361,6 +397,30 @@ class StudyRun:
                 steps=m.steps if m else None, turns=m.turns if m else None, bumps=m.bumps if m else None,
             ))
         return out
+
+
+def _participant_guard(protocol: Protocol, store: SessionStore, pid: str, *, simulated: bool,
+                       allow_repeat: bool) -> tuple[Any, list]:
+    """The participant's claim (held until the first save) and the earlier sessions an allowed repeat
+    repeats; ParticipantHasSession or ParticipantBusy (:mod:`bibr_tui.study.participants`). Neither
+    simulated sessions nor ``play`` are guarded."""
+    if simulated or not participants.is_study(protocol.name):
+        return None, []
+    held = participants.claim(store, pid)
+    try:
+        return held, participants.check_new_session(store.data_dir, pid, allow_repeat=allow_repeat)
+    except BaseException:
+        participants.release(held)
+        raise
+
+
+def _repeat_condition(protocol: Protocol, prior: list) -> tuple[str | None, str | None]:
+    """An allowed repeat keeps the participant's condition: that of their latest readable earlier session
+    when this protocol has it (then assignment "repeat"); else the protocol's rule chooses."""
+    for p in reversed(prior):
+        if p.condition is not None and p.condition in protocol.conditions and len(protocol.conditions) > 1:
+            return p.condition, "repeat"
+    return None, None
 
 
 def _worlds(plan: list[GameSpec]) -> list[World]:
