@@ -160,7 +160,9 @@ EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "gam
     _c("n_ticks", "int", "ticks", "ticks recorded (rows of `ticks` per block)", "§V-A"),
     _c("duration_ms", "float", "ms", "the last tick's t_ms (demonstration: its active time from the first "
        "movement key; rollout: the animation's schedule); empty without ticks"),
-    _c("n_keys", "int", "", "key presses logged (rows of `keys`); empty for rollouts"),
+    _c("n_keys", "int", "", "key presses logged (rows of `keys`, whatever their `outcome`); empty for rollouts"),
+    _c("n_keys_applied", "int", "", "key presses that set a block's heading (`outcome` `applied`); empty for "
+       "rollouts and for records older than the key log's `outcome`"),
     *_xy("start", "the position before the first tick"),
     *_xy("final", "the position after the last tick"),
     *_pair("steps", "int", "ticks", "steps: ticks at whose start the block was not home", "§V-A, Table I"),
@@ -211,11 +213,17 @@ KEYS = Table("keys", "one key press of a demonstration's raw key log",
     _SESSION_ID, _GAME, _ROUND, _EPISODE,
     _c("key_index", "int", "", "the press's number in the episode's log, from 0"),
     _c("t_ms", "float", "ms", "when the key was pressed, on the episode's time axis (from the first movement "
-       "key)"),
+       "key of a taught block; 0 before it; during a pause, the time at which the clock stands)"),
     _c("key", "string", "", "the key: `w a s d` (left block) or `up down left right` (arrow keys, right "
-       "block)", "§V-A"),
+       "block); another key by its name (`x`, `question_mark`, `escape`, `f5`)", "§V-A"),
     _c("block", "int", "", "the block the key steers (0 left, 1 right); empty for another key", "§V-A"),
-    _c("heading", "string", "", "the heading the key latches: `up`, `down`, `left`, `right`", "§V-A"),
+    _c("heading", "string", "", "the heading the key latches: `up`, `down`, `left`, `right`; empty for "
+       "another key", "§V-A"),
+    _c("outcome", "string", "", "what became of the press: `applied` (set the heading), `not_taught` (the "
+       "block follows its policy this round), `done` (the block is home), `paused`, `countdown` (held; "
+       "dropped, never applied later), `settle` (just after the previous demonstration), `autoplay`, "
+       "`command` (`p`, `r`, `?`, F1, Enter), `unknown`; empty in older records, whose log holds only "
+       "the taught blocks' movement keys", "§IV-B, §V-A"),
 ))
 
 SURVEY = Table("survey", "one answer of the exit survey: a game's difficulty rating or its comment",

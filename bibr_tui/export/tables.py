@@ -143,6 +143,7 @@ def _episode_rows(out: dict[str, list[Row]], ep: dict[str, Any], sid: str, g_no:
         "status": ep["status"], "motion": motion, "units": u, "n_ticks": len(ticks),
         "duration_ms": ticks[-1]["t_ms"] if ticks else None,
         "n_keys": None if is_rollout else len(keys or []),
+        "n_keys_applied": None if is_rollout else _applied(keys or []),
         "success": ep.get("success") if is_rollout else None,
         "success_rate": ep.get("success_rate") if is_rollout else None,
         "horizon": ep.get("horizon") if is_rollout else None,
@@ -173,5 +174,12 @@ def _episode_rows(out: dict[str, list[Row]], ep: dict[str, Any], sid: str, g_no:
         block, heading = KEYMAP.get(k["key"], (None, None))
         out["keys"].append({
             "session_id": sid, "game": g_no, "round": r_no, "episode": e_no, "key_index": k_no,
-            "t_ms": k["t_ms"], "key": k["key"], "block": block, "heading": heading,
+            "t_ms": k["t_ms"], "key": k["key"], "block": block, "heading": heading, "outcome": k.get("outcome"),
         })
+
+
+def _applied(keys: list[dict[str, Any]]) -> int | None:
+    """The presses that set a heading; None for a log from before outcomes were recorded."""
+    if any("outcome" not in k for k in keys):
+        return None
+    return sum(k["outcome"] == "applied" for k in keys)
