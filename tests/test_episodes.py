@@ -39,7 +39,7 @@ def test_a_tick_and_a_demonstration_are_recorded_as_documented():
         ],
         "final_positions": [[1, 2], [1, 5]],
         "metrics": {"steps": [2, 2], "turns": [1, 0], "bumps": [1, 0], "collisions": [0, 0]},
-        "keys": [{"t_ms": 0.0, "key": "d"}],
+        "keys": [{"t_ms": 0.0, "key": "d", "outcome": "applied"}],
         "tick_ms": 100,
         "late_ticks": 0,
     }
@@ -77,7 +77,7 @@ def test_a_record_reads_back_to_the_same_episode(model):
     assert check_replay(w, back) == []
     d = demo()
     again = Episode.from_json(json.loads(json.dumps(d.to_json(W))))
-    assert again.keys == [{"t_ms": 0.0, "key": "d"}] and again.extra == {"tick_ms": 100, "late_ticks": 0}
+    assert again.keys == [{"t_ms": 0.0, "key": "d", "outcome": "applied"}] and again.extra == {"tick_ms": 100, "late_ticks": 0}
 
 
 def test_replay_gives_the_positions_after_each_tick():

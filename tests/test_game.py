@@ -217,7 +217,7 @@ def test_a_full_round_asks_to_learn_and_a_complete_demonstration_needs_its_agent
     live.tick(100.0)
     with pytest.raises(ValueError, match="complete only when"):
         live.finish("complete")
-    assert live.press("left", 10.0) is False, "in round 3 of BIBR the right agent's keys are not the person's"
+    assert live.press("left", 10.0) == "not_taught", "in round 3 of BIBR the right agent's keys are not the person's"
     g.add_demonstration(live.finish("abandoned"))
     with pytest.raises(ValueError, match="^not a demonstration$"):
         g.add_demonstration(g.rounds[0].rollout)
@@ -286,7 +286,7 @@ def test_a_scripted_demonstration_keeps_the_time_limit_and_the_tick_schedule(lim
     ep = scripted_demonstration(g, seed=0, tick_ms=100.0, time_limit_s=limit_s)
     assert ep.status == status and len(ep.ticks) == ticks
     assert [t.t_ms for t in ep.ticks] == [100.0 * (k + 1) for k in range(ticks)]
-    assert ep.keys == [{"t_ms": 0.0, "key": "d"}]
+    assert ep.keys == [{"t_ms": 0.0, "key": "d", "outcome": "applied"}]
     assert ep.extra == {"tick_ms": 100.0, "late_ticks": 0}
     assert [t.actions[0] for t in ep.ticks] == ["right"] * ticks
 
@@ -304,14 +304,16 @@ def test_play_game_saves_after_every_demonstration_and_every_rollout():
 
 def test_the_clock_of_a_demonstration_starts_at_its_first_movement_key():
     """LiveDemonstration: the first key accepted is logged at 0 ms whatever the caller's clock says;
-    later keys keep their time. press() says whether the key was the person's."""
+    later keys keep their time. press() says what became of the key (the other block's is logged too)."""
     w = make_world(LANES, "cells")
     g = Game(w, "bibr", label="x", seed=1, index=1, settings=SMALL)
     live = g.new_demonstration()
-    assert live.press("left", 500.0) is False, "agent 1 is not demonstrated in round 1: ignored"
-    assert live.press("d", 740.0) is True
-    assert live.press("s", 790.0) is True
-    assert live.recorder.keys == [{"t_ms": 0.0, "key": "d"}, {"t_ms": 790.0, "key": "s"}]
+    assert live.press("left", 500.0) == "not_taught", "agent 1 is not demonstrated in round 1: not applied"
+    assert live.press("d", 740.0) == "applied"
+    assert live.press("s", 790.0) == "applied"
+    assert live.recorder.keys == [{"t_ms": 0.0, "key": "left", "outcome": "not_taught"},
+                                  {"t_ms": 0.0, "key": "d", "outcome": "applied"},
+                                  {"t_ms": 790.0, "key": "s", "outcome": "applied"}]
     assert live.headings == ["down", None]
 
 

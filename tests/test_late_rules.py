@@ -206,4 +206,4 @@ def test_a_demonstrator_with_no_way_home_starts_the_clock_and_times_out():
     ep = scripted_demonstration(g, seed=0, tick_ms=100.0, time_limit_s=0.3)
     assert ep.status == "timed_out"
     assert [t.t_ms for t in ep.ticks] == [100.0, 200.0, 300.0]
-    assert ep.keys == [{"t_ms": 0.0, "key": "w"}]
+    assert ep.keys == [{"t_ms": 0.0, "key": "w", "outcome": "applied"}]

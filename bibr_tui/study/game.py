@@ -133,7 +133,13 @@ class LiveDemonstration:
     The person's key sets the heading of the agent it belongs to; every tick,
     each agent moves one cell in its latched heading (§V-A: constant speed).
     Several keys inside one tick: the last one per agent wins. The clock
-    (``t_ms``) starts at the first movement key.
+    (``t_ms``) starts at the first movement key of a demonstrated agent.
+
+    The key log keeps every key press the game is told of, with its outcome
+    (:data:`~bibr_tui.world.episode.KEY_OUTCOMES`): :meth:`press` for a movement
+    key the game listens to, :meth:`note` for one it holds back or does not use.
+    A press before the clock starts is logged at 0 ms (the log's order keeps the
+    sequence).
     """
 
     def __init__(self, game: "Game"):
@@ -153,18 +159,27 @@ class LiveDemonstration:
     def ticks(self) -> list[Tick]:
         return self.recorder.ticks
 
-    def press(self, key: str, t_ms: float) -> bool:
-        """A movement key. Returns False (ignored) for the automatic agent's keys."""
+    def press(self, key: str, t_ms: float) -> str:
+        """A movement key while the game listens: logged, and its outcome returned — ``applied`` (the
+        heading is latched), ``not_taught`` (the block follows its policy this round) or ``done`` (the
+        block is home). The first key of a demonstrated block starts the clock."""
         agent, action = KEYMAP[key]
-        if agent not in self.demonstrated:
-            return False
-        if not self.started:
+        taught = agent in self.demonstrated
+        if taught and not self.started:
             self.started = True
             t_ms = 0.0
-        self.recorder.log_key(t_ms, key)
-        if not self.recorder.done(agent):
+        outcome = "not_taught" if not taught else "done" if self.recorder.done(agent) else "applied"
+        self.recorder.log_key(t_ms if self.started else 0.0, key, outcome)
+        if outcome == "applied":
             self.headings[agent] = action
-        return True
+        return outcome
+
+    def note(self, key: str, t_ms: float, outcome: str) -> None:
+        """A key press that moves nothing (``outcome``: ``paused``, ``countdown``, ``settle``, ``autoplay``,
+        ``command``, ``unknown``): logged only, under :func:`key_log_name`."""
+        if outcome in ("applied", "not_taught", "done"):
+            raise ValueError(f"a key with outcome {outcome!r} goes through press()")
+        self.recorder.log_key(t_ms if self.started else 0.0, key_log_name(key), outcome)
 
     def set_heading(self, agent: int, action: str, t_ms: float) -> None:
         """Latch a heading as the key for it would (used by scripted participants)."""
@@ -187,6 +202,18 @@ class LiveDemonstration:
         if status == "complete" and not self.finished:
             raise ValueError("a demonstration is complete only when its demonstrated agents are done")
         return self.recorder.finish(status, extra=extra)
+
+
+#: the longest key name the key log keeps (Textual's names are at most a dozen characters)
+KEY_NAME_MAX = 32
+
+
+def key_log_name(key: str) -> str:
+    """A key's name as the key log keeps it: as given when it is printable text, else escaped to ASCII
+    (``\\x1b``, ``\\ud800``: a lone surrogate, which a browser can send, could not be written as UTF-8
+    and would make every save of the session fail), at most :data:`KEY_NAME_MAX` characters."""
+    name = key if key.isprintable() else key.encode("unicode_escape").decode("ascii")
+    return name[:KEY_NAME_MAX]
 
 
 class ResumeError(BibrError, ValueError):

@@ -32,6 +32,14 @@ from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import ACTIONS, Actions, Positions, World, as_world
 
 CONTROLLERS = ("human", "policy", "arbitrary", "hold", "done")
+#: what became of a key press of a demonstration (docs/data-format.md, ``keys``): it set its block's
+#: heading; or it did not, because its block follows its policy this round (BIBR), is already home, the
+#: game was held (paused: ``p``, a resize or a too small terminal, a dialog, the focus lost, a stall) or
+#: counting down to go on, the previous demonstration had just ended (a held key must not start the
+#: next), the scripted demonstrator had the keys (``--autoplay``); or it was a command of the game
+#: screen (``p``, ``r``, ``?``, F1, Enter) or a key the game does not use
+KEY_OUTCOMES = ("applied", "not_taught", "done", "paused", "countdown", "settle", "autoplay", "command",
+                "unknown")
 DEMO_STATUSES = ("complete", "abandoned", "timed_out")
 ROLLOUT_STATUSES = ("success", "failure")
 
@@ -136,7 +144,7 @@ class Episode:
     ticks: list[Tick]
     final_positions: Positions
     metrics: Metrics
-    keys: list[dict[str, Any]] | None = None  # demonstrations: raw key log [{t_ms, key}]
+    keys: list[dict[str, Any]] | None = None  # demonstrations: raw key log [{t_ms, key, outcome}]
     horizon: int | None = None  # rollouts
     end_reason: str | None = None  # rollouts: "success" | "loop" | "horizon"
     extra: dict[str, Any] = field(default_factory=dict)
@@ -253,8 +261,11 @@ class EpisodeRecorder:
         self.positions = result.positions
         return t
 
-    def log_key(self, t_ms: float, key: str) -> None:
-        self.keys.append({"t_ms": t_ms, "key": key})
+    def log_key(self, t_ms: float, key: str, outcome: str = "applied") -> None:
+        """One entry of the key log: a key press and what became of it (one of :data:`KEY_OUTCOMES`)."""
+        if outcome not in KEY_OUTCOMES:
+            raise ValueError(f"unknown key outcome {outcome!r}")
+        self.keys.append({"t_ms": t_ms, "key": key, "outcome": outcome})
 
     def finish(self, status: str, *, horizon: int | None = None, end_reason: str | None = None,
                extra: dict[str, Any] | None = None, loop_start: int | None = None) -> Episode:

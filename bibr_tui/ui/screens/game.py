@@ -248,28 +248,57 @@ class GameScreen(Screen[Game]):
             self.set_timer(AUTOPLAY_START_S, self._autopilot_start)
 
     def on_key(self, event: events.Key) -> None:
+        """Every key that reaches the screen while a demonstration is on it goes into its key log (with
+        what became of it), except Ctrl combinations: the app's shortcuts (Ctrl+Q quits, recorded as
+        the session's stop) and the terminal's or browser's own, not play. Other keys go on to the
+        bindings (``p``, ``r``, …) after they are logged."""
         key = movement_key(event.key)
         if key is None:
+            if "ctrl+" not in event.key:
+                self._note(event.key, "command" if event.key in COMMAND_KEYS else "unknown")
             return
         event.stop()
         event.prevent_default()
         if self.autoplay:
-            return  # autoplay: the scripted demonstrator has the keys
+            self._note(key, "autoplay")  # autoplay: the scripted demonstrator has the keys
+            return
         self._move_key(key)
 
-    def _move_key(self, key: str) -> None:
-        if self.phase not in (Phase.READY, Phase.RUNNING) or self.live is None or self._too_small:
-            return
+    def _key_ms(self) -> float:
+        """A key's time on the demonstration's axis: active time (it stands still while paused)."""
+        return self.ticker.now_ms() if self.phase == Phase.RUNNING else 0.0
+
+    def _note(self, key: str, outcome: str) -> None:
+        if self.phase in (Phase.READY, Phase.RUNNING) and self.live is not None:
+            self.live.note(key, self._key_ms(), outcome)
+
+    def _held(self) -> str | None:
+        """Why a movement key pressed now does not reach the blocks (None: it does). Held keys are
+        dropped, never kept for later: a pause or countdown ends with the headings it began with."""
+        if self._too_small:
+            return "paused"
+        if self.paused_by == "countdown":
+            return "countdown"
+        if self.paused_by is not None or self.ticker.paused:
+            return "paused"
         if not self.manual and not self.autoplay and time.monotonic() < self._settle_until:
+            return "settle"
+        return None
+
+    def _move_key(self, key: str) -> None:
+        live = self.live
+        if self.phase not in (Phase.READY, Phase.RUNNING) or live is None:
             return
-        t_ms = self.ticker.now_ms() if self.phase == Phase.RUNNING else 0.0
-        if not self.live.press(key, t_ms):
+        held = self._held()
+        if held is not None:
+            live.note(key, self._key_ms(), held)
+            return
+        if live.press(key, self._key_ms()) == "not_taught":
             now = time.monotonic()
             if now - self._last_hint > 2.0:
                 self._last_hint = now
-                self.notify(texts.wrong_block_hint(self.live.demonstrated[0]), timeout=2, markup=False)
-            return
-        if self.phase == Phase.READY:
+                self.notify(texts.wrong_block_hint(live.demonstrated[0]), timeout=2, markup=False)
+        if self.phase == Phase.READY and live.started:
             self.phase = Phase.RUNNING
             self._message("")
             self.ticker.start()
@@ -558,3 +587,7 @@ class GameScreen(Screen[Game]):
             self.ticker.stop()
             return True
         return False
+
+
+#: keys of the game screen's own commands (pause, restart, help, skip): logged as ``command``
+COMMAND_KEYS = frozenset(key for b in GameScreen.BINDINGS for key in b.key.split(","))

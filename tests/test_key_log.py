@@ -1,0 +1,292 @@
+"""The key log is complete (issue 21, item 2): every key press that reaches the game screen during a
+demonstration is logged with what became of it (docs/data-format.md, ``keys``), and a key pressed
+during a pause or a countdown is never applied when it ends. Through the real app with Pilot: the
+manual clock, and the real clock where the countdown needs it (the manual clock's is immediate)."""
+
+from __future__ import annotations
+
+import asyncio
+import csv
+import json
+from importlib.resources import files
+from pathlib import Path
+
+import pytest
+
+from bibr_tui.cli import main
+from bibr_tui.study.game import Game
+from bibr_tui.study.protocol import parse_protocol, play
+from bibr_tui.study.records import SessionStore
+from bibr_tui.study.simulate import NoiseModel, simulate
+from bibr_tui.ui.maze import MazeView
+from bibr_tui.ui.replay_app import ReplayApp
+from bibr_tui.ui.screens import game as game_module
+from bibr_tui.ui.screens.replay import ReplayScreen, episodes_of, find_episode
+from bibr_tui.world.episode import KEY_OUTCOMES, Episode, check_replay
+from bibr_tui.world.motion import make_world, world_for_record
+from builders import LANES, session_files
+from helpers import make_app
+from ui_driver import game_screen, press, settle
+
+
+def play_app(data_dir, method: str, **kw):
+    """``bibr-tui play symmetric --method METHOD``, seed 3."""
+    return make_app(protocol=play("symmetric", method), data_dir=data_dir, seed=3, condition=method,
+                    skip_welcome=True, participant="keys", **kw)
+
+
+async def start(pilot, app):
+    """From the instructions through the round card to a demonstration waiting for its first key."""
+    await pilot.pause()
+    await pilot.press("enter")  # instructions
+    await pilot.pause()
+    await pilot.press("enter")  # round card
+    await pilot.pause()
+    screen = game_screen(app)
+    assert screen.phase == "ready"
+    return screen
+
+
+def logged(live) -> list[tuple[float, str, str]]:
+    return [(k["t_ms"], k["key"], k["outcome"]) for k in live.recorder.keys]
+
+
+async def until(condition, what: str) -> None:
+    """Wait for ``condition`` on the real clock (bounded: a broken app fails, it does not hang)."""
+    for _ in range(4000):
+        if condition():
+            return
+        await asyncio.sleep(0.005)
+    raise AssertionError(f"never: {what}")
+
+
+def first_demonstration(data_dir) -> dict:
+    return json.loads(session_files(data_dir)[0].read_text())["games"][0]["rounds"][0]["demonstrations"][0]
+
+
+async def test_bibr_round_1_keys_of_the_other_block_are_logged_as_not_taught(data_dir, session_validator):
+    app = play_app(data_dir, "bibr")
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["left", "up"])  # before the clock starts: logged at 0 ms
+        assert screen.phase == "ready" and screen.live.headings == [None, None]
+        await press(pilot, app, ["d"])
+        app.advance(2)
+        await press(pilot, app, ["down"])
+        app.advance(1)
+        assert screen.live.headings == ["right", None]
+        assert logged(screen.live) == [(0.0, "left", "not_taught"), (0.0, "up", "not_taught"),
+                                       (0.0, "d", "applied"), (40.0, "down", "not_taught")]
+        await pilot.press("r")  # the partial demonstration is saved as abandoned, its key log with it
+        await settle(pilot, app)
+    demo = first_demonstration(data_dir)
+    assert [k["outcome"] for k in demo["keys"]] == ["not_taught", "not_taught", "applied", "not_taught", "command"]
+    assert demo["keys"][-1] == {"t_ms": 60.0, "key": "r", "outcome": "command"}
+    session_validator.validate(json.loads(session_files(data_dir)[0].read_text()))
+
+
+async def test_a_key_during_a_pause_is_logged_as_paused_and_not_applied_when_it_ends(data_dir):
+    app = play_app(data_dir, "joint")
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["d", "left"])
+        app.advance(2)
+        await pilot.press("p")
+        assert screen.paused_by == "user"
+        await press(pilot, app, ["s", "up"])  # a turn for each block while paused
+        await pilot.press("p")  # resume (the manual clock's countdown is immediate)
+        assert screen.paused_by is None
+        app.advance(3)
+        live = screen.live
+        assert live.headings == ["right", "left"], "the headings are those from before the pause"
+        assert [t.actions for t in live.ticks] == [("right", "left")] * 5
+        assert logged(live) == [(0.0, "d", "applied"), (0.0, "left", "applied"), (40.0, "p", "command"),
+                                (40.0, "s", "paused"), (40.0, "up", "paused"), (40.0, "p", "command")]
+
+
+async def test_a_too_small_terminal_holds_the_keys_too(data_dir):
+    app = play_app(data_dir, "joint")
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["d"])
+        app.advance(1)
+        await pilot.resize_terminal(50, 15)
+        await pilot.pause()
+        await press(pilot, app, ["s"])
+        await pilot.resize_terminal(80, 24)
+        await pilot.pause()
+        app.advance(1)
+        assert screen.live.headings == ["right", None]
+        assert logged(screen.live)[-1] == (20.0, "s", "paused")
+
+
+@pytest.mark.parametrize("cause", ["p", "stall"])
+async def test_a_key_during_the_countdown_is_logged_and_not_applied_when_it_ends(data_dir, monkeypatch, cause):
+    """The real clock (the countdown of ``p`` and of a stall are the same). The stall is made as the
+    ticker makes one — it pauses itself and calls ``on_stall`` (tests/test_stalls.py blocks the loop
+    for a real one)."""
+    monkeypatch.setattr(game_module, "COUNTDOWN_STEP_S", 0.15)
+    app = play_app(data_dir, "joint", manual_clock=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["d", "left"])
+        await until(lambda: len(screen.live.ticks) >= 2, "two ticks")
+        if cause == "p":
+            await pilot.press("p")
+            await pilot.press("p")
+        else:
+            screen.ticker.pause()
+            screen._on_stall(screen.ticker.now_ms(), 150.0)
+        assert screen.paused_by == "countdown" and screen.ticker.paused
+        at = len(screen.live.ticks)
+        await press(pilot, app, ["s", "up"])
+        await until(lambda: screen.paused_by is None, "the countdown ends")
+        await until(lambda: len(screen.live.ticks) >= at + 2, "two ticks after the countdown")
+        live = screen.live
+        assert live.headings == ["right", "left"], "the headings are those from before the countdown"
+        assert {t.actions for t in live.ticks} == {("right", "left")}
+        held = [k for k in live.recorder.keys if k["key"] in ("s", "up")]
+        assert [k["outcome"] for k in held] == ["countdown", "countdown"]
+        await pilot.press("r")
+        await settle(pilot, app)
+
+
+async def test_a_key_just_after_a_demonstration_is_logged_as_settle(data_dir, monkeypatch):
+    monkeypatch.setattr(game_module, "SETTLE_S", 60.0)  # (0.6 s in the app: long enough for any machine here)
+    app = play_app(data_dir, "joint", manual_clock=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["d"])
+        await pilot.press("r")
+        await settle(pilot, app)
+        assert screen.phase == "ready"
+        await press(pilot, app, ["s"])
+        assert screen.phase == "ready" and screen.live.headings == [None, None]
+        assert logged(screen.live) == [(0.0, "s", "settle")]
+
+
+async def test_other_keys_are_logged_by_name_and_ctrl_shortcuts_are_not(data_dir, session_validator):
+    app = play_app(data_dir, "joint")
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["x", "ctrl+y"])
+        await press(pilot, app, ["d"])
+        app.advance(1)
+        # a lone surrogate (a browser can send one) would make the file unwritable as UTF-8: escaped
+        await press(pilot, app, ["escape", "tab", "f5", "\ud800", "ctrl+z"])
+        assert logged(screen.live) == [(0.0, "x", "unknown"), (0.0, "d", "applied"), (20.0, "escape", "unknown"),
+                                       (20.0, "tab", "unknown"), (20.0, "f5", "unknown"),
+                                       (20.0, "\\ud800", "unknown")]
+        assert screen.live.headings == ["right", None]
+        await pilot.press("r")
+        await settle(pilot, app)
+    rec = json.loads(session_files(data_dir)[0].read_text(encoding="utf-8"))
+    session_validator.validate(rec)
+    assert [k["key"] for k in rec["games"][0]["rounds"][0]["demonstrations"][0]["keys"]] == [
+        "x", "d", "escape", "tab", "f5", "\\ud800", "r"]
+
+
+async def test_the_help_key_is_logged_as_a_command(data_dir):
+    app = play_app(data_dir, "joint")
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["d"])
+        app.advance(1)
+        await pilot.press("question_mark")
+        assert app.screen is not screen and screen.paused_by == "modal"
+        await pilot.press("escape")  # closes the help, on the help screen: not the game's key
+        await pilot.pause()
+        assert app.screen is screen
+        assert logged(screen.live) == [(0.0, "d", "applied"), (20.0, "question_mark", "command")]
+
+
+def test_a_key_of_a_block_already_home_is_logged_as_done():
+    """Core: joint on LANES (cells), the left block home after 4 ticks right."""
+    g = Game(make_world(LANES, "cells"), "joint", label="x", seed=1, index=1)
+    live = g.new_demonstration()
+    assert live.press("d", 0.0) == "applied"
+    for k in range(1, 5):
+        live.tick(100.0 * k)
+    assert live.recorder.done(0)
+    assert live.press("s", 450.0) == "done"
+    assert live.headings[0] == "right" and live.recorder.keys[-1] == {"t_ms": 450.0, "key": "s", "outcome": "done"}
+    with pytest.raises(ValueError, match="press"):
+        live.note("d", 460.0, "applied")
+
+
+def test_the_schema_names_every_outcome():
+    schema = json.loads(files("bibr_tui").joinpath("schema/session.schema.json").read_text())
+    keys = schema["$defs"]["demonstration"]["properties"]["keys"]
+    assert tuple(keys["items"]["properties"]["outcome"]["enum"]) == KEY_OUTCOMES
+
+
+# --- records from before the outcome -----------------------------------------------------------------
+
+SMALL = """
+name = "small"
+conditions = ["bibr", "joint"]
+[defaults]
+demos_per_round = 2
+max_rounds = 1
+[[games]]
+label = "one"
+map = "pilot"
+"""
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, encoding="utf-8", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture()
+def old_and_new(tmp_path) -> tuple[Path, dict, dict]:
+    """A simulated session as this version writes it, and a copy without ``outcome`` (an older record)."""
+    store = SessionStore(tmp_path / "data")
+    [path] = simulate(parse_protocol(SMALL, "<protocol>"), store, participants=1, seed=2, noise=NoiseModel(),
+                      condition="bibr")
+    new = json.loads(Path(path).read_text())
+    old = json.loads(Path(path).read_text())
+    old.update(session_id="old_20250101T000000Z_abcdef", participant_id="old")
+    for g in old["games"]:
+        for r in g["rounds"]:
+            for d in r["demonstrations"]:
+                for k in d["keys"]:
+                    k.pop("outcome", None)
+    (store.sessions_dir / f"{old['session_id']}.json").write_text(json.dumps(old), encoding="utf-8")
+    return store.data_dir, old, new
+
+
+def test_export_carries_the_outcome_and_an_older_record_exports_without_it(old_and_new, tmp_path, session_validator):
+    data, old, new = old_and_new
+    session_validator.validate(old)
+    assert main(["export", str(tmp_path / "out"), "--data-dir", str(data), "--include-simulated"]) == 0
+    keys = read_csv(tmp_path / "out" / "keys.csv")
+    by_session = {sid: [k for k in keys if k["session_id"] == sid] for sid in (old["session_id"], new["session_id"])}
+    n_new = sum(len(d["keys"]) for g in new["games"] for r in g["rounds"] for d in r["demonstrations"])
+    assert len(by_session[old["session_id"]]) == len(by_session[new["session_id"]]) == n_new > 0
+    assert {k["outcome"] for k in by_session[old["session_id"]]} == {""}, "an older record: no outcome"
+    assert {k["outcome"] for k in by_session[new["session_id"]]} == {"applied"}
+    episodes = [e for e in read_csv(tmp_path / "out" / "episodes.csv") if e["kind"] == "demonstration"]
+    assert {e["n_keys_applied"] for e in episodes if e["session_id"] == old["session_id"]} == {""}
+    assert all(e["n_keys_applied"] == e["n_keys"] for e in episodes if e["session_id"] == new["session_id"])
+
+
+async def test_an_older_record_replays_tick_for_tick(old_and_new):
+    _, old, _ = old_and_new
+    refs = [ref for ref in episodes_of(old) if ref.kind == "demonstration"]
+    for ref in refs:
+        game, _rnd, _n, ep = find_episode(old, ref.game, ref.round, ref.episode)
+        assert check_replay(world_for_record(game), Episode.from_json(ep)) == []
+    ref = refs[0]
+    game, _rnd, _n, ep = find_episode(old, ref.game, ref.round, ref.episode)
+    episode = Episode.from_json(ep)
+    app = ReplayApp(old, game=ref.game, round=ref.round, episode=ref.episode, manual_clock=True)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        assert isinstance(screen, ReplayScreen)
+        for k in range(1, len(episode.ticks) + 1):
+            screen.action_step(1)
+            expected = episode.ticks[k].positions if k < len(episode.ticks) else episode.final_positions
+            assert screen.frame == k and screen.query_one(MazeView).positions == expected, k
