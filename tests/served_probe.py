@@ -1,10 +1,11 @@
 """A Textual app for tests/test_serve.py to serve: it writes every key and every terminal size it gets to
 the file named by its argument, one JSON line each, so a test sees what the server let through to a real
-Textual driver and parser."""
+Textual driver and parser; ``!`` writes a line on its stderr."""
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 from textual import events
@@ -28,6 +29,8 @@ class Probe(App[None]):
 
     def on_key(self, event: events.Key) -> None:
         self._write(key=event.key)
+        if event.key == "exclamation_mark":  # a message for the researcher, as a kiosk app's failed save
+            os.write(2, b"probe: a line on stderr \x1b[2J while the app runs\n")
 
 
 if __name__ == "__main__":

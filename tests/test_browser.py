@@ -211,3 +211,51 @@ def test_a_participant_plays_a_practice_demonstration_in_chromium_and_a_closed_t
     print(f"browser test: demonstration 1 {len(first['ticks'])} ticks, demonstration 2 abandoned after "
           f"{len(demos[1]['ticks'])} ticks; kiosk flags in this build: "
           f"{sorted(flags & {'--kiosk', '--transport'}) or 'none'}; screenshots in {shots}")
+
+
+@pytest.fixture
+def one_place_server(tmp_path):
+    data = tmp_path / "data"
+    proc = subprocess.Popen([sys.executable, "-m", "bibr_tui", "serve", "--port", "0", "--data-dir", str(data),
+                             "--max-sessions", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    line = proc.stdout.readline()
+    m = re.search(r"http://[^/\s]+/", line)
+    assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
+    yield m.group(0)
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, (out, err)
+    assert "Traceback" not in out + err, out + err
+    assert "a connection was told the study is full (--max-sessions 1)" in err
+
+
+BEFOREUNLOAD = ("const e = new Event('beforeunload', {cancelable: true}); window.dispatchEvent(e); "
+                "return e.defaultPrevented;")
+
+
+def test_the_page_asks_before_closing_a_running_session_and_says_when_the_study_is_full(one_place_server, browser):
+    """The page's beforeunload handler, with the page's real websocket: it asks (the event's default is
+    prevented) while a session runs, and not on a page without one. (Headless Chromium shows no dialog, so
+    the handler is run through a dispatched event.) A second tab over ``--max-sessions 1`` gets the study-full
+    page; a socket the page opens while the study is full closes with 1013 and the page says it is full."""
+    url = one_place_server
+    browser.get(url)
+    body = browser.find_element(By.TAG_NAME, "body")
+    wait_for(lambda: "-first-byte" in body.get_attribute("class"), 30, "the first frame")
+    ActionChains(browser).send_keys(Keys.TAB).perform()  # the participant has touched the page
+    assert browser.execute_script(BEFOREUNLOAD) is True, "no question before closing a running session"
+    assert not browser.find_element(By.CSS_SELECTOR, ".notice.full").is_displayed()
+
+    browser.switch_to.new_window("tab")
+    browser.get(url)
+    full = browser.find_element(By.CSS_SELECTOR, ".notice.full")
+    assert full.is_displayed() and "The study is full" in full.text
+    assert not browser.find_element(By.CSS_SELECTOR, ".notice.starting").is_displayed()
+    assert browser.execute_script(BEFOREUNLOAD) is False, "a page without a session asks nothing"
+    # the websocket's answer when full: 1013, and the page shows it
+    browser.execute_script("document.body.classList.remove('-full');"
+                           "const u = new URL('ws', document.baseURI); u.protocol = 'ws:'; new WebSocket(u.href);")
+    wait_for(lambda: browser.find_element(By.CSS_SELECTOR, ".notice.full").is_displayed(), 10,
+             "the study-full notice after close code 1013")

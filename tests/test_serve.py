@@ -662,3 +662,35 @@ def test_an_app_that_does_not_leave_after_sighup_is_asked_again_and_saves_before
     assert rec["stopped_by"] in ("SIGHUP", "SIGTERM") and statuses(rec) == ["abandoned"]
     assert "has not left 2 s after SIGHUP: SIGTERM, waiting 40 s more for its save" in err
     assert "killed" not in err
+
+
+def test_the_apps_stderr_reaches_the_servers_console_while_the_app_runs(tmp_path):
+    """A served kiosk app tells the researcher of a failed save on its stderr (tests/test_kiosk.py): the line
+    is on the server's console at once, marked with the app's pid, control characters made visible
+    (textual-serve kept an app's stderr until the app had ended, then printed it on stdout)."""
+    log = tmp_path / "probe.jsonl"
+    console = tmp_path / "console.txt"
+    cmd = shlex.join([sys.executable, str(PROBE), str(log)])
+    with console.open("w") as sink:
+        proc = subprocess.Popen([sys.executable, "-m", "bibr_tui.serve", cmd], stdout=subprocess.PIPE, stderr=sink,
+                                text=True, env=ENV)
+    try:
+        url = re.search(r"http://\S+/", proc.stdout.readline()).group(0)
+
+        async def go():
+            async with aiohttp.ClientSession() as session, Client(session, url) as c:
+                await c.send("resize", {"width": 80, "height": 24})
+                await c.drawn(more_than=100)
+                await c.keys("!")
+                deadline = time.monotonic() + 20
+                while "probe: a line on stderr" not in console.read_text():
+                    assert time.monotonic() < deadline, console.read_text()
+                    await asyncio.sleep(0.05)
+                (pid,) = await asyncio.to_thread(children, proc.pid)
+                assert not c.closed
+                return pid
+        pid = run(go())
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=40)
+    assert f"bibr-tui serve: app {pid}: probe: a line on stderr \\x1b[2J while the app runs" in console.read_text()
