@@ -155,7 +155,8 @@ def _app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
     return AppConfig(protocol=protocol, data_dir=data_dir, participant=args.participant, condition=args.condition,
                      seed=args.seed, tick_ms=args.tick_ms, motion=args.motion,
                      time_limit_s=args.time_limit or DEFAULT_TIME_LIMIT_S, theme=args.theme,
-                     skip_welcome=skip_welcome, kiosk=args.kiosk, transport=args.transport)
+                     skip_welcome=skip_welcome, kiosk=args.kiosk, transport=args.transport,
+                     allow_repeat=getattr(args, "allow_repeat", False))
 
 
 def _run_app(config) -> int:
@@ -250,7 +251,23 @@ def cmd_study(args: argparse.Namespace) -> int:
         raise UserError(f"--condition {args.condition} does not fit protocol {protocol.name!r} "
                         f"(conditions: {', '.join(protocol.conditions)})")
     _check_worlds(protocol, args.motion)
+    if args.participant is not None and not args.allow_repeat:
+        _refuse_repeat(args, protocol)
     return _run_app(_app_config(args, protocol, skip_welcome=False))
+
+
+def _refuse_repeat(args: argparse.Namespace, protocol) -> None:
+    """``study --participant P`` of an id that has a session already: one line naming it and how to resume it
+    (ParticipantHasSession, exit 2), before any screen; the app checks again when the session starts."""
+    from bibr_tui.study.participants import check_new_session, is_study
+    from bibr_tui.study.records import resolve_data_dir, validate_participant_id
+
+    try:
+        validate_participant_id(args.participant)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    if is_study(protocol.name):
+        check_new_session(resolve_data_dir(args.data_dir), args.participant)
 
 
 def cmd_protocols(args: argparse.Namespace) -> int:
@@ -362,6 +379,27 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sessions(args: argparse.Namespace) -> int:
+    """The sessions of the data dir (bibr_tui/study/session_list.py); a bad file is named and skipped."""
+    from bibr_tui.safe_io import terminal_safe
+    from bibr_tui.study import session_list
+    from bibr_tui.study.records import resolve_data_dir
+
+    data_dir = resolve_data_dir(args.data_dir)
+    if not data_dir.is_dir():
+        raise UserError(f"no data dir {data_dir}")
+    rows, skipped = session_list.list_sessions(data_dir)
+    if args.format == "json":
+        print(session_list.format_json(rows, skipped, data_dir))
+    elif args.format == "csv":
+        sys.stdout.write(session_list.format_csv(rows))
+    else:
+        sys.stdout.write(session_list.format_text(rows, data_dir))
+    for path, why in skipped:
+        print(f"{PROG}: skipped {terminal_safe(path)}: {terminal_safe(why)}", file=sys.stderr)
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     from bibr_tui.export.command import run
 
@@ -469,6 +507,10 @@ def _add_study_parser(sub) -> None:
                          help="a bundled protocol (factorial, pilot; see 'bibr-tui protocols') or a TOML file "
                               "(default: factorial)")
     p_study.add_argument("--resume", metavar="SESSION_ID", help="continue an unfinished session of the data dir")
+    p_study.add_argument("--allow-repeat", action="store_true",
+                         help="let a participant id that has a session in the data dir start another (refused "
+                              "otherwise: one participant, one condition); the new session records the sessions "
+                              "it repeats (settings.repeat_of) and keeps their condition unless --condition")
     _add_session_flags(p_study)
     p_study.set_defaults(func=cmd_study)
 
@@ -568,6 +610,22 @@ def _add_export_parser(sub) -> None:
     add_export_parser(sub).set_defaults(func=cmd_export)
 
 
+def _add_sessions_parser(sub) -> None:
+    """The sub-command ``sessions``."""
+    p_ses = sub.add_parser("sessions", help="list the sessions of the data dir, to find the one to resume",
+                           description="List the sessions of the data dir, the latest save last: participant, "
+                                       "protocol, condition, where each stands (game, round, demonstration; "
+                                       "survey; finished), its last save, whether a bibr-tui has it open "
+                                       "elsewhere, simulated or not. A file that cannot be read is named on "
+                                       "stderr and skipped. Only reads.")
+    p_ses.add_argument("--data-dir", metavar="DIR", help="where sessions are stored (default: $BIBR_TUI_DATA_DIR "
+                                                         "or the user data folder)")
+    p_ses.add_argument("--format", choices=("text", "csv", "json"), default="text",
+                       help="text: two lines per session (default); csv: one row per session; json: the sessions "
+                            "and the skipped files")
+    p_ses.set_defaults(func=cmd_sessions)
+
+
 def _add_clean_parser(sub) -> None:
     """The sub-command ``clean``."""
     p_clean = sub.add_parser("clean", help="remove leftovers of interrupted saves from the data dir",
@@ -656,13 +714,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_clean_parser(sub)
     _add_serve_parser(sub)
     _add_replay_parser(sub)
+    _add_sessions_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(argv if argv is not None else sys.argv[1:])
-    commands = {"maps", "study", "play", "protocols", "simulate", "report", "clean", "serve", "export", "replay"}
+    commands = {"maps", "study", "play", "protocols", "simulate", "report", "clean", "serve", "export", "replay",
+                "sessions"}
     if not argv or (argv[0] not in commands and argv[0] not in ("-h", "--help", "--version")):
         # `bibr-tui [study flags]` runs a study session with the default protocol.
         argv = ["study", *argv]

@@ -20,18 +20,30 @@ resumes and finishes then counts on top: the log says which slots were released.
 from __future__ import annotations
 
 import json
+import os
 import random
 import secrets
 from pathlib import Path
 
 from bibr_tui.errors import BibrError
 from bibr_tui.study.records import atomic_write_text
+from bibr_tui.study.sources import read_session
 
 
 class AssignmentMismatch(BibrError, ValueError):
     """The data dir's assignment state was kept for other conditions of the protocol (a state, exit 1)."""
 
     exit_code = 1
+
+
+class AssignmentStateError(BibrError, ValueError):
+    """The data dir's assignment state cannot be read or is not one (a state a person must look at, exit 1)."""
+
+    exit_code = 1
+
+
+#: the largest assignment state read (a line per participant: some 150 bytes each)
+MAX_STATE_BYTES = 16 * 2**20
 
 
 BLOCK_REPEATS = 2
@@ -47,7 +59,7 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
     from bibr_tui.study.records import SessionBusy, SessionStore, release_lock
 
     when = entry.get("at")
-    if when is None:
+    if not isinstance(when, str) or entry.get("condition") is None:
         return False
     try:
         age = now - datetime.fromisoformat(when.replace("Z", "+00:00")).timestamp()
@@ -56,18 +68,42 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
     if age < RELEASE_AFTER_S:
         return False
     store = SessionStore(Path(data_dir))
-    path = store.path_for(entry["session_id"])
     try:
-        if path.is_file() and json.loads(path.read_text(encoding="utf-8")).get("finished_at"):
-            return False
-    except (OSError, ValueError):
-        return False  # unreadable: keep the slot; a person should look at it
+        path = store.path_for(str(entry["session_id"]))
+    except (KeyError, ValueError):
+        return False  # not a session id: keep the slot; a person should look at it
+    if os.path.lexists(path):
+        rec, problem = read_session(path)  # bounded: a hostile file is a problem, never a crash
+        if rec is None or rec.get("finished_at"):
+            return False  # finished, or unreadable: keep the slot; a person should look at it
     try:
         lock = store.lock(entry["session_id"])
-    except SessionBusy:
-        return False  # open in a running bibr-tui
+    except (SessionBusy, OSError, ValueError):
+        return False  # open in a running bibr-tui (or its lock cannot be taken)
     release_lock(lock)  # and its owner file: the session was never this process's
     return True
+
+
+def _read_state(path: Path) -> dict:
+    """The assignment state of ``path``, read within bounds and checked; AssignmentStateError naming the file
+    and the problem (it is then left as it is: nobody is assigned from a state that cannot be trusted)."""
+    from bibr_tui.safe_io import read_json_file
+
+    try:
+        state = read_json_file(path, MAX_STATE_BYTES)
+    except OSError as exc:
+        raise AssignmentStateError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    except (ValueError, BibrError) as exc:  # not JSON, too deep, too large, not a regular file
+        raise AssignmentStateError(f"{path}: {exc}; balanced assignment cannot go on until a person looks at "
+                                   "it (it is left as it is)") from None
+    ints = ("seed", "blocks", "position")
+    if not (isinstance(state, dict) and all(type(state.get(k)) is int for k in ints)
+            and isinstance(state.get("block"), list) and isinstance(state.get("assigned"), list)
+            and all(isinstance(e, dict) for e in state["assigned"])
+            and isinstance(state.get("reissue", []), list)):
+        raise AssignmentStateError(f"{path}: not an assignment state (seed, blocks, position, block, assigned); "
+                                   "balanced assignment cannot go on until a person looks at it")
+    return state
 
 
 def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...], *, participant: str,
@@ -79,7 +115,7 @@ def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...
     path = folder / f"{protocol}.json"
     with FileLock(str(path) + ".lock", timeout=LOCK_TIMEOUT_S):
         if path.exists():
-            state = json.loads(path.read_text(encoding="utf-8"))
+            state = _read_state(path)
             if state.get("conditions") != list(conditions):
                 raise AssignmentMismatch(f"{path}: kept for conditions {state.get('conditions')}, not {list(conditions)}")
         else:

@@ -647,12 +647,17 @@ class Participants:
     ultimate_failure: Mapping[str, Proportion]
     ultimate_failure_test: MethodTest
     minutes: Estimate
+    #: participant ids with more than one session, each with its session ids (oldest first)
+    repeated: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        return {"pilot": dict(self.pilot), "started": dict(self.started), "completed": dict(self.completed),
-                "ultimate_failure": _json_map(self.ultimate_failure),
-                "ultimate_failure_test": self.ultimate_failure_test.to_json(),
-                "minutes": self.minutes.to_json()}
+        out = {"pilot": dict(self.pilot), "started": dict(self.started), "completed": dict(self.completed),
+               "ultimate_failure": _json_map(self.ultimate_failure),
+               "ultimate_failure_test": self.ultimate_failure_test.to_json(),
+               "minutes": self.minutes.to_json()}
+        if self.repeated:  # (only then: the report of a data dir without repeats is as it was)
+            out["repeated"] = [{"participant_id": pid, "sessions": list(sids)} for pid, sids in self.repeated]
+        return out
 
 
 @dataclass(frozen=True)
@@ -865,6 +870,40 @@ def map_result(per: Mapping[str, _Cell]) -> tuple[MapFigures, dict[str, dict[Cel
     return figures, {m: c.heat(geos[m]) for m, c in cells.items()}
 
 
+#: a session left out whole for one of these is not a participant's (another motion model, simulated, play)
+_NOT_A_PARTICIPANTS = frozenset({"other_motion_sessions", "simulated_sessions", "play_sessions"})
+
+
+class _People:
+    """Participants by id (one participant, one condition): who started and who completed Experiment 2,
+    each id counted once, by the condition of its first such session (oldest ``started_at``); and the ids
+    with more than one session. Keeps per id its session ids and two conditions."""
+
+    def __init__(self) -> None:
+        self.sessions: dict[str, list[tuple[str, str]]] = {}  # id -> [(started_at, session id)]
+        self.started: dict[str, tuple[tuple[str, str], str]] = {}  # id -> (first key, condition)
+        self.completed: dict[str, tuple[tuple[str, str], str]] = {}
+
+    def add(self, rec: dict[str, Any], figures: SessionFigures) -> None:
+        if _NOT_A_PARTICIPANTS & set(figures.excluded):
+            return
+        pid, key = str(rec["participant_id"]), (str(rec.get("started_at")), str(rec["session_id"]))
+        self.sessions.setdefault(pid, []).append(key)
+        for kind, table in (("started_", self.started), ("completed_", self.completed)):
+            cond = next((c[len(kind):] for c in figures.counts if c.startswith(kind)), None)
+            if cond is not None and (pid not in table or key < table[pid][0]):
+                table[pid] = (key, cond)
+
+    def count(self, kind: str) -> dict[str, int]:
+        table = self.started if kind == "started" else self.completed
+        got = Counter(cond for _, cond in table.values())
+        return {m: got[m] for m in METHODS}
+
+    def repeated(self) -> tuple[tuple[str, tuple[str, ...]], ...]:
+        return tuple((pid, tuple(sid for _, sid in sorted(keys)))
+                     for pid, keys in sorted(self.sessions.items()) if len(keys) > 1)
+
+
 class ReportBuilder:
     """The report's figures, fed one session at a time (:meth:`add`); :meth:`result` gives the report.
 
@@ -882,6 +921,7 @@ class ReportBuilder:
         self.cells: dict[str, dict[str, _Cell]] = {}
         self.maps_rows: dict[str, tuple[str, ...]] = {}
         self.minutes = Running()
+        self.people = _People()
 
     def add_unreadable(self, path: str, reason: str) -> None:
         self.unreadable.append((path, reason))
@@ -903,6 +943,7 @@ class ReportBuilder:
             return
         self.excluded.update(figures.excluded)
         self.counts.update(figures.counts)
+        self.people.add(rec, figures)
         for m in figures.pilot_subjects:
             self.pilot[m].subjects += 1
         for pg in figures.pilot_games:
@@ -917,11 +958,11 @@ class ReportBuilder:
         c = self.counts
         return Participants(
             pilot={m: self.pilot[m].subjects for m in METHODS},
-            started={m: c["started_" + m] for m in METHODS},
-            completed={m: c["completed_" + m] for m in METHODS},
+            started=self.people.count("started"),
+            completed=self.people.count("completed"),
             ultimate_failure={m: binomial(c["failed_" + m], c["subjects_" + m]) for m in METHODS},
             ultimate_failure_test=fisher(c["failed_bibr"], c["subjects_bibr"], c["failed_joint"], c["subjects_joint"]),
-            minutes=self.minutes.ci("1.96sem"))
+            minutes=self.minutes.ci("1.96sem"), repeated=self.people.repeated())
 
     def result(self, sources: SourcesSummary | None = None) -> Report:
         factorial: dict[str, MapFigures] = {}
@@ -1434,6 +1475,7 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
     console.print(Text("Left out: " + ", ".join(_count(v, k.replace("_", " ")) for k, v in exc.items())))
     for u in data["unreadable"]:
         console.print(Text(f"  unreadable: {u['path']}: {u['reason']}", style="yellow"))
+    _print_repeated(data["participants"].get("repeated", []), console)
     _print_sources(report.sources, console)
     if paper:
         print_paper(data, console)
@@ -1452,6 +1494,21 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
         console.print(t)
     console.print(times)
     _print_heat_maps(report, data["factorial"], console)
+
+
+def _print_repeated(repeated: list[dict[str, Any]], console) -> None:
+    """The participant ids with more than one session (each is counted once, by its first session)."""
+    from rich.text import Text
+
+    from bibr_tui.safe_io import terminal_safe
+
+    if not repeated:
+        return
+    console.print(Text(f"Participant ids with more than one session: {len(repeated)} (each counted once as a "
+                       "participant, by its first session; their figures count every session):", style="yellow"))
+    for r in repeated:
+        console.print(Text(terminal_safe(f"  {r['participant_id']}: {len(r['sessions'])} sessions: "
+                                         + ", ".join(r["sessions"])), style="yellow"))
 
 
 def _print_sources(sources: SourcesSummary | None, console) -> None:

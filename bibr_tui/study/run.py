@@ -92,14 +92,14 @@ class StudyRun:
         #: the device of the sessions folder at the first save: a save finding it gone, or on another
         #: device (its disk unmounted), fails instead of writing somewhere nobody will look
         self._saved_dev = saved_dev
+        #: a new session's participant claim (participants.claim): held from the re-entry check until the
+        #: first save has written the file, so two processes cannot both start the same participant
+        self._claim = None
 
     @property
     def seed(self) -> int:
         return self.session.seed
 
-        #: a new session's participant claim (participants.claim): held from the re-entry check until the
-        #: first save has written the file, so two processes cannot both start the same participant
-        self._claim = None
     @property
     def condition(self) -> str:
         return self.session.condition
@@ -132,11 +132,6 @@ class StudyRun:
         sid = session_id or new_session_id(pid)
         if store.path_for(sid).exists():
             raise SessionExists(f"session {sid} exists already in {store.sessions_dir}; it is never overwritten")
-        assignment = protocol.assignment if condition is None else assigned_by or "forced"
-        if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1:
-            store.ensure()
-            condition = balanced_condition(store.data_dir, protocol.name, protocol.conditions,
-                                           participant=pid, session_id=sid)
         held, prior = _participant_guard(protocol, store, pid, simulated=simulated, allow_repeat=allow_repeat)
         try:
             run = cls._new(protocol, store, pid, sid, seed, condition=condition, tick_ms=tick_ms,
@@ -155,6 +150,11 @@ class StudyRun:
         """:meth:`new` once the participant may start (``prior``: the sessions an allowed repeat repeats)."""
         if prior and condition is None:
             condition, assigned_by = _repeat_condition(protocol, prior)
+        assignment = protocol.assignment if condition is None else assigned_by or "forced"
+        if condition is None and protocol.assignment == "balanced" and len(protocol.conditions) > 1:
+            store.ensure()
+            condition = balanced_condition(store.data_dir, protocol.name, protocol.conditions,
+                                           participant=pid, session_id=sid)
         condition = protocol.choose_condition(seed, condition)
         plan = with_motion(protocol.plan(seed, condition), motion)
         # Load every map now: a broken map, or one too large for its motion model, is an error before
@@ -177,13 +177,13 @@ class StudyRun:
             settings=_session_settings(protocol, main.to_json(), motion_forced=motion is not None,
                                        tick_ms=tick_ms, time_limit_s=time_limit_s),
         )
+        if prior:
+            session.settings["repeat_of"] = [p.session_id for p in prior]
         return cls(protocol, store, session, plan, worlds, tick_ms=tick_ms, time_limit_s=time_limit_s)
 
     # --- resume -------------------------------------------------------------------
     @classmethod
     def resume(cls, store: SessionStore, session_id: str, protocol: Protocol | None = None) -> "StudyRun":
-        if prior:
-            session.settings["repeat_of"] = [p.session_id for p in prior]
         """Continue an unfinished session at its first unfinished demonstration (``protocol``: the one it
         ran, else read from where the record says). Raises ResumeError when the record cannot be
         continued with this protocol, SessionBusy when another process has it open."""

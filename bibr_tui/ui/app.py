@@ -11,6 +11,7 @@ from textual.app import App
 from textual.binding import Binding
 
 from bibr_tui.errors import BibrError
+from bibr_tui.study.participants import ParticipantBusy, ParticipantHasSession
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.records import SessionBusy, SessionStore, find_leftovers, new_participant_id, scan_sessions
 from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun, save_error_text
@@ -95,6 +96,8 @@ class AppConfig:
     #: how the keys reach the app: "terminal", or "web" (a browser through ``bibr-tui serve``; network
     #: delay enters the key timing). Recorded with every demonstration's timing.
     transport: str = "terminal"
+    #: a participant id that has a session in the data dir may start another (``--allow-repeat``; recorded)
+    allow_repeat: bool = False
 
 
 TRANSPORTS = ("terminal", "web")
@@ -199,33 +202,68 @@ class BibrApp(App[None]):
 
     async def new_or_resumed(self, participant: str | None) -> StudyRun:
         """A new session for ``participant``, or (no participant) the welcome screen's choice: a new
-        session, or an unfinished one resumed (a resume that fails says why and shows the welcome again)."""
+        session, or an unfinished one resumed (a resume that fails says why and shows the welcome again).
+        A participant id that has a session already (one participant, one condition) is offered its
+        unfinished session to resume, or told it has finished; in a kiosk, to ask the researcher."""
+        suggest = self.config.participant
+        while True:
+            if participant is None:
+                choice, value = await self.welcome(suggest)
+                if choice == "resume":
+                    study = self.resume_or_say(value)
+                    if study is not None:
+                        return study
+                    continue
+                participant = suggest = value
+            c = self.config
+            try:
+                study = StudyRun.new(c.protocol, self.store, participant_id=participant, condition=c.condition,
+                                     seed=c.seed, tick_ms=c.tick_ms, time_limit_s=c.time_limit_s, motion=c.motion,
+                                     allow_repeat=c.allow_repeat)
+            except (ParticipantHasSession, ParticipantBusy) as exc:
+                study = await self.reentry(exc)
+                if study is not None:
+                    return study
+                participant = None
+                continue
+            # nothing is recorded yet: the first file can wait until the first frame is on screen
+            self.call_after_refresh(self.save_study)
+            return study
+
+    async def welcome(self, suggest: str | None) -> tuple[str, str]:
+        """The welcome screen: ``("start", participant_id)`` or ``("resume", session_id)`` (not in a kiosk)."""
         from bibr_tui.ui.screens.welcome import WelcomeScreen
 
-        while participant is None:
+        while True:
             kiosk = self.config.kiosk
             unfinished, unreadable = ([], []) if kiosk else scan_sessions(self.store)
             choice, value = await self.show(WelcomeScreen(
                 leftovers=[] if kiosk else find_leftovers(self.store.data_dir),
-                participant=self.config.participant or new_participant_id(),
+                participant=suggest or new_participant_id(),
                 consent=self.config.protocol.consent.replace("Ctrl+Q", self.quit_key_text),
                 data_dir=None if kiosk else str(self.store.sessions_dir),
                 unfinished=unfinished, unreadable=unreadable))
-            if choice == "start":
-                participant = value
-                break
-            if self.config.kiosk:  # (the kiosk's welcome lists no sessions)
-                continue
-            try:
-                return StudyRun.resume(self.store, value)
-            except (BibrError, FileNotFoundError, ValueError) as exc:
-                self.notify(str(exc), severity="error", markup=False, timeout=8)
-        c = self.config
-        study = StudyRun.new(c.protocol, self.store, participant_id=participant, condition=c.condition, seed=c.seed,
-                             tick_ms=c.tick_ms, time_limit_s=c.time_limit_s, motion=c.motion)
-        # nothing is recorded yet: the first file can wait until the first frame is on screen
-        self.call_after_refresh(self.save_study)
-        return study
+            if choice == "start" or not kiosk:  # (the kiosk's welcome lists no sessions)
+                return choice, value
+
+    def resume_or_say(self, session_id: str) -> StudyRun | None:
+        """The session resumed, or None after saying why it cannot be."""
+        try:
+            return StudyRun.resume(self.store, session_id)
+        except (BibrError, FileNotFoundError, ValueError) as exc:
+            self.notify(str(exc), severity="error", markup=False, timeout=8)
+            return None
+
+    async def reentry(self, exc: BibrError) -> StudyRun | None:
+        """A participant id that has a session: its unfinished session resumed if the person chooses so
+        (never in a kiosk), else None (back to the welcome screen)."""
+        from bibr_tui.ui.screens.welcome import ReentryScreen
+
+        prior = exc.resumable if isinstance(exc, ParticipantHasSession) else None
+        answer = await self.show(ReentryScreen(exc, kiosk=self.config.kiosk))
+        if answer == "resume" and prior is not None and not self.config.kiosk:
+            return self.resume_or_say(prior.session_id)
+        return None
 
     async def play_games(self, study: StudyRun, *, resumed: bool) -> None:
         """Every game of the plan that is not over, each on its game screen; a card between games."""

@@ -9,10 +9,13 @@ from textual import events
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Center, Horizontal, Vertical, VerticalScroll
-from textual.screen import Screen
+from textual.screen import ModalScreen, Screen
 from textual.widgets import Button, Footer, Input, OptionList, Static
 from textual.widgets.option_list import Option
 
+from bibr_tui.errors import BibrError
+from bibr_tui.safe_io import terminal_safe
+from bibr_tui.study.participants import ParticipantHasSession
 from bibr_tui.study.records import PARTICIPANT_RULE, validate_participant_id
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import GLYPHS_TEXT, glide_text
@@ -59,8 +62,10 @@ class WelcomeScreen(Screen[tuple[str, str]]):
             if self.unfinished:
                 yield Static(Text("Unfinished sessions in this data dir (for the researcher):", style="bold"),
                              classes="heading")
-                yield OptionList(*(Option(Text(f"{u['participant_id']}  ·  {u['protocol']}  ·  started "
-                                               f"{u['started_at']}  ·  {u['session_id']}"), id=u["session_id"])
+                # every text from a file made terminal-safe: an id with escape sequences moves nothing
+                yield OptionList(*(Option(Text(terminal_safe(f"{u['participant_id']}  ·  {u['protocol']}  ·  "
+                                                             f"started {u['started_at']}  ·  {u['session_id']}")),
+                                          id=u["session_id"])
                                    for u in self.unfinished), id="unfinished")
                 with Center(id="session-buttons"):
                     yield Button("Resume the selected session", id="resume")
@@ -68,20 +73,20 @@ class WelcomeScreen(Screen[tuple[str, str]]):
             if self.unreadable:
                 lines = [f"{len(self.unreadable)} file(s) in the sessions folder cannot be read and are left as "
                          "they are (for the researcher):"]
-                lines += [f"  {path}: {why}" for path, why in self.unreadable[:10]]
+                lines += [f"  {terminal_safe(path)}: {terminal_safe(why)}" for path, why in self.unreadable[:10]]
                 if len(self.unreadable) > 10:
                     lines.append(f"  … and {len(self.unreadable) - 10} more (bibr-tui report lists them all)")
                 yield Static(Text("\n".join(lines), style="yellow"), id="unreadable")
             if self.leftovers:
                 lines = [f"{len(self.leftovers)} leftover(s) of interrupted saves (temporary files, never read as "
                          "sessions; for the researcher):"]
-                lines += [f"  {lo.describe()}" for lo in self.leftovers[:10]]
+                lines += [f"  {terminal_safe(lo.describe())}" for lo in self.leftovers[:10]]
                 if len(self.leftovers) > 10:
                     lines.append(f"  … and {len(self.leftovers) - 10} more")
                 lines.append("Remove them with: bibr-tui clean --leftovers (add --dry-run to see the list first)")
                 yield Static(Text("\n".join(lines), style="yellow"), id="leftovers")
             if self.data_dir is not None:  # (not in kiosk mode)
-                yield Static(Text(f"Data is stored in {self.data_dir}", style="dim"), id="data-dir")
+                yield Static(Text(f"Data is stored in {terminal_safe(self.data_dir)}", style="dim"), id="data-dir")
         yield Footer()
 
     def on_mount(self) -> None:
@@ -125,6 +130,61 @@ class WelcomeScreen(Screen[tuple[str, str]]):
             self.query_one("#participant", Input).focus()
             return
         self.dismiss(("start", pid))
+
+
+KIOSK_REENTRY = "This participant id already has a session. Please ask the researcher."
+
+
+def reentry_text(exc: BibrError, *, kiosk: bool) -> tuple[str, str]:
+    """Title and text of :class:`ReentryScreen`. In a kiosk nothing about the session but that it exists
+    (a browser participant may be someone else typing another's id)."""
+    if kiosk or not isinstance(exc, ParticipantHasSession):
+        return "This id cannot start a new session", KIOSK_REENTRY if kiosk else str(exc)
+    pid = exc.participant_id
+    prior = exc.resumable
+    if prior is not None:
+        return (f"Participant {pid} has an unfinished session",
+                f"Session {prior.session_id} (protocol {prior.protocol}, started {prior.started_at}) is not "
+                "finished. Resume it? It goes on where it stopped, with the same condition and seed.")
+    last = exc.prior[-1]
+    if last.problem is not None:
+        return (f"Participant {pid} has a session that cannot be read",
+                f"{last.path}: {last.problem}. Please ask the researcher.")
+    return (f"Participant {pid} has finished a session",
+            f"Session {last.session_id} (protocol {last.protocol}, started {last.started_at}) is finished: a "
+            "participant takes part once. Please ask the researcher (who can start another with "
+            f"bibr-tui study --participant {pid} --allow-repeat; it is recorded).")
+
+
+class ReentryScreen(ModalScreen[str]):
+    """A participant id that has a session already: Resume (an unfinished one, not in a kiosk) or Back.
+    Dismisses with ``"resume"`` or ``"back"``."""
+
+    DEFAULT_CSS = "ReentryScreen { align: center middle; background: $background 60%; }"
+    BINDINGS = [Binding("escape", "back", "Back", show=False)]
+
+    def __init__(self, exc: BibrError, *, kiosk: bool):
+        super().__init__()
+        self.title_text, self.body_text = (terminal_safe(t) for t in reentry_text(exc, kiosk=kiosk))
+        self.can_resume = (not kiosk and isinstance(exc, ParticipantHasSession) and exc.resumable is not None)
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="card"):
+            yield Static(Text(self.title_text, style="bold"), id="card-title")
+            yield Static(Text(self.body_text), id="card-body")
+            with Horizontal(id="card-buttons"):
+                if self.can_resume:
+                    yield Button("Resume it", id="resume", variant="primary")
+                yield Button("Back", id="back", variant="default" if self.can_resume else "primary")
+
+    def on_mount(self) -> None:
+        self.query_one("#resume" if self.can_resume else "#back", Button).focus()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        self.dismiss("resume" if event.button.id == "resume" and self.can_resume else "back")
+
+    def action_back(self) -> None:
+        self.dismiss("back")
 
 
 def method_text(method: str) -> str:
