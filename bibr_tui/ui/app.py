@@ -260,6 +260,10 @@ class BibrApp(App[None]):
         from bibr_tui.ui.screens.welcome import ReentryScreen
 
         prior = exc.resumable if isinstance(exc, ParticipantHasSession) else None
+        # a served participant was told only to call the researcher: the server's console says what for
+        from bibr_tui.safe_io import terminal_safe
+
+        self._tell_researcher(terminal_safe(f"{exc}; the participant was asked to call you"))
         answer = await self.show(ReentryScreen(exc, kiosk=self.config.kiosk))
         if answer == "resume" and prior is not None and not self.config.kiosk:
             return self.resume_or_say(prior.session_id)

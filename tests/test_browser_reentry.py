@@ -1,0 +1,128 @@
+"""The same participant id in a second browser tab (issue 21, item 1): headless Chromium against a real
+``bibr-tui serve``. The first tab starts a session; the second types the same id and gets no session of
+its own (one participant, one condition): the data dir keeps one session, with its condition and seed,
+and the server's console tells the researcher which session the participant, asked to call them, has
+(the page itself says only that the id has a session: tests/test_reentry.py checks the kiosk's words).
+Before, the second tab started a second session with a new seed and a new condition draw.
+
+Skipped, with the reason, when Chromium or its driver is absent (as tests/test_browser.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("textual_serve", reason="the web extra (bibr-tui[web]) is not installed")
+webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
+
+CHROMEDRIVER = Path("/usr/bin/chromedriver")
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+if not (CHROMEDRIVER.exists() and CHROMIUM):
+    pytest.skip("no Chromium: /usr/bin/chromedriver or chromium is missing (install them with .ci/install-browser, "
+                "i.e. apt-get install chromium chromium-driver)", allow_module_level=True)
+
+from selenium.webdriver.chrome.options import Options
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.action_chains import ActionChains
+from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
+
+PID = "again-01"
+
+
+@pytest.fixture
+def server(tmp_path):
+    """``bibr-tui serve`` on a free port; yields (url, data dir, a function giving its stderr after the stop)."""
+    data = tmp_path / "data"
+    proc = subprocess.Popen([sys.executable, "-m", "bibr_tui", "serve", "--port", "0", "--data-dir", str(data)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    line = proc.stdout.readline()
+    m = re.search(r"http://[^/\s]+/", line)
+    assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
+    done: dict[str, str] = {}
+
+    def stop() -> str:
+        if "err" not in done:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+            out, err = proc.communicate(timeout=60)
+            done["err"] = err
+            assert "Traceback" not in out + err, out + err
+        return done["err"]
+
+    yield m.group(0), data, stop
+    stop()
+
+
+@pytest.fixture
+def browser(tmp_path):
+    opts = Options()
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run", "--no-proxy-server",
+                 "--window-size=1280,860", f"--user-data-dir={tmp_path / 'chromium-profile'}"):
+        opts.add_argument(flag)
+    opts.binary_location = CHROMIUM
+    driver = webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=opts)
+    driver.set_page_load_timeout(30)
+    yield driver
+    driver.quit()
+
+
+def wait_for(pred, timeout: float, what: str):
+    deadline = time.monotonic() + timeout
+    while True:
+        v = pred()
+        if v:
+            return v
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+
+
+def sessions(data: Path) -> list[dict]:
+    return [json.loads(p.read_text()) for p in sorted((data / "sessions").glob("*.json"))]
+
+
+def start_as(browser, url: str, pid: str) -> None:
+    """Open the page and start with ``pid`` (the id field is just before the start button)."""
+    browser.get(url)
+    wait_for(lambda: "-first-byte" in browser.find_element(By.TAG_NAME, "body").get_attribute("class"), 30,
+             "the first frame")
+    wait_for(lambda: browser.execute_script(
+        "return document.activeElement && document.activeElement.classList.contains('xterm-helper-textarea')"),
+        10, "the terminal to have the focus")
+    time.sleep(2.0)
+    ActionChains(browser).key_down(Keys.SHIFT).send_keys(Keys.TAB).key_up(Keys.SHIFT).perform()
+    time.sleep(0.3)
+    for keys in ([Keys.END], [Keys.BACKSPACE] * 40, [pid], [Keys.ENTER]):
+        chain = ActionChains(browser)
+        for k in keys:
+            chain.send_keys(k)
+        chain.perform()
+        time.sleep(0.4)
+
+
+def test_the_same_id_in_a_second_tab_starts_no_second_session(server, browser):
+    url, data, stop = server
+    start_as(browser, url, PID)
+    (first,) = wait_for(lambda: sessions(data), 30, "the first tab's session saved")
+    browser.switch_to.new_window("tab")
+    start_as(browser, url, PID)
+    time.sleep(3.0)  # what a second session would need to be saved
+    (again,) = sessions(data)
+    assert (again["session_id"], again["condition"], again["seed"]) == \
+        (first["session_id"], first["condition"], first["seed"]), "one participant, one condition"
+    browser.close()
+    err = stop()
+    assert f"participant {PID} has a session already: {first['session_id']}" in err, err
+    assert "the participant was asked to call you" in err
