@@ -323,6 +323,23 @@ def test_report_counts_participants_by_id_and_names_repeated_ids(data_dir, capsy
 # --- balanced assignment reads the data dir within bounds -------------------------------------------------
 
 
+def test_balanced_assignment_survives_a_hostile_session_file_of_an_old_slot(data_dir):
+    """A slot old enough to be given back whose session file is 200,000 brackets deep: the slot is kept
+    (a person should look at the file) and the next participant is assigned; it raised RecursionError."""
+    proto = parse_protocol(BALANCED, "<p>")
+    first = StudyRun.new(proto, SessionStore(data_dir), participant_id="old")
+    first.close()  # (it never saved: no file, as after a quit at the welcome screen)
+    state_path = data_dir / "assignment" / "bal.json"
+    state = json.loads(state_path.read_text())
+    state["assigned"][0]["at"] = "2020-01-01T00:00:00Z"
+    state_path.write_text(json.dumps(state))
+    (data_dir / "sessions" / f"{first.session.session_id}.json").write_text("[" * 200_000)
+    second = StudyRun.new(proto, SessionStore(data_dir), participant_id="next")
+    second.close()
+    after = json.loads(state_path.read_text())
+    assert "released" not in after["assigned"][0] and len(after["assigned"]) == 2
+
+
 @pytest.mark.parametrize("text", ["{broken", "[" * 100_000, '{"assigned": 3}'])
 def test_a_bad_assignment_state_is_one_line_and_left_alone(data_dir, text):
     proto = parse_protocol(BALANCED, "<p>")

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from bibr_tui.errors import BibrError
 from bibr_tui.study.records import atomic_write_text
-from bibr_tui.study.sources import read_session
+from bibr_tui.study.sources import MAX_SESSION_BYTES
 
 
 class AssignmentMismatch(BibrError, ValueError):
@@ -73,9 +73,14 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
     except (KeyError, ValueError):
         return False  # not a session id: keep the slot; a person should look at it
     if os.path.lexists(path):
-        rec, problem = read_session(path)  # bounded: a hostile file is a problem, never a crash
-        if rec is None or rec.get("finished_at"):
-            return False  # finished, or unreadable: keep the slot; a person should look at it
+        from bibr_tui.safe_io import read_json_file
+
+        try:  # bounded (a regular file, its size, nesting, integers): a hostile file is a problem, not a crash
+            rec = read_json_file(path, MAX_SESSION_BYTES)
+        except (OSError, ValueError, BibrError):
+            return False  # unreadable: keep the slot; a person should look at it
+        if not isinstance(rec, dict) or rec.get("finished_at"):
+            return False
     try:
         lock = store.lock(entry["session_id"])
     except (SessionBusy, OSError, ValueError):
