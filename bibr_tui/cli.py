@@ -668,8 +668,8 @@ def _add_serve_parser(sub) -> None:
                               "proxy's https://study.example.org); repeatable. By default only this server's own "
                               "page may open a session")
     p_serve.add_argument("--max-app-memory", type=_positive(int), metavar="MB",
-                         help="memory (address space) of each session's app process (default 1536; an app "
-                              "peaks at about 550)")
+                         help="memory (address space) of each session's app process (default 1536, at least "
+                              "768; an app peaks at about 550)")
     p_serve.set_defaults(func=cmd_serve)
 
 

@@ -84,6 +84,8 @@ _JSON_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"')
 #: reserves a stack and a malloc arena). A runaway app gets MemoryError (and saves through its crash path)
 #: instead of taking the machine's memory
 DEFAULT_APP_MEMORY_MB = 1536
+#: below this an app may not start: at 350 MB one hung in OpenBLAS's start (in C, deaf to signals)
+MIN_APP_MEMORY_MB = 768
 #: sessions at once per CPU core by default: measured (docs/serve.md, "Load"), 4 participants moving at
 #: once on 2 cores keep the tick as well as one alone; 8 keep every tick but 12 % of them come late
 SESSIONS_PER_CORE = 2
@@ -661,6 +663,9 @@ def limits_from(args: argparse.Namespace) -> Limits:
         origins.add(normal)
     sessions = getattr(args, "max_sessions", None)
     memory = getattr(args, "max_app_memory", None)
+    if memory is not None and memory < MIN_APP_MEMORY_MB:
+        raise ServeError(f"--max-app-memory {memory} is too little for an app (at least {MIN_APP_MEMORY_MB} MB; "
+                         f"one peaks at about 550, the default is {DEFAULT_APP_MEMORY_MB})")
     return Limits(max_sessions=sessions if sessions is not None else default_max_sessions(),
                   allow_origins=frozenset(origins),
                   app_memory_mb=memory if memory is not None else DEFAULT_APP_MEMORY_MB)

@@ -602,6 +602,8 @@ def test_the_default_session_limit_is_two_per_core_and_bad_flags_are_one_line(tm
     assert serve.limits_from(argparse.Namespace()).max_sessions == serve.default_max_sessions()
     assert main(["serve", "--port", "0", "--allow-origin", "https://x.org/path", "--data-dir", str(tmp_path)]) == 2
     assert "--allow-origin 'https://x.org/path' is not an origin" in _one_error_line(capsys)
+    assert main(["serve", "--port", "0", "--max-app-memory", "500", "--data-dir", str(tmp_path)]) == 2
+    assert "--max-app-memory 500 is too little for an app (at least 768 MB" in _one_error_line(capsys)
     for flag in ("--max-sessions", "--max-app-memory"):
         with pytest.raises(SystemExit):
             main(["serve", flag, "0"])
@@ -609,7 +611,7 @@ def test_the_default_session_limit_is_two_per_core_and_bad_flags_are_one_line(tm
 
 
 def test_every_app_runs_under_the_memory_limit(tmp_path):
-    p = Probed(tmp_path, "--max-app-memory", "700")
+    p = Probed(tmp_path, "--max-app-memory", "800")
     try:
         async def go():
             async with aiohttp.ClientSession() as session, Client(session, p.url) as c:
@@ -617,7 +619,7 @@ def test_every_app_runs_under_the_memory_limit(tmp_path):
                 (pid,) = await asyncio.to_thread(children, p.served.proc.pid)
                 limits = Path(f"/proc/{pid}/limits").read_text()
                 (line,) = [x for x in limits.splitlines() if x.startswith("Max address space")]
-                assert line.split()[3:5] == [str(700 * 1024 * 1024)] * 2, line
+                assert line.split()[3:5] == [str(800 * 1024 * 1024)] * 2, line
         run(go())
     finally:
         p.stop()
