@@ -179,7 +179,7 @@ def filter_keys(text: str) -> tuple[str, list[str]]:
         token = m.group()
         if token == "\x1b":
             kept.append(ESCAPE_KEY)
-        elif len(token) == 1 and (token in _ALLOWED_CONTROLS or (token.isprintable() and token != "\x1b")):
+        elif len(token) == 1 and (token in _ALLOWED_CONTROLS or token.isprintable()):
             kept.append(token)
         elif token.startswith("\x1b") and _ALLOWED_SEQUENCE.fullmatch(token):
             kept.append(token)
