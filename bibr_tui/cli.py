@@ -230,9 +230,9 @@ def _check_worlds(protocol, motion: str | None) -> None:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    if args.resume and args.kiosk:
+    if args.resume is not None and args.kiosk:
         raise UserError("--kiosk does not resume sessions: a researcher resumes one from a terminal, without --kiosk")
-    if args.resume:
+    if args.resume is not None:  # `--resume ""` too: refused as no session id, never a new session
         from bibr_tui.study.records import SessionStore, resolve_data_dir
         from bibr_tui.study.run import StudyRun
 

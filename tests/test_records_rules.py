@@ -37,10 +37,12 @@ def test_a_leftover_s_age_is_said_in_days_hours_minutes_or_seconds():
 
 
 def test_a_leftover_in_assignment_is_found_when_there_is_no_sessions_folder(tmp_path):
-    """Only ``assignment/`` exists: its one temporary file (7 bytes) is still listed."""
+    """Only ``assignment/`` exists: its one temporary file (7 bytes, written 2 min ago: older than a save in
+    progress can be) is still listed."""
     (tmp_path / "assignment").mkdir()
     tmp = tmp_path / "assignment" / ".assignment.json.k2j3_x.tmp"
     tmp.write_text("partial")
+    os.utime(tmp, (time.time() - 120, time.time() - 120))
     found = find_leftovers(tmp_path)
     assert [(lo.path, lo.size) for lo in found] == [(tmp, 7)]
 

@@ -13,11 +13,14 @@ dir for "bibr-tui" (platformdirs). It is created with mode 0700, files 0600.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import re
 import secrets
+import stat
 import tempfile
+import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -25,22 +28,28 @@ from typing import Any
 
 from bibr_tui import __version__
 from bibr_tui.errors import BibrError
+from bibr_tui.safe_io import MAX_DEPTH, TooLarge, UnsafeInput, loads_json, read_regular, terminal_safe
 
 # the limits of what is read are study/sources.py's, named here too (records.MAX_SESSION_BYTES)
 from bibr_tui.study.sources import MAX_SESSION_BYTES as MAX_SESSION_BYTES
 from bibr_tui.study.sources import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VERSIONS
 from bibr_tui.study.sources import (
     SESSIONS_FOLDER,
+    SessionTooLarge,
     iter_session_sources,
-    read_bounded,
     session_paths,
 )
 
 #: 2: the motion model (pixels by default) in settings and games; positions in its units.
 SCHEMA_VERSION = 2
 ENV_DATA_DIR = "BIBR_TUI_DATA_DIR"
-PARTICIPANT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,39}$")
+# Every pattern that guards a file name is used with ``fullmatch``: ``re``'s ``$`` also matches before
+# a trailing newline, so ``^…$`` with ``match`` let ``"p1\n"`` through (and a file ``p1\n_….json``).
+PARTICIPANT_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,39}")
 PARTICIPANT_RULE = "1-40 characters of A-Z a-z 0-9 _ -, starting with a letter or digit"
+#: A session id is a file name in ``sessions/`` (and of its lock and owner file): never a path.
+SESSION_ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,119}")
+SESSION_ID_RULE = "1-120 characters of A-Z a-z 0-9 _ -, starting with a letter or digit"
 CONDITIONS = ("bibr", "joint", "within")
 #: Why a session stopped before its end (``stopped_by``).
 STOP_REASONS = ("quit", "SIGTERM", "SIGHUP", "SIGINT", "exit", "crash")
@@ -50,6 +59,29 @@ class SessionBusy(BibrError, RuntimeError):
     """Another process holds the session (a state, not bad input: exit 1)."""
 
     exit_code = 1
+
+
+class BadId(BibrError, ValueError):
+    """A participant or session id that is not one (it would not be a plain file name)."""
+
+
+class BadRecord(BibrError, ValueError):
+    """A session file that cannot be read as a session record; the message names the file."""
+
+
+class LockFailed(BibrError, OSError):
+    """The session's lock file cannot be opened: a read-only disk, no permission, a symbolic link
+    where the lock should be (never followed). A state of the data dir (exit 1); an ``OSError`` with
+    the cause's ``errno``/``strerror``, so a failed first save still reaches the save dialog."""
+
+    exit_code = 1
+
+    def __init__(self, message: str, cause: OSError) -> None:
+        super().__init__(message)
+        self.errno, self.strerror, self.filename = cause.errno, cause.strerror, cause.filename
+
+    def __str__(self) -> str:
+        return str(self.args[0])
 
 
 def default_data_dir() -> Path:
@@ -68,9 +100,15 @@ def resolve_data_dir(cli_value: str | os.PathLike[str] | None = None) -> Path:
 
 
 def validate_participant_id(pid: str) -> str:
-    if not PARTICIPANT_RE.match(pid):
-        raise ValueError(f"participant id {pid!r} is not valid: use {PARTICIPANT_RULE}")
+    if not isinstance(pid, str) or not PARTICIPANT_RE.fullmatch(pid):
+        raise BadId(f"participant id {terminal_safe(repr(pid))[:80]} is not valid: use {PARTICIPANT_RULE}")
     return pid
+
+
+def validate_session_id(sid: str) -> str:
+    if not isinstance(sid, str) or not SESSION_ID_RE.fullmatch(sid):
+        raise BadId(f"session id {terminal_safe(repr(sid))[:140]} cannot be a file name")
+    return sid
 
 
 def new_participant_id() -> str:
@@ -151,6 +189,42 @@ class Session:
         }
 
 
+@functools.cache
+def _schema_validator():
+    """The compiled ``schema/session.schema.json`` (jsonschema-rs: a full pilot record in ~20 ms, where the
+    pure-Python jsonschema took 4.7 s; its patterns follow ECMA-262, whose ``$`` admits no newline)."""
+    from importlib.resources import files
+
+    import jsonschema_rs
+
+    schema = json.loads(files("bibr_tui").joinpath("schema/session.schema.json").read_text(encoding="utf-8"))
+    return jsonschema_rs.validator_for(schema)
+
+
+def schema_problem(rec: Any) -> str | None:
+    """The first place where ``rec`` breaks the record's JSON Schema, in one line (None: it conforms):
+    ``games[0].rounds[1].rollout: … is not valid …``, shortened, safe to print on a terminal."""
+    err = next(iter(_schema_validator().iter_errors(rec)), None)
+    if err is None:
+        return None
+    err = _most_specific(err)
+    where = "".join(f"[{k}]" if isinstance(k, int) else f".{k}" for k in err.instance_path).lstrip(".")
+    msg = terminal_safe(err.message)
+    msg = msg if len(msg) <= 160 else msg[:160] + "…"
+    return f"{terminal_safe(where)[:160] or 'the record'}: {msg}"
+
+
+def _most_specific(err):
+    """For "not valid under any of the schemas" (``oneOf``/``anyOf``, e.g. a rollout: null or an episode),
+    the error of the branch that got furthest into the value: what is actually wrong in it."""
+    for _ in range(MAX_DEPTH):
+        branches = [b for b in (getattr(err.kind, "context", None) or []) if b]
+        if not branches:
+            break
+        err = max((b[0] for b in branches), key=lambda e: len(e.instance_path))
+    return err
+
+
 def atomic_write_text(path: Path, text: str, mode: int = 0o600) -> None:
     """Write ``text`` to ``path`` so that a crash leaves the old or the new file, never a mix."""
     folder = path.parent
@@ -192,9 +266,16 @@ class SessionStore:
             d.mkdir(mode=0o700, parents=True, exist_ok=True)
 
     def path_for(self, session_id: str) -> Path:
-        if "/" in session_id or "\\" in session_id or session_id.startswith("."):
-            raise ValueError(f"session id {session_id!r} cannot be a file name")
-        return self.sessions_dir / f"{session_id}.json"
+        """``sessions/<session_id>.json``; :class:`BadId` for an id that is not a plain name."""
+        return self._inside(f"{validate_session_id(session_id)}.json")
+
+    def _inside(self, name: str) -> Path:
+        """``sessions/<name>``, checked to stay in the sessions folder (the ids' rule already keeps it
+        there; this is the guard should that rule ever loosen)."""
+        path = self.sessions_dir / name
+        if os.path.dirname(os.path.normpath(path)) != os.path.normpath(self.sessions_dir):
+            raise BadId(f"{terminal_safe(name)[:140]} is not a file name in {self.sessions_dir}")
+        return path
 
     def save(self, session: Session) -> Path:
         self.ensure()
@@ -211,14 +292,21 @@ class SessionStore:
         over and says so in ``lock.note``."""
         from filelock import FileLock, Timeout
 
+        validate_session_id(session_id)
+        path = self._inside(f".{session_id}.lock")
         self.ensure()
-        lock = FileLock(str(self.sessions_dir / f".{session_id}.lock"), timeout=0)
+        # mode: the lock file is made 0600 (filelock's default is 0644 under the usual umask); filelock
+        # opens it with O_NOFOLLOW, so a symbolic link put there is refused (ELOOP), never followed
+        lock = FileLock(str(path), timeout=0, mode=0o600)
         try:
             lock.acquire()
         except Timeout:
             raise SessionBusy(f"session {session_id} is open in another bibr-tui; it is never written "
                               "by two at once") from None
-        owner = self.sessions_dir / f".{session_id}.owner"
+        except OSError as exc:
+            raise _lock_failed(session_id, path, exc) from None
+        _make_private(path)
+        owner = self._inside(f".{session_id}.owner")
         note = None
         try:
             old = json.loads(owner.read_text(encoding="utf-8"))
@@ -235,11 +323,25 @@ class SessionStore:
         lock.owner_path = owner  # type: ignore[attr-defined]
         return lock
 
-    def load(self, session_id: str) -> dict[str, Any]:
+    def load(self, session_id: str) -> Any:
+        """The parsed JSON of ``sessions/<session_id>.json``, read within the bounds of
+        :mod:`bibr_tui.safe_io` (a regular file, size, nesting, integer digits). FileNotFoundError,
+        SessionTooLarge, or :class:`BadRecord` naming the file and the reason."""
         path = self.path_for(session_id)
-        if not path.is_file():
+        if not os.path.lexists(path):
             raise FileNotFoundError(f"no session {session_id!r} in {self.sessions_dir}")
-        return json.loads(read_bounded(path).decode("utf-8"))  # over the limit: SessionTooLarge (ValueError)
+        try:
+            return loads_json(read_regular(path, MAX_SESSION_BYTES))
+        except TooLarge as exc:
+            raise SessionTooLarge(path, exc.size) from None
+        except UnsafeInput as exc:
+            raise BadRecord(f"{path}: {exc}") from None
+        except UnicodeDecodeError:
+            raise BadRecord(f"{path}: not UTF-8") from None
+        except json.JSONDecodeError as exc:
+            raise BadRecord(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        except OSError as exc:
+            raise BadRecord(f"{path}: cannot read: {exc.strerror or exc}") from None
 
     def session_files(self) -> list[Path]:
         return session_paths(self.data_dir)
@@ -251,8 +353,34 @@ def _host() -> str:
     return socket.gethostname()
 
 
-#: A temporary file of :func:`atomic_write_text` (``.<name>.<random>.tmp``) left by a killed writer.
-LEFTOVER_PATTERN = re.compile(r"^\..+\.json\.[A-Za-z0-9_]+\.tmp$")
+def _lock_failed(session_id: str, path: Path, exc: OSError) -> LockFailed:
+    import errno
+
+    if exc.errno == errno.ELOOP:
+        why = ("is a symbolic link; bibr-tui never follows one there (remove it, once no bibr-tui has "
+               "this session open)")
+    else:
+        why = f"cannot be opened: {exc.strerror or exc}"
+    return LockFailed(f"cannot open session {session_id}: its lock file {path} {why}; nothing was written", exc)
+
+
+def _make_private(path: Path) -> None:
+    """A lock file made by an older bibr-tui (0644) becomes 0600 too; best effort."""
+    try:
+        st = os.stat(path, follow_symlinks=False)
+        if stat.S_ISREG(st.st_mode) and st.st_mode & 0o077:
+            os.chmod(path, 0o600)
+    except OSError:
+        pass
+
+
+#: A temporary file of :func:`atomic_write_text` (``.<name>.<random>.tmp``) left by a killed writer
+#: (used with ``fullmatch``; group 1: the file it was to replace, without ``.json``).
+LEFTOVER_PATTERN = re.compile(r"\.(.+)\.json\.[A-Za-z0-9_]+\.tmp")
+#: A temporary file modified less than this long ago (or this far in the future) may be a save in
+#: progress: a save writes its file and renames it within a second or so (docs/data-format.md: a full
+#: pilot session in 27 ms). It is not a leftover yet.
+LIVE_WRITE_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -274,22 +402,50 @@ def _age(seconds: float) -> str:
 
 def find_leftovers(data_dir: Path) -> list[Leftover]:
     """Temporary files of interrupted writes (a kill -9 during a save) in the data dir's
-    ``sessions/`` and ``assignment/``: never read as data, never removed automatically."""
-    import time
+    ``sessions/`` and ``assignment/``: never read as data, never removed automatically.
 
+    A temporary file that may belong to a save in progress is not a leftover: one modified within
+    :data:`LIVE_WRITE_S`, or one of a session whose owner file names a process still running on
+    this host (it holds the session's lock, and its save may just be slow). Both rules err towards
+    keeping a file: a real leftover is listed a minute later, or once its process has ended."""
     out = []
     now = time.time()
     for folder in (Path(data_dir) / "sessions", Path(data_dir) / "assignment"):
         if not folder.is_dir():
             continue
         for p in sorted(folder.iterdir()):
-            if LEFTOVER_PATTERN.match(p.name) and p.is_file():
-                try:
-                    st = p.stat()
-                except OSError:
-                    continue
-                out.append(Leftover(p, st.st_size, max(0.0, now - st.st_mtime)))
+            m = LEFTOVER_PATTERN.fullmatch(p.name)
+            if not m:
+                continue
+            try:
+                st = p.lstat()
+            except OSError:
+                continue
+            if not stat.S_ISREG(st.st_mode) or abs(now - st.st_mtime) < LIVE_WRITE_S:
+                continue
+            if folder.name == SESSIONS_FOLDER and _held_by_a_live_process(folder / f".{m.group(1)}.owner"):
+                continue
+            out.append(Leftover(p, st.st_size, max(0.0, now - st.st_mtime)))
     return out
+
+
+def _held_by_a_live_process(owner: Path) -> bool:
+    """The owner file names a process of this host that is still running (a pid reused since only
+    makes a leftover wait: the safe side)."""
+    try:
+        old = loads_json(read_regular(owner, 4096))
+        pid = old["pid"] if isinstance(old, dict) and old.get("host") == _host() else None
+    except (OSError, ValueError, BibrError, KeyError):
+        return False
+    if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except (ProcessLookupError, OverflowError):
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
 
 
 def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple[str, str]]]:
@@ -301,10 +457,24 @@ def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple
         r = src.record
         if r is None:
             unreadable.append(src.skipped)
+        elif r["session_id"] != src.session_id:  # a renamed copy: resume refuses it, so it is not offered
+            unreadable.append((str(src.path), misnamed_problem(src.path, r["session_id"])))
         elif not r["finished_at"] and r["protocol"] != "play" and r["games"]:
             unfinished.append({"session_id": r["session_id"], "participant_id": r["participant_id"],
                                "protocol": r["protocol"], "started_at": r.get("started_at", "?")})
     return unfinished, unreadable
+
+
+def misnamed_problem(path: Path, inner: str) -> str:
+    """Why a session file whose record holds another session id is not resumed, and what to do."""
+    inner_safe = terminal_safe(inner)[:140]
+    own = Path(path).with_name(f"{inner}.json") if SESSION_ID_RE.fullmatch(inner) else None
+    if own is None:
+        return f"{path} holds session {inner_safe!r}, which is not a valid session id; it is not resumed"
+    if os.path.lexists(own):
+        return (f"{path} holds session {inner}, whose own file {own.name} is there too (this one is a copy); "
+                f"resume {inner}")
+    return f"{path} holds session {inner}; rename it back to {own.name}, then resume {inner}"
 
 
 def release_lock(lock) -> None:

@@ -17,18 +17,23 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import BibrError
+from bibr_tui.safe_io import terminal_safe
 from bibr_tui.study import participants
 from bibr_tui.study.assignment import balanced_condition
 from bibr_tui.study.game import Game, ResumeError
-from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocols_dir, load_protocol
+from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocol_paths, bundled_protocols_dir, load_protocol
 from bibr_tui.study.records import (
+    PARTICIPANT_RE,
+    PARTICIPANT_RULE,
     SCHEMA_VERSION,
     STOP_REASONS,
     Session,
     SessionStore,
+    misnamed_problem,
     new_participant_id,
     new_session_id,
     release_lock,
+    schema_problem,
     utc_now,
 )
 from bibr_tui.world.maps import resolve_map
@@ -184,31 +189,27 @@ class StudyRun:
     # --- resume -------------------------------------------------------------------
     @classmethod
     def resume(cls, store: SessionStore, session_id: str, protocol: Protocol | None = None) -> "StudyRun":
-        """Continue an unfinished session at its first unfinished demonstration (``protocol``: the one it
-        ran, else read from where the record says). Raises ResumeError when the record cannot be
-        continued with this protocol, SessionBusy when another process has it open."""
-        rec = store.load(session_id)
+        """Continue the unfinished session of ``sessions/<session_id>.json`` at its first unfinished
+        demonstration (``protocol``: the one it ran, else read from where the record says). It writes only
+        to that file: a record holding another session (a renamed copy) is refused, and so is one that
+        breaks the record's schema or the rules below (ResumeError, naming the first problem); all of it
+        before the lock is taken. Raises SessionBusy when another process has it open, LockFailed when
+        its lock cannot be taken (a read-only disk, a symbolic link), BadId for an id that is no file name."""
+        rec = _resume_record(store, session_id)
         protocol = _resumable_protocol(rec, session_id, protocol)
-        lock = store.lock(rec["session_id"])
+        seed, st = int(rec["seed"]), rec["settings"]  # the schema's integer admits 2.0
+        condition = protocol.choose_condition(seed, rec["condition"])  # one of the protocol's (ConditionError)
+        plan = with_motion(protocol.plan(seed, condition), st["motion"] if st.get("motion_forced") else None)
+        worlds = _worlds(plan)
+        lock = store.lock(session_id)  # the id checked to be the file's name, and a plain name
         try:
-            seed, condition, st = int(rec["seed"]), rec["condition"], rec["settings"]
-            plan = with_motion(protocol.plan(seed, condition), st["motion"] if st.get("motion_forced") else None)
-            worlds = _worlds(plan)
-            tick_ms = st["tick_ms"]
-            session = Session(
-                session_id=rec["session_id"], participant_id=rec["participant_id"], protocol=rec["protocol"],
-                condition=condition, seed=seed, settings=dict(st), simulated=rec["simulated"],
-                survey=rec.get("survey"), started_at=rec["started_at"], app_version=rec["app_version"],
-                protocol_source=rec.get("protocol_source", "bundled"), assignment=rec.get("assignment", "random"),
-                # a resumed session runs again: stopped_by is set anew when this run stops; the history stays
-                stops=list(rec.get("stops") or []), moves=list(rec.get("moves") or []),
-            )
+            session = _session_from_record(rec, session_id, condition, seed)
             session.games.extend(_games_from_record(rec, session_id, protocol, plan, worlds, seed=seed,
-                                                    tick_ms=tick_ms))
+                                                    tick_ms=st["tick_ms"]))
         except BaseException:
             release_lock(lock)
             raise
-        return cls(protocol, store, session, plan, worlds, tick_ms=tick_ms,
+        return cls(protocol, store, session, plan, worlds, tick_ms=st["tick_ms"],
                    time_limit_s=st.get("time_limit_s", DEFAULT_TIME_LIMIT_S), lock=lock,
                    saved_dev=_folder_dev(store.sessions_dir))
 
@@ -455,6 +456,52 @@ def _session_settings(protocol: Protocol, motion: dict[str, Any], *, motion_forc
     }
 
 
+def _resume_record(store: SessionStore, session_id: str) -> dict[str, Any]:
+    """The record of ``sessions/<session_id>.json``, checked before anything of it is used: read within
+    bounds, holding this very session (not a renamed copy), conforming to ``schema/session.schema.json``,
+    and within the rules a resume relies on that the schema does not say. ResumeError naming the first
+    problem (BadRecord, SessionTooLarge, FileNotFoundError, BadId from reading)."""
+    path = store.path_for(session_id)
+    rec = store.load(session_id)
+    if not isinstance(rec, dict):
+        raise ResumeError(f"{path}: not a session record (a JSON object)")
+    inner = rec.get("session_id")
+    if isinstance(inner, str) and inner != session_id:
+        raise ResumeError(misnamed_problem(path, inner))
+    problem = schema_problem(rec) or _resume_problem(rec)
+    if problem:
+        raise ResumeError(f"{path}: {problem}; nothing was changed")
+    return rec
+
+
+def _resume_problem(rec: dict[str, Any]) -> str | None:
+    """What a resume uses beyond the schema's rules (which do not say these)."""
+    st = rec["settings"]
+    if type(rec["schema_version"]) is not int:
+        return f"schema_version: {rec['schema_version']!r} is not an integer"
+    if not PARTICIPANT_RE.fullmatch(rec["participant_id"]):
+        return f"participant_id: not valid ({PARTICIPANT_RULE})"
+    if st["tick_ms"] < MIN_TICK_MS:
+        return f"settings.tick_ms: {st['tick_ms']!r} is shorter than {MIN_TICK_MS:g} ms"
+    if st.get("motion_forced") and "motion" not in st:
+        return "settings: motion_forced without a motion"
+    for key in ("protocol_source", "assignment"):
+        if not isinstance(rec.get(key, ""), str):
+            return f"{key}: not a string"
+    return None
+
+
+def _session_from_record(rec: dict[str, Any], session_id: str, condition: str, seed: int) -> Session:
+    return Session(
+        session_id=session_id, participant_id=rec["participant_id"], protocol=rec["protocol"],
+        condition=condition, seed=seed, settings=dict(rec["settings"]), simulated=rec["simulated"],
+        survey=rec.get("survey"), started_at=rec["started_at"], app_version=rec["app_version"],
+        protocol_source=rec.get("protocol_source", "bundled"), assignment=rec.get("assignment", "random"),
+        # a resumed session runs again: stopped_by is set anew when this run stops; the history stays
+        stops=list(rec.get("stops") or []), moves=list(rec.get("moves") or []),
+    )
+
+
 def _resumable_protocol(rec: dict[str, Any], session_id: str, protocol: Protocol | None) -> Protocol:
     """The protocol to continue the session ``rec`` with; ResumeError when it cannot be continued."""
     if rec.get("schema_version") != SCHEMA_VERSION:
@@ -466,7 +513,16 @@ def _resumable_protocol(rec: dict[str, Any], session_id: str, protocol: Protocol
         src = rec.get("protocol_source", "bundled")
         if rec["protocol"] == "play":
             raise ResumeError("sessions of 'bibr-tui play' cannot be resumed; start a new game")
-        protocol = load_protocol(rec["protocol"] if src == "bundled" else src)
+        if src == "bundled" and rec["protocol"] not in bundled_protocol_paths():
+            raise ResumeError(f"session {session_id} ran protocol {terminal_safe(rec['protocol'])[:60]!r}, "
+                              "which is not a bundled protocol")
+        try:
+            protocol = load_protocol(rec["protocol"] if src == "bundled" else src)
+        except (OSError, ValueError) as exc:  # ProtocolError and ProtocolNotFound are BibrErrors: one line already
+            if isinstance(exc, BibrError):
+                raise
+            raise ResumeError(f"session {session_id} ran the protocol file {terminal_safe(src)[:200]}, which "
+                              f"cannot be read: {terminal_safe(getattr(exc, 'strerror', None) or exc)}") from None
     if protocol.name != rec["protocol"]:
         raise ResumeError(f"session {session_id} ran protocol {rec['protocol']!r}, not {protocol.name!r}")
     return protocol
