@@ -20,7 +20,8 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
   light_commands_ms     ``bibr-tui --version`` + ``bibr-tui maps`` (neither imports sklearn nor textual);
                         baseline: ``python -c pass``.
   simulate_51_s         ``bibr-tui simulate --participants 51 --jobs 2`` (factorial); baseline: ``--jobs 1``
-                        on a sixth of the participants, scaled.
+                        on a sixth of the participants, scaled. simulate_v2_51_s: the same with ``--model 2``
+                        (the second participant model), beside the same baseline.
   report_1000_s, report_1000_rss_mb, report_1000_csv_s, report_1000_csv_rss_mb, report_ms_per_session
                         ``bibr-tui report --include-simulated`` (text) and ``--format csv`` on 1,000 factorial
                         sessions of the pixel world (6 simulated sessions, seed 1, copied under new ids): wall
@@ -356,19 +357,22 @@ def bench_simulate(quick: bool) -> dict:
     n = 4 if quick else 51
     small = 2 if quick else 9
 
-    def run(participants, jobs):
+    def run(participants, jobs, model=1):
         d = tempfile.mkdtemp(prefix="bibr-bench-")
         t = time.perf_counter()
         subprocess.run([*cmd, "simulate", "--participants", str(participants), "--seed", "1", "--jobs", str(jobs),
-                        "--data-dir", d], check=True, capture_output=True)
+                        "--model", str(model), "--data-dir", d], check=True, capture_output=True)
         dt = time.perf_counter() - t
         shutil.rmtree(d, ignore_errors=True)
         return dt
 
     t2 = run(n, 2)
     t1 = run(small, 1) * n / small
-    return {"simulate_51_s": (t2 if not quick else t2 * 51 / n, t1 if not quick else t1 * 51 / n),
-            "_simulate": {"participants": n, "jobs2_s": t2, "jobs1_scaled_s": t1, "scaled_to_51": quick}}
+    v2 = run(n, 2, model=2)  # the second participant model (docs/simulation.md), the same baseline
+    scale = 51 / n if quick else 1
+    return {"simulate_51_s": (t2 * scale, t1 * scale), "simulate_v2_51_s": (v2 * scale, t1 * scale),
+            "_simulate": {"participants": n, "jobs2_s": t2, "jobs1_scaled_s": t1, "v2_jobs2_s": v2,
+                          "scaled_to_51": quick}}
 
 
 def bench_report(quick: bool) -> dict:
@@ -587,6 +591,7 @@ TARGETS = {
     "startup_ratio_vs_textual": ("<=", 1.5),
     "light_commands_ms": ("<=", 300.0),
     "simulate_51_s": ("<=", 60.0),
+    "simulate_v2_51_s": ("<=", 60.0),
     "peak_rss_mb": ("<=", 250.0),
     "report_1000_s": ("<=", 60.0),
     "report_1000_rss_mb": ("<=", 400.0),

@@ -301,12 +301,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     protocol = _protocol(args.protocol)
     _check_worlds(protocol, args.motion)
-    if args.noise == "none":
-        from bibr_tui.study.headless import NO_NOISE as noise
-    else:  # NoiseError (a BibrError) for a parameter out of range
-        noise = NoiseModel(timing_sd_ms=args.timing_sd_ms, reaction_ms=args.reaction_ms,
-                           wrong_turn=args.wrong_turn, bimanual_window_ms=args.bimanual_window_ms,
-                           bimanual_delay_ms=args.bimanual_delay_ms, mirror_intrusion=args.mirror_intrusion)
+    noise = _simulate_noise(args, NoiseModel)
     store = SessionStore(resolve_data_dir(args.data_dir))
     with Progress(TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   transient=False, console=None) as bar:
@@ -322,6 +317,33 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             return 1
     print(f"{len(paths)} simulated session{'s' if len(paths) != 1 else ''} in {store.sessions_dir}")
     return 0
+
+
+def _simulate_noise(args: argparse.Namespace, NoiseModel):
+    """The participants of ``simulate``: the first version's noise model (``--model 1``) or a population
+    of the second version's (``--model 2``: ``--params`` file, then the flags; a BibrError for a value out
+    of range or a bad file)."""
+    from bibr_tui.study import participant as pm
+
+    if args.model == 1:
+        v2_only = [n for n in pm.NAMES if n not in ("timing_sd_ms", "wrong_turn")
+                   and getattr(args, n) is not None] + (["params"] if args.params else []) \
+            + (["same_participants"] if args.same_participants else [])
+        if v2_only:
+            raise pm.ParticipantError(f"--{v2_only[0].replace('_', '-')} is a flag of --model 2")
+        if args.noise == "none":
+            from bibr_tui.study.headless import NO_NOISE
+            return NO_NOISE
+        return NoiseModel(timing_sd_ms=30.0 if args.timing_sd_ms is None else args.timing_sd_ms,
+                          reaction_ms=args.reaction_ms, wrong_turn=0.02 if args.wrong_turn is None else args.wrong_turn,
+                          bimanual_window_ms=args.bimanual_window_ms, bimanual_delay_ms=args.bimanual_delay_ms,
+                          mirror_intrusion=args.mirror_intrusion)
+    population = pm.load_params(args.params) if args.params else pm.Population()
+    if args.noise == "none":
+        return pm.Population.of({n: 0.0 for n in pm.NAMES}, {n: 0.0 for n in pm.NAMES})
+    means = {n: getattr(args, n) for n in pm.NAMES if getattr(args, n) is not None}
+    population = pm.Population.of(dict(population.means) | means, dict(population.spreads))
+    return population.without_differences() if args.same_participants else population
 
 
 def cmd_clean(args: argparse.Namespace) -> int:
@@ -559,14 +581,18 @@ def _add_simulate_parser(sub) -> None:
     p_sim.add_argument("--motion", choices=_MOTION_NAMES, default=None,
                        help="motion model of every game (default: the protocol's, pixels)")
     p_sim.add_argument("--noise", choices=("model", "none"), default="model",
-                       help="model: the noise model of docs/simulation.md (its flags below); none: the scripted "
-                            "optimum, every key on time")
-    p_sim.add_argument("--timing-sd-ms", type=float, default=30.0, metavar="MS",
-                       help="spread (SD) of a planned turn's key press around its moment, in ms (default 30)")
+                       help="model: the participant model of docs/simulation.md (its flags below); none: the "
+                            "scripted optimum, every key on time")
+    p_sim.add_argument("--model", type=int, choices=(1, 2), default=1,
+                       help="the participant model: 1 (the first version, the default) or 2 (divided attention, "
+                            "human timing, varied routes, participants that differ; docs/simulation.md)")
+    p_sim.add_argument("--timing-sd-ms", type=float, default=None, metavar="MS",
+                       help="spread (SD) of a planned turn's key press around its moment, in ms (default 30; "
+                            "model 2: one-handed, the population's mean)")
     p_sim.add_argument("--reaction-ms", type=float, default=250.0, metavar="MS",
                        help="mean delay of an unplanned correction (after a bump or a missed turn), in ms "
                             "(default 250)")
-    p_sim.add_argument("--wrong-turn", type=float, default=0.02, metavar="P",
+    p_sim.add_argument("--wrong-turn", type=float, default=None, metavar="P",
                        help="probability that a planned turn starts with a wrong key (default 0.02)")
     p_sim.add_argument("--bimanual-window-ms", type=float, default=100.0, metavar="MS",
                        help="joint play: two presses closer than this are one two-handed act (default 100)")
@@ -576,7 +602,26 @@ def _add_simulate_parser(sub) -> None:
     p_sim.add_argument("--mirror-intrusion", type=float, default=0.1, metavar="P",
                        help="joint play: probability that the later of two different presses first copies the "
                             "other hand's mirror image (default 0.1)")
+    _add_model2_flags(p_sim)
     p_sim.set_defaults(func=cmd_simulate)
+
+
+def _add_model2_flags(p_sim) -> None:
+    """``simulate``'s flags of the second participant model: one per parameter (the population's mean),
+    a params file, and participants that do not differ."""
+    from bibr_tui.study.participant import SPECS
+
+    g = p_sim.add_argument_group("model 2 (docs/simulation.md; each flag sets the population's mean)")
+    g.add_argument("--params", metavar="FILE", help="population means and spreads from a params file (TOML, "
+                                                    "as bibr-tui calibrate writes it); flags override it")
+    g.add_argument("--same-participants", action="store_true",
+                   help="every participant has the population's means (no differences between participants)")
+    for name, spec in SPECS.items():
+        if name in ("timing_sd_ms", "wrong_turn"):
+            continue
+        g.add_argument("--" + name.replace("_", "-"), type=float, default=None, dest=name,
+                       metavar=spec.unit.upper().replace(" ", "_") or "X",
+                       help=f"{spec.help} (default {spec.mean:g}; off: 0)")
 
 
 def _add_report_parser(sub) -> None:

@@ -131,13 +131,13 @@ class ScriptedDemonstrator:
     """
 
     def __new__(cls, world: World | GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
-                seed: int = 0):
+                seed: int = 0, temperature: float = 0.0):
         if cls is ScriptedDemonstrator and as_world(world).pixels:
-            return PixelDemonstrator(as_world(world), demonstrated, others, seed=seed)
+            return PixelDemonstrator(as_world(world), demonstrated, others, seed=seed, temperature=temperature)
         return super().__new__(cls)
 
     def __init__(self, world: World | GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
-                 seed: int = 0):
+                 seed: int = 0, temperature: float = 0.0):
         self.world = as_world(world).map
         self.demonstrated = tuple(demonstrated)
         self.others = tuple(others)
@@ -288,6 +288,50 @@ class JointValues:
         best.sort()
         return best[0][1]
 
+    def softmax_headings(self, positions: Positions, headings: tuple[str | None, str | None],
+                         rng: random.Random, temperature: float) -> Actions:
+        """Headings drawn by :func:`softmax_pick` over every joint action that moves a block: the
+        energy is the excess cost-to-go (the steps it adds to the cheapest way home, 0 on a cheapest
+        way; a block that waits adds 1) plus the turns it takes. Temperature 0: :meth:`best_headings`."""
+        import math
+
+        if temperature <= 0:
+            return self.best_headings(positions, headings, 0)
+        world = self.world
+        v = self.value(positions)
+        if math.isinf(v):
+            raise NoBestResponse(f"no way for both agents to reach their goals from {positions}")
+        c = sum(1 for i in (0, 1) if positions[i] != world.goals[i])
+        if c == 0:
+            return (None, None)
+        choices = [ACTIONS if positions[i] != world.goals[i] else (None,) for i in (0, 1)]
+        options = []
+        for a0 in choices[0]:
+            for a1 in choices[1]:
+                res = step(world, positions, (a0, a1))
+                nv = self.value(res.positions)
+                if res.positions == positions or math.isinf(nv):
+                    continue
+                turns = sum(1 for a, h in ((a0, headings[0]), (a1, headings[1]))
+                            if a is not None and h is not None and a != h)
+                options.append((c + nv - v + turns, (a0, a1)))
+        return softmax_pick(options, rng, temperature)
+
+
+def softmax_pick(options: list[tuple[float, object]], rng: random.Random, temperature: float):
+    """One of ``options`` (``(energy, choice)``, in a fixed order) with probability proportional to
+    exp(-(energy - least energy) / temperature): a Boltzmann (Luce) choice rule. Temperature 0 or less:
+    the first option of least energy."""
+    import math
+
+    if not options:
+        return None
+    low = min(e for e, _ in options)
+    if temperature <= 0:
+        return next(c for e, c in options if e == low)
+    weights = [math.exp(-(e - low) / temperature) for e, _ in options]
+    return rng.choices([c for _, c in options], weights=weights)[0]
+
 
 # --- the pixel world: plan in cells, execute in pixels ------------------------------------------------
 
@@ -321,9 +365,15 @@ class PixelDemonstrator:
     """
 
     def __init__(self, world: World, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
-                 seed: int = 0):
+                 seed: int = 0, temperature: float = 0.0):
         self.world = world
         self.grid = world.map
+        #: the softmax temperature of route choices (cell steps of cost-to-go; 0: the cheapest, as always)
+        self.temperature = temperature
+        self._rng = random.Random(f"softmax:{seed}")  # a stream of its own (the participant draws from seed)
+        self._visits: dict[tuple, int] = {}
+        self._moves_of: dict[Cell, list[tuple[str, Cell]]] = {}
+        self._last: dict[object, tuple] = {}
         self.demonstrated = tuple(demonstrated)
         self.others = tuple(others)
         self.seed = seed
@@ -342,13 +392,17 @@ class PixelDemonstrator:
         cells = (w.cell_of(positions[0]), w.cell_of(positions[1]))
         done = (w.done(0, positions[0]), w.done(1, positions[1]))
         if len(self.demonstrated) == 2 and cells[0] != cells[1]:
-            key = ("joint", cells, done, current)
+            first = self._first_visit("joint", (cells, done))
+            key = ("joint", cells, done, None if first else current, first)
             hit = self._cache.get(key)
             if hit is None:
                 if self._joint is None:
                     self._joint = JointValues.of(self.grid)
                 try:
-                    hit = self._joint.best_headings(cells, current, self.seed)
+                    if first:
+                        hit = self._joint.softmax_headings(cells, current, self._rng, self.temperature)
+                    else:
+                        hit = self._joint.best_headings(cells, current, self.seed)
                 except NoBestResponse:
                     hit = (current[0], current[1])
                 self._cache[key] = hit
@@ -358,94 +412,173 @@ class PixelDemonstrator:
             other = 1 - i
             if self.others[other] is not None and not done[other]:
                 # the other block moves by its policy: plan around where it will be
-                key = ("bibr", i, cells[i], cells[other], current[i])
+                first = self._first_visit(i, (cells[i], cells[other]))
+                key = ("bibr", i, cells[i], cells[other], None if first else current[i], first)
                 hit = self._cache.get(key)
                 if hit is None:
-                    hit = (self._space_time_step(i, positions, cells[i], current[i]), None)
+                    hit = (self._space_time_step(i, positions, cells[i], current[i], first), None)
                     self._cache[key] = hit
                 out[i] = hit[0]
                 continue
             blocked = frozenset(c for c in w.cells_under(positions[other]) if c != cells[i])
-            key = ("solo", i, cells[i], blocked, current[i])
+            first = self._first_visit(i, (cells[i], blocked))
+            key = ("solo", i, cells[i], blocked, None if first else current[i], first)
             hit = self._cache.get(key)
             if hit is None:
-                hit = (self._solo_step(i, cells[i], blocked, current[i]), None)
+                step = self._solo_softmax if first else self._solo_step
+                hit = (step(i, cells[i], blocked, current[i]), None)
                 self._cache[key] = hit
             out[i] = hit[0]
         return (out[0], out[1])
 
+    def _first_visit(self, who: object, state: tuple) -> bool:
+        """Whether a softmax route choice is due for ``who`` in ``state``: the temperature is above 0 and
+        this is the demonstration's first visit of the state (a visit lasts while the state stays). A
+        state visited again gets the cheapest way, so a demonstration never loops for good."""
+        if self.temperature <= 0:
+            return False
+        if self._last.get(who) != state:
+            self._last[who] = state
+            self._visits[(who, state)] = self._visits.get((who, state), 0) + 1
+        return self._visits[(who, state)] == 1
+
+    def _solo_softmax(self, i: int, cell: Cell, blocked: frozenset[Cell], heading: str | None) -> str | None:
+        """One cell step drawn by :func:`softmax_pick` over the neighbouring cells: the energy of a step
+        is its excess cost-to-go (1 + the neighbour's distance - this cell's, in cell steps) plus 1 for
+        a turn."""
+        goal = self.grid.goals[i]
+        if cell == goal:
+            return None
+        dist = self.grid.distances_to(goal, blocked)
+        here = dist.get(cell)
+        if here is None:
+            return heading
+        options = []
+        for a, (dr, dc) in _CELL_STEP.items():
+            d = dist.get((cell[0] + dr, cell[1] + dc))
+            if d is not None:
+                options.append((1 + d - here + (heading is not None and a != heading), a))
+        return softmax_pick(options, self._rng, self.temperature)
+
     #: how far ahead (in cells crossed) the BIBR demonstrator foresees the other block
     LOOKAHEAD_CELLS = 10
 
-    def _space_time_step(self, i: int, positions: Positions, cell: Cell, heading: str | None) -> str | None:
+    def _space_time_step(self, i: int, positions: Positions, cell: Cell, heading: str | None,
+                         softmax: bool = False) -> str | None:
         """The first cell step of the quickest way to the goal around the other block's *predicted*
         path: its policy rolled forward while this block stays where it is (the policy is fixed,
         §IV-A), cell by cell in time; waiting is pushing against a wall of the current cell. Beyond
-        the look-ahead the other block is taken to stay where the prediction leaves it."""
-        w, grid = self.world, self.grid
-        other = 1 - i
-        goal = grid.goals[i]
+        the look-ahead the other block is taken to stay where the prediction leaves it. ``softmax``:
+        the first step is drawn by :func:`softmax_pick`, the energy of each being the ticks of cells it
+        adds to the quickest arrival plus 1 for a turn (a wait counts as keeping the heading)."""
+        goal = self.grid.goals[i]
         if cell == goal:
             return None
+        occupied, rest = self._predicted(i, positions, cell)
+        if not softmax:
+            best = self._arrival({cell: None}, 0, occupied, rest, goal)
+            first = None if best is None else best[1]
+        else:
+            arrive = self._arrivals(occupied, rest, goal)
+            options = []
+            for a, n in self._moves(cell):
+                if n not in occupied[1] and n in arrive:
+                    options.append((arrive[n] + (heading is not None and a not in (heading, "wait")), a))
+            first = softmax_pick(options, self._rng, self.temperature)
+        if first is None:
+            return self._solo_step(i, cell, frozenset(), heading)
+        if first != "wait":
+            return first
+        # wait: push against a wall of this cell (the current heading first)
+        free = self.grid.free
+        walls = [a for a, (dr, dc) in _CELL_STEP.items() if (cell[0] + dr, cell[1] + dc) not in free]
+        return heading if heading in walls else walls[0]
+
+    def _predicted(self, i: int, positions: Positions, cell: Cell) -> tuple[list[set[Cell]], dict[Cell, int]]:
+        """The cells the other block covers around each cell-step T of the look-ahead, and the grid
+        distances to block ``i``'s goal around where the prediction leaves it."""
+        w = self.world
+        other = 1 - i
         span = w.motion.ticks_per_cell
         horizon = self.LOOKAHEAD_CELLS * span
         policy = self.others[other]
         pos = positions
-        occupied: list[set[Cell]] = []  # per cell-step T: the cells the other covers around T
         ticks_cells: list[frozenset[Cell]] = [frozenset(w.cells_under(pos[other]))]
         for _ in range(horizon):
             acts: list[str | None] = [None, None]
             acts[other] = follow_policy(w, other, policy, pos)
             pos = w.step(pos, (acts[0], acts[1])).positions
             ticks_cells.append(frozenset(w.cells_under(pos[other])))
+        occupied: list[set[Cell]] = []
         for T in range(self.LOOKAHEAD_CELLS + 1):
             lo, hi = max(0, (T - 1) * span), min(horizon, (T + 1) * span)
             occupied.append(set().union(*ticks_cells[lo:hi + 1]))
         final = frozenset(c for c in ticks_cells[-1] if c != cell)
-        rest = grid.distances_to(goal, final)
-        free = grid.free
+        return occupied, self.grid.distances_to(self.grid.goals[i], final)
 
-        def can_wait(c: Cell) -> bool:
-            return any((c[0] + dr, c[1] + dc) not in free for dr, dc in _CELL_STEP.values())
+    def _moves(self, c: Cell) -> list[tuple[str, Cell]]:
+        """The options from cell ``c``: wait (if a wall is there to push against), then each free neighbour
+        (cached: a map's cells do not change)."""
+        hit = self._moves_of.get(c)
+        if hit is not None:
+            return hit
+        free = self.grid.free
+        options = self._moves_of[c] = []
+        if any((c[0] + dr, c[1] + dc) not in free for dr, dc in _CELL_STEP.values()):
+            options.append(("wait", c))
+        for a, (dr, dc) in _CELL_STEP.items():
+            n = (c[0] + dr, c[1] + dc)
+            if n in free:
+                options.append((a, n))
+        return options
 
-        # layered BFS over (cell, T); parent keeps the first step
-        layer: dict[Cell, str | None] = {cell: None}
-        best: tuple[int, int, str | None] | None = None
-        for T in range(self.LOOKAHEAD_CELLS + 1):
+    def _arrivals(self, occupied: list[set[Cell]], rest: dict[Cell, int], goal: Cell) -> dict[Cell, int]:
+        """The earliest arrival at ``goal`` from each cell at cell-step 1 (the same rules as
+        :meth:`_arrival`, computed backwards over the time-expanded cells in one pass)."""
+        L = self.LOOKAHEAD_CELLS
+        later = {c: L + d for c, d in rest.items()}  # beyond the look-ahead
+        if goal in later:
+            later[goal] = L
+        cells = [(c, [n for _, n in self._moves(c)]) for c in self.grid.free if c != goal]
+        for T in range(L - 1, 0, -1):
+            now: dict[Cell, int] = {goal: T}
+            blocked = occupied[T + 1]
+            for c, nbrs in cells:
+                best = None
+                for n in nbrs:
+                    v = later.get(n)
+                    if v is not None and n not in blocked and (best is None or v < best):
+                        best = v
+                if best is not None:
+                    now[c] = best
+            later = now
+        return later
+
+    def _arrival(self, layer: dict[Cell, str | None], T0: int, occupied: list[set[Cell]], rest: dict[Cell, int],
+                 goal: Cell) -> tuple[int, str | None] | None:
+        """Layered BFS over (cell, T) from ``layer`` at cell-step ``T0`` (each cell: the first step that
+        reached it): the earliest arrival at ``goal`` and its first step, or None."""
+        best: tuple[int, str | None] | None = None
+        for T in range(T0, self.LOOKAHEAD_CELLS + 1):
             if goal in layer:
-                best = (T, T, layer[goal])
-                break
+                return (T, layer[goal])
             if T == self.LOOKAHEAD_CELLS:
                 # beyond the look-ahead the other block stays where the prediction leaves it
                 for c, first in sorted(layer.items()):
                     d = rest.get(c)
                     if d is not None and (best is None or T + d < best[0]):
-                        best = (T + d, T, first)
+                        best = (T + d, first)
                 break
             nxt: dict[Cell, str | None] = {}
             for c, first in sorted(layer.items()):
-                options = []
-                if can_wait(c):
-                    options.append(("wait", c))
-                for a, (dr, dc) in _CELL_STEP.items():
-                    n = (c[0] + dr, c[1] + dc)
-                    if n in free:
-                        options.append((a, n))
-                for a, n in options:
+                for a, n in self._moves(c):
                     if n in occupied[T + 1] or n in nxt:
                         continue
                     nxt[n] = first if first is not None else a
             layer = nxt
             if not layer:
                 break
-        if best is None or best[2] is None:
-            return self._solo_step(i, cell, frozenset(), heading)
-        first = best[2]
-        if first != "wait":
-            return first
-        # wait: push against a wall of this cell (the current heading first)
-        walls = [a for a, (dr, dc) in _CELL_STEP.items() if (cell[0] + dr, cell[1] + dc) not in free]
-        return heading if heading in walls else walls[0]
+        return best
 
     def _solo_step(self, i: int, cell: Cell, blocked: frozenset[Cell], heading: str | None) -> str | None:
         """One cell step on a shortest way around ``blocked``; the current heading first, then a draw

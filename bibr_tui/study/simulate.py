@@ -6,7 +6,9 @@ A simulated participant runs a protocol headless through the same
 session files (``simulated: true``, ``survey: null``, participant ids
 ``sim-<seed>-<n>``, session ids ``sim-<protocol>-<seed>-<n>``).
 
-The participant and its noise model are in :mod:`bibr_tui.study.headless`.
+The first version's participant and its noise model are in :mod:`bibr_tui.study.headless`, the second
+version (divided attention, human timing, varied routes, participants that differ) in
+:mod:`bibr_tui.study.participant`.
 """
 
 from __future__ import annotations
@@ -19,16 +21,19 @@ from pathlib import Path
 from bibr_tui.errors import BibrError
 from bibr_tui.study.game import Game
 from bibr_tui.study.headless import NoiseModel, noisy_demonstration, play_game
+from bibr_tui.study.participant import Population, participant_record, play_person_game
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import DEFAULT_TICK_MS, SessionExists, StudyRun
 from bibr_tui.study.seeds import derive
 
 
-def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, number: int, noise: NoiseModel, *,
-                         tick_ms: float | None = None, condition: str | None = None,
-                         motion: str | None = None) -> Path:
-    """Run participant ``number`` of a simulation with seed ``seed``; return its session file."""
+def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, number: int,
+                         noise: NoiseModel | Population, *, tick_ms: float | None = None,
+                         condition: str | None = None, motion: str | None = None) -> Path:
+    """Run participant ``number`` of a simulation with seed ``seed``; return its session file. ``noise``:
+    the first version's noise model, or a population of the second version's participants (one is drawn
+    from it, by the participant's seed, and recorded in ``settings.participant``)."""
     pseed = derive(seed, "participant", number)
     pid = f"sim-{seed}-{number:03d}"
     sid = session_id_for(protocol, seed, number)
@@ -41,14 +46,24 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
         condition, assigned_by = block[pos], "balanced"
     run = StudyRun.new(protocol, store, participant_id=pid, session_id=sid, condition=condition, seed=pseed,
                        tick_ms=tick_ms, simulated=True, motion=motion, assigned_by=assigned_by)
-    run.session.settings["noise"] = asdict(noise)
+    person = None
+    if isinstance(noise, Population):
+        person = noise.draw(random.Random(derive(pseed, "participant", 0)))
+        run.session.settings["participant"] = participant_record(noise, person)
+    else:
+        run.session.settings["noise"] = asdict(noise)
 
     def save() -> None:
         retrying_save(run.save, run.path)
 
+    demonstrations = [0]  # the session's demonstrations so far (the practice effect)
     while (game := run.next_game(save=False)) is not None:
         save()
-        play_noisy_game(game, derive(pseed, "noise", game.index), noise, on_change=save, tick_ms=run.tick_ms)
+        gseed = derive(pseed, "noise", game.index)
+        if person is None:
+            play_noisy_game(game, gseed, noise, on_change=save, tick_ms=run.tick_ms)  # type: ignore[arg-type]
+        else:
+            play_person_game(game, gseed, person, on_change=save, tick_ms=run.tick_ms, counter=demonstrations)
     return retrying_save(run.finish, run.path)
 
 
@@ -94,7 +109,8 @@ def _worker(args: tuple) -> str:
                                     tick_ms=tick_ms, condition=condition, motion=motion))
 
 
-def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed: int, noise: NoiseModel,
+def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed: int,
+             noise: NoiseModel | Population,
              jobs: int = 1, tick_ms: float | None = None, condition: str | None = None,
              progress: Callable[[str], None] | None = None, motion: str | None = None) -> list[str]:
     """Simulate ``participants`` participants; ``jobs`` processes give the same files as one."""
