@@ -122,8 +122,77 @@ def nesting_depth(text: str, *, comments: bool = False) -> int:
     return deepest
 
 
-def _check_depth(text: str, max_depth: int, *, comments: bool) -> None:
-    depth = nesting_depth(text, comments=comments)
+#: JSON texts longer than this are checked with numpy (a 6.6 MB record: about 0.1 s against 1.3 s
+#: for :func:`nesting_depth` and 1 s for the per-number hooks); shorter ones, and TOML, in Python.
+_VECTOR_SCAN_BYTES = 1 << 16
+
+
+def json_scan(data: bytes) -> tuple[int, bool]:
+    """For UTF-8 JSON bytes: the deepest nesting a parser can reach, and whether a number outside the
+    strings could break a bound (a run of more than :data:`MAX_INT_DIGITS` digits, or an exponent of
+    three digits or more), vectorised. A quote is unescaped after an even run of backslashes; a byte
+    after an odd number of unescaped quotes is inside a string. The nesting is counted up to the
+    first closer without an opener, where a parser stops anyway. (Backslashes occur only inside
+    strings in valid JSON; invalid JSON stops its parser at the first one outside, before any
+    nesting after it.)"""
+    import numpy as np
+
+    a = np.frombuffer(data, dtype=np.uint8)
+    quotes = np.flatnonzero(a == 0x22)
+    after_backslash = quotes[(quotes > 0) & (a[quotes - 1] == 0x5C)]
+    if after_backslash.size:  # rare: an escaped quote; decide each by its run of backslashes
+        escaped = [q for q in after_backslash.tolist() if _backslashes_before(data, q) % 2 == 1]
+        quotes = np.setdiff1d(quotes, np.asarray(escaped, dtype=quotes.dtype), assume_unique=True)
+
+    def outside(positions):
+        return positions[np.searchsorted(quotes, positions) % 2 == 0]
+
+    step = np.zeros(256, dtype=np.int8)
+    step[[0x5B, 0x7B]] = 1
+    step[[0x5D, 0x7D]] = -1
+    steps = step[a]
+    depth = np.cumsum(steps[outside(np.flatnonzero(steps))], dtype=np.int64)
+    below = np.flatnonzero(depth < 0)
+    if below.size:
+        depth = depth[: below[0]]
+    deepest = int(depth.max()) if depth.size else 0
+    return deepest, bool(outside(_long_digit_runs(np, a)).size or outside(_long_exponents(np, a)).size)
+
+
+def _long_digit_runs(np, a):
+    """Where runs of more than MAX_INT_DIGITS digits start."""
+    digit = np.zeros(a.size + 2, dtype=np.int8)
+    digit[1:-1] = (a >= 0x30) & (a <= 0x39)
+    edges = np.diff(digit)
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return starts[ends - starts > MAX_INT_DIGITS]
+
+
+def _long_exponents(np, a):
+    """Where an ``e``/``E`` after a digit is followed by an optional sign and three digits."""
+    e = np.flatnonzero((a | 0x20) == 0x65)
+    e = e[(e > 0) & (e + 3 < a.size)]
+    e = e[(a[e - 1] >= 0x30) & (a[e - 1] <= 0x39)]
+    if not e.size:
+        return e
+    signed = (a[e + 1] == 0x2B) | (a[e + 1] == 0x2D)
+    first = e + 1 + signed
+    first = first[first + 2 < a.size]
+    e = e[: first.size]
+    isdig = (a >= 0x30) & (a <= 0x39)
+    return e[isdig[first] & isdig[first + 1] & isdig[first + 2]]
+
+
+def _backslashes_before(data: bytes, pos: int) -> int:
+    run = 0
+    while pos - run - 1 >= 0 and data[pos - run - 1] == 0x5C:
+        run += 1
+    return run
+
+
+def _check_depth(text: str, max_depth: int, *, comments: bool, depth: int | None = None) -> None:
+    if depth is None:
+        depth = nesting_depth(text, comments=comments)
     if depth > max_depth:
         raise UnsafeInput(f"nested {depth} deep, over the limit of {max_depth}")
 
@@ -149,9 +218,21 @@ def _no_constant(name: str) -> Any:
 def loads_json(data: bytes | str, *, max_depth: int = MAX_DEPTH) -> Any:
     """``json.loads`` within the bounds: :class:`UnsafeInput` for deep nesting, long integers,
     ``NaN``/``Infinity`` and overflowing floats; ``UnicodeDecodeError`` for bytes that are not UTF-8
-    and ``json.JSONDecodeError`` for malformed JSON, as ``json.loads`` raises them."""
-    text = data.decode("utf-8") if isinstance(data, (bytes, bytearray)) else data
-    _check_depth(text, max_depth, comments=False)
+    and ``json.JSONDecodeError`` for malformed JSON, as ``json.loads`` raises them.
+
+    The bounds are checked before parsing. A large text is scanned with numpy (:func:`json_scan`) and
+    parsed at C speed, with the per-number hooks only where a number outside the strings could break
+    a bound; a small one is scanned in Python and parsed with the hooks."""
+    raw = bytes(data) if isinstance(data, (bytes, bytearray)) else data.encode("utf-8", "surrogatepass")
+    text = raw.decode("utf-8") if isinstance(data, (bytes, bytearray)) else data
+    hooks = True
+    if len(raw) > _VECTOR_SCAN_BYTES:
+        depth, hooks = json_scan(raw)
+        _check_depth(text, max_depth, comments=False, depth=depth)
+    else:
+        _check_depth(text, max_depth, comments=False)
+    if not hooks:
+        return json.loads(text, parse_constant=_no_constant)
     return json.loads(text, parse_int=_bounded_int, parse_float=_finite_float, parse_constant=_no_constant)
 
 

@@ -134,3 +134,63 @@ def test_no_control_character_survives(text):
     shown = terminal_safe(text)
     assert not any(ord(c) < 0x20 or 0x7F <= ord(c) < 0xA0 or 0xD800 <= ord(c) < 0xE000 for c in shown)
     shown.encode("utf-8")  # no lone surrogate left
+
+
+# --- the vectorised path for large JSON texts (over 64 KiB) -------------------------------------
+PAD = b" " * 70_000
+
+
+@pytest.mark.parametrize("text, words", [
+    (b"[" + b"1" * 70 + b"]", "an integer of 70 digits"),
+    (b'{"a": -2.5e999}', "out of range"),
+    (b'{"a": [NaN]}', "NaN"),
+    (b"[" * 65 + b"]" * 65, "nested 65 deep"),
+    (b'{"k": "' + b"[" * 100 + b'\\"", "v": ' + b"[" * 70 + b"]" * 70 + b"}", "nested 71 deep"),
+])
+def test_large_texts_keep_every_bound(text, words):
+    with pytest.raises(UnsafeInput, match=words):
+        loads_json(PAD + text + PAD)
+
+
+def test_large_texts_with_bound_like_strings_are_read():
+    # digits, exponents and brackets inside strings are text: a sha256 such as "…1e666…" included
+    text = b'{"sha": "ab1e6663' + b"7" * 80 + b'", "b": "[[[[", "n": [1.5e300, 12, -3]}'
+    assert loads_json(PAD + text)["n"] == [1.5e300, 12, -3]
+
+
+def _reference_depth(s: str) -> int | None:
+    """The nesting a parser reaches: None where a backslash stands outside a string (the parser stops
+    there, and the vectorised scan makes no claim past it)."""
+    depth = best = 0
+    quote = False
+    i = 0
+    while i < len(s):
+        c = s[i]
+        if quote:
+            if c == "\\":
+                i += 1
+            elif c == '"':
+                quote = False
+        elif c == "\\":
+            return None
+        elif c == '"':
+            quote = True
+        elif c in "[{":
+            depth += 1
+            best = max(best, depth)
+        elif c in "]}":
+            depth -= 1
+            if depth < 0:
+                break
+        i += 1
+    return best
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.text(alphabet='[]{}"\\ a1,:e', max_size=60))
+def test_the_vectorised_scan_agrees_with_the_reference(s):
+    from bibr_tui.safe_io import json_scan
+
+    ref = _reference_depth(s)
+    if ref is not None:
+        assert json_scan(s.encode())[0] == ref
