@@ -9,8 +9,10 @@ may not be one, nor lie inside one.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
+import re
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -18,6 +20,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from bibr_tui.errors import BibrError
+from bibr_tui.safe_io import terminal_safe
 
 PROG = "bibr-tui"
 FORMATS = ("csv", "parquet", "minari", "npz")
@@ -25,6 +28,8 @@ TABLE_FORMATS = ("csv", "parquet")
 MANIFEST = "manifest.json"
 DEFAULT_MINARI_NAME = "bibr/study"
 DEFAULT_NPZ_NAME = "demonstrations"
+#: ``--name`` of ``--format npz``: a file name in the export folder, never a path out of it
+NPZ_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 #: rows-building errors of a record that passed the loader's checks but holds something unexpected
 _MALFORMED = (KeyError, TypeError, IndexError, ValueError, AttributeError)
 
@@ -90,18 +95,18 @@ def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | No
                                     include_simulated=args.include_simulated, include_rollouts=not args.no_rollouts,
                                     force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn)
     except BibrError as exc:
-        print(f"{PROG}: error: {exc}", file=err or sys.stderr)
+        print(f"{PROG}: error: {terminal_safe(exc)}", file=err or sys.stderr)
         return exc.exit_code
     for line in result.lines():
-        print(line, file=out)
+        print(terminal_safe(line), file=out)
     return 0
 
 
 def _warner(err: TextIO | None) -> Callable[[str], None]:
     """Messages on ``err``, or on ``sys.stderr`` as it is when they come (the progress bar redirects it
     so that they print above the bar)."""
-    def warn(message: str) -> None:
-        print(f"{PROG}: {message}", file=err or sys.stderr)
+    def warn(message: str) -> None:  # paths and ids from the data dirs never drive the terminal
+        print(f"{PROG}: {terminal_safe(message)}", file=err or sys.stderr)
     return warn
 
 
@@ -242,9 +247,9 @@ def export_tables(data_dirs: Sequence[Path], target: Path, *, fmt: str = "csv", 
     check_target(target, data_dirs, force=force)
     reading = Reading(data_dirs)
     try:
-        sink = SINKS[fmt](target)
+        sink = SINKS[fmt](target)  # a sink that cannot open its files removes those it made
     except OSError as exc:
-        raise BibrError(f"cannot write in {target}: {exc.strerror or exc}", exit_code=1) from None
+        raise _write_failed(target, exc) from None
     try:
         with (progress(count_files(data_dirs)) if progress else nullcontext(lambda n: None)) as advance:
             for src, rec in _records(data_dirs, reading, include_simulated=include_simulated, warn=warn,
@@ -259,20 +264,46 @@ def export_tables(data_dirs: Sequence[Path], target: Path, *, fmt: str = "csv", 
                 sink.add(prepared)
                 reading.sessions += 1
                 del src, rec, rows, prepared  # one record in memory at a time
-        files = sink.close()
+        sink.finish()
+        manifest = {"app_version": __version__, "exported_at": utc_now(), "format": fmt,
+                    "include_simulated": include_simulated, **reading.to_json(), "rows": dict(sink.counts),
+                    "files": sink.names()}
+        _write_manifest(sink, manifest)  # the last partial file: the tables get their names only after it
+        files = sink.commit()
     except BaseException as exc:
         sink.abort()
         if isinstance(exc, OSError):  # a full disk, a folder gone: the export is incomplete, nothing is left of it
-            raise BibrError(f"cannot write in {target}: {exc.strerror or exc}; the export was not completed and "
-                            "its partial files were removed", exit_code=1) from None
+            raise _write_failed(target, exc) from None
         raise
-    manifest = {"app_version": __version__, "exported_at": utc_now(), "format": fmt,
-                "include_simulated": include_simulated, **reading.to_json(), "rows": dict(sink.counts),
-                "files": [p.name for p in files]}
-    part = target / f".{MANIFEST}.partial"
-    part.write_text(json.dumps(manifest, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
-    os.replace(part, target / MANIFEST)  # files get the umask's permissions, like any file the person writes
-    return Exported(target, fmt, reading, dict(sink.counts), [*files, target / MANIFEST])
+    return Exported(target, fmt, reading, dict(sink.counts), files)
+
+
+def _write_manifest(sink: Any, manifest: dict[str, Any]) -> None:
+    """``manifest.json`` as one more partial file of ``sink`` (named by its commit). Lone surrogates
+    (a file name that is not UTF-8) are written as JSON's ``\\udcXX`` escapes."""
+    part = sink.partial(MANIFEST)
+    text = json.dumps(manifest, indent=1, ensure_ascii=False) + "\n"
+    with open(part, "wb") as f:  # files get the umask's permissions, like any file the person writes
+        f.write(text.encode("utf-8", "backslashreplace"))
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _write_failed(target: Path, exc: OSError) -> BibrError:
+    """The one line of an export that could not be written (exit 1): nothing of it is left."""
+    return BibrError(f"cannot write in {target}: {os_words(exc)}; the export was not completed and its "
+                     "partial files were removed", exit_code=1)
+
+
+def os_words(exc: OSError) -> str:
+    """What went wrong, as the OS says it: ``No space left on device``. pyarrow's errors carry no
+    errno of their own, only ``… Detail: [errno 28] No space left on device`` in their text."""
+    m = re.search(r"\[errno (\d+)\]", f"{exc.strerror} {exc}")
+    if m and int(m.group(1)) in errno.errorcode:
+        return os.strerror(int(m.group(1)))
+    if exc.strerror:
+        return exc.strerror
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
 # --- datasets ----------------------------------------------------------------------------------------------
@@ -313,21 +344,32 @@ def export_dataset(data_dirs: Sequence[Path], target: Path, *, fmt: str, name: s
     data_dirs = _distinct(data_dirs)
     if fmt == "minari":
         datasets.dataset_ids(name or DEFAULT_MINARI_NAME)  # a bad name is said before anything is read
+    elif name is not None and not NPZ_NAME_RE.fullmatch(name):
+        raise BibrError(f"bad file name {name!r} for --format npz: 1-100 of letters, digits, '_', '.', '-', starting "
+                        "with a letter or digit (no folder: the files go into DIR)")
     check_target(target, data_dirs, force=force)
     reading = Reading(data_dirs)
     with (progress(count_files(data_dirs)) if progress else nullcontext(lambda n: None)) as advance:
         def sessions() -> Iterator[dict[str, Any]]:
-            for _src, rec in _records(data_dirs, reading, include_simulated=include_simulated, warn=warn,
-                                      advance=advance):
+            for src, rec in _records(data_dirs, reading, include_simulated=include_simulated, warn=warn,
+                                     advance=advance):
+                problem = datasets.recorded_problem(rec)  # a session that cannot be stepped through is named
+                if problem is not None:
+                    reading.skipped.append((str(src.path), problem))
+                    warn(f"skipped {src.path}: {problem}")
+                    continue
                 reading.sessions += 1
                 yield rec
 
-        if fmt == "npz":
-            summary = datasets.export_npz(sessions(), target / f"{name or DEFAULT_NPZ_NAME}.npz",
-                                          include_rollouts=include_rollouts, motion=motion)
-        else:
-            summary = datasets.export_minari(sessions(), name or DEFAULT_MINARI_NAME, root=target,
-                                             include_rollouts=include_rollouts, motion=motion)
+        try:
+            if fmt == "npz":
+                summary = datasets.export_npz(sessions(), target / f"{name or DEFAULT_NPZ_NAME}.npz",
+                                              include_rollouts=include_rollouts, motion=motion)
+            else:
+                summary = datasets.export_minari(sessions(), name or DEFAULT_MINARI_NAME, root=target,
+                                                 include_rollouts=include_rollouts, motion=motion)
+        except OSError as exc:  # a full disk: the datasets wrote all or nothing (datasets._write_new, _all_or_nothing)
+            raise _write_failed(target, exc) from None
     by_reason: dict[str, list[str]] = {}
     for sk in summary.get("skipped") or []:
         by_reason.setdefault(sk["reason"], []).append(sk["session"])

@@ -35,6 +35,7 @@ import contextlib
 import json
 import os
 import re
+import shutil
 import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Iterator
@@ -62,7 +63,7 @@ N_ACTIONS = len(ACTION_NAMES)
 
 DATASETS_EXTRA = "pip install 'bibr-tui[datasets]'"
 #: a dataset name for Minari: ``[namespace/]name`` (the ``-demos-vN`` / ``-rollouts-vN`` tail is ours)
-DATASET_NAME_RE = re.compile(r"^(?:[A-Za-z0-9][A-Za-z0-9_.-]*/)?[A-Za-z0-9][A-Za-z0-9_.-]*$")
+DATASET_NAME_RE = re.compile(r"(?:[A-Za-z0-9][A-Za-z0-9_.-]*/)?[A-Za-z0-9][A-Za-z0-9_.-]*")  # fullmatch, not "$"
 PARTS = ("demos", "rollouts")
 
 
@@ -122,6 +123,32 @@ def iter_episodes(sessions: Iterable[dict[str, Any]], *, include_rollouts: bool 
                     yield RecordedEpisode(s, g, gn, r, k, e)
                 if include_rollouts and r.get("rollout") is not None:
                     yield RecordedEpisode(s, g, gn, r, 1, r["rollout"])
+
+
+def recorded_problem(session: dict[str, Any]) -> str | None:
+    """What makes a session (as :func:`~bibr_tui.study.sources.check_record` passed it) unfit to be
+    stepped through in its world (a dataset, a replay), in one line, or None: a game whose recorded
+    map is not a valid map of its motion model, or a position of an episode (start, a tick, the end)
+    that a block cannot take there (off the map or in a wall; recorded positions never are)."""
+    from bibr_tui.errors import BibrError
+
+    for gn, game in enumerate(session["games"], start=1):
+        try:
+            world = world_for_record(game)
+        except BibrError as exc:  # MapError (a problem a line), MotionError
+            return f"game {gn}: its recorded map is not valid: {str(exc).splitlines()[0]}"
+        for r in game["rounds"]:
+            eps = [*r["demonstrations"], *([r["rollout"]] if r.get("rollout") else [])]
+            for k, e in enumerate(eps, start=1):
+                named = [("start", e["start_positions"]),
+                         *((f"tick {j}", t["positions"]) for j, t in enumerate(e["ticks"], start=1)),
+                         ("end", e["final_positions"])]
+                for when, positions in named:
+                    for block, pos in enumerate(positions):
+                        if not world.fits(tuple(pos)):
+                            return (f"game {gn}, round {r['index']}, episode {k}: block {block} at {pos} ({when}) "
+                                    "is off the map or in a wall")
+    return None
 
 
 def _done_test(game: dict[str, Any]):
@@ -267,9 +294,9 @@ def dataset_ids(name: str) -> dict[str, str]:
     """The Minari dataset ids that :func:`export_minari` writes for ``name``: ``study`` →
     ``study-demos-v0`` and ``study-rollouts-v0``; a version given stays: ``bibr/study-v2`` →
     ``bibr/study-demos-v2`` and ``bibr/study-rollouts-v2``."""
-    m = re.fullmatch(r"(.*?)(?:-v(\d+))?", name)
+    m = re.fullmatch(r"(.*?)(?:-v(\d{1,9}))?", name)
     base, version = (m.group(1), m.group(2) or "0") if m else (name, "0")
-    if not DATASET_NAME_RE.match(base):
+    if not DATASET_NAME_RE.fullmatch(base):
         raise BibrError(f"bad dataset name {name!r}: use letters, digits, '_', '.', '-', optionally one "
                         "'namespace/' in front and '-v<version>' at the end (it becomes <name>-demos-v<version> "
                         "and <name>-rollouts-v<version>)")
@@ -352,7 +379,6 @@ def export_minari(sessions: Iterable[dict[str, Any]], dataset_id: str, *, includ
     written (``"id": None``)."""
     ids = dataset_ids(dataset_id)
     _require_minari()
-    import minari
     from minari.storage import get_dataset_path
 
     if not include_rollouts:
@@ -363,28 +389,52 @@ def export_minari(sessions: Iterable[dict[str, Any]], dataset_id: str, *, includ
             raise BibrError(f"Minari dataset {taken[0]} exists already in {get_dataset_path()}; "
                             "choose another name (nothing was written)")
         got = _collect(sessions, include_rollouts, motion, on_episode)
-        summary: dict[str, Any] = {"motion": got.motion, "datasets": {}, "skipped": got.skipped}
-        for part, did in ids.items():
-            eps = got.parts[part]
-            if not eps:
-                summary["datasets"][part] = {"id": None, "path": None, "episodes": 0, "steps": 0}
-                continue
-            assert got.motion is not None
-            obs_space, act_space = spaces_for(got.motion)
-            with warnings.catch_warnings():
-                # we pass no env on purpose; the author fields are the caller's to give
-                warnings.filterwarnings("ignore", message=r".*(code_permalink|author|author_email|eval_env)` is set to None")
-                warnings.filterwarnings("ignore", message=r"env_spec is None")
-                ds = minari.create_dataset_from_buffers(
-                    dataset_id=did, buffer=[_buffer(ep, k) for k, ep in enumerate(eps)],
-                    observation_space=obs_space, action_space=act_space,
-                    algorithm_name="human demonstrations" if part == "demos" else "Random Forest policies (BIBR)",
-                    author=author, author_email=author_email, code_permalink=code_permalink,
-                    description=DESCRIPTIONS[part], data_format="arrow",
-                )
-            ds.storage.update_episode_metadata([ep.metadata for ep in eps], range(len(eps)))
-            summary["datasets"][part] = {"id": did, "path": str(get_dataset_path(did)), "episodes": len(eps),
-                                         "steps": int(sum(len(ep.t_ms) for ep in eps))}
+        with _all_or_nothing([get_dataset_path(i) for i in ids.values()]):
+            return _write_minari(got, ids, author, author_email, code_permalink)
+
+
+@contextlib.contextmanager
+def _all_or_nothing(made: list[Path]):
+    """The datasets ``made`` (folders that do not exist yet) are all written, or none is left: a
+    failure (a full disk, an interruption) removes those already begun, and a namespace folder made
+    for them with what Minari put in it (``namespace_metadata.json``); the error goes on."""
+    parents = {p.parent for p in made if not p.parent.exists()}
+    try:
+        yield
+    except BaseException:
+        for path in [*made, *parents]:
+            shutil.rmtree(path, ignore_errors=True)
+        raise
+
+
+def _write_minari(got: _Collected, ids: dict[str, str], author: str | None, author_email: str | None,
+                  code_permalink: str | None) -> dict[str, Any]:
+    """The datasets of :func:`export_minari`, in Minari's datasets folder as it is set now."""
+    import minari
+    from minari.storage import get_dataset_path
+
+    summary: dict[str, Any] = {"motion": got.motion, "datasets": {}, "skipped": got.skipped}
+    for part, did in ids.items():
+        eps = got.parts[part]
+        if not eps:
+            summary["datasets"][part] = {"id": None, "path": None, "episodes": 0, "steps": 0}
+            continue
+        assert got.motion is not None
+        obs_space, act_space = spaces_for(got.motion)
+        with warnings.catch_warnings():
+            # we pass no env on purpose; the author fields are the caller's to give
+            warnings.filterwarnings("ignore", message=r".*(code_permalink|author|author_email|eval_env)` is set to None")
+            warnings.filterwarnings("ignore", message=r"env_spec is None")
+            ds = minari.create_dataset_from_buffers(
+                dataset_id=did, buffer=[_buffer(ep, k) for k, ep in enumerate(eps)],
+                observation_space=obs_space, action_space=act_space,
+                algorithm_name="human demonstrations" if part == "demos" else "Random Forest policies (BIBR)",
+                author=author, author_email=author_email, code_permalink=code_permalink,
+                description=DESCRIPTIONS[part], data_format="arrow",
+            )
+        ds.storage.update_episode_metadata([ep.metadata for ep in eps], range(len(eps)))
+        summary["datasets"][part] = {"id": did, "path": str(get_dataset_path(did)), "episodes": len(eps),
+                                     "steps": int(sum(len(ep.t_ms) for ep in eps))}
     return summary
 
 
@@ -446,8 +496,9 @@ def npz_arrays(eps: list[EpisodeArrays]) -> dict[str, Any]:
     return out
 
 
-def _write_new(path: Path, arrays: dict[str, Any]) -> None:
-    """Write ``arrays`` to ``path`` as a compressed .npz; never over an existing file."""
+def _write_temp(path: Path, arrays: dict[str, Any]) -> Path:
+    """``arrays`` as a compressed .npz in a hidden temporary file beside ``path``, flushed to the
+    disk; removed again if that fails (a full disk)."""
     import numpy as np
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -457,13 +508,37 @@ def _write_new(path: Path, arrays: dict[str, Any]) -> None:
             np.savez_compressed(fh, **arrays)
             fh.flush()
             os.fsync(fh.fileno())
-        try:
-            os.link(tmp, path)  # fails if path exists: nothing is written over
-        except FileExistsError:
-            raise BibrError(f"{path} exists already; choose another file (nothing was written over)") from None
-    finally:
+    except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        raise
+    return Path(tmp)
+
+
+def _write_new(files: dict[Path, dict[str, Any]]) -> None:
+    """Write each ``path: arrays`` as a compressed .npz, all or none: every file is written to a
+    temporary file first, then each is linked to its name (never over an existing file); a failure
+    anywhere (a full disk) leaves none of them."""
+    temps: list[Path] = []
+    linked: list[Path] = []
+    try:
+        for path, arrays in files.items():
+            temps.append(_write_temp(path, arrays))
+        for path, tmp in zip(files, temps):
+            try:
+                os.link(tmp, path)  # fails if path exists: nothing is written over
+            except FileExistsError:
+                raise BibrError(f"{path} exists already; choose another file (nothing was written over)") from None
+            linked.append(path)
+    except BaseException:
+        for path in linked:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+        raise
+    finally:
+        for tmp in temps:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
 
 
 def export_npz(sessions: Iterable[dict[str, Any]], path: str | os.PathLike[str], *, include_rollouts: bool = True,
@@ -484,12 +559,14 @@ def export_npz(sessions: Iterable[dict[str, Any]], path: str | os.PathLike[str],
         raise BibrError(f"{taken[0]} exists already; choose another file (nothing was written)")
     got = _collect(sessions, include_rollouts, motion, on_episode)
     summary: dict[str, Any] = {"motion": got.motion, "files": {}, "skipped": got.skipped}
+    files: dict[Path, dict[str, Any]] = {}
     for part, target in targets.items():
         eps = got.parts[part]
         if not eps:
             summary["files"][part] = {"path": None, "episodes": 0, "steps": 0}
             continue
-        _write_new(target, npz_arrays(eps))
+        files[target] = npz_arrays(eps)
         summary["files"][part] = {"path": str(target), "episodes": len(eps),
                                   "steps": int(sum(len(ep.t_ms) for ep in eps))}
+    _write_new(files)  # both files or neither
     return summary

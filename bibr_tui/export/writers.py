@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -63,10 +64,19 @@ def _to_bool(v: Any) -> bool:
     return v
 
 
+#: a lone UTF-16 surrogate: a str can hold one (JSON's "\\ud800"), UTF-8 cannot
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
 def _to_str(v: Any) -> str:
+    """The text as it is, control characters included (a CSV field quotes them; the tables are data,
+    not a terminal), but for lone surrogates, which UTF-8 cannot write: each becomes U+FFFD, the
+    replacement character (docs/export.md)."""
     if not isinstance(v, str):
         raise TypeError(f"{v!r} is not a string")
-    return v
+    if v.isascii():
+        return v
+    return _SURROGATE.sub("\ufffd", v)
 
 
 _COERCE = {"int": _to_int, "float": _to_float, "bool": _to_bool, "string": _to_str}
@@ -141,10 +151,23 @@ class Sink:
             w.writeheader()
             w.writerows(dictionary_rows())
 
-    def close(self) -> list[Path]:
-        """Finish every file and give each its name; returns the files written."""
+    def partial(self, name: str) -> Path:
+        """The partial file of one more file ``name`` of the export (named by :meth:`commit`, removed
+        by :meth:`abort`)."""
+        return self._partial(name)
+
+    def names(self) -> list[str]:
+        """The names the partial files get, in order."""
+        return [final.name for final in self._partials.values()]
+
+    def finish(self) -> None:
+        """Finish every partial file (flushed to the disk) and the data dictionary; nothing has its
+        name yet. An ``OSError`` (a full disk) here leaves the export to :meth:`abort`."""
         self._finish()
         self._write_dictionary()
+
+    def commit(self) -> list[Path]:
+        """Give every partial file its name (after :meth:`finish`); returns the files written."""
         out = []
         for part, final in self._partials.items():
             os.replace(part, final)
@@ -152,7 +175,13 @@ class Sink:
         self._partials.clear()
         return out
 
+    def close(self) -> list[Path]:
+        """:meth:`finish`, then :meth:`commit`."""
+        self.finish()
+        return self.commit()
+
     def abort(self) -> None:
+        """Remove every partial file; the files of an earlier export stay as they were."""
         try:
             self._finish()
         except Exception:  # noqa: BLE001, S110 (the export already failed; only the partial files matter now)
@@ -160,9 +189,18 @@ class Sink:
         for part in self._partials:
             try:
                 part.unlink()
-            except FileNotFoundError:
+            except OSError:
                 pass
         self._partials.clear()
+
+    def _opened(self, open_all) -> None:
+        """Run ``open_all`` (the constructor's opening of every partial file); if one fails (a full
+        disk, no permission), the ones already made are removed before the error goes on."""
+        try:
+            open_all()
+        except BaseException:
+            self.abort()
+            raise
 
 
 class CsvSink(Sink):
@@ -172,8 +210,12 @@ class CsvSink(Sink):
         super().__init__(folder)
         self._files = {}
         self._writers = {}
+        self._opened(self._open_all)
+
+    def _open_all(self) -> None:
         for t in TABLES:
-            f = open(self._partial(f"{t.name}.csv"), "w", encoding="utf-8", newline="")  # noqa: SIM115 (closed by close/abort)
+            # closed by finish / abort
+            f = open(self._partial(f"{t.name}.csv"), "w", encoding="utf-8", newline="")  # noqa: SIM115
             self._files[t.name] = f
             w = csv.writer(f, lineterminator="\n")
             w.writerow(t.names)
@@ -219,9 +261,13 @@ class ParquetSink(Sink):
         super().__init__(folder)
         self._pa, pq = import_pyarrow()
         self._schemas = {t.name: arrow_schema(t) for t in TABLES}
-        self._writers = {t.name: pq.ParquetWriter(str(self._partial(f"{t.name}.parquet")), self._schemas[t.name])
-                         for t in TABLES}
+        self._writers = {}
         self._buffers: dict[str, list[tuple]] = {t.name: [] for t in TABLES}
+
+        def open_all() -> None:
+            for t in TABLES:
+                self._writers[t.name] = pq.ParquetWriter(str(self._partial(f"{t.name}.parquet")), self._schemas[t.name])
+        self._opened(open_all)
 
     def _write(self, table: Table, rows: list[tuple]) -> None:
         buf = self._buffers[table.name]
