@@ -283,7 +283,7 @@ def test_a_bad_file_is_named_and_skipped_and_the_export_goes_on(lab, tmp_path, c
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 2
     assert any(str(sessions / "broken.json") in line and "not valid JSON" in line for line in err)
-    assert any(str(sessions / "sim-small-5-wrongtype.json") in line and "ticks.x" in line for line in err)
+    assert any(str(sessions / "sim-small-5-wrongtype.json") in line and "ticks[3].positions is" in line for line in err)
     # skipped whole: not a row of it in any table
     assert "sim-small-5-wrongtype" not in "".join((tmp_path / "e" / f"{t.name}.csv").read_text() for t in TABLES)
     check_tables(tmp_path / "e", records(lab))

@@ -309,4 +309,5 @@ def test_records_and_report_do_not_import_each_other():
 
     assert "bibr_tui.study.report" not in imported(records)
     assert "bibr_tui.study.records" not in imported(report)
-    assert not {m for m in imported(sources) if m.startswith("bibr_tui")}, "sources imports nothing of the project"
+    assert {m for m in imported(sources) if m.startswith("bibr_tui")} == {"bibr_tui.safe_io"}, \
+        "sources imports nothing of the project but the bounded reads"

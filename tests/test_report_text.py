@@ -1516,19 +1516,19 @@ def test_paper_agrees_for_claims_of_no_significant_difference_and_for_equal_mean
 
 
 def test_a_record_that_breaks_is_skipped_and_named_by_every_format(here, capsys):
-    """M.json passes the reader's checks but a round lacks its "index" (docs/data-format.md: every round has
-    one): the CSV and the figures both skip it, named on stderr with the error; the CSV still has the 20
-    rows of the others, the text lists it under the unreadable files."""
+    """In M.json a round lacks its "index" (docs/data-format.md: every round has one): the reader's check
+    names where, and the CSV and the figures both skip it, named on stderr; the CSV still has the 20 rows
+    of the others, the text lists it under the unreadable files."""
     rec = test_report.session("M", "bibr", [test_report.game("g", "bibr", [test_report.rnd(
         1, [0], [test_report.demo([(1, 1), (1, 2)])], test_report.FAIL)], "rounds_exhausted")])
     del rec["games"][0]["rounds"][0]["index"]
     (here / "sessions" / "M.json").write_text(json.dumps(rec))
-    skipped = "bibr-tui: skipped bibr-data/sessions/M.json: malformed: KeyError('index')\n"
+    skipped = "bibr-tui: skipped bibr-data/sessions/M.json: games[0].rounds[0]: missing 'index'\n"
     out = report(capsys, "--format", "csv")
     assert out.out == CSV and skipped in out.err
     out = report(capsys, "--motion", "cells")
     assert skipped in out.err
-    assert "  unreadable: bibr-data/sessions/M.json: malformed: KeyError('index')\n" in out.out
+    assert "  unreadable: bibr-data/sessions/M.json: games[0].rounds[0]: missing 'index'\n" in out.out
 
 
 # The head of the --paper table in a 400-column terminal: nothing is squeezed, so the columns are as wide as

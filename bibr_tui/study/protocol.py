@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from bibr_tui.errors import BibrError
+from bibr_tui.safe_io import NotRegularFile, UnsafeInput, loads_toml, read_regular
 from bibr_tui.study.game import METHODS, GameSettings
 from bibr_tui.study.seeds import derive
 
@@ -122,8 +123,11 @@ SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_r
                 "bibr_first", "untrained", "horizon_per_free_cell"}
 GAME_KEYS = {"label", "map", "method", "practice", "order"} | SETTING_KEYS
 SURVEY_KEYS = {"enabled", "question", "comment"}
-NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,39}$")
-LABEL_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9 _-]{0,39}$")
+#: used with ``fullmatch`` (``$`` would let a trailing newline through: a name ends up in file names)
+NAME_RE = re.compile(r"[a-z0-9][a-z0-9_-]{0,39}")
+LABEL_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9 _-]{0,39}")
+#: protocol files larger than this are refused before they are read (the bundled ones are 2-3 KB)
+MAX_PROTOCOL_BYTES = 1 * 2**20
 
 
 def _key_lines(text: str) -> dict[tuple[str, str], int]:
@@ -223,16 +227,18 @@ def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
     import tomllib
 
     try:
-        data = tomllib.loads(text)
+        data = loads_toml(text)  # nesting and integer digits bounded: no RecursionError, no 4,300-digit int
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+)", str(exc))
         raise ProtocolError(path, int(m.group(1)) if m else 1, f"not valid TOML: {exc}") from None
+    except UnsafeInput as exc:
+        raise ProtocolError(path, 1, str(exc)) from None
     r = _Reader(path, text)
     r.check_keys(data, TOP_KEYS, "", "the protocol")
     name = r.typed(data, "name", str, "")
     if name is None:
         r.fail("", "", "missing key 'name'")
-    if not NAME_RE.match(name):
+    if not NAME_RE.fullmatch(name):
         r.fail("", "name", f"name {name!r} must be 1-40 of a-z 0-9 _ - (starting with a letter or digit)")
     assignment = r.one_of(data, "assignment", ASSIGNMENTS, "", "random")
     conditions = _conditions(r, data)
@@ -290,7 +296,7 @@ def _game(r: _Reader, g: dict[str, Any], n: int, labels: set[str], bundled: dict
     label = r.typed(g, "label", str, table)
     if label is None:
         r.fail(table, "", f"game {n} needs a label")
-    if not LABEL_RE.match(label):
+    if not LABEL_RE.fullmatch(label):
         r.fail(table, "label", f"label {label!r} must be 1-40 of letters, digits, space _ -")
     if label in labels:
         r.fail(table, "label", f"duplicate game label {label!r}")
@@ -326,13 +332,17 @@ def load_protocol(name_or_path: str) -> Protocol:
     """A bundled protocol by name or a protocol file. Raises ProtocolError or FileNotFoundError."""
     bundled = bundled_protocol_paths()
     path = bundled.get(name_or_path) or Path(name_or_path)
-    if not path.is_file():
+    if not path.exists() or path.is_dir():  # a FIFO or a device exists: refused below, in its words
         raise ProtocolNotFound(f"no bundled protocol or file named {name_or_path!r} "
                                 f"(bundled: {', '.join(bundled) or 'none'})")
-    try:
-        text = path.read_text(encoding="utf-8")
+    try:  # a regular file of at most MAX_PROTOCOL_BYTES, read once, never waited on (a FIFO, /dev/zero)
+        text = read_regular(path, MAX_PROTOCOL_BYTES).decode("utf-8")
     except UnicodeDecodeError:
         raise ProtocolError(str(path), 1, "not UTF-8") from None
+    except UnsafeInput as exc:  # not a regular file, too large
+        raise ProtocolError(str(path), 1, f"is {exc}" if isinstance(exc, NotRegularFile) else str(exc)) from None
+    except OSError as exc:
+        raise ProtocolError(str(path), 1, f"cannot read: {exc.strerror or exc}") from None
     return parse_protocol(text, str(path))
 
 

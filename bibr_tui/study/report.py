@@ -55,6 +55,7 @@ from operator import itemgetter
 from pathlib import Path
 from typing import Any, TextIO
 
+from bibr_tui.safe_io import terminal_safe
 from bibr_tui.study.sources import Loaded, SessionSource, SourceLog, SourcesSummary, gc_paused, iter_session_sources
 
 # records in memory, for the callers that want them (the one reader is study/sources.py)
@@ -1458,7 +1459,7 @@ def _table(title: str, columns: Iterable[str]):
 def _row(table, *cells: str) -> None:
     from rich.text import Text
 
-    table.add_row(*(Text(x) for x in cells))
+    table.add_row(*(Text(terminal_safe(x)) for x in cells))  # map names come from files
 
 
 def print_text(report: Report, console=None, *, paper: bool = False) -> None:
@@ -1474,7 +1475,7 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
                        f"{'included' if inc['simulated_included'] else 'excluded'}."))
     console.print(Text("Left out: " + ", ".join(_count(v, k.replace("_", " ")) for k, v in exc.items())))
     for u in data["unreadable"]:
-        console.print(Text(f"  unreadable: {u['path']}: {u['reason']}", style="yellow"))
+        console.print(Text(terminal_safe(f"  unreadable: {u['path']}: {u['reason']}"), style="yellow"))
     _print_repeated(data["participants"].get("repeated", []), console)
     _print_sources(report.sources, console)
     if paper:
@@ -1517,14 +1518,14 @@ def _print_sources(sources: SourcesSummary | None, console) -> None:
 
     if sources is None or (len(sources.data_dirs) < 2 and not sources.duplicates and not sources.conflicts):
         return
-    console.print(Text(f"Data dirs ({sources.files} session files, {sources.sessions_read} sessions read): "
-                       + ", ".join(f"{p} ({n} files)" for p, n in sources.data_dirs)))
+    console.print(Text(terminal_safe(f"Data dirs ({sources.files} session files, {sources.sessions_read} sessions "
+                                     "read): " + ", ".join(f"{p} ({n} files)" for p, n in sources.data_dirs))))
     for sid, paths in sources.duplicates:
-        console.print(Text(f"  duplicate: session {sid} is identical in {', '.join(paths)}; counted once, "
-                           f"from {paths[0]}"))
+        console.print(Text(terminal_safe(f"  duplicate: session {sid} is identical in {', '.join(paths)}; counted "
+                                         f"once, from {paths[0]}")))
     for sid, paths in sources.conflicts:
-        console.print(Text(f"  conflict: session {sid} differs between {', '.join(paths)}; every copy skipped "
-                           "(pass only the data dir whose copy is right)", style="yellow"))
+        console.print(Text(terminal_safe(f"  conflict: session {sid} differs between {', '.join(paths)}; every copy "
+                                         "skipped (pass only the data dir whose copy is right)"), style="yellow"))
 
 
 def _table_1(data: dict[str, Any]):
@@ -1591,7 +1592,8 @@ def _print_heat_maps(report: Report, fac: dict[str, Any], console) -> None:
             share = ("no data: the recorded map cannot be rebuilt, so its allowable positions are unknown"
                      if cov["allowable_positions"] is None else
                      f"{_frac(cov['pooled'])} of {cov['allowable_positions']} allowable {cov['units'] or 'positions'}")
-            console.print(Text(f"Fig. 7 — coverage by the demonstrated block(s): {map_name}, {m}: {share} "
+            shown = terminal_safe(map_name)
+            console.print(Text(f"Fig. 7 — coverage by the demonstrated block(s): {shown}, {m}: {share} "
                                f"({_count(cov['demonstrations'], 'complete demonstrations')}; "
                                "## wall, ·· no position visited, ░▒▓█ more demonstrations per position)",
                                style="bold"))

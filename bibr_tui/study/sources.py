@@ -20,8 +20,13 @@ listing (the file name carries the id) before any record is read:
 One record is in memory at a time; the listing (paths only) and the set of session ids read so far
 are all that grows with the number of sessions.
 
-This module imports nothing of the project but the constants of the data contract, so that both the
-writer (:mod:`bibr_tui.study.records`) and the readers (the report, the export) stand on it.
+Every read is bounded (:mod:`bibr_tui.safe_io`): regular files only, at most
+:data:`MAX_SESSION_BYTES`, nesting, integers and numbers bounded; and every record is checked by
+:func:`check_record` against the types the readers index before any reader sees it, so a file that
+is hand-edited, cut short or hostile is named with its first problem and skipped, never a crash.
+
+This module imports nothing of the project but the bounded reads, so that both the writer
+(:mod:`bibr_tui.study.records`) and the readers (the report, the export, replay) stand on it.
 """
 
 from __future__ import annotations
@@ -31,10 +36,14 @@ import gc
 import hashlib
 import json
 import os
-from collections.abc import Iterator, Sequence
+import re
+import stat
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+from bibr_tui.safe_io import TooLarge, UnsafeInput, loads_json, read_regular
 
 #: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models).
 READABLE_SCHEMA_VERSIONS = (1, 2)
@@ -45,18 +54,15 @@ SESSIONS_FOLDER = "sessions"
 #: How the problem of a file in conflict begins (:attr:`SessionSource.conflict`).
 CONFLICT = "conflict: "
 
-_SESSION_KEYS = ("session_id", "participant_id", "simulated", "protocol", "condition", "games", "finished_at")
-_GAME_KEYS = ("label", "map", "map_rows", "method", "practice", "status", "rounds")
-_EPISODE_KEYS = ("kind", "status", "ticks", "final_positions", "metrics")
 
 
-class SessionTooLarge(ValueError):
+class SessionTooLarge(TooLarge, ValueError):
     """A session file over :data:`MAX_SESSION_BYTES`: refused, not loaded."""
 
     def __init__(self, path: Path, size: int):
-        super().__init__(f"{path}: larger than {MAX_SESSION_BYTES // 2**20} MiB; not loaded")
+        super().__init__(size, MAX_SESSION_BYTES)
+        self.args = (f"{path}: larger than {MAX_SESSION_BYTES // 2**20} MiB; not loaded",)
         self.path = path
-        self.size = size
 
 
 @dataclass(frozen=True)
@@ -101,68 +107,338 @@ def session_paths(data_dir: Path) -> list[Path]:
 
 
 def read_bounded(path: Path) -> bytes:
-    """The bytes of a session file; :class:`SessionTooLarge` over :data:`MAX_SESSION_BYTES` (the one
-    size check of every reader). A file over the limit is refused from its size, before any of it is
-    read; one that grew past the limit while being read is refused too."""
-    with open(path, "rb") as f:
-        size = os.fstat(f.fileno()).st_size
-        if size > MAX_SESSION_BYTES:
-            raise SessionTooLarge(Path(path), size)
-        data = f.read()
-    if len(data) > MAX_SESSION_BYTES:
-        raise SessionTooLarge(Path(path), len(data))
-    return data
+    """The bytes of a session file (:func:`bibr_tui.safe_io.read_regular`): :class:`SessionTooLarge`
+    over :data:`MAX_SESSION_BYTES` (the one size check of every reader), refused from its size before
+    any of it is read (or when it grew past the limit while being read);
+    :class:`~bibr_tui.safe_io.NotRegularFile` for a FIFO, a device or a directory, never waited on."""
+    try:
+        return read_regular(path, MAX_SESSION_BYTES)
+    except TooLarge as exc:
+        raise SessionTooLarge(Path(path), exc.size) from None
+
+
+def parse_record(data: bytes) -> Any:
+    """The JSON of a session file within the bounds of :func:`bibr_tui.safe_io.loads_json` (nesting,
+    integer digits, no NaN or Infinity): :class:`~bibr_tui.safe_io.UnsafeInput`,
+    ``UnicodeDecodeError`` or ``json.JSONDecodeError`` otherwise."""
+    return loads_json(data)
+
+
+# --- the record's types: what every reader indexes (schema/session.schema.json, the full contract) ----------
+
+
+class _Bad(Exception):
+    """The first problem of a record (:func:`check_record`), already worded."""
+
+
+def _show(v: Any) -> str:
+    if isinstance(v, (dict, list)):
+        return "an object" if isinstance(v, dict) else f"a list of {len(v)}"
+    if v is None or isinstance(v, bool):
+        return json.dumps(v)
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "…"
+
+
+#: every whole number a reader takes fits a 64-bit integer (numpy, Parquet); a seed too
+_INT64 = 2**63
+
+
+def _is_int(v: Any) -> bool:
+    return type(v) is int and -_INT64 <= v < _INT64  # not bool (a bool is an int to isinstance)
+
+
+def _is_num(v: Any) -> bool:
+    return type(v) is int or type(v) is float  # finite: loads_json refuses NaN and Infinity
+
+
+def _is_str(v: Any) -> bool:
+    return type(v) is str
+
+
+def _is_bool(v: Any) -> bool:
+    return type(v) is bool
+
+
+def _one_of(*values: Any) -> Callable[[Any], bool]:
+    """Equal to one of ``values`` and of its type (``True`` is not ``1``, nor ``1.0``; ``[True]`` is not ``[1]``)."""
+    def same(v: Any, x: Any) -> bool:
+        if type(v) is not type(x):
+            return False
+        return len(v) == len(x) and all(map(same, v, x)) if type(x) is list else v == x
+    return lambda v: any(same(v, x) for x in values)
+
+
+def _at_least(low: float, *, whole: bool = True, strict: bool = False) -> Callable[[Any], bool]:
+    def test(v: Any) -> bool:
+        return (_is_int(v) if whole else _is_num(v)) and (v > low if strict else v >= low)
+    return test
+
+
+def _optional(test: Callable[[Any], bool]) -> Callable[[Any], bool]:
+    return lambda v: v is None or test(v)
+
+
+def _list_of(test: Callable[[Any], bool], n: int | None = None) -> Callable[[Any], bool]:
+    return lambda v: type(v) is list and (n is None or len(v) == n) and all(map(test, v))
+
+
+_SESSION_ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,119}")
+_SHA256_RE = re.compile(r"[0-9a-f]{64}")
+_NON_NEG_INT = _at_least(0)
+_POS_INT = _at_least(1)
+_NON_NEG = _at_least(0, whole=False)
+_POSITIVE = _at_least(0, whole=False, strict=True)
+_CELL = _list_of(_NON_NEG_INT, 2)
+_PAIR_CELLS = _list_of(_CELL, 2)
+_PAIR_INT = _list_of(_NON_NEG_INT, 2)
+_PAIR_BOOL = _list_of(_is_bool, 2)
+_ACTIONS = _list_of(_one_of("up", "down", "left", "right", None), 2)
+_CONTROLLERS = _list_of(_one_of("human", "policy", "arbitrary", "hold", "done"), 2)
+_STOP = _one_of("quit", "SIGTERM", "SIGHUP", "SIGINT", "exit", "crash")
+
+#: key: (test, what it must be; "?" first: the key may be missing)
+Spec = dict[str, tuple[Callable[[Any], bool], str]]
+_SESSION: Spec = {
+    "session_id": (lambda v: _is_str(v) and _SESSION_ID_RE.fullmatch(v) is not None,
+                   "a session id (1-120 of A-Z a-z 0-9 _ -, starting with a letter or digit)"),
+    "participant_id": (_is_str, "a string"),
+    "simulated": (_is_bool, "true or false"),
+    "protocol": (lambda v: _is_str(v) and v != "", "a protocol name"),
+    "condition": (_one_of("bibr", "joint", "within"), "bibr, joint or within"),
+    "seed": (_is_int, "?a whole number"),
+    "app_version": (_is_str, "?a string"),
+    "started_at": (_is_str, "?a time (a string)"),
+    "finished_at": (_optional(_is_str), "a time (a string) or null"),
+    "settings": (lambda v: type(v) is dict, "?an object"),
+    "games": (lambda v: type(v) is list, "a list"),
+    "survey": (lambda v: v is None or type(v) is dict, "?an object or null"),
+    "stopped_by": (_optional(_STOP), "?null or how the session stopped"),
+    "stops": (lambda v: type(v) is list, "?a list"),
+    "moves": (lambda v: type(v) is list, "?a list"),
+}
+_SETTINGS: Spec = {
+    "tick_ms": (_POSITIVE, "?a number > 0"),
+    "demos_per_round": (_POS_INT, "?a whole number ≥ 1"),
+    "max_rounds": (_POS_INT, "?a whole number ≥ 1"),
+    "n_estimators": (_POS_INT, "?a whole number ≥ 1"),
+    "stop_on_success": (_is_bool, "?true or false"),
+    "aggregate_rounds": (_is_bool, "?true or false"),
+    "time_limit_s": (_POSITIVE, "?a number > 0"),
+    "horizon_per_free_cell": (_POS_INT, "?a whole number ≥ 1"),
+    "motion": (_one_of("pixels", "cells"), "?pixels or cells"),
+    "cell_px": (_POS_INT, "?a whole number ≥ 1"),
+    "step_px": (_POS_INT, "?a whole number ≥ 1"),
+    "block_px": (_POS_INT, "?a whole number ≥ 1"),
+    "motion_forced": (_is_bool, "?true or false"),
+    "bibr_first": (_one_of("left", "right", "random"), "?left, right or random"),
+    "untrained": (_one_of("hold", "arbitrary"), "?hold or arbitrary"),
+}
+_MOTION: Spec = {
+    "motion": (_one_of("pixels", "cells"), "pixels or cells"),
+    "cell_px": (_POS_INT, "a whole number ≥ 1"),
+    "step_px": (_POS_INT, "a whole number ≥ 1"),
+    "block_px": (_POS_INT, "a whole number ≥ 1"),
+    "position_axes": (_list_of(_is_str, 2), "?a pair of strings"),
+}
+_GAME: Spec = {
+    "label": (lambda v: _is_str(v) and v != "", "a label"),
+    "map": (lambda v: _is_str(v) and v != "", "a map name"),
+    "map_sha256": (lambda v: _is_str(v) and _SHA256_RE.fullmatch(v) is not None, "a SHA-256 in hex"),
+    "map_rows": (lambda v: type(v) is list and v != [] and all(map(_is_str, v)), "a list of the map's rows"),
+    "method": (_one_of("bibr", "joint"), "bibr or joint"),
+    "practice": (_is_bool, "true or false"),
+    "status": (_one_of("in_progress", "succeeded", "rounds_exhausted", "abandoned"), "a game's status"),
+    "rounds": (lambda v: type(v) is list, "a list"),
+    "motion": (lambda v: type(v) is dict, "?an object"),
+    "first_agent": (_one_of(0, 1), "?0 or 1"),
+    "untrained": (_one_of("hold", "arbitrary"), "?hold or arbitrary"),
+}
+_ROUND: Spec = {
+    "index": (_POS_INT, "a whole number ≥ 1"),
+    "demonstrated_agents": (_one_of([0], [1], [0, 1]), "[0], [1] or [0, 1]"),
+    "demonstrations": (lambda v: type(v) is list, "a list"),
+    "rollout": (lambda v: v is None or type(v) is dict, "an object or null"),
+    "training": (lambda v: type(v) is list, "?a list"),
+}
+_EPISODE: Spec = {
+    "kind": (_one_of("demonstration", "rollout"), "demonstration or rollout"),
+    "start_positions": (_PAIR_CELLS, "a pair of [x, y] (whole numbers ≥ 0)"),
+    "ticks": (lambda v: type(v) is list, "a list"),
+    "final_positions": (_PAIR_CELLS, "a pair of [x, y] (whole numbers ≥ 0)"),
+    "metrics": (lambda v: type(v) is dict, "an object"),
+    "stalls": (lambda v: type(v) is list, "?a list"),
+    "tick_ms": (_POSITIVE, "?a number > 0"),
+    "late_ticks": (_NON_NEG_INT, "?a whole number ≥ 0"),
+}
+_DEMONSTRATION: Spec = {
+    "status": (_one_of("complete", "abandoned", "timed_out"), "complete, abandoned or timed_out"),
+    "keys": (lambda v: type(v) is list, "a list"),
+    "transport": (_one_of("terminal", "web"), "?terminal or web"),
+}
+_ROLLOUT: Spec = {
+    "status": (_one_of("success", "failure"), "success or failure"),
+    "success": (_is_bool, "true or false"),
+    "success_rate": (lambda v: _is_num(v) and v in (0, 0.5, 1), "0, 0.5 or 1"),
+    "horizon": (_POS_INT, "a whole number ≥ 1"),
+    "end_reason": (_one_of("success", "loop", "horizon"), "?success, loop or horizon"),
+    "loop_start": (_NON_NEG_INT, "?a whole number ≥ 0"),
+}
+_METRICS: Spec = {name: (_PAIR_INT, "a pair of whole numbers ≥ 0")
+                  for name in ("steps", "turns", "bumps", "collisions")}
+_TICK: Spec = {
+    "t_ms": (_NON_NEG, "a number ≥ 0"),
+    "positions": (_PAIR_CELLS, "a pair of [x, y] (whole numbers ≥ 0)"),
+    "actions": (_ACTIONS, "a pair of actions (up, down, left, right or null)"),
+    "controllers": (_CONTROLLERS, "a pair of controllers"),
+    "bumped": (_PAIR_BOOL, "a pair of true / false"),
+    "blocked": (_PAIR_BOOL, "a pair of true / false"),
+}
+_KEY: Spec = {
+    "t_ms": (_NON_NEG, "a number ≥ 0"),
+    "key": (_is_str, "a string"),
+}
+_STALL: Spec = {"t_ms": (_NON_NEG, "a number ≥ 0"), "length_ms": (_NON_NEG, "a number ≥ 0")}
+_TRAINING: Spec = {
+    "agent": (_one_of(0, 1), "0 or 1"),
+    "random_state": (_NON_NEG_INT, "a whole number ≥ 0"),
+    "rows": (_POS_INT, "a whole number ≥ 1"),
+    "classes": (_list_of(_one_of("up", "down", "left", "right")), "a list of actions"),
+}
+_STOP_ENTRY: Spec = {"at": (_is_str, "a time (a string)"), "by": (_STOP, "how the session stopped")}
+_MOVE: Spec = {k: (_is_str, "a string") for k in ("at", "from", "to", "error")}
+_SURVEY: Spec = {"ratings": (lambda v: type(v) is dict, "?an object"),
+                 "comments": (lambda v: type(v) is dict, "?an object")}
+
+
+def _fields(obj: Any, spec: Spec, where: str) -> Any:
+    """``obj`` if it is an object whose keys meet ``spec``; else :class:`_Bad` naming the first problem."""
+    if type(obj) is not dict:
+        raise _Bad(f"{where or 'the file'} is {_show(obj)}, not an object")
+    for key, (test, what) in spec.items():
+        optional = what.startswith("?")
+        if key not in obj:
+            if optional:
+                continue
+            raise _Bad(f"{where + ': ' if where else ''}missing {key!r}")
+        if not test(obj[key]):
+            raise _Bad(f"{where + '.' if where else ''}{key} is {_show(obj[key])}, not {what.lstrip('?')}")
+    return obj
+
+
+def _each(items: list, spec: Spec, where: str) -> None:
+    for k, item in enumerate(items):
+        _fields(item, spec, f"{where}[{k}]")
+
+
+_ACTION_SET = frozenset(("up", "down", "left", "right"))
+_CONTROLLER_SET = frozenset(("human", "policy", "arbitrary", "hold", "done"))
+
+
+def _cell_ok(c: Any) -> bool:
+    return (type(c) is list and len(c) == 2 and type(c[0]) is int and type(c[1]) is int
+            and 0 <= c[0] < _INT64 and 0 <= c[1] < _INT64)
+
+
+def _tick_ok(t: Any) -> bool:
+    """:data:`_TICK` for one tick, written out: an episode has thousands of ticks, and this is most
+    of the time :func:`check_record` takes (a pixel-model session: about as long as parsing it)."""
+    if type(t) is not dict:
+        return False
+    tm, pos, act, ctl = t.get("t_ms"), t.get("positions"), t.get("actions"), t.get("controllers")
+    bump, block = t.get("bumped"), t.get("blocked")
+    return ((type(tm) is int or type(tm) is float) and tm >= 0
+            and type(pos) is list and len(pos) == 2 and _cell_ok(pos[0]) and _cell_ok(pos[1])
+            and type(act) is list and len(act) == 2 and all((a is None or (type(a) is str and a in _ACTION_SET))
+                                                            for a in act)
+            and type(ctl) is list and len(ctl) == 2 and all(type(c) is str and c in _CONTROLLER_SET for c in ctl)
+            and type(bump) is list and len(bump) == 2 and type(bump[0]) is bool and type(bump[1]) is bool
+            and type(block) is list and len(block) == 2 and type(block[0]) is bool and type(block[1]) is bool)
+
+
+def _check_ticks(ticks: list, where: str) -> None:
+    if not all(map(_tick_ok, ticks)):  # the slow walk below only to word the first problem
+        _each(ticks, _TICK, where)
+
+
+def _check_episode(ep: Any, where: str, kind: str) -> None:
+    _fields(ep, _EPISODE, where)
+    if ep["kind"] != kind:
+        raise _Bad(f"{where}.kind is {_show(ep['kind'])}, not {kind}")
+    _fields(ep, _DEMONSTRATION if kind == "demonstration" else _ROLLOUT, where)
+    _fields(ep["metrics"], _METRICS, f"{where}.metrics")
+    _check_ticks(ep["ticks"], f"{where}.ticks")
+    _each(ep.get("stalls", ()), _STALL, f"{where}.stalls")
+    if kind == "demonstration":
+        _each(ep["keys"], _KEY, f"{where}.keys")
+    elif ep.get("loop_start", 0) > len(ep["ticks"]):
+        raise _Bad(f"{where}.loop_start is {ep['loop_start']}, after its {len(ep['ticks'])} ticks")
+
+
+def _check_game(g: Any, where: str) -> None:
+    _fields(g, _GAME, where)
+    if "motion" in g:
+        _fields(g["motion"], _MOTION, f"{where}.motion")
+    for r, rnd in enumerate(g["rounds"]):
+        at = f"{where}.rounds[{r}]"
+        _fields(rnd, _ROUND, at)
+        for d, demo in enumerate(rnd["demonstrations"]):
+            _check_episode(demo, f"{at}.demonstrations[{d}]", "demonstration")
+        if rnd["rollout"] is not None:
+            _check_episode(rnd["rollout"], f"{at}.rollout", "rollout")
+        _each(rnd.get("training", ()), _TRAINING, f"{at}.training")
+
+
+def _check_survey(survey: dict[str, Any]) -> None:
+    _fields(survey, _SURVEY, "survey")
+    for k, v in survey.get("ratings", {}).items():
+        if not (_is_int(v) and 1 <= v <= 5):
+            raise _Bad(f"survey.ratings.{k} is {_show(v)}, not a rating of 1-5")
+    for k, v in survey.get("comments", {}).items():
+        if not _is_str(v):
+            raise _Bad(f"survey.comments.{k} is {_show(v)}, not a string")
 
 
 def check_record(rec: Any) -> str | None:
-    """The first structural problem of a session record (None: usable). Checks what every reader
-    relies on (docs/data-format.md); the full contract is ``schema/session.schema.json``."""
-    if not isinstance(rec, dict):
+    """The first problem of a session record (None: usable), in one line that names where it is
+    (``games[0].rounds[1].demonstrations[2].ticks[5].positions is …, not …``). Checks the types and
+    ranges of every value that a reader indexes (report, export, replay, resume), as
+    ``schema/session.schema.json`` gives them — a bool is not a number here, nor a number a bool — so
+    a record that passes is safe to read; keys it does not know are left alone (a newer bibr-tui may
+    add some). It walks the record once, without recursion from the data (its depth is bounded)."""
+    if type(rec) is not dict:
         return "not a JSON object"
-    if rec.get("schema_version") not in READABLE_SCHEMA_VERSIONS:
-        return (f"schema_version {rec.get('schema_version')!r}, this bibr-tui reads "
+    version = rec.get("schema_version")
+    if not (_is_int(version) and version in READABLE_SCHEMA_VERSIONS):
+        return (f"schema_version {_show(version) if 'schema_version' in rec else 'missing'}, this bibr-tui reads "
                 f"{', '.join(map(str, READABLE_SCHEMA_VERSIONS))}")
-    for key in _SESSION_KEYS:
-        if key not in rec:
-            return f"missing {key!r}"
-    if not isinstance(rec["session_id"], str):
-        return "'session_id' is not a string"
-    if not isinstance(rec["games"], list):
-        return "'games' is not a list"
     try:
-        for g in rec["games"]:
-            problem = _check_game(g)
-            if problem:
-                return problem
-    except (TypeError, KeyError, AttributeError) as exc:
-        return f"malformed: {exc}"
-    return None
-
-
-def _check_game(g: dict[str, Any]) -> str | None:
-    for key in _GAME_KEYS:
-        if key not in g:
-            return f"a game lacks {key!r}"
-    for r in g["rounds"]:
-        for ep in [*r["demonstrations"], *([r["rollout"]] if r.get("rollout") else [])]:
-            for key in _EPISODE_KEYS:
-                if key not in ep:
-                    return f"an episode lacks {key!r}"
-            for key in ("steps", "turns", "bumps", "collisions"):
-                v = ep["metrics"][key]
-                if not (isinstance(v, list) and len(v) == 2):
-                    return f"metrics.{key} is not a pair"
+        _fields(rec, _SESSION, "")
+        settings = _fields(rec.get("settings", {}), _SETTINGS, "settings")
+        if "motion" in settings:  # version 2: the motion model's constants beside its name
+            _fields(settings, _MOTION, "settings")
+        for g, game in enumerate(rec["games"]):
+            _check_game(game, f"games[{g}]")
+        if rec.get("survey") is not None:
+            _check_survey(rec["survey"])
+        _each(rec.get("stops", ()), _STOP_ENTRY, "stops")
+        _each(rec.get("moves", ()), _MOVE, "moves")
+    except _Bad as exc:
+        return str(exc)
     return None
 
 
 def read_session(path: Path) -> tuple[dict[str, Any] | None, str | None]:
-    """One session file: ``(record, None)``, or ``(None, why it cannot be used)``. Never writes."""
+    """One session file: ``(record, None)``, or ``(None, why it cannot be used)`` in one line. Never
+    writes, never waits on a FIFO, never raises for what the file holds."""
     try:
         if not path.is_file():
             return None, "not a regular file"
-        rec = json.loads(read_bounded(path).decode("utf-8"))
+        rec = parse_record(read_bounded(path))
     except SessionTooLarge as exc:
         return None, f"{exc.size} bytes, over the {MAX_SESSION_BYTES // 2**20} MiB limit"
+    except UnsafeInput as exc:  # nesting, integer digits, NaN; a file swapped for a FIFO since is_file
+        return None, str(exc)
     except UnicodeDecodeError:
         return None, "not UTF-8"
     except json.JSONDecodeError as exc:
@@ -176,12 +452,16 @@ def read_session(path: Path) -> tuple[dict[str, Any] | None, str | None]:
 def file_sha256(path: Path) -> str | None:
     """The SHA-256 of a file, read in chunks (None: not a readable regular file)."""
     try:
-        if not path.is_file():
-            return None
-        with open(path, "rb") as f:
-            return hashlib.file_digest(f, "sha256").hexdigest()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO put in its place is not waited on
     except OSError:
         return None
+    with os.fdopen(fd, "rb") as f:
+        try:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                return None
+            return hashlib.file_digest(f, "sha256").hexdigest()
+        except OSError:
+            return None
 
 
 def _size(path: Path) -> int | None:

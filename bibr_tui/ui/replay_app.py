@@ -12,7 +12,30 @@ from typing import Any
 
 from textual.app import App
 
-from bibr_tui.ui.screens.replay import EpisodeListScreen, ReplayScreen, check_selection
+from bibr_tui.safe_io import terminal_safe
+from bibr_tui.ui.screens.replay import EpisodeListScreen, ReplayError, ReplayScreen, check_selection
+
+
+def check_replayable(record: dict[str, Any]) -> None:
+    """That every episode of a record (as :func:`~bibr_tui.study.sources.check_record` passed it)
+    can be drawn (:func:`bibr_tui.export.datasets.recorded_problem`: each game's recorded map valid,
+    every position one a block can take on it), else one :class:`ReplayError` line naming the first
+    that is not, before any screen opens (a bad episode chosen later in the list stopped the app)."""
+    from bibr_tui.export.datasets import recorded_problem
+
+    problem = recorded_problem(record)
+    if problem is not None:
+        raise ReplayError(f"session {terminal_safe(record['session_id'])} cannot be replayed: {terminal_safe(problem)}"
+                          "; the record was changed")
+
+
+def shown_record(record: dict[str, Any]) -> dict[str, Any]:
+    """The record with every text the screens show from it (participant id, game labels and maps)
+    made terminal-safe (:func:`~bibr_tui.safe_io.terminal_safe`): a control character in a file
+    never reaches the terminal. Shallow copies; the episodes are shared, not copied."""
+    games = [{**g, "label": terminal_safe(g["label"]), "map": terminal_safe(g["map"])} for g in record["games"]]
+    return {**record, "participant_id": terminal_safe(record["participant_id"]),
+            "session_id": terminal_safe(record["session_id"]), "games": games}
 
 
 class ReplayApp(App[None]):
@@ -22,8 +45,9 @@ class ReplayApp(App[None]):
     def __init__(self, record: dict[str, Any], *, game: int | None = None, round: int | None = None,
                  episode: int | str | None = None, theme: str | None = None, manual_clock: bool = False):
         check_selection(record, game, round, episode)
+        check_replayable(record)
         super().__init__()
-        self.record = record
+        self.record = shown_record(record)
         self.selection = (game, round, episode)
         self.manual_clock = manual_clock
         if theme:

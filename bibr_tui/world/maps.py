@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bibr_tui.errors import BibrError
+from bibr_tui.safe_io import NotRegularFile, TooLarge, read_regular
 
 Cell = tuple[int, int]
 
@@ -38,7 +39,7 @@ GOAL_CHARS = {"a": 0, "b": 1}
 GRID_CHARS = {WALL, FLOOR, *START_CHARS, *GOAL_CHARS}
 
 HEADER_KEYS = ("name", "description")
-NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,39}$")
+NAME_RE = re.compile(r"[a-z0-9][a-z0-9_-]{0,39}")  # fullmatch: "$" lets a trailing newline through
 
 MIN_SIDE = 3
 MAX_ROWS = 32
@@ -222,7 +223,7 @@ def _header(lines: list[str], problems: _Problems) -> tuple[dict[str, str], int]
         raise problems.stop()
     if "name" not in header:
         problems.add(1, 1, "missing header key 'name'")
-    elif not NAME_RE.match(header["name"]):
+    elif not NAME_RE.fullmatch(header["name"]):
         problems.add(1, 1, f"map name {header['name']!r} must be 1-40 of a-z 0-9 _ - (starting with a letter or "
                            "digit)")
     if i < len(lines) and lines[i].strip() != "":
@@ -313,30 +314,36 @@ def layout_sha256(rows: list[str] | tuple[str, ...]) -> str:
     return hashlib.sha256(("\n".join(rows) + "\n").encode("utf-8")).hexdigest()
 
 
-def check_file(path: Path) -> list[MapProblem]:
-    """Every problem of the map file at ``path`` (empty list: valid)."""
+def read_map_file(path: Path) -> bytes:
+    """The bytes of a map file: a regular file of at most :data:`MAX_FILE_BYTES`, read once and never
+    waited on (:func:`bibr_tui.safe_io.read_regular`: ``/dev/zero`` or a FIFO is refused at once, it
+    is not read until memory runs out or a writer comes). :class:`MapError` otherwise, at 1:1."""
     shown = str(path)
     try:
-        if path.is_dir():
-            return [MapProblem(shown, 1, 1, "is a directory, not a map file")]
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            return [MapProblem(shown, 1, 1, f"file is {size} bytes; a map is at most {MAX_FILE_BYTES}")]
-        data = path.read_bytes()
+        return read_regular(path, MAX_FILE_BYTES)
+    except TooLarge as exc:
+        message = f"file is {exc.size} bytes; a map is at most {MAX_FILE_BYTES}"
+    except IsADirectoryError:
+        message = "is a directory, not a map file"
+    except NotRegularFile as exc:
+        message = "is a directory, not a map file" if path.is_dir() else f"is {exc}"
     except OSError as exc:
-        return [MapProblem(shown, 1, 1, f"cannot read: {exc.strerror or exc}")]
+        message = f"cannot read: {exc.strerror or exc}"
+    raise MapError([MapProblem(shown, 1, 1, message)])
+
+
+def check_file(path: Path) -> list[MapProblem]:
+    """Every problem of the map file at ``path`` (empty list: valid)."""
     try:
-        parse_map(data, shown)
+        parse_map(read_map_file(path), str(path))
     except MapError as exc:
         return exc.problems
     return []
 
 
 def load_map(path: Path) -> GridMap:
-    problems = check_file(path)
-    if problems:
-        raise MapError(problems)
-    return parse_map(path.read_bytes(), str(path))
+    """The map file at ``path``, read once (:func:`read_map_file`); :class:`MapError` with every problem."""
+    return parse_map(read_map_file(path), str(path))
 
 
 def bundled_maps_dir() -> Path:
