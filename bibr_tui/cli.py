@@ -14,6 +14,7 @@ from pathlib import Path
 
 from bibr_tui import __version__
 from bibr_tui.errors import BibrError
+from bibr_tui.safe_io import terminal_safe
 
 PROG = "bibr-tui"
 
@@ -35,7 +36,7 @@ def cmd_maps(args: argparse.Namespace) -> int:
         for p in args.paths:
             problems.extend(maps.check_file(Path(p)))
         for pr in problems:
-            print(pr)
+            print(terminal_safe(pr))  # the path as given, and what the file held, never drive the terminal
         if not problems:
             print(f"{len(args.paths)} map file{'s' if len(args.paths) != 1 else ''} valid")
         return 2 if problems else 0
@@ -279,7 +280,7 @@ def cmd_protocols(args: argparse.Namespace) -> int:
             try:
                 load_protocol(p)
             except (ProtocolError, FileNotFoundError) as exc:
-                print(exc if isinstance(exc, ProtocolError) else f"{p}:1: {exc}")
+                print(terminal_safe(exc if isinstance(exc, ProtocolError) else f"{p}:1: {exc}"))
                 bad += 1
         if not bad:
             print(f"{len(args.paths)} protocol file{'s' if len(args.paths) != 1 else ''} valid")
@@ -388,14 +389,15 @@ def cmd_report(args: argparse.Namespace) -> int:
         else:
             report.print_text(built, paper=args.paper)
     for sid, paths in sources.duplicates:
-        print(f"{PROG}: duplicate: session {sid} is identical in {', '.join(paths)}; counted once, from {paths[0]}",
-              file=sys.stderr)
+        print(terminal_safe(f"{PROG}: duplicate: session {sid} is identical in {', '.join(paths)}; counted once, "
+                            f"from {paths[0]}"), file=sys.stderr)
     for path, why in unreadable:
-        print(f"{PROG}: skipped {path}: {why}", file=sys.stderr)
+        print(f"{PROG}: skipped {terminal_safe(path)}: {terminal_safe(why)}", file=sys.stderr)
     for data_dir in data_dirs:
         leftovers = find_leftovers(data_dir)
         for lo in leftovers:
-            print(f"{PROG}: leftover of an interrupted save (never read): {lo.describe()}", file=sys.stderr)
+            print(f"{PROG}: leftover of an interrupted save (never read): {terminal_safe(lo.describe())}",
+                  file=sys.stderr)
         if leftovers:
             print(f"{PROG}: remove leftovers with: {PROG} clean --leftovers --data-dir {data_dir}", file=sys.stderr)
     return 0
@@ -775,7 +777,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except BibrError as exc:  # every error a person can act on: one line, its exit code, no traceback
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        # a path or an id from a file in the message never drives the terminal (each line made safe)
+        print(f"{PROG}: error: " + "\n".join(map(terminal_safe, str(exc).split("\n"))), file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         return 130
