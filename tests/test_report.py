@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import time
 
 import pytest
 
@@ -102,6 +104,9 @@ def hand_made(data_dir):
     (folder / "old.json").write_text('{"schema_version": 0}')
     (folder / "dir.json").mkdir()
     (folder / ".A.json.x.tmp").write_text("{")
+    # a leftover is a temporary file no save is writing: older than records.LIVE_WRITE_S
+    old_enough = time.time() - 120
+    os.utime(folder / ".A.json.x.tmp", (old_enough, old_enough))
     return data_dir
 
 

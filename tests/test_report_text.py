@@ -24,7 +24,7 @@ The fixture `hand_made` (tests/test_report.py), cells model, map `tiny` (2 rows 
 
 Normalised explicitly: the data dir is given as the relative path `bibr-data` (the test runs in its
 parent folder), so no temporary path is printed; the text's lines are compared without trailing blanks
-(rich pads centred titles); a leftover's age on stderr reads `N s old`; JSON floats are rounded to 6
+(rich pads centred titles); a leftover's age on stderr reads `N min old`; JSON floats are rounded to 6
 decimals. The text is 160 columns wide (docs/report.md: not a terminal, COLUMNS unset).
 """
 
@@ -173,7 +173,7 @@ ERR = """\
 bibr-tui: skipped bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
 bibr-tui: skipped bibr-data/sessions/dir.json: not a regular file
 bibr-tui: skipped bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
-bibr-tui: leftover of an interrupted save (never read): bibr-data/sessions/.A.json.x.tmp (1 bytes, N s old)
+bibr-tui: leftover of an interrupted save (never read): bibr-data/sessions/.A.json.x.tmp (1 bytes, N min old)
 bibr-tui: remove leftovers with: bibr-tui clean --leftovers --data-dir bibr-data
 """
 
@@ -181,7 +181,7 @@ bibr-tui: remove leftovers with: bibr-tui clean --leftovers --data-dir bibr-data
 def test_text_report_literally(here, capsys):
     out = report(capsys, "--motion", "cells")
     assert lines(out.out) == TEXT
-    assert re.sub(r"\d+ s old", "N s old", out.err) == ERR
+    assert re.sub(r"\d+ min old", "N min old", out.err) == ERR
 
 
 # The pixel report of the same (version-1, cells) files: every one of the 7 readable sessions is of
