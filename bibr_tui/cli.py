@@ -424,6 +424,25 @@ def cmd_sessions(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """The second participant model's population parameters from recorded key logs (docs/simulation.md)."""
+    from bibr_tui.study.calibrate import calibrate_dirs, report_lines
+    from bibr_tui.study.records import atomic_write_text, resolve_data_dir
+
+    dirs = [resolve_data_dir(d) for d in (args.data_dir or [None])]
+    out = Path(args.out) if args.out else None
+    if out is not None and out.exists() and not args.force:
+        raise UserError(f"{out} exists; use --force to replace it")
+    cal = calibrate_dirs(dirs, seed=args.seed, bootstrap=args.bootstrap,
+                         on_skip=lambda path, why: print(f"{path}: {why}; skipped", file=sys.stderr))
+    print("\n".join(report_lines(cal)))
+    if out is not None:
+        source = f"bibr-tui calibrate on {cal.sessions} session(s) of {', '.join(str(d) for d in dirs)}"
+        atomic_write_text(out, cal.params_text(source), mode=0o644)
+        print(f"written {out} (bibr-tui simulate --model 2 --params {out})")
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     from bibr_tui.export.command import run
 
@@ -650,6 +669,22 @@ def _add_report_parser(sub) -> None:
     p_rep.set_defaults(func=cmd_report)
 
 
+def _add_calibrate_parser(sub) -> None:
+    """The sub-command ``calibrate``."""
+    p = sub.add_parser("calibrate", help="estimate the simulated participant's parameters from key logs",
+                       description="Estimate the second participant model's population parameters (docs/"
+                                   "simulation.md) from the key logs of recorded sessions, people's or "
+                                   "simulated, each with a 90 %% interval; write them as a params file for "
+                                   "bibr-tui simulate --model 2 --params.")
+    p.add_argument("--data-dir", action="append", metavar="DIR", help="a data dir (more than once: several)")
+    p.add_argument("--out", metavar="FILE", help="write the estimates as a params file (TOML)")
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the bootstrap (default 0)")
+    p.add_argument("--bootstrap", type=_positive(int), default=200, metavar="B",
+                   help="bootstrap resamples of the participants for the intervals (default 200)")
+    p.set_defaults(func=cmd_calibrate)
+
+
 def _add_export_parser(sub) -> None:
     """The sub-command ``export`` (bibr_tui/export/command.py)."""
     from bibr_tui.export.command import add_export_parser
@@ -756,6 +791,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_play_parser(sub)
     _add_protocols_parser(sub)
     _add_simulate_parser(sub)
+    _add_calibrate_parser(sub)
     _add_report_parser(sub)
     _add_export_parser(sub)
     _add_clean_parser(sub)
@@ -768,7 +804,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(argv if argv is not None else sys.argv[1:])
-    commands = {"maps", "study", "play", "protocols", "simulate", "report", "clean", "serve", "export", "replay",
+    commands = {"maps", "study", "play", "protocols", "simulate", "calibrate", "report", "clean", "serve", "export",
+                "replay",
                 "sessions"}
     if not argv or (argv[0] not in commands and argv[0] not in ("-h", "--help", "--version")):
         # `bibr-tui [study flags]` runs a study session with the default protocol.

@@ -321,3 +321,57 @@ def test_the_flags_set_the_means_and_a_model_2_flag_needs_model_2(tmp_path, caps
     assert main(["simulate", "--participants", "1", "--seed", "1", "--temperature", "1",
                  "--data-dir", str(tmp_path)]) == 2
     assert "--temperature is a flag of --model 2" in capsys.readouterr().err
+
+
+def test_the_demonstrator_is_told_the_latched_heading_while_a_decided_turn_waits(monkeypatch):
+    """BIBR, 100 ms ticks. Tick 1: "d"; tick 2: "down" due in 3 ticks (pressed at tick 5). On ticks 3-5
+    the demonstrator is told the block still goes right (the latched heading): told the decided "down",
+    the pixel demonstrator takes a block still moving across for one pushing into a wall and asks for
+    a correction, which called the turn off and drew it again every tick."""
+    told = []
+
+    class Scripted:
+        def __init__(self, *args, **kwargs):
+            self.k = 0
+
+        def intents(self, positions, current=(None, None)):
+            self.k += 1
+            told.append(current[0])
+            return [(planned("right"), None), (planned("down", 3), None)][self.k - 1] if self.k <= 2 else (None, None)
+
+    monkeypatch.setattr(pm, "ScriptedDemonstrator", Scripted)
+    g = Game(make_world(OPEN, "cells"), "bibr", label="t", seed=0, index=1, settings=GameSettings(motion="cells"))
+    ep = person_demonstration(g, 1, OFF, tick_ms=TICK, time_limit_s=0.6)
+    assert told == [None, "right", "right", "right", "right", "down"]
+    assert keys(ep) == [(0.0, "d"), (450.0, "s")]
+
+
+def test_every_planned_turn_of_the_real_demonstrator_is_drawn_once_and_comes_at_its_moment(monkeypatch):
+    """The pixel demonstrator on symmetric, BIBR round 1, timing SD 0 and bias +60 ms (3 ticks late,
+    still inside the window): every turn the calibration measures is 60 ms late, and each was drawn
+    once (10 demonstrations). Before the participant was told the latched heading, a turn decided
+    early was called off and drawn again, tick after tick, until it went out."""
+    from bibr_tui.study.calibrate import PersonData, _episode
+
+    draws = []
+    real = pm.planned_offset_ms
+    monkeypatch.setattr(pm, "planned_offset_ms", lambda *a: draws.append(1) or real(*a))
+    w = make_world(resolve_map("symmetric"), "pixels")
+    person = Person(**(dict.fromkeys(pm.NAMES, 0.0) | {"timing_bias_ms": 60.0}))
+    data = PersonData("t")
+    for seed in range(10):
+        ep = person_demonstration(Game(w, "bibr", label="a", seed=0, index=1), seed, person)
+        _episode(data, w, ep.to_json(w), (0,), False, 1)
+    assert len(data.turns) >= 30 and {e for _, e in data.turns} == {60.0}
+    assert len(draws) == len(data.turns)
+
+
+def test_a_correction_does_not_stop_a_planned_press_under_way(monkeypatch):
+    """BIBR, 100 ms ticks, correction latency exactly 100 ms (1 tick). Tick 2: "down" due in 3 ticks
+    (tick 5). Tick 3: a correction "left" is asked for: it would go out at tick 4, but the turn already
+    under way goes first, at tick 5 (450 ms), and the correction after it, at tick 6 (550 ms)."""
+    demonstrator_says(monkeypatch, [(planned("right"), None), (planned("down", 3), None), (unplanned("left"), None)])
+    g = Game(make_world(OPEN, "cells"), "bibr", label="t", seed=0, index=1, settings=GameSettings(motion="cells"))
+    person = Person(**(dict.fromkeys(pm.NAMES, 0.0) | {"correction_floor_ms": 100.0}))
+    ep = person_demonstration(g, 1, person, tick_ms=TICK, time_limit_s=0.7)
+    assert keys(ep) == [(0.0, "d"), (450.0, "s"), (550.0, "a")]

@@ -16,7 +16,9 @@ demonstrator's wishes (:class:`~bibr_tui.learning.demonstrator.Intent`) turned i
 3. **correction latency** — an unplanned correction (after an early or a late turn, a bump, the other
    block in the way) is pressed ``correction_floor_ms`` + a lognormal time (median
    ``correction_median_ms``, log-SD ``correction_sigma``) after the participant sees the need: never
-   before the floor (a shifted lognormal: detection plus a choice among four keys);
+   before the floor (a shifted lognormal: detection plus a choice among four keys). A planned press
+   already under way is not stopped by it (a late turn still goes out, into the wall): the correction
+   follows it;
 4. **wrong key** — with probability ``wrong_turn`` a planned turn first goes one of the two other ways
    for one tick;
 5. **varied routes** — the demonstrator draws each route choice (which way from a cell, where to wait)
@@ -256,7 +258,10 @@ def person_demonstration(game: Game, seed: int, person: Person, *, n: int = 1, t
     while True:
         k += 1
         t_key = 0.0 if not live.started else (k - 0.5) * tick_ms
-        intended = tuple(hands[i].aim if i in hands and hands[i].aim else live.headings[i] for i in (0, 1))
+        # the demonstrator is told the headings the blocks have: a turn decided but not yet pressed leaves
+        # its block going as before (told the decided one, it would take the block for pushing into a wall
+        # and call the turn off, and the turn would be drawn again every tick until it went out early)
+        intended = (live.headings[0], live.headings[1])
         wants: tuple = (None, None)
         if not stuck:
             try:
@@ -309,6 +314,11 @@ def _decide(hand: _Hand, it: Intent, live: LiveDemonstration, i: int, k: int, rn
         presses.append((k + d, rng.choice([a for a in ACTIONS if a not in (it.heading, live.headings[i])])))
         d += 1
     presses.append((k + d, it.heading))
+    if not it.planned and hand.queue:
+        # a planned press already under way goes out (too late to stop it); the correction follows it
+        last = hand.queue[-1][0]
+        hand.queue = hand.queue + [(max(t, last + 1), h) for t, h in presses]
+        return
     hand.queue = presses
 
 

@@ -1,0 +1,728 @@
+"""``bibr-tui calibrate``: the second participant model's population parameters from recorded key logs.
+
+What a session record holds (docs/data-format.md) and what it tells (docs/simulation.md, *Calibration*):
+
+- **planned turns** — a key that turns a moving block by a right angle, measured against the turning
+  window it was meant for: the block's distance, along its way, from the middle of the nearest cell
+  whose side opening the key turns into, in ms (2 px per 20 ms tick); at a corner, a key pressed after
+  the block came to rest against the wall ahead counts from the tick it was at the middle. One-handed (BIBR) turns give
+  ``timing_bias_ms``, ``timing_sd_ms`` and ``practice_rate`` by maximum likelihood (a normal whose SD
+  shrinks as n^-rate at the n-th demonstration, plus a uniform share for presses that were not aimed
+  at that window, the tick's rounding added to the variance); joint turns then give the joint SD, and
+  ``dual_task_sd_ms`` = √(joint SD² - one-handed SD²);
+- **corrections** — one-handed, while the other block holds or is home (so no bump is a deliberate
+  wait): the time from the tick a block starts pushing into a wall to the block's next key, one tick
+  less (a decision is made at the tick after the one seen); a key within a tick of the onset is no
+  reaction to it (the right key after a wrong one, a press already under way). A shifted lognormal by maximum likelihood:
+  ``correction_floor_ms``, ``correction_median_ms`` (at the first demonstration; it shrinks with
+  practice, the rate fixed from the turns) and ``correction_sigma``;
+- **wrong keys** — a key that leaves the heading, followed one tick later by the block's key for a
+  right angle to the old heading, a third way: ``wrong_turn``, their share of planned turns
+  (Clopper-Pearson interval).
+
+- **attention** — joint play has no tractable likelihood for ``focus_dwell_ms`` and ``switch_cost_ms``
+  (the key log shows presses, not where attention was), so they are fitted by indirect inference: four
+  summary statistics of joint play (the mean gap between the two hands' presses, the share of gaps
+  under 250 ms, the mean latency after a bump onset, bump onsets per demonstration; each a mean over
+  participants of their own) are simulated — joint demonstrations on the maps the participants played,
+  by participants drawn from the other parameters' estimates — at the corners and the centre of the
+  searched range, a surface linear in both and their product is fitted to each, and the pair whose
+  surfaces are nearest the observed statistics (each scaled by its standard error) is the estimate.
+
+Population means are pooled estimates; the spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from
+each participant's own estimates (their variance less their sampling variance). Every interval is a
+90 % bootstrap interval over participants (for attention, the emulator's own noise drawn into each
+resample). The temperature and the other spreads are not identified by this calibration (named, with
+the reason, in its output and the file).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import random
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bibr_tui.errors import BibrError
+from bibr_tui.study.participant import NAMES, SPECS, Population, format_params
+from bibr_tui.world.blocks import KEYMAP
+
+#: a turn key is measured against the window within this many ms of it (half a cell at 2 px per 20 ms)
+WINDOW_MS = 150.0
+#: bootstrap resamples of the participants (the intervals)
+BOOTSTRAP = 200
+#: a participant estimate of its own timing needs at least this many planned turns
+MIN_OWN_TURNS = 8
+
+NOT_IDENTIFIED = {
+    "focus_dwell_ms": "not identified: too little joint play (its fit needs joint demonstrations of at least "
+                      "5 participants with bumps and two-handed presses)",
+    "switch_cost_ms": "not identified: as focus_dwell_ms",
+    "temperature": "not identified: fewer than 20 one-handed route choices (while the other block holds)",
+}
+_OPPOSITE = {"up": "down", "down": "up", "left": "right", "right": "left"}
+_DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
+
+
+class CalibrationError(BibrError):
+    """Nothing to calibrate from (a data dir with no usable sessions)."""
+
+
+@dataclass
+class PersonData:
+    """What one session holds for calibration."""
+
+    session_id: str
+    turns: list[tuple[int, float]] = field(default_factory=list)        # one-handed: (demo n, error ms)
+    joint_turns: list[tuple[int, float]] = field(default_factory=list)  # joint: (demo n, error ms)
+    corrections: list[tuple[int, float]] = field(default_factory=list)  # one-handed: (demo n, latency ms)
+    wrong: int = 0  # one-handed turns that began with the wrong key
+    tick_ms: float = 20.0
+    # joint play, for the attention fit: latencies after bump onsets, gaps between the two hands'
+    # presses, and the maps played (map rows -> [the world, joint demonstrations on it])
+    joint_corrections: list[float] = field(default_factory=list)
+    gaps: list[float] = field(default_factory=list)
+    joint_onsets: int = 0
+    joint_demos: int = 0
+    joint_maps: dict = field(default_factory=dict)
+    joint_n: list[int] = field(default_factory=list)
+    # one-handed route choices while the other block holds or is home: (energies of the options, the
+    # index of the one taken), for the temperature
+    choices: list[tuple[tuple[float, ...], int]] = field(default_factory=list)
+
+
+# --- reading the records -----------------------------------------------------------------------------------
+
+
+def unusable(rec: dict[str, Any]) -> str | None:
+    """Why a session record cannot be calibrated from, or None."""
+    if rec.get("schema_version") != 2:
+        return "a version-1 record (no key timing)"
+    games = [g for g in rec.get("games", []) if (g.get("motion") or {}).get("motion") == "pixels"]
+    if not games:
+        return "no game in the pixel world (the cells model has no turning window)"
+    if not any(e.get("keys") for g in games for r in g["rounds"] for e in r["demonstrations"]):
+        return "no demonstration with a key log"
+    return None
+
+
+def extract(rec: dict[str, Any]) -> PersonData:
+    """The turns, corrections and wrong keys of one session (module docstring)."""
+    from bibr_tui.world.motion import world_for_record
+
+    out = PersonData(rec["session_id"], tick_ms=float(rec["settings"]["tick_ms"]))
+    n = 0
+    for g in rec["games"]:
+        pixels = (g.get("motion") or {}).get("motion") == "pixels"
+        world = world_for_record(g) if pixels else None
+        for r in g["rounds"]:
+            for ep in r["demonstrations"]:
+                n += 1
+                if world is not None and ep.get("keys"):
+                    _episode(out, world, ep, tuple(r["demonstrated_agents"]), g["method"] == "joint", n)
+                    if g["method"] == "joint":
+                        out.joint_maps.setdefault(tuple(g["map_rows"]), [world, 0])[1] += 1
+    return out
+
+
+def _applied(ep: dict[str, Any], agents: tuple[int, ...]) -> list[tuple[float, int, str]]:
+    keys = []
+    for k in ep["keys"]:
+        name = k["key"].lower() if len(k["key"]) == 1 else k["key"]
+        if k.get("outcome", "applied") == "applied" and name in KEYMAP and KEYMAP[name][0] in agents:
+            keys.append((float(k["t_ms"]), *KEYMAP[name]))
+    return keys
+
+
+def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...], joint: bool, n: int) -> None:
+    ticks = ep["ticks"]
+    times = [t["t_ms"] for t in ticks]
+    keys = _applied(ep, agents)
+    for idx, (t, i, h) in enumerate(keys):
+        j = bisect.bisect_right(times, t)
+        if not 1 <= j < len(ticks) or ticks[j]["actions"][i] != h:
+            continue  # after the last tick, or overridden within its tick
+        err = _turn_error(world, ticks, j, i, h, out.tick_ms)
+        if err is None:
+            continue
+        (out.joint_turns if joint else out.turns).append((n, err))
+    if not joint:
+        out.wrong += _wrong_keys(ticks, times, keys)
+    else:
+        _joint_episode(out, ticks, times, keys, n)
+    if not joint:
+        out.corrections += [(n, lat) for lat in _corrections(ticks, times, keys, agents, out.tick_ms)]
+        for i in agents:
+            out.choices += _route_choices(world, ticks, i)
+
+
+def _joint_episode(out: PersonData, ticks: list, times: list, keys: list, n: int) -> None:
+    """A joint demonstration's latencies after bump onsets (each block), the gaps between consecutive
+    presses of different hands (after the first keys), and its bump onsets."""
+    out.joint_demos += 1
+    out.joint_n.append(n)
+    for i in (0, 1):
+        mine = [t for t, a, _ in keys if a == i]
+        for j, tk in enumerate(ticks):
+            if tk["bumped"][i] and (j == 0 or not ticks[j - 1]["bumped"][i]):
+                out.joint_onsets += 1
+                k = bisect.bisect_right(mine, times[j] + out.tick_ms)
+                if k < len(mine):
+                    out.joint_corrections.append(mine[k] - times[j] - out.tick_ms)
+    moved = [(t, a) for t, a, _ in keys if t > 0]
+    out.gaps += [t2 - t1 for (t1, a1), (t2, a2) in zip(moved, moved[1:]) if a1 != a2]
+
+
+def _wrong_keys(ticks: list, times: list, keys: list) -> int:
+    """Wrong first keys: a key that left the heading, followed the next tick by the block's key for a
+    right angle to the old heading, a third way."""
+    count = 0
+    for (t1, i1, h1), (t2, i2, h2) in zip(keys, keys[1:]):
+        j = bisect.bisect_right(times, t1)
+        if i1 != i2 or not 1 <= j < len(ticks) - 1 or bisect.bisect_right(times, t2) != j + 1:
+            continue
+        prev = ticks[j - 1]["actions"][i1]
+        if prev is not None and h2 not in (prev, _OPPOSITE[prev]) and h1 not in (prev, h2):
+            count += 1
+    return count
+
+
+def _turn_error(world, ticks: list, j: int, i: int, h: str, tick_ms: float) -> float | None:
+    """A right-angle turn of a moving block at tick ``j``: its distance past the middle of the turning
+    window it was meant for, in ms (negative: early), or None."""
+    prev = ticks[j - 1]["actions"][i]
+    if prev is None or prev == h or _OPPOSITE[prev] == h:
+        return None
+    before, now = ticks[j - 1]["positions"][i], ticks[j]["positions"][i]
+    if ticks[j - 1]["blocked"][i]:
+        return None
+    if ticks[j - 1]["bumped"][i] or before == now:
+        return _late_at_a_corner(world, ticks, j, i, h, tick_ms)
+    m = world.motion
+    centre = (m.cell_px - m.block_px) // 2
+    axis = 0 if prev in ("left", "right") else 1  # the coordinate along the way
+    sign = 1 if prev in ("right", "down") else -1
+    row, col = world.cell_of(tuple(now))
+    free = world.map.free
+    best = None
+    for d in (-1, 0, 1):
+        cell = (row, col + d) if axis == 0 else (row + d, col)
+        opening = (cell[0] + _DELTA[h][0], cell[1] + _DELTA[h][1])
+        if cell not in free or opening not in free:
+            continue
+        middle = (cell[1] if axis == 0 else cell[0]) * m.cell_px + centre
+        e = sign * (now[axis] - middle) / m.step_px * tick_ms
+        if best is None or abs(e) < abs(best):
+            best = e
+    return best if best is not None and abs(best) <= WINDOW_MS else None
+
+
+def _late_at_a_corner(world, ticks: list, j: int, i: int, h: str, tick_ms: float) -> float | None:
+    """A turn at a corner pressed after the block, having passed the window's middle, came to rest
+    against the wall ahead: the time since it was at the middle (found going back while it kept its
+    heading and moved on from there), or None (not such a turn: e.g. a correction after an early turn,
+    which never moved along its heading)."""
+    prev = ticks[j - 1]["actions"][i]
+    m = world.motion
+    axis = 0 if prev in ("left", "right") else 1
+    row, col = world.cell_of(tuple(ticks[j]["positions"][i]))
+    opening = (row + _DELTA[h][0], col + _DELTA[h][1])
+    if opening not in world.map.free:
+        return None
+    middle = (col if axis == 0 else row) * m.cell_px + (m.cell_px - m.block_px) // 2
+    for k in range(j - 1, max(-1, j - 1 - int(WINDOW_MS / tick_ms) - 1), -1):
+        if ticks[k]["actions"][i] != prev:
+            return None
+        pos, nxt = ticks[k]["positions"][i], ticks[k + 1]["positions"][i]
+        if pos[axis] == middle and nxt != pos:
+            return (j - k) * tick_ms
+    return None
+
+
+def _route_choices(world, ticks: list, i: int) -> list[tuple[tuple[float, ...], int]]:
+    """Block ``i``'s way out of each cell it enters for the first time, while the other block holds or
+    is home: the options' energies as the participant model scores them (1 + the neighbour's distance
+    to the goal - this cell's, around the cells the other covers, + 1 for a turn from the heading it
+    came in with) and the one taken. (An overshoot past an opening into the next cell — a turn pressed
+    more than half a cell late — is taken for a choice too.)"""
+    grid = world.map
+    path: list[tuple] = []  # (cell, heading on entering, the other's cells, tick index)
+    for j, tk in enumerate(ticks):
+        cell = world.cell_of(tuple(tk["positions"][i]))
+        if not path or path[-1][0] != cell:
+            if tk["controllers"][1 - i] not in ("hold", "done"):
+                path.append((cell, None, None, j))
+                continue
+            other = frozenset(world.cells_under(tuple(tk["positions"][1 - i])))
+            path.append((cell, ticks[j - 1]["actions"][i] if j else None, other, j))
+    seen: set = set()
+    out = []
+    for k in range(len(path) - 1):
+        cell, heading, other, _ = path[k]
+        nxt = path[k + 1][0]
+        if cell in seen or other is None or cell == grid.goals[i]:
+            seen.add(cell)
+            continue
+        seen.add(cell)
+        dist = grid.distances_to(grid.goals[i], frozenset(c for c in other if c != cell))
+        here = dist.get(cell)
+        if here is None:
+            continue
+        options, taken = [], None
+        for a, (dr, dc) in _DELTA.items():
+            n = (cell[0] + dr, cell[1] + dc)
+            if n in dist:
+                if n == nxt:
+                    taken = len(options)
+                options.append(1 + dist[n] - here + (heading is not None and a != heading))
+        if taken is not None and len(options) > 1:
+            out.append((tuple(float(e) for e in options), taken))
+    return out
+
+
+def fit_temperature(choices: list[tuple[tuple[float, ...], int]]) -> float | None:
+    """Maximum likelihood of the softmax temperature from route choices (None: too few choices with
+    more than one option, or none ever off the cheapest way)."""
+    import numpy as np
+    from scipy.optimize import minimize_scalar
+
+    if len(choices) < 20:
+        return None
+    width = max(len(e) for e, _ in choices)
+    energy = np.full((len(choices), width), np.inf)
+    taken = np.array([t for _, t in choices])
+    for r, (e, _) in enumerate(choices):
+        energy[r, :len(e)] = np.array(e) - min(e)
+
+    def nll(log_t):
+        z = -energy / math.exp(log_t)
+        z = z - z.max(axis=1, keepdims=True)
+        logp = z[np.arange(len(choices)), taken] - np.log(np.exp(z).sum(axis=1))
+        return float(-logp.sum())
+
+    res = minimize_scalar(nll, bounds=(math.log(0.01), math.log(SPECS["temperature"].hi)), method="bounded")
+    return math.exp(res.x)
+
+
+def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], tick_ms: float) -> list[float]:
+    """Latencies from each bump onset to the block's next key, while the other block holds or is home."""
+    out = []
+    for i in agents:
+        other = 1 - i
+        mine = [t for t, a, _ in keys if a == i]
+        for j, tk in enumerate(ticks):
+            onset = tk["bumped"][i] and (j == 0 or not ticks[j - 1]["bumped"][i])
+            if not onset or tk["controllers"][other] not in ("hold", "done"):
+                continue
+            k = bisect.bisect_right(mine, times[j] + tick_ms)  # a key within a tick is no reaction to it
+            if k < len(mine):
+                out.append(mine[k] - times[j] - tick_ms)
+    return out
+
+
+# --- the fits ------------------------------------------------------------------------------------------------
+
+
+def _timing_nll(theta, n, e, q: float, fixed: dict) -> float:
+    import numpy as np
+
+    bias, log_sd, rate, logit_p = theta
+    bias = fixed.get("bias", bias)
+    rate = fixed.get("rate", rate)
+    p = 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p))))
+    var = (math.exp(log_sd) * n ** -rate) ** 2 + q
+    dens = p * np.exp(-(e - bias) ** 2 / (2 * var)) / np.sqrt(2 * math.pi * var) + (1 - p) / (2 * WINDOW_MS)
+    return float(-np.log(dens).sum())
+
+
+def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None = None) -> dict[str, float]:
+    """Maximum likelihood of the planned-turn timing (module docstring): bias, sd, rate, share aimed."""
+    import numpy as np
+    from scipy.optimize import minimize
+
+    fixed = fixed or {}
+    if len(data) < 3:
+        return {}
+    n = np.array([d[0] for d in data], dtype=float)
+    e = np.array([d[1] for d in data], dtype=float)
+    q = tick_ms ** 2 / 12
+    x0 = [float(np.median(e)), math.log(max(5.0, _iqr_sd(sorted(e.tolist())))), 0.05, 2.0]
+    res = minimize(_timing_nll, x0, args=(n, e, q, fixed), method="Nelder-Mead",
+                   options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
+    bias, log_sd, rate, logit_p = res.x
+    return {"bias": fixed.get("bias", bias), "sd": math.exp(log_sd), "rate": fixed.get("rate", rate),
+            "aimed": 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p))))}
+
+
+def _iqr_sd(xs: list[float]) -> float:
+    q1, q3 = xs[len(xs) // 4], xs[(3 * len(xs)) // 4]
+    return (q3 - q1) / 1.349
+
+
+def fit_correction(data: list[tuple[int, float]], rate: float) -> dict[str, float]:
+    """Maximum likelihood of the shifted lognormal — floor, median above it (at n = 1), sigma — plus a
+    small uniform share for latencies that are not reactions to the bump (a press already under way)."""
+    import numpy as np
+    from scipy.optimize import minimize
+
+    if len(data) < 5:
+        return {}
+    n = np.array([d[0] for d in data], dtype=float)
+    x = np.array([d[1] for d in data], dtype=float)
+    shrink = rate * np.log(n)
+    top = float(x.max()) + 1.0
+
+    def nll(theta):
+        floor, mu, sigma = theta[0], theta[1], math.exp(theta[2])
+        eps = 1 / (1 + math.exp(-min(50.0, max(-50.0, theta[3]))))
+        y = np.maximum(x - floor, 1e-9)
+        logn = np.exp(-(np.log(y) - mu + shrink) ** 2 / (2 * sigma ** 2)) / (y * sigma * math.sqrt(2 * math.pi))
+        dens = (1 - eps) * np.where(x > floor, logn, 0.0) + eps / top
+        return float(-np.log(dens).sum())
+
+    lo = float(np.percentile(x, 10))
+    med = float(np.median(x))
+    best = None
+    for f0 in (0.5 * lo, 0.8 * lo, 0.95 * lo):  # the floor's likelihood is not smooth: three starts
+        x0 = [f0, math.log(max(1.0, med - f0)), math.log(0.5), -3.0]
+        res = minimize(nll, x0, method="Nelder-Mead", options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 3000})
+        if best is None or res.fun < best.fun:
+            best = res
+    return {"floor": float(best.x[0]), "median": math.exp(best.x[1]), "sigma": math.exp(best.x[2])}
+
+
+def _pooled(people: Sequence[PersonData]) -> dict[str, float]:
+    """The population means of one sample of participants."""
+    tick = people[0].tick_ms if people else 20.0
+    one = [t for p in people for t in p.turns]
+    out: dict[str, float] = {}
+    fit = fit_timing(one, tick)
+    if fit:
+        out |= {"timing_bias_ms": fit["bias"], "timing_sd_ms": fit["sd"], "practice_rate": max(0.0, fit["rate"])}
+        two = [t for p in people for t in p.joint_turns]
+        joint = fit_timing(two, tick, {"bias": fit["bias"], "rate": fit["rate"]})
+        if joint:
+            out["dual_task_sd_ms"] = math.sqrt(max(0.0, joint["sd"] ** 2 - fit["sd"] ** 2))
+        corr = fit_correction([c for p in people for c in p.corrections], max(0.0, fit["rate"]))
+        if corr:
+            out |= {"correction_floor_ms": max(0.0, corr["floor"]), "correction_median_ms": corr["median"],
+                    "correction_sigma": corr["sigma"]}
+        wrong = sum(p.wrong for p in people)
+        out["wrong_turn"] = wrong / (len(one) + wrong)
+        temperature = fit_temperature([c for p in people for c in p.choices])
+        if temperature is not None:
+            out["temperature"] = temperature
+    return out
+
+
+def own_timing(people: Sequence[PersonData], rate: float) -> dict[str, tuple[dict[str, float], int]]:
+    """Each participant's own timing estimate (the practice rate fixed), by session id, for those with
+    at least :data:`MIN_OWN_TURNS` one-handed turns."""
+    out = {}
+    for p in people:
+        if len(p.turns) >= MIN_OWN_TURNS:
+            fit = fit_timing(p.turns, p.tick_ms, {"rate": rate})
+            if fit:
+                out[p.session_id] = (fit, len(p.turns))
+    return out
+
+
+def _spreads(people: Sequence[PersonData], own_fits: dict[str, tuple[dict[str, float], int]]) -> dict[str, float]:
+    """Between-participant spreads of the timing bias (ms) and SD (log-SD): the variance of each
+    participant's own estimate (``own_fits``: :func:`own_timing`) less its sampling variance (method of
+    moments), 0 at least."""
+    own = [own_fits[p.session_id] for p in people if p.session_id in own_fits]
+    if len(own) < 3:
+        return {}
+    biases = [f["bias"] for f, _ in own]
+    logs = [math.log(f["sd"]) for f, _ in own]
+    se_b = sum(f["sd"] ** 2 / k for f, k in own) / len(own)
+    se_l = sum(1 / (2 * k) for _, k in own) / len(own)
+
+    def var(xs):
+        m = sum(xs) / len(xs)
+        return sum((x - m) ** 2 for x in xs) / (len(xs) - 1)
+
+    return {"timing_bias_ms": math.sqrt(max(0.0, var(biases) - se_b)),
+            "timing_sd_ms": math.sqrt(max(0.0, var(logs) - se_l))}
+
+
+# --- the attention parameters: a fit on summary statistics against simulated joint play ---------------------
+
+#: the range of (focus_dwell_ms, switch_cost_ms) searched, and the design at which joint play is
+#: simulated for the emulator: its corners and its centre
+ATTENTION_GRID = ((150.0, 900.0), (40.0, 340.0))
+ATTENTION_DESIGN = ((150.0, 40.0), (150.0, 340.0), (900.0, 40.0), (900.0, 340.0), (525.0, 190.0))
+#: simulated participants per grid point, and joint demonstrations of each (the maps drawn in the
+#: participants' proportions)
+EMULATOR_PEOPLE = 60
+EMULATOR_DEMOS = 4
+
+
+#: the gap between the two hands' presses and the latency after a bump are capped here (a long wait
+#: says little of attention, much of the route)
+GAP_CAP_MS = 2000.0
+#: a gap shorter than this: the second hand's press without a switch between
+SHORT_GAP_MS = 250.0
+
+
+def attention_stats(people: Sequence[PersonData]) -> list[float] | None:
+    """The summary statistics of joint play that the attention parameters move, each a mean over the
+    participants of their own mean (so a participant with more demonstrations weighs no more): the
+    gap between the two hands' presses (capped), the share of those gaps under 250 ms, the latency after
+    a bump onset (capped), and bump onsets per demonstration. None with too few data."""
+    rows = [r for r in map(_person_stats, people) if r is not None]
+    if len(rows) < 3:
+        return None
+    return [sum(col) / len(rows) for col in zip(*rows)]
+
+
+def _person_stats(p: PersonData) -> list[float] | None:
+    """One participant's own values of :func:`attention_stats`' statistics."""
+    if not (p.joint_demos and len(p.gaps) >= 3 and p.joint_corrections):
+        return None
+    gaps = [min(g, GAP_CAP_MS) for g in p.gaps]
+    corr = [min(c, GAP_CAP_MS) for c in p.joint_corrections]
+    return [sum(gaps) / len(gaps), sum(g < SHORT_GAP_MS for g in gaps) / len(gaps), sum(corr) / len(corr),
+            p.joint_onsets / p.joint_demos]
+
+
+def _emulator(people: Sequence[PersonData], means: dict[str, float], seed: int):
+    """Response surfaces (linear with an interaction) of :func:`attention_stats` over (dwell, switch),
+    from joint play simulated at :data:`ATTENTION_GRID` on the maps the participants played: each
+    simulated demonstration by a participant drawn from the population of the other parameters'
+    estimates (default spreads), at a demonstration number drawn from the participants' own, with common
+    random numbers across the grid."""
+    import numpy as np
+
+    from bibr_tui.study.game import Game
+    from bibr_tui.study.participant import person_demonstration
+
+    counts: dict = {}
+    for p in people:
+        for rows, (world, k) in p.joint_maps.items():
+            counts.setdefault(rows, [world, 0])[1] += k
+    maps = [counts[rows][0] for rows in sorted(counts)]
+    weights = [counts[rows][1] for rows in sorted(counts)]
+    ns = [n for p in people for n in p.joint_n] or [1]
+    tick = people[0].tick_ms
+    base = {k: min(SPECS[k].hi, max(SPECS[k].lo, v)) for k, v in means.items()}
+    xs, ys, ses = [], [], []
+    for dwell, switch in ATTENTION_DESIGN:
+        pop = Population.of(base | {"focus_dwell_ms": dwell, "switch_cost_ms": switch})
+        rng = random.Random(seed)
+        emulated = []
+        for _ in range(EMULATOR_PEOPLE):
+            person, pd = pop.draw(rng), PersonData("emulator", tick_ms=tick)
+            for _ in range(EMULATOR_DEMOS):
+                world = rng.choices(maps, weights)[0]  # the maps in the participants' proportions
+                n = ns[rng.randrange(len(ns))]
+                ep = person_demonstration(Game(world, "joint", label="e", seed=seed, index=1),
+                                          rng.randrange(1 << 30), person, n=n, tick_ms=tick)
+                _episode(pd, world, ep.to_json(world), (0, 1), True, n)
+            emulated.append(pd)
+        stats = attention_stats(emulated)
+        if stats is not None:
+            xs.append(_features(dwell, switch))
+            ys.append(stats)
+            ses.append(_stats_se(emulated))
+    if len(xs) < 5:
+        return None
+    coef, *_ = np.linalg.lstsq(np.array(xs), np.array(ys), rcond=None)
+    return coef, np.mean(np.array(ses), axis=0)
+
+
+def _stats_se(people: Sequence[PersonData]) -> list[float]:
+    """The standard errors of :func:`attention_stats` (the SD of the participants' own values / √n)."""
+    import numpy as np
+
+    per = [_person_stats(p) for p in people]
+    per = [x for x in per if x is not None]
+    if len(per) < 2:
+        return [0.0] * 4
+    return list(np.std(np.array(per), axis=0, ddof=1) / math.sqrt(len(per)))
+
+
+def _features(dwell: float, switch: float) -> list[float]:
+    d, s = dwell / 1000, switch / 1000
+    return [1.0, d, s, d * s]
+
+
+def _solve_attention(coef, obs: list[float], scale: list[float]) -> tuple[float, float]:
+    """The (dwell, switch) within the grid's range whose emulated statistics are nearest ``obs``."""
+    import numpy as np
+    from scipy.optimize import minimize
+
+    lo = (ATTENTION_GRID[0][0], ATTENTION_GRID[1][0])
+    hi = (ATTENTION_GRID[0][-1], ATTENTION_GRID[1][-1])
+    o, sc = np.array(obs), np.maximum(np.array(scale), 1e-9)
+
+    def loss(x):
+        pred = np.array(_features(x[0], x[1])) @ coef
+        return float((((pred - o) / sc) ** 2).sum())
+
+    best = None
+    for d0, s0 in ATTENTION_DESIGN:
+        res = minimize(loss, [d0, s0], method="L-BFGS-B", bounds=list(zip(lo, hi)))
+        if best is None or res.fun < best.fun:
+            best = res
+    return float(best.x[0]), float(best.x[1])
+
+
+def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples: list[list[PersonData]],
+                  seed: int) -> tuple[dict[str, float], dict[str, tuple[float, float]]] | None:
+    """Dwell and switch cost by indirect inference (module docstring), with 90 % intervals from the
+    participant bootstrap ``samples`` (the emulator held fixed)."""
+    import numpy as np
+
+    obs = attention_stats(people)
+    if obs is None or sum(1 for p in people if p.joint_demos) < MIN_PEOPLE:
+        return None
+    boot = [st for st in (attention_stats(smp) for smp in samples) if st is not None]
+    if len(boot) < 10:
+        return None
+    emulator = _emulator(people, means, seed)
+    if emulator is None:
+        return None
+    coef, emu_se = emulator
+    scale = list(np.hypot(np.std(np.array(boot), axis=0), emu_se))
+    dwell, switch = _solve_attention(coef, obs, scale)
+    # the interval: the participants resampled, and the emulator's own noise drawn into each resample
+    rng = np.random.default_rng(seed)
+    sols = [_solve_attention(coef, list(np.array(b) + rng.normal(0.0, emu_se)), scale) for b in boot]
+    ds = sorted(x[0] for x in sols)
+    ss = sorted(x[1] for x in sols)
+    q = lambda xs, f: xs[min(len(xs) - 1, int(f * (len(xs) - 1) + 0.5))]  # noqa: E731
+    return ({"focus_dwell_ms": dwell, "switch_cost_ms": switch},
+            {"focus_dwell_ms": (q(ds, 0.05), q(ds, 0.95)), "switch_cost_ms": (q(ss, 0.05), q(ss, 0.95))})
+
+
+@dataclass
+class Calibration:
+    """Estimates (population means and spreads) with 90 % intervals, and what is not identified."""
+
+    means: dict[str, float]
+    spreads: dict[str, float]
+    intervals: dict[str, dict[str, tuple[float, float]]]
+    notes: dict[str, str]
+    sessions: int
+    skipped: list[tuple[str, str]]
+
+    def population(self) -> Population:
+        return Population.of({n: min(SPECS[n].hi, max(SPECS[n].lo, v)) for n, v in self.means.items()},
+                             self.spreads)
+
+    def params_text(self, source: str) -> str:
+        return format_params(self.population(), source=source, intervals=self.intervals, notes=self.notes)
+
+
+#: the fewest participants behind an estimate for it to get an interval
+MIN_PEOPLE = 5
+
+
+def contributors(people: Sequence[PersonData], name: str) -> int:
+    """How many participants contribute data to parameter ``name``'s estimate."""
+    if name == "dual_task_sd_ms":
+        return sum(1 for p in people if p.joint_turns)
+    if name.startswith("correction_"):
+        return sum(1 for p in people if p.corrections)
+    if name == "temperature":
+        return sum(1 for p in people if p.choices)
+    return sum(1 for p in people if p.turns)
+
+
+def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
+                     skipped: Sequence[tuple[str, str]] = ()) -> Calibration:
+    """Estimates from the participants' data, with bootstrap intervals over participants."""
+    pooled = _pooled(people)
+    own_fits = own_timing(people, pooled.get("practice_rate", 0.0))  # fitted once; resampled below
+    spreads = _spreads(people, own_fits)
+    rng = random.Random(seed)
+    draws: dict[tuple[str, str], list[float]] = {}
+    samples = []
+    for _ in range(bootstrap):
+        sample = [people[rng.randrange(len(people))] for _ in people]
+        samples.append(sample)
+        est = _pooled(sample)
+        for name, v in est.items():
+            draws.setdefault((name, "mean"), []).append(v)
+        for name, v in _spreads(sample, own_fits).items():
+            draws.setdefault((name, "spread"), []).append(v)
+    intervals: dict[str, dict[str, tuple[float, float]]] = {}
+    for (name, what), xs in draws.items():
+        if len(xs) < bootstrap // 2 or contributors(people, name) < MIN_PEOPLE:
+            continue  # too few participants behind it for a resampling interval
+        xs.sort()
+        intervals.setdefault(name, {})[what] = (xs[int(0.05 * (len(xs) - 1))], xs[int(math.ceil(0.95 * (len(xs) - 1)))])
+    turns = sum(len(p.turns) for p in people)
+    if "wrong_turn" in pooled and turns:
+        from scipy.stats import binomtest
+
+        wrong = sum(p.wrong for p in people)
+        ci = binomtest(wrong, turns + wrong).proportion_ci(0.90)
+        intervals.setdefault("wrong_turn", {})["mean"] = (ci.low, ci.high)
+    notes = dict(NOT_IDENTIFIED)
+    attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed)
+    if attention is not None:
+        pooled |= attention[0]
+        for name, iv in attention[1].items():
+            intervals.setdefault(name, {})["mean"] = iv
+            notes[name] = ("indirect inference on joint play's hand gaps, latencies and bumps, the other "
+                           "parameters at their estimates (their uncertainty is not in the interval)")
+    for name in NAMES:
+        if name not in pooled and name not in notes:
+            notes[name] = "not identified: too few usable presses in these sessions"
+        elif name in pooled and "mean" not in intervals.get(name, {}):
+            notes[name] = (f"estimated from {contributors(people, name)} participant(s) only: no interval "
+                           f"(at least {MIN_PEOPLE} needed)")
+        elif name in pooled and name not in spreads:
+            notes.setdefault(name, "mean estimated; spread not identified (kept at its default)")
+    means = {n: pooled.get(n, SPECS[n].mean) for n in NAMES}
+    return Calibration(means, spreads, intervals, notes, len(people), list(skipped))
+
+
+def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
+                   on_skip: Callable[[str, str], None] | None = None) -> Calibration:
+    """:func:`calibrate_people` on every usable session of the data dirs; CalibrationError if none."""
+    from bibr_tui.study.sources import iter_session_sources
+
+    people: list[PersonData] = []
+    skipped: list[tuple[str, str]] = []
+    dirs = list(data_dirs)
+    for src in iter_session_sources(dirs):
+        why = src.problem if src.record is None else unusable(src.record)
+        if why is None:
+            data = extract(src.record)
+            if data.turns or data.joint_turns:
+                people.append(data)
+                continue
+            why = "no planned turn in its key logs"
+        skipped.append((str(src.path), why))
+        if on_skip:
+            on_skip(str(src.path), why)
+    if not any(p.turns for p in people):
+        where = ", ".join(str(d) for d in dirs)
+        reason = (f"{len(skipped)} session file(s), none usable" if skipped else "no session files")
+        raise CalibrationError(f"nothing to calibrate from in {where}: {reason} (one-handed demonstrations "
+                               "with key logs in the pixel world are needed)")
+    return calibrate_people(people, seed=seed, bootstrap=bootstrap, skipped=skipped)
+
+
+def report_lines(cal: Calibration) -> list[str]:
+    """The estimates as text: one line per parameter."""
+    lines = [f"calibrated from {cal.sessions} session(s); {len(cal.skipped)} skipped",
+             f"{'parameter':22s} {'mean':>9s} {'90 % interval':>21s} {'spread':>7s} {'90 % interval':>17s}  note"]
+    for n in NAMES:
+        iv = cal.intervals.get(n, {})
+        m = iv.get("mean")
+        s = iv.get("spread")
+        spread = f"{cal.spreads[n]:7.3g}" if n in cal.spreads else f"{'—':>7s}"
+        lines.append(f"{n:22s} {cal.means[n]:9.4g} {_iv(m):>21s} {spread} {_iv(s):>17s}  {cal.notes.get(n, '')}")
+    return lines
+
+
+def _iv(iv: tuple[float, float] | None) -> str:
+    return "" if iv is None else f"[{iv[0]:.4g}, {iv[1]:.4g}]"

@@ -1,0 +1,184 @@
+"""``bibr-tui calibrate`` (bibr_tui/study/calibrate.py, docs/simulation.md, *Calibration*): what it reads
+from a key log, worked by hand on scripted demonstrations; its refusals; and parameter recovery at a
+small scale (the full-scale table is benchmarks/recovery.py's, in docs/simulation.md)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from bibr_tui.cli import main
+from bibr_tui.study import calibrate as cal
+from bibr_tui.study.game import Game, GameSettings
+from bibr_tui.world.motion import make_world
+from builders import OPEN
+
+TICK = 20.0
+
+
+def scripted(presses: dict[int, tuple[int, str]], method: str = "bibr", ticks: int = 40) -> tuple[Game, dict]:
+    """A pixel-world game on OPEN whose one demonstration has the key ``presses[k]`` (block, heading) acting
+    on tick ``k`` (logged at ``(k - 0.5) × 20`` ms, the first at 0), ``ticks`` ticks long; and its record."""
+    g = Game(make_world(OPEN, "pixels"), method, label="open", seed=0, index=1, settings=GameSettings())
+    live = g.new_demonstration()
+    for k in range(1, ticks + 1):
+        if k in presses:
+            live.set_heading(presses[k][0], presses[k][1], 0.0 if k == 1 else (k - 0.5) * TICK)
+        live.tick(k * TICK)
+    g.add_demonstration(live.finish("timed_out"))
+    rec = {"schema_version": 2, "session_id": "t", "simulated": True, "settings": {"tick_ms": TICK},
+           "games": [g.to_json()]}
+    return g, rec
+
+
+def test_a_turn_two_pixels_past_the_window_s_middle_is_20_ms_late():
+    """BIBR on OPEN, the left block from cell (1, 1) at x = 36 px going right, 2 px a tick: before tick k
+    it is at x = 36 + 2 (k - 1). "down" acting on tick 17 finds it at x = 68, 2 px past the middle of cell
+    (1, 2) (x = 2 × 30 + 6 = 66), whose side below is open: one tick, 20 ms, late. A key acting on tick 15
+    (x = 64): 20 ms early."""
+    for k, err in ((17, 20.0), (15, -20.0), (16, 0.0)):
+        _, rec = scripted({1: (0, "right"), k: (0, "down")})
+        data = cal.extract(rec)
+        assert data.turns == [(1, err)] and data.joint_turns == []
+
+
+def test_a_correction_is_timed_from_the_bump_onset_less_a_tick():
+    """"up" acting on tick 5 turns the left block (y = 36, its cell's top at 30) towards the wall above
+    (row 0): it moves 2 px on ticks 5, 6 and 7 and is refused on tick 8, the bump onset (160 ms).
+    "right" acting on tick 20 is logged at 390 ms: the latency is 390 - 160 - 20 = 210 ms. The "up" key
+    is not a turn timed to a window (there is no opening above), so no turn is counted."""
+    _, rec = scripted({1: (0, "right"), 5: (0, "up"), 20: (0, "right")})
+    data = cal.extract(rec)
+    assert data.corrections == [(1, 210.0)]
+    assert data.turns == []
+
+
+def test_a_key_within_a_tick_of_the_bump_is_no_correction_and_a_wrong_first_key_is_counted():
+    """"up" on tick 17 (a wrong key: the opening is below; the block bumps, onset tick 17) and "down" on
+    tick 18: one wrong first key; "down" 10 ms after the onset's tick is no reaction to it, and no later
+    key of the block follows, so no correction latency."""
+    _, rec = scripted({1: (0, "right"), 17: (0, "up"), 18: (0, "down")})
+    data = cal.extract(rec)
+    assert data.wrong == 1 and data.corrections == []
+
+
+def test_joint_play_gives_the_gap_between_the_two_hands():
+    """Joint: the right block's first key is "left" at 0 ms with the left block's "d"; then "s" on
+    tick 17 (330 ms) and "down" on tick 30 (590 ms): one gap between the hands, 260 ms; the two turns are
+    joint turns, none one-handed."""
+    _, rec = scripted({1: (0, "right"), 17: (0, "down"), 30: (1, "down")}, method="joint")
+    rec["games"][0]["rounds"][0]["demonstrations"][0]["keys"].insert(1, {"t_ms": 0.0, "key": "left",
+                                                                        "outcome": "applied"})
+    _, rec2 = scripted({1: (0, "right"), 17: (0, "down")}, method="joint")
+    data = cal.extract(rec)
+    assert 260.0 in data.gaps and data.turns == [] and data.joint_demos == 1
+    assert cal.extract(rec2).joint_turns == [(1, 20.0)]
+
+
+def test_route_choices_are_scored_as_the_participant_model_scores_them():
+    """BIBR on OPEN, the left block from (1, 1) going right for 40 ticks (its goal (3, 5), the right
+    block holding at (1, 5)): it leaves (1, 1), (1, 2) and (1, 3) to the right. Options, in the order up,
+    down, left, right, each 1 + the neighbour's distance - this cell's + 1 for a turn: at (1, 1) (no
+    heading yet) down 1 + 5 - 6 = 0, right 0; at (1, 2), coming in going right, down 1 + 4 - 5 + 1 = 1,
+    left 1 + 6 - 5 + 1 = 3, right 0; at (1, 3) the same: 1, 3, 0."""
+    _, rec = scripted({1: (0, "right")})
+    assert cal.extract(rec).choices == [((0.0, 0.0), 1), ((1.0, 3.0, 0.0), 2), ((1.0, 3.0, 0.0), 2)]
+
+
+def test_the_temperature_is_the_maximum_likelihood_one():
+    """Two options of energy 0 and 1, the second taken 18 times in 68: e^(-1/T) = 18 / 50, T = 1 / ln(50 / 18)
+    = 0.979; every choice the cheapest: near the least temperature searched (0.01)."""
+    choices = [((0.0, 1.0), 0)] * 50 + [((0.0, 1.0), 1)] * 18
+    assert cal.fit_temperature(choices) == pytest.approx(1 / math.log(50 / 18), rel=1e-3)
+    assert cal.fit_temperature([((0.0, 1.0), 0)] * 30) < 0.05
+    assert cal.fit_temperature([((0.0, 1.0), 0)] * 19) is None
+
+
+def test_what_cannot_be_calibrated_from_is_named():
+    assert cal.unusable({"schema_version": 1}) == "a version-1 record (no key timing)"
+    _, rec = scripted({1: (0, "right")})
+    assert cal.unusable(rec) is None
+    rec["games"][0]["rounds"][0]["demonstrations"][0]["keys"] = []
+    assert cal.unusable(rec) == "no demonstration with a key log"
+    rec["games"][0]["motion"]["motion"] = "cells"
+    assert cal.unusable(rec).startswith("no game in the pixel world")
+
+
+def test_calibrate_on_a_data_dir_with_no_usable_sessions_says_why_and_exits_2(tmp_path, capsys):
+    sessions = tmp_path / "sessions"
+    sessions.mkdir()
+    assert main(["calibrate", "--data-dir", str(tmp_path)]) == 2
+    assert "nothing to calibrate from" in capsys.readouterr().err
+    old = {"schema_version": 1, "session_id": "old", "participant_id": "p", "simulated": False,
+           "protocol": "pilot", "condition": "bibr", "seed": 1, "app_version": "0", "started_at": "2020-01-01T00:00:00Z",
+           "finished_at": None, "settings": {"tick_ms": 100, "demos_per_round": 5, "max_rounds": 1,
+                                             "n_estimators": 10}, "games": [], "survey": None}
+    (sessions / "old.json").write_text(json.dumps(old))
+    assert main(["calibrate", "--data-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].endswith("old.json: a version-1 record (no key timing); skipped")
+    assert err[-1].startswith("bibr-tui: error: nothing to calibrate from") and "1 session file(s), none usable" in err[-1]
+
+
+def test_calibrate_refuses_to_overwrite_its_out_file(tmp_path, capsys):
+    out = tmp_path / "p.toml"
+    out.write_text("x")
+    assert main(["calibrate", "--data-dir", str(tmp_path), "--out", str(out)]) == 2
+    assert "exists; use --force" in capsys.readouterr().err and out.read_text() == "x"
+
+
+SMALL_BIBR = """
+name = "bibr-small"
+conditions = ["bibr"]
+[defaults]
+demos_per_round = 3
+max_rounds = 2
+stop_on_success = false
+[[games]]
+label = "one"
+map = "symmetric"
+"""
+
+
+@pytest.fixture(scope="module")
+def recovered(tmp_path_factory):
+    """Two known settings of the timing parameters (others at their defaults, spreads 0.1), 8 BIBR
+    participants each (2 rounds of 3 demonstrations on symmetric), calibrated with 60 resamples."""
+    from bibr_tui.study.participant import Population
+    from bibr_tui.study.protocol import parse_protocol
+    from bibr_tui.study.records import SessionStore
+    from bibr_tui.study.simulate import simulate
+
+    out = []
+    for k, truth in enumerate(({"timing_sd_ms": 20.0, "timing_bias_ms": -40.0},
+                               {"timing_sd_ms": 50.0, "timing_bias_ms": 10.0}), 1):
+        d = tmp_path_factory.mktemp(f"setting{k}")
+        pop = Population.of(truth, {"timing_sd_ms": 0.1, "timing_bias_ms": 5.0})
+        simulate(parse_protocol(SMALL_BIBR), SessionStore(d), participants=8, seed=k, noise=pop)
+        out.append((truth, cal.calibrate_dirs([d], seed=k, bootstrap=60)))
+    return out
+
+
+def test_parameter_recovery_at_a_small_scale(recovered):
+    """Each setting's 90 % interval of the timing SD and bias covers the truth, and the estimates keep
+    the settings' order (20 < 50 ms; -40 < 10 ms)."""
+    for truth, c in recovered:
+        for name in ("timing_sd_ms", "timing_bias_ms"):
+            lo, hi = c.intervals[name]["mean"]
+            assert lo <= truth[name] <= hi, (name, truth[name], lo, hi)
+    (_, a), (_, b) = recovered
+    assert a.means["timing_sd_ms"] < b.means["timing_sd_ms"]
+    assert a.means["timing_bias_ms"] < b.means["timing_bias_ms"]
+
+
+def test_the_params_file_calibrate_writes_is_the_one_simulate_reads(recovered, tmp_path):
+    from bibr_tui.study.participant import load_params
+
+    _, c = recovered[1]
+    path = tmp_path / "p.toml"
+    path.write_text(c.params_text("test"))
+    pop = load_params(str(path))
+    assert pop.mean("timing_sd_ms") == pytest.approx(c.means["timing_sd_ms"], rel=1e-5)
+    assert "not identified" in path.read_text()  # the attention parameters: no joint play here
