@@ -182,3 +182,6 @@ def test_the_params_file_calibrate_writes_is_the_one_simulate_reads(recovered, t
     pop = load_params(str(path))
     assert pop.mean("timing_sd_ms") == pytest.approx(c.means["timing_sd_ms"], rel=1e-5)
     assert "not identified" in path.read_text()  # the attention parameters: no joint play here
+    assert c.notes["focus_dwell_ms"].startswith("not identified")
+    assert not c.notes.get("temperature", "").startswith("not identified")  # estimated from the routes
+    assert "mean" in c.intervals["temperature"]

@@ -20,6 +20,9 @@ What a session record holds (docs/data-format.md) and what it tells (docs/simula
   right angle to the old heading, a third way: ``wrong_turn``, their share of planned turns
   (Clopper-Pearson interval).
 
+- **routes** — one-handed, while the other block holds or is home: the way out of each cell a block
+  enters for the first time, among the ways it had, scored as the participant model scores them:
+  ``temperature`` by maximum likelihood of the softmax;
 - **attention** — joint play has no tractable likelihood for ``focus_dwell_ms`` and ``switch_cost_ms``
   (the key log shows presses, not where attention was), so they are fitted by indirect inference: four
   summary statistics of joint play (the mean gap between the two hands' presses, the share of gaps
@@ -32,8 +35,8 @@ What a session record holds (docs/data-format.md) and what it tells (docs/simula
 Population means are pooled estimates; the spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from
 each participant's own estimates (their variance less their sampling variance). Every interval is a
 90 % bootstrap interval over participants (for attention, the emulator's own noise drawn into each
-resample). The temperature and the other spreads are not identified by this calibration (named, with
-the reason, in its output and the file).
+resample). The other spreads are not identified by this calibration (named, with the reason, in its
+output and the file).
 """
 
 from __future__ import annotations
@@ -631,6 +634,8 @@ def contributors(people: Sequence[PersonData], name: str) -> int:
         return sum(1 for p in people if p.corrections)
     if name == "temperature":
         return sum(1 for p in people if p.choices)
+    if name in ("focus_dwell_ms", "switch_cost_ms"):
+        return sum(1 for p in people if p.joint_demos)
     return sum(1 for p in people if p.turns)
 
 
@@ -664,7 +669,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
         wrong = sum(p.wrong for p in people)
         ci = binomtest(wrong, turns + wrong).proportion_ci(0.90)
         intervals.setdefault("wrong_turn", {})["mean"] = (ci.low, ci.high)
-    notes = dict(NOT_IDENTIFIED)
+    notes: dict[str, str] = {}
     attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed)
     if attention is not None:
         pooled |= attention[0]
@@ -672,6 +677,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
             intervals.setdefault(name, {})["mean"] = iv
             notes[name] = ("indirect inference on joint play's hand gaps, latencies and bumps, the other "
                            "parameters at their estimates (their uncertainty is not in the interval)")
+    notes |= {n: why for n, why in NOT_IDENTIFIED.items() if n not in pooled}
     for name in NAMES:
         if name not in pooled and name not in notes:
             notes[name] = "not identified: too few usable presses in these sessions"
