@@ -19,3 +19,39 @@ def make_app(*, data_dir, manual_clock: bool = True, **config):
     from bibr_tui.ui.app import AppConfig, create_app
 
     return create_app(AppConfig(data_dir=data_dir, manual_clock=manual_clock, **config))
+
+
+def mount_tmpfs(mnt, size: str) -> None:
+    """A real tmpfs of ``size`` (``"12k"``, ``"4m"``) at ``mnt`` (made if missing), or a skip saying why
+    where this machine does not allow mounting. The caller unmounts it (``umount -l``)."""
+    import subprocess
+
+    import pytest
+
+    mnt.mkdir(exist_ok=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mnt)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
+
+
+def fill_disk(disk):
+    """Fill the filesystem of the folder ``disk`` up to its last byte (ENOSPC); returns the filler file."""
+    import errno
+    import os
+    import uuid
+
+    filler = disk / f"filler-{uuid.uuid4().hex[:6]}"
+    fd = os.open(filler, os.O_WRONLY | os.O_CREAT, 0o600)
+    chunk = b"\0" * 65536
+    try:
+        while True:
+            try:
+                os.write(fd, chunk)
+            except OSError as exc:
+                assert exc.errno == errno.ENOSPC
+                if len(chunk) == 1:
+                    break
+                chunk = chunk[: len(chunk) // 2]
+    finally:
+        os.close(fd)
+    return filler

@@ -15,8 +15,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -24,17 +22,10 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("textual_serve", reason="the web extra (bibr-tui[web]) is not installed")
-webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
+from browsers import chromium, require_chromium, start_server, stop_server, wait_for
 
-CHROMEDRIVER = Path("/usr/bin/chromedriver")
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-if not (CHROMEDRIVER.exists() and CHROMIUM):
-    pytest.skip("no Chromium: /usr/bin/chromedriver or chromium is missing (install them with .ci/install-browser, "
-                "i.e. apt-get install chromium chromium-driver)", allow_module_level=True)
+require_chromium()
 
-from selenium.webdriver.chrome.options import Options
-from selenium.webdriver.chrome.service import Service
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
@@ -57,30 +48,14 @@ def study_flags() -> set[str]:
 @pytest.fixture
 def server(tmp_path):
     data = tmp_path / "data"
-    proc = subprocess.Popen([sys.executable, "-m", "bibr_tui", "serve", "--port", "0", "--data-dir", str(data),
-                             "--condition", "bibr"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    line = proc.stdout.readline()
-    m = re.search(r"http://[^/\s]+/", line)
-    assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
-    yield m.group(0), data
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, (out, err)
-    assert "Traceback" not in out + err, out + err
+    proc, url = start_server(data, "--condition", "bibr")
+    yield url, data
+    stop_server(proc)
 
 
 @pytest.fixture
 def browser(tmp_path):
-    opts = Options()
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run", "--no-proxy-server",
-                 "--window-size=1280,860", f"--user-data-dir={tmp_path / 'chromium-profile'}"):
-        opts.add_argument(flag)
-    opts.binary_location = CHROMIUM
-    driver = webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=opts)
-    driver.set_page_load_timeout(30)
+    driver = chromium(tmp_path / "chromium-profile")
     yield driver
     driver.quit()
 
@@ -112,16 +87,6 @@ def sessions(data: Path) -> list[dict]:
 
 def demonstrations(rec: dict) -> list[dict]:
     return [d for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
-
-
-def wait_for(pred, timeout: float, what: str):
-    deadline = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v:
-            return v
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.1)
 
 
 def test_a_participant_plays_a_practice_demonstration_in_chromium_and_a_closed_tab_keeps_the_next(
@@ -215,20 +180,9 @@ def test_a_participant_plays_a_practice_demonstration_in_chromium_and_a_closed_t
 
 @pytest.fixture
 def one_place_server(tmp_path):
-    data = tmp_path / "data"
-    proc = subprocess.Popen([sys.executable, "-m", "bibr_tui", "serve", "--port", "0", "--data-dir", str(data),
-                             "--max-sessions", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    line = proc.stdout.readline()
-    m = re.search(r"http://[^/\s]+/", line)
-    assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
-    yield m.group(0)
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, (out, err)
-    assert "Traceback" not in out + err, out + err
-    assert "a connection was told the study is full (--max-sessions 1)" in err
+    proc, url = start_server(tmp_path / "data", "--max-sessions", "1")
+    yield url
+    stop_server(proc)
 
 
 BEFOREUNLOAD = ("const e = new Event('beforeunload', {cancelable: true}); window.dispatchEvent(e); "

@@ -11,28 +11,15 @@ Skipped, with the reason, when Chromium or its driver is absent (as tests/test_b
 from __future__ import annotations
 
 import json
-import os
-import re
-import shutil
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-pytest.importorskip("textual_serve", reason="the web extra (bibr-tui[web]) is not installed")
-webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
+from browsers import chromium, require_chromium, start_server, stop_server, wait_for
 
-CHROMEDRIVER = Path("/usr/bin/chromedriver")
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-if not (CHROMEDRIVER.exists() and CHROMIUM):
-    pytest.skip("no Chromium: /usr/bin/chromedriver or chromium is missing (install them with .ci/install-browser, "
-                "i.e. apt-get install chromium chromium-driver)", allow_module_level=True)
+require_chromium()
 
-from selenium.webdriver.chrome.options import Options
-from selenium.webdriver.chrome.service import Service
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
@@ -44,49 +31,23 @@ PID = "again-01"
 def server(tmp_path):
     """``bibr-tui serve`` on a free port; yields (url, data dir, a function giving its stderr after the stop)."""
     data = tmp_path / "data"
-    proc = subprocess.Popen([sys.executable, "-m", "bibr_tui", "serve", "--port", "0", "--data-dir", str(data)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    line = proc.stdout.readline()
-    m = re.search(r"http://[^/\s]+/", line)
-    assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
+    proc, url = start_server(data)
     done: dict[str, str] = {}
 
     def stop() -> str:
         if "err" not in done:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-            out, err = proc.communicate(timeout=60)
-            done["err"] = err
-            assert "Traceback" not in out + err, out + err
+            done["err"] = stop_server(proc)[1]
         return done["err"]
 
-    yield m.group(0), data, stop
+    yield url, data, stop
     stop()
 
 
 @pytest.fixture
 def browser(tmp_path):
-    opts = Options()
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run", "--no-proxy-server",
-                 "--window-size=1280,860", f"--user-data-dir={tmp_path / 'chromium-profile'}"):
-        opts.add_argument(flag)
-    opts.binary_location = CHROMIUM
-    driver = webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=opts)
-    driver.set_page_load_timeout(30)
+    driver = chromium(tmp_path / "chromium-profile")
     yield driver
     driver.quit()
-
-
-def wait_for(pred, timeout: float, what: str):
-    deadline = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v:
-            return v
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.1)
 
 
 def sessions(data: Path) -> list[dict]:

@@ -16,6 +16,7 @@ import pytest
 from bibr_tui.cli import main
 from bibr_tui.study import assignment
 from bibr_tui.study.records import SessionStore, find_leftovers
+from helpers import mount_tmpfs
 
 
 def test_leftovers_are_listed_and_removed_only_when_asked(data_dir, capsys):
@@ -114,10 +115,7 @@ def test_an_open_session_keeps_its_slot(data_dir, monkeypatch):
 def tiny_disk(tmp_path):
     """A real 400 KiB filesystem (tmpfs), or a skip where this machine does not allow mounting."""
     mnt = tmp_path / "disk"
-    mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=400k", "tmpfs", str(mnt)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
+    mount_tmpfs(mnt, "400k")
     yield mnt
     subprocess.run(["umount", str(mnt)], capture_output=True)
 

@@ -13,7 +13,6 @@ import errno
 import json
 import os
 import subprocess
-import uuid
 from pathlib import Path
 
 import pytest
@@ -23,6 +22,7 @@ from bibr_tui.study.protocol import parse_protocol
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.simulate import NoiseModel, simulate
 from builders import SMALL_PROTOCOL
+from helpers import fill_disk, mount_tmpfs
 
 FORMATS = ("csv", "parquet", "npz", "minari")
 
@@ -41,29 +41,9 @@ def disk(tmp_path):
     """A real 12 KiB filesystem (3 pages): smaller than any of the exports (npz: its first file fits, the
     second does not)."""
     mnt = tmp_path / "disk"
-    mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=12k", "tmpfs", str(mnt)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
+    mount_tmpfs(mnt, "12k")
     yield mnt
     subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
-
-
-def fill(disk: Path) -> None:
-    """Fill the filesystem up to its last byte."""
-    fd = os.open(disk / f"filler-{uuid.uuid4().hex[:6]}", os.O_WRONLY | os.O_CREAT, 0o600)
-    chunk = b"\0" * 4096
-    try:
-        while True:
-            try:
-                os.write(fd, chunk)
-            except OSError as exc:
-                assert exc.errno == errno.ENOSPC
-                if len(chunk) == 1:
-                    return
-                chunk = chunk[: len(chunk) // 2]
-    finally:
-        os.close(fd)
 
 
 def everything_under(folder: Path) -> list[str]:
@@ -74,7 +54,7 @@ def everything_under(folder: Path) -> list[str]:
 @pytest.mark.parametrize("fmt", FORMATS)
 def test_a_full_disk_gives_one_line_and_leaves_nothing_of_the_export(lab, disk, fmt, full, capsys):
     if full:
-        fill(disk)
+        fill_disk(disk)
     before = everything_under(disk)
     target = disk / "export"
     assert main(["export", str(target), "--format", fmt, "--data-dir", str(lab), "--include-simulated"]) == 1

@@ -7,13 +7,10 @@ the data dir is removed, or its disk is unmounted, in the middle of a session.
 
 from __future__ import annotations
 
-import errno
 import json
-import os
 import shutil
 import subprocess
 import time
-import uuid
 from pathlib import Path
 
 import pytest
@@ -22,44 +19,18 @@ from bibr_tui.study.protocol import play
 from bibr_tui.ui import app as app_module
 from bibr_tui.ui.screens.modals import CardScreen, SaveFailedScreen
 from builders import demos, read_record
-from helpers import make_app
+from helpers import fill_disk, make_app, mount_tmpfs
 from ui_driver import game_screen, play_demonstration, play_rollout, settle
-
-
-def _mount(mnt: Path, size: str) -> None:
-    mnt.mkdir(exist_ok=True)
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mnt)], capture_output=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.decode().strip()}")
 
 
 @pytest.fixture
 def small_disk(tmp_path):
     """A real 4 MiB filesystem (tmpfs): room for the session of these tests, and a filler to fill it."""
     mnt = tmp_path / "disk"
-    _mount(mnt, "4m")
+    mount_tmpfs(mnt, "4m")
     yield mnt
     for m in (mnt / "data" / "sessions", mnt):
         subprocess.run(["umount", "-l", str(m)], capture_output=True)
-
-
-def fill(disk: Path) -> Path:
-    """Fill the filesystem up to the last byte (ENOSPC); returns the filler file."""
-    filler = disk / f"filler-{uuid.uuid4().hex[:6]}"
-    fd = os.open(filler, os.O_WRONLY | os.O_CREAT, 0o600)
-    chunk = b"\0" * 65536
-    try:
-        while True:
-            try:
-                os.write(fd, chunk)
-            except OSError as exc:
-                assert exc.errno == errno.ENOSPC
-                if len(chunk) == 1:
-                    break
-                chunk = chunk[: len(chunk) // 2]
-    finally:
-        os.close(fd)
-    return filler
 
 
 async def start(pilot, app):
@@ -84,7 +55,7 @@ async def test_a_full_disk_holds_the_study_in_a_dialog_until_a_retry_saves_every
     async with app.run_test(size=(80, 24)) as pilot:
         await start(pilot, app)
         path = app.study.path
-        filler = fill(small_disk)
+        filler = fill_disk(small_disk)
         await play_demonstration(pilot, app)
         screen = app.screen
         assert isinstance(screen, SaveFailedScreen), app.screen_stack
@@ -107,7 +78,7 @@ async def test_a_full_disk_holds_the_study_in_a_dialog_until_a_retry_saves_every
         assert d["status"] == "complete"
         # the Retry key, with the automatic retry out of the way
         monkeypatch.setattr(app_module, "SAVE_RETRY_S", 3600)
-        filler = fill(small_disk)
+        filler = fill_disk(small_disk)
         await play_demonstration(pilot, app, seed=1)
         assert isinstance(app.screen, SaveFailedScreen)
         await pilot.press("r")
@@ -199,7 +170,7 @@ async def test_a_removed_data_dir_is_named_and_can_be_made_again(small_disk):
 
 async def test_an_unmounted_disk_is_named_and_the_session_moves_elsewhere(tmp_path):
     disk = tmp_path / "stick"
-    _mount(disk, "4m")
+    mount_tmpfs(disk, "4m")
     try:
         app = new_app(disk / "data")
         async with app.run_test(size=(80, 24)) as pilot:
@@ -229,7 +200,7 @@ async def test_quitting_while_a_save_fails_waits_for_the_save(small_disk, monkey
     async with app.run_test(size=(80, 24)) as pilot:
         await start(pilot, app)
         path = app.study.path
-        filler = fill(small_disk)
+        filler = fill_disk(small_disk)
         await pilot.press("d")
         app.advance(5)
         await pilot.press("ctrl+q")
@@ -297,7 +268,7 @@ async def test_a_save_that_succeeds_under_another_dialog_lets_the_study_go_on_wh
     app = new_app(small_disk / "data")
     async with app.run_test(size=(80, 24)) as pilot:
         await start(pilot, app)
-        filler = fill(small_disk)
+        filler = fill_disk(small_disk)
         await play_demonstration(pilot, app)
         dialog = app.screen
         assert isinstance(dialog, SaveFailedScreen)
