@@ -4,6 +4,10 @@ Expected values come from the docstrings and messages of the modules (texts a re
 part of the interface) and from hand-made records written out in each test."""
 from __future__ import annotations
 
+import copy
+import json
+from pathlib import Path
+
 import pytest
 
 from bibr_tui.study.game import ArbitraryPolicy, Game, GameSettings
@@ -12,7 +16,7 @@ from bibr_tui.study.protocol import parse_protocol
 from bibr_tui.study.records import SessionStore
 from bibr_tui.study.report import _paper_value
 from bibr_tui.study.simulate import simulate
-from bibr_tui.study.sources import _check_game
+from bibr_tui.study.sources import check_record
 from bibr_tui.world.motion import make_world
 from builders import LANES, SMALL_PROTOCOL, world
 
@@ -67,26 +71,20 @@ def test_paper_value_measure_carries_n():
     assert _paper_value({"value": 12.5, "n": 5}, "%") == "12.50 % (n=5)"
 
 
-def _episode(**over):
-    ep = {"kind": "rollout", "status": "complete", "ticks": [], "final_positions": [],
-          "metrics": {k: [1, 1] for k in ("steps", "turns", "bumps", "collisions")}}
-    ep.update(over)
-    return ep
+V1_RECORD = Path(__file__).parent / "data" / "v1" / "sim-tiny-v1-3-001.json"
 
 
-def _game(rollout):
-    return {"label": "g", "map": "m", "map_rows": [], "method": "bibr", "practice": False,
-            "status": "complete", "rounds": [{"demonstrations": [], "rollout": rollout}]}
-
-
-def test_check_game_checks_the_rollout_episode():
-    """A round's rollout is an episode too: one lacking "ticks" is named; a whole one passes."""
-    ep = _episode()
-    del ep["ticks"]
-    assert _check_game(_game(ep)) == "an episode lacks 'ticks'"
-    assert _check_game(_game(_episode())) is None
-    bad = _episode(metrics={"steps": 3, "turns": [1, 1], "bumps": [1, 1], "collisions": [1, 1]})
-    assert _check_game(_game(bad)) == "metrics.steps is not a pair"
+def test_check_record_checks_the_rollout_episode():
+    """A round's rollout is an episode too: one lacking "ticks" is named, so is a metric that is not a
+    pair; the whole record passes."""
+    rec = json.loads(V1_RECORD.read_text(encoding="utf-8"))
+    assert check_record(rec) is None
+    lacking = copy.deepcopy(rec)
+    del lacking["games"][0]["rounds"][0]["rollout"]["ticks"]
+    assert check_record(lacking) == "games[0].rounds[0].rollout: missing 'ticks'"
+    bad = copy.deepcopy(rec)
+    bad["games"][0]["rounds"][0]["rollout"]["metrics"]["steps"] = 3
+    assert check_record(bad) == "games[0].rounds[0].rollout.metrics.steps is 3, not a pair of whole numbers ≥ 0"
 
 
 # --- game.py / headless.py: a game on the two-lane map --------------------------------------------

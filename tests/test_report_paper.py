@@ -343,7 +343,8 @@ def test_a_record_that_breaks_half_way_changes_no_figure(pixel_dir, capsys):
     write(pixel_dir, [bad])
     rep = report.build_from_dir(pixel_dir).to_json()
     assert rep["factorial"]["tinypx"]["bibr"]["subjects"] == 2
-    assert any(u["path"].endswith("P9.json") and u["reason"].startswith("malformed") for u in rep["unreadable"])
+    assert any(u["path"].endswith("P9.json") and u["reason"].endswith(
+        "ticks[0].positions is null, not a pair of [x, y] (whole numbers ≥ 0)") for u in rep["unreadable"])
     assert main(["report", "--data-dir", str(pixel_dir), "--format", "json"]) == 0
     assert "P9.json" in capsys.readouterr().err
 
