@@ -318,3 +318,16 @@ def test_lock_files_are_private(data_dir):
     old.chmod(0o644)
     store.lock("s2").release(force=True)
     assert os.stat(old).st_mode & 0o777 == 0o600
+
+
+def test_every_lock_bibr_tui_makes_is_private(data_dir):
+    """The participant claim and the balanced-assignment lock are 0600 too (filelock's default is 0644)."""
+    from bibr_tui.study import assignment, participants
+
+    store = SessionStore(data_dir)
+    store.ensure()
+    participants.release(participants.claim(store, "p1"))
+    assert os.stat(store.sessions_dir / ".p1.claim").st_mode & 0o777 == 0o600
+    assignment.balanced_condition(data_dir, "g", ("bibr", "joint"), participant="p1", session_id="p1_x")
+    locks = list((data_dir / "assignment").glob("*.lock"))
+    assert locks and all(os.stat(p).st_mode & 0o777 == 0o600 for p in locks), locks

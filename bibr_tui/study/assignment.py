@@ -118,7 +118,7 @@ def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...
     folder = Path(data_dir) / "assignment"
     folder.mkdir(mode=0o700, parents=True, exist_ok=True)
     path = folder / f"{protocol}.json"
-    with FileLock(str(path) + ".lock", timeout=LOCK_TIMEOUT_S):
+    with FileLock(str(path) + ".lock", timeout=LOCK_TIMEOUT_S, mode=0o600):
         if path.exists():
             state = _read_state(path)
             if state.get("conditions") != list(conditions):

@@ -124,7 +124,7 @@ def lock_holder(sessions_dir: Path, session_id: str) -> tuple[bool | None, str |
     lock_path = Path(sessions_dir) / f".{session_id}.lock"
     if not lock_path.is_file():
         return False, None
-    lock = FileLock(str(lock_path), timeout=0, preserve_lock_file=True)
+    lock = FileLock(str(lock_path), timeout=0, preserve_lock_file=True, mode=0o600)
     try:
         lock.acquire()
     except Timeout:
