@@ -62,3 +62,14 @@ def test_light_commands_import_neither_sklearn_nor_textual(args):
             "print('HEAVY', bad)") % (args,)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert "HEAVY []" in r.stdout, r.stdout + r.stderr
+
+
+def test_a_reader_that_leaves_the_pipe_early_gets_no_traceback():
+    """`bibr-tui maps | head -3`: the pipe is closed when it writes; the command ends quietly with
+    141 (128 + SIGPIPE, what a shell shows for a writer that a closed pipe ended), no traceback."""
+    proc = subprocess.Popen([sys.executable, "-m", "bibr_tui", "maps"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader has left (as head does) before the first line is written
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141, err
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
