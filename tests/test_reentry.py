@@ -60,6 +60,20 @@ def test_an_id_with_an_unfinished_session_cannot_start_another(data_dir, protoco
     assert len(session_files(data_dir)) == 1
 
 
+def test_the_same_id_in_another_letter_case_is_the_same_participant(data_dir):
+    """Found in review: `study --participant P1` beside an unfinished `p1` started a second session (a new
+    seed and a new draw of the condition): the shift key made another person."""
+    first = started(data_dir, seed=7)
+    for typed in ("P1", "p1"):
+        with pytest.raises(ParticipantHasSession) as got:
+            StudyRun.new(factorial(), SessionStore(data_dir), participant_id=typed)
+        assert got.value.resumable.session_id == first.session.session_id
+    assert len(session_files(data_dir)) == 1
+    again = StudyRun.new(factorial(), SessionStore(data_dir), participant_id="P1", allow_repeat=True)
+    assert again.session.settings["repeat_of"] == [first.session.session_id]
+    again.close()
+
+
 def test_a_finished_id_is_told_so(data_dir):
     first = started(data_dir, finish=True)
     with pytest.raises(ParticipantHasSession, match="finished.*takes part once") as got:
@@ -318,6 +332,18 @@ def test_report_counts_participants_by_id_and_names_repeated_ids(data_dir, capsy
     assert f"rep: 3 sessions: {', '.join(sids)}" in " ".join(out.split())
     assert main(["report", "--data-dir", str(data_dir), "--format", "json"]) == 0
     assert json.loads(capsys.readouterr().out)["participants"]["repeated"][0]["participant_id"] == "rep"
+
+
+def test_report_counts_ids_that_differ_in_letter_case_as_one_participant(data_dir):
+    first = started(data_dir, pid="rep", condition="bibr")
+    second = StudyRun.new(factorial(), SessionStore(data_dir), participant_id="REP", condition="joint",
+                          allow_repeat=True)
+    second.session.started_at = "2099-01-01T00:00:00Z"
+    second.next_game()
+    second.close()
+    rep = report.build_from_dir(data_dir).to_json()["participants"]
+    assert rep["started"] == {"bibr": 1, "joint": 0}, "one person, by the condition of the first session"
+    assert [r["sessions"] for r in rep["repeated"]] == [[first.session.session_id, second.session.session_id]]
 
 
 # --- balanced assignment reads the data dir within bounds -------------------------------------------------

@@ -17,6 +17,8 @@ own check refuses a second run of the same seed; the rule does not apply to them
 Which files: the session files of ``<data dir>/sessions/`` whose name begins with ``<participant>_``
 (a session id is ``<participant>_<time>_<hex>``), read with :func:`bibr_tui.study.sources.read_session`
 and kept when the record's ``participant_id`` is the participant's and its protocol is not ``play``.
+Letter case does not make another participant: ``P1`` has the sessions of ``p1`` (an id typed again
+with the shift key is the same person).
 A file of that participant's exact session-id form that cannot be read counts too (it may be theirs);
 it is named, so a person can look at it. A file renamed to a name not beginning with the id is not seen
 (a resume refuses it anyway: its name is not its session id).
@@ -110,8 +112,14 @@ def is_study(protocol_name: str) -> bool:
     return protocol_name != PLAY
 
 
+def same_id(a: object, b: str) -> bool:
+    """Whether ``a`` is the participant id ``b``, letter case aside: ``P01`` typed for ``p01`` is the same
+    person (a second session with a new draw is what the rule is there to prevent)."""
+    return isinstance(a, str) and a.lower() == b.lower()
+
+
 def _session_id_re(participant_id: str) -> re.Pattern[str]:
-    return re.compile(re.escape(participant_id) + r"_\d{8}T\d{6}Z_[0-9a-f]{6}")
+    return re.compile(re.escape(participant_id) + r"_\d{8}T\d{6}Z_[0-9a-f]{6}", re.IGNORECASE)
 
 
 def prior_sessions(data_dir: Path, participant_id: str) -> list[PriorSession]:
@@ -123,14 +131,14 @@ def prior_sessions(data_dir: Path, participant_id: str) -> list[PriorSession]:
     own_name = _session_id_re(participant_id)
     found: dict[str, PriorSession] = {}
     for path in session_paths(Path(data_dir)):
-        if not path.stem.startswith(participant_id + "_"):
+        if not path.stem.lower().startswith(participant_id.lower() + "_"):
             continue
         rec, problem = read_session(path)
         if rec is None:
             if own_name.fullmatch(path.stem):
                 found.setdefault(path.stem, PriorSession(path.stem, path, problem=problem))
             continue
-        if rec.get("participant_id") != participant_id or not is_study(str(rec.get("protocol"))):
+        if not same_id(rec.get("participant_id"), participant_id) or not is_study(str(rec.get("protocol"))):
             continue
         sid = str(rec["session_id"])
         if sid in found and found[sid].path.stem == sid:
@@ -160,7 +168,8 @@ def claim(store: SessionStore, participant_id: str, timeout_s: float = CLAIM_TIM
     if not PARTICIPANT_RE.fullmatch(participant_id):  # (a trailing newline passes a `$`)
         raise ValueError(f"participant id {participant_id!r} is not valid: use {PARTICIPANT_RULE}")
     store.ensure()
-    lock = FileLock(str(store.sessions_dir / f".{participant_id}.claim"), timeout=timeout_s, mode=0o600)
+    # (one claim whatever the letter case: P1 and p1 starting at once are the same participant)
+    lock = FileLock(str(store.sessions_dir / f".{participant_id.lower()}.claim"), timeout=timeout_s, mode=0o600)
     try:
         lock.acquire()
     except Timeout:

@@ -888,7 +888,8 @@ class _People:
     def add(self, rec: dict[str, Any], figures: SessionFigures) -> None:
         if _NOT_A_PARTICIPANTS & set(figures.excluded):
             return
-        pid, key = str(rec["participant_id"]), (str(rec.get("started_at")), str(rec["session_id"]))
+        # (letter case aside, as participants.same_id: P1 and p1 are one person)
+        pid, key = str(rec["participant_id"]).lower(), (str(rec.get("started_at")), str(rec["session_id"]))
         self.sessions.setdefault(pid, []).append(key)
         for kind, table in (("started_", self.started), ("completed_", self.completed)):
             cond = next((c[len(kind):] for c in figures.counts if c.startswith(kind)), None)
