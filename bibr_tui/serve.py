@@ -239,6 +239,21 @@ def origin_allowed(origin: str, host_header: str, allowed: frozenset[str] = froz
     return _host_port(urlsplit(normal).netloc, scheme) == _host_port(host_header, scheme)
 
 
+def host_allowed(host_header: str, bound_host: str, allowed: frozenset[str] = frozenset()) -> bool:
+    """A request's ``Host`` fits a server bound to ``bound_host``: on loopback only a loopback name or
+    address (or the host of an ``allowed`` origin, as a reverse proxy may pass on). DNS rebinding: a page
+    of ``evil.example`` whose name then resolves to 127.0.0.1 sends ``Host`` and ``Origin`` both of
+    ``evil.example``, which the Origin check alone lets through. Off loopback any name of the machine may
+    be used: that exposure is the warning's (:func:`exposure_warning`)."""
+    if not is_loopback(bound_host):
+        return True
+    hp = _host_port(host_header, "http")
+    if hp is None:
+        return False
+    return is_loopback(hp[0]) or any(_host_port(urlsplit(o).netloc, urlsplit(o).scheme)[0] == hp[0]
+                                     for o in allowed)
+
+
 def default_max_sessions() -> int:
     """``SESSIONS_PER_CORE`` per CPU core this process may use (4 on 2 cores)."""
     try:
@@ -563,6 +578,8 @@ class StudyServer(Server):
         # web page always carries that page's Origin, which is what this check is for)
         if origin is not None and not origin_allowed(origin, request.host, self.limits.allow_origins):
             return self._refuse_origin(origin)
+        if not host_allowed(request.host, self.sock.getsockname()[0], self.limits.allow_origins):
+            return self._refuse_origin(f"{origin} (Host {request.host})")
         if self.full:
             return await self._refuse_full(request)
         self.places += 1

@@ -560,6 +560,43 @@ def test_a_websocket_from_another_origin_is_refused_with_403_and_a_log_line(tmp_
     assert p.keys() == ["o", "p"]
 
 
+def test_dns_rebinding_a_foreign_host_on_loopback_is_refused(tmp_path):
+    """Found in review: a page of evil.example whose name is rebound to 127.0.0.1 sends Host and Origin both of
+    evil.example:PORT; the Origin check alone matched them and started a session."""
+    p = Probed(tmp_path)
+    port = urlsplit(p.url).port
+    try:
+        async def go():
+            async with aiohttp.ClientSession() as session:
+                for name in ("evil.example", "192.168.1.9"):
+                    hostport = f"{name}:{port}"
+                    with pytest.raises(aiohttp.WSServerHandshakeError) as refused:
+                        await session.ws_connect(urljoin(p.url, "ws"),
+                                                 headers={"Origin": f"http://{hostport}", "Host": hostport})
+                    assert refused.value.status == 403, name
+                assert len(children(p.served.proc.pid)) == 0, "no app was started"
+                ws = await session.ws_connect(urljoin(p.url, "ws"), headers={"Origin": f"http://localhost:{port}",
+                                                                             "Host": f"localhost:{port}"})
+                await ws.send_str(json.dumps(["resize", {"width": 80, "height": 24}]))
+                await ws.send_str(json.dumps(["stdin", "q"]))
+                await p.wait_keys("q")
+                await ws.close()
+        run(go())
+    finally:
+        code, _out, err = p.stop()
+    assert code == 0
+    assert "(Host evil.example:" in err
+    assert p.keys() == ["q"]
+
+
+def test_host_allowed_off_loopback_and_through_an_allowed_origin():
+    allowed = frozenset({"https://study.example.org"})
+    assert serve.host_allowed("study.example.org", "127.0.0.1", allowed)
+    assert serve.host_allowed("[::1]:8000", "::1")
+    assert not serve.host_allowed("evil.example:8000", "127.0.0.1", allowed)
+    assert serve.host_allowed("evil.example:8000", "0.0.0.0"), "off loopback: the exposure warning's case"
+
+
 def test_over_max_sessions_the_page_and_the_websocket_say_the_study_is_full(tmp_path):
     p = Probed(tmp_path, "--max-sessions", "1")
     try:
