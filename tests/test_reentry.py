@@ -242,6 +242,30 @@ async def test_a_finished_id_is_told_so_in_the_app_and_goes_back(data_dir):
     assert len(session_files(data_dir)) == 1
 
 
+async def test_a_session_only_in_a_renamed_copy_is_not_offered_to_a_resume_that_cannot_work(data_dir):
+    """Found in review: with only `p1_good-backup.json` left (its original gone), the app's "Resume it" and the
+    CLI's `--resume SESSION_ID` both ended in "no session"; now both say to rename the copy back first."""
+    first = started(data_dir, pid="ren")
+    sid = first.session.session_id
+    own = data_dir / "sessions" / f"{sid}.json"
+    own.rename(own.with_name("ren_good-backup.json"))
+    with pytest.raises(ParticipantHasSession) as got:
+        StudyRun.new(factorial(), SessionStore(data_dir), participant_id="ren")
+    assert got.value.resumable is None
+    text = str(got.value)
+    assert f"in ren_good-backup.json, not in its own file: rename it back to {sid}.json" in text
+    assert f"then resume it with: bibr-tui study --resume {sid}" in text and "takes part once" not in text
+    app = make_app(protocol=factorial(), data_dir=data_dir)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        await start_as(pilot, app, "ren")
+        assert isinstance(app.screen, ReentryScreen)
+        assert not app.screen.query("#resume"), "a resume of it would only say: no session"
+        assert "has an unfinished session" in app.screen.title_text
+        assert "rename it back" in " ".join(app.screen.body_text.split())
+    assert len(session_files(data_dir)) == 1
+
+
 @pytest.mark.parametrize("finish", [False, True], ids=["unfinished", "finished"])
 async def test_a_kiosk_says_ask_the_researcher_and_shows_nothing_of_the_session(data_dir, finish):
     first = started(data_dir, pid="web1", finish=finish)

@@ -67,13 +67,22 @@ class PriorSession:
     problem: str | None = None
 
     @property
+    def renamed(self) -> bool:
+        """Found only in a file not named after it (a renamed copy, its original gone): a resume refuses it."""
+        return self.path.stem != self.session_id
+
+    @property
     def resumable(self) -> bool:
-        """Readable and not finished: the app offers to continue it."""
-        return self.problem is None and not self.finished
+        """Readable, not finished and in its own file: the app offers to continue it."""
+        return self.problem is None and not self.finished and not self.renamed
 
     def describe(self) -> str:
         if self.problem is not None:
             return f"{self.session_id} (cannot be read: {self.problem})"
+        if self.renamed:
+            state = "finished" if self.finished else "unfinished"
+            return (f"{self.session_id} ({state}, protocol {self.protocol}, started {self.started_at}; in "
+                    f"{self.path.name}, not in its own file: rename it back to {self.session_id}.json to resume it)")
         state = "finished" if self.finished else "unfinished"
         return f"{self.session_id} ({state}, protocol {self.protocol}, started {self.started_at})"
 
@@ -96,8 +105,9 @@ class ParticipantHasSession(BibrError):
         last = self.resumable or self.prior[-1]
         many = f" (and {len(self.prior) - 1} more)" if len(self.prior) > 1 else ""
         head = f"participant {self.participant_id} has a session already: {last.describe()}{many}"
-        if last.resumable:
-            how = f"resume it with: bibr-tui study --resume {last.session_id} --data-dir {self.data_dir}"
+        if last.resumable or (last.renamed and not last.finished and last.problem is None):
+            how = (f"{'then ' if last.renamed else ''}resume it with: bibr-tui study --resume {last.session_id} "
+                   f"--data-dir {self.data_dir}")
         else:
             how = "a participant takes part once"
         return f"{head}; {how} (or start another with --allow-repeat, recorded in the new session)"

@@ -147,6 +147,8 @@ def reentry_text(exc: BibrError, *, kiosk: bool) -> tuple[str, str]:
                 f"Session {prior.session_id} (protocol {prior.protocol}, started {prior.started_at}) is not "
                 "finished. Resume it? It goes on where it stopped, with the same condition and seed.")
     last = exc.prior[-1]
+    if last.problem is None and not last.finished:  # (not resumable: found only in a renamed copy)
+        return (f"Participant {pid} has an unfinished session", f"{last.describe()}. Please ask the researcher.")
     if last.problem is not None:
         return (f"Participant {pid} has a session that cannot be read",
                 f"{last.path}: {last.problem}. Please ask the researcher.")
