@@ -229,6 +229,9 @@ def test_resume_names_the_first_problem_of_the_record_in_one_line(data_dir, caps
         "settings": ({**good["settings"], "tick_ms": 0.001}, "settings.tick_ms: 0.001 is shorter than 5 ms"),
         "games": ([{**good["games"][0], "rounds": [{**good["games"][0]["rounds"][0], "rollout": {"kind": "rollout"}}]}],
                   "games[0].rounds[0].rollout: "),
+        # (found in review: a lone surrogate gave "error: 'utf-8' codec can't encode…", without the file)
+        "stops": ([{"by": "\ud800"}], "stops[0].by: a lone UTF-16 surrogate, which UTF-8 cannot hold"),
+        "survey": ({"ratings": {"\udcff": 1}}, "survey.ratings.\ufffd: a lone UTF-16 surrogate"),
     }
     for key, (value, said) in cases.items():
         path.write_text(json.dumps({**good, key: value}))

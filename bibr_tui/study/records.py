@@ -204,7 +204,10 @@ def _schema_validator():
 def schema_problem(rec: Any) -> str | None:
     """The first place where ``rec`` breaks the record's JSON Schema, in one line (None: it conforms):
     ``games[0].rounds[1].rollout: … is not valid …``, shortened, safe to print on a terminal."""
-    err = next(iter(_schema_validator().iter_errors(rec)), None)
+    try:
+        err = next(iter(_schema_validator().iter_errors(rec)), None)
+    except UnicodeEncodeError:  # jsonschema-rs takes text as UTF-8: a lone surrogate cannot be handed over
+        return f"{_surrogate_at(rec)}: a lone UTF-16 surrogate, which UTF-8 cannot hold"
     if err is None:
         return None
     err = _most_specific(err)
@@ -212,6 +215,27 @@ def schema_problem(rec: Any) -> str | None:
     msg = terminal_safe(err.message)
     msg = msg if len(msg) <= 160 else msg[:160] + "…"
     return f"{terminal_safe(where)[:160] or 'the record'}: {msg}"
+
+
+def _surrogate_at(rec: Any) -> str:
+    """Where the first text (a key or a value) holding a lone surrogate is, as ``schema_problem`` words
+    places (iterative: the record's nesting is bounded already, but no recursion is needed)."""
+    todo: list[tuple[str, Any]] = [("", rec)]
+    while todo:
+        where, value = todo.pop()
+        items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+        children = []
+        for k, v in items:
+            here = f"{where}[{k}]" if isinstance(k, int) else f"{where}.{terminal_safe(k)}"
+            if (isinstance(k, str) and _has_surrogate(k)) or (isinstance(v, str) and _has_surrogate(v)):
+                return here.lstrip(".")[:160]
+            children.append((here, v))
+        todo.extend(reversed(children))
+    return "the record"
+
+
+def _has_surrogate(text: str) -> bool:
+    return any("\ud800" <= ch <= "\udfff" for ch in text)
 
 
 def _most_specific(err):
