@@ -200,6 +200,32 @@ async def test_the_help_key_is_logged_as_a_command(data_dir):
         assert logged(screen.live) == [(0.0, "d", "applied"), (20.0, "question_mark", "command")]
 
 
+async def test_help_opened_during_a_countdown_holds_the_game_until_it_is_closed(data_dir, monkeypatch):
+    """Found in review: the countdown (after p, a resize, a stall) went on under the help screen, and the game
+    ran there unseen (51 ticks in 1 s), the keys going to the help, not into the key log."""
+    monkeypatch.setattr(game_module, "COUNTDOWN_STEP_S", 0.05)
+    app = play_app(data_dir, "joint", manual_clock=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["d", "left"])
+        await until(lambda: len(screen.live.ticks) >= 2, "two ticks")
+        await pilot.press("p")
+        await pilot.press("p")
+        assert screen.paused_by == "countdown"
+        await pilot.press("question_mark")
+        await pilot.pause()
+        at = len(screen.live.ticks)
+        await asyncio.sleep(0.6)  # four times the countdown
+        assert app.screen is not screen and screen.ticker.paused and screen.paused_by == "modal"
+        assert len(screen.live.ticks) == at, "no tick under the help screen"
+        await pilot.press("escape")
+        await until(lambda: screen.paused_by == "countdown", "a countdown again, the game in view")
+        await until(lambda: screen.paused_by is None and len(screen.live.ticks) > at, "the game goes on")
+        assert screen.live.headings == ["right", "left"]
+        await pilot.press("r")
+        await settle(pilot, app)
+
+
 def test_a_key_of_a_block_already_home_is_logged_as_done():
     """Core: joint on LANES (cells), the left block home after 4 ticks right."""
     g = Game(make_world(LANES, "cells"), "joint", label="x", seed=1, index=1)

@@ -535,8 +535,11 @@ class GameScreen(Screen[Game]):
                                         quit_key=getattr(self.app, "quit_key_text", "Ctrl+Q")))
 
     def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
-        if self.phase in (Phase.RUNNING, Phase.ROLLOUT) and self.ticker.running and not self.ticker.paused:
-            self._pause("modal")
+        if self.phase in (Phase.RUNNING, Phase.ROLLOUT) and self.ticker.running:
+            if not self.ticker.paused:
+                self._pause("modal")
+            elif self.paused_by == "countdown":  # (its timers run on: it ended under the help, the game unseen)
+                self.paused_by = "modal"  # counted down again once the game is back in view
 
     def on_screen_resume(self, event: events.ScreenResume) -> None:
         if self.paused_by == "modal":
