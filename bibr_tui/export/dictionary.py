@@ -235,7 +235,7 @@ SURVEY = Table("survey", "one answer of the exit survey: a game's difficulty rat
     _c("item", "string", "", "`rating` or `comment`"),
     _c("rating", "int", "1-5", "the difficulty, 1 (easiest) to 5 (most difficult); empty for a comment",
        "§V-C-3, Fig. 6"),
-    _c("comment", "string", "", "the free-text explanation of the rating; empty for a rating", "§V-C-3"),
+    _c("comment", "string", "", "the free-text explanation of the rating, as typed (not neutralised for spreadsheets: a text beginning with = is a formula there); empty for a rating", "§V-C-3"),
 ))
 
 TABLES: tuple[Table, ...] = (SESSIONS, GAMES, ROUNDS, EPISODES, TICKS, KEYS, SURVEY)
