@@ -203,7 +203,8 @@ async def test_the_help_key_is_logged_as_a_command(data_dir):
 async def test_help_opened_during_a_countdown_holds_the_game_until_it_is_closed(data_dir, monkeypatch):
     """Found in review: the countdown (after p, a resize, a stall) went on under the help screen, and the game
     ran there unseen (51 ticks in 1 s), the keys going to the help, not into the key log."""
-    monkeypatch.setattr(game_module, "COUNTDOWN_STEP_S", 0.05)
+    # a countdown of 3 × 0.3 s: long beside a key press under load (a CI run missed one of 3 × 0.05 s)
+    monkeypatch.setattr(game_module, "COUNTDOWN_STEP_S", 0.3)
     app = play_app(data_dir, "joint", manual_clock=False)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start(pilot, app)
@@ -215,7 +216,7 @@ async def test_help_opened_during_a_countdown_holds_the_game_until_it_is_closed(
         await pilot.press("question_mark")
         await pilot.pause()
         at = len(screen.live.ticks)
-        await asyncio.sleep(0.6)  # four times the countdown
+        await asyncio.sleep(1.5)  # longer than the whole countdown
         assert app.screen is not screen and screen.ticker.paused and screen.paused_by == "modal"
         assert len(screen.live.ticks) == at, "no tick under the help screen"
         await pilot.press("escape")
@@ -316,3 +317,29 @@ async def test_an_older_record_replays_tick_for_tick(old_and_new):
             screen.action_step(1)
             expected = episode.ticks[k].positions if k < len(episode.ticks) else episode.final_positions
             assert screen.frame == k and screen.query_one(MazeView).positions == expected, k
+
+
+async def test_a_countdown_begun_again_ends_the_earlier_ones_steps(data_dir, monkeypatch):
+    """The help opened and closed within one step of a countdown: the countdown begins again, and the first
+    one's pending step must not count too (before, both chains ran and the new countdown ended in half its
+    time). The steps' timers are caught, not waited for."""
+    app = play_app(data_dir, "joint", manual_clock=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["d", "left"])
+        await until(lambda: len(screen.live.ticks) >= 2, "two ticks")
+        steps = []
+        monkeypatch.setattr(screen, "set_timer", lambda delay, callback: steps.append(callback))
+        await pilot.press("p", "p")  # paused, then a countdown: its first step shown, the next one pending
+        await pilot.press("question_mark")
+        await pilot.press("escape")  # the help closed before the first countdown's next step
+        await pilot.pause()
+        assert app.screen is screen and screen.paused_by == "countdown" and len(steps) == 2
+        assert screen._countdown == game_module.COUNTDOWN_STEPS - 1
+        steps[0]()  # the first countdown's step comes due: it must not count
+        assert screen._countdown == game_module.COUNTDOWN_STEPS - 1 and len(steps) == 2, "only the new countdown counts"
+        steps[1]()
+        assert screen._countdown == game_module.COUNTDOWN_STEPS - 2 and len(steps) == 3
+        monkeypatch.undo()
+        await pilot.press("r")
+        await settle(pilot, app)

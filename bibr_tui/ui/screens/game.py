@@ -152,6 +152,8 @@ class GameScreen(Screen[Game]):
         self._last_hint = 0.0
         self._too_small = False
         self._countdown = 0
+        #: which countdown's steps may run (a newer countdown ends an older one's)
+        self._countdown_gen = 0
         #: rollout animation: ticks shown so far, and how many per clock tick
         self._rollout_shown = 0
         self._rollout_stride = 1
@@ -508,17 +510,20 @@ class GameScreen(Screen[Game]):
             return
         self._countdown = COUNTDOWN_STEPS
         self.paused_by = "countdown"
-        self._tick_countdown()
+        # a new countdown ends the steps of any earlier one still pending (p p p p, a dialog during one):
+        # two chains of steps would count down at twice the speed
+        self._countdown_gen += 1
+        self._tick_countdown(self._countdown_gen)
 
-    def _tick_countdown(self) -> None:
-        if self.paused_by != "countdown":
+    def _tick_countdown(self, gen: int) -> None:
+        if self.paused_by != "countdown" or gen != self._countdown_gen:
             return
         if self._countdown <= 0:
             self._resume_now()
             return
         self._message(f"Moving again in {self._countdown}…")
         self._countdown -= 1
-        self.set_timer(COUNTDOWN_STEP_S, self._tick_countdown)
+        self.set_timer(COUNTDOWN_STEP_S, lambda: self._tick_countdown(gen))
 
     def _resume_now(self) -> None:
         self.paused_by = None
