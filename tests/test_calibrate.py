@@ -64,6 +64,34 @@ def test_a_key_within_a_tick_of_the_bump_is_no_correction_and_a_wrong_first_key_
     assert data.wrong == 1 and data.corrections == []
 
 
+def test_a_key_pair_that_is_no_timed_turn_is_no_wrong_key():
+    """"s" on tick 10 then "w" on tick 11: a third way, then a right angle to "right" — but above is a
+    wall (no window to turn into), so this is no wrong first key of a turn. "s" is a turn: before tick
+    10 the block is at x = 36 + 18 = 54; the nearest middle whose side below is open is (1, 2)'s at 66,
+    12 px = 6 ticks ahead: 120 ms early ((1, 1)'s at 36 is 18 px behind)."""
+    _, rec = scripted({1: (0, "right"), 10: (0, "down"), 11: (0, "up")})
+    data = cal.extract(rec)
+    assert data.wrong == 0 and data.turns == [(1, -120.0)]
+
+
+def test_the_timing_fit_knows_the_window_cuts_the_normal():
+    """20,000 presses from N(0, 60²) rounded to 20 ms ticks, those within ±150 ms kept (1.2 % are not): the
+    fit's SD is 60 within 1.5 ms (an uncut normal fitted to them gives about 57)."""
+    import random
+
+    rng = random.Random(1)
+    xs = [20.0 * round(rng.gauss(0.0, 60.0) / 20.0) for _ in range(20_000)]
+    data = [(1, x) for x in xs if abs(x) <= cal.WINDOW_MS]
+    fit = cal.fit_timing(data, 20.0, {"aimed": 1.0, "rate": 0.0})
+    assert abs(fit["sd"] - 60.0) < 1.5 and abs(fit["bias"]) < 1.5
+
+
+def test_the_pooled_sd_is_divided_by_the_spread_s_lognormal_factor():
+    est = {"timing_sd_ms": 40.0}
+    cal._mean_of_sd(est, {"timing_sd_ms": 0.3})
+    assert est["timing_sd_ms"] == pytest.approx(40.0 / math.exp(0.045))
+
+
 def test_joint_play_gives_the_gap_between_the_two_hands():
     """Joint: the right block's first key is "left" at 0 ms with the left block's "d"; then "s" on
     tick 17 (330 ms) and "down" on tick 30 (590 ms): one gap between the hands, 260 ms; the two turns are

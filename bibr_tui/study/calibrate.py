@@ -6,10 +6,12 @@ What a session record holds (docs/data-format.md) and what it tells (docs/simula
   window it was meant for: the block's distance, along its way, from the middle of the nearest cell
   whose side opening the key turns into, in ms (2 px per 20 ms tick); at a corner, a key pressed after
   the block came to rest against the wall ahead counts from the tick it was at the middle. One-handed (BIBR) turns give
-  ``timing_bias_ms``, ``timing_sd_ms`` and ``practice_rate`` by maximum likelihood (a normal whose SD
-  shrinks as n^-rate at the n-th demonstration, plus a uniform share for presses that were not aimed
-  at that window, the tick's rounding added to the variance); joint turns then give the joint SD, and
-  ``dual_task_sd_ms`` = √(joint SD² - one-handed SD²);
+  ``timing_bias_ms``, ``timing_sd_ms`` and ``practice_rate`` by maximum likelihood (a normal cut to
+  the ±150 ms window, whose SD shrinks as n^-rate at the n-th demonstration, the tick's rounding added
+  to the variance, plus a uniform share for presses not aimed at that window; the pooled SD is the
+  root of the participants' mean variance, so it is divided by exp(s²/2), s the SDs' estimated
+  spread); joint turns then give the joint SD (the same model: there the uniform share also takes
+  presses that focus made late), and ``dual_task_sd_ms`` = √(joint SD² - one-handed SD²);
 - **corrections** — one-handed, while the other block holds or is home (so no bump is a deliberate
   wait): the time from the tick a block starts pushing into a wall to the block's next key, one tick
   less (a decision is made at the tick after the one seen); a key within a tick of the onset is no
@@ -144,16 +146,17 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
     ticks = ep["ticks"]
     times = [t["t_ms"] for t in ticks]
     keys = _applied(ep, agents)
+    wrong = _wrong_keys(world, ticks, times, keys, out.tick_ms)
     for idx, (t, i, h) in enumerate(keys):
         j = bisect.bisect_right(times, t)
-        if not 1 <= j < len(ticks) or ticks[j]["actions"][i] != h:
-            continue  # after the last tick, or overridden within its tick
+        if idx in wrong or not 1 <= j < len(ticks) or ticks[j]["actions"][i] != h:
+            continue  # a wrong first key, after the last tick, or overridden within its tick
         err = _turn_error(world, ticks, j, i, h, out.tick_ms)
         if err is None:
             continue
         (out.joint_turns if joint else out.turns).append((n, err))
     if not joint:
-        out.wrong += _wrong_keys(ticks, times, keys)
+        out.wrong += len(wrong)
     else:
         _joint_episode(out, ticks, times, keys, n)
     if not joint:
@@ -179,18 +182,19 @@ def _joint_episode(out: PersonData, ticks: list, times: list, keys: list, n: int
     out.gaps += [t2 - t1 for (t1, a1), (t2, a2) in zip(moved, moved[1:]) if a1 != a2]
 
 
-def _wrong_keys(ticks: list, times: list, keys: list) -> int:
-    """Wrong first keys: a key that left the heading, followed the next tick by the block's key for a
-    right angle to the old heading, a third way."""
-    count = 0
-    for (t1, i1, h1), (t2, i2, h2) in zip(keys, keys[1:]):
+def _wrong_keys(world, ticks: list, times: list, keys: list, tick_ms: float) -> set[int]:
+    """The wrong first keys of timed turns (their indices in ``keys``): a key that left the heading of
+    a moving block, followed the next tick by the block's key for a turn at a window (measured as the
+    turn would have been from the first key's tick), a third way."""
+    out = set()
+    for idx, ((t1, i1, h1), (t2, i2, h2)) in enumerate(zip(keys, keys[1:])):
         j = bisect.bisect_right(times, t1)
         if i1 != i2 or not 1 <= j < len(ticks) - 1 or bisect.bisect_right(times, t2) != j + 1:
             continue
         prev = ticks[j - 1]["actions"][i1]
-        if prev is not None and h2 not in (prev, _OPPOSITE[prev]) and h1 not in (prev, h2):
-            count += 1
-    return count
+        if prev is not None and h1 not in (prev, h2) and _turn_error(world, ticks, j, i1, h2, tick_ms) is not None:
+            out.add(idx)
+    return out
 
 
 def _turn_error(world, ticks: list, j: int, i: int, h: str, tick_ms: float) -> float | None:
@@ -241,7 +245,7 @@ def _late_at_a_corner(world, ticks: list, j: int, i: int, h: str, tick_ms: float
             return None
         pos, nxt = ticks[k]["positions"][i], ticks[k + 1]["positions"][i]
         if pos[axis] == middle and nxt != pos:
-            return (j - k) * tick_ms
+            return (j - k) * tick_ms if (j - k) * tick_ms <= WINDOW_MS else None
     return None
 
 
@@ -332,13 +336,17 @@ def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], 
 def _timing_nll(theta, n, e, q: float, fixed: dict) -> float:
     import numpy as np
 
+    from scipy.special import ndtr
+
     bias, log_sd, rate, logit_p = theta
     bias = fixed.get("bias", bias)
     rate = fixed.get("rate", rate)
-    p = 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p))))
+    p = fixed.get("aimed", 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p)))))
     var = (math.exp(log_sd) * n ** -rate) ** 2 + q
-    dens = p * np.exp(-(e - bias) ** 2 / (2 * var)) / np.sqrt(2 * math.pi * var) + (1 - p) / (2 * WINDOW_MS)
-    return float(-np.log(dens).sum())
+    sd = np.sqrt(var)
+    inside = ndtr((WINDOW_MS - bias) / sd) - ndtr((-WINDOW_MS - bias) / sd)  # the normal cut to the window
+    dens = p * np.exp(-(e - bias) ** 2 / (2 * var)) / (np.sqrt(2 * math.pi) * sd * inside) + (1 - p) / (2 * WINDOW_MS)
+    return float(-np.log(np.maximum(dens, 1e-300)).sum())
 
 
 def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None = None) -> dict[str, float]:
@@ -357,7 +365,7 @@ def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None
                    options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
     bias, log_sd, rate, logit_p = res.x
     return {"bias": fixed.get("bias", bias), "sd": math.exp(log_sd), "rate": fixed.get("rate", rate),
-            "aimed": 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p))))}
+            "aimed": fixed.get("aimed", 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p)))))}
 
 
 def _iqr_sd(xs: list[float]) -> float:
@@ -419,6 +427,13 @@ def _pooled(people: Sequence[PersonData]) -> dict[str, float]:
         if temperature is not None:
             out["temperature"] = temperature
     return out
+
+
+def _mean_of_sd(est: dict[str, float], spreads: dict[str, float]) -> None:
+    """The pooled fit's SD is the root of the participants' mean variance, mean × exp(s²/2) for SDs drawn
+    as the model draws them (lognormal, log-SD s); the population's mean SD is that / exp(s²/2)."""
+    if "timing_sd_ms" in est and "timing_sd_ms" in spreads:
+        est["timing_sd_ms"] /= math.exp(spreads["timing_sd_ms"] ** 2 / 2)
 
 
 def own_timing(people: Sequence[PersonData], rate: float) -> dict[str, tuple[dict[str, float], int]]:
@@ -645,6 +660,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     pooled = _pooled(people)
     own_fits = own_timing(people, pooled.get("practice_rate", 0.0))  # fitted once; resampled below
     spreads = _spreads(people, own_fits)
+    _mean_of_sd(pooled, spreads)
     rng = random.Random(seed)
     draws: dict[tuple[str, str], list[float]] = {}
     samples = []
@@ -652,9 +668,11 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
         sample = [people[rng.randrange(len(people))] for _ in people]
         samples.append(sample)
         est = _pooled(sample)
+        sp = _spreads(sample, own_fits)
+        _mean_of_sd(est, sp)
         for name, v in est.items():
             draws.setdefault((name, "mean"), []).append(v)
-        for name, v in _spreads(sample, own_fits).items():
+        for name, v in sp.items():
             draws.setdefault((name, "spread"), []).append(v)
     intervals: dict[str, dict[str, tuple[float, float]]] = {}
     for (name, what), xs in draws.items():
