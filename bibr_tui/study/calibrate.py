@@ -335,7 +335,6 @@ def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], 
 
 def _timing_nll(theta, n, e, q: float, fixed: dict) -> float:
     import numpy as np
-
     from scipy.special import ndtr
 
     bias, log_sd, rate, logit_p = theta
