@@ -72,6 +72,22 @@ _OPPOSITE = {"up": "down", "down": "up", "left": "right", "right": "left"}
 _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 
 
+#: what the parameter-recovery run (docs/simulation.md, *Parameter recovery*) says of an estimate, added to
+#: its note: 5 settings x 30 participants
+RECOVERY = {
+    "timing_sd_ms": "recovery: tracks the truth (r 0.96), interval too narrow (3/5)",
+    "dual_task_sd_ms": "recovery: not identified at 30 participants (r 0.72, 2/5)",
+    "correction_floor_ms": "recovery: not identified at 30 participants (r 0.79)",
+    "correction_median_ms": "recovery: not identified at 30 participants (r 0.58)",
+    "correction_sigma": "recovery: not identified at 30 participants (r -0.78)",
+    "wrong_turn": "recovery: tracks the truth (r 0.97), biased up at low rates (3/5)",
+    "practice_rate": "recovery: tracks the truth (r 0.93), interval too narrow (3/5)",
+    "focus_dwell_ms": "recovery: often pinned at 150 or 900 ms (r 0.90, 1/5)",
+    "switch_cost_ms": "recovery: tracks the truth (r 0.95), biased up at low values (2/5)",
+    "temperature": "recovery: tracks the truth (r 0.98), interval too narrow (3/5)",
+}
+
+
 class CalibrationError(BibrError):
     """Nothing to calibrate from (a data dir with no usable sessions)."""
 
@@ -703,6 +719,9 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
                            f"(at least {MIN_PEOPLE} needed)")
         elif name in pooled and name not in spreads:
             notes.setdefault(name, "mean estimated; spread not identified (kept at its default)")
+    for name, said in RECOVERY.items():
+        if name in pooled:
+            notes[name] = f"{notes[name]}; {said}" if name in notes else said
     means = {n: pooled.get(n, SPECS[n].mean) for n in NAMES}
     return Calibration(means, spreads, intervals, notes, len(people), list(skipped))
 

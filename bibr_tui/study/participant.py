@@ -437,7 +437,7 @@ def format_params(population: Population, *, source: str = "", intervals: dict |
             if iv is not None:
                 out.append(f"{key}_interval = [{iv[0]:.6g}, {iv[1]:.6g}]")
         if name in notes:
-            out.append(f"identified = {'false' if notes[name].startswith('not identified') else 'true'}")
+            out.append(f"identified = {'false' if 'not identified' in notes[name] else 'true'}")
             out.append(f"note = {_toml_str(notes[name])}")
     return "\n".join(out) + "\n"
 
