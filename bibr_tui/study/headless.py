@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 from bibr_tui.errors import BibrError
 from bibr_tui.learning.demonstrator import NoBestResponse, ScriptedDemonstrator
-from bibr_tui.study.game import Game
+from bibr_tui.study.game import Game, LiveDemonstration
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
 from bibr_tui.study.seeds import derive
 from bibr_tui.world.dynamics import ACTIONS
@@ -183,18 +183,28 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
             while queue[i] and queue[i][0][0] <= k:
                 pressed[i] = queue[i].pop(0)
                 live.set_heading(i, pressed[i][1], t_key)
-        if not live.started:
-            live.set_heading(live.demonstrated[0], "up", 0.0)
-        live.tick(k * tick_ms)
-        if live.finished:
-            return live.finish("complete", extra={"tick_ms": tick_ms, "late_ticks": 0})
-        if k * tick_ms >= time_limit_s * 1000:  # the app's rule: the first tick at or past the limit ends it
-            return live.finish("timed_out", extra={"tick_ms": tick_ms, "late_ticks": 0})
+        ended = tick_or_end(live, k, tick_ms, time_limit_s)
+        if ended is not None:
+            return ended
 
 
 NO_NOISE = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, bimanual_window_ms=0.0,
                       bimanual_delay_ms=0.0, mirror_intrusion=0.0)
 NOISELESS = NO_NOISE
+
+
+def tick_or_end(live: LiveDemonstration, k: int, tick_ms: float, time_limit_s: float) -> Episode | None:
+    """Tick ``k`` of a simulated demonstration, after its keys: the clock starts (with an "up" of the
+    taught block) if no key has yet, the world ticks, and the episode ends ``complete`` when the taught
+    blocks are home or ``timed_out`` at the first tick at or past the limit (the app's rule); else None."""
+    if not live.started:
+        live.set_heading(live.demonstrated[0], "up", 0.0)
+    live.tick(k * tick_ms)
+    if live.finished:
+        return live.finish("complete", extra={"tick_ms": tick_ms, "late_ticks": 0})
+    if k * tick_ms >= time_limit_s * 1000:
+        return live.finish("timed_out", extra={"tick_ms": tick_ms, "late_ticks": 0})
+    return None
 
 
 def scripted_demonstration(game: Game, seed: int, *, tick_ms: float = DEFAULT_TICK_MS,

@@ -41,6 +41,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from bibr_tui.errors import BibrError
 from bibr_tui.learning.demonstrator import Intent, NoBestResponse, ScriptedDemonstrator
 from bibr_tui.study.game import Game, LiveDemonstration
+from bibr_tui.study.headless import tick_or_end
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
 from bibr_tui.world.dynamics import ACTIONS
 from bibr_tui.world.episode import Episode
@@ -277,13 +278,9 @@ def person_demonstration(game: Game, seed: int, person: Person, *, n: int = 1, t
         for i in live.demonstrated:
             while hands[i].queue and hands[i].queue[0][0] <= k:
                 live.set_heading(i, hands[i].queue.pop(0)[1], t_key)
-        if not live.started:
-            live.set_heading(live.demonstrated[0], "up", 0.0)
-        live.tick(k * tick_ms)
-        if live.finished:
-            return live.finish("complete", extra={"tick_ms": tick_ms, "late_ticks": 0})
-        if k * tick_ms >= time_limit_s * 1000:  # the app's rule: the first tick at or past the limit ends it
-            return live.finish("timed_out", extra={"tick_ms": tick_ms, "late_ticks": 0})
+        ended = tick_or_end(live, k, tick_ms, time_limit_s)
+        if ended is not None:
+            return ended
 
 
 def _needs(hand: _Hand, it: Intent | None, heading: str | None) -> bool:
