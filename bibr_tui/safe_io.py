@@ -127,11 +127,27 @@ def nesting_depth(text: str, *, comments: bool = False) -> int:
 _VECTOR_SCAN_BYTES = 1 << 16
 
 
+def _table(pairs: dict[bytes, bytes], default: bytes) -> bytes:
+    table = bytearray(default * 256)
+    for chars, to in pairs.items():
+        for c in chars:
+            table[c] = to[0]
+    return bytes(table)
+
+
+#: ``bytes.translate`` tables (C speed): brackets to +1/-1 (as int8); digits to "0", an exponent's
+#: letter and sign to "e" and "+"; everything else to 0 or a space.
+_BRACKETS = _table({b"[{": b"\x01", b"]}": b"\xff"}, b"\x00")
+_DIGITS = _table({b"0123456789": b"0"}, b" ")
+_NUMBERS = _table({b"0123456789": b"0", b"eE": b"e", b"+-": b"+"}, b" ")
+_LONG_RUN = b"0" * (MAX_INT_DIGITS + 1)
+
+
 def json_scan(data: bytes) -> tuple[int, bool]:
-    """For UTF-8 JSON bytes: the deepest nesting a parser can reach, and whether a number outside the
-    strings could break a bound (a run of more than :data:`MAX_INT_DIGITS` digits, or an exponent of
-    three digits or more), vectorised. A quote is unescaped after an even run of backslashes; a byte
-    after an odd number of unescaped quotes is inside a string. The nesting is counted up to the
+    """For UTF-8 JSON bytes: the deepest nesting a parser can reach, and whether a number could break a
+    bound (a run of more than :data:`MAX_INT_DIGITS` digits anywhere, or an exponent of three digits or
+    more outside the strings), vectorised. A quote is unescaped after an even run of backslashes; a
+    byte after an odd number of unescaped quotes is inside a string. The nesting is counted up to the
     first closer without an opener, where a parser stops anyway. (Backslashes occur only inside
     strings in valid JSON; invalid JSON stops its parser at the first one outside, before any
     nesting after it.)"""
@@ -147,40 +163,26 @@ def json_scan(data: bytes) -> tuple[int, bool]:
     def outside(positions):
         return positions[np.searchsorted(quotes, positions) % 2 == 0]
 
-    step = np.zeros(256, dtype=np.int8)
-    step[[0x5B, 0x7B]] = 1
-    step[[0x5D, 0x7D]] = -1
-    steps = step[a]
+    steps = np.frombuffer(data.translate(_BRACKETS), dtype=np.int8)
     depth = np.cumsum(steps[outside(np.flatnonzero(steps))], dtype=np.int64)
     below = np.flatnonzero(depth < 0)
     if below.size:
         depth = depth[: below[0]]
     deepest = int(depth.max()) if depth.size else 0
-    return deepest, bool(outside(_long_digit_runs(np, a)).size or outside(_long_exponents(np, a)).size)
+    return deepest, _LONG_RUN in data.translate(_DIGITS) or bool(outside(_long_exponents(np, data)).size)
 
 
-def _long_digit_runs(np, a):
-    """Where runs of more than MAX_INT_DIGITS digits start."""
-    digit = np.zeros(a.size + 2, dtype=np.int8)
-    digit[1:-1] = (a >= 0x30) & (a <= 0x39)
-    edges = np.diff(digit)
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return starts[ends - starts > MAX_INT_DIGITS]
-
-
-def _long_exponents(np, a):
-    """Where an ``e``/``E`` after a digit is followed by an optional sign and three digits."""
-    e = np.flatnonzero((a | 0x20) == 0x65)
-    e = e[(e > 0) & (e + 3 < a.size)]
-    e = e[(a[e - 1] >= 0x30) & (a[e - 1] <= 0x39)]
-    if not e.size:
-        return e
-    signed = (a[e + 1] == 0x2B) | (a[e + 1] == 0x2D)
-    first = e + 1 + signed
-    first = first[first + 2 < a.size]
-    e = e[: first.size]
-    isdig = (a >= 0x30) & (a <= 0x39)
-    return e[isdig[first] & isdig[first + 1] & isdig[first + 2]]
+def _long_exponents(np, data: bytes):
+    """Where a digit is followed by ``e``/``E``, an optional sign and three digits (found with
+    ``bytes.find`` on a translated copy: such places are few)."""
+    numbers = data.translate(_NUMBERS)
+    found = []
+    for pattern in (b"0e000", b"0e+000"):
+        at = numbers.find(pattern)
+        while at >= 0:
+            found.append(at + 1)
+            at = numbers.find(pattern, at + 1)
+    return np.asarray(sorted(found), dtype=np.int64)
 
 
 def _backslashes_before(data: bytes, pos: int) -> int:
