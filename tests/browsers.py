@@ -77,3 +77,16 @@ def wait_for(pred, timeout: float, what: str):
             return v
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
         time.sleep(0.1)
+
+
+def wait_for_the_terminal(browser) -> None:
+    """The page has drawn the app's first frame and given its terminal the keyboard focus (then 2 s for
+    the app to settle: keys sent before its screen is up are lost)."""
+    from selenium.webdriver.common.by import By
+
+    wait_for(lambda: "-first-byte" in browser.find_element(By.TAG_NAME, "body").get_attribute("class"), 30,
+             "the first frame")
+    wait_for(lambda: browser.execute_script(
+        "return document.activeElement && document.activeElement.classList.contains('xterm-helper-textarea')"),
+        10, "the terminal to have the focus")
+    time.sleep(2.0)

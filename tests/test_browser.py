@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from browsers import chromium, require_chromium, start_server, stop_server, wait_for
+from browsers import chromium, require_chromium, start_server, stop_server, wait_for, wait_for_the_terminal
 
 require_chromium()
 
@@ -104,12 +104,7 @@ def test_a_participant_plays_a_practice_demonstration_in_chromium_and_a_closed_t
     browser.get(url)
     assert browser.title == "bibr-tui study"
     # the app has drawn, and the page gave its terminal the keyboard focus
-    wait_for(lambda: "-first-byte" in browser.find_element(By.TAG_NAME, "body").get_attribute("class"), 30,
-             "the first frame")
-    wait_for(lambda: browser.execute_script(
-        "return document.activeElement && document.activeElement.classList.contains('xterm-helper-textarea')"),
-        10, "the terminal to have the focus")
-    time.sleep(2.0)
+    wait_for_the_terminal(browser)
     p.shot("welcome")
 
     def sent() -> list:

@@ -16,12 +16,11 @@ from pathlib import Path
 
 import pytest
 
-from browsers import chromium, require_chromium, start_server, stop_server, wait_for
+from browsers import chromium, require_chromium, start_server, stop_server, wait_for, wait_for_the_terminal
 
 require_chromium()
 
 from selenium.webdriver.common.action_chains import ActionChains
-from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
 
 PID = "again-01"
@@ -57,12 +56,7 @@ def sessions(data: Path) -> list[dict]:
 def start_as(browser, url: str, pid: str) -> None:
     """Open the page and start with ``pid`` (the id field is just before the start button)."""
     browser.get(url)
-    wait_for(lambda: "-first-byte" in browser.find_element(By.TAG_NAME, "body").get_attribute("class"), 30,
-             "the first frame")
-    wait_for(lambda: browser.execute_script(
-        "return document.activeElement && document.activeElement.classList.contains('xterm-helper-textarea')"),
-        10, "the terminal to have the focus")
-    time.sleep(2.0)
+    wait_for_the_terminal(browser)
     ActionChains(browser).key_down(Keys.SHIFT).send_keys(Keys.TAB).key_up(Keys.SHIFT).perform()
     time.sleep(0.3)
     for keys in ([Keys.END], [Keys.BACKSPACE] * 40, [pid], [Keys.ENTER]):

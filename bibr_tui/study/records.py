@@ -332,13 +332,10 @@ class SessionStore:
         _make_private(path)
         owner = self._inside(f".{session_id}.owner")
         note = None
-        try:
-            old = json.loads(owner.read_text(encoding="utf-8"))
-            if old.get("pid") != os.getpid() or old.get("host") != _host():
-                note = (f"took over session {session_id} from process {old.get('pid')} on {old.get('host')} "
-                        f"(holding it since {old.get('since')}), which is no longer running")
-        except (OSError, ValueError, AttributeError):
-            pass
+        old = read_owner(owner)
+        if old is not None and (old.get("pid") != os.getpid() or old.get("host") != _host()):
+            note = (f"took over session {session_id} from process {old.get('pid')} on {old.get('host')} "
+                    f"(holding it since {old.get('since')}), which is no longer running")
         try:
             atomic_write_text(owner, json.dumps({"pid": os.getpid(), "host": _host(), "since": utc_now()}))
         except OSError:
@@ -453,14 +450,25 @@ def find_leftovers(data_dir: Path) -> list[Leftover]:
     return out
 
 
+#: An owner file is three short fields; anything larger is not one.
+MAX_OWNER_BYTES = 4096
+
+
+def read_owner(owner: Path) -> dict[str, Any] | None:
+    """The owner file beside a session lock (pid, host, since), read within bounds (a regular file of
+    at most :data:`MAX_OWNER_BYTES`); None when it is missing or not an owner file."""
+    try:
+        old = loads_json(read_regular(owner, MAX_OWNER_BYTES))
+    except (OSError, ValueError, BibrError):
+        return None
+    return old if isinstance(old, dict) else None
+
+
 def _held_by_a_live_process(owner: Path) -> bool:
     """The owner file names a process of this host that is still running (a pid reused since only
     makes a leftover wait: the safe side)."""
-    try:
-        old = loads_json(read_regular(owner, 4096))
-        pid = old["pid"] if isinstance(old, dict) and old.get("host") == _host() else None
-    except (OSError, ValueError, BibrError, KeyError):
-        return False
+    old = read_owner(owner)
+    pid = old.get("pid") if old is not None and old.get("host") == _host() else None
     if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 0:
         return False
     try:

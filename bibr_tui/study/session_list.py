@@ -23,10 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.safe_io import terminal_safe
+from bibr_tui.study.records import read_owner
 from bibr_tui.study.sources import iter_session_sources, sessions_folder
 
-#: the largest owner file read (it holds a pid, a host name and a time)
-MAX_OWNER_BYTES = 4096
 CSV_FIELDS = ("session_id", "participant_id", "protocol", "condition", "stage", "game", "games", "round", "demo",
               "finished", "last_save", "open_elsewhere", "owner", "simulated", "path")
 
@@ -136,14 +135,8 @@ def lock_holder(sessions_dir: Path, session_id: str) -> tuple[bool | None, str |
 
 
 def _owner(path: Path) -> str | None:
-    from bibr_tui.errors import BibrError
-    from bibr_tui.safe_io import read_json_file
-
-    try:
-        o = read_json_file(path, MAX_OWNER_BYTES)
-    except (OSError, ValueError, BibrError):
-        return None
-    if not isinstance(o, dict):
+    o = read_owner(path)
+    if o is None:
         return None
     since = o.get("since")
     since = since[:16].replace("T", " ") if isinstance(since, str) else since  # (UTC, to the minute)
