@@ -334,3 +334,18 @@ def test_every_lock_bibr_tui_makes_is_private(data_dir):
     assignment.balanced_condition(data_dir, "g", ("bibr", "joint"), participant="p1", session_id="p1_x")
     locks = list((data_dir / "assignment").glob("*.lock"))
     assert locks and all(os.stat(p).st_mode & 0o777 == 0o600 for p in locks), locks
+
+
+def test_a_fifo_for_an_owner_file_does_not_hang_the_lock(data_dir):
+    """The owner file is read within bounds: a FIFO there (no writer) is no owner file, not a hang."""
+    import threading
+
+    store = SessionStore(data_dir)
+    store.ensure()
+    os.mkfifo(store.sessions_dir / ".s1.owner")
+    done: list = []
+    t = threading.Thread(target=lambda: done.append(store.lock("s1")), daemon=True)
+    t.start()
+    t.join(10)
+    assert not t.is_alive(), "taking the lock hung on the owner FIFO"
+    done[0].release(force=True)
