@@ -85,10 +85,10 @@ def main() -> int:
     ap.add_argument("--bootstrap", type=int, default=100)
     args = ap.parse_args()
 
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.calibrate import calibrate_dirs
     from bibr_tui.study.participant import Population
     from bibr_tui.study.protocol import load_protocol, parse_protocol
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.simulate import simulate
 
     tmp = Path(tempfile.mkdtemp(prefix="bibr-heldout-"))

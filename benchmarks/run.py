@@ -284,8 +284,8 @@ def bench_save(quick: bool) -> dict:
     """A session save after each demonstration and rollout of a full pilot session (2 games x 6 rounds x
     5 demonstrations at 20 ms); the figure is the median of the last ten saves. Baseline: the same
     session re-serialised whole (``json.dumps(session.to_json())``) and written the same way."""
+    from bibr_tui.records.store import SessionStore, atomic_write_text
     from bibr_tui.study.protocol import load_protocol
-    from bibr_tui.study.records import SessionStore, atomic_write_text
     from bibr_tui.study.run import StudyRun
     from bibr_tui.study.seeds import derive
     from bibr_tui.study.simulate import NoiseModel, play_noisy_game

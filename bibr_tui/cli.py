@@ -139,7 +139,7 @@ def _add_session_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
-    from bibr_tui.study.records import SessionStore, resolve_data_dir, validate_participant_id
+    from bibr_tui.records.store import SessionStore, resolve_data_dir, validate_participant_id
     from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S
     from bibr_tui.ui.app import AppConfig
 
@@ -234,7 +234,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     if args.resume is not None and args.kiosk:
         raise UserError("--kiosk does not resume sessions: a researcher resumes one from a terminal, without --kiosk")
     if args.resume is not None:  # `--resume ""` too: refused as no session id, never a new session
-        from bibr_tui.study.records import SessionStore, resolve_data_dir
+        from bibr_tui.records.store import SessionStore, resolve_data_dir
         from bibr_tui.study.run import StudyRun
 
         store = SessionStore(resolve_data_dir(args.data_dir))
@@ -260,8 +260,8 @@ def cmd_study(args: argparse.Namespace) -> int:
 def _refuse_repeat(args: argparse.Namespace, protocol) -> None:
     """``study --participant P`` of an id that has a session already: one line naming it and how to resume it
     (ParticipantHasSession, exit 2), before any screen; the app checks again when the session starts."""
+    from bibr_tui.records.store import resolve_data_dir, validate_participant_id
     from bibr_tui.study.participants import check_new_session, is_study
-    from bibr_tui.study.records import resolve_data_dir, validate_participant_id
 
     try:
         validate_participant_id(args.participant)
@@ -296,7 +296,7 @@ def cmd_protocols(args: argparse.Namespace) -> int:
 def cmd_simulate(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from bibr_tui.study.records import SessionStore, resolve_data_dir
+    from bibr_tui.records.store import SessionStore, resolve_data_dir
     from bibr_tui.study.run import SessionExists
     from bibr_tui.study.simulate import NoiseModel, simulate
 
@@ -348,7 +348,7 @@ def _simulate_noise(args: argparse.Namespace, NoiseModel):
 
 
 def cmd_clean(args: argparse.Namespace) -> int:
-    from bibr_tui.study.records import find_leftovers, resolve_data_dir
+    from bibr_tui.records.store import find_leftovers, resolve_data_dir
 
     data_dir = resolve_data_dir(args.data_dir)
     if not args.leftovers:
@@ -369,8 +369,8 @@ def cmd_clean(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from bibr_tui.records.store import find_leftovers, resolve_data_dir
     from bibr_tui.study import report
-    from bibr_tui.study.records import find_leftovers, resolve_data_dir
 
     data_dirs = [resolve_data_dir(d) for d in (args.data_dir or [None])]
     for d in data_dirs:
@@ -405,9 +405,9 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_sessions(args: argparse.Namespace) -> int:
     """The sessions of the data dir (bibr_tui/study/session_list.py); a bad file is named and skipped."""
+    from bibr_tui.records.store import resolve_data_dir
     from bibr_tui.safe_io import terminal_safe
     from bibr_tui.study import session_list
-    from bibr_tui.study.records import resolve_data_dir
 
     data_dir = resolve_data_dir(args.data_dir)
     if not data_dir.is_dir():
@@ -426,8 +426,8 @@ def cmd_sessions(args: argparse.Namespace) -> int:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """The second participant model's population parameters from recorded key logs (docs/simulation.md)."""
+    from bibr_tui.records.store import atomic_write_text, resolve_data_dir
     from bibr_tui.study.calibrate import calibrate_dirs, report_lines
-    from bibr_tui.study.records import atomic_write_text, resolve_data_dir
 
     dirs = [resolve_data_dir(d) for d in (args.data_dir or [None])]
     out = Path(args.out) if args.out else None
@@ -486,7 +486,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     except ModuleNotFoundError as exc:
         raise UserError(f"'serve' needs the web extra ({exc.name} is not installed): "
                         "python -m pip install 'bibr-tui[web]'") from None
-    from bibr_tui.study.records import SessionStore, resolve_data_dir
+    from bibr_tui.records.store import SessionStore, resolve_data_dir
 
     protocol = _protocol(args.protocol)
     if args.condition and args.condition not in protocol.conditions:

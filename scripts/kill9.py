@@ -32,7 +32,7 @@ CHILD = r"""
 import sys
 from pathlib import Path
 from bibr_tui.study.protocol import load_protocol
-from bibr_tui.study.records import SessionStore
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.run import StudyRun
 from bibr_tui.study.seeds import derive
 from bibr_tui.study.simulate import NoiseModel, play_noisy_game
@@ -59,7 +59,7 @@ def demonstrations(rec: dict) -> int:
 
 
 def trial(k: int, rng: random.Random, data_dir: Path, validator) -> list[str]:
-    from bibr_tui.study.records import SessionStore
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.report import load_sessions
     from bibr_tui.study.run import StudyRun
 

@@ -81,8 +81,8 @@ def simulated_sessions(root: Path, motion: str, *, seed: int) -> list[dict]:
     as their records; seeds ``seed`` and ``seed + 1``."""
     import json
 
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.protocol import parse_protocol
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.simulate import NoiseModel, simulate
 
     proto = parse_protocol(SMALL_PROTOCOL, "<protocol>")

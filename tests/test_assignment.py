@@ -35,8 +35,8 @@ def test_two_processes_share_the_blocks_without_losing_or_doubling_a_slot(data_d
 
 
 def test_a_balanced_protocol_assigns_through_the_data_dir(data_dir, tmp_path):
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.protocol import load_protocol, parse_protocol
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.run import StudyRun
 
     text = (load_protocol("factorial").source and open(load_protocol("factorial").source).read())
@@ -53,9 +53,9 @@ def test_simulated_participants_of_a_balanced_protocol_are_recorded_as_balanced(
     passes the condition on: the session must still say it was assigned by the protocol's rule,
     "balanced" (docs/protocols.md: "forced" is for --condition), and within each block of 4 the two
     conditions come twice each."""
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.headless import NO_NOISE
     from bibr_tui.study.protocol import parse_protocol
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.simulate import simulate_participant
     from builders import SMALL_PROTOCOL
 

@@ -1,4 +1,4 @@
-"""The atomic-write promise of bibr_tui/study/records.py, by fault injection in a real process.
+"""The atomic-write promise of bibr_tui/records/store.py, by fault injection in a real process.
 
 records.atomic_write_text promises: "a crash leaves the old or the new file, never a mix". It writes
 the new text to a temporary file in the same folder, flushes and fsyncs it, renames it over the
@@ -37,7 +37,7 @@ from pathlib import Path
 import pytest
 
 import bibr_tui
-from bibr_tui.study.records import SessionStore, atomic_write_text
+from bibr_tui.records.store import SessionStore, atomic_write_text
 
 PACKAGE_ROOT = Path(bibr_tui.__file__).resolve().parents[1]
 
@@ -110,7 +110,7 @@ def open_(*a, **k):
 os.fsync, os.replace, os.fdopen = fsync, replace, fdopen
 io.open = builtins.open = open_
 
-from bibr_tui.study.records import atomic_write_text
+from bibr_tui.records.store import atomic_write_text
 atomic_write_text(target, new)
 log("DONE")
 """
@@ -209,7 +209,7 @@ def test_an_in_place_write_is_what_the_mid_write_kill_catches(tmp_path):
     target.parent.mkdir(parents=True)
     old, new = texts()
     target.write_text(old, encoding="utf-8")
-    script = CHILD.replace("from bibr_tui.study.records import atomic_write_text\natomic_write_text(target, new)",
+    script = CHILD.replace("from bibr_tui.records.store import atomic_write_text\natomic_write_text(target, new)",
                            "target.write_text(new, encoding='utf-8')")
     assert script != CHILD
     (tmp_path / "new.txt").write_text(new, encoding="utf-8")

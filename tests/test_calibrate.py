@@ -174,9 +174,9 @@ map = "symmetric"
 def recovered(tmp_path_factory):
     """Two known settings of the timing parameters (others at their defaults, spreads 0.1), 8 BIBR
     participants each (2 rounds of 3 demonstrations on symmetric), calibrated with 60 resamples."""
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.participant import Population
     from bibr_tui.study.protocol import parse_protocol
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.simulate import simulate
 
     out = []

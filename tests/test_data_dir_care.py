@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore, find_leftovers
 from bibr_tui.study import assignment
-from bibr_tui.study.records import SessionStore, find_leftovers
 from helpers import mount_tmpfs
 
 
@@ -57,7 +57,7 @@ def test_the_lock_of_a_process_that_died_is_taken_over_with_a_note(data_dir):
 
 
 def test_a_session_that_never_finished_gives_its_slot_back(data_dir, monkeypatch):
-    from bibr_tui.study.records import Session
+    from bibr_tui.records.store import Session
 
     monkeypatch.setattr(assignment, "RELEASE_AFTER_S", 0)
     store = SessionStore(data_dir)

@@ -23,9 +23,9 @@ from bibr_tui.export.dictionary import (
     dictionary_rows,
     markdown_table,
 )
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.headless import NO_NOISE
 from bibr_tui.study.protocol import parse_protocol
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.simulate import NoiseModel, simulate
 
 V1 = Path(__file__).parent / "data" / "v1"
@@ -363,7 +363,7 @@ def test_one_session_in_memory_at_a_time(lab, tmp_path, monkeypatch):
     import dataclasses
     import weakref
 
-    from bibr_tui.study import sources
+    from bibr_tui.records import read as sources
 
     class Record(dict):
         pass

@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.headless import NO_NOISE
 from bibr_tui.study.protocol import parse_protocol
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.simulate import NoiseModel, simulate
 
 SMALL = """

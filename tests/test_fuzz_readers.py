@@ -50,8 +50,8 @@ REPO = Path(__file__).parent.parent
 def bases(tmp_path_factory) -> dict[str, dict]:
     """The real records the cases mutate: version 1 (cells, from tests/data) and version 2 (the
     simulator's, cells model to keep it small)."""
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.protocol import parse_protocol
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.simulate import NoiseModel, simulate
 
     store = SessionStore(tmp_path_factory.mktemp("base") / "data")
@@ -136,7 +136,7 @@ def test_the_readers_of_a_data_dir_name_and_skip_every_bad_file(bases, tmp_path)
     """report (text and json), export (csv, npz) and the welcome screen's list over batches of cases
     beside good sessions: no traceback, exit 0, every file used or named as skipped in one line, the
     good sessions always read, nothing unsafe printed, the CSV files valid UTF-8."""
-    from bibr_tui.study.records import SessionStore, scan_sessions
+    from bibr_tui.records.store import SessionStore, scan_sessions
 
     cases = _all_cases(bases)
     tally = Tally()

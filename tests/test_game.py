@@ -7,9 +7,9 @@ import json
 import pytest
 
 from bibr_tui.learning.rollout import rollout
+from bibr_tui.records.store import Session, SessionStore
 from bibr_tui.study.game import GAME_STATUSES, Game, GameSettings, ResumeError, demonstrated_agents
 from bibr_tui.study.headless import play_game, scripted_demonstration
-from bibr_tui.study.records import Session, SessionStore
 from bibr_tui.world.episode import Episode, check_replay
 from bibr_tui.world.maps import parse_map, resolve_map
 from bibr_tui.world.motion import make_world

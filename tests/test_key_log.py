@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.game import Game
 from bibr_tui.study.protocol import parse_protocol, play
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.simulate import NoiseModel, simulate
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.replay_app import ReplayApp

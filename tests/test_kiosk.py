@@ -9,8 +9,8 @@ from pathlib import Path
 from textual import events
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.protocol import factorial, play
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun
 from bibr_tui.ui.screens.welcome import WelcomeScreen
 from builders import session_files

@@ -1,4 +1,4 @@
-"""Rules pinned for surviving mutants of study/game.py, study/headless.py, study/report.py, study/sources.py.
+"""Rules pinned for surviving mutants of study/game.py, study/headless.py, study/report.py, records/read.py.
 
 Expected values come from the docstrings and messages of the modules (texts a researcher reads are
 part of the interface) and from hand-made records written out in each test."""
@@ -10,13 +10,13 @@ from pathlib import Path
 
 import pytest
 
+from bibr_tui.records.read import check_record
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.game import ArbitraryPolicy, Game, GameSettings
 from bibr_tui.study.headless import NoiseError, NoiseModel, play_game, scripted_demonstration
 from bibr_tui.study.protocol import parse_protocol
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.report import _paper_value
 from bibr_tui.study.simulate import simulate
-from bibr_tui.study.sources import check_record
 from bibr_tui.world.motion import make_world
 from builders import LANES, SMALL_PROTOCOL, world
 

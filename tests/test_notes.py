@@ -11,8 +11,8 @@ import sys
 from pathlib import Path
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.protocol import factorial
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun
 from helpers import make_app
 

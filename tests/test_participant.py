@@ -256,8 +256,8 @@ def test_a_scale_parameter_keeps_its_population_mean():
 
 
 def test_a_simulated_session_records_its_participant_and_the_same_seed_gives_the_same(tmp_path):
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.protocol import parse_protocol
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.simulate import simulate_participant
     from builders import SMALL_PROTOCOL
 

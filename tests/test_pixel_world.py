@@ -216,9 +216,9 @@ def test_a_late_turn_overshoots_and_an_early_one_bumps():
 # --- records ---------------------------------------------------------------------------------------
 
 def test_a_pixel_session_records_the_motion_validates_and_its_text_is_its_json(data_dir, session_validator):
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.headless import play_game
     from bibr_tui.study.protocol import load_protocol
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.run import StudyRun
 
     run = StudyRun.new(load_protocol("factorial"), SessionStore(data_dir), participant_id="px", seed=4,
@@ -244,9 +244,9 @@ def test_a_pixel_session_records_the_motion_validates_and_its_text_is_its_json(d
 def test_version_1_files_still_load_report_and_replay(data_dir, session_validator):
     import shutil
 
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study import report
     from bibr_tui.study.game import ResumeError
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.run import StudyRun
     from bibr_tui.world.episode import Episode
 

@@ -73,7 +73,7 @@ map = "pilot"
 
 
 def test_the_options_are_recorded_in_the_session(data_dir):
-    from bibr_tui.study.records import SessionStore
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.run import StudyRun
 
     run = StudyRun.new(parse_protocol(OPTIONS), SessionStore(data_dir), participant_id="o", seed=1)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from bibr_tui.study import records
-from bibr_tui.study.records import Session, SessionStore, atomic_write_text, scan_sessions
+from bibr_tui.records import store as records
+from bibr_tui.records.store import Session, SessionStore, atomic_write_text, scan_sessions
 
 
 def make_session(**kw):
@@ -237,7 +237,7 @@ def test_session_records_name_their_condition_assignment_and_start_time(monkeypa
     assert before <= got <= after, "UTC, whatever the local time zone"
 
 
-# --- reading session files: study/sources.py --------------------------------------------------------------
+# --- reading session files: records/read.py --------------------------------------------------------------
 
 def _write_record(folder: Path, sid: str, **kw) -> Path:
     rec = {**make_session(session_id=sid).to_json(), **kw}
@@ -249,7 +249,7 @@ def _write_record(folder: Path, sid: str, **kw) -> Path:
 
 def test_session_sources_are_read_in_the_order_of_the_dirs_and_names_with_their_problems(tmp_path):
     """iter_session_sources: a SessionSource per file (record or problem), the dirs in the order given."""
-    from bibr_tui.study.sources import SessionSource, iter_session_sources
+    from bibr_tui.records.read import SessionSource, iter_session_sources
 
     a, b = tmp_path / "a", tmp_path / "b"
     _write_record(a / "sessions", "s2")
@@ -269,7 +269,7 @@ def test_session_sources_are_read_in_the_order_of_the_dirs_and_names_with_their_
 
 
 def test_a_renamed_copy_of_a_session_is_not_counted_twice(tmp_path):
-    from bibr_tui.study.sources import iter_session_sources
+    from bibr_tui.records.read import iter_session_sources
 
     first = _write_record(tmp_path / "a" / "sessions", "s1")
     renamed = tmp_path / "b" / "sessions" / "s1 (copy).json"
@@ -282,7 +282,7 @@ def test_a_renamed_copy_of_a_session_is_not_counted_twice(tmp_path):
 
 def test_one_size_check_for_every_reader(tmp_path):
     """The report, the resume list and SessionStore.load refuse the same files: over MAX_SESSION_BYTES."""
-    from bibr_tui.study.sources import SessionTooLarge, read_bounded, read_session
+    from bibr_tui.records.read import SessionTooLarge, read_bounded, read_session
 
     store = SessionStore(tmp_path)
     store.ensure()
@@ -296,11 +296,12 @@ def test_one_size_check_for_every_reader(tmp_path):
 
 
 def test_records_and_report_do_not_import_each_other():
-    """study/sources.py is the one reader; records (the writer) and report (a reader) stand on it."""
+    """records/read.py is the one reader; records (the writer) and report (a reader) stand on it."""
     import ast
     import inspect
 
-    from bibr_tui.study import report, sources
+    from bibr_tui.records import read as sources
+    from bibr_tui.study import report
 
     def imported(mod):
         tree = ast.parse(inspect.getsource(mod))
@@ -308,6 +309,6 @@ def test_records_and_report_do_not_import_each_other():
             a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
 
     assert "bibr_tui.study.report" not in imported(records)
-    assert "bibr_tui.study.records" not in imported(report)
+    assert "bibr_tui.records.store" not in imported(report)
     assert {m for m in imported(sources) if m.startswith("bibr_tui")} == {"bibr_tui.safe_io"}, \
         "sources imports nothing of the project but the bounded reads"

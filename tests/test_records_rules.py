@@ -1,5 +1,5 @@
 """The rules of a session's lock and owner file, of leftovers of interrupted saves and of their ages
-(bibr_tui/study/records.py), and of the lock a study run takes on its first save (bibr_tui/study/run.py).
+(bibr_tui/records/store.py), and of the lock a study run takes on its first save (bibr_tui/study/run.py).
 
 Expected values come from the docstrings of ``SessionStore.lock`` (the owner file names the holder: pid,
 host, since; a holder that is not this process is taken over, and ``lock.note`` says so) and of
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from bibr_tui.study.records import Leftover, SessionStore, find_leftovers, release_lock
-from bibr_tui.study.sources import SessionSource
+from bibr_tui.records.read import SessionSource
+from bibr_tui.records.store import Leftover, SessionStore, find_leftovers, release_lock
 from test_run_rules import new_run
 
 # ---------------------------------------------------------------- ages of leftovers

@@ -22,10 +22,10 @@ from pathlib import Path
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study import assignment, participants, report
 from bibr_tui.study.participants import ParticipantHasSession
 from bibr_tui.study.protocol import factorial, parse_protocol, pilot, play
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun
 from bibr_tui.ui.screens.welcome import KIOSK_REENTRY, InstructionsScreen, ReentryScreen, WelcomeScreen
 from builders import read_record, session_files

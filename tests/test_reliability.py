@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 from textual import events
 
+from bibr_tui.records.store import SessionBusy, SessionStore
 from bibr_tui.study.protocol import factorial, play
-from bibr_tui.study.records import SessionBusy, SessionStore
 from bibr_tui.study.run import StudyRun
 from bibr_tui.ui.screens.game import GameScreen
 from builders import session_files

@@ -10,8 +10,8 @@ import pytest
 from textual.app import App
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.protocol import parse_protocol
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.simulate import NoiseModel, simulate
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.replay_app import ReplayApp

@@ -377,7 +377,7 @@ def test_a_record_in_memory_that_breaks_is_named_by_its_id_or_a_question_mark():
     """build() of records in memory (no file paths): a record that breaks while its figures are computed is
     unreadable under its session_id, or "?" when it has none; the error is named. Both records lack
     "simulated", the first thing the selection reads after the motion model."""
-    from bibr_tui.study.sources import Loaded
+    from bibr_tui.records.read import Loaded
 
     rep = report.build(Loaded(sessions=[{"session_id": "K"}, {}]), motion="cells")
     assert rep.unreadable == (("K", "malformed: KeyError('simulated')"), ("?", "malformed: KeyError('simulated')"))

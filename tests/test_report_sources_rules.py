@@ -1,4 +1,4 @@
-"""Rules pinned for surviving mutants of study/report.py and study/sources.py (issue #15).
+"""Rules pinned for surviving mutants of study/report.py and records/read.py (issue #15).
 
 Expected values come from docs/data-format.md, the modules' docstrings and the texts a researcher reads
 (the reason a session file is refused, the footnotes of ``report --paper``), worked out by hand in each
@@ -8,8 +8,8 @@ from __future__ import annotations
 import pytest
 from rich.console import Console
 
+from bibr_tui.records.read import check_record
 from bibr_tui.study.report import _ours, motion_key, print_paper, session_motion
-from bibr_tui.study.sources import check_record
 
 _SESSION = {"schema_version": 2, "session_id": "s1", "participant_id": "p1", "simulated": False,
             "protocol": "factorial", "condition": "bibr", "finished_at": None}

@@ -6,9 +6,9 @@ import itertools
 
 import pytest
 
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.game import ResumeError
 from bibr_tui.study.protocol import load_protocol
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import StudyRun
 from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
 from helpers import make_app

@@ -20,9 +20,9 @@ import pytest
 
 import fuzz_cases
 from bibr_tui import cli
-from bibr_tui.study import records
+from bibr_tui.records import store as records
+from bibr_tui.records.store import SessionStore, find_leftovers
 from bibr_tui.study.protocol import load_protocol
-from bibr_tui.study.records import SessionStore, find_leftovers
 from bibr_tui.study.run import StudyRun
 from test_resume import play_until
 

@@ -13,7 +13,7 @@ import shutil
 
 import pytest
 
-from bibr_tui.study.records import SessionStore
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.run import StudyRun, save_error_text
 from test_run_rules import new_run, protocol, resumed  # the one-game protocol on the two-lane map
 

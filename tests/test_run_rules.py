@@ -11,9 +11,9 @@ import json
 
 import pytest
 
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.assignment import balanced_condition
 from bibr_tui.study.protocol import load_protocol
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import GameSummary, StudyRun, set_stalls
 from builders import demonstrate
 

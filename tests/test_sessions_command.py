@@ -14,8 +14,8 @@ from datetime import datetime, timezone
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore, release_lock
 from bibr_tui.study.protocol import factorial, pilot
-from bibr_tui.study.records import SessionStore, release_lock
 from bibr_tui.study.run import StudyRun
 from builders import read_record
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from bibr_tui.study.records import SessionStore
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.run import StudyRun
 from builders import demos, only_record
 from pty_app import PtyApp

@@ -5,9 +5,9 @@ import json
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.headless import NO_NOISE, geometric
 from bibr_tui.study.protocol import load_protocol
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.simulate import NoiseModel, simulate
 from builders import SMALL_PROTOCOL
 

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study import assignment, simulate
 from bibr_tui.study.headless import NoiseModel
 from bibr_tui.study.protocol import parse_protocol
-from bibr_tui.study.records import SessionStore
 from builders import read_record
 
 #: a balanced protocol of one game of one round of one demonstration: as short as a session gets

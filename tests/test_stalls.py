@@ -127,9 +127,9 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
 
 
 def test_rollout_stalls_are_kept_and_a_session_with_them_still_resumes(data_dir):
+    from bibr_tui.records.store import SessionStore
     from bibr_tui.study.headless import scripted_demonstration
     from bibr_tui.study.protocol import factorial
-    from bibr_tui.study.records import SessionStore
     from bibr_tui.study.run import StudyRun, set_stalls
 
     store = SessionStore(data_dir)

@@ -7,5 +7,5 @@
 - :mod:`.command`: the command line, the export folder's checks, reading the data dirs;
 - :mod:`.datasets`: Minari and ``.npz`` demonstration datasets for imitation learning.
 
-Nothing here imports Textual; the data dirs are only read (:mod:`bibr_tui.study.sources`).
+Nothing here imports Textual; the data dirs are only read (:mod:`bibr_tui.records.read`).
 """

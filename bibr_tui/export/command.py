@@ -1,6 +1,6 @@
 """``bibr-tui export``: the session files of one or more data dirs as tidy tables or datasets.
 
-The data dirs are read through :func:`bibr_tui.study.sources.iter_session_sources` (one record in
+The data dirs are read through :func:`bibr_tui.records.read.iter_session_sources` (one record in
 memory at a time; duplicates across dirs used once, conflicts skipped and named), and each session
 is written out before the next is read. Nothing is ever written into a data dir: the export folder
 may not be one, nor lie inside one.
@@ -77,7 +77,7 @@ def add_export_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | None = None) -> int:
     """The ``export`` command; returns its exit code. A :class:`BibrError` ends it with one line."""
-    from bibr_tui.study.records import resolve_data_dir
+    from bibr_tui.records.store import resolve_data_dir
 
     out = out or sys.stdout
     warn = _warner(err)
@@ -167,7 +167,7 @@ class Reading:
 
 
 def _distinct(data_dirs: Sequence[Path]) -> list[Path]:
-    from bibr_tui.study.sources import distinct_data_dirs
+    from bibr_tui.records.read import distinct_data_dirs
 
     return distinct_data_dirs([Path(d) for d in data_dirs])
 
@@ -181,7 +181,7 @@ def _records(data_dirs: Sequence[Path], reading: Reading, *, include_simulated: 
              ) -> Iterator[tuple[Any, dict[str, Any]]]:
     """``(source, record)`` of every usable session, naming each skipped file and each duplicate on
     ``warn`` as it comes."""
-    from bibr_tui.study.sources import gc_paused, iter_session_sources, sessions_folder
+    from bibr_tui.records.read import gc_paused, iter_session_sources, sessions_folder
 
     for d in data_dirs:
         if not sessions_folder(d).is_dir():
@@ -205,7 +205,7 @@ def _records(data_dirs: Sequence[Path], reading: Reading, *, include_simulated: 
 
 
 def count_files(data_dirs: Sequence[Path]) -> int:
-    from bibr_tui.study.sources import session_paths
+    from bibr_tui.records.read import session_paths
 
     return sum(len(session_paths(d)) for d in _distinct(data_dirs))
 
@@ -239,7 +239,7 @@ def export_tables(data_dirs: Sequence[Path], target: Path, *, fmt: str = "csv", 
     from bibr_tui.export.dictionary import TABLE_BY_NAME
     from bibr_tui.export.tables import session_rows
     from bibr_tui.export.writers import SINKS, import_pyarrow, prepare
-    from bibr_tui.study.records import utc_now
+    from bibr_tui.records.store import utc_now
 
     if fmt == "parquet":
         import_pyarrow()  # the missing extra is said before anything is written

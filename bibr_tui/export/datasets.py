@@ -126,7 +126,7 @@ def iter_episodes(sessions: Iterable[dict[str, Any]], *, include_rollouts: bool 
 
 
 def recorded_problem(session: dict[str, Any]) -> str | None:
-    """What makes a session (as :func:`~bibr_tui.study.sources.check_record` passed it) unfit to be
+    """What makes a session (as :func:`~bibr_tui.records.read.check_record` passed it) unfit to be
     stepped through in its world (a dataset, a replay), in one line, or None: a game whose recorded
     map is not a valid map of its motion model, or a position of an episode (start, a tick, the end)
     that a block cannot take there (off the map or in a wall; recorded positions never are)."""

@@ -26,8 +26,8 @@ import secrets
 from pathlib import Path
 
 from bibr_tui.errors import BibrError
-from bibr_tui.study.records import atomic_write_text
-from bibr_tui.study.sources import MAX_SESSION_BYTES
+from bibr_tui.records.read import MAX_SESSION_BYTES
+from bibr_tui.records.store import atomic_write_text
 
 
 class AssignmentMismatch(BibrError, ValueError):
@@ -56,7 +56,7 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
     """The entry's session did not finish and nobody has it open, and it is old enough to say so."""
     from datetime import datetime
 
-    from bibr_tui.study.records import SessionBusy, SessionStore, release_lock
+    from bibr_tui.records.store import SessionBusy, SessionStore, release_lock
 
     when = entry.get("at")
     if not isinstance(when, str) or entry.get("condition") is None:
@@ -128,7 +128,7 @@ def balanced_condition(data_dir: Path, protocol: str, conditions: tuple[str, ...
                      "blocks": 0, "block": [], "position": 0, "assigned": []}
         import time
 
-        from bibr_tui.study.records import utc_now
+        from bibr_tui.records.store import utc_now
 
         now = time.time()
         state.setdefault("reissue", [])

@@ -729,7 +729,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
 def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
                    on_skip: Callable[[str, str], None] | None = None) -> Calibration:
     """:func:`calibrate_people` on every usable session of the data dirs; CalibrationError if none."""
-    from bibr_tui.study.sources import iter_session_sources
+    from bibr_tui.records.read import iter_session_sources
 
     people: list[PersonData] = []
     skipped: list[tuple[str, str]] = []

@@ -15,7 +15,7 @@ guarded nor count. Simulated participants (``bibr-tui simulate``) get ids unique
 own check refuses a second run of the same seed; the rule does not apply to them.
 
 Which files: the session files of ``<data dir>/sessions/`` whose name begins with ``<participant>_``
-(a session id is ``<participant>_<time>_<hex>``), read with :func:`bibr_tui.study.sources.read_session`
+(a session id is ``<participant>_<time>_<hex>``), read with :func:`bibr_tui.records.read.read_session`
 and kept when the record's ``participant_id`` is the participant's and its protocol is not ``play``.
 Letter case does not make another participant: ``P1`` has the sessions of ``p1`` (an id typed again
 with the shift key is the same person).
@@ -37,14 +37,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bibr_tui.errors import BibrError
-from bibr_tui.study.records import (
+from bibr_tui.records.read import read_session, session_paths
+from bibr_tui.records.store import (
     PARTICIPANT_RE,
     PARTICIPANT_RULE,
     SessionBusy,
     SessionStore,
     validate_participant_id,
 )
-from bibr_tui.study.sources import read_session, session_paths
 
 #: The protocol of ``bibr-tui play``: not a study; its sessions are not guarded and do not count.
 PLAY = "play"

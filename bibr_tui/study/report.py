@@ -34,7 +34,7 @@ results, each with ``to_json()``. **Render**: :func:`to_json`, :func:`print_text
 :func:`paper_csv`, all from the report's JSON view; :func:`write_episode_csv`, the tidy rows.
 
 Scale: :func:`build_from_dirs` and :func:`write_episode_csv` read the session files one at a time
-(:func:`bibr_tui.study.sources.iter_session_sources`, which also decides duplicates and conflicts
+(:func:`bibr_tui.records.read.iter_session_sources`, which also decides duplicates and conflicts
 between data dirs) and keep only what the figures need, so the memory does not grow with the
 number of sessions. :func:`build` takes records already in memory (:func:`load_sessions`).
 """
@@ -55,11 +55,11 @@ from operator import itemgetter
 from pathlib import Path
 from typing import Any, TextIO
 
-from bibr_tui.safe_io import terminal_safe
-from bibr_tui.study.sources import Loaded, SessionSource, SourceLog, SourcesSummary, gc_paused, iter_session_sources
+from bibr_tui.records.read import Loaded, SessionSource, SourceLog, SourcesSummary, gc_paused, iter_session_sources
 
-# records in memory, for the callers that want them (the one reader is study/sources.py)
-from bibr_tui.study.sources import load_sessions as load_sessions
+# records in memory, for the callers that want them (the one reader is records/read.py)
+from bibr_tui.records.read import load_sessions as load_sessions
+from bibr_tui.safe_io import terminal_safe
 from bibr_tui.world.maps import MapError
 
 METHODS = ("bibr", "joint")
@@ -496,7 +496,7 @@ def games_used(s: dict[str, Any]) -> tuple[list[dict[str, Any]], tuple[str, ...]
 
 
 def session_figures(s: dict[str, Any], *, motion: str, include_simulated: bool) -> SessionFigures:
-    """Compute what a session record (as :func:`~bibr_tui.study.sources.read_session` checked it)
+    """Compute what a session record (as :func:`~bibr_tui.records.read.read_session` checked it)
     adds; raises on a record that breaks while its figures are computed."""
     left_out = session_exclusion(s, motion=motion, include_simulated=include_simulated)
     if left_out is not None:
@@ -929,7 +929,7 @@ class ReportBuilder:
         self.unreadable.append((path, reason))
 
     def add_source(self, src: SessionSource) -> None:
-        """A file as :func:`~bibr_tui.study.sources.iter_session_sources` read it."""
+        """A file as :func:`~bibr_tui.records.read.iter_session_sources` read it."""
         if src.record is None:
             self.add_unreadable(*src.skipped)
         else:

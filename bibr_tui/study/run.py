@@ -1,6 +1,6 @@
 """A study session from its first to its last screen, without any UI.
 
-:class:`StudyRun` owns the :class:`~bibr_tui.study.records.Session`, creates
+:class:`StudyRun` owns the :class:`~bibr_tui.records.store.Session`, creates
 the games of the protocol's plan one after the other, and saves the session
 file whenever something was recorded. The app, the simulator and the tests all
 go through it, so they write the same files.
@@ -17,12 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import BibrError
-from bibr_tui.safe_io import terminal_safe
-from bibr_tui.study import participants
-from bibr_tui.study.assignment import balanced_condition
-from bibr_tui.study.game import Game, ResumeError
-from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocol_paths, bundled_protocols_dir, load_protocol
-from bibr_tui.study.records import (
+from bibr_tui.records.store import (
     PARTICIPANT_RE,
     PARTICIPANT_RULE,
     SCHEMA_VERSION,
@@ -36,6 +31,11 @@ from bibr_tui.study.records import (
     schema_problem,
     utc_now,
 )
+from bibr_tui.safe_io import terminal_safe
+from bibr_tui.study import participants
+from bibr_tui.study.assignment import balanced_condition
+from bibr_tui.study.game import Game, ResumeError
+from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocol_paths, bundled_protocols_dir, load_protocol
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import World, get_motion, make_world
 

@@ -4,7 +4,7 @@ One row per session file: participant, protocol, condition, where it stands (``g
 demo 3``, ``survey``, ``finished``), when it was last saved (the file's modification time: it is
 rewritten at every save), whether a bibr-tui has it open right now (its lock is held by a live
 process: ``sessions/.<id>.lock``, with ``.<id>.owner`` naming pid and host), and whether it is
-simulated. Files are read with :func:`bibr_tui.study.sources.iter_session_sources`; one that cannot be
+simulated. Files are read with :func:`bibr_tui.records.read.iter_session_sources`; one that cannot be
 used is returned with the reason (the command names it on stderr) and never touched. Nothing here
 writes into the data dir: the lock is only probed, and only when its file exists.
 
@@ -22,9 +22,9 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from bibr_tui.records.read import iter_session_sources, sessions_folder
+from bibr_tui.records.store import read_owner
 from bibr_tui.safe_io import terminal_safe
-from bibr_tui.study.records import read_owner
-from bibr_tui.study.sources import iter_session_sources, sessions_folder
 
 CSV_FIELDS = ("session_id", "participant_id", "protocol", "condition", "stage", "game", "games", "round", "demo",
               "finished", "last_save", "open_elsewhere", "owner", "simulated", "path")
@@ -86,7 +86,7 @@ def _plan_of(rec: dict[str, Any], cache: dict[str, Any]) -> list | None:
 
 
 def where(rec: dict[str, Any], plan: list | None) -> Where:
-    """Where a session stands (a record as :func:`~bibr_tui.study.sources.read_session` checked it)."""
+    """Where a session stands (a record as :func:`~bibr_tui.records.read.read_session` checked it)."""
     if rec.get("finished_at"):
         return Where("finished")
     games = rec["games"]

@@ -19,11 +19,11 @@ from dataclasses import asdict
 from pathlib import Path
 
 from bibr_tui.errors import BibrError
+from bibr_tui.records.store import SessionStore
 from bibr_tui.study.game import Game
 from bibr_tui.study.headless import NoiseModel, noisy_demonstration, play_game
 from bibr_tui.study.participant import Population, participant_record, play_person_game
 from bibr_tui.study.protocol import Protocol
-from bibr_tui.study.records import SessionStore
 from bibr_tui.study.run import DEFAULT_TICK_MS, SessionExists, StudyRun
 from bibr_tui.study.seeds import derive
 

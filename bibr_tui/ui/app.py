@@ -11,9 +11,9 @@ from textual.app import App
 from textual.binding import Binding
 
 from bibr_tui.errors import BibrError
+from bibr_tui.records.store import SessionBusy, SessionStore, find_leftovers, new_participant_id, scan_sessions
 from bibr_tui.study.participants import ParticipantBusy, ParticipantHasSession
 from bibr_tui.study.protocol import Protocol
-from bibr_tui.study.records import SessionBusy, SessionStore, find_leftovers, new_participant_id, scan_sessions
 from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun, save_error_text
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen, SaveFailedScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen
@@ -553,7 +553,7 @@ def write_crash_report(data_dir: Path, error: BaseException, session_id: str | N
     import textual
 
     from bibr_tui import __version__
-    from bibr_tui.study.records import atomic_write_text
+    from bibr_tui.records.store import atomic_write_text
 
     logs = Path(data_dir) / "logs"
     logs.mkdir(mode=0o700, parents=True, exist_ok=True)

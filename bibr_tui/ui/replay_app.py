@@ -17,7 +17,7 @@ from bibr_tui.ui.screens.replay import EpisodeListScreen, ReplayError, ReplayScr
 
 
 def check_replayable(record: dict[str, Any]) -> None:
-    """That every episode of a record (as :func:`~bibr_tui.study.sources.check_record` passed it)
+    """That every episode of a record (as :func:`~bibr_tui.records.read.check_record` passed it)
     can be drawn (:func:`bibr_tui.export.datasets.recorded_problem`: each game's recorded map valid,
     every position one a block can take on it), else one :class:`ReplayError` line naming the first
     that is not, before any screen opens (a bad episode chosen later in the list stopped the app)."""

@@ -54,7 +54,7 @@ REPO = HERE.parents[1]
 SCOPES = {
     "all": ["bibr_tui/world/*.py", "bibr_tui/learning/*.py", "bibr_tui/study/*.py"],
     "rules": ["bibr_tui/world/*.py", "bibr_tui/learning/*.py", "bibr_tui/study/game.py",
-              "bibr_tui/study/headless.py", "bibr_tui/study/records.py"],
+              "bibr_tui/study/headless.py", "bibr_tui/records/store.py"],
     # a quick check that the set-up works (one small module)
     "smoke": ["bibr_tui/learning/rollout.py"],
 }

@@ -74,8 +74,8 @@ def load_session(session: str, data_dir: str | os.PathLike[str] | None = None) -
     """The record of ``session`` — a session id of the data dir (or a unique start of one), or the
     path of a session file — and its path. Only reads; a file that is not a usable session record is
     a :class:`ReplayError` naming why."""
-    from bibr_tui.study.records import SessionStore, resolve_data_dir
-    from bibr_tui.study.sources import read_session
+    from bibr_tui.records.read import read_session
+    from bibr_tui.records.store import SessionStore, resolve_data_dir
 
     given = Path(session).expanduser()
     if session.endswith(".json") or "/" in session or os.sep in session or given.is_file():

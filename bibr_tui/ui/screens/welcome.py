@@ -14,9 +14,9 @@ from textual.widgets import Button, Footer, Input, OptionList, Static
 from textual.widgets.option_list import Option
 
 from bibr_tui.errors import BibrError
+from bibr_tui.records.store import PARTICIPANT_RULE, validate_participant_id
 from bibr_tui.safe_io import terminal_safe
 from bibr_tui.study.participants import ParticipantHasSession
-from bibr_tui.study.records import PARTICIPANT_RULE, validate_participant_id
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import GLYPHS_TEXT, glide_text
 from bibr_tui.world.maps import GridMap

@@ -26,7 +26,7 @@ Every read is bounded (:mod:`bibr_tui.safe_io`): regular files only, at most
 is hand-edited, cut short or hostile is named with its first problem and skipped, never a crash.
 
 This module imports nothing of the project but the bounded reads, so that both the writer
-(:mod:`bibr_tui.study.records`) and the readers (the report, the export, replay) stand on it.
+(:mod:`bibr_tui.records.store`) and the readers (the report, the export, replay) stand on it.
 """
 
 from __future__ import annotations

@@ -28,17 +28,17 @@ from typing import Any
 
 from bibr_tui import __version__
 from bibr_tui.errors import BibrError
-from bibr_tui.safe_io import MAX_DEPTH, TooLarge, UnsafeInput, loads_json, read_regular, terminal_safe
 
-# the limits of what is read are study/sources.py's, named here too (records.MAX_SESSION_BYTES)
-from bibr_tui.study.sources import MAX_SESSION_BYTES as MAX_SESSION_BYTES
-from bibr_tui.study.sources import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VERSIONS
-from bibr_tui.study.sources import (
+# the limits of what is read are records/read.py's, named here too (records.MAX_SESSION_BYTES)
+from bibr_tui.records.read import MAX_SESSION_BYTES as MAX_SESSION_BYTES
+from bibr_tui.records.read import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VERSIONS
+from bibr_tui.records.read import (
     SESSIONS_FOLDER,
     SessionTooLarge,
     iter_session_sources,
     session_paths,
 )
+from bibr_tui.safe_io import MAX_DEPTH, TooLarge, UnsafeInput, loads_json, read_regular, terminal_safe
 
 #: 2: the motion model (pixels by default) in settings and games; positions in its units.
 SCHEMA_VERSION = 2
