@@ -49,7 +49,7 @@ try:
     from gymnasium import spaces
     from gymnasium.utils import seeding
     from pettingzoo import ParallelEnv
-except ImportError as _exc:  # tests/test_env.py hides pettingzoo to check this message
+except ImportError as _exc:  # tests/core/test_env.py hides pettingzoo to check this message
     raise BibrError(f"bibr_tui.env needs the optional extra 'env' ({_exc.name} is not installed): "
                     "pip install 'bibr-tui[env]'") from None
 
@@ -264,7 +264,7 @@ def parallel_env(**kwargs: Any) -> BibrParallelEnv:
 def recorded_actions(episode: dict[str, Any]) -> list[dict[str, int]]:
     """A recorded episode's actions as env actions, one dict per tick (``{"left": 1, "right": 0}``).
 
-    Stepping a fresh env with them reproduces the episode's positions (tests/test_env.py): a
+    Stepping a fresh env with them reproduces the episode's positions (tests/core/test_env.py): a
     recorded heading latches it, a recorded null (no heading yet, a block held still or home) is
     0, and a block's recorded heading never goes back to null."""
     out = []

@@ -148,7 +148,7 @@ def exposure_warning(host: str) -> str | None:
 _TOKEN = re.compile(r"\x1b\[[\x30-\x3f]*[\x20-\x2f]*[\x40-\x7e]|\x1bO[\x20-\x7e]|\x1b[\x20-\x7e]?|[\s\S]", re.S)
 _MOD = r"(?:[1-9]|1[0-6])"  # a modifier parameter: 1 + shift, alt, ctrl, super bits
 #: the escape sequences the study needs, in the forms xterm.js sends them (and Textual reads them as
-#: one key each, tests/test_serve.py): arrows, Home, End, Shift+Tab (with modifiers), F1, Insert, Delete,
+#: one key each, tests/system/test_serve.py): arrows, Home, End, Shift+Tab (with modifiers), F1, Insert, Delete,
 #: Page Up/Down; kitty-style CSI u for Tab, Enter, Escape, Backspace and printable ASCII (with modifiers,
 #: never a text field); SGR mouse reports within 3 digits (the welcome screen's buttons); the terminal's
 #: answer to the app's synchronized-output query. Nothing else: no in-band resize (``ESC [ 48 ; … t``),

@@ -1,4 +1,4 @@
-"""Mutated session records and protocols for the fuzz tests of every reader (tests/test_fuzz_readers.py).
+"""Mutated session records and protocols for the fuzz tests of every reader (tests/core/test_fuzz_readers.py).
 
 Deterministic: a case is built from a base text and a seeded choice, so a failing case is named by
 its index and rebuilt the same. Two families of mutations:

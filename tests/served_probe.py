@@ -1,4 +1,4 @@
-"""A Textual app for tests/test_serve.py to serve: it writes every key and every terminal size it gets to
+"""A Textual app for tests/system/test_serve.py to serve: it writes every key and every terminal size it gets to
 the file named by its argument, one JSON line each, so a test sees what the server let through to a real
 Textual driver and parser; ``!`` writes a line on its stderr."""
 

@@ -21,7 +21,7 @@ What it does:
    of it as JSON, with the test that killed each mutant (kill_recorder.py, a pytest plugin).
 
 Scopes: ``all`` mutates every module of the three packages; ``rules`` mutates world/ and learning/
-whole and, of study/, the modules with rules: game.py, headless.py, records.py.
+whole and the modules with rules: study/game.py, study/headless.py, records/store.py.
 
 Run by hand, not in CI (it takes tens of minutes on two cores). Re-running in the same --work
 folder reuses mutmut's cached results; pass mutant names or globs (``'bibr_tui.study.game.*'``)
@@ -52,7 +52,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 SCOPES = {
-    "all": ["bibr_tui/world/*.py", "bibr_tui/learning/*.py", "bibr_tui/study/*.py"],
+    "all": ["bibr_tui/world/*.py", "bibr_tui/learning/*.py", "bibr_tui/records/*.py", "bibr_tui/study/*.py"],
     "rules": ["bibr_tui/world/*.py", "bibr_tui/learning/*.py", "bibr_tui/study/game.py",
               "bibr_tui/study/headless.py", "bibr_tui/records/store.py"],
     # a quick check that the set-up works (one small module)

@@ -396,7 +396,7 @@ def test_a_server_killed_outright_still_leaves_the_demonstration_abandoned_and_n
 
 # --- kiosk means kiosk (issue 21): keys, resizes, frames, origins, places, memory, the watchdog --------
 
-PROBE = Path(__file__).resolve().parent / "served_probe.py"
+PROBE = Path(__file__).resolve().parents[1] / "served_probe.py"
 
 
 class Probed:
@@ -704,7 +704,7 @@ def test_an_app_that_does_not_leave_after_sighup_is_asked_again_and_saves_before
 
 
 def test_the_apps_stderr_reaches_the_servers_console_while_the_app_runs(tmp_path):
-    """A served kiosk app tells the researcher of a failed save on its stderr (tests/test_kiosk.py): the line
+    """A served kiosk app tells the researcher of a failed save on its stderr (tests/app/test_kiosk.py): the line
     is on the server's console at once, marked with the app's pid, control characters made visible
     (textual-serve kept an app's stderr until the app had ended, then printed it on stdout)."""
     log = tmp_path / "probe.jsonl"

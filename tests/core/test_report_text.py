@@ -1,12 +1,12 @@
 """The report's output written out literally: `bibr-tui report` as text, CSV and JSON, and `report --paper`
-(text and CSV), on the hand-made data of tests/test_report.py.
+(text and CSV), on the hand-made data of tests/core/test_report.py.
 
 What a researcher reads and what their scripts parse is the interface, so every line is pinned. Each
 figure was worked out by hand from the fixture before the line was accepted; the comments say where
-each line's numbers come from (the docstrings of tests/test_report.py work Table I and Fig. 3-7 out
+each line's numbers come from (the docstrings of tests/core/test_report.py work Table I and Fig. 3-7 out
 too). The paper's numbers were checked against /work/shared/paper/bibr-paper.txt (Table I, §V, §V-C).
 
-The fixture `hand_made` (tests/test_report.py), cells model, map `tiny` (2 rows x 5 free cells, 10 cells):
+The fixture `hand_made` (tests/core/test_report.py), cells model, map `tiny` (2 rows x 5 free cells, 10 cells):
   A  bibr   practice game (left out) + game g: round 1 demo of agent 0 over (1,1) (1,2) (1,3) (ticks at 0
             and 100 ms: 0.1 s), rollout fails; round 2 no demo, rollout succeeds (steps 10/12, turns 1/3);
             rating 2
@@ -34,8 +34,8 @@ import json
 import re
 
 import pytest
-
 import test_report
+
 from bibr_tui.cli import main
 from bibr_tui.study import report as study_report
 
@@ -204,7 +204,7 @@ def test_text_report_of_another_motion_model_says_there_is_no_data(here, capsys)
 
 # One row per episode of the finished, non-simulated sessions A B C D W (E unfinished, F simulated:
 # none), practice kept and flagged; the metrics as recorded (steps_0 steps_1 ...); success and
-# success_rate empty for demonstrations. Counted by hand in tests/test_report.py: 20 rows.
+# success_rate empty for demonstrations. Counted by hand in tests/core/test_report.py: 20 rows.
 CSV = """\
 session,participant,simulated,condition,protocol,motion,game,map,method,practice,round,kind,index,status,steps_0,steps_1,turns_0,turns_1,bumps_0,bumps_1,collisions_0,collisions_1,success,success_rate
 A,A,False,bibr,factorial,cells,practice,tiny,bibr,True,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
@@ -1297,7 +1297,7 @@ def test_text_without_pilot_sessions(here, capsys):
     assert lines(report(capsys, "--motion", "cells").out) == NO_PILOT_TEXT
 
 
-# Two data dirs (tests/test_report.py's `two_laptops`): laptop-2 holds an identical C, a differing D, a
+# Two data dirs (tests/core/test_report.py's `two_laptops`): laptop-2 holds an identical C, a differing D, a
 # corrupt file and G (a copy of C under another id). 10 + 4 files; read: A B C E F W of laptop-1 and G
 # (C once; D in conflict, skipped in both): 7. Between sessions A B C G: 4. Unreadable: both D copies,
 # laptop-1's three, laptop-2's corrupt.json: 6.

@@ -71,7 +71,7 @@ def test_paper_value_measure_carries_n():
     assert _paper_value({"value": 12.5, "n": 5}, "%") == "12.50 % (n=5)"
 
 
-V1_RECORD = Path(__file__).parent / "data" / "v1" / "sim-tiny-v1-3-001.json"
+V1_RECORD = Path(__file__).parents[1] / "data" / "v1" / "sim-tiny-v1-3-001.json"
 
 
 def test_check_record_checks_the_rollout_episode():
@@ -173,8 +173,9 @@ def test_paper_rows_of_a_task_are_for_its_maps_in_the_data(tmp_path):
     """paper_figures.toml [tasks]: asymmetric = ["asymmetric", "asymmetric-large"]. Data on
     asymmetric-large only: the asymmetric figures (Fig. 4 steps) get a row for asymmetric-large, with
     our 2 BIBR games in it, and none for the plain asymmetric map (no data there)."""
-    from bibr_tui.study import report
     from test_report_paper import pixel_sessions, write
+
+    from bibr_tui.study import report
 
     sessions = pixel_sessions()
     for s in sessions:

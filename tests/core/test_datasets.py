@@ -24,7 +24,7 @@ from bibr_tui.export.datasets import (
 )
 from bibr_tui.world.motion import world_for_record
 
-V1 = Path(__file__).parent / "data" / "v1"
+V1 = Path(__file__).parents[1] / "data" / "v1"
 
 
 

@@ -16,10 +16,10 @@ import time
 from pathlib import Path
 
 import pytest
+from test_run_rules import new_run
 
 from bibr_tui.records.read import SessionSource
 from bibr_tui.records.store import Leftover, SessionStore, find_leftovers, release_lock
-from test_run_rules import new_run
 
 # ---------------------------------------------------------------- ages of leftovers
 

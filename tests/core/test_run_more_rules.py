@@ -1,7 +1,7 @@
 """More rules of a study run (bibr_tui/study/run.py): what a resume keeps or fills in, what a failed move
 gives back, what balanced assignment logs, how a save failure is put in words, and abandoning a game.
 
-Every session here plays on the hand-made two-lane map of tests/test_run_rules.py (one game, one round of
+Every session here plays on the hand-made two-lane map of tests/core/test_run_rules.py (one game, one round of
 one demonstration, conditions bibr and joint, cells motion).
 """
 
@@ -12,10 +12,10 @@ import json
 import shutil
 
 import pytest
+from test_run_rules import new_run, protocol, resumed  # the one-game protocol on the two-lane map
 
 from bibr_tui.records.store import SessionStore
 from bibr_tui.study.run import StudyRun, save_error_text
-from test_run_rules import new_run, protocol, resumed  # the one-game protocol on the two-lane map
 
 
 def saved_then_closed(tmp_path, data_dir) -> StudyRun:

@@ -1,7 +1,7 @@
 """``bibr-tui export`` on a disk that fills up: one line, exit 1, and nothing of the export left.
 
 Every format runs on a real small filesystem (a tmpfs mounted for the test, as in
-tests/test_save_failures.py; skipped where the machine does not allow mounting): once too small
+tests/system/test_save_failures.py; skipped where the machine does not allow mounting): once too small
 for the export (the disk fills up half-way through it), once full before the export starts (the
 old parquet export left a 0-byte ``.partial`` then, npz and Minari a traceback, Minari a partial
 dataset). The manifest's own write failing after the tables were written is forced with a

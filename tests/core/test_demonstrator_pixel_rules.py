@@ -18,12 +18,12 @@ unplanned correction; in its goal cell it heads on until it lies inside.
 from __future__ import annotations
 
 import pytest
+from test_demonstrator_rules import CROSSING  # A right along row 2 from a dead end; B up column 2 across it
 
 from bibr_tui.learning.demonstrator import Intent, ScriptedDemonstrator
 from bibr_tui.world.motion import make_world
 from builders import OPEN
 from helpers import world
-from test_demonstrator_rules import CROSSING  # A right along row 2 from a dead end; B up column 2 across it
 
 # A's way: right along row 1 to column 4, then down to a (3,4) — from (1,4) "down" is the only
 # shortest step (2 cells; right would be 4). B holds at its start (1,7), off A's way.
@@ -124,7 +124,7 @@ def test_a_turn_is_due_a_whole_number_of_ticks_ahead():
 def test_a_block_waiting_against_a_wall_keeps_pushing_from_anywhere_in_line_with_its_cell(a_y):
     """A is flush against the dead end's left wall (x = 30), heading left; B, driven by "up", is at
     (66, 148). B covers row 2 from y = 88 on ((88 + 17) // 30 = 2), after (148 − 88) / 2 = 30 ticks,
-    within the window of A's first cell-step (ticks 0..30, tests/test_demonstrator_rules.py): A waits,
+    within the window of A's first cell-step (ticks 0..30, tests/core/test_demonstrator_rules.py): A waits,
     and waiting in (2,1) is pushing against a wall, the current heading first: "left".
     A's y = 60..72 is the whole band of row 2 (it covers row 2 only): in line, nothing to correct —
     the block keeps pushing left (due now), whatever its place in the band."""

@@ -42,8 +42,8 @@ SCALE = int(os.environ.get("BIBR_FUZZ_SCALE", "1"))
 RECORD_CASES = 150 * SCALE  # per base record
 PROTOCOL_CASES = 300 * SCALE  # per bundled protocol
 BATCH = 50
-DATA = Path(__file__).parent / "data"
-REPO = Path(__file__).parent.parent
+DATA = Path(__file__).parents[1] / "data"
+REPO = Path(__file__).parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,6 @@
 """Snapshot tests of the screens a participant sees (pytest-textual-snapshot).
 
-Update after an intended change with ``pytest tests/test_snapshots.py --snapshot-update`` and look
+Update after an intended change with ``pytest tests/app/test_snapshots.py --snapshot-update`` and look
 at the report before committing.
 """
 

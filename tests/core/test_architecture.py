@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 #: ``lint-imports`` through the interpreter that runs the tests (the script may not be on PATH)
 LINT_IMPORTS = [sys.executable, "-c",

@@ -14,7 +14,7 @@ from bibr_tui.world.episode import EpisodeRecorder, check_replay
 from bibr_tui.world.maps import MapError, parse_map, resolve_map
 from bibr_tui.world.motion import ACTIONS, PIXELS, MotionError, make_world, world_for_record
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 SYM = make_world(resolve_map("symmetric"), "pixels")
 
 

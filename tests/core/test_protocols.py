@@ -7,7 +7,7 @@ import pytest
 from bibr_tui.cli import main
 from bibr_tui.study.protocol import ProtocolError, bundled_protocol_paths, load_protocol, parse_protocol
 
-BAD = Path(__file__).parent / "data" / "bad_protocols"
+BAD = Path(__file__).parents[1] / "data" / "bad_protocols"
 
 EXPECTED = {
     "bad_assignment.toml": "2: assignment must be one of random, balanced, not 'alphabetical'",

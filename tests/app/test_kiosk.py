@@ -180,7 +180,7 @@ async def test_a_failed_save_in_the_kiosk_asks_for_the_researcher_shows_no_path_
         data_dir, tmp_path, monkeypatch, capfd):
     """A browser participant's failed save: "please call the researcher", no path, no home folder, no
     "Save elsewhere…"; the retries go on; the path and the error go to stderr, which bibr-tui serve passes
-    on to its console (tests/test_serve.py). A terminal's dialog is unchanged (tests/test_save_failures.py)."""
+    on to its console (tests/system/test_serve.py). A terminal's dialog is unchanged (tests/system/test_save_failures.py)."""
     import errno
 
     from bibr_tui.ui import app as app_module

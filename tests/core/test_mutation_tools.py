@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts" / "mutation"
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts" / "mutation"
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def test_every_equivalent_entry_gives_a_reason_and_its_mutation():
     table = tomllib.loads((SCRIPTS / "equivalent.toml").read_text(encoding="utf-8"))["equivalent"]
     assert table, "the list is not empty"
     for name, entry in table.items():
-        assert name.startswith(("bibr_tui.world.", "bibr_tui.learning.", "bibr_tui.study.")), name
+        assert name.startswith(("bibr_tui.world.", "bibr_tui.learning.", "bibr_tui.records.", "bibr_tui.study.")), name
         assert "__mutmut_" in name, name
         assert set(entry) == {"why", "mutation"}, name
         assert len(entry["why"]) > 10, name

@@ -2,10 +2,10 @@
 ``bibr-tui serve``. The first tab starts a session; the second types the same id and gets no session of
 its own (one participant, one condition): the data dir keeps one session, with its condition and seed,
 and the server's console tells the researcher which session the participant, asked to call them, has
-(the page itself says only that the id has a session: tests/test_reentry.py checks the kiosk's words).
+(the page itself says only that the id has a session: tests/app/test_reentry.py checks the kiosk's words).
 Before, the second tab started a second session with a new seed and a new condition draw.
 
-Skipped, with the reason, when Chromium or its driver is absent (as tests/test_browser.py).
+Skipped, with the reason, when Chromium or its driver is absent (as tests/system/test_browser.py).
 """
 
 from __future__ import annotations

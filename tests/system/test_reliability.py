@@ -23,7 +23,7 @@ from builders import session_files
 from helpers import make_app
 from ui_driver import settle
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 # 1. kill -9 -------------------------------------------------------------------------------------------

@@ -108,7 +108,7 @@ def test_loop_start_is_only_read_when_the_record_is_shorter_than_its_horizon():
     """A record that already has its horizon's ticks (4 of 4) is measured as recorded, whatever its
     loop_start says (nothing is to be repeated): R U D U -> 3 turns for agent 0; bumps t1 (agent 0) and
     t0 (agent 1); 4 steps each. Its loop_start is not used, so not checked either (an out-of-range one
-    is an error only when the cycle would be repeated: tests/test_metrics.py)."""
+    is an error only when the cycle would be repeated: tests/core/test_metrics.py)."""
     from bibr_tui.world.episode import Metrics, compute_metrics
 
     expected = Metrics(steps=(4, 4), turns=(3, 0), bumps=(1, 1), collisions=(0, 0))

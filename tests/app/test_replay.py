@@ -428,7 +428,7 @@ async def test_a_session_of_the_cells_model_replays_on_its_100_ms_tick(tmp_path)
 async def test_a_version_1_file_replays_its_rollout_on_the_schedule():
     """Version-1 records (the cells model at 100 ms) have t_ms 0 on every rollout tick: the rollout is
     shown on its schedule, k x 100 ms, and ends on its recorded positions and counts."""
-    rec, _ = load_session(str(Path(__file__).parent / "data" / "v1" / "sim-tiny-v1-3-001.json"))
+    rec, _ = load_session(str(Path(__file__).parents[1] / "data" / "v1" / "sim-tiny-v1-3-001.json"))
     ep, world = episode_of(rec, 1, 1, "rollout")
     assert rec["schema_version"] == 1 and world.motion.name == "cells" and {t.t_ms for t in ep.ticks} == {0.0}
     app = ReplayApp(rec, game=1, round=1, episode="rollout", manual_clock=True)

@@ -9,7 +9,7 @@ import pytest
 from bibr_tui import __version__
 from bibr_tui.cli import main
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def run(*args, cwd=None):

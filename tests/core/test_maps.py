@@ -6,7 +6,7 @@ import pytest
 
 from bibr_tui.world import maps
 
-BAD = Path(__file__).parent / "data" / "bad_maps"
+BAD = Path(__file__).parents[1] / "data" / "bad_maps"
 
 # Each malformed map and exactly the lines `bibr-tui maps check` must print for it.
 EXPECTED = {

@@ -123,7 +123,7 @@ async def test_a_too_small_terminal_holds_the_keys_too(data_dir):
 @pytest.mark.parametrize("cause", ["p", "stall"])
 async def test_a_key_during_the_countdown_is_logged_and_not_applied_when_it_ends(data_dir, monkeypatch, cause):
     """The real clock (the countdown of ``p`` and of a stall are the same). The stall is made as the
-    ticker makes one — it pauses itself and calls ``on_stall`` (tests/test_stalls.py blocks the loop
+    ticker makes one — it pauses itself and calls ``on_stall`` (tests/system/test_stalls.py blocks the loop
     for a real one)."""
     monkeypatch.setattr(game_module, "COUNTDOWN_STEP_S", 0.15)
     app = play_app(data_dir, "joint", manual_clock=False)

@@ -28,8 +28,8 @@ from bibr_tui.study.headless import NO_NOISE
 from bibr_tui.study.protocol import parse_protocol
 from bibr_tui.study.simulate import NoiseModel, simulate
 
-V1 = Path(__file__).parent / "data" / "v1"
-DOC = Path(__file__).parent.parent / "docs" / "export.md"
+V1 = Path(__file__).parents[1] / "data" / "v1"
+DOC = Path(__file__).parents[2] / "docs" / "export.md"
 
 SMALL = """
 name = "small"

@@ -25,7 +25,7 @@ from bibr_tui.learning.rollout import horizon_for
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import make_world
 
-V1 = Path(__file__).parent / "data" / "v1"
+V1 = Path(__file__).parents[1] / "data" / "v1"
 
 
 
