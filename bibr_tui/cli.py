@@ -369,8 +369,8 @@ def cmd_clean(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from bibr_tui import report
     from bibr_tui.records.store import find_leftovers, resolve_data_dir
-    from bibr_tui.study import report
 
     data_dirs = [resolve_data_dir(d) for d in (args.data_dir or [None])]
     for d in data_dirs:

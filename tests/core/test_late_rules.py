@@ -12,10 +12,10 @@ import pytest
 
 from bibr_tui.records.read import check_record
 from bibr_tui.records.store import SessionStore
+from bibr_tui.report import _paper_value
 from bibr_tui.study.game import ArbitraryPolicy, Game, GameSettings
 from bibr_tui.study.headless import NoiseError, NoiseModel, play_game, scripted_demonstration
 from bibr_tui.study.protocol import parse_protocol
-from bibr_tui.study.report import _paper_value
 from bibr_tui.study.simulate import simulate
 from bibr_tui.world.motion import make_world
 from builders import LANES, SMALL_PROTOCOL, world
@@ -175,7 +175,7 @@ def test_paper_rows_of_a_task_are_for_its_maps_in_the_data(tmp_path):
     our 2 BIBR games in it, and none for the plain asymmetric map (no data there)."""
     from test_report_paper import pixel_sessions, write
 
-    from bibr_tui.study import report
+    from bibr_tui import report
 
     sessions = pixel_sessions()
     for s in sessions:

@@ -244,8 +244,8 @@ def test_a_pixel_session_records_the_motion_validates_and_its_text_is_its_json(d
 def test_version_1_files_still_load_report_and_replay(data_dir, session_validator):
     import shutil
 
+    from bibr_tui import report
     from bibr_tui.records.store import SessionStore
-    from bibr_tui.study import report
     from bibr_tui.study.game import ResumeError
     from bibr_tui.study.run import StudyRun
     from bibr_tui.world.episode import Episode

@@ -300,15 +300,15 @@ def test_records_and_report_do_not_import_each_other():
     import ast
     import inspect
 
+    from bibr_tui import report
     from bibr_tui.records import read as sources
-    from bibr_tui.study import report
 
     def imported(mod):
         tree = ast.parse(inspect.getsource(mod))
         return {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module} | {
             a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
 
-    assert "bibr_tui.study.report" not in imported(records)
+    assert "bibr_tui.report" not in imported(records)
     assert "bibr_tui.records.store" not in imported(report)
     assert {m for m in imported(sources) if m.startswith("bibr_tui")} == {"bibr_tui.safe_io"}, \
         "sources imports nothing of the project but the bounded reads"

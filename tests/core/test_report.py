@@ -10,8 +10,8 @@ import time
 
 import pytest
 
+from bibr_tui import report
 from bibr_tui.cli import main
-from bibr_tui.study import report
 
 ROWS = ["#######", "#A...a#", "#B...b#", "#######"]  # 10 free cells
 

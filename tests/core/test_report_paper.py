@@ -11,8 +11,8 @@ import tracemalloc
 
 import pytest
 
+from bibr_tui import report
 from bibr_tui.cli import main
-from bibr_tui.study import report
 
 # 2 x 5 free cells. Pixel world: 30 px cells, an 18 px block, positions on the 2 px lattice.
 # A block fits x in 30..162 (30 + 18 <= x + 18 <= 180): 67 values, and y in 30..72: 22 values.
@@ -232,7 +232,7 @@ def test_table_1_from_the_papers_counts(data_dir):
 def test_paper_figures_ship_in_the_package_with_their_source():
     from importlib.resources import files
 
-    assert files("bibr_tui.study").joinpath("paper_figures.toml").is_file()
+    assert files("bibr_tui.report").joinpath("paper_figures.toml").is_file()
     figs = report.paper_figures()["figures"]
     ids = [f["id"] for f in figs]
     assert len(ids) == len(set(ids))

@@ -9,7 +9,7 @@ import pytest
 from rich.console import Console
 
 from bibr_tui.records.read import check_record
-from bibr_tui.study.report import _ours, motion_key, print_paper, session_motion
+from bibr_tui.report import _ours, motion_key, print_paper, session_motion
 
 _SESSION = {"schema_version": 2, "session_id": "s1", "participant_id": "p1", "simulated": False,
             "protocol": "factorial", "condition": "bibr", "finished_at": None}

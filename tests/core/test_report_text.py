@@ -36,8 +36,8 @@ import re
 import pytest
 import test_report
 
+from bibr_tui import report as study_report
 from bibr_tui.cli import main
-from bibr_tui.study import report as study_report
 
 hand_made = test_report.hand_made  # the fixture
 

@@ -1082,10 +1082,10 @@ def write_episode_csv(data_dirs: Path | Sequence[Path], out: TextIO, *,
 
 @lru_cache(maxsize=1)
 def paper_figures() -> dict[str, Any]:
-    """bibr_tui/study/paper_figures.toml: every number the paper publishes, with where it is printed."""
+    """bibr_tui/report/paper_figures.toml: every number the paper publishes, with where it is printed."""
     import tomllib
 
-    return tomllib.loads(files("bibr_tui.study").joinpath("paper_figures.toml").read_text(encoding="utf-8"))
+    return tomllib.loads(files("bibr_tui.report").joinpath("paper_figures.toml").read_text(encoding="utf-8"))
 
 
 #: metrics whose BIBR-vs-joint direction means nothing (counts of people, trials, positions)
