@@ -5,8 +5,10 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bibr_tui.world.blocks import keys_text
 from bibr_tui.world.dynamics import ACTIONS, step
 from bibr_tui.world.episode import EpisodeRecorder, check_replay, replay
+from bibr_tui.world.motion import make_world
 from builders import LANES, OPEN
 from helpers import world
 
@@ -115,8 +117,6 @@ def test_invariants_hold_for_any_map_and_any_actions(w, seq):
 # Two blocks in row 1 at x = 60 and x = 78 touch (18 px apart, no overlap); 2 px more and they overlap.
 
 import pytest  # noqa: E402
-
-from bibr_tui.world.motion import make_world  # noqa: E402
 
 CASES = {
     # name: {model: (positions, actions, expected positions, bumped, blocked)}
@@ -307,3 +307,15 @@ def test_a_pixel_block_is_done_only_inside_its_goal_cell_on_every_side():
     outside = [(148, 36), (164, 36), (156, 28), (156, 44)]
     assert all(w.done(0, p) for p in inside)
     assert not any(w.done(0, p) for p in outside)
+
+
+# --- the blocks' vocabulary (bibr_tui/world/blocks.py) -----------------------------------------------
+
+def test_the_keys_of_the_demonstrated_blocks_are_named_in_block_order_joined_by_and():
+    """blocks.keys_text's documented words: block 0 (left) "W A S D", block 1 (right) "the arrow keys"
+    (README: "Left block (blue): W A S D. Right block (yellow): arrow keys"); both: "W A S D and the
+    arrow keys", left first whatever order the agents come in."""
+    assert keys_text([0]) == "W A S D"
+    assert keys_text({1}) == "the arrow keys"
+    assert keys_text([0, 1]) == "W A S D and the arrow keys"
+    assert keys_text((1, 0)) == "W A S D and the arrow keys"

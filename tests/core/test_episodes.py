@@ -135,3 +135,51 @@ def test_a_record_is_made_for_the_world_it_is_asked_for():
     assert json.loads(ep.to_json_text(W))["success"] is True
     assert json.loads(ep.to_json_text(other))["success"] is False
     assert json.loads(ep.to_json_text(W))["success"] is True
+
+
+# --- what a finished episode holds, and its record built once (episode.EpisodeRecorder, Episode) ------
+
+def test_a_rollout_has_no_key_log_and_reads_back_as_the_same_episode():
+    """docs/data-format.md: `keys` is the raw key log of demonstrations; a rollout has none (None, not
+    an empty log), so a rollout read back from its record (which has no `keys`) equals the recorded one.
+    A demonstration with no key pressed has an empty log."""
+    import json
+
+    from bibr_tui.world.episode import Episode, EpisodeRecorder
+
+    rec = EpisodeRecorder(OPEN, "rollout")
+    rec.tick(("right", None), ("policy", "hold"), 0.0)
+    ep = rec.finish("failure", horizon=3, end_reason="horizon")
+    assert ep.keys is None
+    assert Episode.from_json(json.loads(ep.to_json_text(OPEN))) == ep
+    assert EpisodeRecorder(OPEN, "demonstration").finish("abandoned").keys == []
+
+
+def test_a_finished_episodes_record_and_text_are_built_once_and_reused():
+    """docs/data-format.md, Size: "each finished episode's JSON text is built once and reused" (a
+    session file is rewritten after every demonstration). Asked twice for the same world, an episode
+    gives the very same record and text objects; asked for another world, a new record."""
+    from bibr_tui.world.episode import EpisodeRecorder
+
+    rec = EpisodeRecorder(OPEN, "rollout")
+    rec.tick(("right", None), ("policy", "hold"), 0.0)
+    ep = rec.finish("failure", horizon=3, end_reason="horizon")
+    d = ep.to_json(OPEN)
+    assert ep.to_json(OPEN) is d
+    text = ep.to_json_text(OPEN)
+    assert ep.to_json_text(OPEN) is text
+    other = make_world(OPEN, "cells")  # the same map, but another World object than OPEN itself
+    assert ep.to_json(other) is not d and ep.to_json(other) == d
+
+
+def test_an_episode_record_is_compact_utf8_json_text():
+    """docs/data-format.md: the file is UTF-8 JSON; the episode's text is compact (no spaces after
+    ',' and ':') and keeps non-ASCII characters as they are (an extra field "note": "Zürich"), written
+    out literally."""
+    from bibr_tui.world.episode import EpisodeRecorder
+
+    ep = EpisodeRecorder(OPEN, "demonstration").finish("abandoned", extra={"note": "Zürich"})
+    assert ep.to_json_text(OPEN) == (
+        '{"kind":"demonstration","status":"abandoned","start_positions":[[1,1],[1,5]],"ticks":[],'
+        '"final_positions":[[1,1],[1,5]],"metrics":{"steps":[0,0],"turns":[0,0],"bumps":[0,0],'
+        '"collisions":[0,0]},"keys":[],"note":"Zürich"}')
