@@ -1,6 +1,7 @@
-"""Rules of the pixel-world demonstrator's execution (PixelDemonstrator, issue #7): turns in the turning
-window, corrections after early and late turns, the goal cell, and what it does when there is no way
-home — on hand-made maps whose answers are worked out by hand below.
+"""The pixel world's scripted demonstrator (PixelDemonstrator, issue #7): its execution — turns in the
+turning window, corrections after early and late turns, the goal cell, and what it does when there is no
+way home — and the BIBR look-ahead (``_space_time_step``), on hand-made maps whose answers are worked out
+by hand below.
 
 Geometry (bibr_tui/world/motion.py, docs/model.md): cells of 30 px, blocks of 18 px, 2 px a tick, a
 block's position is its top-left corner on the 2-px lattice. A block at ``x`` covers columns ``x // 30``
@@ -8,22 +9,40 @@ to ``(x + 17) // 30``; its cell is the one holding its centre, column ``(x + 9) 
 one-cell corridor of column ``c`` iff ``30c <= x <= 30c + 12``: the turning window of 7 positions,
 whose middle is ``30c + 6``. The same holds for ``y`` and rows.
 
-The rules (docstrings of PixelDemonstrator and of the module, docs/model.md "The scripted
+The rules of execution (docstrings of PixelDemonstrator and of the module, docs/model.md "The scripted
 demonstrator"): a turn is due when the block is centred in its cell, and is still made at once from
 any position of the window; out of the window (pushed into the corner's wall by an early turn, or
 past the opening after a late one) the block is steered back towards the middle of its cell, as an
 unplanned correction; in its goal cell it heads on until it lies inside.
+
+The rules of the look-ahead (docstring of ``_space_time_step``): the other block's policy is rolled
+forward while the demonstrated block stays where it is; the demonstrated block plans cell by cell in
+time around the cells the other block covers *around* each cell-step T — any tick from 15·(T − 1) to
+15·(T + 1) (15 ticks a cell: 30 px at 2 px a tick); waiting is pushing against a wall of the current
+cell (the current heading first); beyond the look-ahead of 10 cells the other block is taken to stay
+where the prediction leaves it.
 """
 
 from __future__ import annotations
 
 import pytest
-from test_demonstrator_rules import CROSSING  # A right along row 2 from a dead end; B up column 2 across it
 
 from bibr_tui.learning.demonstrator import Intent, ScriptedDemonstrator
 from bibr_tui.world.motion import make_world
 from builders import OPEN
 from helpers import world
+
+# A starts in a dead end (2,1); its only way is right along row 2, across column 2, to a (2,5).
+# B comes up column 2 from its start (5,2) to its goal b (1,2), crossing A's way at (2,2).
+CROSSING = world(
+    "#######",
+    "##b####",
+    "#A...a#",
+    "##.####",
+    "##.####",
+    "##B####",
+    "#######",
+)
 
 # A's way: right along row 1 to column 4, then down to a (3,4) — from (1,4) "down" is the only
 # shortest step (2 cells; right would be 4). B holds at its start (1,7), off A's way.
@@ -124,7 +143,7 @@ def test_a_turn_is_due_a_whole_number_of_ticks_ahead():
 def test_a_block_waiting_against_a_wall_keeps_pushing_from_anywhere_in_line_with_its_cell(a_y):
     """A is flush against the dead end's left wall (x = 30), heading left; B, driven by "up", is at
     (66, 148). B covers row 2 from y = 88 on ((88 + 17) // 30 = 2), after (148 − 88) / 2 = 30 ticks,
-    within the window of A's first cell-step (ticks 0..30, tests/core/test_demonstrator_rules.py): A waits,
+    within the window of A's first cell-step (ticks 0..30, the look-ahead's tests below): A waits,
     and waiting in (2,1) is pushing against a wall, the current heading first: "left".
     A's y = 60..72 is the whole band of row 2 (it covers row 2 only): in line, nothing to correct —
     the block keeps pushing left (due now), whatever its place in the band."""
@@ -238,3 +257,58 @@ def test_with_no_way_round_the_other_block_s_predicted_path_the_block_heads_the_
     demo = ScriptedDemonstrator(w, [0], (None, left), seed=0)
     positions = (w.starts[0], (90, 96))
     assert demo.headings(positions, (heading, "left")) == (heading, None)
+
+
+# --- the BIBR look-ahead (PixelDemonstrator._space_time_step) -------------------------------------------
+
+@pytest.mark.parametrize("b_y, expected", [(148, "left"), (150, "right")])
+def test_a_pixel_bibr_demonstrator_waits_while_the_other_block_enters_its_next_cell_within_two_cell_times(
+        b_y, expected):
+    """A is flush against the dead end's left wall at (30, 66), heading left (pushing: waiting).
+    B, driven by "up", is at x = 2·30 + 6 = 66 and ``b_y``.
+
+    B first covers row 2 when (y + 17) // 30 = 2, i.e. y <= 89: y = 88.
+    - b_y = 148: y = 88 after (148 − 88) / 2 = 30 ticks. A's step into (2,2) is cell-step T = 1,
+      whose window is ticks 0..30: tick 30 is in it, so (2,2) is taken; A waits, and waiting in
+      (2,1) is pushing against a wall, the current heading "left" first: "left". (B covers (2,2) up
+      to y = 44, tick 52, in the windows of T = 1..4; at y = 42 it is home, in row 1 only.)
+    - b_y = 150: y = 88 after 31 ticks, outside the window 0..30; at T = 2 (ticks 15..45) A has
+      moved on to (2,3), which B never enters: A goes "right" now.
+    """
+    w = make_world(CROSSING, "pixels")
+    up = lambda pos: "up"  # noqa: E731
+    demo = ScriptedDemonstrator(w, [0], (None, up), seed=0)
+    assert demo.headings(((30, 66), (66, b_y)), ("left", "up")) == (expected, None)
+
+
+# A ring corridor of 28 cells. A (1,1) to a (4,10): 12 cells clockwise (right along row 1, down
+# column 10), 16 anticlockwise (down column 1, right along row 6, up column 10).
+RING = world(
+    "############",
+    "#A.........#",
+    "#.########.#",
+    "#.########B#",
+    "#.########a#",
+    "#.########.#",
+    "#....b.....#",
+    "############",
+)
+
+
+@pytest.mark.parametrize("b_cell, b_push, expected", [((3, 10), "right", "down"), ((6, 4), "down", "right")])
+def test_beyond_the_look_ahead_the_other_block_stays_where_the_prediction_leaves_it(b_cell, b_push, expected):
+    """B, centred in ``b_cell``, pushes against the outer wall for good (its policy: ``b_push``), so
+    the prediction leaves it there. A, at rest at its start, cannot reach a within the look-ahead of
+    10 cells (12 and 16 away), so the plan is: the best cell reached after 10 cell-steps plus its
+    grid distance to a around where B is left.
+
+    - B at (3,10), 11 cells clockwise (1,1) -> (1,10) is 9, then (2,10), (3,10): it blocks the short
+      way for good. Clockwise A gets 10 cells far, to (2,10), then (around B) back the whole ring:
+      far worse than anticlockwise: 10 cells to (6,6) ((6,1) is 5), then 6 more = 16. First step: "down".
+      (Were B ignored beyond the look-ahead: (2,10) + 2 = 12 < 16, and "right".)
+    - B at (6,4) on the long way instead: the short way is free, 10 + 2 = 12: "right".
+    """
+    w = make_world(RING, "pixels")
+    push = lambda pos: b_push  # noqa: E731
+    demo = ScriptedDemonstrator(w, [0], (None, push), seed=0)
+    assert demo.headings((w.starts[0], w.position_in(b_cell)), (None, b_push)) == (expected, None)
