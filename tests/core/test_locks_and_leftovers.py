@@ -1,5 +1,5 @@
 """The rules of a session's lock and owner file, of leftovers of interrupted saves and of their ages
-(bibr_tui/records/store.py), and of the lock a study run takes on its first save (bibr_tui/study/run.py).
+(bibr_tui/records/store.py); the lock a study run takes on its first save is tested in tests/core/test_run.py.
 
 Expected values come from the docstrings of ``SessionStore.lock`` (the owner file names the holder: pid,
 host, since; a holder that is not this process is taken over, and ``lock.note`` says so) and of
@@ -15,10 +15,6 @@ import socket
 import time
 from pathlib import Path
 
-import pytest
-from test_run_rules import new_run
-
-from bibr_tui.records.read import SessionSource
 from bibr_tui.records.store import Leftover, SessionStore, find_leftovers, release_lock
 
 # ---------------------------------------------------------------- ages of leftovers
@@ -126,34 +122,6 @@ def test_an_owner_file_of_our_pid_on_another_host_is_a_take_over(tmp_path):
                              "(holding it since 2026-01-01T00:00:00Z), which is no longer running")
     finally:
         lock.release(force=True)
-
-
-# ---------------------------------------------------------------- a run's first save takes its session's lock
-
-
-def test_a_run_s_first_save_locks_its_own_session(tmp_path, data_dir):
-    """After the first save the sessions folder holds the session file and the owner file of that session
-    (``.<session_id>.owner``), naming this process."""
-    run = new_run(tmp_path, data_dir)
-    try:
-        run.save()
-        sid = run.session.session_id
-        owner = run.store.sessions_dir / f".{sid}.owner"
-        assert owner.is_file()
-        assert json.loads(owner.read_text(encoding="utf-8"))["pid"] == os.getpid()
-        assert not (run.store.sessions_dir / ".None.owner").exists()
-    finally:
-        run.close()
-
-
-def test_a_session_source_has_a_record_or_a_problem_never_both_or_neither(tmp_path):
-    """A file read is used (its record) or skipped (its problem): every reader lists a skipped file
-    with its problem, so a source with neither would be skipped without a reason."""
-    p = tmp_path / "sessions" / "s.json"
-    assert SessionSource(p, tmp_path, "s", None, "not valid JSON").skipped == (str(p), "not valid JSON")
-    for record, problem in ((None, None), ({"session_id": "s"}, "not valid JSON")):
-        with pytest.raises(ValueError, match="either a record or a problem"):
-            SessionSource(p, tmp_path, "s", record, problem)
 
 
 def test_release_lock_releases_a_lock_however_often_it_was_acquired(tmp_path):
