@@ -8,12 +8,12 @@ import pytest
 
 from bibr_tui.learning.rollout import rollout
 from bibr_tui.records.store import Session, SessionStore
-from bibr_tui.study.game import GAME_STATUSES, Game, GameSettings, ResumeError, demonstrated_agents
+from bibr_tui.study.game import GAME_STATUSES, ArbitraryPolicy, Game, GameSettings, ResumeError, demonstrated_agents
 from bibr_tui.study.headless import play_game, scripted_demonstration
 from bibr_tui.world.episode import Episode, check_replay
 from bibr_tui.world.maps import parse_map, resolve_map
 from bibr_tui.world.motion import make_world
-from builders import LANES, demonstrate
+from builders import LANES, demonstrate, world
 
 
 def test_bibr_demonstrates_the_left_agent_first_then_alternates():
@@ -324,3 +324,92 @@ def test_the_number_of_trees_is_the_game_s_setting():
     demonstrate(g)
     g.learn()
     assert [len(p.forest.estimators_) for p in g.policies] == [3, 3]
+
+
+def test_arbitrary_policies_of_different_seeds_differ():
+    """θ₀ is "drawn from a seed": two seeds give two policies, so over 50 joint states seeds 1 and 2
+    disagree somewhere (a policy that ignored its seed would agree everywhere)."""
+    states = [((x, 0), (0, y)) for x in range(5) for y in range(10)]
+    a, b = ArbitraryPolicy(1), ArbitraryPolicy(2)
+    assert any(a(s) != b(s) for s in states)
+    assert ArbitraryPolicy(1).seed == 1
+
+
+# --- game.py / headless.py: a game on the two-lane map --------------------------------------------
+
+def test_a_bibr_game_teaching_the_right_block_first_resumes():
+    """bibr_first="right": round 1 demonstrates block 1 (§IV-B "i <- 1" left open; game.py BIBR_FIRST).
+    The record names that demonstrator, and Game.from_record accepts it (checking against the
+    left-first order, block 0, would refuse round 1)."""
+    w = make_world(LANES, "cells")
+    st = GameSettings(demos_per_round=1, max_rounds=1, stop_on_success=False, bibr_first="right")
+    g = play_game(Game(w, "bibr", label="r", seed=5, index=1, settings=st), seed=5, tick_ms=100.0)
+    rec = g.to_json()
+    assert [r["demonstrated_agents"] for r in rec["rounds"]] == [[1]]
+    back = Game.from_record(w, rec, seed=5, index=1, settings=st)
+    assert [r.demonstrated_agents for r in back.rounds] == [(1,)]
+
+
+def test_an_unfinished_demonstration_cannot_be_complete_exact_message():
+    """The researcher-facing text of the refusal, pinned exactly."""
+    w = make_world(LANES, "cells")
+    g = Game(w, "bibr", label="x", seed=1, index=1,
+             settings=GameSettings(demos_per_round=1, max_rounds=2, stop_on_success=False))
+    live = g.new_demonstration()
+    live.press("d", 0.0)
+    live.tick(100.0)  # one tick: block 0 is 1 cell of 4 along its lane, not home
+    with pytest.raises(ValueError) as e:
+        live.finish("complete")
+    assert str(e.value) == "a demonstration is complete only when its demonstrated agents are done"
+
+
+def test_play_game_records_demonstrations_at_its_tick():
+    """play_game(tick_ms=100): the default scripted demonstrations tick at 100 ms: ticks at 100, 200,
+    300, 400 ms (lanes, cells: 4 cells to go) and extra tick_ms 100 (not the 20 ms default)."""
+    w = make_world(LANES, "cells")
+    g = Game(w, "joint", label="x", seed=1, index=1, settings=GameSettings(demos_per_round=1, max_rounds=1))
+    play_game(g, seed=3, tick_ms=100.0)
+    ep = g.rounds[0].demonstrations[0]
+    assert ep.extra == {"tick_ms": 100.0, "late_ticks": 0}
+    assert [t.t_ms for t in ep.ticks] == [100.0, 200.0, 300.0, 400.0]
+
+
+def test_play_game_gives_each_demonstration_its_own_seed_and_returns_an_abandoned_game():
+    """Three time-outs in a row give the game up (MAX_CONSECUTIVE_TIMEOUTS = 3): play_game still
+    returns the game; the three demonstrations got three different seeds (one seed per demonstration,
+    so a retried demonstration is not a copy of the last)."""
+    w = make_world(LANES, "cells")
+    g = Game(w, "bibr", label="x", seed=1, index=1, settings=GameSettings(demos_per_round=5, max_rounds=2))
+    seeds = []
+
+    def demonstrate(game, seed):
+        seeds.append(seed)
+        live = game.new_demonstration()
+        live.press("d", 0.0)
+        live.tick(100.0)
+        return live.finish("timed_out")
+
+    assert play_game(g, seed=1, demonstrate=demonstrate) is g
+    assert g.status == "abandoned"
+    assert len(seeds) == 3 and len(set(seeds)) == 3
+
+
+def test_a_demonstrator_with_no_way_home_starts_the_clock_and_times_out():
+    """headless docstring: "the first key starts the clock at 0 ... If no best response exists (the
+    other agent's policy blocks the way for good), the participant keeps its heading until the time
+    limit and the demonstration is timed_out".  Map (cells):
+
+        #######
+        #A...a#      A (agent 0, demonstrated in BIBR round 1) must go right along row 1
+        ##B#b##      B's policy is made "up": it steps into row 1 at column 2 and stays there
+
+    so A has no way to a.  0.3 s at 100 ms -> ticks at 100, 200, 300 ms, timed_out; one key, at 0 ms
+    (the clock must start even though no turn is wanted: the code presses "up", WASD "w")."""
+    m = world("#######", "#A...a#", "##B#b##", "#######", name="blocked")
+    g = Game(make_world(m, "cells"), "bibr", label="x", seed=1, index=1,
+             settings=GameSettings(demos_per_round=1, max_rounds=2, stop_on_success=False))
+    g.policies[1] = lambda pos: "up"
+    ep = scripted_demonstration(g, seed=0, tick_ms=100.0, time_limit_s=0.3)
+    assert ep.status == "timed_out"
+    assert [t.t_ms for t in ep.ticks] == [100.0, 200.0, 300.0]
+    assert ep.keys == [{"t_ms": 0.0, "key": "w", "outcome": "applied"}]

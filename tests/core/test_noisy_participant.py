@@ -18,7 +18,12 @@ import pytest
 from bibr_tui.learning.demonstrator import Intent, NoBestResponse
 from bibr_tui.study import headless
 from bibr_tui.study.game import Game, GameSettings
-from bibr_tui.study.headless import NO_NOISE, NoiseModel, noisy_demonstration
+from bibr_tui.study.headless import (
+    NO_NOISE,
+    NoiseError,
+    NoiseModel,
+    noisy_demonstration,
+)
 from bibr_tui.world.motion import make_world
 from builders import OPEN
 
@@ -314,3 +319,21 @@ def test_the_later_press_waits_the_bimanual_delay(monkeypatch):
                        bimanual_delay_ms=100.0, mirror_intrusion=0.0)
     ep = noisy_demonstration(joint_game(), 1, noise, tick_ms=TICK, time_limit_s=0.7)
     assert keys(ep) == [(0.0, "d"), (0.0, "left"), (250.0, "up"), (550.0, "s")]
+
+
+NOISE_MSG = "noise: times >= 0 ms, 0 <= wrong_turn <= 1, 0 <= mirror_intrusion <= 1"
+
+
+@pytest.mark.parametrize("kw", [{"wrong_turn": 1.5}, {"wrong_turn": -0.1}, {"mirror_intrusion": 1.01},
+                                {"reaction_ms": -1.0}])
+def test_noise_out_of_range_refused_with_its_message(kw):
+    """wrong_turn is a probability: 1.5 > 1 is refused, with the documented text."""
+    with pytest.raises(NoiseError) as e:
+        NoiseModel(**kw)
+    assert str(e.value) == NOISE_MSG
+
+
+def test_noise_probability_bounds_accepted():
+    """0 and 1 are probabilities: accepted."""
+    NoiseModel(wrong_turn=1.0, mirror_intrusion=0.0)
+    NoiseModel(wrong_turn=0.0, mirror_intrusion=1.0)

@@ -1,5 +1,5 @@
 """The simulated participant, second version (bibr_tui/study/participant.py, docs/simulation.md): each
-component worked by hand on a scripted stand-in for the demonstrator (as tests/core/test_study_rules.py does
+component worked by hand on a scripted stand-in for the demonstrator (as tests/core/test_noisy_participant.py does
 for the first version). A key decided at tick ``k`` is logged at ``(k - 0.5) × tick`` (half a tick before
 the tick it acts on); the first keys of a demonstration at 0 ms."""
 

@@ -12,6 +12,7 @@ import pytest
 
 from bibr_tui import report
 from bibr_tui.cli import main
+from bibr_tui.report import motion_key, session_motion
 
 ROWS = ["#######", "#A...a#", "#B...b#", "#######"]  # 10 free cells
 
@@ -402,3 +403,22 @@ def test_report_builder_defaults_to_the_pixel_world_without_simulated_sessions()
     report says so."""
     inc = report.ReportBuilder().result().to_json()["included"]
     assert inc == {"within_sessions": 0, "between_sessions": 0, "simulated_included": False, "motion": "pixels"}
+
+
+# --- the motion model a session was recorded in ------------------------------------------------------------
+
+def test_version_1_session_is_the_cells_model_with_its_constants():
+    """docs/data-format.md: version-1 files "are the cells model ... they have no motion keys"; the cells
+    model's constants are cell_px 1 and block_px 1 (``settings``: cell_px 30 | 1, block_px 18 | 1)."""
+    m = session_motion({"schema_version": 1, "settings": {"stop_on_success": True}})
+    assert m["motion"] == "cells"
+    assert m["cell_px"] == 1
+    assert m["block_px"] == 1
+    assert session_motion({"schema_version": 1}) == m
+
+
+def test_motion_key_without_a_motion_name_is_the_cells_model():
+    """docs/data-format.md: a recorded motion model with no ``motion`` key is a version-1 one, i.e. the
+    cells model: its key is the cells key ("cells",) whatever constants come with it."""
+    assert motion_key({}) == ("cells",)
+    assert motion_key({"cell_px": 1, "block_px": 1}) == motion_key({"motion": "cells"}) == ("cells",)

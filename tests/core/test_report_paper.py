@@ -10,9 +10,11 @@ import math
 import tracemalloc
 
 import pytest
+from rich.console import Console
 
 from bibr_tui import report
 from bibr_tui.cli import main
+from bibr_tui.report import _ours, _paper_value, print_paper
 
 # 2 x 5 free cells. Pixel world: 30 px cells, an 18 px block, positions on the 2 px lattice.
 # A block fits x in 30..162 (30 + 18 <= x + 18 <= 180): 67 values, and y in 30..72: 22 values.
@@ -390,3 +392,73 @@ def test_memory_does_not_grow_with_the_number_of_sessions(tmp_path):
     csv_many = _peak(lambda: report.write_episode_csv(tmp_path / "many", Sink()))
     assert Sink.chars > 0 and csv_many < 1.3 * few, (few, csv_many)
     assert report.build_from_dir(tmp_path / "many").to_json()["factorial"]["tinypx"]["joint"]["subjects"] == 8
+
+
+# --- the paper table's cells, footnotes and metrics (report --paper) ----------------------------------
+
+@pytest.mark.parametrize("metric", ["participants.bogus", "positions.bogus"])
+def test_unknown_participants_metric_is_named(metric):
+    """A metric of paper_figures.toml that the report does not know is an error naming the file and the
+    metric (as for every other family of metrics), so the one who mistyped it can find it."""
+    with pytest.raises(KeyError) as e:
+        _ours({"participants": {}}, metric, None)
+    assert "paper_figures.toml" in str(e.value)
+    assert repr(metric) in str(e.value)
+
+
+def _paper_row(paper):
+    return {"id": "F9", "where": "Fig. 9", "quantity": "steps", "map": None, "unit": "steps", "claim": None,
+            "paper": paper, "ours": {"bibr": {"value": None}, "joint": {"value": None}}, "agrees": "–", "p": None}
+
+
+def test_print_paper_footnotes_a_conflict_of_either_side():
+    """``--paper`` marks a paper value the paper contradicts with " ‡" and footnotes it:
+    "‡ ID (SIDE): the paper also prints VALUE — WHERE". Row F9: the joint side (12.0) is also printed as
+    13.5 in Table II, the BIBR side (10.0) as 11.0 in the text: one footnote for each side."""
+    paper = {"bibr": {"value": 10.0, "conflicts": [{"value": 11.0, "where": "§V text"}]},
+             "joint": {"value": 12.0, "conflicts": [{"value": 13.5, "where": "Table II"}]}}
+    console = Console(record=True, width=200, highlight=False)
+    print_paper({"paper": [_paper_row(paper)]}, console)
+    out = console.export_text()
+    assert "‡ F9 (bibr): the paper also prints 11.0 — §V text" in out
+    assert "‡ F9 (joint): the paper also prints 13.5 — Table II" in out
+
+
+def test_paper_value_ours_without_value_says_no_data_with_n():
+    """Our side with no value but n=3 reads "no data (n=3)"; with n=0 or none, "no data"."""
+    assert _paper_value({"value": None, "n": 3}, "%", ours=True) == "no data (n=3)"
+    assert _paper_value({"value": None, "n": 0}, "%", ours=True) == "no data"
+    assert _paper_value({"value": None}, "%", ours=True) == "no data"
+
+
+def test_paper_value_paper_side_without_value_gives_its_claim():
+    """The paper's side with no number shows its claim; without a claim, "not given"."""
+    assert _paper_value({"value": None, "claim": "fewer steps", "n": 12}, "%") == "fewer steps (n=12)"
+    assert _paper_value({"value": None}, "%") == "not given"
+
+
+@pytest.mark.parametrize("unit", ["subjects", "participants", "demonstrations", "rollouts", "positions"])
+def test_paper_value_counts_carry_no_n(unit):
+    """A count (1,474 positions) is its own n: "1,474", no " (n=...)" after it."""
+    assert _paper_value({"value": 1474, "n": 5}, unit) == "1,474"
+
+
+def test_paper_value_measure_carries_n():
+    """A measure: two decimals, " %" for percent, then " (n=5)": 12.5 % of 5 -> "12.50 % (n=5)"."""
+    assert _paper_value({"value": 12.5, "n": 5}, "%") == "12.50 % (n=5)"
+
+
+# --- report.py: the paper table's maps of a task -------------------------------------------------
+
+def test_paper_rows_of_a_task_are_for_its_maps_in_the_data(tmp_path):
+    """paper_figures.toml [tasks]: asymmetric = ["asymmetric", "asymmetric-large"]. Data on
+    asymmetric-large only: the asymmetric figures (Fig. 4 steps) get a row for asymmetric-large, with
+    our 2 BIBR games in it, and none for the plain asymmetric map (no data there)."""
+    sessions = pixel_sessions()
+    for s in sessions:
+        s["games"][0]["map"] = "asymmetric-large"
+    write(tmp_path, sessions)
+    rep = report.build_from_dir(tmp_path).to_json()
+    steps = [r for r in rep["paper"] if r["id"].startswith("fig4.steps.asym")]
+    assert [r["map"] for r in steps] == ["asymmetric-large"]
+    assert steps[0]["ours"]["bibr"]["n"] == 2

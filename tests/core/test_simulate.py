@@ -6,9 +6,11 @@ import pytest
 
 from bibr_tui.cli import main
 from bibr_tui.records.store import SessionStore
+from bibr_tui.study.game import Game, GameSettings
 from bibr_tui.study.headless import NO_NOISE, geometric
-from bibr_tui.study.protocol import load_protocol
+from bibr_tui.study.protocol import load_protocol, parse_protocol
 from bibr_tui.study.simulate import NoiseModel, simulate
+from bibr_tui.world.motion import make_world
 from builders import SMALL_PROTOCOL
 
 
@@ -58,13 +60,11 @@ def test_simulated_sessions_are_never_overwritten(tmp_path):
 
 
 def test_the_noise_makes_joint_demonstrations_noisier_than_none(tmp_path):
-    from bibr_tui.study.game import Game
     from bibr_tui.study.simulate import noisy_demonstration
     from bibr_tui.world.maps import resolve_map
-    from bibr_tui.world.motion import make_world
 
-    # the pilot map needs no coordination: a noiseless joint demonstration never has to wait (bump)
-    w = make_world(resolve_map("pilot"), "pixels")
+    # the pilot-spiral map needs no coordination: a noiseless joint demonstration never has to wait (bump)
+    w = make_world(resolve_map("pilot-spiral"), "pixels")
     quiet = [noisy_demonstration(Game(w, "joint", label="a", seed=0, index=1), k,
                                  NO_NOISE) for k in range(5)]
     noisy = [noisy_demonstration(Game(w, "joint", label="a", seed=0, index=1), k,
@@ -97,9 +97,7 @@ def test_cli_simulate_then_report(tmp_path, capsys):
 def test_two_hands_pay_for_different_presses_not_for_mirror_images():
     """Bimanual coordination (docs/simulation.md): mirror-symmetric presses are grouped at no cost,
     different ones interfere."""
-    from bibr_tui.study.game import Game
     from bibr_tui.study.headless import noisy_demonstration
-    from bibr_tui.world.motion import make_world
 
     only_hands = NoiseModel(timing_sd_ms=0, reaction_ms=250, wrong_turn=0, bimanual_delay_ms=300,
                             mirror_intrusion=0)
@@ -124,15 +122,12 @@ def test_two_hands_pay_for_different_presses_not_for_mirror_images():
 def test_with_no_noise_joint_and_one_handed_demonstrations_take_the_same_path():
     """The joint and the BIBR demonstrator plan the same way: on the pilot mazes (no coordination) each
     block's noiseless demonstration has the same steps and turns either way."""
-    from bibr_tui.study.game import Game
     from bibr_tui.study.headless import noisy_demonstration
     from bibr_tui.world.maps import resolve_map
-    from bibr_tui.world.motion import make_world
 
-    w = make_world(resolve_map("pilot"), "pixels")
+    w = make_world(resolve_map("pilot-spiral"), "pixels")
     joint = noisy_demonstration(Game(w, "joint", label="p", seed=0, index=1), 3, NO_NOISE)
     left = noisy_demonstration(Game(w, "bibr", label="p", seed=0, index=1), 3, NO_NOISE)
-    from bibr_tui.study.game import GameSettings
 
     right = noisy_demonstration(Game(w, "bibr", label="p", seed=0, index=1, settings=GameSettings(bibr_first="right")),
                                 3, NO_NOISE)
@@ -154,3 +149,22 @@ def test_simulate_noise_none_is_the_scripted_optimum(tmp_path):
                     assert e["status"] == "complete"
                     if not g["practice"]:  # the pilot's mazes need no waiting (the practice doorway does)
                         assert e["metrics"]["bumps"] == [0, 0]
+
+
+# --- nothing to simulate ------------------------------------------------------------------------
+
+def test_simulate_clashes_only_with_the_sessions_it_would_write(tmp_path):
+    """Simulating 0 participants with seed 5 writes nothing, so an existing sim-small-5-001.json is no
+    clash: the result is [] (a check one participant too far would refuse)."""
+    store = SessionStore(tmp_path)
+    store.ensure()
+    store.path_for("sim-small-5-001").write_text("{}")
+    proto = parse_protocol(SMALL_PROTOCOL, "<protocol>")
+    assert simulate(proto, store, participants=0, seed=5, noise=NoiseModel()) == []
+
+
+def test_simulate_with_two_jobs_and_nothing_to_do_returns_nothing(tmp_path):
+    """jobs=2 takes the process-pool path (spawn context); with 0 participants no process is started
+    and the result is []."""
+    proto = parse_protocol(SMALL_PROTOCOL, "<protocol>")
+    assert simulate(proto, SessionStore(tmp_path), participants=0, seed=5, noise=NoiseModel(), jobs=2) == []
