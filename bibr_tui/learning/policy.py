@@ -1,8 +1,10 @@
 """Per-agent Random Forest policies (paper §V-B: "a Random Forest Classifier,
 composed of 10 trees and splitting nodes on the state").
 
-Features are the joint state ``[row0, col0, row1, col1]``; the label is that
-agent's action. A rollout or a best-response search asks the policy for one
+Features are the joint state ``[row0, col0, row1, col1]`` (``features = "joint"``,
+the default), or the agent's own position ``[row_i, col_i]`` (``features = "own"``,
+the paper's "splitting nodes on the state (x ∈ ℝ²)" read as one block's place);
+the label is that agent's action. A rollout or a best-response search asks the policy for one
 state at a time, and scikit-learn's ``predict`` costs about 0.6 ms per call
 (input validation and thread dispatch), while a batched ``predict`` over every
 joint state costs tens of milliseconds per agent on the bundled maps. So
@@ -30,17 +32,31 @@ if TYPE_CHECKING:
     from sklearn.ensemble import RandomForestClassifier
 
 ACTION_INDEX = {a: k for k, a in enumerate(ACTIONS)}
+#: what a forest splits on (module docstring)
+FEATURES = ("joint", "own")
 
 
-def features(positions: Positions) -> list[int]:
+def features(positions: Positions, own: int | None = None) -> list[int]:
+    """A training row: the joint state, or (``own`` = the agent) that agent's position only."""
+    if own is not None:
+        return [positions[own][0], positions[own][1]]
     return [positions[0][0], positions[0][1], positions[1][0], positions[1][1]]
 
 
-class ForestPolicy:
-    """Exact, cached evaluation of a fitted ``RandomForestClassifier``."""
+def own_agent(feature_set: str, agent: int) -> int | None:
+    """The ``own`` argument of :func:`features` for ``agent`` under ``feature_set`` (:data:`FEATURES`)."""
+    if feature_set not in FEATURES:
+        raise ValueError(f"unknown features {feature_set!r} (known: {', '.join(FEATURES)})")
+    return agent if feature_set == "own" else None
 
-    def __init__(self, forest: "RandomForestClassifier"):
+
+class ForestPolicy:
+    """Exact, cached evaluation of a fitted ``RandomForestClassifier``; ``own``: it was fitted on
+    that agent's position only (it is still asked with the joint state)."""
+
+    def __init__(self, forest: "RandomForestClassifier", own: int | None = None):
         self.forest = forest
+        self.own = own
         self.classes: list[str] = [ACTIONS[int(c)] for c in forest.classes_]
         self._n_trees = len(forest.estimators_)
         self._trees = []
@@ -59,8 +75,11 @@ class ForestPolicy:
         hit = self._cache.get(positions)
         if hit is not None:
             return hit
-        (r0, c0), (r1, c1) = positions
-        x = (r0, c0, r1, c1)
+        if self.own is not None:
+            x: tuple[int, ...] = positions[self.own]
+        else:
+            (r0, c0), (r1, c1) = positions
+            x = (r0, c0, r1, c1)
         acc: list[float] | None = None
         for left, right, feat, thr, value in self._trees:
             node = 0
@@ -88,8 +107,9 @@ class ForestPolicy:
 
 
 def fit_policy(X: Sequence[Sequence[int]], y: Sequence[str], *, random_state: int,
-               n_estimators: int = 10) -> ForestPolicy:
-    """Fit one agent's forest on state rows ``X`` and action labels ``y``."""
+               n_estimators: int = 10, own: int | None = None) -> ForestPolicy:
+    """Fit one agent's forest on state rows ``X`` (``own``: rows of that agent's position only) and
+    action labels ``y``."""
     import numpy as np
     from sklearn.ensemble import RandomForestClassifier
 
@@ -97,4 +117,4 @@ def fit_policy(X: Sequence[Sequence[int]], y: Sequence[str], *, random_state: in
         raise ValueError("no training rows")
     forest = RandomForestClassifier(n_estimators=n_estimators, random_state=random_state)
     forest.fit(np.asarray(X, dtype=np.int64), np.asarray([ACTION_INDEX[a] for a in y], dtype=np.int64))
-    return ForestPolicy(forest)
+    return ForestPolicy(forest, own)

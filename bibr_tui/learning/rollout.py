@@ -16,12 +16,16 @@ arbitrary initialisation θ₀), a done block stays. The rollout ends
   (:func:`bibr_tui.world.episode.compute_metrics` with ``loop_start``).
 
 The horizon bounds a wandering rollout to a length no participant would watch,
-and is recorded in every rollout.
+and is recorded in every rollout. That is the rule ``horizon_rule = "free_cells"``
+(the default); ``"longest_demonstration"`` makes it the tick count of the round's
+longest complete demonstration, so a failed rollout is about as long as the
+demonstrations, as the paper's learned steps say its were (docs/model.md, "The
+rollout horizon").
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from bibr_tui.world.episode import Episode, EpisodeRecorder
 from bibr_tui.world.maps import GridMap
@@ -30,6 +34,8 @@ from bibr_tui.world.motion import Positions, World, as_world
 Policy = Callable[[Positions], str]
 
 HORIZON_PER_FREE_CELL = 2
+#: how a rollout's horizon is set (module docstring)
+HORIZON_RULES = ("free_cells", "longest_demonstration")
 
 
 def follow_policy(world: World, agent: int, policy: Policy | None, positions: Positions) -> str | None:
@@ -48,9 +54,23 @@ def horizon_for(world: World | GridMap, per_free_cell: int = HORIZON_PER_FREE_CE
     return per_free_cell * len(w.map.free) * w.motion.ticks_per_cell
 
 
+def horizon_by_rule(world: World | GridMap, rule: str, *, per_free_cell: int = HORIZON_PER_FREE_CELL,
+                    demonstrations: Sequence[Episode] = ()) -> int:
+    """The horizon of a round's rollout under ``rule`` (:data:`HORIZON_RULES`): :func:`horizon_for`, or
+    the tick count of the longest of the round's complete ``demonstrations``."""
+    if rule == "free_cells":
+        return horizon_for(world, per_free_cell)
+    if rule == "longest_demonstration":
+        lengths = [len(e.ticks) for e in demonstrations if e.status == "complete"]
+        if not lengths:
+            raise ValueError("horizon_rule longest_demonstration needs a complete demonstration")
+        return max(1, max(lengths))
+    raise ValueError(f"unknown horizon_rule {rule!r} (known: {', '.join(HORIZON_RULES)})")
+
+
 def rollout(world: World | GridMap, policies: tuple[Policy | None, Policy | None], *,
             horizon: int | None = None, tick_ms: float = 0.0,
-            controllers: tuple[str, str] | None = None) -> Episode:
+            controllers: tuple[str, str] | None = None, bump_count: str = "tick") -> Episode:
     """Roll both policies out from the starts (``None`` = hold still).
 
     ``t_ms`` of tick ``k`` is ``k * tick_ms``: the schedule at which the UI
@@ -59,7 +79,7 @@ def rollout(world: World | GridMap, policies: tuple[Policy | None, Policy | None
     w = as_world(world)
     if horizon is None:
         horizon = horizon_for(w)
-    rec = EpisodeRecorder(w, "rollout")
+    rec = EpisodeRecorder(w, "rollout", bump_count=bump_count)
     seen = {rec.positions: 0}
     if controllers is None:
         controllers = tuple("policy" if p is not None else "hold" for p in policies)  # type: ignore[assignment]

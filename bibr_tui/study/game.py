@@ -23,12 +23,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from bibr_tui.errors import BibrError
-from bibr_tui.learning.policy import ForestPolicy, features, fit_policy
-from bibr_tui.learning.rollout import follow_policy, horizon_for, rollout
+from bibr_tui.learning.policy import FEATURES, ForestPolicy, features, fit_policy, own_agent
+from bibr_tui.learning.rollout import HORIZON_RULES, follow_policy, horizon_by_rule, rollout
 from bibr_tui.study.seeds import derive
 from bibr_tui.world.blocks import KEYMAP, key_for
 from bibr_tui.world.dynamics import ACTIONS
-from bibr_tui.world.episode import Episode, EpisodeRecorder, Tick
+from bibr_tui.world.episode import BUMP_COUNTS, Episode, EpisodeRecorder, Tick
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import DEFAULT_MOTION, MOTIONS, World, as_world
 
@@ -40,6 +40,8 @@ BIBR_FIRST = ("left", "right", "random")
 #: its start, or follow an arbitrary fixed policy (one action per state, drawn from the seed)
 UNTRAINED = ("hold", "arbitrary")
 GAME_STATUSES = ("in_progress", "succeeded", "rounds_exhausted", "abandoned")
+#: the options the paper leaves open that each game's record names (docs/model.md)
+RECORDED_OPTIONS = ("bump_count", "horizon_rule", "features")
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,12 @@ class GameSettings:
     untrained: str = "hold"
     #: the rollout horizon: this many times (free cells) × (ticks to cross a cell)
     horizon_per_free_cell: int = 2
+    #: how the metrics count bumps: every refused tick ("tick") or once per hit ("hit"); docs/model.md
+    bump_count: str = "tick"
+    #: the rollout horizon's rule: "free_cells" (horizon_per_free_cell) or "longest_demonstration"
+    horizon_rule: str = "free_cells"
+    #: what the forests split on: the joint state ("joint") or the agent's own position ("own")
+    features: str = "joint"
 
     def __post_init__(self) -> None:
         if self.demos_per_round < 1 or self.max_rounds < 1 or self.n_estimators < 1 or self.horizon_per_free_cell < 1:
@@ -65,6 +73,9 @@ class GameSettings:
             raise ValueError(f"unknown untrained {self.untrained!r} (known: {', '.join(UNTRAINED)})")
         if self.motion not in MOTIONS:
             raise ValueError(f"unknown motion model {self.motion!r} (known: {', '.join(MOTIONS)})")
+        for name, known in (("bump_count", BUMP_COUNTS), ("horizon_rule", HORIZON_RULES), ("features", FEATURES)):
+            if getattr(self, name) not in known:
+                raise ValueError(f"unknown {name} {getattr(self, name)!r} (known: {', '.join(known)})")
 
 
 def demonstrated_agents(method: str, round_index: int, first: int = 0) -> tuple[int, ...]:
@@ -147,7 +158,7 @@ class LiveDemonstration:
         self.demonstrated = game.current_round.demonstrated_agents
         self.controllers = game.controllers()
         self.policies = [game.acting(0), game.acting(1)]
-        self.recorder = EpisodeRecorder(self.world, "demonstration")
+        self.recorder = EpisodeRecorder(self.world, "demonstration", bump_count=game.settings.bump_count)
         self.headings: list[str | None] = [None, None]
         self.started = False
 
@@ -289,6 +300,7 @@ class Game:
         rounds = self.rounds if self.settings.aggregate_rounds else [self.current_round]
         X: list[list[int]] = []
         y: list[str] = []
+        own = own_agent(self.settings.features, agent)
         for rnd in rounds:
             if agent not in rnd.demonstrated_agents:
                 continue
@@ -296,7 +308,7 @@ class Game:
                 for t in ep.ticks:
                     a = t.actions[agent]
                     if a is not None and t.controllers[agent] == "human":
-                        X.append(features(t.positions))
+                        X.append(features(t.positions, own))
                         y.append(a)
         return X, y
 
@@ -313,12 +325,16 @@ class Game:
         for agent in rnd.demonstrated_agents:
             X, y = self.training_rows(agent)
             rs = self.forest_seed(rnd.index, agent)
-            new[agent] = fit_policy(X, y, random_state=rs, n_estimators=self.settings.n_estimators)
+            new[agent] = fit_policy(X, y, random_state=rs, n_estimators=self.settings.n_estimators,
+                                    own=own_agent(self.settings.features, agent))
             info.append(TrainingInfo(agent, rs, len(X), sorted(set(y), key=ACTIONS.index)))
         policies = tuple(new.get(i, self.acting(i)) for i in (0, 1))
         controllers = tuple("policy" if i in new else self.controller_of(i) for i in (0, 1))
-        ep = rollout(self.world, policies, horizon=horizon_for(self.world, self.settings.horizon_per_free_cell),
-                     controllers=controllers, tick_ms=self.tick_ms)
+        s = self.settings
+        horizon = horizon_by_rule(self.world, s.horizon_rule, per_free_cell=s.horizon_per_free_cell,
+                                  demonstrations=rnd.complete)
+        ep = rollout(self.world, policies, horizon=horizon, controllers=controllers, tick_ms=self.tick_ms,
+                     bump_count=s.bump_count)
         return RoundResult(new, info, ep)
 
     def apply_round(self, result: RoundResult) -> None:
@@ -359,6 +375,10 @@ class Game:
                               f"not {world.motion.name}")
         if rec["map_sha256"] != world.sha256:
             raise ResumeError(f"game {rec['label']!r} was played on another version of map {rec['map']!r}")
+        for key in RECORDED_OPTIONS:  # a record without them: today's rules (GameSettings' defaults)
+            if rec.get(key, getattr(GameSettings, key)) != getattr(settings, key):
+                raise ResumeError(f"game {rec['label']!r} was played with {key} = {rec.get(key)!r}, "
+                                  f"the protocol says {getattr(settings, key)!r}")
         g = cls(world, rec["method"], label=rec["label"], seed=seed, index=index, practice=rec["practice"],
                 settings=settings, tick_ms=tick_ms)
         g.rounds = []
@@ -421,6 +441,9 @@ class Game:
             "method": self.method,
             "first_agent": self.first,
             "untrained": self.settings.untrained,
+            "bump_count": self.settings.bump_count,
+            "horizon_rule": self.settings.horizon_rule,
+            "features": self.settings.features,
             "practice": self.practice,
             "status": self.status,
         }

@@ -120,7 +120,7 @@ class Protocol:
 TOP_KEYS = {"name", "description", "assignment", "conditions", "consent", "instructions", "defaults",
             "games", "survey"}
 SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_rounds", "n_estimators", "motion",
-                "bibr_first", "untrained", "horizon_per_free_cell"}
+                "bibr_first", "untrained", "horizon_per_free_cell", "bump_count", "horizon_rule", "features"}
 GAME_KEYS = {"label", "map", "method", "practice", "order"} | SETTING_KEYS
 SURVEY_KEYS = {"enabled", "question", "comment"}
 #: used with ``fullmatch`` (``$`` would let a trailing newline through: a name ends up in file names)
@@ -201,7 +201,10 @@ class _Reader:
 
     def settings(self, obj: dict[str, Any], table: str, base: GameSettings) -> GameSettings:
         """``base`` with the game settings that ``obj`` (``[defaults]`` or a game) sets."""
+        from bibr_tui.learning.policy import FEATURES
+        from bibr_tui.learning.rollout import HORIZON_RULES
         from bibr_tui.study.game import BIBR_FIRST, UNTRAINED
+        from bibr_tui.world.episode import BUMP_COUNTS
         from bibr_tui.world.motion import MOTIONS
 
         values = {}
@@ -215,7 +218,8 @@ class _Reader:
             v = self.typed(obj, k, bool, table)
             if v is not None:
                 values[k] = v
-        for key, known in (("motion", MOTIONS), ("bibr_first", BIBR_FIRST), ("untrained", UNTRAINED)):
+        for key, known in (("motion", MOTIONS), ("bibr_first", BIBR_FIRST), ("untrained", UNTRAINED),
+                           ("bump_count", BUMP_COUNTS), ("horizon_rule", HORIZON_RULES), ("features", FEATURES)):
             v = self.one_of(obj, key, known, table)
             if v is not None:
                 values[key] = v

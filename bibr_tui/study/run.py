@@ -453,6 +453,9 @@ def _session_settings(protocol: Protocol, motion: dict[str, Any], *, motion_forc
         "horizon_per_free_cell": s.horizon_per_free_cell,
         "bibr_first": s.bibr_first,
         "untrained": s.untrained,
+        "bump_count": s.bump_count,
+        "horizon_rule": s.horizon_rule,
+        "features": s.features,
     }
 
 
@@ -576,4 +579,3 @@ def set_stalls(episode, stalls: list[dict[str, Any]]) -> None:
         episode.extra.pop("stalls", None)
     episode.__dict__.pop("_json", None)
     episode.__dict__.pop("_text", None)
-

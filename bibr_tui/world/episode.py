@@ -8,7 +8,10 @@ the per-tick record only:
 - ``turns[i]``: ticks whose action for ``i`` is not null and differs from
   ``i``'s previous non-null action ("a turn for each agent when it changes its
   direction"); the first heading is not a turn;
-- ``bumps[i]``: ticks in which ``i``'s move was blocked by a wall or the map edge;
+- ``bumps[i]``: ticks in which ``i``'s move was blocked by a wall or the map edge (``bump_count =
+  "tick"``, the default); or, with ``bump_count = "hit"``, hits: a run of consecutive such ticks with
+  the same action counts once ("when the agents hit the wall", Table I), a new heading into a wall is
+  a new hit. The per-tick flags (``bumped``) are recorded either way, so both counts can be computed;
 - ``collisions[i]``: ticks in which ``i``'s move was blocked by the other agent.
 
 A tick's ``positions`` are those before its moves; the next tick's positions
@@ -42,6 +45,8 @@ KEY_OUTCOMES = ("applied", "not_taught", "done", "paused", "countdown", "settle"
                 "unknown")
 DEMO_STATUSES = ("complete", "abandoned", "timed_out")
 ROLLOUT_STATUSES = ("success", "failure")
+#: how ``metrics.bumps`` counts (module docstring): every refused tick, or once per run of them (a hit)
+BUMP_COUNTS = ("tick", "hit")
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,14 +92,22 @@ class Metrics:
         return {k: list(getattr(self, k)) for k in ("steps", "turns", "bumps", "collisions")}
 
 
-def _count(done, seq, every: list[Metrics] | None = None) -> Metrics:
+def _check_bump_count(bump_count: str) -> bool:
+    """True for per-hit counting; ValueError for an unknown way."""
+    if bump_count not in BUMP_COUNTS:
+        raise ValueError(f"unknown bump_count {bump_count!r} (known: {', '.join(BUMP_COUNTS)})")
+    return bump_count == "hit"
+
+
+def _count(done, seq, every: list[Metrics] | None = None, per_hit: bool = False) -> Metrics:
     """The one counting loop of the metrics (module docstring) over the ticks ``seq``; with ``every``,
-    the metrics after each tick are appended to it too."""
+    the metrics after each tick are appended to it too; ``per_hit``: bumps counted once per hit."""
     steps = [0, 0]
     turns = [0, 0]
     bumps = [0, 0]
     collisions = [0, 0]
     last: list[str | None] = [None, None]
+    pushing: list[str | None] = [None, None]  # the action of the run of refused moves i is in (None: none)
     for t in seq:
         for i in (0, 1):
             if not done(i, t.positions[i]):
@@ -104,7 +117,11 @@ def _count(done, seq, every: list[Metrics] | None = None) -> Metrics:
                 if last[i] is not None and a != last[i]:
                     turns[i] += 1
                 last[i] = a
-            bumps[i] += t.bumped[i]
+            if t.bumped[i]:
+                bumps[i] += not per_hit or pushing[i] != a
+                pushing[i] = a
+            else:
+                pushing[i] = None
             collisions[i] += t.blocked[i]
         if every is not None:
             every.append(Metrics((steps[0], steps[1]), (turns[0], turns[1]), (bumps[0], bumps[1]),
@@ -113,10 +130,11 @@ def _count(done, seq, every: list[Metrics] | None = None) -> Metrics:
 
 
 def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...], *,
-                    horizon: int | None = None, loop_start: int | None = None) -> Metrics:
+                    horizon: int | None = None, loop_start: int | None = None, bump_count: str = "tick") -> Metrics:
     """The metrics of the module docstring, from the per-tick record. With ``loop_start`` (a rollout
     ended on a repeated state), ticks ``loop_start …`` repeat until ``horizon`` ticks are counted."""
     w = as_world(world)
+    per_hit = _check_bump_count(bump_count)
     seq: list[Tick] | tuple[Tick, ...] = ticks
     if loop_start is not None and horizon is not None and len(ticks) < horizon:
         n = len(ticks)
@@ -124,13 +142,14 @@ def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...]
         if not 0 <= loop_start < n:
             raise ValueError(f"loop_start {loop_start} outside the {n} recorded ticks")
         seq = [*ticks, *(ticks[loop_start + (j - n) % cycle] for j in range(n, horizon))]
-    return _count(w.done, seq)
+    return _count(w.done, seq, per_hit=per_hit)
 
 
-def metrics_by_tick(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...]) -> list[Metrics]:
+def metrics_by_tick(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...], *,
+                    bump_count: str = "tick") -> list[Metrics]:
     """The metrics after 0, 1, …, len(ticks) ticks (a replay's counters at every tick)."""
     out = [Metrics((0, 0), (0, 0), (0, 0), (0, 0))]
-    _count(as_world(world).done, ticks, out)
+    _count(as_world(world).done, ticks, out, _check_bump_count(bump_count))
     return out
 
 
@@ -149,6 +168,8 @@ class Episode:
     end_reason: str | None = None  # rollouts: "success" | "loop" | "horizon"
     extra: dict[str, Any] = field(default_factory=dict)
     loop_start: int | None = None  # rollouts ended by "loop": the tick the final positions repeat
+    #: how ``metrics.bumps`` counts (:data:`BUMP_COUNTS`); recorded only when it is not "tick"
+    bump_count: str = "tick"
 
     def success_flags(self, world: World | GridMap) -> tuple[bool, bool]:
         w = as_world(world)
@@ -188,6 +209,8 @@ class Episode:
             d["end_reason"] = self.end_reason
             if self.loop_start is not None:
                 d["loop_start"] = self.loop_start
+        if self.bump_count != "tick":
+            d["bump_count"] = self.bump_count
         d.update(self.extra)
         self.__dict__["_json"] = (world, d)
         return d
@@ -197,7 +220,7 @@ class Episode:
         sp, fp = d["start_positions"], d["final_positions"]
         m = d["metrics"]
         known = {"kind", "status", "start_positions", "ticks", "final_positions", "metrics", "keys",
-                 "success", "success_rate", "horizon", "end_reason", "loop_start"}
+                 "success", "success_rate", "horizon", "end_reason", "loop_start", "bump_count"}
         return cls(
             kind=d["kind"],
             status=d["status"],
@@ -210,6 +233,7 @@ class Episode:
             end_reason=d.get("end_reason"),
             extra={k: v for k, v in d.items() if k not in known},
             loop_start=d.get("loop_start"),
+            bump_count=d.get("bump_count", "tick"),
         )
 
 
@@ -220,9 +244,12 @@ class EpisodeRecorder:
     recorded actions (replay equality holds by construction, and is tested).
     """
 
-    def __init__(self, world: World | GridMap, kind: str, start: Positions | None = None):
+    def __init__(self, world: World | GridMap, kind: str, start: Positions | None = None, *,
+                 bump_count: str = "tick"):
         if kind not in ("demonstration", "rollout"):
             raise ValueError(f"unknown episode kind {kind!r}")
+        _check_bump_count(bump_count)
+        self.bump_count = bump_count
         world = as_world(world)
         self.world = world
         self.kind = kind
@@ -278,12 +305,14 @@ class EpisodeRecorder:
             start_positions=self.start,
             ticks=list(self.ticks),
             final_positions=self.positions,
-            metrics=compute_metrics(self.world, self.ticks, horizon=horizon, loop_start=loop_start),
+            metrics=compute_metrics(self.world, self.ticks, horizon=horizon, loop_start=loop_start,
+                                    bump_count=self.bump_count),
             keys=list(self.keys) if self.kind == "demonstration" else None,
             horizon=horizon,
             end_reason=end_reason,
             extra=dict(extra or {}),
             loop_start=loop_start,
+            bump_count=self.bump_count,
         )
 
 
@@ -318,7 +347,7 @@ def check_replay(world: World | GridMap, episode: Episode) -> list[str]:
                 episode.ticks[episode.loop_start].positions != episode.final_positions:
             errors.append(f"loop_start {episode.loop_start}: its positions are not the final ones")
             return errors
-    if compute_metrics(world, episode.ticks, horizon=episode.horizon, loop_start=episode.loop_start) \
-            != episode.metrics:
+    if compute_metrics(world, episode.ticks, horizon=episode.horizon, loop_start=episode.loop_start,
+                       bump_count=episode.bump_count) != episode.metrics:
         errors.append("stored metrics differ from those recomputed from the ticks")
     return errors

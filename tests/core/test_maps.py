@@ -87,8 +87,9 @@ def test_doorway_maps_have_one_cell_between_the_rooms(name):
         assert (m.starts[i][1] < mid) != (m.goals[i][1] < mid)
 
 
-def test_pilot_mazes_are_disjoint():
-    m = maps.resolve_map("pilot")
+@pytest.mark.parametrize("name", ["pilot-disjoint", "pilot-spiral"])
+def test_pilot_mazes_are_disjoint(name):
+    m = maps.resolve_map(name)
     reach0 = m.distances_to(m.starts[0])
     assert m.starts[1] not in reach0 and m.goals[1] not in reach0
 
@@ -130,10 +131,11 @@ def test_resolve_unknown_name_lists_the_bundled_maps():
 
 @pytest.mark.parametrize("motion", ["pixels", "cells"])
 @pytest.mark.parametrize("name, conflict", [("symmetric", True), ("practice", True), ("asymmetric", True),
-                                            ("pilot", False)])
+                                            ("pilot", True), ("pilot-disjoint", False),
+                                            ("pilot-spiral", False)])
 def test_the_paper_s_maps_need_coordination_but_for_the_pilot(name, conflict, motion):
     """§I: "Crossing this doorway requires coordination between the two agents"; Fig. 2's pilot mazes are
-    disjoint. Each block's shortest plan, followed together from the first tick, blocks or collides."""
+    disjoint (``pilot-disjoint``, ``pilot-spiral``; ``pilot`` has a doorway, docs/model.md). Each block's shortest plan, followed together from the first tick, blocks or collides."""
     from bibr_tui.world.motion import make_world
     from bibr_tui.world.paths import plans_conflict, shortest_plan
 
@@ -327,3 +329,30 @@ def test_a_map_without_a_description_has_an_empty_one():
     """maps/README.md: `description` is optional; `bibr-tui maps` prints it, so a map without one has ''."""
     assert maps.parse_map(("name: x\n\n" + GRID).encode()).description == ""
     assert maps.parse_map(("name: x\ndescription: two rooms\n\n" + GRID).encode()).description == "two rooms"
+
+
+@pytest.mark.parametrize("name", ["pilot", "pilot-disjoint"])
+def test_the_pilot_maps_have_table_i_s_lengths(name):
+    """Table I: BIBR demonstrations average 178.83 steps with an SD of about 14 (1.87 = 1.96 SD / √210),
+    so both blocks' plans lie near 175 ticks: each shortest plan alone is 160-190 ticks with 4-7 turns
+    in the pixel model (docs/model.md, "The pilot maps")."""
+    from bibr_tui.world.motion import make_world
+    from bibr_tui.world.paths import shortest_plan
+
+    w = make_world(maps.resolve_map(name), "pixels")
+    for i in (0, 1):
+        plan = shortest_plan(w, i)
+        assert 160 <= plan.ticks <= 190 and 4 <= plan.turns <= 7, (i, plan.ticks, plan.turns)
+    a, b = shortest_plan(w, 0), shortest_plan(w, 1)
+    assert a.headings != b.headings, "asymmetric: the two blocks' plans differ"
+
+
+def test_the_pilot_map_s_plans_share_one_doorway_head_on():
+    """`pilot`'s two rooms meet in one tunnel (row 3, columns 4-5) that both shortest plans cross in
+    opposite directions: one block has to wait for the other."""
+    m = maps.resolve_map("pilot")
+    tunnel = [(3, 4), (3, 5)]
+    assert all(c in m.free for c in tunnel)
+    assert [r for r in range(m.height) if (r, 4) in m.free] == [3], "the only way between the rooms"
+    for i in (0, 1):
+        assert (m.starts[i][1] < 4) != (m.goals[i][1] < 4), "each block crosses to the other room"

@@ -33,13 +33,15 @@ P = "/study/p.toml"  # the path only shows in the messages (and anchors relative
 
 #: docs/protocols.md: the documented keys, in sorted order as the messages list them
 TOP = "assignment, conditions, consent, defaults, description, games, instructions, name, survey"
-SETTINGS = ("aggregate_rounds, bibr_first, demos_per_round, horizon_per_free_cell, max_rounds, motion, "
-            "n_estimators, stop_on_success, untrained")
-GAME = ("aggregate_rounds, bibr_first, demos_per_round, horizon_per_free_cell, label, map, max_rounds, method, "
-        "motion, n_estimators, order, practice, stop_on_success, untrained")
+SETTINGS = ("aggregate_rounds, bibr_first, bump_count, demos_per_round, features, horizon_per_free_cell, "
+            "horizon_rule, max_rounds, motion, n_estimators, stop_on_success, untrained")
+GAME = ("aggregate_rounds, bibr_first, bump_count, demos_per_round, features, horizon_per_free_cell, "
+        "horizon_rule, label, map, max_rounds, method, motion, n_estimators, order, practice, stop_on_success, "
+        "untrained")
 SURVEY = "comment, enabled, question"
 #: the bundled maps (bibr_tui/maps/*.txt), in the order of their file names ("-" sorts before ".")
-MAPS = "asymmetric-large, asymmetric, pilot-large, pilot, practice, symmetric-large, symmetric"
+MAPS = ("asymmetric-large, asymmetric, pilot-disjoint, pilot-large, pilot-spiral, pilot, practice, "
+        "symmetric-large, symmetric")
 
 #: docs/protocols.md, [survey]
 QUESTION = "How difficult was it to give the demonstrations in the {label} game?"
@@ -580,8 +582,10 @@ def test_factorial_is_experiment_2_game_by_game():
         ("symmetric", "symmetric", "participant", False, "shuffle"),
         ("asymmetric", "asymmetric", "participant", False, "shuffle"),
     ]
-    main_settings = GameSettings(demos_per_round=5, max_rounds=5, stop_on_success=True, motion="pixels")
-    assert [g.settings for g in p.games] == [GameSettings(max_rounds=1), main_settings, main_settings]
+    main_settings = GameSettings(demos_per_round=5, max_rounds=5, stop_on_success=True, motion="pixels",
+                                 bump_count="hit")
+    assert [g.settings for g in p.games] == [GameSettings(max_rounds=1, bump_count="hit"), main_settings,
+                                             main_settings]
     assert p.settings == main_settings
     assert p.consent.startswith("This is a study of how people teach two robot arms by demonstration.")
 
@@ -593,11 +597,12 @@ def test_pilot_is_experiment_1_game_by_game():
     assert (p.assignment, p.conditions, p.survey) == ("random", ("within",), True)
     assert [(g.label, g.map, g.method, g.practice, g.order) for g in p.games] == [
         ("practice", "practice", "joint", True, "fixed"),
-        ("pilot-bibr", "pilot", "bibr", False, "shuffle"),
-        ("pilot-joint", "pilot", "joint", False, "shuffle"),
+        ("pilot-bibr", "pilot-disjoint", "bibr", False, "shuffle"),
+        ("pilot-joint", "pilot-disjoint", "joint", False, "shuffle"),
     ]
-    six = GameSettings(demos_per_round=5, max_rounds=6, stop_on_success=False)
-    assert [g.settings for g in p.games] == [GameSettings(max_rounds=1, stop_on_success=True), six, six]
+    paper = {"bump_count": "hit", "horizon_rule": "longest_demonstration"}  # docs/model.md
+    six = GameSettings(demos_per_round=5, max_rounds=6, stop_on_success=False, **paper)
+    assert [g.settings for g in p.games] == [GameSettings(max_rounds=1, stop_on_success=True, **paper), six, six]
 
 
 # --- conditions and playing order ----------------------------------------------------------------

@@ -27,12 +27,12 @@ def test_maps_lists_the_bundled_maps_from_any_folder(tmp_path):
     lines = r.stdout.splitlines()
     table = lines[1:lines.index("")]
     names = [line.split()[0] for line in table if not line.startswith(" ")]
-    assert names == ["asymmetric-large", "asymmetric", "pilot-large", "pilot", "practice", "symmetric-large",
-                     "symmetric"]
+    assert names == ["asymmetric-large", "asymmetric", "pilot-disjoint", "pilot-large", "pilot-spiral", "pilot",
+                     "practice", "symmetric-large", "symmetric"]
     rows = {(line.split()[0], line.split()[1]): line for line in table if not line.startswith(" ")}
     # each map's first row is the pixel model: the paper's maps conflict but for the pilot's
     assert "204 / 4" in rows[("symmetric", "8x10")] and "  conflict" in rows[("symmetric", "8x10")]
-    assert "no conflict" in rows[("pilot", "8x10")]
+    assert "no conflict" in rows[("pilot-disjoint", "8x10")] and "  conflict" in rows[("pilot", "8x10")]
     assert "too large" in rows[("pilot-large", "13x33")]
 
 
