@@ -25,8 +25,12 @@ Every read is bounded (:mod:`bibr_tui.safe_io`): regular files only, at most
 :func:`check_record` against the types the readers index before any reader sees it, so a file that
 is hand-edited, cut short or hostile is named with its first problem and skipped, never a crash.
 
-This module imports nothing of the project but the bounded reads, so that both the writer
-(:mod:`bibr_tui.records.store`) and the readers (the report, the export, replay) stand on it.
+Every record handed out is also in the current shape (:func:`upgrade`, the one place that knows
+version 1), for the typed views of :mod:`bibr_tui.records.views`.
+
+This module imports nothing of the project but the bounded reads and the motion models (for the
+upgrade), so that both the writer (:mod:`bibr_tui.records.store`) and the readers (the report, the
+export, replay) stand on it.
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.safe_io import TooLarge, UnsafeInput, loads_json, read_regular
+from bibr_tui.world.motion import get_motion
 
 #: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models).
 READABLE_SCHEMA_VERSIONS = (1, 2)
@@ -233,9 +238,6 @@ _SETTINGS: Spec = {
     "motion_forced": (_is_bool, "?true or false"),
     "bibr_first": (_one_of("left", "right", "random"), "?left, right or random"),
     "untrained": (_one_of("hold", "arbitrary"), "?hold or arbitrary"),
-    "bump_count": (_one_of("tick", "hit"), "?tick or hit"),
-    "horizon_rule": (_one_of("free_cells", "longest_demonstration"), "?free_cells or longest_demonstration"),
-    "features": (_one_of("joint", "own"), "?joint or own"),
 }
 _MOTION: Spec = {
     "motion": (_one_of("pixels", "cells"), "pixels or cells"),
@@ -256,9 +258,6 @@ _GAME: Spec = {
     "motion": (lambda v: type(v) is dict, "?an object"),
     "first_agent": (_one_of(0, 1), "?0 or 1"),
     "untrained": (_one_of("hold", "arbitrary"), "?hold or arbitrary"),
-    "bump_count": (_one_of("tick", "hit"), "?tick or hit"),
-    "horizon_rule": (_one_of("free_cells", "longest_demonstration"), "?free_cells or longest_demonstration"),
-    "features": (_one_of("joint", "own"), "?joint or own"),
 }
 _ROUND: Spec = {
     "index": (_POS_INT, "a whole number ≥ 1"),
@@ -276,7 +275,6 @@ _EPISODE: Spec = {
     "stalls": (lambda v: type(v) is list, "?a list"),
     "tick_ms": (_POSITIVE, "?a number > 0"),
     "late_ticks": (_NON_NEG_INT, "?a whole number ≥ 0"),
-    "bump_count": (_one_of("tick", "hit"), "?tick or hit"),
 }
 _DEMONSTRATION: Spec = {
     "status": (_one_of("complete", "abandoned", "timed_out"), "complete, abandoned or timed_out"),
@@ -435,9 +433,43 @@ def check_record(rec: Any) -> str | None:
     return None
 
 
+# --- the one upgrade: older records in the current shape ---------------------------------------------
+
+
+def _motion_json(name: str) -> dict[str, Any]:
+    """A motion model as schema 2 records it beside its name (``settings``, ``game.motion``)."""
+    return get_motion(name).to_json()
+
+
+def upgrade(rec: dict[str, Any]) -> dict[str, Any]:
+    """A checked record (:func:`check_record`) in the current shape, in place, and returned: the one
+    place that knows older versions, so that no reader does (the typed views of
+    :mod:`bibr_tui.records.views` take the current shape only).
+
+    Version 1 (before motion models) is the cells model at 100 ms: its ``settings`` and every game
+    get the cells model's ``motion`` and constants; a version-2 record that leaves them out (written
+    by hand) is read the same way. A motion model recorded without ``position_axes`` gets its
+    model's. Nothing else changes: ``schema_version`` stays the file's (the export's tables give
+    it), a value the file does not have (``tick_ms``) is not invented, and the record is never
+    written back (:func:`bibr_tui.records.store.SessionStore.load` reads it raw, for resuming)."""
+    settings = rec.setdefault("settings", {})
+    if "motion" not in settings:
+        settings.update(_motion_json("cells"))
+    elif "position_axes" not in settings:
+        settings["position_axes"] = _motion_json(settings["motion"])["position_axes"]
+    for game in rec["games"]:
+        motion = game.get("motion")
+        if motion is None:
+            game["motion"] = _motion_json("cells")
+        elif "position_axes" not in motion:
+            motion["position_axes"] = _motion_json(motion["motion"])["position_axes"]
+    return rec
+
+
 def read_session(path: Path) -> tuple[dict[str, Any] | None, str | None]:
     """One session file: ``(record, None)``, or ``(None, why it cannot be used)`` in one line. Never
-    writes, never waits on a FIFO, never raises for what the file holds."""
+    writes, never waits on a FIFO, never raises for what the file holds. The record is checked
+    (:func:`check_record`) and in the current shape (:func:`upgrade`)."""
     try:
         if not path.is_file():
             return None, "not a regular file"
@@ -453,7 +485,7 @@ def read_session(path: Path) -> tuple[dict[str, Any] | None, str | None]:
     except OSError as exc:
         return None, f"cannot read: {exc.strerror or exc}"
     problem = check_record(rec)
-    return (None, problem) if problem else (rec, None)
+    return (None, problem) if problem else (upgrade(rec), None)
 
 
 def file_sha256(path: Path) -> str | None:

@@ -310,5 +310,6 @@ def test_records_and_report_do_not_import_each_other():
 
     assert "bibr_tui.report" not in imported(records)
     assert "bibr_tui.records.store" not in imported(report)
-    assert {m for m in imported(sources) if m.startswith("bibr_tui")} == {"bibr_tui.safe_io"}, \
-        "sources imports nothing of the project but the bounded reads"
+    assert {m for m in imported(sources) if m.startswith("bibr_tui")} <= {"bibr_tui.safe_io", "bibr_tui.errors",
+                                                                         "bibr_tui.world.motion"}, \
+        "the reader imports nothing of the project but the bounded reads, the errors and the motion models"
