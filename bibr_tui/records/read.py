@@ -238,6 +238,9 @@ _SETTINGS: Spec = {
     "motion_forced": (_is_bool, "?true or false"),
     "bibr_first": (_one_of("left", "right", "random"), "?left, right or random"),
     "untrained": (_one_of("hold", "arbitrary"), "?hold or arbitrary"),
+    "bump_count": (_one_of("tick", "hit"), "?tick or hit"),
+    "horizon_rule": (_one_of("free_cells", "longest_demonstration"), "?free_cells or longest_demonstration"),
+    "features": (_one_of("joint", "own"), "?joint or own"),
 }
 _MOTION: Spec = {
     "motion": (_one_of("pixels", "cells"), "pixels or cells"),
@@ -258,6 +261,9 @@ _GAME: Spec = {
     "motion": (lambda v: type(v) is dict, "?an object"),
     "first_agent": (_one_of(0, 1), "?0 or 1"),
     "untrained": (_one_of("hold", "arbitrary"), "?hold or arbitrary"),
+    "bump_count": (_one_of("tick", "hit"), "?tick or hit"),
+    "horizon_rule": (_one_of("free_cells", "longest_demonstration"), "?free_cells or longest_demonstration"),
+    "features": (_one_of("joint", "own"), "?joint or own"),
 }
 _ROUND: Spec = {
     "index": (_POS_INT, "a whole number ≥ 1"),
@@ -275,6 +281,7 @@ _EPISODE: Spec = {
     "stalls": (lambda v: type(v) is list, "?a list"),
     "tick_ms": (_POSITIVE, "?a number > 0"),
     "late_ticks": (_NON_NEG_INT, "?a whole number ≥ 0"),
+    "bump_count": (_one_of("tick", "hit"), "?tick or hit"),
 }
 _DEMONSTRATION: Spec = {
     "status": (_one_of("complete", "abandoned", "timed_out"), "complete, abandoned or timed_out"),
