@@ -221,7 +221,8 @@ class GameScreen(Screen[Game]):
         self.query_one("#hud-title", HudLine).show(Text(self._title_text + clock, style="bold"))
 
     def _stats(self, ticks, t_ms: float | None, controllers: tuple[str, str], metrics=None) -> None:
-        m = metrics if metrics is not None else compute_metrics(self.world, ticks)
+        m = metrics if metrics is not None else compute_metrics(self.world, ticks,
+                                                                bump_count=self.game.settings.bump_count)
         hud = self.query_one("#hud-stats", HudLine)
         hud.show(Text(texts.stats_text(m, controllers, hud.content_size.width or 78)))
         if t_ms is not None and self.phase in (Phase.RUNNING, Phase.ROLLOUT):

@@ -247,9 +247,10 @@ def frame_times(ep: Episode, tick_ms: float) -> list[float]:
 def prefix_metrics(world: World, ep: Episode) -> list[Metrics]:
     """The counters after 0, 1, …, n ticks; at the end a rollout stopped on a repeated state
     counts on to its horizon (docs/model.md)."""
-    out = metrics_by_tick(world, ep.ticks)
+    out = metrics_by_tick(world, ep.ticks, bump_count=ep.bump_count)
     if ep.loop_start is not None and ep.horizon is not None:
-        out[-1] = compute_metrics(world, ep.ticks, horizon=ep.horizon, loop_start=ep.loop_start)
+        out[-1] = compute_metrics(world, ep.ticks, horizon=ep.horizon, loop_start=ep.loop_start,
+                                  bump_count=ep.bump_count)
     return out
 
 
