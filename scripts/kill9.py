@@ -59,8 +59,8 @@ def demonstrations(rec: dict) -> int:
 
 
 def trial(k: int, rng: random.Random, data_dir: Path, validator) -> list[str]:
+    from bibr_tui.records.read import load_sessions
     from bibr_tui.records.store import SessionStore
-    from bibr_tui.report import load_sessions
     from bibr_tui.study.run import StudyRun
 
     sid = f"k9-{k:04d}"

@@ -116,6 +116,11 @@ def _csv_value(v: Any) -> Any:
     return v
 
 
+def csv_fields(row: tuple) -> list[Any]:
+    """A prepared row (:func:`prepare`) as the CSV's fields (the rules of the module docstring)."""
+    return [_csv_value(v) for v in row]
+
+
 class Sink:
     """Where the tables go; :meth:`add` one session's prepared rows, then :meth:`close`."""
 
@@ -222,7 +227,7 @@ class CsvSink(Sink):
             self._writers[t.name] = w
 
     def _write(self, table: Table, rows: list[tuple]) -> None:
-        self._writers[table.name].writerows([_csv_value(v) for v in row] for row in rows)
+        self._writers[table.name].writerows(map(csv_fields, rows))
 
     def _finish(self) -> None:
         for f in self._files.values():

@@ -245,6 +245,7 @@ def test_version_1_files_still_load_report_and_replay(data_dir, session_validato
     import shutil
 
     from bibr_tui import report
+    from bibr_tui.records.read import load_sessions
     from bibr_tui.records.store import SessionStore
     from bibr_tui.study.game import ResumeError
     from bibr_tui.study.run import StudyRun
@@ -253,7 +254,7 @@ def test_version_1_files_still_load_report_and_replay(data_dir, session_validato
     (data_dir / "sessions").mkdir(parents=True)
     for p in (DATA / "v1").glob("*.json"):
         shutil.copy(p, data_dir / "sessions" / p.name)
-    loaded = report.load_sessions(data_dir)
+    loaded = load_sessions(data_dir)
     assert len(loaded.sessions) == 2 and not loaded.unreadable
     for rec in loaded.sessions:
         session_validator.validate(rec)
@@ -264,7 +265,7 @@ def test_version_1_files_still_load_report_and_replay(data_dir, session_validato
             for r in g["rounds"]:
                 for e in [*r["demonstrations"], *([r["rollout"]] if r["rollout"] else [])]:
                     assert check_replay(w, Episode.from_json(e)) == []
-    rep = report.build(loaded, include_simulated=True, motion="cells").to_json()
+    rep = report.build_from_dirs([data_dir], include_simulated=True, motion="cells").to_json()
     assert rep["included"]["between_sessions"] == 2
     with pytest.raises(ResumeError, match="schema version 1"):
         StudyRun.resume(SessionStore(data_dir), loaded.sessions[0]["session_id"])

@@ -12,7 +12,12 @@ import pytest
 
 from bibr_tui import report
 from bibr_tui.cli import main
-from bibr_tui.report import motion_key, session_motion
+from bibr_tui.export.dictionary import TABLE_BY_NAME
+from bibr_tui.records.read import load_sessions
+from bibr_tui.report.geometry import motion_key
+from bibr_tui.report.paper import _agreement, _paper_directions
+from bibr_tui.report.select import session_motion
+from bibr_tui.report.stats import welch
 
 ROWS = ["#######", "#A...a#", "#B...b#", "#######"]  # 10 free cells
 
@@ -112,14 +117,13 @@ def hand_made(data_dir):
 
 
 def test_exclusions_are_counted_and_unreadable_files_named(hand_made):
-    loaded = report.load_sessions(hand_made)
-    rep = report.build(loaded, motion="cells").to_json()
+    rep = report.build_from_dirs([hand_made], motion="cells").to_json()
     assert rep["excluded"] == {"unreadable": 3, "simulated_sessions": 1, "unfinished_sessions": 1,
                                "play_sessions": 0, "other_motion_sessions": 0, "practice_games": 1,
                                "games_not_finished": 0}
     # version-1 files are the cells model: a pixel-world report counts them as another motion model
-    pixels = report.build(loaded).to_json()
-    assert pixels["excluded"]["other_motion_sessions"] == len(loaded.sessions) > 0
+    pixels = report.build_from_dirs([hand_made]).to_json()
+    assert pixels["excluded"]["other_motion_sessions"] == 7, "A-F and W"
     assert pixels["included"]["between_sessions"] == pixels["included"]["within_sessions"] == 0
     reasons = {u["path"].rsplit("/", 1)[1]: u["reason"] for u in rep["unreadable"]}
     assert reasons["old.json"].startswith("schema_version 0")
@@ -129,7 +133,7 @@ def test_exclusions_are_counted_and_unreadable_files_named(hand_made):
 
 
 def test_table_1_by_hand(hand_made):
-    p = report.build(report.load_sessions(hand_made), motion="cells").to_json()["pilot"]
+    p = report.build_from_dirs([hand_made], motion="cells").to_json()["pilot"]
     bd, br = p["bibr"]["demonstrations"], p["bibr"]["rollouts"]
     assert bd["count"] == 2
     assert (bd["steps"]["mean"], bd["steps"]["sem"]) == (11.0, pytest.approx(1.0))
@@ -146,7 +150,7 @@ def test_table_1_by_hand(hand_made):
 
 
 def test_figures_3_to_7_by_hand(hand_made):
-    f = report.build(report.load_sessions(hand_made), motion="cells").to_json()["factorial"]["tiny"]
+    f = report.build_from_dirs([hand_made], motion="cells").to_json()["factorial"]["tiny"]
     b, j = f["bibr"], f["joint"]
     assert (b["subjects"], b["first_full_round"], b["first_full_round_success"], b["final_success"]) == (2, 2, 0.5, 0.5)
     assert (j["subjects"], j["first_full_round"], j["first_full_round_success"], j["final_success"]) == (2, 1, 0.5, 1.0)
@@ -170,26 +174,37 @@ def test_figures_3_to_7_by_hand(hand_made):
 
 
 def test_heat_map_is_drawn_from_the_coverage_counts(hand_made):
-    rep = report.build(report.load_sessions(hand_made), motion="cells")
+    rep = report.build_from_dirs([hand_made], motion="cells")
     # cells model: one position per cell, the value is the number of complete demonstrations there
     assert rep.heat["tiny"]["bibr"] == {(1, 1): 2, (1, 2): 1, (1, 3): 1}
     assert rep.heat["tiny"]["joint"] == {(1, 1): 2, (1, 2): 1, (1, 4): 1, (1, 5): 1, (2, 1): 2, (2, 2): 1}
 
 
 def test_simulated_sessions_only_when_asked(hand_made):
-    rep = report.build(report.load_sessions(hand_made), include_simulated=True, motion="cells").to_json()
+    rep = report.build_from_dirs([hand_made], include_simulated=True, motion="cells").to_json()
     assert rep["factorial"]["tiny"]["joint"]["subjects"] == 3 and rep["excluded"]["simulated_sessions"] == 0
 
 
-def test_csv_is_one_tidy_row_per_episode(hand_made, capsys):
+def test_csv_is_the_export_episodes_table_of_the_finished_sessions(hand_made, capsys, tmp_path):
+    """docs/report.md, `csv`: the export's episodes table, one row per episode of the finished sessions:
+    the same rows, byte for byte, as those sessions' rows of `bibr-tui export`'s episodes.csv. The
+    unfinished E gets a demonstration here, so that the export has a row the report leaves out."""
+    e = json.loads((hand_made / "sessions" / "E.json").read_text())
+    e["games"][0]["rounds"][0]["demonstrations"] = [demo([(1, 1), (1, 2)])]
+    (hand_made / "sessions" / "E.json").write_text(json.dumps(e))
     assert main(["report", "--data-dir", str(hand_made), "--format", "csv"]) == 0
     out = capsys.readouterr()
     rows = list(csv.DictReader(io.StringIO(out.out)))
-    assert tuple(rows[0]) == report.CSV_COLUMNS
+    assert tuple(rows[0]) == TABLE_BY_NAME["episodes"].names
     # finished, non-simulated sessions A B C D W: episodes counted by hand
     assert len(rows) == (2 + 3) + (2 + 1) + (1 + 1) + (2 + 1 + 1) + (3 + 1 + 1 + 1)
-    assert {r["practice"] for r in rows if r["session"] == "A" and r["game"] == "practice"} == {"True"}
+    assert {r["game"] for r in rows if r["session_id"] == "A"} == {"1", "2"}, "A's practice game (1) kept"
     assert "skipped" in out.err and "broken.json" in out.err
+    assert main(["export", "--data-dir", str(hand_made), str(tmp_path / "export")]) == 0
+    capsys.readouterr()
+    exported = (tmp_path / "export" / "episodes.csv").read_text(encoding="utf-8").splitlines(keepends=True)
+    assert sum(line.startswith("E,") for line in exported) == 1, "the export has the unfinished session E"
+    assert out.out == "".join(line for line in exported if not line.startswith("E,"))
 
 
 def test_json_has_the_documented_keys(hand_made, capsys):
@@ -250,7 +265,7 @@ def two_laptops(hand_made, tmp_path):
 
 def test_an_identical_copy_in_another_data_dir_is_counted_once_and_named(two_laptops, capsys):
     one, two = two_laptops
-    single = report.build_from_dir(one, motion="cells").to_json()
+    single = report.build_from_dirs([one], motion="cells").to_json()
     rep = report.build_from_dirs([one, two], motion="cells").to_json()
     # C is in both dirs, identical: counted once. D conflicts (both skipped); G is new.
     joint = rep["factorial"]["tiny"]["joint"]
@@ -306,14 +321,14 @@ def test_reading_several_data_dirs_changes_no_file_in_any_of_them(two_laptops, c
     for fmt in ("text", "json", "csv"):
         assert main(["report", "--data-dir", str(one), "--data-dir", str(two), "--format", fmt]) == 0
     assert main(["report", "--data-dir", str(one), "--data-dir", str(two), "--paper", "--format", "csv"]) == 0
-    report.load_sessions([one, two])
+    load_sessions([one, two])
     capsys.readouterr()
     assert tree_hashes(one, two) == before
 
 
 def test_a_data_dir_given_twice_is_read_once(hand_made):
     twice = report.build_from_dirs([hand_made, hand_made / "sessions" / ".."], motion="cells").to_json()
-    once = report.build_from_dir(hand_made, motion="cells").to_json()
+    once = report.build_from_dirs([hand_made], motion="cells").to_json()
     assert twice["sources"]["duplicates"] == [] and len(twice["sources"]["data_dirs"]) == 1
     twice.pop("sources"), once.pop("sources")
     assert twice == once
@@ -336,13 +351,13 @@ def test_welch_without_variance_has_no_t_and_without_two_values_no_test():
     """Welch's t = (mean_a - mean_b) / sqrt(s_a^2 / n_a + s_b^2 / n_b): with {3, 3} and {5, 5} both variances
     are 0 and t is undefined (JSON: t null, p null); with one value in a group there is no sample variance at
     all, and no test (no t key)."""
-    assert report.welch([3, 3], [5, 5]).to_json() == {"test": "welch_t", "t": None, "p": None}
-    assert report.welch([3], [5, 6]).to_json() == {"test": "welch_t", "p": None}
+    assert welch([3, 3], [5, 5]).to_json() == {"test": "welch_t", "t": None, "p": None}
+    assert welch([3], [5, 6]).to_json() == {"test": "welch_t", "p": None}
 
 
 def test_episode_csv_takes_one_data_dir_as_a_path_or_a_string(hand_made):
     """write_episode_csv(data_dir): one dir, given as a Path or as a str, is that dir (not a list of the
-    characters of its name): the 20 episodes of A B C D W counted in test_csv_is_one_tidy_row_per_episode."""
+    characters of its name): the 20 episodes of A B C D W counted in test_csv_is_the_export_episodes_table_of_the_finished_sessions."""
     for arg in (hand_made, str(hand_made)):
         buf = io.StringIO()
         written = report.write_episode_csv(arg, buf)
@@ -354,9 +369,9 @@ def test_paper_values_pointing_both_ways_are_paper_inconsistent():
     """docs/report.md, `agrees`: "paper inconsistent when the paper's own values for a figure point both ways".
     A figure whose BIBR value 1 has a conflicting 3 beside joint's 2: 1 < 2 and 3 > 2, both directions."""
     fig = {"bibr": {"value": 1, "conflicts": [{"value": 3, "where": "x"}]}, "joint": {"value": 2}}
-    dirs = report._paper_directions(fig)
+    dirs = _paper_directions(fig)
     assert dirs == ["bibr<joint", "bibr>joint"]
-    assert report._agreement(fig, 0.5, dirs, "bibr<joint") == "paper inconsistent"
+    assert _agreement(fig, 0.5, dirs, "bibr<joint") == "paper inconsistent"
 
 
 def test_fig_4_and_5_take_the_last_successful_rollout_of_a_game(data_dir):
@@ -369,18 +384,19 @@ def test_fig_4_and_5_take_the_last_successful_rollout_of_a_game(data_dir):
     rounds = [rnd(1, [0, 1], [], rollout_ok((8, 8), (2, 2))), rnd(2, [0, 1], [], FAIL),
               rnd(3, [0, 1], [], rollout_ok((12, 14), (1, 5)))]
     (folder / "J.json").write_text(json.dumps(session("J", "joint", [game("g", "joint", rounds, "succeeded")])))
-    j = report.build_from_dir(data_dir, motion="cells").to_json()["factorial"]["tiny"]["joint"]
+    j = report.build_from_dirs([data_dir], motion="cells").to_json()["factorial"]["tiny"]["joint"]
     assert (j["steps"]["n"], j["steps"]["mean"], j["turns"]["mean"]) == (1, 13.0, 3.0)
     assert (j["first_full_round_success"], j["final_success"]) == (1.0, 1.0)
 
 
 def test_a_record_in_memory_that_breaks_is_named_by_its_id_or_a_question_mark():
-    """build() of records in memory (no file paths): a record that breaks while its figures are computed is
-    unreadable under its session_id, or "?" when it has none; the error is named. Both records lack
-    "simulated", the first thing the selection reads after the motion model."""
-    from bibr_tui.records.read import Loaded
-
-    rep = report.build(Loaded(sessions=[{"session_id": "K"}, {}]), motion="cells")
+    """ReportBuilder.add of records in memory (no file paths): a record that breaks while its figures are
+    computed is unreadable under its session_id, or "?" when it has none; the error is named. Both records
+    lack "simulated", the first thing the selection reads after the motion model."""
+    builder = report.ReportBuilder(motion="cells")
+    for rec in ({"session_id": "K"}, {}):
+        builder.add(rec)
+    rep = builder.result()
     assert rep.unreadable == (("K", "malformed: KeyError('simulated')"), ("?", "malformed: KeyError('simulated')"))
 
 
@@ -394,7 +410,7 @@ def test_session_minutes_count_a_zero_length_session_and_drop_a_negative_one(dat
         s = session(sid, "joint", [game("g", "joint", [rnd(1, [0, 1], [], FAIL)], "rounds_exhausted")])
         s["finished_at"] = end
         (folder / f"{sid}.json").write_text(json.dumps(s))
-    minutes = report.build_from_dir(data_dir, motion="cells").to_json()["participants"]["minutes"]
+    minutes = report.build_from_dirs([data_dir], motion="cells").to_json()["participants"]["minutes"]
     assert (minutes["n"], minutes["mean"]) == (2, 5.0)
 
 

@@ -14,7 +14,10 @@ from rich.console import Console
 
 from bibr_tui import report
 from bibr_tui.cli import main
-from bibr_tui.report import _ours, _paper_value, print_paper
+from bibr_tui.records.read import load_sessions
+from bibr_tui.report.paper import PaperRow, _ours
+from bibr_tui.report.render import PAPER_CSV_COLUMNS, _paper_value, print_paper
+from bibr_tui.report.stats import binomial
 
 # 2 x 5 free cells. Pixel world: 30 px cells, an 18 px block, positions on the 2 px lattice.
 # A block fits x in 30..162 (30 + 18 <= x + 18 <= 180): 67 values, and y in 30..72: 22 values.
@@ -121,7 +124,7 @@ def pixel_dir(data_dir):
 # --- the pixel world by hand ----------------------------------------------------------------------------
 
 def test_pixel_world_coverage_counts_the_demonstrated_blocks_positions(pixel_dir):
-    built = report.build_from_dir(pixel_dir)
+    built = report.build_from_dirs([pixel_dir])
     rep = built.to_json()
     fb, fj = rep["factorial"]["tinypx"]["bibr"], rep["factorial"]["tinypx"]["joint"]
     # BIBR: P1 {a b c} (round 1, agent 0) + {d e f} (round 2, agent 1) = 6;
@@ -138,7 +141,7 @@ def test_pixel_world_coverage_counts_the_demonstrated_blocks_positions(pixel_dir
 
 
 def test_pixel_world_figures_3_to_6(pixel_dir):
-    built = report.build_from_dir(pixel_dir)
+    built = report.build_from_dirs([pixel_dir])
     rep = built.to_json()
     fb, fj = rep["factorial"]["tinypx"]["bibr"], rep["factorial"]["tinypx"]["joint"]
     # BIBR: P1 succeeds in round 2 (the first full round), P2 in round 3
@@ -160,7 +163,7 @@ def test_pixel_world_figures_3_to_6(pixel_dir):
 
 def test_demonstration_time_is_the_last_ticks_t_ms(pixel_dir):
     """Active time = the last tick's t_ms (here far from ticks x tick_ms = 40 ms: the hand-made ticks are late)."""
-    t = report.build_from_dir(pixel_dir).to_json()["factorial"]["tinypx"]
+    t = report.report_json(report.build_from_dirs([pixel_dir]))["factorial"]["tinypx"]
     tb, tj = t["bibr"]["time"], t["joint"]["time"]
     # BIBR complete demonstrations: 2.5 3.0 | 4.0 2.0 6.0; rounds: 2.5 + 1.5 (abandoned), 3.0 | 4.0 2.0 6.0;
     # to the first full round (rounds 1-2): 7.0 | 6.0; games: 7.0 | 12.0
@@ -177,16 +180,21 @@ def test_demonstration_time_is_the_last_ticks_t_ms(pixel_dir):
 
 
 def test_streaming_and_in_memory_reports_are_the_same(pixel_dir):
-    streamed = report.build_from_dir(pixel_dir).to_json()
-    loaded = report.build(report.load_sessions(pixel_dir)).to_json()
+    """The data dir read one file at a time, and the records in memory fed to a ReportBuilder: one report."""
+    streamed = report.report_json(report.build_from_dirs([pixel_dir]))
+    builder = report.ReportBuilder()
+    for rec in load_sessions(pixel_dir).sessions:
+        builder.add(rec)
+    loaded = report.report_json(builder.result())
+    assert streamed.pop("sources")["sessions_read"] == 4
     assert json.dumps(streamed, sort_keys=True) == json.dumps(loaded, sort_keys=True)
 
 
 # --- the paper's definitions ----------------------------------------------------------------------------
 
 def test_binomial_plus_minus_reproduces_table_1():
-    assert report.binomial(18, 42).half_width == pytest.approx(14.97, abs=0.005)
-    assert report.binomial(28, 42).half_width == pytest.approx(14.26, abs=0.005)
+    assert binomial(18, 42).half_width == pytest.approx(14.97, abs=0.005)
+    assert binomial(28, 42).half_width == pytest.approx(14.26, abs=0.005)
     assert 1.96 * math.sqrt(.4286 * .5714 / 42) * 100 == pytest.approx(14.97, abs=0.005)
 
 
@@ -214,7 +222,7 @@ def within_sessions():
 
 
 def test_table_1_from_the_papers_counts(data_dir):
-    rep = report.build_from_dir(write(data_dir, within_sessions())).to_json()
+    rep = report.report_json(report.build_from_dirs([write(data_dir, within_sessions())]))
     rb, rj = rep["pilot"]["bibr"]["rollouts"], rep["pilot"]["joint"]["rollouts"]
     assert (rb["count"], rj["count"]) == (42, 42)
     assert (round(rj["success_percent"]["mean"], 2), round(rj["success_percent"]["half_width"], 2)) == (42.86, 14.97)
@@ -276,7 +284,7 @@ def test_paper_rows_agree_or_not_by_direction(data_dir, capsys):
     for s in sessions:
         s["games"][0]["map"] = "asymmetric"  # the paper's task (any grid: the name decides)
     write(data_dir, sessions)
-    rep = report.build_from_dir(data_dir).to_json()
+    rep = report.report_json(report.build_from_dirs([data_dir]))
     rows = {r["id"]: r for r in rep["paper"]}
     cov = rows["fig7.coverage.asymmetric"]
     # BIBR 10 / 1474 vs joint 10 / 1474: equal, so not the paper's BIBR < joint
@@ -296,7 +304,7 @@ def test_paper_rows_agree_or_not_by_direction(data_dir, capsys):
     assert rows["fig3.final.asymmetric"]["paper_direction"] == ["bibr<joint"], "both of the paper's values agree"
     assert main(["report", "--data-dir", str(data_dir), "--paper", "--format", "csv"]) == 0
     table = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
-    assert len(table) == len(rep["paper"]) and tuple(table[0]) == report.PAPER_CSV_COLUMNS
+    assert len(table) == len(rep["paper"]) and tuple(table[0]) == PAPER_CSV_COLUMNS
     row = next(r for r in table if r["id"] == "fig3.final.asymmetric")
     assert row["paper_bibr"] == "81.48" and "77.5" in row["paper_conflicts"]
 
@@ -343,7 +351,7 @@ def test_a_record_that_breaks_half_way_changes_no_figure(pixel_dir, capsys):
     bad["session_id"] = "P9"
     bad["games"][0]["rounds"][1]["demonstrations"][0]["ticks"][0]["positions"] = None
     write(pixel_dir, [bad])
-    rep = report.build_from_dir(pixel_dir).to_json()
+    rep = report.report_json(report.build_from_dirs([pixel_dir]))
     assert rep["factorial"]["tinypx"]["bibr"]["subjects"] == 2
     assert any(u["path"].endswith("P9.json") and u["reason"].endswith(
         "ticks[0].positions is null, not a pair of [x, y] (whole numbers ≥ 0)") for u in rep["unreadable"])
@@ -378,9 +386,9 @@ def test_memory_does_not_grow_with_the_number_of_sessions(tmp_path):
         folder.mkdir(parents=True)
         for k in range(n):
             (folder / f"S{k}.json").write_text(one.replace('"S"', f'"S{k}"'))
-    report.build_from_dir(tmp_path / "few")  # warm the caches (geometry, scipy) outside the measurement
-    few = _peak(lambda: report.build_from_dir(tmp_path / "few"))
-    many = _peak(lambda: report.build_from_dir(tmp_path / "many"))
+    report.build_from_dirs([tmp_path / "few"])  # warm the caches (geometry, scipy) outside the measurement
+    few = _peak(lambda: report.build_from_dirs([tmp_path / "few"]))
+    many = _peak(lambda: report.build_from_dirs([tmp_path / "many"]))
     assert many < 1.3 * few, (few, many)
     class Sink:
         chars = 0
@@ -391,7 +399,7 @@ def test_memory_does_not_grow_with_the_number_of_sessions(tmp_path):
 
     csv_many = _peak(lambda: report.write_episode_csv(tmp_path / "many", Sink()))
     assert Sink.chars > 0 and csv_many < 1.3 * few, (few, csv_many)
-    assert report.build_from_dir(tmp_path / "many").to_json()["factorial"]["tinypx"]["joint"]["subjects"] == 8
+    assert report.build_from_dirs([tmp_path / "many"]).factorial["tinypx"].methods["joint"].subjects == 8
 
 
 # --- the paper table's cells, footnotes and metrics (report --paper) ----------------------------------
@@ -407,8 +415,10 @@ def test_unknown_participants_metric_is_named(metric):
 
 
 def _paper_row(paper):
-    return {"id": "F9", "where": "Fig. 9", "quantity": "steps", "map": None, "unit": "steps", "claim": None,
-            "paper": paper, "ours": {"bibr": {"value": None}, "joint": {"value": None}}, "agrees": "–", "p": None}
+    return PaperRow(id="F9", where="Fig. 9", quantity="steps", task=None, map=None, metric="factorial.steps",
+                    unit="steps", interval=None, ours_interval="1.96 SEM", claim=None, note=None, paper=paper,
+                    ours={"bibr": {"value": None}, "joint": {"value": None}}, paper_direction=None,
+                    ours_direction=None, agrees="–", p=None)
 
 
 def test_print_paper_footnotes_a_conflict_of_either_side():
@@ -418,7 +428,7 @@ def test_print_paper_footnotes_a_conflict_of_either_side():
     paper = {"bibr": {"value": 10.0, "conflicts": [{"value": 11.0, "where": "§V text"}]},
              "joint": {"value": 12.0, "conflicts": [{"value": 13.5, "where": "Table II"}]}}
     console = Console(record=True, width=200, highlight=False)
-    print_paper({"paper": [_paper_row(paper)]}, console)
+    print_paper([_paper_row(paper)], console)
     out = console.export_text()
     assert "‡ F9 (bibr): the paper also prints 11.0 — §V text" in out
     assert "‡ F9 (joint): the paper also prints 13.5 — Table II" in out
@@ -448,7 +458,7 @@ def test_paper_value_measure_carries_n():
     assert _paper_value({"value": 12.5, "n": 5}, "%") == "12.50 % (n=5)"
 
 
-# --- report.py: the paper table's maps of a task -------------------------------------------------
+# --- the paper table's maps of a task -------------------------------------------------
 
 def test_paper_rows_of_a_task_are_for_its_maps_in_the_data(tmp_path):
     """paper_figures.toml [tasks]: asymmetric = ["asymmetric", "asymmetric-large"]. Data on
@@ -458,7 +468,7 @@ def test_paper_rows_of_a_task_are_for_its_maps_in_the_data(tmp_path):
     for s in sessions:
         s["games"][0]["map"] = "asymmetric-large"
     write(tmp_path, sessions)
-    rep = report.build_from_dir(tmp_path).to_json()
+    rep = report.report_json(report.build_from_dirs([tmp_path]))
     steps = [r for r in rep["paper"] if r["id"].startswith("fig4.steps.asym")]
     assert [r["map"] for r in steps] == ["asymmetric-large"]
     assert steps[0]["ours"]["bibr"]["n"] == 2

@@ -1,9 +1,13 @@
 """The report's output written out literally: `bibr-tui report` as text, CSV and JSON, and `report --paper`
 (text and CSV), on the hand-made data of tests/core/test_report.py.
 
-What a researcher reads and what their scripts parse is the interface, so every line is pinned. Each
-figure was worked out by hand from the fixture before the line was accepted; the comments say where
-each line's numbers come from (the docstrings of tests/core/test_report.py work Table I and Fig. 3-7 out
+What a researcher reads and what their scripts parse is the interface, so every line is pinned: each
+whole output is a golden file under tests/data/golden/report/ (named in a comment above its test),
+compared byte for byte; excerpts stay here, beside their test. `BIBR_UPDATE_GOLDEN=1 python -m pytest
+tests/core/test_report_text.py` rewrites the golden files from the output instead of comparing (then
+read `git diff tests/data/golden` line by line before committing: a golden file is only as right as
+that reading). Each figure was worked out by hand from the fixture before the line was accepted; the
+comments say where each line's numbers come from (the docstrings of tests/core/test_report.py work Table I and Fig. 3-7 out
 too). The paper's numbers were checked against /work/shared/paper/bibr-paper.txt (Table I, §V, §V-C).
 
 The fixture `hand_made` (tests/core/test_report.py), cells model, map `tiny` (2 rows x 5 free cells, 10 cells):
@@ -31,7 +35,9 @@ decimals. The text is 160 columns wide (docs/report.md: not a terminal, COLUMNS 
 from __future__ import annotations
 
 import json
+import os
 import re
+from pathlib import Path
 
 import pytest
 import test_report
@@ -40,6 +46,31 @@ from bibr_tui import report as study_report
 from bibr_tui.cli import main
 
 hand_made = test_report.hand_made  # the fixture
+
+GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden" / "report"
+#: rewrite the golden files from the output instead of comparing (the module docstring)
+UPDATE_GOLDEN = os.environ.get("BIBR_UPDATE_GOLDEN") == "1"
+
+
+def golden(name):
+    return (GOLDEN / name).read_text(encoding="utf-8")
+
+
+def assert_golden(name, actual):
+    """``actual`` is the golden file ``name``, byte for byte (or becomes it, with BIBR_UPDATE_GOLDEN=1)."""
+    if UPDATE_GOLDEN:
+        (GOLDEN / name).write_text(actual, encoding="utf-8")
+        return
+    assert actual == golden(name), f"differs from {GOLDEN / name}"
+
+
+def assert_golden_json(name, actual):
+    """``actual`` equals the JSON of the golden file ``name`` (or becomes it, with BIBR_UPDATE_GOLDEN=1)."""
+    if UPDATE_GOLDEN:
+        (GOLDEN / name).write_text(json.dumps(actual, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        return
+    assert actual == json.loads(golden(name)), f"differs from {GOLDEN / name}"
+
 
 _TERMINAL_ENV = ("COLUMNS", "LINES", "FORCE_COLOR", "NO_COLOR", "TTY_COMPATIBLE", "TTY_INTERACTIVE", "TERM")
 
@@ -105,69 +136,7 @@ def rounded(x):
 # of the hottest (docs/report.md): BIBR (1,1) 2 -> 2/2 in the top quarter -> █, (1,2) (1,3) 1 -> 1/2, the
 # third quarter [1/2, 3/4) -> ▓; joint (1,1) (2,1) 2 -> █; (1,2) (1,4) (1,5) (2,2) 1 -> ▓; unvisited free
 # cells ··, walls ##.
-TEXT = """\
-bibr-tui report
-Sessions used (cells motion model): 1 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 1 practice game, 0 games not finished
-  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
-  unreadable: bibr-data/sessions/dir.json: not a regular file
-  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
-Table I — pilot (Experiment 1): demonstrations and learned rollouts, mean ± 1.96 SEM (successes: ± 1.96
-                                             binomial SE)
-┏━━━━━━━━━┳━━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━┓
-┃         ┃ method ┃ trials ┃ successes %   ┃ success rate ┃ time steps   ┃ turns       ┃ bumps       ┃
-┡━━━━━━━━━╇━━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━┩
-│ demos   │ bibr   │ 2      │ n/a           │ n/a          │ 11.00 ± 1.96 │ 2.00 ± 1.96 │ 1.00 ± 1.96 │
-│ demos   │ joint  │ 1      │ n/a           │ n/a          │ 25.00        │ 5.00        │ 2.00        │
-│ learned │ bibr   │ 1      │ 0.00 ± 0.00   │ 0.50         │ 15.00        │ 0.00        │ 2.00        │
-│ learned │ joint  │ 1      │ 100.00 ± 0.00 │ 1.00         │ 23.00        │ 2.00        │ 0.00        │
-└─────────┴────────┴────────┴───────────────┴──────────────┴──────────────┴─────────────┴─────────────┘
- Fig. 3 — factorial (Experiment 2): subjects whose learned policy succeeded
-                            (± 1.96 binomial SE)
-┏━━━━━━┳━━━━━━━━┳━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
-┃ map  ┃ method ┃ subjects ┃ after first full round    ┃ by the last round ┃
-┡━━━━━━╇━━━━━━━━╇━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
-│ tiny │ bibr   │ 2        │ 50.00 ± 69.30 % (round 2) │ 50.00 ± 69.30 %   │
-│ tiny │ joint  │ 2        │ 50.00 ± 69.30 % (round 1) │ 100.00 ± 0.00 %   │
-└──────┴────────┴──────────┴───────────────────────────┴───────────────────┘
-Fig. 4–7 — final successful rollout (mean ± 1.96 SEM), difficulty (mean ± 95 %
-                   CI), coverage of the allowable positions
-┏━━━━━━┳━━━━━━━━┳━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━┓
-┃ map  ┃ method ┃ n ┃ steps       ┃ turns       ┃ difficulty (1–5) ┃ coverage ┃
-┡━━━━━━╇━━━━━━━━╇━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━┩
-│ tiny │ bibr   │ 1 │ 11.00       │ 2.00        │ 3.00 ± 12.71     │ 30.00 %  │
-│ tiny │ joint  │ 2 │ 9.00 ± 1.96 │ 1.50 ± 0.98 │ 4.00 ± 12.71     │ 60.00 %  │
-└──────┴────────┴───┴─────────────┴─────────────┴──────────────────┴──────────┘
-                                                        Tests between methods (bibr vs joint)
-┏━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┓
-┃ map  ┃ first full round (Fisher) ┃ last round (Fisher) ┃ steps (Welch) ┃ turns (Welch) ┃ difficulty (Mann–Whitney) ┃ coverage per subject (Welch) ┃
-┡━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┩
-│ tiny │ p = 1                     │ p = 1               │ –             │ –             │ p = 0.667                 │ p = 0.295                    │
-└──────┴───────────────────────────┴─────────────────────┴───────────────┴───────────────┴───────────────────────────┴──────────────────────────────┘
-             Demonstration time — seconds of active time (first movement key to last tick), mean ± 1.96 SEM (n)
-┏━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
-┃ experiment  ┃ map         ┃ method ┃ per demonstration ┃ per round         ┃ to the first full round ┃ per game          ┃
-┡━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
-│ 1 (Table I) │ pilot games │ bibr   │ 0.00 ± 0.00 (n=2) │ 0.00 (n=1)        │ no data                 │ 0.00 (n=1)        │
-│ 1 (Table I) │ pilot games │ joint  │ 0.00 (n=1)        │ 0.00 (n=1)        │ 0.00 (n=1)              │ 0.00 (n=1)        │
-│ 2           │ tiny        │ bibr   │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2)       │ 0.05 ± 0.10 (n=2) │
-│ 2           │ tiny        │ joint  │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2)       │ 0.05 ± 0.10 (n=2) │
-└─────────────┴─────────────┴────────┴───────────────────┴───────────────────┴─────────────────────────┴───────────────────┘
-Fig. 7 — coverage by the demonstrated block(s): tiny, bibr: 30.00 % of 10 allowable cells (2 complete demonstrations; ## wall, ·· no position visited, ░▒▓█ more
-demonstrations per position)
-##############
-##██▓▓▓▓····##
-##··········##
-##############
-
-Fig. 7 — coverage by the demonstrated block(s): tiny, joint: 60.00 % of 10 allowable cells (2 complete demonstrations; ## wall, ·· no position visited, ░▒▓█
-more demonstrations per position)
-##############
-##██▓▓··▓▓▓▓##
-##██▓▓······##
-##############
-
-"""
+# (expected: tests/data/golden/report/text.txt)
 
 ERR = """\
 bibr-tui: skipped bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
@@ -180,59 +149,32 @@ bibr-tui: remove leftovers with: bibr-tui clean --leftovers --data-dir bibr-data
 
 def test_text_report_literally(here, capsys):
     out = report(capsys, "--motion", "cells")
-    assert lines(out.out) == TEXT
+    assert_golden("text.txt", lines(out.out))
     assert re.sub(r"\d+ min old", "N min old", out.err) == ERR
 
 
 # The pixel report of the same (version-1, cells) files: every one of the 7 readable sessions is of
 # another motion model; nothing to show but the two sentences that say so.
-PIXELS_TEXT = """\
-bibr-tui report
-Sessions used (pixels motion model): 0 within (Experiment 1), 0 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 0 simulated sessions, 0 unfinished sessions, 0 play sessions, 7 other motion sessions, 0 practice games, 0 games not finished
-  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
-  unreadable: bibr-data/sessions/dir.json: not a regular file
-  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
-Table I: no within-subject (Experiment 1, pilot) sessions.
-Fig. 3-7: no between-subject (Experiment 2, factorial) sessions.
-"""
+# (expected: tests/data/golden/report/text-pixels.txt)
 
 
 def test_text_report_of_another_motion_model_says_there_is_no_data(here, capsys):
-    assert lines(report(capsys).out) == PIXELS_TEXT
+    assert_golden("text-pixels.txt", lines(report(capsys).out))
 
 
-# One row per episode of the finished, non-simulated sessions A B C D W (E unfinished, F simulated:
-# none), practice kept and flagged; the metrics as recorded (steps_0 steps_1 ...); success and
-# success_rate empty for demonstrations. Counted by hand in tests/core/test_report.py: 20 rows.
-CSV = """\
-session,participant,simulated,condition,protocol,motion,game,map,method,practice,round,kind,index,status,steps_0,steps_1,turns_0,turns_1,bumps_0,bumps_1,collisions_0,collisions_1,success,success_rate
-A,A,False,bibr,factorial,cells,practice,tiny,bibr,True,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
-A,A,False,bibr,factorial,cells,practice,tiny,bibr,True,1,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
-A,A,False,bibr,factorial,cells,g,tiny,bibr,False,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
-A,A,False,bibr,factorial,cells,g,tiny,bibr,False,1,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
-A,A,False,bibr,factorial,cells,g,tiny,bibr,False,2,rollout,1,success,10,12,1,3,0,0,0,0,True,1.0
-B,B,False,bibr,factorial,cells,g,tiny,bibr,False,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
-B,B,False,bibr,factorial,cells,g,tiny,bibr,False,1,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
-B,B,False,bibr,factorial,cells,g,tiny,bibr,False,2,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
-C,C,False,joint,factorial,cells,g,tiny,joint,False,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
-C,C,False,joint,factorial,cells,g,tiny,joint,False,1,rollout,1,success,8,8,2,2,0,0,0,0,True,1.0
-D,D,False,joint,factorial,cells,g,tiny,joint,False,1,demonstration,1,complete,1,1,0,0,0,0,0,0,,
-D,D,False,joint,factorial,cells,g,tiny,joint,False,1,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
-D,D,False,joint,factorial,cells,g,tiny,joint,False,2,rollout,1,failure,1,1,0,0,0,0,0,0,False,0.0
-D,D,False,joint,factorial,cells,g,tiny,joint,False,3,rollout,1,success,9,11,0,2,0,0,0,0,True,1.0
-W,W,False,within,pilot,cells,pilot-bibr,tiny,bibr,False,1,demonstration,1,complete,10,99,1,0,0,0,0,0,,
-W,W,False,within,pilot,cells,pilot-bibr,tiny,bibr,False,1,demonstration,2,complete,12,50,3,0,2,0,0,0,,
-W,W,False,within,pilot,cells,pilot-bibr,tiny,bibr,False,1,demonstration,3,abandoned,5,5,0,0,0,0,0,0,,
-W,W,False,within,pilot,cells,pilot-bibr,tiny,bibr,False,1,rollout,1,failure,10,20,0,0,1,3,0,0,False,0.5
-W,W,False,within,pilot,cells,pilot-joint,tiny,joint,False,1,demonstration,1,complete,20,30,4,6,1,3,0,0,,
-W,W,False,within,pilot,cells,pilot-joint,tiny,joint,False,1,rollout,1,success,22,24,2,2,0,0,0,0,True,1.0
-"""
+# The export's episodes table (docs/export.md): one row per episode of the finished, non-simulated sessions
+# A B C D W (E unfinished, F simulated: none), practice kept (A's game 1); `episode` numbers a round's
+# demonstrations, then its rollout, `attempt` each kind from 1; positions as x = column, y = row (cells);
+# the metrics as recorded (steps_0 steps_1 ...); the rollout columns (success, success_rate, horizon 20,
+# end_reason) empty for demonstrations; no key logs in the fixture: n_keys 0. n_ticks and duration_ms as
+# in the time table (A's and D's demonstrations: 2 ticks, 100 ms). Counted by hand in
+# tests/core/test_report.py: 20 rows.
+# (expected: tests/data/golden/report/episodes.csv)
 
 
 def test_episode_csv_literally(here, capsys):
     out = report(capsys, "--format", "csv")
-    assert out.out == CSV
+    assert_golden("episodes.csv", out.out)
 
 
 # `--paper` on the data with map `asymmetric`. The paper's side: Table I (bibr-paper.txt lines 153-156),
@@ -253,162 +195,21 @@ def test_episode_csv_literally(here, capsys):
 # (0.295); time to the first full round 0.05 = 0.05, the paper's claim BIBR longer: no, Welch of
 # {0.1, 0} vs {0, 0.1}: t = 0, p = 1. The symmetric rows: no data (the claims "no significant
 # difference" too: no p).
-PAPER_TEXT = """\
-bibr-tui report
-Sessions used (cells motion model): 1 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 1 practice game, 0 games not finished
-  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
-  unreadable: bibr-data/sessions/dir.json: not a regular file
-  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
- The paper (Chen et al., CASE 2017) beside this data dir — the paper's ± on both sides: 1.96 SEM (Table I, Fig. 4, 5, time), 1.96 binomial SE (success %), 95 %
-                                                                          CI (Fig. 6)
-┏━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━┳━━━━━━━━┓
-┃ where              ┃ quantity              ┃ BIBR paper            ┃ BIBR here             ┃ joint paper           ┃ joint here           ┃ agrees  ┃ p here ┃
-┡━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━╇━━━━━━━━┩
-│ §V, §V-B           │ Experiment 1 subjects │ 7                     │ 1                     │ 7                     │ 1                    │ –       │ –      │
-│                    │ (each played both     │                       │                       │                       │                      │         │        │
-│                    │ methods)              │                       │                       │                       │                      │         │        │
-│ §V                 │ Experiment 2          │ both: 90              │ both: 5               │                       │                      │ –       │ –      │
-│                    │ participants who      │                       │                       │                       │                      │         │        │
-│                    │ started               │                       │                       │                       │                      │         │        │
-│ §V, §V-C-1, Fig. 3 │ Experiment 2          │ 27                    │ 2                     │ 24                    │ 2                    │ –       │ –      │
-│ caption            │ participants who      │                       │                       │                       │                      │         │        │
-│                    │ completed             │                       │                       │                       │                      │         │        │
-│ §V                 │ minutes per           │ both: 15.00           │ both: 10.00 ± 0.00    │                       │                      │ –       │ –      │
-│                    │ participant (whole    │                       │ (n=4)                 │                       │                      │         │        │
-│                    │ session)              │                       │                       │                       │                      │         │        │
-│ §V-A               │ positions a block can │ both: 72,000          │ both: 52              │                       │                      │ –       │ –      │
-│                    │ take — symmetric      │                       │                       │                       │                      │         │        │
-│ §V-A               │ positions a block can │ both: 72,000          │ both: 10              │                       │                      │ –       │ –      │
-│                    │ take — asymmetric     │                       │                       │                       │                      │         │        │
-│ Table I            │ demonstrations:       │ 210                   │ 2                     │ 210                   │ 1                    │ –       │ –      │
-│                    │ trials                │                       │                       │                       │                      │         │        │
-│ Table I            │ demonstrations: time  │ 178.83 ± 1.87 (n=210) │ 11.00 ± 1.96 (n=2)    │ 238.40 ± 5.42 (n=210) │ 25.00 (n=1)          │ yes     │ –      │
-│                    │ steps                 │                       │                       │                       │                      │         │        │
-│ Table I            │ demonstrations: turns │ 6.86 ± 0.95 (n=210)   │ 2.00 ± 1.96 (n=2)     │ 52.67 ± 4.27 (n=210)  │ 5.00 (n=1)           │ yes     │ –      │
-│ Table I            │ demonstrations: bumps │ 1.06 ± 0.45 (n=210)   │ 1.00 ± 1.96 (n=2)     │ 23.73 ± 2.26 (n=210)  │ 2.00 (n=1)           │ yes     │ –      │
-│ Table I            │ learned rollouts:     │ 42                    │ 1                     │ 42                    │ 1                    │ –       │ –      │
-│                    │ trials                │                       │                       │                       │                      │         │        │
-│ Table I            │ learned rollouts:     │ 66.67 ± 14.26 %       │ 0.00 ± 0.00 % (n=1)   │ 42.86 ± 14.97 %       │ 100.00 ± 0.00 %      │ no      │ 1      │
-│                    │ successes             │ (n=42)                │                       │ (n=42)                │ (n=1)                │         │        │
-│ Table I            │ learned rollouts:     │ 0.80 ± 0.09 (n=42)    │ 0.50 (n=1)            │ 0.44 ± 0.15 (n=42)    │ 1.00 (n=1)           │ no      │ –      │
-│                    │ success rate (0, 0.5, │                       │                       │                       │                      │         │        │
-│                    │ 1)                    │                       │                       │                       │                      │         │        │
-│ Table I            │ learned rollouts:     │ 180.55 ± 2.82 (n=42)  │ 15.00 (n=1)           │ 215.08 ± 7.34 (n=42)  │ 23.00 (n=1)          │ yes     │ –      │
-│                    │ time steps            │                       │                       │                       │                      │         │        │
-│ Table I            │ learned rollouts:     │ 7.38 ± 1.03 (n=42)    │ 0.00 (n=1)            │ 31.67 ± 6.12 (n=42)   │ 2.00 (n=1)           │ yes     │ –      │
-│                    │ turns                 │                       │                       │                       │                      │         │        │
-│ Table I            │ learned rollouts:     │ 1.33 ± 0.46 (n=42)    │ 2.00 (n=1)            │ 7.26 ± 0.81 (n=42)    │ 0.00 (n=1)           │ no      │ –      │
-│                    │ bumps                 │                       │                       │                       │                      │         │        │
-│ Fig. 3a            │ success after the     │ not given (n=27)      │ no data               │ not given (n=24)      │ no data              │ –       │ –      │
-│                    │ first full round —    │                       │                       │                       │                      │         │        │
-│                    │ symmetric             │                       │                       │                       │                      │         │        │
-│ §V-C-1, Fig. 3b    │ success after the     │ 55.55 % (n=27)        │ 50.00 ± 69.30 % (n=2) │ 29.17 % (n=24)        │ 50.00 ± 69.30 %      │ no      │ 1      │
-│ caption, abstract  │ first full round —    │                       │                       │                       │ (n=2)                │         │        │
-│                    │ asymmetric            │                       │                       │                       │                      │         │        │
-│ §V-C-1             │ success by the last   │ 77.78 % (n=27) ‡      │ no data               │ 91.67 % (n=24)        │ no data              │ no data │ –      │
-│                    │ (5th) round —         │                       │                       │                       │                      │         │        │
-│                    │ symmetric             │                       │                       │                       │                      │         │        │
-│ §V-C-1             │ success by the last   │ 81.48 % (n=27) ‡      │ 50.00 ± 69.30 % (n=2) │ 87.50 % (n=24)        │ 100.00 ± 0.00 %      │ yes     │ 1      │
-│                    │ (5th) round —         │                       │                       │                       │ (n=2)                │         │        │
-│                    │ asymmetric            │                       │                       │                       │                      │         │        │
-│ §V-C-1             │ ultimate failure rate │ 22.22 % (n=27)        │ 50.00 ± 69.30 % (n=2) │ 16.67 % (n=24)        │ 0.00 ± 0.00 % (n=2)  │ yes     │ 1      │
-│                    │ (a game never         │                       │                       │                       │                      │         │        │
-│                    │ completed by the 5th  │                       │                       │                       │                      │         │        │
-│                    │ round)                │                       │                       │                       │                      │         │        │
-│ §V-C-2, Fig. 4     │ steps of the final    │ not given (n=22)      │ no data               │ not given (n=22)      │ no data              │ no data │ –      │
-│                    │ successful rollout —  │                       │                       │                       │                      │         │        │
-│                    │ symmetric             │                       │                       │                       │                      │         │        │
-│ §V-C-2, Fig. 4     │ steps of the final    │ 254.00 ± 10.52 (n=21) │ 11.00 (n=1)           │ 278.08 ± 12.22 (n=21) │ 9.00 ± 1.96 (n=2)    │ no      │ –      │
-│ caption            │ successful rollout —  │                       │                       │                       │                      │         │        │
-│                    │ asymmetric            │                       │                       │                       │                      │         │        │
-│ abstract           │ BIBR's steps fewer    │ both: 8.63 %          │ both: -22.22 %        │                       │                      │ no      │ –      │
-│                    │ than joint's, of      │                       │                       │                       │                      │         │        │
-│                    │ joint's — asymmetric  │                       │                       │                       │                      │         │        │
-│ §V-C-2, Fig. 5     │ turns of the final    │ not given (n=22)      │ no data               │ not given (n=22)      │ no data              │ no data │ –      │
-│                    │ successful rollout —  │                       │                       │                       │                      │         │        │
-│                    │ symmetric             │                       │                       │                       │                      │         │        │
-│ §V-C-2, Fig. 5     │ turns of the final    │ 17.10 ± 4.51 (n=21)   │ 2.00 (n=1)            │ 30.62 ± 5.10 (n=21)   │ 1.50 ± 0.98 (n=2)    │ no      │ –      │
-│ caption            │ successful rollout —  │                       │                       │                       │                      │         │        │
-│                    │ asymmetric            │                       │                       │                       │                      │         │        │
-│ abstract           │ BIBR's turns fewer    │ both: 44.15 %         │ both: -33.33 %        │                       │                      │ no      │ –      │
-│                    │ than joint's, of      │                       │                       │                       │                      │         │        │
-│                    │ joint's — asymmetric  │                       │                       │                       │                      │         │        │
-│ §V-C-3, Fig. 6     │ difficulty rating     │ not given (n=27)      │ no data               │ not given (n=24)      │ no data              │ no data │ –      │
-│                    │ (1-5, 5 hardest) —    │                       │                       │                       │                      │         │        │
-│                    │ symmetric             │                       │                       │                       │                      │         │        │
-│ §V-C-3, Fig. 6     │ difficulty rating     │ 2.11 ± 0.43 (n=27)    │ 3.00 ± 12.71 (n=2)    │ 3.42 ± 0.52 (n=24)    │ 4.00 ± 12.71 (n=2)   │ yes     │ 0.67   │
-│ caption            │ (1-5, 5 hardest) —    │                       │                       │                       │                      │         │        │
-│                    │ asymmetric            │                       │                       │                       │                      │         │        │
-│ Fig. 7 caption     │ coverage of the       │ 44.93 % (n=27)        │ no data               │ 48.72 % (n=24)        │ no data              │ no data │ –      │
-│                    │ allowable state space │                       │                       │                       │                      │         │        │
-│                    │ by the demonstrations │                       │                       │                       │                      │         │        │
-│                    │ — symmetric           │                       │                       │                       │                      │         │        │
-│ §V-C-4, Fig. 7     │ coverage of the       │ 52.27 % (n=27)        │ 30.00 % (n=2)         │ 58.70 % (n=24)        │ 60.00 % (n=2)        │ yes     │ 0.3    │
-│ caption            │ allowable state space │                       │                       │                       │                      │         │        │
-│                    │ by the demonstrations │                       │                       │                       │                      │         │        │
-│                    │ — asymmetric          │                       │                       │                       │                      │         │        │
-│ §V-C-2             │ demonstration time to │ BIBR takes twice the  │ no data               │                       │ no data              │ no data │ –      │
-│                    │ the first full round  │ time                  │                       │                       │                      │         │        │
-│                    │ — symmetric           │                       │                       │                       │                      │         │        │
-│ §V-C-2             │ demonstration time to │ BIBR takes twice the  │ 0.05 ± 0.10 (n=2)     │                       │ 0.05 ± 0.10 (n=2)    │ no      │ 1      │
-│                    │ the first full round  │ time                  │                       │                       │                      │         │        │
-│                    │ — asymmetric          │                       │                       │                       │                      │         │        │
-└────────────────────┴───────────────────────┴───────────────────────┴───────────────────────┴───────────────────────┴──────────────────────┴─────────┴────────┘
-‡ fig3.final.symmetric (bibr): the paper also prints 81.48 — Fig. 3 caption and §V-C-2 (22 BIBR subjects complete the symmetric game: 22 of 27)
-‡ fig3.final.asymmetric (bibr): the paper also prints 77.5 — Fig. 3 caption ("77.5% of BIBR subjects"; 21 of 27 = 77.78 %)
-'agrees': the direction of BIBR vs joint is the paper's (yes / no); 'n.s.': the paper claims no significant difference, ours at p ≥ 0.05; '–': the paper gives
-no direction. Where the paper contradicts itself: docs/report.md.
-"""
+# (expected: tests/data/golden/report/paper.txt)
 
 
 def test_paper_table_literally(paper_maps, capsys):
-    assert lines(report(capsys, "--paper", "--motion", "cells").out) == PAPER_TEXT
+    assert_golden("paper.txt", lines(report(capsys, "--paper", "--motion", "cells").out))
 
 
 # The same rows as CSV (numbers unrounded: 69.29646... = 100 x 1.96 x sqrt(.25 / 2), 12.7062... = t(.975,
 # 1), 0.29516... = 1 - 2 atan(2) / pi, -22.2222... = 100 x (9 - 11) / 9); only `agrees` is filled where
 # the paper or we give no direction ('–').
-PAPER_CSV = """\
-id,where,quantity,map,unit,interval,paper_bibr,paper_bibr_pm,paper_bibr_n,ours_bibr,ours_bibr_pm,ours_bibr_n,paper_joint,paper_joint_pm,paper_joint_n,ours_joint,ours_joint_pm,ours_joint_n,paper_total,ours_total,ours_total_n,paper_direction,ours_direction,agrees,p,paper_conflicts
-participants.pilot,"§V, §V-B",Experiment 1 subjects (each played both methods),,subjects,,7,,,1,,,7,,,1,,,,,,,,–,,
-participants.started,§V,Experiment 2 participants who started,,participants,,,,,2,,,,,,3,,,90,5,,,,–,,
-participants.completed,"§V, §V-C-1, Fig. 3 caption",Experiment 2 participants who completed,,participants,,27,,,2,,,24,,,2,,,51,4,,,,–,,
-participants.minutes,§V,minutes per participant (whole session),,min,,,,,,,,,,,,,,15,10.0,4,,,–,,
-positions.per_block.symmetric,§V-A,positions a block can take,symmetric,positions,,,,,,,,,,,,,,72000,52,,,,–,,
-positions.per_block.asymmetric,§V-A,positions a block can take,asymmetric,positions,,,,,,,,,,,,,,72000,10,,,,–,,
-table1.demonstrations.trials,Table I,demonstrations: trials,,demonstrations,,210,,,2,,,210,,,1,,,,,,,,–,,
-table1.demonstrations.steps,Table I,demonstrations: time steps,,steps,1.96 SEM,178.83,1.87,210,11.0,1.96,2,238.4,5.42,210,25.0,,1,,,,bibr<joint,bibr<joint,yes,,
-table1.demonstrations.turns,Table I,demonstrations: turns,,turns,1.96 SEM,6.86,0.95,210,2.0,1.96,2,52.67,4.27,210,5.0,,1,,,,bibr<joint,bibr<joint,yes,,
-table1.demonstrations.bumps,Table I,demonstrations: bumps,,bumps,1.96 SEM,1.06,0.45,210,1.0,1.96,2,23.73,2.26,210,2.0,,1,,,,bibr<joint,bibr<joint,yes,,
-table1.learned.trials,Table I,learned rollouts: trials,,rollouts,,42,,,1,,,42,,,1,,,,,,,,–,,
-table1.learned.success_percent,Table I,learned rollouts: successes,,%,1.96 binomial SE,66.67,14.26,42,0.0,0.0,1,42.86,14.97,42,100.0,0.0,1,,,,bibr>joint,bibr<joint,no,1.0,
-table1.learned.success_rate,Table I,"learned rollouts: success rate (0, 0.5, 1)",,rate,1.96 SEM,0.8,0.09,42,0.5,,1,0.44,0.15,42,1.0,,1,,,,bibr>joint,bibr<joint,no,,
-table1.learned.steps,Table I,learned rollouts: time steps,,steps,1.96 SEM,180.55,2.82,42,15.0,,1,215.08,7.34,42,23.0,,1,,,,bibr<joint,bibr<joint,yes,,
-table1.learned.turns,Table I,learned rollouts: turns,,turns,1.96 SEM,7.38,1.03,42,0.0,,1,31.67,6.12,42,2.0,,1,,,,bibr<joint,bibr<joint,yes,,
-table1.learned.bumps,Table I,learned rollouts: bumps,,bumps,1.96 SEM,1.33,0.46,42,2.0,,1,7.26,0.81,42,0.0,,1,,,,bibr<joint,bibr>joint,no,,
-fig3.first_full_round.symmetric,Fig. 3a,success after the first full round,symmetric,%,,,,27,,,0,,,24,,,0,,,,,,–,,
-fig3.first_full_round.asymmetric,"§V-C-1, Fig. 3b caption, abstract",success after the first full round,asymmetric,%,,55.55,,27,50.0,69.29646455628166,2,29.17,,24,50.0,69.29646455628166,2,,,,bibr>joint,bibr=joint,no,1.0,
-fig3.final.symmetric,§V-C-1,success by the last (5th) round,symmetric,%,,77.78,,27,,,0,91.67,,24,,,0,,,,bibr<joint,,no data,,bibr 81.48 (Fig. 3 caption and §V-C-2 (22 BIBR subjects complete the symmetric game: 22 of 27))
-fig3.final.asymmetric,§V-C-1,success by the last (5th) round,asymmetric,%,,81.48,,27,50.0,69.29646455628166,2,87.5,,24,100.0,0.0,2,,,,bibr<joint,bibr<joint,yes,1.0,"bibr 77.5 (Fig. 3 caption (""77.5% of BIBR subjects""; 21 of 27 = 77.78 %))"
-fig3.ultimate_failure,§V-C-1,ultimate failure rate (a game never completed by the 5th round),,%,,22.22,,27,50.0,69.29646455628166,2,16.67,,24,0.0,0.0,2,,,,bibr>joint,bibr>joint,yes,1.0,
-fig4.steps.symmetric,"§V-C-2, Fig. 4",steps of the final successful rollout,symmetric,steps,1.96 SEM,,,22,,,0,,,22,,,0,,,,,,no data,,
-fig4.steps.asymmetric,"§V-C-2, Fig. 4 caption",steps of the final successful rollout,asymmetric,steps,1.96 SEM,254.0,10.52,21,11.0,,1,278.08,12.22,21,9.0,1.96,2,,,,bibr<joint,bibr>joint,no,,
-abstract.steps_fewer,abstract,"BIBR's steps fewer than joint's, of joint's",asymmetric,%,,,,,,,,,,,,,,8.63,-22.22222222222222,,bibr<joint,bibr>joint,no,,
-fig5.turns.symmetric,"§V-C-2, Fig. 5",turns of the final successful rollout,symmetric,turns,1.96 SEM,,,22,,,0,,,22,,,0,,,,,,no data,,
-fig5.turns.asymmetric,"§V-C-2, Fig. 5 caption",turns of the final successful rollout,asymmetric,turns,1.96 SEM,17.1,4.51,21,2.0,,1,30.62,5.1,21,1.5,0.98,2,,,,bibr<joint,bibr>joint,no,,
-abstract.turns_fewer,abstract,"BIBR's turns fewer than joint's, of joint's",asymmetric,%,,,,,,,,,,,,,,44.15,-33.333333333333336,,bibr<joint,bibr>joint,no,,
-fig6.difficulty.symmetric,"§V-C-3, Fig. 6","difficulty rating (1-5, 5 hardest)",symmetric,rating,95 % CI,,,27,,,0,,,24,,,0,,,,,,no data,,
-fig6.difficulty.asymmetric,"§V-C-3, Fig. 6 caption","difficulty rating (1-5, 5 hardest)",asymmetric,rating,95 % CI,2.11,0.43,27,3.0,12.706204736174694,2,3.42,0.52,24,4.0,12.706204736174694,2,,,,bibr<joint,bibr<joint,yes,0.6666666666666666,
-fig7.coverage.symmetric,Fig. 7 caption,coverage of the allowable state space by the demonstrations,symmetric,%,,44.93,,27,,,0,48.72,,24,,,0,,,,bibr<joint,,no data,,
-fig7.coverage.asymmetric,"§V-C-4, Fig. 7 caption",coverage of the allowable state space by the demonstrations,asymmetric,%,,52.27,,27,30.0,,2,58.7,,24,60.0,,2,,,,bibr<joint,bibr<joint,yes,0.2951672353008665,
-time.first_full_round.symmetric,§V-C-2,demonstration time to the first full round,symmetric,s,1.96 SEM,,,,,,0,,,,,,0,,,,bibr>joint,,no data,,
-time.first_full_round.asymmetric,§V-C-2,demonstration time to the first full round,asymmetric,s,1.96 SEM,,,,0.05,0.098,2,,,,0.05,0.098,2,,,,bibr>joint,bibr=joint,no,1.0,
-"""
+# (expected: tests/data/golden/report/paper.csv)
 
 
 def test_paper_csv_literally(paper_maps, capsys):
-    assert report(capsys, "--paper", "--format", "csv", "--motion", "cells").out == PAPER_CSV
+    assert_golden("paper.csv", report(capsys, "--paper", "--format", "csv", "--motion", "cells").out)
 
 
 # The JSON (map `asymmetric`) but its `paper` rows, whose texts from paper_figures.toml are in the two
@@ -417,743 +218,10 @@ def test_paper_csv_literally(paper_maps, capsys):
 # participants.ultimate_failure_test.odds_ratio is the odds ratio of [[1, 1], [0, 2]] = 1 x 2 / (1 x 0),
 # infinite: null in the JSON (RFC 8259 has no infinity; the report wrote `Infinity` until 2026-12-14,
 # which a strict parser rejects).
-JSON = {'included': {'within_sessions': 1, 'between_sessions': 4, 'simulated_included': False, 'motion': 'cells'},
-     'excluded': {'unreadable': 3,
-                  'simulated_sessions': 1,
-                  'unfinished_sessions': 1,
-                  'play_sessions': 0,
-                  'other_motion_sessions': 0,
-                  'practice_games': 1,
-                  'games_not_finished': 0},
-     'unreadable': [{'path': 'bibr-data/sessions/broken.json',
-                     'reason': 'not valid JSON (Expecting value at line 1)'},
-                    {'path': 'bibr-data/sessions/dir.json', 'reason': 'not a regular file'},
-                    {'path': 'bibr-data/sessions/old.json', 'reason': 'schema_version 0, this bibr-tui reads 1, 2'}],
-     'participants': {'pilot': {'bibr': 1, 'joint': 1},
-                      'started': {'bibr': 2, 'joint': 3},
-                      'completed': {'bibr': 2, 'joint': 2},
-                      'ultimate_failure': {'bibr': {'n': 2,
-                                                    'successes': 1,
-                                                    'mean': 50.0,
-                                                    'sem': 35.355339,
-                                                    'half_width': 69.296465,
-                                                    'interval': '1.96binomial'},
-                                           'joint': {'n': 2,
-                                                     'successes': 0,
-                                                     'mean': 0.0,
-                                                     'sem': 0.0,
-                                                     'half_width': 0.0,
-                                                     'interval': '1.96binomial'}},
-                      'ultimate_failure_test': {'test': 'fisher_exact', 'p': 1.0},
-                      'minutes': {'n': 4, 'mean': 10.0, 'sem': 0.0, 'half_width': 0.0, 'interval': '1.96sem'}},
-     'pilot': {'bibr': {'subjects': 1,
-                        'demonstrations': {'count': 2,
-                                           'steps': {'n': 2,
-                                                     'mean': 11.0,
-                                                     'sem': 1.0,
-                                                     'half_width': 1.96,
-                                                     'interval': '1.96sem'},
-                                           'turns': {'n': 2,
-                                                     'mean': 2.0,
-                                                     'sem': 1.0,
-                                                     'half_width': 1.96,
-                                                     'interval': '1.96sem'},
-                                           'bumps': {'n': 2,
-                                                     'mean': 1.0,
-                                                     'sem': 1.0,
-                                                     'half_width': 1.96,
-                                                     'interval': '1.96sem'}},
-                        'rollouts': {'count': 1,
-                                     'success_percent': {'n': 1,
-                                                         'successes': 0,
-                                                         'mean': 0.0,
-                                                         'sem': 0.0,
-                                                         'half_width': 0.0,
-                                                         'interval': '1.96binomial'},
-                                     'success_rate': {'n': 1,
-                                                      'mean': 0.5,
-                                                      'sem': None,
-                                                      'half_width': None,
-                                                      'interval': '1.96sem'},
-                                     'steps': {'n': 1,
-                                               'mean': 15.0,
-                                               'sem': None,
-                                               'half_width': None,
-                                               'interval': '1.96sem'},
-                                     'turns': {'n': 1,
-                                               'mean': 0.0,
-                                               'sem': None,
-                                               'half_width': None,
-                                               'interval': '1.96sem'},
-                                     'bumps': {'n': 1,
-                                               'mean': 2.0,
-                                               'sem': None,
-                                               'half_width': None,
-                                               'interval': '1.96sem'}},
-                        'time': {'per_demonstration': {'n': 2,
-                                                       'mean': 0.0,
-                                                       'sem': 0.0,
-                                                       'half_width': 0.0,
-                                                       'interval': '1.96sem'},
-                                 'per_round': {'n': 1,
-                                               'mean': 0.0,
-                                               'sem': None,
-                                               'half_width': None,
-                                               'interval': '1.96sem'},
-                                 'first_full_round': {'n': 0,
-                                                      'mean': None,
-                                                      'sem': None,
-                                                      'half_width': None,
-                                                      'interval': '1.96sem'},
-                                 'per_game': {'n': 1,
-                                              'mean': 0.0,
-                                              'sem': None,
-                                              'half_width': None,
-                                              'interval': '1.96sem'}}},
-               'joint': {'subjects': 1,
-                         'demonstrations': {'count': 1,
-                                            'steps': {'n': 1,
-                                                      'mean': 25.0,
-                                                      'sem': None,
-                                                      'half_width': None,
-                                                      'interval': '1.96sem'},
-                                            'turns': {'n': 1,
-                                                      'mean': 5.0,
-                                                      'sem': None,
-                                                      'half_width': None,
-                                                      'interval': '1.96sem'},
-                                            'bumps': {'n': 1,
-                                                      'mean': 2.0,
-                                                      'sem': None,
-                                                      'half_width': None,
-                                                      'interval': '1.96sem'}},
-                         'rollouts': {'count': 1,
-                                      'success_percent': {'n': 1,
-                                                          'successes': 1,
-                                                          'mean': 100.0,
-                                                          'sem': 0.0,
-                                                          'half_width': 0.0,
-                                                          'interval': '1.96binomial'},
-                                      'success_rate': {'n': 1,
-                                                       'mean': 1.0,
-                                                       'sem': None,
-                                                       'half_width': None,
-                                                       'interval': '1.96sem'},
-                                      'steps': {'n': 1,
-                                                'mean': 23.0,
-                                                'sem': None,
-                                                'half_width': None,
-                                                'interval': '1.96sem'},
-                                      'turns': {'n': 1,
-                                                'mean': 2.0,
-                                                'sem': None,
-                                                'half_width': None,
-                                                'interval': '1.96sem'},
-                                      'bumps': {'n': 1,
-                                                'mean': 0.0,
-                                                'sem': None,
-                                                'half_width': None,
-                                                'interval': '1.96sem'}},
-                         'time': {'per_demonstration': {'n': 1,
-                                                        'mean': 0.0,
-                                                        'sem': None,
-                                                        'half_width': None,
-                                                        'interval': '1.96sem'},
-                                  'per_round': {'n': 1,
-                                                'mean': 0.0,
-                                                'sem': None,
-                                                'half_width': None,
-                                                'interval': '1.96sem'},
-                                  'first_full_round': {'n': 1,
-                                                       'mean': 0.0,
-                                                       'sem': None,
-                                                       'half_width': None,
-                                                       'interval': '1.96sem'},
-                                  'per_game': {'n': 1,
-                                               'mean': 0.0,
-                                               'sem': None,
-                                               'half_width': None,
-                                               'interval': '1.96sem'}}},
-               'tests': {'demonstrations': {'steps': {'test': 'welch_t', 'p': None},
-                                            'turns': {'test': 'welch_t', 'p': None},
-                                            'bumps': {'test': 'welch_t', 'p': None}},
-                         'rollouts': {'success_percent': {'test': 'fisher_exact', 'odds_ratio': 0.0, 'p': 1.0},
-                                      'success_rate': {'test': 'welch_t', 'p': None},
-                                      'steps': {'test': 'welch_t', 'p': None},
-                                      'turns': {'test': 'welch_t', 'p': None},
-                                      'bumps': {'test': 'welch_t', 'p': None}}}},
-     'factorial': {'asymmetric': {'bibr': {'subjects': 2,
-                                           'first_full_round': 2,
-                                           'first_full_round_success': 0.5,
-                                           'first_full_round_successes': 1,
-                                           'first_full_round_success_percent': {'n': 2,
-                                                                                'successes': 1,
-                                                                                'mean': 50.0,
-                                                                                'sem': 35.355339,
-                                                                                'half_width': 69.296465,
-                                                                                'interval': '1.96binomial'},
-                                           'final_success': 0.5,
-                                           'final_successes': 1,
-                                           'final_success_percent': {'n': 2,
-                                                                     'successes': 1,
-                                                                     'mean': 50.0,
-                                                                     'sem': 35.355339,
-                                                                     'half_width': 69.296465,
-                                                                     'interval': '1.96binomial'},
-                                           'steps': {'n': 1,
-                                                     'mean': 11.0,
-                                                     'sem': None,
-                                                     'half_width': None,
-                                                     'interval': '1.96sem'},
-                                           'turns': {'n': 1,
-                                                     'mean': 2.0,
-                                                     'sem': None,
-                                                     'half_width': None,
-                                                     'interval': '1.96sem'},
-                                           'difficulty': {'n': 2,
-                                                          'mean': 3.0,
-                                                          'sem': 1.0,
-                                                          'half_width': 12.706205,
-                                                          'interval': 't95'},
-                                           'coverage': {'pooled': 0.3,
-                                                        'per_subject': {'n': 2, 'mean': 0.2, 'sem': 0.1},
-                                                        'visited_positions': 3,
-                                                        'allowable_positions': 10,
-                                                        'units': 'cells',
-                                                        'demonstrations': 2},
-                                           'time': {'per_demonstration': {'n': 2,
-                                                                          'mean': 0.05,
-                                                                          'sem': 0.05,
-                                                                          'half_width': 0.098,
-                                                                          'interval': '1.96sem'},
-                                                    'per_round': {'n': 2,
-                                                                  'mean': 0.05,
-                                                                  'sem': 0.05,
-                                                                  'half_width': 0.098,
-                                                                  'interval': '1.96sem'},
-                                                    'first_full_round': {'n': 2,
-                                                                         'mean': 0.05,
-                                                                         'sem': 0.05,
-                                                                         'half_width': 0.098,
-                                                                         'interval': '1.96sem'},
-                                                    'per_game': {'n': 2,
-                                                                 'mean': 0.05,
-                                                                 'sem': 0.05,
-                                                                 'half_width': 0.098,
-                                                                 'interval': '1.96sem'}}},
-                                  'joint': {'subjects': 2,
-                                            'first_full_round': 1,
-                                            'first_full_round_success': 0.5,
-                                            'first_full_round_successes': 1,
-                                            'first_full_round_success_percent': {'n': 2,
-                                                                                 'successes': 1,
-                                                                                 'mean': 50.0,
-                                                                                 'sem': 35.355339,
-                                                                                 'half_width': 69.296465,
-                                                                                 'interval': '1.96binomial'},
-                                            'final_success': 1.0,
-                                            'final_successes': 2,
-                                            'final_success_percent': {'n': 2,
-                                                                      'successes': 2,
-                                                                      'mean': 100.0,
-                                                                      'sem': 0.0,
-                                                                      'half_width': 0.0,
-                                                                      'interval': '1.96binomial'},
-                                            'steps': {'n': 2,
-                                                      'mean': 9.0,
-                                                      'sem': 1.0,
-                                                      'half_width': 1.96,
-                                                      'interval': '1.96sem'},
-                                            'turns': {'n': 2,
-                                                      'mean': 1.5,
-                                                      'sem': 0.5,
-                                                      'half_width': 0.98,
-                                                      'interval': '1.96sem'},
-                                            'difficulty': {'n': 2,
-                                                           'mean': 4.0,
-                                                           'sem': 1.0,
-                                                           'half_width': 12.706205,
-                                                           'interval': 't95'},
-                                            'coverage': {'pooled': 0.6,
-                                                         'per_subject': {'n': 2, 'mean': 0.4, 'sem': 0.0},
-                                                         'visited_positions': 6,
-                                                         'allowable_positions': 10,
-                                                         'units': 'cells',
-                                                         'demonstrations': 2},
-                                            'time': {'per_demonstration': {'n': 2,
-                                                                           'mean': 0.05,
-                                                                           'sem': 0.05,
-                                                                           'half_width': 0.098,
-                                                                           'interval': '1.96sem'},
-                                                     'per_round': {'n': 2,
-                                                                   'mean': 0.05,
-                                                                   'sem': 0.05,
-                                                                   'half_width': 0.098,
-                                                                   'interval': '1.96sem'},
-                                                     'first_full_round': {'n': 2,
-                                                                          'mean': 0.05,
-                                                                          'sem': 0.05,
-                                                                          'half_width': 0.098,
-                                                                          'interval': '1.96sem'},
-                                                     'per_game': {'n': 2,
-                                                                  'mean': 0.05,
-                                                                  'sem': 0.05,
-                                                                  'half_width': 0.098,
-                                                                  'interval': '1.96sem'}}},
-                                  'tests': {'first_full_round_success': {'test': 'fisher_exact',
-                                                                         'odds_ratio': 1.0,
-                                                                         'p': 1.0},
-                                            'final_success': {'test': 'fisher_exact', 'odds_ratio': 0.0, 'p': 1.0},
-                                            'steps': {'test': 'welch_t', 'p': None},
-                                            'turns': {'test': 'welch_t', 'p': None},
-                                            'difficulty': {'test': 'mann_whitney_u', 'u': 1.0, 'p': 0.666667},
-                                            'coverage_per_subject': {'test': 'welch_t', 't': -2.0, 'p': 0.295167},
-                                            'time_first_full_round': {'test': 'welch_t', 't': 0.0, 'p': 1.0}}}},
-     'sources': {'data_dirs': [{'path': 'bibr-data', 'files': 10}],
-                 'files': 10,
-                 'sessions_read': 7,
-                 'duplicates': [],
-                 'conflicts': [],
-                 'skipped': [{'path': 'bibr-data/sessions/broken.json',
-                              'reason': 'not valid JSON (Expecting value at line 1)'},
-                             {'path': 'bibr-data/sessions/dir.json', 'reason': 'not a regular file'},
-                             {'path': 'bibr-data/sessions/old.json',
-                              'reason': 'schema_version 0, this bibr-tui reads 1, 2'}]}}
+# (expected: tests/data/golden/report/report.json)
 
 # Each `paper` row but the texts copied from paper_figures.toml (where, quantity, note, paper).
-PAPER_ROWS = [{'id': 'participants.pilot',
-      'task': None,
-      'map': None,
-      'metric': 'participants.pilot',
-      'unit': 'subjects',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 1, 'pm': None, 'n': None}, 'joint': {'value': 1, 'pm': None, 'n': None}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'participants.started',
-      'task': None,
-      'map': None,
-      'metric': 'participants.started',
-      'unit': 'participants',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 2, 'pm': None, 'n': None},
-               'joint': {'value': 3, 'pm': None, 'n': None},
-               'total': {'value': 5, 'pm': None, 'n': None}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'participants.completed',
-      'task': None,
-      'map': None,
-      'metric': 'participants.completed',
-      'unit': 'participants',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 2, 'pm': None, 'n': None},
-               'joint': {'value': 2, 'pm': None, 'n': None},
-               'total': {'value': 4, 'pm': None, 'n': None}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'participants.minutes',
-      'task': None,
-      'map': None,
-      'metric': 'participants.minutes',
-      'unit': 'min',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'total': {'value': 10.0, 'pm': 0.0, 'n': 4}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'positions.per_block.symmetric',
-      'task': 'symmetric',
-      'map': 'symmetric',
-      'metric': 'positions.per_block',
-      'unit': 'positions',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'total': {'value': 52, 'pm': None, 'n': None}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'positions.per_block.asymmetric',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'positions.per_block',
-      'unit': 'positions',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'total': {'value': 10, 'pm': None, 'n': None}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'table1.demonstrations.trials',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.demonstrations.count',
-      'unit': 'demonstrations',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 2, 'pm': None, 'n': None}, 'joint': {'value': 1, 'pm': None, 'n': None}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'table1.demonstrations.steps',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.demonstrations.steps',
-      'unit': 'steps',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 11.0, 'pm': 1.96, 'n': 2}, 'joint': {'value': 25.0, 'pm': None, 'n': 1}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'yes',
-      'p': None},
-     {'id': 'table1.demonstrations.turns',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.demonstrations.turns',
-      'unit': 'turns',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 2.0, 'pm': 1.96, 'n': 2}, 'joint': {'value': 5.0, 'pm': None, 'n': 1}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'yes',
-      'p': None},
-     {'id': 'table1.demonstrations.bumps',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.demonstrations.bumps',
-      'unit': 'bumps',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 1.0, 'pm': 1.96, 'n': 2}, 'joint': {'value': 2.0, 'pm': None, 'n': 1}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'yes',
-      'p': None},
-     {'id': 'table1.learned.trials',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.rollouts.count',
-      'unit': 'rollouts',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 1, 'pm': None, 'n': None}, 'joint': {'value': 1, 'pm': None, 'n': None}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'table1.learned.success_percent',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.rollouts.success_percent',
-      'unit': '%',
-      'interval': '1.96 binomial SE',
-      'ours_interval': '1.96 binomial SE',
-      'claim': None,
-      'ours': {'bibr': {'value': 0.0, 'pm': 0.0, 'n': 1}, 'joint': {'value': 100.0, 'pm': 0.0, 'n': 1}},
-      'paper_direction': ['bibr>joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'no',
-      'p': 1.0},
-     {'id': 'table1.learned.success_rate',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.rollouts.success_rate',
-      'unit': 'rate',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 0.5, 'pm': None, 'n': 1}, 'joint': {'value': 1.0, 'pm': None, 'n': 1}},
-      'paper_direction': ['bibr>joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'no',
-      'p': None},
-     {'id': 'table1.learned.steps',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.rollouts.steps',
-      'unit': 'steps',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 15.0, 'pm': None, 'n': 1}, 'joint': {'value': 23.0, 'pm': None, 'n': 1}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'yes',
-      'p': None},
-     {'id': 'table1.learned.turns',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.rollouts.turns',
-      'unit': 'turns',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 0.0, 'pm': None, 'n': 1}, 'joint': {'value': 2.0, 'pm': None, 'n': 1}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'yes',
-      'p': None},
-     {'id': 'table1.learned.bumps',
-      'task': None,
-      'map': None,
-      'metric': 'pilot.rollouts.bumps',
-      'unit': 'bumps',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 2.0, 'pm': None, 'n': 1}, 'joint': {'value': 0.0, 'pm': None, 'n': 1}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr>joint',
-      'agrees': 'no',
-      'p': None},
-     {'id': 'fig3.first_full_round.symmetric',
-      'task': 'symmetric',
-      'map': 'symmetric',
-      'metric': 'factorial.first_full_round_success',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 binomial SE',
-      'claim': None,
-      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': '–',
-      'p': None},
-     {'id': 'fig3.first_full_round.asymmetric',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.first_full_round_success',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 binomial SE',
-      'claim': None,
-      'ours': {'bibr': {'value': 50.0, 'pm': 69.296465, 'n': 2}, 'joint': {'value': 50.0, 'pm': 69.296465, 'n': 2}},
-      'paper_direction': ['bibr>joint'],
-      'ours_direction': 'bibr=joint',
-      'agrees': 'no',
-      'p': 1.0},
-     {'id': 'fig3.final.symmetric',
-      'task': 'symmetric',
-      'map': 'symmetric',
-      'metric': 'factorial.final_success',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 binomial SE',
-      'claim': None,
-      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': None,
-      'agrees': 'no data',
-      'p': None},
-     {'id': 'fig3.final.asymmetric',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.final_success',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 binomial SE',
-      'claim': None,
-      'ours': {'bibr': {'value': 50.0, 'pm': 69.296465, 'n': 2}, 'joint': {'value': 100.0, 'pm': 0.0, 'n': 2}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'yes',
-      'p': 1.0},
-     {'id': 'fig3.ultimate_failure',
-      'task': None,
-      'map': None,
-      'metric': 'factorial.ultimate_failure',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 binomial SE',
-      'claim': None,
-      'ours': {'bibr': {'value': 50.0, 'pm': 69.296465, 'n': 2}, 'joint': {'value': 0.0, 'pm': 0.0, 'n': 2}},
-      'paper_direction': ['bibr>joint'],
-      'ours_direction': 'bibr>joint',
-      'agrees': 'yes',
-      'p': 1.0},
-     {'id': 'fig4.steps.symmetric',
-      'task': 'symmetric',
-      'map': 'symmetric',
-      'metric': 'factorial.steps',
-      'unit': 'steps',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': 'no significant difference',
-      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': 'no data',
-      'p': None},
-     {'id': 'fig4.steps.asymmetric',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.steps',
-      'unit': 'steps',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': 'small but statistically significant difference',
-      'ours': {'bibr': {'value': 11.0, 'pm': None, 'n': 1}, 'joint': {'value': 9.0, 'pm': 1.96, 'n': 2}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr>joint',
-      'agrees': 'no',
-      'p': None},
-     {'id': 'abstract.steps_fewer',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.steps_fewer',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'total': {'value': -22.222222, 'pm': None, 'n': None}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr>joint',
-      'agrees': 'no',
-      'p': None},
-     {'id': 'fig5.turns.symmetric',
-      'task': 'symmetric',
-      'map': 'symmetric',
-      'metric': 'factorial.turns',
-      'unit': 'turns',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': 'no significant difference',
-      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': 'no data',
-      'p': None},
-     {'id': 'fig5.turns.asymmetric',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.turns',
-      'unit': 'turns',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': 'statistically significant difference',
-      'ours': {'bibr': {'value': 2.0, 'pm': None, 'n': 1}, 'joint': {'value': 1.5, 'pm': 0.98, 'n': 2}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr>joint',
-      'agrees': 'no',
-      'p': None},
-     {'id': 'abstract.turns_fewer',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.turns_fewer',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'total': {'value': -33.333333, 'pm': None, 'n': None}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr>joint',
-      'agrees': 'no',
-      'p': None},
-     {'id': 'fig6.difficulty.symmetric',
-      'task': 'symmetric',
-      'map': 'symmetric',
-      'metric': 'factorial.difficulty',
-      'unit': 'rating',
-      'interval': '95 % CI',
-      'ours_interval': '95 % CI (t)',
-      'claim': 'no significant difference; BIBR not perceived as more difficult',
-      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
-      'paper_direction': None,
-      'ours_direction': None,
-      'agrees': 'no data',
-      'p': None},
-     {'id': 'fig6.difficulty.asymmetric',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.difficulty',
-      'unit': 'rating',
-      'interval': '95 % CI',
-      'ours_interval': '95 % CI (t)',
-      'claim': 'joint significantly more difficult',
-      'ours': {'bibr': {'value': 3.0, 'pm': 12.706205, 'n': 2}, 'joint': {'value': 4.0, 'pm': 12.706205, 'n': 2}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'yes',
-      'p': 0.666667},
-     {'id': 'fig7.coverage.symmetric',
-      'task': 'symmetric',
-      'map': 'symmetric',
-      'metric': 'factorial.coverage',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': None,
-      'agrees': 'no data',
-      'p': None},
-     {'id': 'fig7.coverage.asymmetric',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.coverage',
-      'unit': '%',
-      'interval': None,
-      'ours_interval': '1.96 SEM',
-      'claim': None,
-      'ours': {'bibr': {'value': 30.0, 'pm': None, 'n': 2}, 'joint': {'value': 60.0, 'pm': None, 'n': 2}},
-      'paper_direction': ['bibr<joint'],
-      'ours_direction': 'bibr<joint',
-      'agrees': 'yes',
-      'p': 0.295167},
-     {'id': 'time.first_full_round.symmetric',
-      'task': 'symmetric',
-      'map': 'symmetric',
-      'metric': 'factorial.time_first_full_round',
-      'unit': 's',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': 'BIBR takes twice the time',
-      'ours': {'bibr': {'value': None, 'pm': None, 'n': 0}, 'joint': {'value': None, 'pm': None, 'n': 0}},
-      'paper_direction': ['bibr>joint'],
-      'ours_direction': None,
-      'agrees': 'no data',
-      'p': None},
-     {'id': 'time.first_full_round.asymmetric',
-      'task': 'asymmetric',
-      'map': 'asymmetric',
-      'metric': 'factorial.time_first_full_round',
-      'unit': 's',
-      'interval': '1.96 SEM',
-      'ours_interval': '1.96 SEM',
-      'claim': 'BIBR takes twice the time',
-      'ours': {'bibr': {'value': 0.05, 'pm': 0.098, 'n': 2}, 'joint': {'value': 0.05, 'pm': 0.098, 'n': 2}},
-      'paper_direction': ['bibr>joint'],
-      'ours_direction': 'bibr=joint',
-      'agrees': 'no',
-      'p': 1.0}]
+# (expected: tests/data/golden/report/paper-rows.json)
 
 
 def test_json_literally(paper_maps, capsys):
@@ -1165,9 +233,9 @@ def test_json_literally(paper_maps, capsys):
     rep = json.loads(out, parse_constant=no_constant)
     paper = rep.pop("paper")
     assert rep["participants"]["ultimate_failure_test"].pop("odds_ratio") is None, "infinite: null"
-    assert rounded(rep) == JSON
-    assert rounded([{k: v for k, v in r.items() if k not in ("where", "quantity", "note", "paper")}
-                    for r in paper]) == PAPER_ROWS
+    assert_golden_json("report.json", rounded(rep))
+    assert_golden_json("paper-rows.json", rounded([{k: v for k, v in r.items() if k not in ("where", "quantity", "note",
+                                                                                  "paper")} for r in paper]))
     notes = {r["id"]: r["note"] for r in paper}
     assert notes["participants.started"] == (
         '"Out of the 90 total participants to initialize an instance of the experiment, 51 completed the entire '
@@ -1202,99 +270,23 @@ def test_text_says_when_simulated_sessions_are_included(here, capsys):
 
 # Only W (A B C D removed): Table I and the pilot rows of the time table as in TEXT, then the sentence
 # for Experiment 2; no practice game left out (it was A's).
-PILOT_ONLY_TEXT = """\
-bibr-tui report
-Sessions used (cells motion model): 1 within (Experiment 1), 0 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 0 practice games, 0 games not finished
-  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
-  unreadable: bibr-data/sessions/dir.json: not a regular file
-  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
-Table I — pilot (Experiment 1): demonstrations and learned rollouts, mean ± 1.96 SEM (successes: ± 1.96
-                                             binomial SE)
-┏━━━━━━━━━┳━━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━┓
-┃         ┃ method ┃ trials ┃ successes %   ┃ success rate ┃ time steps   ┃ turns       ┃ bumps       ┃
-┡━━━━━━━━━╇━━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━┩
-│ demos   │ bibr   │ 2      │ n/a           │ n/a          │ 11.00 ± 1.96 │ 2.00 ± 1.96 │ 1.00 ± 1.96 │
-│ demos   │ joint  │ 1      │ n/a           │ n/a          │ 25.00        │ 5.00        │ 2.00        │
-│ learned │ bibr   │ 1      │ 0.00 ± 0.00   │ 0.50         │ 15.00        │ 0.00        │ 2.00        │
-│ learned │ joint  │ 1      │ 100.00 ± 0.00 │ 1.00         │ 23.00        │ 2.00        │ 0.00        │
-└─────────┴────────┴────────┴───────────────┴──────────────┴──────────────┴─────────────┴─────────────┘
-      Demonstration time — seconds of active time (first movement key to last tick), mean ± 1.96 SEM (n)
-┏━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┓
-┃ experiment  ┃ map         ┃ method ┃ per demonstration ┃ per round  ┃ to the first full round ┃ per game   ┃
-┡━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━┩
-│ 1 (Table I) │ pilot games │ bibr   │ 0.00 ± 0.00 (n=2) │ 0.00 (n=1) │ no data                 │ 0.00 (n=1) │
-│ 1 (Table I) │ pilot games │ joint  │ 0.00 (n=1)        │ 0.00 (n=1) │ 0.00 (n=1)              │ 0.00 (n=1) │
-└─────────────┴─────────────┴────────┴───────────────────┴────────────┴─────────────────────────┴────────────┘
-Fig. 3-7: no between-subject (Experiment 2, factorial) sessions.
-"""
+# (expected: tests/data/golden/report/text-pilot-only.txt)
 
 
 def test_text_with_pilot_sessions_only(here, capsys):
     for name in "ABCD":
         (here / "sessions" / f"{name}.json").unlink()
-    assert lines(report(capsys, "--motion", "cells").out) == PILOT_ONLY_TEXT
+    assert_golden("text-pilot-only.txt", lines(report(capsys, "--motion", "cells").out))
 
 
 # Without W: "0 within", the sentence for Table I, Fig. 3-7 as in TEXT, the time table without its pilot
 # rows, the heat maps as in TEXT.
-NO_PILOT_TEXT = """\
-bibr-tui report
-Sessions used (cells motion model): 0 within (Experiment 1), 4 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 1 simulated session, 1 unfinished session, 0 play sessions, 0 other motion sessions, 1 practice game, 0 games not finished
-  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
-  unreadable: bibr-data/sessions/dir.json: not a regular file
-  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
-Table I: no within-subject (Experiment 1, pilot) sessions.
- Fig. 3 — factorial (Experiment 2): subjects whose learned policy succeeded
-                            (± 1.96 binomial SE)
-┏━━━━━━┳━━━━━━━━┳━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
-┃ map  ┃ method ┃ subjects ┃ after first full round    ┃ by the last round ┃
-┡━━━━━━╇━━━━━━━━╇━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
-│ tiny │ bibr   │ 2        │ 50.00 ± 69.30 % (round 2) │ 50.00 ± 69.30 %   │
-│ tiny │ joint  │ 2        │ 50.00 ± 69.30 % (round 1) │ 100.00 ± 0.00 %   │
-└──────┴────────┴──────────┴───────────────────────────┴───────────────────┘
-Fig. 4–7 — final successful rollout (mean ± 1.96 SEM), difficulty (mean ± 95 %
-                   CI), coverage of the allowable positions
-┏━━━━━━┳━━━━━━━━┳━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━┓
-┃ map  ┃ method ┃ n ┃ steps       ┃ turns       ┃ difficulty (1–5) ┃ coverage ┃
-┡━━━━━━╇━━━━━━━━╇━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━┩
-│ tiny │ bibr   │ 1 │ 11.00       │ 2.00        │ 3.00 ± 12.71     │ 30.00 %  │
-│ tiny │ joint  │ 2 │ 9.00 ± 1.96 │ 1.50 ± 0.98 │ 4.00 ± 12.71     │ 60.00 %  │
-└──────┴────────┴───┴─────────────┴─────────────┴──────────────────┴──────────┘
-                                                        Tests between methods (bibr vs joint)
-┏━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┓
-┃ map  ┃ first full round (Fisher) ┃ last round (Fisher) ┃ steps (Welch) ┃ turns (Welch) ┃ difficulty (Mann–Whitney) ┃ coverage per subject (Welch) ┃
-┡━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┩
-│ tiny │ p = 1                     │ p = 1               │ –             │ –             │ p = 0.667                 │ p = 0.295                    │
-└──────┴───────────────────────────┴─────────────────────┴───────────────┴───────────────┴───────────────────────────┴──────────────────────────────┘
-         Demonstration time — seconds of active time (first movement key to last tick), mean ± 1.96 SEM (n)
-┏━━━━━━━━━━━━┳━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
-┃ experiment ┃ map  ┃ method ┃ per demonstration ┃ per round         ┃ to the first full round ┃ per game          ┃
-┡━━━━━━━━━━━━╇━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
-│ 2          │ tiny │ bibr   │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2)       │ 0.05 ± 0.10 (n=2) │
-│ 2          │ tiny │ joint  │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2) │ 0.05 ± 0.10 (n=2)       │ 0.05 ± 0.10 (n=2) │
-└────────────┴──────┴────────┴───────────────────┴───────────────────┴─────────────────────────┴───────────────────┘
-Fig. 7 — coverage by the demonstrated block(s): tiny, bibr: 30.00 % of 10 allowable cells (2 complete demonstrations; ## wall, ·· no position visited, ░▒▓█ more
-demonstrations per position)
-##############
-##██▓▓▓▓····##
-##··········##
-##############
-
-Fig. 7 — coverage by the demonstrated block(s): tiny, joint: 60.00 % of 10 allowable cells (2 complete demonstrations; ## wall, ·· no position visited, ░▒▓█
-more demonstrations per position)
-##############
-##██▓▓··▓▓▓▓##
-##██▓▓······##
-##############
-
-"""
+# (expected: tests/data/golden/report/text-no-pilot.txt)
 
 
 def test_text_without_pilot_sessions(here, capsys):
     (here / "sessions" / "W.json").unlink()
-    assert lines(report(capsys, "--motion", "cells").out) == NO_PILOT_TEXT
+    assert_golden("text-no-pilot.txt", lines(report(capsys, "--motion", "cells").out))
 
 
 # Two data dirs (tests/core/test_report.py's `two_laptops`): laptop-2 holds an identical C, a differing D, a
@@ -1367,63 +359,14 @@ def odd_sessions(folder, map_name):
 # (0.00, n=1), no round 2 (no data). Nobody played joint: "no data" and no test ('–'). The heat map draws
 # the walls and three unvisited cells.
 # The map cannot be rebuilt (it has no blocks), so Fig. 7's captions say its allowable positions are unknown.
-ODD_TEXT = """\
-bibr-tui report
-Sessions used (cells motion model): 0 within (Experiment 1), 1 between (Experiment 2); simulated sessions excluded.
-Left out: 3 unreadable, 0 simulated sessions, 1 unfinished session, 1 play session, 0 other motion sessions, 0 practice games, 1 game not finished
-  unreadable: bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
-  unreadable: bibr-data/sessions/dir.json: not a regular file
-  unreadable: bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
-Table I: no within-subject (Experiment 1, pilot) sessions.
-Fig. 3 — factorial (Experiment 2): subjects whose learned policy succeeded
-                           (± 1.96 binomial SE)
-┏━━━━━━━┳━━━━━━━━┳━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┓
-┃ map   ┃ method ┃ subjects ┃ after first full round  ┃ by the last round ┃
-┡━━━━━━━╇━━━━━━━━╇━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━┩
-│ nomap │ bibr   │ 1        │ 0.00 ± 0.00 % (round 2) │ 0.00 ± 0.00 %     │
-│ nomap │ joint  │ 0        │ no data                 │ no data           │
-└───────┴────────┴──────────┴─────────────────────────┴───────────────────┘
-Fig. 4–7 — final successful rollout (mean ± 1.96 SEM), difficulty (mean
-            ± 95 % CI), coverage of the allowable positions
-┏━━━━━━━┳━━━━━━━━┳━━━┳━━━━━━━━━┳━━━━━━━━━┳━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━┓
-┃ map   ┃ method ┃ n ┃ steps   ┃ turns   ┃ difficulty (1–5) ┃ coverage ┃
-┡━━━━━━━╇━━━━━━━━╇━━━╇━━━━━━━━━╇━━━━━━━━━╇━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━┩
-│ nomap │ bibr   │ 0 │ no data │ no data │ 3.00             │ no data  │
-│ nomap │ joint  │ 0 │ no data │ no data │ no data          │ no data  │
-└───────┴────────┴───┴─────────┴─────────┴──────────────────┴──────────┘
-                                                        Tests between methods (bibr vs joint)
-┏━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┓
-┃ map   ┃ first full round (Fisher) ┃ last round (Fisher) ┃ steps (Welch) ┃ turns (Welch) ┃ difficulty (Mann–Whitney) ┃ coverage per subject (Welch) ┃
-┡━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┩
-│ nomap │ –                         │ –                   │ –             │ –             │ –                         │ –                            │
-└───────┴───────────────────────────┴─────────────────────┴───────────────┴───────────────┴───────────────────────────┴──────────────────────────────┘
-  Demonstration time — seconds of active time (first movement key to last tick), mean ± 1.96 SEM (n)
-┏━━━━━━━━━━━━┳━━━━━━━┳━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┓
-┃ experiment ┃ map   ┃ method ┃ per demonstration ┃ per round  ┃ to the first full round ┃ per game   ┃
-┡━━━━━━━━━━━━╇━━━━━━━╇━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━┩
-│ 2          │ nomap │ bibr   │ 0.00 (n=1)        │ 0.00 (n=1) │ no data                 │ 0.00 (n=1) │
-│ 2          │ nomap │ joint  │ no data           │ no data    │ no data                 │ no data    │
-└────────────┴───────┴────────┴───────────────────┴────────────┴─────────────────────────┴────────────┘
-Fig. 7 — coverage by the demonstrated block(s): nomap, bibr: no data: the recorded map cannot be rebuilt, so its allowable positions are unknown (1 complete
-demonstration; ## wall, ·· no position visited, ░▒▓█ more demonstrations per position)
-##########
-##······##
-##########
-
-Fig. 7 — coverage by the demonstrated block(s): nomap, joint: no data: the recorded map cannot be rebuilt, so its allowable positions are unknown (0 complete
-demonstrations; ## wall, ·· no position visited, ░▒▓█ more demonstrations per position)
-##########
-##······##
-##########
-
-"""
+# (expected: tests/data/golden/report/text-odd.txt)
 
 
 def test_text_of_play_sessions_unfinished_games_and_a_map_without_geometry(here, capsys):
     odd_sessions(here / "sessions", "nomap")
     out = lines(report(capsys, "--motion", "cells").out)
     assert "None" not in out
-    assert out == ODD_TEXT
+    assert_golden("text-odd.txt", out)
     rep = json.loads(report(capsys, "--motion", "cells", "--format", "json").out)
     assert rep["participants"]["started"] == rep["participants"]["completed"] == {"bibr": 1, "joint": 0}
     # nobody played joint: a percentage of 0 subjects has n 0 and no value
@@ -1455,11 +398,11 @@ def test_paper_rows_where_we_have_no_figure_say_n_0(here, capsys):
 
 
 def test_episode_csv_with_simulated_sessions(here, capsys):
-    """--include-simulated: F's one episode (its round-1 rollout: 1/1 steps, 0/0 turns, success) between D's
-    and W's rows, in the order the files are listed."""
+    """--include-simulated: F's one episode (its round-1 rollout: 1/1 steps, 0/0 turns, success, both blocks
+    home at (row 1, col 5) and (2, 5)) between D's and W's rows, in the order the files are listed."""
     out = report(capsys, "--format", "csv", "--include-simulated").out
-    f = "F,F,True,joint,factorial,cells,g,tiny,joint,False,1,rollout,1,success,1,1,0,0,0,0,0,0,True,1.0\n"
-    assert out == CSV.replace("W,W,False", f + "W,W,False", 1)
+    f = "F,1,1,1,rollout,1,success,cells,cell,1,0.0,,,1,1,1,2,5,1,5,2,1,1,0,0,0,0,0,0,true,1.0,20,success,,,,0,0.0\n"
+    assert out == golden("episodes.csv").replace("W,1,1,1,", f + "W,1,1,1,", 1)
 
 
 def test_text_colours(here, capsys, monkeypatch):
@@ -1504,7 +447,7 @@ def test_paper_agrees_for_claims_of_no_significant_difference_and_for_equal_mean
                   else [tr.rnd(1, [0, 1], [], tr.rollout_ok(steps, turns))])
         rec = tr.session(f"S{k}", method, [tr.game("g", method, rounds, "succeeded", map_name=map_name)])
         (folder / f"S{k}.json").write_text(json.dumps(rec))
-    rows = {r["id"]: r for r in study_report.build_from_dir(data_dir, motion="cells").to_json()["paper"]}
+    rows = {r["id"]: r for r in study_report.report_json(study_report.build_from_dirs([data_dir], motion="cells"))["paper"]}
     got = {k: (rows[k]["agrees"], rows[k]["ours_direction"], rows[k]["p"] and round(rows[k]["p"], 4))
            for k in ("fig4.steps.symmetric", "fig5.turns.symmetric", "abstract.steps_fewer", "abstract.turns_fewer")}
     assert got == {"fig4.steps.symmetric": ("n.s.: no", "bibr<joint", 0.005),
@@ -1525,7 +468,7 @@ def test_a_record_that_breaks_is_skipped_and_named_by_every_format(here, capsys)
     (here / "sessions" / "M.json").write_text(json.dumps(rec))
     skipped = "bibr-tui: skipped bibr-data/sessions/M.json: games[0].rounds[0]: missing 'index'\n"
     out = report(capsys, "--format", "csv")
-    assert out.out == CSV and skipped in out.err
+    assert out.out == golden("episodes.csv") and skipped in out.err
     out = report(capsys, "--motion", "cells")
     assert skipped in out.err
     assert "  unreadable: bibr-data/sessions/M.json: games[0].rounds[0]: missing 'index'\n" in out.out

@@ -1,0 +1,85 @@
+"""Coverage's geometry: the allowable positions of one block on a recorded map under a recorded
+motion model (``World.all_positions``), the map cell of each, and the positions an episode visited.
+
+Fig. 7's coverage is the share of the allowable positions visited (pixel positions or cells); the
+heat map sums the same counts per map cell (a :data:`MapCell`, ``(row, col)``).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from operator import itemgetter
+from typing import Any
+
+from bibr_tui.world.maps import MapError
+
+#: a cell of a map, ``(row, col)``
+MapCell = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """What coverage needs of a map under a motion model."""
+
+    motion: str
+    allowable: frozenset
+    cell_of: Mapping[Any, MapCell]
+    positions_per_cell: Counter
+
+    @property
+    def units(self) -> str:
+        return "cells" if self.motion == "cells" else "pixel positions"
+
+
+def motion_key(motion: dict[str, Any]) -> tuple:
+    """A recorded motion model (``settings`` or ``game.motion``) as a hashable key of :func:`geometry`."""
+    name = motion.get("motion", "cells")
+    if name == "cells":
+        return ("cells",)
+    return (name, motion.get("cell_px"), motion.get("step_px"), motion.get("block_px"))
+
+
+@lru_cache(maxsize=64)
+def geometry(rows: tuple[str, ...], key: tuple) -> Geometry | None:
+    """The allowable positions of one block on a recorded map (``World.all_positions``); None if the
+    map or the motion model cannot be built."""
+    from bibr_tui.world.motion import (
+        CELLS,
+        PIXELS,
+        Motion,
+        MotionError,
+        make_world,
+        world_for_record,
+    )
+
+    try:
+        if key[0] == "cells":
+            motion = CELLS
+        elif key == ("pixels", PIXELS.cell_px, PIXELS.step_px, PIXELS.block_px):
+            motion = PIXELS
+        else:
+            name, cp, sp, bp = key
+            motion = Motion(name, cell_px=int(cp), step_px=int(sp), block_px=int(bp), tick_ms=PIXELS.tick_ms,
+                            position_axes=PIXELS.position_axes)
+        world = make_world(world_for_record({"map_rows": list(rows)}).map, motion)
+        positions = world.all_positions()
+    except (MapError, MotionError, TypeError, ValueError):
+        return None
+    cell_of = {p: world.cell_of(p) for p in positions}
+    return Geometry(key[0], frozenset(positions), cell_of, Counter(cell_of.values()))
+
+
+_POSITIONS = itemgetter("positions")
+
+
+def visited_positions(ep: dict[str, Any], agents: Iterable[int]) -> set[tuple[int, int]]:
+    """The positions the given blocks held in an episode: every tick's (before its move) and the final."""
+    out: set[tuple[int, int]] = set()
+    ticks = ep["ticks"]
+    for i in agents:  # C-level iteration: this is the report's inner loop (~10,000 ticks per session)
+        out.update(map(tuple, map(itemgetter(i), map(_POSITIONS, ticks))))
+        out.add(tuple(ep["final_positions"][i]))
+    return out
