@@ -1,5 +1,6 @@
-"""Builders shared by the core's tests: the hand-made maps several tests play on, a demonstration given
-by key presses, and session files read back as the tests check them."""
+"""Builders shared by the tests of every folder (no test module imports another): the hand-made maps
+several tests play on, a demonstration given by key presses, a study run played up to a number of
+demonstrations, simulated sessions, and session files read back as the tests check them."""
 
 from __future__ import annotations
 
@@ -92,3 +93,23 @@ def simulated_sessions(root: Path, motion: str, *, seed: int) -> list[dict]:
                          noise=NoiseModel(), condition=condition, motion=motion)
         out += [json.loads(Path(p).read_text()) for p in paths]
     return out
+
+
+def play_until(run, demos_total):
+    """Play noisy demonstrations (learning when a round is full, saving after each step) of a
+    :class:`~bibr_tui.study.run.StudyRun` until ``demos_total`` are recorded; the current game."""
+    from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
+
+    n = 0
+    game = run.next_game()
+    while n < demos_total:
+        if game.over:
+            game = run.next_game()
+        if game.demonstrations_needed == 0:
+            game.learn()
+            run.save()
+            continue
+        game.add_demonstration(noisy_demonstration(game, n, NoiseModel(timing_sd_ms=40.0, reaction_ms=300.0)))
+        run.save()
+        n += 1
+    return game

@@ -11,6 +11,7 @@ from bibr_tui.study.game import ResumeError
 from bibr_tui.study.protocol import load_protocol
 from bibr_tui.study.run import StudyRun
 from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
+from builders import play_until
 from helpers import make_app
 
 
@@ -45,23 +46,6 @@ max_rounds = 1
 label = "symmetric"
 map = "symmetric"
 """
-
-
-def play_until(run, demos_total):
-    """Play noisy demonstrations (learning when a round is full) until ``demos_total`` are recorded."""
-    n = 0
-    game = run.next_game()
-    while n < demos_total:
-        if game.over:
-            game = run.next_game()
-        if game.demonstrations_needed == 0:
-            game.learn()
-            run.save()
-            continue
-        game.add_demonstration(noisy_demonstration(game, n, NoiseModel(timing_sd_ms=40.0, reaction_ms=300.0)))
-        run.save()
-        n += 1
-    return game
 
 
 def test_resume_rebuilds_identical_policies_and_continues_at_the_next_demonstration(data_dir, tmp_path):

@@ -17,7 +17,6 @@ import time
 from pathlib import Path
 
 import pytest
-from test_resume import play_until
 
 import fuzz_cases
 from bibr_tui import cli
@@ -25,6 +24,7 @@ from bibr_tui.records import store as records
 from bibr_tui.records.store import SessionStore, find_leftovers
 from bibr_tui.study.protocol import load_protocol
 from bibr_tui.study.run import StudyRun
+from builders import play_until
 
 
 @pytest.fixture
