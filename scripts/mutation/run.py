@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Mutation testing of the core (bibr_tui/world, bibr_tui/learning, bibr_tui/study) with mutmut 3.
+"""Mutation testing of the core (bibr_tui/world, learning, records, report, study) with mutmut 3.
 
     python -m pip install 'mutmut==3.8.1'
     python scripts/mutation/run.py [--scope all|rules] [--jobs 2] [--work DIR] [--source-rev REV]
@@ -12,7 +12,8 @@ What it does:
    ``--tests-rev REV``, those of a git revision: ``--tests-rev HEAD`` gives the score *before* new
    tests; ``--with-tests FILE ...`` then lays work-tree test files over them) into a scratch folder (``--work``, default
    ``$TMPDIR/bibr-mutation-<scope>``), and writes ``scripts/mutation/setup.cfg`` there as its
-   ``setup.cfg``, keeping only the test files that exist and narrowing ``only_mutate`` to the scope;
+   ``setup.cfg``, keeping only the test files that exist (it names those it leaves out: an older
+   ``--tests-rev`` may lack some) and narrowing ``only_mutate`` to the scope;
 2. runs ``nice -n 19 mutmut run --max-children JOBS`` there (mutmut generates the mutants, maps
    every function to the tests that execute it, then runs, per mutant, only those tests);
 3. reads mutmut's results and prints the score: killed (a test failed, or the tests timed out)
@@ -20,7 +21,7 @@ What it does:
    reason); every other survivor is listed (``--diffs``: with its diff). ``--report FILE`` writes all
    of it as JSON, with the test that killed each mutant (kill_recorder.py, a pytest plugin).
 
-Scopes: ``all`` mutates every module of the three packages; ``rules`` mutates world/ and learning/
+Scopes: ``all`` mutates every module of the five packages; ``rules`` mutates world/ and learning/
 whole and the modules with rules: study/game.py, study/headless.py, records/store.py.
 
 Run by hand, not in CI (it takes tens of minutes on two cores). Re-running in the same --work
@@ -52,7 +53,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 SCOPES = {
-    "all": ["bibr_tui/world/*.py", "bibr_tui/learning/*.py", "bibr_tui/records/*.py", "bibr_tui/study/*.py"],
+    "all": ["bibr_tui/world/*.py", "bibr_tui/learning/*.py", "bibr_tui/records/*.py", "bibr_tui/report/*.py",
+            "bibr_tui/study/*.py"],
     "rules": ["bibr_tui/world/*.py", "bibr_tui/learning/*.py", "bibr_tui/study/game.py",
               "bibr_tui/study/headless.py", "bibr_tui/records/store.py"],
     # a quick check that the set-up works (one small module)
@@ -81,6 +83,7 @@ def copy_tree(work: Path, source_rev: str | None, tests_rev: str | None, with_te
     else:
         git_extract(tests_rev, ["tests"], work)
     for t in with_tests:
+        (work / t).parent.mkdir(parents=True, exist_ok=True)  # a file of a folder the older tests lack
         shutil.copy2(REPO / t, work / t)
 
 
@@ -89,8 +92,13 @@ def write_config(work: Path, scope: str, only_tests: list[str] | None = None) ->
     cfg.read(HERE / "setup.cfg")
     sec = cfg["mutmut"]
     sec["only_mutate"] = "\n" + "\n".join(SCOPES[scope])
-    tests = only_tests or sec["pytest_add_cli_args_test_selection"].split()
-    tests = [t for t in tests if (work / t).is_file()]
+    listed = only_tests or sec["pytest_add_cli_args_test_selection"].split()
+    tests = [t for t in listed if (work / t).is_file()]
+    if len(tests) < len(listed):
+        print(f"mutation: not in this tests/ tree, left out: {' '.join(t for t in listed if t not in tests)}",
+              file=sys.stderr, flush=True)
+    if not tests:
+        raise SystemExit("mutation: none of the listed test files is in this tests/ tree")
     sec["pytest_add_cli_args_test_selection"] = "\n" + "\n".join(tests)
     with open(work / "setup.cfg", "w") as f:
         cfg.write(f)

@@ -7,6 +7,7 @@ the rule that an equivalent entry applies only to the mutation it was written fo
 
 from __future__ import annotations
 
+import configparser
 import importlib.util
 import tomllib
 from collections import Counter
@@ -14,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-SCRIPTS = Path(__file__).resolve().parents[2] / "scripts" / "mutation"
+REPO = Path(__file__).resolve().parents[2]
+SCRIPTS = REPO / "scripts" / "mutation"
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +75,42 @@ def test_every_equivalent_entry_gives_a_reason_and_its_mutation():
     table = tomllib.loads((SCRIPTS / "equivalent.toml").read_text(encoding="utf-8"))["equivalent"]
     assert table, "the list is not empty"
     for name, entry in table.items():
-        assert name.startswith(("bibr_tui.world.", "bibr_tui.learning.", "bibr_tui.records.", "bibr_tui.study.")), name
+        assert name.startswith(("bibr_tui.world.", "bibr_tui.learning.", "bibr_tui.records.", "bibr_tui.report.",
+                                "bibr_tui.study.")), name
         assert "__mutmut_" in name, name
         assert set(entry) == {"why", "mutation"}, name
         assert len(entry["why"]) > 10, name
         assert entry["mutation"].startswith("- ") and " / + " in entry["mutation"], name
+
+
+def test_every_test_file_and_deselected_test_of_setup_cfg_exists():
+    """run.py keeps only the listed test files that exist in the copied tests/ (an older ``--tests-rev``
+    may lack some), so a list left behind by a move of the test files would quietly select fewer tests.
+    Every file it lists is a test file of this tree, and every ``--deselect`` names a test that is there."""
+    sec = configparser.ConfigParser()
+    sec.read(SCRIPTS / "setup.cfg")
+    mutmut = sec["mutmut"]
+    files = mutmut["pytest_add_cli_args_test_selection"].split()
+    assert len(files) >= 30 and len(set(files)) == len(files)
+    assert [f for f in files if not (REPO / f).is_file() or not Path(f).name.startswith("test_")] == []
+    deselected = [a.split("=", 1)[1] for a in mutmut["pytest_add_cli_args"].split() if a.startswith("--deselect=")]
+    assert len(deselected) == 7
+    for node in deselected:
+        path, _, name = node.partition("::")
+        assert path in files and f"def {name}(" in (REPO / path).read_text(encoding="utf-8"), node
+
+
+def test_write_config_names_the_test_files_it_leaves_out(run, tmp_path, capsys):
+    """A tests/ tree with one of two listed files: the config keeps that one and says which it left out;
+    with none of them there is nothing to run, and run.py says so instead of running no tests."""
+    (tmp_path / "tests" / "core").mkdir(parents=True)
+    (tmp_path / "tests" / "core" / "test_a.py").write_text("")
+    kept = run.write_config(tmp_path, "smoke", ["tests/core/test_a.py", "tests/core/test_b.py"])
+    assert kept == ["tests/core/test_a.py"]
+    assert "left out: tests/core/test_b.py" in capsys.readouterr().err
+    written = configparser.ConfigParser()
+    written.read(tmp_path / "setup.cfg")
+    assert written["mutmut"]["pytest_add_cli_args_test_selection"].split() == ["tests/core/test_a.py"]
+    assert written["mutmut"]["only_mutate"].split() == ["bibr_tui/learning/rollout.py"]
+    with pytest.raises(SystemExit, match="none of the listed test files"):
+        run.write_config(tmp_path, "smoke", ["tests/core/test_b.py"])
