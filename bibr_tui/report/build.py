@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.records.read import SessionSource, SourceLog, SourcesSummary, gc_paused, iter_session_sources
+from bibr_tui.records.views import SessionRecord
 from bibr_tui.report.compute import MALFORMED, session_figures
 from bibr_tui.report.geometry import MapCell
 from bibr_tui.report.results import Exclusions, FactorialMap, Included, Participants, Report
@@ -49,16 +50,18 @@ class ReportBuilder:
             self.add(src.record, str(src.path))
 
     def add(self, rec: dict[str, Any], path: str = "") -> None:
-        """One session record. A record that breaks half-way through is counted as unreadable and
-        changes no figure: its :class:`SessionFigures` are computed whole, then added."""
+        """One session record, checked and in the current shape (as :mod:`bibr_tui.records.read` hands
+        it out). A record that breaks half-way through is counted as unreadable and changes no figure:
+        its :class:`~bibr_tui.report.compute.SessionFigures` are computed whole, then added."""
         try:
-            figures = session_figures(rec, motion=self.motion, include_simulated=self.include_simulated)
+            s = SessionRecord.of(rec)
+            figures = session_figures(s, motion=self.motion, include_simulated=self.include_simulated)
         except MALFORMED as exc:
             self.add_unreadable(path or str(rec.get("session_id", "?")), f"malformed: {exc!r}")
             return
         self.excluded.update(figures.excluded)
         self.counts.update(figures.counts)
-        self.people.add(rec, figures)
+        self.people.add(s, figures)
         for m in figures.pilot_subjects:
             self.pilot[m].subjects += 1
         for pg in figures.pilot_games:

@@ -1,7 +1,8 @@
 """Compute: what one game and one session add to the report, worked out whole.
 
 :func:`session_figures` turns a session record (as :func:`bibr_tui.records.read.read_session`
-checked it) into :class:`SessionFigures`: what it leaves out, what it counts, and per game what the
+checked and upgraded it, through its typed views :class:`~bibr_tui.records.views.SessionRecord`) into
+:class:`SessionFigures`: what it leaves out, what it counts, and per game what the
 game adds: a :class:`PilotGame` (Experiment 1, Table I) or a :class:`FactorialGame` (Experiment 2,
 Fig. 3–7), each with its :class:`GameTimes`. Nothing is added anywhere until the whole session is
 worked out, so a record that breaks half-way changes no figure (:mod:`.build` adds them up).
@@ -25,8 +26,9 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
+from bibr_tui.records.views import EpisodeRecord, GameRecord, SessionRecord
 from bibr_tui.report.geometry import Geometry, geometry, motion_key, visited_positions
-from bibr_tui.report.select import METHODS, games_used, session_exclusion, session_motion
+from bibr_tui.report.select import METHODS, games_used, session_exclusion
 
 #: what a record that breaks while its figures are computed raises
 MALFORMED = (KeyError, TypeError, IndexError, ValueError, AttributeError)
@@ -34,15 +36,16 @@ MALFORMED = (KeyError, TypeError, IndexError, ValueError, AttributeError)
 EPISODE_METRICS = ("steps", "turns", "bumps")
 
 
-def agent_mean(ep: dict[str, Any], metric: str, agents: Iterable[int]) -> float:
-    vals = [ep["metrics"][metric][i] for i in agents]
+def agent_mean(ep: EpisodeRecord, metric: str, agents: Iterable[int]) -> float:
+    per_agent = getattr(ep.metrics, metric)
+    vals = [per_agent[i] for i in agents]
     return sum(vals) / len(vals)
 
 
-def active_seconds(ep: dict[str, Any]) -> float:
+def active_seconds(ep: EpisodeRecord) -> float:
     """A demonstration's active time: its last tick's ``t_ms`` (0 without ticks), in seconds."""
-    ticks = ep["ticks"]
-    return float(ticks[-1]["t_ms"]) / 1000.0 if ticks else 0.0
+    ms = ep.duration_ms
+    return float(ms) / 1000.0 if ms is not None else 0.0
 
 
 def first_full_round(method: str) -> int:
@@ -60,9 +63,8 @@ def _minutes(start: Any, end: Any) -> float | None:
     return m if m >= 0 else None
 
 
-def _rating(s: dict[str, Any], label: str) -> int | None:
-    survey = s.get("survey")
-    ratings = survey.get("ratings") if isinstance(survey, dict) else None
+def _rating(s: SessionRecord, label: str) -> int | None:
+    ratings = s.survey.ratings if s.survey is not None else None
     v = ratings.get(label) if isinstance(ratings, dict) else None
     return v if isinstance(v, int) and not isinstance(v, bool) else None
 
@@ -79,26 +81,26 @@ class GameTimes:
     total: float
 
 
-def game_times(g: dict[str, Any], method: str) -> GameTimes:
+def game_times(g: GameRecord, method: str) -> GameTimes:
     demos: list[float] = []
     rounds: list[float] = []
     total = first = 0.0
     reached = False
     full = first_full_round(method)
-    for r in g["rounds"]:
-        if r["index"] == full and r.get("rollout"):
+    for r in g.rounds:
+        if r.index == full and r.rollout is not None:
             reached = True
-        if not r["demonstrations"]:
+        if not r.demonstrations:
             continue
         t_round = 0.0
-        for d in r["demonstrations"]:
+        for d in r.demonstrations:
             s = active_seconds(d)
             t_round += s
-            if d["status"] == "complete":
+            if d.status == "complete":
                 demos.append(s)
         rounds.append(t_round)
         total += t_round
-        if r["index"] <= full:
+        if r.index <= full:
             first += t_round
     return GameTimes(tuple(demos), tuple(rounds), first if reached else None, total)
 
@@ -114,19 +116,19 @@ class PilotGame:
     times: GameTimes
 
 
-def pilot_game(g: dict[str, Any]) -> PilotGame:
+def pilot_game(g: GameRecord) -> PilotGame:
     demos = []
     rollouts = []
-    for r in g["rounds"]:
-        agents = r["demonstrated_agents"]
-        for d in r["demonstrations"]:
-            if d["status"] == "complete":
+    for r in g.rounds:
+        agents = r.demonstrated_agents
+        for d in r.demonstrations:
+            if d.status == "complete":
                 demos.append(tuple(agent_mean(d, k, agents) for k in EPISODE_METRICS))
-        ro = r.get("rollout")
-        if ro:
-            rollouts.append((bool(ro["success"]), float(ro["success_rate"]),
+        ro = r.rollout
+        if ro is not None:
+            rollouts.append((bool(ro.success), float(ro.success_rate),
                              *(agent_mean(ro, k, (0, 1)) for k in EPISODE_METRICS)))
-    return PilotGame(g["method"], tuple(demos), tuple(rollouts), game_times(g, g["method"]))
+    return PilotGame(g.method, tuple(demos), tuple(rollouts), game_times(g, g.method))
 
 
 @dataclass(frozen=True)
@@ -156,18 +158,19 @@ class FactorialGame:
         return len(frozenset().union(*self.visited)) / len(geo.allowable)
 
 
-def factorial_game(g: dict[str, Any], method: str, key: tuple, rating: int | None) -> FactorialGame:
-    rows = tuple(g["map_rows"])
-    geo = geometry(rows, key)
-    succ = [r for r in g["rounds"] if r.get("rollout") and r["rollout"]["success"]]
-    last = max(succ, key=lambda r: r["index"])["rollout"] if succ else None
+def factorial_game(g: GameRecord, rating: int | None) -> FactorialGame:
+    rows = tuple(g.map_rows)
+    method = g.method
+    geo = geometry(rows, motion_key(g.motion))
+    succ = [r for r in g.rounds if r.rollout is not None and r.rollout.success]
+    last = max(succ, key=lambda r: r.index).rollout if succ else None
     allowable = geo.allowable if geo else frozenset()
     # the demonstrated block(s) only: in BIBR the other block is the computer's
-    visited = tuple(frozenset(visited_positions(d, r["demonstrated_agents"]) & allowable)
-                    for r in g["rounds"] for d in r["demonstrations"] if d["status"] == "complete")
+    visited = tuple(frozenset(visited_positions(d, r.demonstrated_agents) & allowable)
+                    for r in g.rounds for d in r.demonstrations if d.status == "complete")
     return FactorialGame(
-        map=g["map"], rows=rows, method=method, geometry=geo,
-        first_full_round_success=bool(succ) and min(r["index"] for r in succ) <= first_full_round(method),
+        map=g.map, rows=rows, method=method, geometry=geo,
+        first_full_round_success=bool(succ) and min(r.index for r in succ) <= first_full_round(method),
         final_success=bool(succ),
         steps=agent_mean(last, "steps", (0, 1)) if last else None,
         turns=agent_mean(last, "turns", (0, 1)) if last else None,
@@ -190,27 +193,23 @@ class SessionFigures:
     minutes: float | None = None
 
 
-def session_figures(s: dict[str, Any], *, motion: str, include_simulated: bool) -> SessionFigures:
-    """What a session record adds; raises on a record that breaks while its figures are computed."""
+def session_figures(s: SessionRecord, *, motion: str, include_simulated: bool) -> SessionFigures:
+    """What a session adds; raises on a record that breaks while its figures are computed."""
     left_out = session_exclusion(s, motion=motion, include_simulated=include_simulated)
     if left_out is not None:
         return SessionFigures(excluded=(left_out.excluded,), counts=left_out.counts)
     games, excluded = games_used(s)
-    if s["condition"] == "within":
+    if s.condition == "within":
         return SessionFigures(
             excluded=excluded, counts=("within",),
-            pilot_subjects=tuple(sorted({g["method"] for g in games} & set(METHODS))),
-            pilot_games=tuple(pilot_game(g) for g in games if g["method"] in METHODS))
-    session_key = motion_key(session_motion(s))
-    played = tuple(
-        factorial_game(g, g["method"], motion_key(g["motion"]) if isinstance(g.get("motion"), dict) else session_key,
-                       _rating(s, g["label"]))
-        for g in games if g["method"] in METHODS)
+            pilot_subjects=tuple(sorted({g.method for g in games} & set(METHODS))),
+            pilot_games=tuple(pilot_game(g) for g in games if g.method in METHODS))
+    played = tuple(factorial_game(g, _rating(s, g.label)) for g in games if g.method in METHODS)
     counts = ["between"]
-    if s["condition"] in METHODS:
-        counts += ["started_" + s["condition"], "completed_" + s["condition"]]
+    if s.condition in METHODS:
+        counts += ["started_" + s.condition, "completed_" + s.condition]
     failed = not all(fg.final_success for fg in played)
     for m in sorted({fg.method for fg in played}):
         counts += ["subjects_" + m] + (["failed_" + m] if failed else [])
-    minutes = None if s["simulated"] else _minutes(s.get("started_at"), s.get("finished_at"))
+    minutes = None if s.simulated else _minutes(s.started_at, s.finished_at)
     return SessionFigures(excluded=excluded, counts=tuple(counts), factorial_games=played, minutes=minutes)

@@ -14,6 +14,7 @@ from functools import lru_cache
 from operator import itemgetter
 from typing import Any
 
+from bibr_tui.records.views import EpisodeRecord, MotionRecord
 from bibr_tui.world.maps import MapError
 
 #: a cell of a map, ``(row, col)``
@@ -34,12 +35,11 @@ class Geometry:
         return "cells" if self.motion == "cells" else "pixel positions"
 
 
-def motion_key(motion: dict[str, Any]) -> tuple:
-    """A recorded motion model (``settings`` or ``game.motion``) as a hashable key of :func:`geometry`."""
-    name = motion.get("motion", "cells")
-    if name == "cells":
+def motion_key(motion: MotionRecord) -> tuple:
+    """A recorded motion model as a hashable key of :func:`geometry`."""
+    if motion.name == "cells":
         return ("cells",)
-    return (name, motion.get("cell_px"), motion.get("step_px"), motion.get("block_px"))
+    return (motion.name, motion.cell_px, motion.step_px, motion.block_px)
 
 
 @lru_cache(maxsize=64)
@@ -75,11 +75,11 @@ def geometry(rows: tuple[str, ...], key: tuple) -> Geometry | None:
 _POSITIONS = itemgetter("positions")
 
 
-def visited_positions(ep: dict[str, Any], agents: Iterable[int]) -> set[tuple[int, int]]:
+def visited_positions(ep: EpisodeRecord, agents: Iterable[int]) -> set[tuple[int, int]]:
     """The positions the given blocks held in an episode: every tick's (before its move) and the final."""
     out: set[tuple[int, int]] = set()
-    ticks = ep["ticks"]
+    ticks = ep.ticks
     for i in agents:  # C-level iteration: this is the report's inner loop (~10,000 ticks per session)
         out.update(map(tuple, map(itemgetter(i), map(_POSITIONS, ticks))))
-        out.add(tuple(ep["final_positions"][i]))
+        out.add(tuple(ep.final_positions[i]))
     return out

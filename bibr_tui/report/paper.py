@@ -14,6 +14,7 @@ from functools import lru_cache
 from importlib.resources import files
 from typing import Any, TypedDict
 
+from bibr_tui.records.views import MotionRecord
 from bibr_tui.report.geometry import geometry, motion_key
 from bibr_tui.report.results import FactorialMap, FactorialMethod, PilotMethod, Report
 from bibr_tui.report.select import METHODS
@@ -81,7 +82,7 @@ def _positions_of(rep: Report, map_name: str) -> int | None:
         return None
     from bibr_tui.world.motion import get_motion
 
-    geo = geometry(tuple(grid.rows), motion_key(get_motion(rep.included.motion).to_json()))
+    geo = geometry(tuple(grid.rows), motion_key(MotionRecord.of(get_motion(rep.included.motion).to_json())))
     return len(geo.allowable) if geo else None
 
 

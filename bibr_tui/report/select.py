@@ -14,18 +14,11 @@ JSON names them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+
+from bibr_tui.records.views import GameRecord, SessionRecord
 
 #: the two methods, in the order of every table
 METHODS = ("bibr", "joint")
-
-
-def session_motion(rec: dict[str, Any]) -> dict[str, Any]:
-    """The motion model of a session (version-1 files: the cells model)."""
-    st = rec.get("settings") or {}
-    if "motion" not in st:
-        return {"motion": "cells", "cell_px": 1, "block_px": 1}
-    return st
 
 
 @dataclass(frozen=True)
@@ -37,29 +30,30 @@ class LeftOut:
     counts: tuple[str, ...] = ()
 
 
-def session_exclusion(s: dict[str, Any], *, motion: str, include_simulated: bool) -> LeftOut | None:
-    """The session left out whole, with what that counts; None if it is used."""
-    if session_motion(s)["motion"] != motion:
+def session_exclusion(s: SessionRecord, *, motion: str, include_simulated: bool) -> LeftOut | None:
+    """The session left out whole, with what that counts; None if it is used. (A version-1 file is
+    the cells model: :func:`bibr_tui.records.read.upgrade` gave it its motion model.)"""
+    if s.settings.motion.name != motion:
         return LeftOut("other_motion_sessions")
-    if s["simulated"] and not include_simulated:
+    if s.simulated and not include_simulated:
         return LeftOut("simulated_sessions")
-    if not s["finished_at"]:
-        started = s["protocol"] != "play" and s["condition"] in METHODS
-        return LeftOut("unfinished_sessions", ("started_" + s["condition"],) if started else ())
-    if s["protocol"] == "play":
+    if not s.finished:
+        started = s.protocol != "play" and s.condition in METHODS
+        return LeftOut("unfinished_sessions", ("started_" + s.condition,) if started else ())
+    if s.protocol == "play":
         return LeftOut("play_sessions")
     return None
 
 
-def games_used(s: dict[str, Any]) -> tuple[list[dict[str, Any]], tuple[str, ...]]:
+def games_used(s: SessionRecord) -> tuple[list[GameRecord], tuple[str, ...]]:
     """The games of a used session that the figures take (not practice, not in progress), and one
     exclusion key per game left out."""
     games = []
     excluded = []
-    for g in s["games"]:
-        if g["practice"]:
+    for g in s.games:
+        if g.practice:
             excluded.append("practice_games")
-        elif g["status"] == "in_progress":
+        elif g.status == "in_progress":
             excluded.append("games_not_finished")
         else:
             games.append(g)

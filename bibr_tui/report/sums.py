@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Mapping
-from typing import Any
 
+from bibr_tui.records.views import SessionRecord
 from bibr_tui.report.compute import (
     EPISODE_METRICS,
     FactorialGame,
@@ -191,11 +191,11 @@ class People:
         self.started: dict[str, tuple[tuple[str, str], str]] = {}  # id -> (first key, condition)
         self.completed: dict[str, tuple[tuple[str, str], str]] = {}
 
-    def add(self, rec: dict[str, Any], figures: SessionFigures) -> None:
+    def add(self, s: SessionRecord, figures: SessionFigures) -> None:
         if _NOT_A_PARTICIPANTS & set(figures.excluded):
             return
         # (letter case aside, as participants.same_id: P1 and p1 are one person)
-        pid, key = str(rec["participant_id"]).lower(), (str(rec.get("started_at")), str(rec["session_id"]))
+        pid, key = str(s.participant_id).lower(), (str(s.started_at), str(s.session_id))
         self.sessions.setdefault(pid, []).append(key)
         for kind, table in (("started_", self.started), ("completed_", self.completed)):
             cond = next((c[len(kind):] for c in figures.counts if c.startswith(kind)), None)

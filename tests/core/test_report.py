@@ -7,18 +7,21 @@ import io
 import json
 import os
 import time
+from pathlib import Path
 
 import pytest
 
 from bibr_tui import report
 from bibr_tui.cli import main
 from bibr_tui.export.dictionary import TABLE_BY_NAME
-from bibr_tui.records.read import load_sessions
+from bibr_tui.records.read import load_sessions, upgrade
+from bibr_tui.records.views import MotionRecord, SessionRecord
 from bibr_tui.report.geometry import motion_key
 from bibr_tui.report.paper import _agreement, _paper_directions
-from bibr_tui.report.select import session_motion
+from bibr_tui.report.select import session_exclusion
 from bibr_tui.report.stats import welch
 
+DATA = Path(__file__).parents[1] / "data"
 ROWS = ["#######", "#A...a#", "#B...b#", "#######"]  # 10 free cells
 
 
@@ -392,12 +395,13 @@ def test_fig_4_and_5_take_the_last_successful_rollout_of_a_game(data_dir):
 def test_a_record_in_memory_that_breaks_is_named_by_its_id_or_a_question_mark():
     """ReportBuilder.add of records in memory (no file paths): a record that breaks while its figures are
     computed is unreadable under its session_id, or "?" when it has none; the error is named. Both records
-    lack "simulated", the first thing the selection reads after the motion model."""
+    lack "schema_version", the first thing the record's typed view reads."""
     builder = report.ReportBuilder(motion="cells")
     for rec in ({"session_id": "K"}, {}):
         builder.add(rec)
     rep = builder.result()
-    assert rep.unreadable == (("K", "malformed: KeyError('simulated')"), ("?", "malformed: KeyError('simulated')"))
+    assert rep.unreadable == (("K", "malformed: KeyError('schema_version')"),
+                              ("?", "malformed: KeyError('schema_version')"))
 
 
 def test_session_minutes_count_a_zero_length_session_and_drop_a_negative_one(data_dir):
@@ -425,16 +429,20 @@ def test_report_builder_defaults_to_the_pixel_world_without_simulated_sessions()
 
 def test_version_1_session_is_the_cells_model_with_its_constants():
     """docs/data-format.md: version-1 files "are the cells model ... they have no motion keys"; the cells
-    model's constants are cell_px 1 and block_px 1 (``settings``: cell_px 30 | 1, block_px 18 | 1)."""
-    m = session_motion({"schema_version": 1, "settings": {"stop_on_success": True}})
-    assert m["motion"] == "cells"
-    assert m["cell_px"] == 1
-    assert m["block_px"] == 1
-    assert session_motion({"schema_version": 1}) == m
+    model's constants are cell_px 1 and block_px 1. The report reads them as records.read.upgrade gives them:
+    counted under --motion cells, with the cells model's key (one position per cell)."""
+    v1 = json.loads(next((DATA / "v1").glob("*.json")).read_text())
+    assert v1["schema_version"] == 1 and "motion" not in v1["settings"]
+    s = SessionRecord.of(upgrade(v1))
+    assert (s.settings.motion.name, s.settings.motion.cell_px, s.settings.motion.block_px) == ("cells", 1, 1)
+    assert session_exclusion(s, motion="pixels", include_simulated=True).excluded == "other_motion_sessions"
+    assert session_exclusion(s, motion="cells", include_simulated=True) is None
+    assert {motion_key(g.motion) for g in s.games} == {("cells",)}
 
 
-def test_motion_key_without_a_motion_name_is_the_cells_model():
-    """docs/data-format.md: a recorded motion model with no ``motion`` key is a version-1 one, i.e. the
-    cells model: its key is the cells key ("cells",) whatever constants come with it."""
-    assert motion_key({}) == ("cells",)
-    assert motion_key({"cell_px": 1, "block_px": 1}) == motion_key({"motion": "cells"}) == ("cells",)
+def test_motion_key_of_the_cells_model_is_its_name_whatever_its_constants():
+    """The cells model has one position per cell whatever constants come with it: its key is ("cells",);
+    another model's key holds its constants (a 2 px step and a 3 px step do not share positions)."""
+    cells = MotionRecord("cells", 1, 1, 1, ("row", "col"))
+    assert motion_key(cells) == motion_key(MotionRecord("cells", 30, 2, 18, ("row", "col"))) == ("cells",)
+    assert motion_key(MotionRecord("pixels", 30, 2, 18, ("x", "y"))) == ("pixels", 30, 2, 18)
