@@ -709,16 +709,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def serve_command_for_tests(command: str, host: str = "127.0.0.1", port: int = 0, limits: Limits | None = None) -> None:
-    """Serve any ``command`` (the tests and the load benchmark serve ``bibr-tui play --autoplay``); no session
-    limit unless ``limits`` says so."""
-    sock = bind(host, port)
-    host, port = sock.getsockname()[:2]
-    StudyServer(command, sock=sock, banner=f"bibr-tui serve: http://{host}:{port}/", limits=limits).serve()
-
-
 def _main(argv: list[str]) -> None:
-    """``python -m bibr_tui.serve COMMAND [PORT] [options]``: serve any command (tests, benchmarks)."""
+    """``python -m bibr_tui.serve COMMAND [PORT] [options]``: serve any command (the tests and the load
+    benchmark serve ``bibr-tui play --autoplay``) on 127.0.0.1; no session limit unless ``--max-sessions``."""
     p = argparse.ArgumentParser(prog="python -m bibr_tui.serve")
     p.add_argument("command")
     p.add_argument("port", nargs="?", type=int, default=0)
@@ -731,7 +724,9 @@ def _main(argv: list[str]) -> None:
     limits = Limits(max_sessions=a.max_sessions, allow_origins=frozenset(filter(None, map(normal_origin,
                     a.allow_origin))), app_memory_mb=a.max_app_memory, stop_wait_s=a.stop_wait,
                     term_wait_s=a.term_wait)
-    serve_command_for_tests(a.command, port=a.port, limits=limits)
+    sock = bind("127.0.0.1", a.port)
+    host, port = sock.getsockname()[:2]
+    StudyServer(a.command, sock=sock, banner=f"bibr-tui serve: http://{host}:{port}/", limits=limits).serve()
 
 
 if __name__ == "__main__":

@@ -676,13 +676,6 @@ class Loaded:
     sources: SourcesSummary | None = None
 
 
-def iter_sessions(data_dir: Path) -> Iterator[tuple[str, dict[str, Any] | None, str | None]]:
-    """``(path, record, None)`` or ``(path, None, reason)`` per session file of one data dir, one
-    file in memory at a time (:func:`iter_session_sources` for several)."""
-    for src in iter_session_sources([Path(data_dir)]):
-        yield str(src.path), src.record, src.problem
-
-
 def load_sessions(data_dir: Path | Sequence[Path]) -> Loaded:
     """Every session record of a data dir (or several) in memory; the files that cannot be used are
     named with the reason, never touched."""

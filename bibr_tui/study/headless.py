@@ -190,7 +190,6 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
 
 NO_NOISE = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, bimanual_window_ms=0.0,
                       bimanual_delay_ms=0.0, mirror_intrusion=0.0)
-NOISELESS = NO_NOISE
 
 
 def tick_or_end(live: LiveDemonstration, k: int, tick_ms: float, time_limit_s: float) -> Episode | None:
@@ -210,7 +209,7 @@ def tick_or_end(live: LiveDemonstration, k: int, tick_ms: float, time_limit_s: f
 def scripted_demonstration(game: Game, seed: int, *, tick_ms: float = DEFAULT_TICK_MS,
                            time_limit_s: float = DEFAULT_TIME_LIMIT_S) -> Episode:
     """One demonstration by the noiseless scripted demonstrator (keys pressed on time)."""
-    return noisy_demonstration(game, seed, NOISELESS, tick_ms=tick_ms, time_limit_s=time_limit_s)
+    return noisy_demonstration(game, seed, NO_NOISE, tick_ms=tick_ms, time_limit_s=time_limit_s)
 
 
 def play_game(game: Game, seed: int, *, on_change: Callable[[], object] | None = None,

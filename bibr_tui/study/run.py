@@ -379,12 +379,6 @@ class StudyRun:
         """Said when this session's lock was taken over from a process that died holding it."""
         return getattr(self._lock, "note", None) if self._lock is not None else None
 
-    def abandon_current(self) -> None:
-        g = self.current_game
-        if g is not None and not g.over:
-            g.abandon()
-            self.save()
-
     # --- summaries ----------------------------------------------------------------
     def summaries(self) -> list[GameSummary]:
         out = []

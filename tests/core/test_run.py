@@ -426,22 +426,6 @@ def test_a_save_after_the_sessions_folder_is_gone_says_so(tmp_path, data_dir):
         run.close()
 
 
-# --- abandoning ---------------------------------------------------------------------------------------
-
-def test_abandoning_the_current_game_marks_it_abandoned_and_saves(tmp_path, data_dir):
-    """docs/data-format.md: a game's status is "in_progress" ... or "abandoned"; abandon_current ends the
-    game being played as "abandoned" and the file says so."""
-    run = new_run(tmp_path, data_dir)
-    game = run.next_game()
-    assert game.status == "in_progress"
-    run.abandon_current()
-    try:
-        assert game.status == "abandoned"
-        assert json.loads(run.path.read_text())["games"][0]["status"] == "abandoned"
-    finally:
-        run.close()
-
-
 # --- a run's first save takes its session's lock ------------------------------------------------------
 
 def test_a_run_s_first_save_locks_its_own_session(tmp_path, data_dir):
