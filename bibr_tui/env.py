@@ -5,7 +5,7 @@ any bundled map or map file, in either motion model (``"pixels"``, the paper's g
 default, or ``"cells"``). Each ``step`` is one tick of :meth:`bibr_tui.world.motion.World.step` —
 the function the app, the rollouts and the replays use — so the rules are those of docs/model.md.
 
-**Actions** ``Discrete(5)`` per agent (:data:`bibr_tui.export.datasets.ACTION_NAMES`):
+**Actions** ``Discrete(5)`` per agent (:data:`bibr_tui.world.spaces.ACTION_NAMES`, the datasets' too):
 
 =====  ===========================================================
 0      no key: keep the latched heading (none yet: stay still)
@@ -53,13 +53,6 @@ except ImportError as _exc:  # tests/core/test_env.py hides pettingzoo to check 
     raise BibrError(f"bibr_tui.env needs the optional extra 'env' ({_exc.name} is not installed): "
                     "pip install 'bibr-tui[env]'") from None
 
-from bibr_tui.export.datasets import (
-    ACTION_NAMES,
-    AGENTS,
-    N_ACTIONS,
-    encode_actions,
-    position_high,
-)
 from bibr_tui.learning.rollout import HORIZON_PER_FREE_CELL, horizon_for
 from bibr_tui.world.maps import GridMap, MapError, resolve_map
 from bibr_tui.world.motion import (
@@ -70,6 +63,7 @@ from bibr_tui.world.motion import (
     make_world,
     world_for_record,
 )
+from bibr_tui.world.spaces import ACTION_NAMES, AGENTS, N_ACTIONS, encode_actions, position_high
 
 __all__ = ["BibrParallelEnv", "parallel_env", "recorded_actions"]
 

@@ -8,9 +8,10 @@ rollout) with at least one tick; its ``T`` ticks give
   ``[row0, col0, row1, col1]`` (cells) — the learning code's features (``learning/policy.py``):
   each tick's ``positions``, then the episode's ``final_positions``;
 - ``actions`` (``T`` rows): per block, the code of the heading it moved in during that tick
-  (:data:`ACTION_NAMES`: 0 = none, the block stays, 1–4 = up, down, left, right). The game latches
-  a heading at a key press and a recorded heading never goes back to none, so these codes also
-  replay exactly through :mod:`bibr_tui.env`, whose 0 means "keep the heading";
+  (:data:`bibr_tui.world.spaces.ACTION_NAMES`: 0 = none, the block stays, 1–4 = up, down, left,
+  right). The game latches a heading at a key press and a recorded heading never goes back to
+  none, so these codes also replay exactly through :mod:`bibr_tui.env`, whose 0 means "keep the
+  heading";
 - ``rewards``: −1 for each block not yet home at the tick's start, so an episode's return is
   −(steps₀ + steps₁) of Table I over the recorded ticks;
 - ``terminations``: true on the last step when both blocks are home; ``truncations``: true on the
@@ -24,9 +25,10 @@ Demonstrations and rollouts are kept apart: two Minari datasets ``<name>-demos-v
 ``<name>-rollouts-v0``, two ``.npz`` files. Every episode carries its metadata (session,
 participant, method, map, game, round, status, …: :func:`episode_metadata`).
 
+The action codes and the observation bounds are :mod:`bibr_tui.world.spaces`' (the env's too).
+
 Minari and pyarrow are the optional extra ``datasets`` (``pip install 'bibr-tui[datasets]'``); the
-``.npz`` needs numpy only. This module imports neither at import time: :mod:`bibr_tui.env` takes
-its action and observation encoding from here.
+``.npz`` needs numpy only. This module imports neither at import time.
 """
 
 from __future__ import annotations
@@ -44,48 +46,13 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import BibrError
-from bibr_tui.world.maps import MAX_COLS, MAX_ROWS
-from bibr_tui.world.motion import (
-    ACTIONS,
-    MAX_PIXEL_COLS,
-    MAX_PIXEL_ROWS,
-    get_motion,
-    world_for_record,
-)
-
-#: the PettingZoo agents (block 0, block 1) and the action codes shared by the datasets and the env
-AGENTS: tuple[str, str] = ("left", "right")
-#: action code → heading: 0 = no heading (datasets: the block has no heading; env: keep the latched
-#: heading), 1..4 = the headings in the learning code's order
-ACTION_NAMES: tuple[str | None, ...] = (None, *ACTIONS)
-ACTION_CODES: dict[str | None, int] = {a: k for k, a in enumerate(ACTION_NAMES)}
-N_ACTIONS = len(ACTION_NAMES)
+from bibr_tui.world.motion import get_motion, world_for_record
+from bibr_tui.world.spaces import N_ACTIONS, encode_actions, position_high
 
 DATASETS_EXTRA = "pip install 'bibr-tui[datasets]'"
 #: a dataset name for Minari: ``[namespace/]name`` (the ``-demos-vN`` / ``-rollouts-vN`` tail is ours)
 DATASET_NAME_RE = re.compile(r"(?:[A-Za-z0-9][A-Za-z0-9_.-]*/)?[A-Za-z0-9][A-Za-z0-9_.-]*")  # fullmatch, not "$"
 PARTS = ("demos", "rollouts")
-
-
-def position_high(motion: str) -> tuple[int, int, int, int]:
-    """The largest value of each observation component under ``motion`` on any map it takes.
-
-    Fixed per motion model (not per map), so every dataset and env of one motion model has the
-    same observation space (Minari combines only datasets with equal spaces)."""
-    m = get_motion(motion)
-    if m.name == "cells":
-        hi = (MAX_ROWS - 1, MAX_COLS - 1)  # [row, col]
-    else:
-        hi = (MAX_PIXEL_COLS * m.cell_px - m.block_px, MAX_PIXEL_ROWS * m.cell_px - m.block_px)  # [x, y]
-    return (hi[0], hi[1], hi[0], hi[1])
-
-
-def encode_actions(actions: Iterable[str | None]) -> list[int]:
-    """A tick's recorded ``actions`` as action codes (``[None, "up"]`` → ``[0, 1]``)."""
-    try:
-        return [ACTION_CODES[a] for a in actions]
-    except KeyError as exc:
-        raise BibrError(f"unknown recorded action {exc.args[0]!r}") from None
 
 
 def motion_of(game: dict[str, Any]) -> str:

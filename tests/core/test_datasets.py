@@ -17,12 +17,12 @@ import builders
 from bibr_tui.errors import BibrError
 from bibr_tui.export import datasets
 from bibr_tui.export.datasets import (
-    ACTION_CODES,
     export_minari,
     export_npz,
     rollouts_path,
 )
 from bibr_tui.world.motion import world_for_record
+from bibr_tui.world.spaces import ACTION_CODES
 
 V1 = Path(__file__).parents[1] / "data" / "v1"
 

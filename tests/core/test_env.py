@@ -242,3 +242,20 @@ def test_the_env_imports_no_textual():
     code = "import sys, bibr_tui.env; print(sorted(m for m in sys.modules if m.split('.')[0] in ('textual', 'bibr_tui') and (m.startswith('textual') or m.startswith('bibr_tui.ui'))))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_the_env_and_the_datasets_share_one_definition_of_actions_and_observations():
+    """world/spaces.py holds the action codes and the observation bounds; the env takes them from
+    there, not from the export (Minigrid keeps its actions in its core)."""
+    code = "import sys, bibr_tui.env; print(sorted(m for m in sys.modules if m.startswith('bibr_tui.export')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    from bibr_tui import env
+    from bibr_tui.export import datasets
+    from bibr_tui.world import spaces
+
+    assert env.ACTION_NAMES is spaces.ACTION_NAMES == (None, "up", "down", "left", "right")
+    assert datasets.position_high is env.position_high is spaces.position_high
+    assert spaces.encode_actions([None, "up"]) == [0, 1] and spaces.N_ACTIONS == 5
+    with pytest.raises(BibrError, match="unknown recorded action 'jump'"):
+        spaces.encode_actions(["jump", None])
