@@ -10,7 +10,7 @@ that reading). Each figure was worked out by hand from the fixture before the li
 comments say where each line's numbers come from (the docstrings of tests/core/test_report.py work Table I and Fig. 3-7 out
 too). The paper's numbers were checked against /work/shared/paper/bibr-paper.txt (Table I, §V, §V-C).
 
-The fixture `hand_made` (tests/core/test_report.py), cells model, map `tiny` (2 rows x 5 free cells, 10 cells):
+The fixture `hand_made` (tests/report_data.py), cells model, map `tiny` (2 rows x 5 free cells, 10 cells):
   A  bibr   practice game (left out) + game g: round 1 demo of agent 0 over (1,1) (1,2) (1,3) (ticks at 0
             and 100 ms: 0.1 s), rollout fails; round 2 no demo, rollout succeeds (steps 10/12, turns 1/3);
             rating 2
@@ -40,12 +40,16 @@ import re
 from pathlib import Path
 
 import pytest
-import test_report
 
+import report_data
 from bibr_tui import report as study_report
 from bibr_tui.cli import main
+from report_data import FAIL, demo, game, rnd, session, write_hand_made, write_two_laptops
 
-hand_made = test_report.hand_made  # the fixture
+
+@pytest.fixture
+def hand_made(data_dir):
+    return write_hand_made(data_dir)
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden" / "report"
 #: rewrite the golden files from the output instead of comparing (the module docstring)
@@ -289,7 +293,7 @@ def test_text_without_pilot_sessions(here, capsys):
     assert_golden("text-no-pilot.txt", lines(report(capsys, "--motion", "cells").out))
 
 
-# Two data dirs (tests/core/test_report.py's `two_laptops`): laptop-2 holds an identical C, a differing D, a
+# Two data dirs (`two_laptops`, tests/report_data.py): laptop-2 holds an identical C, a differing D, a
 # corrupt file and G (a copy of C under another id). 10 + 4 files; read: A B C E F W of laptop-1 and G
 # (C once; D in conflict, skipped in both): 7. Between sessions A B C G: 4. Unreadable: both D copies,
 # laptop-1's three, laptop-2's corrupt.json: 6.
@@ -311,7 +315,9 @@ Data dirs (14 session files, 7 sessions read): lab/laptop-1 (10 files), lab/lapt
 right)
 """
 
-two_laptops = test_report.two_laptops  # the fixture
+@pytest.fixture
+def two_laptops(hand_made, tmp_path):
+    return write_two_laptops(hand_made, tmp_path)
 
 
 def test_text_names_the_data_dirs_their_duplicates_and_conflicts(two_laptops, capsys, monkeypatch):
@@ -339,7 +345,7 @@ def odd_sessions(folder, map_name):
     (no geometry), and a second game still in progress; P, a finished play session; Q, an unfinished one."""
     for name in "ABCDWEF":
         (folder / f"{name}.json").unlink()
-    tr = test_report
+    tr = report_data
     g = tr.game("g", "bibr", [tr.rnd(1, [0], [tr.demo([(1, 1), (1, 2)])], tr.FAIL)], "rounds_exhausted",
                 map_name=map_name)
     g["map_rows"] = ["#####", "#...#", "#####"]
@@ -436,7 +442,7 @@ def test_paper_agrees_for_claims_of_no_significant_difference_and_for_equal_mean
     (2 - 3) / sqrt(2/2 + 2/2) = -0.7071, 2 degrees of freedom, p = 1 - 0.7071 / sqrt(2.5) = 0.5528: "n.s.:
     yes". The abstract's fewer steps on asymmetric: 100 (9 - 9) / 9 = 0 %, "bibr=joint", not the paper's
     BIBR fewer: "no"; fewer turns: 100 (4 - 2) / 4 = 50 %, "bibr<joint" as the paper's: "yes"."""
-    tr = test_report
+    tr = report_data
     folder = data_dir / "sessions"
     folder.mkdir(parents=True)
     games = [("bibr", "symmetric", (10, 12), (1, 1)), ("bibr", "symmetric", (11, 13), (3, 3)),
@@ -462,8 +468,7 @@ def test_a_record_that_breaks_is_skipped_and_named_by_every_format(here, capsys)
     """In M.json a round lacks its "index" (docs/data-format.md: every round has one): the reader's check
     names where, and the CSV and the figures both skip it, named on stderr; the CSV still has the 20 rows
     of the others, the text lists it under the unreadable files."""
-    rec = test_report.session("M", "bibr", [test_report.game("g", "bibr", [test_report.rnd(
-        1, [0], [test_report.demo([(1, 1), (1, 2)])], test_report.FAIL)], "rounds_exhausted")])
+    rec = session("M", "bibr", [game("g", "bibr", [rnd(1, [0], [demo([(1, 1), (1, 2)])], FAIL)], "rounds_exhausted")])
     del rec["games"][0]["rounds"][0]["index"]
     (here / "sessions" / "M.json").write_text(json.dumps(rec))
     skipped = "bibr-tui: skipped bibr-data/sessions/M.json: games[0].rounds[0]: missing 'index'\n"
