@@ -26,3 +26,7 @@ class BibrError(Exception):
     @property
     def message(self) -> str:
         return str(self)
+
+
+class ReplayError(BibrError, ValueError):
+    """A session or an episode that cannot be replayed: one line for the person, exit 2."""

@@ -340,6 +340,8 @@ def export_dataset(data_dirs: Sequence[Path], target: Path, *, fmt: str, name: s
     from contextlib import nullcontext
 
     from bibr_tui.export import datasets
+    from bibr_tui.records.episodes import recorded_problem
+    from bibr_tui.records.views import SessionRecord
 
     data_dirs = _distinct(data_dirs)
     if fmt == "minari":
@@ -353,7 +355,7 @@ def export_dataset(data_dirs: Sequence[Path], target: Path, *, fmt: str, name: s
         def sessions() -> Iterator[dict[str, Any]]:
             for src, rec in _records(data_dirs, reading, include_simulated=include_simulated, warn=warn,
                                      advance=advance):
-                problem = datasets.recorded_problem(rec)  # a session that cannot be stepped through is named
+                problem = recorded_problem(SessionRecord.of(rec))  # a session that cannot be stepped through is named
                 if problem is not None:
                     reading.skipped.append((str(src.path), problem))
                     warn(f"skipped {src.path}: {problem}")

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import BibrError
+from bibr_tui.records.views import EpisodeRecord, GameRecord, RoundRecord, SessionRecord
 from bibr_tui.world.motion import get_motion, world_for_record
 from bibr_tui.world.spaces import N_ACTIONS, encode_actions, position_high
 
@@ -55,103 +56,79 @@ DATASET_NAME_RE = re.compile(r"(?:[A-Za-z0-9][A-Za-z0-9_.-]*/)?[A-Za-z0-9][A-Za-
 PARTS = ("demos", "rollouts")
 
 
-def motion_of(game: dict[str, Any]) -> str:
-    """A recorded game's motion model (version-1 records have none: cells)."""
-    return (game.get("motion") or {}).get("motion", "cells")
-
-
 @dataclass(frozen=True)
 class RecordedEpisode:
-    """One episode of a session, with the context its dataset rows need."""
+    """One episode of a session, with the context its dataset rows need (typed views)."""
 
-    session: dict[str, Any]
-    game: dict[str, Any]
-    game_number: int  # 1-based, in the order played
-    round: dict[str, Any]
-    number: int  # demonstrations: 1-based attempt in its round; rollouts: 1
-    episode: dict[str, Any]
+    session: SessionRecord
+    game: GameRecord
+    round: RoundRecord
+    episode: EpisodeRecord
 
     @property
     def kind(self) -> str:
-        return self.episode["kind"]
+        return self.episode.kind
 
     @property
     def motion(self) -> str:
-        return motion_of(self.game)
+        return self.game.motion.name
+
+    @property
+    def game_number(self) -> int:
+        """1-based, in the order played."""
+        return self.game.number
+
+    @property
+    def number(self) -> int:
+        """Demonstrations: the 1-based attempt in its round; rollouts: 1."""
+        return self.episode.attempt
 
 
 def iter_episodes(sessions: Iterable[dict[str, Any]], *, include_rollouts: bool = True) -> Iterator[RecordedEpisode]:
-    """Every episode of ``sessions`` in record order: per game, per round, its demonstrations then
-    its rollout."""
-    for s in sessions:
-        for gn, g in enumerate(s["games"], start=1):
-            for r in g["rounds"]:
-                for k, e in enumerate(r["demonstrations"], start=1):
-                    yield RecordedEpisode(s, g, gn, r, k, e)
-                if include_rollouts and r.get("rollout") is not None:
-                    yield RecordedEpisode(s, g, gn, r, 1, r["rollout"])
+    """Every episode of ``sessions`` (records as :mod:`bibr_tui.records.read` hands them out) in
+    record order: per game, per round, its demonstrations then its rollout."""
+    for rec in sessions:
+        s = SessionRecord.of(rec)
+        for g in s.games:
+            for r in g.rounds:
+                for e in r.episodes if include_rollouts else r.demonstrations:
+                    yield RecordedEpisode(s, g, r, e)
 
 
-def recorded_problem(session: dict[str, Any]) -> str | None:
-    """What makes a session (as :func:`~bibr_tui.records.read.check_record` passed it) unfit to be
-    stepped through in its world (a dataset, a replay), in one line, or None: a game whose recorded
-    map is not a valid map of its motion model, or a position of an episode (start, a tick, the end)
-    that a block cannot take there (off the map or in a wall; recorded positions never are)."""
-    from bibr_tui.errors import BibrError
-
-    for gn, game in enumerate(session["games"], start=1):
-        try:
-            world = world_for_record(game)
-        except BibrError as exc:  # MapError (a problem a line), MotionError
-            return f"game {gn}: its recorded map is not valid: {str(exc).splitlines()[0]}"
-        for r in game["rounds"]:
-            eps = [*r["demonstrations"], *([r["rollout"]] if r.get("rollout") else [])]
-            for k, e in enumerate(eps, start=1):
-                named = [("start", e["start_positions"]),
-                         *((f"tick {j}", t["positions"]) for j, t in enumerate(e["ticks"], start=1)),
-                         ("end", e["final_positions"])]
-                for when, positions in named:
-                    for block, pos in enumerate(positions):
-                        if not world.fits(tuple(pos)):
-                            return (f"game {gn}, round {r['index']}, episode {k}: block {block} at {pos} ({when}) "
-                                    "is off the map or in a wall")
-    return None
-
-
-def _done_test(game: dict[str, Any]):
+def _done_test(game: GameRecord):
     """``done(agent, position)`` of a recorded game's world (its ``map_rows`` and motion model)."""
-    return world_for_record(game).done
+    return world_for_record(game.raw).done
 
 
 def episode_metadata(rec: RecordedEpisode, world_done=None) -> dict[str, Any]:
     """The metadata kept with each dataset episode (JSON values)."""
     s, g, r, e = rec.session, rec.game, rec.round, rec.episode
     done = world_done or _done_test(g)
-    final = e["final_positions"]
+    final = e.final_positions
     home = [bool(done(0, tuple(final[0]))), bool(done(1, tuple(final[1])))]
     return {
-        "session": s["session_id"],
-        "participant": s["participant_id"],
-        "simulated": bool(s.get("simulated", False)),
-        "protocol": s.get("protocol"),
-        "condition": s.get("condition"),
-        "schema_version": s.get("schema_version"),
-        "game": rec.game_number,
-        "game_label": g["label"],
-        "map": g["map"],
-        "map_sha256": g["map_sha256"],
+        "session": s.session_id,
+        "participant": s.participant_id,
+        "simulated": s.simulated,
+        "protocol": s.protocol,
+        "condition": s.condition,
+        "schema_version": s.schema_version,
+        "game": g.number,
+        "game_label": g.label,
+        "map": g.map,
+        "map_sha256": g.map_sha256,
         "motion": rec.motion,
-        "method": g["method"],
-        "practice": bool(g.get("practice", False)),
-        "round": r["index"],
-        "demonstrated_agents": list(r["demonstrated_agents"]),
-        "kind": e["kind"],
+        "method": g.method,
+        "practice": g.practice,
+        "round": r.index,
+        "demonstrated_agents": list(r.demonstrated_agents),
+        "kind": e.kind,
         "number": rec.number,
-        "status": e["status"],
-        "end_reason": e.get("end_reason"),
+        "status": e.status,
+        "end_reason": e.end_reason,
         "home": home,
-        "ticks": len(e["ticks"]),
-        "tick_ms": float(s.get("settings", {}).get("tick_ms", get_motion(rec.motion).tick_ms)),
+        "ticks": len(e.ticks),
+        "tick_ms": s.tick_ms(g),
     }
 
 
@@ -181,11 +158,11 @@ def episode_arrays(rec: RecordedEpisode, world_done=None) -> EpisodeArrays:
 
     done = world_done or _done_test(rec.game)
     e = rec.episode
-    ticks = e["ticks"]
+    ticks = e.ticks
     if not ticks:
         raise ValueError("an episode without ticks has no transition")
     obs = np.array([[*t["positions"][0], *t["positions"][1]] for t in ticks]
-                   + [[*e["final_positions"][0], *e["final_positions"][1]]], dtype=np.int64)
+                   + [[*e.final_positions[0], *e.final_positions[1]]], dtype=np.int64)
     acts = np.array([encode_actions(t["actions"]) for t in ticks], dtype=np.int64)
     rew = np.array([-float(sum(not done(i, tuple(t["positions"][i])) for i in (0, 1))) for t in ticks])
     meta = episode_metadata(rec, done)
@@ -222,21 +199,21 @@ def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion:
     for rec in iter_episodes(sessions, include_rollouts=include_rollouts):
         if on_episode is not None:
             on_episode(rec)
-        where = {"session": rec.session["session_id"], "game": rec.game_number, "round": rec.round["index"],
+        where = {"session": rec.session.session_id, "game": rec.game_number, "round": rec.round.index,
                  "kind": rec.kind, "number": rec.number}
         if motion is None:
-            motion, first = rec.motion, rec.session["session_id"]
+            motion, first = rec.motion, rec.session.session_id
         elif rec.motion != motion and first is not None:
             raise BibrError(f"the sessions mix motion models ({motion} in {first}, {rec.motion} in "
-                            f"{rec.session['session_id']}), whose positions are in different units; export one "
+                            f"{rec.session.session_id}), whose positions are in different units; export one "
                             "motion model at a time (motion='pixels' or motion='cells')")
         if rec.motion != motion:
             skipped.append({**where, "reason": f"motion model {rec.motion}, not {motion}"})
             continue
-        if not rec.episode["ticks"]:
+        if not rec.episode.ticks:
             skipped.append({**where, "reason": "no ticks"})
             continue
-        key = (rec.motion, tuple(rec.game["map_rows"]))
+        key = (rec.motion, tuple(rec.game.map_rows))
         done = dones.get(key)
         if done is None:
             done = dones[key] = _done_test(rec.game)

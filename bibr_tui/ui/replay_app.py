@@ -12,18 +12,18 @@ from typing import Any
 
 from textual.app import App
 
+from bibr_tui.records.episodes import recorded_problem
+from bibr_tui.records.views import SessionRecord
 from bibr_tui.safe_io import terminal_safe
 from bibr_tui.ui.screens.replay import EpisodeListScreen, ReplayError, ReplayScreen, check_selection
 
 
 def check_replayable(record: dict[str, Any]) -> None:
-    """That every episode of a record (as :func:`~bibr_tui.records.read.check_record` passed it)
-    can be drawn (:func:`bibr_tui.export.datasets.recorded_problem`: each game's recorded map valid,
+    """That every episode of a record (as :func:`~bibr_tui.records.read.read_session` hands it out)
+    can be drawn (:func:`bibr_tui.records.episodes.recorded_problem`: each game's recorded map valid,
     every position one a block can take on it), else one :class:`ReplayError` line naming the first
     that is not, before any screen opens (a bad episode chosen later in the list stopped the app)."""
-    from bibr_tui.export.datasets import recorded_problem
-
-    problem = recorded_problem(record)
+    problem = recorded_problem(SessionRecord.of(record))
     if problem is not None:
         raise ReplayError(f"session {terminal_safe(record['session_id'])} cannot be replayed: {terminal_safe(problem)}"
                           "; the record was changed")

@@ -14,14 +14,16 @@ from pathlib import Path
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.records.episodes import episode_refs, find_episode
 from bibr_tui.records.store import SessionStore
+from bibr_tui.records.views import SessionRecord
 from bibr_tui.study.game import Game
 from bibr_tui.study.protocol import parse_protocol, play
 from bibr_tui.study.simulate import NoiseModel, simulate
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.replay_app import ReplayApp
 from bibr_tui.ui.screens import game as game_module
-from bibr_tui.ui.screens.replay import ReplayScreen, episodes_of, find_episode
+from bibr_tui.ui.screens.replay import ReplayScreen
 from bibr_tui.world.episode import KEY_OUTCOMES, Episode, check_replay
 from bibr_tui.world.motion import make_world, world_for_record
 from builders import LANES, session_files
@@ -301,13 +303,13 @@ def test_export_carries_the_outcome_and_an_older_record_exports_without_it(old_a
 
 async def test_an_older_record_replays_tick_for_tick(old_and_new):
     _, old, _ = old_and_new
-    refs = [ref for ref in episodes_of(old) if ref.kind == "demonstration"]
+    refs = [ref for ref in episode_refs(SessionRecord.of(old)) if ref.kind == "demonstration"]
     for ref in refs:
-        game, _rnd, _n, ep = find_episode(old, ref.game, ref.round, ref.episode)
-        assert check_replay(world_for_record(game), Episode.from_json(ep)) == []
+        game, _rnd, ep = find_episode(SessionRecord.of(old), ref.game, ref.round, ref.episode)
+        assert check_replay(world_for_record(game.raw), Episode.from_json(ep.raw)) == []
     ref = refs[0]
-    game, _rnd, _n, ep = find_episode(old, ref.game, ref.round, ref.episode)
-    episode = Episode.from_json(ep)
+    game, _rnd, ep = find_episode(SessionRecord.of(old), ref.game, ref.round, ref.episode)
+    episode = Episode.from_json(ep.raw)
     app = ReplayApp(old, game=ref.game, round=ref.round, episode=ref.episode, manual_clock=True)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()

@@ -10,7 +10,9 @@ import pytest
 from textual.app import App
 
 from bibr_tui.cli import main
+from bibr_tui.records.episodes import episode_refs, find_episode
 from bibr_tui.records.store import SessionStore
+from bibr_tui.records.views import SessionRecord
 from bibr_tui.study.protocol import parse_protocol
 from bibr_tui.study.simulate import NoiseModel, simulate
 from bibr_tui.ui.maze import MazeView
@@ -20,8 +22,6 @@ from bibr_tui.ui.screens.replay import (
     ReplayError,
     ReplayScreen,
     check_selection,
-    episodes_of,
-    find_episode,
     frame_times,
     load_session,
     prefix_metrics,
@@ -56,14 +56,14 @@ def session(tmp_path_factory) -> tuple[Path, dict]:
 
 
 def episode_of(record, g, r, e) -> tuple[Episode, object]:
-    game, _rnd, _n, ep = find_episode(record, g, r, e)
-    return Episode.from_json(ep), world_for_record(game)
+    game, _rnd, ep = find_episode(SessionRecord.of(record), g, r, e)
+    return Episode.from_json(ep.raw), world_for_record(game.raw)
 
 
 def bumpy_demonstration(record) -> tuple[int, int, int]:
     """The shortest demonstration with a bump and a turn by the same block (so every counter moves)."""
     found = []
-    for ref in episodes_of(record):
+    for ref in episode_refs(SessionRecord.of(record)):
         if ref.kind == "demonstration":
             ep, _ = episode_of(record, ref.game, ref.round, ref.episode)
             if any(b > 0 and t > 0 for b, t in zip(ep.metrics.bumps, ep.metrics.turns)):
@@ -89,17 +89,17 @@ def line(screen: ReplayScreen, name: str) -> str:
 
 def test_episodes_are_numbered_demonstrations_first_then_the_rollout(session):
     _, rec = session
-    refs = episodes_of(rec)
+    refs = episode_refs(SessionRecord.of(rec))
     assert len(refs) == sum(len(r["demonstrations"]) + (r["rollout"] is not None)
                             for g in rec["games"] for r in g["rounds"])
     g1r1 = [e for e in refs if (e.game, e.round) == (1, 1)]
     n = len(rec["games"][0]["rounds"][0]["demonstrations"])
     assert [e.episode for e in g1r1] == list(range(1, n + 2))
     assert [e.kind for e in g1r1] == ["demonstration"] * n + ["rollout"]
-    _, _, number, ep = find_episode(rec, 1, 1, "rollout")
-    assert number == n + 1 and ep is rec["games"][0]["rounds"][0]["rollout"]
-    _, _, number, ep = find_episode(rec, 2, 2, 1)
-    assert number == 1 and ep is rec["games"][1]["rounds"][1]["demonstrations"][0]
+    _, _, ep = find_episode(SessionRecord.of(rec), 1, 1, "rollout")
+    assert ep.number == n + 1 and ep.raw is rec["games"][0]["rounds"][0]["rollout"]
+    _, _, ep = find_episode(SessionRecord.of(rec), 2, 2, 1)
+    assert ep.number == 1 and ep.raw is rec["games"][1]["rounds"][1]["demonstrations"][0]
 
 
 @pytest.mark.parametrize("selection, message", [
@@ -320,7 +320,7 @@ async def test_the_chooser_lists_the_episodes_and_replays_the_one_chosen(session
         await pilot.pause()
         assert isinstance(app.screen, EpisodeListScreen)
         table = app.screen.query_one("DataTable")
-        assert table.row_count == len(episodes_of(rec))
+        assert table.row_count == len(episode_refs(SessionRecord.of(rec)))
         first = table.get_row_at(0)
         demo = rec["games"][0]["rounds"][0]["demonstrations"][0]
         assert first == ["1 one", "bibr", "1", "1", "demo", "complete", str(len(demo["ticks"])),

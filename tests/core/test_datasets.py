@@ -21,6 +21,7 @@ from bibr_tui.export.datasets import (
     export_npz,
     rollouts_path,
 )
+from bibr_tui.records.read import read_session
 from bibr_tui.world.motion import world_for_record
 from bibr_tui.world.spaces import ACTION_CODES
 
@@ -197,7 +198,7 @@ def test_mixed_motion_models_are_refused_unless_one_is_chosen(sessions, tmp_path
 
 def test_version_1_sessions_export_in_the_cells_model(tmp_path, monkeypatch):
     pytest.importorskip("minari")
-    v1 = [json.loads(p.read_text()) for p in sorted(V1.glob("*.json"))]
+    v1 = [read_session(p)[0] for p in sorted(V1.glob("*.json"))]  # as every reader gets them: upgraded
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
     summary = export_minari(v1, "v1")
     assert summary["motion"] == "cells" and summary["datasets"]["demos"]["episodes"] > 0

@@ -191,6 +191,8 @@ def test_the_readers_of_a_data_dir_name_and_skip_every_bad_file(bases, tmp_path)
 def screens_built(monkeypatch):
     """``ReplayApp.run`` builds the screen of every episode (and the list) instead of running the app:
     the data path of each screen, in-process and fast. Returns the list of sessions built."""
+    from bibr_tui.records.episodes import episode_refs
+    from bibr_tui.records.views import SessionRecord
     from bibr_tui.ui import replay_app
     from bibr_tui.ui.screens import replay
 
@@ -198,7 +200,7 @@ def screens_built(monkeypatch):
 
     def run_app(self, *args, **kwargs):
         replay.EpisodeListScreen(self.record)
-        for ref in replay.episodes_of(self.record):
+        for ref in episode_refs(SessionRecord.of(self.record)):
             screen = replay.ReplayScreen(self.record, ref.game, ref.round, ref.episode, manual_clock=True)
             screen.title_text()
         built.append(self.record["session_id"])

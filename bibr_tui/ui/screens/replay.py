@@ -32,7 +32,6 @@ import bisect
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from itertools import pairwise
 from pathlib import Path
 from typing import Any
@@ -45,7 +44,9 @@ from textual.containers import Center, Middle
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Static
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import ReplayError
+from bibr_tui.records import episodes
+from bibr_tui.records.views import GameRecord, SessionRecord
 from bibr_tui.ui import texts
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.widgets import HudLine
@@ -62,10 +63,6 @@ CHROME_LINES = 5
 SHORT = tuple(block.name for block in BLOCKS)
 #: the controllers of a tick (docs/data-format.md), in the HUD's words
 ROLES = {"human": "person", "policy": "policy", "hold": "waits", "done": "done", "arbitrary": "arbitrary"}
-
-
-class ReplayError(BibrError, ValueError):
-    """A session or an episode that cannot be replayed: one line for the person, exit 2."""
 
 
 # --- the record: finding a session and an episode (no Textual here) -----------------------------
@@ -106,126 +103,16 @@ def load_session(session: str, data_dir: str | os.PathLike[str] | None = None) -
     return record, path
 
 
-@dataclass(frozen=True)
-class EpisodeRef:
-    """One episode of a session record, as the chooser lists it."""
-
-    game: int
-    round: int
-    episode: int
-    kind: str
-    status: str
-    ticks: int
-    #: the last tick's recorded time (demonstrations) or ticks × tick_ms (rollouts), in ms
-    duration_ms: float
-    label: str
-    method: str
-    practice: bool
-    #: rollouts: "success" | "loop" | "horizon" (None for demonstrations)
-    end_reason: str | None = None
-
-    @property
-    def outcome(self) -> str:
-        if self.kind == "rollout" and self.end_reason and self.end_reason != self.status:
-            return f"{self.status} ({self.end_reason})"
-        return self.status.replace("_", " ")
-
-
-def tick_ms_of(record: dict[str, Any], episode: dict[str, Any] | None = None) -> float:
-    """The tick period of an episode: its own ``tick_ms`` (demonstrations record it), else the
-    session's, else the motion model's (version-1 records: the cells model's 100 ms)."""
-    for source in (episode or {}, record.get("settings") or {}):
-        v = source.get("tick_ms")
-        if isinstance(v, (int, float)) and v > 0:
-            return float(v)
-    return 20.0 if (record.get("settings") or {}).get("motion") == "pixels" else 100.0
-
-
-def _round_episodes(rnd: dict[str, Any]) -> list[dict[str, Any]]:
-    return [*rnd["demonstrations"], *([rnd["rollout"]] if rnd.get("rollout") else [])]
-
-
-def episodes_of(record: dict[str, Any]) -> list[EpisodeRef]:
-    """Every episode of the record, in the order recorded (per round: demonstrations, then the rollout)."""
-    out = []
-    for g, game in enumerate(record["games"], 1):
-        for rnd in game["rounds"]:
-            for e, ep in enumerate(_round_episodes(rnd), 1):
-                n = len(ep["ticks"])
-                if ep["kind"] == "rollout":
-                    duration = n * tick_ms_of(record, ep)
-                else:
-                    duration = float(ep["ticks"][-1]["t_ms"]) if n else 0.0
-                out.append(EpisodeRef(g, rnd["index"], e, ep["kind"], ep["status"], n, duration, game["label"],
-                                      game["method"], bool(game.get("practice")), ep.get("end_reason")))
-    return out
-
-
-def game_label(game: dict[str, Any]) -> str:
-    """A game's label, marked when it is the practice game (and does not say so already)."""
-    label = str(game["label"])
-    return f"{label} (practice)" if game.get("practice") and "practice" not in label else label
-
-
-def _games_text(record: dict[str, Any]) -> str:
-    labels = ", ".join(g["label"] for g in record["games"][:6]) + (", …" if len(record["games"]) > 6 else "")
-    return f"games 1-{len(record['games'])} ({labels})" if record["games"] else "no games"
-
-
 def check_selection(record: dict[str, Any], game: int | None = None, round: int | None = None,
                     episode: int | str | None = None) -> None:
-    """That each of ``game``, ``round``, ``episode`` that is given exists in the record (a round
-    without a game: in some game; an episode without a round: in some round), else a ReplayError."""
-    sid = record.get("session_id", "?")
-    games = record["games"]
-    if game is not None and not 1 <= game <= len(games):
-        raise ReplayError(f"game {game}: session {sid} has {_games_text(record)}")
-    chosen = [games[game - 1]] if game is not None else games
-    rounds = [r for g in chosen for r in g["rounds"]]
-    if round is not None:
-        rounds = [r for r in rounds if r["index"] == round]
-        if not rounds:
-            if game is not None:
-                g = games[game - 1]
-                have = f"rounds 1-{len(g['rounds'])}" if g["rounds"] else "no rounds yet"
-                raise ReplayError(f"round {round}: game {game} ({g['label']}) of session {sid} has {have}")
-            raise ReplayError(f"round {round}: no game of session {sid} has that round")
-    if episode is not None:
-        if episode != "rollout" and (not isinstance(episode, int) or episode < 1):
-            raise ReplayError(f"episode {episode!r}: give a number from 1, or 'rollout'")
-        if not any(_pick(r, episode) is not None for r in rounds):
-            if game is not None and round is not None:
-                raise ReplayError(f"episode {episode}: round {round} of game {game} "
-                                  f"({games[game - 1]['label']}) has {_episodes_text(rounds[0])}")
-            raise ReplayError(f"episode {episode}: no round of session {sid} has that episode")
+    """:func:`bibr_tui.records.episodes.check_selection` of a record as :func:`load_session` returns it."""
+    episodes.check_selection(SessionRecord.of(record), game, round, episode)
 
 
-def _episodes_text(rnd: dict[str, Any]) -> str:
-    n = len(rnd["demonstrations"])
-    demos = f"demonstrations 1-{n}" if n > 1 else ("demonstration 1" if n == 1 else "no demonstrations")
-    roll = f" and the rollout {n + 1}" if rnd.get("rollout") else " and no rollout yet"
-    return demos + roll
-
-
-def _pick(rnd: dict[str, Any], episode: int | str) -> tuple[int, dict[str, Any]] | None:
-    """``(number, episode record)`` of ``episode`` in the round, or None."""
-    eps = _round_episodes(rnd)
-    if episode == "rollout":
-        return (len(eps), eps[-1]) if rnd.get("rollout") else None
-    if isinstance(episode, int) and 1 <= episode <= len(eps):
-        return episode, eps[episode - 1]
-    return None
-
-
-def find_episode(record: dict[str, Any], game: int, round: int,
-                 episode: int | str) -> tuple[dict[str, Any], dict[str, Any], int, dict[str, Any]]:
-    """``(game record, round record, episode number, episode record)``, or a ReplayError saying what exists."""
-    check_selection(record, game, round, episode)
-    g = record["games"][game - 1]
-    rnd = next(r for r in g["rounds"] if r["index"] == round)
-    picked = _pick(rnd, episode)
-    assert picked is not None  # check_selection said so
-    return g, rnd, picked[0], picked[1]
+def game_label(game: GameRecord) -> str:
+    """A game's label, marked when it is the practice game (and does not say so already)."""
+    label = str(game.label)
+    return f"{label} (practice)" if game.practice and "practice" not in label else label
 
 
 # --- the episode's timeline and counts ----------------------------------------------------------
@@ -305,12 +192,13 @@ class ReplayScreen(Screen[None]):
             raise ValueError(f"speed {speed} is not one of {SPEEDS}")
         super().__init__()
         self.record = record
-        g, _rnd, number, ep_rec = find_episode(record, game, round, episode)
-        self.game_record = g
-        self.game_no, self.round_no, self.episode_no = game, round, number
-        self.world = world_for_record(g)
-        self.episode = Episode.from_json(ep_rec)
-        self.tick_ms = tick_ms_of(record, ep_rec)
+        self.session = SessionRecord.of(record)
+        g, rnd, ep = episodes.find_episode(self.session, game, round, episode)
+        self.game_record, self.round_record = g, rnd
+        self.game_no, self.round_no, self.episode_no = game, round, ep.number
+        self.world = world_for_record(g.raw)
+        self.episode = Episode.from_json(ep.raw)
+        self.tick_ms = self.session.tick_ms(g, ep)
         self.n = len(self.episode.ticks)
         self.times = frame_times(self.episode, self.tick_ms)
         self.metrics = prefix_metrics(self.world, self.episode)
@@ -356,14 +244,11 @@ class ReplayScreen(Screen[None]):
             self._render_hud()
 
     def title_text(self) -> str:
-        rec, g, ep = self.record, self.game_record, self.episode
-        games = len(rec["games"])
-        name = f"Game {self.game_no}/{games} {game_label(g)}"
-        rnd = next(r for r in g["rounds"] if r["index"] == self.round_no)
-        what = "Rollout" if ep.kind == "rollout" else f"Demo {self.episode_no}/{len(rnd['demonstrations'])}"
-        method = "BIBR" if g.get("method") == "bibr" else str(g.get("method", "?"))
-        return " · ".join(["Replay", str(rec.get("participant_id", "?")), name, method, f"Round {self.round_no}",
-                           what])
+        s, g, ep = self.session, self.game_record, self.episode
+        name = f"Game {self.game_no}/{len(s.games)} {game_label(g)}"
+        what = "Rollout" if ep.kind == "rollout" else f"Demo {self.episode_no}/{len(self.round_record.demonstrations)}"
+        method = "BIBR" if g.method == "bibr" else g.method
+        return " · ".join(["Replay", s.participant_id, name, method, f"Round {self.round_no}", what])
 
     # --- what is shown -----------------------------------------------------------------------
     def positions_at(self, k: int):
@@ -558,19 +443,20 @@ class EpisodeListScreen(Screen[None]):
                  episode: int | str | None = None, manual_clock: bool = False):
         """Only the episodes of ``game`` / ``round`` / ``episode`` where given (each checked: a ReplayError
         if the record has none such)."""
-        check_selection(record, game, round, episode)
+        self.session = SessionRecord.of(record)
+        episodes.check_selection(self.session, game, round, episode)
         super().__init__()
         self.record = record
         self.manual_clock = manual_clock
-        self.refs = [e for e in episodes_of(record)
+        self.refs = [e for e in episodes.episode_refs(self.session)
                      if (game is None or e.game == game) and (round is None or e.round == round)
                      and (episode is None or e.episode == episode
                           or (episode == "rollout" and e.kind == "rollout"))]
 
     def compose(self) -> ComposeResult:
-        rec = self.record
-        sim = " (simulated)" if rec.get("simulated") else ""
-        yield Static(Text(f"Replay · {rec.get('session_id', '?')} · participant {rec.get('participant_id', '?')}"
+        s = self.session
+        sim = " (simulated)" if s.simulated else ""
+        yield Static(Text(f"Replay · {s.session_id} · participant {s.participant_id}"
                           f"{sim} · {len(self.refs)} episodes", no_wrap=True, overflow="ellipsis"),
                      id="episodes-title", markup=False)
         yield DataTable(id="episodes", cursor_type="row", zebra_stripes=True)
@@ -580,14 +466,14 @@ class EpisodeListScreen(Screen[None]):
     def on_mount(self) -> None:
         t = self.query_one(DataTable)
         t.add_columns("game", "method", "round", "ep", "kind", "outcome", "ticks", "time")
-        games = self.record["games"]
+        games = self.session.games
         for e in self.refs:
             t.add_row(f"{e.game} {game_label(games[e.game - 1])}", e.method, str(e.round), str(e.episode),
                       "demo" if e.kind == "demonstration" else e.kind, e.outcome, str(e.ticks),
                       f"{e.duration_ms / 1000:.1f} s", key=f"{e.game}:{e.round}:{e.episode}")
         t.focus()
 
-    def selected(self) -> EpisodeRef | None:
+    def selected(self) -> episodes.EpisodeRef | None:
         t = self.query_one(DataTable)
         if not self.refs:
             return None
