@@ -30,7 +30,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import random
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
 from bibr_tui.errors import BibrError
@@ -45,6 +45,10 @@ class NoBestResponse(BibrError):
     not bad input)."""
 
     exit_code = 1
+
+
+#: A state of the best-response search: (positions, heading of agent 0, heading of agent 1).
+_State = tuple[Positions, str | None, str | None]
 
 
 def plan_best_response(
@@ -74,52 +78,63 @@ def plan_best_response(
     def h(pos: Positions) -> int:
         return sum(dist[i].get(pos[i], 0) for i in demo)
 
-    def finished(pos: Positions) -> bool:
-        return all(pos[i] == goals[i] for i in demo)
-
-    State = tuple  # (positions, heading0, heading1)
-    start: State = (positions, headings[0], headings[1])
-    best: dict[State, tuple[int, int, int]] = {start: (0, 0, 0)}
-    parent: dict[State, tuple[State, Actions]] = {}
+    start: _State = (positions, headings[0], headings[1])
+    best: dict[_State, tuple[int, int, int]] = {start: (0, 0, 0)}
+    parent: dict[_State, tuple[_State, Actions]] = {}
     # Entries: (f, turns, bumps, -steps, random tie-break, counter, state). Among equally good
     # entries the deepest goes first (fewer plateau expansions), then a seeded random draw.
     heap = [(h(positions), 0, 0, 0, rng.random(), next(counter), start)]
     expansions = 0
     while heap:
         f, turns, bumps, _, _, _, state = heapq.heappop(heap)
-        pos, h0, h1 = state
+        pos = state[0]
         g = best[state]
         if (f - h(pos), turns, bumps) != g:
             continue  # stale entry
-        if finished(pos):
-            plan: list[Actions] = []
-            while state in parent:
-                state, acts = parent[state]
-                plan.append(acts)
-            plan.reverse()
-            return plan
+        if all(pos[i] == goals[i] for i in demo):
+            return _plan_to(state, parent)
         expansions += 1
         if expansions > max_expansions:
             break
         steps = g[0] + sum(1 for i in demo if pos[i] != goals[i])
-        choices = [ACTIONS if (i in demo and pos[i] != goals[i]) else (None,) for i in (0, 1)]
-        other_act = [None if j in demo else follow_policy(cells, j, others[j], pos) for j in (0, 1)]
-        for a0 in choices[0]:
-            for a1 in choices[1]:
-                acts = (a0 if 0 in demo else other_act[0], a1 if 1 in demo else other_act[1])
-                res = step(world, pos, acts)
-                nt = turns + (a0 is not None and h0 is not None and a0 != h0) + (a1 is not None and h1 is not None and a1 != h1)
-                nb = bumps + sum(res.bumped[i] + res.blocked[i] for i in demo)
-                nh0 = a0 if a0 is not None else h0
-                nh1 = a1 if a1 is not None else h1
-                nxt = (res.positions, nh0, nh1)
-                cost = (steps, nt, nb)
-                old = best.get(nxt)
-                if old is None or cost < old:
-                    best[nxt] = cost
-                    parent[nxt] = (state, (a0, a1))
-                    heapq.heappush(heap, (steps + h(res.positions), nt, nb, -steps, rng.random(), next(counter), nxt))
+        for acts, nxt, nt, nb in _successors(world, cells, demo, others, state, turns, bumps):
+            cost = (steps, nt, nb)
+            old = best.get(nxt)
+            if old is None or cost < old:
+                best[nxt] = cost
+                parent[nxt] = (state, acts)
+                heapq.heappush(heap, (steps + h(nxt[0]), nt, nb, -steps, rng.random(), next(counter), nxt))
     raise NoBestResponse(f"no way for agent(s) {list(demo)} to reach their goals from {positions}")
+
+
+def _plan_to(state: _State, parent: dict[_State, tuple[_State, Actions]]) -> list[Actions]:
+    """The joint headings that led from the search's start to ``state``, first to last."""
+    plan: list[Actions] = []
+    while state in parent:
+        state, acts = parent[state]
+        plan.append(acts)
+    plan.reverse()
+    return plan
+
+
+def _successors(world: GridMap, cells: World, demo: tuple[int, ...], others: Sequence[Policy | None],
+                state: _State, turns: int, bumps: int) -> Iterator[tuple[Actions, _State, int, int]]:
+    """Each way on from ``state``: the demonstrated agents' headings (every heading for an agent of
+    ``demo`` not yet home, ``None`` for one at its goal or not demonstrated, whose policy or hold moves
+    it), the state it leads to, and the running turns and bumps + collisions of ``demo``."""
+    pos, h0, h1 = state
+    goals = world.goals
+    choices = [ACTIONS if (i in demo and pos[i] != goals[i]) else (None,) for i in (0, 1)]
+    other_act = [None if j in demo else follow_policy(cells, j, others[j], pos) for j in (0, 1)]
+    for a0 in choices[0]:
+        for a1 in choices[1]:
+            acts = (a0 if 0 in demo else other_act[0], a1 if 1 in demo else other_act[1])
+            res = step(world, pos, acts)
+            nt = turns + (a0 is not None and h0 is not None and a0 != h0) + (a1 is not None and h1 is not None and a1 != h1)
+            nb = bumps + sum(res.bumped[i] + res.blocked[i] for i in demo)
+            nh0 = a0 if a0 is not None else h0
+            nh1 = a1 if a1 is not None else h1
+            yield (a0, a1), (res.positions, nh0, nh1), nt, nb
 
 
 class ScriptedDemonstrator:

@@ -46,7 +46,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from bibr_tui.errors import BibrError
-from bibr_tui.learning.demonstrator import NoBestResponse, ScriptedDemonstrator
+from bibr_tui.learning.demonstrator import Intent, NoBestResponse, ScriptedDemonstrator
 from bibr_tui.study.game import Game, LiveDemonstration
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
 from bibr_tui.study.seeds import derive
@@ -109,22 +109,25 @@ def _later_press(rng: random.Random, presses: list[tuple[int, str]], other_headi
     return out
 
 
+class _Hands:
+    """The simulated participant's hands, per demonstrated block: the presses still to come
+    ``[(tick, heading)]`` (``queue``), the heading they aim at (``aim``), the tick and heading of the
+    last press decided, to come or made (``decided``), and of the last press made (``pressed``)."""
+
+    def __init__(self, blocks: tuple[int, ...]):
+        self.queue: dict[int, list[tuple[int, str]]] = {i: [] for i in blocks}
+        self.aim: dict[int, str | None] = {i: None for i in blocks}
+        self.decided: dict[int, tuple[int, str] | None] = {i: None for i in blocks}
+        self.pressed: dict[int, tuple[int, str] | None] = {i: None for i in blocks}
+
+
 def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: float = DEFAULT_TICK_MS,
                         time_limit_s: float = DEFAULT_TIME_LIMIT_S) -> Episode:
     """One demonstration by a simulated participant (module docstring)."""
     rng = random.Random(seed)
     live = game.new_demonstration()
     demo = ScriptedDemonstrator(game.world, live.demonstrated, live.policies, seed=seed)
-    joint = len(live.demonstrated) == 2
-    sd_ticks = noise.timing_sd_ms / tick_ms
-    reaction_ticks = noise.reaction_ms / tick_ms
-    window = noise.bimanual_window_ms / tick_ms
-    # per block: the presses still to come [(tick, heading)], the heading they aim at, the tick and
-    # heading of the last press decided (to come or made), and of the last press made
-    queue: dict[int, list[tuple[int, str]]] = {i: [] for i in live.demonstrated}
-    aim: dict[int, str | None] = {i: None for i in live.demonstrated}
-    decided: dict[int, tuple[int, str] | None] = {i: None for i in live.demonstrated}
-    pressed: dict[int, tuple[int, str] | None] = {i: None for i in live.demonstrated}
+    hands = _Hands(tuple(live.demonstrated))
     stuck = False
     k = 0
     while True:
@@ -132,7 +135,7 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
         t_key = 0.0 if not live.started else (k - 0.5) * tick_ms
         # the participant's intention (what it has decided to press) breaks ties, not the heading
         # still latched while its reaction is under way
-        intended = (aim.get(0) or live.headings[0], aim.get(1) or live.headings[1])
+        intended = (hands.aim.get(0) or live.headings[0], hands.aim.get(1) or live.headings[1])
         if stuck:
             wants: tuple = (None, None)
         else:
@@ -142,50 +145,64 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
                 stuck, wants = True, (None, None)
         for i in live.demonstrated:
             it = wants[i]
-            if it is None or it.heading == aim[i]:
-                continue
-            aim[i] = it.heading
-            if live.headings[i] == it.heading:
-                # the block goes that way already: the presses still to come are called off, and the
-                # other hand no longer has them to coordinate with
-                queue[i] = []
-                decided[i] = pressed[i]
-                continue
-            first_key = live.headings[i] is None
-            if first_key:
-                d = 0  # the first key starts the clock
-            elif it.planned:
-                d = max(0, it.due + round(rng.gauss(0.0, sd_ticks))) if sd_ticks > 0 else it.due
-            else:
-                d = geometric(rng, reaction_ticks)
-            j = 1 - i
-            other = decided.get(j)
-            if joint and not first_key and other is not None and abs(k + d - other[0]) <= window \
-                    and MIRROR[it.heading] != other[1]:
-                # two different presses at once: the later waits, and may first copy the other's mirror image
-                if k + d >= other[0]:
-                    queue[i] = _later_press(rng, [(k + d, it.heading)], other[1], live.headings[i], noise,
-                                            tick_ms)
-                    decided[i] = queue[i][-1]
-                    continue
-                # the other hand's press, still to come (a press made is never later than now), is the later
-                queue[j] = _later_press(rng, queue[j], it.heading, live.headings[j], noise, tick_ms)
-                decided[j] = queue[j][-1]
-            presses = []
-            if it.planned and not first_key and rng.random() < noise.wrong_turn:
-                wrong = rng.choice([a for a in ACTIONS if a not in (it.heading, live.headings[i])])
-                presses.append((k + d, wrong))
-                d += 1
-            presses.append((k + d, it.heading))
-            queue[i] = presses
-            decided[i] = (k + d, it.heading)
+            if it is not None and it.heading != hands.aim[i]:
+                _decide_presses(rng, live, hands, i, it, k, noise, tick_ms)
         for i in live.demonstrated:
-            while queue[i] and queue[i][0][0] <= k:
-                pressed[i] = queue[i].pop(0)
-                live.set_heading(i, pressed[i][1], t_key)
+            while hands.queue[i] and hands.queue[i][0][0] <= k:
+                hands.pressed[i] = hands.queue[i].pop(0)
+                live.set_heading(i, hands.pressed[i][1], t_key)
         ended = tick_or_end(live, k, tick_ms, time_limit_s)
         if ended is not None:
             return ended
+
+
+def _press_delay(rng: random.Random, it: Intent, first_key: bool, noise: NoiseModel, tick_ms: float) -> int:
+    """Ticks from now to the press of a new intention: none for the first key (it starts the clock),
+    the turn's due time give or take the timing spread for a planned turn, a reaction time for a
+    correction."""
+    if first_key:
+        return 0
+    sd_ticks = noise.timing_sd_ms / tick_ms
+    if it.planned:
+        return max(0, it.due + round(rng.gauss(0.0, sd_ticks))) if sd_ticks > 0 else it.due
+    return geometric(rng, noise.reaction_ms / tick_ms)
+
+
+def _decide_presses(rng: random.Random, live: LiveDemonstration, hands: _Hands, i: int, it: Intent, k: int,
+                    noise: NoiseModel, tick_ms: float) -> None:
+    """Block ``i``'s hand takes up a new intention ``it`` at tick ``k``: the presses it will make (a
+    wrong key first, sometimes), and in joint play the bimanual cost when the other hand presses a
+    different key at about the same time (module docstring)."""
+    hands.aim[i] = it.heading
+    if live.headings[i] == it.heading:
+        # the block goes that way already: the presses still to come are called off, and the
+        # other hand no longer has them to coordinate with
+        hands.queue[i] = []
+        hands.decided[i] = hands.pressed[i]
+        return
+    first_key = live.headings[i] is None
+    d = _press_delay(rng, it, first_key, noise, tick_ms)
+    j = 1 - i
+    other = hands.decided.get(j)
+    joint = len(live.demonstrated) == 2
+    if joint and not first_key and other is not None and abs(k + d - other[0]) <= noise.bimanual_window_ms / tick_ms \
+            and MIRROR[it.heading] != other[1]:
+        # two different presses at once: the later waits, and may first copy the other's mirror image
+        if k + d >= other[0]:
+            hands.queue[i] = _later_press(rng, [(k + d, it.heading)], other[1], live.headings[i], noise, tick_ms)
+            hands.decided[i] = hands.queue[i][-1]
+            return
+        # the other hand's press, still to come (a press made is never later than now), is the later
+        hands.queue[j] = _later_press(rng, hands.queue[j], it.heading, live.headings[j], noise, tick_ms)
+        hands.decided[j] = hands.queue[j][-1]
+    presses = []
+    if it.planned and not first_key and rng.random() < noise.wrong_turn:
+        wrong = rng.choice([a for a in ACTIONS if a not in (it.heading, live.headings[i])])
+        presses.append((k + d, wrong))
+        d += 1
+    presses.append((k + d, it.heading))
+    hands.queue[i] = presses
+    hands.decided[i] = (k + d, it.heading)
 
 
 NO_NOISE = NoiseModel(timing_sd_ms=0.0, reaction_ms=0.0, wrong_turn=0.0, bimanual_window_ms=0.0,

@@ -140,6 +140,30 @@ def _edge(eighths: str, length: int, side: int, u: int, fill: str, key: str, rke
     return (eighths[k], key) if side == as_is else (eighths[8 - k], rkey)
 
 
+def _corner_choice(lx: int, ly: int, u: int, h_weight: int, v_weight: int) -> int:
+    """What a corner character covered ``lx × ly`` of ``u × u`` is drawn as: 0 blank, 1 the horizontal
+    eighth (full height), 2 the vertical eighth (full width) or 3 fill, whichever has the smallest
+    area error (the weights: :func:`block_glyphs`)."""
+    area = lx * ly
+    errors = (
+        (area, 0),  # blank: the covered lx × ly is missing
+        (h_weight * lx * (u - ly), 1),  # horizontal eighth: draws lx × u
+        (v_weight * ly * (u - lx), 2),  # vertical eighth: draws u × ly
+        (u * u - area, 3),  # fill
+    )
+    return min(errors)[1]
+
+
+def _shade_fullest_line(out: dict[Char, Glyph], rows: list[tuple[int, int, int]], cols: list[tuple[int, int, int]],
+                        fill: str, key: str) -> None:
+    """Glyph-only reading: a right block with no fully covered character still shows its shading, as
+    fill across its fully covered columns on the line it covers most (the first of equals)."""
+    cy, ly, _ = max(rows, key=lambda r: (r[1], -r[0]))
+    for cx, lx, sx in cols:
+        if sx == 0:
+            out[(cx, cy)] = (fill, key, lx * ly)
+
+
 def block_glyphs(agent: int, rect: tuple[int, int, int, int], cw: int, ch: int, cell_px: int) -> dict[Char, Glyph]:
     """The characters of one block (see the module docstring). Blank characters are left out.
 
@@ -164,7 +188,6 @@ def block_glyphs(agent: int, rect: tuple[int, int, int, int], cw: int, ch: int, 
 
     out: dict[Char, Glyph] = {}
     any_full = False
-    uu = u * u
     # A corner's horizontal eighth is a full-height bar: it continues the block's side where the
     # block has fully covered lines; where it has none (at 2 lines a cell, mostly), it would stick
     # out above and below the block's top and bottom eighths, so it counts double. Likewise the
@@ -173,7 +196,6 @@ def block_glyphs(agent: int, rect: tuple[int, int, int, int], cw: int, ch: int, 
     v_weight = 1 if any(sx == 0 for _, _, sx in cols) else 2
     for cy, ly, sy in rows:
         for cx, lx, sx in cols:
-            area = lx * ly
             if sx == 0 and sy == 0:
                 g: tuple[str, str] | None = (fill, key)
                 any_full = True
@@ -182,25 +204,13 @@ def block_glyphs(agent: int, rect: tuple[int, int, int, int], cw: int, ch: int, 
             elif sx == 0:
                 g = vertical(ly, sy)
             else:
-                # a corner: blank, horizontal eighth (full height), vertical eighth (full width) or
-                # fill, whichever has the smallest area error (in units of uu; see the weights above)
-                errors = (
-                    (area, 0),  # blank: the covered lx × ly is missing
-                    (h_weight * lx * (u - ly), 1),  # horizontal eighth: draws lx × u
-                    (v_weight * ly * (u - lx), 2),  # vertical eighth: draws u × ly
-                    (uu - area, 3),  # fill
-                )
-                choice = min(errors)[1]
+                choice = _corner_choice(lx, ly, u, h_weight, v_weight)
                 g = horizontal(lx, sx) if choice == 1 else vertical(ly, sy) if choice == 2 else \
                     (fill, key) if choice == 3 else None
             if g is not None:
-                out[(cx, cy)] = (g[0], g[1], area)
+                out[(cx, cy)] = (g[0], g[1], lx * ly)
     if agent == 1 and not any_full and rows:
-        # glyph-only reading: the right block always shows its shading somewhere
-        cy, ly, _ = max(rows, key=lambda r: (r[1], -r[0]))
-        for cx, lx, sx in cols:
-            if sx == 0:
-                out[(cx, cy)] = (fill, key, lx * ly)
+        _shade_fullest_line(out, rows, cols, fill, key)
     return out
 
 
