@@ -9,6 +9,7 @@ by checking nothing (a contract naming a module that does not exist, a config th
 
 from __future__ import annotations
 
+import ast
 import os
 import shutil
 import subprocess
@@ -75,3 +76,37 @@ def test_the_contracts_catch_a_planted_violation(package_copy, where, line, foun
     res = lint_copy(package_copy)
     assert res.returncode != 0, res.stdout
     assert "BROKEN" in res.stdout and found in res.stdout, res.stdout
+
+
+#: The house's limit on a function's length, from its ``def`` line to its last (docstring included).
+MAX_FUNCTION_LINES = 60
+
+
+def long_functions(package: Path) -> list[str]:
+    """Every function or method in ``package`` (nested ones too) over :data:`MAX_FUNCTION_LINES`, as
+    ``path:line name (N lines)``."""
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    found.append(f"{path.relative_to(package.parent)}:{node.lineno} {node.name} ({lines} lines)")
+    return found
+
+
+def test_no_function_in_the_package_is_over_60_lines():
+    offenders = long_functions(ROOT / "bibr_tui")
+    assert not offenders, f"functions over {MAX_FUNCTION_LINES} lines (split them): " + "; ".join(offenders)
+
+
+@pytest.mark.parametrize(("length", "named"), [(61, True), (60, False)])
+def test_the_length_guard_names_a_planted_long_function(package_copy, length, named):
+    """A planted method of 61 lines (its def, 59 assignments, a return) is named with its file, line and
+    length; one of exactly 60 is not."""
+    body = "".join(f"        x{n} = {n}\n" for n in range(length - 2))
+    (package_copy / "bibr_tui" / "world" / "planted_long.py").write_text(
+        "class Planted:\n    @staticmethod\n    async def long_one():\n" + body + "        return None\n")
+    expected = [f"bibr_tui/world/planted_long.py:3 long_one ({length} lines)"] if named else []
+    assert long_functions(package_copy / "bibr_tui") == expected
