@@ -9,7 +9,7 @@ from textual import events
 
 from bibr_tui.ui.app import FLOW
 from bibr_tui.ui.autopilot import Autopilot
-from bibr_tui.ui.screens.game import GameScreen, rollout_stride
+from bibr_tui.ui.screens.game import ROUNDS, GameScreen, rollout_stride
 from bibr_tui.ui.screens.modals import CardScreen
 
 
@@ -29,9 +29,10 @@ async def press(pilot, app, keys) -> None:
 
 
 async def settle(pilot, app) -> None:
-    """Wait until the app is idle: every worker done but the study flow's (which runs to the end)."""
+    """Wait until the app is idle: every worker done but the study flow's and a game's round flow (which
+    run to the end)."""
     await pilot.pause()
-    others = [w for w in app.workers if w.group != FLOW]
+    others = [w for w in app.workers if w.group not in (FLOW, ROUNDS)]
     if others:  # (an empty list would mean every worker to wait_for_complete)
         await app.workers.wait_for_complete(others)
     await pilot.pause()

@@ -139,6 +139,11 @@ class BibrApp(App[None]):
     def quit_key_text(self) -> str:
         return self.QUIT_KEY_TEXT
 
+    @property
+    def transport(self) -> str:
+        """How the keys reach the app: "terminal" or "web" (recorded with every demonstration's timing)."""
+        return self.config.transport
+
     def watch_app_focus(self, focused: bool) -> None:
         """The terminal window or the browser tab lost the focus (another window, a hidden tab): the
         blocks stop, and go on after the usual countdown when it is back."""
@@ -509,6 +514,11 @@ class BibrApp(App[None]):
         self._keep_everything("exit")
 
     # --- unexpected errors ----------------------------------------------------------------------
+    def crash(self, error: Exception) -> None:
+        """An unexpected exception raised where Textual does not see it (the game clock's ticks run as bare
+        event-loop callbacks): handled as every unhandled exception is (:meth:`_handle_exception`)."""
+        self._handle_exception(error)
+
     def _handle_exception(self, error: Exception) -> None:
         """Any unhandled exception: keep the data, write a crash report, then let Textual exit
         (it restores the terminal); the CLI tells the person where both are."""

@@ -12,6 +12,7 @@ from importlib.resources import files
 from pathlib import Path
 
 import pytest
+from textual import events
 
 from bibr_tui.cli import main
 from bibr_tui.records.episodes import episode_refs, find_episode
@@ -23,12 +24,14 @@ from bibr_tui.study.simulate import NoiseModel, simulate
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.replay_app import ReplayApp
 from bibr_tui.ui.screens import game as game_module
+from bibr_tui.ui.screens.game import Hold
+from bibr_tui.ui.screens.modals import CardScreen
 from bibr_tui.ui.screens.replay import ReplayScreen
 from bibr_tui.world.episode import KEY_OUTCOMES, Episode, check_replay
 from bibr_tui.world.motion import make_world, world_for_record
 from builders import LANES, session_files
 from helpers import make_app
-from ui_driver import game_screen, press, settle
+from ui_driver import game_screen, play_demonstration, press, settle
 
 
 def play_app(data_dir, method: str, **kw):
@@ -94,10 +97,10 @@ async def test_a_key_during_a_pause_is_logged_as_paused_and_not_applied_when_it_
         await press(pilot, app, ["d", "left"])
         app.advance(2)
         await pilot.press("p")
-        assert screen.paused_by == "user"
+        assert screen.holds == {Hold.USER}
         await press(pilot, app, ["s", "up"])  # a turn for each block while paused
         await pilot.press("p")  # resume (the manual clock's countdown is immediate)
-        assert screen.paused_by is None
+        assert not screen.holds
         app.advance(3)
         live = screen.live
         assert live.headings == ["right", "left"], "the headings are those from before the pause"
@@ -121,6 +124,28 @@ async def test_a_too_small_terminal_holds_the_keys_too(data_dir):
         assert screen.live.headings == ["right", None]
         assert logged(screen.live)[-1] == (20.0, "s", "paused")
 
+async def test_p_does_not_resume_the_blocks_while_the_terminal_is_too_small(data_dir):
+    """Found when the pause reasons became a set: p, then the terminal made too small, then p again resumed
+    the blocks behind the too-small notice (the pause had one reason, and p's replaced the resize's)."""
+    app = play_app(data_dir, "joint")
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["d"])
+        app.advance(1)
+        await pilot.press("p")
+        await pilot.resize_terminal(50, 15)
+        await pilot.pause()
+        await pilot.press("p")
+        at = len(screen.live.ticks)
+        app.advance(3)
+        assert screen.ticker.paused and len(screen.live.ticks) == at, "held while the maze is not shown"
+        await pilot.resize_terminal(80, 24)
+        await pilot.pause()
+        app.advance(3)  # (the manual clock skips the countdown)
+        assert len(screen.live.ticks) == at + 3
+        await pilot.press("r")
+        await settle(pilot, app)
+
 
 @pytest.mark.parametrize("cause", ["p", "stall"])
 async def test_a_key_during_the_countdown_is_logged_and_not_applied_when_it_ends(data_dir, monkeypatch, cause):
@@ -139,10 +164,10 @@ async def test_a_key_during_the_countdown_is_logged_and_not_applied_when_it_ends
         else:
             screen.ticker.pause()
             screen._on_stall(screen.ticker.now_ms(), 150.0)
-        assert screen.paused_by == "countdown" and screen.ticker.paused
+        assert screen.holds == {Hold.COUNTDOWN} and screen.ticker.paused
         at = len(screen.live.ticks)
         await press(pilot, app, ["s", "up"])
-        await until(lambda: screen.paused_by is None, "the countdown ends")
+        await until(lambda: not screen.holds, "the countdown ends")
         await until(lambda: len(screen.live.ticks) >= at + 2, "two ticks after the countdown")
         live = screen.live
         assert live.headings == ["right", "left"], "the headings are those from before the countdown"
@@ -195,7 +220,7 @@ async def test_the_help_key_is_logged_as_a_command(data_dir):
         await press(pilot, app, ["d"])
         app.advance(1)
         await pilot.press("question_mark")
-        assert app.screen is not screen and screen.paused_by == "modal"
+        assert app.screen is not screen and screen.holds == {Hold.MODAL}
         await pilot.press("escape")  # closes the help, on the help screen: not the game's key
         await pilot.pause()
         assert app.screen is screen
@@ -214,17 +239,72 @@ async def test_help_opened_during_a_countdown_holds_the_game_until_it_is_closed(
         await until(lambda: len(screen.live.ticks) >= 2, "two ticks")
         await pilot.press("p")
         await pilot.press("p")
-        assert screen.paused_by == "countdown"
+        assert screen.holds == {Hold.COUNTDOWN}
         await pilot.press("question_mark")
         await pilot.pause()
         at = len(screen.live.ticks)
         await asyncio.sleep(1.5)  # longer than the whole countdown
-        assert app.screen is not screen and screen.ticker.paused and screen.paused_by == "modal"
+        assert app.screen is not screen and screen.ticker.paused and screen.holds == {Hold.MODAL}
         assert len(screen.live.ticks) == at, "no tick under the help screen"
         await pilot.press("escape")
-        await until(lambda: screen.paused_by == "countdown", "a countdown again, the game in view")
-        await until(lambda: screen.paused_by is None and len(screen.live.ticks) > at, "the game goes on")
+        await until(lambda: screen.holds == {Hold.COUNTDOWN}, "a countdown again, the game in view")
+        await until(lambda: not screen.holds and len(screen.live.ticks) > at, "the game goes on")
         assert screen.live.headings == ["right", "left"]
+        await pilot.press("r")
+        await settle(pilot, app)
+
+async def test_losing_the_focus_during_a_countdown_holds_the_game_until_it_is_back(data_dir, monkeypatch):
+    """Found when the pause reasons became a set: the window lost the focus during a countdown (after p, a
+    resize, a stall), and the countdown ran on and the game went on unseen, its keys going elsewhere."""
+    monkeypatch.setattr(game_module, "COUNTDOWN_STEP_S", 0.3)
+    app = play_app(data_dir, "joint", manual_clock=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        message = screen.query_one("#message")
+        await press(pilot, app, ["d", "left"])
+        await until(lambda: len(screen.live.ticks) >= 2, "two ticks")
+        await pilot.press("p")
+        await pilot.press("p")
+        assert "Moving again in" in str(message.render())
+        app.post_message(events.AppBlur())
+        await pilot.pause()
+        at = len(screen.live.ticks)
+        await asyncio.sleep(1.5)  # longer than the whole countdown
+        assert screen.ticker.paused and len(screen.live.ticks) == at, "no tick while the window is not in front"
+        assert "not in front" in str(message.render())
+        app.post_message(events.AppFocus())
+        await until(lambda: "Moving again in" in str(message.render()), "a countdown, the window in front")
+        await until(lambda: not screen.ticker.paused and len(screen.live.ticks) > at, "the game goes on")
+        await pilot.press("r")
+        await settle(pilot, app)
+
+
+async def test_a_rollout_skipped_while_paused_leaves_no_pause_behind(data_dir):
+    """Found when the round flow became one coroutine: p during a rollout, then Enter to skip it: the pause
+    outlived the rollout, and every key of the next round's first demonstration was logged as paused, none
+    applied (under a start prompt that did not say so)."""
+    app = play_app(data_dir, "bibr")
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        n = 0
+        while screen.phase == "ready":
+            await play_demonstration(pilot, app, seed=n)
+            n += 1
+        assert screen.phase == "rollout"
+        app.advance(2)
+        await pilot.press("p")
+        assert screen.ticker.paused
+        await pilot.press("enter")  # skip the rest: the result card
+        await pilot.pause()
+        assert isinstance(app.screen, CardScreen) and not screen.game.over
+        await pilot.press("enter")  # the result card
+        await pilot.pause()
+        await pilot.press("enter")  # round 2's card: the right block's turn
+        await pilot.pause()
+        assert screen.phase == "ready" and screen.game.current_round.index == 2
+        await press(pilot, app, ["left"])
+        assert logged(screen.live) == [(0.0, "left", "applied")]
+        assert screen.phase == "running"
         await pilot.press("r")
         await settle(pilot, app)
 
@@ -336,7 +416,7 @@ async def test_a_countdown_begun_again_ends_the_earlier_ones_steps(data_dir, mon
         await pilot.press("question_mark")
         await pilot.press("escape")  # the help closed before the first countdown's next step
         await pilot.pause()
-        assert app.screen is screen and screen.paused_by == "countdown" and len(steps) == 2
+        assert app.screen is screen and screen.holds == {Hold.COUNTDOWN} and len(steps) == 2
         assert screen._countdown == game_module.COUNTDOWN_STEPS - 1
         steps[0]()  # the first countdown's step comes due: it must not count
         assert screen._countdown == game_module.COUNTDOWN_STEPS - 1 and len(steps) == 2, "only the new countdown counts"

@@ -12,6 +12,7 @@ from bibr_tui.cli import main
 from bibr_tui.records.store import SessionStore
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.study.run import StudyRun
+from bibr_tui.ui.screens.game import Hold
 from bibr_tui.ui.screens.welcome import WelcomeScreen
 from builders import session_files
 from helpers import make_app
@@ -105,13 +106,13 @@ async def test_losing_the_focus_pauses_the_blocks_and_coming_back_resumes(data_d
         before = screen.live.positions
         app.post_message(events.AppBlur())
         await pilot.pause()
-        assert screen.ticker.paused and screen.paused_by == "blur"
+        assert screen.ticker.paused and screen.holds == {Hold.BLUR}
         assert "not in front" in str(screen.query_one("#message").render())
         app.advance(10)  # the clock is held: no tick reaches the blocks
         assert screen.live.positions == before
         app.post_message(events.AppFocus())
         await pilot.pause()
-        assert not screen.ticker.paused and screen.paused_by is None  # (the manual clock skips the countdown)
+        assert not screen.ticker.paused and not screen.holds  # (the manual clock skips the countdown)
         app.advance(1)
         assert screen.live.positions != before
 

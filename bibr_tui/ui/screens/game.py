@@ -1,9 +1,11 @@
 """The game screen: round cards, demonstrations on a fixed tick, learning, the rollout.
 
-Phases of one round: a card says who the person steers → demonstrations until
-the round has ``demos_per_round`` complete ones → learning in a worker thread
-(the UI keeps drawing) → the rollout, animated with fading trails → a result
-card. The game ends on a successful rollout or after its last round.
+One game is one coroutine, :meth:`GameScreen.play` (a Textual worker), in the steps of
+:func:`bibr_tui.study.headless.play_game`: a card says who the person steers → demonstrations until
+the round has ``demos_per_round`` complete ones, each saved as it ends → learning in a daemon thread
+(the UI keeps drawing), saved → the rollout, animated with fading trails → a result card. The game
+ends on a successful rollout or after its last round. The screen keeps what is on it: the
+demonstration or the rollout, the clock and why it is held.
 
 The clock ticks at the session's ``tick_ms`` (20 ms in the pixel world). A rollout
 is animated on the same clock, ``rollout_stride`` of its ticks per clock tick: in
@@ -14,6 +16,7 @@ rollout that runs to its horizon (1,530–1,590 ticks on the bundled maps, about
 
 from __future__ import annotations
 
+import asyncio
 import math
 import time
 from collections.abc import Callable
@@ -27,6 +30,7 @@ from textual.containers import Center, Middle
 from textual.reactive import reactive
 from textual.screen import Screen
 from textual.widgets import Footer, LoadingIndicator, Static
+from textual.worker import WorkerCancelled, WorkerFailed
 
 from bibr_tui.study.game import Game, LiveDemonstration, RoundResult
 from bibr_tui.study.run import StudyRun, set_stalls
@@ -52,11 +56,13 @@ COUNTDOWN_STEPS = 3
 COUNTDOWN_STEP_S = 0.5
 #: A rollout animation lasts at most about this long: longer rollouts are shown several ticks a frame.
 ROLLOUT_MAX_S = 10.0
+#: The worker group of a game's round flow (:meth:`GameScreen.play`), which runs until the game is over.
+ROUNDS = "rounds"
 
 
 class Phase(StrEnum):
-    """What the game screen is doing. (A pause is not a phase: it holds the clock within
-    ``RUNNING`` or ``ROLLOUT``; ``paused_by`` says why.)"""
+    """What the game screen shows (the round flow sets it; the title, the learning indicator and
+    which keys do what follow it)."""
 
     CARD = "card"            #: a round card (or the resume card) is up
     READY = "ready"          #: a demonstration waits for its first key
@@ -68,6 +74,22 @@ class Phase(StrEnum):
     OVER = "over"            #: the game is over (the screen dismisses)
 
 
+class Hold(StrEnum):
+    """Why the clock of a demonstration or a rollout is held. Several may hold at once; the countdown
+    begins when the last of the others ends, and the clock goes on when it has counted down."""
+
+    USER = "user"              #: ``p``
+    MODAL = "modal"            #: a dialog is over the screen
+    RESIZE = "resize"          #: the terminal was resized (and holds while it is too small)
+    BLUR = "blur"              #: the window or tab lost the focus
+    COUNTDOWN = "countdown"    #: about to go on (after the others, or a stall)
+
+
+#: what the message line says while a hold holds (the first of these that does)
+HOLD_TEXT = {Hold.USER: "Paused. Press p to resume.",
+             Hold.BLUR: "Paused: this window is not in front. Click it (or switch back) to go on."}
+
+
 def rollout_stride(n_ticks: int, tick_ms: float) -> int:
     """Rollout ticks shown per clock tick: 1 (real time) if the rollout lasts at most
     ``ROLLOUT_MAX_S``, else just enough that it takes no longer."""
@@ -76,7 +98,6 @@ def rollout_stride(n_ticks: int, tick_ms: float) -> int:
 
 async def in_daemon_thread(fn: Callable[[], object]):
     """``await`` ``fn()`` run in a daemon thread (which the process does not wait for when it ends)."""
-    import asyncio
     import threading
 
     loop = asyncio.get_running_loop()
@@ -110,9 +131,9 @@ def movement_key(key: str) -> str | None:
 
 
 class GameScreen(Screen[Game]):
-    """One game: shows it and turns keys into the core's calls. Dismisses with the game once it is
-    over. Saving is the app's (``app.save_study``), called where the core has recorded something:
-    a demonstration added, a round learned, a rollout's stalls noted."""
+    """One game: shows it and turns keys into the core's calls; :meth:`play` runs its rounds. Dismisses
+    with the game once it is over. Saving is the app's (``await app.saved()``), awaited where the core
+    has recorded something: a demonstration added, a round learned, a rollout's stalls noted."""
 
     BINDINGS = [
         Binding("p", "pause", "Pause"),
@@ -138,14 +159,15 @@ class GameScreen(Screen[Game]):
         self.world = game.world
         self.manual = manual
         self.ticker = Ticker(study.tick_ms, self._on_tick, manual=self.manual,
-                             on_error=lambda exc: self.app._handle_exception(exc), on_stall=self._on_stall)
+                             on_error=lambda exc: self.app.crash(exc), on_stall=self._on_stall)
         # the HUD's counters change every tick; a person reads them at a few Hz (and each repaint costs bytes)
         self._hud_every = max(1, round(HUD_PERIOD_MS / study.tick_ms)) if not manual else 1
         self.live: LiveDemonstration | None = None
         self.rollout_ep: Episode | None = None
-        #: why the clock is held: "user" (p), "modal" (a dialog is over the screen), "resize", "stall",
-        #: "blur" (the window or tab lost the focus), "countdown" (about to go on); None: not held
-        self.paused_by: str | None = None
+        #: why the clock is held (empty: it is not)
+        self.holds: set[Hold] = set()
+        #: what the round flow waits for: the end of the demonstration or the rollout on screen
+        self._waiting: asyncio.Future | None = None
         self._t0_monotonic: float | None = None
         self._rollout_round = None
         self._settle_until = 0.0
@@ -181,21 +203,106 @@ class GameScreen(Screen[Game]):
         self.query_one("#too-small").display = False
         self._fit()
         self._title()
-        if self.intro is not None:
-            self.app.push_screen(CardScreen(*self.intro), lambda _: self.start())
-        else:
-            self.start()
+        self.play()
 
-    def start(self) -> None:
-        """Begin (or, resumed, continue) the game: learning if the round's demonstrations are all in."""
-        if self.phase != Phase.CARD or self.live is not None:
-            return
-        if self.game.demonstrations_needed == 0 and self.game.current_round.rollout is None:
-            self._learn()
-        elif self.game.current_round.demonstrations:
-            self._new_demo()  # resumed in the middle of a round: no round card
-        else:
-            self._round_card()
+    # --- the round flow -----------------------------------------------------------------------
+    @work(group=ROUNDS, exclusive=True, name="rounds")
+    async def play(self) -> None:
+        """The game, one step after the other, as :func:`~bibr_tui.study.headless.play_game` plays it:
+        demonstrations until the round has its complete ones (each saved), learning (saved), the rollout
+        animated (its stalls saved), the result card; round after round until the game is over. A resumed
+        game goes on where it stands: within a round (no round card), or learning if its demonstrations
+        are all in."""
+        if self.intro is not None:
+            await self.app.push_screen_wait(CardScreen(*self.intro))
+        card = not self.game.current_round.demonstrations
+        while not self.game.over:
+            if self.game.demonstrations_needed:
+                if card:
+                    await self._round_card()
+                await self._demonstrations()
+                if self.game.over:  # abandoned (the session was stopped meanwhile)
+                    break
+            result = await self._learn()
+            await self.app.saved()
+            await self._rollout(result)
+            await self._result_card()
+            card = True
+        self._finish_game()
+
+    async def _round_card(self) -> None:
+        self.phase = Phase.CARD
+        self.maze.reset()
+        self._stats([], None, self.game.controllers())
+        title, body = texts.round_card(self.game, glide_text(self.world, self.study.tick_ms))
+        await self.app.push_screen_wait(CardScreen(title, Text(body)))
+
+    async def _demonstrations(self) -> None:
+        """Demonstrations until the round has its complete ones, each saved when it ends (a failed save
+        waits here until it is)."""
+        note = ""
+        while self.game.demonstrations_needed and not self.game.over:
+            self._new_demo(note)
+            status = await self._until_ended()
+            await self.app.saved()
+            self._settle_until = time.monotonic() + SETTLE_S
+            if status == "timed_out":
+                self.notify(f"Time is up ({self.study.time_limit_s:g} s). This demonstration will be repeated.",
+                            severity="warning", markup=False)
+            note = f"Demonstration {len(self.game.current_round.complete)} done. " if status == "complete" else ""
+
+    async def _learn(self) -> RoundResult:
+        """The round learned (in memory; the caller has it saved)."""
+        self.phase = Phase.LEARNING
+        try:
+            result = await self._compute().wait()
+        except WorkerFailed as failed:
+            raise failed.error from None  # (this worker's failure is the app's, with the error itself)
+        except WorkerCancelled:
+            raise asyncio.CancelledError from None  # the screen is going: so is this worker
+        self._rollout_round = self.game.current_round
+        self.game.apply_round(result)
+        self.phase = Phase.SAVING
+        return result
+
+    @work(exclusive=True, group="learn", exit_on_error=False)
+    async def _compute(self) -> RoundResult:
+        """Learning in a daemon thread, awaited by a Textual worker (tests wait for the worker): a signal
+        or Ctrl+Q during learning ends the app at once, without waiting for the forests (a thread
+        worker's pool is joined when the process exits)."""
+        return await in_daemon_thread(self.game.compute_round)
+
+    async def _rollout(self, result: RoundResult) -> None:
+        """The rollout animated to its end (or Enter); the stalls of its animation saved, if any."""
+        self._start_rollout(result)
+        if await self._until_ended():
+            await self.app.saved()
+
+    async def _result_card(self) -> None:
+        self.phase = Phase.RESULT
+        ep = self.rollout_ep
+        assert ep is not None
+        g = self.game
+        rnd_index = self._rollout_round.index if self._rollout_round is not None else g.current_round.index
+        await self.app.push_screen_wait(CardScreen(f"{g.label}: rollout of round {rnd_index}",
+                                                   Text("\n".join(texts.result_lines(ep, self.world, g)))))
+
+    async def _until_ended(self):
+        """What the demonstration or the rollout on screen ends with (:meth:`_ended`)."""
+        self._waiting = asyncio.get_running_loop().create_future()
+        return await self._waiting
+
+    def _ended(self, value) -> None:
+        """The demonstration (its status) or the rollout (whether stalls were added) on screen has ended:
+        the round flow goes on."""
+        waiting, self._waiting = self._waiting, None
+        if waiting is not None and not waiting.done():
+            waiting.set_result(value)
+
+    def _finish_game(self) -> None:
+        self.phase = Phase.OVER
+        self._stop_clock()
+        self.dismiss(self.game)
 
     # --- text ---------------------------------------------------------------------------
     def watch_phase(self, phase: Phase) -> None:
@@ -231,14 +338,7 @@ class GameScreen(Screen[Game]):
     def _message(self, text: str) -> None:
         self.query_one("#message", Static).update(Text(text))
 
-    # --- round flow -----------------------------------------------------------------------
-    def _round_card(self) -> None:
-        self.phase = Phase.CARD
-        self.maze.reset()
-        self._stats([], None, self.game.controllers())
-        title, body = texts.round_card(self.game, glide_text(self.world, self.study.tick_ms))
-        self.app.push_screen(CardScreen(title, Text(body)), lambda _: self._new_demo())
-
+    # --- a demonstration --------------------------------------------------------------------
     def _new_demo(self, note: str = "") -> None:
         self.live = self.game.new_demonstration()
         self._t0_monotonic = None
@@ -280,9 +380,9 @@ class GameScreen(Screen[Game]):
         dropped, never kept for later: a pause or countdown ends with the headings it began with."""
         if self._too_small:
             return "paused"
-        if self.paused_by == "countdown":
+        if Hold.COUNTDOWN in self.holds:
             return "countdown"
-        if self.paused_by is not None or self.ticker.paused:
+        if self.holds or self.ticker.paused:
             return "paused"
         if not self.manual and not self.autoplay and time.monotonic() < self._settle_until:
             return "settle"
@@ -328,53 +428,31 @@ class GameScreen(Screen[Game]):
 
     def _close_demo(self, status: str) -> None:
         """The core's record of the demonstration on screen: stopped, finished with ``status`` and
-        added to the game (in memory; the caller has it saved)."""
+        added to the game (in memory; the round flow has it saved)."""
         live = self.live
         assert live is not None
-        self.ticker.stop()
-        self.paused_by = None
+        self._stop_clock()
         self.game.add_demonstration(live.finish(status, extra=self._timing()))
         self.live = None
 
     def _end_demo(self, status: str) -> None:
         self._close_demo(status)
         self.phase = Phase.SAVING
-        self.app.save_study(lambda: self._after_demo_saved(status))
-
-    def _after_demo_saved(self, status: str) -> None:
-        """The demonstration is safe on disk: go on (a failed save waits here until it is)."""
-        self._settle_until = time.monotonic() + SETTLE_S
-        if status == "timed_out":
-            self.notify(f"Time is up ({self.study.time_limit_s:g} s). This demonstration will be repeated.",
-                        severity="warning", markup=False)
-        if self.game.over:  # abandoned
-            self._finish_game()
-        elif self.game.demonstrations_needed == 0:
-            self._learn()
-        else:
-            done = len(self.game.current_round.complete)
-            self._new_demo(f"Demonstration {done} done. " if status == "complete" else "")
+        self._ended(status)
 
     def _timing(self) -> dict:
         """Timing facts of a demonstration: its tick, its late ticks, and the CLOCK_MONOTONIC second of
         its first key (to line the record up with other recordings of the same machine)."""
         t0 = self._t0_monotonic
         return {"late_ticks": self.ticker.late, "tick_ms": self.ticker.period_ms,
-                "transport": getattr(getattr(self.app, "config", None), "transport", "terminal"),
+                "transport": self.app.transport,
                 "stalls": [dict(x) for x in self.ticker.stalls],
                 **({"t0_monotonic_s": round(t0, 6)} if t0 is not None and not self.manual else {})}
 
-    # --- stalls -------------------------------------------------------------------------------
-    def _on_stall(self, t_ms: float, length_ms: float) -> None:
-        """The clock stalled (the process was stopped, the machine asleep or overloaded): the ticker paused
-        itself instead of firing the missed ticks; go on as after ``p``, with a countdown. The stall is in
-        the ticker's list (demonstrations) or added to the rollout's record."""
-        if self.phase == Phase.ROLLOUT and self.rollout_ep is not None:
-            self._rollout_stalls.append({"t_ms": round(self._rollout_shown * self.ticker.period_ms, 3),
-                                         "length_ms": length_ms})
-        self.paused_by = "stall"
-        self.notify(texts.stall_text(length_ms), severity="warning", timeout=4, markup=False)
-        self._countdown_resume()
+    def action_restart(self) -> None:
+        if self.phase == Phase.RUNNING and self.live is not None and self.live.started:
+            self._end_demo("abandoned")
+            self.notify("Demonstration restarted. The partial one is kept as abandoned.", timeout=2, markup=False)
 
     # --- autoplay -------------------------------------------------------------------------------
     def _autopilot_start(self) -> None:
@@ -387,25 +465,7 @@ class GameScreen(Screen[Game]):
         for key in self.autopilot.keys():
             self._move_key(key)
 
-    # --- learning -----------------------------------------------------------------------------
-    def _learn(self) -> None:
-        self.phase = Phase.LEARNING
-        self._compute()
-
-    @work(exclusive=True, group="learn")
-    async def _compute(self) -> None:
-        """Learning in a daemon thread, awaited by a Textual worker (tests wait for the worker): a signal
-        or Ctrl+Q during learning ends the app at once, without waiting for the forests (a thread
-        worker's pool is joined when the process exits)."""
-        result = await in_daemon_thread(self.game.compute_round)
-        self._learned(result)
-
-    def _learned(self, result: RoundResult) -> None:
-        self._rollout_round = self.game.current_round
-        self.game.apply_round(result)
-        self.phase = Phase.SAVING
-        self.app.save_study(lambda: self._start_rollout(result))
-
+    # --- the rollout ------------------------------------------------------------------------------
     def _start_rollout(self, result: RoundResult) -> None:
         self.rollout_ep = result.rollout
         self._rollout_stalls = []
@@ -452,15 +512,14 @@ class GameScreen(Screen[Game]):
             self._show_rollout_until(len(self.rollout_ep.ticks), hud=True)
 
     def _end_rollout(self) -> None:
+        """The animation is over: its stalls go into the rollout's record (saved when it was learned: the
+        round flow saves it again if there are any)."""
         if self.phase != Phase.ROLLOUT:
             return
-        self.ticker.stop()
-        if self._keep_rollout_stalls():
-            # the rollout was saved when it was learned; its animation's stalls are added now
-            self.phase = Phase.SAVING
-            self.app.save_study(self._show_result)
-        else:
-            self._show_result()
+        self._stop_clock()
+        kept = self._keep_rollout_stalls()
+        self.phase = Phase.SAVING if kept else Phase.RESULT
+        self._ended(kept)
 
     def _keep_rollout_stalls(self) -> bool:
         """Add the animation's stalls to the rollout's record (in memory). True if there were any."""
@@ -470,54 +529,56 @@ class GameScreen(Screen[Game]):
         self._rollout_stalls = []
         return True
 
-    def _show_result(self) -> None:
-        self.phase = Phase.RESULT
-        ep = self.rollout_ep
-        assert ep is not None
-        g = self.game
-        rnd_index = self._rollout_round.index if self._rollout_round is not None else g.current_round.index
-        self.app.push_screen(CardScreen(f"{g.label}: rollout of round {rnd_index}",
-                                        Text("\n".join(texts.result_lines(ep, self.world, g)))),
-                             lambda _: self._after_result())
+    # --- the clock held: pause, a dialog, a resize, the focus, a stall -----------------------------
+    def _clock_on(self) -> bool:
+        """A demonstration or a rollout is on the clock (held or not)."""
+        return self.phase in (Phase.RUNNING, Phase.ROLLOUT) and self.ticker.running
 
-    def _after_result(self) -> None:
-        if self.game.over:
-            self._finish_game()
-        else:
-            self._round_card()
-
-    def _finish_game(self) -> None:
-        self.phase = Phase.OVER
+    def _stop_clock(self) -> None:
+        """The clock stops for good (a demonstration or rollout ended): nothing holds it any more, and a
+        countdown under way ends."""
         self.ticker.stop()
-        self.dismiss(self.game)
+        self.holds.clear()
+        self._countdown_gen += 1
 
-    # --- pause, restart, help, resize -------------------------------------------------------------
-    def action_pause(self) -> None:
-        if self.phase in (Phase.RUNNING, Phase.ROLLOUT) and not self.ticker.paused:
-            self._pause("user")
-        elif self.paused_by == "user":
-            self._countdown_resume()
-
-    def _pause(self, why: str) -> None:
+    def _hold(self, why: Hold) -> None:
+        """Hold the clock for ``why``; a countdown under way ends (it begins again once nothing holds)."""
         self.ticker.pause()
-        self.paused_by = why
+        self.holds.discard(Hold.COUNTDOWN)
+        self.holds.add(why)
         self._countdown = 0
-        if why == "user":
-            self._message("Paused. Press p to resume.")
+        self._hold_message()
+
+    def _release(self, why: Hold) -> None:
+        """``why`` holds no more: once nothing does, the countdown."""
+        if why not in self.holds:
+            return
+        self.holds.discard(why)
+        if not self.holds:
+            self._countdown_resume()
+        elif not self._hold_message() and why in HOLD_TEXT:
+            self._message("")
+
+    def _hold_message(self) -> bool:
+        """Say why the clock is held, if a hold has words for it (:data:`HOLD_TEXT`); True if one has."""
+        why = next((h for h in HOLD_TEXT if h in self.holds), None)
+        if why is not None:
+            self._message(HOLD_TEXT[why])
+        return why is not None
 
     def _countdown_resume(self) -> None:
         if self.manual:
             self._resume_now()
             return
         self._countdown = COUNTDOWN_STEPS
-        self.paused_by = "countdown"
+        self.holds.add(Hold.COUNTDOWN)  # (nothing else holds)
         # a new countdown ends the steps of any earlier one still pending (p p p p, a dialog during one):
         # two chains of steps would count down at twice the speed
         self._countdown_gen += 1
         self._tick_countdown(self._countdown_gen)
 
     def _tick_countdown(self, gen: int) -> None:
-        if self.paused_by != "countdown" or gen != self._countdown_gen:
+        if Hold.COUNTDOWN not in self.holds or gen != self._countdown_gen:
             return
         if self._countdown <= 0:
             self._resume_now()
@@ -527,29 +588,53 @@ class GameScreen(Screen[Game]):
         self.set_timer(COUNTDOWN_STEP_S, lambda: self._tick_countdown(gen))
 
     def _resume_now(self) -> None:
-        self.paused_by = None
+        self.holds.clear()
         self._message("")
         self.ticker.resume()
 
-    def action_restart(self) -> None:
-        if self.phase == Phase.RUNNING and self.live is not None and self.live.started:
-            self._end_demo("abandoned")
-            self.notify("Demonstration restarted. The partial one is kept as abandoned.", timeout=2, markup=False)
+    def action_pause(self) -> None:
+        if Hold.USER in self.holds:
+            self._release(Hold.USER)
+        elif self._clock_on() and not self.ticker.paused:
+            self._hold(Hold.USER)
 
     def action_help(self) -> None:
-        self.app.push_screen(HelpScreen(self.world, self.study.tick_ms,
-                                        quit_key=getattr(self.app, "quit_key_text", "Ctrl+Q")))
+        self.app.push_screen(HelpScreen(self.world, self.study.tick_ms, quit_key=self.app.quit_key_text))
 
     def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
-        if self.phase in (Phase.RUNNING, Phase.ROLLOUT) and self.ticker.running:
-            if not self.ticker.paused:
-                self._pause("modal")
-            elif self.paused_by == "countdown":  # (its timers run on: it ended under the help, the game unseen)
-                self.paused_by = "modal"  # counted down again once the game is back in view
+        """A dialog over the screen holds the clock (a countdown under way too: it ended under the dialog,
+        the game unseen); it counts down again once the game is back in view."""
+        if self._clock_on():
+            self._hold(Hold.MODAL)
 
     def on_screen_resume(self, event: events.ScreenResume) -> None:
-        if self.paused_by == "modal":
-            self._countdown_resume()
+        self._release(Hold.MODAL)
+
+    def on_resize(self, event: events.Resize) -> None:
+        """A resize holds the clock: for a countdown if the maze fits, else until it does."""
+        fits = self._fit()
+        if self._clock_on():
+            self._hold(Hold.RESIZE)
+            if fits:
+                self._release(Hold.RESIZE)
+
+    def focus_changed(self, focused: bool) -> None:
+        """The window or tab lost the focus: hold the clock; back: the usual countdown."""
+        if not focused:
+            if self._clock_on():
+                self._hold(Hold.BLUR)
+        else:
+            self._release(Hold.BLUR)
+
+    def _on_stall(self, t_ms: float, length_ms: float) -> None:
+        """The clock stalled (the process was stopped, the machine asleep or overloaded): the ticker paused
+        itself instead of firing the missed ticks; go on as after ``p``, with a countdown. The stall is in
+        the ticker's list (demonstrations) or added to the rollout's record."""
+        if self.phase == Phase.ROLLOUT and self.rollout_ep is not None:
+            self._rollout_stalls.append({"t_ms": round(self._rollout_shown * self.ticker.period_ms, 3),
+                                         "length_ms": length_ms})
+        self.notify(texts.stall_text(length_ms), severity="warning", timeout=4, markup=False)
+        self._countdown_resume()
 
     def _fit(self) -> bool:
         w, h = self.size.width, self.size.height - CHROME_LINES
@@ -564,23 +649,6 @@ class GameScreen(Screen[Game]):
                                                  self.size.width, self.size.height), justify="center"))
         return fits
 
-    def on_resize(self, event: events.Resize) -> None:
-        fits = self._fit()
-        if self.phase in (Phase.RUNNING, Phase.ROLLOUT) and self.ticker.running:
-            if not self.ticker.paused:
-                self._pause("resize")
-            if fits and self.paused_by in ("resize", "countdown"):
-                self._countdown_resume()
-
-    def focus_changed(self, focused: bool) -> None:
-        """The window or tab lost the focus: hold the clock; back: the usual countdown."""
-        if not focused:
-            if self.phase in (Phase.RUNNING, Phase.ROLLOUT) and self.ticker.running and not self.ticker.paused:
-                self._pause("blur")
-                self._message("Paused: this window is not in front. Click it (or switch back) to go on.")
-        elif self.paused_by == "blur":
-            self._countdown_resume()
-
     def on_unmount(self) -> None:
         self.ticker.stop()
 
@@ -593,7 +661,7 @@ class GameScreen(Screen[Game]):
             self.phase = Phase.OVER
             return True
         if self.phase == Phase.ROLLOUT and self._keep_rollout_stalls():
-            self.ticker.stop()
+            self._stop_clock()
             return True
         return False
 
