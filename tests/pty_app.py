@@ -58,10 +58,13 @@ class PtyApp:
         return ANSI.sub(b"", self.output[since:]).decode("utf-8", "replace")
 
     def wait_for(self, text: str, timeout: float, since: int = 0) -> int:
-        """Wait until ``text`` is on screen (in the output since byte ``since``); returns the output's length."""
+        """Wait until ``text`` is on screen (in the output since byte ``since``); returns the output's length.
+        Runs of white space match any run of white space, so a text the app wrapped (a message after a long
+        path: the tmp path of an xdist worker is longer) is found as well."""
         deadline = time.monotonic() + timeout
+        words = " ".join(text.split())
         while time.monotonic() < deadline:
-            if text in self.text(since):
+            if words in " ".join(self.text(since).split()):
                 return len(self.output)
             if not self.alive():
                 break

@@ -189,6 +189,7 @@ def recovered(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_parameter_recovery_at_a_small_scale(recovered):
     """Each setting's 90 % interval of the timing SD and bias covers the truth, and the estimates keep
     the settings' order (20 < 50 ms; -40 < 10 ms)."""
@@ -201,6 +202,7 @@ def test_parameter_recovery_at_a_small_scale(recovered):
     assert a.means["timing_bias_ms"] < b.means["timing_bias_ms"]
 
 
+@pytest.mark.slow  # the same calibration as above (module-scoped): a quick run leaves both out
 def test_the_params_file_calibrate_writes_is_the_one_simulate_reads(recovered, tmp_path):
     from bibr_tui.study.participant import load_params
 

@@ -161,8 +161,9 @@ def test_an_identical_copy_in_another_data_dir_is_counted_once_and_named(two_lap
     assert src["files"] == 14
     assert main(["report", "--data-dir", str(one), "--data-dir", str(two), "--motion", "cells"]) == 0
     out = capsys.readouterr()
-    assert f"duplicate: session C is identical in {one / 'sessions' / 'C.json'}, {two / 'sessions' / 'C.json'}" \
-        in " ".join(out.out.split())
+    # white space left out: the console folds a path longer than its line (an xdist worker's tmp path is longer)
+    assert f"duplicate:sessionCisidenticalin{one / 'sessions' / 'C.json'},{two / 'sessions' / 'C.json'}" \
+        in "".join(out.out.split())
     assert "duplicate: session C" in out.err
 
 

@@ -243,6 +243,7 @@ def test_resume_names_the_first_problem_of_the_record_in_one_line(data_dir, caps
     assert not app_saves_once
 
 
+@pytest.mark.slow
 def test_a_seeded_set_of_mutated_records_each_gives_one_line_and_never_a_traceback(tmp_path, capsys, app_saves_once):
     """104 cases of a real record (every structural kind of tests/fuzz_cases.py, then semantic mutations drawn
     with seed 21 out of some 11,000): each is refused with one line (exit 2, the file unchanged) or

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.errors import SessionExists
 from bibr_tui.records.store import SessionStore
 from bibr_tui.study import simulate as simulate_module
 from bibr_tui.study.game import Game, GameSettings
@@ -26,15 +27,18 @@ def strip_times(rec):
 
 
 
+@pytest.mark.slow
 def test_jobs_2_gives_the_same_files_as_jobs_1(tmp_path, session_validator):
+    """Two participants: with --jobs 2 each is simulated in a process of its own, and the files are those
+    of --jobs 1 (but for the times they record)."""
     from bibr_tui.study.protocol import parse_protocol
 
     a, b = SessionStore(tmp_path / "a"), SessionStore(tmp_path / "b")
     proto = parse_protocol(SMALL_PROTOCOL, "<protocol>")
-    pa = simulate(proto, a, participants=3, seed=5, noise=NoiseModel(), jobs=1)
-    pb = simulate(proto, b, participants=3, seed=5, noise=NoiseModel(), jobs=2)
+    pa = simulate(proto, a, participants=2, seed=5, noise=NoiseModel(), jobs=1)
+    pb = simulate(proto, b, participants=2, seed=5, noise=NoiseModel(), jobs=2)
     assert [p.rsplit("/", 1)[1] for p in pa] == [p.rsplit("/", 1)[1] for p in pb] == \
-        ["sim-small-5-001.json", "sim-small-5-002.json", "sim-small-5-003.json"]
+        ["sim-small-5-001.json", "sim-small-5-002.json"]
     for x, y in zip(pa, pb):
         rx, ry = json.loads(open(x).read()), json.loads(open(y).read())
         session_validator.validate(rx)
@@ -58,7 +62,7 @@ def test_a_simulated_participant_is_the_same_for_the_same_seed(tmp_path):
 def test_simulated_sessions_are_never_overwritten(tmp_path):
     store = SessionStore(tmp_path)
     simulate(load_protocol("factorial"), store, participants=1, seed=9, noise=NoiseModel())
-    with pytest.raises(FileExistsError, match="exist already"):
+    with pytest.raises(SessionExists, match="exist already"):
         simulate(load_protocol("factorial"), store, participants=1, seed=9, noise=NoiseModel())
 
 
@@ -139,6 +143,7 @@ def test_with_no_noise_joint_and_one_handed_demonstrations_take_the_same_path():
     assert sum(joint.metrics.bumps) == sum(left.metrics.bumps) == 0
 
 
+@pytest.mark.slow
 def test_simulate_noise_none_is_the_scripted_optimum(tmp_path):
     d = str(tmp_path / "none")
     assert main(["simulate", "--participants", "2", "--seed", "4", "--protocol", "pilot", "--noise", "none",

@@ -19,6 +19,7 @@ import pytest
 from browsers import chromium, require_chromium, start_server, stop_server, wait_for, wait_for_the_terminal
 
 require_chromium()
+pytestmark = pytest.mark.slow  # a real browser against a real server (docs/testing.md, "Markers")
 
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.keys import Keys

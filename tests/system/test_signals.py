@@ -68,6 +68,7 @@ def test_a_signal_keeps_the_demonstration_as_abandoned_and_ends_the_app_within_a
         app.close()
 
 
+@pytest.mark.slow
 def test_closing_the_terminal_is_a_sighup_and_the_session_resumes_as_before(tmp_path):
     data = tmp_path / "data"
     app = start_study(tmp_path, data)
