@@ -48,6 +48,7 @@ async def answer_survey(pilot, app, comments=("", "")):
     await pilot.pause()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("condition", ["bibr", "joint"])
 async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_dir, session_validator):
     app = study_app(data_dir, condition=condition, participant="p-e2e")
@@ -114,6 +115,7 @@ async def test_play_runs_one_game_without_survey(data_dir, session_validator):
     assert record["protocol"] == "play" and record["survey"] is None and len(record["games"]) == 1
 
 
+@pytest.mark.slow
 async def test_the_same_seed_and_keys_give_the_same_session(data_dir, tmp_path):
     records = []
     for k in range(2):

@@ -379,6 +379,7 @@ def _peak(fn) -> int:
         tracemalloc.stop()
 
 
+@pytest.mark.slow
 def test_memory_does_not_grow_with_the_number_of_sessions(tmp_path):
     one = json.dumps(_big_session("S"))
     for name, n in (("few", 2), ("many", 8)):

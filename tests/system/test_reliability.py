@@ -176,6 +176,7 @@ STORM_KEYS = ["a", "w", "s", "d", "W", "A", "up", "down", "left", "right", "ente
               "ctrl+s", "ctrl+z", "ctrl+x", "shift+up", "insert"]
 
 
+@pytest.mark.slow
 async def test_a_storm_of_5000_random_keys_on_every_screen_breaks_nothing(data_dir, session_validator):
     rng = random.Random(6)
     app = make_app(protocol=factorial(), data_dir=data_dir, seed=4,

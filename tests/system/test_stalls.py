@@ -158,6 +158,7 @@ def test_rollout_stalls_are_kept_and_a_session_with_them_still_resumes(data_dir)
 
 # --- the app in a pty, stopped and continued -----------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("motion,stop_s", [("pixels", 1.0), ("cells", 1.5)])
 def test_sigstop_sigcont_of_the_app_pauses_the_blocks_and_the_record_says_so(tmp_path, motion, stop_s):
     from pty_app import PtyApp
