@@ -13,14 +13,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from bibr_tui import __version__
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import BibrError, UserError
 from bibr_tui.safe_io import terminal_safe
 
 PROG = "bibr-tui"
-
-
-class UserError(BibrError):
-    """A mistake of the person at the keyboard: one line, exit 2, no traceback."""
 
 
 def _fail(message: str) -> int:
@@ -144,10 +140,7 @@ def _app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
     from bibr_tui.ui.app import AppConfig
 
     if args.participant is not None:
-        try:
-            validate_participant_id(args.participant)
-        except ValueError as exc:
-            raise UserError(str(exc)) from None
+        validate_participant_id(args.participant)  # BadId: a BibrError, caught by main
     data_dir = resolve_data_dir(args.data_dir)
     try:
         SessionStore(data_dir).ensure()
@@ -240,8 +233,6 @@ def cmd_study(args: argparse.Namespace) -> int:
         store = SessionStore(resolve_data_dir(args.data_dir))
         try:
             study = StudyRun.resume(store, args.resume)  # ResumeError, SessionBusy: BibrErrors, caught by main
-        except BibrError:
-            raise
         except (FileNotFoundError, ValueError) as exc:  # the session file: not there, not a session's JSON
             raise UserError(str(exc)) from None
         config = _app_config(args, study.protocol, skip_welcome=True)
@@ -263,23 +254,21 @@ def _refuse_repeat(args: argparse.Namespace, protocol) -> None:
     from bibr_tui.records.store import resolve_data_dir, validate_participant_id
     from bibr_tui.study.participants import check_new_session, is_study
 
-    try:
-        validate_participant_id(args.participant)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    validate_participant_id(args.participant)  # BadId: a BibrError, caught by main
     if is_study(protocol.name):
         check_new_session(resolve_data_dir(args.data_dir), args.participant)
 
 
 def cmd_protocols(args: argparse.Namespace) -> int:
-    from bibr_tui.study.protocol import ProtocolError, bundled_protocol_paths, load_protocol
+    from bibr_tui.errors import ProtocolError, ProtocolNotFound
+    from bibr_tui.study.protocol import bundled_protocol_paths, load_protocol
 
     if args.protocols_cmd == "check":
         bad = 0
         for p in args.paths:
             try:
                 load_protocol(p)
-            except (ProtocolError, FileNotFoundError) as exc:
+            except (ProtocolError, ProtocolNotFound) as exc:
                 print(terminal_safe(exc if isinstance(exc, ProtocolError) else f"{p}:1: {exc}"))
                 bad += 1
         if not bad:
@@ -296,8 +285,8 @@ def cmd_protocols(args: argparse.Namespace) -> int:
 def cmd_simulate(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from bibr_tui.errors import LockFailed, SaveFailed
     from bibr_tui.records.store import SessionStore, resolve_data_dir
-    from bibr_tui.study.run import SessionExists
     from bibr_tui.study.simulate import NoiseModel, simulate
 
     protocol = _protocol(args.protocol)
@@ -311,9 +300,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             paths = simulate(protocol, store, participants=args.participants, seed=args.seed, noise=noise,
                              jobs=args.jobs, tick_ms=args.tick_ms, motion=args.motion,
                              progress=lambda _p: bar.advance(task))
-        except SessionExists:
-            raise
-        except OSError as exc:  # SaveFailed after its retries, or the data dir cannot be made
+        except (SaveFailed, LockFailed, OSError) as exc:  # SaveFailed after its retries, or no data dir
             print(f"{PROG}: {exc}", file=sys.stderr)
             return 1
     print(f"{len(paths)} simulated session{'s' if len(paths) != 1 else ''} in {store.sessions_dir}")

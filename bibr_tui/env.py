@@ -42,7 +42,7 @@ import numbers
 from os import PathLike
 from typing import Any, ClassVar
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import BibrError, MapError, MapNotFound, MotionError
 
 try:
     import numpy as np
@@ -54,15 +54,8 @@ except ImportError as _exc:  # tests/core/test_env.py hides pettingzoo to check 
                     "pip install 'bibr-tui[env]'") from None
 
 from bibr_tui.learning.rollout import HORIZON_PER_FREE_CELL, horizon_for
-from bibr_tui.world.maps import GridMap, MapError, resolve_map
-from bibr_tui.world.motion import (
-    DEFAULT_MOTION,
-    MotionError,
-    Positions,
-    World,
-    make_world,
-    world_for_record,
-)
+from bibr_tui.world.maps import GridMap, resolve_map
+from bibr_tui.world.motion import DEFAULT_MOTION, Positions, World, make_world, world_for_record
 from bibr_tui.world.spaces import ACTION_NAMES, AGENTS, N_ACTIONS, encode_actions, position_high
 
 __all__ = ["BibrParallelEnv", "parallel_env", "recorded_actions"]
@@ -76,7 +69,7 @@ def _world(map: str | PathLike[str] | GridMap | World, motion: str | None) -> Wo
     try:
         grid = map if isinstance(map, GridMap) else resolve_map(str(map))
         return make_world(grid, motion or DEFAULT_MOTION)
-    except FileNotFoundError as exc:
+    except MapNotFound as exc:
         raise BibrError(str(exc)) from None
     except MapError as exc:
         first = exc.problems[0] if exc.problems else "not a valid map"

@@ -28,34 +28,13 @@ import unicodedata
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import NotRegularFile, TooLarge, UnsafeInput
 
 #: The deepest nesting of arrays and objects (tables) accepted in a JSON or TOML file. A session
 #: record nests about 8 deep (session → games → rounds → episodes → ticks → positions → [x, y]).
 MAX_DEPTH = 64
 #: The most digits an integer in a file may have (a seed has at most 10; Python's own limit is 4,300).
 MAX_INT_DIGITS = 64
-
-
-class UnsafeInput(BibrError):
-    """A file or a text outside the bounds above; the message says which bound, in one line."""
-
-
-class NotRegularFile(UnsafeInput):
-    """Not a regular file: a FIFO, a device, a socket or a directory."""
-
-
-class TooLarge(UnsafeInput):
-    """A file over its reader's size limit (refused from its size, before it is read)."""
-
-    def __init__(self, size: int, limit: int) -> None:
-        super().__init__(f"{size} bytes, over the {_size_words(limit)} limit")
-        self.size = size
-        self.limit = limit
-
-
-def _size_words(n: int) -> str:
-    return f"{n // 2**20} MiB" if n >= 2**20 and n % 2**20 == 0 else f"{n:,} bytes"
 
 
 def _kind(mode: int) -> str:

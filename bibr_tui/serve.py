@@ -53,7 +53,7 @@ from aiohttp.web_runner import GracefulExit
 from textual_serve.app_service import AppService
 from textual_serve.server import Server
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import ServeError
 
 log = logging.getLogger("bibr-tui.serve")
 
@@ -94,26 +94,10 @@ STUDY_FLAGS = (("protocol", "--protocol"), ("condition", "--condition"), ("tick_
                ("motion", "--motion"), ("time_limit", "--time-limit"), ("theme", "--theme"))
 
 
-class ServeError(BibrError):
-    """``bibr-tui serve`` cannot start (a port in use, an address that cannot be bound)."""
-
-
-def study_supports(*flags: str) -> bool:
-    """Whether ``bibr-tui study`` of this installation accepts every one of ``flags``."""
-    from bibr_tui.cli import build_parser
-
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    known = {o for a in sub.choices["study"]._actions for o in a.option_strings}
-    return all(f in known for f in flags)
-
-
 def served_command(args: argparse.Namespace) -> str:
     """The command that runs one browser connection's session: ``bibr-tui study --kiosk --transport web``
     with the study flags of ``args`` and its data dir (already resolved to an absolute path)."""
-    argv = [sys.executable, "-m", "bibr_tui", "study"]
-    if study_supports("--kiosk", "--transport"):
-        argv += ["--kiosk", "--transport", "web"]
+    argv = [sys.executable, "-m", "bibr_tui", "study", "--kiosk", "--transport", "web"]
     for attr, flag in STUDY_FLAGS:
         value = getattr(args, attr, None)
         if value is not None:

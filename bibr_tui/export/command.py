@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import BibrError, ExportRefused
 from bibr_tui.safe_io import terminal_safe
 
 PROG = "bibr-tui"
@@ -32,10 +32,6 @@ DEFAULT_NPZ_NAME = "demonstrations"
 NPZ_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 #: rows-building errors of a record that passed the loader's checks but holds something unexpected
 _MALFORMED = (KeyError, TypeError, IndexError, ValueError, AttributeError)
-
-
-class ExportRefused(BibrError):
-    """The export folder cannot be used as it is (exit 2)."""
 
 
 def add_export_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:

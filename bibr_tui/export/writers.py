@@ -23,7 +23,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import MissingExtra
 from bibr_tui.export.dictionary import (
     DICTIONARY_COLUMNS,
     DICTIONARY_NAME,
@@ -34,10 +34,6 @@ from bibr_tui.export.dictionary import (
 from bibr_tui.export.tables import Row
 
 PARQUET_HINT = "pip install 'bibr-tui[parquet]'"
-
-
-class MissingExtra(BibrError):
-    """An optional dependency is not installed; the message names the pip command."""
 
 
 def _to_int(v: Any) -> int:

@@ -47,7 +47,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.safe_io import TooLarge, UnsafeInput, loads_json, read_regular
+from bibr_tui.errors import SessionTooLarge, TooLarge, UnsafeInput
+from bibr_tui.safe_io import loads_json, read_regular
 from bibr_tui.world.motion import get_motion
 
 #: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models).
@@ -58,16 +59,6 @@ MAX_SESSION_BYTES = 64 * 2**20
 SESSIONS_FOLDER = "sessions"
 #: How the problem of a file in conflict begins (:attr:`SessionSource.conflict`).
 CONFLICT = "conflict: "
-
-
-
-class SessionTooLarge(TooLarge, ValueError):
-    """A session file over :data:`MAX_SESSION_BYTES`: refused, not loaded."""
-
-    def __init__(self, path: Path, size: int):
-        super().__init__(size, MAX_SESSION_BYTES)
-        self.args = (f"{path}: larger than {MAX_SESSION_BYTES // 2**20} MiB; not loaded",)
-        self.path = path
 
 
 @dataclass(frozen=True)
@@ -119,7 +110,7 @@ def read_bounded(path: Path) -> bytes:
     try:
         return read_regular(path, MAX_SESSION_BYTES)
     except TooLarge as exc:
-        raise SessionTooLarge(Path(path), exc.size) from None
+        raise SessionTooLarge(Path(path), exc.size, MAX_SESSION_BYTES) from None
 
 
 def parse_record(data: bytes) -> Any:

@@ -27,18 +27,13 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui import __version__
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import BadId, BadRecord, BibrError, LockFailed, SessionBusy, SessionTooLarge, TooLarge, UnsafeInput
 
 # the limits of what is read are records/read.py's, named here too (records.MAX_SESSION_BYTES)
 from bibr_tui.records.read import MAX_SESSION_BYTES as MAX_SESSION_BYTES
 from bibr_tui.records.read import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VERSIONS
-from bibr_tui.records.read import (
-    SESSIONS_FOLDER,
-    SessionTooLarge,
-    iter_session_sources,
-    session_paths,
-)
-from bibr_tui.safe_io import MAX_DEPTH, TooLarge, UnsafeInput, loads_json, read_regular, terminal_safe
+from bibr_tui.records.read import SESSIONS_FOLDER, iter_session_sources, session_paths
+from bibr_tui.safe_io import MAX_DEPTH, loads_json, read_regular, terminal_safe
 
 #: 2: the motion model (pixels by default) in settings and games; positions in its units.
 SCHEMA_VERSION = 2
@@ -53,35 +48,6 @@ SESSION_ID_RULE = "1-120 characters of A-Z a-z 0-9 _ -, starting with a letter o
 CONDITIONS = ("bibr", "joint", "within")
 #: Why a session stopped before its end (``stopped_by``).
 STOP_REASONS = ("quit", "SIGTERM", "SIGHUP", "SIGINT", "exit", "crash")
-
-
-class SessionBusy(BibrError, RuntimeError):
-    """Another process holds the session (a state, not bad input: exit 1)."""
-
-    exit_code = 1
-
-
-class BadId(BibrError, ValueError):
-    """A participant or session id that is not one (it would not be a plain file name)."""
-
-
-class BadRecord(BibrError, ValueError):
-    """A session file that cannot be read as a session record; the message names the file."""
-
-
-class LockFailed(BibrError, OSError):
-    """The session's lock file cannot be opened: a read-only disk, no permission, a symbolic link
-    where the lock should be (never followed). A state of the data dir (exit 1); an ``OSError`` with
-    the cause's ``errno``/``strerror``, so a failed first save still reaches the save dialog."""
-
-    exit_code = 1
-
-    def __init__(self, message: str, cause: OSError) -> None:
-        super().__init__(message)
-        self.errno, self.strerror, self.filename = cause.errno, cause.strerror, cause.filename
-
-    def __str__(self) -> str:
-        return str(self.args[0])
 
 
 def default_data_dir() -> Path:
@@ -354,7 +320,7 @@ class SessionStore:
         try:
             return loads_json(read_regular(path, MAX_SESSION_BYTES))
         except TooLarge as exc:
-            raise SessionTooLarge(path, exc.size) from None
+            raise SessionTooLarge(path, exc.size, MAX_SESSION_BYTES) from None
         except UnsafeInput as exc:
             raise BadRecord(f"{path}: {exc}") from None
         except UnicodeDecodeError:

@@ -14,12 +14,12 @@ from functools import lru_cache
 from importlib.resources import files
 from typing import Any, TypedDict
 
+from bibr_tui.errors import MapError, MapNotFound
 from bibr_tui.records.views import MotionRecord
 from bibr_tui.report.geometry import geometry, motion_key
 from bibr_tui.report.results import FactorialMap, FactorialMethod, PilotMethod, Report
 from bibr_tui.report.select import METHODS
 from bibr_tui.report.stats import Estimate, Proportion
-from bibr_tui.world.maps import MapError
 
 
 class Side(TypedDict, total=False):
@@ -78,7 +78,7 @@ def _positions_of(rep: Report, map_name: str) -> int | None:
 
     try:
         grid = maps.resolve_map(map_name)
-    except (MapError, FileNotFoundError, OSError):
+    except (MapError, MapNotFound, OSError):
         return None
     from bibr_tui.world.motion import get_motion
 

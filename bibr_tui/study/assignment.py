@@ -25,22 +25,9 @@ import random
 import secrets
 from pathlib import Path
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import AssignmentMismatch, AssignmentStateError, BadId, BibrError, LockFailed, SessionBusy
 from bibr_tui.records.read import MAX_SESSION_BYTES
 from bibr_tui.records.store import atomic_write_text
-
-
-class AssignmentMismatch(BibrError, ValueError):
-    """The data dir's assignment state was kept for other conditions of the protocol (a state, exit 1)."""
-
-    exit_code = 1
-
-
-class AssignmentStateError(BibrError, ValueError):
-    """The data dir's assignment state cannot be read or is not one (a state a person must look at, exit 1)."""
-
-    exit_code = 1
-
 
 #: the largest assignment state read (a line per participant: some 150 bytes each)
 MAX_STATE_BYTES = 16 * 2**20
@@ -56,7 +43,7 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
     """The entry's session did not finish and nobody has it open, and it is old enough to say so."""
     from datetime import datetime
 
-    from bibr_tui.records.store import SessionBusy, SessionStore, release_lock
+    from bibr_tui.records.store import SessionStore, release_lock
 
     when = entry.get("at")
     if not isinstance(when, str) or entry.get("condition") is None:
@@ -70,7 +57,7 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
     store = SessionStore(Path(data_dir))
     try:
         path = store.path_for(str(entry["session_id"]))
-    except (KeyError, ValueError):
+    except (KeyError, BadId):
         return False  # not a session id: keep the slot; a person should look at it
     if os.path.lexists(path):
         from bibr_tui.safe_io import read_json_file
@@ -83,7 +70,7 @@ def _is_released(data_dir: Path, entry: dict, now: float) -> bool:
             return False
     try:
         lock = store.lock(entry["session_id"])
-    except (SessionBusy, OSError, ValueError):
+    except (SessionBusy, LockFailed, BadId, OSError):
         return False  # open in a running bibr-tui (or its lock cannot be taken)
     release_lock(lock)  # and its owner file: the session was never this process's
     return True

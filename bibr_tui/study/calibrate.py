@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import CalibrationError
 from bibr_tui.study.participant import NAMES, SPECS, Population, format_params
 from bibr_tui.world.blocks import KEYMAP
 
@@ -86,10 +86,6 @@ RECOVERY = {
     "switch_cost_ms": "recovery: tracks the truth (r 0.95), biased up at low values (2/5)",
     "temperature": "recovery: tracks the truth (r 0.98), interval too narrow (3/5)",
 }
-
-
-class CalibrationError(BibrError):
-    """Nothing to calibrate from (a data dir with no usable sessions)."""
 
 
 @dataclass

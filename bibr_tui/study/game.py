@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import ResumeError
 from bibr_tui.learning.policy import FEATURES, ForestPolicy, features, fit_policy, own_agent
 from bibr_tui.learning.rollout import HORIZON_RULES, follow_policy, horizon_by_rule, rollout
 from bibr_tui.study.seeds import derive
@@ -225,10 +225,6 @@ def key_log_name(key: str) -> str:
     and would make every save of the session fail), at most :data:`KEY_NAME_MAX` characters."""
     name = key if key.isprintable() else key.encode("unicode_escape").decode("ascii")
     return name[:KEY_NAME_MAX]
-
-
-class ResumeError(BibrError, ValueError):
-    """A recorded game cannot be rebuilt exactly (e.g. another scikit-learn version)."""
 
 
 class Game:

@@ -45,8 +45,8 @@ import random
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from bibr_tui.errors import BibrError
-from bibr_tui.learning.demonstrator import Intent, NoBestResponse, ScriptedDemonstrator
+from bibr_tui.errors import NoBestResponse, NoiseError
+from bibr_tui.learning.demonstrator import Intent, ScriptedDemonstrator
 from bibr_tui.study.game import Game, LiveDemonstration
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
 from bibr_tui.study.seeds import derive
@@ -55,10 +55,6 @@ from bibr_tui.world.episode import Episode
 
 #: Consecutive timed-out demonstrations after which a scripted participant gives up the game.
 MAX_CONSECUTIVE_TIMEOUTS = 3
-
-
-class NoiseError(BibrError, ValueError):
-    """A noise model's parameter out of its range (``bibr-tui simulate`` flags)."""
 
 
 @dataclass(frozen=True)

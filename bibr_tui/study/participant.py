@@ -38,8 +38,8 @@ import random
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields, replace
 
-from bibr_tui.errors import BibrError
-from bibr_tui.learning.demonstrator import Intent, NoBestResponse, ScriptedDemonstrator
+from bibr_tui.errors import NoBestResponse, ParamsFileError, ParticipantError, UnsafeInput
+from bibr_tui.learning.demonstrator import Intent, ScriptedDemonstrator
 from bibr_tui.study.game import Game, LiveDemonstration
 from bibr_tui.study.headless import tick_or_end
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
@@ -48,10 +48,6 @@ from bibr_tui.world.episode import Episode
 
 #: the model's version, recorded in ``settings.participant.model``
 MODEL_VERSION = 2
-
-
-class ParticipantError(BibrError, ValueError):
-    """A participant parameter out of its range, unknown or of the wrong type."""
 
 
 @dataclass(frozen=True)
@@ -343,14 +339,6 @@ TOP_KEYS = {"model", "source"}
 MAX_PARAMS_BYTES = 1 << 20
 
 
-class ParamsFileError(ParticipantError):
-    """A params file that is not valid: ``PATH:LINE: message``."""
-
-    def __init__(self, path: str, line: int, message: str):
-        self.path, self.line, self.detail = path, line, message
-        super().__init__(f"{path}:{line}: {message}")
-
-
 def parse_params(text: str, path: str = "<params>") -> Population:
     """A population from a params file's text (docs/simulation.md, *The params file*). Parameters the
     file leaves out keep their defaults; every problem is a :class:`ParamsFileError` at its line."""
@@ -401,7 +389,7 @@ def parse_params(text: str, path: str = "<params>") -> Population:
 
 def load_params(path: str) -> Population:
     """:func:`parse_params` of a file (bounded: a regular file of at most 1 MiB, UTF-8)."""
-    from bibr_tui.safe_io import UnsafeInput, read_regular
+    from bibr_tui.safe_io import read_regular
 
     try:
         raw = read_regular(path, MAX_PARAMS_BYTES)

@@ -36,15 +36,9 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import ParticipantBusy, ParticipantHasSession
 from bibr_tui.records.read import read_session, session_paths
-from bibr_tui.records.store import (
-    PARTICIPANT_RE,
-    PARTICIPANT_RULE,
-    SessionBusy,
-    SessionStore,
-    validate_participant_id,
-)
+from bibr_tui.records.store import PARTICIPANT_RE, PARTICIPANT_RULE, SessionStore, validate_participant_id
 
 #: The protocol of ``bibr-tui play``: not a study; its sessions are not guarded and do not count.
 PLAY = "play"
@@ -87,34 +81,18 @@ class PriorSession:
         return f"{self.session_id} ({state}, protocol {self.protocol}, started {self.started_at})"
 
 
-class ParticipantHasSession(BibrError):
-    """A participant id that has a session already (bad input for a new session: exit 2)."""
-
-    def __init__(self, participant_id: str, prior: list[PriorSession], data_dir: Path):
-        self.participant_id = participant_id
-        self.prior = list(prior)
-        self.data_dir = Path(data_dir)
-        super().__init__(self._text())
-
-    @property
-    def resumable(self) -> PriorSession | None:
-        """The latest unfinished session of the participant, if there is one."""
-        return next((p for p in reversed(self.prior) if p.resumable), None)
-
-    def _text(self) -> str:
-        last = self.resumable or self.prior[-1]
-        many = f" (and {len(self.prior) - 1} more)" if len(self.prior) > 1 else ""
-        head = f"participant {self.participant_id} has a session already: {last.describe()}{many}"
-        if last.resumable or (last.renamed and not last.finished and last.problem is None):
-            how = (f"{'then ' if last.renamed else ''}resume it with: bibr-tui study --resume {last.session_id} "
-                   f"--data-dir {self.data_dir}")
-        else:
-            how = "a participant takes part once"
-        return f"{head}; {how} (or start another with --allow-repeat, recorded in the new session)"
-
-
-class ParticipantBusy(SessionBusy):
-    """Another process is starting a session for the same participant id right now (exit 1)."""
+def has_session_text(participant_id: str, prior: list[PriorSession], data_dir: Path) -> str:
+    """The message of :class:`~bibr_tui.errors.ParticipantHasSession`: the participant's latest session
+    (the latest resumable one if there is one) and what to do."""
+    last = next((p for p in reversed(prior) if p.resumable), None) or prior[-1]
+    many = f" (and {len(prior) - 1} more)" if len(prior) > 1 else ""
+    head = f"participant {participant_id} has a session already: {last.describe()}{many}"
+    if last.resumable or (last.renamed and not last.finished and last.problem is None):
+        how = (f"{'then ' if last.renamed else ''}resume it with: bibr-tui study --resume {last.session_id} "
+               f"--data-dir {Path(data_dir)}")
+    else:
+        how = "a participant takes part once"
+    return f"{head}; {how} (or start another with --allow-repeat, recorded in the new session)"
 
 
 def is_study(protocol_name: str) -> bool:
@@ -165,7 +143,8 @@ def check_new_session(data_dir: Path, participant_id: str, *, allow_repeat: bool
     ``allow_repeat`` is not given."""
     prior = prior_sessions(data_dir, participant_id)
     if prior and not allow_repeat:
-        raise ParticipantHasSession(participant_id, prior, data_dir)
+        raise ParticipantHasSession(has_session_text(participant_id, prior, data_dir),
+                                    participant_id=participant_id, prior=prior, data_dir=data_dir)
     return prior
 
 

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NoReturn
 
-from bibr_tui.errors import BibrError
-from bibr_tui.safe_io import NotRegularFile, UnsafeInput, loads_toml, read_regular
+from bibr_tui.errors import ConditionError, NotRegularFile, ProtocolError, ProtocolNotFound, UnsafeInput
+from bibr_tui.safe_io import loads_toml, read_regular
 from bibr_tui.study.game import METHODS, GameSettings
 from bibr_tui.study.seeds import derive
 
@@ -30,22 +30,6 @@ ASSIGNMENTS = ("random", "balanced")
 METHOD_RULES = ("participant", *METHODS)
 DEFAULT_QUESTION = "How difficult was it to give the demonstrations in the {label} game?"
 DEFAULT_COMMENT = "Why? (optional)"
-
-
-class ProtocolError(BibrError, ValueError):
-    """A protocol file that is not valid: ``PATH:LINE: message``."""
-
-    def __init__(self, path: str, line: int, message: str):
-        self.path, self.line, self.detail = path, line, message
-        super().__init__(f"{path}:{line}: {message}")
-
-
-class ProtocolNotFound(BibrError, FileNotFoundError):
-    """No bundled protocol and no file of that name."""
-
-
-class ConditionError(BibrError, ValueError):
-    """A forced condition (``--condition``) that the protocol does not have."""
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import BadTick, LockFailed, ResumeError, SessionBusy, SessionExists
 from bibr_tui.records.store import (
     PARTICIPANT_RE,
     PARTICIPANT_RULE,
@@ -34,7 +34,7 @@ from bibr_tui.records.store import (
 from bibr_tui.safe_io import terminal_safe
 from bibr_tui.study import participants
 from bibr_tui.study.assignment import balanced_condition
-from bibr_tui.study.game import Game, ResumeError
+from bibr_tui.study.game import Game
 from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocol_paths, bundled_protocols_dir, load_protocol
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import World, get_motion, make_world
@@ -44,14 +44,6 @@ DEFAULT_TICK_MS = 20
 #: The shortest tick period accepted: below it the event loop cannot hold the schedule.
 MIN_TICK_MS = 5.0
 DEFAULT_TIME_LIMIT_S = 60.0
-
-
-class SessionExists(BibrError, FileExistsError):
-    """A new session's id is taken in the data dir (a session file is never overwritten)."""
-
-
-class BadTick(BibrError, ValueError):
-    """A tick period the event loop cannot hold (``--tick-ms``)."""
 
 
 def with_motion(plan: list[GameSpec], motion: str | None) -> list[GameSpec]:
@@ -320,13 +312,13 @@ class StudyRun:
 
     def rescue_save(self) -> Path:
         """The last save before the process ends (a signal, a crash): the data dir, else a rescue folder
-        (``~/bibr-tui-rescue``, then the temporary folder's), moving the session there. Raises OSError only
-        when every place failed."""
+        (``~/bibr-tui-rescue``, then the temporary folder's), moving the session there. Raises OSError (or
+        LockFailed) only when every place failed."""
         import tempfile
 
         try:
             return self.save()
-        except OSError as exc:
+        except (OSError, LockFailed) as exc:
             first = exc
         places = [Path(tempfile.gettempdir()) / "bibr-tui-rescue"]
         try:
@@ -336,7 +328,7 @@ class StudyRun:
         for place in places:
             try:
                 return self.move_to(place, error=save_error_text(first))
-            except (OSError, RuntimeError):
+            except (OSError, RuntimeError, LockFailed, SessionBusy):
                 continue
         raise first
 
@@ -515,9 +507,7 @@ def _resumable_protocol(rec: dict[str, Any], session_id: str, protocol: Protocol
                               "which is not a bundled protocol")
         try:
             protocol = load_protocol(rec["protocol"] if src == "bundled" else src)
-        except (OSError, ValueError) as exc:  # ProtocolError and ProtocolNotFound are BibrErrors: one line already
-            if isinstance(exc, BibrError):
-                raise
+        except (OSError, ValueError) as exc:  # ProtocolError and ProtocolNotFound (BibrErrors) go on as they are
             raise ResumeError(f"session {session_id} ran the protocol file {terminal_safe(src)[:200]}, which "
                               f"cannot be read: {terminal_safe(getattr(exc, 'strerror', None) or exc)}") from None
     if protocol.name != rec["protocol"]:

@@ -18,13 +18,13 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import LockFailed, SaveFailed, SessionExists
 from bibr_tui.records.store import SessionStore
 from bibr_tui.study.game import Game
 from bibr_tui.study.headless import NoiseModel, noisy_demonstration, play_game
 from bibr_tui.study.participant import Population, participant_record, play_person_game
 from bibr_tui.study.protocol import Protocol
-from bibr_tui.study.run import DEFAULT_TICK_MS, SessionExists, StudyRun
+from bibr_tui.study.run import DEFAULT_TICK_MS, StudyRun
 from bibr_tui.study.seeds import derive
 
 
@@ -71,12 +71,6 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
 SAVE_RETRY_S = (0.2, 0.5, 1.0, 2.0)
 
 
-class SaveFailed(BibrError, OSError):
-    """A simulated session could not be saved after every retry."""
-
-    exit_code = 1
-
-
 def retrying_save(save: Callable[[], Path], path: Path) -> Path:
     """``save()``, tried again after each pause of ``SAVE_RETRY_S`` on an OSError (a full disk, a data dir
     that went away); then :class:`SaveFailed` naming the path. What was recorded stays in memory meanwhile."""
@@ -85,7 +79,7 @@ def retrying_save(save: Callable[[], Path], path: Path) -> Path:
     for pause in (*SAVE_RETRY_S, None):
         try:
             return save()
-        except OSError as exc:
+        except (OSError, LockFailed) as exc:
             if pause is None:
                 raise SaveFailed(f"cannot save {path}: {exc.strerror or exc}") from exc
             time.sleep(pause)

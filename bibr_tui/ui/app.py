@@ -10,9 +10,8 @@ from pathlib import Path
 from textual.app import App
 from textual.binding import Binding
 
-from bibr_tui.errors import BibrError
-from bibr_tui.records.store import SessionBusy, SessionStore, find_leftovers, new_participant_id, scan_sessions
-from bibr_tui.study.participants import ParticipantBusy, ParticipantHasSession
+from bibr_tui.errors import BibrError, LockFailed, ParticipantBusy, ParticipantHasSession, SessionBusy
+from bibr_tui.records.store import SessionStore, find_leftovers, new_participant_id, scan_sessions
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun, save_error_text
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen, SaveFailedScreen
@@ -333,13 +332,13 @@ class BibrApp(App[None]):
             return False  # the dialog is up: this waits with the rest
         try:
             self.study.save()
-        except OSError as exc:
+        except (OSError, LockFailed) as exc:
             self._save_failed(exc)
             return False
         self._saved()
         return True
 
-    def _save_failed(self, exc: OSError) -> None:
+    def _save_failed(self, exc: OSError | LockFailed) -> None:
         assert self.study is not None
         kiosk = self.config.kiosk
         screen = SaveFailedScreen(str(self.study.path), save_error_text(exc), retry_s=SAVE_RETRY_S, kiosk=kiosk,
@@ -367,7 +366,7 @@ class BibrApp(App[None]):
             return True
         try:
             self.study.save()
-        except OSError as exc:
+        except (OSError, LockFailed) as exc:
             self._save_screen.failed(str(self.study.path), save_error_text(exc), auto=auto)
             return False
         self._tell_researcher(f"saved {self.study.path} again, after {self._save_screen.attempts} failed attempts")
@@ -382,9 +381,10 @@ class BibrApp(App[None]):
         error = self._save_screen.error
         try:
             self.study.move_to(Path(folder), error=error)
-        except (OSError, SessionBusy) as exc:
+        except (OSError, LockFailed, SessionBusy) as exc:
             target = Path(folder).expanduser() / "sessions" / f"{self.study.session.session_id}.json"
-            self._save_screen.failed(str(target), save_error_text(exc) if isinstance(exc, OSError) else str(exc))
+            self._save_screen.failed(str(target), save_error_text(exc) if isinstance(exc, (OSError, LockFailed))
+                                     else str(exc))
             return False
         self.store = self.study.store
         self.notify(f"The session is now saved in {self.study.path}.", markup=False, timeout=8)
@@ -495,7 +495,7 @@ class BibrApp(App[None]):
         old = study.store.sessions_dir
         try:
             path = study.rescue_save()
-        except OSError as exc:
+        except (OSError, LockFailed) as exc:
             self.save_error = f"{study.path}: {save_error_text(exc)}"
             return  # every place failed: the CLI says so
         if path.parent != old:

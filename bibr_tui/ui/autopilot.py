@@ -7,7 +7,8 @@ drift apart.
 
 from __future__ import annotations
 
-from bibr_tui.learning.demonstrator import NoBestResponse, ScriptedDemonstrator
+from bibr_tui.errors import NoBestResponse
+from bibr_tui.learning.demonstrator import ScriptedDemonstrator
 from bibr_tui.study.game import LiveDemonstration
 from bibr_tui.world.blocks import key_for
 from bibr_tui.world.motion import World

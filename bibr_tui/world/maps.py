@@ -27,8 +27,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bibr_tui.errors import BibrError
-from bibr_tui.safe_io import NotRegularFile, TooLarge, read_regular
+from bibr_tui.errors import MapError, MapNotFound, NotRegularFile, TooLarge
+from bibr_tui.safe_io import read_regular
 
 Cell = tuple[int, int]
 
@@ -60,18 +60,6 @@ class MapProblem:
 
     def __str__(self) -> str:
         return f"{self.path}:{self.line}:{self.col}: {self.message}"
-
-
-class MapError(BibrError, ValueError):
-    """A map file that is not valid; carries every problem found."""
-
-    def __init__(self, problems: list[MapProblem]):
-        self.problems = problems
-        super().__init__("\n".join(str(p) for p in problems))
-
-
-class MapNotFound(BibrError, FileNotFoundError):
-    """No bundled map and no file of that name."""
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import MotionError
 from bibr_tui.world.maps import Cell, GridMap
 
 ACTIONS: tuple[str, ...] = ("up", "down", "left", "right")
@@ -71,10 +71,6 @@ class StepResult(NamedTuple):
     positions: Positions
     bumped: tuple[bool, bool]
     blocked: tuple[bool, bool]
-
-
-class MotionError(BibrError, ValueError):
-    """An unknown motion model, or a map it cannot take."""
 
 
 @dataclass(frozen=True)

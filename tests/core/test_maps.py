@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from bibr_tui.errors import MapNotFound
 from bibr_tui.world import maps
 
 BAD = Path(__file__).parents[1] / "data" / "bad_maps"
@@ -125,7 +126,7 @@ def test_directory_is_named(tmp_path):
 
 
 def test_resolve_unknown_name_lists_the_bundled_maps():
-    with pytest.raises(FileNotFoundError, match="bundled: asymmetric"):
+    with pytest.raises(MapNotFound, match="bundled: asymmetric"):
         maps.resolve_map("nope")
 
 

@@ -15,6 +15,7 @@ import pytest
 
 import bibr_tui
 from bibr_tui.cli import main
+from bibr_tui.errors import BibrError
 from bibr_tui.study.game import GameSettings
 from bibr_tui.study.protocol import (
     ConditionError,
@@ -76,9 +77,9 @@ def test_the_default_path_of_a_protocol_text_is_protocol_in_angle_brackets():
     assert (info.value.path, info.value.line, info.value.detail) == ("<protocol>", 1, "missing key 'name'")
 
 
-def test_a_protocol_error_is_a_value_error_with_path_line_and_message():
+def test_a_protocol_error_is_a_bibr_error_with_path_line_and_message():
     exc = ProtocolError("f.toml", 7, "it is wrong")
-    assert isinstance(exc, ValueError)
+    assert isinstance(exc, BibrError) and exc.exit_code == 2
     assert str(exc) == "f.toml:7: it is wrong" and (exc.path, exc.line, exc.detail) == ("f.toml", 7, "it is wrong")
 
 
@@ -535,7 +536,7 @@ def test_a_protocol_that_is_neither_bundled_nor_a_file_names_the_bundled_ones(tm
     with pytest.raises(ProtocolNotFound) as info:
         load_protocol("factorials")
     assert str(info.value) == "no bundled protocol or file named 'factorials' (bundled: factorial, pilot)"
-    assert isinstance(info.value, FileNotFoundError)
+    assert isinstance(info.value, BibrError) and info.value.exit_code == 2
     with pytest.raises(ProtocolNotFound) as info:
         load_protocol(str(tmp_path))  # a folder is not a protocol file
     assert str(info.value) == f"no bundled protocol or file named {str(tmp_path)!r} (bundled: factorial, pilot)"

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from bibr_tui.errors import BadId, SessionTooLarge
 from bibr_tui.records import store as records
 from bibr_tui.records.store import Session, SessionStore, atomic_write_text, scan_sessions
 
@@ -59,7 +60,7 @@ def test_temporary_files_are_never_listed_as_sessions(data_dir):
 
 @pytest.mark.parametrize("pid", ["", "../etc", "a/b", "x" * 41, "[bold]", "-lead", "ü"])
 def test_bad_participant_ids_are_refused(pid):
-    with pytest.raises(ValueError, match="participant id"):
+    with pytest.raises(BadId, match="participant id"):
         records.validate_participant_id(pid)
 
 
@@ -71,7 +72,7 @@ def test_generated_participant_ids_are_valid():
 
 
 def test_session_ids_that_are_not_file_names_are_refused(data_dir):
-    with pytest.raises(ValueError):
+    with pytest.raises(BadId):
         SessionStore(data_dir).path_for("../x")
 
 
@@ -177,7 +178,7 @@ def test_loading_a_missing_or_oversized_session_says_why(data_dir):
     over = store.path_for("over")
     with open(over, "wb") as f:
         f.truncate(limit + 1)
-    with pytest.raises(ValueError, match=r"over.json: larger than 64 MiB; not loaded"):
+    with pytest.raises(SessionTooLarge, match=r"over.json: larger than 64 MiB; not loaded"):
         store.load("over")
 
 
@@ -202,7 +203,7 @@ def test_file_names_of_sessions_and_folders():
     """path_for refuses ids that are no plain file name; ensure() makes the whole data dir path."""
     store = SessionStore(Path("/nonexistent"))
     for bad in ("a/b", "a\\b", ".hidden", "../x"):
-        with pytest.raises(ValueError, match=r"^session id .* cannot be a file name$"):
+        with pytest.raises(BadId, match=r"^session id .* cannot be a file name$"):
             store.path_for(bad)
     assert store.path_for("p-1_x").name == "p-1_x.json"
 

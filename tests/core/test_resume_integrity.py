@@ -41,7 +41,7 @@ def app_saves_once(monkeypatch):
             study.close()
         return 0
 
-    monkeypatch.setattr(cli, "_run_app", run_app)
+    monkeypatch.setattr(cli.study, "run_app", run_app)
     return resumed
 
 
@@ -280,7 +280,7 @@ def test_an_id_with_a_trailing_newline_is_refused_and_makes_no_file(data_dir):
     for pid in ("p1\n", "p1\r", "p1\n\n"):
         with pytest.raises(records.BadId):
             records.validate_participant_id(pid)
-        with pytest.raises(ValueError):
+        with pytest.raises(records.BadId):
             StudyRun.new(load_protocol("factorial"), SessionStore(data_dir), participant_id=pid, seed=1).save()
     assert not (data_dir / "sessions").exists() or list((data_dir / "sessions").iterdir()) == []
     assert records.LEFTOVER_PATTERN.fullmatch(".s.json.ab12.tmp\n") is None

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from textual import events
 
+from bibr_tui.errors import SessionTooLarge
 from bibr_tui.records.store import SessionBusy, SessionStore
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.study.run import StudyRun
@@ -253,7 +254,7 @@ def test_oversized_session_files_are_refused_with_a_message(data_dir):
     store.ensure()
     with open(store.path_for("big"), "wb") as f:
         f.truncate(65 * 2**20)
-    with pytest.raises(ValueError, match="larger than 64 MiB; not loaded"):
+    with pytest.raises(SessionTooLarge, match="larger than 64 MiB; not loaded"):
         store.load("big")
 
 

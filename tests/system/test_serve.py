@@ -28,7 +28,7 @@ aiohttp = pytest.importorskip("aiohttp", reason="the web extra (bibr-tui[web]) i
 pytest.importorskip("textual_serve", reason="the web extra (bibr-tui[web]) is not installed")
 
 from bibr_tui import serve
-from bibr_tui.cli import main
+from bibr_tui.cli import build_parser, main
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 
@@ -155,23 +155,20 @@ def test_the_served_command_runs_this_interpreter_with_the_study_flags_and_an_ab
     proto = tmp_path / "my protocol's file.toml"
     argv = shlex.split(serve.served_command(_args(protocol=str(proto), condition="joint", tick_ms=25.0,
                                                   motion="cells", time_limit=30.0, theme="ansi-dark")))
-    assert argv[:4] == [sys.executable, "-m", "bibr_tui", "study"]
-    flags = dict(zip(argv[4::2], argv[5::2])) if "--kiosk" not in argv else None
-    if flags is None:  # the kiosk build: --kiosk is a switch, --transport web follows it
-        i = argv.index("--kiosk")
-        assert argv[i + 1:i + 3] == ["--transport", "web"]
-        rest = argv[4:i] + argv[i + 3:]
-        flags = dict(zip(rest[::2], rest[1::2]))
+    assert argv[:7] == [sys.executable, "-m", "bibr_tui", "study", "--kiosk", "--transport", "web"]
+    flags = dict(zip(argv[7::2], argv[8::2]))
     assert flags == {"--protocol": str(proto), "--condition": "joint", "--tick-ms": "25", "--motion": "cells",
                      "--time-limit": "30", "--theme": "ansi-dark", "--data-dir": str(Path("rel/data").resolve())}
     assert "--seed" not in argv and "--participant" not in argv  # every participant draws their own
 
 
-def test_the_served_command_asks_for_kiosk_and_web_transport_when_the_study_has_them():
-    argv = shlex.split(serve.served_command(_args()))
-    assert ("--kiosk" in argv) == serve.study_supports("--kiosk")
-    if serve.study_supports("--kiosk", "--transport"):
-        assert argv[argv.index("--transport") + 1] == "web"
+def test_the_served_command_is_one_that_bibr_tui_study_accepts():
+    argv = shlex.split(serve.served_command(_args(condition="bibr", tick_ms=25.0, motion="cells", time_limit=30.0,
+                                                  theme="ansi-dark")))
+    args = build_parser().parse_args(argv[3:])
+    assert (args.command, args.kiosk, args.transport) == ("study", True, "web")
+    assert (args.condition, args.tick_ms, args.motion, args.time_limit) == ("bibr", 25.0, "cells", 30.0)
+    assert args.data_dir == str(Path("rel/data").resolve())
 
 
 @pytest.mark.parametrize("host", ["127.0.0.1", "127.3.4.5", "::1", "[::1]", "localhost"])

@@ -44,7 +44,7 @@ from textual.containers import Center, Middle
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Static
 
-from bibr_tui.errors import ReplayError
+from bibr_tui.errors import BadId, ReplayError
 from bibr_tui.records import episodes
 from bibr_tui.records.views import GameRecord, SessionRecord
 from bibr_tui.ui import texts
@@ -83,7 +83,7 @@ def load_session(session: str, data_dir: str | os.PathLike[str] | None = None) -
         store = SessionStore(resolve_data_dir(data_dir))
         try:
             path = store.path_for(session)
-        except ValueError as exc:
+        except BadId as exc:
             raise ReplayError(str(exc)) from None
         if not path.is_file():
             ids = [p.stem for p in store.session_files()]

@@ -13,10 +13,9 @@ from textual.screen import ModalScreen, Screen
 from textual.widgets import Button, Footer, Input, OptionList, Static
 from textual.widgets.option_list import Option
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import BadId, BibrError, ParticipantHasSession, ReplayError
 from bibr_tui.records.store import PARTICIPANT_RULE, validate_participant_id
 from bibr_tui.safe_io import terminal_safe
-from bibr_tui.study.participants import ParticipantHasSession
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import GLYPHS_TEXT, glide_text
 from bibr_tui.world.maps import GridMap
@@ -108,7 +107,7 @@ class WelcomeScreen(Screen[tuple[str, str]]):
 
     def replay(self, session_id: str) -> None:
         """The researcher watches the demonstrations and rollouts of an unfinished session (read only)."""
-        from bibr_tui.ui.screens.replay import EpisodeListScreen, ReplayError, load_session
+        from bibr_tui.ui.screens.replay import EpisodeListScreen, load_session
 
         try:
             record, _ = load_session(str(Path(self.data_dir or ".") / f"{session_id}.json"))
@@ -124,7 +123,7 @@ class WelcomeScreen(Screen[tuple[str, str]]):
         pid = self.query_one("#participant", Input).value.strip()
         try:
             validate_participant_id(pid)
-        except ValueError:
+        except BadId:
             self.query_one("#pid-error", Static).update(
                 Text(f"That id cannot be used: {PARTICIPANT_RULE}.", style="bold red"))
             self.query_one("#participant", Input).focus()
