@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.errors import SessionExists
 from bibr_tui.records.store import SessionStore
 from bibr_tui.study import simulate as simulate_module
 from bibr_tui.study.game import Game, GameSettings
@@ -61,7 +62,7 @@ def test_a_simulated_participant_is_the_same_for_the_same_seed(tmp_path):
 def test_simulated_sessions_are_never_overwritten(tmp_path):
     store = SessionStore(tmp_path)
     simulate(load_protocol("factorial"), store, participants=1, seed=9, noise=NoiseModel())
-    with pytest.raises(FileExistsError, match="exist already"):
+    with pytest.raises(SessionExists, match="exist already"):
         simulate(load_protocol("factorial"), store, participants=1, seed=9, noise=NoiseModel())
 
 
