@@ -33,11 +33,19 @@ import random
 from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
-from bibr_tui.errors import NoBestResponse
+from bibr_tui.errors import BibrError
 from bibr_tui.learning.rollout import Policy, follow_policy
 from bibr_tui.world.dynamics import ACTIONS, DELTAS, Actions, Positions, step
 from bibr_tui.world.maps import Cell, GridMap
 from bibr_tui.world.motion import World, as_world
+
+
+class NoBestResponse(BibrError):
+    """The demonstrated agent(s) cannot reach their goals against the other's policy (a state of the game,
+    not bad input)."""
+
+    exit_code = 1
+
 
 #: A state of the best-response search: (positions, heading of agent 0, heading of agent 1).
 _State = tuple[Positions, str | None, str | None]
@@ -379,6 +387,7 @@ class PixelDemonstrator:
         self.temperature = temperature
         self._rng = random.Random(f"softmax:{seed}")  # a stream of its own (the participant draws from seed)
         self._visits: dict[tuple, int] = {}
+        self._held: dict[object, int] = {}  # ticks the current visit of each chooser has lasted
         self._moves_of: dict[Cell, list[tuple[str, Cell]]] = {}
         self._last: dict[object, tuple] = {}
         self.demonstrated = tuple(demonstrated)
@@ -389,6 +398,9 @@ class PixelDemonstrator:
         self._cp, self._step = m.cell_px, m.step_px
         self._slack = m.cell_px - m.block_px
         self._centre = self._slack // 2
+        #: a drawn route choice holds for at most two cell steps' time: a block crosses a cell in one, so
+        #: only a wait lasts longer, and a wait for a block that never moves must not last for good
+        self._hold_ticks = 2 * -(-m.cell_px // m.step_px)
         self._cache: dict[tuple, tuple[str | None, str | None]] = {}
         self._joint: JointValues | None = None
 
@@ -440,13 +452,19 @@ class PixelDemonstrator:
 
     def _first_visit(self, who: object, state: tuple) -> bool:
         """Whether a softmax route choice is due for ``who`` in ``state``: the temperature is above 0 and
-        this is the demonstration's first visit of the state (a visit lasts while the state stays). A
-        state visited again gets the cheapest way, so a demonstration never loops for good."""
+        this is the demonstration's first visit of the state (a visit lasts while the state stays, for at
+        most two cell steps' time: then it counts as visited again). A state visited again gets the
+        cheapest way, so a demonstration never loops, nor waits, for good."""
         if self.temperature <= 0:
             return False
         if self._last.get(who) != state:
             self._last[who] = state
             self._visits[(who, state)] = self._visits.get((who, state), 0) + 1
+            self._held[who] = 0
+        self._held[who] += 1
+        if self._held[who] > self._hold_ticks:  # held too long (a wait for a block that stays put):
+            self._visits[(who, state)] += 1      # the state counts as visited again: the cheapest way
+            self._held[who] = 0
         return self._visits[(who, state)] == 1
 
     def _solo_softmax(self, i: int, cell: Cell, blocked: frozenset[Cell], heading: str | None) -> str | None:
@@ -487,10 +505,11 @@ class PixelDemonstrator:
             first = None if best is None else best[1]
         else:
             arrive = self._arrivals(occupied, rest, goal)
-            options = []
-            for a, n in self._moves(cell):
-                if n not in occupied[1] and n in arrive:
-                    options.append((arrive[n] + (heading is not None and a not in (heading, "wait")), a))
+            moves = [(arrive[n], a) for a, n in self._moves(cell) if n not in occupied[1] and n in arrive]
+            here = self.grid.distances_to(goal).get(cell)
+            if min((t for t, a in moves if a != "wait"), default=None) == here:
+                moves = [(t, a) for t, a in moves if a != "wait"]  # the way is clear: nothing to wait for
+            options = [(t + (heading is not None and a not in (heading, "wait")), a) for t, a in moves]
             first = softmax_pick(options, self._rng, self.temperature)
         if first is None:
             return self._solo_step(i, cell, frozenset(), heading)

@@ -305,13 +305,14 @@ def test_a_bad_params_file_is_path_line_message_and_exit_2(tmp_path, capsys, tex
 def test_the_flags_set_the_means_and_a_model_2_flag_needs_model_2(tmp_path, capsys):
     import argparse
 
-    from bibr_tui.cli import _simulate_noise, build_parser
+    from bibr_tui.cli import build_parser
+    from bibr_tui.cli.simulate import simulate_noise
     from bibr_tui.study.headless import NoiseModel
 
     def noise(*flags):
         args = build_parser().parse_args(["simulate", "--participants", "1", "--seed", "1", *flags])
         assert isinstance(args, argparse.Namespace)
-        return _simulate_noise(args, NoiseModel)
+        return simulate_noise(args, NoiseModel)
 
     pop = noise("--model", "2", "--focus-dwell-ms", "0", "--switch-cost-ms", "0", "--same-participants")
     assert pop.mean("focus_dwell_ms") == 0 and pop.spread("timing_sd_ms") == 0
@@ -375,3 +376,44 @@ def test_a_correction_does_not_stop_a_planned_press_under_way(monkeypatch):
     person = Person(**(dict.fromkeys(pm.NAMES, 0.0) | {"correction_floor_ms": 100.0}))
     ep = person_demonstration(g, 1, person, tick_ms=TICK, time_limit_s=0.7)
     assert keys(ep) == [(0.0, "d"), (450.0, "s"), (550.0, "a")]
+
+
+def _bibr_round_two(map_name: str, policy) -> Game:
+    """A BIBR game of ``map_name`` in which block 1 is demonstrated while block 0 follows ``policy``."""
+    g = Game(make_world(resolve_map(map_name), "pixels"), "bibr", label="t", seed=0, index=1)
+    g.policies = [policy, None]
+    g.rounds[0].demonstrated_agents = (1,)
+    return g
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_softmax_wait_for_a_block_that_never_moves_does_not_last_for_good(seed):
+    """Block 0's policy pushes into a wall for good (it never moves); block 1, on the disjoint maze of
+    pilot-disjoint, is never in its way. A drawn route choice holds for at most two cell steps (30 ticks)
+    and a wait is never drawn while the way is clear, so at the default temperature (0.5) every
+    demonstration ends within its plan (177 ticks) and a detour of a cell or two, and at temperature 5
+    it still ends. Before: a wait drawn at the first visit of a state held while the state stayed, which
+    it always did: the demonstration timed out at 3,000 ticks (BIBR games abandoned in round 2 on the
+    pilot protocol)."""
+    for temperature, most in ((0.5, 177 + 30), (5.0, 3 * 177)):
+        person = dataclasses.replace(OFF, temperature=temperature)
+        ep = person_demonstration(_bibr_round_two("pilot-disjoint", lambda pos: "up"), seed, person)
+        assert ep.status == "complete", temperature
+        assert len(ep.ticks) <= most, (temperature, len(ep.ticks))
+
+
+def test_a_wait_is_drawn_only_while_the_other_block_is_in_the_way():
+    """The softmax's options on a clear way hold no wait: from every position of block 1's maze, with
+    block 0 parked in its own maze, 200 draws at temperature 20 never wait."""
+    w = make_world(resolve_map("pilot-disjoint"), "pixels")
+    d = PixelDemonstrator(w, (1,), (lambda pos: "up", None), seed=3, temperature=20.0)
+    start0 = w.starts[0]
+    walls = 0
+    for p1 in w.all_positions()[::7][:200]:
+        if w.overlap(start0, p1) or w.done(1, p1):
+            continue
+        cell = w.cell_of(p1)
+        step = d._space_time_step(1, (start0, p1), cell, None, softmax=True)
+        dr, dc = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}.get(step, (0, 0))
+        walls += step is not None and (cell[0] + dr, cell[1] + dc) not in w.map.free
+    assert walls == 0
