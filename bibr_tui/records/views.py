@@ -179,6 +179,8 @@ class EpisodeRecord:
     horizon: int | None
     end_reason: str | None
     raw: dict[str, Any]
+    #: how ``metrics.bumps`` counts: "tick" or "hit" (bibr_tui.world.episode.BUMP_COUNTS)
+    bump_count: str = "tick"
 
     @classmethod
     def of(cls, e: dict[str, Any], game: int, round: int, number: int, attempt: int) -> EpisodeRecord:
@@ -188,7 +190,7 @@ class EpisodeRecord:
                    e["ticks"], MetricsRecord.of(e["metrics"]), g("stalls") or [], g("tick_ms"), g("late_ticks"),
                    g("loop_start"), g("transport"), e["keys"] if demo else None,
                    None if demo else g("success"), None if demo else g("success_rate"),
-                   None if demo else g("horizon"), None if demo else g("end_reason"), e)
+                   None if demo else g("horizon"), None if demo else g("end_reason"), e, g("bump_count") or "tick")
 
     @property
     def is_rollout(self) -> bool:

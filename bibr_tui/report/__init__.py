@@ -8,7 +8,9 @@ Definitions (docs/report.md sets each beside the paper's wording):
   Table I; *between* sessions (condition ``bibr`` or ``joint``, Experiment 2, the
   factorial) feed Fig. 3–7.
 - an episode's steps / turns / bumps: the mean over the agents the person drove
-  (demonstrations: the demonstrated agent(s); rollouts: both agents);
+  (demonstrations: the demonstrated agent(s); rollouts: both agents); Table I's bumps as the games
+  counted them (per tick or per hit) when all count alike, per hit for all when they mix (the games
+  counted per tick recounted from their per-tick flags), and the report says which;
 - the paper's ± throughout: 1.96 × SEM, SEM = sample standard deviation (ddof 1) / √n;
   a success percentage's ± is the binomial 1.96 × √(p (1 − p) / n) (Table I's
   success column reproduces exactly); Fig. 6: the 95 % t-interval;

@@ -27,7 +27,7 @@ from datetime import datetime
 from typing import Any
 
 from bibr_tui.records.views import EpisodeRecord, GameRecord, SessionRecord
-from bibr_tui.report.geometry import Geometry, geometry, motion_key, visited_positions
+from bibr_tui.report.geometry import Geometry, geometry, motion_key, recorded_world, visited_positions
 from bibr_tui.report.select import METHODS, games_used, session_exclusion
 
 #: what a record that breaks while its figures are computed raises
@@ -105,30 +105,64 @@ def game_times(g: GameRecord, method: str) -> GameTimes:
     return GameTimes(tuple(demos), tuple(rounds), first if reached else None, total)
 
 
+def bumps_per_hit(ep: EpisodeRecord, g: GameRecord) -> tuple[int, int]:
+    """An episode's bumps per hit (:mod:`bibr_tui.world.episode`: a run of refused moves with one
+    heading counts once): as recorded when it was counted per hit, else recounted from its per-tick
+    flags by the game's own counting (a rollout that ended on a repeated state up to its horizon)."""
+    if ep.bump_count == "hit":
+        return ep.metrics.bumps
+    from bibr_tui.world.episode import Tick, compute_metrics
+
+    world = recorded_world(tuple(g.map_rows), motion_key(g.motion))
+    if world is None:
+        raise ValueError(f"game {g.number}: its map cannot be rebuilt to count its bumps per hit")
+    ticks = [Tick.from_json(t) for t in ep.ticks]
+    return compute_metrics(world, ticks, horizon=ep.horizon, loop_start=ep.loop_start, bump_count="hit").bumps
+
+
+def _mean_bumps_per_hit(ep: EpisodeRecord, g: GameRecord, agents: Iterable[int]) -> float:
+    per_agent = bumps_per_hit(ep, g)
+    vals = [per_agent[i] for i in agents]
+    return sum(vals) / len(vals)
+
+
 @dataclass(frozen=True)
 class PilotGame:
     """What a game of Experiment 1 adds to Table I: per complete demonstration the metrics of the
-    demonstrated agent(s); per rollout (success, success rate, metrics of both agents)."""
+    demonstrated agent(s); per rollout (success, success rate, metrics of both agents). Bumps are as
+    recorded; ``bump_count`` says how ("tick" when any of these episodes counted per tick, "hit" when
+    all did, None without episodes), and ``demonstration_hits`` and ``rollout_hits`` are the same
+    episodes' bumps per hit (:func:`bumps_per_hit`), for a report whose games mix the two."""
 
     method: str
     demonstrations: tuple[tuple[float, ...], ...]
     rollouts: tuple[tuple[bool, float, float, float, float], ...]
     times: GameTimes
+    bump_count: str | None = None
+    demonstration_hits: tuple[float, ...] = ()
+    rollout_hits: tuple[float, ...] = ()
 
 
 def pilot_game(g: GameRecord) -> PilotGame:
-    demos = []
-    rollouts = []
+    demos, demo_hits = [], []
+    rollouts, rollout_hits = [], []
+    counts = set()
     for r in g.rounds:
         agents = r.demonstrated_agents
         for d in r.demonstrations:
             if d.status == "complete":
                 demos.append(tuple(agent_mean(d, k, agents) for k in EPISODE_METRICS))
+                demo_hits.append(_mean_bumps_per_hit(d, g, agents))
+                counts.add(d.bump_count)
         ro = r.rollout
         if ro is not None:
             rollouts.append((bool(ro.success), float(ro.success_rate),
                              *(agent_mean(ro, k, (0, 1)) for k in EPISODE_METRICS)))
-    return PilotGame(g.method, tuple(demos), tuple(rollouts), game_times(g, g.method))
+            rollout_hits.append(_mean_bumps_per_hit(ro, g, (0, 1)))
+            counts.add(ro.bump_count)
+    bump_count = "tick" if "tick" in counts else "hit" if counts else None
+    return PilotGame(g.method, tuple(demos), tuple(rollouts), game_times(g, g.method), bump_count,
+                     tuple(demo_hits), tuple(rollout_hits))
 
 
 @dataclass(frozen=True)

@@ -12,10 +12,13 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from operator import itemgetter
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bibr_tui.records.views import EpisodeRecord, MotionRecord
 from bibr_tui.world.maps import MapError
+
+if TYPE_CHECKING:
+    from bibr_tui.world.motion import World
 
 #: a cell of a map, ``(row, col)``
 MapCell = tuple[int, int]
@@ -43,17 +46,10 @@ def motion_key(motion: MotionRecord) -> tuple:
 
 
 @lru_cache(maxsize=64)
-def geometry(rows: tuple[str, ...], key: tuple) -> Geometry | None:
-    """The allowable positions of one block on a recorded map (``World.all_positions``); None if the
-    map or the motion model cannot be built."""
-    from bibr_tui.world.motion import (
-        CELLS,
-        PIXELS,
-        Motion,
-        MotionError,
-        make_world,
-        world_for_record,
-    )
+def recorded_world(rows: tuple[str, ...], key: tuple) -> World | None:
+    """The world of a recorded map under a recorded motion model (:func:`motion_key`); None if the map
+    or the motion model cannot be built."""
+    from bibr_tui.world.motion import CELLS, PIXELS, Motion, MotionError, make_world, world_for_record
 
     try:
         if key[0] == "cells":
@@ -64,7 +60,21 @@ def geometry(rows: tuple[str, ...], key: tuple) -> Geometry | None:
             name, cp, sp, bp = key
             motion = Motion(name, cell_px=int(cp), step_px=int(sp), block_px=int(bp), tick_ms=PIXELS.tick_ms,
                             position_axes=PIXELS.position_axes)
-        world = make_world(world_for_record({"map_rows": list(rows)}).map, motion)
+        return make_world(world_for_record({"map_rows": list(rows)}).map, motion)
+    except (MapError, MotionError, TypeError, ValueError):
+        return None
+
+
+@lru_cache(maxsize=64)
+def geometry(rows: tuple[str, ...], key: tuple) -> Geometry | None:
+    """The allowable positions of one block on a recorded map (``World.all_positions``); None if the
+    map or the motion model cannot be built."""
+    from bibr_tui.world.motion import MotionError
+
+    world = recorded_world(rows, key)
+    if world is None:
+        return None
+    try:
         positions = world.all_positions()
     except (MapError, MotionError, TypeError, ValueError):
         return None

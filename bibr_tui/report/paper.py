@@ -17,7 +17,7 @@ from typing import Any, TypedDict
 from bibr_tui.errors import MapError, MapNotFound
 from bibr_tui.records.views import MotionRecord
 from bibr_tui.report.geometry import geometry, motion_key
-from bibr_tui.report.results import FactorialMap, FactorialMethod, PilotMethod, Report
+from bibr_tui.report.results import BumpCount, FactorialMap, FactorialMethod, PilotMethod, Report
 from bibr_tui.report.select import METHODS
 from bibr_tui.report.stats import Estimate, Proportion
 
@@ -225,6 +225,32 @@ def _agreement(f: dict[str, Any], p: Any, paper_dirs: list[str], ours_dir: str |
     return "yes" if ours_dir == paper_dirs[0] else "no"
 
 
+def is_table1_bumps(metric: str) -> bool:
+    """The figures of Table I's bumps (their note says how ours are counted)."""
+    return metric in ("pilot.demonstrations.bumps", "pilot.rollouts.bumps")
+
+
+def bump_count_note(bc: BumpCount) -> str | None:
+    """How Table I's bumps are counted, in words (None without games): for the line below Table I
+    and the note of the ``--paper`` rows of bumps, which the paper counts "when the agents hit the wall"."""
+    games = bc.games
+    n = games["tick"] + games["hit"]
+    every = "as the one game recorded them" if n == 1 else f"as all {n} games recorded them"
+    if bc.used is None:
+        return None
+    if bc.used == "tick":
+        return (f"bumps counted per tick (every tick a block pushes on a wall), {every}; the paper counts hits "
+                "(\"when the agents hit the wall\")")
+    head = ("bumps counted per hit (a run of refused moves with one heading counts once: the paper's \"when the "
+            "agents hit the wall\")")
+    if not bc.recounted:
+        return f"{head}, {every}"
+    hit, tick = games["hit"], games["tick"]
+    return (f"{head}: {hit} {'game' if hit == 1 else 'games'} recorded them so, {tick} "
+            f"{'game' if tick == 1 else 'games'} per tick, recounted per hit from {'its' if tick == 1 else 'their'} "
+            "per-tick flags")
+
+
 def _paper_row(rep: Report, f: dict[str, Any], map_name: str | None) -> PaperRow:
     ours, p, ours_dir = _ours(rep, f["metric"], map_name)
     if ours_dir is None and "bibr" in ours and "joint" in ours:
@@ -238,7 +264,7 @@ def _paper_row(rep: Report, f: dict[str, Any], map_name: str | None) -> PaperRow
         id=f["id"], where=f["where"], quantity=f["quantity"], task=f.get("task"), map=map_name,
         metric=f["metric"], unit=f.get("unit"), interval=f.get("interval"),
         ours_interval=_OURS_INTERVAL.get(f["metric"], "1.96 SEM"), claim=f.get("claim", "") or None,
-        note=f.get("note"), paper={k: dict(f[k]) for k in ("bibr", "joint", "total") if k in f}, ours=ours,
+        note=bump_count_note(rep.pilot.bump_count) if is_table1_bumps(f["metric"]) else f.get("note"), paper={k: dict(f[k]) for k in ("bibr", "joint", "total") if k in f}, ours=ours,
         paper_direction=tuple(paper_dirs) or None, ours_direction=ours_dir, agrees=agrees, p=p)
 
 

@@ -14,7 +14,7 @@ from typing import Any
 
 from bibr_tui.records.read import SourcesSummary
 from bibr_tui.report.geometry import MapCell
-from bibr_tui.report.paper import PaperRow, Side, paper_rows
+from bibr_tui.report.paper import PaperRow, Side, bump_count_note, is_table1_bumps, paper_rows
 from bibr_tui.report.results import FactorialMap, Participants, Report, Times
 from bibr_tui.report.select import METHODS
 from bibr_tui.report.stats import Estimate, MethodTest, Proportion
@@ -177,14 +177,20 @@ def print_paper(rows: Sequence[PaperRow], console) -> None:
     t.add_column(Text("agrees"))
     t.add_column(Text("p here"))
     footnotes = []
+    bump_note = None
     for r in rows:
         q = r.quantity + (f" — {r.map}" if r.map else "")
+        where = r.where
+        if is_table1_bumps(r.metric) and r.note:
+            where, bump_note = where + " †", r.note
         p = "–" if r.p is None else f"{r.p:.2g}"
-        t.add_row(*(Text(x) for x in (r.where, q, *_paper_cells(r), r.agrees, p)))
+        t.add_row(*(Text(x) for x in (where, q, *_paper_cells(r), r.agrees, p)))
         for side in ("bibr", "joint", "total"):
             for c in (r.paper.get(side) or {}).get("conflicts", []):
                 footnotes.append(f"‡ {r.id} ({side}): the paper also prints {c['value']} — {c['where']}")
     console.print(t)
+    if bump_note:
+        console.print(Text(f"† {bump_note}."))
     for f in footnotes:
         console.print(Text(f))
     console.print(Text("'agrees': the direction of BIBR vs joint is the paper's (yes / no); 'n.s.': the paper "
@@ -241,6 +247,9 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
         return
     if inc.within_sessions:
         console.print(_table_1(report))
+        note = bump_count_note(report.pilot.bump_count)
+        if note:
+            console.print(Text(f"Table I: {note}."))
     else:
         console.print(Text("Table I: no within-subject (Experiment 1, pilot) sessions."))
     times = _times_table(report)

@@ -60,17 +60,44 @@ class PilotMethod:
 
 
 @dataclass(frozen=True)
+class BumpCount:
+    """How Table I's bumps are counted. ``games``: the games with episodes in Table I by how they were
+    recorded, "tick" (every tick a block pushes on a wall: a game with any episode counted so) and
+    "hit" (a run of refused moves with one heading counts once, the paper's "when the agents hit the
+    wall"). ``used``: their count when all games share it; "hit" when they mix, the games recorded
+    per tick recounted per hit from their per-tick flags (``recounted``); None without games."""
+
+    games: Mapping[str, int]
+
+    @property
+    def used(self) -> str | None:
+        if self.games["hit"]:
+            return "hit"
+        return "tick" if self.games["tick"] else None
+
+    @property
+    def recounted(self) -> int:
+        """Games recorded per tick whose bumps the report gives per hit."""
+        return self.games["tick"] if self.used == "hit" else 0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"used": self.used, "games": dict(self.games), "recounted_per_hit": self.recounted}
+
+
+@dataclass(frozen=True)
 class Pilot:
-    """Table I: both methods and the tests between them."""
+    """Table I: both methods and the tests between them, and how its bumps are counted."""
 
     methods: Mapping[str, PilotMethod]
     demonstration_tests: Mapping[str, MethodTest]
     rollout_tests: Mapping[str, MethodTest]
+    bump_count: BumpCount
 
     def to_json(self) -> dict[str, Any]:
         return {**_json_map(self.methods),
                 "tests": {"demonstrations": _json_map(self.demonstration_tests),
-                          "rollouts": _json_map(self.rollout_tests)}}
+                          "rollouts": _json_map(self.rollout_tests)},
+                "bump_count": self.bump_count.to_json()}
 
 
 @dataclass(frozen=True)

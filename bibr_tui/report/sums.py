@@ -21,7 +21,7 @@ from bibr_tui.report.compute import (
     first_full_round,
 )
 from bibr_tui.report.geometry import Geometry, MapCell
-from bibr_tui.report.results import Coverage, FactorialMap, FactorialMethod, Pilot, PilotMethod, Times
+from bibr_tui.report.results import BumpCount, Coverage, FactorialMap, FactorialMethod, Pilot, PilotMethod, Times
 from bibr_tui.report.select import METHODS
 from bibr_tui.report.stats import Running, binomial, fisher, mann_whitney, welch
 
@@ -59,6 +59,10 @@ class PilotSums:
         self.rollouts = {k: Running() for k in self.ROLLOUT_METRICS}
         self.successes = 0
         self.times = TimesSums()
+        #: bumps per hit of the same episodes, and the games by how they counted bumps (tick, hit)
+        self.demo_hits = Running()
+        self.rollout_hits = Running()
+        self.bump_counts: Counter = Counter()
 
     def add(self, g: PilotGame) -> None:
         for vals in g.demonstrations:
@@ -69,25 +73,44 @@ class PilotSums:
             for k, v in zip(self.ROLLOUT_METRICS, vals, strict=True):
                 self.rollouts[k].add(v)
         self.times.add(g.times)
+        for v in g.demonstration_hits:
+            self.demo_hits.add(v)
+        for v in g.rollout_hits:
+            self.rollout_hits.add(v)
+        if g.bump_count is not None:
+            self.bump_counts[g.bump_count] += 1
 
-    def result(self) -> PilotMethod:
-        n = self.rollouts["success_rate"].n
+    def metric_sums(self, per_hit: bool) -> tuple[dict[str, Running], dict[str, Running]]:
+        """The running sums of the demonstrations' and the rollouts' metrics, bumps per hit if ``per_hit``."""
+        if not per_hit:
+            return self.demos, self.rollouts
+        return {**self.demos, "bumps": self.demo_hits}, {**self.rollouts, "bumps": self.rollout_hits}
+
+    def result(self, per_hit: bool = False) -> PilotMethod:
+        demos, rollouts = self.metric_sums(per_hit)
+        n = rollouts["success_rate"].n
         return PilotMethod(
-            subjects=self.subjects, demonstrations=self.demos["steps"].n,
-            demonstration_metrics={k: r.ci("1.96sem") for k, r in self.demos.items()},
+            subjects=self.subjects, demonstrations=demos["steps"].n,
+            demonstration_metrics={k: r.ci("1.96sem") for k, r in demos.items()},
             rollouts=n, success_percent=binomial(self.successes, n),
-            rollout_metrics={k: r.ci("1.96sem") for k, r in self.rollouts.items()},
+            rollout_metrics={k: r.ci("1.96sem") for k, r in rollouts.items()},
             time=self.times.result())
 
 
 def pilot_result(pilot: Mapping[str, PilotSums]) -> Pilot:
+    """Table I. Its bumps as the games recorded them when all counted alike; per hit for all when
+    they mix (a mean of ticks and hits means neither; the per-tick flags give every game's hits)."""
+    games = pilot["bibr"].bump_counts + pilot["joint"].bump_counts
+    bump_count = BumpCount({"tick": games["tick"], "hit": games["hit"]})
+    per_hit = bump_count.recounted > 0
+    (bd, br), (jd, jr) = pilot["bibr"].metric_sums(per_hit), pilot["joint"].metric_sums(per_hit)
     pb, pj = pilot["bibr"], pilot["joint"]
     return Pilot(
-        methods={m: pilot[m].result() for m in METHODS},
-        demonstration_tests={k: welch(pb.demos[k], pj.demos[k]) for k in pb.demos},
-        rollout_tests={"success_percent": fisher(pb.successes, pb.rollouts["success_rate"].n,
-                                                 pj.successes, pj.rollouts["success_rate"].n),
-                       **{k: welch(pb.rollouts[k], pj.rollouts[k]) for k in pb.rollouts}})
+        methods={m: pilot[m].result(per_hit) for m in METHODS},
+        demonstration_tests={k: welch(bd[k], jd[k]) for k in bd},
+        rollout_tests={"success_percent": fisher(pb.successes, br["success_rate"].n, pj.successes, jr["success_rate"].n),
+                       **{k: welch(br[k], jr[k]) for k in br}},
+        bump_count=bump_count)
 
 
 class FactorialSums:
