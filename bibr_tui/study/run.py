@@ -37,12 +37,10 @@ from bibr_tui.study.assignment import balanced_condition
 from bibr_tui.study.game import Game
 from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocol_paths, bundled_protocols_dir, load_protocol
 from bibr_tui.world.maps import resolve_map
-from bibr_tui.world.motion import World, get_motion, make_world
+from bibr_tui.world.motion import MIN_TICK_MS, World, get_motion, make_world
 
 #: The tick of the default (pixel) motion model: the paper's 20 ms (the cells model's is 100 ms).
 DEFAULT_TICK_MS = 20
-#: The shortest tick period accepted: below it the event loop cannot hold the schedule.
-MIN_TICK_MS = 5.0
 DEFAULT_TIME_LIMIT_S = 60.0
 
 

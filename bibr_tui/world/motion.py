@@ -105,6 +105,9 @@ PIXELS = Motion("pixels", cell_px=30, step_px=2, block_px=18, tick_ms=20.0, posi
 CELLS = Motion("cells", cell_px=1, step_px=1, block_px=1, tick_ms=100.0, position_axes=("row", "col"))
 MOTIONS: dict[str, Motion] = {m.name: m for m in (PIXELS, CELLS)}
 DEFAULT_MOTION = "pixels"
+#: The shortest tick period accepted (``--tick-ms``, a resumed session's): below it the event loop cannot
+#: hold the schedule.
+MIN_TICK_MS = 5.0
 
 
 def get_motion(name: str) -> Motion:

@@ -1,0 +1,73 @@
+"""The ``bibr-tui`` command: one module per sub-command (``add_parser`` and ``run`` each), what they share
+in :mod:`bibr_tui.cli.common` (and :mod:`bibr_tui.cli.session` for ``study`` and ``play``).
+
+Sub-commands import what they need when they run: ``--version`` and ``maps`` must not pay for
+scikit-learn or Textual (each costs over a second to import).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+
+from bibr_tui import __version__
+from bibr_tui.cli import (
+    calibrate,
+    clean,
+    export,
+    maps,
+    play,
+    protocols,
+    replay,
+    report,
+    serve,
+    sessions,
+    simulate,
+    study,
+)
+from bibr_tui.cli.common import PROG, Parser
+from bibr_tui.errors import BibrError
+from bibr_tui.safe_io import terminal_safe
+
+__all__ = ["PROG", "build_parser", "main"]
+
+#: the sub-commands, in the order ``bibr-tui --help`` lists them
+COMMANDS = (maps, study, play, protocols, simulate, calibrate, report, export, clean, serve, replay, sessions)
+
+
+def build_parser() -> Parser:
+    parser = Parser(
+        prog=PROG,
+        epilog="Without a COMMAND, bibr-tui runs 'study' (the flags of 'bibr-tui study --help' apply).",
+        description="Teach two agents a bilateral GridWorld task by demonstration: jointly (both "
+                    "hands) or by Bilateral Iterated Best Response (one agent at a time).",
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for command in COMMANDS:
+        command.add_parser(sub)
+    parser.commands = tuple(sub.choices)  # the sub-commands' names, as the parser has them
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    argv = list(argv if argv is not None else sys.argv[1:])
+    if not argv or (argv[0] not in parser.commands and argv[0] not in ("-h", "--help", "--version")):
+        # `bibr-tui [study flags]` runs a study session with the default protocol.
+        argv = ["study", *argv]
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except BibrError as exc:  # every error a person can act on: one line, its exit code, no traceback
+        # a path or an id from a file in the message never drives the terminal (each line made safe)
+        print(f"{PROG}: error: " + "\n".join(map(terminal_safe, str(exc).split("\n"))), file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        # the reader of stdout left (`bibr-tui maps | head`): no traceback; stdout is pointed at
+        # /dev/null so that the interpreter's final flush does not fail again (Python's signal docs)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE, as a shell reports a pipe's writer ended by it

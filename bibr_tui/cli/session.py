@@ -1,0 +1,93 @@
+"""What ``study`` and ``play`` share: the flags of a session, the app's configuration from them, and the
+run of the app with what it says when it ends."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from bibr_tui.cli.common import (
+    CONDITIONS,
+    PROG,
+    add_data_dir_flag,
+    add_game_flags,
+    add_theme_flag,
+    check_theme,
+    ensure_data_dir,
+    say,
+)
+
+
+def add_session_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--participant", metavar="ID", help="participant id (default: a generated pseudonymous id)")
+    p.add_argument("--condition", choices=CONDITIONS, help="force the method instead of drawing it at random")
+    p.add_argument("--seed", type=int, help="seed of every random choice of the session (default: random, recorded)")
+    add_game_flags(p)
+    add_data_dir_flag(p)
+    add_theme_flag(p)
+    p.add_argument("--kiosk", action="store_true",
+                   help="a participant sees only their own session: no data path, no list of other sessions, "
+                        "no resume (on when served in a browser; the researcher resumes from a terminal)")
+    p.add_argument("--transport", choices=("terminal", "web"), default="terminal",
+                   help="how the keys arrive, recorded with each demonstration's timing (bibr-tui serve sets web; "
+                        "web also makes Ctrl+X the quit key, since browsers take Ctrl+Q)")
+
+
+def app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
+    from bibr_tui.records.store import resolve_data_dir, validate_participant_id
+    from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S
+    from bibr_tui.ui.app import AppConfig
+
+    if args.participant is not None:
+        validate_participant_id(args.participant)  # BadId: a BibrError, caught by main
+    data_dir = ensure_data_dir(resolve_data_dir(args.data_dir))
+    return AppConfig(protocol=protocol, data_dir=data_dir, participant=args.participant, condition=args.condition,
+                     seed=args.seed, tick_ms=args.tick_ms, motion=args.motion,
+                     time_limit_s=args.time_limit or DEFAULT_TIME_LIMIT_S, theme=args.theme,
+                     skip_welcome=skip_welcome, kiosk=args.kiosk, transport=args.transport,
+                     allow_repeat=getattr(args, "allow_repeat", False))
+
+
+def run_app(config) -> int:
+    from bibr_tui.ui.app import create_app
+
+    check_theme(config.theme)
+    app = create_app(config)
+    app.run()
+    # after a SIGHUP there may be no terminal left to print to: every line below is best effort
+    if app.study is not None and app.study.lock_note:
+        say(f"{PROG}: note: {app.study.lock_note}", sys.stderr)
+    if app.save_error is not None:
+        say(f"{PROG}: the session could not be saved anywhere before leaving ({app.save_error}); what was "
+            "recorded since its last save is lost.", sys.stderr)
+    if app.rescued_to is not None:
+        say(f"{PROG}: the data dir could not be written; the session was saved in {app.rescued_to} instead "
+            "(its record says it moved).", sys.stderr)
+    if app.crash_report is not None:
+        saved = f"Everything completed is saved in {app.study.path}. " if app.study is not None else ""
+        say(f"{PROG}: the app stopped on an unexpected error. {saved}A crash report is in {app.crash_report}; "
+            "please send it to the developers.", sys.stderr)
+        return 1
+    if app.stopped_by is not None and app.stopped_by != "quit":
+        _leave_after_a_signal(app)
+    if app.study is not None:
+        say(f"Session saved: {app.study.path}", sys.stdout)
+    return 0
+
+
+def _leave_after_a_signal(app) -> None:
+    """Ended by a signal: the session is saved, its lock released, the terminal restored. Say where the
+    session is and leave now: the interpreter's clean-up of a session's worth of objects takes another
+    0.3-0.4 s, and a learning thread still running would be waited for."""
+    study = app.study
+    if study is not None:
+        say(f"{PROG}: stopped by {app.stopped_by}; the session is saved in {study.path} (a demonstration in "
+            f"progress is kept as abandoned). Resume it with: {PROG} study --resume "
+            f"{study.session.session_id} --data-dir {study.store.data_dir}", sys.stderr)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(app.return_code or 1)
