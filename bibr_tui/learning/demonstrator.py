@@ -33,19 +33,11 @@ import random
 from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
-from bibr_tui.errors import BibrError
+from bibr_tui.errors import NoBestResponse
 from bibr_tui.learning.rollout import Policy, follow_policy
 from bibr_tui.world.dynamics import ACTIONS, DELTAS, Actions, Positions, step
 from bibr_tui.world.maps import Cell, GridMap
 from bibr_tui.world.motion import World, as_world
-
-
-class NoBestResponse(BibrError):
-    """The demonstrated agent(s) cannot reach their goals against the other's policy (a state of the game,
-    not bad input)."""
-
-    exit_code = 1
-
 
 #: A state of the best-response search: (positions, heading of agent 0, heading of agent 1).
 _State = tuple[Positions, str | None, str | None]
