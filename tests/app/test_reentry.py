@@ -21,9 +21,10 @@ from pathlib import Path
 
 import pytest
 
+from bibr_tui import report
 from bibr_tui.cli import main
 from bibr_tui.records.store import SessionStore
-from bibr_tui.study import assignment, participants, report
+from bibr_tui.study import assignment, participants
 from bibr_tui.study.participants import ParticipantHasSession
 from bibr_tui.study.protocol import factorial, parse_protocol, pilot, play
 from bibr_tui.study.run import StudyRun
@@ -347,7 +348,7 @@ def test_report_counts_participants_by_id_and_names_repeated_ids(data_dir, capsy
         sids.append(run.session.session_id)
     for pid in ("solo1", "solo2"):
         started(data_dir, pid=pid, condition="bibr")
-    rep = report.build_from_dir(data_dir).to_json()["participants"]
+    rep = report.build_from_dirs([data_dir]).to_json()["participants"]
     assert rep["started"] == {"bibr": 3, "joint": 0}, "3 people; rep counted once, by its first session"
     assert rep["repeated"] == [{"participant_id": "rep", "sessions": sids}]
     assert main(["report", "--data-dir", str(data_dir)]) == 0
@@ -365,7 +366,7 @@ def test_report_counts_ids_that_differ_in_letter_case_as_one_participant(data_di
     second.session.started_at = "2099-01-01T00:00:00Z"
     second.next_game()
     second.close()
-    rep = report.build_from_dir(data_dir).to_json()["participants"]
+    rep = report.build_from_dirs([data_dir]).to_json()["participants"]
     assert rep["started"] == {"bibr": 1, "joint": 0}, "one person, by the condition of the first session"
     assert [r["sessions"] for r in rep["repeated"]] == [[first.session.session_id, second.session.session_id]]
 
