@@ -7,9 +7,10 @@ import math
 
 from textual import events
 
+from bibr_tui.ui.animation import rollout_stride
 from bibr_tui.ui.app import FLOW
 from bibr_tui.ui.autopilot import Autopilot
-from bibr_tui.ui.screens.game import ROUNDS, GameScreen, rollout_stride
+from bibr_tui.ui.screens.game import ROUNDS, GameScreen
 from bibr_tui.ui.screens.modals import CardScreen
 
 

@@ -8,9 +8,9 @@ import json
 import pytest
 
 from bibr_tui.study.protocol import factorial, play
+from bibr_tui.ui import animation
+from bibr_tui.ui.animation import rollout_stride
 from bibr_tui.ui.maze import MazeView
-from bibr_tui.ui.screens import game as game_module
-from bibr_tui.ui.screens.game import rollout_stride
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, QuitScreen
 from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
@@ -393,7 +393,7 @@ def trails_of(world, ep, upto):
 
 async def test_a_long_rollout_is_shown_several_ticks_a_frame_and_enter_skips(data_dir, monkeypatch):
     # 1 s at most: the ~200-tick rollout (4 s of game time) goes 5 ticks a frame
-    monkeypatch.setattr(game_module, "ROLLOUT_MAX_S", 1.0)
+    monkeypatch.setattr(animation, "ROLLOUT_MAX_S", 1.0)
     app = play_app(data_dir)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await five_demonstrations(pilot, app)

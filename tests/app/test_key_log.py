@@ -97,7 +97,7 @@ async def test_a_key_during_a_pause_is_logged_as_paused_and_not_applied_when_it_
         await press(pilot, app, ["d", "left"])
         app.advance(2)
         await pilot.press("p")
-        assert screen.holds == {Hold.USER}
+        assert screen.holds.reasons == {Hold.USER}
         await press(pilot, app, ["s", "up"])  # a turn for each block while paused
         await pilot.press("p")  # resume (the manual clock's countdown is immediate)
         assert not screen.holds
@@ -164,7 +164,7 @@ async def test_a_key_during_the_countdown_is_logged_and_not_applied_when_it_ends
         else:
             screen.ticker.pause()
             screen._on_stall(screen.ticker.now_ms(), 150.0)
-        assert screen.holds == {Hold.COUNTDOWN} and screen.ticker.paused
+        assert screen.holds.reasons == {Hold.COUNTDOWN} and screen.ticker.paused
         at = len(screen.live.ticks)
         await press(pilot, app, ["s", "up"])
         await until(lambda: not screen.holds, "the countdown ends")
@@ -220,7 +220,7 @@ async def test_the_help_key_is_logged_as_a_command(data_dir):
         await press(pilot, app, ["d"])
         app.advance(1)
         await pilot.press("question_mark")
-        assert app.screen is not screen and screen.holds == {Hold.MODAL}
+        assert app.screen is not screen and screen.holds.reasons == {Hold.MODAL}
         await pilot.press("escape")  # closes the help, on the help screen: not the game's key
         await pilot.pause()
         assert app.screen is screen
@@ -239,15 +239,15 @@ async def test_help_opened_during_a_countdown_holds_the_game_until_it_is_closed(
         await until(lambda: len(screen.live.ticks) >= 2, "two ticks")
         await pilot.press("p")
         await pilot.press("p")
-        assert screen.holds == {Hold.COUNTDOWN}
+        assert screen.holds.reasons == {Hold.COUNTDOWN}
         await pilot.press("question_mark")
         await pilot.pause()
         at = len(screen.live.ticks)
         await asyncio.sleep(1.5)  # longer than the whole countdown
-        assert app.screen is not screen and screen.ticker.paused and screen.holds == {Hold.MODAL}
+        assert app.screen is not screen and screen.ticker.paused and screen.holds.reasons == {Hold.MODAL}
         assert len(screen.live.ticks) == at, "no tick under the help screen"
         await pilot.press("escape")
-        await until(lambda: screen.holds == {Hold.COUNTDOWN}, "a countdown again, the game in view")
+        await until(lambda: screen.holds.reasons == {Hold.COUNTDOWN}, "a countdown again, the game in view")
         await until(lambda: not screen.holds and len(screen.live.ticks) > at, "the game goes on")
         assert screen.live.headings == ["right", "left"]
         await pilot.press("r")
@@ -416,12 +416,12 @@ async def test_a_countdown_begun_again_ends_the_earlier_ones_steps(data_dir, mon
         await pilot.press("question_mark")
         await pilot.press("escape")  # the help closed before the first countdown's next step
         await pilot.pause()
-        assert app.screen is screen and screen.holds == {Hold.COUNTDOWN} and len(steps) == 2
-        assert screen._countdown == game_module.COUNTDOWN_STEPS - 1
+        assert app.screen is screen and screen.holds.reasons == {Hold.COUNTDOWN} and len(steps) == 2
+        assert screen.holds.countdown == game_module.COUNTDOWN_STEPS - 1
         steps[0]()  # the first countdown's step comes due: it must not count
-        assert screen._countdown == game_module.COUNTDOWN_STEPS - 1 and len(steps) == 2, "only the new countdown counts"
+        assert screen.holds.countdown == game_module.COUNTDOWN_STEPS - 1 and len(steps) == 2, "only the new countdown counts"
         steps[1]()
-        assert screen._countdown == game_module.COUNTDOWN_STEPS - 2 and len(steps) == 3
+        assert screen.holds.countdown == game_module.COUNTDOWN_STEPS - 2 and len(steps) == 3
         monkeypatch.undo()
         await pilot.press("r")
         await settle(pilot, app)

@@ -106,7 +106,7 @@ async def test_losing_the_focus_pauses_the_blocks_and_coming_back_resumes(data_d
         before = screen.live.positions
         app.post_message(events.AppBlur())
         await pilot.pause()
-        assert screen.ticker.paused and screen.holds == {Hold.BLUR}
+        assert screen.ticker.paused and screen.holds.reasons == {Hold.BLUR}
         assert "not in front" in str(screen.query_one("#message").render())
         app.advance(10)  # the clock is held: no tick reaches the blocks
         assert screen.live.positions == before

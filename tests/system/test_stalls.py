@@ -107,7 +107,7 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
             if any(st["t_ms"] == 4 * period for st in gs.ticker.stalls):
                 break
             await asyncio.sleep(0.005)
-        assert gs.ticker.paused and gs.holds == {Hold.COUNTDOWN}, "paused as after p, counting down"
+        assert gs.ticker.paused and gs.holds.reasons == {Hold.COUNTDOWN}, "paused as after p, counting down"
         k_at_stall = gs.ticker.k
         await asyncio.sleep(0.2)  # the countdown lasts 0.9 s here
         assert gs.ticker.k == k_at_stall, "no tick during the countdown"

@@ -5,19 +5,17 @@ One game is one coroutine, :meth:`GameScreen.play` (a Textual worker), in the st
 the round has ``demos_per_round`` complete ones, each saved as it ends → learning in a daemon thread
 (the UI keeps drawing), saved → the rollout, animated with fading trails → a result card. The game
 ends on a successful rollout or after its last round. The screen keeps what is on it: the
-demonstration or the rollout, the clock and why it is held.
+demonstration or the rollout, and the keys that route to them.
 
-The clock ticks at the session's ``tick_ms`` (20 ms in the pixel world). A rollout
-is animated on the same clock, ``rollout_stride`` of its ticks per clock tick: in
-real time when it lasts at most ``ROLLOUT_MAX_S``, faster otherwise, so that a
-rollout that runs to its horizon (1,530–1,590 ticks on the bundled maps, about
-31 s of game time) is shown in under 8 s (4 ticks a frame). Enter skips the rest.
+The clock ticks at the session's ``tick_ms`` (20 ms in the pixel world); why it is held and the
+countdown that lets it go on are :class:`~bibr_tui.ui.holds.Holds`'. A rollout is animated on the
+same clock, a few of its ticks a frame if it is long (:class:`~bibr_tui.ui.animation.RolloutAnimation`);
+Enter skips the rest.
 """
 
 from __future__ import annotations
 
 import asyncio
-import math
 import time
 from collections.abc import Callable
 from enum import StrEnum
@@ -36,8 +34,10 @@ from bibr_tui.study.game import Game, LiveDemonstration, RoundResult
 from bibr_tui.study.run import StudyRun, set_stalls
 from bibr_tui.study.seeds import derive
 from bibr_tui.ui import texts
+from bibr_tui.ui.animation import Frame, RolloutAnimation
 from bibr_tui.ui.autopilot import Autopilot
 from bibr_tui.ui.clock import Ticker
+from bibr_tui.ui.holds import Hold, Holds
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
 from bibr_tui.ui.widgets import HudLine
@@ -52,10 +52,9 @@ SETTLE_S = 0.6
 HUD_PERIOD_MS = 200
 #: Autoplay waits this long on a fresh demonstration before its first key.
 AUTOPLAY_START_S = 0.4
+#: The countdown before the clock goes on again (after p, a dialog, a resize, the focus back, a stall).
 COUNTDOWN_STEPS = 3
 COUNTDOWN_STEP_S = 0.5
-#: A rollout animation lasts at most about this long: longer rollouts are shown several ticks a frame.
-ROLLOUT_MAX_S = 10.0
 #: The worker group of a game's round flow (:meth:`GameScreen.play`), which runs until the game is over.
 ROUNDS = "rounds"
 
@@ -72,28 +71,6 @@ class Phase(StrEnum):
     ROLLOUT = "rollout"      #: the learned policies play, animated
     RESULT = "result"        #: the rollout's result card is up
     OVER = "over"            #: the game is over (the screen dismisses)
-
-
-class Hold(StrEnum):
-    """Why the clock of a demonstration or a rollout is held. Several may hold at once; the countdown
-    begins when the last of the others ends, and the clock goes on when it has counted down."""
-
-    USER = "user"              #: ``p``
-    MODAL = "modal"            #: a dialog is over the screen
-    RESIZE = "resize"          #: the terminal was resized (and holds while it is too small)
-    BLUR = "blur"              #: the window or tab lost the focus
-    COUNTDOWN = "countdown"    #: about to go on (after the others, or a stall)
-
-
-#: what the message line says while a hold holds (the first of these that does)
-HOLD_TEXT = {Hold.USER: "Paused. Press p to resume.",
-             Hold.BLUR: "Paused: this window is not in front. Click it (or switch back) to go on."}
-
-
-def rollout_stride(n_ticks: int, tick_ms: float) -> int:
-    """Rollout ticks shown per clock tick: 1 (real time) if the rollout lasts at most
-    ``ROLLOUT_MAX_S``, else just enough that it takes no longer."""
-    return max(1, math.ceil(n_ticks * tick_ms / (ROLLOUT_MAX_S * 1000.0)))
 
 
 async def in_daemon_thread(fn: Callable[[], object]):
@@ -163,9 +140,11 @@ class GameScreen(Screen[Game]):
         # the HUD's counters change every tick; a person reads them at a few Hz (and each repaint costs bytes)
         self._hud_every = max(1, round(HUD_PERIOD_MS / study.tick_ms)) if not manual else 1
         self.live: LiveDemonstration | None = None
-        self.rollout_ep: Episode | None = None
-        #: why the clock is held (empty: it is not)
-        self.holds: set[Hold] = set()
+        #: why the clock is held, and the countdown that lets it go on (the manual clock's is immediate)
+        self.holds = Holds(self.ticker, say=self._message, later=lambda s, step: self.set_timer(s, step),
+                           steps=COUNTDOWN_STEPS, step_s=COUNTDOWN_STEP_S, countdown=not manual)
+        #: the rollout animated on screen (or last shown)
+        self.rollout: RolloutAnimation | None = None
         #: what the round flow waits for: the end of the demonstration or the rollout on screen
         self._waiting: asyncio.Future | None = None
         self._t0_monotonic: float | None = None
@@ -173,14 +152,6 @@ class GameScreen(Screen[Game]):
         self._settle_until = 0.0
         self._last_hint = 0.0
         self._too_small = False
-        self._countdown = 0
-        #: which countdown's steps may run (a newer countdown ends an older one's)
-        self._countdown_gen = 0
-        #: rollout animation: ticks shown so far, and how many per clock tick
-        self._rollout_shown = 0
-        self._rollout_stride = 1
-        #: stalls of the rollout animation on screen: [{t_ms (of the rollout tick shown), length_ms}]
-        self._rollout_stalls: list[dict] = []
 
     # --- layout -------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -380,10 +351,9 @@ class GameScreen(Screen[Game]):
         dropped, never kept for later: a pause or countdown ends with the headings it began with."""
         if self._too_small:
             return "paused"
-        if Hold.COUNTDOWN in self.holds:
-            return "countdown"
-        if self.holds or self.ticker.paused:
-            return "paused"
+        held = self.holds.key_outcome()
+        if held is not None:
+            return held
         if not self.manual and not self.autoplay and time.monotonic() < self._settle_until:
             return "settle"
         return None
@@ -409,7 +379,8 @@ class GameScreen(Screen[Game]):
 
     def _on_tick(self, k: int, t_ms: float, late: bool) -> None:
         if self.phase == Phase.ROLLOUT:
-            self._rollout_step(k)
+            assert self.rollout is not None
+            self._show_frame(self.rollout.frame(k), hud=k % self._hud_every == 0)
             return
         live = self.live
         if self.phase != Phase.RUNNING or live is None:
@@ -466,50 +437,36 @@ class GameScreen(Screen[Game]):
             self._move_key(key)
 
     # --- the rollout ------------------------------------------------------------------------------
+    @property
+    def rollout_ep(self) -> Episode | None:
+        """The rollout on screen (or last shown): its result card's."""
+        return self.rollout.episode if self.rollout is not None else None
+
     def _start_rollout(self, result: RoundResult) -> None:
-        self.rollout_ep = result.rollout
-        self._rollout_stalls = []
+        self.rollout = anim = RolloutAnimation(result.rollout, self.study.tick_ms)
         self.phase = Phase.ROLLOUT
         self.maze.reset()
         self._stats([], 0.0, ("policy", "policy"))
-        n = len(self.rollout_ep.ticks)
-        self._rollout_shown = 0
-        self._rollout_stride = rollout_stride(n, self.study.tick_ms)
-        speed = f" at {self._rollout_stride}x speed" if self._rollout_stride > 1 else ""
+        speed = f" at {anim.stride}x speed" if anim.stride > 1 else ""
         self._message(f"Rollout{speed}: the learned policies play on their own. (Enter skips)")
         self.ticker.start()
 
-    def _rollout_step(self, k: int) -> None:
-        """Clock tick ``k`` of the rollout animation: show its next ``rollout_stride`` ticks."""
-        self._show_rollout_until(k * self._rollout_stride, hud=k % self._hud_every == 0)
-
-    def _show_rollout_until(self, end: int, *, hud: bool) -> None:
-        ep = self.rollout_ep
-        assert ep is not None
-        n = len(ep.ticks)
-        end = min(end, n)
-        ticks = ep.ticks
-        for j in range(self._rollout_shown, end):
-            t = ticks[j]
-            after = ticks[j + 1].positions if j + 1 < n else ep.final_positions
-            shade = min(2, (3 * j) // max(1, n))
-            for i in (0, 1):
-                if t.positions[i] != after[i]:
-                    self.maze.add_trail(i, t.positions[i], shade)
-        self._rollout_shown = max(self._rollout_shown, end)
-        self.maze.move(ticks[end].positions if end < n else ep.final_positions)
-        if end >= n:
-            # the whole trajectory's counts (a rollout stopped on a repeated state counts to its horizon)
-            self._stats(ticks, n * self.ticker.period_ms, ticks[-1].controllers if ticks else ("policy", "policy"),
-                        metrics=ep.metrics)
+    def _show_frame(self, frame: Frame, *, hud: bool) -> None:
+        """Draw a frame of the rollout: its trails, the blocks, the counts (at the end, and with ``hud``)."""
+        for agent, position, shade in frame.trails:
+            self.maze.add_trail(agent, position, shade)
+        self.maze.move(frame.positions)
+        if frame.done or (hud and frame.shown > 0):
+            assert self.rollout is not None
+            counts = self.rollout.counts(frame.shown)
+            self._stats(counts.ticks, counts.t_ms, counts.controllers, metrics=counts.metrics)
+        if frame.done:
             self._end_rollout()
-        elif hud and end > 0:
-            self._stats(ticks[:end], end * self.ticker.period_ms, ticks[end - 1].controllers)
 
     def action_skip(self) -> None:
-        if self.phase == Phase.ROLLOUT and self.rollout_ep is not None:
+        if self.phase == Phase.ROLLOUT and self.rollout is not None:
             self.ticker.stop()
-            self._show_rollout_until(len(self.rollout_ep.ticks), hud=True)
+            self._show_frame(self.rollout.rest(), hud=True)
 
     def _end_rollout(self) -> None:
         """The animation is over: its stalls go into the rollout's record (saved when it was learned: the
@@ -523,11 +480,10 @@ class GameScreen(Screen[Game]):
 
     def _keep_rollout_stalls(self) -> bool:
         """Add the animation's stalls to the rollout's record (in memory). True if there were any."""
-        if self.rollout_ep is None or not self._rollout_stalls:
-            return False
-        set_stalls(self.rollout_ep, self._rollout_stalls)
-        self._rollout_stalls = []
-        return True
+        stalls = self.rollout.take_stalls() if self.rollout is not None else []
+        if stalls:
+            set_stalls(self.rollout.episode, stalls)
+        return bool(stalls)
 
     # --- the clock held: pause, a dialog, a resize, the focus, a stall -----------------------------
     def _clock_on(self) -> bool:
@@ -535,68 +491,15 @@ class GameScreen(Screen[Game]):
         return self.phase in (Phase.RUNNING, Phase.ROLLOUT) and self.ticker.running
 
     def _stop_clock(self) -> None:
-        """The clock stops for good (a demonstration or rollout ended): nothing holds it any more, and a
-        countdown under way ends."""
+        """The clock stops for good (a demonstration or rollout ended): nothing holds it any more."""
         self.ticker.stop()
-        self.holds.clear()
-        self._countdown_gen += 1
-
-    def _hold(self, why: Hold) -> None:
-        """Hold the clock for ``why``; a countdown under way ends (it begins again once nothing holds)."""
-        self.ticker.pause()
-        self.holds.discard(Hold.COUNTDOWN)
-        self.holds.add(why)
-        self._countdown = 0
-        self._hold_message()
-
-    def _release(self, why: Hold) -> None:
-        """``why`` holds no more: once nothing does, the countdown."""
-        if why not in self.holds:
-            return
-        self.holds.discard(why)
-        if not self.holds:
-            self._countdown_resume()
-        elif not self._hold_message() and why in HOLD_TEXT:
-            self._message("")
-
-    def _hold_message(self) -> bool:
-        """Say why the clock is held, if a hold has words for it (:data:`HOLD_TEXT`); True if one has."""
-        why = next((h for h in HOLD_TEXT if h in self.holds), None)
-        if why is not None:
-            self._message(HOLD_TEXT[why])
-        return why is not None
-
-    def _countdown_resume(self) -> None:
-        if self.manual:
-            self._resume_now()
-            return
-        self._countdown = COUNTDOWN_STEPS
-        self.holds.add(Hold.COUNTDOWN)  # (nothing else holds)
-        # a new countdown ends the steps of any earlier one still pending (p p p p, a dialog during one):
-        # two chains of steps would count down at twice the speed
-        self._countdown_gen += 1
-        self._tick_countdown(self._countdown_gen)
-
-    def _tick_countdown(self, gen: int) -> None:
-        if Hold.COUNTDOWN not in self.holds or gen != self._countdown_gen:
-            return
-        if self._countdown <= 0:
-            self._resume_now()
-            return
-        self._message(f"Moving again in {self._countdown}…")
-        self._countdown -= 1
-        self.set_timer(COUNTDOWN_STEP_S, lambda: self._tick_countdown(gen))
-
-    def _resume_now(self) -> None:
-        self.holds.clear()
-        self._message("")
-        self.ticker.resume()
+        self.holds.end()
 
     def action_pause(self) -> None:
         if Hold.USER in self.holds:
-            self._release(Hold.USER)
+            self.holds.release(Hold.USER)
         elif self._clock_on() and not self.ticker.paused:
-            self._hold(Hold.USER)
+            self.holds.hold(Hold.USER)
 
     def action_help(self) -> None:
         self.app.push_screen(HelpScreen(self.world, self.study.tick_ms, quit_key=self.app.quit_key_text))
@@ -605,36 +508,35 @@ class GameScreen(Screen[Game]):
         """A dialog over the screen holds the clock (a countdown under way too: it ended under the dialog,
         the game unseen); it counts down again once the game is back in view."""
         if self._clock_on():
-            self._hold(Hold.MODAL)
+            self.holds.hold(Hold.MODAL)
 
     def on_screen_resume(self, event: events.ScreenResume) -> None:
-        self._release(Hold.MODAL)
+        self.holds.release(Hold.MODAL)
 
     def on_resize(self, event: events.Resize) -> None:
         """A resize holds the clock: for a countdown if the maze fits, else until it does."""
         fits = self._fit()
         if self._clock_on():
-            self._hold(Hold.RESIZE)
+            self.holds.hold(Hold.RESIZE)
             if fits:
-                self._release(Hold.RESIZE)
+                self.holds.release(Hold.RESIZE)
 
     def focus_changed(self, focused: bool) -> None:
         """The window or tab lost the focus: hold the clock; back: the usual countdown."""
         if not focused:
             if self._clock_on():
-                self._hold(Hold.BLUR)
+                self.holds.hold(Hold.BLUR)
         else:
-            self._release(Hold.BLUR)
+            self.holds.release(Hold.BLUR)
 
     def _on_stall(self, t_ms: float, length_ms: float) -> None:
         """The clock stalled (the process was stopped, the machine asleep or overloaded): the ticker paused
         itself instead of firing the missed ticks; go on as after ``p``, with a countdown. The stall is in
         the ticker's list (demonstrations) or added to the rollout's record."""
-        if self.phase == Phase.ROLLOUT and self.rollout_ep is not None:
-            self._rollout_stalls.append({"t_ms": round(self._rollout_shown * self.ticker.period_ms, 3),
-                                         "length_ms": length_ms})
+        if self.phase == Phase.ROLLOUT and self.rollout is not None:
+            self.rollout.stall(length_ms)
         self.notify(texts.stall_text(length_ms), severity="warning", timeout=4, markup=False)
-        self._countdown_resume()
+        self.holds.count_down()
 
     def _fit(self) -> bool:
         w, h = self.size.width, self.size.height - CHROME_LINES
