@@ -48,6 +48,7 @@ from bibr_tui.errors import BadId, ReplayError
 from bibr_tui.records import episodes
 from bibr_tui.records.views import GameRecord, SessionRecord
 from bibr_tui.ui import texts
+from bibr_tui.ui.animation import trails_between
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.widgets import HudLine
 from bibr_tui.world.blocks import BLOCKS
@@ -256,15 +257,10 @@ class ReplayScreen(Screen[None]):
         return self.episode.ticks[k].positions if k < self.n else self.episode.final_positions
 
     def _trail_ticks(self, start: int, end: int) -> None:
-        """Add the trails of ticks ``start … end - 1``: where a block was when it moved (the game's rollout)."""
-        ticks, n = self.episode.ticks, self.n
-        maze = self.maze
-        for j in range(start, end):
-            before, after = ticks[j].positions, self.positions_at(j + 1)
-            shade = min(2, (3 * j) // max(1, n))
-            for i in (0, 1):
-                if before[i] != after[i]:
-                    maze.add_trail(i, before[i], shade)
+        """Add the trails of ticks ``start … end - 1``: where a block was when it moved (the game's rollout's
+        rule, :func:`~bibr_tui.ui.animation.trails_between`)."""
+        for i, position, shade in trails_between(self.episode, start, end):
+            self.maze.add_trail(i, position, shade)
 
     def _show(self, k: int) -> None:
         """Show frame ``k``: the blocks, the trails of the ticks before it, the counters."""
