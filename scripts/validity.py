@@ -61,6 +61,10 @@ def run_setting(data: Path, flags: tuple[str, ...], a: argparse.Namespace) -> di
     common = ("--seed", str(a.seed), "--data-dir", str(data), "--jobs", str(a.jobs), "--model", str(a.model))
     bibr("simulate", "--participants", str(a.participants), *common, *flags)
     bibr("simulate", "--participants", str(a.pilot), "--protocol", "pilot", *common, *flags)
+    return report_of(data)
+
+
+def report_of(data: Path) -> dict:
     return json.loads(bibr("report", "--data-dir", str(data), "--include-simulated", "--format", "json"))
 
 
@@ -117,6 +121,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="one data dir per setting is made here (refused if one exists)")
     ap.add_argument("--quick", action="store_true", help="6 + 3 participants and two settings: a smoke run")
     ap.add_argument("--no-sweep", action="store_true", help="only the defaults")
+    ap.add_argument("--reuse", action="store_true",
+                    help="a setting whose data dir exists is reported as it is, not simulated again "
+                         "(to finish an interrupted run: delete the last, unfinished setting's dir first)")
     a = ap.parse_args(argv)
     sweep = SWEEP[:1] if a.no_sweep else SWEEP
     if a.quick:
@@ -124,10 +131,13 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for i, (name, flags) in enumerate(sweep):
         data = a.out_dir / f"setting-{i}"
-        if data.exists():
-            raise SystemExit(f"{data} exists: give another --out-dir")
         t0 = time.perf_counter()
-        results.append((name, run_setting(data, flags, a)))
+        if data.exists() and a.reuse:
+            results.append((name, report_of(data)))
+        elif data.exists():
+            raise SystemExit(f"{data} exists: give another --out-dir (or --reuse)")
+        else:
+            results.append((name, run_setting(data, flags, a)))
         print(f"{name}: {time.perf_counter() - t0:.0f} s -> {data}", file=sys.stderr)
     print(bibr("report", "--data-dir", str(a.out_dir / "setting-0"), "--include-simulated", "--paper",
                "--format", "csv"))
