@@ -2,12 +2,15 @@
 """Parameter recovery of ``bibr-tui calibrate`` (docs/simulation.md, *Parameter recovery*).
 
     nice -n 19 python benchmarks/recovery.py [--settings 5] [--participants 30] [--jobs 2] [--seed 1]
+        [--bootstrap B] [--keep DIR] [--reuse DIR]
 
 For each setting of known population means (spread over each parameter's plausible range, the
 spreads at their defaults), simulate that many participants of the factorial protocol with the second
 participant model, calibrate on their sessions, and print a Markdown table per parameter: the true and
 recovered means with the 90 % interval of each setting, the correlation of true and recovered across
-settings, and how many intervals cover the truth. Long: run it niced.
+settings, and how many intervals cover the truth. Long: run it niced. ``--keep DIR`` keeps each
+setting's simulated sessions in DIR/setting-K; ``--reuse DIR`` calibrates those again without
+simulating (the same settings and seed).
 """
 
 from __future__ import annotations
@@ -58,6 +61,32 @@ def pearson(xs: list[float], ys: list[float]) -> float:
     return sxy / (sx * sy) if sx and sy else float("nan")
 
 
+def table_row(name: str, rows: list) -> str:
+    """One parameter's row: per setting the truth, the estimate and its interval ("—": no estimate;
+    "n.i.": estimated, but calibrate says not identified in that setting); r and coverage over the
+    settings with an estimate; in how many calibrate called it identified."""
+    cells, xs, ys, cover, n_iv, ident = [], [], [], 0, 0, 0
+    for truth, cal in rows:
+        iv = cal.intervals.get(name, {}).get("mean")
+        got = cal.means[name]
+        flagged = cal.notes.get(name, "").startswith("not identified")
+        if iv is None and flagged:
+            cells.append(f"{truth[name]:.3g} → —")
+            continue
+        text = f"{truth[name]:.3g} → {got:.3g}"
+        if iv is not None:
+            text += f" [{iv[0]:.3g}, {iv[1]:.3g}]"
+            n_iv += 1
+            cover += iv[0] <= truth[name] <= iv[1]
+        cells.append(text + (" n.i." if flagged else ""))
+        ident += not flagged
+        xs.append(truth[name])
+        ys.append(got)
+    r = f"{pearson(xs, ys):.2f}" if len(xs) >= 3 else "—"
+    covered = f"{cover}/{n_iv}" if n_iv else "—"
+    return f"| `{name}` | {'; '.join(cells)} | {r} | {covered} | {ident}/{len(rows)} |"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--settings", type=int, default=5)
@@ -65,6 +94,8 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--bootstrap", type=int, default=200)
+    ap.add_argument("--keep", type=Path, help="keep each setting's sessions in DIR/setting-K")
+    ap.add_argument("--reuse", type=Path, help="calibrate the sessions --keep kept in DIR again")
     args = ap.parse_args()
 
     from bibr_tui.records.store import SessionStore
@@ -77,41 +108,29 @@ def main() -> int:
     rows = []
     started = time.perf_counter()
     for k, truth in enumerate(settings(args.settings, args.seed), 1):
-        d = Path(tempfile.mkdtemp(prefix="bibr-recovery-"))
+        kept = args.keep or args.reuse
+        d = kept / f"setting-{k}" if kept else Path(tempfile.mkdtemp(prefix="bibr-recovery-"))
         try:
             t0 = time.perf_counter()
-            simulate(proto, SessionStore(d), participants=args.participants, seed=args.seed * 1000 + k,
-                     noise=Population.of(truth), jobs=args.jobs)
-            t1 = time.perf_counter()
+            if args.reuse is None:
+                simulate(proto, SessionStore(d), participants=args.participants, seed=args.seed * 1000 + k,
+                         noise=Population.of(truth), jobs=args.jobs)
+            t1, c1 = time.perf_counter(), time.process_time()
             cal = calibrate_dirs([d], seed=k, bootstrap=args.bootstrap)
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.process_time()
         finally:
-            shutil.rmtree(d, ignore_errors=True)
+            if not kept:
+                shutil.rmtree(d, ignore_errors=True)
         rows.append((truth, cal))
-        print(f"setting {k}: simulate {t1 - t0:.0f} s, calibrate {t2 - t1:.0f} s", file=sys.stderr)
+        print(f"setting {k}: simulate {t1 - t0:.0f} s, calibrate {t2 - t1:.0f} s ({c2 - c1:.0f} s of CPU)",
+              file=sys.stderr)
 
     print(f"{args.settings} settings x {args.participants} participants (factorial, --model 2, seed "
           f"{args.seed}), {time.perf_counter() - started:.0f} s\n")
-    print("| parameter | true → recovered [90 % interval], per setting | r | covered |")
-    print("|---|---|---|---|")
+    print("| parameter | true → recovered [90 % interval], per setting | r | covered | identified |")
+    print("|---|---|---|---|---|")
     for name in RANGES:
-        cells, xs, ys, cover, n_iv = [], [], [], 0, 0
-        for truth, cal in rows:
-            iv = cal.intervals.get(name, {}).get("mean")
-            got = cal.means[name]
-            identified = not cal.notes.get(name, "").startswith("not identified")
-            text = f"{truth[name]:.3g} → {got:.3g}" if identified else f"{truth[name]:.3g} → —"
-            if iv is not None:
-                text += f" [{iv[0]:.3g}, {iv[1]:.3g}]"
-                n_iv += 1
-                cover += iv[0] <= truth[name] <= iv[1]
-            cells.append(text)
-            if identified:
-                xs.append(truth[name])
-                ys.append(got)
-        r = f"{pearson(xs, ys):.2f}" if len(xs) >= 3 else "not identified"
-        covered = f"{cover}/{n_iv}" if n_iv else "—"
-        print(f"| `{name}` | {'; '.join(cells)} | {r} | {covered} |")
+        print(table_row(name, rows))
     return 0
 
 

@@ -61,6 +61,8 @@ WINDOW_MS = 150.0
 BOOTSTRAP = 200
 #: a participant estimate of its own timing needs at least this many planned turns
 MIN_OWN_TURNS = 8
+#: ... and of its own practice rate too, this many (else the rate is the pooled fit's)
+MIN_OWN_RATE_TURNS = 40
 
 NOT_IDENTIFIED = {
     "focus_dwell_ms": "not identified: too little joint play (its fit needs joint demonstrations of at least "
@@ -95,6 +97,10 @@ class PersonData:
     session_id: str
     turns: list[tuple[int, float]] = field(default_factory=list)        # one-handed: (demo n, error ms)
     joint_turns: list[tuple[int, float]] = field(default_factory=list)  # joint: (demo n, error ms)
+    # turns pressed on the first tick the block's centre was in the window's cell, the first tick the
+    # turn can be decided: censored (the press was due then or earlier); one-handed and joint
+    censored: list[tuple[int, float]] = field(default_factory=list)
+    joint_censored: list[tuple[int, float]] = field(default_factory=list)
     corrections: list[tuple[int, float]] = field(default_factory=list)  # one-handed: (demo n, latency ms)
     wrong: int = 0  # one-handed turns that began with the wrong key
     tick_ms: float = 20.0
@@ -123,6 +129,9 @@ def unusable(rec: dict[str, Any]) -> str | None:
         return "no game in the pixel world (the cells model has no turning window)"
     if not any(e.get("keys") for g in games for r in g["rounds"] for e in r["demonstrations"]):
         return "no demonstration with a key log"
+    if not any(e.get("keys") and e.get("status") == "complete" for g in games for r in g["rounds"]
+               for e in r["demonstrations"]):
+        return "no complete demonstration with a key log"
     return None
 
 
@@ -138,7 +147,7 @@ def extract(rec: dict[str, Any]) -> PersonData:
         for r in g["rounds"]:
             for ep in r["demonstrations"]:
                 n += 1
-                if world is not None and ep.get("keys"):
+                if world is not None and ep.get("keys") and ep.get("status") == "complete":
                     _episode(out, world, ep, tuple(r["demonstrated_agents"]), g["method"] == "joint", n)
                     if g["method"] == "joint":
                         out.joint_maps.setdefault(tuple(g["map_rows"]), [world, 0])[1] += 1
@@ -166,7 +175,11 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
         err = _turn_error(world, ticks, j, i, h, out.tick_ms)
         if err is None:
             continue
-        (out.joint_turns if joint else out.turns).append((n, err))
+        first = err < 0 and world.cell_of(tuple(ticks[j - 1]["positions"][i])) != world.cell_of(tuple(ticks[j]["positions"][i]))
+        if first:
+            (out.joint_censored if joint else out.censored).append((n, err))
+        else:
+            (out.joint_turns if joint else out.turns).append((n, err))
     if not joint:
         out.wrong += len(wrong)
     else:
@@ -326,6 +339,60 @@ def fit_temperature(choices: list[tuple[tuple[float, ...], int]]) -> float | Non
     return math.exp(res.x)
 
 
+#: Gauss-Hermite nodes for the participants' own temperatures (the random-effects fit)
+_NODES = 15
+
+
+def fit_temperature_population(groups: Sequence[Sequence[tuple[tuple[float, ...], int]]]) -> dict[str, float] | None:
+    """Maximum marginal likelihood of the population's temperature — its mean and spread — from each
+    participant's route choices: a participant's temperature is drawn as the model draws it (the mean x
+    exp(s z - s²/2), z standard normal), the choices are softmax given it, and z is integrated out
+    (Gauss-Hermite). A softmax fitted to the choices pooled is not the mean: its choice share e^(-1/T)
+    is convex in T at low temperatures and concave at high, so the pooled fit leans to the
+    participants who choose most (or least) freely. None with fewer than :data:`MIN_PEOPLE`
+    participants of at least 10 choices, or fewer than 20 choices in all."""
+    import numpy as np
+    from scipy.optimize import minimize
+    from scipy.special import logsumexp
+
+    groups = [g for g in groups if len(g) >= 10]
+    if len(groups) < MIN_PEOPLE or sum(map(len, groups)) < 20:
+        return None
+    flat = [c for g in groups for c in g]
+    kinds = sorted({(tuple(x - min(e) for x in e), t) for e, t in flat})  # the distinct choices
+    index = {k: u for u, k in enumerate(kinds)}
+    counts = np.zeros((len(groups), len(kinds)))
+    for p, g in enumerate(groups):
+        for e, t in g:
+            counts[p, index[(tuple(x - min(e) for x in e), t)]] += 1
+    width = max(len(e) for e, _ in kinds)
+    energy = np.full((len(kinds), width), np.inf)
+    for u, (e, _) in enumerate(kinds):
+        energy[u, :len(e)] = e
+    taken = np.array([t for _, t in kinds])
+    z, w = np.polynomial.hermite_e.hermegauss(_NODES)
+    logw = np.log(w / w.sum())
+    rows = np.arange(len(kinds))
+
+    def nll(theta):
+        mean, s = math.exp(theta[0]), math.exp(theta[1])
+        temps = np.maximum(mean * np.exp(s * z - s * s / 2), 1e-3)
+        a = -energy[None] / temps[:, None, None]
+        logp = a[:, rows, taken] - logsumexp(a, axis=2)  # nodes x kinds of choice
+        per = counts @ logp.T  # participants x nodes
+        return float(-logsumexp(per + logw[None, :], axis=1).sum())
+
+    pooled = fit_temperature(flat) or 0.5
+    best = None
+    for s0 in (0.1, 0.4):
+        res = minimize(nll, [math.log(pooled), math.log(s0)], method="Nelder-Mead",
+                       options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 400})
+        if best is None or res.fun < best.fun:
+            best = res
+    mean = min(SPECS["temperature"].hi, math.exp(best.x[0]))
+    return {"mean": mean, "spread": min(2.0, math.exp(best.x[1]))}
+
+
 def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], tick_ms: float) -> list[float]:
     """Latencies from each bump onset to the block's next key, while the other block holds or is home."""
     out = []
@@ -345,7 +412,7 @@ def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], 
 # --- the fits ------------------------------------------------------------------------------------------------
 
 
-def _timing_nll(theta, n, e, q: float, fixed: dict) -> float:
+def _timing_nll(theta, n, e, c, tick_ms: float, fixed: dict) -> float:
     import numpy as np
     from scipy.special import ndtr
 
@@ -353,26 +420,35 @@ def _timing_nll(theta, n, e, q: float, fixed: dict) -> float:
     bias = fixed.get("bias", bias)
     rate = fixed.get("rate", rate)
     p = fixed.get("aimed", 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p)))))
-    var = (math.exp(log_sd) * n ** -rate) ** 2 + q
-    sd = np.sqrt(var)
-    inside = ndtr((WINDOW_MS - bias) / sd) - ndtr((-WINDOW_MS - bias) / sd)  # the normal cut to the window
-    dens = p * np.exp(-(e - bias) ** 2 / (2 * var)) / (np.sqrt(2 * math.pi) * sd * inside) + (1 - p) / (2 * WINDOW_MS)
+    sd = math.exp(log_sd) * n ** -rate
+    # a press goes out at a whole tick: the error e (a multiple of the tick) is the due moment plus the
+    # offset rounded to the tick, so its probability is the normal's mass over that tick. The late side is
+    # cut at the window's edge (a later press is not measured); the early side is censored, not cut: a
+    # press due before the turn can be decided goes out at once (``c``: the offset was that or less)
+    half = tick_ms / 2
+    upper = ndtr((e + half - bias) / sd)
+    mass = np.where(c, upper, upper - ndtr((e - half - bias) / sd)) / ndtr((WINDOW_MS - bias) / sd)
+    dens = p * mass + (1 - p) * tick_ms / (2 * WINDOW_MS)
     return float(-np.log(np.maximum(dens, 1e-300)).sum())
 
 
-def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None = None) -> dict[str, float]:
-    """Maximum likelihood of the planned-turn timing (module docstring): bias, sd, rate, share aimed."""
+def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None = None,
+               censored: Sequence[tuple[int, float]] = ()) -> dict[str, float]:
+    """Maximum likelihood of the planned-turn timing (module docstring): bias, sd, rate, share aimed.
+    ``censored``: turns pressed on the first tick they could be decided (the press was due then or
+    earlier)."""
     import numpy as np
     from scipy.optimize import minimize
 
     fixed = fixed or {}
-    if len(data) < 3:
+    if len(data) + len(censored) < 3:
         return {}
-    n = np.array([d[0] for d in data], dtype=float)
-    e = np.array([d[1] for d in data], dtype=float)
-    q = tick_ms ** 2 / 12
+    both = list(data) + list(censored)
+    n = np.array([d[0] for d in both], dtype=float)
+    e = np.array([d[1] for d in both], dtype=float)
+    c = np.array([False] * len(data) + [True] * len(censored))
     x0 = [float(np.median(e)), math.log(max(5.0, _iqr_sd(sorted(e.tolist())))), 0.05, 2.0]
-    res = minimize(_timing_nll, x0, args=(n, e, q, fixed), method="Nelder-Mead",
+    res = minimize(_timing_nll, x0, args=(n, e, c, tick_ms, fixed), method="Nelder-Mead",
                    options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
     bias, log_sd, rate, logit_p = res.x
     return {"bias": fixed.get("bias", bias), "sd": math.exp(log_sd), "rate": fixed.get("rate", rate),
@@ -416,16 +492,18 @@ def fit_correction(data: list[tuple[int, float]], rate: float) -> dict[str, floa
     return {"floor": float(best.x[0]), "median": math.exp(best.x[1]), "sigma": math.exp(best.x[2])}
 
 
-def _pooled(people: Sequence[PersonData]) -> dict[str, float]:
-    """The population means of one sample of participants."""
+def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = None) -> dict[str, float]:
+    """The population means of one sample of participants (and into ``spreads`` the temperature's
+    spread, estimated with its mean)."""
     tick = people[0].tick_ms if people else 20.0
     one = [t for p in people for t in p.turns]
     out: dict[str, float] = {}
-    fit = fit_timing(one, tick)
+    fit = fit_timing(one, tick, censored=[t for p in people for t in p.censored])
     if fit:
         out |= {"timing_bias_ms": fit["bias"], "timing_sd_ms": fit["sd"], "practice_rate": max(0.0, fit["rate"])}
         two = [t for p in people for t in p.joint_turns]
-        joint = fit_timing(two, tick, {"bias": fit["bias"], "rate": fit["rate"]})
+        joint = fit_timing(two, tick, {"bias": fit["bias"], "rate": fit["rate"]},
+                           censored=[t for p in people for t in p.joint_censored])
         if joint:
             out["dual_task_sd_ms"] = math.sqrt(max(0.0, joint["sd"] ** 2 - fit["sd"] ** 2))
         corr = fit_correction([c for p in people for c in p.corrections], max(0.0, fit["rate"]))
@@ -433,10 +511,12 @@ def _pooled(people: Sequence[PersonData]) -> dict[str, float]:
             out |= {"correction_floor_ms": max(0.0, corr["floor"]), "correction_median_ms": corr["median"],
                     "correction_sigma": corr["sigma"]}
         wrong = sum(p.wrong for p in people)
-        out["wrong_turn"] = wrong / (len(one) + wrong)
-        temperature = fit_temperature([c for p in people for c in p.choices])
+        out["wrong_turn"] = wrong / (len(one) + sum(len(p.censored) for p in people) + wrong)
+        temperature = fit_temperature_population([p.choices for p in people])
         if temperature is not None:
-            out["temperature"] = temperature
+            out["temperature"] = temperature["mean"]
+            if spreads is not None:
+                spreads["temperature"] = temperature["spread"]
     return out
 
 
@@ -447,15 +527,34 @@ def _mean_of_sd(est: dict[str, float], spreads: dict[str, float]) -> None:
         est["timing_sd_ms"] /= math.exp(spreads["timing_sd_ms"] ** 2 / 2)
 
 
+def _own_means(est: dict[str, float], people: Sequence[PersonData], own_fits: dict, spreads: dict[str, float]) -> None:
+    """The population's mean timing SD and bias: the mean of the participants' own estimates (each
+    participant's SD is drawn with the population's mean as its mean), with at least 3 of them; else
+    the pooled fit's SD divided by the spread's factor (:func:`_mean_of_sd`)."""
+    own = [own_fits[p.session_id][0] for p in people if p.session_id in own_fits]
+    if len(own) < 3:
+        _mean_of_sd(est, spreads)
+        return
+    if "timing_sd_ms" in est:
+        est["timing_sd_ms"] = sum(f["sd"] for f in own) / len(own)
+        est["timing_bias_ms"] = sum(f["bias"] for f in own) / len(own)
+    rates = [f["rate"] for f in own if f["own_rate"]]
+    if len(rates) >= 3:
+        est["practice_rate"] = max(0.0, sum(rates) / len(rates))
+
+
 def own_timing(people: Sequence[PersonData], rate: float) -> dict[str, tuple[dict[str, float], int]]:
     """Each participant's own timing estimate (the practice rate fixed), by session id, for those with
     at least :data:`MIN_OWN_TURNS` one-handed turns."""
     out = {}
     for p in people:
-        if len(p.turns) >= MIN_OWN_TURNS:
-            fit = fit_timing(p.turns, p.tick_ms, {"rate": rate})
+        k = len(p.turns) + len(p.censored)
+        if k >= MIN_OWN_TURNS:
+            fit = fit_timing(p.turns, p.tick_ms, {} if k >= MIN_OWN_RATE_TURNS else {"rate": rate},
+                             censored=p.censored)
+            fit["own_rate"] = k >= MIN_OWN_RATE_TURNS
             if fit:
-                out[p.session_id] = (fit, len(p.turns))
+                out[p.session_id] = (fit, len(p.turns) + len(p.censored))
     return out
 
 
@@ -483,11 +582,11 @@ def _spreads(people: Sequence[PersonData], own_fits: dict[str, tuple[dict[str, f
 
 #: the range of (focus_dwell_ms, switch_cost_ms) searched, and the design at which joint play is
 #: simulated for the emulator: its corners and its centre
-ATTENTION_GRID = ((150.0, 900.0), (40.0, 340.0))
-ATTENTION_DESIGN = ((150.0, 40.0), (150.0, 340.0), (900.0, 40.0), (900.0, 340.0), (525.0, 190.0))
+ATTENTION_GRID = ((100.0, 600.0, 1100.0), (20.0, 220.0, 420.0))
+ATTENTION_DESIGN = tuple((d, s) for d in ATTENTION_GRID[0] for s in ATTENTION_GRID[1])
 #: simulated participants per grid point, and joint demonstrations of each (the maps drawn in the
 #: participants' proportions)
-EMULATOR_PEOPLE = 60
+EMULATOR_PEOPLE = 40
 EMULATOR_DEMOS = 4
 
 
@@ -498,11 +597,19 @@ GAP_CAP_MS = 2000.0
 SHORT_GAP_MS = 250.0
 
 
+#: a joint turn this late (ms past the window's middle) is past the turning band: focus came back late
+LATE_MS = 60.0
+#: how many statistics :func:`attention_stats` gives
+N_STATS = 4
+
+
 def attention_stats(people: Sequence[PersonData]) -> list[float] | None:
     """The summary statistics of joint play that the attention parameters move, each a mean over the
     participants of their own mean (so a participant with more demonstrations weighs no more): the
-    gap between the two hands' presses (capped), the share of those gaps under 250 ms, the latency after
-    a bump onset (capped), and bump onsets per demonstration. None with too few data."""
+    gap between the two hands' presses (capped), the share of those gaps under 250 ms, bump onsets per
+    demonstration, and the share of joint turns pressed past the turning band (more than 60 ms late).
+    (Not the latency after a bump: it is mostly the correction latency, whose estimates are the least
+    certain, and would carry their error into these.) None with too few data."""
     rows = [r for r in map(_person_stats, people) if r is not None]
     if len(rows) < 3:
         return None
@@ -511,20 +618,20 @@ def attention_stats(people: Sequence[PersonData]) -> list[float] | None:
 
 def _person_stats(p: PersonData) -> list[float] | None:
     """One participant's own values of :func:`attention_stats`' statistics."""
-    if not (p.joint_demos and len(p.gaps) >= 3 and p.joint_corrections):
+    turns = [e for _, e in p.joint_turns] + [e for _, e in p.joint_censored]
+    if not (p.joint_demos and len(p.gaps) >= 3 and len(turns) >= 5):
         return None
     gaps = [min(g, GAP_CAP_MS) for g in p.gaps]
-    corr = [min(c, GAP_CAP_MS) for c in p.joint_corrections]
-    return [sum(gaps) / len(gaps), sum(g < SHORT_GAP_MS for g in gaps) / len(gaps), sum(corr) / len(corr),
-            p.joint_onsets / p.joint_demos]
+    return [sum(gaps) / len(gaps), sum(g < SHORT_GAP_MS for g in gaps) / len(gaps), p.joint_onsets / p.joint_demos,
+            sum(e > LATE_MS for e in turns) / len(turns)]
 
 
-def _emulator(people: Sequence[PersonData], means: dict[str, float], seed: int):
-    """Response surfaces (linear with an interaction) of :func:`attention_stats` over (dwell, switch),
-    from joint play simulated at :data:`ATTENTION_GRID` on the maps the participants played: each
+def _emulator(people: Sequence[PersonData], means: dict[str, float], seed: int, spreads: dict[str, float]):
+    """Response surfaces (quadratic) of :func:`attention_stats` over (dwell, switch), from joint play
+    simulated at the 3 x 3 grid :data:`ATTENTION_DESIGN` on the maps the participants played: each
     simulated demonstration by a participant drawn from the population of the other parameters'
-    estimates (default spreads), at a demonstration number drawn from the participants' own, with common
-    random numbers across the grid."""
+    estimates (the spreads estimated, the others at their defaults), at a demonstration number drawn from
+    the participants' own, with common random numbers across the grid."""
     import numpy as np
 
     from bibr_tui.study.game import Game
@@ -541,7 +648,7 @@ def _emulator(people: Sequence[PersonData], means: dict[str, float], seed: int):
     base = {k: min(SPECS[k].hi, max(SPECS[k].lo, v)) for k, v in means.items()}
     xs, ys, ses = [], [], []
     for dwell, switch in ATTENTION_DESIGN:
-        pop = Population.of(base | {"focus_dwell_ms": dwell, "switch_cost_ms": switch})
+        pop = Population.of(base | {"focus_dwell_ms": dwell, "switch_cost_ms": switch}, spreads)
         rng = random.Random(seed)
         emulated = []
         for _ in range(EMULATOR_PEOPLE):
@@ -551,14 +658,15 @@ def _emulator(people: Sequence[PersonData], means: dict[str, float], seed: int):
                 n = ns[rng.randrange(len(ns))]
                 ep = person_demonstration(Game(world, "joint", label="e", seed=seed, index=1),
                                           rng.randrange(1 << 30), person, n=n, tick_ms=tick)
-                _episode(pd, world, ep.to_json(world), (0, 1), True, n)
+                if ep.status == "complete":  # as extract reads the records
+                    _episode(pd, world, ep.to_json(world), (0, 1), True, n)
             emulated.append(pd)
         stats = attention_stats(emulated)
         if stats is not None:
             xs.append(_features(dwell, switch))
             ys.append(stats)
             ses.append(_stats_se(emulated))
-    if len(xs) < 5:
+    if len(xs) < len(ATTENTION_DESIGN):
         return None
     coef, *_ = np.linalg.lstsq(np.array(xs), np.array(ys), rcond=None)
     return coef, np.mean(np.array(ses), axis=0)
@@ -571,13 +679,13 @@ def _stats_se(people: Sequence[PersonData]) -> list[float]:
     per = [_person_stats(p) for p in people]
     per = [x for x in per if x is not None]
     if len(per) < 2:
-        return [0.0] * 4
+        return [0.0] * N_STATS
     return list(np.std(np.array(per), axis=0, ddof=1) / math.sqrt(len(per)))
 
 
 def _features(dwell: float, switch: float) -> list[float]:
     d, s = dwell / 1000, switch / 1000
-    return [1.0, d, s, d * s]
+    return [1.0, d, s, d * s, d * d, s * s]
 
 
 def _solve_attention(coef, obs: list[float], scale: list[float]) -> tuple[float, float]:
@@ -602,7 +710,8 @@ def _solve_attention(coef, obs: list[float], scale: list[float]) -> tuple[float,
 
 
 def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples: list[list[PersonData]],
-                  seed: int) -> tuple[dict[str, float], dict[str, tuple[float, float]]] | None:
+                  seed: int, spreads: dict[str, float] | None = None
+                  ) -> tuple[dict[str, float], dict[str, tuple[float, float]]] | None:
     """Dwell and switch cost by indirect inference (module docstring), with 90 % intervals from the
     participant bootstrap ``samples`` (the emulator held fixed)."""
     import numpy as np
@@ -613,7 +722,7 @@ def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples
     boot = [st for st in (attention_stats(smp) for smp in samples) if st is not None]
     if len(boot) < 10:
         return None
-    emulator = _emulator(people, means, seed)
+    emulator = _emulator(people, means, seed, spreads or {})
     if emulator is None:
         return None
     coef, emu_se = emulator
@@ -627,6 +736,18 @@ def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples
     q = lambda xs, f: xs[min(len(xs) - 1, int(f * (len(xs) - 1) + 0.5))]  # noqa: E731
     return ({"focus_dwell_ms": dwell, "switch_cost_ms": switch},
             {"focus_dwell_ms": (q(ds, 0.05), q(ds, 0.95)), "switch_cost_ms": (q(ss, 0.05), q(ss, 0.95))})
+
+
+def _attention_note(name: str, iv: tuple[float, float]) -> str:
+    """The note of an attention estimate: not identified when its 90 % interval reaches an end of the
+    range searched (the statistics do not bound it there)."""
+    lo, hi = ATTENTION_GRID[0 if name == "focus_dwell_ms" else 1][::2]
+    how = ("indirect inference on joint play's hand gaps, bumps and late turns, the other parameters at "
+           "their estimates (their uncertainty is not in the interval)")
+    if iv[0] <= lo + 1e-6 or iv[1] >= hi - 1e-6:
+        return (f"not identified by these data: its 90 % interval [{iv[0]:.4g}, {iv[1]:.4g}] reaches an end of "
+                f"the range searched ({lo:g}-{hi:g}); {how}")
+    return how
 
 
 @dataclass
@@ -668,19 +789,21 @@ def contributors(people: Sequence[PersonData], name: str) -> int:
 def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
                      skipped: Sequence[tuple[str, str]] = ()) -> Calibration:
     """Estimates from the participants' data, with bootstrap intervals over participants."""
-    pooled = _pooled(people)
+    fitted: dict[str, float] = {}
+    pooled = _pooled(people, fitted)
     own_fits = own_timing(people, pooled.get("practice_rate", 0.0))  # fitted once; resampled below
-    spreads = _spreads(people, own_fits)
-    _mean_of_sd(pooled, spreads)
+    spreads = _spreads(people, own_fits) | fitted
+    _own_means(pooled, people, own_fits, spreads)
     rng = random.Random(seed)
     draws: dict[tuple[str, str], list[float]] = {}
     samples = []
     for _ in range(bootstrap):
         sample = [people[rng.randrange(len(people))] for _ in people]
         samples.append(sample)
-        est = _pooled(sample)
-        sp = _spreads(sample, own_fits)
-        _mean_of_sd(est, sp)
+        fitted = {}
+        est = _pooled(sample, fitted)
+        sp = _spreads(sample, own_fits) | fitted
+        _own_means(est, sample, own_fits, sp)
         for name, v in est.items():
             draws.setdefault((name, "mean"), []).append(v)
         for name, v in sp.items():
@@ -691,21 +814,13 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
             continue  # too few participants behind it for a resampling interval
         xs.sort()
         intervals.setdefault(name, {})[what] = (xs[int(0.05 * (len(xs) - 1))], xs[int(math.ceil(0.95 * (len(xs) - 1)))])
-    turns = sum(len(p.turns) for p in people)
-    if "wrong_turn" in pooled and turns:
-        from scipy.stats import binomtest
-
-        wrong = sum(p.wrong for p in people)
-        ci = binomtest(wrong, turns + wrong).proportion_ci(0.90)
-        intervals.setdefault("wrong_turn", {})["mean"] = (ci.low, ci.high)
     notes: dict[str, str] = {}
-    attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed)
+    attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed, spreads)
     if attention is not None:
         pooled |= attention[0]
         for name, iv in attention[1].items():
             intervals.setdefault(name, {})["mean"] = iv
-            notes[name] = ("indirect inference on joint play's hand gaps, latencies and bumps, the other "
-                           "parameters at their estimates (their uncertainty is not in the interval)")
+            notes[name] = _attention_note(name, iv)
     notes |= {n: why for n, why in NOT_IDENTIFIED.items() if n not in pooled}
     for name in NAMES:
         if name not in pooled and name not in notes:

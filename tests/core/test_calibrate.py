@@ -30,6 +30,7 @@ def scripted(presses: dict[int, tuple[int, str]], method: str = "bibr", ticks: i
     g.add_demonstration(live.finish("timed_out"))
     rec = {"schema_version": 2, "session_id": "t", "simulated": True, "settings": {"tick_ms": TICK},
            "games": [g.to_json()]}
+    rec["games"][0]["rounds"][0]["demonstrations"][0]["status"] = "complete"  # calibrate reads only these
     return g, rec
 
 
@@ -42,6 +43,28 @@ def test_a_turn_two_pixels_past_the_window_s_middle_is_20_ms_late():
         _, rec = scripted({1: (0, "right"), k: (0, "down")})
         data = cal.extract(rec)
         assert data.turns == [(1, err)] and data.joint_turns == []
+
+
+def test_a_turn_pressed_on_the_first_tick_it_can_be_decided_is_censored():
+    """The block's centre (x + 9) enters cell (1, 2) (x 60-89) at x = 52, before tick 9: the demonstrator
+    first asks for the turn there, 14 px = 7 ticks before the middle (x = 66). "down" acting on tick 9 is
+    the earliest the turn can go out: -140 ms, censored (the press was due then or earlier); on tick 10,
+    -120 ms, an exact one."""
+    _, rec = scripted({1: (0, "right"), 9: (0, "down")})
+    data = cal.extract(rec)
+    assert data.censored == [(1, -140.0)] and data.turns == []
+    _, rec = scripted({1: (0, "right"), 10: (0, "down")})
+    data = cal.extract(rec)
+    assert data.censored == [] and data.turns == [(1, -120.0)]
+
+
+def test_a_demonstration_that_did_not_complete_is_not_read():
+    """A demonstration that ran into the time limit (in the simulator: the demonstrator caught in a loop
+    of presses) says nothing of how the task is done: left out."""
+    _, rec = scripted({1: (0, "right"), 17: (0, "down")})
+    rec["games"][0]["rounds"][0]["demonstrations"][0]["status"] = "timed_out"
+    assert cal.extract(rec).turns == []
+    assert cal.unusable(rec) == "no complete demonstration with a key log"
 
 
 def test_a_correction_is_timed_from_the_bump_onset_less_a_tick():
@@ -74,16 +97,41 @@ def test_a_key_pair_that_is_no_timed_turn_is_no_wrong_key():
     assert data.wrong == 0 and data.turns == [(1, -120.0)]
 
 
-def test_the_timing_fit_knows_the_window_cuts_the_normal():
-    """20,000 presses from N(0, 60²) rounded to 20 ms ticks, those within ±150 ms kept (1.2 % are not): the
-    fit's SD is 60 within 1.5 ms (an uncut normal fitted to them gives about 57)."""
+def test_the_timing_fit_knows_the_window_cuts_the_late_side_and_censors_the_early():
+    """20,000 presses from N(-40, 60²) at whole 20 ms ticks, as the measure sees them: later than 140 ms not
+    measured (the window's edge), at -140 ms or earlier pressed at -140 (the first tick the turn can be
+    decided: censored). The fit's SD is 60 and its bias -40, within 1.5 ms; the measured errors' own SD
+    is under 58."""
     import random
+    import statistics
 
     rng = random.Random(1)
-    xs = [20.0 * round(rng.gauss(0.0, 60.0) / 20.0) for _ in range(20_000)]
-    data = [(1, x) for x in xs if abs(x) <= cal.WINDOW_MS]
-    fit = cal.fit_timing(data, 20.0, {"aimed": 1.0, "rate": 0.0})
-    assert abs(fit["sd"] - 60.0) < 1.5 and abs(fit["bias"]) < 1.5
+    xs = [20.0 * round(rng.gauss(-40.0, 60.0) / 20.0) for _ in range(20_000)]
+    exact = [(1, x) for x in xs if -140 < x <= 140]
+    censored = [(1, -140.0) for x in xs if x <= -140]
+    fit = cal.fit_timing(exact, 20.0, {"aimed": 1.0, "rate": 0.0}, censored=censored)
+    assert abs(fit["sd"] - 60.0) < 1.5 and abs(fit["bias"] + 40.0) < 1.5
+    measured = [x for _, x in exact + censored]
+    assert statistics.pstdev(measured) < 58
+
+
+def test_the_population_temperature_is_the_participants_mean_not_the_pooled_fit():
+    """40 participants, each with its own temperature (mean 0.8, log-SD 0.5, drawn as the model draws
+    it), 200 choices each between options of energy 0 and 1. The pooled softmax fit misses the
+    participants' mean by more than 10 %; the random-effects fit is within 10 % of it."""
+    import random
+
+    rng = random.Random(3)
+    groups, temps = [], []
+    for _ in range(40):
+        t = 0.8 * math.exp(0.5 * rng.gauss(0.0, 1.0) - 0.125)
+        temps.append(t)
+        p1 = math.exp(-1 / t) / (1 + math.exp(-1 / t))
+        groups.append([((0.0, 1.0), int(rng.random() < p1)) for _ in range(200)])
+    mean = sum(temps) / len(temps)
+    pooled = cal.fit_temperature([c for g in groups for c in g])
+    pop = cal.fit_temperature_population(groups)
+    assert abs(pooled - mean) > 0.1 * mean and abs(pop["mean"] - mean) < 0.1 * mean, (mean, pooled, pop)
 
 
 def test_the_pooled_sd_is_divided_by_the_spread_s_lognormal_factor():
