@@ -4,7 +4,7 @@ Runs the comparison of docs/validity.md: simulated participants of both experime
 protocol, Experiment 2, and the pilot protocol, Experiment 1) into a fresh data dir per setting, then
 ``bibr-tui report --paper --format json`` on it, and prints
 
-1. the whole paper table of the first setting (``--format csv`` of the report, for docs/validity.md);
+1. the whole paper table of the first setting (the report's ``--paper --format csv`` as Markdown);
 2. a sensitivity table: per setting of the attention parameters, BIBR - joint on Table I (demonstration
    steps, turns, bumps; learned rollouts' success) and Fig. 3 (success after the first full round, per
    map), beside the paper's BIBR - joint.
@@ -89,6 +89,44 @@ def differences(report: dict) -> dict[str, tuple[float | None, float | None, flo
     return out
 
 
+def _fig(x: str) -> str:
+    """A figure of the report's CSV as docs/validity.md prints it: at most 2 decimals, no trailing zeros."""
+    if x in ("", None):
+        return ""
+    v = float(x)
+    return f"{v:,.0f}" if v.is_integer() and abs(v) >= 1000 else f"{round(v, 2):g}"
+
+
+def _side(row: dict, side: str, method: str) -> str:
+    value = _fig(row[f"{side}_{method}"])
+    if not value:
+        return "—"
+    pm, n = _fig(row[f"{side}_{method}_pm"]), row[f"{side}_{method}_n"]
+    return value + (f" ± {pm}" if pm else "") + (f" (n={n})" if n else "")
+
+
+def paper_markdown(csv_text: str) -> str:
+    """The report's ``--paper --format csv`` as the Markdown table of docs/validity.md."""
+    import csv
+    import io
+
+    head = ("| where | quantity | map | BIBR paper | BIBR simulated | joint paper | joint simulated "
+            "| direction agrees | p (simulated) |")
+    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
+    for r in csv.DictReader(io.StringIO(csv_text)):
+        cells = [r["where"], r["quantity"], r["map"]]
+        sides = {}
+        for s in ("paper", "ours"):
+            if not (r[f"{s}_bibr"] or r[f"{s}_joint"]) and r[f"{s}_total"]:
+                sides[s] = (f"both: {_fig(r[f'{s}_total'])}", "")  # one figure for both methods
+            else:
+                sides[s] = (_side(r, s, "bibr"), _side(r, s, "joint"))
+        cells += [sides["paper"][0], sides["ours"][0], sides["paper"][1], sides["ours"][1]]
+        cells += [r["agrees"], f"{float(r['p']):.2g}" if r["p"] else ""]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _num(x: float | None, digits: int = 2) -> str:
     return "—" if x is None else f"{x:+.{digits}f}"
 
@@ -139,8 +177,9 @@ def main(argv: list[str] | None = None) -> int:
         else:
             results.append((name, run_setting(data, flags, a)))
         print(f"{name}: {time.perf_counter() - t0:.0f} s -> {data}", file=sys.stderr)
-    print(bibr("report", "--data-dir", str(a.out_dir / "setting-0"), "--include-simulated", "--paper",
-               "--format", "csv"))
+    print(paper_markdown(bibr("report", "--data-dir", str(a.out_dir / "setting-0"), "--include-simulated",
+                              "--paper", "--format", "csv")))
+    print()
     print(sensitivity_table(results))
     return 0
 
