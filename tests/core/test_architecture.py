@@ -68,6 +68,16 @@ def test_an_unchanged_copy_of_the_package_keeps_the_contracts(package_copy):
      "bibr_tui.study.planted_textual -> textual"),
     ("world/planted_upward.py", "from bibr_tui.study import game\n",
      "bibr_tui.world.planted_upward -> bibr_tui.study.game"),
+    # the record's home never reads the study that writes it; the report and the export never import it
+    ("records/planted_study.py", "from bibr_tui.study import run\n",
+     "bibr_tui.records.planted_study -> bibr_tui.study.run"),
+    ("report/planted_study.py", "from bibr_tui.study import game\n",
+     "bibr_tui.report.planted_study -> bibr_tui.study.game"),
+    ("export/planted_study.py", "from bibr_tui.study import game\n",
+     "bibr_tui.export.planted_study -> bibr_tui.study.game"),
+    ("export/planted_report.py", "from bibr_tui.report import paper\n",
+     "bibr_tui.export.planted_report -> bibr_tui.report.paper"),
+    ("report/planted_textual.py", "import textual\n", "bibr_tui.report.planted_textual -> textual"),
 ])
 def test_the_contracts_catch_a_planted_violation(package_copy, where, line, found):
     """A module of the core that imports Textual or the UI (even inside a function), or a layer that
