@@ -1,44 +1,51 @@
 """``bibr-tui calibrate``: the second participant model's population parameters from recorded key logs.
 
-What a session record holds (docs/data-format.md) and what it tells (docs/simulation.md, *Calibration*):
+What a session record holds (docs/data-format.md) and what it tells (docs/simulation.md, *Calibration*).
+Only demonstrations that completed are read (one that ran into the time limit is no demonstration of
+the task; in the simulator they are the demonstrator caught in a loop of presses).
 
 - **planned turns** — a key that turns a moving block by a right angle, measured against the turning
   window it was meant for: the block's distance, along its way, from the middle of the nearest cell
   whose side opening the key turns into, in ms (2 px per 20 ms tick); at a corner, a key pressed after
-  the block came to rest against the wall ahead counts from the tick it was at the middle. One-handed (BIBR) turns give
-  ``timing_bias_ms``, ``timing_sd_ms`` and ``practice_rate`` by maximum likelihood (a normal cut to
-  the ±150 ms window, whose SD shrinks as n^-rate at the n-th demonstration, the tick's rounding added
-  to the variance, plus a uniform share for presses not aimed at that window; the pooled SD is the
-  root of the participants' mean variance, so it is divided by exp(s²/2), s the SDs' estimated
-  spread); joint turns then give the joint SD (the same model: there the uniform share also takes
-  presses that focus made late), and ``dual_task_sd_ms`` = √(joint SD² - one-handed SD²);
+  the block came to rest against the wall ahead counts from the tick it was at the middle. A key on
+  the first tick the block's centre is in that cell — the first tick the turn can be decided — is
+  *censored*: the press was due then or earlier. One-handed (BIBR) turns give ``timing_bias_ms``,
+  ``timing_sd_ms`` and ``practice_rate`` by maximum likelihood: a press goes out at a whole tick, so a
+  measured error has the normal's mass over its tick (N(bias, (sd · n^-rate)²) at the n-th
+  demonstration), a censored one the mass below, both divided by the mass inside the window's late
+  edge (a later press is not measured), plus a uniform share for presses not aimed at that window.
+  Each participant with at least 40 turns is fitted on its own, its own rate too; the population's
+  means are the means of those fits (a fit of the turns pooled over participants is not: its rate, in
+  particular, came out low), or with fewer than 3 such participants the pooled fit's; joint turns give the joint SD (bias and rate fixed; the
+  uniform share also takes presses that focus made late), and ``dual_task_sd_ms`` = √(joint SD² -
+  one-handed SD²);
 - **corrections** — one-handed, while the other block holds or is home (so no bump is a deliberate
   wait): the time from the tick a block starts pushing into a wall to the block's next key, one tick
   less (a decision is made at the tick after the one seen); a key within a tick of the onset is no
   reaction to it (the right key after a wrong one, a press already under way). A shifted lognormal by maximum likelihood:
   ``correction_floor_ms``, ``correction_median_ms`` (at the first demonstration; it shrinks with
-  practice, the rate fixed from the turns) and ``correction_sigma``;
+  practice, the pooled rate) and ``correction_sigma``;
 - **wrong keys** — a key that leaves the heading, followed one tick later by the block's key for a
-  right angle to the old heading, a third way: ``wrong_turn``, their share of planned turns
-  (Clopper-Pearson interval).
-
+  right angle to the old heading, a third way: ``wrong_turn``, their share of planned turns.
 - **routes** — one-handed, while the other block holds or is home: the way out of each cell a block
   enters for the first time, among the ways it had, scored as the participant model scores them:
-  ``temperature`` by maximum likelihood of the softmax;
+  ``temperature``'s mean and spread by maximum marginal likelihood (each participant's temperature
+  drawn as the model draws it, integrated out);
 - **attention** — joint play has no tractable likelihood for ``focus_dwell_ms`` and ``switch_cost_ms``
   (the key log shows presses, not where attention was), so they are fitted by indirect inference: four
   summary statistics of joint play (the mean gap between the two hands' presses, the share of gaps
-  under 250 ms, the mean latency after a bump onset, bump onsets per demonstration; each a mean over
-  participants of their own) are simulated — joint demonstrations on the maps the participants played,
-  by participants drawn from the other parameters' estimates — at the corners and the centre of the
-  searched range, a surface linear in both and their product is fitted to each, and the pair whose
-  surfaces are nearest the observed statistics (each scaled by its standard error) is the estimate.
+  under 250 ms, bump onsets per demonstration, the share of joint turns more than 60 ms late; each a
+  mean over participants of their own) are simulated — joint demonstrations on the maps the
+  participants played, by participants drawn from the other parameters' estimates — on a 3 x 3 grid of
+  the searched range, a quadratic surface is fitted to each, and the pair whose surfaces are nearest the
+  observed statistics (each scaled by its standard error) is the estimate; one whose interval reaches
+  an end of the range is named not identified.
 
-Population means are pooled estimates; the spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from
-each participant's own estimates (their variance less their sampling variance). Every interval is a
-90 % bootstrap interval over participants (for attention, the emulator's own noise drawn into each
-resample). The other spreads are not identified by this calibration (named, with the reason, in its
-output and the file).
+The spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from each participant's own estimates
+(their variance less their sampling variance), that of ``temperature`` from its random-effects fit.
+Every interval is a 90 % bootstrap interval over participants (for attention, the emulator's own noise
+drawn into each resample; the other parameters' uncertainty is not in it). The other spreads are not
+identified by this calibration (named, with the reason, in its output and the file).
 """
 
 from __future__ import annotations
@@ -528,19 +535,18 @@ def _mean_of_sd(est: dict[str, float], spreads: dict[str, float]) -> None:
 
 
 def _own_means(est: dict[str, float], people: Sequence[PersonData], own_fits: dict, spreads: dict[str, float]) -> None:
-    """The population's mean timing SD and bias: the mean of the participants' own estimates (each
-    participant's SD is drawn with the population's mean as its mean), with at least 3 of them; else
-    the pooled fit's SD divided by the spread's factor (:func:`_mean_of_sd`)."""
+    """The population's mean timing SD, bias and practice rate: the means of the own estimates of the
+    participants with enough turns to fit their own rate (:data:`MIN_OWN_RATE_TURNS`; each participant's
+    values are drawn with the population's means as their means), with at least 3 of them; else the
+    pooled fit, its SD divided by the spread's factor (:func:`_mean_of_sd`)."""
     own = [own_fits[p.session_id][0] for p in people if p.session_id in own_fits]
-    if len(own) < 3:
+    own = [f for f in own if f["own_rate"]]
+    if len(own) < 3 or "timing_sd_ms" not in est:
         _mean_of_sd(est, spreads)
         return
-    if "timing_sd_ms" in est:
-        est["timing_sd_ms"] = sum(f["sd"] for f in own) / len(own)
-        est["timing_bias_ms"] = sum(f["bias"] for f in own) / len(own)
-    rates = [f["rate"] for f in own if f["own_rate"]]
-    if len(rates) >= 3:
-        est["practice_rate"] = max(0.0, sum(rates) / len(rates))
+    est["timing_sd_ms"] = sum(f["sd"] for f in own) / len(own)
+    est["timing_bias_ms"] = sum(f["bias"] for f in own) / len(own)
+    est["practice_rate"] = max(0.0, sum(f["rate"] for f in own) / len(own))
 
 
 def own_timing(people: Sequence[PersonData], rate: float) -> dict[str, tuple[dict[str, float], int]]:
