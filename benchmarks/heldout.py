@@ -31,6 +31,11 @@ max_rounds = 5
 stop_on_success = true
 n_estimators = 10
 motion = "pixels"
+# the factorial protocol's choices, so observed and predicted demonstrations count alike
+bump_count = "hit"
+horizon_rule = "free_cells"
+features = "joint"
+aggregate_rounds = false
 [[games]]
 label = "asymmetric"
 map = "asymmetric"

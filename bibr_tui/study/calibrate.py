@@ -442,10 +442,10 @@ def _timing_nll(theta, n, e, c, tick_ms: float, fixed: dict) -> float:
 
 
 def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None = None,
-               censored: Sequence[tuple[int, float]] = ()) -> dict[str, float]:
+               censored: Sequence[tuple[int, float]] = (), start: dict[str, float] | None = None) -> dict[str, float]:
     """Maximum likelihood of the planned-turn timing (module docstring): bias, sd, rate, share aimed.
     ``censored``: turns pressed on the first tick they could be decided (the press was due then or
-    earlier)."""
+    earlier); ``start``: a fit to start the search from (a bootstrap resample's, from the full data's)."""
     import numpy as np
     from scipy.optimize import minimize
 
@@ -457,6 +457,9 @@ def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None
     e = np.array([d[1] for d in both], dtype=float)
     c = np.array([False] * len(data) + [True] * len(censored))
     x0 = [float(np.median(e)), math.log(max(5.0, _iqr_sd(sorted(e.tolist())))), 0.05, 2.0]
+    if start:
+        x0 = [start["bias"], math.log(start["sd"]), start["rate"],
+              math.log(max(1e-9, start["aimed"]) / max(1e-9, 1 - start["aimed"]))]
     res = minimize(_timing_nll, x0, args=(n, e, c, tick_ms, fixed), method="Nelder-Mead",
                    options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
     bias, log_sd, rate, logit_p = res.x
@@ -501,13 +504,18 @@ def fit_correction(data: list[tuple[int, float]], rate: float) -> dict[str, floa
     return {"floor": float(best.x[0]), "median": math.exp(best.x[1]), "sigma": math.exp(best.x[2])}
 
 
-def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = None) -> dict[str, float]:
+def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = None,
+            starts: dict[str, dict] | None = None) -> dict[str, float]:
     """The population means of one sample of participants (and into ``spreads`` the temperature's
-    spread, estimated with its mean)."""
+    spread, estimated with its mean). ``starts``: the one-handed timing fit is kept there on the first
+    call and later calls (bootstrap resamples) start their search from it."""
     tick = people[0].tick_ms if people else 20.0
     one = [t for p in people for t in p.turns]
     out: dict[str, float] = {}
-    fit = fit_timing(one, tick, censored=[t for p in people for t in p.censored])
+    fit = fit_timing(one, tick, censored=[t for p in people for t in p.censored],
+                     start=None if starts is None else starts.get("timing"))
+    if fit and starts is not None:
+        starts.setdefault("timing", fit)
     if fit:
         out |= {"timing_bias_ms": fit["bias"], "timing_sd_ms": fit["sd"], "practice_rate": max(0.0, fit["rate"])}
         two = [t for p in people for t in p.joint_turns]
@@ -709,12 +717,14 @@ def _solve_attention(coef, obs: list[float], scale: list[float]) -> tuple[float,
         pred = np.array(_features(x[0], x[1])) @ coef
         return float((((pred - o) / sc) ** 2).sum())
 
-    best = None
-    for d0, s0 in ATTENTION_DESIGN:
-        res = minimize(loss, [d0, s0], method="L-BFGS-B", bounds=list(zip(lo, hi)))
-        if best is None or res.fun < best.fun:
-            best = res
-    return float(best.x[0]), float(best.x[1])
+    # the loss (quartic: it may have more than one minimum) on a 51 x 41 grid of the range, then a local
+    # search from the grid's best point
+    d, w = np.meshgrid(np.linspace(lo[0], hi[0], 51), np.linspace(lo[1], hi[1], 41))
+    d, w = d.ravel() / 1000, w.ravel() / 1000
+    feats = np.stack([np.ones_like(d), d, w, d * w, d * d, w * w], axis=1)
+    k = int(np.argmin((((feats @ coef - o) / sc) ** 2).sum(axis=1)))
+    res = minimize(loss, [d[k] * 1000, w[k] * 1000], method="L-BFGS-B", bounds=list(zip(lo, hi)))
+    return float(res.x[0]), float(res.x[1])
 
 
 def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples: list[list[PersonData]],
@@ -798,7 +808,8 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
                      skipped: Sequence[tuple[str, str]] = ()) -> Calibration:
     """Estimates from the participants' data, with bootstrap intervals over participants."""
     fitted: dict[str, float] = {}
-    pooled = _pooled(people, fitted)
+    starts: dict[str, dict] = {}
+    pooled = _pooled(people, fitted, starts)
     own_fits = own_timing(people, pooled.get("practice_rate", 0.0))  # fitted once; resampled below
     spreads = _spreads(people, own_fits) | fitted
     _own_means(pooled, people, own_fits, spreads)
@@ -809,7 +820,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
         sample = [people[rng.randrange(len(people))] for _ in people]
         samples.append(sample)
         fitted = {}
-        est = _pooled(sample, fitted)
+        est = _pooled(sample, fitted, starts)
         sp = _spreads(sample, own_fits) | fitted
         _own_means(est, sample, own_fits, sp)
         for name, v in est.items():
