@@ -20,8 +20,10 @@ def add_parser(sub) -> None:
     p.add_argument("--out", metavar="FILE", help="write the estimates as a params file (TOML)")
     p.add_argument("--force", action="store_true", help="replace an existing --out file")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the bootstrap (default 0)")
-    p.add_argument("--bootstrap", type=positive(int), default=200, metavar="B",
-                   help="bootstrap resamples of the participants for the intervals (default 200)")
+    from bibr_tui.study.calibrate import BOOTSTRAP  # light: no scikit-learn, numpy or Textual
+
+    p.add_argument("--bootstrap", type=positive(int), default=BOOTSTRAP, metavar="B",
+                   help=f"bootstrap resamples of the participants for the intervals (default {BOOTSTRAP})")
     p.set_defaults(func=run)
 
 

@@ -64,8 +64,9 @@ from bibr_tui.world.blocks import KEYMAP
 
 #: a turn key is measured against the window within this many ms of it (half a cell at 2 px per 20 ms)
 WINDOW_MS = 150.0
-#: bootstrap resamples of the participants (the intervals)
-BOOTSTRAP = 200
+#: bootstrap resamples of the participants (the intervals): 100, as the recovery runs that checked the
+#: intervals' coverage used (docs/simulation.md); 200 took calibrate on 30 sessions over its 2 minutes
+BOOTSTRAP = 100
 #: a participant estimate of its own timing needs at least this many planned turns
 MIN_OWN_TURNS = 8
 #: ... and of its own practice rate too, this many (else the rate is the pooled fit's)
