@@ -148,14 +148,20 @@ class LockFailed(BibrError):
 # --- the study (bibr_tui.study) -------------------------------------------------------------------------
 
 
-class ProtocolError(BibrError):
-    """A protocol file that is not valid: ``PATH:LINE: message``."""
+class FileLineError(BibrError):
+    """A file that is not valid, named where: ``PATH:LINE: message`` (``path``, ``line``, ``detail``)."""
 
     exit_code = 2
 
     def __init__(self, path: str, line: int, message: str):
         self.path, self.line, self.detail = path, line, message
         super().__init__(f"{path}:{line}: {message}")
+
+
+class ProtocolError(FileLineError):
+    """A protocol file that is not valid: ``PATH:LINE: message``."""
+
+    exit_code = 2
 
 
 class ProtocolNotFound(BibrError):
@@ -236,14 +242,10 @@ class ParticipantError(BibrError):
     exit_code = 2
 
 
-class ParamsFileError(ParticipantError):
+class ParamsFileError(ParticipantError, FileLineError):
     """A params file that is not valid: ``PATH:LINE: message``."""
 
     exit_code = 2
-
-    def __init__(self, path: str, line: int, message: str):
-        self.path, self.line, self.detail = path, line, message
-        super().__init__(f"{path}:{line}: {message}")
 
 
 class SaveFailed(BibrError):
