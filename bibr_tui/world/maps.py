@@ -14,7 +14,9 @@ documented in ``maps/README.md``::
     #########
 
 Agent 0 is the left agent (keys WASD, drawn blue), agent 1 the right agent
-(arrow keys, drawn yellow), as in the paper's Fig. 2.
+(arrow keys, drawn yellow), as in the paper's Fig. 2. A map may add a third and a
+fourth block (``C``/``c``, ``D``/``d``: agents 2 and 3; issue 26, docs/multilateral.md):
+every map has 2 to 4 blocks, lettered from ``A`` without gaps.
 
 This module imports nothing heavy: ``bibr-tui maps`` must stay fast.
 """
@@ -34,9 +36,14 @@ Cell = tuple[int, int]
 
 WALL = "#"
 FLOOR = "."
-START_CHARS = {"A": 0, "B": 1}
-GOAL_CHARS = {"a": 0, "b": 1}
+#: the most blocks a map holds, and the fewest
+MAX_BLOCKS = 4
+MIN_BLOCKS = 2
+START_CHARS = {"A": 0, "B": 1, "C": 2, "D": 3}
+GOAL_CHARS = {"a": 0, "b": 1, "c": 2, "d": 3}
 GRID_CHARS = {WALL, FLOOR, *START_CHARS, *GOAL_CHARS}
+#: the letters a fifth block and beyond would take: named as such, not as unknown characters
+BEYOND_CHARS = frozenset("EFGHIJKLMNOPQRSTUVWXYZefghijklmnopqrstuvwxyz")
 
 HEADER_KEYS = ("name", "description")
 NAME_RE = re.compile(r"[a-z0-9][a-z0-9_-]{0,39}")  # fullmatch: "$" lets a trailing newline through
@@ -46,7 +53,7 @@ MAX_ROWS = 32
 MAX_COLS = 64
 MAX_FILE_BYTES = 64 * 1024
 
-AGENT_NAMES = ("agent 0 (left)", "agent 1 (right)")
+AGENT_NAMES = ("agent 0 (left)", "agent 1 (right)", "agent 2 (C)", "agent 3 (D)")
 
 
 @dataclass(frozen=True)
@@ -69,11 +76,16 @@ class GridMap:
     name: str
     description: str
     rows: tuple[str, ...]
-    starts: tuple[Cell, Cell]
-    goals: tuple[Cell, Cell]
+    #: one per block, in block order (2-4 blocks)
+    starts: tuple[Cell, ...]
+    goals: tuple[Cell, ...]
     sha256: str
     source: str
     free: frozenset[Cell] = field(repr=False)
+
+    @property
+    def n_blocks(self) -> int:
+        return len(self.starts)
 
     @property
     def height(self) -> int:
@@ -146,18 +158,19 @@ class _Problems(list):
 def parse_map(data: bytes | str, path: str = "<map>") -> GridMap:
     """Parse and validate a map; raise :class:`MapError` with every problem found.
 
-    The steps: the file's lines, the header, the grid's cells, one start and one goal per agent, and
-    every goal reachable (also with the other agent parked); each step reports every problem it
-    finds, and the file stops at the first step that found any it cannot get past."""
+    The steps: the file's lines, the header, the grid's cells, one start and one goal per agent (2-4
+    agents, lettered from A), and every goal reachable (also with the other agents parked); each step
+    reports every problem it finds, and the file stops at the first step that found any it cannot get
+    past."""
     problems = _Problems(path)
     lines = _lines(data, path)
     header, first = _header(lines, problems)
     grid_lines = lines[first:]
     starts, goals, free = _scan_grid(grid_lines, first, problems)
-    _check_starts_and_goals(starts, goals, first, problems)
+    n = _check_starts_and_goals(starts, goals, first, problems)
     problems.check()
-    start = (starts[0][0], starts[1][0])
-    goal = (goals[0][0], goals[1][0])
+    start = tuple(starts[i][0] for i in range(n))
+    goal = tuple(goals[i][0] for i in range(n))
     frozen = frozenset(free)
     _check_reachable(frozen, start, goal, first, problems)
     problems.check()
@@ -229,8 +242,8 @@ def _scan_grid(grid_lines: list[str], first: int, problems: _Problems
                ) -> tuple[dict[int, list[Cell]], dict[int, list[Cell]], set[Cell]]:
     """Every start, goal and free cell of the grid (``first``: its first line's index in the file)."""
     width = len(grid_lines[0])
-    starts: dict[int, list[Cell]] = {0: [], 1: []}
-    goals: dict[int, list[Cell]] = {0: [], 1: []}
+    starts: dict[int, list[Cell]] = {i: [] for i in range(MAX_BLOCKS)}
+    goals: dict[int, list[Cell]] = {i: [] for i in range(MAX_BLOCKS)}
     free: set[Cell] = set()
     for r, row in enumerate(grid_lines):
         ln = first + r + 1
@@ -240,9 +253,12 @@ def _scan_grid(grid_lines: list[str], first: int, problems: _Problems
         if len(row) != width:
             problems.add(ln, min(len(row), width) + 1, f"ragged row: {len(row)} cells, the first row has {width}")
         for c, ch in enumerate(row):
+            if ch in BEYOND_CHARS:
+                problems.add(ln, c + 1, f"block letter {ch!r}: a map has at most {MAX_BLOCKS} blocks (A-D, a-d)")
+                continue
             if ch not in GRID_CHARS:
                 shown = repr(ch) if ch.isprintable() and ch != " " else f"U+{ord(ch):04X}"
-                problems.add(ln, c + 1, f"unknown character {shown} (use # . A B a b)")
+                problems.add(ln, c + 1, f"unknown character {shown} (use # . A B a b, and C c D d)")
                 continue
             if ch != WALL:
                 free.add((r, c))
@@ -263,37 +279,61 @@ def _at(first: int, cell: Cell) -> tuple[int, int]:
 
 
 def _check_starts_and_goals(starts: dict[int, list[Cell]], goals: dict[int, list[Cell]], first: int,
-                            problems: _Problems) -> None:
-    """Exactly one start and one goal per agent."""
-    for agent in (0, 1):
-        start_ch = "AB"[agent]
-        goal_ch = "ab"[agent]
+                            problems: _Problems) -> int:
+    """Exactly one start and one goal per agent: agents 0 and 1 always, 2 and 3 when their letters
+    appear, lettered from A without gaps. The number of agents."""
+    present = [k for k in range(MAX_BLOCKS) if starts[k] or goals[k]]
+    n = max(MIN_BLOCKS, present[-1] + 1 if present else 0)
+    for agent in range(n):
+        start_ch = "ABCD"[agent]
+        goal_ch = "abcd"[agent]
+        if agent >= MIN_BLOCKS and agent not in present:  # a gap: D without C
+            later = next(k for k in present if k > agent)
+            line, col = _at(first, (starts[later] or goals[later])[0])
+            problems.add(line, col, f"{AGENT_NAMES[later]} without {AGENT_NAMES[agent]}: blocks are lettered "
+                                    "from A without gaps")
+            continue
         for kind, ch, cells in (("start", start_ch, starts[agent]), ("goal", goal_ch, goals[agent])):
             if not cells:
-                problems.add(first + 1, 1, f"missing {kind} '{ch}' of {AGENT_NAMES[agent]}")
+                where = (first + 1, 1)
+                if agent >= MIN_BLOCKS:  # at the letter of this block's other half
+                    where = _at(first, (starts[agent] or goals[agent])[0])
+                problems.add(*where, f"missing {kind} '{ch}' of {AGENT_NAMES[agent]}")
             for extra in cells[1:]:
                 line, col = _at(first, cells[0])
                 problems.add(*_at(first, extra), f"duplicate {kind} '{ch}' of {AGENT_NAMES[agent]} (first at "
                                                  f"{line}:{col})")
+    return n
 
 
-def _check_reachable(free: frozenset[Cell], start: tuple[Cell, Cell], goal: tuple[Cell, Cell], first: int,
+def _check_reachable(free: frozenset[Cell], start: tuple[Cell, ...], goal: tuple[Cell, ...], first: int,
                      problems: _Problems) -> None:
-    """Each goal reachable from its start, also while the other agent stands on its start or its goal."""
-    for agent in (0, 1):
-        other = 1 - agent
+    """Each goal reachable from its start, also while another agent stands on its start or its goal
+    (each other agent alone), and, with 3 or 4 agents, while all the others stand on their starts or
+    all on their goals."""
+    n = len(start)
+    for agent in range(n):
         name = AGENT_NAMES[agent]
+        letter = "abcd"[agent]
         if goal[agent] not in _bfs(free, start[agent]):
-            problems.add(*_at(first, goal[agent]), f"goal '{'ab'[agent]}' of {name} is unreachable from its start")
+            problems.add(*_at(first, goal[agent]), f"goal '{letter}' of {name} is unreachable from its start")
             continue
         # BIBR's round 1 holds the other agent at its start (paper Alg. 1, θ0), and
         # a done agent stays on its goal: the task must stay solvable with either parked.
-        for parked, what in ((start[other], "start"), (goal[other], "goal")):
-            if parked == start[agent]:
-                continue
-            if goal[agent] not in _bfs(free - {parked}, start[agent]):
-                problems.add(*_at(first, goal[agent]), f"goal '{'ab'[agent]}' of {name} is unreachable while "
-                                                       f"{AGENT_NAMES[other]} stands on its {what}")
+        others = [k for k in range(n) if k != agent]
+        for other in others:
+            for parked, what in ((start[other], "start"), (goal[other], "goal")):
+                if parked == start[agent]:
+                    continue
+                if goal[agent] not in _bfs(free - {parked}, start[agent]):
+                    problems.add(*_at(first, goal[agent]), f"goal '{letter}' of {name} is unreachable while "
+                                                           f"{AGENT_NAMES[other]} stands on its {what}")
+        if n > MIN_BLOCKS:
+            for places, what in ((start, "starts"), (goal, "goals")):
+                parked_all = frozenset(places[k] for k in others) - {start[agent]}
+                if goal[agent] not in _bfs(free - parked_all, start[agent]):
+                    problems.add(*_at(first, goal[agent]), f"goal '{letter}' of {name} is unreachable while "
+                                                           f"all the other agents stand on their {what}")
 
 
 def layout_sha256(rows: list[str] | tuple[str, ...]) -> str:

@@ -24,7 +24,7 @@ EXPECTED = {
     "no_header.txt": ["1:1: missing header: the file must start with 'name: NAME', then a blank line, then the grid"],
     "not_utf8.txt": ["5:5: not UTF-8 (byte 0xff)"],
     "ragged.txt": ["5:5: ragged row: 4 cells, the first row has 5"],
-    "tab.txt": ["4:6: ragged row: 6 cells, the first row has 5", "4:3: unknown character U+0009 (use # . A B a b)"],
+    "tab.txt": ["4:6: ragged row: 6 cells, the first row has 5", "4:3: unknown character U+0009 (use # . A B a b, and C c D d)"],
     "too_small.txt": [
         "3:1: grid is 2 rows x 2 columns; allowed 3-32 rows and 3-64 columns",
         "3:1: missing goal 'a' of agent 0 (left)",
@@ -32,8 +32,19 @@ EXPECTED = {
         "3:1: missing goal 'b' of agent 1 (right)",
     ],
     "too_wide.txt": ["3:1: grid is 4 rows x 70 columns; allowed 3-32 rows and 3-64 columns"],
-    "unknown_char.txt": ["5:3: unknown character '+' (use # . A B a b)"],
+    "unknown_char.txt": ["5:3: unknown character '+' (use # . A B a b, and C c D d)"],
     "unknown_header.txt": ["2:1: unknown header key 'colour' (known: name, description)"],
+    # three and four blocks (issue 26): C c D d, lettered from A without gaps, at most four
+    "c_start_without_goal.txt": ["6:2: missing goal 'c' of agent 2 (C)"],
+    "c_goal_without_start.txt": ["6:4: missing start 'C' of agent 2 (C)"],
+    "block_gap.txt": ["4:6: agent 3 (D) without agent 2 (C): blocks are lettered from A without gaps"],
+    "five_blocks.txt": ["4:6: block letter 'E': a map has at most 4 blocks (A-D, a-d)",
+                        "5:6: block letter 'e': a map has at most 4 blocks (A-D, a-d)"],
+    "duplicate_c.txt": ["6:5: duplicate start 'C' of agent 2 (C) (first at 6:2)"],
+    "blocked_by_all_others.txt": [
+        "4:7: goal 'a' of agent 0 (left) is unreachable while all the other agents stand on their starts",
+        "7:2: goal 'b' of agent 1 (right) is unreachable while all the other agents stand on their starts",
+    ],
 }
 
 
@@ -224,7 +235,7 @@ def test_a_space_in_the_grid_is_an_unknown_character_shown_as_its_code_point():
     """maps/README.md: "tabs and spaces are unknown characters". A space prints as nothing, so the message
     names it U+0020; it is row 1, column 2 of the grid: line 4, column 3."""
     text = "name: x\n\n#####\n#A a#\n#B.b#\n#####\n"
-    assert _problems(text) == ["<map>:4:3: unknown character U+0020 (use # . A B a b)"]
+    assert _problems(text) == ["<map>:4:3: unknown character U+0020 (use # . A B a b, and C c D d)"]
 
 
 def _room(height, width):
