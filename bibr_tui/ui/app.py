@@ -521,7 +521,11 @@ class BibrApp(App[None]):
 
     def _handle_exception(self, error: Exception) -> None:
         """Any unhandled exception: keep the data, write a crash report, then let Textual exit
-        (it restores the terminal); the CLI tells the person where both are."""
+        (it restores the terminal); the CLI tells the person where both are. A write to a terminal or
+        web server that has gone is no crash: it is the hang-up (:meth:`_hung_up`)."""
+        if terminal_gone(error):
+            self._hung_up()
+            return
         self.stopped_by = "crash"
         try:
             self._keep_everything("crash")
@@ -537,6 +541,23 @@ class BibrApp(App[None]):
         if self.crash_report is not None:
             self._exit_renderables.clear()  # the traceback is in the report, not on a participant's screen
 
+    def _hung_up(self) -> None:
+        """The terminal (or, served, the web server's pipe) went away under a write. That is what SIGHUP
+        says, and the kernel sends it too (the controlling terminal's hang-up, or ``PR_SET_PDEATHSIG``
+        when the server dies), but which of the two the app notices first is a race: either way the
+        session is kept as for SIGHUP (unless a stop is already recorded) and the app leaves with
+        SIGHUP's code, without a crash report (there is no bug to report) and without more writes."""
+        code = 128 + signal.SIGHUP
+        if self.stopped_by is None and not self.quit_requested:
+            self.stopped_by = "SIGHUP"
+            try:
+                self._keep_everything("SIGHUP")
+            except Exception:  # noqa: BLE001 - leaving matters more now; the last save stands
+                pass
+        self._return_code = code
+        self._exit_watchdog(code, EXIT_WATCHDOG_S["SIGHUP"])
+        self.exit(return_code=code)
+
     # --- tests ------------------------------------------------------------------------------------
     def game_screens(self) -> list:
         """The game screens on the stack (the module is imported when first needed: the first
@@ -551,6 +572,16 @@ class BibrApp(App[None]):
         if not screens:
             raise RuntimeError("no game screen")
         screens[-1].ticker.advance(n)
+
+
+def terminal_gone(error: BaseException) -> bool:
+    """Whether ``error`` says the other end of the app's output has gone: a broken pipe or a reset
+    connection (the web server's pipes), or EIO from a pseudo-terminal whose window closed."""
+    import errno
+
+    if isinstance(error, (BrokenPipeError, ConnectionResetError)):
+        return True
+    return isinstance(error, OSError) and error.errno == errno.EIO
 
 
 def write_crash_report(data_dir: Path, error: BaseException, session_id: str | None) -> Path:

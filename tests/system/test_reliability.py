@@ -67,6 +67,37 @@ async def test_an_unexpected_exception_keeps_the_data_and_writes_a_crash_report(
     assert not (data_dir / "sessions" / f".{rec['session_id']}.owner").exists(), "the lock is released"
 
 
+
+@pytest.mark.parametrize("error", [BrokenPipeError(32, "Broken pipe"), OSError(5, "Input/output error")],
+                         ids=["web-pipe", "pty-EIO"])
+async def test_a_write_to_a_terminal_that_has_gone_is_the_hang_up_not_a_crash(data_dir, monkeypatch, error):
+    """The server dies (or the window closes) during a demonstration: the app may notice the broken output
+    before the kernel's SIGHUP arrives. Kept as for SIGHUP, exit code 129, no crash report."""
+    def gone(self, k, t_ms, late):
+        if k == 3:
+            raise error
+        return original(self, k, t_ms, late)
+
+    original = GameScreen._on_tick
+    monkeypatch.setattr(GameScreen, "_on_tick", gone)
+    app = make_app(protocol=play("symmetric", "bibr"), data_dir=data_dir, skip_welcome=True, condition="bibr",
+                   participant="hangup")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        await pilot.press("enter", "enter")
+        await pilot.pause()
+        await pilot.press("d")
+        app.advance(3)
+        await pilot.pause()
+    assert app.return_code == 129 and app.crash_report is None
+    assert not (data_dir / "logs").exists() or not list((data_dir / "logs").glob("crash-*.txt"))
+    rec = json.loads(session_files(data_dir)[0].read_text())
+    (demo,) = rec["games"][0]["rounds"][0]["demonstrations"]
+    assert demo["status"] == "abandoned" and len(demo["ticks"]) == 2, "the partial demonstration is kept"
+    assert rec["stopped_by"] == "SIGHUP" and [s["by"] for s in rec["stops"]] == ["SIGHUP"]
+    assert not (data_dir / "sessions" / f".{rec['session_id']}.owner").exists(), "the lock is released"
+
+
 # 3. corrupt or foreign files ----------------------------------------------------------------------------
 
 @pytest.fixture
