@@ -61,7 +61,8 @@ def _paper_csv_row(r: PaperRow) -> dict[str, Any]:
             row[f"paper_{side}_pm"] = pv.get("pm")
             row[f"paper_{side}_n"] = pv.get("n")
             row[f"ours_{side}_pm"] = ov.get("pm")
-        conflicts += [f"{side} {c['value']} ({c['where']})" for c in pv.get("conflicts", [])]
+        conflicts += [f"{side} {c['value']} ({'implied by ' + c['implied'] + '; ' if c.get('implied') else ''}"
+                      f"{c['where']})" for c in pv.get("conflicts", [])]
     row["paper_conflicts"] = "; ".join(conflicts)
     return {k: "" if v is None else v for k, v in row.items()}
 
@@ -187,7 +188,8 @@ def print_paper(rows: Sequence[PaperRow], console) -> None:
         t.add_row(*(Text(x) for x in (where, q, *_paper_cells(r), r.agrees, p)))
         for side in ("bibr", "joint", "total"):
             for c in (r.paper.get(side) or {}).get("conflicts", []):
-                footnotes.append(f"‡ {r.id} ({side}): the paper also prints {c['value']} — {c['where']}")
+                said = f"implies {c['value']} ({c['implied']})" if c.get("implied") else f"prints {c['value']}"
+                footnotes.append(f"‡ {r.id} ({side}): the paper also {said} — {c['where']}")
     console.print(t)
     if bump_note:
         console.print(Text(f"† {bump_note}."))

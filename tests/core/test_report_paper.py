@@ -266,6 +266,21 @@ def test_paper_figures_ship_in_the_package_with_their_source():
             assert abs(round(v / 100 * 22) / 22 * 100 - v) > 0.1 or abs(round(v / 100 * 21) / 21 * 100 - v) > 0.1
 
 
+def test_paper_figures_name_the_papers_authors_and_what_it_only_implies(pixel_dir, capsys):
+    """The header names Chen, Krishnan, Laskey, Fox and Goldberg; the symmetric BIBR 81.48 % is no number
+    the paper prints (§V-C-1 gives 77.78 %; 81.48 % follows from the captions' "22 subjects": 22 of 27),
+    so its footnote says "implies", and the asymmetric caption's 77.5 %, which is printed, says "prints"."""
+    figs = report.paper_figures()
+    for name in ("Chen", "Krishnan", "Laskey", "Fox", "Goldberg"):
+        assert name in figs["paper"]
+    assert "Jayasooriya" not in figs["paper"]
+    assert main(["report", "--data-dir", str(pixel_dir), "--paper"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "‡ fig3.final.symmetric (bibr): the paper also implies 81.48 (22 of 27) — Fig. 3 caption" in out
+    assert "‡ fig3.final.asymmetric (bibr): the paper also prints 77.5 — Fig. 3 caption" in out
+    assert "also prints 81.48" not in out
+
+
 def test_report_paper_table_beside_the_data(pixel_dir, capsys):
     assert main(["report", "--data-dir", str(pixel_dir), "--paper"]) == 0
     out = capsys.readouterr().out

@@ -388,7 +388,7 @@ def test_text_of_play_sessions_unfinished_games_and_a_map_without_geometry(here,
 ODD_PAPER_ROWS = """\
 positions.per_block.symmetric,§V-A,positions a block can take,symmetric,positions,,,,,,,,,,,,,,72000,52,,,,–,,
 fig3.first_full_round.symmetric,Fig. 3a,success after the first full round,symmetric,%,,,,27,0.0,0.0,1,,,24,,,0,,,,,,–,,
-fig3.final.symmetric,§V-C-1,success by the last (5th) round,symmetric,%,,77.78,,27,0.0,0.0,1,91.67,,24,,,0,,,,bibr<joint,,no data,,bibr 81.48 (Fig. 3 caption and §V-C-2 (22 BIBR subjects complete the symmetric game: 22 of 27))
+fig3.final.symmetric,§V-C-1,success by the last (5th) round,symmetric,%,,77.78,,27,0.0,0.0,1,91.67,,24,,,0,,,,bibr<joint,,no data,,bibr 81.48 (implied by 22 of 27; Fig. 3 caption and §V-C-2 (22 BIBR subjects complete the symmetric game: 22 of 27))
 fig4.steps.symmetric,"§V-C-2, Fig. 4",steps of the final successful rollout,symmetric,steps,1.96 SEM,,,22,,,0,,,22,,,0,,,,,,no data,,
 fig5.turns.symmetric,"§V-C-2, Fig. 5",turns of the final successful rollout,symmetric,turns,1.96 SEM,,,22,,,0,,,22,,,0,,,,,,no data,,
 fig6.difficulty.symmetric,"§V-C-3, Fig. 6","difficulty rating (1-5, 5 hardest)",symmetric,rating,95 % CI,,,27,3.0,,1,,,24,,,0,,,,,,no data,,
