@@ -25,6 +25,7 @@ from bibr_tui.cli import (
     sessions,
     simulate,
     study,
+    sweep,
 )
 from bibr_tui.cli.common import PROG, Parser
 from bibr_tui.errors import BibrError
@@ -33,7 +34,8 @@ from bibr_tui.safe_io import terminal_safe
 __all__ = ["PROG", "build_parser", "main"]
 
 #: the sub-commands, in the order ``bibr-tui --help`` lists them
-COMMANDS = (maps, study, play, protocols, simulate, calibrate, report, export, clean, serve, replay, sessions)
+COMMANDS = (maps, study, play, protocols, simulate, calibrate, report, export, clean, serve, replay, sessions,
+            sweep)
 
 
 def build_parser() -> Parser:
