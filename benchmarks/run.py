@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """bibr-tui's benchmark suite: every figure beside a baseline measured in the same run.
 
-    python benchmarks/run.py [--quick] [--json PATH]
+    python benchmarks/run.py [--quick] [--json PATH] [--only NAME ...]
 
 Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs/benchmarks.md):
 
@@ -36,7 +36,9 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
                         process from /proc while blocks move; baseline: one session served alone. ``--quick``:
                         2 browsers, one demonstration each.
 
-Benchmarks never gate CI: CI runs ``--quick`` as a smoke check that each one executes.
+Benchmarks never gate CI on their numbers: CI runs ``--quick`` as a smoke check that each one executes. Each
+benchmark runs in its own guard: one that fails prints its error, its rows print ``null`` (JSON ``null``),
+the others still run, and the exit status is the number that failed.
 """
 
 from __future__ import annotations
@@ -604,30 +606,105 @@ TARGETS = {
 }
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="run each figure briefly (a smoke check, < 2 min)")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
-    args = ap.parse_args()
+#: each benchmark and the figures (rows) it measures: ``--only`` takes either name
+BENCHES = {
+    "light": (bench_light, ("light_commands_ms",)),
+    "learning": (bench_learning, ("round_learn_ms", "rollout_speedup_vs_naive", "cells_round_learn_ms",
+                                  "cells_rollout_speedup_vs_naive")),
+    "save": (bench_save, ("save_ms_end_of_pilot",)),
+    "startup": (bench_startup, ("startup_ratio_vs_textual",)),
+    "autoplay": (bench_autoplay, ("tick_jitter_p99_ms", "dropped_ticks", "bytes_per_s_moving", "cpu_percent_moving",
+                                  "peak_rss_mb", "cells_tick_jitter_p99_ms", "cells_dropped_ticks",
+                                  "cells_bytes_per_s_moving", "cells_cpu_percent_moving")),
+    "simulate": (bench_simulate, ("simulate_51_s", "simulate_v2_51_s")),
+    "report": (bench_report, ("report_1000_s", "report_1000_rss_mb", "report_1000_csv_s", "report_1000_csv_rss_mb",
+                              "report_ms_per_session")),
+    "serve": (bench_serve, ("serve_8_tick_jitter_p99_ms", "serve_8_dropped_ticks",
+                            "serve_8_cpu_percent_per_session")),
+}
+
+
+def selected(only: list[str] | None) -> tuple[list[str], list[str]]:
+    """The benchmarks to run and the rows to show for ``--only`` names (benchmarks or rows); every name
+    must be one of them (ValueError naming the unknown ones and the choices)."""
+    if not only:
+        return list(BENCHES), list(TARGETS)
+    unknown = [n for n in only if n not in BENCHES and n not in TARGETS]
+    if unknown:
+        raise ValueError(f"unknown --only {', '.join(unknown)}; benchmarks: {', '.join(BENCHES)}; "
+                         f"rows: {', '.join(TARGETS)}")
+    benches = [b for b, (_f, rows) in BENCHES.items() if b in only or any(r in only for r in rows)]
+    rows = [r for r in TARGETS if r in only or any(r in BENCHES[b][1] and b in only for b in benches)]
+    return benches, rows
+
+
+def run_guarded(names: list[str], quick: bool) -> tuple[dict, dict[str, str]]:
+    """Each benchmark in its own guard: one that raises (or whose command fails) is named with its error,
+    its rows stay empty, and the others still run."""
     results: dict = {}
-    for bench in (bench_light, bench_learning, bench_save, bench_startup, bench_autoplay, bench_simulate,
-                  bench_report, bench_serve):
+    failed: dict[str, str] = {}
+    for name in names:
+        bench = BENCHES[name][0]
         t = time.perf_counter()
-        results.update(bench(args.quick))
+        try:
+            results.update(bench(quick))
+        except Exception as exc:  # noqa: BLE001 - a benchmark's failure is reported, never fatal to the run
+            failed[name] = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
+            print(f"  {bench.__name__}: FAILED after {time.perf_counter() - t:.1f} s: {failed[name]}",
+                  file=sys.stderr)
+            continue
         print(f"  {bench.__name__}: {time.perf_counter() - t:.1f} s", file=sys.stderr)
+    return results, failed
+
+
+def table(results: dict, row_names: list[str]) -> list[tuple]:
+    """(row, value, baseline, ratio, target, pass) per row; a row its benchmark did not give is all None."""
     rows = []
-    for key, (op, target) in TARGETS.items():
+    for key in row_names:
+        op, target = TARGETS[key]
+        if key not in results:
+            rows.append((key, None, None, None, f"{op} {target:g}", None))
+            continue
         value, baseline = results[key]
         ok = value <= target if op == "<=" else value >= target
         ratio = (value / baseline) if baseline else None
         rows.append((key, value, baseline, ratio, f"{op} {target:g}", ok))
+    return rows
+
+
+def print_table(rows: list[tuple]) -> None:
     head = ("figure", "value", "baseline", "ratio", "target", "pass")
-    print(f"{head[0]:28s} {head[1]:>10s} {head[2]:>10s} {head[3]:>7s} {head[4]:>9s}  {head[5]}")
+    print(f"{head[0]:31s} {head[1]:>10s} {head[2]:>10s} {head[3]:>7s} {head[4]:>9s}  {head[5]}")
     for key, value, baseline, ratio, target, ok in rows:
+        if value is None:
+            print(f"{key:31s} {'null':>10s} {'null':>10s} {'–':>7s} {target:>9s}  failed")
+            continue
         r = f"{ratio:7.2f}" if ratio is not None else "      –"
-        print(f"{key:28s} {value:10.2f} {baseline:10.2f} {r} {target:>9s}  {'yes' if ok else 'NO'}")
+        print(f"{key:31s} {value:10.2f} {baseline:10.2f} {r} {target:>9s}  {'yes' if ok else 'NO'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                 epilog="Exit status: the number of benchmarks that failed (0: all ran).")
+    ap.add_argument("--quick", action="store_true", help="run each figure briefly (a smoke check, < 2 min)")
+    ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
+    ap.add_argument("--only", action="append", metavar="NAME",
+                    help="run only this benchmark (" + ", ".join(BENCHES) + ") or the one that gives this row; "
+                         "repeatable")
+    args = ap.parse_args(argv)
+    try:
+        names, row_names = selected(args.only)
+    except ValueError as exc:
+        ap.error(str(exc))
+    t0 = time.perf_counter()
+    results, failed = run_guarded(names, args.quick)
+    rows = table(results, row_names)
+    print_table(rows)
     extra = {k: v for k, v in results.items() if k.startswith("_")}
     print("details:", json.dumps(extra))
+    for name, error in failed.items():
+        print(f"FAILED {name}: {error}")
+    print(f"wall time: {time.perf_counter() - t0:.0f} s; benchmarks failed: {len(failed)} of {len(names)}")
     if args.json:
         out = {
             "quick": args.quick,
@@ -635,10 +712,11 @@ def main() -> int:
             "figures": {key: {"value": v, "baseline": b, "target": t, "pass": ok}
                         for key, v, b, _r, t, ok in rows},
             **{key: v for key, v, *_ in rows},
+            "failed": failed,
             "details": extra,
         }
         Path(args.json).write_text(json.dumps(out, indent=2))
-    return 0
+    return min(len(failed), 100)
 
 
 if __name__ == "__main__":
