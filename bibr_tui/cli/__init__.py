@@ -56,6 +56,9 @@ def build_parser() -> Parser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(argv if argv is not None else sys.argv[1:])
+    if argv and not argv[0].startswith("-") and argv[0] not in parser.commands:
+        # a mistyped command is refused whatever follows it (`bibr-tui reprot --help` is not the study's help)
+        return unknown_command(argv[0], parser.commands)
     if not argv or (argv[0] not in parser.commands and argv[0] not in ("-h", "--help", "--version")):
         # `bibr-tui [study flags]` runs a study session with the default protocol.
         argv = ["study", *argv]
@@ -73,3 +76,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         # /dev/null so that the interpreter's final flush does not fail again (Python's signal docs)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141  # 128 + SIGPIPE, as a shell reports a pipe's writer ended by it
+
+
+def unknown_command(name: str, commands: Sequence[str]) -> int:
+    """``bibr-tui NAME …`` where NAME is no command: one line with the commands (and the nearest), exit 2."""
+    import difflib
+
+    near = difflib.get_close_matches(name, commands, n=1)
+    hint = f" (did you mean {near[0]}?)" if near else ""
+    print(f"{PROG}: error: unknown command {terminal_safe(name)!r}{hint}; the commands are: {', '.join(commands)} "
+          f"(see {PROG} --help)", file=sys.stderr)
+    return 2

@@ -133,6 +133,16 @@ def check_worlds(protocol, motion: str | None) -> None:
             raise UserError(f"game {spec.label!r}: {exc}") from None
 
 
+def require_data_dir(data_dir):
+    """A data dir that must be there to be read (report, replay, sessions, clean): a UserError (exit 2)
+    naming it if it is not a folder."""
+    from pathlib import Path
+
+    if not Path(data_dir).is_dir():
+        raise UserError(f"no data dir {data_dir}")
+    return data_dir
+
+
 def ensure_data_dir(data_dir):
     """The data dir, made if it is not there (a UserError naming it if it cannot be)."""
     from bibr_tui.records.store import SessionStore

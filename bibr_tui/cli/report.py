@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from bibr_tui.cli.common import MOTION_NAMES, PROG
+from bibr_tui.errors import UserError
 from bibr_tui.safe_io import terminal_safe
 
 
@@ -40,6 +41,8 @@ def run(args: argparse.Namespace) -> int:
     for d in data_dirs:
         if not d.exists():
             print(f"{PROG}: no data dir {d} (nothing read from it)", file=sys.stderr)
+    if not any(d.is_dir() for d in data_dirs):
+        raise UserError("no data dir to read" if len(data_dirs) > 1 else f"no data dir {data_dirs[0]}")  # exit 2
     if args.format == "csv" and not args.paper:
         written = report.write_episode_csv(data_dirs, sys.stdout, include_simulated=args.include_simulated)
         unreadable, sources = written.unreadable, written.sources

@@ -73,7 +73,24 @@ def run_app(config) -> int:
         _leave_after_a_signal(app)
     if app.study is not None:
         say(f"Session saved: {app.study.path}", sys.stdout)
+        if resumable(app.study):
+            say(f"It is not finished. Resume it with: {resume_command(app.study)}", sys.stdout)
     return 0
+
+
+def resumable(study) -> bool:
+    """An unfinished session that ``study --resume`` continues (a ``play`` session is not resumed)."""
+    from bibr_tui.study.participants import is_study
+
+    return not study.session.finished_at and is_study(study.protocol.name)
+
+
+def resume_command(study) -> str:
+    """The command that continues ``study`` where it stopped."""
+    import shlex
+
+    return (f"{PROG} study --resume {shlex.quote(study.session.session_id)} "
+            f"--data-dir {shlex.quote(str(study.store.data_dir))}")
 
 
 def _leave_after_a_signal(app) -> None:
@@ -83,8 +100,7 @@ def _leave_after_a_signal(app) -> None:
     study = app.study
     if study is not None:
         say(f"{PROG}: stopped by {app.stopped_by}; the session is saved in {study.path} (a demonstration in "
-            f"progress is kept as abandoned). Resume it with: {PROG} study --resume "
-            f"{study.session.session_id} --data-dir {study.store.data_dir}", sys.stderr)
+            f"progress is kept as abandoned). Resume it with: {resume_command(study)}", sys.stderr)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

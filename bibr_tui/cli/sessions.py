@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bibr_tui.cli.common import PROG, add_data_dir_flag
-from bibr_tui.errors import UserError
+from bibr_tui.cli.common import PROG, add_data_dir_flag, require_data_dir
 from bibr_tui.safe_io import terminal_safe
 
 
@@ -29,9 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from bibr_tui.records.store import resolve_data_dir
     from bibr_tui.study import session_list
 
-    data_dir = resolve_data_dir(args.data_dir)
-    if not data_dir.is_dir():
-        raise UserError(f"no data dir {data_dir}")
+    data_dir = require_data_dir(resolve_data_dir(args.data_dir))
     rows, skipped = session_list.list_sessions(data_dir)
     if args.format == "json":
         print(session_list.format_json(rows, skipped, data_dir))

@@ -347,7 +347,6 @@ async def test_the_chooser_lists_the_episodes_and_replays_the_one_chosen(session
 # --- the command -----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("args, message", [
-    (["nobody"], "no session 'nobody' in "),
     (["sim-small-11-001", "--game", "1", "--round", "5"],
      "round 5: game 1 (one) of session sim-small-11-001 has rounds 1-2"),
     (["sim-small-11-001", "--game", "4"], "game 4: session sim-small-11-001 has games 1-2 (one, two)"),
@@ -360,6 +359,14 @@ def test_bad_input_is_one_line_and_exit_2(session, capsys, args, message):
     assert main(["replay", *args, "--data-dir", str(data)]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"bibr-tui: error: {message}") and err.count("\n") == 1, err
+
+
+def test_an_id_the_data_dir_has_not_lists_its_sessions(session, capsys):
+    """(tests/system/test_cli.py has the list's lines.)"""
+    data, _ = session
+    assert main(["replay", "nobody", "--data-dir", str(data)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bibr-tui: error: no session 'nobody' in ") and "sim-small-11-001" in err
 
 
 def test_the_command_replays_in_a_terminal_and_leaves_on_q(session, tmp_path):

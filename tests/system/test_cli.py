@@ -73,3 +73,71 @@ def test_a_reader_that_leaves_the_pipe_early_gets_no_traceback():
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=60) == 141, err
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
+
+
+# --- issue 25 item 6: a mistyped command, a missing data dir, replay's list, the resume command on quit ----
+
+@pytest.mark.parametrize("args", [["reprot"], ["reprot", "--help"], ["reprot", "--data-dir", "x", "-h"]])
+def test_an_unknown_command_is_refused_with_the_list_whatever_follows(args, capsys):
+    assert main(args) == 2
+    got = capsys.readouterr()
+    assert got.out == ""  # not the study's help
+    assert got.err.startswith("bibr-tui: error: unknown command 'reprot' (did you mean report?); the commands are: ")
+    assert "maps, study, play" in got.err and "replay, sessions" in got.err
+
+
+def test_flags_without_a_command_still_run_the_study_parser(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--participant", "p", "--help"])
+    assert exc.value.code == 0 and "usage: bibr-tui study" in capsys.readouterr().out
+
+
+def test_report_of_a_missing_data_dir_exits_2(tmp_path, capsys):
+    missing = tmp_path / "nonexistent"
+    assert main(["report", "--data-dir", str(missing)]) == 2
+    assert capsys.readouterr().err.endswith(f"bibr-tui: error: no data dir {missing}\n")
+
+
+@pytest.mark.parametrize("command", [["sessions"], ["replay"], ["replay", "abc"]])
+def test_the_readers_of_a_missing_data_dir_exit_2(command, tmp_path, capsys):
+    missing = tmp_path / "nonexistent"
+    assert main([*command, "--data-dir", str(missing)]) == 2
+    assert capsys.readouterr().err == f"bibr-tui: error: no data dir {missing}\n"
+
+
+@pytest.fixture(scope="module")
+def two_sessions(tmp_path_factory):
+    from builders import simulated_sessions
+
+    root = tmp_path_factory.mktemp("replay")
+    recs = simulated_sessions(root, "cells", seed=3)
+    return root / "cells-bibr", recs[0]["session_id"]
+
+
+@pytest.mark.parametrize("named", [None, "nosuch"])
+def test_replay_without_a_session_or_a_wrong_one_lists_the_sessions(named, two_sessions, capsys):
+    data_dir, sid = two_sessions
+    assert main(["replay", *([named] if named else []), "--data-dir", str(data_dir)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    why = "say which session to replay" if named is None else f"no session 'nosuch' in {data_dir}/sessions"
+    assert err[0].startswith(f"bibr-tui: error: {why}")
+    assert err[1] == f"Sessions in {data_dir}/sessions, the latest save last:"
+    assert any(line.strip() == f"{sid}  (simulated)" for line in err)
+    assert err[-1] == f"Replay one with: bibr-tui replay SESSION_ID --data-dir {data_dir}"
+
+
+def test_the_resume_command_of_an_unfinished_session(tmp_path):
+    from bibr_tui.cli.session import resumable, resume_command
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study.protocol import factorial, play
+    from bibr_tui.study.run import StudyRun
+
+    data_dir = tmp_path / "my data"
+    run = StudyRun.new(factorial(), SessionStore(data_dir), participant_id="p1", condition="bibr", seed=1)
+    run.save()
+    assert resumable(run)
+    assert resume_command(run) == f"bibr-tui study --resume {run.session.session_id} --data-dir '{data_dir}'"
+    run.close()
+    other = StudyRun.new(play("symmetric", "bibr"), SessionStore(tmp_path / "p"), participant_id="p2", seed=1)
+    assert not resumable(other), "a play session is not resumed"
+    other.close()

@@ -68,40 +68,50 @@ ROLES = {"human": "person", "policy": "policy", "hold": "waits", "done": "done",
 
 # --- the record: finding a session and an episode (no Textual here) -----------------------------
 
+def is_path(session: str) -> bool:
+    """Whether ``replay SESSION`` names a file (else a session id of the data dir, or the start of one)."""
+    return session.endswith(".json") or "/" in session or os.sep in session or Path(session).expanduser().is_file()
+
+
 def load_session(session: str, data_dir: str | os.PathLike[str] | None = None) -> tuple[dict[str, Any], Path]:
     """The record of ``session`` — a session id of the data dir (or a unique start of one), or the
     path of a session file — and its path. Only reads; a file that is not a usable session record is
     a :class:`ReplayError` naming why."""
     from bibr_tui.records.read import read_session
-    from bibr_tui.records.store import SessionStore, resolve_data_dir
 
-    given = Path(session).expanduser()
-    if session.endswith(".json") or "/" in session or os.sep in session or given.is_file():
-        if not given.is_file():
-            raise ReplayError(f"no session file {session}")
-        path = given
-    else:
-        store = SessionStore(resolve_data_dir(data_dir))
-        try:
-            path = store.path_for(session)
-        except BadId as exc:
-            raise ReplayError(str(exc)) from None
-        if not path.is_file():
-            ids = [p.stem for p in store.session_files()]
-            starts = [s for s in ids if s.startswith(session)]
-            if len(starts) == 1:
-                path = store.path_for(starts[0])
-            elif starts:
-                raise ReplayError(f"session {session!r} is ambiguous in {store.sessions_dir}: "
-                                  f"{', '.join(starts[:4])}{', …' if len(starts) > 4 else ''}")
-            else:
-                raise ReplayError(f"no session {session!r} in {store.sessions_dir} ({len(ids)} session"
-                                  f"{'s' if len(ids) != 1 else ''} there; give a session id from there, "
-                                  "or the path of a session file)")
+    path = session_path(session, data_dir)
     record, why = read_session(path)
     if record is None:
         raise ReplayError(f"{path} cannot be replayed: {why}")
     return record, path
+
+
+def session_path(session: str, data_dir: str | os.PathLike[str] | None = None) -> Path:
+    """The file ``session`` names (:func:`load_session`); a :class:`ReplayError` if it names none."""
+    from bibr_tui.records.store import SessionStore, resolve_data_dir
+
+    given = Path(session).expanduser()
+    if is_path(session):
+        if not given.is_file():
+            raise ReplayError(f"no session file {session}")
+        return given
+    store = SessionStore(resolve_data_dir(data_dir))
+    try:
+        path = store.path_for(session)
+    except BadId as exc:
+        raise ReplayError(str(exc)) from None
+    if path.is_file():
+        return path
+    ids = [p.stem for p in store.session_files()]
+    starts = [s for s in ids if s.startswith(session)]
+    if len(starts) == 1:
+        return store.path_for(starts[0])
+    if starts:
+        raise ReplayError(f"session {session!r} is ambiguous in {store.sessions_dir}: "
+                          f"{', '.join(starts[:4])}{', …' if len(starts) > 4 else ''}")
+    raise ReplayError(f"no session {session!r} in {store.sessions_dir} ({len(ids)} session"
+                      f"{'s' if len(ids) != 1 else ''} there; give a session id from there, "
+                      "or the path of a session file)")
 
 
 def check_selection(record: dict[str, Any], game: int | None = None, round: int | None = None,
