@@ -29,6 +29,10 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
                         and ``json.loads`` every file one at a time. Per session: (time - the same command's
                         time on one session) / (sessions - 1). ``--quick``: 50 sessions, the per-session
                         part scaled to 1,000.
+  half_core_tick_jitter_p99_ms, half_core_dropped_ticks
+                        the pixel autoplay game under a CPU quota of half a core (a cgroup: v2 ``cpu.max``, or
+                        v1 ``cpu.cfs_quota_us``; skipped where neither can be made): a slow lab laptop.
+                        Baseline: the naive Static timer under the same quota.
   serve_8_tick_jitter_p99_ms, serve_8_dropped_ticks, serve_8_cpu_percent_per_session
                         8 browsers at once on one ``bibr-tui serve`` (headless websocket clients speaking
                         textual-serve's protocol, 120x34, every frame read), each its own ``play symmetric
@@ -142,16 +146,53 @@ def p99(xs: list[float]) -> float:
     return xs[min(len(xs) - 1, int(round(0.99 * (len(xs) - 1))))]
 
 
+class Unavailable(Exception):
+    """A benchmark this machine cannot run (no pty, no cgroup to limit the CPU with): skipped, not failed."""
+
+
+def cpu_quota_cgroup(fraction: float) -> Path:
+    """A new cgroup whose processes together get ``fraction`` of one core (cgroup v2 ``cpu.max``, or v1's
+    ``cpu.cfs_quota_us`` where the machine mounts the v1 cpu controller); :class:`Unavailable` where
+    neither can be made (no permission, no controller)."""
+    period = 100_000
+    quota = int(fraction * period)
+    name = f"bibr-bench-{os.getpid()}"
+    root = Path("/sys/fs/cgroup")
+    v2 = root / "cgroup.controllers"
+    try:
+        if v2.exists() and "cpu" in v2.read_text().split():
+            group = root / name
+            group.mkdir()
+            (group / "cpu.max").write_text(f"{quota} {period}")
+            return group
+        if (root / "cpu" / "cpu.cfs_quota_us").exists():
+            group = root / "cpu" / name
+            group.mkdir()
+            (group / "cpu.cfs_period_us").write_text(str(period))
+            (group / "cpu.cfs_quota_us").write_text(str(quota))
+            return group
+    except OSError as exc:
+        raise Unavailable(f"cannot make a cgroup with a CPU quota here ({exc})") from exc
+    raise Unavailable("no cgroup cpu controller (v2 cpu.max or v1 cpu.cfs_quota_us) on this machine")
+
+
+def in_cgroup(group: Path, argv: list[str]) -> list[str]:
+    """``argv`` started inside ``group``: a shell moves itself there, then execs it (so every process of
+    the command, from its first instruction, is under the quota)."""
+    return ["/bin/sh", "-c", 'echo $$ > "$0/cgroup.procs" && exec "$@"', str(group), *argv]
+
+
 # --- the autoplay group ------------------------------------------------------------------------
 
-def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str) -> dict:
-    """One ``--autoplay`` joint game in a real pty (both blocks move in every demonstration)."""
+def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: Path | None = None) -> dict:
+    """One ``--autoplay`` joint game in a real pty (both blocks move in every demonstration), inside
+    ``cgroup`` if given."""
     tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
     demos = "2" if quick else "5"
     argv = [sys.executable, "-m", "bibr_tui", "play", map_name, "--method", "joint", "--autoplay", "--exit-after",
             "--motion", motion, "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
             "--demos-per-round", demos, "--max-rounds", "1"]
-    run = run_pty(argv, timeout=300)
+    run = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=300)
     (path,) = list((tmp / "sessions").glob("*.json"))
     rec = json.loads(path.read_text())
     jit, dropped, n_ticks, late = [], 0, 0, 0
@@ -186,11 +227,7 @@ def bench_autoplay(quick: bool) -> dict:
     cl = _autoplay_run(quick, "cells", 100.0, "symmetric")
     # Baseline: the naive Static maze re-rendered every 20 ms tick by set_interval, in the same pty.
     tick = 20.0
-    bt = Path(tempfile.mkdtemp()) / "ticks.json"
-    seconds = 5.0 if quick else 15.0
-    base = run_pty([sys.executable, str(HERE / "baseline_app.py"), "static", "--tick-ms", str(tick),
-                    "--seconds", str(seconds), "--ticks-out", str(bt)], timeout=120)
-    b = json.loads(bt.read_text())
+    base, b = _baseline_ticks(quick)
     # set_interval skips late ticks: measure each fired tick against its nearest slot, count the skipped
     # slots as dropped, and the bytes per second while it runs
     bt_ms = b["t_ms"]
@@ -214,6 +251,37 @@ def bench_autoplay(quick: bool) -> dict:
 
 
 # --- learning ---------------------------------------------------------------------------------------------
+
+def _baseline_ticks(quick: bool, cgroup: Path | None = None) -> tuple[dict, dict]:
+    """The naive Static maze re-rendered every 20 ms tick by ``set_interval``, in a pty (inside ``cgroup``
+    if given): (the pty run, its tick file)."""
+    bt = Path(tempfile.mkdtemp()) / "ticks.json"
+    seconds = 5.0 if quick else 15.0
+    argv = [sys.executable, str(HERE / "baseline_app.py"), "static", "--tick-ms", "20.0", "--seconds", str(seconds),
+            "--ticks-out", str(bt)]
+    base = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=120)
+    return base, json.loads(bt.read_text())
+
+
+def bench_slow_laptop(quick: bool) -> dict:
+    """The pixel autoplay game under a CPU quota of half a core (a lab laptop about 3x slower than this
+    machine's cores, or one busy with something else); baseline: the naive Static timer under the same quota."""
+    group = cpu_quota_cgroup(0.5)
+    try:
+        px = _autoplay_run(quick, "pixels", 20.0, "symmetric", cgroup=group)
+        _base, b = _baseline_ticks(quick, cgroup=group)
+    finally:
+        try:
+            group.rmdir()
+        except OSError:
+            pass
+    tick = 20.0
+    bjit = [abs(t - round(t / tick) * tick) for t in b["t_ms"]]
+    bdropped = max(0, round(b["t_ms"][-1] / tick) - len(b["t_ms"]))
+    return {"half_core_tick_jitter_p99_ms": (px["jitter_p99"], p99(bjit)),
+            "half_core_dropped_ticks": (px["dropped"], bdropped),
+            "_half_core": {"cgroup": str(group), "quota": "0.5 core", **px}}
+
 
 def _round_ready_game(map_name: str, seed: int, motion: str = "pixels"):
     from bibr_tui.study.game import Game
@@ -600,6 +668,8 @@ TARGETS = {
     "report_1000_csv_s": ("<=", 60.0),
     "report_1000_csv_rss_mb": ("<=", 400.0),
     "report_ms_per_session": ("<=", 60.0),
+    "half_core_tick_jitter_p99_ms": ("<=", 5.0),
+    "half_core_dropped_ticks": ("<=", 0),
     "serve_8_tick_jitter_p99_ms": ("<=", 3.0),
     "serve_8_dropped_ticks": ("<=", 0),
     "serve_8_cpu_percent_per_session": ("<=", 25.0),
@@ -619,6 +689,7 @@ BENCHES = {
     "simulate": (bench_simulate, ("simulate_51_s", "simulate_v2_51_s")),
     "report": (bench_report, ("report_1000_s", "report_1000_rss_mb", "report_1000_csv_s", "report_1000_csv_rss_mb",
                               "report_ms_per_session")),
+    "slow_laptop": (bench_slow_laptop, ("half_core_tick_jitter_p99_ms", "half_core_dropped_ticks")),
     "serve": (bench_serve, ("serve_8_tick_jitter_p99_ms", "serve_8_dropped_ticks",
                             "serve_8_cpu_percent_per_session")),
 }
@@ -638,32 +709,40 @@ def selected(only: list[str] | None) -> tuple[list[str], list[str]]:
     return benches, rows
 
 
-def run_guarded(names: list[str], quick: bool) -> tuple[dict, dict[str, str]]:
+def run_guarded(names: list[str], quick: bool) -> tuple[dict, dict[str, str], dict[str, str]]:
     """Each benchmark in its own guard: one that raises (or whose command fails) is named with its error,
-    its rows stay empty, and the others still run."""
+    its rows stay empty, and the others still run; one this machine cannot run (:class:`Unavailable`) is
+    skipped, saying why. Returns (figures, failed: name -> error, skipped: name -> why)."""
     results: dict = {}
     failed: dict[str, str] = {}
+    skipped: dict[str, str] = {}
     for name in names:
         bench = BENCHES[name][0]
         t = time.perf_counter()
         try:
             results.update(bench(quick))
+        except Unavailable as exc:
+            skipped[name] = str(exc)
+            print(f"  {bench.__name__}: skipped: {exc}", file=sys.stderr)
+            continue
         except Exception as exc:  # noqa: BLE001 - a benchmark's failure is reported, never fatal to the run
             failed[name] = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
             print(f"  {bench.__name__}: FAILED after {time.perf_counter() - t:.1f} s: {failed[name]}",
                   file=sys.stderr)
             continue
         print(f"  {bench.__name__}: {time.perf_counter() - t:.1f} s", file=sys.stderr)
-    return results, failed
+    return results, failed, skipped
 
 
-def table(results: dict, row_names: list[str]) -> list[tuple]:
-    """(row, value, baseline, ratio, target, pass) per row; a row its benchmark did not give is all None."""
+def table(results: dict, row_names: list[str], skipped: dict[str, str] | None = None) -> list[tuple]:
+    """(row, value, baseline, ratio, target, pass) per row; a row its benchmark did not give has None
+    figures and pass "failed" (or "skipped", for a benchmark in ``skipped``)."""
+    skipped_rows = {r for b in (skipped or {}) for r in BENCHES[b][1]}
     rows = []
     for key in row_names:
         op, target = TARGETS[key]
         if key not in results:
-            rows.append((key, None, None, None, f"{op} {target:g}", None))
+            rows.append((key, None, None, None, f"{op} {target:g}", "skipped" if key in skipped_rows else "failed"))
             continue
         value, baseline = results[key]
         ok = value <= target if op == "<=" else value >= target
@@ -677,7 +756,7 @@ def print_table(rows: list[tuple]) -> None:
     print(f"{head[0]:31s} {head[1]:>10s} {head[2]:>10s} {head[3]:>7s} {head[4]:>9s}  {head[5]}")
     for key, value, baseline, ratio, target, ok in rows:
         if value is None:
-            print(f"{key:31s} {'null':>10s} {'null':>10s} {'–':>7s} {target:>9s}  failed")
+            print(f"{key:31s} {'null':>10s} {'null':>10s} {'–':>7s} {target:>9s}  {ok}")
             continue
         r = f"{ratio:7.2f}" if ratio is not None else "      –"
         print(f"{key:31s} {value:10.2f} {baseline:10.2f} {r} {target:>9s}  {'yes' if ok else 'NO'}")
@@ -697,14 +776,17 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         ap.error(str(exc))
     t0 = time.perf_counter()
-    results, failed = run_guarded(names, args.quick)
-    rows = table(results, row_names)
+    results, failed, skipped = run_guarded(names, args.quick)
+    rows = table(results, row_names, skipped)
     print_table(rows)
     extra = {k: v for k, v in results.items() if k.startswith("_")}
     print("details:", json.dumps(extra))
+    for name, why in skipped.items():
+        print(f"SKIPPED {name}: {why}")
     for name, error in failed.items():
         print(f"FAILED {name}: {error}")
-    print(f"wall time: {time.perf_counter() - t0:.0f} s; benchmarks failed: {len(failed)} of {len(names)}")
+    print(f"wall time: {time.perf_counter() - t0:.0f} s; benchmarks failed: {len(failed)} of {len(names)}"
+          + (f"; skipped: {len(skipped)}" if skipped else ""))
     if args.json:
         out = {
             "quick": args.quick,
@@ -713,6 +795,7 @@ def main(argv: list[str] | None = None) -> int:
                         for key, v, b, _r, t, ok in rows},
             **{key: v for key, v, *_ in rows},
             "failed": failed,
+            "skipped": skipped,
             "details": extra,
         }
         Path(args.json).write_text(json.dumps(out, indent=2))

@@ -63,3 +63,25 @@ def test_an_unknown_only_name_is_refused_with_the_choices(bench, capsys):
         bench.main(["--only", "nosuch"])
     assert exc.value.code == 2
     assert "unknown --only nosuch; benchmarks: light," in capsys.readouterr().err
+
+
+def test_a_benchmark_the_machine_cannot_run_is_skipped_not_failed(bench, monkeypatch, capsys):
+    def no_cgroup(quick):
+        raise bench.Unavailable("no cgroup cpu controller")
+
+    monkeypatch.setattr(bench, "BENCHES", {"slow_laptop": (no_cgroup, ("half_core_dropped_ticks",))})
+    monkeypatch.setattr(bench, "TARGETS", {"half_core_dropped_ticks": ("<=", 0)})
+    assert bench.main([]) == 0
+    out = capsys.readouterr().out
+    assert "SKIPPED slow_laptop: no cgroup cpu controller" in out and "skipped: 1" in out
+    assert any(line.startswith("half_core_dropped_ticks") and line.endswith("skipped") for line in out.splitlines())
+
+
+def test_the_half_core_command_is_started_inside_its_cgroup(bench, tmp_path):
+    """The shell moves itself into the group before it execs the command (its pid is the command's)."""
+    import subprocess
+
+    (tmp_path / "cgroup.procs").write_text("")
+    out = subprocess.run(bench.in_cgroup(tmp_path, [sys.executable, "-c", "import os; print(os.getpid())"]),
+                         capture_output=True, text=True, check=True).stdout
+    assert (tmp_path / "cgroup.procs").read_text().strip() == out.strip()
