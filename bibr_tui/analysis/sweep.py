@@ -289,6 +289,8 @@ class TaskResult:
     sessions: tuple[str, ...]
     cpu_s: float
     wall_s: float
+    #: where it ran: host name and process id
+    worker: str = ""
 
 
 def run_task(spec: TaskSpec) -> TaskResult:
@@ -306,7 +308,10 @@ def run_task(spec: TaskSpec) -> TaskResult:
         store.path_for(session_id_for(spec.protocol, spec.seed, n)).unlink(missing_ok=True)
     paths = [simulate_participant(spec.protocol, store, spec.seed, n, spec.population, condition=spec.condition,
                                   motion=spec.motion).name for n in range(spec.first, spec.last + 1)]
-    return TaskResult(spec.name, tuple(paths), time.process_time() - c0, time.perf_counter() - t0)
+    import socket
+
+    return TaskResult(spec.name, tuple(paths), time.process_time() - c0, time.perf_counter() - t0,
+                      f"{socket.gethostname()}:{os.getpid()}")
 
 
 # --- the out dir -----------------------------------------------------------------------------------------
@@ -368,7 +373,8 @@ class OutDir:
         self.marker(task).parent.mkdir(exist_ok=True)
         write_atomic(self.marker(task), json.dumps({"task": result.name, "sessions": list(result.sessions),
                                                     "cpu_s": round(result.cpu_s, 3),
-                                                    "wall_s": round(result.wall_s, 3)}) + "\n")
+                                                    "wall_s": round(result.wall_s, 3),
+                                                    "worker": result.worker}) + "\n")
 
     def cpu_seconds(self) -> tuple[float, int]:
         """The CPU time the finished tasks recorded, and their participants."""

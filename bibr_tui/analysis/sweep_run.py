@@ -42,8 +42,10 @@ class Engine:
 
 
 def run_sweep(grid: Grid, out: Path, engine: Engine, *, force: bool = False,
-              progress: Callable[[str, int, int], None] | None = None) -> SweepOutcome:
-    """Run the grid's tasks not done yet into ``out``; ``progress(task name, done, total)`` after each."""
+              progress: Callable[[str, int, int], None] | None = None,
+              started: Callable[[int, int], None] | None = None) -> SweepOutcome:
+    """Run the grid's tasks not done yet into ``out``: ``started(done, total)`` once the engine is up (a
+    scheduler reached), ``progress(task name, done, total)`` after each task."""
     od = OutDir(out, grid)
     od.prepare(force)
     tasks = grid.tasks()
@@ -52,6 +54,8 @@ def run_sweep(grid: Grid, out: Path, engine: Engine, *, force: bool = False,
     if not todo:
         return outcome
     with _submitter(engine) as (submit, wait_first):
+        if started:
+            started(outcome.skipped, len(tasks))
         _drive(todo, od, submit, wait_first, outcome,
                lambda name: progress and progress(name, outcome.skipped + outcome.ran, len(tasks)))
     return outcome

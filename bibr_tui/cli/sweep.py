@@ -59,15 +59,24 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(grid, out, engine, force, run_sweep):
+    """The sweep with a progress bar on stderr, shown once the engine is up (an unreachable scheduler's
+    error is then the only line)."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    total = len(grid.tasks())
-    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=Console(stderr=True)) as bar:
-        task = bar.add_task("tasks", total=total)
-        return run_sweep(grid, out, engine, force=force,
+    bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                   console=Console(stderr=True))
+    task = bar.add_task("tasks", total=None)
+
+    def started(done: int, total: int) -> None:
+        bar.update(task, completed=done, total=total)
+        bar.start()
+
+    try:
+        return run_sweep(grid, out, engine, force=force, started=started,
                          progress=lambda _name, done, _total: bar.update(task, completed=done))
+    finally:
+        bar.stop()
 
 
 def _results(od, outcome) -> None:
