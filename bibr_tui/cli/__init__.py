@@ -18,8 +18,10 @@ from bibr_tui.cli import (
     export,
     maps,
     play,
+    power,
     protocols,
     replay,
+    replicate,
     report,
     serve,
     sessions,
@@ -34,8 +36,8 @@ from bibr_tui.safe_io import terminal_safe
 __all__ = ["PROG", "build_parser", "main"]
 
 #: the sub-commands, in the order ``bibr-tui --help`` lists them
-COMMANDS = (maps, study, play, protocols, simulate, calibrate, report, export, clean, serve, replay, sessions,
-            sweep)
+COMMANDS = (maps, study, play, protocols, simulate, replicate, power, calibrate, report, export, clean, serve, replay,
+            sessions, sweep)
 
 
 def build_parser() -> Parser:

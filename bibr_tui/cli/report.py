@@ -30,10 +30,18 @@ def add_parser(sub) -> None:
                        help="every figure the paper publishes beside the same figure from the data dir, with n, "
                             "the paper's ± and whether the BIBR-vs-joint direction agrees (text; with --format csv "
                             "one row per figure; JSON always has it under 'paper')")
+    p_rep.add_argument("--replications", metavar="DIR",
+                       help="with --paper: every figure over the replications of bibr-tui replicate --out DIR (the "
+                            "median and 95 %% interval of BIBR - joint, the shares agreeing and significant, a "
+                            "verdict; docs/report.md); --data-dir is not read")
     p_rep.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.replications:
+        from bibr_tui.cli.replicate import report_replications
+
+        return report_replications(args)
     from bibr_tui import report
     from bibr_tui.records.store import find_leftovers, resolve_data_dir
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 
 PURPOSES = ("forest", "demonstrator", "order", "condition", "noise", "participant", "assignment", "bibr-first",
-            "theta0")
+            "theta0", "replication", "pool")
 
 
 def derive(seed: int, purpose: str, *path: int) -> int:

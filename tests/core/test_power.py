@@ -1,0 +1,119 @@
+"""Power by simulation (bibr_tui/analysis/power.py): against statsmodels' analytic power, and its bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from statsmodels.stats.power import NormalIndPower, TTestIndPower
+from statsmodels.stats.proportion import proportion_effectsize
+
+from bibr_tui.analysis import power
+from bibr_tui.analysis.power_report import PowerRun, prereg_markdown, table_text, write_image
+from bibr_tui.cli import main
+from bibr_tui.errors import UserError
+from bibr_tui.records.store import SessionStore
+from bibr_tui.study.headless import NO_NOISE
+from bibr_tui.study.protocol import load_protocol
+from bibr_tui.study.simulate import simulate
+
+
+def _binary_pool(succ_b: int, succ_j: int, n: int = 100) -> dict[str, np.ndarray]:
+    return {"bibr": np.array([1.0] * succ_b + [0.0] * (n - succ_b)),
+            "joint": np.array([1.0] * succ_j + [0.0] * (n - succ_j))}
+
+
+def test_the_z_tests_power_is_statsmodels_normal_approximation_within_2_points():
+    # the paper's headline shares (55.6 % vs 29.2 %), rounded to a pool of 100 per method; n where the normal
+    # approximation holds (n p(1-p) >= 10 on both sides); 4000 resamples: Monte Carlo SE <= 0.8 points
+    ns = [60, 100, 150]
+    curve = power.power_curve(_binary_pool(55, 30), ns, kind="binary", test="z", replications=4000, seed=3)
+    h = proportion_effectsize(0.55, 0.30)
+    for pt in curve:
+        expected = NormalIndPower().power(effect_size=h, nobs1=pt.n, alpha=0.05, ratio=1.0)
+        assert pt.power == pytest.approx(expected, abs=0.02), pt
+        assert pt.analytic == pytest.approx(expected)
+
+
+def test_fishers_exact_test_is_the_conservative_one():
+    z = power.power_curve(_binary_pool(55, 30), [40], kind="binary", test="z", replications=3000, seed=4)
+    f = power.power_curve(_binary_pool(55, 30), [40], kind="binary", test="fisher", replications=3000, seed=4)
+    assert f[0].power < z[0].power
+
+
+def test_welchs_power_by_resampling_is_statsmodels_t_test_power_within_3_points():
+    # 4000 resamples: Monte Carlo SE <= 0.8 points, the tolerance about 4 of them
+    rng = np.random.default_rng(11)
+    pool = {"bibr": rng.normal(0.5, 1.0, 4000), "joint": rng.normal(0.0, 1.0, 4000)}
+    d = (pool["bibr"].mean() - pool["joint"].mean()) / np.sqrt((pool["bibr"].var(ddof=1) + pool["joint"].var(ddof=1)) / 2)
+    curve = power.power_curve(pool, [30, 60], kind="continuous", replications=4000, seed=5)
+    for pt in curve:
+        assert pt.power == pytest.approx(TTestIndPower().power(effect_size=d, nobs1=pt.n, alpha=0.05), abs=0.03)
+        assert pt.analytic is None
+
+
+def test_a_participant_without_a_value_is_drawn_and_left_out():
+    pool = {"bibr": np.array([1.0, 2.0, np.nan, np.nan]), "joint": np.array([np.nan] * 3 + [1.0])}
+    pts = power.power_curve(pool, [2], kind="continuous", replications=50, seed=1)
+    assert pts[0].power == 0.0  # never 2 joint values with a spread: no test, not a finding
+
+
+def test_n_grid_and_unknown_figures():
+    assert power.parse_ns("10:150:10") == list(range(10, 151, 10))
+    assert power.parse_ns("30,10") == [10, 30]
+    for bad in ("10:5:1", "1:10:1", "a", "10:20:0"):
+        with pytest.raises(UserError):
+            power.parse_ns(bad)
+    with pytest.raises(UserError, match="fig3.first_full_round.asymmetric"):
+        power.outcome("fig3.nope")
+    assert power.outcome("fig4.steps.asymmetric").kind == "continuous"
+    with pytest.raises(UserError):
+        power.outcome("table1.demonstrations.steps")  # Experiment 1 is within subjects: not this design
+
+
+def test_bad_input_on_the_command_line_is_one_line_and_exit_2(tmp_path, capsys):
+    assert main(["power", "--figure", "nope", "--from-data", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--figure 'nope'" in err
+    assert main(["power", "--figure", "fig4.steps.asymmetric", "--test", "fisher", "--from-data", str(tmp_path)]) == 2
+    assert "not a test of" in capsys.readouterr().err
+    # one simulated participant: one method has none
+    simulate(load_protocol("factorial"), SessionStore(tmp_path / "d"), participants=1, seed=3, noise=NO_NOISE)
+    assert main(["power", "--figure", "fig3.first_full_round.asymmetric", "--from-data", str(tmp_path / "d"),
+                 "--include-simulated"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "at least 2 of each" in err
+
+
+def test_participant_values_one_per_participant_of_the_figures_task(tmp_path):
+    simulate(load_protocol("factorial"), SessionStore(tmp_path), participants=4, seed=8, noise=NO_NOISE,
+             condition="bibr")
+    values = power.participant_values([tmp_path], power.outcome("fig3.final.asymmetric"), include_simulated=True)
+    assert len(values["bibr"]) == 4 and len(values["joint"]) == 0
+    assert set(values["bibr"].tolist()) <= {0.0, 1.0}
+    assert power.participant_values([tmp_path], power.outcome("fig3.final.asymmetric"),
+                                    include_simulated=False)["bibr"].size == 0  # people only by default
+
+
+def _run() -> PowerRun:
+    curve = power.power_curve(_binary_pool(56, 29), [20, 60, 100], kind="binary", replications=300, seed=2)
+    return PowerRun(power.outcome("fig3.first_full_round.asymmetric"), tuple(curve), "fisher", 0.05, 0.8, 300,
+                    0.56, 0.29, (100, 100), "a test pool")
+
+
+def test_the_preregistration_block_has_the_plan_and_the_papers_completion():
+    run = _run()
+    n = power.smallest_n(run.curve, 0.8)
+    text = prereg_markdown(run)
+    for part in ("**Hypothesis.**", "**Primary outcome and test.**", "Fisher's exact test", "**Sample size.**",
+                 f"{n} completers per method", "**Stopping rule.**", "**Exclusions.**", "51 of the 90"):
+        assert part in text
+    assert f"about {-(-2 * n * 90 // 51)} starters" in text
+    assert f"80% power: n = {n} per method" in table_text(run)
+
+
+def test_the_image_is_an_svg_of_the_curve(tmp_path):
+    write_image(_run(), tmp_path / "p.svg")
+    svg = (tmp_path / "p.svg").read_text()
+    assert svg.startswith("<?xml") and "participants per method" in svg
+    with pytest.raises(UserError):
+        write_image(_run(), tmp_path / "p.gif")
