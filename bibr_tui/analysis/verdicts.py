@@ -245,12 +245,17 @@ def _share(x: float | None) -> str:
 
 def print_text(rows: Sequence[FigureVerdict], header: dict[str, Any], console: Any = None) -> None:
     """The verdicts as a rich table, after a line of what was read."""
+    import os
+    import sys
+
     from rich.console import Console
     from rich.table import Table
 
     from bibr_tui.safe_io import terminal_safe
 
-    console = console or Console()
+    # piped or redirected: 160 columns, as the report's tables (bibr_tui/report/render.py)
+    wide = not sys.stdout.isatty() and not os.environ.get("COLUMNS")
+    console = console or Console(highlight=False, width=160 if wide else None)
     console.print(f"{header['replications']} replications in {terminal_safe(str(header['out']))}: "
                   f"{header['participants']} participants and {header['pilot']} pilot subjects each, model "
                   f"{header['model']}, seed {header['seed']} (BIBR − joint per replication; docs/report.md)")
