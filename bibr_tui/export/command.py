@@ -30,6 +30,8 @@ DEFAULT_MINARI_NAME = "bibr/study"
 DEFAULT_NPZ_NAME = "demonstrations"
 #: ``--name`` of ``--format npz``: a file name in the export folder, never a path out of it
 NPZ_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
+#: the exit code of an export that exported no session at all (every file skipped or left out, or none)
+NOTHING_EXPORTED = 1
 #: rows-building errors of a record that passed the loader's checks but holds something unexpected
 _MALFORMED = (KeyError, TypeError, IndexError, ValueError, AttributeError)
 
@@ -51,6 +53,9 @@ def add_export_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
                         "$BIBR_TUI_DATA_DIR or the user data folder)")
     p.add_argument("--include-simulated", action="store_true",
                    help="also export simulated sessions (bibr-tui simulate); left out by default")
+    p.add_argument("--include-paths", action="store_true",
+                   help="csv / parquet: keep the data dirs' and protocol files' full paths in sessions.csv and "
+                        "manifest.json (default: their names only; a path holds the user's name)")
     p.add_argument("--format", choices=FORMATS, default="csv",
                    help="csv (default) or parquet (needs the parquet extra): the tidy tables; minari: a Minari "
                         "dataset (needs the datasets extra); npz: the trajectories in the layout of imitation's "
@@ -68,6 +73,10 @@ def add_export_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
                         "sessions mix both: their positions are in different units); the tables always hold both")
     p.add_argument("--no-rollouts", action="store_true",
                    help="--format minari / npz: the demonstrations only, without the learned policies' rollouts")
+    p.add_argument("--author", metavar="NAME", help="--format minari: the datasets' author")
+    p.add_argument("--author-email", metavar="EMAIL", help="--format minari: the author's e-mail address")
+    p.add_argument("--code-permalink", metavar="URL",
+                   help="--format minari: a link to the code that made the data (e.g. the study's repository)")
     return p
 
 
@@ -79,23 +88,40 @@ def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | No
     warn = _warner(err)
     data_dirs = [resolve_data_dir(d) for d in (args.data_dirs or [None])]
     try:
-        if args.format in TABLE_FORMATS and (args.motion or args.no_rollouts or args.name):
-            raise BibrError(f"--name, --motion and --no-rollouts apply to --format minari and npz; the "
-                            f"{args.format} tables hold every episode of both motion models (filter on their "
-                            "motion column)")
+        _check_flags(args)
         if args.format in TABLE_FORMATS:
             result = export_tables(data_dirs, Path(args.dir), fmt=args.format, include_simulated=args.include_simulated,
-                                   force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn)
+                                   force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn,
+                                   include_paths=args.include_paths)
         else:
+            minari = {"author": args.author, "author_email": args.author_email, "code_permalink": args.code_permalink}
             result = export_dataset(data_dirs, Path(args.dir), fmt=args.format, name=args.name, motion=args.motion,
                                     include_simulated=args.include_simulated, include_rollouts=not args.no_rollouts,
-                                    force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn)
+                                    force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn,
+                                    minari=minari if args.format == "minari" else None)
     except BibrError as exc:
         print(f"{PROG}: error: {terminal_safe(exc)}", file=err or sys.stderr)
         return exc.exit_code
     for line in result.lines():
         print(terminal_safe(line), file=out)
+    if not result.reading.sessions:
+        print(f"{PROG}: error: nothing was exported: {result.reading.why_none()}", file=err or sys.stderr)
+        return NOTHING_EXPORTED
     return 0
+
+
+def _check_flags(args: argparse.Namespace) -> None:
+    """The flags that belong to other formats are refused (exit 2), never silently ignored."""
+    if args.format in TABLE_FORMATS and (args.motion or args.no_rollouts or args.name):
+        raise BibrError(f"--name, --motion and --no-rollouts apply to --format minari and npz; the "
+                        f"{args.format} tables hold every episode of both motion models (filter on their "
+                        "motion column)")
+    given = [f for f, v in (("--author", args.author), ("--author-email", args.author_email),
+                            ("--code-permalink", args.code_permalink)) if v is not None]
+    if given and args.format != "minari":
+        raise BibrError(f"{', '.join(given)} apply to --format minari only (a Minari dataset's metadata)")
+    if args.include_paths and args.format not in TABLE_FORMATS:
+        raise BibrError("--include-paths applies to --format csv and parquet (the datasets hold no paths)")
 
 
 def _warner(err: TextIO | None) -> Callable[[str], None]:
@@ -149,17 +175,53 @@ class Reading:
     sessions: int = 0
     duplicates: list[tuple[str, list[str]]] = field(default_factory=list)
     skipped: list[tuple[str, str]] = field(default_factory=list)
+    #: simulated session files left out (no --include-simulated)
+    simulated: int = 0
 
     def describe(self) -> str:
-        """"exported 3 sessions (6 files in 2 data dirs; 2 skipped, 1 duplicate)"."""
+        """"exported 3 sessions (6 files in 2 data dirs; 2 skipped, 1 duplicate)", and "12 simulated left
+        out without --include-simulated" when there were any."""
+        sim = f"{self.simulated} simulated left out without --include-simulated, " if self.simulated else ""
         return (f"exported {_n(self.sessions, 'session')} ({_n(self.files, 'file')} in "
-                f"{_n(len(self.data_dirs), 'data dir')}; {len(self.skipped)} skipped, "
+                f"{_n(len(self.data_dirs), 'data dir')}; {sim}{len(self.skipped)} skipped, "
                 f"{_n(len(self.duplicates), 'duplicate')})")
 
-    def to_json(self) -> dict[str, Any]:
-        return {"data_dirs": [str(d) for d in self.data_dirs], "files": self.files, "sessions": self.sessions,
-                "duplicates": [{"session_id": s, "copies": c} for s, c in self.duplicates],
-                "skipped": [{"path": p, "reason": why} for p, why in self.skipped]}
+    def why_none(self) -> str:
+        """Why no session was exported, for the error line."""
+        if not self.files:
+            return f"no session files in {', '.join(map(str, self.data_dirs))}"
+        parts = []
+        if self.simulated:
+            parts.append(f"{_n(self.simulated, 'simulated session file')} left out (add --include-simulated)")
+        if self.skipped:
+            parts.append(f"{len(self.skipped)} skipped (named above)")
+        return "; ".join(parts) or f"{_n(self.files, 'file')} read, none usable"
+
+    def to_json(self, include_paths: bool = True) -> dict[str, Any]:
+        show = (lambda p: str(p)) if include_paths else (lambda p: shown_path(p, self.data_dirs))
+        return {"data_dirs": [show(d) for d in self.data_dirs], "files": self.files, "sessions": self.sessions,
+                "simulated_left_out": self.simulated,
+                "duplicates": [{"session_id": s, "copies": [show(x) for x in c]} for s, c in self.duplicates],
+                "skipped": [{"path": show(p), "reason": why if include_paths else self._no_dirs(why)}
+                            for p, why in self.skipped]}
+
+    def _no_dirs(self, text: str) -> str:
+        """``text`` with the folders above each data dir taken out of the paths in it (a reason names files)."""
+        for d in sorted(self.data_dirs, key=lambda d: -len(str(d))):
+            text = text.replace(str(d.parent).rstrip(os.sep) + os.sep + d.name, d.name)
+        return text
+
+
+def shown_path(path: str | Path, data_dirs: Sequence[Path]) -> str:
+    """A path without the folders above its data dir: ``lab-a/sessions/p-1.json`` for
+    ``/home/alice/lab-a/sessions/p-1.json``; a data dir is its folder's name."""
+    p = Path(path)
+    for d in data_dirs:
+        if p == d:
+            return d.name or str(d)
+        if p.is_relative_to(d):
+            return str(Path(d.name) / p.relative_to(d))
+    return p.name or str(p)
 
 
 def _distinct(data_dirs: Sequence[Path]) -> list[Path]:
@@ -183,10 +245,13 @@ def _records(data_dirs: Sequence[Path], reading: Reading, *, include_simulated: 
         if not sessions_folder(d).is_dir():
             warn(f"no sessions/ folder in {d}: nothing read from it (is it a data dir?)")
     with gc_paused():
-        for src in iter_session_sources(list(data_dirs), include_simulated=include_simulated):
+        for src in iter_session_sources(list(data_dirs), include_simulated=True):
             n_files = 1 + len(src.duplicate_of)
             reading.files += n_files
             advance(n_files)
+            if src.record is not None and src.record["simulated"] and not include_simulated:
+                reading.simulated += n_files
+                continue
             if src.duplicate_of:
                 copies = [str(src.path), *map(str, src.duplicate_of)]
                 reading.duplicates.append((src.session_id, copies))
@@ -218,6 +283,8 @@ class Exported:
     files: list[Path]
 
     def lines(self) -> list[str]:
+        if not self.files:
+            return [f"{self.reading.describe()}: nothing written to {self.target}"]
         head = f"{self.reading.describe()} to {self.target} as {self.fmt}:"
         width = max(map(len, self.counts))
         return [head, *(f"  {name:<{width}}  {n:>10,} rows" for name, n in self.counts.items())]
@@ -225,13 +292,16 @@ class Exported:
 
 def export_tables(data_dirs: Sequence[Path], target: Path, *, fmt: str = "csv", include_simulated: bool = False,
                   force: bool = False, progress: Callable[[int], Any] | None = None,
-                  warn: Callable[[str], None] = lambda m: None) -> Exported:
+                  warn: Callable[[str], None] = lambda m: None, include_paths: bool = False) -> Exported:
     """Write the tidy tables of every usable session of ``data_dirs`` into ``target`` (module
-    docstrings of :mod:`.tables` and :mod:`.writers`). ``progress(total)`` gives a context manager
-    whose value is called with the number of files read so far, as they are read."""
+    docstrings of :mod:`.tables` and :mod:`.writers`), with ``datapackage.json``. ``progress(total)``
+    gives a context manager whose value is called with the number of files read so far, as they are
+    read. Without ``include_paths`` the data dirs and files are named without the folders above them
+    (:func:`shown_path`)."""
     from contextlib import nullcontext
 
     from bibr_tui import __version__
+    from bibr_tui.export.datapackage import DATAPACKAGE, datapackage
     from bibr_tui.export.dictionary import TABLE_BY_NAME
     from bibr_tui.export.tables import session_rows
     from bibr_tui.export.writers import SINKS, import_pyarrow, prepare
@@ -251,7 +321,9 @@ def export_tables(data_dirs: Sequence[Path], target: Path, *, fmt: str = "csv", 
             for src, rec in _records(data_dirs, reading, include_simulated=include_simulated, warn=warn,
                                      advance=advance):
                 try:
-                    rows = session_rows(rec, data_dir=str(src.data_dir), copies=1 + len(src.duplicate_of))
+                    where = str(src.data_dir) if include_paths else shown_path(src.data_dir, data_dirs)
+                    rows = session_rows(rec, data_dir=where, copies=1 + len(src.duplicate_of),
+                                        include_paths=include_paths)
                     prepared = {name: prepare(TABLE_BY_NAME[name], rs) for name, rs in rows.items()}
                 except _MALFORMED as exc:
                     reading.skipped.append((str(src.path), f"malformed: {type(exc).__name__}: {exc}"))
@@ -260,11 +332,15 @@ def export_tables(data_dirs: Sequence[Path], target: Path, *, fmt: str = "csv", 
                 sink.add(prepared)
                 reading.sessions += 1
                 del src, rec, rows, prepared  # one record in memory at a time
+        if not reading.sessions:  # nothing to export: no empty tables (the command exits NOTHING_EXPORTED)
+            sink.abort()
+            return Exported(target, fmt, reading, dict(sink.counts), [])
         sink.finish()
+        _write_json(sink, DATAPACKAGE, datapackage(fmt, sink.counts))
         manifest = {"app_version": __version__, "exported_at": utc_now(), "format": fmt,
-                    "include_simulated": include_simulated, **reading.to_json(), "rows": dict(sink.counts),
-                    "files": sink.names()}
-        _write_manifest(sink, manifest)  # the last partial file: the tables get their names only after it
+                    "include_simulated": include_simulated, "include_paths": include_paths,
+                    **reading.to_json(include_paths), "rows": dict(sink.counts), "files": sink.names()}
+        _write_json(sink, MANIFEST, manifest)  # the last partial file: the tables get their names only after it
         files = sink.commit()
     except BaseException as exc:
         sink.abort()
@@ -274,11 +350,11 @@ def export_tables(data_dirs: Sequence[Path], target: Path, *, fmt: str = "csv", 
     return Exported(target, fmt, reading, dict(sink.counts), files)
 
 
-def _write_manifest(sink: Any, manifest: dict[str, Any]) -> None:
-    """``manifest.json`` as one more partial file of ``sink`` (named by its commit). Lone surrogates
-    (a file name that is not UTF-8) are written as JSON's ``\\udcXX`` escapes."""
-    part = sink.partial(MANIFEST)
-    text = json.dumps(manifest, indent=1, ensure_ascii=False) + "\n"
+def _write_json(sink: Any, name: str, value: dict[str, Any]) -> None:
+    """``manifest.json`` or ``datapackage.json`` as one more partial file of ``sink`` (named by its
+    commit). Lone surrogates (a file name that is not UTF-8) are written as JSON's ``\\udcXX`` escapes."""
+    part = sink.partial(name)
+    text = json.dumps(value, indent=1, ensure_ascii=False) + "\n"
     with open(part, "wb") as f:  # files get the umask's permissions, like any file the person writes
         f.write(text.encode("utf-8", "backslashreplace"))
         f.flush()
@@ -328,11 +404,13 @@ class DatasetExported:
 def export_dataset(data_dirs: Sequence[Path], target: Path, *, fmt: str, name: str | None = None,
                    motion: str | None = None, include_simulated: bool = False, include_rollouts: bool = True,
                    force: bool = False, progress: Callable[[int], Any] | None = None,
-                   warn: Callable[[str], None] = lambda m: None) -> DatasetExported:
+                   warn: Callable[[str], None] = lambda m: None,
+                   minari: dict[str, str | None] | None = None) -> DatasetExported:
     """``--format minari`` / ``npz``: the sessions handed, one at a time, to the exporters of
     :mod:`bibr_tui.export.datasets` (docs/datasets.md). Minari's datasets root is ``target``; the
     ``.npz`` files are ``target/<name>.npz`` and ``target/<name>-rollouts.npz``. Neither ever writes
-    over an existing dataset or file."""
+    over an existing dataset or file. ``minari``: the Minari datasets' ``author``, ``author_email`` and
+    ``code_permalink``."""
     from contextlib import nullcontext
 
     from bibr_tui.export import datasets
@@ -365,7 +443,7 @@ def export_dataset(data_dirs: Sequence[Path], target: Path, *, fmt: str, name: s
                                               include_rollouts=include_rollouts, motion=motion)
             else:
                 summary = datasets.export_minari(sessions(), name or DEFAULT_MINARI_NAME, root=target,
-                                                 include_rollouts=include_rollouts, motion=motion)
+                                                 include_rollouts=include_rollouts, motion=motion, **(minari or {}))
         except OSError as exc:  # a full disk: the datasets wrote all or nothing (datasets._write_new, _all_or_nothing)
             raise _write_failed(target, exc) from None
     by_reason: dict[str, list[str]] = {}

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import BibrError
+from bibr_tui.export.tables import tick_times
 from bibr_tui.records.views import EpisodeRecord, GameRecord, RoundRecord, SessionRecord
 from bibr_tui.world.motion import get_motion, world_for_record
 from bibr_tui.world.spaces import N_ACTIONS, encode_actions, position_high
@@ -173,7 +174,7 @@ def episode_arrays(rec: RecordedEpisode, world_done=None) -> EpisodeArrays:
     trunc[-1] = not both_home
     return EpisodeArrays(
         observations=obs, actions=acts, rewards=rew, terminations=term, truncations=trunc,
-        t_ms=np.array([float(t["t_ms"]) for t in ticks], dtype=np.float64),
+        t_ms=np.array(tick_times(rec.session, rec.game, e), dtype=np.float64),
         controllers=np.array([t["controllers"] for t in ticks], dtype=str).reshape(-1, 2),
         bumped=np.array([t["bumped"] for t in ticks], dtype=bool),
         blocked=np.array([t["blocked"] for t in ticks], dtype=bool),

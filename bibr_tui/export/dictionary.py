@@ -6,15 +6,17 @@ Parquet schema from here (a row lacking a column is a bug and fails loudly), ``d
 is :func:`dictionary_rows`, and the table in docs/export.md is :func:`markdown_table` (a test keeps
 the two equal). Add a column here and nowhere else but the row builder of :mod:`.tables`.
 
-Types: ``string``, ``int``, ``float``, ``bool``; every column may be empty (null) where the meaning
-says so. Section numbers are those of Chen et al., CASE 2017 (none: the app's own bookkeeping).
+Types: ``string``, ``int``, ``float``, ``bool``, ``timestamp`` (ISO 8601 UTC in CSV, a UTC timestamp in
+Parquet); every column may be empty (null) where the meaning says so. Each table names its key
+(:attr:`Table.key`, unique) and the keys it refers to (:attr:`Table.refs`): ``datapackage.json``
+(:mod:`.datapackage`) declares both. Section numbers are those of Chen et al., CASE 2017 (none: the app's own bookkeeping).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-TYPES = ("string", "int", "float", "bool")
+TYPES = ("string", "int", "float", "bool", "timestamp")
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,8 @@ class Table:
     #: the columns that identify a row
     key: tuple[str, ...]
     columns: tuple[Column, ...]
+    #: the table whose key the first columns of :attr:`key` are (its rows' parent), or empty
+    parent: str = ""
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -89,10 +93,11 @@ SESSIONS = Table("sessions", "one session file (one participant's run of a proto
     _c("seed", "int", "", "the seed every random number of the session derives from"),
     _c("schema_version", "int", "", "the session file's schema version (1: before motion models, cells)"),
     _c("app_version", "string", "", "the bibr-tui version that recorded the session"),
-    _c("started_at", "string", "ISO 8601 UTC", "when the session started"),
-    _c("finished_at", "string", "ISO 8601 UTC", "when the session finished; empty while unfinished"),
+    _c("started_at", "timestamp", "UTC", "when the session started"),
+    _c("finished_at", "timestamp", "UTC", "when the session finished; empty while unfinished"),
     _c("finished", "bool", "", "finished_at is set (`bibr-tui report` uses only finished sessions)"),
-    _c("protocol_source", "string", "", "`bundled` or the path of the protocol file"),
+    _c("protocol_source", "string", "", "`bundled` or the protocol file: its name (its path as recorded "
+       "with `--include-paths`)"),
     _c("assignment", "string", "", "how the condition was drawn (`random`, `balanced`, …)", "§V-C"),
     _MOTION,
     _UNITS,
@@ -111,7 +116,8 @@ SESSIONS = Table("sessions", "one session file (one participant's run of a proto
     _c("n_moves", "int", "", "moves of the session file to another data dir after a failed save"),
     _c("n_games", "int", "", "games recorded"),
     _c("has_survey", "bool", "", "the exit survey was answered", "§V-C-3"),
-    _c("data_dir", "string", "", "the data dir the file was read from"),
+    _c("data_dir", "string", "", "the data dir the file was read from: its folder's name (its full path with "
+       "`--include-paths`)"),
     _c("copies", "int", "", "identical copies of this session file found in the data dirs (1: no duplicate)"),
 ))
 
@@ -132,7 +138,7 @@ GAMES = Table("games", "one game of a session", ("session_id", "game"), (
     _c("status", "string", "", "`in_progress`, `succeeded` (a rollout succeeded and the protocol stops on "
        "success), `rounds_exhausted`, `abandoned`"),
     _c("n_rounds", "int", "", "rounds recorded"),
-))
+), parent="sessions")
 
 ROUNDS = Table("rounds", "one round of a game: its demonstrations, then the rollout of the policy learned",
                ("session_id", "game", "round"), (
@@ -148,7 +154,7 @@ ROUNDS = Table("rounds", "one round of a game: its demonstrations, then the roll
     *_pair("training_rows", "int", "rows", "state-action rows the block's forest was fitted on at the end of "
            "the round; empty when not fitted", "§IV-B"),
     *_pair("training_random_state", "int", "", "the random_state of that forest"),
-))
+), parent="games")
 
 EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "game", "round", "episode"), (
     _SESSION_ID, _GAME, _ROUND, _EPISODE,
@@ -159,7 +165,7 @@ EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "gam
     _MOTION, _UNITS,
     _c("n_ticks", "int", "ticks", "ticks recorded (rows of `ticks` per block)", "§V-A"),
     _c("duration_ms", "float", "ms", "the last tick's t_ms (demonstration: its active time from the first "
-       "movement key; rollout: the animation's schedule); empty without ticks"),
+       "movement key; rollout: n_ticks × tick_ms, the animation's schedule); empty without ticks"),
     _c("n_keys", "int", "", "key presses logged (rows of `keys`, whatever their `outcome`); empty for rollouts"),
     _c("n_keys_applied", "int", "", "key presses that set a block's heading (`outcome` `applied`); empty for "
        "rollouts and for records older than the key log's `outcome`"),
@@ -184,7 +190,42 @@ EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "gam
        "empty if not recorded"),
     _c("n_stalls", "int", "", "times the app's clock stood still during the episode (recorded stalls)"),
     _c("stalled_ms", "float", "ms", "the stalls' total length"),
-))
+), parent="rounds")
+
+EPISODE_BLOCKS = Table("episode_blocks", "one block in one episode (two rows per episode): who drove it and its "
+                       "metrics", ("session_id", "game", "round", "episode", "block"), (
+    _SESSION_ID, _GAME, _ROUND, _EPISODE,
+    _c("block", "int", "", "0: the left block (blue, W A S D); 1: the right block (yellow, arrow keys)", "§V-A"),
+    _c("kind", "string", "", "`demonstration` or `rollout`", "§V-B"),
+    _c("status", "string", "", "the episode's: demonstration `complete`, `abandoned`, `timed_out`; rollout "
+       "`success`, `failure`"),
+    _c("participant_id", "string", "", "the session's participant (as in `sessions`)"),
+    _c("condition", "string", "", "the session's condition: `within` (Experiment 1, Table I), `bibr` or `joint` "
+       "(Experiment 2, Fig. 3-7) (as in `sessions`)", "§V-B, §V-C"),
+    _c("simulated", "bool", "", "the session is simulated (as in `sessions`)"),
+    _c("finished", "bool", "", "the session is finished (as in `sessions`; `bibr-tui report` uses only these)"),
+    _c("map", "string", "", "the game's map (as in `games`)", "§V-A, Fig. 1, Fig. 2"),
+    _c("method", "string", "", "the game's method, `bibr` or `joint` (as in `games`)", "§IV-B, §V"),
+    _c("practice", "bool", "", "the game is the practice game (as in `games`)", "§V-C"),
+    _MOTION, _UNITS,
+    _c("driver", "string", "", "who drove the block in the episode: `person` (the participant's keys), `policy` "
+       "(a learned policy: BIBR's other block, every block of a rollout), `waiting` (held still: BIBR's "
+       "untaught block before its first policy), `arbitrary` (an untaught block's arbitrary moves); empty when "
+       "the block was home from the start", "§IV-B"),
+    _c("demonstrated", "bool", "", "the round's demonstrated block (BIBR: the one the person teaches this round; "
+       "joint: both); for a rollout, the block whose policy the round learned. Table I's demonstration metrics are "
+       "those of the demonstrated blocks", "§IV-B, Table I"),
+    _c("steps", "int", "ticks", "steps: ticks at whose start the block was not home", "§V-A, Table I"),
+    _c("turns", "int", "", "turns: ticks whose action differs from the block's previous one", "§V-A, Table I"),
+    _c("bumps", "int", "", "bumps, counted as `bump_count` says", "Table I"),
+    _c("bump_count", "string", "", "how `bumps` counts: `tick` (every tick a wall stopped the move) or `hit` (a "
+       "run of stopped moves with one heading counts once)", "Table I"),
+    _c("collisions", "int", "", "ticks whose move the other block stopped"),
+    _c("home", "bool", "", "the block is on its goal at the episode's end; empty when the recorded map cannot "
+       "be rebuilt", "§V-C-1"),
+    _c("success", "bool", "", "rollout: both blocks home at the end (the episode's); empty for demonstrations",
+       "§V-C-1"),
+), parent="episodes")
 
 TICKS = Table("ticks", "one block in one tick of an episode (two rows per tick)",
               ("session_id", "game", "round", "episode", "tick", "block"), (
@@ -204,9 +245,10 @@ TICKS = Table("ticks", "one block in one tick of an episode (two rows per tick)"
        "block), `hold` (stays), `done` (home), `arbitrary`", "§IV-B"),
     _c("bumped", "bool", "", "a wall or the map's edge stopped the block's move (a bump)", "Table I"),
     _c("blocked", "bool", "", "the other block stopped the block's move (a collision)"),
-    _c("t_ms", "float", "ms", "the tick's time: demonstration, from its first movement key; rollout, the "
-       "animation's schedule (tick × tick_ms)", "§V-A"),
-))
+    _c("t_ms", "float", "ms", "the time of the tick's move, from the episode's start: demonstration, measured "
+       "from its first movement key (the first tick about tick_ms); rollout, the animation's schedule, (tick + 1) "
+       "× tick_ms (docs/data-format.md: the record keeps tick × tick_ms)", "§V-A"),
+), parent="episodes")
 
 KEYS = Table("keys", "one key press of a demonstration's raw key log",
              ("session_id", "game", "round", "episode", "key_index"), (
@@ -224,7 +266,7 @@ KEYS = Table("keys", "one key press of a demonstration's raw key log",
        "dropped, never applied later), `settle` (just after the previous demonstration), `autoplay`, "
        "`command` (`p`, `r`, `?`, F1, Enter), `unknown`; empty in older records, whose log holds only "
        "the taught blocks' movement keys", "§IV-B, §V-A"),
-))
+), parent="episodes")
 
 SURVEY = Table("survey", "one answer of the exit survey: a game's difficulty rating or its comment",
                ("session_id", "label", "item"), (
@@ -236,9 +278,9 @@ SURVEY = Table("survey", "one answer of the exit survey: a game's difficulty rat
     _c("rating", "int", "1-5", "the difficulty, 1 (easiest) to 5 (most difficult); empty for a comment",
        "§V-C-3, Fig. 6"),
     _c("comment", "string", "", "the free-text explanation of the rating, as typed (not neutralised for spreadsheets: a text beginning with = is a formula there); empty for a rating", "§V-C-3"),
-))
+), parent="sessions")
 
-TABLES: tuple[Table, ...] = (SESSIONS, GAMES, ROUNDS, EPISODES, TICKS, KEYS, SURVEY)
+TABLES: tuple[Table, ...] = (SESSIONS, GAMES, ROUNDS, EPISODES, EPISODE_BLOCKS, TICKS, KEYS, SURVEY)
 TABLE_BY_NAME: dict[str, Table] = {t.name: t for t in TABLES}
 
 DICTIONARY_NAME = "datadictionary"

@@ -9,34 +9,50 @@ Positions: the record's pairs are in the motion model's units and axes (pixels `
 ``[row, col]``); the tables always give ``x`` (horizontal, to the right) and ``y`` (vertical, down),
 with ``units`` saying ``px`` or ``cell`` — so a cells ``[row, col]`` becomes ``x = col, y = row``
 (:meth:`bibr_tui.records.views.MotionRecord.xy`).
+
+Time: a tick's ``t_ms`` is when its move was made, from the episode's start (:func:`tick_times`):
+a demonstration's as measured (from the first movement key; its first tick about ``tick_ms``), a
+rollout's on the animation's schedule, ``(k + 1) × tick_ms`` for tick ``k`` — the record keeps
+``k × tick_ms`` there (0 in records older than that), so every rollout is converted on read and both
+kinds start at one tick period and end at their duration (docs/data-format.md).
+
+Paths: ``sessions.protocol_source`` is the protocol file's name unless ``include_paths`` (a path
+holds a user's name; docs/export.md).
 """
 
 from __future__ import annotations
 
+from pathlib import PurePath
 from typing import Any
 
+from bibr_tui.errors import BibrError
 from bibr_tui.export.dictionary import TABLES
 from bibr_tui.records.views import EpisodeRecord, GameRecord, KeyJSON, RoundRecord, SessionRecord
 from bibr_tui.world.blocks import KEYMAP
+from bibr_tui.world.motion import world_for_record
 
 Row = dict[str, Any]
 
 
-def session_rows(rec: dict[str, Any], *, data_dir: str = "", copies: int = 1) -> dict[str, list[Row]]:
+def session_rows(rec: dict[str, Any], *, data_dir: str = "", copies: int = 1,
+                 include_paths: bool = False) -> dict[str, list[Row]]:
     """Every table's rows of one session record, keyed by table name (the order of :data:`TABLES`)."""
     out: dict[str, list[Row]] = {t.name: [] for t in TABLES}
     s = SessionRecord.of(rec)
-    out["sessions"].append(_session_row(s, data_dir, copies))
+    out["sessions"].append(_session_row(s, data_dir, copies, include_paths))
     label_game: dict[str, tuple[int, str]] = {}
     for g in s.games:
         if not g.practice:
             label_game.setdefault(g.label, (g.number, g.method))
         out["games"].append(_game_row(s.session_id, g))
+        done = _home_test(g) if g.rounds else None
         for rnd in g.rounds:
             out["rounds"].append(_round_row(s.session_id, rnd))
             for ep in rnd.episodes:
-                out["episodes"].append(_episode_row(s.session_id, g, ep))
-                _ticks_and_keys(out, s.session_id, g, ep)
+                times = tick_times(s, g, ep)
+                out["episodes"].append(_episode_row(s.session_id, g, ep, times))
+                out["episode_blocks"].extend(_block_rows(s, g, rnd, ep, done))
+                _ticks_and_keys(out, s.session_id, g, ep, times)
     if s.survey is not None:
         ratings, comments = s.survey.ratings, s.survey.comments
         for label in [*ratings, *(k for k in comments if k not in ratings)]:
@@ -53,17 +69,33 @@ def episode_rows(rec: dict[str, Any]) -> list[Row]:
     """The ``episodes`` table's rows of one session record, as :func:`session_rows` gives them, without
     building the other tables (the ticks are most of a record)."""
     s = SessionRecord.of(rec)
-    return [_episode_row(s.session_id, g, ep) for g in s.games for ep in g.episodes()]
+    return [_episode_row(s.session_id, g, ep, tick_times(s, g, ep)) for g in s.games for ep in g.episodes()]
 
 
-def _session_row(s: SessionRecord, data_dir: str, copies: int) -> Row:
+def tick_times(s: SessionRecord, g: GameRecord, ep: EpisodeRecord) -> list[float]:
+    """Each tick's ``t_ms``, the time of its move (module docstring): a demonstration's as recorded,
+    a rollout's ``(k + 1) × tick_ms``."""
+    if ep.kind == "rollout":
+        period = s.tick_ms(g, ep)
+        return [(k + 1) * period for k in range(len(ep.ticks))]
+    return [t["t_ms"] for t in ep.ticks]
+
+
+def _source(value: Any, include_paths: bool) -> Any:
+    """``protocol_source``: ``bundled`` as it is, a protocol file's path as its name (unless asked)."""
+    if include_paths or not isinstance(value, str) or value == "bundled":
+        return value
+    return PurePath(value).name or value
+
+
+def _session_row(s: SessionRecord, data_dir: str, copies: int, include_paths: bool = False) -> Row:
     st, motion = s.settings, s.settings.motion
     return {
         "session_id": s.session_id, "participant_id": s.participant_id, "simulated": s.simulated,
         "protocol": s.protocol, "condition": s.condition, "seed": s.seed,
         "schema_version": s.schema_version, "app_version": s.app_version,
         "started_at": s.started_at, "finished_at": s.finished_at,
-        "finished": s.finished, "protocol_source": s.protocol_source,
+        "finished": s.finished, "protocol_source": _source(s.protocol_source, include_paths),
         "assignment": s.assignment, "motion": motion.name, "units": motion.units,
         "tick_ms": st.tick_ms, "demos_per_round": st.demos_per_round,
         "max_rounds": st.max_rounds, "n_estimators": st.n_estimators,
@@ -102,14 +134,14 @@ def _round_row(sid: str, rnd: RoundRecord) -> Row:
     }
 
 
-def _episode_row(sid: str, g: GameRecord, ep: EpisodeRecord) -> Row:
+def _episode_row(sid: str, g: GameRecord, ep: EpisodeRecord, times: list[float]) -> Row:
     motion = g.motion
     keys = ep.keys
     m = ep.metrics
     row: Row = {
         "session_id": sid, "game": ep.game, "round": ep.round, "episode": ep.number, "kind": ep.kind,
         "attempt": ep.attempt, "status": ep.status, "motion": motion.name, "units": motion.units,
-        "n_ticks": len(ep.ticks), "duration_ms": ep.duration_ms,
+        "n_ticks": len(ep.ticks), "duration_ms": times[-1] if times else None,
         "n_keys": None if keys is None else len(keys),
         "n_keys_applied": None if keys is None else _applied(keys),
         "success": ep.success, "success_rate": ep.success_rate, "horizon": ep.horizon,
@@ -126,14 +158,51 @@ def _episode_row(sid: str, g: GameRecord, ep: EpisodeRecord) -> Row:
     return row
 
 
-def _ticks_and_keys(out: dict[str, list[Row]], sid: str, g: GameRecord, ep: EpisodeRecord) -> None:
+def _home_test(g: GameRecord):
+    """``done(block, position)`` of the game's recorded map, or None when the map cannot be rebuilt
+    (``episode_blocks.home`` is then empty)."""
+    try:
+        return world_for_record(g.raw).done
+    except BibrError:
+        return None
+
+
+#: a tick's controller → the block's driver in ``episode_blocks``
+DRIVERS = {"human": "person", "policy": "policy", "hold": "waiting", "arbitrary": "arbitrary"}
+
+
+def _driver(ep: EpisodeRecord, i: int) -> str | None:
+    """Who drove block ``i``: the controller of its first tick not home (None: home from the start)."""
+    for t in ep.ticks:
+        c = t["controllers"][i]
+        if c != "done":
+            return DRIVERS[c]
+    return None
+
+
+def _block_rows(s: SessionRecord, g: GameRecord, rnd: RoundRecord, ep: EpisodeRecord, done) -> list[Row]:
+    """The two ``episode_blocks`` rows of one episode (``done``: the game's world's home test)."""
+    m, motion = ep.metrics, g.motion
+    base = {"session_id": s.session_id, "game": ep.game, "round": ep.round, "episode": ep.number,
+            "kind": ep.kind, "status": ep.status, "participant_id": s.participant_id, "condition": s.condition,
+            "simulated": s.simulated, "finished": s.finished, "map": g.map, "method": g.method,
+            "practice": g.practice, "motion": motion.name, "units": motion.units, "bump_count": ep.bump_count,
+            "success": ep.success}
+    return [{**base, "block": i, "driver": _driver(ep, i), "demonstrated": i in rnd.demonstrated_agents,
+             "steps": m.steps[i], "turns": m.turns[i], "bumps": m.bumps[i], "collisions": m.collisions[i],
+             "home": None if done is None else bool(done(i, tuple(ep.final_positions[i])))}
+            for i in (0, 1)]
+
+
+def _ticks_and_keys(out: dict[str, list[Row]], sid: str, g: GameRecord, ep: EpisodeRecord,
+                    times: list[float]) -> None:
     motion = g.motion
     name, u, xy = motion.name, motion.units, motion.xy
     g_no, r_no, e_no, kind = ep.game, ep.round, ep.number, ep.kind
     ticks_out = out["ticks"]
     for t_no, t in enumerate(ep.ticks):
         pos, actions, ctrl, bumped, blocked, t_ms = (t["positions"], t["actions"], t["controllers"], t["bumped"],
-                                                     t["blocked"], t["t_ms"])
+                                                     t["blocked"], times[t_no])
         for i in (0, 1):
             x, y = xy(pos[i])
             ticks_out.append({

@@ -11,7 +11,9 @@ is written (:func:`prepare`): a session whose record holds a value of the wrong 
 ``TypeError`` and is skipped whole, never half-written.
 
 CSV: UTF-8, a header row, ``\\n`` line ends, RFC 4180 quoting; ``true`` / ``false`` for booleans
-(pandas and R read both as logical), an empty field for null, floats as Python's shortest repr.
+(pandas and R read both as logical), an empty field for null, floats as Python's shortest repr,
+timestamps as recorded (ISO 8601 UTC, ``2026-01-01T10:00:00Z``). Parquet: int64, float64, bool,
+string and ``timestamp[us, UTC]``, all nullable.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import csv
 import os
 import re
 from collections.abc import Iterable
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -75,7 +78,27 @@ def _to_str(v: Any) -> str:
     return _SURROGATE.sub("\ufffd", v)
 
 
-_COERCE = {"int": _to_int, "float": _to_float, "bool": _to_bool, "string": _to_str}
+def _to_timestamp(v: Any) -> str:
+    """An ISO 8601 time with its zone (the records' ``…Z``), kept as its text (the CSV writes it as
+    recorded; :func:`parse_timestamp` gives Parquet its value)."""
+    parse_timestamp(v)
+    return v
+
+
+def parse_timestamp(v: Any) -> datetime:
+    """The UTC time of an ISO 8601 text with a zone; TypeError otherwise."""
+    if not isinstance(v, str):
+        raise TypeError(f"{v!r} is not a time")
+    try:
+        t = datetime.fromisoformat(v)
+    except ValueError:
+        raise TypeError(f"{v!r} is not an ISO 8601 time") from None
+    if t.tzinfo is None:
+        raise TypeError(f"{v!r} has no time zone")
+    return t.astimezone(timezone.utc)
+
+
+_COERCE = {"int": _to_int, "float": _to_float, "bool": _to_bool, "string": _to_str, "timestamp": _to_timestamp}
 
 
 def prepare(table: Table, rows: Iterable[Row]) -> list[tuple]:
@@ -245,7 +268,8 @@ def import_pyarrow():
 
 def arrow_schema(table: Table):
     pa, _ = import_pyarrow()
-    types = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    types = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(), "string": pa.string(),
+             "timestamp": pa.timestamp("us", tz="UTC")}
     return pa.schema([pa.field(c.name, types[c.type], nullable=True,
                                metadata={"unit": c.unit, "meaning": c.meaning, "paper_section": c.paper})
                       for c in table.columns],
@@ -262,6 +286,7 @@ class ParquetSink(Sink):
         super().__init__(folder)
         self._pa, pq = import_pyarrow()
         self._schemas = {t.name: arrow_schema(t) for t in TABLES}
+        self._stamps = {t.name: {k for k, c in enumerate(t.columns) if c.type == "timestamp"} for t in TABLES}
         self._writers = {}
         self._buffers: dict[str, list[tuple]] = {t.name: [] for t in TABLES}
 
@@ -282,7 +307,10 @@ class ParquetSink(Sink):
             return
         schema = self._schemas[name]
         columns = list(zip(*buf))
-        arrays = [self._pa.array(col, type=field.type) for col, field in zip(columns, schema)]
+        stamps = self._stamps[name]
+        arrays = [self._pa.array([None if v is None else parse_timestamp(v) for v in col] if k in stamps else col,
+                                 type=field.type)
+                  for k, (col, field) in enumerate(zip(columns, schema))]
         self._writers[name].write_table(self._pa.Table.from_arrays(arrays, schema=schema))
         buf.clear()
 

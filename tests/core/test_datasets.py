@@ -83,7 +83,9 @@ def expected(s: dict, g: dict, r: dict, e: dict) -> dict:
         "rews": [-float((not done(0, tuple(t["positions"][0]))) + (not done(1, tuple(t["positions"][1]))))
                  for t in ticks],
         "terminal": all(home),
-        "t_ms": [t["t_ms"] for t in ticks],
+        # one convention (docs/data-format.md): the time of the tick's move; a rollout records k × tick_ms
+        "t_ms": [t["t_ms"] for t in ticks] if e["kind"] == "demonstration"
+        else [(k + 1) * s["settings"].get("tick_ms", 100) for k in range(len(ticks))],
         "controllers": [t["controllers"] for t in ticks],
         "bumped": [t["bumped"] for t in ticks],
         "blocked": [t["blocked"] for t in ticks],

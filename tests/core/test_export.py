@@ -79,7 +79,8 @@ def records(data_dir: Path) -> list[dict]:
 def read_table(folder: Path, name: str) -> list[dict]:
     """A CSV table read with the csv module, each value parsed by its type in the data dictionary."""
     types = {c.name: c.type for c in TABLE_BY_NAME[name].columns}
-    parse = {"int": int, "float": float, "string": str, "bool": {"true": True, "false": False}.__getitem__}
+    parse = {"int": int, "float": float, "string": str, "bool": {"true": True, "false": False}.__getitem__,
+             "timestamp": str}
     with open(folder / f"{name}.csv", encoding="utf-8", newline="") as f:
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == TABLE_BY_NAME[name].names
@@ -145,13 +146,34 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                     assert erow["end_reason"] == ep.get("end_reason")
                     assert erow["n_keys"] == (len(ep["keys"]) if ep["kind"] == "demonstration" else None)
                     expected["episodes"] += 1
+                    assert erow["duration_ms"] == (None if not ep["ticks"] else ep["ticks"][-1]["t_ms"]
+                                                   if ep["kind"] == "demonstration"
+                                                   else len(ep["ticks"]) * s["settings"]["tick_ms"])
+                    for i in (0, 1):
+                        brow = keyed["episode_blocks"][(*key, i)]
+                        driven = [t["controllers"][i] for t in ep["ticks"] if t["controllers"][i] != "done"]
+                        assert brow["driver"] == (None if not driven else {"human": "person", "hold": "waiting"}
+                                                  .get(driven[0], driven[0]))
+                        assert brow["demonstrated"] is (i in r["demonstrated_agents"])
+                        assert [brow[m] for m in ("steps", "turns", "bumps", "collisions")] == \
+                            [ep["metrics"][m][i] for m in ("steps", "turns", "bumps", "collisions")]
+                        assert (brow["method"], brow["map"], brow["practice"], brow["condition"]) == \
+                            (g["method"], g["map"], g["practice"], s["condition"])
+                        assert brow["success"] == ep.get("success")
+                        if ep["kind"] == "rollout":
+                            assert ep["success_rate"] == (brow["home"] + keyed["episode_blocks"][(*key, 1 - i)]
+                                                          ["home"]) / 2
+                        expected["episode_blocks"] += 1
                     for t_no, tick in enumerate(ep["ticks"]):
                         for i in (0, 1):
                             trow = keyed["ticks"][(*key, t_no, i)]
                             assert (trow["x"], trow["y"]) == xy(tick["positions"][i], motion)
                             assert (trow["action"], trow["controller"], trow["bumped"], trow["blocked"]) == \
                                 (tick["actions"][i], tick["controllers"][i], tick["bumped"][i], tick["blocked"][i])
-                            assert trow["t_ms"] == tick["t_ms"] and trow["kind"] == ep["kind"]
+                            # one convention: the time of the tick's move (a rollout records k × tick_ms)
+                            t_ms = tick["t_ms"] if ep["kind"] == "demonstration" else \
+                                (t_no + 1) * s["settings"]["tick_ms"]
+                            assert trow["t_ms"] == t_ms and trow["kind"] == ep["kind"]
                             assert trow["motion"] == motion
                             expected["ticks"] += 1
                     for k_no, k in enumerate(ep.get("keys") or []):
@@ -186,7 +208,7 @@ def test_every_row_of_every_table_matches_the_session_files(lab, tmp_path, capsy
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["rows"] == counts and manifest["sessions"] == 4 and manifest["skipped"] == []
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"{t.name}.csv" for t in TABLES] + ["datadictionary.csv", "manifest.json"])
+        [f"{t.name}.csv" for t in TABLES] + ["datadictionary.csv", "datapackage.json", "manifest.json"])
 
 
 def test_simulated_sessions_are_left_out_unless_asked(lab, tmp_path):
@@ -216,13 +238,16 @@ def test_parquet_holds_the_same_rows_and_types_as_csv(lab, tmp_path):
 
     assert export(tmp_path / "c", "--data-dir", lab, "--include-simulated") == 0
     assert export(tmp_path / "p", "--data-dir", lab, "--include-simulated", "--format", "parquet") == 0
-    types = {"int": "int64", "float": "double", "bool": "bool", "string": "string"}
+    types = {"int": "int64", "float": "double", "bool": "bool", "string": "string", "timestamp": "timestamp[us, tz=UTC]"}
     for t in TABLES:
         table = pq.read_table(tmp_path / "p" / f"{t.name}.parquet")
         assert table.schema.names == list(t.names)
         assert [str(f.type) for f in table.schema] == [types[c.type] for c in t.columns]
         assert table.schema.field("session_id").metadata[b"meaning"].startswith(b"the session")
-        assert table.to_pylist() == read_table(tmp_path / "c", t.name), t.name
+        stamps = [c.name for c in t.columns if c.type == "timestamp"]
+        rows = [{k: v.isoformat().replace("+00:00", "Z") if k in stamps and v is not None else v
+                 for k, v in row.items()} for row in table.to_pylist()]
+        assert rows == read_table(tmp_path / "c", t.name), t.name
     assert (tmp_path / "p" / "datadictionary.csv").read_text() == (tmp_path / "c" / "datadictionary.csv").read_text()
 
 
@@ -309,7 +334,10 @@ def test_several_data_dirs_duplicates_once_conflicts_named(lab, tmp_path, capsys
     assert len(conflict) == 2 and all("sim-small-5-002" in line for line in conflict)
     sessions = {r["session_id"]: r for r in read_table(tmp_path / "e", "sessions")}
     assert sorted(sessions) == ["p-person_20260101T000000Z_abcdef", "sim-small-5-001", "sim-small-6-001"]
-    assert sessions["sim-small-5-001"]["copies"] == 2 and sessions["sim-small-6-001"]["data_dir"] == str(b)
+    # the data dir's name, never its path (a path holds the user's name) unless --include-paths
+    assert sessions["sim-small-5-001"]["copies"] == 2 and sessions["sim-small-6-001"]["data_dir"] == "laptop-b"
+    manifest = (tmp_path / "e" / "manifest.json").read_text()
+    assert str(tmp_path) not in manifest and json.loads(manifest)["data_dirs"] == ["laptop-a", "laptop-b"]
     check_tables(tmp_path / "e", [r for r in records(lab) if r["session_id"] != "sim-small-5-002"])
     assert "exported 3 sessions (6 files in 2 data dirs; 2 skipped, 1 duplicate)" in out
 
@@ -325,7 +353,7 @@ def test_the_data_dictionary_is_one_definition(lab, tmp_path):
         assert [r["column"] for r in rows if r["table"] == t.name] == list(t.names)
         with open(tmp_path / "e" / f"{t.name}.csv", encoding="utf-8", newline="") as f:
             assert next(csv.reader(f)) == list(t.names)
-    assert all(r["meaning"] and r["type"] in ("string", "int", "float", "bool") for r in rows)
+    assert all(r["meaning"] and r["type"] in ("string", "int", "float", "bool", "timestamp") for r in rows)
 
 
 def test_docs_export_md_holds_the_generated_dictionary():
@@ -334,12 +362,35 @@ def test_docs_export_md_holds_the_generated_dictionary():
     assert inside.strip() == markdown_table().strip(), "regenerate it: python -m bibr_tui.export.dictionary"
 
 
-def test_an_empty_data_dir_gives_empty_tables_with_their_headers(tmp_path, capsys):
-    assert export(tmp_path / "e", "--data-dir", tmp_path / "nothing-here") == 0
+def test_an_empty_data_dir_exports_nothing_and_exits_1(tmp_path, capsys):
+    """docs/export.md: an export with no session to write writes no table and exits 1, saying why."""
+    assert export(tmp_path / "e", "--data-dir", tmp_path / "nothing-here") == 1
     out, err = capsys.readouterr()
     assert "exported 0 sessions" in out and f"no sessions/ folder in {tmp_path / 'nothing-here'}" in err
-    for t in TABLES:
-        assert read_table(tmp_path / "e", t.name) == []
+    assert "nothing was exported: no session files in" in err
+    assert list((tmp_path / "e").iterdir()) == []
+
+
+def test_simulated_files_left_out_are_counted_and_named(lab, tmp_path, capsys):
+    """Without --include-simulated the simulated files are counted in the summary; with only those, nothing is
+    exported (exit 1) and the error says to add the flag."""
+    sim = tmp_path / "sim"
+    (sim / "sessions").mkdir(parents=True)
+    for p in (lab / "sessions").glob("sim-*.json"):
+        shutil.copy(p, sim / "sessions" / p.name)
+    assert export(tmp_path / "e", "--data-dir", sim) == 1
+    out, err = capsys.readouterr()
+    assert "exported 0 sessions (3 files in 1 data dir; 3 simulated left out without --include-simulated, " \
+           "0 skipped, 0 duplicates): nothing written" in out
+    assert "nothing was exported: 3 simulated session files left out (add --include-simulated)" in err
+    assert export(tmp_path / "f", "--data-dir", lab) == 0
+    assert "1 session (4 files in 1 data dir; 3 simulated left out" in capsys.readouterr().out
+
+
+def test_include_paths_keeps_the_full_paths(lab, tmp_path):
+    assert export(tmp_path / "e", "--data-dir", lab, "--include-paths") == 0
+    assert read_table(tmp_path / "e", "sessions")[0]["data_dir"] == str(lab)
+    assert json.loads((tmp_path / "e" / "manifest.json").read_text())["data_dirs"] == [str(lab)]
 
 
 def test_no_progress_bar_when_stderr_is_not_a_terminal():
