@@ -695,6 +695,96 @@ BENCHES = {
 }
 
 
+# --- bibr-tui sweep (docs/scaling.md): the pool against Dask, 1 worker against 2, Dask's cost per task ---
+
+#: the sweep benchmark's protocol: one game on the symmetric map in the cell world, 2 rounds of 2
+#: demonstrations, forests of 3 trees (so that 400 participants take minutes, not an hour, on 2 cores)
+SWEEP_PROTOCOL = """
+name = "bench"
+conditions = ["bibr", "joint"]
+survey.enabled = false
+[defaults]
+demos_per_round = 2
+max_rounds = 2
+n_estimators = 3
+motion = "cells"
+[[games]]
+label = "one"
+map = "symmetric"
+"""
+
+
+def _sweep_wall(grid: Path, *flags: str) -> float:
+    exe = shutil.which("bibr-tui", path=str(Path(sys.executable).parent))
+    out = tempfile.mkdtemp(prefix="bibr-bench-sweep-")
+    t = time.perf_counter()
+    subprocess.run([*([exe] if exe else [sys.executable, "-m", "bibr_tui"]), "sweep", str(grid), "--out", out,
+                    *flags], check=True, capture_output=True)
+    dt = time.perf_counter() - t
+    shutil.rmtree(out, ignore_errors=True)
+    return dt
+
+
+def _dask_ms_per_task(n: int) -> tuple[float, float]:
+    """A trivial task (``id`` of a real task's spec: the spec pickled, shipped, unpickled) n times through
+    a 1-worker Dask LocalCluster and through a 1-process pool: the wall time per task of each, in ms."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    import distributed
+
+    from bibr_tui.analysis.sweep import OutDir, load_grid
+
+    d = Path(tempfile.mkdtemp(prefix="bibr-bench-sweep-"))
+    (d / "bench.toml").write_text(SWEEP_PROTOCOL)
+    (d / "grid.toml").write_text('seed = 1\nprotocol = "bench.toml"\n[parameters]\nfocus_dwell_ms = [400]\n')
+    spec = OutDir(d / "out", load_grid(d / "grid.toml")).spec(load_grid(d / "grid.toml").tasks()[0])
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as c, \
+            distributed.Client(c) as client:
+        client.gather(client.map(id, [spec] * 10, pure=False))  # warm
+        t = time.perf_counter()
+        client.gather([client.submit(id, spec, pure=False) for _ in range(n)])
+        dask_ms = (time.perf_counter() - t) / n * 1000
+    with cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
+        list(pool.map(id, [spec] * 10))
+        t = time.perf_counter()
+        [f.result() for f in [pool.submit(id, spec) for _ in range(n)]]
+        pool_ms = (time.perf_counter() - t) / n * 1000
+    shutil.rmtree(d, ignore_errors=True)
+    return dask_ms, pool_ms
+
+
+def bench_sweep(quick: bool) -> dict:
+    """``bibr-tui sweep`` of 400 participants (2 x 2 cells x 2 replications x 50, tasks of 50; --quick: 4
+    participants in tasks of 1) with --jobs 1, --jobs 2 and --dask-local --jobs 2, and Dask's cost per task.
+    Rows: sweep_2_workers_speedup (jobs 1 wall / jobs 2 wall; target >= 1.8), sweep_dask_over_pool
+    (--dask-local wall / pool wall, both 2 workers; target <= 1.2), dask_ms_per_task (baseline: the pool's)."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise Unavailable("dask[distributed] is not installed (pip install 'bibr-tui[cluster]')") from None
+    d = Path(tempfile.mkdtemp(prefix="bibr-bench-sweep-"))
+    (d / "bench.toml").write_text(SWEEP_PROTOCOL)
+    per, task, reps = (1, 1, 1) if quick else (50, 50, 2)
+    (d / "grid.toml").write_text(f'seed = 1\nprotocol = "bench.toml"\nparticipants = {per}\n'
+                                 f'task_participants = {task}\nreplications = {reps}\n'
+                                 '[parameters]\nfocus_dwell_ms = [0, 800]\n')
+    one = _sweep_wall(d / "grid.toml", "--jobs", "1")
+    two = _sweep_wall(d / "grid.toml", "--jobs", "2")
+    dask = _sweep_wall(d / "grid.toml", "--dask-local", "--jobs", "2")
+    dask_ms, pool_ms = _dask_ms_per_task(50 if quick else 500)
+    shutil.rmtree(d, ignore_errors=True)
+    return {"sweep_2_workers_speedup": (one / two, 1.0), "sweep_dask_over_pool": (dask / two, 1.0),
+            "dask_ms_per_task": (dask_ms, pool_ms),
+            "_sweep": {"participants": 4 * per * reps, "jobs1_s": one, "jobs2_s": two, "dask_local_2_s": dask,
+                       "load_average": os.getloadavg()}}
+
+
+TARGETS.update({"sweep_2_workers_speedup": (">=", 1.8), "sweep_dask_over_pool": ("<=", 1.2),
+                "dask_ms_per_task": ("<=", 50.0)})
+BENCHES["sweep"] = (bench_sweep, ("sweep_2_workers_speedup", "sweep_dask_over_pool", "dask_ms_per_task"))
+
+
 def selected(only: list[str] | None) -> tuple[list[str], list[str]]:
     """The benchmarks to run and the rows to show for ``--only`` names (benchmarks or rows); every name
     must be one of them (ValueError naming the unknown ones and the choices)."""
