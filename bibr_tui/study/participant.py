@@ -14,9 +14,10 @@ demonstrator's wishes (:class:`~bibr_tui.learning.demonstrator.Intent`) turned i
    N(0, sd²), sd² = ``timing_sd_ms``² one-handed and ``timing_sd_ms``² + ``dual_task_sd_ms``² in joint
    play (the spread a second task adds, a parameter of its own);
 3. **correction latency** — an unplanned correction (after an early or a late turn, a bump, the other
-   block in the way) is pressed ``correction_floor_ms`` + a lognormal time (median
-   ``correction_median_ms``, log-SD ``correction_sigma``) after the participant sees the need: never
-   before the floor (a shifted lognormal: detection plus a choice among four keys). A planned press
+   block in the way; every reversal of a moving block's heading is one: a change of mind) is pressed
+   ``correction_floor_ms`` + a lognormal time (median ``correction_median_ms``, log-SD
+   ``correction_sigma``) after the participant sees the need: never before the floor (a shifted
+   lognormal: detection plus a choice among four keys). A planned press
    already under way is not stopped by it (a late turn still goes out, into the wall): the correction
    follows it;
 4. **wrong key** — with probability ``wrong_turn`` a planned turn first goes one of the two other ways
@@ -45,6 +46,7 @@ from bibr_tui.study.headless import tick_or_end
 from bibr_tui.study.run import DEFAULT_TICK_MS, DEFAULT_TIME_LIMIT_S
 from bibr_tui.world.dynamics import ACTIONS
 from bibr_tui.world.episode import Episode
+from bibr_tui.world.motion import OPPOSITE
 
 #: the model's version, recorded in ``settings.participant.model``
 MODEL_VERSION = 2
@@ -296,6 +298,9 @@ def _decide(hand: _Hand, it: Intent, live: LiveDemonstration, i: int, k: int, rn
     if live.headings[i] == it.heading:  # the block goes that way already: presses to come are called off
         hand.queue = []
         return
+    if it.planned and live.headings[i] is not None and OPPOSITE[live.headings[i]] == it.heading:
+        # a reversal is a change of mind (the other block in the way, a way given up): a correction
+        it = it._replace(planned=False)
     if live.headings[i] is None:
         d = 0
     elif it.planned:

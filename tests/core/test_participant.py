@@ -417,3 +417,28 @@ def test_a_wait_is_drawn_only_while_the_other_block_is_in_the_way():
         dr, dc = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}.get(step, (0, 0))
         walls += step is not None and (cell[0] + dr, cell[1] + dc) not in w.map.free
     assert walls == 0
+
+
+def test_a_reversal_is_a_correction_so_a_wish_that_flips_every_tick_is_no_key_storm(monkeypatch):
+    """BIBR, 100 ms ticks, correction latency exactly 300 ms (3 ticks). Tick 1: "d" (right). From tick 2
+    the demonstrator wishes, tick by tick, left, right, left, … (a block whose centre crosses a cell
+    boundary back and forth, each cell's plan sending it to the other: seen on symmetric in BIBR round 2,
+    a key every tick and then a head-on block until the time limit). A reversal is a change of mind,
+    pressed after the correction latency: left wished at tick 2 would go out at tick 5, but right wished
+    at tick 3 is the heading the block has and calls it off, and so on: no key after the first. Before,
+    a reversal was a planned turn due now: a key every tick, 0.15 s, 0.25 s, …"""
+    flips = [(planned("left" if k % 2 == 0 else "right"), None) for k in range(2, 12)]
+    demonstrator_says(monkeypatch, [(planned("right"), None)] + flips)
+    g = Game(make_world(OPEN, "cells"), "bibr", label="t", seed=0, index=1, settings=GameSettings(motion="cells"))
+    person = Person(**(dict.fromkeys(pm.NAMES, 0.0) | {"correction_floor_ms": 300.0}))
+    ep = person_demonstration(g, 1, person, tick_ms=TICK, time_limit_s=1.0)
+    assert keys(ep) == [(0.0, "d")]
+
+
+def test_a_reversal_held_goes_out_after_the_correction_latency(monkeypatch):
+    """The same with the reversal wished from tick 2 on: pressed at tick 5 (450 ms), the floor after."""
+    demonstrator_says(monkeypatch, [(planned("right"), None)] + [(planned("left"), None)] * 6)
+    g = Game(make_world(OPEN, "cells"), "bibr", label="t", seed=0, index=1, settings=GameSettings(motion="cells"))
+    person = Person(**(dict.fromkeys(pm.NAMES, 0.0) | {"correction_floor_ms": 300.0}))
+    ep = person_demonstration(g, 1, person, tick_ms=TICK, time_limit_s=0.7)
+    assert keys(ep) == [(0.0, "d"), (450.0, "a")]
