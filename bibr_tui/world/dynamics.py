@@ -1,4 +1,4 @@
-"""The deterministic two-agent Markov game of paper eq. (1), one tick at a time.
+"""The deterministic Markov game of paper eq. (1), one tick at a time (two blocks; or three or four).
 
 The rules live in :mod:`bibr_tui.world.motion` (one ``World.step`` for both motion
 models). This module keeps the names the rest of the code and the tests use:

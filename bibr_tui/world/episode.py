@@ -54,14 +54,14 @@ class Tick:
     t_ms: float
     positions: Positions
     actions: Actions
-    controllers: tuple[str, str]
-    bumped: tuple[bool, bool]
-    blocked: tuple[bool, bool]
+    controllers: tuple[str, ...]
+    bumped: tuple[bool, ...]
+    blocked: tuple[bool, ...]
 
     def to_json(self) -> dict[str, Any]:
         return {
             "t_ms": self.t_ms,
-            "positions": [list(self.positions[0]), list(self.positions[1])],
+            "positions": [list(p) for p in self.positions],
             "actions": list(self.actions),
             "controllers": list(self.controllers),
             "bumped": list(self.bumped),
@@ -71,22 +71,25 @@ class Tick:
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> "Tick":
         p = d["positions"]
+        n = len(p)
         return cls(
             t_ms=d["t_ms"],
-            positions=((p[0][0], p[0][1]), (p[1][0], p[1][1])),
-            actions=(d["actions"][0], d["actions"][1]),
-            controllers=(d["controllers"][0], d["controllers"][1]),
-            bumped=(bool(d["bumped"][0]), bool(d["bumped"][1])),
-            blocked=(bool(d["blocked"][0]), bool(d["blocked"][1])),
+            positions=tuple((q[0], q[1]) for q in p),
+            actions=tuple(d["actions"][i] for i in range(n)),
+            controllers=tuple(d["controllers"][i] for i in range(n)),
+            bumped=tuple(bool(d["bumped"][i]) for i in range(n)),
+            blocked=tuple(bool(d["blocked"][i]) for i in range(n)),
         )
 
 
 @dataclass(frozen=True)
 class Metrics:
-    steps: tuple[int, int]
-    turns: tuple[int, int]
-    bumps: tuple[int, int]
-    collisions: tuple[int, int]
+    """Per block (two, or three or four), in block order."""
+
+    steps: tuple[int, ...]
+    turns: tuple[int, ...]
+    bumps: tuple[int, ...]
+    collisions: tuple[int, ...]
 
     def to_json(self) -> dict[str, list[int]]:
         return {k: list(getattr(self, k)) for k in ("steps", "turns", "bumps", "collisions")}
@@ -99,17 +102,19 @@ def _check_bump_count(bump_count: str) -> bool:
     return bump_count == "hit"
 
 
-def _count(done, seq, every: list[Metrics] | None = None, per_hit: bool = False) -> Metrics:
-    """The one counting loop of the metrics (module docstring) over the ticks ``seq``; with ``every``,
-    the metrics after each tick are appended to it too; ``per_hit``: bumps counted once per hit."""
-    steps = [0, 0]
-    turns = [0, 0]
-    bumps = [0, 0]
-    collisions = [0, 0]
-    last: list[str | None] = [None, None]
-    pushing: list[str | None] = [None, None]  # the action of the run of refused moves i is in (None: none)
+def _count(done, seq, every: list[Metrics] | None = None, per_hit: bool = False, n: int = 2) -> Metrics:
+    """The one counting loop of the metrics (module docstring) over the ticks ``seq`` of ``n`` blocks;
+    with ``every``, the metrics after each tick are appended to it too; ``per_hit``: bumps counted once
+    per hit."""
+    steps = [0] * n
+    turns = [0] * n
+    bumps = [0] * n
+    collisions = [0] * n
+    last: list[str | None] = [None] * n
+    pushing: list[str | None] = [None] * n  # the action of the run of refused moves i is in (None: none)
+    blocks = range(n)
     for t in seq:
-        for i in (0, 1):
+        for i in blocks:
             if not done(i, t.positions[i]):
                 steps[i] += 1
             a = t.actions[i]
@@ -124,8 +129,7 @@ def _count(done, seq, every: list[Metrics] | None = None, per_hit: bool = False)
                 pushing[i] = None
             collisions[i] += t.blocked[i]
         if every is not None:
-            every.append(Metrics((steps[0], steps[1]), (turns[0], turns[1]), (bumps[0], bumps[1]),
-                                 (collisions[0], collisions[1])))
+            every.append(Metrics(tuple(steps), tuple(turns), tuple(bumps), tuple(collisions)))
     return Metrics(tuple(steps), tuple(turns), tuple(bumps), tuple(collisions))  # type: ignore[arg-type]
 
 
@@ -142,14 +146,22 @@ def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...]
         if not 0 <= loop_start < n:
             raise ValueError(f"loop_start {loop_start} outside the {n} recorded ticks")
         seq = [*ticks, *(ticks[loop_start + (j - n) % cycle] for j in range(n, horizon))]
-    return _count(w.done, seq, per_hit=per_hit)
+    return _count(w.done, seq, per_hit=per_hit, n=_blocks_of(w, ticks))
+
+
+def _blocks_of(world: World, ticks) -> int:
+    """How many blocks the ticks are of (the world's, when there are none)."""
+    return len(ticks[0].positions) if ticks else world.n_blocks
 
 
 def metrics_by_tick(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...], *,
                     bump_count: str = "tick") -> list[Metrics]:
     """The metrics after 0, 1, …, len(ticks) ticks (a replay's counters at every tick)."""
-    out = [Metrics((0, 0), (0, 0), (0, 0), (0, 0))]
-    _count(as_world(world).done, ticks, out, _check_bump_count(bump_count))
+    w = as_world(world)
+    n = _blocks_of(w, ticks)
+    zero = (0,) * n
+    out = [Metrics(zero, zero, zero, zero)]
+    _count(w.done, ticks, out, _check_bump_count(bump_count), n)
     return out
 
 
@@ -171,9 +183,9 @@ class Episode:
     #: how ``metrics.bumps`` counts (:data:`BUMP_COUNTS`); recorded only when it is not "tick"
     bump_count: str = "tick"
 
-    def success_flags(self, world: World | GridMap) -> tuple[bool, bool]:
+    def success_flags(self, world: World | GridMap) -> tuple[bool, ...]:
         w = as_world(world)
-        return (w.done(0, self.final_positions[0]), w.done(1, self.final_positions[1]))
+        return tuple(w.done(i, p) for i, p in enumerate(self.final_positions))
 
     def to_json_text(self, world: World | GridMap) -> str:
         """:meth:`to_json` as compact JSON text, built once (a session file is rewritten after every
@@ -194,9 +206,9 @@ class Episode:
         d: dict[str, Any] = {
             "kind": self.kind,
             "status": self.status,
-            "start_positions": [list(self.start_positions[0]), list(self.start_positions[1])],
+            "start_positions": [list(p) for p in self.start_positions],
             "ticks": [t.to_json() for t in self.ticks],
-            "final_positions": [list(self.final_positions[0]), list(self.final_positions[1])],
+            "final_positions": [list(p) for p in self.final_positions],
             "metrics": self.metrics.to_json(),
         }
         if self.kind == "demonstration":
@@ -204,7 +216,7 @@ class Episode:
         else:
             flags = self.success_flags(world)
             d["success"] = all(flags)
-            d["success_rate"] = (flags[0] + flags[1]) / 2
+            d["success_rate"] = sum(flags) / len(flags)  # the share of blocks home
             d["horizon"] = self.horizon
             d["end_reason"] = self.end_reason
             if self.loop_start is not None:
@@ -224,9 +236,9 @@ class Episode:
         return cls(
             kind=d["kind"],
             status=d["status"],
-            start_positions=((sp[0][0], sp[0][1]), (sp[1][0], sp[1][1])),
+            start_positions=tuple((p[0], p[1]) for p in sp),
             ticks=[Tick.from_json(t) for t in d["ticks"]],
-            final_positions=((fp[0][0], fp[0][1]), (fp[1][0], fp[1][1])),
+            final_positions=tuple((p[0], p[1]) for p in fp),
             metrics=Metrics(*(tuple(m[k]) for k in ("steps", "turns", "bumps", "collisions"))),  # type: ignore[arg-type]
             keys=d.get("keys"),
             horizon=d.get("horizon"),
@@ -263,24 +275,24 @@ class EpisodeRecorder:
 
     @property
     def all_done(self) -> bool:
-        return self.done(0) and self.done(1)
+        return all(self.done(i) for i in range(len(self.positions)))
 
-    def tick(self, actions: Actions, controllers: tuple[str, str], t_ms: float) -> Tick:
+    def tick(self, actions: Actions, controllers: tuple[str, ...], t_ms: float) -> Tick:
         """Record one tick: done agents get a null action and the controller ``done``."""
         acts = list(actions)
         ctrl = list(controllers)
-        for i in (0, 1):
+        for i in range(len(self.positions)):
             if self.done(i):
                 acts[i] = None
                 ctrl[i] = "done"
             elif acts[i] is not None and acts[i] not in ACTIONS:
                 raise ValueError(f"unknown action {acts[i]!r}")
-        result = self.world.step(self.positions, (acts[0], acts[1]))
+        result = self.world.step(self.positions, tuple(acts))
         t = Tick(
             t_ms=t_ms,
             positions=self.positions,
-            actions=(acts[0], acts[1]),
-            controllers=(ctrl[0], ctrl[1]),
+            actions=tuple(acts),
+            controllers=tuple(ctrl),
             bumped=result.bumped,
             blocked=result.blocked,
         )

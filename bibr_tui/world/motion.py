@@ -41,6 +41,17 @@ Rules of one tick, the same for both models (only "fits" and "overlaps" differ):
 3. a block is **done** when it lies inside its own goal cell (pixels: all of its
    18 × 18 px within the goal's 30 × 30 px; cells: on the goal cell). A done block
    stays where it is, still in the way of the other, and has no action any more.
+
+Three or four blocks (maps with ``C``/``D``; docs/multilateral.md, "The dynamics rule") follow
+the same rules, applied to every pair of movers at once and then to a fixed point, so that the
+outcome does not depend on the blocks' numbering: (a) two movers swapping places are both
+refused; (b) for every pair of movers whose new places overlap, the pair's two-block decision of
+rule 2 (both refused, or only the one running into the other's current place), every pair decided
+on the tick's proposed moves, a block refused when any of its pairs refuses it (so three or more
+blocks contending for one place are all refused); (c) then, until nothing changes, a remaining
+mover whose new place overlaps the place of a block that stays (no move, a bump, done, or refused)
+is refused too (a queue following a refused block waits behind it). With two blocks (a)-(c) are
+rule 2 exactly (tested on every pair of positions and actions of a map).
 """
 
 from __future__ import annotations
@@ -58,8 +69,9 @@ _PIXEL_DIRS = {"up": (0, -1), "down": (0, 1), "left": (-1, 0), "right": (1, 0)}
 OPPOSITE = {"up": "down", "down": "up", "left": "right", "right": "left"}
 
 Position = tuple[int, int]
-Positions = tuple[Position, Position]
-Actions = tuple["str | None", "str | None"]
+#: one per block, in block order (two blocks, or three or four: docs/multilateral.md)
+Positions = tuple[Position, ...]
+Actions = tuple["str | None", ...]
 
 #: The largest map the pixel model takes (the paper's is 8 x 10): larger ones make demonstrations
 #: of over a minute at 100 px/s and per-map tables of millions of states.
@@ -69,8 +81,8 @@ MAX_PIXEL_COLS = 16
 
 class StepResult(NamedTuple):
     positions: Positions
-    bumped: tuple[bool, bool]
-    blocked: tuple[bool, bool]
+    bumped: tuple[bool, ...]
+    blocked: tuple[bool, ...]
 
 
 @dataclass(frozen=True)
@@ -134,7 +146,8 @@ class World:
         if self.motion.name == "pixels" and (m.height > MAX_PIXEL_ROWS or m.width > MAX_PIXEL_COLS):
             raise MotionError(f"map {m.name!r} is {m.height} x {m.width} cells; the pixel motion model takes at "
                               f"most {MAX_PIXEL_ROWS} x {MAX_PIXEL_COLS} (use the cells model: --motion cells)")
-        self.starts: Positions = (self.position_in(m.starts[0]), self.position_in(m.starts[1]))
+        self.starts: Positions = tuple(self.position_in(c) for c in m.starts)
+        self.n_blocks = len(self.starts)
         self.pixels = self.motion.name == "pixels"
         s = self.motion.step_px
         self._deltas = ({a: (dx * s, dy * s) for a, (dx, dy) in _PIXEL_DIRS.items()} if self.pixels
@@ -256,6 +269,8 @@ class World:
     # --- one tick -------------------------------------------------------------------------------
     def step(self, positions: Positions, actions: Actions) -> StepResult:
         """Apply one tick of the module's rules. Actions of done blocks are ignored."""
+        if len(positions) != 2:
+            return self.step_many(positions, actions)
         targets: list[Position | None] = [None, None]
         bumped = [False, False]
         for i in (0, 1):
@@ -289,6 +304,59 @@ class World:
         n0 = t0 if t0 is not None and not blocked[0] else p0
         n1 = t1 if t1 is not None and not blocked[1] else p1
         return StepResult((n0, n1), (bumped[0], bumped[1]), (blocked[0], blocked[1]))
+
+
+    def step_many(self, positions: Positions, actions: Actions) -> StepResult:
+        """One tick for any number of blocks: rules (a)-(c) of the module docstring (with two blocks,
+        :meth:`step`'s rule 2 exactly; ``step`` keeps its own loop for two, the hot path)."""
+        n = len(positions)
+        targets: list[Position | None] = [None] * n
+        bumped = [False] * n
+        for i in range(n):
+            a = actions[i]
+            if a is None or self.done(i, positions[i]):
+                continue
+            t = self.moved(positions[i], a)
+            if self.fits(t):
+                targets[i] = t
+            else:
+                bumped[i] = True
+        blocked = self._pair_refusals(positions, targets)
+        changed = True
+        while changed:  # (c): to the fixed point; refusals only grow, so the order of the scan is free
+            changed = False
+            for i in range(n):
+                t = targets[i]
+                if t is None or blocked[i]:
+                    continue
+                if any(j != i and (targets[j] is None or blocked[j]) and self.overlap(t, positions[j])
+                       for j in range(n)):
+                    blocked[i] = changed = True
+        new = tuple(t if t is not None and not blocked[i] else positions[i] for i, t in enumerate(targets))
+        return StepResult(new, tuple(bumped), tuple(blocked))
+
+    def _pair_refusals(self, positions: Positions, targets: list[Position | None]) -> list[bool]:
+        """Rules (a) and (b): every pair of movers decided on the proposed moves, a refusal by any pair kept."""
+        n = len(positions)
+        blocked = [False] * n
+        for i in range(n):
+            ti = targets[i]
+            if ti is None:
+                continue
+            for j in range(i + 1, n):
+                tj = targets[j]
+                if tj is None:
+                    continue
+                if ti == positions[j] and tj == positions[i]:
+                    blocked[i] = blocked[j] = True
+                elif self.overlap(ti, tj):
+                    into_i, into_j = self.overlap(ti, positions[j]), self.overlap(tj, positions[i])
+                    if into_i == into_j:
+                        blocked[i] = blocked[j] = True
+                    else:
+                        blocked[i] = blocked[i] or into_i
+                        blocked[j] = blocked[j] or into_j
+        return blocked
 
 
 def as_world(world: "World | GridMap") -> World:
