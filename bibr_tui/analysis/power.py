@@ -318,3 +318,20 @@ def data_dirs_of(path: Path) -> tuple[list[Path], bool]:
         if kind == POOL_KIND:
             return [path / f"pool-{m}" for m in METHODS if completed(path, f"pool-{m}") is not None], True
     return [path], False
+
+
+def paper_pool(oc: Outcome) -> dict[str, np.ndarray]:
+    """The paper's own participants of a binary figure as the pool: round(value × n / 100) successes of n
+    per method, from the percentages and n it prints (a UserError where it prints no such pair)."""
+    if oc.kind != "binary":
+        raise UserError(f"--from-paper: {oc.figure} is not a share of participants (the paper prints no "
+                        "participant's value of it)")
+    out = {}
+    for m in METHODS:
+        side = oc.paper.get(m) or {}
+        value, n = side.get("value"), side.get("n")
+        if not isinstance(value, (int, float)) or not isinstance(n, int) or n < 2:
+            raise UserError(f"--from-paper: the paper prints no {m} share with its n for {oc.figure}")
+        k = round(value * n / 100)
+        out[m] = np.array([1.0] * k + [0.0] * (n - k))
+    return out

@@ -84,9 +84,8 @@ def terminal_plot(run: PowerRun, width: int = 72, height: int = 18, *, color: bo
     plt.xlabel("participants per method")
     plt.title(f"power: {run.outcome.figure}")
     plt.theme("clear")
-    if not color:
-        plt.clear_color()
-    return plt.build()
+    text = plt.build()
+    return text if color else plt.uncolorize(text)
 
 
 def write_image(run: PowerRun, path: Path) -> None:

@@ -17,7 +17,7 @@ def add_parser(sub) -> None:
                     "table) for n participants per method: each n, --replications studies of n per method are "
                     "drawn with replacement from a pool of participants recorded once: simulated (--pool P per "
                     "method, the second participant model unless --model 1, --params) or a pilot data dir "
-                    "(--from-data; also a replicate --out dir). A table, a plot, an image (--plot), a "
+                    "(--from-data; also a replicate --out dir), or the paper's own counts (--from-paper). A table, a plot, an image (--plot), a "
                     "preregistration block (--prereg). Definitions: docs/report.md.")
     p.add_argument("--figure", required=True, metavar="NAME",
                    help="the outcome, e.g. fig3.first_full_round.asymmetric (the paper's headline)")
@@ -33,6 +33,9 @@ def add_parser(sub) -> None:
     src = p.add_argument_group("the pool (default: simulated)")
     src.add_argument("--from-data", metavar="DIR", help="resample the participants of this data dir (people; "
                                                        "or a replicate --out dir, or a --pool-dir)")
+    src.add_argument("--from-paper", action="store_true",
+                     help="the paper's own participants of a share (e.g. 15 of 27 vs 7 of 24 for the headline) as "
+                          "the pool")
     src.add_argument("--include-simulated", action="store_true", help="--from-data: also its simulated sessions")
     src.add_argument("--pool", type=positive(int), default=200, metavar="P",
                      help="simulated participants per method (default 200)")
@@ -58,7 +61,9 @@ def _check_args(args: argparse.Namespace) -> None:
         raise UserError(f"--alpha {args.alpha}: must be between 0 and 1")
     if not 0 < args.target < 1:
         raise UserError(f"--target {args.target}: must be between 0 and 1")
-    if args.from_data and (args.params or args.pool_dir):
+    if args.from_data and args.from_paper:
+        raise UserError("--from-data and --from-paper are two pools: give one")
+    if (args.from_data or args.from_paper) and (args.params or args.pool_dir):
         raise UserError("--from-data resamples recorded participants: --params and --pool-dir are for a "
                         "simulated pool")
 
@@ -68,6 +73,9 @@ def pool_values(args: argparse.Namespace, oc) -> tuple[dict, str]:
     from bibr_tui.analysis import power
     from bibr_tui.cli.replicate import participants_of
 
+    if args.from_paper:
+        values = power.paper_pool(oc)
+        return values, "the paper's own participants (paper_figures.toml)"
     if args.from_data:
         dirs, simulated = power.data_dirs_of(Path(args.from_data))
         values = power.participant_values(dirs, oc, include_simulated=simulated or args.include_simulated)

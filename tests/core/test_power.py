@@ -117,3 +117,16 @@ def test_the_image_is_an_svg_of_the_curve(tmp_path):
     assert svg.startswith("<?xml") and "participants per method" in svg
     with pytest.raises(UserError):
         write_image(_run(), tmp_path / "p.gif")
+
+
+def test_the_papers_headline_needs_about_55_to_60_completers_per_method():
+    oc = power.outcome("fig3.first_full_round.asymmetric")
+    pool = power.paper_pool(oc)
+    assert (pool["bibr"].sum(), pool["bibr"].size, pool["joint"].sum(), pool["joint"].size) == (15, 27, 7, 24)
+    curve = power.power_curve(pool, [50, 55, 60, 65, 70], kind="binary", replications=2000, seed=9)
+    analytic = {pt.n: pt.analytic for pt in curve}
+    assert analytic[50] < 0.8 < analytic[55]  # the normal approximation: 80 % between 50 and 55
+    fisher = {pt.n: pt.power for pt in curve}
+    assert fisher[50] < 0.8 and fisher[70] > 0.8  # Fisher's exact test, the paper's: near 60
+    with pytest.raises(UserError, match="not a share"):
+        power.paper_pool(power.outcome("fig4.steps.asymmetric"))
