@@ -34,7 +34,8 @@ class Success:
 
 
 def cell_success(od: OutDir, cell: Cell) -> Success:
-    """The report's Fig. 3 figure for the cell's map and method, over the cell's data dir."""
+    """The report's Fig. 3 figure for the cell's map and method, over the cell's data dir (the summary
+    adds up the same figure from the tasks' markers: :meth:`~.sweep.OutDir.success`)."""
     from bibr_tui.report.build import build_from_dirs
 
     motion = od.grid.motion or od.grid.map_protocol(cell.map).settings.motion
@@ -49,11 +50,11 @@ def _diff(b: Success, j: Success) -> float | None:
 
 
 def summary_rows(od: OutDir) -> list[dict]:
-    """One row per parameter values x map x replication, in the grid's order."""
+    """One row per parameter values x map x replication, in the grid's order (from the tasks' markers)."""
     grid, rows = od.grid, []
     seen: dict[tuple, dict[str, Success]] = {}
     for cell in grid.cells():
-        seen.setdefault((cell.values, cell.map, cell.replication), {})[cell.method] = cell_success(od, cell)
+        seen.setdefault((cell.values, cell.map, cell.replication), {})[cell.method] = Success(*od.success(cell))
     for (values, map_name, r), by in seen.items():
         b, j = by["bibr"], by["joint"]
         row: dict = {n: v for n, v in values}

@@ -84,11 +84,11 @@ class Grid:
                 for r in range(self.replications)]
 
     def tasks(self) -> list[Task]:
-        out = []
-        for cell in self.cells():
-            for first in range(1, self.participants + 1, self.task_participants):
-                out.append(Task(cell, first, min(self.participants, first + self.task_participants - 1)))
-        return out
+        return [t for cell in self.cells() for t in self.tasks_of(cell)]
+
+    def tasks_of(self, cell: Cell) -> list[Task]:
+        return [Task(cell, first, min(self.participants, first + self.task_participants - 1))
+                for first in range(1, self.participants + 1, self.task_participants)]
 
     def population(self, cell: Cell) -> pm.Population:
         return pm.Population.of(dict(self.fixed) | dict(cell.values))
@@ -291,6 +291,9 @@ class TaskResult:
     wall_s: float
     #: where it ran: host name and process id
     worker: str = ""
+    #: the report's first-full-round figure over the task's sessions: participants, successes
+    participants: int = 0
+    successes: int = 0
 
 
 def run_task(spec: TaskSpec) -> TaskResult:
@@ -310,8 +313,28 @@ def run_task(spec: TaskSpec) -> TaskResult:
                                   motion=spec.motion).name for n in range(spec.first, spec.last + 1)]
     import socket
 
+    n, k = task_success([store.sessions_dir / p for p in paths], spec)
     return TaskResult(spec.name, tuple(paths), time.process_time() - c0, time.perf_counter() - t0,
-                      f"{socket.gethostname()}:{os.getpid()}")
+                      f"{socket.gethostname()}:{os.getpid()}", n, k)
+
+
+def task_success(paths: list[Path], spec: TaskSpec) -> tuple[int, int]:
+    """The report's running sums over these session files (one at a time, as the report reads a data dir):
+    the participants of the task's map and method, and their first-full-round successes (Fig. 3). Done
+    in the worker, so that the summary of a large sweep adds counts instead of reading every session again."""
+    from bibr_tui.records.read import read_session
+    from bibr_tui.report.build import ReportBuilder
+
+    b = ReportBuilder(include_simulated=True, motion=spec.motion or spec.protocol.settings.motion)
+    for p in paths:
+        rec, why = read_session(p)
+        if rec is None:
+            b.add_unreadable(str(p), why or "")
+        else:
+            b.add(rec, str(p))
+    map_name = next(g.map for g in spec.protocol.games if not g.practice)
+    sums = b.factorial.get(map_name, {}).get(spec.condition)
+    return (sums.subjects, sums.first) if sums else (0, 0)
 
 
 # --- the out dir -----------------------------------------------------------------------------------------
@@ -374,7 +397,17 @@ class OutDir:
         write_atomic(self.marker(task), json.dumps({"task": result.name, "sessions": list(result.sessions),
                                                     "cpu_s": round(result.cpu_s, 3),
                                                     "wall_s": round(result.wall_s, 3),
-                                                    "worker": result.worker}) + "\n")
+                                                    "worker": result.worker,
+                                                    "participants": result.participants,
+                                                    "successes": result.successes}) + "\n")
+
+    def success(self, cell: Cell) -> tuple[int, int]:
+        """The cell's participants and first-full-round successes, added up from its tasks' markers."""
+        n = k = 0
+        for task in self.grid.tasks_of(cell):
+            d = json.loads(self.marker(task).read_text())
+            n, k = n + d["participants"], k + d["successes"]
+        return n, k
 
     def cpu_seconds(self) -> tuple[float, int]:
         """The CPU time the finished tasks recorded, and their participants."""

@@ -135,10 +135,12 @@ def test_a_tiny_sweep_in_this_process_its_summary_and_a_resumed_run(tmp_path):
     rows = list(csv.DictReader((out / "summary.csv").open()))
     assert [r["focus_dwell_ms"] for r in rows] == ["0", "800"]
     for r, cell_values in zip(rows, (0.0, 800.0)):
-        b = [c for c in grid.cells() if c.values == (("focus_dwell_ms", cell_values),) and c.method == "bibr"][0]
-        s = heatmap.cell_success(od, b)  # the report's own figure of that cell
-        assert (int(r["bibr_participants"]), int(r["bibr_successes"])) == (s.participants, s.successes) \
-            and s.participants == 2
+        for method in ("bibr", "joint"):  # the markers' sums against the report over the cell's data dir
+            cell = [c for c in grid.cells() if c.values == (("focus_dwell_ms", cell_values),) and c.method == method][0]
+            s = heatmap.cell_success(od, cell)
+            assert (int(r[f"{method}_participants"]), int(r[f"{method}_successes"])) == (s.participants, s.successes)
+            assert s.participants == 2
+        assert float(r["bibr_minus_joint_pp"]) == pytest.approx(float(r["bibr_percent"]) - float(r["joint_percent"]))
     import pyarrow.parquet as pq
 
     table = pq.read_table(out / "summary.parquet").to_pylist()
