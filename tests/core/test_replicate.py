@@ -145,3 +145,13 @@ def test_report_replications_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert "with --paper" in capsys.readouterr().err
     assert main(["report", "--replications", str(tmp_path), "--paper"]) == 2
     assert "not an out dir" in capsys.readouterr().err
+
+
+def test_replicate_into_a_dir_of_other_files_is_one_line_and_exit_2(tmp_path, capsys):
+    (tmp_path / "data.csv").write_text("x")
+    assert main(["replicate", "--replications", "2", "--participants", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds other files" in err
+    assert main(["replicate", "--replications", "2", "--participants", "1", "--model", "1", "--params", "p.toml",
+                 "--out", str(tmp_path / "new")]) == 2
+    assert "--model 2" in capsys.readouterr().err and not (tmp_path / "new").exists()
