@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import textwrap
 from pathlib import Path
 
 from bibr_tui.cli.common import fail
@@ -32,45 +33,69 @@ def run(args: argparse.Namespace) -> int:
         if not problems:
             print(f"{len(args.paths)} map file{'s' if len(args.paths) != 1 else ''} valid")
         return 2 if problems else 0
-    rows = _rows()
-    if not rows:
+    lines = _listing()
+    if not lines:
         return fail(f"no bundled maps found in {maps.bundled_maps_dir()}")
-    head = ("name", "rows x cols", "motion", "left ticks / turns", "right ticks / turns", "shortest plans", "description")
-    widths = [max(len(r[k]) for r in [head, *rows]) for k in range(6)]
-    for r in [head, *rows]:
-        print("  ".join(r[k].ljust(widths[k]) for k in range(6)) + "  " + r[6])
-    print("\nticks / turns: each block's shortest plan alone (fewest ticks, then turns); 'conflict': the two plans,"
-          "\nfollowed together from the first tick, would block or collide. Bundled maps folder:"
-          f"\n{maps.bundled_maps_dir()}")
+    for line in lines:
+        print(line)
+    print()
+    for line in textwrap.wrap(
+            "A 204 / 4: block A's shortest plan alone on the map, in ticks and turns (fewest ticks, then turns); "
+            "'conflict': the two plans, followed together from the first tick, would block or collide "
+            "('conflict A-B B-C': on a map of 3 or 4 blocks, the pairs whose plans do, each pair alone on the "
+            "map). Bundled maps folder:", WIDTH):
+        print(line)
+    print(maps.bundled_maps_dir())
     return 0
 
 
-def _rows() -> list[tuple[str, ...]]:
-    """One row per bundled map and motion model: its size, each block's shortest plan, whether they conflict."""
-    from bibr_tui.errors import MapError, MotionError
-    from bibr_tui.world import maps
-    from bibr_tui.world.motion import MOTIONS, make_world
-    from bibr_tui.world.paths import plans_conflict, shortest_plan
+#: the listing fits a terminal of 80 columns (issue 25 item 6); only the folder's path may be longer
+WIDTH = 80
 
-    rows = []
+
+def _listing() -> list[str]:
+    """Per bundled map: its name, size and blocks, its description wrapped, and one line per motion
+    model with each block's shortest plan and the pairs whose plans conflict."""
+    from bibr_tui.errors import MapError
+    from bibr_tui.world import maps
+
+    out = []
     for name, path in maps.bundled_map_paths().items():
         try:
             m = maps.load_map(path)
         except MapError as exc:  # a broken bundled map is a bug; say so, keep listing
-            rows.append((name, "-", "-", "-", "-", "-", f"INVALID: {exc.problems[0]}"))
+            out.append(f"{name}  INVALID: {exc.problems[0]}")
             continue
-        for k, motion in enumerate(MOTIONS):
-            label = (m.name, f"{m.height}x{m.width}") if k == 0 else ("", "")
-            desc = m.description if k == 0 else ""
-            try:
-                w = make_world(m, motion)
-            except MotionError:
-                rows.append((*label, motion, "-", "-", "too large", desc))
-                continue
-            plans = (shortest_plan(w, 0), shortest_plan(w, 1))
-            if plans[0] is None or plans[1] is None:
-                rows.append((*label, motion, "-", "-", "unreachable", desc))
-                continue
-            cells = [f"{p.ticks} / {p.turns}" for p in plans]
-            rows.append((*label, motion, *cells, "conflict" if plans_conflict(w, plans) else "no conflict", desc))
-    return rows
+        out.append(f"{m.name}  {m.height}x{m.width}  {m.n_blocks} blocks")
+        out.extend(textwrap.wrap(m.description, WIDTH, initial_indent="    ", subsequent_indent="    "))
+        for motion in _MOTION_NAMES:
+            out.extend(textwrap.wrap(_motion_line(m, motion), WIDTH, subsequent_indent=" " * 10))
+    return out
+
+
+_MOTION_NAMES = ("pixels", "cells")
+
+
+def _motion_line(m, motion: str) -> str:
+    """``  pixels  A 204 / 4  B 204 / 4  conflict``: each block's shortest plan and the conflicts."""
+    from bibr_tui.errors import MotionError
+    from bibr_tui.world.motion import make_world
+    from bibr_tui.world.paths import conflicting_pairs, shortest_plan
+
+    head = f"  {motion:<6}  "
+    try:
+        w = make_world(m, motion)
+    except MotionError:
+        return head + "too large for this motion model"
+    plans = tuple(shortest_plan(w, i) for i in range(m.n_blocks))
+    if any(p is None for p in plans):
+        return head + "unreachable"
+    cells = "  ".join(f"{'ABCD'[p.agent]} {p.ticks} / {p.turns}" for p in plans)  # type: ignore[union-attr]
+    pairs = conflicting_pairs(w, plans)  # type: ignore[arg-type]
+    if not pairs:
+        verdict = "no conflict"
+    elif m.n_blocks == 2:
+        verdict = "conflict"
+    else:
+        verdict = "conflict " + " ".join(f"{'ABCD'[i]}-{'ABCD'[j]}" for i, j in pairs)
+    return f"{head}{cells}  {verdict}"

@@ -1,4 +1,4 @@
-"""Single-block shortest plans, and whether the two blocks' plans conflict (``bibr-tui maps``).
+"""Single-block shortest plans, and whether the blocks' plans conflict (``bibr-tui maps``).
 
 A block's *shortest plan* is the heading it takes in each tick to reach its goal
 alone (the other block taken away) in the fewest ticks, and among those with the
@@ -7,14 +7,17 @@ blocks, each following its own shortest plan from the first tick (a done block
 staying put), would at some tick be refused a move by the other block: the map
 then needs coordination (paper §I: "Crossing this doorway requires coordination
 between the two agents"). Ties between equally short plans are broken by the
-order up, down, left, right, so the answer is fixed for a map.
+order up, down, left, right, so the answer is fixed for a map. On a map of three or four blocks a
+*pair* conflicts when its two plans conflict with the pair alone on the map (the other blocks taken
+away): :func:`conflicting_pairs`.
 
 Pure Python, no NumPy: ``bibr-tui maps`` stays a light command.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from itertools import combinations
 
 from bibr_tui.world.motion import ACTIONS, Position, World
 
@@ -150,7 +153,7 @@ def _fewest_turns(lat: _Lattice, start: int, total: int, to_goal: list[int]) -> 
     return tuple(reversed(out))
 
 
-def plans_conflict(world: World, plans: tuple[Plan, Plan]) -> bool:
+def plans_conflict(world: World, plans: tuple[Plan, ...]) -> bool:
     """Whether the blocks, each on its own plan from the first tick, are ever refused by each other."""
     pos = world.starts
     for k in range(max(p.ticks for p in plans)):
@@ -160,3 +163,21 @@ def plans_conflict(world: World, plans: tuple[Plan, Plan]) -> bool:
             return True
         pos = res.positions
     return False
+
+
+def pair_world(world: World, pair: tuple[int, int]) -> World:
+    """``world`` with only the blocks of ``pair`` on it (as blocks 0 and 1, in the pair's order)."""
+    grid = world.map
+    sub = replace(grid, starts=tuple(grid.starts[i] for i in pair), goals=tuple(grid.goals[i] for i in pair))
+    return World(sub, world.motion)
+
+
+def conflicting_pairs(world: World, plans: tuple[Plan, ...]) -> list[tuple[int, int]]:
+    """The pairs ``(i, j)``, ``i < j``, whose shortest plans conflict with the pair alone on the map
+    (module docstring); on a two-block map, ``[(0, 1)]`` exactly when :func:`plans_conflict`."""
+    out = []
+    for i, j in combinations(range(len(plans)), 2):
+        w = world if len(plans) == 2 else pair_world(world, (i, j))
+        if plans_conflict(w, (plans[i], plans[j])):
+            out.append((i, j))
+    return out

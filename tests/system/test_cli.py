@@ -25,15 +25,22 @@ def test_maps_lists_the_bundled_maps_from_any_folder(tmp_path):
     r = run("maps", cwd=tmp_path)
     assert r.returncode == 0
     lines = r.stdout.splitlines()
-    table = lines[1:lines.index("")]
+    table = lines[:lines.index("")]
+    assert all(len(line) <= 80 for line in r.stdout.splitlines()[:-1]), "fits 80 columns but the folder's path"
     names = [line.split()[0] for line in table if not line.startswith(" ")]
     assert names == ["asymmetric-large", "asymmetric", "pilot-disjoint", "pilot-large", "pilot-spiral", "pilot",
-                     "practice", "symmetric-large", "symmetric"]
-    rows = {(line.split()[0], line.split()[1]): line for line in table if not line.startswith(" ")}
-    # each map's first row is the pixel model: the paper's maps conflict but for the pilot's
-    assert "204 / 4" in rows[("symmetric", "8x10")] and "  conflict" in rows[("symmetric", "8x10")]
-    assert "no conflict" in rows[("pilot-disjoint", "8x10")] and "  conflict" in rows[("pilot", "8x10")]
-    assert "too large" in rows[("pilot-large", "13x33")]
+                     "practice", "quad-doorway", "symmetric-large", "symmetric", "trio-cells", "trio-doorway"]
+    rows, name = {}, None
+    for line in table:
+        if not line.startswith(" "):
+            name = line.split()[0]
+        elif line.startswith("  ") and not line.startswith("   "):
+            rows[(name, line.split()[0])] = line
+    # the paper's maps conflict but for the pilot's; the multi-block maps name the pairs that do
+    assert "A 204 / 4  B 204 / 4  conflict" in rows[("symmetric", "pixels")]
+    assert "no conflict" in rows[("pilot-disjoint", "pixels")] and rows[("pilot", "pixels")].endswith("  conflict")
+    assert "too large" in rows[("pilot-large", "pixels")]
+    assert rows[("quad-doorway", "pixels")].endswith("conflict A-B A-D B-C C-D")
 
 
 def test_maps_check_bundled_is_ok(capsys):
