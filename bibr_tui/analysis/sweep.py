@@ -145,7 +145,7 @@ class Task:
 # --- the grid file --------------------------------------------------------------------------------------
 
 
-def load_grid(path: str | os.PathLike[str], *, min_task: int = 1) -> Grid:
+def load_grid(path: str | os.PathLike[str]) -> Grid:
     """A grid file, checked; :class:`UserError` (exit 2) naming the file and what is wrong."""
     import tomllib
 
@@ -159,7 +159,7 @@ def load_grid(path: str | os.PathLike[str], *, min_task: int = 1) -> Grid:
     except OSError as exc:
         raise UserError(f"{where}: cannot read: {exc.strerror or exc}") from None
     try:
-        return parse_grid(data, base_dir=Path(path).parent, source=where, min_task=min_task)
+        return parse_grid(data, base_dir=Path(path).parent, source=where)
     except BibrError as exc:
         if isinstance(exc, UserError) and str(exc).startswith(where):
             raise
@@ -225,9 +225,10 @@ def _parameters(data: dict) -> tuple[tuple[tuple[str, tuple[float, ...]], ...], 
     return tuple(axes), fixed_values
 
 
-def parse_grid(data: dict, *, base_dir: Path = Path("."), source: str = "<grid>", min_task: int = 1) -> Grid:
-    """A grid from its TOML table (:func:`load_grid` reads the file); ``min_task``: the fewest
-    participants a task may have (the command's default: :data:`TASK_PARTICIPANTS`)."""
+def parse_grid(data: dict, *, base_dir: Path = Path("."), source: str = "<grid>") -> Grid:
+    """A grid from its TOML table (:func:`load_grid` reads the file). ``task_participants`` defaults to
+    :data:`TASK_PARTICIPANTS`; fewer (down to 1) are allowed, for tests and tiny grids, at the cost of
+    the engine's overhead per task (docs/scaling.md)."""
     unknown = sorted(set(data) - GRID_KEYS)
     if unknown:
         raise UserError(f"unknown key {unknown[0]!r} (a grid has: {', '.join(sorted(GRID_KEYS))})")
@@ -244,10 +245,7 @@ def parse_grid(data: dict, *, base_dir: Path = Path("."), source: str = "<grid>"
     maps = tuple(dict.fromkeys(g.map for g in protocol.games if not g.practice))
     axes, fixed = _parameters(data)
     participants = _int(data, "participants", 50, 1, 1_000_000)
-    task = _int(data, "task_participants", max(min_task, TASK_PARTICIPANTS), 1, 1_000_000)
-    if task < min_task:
-        raise UserError(f"task_participants is {task}: a task has at least {min_task} participants "
-                        "(docs/scaling.md: Dask's overhead per task)")
+    task = _int(data, "task_participants", TASK_PARTICIPANTS, 1, 1_000_000)
     motion = data.get("motion")
     from bibr_tui.world.motion import MOTIONS
 

@@ -104,9 +104,14 @@ def _submitter(engine: Engine) -> Iterator[tuple[Callable, Callable]]:
         import concurrent.futures as cf
         import multiprocessing as mp
 
-        with cf.ProcessPoolExecutor(max_workers=engine.jobs, mp_context=mp.get_context("spawn")) as pool:
+        pool = cf.ProcessPoolExecutor(max_workers=engine.jobs, mp_context=mp.get_context("spawn"))
+        try:
             yield (lambda spec, name, attempt: pool.submit(run_task, spec),
                    lambda fs: cf.wait(fs, return_when=cf.FIRST_COMPLETED).done)
+        except BaseException:  # Ctrl+C: the tasks not started are dropped, not run before the command ends
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
         return
     distributed = _distributed()
     with _client(distributed, engine) as client:
