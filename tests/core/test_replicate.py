@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from types import SimpleNamespace
 
 import pytest
@@ -155,3 +160,26 @@ def test_replicate_into_a_dir_of_other_files_is_one_line_and_exit_2(tmp_path, ca
     assert main(["replicate", "--replications", "2", "--participants", "1", "--model", "1", "--params", "p.toml",
                  "--out", str(tmp_path / "new")]) == 2
     assert "--model 2" in capsys.readouterr().err and not (tmp_path / "new").exists()
+
+
+@pytest.mark.slow
+def test_a_replicate_killed_mid_way_resumes_skipping_the_complete_replication(tmp_path):
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "bibr_tui", "replicate", "--replications", "2", "--participants", "3", "--pilot",
+           "0", "--model", "1", "--seed", "5", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 240
+    while not (out / "rep-001.complete").exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # mid-way through rep-002 (its first participant under way)
+    proc.wait()
+    assert (out / "rep-001.complete").exists() and not (out / "rep-002.complete").exists()
+    kept = sorted((out / "rep-001" / "sessions").iterdir())
+    stamps = [p.stat().st_mtime_ns for p in kept]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "(1 complete before, skipped)" in done.stdout
+    assert [p.stat().st_mtime_ns for p in kept] == stamps
+    record = json.loads((out / "rep-002.complete").read_text())
+    assert len(record["sessions"]) == 3 and sorted(p.name for p in (out / "rep-002" / "sessions").glob("*.json")) \
+        == record["sessions"]
