@@ -40,6 +40,12 @@ def session_validator():
 #: modules that must not run beside each other under xdist, by group (see the module docstring)
 GROUPS = {"test_browser.py": "chromium", "test_browser_reentry.py": "chromium"}
 
+#: modules whose tests hold the real clock to a deadline (a 20 ms tick in a browser or a served app, an app
+#: that must end within a second of a signal, a stall of a given length): marked ``realtime``; the README's
+#: line runs them in a phase of their own, after the parallel one, with no other test beside them
+REALTIME = {"test_browser.py", "test_browser_reentry.py", "test_serve.py", "test_signals.py", "test_stalls.py",
+            "test_ticker_realtime.py"}
+
 
 def pytest_configure(config):
     # the slow units first (below), not xdist's default of the units with the most tests first
@@ -47,10 +53,14 @@ def pytest_configure(config):
         config.option.loadscopereorder = False
 
 
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    """In an xdist worker: every test in the group of its module (or of GROUPS), and the groups holding a
+    """Every test of a REALTIME module marked ``realtime`` (before ``-m`` selects: tryfirst). In an xdist worker: every test in the group of its module (or of GROUPS), and the groups holding a
     ``slow`` test first, in collection order (every worker orders its identical collection the same way,
     as xdist requires)."""
+    for item in items:
+        if item.path.name in REALTIME:
+            item.add_marker(pytest.mark.realtime)
     if not os.environ.get("PYTEST_XDIST_WORKER"):
         return
     for item in items:
