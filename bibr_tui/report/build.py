@@ -13,7 +13,9 @@ from typing import Any
 from bibr_tui.records.read import SessionSource, SourceLog, SourcesSummary, gc_paused, iter_session_sources
 from bibr_tui.records.views import SessionRecord
 from bibr_tui.report.compute import MALFORMED, session_figures
+from bibr_tui.report.family import with_holm
 from bibr_tui.report.geometry import MapCell
+from bibr_tui.report.levels import PersonValues, PilotPeople, factorial_values, pid_of
 from bibr_tui.report.results import Exclusions, FactorialMap, Included, Participants, Report
 from bibr_tui.report.select import METHODS
 from bibr_tui.report.stats import Running, binomial, fisher
@@ -38,6 +40,9 @@ class ReportBuilder:
         self.maps_rows: dict[str, tuple[str, ...]] = {}
         self.minutes = Running()
         self.people = People()
+        #: the participant level (:mod:`.levels`): Table I per participant, Fig. 3-7 per map x method
+        self.pilot_people = PilotPeople()
+        self.factorial_people: dict[str, dict[str, PersonValues]] = {}
 
     def add_unreadable(self, path: str, reason: str) -> None:
         self.unreadable.append((path, reason))
@@ -64,13 +69,18 @@ class ReportBuilder:
         self.people.add(s, figures)
         for m in figures.pilot_subjects:
             self.pilot[m].subjects += 1
+        pid = pid_of(s.participant_id)
         for pg in figures.pilot_games:
             self.pilot[pg.method].add(pg)
+            self.pilot_people.add(pid, pg)
         if figures.minutes is not None:
             self.minutes.add(figures.minutes)
         for fg in figures.factorial_games:
             self.factorial.setdefault(fg.map, {}).setdefault(fg.method, FactorialSums()).add(fg)
             self.maps_rows.setdefault(fg.map, fg.rows)
+            person = self.factorial_people.setdefault(fg.map, {}).setdefault(fg.method, PersonValues())
+            for fig, v in factorial_values(fg).items():
+                person.add(pid, fig, v)
 
     def participants(self) -> Participants:
         c = self.counts
@@ -86,12 +96,14 @@ class ReportBuilder:
         factorial: dict[str, FactorialMap] = {}
         heat: dict[str, dict[str, dict[MapCell, float]]] = {}
         for map_name in sorted(self.factorial):
-            factorial[map_name], heat[map_name] = map_result(self.factorial[map_name])
-        return Report(
+            factorial[map_name], heat[map_name] = map_result(self.factorial[map_name],
+                                                             self.factorial_people.get(map_name))
+        return with_holm(Report(
             included=Included(self.counts["within"], self.counts["between"], self.include_simulated, self.motion),
             excluded=Exclusions(unreadable=len(self.unreadable), **self.excluded),
-            unreadable=tuple(self.unreadable), participants=self.participants(), pilot=pilot_result(self.pilot),
-            factorial=factorial, sources=sources, heat=heat, maps=dict(self.maps_rows))
+            unreadable=tuple(self.unreadable), participants=self.participants(),
+            pilot=pilot_result(self.pilot, self.pilot_people),
+            factorial=factorial, sources=sources, heat=heat, maps=dict(self.maps_rows)))
 
 
 def build_from_dirs(data_dirs: Sequence[Path], *, include_simulated: bool = False, motion: str = "pixels") -> Report:

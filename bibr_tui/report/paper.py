@@ -17,19 +17,23 @@ from typing import Any, TypedDict
 from bibr_tui.errors import MapError, MapNotFound
 from bibr_tui.records.views import MotionRecord
 from bibr_tui.report.geometry import geometry, motion_key
+from bibr_tui.report.levels import ParticipantFigure
 from bibr_tui.report.results import BumpCount, FactorialMap, FactorialMethod, PilotMethod, Report
 from bibr_tui.report.select import METHODS
-from bibr_tui.report.stats import Estimate, Proportion
+from bibr_tui.report.stats import Estimate, MethodTest, MixedEffect, Proportion
 
 
 class Side(TypedDict, total=False):
-    """One side (``bibr``, ``joint`` or ``total``) of a figure. Ours: ``value``, ``pm``, ``n``; the
+    """One side (``bibr``, ``joint`` or ``total``) of a figure. Ours: ``value``, ``pm``, ``n`` (and for a
+    percentage ``low``, ``high``: its 95 % Wilson interval); the
     paper's (from the TOML) may also have a ``claim`` (words instead of a number) and ``conflicts``
     (``[{value, where}]``: other places where the paper prints another number)."""
 
     value: Any
     pm: Any
     n: Any
+    low: Any
+    high: Any
     claim: str
     conflicts: list[dict[str, Any]]
 
@@ -60,9 +64,13 @@ def _side(value: Any = None, pm: Any = None, n: Any = None) -> Side:
 
 
 def _from_ci(est: Estimate | Proportion | None) -> Side:
+    """A side from a summary; a percentage also with its 95 % Wilson interval (``low``, ``high``)."""
     if not est or not est.n:
         return _side(None, None, 0)
-    return _side(est.mean, est.half_width, est.n)
+    side = _side(est.mean, est.half_width, est.n)
+    if isinstance(est, Proportion):
+        side.update(low=est.low, high=est.high)
+    return side
 
 
 def _positions_of(rep: Report, map_name: str) -> int | None:
@@ -86,8 +94,8 @@ def _positions_of(rep: Report, map_name: str) -> int | None:
     return len(geo.allowable) if geo else None
 
 
-def _ours(rep: Report, metric: str, map_name: str | None) -> tuple[Sides, float | None, str | None]:
-    """Our figure for a paper metric (``family.key``): ({bibr, joint, total}: side), p, direction
+def _ours(rep: Report, metric: str, map_name: str | None) -> tuple[Sides, MethodTest | None, str | None]:
+    """Our figure for a paper metric (``family.key``): ({bibr, joint, total}: side), its test, direction
     (None: from the sides). An unknown metric is a KeyError naming it."""
     if metric.startswith(("participants.", "positions.")):
         return _ours_participants(rep, metric, map_name), None, None
@@ -96,7 +104,7 @@ def _ours(rep: Report, metric: str, map_name: str | None) -> tuple[Sides, float 
         return _ours_pilot(rep, kind, key)
     if metric == "factorial.ultimate_failure":
         part = rep.participants
-        return {m: _from_ci(part.ultimate_failure[m]) for m in METHODS}, part.ultimate_failure_test.p, None
+        return {m: _from_ci(part.ultimate_failure[m]) for m in METHODS}, part.ultimate_failure_test, None
     if metric.startswith("factorial."):
         key = metric.split(".", 1)[1]
         fac = rep.factorial.get(map_name or "")
@@ -105,7 +113,7 @@ def _ours(rep: Report, metric: str, map_name: str | None) -> tuple[Sides, float 
         if fac is None:
             return {m: _side(None, None, 0) for m in METHODS}, None, None
         test_key = {"coverage": "coverage_per_subject"}.get(key, key)
-        return {m: _ours_factorial(fac.methods[m], key) for m in METHODS}, fac.tests[test_key].p, None
+        return {m: _ours_factorial(fac.methods[m], key) for m in METHODS}, fac.tests[test_key], None
     raise KeyError(f"paper_figures.toml: unknown metric {metric!r}")
 
 
@@ -129,7 +137,7 @@ def _pilot_figure(pm: PilotMethod, kind: str, key: str) -> Estimate | Proportion
     return pm.success_percent if key == "success_percent" else pm.rollout_metrics[key]
 
 
-def _ours_pilot(rep: Report, kind: str, key: str) -> tuple[Sides, float | None, str | None]:
+def _ours_pilot(rep: Report, kind: str, key: str) -> tuple[Sides, MethodTest | None, str | None]:
     """Table I: ``kind`` demonstrations or rollouts, ``key`` count or a metric."""
     methods = rep.pilot.methods
     if kind not in ("demonstrations", "rollouts"):
@@ -138,16 +146,16 @@ def _ours_pilot(rep: Report, kind: str, key: str) -> tuple[Sides, float | None, 
         count = {m: methods[m].demonstrations if kind == "demonstrations" else methods[m].rollouts for m in METHODS}
         return {m: _side(count[m]) for m in METHODS}, None, None
     tests = rep.pilot.demonstration_tests if kind == "demonstrations" else rep.pilot.rollout_tests
-    return {m: _from_ci(_pilot_figure(methods[m], kind, key)) for m in METHODS}, tests[key].p, None
+    return {m: _from_ci(_pilot_figure(methods[m], kind, key)) for m in METHODS}, tests[key], None
 
 
-def _ours_fewer(fac: FactorialMap | None, base: str) -> tuple[Sides, float | None, str | None]:
+def _ours_fewer(fac: FactorialMap | None, base: str) -> tuple[Sides, MethodTest | None, str | None]:
     """§V-C-2's "x % fewer steps / turns" of BIBR than joint: 100 (joint − bibr) / joint."""
     b = getattr(fac.methods["bibr"], base).mean if fac else None
     j = getattr(fac.methods["joint"], base).mean if fac else None
     value = 100 * (j - b) / j if b is not None and j else None
     direction = None if value is None else ("bibr<joint" if value > 0 else "bibr>joint" if value < 0 else "bibr=joint")
-    return {"total": _side(value, None, None)}, (fac.tests[base].p if fac else None), direction
+    return {"total": _side(value, None, None)}, (fac.tests[base] if fac else None), direction
 
 
 def _ours_factorial(f: FactorialMethod, key: str) -> Side:
@@ -204,6 +212,14 @@ class PaperRow:
     ours_direction: str | None
     agrees: str
     p: float | None
+    #: p adjusted by Holm's method across the report's tests (:mod:`.family`)
+    p_holm: float | None = None
+    #: the same figure at the participant level (:mod:`.levels`): {bibr, joint}: side; its test's p, p_holm
+    participant: Mapping[str, Side] | None = None
+    participant_p: float | None = None
+    participant_p_holm: float | None = None
+    #: Table I's rows: the mixed model's BIBR − joint (:class:`~.stats.MixedEffect`'s JSON)
+    mixed_model: Mapping[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         out = asdict(self)
@@ -252,7 +268,8 @@ def bump_count_note(bc: BumpCount) -> str | None:
 
 
 def _paper_row(rep: Report, f: dict[str, Any], map_name: str | None) -> PaperRow:
-    ours, p, ours_dir = _ours(rep, f["metric"], map_name)
+    ours, test, ours_dir = _ours(rep, f["metric"], map_name)
+    p = test.p if test is not None else None
     if ours_dir is None and "bibr" in ours and "joint" in ours:
         ours_dir = _direction(ours["bibr"]["value"], ours["joint"]["value"])
     paper_dirs = _paper_directions(f)
@@ -265,7 +282,29 @@ def _paper_row(rep: Report, f: dict[str, Any], map_name: str | None) -> PaperRow
         metric=f["metric"], unit=f.get("unit"), interval=f.get("interval"),
         ours_interval=_OURS_INTERVAL.get(f["metric"], "1.96 SEM"), claim=f.get("claim", "") or None,
         note=bump_count_note(rep.pilot.bump_count) if is_table1_bumps(f["metric"]) else f.get("note"), paper={k: dict(f[k]) for k in ("bibr", "joint", "total") if k in f}, ours=ours,
-        paper_direction=tuple(paper_dirs) or None, ours_direction=ours_dir, agrees=agrees, p=p)
+        paper_direction=tuple(paper_dirs) or None, ours_direction=ours_dir, agrees=agrees, p=p,
+        p_holm=test.p_holm if test is not None else None, **_participant_fields(rep, f["metric"], map_name))
+
+
+def _participant_figure(rep: Report, metric: str, map_name: str | None) -> ParticipantFigure | None:
+    """The participant-level figure of a paper metric (None: the metric has none, or no data)."""
+    family, _, key = metric.partition(".")
+    if family == "pilot":
+        return rep.pilot.participant_level.get(key)
+    fac = rep.factorial.get(map_name or "")
+    if family == "factorial" and fac is not None:
+        return fac.participant_level.get(key)
+    return None
+
+
+def _participant_fields(rep: Report, metric: str, map_name: str | None) -> dict[str, Any]:
+    """PaperRow's participant-level fields of a metric: the sides, the test's p and p_holm, the mixed model."""
+    pf = _participant_figure(rep, metric, map_name)
+    if pf is None:
+        return {}
+    mixed: MixedEffect | None = pf.mixed
+    return {"participant": {m: _from_ci(pf.methods[m]) for m in METHODS}, "participant_p": pf.test.p,
+            "participant_p_holm": pf.test.p_holm, "mixed_model": mixed.to_json() if mixed is not None else None}
 
 
 def paper_rows(rep: Report) -> tuple[PaperRow, ...]:
@@ -282,3 +321,32 @@ def paper_rows(rep: Report) -> tuple[PaperRow, ...]:
             maps = [None]
         out += [_paper_row(rep, f, map_name) for map_name in maps]
     return tuple(out)
+
+
+#: the paper's headline (abstract, §V-C-1): its figure in paper_figures.toml
+CLAIM_FIGURE = "fig3.first_full_round.asymmetric"
+
+
+def paper_claim(rep: Report) -> dict[str, Any]:
+    """The test of the paper's own claim — after the first full round BIBR's learned policy succeeds more
+    often than joint's on the asymmetric task (abstract: "from 29.17% to 55.55%") — by Fisher's exact test
+    (two-sided): at the paper's counts (its percentages of 27 and 24 subjects: 15 and 7) and here, per map
+    of the task in the data dir, with the p Holm-adjusted across the report's tests."""
+    from bibr_tui.report.stats import fisher
+
+    f = next(x for x in paper_figures()["figures"] if x["id"] == CLAIM_FIGURE)
+    counts = {m: (round(f[m]["value"] / 100 * f[m]["n"]), f[m]["n"]) for m in METHODS}
+    at_paper = fisher(*counts["bibr"], *counts["joint"])
+    names = paper_figures().get("tasks", {}).get(f["task"], [f["task"]])
+    here = []
+    for map_name in (m for m in names if m in rep.factorial):
+        fac = rep.factorial[map_name]
+        t = fac.tests["first_full_round_success"]
+        here.append({"map": map_name, "p": t.p, "p_holm": t.p_holm,
+                     **{m: {"successes": fac.methods[m].first_full_round_successes, "n": fac.methods[m].subjects}
+                        for m in METHODS}})
+    return {"id": CLAIM_FIGURE, "where": f["where"], "test": "fisher_exact (two-sided)",
+            "claim": "after the first full round, BIBR's learned policy succeeds more often than joint's "
+                     "on the asymmetric task",
+            "paper": {**{m: {"successes": k, "n": n} for m, (k, n) in counts.items()}, "p": at_paper.p},
+            "here": here}

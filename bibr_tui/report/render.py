@@ -9,22 +9,29 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from bibr_tui.records.read import SourcesSummary
+from bibr_tui.report.family import is_participant_level, report_tests
 from bibr_tui.report.geometry import MapCell
-from bibr_tui.report.paper import PaperRow, Side, bump_count_note, is_table1_bumps, paper_rows
-from bibr_tui.report.results import FactorialMap, Participants, Report, Times
+from bibr_tui.report.paper import PaperRow, Side, bump_count_note, is_table1_bumps, paper_claim, paper_rows
+from bibr_tui.report.results import Participants, Report
 from bibr_tui.report.select import METHODS
-from bibr_tui.report.stats import Estimate, MethodTest, Proportion
+from bibr_tui.report.tables import claim_lines, factorial_table, table_1, table_1_participants, times_table
 from bibr_tui.safe_io import terminal_safe
 
 PAPER_CSV_COLUMNS = ("id", "where", "quantity", "map", "unit", "interval",
                      "paper_bibr", "paper_bibr_pm", "paper_bibr_n", "ours_bibr", "ours_bibr_pm", "ours_bibr_n",
                      "paper_joint", "paper_joint_pm", "paper_joint_n", "ours_joint", "ours_joint_pm", "ours_joint_n",
                      "paper_total", "ours_total", "ours_total_n", "paper_direction", "ours_direction", "agrees", "p",
-                     "paper_conflicts")
+                     "paper_conflicts",
+                     # added with the participant level (docs/report.md): Wilson intervals, Holm, per participant
+                     "ours_bibr_low", "ours_bibr_high", "ours_joint_low", "ours_joint_high", "p_holm",
+                     "participant_bibr", "participant_bibr_pm", "participant_bibr_low", "participant_bibr_high",
+                     "participant_bibr_n", "participant_joint", "participant_joint_pm", "participant_joint_low",
+                     "participant_joint_high", "participant_joint_n", "participant_p", "participant_p_holm",
+                     "mixed_bibr_minus_joint", "mixed_low", "mixed_high", "mixed_p", "mixed_p_holm", "mixed_converged")
 HEAT_SHADES = " ░▒▓█"
 #: columns of the text report when it does not go to a terminal
 REPORT_WIDTH = 160
@@ -38,6 +45,7 @@ def report_json(report: Report) -> dict[str, Any]:
     out = report.to_json()
     sources = out.pop("sources", None)
     out["paper"] = [r.to_json() for r in paper_rows(report)]
+    out["paper_claim"] = paper_claim(report)
     if sources is not None:
         out["sources"] = sources
     return out
@@ -64,7 +72,24 @@ def _paper_csv_row(r: PaperRow) -> dict[str, Any]:
         conflicts += [f"{side} {c['value']} ({'implied by ' + c['implied'] + '; ' if c.get('implied') else ''}"
                       f"{c['where']})" for c in pv.get("conflicts", [])]
     row["paper_conflicts"] = "; ".join(conflicts)
+    row.update(_added_csv_fields(r))
     return {k: "" if v is None else v for k, v in row.items()}
+
+
+def _added_csv_fields(r: PaperRow) -> dict[str, Any]:
+    """The paper CSV's columns of the participant level, the Wilson intervals and Holm's p."""
+    row: dict[str, Any] = {"p_holm": r.p_holm, "participant_p": r.participant_p,
+                           "participant_p_holm": r.participant_p_holm}
+    for side in METHODS:
+        ov, pv = r.ours.get(side) or {}, (r.participant or {}).get(side) or {}
+        row[f"ours_{side}_low"], row[f"ours_{side}_high"] = ov.get("low"), ov.get("high")
+        for k, key in (("", "value"), ("_pm", "pm"), ("_low", "low"), ("_high", "high"), ("_n", "n")):
+            row[f"participant_{side}{k}"] = pv.get(key)
+    mixed = r.mixed_model or {}
+    for k, key in (("bibr_minus_joint", "bibr_minus_joint"), ("low", "low"), ("high", "high"), ("p", "p"),
+                   ("p_holm", "p_holm"), ("converged", "converged")):
+        row[f"mixed_{k}"] = mixed.get(key)
+    return row
 
 
 def paper_csv(report: Report) -> str:
@@ -79,14 +104,6 @@ def paper_csv(report: Report) -> str:
 
 # --- text: the pieces ------------------------------------------------------------------------------------
 
-def _fmt(est: Estimate | Proportion | None, n: bool = False) -> str:
-    if est is None or est.mean is None:
-        return "no data"
-    spread = est.half_width
-    out = f"{est.mean:.2f}" + (f" ± {spread:.2f}" if spread is not None else "")
-    return out + (f" (n={est.n})" if n else "")
-
-
 def _count(n: int, things: str) -> str:
     """``n`` and a plural phrase, singular for one: "1 play session", "2 play sessions"."""
     if n == 1:
@@ -97,10 +114,6 @@ def _count(n: int, things: str) -> str:
 
 def _frac(x: float | None) -> str:
     return "no data" if x is None else f"{100 * x:.2f} %"
-
-
-def _p(t: MethodTest) -> str:
-    return "–" if t.p is None else f"p = {t.p:.3g}"
 
 
 def heat_map(rows: list[str], visits: dict[MapCell, float]):
@@ -139,6 +152,8 @@ def _paper_value(side: Side | None, unit: str | None, *, ours: bool = False) -> 
         return (side.get("claim") or "not given") + (f" (n={n})" if n else "")
     if unit in _COUNT_UNITS:
         text = f"{v:,.0f}"
+    elif ours and side.get("low") is not None:  # a percentage: its 95 % Wilson interval, not the paper's ±
+        text = f"{v:.2f} % [{side['low']:.2f}, {side['high']:.2f}]"
     else:
         text = f"{v:.2f}" + (" %" if unit == "%" else "")
         if side.get("pm") is not None:
@@ -150,42 +165,62 @@ def _paper_value(side: Side | None, unit: str | None, *, ours: bool = False) -> 
     return text
 
 
-def _paper_cells(r: PaperRow) -> tuple[str, str, str, str]:
-    """BIBR paper, BIBR here, joint paper, joint here."""
+def _paper_cells(r: PaperRow) -> tuple[str, str]:
+    """The BIBR and the joint cell of ``--paper``: the paper's value, ours, ours per participant (one a line)."""
     unit = r.unit
     if "total" in r.paper and "bibr" not in r.paper:
-        return ("both: " + _paper_value(r.paper["total"], unit),
-                "both: " + _paper_value(r.ours.get("total"), unit, ours=True), "", "")
-    if not r.paper and r.claim:
-        return (r.claim, _paper_value(r.ours.get("bibr"), unit, ours=True),
-                "", _paper_value(r.ours.get("joint"), unit, ours=True))
-    return (_paper_value(r.paper.get("bibr"), unit), _paper_value(r.ours.get("bibr"), unit, ours=True),
-            _paper_value(r.paper.get("joint"), unit), _paper_value(r.ours.get("joint"), unit, ours=True))
+        return (f"paper, both: {_paper_value(r.paper['total'], unit)}\n"
+                f"here, both: {_paper_value(r.ours.get('total'), unit, ours=True)}", "")
+    cells = []
+    for m in METHODS:
+        if r.paper:
+            lines = [f"paper: {_paper_value(r.paper.get(m), unit)}"]
+        else:
+            lines = [f"paper, both: {r.claim}"] if r.claim and m == "bibr" else []
+        lines.append(f"here: {_paper_value(r.ours.get(m), unit, ours=True)}")
+        if r.participant:
+            lines.append(f"per participant: {_paper_value(r.participant.get(m), unit, ours=True)}")
+        cells.append("\n".join(lines))
+    return cells[0], cells[1]
+
+
+def _p_cell(r: PaperRow) -> str:
+    """Our p, pooled and per participant (and the mixed model's for Table I), each with Holm's p."""
+    def line(label: str, p: float | None, q: float | None) -> str:
+        return f"{label}{p:.2g}" + ("" if q is None else f" (Holm {q:.2g})")
+
+    if r.p is None and r.participant_p is None:
+        return "p: –"
+    out = [line("p ", r.p, r.p_holm)] if r.p is not None else ["p: –"]
+    if r.participant_p is not None:
+        out.append(line("per participant ", r.participant_p, r.participant_p_holm))
+    mixed = r.mixed_model or {}
+    if mixed.get("p") is not None:
+        out.append(line("mixed model ", mixed["p"], mixed.get("p_holm")))
+    return "\n".join(out)
 
 
 def print_paper(rows: Sequence[PaperRow], console) -> None:
-    """The table of ``--paper``."""
+    """The table of ``--paper``: a figure a row, BIBR and joint each the paper's value, ours and ours per
+    participant, one a line; then the footnotes."""
     from rich.table import Table
     from rich.text import Text
 
-    t = Table(title=Text("The paper (Chen et al., CASE 2017) beside this data dir — the paper's ± on both sides: "
-                         "1.96 SEM (Table I, Fig. 4, 5, time), 1.96 binomial SE (success %), 95 % CI (Fig. 6)"),
-              show_lines=False)
-    t.add_column(Text("where"), max_width=18)
-    t.add_column(Text("quantity"), max_width=30)
-    for col in ("BIBR paper", "BIBR here", "joint paper", "joint here"):
-        t.add_column(Text(col))
-    t.add_column(Text("agrees"))
-    t.add_column(Text("p here"))
+    t = Table(title=Text("The paper (Chen et al., CASE 2017) beside this data dir: the paper's ± (1.96 SEM: Table "
+                         "I, Fig. 4, 5, time; 95 % CI: Fig. 6); ours likewise, our percentages [95 % Wilson "
+                         "interval]; per participant: each participant's mean first (± 95 % t); p (Holm-adjusted)"),
+              show_lines=True)
+    t.add_column(Text("figure"), overflow="fold", min_width=16, max_width=40)  # (a map name on one line)
+    for col in ("BIBR", "joint", "agrees; p here"):
+        t.add_column(Text(col), overflow="fold")
     footnotes = []
     bump_note = None
     for r in rows:
-        q = r.quantity + (f" — {r.map}" if r.map else "")
-        where = r.where
+        figure = f"{r.where}: {r.quantity}" + (f" — {r.map}" if r.map else "")
         if is_table1_bumps(r.metric) and r.note:
-            where, bump_note = where + " †", r.note
-        p = "–" if r.p is None else f"{r.p:.2g}"
-        t.add_row(*(Text(x) for x in (where, q, *_paper_cells(r), r.agrees, p)))
+            figure, bump_note = figure + " †", r.note
+        t.add_row(*(Text("\n".join(terminal_safe(line) for line in x.split("\n")))  # (names come from files)
+                    for x in (figure, *_paper_cells(r), f"agrees: {r.agrees}\n{_p_cell(r)}")))
         for side in ("bibr", "joint", "total"):
             for c in (r.paper.get(side) or {}).get("conflicts", []):
                 said = f"implies {c['value']} ({c['implied']})" if c.get("implied") else f"prints {c['value']}"
@@ -211,22 +246,6 @@ def _console():
     return Console(highlight=False, width=REPORT_WIDTH if wide else None)
 
 
-def _table(title: str, columns: Iterable[str]):
-    from rich.table import Table
-    from rich.text import Text
-
-    t = Table(title=Text(title))
-    for col in columns:
-        t.add_column(Text(col))
-    return t
-
-
-def _row(table, *cells: str) -> None:
-    from rich.text import Text
-
-    table.add_row(*(Text(terminal_safe(x)) for x in cells))  # map names come from files
-
-
 # --- text: the report ------------------------------------------------------------------------------------
 
 def print_text(report: Report, console=None, *, paper: bool = False) -> None:
@@ -246,24 +265,47 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
     _print_sources(report.sources, console)
     if paper:
         print_paper(paper_rows(report), console)
+        _print_claim(report, console)
         return
     if inc.within_sessions:
-        console.print(_table_1(report))
+        console.print(table_1(report))
         note = bump_count_note(report.pilot.bump_count)
         if note:
             console.print(Text(f"Table I: {note}."))
+        console.print(table_1_participants(report))
     else:
         console.print(Text("Table I: no within-subject (Experiment 1, pilot) sessions."))
-    times = _times_table(report)
+    times = times_table(report)
     if not report.factorial:
         if inc.within_sessions:
             console.print(times)
         console.print(Text("Fig. 3-7: no between-subject (Experiment 2, factorial) sessions."))
+        _print_claim(report, console)
+        _print_family(report, console)
         return
-    for t in _factorial_tables(report.factorial):
-        console.print(t)
+    for map_name, fac in report.factorial.items():
+        console.print(factorial_table(map_name, fac))
+    _print_claim(report, console)
     console.print(times)
+    _print_family(report, console)
     _print_heat_maps(report, console)
+
+
+def _print_claim(report: Report, console) -> None:
+    from rich.text import Text
+
+    for line in claim_lines(paper_claim(report)):
+        console.print(Text(line))
+
+
+def _print_family(report: Report, console) -> None:
+    """How many tests Holm's adjustment took together (docs/report.md: the family)."""
+    from rich.text import Text
+
+    tested = [path for path, t in report_tests(report) if t.p is not None]
+    per = sum(map(is_participant_level, tested))
+    console.print(Text(f"p (Holm): each p beside its Holm-adjusted value, within its family: the {len(tested) - per} "
+                       f"pooled tests, the {per} participant-level tests (docs/report.md)."))
 
 
 def _print_repeated(participants: Participants, console) -> None:
@@ -294,65 +336,6 @@ def _print_sources(sources: SourcesSummary | None, console) -> None:
     for sid, paths in sources.conflicts:
         console.print(Text(terminal_safe(f"  conflict: session {sid} differs between {', '.join(paths)}; every copy "
                                          "skipped (pass only the data dir whose copy is right)"), style="yellow"))
-
-
-def _table_1(report: Report):
-    t = _table("Table I — pilot (Experiment 1): demonstrations and learned rollouts, mean ± 1.96 SEM "
-               "(successes: ± 1.96 binomial SE)",
-               ("", "method", "trials", "successes %", "success rate", "time steps", "turns", "bumps"))
-    methods = report.pilot.methods
-    for m in METHODS:
-        d = methods[m].demonstration_metrics
-        _row(t, "demos", m, str(methods[m].demonstrations), "n/a", "n/a",
-             _fmt(d["steps"]), _fmt(d["turns"]), _fmt(d["bumps"]))
-    for m in METHODS:
-        ro = methods[m].rollout_metrics
-        _row(t, "learned", m, str(methods[m].rollouts), _fmt(methods[m].success_percent), _fmt(ro["success_rate"]),
-             _fmt(ro["steps"]), _fmt(ro["turns"]), _fmt(ro["bumps"]))
-    return t
-
-
-def _times_table(report: Report):
-    t = _table("Demonstration time — seconds of active time (first movement key to last tick), "
-               "mean ± 1.96 SEM (n)",
-               ("experiment", "map", "method", "per demonstration", "per round", "to the first full round",
-                "per game"))
-
-    def fmt(times: Times) -> list[str]:
-        return [_fmt(getattr(times, k), n=True) for k in Times.KEYS]
-
-    if report.included.within_sessions:
-        for m in METHODS:
-            _row(t, "1 (Table I)", "pilot games", m, *fmt(report.pilot.methods[m].time))
-    for map_name, per in report.factorial.items():
-        for m in METHODS:
-            _row(t, "2", map_name, m, *fmt(per.methods[m].time))
-    return t
-
-
-def _factorial_tables(factorial: dict[str, FactorialMap]) -> tuple:
-    """Fig. 3, Fig. 4–7 and the tests between the methods."""
-    t3 = _table("Fig. 3 — factorial (Experiment 2): subjects whose learned policy succeeded "
-                "(± 1.96 binomial SE)", ("map", "method", "subjects", "after first full round", "by the last round"))
-    t45 = _table("Fig. 4–7 — final successful rollout (mean ± 1.96 SEM), difficulty (mean ± 95 % CI), "
-                 "coverage of the allowable positions",
-                 ("map", "method", "n", "steps", "turns", "difficulty (1–5)", "coverage"))
-    tests = _table("Tests between methods (bibr vs joint)",
-                   ("map", "first full round (Fisher)", "last round (Fisher)", "steps (Welch)", "turns (Welch)",
-                    "difficulty (Mann–Whitney)", "coverage per subject (Welch)"))
-    for map_name, per in factorial.items():
-        for m in METHODS:
-            d = per.methods[m]
-            ff, fl = d.first_full_round_success_percent, d.final_success_percent
-            _row(t3, map_name, m, str(d.subjects),
-                 f"{_fmt(ff)} % (round {d.first_full_round})" if ff.n else "no data",
-                 f"{_fmt(fl)} %" if fl.n else "no data")
-            _row(t45, map_name, m, str(d.steps.n), _fmt(d.steps), _fmt(d.turns), _fmt(d.difficulty),
-                 _frac(d.coverage.pooled))
-        ts = per.tests
-        _row(tests, map_name, _p(ts["first_full_round_success"]), _p(ts["final_success"]), _p(ts["steps"]),
-             _p(ts["turns"]), _p(ts["difficulty"]), _p(ts["coverage_per_subject"]))
-    return t3, t45, tests
 
 
 def _print_heat_maps(report: Report, console) -> None:

@@ -11,11 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bibr_tui.records.read import SourcesSummary
 from bibr_tui.report.geometry import MapCell
 from bibr_tui.report.stats import Estimate, MethodTest, Proportion, Summary, binomial
+
+if TYPE_CHECKING:
+    from bibr_tui.report.levels import ParticipantFigure
 
 
 def _json_map(d: Mapping[str, Any]) -> dict[str, Any]:
@@ -92,12 +95,17 @@ class Pilot:
     demonstration_tests: Mapping[str, MethodTest]
     rollout_tests: Mapping[str, MethodTest]
     bump_count: BumpCount
+    #: Table I at the participant level (:mod:`.levels`: ``demonstrations.steps``, ``rollouts.success_percent``, ...)
+    participant_level: Mapping[str, ParticipantFigure] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
+        from bibr_tui.report.levels import participants_json
+
         return {**_json_map(self.methods),
                 "tests": {"demonstrations": _json_map(self.demonstration_tests),
                           "rollouts": _json_map(self.rollout_tests)},
-                "bump_count": self.bump_count.to_json()}
+                "bump_count": self.bump_count.to_json(),
+                "participant_level": participants_json(self.participant_level)}
 
 
 @dataclass(frozen=True)
@@ -164,9 +172,14 @@ class FactorialMap:
 
     methods: Mapping[str, FactorialMethod]
     tests: Mapping[str, MethodTest]
+    #: Fig. 3-7 at the participant level (:mod:`.levels`: the keys of ``tests`` and ``time_per_demonstration``)
+    participant_level: Mapping[str, ParticipantFigure] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
-        return {**_json_map(self.methods), "tests": _json_map(self.tests)}
+        from bibr_tui.report.levels import participants_json
+
+        return {**_json_map(self.methods), "tests": _json_map(self.tests),
+                "participant_level": participants_json(self.participant_level)}
 
 
 @dataclass(frozen=True)

@@ -1,14 +1,18 @@
 """The report's statistics: summaries with the paper's ± and the tests between the methods.
 
 The paper's ± throughout: 1.96 × SEM, SEM = sample standard deviation (ddof 1) / √n; a success
-percentage's ± is the binomial 1.96 × √(p (1 − p) / n); Fig. 6: the 95 % t-interval. Tests:
-Fisher's exact test (successes), Welch's t-test (means), Mann–Whitney U (survey ratings).
+percentage's ± is the binomial 1.96 × √(p (1 − p) / n) (kept in the JSON as the paper's), shown with
+its 95 % Wilson score interval (:func:`binomial`); Fig. 6: the 95 % t-interval. Tests: Fisher's exact
+test (successes), Welch's t-test (means), Mann–Whitney U (survey ratings), the paired t-test (a
+participant's two methods, Experiment 1), a linear mixed model with the participant as a random
+intercept (:func:`mixed_model`, statsmodels' MixedLM, imported only when Table I has episodes), and
+Holm's step-down adjustment across the report's tests (:func:`holm`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -45,29 +49,58 @@ class Estimate:
 
 @dataclass(frozen=True)
 class Proportion:
-    """A success percentage with the paper's ±: 1.96 × √(p (1 − p) / n), in percent."""
+    """A success percentage with the paper's ±, 1.96 × √(p (1 − p) / n) (``half_width``), and its 95 %
+    Wilson score interval (``low``, ``high``: what the text shows), all in percent."""
 
     n: int
     successes: int
     mean: float | None
     sem: float | None
     half_width: float | None
+    low: float | None = None
+    high: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {"n": self.n, "successes": self.successes, "mean": self.mean, "sem": self.sem,
-                "half_width": self.half_width, "interval": "1.96binomial"}
+                "half_width": self.half_width, "interval": "1.96binomial",
+                "wilson_low": self.low, "wilson_high": self.high}
 
 
 @dataclass(frozen=True)
 class MethodTest:
-    """A test between the methods: its name, its statistics (name, value) and p (None: not enough data)."""
+    """A test between the methods: its name, its statistics (name, value), p (None: not enough data) and
+    p_holm, p adjusted by Holm's method across the report's tests (None until :func:`holm` set it)."""
 
     test: str
     p: float | None = None
     statistics: tuple[tuple[str, float | None], ...] = ()
+    p_holm: float | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return {"test": self.test, **dict(self.statistics), "p": self.p}
+        return {"test": self.test, **dict(self.statistics), "p": self.p, "p_holm": self.p_holm}
+
+
+@dataclass(frozen=True)
+class MixedEffect:
+    """BIBR − joint from the linear mixed model value ~ 1 + bibr + (1 | participant), fitted by REML
+    (statsmodels' MixedLM): the fixed effect, its 95 % Wald interval and p. ``converged`` False: no
+    estimate (``note`` says why; the report then shows the participant means' paired t-test alone);
+    ``note`` also keeps the optimiser's warnings of a fit that converged."""
+
+    n: int
+    participants: int
+    estimate: float | None
+    low: float | None
+    high: float | None
+    p: float | None
+    converged: bool
+    note: str | None = None
+    p_holm: float | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"test": "mixed_lm", "n": self.n, "participants": self.participants,
+                "bibr_minus_joint": self.estimate, "low": self.low, "high": self.high, "p": self.p,
+                "p_holm": self.p_holm, "converged": self.converged, "note": self.note}
 
 
 class Running:
@@ -122,12 +155,16 @@ class Running:
 
 
 def binomial(successes: int, n: int) -> Proportion:
-    """A success percentage with the paper's ±: 1.96 × √(p (1 − p) / n), in percent."""
+    """A success percentage with the paper's ±, 1.96 × √(p (1 − p) / n), and the 95 % Wilson score
+    interval (scipy's ``binomtest(...).proportion_ci(method="wilson")``; never 0 wide at 0 or 100 %)."""
     if n == 0:
         return Proportion(0, 0, None, None, None)
+    from scipy.stats import binomtest
+
     p = successes / n
     se = math.sqrt(p * (1 - p) / n)
-    return Proportion(n, successes, 100 * p, 100 * se, 100 * Z95 * se)
+    ci = binomtest(successes, n).proportion_ci(confidence_level=0.95, method="wilson")
+    return Proportion(n, successes, 100 * p, 100 * se, 100 * Z95 * se, 100 * float(ci.low), 100 * float(ci.high))
 
 
 def fisher(a_succ: int, a_n: int, b_succ: int, b_n: int) -> MethodTest:
@@ -151,6 +188,62 @@ def welch(a: list[float] | Running, b: list[float] | Running) -> MethodTest:
 
     res = ttest_ind_from_stats(a.mean, a.sd, a.n, b.mean, b.sd, b.n, equal_var=False)
     return MethodTest("welch_t", _num(res.pvalue), (("t", _num(res.statistic)),))
+
+
+def paired_t(a: list[float], b: list[float]) -> MethodTest:
+    """The paired t-test of ``a[i]`` against ``b[i]`` (one participant's two methods), scipy's ttest_rel."""
+    if len(a) != len(b):
+        raise ValueError("paired_t: the two lists pair up one to one")
+    if len(a) < 2:
+        return MethodTest("paired_t")
+    if len({x - y for x, y in zip(a, b, strict=True)}) == 1:  # no spread of the differences: no t
+        return MethodTest("paired_t", None, (("t", None),))
+    from scipy.stats import ttest_rel
+
+    res = ttest_rel(a, b)
+    return MethodTest("paired_t", _num(res.pvalue), (("t", _num(res.statistic)),))
+
+
+def holm(ps: Sequence[float | None]) -> list[float | None]:
+    """Holm's step-down adjustment of the p-values ``ps`` (None: no test, left out of the family and
+    kept None): the i-th smallest of m becomes max over j <= i of min(1, (m − j + 1) · p_(j))."""
+    order = sorted((p, i) for i, p in enumerate(ps) if p is not None)
+    m = len(order)
+    out: list[float | None] = [None] * len(ps)
+    running = 0.0
+    for rank, (p, i) in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p))
+        out[i] = running
+    return out
+
+
+def mixed_model(values: Sequence[float], participants: Sequence[str], bibr: Sequence[bool]) -> MixedEffect:
+    """BIBR − joint by a linear mixed model with a random intercept per participant (:class:`MixedEffect`).
+    Not fitted (``converged`` False, ``note`` why) with fewer than 2 participants or a method without
+    values, no spread, a singular fit, or an optimiser that does not converge."""
+    n, groups = len(values), len(set(participants))
+    if groups < 2 or all(bibr) or not any(bibr) or len(set(values)) < 2:
+        why = "fewer than 2 participants" if groups < 2 else "one method only" if all(bibr) or not any(bibr) \
+            else "no spread in the values"
+        return MixedEffect(n, groups, None, None, None, None, False, why)
+    import warnings
+
+    import numpy as np
+    from statsmodels.regression.mixed_linear_model import MixedLM
+
+    exog = np.column_stack([np.ones(n), np.asarray(bibr, dtype=float)])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            fit = MixedLM(np.asarray(values, dtype=float), exog, groups=list(participants)).fit(reml=True)
+        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as exc:
+            return MixedEffect(n, groups, None, None, None, None, False, f"not fitted: {exc}")
+    said = "; ".join(sorted({str(w.message).splitlines()[0] for w in caught})) or None
+    est, p = _num(fit.fe_params[1]), _num(fit.pvalues[1])
+    if not fit.converged or est is None or p is None:
+        return MixedEffect(n, groups, None, None, None, None, False, said or "did not converge")
+    low, high = (float(x) for x in np.asarray(fit.conf_int())[1][:2])
+    return MixedEffect(n, groups, est, _num(low), _num(high), p, True, said)
 
 
 def mann_whitney(a: list[float], b: list[float]) -> MethodTest:

@@ -21,6 +21,8 @@ from bibr_tui.report.compute import (
     first_full_round,
 )
 from bibr_tui.report.geometry import Geometry, MapCell
+from bibr_tui.report.levels import PersonValues, PilotPeople
+from bibr_tui.report.levels import factorial_result as factorial_people_result
 from bibr_tui.report.results import BumpCount, Coverage, FactorialMap, FactorialMethod, Pilot, PilotMethod, Times
 from bibr_tui.report.select import METHODS
 from bibr_tui.report.stats import Running, binomial, fisher, mann_whitney, welch
@@ -97,9 +99,10 @@ class PilotSums:
             time=self.times.result())
 
 
-def pilot_result(pilot: Mapping[str, PilotSums]) -> Pilot:
-    """Table I. Its bumps as the games recorded them when all counted alike; per hit for all when
-    they mix (a mean of ticks and hits means neither; the per-tick flags give every game's hits)."""
+def pilot_result(pilot: Mapping[str, PilotSums], people: PilotPeople | None = None) -> Pilot:
+    """Table I (and at the participant level, from ``people``). Its bumps as the games recorded them when
+    all counted alike; per hit for all when they mix (a mean of ticks and hits means neither; the per-tick
+    flags give every game's hits)."""
     games = pilot["bibr"].bump_counts + pilot["joint"].bump_counts
     bump_count = BumpCount({"tick": games["tick"], "hit": games["hit"]})
     per_hit = bump_count.recounted > 0
@@ -110,7 +113,7 @@ def pilot_result(pilot: Mapping[str, PilotSums]) -> Pilot:
         demonstration_tests={k: welch(bd[k], jd[k]) for k in bd},
         rollout_tests={"success_percent": fisher(pb.successes, br["success_rate"].n, pj.successes, jr["success_rate"].n),
                        **{k: welch(br[k], jr[k]) for k in br}},
-        bump_count=bump_count)
+        bump_count=bump_count, participant_level=(people or PilotPeople()).result(per_hit))
 
 
 class FactorialSums:
@@ -181,8 +184,10 @@ class FactorialSums:
         return {c: s / geo.positions_per_cell[c] for c, s in sums.items()}
 
 
-def map_result(per: Mapping[str, FactorialSums]) -> tuple[FactorialMap, dict[str, dict[MapCell, float]]]:
-    """Fig. 3–7 of one map from the sums of its methods (a method nobody played: empty), and its heat maps."""
+def map_result(per: Mapping[str, FactorialSums], people: Mapping[str, PersonValues] | None = None,
+               ) -> tuple[FactorialMap, dict[str, dict[MapCell, float]]]:
+    """Fig. 3–7 of one map from the sums of its methods (a method nobody played: empty), at the participant
+    level from ``people`` (per method), and its heat maps."""
     sums = {m: per.get(m) or FactorialSums() for m in METHODS}
     shared = next((f.geometry for f in sums.values() if f.geometry), None)
     geos = {m: f.geometry or shared for m, f in sums.items()}
@@ -196,7 +201,8 @@ def map_result(per: Mapping[str, FactorialSums]) -> tuple[FactorialMap, dict[str
         "coverage_per_subject": welch(fb.per_subject, fj.per_subject),
         "time_first_full_round": welch(fb.times.first_full_round, fj.times.first_full_round),
     }
-    figures = FactorialMap({m: f.result(m, geos[m]) for m, f in sums.items()}, tests)
+    figures = FactorialMap({m: f.result(m, geos[m]) for m, f in sums.items()}, tests,
+                           factorial_people_result(people or {}))
     return figures, {m: f.heat(geos[m]) for m, f in sums.items()}
 
 

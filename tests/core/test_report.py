@@ -48,8 +48,10 @@ def test_table_1_by_hand(hand_made):
     assert bd["count"] == 2
     assert (bd["steps"]["mean"], bd["steps"]["sem"]) == (11.0, pytest.approx(1.0))
     assert bd["steps"]["half_width"] == pytest.approx(1.96), "Table I's ± is 1.96 x SEM"
+    # 0 of 1: the paper's binomial ± is 0 wide; the Wilson interval is not: 0 to 1.96² / (1 + 1.96²) = 79.35 %
     assert br["success_percent"] == {"n": 1, "successes": 0, "mean": 0.0, "sem": 0.0, "half_width": 0.0,
-                                     "interval": "1.96binomial"}
+                                     "interval": "1.96binomial", "wilson_low": 0.0,
+                                     "wilson_high": pytest.approx(100 * 1.959964 ** 2 / (1 + 1.959964 ** 2))}
     assert p["bibr"]["subjects"] == p["joint"]["subjects"] == 1
     assert (bd["turns"]["mean"], bd["bumps"]["mean"]) == (2.0, 1.0)
     assert br["count"] == 1 and br["success_percent"]["mean"] == 0.0 and br["success_rate"]["mean"] == 0.5
@@ -132,7 +134,7 @@ def test_text_shows_tables_and_heat_maps_and_text_literally(hand_made, capsys):
         f.write_text(f.read_text().replace('"map": "tiny"', '"map": "[red]tiny[/red]"'))
     assert main(["report", "--data-dir", str(hand_made), "--motion", "cells"]) == 0
     out = capsys.readouterr().out
-    for title in ("Table I", "Fig. 3", "Fig. 4", "Fig. 7"):
+    for title in ("Table I", "Fig. 3–7 — [red]tiny[/red]", "Fig. 7"):
         assert title in out
     assert "[red]tiny[/red]" in out, "names from the files are printed as they are, never as markup"
     heat = out[out.index("Fig. 7"):]
@@ -235,8 +237,8 @@ def test_welch_without_variance_has_no_t_and_without_two_values_no_test():
     """Welch's t = (mean_a - mean_b) / sqrt(s_a^2 / n_a + s_b^2 / n_b): with {3, 3} and {5, 5} both variances
     are 0 and t is undefined (JSON: t null, p null); with one value in a group there is no sample variance at
     all, and no test (no t key)."""
-    assert welch([3, 3], [5, 5]).to_json() == {"test": "welch_t", "t": None, "p": None}
-    assert welch([3], [5, 6]).to_json() == {"test": "welch_t", "p": None}
+    assert welch([3, 3], [5, 5]).to_json() == {"test": "welch_t", "t": None, "p": None, "p_holm": None}
+    assert welch([3], [5, 6]).to_json() == {"test": "welch_t", "p": None, "p_holm": None}
 
 
 def test_episode_csv_takes_one_data_dir_as_a_path_or_a_string(hand_made):

@@ -109,7 +109,7 @@ def test_a_mix_of_tick_and_hit_games_is_reported_per_hit_for_all(data_dir):
     assert notes == {"table1.demonstrations.bumps": said, "table1.learned.bumps": said}
     paper = text(rep, paper=True)
     assert f"† {said}." in paper
-    assert paper.count("Table I †") == 2, "the two rows of bumps carry the mark"
+    assert paper.count("bumps †") == 2, "the two rows of bumps carry the mark"
 
 
 @pytest.mark.parametrize(("game", "expected", "used", "said"), [
@@ -147,5 +147,7 @@ def test_the_tests_between_the_methods_compare_the_counts_reported(data_dir):
         (folder / f"{sid}.json").write_text(json.dumps(session(sid, "within", games, protocol="pilot")))
     rep = report.build_from_dirs([data_dir], motion="cells")
     assert bumps(rep)[0] == 1.5 and bumps(rep)[2] == 2.5
-    assert rep.pilot.demonstration_tests["bumps"] == welch([3.0, 0.0], [2.5, 2.5]) != welch([5.0, 0.0], [2.5, 2.5])
+    shown = rep.pilot.demonstration_tests["bumps"]
+    per_hit, per_tick = welch([3.0, 0.0], [2.5, 2.5]), welch([5.0, 0.0], [2.5, 2.5])
+    assert (shown.p, shown.statistics) == (per_hit.p, per_hit.statistics) != (per_tick.p, per_tick.statistics)
     assert report.report_json(rep)["pilot"]["bump_count"]["games"] == {"tick": 2, "hit": 2}

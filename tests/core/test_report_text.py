@@ -34,6 +34,8 @@ decimals. The text is 160 columns wide (docs/report.md: not a terminal, COLUMNS 
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 import re
@@ -44,6 +46,7 @@ import pytest
 import report_data
 from bibr_tui import report as study_report
 from bibr_tui.cli import main
+from bibr_tui.report.render import PAPER_CSV_COLUMNS
 from report_data import FAIL, demo, game, rnd, session, write_hand_made, write_two_laptops
 
 
@@ -377,7 +380,8 @@ def test_text_of_play_sessions_unfinished_games_and_a_map_without_geometry(here,
     assert rep["participants"]["started"] == rep["participants"]["completed"] == {"bibr": 1, "joint": 0}
     # nobody played joint: a percentage of 0 subjects has n 0 and no value
     assert rep["factorial"]["nomap"]["joint"]["first_full_round_success_percent"] == {
-        "n": 0, "successes": 0, "mean": None, "sem": None, "half_width": None, "interval": "1.96binomial"}
+        "n": 0, "successes": 0, "mean": None, "sem": None, "half_width": None, "interval": "1.96binomial",
+        "wilson_low": None, "wilson_high": None}
 
 
 # odd_sessions on map `symmetric`, the paper's task: its --paper rows with our (few) figures. Positions: our
@@ -400,7 +404,18 @@ time.first_full_round.symmetric,§V-C-2,demonstration time to the first full rou
 def test_paper_rows_where_we_have_no_figure_say_n_0(here, capsys):
     odd_sessions(here / "sessions", "symmetric")
     out = report(capsys, "--paper", "--format", "csv", "--motion", "cells").out
-    assert "".join(line + "\n" for line in out.splitlines() if ",symmetric," in line) == ODD_PAPER_ROWS
+    rows = [r for r in csv.DictReader(io.StringIO(out)) if r["map"] == "symmetric"]
+    first = PAPER_CSV_COLUMNS[:PAPER_CSV_COLUMNS.index("paper_conflicts") + 1]  # the columns before the 2nd part
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=first, lineterminator="\n", extrasaction="ignore")
+    w.writerows(rows)
+    assert buf.getvalue() == ODD_PAPER_ROWS
+    # the added columns: U's 0 of 1 has the Wilson interval 0-79.35 % (1.96² / (1 + 1.96²)), pooled and per
+    # participant (one game: the same count), and no test (joint has nobody)
+    fig3 = next(r for r in rows if r["id"] == "fig3.first_full_round.symmetric")
+    assert (fig3["ours_bibr_low"], round(float(fig3["ours_bibr_high"]), 2)) == ("0.0", 79.35)
+    assert (fig3["participant_bibr"], fig3["participant_bibr_n"], fig3["participant_joint_n"]) == ("0.0", "1", "0")
+    assert fig3["p_holm"] == fig3["participant_p"] == fig3["mixed_p"] == ""
 
 
 def test_episode_csv_with_simulated_sessions(here, capsys):
@@ -480,24 +495,44 @@ def test_a_record_that_breaks_is_skipped_and_named_by_every_format(here, capsys)
 
 
 # The head of the --paper table in a 400-column terminal: nothing is squeezed, so the columns are as wide as
-# their longest cell but `where` (wrapped at 18 columns) and `quantity` (at 30).
+# their longest line but `figure` (where: quantity — map, wrapped at 40 columns); a figure a row, its BIBR and
+# joint cells the paper's value and ours, one a line; the last, agrees and our p.
 PAPER_WIDE_HEAD = """\
-┏━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━┳━━━━━━━━┓
-┃ where              ┃ quantity                       ┃ BIBR paper                ┃ BIBR here                ┃ joint paper            ┃ joint here            ┃ agrees  ┃ p here ┃
-┡━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━╇━━━━━━━━┩
-│ §V, §V-B           │ Experiment 1 subjects (each    │ 7                         │ 1                        │ 7                      │ 1                     │ –       │ –      │
-│                    │ played both methods)           │                           │                          │                        │                       │         │        │
-│ §V                 │ Experiment 2 participants who  │ both: 90                  │ both: 5                  │                        │                       │ –       │ –      │
-│                    │ started                        │                           │                          │                        │                       │         │        │
-│ §V, §V-C-1, Fig. 3 │ Experiment 2 participants who  │ 27                        │ 2                        │ 24                     │ 2                     │ –       │ –      │
-│ caption            │ completed                      │                           │                          │                        │                       │         │        │
+┏━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━┓
+┃ figure                                   ┃ BIBR                                   ┃ joint                                ┃ agrees; p here  ┃
+┡━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━┩
+│ §V, §V-B: Experiment 1 subjects (each    │ paper: 7                               │ paper: 7                             │ agrees: –       │
+│ played both methods)                     │ here: 1                                │ here: 1                              │ p: –            │
+├──────────────────────────────────────────┼────────────────────────────────────────┼──────────────────────────────────────┼─────────────────┤
+│ §V: Experiment 2 participants who        │ paper, both: 90                        │                                      │ agrees: –       │
+│ started                                  │ here, both: 5                          │                                      │ p: –            │
 """
 
 
-def test_paper_table_wraps_where_and_quantity_in_a_wide_terminal(here, capsys, monkeypatch):
+def test_paper_table_in_a_wide_terminal_is_a_figure_a_row(here, capsys, monkeypatch):
     monkeypatch.setenv("COLUMNS", "400")
     out = lines(report(capsys, "--paper", "--motion", "cells").out)
     assert PAPER_WIDE_HEAD in out
+
+
+@pytest.mark.parametrize("args", [(), ("--paper",)], ids=["text", "paper"])
+def test_report_reads_at_80_columns(here, capsys, monkeypatch, args):
+    """Issue 25: at 80 columns the headers were cut ("symmetr…"). Every line fits 80 columns and nothing
+    anywhere is cut short with "…", also a long map name (here `symmetric-large`, the paper's task, so that
+    the --paper rows have our figures) and the head of every table."""
+    for name in "ABCD":
+        f = here / "sessions" / f"{name}.json"
+        f.write_text(f.read_text().replace('"map": "tiny"', '"map": "symmetric-large"'))
+    monkeypatch.setenv("COLUMNS", "80")
+    out = report(capsys, "--motion", "cells", *args).out
+    assert "symmetric-large" in out
+    too_long = [line for line in out.splitlines() if len(line) > 80]
+    assert not too_long
+    assert "…" not in out
+    heads = [line for line in out.splitlines() if line.startswith("┃")]
+    assert heads and all("…" not in h for h in heads)
+    if not args:
+        assert "┃ figure " in out and "┃ p (Holm)" in out
 
 
 def test_text_names_the_data_dirs_when_there_are_two(here, capsys):
