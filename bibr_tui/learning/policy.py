@@ -2,7 +2,7 @@
 composed of 10 trees and splitting nodes on the state").
 
 Features are the joint state ``[row0, col0, row1, col1]`` (``features = "joint"``,
-the default), or the agent's own position ``[row_i, col_i]`` (``features = "own"``,
+the default; with three or four blocks every block's position in block order, 2N features), or the agent's own position ``[row_i, col_i]`` (``features = "own"``,
 the paper's "splitting nodes on the state (x ∈ ℝ²)" read as one block's place);
 the label is that agent's action. A rollout or a best-response search asks the policy for one
 state at a time, and scikit-learn's ``predict`` costs about 0.6 ms per call
@@ -40,7 +40,7 @@ def features(positions: Positions, own: int | None = None) -> list[int]:
     """A training row: the joint state, or (``own`` = the agent) that agent's position only."""
     if own is not None:
         return [positions[own][0], positions[own][1]]
-    return [positions[0][0], positions[0][1], positions[1][0], positions[1][1]]
+    return [v for p in positions for v in p]
 
 
 def own_agent(feature_set: str, agent: int) -> int | None:
@@ -77,9 +77,11 @@ class ForestPolicy:
             return hit
         if self.own is not None:
             x: tuple[int, ...] = positions[self.own]
-        else:
+        elif len(positions) == 2:
             (r0, c0), (r1, c1) = positions
             x = (r0, c0, r1, c1)
+        else:
+            x = tuple(v for p in positions for v in p)
         acc: list[float] | None = None
         for left, right, feat, thr, value in self._trees:
             node = 0

@@ -1,11 +1,12 @@
 """Rollouts of the learned policies (paper §V-C: "the joint policies are rolled
 out and evaluated by whether or not the automated agents arrive at the goal").
 
-Both blocks start at their starts; each tick a block with a policy takes the
-policy's action for the joint state, a block without one holds (the paper's
-arbitrary initialisation θ₀), a done block stays. The rollout ends
+Every block (two; or three or four) starts at its start; each tick a block with a
+policy takes the policy's action for the joint state, a block without one holds
+(the paper's arbitrary initialisation θ₀), a done block stays. The rollout ends
 
-- with ``success`` when both blocks are done;
+- with ``success`` when every block is done (its ``success_rate``: the share of
+  blocks home);
 - with ``failure`` / ``horizon`` after ``horizon`` ticks, where
   ``horizon = HORIZON_PER_FREE_CELL × (free cells of the map) × (ticks to cross a
   cell)`` — twice the time it takes to cross every free cell once: 2 × free cells
@@ -68,10 +69,10 @@ def horizon_by_rule(world: World | GridMap, rule: str, *, per_free_cell: int = H
     raise ValueError(f"unknown horizon_rule {rule!r} (known: {', '.join(HORIZON_RULES)})")
 
 
-def rollout(world: World | GridMap, policies: tuple[Policy | None, Policy | None], *,
+def rollout(world: World | GridMap, policies: tuple[Policy | None, ...], *,
             horizon: int | None = None, tick_ms: float = 0.0,
-            controllers: tuple[str, str] | None = None, bump_count: str = "tick") -> Episode:
-    """Roll both policies out from the starts (``None`` = hold still).
+            controllers: tuple[str, ...] | None = None, bump_count: str = "tick") -> Episode:
+    """Roll every block's policy out from the starts (``None`` = hold still), one per block.
 
     ``t_ms`` of tick ``k`` is ``k * tick_ms``: the schedule at which the UI
     animates it, not a measured time.
@@ -79,6 +80,8 @@ def rollout(world: World | GridMap, policies: tuple[Policy | None, Policy | None
     w = as_world(world)
     if horizon is None:
         horizon = horizon_for(w)
+    if len(policies) != w.n_blocks:
+        raise ValueError(f"{len(policies)} policies for the {w.n_blocks} blocks of map {w.name!r}")
     rec = EpisodeRecorder(w, "rollout", bump_count=bump_count)
     seen = {rec.positions: 0}
     if controllers is None:
