@@ -13,7 +13,10 @@ Definitions (docs/report.md sets each beside the paper's wording):
   counted per tick recounted from their per-tick flags), and the report says which;
 - the paper's ± throughout: 1.96 × SEM, SEM = sample standard deviation (ddof 1) / √n;
   a success percentage's ± is the binomial 1.96 × √(p (1 − p) / n) (Table I's
-  success column reproduces exactly); Fig. 6: the 95 % t-interval;
+  success column reproduces exactly), shown with its 95 % Wilson interval; Fig. 6: the 95 % t-interval;
+- beside each pooled figure the participant level (:mod:`.levels`: each participant's mean first, then
+  the methods compared; Table I also by a mixed model with the participant as random intercept), and
+  every p with its Holm-adjusted value, within the pooled or the participant-level family (:mod:`.family`);
 - Fig. 3: a subject's game succeeds *after the first full round* when a rollout
   of round ≤ 1 (joint) or ≤ 2 (BIBR: both agents taught once) succeeded, and
   *by the last round* when any of its rollouts succeeded; Fisher's exact test;
@@ -33,11 +36,13 @@ The modules, in the order the data goes through them:
 - :mod:`.select`: what of a session is used, and what is counted as left out;
 - :mod:`.compute`: one session's contribution, worked out whole (:class:`~.compute.SessionFigures`);
   :mod:`.geometry`: coverage's allowable positions; :mod:`.stats`: the summaries and the tests;
+  :mod:`.levels`: the participant level; :mod:`.family`: Holm's adjustment over the report's tests;
 - :mod:`.sums`: the running sums over the sessions; :mod:`.build`: :func:`build_from_dirs` reads
   the data dirs one file at a time (memory: one record) into a :class:`~.build.ReportBuilder`,
   whose ``result()`` is a :class:`~.results.Report` of frozen, typed results (:mod:`.results`);
 - :mod:`.paper`: :func:`paper_rows`, the paper's figures beside the same figures of a report;
-- :mod:`.render`: :func:`to_json`, :func:`paper_csv` and :func:`print_text`, from the typed report;
+- :mod:`.render`: :func:`to_json`, :func:`paper_csv` and :func:`print_text`, from the typed report
+  (:mod:`.tables`: the text's tables, a figure a row so that they read at 80 columns);
   :mod:`.tidy`: :func:`write_episode_csv`, the tidy episode rows of ``--format csv``.
 """
 

@@ -52,10 +52,11 @@ def paper_figures() -> dict[str, Any]:
 #: metrics whose BIBR-vs-joint direction means nothing (counts of people, trials, positions)
 _NO_DIRECTION = ("participants.", "positions.", ".count")
 #: our ± for each metric, in the paper's convention
-_OURS_INTERVAL = {"pilot.rollouts.success_percent": "1.96 binomial SE",
-                  "factorial.first_full_round_success": "1.96 binomial SE",
-                  "factorial.final_success": "1.96 binomial SE",
-                  "factorial.ultimate_failure": "1.96 binomial SE",
+_WILSON = "1.96 binomial SE (pm); 95 % Wilson interval (low, high)"
+_OURS_INTERVAL = {"pilot.rollouts.success_percent": _WILSON,
+                  "factorial.first_full_round_success": _WILSON,
+                  "factorial.final_success": _WILSON,
+                  "factorial.ultimate_failure": _WILSON,
                   "factorial.difficulty": "95 % CI (t)"}
 
 
