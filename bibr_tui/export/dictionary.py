@@ -200,6 +200,8 @@ EPISODE_BLOCKS = Table("episode_blocks", "one block in one episode (two rows per
     _c("status", "string", "", "the episode's: demonstration `complete`, `abandoned`, `timed_out`; rollout "
        "`success`, `failure`"),
     _c("participant_id", "string", "", "the session's participant (as in `sessions`)"),
+    _c("protocol", "string", "", "the session's protocol (as in `sessions`; `bibr-tui report` leaves `play` out)",
+       "§V-B, §V-C"),
     _c("condition", "string", "", "the session's condition: `within` (Experiment 1, Table I), `bibr` or `joint` "
        "(Experiment 2, Fig. 3-7) (as in `sessions`)", "§V-B, §V-C"),
     _c("simulated", "bool", "", "the session is simulated (as in `sessions`)"),

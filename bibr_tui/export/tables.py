@@ -184,7 +184,8 @@ def _block_rows(s: SessionRecord, g: GameRecord, rnd: RoundRecord, ep: EpisodeRe
     """The two ``episode_blocks`` rows of one episode (``done``: the game's world's home test)."""
     m, motion = ep.metrics, g.motion
     base = {"session_id": s.session_id, "game": ep.game, "round": ep.round, "episode": ep.number,
-            "kind": ep.kind, "status": ep.status, "participant_id": s.participant_id, "condition": s.condition,
+            "kind": ep.kind, "status": ep.status, "participant_id": s.participant_id, "protocol": s.protocol,
+            "condition": s.condition,
             "simulated": s.simulated, "finished": s.finished, "map": g.map, "method": g.method,
             "practice": g.practice, "motion": motion.name, "units": motion.units, "bump_count": ep.bump_count,
             "success": ep.success}
