@@ -137,12 +137,22 @@ def prepare_out_dir(out: Path, plan: dict[str, Any], *, grows: str | None = "rep
     out.mkdir(parents=True, exist_ok=True)
     if old is not None and grows:
         plan = {**plan, grows: max(plan[grows], old[grows])}
-    (out / PLAN_FILE).write_text(json.dumps(plan, indent=2) + "\n", encoding="utf-8")
+    _write_atomic(out / PLAN_FILE, json.dumps(plan, indent=2) + "\n")
 
 
 def _ours(name: str) -> bool:
+    name = name.removesuffix(".tmp")  # a write that a kill interrupted (_write_atomic)
     stem = name.removesuffix(".complete")
     return name == PLAN_FILE or (stem.startswith(("rep-", "pool-")) and len(stem) > 4)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """``text`` into ``path`` whole or not at all (a kill mid-write leaves no half marker that reads as none)."""
+    import os
+
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def marker_path(out: Path, name: str) -> Path:
@@ -215,7 +225,7 @@ def run_batches(out: Path, batches: Sequence[Batch], noise: NoiseModel | Populat
         remaining[name] -= 1
         if remaining[name] == 0:
             record = {"seed": res.seed, "sessions": sorted(res.sessions), "cpu_s": round(res.cpu_s, 3)}
-            marker_path(out, name).write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+            _write_atomic(marker_path(out, name), json.dumps(record, indent=1) + "\n")
         if progress:
             progress(path)
     return [results[b.name] for b in batches]
