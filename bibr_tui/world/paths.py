@@ -181,3 +181,88 @@ def conflicting_pairs(world: World, plans: tuple[Plan, ...]) -> list[tuple[int, 
         if plans_conflict(w, (plans[i], plans[j])):
             out.append((i, j))
     return out
+
+
+# --- the exact joint optimum (cells model) ------------------------------------------------------------
+@dataclass(frozen=True)
+class JointOptimum:
+    """The fewest total steps that bring every block home together (Table I's steps added over the
+    blocks: a block counts a step every tick before it is home), and one joint plan that does it."""
+
+    steps: int
+    #: per block, the steps of the plan (they add up to ``steps``)
+    block_steps: tuple[int, ...]
+    #: the joint actions of the plan, tick by tick (``None``: the block holds, or is home)
+    actions: tuple[tuple[str | None, ...], ...]
+
+
+#: joint optima already worked out, by (layout, starts, goals): a map's is computed once per process
+_OPTIMA: dict[tuple, JointOptimum | None] = {}
+#: the most joint states the search takes (trio-cells has 17 free cells: 4,080 states of 3 blocks)
+MAX_JOINT_STATES = 200_000
+
+
+def joint_optimum(world: World) -> JointOptimum | None:
+    """The exact joint optimum of ``world`` in the cells model (``None``: the blocks cannot all get
+    home), by A* over the joint states under :meth:`World.step` itself, each tick costing the blocks
+    not yet home, the heuristic the blocks' distances home alone (never more than the true cost).
+    Cached by map; ``ValueError`` for the pixel model or a map of more joint states than
+    :data:`MAX_JOINT_STATES`."""
+    if world.pixels:
+        raise ValueError("the joint optimum is searched in the cells model only (--motion cells)")
+    n, free = world.n_blocks, len(world.map.free)
+    size = 1
+    for k in range(n):
+        size *= free - k
+    if size > MAX_JOINT_STATES:
+        raise ValueError(f"map {world.name!r} has {size} joint states; the search takes at most {MAX_JOINT_STATES}")
+    key = (world.map.rows, world.map.starts, world.map.goals)
+    if key not in _OPTIMA:
+        _OPTIMA[key] = _astar(world)
+    return _OPTIMA[key]
+
+
+def _astar(world: World) -> JointOptimum | None:
+    import heapq
+    from itertools import product
+
+    n, goals = world.n_blocks, world.map.goals
+    dist = [world.map.distances_to(g) for g in goals]
+    start = world.starts
+
+    def h(state) -> int:
+        return sum(dist[i].get(state[i], 10 ** 6) for i in range(n))
+
+    best = {start: 0}
+    parent: dict = {start: None}
+    queue = [(h(start), 0, start)]
+    while queue:
+        _, g, state = heapq.heappop(queue)
+        if g > best[state]:
+            continue
+        home = [state[i] == goals[i] for i in range(n)]
+        if all(home):
+            return _optimum_plan(parent, state, goals)
+        cost = g + home.count(False)
+        for acts in product(*[(None,) if home[i] else (None, *ACTIONS) for i in range(n)]):
+            nxt = world.step(state, acts).positions
+            if nxt != state and cost < best.get(nxt, cost + 1):
+                best[nxt] = cost
+                parent[nxt] = (state, acts)
+                heapq.heappush(queue, (cost + h(nxt), cost, nxt))
+    return None
+
+
+def _optimum_plan(parent: dict, state, goals) -> JointOptimum:
+    """The plan that reached ``state``, walked back through ``parent``, and its steps."""
+    actions = []
+    states = [state]
+    while parent[state] is not None:
+        state, acts = parent[state]
+        actions.append(acts)
+        states.append(state)
+    actions.reverse()
+    states.reverse()
+    n = len(goals)
+    block_steps = tuple(sum(1 for s in states[:-1] if s[i] != goals[i]) for i in range(n))
+    return JointOptimum(sum(block_steps), block_steps, tuple(actions))
