@@ -368,3 +368,37 @@ def test_the_pilot_map_s_plans_share_one_doorway_head_on():
     assert [r for r in range(m.height) if (r, 4) in m.free] == [3], "the only way between the rooms"
     for i in (0, 1):
         assert (m.starts[i][1] < 4) != (m.goals[i][1] < 4), "each block crosses to the other room"
+
+
+# --- three and four blocks (issue 26) ---------------------------------------------------------------
+@pytest.mark.parametrize("name, blocks", [("trio-doorway", 3), ("quad-doorway", 4), ("trio-cells", 3)])
+def test_the_multi_block_maps_need_coordination_at_their_doorway_in_both_motion_models(name, blocks):
+    """Each block's shortest plan alone crosses the one doorway, and pairs of them conflict there (each
+    pair alone on the map); the 8 x 10 maps show whole at 80 x 24."""
+    from bibr_tui.world.motion import make_world
+    from bibr_tui.world.paths import conflicting_pairs, shortest_plan
+
+    m = maps.resolve_map(name)
+    assert m.n_blocks == blocks and len(m.goals) == blocks
+    assert 2 * m.width <= 80 and m.height <= 24 - 6
+    door = {c for c in m.free if (c[0] - 1, c[1]) not in m.free and (c[0] + 1, c[1]) not in m.free}
+    assert door and len({r for r, _ in door}) == 1, "one doorway: free cells walled above and below, in one row"
+    for motion in ("pixels", "cells"):
+        w = make_world(m, motion)
+        plans = tuple(shortest_plan(w, i) for i in range(blocks))
+        assert len(conflicting_pairs(w, plans)) >= blocks - 1
+        for p in plans:  # every plan passes through the doorway cells (a wall above and below)
+            pos, cells = w.starts[p.agent], set()
+            for a in p.headings:
+                pos = w.moved(pos, a)
+                cells.update(w.cells_under(pos))
+            assert cells & door, f"{name} {motion}: block {p.agent}'s plan misses the doorway"
+
+
+def test_a_two_block_map_s_pairs_are_its_one_pair_when_the_plans_conflict():
+    from bibr_tui.world.motion import make_world
+    from bibr_tui.world.paths import conflicting_pairs, shortest_plan
+
+    for name, pairs in (("symmetric", [(0, 1)]), ("pilot-disjoint", [])):
+        w = make_world(maps.resolve_map(name), "pixels")
+        assert conflicting_pairs(w, (shortest_plan(w, 0), shortest_plan(w, 1))) == pairs
