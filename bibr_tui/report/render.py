@@ -18,7 +18,7 @@ from bibr_tui.report.geometry import MapCell
 from bibr_tui.report.paper import PaperRow, Side, bump_count_note, is_table1_bumps, paper_claim, paper_rows
 from bibr_tui.report.results import Participants, Report
 from bibr_tui.report.select import METHODS
-from bibr_tui.report.tables import claim_lines, factorial_table, table_1, table_1_participants, times_table
+from bibr_tui.report.tables import claim_lines, factorial_table, p_text, table_1, table_1_participants, times_table
 from bibr_tui.safe_io import terminal_safe
 
 PAPER_CSV_COLUMNS = ("id", "where", "quantity", "map", "unit", "interval",
@@ -187,7 +187,7 @@ def _paper_cells(r: PaperRow) -> tuple[str, str]:
 def _p_cell(r: PaperRow) -> str:
     """Our p, pooled and per participant (and the mixed model's for Table I), each with Holm's p."""
     def line(label: str, p: float | None, q: float | None) -> str:
-        return f"{label}{p:.2g}" + ("" if q is None else f" (Holm {q:.2g})")
+        return f"{label}{p_text(p)}" + ("" if q is None else f" (Holm {p_text(q)})")
 
     if r.p is None and r.participant_p is None:
         return "p: –"

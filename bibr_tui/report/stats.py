@@ -97,6 +97,11 @@ class MixedEffect:
     note: str | None = None
     p_holm: float | None = None
 
+    @property
+    def reason(self) -> str | None:
+        """Why there is no estimate, in a few words (``note`` without statsmodels' own messages)."""
+        return None if self.converged or self.note is None else self.note.split(" (statsmodels: ")[0]
+
     def to_json(self) -> dict[str, Any]:
         return {"test": "mixed_lm", "n": self.n, "participants": self.participants,
                 "bibr_minus_joint": self.estimate, "low": self.low, "high": self.high, "p": self.p,
@@ -237,11 +242,12 @@ def mixed_model(values: Sequence[float], participants: Sequence[str], bibr: Sequ
         try:
             fit = MixedLM(np.asarray(values, dtype=float), exog, groups=list(participants)).fit(reml=True)
         except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as exc:
-            return MixedEffect(n, groups, None, None, None, None, False, f"not fitted: {exc}")
+            return MixedEffect(n, groups, None, None, None, None, False, f"not fitted (statsmodels: {exc})")
     said = "; ".join(sorted({str(w.message).splitlines()[0] for w in caught})) or None
     est, p = _num(fit.fe_params[1]), _num(fit.pvalues[1])
     if not fit.converged or est is None or p is None:
-        return MixedEffect(n, groups, None, None, None, None, False, said or "did not converge")
+        return MixedEffect(n, groups, None, None, None, None, False,
+                           "did not converge" + (f" (statsmodels: {said})" if said else ""))
     low, high = (float(x) for x in np.asarray(fit.conf_int())[1][:2])
     return MixedEffect(n, groups, est, _num(low), _num(high), p, True, said)
 

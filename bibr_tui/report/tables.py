@@ -38,8 +38,13 @@ def fmt_p(t: MethodTest | MixedEffect | None, *, name: bool = True) -> str:
     if t is None or t.p is None:
         return "–"
     test = TEST_NAMES.get(getattr(t, "test", "mixed_lm"), "") + " " if name else ""
-    holm = "" if t.p_holm is None else f" (Holm {t.p_holm:.3g})"
-    return f"{test}{t.p:.3g}{holm}"
+    holm = "" if t.p_holm is None else f" (Holm {p_text(t.p_holm)})"
+    return f"{test}{p_text(t.p)}{holm}"
+
+
+def p_text(p: float) -> str:
+    """A p to 3 significant digits; one that underflowed to 0 as "< 1e-300" (it is not 0)."""
+    return "< 1e-300" if p == 0 else f"{p:.3g}"
 
 
 def table(title: str, columns: Iterable[str]):
@@ -108,7 +113,7 @@ def mixed_cell(mixed: MixedEffect | None) -> str:
     if mixed is None:
         return "–"
     if not mixed.converged:
-        return f"not fitted ({mixed.note}); the paired t-test stands"
+        return f"not fitted ({mixed.reason}); the paired t-test stands"
     return f"BIBR − joint {mixed.estimate:.2f} [{mixed.low:.2f}, {mixed.high:.2f}]"
 
 

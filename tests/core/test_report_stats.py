@@ -216,3 +216,32 @@ def test_the_papers_claim_at_its_own_counts():
     console = Console(record=True, width=80, highlight=False)
     report.print_text(ReportBuilder().result(), console)
     assert "(15 of 27 vs 7 of 24): p = 0.0894." in " ".join(console.export_text().split())
+
+
+#: the success rates of the learned rollouts of 7 simulated pilot participants (simulate --protocol pilot
+#: --participants 7 --seed 7 --model 2), per participant: joint then BIBR, 6 rounds each
+NOT_CONVERGING = [
+    ([0.5, 0, 0, 0, 0, 0], [0.5, 1, 0.5, 1, 1, 1]), ([0] * 6, [0.5, 1, 1, 0.5, 0.5, 1]),
+    ([0, 1, 0, 0, 0, 0.5], [0.5, 1, 0.5, 1, 1, 1]), ([0] * 6, [0, 0.5, 0.5, 1, 1, 0.5]),
+    ([0] * 6, [0.5, 1, 1, 1, 0.5, 0.5]), ([0] * 6, [0.5, 1, 1, 1, 1, 1]), ([0, 0, 0, 1, 0, 0], [0.5, 1, 0.5, 1, 1, 1])]
+
+
+def test_a_mixed_model_that_does_not_converge_is_named_and_the_paired_test_stands():
+    """statsmodels' MixedLM fails on these (every optimiser it retries; the participants' variance sits on
+    the boundary): the report gives no estimate, says "did not converge", keeps statsmodels' words in the
+    note, and the participant-level test is the paired t-test of the participants' means."""
+    values, people, bibr = [], [], []
+    for i, (joint, bibr_) in enumerate(NOT_CONVERGING):
+        for m, vs in ((False, joint), (True, bibr_)):
+            values += [float(v) for v in vs]
+            people += [f"p{i}"] * len(vs)
+            bibr += [m] * len(vs)
+    got = mixed_model(values, people, bibr)
+    assert not got.converged and got.estimate is None and got.p is None
+    assert got.reason == "did not converge" and "statsmodels:" in got.note
+    assert mixed_cell(got) == "not fitted (did not converge); the paired t-test stands"
+    means = [(sum(j) / 6, sum(b_) / 6) for j, b_ in NOT_CONVERGING]
+    from scipy.stats import ttest_rel
+
+    assert paired_t([b_ for _, b_ in means], [j for j, _ in means]).p == pytest.approx(
+        ttest_rel([b_ for _, b_ in means], [j for j, _ in means]).pvalue)
