@@ -337,10 +337,14 @@ def _no_data_table(data_dir, capsys):
 
 
 def test_paper_on_an_empty_or_missing_data_dir(tmp_path, capsys):
-    rep = _no_data_table(tmp_path / "nothing-here", capsys)
-    assert all(r["agrees"] in ("no data", "–") for r in rep["paper"])
+    """An empty data dir: the whole table with "no data" cells, exit 0; one that does not exist: exit 2
+    with one line naming it (issue 25, item 6), nothing on stdout."""
     (tmp_path / "empty" / "sessions").mkdir(parents=True)
-    _no_data_table(tmp_path / "empty", capsys)
+    rep = _no_data_table(tmp_path / "empty", capsys)
+    assert all(r["agrees"] in ("no data", "–") for r in rep["paper"])
+    assert main(["report", "--data-dir", str(tmp_path / "nothing-here"), "--paper"]) == 2
+    out = capsys.readouterr()
+    assert out.out == "" and "no data dir" in out.err and "nothing-here" in out.err
 
 
 def test_paper_with_only_practice_or_unfinished_sessions(data_dir, capsys):
