@@ -115,14 +115,16 @@ def dask_cluster(tmp_path):
 
 
 @pytest.mark.slow
-def test_two_dask_workers_and_the_pool_give_the_files_of_jobs_1(grid, reference, dask_cluster, tmp_path):
+def test_two_dask_workers_a_local_cluster_and_the_pool_give_the_files_of_jobs_1(grid, reference, dask_cluster, tmp_path):
     on_dask = sweep(str(grid), "--out", str(tmp_path / "dask"), "--scheduler", dask_cluster)
     assert on_dask.returncode == 0, on_dask.stderr
     on_pool = sweep(str(grid), "--out", str(tmp_path / "pool"), "--jobs", "2")
     assert on_pool.returncode == 0, on_pool.stderr
-    assert session_bytes(tmp_path / "dask") == reference
-    assert session_bytes(tmp_path / "pool") == reference
-    assert (tmp_path / "dask" / "summary.csv").read_bytes() == (tmp_path / "pool" / "summary.csv").read_bytes()
+    on_local = sweep(str(grid), "--out", str(tmp_path / "local"), "--dask-local", "--jobs", "2")
+    assert on_local.returncode == 0, on_local.stderr
+    for engine in ("dask", "pool", "local"):
+        assert session_bytes(tmp_path / engine) == reference, engine
+        assert (tmp_path / engine / "summary.csv").read_bytes() == (tmp_path / "pool" / "summary.csv").read_bytes()
     # the work was shared: the tasks' markers name the process each ran in
     import json
 
