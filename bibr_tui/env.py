@@ -34,6 +34,19 @@ wall / by the other block), ``heading`` (latched, or None), ``home``, ``tick``.
 positions (any two non-overlapping positions, neither block home); ``options={"positions": ...}``
 starts from given positions. ``render_mode="ansi"`` returns the map as text (``A``/``B`` the blocks'
 cells, ``a``/``b`` the goals); ``"human"`` prints it every step.
+
+**The Gymnasium env** :class:`BibrEnv`, registered as ``bibr_tui/Bibr-v0`` when this module is
+imported (``import bibr_tui.env; gymnasium.make("bibr_tui/Bibr-v0", map="asymmetric")``): one
+agent that steers both blocks, with the Minari datasets' spaces (:mod:`bibr_tui.export.datasets`):
+action ``MultiDiscrete([5, 5])`` (the codes above, left then right), observation the joint state.
+Reward: −1 per block not home at the tick's start (a dataset step's reward); terminated when both
+blocks are home; truncated after ``max_cycles`` ticks. Its kwargs ``map`` (a bundled map, a map
+file, or the recorded grid as a list of rows) and ``motion``, and ``maps`` (``{name: rows}``, the
+grids one may pick with ``reset(options={"map": name})``), are what the datasets' ``env_spec``
+holds, so ``minari.load_dataset(...).recover_environment()`` makes the env of the dataset's maps,
+and stepping it from an episode's first observation with the episode's actions reproduces the
+episode's observations, rewards and terminations (tests/core/test_env.py). The PettingZoo env
+does the stepping, so both have the same rules.
 """
 
 from __future__ import annotations
@@ -45,6 +58,7 @@ from typing import Any, ClassVar
 from bibr_tui.errors import BibrError, MapError, MapNotFound, MotionError
 
 try:
+    import gymnasium
     import numpy as np
     from gymnasium import spaces
     from gymnasium.utils import seeding
@@ -58,7 +72,10 @@ from bibr_tui.world.maps import GridMap, resolve_map
 from bibr_tui.world.motion import DEFAULT_MOTION, Positions, World, make_world, world_for_record
 from bibr_tui.world.spaces import ACTION_NAMES, AGENTS, N_ACTIONS, encode_actions, position_high
 
-__all__ = ["BibrParallelEnv", "parallel_env", "recorded_actions"]
+__all__ = ["ENV_ID", "BibrEnv", "BibrParallelEnv", "parallel_env", "recorded_actions"]
+
+#: the Gymnasium id of :class:`BibrEnv` (the Minari datasets' ``env_spec``)
+ENV_ID = "bibr_tui/Bibr-v0"
 
 
 def _world(map: str | PathLike[str] | GridMap | World, motion: str | None) -> World:
@@ -259,3 +276,65 @@ def recorded_actions(episode: dict[str, Any]) -> list[dict[str, int]]:
         codes = encode_actions(t["actions"])
         out.append({AGENTS[0]: codes[0], AGENTS[1]: codes[1]})
     return out
+
+
+def _grid(map: str | PathLike[str] | GridMap | list[str], name: str = "recorded") -> str | PathLike[str] | GridMap:
+    """A map argument as :func:`_world` takes it; a list of rows is a recorded grid (``map_rows``)."""
+    if isinstance(map, (list, tuple)):
+        from bibr_tui.world.maps import parse_map
+
+        try:
+            return parse_map(f"name: {name}\n\n" + "\n".join(map) + "\n", f"<map {name!r}>")
+        except MapError as exc:
+            first = exc.problems[0] if exc.problems else "not a valid map"
+            raise BibrError(first) from None
+    return map
+
+
+class BibrEnv(gymnasium.Env):
+    """Both blocks as one Gymnasium agent (module docstring): ``bibr_tui/Bibr-v0``."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "human"]}
+
+    def __init__(self, map: str | PathLike[str] | GridMap | list[str] = "symmetric", motion: str | None = None, *,
+                 maps: dict[str, list[str]] | None = None, max_cycles: int | None = None,
+                 render_mode: str | None = None):
+        self.maps = {str(k): list(v) for k, v in (maps or {}).items()}
+        self.motion_name = motion
+        self.max_cycles_arg = max_cycles
+        self.render_mode = render_mode
+        self._load(self.maps[map] if isinstance(map, str) and map in self.maps else map,
+                   map if isinstance(map, str) else "recorded")
+        high = np.array(position_high(self.inner.motion), dtype=np.int64)
+        self.observation_space = spaces.Box(low=np.zeros(4, dtype=np.int64), high=high, shape=(4,), dtype=np.int64)
+        self.action_space = spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
+
+    def _load(self, map: Any, name: str) -> None:
+        self.inner = BibrParallelEnv(_grid(map, name), self.motion_name, max_cycles=self.max_cycles_arg,
+                                     render_mode=self.render_mode)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        chosen = options.pop("map", None)
+        if chosen is not None:
+            self._load(self.maps.get(str(chosen), chosen), str(chosen))
+        _, infos = self.inner.reset(seed=seed, options=options)
+        return self.inner.state(), {"agents": infos}
+
+    def step(self, action: Any):
+        codes = [int(a) for a in np.asarray(action).reshape(-1)]
+        if len(codes) != 2:
+            raise BibrError(f"an action is two codes (left, right), not {action!r}")
+        live = list(self.inner.agents)
+        _, rewards, terms, truncs, infos = self.inner.step({a: codes[i] for i, a in enumerate(AGENTS) if a in live})
+        both_home = all(self.inner._home(i) for i in (0, 1))
+        truncated = not both_home and any(truncs.values())
+        return self.inner.state(), float(sum(rewards.values())), both_home, truncated, {"agents": infos}
+
+    def render(self) -> str | None:
+        return self.inner.render()
+
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="bibr_tui.env:BibrEnv")

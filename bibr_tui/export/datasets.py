@@ -147,6 +147,8 @@ class EpisodeArrays:
     bumped: Any  # (T, 2) bool
     blocked: Any  # (T, 2) bool
     metadata: dict[str, Any]
+    #: the game's recorded grid (the datasets' env is built from it)
+    map_rows: tuple[str, ...] = ()
 
     @property
     def terminated(self) -> bool:
@@ -178,7 +180,7 @@ def episode_arrays(rec: RecordedEpisode, world_done=None) -> EpisodeArrays:
         controllers=np.array([t["controllers"] for t in ticks], dtype=str).reshape(-1, 2),
         bumped=np.array([t["bumped"] for t in ticks], dtype=bool),
         blocked=np.array([t["blocked"] for t in ticks], dtype=bool),
-        metadata=meta,
+        metadata=meta, map_rows=tuple(rec.game.map_rows),
     )
 
 
@@ -197,6 +199,7 @@ def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion:
     parts: dict[str, list[EpisodeArrays]] = {p: [] for p in PARTS}
     skipped: list[dict[str, Any]] = []
     dones: dict[tuple[str, tuple[str, ...]], Any] = {}
+    env_maps: dict[tuple[str, tuple[str, ...]], str] = {}  # (map name, grid) -> its name in the env's maps
     for rec in iter_episodes(sessions, include_rollouts=include_rollouts):
         if on_episode is not None:
             on_episode(rec)
@@ -218,8 +221,20 @@ def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion:
         done = dones.get(key)
         if done is None:
             done = dones[key] = _done_test(rec.game)
-        parts["demos" if rec.kind == "demonstration" else "rollouts"].append(episode_arrays(rec, done))
+        arrays = episode_arrays(rec, done)
+        arrays.metadata["env_map"] = _env_map(env_maps, rec.game)
+        parts["demos" if rec.kind == "demonstration" else "rollouts"].append(arrays)
     return _Collected(parts, motion, skipped)
+
+
+def _env_map(names: dict[tuple[str, tuple[str, ...]], str], game: GameRecord) -> str:
+    """The game's map's name among the datasets' env maps: its own name, or ``name-<sha256[:8]>`` when
+    another grid of the same name came first (two protocols' own maps)."""
+    key = (str(game.map), tuple(game.map_rows))
+    if key not in names:
+        taken = set(names.values())
+        names[key] = key[0] if key[0] not in taken else f"{key[0]}-{game.map_sha256[:8]}"
+    return names[key]
 
 
 # --- Minari --------------------------------------------------------------------------------------
@@ -227,6 +242,7 @@ def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion:
 def _require_minari():
     try:
         import minari  # noqa: F401
+        import pettingzoo  # noqa: F401  (the datasets' env, bibr_tui.env, steps through the PettingZoo env)
         import PIL  # noqa: F401  (minari's arrow storage imports it)
         import pyarrow  # noqa: F401
         from gymnasium import spaces  # noqa: F401
@@ -297,13 +313,62 @@ def _buffer(ep: EpisodeArrays, episode_id: int):
                          truncations=list(ep.truncations), infos=infos)
 
 
-DESCRIPTIONS = {
-    "demos": "Demonstrations of the bilateral GridWorld task of Chen et al. (CASE 2017), recorded by "
-             "bibr-tui: observations = the joint state of both blocks, actions = one heading code per "
-             "block (0 none, 1 up, 2 down, 3 left, 4 right).",
-    "rollouts": "Rollouts of the learned Random Forest policies of the bilateral GridWorld task of Chen et "
-                "al. (CASE 2017), recorded by bibr-tui.",
-}
+#: the id and entry point of the datasets' environment (:class:`bibr_tui.env.BibrEnv`; the export does not
+#: import it: Minari and ``recover_environment()`` load it by its entry point)
+ENV_ID = "bibr_tui/Bibr-v0"
+ENV_ENTRY_POINT = "bibr_tui.env:BibrEnv"
+_SPACES = ("observations = the joint state of both blocks [x0, y0, x1, y1] (pixels) or [row0, col0, row1, col1] "
+           "(cells), actions = one heading code per block (0 none / keep the heading, 1 up, 2 down, 3 left, 4 right)")
+
+
+def _who(eps: list[EpisodeArrays]) -> tuple[str, str]:
+    """Who made the episodes: ``human``, ``simulated`` or both; and the methods, ``BIBR``, ``joint`` or both."""
+    sim = {bool(ep.metadata["simulated"]) for ep in eps}
+    who = "human and simulated" if len(sim) > 1 else "simulated" if sim == {True} else "human"
+    methods = sorted({ep.metadata["method"] for ep in eps})
+    named = " and ".join({"bibr": "BIBR", "joint": "joint"}.get(m, m) for m in methods)
+    return who, named
+
+
+def describe(part: str, eps: list[EpisodeArrays]) -> tuple[str, str]:
+    """``(algorithm_name, description)`` of a dataset, true to its episodes: human or simulated
+    demonstrators (``bibr-tui simulate``), BIBR or joint demonstrations."""
+    who, methods = _who(eps)
+    source = {"human": "people", "simulated": "simulated participants (bibr-tui simulate, docs/simulation.md)",
+              "human and simulated": "people and simulated participants (bibr-tui simulate; episode metadata "
+                                     "'simulated' says which)"}[who]
+    if part == "demos":
+        return (f"{who} demonstrations ({methods})",
+                f"Demonstrations ({methods}) by {source} of the bilateral GridWorld task of Chen et al. (CASE 2017), "
+                f"recorded by bibr-tui: {_SPACES}.")
+    return (f"Random Forest policies ({methods}) learned from {who} demonstrations",
+            f"Rollouts of the Random Forest policies learned ({methods}) from demonstrations by {source} of the "
+            f"bilateral GridWorld task of Chen et al. (CASE 2017), recorded by bibr-tui: {_SPACES}.")
+
+
+def env_spec(eps: list[EpisodeArrays], motion: str):
+    """The datasets' ``EnvSpec``: ``bibr_tui/Bibr-v0`` with every map of ``eps`` (``maps``, named by
+    each episode's ``env_map``; ``map`` the first), the motion model, and ``max_cycles`` no shorter
+    than the longest episode nor than any map's rollout horizon."""
+    from gymnasium.envs.registration import EnvSpec
+
+    maps: dict[str, list[str]] = {}
+    for ep in eps:
+        maps.setdefault(ep.metadata["env_map"], list(ep.map_rows))
+    from bibr_tui.learning.rollout import horizon_for
+
+    longest = max(len(ep.t_ms) for ep in eps)
+    horizon = max(horizon_for(world_for_record({"map_rows": rows, "motion": {"motion": motion}}))
+                  for rows in maps.values())
+    return EnvSpec(id=ENV_ID, entry_point=ENV_ENTRY_POINT, kwargs={
+        "map": eps[0].metadata["env_map"], "motion": motion, "maps": maps, "max_cycles": max(longest, horizon)})
+
+
+def requirements() -> list[str]:
+    """What ``recover_environment()`` needs: this bibr-tui (its rules made the data) and the env's libraries."""
+    from bibr_tui import __version__
+
+    return [f"bibr-tui=={__version__}", "gymnasium>=1.0,<2", "pettingzoo>=1.24,<2"]
 
 
 def export_minari(sessions: Iterable[dict[str, Any]], dataset_id: str, *, include_rollouts: bool = True,
@@ -366,16 +431,15 @@ def _write_minari(got: _Collected, ids: dict[str, str], author: str | None, auth
             continue
         assert got.motion is not None
         obs_space, act_space = spaces_for(got.motion)
+        algorithm, description = describe(part, eps)
         with warnings.catch_warnings():
-            # we pass no env on purpose; the author fields are the caller's to give
+            # the author fields are the caller's to give (--author, …); the eval env is the env
             warnings.filterwarnings("ignore", message=r".*(code_permalink|author|author_email|eval_env)` is set to None")
-            warnings.filterwarnings("ignore", message=r"env_spec is None")
             ds = minari.create_dataset_from_buffers(
                 dataset_id=did, buffer=[_buffer(ep, k) for k, ep in enumerate(eps)],
-                observation_space=obs_space, action_space=act_space,
-                algorithm_name="human demonstrations" if part == "demos" else "Random Forest policies (BIBR)",
-                author=author, author_email=author_email, code_permalink=code_permalink,
-                description=DESCRIPTIONS[part], data_format="arrow",
+                env=env_spec(eps, got.motion), observation_space=obs_space, action_space=act_space,
+                algorithm_name=algorithm, author=author, author_email=author_email, code_permalink=code_permalink,
+                description=description, data_format="arrow", requirements=requirements(),
             )
         ds.storage.update_episode_metadata([ep.metadata for ep in eps], range(len(eps)))
         summary["datasets"][part] = {"id": did, "path": str(get_dataset_path(did)), "episodes": len(eps),

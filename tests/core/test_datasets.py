@@ -323,3 +323,91 @@ def test_dataset_actions_replay_through_the_env(sessions, tmp_path):
                 assert got == tr["obs"].tolist()
                 n += 1
     assert n > 10
+
+
+def replay_recovered(dataset_id: str) -> int:
+    """Every episode of a Minari dataset stepped through ``recover_environment()``'s env from its map's
+    starts with its actions: the same observations, rewards and terminations; returns the episodes."""
+    import minari
+
+    ds = minari.load_dataset(dataset_id)
+    env = ds.recover_environment()
+    assert env.spec.id == "bibr_tui/Bibr-v0"
+    assert env.observation_space == ds.observation_space and env.action_space == ds.action_space
+    metas = list(ds.storage.get_episode_metadata(range(ds.total_episodes)))
+    n = 0
+    for ep, meta in zip(ds.iterate_episodes(), metas):
+        obs, _ = env.reset(seed=0, options={"map": meta["env_map"]})
+        assert obs.tolist() == ep.observations[0].tolist(), meta
+        for k, action in enumerate(ep.actions):
+            obs, reward, terminated, truncated, _ = env.step(action)
+            assert obs.tolist() == ep.observations[k + 1].tolist(), (meta, k)
+            assert reward == ep.rewards[k] and terminated == ep.terminations[k], (meta, k)
+            assert not truncated  # the env's limit is no shorter than the longest episode
+        n += 1
+    return n
+
+
+@pytest.mark.parametrize("motion", ["pixels", "cells"])
+def test_recover_environment_replays_every_episode_exactly(sessions, motion, tmp_path, monkeypatch):
+    """issue 25: the datasets carry their env (bibr_tui/Bibr-v0 with the games' maps and motion model);
+    recover_environment() makes it, and it replays the dataset's episodes step by step."""
+    pytest.importorskip("minari")
+    pytest.importorskip("pettingzoo")
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    summary = export_minari(sessions[motion], "bibr/study-v0")
+    for part in ("demos", "rollouts"):
+        d = summary["datasets"][part]
+        assert replay_recovered(d["id"]) == d["episodes"] > 0
+    import minari
+
+    spec = minari.load_dataset(summary["datasets"]["demos"]["id"]).env_spec
+    assert spec.kwargs["motion"] == motion and set(spec.kwargs["maps"]) == {"pilot", "asymmetric"}
+
+
+def test_minari_metadata_says_who_made_the_data(sessions, tmp_path, monkeypatch, capsys):
+    """algorithm_name and description name human or simulated demonstrators and the methods; the author,
+    e-mail and code permalink come from the flags; requirements name what the env needs."""
+    pytest.importorskip("minari")
+    import minari
+
+    from bibr_tui import __version__
+    from bibr_tui.cli import main
+
+    data = tmp_path / "data" / "sessions"
+    data.mkdir(parents=True)
+    for s in sessions["cells"]:
+        (data / f"{s['session_id']}.json").write_text(json.dumps(s))
+    assert main(["export", str(tmp_path / "m"), "--data-dir", str(data.parent), "--include-simulated", "--format",
+                 "minari", "--name", "sim", "--author", "A. Person", "--author-email", "a@example.org",
+                 "--code-permalink", "https://example.org/study"]) == 0
+    person = copy.deepcopy(next(s for s in sessions["cells"] if s["condition"] == "joint"))
+    person.update(simulated=False, session_id="p-1_20260101T000000Z_000001")
+    (data / "only").mkdir()
+    (data / "only" / "sessions").mkdir()
+    (data / "only" / "sessions" / f"{person['session_id']}.json").write_text(json.dumps(person))
+    assert main(["export", str(tmp_path / "m"), "--force", "--data-dir", str(data / "only"), "--format", "minari",
+                 "--name", "people"]) == 0
+    capsys.readouterr()
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "m"))
+    sim_demos, sim_roll = minari.load_dataset("sim-demos-v0"), minari.load_dataset("sim-rollouts-v0")
+    assert sim_demos.storage.metadata["algorithm_name"] == "simulated demonstrations (BIBR and joint)"
+    assert sim_roll.storage.metadata["algorithm_name"] == \
+        "Random Forest policies (BIBR and joint) learned from simulated demonstrations"
+    assert "simulated participants" in sim_demos.storage.metadata["description"]
+    assert (sim_demos.storage.metadata["author"], sim_demos.storage.metadata["author_email"],
+            sim_demos.storage.metadata["code_permalink"]) == \
+        ({"A. Person"}, {"a@example.org"}, "https://example.org/study")
+    assert sim_demos.storage.metadata["requirements"] == [f"bibr-tui=={__version__}", "gymnasium>=1.0,<2",
+                                                          "pettingzoo>=1.24,<2"]
+    people = minari.load_dataset("people-demos-v0").storage.metadata
+    assert people["algorithm_name"] == "human demonstrations (joint)" and people.get("author") is None
+    assert minari.load_dataset("people-rollouts-v0").storage.metadata["algorithm_name"] == \
+        "Random Forest policies (joint) learned from human demonstrations"
+
+
+def test_author_flags_belong_to_minari_only(sessions, tmp_path, capsys):
+    from bibr_tui.cli import main
+
+    assert main(["export", str(tmp_path / "e"), "--author", "A. Person"]) == 2
+    assert "--author apply to --format minari only" in capsys.readouterr().err

@@ -259,3 +259,42 @@ def test_the_env_and_the_datasets_share_one_definition_of_actions_and_observatio
     assert spaces.encode_actions([None, "up"]) == [0, 1] and spaces.N_ACTIONS == 5
     with pytest.raises(BibrError, match="unknown recorded action 'jump'"):
         spaces.encode_actions(["jump", None])
+
+
+def test_the_gymnasium_env_is_registered_and_passes_gymnasiums_checker():
+    import gymnasium
+    from gymnasium.utils.env_checker import check_env
+
+    from bibr_tui.env import ENV_ID, BibrEnv
+
+    env = gymnasium.make(ENV_ID, map="asymmetric", motion="cells")
+    assert isinstance(env.unwrapped, BibrEnv) and env.spec.kwargs == {"map": "asymmetric", "motion": "cells"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # render_fps is not declared: the env draws text, not frames
+        check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=1)
+    world = make_world(resolve_map("asymmetric"), "cells")
+    assert obs.tolist() == [*world.starts[0], *world.starts[1]]
+    obs, reward, terminated, truncated, info = env.step([4, 0])  # left block right; the right one has no heading
+    assert reward == -2.0 and not terminated and not truncated
+    assert obs.tolist()[2:] == list(world.starts[1]) and info["agents"]["left"]["heading"] == "right"
+
+
+def test_the_gymnasium_env_takes_recorded_grids_and_picks_a_map_at_reset():
+    from bibr_tui.env import BibrEnv
+
+    rows = ["#######", "#A...a#", "#B...b#", "#######"]
+    env = BibrEnv(rows, "cells", maps={"lanes": rows, "other": ["######", "#A..a#", "#B..b#", "######"]})
+    obs, _ = env.reset()
+    assert obs.tolist() == [1, 1, 2, 1]
+    steps, terminated = 0, False
+    while not terminated:
+        obs, reward, terminated, truncated, _ = env.step([4, 4])
+        steps += 1
+    assert steps == 4 and obs.tolist() == [1, 5, 2, 5] and reward == -2.0
+    obs, _ = env.reset(options={"map": "other"})
+    for _ in range(3):
+        obs, reward, terminated, truncated, _ = env.step([4, 4])
+    assert terminated and obs.tolist() == [1, 4, 2, 4]
+    with pytest.raises(BibrError, match="two codes"):
+        env.step([1, 2, 3])
