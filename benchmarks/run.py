@@ -714,13 +714,21 @@ map = "symmetric"
 """
 
 
-def _sweep_wall(grid: Path, *flags: str) -> float:
+def _sweep_wall(grid: Path, *flags: str, cpu: list | None = None) -> float:
+    """The sweep's wall time; its CPU time (user + system of the command and the worker processes it
+    waited for) appended to ``cpu``: on a shared machine the wall measures the others' load too."""
+    import resource
+
     exe = shutil.which("bibr-tui", path=str(Path(sys.executable).parent))
     out = tempfile.mkdtemp(prefix="bibr-bench-sweep-")
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run([*([exe] if exe else [sys.executable, "-m", "bibr_tui"]), "sweep", str(grid), "--out", out,
                     *flags], check=True, capture_output=True)
     dt = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if cpu is not None:
+        cpu.append(round(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime, 2))
     shutil.rmtree(out, ignore_errors=True)
     return dt
 
@@ -769,14 +777,16 @@ def bench_sweep(quick: bool) -> dict:
     (d / "grid.toml").write_text(f'seed = 1\nprotocol = "bench.toml"\nparticipants = {per}\n'
                                  f'task_participants = {task}\nreplications = {reps}\n'
                                  '[parameters]\nfocus_dwell_ms = [0, 800]\n')
-    one = _sweep_wall(d / "grid.toml", "--jobs", "1")
-    two = _sweep_wall(d / "grid.toml", "--jobs", "2")
-    dask = _sweep_wall(d / "grid.toml", "--dask-local", "--jobs", "2")
+    cpu: list[float] = []
+    one = _sweep_wall(d / "grid.toml", "--jobs", "1", cpu=cpu)
+    two = _sweep_wall(d / "grid.toml", "--jobs", "2", cpu=cpu)
+    dask = _sweep_wall(d / "grid.toml", "--dask-local", "--jobs", "2", cpu=cpu)
     dask_ms, pool_ms = _dask_ms_per_task(50 if quick else 500)
     shutil.rmtree(d, ignore_errors=True)
     return {"sweep_2_workers_speedup": (one / two, 1.0), "sweep_dask_over_pool": (dask / two, 1.0),
             "dask_ms_per_task": (dask_ms, pool_ms),
             "_sweep": {"participants": 4 * per * reps, "jobs1_s": one, "jobs2_s": two, "dask_local_2_s": dask,
+                       "cpu_s": dict(zip(("jobs1", "jobs2", "dask_local_2"), cpu)),
                        "load_average": os.getloadavg()}}
 
 
