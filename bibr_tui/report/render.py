@@ -89,6 +89,8 @@ def _added_csv_fields(r: PaperRow) -> dict[str, Any]:
     for k, key in (("bibr_minus_joint", "bibr_minus_joint"), ("low", "low"), ("high", "high"), ("p", "p"),
                    ("p_holm", "p_holm"), ("converged", "converged")):
         row[f"mixed_{k}"] = mixed.get(key)
+    if isinstance(row["mixed_converged"], bool):  # as the export's CSV writes a boolean
+        row["mixed_converged"] = "true" if row["mixed_converged"] else "false"
     return row
 
 
