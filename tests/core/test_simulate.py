@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import os
 from collections import Counter
 from pathlib import Path
 
@@ -290,3 +291,38 @@ def test_no_state_file_is_left_by_simulated_balancing(four):
     data, _, _ = four
     assert len(list((data / "sessions").glob("*.json"))) == 4
     assert not (data / "assignment").exists()
+
+
+#: sha256 of simulated session files, timestamps blanked (tests/data/golden/README.md; rewritten with
+#: BIBR_UPDATE_GOLDEN=1 — only for an intended change of what a simulated participant does)
+SESSIONS_GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden" / "simulate" / "sessions.sha256"
+
+
+def _blank_times(text: str) -> str:
+    import re
+
+    return re.sub(r'"(started_at|finished_at)":\s*"[^"]*"', r'"\1":""', text)
+
+
+@pytest.mark.slow
+def test_simulated_sessions_are_the_golden_ones_byte_for_byte(tmp_path):
+    """Issue 27 item 3: the speed work on simulated participants changes no byte of what they record. Two
+    participants of the factorial protocol with each model (seed 1; model 2 at its default population),
+    their session files' text with started_at / finished_at blanked, against sha256 sums recorded with the
+    code before that work (after the model-2 reversal fix, 39d08a3)."""
+    import hashlib
+
+    from bibr_tui.study.participant import Population
+
+    proto = load_protocol("factorial")
+    lines = []
+    for model, noise in (("1", NoiseModel()), ("2", Population())):
+        for path in simulate(proto, SessionStore(tmp_path / model), participants=2, seed=1, noise=noise):
+            text = _blank_times(Path(path).read_text(encoding="utf-8"))
+            lines.append(f"{hashlib.sha256(text.encode()).hexdigest()}  model-{model}/{Path(path).name}")
+    actual = "\n".join(lines) + "\n"
+    if os.environ.get("BIBR_UPDATE_GOLDEN") == "1":
+        SESSIONS_GOLDEN.parent.mkdir(parents=True, exist_ok=True)
+        SESSIONS_GOLDEN.write_text(actual, encoding="utf-8")
+        return
+    assert actual == SESSIONS_GOLDEN.read_text(encoding="utf-8")
