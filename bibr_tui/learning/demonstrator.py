@@ -37,7 +37,7 @@ from bibr_tui.errors import NoBestResponse
 from bibr_tui.learning.rollout import Policy, follow_policy
 from bibr_tui.world.dynamics import ACTIONS, DELTAS, Actions, Positions, step
 from bibr_tui.world.maps import Cell, GridMap
-from bibr_tui.world.motion import World, as_world
+from bibr_tui.world.motion import Position, World, as_world
 
 #: A state of the best-response search: (positions, heading of agent 0, heading of agent 1).
 _State = tuple[Positions, str | None, str | None]
@@ -381,6 +381,8 @@ class PixelDemonstrator:
         self._visits: dict[tuple, int] = {}
         self._held: dict[object, int] = {}  # ticks the current visit of each chooser has lasted
         self._moves_of: dict[Cell, list[tuple[str, Cell]]] = {}
+        self._under: dict[Position, frozenset[Cell]] = {}  # the cells a block at a position covers
+        self._arrival_cells: dict[Cell, list[tuple[Cell, list[Cell]]]] = {}  # per goal: each other cell's moves
         self._last: dict[object, tuple] = {}
         self.demonstrated = tuple(demonstrated)
         self.others = tuple(others)
@@ -516,23 +518,47 @@ class PixelDemonstrator:
         """The cells the other block covers around each cell-step T of the look-ahead, and the grid
         distances to block ``i``'s goal around where the prediction leaves it."""
         w = self.world
-        other = 1 - i
         span = w.motion.ticks_per_cell
         horizon = self.LOOKAHEAD_CELLS * span
-        policy = self.others[other]
-        pos = positions
-        ticks_cells: list[frozenset[Cell]] = [frozenset(w.cells_under(pos[other]))]
-        for _ in range(horizon):
-            acts: list[str | None] = [None, None]
-            acts[other] = follow_policy(w, other, policy, pos)
-            pos = w.step(pos, (acts[0], acts[1])).positions
-            ticks_cells.append(frozenset(w.cells_under(pos[other])))
+        path = self._other_path(i, positions, horizon)
+        under = self._under
+        ticks_cells: list[frozenset[Cell]] = []
+        for p in path:
+            c = under.get(p)
+            if c is None:
+                c = under[p] = frozenset(w.cells_under(p))
+            ticks_cells.append(c)
         occupied: list[set[Cell]] = []
         for T in range(self.LOOKAHEAD_CELLS + 1):
             lo, hi = max(0, (T - 1) * span), min(horizon, (T + 1) * span)
             occupied.append(set().union(*ticks_cells[lo:hi + 1]))
         final = frozenset(c for c in ticks_cells[-1] if c != cell)
         return occupied, self.grid.distances_to(self.grid.goals[i], final)
+
+    def _other_path(self, i: int, positions: Positions, horizon: int) -> list[Position]:
+        """The other block's positions over ``horizon`` ticks from ``positions``, its policy rolled forward
+        while block ``i`` stays where it is (:meth:`World.step`'s rules for one mover: a move that does
+        not fit, or that would overlap block ``i``, is refused). The policy is a function of the joint
+        state and block ``i`` stays: once a tick leaves the other block where it was, so does every
+        later one."""
+        w = self.world
+        other = 1 - i
+        policy = self.others[other]
+        mine = positions[i]
+        pos = list(positions)
+        p = positions[other]
+        path = [p]
+        for _ in range(horizon):
+            a = follow_policy(w, other, policy, (pos[0], pos[1]))
+            if a is not None:
+                t = w.moved(p, a)
+                if w.fits(t) and not w.overlap(t, mine):
+                    p = pos[other] = t
+                    path.append(p)
+                    continue
+            path.extend([p] * (horizon + 1 - len(path)))  # refused or holding: the same from now on
+            break
+        return path
 
     def _moves(self, c: Cell) -> list[tuple[str, Cell]]:
         """The options from cell ``c``: wait (if a wall is there to push against), then each free neighbour
@@ -557,18 +583,17 @@ class PixelDemonstrator:
         later = {c: L + d for c, d in rest.items()}  # beyond the look-ahead
         if goal in later:
             later[goal] = L
-        cells = [(c, [n for _, n in self._moves(c)]) for c in self.grid.free if c != goal]
+        cells = self._arrival_cells.get(goal)
+        if cells is None:
+            cells = self._arrival_cells[goal] = [(c, [n for _, n in self._moves(c)]) for c in self.grid.free
+                                                 if c != goal]
         for T in range(L - 1, 0, -1):
             now: dict[Cell, int] = {goal: T}
             blocked = occupied[T + 1]
             for c, nbrs in cells:
-                best = None
-                for n in nbrs:
-                    v = later.get(n)
-                    if v is not None and n not in blocked and (best is None or v < best):
-                        best = v
-                if best is not None:
-                    now[c] = best
+                vals = [later[n] for n in nbrs if n in later and n not in blocked]
+                if vals:
+                    now[c] = min(vals)
             later = now
         return later
 

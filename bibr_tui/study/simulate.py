@@ -57,13 +57,17 @@ def simulate_participant(protocol: Protocol, store: SessionStore, seed: int, num
         retrying_save(run.save, run.path)
 
     demonstrations = [0]  # the session's demonstrations so far (the practice effect)
+    # saved when the first game starts (the file is there: the seed is taken) and when the session ends:
+    # nobody watches a simulated session between (a save after every demonstration and rollout, as the
+    # app makes, was 10-20 % of the CPU: the whole session serialised and fsynced ~45 times)
     while (game := run.next_game(save=False)) is not None:
-        save()
+        if game.index == 1:
+            save()
         gseed = derive(pseed, "noise", game.index)
         if person is None:
-            play_noisy_game(game, gseed, noise, on_change=save, tick_ms=run.tick_ms)  # type: ignore[arg-type]
+            play_noisy_game(game, gseed, noise, on_change=None, tick_ms=run.tick_ms)  # type: ignore[arg-type]
         else:
-            play_person_game(game, gseed, person, on_change=save, tick_ms=run.tick_ms, counter=demonstrations)
+            play_person_game(game, gseed, person, on_change=None, tick_ms=run.tick_ms, counter=demonstrations)
     return retrying_save(run.finish, run.path)
 
 
@@ -90,7 +94,7 @@ def session_id_for(protocol: Protocol, seed: int, number: int) -> str:
     return f"sim-{protocol.name}-{seed}-{number:03d}"
 
 
-def play_noisy_game(game: Game, seed: int, noise: NoiseModel, *, on_change: Callable[[], object],
+def play_noisy_game(game: Game, seed: int, noise: NoiseModel, *, on_change: Callable[[], object] | None,
                     tick_ms: float = DEFAULT_TICK_MS) -> None:
     """A whole game by a simulated participant (the headless player with noisy demonstrations)."""
     play_game(game, seed, on_change=on_change, tick_ms=tick_ms,

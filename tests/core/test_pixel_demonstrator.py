@@ -312,3 +312,49 @@ def test_beyond_the_look_ahead_the_other_block_stays_where_the_prediction_leaves
     push = lambda pos: b_push  # noqa: E731
     demo = ScriptedDemonstrator(w, [0], (None, push), seed=0)
     assert demo.headings((w.starts[0], w.position_in(b_cell)), (None, b_push)) == (expected, None)
+
+
+def _rolled_by_step(d, i, positions, horizon):
+    """The other block's positions rolled forward by World.step (the look-ahead before it had a loop of
+    its own), block ``i`` holding."""
+    from bibr_tui.learning.rollout import follow_policy
+
+    other, pos, out = 1 - i, positions, [positions[1 - i]]
+    for _ in range(horizon):
+        acts = [None, None]
+        acts[other] = follow_policy(d.world, other, d.others[other], pos)
+        pos = d.world.step(pos, (acts[0], acts[1])).positions
+        out.append(pos[other])
+    return out
+
+
+@pytest.mark.parametrize("policy_kind", ["forest", "up", "none"])
+def test_the_look_ahead_s_own_loop_rolls_the_other_block_as_world_step_does(policy_kind):
+    """Issue 27's equality test for the look-ahead's loop (``_other_path``): on symmetric, block 0 driven
+    by a forest learned from 5 scripted demonstrations of BIBR round 1 (or pushing up for good, or
+    holding), from 200 joint positions — block 1 held where it is — the other block's 150 positions
+    are those World.step gives, tick by tick (including every move refused by a wall or by block 1)."""
+    from bibr_tui.learning.demonstrator import PixelDemonstrator
+    from bibr_tui.study.game import Game
+    from bibr_tui.study.headless import scripted_demonstration
+    from bibr_tui.world.maps import resolve_map
+
+    w = make_world(resolve_map("symmetric"), "pixels")
+    policy = None
+    if policy_kind == "forest":
+        g = Game(w, "bibr", label="t", seed=0, index=1)
+        while g.demonstrations_needed:
+            g.add_demonstration(scripted_demonstration(g, len(g.current_round.demonstrations)))
+        g.learn()
+        policy = g.policies[0]
+    elif policy_kind == "up":
+        def policy(pos):
+            return "up"
+    d = PixelDemonstrator(w, (1,), (policy, None), seed=0)
+    every = w.all_positions()
+    pairs = [(every[(37 * k) % len(every)], every[(101 * k + 13) % len(every)]) for k in range(200)]
+    pairs = [(a, b) for a, b in pairs if not w.overlap(a, b)]
+    assert len(pairs) > 150
+    horizon = d.LOOKAHEAD_CELLS * w.motion.ticks_per_cell
+    for a, b in pairs:
+        assert d._other_path(1, (a, b), horizon) == _rolled_by_step(d, 1, (a, b), horizon)
