@@ -287,11 +287,12 @@ class EpisodeRecorder:
                 ctrl[i] = "done"
             elif acts[i] is not None and acts[i] not in ACTIONS:
                 raise ValueError(f"unknown action {acts[i]!r}")
-        result = self.world.step(self.positions, tuple(acts))
+        acts_t = tuple(acts)
+        result = self.world.step(self.positions, acts_t)
         t = Tick(
             t_ms=t_ms,
             positions=self.positions,
-            actions=tuple(acts),
+            actions=acts_t,
             controllers=tuple(ctrl),
             bumped=result.bumped,
             blocked=result.blocked,
