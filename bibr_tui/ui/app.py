@@ -30,9 +30,6 @@ STOP_SIGNALS = ("SIGTERM", "SIGHUP", "SIGINT")
 EXIT_WATCHDOG_S = {"SIGHUP": 0.5, "other": 2.0, "second": 1.0}
 #: the worker group of the study flow
 FLOW = "flow"
-#: what the card between two games says of the game that ended
-GAME_END = {"succeeded": "The learned policy succeeded.", "rounds_exhausted": "All rounds are used.",
-            "abandoned": "The game was given up."}
 
 
 def stage_of(study: StudyRun) -> str:
@@ -292,8 +289,9 @@ class BibrApp(App[None]):
             nxt = study.next_spec
             if nxt is None:
                 return
-            await self.show(CardScreen(f"{game.label} is over",
-                                       f"{GAME_END.get(game.status, '')}\n\nNext: the {nxt.label} game."))
+            from bibr_tui.ui.texts import game_over_card
+
+            await self.show(CardScreen(*game_over_card(game, nxt.label)))
             game, intro = None, None
 
     async def thank(self, study: StudyRun) -> None:

@@ -4,7 +4,9 @@ Several reasons may hold the clock at once (``p``, a dialog over the game, a res
 focus): it goes on only once the last has ended, and then not at once but after a countdown ("Moving
 again in 3…", one step every ``step_s``), so that nobody is surprised by blocks that move again. A new
 hold during the countdown ends it; the countdown begins again once nothing holds. A stall of the clock
-(:class:`~bibr_tui.ui.clock.Ticker` paused itself) goes on the same way, with a countdown.
+(:class:`~bibr_tui.ui.clock.Ticker` paused itself) goes on the same way, with a countdown that fits the
+stall (:func:`stall_steps`: a tenth of a second's hiccup is not followed by a second and a half of
+waiting), its note before the countdown on the one message line.
 
 :class:`Holds` is the state of that, apart from the screen: it pauses and resumes a clock, says what to
 show on the message line through ``say``, and has its countdown's next step called through ``later``
@@ -32,6 +34,14 @@ class Hold(StrEnum):
 #: what the message line says while a hold holds (the first of these that does)
 HOLD_TEXT = {Hold.USER: "Paused. Press p to resume.",
              Hold.BLUR: "Paused: this window is not in front. Click it (or switch back) to go on."}
+
+
+def stall_steps(length_ms: float, steps: int, step_s: float) -> int:
+    """The countdown's steps after a stall of ``length_ms``: the stall's length in steps, rounded up, at
+    least one (the blocks never move again unannounced) and at most a full countdown's ``steps``."""
+    import math
+
+    return max(1, min(steps, math.ceil(length_ms / (1000 * step_s))))
 
 
 class Clock(Protocol):
@@ -64,6 +74,8 @@ class Holds:
         self.countdown = 0
         #: which countdown's steps may run (a newer countdown ends an older one's)
         self._generation = 0
+        #: said before the countdown's steps (why the clock stopped: a stall), until the clock goes on
+        self.note = ""
 
     def __bool__(self) -> bool:
         return bool(self.reasons)
@@ -77,6 +89,7 @@ class Holds:
         self.reasons.discard(Hold.COUNTDOWN)
         self.reasons.add(why)
         self.countdown = 0
+        self.note = ""
         self._say_why()
 
     def release(self, why: Hold) -> None:
@@ -89,12 +102,14 @@ class Holds:
         elif not self._say_why() and why in HOLD_TEXT:
             self.say("")
 
-    def count_down(self) -> None:
-        """The countdown, then the clock goes on (once nothing holds it, or after a stall)."""
+    def count_down(self, steps: int | None = None, note: str = "") -> None:
+        """The countdown (``steps`` of it, else the full one), then the clock goes on (once nothing holds
+        it, or after a stall); ``note`` is said before each step."""
         if not self.with_countdown:
             self._go_on()
             return
-        self.countdown = self.steps
+        self.countdown = self.steps if steps is None else steps
+        self.note = note
         self.reasons.add(Hold.COUNTDOWN)  # (nothing else holds)
         # a new countdown ends the steps of any earlier one still pending (p p p p, a dialog during one):
         # two chains of steps would count down at twice the speed
@@ -129,11 +144,12 @@ class Holds:
         if self.countdown <= 0:
             self._go_on()
             return
-        self.say(f"Moving again in {self.countdown}…")
+        self.say(f"{self.note}Moving again in {self.countdown}…")
         self.countdown -= 1
         self.later(self.step_s, lambda: self._step(generation))
 
     def _go_on(self) -> None:
         self.reasons.clear()
+        self.note = ""
         self.say("")
         self.clock.resume()

@@ -33,8 +33,11 @@ Glyphs read without colour: the left block is solid (``█``), the right one sha
 it is only 1.2–1.8 lines tall, so mostly straddles two lines), the line it covers most
 is drawn ``▓`` across its fully covered columns, so it is always told apart by its
 shading; its other edges keep their eighths. Goals are outlines of their cell: the left
-goal square (``┌┐└┘─│``), the right goal rounded (``╭╮╰╯``). Walls are a solid
-background. A thin frame (``▁ ▔ ▕ ▏``) marks the map's edge where there is room.
+goal square (``┌┐└┘─│``), the right goal rounded (``╭╮╰╯``). Walls are hatched (``╱``, as
+walls are in an architect's section) on a grey background: a text capture of the screen shows the
+maze, and without colour (``NO_COLOR``, where Textual turns every colour into its grey, or drops
+colour altogether in the 16-colour theme) a wall is told from the solid left block by its hatching;
+there the left block is drawn in the foreground colour (its blue's grey is the walls' grey). A thin frame (``▁ ▔ ▕ ▏``) marks the map's edge where there is room.
 Rollout trails shade the characters the block passed (their centres inside its
 rectangle), light to dark ``░ ▒ ▓`` from early to late, as in Fig. 1; they are kept
 as world-unit rectangles, so a rescale redraws them.
@@ -50,8 +53,8 @@ each a line-API widget showing its slice of those strips. Why: for a changed spa
 line, Textual writes the line from the start of the widget that holds it (Textual 8.2,
 ``ChopsUpdate.render_segments``), so in one 80-column widget a move of the right block
 re-sent the whole line, twice per frame when both blocks moved. With tiles, a change
-re-sends at most a tile's width. Floor and wall styles carry no foreground colour, which
-keeps their escape codes short.
+re-sends at most a tile's width. The floor's style carries no foreground colour, which
+keeps its escape codes short.
 """
 
 from __future__ import annotations
@@ -71,6 +74,8 @@ from bibr_tui.world.motion import Position, Positions, World, as_world
 LEFT = " ▏▎▍▌▋▊▉█"
 LOWER = " ▁▂▃▄▅▆▇█"
 FILL = ("█", "▓")
+#: the glyph of a wall character (hatching, drawn in the wall's foreground on its background)
+WALL = "╱"
 TRAIL_SHADES = ("░", "▒", "▓")
 #: The smallest cell (columns, lines) per motion model: below it a pixel block is under one
 #: line tall and the two blocks cannot be told apart by their glyphs.
@@ -250,7 +255,7 @@ class MazeView(Widget):
     DEFAULT_CSS = """
     MazeView { width: auto; height: auto; layout: horizontal; }
     MazeView > .maze--floor { background: $surface; }
-    MazeView > .maze--wall { background: $foreground 55%; }
+    MazeView > .maze--wall { color: $foreground 35%; background: $foreground 55%; }
     MazeView > .maze--frame { color: $foreground 55%; background: $surface; }
     MazeView > .maze--agent0 { color: #3d8bff; background: $surface; }
     MazeView > .maze--agent1 { color: #ffd21f; background: $surface; }
@@ -259,13 +264,16 @@ class MazeView(Widget):
     MazeView > .maze--trail0 { color: #3d8bff 70%; background: $surface; }
     MazeView > .maze--trail1 { color: #ffd21f 70%; background: $surface; }
     MazeView:ansi > .maze--floor { background: ansi_default; }
-    MazeView:ansi > .maze--wall { background: ansi_white; }
+    MazeView:ansi > .maze--wall { color: ansi_bright_black; background: ansi_white; }
     MazeView:ansi > .maze--frame { color: ansi_white; background: ansi_default; }
     MazeView:ansi > .maze--agent0, MazeView:ansi > .maze--goal0, MazeView:ansi > .maze--trail0 {
         color: ansi_bright_blue; background: ansi_default;
     }
     MazeView:ansi > .maze--agent1, MazeView:ansi > .maze--goal1, MazeView:ansi > .maze--trail1 {
         color: ansi_bright_yellow; background: ansi_default;
+    }
+    MazeView.-no-color > .maze--agent0, MazeView.-no-color > .maze--goal0, MazeView.-no-color > .maze--trail0 {
+        color: $foreground;
     }
     """
 
@@ -298,6 +306,10 @@ class MazeView(Widget):
 
     def compose(self):
         yield from self._tiles
+
+    def on_mount(self) -> None:
+        # NO_COLOR: Textual greys every colour, and the left block's blue is the walls' grey
+        self.set_class(bool(getattr(self.app, "no_color", False)), "-no-color")
 
     def _place_tiles(self) -> None:
         cw, _ = self._cell
@@ -386,7 +398,7 @@ class MazeView(Widget):
             for _sub in range(ch):
                 line: list[tuple[str, str]] = []
                 for chr_ in row:
-                    line.extend([(" ", "wall" if chr_ == "#" else "floor")] * cw)
+                    line.extend([(WALL, "wall") if chr_ == "#" else (" ", "floor")] * cw)
                 base.append(line)
         for agent in (0, 1):
             gr, gc = w.map.goals[agent]
@@ -535,10 +547,14 @@ class MazeView(Widget):
                 st = self._style(key[:-1]) + Style(reverse=True)
             else:
                 st = self.get_component_rich_style(f"maze--{key}")
-                if key in ("floor", "wall"):  # blank characters: only the background shows
+                if key == "floor":  # blank characters: only the background shows
                     st = Style(bgcolor=st.bgcolor)
             self._styles[key] = st
         return st
+
+    def swatch_style(self, key: str) -> Style:
+        """The style the maze draws ``key`` (``agent0``, ``goal1``, ``wall``, …) in: the legends' swatches."""
+        return self._style(key)
 
     def render_line(self, y: int) -> Strip:
         return self.full_line(y)

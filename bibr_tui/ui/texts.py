@@ -19,12 +19,34 @@ def stats_text(m, controllers: tuple[str, str], width: int, roles_words: dict[st
     """The HUD's counters: in words when they fit ``width``, else as steps/turns/bumps. ``roles_words``:
     a controller → the word for it (the game says "you", a replay "person")."""
     roles = [roles_words.get(c, c) for c in controllers]
-    full = " │ ".join(f"{BLOCKS[i].name}, {roles[i]}: {m.steps[i]} steps {m.turns[i]} turns {m.bumps[i]} bumps"
-                      for i in (0, 1))
+    full = " │ ".join(f"{BLOCKS[i].name}, {roles[i]}: {count(m.steps[i], 'step')} {count(m.turns[i], 'turn')} "
+                      f"{count(m.bumps[i], 'bump')}" for i in (0, 1))
     if len(full) <= width:
         return full
     return " │ ".join(f"{BLOCKS[i].name}, {roles[i]}: {m.steps[i]}/{m.turns[i]}/{m.bumps[i]}" for i in (0, 1)) + \
         "  (steps/turns/bumps)"
+
+
+def count(n: int, noun: str) -> str:
+    """"1 turn", "0 turns", "5 turns"."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def game_words(game: Game, games_total: int) -> list[str]:
+    """The title's first words: "Game 2/3" and the game's label, "(practice)" after the number unless
+    the label says it already ("Game 1/3 · practice", not "Game 1/3 (practice) · practice")."""
+    practice = game.practice and "practice" not in game.label.lower()
+    return [f"Game {game.index}/{games_total}" + (" (practice)" if practice else ""), game.label]
+
+
+def game_over_card(game: Game, next_label: str) -> tuple[str, str]:
+    """The card between two games: its title and text. The practice's end is not a result."""
+    nxt = f"Next: the {next_label} game."
+    if game.practice:
+        return "The practice is over", f"That was the practice: how it went does not count.\n\n{nxt}"
+    end = {"succeeded": "The learned policy succeeded.", "rounds_exhausted": "All its rounds have been played.",
+           "abandoned": "The game was given up."}.get(game.status, "")
+    return f"The {game.label} game is over", f"{end}\n\n{nxt}"
 
 
 def who_text(game: Game) -> str:
@@ -43,8 +65,7 @@ def title_text(game: Game, games_total: int, phase: str, round_index: int, demo_
     """The title line: game, map, method, round and (demonstrating) the demonstration's number,
     ("rollout"/"result") "Rollout", ("learning") "Learning"."""
     n_total = game.settings.demos_per_round
-    games = f"Game {game.index}/{games_total}" + (" (practice)" if game.practice else "")
-    parts = [games, game.label, "BIBR" if game.method == "bibr" else "joint",
+    parts = [*game_words(game, games_total), "BIBR" if game.method == "bibr" else "joint",
              f"Round {round_index}/{game.settings.max_rounds}"]
     if phase in ("ready", "running") and demo_shown is not None:
         parts.append(f"Demo {min(demo_shown, n_total)}/{n_total}")
@@ -112,9 +133,16 @@ def result_lines(ep: Episode, world: World, game: Game) -> list[str]:
     return lines
 
 
+def duration_text(ms: float) -> str:
+    """"40 ms", "986 ms", "1.4 s", "12 s": milliseconds under a second (a stall at 5 ms ticks is not "0.0 s")."""
+    if ms < 999.5:
+        return f"{ms:.0f} ms"
+    return f"{ms / 1000:.1f} s" if ms < 9950 else f"{ms / 1000:.0f} s"
+
+
 def stall_text(length_ms: float) -> str:
-    return (f"The clock stood still for {length_ms / 1000:.1f} s (the computer was asleep, stopped or "
-            "busy). The blocks waited; they move again after a countdown.")
+    """The message line's note before a stall's countdown (one line of 80 columns with it)."""
+    return f"The clock stood still {duration_text(length_ms)} (computer busy or asleep). "
 
 
 def too_small_text(need_w: int, need_h: int, w: int, h: int) -> str:

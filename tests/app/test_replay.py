@@ -26,6 +26,7 @@ from bibr_tui.ui.screens.replay import (
     load_session,
     prefix_metrics,
 )
+from bibr_tui.ui.texts import count
 from bibr_tui.world.episode import Episode, compute_metrics
 from bibr_tui.world.motion import world_for_record
 
@@ -183,7 +184,8 @@ async def test_stepping_through_a_demonstration_shows_every_recorded_tick_and_ba
             stats = line(s, "stats")
             for i, part in enumerate(stats.split(" │ ")):
                 assert f"{m.steps[i]}/{m.turns[i]}/{m.bumps[i]}" in part or \
-                    f"{m.steps[i]} steps {m.turns[i]} turns {m.bumps[i]} bumps" in part, (k, stats)
+                    f"{count(m.steps[i], 'step')} {count(m.turns[i], 'turn')} {count(m.bumps[i], 'bump')}" in part, \
+                    (k, stats)
             assert line(s, "timeline").startswith(f"tick {k}/{n}  t {s.times[k] / 1000:.2f} s  ×1  "), k
             # the trails: where a block was on every tick it moved, up to the one shown, light to dark
             if k:

@@ -97,6 +97,24 @@ def test_a_record_whose_rollout_does_not_replay_is_refused(data_dir):
         StudyRun.resume(store, run.session.session_id)
 
 
+def play_past_the_practice(run, demos: int) -> None:
+    """Noisy demonstrations (learning when a round is full, saved) until the game after the practice has
+    ``demos`` (the practice has one round or two: the factorial's ends on success)."""
+    from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
+
+    game, n = run.next_game(), 0
+    while not (game.index == 2 and len(game.current_round.demonstrations) == demos):
+        if game.over:
+            game = run.next_game()
+            continue
+        if game.demonstrations_needed == 0:
+            game.learn()
+        else:
+            game.add_demonstration(noisy_demonstration(game, n, NoiseModel(timing_sd_ms=40.0, reaction_ms=300.0)))
+            n += 1
+        run.save()
+
+
 async def test_the_app_resumes_at_the_first_unfinished_demonstration(data_dir):
     import json
 
@@ -106,7 +124,7 @@ async def test_the_app_resumes_at_the_first_unfinished_demonstration(data_dir):
 
     store = SessionStore(data_dir)
     run = StudyRun.new(load_protocol("factorial"), store, participant_id="r4", seed=8, condition="joint")
-    play_until(run, 5 + 2)  # practice done, two demonstrations of game 2
+    play_past_the_practice(run, 2)  # practice done (one or two rounds), two demonstrations of game 2
     run.close()
     sid = run.session.session_id
 

@@ -136,3 +136,23 @@ def test_terminal_too_small(snap_compare, rel_data_dir):
 
     app = make(rel_data_dir)
     assert snap_compare(app, terminal_size=(60, 16), run_before=run_before)
+
+
+def test_demonstration_without_colour(snap_compare, rel_data_dir, monkeypatch):
+    """NO_COLOR (Textual greys every colour): hatched walls, the left block in the foreground's grey."""
+    monkeypatch.setenv("NO_COLOR", "1")
+    app = make(rel_data_dir, protocol=play("symmetric", "joint"), condition="joint")
+    assert snap_compare(app, terminal_size=(80, 24), run_before=halfway)
+
+
+def test_a_stall_said_on_the_message_line(snap_compare, rel_data_dir):
+    async def run_before(pilot):
+        await halfway(pilot)
+        screen = game_screen(pilot.app)
+        screen.holds.with_countdown = True  # (the manual clock goes on at once: the words are the point)
+        screen.ticker.pause()
+        screen._on_stall(1060.0, 112.4)
+        await pilot.pause()
+
+    app = make(rel_data_dir, protocol=play("symmetric", "joint"), condition="joint")
+    assert snap_compare(app, terminal_size=(80, 24), run_before=run_before)

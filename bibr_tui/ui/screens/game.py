@@ -37,7 +37,7 @@ from bibr_tui.ui import texts
 from bibr_tui.ui.animation import Frame, RolloutAnimation
 from bibr_tui.ui.autopilot import Autopilot
 from bibr_tui.ui.clock import Ticker
-from bibr_tui.ui.holds import Hold, Holds
+from bibr_tui.ui.holds import Hold, Holds, stall_steps
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
 from bibr_tui.ui.widgets import HudLine
@@ -152,6 +152,8 @@ class GameScreen(Screen[Game]):
         self._settle_until = 0.0
         self._last_hint = 0.0
         self._too_small = False
+        #: which of restart and skip the footer offers (:meth:`check_action`), as last drawn
+        self._offered = (False, False)
 
     # --- layout -------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -281,6 +283,10 @@ class GameScreen(Screen[Game]):
         card and the end keep the title as it was, with the clock's last reading)."""
         if phase not in (Phase.SAVING, Phase.RESULT, Phase.OVER):
             self._title()
+        offered = (phase in (Phase.READY, Phase.RUNNING), phase == Phase.ROLLOUT)
+        if offered != self._offered:  # (not on a demonstration's first key: nothing to redraw then)
+            self._offered = offered
+            self.refresh_bindings()  # the footer shows what the keys do now (no "Restart demo" in a rollout)
         learning = phase == Phase.LEARNING
         self.query_one("#learning").display = learning
         if learning:
@@ -307,7 +313,8 @@ class GameScreen(Screen[Game]):
             self._clock(t_ms)
 
     def _message(self, text: str) -> None:
-        self.query_one("#message", Static).update(Text(text))
+        # one line of a fixed height: no new layout of the screen (the first key of a demonstration clears it)
+        self.query_one("#message", Static).update(Text(text), layout=False)
 
     # --- a demonstration --------------------------------------------------------------------
     def _new_demo(self, note: str = "") -> None:
@@ -420,6 +427,15 @@ class GameScreen(Screen[Game]):
                 "stalls": [dict(x) for x in self.ticker.stalls],
                 **({"t0_monotonic_s": round(t0, 6)} if t0 is not None and not self.manual else {})}
 
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        """``r`` (restart) is a demonstration's and Enter (skip) a rollout's: elsewhere the footer leaves
+        them out (the keys still reach the key log)."""
+        if action == "restart":
+            return self.phase in (Phase.READY, Phase.RUNNING)
+        if action == "skip":
+            return self.phase == Phase.ROLLOUT
+        return True
+
     def action_restart(self) -> None:
         if self.phase == Phase.RUNNING and self.live is not None and self.live.started:
             self._end_demo("abandoned")
@@ -474,6 +490,7 @@ class GameScreen(Screen[Game]):
         if self.phase != Phase.ROLLOUT:
             return
         self._stop_clock()
+        self._message("")  # ("(Enter skips)" is over: the result card says "Press Enter to continue")
         kept = self._keep_rollout_stalls()
         self.phase = Phase.SAVING if kept else Phase.RESULT
         self._ended(kept)
@@ -531,12 +548,13 @@ class GameScreen(Screen[Game]):
 
     def _on_stall(self, t_ms: float, length_ms: float) -> None:
         """The clock stalled (the process was stopped, the machine asleep or overloaded): the ticker paused
-        itself instead of firing the missed ticks; go on as after ``p``, with a countdown. The stall is in
+        itself instead of firing the missed ticks; go on as after ``p``, with a countdown as long as the stall
+        (rounded up to a step, at most the full one), said on the message line. The stall is in
         the ticker's list (demonstrations) or added to the rollout's record."""
         if self.phase == Phase.ROLLOUT and self.rollout is not None:
             self.rollout.stall(length_ms)
-        self.notify(texts.stall_text(length_ms), severity="warning", timeout=4, markup=False)
-        self.holds.count_down()
+        # one line in the message area, never a notice over the map (a stack of them hid both blocks)
+        self.holds.count_down(stall_steps(length_ms, COUNTDOWN_STEPS, COUNTDOWN_STEP_S), texts.stall_text(length_ms))
 
     def _fit(self) -> bool:
         w, h = self.size.width, self.size.height - CHROME_LINES

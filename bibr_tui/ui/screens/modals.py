@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rich.style import Style
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -64,7 +65,26 @@ def glide_text(world: World | GridMap, tick_ms: float) -> str:
 
 
 GLYPHS_TEXT = ("The left block is solid blue ███, its goal a square outline ┌──┐; the right block is "
-               "shaded yellow ▓▓▓, its goal a rounded outline ╭──╮. Walls are solid grey.")
+               "shaded yellow ▓▓▓, its goal a rounded outline ╭──╮. Walls are hatched grey ╱╱╱.")
+#: the legend's swatches → the maze's style each is drawn in
+SWATCHES = {"███": "agent0", "┌──┐": "goal0", "▓▓▓": "agent1", "╭──╮": "goal1", "╱╱╱": "wall"}
+
+
+def with_swatches(text: str, app) -> Text:
+    """``text`` with its legend's swatches (:data:`SWATCHES`) in the colours the maze draws them in (the
+    maze of a screen of ``app``'s stack; plain if there is none)."""
+    from bibr_tui.ui.maze import MazeView
+
+    out = Text(text)
+    mazes = [m for screen in reversed(getattr(app, "screen_stack", [])) for m in screen.query(MazeView)]
+    if not mazes:
+        return out
+    for swatch, key in SWATCHES.items():
+        style = mazes[0].swatch_style(key)
+        if key != "wall":  # the glyph's colour only: the text's own background around it
+            style = Style(color=style.color, bold=style.bold)
+        out.highlight_words([swatch], style)
+    return out
 
 
 def help_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") -> str:
@@ -105,14 +125,37 @@ class HelpScreen(ModalScreen[None]):
         self.text = help_text(world, tick_ms, quit_key)
 
     def compose(self) -> ComposeResult:
-        # scrolls when the terminal is too short for it (80 x 24 just fits)
-        with VerticalScroll(id="card"):
+        # scrolls when the terminal is too short for it; the way out is on its border, always in view
+        with VerticalScroll(id="card") as card:
+            card.border_subtitle = "Enter, ? or Esc: close"
             yield Static(Text("Help", style="bold"), id="card-title")
             yield Static(Text(self.text), id="card-body")
-            yield Static(Text("Press Enter, ? or Esc to close", style="italic"), id="card-hint")
+
+    def on_mount(self) -> None:
+        self.query_one("#card-body", Static).update(with_swatches(self.text, self.app))
 
     def action_close(self) -> None:
         self.dismiss(None)
+
+
+#: a card's text is this wide at most (the card's 72 columns less its border and padding)
+PATH_COLUMNS = 66
+
+
+def wrap_path(path: str, width: int) -> str:
+    """``path`` on lines of at most ``width`` characters, broken after a ``/`` (never in a name, unless
+    one name alone is longer than a line)."""
+    lines: list[str] = []
+    line = ""
+    for part in path.replace("/", "/\0").split("\0"):
+        if line and len(line) + len(part) > width:
+            lines.append(line)
+            line = ""
+        while len(part) > width:  # a name longer than a line: cut, nothing else to do
+            lines.append(part[:width])
+            part = part[width:]
+        line += part
+    return "\n".join([*lines, line] if line else lines)
 
 
 class QuitScreen(ModalScreen[bool]):
@@ -131,8 +174,8 @@ class QuitScreen(ModalScreen[bool]):
         self.unsaved = unsaved
 
     def compose(self) -> ComposeResult:
-        where = f"Everything you completed is saved in\n{self.saved_path}" if self.saved_path else \
-            "Nothing has been recorded yet."
+        where = f"Everything you completed is saved in\n{wrap_path(self.saved_path, PATH_COLUMNS)}" \
+            if self.saved_path else "Nothing has been recorded yet."
         if self.unsaved:
             where = ("The last changes could not be saved yet (see the message about saving). Quitting waits "
                      "until they are saved, there or elsewhere.")

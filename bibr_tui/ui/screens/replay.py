@@ -187,8 +187,8 @@ class ReplayScreen(Screen[None]):
         Binding("left,comma", "step(-1)", "Back", key_display="←"),
         Binding("plus,equals_sign", "speed(1)", "Speed", key_display="+/-"),
         Binding("minus", "speed(-1)", "Slower", show=False),
-        Binding("home", "jump(0)", "Start", key_display="Home"),
-        Binding("end", "jump(1)", "End", key_display="End"),
+        Binding("home", "jump(0)", "To start", key_display="Home"),
+        Binding("end", "jump(1)", "To end", key_display="End"),  # (not "End End")
         Binding("escape,q", "close", "Close", key_display="q"),
     ]
 

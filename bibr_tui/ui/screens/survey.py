@@ -29,20 +29,21 @@ class SurveyScreen(Screen[tuple[dict[str, int], dict[str, str]]]):
         self.comment = comment
 
     def compose(self) -> ComposeResult:
-        with VerticalScroll(id="survey"):
+        with VerticalScroll(id="survey", can_focus=False):
             yield Static(Text("Exit survey", style="bold"), classes="heading")
             yield Static(Text("For each game choose 1 (very easy) to 5 (very difficult) with the keys 1-5 "
                               "or the buttons, and say why in a few words."), classes="para")
             for k, label in enumerate(self.labels):
                 with Vertical(classes="question", id=f"q{k}"):
                     yield Static(Text(self.question.replace("{label}", label), style="bold"))
-                    with RadioSet(id=f"rating{k}"):
+                    # compact (no borders): two games' questions and Submit fit 80 x 24
+                    with RadioSet(id=f"rating{k}", compact=True):
                         for text in RATING_LABELS:
-                            yield RadioButton(text)
-                    yield Input(placeholder=self.comment, id=f"comment{k}")
+                            yield RadioButton(text, compact=True)
+                    yield Input(placeholder=self.comment, id=f"comment{k}", compact=True)
             yield Static(id="survey-error", markup=False)
-            with Center():
-                yield Button("Submit", id="submit", variant="primary")
+            with Center(id="submit-row"):
+                yield Button("Submit", id="submit", variant="primary", compact=True)
         yield Footer()
 
     def on_mount(self) -> None:
@@ -64,6 +65,12 @@ class SurveyScreen(Screen[tuple[dict[str, int], dict[str, str]]]):
             buttons = list(self.query_one(f"#rating{k}", RadioSet).query(RadioButton))
             buttons[int(event.key) - 1].value = True
             event.stop()
+
+    def on_radio_set_changed(self, event: RadioSet.Changed) -> None:
+        """The chosen answer is marked in its label (✓), so it reads as chosen without colour too (the
+        cursor of a question not yet answered is only underlined)."""
+        for n, button in enumerate(event.radio_set.query(RadioButton)):
+            button.label = f"{RATING_LABELS[n]} ✓" if button.value else RATING_LABELS[n]
 
     def rating(self, k: int) -> int | None:
         idx = self.query_one(f"#rating{k}", RadioSet).pressed_index

@@ -8,7 +8,7 @@ from rich.text import Text
 from textual import events
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Center, Horizontal, Vertical, VerticalScroll
+from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen, Screen
 from textual.widgets import Button, Footer, Input, OptionList, Static
 from textual.widgets.option_list import Option
@@ -17,7 +17,7 @@ from bibr_tui.errors import BadId, BibrError, ParticipantHasSession, ReplayError
 from bibr_tui.records.store import PARTICIPANT_RULE, validate_participant_id
 from bibr_tui.safe_io import terminal_safe
 from bibr_tui.ui.maze import MazeView
-from bibr_tui.ui.screens.modals import GLYPHS_TEXT, glide_text
+from bibr_tui.ui.screens.modals import GLYPHS_TEXT, glide_text, with_swatches
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import World, as_world
 
@@ -46,18 +46,23 @@ class WelcomeScreen(Screen[tuple[str, str]]):
         self.leftovers = leftovers or []
 
     def compose(self) -> ComposeResult:
-        with VerticalScroll(id="welcome"):
+        # not focusable itself: Tab goes from field to button to list, never to the invisible container
+        # (the focused widget is scrolled into view)
+        with VerticalScroll(id="welcome", can_focus=False):
             yield Static(Text("bibr-tui: teaching two blocks by demonstration", style="bold"), id="welcome-title")
+            if self.data_dir is not None:  # (not in kiosk mode) the researcher's line, on the first screen
+                yield Static(Text(researcher_line(self.data_dir, len(self.unfinished)), style="dim"), id="data-dir")
             yield Static(Text(INTRO), classes="para")
             if self.consent.strip():  # a protocol may have no consent text: then no heading over nothing
                 yield Static(Text("Consent", style="bold"), classes="heading")
                 yield Static(Text(self.consent), classes="para", id="consent")
             yield Static(Text("Participant id (keep the suggested one, or type the one you were given):"),
                          classes="heading")
-            yield Input(value=self.participant, id="participant", max_length=40)
+            with Horizontal(id="start-row"):  # the id and the button on one line: all of it fits 80 x 24
+                yield Input(value=self.participant, id="participant", max_length=40, compact=True)
+                yield Button("I agree — start" if self.consent.strip() else "Start", id="start", variant="primary",
+                             compact=True)
             yield Static(id="pid-error", markup=False)
-            with Center():
-                yield Button("I agree — start" if self.consent.strip() else "Start", id="start", variant="primary")
             if self.unfinished:
                 yield Static(Text("Unfinished sessions in this data dir (for the researcher):", style="bold"),
                              classes="heading")
@@ -65,10 +70,10 @@ class WelcomeScreen(Screen[tuple[str, str]]):
                 yield OptionList(*(Option(Text(terminal_safe(f"{u['participant_id']}  ·  {u['protocol']}  ·  "
                                                              f"started {u['started_at']}  ·  {u['session_id']}")),
                                           id=u["session_id"])
-                                   for u in self.unfinished), id="unfinished")
-                with Center(id="session-buttons"):
-                    yield Button("Resume the selected session", id="resume")
-                    yield Button("Watch it again", id="replay")
+                                   for u in self.unfinished), id="unfinished", compact=True)
+                with Horizontal(id="session-buttons"):
+                    yield Button("Resume the selected session", id="resume", compact=True)
+                    yield Button("Watch it again", id="replay", compact=True)
             if self.unreadable:
                 lines = [f"{len(self.unreadable)} file(s) in the sessions folder cannot be read and are left as "
                          "they are (for the researcher):"]
@@ -84,8 +89,6 @@ class WelcomeScreen(Screen[tuple[str, str]]):
                     lines.append(f"  … and {len(self.leftovers) - 10} more")
                 lines.append("Remove them with: bibr-tui clean --leftovers (add --dry-run to see the list first)")
                 yield Static(Text("\n".join(lines), style="yellow"), id="leftovers")
-            if self.data_dir is not None:  # (not in kiosk mode)
-                yield Static(Text(f"Data is stored in {terminal_safe(self.data_dir)}", style="dim"), id="data-dir")
         yield Footer()
 
     def on_mount(self) -> None:
@@ -129,6 +132,15 @@ class WelcomeScreen(Screen[tuple[str, str]]):
             self.query_one("#participant", Input).focus()
             return
         self.dismiss(("start", pid))
+
+
+def researcher_line(data_dir: str, unfinished: int) -> str:
+    """The welcome's second line, for the researcher: where the data goes, and the unfinished sessions
+    listed below the Start button (Tab reaches them)."""
+    line = f"Data is stored in {terminal_safe(data_dir)}"
+    if unfinished:
+        line += f" · {unfinished} unfinished session{'s' if unfinished != 1 else ''} below (Tab)"
+    return line
 
 
 KIOSK_REENTRY = "This participant id already has a session. Please ask the researcher."
@@ -221,26 +233,38 @@ class InstructionsScreen(Screen[None]):
         self.extra = extra
 
     def on_mount(self) -> None:
+        self.call_after_refresh(self._swatches)  # (the maze's styles are there once it is mounted)
         auto = getattr(self.app, "auto_continue_s", None)
         if auto is not None:
             self.set_timer(auto, self.action_begin)
 
     def compose(self) -> ComposeResult:
-        with VerticalScroll(id="instructions"):
+        # what the person must know first (their method) above the map, and how to go on on a line of its
+        # own under the scrolling part: both in view at 80 x 24
+        with VerticalScroll(id="instructions", can_focus=False):
             yield Static(Text("How to play", style="bold"), classes="heading")
+            if len(set(self.methods)) > 1:
+                yield Static(Text("You will play one game with each method: " +
+                                  " Then: ".join(method_text(m) for m in dict.fromkeys(self.methods))),
+                             classes="para", id="method")
+            else:
+                yield Static(Text(method_text(self.methods[0])), classes="para", id="method")
             with Horizontal(id="instr-top"):
                 yield MazeView(self.world, id="instr-maze")
                 with Vertical(id="instr-keys"):
-                    yield Static(Text(keymap_text(self.world, self.tick_ms, getattr(self.app, "quit_key_text", "Ctrl+Q"))), id="keymap")
-            if len(set(self.methods)) > 1:
-                yield Static(Text("You will play one game with each method: " +
-                                  " Then: ".join(method_text(m) for m in dict.fromkeys(self.methods))), classes="para")
-            else:
-                yield Static(Text(method_text(self.methods[0])), classes="para")
+                    yield Static(Text(keymap_text(self.world, self.tick_ms, self.quit_key)), id="keymap")
             if self.extra:
                 yield Static(Text(self.extra), classes="para")
-            yield Static(Text("Press Enter to begin.", style="italic"), classes="para")
+        yield Static(Text("Press Enter to begin.", style="bold italic"), id="begin")
         yield Footer()
+
+    @property
+    def quit_key(self) -> str:
+        return getattr(self.app, "quit_key_text", "Ctrl+Q")
+
+    def _swatches(self) -> None:
+        self.query_one("#keymap", Static).update(
+            with_swatches(keymap_text(self.world, self.tick_ms, self.quit_key), self.app))
 
     def on_resize(self, event: events.Resize) -> None:
         """The map beside the keys when there is room for both (80 x 24: a 40 x 16 map and 32 columns
@@ -254,7 +278,10 @@ class InstructionsScreen(Screen[None]):
         width = max(min_w, min(inner - 2 - TEXT_MIN_COLS, inner // 2 + 2)) if beside else inner
         # cells no taller than square (2 lines per 4 columns) in a preview
         cw = width // self.world.width
-        height = min(self.size.height - 4, (cw // 2) * self.world.height + 2)
+        # under the heading (1 line) and the method's text, above "Press Enter" and the footer
+        method = self.query_one("#method", Static).render()
+        above = 1 + len(method.wrap(self.app.console, inner)) + 1 if isinstance(method, Text) else 6
+        height = min(self.size.height - above - 2, (cw // 2) * self.world.height + 2)
         maze.fit(width, max(maze.min_size.height, height))
 
     def action_begin(self) -> None:
