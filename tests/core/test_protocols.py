@@ -572,7 +572,8 @@ def test_the_bundled_protocols_load_by_name_with_their_file_as_source():
 
 
 def test_factorial_is_experiment_2_game_by_game():
-    """§V-C: a practice round on the symmetric layout (1 round, not analysed), then symmetric and asymmetric in
+    """§V-C: a practice round on the symmetric layout (up to 2 rounds: BIBR's gives each hand a turn; not
+    analysed), then symmetric and asymmetric in
     random order, one method per participant with equal probability, 5 demonstrations, at most 5 rounds, a game
     complete on a successful rollout, a survey; docs/protocols.md: pixels."""
     p = factorial()
@@ -585,7 +586,7 @@ def test_factorial_is_experiment_2_game_by_game():
     ]
     main_settings = GameSettings(demos_per_round=5, max_rounds=5, stop_on_success=True, motion="pixels",
                                  bump_count="hit")
-    assert [g.settings for g in p.games] == [GameSettings(max_rounds=1, bump_count="hit"), main_settings,
+    assert [g.settings for g in p.games] == [GameSettings(max_rounds=2, bump_count="hit"), main_settings,
                                              main_settings]
     assert p.settings == main_settings
     assert p.consent.startswith("This is a study of how people teach two robot arms by demonstration.")
@@ -833,7 +834,7 @@ def test_factorial_is_experiment_2():
     p = load_protocol("factorial")
     assert p.conditions == ("bibr", "joint") and p.assignment == "random" and p.survey
     practice, *games = p.games
-    assert practice.practice and practice.map == "practice" and practice.settings.max_rounds == 1
+    assert practice.practice and practice.map == "practice" and practice.settings.max_rounds == 2
     assert [(g.map, g.order) for g in games] == [("symmetric", "shuffle"), ("asymmetric", "shuffle")]
     assert all(g.settings.demos_per_round == 5 and g.settings.max_rounds == 5 and g.settings.stop_on_success
                for g in games)
