@@ -163,6 +163,11 @@ EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "gam
     _c("status", "string", "", "demonstration: `complete`, `abandoned`, `timed_out`; rollout: `success`, "
        "`failure`"),
     _MOTION, _UNITS,
+    _c("started_at", "timestamp", "UTC", "demonstration: the wall-clock time of its first movement key (t_ms 0; "
+       "to the millisecond); empty for rollouts, for demonstrations never started, for simulated sessions and "
+       "for records older than this field"),
+    _c("started_s", "float", "s", "started_at in seconds since the session's started_at (time on cards and "
+       "between demonstrations: the difference of two episodes' started_s less the first's duration_ms)"),
     _c("n_ticks", "int", "ticks", "ticks recorded (rows of `ticks` per block)", "§V-A"),
     _c("duration_ms", "float", "ms", "the last tick's t_ms (demonstration: its active time from the first "
        "movement key; rollout: n_ticks × tick_ms, the animation's schedule); empty without ticks"),

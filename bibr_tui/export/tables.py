@@ -22,6 +22,7 @@ holds a user's name; docs/export.md).
 
 from __future__ import annotations
 
+from datetime import datetime
 from pathlib import PurePath
 from typing import Any
 
@@ -50,7 +51,7 @@ def session_rows(rec: dict[str, Any], *, data_dir: str = "", copies: int = 1,
             out["rounds"].append(_round_row(s.session_id, rnd))
             for ep in rnd.episodes:
                 times = tick_times(s, g, ep)
-                out["episodes"].append(_episode_row(s.session_id, g, ep, times))
+                out["episodes"].append(_episode_row(s.session_id, g, ep, times, s.started_at))
                 out["episode_blocks"].extend(_block_rows(s, g, rnd, ep, done))
                 _ticks_and_keys(out, s.session_id, g, ep, times)
     if s.survey is not None:
@@ -69,7 +70,8 @@ def episode_rows(rec: dict[str, Any]) -> list[Row]:
     """The ``episodes`` table's rows of one session record, as :func:`session_rows` gives them, without
     building the other tables (the ticks are most of a record)."""
     s = SessionRecord.of(rec)
-    return [_episode_row(s.session_id, g, ep, tick_times(s, g, ep)) for g in s.games for ep in g.episodes()]
+    return [_episode_row(s.session_id, g, ep, tick_times(s, g, ep), s.started_at) for g in s.games
+            for ep in g.episodes()]
 
 
 def tick_times(s: SessionRecord, g: GameRecord, ep: EpisodeRecord) -> list[float]:
@@ -134,13 +136,25 @@ def _round_row(sid: str, rnd: RoundRecord) -> Row:
     }
 
 
-def _episode_row(sid: str, g: GameRecord, ep: EpisodeRecord, times: list[float]) -> Row:
+def _since(start: Any, then: Any) -> float | None:
+    """Seconds from ``start`` to ``then`` (ISO 8601 times with a zone); None when either is missing or
+    not such a time (the export's type check then names the bad one)."""
+    try:
+        a, b = datetime.fromisoformat(start), datetime.fromisoformat(then)
+        return (b - a).total_seconds() if a.tzinfo and b.tzinfo else None
+    except (TypeError, ValueError):
+        return None
+
+
+def _episode_row(sid: str, g: GameRecord, ep: EpisodeRecord, times: list[float], session_start: Any = None) -> Row:
     motion = g.motion
     keys = ep.keys
     m = ep.metrics
+    started = ep.raw.get("started_at")
     row: Row = {
         "session_id": sid, "game": ep.game, "round": ep.round, "episode": ep.number, "kind": ep.kind,
         "attempt": ep.attempt, "status": ep.status, "motion": motion.name, "units": motion.units,
+        "started_at": started, "started_s": _since(session_start, started),
         "n_ticks": len(ep.ticks), "duration_ms": times[-1] if times else None,
         "n_keys": None if keys is None else len(keys),
         "n_keys_applied": None if keys is None else _applied(keys),

@@ -161,6 +161,10 @@ class LiveDemonstration:
         self.recorder = EpisodeRecorder(self.world, "demonstration", bump_count=game.settings.bump_count)
         self.headings: list[str | None] = [None, None]
         self.started = False
+        #: the wall-clock time of the clock's start (the first movement key), recorded as the episode's
+        #: ``started_at`` when the game has a wall clock (people's sessions; docs/data-format.md)
+        self._wall_clock = game.wall_clock
+        self.started_at: str | None = None
 
     @property
     def positions(self):
@@ -179,6 +183,8 @@ class LiveDemonstration:
         if taught and not self.started:
             self.started = True
             t_ms = 0.0
+            if self._wall_clock is not None:
+                self.started_at = self._wall_clock()
         outcome = "not_taught" if not taught else "done" if self.recorder.done(agent) else "applied"
         self.recorder.log_key(t_ms if self.started else 0.0, key, outcome)
         if outcome == "applied":
@@ -212,6 +218,8 @@ class LiveDemonstration:
     def finish(self, status: str, extra: dict[str, Any] | None = None) -> Episode:
         if status == "complete" and not self.finished:
             raise ValueError("a demonstration is complete only when its demonstrated agents are done")
+        if self.started_at is not None:
+            extra = {**(extra or {}), "started_at": self.started_at}
         return self.recorder.finish(status, extra=extra)
 
 
@@ -227,7 +235,18 @@ def key_log_name(key: str) -> str:
     return name[:KEY_NAME_MAX]
 
 
+def wall_clock_ms() -> str:
+    """Now, UTC, as ISO 8601 to the millisecond (``2026-01-01T10:00:00.123Z``)."""
+    from datetime import datetime, timezone
+
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
 class Game:
+    #: stamps each demonstration's ``started_at``; None: not recorded (simulated sessions, whose files
+    #: stay reproducible and whose time is the simulator's). :class:`~bibr_tui.study.run.StudyRun` sets it
+    wall_clock = None
+
     def __init__(self, world: World | GridMap, method: str, *, label: str, seed: int, index: int,
                  practice: bool = False, settings: GameSettings | None = None, tick_ms: float | None = None):
         if method not in METHODS:

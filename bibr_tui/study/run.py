@@ -34,7 +34,7 @@ from bibr_tui.records.store import (
 from bibr_tui.safe_io import terminal_safe
 from bibr_tui.study import participants
 from bibr_tui.study.assignment import balanced_condition
-from bibr_tui.study.game import Game
+from bibr_tui.study.game import Game, wall_clock_ms
 from bibr_tui.study.protocol import GameSpec, Protocol, bundled_protocol_paths, bundled_protocols_dir, load_protocol
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import MIN_TICK_MS, World, get_motion, make_world
@@ -90,6 +90,14 @@ class StudyRun:
         #: a new session's participant claim (participants.claim): held from the re-entry check until the
         #: first save has written the file, so two processes cannot both start the same participant
         self._claim = None
+        for game in session.games:  # a resumed session's
+            self._clock(game)
+
+    def _clock(self, game: Game) -> Game:
+        """A people's session's game records when each demonstration started (docs/data-format.md)."""
+        if not self.session.simulated:
+            game.wall_clock = wall_clock_ms
+        return game
 
     @property
     def seed(self) -> int:
@@ -232,8 +240,8 @@ class StudyRun:
         if spec is None:
             return None
         k = self.games_started
-        game = Game(self.worlds[k], spec.method, label=spec.label, seed=self.seed,
-                    index=k + 1, practice=spec.practice, settings=spec.settings, tick_ms=self.tick_ms)
+        game = self._clock(Game(self.worlds[k], spec.method, label=spec.label, seed=self.seed,
+                                index=k + 1, practice=spec.practice, settings=spec.settings, tick_ms=self.tick_ms))
         self.games.append(game)
         if save:
             self.save()

@@ -477,3 +477,32 @@ def test_a_data_dir_given_twice_is_read_once(lab, tmp_path, capsys):
     assert export(tmp_path / "e", "--data-dir", lab, "--data-dir", f"{lab}/", "--include-simulated") == 0
     out, err = capsys.readouterr()
     assert "exported 4 sessions (4 files in 1 data dir; 0 skipped, 0 duplicates)" in out and err == ""
+
+
+def test_a_demonstration_records_when_it_started_and_the_export_gives_its_time_in_the_session(tmp_path):
+    """issue 25: a people's session stamps each demonstration's first movement key (wall clock, ms); the
+    episodes table has it (started_at) and its seconds since the session started (started_s). Simulated
+    sessions have no wall clock (their files stay reproducible): empty."""
+    from builders import LANES, demonstrate
+
+    from bibr_tui.study.game import Game
+
+    game = Game(LANES, "joint", label="g", seed=1, index=1)
+    game.wall_clock = iter(["2026-01-01T10:00:05.250Z", "2026-01-01T10:00:09.000Z"]).__next__
+    first, second = demonstrate(game), demonstrate(game)
+    assert (first.extra["started_at"], second.extra["started_at"]) == ("2026-01-01T10:00:05.250Z",
+                                                                        "2026-01-01T10:00:09.000Z")
+    assert "started_at" not in demonstrate(Game(LANES, "joint", label="g", seed=1, index=1)).extra
+    rec = json.loads((Path(__file__).parents[1] / "data" / "v1" / sorted(p.name for p in V1.glob("*.json"))[0])
+                     .read_text())
+    rec["started_at"] = "2026-01-01T10:00:00Z"
+    demos = [d for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
+    demos[0]["started_at"], demos[1]["started_at"] = first.extra["started_at"], second.extra["started_at"]
+    data = tmp_path / "d" / "sessions"
+    data.mkdir(parents=True)
+    (data / f"{rec['session_id']}.json").write_text(json.dumps(rec))
+    assert export(tmp_path / "e", "--data-dir", data.parent, "--include-simulated") == 0
+    rows = [r for r in read_table(tmp_path / "e", "episodes") if r["kind"] == "demonstration"]
+    assert [(r["started_at"], r["started_s"]) for r in rows[:2]] == [("2026-01-01T10:00:05.250Z", 5.25),
+                                                                      ("2026-01-01T10:00:09.000Z", 9.0)]
+    assert {(r["started_at"], r["started_s"]) for r in rows[2:]} <= {(None, None)}

@@ -422,7 +422,7 @@ def test_episode_csv_with_simulated_sessions(here, capsys):
     """--include-simulated: F's one episode (its round-1 rollout: 1/1 steps, 0/0 turns, success, both blocks
     home at (row 1, col 5) and (2, 5)) between D's and W's rows, in the order the files are listed."""
     out = report(capsys, "--format", "csv", "--include-simulated").out
-    f = "F,1,1,1,rollout,1,success,cells,cell,1,100.0,,,1,1,1,2,5,1,5,2,1,1,0,0,0,0,0,0,true,1.0,20,success,,,,0,0.0\n"
+    f = "F,1,1,1,rollout,1,success,cells,cell,,,1,100.0,,,1,1,1,2,5,1,5,2,1,1,0,0,0,0,0,0,true,1.0,20,success,,,,0,0.0\n"
     assert out == golden("episodes.csv").replace("W,1,1,1,", f + "W,1,1,1,", 1)
 
 
