@@ -10,7 +10,7 @@ import pytest
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.ui import animation
 from bibr_tui.ui.animation import rollout_stride
-from bibr_tui.ui.maze import MazeView
+from bibr_tui.ui.maze import WALL, MazeView
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, QuitScreen
 from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
@@ -84,7 +84,9 @@ async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_d
     assert sorted(g["label"] for g in record["games"][1:]) == ["asymmetric", "symmetric"]
     assert [g["practice"] for g in record["games"]] == [True, False, False]
     assert all(g["method"] == condition for g in record["games"])
-    assert len(record["games"][0]["rounds"]) == 1, "practice is one round"
+    practice = record["games"][0]["rounds"]
+    # BIBR's practice gives each hand a turn (round 2: the right block); a joint one that succeeds ends
+    assert [r["demonstrated_agents"] for r in practice] == ([[0], [1]] if condition == "bibr" else [[0, 1]])
     assert all(g["status"] == "succeeded" for g in record["games"][1:])
     assert record["survey"]["ratings"] == {record["games"][1]["label"]: 2, record["games"][2]["label"]: 3}
     assert record["settings"]["motion"] == "pixels" and record["settings"]["tick_ms"] == 20
@@ -270,7 +272,7 @@ async def test_larger_terminals_get_larger_cells_and_redraw_the_blocks(data_dir)
         # the block is drawn at its pixel position at either scale: x 22..40 px is 11.7..21.3 columns
         # at 16 a cell, 5.9..10.7 at 8 a cell
         assert {x for line in wide for x, c in enumerate(line) if c == "█"} == set(range(12, 21))
-        drawn = {x for line in small[:2] for x, c in enumerate(line) if c != " " and x < 40}
+        drawn = {x for line in small[:2] for x, c in enumerate(line) if c not in (" ", WALL) and x < 40}
         assert min(drawn) in (5, 6) and max(drawn) in (10, 11)
 
 
