@@ -483,9 +483,8 @@ def test_a_demonstration_records_when_it_started_and_the_export_gives_its_time_i
     """issue 25: a people's session stamps each demonstration's first movement key (wall clock, ms); the
     episodes table has it (started_at) and its seconds since the session started (started_s). Simulated
     sessions have no wall clock (their files stay reproducible): empty."""
-    from builders import LANES, demonstrate
-
     from bibr_tui.study.game import Game
+    from builders import LANES, demonstrate
 
     game = Game(LANES, "joint", label="g", seed=1, index=1)
     game.wall_clock = iter(["2026-01-01T10:00:05.250Z", "2026-01-01T10:00:09.000Z"]).__next__
