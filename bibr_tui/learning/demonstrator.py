@@ -590,10 +590,15 @@ class PixelDemonstrator:
         for T in range(L - 1, 0, -1):
             now: dict[Cell, int] = {goal: T}
             blocked = occupied[T + 1]
+            get = later.get
             for c, nbrs in cells:
-                vals = [later[n] for n in nbrs if n in later and n not in blocked]
-                if vals:
-                    now[c] = min(vals)
+                best = None
+                for n in nbrs:
+                    v = get(n)
+                    if v is not None and (best is None or v < best) and n not in blocked:
+                        best = v
+                if best is not None:
+                    now[c] = best
             later = now
         return later
 
