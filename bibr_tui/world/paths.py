@@ -62,58 +62,77 @@ class _Lattice:
         self.off = off = ((cp - b) // 2) % s
         self.nx = nx = (world.map.width * cp - b - off) // s + 1
         self.ny = ny = (world.map.height * cp - b - off) // s + 1
-        free = world.map.free
-        spans: dict[tuple[int, int], bool] = {}
-
-        def span(v: int) -> tuple[int, int]:
-            return (v // cp, (v + b - 1) // cp)
-
-        self.fits = bytearray(nx * ny)
+        base = world.__dict__.get("_lattice")  # the fits and moves, the same for every block of a map
+        if base is None:
+            base = world.__dict__["_lattice"] = _lattice_base(world, off, nx, ny)
+        self.fits, self.adjacent = base
         self.done = bytearray(nx * ny)
-        for j in range(ny):
-            r0, r1 = span(off + s * j)
-            for i in range(nx):
-                c0, c1 = span(off + s * i)
-                key = (r0 * 1000 + r1, c0 * 1000 + c1)
-                ok = spans.get(key)
-                if ok is None:
-                    ok = spans[key] = all((r, c) in free for r in range(r0, r1 + 1) for c in range(c0, c1 + 1))
-                if ok:
-                    k = j * nx + i
-                    self.fits[k] = 1
-                    x, y = off + s * i, off + s * j
+        gr, gc = world.map.goals[agent]
+        cols = range(-(-(gc * cp - off) // s), (gc * cp + cp - b - off) // s + 1)  # the lattice inside the goal
+        for j in range(-(-(gr * cp - off) // s), (gr * cp + cp - b - off) // s + 1):
+            for i in cols:
+                k = j * nx + i
+                x, y = off + s * i, off + s * j
+                if 0 <= i < nx and 0 <= j < ny and self.fits[k]:
                     self.done[k] = world.done(agent, (x, y) if self.xy else (y, x))
-        self.moves = (("up", -nx), ("down", nx), ("left", -1), ("right", 1))
 
     def index(self, pos: Position) -> int:
         x, y = pos if self.xy else (pos[1], pos[0])
         return ((y - self.off) // self.step) * self.nx + (x - self.off) // self.step
 
-    def neighbours(self, k: int):
-        nx = self.nx
-        i = k % nx
-        for a, d in self.moves:
-            if (d == -1 and i == 0) or (d == 1 and i == nx - 1):
-                continue
-            n = k + d
-            if 0 <= n < nx * self.ny and self.fits[n]:
-                yield a, n
+    def neighbours(self, k: int) -> tuple[tuple[str, int], ...]:
+        """The headings from position ``k`` to a position that fits, and those positions (ACTIONS order)."""
+        return self.adjacent[k]
 
     def bfs(self, sources: list[int]) -> list[int]:
         """Ticks from the nearest of ``sources`` to every position (-1: unreachable)."""
         from collections import deque
 
+        adjacent = self.adjacent
         dist = [-1] * (self.nx * self.ny)
         q = deque(sources)
         for k in sources:
             dist[k] = 0
         while q:
             k = q.popleft()
-            for _, n in self.neighbours(k):
+            d = dist[k] + 1
+            for _, n in adjacent[k]:
                 if dist[n] < 0:
-                    dist[n] = dist[k] + 1
+                    dist[n] = d
                     q.append(n)
         return dist
+
+
+def _lattice_base(world: World, off: int, nx: int, ny: int) -> tuple[bytearray, list[tuple[tuple[str, int], ...]]]:
+    """A map's lattice under its motion model: ``fits[k]`` (the block lies on floor at ``k``) and, per
+    position, its moves up, down, left, right to positions that fit (one block's moves, shared by all)."""
+    m = world.motion
+    s, b, cp = m.step_px, m.block_px, m.cell_px
+    free = world.map.free
+    spans: dict[tuple[int, int], bool] = {}
+
+    def span(v: int) -> tuple[int, int]:
+        return (v // cp, (v + b - 1) // cp)
+
+    fits = bytearray(nx * ny)
+    for j in range(ny):
+        r0, r1 = span(off + s * j)
+        for i in range(nx):
+            c0, c1 = span(off + s * i)
+            key = (r0 * 1000 + r1, c0 * 1000 + c1)
+            ok = spans.get(key)
+            if ok is None:
+                ok = spans[key] = all((r, c) in free for r in range(r0, r1 + 1) for c in range(c0, c1 + 1))
+            fits[j * nx + i] = ok
+    size = nx * ny
+    adjacent: list[tuple[tuple[str, int], ...]] = [()] * size
+    for k in range(size):
+        if fits[k]:
+            i = k % nx
+            adjacent[k] = tuple((a, k + d) for a, d in (("up", -nx), ("down", nx), ("left", -1), ("right", 1))
+                                if not ((d == -1 and i == 0) or (d == 1 and i == nx - 1))
+                                and 0 <= k + d < size and fits[k + d])
+    return fits, adjacent
 
 
 def _fewest_turns(lat: _Lattice, start: int, total: int, to_goal: list[int]) -> tuple[str, ...]:
