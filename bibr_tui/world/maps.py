@@ -245,6 +245,7 @@ def _scan_grid(grid_lines: list[str], first: int, problems: _Problems
     starts: dict[int, list[Cell]] = {i: [] for i in range(MAX_BLOCKS)}
     goals: dict[int, list[Cell]] = {i: [] for i in range(MAX_BLOCKS)}
     free: set[Cell] = set()
+    beyond: dict[str, tuple[int, int]] = {}  # a fifth block's letters and beyond, each at its first place
     for r, row in enumerate(grid_lines):
         ln = first + r + 1
         if row.strip() == "":
@@ -254,7 +255,7 @@ def _scan_grid(grid_lines: list[str], first: int, problems: _Problems
             problems.add(ln, min(len(row), width) + 1, f"ragged row: {len(row)} cells, the first row has {width}")
         for c, ch in enumerate(row):
             if ch in BEYOND_CHARS:
-                problems.add(ln, c + 1, f"block letter {ch!r}: a map has at most {MAX_BLOCKS} blocks (A-D, a-d)")
+                beyond.setdefault(ch, (ln, c + 1))
                 continue
             if ch not in GRID_CHARS:
                 shown = repr(ch) if ch.isprintable() and ch != " " else f"U+{ord(ch):04X}"
@@ -266,6 +267,10 @@ def _scan_grid(grid_lines: list[str], first: int, problems: _Problems
                 starts[START_CHARS[ch]].append((r, c))
             elif ch in GOAL_CHARS:
                 goals[GOAL_CHARS[ch]].append((r, c))
+    if beyond:  # one problem, at the first such letter
+        letters = " ".join(repr(ch) for ch in beyond)
+        problems.add(*next(iter(beyond.values())), f"block letter{'s' * (len(beyond) > 1)} {letters}: a map has at "
+                                                   f"most {MAX_BLOCKS} blocks (A-D, a-d)")
     height = len(grid_lines)
     if not (MIN_SIDE <= height <= MAX_ROWS) or not (MIN_SIDE <= width <= MAX_COLS):
         problems.add(first + 1, 1, f"grid is {height} rows x {width} columns; allowed {MIN_SIDE}-{MAX_ROWS} rows "

@@ -38,8 +38,7 @@ EXPECTED = {
     "c_start_without_goal.txt": ["6:2: missing goal 'c' of agent 2 (C)"],
     "c_goal_without_start.txt": ["6:4: missing start 'C' of agent 2 (C)"],
     "block_gap.txt": ["4:6: agent 3 (D) without agent 2 (C): blocks are lettered from A without gaps"],
-    "five_blocks.txt": ["4:6: block letter 'E': a map has at most 4 blocks (A-D, a-d)",
-                        "5:6: block letter 'e': a map has at most 4 blocks (A-D, a-d)"],
+    "five_blocks.txt": ["4:6: block letters 'E' 'e': a map has at most 4 blocks (A-D, a-d)"],
     "duplicate_c.txt": ["6:5: duplicate start 'C' of agent 2 (C) (first at 6:2)"],
     "blocked_by_all_others.txt": [
         "4:7: goal 'a' of agent 0 (left) is unreachable while all the other agents stand on their starts",
