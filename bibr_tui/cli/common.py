@@ -122,15 +122,22 @@ def check_condition(condition: str | None, protocol) -> None:
 
 def check_worlds(protocol, motion: str | None) -> None:
     """Every map of the protocol under its motion model (``--motion`` overrides): a map too large for
-    the pixel model is an error before the first screen."""
+    the pixel model, or of more than two blocks, is an error before the first screen."""
     from bibr_tui.world import maps
     from bibr_tui.world.motion import make_world
 
     for spec in protocol.games:
         try:
-            make_world(maps.resolve_map(spec.map), motion or spec.settings.motion)
+            grid = maps.resolve_map(spec.map)
+            make_world(grid, motion or spec.settings.motion)
         except BibrError as exc:  # MapError, MapNotFound, MotionError
             raise UserError(f"game {spec.label!r}: {exc}") from None
+        if grid.n_blocks != 2:
+            # the world, the forests and `maps` know 3-4 blocks; the games (teaching by groups, the
+            # app's keys and screens, the records) are two blocks until the multilateral study lands
+            raise UserError(f"game {spec.label!r}: map {spec.map!r} has {grid.n_blocks} blocks; games are of "
+                            "2 blocks for now (maps of 3 or 4 are for the multilateral study, "
+                            "docs/multilateral.md: `bibr-tui maps` shows them)")
 
 
 def require_data_dir(data_dir):
