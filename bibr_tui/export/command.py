@@ -41,10 +41,11 @@ def add_export_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p = sub.add_parser(
         "export", help="the session files as tidy tables (CSV, Parquet) or imitation-learning datasets",
         description="Write the sessions of one or more data dirs as tidy tables for pandas and R: sessions, "
-                    "games, rounds, episodes, ticks (one row per block per tick), keys (the raw key log), "
-                    "survey, and datadictionary.csv (docs/export.md); or, with --format minari / npz, as "
-                    "demonstration datasets. Data dirs are only read; a session file that cannot be used is "
-                    "named with the reason and skipped.")
+                    "games, rounds, episodes, episode_blocks (one row per block per episode: the table for "
+                    "Table I and Fig. 4/5), ticks (one row per block per tick), keys (the raw key log), "
+                    "survey, datadictionary.csv and datapackage.json (docs/export.md); or, with --format minari "
+                    "/ npz, as demonstration datasets. Data dirs are only read; a session file that cannot be "
+                    "used is named with the reason and skipped; when no session is exported the command exits 1.")
     p.add_argument("dir", metavar="DIR",
                    help="the folder to write (created; refused if it exists and is not empty, unless --force); "
                         "--format minari: the Minari datasets root")
