@@ -15,7 +15,8 @@ Definitions (docs/report.md sets each beside the paper's wording):
   a success percentage's ± is the binomial 1.96 × √(p (1 − p) / n) (Table I's
   success column reproduces exactly), shown with its 95 % Wilson interval; Fig. 6: the 95 % t-interval;
 - beside each pooled figure the participant level (:mod:`.levels`: each participant's mean first, then
-  the methods compared; Table I also by a mixed model with the participant as random intercept), and
+  the methods compared; Table I also by a mixed model with random intercepts of participant and
+  participant × method), and
   every p with its Holm-adjusted value, within the pooled or the participant-level family (:mod:`.family`);
 - Fig. 3: a subject's game succeeds *after the first full round* when a rollout
   of round ≤ 1 (joint) or ≤ 2 (BIBR: both agents taught once) succeeded, and

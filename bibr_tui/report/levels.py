@@ -10,8 +10,9 @@ randomisation is the participant. Beside each pooled figure the report gives:
   paired t-test over the participants with both methods; Experiment 2 (each person one method) the
   pooled figure's test on the participant means (Welch; Mann–Whitney for the ratings; Fisher's exact
   test for a success share that is 0 or 100 % for every participant, else Welch);
-- for Table I's pooled rows, a linear mixed model of every episode's value with the participant as a
-  random intercept (:func:`~bibr_tui.report.stats.mixed_model`).
+- for Table I's pooled rows, a linear mixed model of every episode's value with random intercepts of the
+  participant and of the participant's game (participant × method), t on the paired test's degrees of
+  freedom (:func:`~bibr_tui.report.stats.mixed_model`).
 
 A participant is an id (letter case aside, as :class:`~bibr_tui.report.sums.People`); an id with several
 sessions contributes one mean over all of them. Memory: per participant a few running sums, and for the

@@ -4,8 +4,9 @@ The paper's ± throughout: 1.96 × SEM, SEM = sample standard deviation (ddof 1)
 percentage's ± is the binomial 1.96 × √(p (1 − p) / n) (kept in the JSON as the paper's), shown with
 its 95 % Wilson score interval (:func:`binomial`); Fig. 6: the 95 % t-interval. Tests: Fisher's exact
 test (successes), Welch's t-test (means), Mann–Whitney U (survey ratings), the paired t-test (a
-participant's two methods, Experiment 1), a linear mixed model with the participant as a random
-intercept (:func:`mixed_model`, statsmodels' MixedLM, imported only when Table I has episodes), and
+participant's two methods, Experiment 1), a linear mixed model with random intercepts for the participant
+and for the participant's game, t with the paired test's degrees of freedom (:func:`mixed_model`,
+statsmodels' MixedLM, imported only when Table I has episodes), and
 Holm's step-down adjustment across the report's tests (:func:`holm`).
 """
 
@@ -82,8 +83,9 @@ class MethodTest:
 
 @dataclass(frozen=True)
 class MixedEffect:
-    """BIBR − joint from the linear mixed model value ~ 1 + bibr + (1 | participant), fitted by REML
-    (statsmodels' MixedLM): the fixed effect, its 95 % Wald interval and p. ``converged`` False: no
+    """BIBR − joint from the linear mixed model value ~ 1 + bibr + (1 | participant) + (1 | participant:method),
+    fitted by REML (statsmodels' MixedLM): the fixed effect, its 95 % interval and p by the t distribution
+    with ``df`` degrees of freedom (:func:`mixed_model`). ``converged`` False: no
     estimate (``note`` says why; the report then shows the participant means' paired t-test alone);
     ``note`` also keeps the optimiser's warnings of a fit that converged."""
 
@@ -96,6 +98,8 @@ class MixedEffect:
     converged: bool
     note: str | None = None
     p_holm: float | None = None
+    #: degrees of freedom of the t behind ``p``, ``low`` and ``high`` (participants with both methods − 1)
+    df: int | None = None
 
     @property
     def reason(self) -> str | None:
@@ -104,7 +108,7 @@ class MixedEffect:
 
     def to_json(self) -> dict[str, Any]:
         return {"test": "mixed_lm", "n": self.n, "participants": self.participants,
-                "bibr_minus_joint": self.estimate, "low": self.low, "high": self.high, "p": self.p,
+                "bibr_minus_joint": self.estimate, "low": self.low, "high": self.high, "df": self.df, "p": self.p,
                 "p_holm": self.p_holm, "converged": self.converged, "note": self.note}
 
 
@@ -223,33 +227,65 @@ def holm(ps: Sequence[float | None]) -> list[float | None]:
 
 
 def mixed_model(values: Sequence[float], participants: Sequence[str], bibr: Sequence[bool]) -> MixedEffect:
-    """BIBR − joint by a linear mixed model with a random intercept per participant (:class:`MixedEffect`).
-    Not fitted (``converged`` False, ``note`` why) with fewer than 2 participants or a method without
-    values, no spread, a singular fit, or an optimiser that does not converge."""
+    """BIBR − joint by a linear mixed model of every episode's value (:class:`MixedEffect`): a random
+    intercept per participant and one per participant × method (the participant's game), REML. The
+    second term is what a test of the method needs: without it the method's effect is taken to be the
+    same for every participant and each of a game's 30 demonstrations counts as independent evidence of it
+    (a p of 1e-20 where the paired t-test of the same 7 people gives 1e-4). The estimate's p and 95 %
+    interval use the t distribution with (participants with both methods − 1) degrees of freedom, the
+    paired t-test's, not statsmodels' normal Wald z (far too narrow with 7 participants); in a balanced
+    design the test is then the paired t-test of the participants' means. Not fitted (``converged``
+    False, ``note`` why) with fewer than 2 participants with both methods, a method without values, no
+    spread, a singular fit, or an optimiser that does not converge."""
     n, groups = len(values), len(set(participants))
-    if groups < 2 or all(bibr) or not any(bibr) or len(set(values)) < 2:
+    paired = len({p for p, b in zip(participants, bibr, strict=True) if b}
+                 & {p for p, b in zip(participants, bibr, strict=True) if not b})
+    if groups < 2 or all(bibr) or not any(bibr) or paired < 2 or len(set(values)) < 2:
         why = "fewer than 2 participants" if groups < 2 else "one method only" if all(bibr) or not any(bibr) \
-            else "no spread in the values"
+            else "fewer than 2 participants with both methods" if paired < 2 else "no spread in the values"
         return MixedEffect(n, groups, None, None, None, None, False, why)
     import warnings
 
     import numpy as np
-    from statsmodels.regression.mixed_linear_model import MixedLM
 
-    exog = np.column_stack([np.ones(n), np.asarray(bibr, dtype=float)])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            fit = MixedLM(np.asarray(values, dtype=float), exog, groups=list(participants)).fit(reml=True)
+            fit = _mixed_fit(np.asarray(values, dtype=float), list(participants), np.asarray(bibr, dtype=float))
         except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as exc:
-            return MixedEffect(n, groups, None, None, None, None, False, f"not fitted (statsmodels: {exc})")
+            return MixedEffect(n, groups, None, None, None, None, False, f"not fitted (statsmodels: {exc})", df=paired - 1)
     said = "; ".join(sorted({str(w.message).splitlines()[0] for w in caught})) or None
-    est, p = _num(fit.fe_params[1]), _num(fit.pvalues[1])
-    if not fit.converged or est is None or p is None:
+    est, se = _num(fit.fe_params[1]), _num(fit.bse_fe[1])
+    if not fit.converged or est is None or not se:
         return MixedEffect(n, groups, None, None, None, None, False,
-                           "did not converge" + (f" (statsmodels: {said})" if said else ""))
-    low, high = (float(x) for x in np.asarray(fit.conf_int())[1][:2])
-    return MixedEffect(n, groups, est, _num(low), _num(high), p, True, said)
+                           "did not converge" + (f" (statsmodels: {said})" if said else ""), df=paired - 1)
+    from scipy.stats import t
+
+    df = paired - 1
+    half = float(t.ppf(0.975, df)) * se
+    p = float(2 * t.sf(abs(est / se), df))
+    return MixedEffect(n, groups, est, est - half, est + half, p, True, said, df=df)
+
+
+def _mixed_fit(y, participants: list[str], bibr):
+    """statsmodels' MixedLM of y ~ 1 + bibr, groups = participant, a random intercept (exog_re) and a
+    variance component of the participant's two games (an indicator column per method, one variance),
+    the same model as ``smf.mixedlm("y ~ bibr", data, groups="participant", re_formula="1",
+    vc_formula={"game": "0 + C(bibr)"})``; fitted by Nelder–Mead first (statsmodels' default BFGS stops
+    short of the REML optimum on these data, e.g. Table I's bumps of 7 simulated participants), then L-BFGS."""
+    import numpy as np
+    from statsmodels.regression.mixed_linear_model import MixedLM, VCSpec
+
+    n = len(y)
+    rows: dict[str, list[int]] = {}
+    for i, pid in enumerate(participants):
+        rows.setdefault(pid, []).append(i)
+    games = np.column_stack([bibr, 1.0 - bibr])
+    order = sorted(rows)  # VCSpec: the groups in sorted order, each its rows in the data's order
+    vc = VCSpec(["game"], [[["bibr", "joint"]] * len(order)], [[games[rows[pid]] for pid in order]])
+    exog = np.column_stack([np.ones(n), bibr])
+    model = MixedLM(y, exog, groups=participants, exog_re=np.ones((n, 1)), exog_vc=vc)
+    return model.fit(reml=True, method=["nm", "lbfgs"])
 
 
 def mann_whitney(a: list[float], b: list[float]) -> MethodTest:

@@ -99,7 +99,7 @@ def table_1_participants(report: Report):
     """Table I at the participant level: each participant's mean first, the paired t-test, the mixed model."""
     t = table("Table I per participant (the unit of randomisation): each participant's mean first, then mean "
               "± 95 % t-interval over participants (n); paired t-test; mixed model: BIBR − joint [95 % CI] "
-              "over every episode, participant as random intercept",
+              "over every episode, random intercepts of participant and participant × method, t on participants − 1 df",
               ("figure", "BIBR", "joint", "p (Holm)"))
     for kind, key, label in _PILOT_ROWS:
         pf = report.pilot.participant_level[f"{kind}.{key}"]

@@ -72,37 +72,79 @@ def test_paired_t_is_scipys_ttest_rel():
 
 
 def _table_1_data(seed=3):
+    """7 participants x 2 methods x 30 episodes: BIBR 40 lower, each person's level (SD 15), each person's
+    own effect of the method (their game's level, SD 25), each episode's noise (SD 20)."""
     rng = np.random.default_rng(seed)
     values, people, bibr = [], [], []
     for p in range(7):
         person = rng.normal(0, 15)
         for m in (True, False):
+            own = rng.normal(0, 25)
             for _ in range(30):
-                values.append(200 - 40 * m + person + rng.normal(0, 20))
+                values.append(200 - 40 * m + person + own + rng.normal(0, 20))
                 people.append(f"p{p}")
                 bibr.append(m)
     return values, people, bibr
 
 
-def test_mixed_model_is_statsmodels_mixedlm_with_a_random_intercept():
-    """The fixed effect of BIBR, its 95 % interval and p, as statsmodels' formula interface gives them
-    for value ~ bibr with groups = participant (REML)."""
+def _fit_by_formula(values, people, bibr, **kw):
     import pandas as pd
     import statsmodels.formula.api as smf
 
-    values, people, bibr = _table_1_data()
-    got = mixed_model(values, people, bibr)
-    assert got.converged and got.participants == 7 and got.n == 420
     frame = pd.DataFrame({"y": values, "g": people, "bibr": [float(x) for x in bibr]})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        ref = smf.mixedlm("y ~ bibr", frame, groups=frame["g"]).fit(reml=True)
-    assert got.estimate == pytest.approx(ref.fe_params["bibr"], rel=1e-6)
-    assert got.p == pytest.approx(ref.pvalues["bibr"], rel=1e-4)
-    assert (got.low, got.high) == pytest.approx(tuple(ref.conf_int().loc["bibr"]), rel=1e-6)
+        return smf.mixedlm("y ~ bibr", frame, groups=frame["g"], **kw).fit(reml=True, method=["nm", "lbfgs"])
+
+
+def test_mixed_model_is_statsmodels_mixedlm_with_participant_and_game_intercepts():
+    """The fixed effect of BIBR as statsmodels' formula interface gives it for y ~ bibr, groups =
+    participant, re_formula "1", vc_formula {"game": "0 + C(bibr)"} (REML); its interval and p by t on
+    participants − 1 = 6 degrees of freedom from statsmodels' standard error."""
+    from scipy.stats import t
+
+    values, people, bibr = _table_1_data()
+    got = mixed_model(values, people, bibr)
+    assert got.converged and got.participants == 7 and got.n == 420 and got.df == 6
+    ref = _fit_by_formula(values, people, bibr, re_formula="1", vc_formula={"game": "0 + C(bibr)"})
+    est, se = ref.fe_params["bibr"], ref.bse_fe["bibr"]
+    assert got.estimate == pytest.approx(est, rel=1e-6)
+    assert got.p == pytest.approx(2 * t.sf(abs(est / se), 6), rel=1e-4)
+    assert (got.low, got.high) == pytest.approx((est - t.ppf(0.975, 6) * se, est + t.ppf(0.975, 6) * se), rel=1e-4)
     # the design is balanced (every person both methods, 30 each): the estimate is the difference of the means
     v, m = np.asarray(values), np.asarray(bibr)
     assert got.estimate == pytest.approx(v[m].mean() - v[~m].mean(), rel=1e-6)
+
+
+def test_the_mixed_model_tests_the_method_on_the_participants_not_on_the_episodes():
+    """Balanced, with each person's own effect of the method: the model's test of BIBR is the paired
+    t-test of the 7 participants' means (same t, same p). A random intercept alone (the model before)
+    treats the 30 episodes of a game as 30 independent observations of the method's effect, and its
+    Wald z gives a p orders of magnitude smaller than the 7 people support."""
+    from scipy.stats import ttest_rel
+
+    values, people, bibr = _table_1_data()
+    got = mixed_model(values, people, bibr)
+    v, g, m = np.asarray(values), np.asarray(people), np.asarray(bibr)
+    means = {k: [v[(g == p) & (m == k)].mean() for p in sorted(set(people))] for k in (True, False)}
+    paired = ttest_rel(means[True], means[False])
+    assert got.p == pytest.approx(paired.pvalue, rel=1e-3)
+    half = got.high - got.estimate
+    assert half == pytest.approx(abs(got.estimate / paired.statistic) * 2.446912, rel=1e-3)  # t(6) 97.5 %
+    intercept_only = _fit_by_formula(values, people, bibr).pvalues["bibr"]
+    assert intercept_only < paired.pvalue / 100
+
+
+def test_a_mixed_model_without_a_test_says_so():
+    """Two participants whose BIBR − joint is 1 both times: no spread of the method's effect, no t (the
+    paired t-test has none either); statsmodels does not converge and the report says so."""
+    got = mixed_model([2.0, 1.0, 2.0, 1.0], ["p0", "p0", "p1", "p1"], [True, False, True, False])
+    assert not got.converged and got.estimate is None and got.p is None
+    assert got.reason == "did not converge" and "statsmodels:" in got.note
+    assert mixed_cell(got) == "not fitted (did not converge); the paired t-test stands"
+    assert paired_t([2.0, 2.0], [1.0, 1.0]).p is None
+    none = mixed_model([1.0, 2.0, 3.0, 5.0], ["a", "a", "b", "c"], [True, False, True, False])
+    assert none.note == "fewer than 2 participants with both methods" and none.p is None
 
 
 def test_mixed_model_not_fitted_says_why_and_the_text_names_the_paired_test():
@@ -226,10 +268,10 @@ NOT_CONVERGING = [
     ([0] * 6, [0.5, 1, 1, 1, 0.5, 0.5]), ([0] * 6, [0.5, 1, 1, 1, 1, 1]), ([0, 0, 0, 1, 0, 0], [0.5, 1, 0.5, 1, 1, 1])]
 
 
-def test_a_mixed_model_that_does_not_converge_is_named_and_the_paired_test_stands():
-    """statsmodels' MixedLM fails on these (every optimiser it retries; the participants' variance sits on
-    the boundary): the report gives no estimate, says "did not converge", keeps statsmodels' words in the
-    note, and the participant-level test is the paired t-test of the participants' means."""
+def test_a_fit_on_the_boundary_converges_by_nelder_mead():
+    """statsmodels' default optimisers (BFGS, then L-BFGS) fail on these success rates (the participants'
+    variance on the boundary, 0); Nelder–Mead, which the report tries first, converges: the balanced
+    design's difference of the means, statsmodels' boundary warning kept in the note."""
     values, people, bibr = [], [], []
     for i, (joint, bibr_) in enumerate(NOT_CONVERGING):
         for m, vs in ((False, joint), (True, bibr_)):
@@ -237,11 +279,14 @@ def test_a_mixed_model_that_does_not_converge_is_named_and_the_paired_test_stand
             people += [f"p{i}"] * len(vs)
             bibr += [m] * len(vs)
     got = mixed_model(values, people, bibr)
-    assert not got.converged and got.estimate is None and got.p is None
-    assert got.reason == "did not converge" and "statsmodels:" in got.note
-    assert mixed_cell(got) == "not fitted (did not converge); the paired t-test stands"
+    assert got.converged and got.df == 6 and "boundary" in got.note
     means = [(sum(j) / 6, sum(b_) / 6) for j, b_ in NOT_CONVERGING]
-    from scipy.stats import ttest_rel
+    assert got.estimate == pytest.approx(sum(b_ - j for j, b_ in means) / 7, rel=1e-6)
+    import pandas as pd
+    import statsmodels.formula.api as smf
 
-    assert paired_t([b_ for _, b_ in means], [j for j, _ in means]).p == pytest.approx(
-        ttest_rel([b_ for _, b_ in means], [j for j, _ in means]).pvalue)
+    frame = pd.DataFrame({"y": values, "g": people, "bibr": [float(x) for x in bibr]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        default = smf.mixedlm("y ~ bibr", frame, groups=frame["g"]).fit(reml=True)
+    assert not default.converged
