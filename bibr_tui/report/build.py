@@ -76,7 +76,7 @@ class ReportBuilder:
         if figures.minutes is not None:
             self.minutes.add(figures.minutes)
         for fg in figures.factorial_games:
-            self.factorial.setdefault(fg.map, {}).setdefault(fg.method, FactorialSums()).add(fg)
+            self.factorial.setdefault(fg.map, {}).setdefault(fg.method, FactorialSums()).add(fg, pid)
             self.maps_rows.setdefault(fg.map, fg.rows)
             person = self.factorial_people.setdefault(fg.map, {}).setdefault(fg.method, PersonValues())
             for fig, v in factorial_values(fg).items():

@@ -123,6 +123,8 @@ class FactorialSums:
         self.subjects = 0
         self.first = 0
         self.final = 0
+        #: the participants counted (a protocol may have two games on one map: one subject, not two)
+        self.people: set[str] = set()
         self.steps = Running()
         self.turns = Running()
         self.ratings: Counter = Counter()
@@ -132,11 +134,16 @@ class FactorialSums:
         self.geometry: Geometry | None = None
         self.times = TimesSums()
 
-    def add(self, g: FactorialGame) -> None:
+    def add(self, g: FactorialGame, who: str | None = None) -> None:
+        """``who``: the participant (:func:`~bibr_tui.report.levels.pid_of`); a participant is one subject
+        of a map x method, their successes those of their first game there."""
         self.geometry = self.geometry or g.geometry
-        self.subjects += 1
-        self.first += g.first_full_round_success
-        self.final += g.final_success
+        if who is None or who not in self.people:
+            self.subjects += 1
+            self.first += g.first_full_round_success
+            self.final += g.final_success
+        if who is not None:
+            self.people.add(who)
         if g.steps is not None:
             self.steps.add(g.steps)
             self.turns.add(g.turns)

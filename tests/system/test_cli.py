@@ -148,3 +148,35 @@ def test_the_resume_command_of_an_unfinished_session(tmp_path):
     other = StudyRun.new(play("symmetric", "bibr"), SessionStore(tmp_path / "p"), participant_id="p2", seed=1)
     assert not resumable(other), "a play session is not resumed"
     other.close()
+
+
+TWO_ON_ONE_MAP = """
+name = "twice"
+conditions = ["bibr", "joint"]
+[defaults]
+demos_per_round = 2
+max_rounds = 1
+motion = "cells"
+[[games]]
+label = "one"
+map = "pilot"
+[[games]]
+label = "two"
+map = "pilot"
+"""
+
+
+def test_two_games_on_one_map_are_one_participant(tmp_path, capsys):
+    """A custom protocol with two games on one map: one participant is one subject of it (was 'subjects 2')."""
+    import json
+
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study.protocol import parse_protocol
+    from bibr_tui.study.simulate import NoiseModel, simulate
+
+    simulate(parse_protocol(TWO_ON_ONE_MAP, "<protocol>"), SessionStore(tmp_path), participants=1, seed=2,
+             noise=NoiseModel(), condition="bibr", motion="cells")
+    assert main(["report", "--data-dir", str(tmp_path), "--include-simulated", "--motion", "cells",
+                 "--format", "json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["factorial"]["pilot"]["bibr"]["subjects"] == 1
