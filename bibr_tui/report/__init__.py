@@ -17,7 +17,7 @@ Definitions (docs/report.md sets each beside the paper's wording):
 - beside each pooled figure the participant level (:mod:`.levels`: each participant's mean first, then
   the methods compared; Table I also by a mixed model with random intercepts of participant and
   participant × method), and
-  every p with its Holm-adjusted value, within the pooled or the participant-level family (:mod:`.family`);
+  every p with its Holm-adjusted value, within its family: the paper's claim, pooled, participant level (:mod:`.family`);
 - Fig. 3: a subject's game succeeds *after the first full round* when a rollout
   of round ≤ 1 (joint) or ≤ 2 (BIBR: both agents taught once) succeeded, and
   *by the last round* when any of its rollouts succeeded; Fisher's exact test;

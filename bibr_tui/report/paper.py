@@ -328,19 +328,25 @@ def paper_rows(rep: Report) -> tuple[PaperRow, ...]:
 CLAIM_FIGURE = "fig3.first_full_round.asymmetric"
 
 
+def claim_maps() -> tuple[str, ...]:
+    """The maps of the paper's claim's task (the asymmetric one: paper_figures.toml's ``tasks``)."""
+    f = next(x for x in paper_figures()["figures"] if x["id"] == CLAIM_FIGURE)
+    return tuple(paper_figures().get("tasks", {}).get(f["task"], [f["task"]]))
+
+
 def paper_claim(rep: Report) -> dict[str, Any]:
     """The test of the paper's own claim — after the first full round BIBR's learned policy succeeds more
     often than joint's on the asymmetric task (abstract: "from 29.17% to 55.55%") — by Fisher's exact test
     (two-sided): at the paper's counts (its percentages of 27 and 24 subjects: 15 and 7) and here, per map
-    of the task in the data dir, with the p Holm-adjusted across the report's tests."""
+    of the task in the data dir, with the p Holm-adjusted in the claim's own family (:mod:`.family`: the
+    claim's maps; one map, p itself)."""
     from bibr_tui.report.stats import fisher
 
     f = next(x for x in paper_figures()["figures"] if x["id"] == CLAIM_FIGURE)
     counts = {m: (round(f[m]["value"] / 100 * f[m]["n"]), f[m]["n"]) for m in METHODS}
     at_paper = fisher(*counts["bibr"], *counts["joint"])
-    names = paper_figures().get("tasks", {}).get(f["task"], [f["task"]])
     here = []
-    for map_name in (m for m in names if m in rep.factorial):
+    for map_name in (m for m in claim_maps() if m in rep.factorial):
         fac = rep.factorial[map_name]
         t = fac.tests["first_full_round_success"]
         here.append({"map": map_name, "p": t.p, "p_holm": t.p_holm,

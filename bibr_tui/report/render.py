@@ -9,11 +9,12 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
 from bibr_tui.records.read import SourcesSummary
-from bibr_tui.report.family import is_participant_level, report_tests
+from bibr_tui.report.family import family_of, report_tests
 from bibr_tui.report.geometry import MapCell
 from bibr_tui.report.paper import PaperRow, Side, bump_count_note, is_table1_bumps, paper_claim, paper_rows
 from bibr_tui.report.results import Participants, Report
@@ -304,10 +305,14 @@ def _print_family(report: Report, console) -> None:
     """How many tests Holm's adjustment took together (docs/report.md: the family)."""
     from rich.text import Text
 
-    tested = [path for path, t in report_tests(report) if t.p is not None]
-    per = sum(map(is_participant_level, tested))
-    console.print(Text(f"p (Holm): each p beside its Holm-adjusted value, within its family: the {len(tested) - per} "
-                       f"pooled tests, the {per} participant-level tests (docs/report.md)."))
+    tested = Counter(family_of(path) for path, t in report_tests(report) if t.p is not None)
+    claim = f", the paper's claim alone ({tested['claim']} {'test' if tested['claim'] == 1 else 'tests'})" \
+        if tested["claim"] else ""
+    mixed = f"; Table I's {tested[None]} mixed models in none (each asks its paired t-test's question)" \
+        if tested[None] else ""
+    console.print(Text(f"p (Holm): each p beside its Holm-adjusted value, within its family: the {tested['pooled']} "
+                       f"pooled tests, the {tested['participant']} participant-level tests{claim}{mixed} "
+                       "(docs/report.md)."))
 
 
 def _print_repeated(participants: Participants, console) -> None:

@@ -185,8 +185,11 @@ def claim_lines(claim: Mapping[str, Any]) -> list[str]:
     out = [f"The paper's claim ({claim['where']}): {claim['claim']}. Fisher's exact test, two-sided, at the "
            f"paper's counts ({p['bibr']['successes']} of {p['bibr']['n']} vs {p['joint']['successes']} of "
            f"{p['joint']['n']}): p = {p['p']:.3g}."]
+    alone = len(claim["here"]) == 1
     for h in claim["here"]:
-        got = "no data" if h["p"] is None else f"p = {h['p']:.3g} (Holm {h['p_holm']:.3g})"
+        got = "no data" if h["p"] is None else f"p = {h['p']:.3g}" + (
+            " (the confirmatory test, alone: not adjusted for the report's other tests)" if alone
+            else f" (Holm over the task's {len(claim['here'])} maps {h['p_holm']:.3g})")
         out.append(f"  here, {terminal_safe(h['map'])}: {h['bibr']['successes']} of {h['bibr']['n']} vs "
                    f"{h['joint']['successes']} of {h['joint']['n']}: {got}.")
     if not claim["here"]:

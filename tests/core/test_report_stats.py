@@ -229,17 +229,55 @@ def test_table_1_per_participant_from_sessions(data_dir):
     ref = mixed_model(values, people, bibr)
     assert pf.mixed.estimate == pytest.approx(ref.estimate) and pf.mixed.p == pytest.approx(ref.p)
     assert pf.mixed.estimate == pytest.approx(-110 / 3, rel=1e-6), "balanced: the difference of the means"
-    # Holm within each family, raw p kept
-    from bibr_tui.report.family import is_participant_level, report_tests
+    # Holm within each family, raw p kept; the mixed models in none
+    from bibr_tui.report.family import family_of, report_tests
 
-    fam = [(path, t) for path, t in report_tests(rep) if is_participant_level(path) and t.p is not None]
+    fam = [(path, t) for path, t in report_tests(rep) if family_of(path) == "participant" and t.p is not None]
+    assert fam and not any(path.endswith("mixed_model") for path, _ in fam)
     adj = holm([t.p for _, t in fam])
     assert [t.p_holm for _, t in fam] == pytest.approx(adj)
+    assert pf.mixed.p is not None and pf.mixed.p_holm is None
     pooled = rep.pilot.demonstration_tests["steps"]
     assert pooled.p is not None and pooled.p_holm >= pooled.p
     js = report.report_json(rep)["pilot"]["participant_level"]
     assert js["unit"] == "participant"
     assert js["demonstrations.steps"]["mixed_model"]["bibr_minus_joint"] == pytest.approx(-110 / 3, rel=1e-6)
+
+
+def test_holm_families_the_claim_alone_the_mixed_models_in_none(tmp_path):
+    """The hand-made Experiment 2 sessions on the map `asymmetric` (the claim's task) and the three pilot
+    participants: the claim's test (Fig. 3's first full round there) is a family of one (p_holm = p); the
+    pooled family is every other pooled test; the participant-level family the paired t-tests and the
+    participant-level tests of Fig. 3-7, without Table I's mixed models (each its paired t-test's question:
+    p_holm None); the text counts each family."""
+    from bibr_tui.report.family import family_of, report_tests
+    from report_data import write_hand_made
+
+    write_hand_made(tmp_path / "fac")
+    for f in (tmp_path / "fac" / "sessions").glob("[ABCD].json"):
+        f.write_text(f.read_text().replace('"map": "tiny"', '"map": "asymmetric"'))
+    _pilot_sessions(tmp_path / "pilot" / "sessions")
+    rep = report.build_from_dirs([tmp_path / "fac", tmp_path / "pilot"], motion="cells")
+    claim = rep.factorial["asymmetric"].tests["first_full_round_success"]
+    assert claim.p is not None and claim.p_holm == claim.p
+    tested = [(path, t) for path, t in report_tests(rep) if t.p is not None]
+    for family in ("pooled", "participant"):
+        fam = [t for path, t in tested if family_of(path) == family]
+        assert len(fam) >= 2 and [t.p_holm for t in fam] == pytest.approx(holm([t.p for t in fam]))
+    pooled = [path for path, _ in tested if family_of(path) == "pooled"]
+    assert "factorial.asymmetric.tests.first_full_round_success" not in pooled
+    mixed = [(path, t) for path, t in tested if path.endswith(".mixed_model")]
+    assert mixed and all(family_of(path) is None and t.p_holm is None for path, t in mixed)
+    here = report.report_json(rep)["paper_claim"]["here"]
+    assert here == [{"map": "asymmetric", "p": claim.p, "p_holm": claim.p, "bibr": {"successes": 1, "n": 2},
+                     "joint": {"successes": 1, "n": 2}}]
+    console = Console(record=True, width=80, highlight=False)
+    report.print_text(rep, console)
+    text = " ".join(console.export_text().split())
+    counts = {f: sum(family_of(path) == f for path, _ in tested) for f in ("pooled", "participant", "claim", None)}
+    assert (f"the {counts['pooled']} pooled tests, the {counts['participant']} participant-level tests, the paper's "
+            f"claim alone (1 test); Table I's {counts[None]} mixed models in none") in text
+    assert "p = 1 (the confirmatory test, alone: not adjusted for the report's other tests)." in text
 
 
 def test_the_papers_claim_at_its_own_counts():
