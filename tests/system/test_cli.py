@@ -180,3 +180,26 @@ def test_two_games_on_one_map_are_one_participant(tmp_path, capsys):
                  "--format", "json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["factorial"]["pilot"]["bibr"]["subjects"] == 1
+
+
+def test_quitting_an_unfinished_study_prints_the_command_that_resumes_it(tmp_path, monkeypatch, capsys):
+    """run_app after the app has ended on Ctrl+Q (the app itself stands in: its run is over at once)."""
+    from types import SimpleNamespace
+
+    from bibr_tui.cli import session
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study.protocol import factorial
+    from bibr_tui.study.run import StudyRun
+
+    run = StudyRun.new(factorial(), SessionStore(tmp_path), participant_id="q1", condition="joint", seed=1)
+    run.save()
+    run.stop("quit")
+    run.close()
+    app = SimpleNamespace(run=lambda: None, study=run, save_error=None, rescued_to=None, crash_report=None,
+                          stopped_by="quit")
+    monkeypatch.setattr("bibr_tui.ui.app.create_app", lambda config: app)
+    assert session.run_app(SimpleNamespace(theme=None)) == 0
+    assert capsys.readouterr().out == (
+        f"Session saved: {run.path}\n"
+        f"It is not finished. Resume it with: bibr-tui study --resume {run.session.session_id} "
+        f"--data-dir {tmp_path}\n")
