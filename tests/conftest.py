@@ -20,6 +20,7 @@ import pytest
 def _private_data_dir(tmp_path, monkeypatch):
     data = tmp_path / "bibr-data"
     monkeypatch.setenv("BIBR_TUI_DATA_DIR", str(data))
+    monkeypatch.setenv("BIBR_TUI_CACHE_DIR", str(tmp_path / "bibr-cache"))  # nor the user's cache dir
     return data
 
 

@@ -7,40 +7,31 @@ scikit-learn or Textual (each costs over a second to import).
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 from collections.abc import Sequence
 
 from bibr_tui import __version__
-from bibr_tui.cli import (
-    calibrate,
-    clean,
-    export,
-    maps,
-    play,
-    power,
-    protocols,
-    replay,
-    replicate,
-    report,
-    serve,
-    sessions,
-    simulate,
-    study,
-    sweep,
-)
-from bibr_tui.cli.common import PROG, Parser
-from bibr_tui.errors import BibrError
-from bibr_tui.safe_io import terminal_safe
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (``--version`` imports nothing it need not)
+if TYPE_CHECKING:
+    from bibr_tui.cli.common import Parser
 
 __all__ = ["PROG", "build_parser", "main"]
+#: the program's name (:data:`bibr_tui.cli.common.PROG`, spelt here so that ``--version`` imports nothing)
+PROG = "bibr-tui"
 
-#: the sub-commands, in the order ``bibr-tui --help`` lists them
-COMMANDS = (maps, study, play, protocols, simulate, replicate, power, calibrate, report, export, clean, serve, replay,
-            sessions, sweep)
+#: the sub-commands, in the order ``bibr-tui --help`` lists them; each is the module ``bibr_tui.cli.NAME``
+COMMANDS = ("maps", "study", "play", "protocols", "simulate", "replicate", "power", "calibrate", "report", "export",
+            "clean", "serve", "replay", "sessions", "sweep")
 
 
-def build_parser() -> Parser:
+def build_parser(only: str | None = None) -> Parser:
+    """The parser of every sub-command; ``only``: of that one alone (``bibr-tui NAME …`` parses the same
+    with it, and does not import the other sub-commands' modules or what their flags need)."""
+    from bibr_tui.cli.common import Parser
+
     parser = Parser(
         prog=PROG,
         epilog="Without a COMMAND, bibr-tui runs 'study' (the flags of 'bibr-tui study --help' apply).",
@@ -49,22 +40,27 @@ def build_parser() -> Parser:
     )
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for command in COMMANDS:
-        command.add_parser(sub)
-    parser.commands = tuple(sub.choices)  # the sub-commands' names, as the parser has them
+    for name in COMMANDS if only is None else (only,):
+        importlib.import_module(f"bibr_tui.cli.{name}").add_parser(sub)
+    parser.commands = COMMANDS
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
     argv = list(argv if argv is not None else sys.argv[1:])
-    if argv and not argv[0].startswith("-") and argv[0] not in parser.commands:
+    if argv == ["--version"]:  # what argparse's version action prints, without building the parser
+        print(f"{PROG} {__version__}")
+        return 0
+    if argv and not argv[0].startswith("-") and argv[0] not in COMMANDS:
         # a mistyped command is refused whatever follows it (`bibr-tui reprot --help` is not the study's help)
-        return unknown_command(argv[0], parser.commands)
-    if not argv or (argv[0] not in parser.commands and argv[0] not in ("-h", "--help", "--version")):
+        return unknown_command(argv[0], COMMANDS)
+    if not argv or (argv[0] not in COMMANDS and argv[0] not in ("-h", "--help", "--version")):
         # `bibr-tui [study flags]` runs a study session with the default protocol.
         argv = ["study", *argv]
-    args = parser.parse_args(argv)
+    from bibr_tui.errors import BibrError
+    from bibr_tui.safe_io import terminal_safe
+
+    args = build_parser(argv[0] if argv[0] in COMMANDS else None).parse_args(argv)
     try:
         return int(args.func(args))
     except BibrError as exc:  # every error a person can act on: one line, its exit code, no traceback
@@ -83,6 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 def unknown_command(name: str, commands: Sequence[str]) -> int:
     """``bibr-tui NAME …`` where NAME is no command: one line with the commands (and the nearest), exit 2."""
     import difflib
+
+    from bibr_tui.safe_io import terminal_safe
 
     near = difflib.get_close_matches(name, commands, n=1)
     hint = f" (did you mean {near[0]}?)" if near else ""
