@@ -78,7 +78,8 @@ _PILOT_ROWS = (("demonstrations", "steps", "demonstrations: time steps"),
 def table_1(report: Report):
     """Table I pooled, the paper's way: every episode one observation."""
     t = table("Table I — pilot (Experiment 1), pooled over episodes as the paper: mean ± 1.96 SEM; successes % "
-              "[95 % Wilson interval]; p raw (Holm-adjusted)", ("figure", "BIBR", "joint", "p (Holm)"))
+              "[95 % Wilson interval]; p raw (Holm-adjusted) treating every episode as independent (the unit of "
+              "randomisation is the participant: its tests below)", ("figure", "BIBR", "joint", "p (Holm)"))
     pilot = report.pilot
     methods = pilot.methods
     row(t, "demonstrations: trials", *(str(methods[m].demonstrations) for m in METHODS), "")
