@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from bibr_tui.learning.policy import ACTION_INDEX, features, fit_policy
+from bibr_tui.learning.policy import ACTION_INDEX, fast_fit_release, fast_forest, features, fit_policy
 from bibr_tui.study.game import Game
 from bibr_tui.study.headless import play_game
 from bibr_tui.world.dynamics import ACTIONS
@@ -91,3 +91,73 @@ def test_the_forest_has_the_paper_s_ten_trees_and_a_fixed_seed():
     assert len(a.forest.estimators_) == 10 and a.forest.random_state == 3
     states = [((r, c), (5, 5)) for r in range(4) for c in range(4)]
     assert a.predict_many(states) == b.predict_many(states)
+
+
+def round_ready_game(map_name, seed, motion):
+    """A game with its first round's 5 noisy demonstrations (as benchmarks/run.py's learning bench)."""
+    from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
+    from bibr_tui.world.motion import get_motion, make_world
+
+    g = Game(make_world(resolve_map(map_name), motion), "joint", label=map_name, seed=seed, index=1)
+    for k in range(5):
+        g.add_demonstration(noisy_demonstration(g, k, NoiseModel(), tick_ms=get_motion(motion).tick_ms))
+    return g
+
+
+# --- the fast fit (issue 27 item 4): the very forest RandomForestClassifier.fit gives ----------------------
+def sklearn_forest(X, y, random_state, n_estimators=10):
+    from sklearn.ensemble import RandomForestClassifier
+
+    return RandomForestClassifier(n_estimators=n_estimators, random_state=random_state).fit(
+        np.asarray(X, dtype=np.int64), np.asarray(y, dtype=np.int64))
+
+
+TREE_ARRAYS = ("children_left", "children_right", "feature", "threshold", "value", "impurity", "n_node_samples",
+               "weighted_n_node_samples", "missing_go_to_left")
+
+
+def assert_same_forest(fast, slow, X):
+    assert len(fast.estimators_) == len(slow.estimators_)
+    for a, b in zip(fast.estimators_, slow.estimators_):
+        assert a.get_params() == b.get_params()  # the tree's seed among them
+        assert set(vars(a)) == set(vars(b))
+        assert a.tree_.node_count == b.tree_.node_count and a.tree_.max_depth == b.tree_.max_depth
+        for name in TREE_ARRAYS:
+            x, y = getattr(a.tree_, name), getattr(b.tree_, name)
+            assert x.dtype == y.dtype and np.array_equal(x, y), name
+        assert np.array_equal(a.classes_, b.classes_) and a.classes_.dtype == b.classes_.dtype
+        assert a.n_classes_ == b.n_classes_ and type(a.n_classes_) is type(b.n_classes_)
+        assert (a.n_features_in_, a.n_outputs_, a.max_features_) == (b.n_features_in_, b.n_outputs_, b.max_features_)
+    assert set(vars(fast)) == set(vars(slow)) and fast.get_params() == slow.get_params()
+    assert np.array_equal(fast.classes_, slow.classes_) and fast.classes_.dtype == slow.classes_.dtype
+    assert fast.n_classes_ == slow.n_classes_ and type(fast.n_classes_) is type(slow.n_classes_)
+    assert np.array_equal(fast.predict(X), slow.predict(X))
+    assert np.array_equal(fast.predict_proba(X), slow.predict_proba(X))
+
+
+@pytest.mark.skipif(not fast_fit_release(), reason="this scikit-learn release is fitted by its own fit")
+@pytest.mark.parametrize("n_features, n_rows, labels, seed, trees", [
+    (4, 1200, 4, 0, 10), (4, 400, 4, 7, 10), (2, 300, 4, 3, 10),  # joint and own features
+    (8, 900, 4, 11, 10), (6, 500, 3, 5, 10),  # four and three blocks
+    (4, 1, 1, 2, 10), (4, 5, 2, 9, 3), (4, 60, 1, 4, 10),  # one row, a few, one class
+])
+def test_the_fast_fit_is_the_forest_of_sklearn_s_fit(n_features, n_rows, labels, seed, trees):
+    rng = np.random.default_rng(seed)
+    X = rng.integers(0, 300, (n_rows, n_features))
+    X[: n_rows // 2] = X[0]  # repeated rows, as a block waiting gives: ties in every split
+    y = rng.choice(rng.permutation(4)[:labels], n_rows)  # some actions absent: classes not 0..k-1
+    fast = fast_forest(X, y, random_state=seed, n_estimators=trees)
+    assert_same_forest(fast, sklearn_forest(X, y, seed, trees), X)
+
+
+@pytest.mark.skipif(not fast_fit_release(), reason="this scikit-learn release is fitted by its own fit")
+@pytest.mark.parametrize("map_name, motion", [("symmetric", "pixels"), ("asymmetric", "pixels"),
+                                              ("pilot", "cells"), ("symmetric", "cells")])
+def test_a_round_s_forests_are_sklearn_s_on_the_bundled_maps(map_name, motion):
+    g = round_ready_game(map_name, 1, motion)
+    for agent in (0, 1):
+        X, y = g.training_rows(agent)
+        labels = [ACTION_INDEX[a] for a in y]
+        rs = g.forest_seed(1, agent)
+        fast = fit_policy(X, y, random_state=rs).forest
+        assert_same_forest(fast, sklearn_forest(X, labels, rs), np.asarray(X))

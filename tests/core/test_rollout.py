@@ -130,3 +130,31 @@ def test_rollout_ticks_are_on_the_animation_schedule():
     # without a tick period the schedule is 0 for every tick (the signature's default)
     assert [t.t_ms for t in rollout(W, (None, lambda pos: "left"), horizon=2).ticks] == [0.0, 0.0]
     assert [t.controllers for t in rollout(W, (None, lambda pos: "left"), horizon=2).ticks] == [("hold", "policy")] * 2
+
+
+@pytest.mark.parametrize("map_name", ["pilot", "symmetric", "asymmetric"])
+@pytest.mark.parametrize("motion", ["pixels", "cells"])
+def test_a_round_s_rollout_is_the_same_with_the_fast_fit(map_name, motion):
+    """Issue 27 item 4: a round's rollout, tick for tick, whether its forests come from the fast fit
+    (:func:`~bibr_tui.learning.policy.fast_forest`) or from scikit-learn's ``fit``, and both as the
+    rollout that calls ``predict`` every step."""
+    import numpy as np
+    from sklearn.ensemble import RandomForestClassifier
+    from test_policy import round_ready_game
+
+    from bibr_tui.learning.policy import ACTION_INDEX, ForestPolicy, features, fit_policy
+    from bibr_tui.world.dynamics import ACTIONS
+
+    g = round_ready_game(map_name, 2, motion)
+    fast, slow, naive = [], [], []
+    for agent in (0, 1):
+        X, y = g.training_rows(agent)
+        rs = g.forest_seed(1, agent)
+        fast.append(fit_policy(X, y, random_state=rs))
+        forest = RandomForestClassifier(n_estimators=10, random_state=rs).fit(
+            np.asarray(X, dtype=np.int64), np.asarray([ACTION_INDEX[a] for a in y], dtype=np.int64))
+        slow.append(ForestPolicy(forest))
+        naive.append(lambda pos, f=forest: ACTIONS[int(f.predict([features(pos)])[0])])
+    episodes = [rollout(g.world, tuple(p), tick_ms=g.tick_ms).to_json(g.world) for p in (fast, slow, naive)]
+    assert episodes[0] == episodes[1] == episodes[2]
+    assert len(episodes[0]["ticks"]) > 1
