@@ -64,7 +64,9 @@ def pearson(xs: list[float], ys: list[float]) -> float:
 def table_row(name: str, rows: list) -> str:
     """One parameter's row: per setting the truth, the estimate and its interval ("—": no estimate;
     "n.i.": estimated, but calibrate says not identified in that setting); r and coverage over the
-    settings with an estimate; in how many calibrate called it identified."""
+    settings with an estimate; in how many settings it was identified: calibrate gave it an interval
+    and did not name it not identified (an estimate with no interval — fewer than 5 participants
+    behind it — is not counted, so the column agrees with the coverage's denominator)."""
     cells, xs, ys, cover, n_iv, ident = [], [], [], 0, 0, 0
     for truth, cal in rows:
         iv = cal.intervals.get(name, {}).get("mean")
@@ -79,7 +81,7 @@ def table_row(name: str, rows: list) -> str:
             n_iv += 1
             cover += iv[0] <= truth[name] <= iv[1]
         cells.append(text + (" n.i." if flagged else ""))
-        ident += not flagged
+        ident += iv is not None and not flagged  # an estimate with no interval is not called identified
         xs.append(truth[name])
         ys.append(got)
     r = f"{pearson(xs, ys):.2f}" if len(xs) >= 3 else "—"
