@@ -17,8 +17,13 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
   save_ms_end_of_pilot  median of the last ten session saves of a full simulated pilot session (20 ms tick);
                         baseline: re-serialising the whole session for each save.
   startup_ratio_vs_textual   exec → first frame of ``bibr-tui play`` vs a minimal Textual app, both in a pty.
-  light_commands_ms     ``bibr-tui --version`` + ``bibr-tui maps`` (neither imports sklearn nor textual);
+  light_commands_ms     ``bibr-tui --version`` + ``bibr-tui maps`` (neither imports sklearn nor textual),
+                        ``maps`` from its plan cache (a folder of its own, filled by a first, cold run);
                         baseline: ``python -c pass``.
+  quad_round_learn_ms, quad_rollout_speedup_vs_naive
+                        four blocks (issue 26): the 4 forests of a round of 5 demonstrations on quad-doorway
+                        (pixel world, 8 features) + the rollout, against ``fit`` + ``predict`` per step; the
+                        rollout alone against ``predict`` per step (identical trajectories asserted).
   simulate_51_s         ``bibr-tui simulate --participants 51 --jobs 2`` (factorial); baseline: ``--jobs 1``
                         on a sixth of the participants, scaled. simulate_v2_51_s: the same with ``--model 2``
                         (the second participant model), beside the same baseline.
@@ -411,14 +416,22 @@ def bench_light(quick: bool) -> dict:
         heavy = {line.split("|")[-1].strip().split(".")[0] for line in r.stderr.splitlines() if "|" in line}
         assert not heavy & {"sklearn", "textual"}, f"bibr-tui {' '.join(args)} imports {heavy & {'sklearn', 'textual'}}"
 
+    # the plan cache of `maps` in a folder of its own: the first run fills it (reported as cold), the
+    # figure is the warm run's, as a lab computer has it from the second `maps` on
+    cache = tempfile.mkdtemp(prefix="bibr-bench-cache-")
+    env = dict(os.environ, BIBR_TUI_CACHE_DIR=cache)
+
     def wall(cmd):
         t = time.perf_counter()
-        subprocess.run(cmd, capture_output=True, check=True)
+        subprocess.run(cmd, capture_output=True, check=True, env=env)
         return (time.perf_counter() - t) * 1000
 
+    cold = wall([exe, "maps"])
     ours = [wall([exe, "--version"]) + wall([exe, "maps"]) for _ in range(n)]
     base = [wall([sys.executable, "-c", "pass"]) * 2 for _ in range(n)]
-    return {"light_commands_ms": (statistics.median(ours), statistics.median(base))}
+    shutil.rmtree(cache, ignore_errors=True)
+    return {"light_commands_ms": (statistics.median(ours), statistics.median(base)),
+            "_light": {"maps_cold_cache_ms": cold, "bytecode_cached": not os.environ.get("PYTHONDONTWRITEBYTECODE")}}
 
 
 def bench_simulate(quick: bool) -> dict:
@@ -649,17 +662,17 @@ TARGETS = {
     "dropped_ticks": ("<=", 0),
     "bytes_per_s_moving": ("<=", 20000),
     "cpu_percent_moving": ("<=", 15.0),
-    "round_learn_ms": ("<=", 50.0),
+    "round_learn_ms": ("<=", 35.0),
     "rollout_speedup_vs_naive": (">=", 20.0),
     "save_ms_end_of_pilot": ("<=", 50.0),
     "cells_tick_jitter_p99_ms": ("<=", 3.0),
     "cells_dropped_ticks": ("<=", 0),
     "cells_bytes_per_s_moving": ("<=", 20000),
     "cells_cpu_percent_moving": ("<=", 15.0),
-    "cells_round_learn_ms": ("<=", 50.0),
+    "cells_round_learn_ms": ("<=", 35.0),
     "cells_rollout_speedup_vs_naive": (">=", 20.0),
     "startup_ratio_vs_textual": ("<=", 1.5),
-    "light_commands_ms": ("<=", 300.0),
+    "light_commands_ms": ("<=", 250.0),
     "simulate_51_s": ("<=", 60.0),
     "simulate_v2_51_s": ("<=", 60.0),
     "peak_rss_mb": ("<=", 250.0),
@@ -793,6 +806,100 @@ def bench_sweep(quick: bool) -> dict:
 TARGETS.update({"sweep_2_workers_speedup": (">=", 1.8), "sweep_dask_over_pool": ("<=", 1.2),
                 "dask_ms_per_task": ("<=", 50.0)})
 BENCHES["sweep"] = (bench_sweep, ("sweep_2_workers_speedup", "sweep_dask_over_pool", "dask_ms_per_task"))
+
+
+# --- four blocks (issue 26, Speed): a round of 4 forests on quad-doorway, and its rollout vs predict per step ---
+
+#: the orders in which a quad-doorway demonstration moves its blocks, one after the other (5 demonstrations)
+QUAD_ORDERS = ((0, 1, 2, 3), (3, 2, 1, 0), (1, 0, 3, 2), (2, 3, 0, 1), (0, 2, 1, 3))
+
+
+def _quad_demonstrations(w) -> list:
+    """Five demonstrations of the 4-block map: in each, the blocks in one of :data:`QUAD_ORDERS` go home
+    one at a time along their shortest plans alone while the others hold (every block gets home there:
+    the others wait at their starts or goals, tests/core/test_nblock_learning.py)."""
+    from bibr_tui.world.episode import EpisodeRecorder
+    from bibr_tui.world.paths import shortest_plan
+
+    plans = [shortest_plan(w, i) for i in range(w.n_blocks)]
+    demos = []
+    for order in QUAD_ORDERS:
+        rec = EpisodeRecorder(w, "demonstration")
+        for i in order:
+            for a in plans[i].headings:
+                acts = [None] * w.n_blocks
+                acts[i] = a
+                rec.tick(tuple(acts), ("human",) * w.n_blocks, 20.0 * len(rec.ticks))
+        demos.append(rec.finish("complete"))
+    return demos
+
+
+def _quad_rows(demos, agent: int) -> tuple[list, list]:
+    from bibr_tui.learning.policy import features
+
+    X, y = [], []
+    for ep in demos:
+        for t in ep.ticks:
+            if t.actions[agent] is not None:
+                X.append(features(t.positions))
+                y.append(t.actions[agent])
+    return X, y
+
+
+def bench_quad(quick: bool) -> dict:
+    """quad_round_learn_ms: fit the 4 forests of a round of 5 demonstrations on quad-doorway (pixel
+    world, joint state of 8 features) + the full rollout, as a round is learnt; baseline: the same with
+    ``RandomForestClassifier.fit`` and ``predict`` per step. quad_rollout_speedup_vs_naive: the rollout
+    alone, fitted forests, against ``predict`` per step (identical trajectories asserted)."""
+    import numpy as np
+    from sklearn.ensemble import RandomForestClassifier
+
+    from bibr_tui.learning.policy import ACTION_INDEX, ForestPolicy, fit_policy
+    from bibr_tui.learning.rollout import rollout
+    from bibr_tui.world.maps import resolve_map
+    from bibr_tui.world.motion import make_world
+
+    w = make_world(resolve_map("quad-doorway"), "pixels")
+    rows = [_quad_rows(_quad_demonstrations(w), i) for i in range(w.n_blocks)]
+
+    def learn(fast: bool):
+        if fast:
+            pols = tuple(fit_policy(X, y, random_state=100 + i) for i, (X, y) in enumerate(rows))
+            return pols, rollout(w, pols)
+        forests = [RandomForestClassifier(n_estimators=10, random_state=100 + i).fit(
+            np.asarray(X, dtype=np.int64), np.asarray([ACTION_INDEX[a] for a in y], dtype=np.int64))
+            for i, (X, y) in enumerate(rows)]
+        return forests, rollout(w, tuple(naive_policy(f) for f in forests))
+
+    learn(True)  # warm up imports
+    reps = 3 if quick else 9
+    fast_ms, slow_ms, roll_fast, roll_naive = [], [], [], []
+    for _ in range(reps):
+        t = time.perf_counter()
+        pols, ep = learn(True)
+        fast_ms.append((time.perf_counter() - t) * 1000)
+        t = time.perf_counter()
+        forests, naive_ep = learn(False)
+        slow_ms.append((time.perf_counter() - t) * 1000)
+        assert [tk.positions for tk in ep.ticks] == [tk.positions for tk in naive_ep.ticks], "rounds differ"
+        prepared = tuple(ForestPolicy(p.forest) for p in pols)  # cold caches
+        t = time.perf_counter()
+        fast = rollout(w, prepared)
+        roll_fast.append((time.perf_counter() - t) * 1000)
+        t = time.perf_counter()
+        naive = rollout(w, tuple(naive_policy(f) for f in forests))
+        roll_naive.append((time.perf_counter() - t) * 1000)
+        assert [tk.positions for tk in naive.ticks] == [tk.positions for tk in fast.ticks], "trajectories differ"
+    fm, nm = statistics.median(roll_fast), statistics.median(roll_naive)
+    return {"quad_round_learn_ms": (statistics.median(fast_ms), statistics.median(slow_ms)),
+            "quad_rollout_speedup_vs_naive": (nm / fm, 1.0),
+            "_quad": {"rows_per_block": [len(X) for X, _ in rows], "rollout_ticks": len(fast.ticks),
+                      "rollout_end": fast.end_reason, "rollout_ms": {"fast": fm, "naive": nm},
+                      "load_average": os.getloadavg()}}
+
+
+TARGETS.update({"quad_round_learn_ms": ("<=", 80.0), "quad_rollout_speedup_vs_naive": (">=", 20.0)})
+BENCHES["quad"] = (bench_quad, ("quad_round_learn_ms", "quad_rollout_speedup_vs_naive"))
 
 
 def selected(only: list[str] | None) -> tuple[list[str], list[str]]:
