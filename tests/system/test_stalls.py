@@ -18,7 +18,8 @@ import time
 import pytest
 
 from bibr_tui.ui.clock import STALL_PERIODS, Ticker
-from bibr_tui.ui.screens.game import Hold
+from bibr_tui.ui.holds import stall_steps
+from bibr_tui.ui.screens.game import COUNTDOWN_STEPS, Hold
 from helpers import make_app
 
 # --- the ticker -------------------------------------------------------------------------------------
@@ -95,10 +96,15 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
         period = gs.ticker.period_ms
         original = gs._on_tick
 
+        # the process does not run for 8 periods, or 0.65 s if that is longer: a countdown of all three steps
+        # (it is as long as the stall, rounded up to its steps of 0.3 s here: holds.stall_steps)
+        blocked_s = max(8 * period / 1000, 0.65)
+        assert stall_steps(blocked_s * 1000, COUNTDOWN_STEPS, 0.3) == COUNTDOWN_STEPS
+
         def block_once(k, t_ms, late):
             original(k, t_ms, late)
             if k == 3:
-                time.sleep(8 * period / 1000)  # the process does not run for 8 periods
+                time.sleep(blocked_s)
 
         gs.ticker.callback = block_once
         await pilot.press("s")  # down: into the wall at once; bumping until the time limit
@@ -108,6 +114,7 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
                 break
             await asyncio.sleep(0.005)
         assert gs.ticker.paused and gs.holds.reasons == {Hold.COUNTDOWN}, "paused as after p, counting down"
+        assert str(gs.query_one("#message").render()).startswith("The clock stood still "), "on the message line"
         k_at_stall = gs.ticker.k
         await asyncio.sleep(0.2)  # the countdown lasts 0.9 s here
         assert gs.ticker.k == k_at_stall, "no tick during the countdown"
