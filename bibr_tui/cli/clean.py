@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bibr_tui.cli.common import PROG
+from bibr_tui.cli.common import PROG, require_data_dir
 from bibr_tui.errors import UserError
 
 
@@ -24,7 +24,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from bibr_tui.records.store import find_leftovers, resolve_data_dir
 
-    data_dir = resolve_data_dir(args.data_dir)
+    data_dir = require_data_dir(resolve_data_dir(args.data_dir))  # a missing one: exit 2
     if not args.leftovers:
         raise UserError("say what to clean: --leftovers (temporary files of interrupted saves)")
     found = find_leftovers(data_dir)

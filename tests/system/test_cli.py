@@ -105,7 +105,7 @@ def test_report_of_a_missing_data_dir_exits_2(tmp_path, capsys):
     assert capsys.readouterr().err.endswith(f"bibr-tui: error: no data dir {missing}\n")
 
 
-@pytest.mark.parametrize("command", [["sessions"], ["replay"], ["replay", "abc"]])
+@pytest.mark.parametrize("command", [["sessions"], ["replay"], ["replay", "abc"], ["clean", "--leftovers"]])
 def test_the_readers_of_a_missing_data_dir_exit_2(command, tmp_path, capsys):
     missing = tmp_path / "nonexistent"
     assert main([*command, "--data-dir", str(missing)]) == 2
