@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from bibr_tui.errors import BibrError, ExportRefused
+from bibr_tui.errors import BibrError, ExportRefused, UserError
 from bibr_tui.safe_io import terminal_safe
 
 PROG = "bibr-tui"
@@ -90,6 +90,7 @@ def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | No
     data_dirs = [resolve_data_dir(d) for d in (args.data_dirs or [None])]
     try:
         _check_flags(args)
+        _check_data_dirs(data_dirs)
         if args.format in TABLE_FORMATS:
             result = export_tables(data_dirs, Path(args.dir), fmt=args.format, include_simulated=args.include_simulated,
                                    force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn,
@@ -109,6 +110,14 @@ def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | No
         print(f"{PROG}: error: nothing was exported: {result.reading.why_none()}", file=err or sys.stderr)
         return NOTHING_EXPORTED
     return 0
+
+
+def _check_data_dirs(data_dirs: Sequence[Path]) -> None:
+    """At least one of the data dirs named is a folder (UserError, exit 2, before anything is written);
+    each missing one is the reason it is not read (a warning, for the others are read)."""
+    if not any(d.is_dir() for d in data_dirs):
+        raise UserError("no data dir to read (" + ", ".join(str(d) for d in data_dirs) + " not found)"
+                        if len(data_dirs) > 1 else f"no data dir {data_dirs[0]}")
 
 
 def _check_flags(args: argparse.Namespace) -> None:

@@ -364,11 +364,19 @@ def test_docs_export_md_holds_the_generated_dictionary():
 
 def test_an_empty_data_dir_exports_nothing_and_exits_1(tmp_path, capsys):
     """docs/export.md: an export with no session to write writes no table and exits 1, saying why."""
+    (tmp_path / "nothing-here").mkdir()
     assert export(tmp_path / "e", "--data-dir", tmp_path / "nothing-here") == 1
     out, err = capsys.readouterr()
     assert "exported 0 sessions" in out and f"no sessions/ folder in {tmp_path / 'nothing-here'}" in err
     assert "nothing was exported: no session files in" in err
     assert list((tmp_path / "e").iterdir()) == []
+
+
+def test_a_data_dir_that_is_not_there_is_refused_exit_2_and_nothing_is_written(tmp_path, capsys):
+    """As report, replay and clean: a mistyped data dir is the person's mistake (exit 2), not an empty export."""
+    assert export(tmp_path / "e", "--data-dir", tmp_path / "no-such-dir") == 2
+    assert capsys.readouterr().err.strip() == f"bibr-tui: error: no data dir {tmp_path / 'no-such-dir'}"
+    assert not (tmp_path / "e").exists()
 
 
 def test_simulated_files_left_out_are_counted_and_named(lab, tmp_path, capsys):
