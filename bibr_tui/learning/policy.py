@@ -40,6 +40,9 @@ def features(positions: Positions, own: int | None = None) -> list[int]:
     """A training row: the joint state, or (``own`` = the agent) that agent's position only."""
     if own is not None:
         return [positions[own][0], positions[own][1]]
+    if len(positions) == 2:  # the usual case, without the nested comprehension (a round makes thousands)
+        (r0, c0), (r1, c1) = positions
+        return [r0, c0, r1, c1]
     return [v for p in positions for v in p]
 
 
@@ -62,11 +65,11 @@ class ForestPolicy:
         self._trees = []
         for est in forest.estimators_:
             t = est.tree_
+            # per node (feature, threshold, left child, right child), a leaf's left child -1; and the
+            # leaves' class-probability rows (walking one list of tuples: a lookup a node, not four)
             self._trees.append((
-                t.children_left.tolist(),
-                t.children_right.tolist(),
-                t.feature.tolist(),
-                t.threshold.tolist(),
+                list(zip(t.feature.tolist(), t.threshold.tolist(), t.children_left.tolist(),
+                         t.children_right.tolist())),
                 [row[0] for row in t.value.tolist()],
             ))
         self._cache: dict[Positions, str] = {}
@@ -82,22 +85,20 @@ class ForestPolicy:
             x = (r0, c0, r1, c1)
         else:
             x = tuple(v for p in positions for v in p)
-        acc: list[float] | None = None
-        for left, right, feat, thr, value in self._trees:
+        leaves = []
+        for nodes, value in self._trees:
             node = 0
-            child = left[0]
-            while child != -1:
-                node = child if x[feat[node]] <= thr[node] else right[node]
-                child = left[node]
-            v = value[node]
-            # numpy starts from zeros: 0.0 + v == v, then adds tree by tree in estimator order
-            acc = list(v) if acc is None else [a + b for a, b in zip(acc, v)]
-        assert acc is not None
+            f, t, left, right = nodes[0]
+            while left != -1:
+                node = left if x[f] <= t else right
+                f, t, left, right = nodes[node]
+            leaves.append(value[node])
+        # numpy starts from zeros and adds tree by tree in estimator order: sum() does the same (0 + v == v)
         n = self._n_trees
         best = 0
-        best_p = acc[0] / n
-        for k in range(1, len(acc)):
-            p = acc[k] / n
+        best_p = -1.0
+        for k, col in enumerate(zip(*leaves)):
+            p = sum(col) / n
             if p > best_p:
                 best, best_p = k, p
         action = self.classes[best]
