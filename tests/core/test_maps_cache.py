@@ -104,7 +104,7 @@ def test_an_unwritable_cache_still_lists(folder, tmp_path, capsys, monkeypatch):
     listing(capsys, read_only, monkeypatch)
     for f in cache_files(read_only):
         f.write_bytes(b"corrupt")
-    os.chmod(read_only / "plans", 0o500)
+    os.chmod(read_only / "plans", 0o500)  # (root writes through it: the blocker above is unwritable for all)
     try:
         assert listing(capsys, read_only, monkeypatch) == reference  # cannot be rewritten: still right
     finally:
