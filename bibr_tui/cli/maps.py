@@ -148,15 +148,28 @@ def _cache_key(path: Path) -> str:
     changed map file, or a changed parser or planner, is another key (a cached answer is never stale)."""
     import hashlib
 
-    from bibr_tui import __version__
-
     h = hashlib.sha256(path.read_bytes())
-    h.update(__version__.encode())
-    world = Path(__file__).resolve().parent.parent / "world"
     h.update(path.name.encode())
-    for name in ("paths.py", "motion.py", "maps.py", "dynamics.py"):  # what the entry depends on
-        h.update((world / name).read_bytes())
+    h.update(_code_digest())
     return h.hexdigest()
+
+
+_CODE_DIGEST: list[bytes] = []
+
+
+def _code_digest() -> bytes:
+    """The package version and the source of what an entry depends on, hashed once per process."""
+    if not _CODE_DIGEST:
+        import hashlib
+
+        from bibr_tui import __version__
+
+        h = hashlib.sha256(__version__.encode())
+        world = Path(__file__).resolve().parent.parent / "world"
+        for name in ("paths.py", "motion.py", "maps.py", "dynamics.py"):
+            h.update((world / name).read_bytes())
+        _CODE_DIGEST.append(h.digest())
+    return _CODE_DIGEST[0]
 
 
 def compute_entry(path: Path) -> dict:
