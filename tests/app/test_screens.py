@@ -122,18 +122,32 @@ async def test_the_legends_swatches_are_in_the_mazes_colours(tmp_path):
         assert styles["╱╱╱"].bgcolor == maze.swatch_style("wall").bgcolor
 
 
-async def test_the_welcome_fits_80x24_and_its_first_tab_lands_on_the_id_field(tmp_path, monkeypatch):
+async def test_the_welcome_fits_80x24_and_its_first_tab_lands_on_the_start_button(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     app = make(Path("data"), protocol=factorial(), skip_welcome=False)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         screen = app.screen
-        assert app.focused is screen.query_one("#start")
+        assert app.focused is screen.query_one("#participant", Input)
         for sel in ("#data-dir", "#consent", "#participant", "#start"):
             assert fully_visible(screen, screen.query_one(sel)), sel
         await pilot.press("tab")
-        assert app.focused is screen.query_one("#participant", Input)
+        assert app.focused is screen.query_one("#start")
         assert fully_visible(screen, app.focused)
+
+
+async def test_the_welcome_takes_the_id_a_participant_types_and_enter_starts_with_it(tmp_path, monkeypatch):
+    """The field has focus with the suggested id selected: typing replaces it, Enter starts."""
+    monkeypatch.chdir(tmp_path)
+    app = make(Path("data"), protocol=factorial(), skip_welcome=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        welcome = app.screen
+        await pilot.press(*"newbie-01")
+        assert welcome.query_one("#participant", Input).value == "newbie-01"
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.study is not None and app.study.session.participant_id == "newbie-01"
 
 
 async def test_the_welcome_names_the_unfinished_sessions_above_the_fold(tmp_path, monkeypatch):
@@ -149,7 +163,7 @@ async def test_the_welcome_names_the_unfinished_sessions_above_the_fold(tmp_path
         line = app.screen.query_one("#data-dir", Static)
         assert fully_visible(app.screen, line), (line.region, [(a, a.content_region) for a in line.ancestors[:-1]])
         assert str(line.render()).endswith(" · 1 unfinished session below (Tab)")
-        await pilot.press("tab")  # from Start to the list
+        await pilot.press("tab", "tab")  # from the id field to Start, then to the list
         assert app.focused is app.screen.query_one("#unfinished")
         await pilot.pause()
         assert fully_visible(app.screen, app.focused), "Tab scrolls the list into view"

@@ -122,9 +122,7 @@ def test_a_participant_plays_a_practice_demonstration_in_chromium_and_a_closed_t
     time.sleep(0.5)
     assert sent()[before:] == ["blur", "focus"], sent()
 
-    # welcome: the participant id field is just before the start button
-    ActionChains(browser).key_down(Keys.SHIFT).send_keys(Keys.TAB).key_up(Keys.SHIFT).perform()
-    time.sleep(0.3)
+    # welcome: the participant id field has the focus, its suggested id selected
     p.keys(Keys.END, pause=0.3)
     p.keys(*[Keys.BACKSPACE] * 40, pause=0.3)
     p.keys("web-test-01", pause=0.5)

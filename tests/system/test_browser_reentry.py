@@ -55,11 +55,9 @@ def sessions(data: Path) -> list[dict]:
 
 
 def start_as(browser, url: str, pid: str) -> None:
-    """Open the page and start with ``pid`` (the id field is just before the start button)."""
+    """Open the page and start with ``pid`` (the id field has the focus)."""
     browser.get(url)
     wait_for_the_terminal(browser)
-    ActionChains(browser).key_down(Keys.SHIFT).send_keys(Keys.TAB).key_up(Keys.SHIFT).perform()
-    time.sleep(0.3)
     for keys in ([Keys.END], [Keys.BACKSPACE] * 40, [pid], [Keys.ENTER]):
         chain = ActionChains(browser)
         for k in keys:

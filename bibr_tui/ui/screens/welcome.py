@@ -92,7 +92,10 @@ class WelcomeScreen(Screen[tuple[str, str]]):
         yield Footer()
 
     def on_mount(self) -> None:
-        self.query_one("#start", Button).focus()
+        # the id field first, its suggested id selected: Enter keeps it and starts, typing replaces it
+        # (with the button focused, a participant's typed id went nowhere and Enter started with the
+        # suggested one)
+        self.query_one("#participant", Input).focus()
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "start":
