@@ -83,20 +83,19 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 
 
 #: what the parameter-recovery run (docs/simulation.md, *Parameter recovery*) says of an estimate, added to
-#: its note: 5 settings x 30 participants, seeds 1 and 2 (2026-12-20)
+#: its note: 5 settings x 30 participants, seed 1, after the simulator's reversal fix (2026-12-20)
 RECOVERY = {
-    "timing_sd_ms": "recovery: r 0.98 in both runs, covered 3/5 and 5/5",
-    "timing_bias_ms": "recovery: r 1.00 and 0.99, covered 3/5 in both runs (low at the top: 20 -> 10-12 ms)",
-    "dual_task_sd_ms": "recovery: r 0.89 and 0.90, covered 4/5 and 5/5, wide intervals",
-    "correction_floor_ms": "recovery: not identified at 30 participants (r 0.71; 0 ms in two settings)",
-    "correction_median_ms": "recovery: not identified at 30 participants (r 0.39)",
-    "correction_sigma": "recovery: not identified at 30 participants (r -0.73)",
-    "wrong_turn": "recovery: r 0.96 and 0.92, covered 3/5 in both runs",
-    "practice_rate": "recovery: r 0.98 and 0.90, covered 3/5 and 5/5",
-    "focus_dwell_ms": "recovery: not identified at 30 participants (its interval reached the searched range's end "
-                      "in 4 of 5 settings)",
-    "switch_cost_ms": "recovery: r 0.92 and 0.93, covered 4/5 in both runs",
-    "temperature": "recovery: r 0.97 and 0.99, covered 3/5 in both runs",
+    "timing_sd_ms": "recovery: r 0.99, covered 3/5 (low at the top: 60 -> 50 ms)",
+    "timing_bias_ms": "recovery: r 1.00, covered 3/5 (pulled to the middle at the ends: 20 -> 12.5 ms)",
+    "dual_task_sd_ms": "recovery: r 0.83, covered 4/5, wide intervals",
+    "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71; 0 ms in four settings)",
+    "correction_median_ms": "recovery: not identified at 30 participants (r 0.49)",
+    "correction_sigma": "recovery: not identified at 30 participants (r -0.20)",
+    "wrong_turn": "recovery: r 0.99, covered 5/5",
+    "practice_rate": "recovery: r 1.00, covered 5/5",
+    "focus_dwell_ms": "recovery: not identified at 30 participants (named so in 3 of 5 settings)",
+    "switch_cost_ms": "recovery: r 0.85, covered 2/5 (its fit leans on the unidentified correction latency)",
+    "temperature": "recovery: r 0.98, covered 3/5 (low at the top: 1.5 -> 1.15)",
 }
 
 
