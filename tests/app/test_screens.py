@@ -106,6 +106,30 @@ async def test_instructions_show_the_method_and_how_to_begin_at_80x24(tmp_path):
         assert fully_visible(screen, maze), "the whole map preview"
 
 
+async def test_the_instructions_scroll_from_the_keyboard_to_their_last_line_at_80x24(tmp_path):
+    """A newcomer's run: the key list's end ("p pause · r restart …") was below the fold at 80 x 24 and
+    no key scrolled to it (the container is not focusable, so Tab lands on nothing invisible)."""
+    app = make(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        box = screen.query_one("#instructions")
+        keymap = screen.query_one("#keymap", Static)
+        assert box.max_scroll_y > 0, "the text is longer than 80 x 24 holds (else this test shows nothing)"
+        assert keymap.region.bottom > box.content_region.bottom, "its last line starts below the fold"
+        await pilot.press("down")
+        await pilot.pause()
+        assert box.scroll_y == 1
+        await pilot.press("end")
+        await pilot.pause()
+        assert box.scroll_y == box.max_scroll_y
+        assert keymap.region.bottom <= box.content_region.bottom, "the key list's last line is in view"
+        await pilot.press("home")
+        await pilot.pause()
+        assert box.scroll_y == 0 and fully_visible(screen, screen.query_one("#method"))
+        assert fully_visible(screen, screen.query_one("#begin")), "'Press Enter to begin.' stays in view"
+
+
 async def test_the_legends_swatches_are_in_the_mazes_colours(tmp_path):
     app = make(tmp_path)
     async with app.run_test(size=(80, 24)) as pilot:

@@ -223,9 +223,17 @@ TEXT_MIN_COLS = 32
 
 
 class InstructionsScreen(Screen[None]):
-    """How to play; Enter dismisses it (in autoplay it turns by itself, as the cards do)."""
+    """How to play; Enter dismisses it (in autoplay it turns by itself, as the cards do). The text
+    scrolls with the arrow keys and Page Up/Down where the screen is too small for it (80 x 24): its
+    container is not focusable (Tab would land on nothing visible), so the screen binds them."""
 
-    BINDINGS = [Binding("enter", "begin", "Begin")]
+    BINDINGS = [Binding("enter", "begin", "Begin"),
+                Binding("down,j", "scroll('down')", "Scroll", show=False),
+                Binding("up,k", "scroll('up')", show=False),
+                Binding("pagedown,space", "scroll('page_down')", show=False),
+                Binding("pageup", "scroll('page_up')", show=False),
+                Binding("end", "scroll('end')", show=False),
+                Binding("home", "scroll('home')", show=False)]
 
     def __init__(self, *, world: World | GridMap, methods: list[str], extra: str = "",
                  tick_ms: float | None = None):
@@ -286,6 +294,9 @@ class InstructionsScreen(Screen[None]):
         above = 1 + len(method.wrap(self.app.console, inner)) + 1 if isinstance(method, Text) else 6
         height = min(self.size.height - above - 2, (cw // 2) * self.world.height + 2)
         maze.fit(width, max(maze.min_size.height, height))
+
+    def action_scroll(self, how: str) -> None:
+        getattr(self.query_one("#instructions", VerticalScroll), f"scroll_{how}")(animate=False)
 
     def action_begin(self) -> None:
         if self.is_current:
