@@ -41,6 +41,7 @@ def app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
 
     if args.participant is not None:
         validate_participant_id(args.participant)  # BadId: a BibrError, caught by main
+    check_theme(args.theme)  # a bad flag is refused before the data dir is made
     data_dir = ensure_data_dir(resolve_data_dir(args.data_dir))
     return AppConfig(protocol=protocol, data_dir=data_dir, participant=args.participant, condition=args.condition,
                      seed=args.seed, tick_ms=args.tick_ms, motion=args.motion,
@@ -74,7 +75,8 @@ def run_app(config) -> int:
     if app.study is not None:
         say(f"Session saved: {app.study.path}", sys.stdout)
         if resumable(app.study):
-            say(f"It is not finished. Resume it with: {resume_command(app.study)}", sys.stdout)
+            # the command on a line of its own: copied whole, never wrapped into the middle of the id
+            say(f"It is not finished. Resume it with:\n  {resume_command(app.study, config.theme)}", sys.stdout)
     return 0
 
 
@@ -85,12 +87,14 @@ def resumable(study) -> bool:
     return not study.session.finished_at and is_study(study.protocol.name)
 
 
-def resume_command(study) -> str:
-    """The command that continues ``study`` where it stopped."""
+def resume_command(study, theme: str | None = None) -> str:
+    """The command that continues ``study`` where it stopped (in the same ``--theme``, if one was given:
+    the theme is the terminal's, not the session's, so the record does not keep it)."""
     import shlex
 
     return (f"{PROG} study --resume {shlex.quote(study.session.session_id)} "
-            f"--data-dir {shlex.quote(str(study.store.data_dir))}")
+            f"--data-dir {shlex.quote(str(study.store.data_dir))}"
+            + (f" --theme {shlex.quote(theme)}" if theme else ""))
 
 
 def _leave_after_a_signal(app) -> None:
@@ -99,8 +103,9 @@ def _leave_after_a_signal(app) -> None:
     0.3-0.4 s, and a learning thread still running would be waited for."""
     study = app.study
     if study is not None:
+        theme = getattr(getattr(app, "config", None), "theme", None)
         say(f"{PROG}: stopped by {app.stopped_by}; the session is saved in {study.path} (a demonstration in "
-            f"progress is kept as abandoned). Resume it with: {resume_command(study)}", sys.stderr)
+            f"progress is kept as abandoned). Resume it with:\n  {resume_command(study, theme)}", sys.stderr)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

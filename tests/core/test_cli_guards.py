@@ -29,3 +29,21 @@ def test_simulate_refuses_a_protocol_with_a_four_block_game(tmp_path, capsys, da
                  "--data-dir", str(data_dir)]) == 2
     assert "map 'quad-doorway' has 4 blocks" in capsys.readouterr().err
     assert not any(data_dir.rglob("*.json"))
+
+
+def test_an_unknown_theme_is_refused_before_the_data_dir_is_made(tmp_path, capsys):
+    """A newcomer's run: `study --theme bogus --data-dir X` exited 2 but had made X/sessions already."""
+    data = tmp_path / "new-data-dir"
+    assert main(["study", "--theme", "bogus", "--data-dir", str(data)]) == 2
+    assert "unknown theme 'bogus'" in capsys.readouterr().err
+    assert not data.exists()
+
+
+def test_the_resume_command_names_the_theme_it_was_started_in(tmp_path):
+    from types import SimpleNamespace
+
+    from bibr_tui.cli.session import resume_command
+
+    study = SimpleNamespace(session=SimpleNamespace(session_id="p-1_x"), store=SimpleNamespace(data_dir=tmp_path / "d d"))
+    assert resume_command(study) == f"bibr-tui study --resume p-1_x --data-dir '{tmp_path / 'd d'}'"
+    assert resume_command(study, "ansi-dark").endswith("--data-dir '" + str(tmp_path / "d d") + "' --theme ansi-dark")

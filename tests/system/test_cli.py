@@ -201,5 +201,5 @@ def test_quitting_an_unfinished_study_prints_the_command_that_resumes_it(tmp_pat
     assert session.run_app(SimpleNamespace(theme=None)) == 0
     assert capsys.readouterr().out == (
         f"Session saved: {run.path}\n"
-        f"It is not finished. Resume it with: bibr-tui study --resume {run.session.session_id} "
+        f"It is not finished. Resume it with:\n  bibr-tui study --resume {run.session.session_id} "
         f"--data-dir {tmp_path}\n")
