@@ -74,7 +74,8 @@ def _counts(metric: str) -> bool:
 
 
 def _new_samples(row: Any) -> FigureSamples:
-    kind, value = row_value(row.paper)
+    kind = row_value(row.ours)[0]  # ours has both sides where the figure is a difference, also when the paper's don't
+    value = row_value(row.paper)[1] if kind == "difference" or "total" in row.paper else None
     return FigureSamples(
         id=row.id, where=row.where, quantity=row.quantity, map=row.map, kind=kind, unit=row.unit,
         paper_value=value, paper_direction=tuple(row.paper_direction or ()),

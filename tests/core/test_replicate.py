@@ -183,3 +183,14 @@ def test_a_replicate_killed_mid_way_resumes_skipping_the_complete_replication(tm
     record = json.loads((out / "rep-002.complete").read_text())
     assert len(record["sessions"]) == 3 and sorted(p.name for p in (out / "rep-002" / "sessions").glob("*.json")) \
         == record["sessions"]
+
+
+def test_a_difference_the_paper_states_only_in_words_keeps_the_papers_direction():
+    # the time to the first full round: the paper says BIBR takes longer (no numbers), ours has both sides
+    row = _row("time", 50.0, 40.0, 0.01, direction=("bibr>joint",))
+    row.paper = {}
+    figures: dict = {}
+    for _ in range(3):
+        v.add_replication(figures, [row])
+    s = v.summarise(figures[("time", "asymmetric")])
+    assert s.kind == "difference" and s.paper_value is None and s.verdict == "agrees"
