@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from bibr_tui.records.store import find_leftovers, resolve_data_dir
 
     data_dirs = [resolve_data_dir(d) for d in (args.data_dir or [None])]
-    for d in data_dirs:
+    for d in data_dirs if len(data_dirs) > 1 else ():  # (one dir: the error below names it, once)
         if not d.exists():
             print(f"{PROG}: no data dir {d} (nothing read from it)", file=sys.stderr)
     if not any(d.is_dir() for d in data_dirs):

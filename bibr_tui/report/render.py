@@ -262,6 +262,11 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
                        f"(Experiment 1), {inc.between_sessions} between (Experiment 2); simulated sessions "
                        f"{'included' if inc.simulated_included else 'excluded'}."))
     console.print(Text("Left out: " + ", ".join(_count(v, k.replace("_", " ")) for k, v in report.excluded.counts())))
+    simulated = dict(report.excluded.counts()).get("simulated_sessions", 0)
+    if simulated and not inc.simulated_included and not inc.within_sessions and not inc.between_sessions:
+        # nothing to report, and all of it was left out for being simulated: say how to include it
+        console.print(Text(f"Every session read is simulated: add --include-simulated to report the {simulated}.",
+                           style="yellow"))
     for path, reason in report.unreadable:
         console.print(Text(terminal_safe(f"  unreadable: {path}: {reason}"), style="yellow"))
     _print_repeated(report.participants, console)

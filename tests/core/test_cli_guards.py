@@ -47,3 +47,19 @@ def test_the_resume_command_names_the_theme_it_was_started_in(tmp_path):
     study = SimpleNamespace(session=SimpleNamespace(session_id="p-1_x"), store=SimpleNamespace(data_dir=tmp_path / "d d"))
     assert resume_command(study) == f"bibr-tui study --resume p-1_x --data-dir '{tmp_path / 'd d'}'"
     assert resume_command(study, "ansi-dark").endswith("--data-dir '" + str(tmp_path / "d d") + "' --theme ansi-dark")
+
+
+def test_report_of_a_missing_data_dir_says_so_once(tmp_path, capsys):
+    assert main(["report", "--data-dir", str(tmp_path / "nope")]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [f"bibr-tui: error: no data dir {tmp_path / 'nope'}"]
+
+
+def test_report_of_only_simulated_sessions_says_how_to_include_them(tmp_path, capsys):
+    from builders import simulated_sessions
+
+    simulated_sessions(tmp_path, "cells", seed=3)
+    assert main(["report", "--data-dir", str(tmp_path / "cells-bibr"), "--motion", "cells"]) == 0
+    out = capsys.readouterr().out
+    assert "Every session read is simulated: add --include-simulated to report the 1." in out
+    assert main(["report", "--data-dir", str(tmp_path / "cells-bibr"), "--motion", "cells", "--include-simulated"]) == 0
+    assert "add --include-simulated" not in capsys.readouterr().out
