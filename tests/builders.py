@@ -41,6 +41,22 @@ map = "asymmetric"
 order = "shuffle"
 """
 
+#: the sweep's tests' protocol: one game on the symmetric map in the cell world, two rounds of two
+#: demonstrations, forests of 3 trees, no survey (a simulated participant in well under a second)
+TINY_PROTOCOL = """
+name = "tiny"
+conditions = ["bibr", "joint"]
+survey.enabled = false
+[defaults]
+demos_per_round = 2
+max_rounds = 2
+n_estimators = 3
+motion = "cells"
+[[games]]
+label = "one"
+map = "symmetric"
+"""
+
 
 def demonstrate(game: Game, keys: Iterable[str] = ("d", "left"), *,
                 t_ms: Callable[[int], float] = lambda k: 100.0) -> Episode:

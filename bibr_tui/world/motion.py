@@ -271,17 +271,7 @@ class World:
         """Apply one tick of the module's rules. Actions of done blocks are ignored."""
         if len(positions) != 2:
             return self.step_many(positions, actions)
-        targets: list[Position | None] = [None, None]
-        bumped = [False, False]
-        for i in (0, 1):
-            a = actions[i]
-            if a is None or self.done(i, positions[i]):
-                continue
-            t = self.moved(positions[i], a)
-            if self.fits(t):
-                targets[i] = t
-            else:
-                bumped[i] = True
+        targets, bumped = self._targets(positions, actions)
         t0, t1 = targets
         p0, p1 = positions
         blocked = [False, False]
@@ -306,9 +296,9 @@ class World:
         return StepResult((n0, n1), (bumped[0], bumped[1]), (blocked[0], blocked[1]))
 
 
-    def step_many(self, positions: Positions, actions: Actions) -> StepResult:
-        """One tick for any number of blocks: rules (a)-(c) of the module docstring (with two blocks,
-        :meth:`step`'s rule 2 exactly; ``step`` keeps its own loop for two, the hot path)."""
+    def _targets(self, positions: Positions, actions: Actions) -> tuple[list[Position | None], list[bool]]:
+        """Where each block's action would take it (None: no action, done, or into a wall) and whether
+        it bumps a wall, before the blocks are weighed against each other."""
         n = len(positions)
         targets: list[Position | None] = [None] * n
         bumped = [False] * n
@@ -321,6 +311,13 @@ class World:
                 targets[i] = t
             else:
                 bumped[i] = True
+        return targets, bumped
+
+    def step_many(self, positions: Positions, actions: Actions) -> StepResult:
+        """One tick for any number of blocks: rules (a)-(c) of the module docstring (with two blocks,
+        :meth:`step`'s rule 2 exactly; ``step`` keeps its own loop for two, the hot path)."""
+        n = len(positions)
+        targets, bumped = self._targets(positions, actions)
         blocked = self._pair_refusals(positions, targets)
         changed = True
         while changed:  # (c): to the fixed point; refusals only grow, so the order of the scan is free

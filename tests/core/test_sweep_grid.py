@@ -13,23 +13,9 @@ from bibr_tui.analysis import heatmap, sweep_run
 from bibr_tui.analysis.sweep import OutDir, load_grid, parse_grid
 from bibr_tui.analysis.sweep_run import Engine, run_sweep
 from bibr_tui.errors import UserError
+from builders import TINY_PROTOCOL
 
-#: one game on the symmetric map in the cell world, 2 x 2 demonstrations, small forests: about 0.1 s of
-#: CPU a participant
-TINY_PROTOCOL = """
-name = "tiny"
-conditions = ["bibr", "joint"]
-survey.enabled = false
-[defaults]
-demos_per_round = 2
-max_rounds = 2
-n_estimators = 3
-motion = "cells"
-[[games]]
-label = "one"
-map = "symmetric"
-"""
-
+#: (TINY_PROTOCOL: about 0.1 s of CPU a participant)
 TINY_GRID = """
 seed = 7
 protocol = "tiny.toml"

@@ -16,22 +16,9 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("distributed")
+from builders import TINY_PROTOCOL  # one game on the symmetric map in the cell world, 2 x 2 demonstrations
 
-#: one game on the symmetric map in the cell world, 2 x 2 demonstrations, small forests
-TINY_PROTOCOL = """
-name = "tiny"
-conditions = ["bibr", "joint"]
-survey.enabled = false
-[defaults]
-demos_per_round = 2
-max_rounds = 2
-n_estimators = 3
-motion = "cells"
-[[games]]
-label = "one"
-map = "symmetric"
-"""
+pytest.importorskip("distributed")
 
 #: 2 values x 1 map x 2 methods = 4 cells of 2 participants, in tasks of 1: 8 tasks
 TINY_GRID = """
