@@ -804,7 +804,8 @@ EXPECTED = {
     "unknown_key.toml": "2: unknown key 'colour' in the protocol (known: assignment, conditions, consent, defaults, "
                         "description, games, instructions, name, survey)",
     "unknown_map.toml": "4: map 'no-such-map' is neither a bundled map (asymmetric-large, asymmetric, pilot-disjoint, pilot-large, "
-                         "pilot-spiral, pilot, practice, symmetric-large, symmetric) nor a file",
+                         "pilot-spiral, pilot, practice, quad-doorway, symmetric-large, symmetric, trio-cells, "
+                         "trio-doorway) nor a file",
     "within_without_methods.toml": "3: with conditions = [\"within\"] every game names its method (bibr or joint)",
     "zero_rounds.toml": "3: max_rounds must be between 1 and 100, not 0",
 }
