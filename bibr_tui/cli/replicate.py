@@ -20,7 +20,9 @@ def add_parser(sub) -> None:
                     "protocol (Experiment 1; --pilot). Resumable: the same command skips complete replications "
                     "and simulates an interrupted one again. Then: bibr-tui report --paper --replications DIR "
                     "(docs/report.md, docs/validity.md).")
-    p.add_argument("--replications", type=positive(int), required=True, metavar="R")
+    p.add_argument("--replications", type=positive(int), required=True, metavar="R",
+                   help="independent simulated studies, each in DIR/rep-NNN (docs/validity.md uses 20 or more); "
+                        "a larger R later adds to the same DIR")
     p.add_argument("--participants", type=positive(int), required=True, metavar="N",
                    help="participants of --protocol per replication (the paper analysed 51)")
     p.add_argument("--protocol", default="factorial", metavar="NAME|PATH", help="default factorial (Experiment 2)")
