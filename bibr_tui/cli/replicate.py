@@ -21,7 +21,7 @@ def add_parser(sub) -> None:
                     "and simulates an interrupted one again. Then: bibr-tui report --paper --replications DIR "
                     "(docs/report.md, docs/validity.md).")
     p.add_argument("--replications", type=positive(int), required=True, metavar="R",
-                   help="independent simulated studies, each in DIR/rep-NNN (docs/validity.md uses 20 or more); "
+                   help="independent simulated studies, each in DIR/rep-NNN (20 or more for conclusions across seeds); "
                         "a larger R later adds to the same DIR")
     p.add_argument("--participants", type=positive(int), required=True, metavar="N",
                    help="participants of --protocol per replication (the paper analysed 51)")
