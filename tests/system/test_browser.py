@@ -134,15 +134,19 @@ def test_a_participant_plays_a_practice_demonstration_in_chromium_and_a_closed_t
     p.keys(Keys.ENTER, pause=1.5)  # "Press W A S D to start"
     p.shot("ready")
 
-    # demonstration 1 at the real tick: keys at their ticks from the first one (which starts the clock)
+    # demonstration 1 at the real tick: keys at their ticks from the first one (which starts the clock).
+    # t0 is taken as the first pair is sent, not after WebDriver returns: every later key then reaches the
+    # app with about the first one's latency. Taken after, each key was late by the first pair's round trip
+    # (27-61 ms measured), at the edge of the 7-tick turning window (60 ms a side): a clean clone's CI run
+    # missed the first turn at 61 ms and the demonstration never ended.
     t0 = None
     tick = 0
     for left, right, ticks in PRACTICE_PATH:
-        if t0 is not None:
-            time.sleep(max(0.0, t0 + tick * TICK_S - time.monotonic()))
-        p.keys(left, right)
         if t0 is None:
             t0 = time.monotonic()
+        else:
+            time.sleep(max(0.0, t0 + tick * TICK_S - time.monotonic()))
+        p.keys(left, right)
         tick += ticks
     time.sleep(max(0.0, t0 + (tick + 30) * TICK_S - time.monotonic()))
     rec = wait_for(lambda: next((r for r in sessions(data) if demonstrations(r)), None), 20,
