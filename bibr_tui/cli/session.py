@@ -71,7 +71,7 @@ def run_app(config) -> int:
             "please send it to the developers.", sys.stderr)
         return 1
     if app.stopped_by is not None and app.stopped_by != "quit":
-        _leave_after_a_signal(app)
+        _leave_after_a_signal(app, config.theme)
     if app.study is not None:
         say(f"Session saved: {app.study.path}", sys.stdout)
         if resumable(app.study):
@@ -97,13 +97,12 @@ def resume_command(study, theme: str | None = None) -> str:
             + (f" --theme {shlex.quote(theme)}" if theme else ""))
 
 
-def _leave_after_a_signal(app) -> None:
+def _leave_after_a_signal(app, theme: str | None) -> None:
     """Ended by a signal: the session is saved, its lock released, the terminal restored. Say where the
     session is and leave now: the interpreter's clean-up of a session's worth of objects takes another
     0.3-0.4 s, and a learning thread still running would be waited for."""
     study = app.study
     if study is not None:
-        theme = getattr(getattr(app, "config", None), "theme", None)
         say(f"{PROG}: stopped by {app.stopped_by}; the session is saved in {study.path} (a demonstration in "
             f"progress is kept as abandoned). Resume it with:\n  {resume_command(study, theme)}", sys.stderr)
     for stream in (sys.stdout, sys.stderr):
