@@ -637,10 +637,7 @@ def bench_serve(quick: bool) -> dict:
         import aiohttp  # noqa: F401
         import textual_serve  # noqa: F401
     except ImportError as exc:
-        print(f"  bench_serve: skipped, the web extra is not installed ({exc.name})", file=sys.stderr)
-        nan = float("nan")
-        return {k: (nan, nan) for k in ("serve_8_tick_jitter_p99_ms", "serve_8_dropped_ticks",
-                                        "serve_8_cpu_percent_per_session")}
+        raise Unavailable(f"the web extra is not installed ({exc.name})") from None
     demos = 1 if quick else 5
     many = _serve_run(2 if quick else 8, demos)
     if quick:  # a smoke check: no baseline run
@@ -654,6 +651,28 @@ def bench_serve(quick: bool) -> dict:
         "serve_8_dropped_ticks": (many["dropped"], one["dropped"]),
         "serve_8_cpu_percent_per_session": (many["cpu_per_session_moving"], one["cpu_per_session_moving"]),
         "_serve": {"many": many, "one": one, "quick_sessions": 2 if quick else None},
+    }
+
+
+def bench_serve_12(quick: bool) -> dict:
+    """12 browsers moving at once (issue 27's target for these 2 cores), beside one alone, 5 demonstrations
+    each: tick lateness, dropped ticks, the peak memory of a participant's app, and the server's own CPU
+    while they move. A full run only: --quick's serve benchmark already smoke-tests the path."""
+    try:
+        import aiohttp  # noqa: F401
+        import textual_serve  # noqa: F401
+    except ImportError as exc:
+        raise Unavailable(f"the web extra is not installed ({exc.name})") from None
+    if quick:
+        raise Unavailable("a full run only (12 served apps for ~1 min; --quick's serve covers the path)")
+    many = _serve_run(12, 5)
+    one = _serve_run(1, 5)
+    return {
+        "serve_12_tick_jitter_p99_ms": (many["jitter_p99"], one["jitter_p99"]),
+        "serve_12_dropped_ticks": (many["dropped"], one["dropped"]),
+        "serve_12_rss_mb_per_app": (many["peak_rss_mb_per_session"], one["peak_rss_mb_per_session"]),
+        "serve_12_server_cpu_percent": (many["server_cpu_moving"], one["server_cpu_moving"]),
+        "_serve_12": {"many": many, "one": one},
     }
 
 
@@ -686,6 +705,11 @@ TARGETS = {
     "serve_8_tick_jitter_p99_ms": ("<=", 3.0),
     "serve_8_dropped_ticks": ("<=", 0),
     "serve_8_cpu_percent_per_session": ("<=", 25.0),
+    "serve_12_tick_jitter_p99_ms": ("<=", 5.0),
+    "serve_12_dropped_ticks": ("<=", 0),
+    "serve_12_rss_mb_per_app": ("<=", 120.0),
+    #: no target in issue 27 (reported): the server's own CPU per cent of a core while 12 move
+    "serve_12_server_cpu_percent": ("<=", 100.0),
 }
 
 
@@ -705,6 +729,8 @@ BENCHES = {
     "slow_laptop": (bench_slow_laptop, ("half_core_tick_jitter_p99_ms", "half_core_dropped_ticks")),
     "serve": (bench_serve, ("serve_8_tick_jitter_p99_ms", "serve_8_dropped_ticks",
                             "serve_8_cpu_percent_per_session")),
+    "serve_12": (bench_serve_12, ("serve_12_tick_jitter_p99_ms", "serve_12_dropped_ticks", "serve_12_rss_mb_per_app",
+                                  "serve_12_server_cpu_percent")),
 }
 
 
