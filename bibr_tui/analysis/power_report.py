@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,12 +47,20 @@ def effect_words(run: PowerRun) -> str:
             f"{s * (run.bibr - run.joint):+.2f}{unit}")
 
 
+def header_lines(run: PowerRun, width: int = 80) -> list[str]:
+    """What the curve is of, in lines of at most ``width`` characters (one clause a line, wrapped)."""
+    clauses = [f"power of {TEST_WORDS[run.test]} (α = {run.alpha:g}, two-sided) on {run.outcome.figure} "
+               f"({run.outcome.quantity})",
+               f"pool: {run.source}; {run.pool[0]} BIBR and {run.pool[1]} joint participants",
+               f"effect: {effect_words(run)}",
+               f"{run.replications} resampled studies per n"]
+    return [line for c in clauses for line in textwrap.wrap(c, width, subsequent_indent="  ",
+                                                             break_on_hyphens=False)]
+
+
 def table_text(run: PowerRun) -> str:
     """The curve as a plain table (n per method, power, its Monte Carlo SE, the normal approximation)."""
-    lines = [f"power of {TEST_WORDS[run.test]} (α = {run.alpha:g}, two-sided) on {run.outcome.figure} "
-             f"({run.outcome.quantity}); {run.source}; pool: {run.pool[0]} BIBR and {run.pool[1]} joint "
-             f"participants; {effect_words(run)}; {run.replications} resampled studies per n",
-             f"{'n per method':>12}  {'power':>6}  {'± MC SE':>7}  {'normal approx.':>14}"]
+    lines = [*header_lines(run), f"{'n per method':>12}  {'power':>6}  {'± MC SE':>7}  {'normal approx.':>14}"]
     for pt in run.curve:
         approx = "" if pt.analytic is None else f"{pt.analytic:.3f}"
         lines.append(f"{pt.n:>12}  {pt.power:>6.3f}  {pt.se:>7.3f}  {approx:>14}")
@@ -67,8 +76,15 @@ def csv_text(run: PowerRun) -> str:
     return "\n".join(rows) + "\n"
 
 
-def terminal_plot(run: PowerRun, width: int = 72, height: int = 18, *, color: bool = False) -> str:
-    """The curve drawn with plotext (a MissingExtra without it); ``color``: ANSI colours (for a terminal)."""
+#: the terminal plot's height: 11 rows inside its frame, 0.1 of power each, so a target on a tenth (0.8)
+#: is drawn on its own row (at height 18 the rows were twelfths and 0.8 was drawn on the 0.83 row)
+PLOT_HEIGHT = 16
+
+
+def terminal_plot(run: PowerRun, width: int = 72, height: int = PLOT_HEIGHT, *, color: bool = False) -> str:
+    """The curve drawn with plotext (a MissingExtra without it); ``color``: ANSI colours (for a terminal).
+    The two curves have their own markers (• simulated, + the normal approximation), readable without colour;
+    the target is the horizontal line, named in the title."""
     try:
         import plotext as plt
     except ImportError:
@@ -76,13 +92,17 @@ def terminal_plot(run: PowerRun, width: int = 72, height: int = 18, *, color: bo
     plt.clear_figure()
     plt.plotsize(width, height)
     xs = [p.n for p in run.curve]
-    plt.plot(xs, [p.power for p in run.curve], label="simulated", marker="dot")
+    plt.plot(xs, [p.power for p in run.curve], label="simulated", marker="•")
     if all(p.analytic is not None for p in run.curve):
-        plt.plot(xs, [p.analytic for p in run.curve], label="normal approx.", marker="dot")
+        plt.plot(xs, [p.analytic for p in run.curve], label="normal approx.", marker="+")
     plt.hline(run.target)
     plt.ylim(0, 1)
+    plt.yticks([0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
+    plt.xticks(xs[::math.ceil(len(xs) / 8)])
+    row = math.floor(run.target * 10 + 0.5) / 10
+    where = "" if math.isclose(row, run.target) else f" (row {row:.1f})"  # the title must fit the width
     plt.xlabel("participants per method")
-    plt.title(f"power: {run.outcome.figure}")
+    plt.title(f"power: {run.outcome.figure}; line: {run.target:.0%} power{where}")
     plt.theme("clear")
     text = plt.build()
     return text if color else plt.uncolorize(text)
@@ -103,7 +123,8 @@ def write_image(run: PowerRun, path: Path) -> None:
     chart.add("simulated", [(p.n, p.power) for p in run.curve])
     if all(p.analytic is not None for p in run.curve):
         chart.add("normal approximation", [(p.n, p.analytic) for p in run.curve])
-    chart.add(f"{run.target:.0%}", [(run.curve[0].n, run.target), (run.curve[-1].n, run.target)], show_dots=False)
+    chart.add(f"target: {run.target:.0%} power", [(run.curve[0].n, run.target), (run.curve[-1].n, run.target)],
+              show_dots=False)
     if suffix == ".svg":
         path.write_bytes(chart.render())
         return

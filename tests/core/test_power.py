@@ -130,3 +130,25 @@ def test_the_papers_headline_needs_about_55_to_60_completers_per_method():
     assert fisher[50] < 0.8 and fisher[70] > 0.8  # Fisher's exact test, the paper's: near 60
     with pytest.raises(UserError, match="not a share"):
         power.paper_pool(power.outcome("fig4.steps.asymmetric"))
+
+
+def test_the_terminal_plot_fits_80_columns_with_two_markers_and_the_target_on_its_row():
+    pytest.importorskip("plotext")
+    from bibr_tui.analysis.power_report import terminal_plot
+
+    lines = terminal_plot(_run()).splitlines()
+    assert max(len(line) for line in lines) <= 80
+    legend = [line for line in lines if "simulated" in line or "normal approx." in line]
+    assert "•• simulated" in legend[0] and "++ normal approx." in legend[1]  # not the same glyph twice
+    (target_row,) = [line for line in lines if "─" * 10 in line and line[4] == "├"]
+    assert target_row.startswith("0.80")  # 0.8 on the 0.80 tick (it was drawn on a 0.83 row)
+    assert "line: 80% power" in lines[0]
+
+
+def test_the_tables_header_is_wrapped_at_80_columns():
+    run = _run()
+    long = PowerRun(run.outcome, run.curve, run.test, run.alpha, run.target, run.replications, run.bibr, run.joint,
+                    run.pool, "participants resampled from /a/rather/long/path/" + "x" * 60)
+    text = table_text(long)
+    assert max(len(line) for line in text.splitlines()) <= 80
+    assert "x" * 60 in text.replace("\n  ", "")  # wrapped, nothing lost
