@@ -1,0 +1,69 @@
+"""The moving frame, frame by frame: what the screen shows at every tick of two recorded joint
+demonstrations (and the rollout after them) equals the frames recorded before the repaint was made
+cheaper (issue 27 item 1), and the bytes sent for them are no more than then.
+
+The demonstrations are a fixed key script (tests/data/frames/joint_symmetric_keys.json: the keys
+the scripted demonstrator pressed, by tick), so a change to the demonstrator does not move them.
+Re-record (only for an intended change of the picture, then look at the frames):
+``BIBR_RECORD_FRAMES=1 python -m pytest tests/app/test_moving_frames.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from bibr_tui.study.protocol import play
+from helpers import make_app
+from screen_frames import DATA, load_frames, recording, save_frames
+from ui_driver import game_screen, press, settle
+
+KEYS = DATA / "joint_symmetric_keys.json"
+RECORD = bool(os.environ.get("BIBR_RECORD_FRAMES"))
+
+
+async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list, int]:
+    script = json.loads(KEYS.read_text())
+    app = make_app(protocol=play("symmetric", "joint", demos_per_round=len(script), max_rounds=1),
+                   data_dir=tmp_path, seed=5, participant="frames", condition="joint", skip_welcome=True)
+    frames = []
+    async with app.run_test(size=size) as pilot:
+        with recording(app, *size) as term:
+            await pilot.pause()
+            await pilot.press("enter", "enter")
+            await pilot.pause()
+            screen = game_screen(app)
+            for demo in script:
+                live, keys = screen.live, {int(k): v for k, v in demo.items()}
+                k = 0
+                while screen.live is live:
+                    if k in keys:
+                        await press(pilot, app, keys[k])
+                    app.advance(1)
+                    await pilot.pause()
+                    frames.append(term.frame())
+                    k += 1
+                await settle(pilot, app)
+            if rollout:
+                assert screen.phase == "rollout"
+                while screen.phase == "rollout":
+                    app.advance(1)
+                    await pilot.pause()
+                    frames.append(term.frame())
+            sent = term.bytes
+    return frames, sent
+
+
+@pytest.mark.parametrize(("size", "rollout"), [((80, 24), True), ((160, 48), False)], ids=["80x24", "160x48"])
+async def test_every_frame_equals_the_recorded_one(tmp_path, size, rollout):
+    frames, sent = await _frames(tmp_path, size, rollout)
+    golden = DATA / f"joint_symmetric_{size[0]}x{size[1]}.json.gz"
+    if RECORD:
+        save_frames(golden, frames, bytes=sent)
+    want = load_frames(golden)
+    assert len(frames) == len(want["frames"])
+    for i, (got, exp) in enumerate(zip(frames, want["frames"])):
+        assert got == exp, f"frame {i} differs"
+    assert sent <= want["bytes"], f"{sent} bytes sent, {want['bytes']} when recorded"
