@@ -123,12 +123,16 @@ def recorded_problem(s: SessionRecord) -> str | None:
     """What makes a session (as :func:`~bibr_tui.records.read.check_record` passed it) unfit to be
     stepped through in its world (a dataset, a replay), in one line, or None: a game whose recorded
     map is not a valid map of its motion model, or a position of an episode (start, a tick, the end)
-    that a block cannot take there (off the map or in a wall; recorded positions never are)."""
+    that a block cannot take there (off the map or in a wall; recorded positions never are), or a map
+    whose blocks are not the game's ``n_blocks``."""
     for game in s.games:
         try:
             world = world_for_record(game.raw)
         except BibrError as exc:  # MapError (a problem a line), MotionError
             return f"game {game.number}: its recorded map is not valid: {str(exc).splitlines()[0]}"
+        if world.n_blocks != game.n_blocks:
+            return (f"game {game.number}: its recorded map has {world.n_blocks} blocks, the game "
+                    f"{game.n_blocks}")
         for r in game.rounds:
             for k, e in enumerate(r.episodes, start=1):
                 named = [("start", e.start_positions),

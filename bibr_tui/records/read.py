@@ -36,6 +36,7 @@ export, replay) stand on it.
 from __future__ import annotations
 
 import contextlib
+import functools
 import gc
 import hashlib
 import json
@@ -51,8 +52,13 @@ from bibr_tui.errors import SessionTooLarge, TooLarge, UnsafeInput
 from bibr_tui.safe_io import loads_json, read_regular
 from bibr_tui.world.motion import get_motion
 
-#: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models).
-READABLE_SCHEMA_VERSIONS = (1, 2)
+#: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models; version 3 =
+#: version 2 with games of 2-4 blocks, each game's ``n_blocks`` saying how many: docs/data-format.md).
+READABLE_SCHEMA_VERSIONS = (1, 2, 3)
+#: The first version whose games may have other than two blocks (``game.n_blocks``).
+N_BLOCKS_VERSION = 3
+#: The most blocks a game has (maps letter them A-D).
+MAX_BLOCKS = 4
 #: Session files larger than this are refused rather than loaded.
 MAX_SESSION_BYTES = 64 * 2**20
 #: The folder of a data dir that holds the session files.
@@ -186,11 +192,6 @@ _POS_INT = _at_least(1)
 _NON_NEG = _at_least(0, whole=False)
 _POSITIVE = _at_least(0, whole=False, strict=True)
 _CELL = _list_of(_NON_NEG_INT, 2)
-_PAIR_CELLS = _list_of(_CELL, 2)
-_PAIR_INT = _list_of(_NON_NEG_INT, 2)
-_PAIR_BOOL = _list_of(_is_bool, 2)
-_ACTIONS = _list_of(_one_of("up", "down", "left", "right", None), 2)
-_CONTROLLERS = _list_of(_one_of("human", "policy", "arbitrary", "hold", "done"), 2)
 _STOP = _one_of("quit", "SIGTERM", "SIGHUP", "SIGINT", "exit", "crash")
 
 #: key: (test, what it must be; "?" first: the key may be missing)
@@ -246,6 +247,7 @@ _GAME: Spec = {
     "map_sha256": (lambda v: _is_str(v) and _SHA256_RE.fullmatch(v) is not None, "a SHA-256 in hex"),
     "map_rows": (lambda v: type(v) is list and v != [] and all(map(_is_str, v)), "a list of the map's rows"),
     "method": (_one_of("bibr", "joint"), "bibr or joint"),
+    "n_blocks": (_one_of(2), "?2 (a file of schema version 2 or older)"),
     "practice": (_is_bool, "true or false"),
     "status": (_one_of("in_progress", "succeeded", "rounds_exhausted", "abandoned"), "a game's status"),
     "rounds": (lambda v: type(v) is list, "a list"),
@@ -256,58 +258,110 @@ _GAME: Spec = {
     "horizon_rule": (_one_of("free_cells", "longest_demonstration"), "?free_cells or longest_demonstration"),
     "features": (_one_of("joint", "own"), "?joint or own"),
 }
-_ROUND: Spec = {
-    "index": (_POS_INT, "a whole number ≥ 1"),
-    "demonstrated_agents": (_one_of([0], [1], [0, 1]), "[0], [1] or [0, 1]"),
-    "demonstrations": (lambda v: type(v) is list, "a list"),
-    "rollout": (lambda v: v is None or type(v) is dict, "an object or null"),
-    "training": (lambda v: type(v) is list, "?a list"),
-}
-_EPISODE: Spec = {
-    "kind": (_one_of("demonstration", "rollout"), "demonstration or rollout"),
-    "start_positions": (_PAIR_CELLS, "a pair of [x, y] (whole numbers ≥ 0)"),
-    "ticks": (lambda v: type(v) is list, "a list"),
-    "final_positions": (_PAIR_CELLS, "a pair of [x, y] (whole numbers ≥ 0)"),
-    "metrics": (lambda v: type(v) is dict, "an object"),
-    "stalls": (lambda v: type(v) is list, "?a list"),
-    "tick_ms": (_POSITIVE, "?a number > 0"),
-    "late_ticks": (_NON_NEG_INT, "?a whole number ≥ 0"),
-    "bump_count": (_one_of("tick", "hit"), "?tick or hit"),
+#: a game of schema version 3: ``n_blocks`` (2-4; absent: 2) says how long each per-block list of it is
+#: (its ``first_agent`` one of them), and the method may be ``ibr`` (teaching by groups)
+_GAME_V3: Spec = {
+    **_GAME,
+    "method": (_one_of("bibr", "joint", "ibr"), "bibr, joint or ibr"),
+    "n_blocks": (_one_of(*range(2, MAX_BLOCKS + 1)), f"?2 to {MAX_BLOCKS} (the number of blocks)"),
+    "first_agent": (_one_of(*range(MAX_BLOCKS)), f"?a block 0-{MAX_BLOCKS - 1}"),
 }
 _DEMONSTRATION: Spec = {
     "status": (_one_of("complete", "abandoned", "timed_out"), "complete, abandoned or timed_out"),
     "keys": (lambda v: type(v) is list, "a list"),
     "transport": (_one_of("terminal", "web"), "?terminal or web"),
 }
-_ROLLOUT: Spec = {
-    "status": (_one_of("success", "failure"), "success or failure"),
-    "success": (_is_bool, "true or false"),
-    "success_rate": (lambda v: _is_num(v) and v in (0, 0.5, 1), "0, 0.5 or 1"),
-    "horizon": (_POS_INT, "a whole number ≥ 1"),
-    "end_reason": (_one_of("success", "loop", "horizon"), "?success, loop or horizon"),
-    "loop_start": (_NON_NEG_INT, "?a whole number ≥ 0"),
-}
-_METRICS: Spec = {name: (_PAIR_INT, "a pair of whole numbers ≥ 0")
-                  for name in ("steps", "turns", "bumps", "collisions")}
-_TICK: Spec = {
-    "t_ms": (_NON_NEG, "a number ≥ 0"),
-    "positions": (_PAIR_CELLS, "a pair of [x, y] (whole numbers ≥ 0)"),
-    "actions": (_ACTIONS, "a pair of actions (up, down, left, right or null)"),
-    "controllers": (_CONTROLLERS, "a pair of controllers"),
-    "bumped": (_PAIR_BOOL, "a pair of true / false"),
-    "blocked": (_PAIR_BOOL, "a pair of true / false"),
-}
-_KEY: Spec = {
-    "t_ms": (_NON_NEG, "a number ≥ 0"),
-    "key": (_is_str, "a string"),
-}
+
+
+@dataclass(frozen=True)
+class _BlockSpecs:
+    """The specs whose lists hold one value per block, for games of ``n`` blocks."""
+
+    n: int
+    round: Spec
+    episode: Spec
+    rollout: Spec
+    metrics: Spec
+    tick: Spec
+    training: Spec
+    key: Spec
+
+
+def _pair_words(n: int, what: str) -> str:
+    return f"a pair of {what}" if n == 2 else f"a list of {n} {what} (one per block)"
+
+
+def _demonstrated(n: int) -> Callable[[Any], bool]:
+    """A round's taught blocks: two blocks, ``[0]``, ``[1]`` or ``[0, 1]``; more, one or two of them, ascending."""
+    if n == 2:
+        return _one_of([0], [1], [0, 1])
+    return lambda v: (type(v) is list and 1 <= len(v) <= 2 and all(_is_int(b) and 0 <= b < n for b in v)
+                      and all(a < b for a, b in zip(v, v[1:])))
+
+
+@functools.cache
+def _block_specs(n: int) -> _BlockSpecs:
+    """The per-block specs of a game of ``n`` blocks (2: exactly those of schema version 2)."""
+    cells, ints = _list_of(_CELL, n), _list_of(_NON_NEG_INT, n)
+    bools = _list_of(_is_bool, n)
+    blocks = f"0-{n - 1}"
+    rates = tuple(k / n for k in range(n + 1))
+    rates_text = "0, 0.5 or 1" if n == 2 else f"a share of {n} blocks ({', '.join(f'{r:g}' for r in rates)})"
+    positions = (cells, _pair_words(n, "[x, y] (whole numbers ≥ 0)"))
+    round_: Spec = {
+        "index": (_POS_INT, "a whole number ≥ 1"),
+        "demonstrated_agents": (_demonstrated(n), "[0], [1] or [0, 1]" if n == 2 else
+                                f"a list of 1 or 2 of the blocks {blocks}, ascending"),
+        "demonstrations": (lambda v: type(v) is list, "a list"),
+        "rollout": (lambda v: v is None or type(v) is dict, "an object or null"),
+        "training": (lambda v: type(v) is list, "?a list"),
+    }
+    episode: Spec = {
+        "kind": (_one_of("demonstration", "rollout"), "demonstration or rollout"),
+        "start_positions": positions,
+        "ticks": (lambda v: type(v) is list, "a list"),
+        "final_positions": positions,
+        "metrics": (lambda v: type(v) is dict, "an object"),
+        "stalls": (lambda v: type(v) is list, "?a list"),
+        "tick_ms": (_POSITIVE, "?a number > 0"),
+        "late_ticks": (_NON_NEG_INT, "?a whole number ≥ 0"),
+        "bump_count": (_one_of("tick", "hit"), "?tick or hit"),
+    }
+    rollout: Spec = {
+        "status": (_one_of("success", "failure"), "success or failure"),
+        "success": (_is_bool, "true or false"),
+        "success_rate": (lambda v: _is_num(v) and v in rates, rates_text),
+        "horizon": (_POS_INT, "a whole number ≥ 1"),
+        "end_reason": (_one_of("success", "loop", "horizon"), "?success, loop or horizon"),
+        "loop_start": (_NON_NEG_INT, "?a whole number ≥ 0"),
+    }
+    metrics: Spec = {name: (ints, _pair_words(n, "whole numbers ≥ 0"))
+                     for name in ("steps", "turns", "bumps", "collisions")}
+    tick: Spec = {
+        "t_ms": (_NON_NEG, "a number ≥ 0"),
+        "positions": positions,
+        "actions": (_list_of(_one_of("up", "down", "left", "right", None), n),
+                    _pair_words(n, "actions (up, down, left, right or null)")),
+        "controllers": (_list_of(_one_of("human", "policy", "arbitrary", "hold", "done"), n),
+                        _pair_words(n, "controllers")),
+        "bumped": (bools, _pair_words(n, "true / false")),
+        "blocked": (bools, _pair_words(n, "true / false")),
+    }
+    training: Spec = {
+        "agent": (_one_of(*range(n)), "0 or 1" if n == 2 else f"a block {blocks}"),
+        "random_state": (_NON_NEG_INT, "a whole number ≥ 0"),
+        "rows": (_POS_INT, "a whole number ≥ 1"),
+        "classes": (_list_of(_one_of("up", "down", "left", "right")), "a list of actions"),
+    }
+    key: Spec = {
+        "t_ms": (_NON_NEG, "a number ≥ 0"),
+        "key": (_is_str, "a string"),
+        "block": (_optional(_one_of(*range(n))), f"?null or a block {blocks}"),
+    }
+    return _BlockSpecs(n, round_, episode, rollout, metrics, tick, training, key)
+
+
 _STALL: Spec = {"t_ms": (_NON_NEG, "a number ≥ 0"), "length_ms": (_NON_NEG, "a number ≥ 0")}
-_TRAINING: Spec = {
-    "agent": (_one_of(0, 1), "0 or 1"),
-    "random_state": (_NON_NEG_INT, "a whole number ≥ 0"),
-    "rows": (_POS_INT, "a whole number ≥ 1"),
-    "classes": (_list_of(_one_of("up", "down", "left", "right")), "a list of actions"),
-}
 _STOP_ENTRY: Spec = {"at": (_is_str, "a time (a string)"), "by": (_STOP, "how the session stopped")}
 _MOVE: Spec = {k: (_is_str, "a string") for k in ("at", "from", "to", "error")}
 _SURVEY: Spec = {"ratings": (lambda v: type(v) is dict, "?an object"),
@@ -344,8 +398,8 @@ def _cell_ok(c: Any) -> bool:
 
 
 def _tick_ok(t: Any) -> bool:
-    """:data:`_TICK` for one tick, written out: an episode has thousands of ticks, and this is most
-    of the time :func:`check_record` takes (a pixel-model session: about as long as parsing it)."""
+    """The tick spec of two blocks for one tick, written out: an episode has thousands of ticks, and
+    this is most of the time :func:`check_record` takes (a pixel-model session: about as long as parsing it)."""
     if type(t) is not dict:
         return False
     tm, pos, act, ctl = t.get("t_ms"), t.get("positions"), t.get("actions"), t.get("controllers")
@@ -359,37 +413,61 @@ def _tick_ok(t: Any) -> bool:
             and type(block) is list and len(block) == 2 and type(block[0]) is bool and type(block[1]) is bool)
 
 
-def _check_ticks(ticks: list, where: str) -> None:
-    if not all(map(_tick_ok, ticks)):  # the slow walk below only to word the first problem
-        _each(ticks, _TICK, where)
+def _tick_ok_n(n: int) -> Callable[[Any], bool]:
+    """:func:`_tick_ok` for ticks of ``n`` blocks."""
+    def ok(t: Any) -> bool:
+        if type(t) is not dict:
+            return False
+        tm, pos, act, ctl = t.get("t_ms"), t.get("positions"), t.get("actions"), t.get("controllers")
+        bump, block = t.get("bumped"), t.get("blocked")
+        return ((type(tm) is int or type(tm) is float) and tm >= 0
+                and type(pos) is list and len(pos) == n and all(map(_cell_ok, pos))
+                and type(act) is list and len(act) == n
+                and all((a is None or (type(a) is str and a in _ACTION_SET)) for a in act)
+                and type(ctl) is list and len(ctl) == n and all(type(c) is str and c in _CONTROLLER_SET for c in ctl)
+                and type(bump) is list and len(bump) == n and all(type(b) is bool for b in bump)
+                and type(block) is list and len(block) == n and all(type(b) is bool for b in block))
+    return ok
 
 
-def _check_episode(ep: Any, where: str, kind: str) -> None:
-    _fields(ep, _EPISODE, where)
+_TICK_OK = {2: _tick_ok, **{n: _tick_ok_n(n) for n in range(3, MAX_BLOCKS + 1)}}
+
+
+def _check_ticks(ticks: list, where: str, specs: _BlockSpecs) -> None:
+    if not all(map(_TICK_OK[specs.n], ticks)):  # the slow walk below only to word the first problem
+        _each(ticks, specs.tick, where)
+
+
+def _check_episode(ep: Any, where: str, kind: str, specs: _BlockSpecs) -> None:
+    _fields(ep, specs.episode, where)
     if ep["kind"] != kind:
         raise _Bad(f"{where}.kind is {_show(ep['kind'])}, not {kind}")
-    _fields(ep, _DEMONSTRATION if kind == "demonstration" else _ROLLOUT, where)
-    _fields(ep["metrics"], _METRICS, f"{where}.metrics")
-    _check_ticks(ep["ticks"], f"{where}.ticks")
+    _fields(ep, _DEMONSTRATION if kind == "demonstration" else specs.rollout, where)
+    _fields(ep["metrics"], specs.metrics, f"{where}.metrics")
+    _check_ticks(ep["ticks"], f"{where}.ticks", specs)
     _each(ep.get("stalls", ()), _STALL, f"{where}.stalls")
     if kind == "demonstration":
-        _each(ep["keys"], _KEY, f"{where}.keys")
+        _each(ep["keys"], specs.key, f"{where}.keys")
     elif ep.get("loop_start", 0) > len(ep["ticks"]):
         raise _Bad(f"{where}.loop_start is {ep['loop_start']}, after its {len(ep['ticks'])} ticks")
 
 
-def _check_game(g: Any, where: str) -> None:
-    _fields(g, _GAME, where)
+def _check_game(g: Any, where: str, version: int) -> None:
+    _fields(g, _GAME_V3 if version >= N_BLOCKS_VERSION else _GAME, where)
+    n = g.get("n_blocks", 2)
+    specs = _block_specs(n)
+    if g.get("first_agent", 0) >= n:
+        raise _Bad(f"{where}.first_agent is {g['first_agent']}, not a block of its {n}")
     if "motion" in g:
         _fields(g["motion"], _MOTION, f"{where}.motion")
     for r, rnd in enumerate(g["rounds"]):
         at = f"{where}.rounds[{r}]"
-        _fields(rnd, _ROUND, at)
+        _fields(rnd, specs.round, at)
         for d, demo in enumerate(rnd["demonstrations"]):
-            _check_episode(demo, f"{at}.demonstrations[{d}]", "demonstration")
+            _check_episode(demo, f"{at}.demonstrations[{d}]", "demonstration", specs)
         if rnd["rollout"] is not None:
-            _check_episode(rnd["rollout"], f"{at}.rollout", "rollout")
-        _each(rnd.get("training", ()), _TRAINING, f"{at}.training")
+            _check_episode(rnd["rollout"], f"{at}.rollout", "rollout", specs)
+        _each(rnd.get("training", ()), specs.training, f"{at}.training")
 
 
 def _check_survey(survey: dict[str, Any]) -> None:
@@ -421,7 +499,7 @@ def check_record(rec: Any) -> str | None:
         if "motion" in settings:  # version 2: the motion model's constants beside its name
             _fields(settings, _MOTION, "settings")
         for g, game in enumerate(rec["games"]):
-            _check_game(game, f"games[{g}]")
+            _check_game(game, f"games[{g}]", version)
         if rec.get("survey") is not None:
             _check_survey(rec["survey"])
         _each(rec.get("stops", ()), _STOP_ENTRY, "stops")

@@ -35,8 +35,14 @@ from bibr_tui.records.read import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VE
 from bibr_tui.records.read import SESSIONS_FOLDER, iter_session_sources, session_paths
 from bibr_tui.safe_io import MAX_DEPTH, loads_json, read_regular, terminal_safe
 
-#: 2: the motion model (pixels by default) in settings and games; positions in its units.
+#: 2: the motion model (pixels by default) in settings and games; positions in its units. The version
+#: of every session whose games all have two blocks: they are written as before, byte for byte, and
+#: older bibr-tui versions read them.
 SCHEMA_VERSION = 2
+#: 3: games of 2-4 blocks (``game.n_blocks``; per-block lists of that length). A session is written in
+#: the lowest version that holds it (:func:`schema_version_for`): 3 only when a game has 3 or 4 blocks,
+#: so that an older bibr-tui refuses it by its version rather than misreading its lists as pairs.
+N_BLOCKS_SCHEMA_VERSION = 3
 ENV_DATA_DIR = "BIBR_TUI_DATA_DIR"
 # Every pattern that guards a file name is used with ``fullmatch``: ``re``'s ``$`` also matches before
 # a trailing newline, so ``^…$`` with ``match`` let ``"p1\n"`` through (and a file ``p1\n_….json``).
@@ -48,6 +54,17 @@ SESSION_ID_RULE = "1-120 characters of A-Z a-z 0-9 _ -, starting with a letter o
 CONDITIONS = ("bibr", "joint", "within")
 #: Why a session stopped before its end (``stopped_by``).
 STOP_REASONS = ("quit", "SIGTERM", "SIGHUP", "SIGINT", "exit", "crash")
+
+
+def n_blocks_of(game: Any) -> int:
+    """How many blocks a game (a :class:`bibr_tui.study.game.Game`, or anything with a ``world``) has."""
+    return getattr(getattr(game, "world", None), "n_blocks", 2)
+
+
+def schema_version_for(games: list[Any]) -> int:
+    """The version a session of ``games`` is written in: :data:`SCHEMA_VERSION` (2) while every game has
+    two blocks, :data:`N_BLOCKS_SCHEMA_VERSION` (3) once one has more."""
+    return N_BLOCKS_SCHEMA_VERSION if any(n_blocks_of(g) != 2 for g in games) else SCHEMA_VERSION
 
 
 def default_data_dir() -> Path:
@@ -135,7 +152,7 @@ class Session:
 
     def _head(self) -> dict[str, Any]:
         return {
-            "schema_version": SCHEMA_VERSION,
+            "schema_version": schema_version_for(self.games),
             "session_id": self.session_id,
             "participant_id": self.participant_id,
             "simulated": self.simulated,

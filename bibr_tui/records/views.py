@@ -40,7 +40,7 @@ from typing import Any, TypedDict
 from bibr_tui.world.motion import get_motion
 
 Position = list[int]  # [x, y] (pixels) or [row, col] (cells), as recorded
-Pair = list[Any]  # [agent 0, agent 1]
+Pair = list[Any]  # [agent 0, agent 1, …]: one value per block, in block order (2-4 blocks)
 
 
 class TickJSON(TypedDict):
@@ -55,11 +55,13 @@ class TickJSON(TypedDict):
 
 
 class KeyJSON(TypedDict, total=False):
-    """One key press of a demonstration's key log; ``outcome`` is missing in older logs."""
+    """One key press of a demonstration's key log; ``outcome`` is missing in older logs, ``block`` (the
+    block the key steered, or None) in two-block games, where the key map says it."""
 
     t_ms: float
     key: str
     outcome: str
+    block: int | None
 
 
 class StallJSON(TypedDict):
@@ -136,17 +138,16 @@ class SettingsRecord:
 
 @dataclass(frozen=True, slots=True)
 class MetricsRecord:
-    """An episode's counters per agent (paper §V-A, Table I), as recorded."""
+    """An episode's counters per agent (paper §V-A, Table I), as recorded: one per block, in block order."""
 
-    steps: tuple[int, int]
-    turns: tuple[int, int]
-    bumps: tuple[int, int]
-    collisions: tuple[int, int]
+    steps: tuple[int, ...]
+    turns: tuple[int, ...]
+    bumps: tuple[int, ...]
+    collisions: tuple[int, ...]
 
     @classmethod
     def of(cls, m: dict[str, list[int]]) -> MetricsRecord:
-        s, t, b, c = m["steps"], m["turns"], m["bumps"], m["collisions"]
-        return cls((s[0], s[1]), (t[0], t[1]), (b[0], b[1]), (c[0], c[1]))
+        return cls(tuple(m["steps"]), tuple(m["turns"]), tuple(m["bumps"]), tuple(m["collisions"]))
 
 
 @dataclass(frozen=True, slots=True)
@@ -241,12 +242,19 @@ class GameRecord:
     first_agent: int | None
     untrained: str | None
     raw: dict[str, Any]
+    #: the game's blocks: 2, or 3 or 4 (schema version 3's ``n_blocks``; absent: 2)
+    n_blocks: int = 2
 
     @classmethod
     def of(cls, g: dict[str, Any], number: int) -> GameRecord:
         return cls(number, g["label"], g["map"], g["map_sha256"], g["map_rows"], g["method"], g["practice"],
                    g["status"], MotionRecord.of(g["motion"]), tuple(RoundRecord.of(r, number) for r in g["rounds"]),
-                   g.get("first_agent"), g.get("untrained"), g)
+                   g.get("first_agent"), g.get("untrained"), g, g.get("n_blocks", 2))
+
+    @property
+    def blocks(self) -> range:
+        """The blocks' numbers, ``range(n_blocks)``."""
+        return range(self.n_blocks)
 
     def episodes(self) -> list[EpisodeRecord]:
         return [e for r in self.rounds for e in r.episodes]

@@ -454,6 +454,7 @@ class Game:
             "map_rows": list(w.rows),
             "motion": w.motion.to_json(),
             "method": self.method,
+            **({"n_blocks": w.n_blocks} if w.n_blocks != 2 else {}),  # schema 3 (records/store.py); absent: 2
             "first_agent": self.first,
             "untrained": self.settings.untrained,
             "bump_count": self.settings.bump_count,

@@ -50,8 +50,8 @@ def test_check_record_checks_each_game():
 
 
 @pytest.mark.parametrize(("change", "problem"), [
-    ({"schema_version": True}, "schema_version true, this bibr-tui reads 1, 2"),  # a bool is an int in Python
-    ({"schema_version": 2.0}, "schema_version 2.0, this bibr-tui reads 1, 2"),
+    ({"schema_version": True}, "schema_version true, this bibr-tui reads 1, 2, 3"),  # a bool is an int in Python
+    ({"schema_version": 2.0}, "schema_version 2.0, this bibr-tui reads 1, 2, 3"),
     ({"simulated": 0}, "simulated is 0, not true or false"),
     ({"session_id": "../../x"}, "session_id is '../../x', not a session id (1-120 of A-Z a-z 0-9 _ -, starting "
                                 "with a letter or digit)"),

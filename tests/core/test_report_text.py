@@ -148,7 +148,7 @@ def rounded(x):
 ERR = """\
 bibr-tui: skipped bibr-data/sessions/broken.json: not valid JSON (Expecting value at line 1)
 bibr-tui: skipped bibr-data/sessions/dir.json: not a regular file
-bibr-tui: skipped bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+bibr-tui: skipped bibr-data/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2, 3
 bibr-tui: leftover of an interrupted save (never read): bibr-data/sessions/.A.json.x.tmp (1 bytes, N min old)
 bibr-tui: remove leftovers with: bibr-tui clean --leftovers --data-dir bibr-data
 """
@@ -310,7 +310,7 @@ lab/laptop-2/sessions/D.json); every copy skipped
 lab/laptop-2/sessions/D.json); every copy skipped
   unreadable: lab/laptop-1/sessions/broken.json: not valid JSON (Expecting value at line 1)
   unreadable: lab/laptop-1/sessions/dir.json: not a regular file
-  unreadable: lab/laptop-1/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2
+  unreadable: lab/laptop-1/sessions/old.json: schema_version 0, this bibr-tui reads 1, 2, 3
   unreadable: lab/laptop-2/sessions/corrupt.json: not valid JSON (Expecting property name enclosed in double quotes at line 1)
 Data dirs (14 session files, 7 sessions read): lab/laptop-1 (10 files), lab/laptop-2 (4 files)
   duplicate: session C is identical in lab/laptop-1/sessions/C.json, lab/laptop-2/sessions/C.json; counted once, from lab/laptop-1/sessions/C.json
