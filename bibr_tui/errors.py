@@ -287,6 +287,12 @@ class ServeError(BibrError):
     exit_code = 2
 
 
+class KeyMapError(BibrError):
+    """An unknown keyboard layout or language name, or a key map that cannot steer both hands."""
+
+    exit_code = 2
+
+
 class UserError(BibrError):
     """A mistake of the person at the keyboard: one line, exit 2, no traceback."""
 

@@ -91,7 +91,8 @@ MIN_APP_MEMORY_MB = 768
 SESSIONS_PER_CORE = 2
 #: study flags handed on to every served session: (attribute, flag)
 STUDY_FLAGS = (("protocol", "--protocol"), ("condition", "--condition"), ("tick_ms", "--tick-ms"),
-               ("motion", "--motion"), ("time_limit", "--time-limit"), ("theme", "--theme"))
+               ("motion", "--motion"), ("time_limit", "--time-limit"), ("theme", "--theme"), ("keys", "--keys"),
+               ("lang", "--lang"))
 
 
 def served_command(args: argparse.Namespace) -> str:

@@ -16,6 +16,7 @@ from bibr_tui.cli.common import (
     load_protocol,
     positive,
 )
+from bibr_tui.cli.session import add_layout_flags
 from bibr_tui.errors import UserError
 
 
@@ -37,6 +38,7 @@ def add_parser(sub) -> None:
     add_game_flags(p_serve)
     add_data_dir_flag(p_serve, "where every session is stored (default: $BIBR_TUI_DATA_DIR or the user data folder)")
     add_theme_flag(p_serve, "Textual theme of every session")
+    add_layout_flags(p_serve)
     p_serve.add_argument("--max-sessions", type=positive(int), metavar="N",
                          help="sessions at once, over which the page says the study is full (default: 2 per CPU "
                               "core, measured to keep every participant's tick as good as one alone's; "

@@ -19,6 +19,38 @@ from bibr_tui.cli.common import (
 )
 
 
+def layout_name(text: str) -> str:
+    """``--keys``: a bundled keyboard layout's name."""
+    from bibr_tui.errors import KeyMapError
+    from bibr_tui.world.keymaps import layout
+
+    try:
+        return layout(text).name
+    except KeyMapError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def language_name(text: str) -> str:
+    """``--lang``: a language the participant's screens can be shown in."""
+    from bibr_tui.errors import KeyMapError
+    from bibr_tui.i18n import check_language
+
+    try:
+        return check_language(text)
+    except KeyMapError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_layout_flags(p: argparse.ArgumentParser) -> None:
+    """``--keys`` and ``--lang`` (docs/app.md, "Keyboard layouts" and "Languages")."""
+    p.add_argument("--keys", type=layout_name, metavar="LAYOUT",
+                   help="the keyboard layout: qwerty, azerty, qwertz or dvorak (default: the protocol's, else "
+                        "qwerty); the left hand's keys are the four at QWERTY's W A S D places")
+    p.add_argument("--lang", type=language_name, metavar="LANG",
+                   help="the language of the participant's screens: en, fr or de (default: the protocol's, "
+                        "else en); this command line stays English")
+
+
 def add_session_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--participant", metavar="ID", help="participant id (default: a generated pseudonymous id)")
     p.add_argument("--condition", choices=CONDITIONS, help="force the method instead of drawing it at random")
@@ -26,6 +58,7 @@ def add_session_flags(p: argparse.ArgumentParser) -> None:
     add_game_flags(p)
     add_data_dir_flag(p)
     add_theme_flag(p)
+    add_layout_flags(p)
     p.add_argument("--kiosk", action="store_true",
                    help="a participant sees only their own session: no data path, no list of other sessions, "
                         "no resume (on when served in a browser; the researcher resumes from a terminal)")
@@ -47,7 +80,15 @@ def app_config(args: argparse.Namespace, protocol, *, skip_welcome: bool):
                      seed=args.seed, tick_ms=args.tick_ms, motion=args.motion,
                      time_limit_s=args.time_limit or DEFAULT_TIME_LIMIT_S, theme=args.theme,
                      skip_welcome=skip_welcome, kiosk=args.kiosk, transport=args.transport,
-                     allow_repeat=getattr(args, "allow_repeat", False))
+                     allow_repeat=getattr(args, "allow_repeat", False), keys=_keymap(args),
+                     language=getattr(args, "lang", None))
+
+
+def _keymap(args: argparse.Namespace):
+    from bibr_tui.world.keymaps import layout
+
+    name = getattr(args, "keys", None)
+    return None if name is None else layout(name)
 
 
 def run_app(config) -> int:

@@ -21,10 +21,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NoReturn
 
-from bibr_tui.errors import ConditionError, NotRegularFile, ProtocolError, ProtocolNotFound, UnsafeInput
+from bibr_tui.errors import BibrError, ConditionError, NotRegularFile, ProtocolError, ProtocolNotFound, UnsafeInput
 from bibr_tui.safe_io import loads_toml, read_regular
 from bibr_tui.study.game import METHODS, GameSettings
 from bibr_tui.study.seeds import derive
+from bibr_tui.world.keymaps import KeyMap
 
 ASSIGNMENTS = ("random", "balanced")
 METHOD_RULES = ("participant", *METHODS)
@@ -59,6 +60,13 @@ class Protocol:
     #: the conditions a participant can be assigned; ("within",) when every game names its method
     conditions: tuple[str, ...] = METHODS
     source: str = "<builtin>"
+    #: the key map (``keys = "azerty"`` or a ``[keys]`` table; world/keymaps.py); None: not named (QWERTY)
+    keys: KeyMap | None = None
+    #: the participant's screens' language (``language = "fr"``; bibr_tui/i18n.py)
+    language: str = "en"
+    #: the key calibration screen before the instructions: true, false, or "auto" (when neither the protocol
+    #: nor ``--keys`` names the layout and the terminal does not report physical keys)
+    calibrate_keys: bool | str = False
 
     def choose_condition(self, seed: int, forced: str | None = None) -> str:
         """The paper's rule: equal probability per participant (balanced assignment: :mod:`assignment`)."""
@@ -102,7 +110,7 @@ class Protocol:
 # --- TOML -------------------------------------------------------------------------------------
 
 TOP_KEYS = {"name", "description", "assignment", "conditions", "consent", "instructions", "defaults",
-            "games", "survey"}
+            "games", "survey", "keys", "language", "calibrate_keys"}
 SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_rounds", "n_estimators", "motion",
                 "bibr_first", "untrained", "horizon_per_free_cell", "bump_count", "horizon_rule", "features"}
 GAME_KEYS = {"label", "map", "method", "practice", "order"} | SETTING_KEYS
@@ -247,7 +255,28 @@ def parse_protocol(text: str, path: str = "<protocol>") -> Protocol:
         assignment=assignment,
         conditions=tuple(conditions),
         source=path,
+        **_keys_and_language(r, data),
     )
+
+
+def _keys_and_language(r: _Reader, data: dict[str, Any]) -> dict[str, Any]:
+    """``keys``, ``language`` and ``calibrate_keys`` (world/keymaps.py, bibr_tui/i18n.py), as given."""
+    from bibr_tui.i18n import check_language
+    from bibr_tui.world.keymaps import protocol_keymap
+
+    out: dict[str, Any] = {}
+    for key, parse in (("keys", protocol_keymap), ("language", check_language)):
+        if key in data:
+            try:
+                out[key] = parse(data[key])
+            except (ValueError, BibrError) as exc:
+                r.fail("", key, str(exc))
+    if "calibrate_keys" in data:
+        v = data["calibrate_keys"]
+        if v not in (True, False, "auto"):
+            r.fail("", "calibrate_keys", f"calibrate_keys must be true, false or \"auto\", not {v!r}")
+        out["calibrate_keys"] = v
+    return out
 
 
 def _conditions(r: _Reader, data: dict[str, Any]) -> list[str]:

@@ -11,11 +11,14 @@ from textual.app import App
 from textual.binding import Binding
 
 from bibr_tui.errors import BibrError, LockFailed, ParticipantBusy, ParticipantHasSession, SessionBusy
+from bibr_tui.i18n import set_language
 from bibr_tui.records.store import SessionStore, find_leftovers, new_participant_id, scan_sessions
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun, save_error_text
+from bibr_tui.ui.keyinput import set_keymap
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen, SaveFailedScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen
+from bibr_tui.world.keymaps import QWERTY, KeyMap
 
 #: Seconds a card stays up in autoplay.
 AUTO_CARD_S = 1.0
@@ -94,6 +97,18 @@ class AppConfig:
     transport: str = "terminal"
     #: a participant id that has a session in the data dir may start another (``--allow-repeat``; recorded)
     allow_repeat: bool = False
+    #: the key map (``--keys``); None: the protocol's (QWERTY if it names none)
+    keys: KeyMap | None = None
+    #: the participant's screens' language (``--lang``); None: the protocol's (English if it names none)
+    language: str | None = None
+
+    @property
+    def keymap(self) -> KeyMap:
+        return self.keys or self.protocol.keys or QWERTY
+
+    @property
+    def lang(self) -> str:
+        return self.language or self.protocol.language
 
 
 TRANSPORTS = ("terminal", "web")
@@ -130,6 +145,20 @@ class BibrApp(App[None]):
         self.auto_continue_s: float | None = AUTO_CARD_S if config.autoplay else None
         if config.theme:
             self.theme = config.theme
+        #: the terminal reports each key's physical place (the kitty protocol's base-layout key; ui/kitty.py)
+        self.physical_keys = False
+        set_keymap(config.keymap)
+        set_language(config.lang)
+
+    def get_driver_class(self):
+        """Textual's driver, or the one that asks the terminal for physical keys (bibr_tui/ui/kitty.py)."""
+        from bibr_tui.ui.kitty import driver_class
+
+        return driver_class(super().get_driver_class())
+
+    def on_keyboard_report(self, message) -> None:
+        """The terminal's kitty flags (bibr_tui/ui/kitty.py): does it report physical keys?"""
+        self.physical_keys = message.physical
 
     @property
     def quit_key_text(self) -> str:

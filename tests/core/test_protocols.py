@@ -33,7 +33,8 @@ from bibr_tui.study.protocol import (
 P = "/study/p.toml"  # the path only shows in the messages (and anchors relative map files)
 
 #: docs/protocols.md: the documented keys, in sorted order as the messages list them
-TOP = "assignment, conditions, consent, defaults, description, games, instructions, name, survey"
+TOP = ("assignment, calibrate_keys, conditions, consent, defaults, description, games, instructions, keys, "
+       "language, name, survey")
 SETTINGS = ("aggregate_rounds, bibr_first, bump_count, demos_per_round, features, horizon_per_free_cell, "
             "horizon_rule, max_rounds, motion, n_estimators, stop_on_success, untrained")
 GAME = ("aggregate_rounds, bibr_first, bump_count, demos_per_round, features, horizon_per_free_cell, "
@@ -801,8 +802,8 @@ EXPECTED = {
     "no_games.toml": "1: a protocol needs at least one [[games]] table",
     "not_toml.toml": "2: not valid TOML: Expected ']]' at the end of an array declaration (at line 2, column 8)",
     "string_number.toml": "3: demos_per_round must be a whole number, not 'five'",
-    "unknown_key.toml": "2: unknown key 'colour' in the protocol (known: assignment, conditions, consent, defaults, "
-                        "description, games, instructions, name, survey)",
+    "unknown_key.toml": "2: unknown key 'colour' in the protocol (known: assignment, calibrate_keys, conditions, "
+                        "consent, defaults, description, games, instructions, keys, language, name, survey)",
     "unknown_map.toml": "4: map 'no-such-map' is neither a bundled map (asymmetric-large, asymmetric, pilot-disjoint, pilot-large, "
                          "pilot-spiral, pilot, practice, quad-doorway, symmetric-large, symmetric, trio-cells, "
                          "trio-doorway) nor a file",

@@ -38,6 +38,7 @@ from bibr_tui.ui.animation import Frame, RolloutAnimation
 from bibr_tui.ui.autopilot import Autopilot
 from bibr_tui.ui.clock import Ticker
 from bibr_tui.ui.holds import Hold, Holds, stall_steps
+from bibr_tui.ui.keyinput import movement_of_event
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
 from bibr_tui.ui.widgets import HudLine
@@ -333,7 +334,7 @@ class GameScreen(Screen[Game]):
         what became of it), except Ctrl combinations: the app's shortcuts (Ctrl+Q quits, recorded as
         the session's stop) and the terminal's or browser's own, not play. Other keys go on to the
         bindings (``p``, ``r``, …) after they are logged."""
-        key = movement_key(event.key)
+        key = movement_of_event(event)  # (the session's key map: bibr_tui/ui/keyinput.py)
         if key is None:
             if "ctrl+" not in event.key:
                 self._note(event.key, "command" if event.key in COMMAND_KEYS else "unknown")

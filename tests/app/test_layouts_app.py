@@ -1,0 +1,115 @@
+"""Keyboard layouts through the app (issue 28): on AZERTY, z q s d steer the left block and w is a key like
+any other (logged as ``unknown``); a physical W from a kitty-protocol terminal on an AZERTY layout (the
+character z, the base-layout key w), replayed from its escape sequence, moves the left block up on any map."""
+
+from __future__ import annotations
+
+from bibr_tui.study.protocol import play
+from bibr_tui.ui.kitty import KeyboardReport, KittyParser, for_app
+from bibr_tui.world.keymaps import AZERTY, QWERTY
+from helpers import make_app
+from ui_driver import game_screen, press
+
+#: a physical W on an AZERTY layout with the kitty flags 1|4|8|16: the code z (122), no shifted key,
+#: the base-layout key w (119); modifiers 1 (none); the text z. The encoding of a layout-aware terminal's
+#: own test of the protocol (``CSI 122::121;1;122u`` for Y on a Czech layout), with AZERTY's keys
+PHYSICAL_W_ON_AZERTY = "\x1b[122::119;1;122u"
+#: the key labelled W on AZERTY: the character w at QWERTY's Z (122)
+PHYSICAL_Z_ON_AZERTY = "\x1b[119::122;1;119u"
+
+
+def play_app(data_dir, keys=None):
+    return make_app(protocol=play("symmetric", "joint"), data_dir=data_dir, seed=3, condition="joint",
+                    skip_welcome=True, participant="keys", keys=keys)
+
+
+async def start(pilot, app):
+    await pilot.pause()
+    await pilot.press("enter")  # instructions
+    await pilot.pause()
+    await pilot.press("enter")  # round card
+    await pilot.pause()
+    screen = game_screen(app)
+    assert screen.phase == "ready"
+    return screen
+
+
+def logged(live):
+    return [(k["key"], k["outcome"]) for k in live.recorder.keys]
+
+
+async def test_azerty_z_q_s_d_steer_the_left_block_and_w_is_ignored(data_dir):
+    app = play_app(data_dir, keys=AZERTY)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start(pilot, app)
+        await press(pilot, app, ["w"])
+        assert screen.live.headings == [None, None]
+        await press(pilot, app, ["d"])
+        assert screen.live.headings == ["right", None]
+        for key, heading in (("z", "up"), ("q", "left"), ("s", "down"), ("Z", "up")):
+            await press(pilot, app, [key])
+            assert screen.live.headings[0] == heading, key
+        await press(pilot, app, ["a"])  # QWERTY's left: nothing on AZERTY
+        assert screen.live.headings[0] == "up"
+        assert logged(screen.live)[:3] == [("w", "unknown"), ("d", "applied"), ("w", "applied")]
+        assert logged(screen.live)[-1] == ("a", "unknown")
+
+
+def from_terminal(*sequences: str, flags_reply: str | None = None):
+    """The messages the app's driver posts for what the terminal wrote (the parser fed one sequence at a
+    time, as a terminal writes them): the flags reply (if any) as a KeyboardReport, then the keys."""
+    parser = KittyParser()
+    return [for_app(m) for chunk in ([flags_reply] if flags_reply else []) + list(sequences)
+            for m in parser.feed(chunk)]
+
+
+def kitty_keys(*sequences: str, flags_reply: str | None = None):
+    return [m for m in from_terminal(*sequences, flags_reply=flags_reply) if not isinstance(m, KeyboardReport)]
+
+
+def test_the_parser_reads_the_base_layout_key_and_the_flags_reply():
+    reply, w, z = from_terminal(PHYSICAL_W_ON_AZERTY, PHYSICAL_Z_ON_AZERTY, flags_reply="\x1b[?29u")
+    assert isinstance(reply, KeyboardReport) and reply.flags == 29 and reply.physical
+    assert (w.key, w.character, w.physical) == ("z", "z", "w")
+    assert (z.key, z.character, z.physical) == ("w", "w", "z")
+    # flag 4 held and no base key: the key is at its own place; with shift, the shifted key alone
+    (d,) = kitty_keys("\x1b[100;1;100u", flags_reply="\x1b[?29u")
+    (shift_d,) = kitty_keys("\x1b[100:68;2;68u", flags_reply="\x1b[?29u")
+    assert (d.key, d.physical) == ("d", "d") and shift_d.physical == "d"
+
+
+def test_a_terminal_without_the_protocol_gives_no_physical_key():
+    plain = kitty_keys("z", "\x1b[A")
+    assert [(k.key, getattr(k, "physical", None)) for k in plain] == [("z", None), ("up", None)]
+    # Textual's own flags (1|8|16) without flag 4: its encoding, no physical key either
+    (z,) = kitty_keys("\x1b[122;1;122u")
+    assert z.key == "z" and getattr(z, "physical", None) is None
+
+
+async def test_a_physical_w_on_azerty_moves_the_left_block_up_whatever_the_map(data_dir):
+    for keys in (QWERTY, AZERTY):
+        app = play_app(data_dir / keys.name, keys=keys)
+        async with app.run_test(size=(80, 24)) as pilot:
+            screen = await start(pilot, app)
+            for event in from_terminal(PHYSICAL_Z_ON_AZERTY, PHYSICAL_W_ON_AZERTY, flags_reply="\x1b[?29u"):
+                app.post_message(event)
+            await pilot.pause()
+            assert app.physical_keys
+            assert screen.live.headings == ["up", None], keys.name
+            assert logged(screen.live) == [("w", "unknown"), ("w", "applied")]
+
+
+def test_the_copied_input_loop_is_textuals_own():
+    """KittyDriver.run_input_thread is Textual 8.2's with the parser swapped: a Textual whose loop changed
+    fails here, so the copy is looked at again (pyproject pins textual <8.3)."""
+    import hashlib
+    import inspect
+
+    from textual.drivers.linux_driver import LinuxDriver
+
+    from bibr_tui.ui.kitty import KittyDriver, driver_class
+
+    source = inspect.getsource(LinuxDriver.run_input_thread)
+    assert hashlib.sha256(source.encode()).hexdigest() == \
+        "d796af6d69db337d6fa6bd463984f7d17188d991dbb22f60efb92a8a9619507c"
+    assert driver_class(LinuxDriver) is KittyDriver and driver_class(object) is object
