@@ -66,19 +66,27 @@ _UNITS = _c("units", "string", "", "the unit of every position of the row: `px` 
             "(cells model)", "§V-A")
 
 
-def _pair(stem: str, type_: str, unit: str, meaning: str, paper: str = "") -> tuple[Column, Column]:
+#: the wide tables' per-block columns are of blocks 0 and 1 (a two-block game's left and right block); a
+#: game of 3 or 4 blocks has every block's values in the long tables (``round_blocks``, ``episode_blocks``)
+_WIDE = " (3 or 4 blocks: blocks 0 and 1 here, every block in `{table}`)"
+
+
+def _pair(stem: str, type_: str, unit: str, meaning: str, paper: str = "", *,
+          table: str = "episode_blocks") -> tuple[Column, Column]:
     """``stem_0`` and ``stem_1``: one column per block (0 the left, WASD; 1 the right, arrows)."""
-    return (_c(f"{stem}_0", type_, unit, f"{meaning}, left block (0)", paper),
-            _c(f"{stem}_1", type_, unit, f"{meaning}, right block (1)", paper))
+    wide = _WIDE.format(table=table)
+    return (_c(f"{stem}_0", type_, unit, f"{meaning}, left block (0){wide}", paper),
+            _c(f"{stem}_1", type_, unit, f"{meaning}, right block (1){wide}", paper))
 
 
 def _xy(stem: str, meaning: str) -> tuple[Column, ...]:
     out: list[Column] = []
+    wide = _WIDE.format(table="episode_blocks")
     for i, side in ((0, "left block (0)"), (1, "right block (1)")):
         out.append(_c(f"{stem}_x_{i}", "int", "units", f"{meaning}, {side}: horizontal, to the right from the "
-                      "map's left edge (pixels: of the block's top-left corner; cells: the column)", "§V-A"))
+                      f"map's left edge (pixels: of the block's top-left corner; cells: the column){wide}", "§V-A"))
         out.append(_c(f"{stem}_y_{i}", "int", "units", f"{meaning}, {side}: vertical, down from the map's top "
-                      "edge (pixels: of the block's top-left corner; cells: the row)", "§V-A"))
+                      f"edge (pixels: of the block's top-left corner; cells: the row){wide}", "§V-A"))
     return tuple(out)
 
 
@@ -133,7 +141,10 @@ GAMES = Table("games", "one game of a session", ("session_id", "game"), (
     _c("cell_px", "int", "units", "a map cell's side (30 in pixels, 1 in cells)", "§V-A"),
     _c("step_px", "int", "units", "a moving block's advance per tick (2 in pixels, 1 in cells)", "§V-A"),
     _c("block_px", "int", "units", "a block's side (18 in pixels, 1 in cells)"),
-    _c("method", "string", "", "`bibr` (one block demonstrated at a time) or `joint` (both at once)", "§IV-B, §V"),
+    _c("n_blocks", "int", "", "the game's blocks: 2 (the paper's game), or 3 or 4 (the map's A B C D; teaching "
+       "by groups, docs/multilateral.md)", "§VI"),
+    _c("method", "string", "", "`bibr` (one block demonstrated at a time), `joint` (both at once), or `ibr` "
+       "(3 or 4 blocks taught a group of one or two at a time, the others on their policies)", "§IV-B, §V, §VI"),
     _c("practice", "bool", "", "the practice game (left out of the paper's analysis)", "§V-C"),
     _c("status", "string", "", "`in_progress`, `succeeded` (a rollout succeeded and the protocol stops on "
        "success), `rounds_exhausted`, `abandoned`"),
@@ -144,17 +155,32 @@ ROUNDS = Table("rounds", "one round of a game: its demonstrations, then the roll
                ("session_id", "game", "round"), (
     _SESSION_ID, _GAME, _ROUND,
     *_pair("demonstrated", "bool", "", "the person demonstrated this block in the round (BIBR: one; joint: "
-           "both)", "§IV-B"),
+           "both)", "§IV-B", table="round_blocks"),
     _c("n_demonstrations", "int", "", "demonstrations recorded in the round, every attempt"),
     _c("n_complete", "int", "", "complete demonstrations (the ones learned from)", "§V-B"),
     _c("has_rollout", "bool", "", "the round's policy was learned and rolled out"),
     _c("rollout_status", "string", "", "`success` or `failure`; empty without rollout", "§V-B"),
-    _c("rollout_success_rate", "float", "", "share of blocks home at the rollout's end: 0, 0.5 or 1",
-       "Table I"),
+    _c("rollout_success_rate", "float", "", "share of blocks home at the rollout's end: 0, 0.5 or 1 (3 or 4 "
+       "blocks: k / n_blocks)", "Table I"),
     *_pair("training_rows", "int", "rows", "state-action rows the block's forest was fitted on at the end of "
-           "the round; empty when not fitted", "§IV-B"),
-    *_pair("training_random_state", "int", "", "the random_state of that forest"),
+           "the round; empty when not fitted", "§IV-B", table="round_blocks"),
+    *_pair("training_random_state", "int", "", "the random_state of that forest", table="round_blocks"),
 ), parent="games")
+
+ROUND_BLOCKS = Table("round_blocks", "one block in one round (n_blocks rows per round): taught or not, and its "
+                     "forest", ("session_id", "game", "round", "block"), (
+    _SESSION_ID, _GAME, _ROUND,
+    _c("block", "int", "", "0 … n_blocks − 1: two blocks, 0 the left (blue, W A S D) and 1 the right (yellow, "
+       "arrow keys); 3 or 4 blocks, the map's A B C D", "§V-A"),
+    _c("demonstrated", "bool", "", "the person taught this block in the round (BIBR: one; joint: both; ibr: the "
+       "round's group of one or two)", "§IV-B"),
+    _c("trained", "bool", "", "the block's forest was fitted at the end of the round", "§IV-B"),
+    _c("training_rows", "int", "rows", "state-action rows that forest was fitted on; empty when not fitted",
+       "§IV-B"),
+    _c("training_random_state", "int", "", "the random_state of that forest; empty when not fitted"),
+    _c("training_classes", "string", "", "the headings among the forest's labels, space-separated in the order "
+       "up, down, left, right; empty when not fitted"),
+), parent="rounds")
 
 EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "game", "round", "episode"), (
     _SESSION_ID, _GAME, _ROUND, _EPISODE,
@@ -180,10 +206,10 @@ EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "gam
     *_pair("turns", "int", "", "turns: ticks whose action differs from the block's previous one",
            "§V-A, Table I"),
     *_pair("bumps", "int", "", "bumps: ticks whose move a wall or the map's edge stopped", "Table I"),
-    *_pair("collisions", "int", "", "ticks whose move the other block stopped"),
-    _c("success", "bool", "", "rollout: both blocks home at the end; empty for demonstrations", "§V-C-1"),
-    _c("success_rate", "float", "", "rollout: share of blocks home, 0 / 0.5 / 1; empty for demonstrations",
-       "Table I"),
+    *_pair("collisions", "int", "", "ticks whose move another block stopped"),
+    _c("success", "bool", "", "rollout: every block home at the end; empty for demonstrations", "§V-C-1"),
+    _c("success_rate", "float", "", "rollout: share of blocks home, 0 / 0.5 / 1 (3 or 4 blocks: k / n_blocks); "
+       "empty for demonstrations", "Table I"),
     _c("horizon", "int", "ticks", "rollout: its tick limit; empty for demonstrations"),
     _c("end_reason", "string", "", "rollout: `success`, `loop` (a repeated state: the policy cycles) or "
        "`horizon`; empty for demonstrations"),
@@ -197,10 +223,12 @@ EPISODES = Table("episodes", "one demonstration or rollout", ("session_id", "gam
     _c("stalled_ms", "float", "ms", "the stalls' total length"),
 ), parent="rounds")
 
-EPISODE_BLOCKS = Table("episode_blocks", "one block in one episode (two rows per episode): who drove it and its "
-                       "metrics", ("session_id", "game", "round", "episode", "block"), (
+EPISODE_BLOCKS = Table("episode_blocks", "one block in one episode (n_blocks rows per episode: two in the paper's "
+                       "game): who drove it, where it went and its metrics",
+                       ("session_id", "game", "round", "episode", "block"), (
     _SESSION_ID, _GAME, _ROUND, _EPISODE,
-    _c("block", "int", "", "0: the left block (blue, W A S D); 1: the right block (yellow, arrow keys)", "§V-A"),
+    _c("block", "int", "", "0 … n_blocks − 1: two blocks, 0 the left (blue, W A S D) and 1 the right (yellow, "
+       "arrow keys); 3 or 4 blocks, the map's A B C D", "§V-A"),
     _c("kind", "string", "", "`demonstration` or `rollout`", "§V-B"),
     _c("status", "string", "", "the episode's: demonstration `complete`, `abandoned`, `timed_out`; rollout "
        "`success`, `failure`"),
@@ -212,8 +240,9 @@ EPISODE_BLOCKS = Table("episode_blocks", "one block in one episode (two rows per
     _c("simulated", "bool", "", "the session is simulated (as in `sessions`)"),
     _c("finished", "bool", "", "the session is finished (as in `sessions`; `bibr-tui report` uses only these)"),
     _c("map", "string", "", "the game's map (as in `games`)", "§V-A, Fig. 1, Fig. 2"),
-    _c("method", "string", "", "the game's method, `bibr` or `joint` (as in `games`)", "§IV-B, §V"),
+    _c("method", "string", "", "the game's method, `bibr`, `joint` or `ibr` (as in `games`)", "§IV-B, §V"),
     _c("practice", "bool", "", "the game is the practice game (as in `games`)", "§V-C"),
+    _c("n_blocks", "int", "", "the game's blocks, 2 to 4 (as in `games`)", "§VI"),
     _MOTION, _UNITS,
     _c("driver", "string", "", "who drove the block in the episode: `person` (the participant's keys), `policy` "
        "(a learned policy: BIBR's other block, every block of a rollout), `waiting` (held still: BIBR's "
@@ -222,25 +251,31 @@ EPISODE_BLOCKS = Table("episode_blocks", "one block in one episode (two rows per
     _c("demonstrated", "bool", "", "the round's demonstrated block (BIBR: the one the person teaches this round; "
        "joint: both); for a rollout, the block whose policy the round learned. Table I's demonstration metrics are "
        "those of the demonstrated blocks", "§IV-B, Table I"),
+    _c("start_x", "int", "units", "the block's position before the first tick, horizontal, to the right (pixels: "
+       "its top-left corner's; cells: the column)", "§V-A"),
+    _c("start_y", "int", "units", "the block's position before the first tick, vertical, down (pixels: its "
+       "top-left corner's; cells: the row)", "§V-A"),
+    _c("final_x", "int", "units", "the block's position after the last tick, horizontal, as start_x", "§V-A"),
+    _c("final_y", "int", "units", "the block's position after the last tick, vertical, as start_y", "§V-A"),
     _c("steps", "int", "ticks", "steps: ticks at whose start the block was not home", "§V-A, Table I"),
     _c("turns", "int", "", "turns: ticks whose action differs from the block's previous one", "§V-A, Table I"),
     _c("bumps", "int", "", "bumps, counted as `bump_count` says", "Table I"),
     _c("bump_count", "string", "", "how `bumps` counts: `tick` (every tick a wall stopped the move) or `hit` (a "
        "run of stopped moves with one heading counts once)", "Table I"),
-    _c("collisions", "int", "", "ticks whose move the other block stopped"),
+    _c("collisions", "int", "", "ticks whose move another block stopped"),
     _c("home", "bool", "", "the block is on its goal at the episode's end; empty when the recorded map cannot "
        "be rebuilt", "§V-C-1"),
-    _c("success", "bool", "", "rollout: both blocks home at the end (the episode's); empty for demonstrations",
+    _c("success", "bool", "", "rollout: every block home at the end (the episode's); empty for demonstrations",
        "§V-C-1"),
 ), parent="episodes")
 
-TICKS = Table("ticks", "one block in one tick of an episode (two rows per tick)",
+TICKS = Table("ticks", "one block in one tick of an episode (n_blocks rows per tick: two in the paper's game)",
               ("session_id", "game", "round", "episode", "tick", "block"), (
     _SESSION_ID, _GAME, _ROUND, _EPISODE,
     _c("kind", "string", "", "`demonstration` or `rollout`", "§V-B"),
     _c("tick", "int", "", "the tick's number in the episode, from 0"),
-    _c("block", "int", "", "0: the left block (blue, W A S D); 1: the right block (yellow, arrow keys)",
-       "§V-A"),
+    _c("block", "int", "", "0 … n_blocks − 1: two blocks, 0 the left (blue, W A S D) and 1 the right (yellow, "
+       "arrow keys); 3 or 4 blocks, the map's A B C D", "§V-A"),
     _MOTION, _UNITS,
     _c("x", "int", "units", "the block's position before the tick's move, horizontal, to the right (pixels: "
        "its top-left corner's; cells: the column)", "§V-A"),
@@ -251,7 +286,7 @@ TICKS = Table("ticks", "one block in one tick of an episode (two rows per tick)"
     _c("controller", "string", "", "who moved the block: `human`, `policy` (the learned policy; BIBR's other "
        "block), `hold` (stays), `done` (home), `arbitrary`", "§IV-B"),
     _c("bumped", "bool", "", "a wall or the map's edge stopped the block's move (a bump)", "Table I"),
-    _c("blocked", "bool", "", "the other block stopped the block's move (a collision)"),
+    _c("blocked", "bool", "", "another block stopped the block's move (a collision)"),
     _c("t_ms", "float", "ms", "the time of the tick's move, from the episode's start: demonstration, measured "
        "from its first movement key (the first tick about tick_ms); rollout, the animation's schedule, (tick + 1) "
        "× tick_ms (docs/data-format.md: the record keeps tick × tick_ms)", "§V-A"),
@@ -265,7 +300,9 @@ KEYS = Table("keys", "one key press of a demonstration's raw key log",
        "key of a taught block; 0 before it; during a pause, the time at which the clock stands)"),
     _c("key", "string", "", "the key: `w a s d` (left block) or `up down left right` (arrow keys, right "
        "block); another key by its name (`x`, `question_mark`, `escape`, `f5`)", "§V-A"),
-    _c("block", "int", "", "the block the key steers (0 left, 1 right); empty for another key", "§V-A"),
+    _c("block", "int", "", "the block the key steered: two blocks, the key map's (0 left, 1 right); 3 or 4 blocks, "
+       "as recorded (the round's taught blocks take the keys: the first the left hand's, the second the "
+       "arrows); empty for another key", "§V-A"),
     _c("heading", "string", "", "the heading the key latches: `up`, `down`, `left`, `right`; empty for "
        "another key", "§V-A"),
     _c("outcome", "string", "", "what became of the press: `applied` (set the heading), `not_taught` (the "
@@ -287,7 +324,7 @@ SURVEY = Table("survey", "one answer of the exit survey: a game's difficulty rat
     _c("comment", "string", "", "the free-text explanation of the rating, as typed (not neutralised for spreadsheets: a text beginning with = is a formula there); empty for a rating", "§V-C-3"),
 ), parent="sessions")
 
-TABLES: tuple[Table, ...] = (SESSIONS, GAMES, ROUNDS, EPISODES, EPISODE_BLOCKS, TICKS, KEYS, SURVEY)
+TABLES: tuple[Table, ...] = (SESSIONS, GAMES, ROUNDS, ROUND_BLOCKS, EPISODES, EPISODE_BLOCKS, TICKS, KEYS, SURVEY)
 TABLE_BY_NAME: dict[str, Table] = {t.name: t for t in TABLES}
 
 DICTIONARY_NAME = "datadictionary"

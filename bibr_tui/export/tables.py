@@ -49,6 +49,7 @@ def session_rows(rec: dict[str, Any], *, data_dir: str = "", copies: int = 1,
         done = _home_test(g) if g.rounds else None
         for rnd in g.rounds:
             out["rounds"].append(_round_row(s.session_id, rnd))
+            out["round_blocks"].extend(_round_block_rows(s.session_id, g, rnd))
             for ep in rnd.episodes:
                 times = tick_times(s, g, ep)
                 out["episodes"].append(_episode_row(s.session_id, g, ep, times, s.started_at))
@@ -115,8 +116,8 @@ def _game_row(sid: str, g: GameRecord) -> Row:
         "session_id": sid, "game": g.number, "label": g.label, "map": g.map,
         "map_sha256": g.map_sha256, "map_rows": len(rows), "map_cols": max((len(r) for r in rows), default=0),
         "motion": m.name, "units": m.units, "cell_px": m.cell_px, "step_px": m.step_px,
-        "block_px": m.block_px, "method": g.method, "practice": g.practice, "status": g.status,
-        "n_rounds": len(g.rounds),
+        "block_px": m.block_px, "n_blocks": g.n_blocks, "method": g.method, "practice": g.practice,
+        "status": g.status, "n_rounds": len(g.rounds),
     }
 
 
@@ -134,6 +135,25 @@ def _round_row(sid: str, rnd: RoundRecord) -> Row:
         **{f"training_rows_{i}": trained[i]["rows"] if i in trained else None for i in (0, 1)},
         **{f"training_random_state_{i}": trained[i]["random_state"] if i in trained else None for i in (0, 1)},
     }
+
+
+#: the order ``round_blocks.training_classes`` lists a forest's headings in
+_HEADING_ORDER = ("up", "down", "left", "right")
+
+
+def _round_block_rows(sid: str, g: GameRecord, rnd: RoundRecord) -> list[Row]:
+    """The ``round_blocks`` rows of a round: one per block of its game."""
+    trained = {t["agent"]: t for t in rnd.training}
+    out = []
+    for i in g.blocks:
+        t = trained.get(i)
+        classes = None if t is None else " ".join(h for h in _HEADING_ORDER if h in t["classes"])
+        out.append({"session_id": sid, "game": rnd.game, "round": rnd.index, "block": i,
+                    "demonstrated": i in rnd.demonstrated_agents, "trained": t is not None,
+                    "training_rows": None if t is None else t["rows"],
+                    "training_random_state": None if t is None else t["random_state"],
+                    "training_classes": classes})
+    return out
 
 
 def _since(start: Any, then: Any) -> float | None:
@@ -195,18 +215,22 @@ def _driver(ep: EpisodeRecord, i: int) -> str | None:
 
 
 def _block_rows(s: SessionRecord, g: GameRecord, rnd: RoundRecord, ep: EpisodeRecord, done) -> list[Row]:
-    """The two ``episode_blocks`` rows of one episode (``done``: the game's world's home test)."""
+    """The ``episode_blocks`` rows of one episode, one per block (``done``: the game's world's home test)."""
     m, motion = ep.metrics, g.motion
     base = {"session_id": s.session_id, "game": ep.game, "round": ep.round, "episode": ep.number,
             "kind": ep.kind, "status": ep.status, "participant_id": s.participant_id, "protocol": s.protocol,
             "condition": s.condition,
             "simulated": s.simulated, "finished": s.finished, "map": g.map, "method": g.method,
-            "practice": g.practice, "motion": motion.name, "units": motion.units, "bump_count": ep.bump_count,
-            "success": ep.success}
-    return [{**base, "block": i, "driver": _driver(ep, i), "demonstrated": i in rnd.demonstrated_agents,
-             "steps": m.steps[i], "turns": m.turns[i], "bumps": m.bumps[i], "collisions": m.collisions[i],
-             "home": None if done is None else bool(done(i, tuple(ep.final_positions[i])))}
-            for i in (0, 1)]
+            "practice": g.practice, "n_blocks": g.n_blocks, "motion": motion.name, "units": motion.units,
+            "bump_count": ep.bump_count, "success": ep.success}
+    out = []
+    for i in g.blocks:
+        start, final = motion.xy(ep.start_positions[i]), motion.xy(ep.final_positions[i])
+        out.append({**base, "block": i, "driver": _driver(ep, i), "demonstrated": i in rnd.demonstrated_agents,
+                    "start_x": start[0], "start_y": start[1], "final_x": final[0], "final_y": final[1],
+                    "steps": m.steps[i], "turns": m.turns[i], "bumps": m.bumps[i], "collisions": m.collisions[i],
+                    "home": None if done is None else bool(done(i, tuple(ep.final_positions[i])))})
+    return out
 
 
 def _ticks_and_keys(out: dict[str, list[Row]], sid: str, g: GameRecord, ep: EpisodeRecord,
@@ -215,10 +239,11 @@ def _ticks_and_keys(out: dict[str, list[Row]], sid: str, g: GameRecord, ep: Epis
     name, u, xy = motion.name, motion.units, motion.xy
     g_no, r_no, e_no, kind = ep.game, ep.round, ep.number, ep.kind
     ticks_out = out["ticks"]
+    blocks = g.blocks
     for t_no, t in enumerate(ep.ticks):
         pos, actions, ctrl, bumped, blocked, t_ms = (t["positions"], t["actions"], t["controllers"], t["bumped"],
                                                      t["blocked"], times[t_no])
-        for i in (0, 1):
+        for i in blocks:
             x, y = xy(pos[i])
             ticks_out.append({
                 "session_id": sid, "game": g_no, "round": r_no, "episode": e_no, "kind": kind, "tick": t_no,
@@ -227,6 +252,8 @@ def _ticks_and_keys(out: dict[str, list[Row]], sid: str, g: GameRecord, ep: Epis
             })
     for k_no, k in enumerate(ep.keys or []):
         block, heading = KEYMAP.get(k["key"], (None, None))
+        if "block" in k or g.n_blocks != 2:  # 3 or 4 blocks: the key's block is the recorded one
+            block = k.get("block")
         out["keys"].append({
             "session_id": sid, "game": g_no, "round": r_no, "episode": e_no, "key_index": k_no,
             "t_ms": k["t_ms"], "key": k["key"], "block": block, "heading": heading, "outcome": k.get("outcome"),

@@ -47,6 +47,8 @@ DEMO_STATUSES = ("complete", "abandoned", "timed_out")
 ROLLOUT_STATUSES = ("success", "failure")
 #: how ``metrics.bumps`` counts (module docstring): every refused tick, or once per run of them (a hit)
 BUMP_COUNTS = ("tick", "hit")
+#: :meth:`EpisodeRecorder.log_key` without a ``block``: the entry has none
+_UNRECORDED: Any = object()
 
 
 @dataclass(frozen=True, slots=True)
@@ -301,11 +303,16 @@ class EpisodeRecorder:
         self.positions = result.positions
         return t
 
-    def log_key(self, t_ms: float, key: str, outcome: str = "applied") -> None:
-        """One entry of the key log: a key press and what became of it (one of :data:`KEY_OUTCOMES`)."""
+    def log_key(self, t_ms: float, key: str, outcome: str = "applied", *, block: Any = _UNRECORDED) -> None:
+        """One entry of the key log: a key press and what became of it (one of :data:`KEY_OUTCOMES`); with
+        ``block``, the block the key steered (None: none), as games of 3 or 4 blocks record it (their
+        keys steer the round's taught blocks; a two-block game's key map says it, and its log leaves it out)."""
         if outcome not in KEY_OUTCOMES:
             raise ValueError(f"unknown key outcome {outcome!r}")
-        self.keys.append({"t_ms": t_ms, "key": key, "outcome": outcome})
+        entry: dict[str, Any] = {"t_ms": t_ms, "key": key, "outcome": outcome}
+        if block is not _UNRECORDED:
+            entry["block"] = block
+        self.keys.append(entry)
 
     def finish(self, status: str, *, horizon: int | None = None, end_reason: str | None = None,
                extra: dict[str, Any] | None = None, loop_start: int | None = None) -> Episode:

@@ -116,11 +116,12 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
         expected["sessions"] += 1
         for g_no, g in enumerate(s["games"], 1):
             motion = (g.get("motion") or {}).get("motion", "cells")
+            blocks = range(g.get("n_blocks", 2))  # every per-block table: one row per block of the game
             grow = keyed["games"][(sid, g_no)]
             assert (grow["label"], grow["map"], grow["method"], grow["practice"], grow["status"], grow["motion"],
-                    grow["units"], grow["map_rows"], grow["n_rounds"]) == \
+                    grow["units"], grow["map_rows"], grow["n_rounds"], grow["n_blocks"]) == \
                 (g["label"], g["map"], g["method"], g["practice"], g["status"], motion,
-                 {"pixels": "px", "cells": "cell"}[motion], len(g["map_rows"]), len(g["rounds"]))
+                 {"pixels": "px", "cells": "cell"}[motion], len(g["map_rows"]), len(g["rounds"]), len(blocks))
             expected["games"] += 1
             for r in g["rounds"]:
                 rrow = keyed["rounds"][(sid, g_no, r["index"])]
@@ -128,9 +129,19 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                     (0 in r["demonstrated_agents"], 1 in r["demonstrated_agents"])
                 assert rrow["n_demonstrations"] == len(r["demonstrations"])
                 assert rrow["rollout_status"] == (r["rollout"]["status"] if r["rollout"] else None)
+                trained = {t["agent"]: t for t in r["training"]}
                 for t in r["training"]:
-                    assert rrow[f"training_rows_{t['agent']}"] == t["rows"]
+                    if t["agent"] < 2:
+                        assert rrow[f"training_rows_{t['agent']}"] == t["rows"]
                 expected["rounds"] += 1
+                for i in blocks:
+                    row = keyed["round_blocks"][(sid, g_no, r["index"], i)]
+                    t = trained.get(i)
+                    assert (row["demonstrated"], row["trained"], row["training_rows"], row["training_random_state"]) \
+                        == (i in r["demonstrated_agents"], t is not None, t and t["rows"], t and t["random_state"])
+                    assert row["training_classes"] == (None if t is None else " ".join(
+                        h for h in ("up", "down", "left", "right") if h in t["classes"]))
+                    expected["round_blocks"] += 1
                 eps = [*r["demonstrations"], *([r["rollout"]] if r["rollout"] else [])]
                 for e_no, ep in enumerate(eps, 1):
                     key = (sid, g_no, r["index"], e_no)
@@ -149,7 +160,7 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                     assert erow["duration_ms"] == (None if not ep["ticks"] else ep["ticks"][-1]["t_ms"]
                                                    if ep["kind"] == "demonstration"
                                                    else len(ep["ticks"]) * s["settings"]["tick_ms"])
-                    for i in (0, 1):
+                    for i in blocks:
                         brow = keyed["episode_blocks"][(*key, i)]
                         driven = [t["controllers"][i] for t in ep["ticks"] if t["controllers"][i] != "done"]
                         assert brow["driver"] == (None if not driven else {"human": "person", "hold": "waiting"}
@@ -159,13 +170,15 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                             [ep["metrics"][m][i] for m in ("steps", "turns", "bumps", "collisions")]
                         assert (brow["method"], brow["map"], brow["practice"], brow["condition"]) == \
                             (g["method"], g["map"], g["practice"], s["condition"])
-                        assert brow["success"] == ep.get("success")
+                        assert brow["success"] == ep.get("success") and brow["n_blocks"] == len(blocks)
+                        assert (brow["start_x"], brow["start_y"]) == xy(ep["start_positions"][i], motion)
+                        assert (brow["final_x"], brow["final_y"]) == xy(ep["final_positions"][i], motion)
                         if ep["kind"] == "rollout":
-                            assert ep["success_rate"] == (brow["home"] + keyed["episode_blocks"][(*key, 1 - i)]
-                                                          ["home"]) / 2
+                            assert ep["success_rate"] == sum(keyed["episode_blocks"][(*key, j)]["home"]
+                                                             for j in blocks) / len(blocks)
                         expected["episode_blocks"] += 1
                     for t_no, tick in enumerate(ep["ticks"]):
-                        for i in (0, 1):
+                        for i in blocks:
                             trow = keyed["ticks"][(*key, t_no, i)]
                             assert (trow["x"], trow["y"]) == xy(tick["positions"][i], motion)
                             assert (trow["action"], trow["controller"], trow["bumped"], trow["blocked"]) == \
@@ -178,8 +191,11 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                             expected["ticks"] += 1
                     for k_no, k in enumerate(ep.get("keys") or []):
                         krow = keyed["keys"][(*key, k_no)]
+                        block, heading = KEYS.get(k["key"], (None, None))
+                        if len(blocks) != 2:  # 3 or 4 blocks: the recorded block
+                            block = k.get("block")
                         assert (krow["t_ms"], krow["key"], krow["block"], krow["heading"]) == \
-                            (k["t_ms"], k["key"], *KEYS[k["key"]])
+                            (k["t_ms"], k["key"], block, heading)
                         expected["keys"] += 1
         for label, rating in ((s["survey"] or {}).get("ratings") or {}).items():
             srow = keyed["survey"][(sid, label, "rating")]
