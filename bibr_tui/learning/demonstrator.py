@@ -544,6 +544,8 @@ class PixelDemonstrator:
         w = self.world
         other = 1 - i
         policy = self.others[other]
+        if getattr(policy, "region", None) is not None:
+            return self._other_path_by_regions(i, positions, horizon)
         mine = positions[i]
         pos = list(positions)
         p = positions[other]
@@ -558,6 +560,32 @@ class PixelDemonstrator:
                     continue
             path.extend([p] * (horizon + 1 - len(path)))  # refused or holding: the same from now on
             break
+        return path
+
+    def _other_path_by_regions(self, i: int, positions: Positions, horizon: int) -> list[Position]:
+        """:meth:`_other_path` for a :class:`~bibr_tui.learning.policy.ForestPolicy`: the forest is asked
+        again only when the other block leaves the box of states its last answer holds for
+        (:meth:`~bibr_tui.learning.policy.ForestPolicy.region`; only the other block's features change)."""
+        w = self.world
+        other = 1 - i
+        policy = self.others[other]
+        mine = positions[i]
+        p = positions[other]
+        path = [p]
+        k = 0 if policy.own is not None else 2 * other  # the other block's features in the forest's row
+        a, lo0, lo1, hi0, hi1 = None, 0.0, 0.0, -1.0, -1.0  # an empty box: the first tick asks
+        for _ in range(horizon):
+            if w.done(other, p):
+                break
+            if not (lo0 < p[0] <= hi0 and lo1 < p[1] <= hi1):
+                a, lo, hi = policy.region((mine, p) if other == 1 else (p, mine))
+                lo0, lo1, hi0, hi1 = lo[k], lo[k + 1], hi[k], hi[k + 1]
+            t = w.moved(p, a)
+            if not (w.fits(t) and not w.overlap(t, mine)):
+                break
+            p = t
+            path.append(p)
+        path.extend([p] * (horizon + 1 - len(path)))  # refused or holding: the same from now on
         return path
 
     def _moves(self, c: Cell) -> list[tuple[str, Cell]]:

@@ -23,6 +23,7 @@ bit for bit (tested on every joint state):
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -32,6 +33,8 @@ if TYPE_CHECKING:
     from sklearn.ensemble import RandomForestClassifier
 
 ACTION_INDEX = {a: k for k, a in enumerate(ACTIONS)}
+#: set by ``bibr-tui serve`` for its apps: the socket of the learner that fits their forests
+LEARNER_ENV = "BIBR_TUI_LEARNER"
 #: what a forest splits on (module docstring)
 FEATURES = ("joint", "own")
 
@@ -57,56 +60,101 @@ class ForestPolicy:
     """Exact, cached evaluation of a fitted ``RandomForestClassifier``; ``own``: it was fitted on
     that agent's position only (it is still asked with the joint state)."""
 
-    def __init__(self, forest: "RandomForestClassifier", own: int | None = None):
+    def __init__(self, forest: "RandomForestClassifier | None", own: int | None = None, *,
+                 data: dict | None = None):
+        #: the fitted forest (None for one fitted by the served study's learner: ``data`` holds its trees)
         self.forest = forest
         self.own = own
-        self.classes: list[str] = [ACTIONS[int(c)] for c in forest.classes_]
-        self._n_trees = len(forest.estimators_)
-        self._trees = []
-        for est in forest.estimators_:
-            t = est.tree_
-            # per node (feature, threshold, left child, right child), a leaf's left child -1; and the
-            # leaves' class-probability rows (walking one list of tuples: a lookup a node, not four)
-            self._trees.append((
-                list(zip(t.feature.tolist(), t.threshold.tolist(), t.children_left.tolist(),
-                         t.children_right.tolist())),
-                [row[0] for row in t.value.tolist()],
-            ))
+        if data is None:
+            from bibr_tui.learning.learner import tree_data
+
+            data = tree_data(forest)
+        self.classes: list[str] = [ACTIONS[int(c)] for c in data["classes"]]
+        self._n_trees = len(data["trees"])
+        # per node (feature, threshold, left child, right child), a leaf's left child -1; and the
+        # leaves' class-probability rows (walking one list of tuples: a lookup a node, not four)
+        self._trees = [([tuple(n) for n in t["nodes"]], t["values"]) for t in data["trees"]]
         self._cache: dict[Positions, str] = {}
+        self._regions: dict[Positions, tuple[str, tuple[float, ...], tuple[float, ...]]] = {}
+        self._votes: dict[tuple[int, ...], str] = {}
 
     def __call__(self, positions: Positions) -> str:
         hit = self._cache.get(positions)
         if hit is not None:
             return hit
-        if self.own is not None:
-            x: tuple[int, ...] = positions[self.own]
-        elif len(positions) == 2:
-            (r0, c0), (r1, c1) = positions
-            x = (r0, c0, r1, c1)
-        else:
-            x = tuple(v for p in positions for v in p)
+        x = self._x(positions)
         leaves = []
-        for nodes, value in self._trees:
+        for nodes, _ in self._trees:
             node = 0
             f, t, left, right = nodes[0]
             while left != -1:
                 node = left if x[f] <= t else right
                 f, t, left, right = nodes[node]
-            leaves.append(value[node])
+            leaves.append(node)
+        action = self._cache[positions] = self._vote(tuple(leaves))
+        return action
+
+    def _vote(self, leaves: tuple[int, ...]) -> str:
+        """The forest's answer for one leaf of each tree (cached: the states of a region share their
+        leaves, and adding up the class probabilities is most of a walk's cost)."""
+        hit = self._votes.get(leaves)
+        if hit is not None:
+            return hit
+        rows = [value[node] for (_, value), node in zip(self._trees, leaves)]
         # numpy starts from zeros and adds tree by tree in estimator order: sum() does the same (0 + v == v)
         n = self._n_trees
         best = 0
         best_p = -1.0
-        for k, col in enumerate(zip(*leaves)):
+        for k, col in enumerate(zip(*rows)):
             p = sum(col) / n
             if p > best_p:
                 best, best_p = k, p
-        action = self.classes[best]
-        self._cache[positions] = action
+        action = self._votes[leaves] = self.classes[best]
         return action
 
     def predict_many(self, states: Sequence[Positions]) -> list[str]:
         return [self(s) for s in states]
+
+    def region(self, positions: Positions) -> tuple[str, tuple[float, ...], tuple[float, ...]]:
+        """The action for ``positions`` and the box of feature vectors around it that every tree sends to
+        the same leaf: each feature ``x[f]`` with ``lo[f] < x[f] <= hi[f]`` (the splits on the way down,
+        ``x <= threshold`` left). Any state whose features lie in the box gets this action, so a caller
+        that moves a block step by step (the demonstrator's look-ahead) asks again only when it leaves
+        the box. The features are those of :func:`features` (``own``: the agent's position)."""
+        hit = self._regions.get(positions)
+        if hit is not None:
+            return hit
+        x = self._x(positions)
+        inf = float("inf")
+        lo, hi = [-inf] * len(x), [inf] * len(x)
+        leaves = []
+        for nodes, _ in self._trees:
+            node = 0
+            f, t, left, right = nodes[0]
+            while left != -1:
+                if x[f] <= t:
+                    if t < hi[f]:
+                        hi[f] = t
+                    node = left
+                else:
+                    if t > lo[f]:
+                        lo[f] = t
+                    node = right
+                f, t, left, right = nodes[node]
+            leaves.append(node)
+        action = self._cache.get(positions)
+        if action is None:
+            action = self._cache[positions] = self._vote(tuple(leaves))
+        hit = self._regions[positions] = (action, tuple(lo), tuple(hi))
+        return hit
+
+    def _x(self, positions: Positions) -> tuple[int, ...]:
+        if self.own is not None:
+            return positions[self.own]
+        if len(positions) == 2:
+            (r0, c0), (r1, c1) = positions
+            return (r0, c0, r1, c1)
+        return tuple(v for p in positions for v in p)
 
 
 def fit_policy(X: Sequence[Sequence[int]], y: Sequence[str], *, random_state: int,
@@ -114,10 +162,18 @@ def fit_policy(X: Sequence[Sequence[int]], y: Sequence[str], *, random_state: in
     """Fit one agent's forest on state rows ``X`` (``own``: rows of that agent's position only) and
     action labels ``y``: ``RandomForestClassifier(n_estimators, random_state=random_state).fit``, the
     very forest (:func:`fit_forest`)."""
-    import numpy as np
-
     if len(X) == 0:
         raise ValueError("no training rows")
+    learner = os.environ.get(LEARNER_ENV)
+    if learner:  # a served study: its one learner process fits (bibr_tui.learning.learner)
+        from bibr_tui.learning.learner import remote_fit
+
+        data = remote_fit(learner, [list(map(int, r)) for r in X], [ACTION_INDEX[a] for a in y],
+                          random_state=random_state, n_estimators=n_estimators)
+        if data is not None:
+            return ForestPolicy(None, own, data=data)
+    import numpy as np
+
     return ForestPolicy(fit_forest(np.asarray(X, dtype=np.int64),
                                    np.asarray([ACTION_INDEX[a] for a in y], dtype=np.int64),
                                    random_state=random_state, n_estimators=n_estimators), own)

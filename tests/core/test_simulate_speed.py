@@ -1,0 +1,94 @@
+"""Equality tests of the speed work on simulated participants (issue 27 item 3): each shortcut gives what
+the plain computation gives, on states of real games."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+
+from bibr_tui.learning.demonstrator import PixelDemonstrator
+from bibr_tui.learning.policy import fit_policy
+from bibr_tui.study.game import Game, GameSettings
+from bibr_tui.study.participant import Person, play_person_game
+from bibr_tui.world.maps import resolve_map
+from bibr_tui.world.motion import make_world
+
+
+@pytest.fixture(scope="module")
+def pixel_game() -> Game:
+    """A BIBR game on the symmetric pixel map after two rounds (both blocks have a forest)."""
+    w = make_world(resolve_map("symmetric"), "pixels")
+    g = Game(w, "bibr", label="s", seed=5, index=1, settings=GameSettings(max_rounds=2, stop_on_success=False))
+    play_person_game(g, 5, Person(), on_change=None)
+    assert all(p is not None for p in g.policies)
+    return g
+
+
+def _states(world, n: int, seed: int):
+    rng = random.Random(seed)
+    every = world.all_positions()
+    out = []
+    while len(out) < n:
+        a, b = rng.choice(every), rng.choice(every)
+        if not world.overlap(a, b):
+            out.append((a, b))
+    return out
+
+
+def _inside(rng: random.Random, lo, hi, x, span: int) -> tuple[int, ...]:
+    """A feature vector drawn from the box (lo, hi], each feature within ``span`` of ``x``'s."""
+    out = []
+    for f, v in enumerate(x):
+        a = v - span if math.isinf(lo[f]) else max(math.floor(lo[f]) + 1, v - span)
+        b = v + span if math.isinf(hi[f]) else min(math.floor(hi[f]), v + span)
+        out.append(rng.randint(a, b))
+    return tuple(out)
+
+
+@pytest.mark.parametrize("own", [None, 0, 1, "game"])
+def test_a_forest_s_region_holds_its_answer_for_every_state_inside(pixel_game, own):
+    """ForestPolicy.region: every state whose features lie in the box gets the region's action (forests
+    on random labels, of either features, and a real game's)."""
+    w = pixel_game.world
+    rng = random.Random(str(own))
+    if own == "game":
+        policy = pixel_game.policies[1]
+    else:
+        rows, labels = [], []
+        for a, b in _states(w, 300, 11):
+            rows.append([*a, *b] if own is None else list((a, b)[own]))
+            labels.append(rng.choice(["up", "down", "left", "right"]))
+        policy = fit_policy(rows, labels, random_state=3, own=own)
+    wider = 0
+    for s in _states(w, 60, 12):
+        action, lo, hi = policy.region(s)
+        assert action == policy(s)
+        x = (*s[0], *s[1]) if own in (None, "game") else s[own]
+        assert all(lo[f] < x[f] <= hi[f] for f in range(len(x)))
+        for _ in range(20):
+            t = _inside(rng, lo, hi, x, 40)
+            wider += t != x
+            state = (t[0:2], t[2:4]) if len(t) == 4 else ((t if own == 0 else s[0]), (t if own == 1 else s[1]))
+            assert policy(state) == action, (s, state)
+    assert wider > 300
+
+
+def test_the_look_ahead_by_regions_is_the_policy_stepped_tick_by_tick(pixel_game):
+    """The other block's predicted path asked of the forest only at a region's edge equals the path
+    with the forest asked every tick (the same policy, hidden behind a plain function)."""
+    w = pixel_game.world
+    policies = tuple(pixel_game.policies)
+    plain = tuple((lambda s, p=p: p(s)) for p in policies)
+    fast = PixelDemonstrator(w, (0,), policies, seed=1)
+    slow = PixelDemonstrator(w, (0,), plain, seed=1)
+    horizon = fast.LOOKAHEAD_CELLS * w.motion.ticks_per_cell
+    moving = 0
+    for s in _states(w, 300, 13):
+        for i in (0, 1):
+            fast.demonstrated = slow.demonstrated = (i,)
+            got, want = fast._other_path(i, s, horizon), slow._other_path(i, s, horizon)
+            assert got == want, (i, s)
+            moving += got[-1] != got[0]
+    assert moving > 50
