@@ -149,7 +149,7 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                     assert (erow["kind"], erow["status"], erow["n_ticks"]) == (ep["kind"], ep["status"],
                                                                               len(ep["ticks"]))
                     for name in ("steps", "turns", "bumps", "collisions"):
-                        assert [erow[f"{name}_0"], erow[f"{name}_1"]] == ep["metrics"][name]
+                        assert [erow[f"{name}_0"], erow[f"{name}_1"]] == ep["metrics"][name][:2]  # blocks 0, 1
                     for i in (0, 1):
                         assert (erow[f"start_x_{i}"], erow[f"start_y_{i}"]) == xy(ep["start_positions"][i], motion)
                         assert (erow[f"final_x_{i}"], erow[f"final_y_{i}"]) == xy(ep["final_positions"][i], motion)
@@ -529,3 +529,56 @@ def test_a_demonstration_records_when_it_started_and_the_export_gives_its_time_i
     assert [(r["started_at"], r["started_s"]) for r in rows[:2]] == [("2026-01-01T10:00:05.250Z", 5.25),
                                                                       ("2026-01-01T10:00:09.000Z", 9.0)]
     assert {(r["started_at"], r["started_s"]) for r in rows[2:]} <= {(None, None)}
+
+
+@pytest.fixture(scope="module")
+def nblock_lab(tmp_path_factory) -> Path:
+    """A data dir of a 3-block (one block a round) and a 4-block (two a round) session, cells model, made
+    from real episodes and written by the records' writer (tests/nblock_sessions.py), plus a two-block one."""
+    import nblock_sessions as nb
+
+    root = tmp_path_factory.mktemp("nlab")
+    for n, k in ((3, 1), (4, 2)):
+        game = nb.nblock_game(nb.world(n, "cells"), group_size=k)
+        nb.write_session(root / "data", nb.nblock_session([game], session_id=f"p-n{n}_20261221T000000Z_abcdef"))
+    simulate(parse_protocol(SMALL, "<protocol>"), SessionStore(root / "data"), participants=1, seed=6,
+             noise=NO_NOISE, motion="cells")
+    return root / "data"
+
+
+def test_a_three_and_a_four_block_session_export_one_row_per_block(nblock_lab, tmp_path, capsys):
+    """Issue 26 item 6: the long tables one row per block of the game, every value as recorded
+    (check_tables); counted by hand: the 3-block game has 3 rounds (one per block) of 2 demonstrations and
+    a rollout, the 4-block game 2 rounds (two blocks each), so 9 × 3 + 6 × 4 = 51 block rows of episodes and
+    3 × 3 + 2 × 4 = 17 of rounds, beside the two-block session's 2 per episode and per round."""
+    out = tmp_path / "export"
+    assert export(out, "--data-dir", nblock_lab, "--include-simulated") == 0
+    recs = records(nblock_lab)
+    counts = check_tables(out, recs)
+    two = next(r for r in recs if r["schema_version"] == 2)
+    two_eps = sum(len(r["demonstrations"]) + (r["rollout"] is not None) for g in two["games"] for r in g["rounds"])
+    two_rounds = sum(len(g["rounds"]) for g in two["games"])
+    assert counts["episode_blocks"] == 51 + 2 * two_eps and counts["round_blocks"] == 17 + 2 * two_rounds
+    games = {(g["session_id"], g["n_blocks"]) for g in read_table(out, "games")}
+    assert {n for sid, n in games if sid.startswith("p-n")} == {3, 4}
+    blocks = read_table(out, "episode_blocks")
+    assert {b["block"] for b in blocks if b["n_blocks"] == 4} == {0, 1, 2, 3}
+    keys = [k for k in read_table(out, "keys") if k["session_id"] == "p-n4_20261221T000000Z_abcdef"
+            and k["round"] == 2 and k["heading"] is not None]
+    assert keys and {(k["key"] in "wasd", k["block"]) for k in keys} == {(True, 2), (False, 3)}
+    assert capsys.readouterr().err == ""
+
+
+def test_an_n_block_export_is_a_valid_data_package_and_parquet_holds_the_same_rows(nblock_lab, tmp_path):
+    frictionless = pytest.importorskip("frictionless")
+    pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "csv"
+    assert export(out, "--data-dir", nblock_lab, "--include-simulated") == 0
+    report = frictionless.validate(str(out / "datapackage.json"))
+    assert report.valid, [(t.name, e.type) for t in report.tasks for e in t.errors][:10]
+    pq_out = tmp_path / "parquet"
+    assert export(pq_out, "--data-dir", nblock_lab, "--include-simulated", "--format", "parquet") == 0
+    for name in ("round_blocks", "episode_blocks", "ticks", "keys"):
+        assert pq.read_table(pq_out / f"{name}.parquet").to_pylist() == read_table(out, name)
