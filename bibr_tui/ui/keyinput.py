@@ -37,6 +37,8 @@ def typed_key(key: str) -> str:
 def movement_of(key: str, physical: str | None = None) -> str | None:
     """The role's QWERTY key name (``w`` … ``right``) of a key press, or None when it is no movement key of
     the session's map."""
+    if key.startswith(("ctrl+", "alt+", "super+", "meta+", "hyper+")):
+        return None  # (the app's shortcuts, whatever key they sit on)
     role = role_of(_active, typed_key(key), physical)
     if role is None:
         return None
