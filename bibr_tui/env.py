@@ -4,6 +4,10 @@ Two agents, ``"left"`` (block 0, W A S D in the app) and ``"right"`` (block 1, t
 any bundled map or map file, in either motion model (``"pixels"``, the paper's game and the
 default, or ``"cells"``). Each ``step`` is one tick of :meth:`bibr_tui.world.motion.World.step` —
 the function the app, the rollouts and the replays use — so the rules are those of docs/model.md.
+A map of three or four blocks (``C``/``D``: ``trio-doorway``, ``quad-doorway``, ``trio-cells``;
+docs/multilateral.md) has that many agents, ``"block_0"`` … ``"block_3"``
+(:func:`bibr_tui.world.spaces.agents_for`), with the same spaces per agent and the joint state of all
+blocks as each one's observation; below, "both blocks" then reads "every block".
 
 **Actions** ``Discrete(5)`` per agent (:data:`bibr_tui.world.spaces.ACTION_NAMES`, the datasets' too):
 
@@ -70,12 +74,13 @@ except ImportError as _exc:  # tests/core/test_env.py hides pettingzoo to check 
 from bibr_tui.learning.rollout import HORIZON_PER_FREE_CELL, horizon_for
 from bibr_tui.world.maps import GridMap, resolve_map
 from bibr_tui.world.motion import DEFAULT_MOTION, Positions, World, make_world, world_for_record
-from bibr_tui.world.spaces import ACTION_NAMES, AGENTS, N_ACTIONS, encode_actions, position_high
+from bibr_tui.world.spaces import ACTION_NAMES, N_ACTIONS, agents_for, encode_actions, position_high
 
 __all__ = ["ENV_ID", "BibrEnv", "BibrParallelEnv", "parallel_env", "recorded_actions"]
 
 #: the Gymnasium id of :class:`BibrEnv` (the Minari datasets' ``env_spec``)
 ENV_ID = "bibr_tui/Bibr-v0"
+_WORDS = {2: "two", 3: "three", 4: "four"}
 
 
 def _world(map: str | PathLike[str] | GridMap | World, motion: str | None) -> World:
@@ -97,7 +102,7 @@ def _world(map: str | PathLike[str] | GridMap | World, motion: str | None) -> Wo
 
 
 class BibrParallelEnv(ParallelEnv):
-    """The bilateral GridWorld of Chen et al. (CASE 2017) for two agents (module docstring)."""
+    """The bilateral GridWorld of Chen et al. (CASE 2017) for two agents, or three or four (module docstring)."""
 
     metadata: ClassVar[dict[str, Any]] = {"name": "bibr_v0", "render_modes": ["ansi", "human"], "is_parallelizable": True}
 
@@ -113,16 +118,17 @@ class BibrParallelEnv(ParallelEnv):
             raise BibrError(f"max_cycles must be at least 1, not {max_cycles}")
         self.random_start = random_start
         self.render_mode = render_mode
-        self.possible_agents = list(AGENTS)
+        self.n_blocks = self.world.n_blocks
+        self.names: tuple[str, ...] = agents_for(self.n_blocks)
+        self.possible_agents = list(self.names)
         self.agents: list[str] = []
-        high = np.array(position_high(self.motion), dtype=np.int64)
-        obs = spaces.Box(low=np.zeros(4, dtype=np.int64), high=high, shape=(4,), dtype=np.int64)
+        obs = observation_box(self.motion, self.n_blocks)
         # one object per agent, returned every time (PettingZoo: spaces are seeded per agent)
-        self.observation_spaces = {a: obs for a in AGENTS}
-        self.action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in AGENTS}
+        self.observation_spaces = {a: obs for a in self.names}
+        self.action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.names}
         self.state_space = obs
         self.positions: Positions = self.world.starts
-        self.headings: list[str | None] = [None, None]
+        self.headings: list[str | None] = [None] * self.n_blocks
         self.tick = 0
         self._last: dict[str, dict[str, Any]] = {}
         self._np_random, _ = seeding.np_random(None)
@@ -141,8 +147,7 @@ class BibrParallelEnv(ParallelEnv):
 
     # --- the episode --------------------------------------------------------------------------
     def state(self) -> np.ndarray:
-        (a, b), (c, d) = self.positions
-        return np.array([a, b, c, d], dtype=np.int64)
+        return np.array([v for p in self.positions for v in p], dtype=np.int64)
 
     def _home(self, i: int) -> bool:
         return self.world.done(i, self.positions[i])
@@ -152,33 +157,39 @@ class BibrParallelEnv(ParallelEnv):
                 "tick": self.tick}
 
     def _random_positions(self) -> Positions:
+        """Block by block, a position drawn among those not home and overlapping no block drawn before
+        (two blocks: the same draws as always)."""
         w = self.world
-        cand = [[p for p in w.all_positions() if not w.done(i, p)] for i in (0, 1)]
-        p0 = cand[0][int(self._np_random.integers(len(cand[0])))]
-        free1 = [p for p in cand[1] if not w.overlap(p, p0)]
-        if not free1:
-            raise BibrError(f"map {w.name!r} has no room for two blocks that are not home")
-        p1 = free1[int(self._np_random.integers(len(free1)))]
-        return (p0, p1)
+        out: list[tuple[int, int]] = []
+        for i in range(self.n_blocks):
+            free = [p for p in w.all_positions() if not w.done(i, p) and not any(w.overlap(p, q) for q in out)]
+            if not free:
+                raise BibrError(f"map {w.name!r} has no room for {self.n_blocks} blocks that are not home")
+            out.append(free[int(self._np_random.integers(len(free)))])
+        return tuple(out)
 
     def _given_positions(self, given: Any) -> Positions:
-        w = self.world
+        w, n = self.world, self.n_blocks
+        shape = "[[a, b], [c, d]]" if n == 2 else f"{n} pairs [[a, b], …]"
         try:
-            (a, b), (c, d) = given
-            pos: Positions = ((int(a), int(b)), (int(c), int(d)))
+            pos: Positions = tuple((int(a), int(b)) for a, b in given)
         except (TypeError, ValueError):
-            raise BibrError(f"options['positions'] must be [[a, b], [c, d]], not {given!r}") from None
-        for i in (0, 1):
+            raise BibrError(f"options['positions'] must be {shape}, not {given!r}") from None
+        if len(pos) != n:
+            raise BibrError(f"options['positions'] must be {shape}, not {given!r}")
+        for i in range(n):
             if not w.fits(pos[i]) or (w.pixels and (pos[i][0] % w.motion.step_px or pos[i][1] % w.motion.step_px)):
                 raise BibrError(f"{pos[i]} is not a position of a block on map {w.name!r} ({self.motion} model)")
-        if w.overlap(pos[0], pos[1]):
-            raise BibrError(f"the blocks overlap at {pos[0]} and {pos[1]}")
+        for i in range(n):
+            for j in range(i + 1, n):
+                if w.overlap(pos[i], pos[j]):
+                    raise BibrError(f"the blocks overlap at {pos[i]} and {pos[j]}")
         return pos
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is not None:
             self._np_random, _ = seeding.np_random(seed)
-            for k, a in enumerate(AGENTS):
+            for k, a in enumerate(self.names):
                 self.action_spaces[a].seed(seed + k)
         options = options or {}
         if options.get("positions") is not None:
@@ -187,18 +198,18 @@ class BibrParallelEnv(ParallelEnv):
             self.positions = self._random_positions()
         else:
             self.positions = self.world.starts
-        self.headings = [None, None]
+        self.headings = [None] * self.n_blocks
         self.tick = 0
-        self.agents = [a for i, a in enumerate(AGENTS) if not self._home(i)]
+        self.agents = [a for i, a in enumerate(self.names) if not self._home(i)]
         obs = self.state()
-        infos = {a: self._info(i) for i, a in enumerate(AGENTS) if a in self.agents}
+        infos = {a: self._info(i) for i, a in enumerate(self.names) if a in self.agents}
         if self.render_mode == "human":
             self.render()
         return {a: obs.copy() for a in self.agents}, infos
 
     def step(self, actions: dict[str, Any]):
         if not self.agents:
-            raise BibrError("the episode is over (both blocks home, or truncated): call reset()")
+            raise BibrError("the episode is over (every block home, or truncated): call reset()")
         for a in actions:
             if a not in self.possible_agents:
                 raise BibrError(f"unknown agent {a!r} (agents: {', '.join(self.possible_agents)})")
@@ -208,15 +219,15 @@ class BibrParallelEnv(ParallelEnv):
             if not isinstance(code, numbers.Integral) or not 0 <= int(code) < N_ACTIONS:
                 raise BibrError(f"action of {a!r} must be an integer 0..{N_ACTIONS - 1}, not {code!r}")
             if int(code):
-                self.headings[AGENTS.index(a)] = ACTION_NAMES[int(code)]
-        moving = [self.headings[i] if AGENTS[i] in live else None for i in (0, 1)]
-        result = self.world.step(self.positions, (moving[0], moving[1]))
+                self.headings[self.names.index(a)] = ACTION_NAMES[int(code)]
+        moving = tuple(self.headings[i] if a in live else None for i, a in enumerate(self.names))
+        result = self.world.step(self.positions, moving)
         self.positions = result.positions
         self.tick += 1
         obs = self.state()
         observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
         for a in live:
-            i = AGENTS.index(a)
+            i = self.names.index(a)
             home = self._home(i)
             observations[a] = obs.copy()
             rewards[a] = -1.0
@@ -242,16 +253,17 @@ class BibrParallelEnv(ParallelEnv):
         return text
 
     def ansi(self) -> str:
-        """The map as text: ``#`` walls, ``a``/``b`` the goals, ``A``/``B`` the cell under each
-        block's centre, then one line per block (position, heading, home)."""
+        """The map as text: ``#`` walls, ``a``/``b`` (``c``/``d``) the goals, ``A``/``B`` (``C``/``D``) the
+        cell under each block's centre, then one line per block (position, heading, home)."""
         w = self.world
-        grid = [list(row.replace("A", ".").replace("B", ".")) for row in w.rows]
-        for i, ch in ((0, "A"), (1, "B")):
+        letters = "ABCD"[:self.n_blocks]
+        grid = [["." if ch in letters else ch for ch in row] for row in w.rows]
+        for i, ch in enumerate(letters):
             r, c = w.cell_of(self.positions[i])
             grid[r][c] = ch
         lines = ["".join(row) for row in grid]
         lines.append(f"tick {self.tick}/{self.max_cycles}")
-        for i, a in enumerate(AGENTS):
+        for i, a in enumerate(self.names):
             lines.append(f"{a}: {list(self.positions[i])} heading {self.headings[i] or '-'}"
                          f"{' (home)' if self._home(i) else ''}")
         return "\n".join(lines)
@@ -265,17 +277,22 @@ def parallel_env(**kwargs: Any) -> BibrParallelEnv:
     return BibrParallelEnv(**kwargs)
 
 
+def observation_box(motion: str, n_blocks: int = 2) -> spaces.Box:
+    """The joint state's space: ``2 × n_blocks`` int64 coordinates bounded by
+    :func:`~bibr_tui.world.spaces.position_high` (the datasets' too)."""
+    high = np.array(position_high(motion, n_blocks), dtype=np.int64)
+    return spaces.Box(low=np.zeros(len(high), dtype=np.int64), high=high, shape=(len(high),), dtype=np.int64)
+
+
 def recorded_actions(episode: dict[str, Any]) -> list[dict[str, int]]:
-    """A recorded episode's actions as env actions, one dict per tick (``{"left": 1, "right": 0}``).
+    """A recorded episode's actions as env actions, one dict per tick (``{"left": 1, "right": 0}``; three
+    or four blocks: ``{"block_0": …, …}``).
 
     Stepping a fresh env with them reproduces the episode's positions (tests/core/test_env.py): a
     recorded heading latches it, a recorded null (no heading yet, a block held still or home) is
     0, and a block's recorded heading never goes back to null."""
-    out = []
-    for t in episode["ticks"]:
-        codes = encode_actions(t["actions"])
-        out.append({AGENTS[0]: codes[0], AGENTS[1]: codes[1]})
-    return out
+    names = agents_for(len(episode["start_positions"]))
+    return [dict(zip(names, encode_actions(t["actions"]), strict=True)) for t in episode["ticks"]]
 
 
 def _grid(map: str | PathLike[str] | GridMap | list[str], name: str = "recorded") -> str | PathLike[str] | GridMap:
@@ -292,7 +309,7 @@ def _grid(map: str | PathLike[str] | GridMap | list[str], name: str = "recorded"
 
 
 class BibrEnv(gymnasium.Env):
-    """Both blocks as one Gymnasium agent (module docstring): ``bibr_tui/Bibr-v0``."""
+    """Both blocks (every block) as one Gymnasium agent (module docstring): ``bibr_tui/Bibr-v0``."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "human"]}
 
@@ -305,13 +322,17 @@ class BibrEnv(gymnasium.Env):
         self.render_mode = render_mode
         self._load(self.maps[map] if isinstance(map, str) and map in self.maps else map,
                    map if isinstance(map, str) else "recorded")
-        high = np.array(position_high(self.inner.motion), dtype=np.int64)
-        self.observation_space = spaces.Box(low=np.zeros(4, dtype=np.int64), high=high, shape=(4,), dtype=np.int64)
-        self.action_space = spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
+        self.n_blocks = self.inner.n_blocks
+        self.observation_space = observation_box(self.inner.motion, self.n_blocks)
+        self.action_space = spaces.MultiDiscrete([N_ACTIONS] * self.n_blocks)
 
     def _load(self, map: Any, name: str) -> None:
-        self.inner = BibrParallelEnv(_grid(map, name), self.motion_name, max_cycles=self.max_cycles_arg,
-                                     render_mode=self.render_mode)
+        inner = BibrParallelEnv(_grid(map, name), self.motion_name, max_cycles=self.max_cycles_arg,
+                                render_mode=self.render_mode)
+        n = getattr(self, "n_blocks", inner.n_blocks)
+        if inner.n_blocks != n:  # the spaces are those of the first map
+            raise BibrError(f"map {name!r} has {inner.n_blocks} blocks, this env's spaces {n}")
+        self.inner = inner
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -324,13 +345,15 @@ class BibrEnv(gymnasium.Env):
 
     def step(self, action: Any):
         codes = [int(a) for a in np.asarray(action).reshape(-1)]
-        if len(codes) != 2:
-            raise BibrError(f"an action is two codes (left, right), not {action!r}")
+        if len(codes) != self.n_blocks:
+            raise BibrError(f"an action is {_WORDS[self.n_blocks]} codes ({', '.join(self.inner.names)}), "
+                            f"not {action!r}")
         live = list(self.inner.agents)
-        _, rewards, terms, truncs, infos = self.inner.step({a: codes[i] for i, a in enumerate(AGENTS) if a in live})
-        both_home = all(self.inner._home(i) for i in (0, 1))
-        truncated = not both_home and any(truncs.values())
-        return self.inner.state(), float(sum(rewards.values())), both_home, truncated, {"agents": infos}
+        _, rewards, terms, truncs, infos = self.inner.step({a: codes[i] for i, a in enumerate(self.inner.names)
+                                                            if a in live})
+        all_home = all(self.inner._home(i) for i in range(self.n_blocks))
+        truncated = not all_home and any(truncs.values())
+        return self.inner.state(), float(sum(rewards.values())), all_home, truncated, {"agents": infos}
 
     def render(self) -> str | None:
         return self.inner.render()
