@@ -24,6 +24,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 from datetime import datetime
+from functools import cached_property
 from typing import Any
 
 from bibr_tui.records.views import EpisodeRecord, GameRecord, SessionRecord
@@ -183,7 +184,7 @@ class FactorialGame:
     visited: tuple[frozenset, ...]
     times: GameTimes
 
-    @property
+    @cached_property  # read twice per game (the pooled sums and the participant level): one union
     def coverage(self) -> float | None:
         """The share of the allowable positions this subject's demonstrations visited."""
         geo = self.geometry
