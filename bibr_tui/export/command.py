@@ -72,6 +72,10 @@ def add_export_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--motion", choices=("pixels", "cells"), default=None,
                    help="--format minari / npz: export the episodes of this motion model only (needed when the "
                         "sessions mix both: their positions are in different units); the tables always hold both")
+    p.add_argument("--blocks", type=int, choices=(2, 3, 4), default=None,
+                   help="--format minari / npz: export the episodes of games of this many blocks only (needed when "
+                        "the sessions mix maps of 2, 3 and 4 blocks: their spaces differ in shape); the tables "
+                        "always hold every game")
     p.add_argument("--no-rollouts", action="store_true",
                    help="--format minari / npz: the demonstrations only, without the learned policies' rollouts")
     p.add_argument("--author", metavar="NAME", help="--format minari: the datasets' author")
@@ -98,6 +102,7 @@ def run(args: argparse.Namespace, *, out: TextIO | None = None, err: TextIO | No
         else:
             minari = {"author": args.author, "author_email": args.author_email, "code_permalink": args.code_permalink}
             result = export_dataset(data_dirs, Path(args.dir), fmt=args.format, name=args.name, motion=args.motion,
+                                    blocks=getattr(args, "blocks", None),
                                     include_simulated=args.include_simulated, include_rollouts=not args.no_rollouts,
                                     force=args.force, progress=_progress_factory(err or sys.stderr), warn=warn,
                                     minari=minari if args.format == "minari" else None)
@@ -126,6 +131,9 @@ def _check_flags(args: argparse.Namespace) -> None:
         raise BibrError(f"--name, --motion and --no-rollouts apply to --format minari and npz; the "
                         f"{args.format} tables hold every episode of both motion models (filter on their "
                         "motion column)")
+    if args.format in TABLE_FORMATS and getattr(args, "blocks", None) is not None:
+        raise BibrError(f"--blocks applies to --format minari and npz; the {args.format} tables hold every game "
+                        "(filter on games.n_blocks)")
     given = [f for f, v in (("--author", args.author), ("--author-email", args.author_email),
                             ("--code-permalink", args.code_permalink)) if v is not None]
     if given and args.format != "minari":
@@ -401,7 +409,8 @@ class DatasetExported:
         r = self.reading
         s = self.summary
         parts = s.get("datasets") or s.get("files") or {}
-        out = [f"{r.describe()} as {self.fmt}, motion model {s.get('motion') or '-'}:"]
+        blocks = f", {s['blocks']} blocks" if s.get("blocks") not in (None, 2) else ""
+        out = [f"{r.describe()} as {self.fmt}, motion model {s.get('motion') or '-'}{blocks}:"]
         for part, d in parts.items():
             if not d.get("episodes"):
                 out.append(f"  {part:<8}  no episodes, not written")
@@ -412,7 +421,8 @@ class DatasetExported:
 
 
 def export_dataset(data_dirs: Sequence[Path], target: Path, *, fmt: str, name: str | None = None,
-                   motion: str | None = None, include_simulated: bool = False, include_rollouts: bool = True,
+                   motion: str | None = None, blocks: int | None = None, include_simulated: bool = False,
+                   include_rollouts: bool = True,
                    force: bool = False, progress: Callable[[int], Any] | None = None,
                    warn: Callable[[str], None] = lambda m: None,
                    minari: dict[str, str | None] | None = None) -> DatasetExported:
@@ -450,10 +460,11 @@ def export_dataset(data_dirs: Sequence[Path], target: Path, *, fmt: str, name: s
         try:
             if fmt == "npz":
                 summary = datasets.export_npz(sessions(), target / f"{name or DEFAULT_NPZ_NAME}.npz",
-                                              include_rollouts=include_rollouts, motion=motion)
+                                              include_rollouts=include_rollouts, motion=motion, blocks=blocks)
             else:
                 summary = datasets.export_minari(sessions(), name or DEFAULT_MINARI_NAME, root=target,
-                                                 include_rollouts=include_rollouts, motion=motion, **(minari or {}))
+                                                 include_rollouts=include_rollouts, motion=motion, blocks=blocks,
+                                                 **(minari or {}))
         except OSError as exc:  # a full disk: the datasets wrote all or nothing (datasets._write_new, _all_or_nothing)
             raise _write_failed(target, exc) from None
     by_reason: dict[str, list[str]] = {}

@@ -6,15 +6,16 @@ rollout) with at least one tick; its ``T`` ticks give
 
 - ``observations`` (``T + 1`` rows): the joint state ``[x0, y0, x1, y1]`` (pixels) or
   ``[row0, col0, row1, col1]`` (cells) — the learning code's features (``learning/policy.py``):
-  each tick's ``positions``, then the episode's ``final_positions``;
+  each tick's ``positions``, then the episode's ``final_positions`` (three or four blocks: the ``2N``
+  coordinates of every block in block order);
 - ``actions`` (``T`` rows): per block, the code of the heading it moved in during that tick
   (:data:`bibr_tui.world.spaces.ACTION_NAMES`: 0 = none, the block stays, 1–4 = up, down, left,
   right). The game latches a heading at a key press and a recorded heading never goes back to
   none, so these codes also replay exactly through :mod:`bibr_tui.env`, whose 0 means "keep the
   heading";
 - ``rewards``: −1 for each block not yet home at the tick's start, so an episode's return is
-  −(steps₀ + steps₁) of Table I over the recorded ticks;
-- ``terminations``: true on the last step when both blocks are home; ``truncations``: true on the
+  −(steps₀ + steps₁) of Table I over the recorded ticks (−Σ steps of every block);
+- ``terminations``: true on the last step when every block is home; ``truncations``: true on the
   last step otherwise (a demonstration abandoned or timed out; a BIBR demonstration complete with
   the automatic block not home; a rollout that reached its horizon or repeated a state);
 - ``infos``: ``t_ms``, the controller of each block (``human``, ``policy``, ``hold``,
@@ -24,6 +25,10 @@ rollout) with at least one tick; its ``T`` ticks give
 Demonstrations and rollouts are kept apart: two Minari datasets ``<name>-demos-v0`` and
 ``<name>-rollouts-v0``, two ``.npz`` files. Every episode carries its metadata (session,
 participant, method, map, game, round, status, …: :func:`episode_metadata`).
+
+A dataset holds episodes of one motion model and one number of blocks (its spaces are those of one
+shape: ``MultiDiscrete([5] * N)`` and a ``Box`` of ``2N``): games of 2, 3 and 4 blocks are exported
+apart (``blocks=``, ``--blocks``), as the two motion models are.
 
 The action codes and the observation bounds are :mod:`bibr_tui.world.spaces`' (the env's too).
 
@@ -49,7 +54,7 @@ from bibr_tui.errors import BibrError
 from bibr_tui.export.tables import tick_times
 from bibr_tui.records.views import EpisodeRecord, GameRecord, RoundRecord, SessionRecord
 from bibr_tui.world.motion import get_motion, world_for_record
-from bibr_tui.world.spaces import N_ACTIONS, encode_actions, position_high
+from bibr_tui.world.spaces import N_ACTIONS, agents_for, check_blocks, encode_actions, position_high
 
 DATASETS_EXTRA = "pip install 'bibr-tui[datasets]'"
 #: a dataset name for Minari: ``[namespace/]name`` (the ``-demos-vN`` / ``-rollouts-vN`` tail is ours)
@@ -73,6 +78,10 @@ class RecordedEpisode:
     @property
     def motion(self) -> str:
         return self.game.motion.name
+
+    @property
+    def n_blocks(self) -> int:
+        return self.game.n_blocks
 
     @property
     def game_number(self) -> int:
@@ -106,7 +115,7 @@ def episode_metadata(rec: RecordedEpisode, world_done=None) -> dict[str, Any]:
     s, g, r, e = rec.session, rec.game, rec.round, rec.episode
     done = world_done or _done_test(g)
     final = e.final_positions
-    home = [bool(done(0, tuple(final[0]))), bool(done(1, tuple(final[1])))]
+    home = [bool(done(i, tuple(final[i]))) for i in g.blocks]
     return {
         "session": s.session_id,
         "participant": s.participant_id,
@@ -119,6 +128,7 @@ def episode_metadata(rec: RecordedEpisode, world_done=None) -> dict[str, Any]:
         "map": g.map,
         "map_sha256": g.map_sha256,
         "motion": rec.motion,
+        "n_blocks": g.n_blocks,
         "method": g.method,
         "practice": g.practice,
         "round": r.index,
@@ -135,17 +145,17 @@ def episode_metadata(rec: RecordedEpisode, world_done=None) -> dict[str, Any]:
 
 @dataclass
 class EpisodeArrays:
-    """One episode as the arrays of both formats (numpy)."""
+    """One episode as the arrays of both formats (numpy); N the game's blocks (2 in the paper's)."""
 
-    observations: Any  # (T+1, 4) int64
-    actions: Any  # (T, 2) int64
+    observations: Any  # (T+1, 2N) int64
+    actions: Any  # (T, N) int64
     rewards: Any  # (T,) float64
     terminations: Any  # (T,) bool
     truncations: Any  # (T,) bool
     t_ms: Any  # (T,) float64
-    controllers: Any  # (T, 2) str
-    bumped: Any  # (T, 2) bool
-    blocked: Any  # (T, 2) bool
+    controllers: Any  # (T, N) str
+    bumped: Any  # (T, N) bool
+    blocked: Any  # (T, N) bool
     metadata: dict[str, Any]
     #: the game's recorded grid (the datasets' env is built from it)
     map_rows: tuple[str, ...] = ()
@@ -164,20 +174,21 @@ def episode_arrays(rec: RecordedEpisode, world_done=None) -> EpisodeArrays:
     ticks = e.ticks
     if not ticks:
         raise ValueError("an episode without ticks has no transition")
-    obs = np.array([[*t["positions"][0], *t["positions"][1]] for t in ticks]
-                   + [[*e.final_positions[0], *e.final_positions[1]]], dtype=np.int64)
+    blocks = rec.game.blocks
+    obs = np.array([[v for p in t["positions"] for v in p] for t in ticks]
+                   + [[v for p in e.final_positions for v in p]], dtype=np.int64)
     acts = np.array([encode_actions(t["actions"]) for t in ticks], dtype=np.int64)
-    rew = np.array([-float(sum(not done(i, tuple(t["positions"][i])) for i in (0, 1))) for t in ticks])
+    rew = np.array([-float(sum(not done(i, tuple(t["positions"][i])) for i in blocks)) for t in ticks])
     meta = episode_metadata(rec, done)
-    both_home = all(meta["home"])
+    all_home = all(meta["home"])
     term = np.zeros(len(ticks), dtype=bool)
     trunc = np.zeros(len(ticks), dtype=bool)
-    term[-1] = both_home
-    trunc[-1] = not both_home
+    term[-1] = all_home
+    trunc[-1] = not all_home
     return EpisodeArrays(
         observations=obs, actions=acts, rewards=rew, terminations=term, truncations=trunc,
         t_ms=np.array(tick_times(rec.session, rec.game, e), dtype=np.float64),
-        controllers=np.array([t["controllers"] for t in ticks], dtype=str).reshape(-1, 2),
+        controllers=np.array([t["controllers"] for t in ticks], dtype=str).reshape(-1, len(blocks)),
         bumped=np.array([t["bumped"] for t in ticks], dtype=bool),
         blocked=np.array([t["blocked"] for t in ticks], dtype=bool),
         metadata=meta, map_rows=tuple(rec.game.map_rows),
@@ -189,13 +200,48 @@ class _Collected:
     parts: dict[str, list[EpisodeArrays]]
     motion: str | None
     skipped: list[dict[str, Any]]
+    #: the episodes' number of blocks (None: no episode)
+    blocks: int | None = None
+
+
+class _Shape:
+    """The one motion model and number of blocks of a dataset: the given one, or the first episode's
+    (an episode of another is then an error: the spaces differ); a given one leaves the others out."""
+
+    def __init__(self, motion: str | None, blocks: int | None):
+        if motion is not None:
+            get_motion(motion)  # a clear error for an unknown name
+        if blocks is not None:
+            check_blocks(blocks)
+        self.motion, self.blocks = motion, blocks
+        self.given = (motion is not None, blocks is not None)
+        self.first: dict[str, str] = {}  # "motion" / "blocks" -> the session it was first seen in
+
+    def left_out(self, rec: RecordedEpisode) -> str | None:
+        """Why ``rec`` is not in the dataset (None: it is); a BibrError when the sessions mix shapes."""
+        if self.given[0] and rec.motion != self.motion:
+            return f"motion model {rec.motion}, not {self.motion}"
+        if self.given[1] and rec.n_blocks != self.blocks:
+            return f"{rec.n_blocks} blocks, not {self.blocks}"
+        sid = rec.session.session_id
+        if self.motion is None:
+            self.motion, self.first["motion"] = rec.motion, sid
+        elif rec.motion != self.motion:
+            raise BibrError(f"the sessions mix motion models ({self.motion} in {self.first['motion']}, {rec.motion} in "
+                            f"{sid}), whose positions are in different units; export one "
+                            "motion model at a time (motion='pixels' or motion='cells')")
+        if self.blocks is None:
+            self.blocks, self.first["blocks"] = rec.n_blocks, sid
+        elif rec.n_blocks != self.blocks:
+            raise BibrError(f"the sessions mix games of {self.blocks} blocks ({self.first['blocks']}) and of "
+                            f"{rec.n_blocks} ({sid}), whose actions and observations differ in shape; export one "
+                            "number of blocks at a time (blocks=2, 3 or 4)")
+        return None
 
 
 def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion: str | None,
-             on_episode: Callable[[RecordedEpisode], None] | None) -> _Collected:
-    if motion is not None:
-        get_motion(motion)  # a clear error for an unknown name
-    first: str | None = None  # where the motion model was first seen (motion=None)
+             on_episode: Callable[[RecordedEpisode], None] | None, blocks: int | None = None) -> _Collected:
+    shape = _Shape(motion, blocks)
     parts: dict[str, list[EpisodeArrays]] = {p: [] for p in PARTS}
     skipped: list[dict[str, Any]] = []
     dones: dict[tuple[str, tuple[str, ...]], Any] = {}
@@ -205,14 +251,9 @@ def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion:
             on_episode(rec)
         where = {"session": rec.session.session_id, "game": rec.game_number, "round": rec.round.index,
                  "kind": rec.kind, "number": rec.number}
-        if motion is None:
-            motion, first = rec.motion, rec.session.session_id
-        elif rec.motion != motion and first is not None:
-            raise BibrError(f"the sessions mix motion models ({motion} in {first}, {rec.motion} in "
-                            f"{rec.session.session_id}), whose positions are in different units; export one "
-                            "motion model at a time (motion='pixels' or motion='cells')")
-        if rec.motion != motion:
-            skipped.append({**where, "reason": f"motion model {rec.motion}, not {motion}"})
+        why = shape.left_out(rec)
+        if why is not None:
+            skipped.append({**where, "reason": why})
             continue
         if not rec.episode.ticks:
             skipped.append({**where, "reason": "no ticks"})
@@ -224,7 +265,7 @@ def _collect(sessions: Iterable[dict[str, Any]], include_rollouts: bool, motion:
         arrays = episode_arrays(rec, done)
         arrays.metadata["env_map"] = _env_map(env_maps, rec.game)
         parts["demos" if rec.kind == "demonstration" else "rollouts"].append(arrays)
-    return _Collected(parts, motion, skipped)
+    return _Collected(parts, shape.motion, skipped, shape.blocks)
 
 
 def _env_map(names: dict[tuple[str, tuple[str, ...]], str], game: GameRecord) -> str:
@@ -281,15 +322,15 @@ def _datasets_root(root: str | os.PathLike[str] | None):
             os.environ["MINARI_DATASETS_PATH"] = old
 
 
-def spaces_for(motion: str):
-    """``(observation_space, action_space)`` of a Minari dataset: ``Box`` of the joint state and
-    ``MultiDiscrete([5, 5])`` (one action code per block)."""
+def spaces_for(motion: str, n_blocks: int = 2):
+    """``(observation_space, action_space)`` of a Minari dataset: ``Box`` of the joint state (``2N``) and
+    ``MultiDiscrete([5] * N)`` (one action code per block)."""
     import numpy as np
     from gymnasium import spaces
 
-    high = np.array(position_high(motion), dtype=np.int64)
-    obs = spaces.Box(low=np.zeros(4, dtype=np.int64), high=high, shape=(4,), dtype=np.int64)
-    return obs, spaces.MultiDiscrete([N_ACTIONS, N_ACTIONS])
+    high = np.array(position_high(motion, n_blocks), dtype=np.int64)
+    obs = spaces.Box(low=np.zeros(len(high), dtype=np.int64), high=high, shape=(len(high),), dtype=np.int64)
+    return obs, spaces.MultiDiscrete([N_ACTIONS] * n_blocks)
 
 
 def _buffer(ep: EpisodeArrays, episode_id: int):
@@ -298,16 +339,15 @@ def _buffer(ep: EpisodeArrays, episode_id: int):
 
     tick_ms = ep.metadata["tick_ms"]
     home = ep.metadata["home"]
+    n = len(home)
     # infos[k] describes tick k (the controllers that chose actions[k], its bumps); the last entry
-    # belongs to the final observation, which no action follows
-    last_ctrl = ["done" if home[i] else "none" for i in (0, 1)]
-    infos = {
-        "t_ms": [*ep.t_ms.tolist(), float(ep.t_ms[-1]) + tick_ms],
-        "controller_left": [*ep.controllers[:, 0].tolist(), last_ctrl[0]],
-        "controller_right": [*ep.controllers[:, 1].tolist(), last_ctrl[1]],
-        "bumped": np.concatenate([ep.bumped, np.zeros((1, 2), dtype=bool)]),
-        "blocked": np.concatenate([ep.blocked, np.zeros((1, 2), dtype=bool)]),
-    }
+    # belongs to the final observation, which no action follows. One controller key per agent:
+    # controller_left / controller_right, or controller_block_0 … with 3 or 4 blocks
+    infos: dict[str, Any] = {"t_ms": [*ep.t_ms.tolist(), float(ep.t_ms[-1]) + tick_ms]}
+    for i, agent in enumerate(agents_for(n)):
+        infos[f"controller_{agent}"] = [*ep.controllers[:, i].tolist(), "done" if home[i] else "none"]
+    infos["bumped"] = np.concatenate([ep.bumped, np.zeros((1, n), dtype=bool)])
+    infos["blocked"] = np.concatenate([ep.blocked, np.zeros((1, n), dtype=bool)])
     return EpisodeBuffer(id=episode_id, observations=ep.observations, actions=ep.actions,
                          rewards=list(ep.rewards), terminations=list(ep.terminations),
                          truncations=list(ep.truncations), infos=infos)
@@ -319,6 +359,10 @@ ENV_ID = "bibr_tui/Bibr-v0"
 ENV_ENTRY_POINT = "bibr_tui.env:BibrEnv"
 _SPACES = ("observations = the joint state of both blocks [x0, y0, x1, y1] (pixels) or [row0, col0, row1, col1] "
            "(cells), actions = one heading code per block (0 none / keep the heading, 1 up, 2 down, 3 left, 4 right)")
+#: the same for 3 or 4 blocks ({n}: how many)
+_SPACES_N = ("observations = the joint state of the {n} blocks [x0, y0, x1, y1, …] (pixels) or [row0, col0, …] "
+             "(cells) in block order, actions = one heading code per block (0 none / keep the heading, 1 up, "
+             "2 down, 3 left, 4 right)")
 
 
 def _who(eps: list[EpisodeArrays]) -> tuple[str, str]:
@@ -326,7 +370,8 @@ def _who(eps: list[EpisodeArrays]) -> tuple[str, str]:
     sim = {bool(ep.metadata["simulated"]) for ep in eps}
     who = "human and simulated" if len(sim) > 1 else "simulated" if sim == {True} else "human"
     methods = sorted({ep.metadata["method"] for ep in eps})
-    named = " and ".join({"bibr": "BIBR", "joint": "joint"}.get(m, m) for m in methods)
+    named = " and ".join({"bibr": "BIBR", "joint": "joint", "ibr": "iterated best response by groups"}.get(m, m)
+                         for m in methods)
     return who, named
 
 
@@ -334,16 +379,19 @@ def describe(part: str, eps: list[EpisodeArrays]) -> tuple[str, str]:
     """``(algorithm_name, description)`` of a dataset, true to its episodes: human or simulated
     demonstrators (``bibr-tui simulate``), BIBR or joint demonstrations."""
     who, methods = _who(eps)
+    n = len(eps[0].metadata["home"])
+    task = "bilateral GridWorld task" if n == 2 else f"GridWorld task of {n} blocks (teaching by groups, bibr-tui)"
+    spaces_text = _SPACES if n == 2 else _SPACES_N.format(n=n)
     source = {"human": "people", "simulated": "simulated participants (bibr-tui simulate, docs/simulation.md)",
               "human and simulated": "people and simulated participants (bibr-tui simulate; episode metadata "
                                      "'simulated' says which)"}[who]
     if part == "demos":
         return (f"{who} demonstrations ({methods})",
-                f"Demonstrations ({methods}) by {source} of the bilateral GridWorld task of Chen et al. (CASE 2017), "
-                f"recorded by bibr-tui: {_SPACES}.")
+                f"Demonstrations ({methods}) by {source} of the {task} of Chen et al. (CASE 2017), "
+                f"recorded by bibr-tui: {spaces_text}.")
     return (f"Random Forest policies ({methods}) learned from {who} demonstrations",
             f"Rollouts of the Random Forest policies learned ({methods}) from demonstrations by {source} of the "
-            f"bilateral GridWorld task of Chen et al. (CASE 2017), recorded by bibr-tui: {_SPACES}.")
+            f"{task} of Chen et al. (CASE 2017), recorded by bibr-tui: {spaces_text}.")
 
 
 def env_spec(eps: list[EpisodeArrays], motion: str):
@@ -374,17 +422,19 @@ def requirements() -> list[str]:
 def export_minari(sessions: Iterable[dict[str, Any]], dataset_id: str, *, include_rollouts: bool = True,
                   motion: str | None = None, root: str | os.PathLike[str] | None = None,
                   author: str | None = None, author_email: str | None = None, code_permalink: str | None = None,
-                  on_episode: Callable[[RecordedEpisode], None] | None = None) -> dict[str, Any]:
+                  on_episode: Callable[[RecordedEpisode], None] | None = None,
+                  blocks: int | None = None) -> dict[str, Any]:
     """Write the episodes of ``sessions`` as Minari datasets ``<dataset_id>-demos-v0`` and (with
     ``include_rollouts``) ``<dataset_id>-rollouts-v0`` (:func:`dataset_ids`; a ``-v<N>`` at the end
     of ``dataset_id`` is kept as their version), in the arrow format, without an environment.
 
     ``motion`` picks the motion model when the sessions mix both (an error otherwise: positions of
-    the two are in different units). ``root`` is the datasets folder (default: Minari's,
+    the two are in different units); ``blocks`` (2, 3 or 4) the number of blocks when they mix games
+    of several (an error otherwise: the spaces differ in shape). ``root`` is the datasets folder (default: Minari's,
     ``MINARI_DATASETS_PATH`` or ``~/.minari/datasets``). A dataset that exists already is never
     written over. ``on_episode`` is called once per recorded episode (a progress bar).
 
-    Returns a summary: ``{"motion", "datasets": {part: {"id", "path", "episodes", "steps"}},
+    Returns a summary: ``{"motion", "blocks", "datasets": {part: {"id", "path", "episodes", "steps"}},
     "skipped": [{session, game, round, kind, number, reason}]}``; a part without episodes is not
     written (``"id": None``)."""
     ids = dataset_ids(dataset_id)
@@ -398,7 +448,7 @@ def export_minari(sessions: Iterable[dict[str, Any]], dataset_id: str, *, includ
         if taken:
             raise BibrError(f"Minari dataset {taken[0]} exists already in {get_dataset_path()}; "
                             "choose another name (nothing was written)")
-        got = _collect(sessions, include_rollouts, motion, on_episode)
+        got = _collect(sessions, include_rollouts, motion, on_episode, blocks)
         with _all_or_nothing([get_dataset_path(i) for i in ids.values()]):
             return _write_minari(got, ids, author, author_email, code_permalink)
 
@@ -423,14 +473,14 @@ def _write_minari(got: _Collected, ids: dict[str, str], author: str | None, auth
     import minari
     from minari.storage import get_dataset_path
 
-    summary: dict[str, Any] = {"motion": got.motion, "datasets": {}, "skipped": got.skipped}
+    summary: dict[str, Any] = {"motion": got.motion, "blocks": got.blocks, "datasets": {}, "skipped": got.skipped}
     for part, did in ids.items():
         eps = got.parts[part]
         if not eps:
             summary["datasets"][part] = {"id": None, "path": None, "episodes": 0, "steps": 0}
             continue
         assert got.motion is not None
-        obs_space, act_space = spaces_for(got.motion)
+        obs_space, act_space = spaces_for(got.motion, got.blocks or 2)
         algorithm, description = describe(part, eps)
         with warnings.catch_warnings():
             # the author fields are the caller's to give (--author, …); the eval env is the env
@@ -552,22 +602,23 @@ def _write_new(files: dict[Path, dict[str, Any]]) -> None:
 
 def export_npz(sessions: Iterable[dict[str, Any]], path: str | os.PathLike[str], *, include_rollouts: bool = True,
                motion: str | None = None,
-               on_episode: Callable[[RecordedEpisode], None] | None = None) -> dict[str, Any]:
+               on_episode: Callable[[RecordedEpisode], None] | None = None,
+               blocks: int | None = None) -> dict[str, Any]:
     """Write the demonstrations of ``sessions`` to ``path`` (``.npz`` is added if missing) and, with
     ``include_rollouts``, the rollouts to ``<stem>-rollouts.npz`` beside it, in the layout of the
     ``imitation`` library's trajectories (loadable with ``imitation.data.serialize.load``; numpy
-    alone reads it). Files that exist are never written over. ``motion`` as in
+    alone reads it). Files that exist are never written over. ``motion`` and ``blocks`` as in
     :func:`export_minari`.
 
-    Returns ``{"motion", "files": {part: {"path", "episodes", "steps"}}, "skipped": [...]}``."""
+    Returns ``{"motion", "blocks", "files": {part: {"path", "episodes", "steps"}}, "skipped": [...]}``."""
     targets = {"demos": _npz_path(path)}
     if include_rollouts:
         targets["rollouts"] = rollouts_path(path)
     taken = [p for p in targets.values() if p.exists()]
     if taken:
         raise BibrError(f"{taken[0]} exists already; choose another file (nothing was written)")
-    got = _collect(sessions, include_rollouts, motion, on_episode)
-    summary: dict[str, Any] = {"motion": got.motion, "files": {}, "skipped": got.skipped}
+    got = _collect(sessions, include_rollouts, motion, on_episode, blocks)
+    summary: dict[str, Any] = {"motion": got.motion, "blocks": got.blocks, "files": {}, "skipped": got.skipped}
     files: dict[Path, dict[str, Any]] = {}
     for part, target in targets.items():
         eps = got.parts[part]
