@@ -11,7 +11,7 @@ from textual.app import App
 from textual.binding import Binding
 
 from bibr_tui.errors import BibrError, LockFailed, ParticipantBusy, ParticipantHasSession, SessionBusy
-from bibr_tui.i18n import set_language
+from bibr_tui.i18n import N_, _, set_language
 from bibr_tui.records.store import SessionStore, find_leftovers, new_participant_id, scan_sessions
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun, save_error_text
@@ -57,11 +57,13 @@ def resume_card(study: StudyRun) -> tuple[str, str]:
     game = study.current_game
     assert game is not None
     rnd = game.current_round
-    where = (f"Game {game.index} of {study.games_total} ({game.label}), round {rnd.index}, "
-             f"demonstration {len(rnd.complete) + 1} of {game.settings.demos_per_round}.")
-    return (f"Resuming session {study.session.session_id}",
-            f"Participant {study.session.participant_id}. Continuing at: {where}\n\n"
-            "The learned policies were rebuilt from the stored demonstrations.")
+    where = _("Game {game} of {games} ({label}), round {round}, demonstration {demo} of {demos}.").format(
+        game=game.index, games=study.games_total, label=game.label, round=rnd.index, demo=len(rnd.complete) + 1,
+        demos=game.settings.demos_per_round)
+    return (_("Resuming session {session}").format(session=study.session.session_id),
+            _("Participant {participant}. Continuing at: {where}").format(
+                participant=study.session.participant_id, where=where) + "\n\n"
+            + _("The learned policies were rebuilt from the stored demonstrations."))
 
 
 @dataclass
@@ -119,7 +121,7 @@ class BibrApp(App[None]):
     CSS_PATH = "app.tcss"
     TITLE = "bibr-tui"
     ENABLE_COMMAND_PALETTE = False
-    BINDINGS = [Binding("ctrl+q", "request_quit", "Quit", priority=True)]
+    BINDINGS = [Binding("ctrl+q", "request_quit", N_("Quit"), priority=True)]
     #: the quit key as the screens write it
     QUIT_KEY_TEXT = "Ctrl+Q"
 
@@ -446,7 +448,7 @@ class BibrApp(App[None]):
             return
         saved = str(self.study.path) if self.study is not None else None
         if saved is not None and self.config.kiosk:
-            saved = "this study's data folder"
+            saved = _("this study's data folder")
         self.push_screen(QuitScreen(saved, unsaved=self._save_screen is not None), self._quit_answer)
 
     def _quit_answer(self, quit_: bool | None) -> None:
@@ -639,7 +641,7 @@ class WebBibrApp(BibrApp):
     """The app in a browser (``bibr-tui serve``): Ctrl+X quits, since the browser takes Ctrl+Q."""
 
     BINDINGS = [Binding("ctrl+q", "request_quit", "Quit", priority=True, show=False),
-                Binding("ctrl+x", "request_quit", "Quit", priority=True)]
+                Binding("ctrl+x", "request_quit", N_("Quit"), priority=True)]
     QUIT_KEY_TEXT = "Ctrl+X"
 
 

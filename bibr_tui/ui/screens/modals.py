@@ -10,6 +10,8 @@ from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Static
 
+from bibr_tui.i18n import N_, _
+from bibr_tui.ui.keyinput import hand_keys_text
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import World, as_world
 
@@ -18,16 +20,16 @@ class CardScreen(ModalScreen[None]):
     """A card between phases: Enter or Space continues."""
 
     BINDINGS = [
-        Binding("enter", "continue", "Continue"),
-        Binding("space", "continue", "Continue", show=False),
+        Binding("enter", "continue", N_("Continue")),
+        Binding("space", "continue", N_("Continue"), show=False),
     ]
 
-    def __init__(self, title: str, body: Text | str, *, hint: str = "Press Enter to continue",
+    def __init__(self, title: str, body: Text | str, *, hint: str = N_("Press Enter to continue"),
                  classes: str | None = None):
         super().__init__(classes=classes)
         self.card_title = title
         self.body = body if isinstance(body, Text) else Text(body)
-        self.hint = hint
+        self.hint = _(hint)
 
     def compose(self) -> ComposeResult:
         with Vertical(id="card"):
@@ -56,16 +58,18 @@ def glide_text(world: World | GridMap, tick_ms: float) -> str:
     if w.pixels:
         cell_s = m.ticks_per_cell * tick_ms / 1000
         window_ms = m.turning_window * tick_ms
-        return (f"The blocks glide at a constant speed (one cell in {cell_s:.1f} s) in the direction of their "
-                "last key: you choose directions, not steps. A turn into a narrow corridor or doorway must be "
-                f"timed: press the key while the block is lined up with the opening (a window of about "
-                f"{window_ms:.0f} ms); too early or too late, it stops against the wall.")
-    return (f"The blocks keep moving, one cell every {tick_ms:.0f} ms, in the direction of their last key: "
-            "you choose directions, not steps.")
+        return _("The blocks glide at a constant speed (one cell in {cell_s} s) in the direction of their "
+                 "last key: you choose directions, not steps. A turn into a narrow corridor or doorway must be "
+                 "timed: press the key while the block is lined up with the opening (a window of about "
+                 "{window_ms} ms); too early or too late, it stops against the wall.").format(
+                     cell_s=f"{cell_s:.1f}", window_ms=f"{window_ms:.0f}")
+    return _("The blocks keep moving, one cell every {tick_ms} ms, in the direction of their last key: "
+             "you choose directions, not steps.").format(tick_ms=f"{tick_ms:.0f}")
 
 
-GLYPHS_TEXT = ("The left block is solid blue ███, its goal a square outline ┌──┐; the right block is "
-               "shaded yellow ▓▓▓, its goal a rounded outline ╭──╮. Walls are hatched grey ╱╱╱.")
+#: (translated where shown: ``_(GLYPHS_TEXT)``)
+GLYPHS_TEXT = N_("The left block is solid blue ███, its goal a square outline ┌──┐; the right block is "
+                 "shaded yellow ▓▓▓, its goal a rounded outline ╭──╮. Walls are hatched grey ╱╱╱.")
 #: the legend's swatches → the maze's style each is drawn in
 SWATCHES = {"███": "agent0", "┌──┐": "goal0", "▓▓▓": "agent1", "╭──╮": "goal1", "╱╱╱": "wall"}
 
@@ -93,20 +97,23 @@ def help_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") 
     def para(text: str) -> str:
         return textwrap.fill(text, width=64, initial_indent="  ", subsequent_indent="  ")
 
+    left = hand_keys_text(0)
+    right = hand_keys_text(1).removeprefix("the ")
+    width = max(10, len(left), len(right))
+    rows = ((left, _("steer the left block (solid blue ███)")),
+            (right, _("steer the right block (shaded yellow ▓▓▓)")),
+            ("p", _("pause / resume (with a countdown)")),
+            ("r", _("restart the demonstration (kept as abandoned)")),
+            (_("? or F1"), _("this help")),
+            (quit_key, _("quit (what you completed is saved)")))
     return (
-        "Keys\n"
-        "  W A S D     steer the left block (solid blue ███)\n"
-        "  arrow keys  steer the right block (shaded yellow ▓▓▓)\n"
-        "  p           pause / resume (with a countdown)\n"
-        "  r           restart the demonstration (kept as abandoned)\n"
-        "  ? or F1     this help\n"
-        f"  {quit_key:<10s}  quit (what you completed is saved)\n\n"
-        "How it works\n"
-        + para("A demonstration starts with your first movement key. " + glide_text(world, tick_ms)
-               + " It ends when your block(s) are inside their goals: the square outline ┌──┐ is the left "
-               "block's, the rounded ╭──╮ the right block's.") + "\n"
-        + para("After each round of demonstrations the computer learns one policy per block from what you "
-               "did and plays it back: that is the rollout.")
+        _("Keys") + "\n" + "".join(f"  {k:<{width}s}  {what}\n" for k, what in rows) + "\n"
+        + _("How it works") + "\n"
+        + para(_("A demonstration starts with your first movement key.") + " " + glide_text(world, tick_ms)
+               + " " + _("It ends when your block(s) are inside their goals: the square outline ┌──┐ is the left "
+                         "block's, the rounded ╭──╮ the right block's.")) + "\n"
+        + para(_("After each round of demonstrations the computer learns one policy per block from what you "
+                 "did and plays it back: that is the rollout."))
     )
 
 
@@ -114,7 +121,7 @@ class HelpScreen(ModalScreen[None]):
     """The keys and the rules, for the world being played."""
 
     BINDINGS = [
-        Binding("escape", "close", "Close"),
+        Binding("escape", "close", N_("Close")),
         Binding("question_mark", "close", "Close", show=False),
         Binding("f1", "close", "Close", show=False),
         Binding("enter", "close", "Close", show=False),
@@ -127,8 +134,8 @@ class HelpScreen(ModalScreen[None]):
     def compose(self) -> ComposeResult:
         # scrolls when the terminal is too short for it; the way out is on its border, always in view
         with VerticalScroll(id="card") as card:
-            card.border_subtitle = "Enter, ? or Esc: close"
-            yield Static(Text("Help", style="bold"), id="card-title")
+            card.border_subtitle = _("Enter, ? or Esc: close")
+            yield Static(Text(_("Help"), style="bold"), id="card-title")
             yield Static(Text(self.text), id="card-body")
 
     def on_mount(self) -> None:
@@ -162,8 +169,8 @@ class QuitScreen(ModalScreen[bool]):
     """Confirm quitting. Answers True to quit."""
 
     BINDINGS = [
-        Binding("y", "answer(True)", "Quit"),
-        Binding("n", "answer(False)", "Stay"),
+        Binding("y", "answer(True)", N_("Quit")),
+        Binding("n", "answer(False)", N_("Stay")),
         Binding("escape", "answer(False)", "Stay", show=False),
         Binding("ctrl+q", "answer(True)", "Quit", show=False),
     ]
@@ -174,17 +181,17 @@ class QuitScreen(ModalScreen[bool]):
         self.unsaved = unsaved
 
     def compose(self) -> ComposeResult:
-        where = f"Everything you completed is saved in\n{wrap_path(self.saved_path, PATH_COLUMNS)}" \
-            if self.saved_path else "Nothing has been recorded yet."
+        where = _("Everything you completed is saved in") + f"\n{wrap_path(self.saved_path, PATH_COLUMNS)}" \
+            if self.saved_path else _("Nothing has been recorded yet.")
         if self.unsaved:
-            where = ("The last changes could not be saved yet (see the message about saving). Quitting waits "
-                     "until they are saved, there or elsewhere.")
+            where = _("The last changes could not be saved yet (see the message about saving). Quitting waits "
+                      "until they are saved, there or elsewhere.")
         with Vertical(id="card"):
-            yield Static(Text("Quit bibr-tui?", style="bold"), id="card-title")
+            yield Static(Text(_("Quit bibr-tui?"), style="bold"), id="card-title")
             yield Static(Text(where), id="card-body")
             with Horizontal(id="card-buttons"):
-                yield Button("Quit (y)", id="quit", variant="error")
-                yield Button("Stay (n)", id="stay", variant="primary")
+                yield Button(_("Quit (y)"), id="quit", variant="error")
+                yield Button(_("Stay (n)"), id="stay", variant="primary")
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         self.dismiss(event.button.id == "quit")
@@ -230,13 +237,14 @@ class SaveFailedScreen(ModalScreen[None]):
 
     def _compose_kiosk(self) -> ComposeResult:
         with VerticalScroll(id="card"):
-            yield Static(Text("The session could not be saved just now", style="bold"), id="card-title")
-            yield Static(Text(
+            yield Static(Text(_("The session could not be saved just now"), style="bold"), id="card-title")
+            yield Static(Text(_(
                 "Please call the researcher.\n\nNothing is lost: everything you did is kept, and saving is tried "
-                f"again every {self.retry_s:g} s. The study goes on as soon as it is saved."), id="card-body")
+                "again every {retry_s} s. The study goes on as soon as it is saved.").format(
+                    retry_s=f"{self.retry_s:g}")), id="card-body")
             yield Static(id="save-status", markup=False)
             with Horizontal(id="card-buttons"):
-                yield Button("Retry (r)", id="retry", variant="primary")
+                yield Button(_("Retry (r)"), id="retry", variant="primary")
 
     def compose(self) -> ComposeResult:
         if self.kiosk:

@@ -8,31 +8,35 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Center, Vertical, VerticalScroll
 from textual.screen import Screen
-from textual.widgets import Button, DataTable, Footer, Input, RadioButton, RadioSet, Static
+from textual.widgets import Button, DataTable, Input, RadioButton, RadioSet, Static
 
+from bibr_tui.i18n import N_, _
 from bibr_tui.study.run import GameSummary
+from bibr_tui.ui.footer import Footer
 
 RATING_LABELS = ("1", "2", "3", "4", "5")
+#: the protocol's default question and comment (study/protocol.py), translated where shown; a protocol's own
+#: are shown as it writes them
+DEFAULT_QUESTION = N_("How difficult was it to give the demonstrations in the {label} game?")
+DEFAULT_COMMENT = N_("Why? (optional)")
 
 
 class SurveyScreen(Screen[tuple[dict[str, int], dict[str, str]]]):
     """The exit survey; dismisses with ``(ratings, comments)`` once every game is rated."""
 
-    BINDINGS = [Binding("ctrl+s", "submit", "Submit")]
+    BINDINGS = [Binding("ctrl+s", "submit", N_("Submit"))]
 
-    def __init__(self, labels: list[str], *,
-                 question: str = "How difficult was it to give the demonstrations in the {label} game?",
-                 comment: str = "Why? (optional)"):
+    def __init__(self, labels: list[str], *, question: str = DEFAULT_QUESTION, comment: str = DEFAULT_COMMENT):
         super().__init__()
         self.labels = labels
-        self.question = question
-        self.comment = comment
+        self.question = _(question)
+        self.comment = _(comment)
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="survey", can_focus=False):
-            yield Static(Text("Exit survey", style="bold"), classes="heading")
-            yield Static(Text("For each game choose 1 (very easy) to 5 (very difficult) with the keys 1-5 "
-                              "or the buttons, and say why in a few words."), classes="para")
+            yield Static(Text(_("Exit survey"), style="bold"), classes="heading")
+            yield Static(Text(_("For each game choose 1 (very easy) to 5 (very difficult) with the keys 1-5 "
+                                "or the buttons, and say why in a few words.")), classes="para")
             for k, label in enumerate(self.labels):
                 with Vertical(classes="question", id=f"q{k}"):
                     yield Static(Text(self.question.replace("{label}", label), style="bold"))
@@ -43,7 +47,7 @@ class SurveyScreen(Screen[tuple[dict[str, int], dict[str, str]]]):
                     yield Input(placeholder=self.comment, id=f"comment{k}", compact=True)
             yield Static(id="survey-error", markup=False)
             with Center(id="submit-row"):
-                yield Button("Submit", id="submit", variant="primary", compact=True)
+                yield Button(_("Submit"), id="submit", variant="primary", compact=True)
         yield Footer()
 
     def on_mount(self) -> None:
@@ -93,7 +97,8 @@ class SurveyScreen(Screen[tuple[dict[str, int], dict[str, str]]]):
             comments[label] = self.query_one(f"#comment{k}", Input).value
         if missing:
             self.query_one("#survey-error", Static).update(
-                Text(f"Please rate every game (1-5). Missing: {', '.join(missing)}.", style="bold red"))
+                Text(_("Please rate every game (1-5). Missing: {games}.").format(games=", ".join(missing)),
+                     style="bold red"))
             return
         if self.is_current:
             self.dismiss((ratings, comments))
@@ -105,14 +110,14 @@ def _pair(p: tuple[int, int] | None) -> str:
 
 class ThanksScreen(Screen[None]):
     # q quits at once (the screen says so); the footer shows the app's ^q Quit only, not two Quits
-    BINDINGS = [Binding("q", "app.quit", "Quit", show=False), Binding("v", "replay", "Watch again")]
+    BINDINGS = [Binding("q", "app.quit", N_("Quit"), show=False), Binding("v", "replay", N_("Watch again"))]
 
-    def __init__(self, summaries: list[GameSummary], path: str | None, *, title: str = "Thank you!",
+    def __init__(self, summaries: list[GameSummary], path: str | None, *, title: str = N_("Thank you!"),
                  record: dict | None = None):
         super().__init__()
         self.summaries = summaries
         self.path = path
-        self.title_text = title
+        self.title_text = _(title)
         #: the finished session's record: ``v`` lists its demonstrations and rollouts to watch again
         self.record = record
 
@@ -126,18 +131,20 @@ class ThanksScreen(Screen[None]):
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="thanks"):
             yield Static(Text(self.title_text, style="bold"), classes="heading")
-            yield Static(Text("Your games (left / right block, final rollout):"), classes="para")
+            yield Static(Text(_("Your games (left / right block, final rollout):")), classes="para")
             yield DataTable(id="summary", show_cursor=False, zebra_stripes=True)
             if self.path is not None:  # (not in kiosk mode)
-                yield Static(Text(f"Session file: {self.path}"), classes="para", id="session-path")
-            yield Static(Text("Press v to watch a demonstration or rollout again, q to quit." if self.record
-                              else "Press q to quit.", style="italic"), classes="para")
+                yield Static(Text(_("Session file: {path}").format(path=self.path)), classes="para",
+                             id="session-path")
+            yield Static(Text(_("Press v to watch a demonstration or rollout again, q to quit.") if self.record
+                              else _("Press q to quit."), style="italic"), classes="para")
         yield Footer()
 
     def on_mount(self) -> None:
         t = self.query_one(DataTable)
-        t.add_columns("game", "method", "rounds", "success", "steps", "turns", "bumps")
+        t.add_columns(*(_(c) for c in (N_("game"), N_("method"), N_("rounds"), N_("success"), N_("steps"),
+                                        N_("turns"), N_("bumps"))))
         for s in self.summaries:
             t.add_row(*(Text(x) for x in (
-                s.label + (" (practice)" if s.practice else ""), s.method, str(s.rounds_used),
-                "yes" if s.success else "no", _pair(s.steps), _pair(s.turns), _pair(s.bumps))))
+                s.label + (_(" (practice)") if s.practice else ""), s.method, str(s.rounds_used),
+                _("yes") if s.success else _("no"), _pair(s.steps), _pair(s.turns), _pair(s.bumps))))

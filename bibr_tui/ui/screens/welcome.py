@@ -10,18 +10,21 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen, Screen
-from textual.widgets import Button, Footer, Input, OptionList, Static
+from textual.widgets import Button, Input, OptionList, Static
 from textual.widgets.option_list import Option
 
 from bibr_tui.errors import BadId, BibrError, ParticipantHasSession, ReplayError
-from bibr_tui.records.store import PARTICIPANT_RULE, validate_participant_id
+from bibr_tui.i18n import N_, _
+from bibr_tui.records.store import validate_participant_id
 from bibr_tui.safe_io import terminal_safe
+from bibr_tui.ui.footer import Footer
+from bibr_tui.ui.keyinput import hand_keys_text
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import GLYPHS_TEXT, glide_text, with_swatches
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import World, as_world
 
-INTRO = (
+INTRO = N_(
     "Two blocks must reach their goals, past the walls and past each other. You show the computer "
     "how with the keyboard; after every few demonstrations it learns from you and tries on its own."
 )
@@ -49,19 +52,19 @@ class WelcomeScreen(Screen[tuple[str, str]]):
         # not focusable itself: Tab goes from field to button to list, never to the invisible container
         # (the focused widget is scrolled into view)
         with VerticalScroll(id="welcome", can_focus=False):
-            yield Static(Text("bibr-tui: teaching two blocks by demonstration", style="bold"), id="welcome-title")
+            yield Static(Text(_("bibr-tui: teaching two blocks by demonstration"), style="bold"), id="welcome-title")
             if self.data_dir is not None:  # (not in kiosk mode) the researcher's line, on the first screen
                 yield Static(Text(researcher_line(self.data_dir, len(self.unfinished)), style="dim"), id="data-dir")
-            yield Static(Text(INTRO), classes="para")
+            yield Static(Text(_(INTRO)), classes="para")
             if self.consent.strip():  # a protocol may have no consent text: then no heading over nothing
-                yield Static(Text("Consent", style="bold"), classes="heading")
+                yield Static(Text(_("Consent"), style="bold"), classes="heading")
                 yield Static(Text(self.consent), classes="para", id="consent")
-            yield Static(Text("Participant id (keep the suggested one, or type the one you were given):"),
+            yield Static(Text(_("Participant id (keep the suggested one, or type the one you were given):")),
                          classes="heading")
             with Horizontal(id="start-row"):  # the id and the button on one line: all of it fits 80 x 24
                 yield Input(value=self.participant, id="participant", max_length=40, compact=True)
-                yield Button("I agree — start" if self.consent.strip() else "Start", id="start", variant="primary",
-                             compact=True)
+                yield Button(_("I agree — start") if self.consent.strip() else _("Start"), id="start",
+                             variant="primary", compact=True)
             yield Static(id="pid-error", markup=False)
             if self.unfinished:
                 yield Static(Text("Unfinished sessions in this data dir (for the researcher):", style="bold"),
@@ -131,7 +134,7 @@ class WelcomeScreen(Screen[tuple[str, str]]):
             validate_participant_id(pid)
         except BadId:
             self.query_one("#pid-error", Static).update(
-                Text(f"That id cannot be used: {PARTICIPANT_RULE}.", style="bold red"))
+                Text(_("That id cannot be used: {rule}.").format(rule=_(PARTICIPANT_RULE_TEXT)), style="bold red"))
             self.query_one("#participant", Input).focus()
             return
         self.dismiss(("start", pid))
@@ -146,14 +149,16 @@ def researcher_line(data_dir: str, unfinished: int) -> str:
     return line
 
 
-KIOSK_REENTRY = "This participant id already has a session. Please ask the researcher."
+#: records.store's PARTICIPANT_RULE, marked for translation here (tests/core/test_translations.py checks they match)
+PARTICIPANT_RULE_TEXT = N_("1-40 characters of A-Z a-z 0-9 _ -, starting with a letter or digit")
+KIOSK_REENTRY = N_("This participant id already has a session. Please ask the researcher.")
 
 
 def reentry_text(exc: BibrError, *, kiosk: bool) -> tuple[str, str]:
     """Title and text of :class:`ReentryScreen`. In a kiosk nothing about the session but that it exists
     (a browser participant may be someone else typing another's id)."""
     if kiosk or not isinstance(exc, ParticipantHasSession):
-        return "This id cannot start a new session", KIOSK_REENTRY if kiosk else str(exc)
+        return _("This id cannot start a new session"), _(KIOSK_REENTRY) if kiosk else str(exc)
     pid = exc.participant_id
     prior = exc.resumable
     if prior is not None:
@@ -190,8 +195,8 @@ class ReentryScreen(ModalScreen[str]):
             yield Static(Text(self.body_text), id="card-body")
             with Horizontal(id="card-buttons"):
                 if self.can_resume:
-                    yield Button("Resume it", id="resume", variant="primary")
-                yield Button("Back", id="back", variant="default" if self.can_resume else "primary")
+                    yield Button(_("Resume it"), id="resume", variant="primary")
+                yield Button(_("Back"), id="back", variant="default" if self.can_resume else "primary")
 
     def on_mount(self) -> None:
         self.query_one("#resume" if self.can_resume else "#back", Button).focus()
@@ -204,18 +209,22 @@ class ReentryScreen(ModalScreen[str]):
 
 
 def method_text(method: str) -> str:
+    """The method in words, its keys from the session's key map (bibr_tui/ui/keyinput.py)."""
+    left, right = hand_keys_text(0), hand_keys_text(1)
     if method == "joint":
-        return ("Your method: JOINT. Steer both blocks at once, the left with W A S D and the right "
-                "with the arrow keys, in every round.")
-    return ("Your method: BIBR (one at a time). Teach one block at a time while the other moves by "
-            "itself: in round 1 you steer the left block (W A S D); in round 2 the right block "
-            "(arrow keys) while the left one does what it learned from you; and so on, alternating.")
+        return _("Your method: JOINT. Steer both blocks at once, the left with {left} and the right "
+                 "with {right}, in every round.").format(left=left, right=right)
+    return _("Your method: BIBR (one at a time). Teach one block at a time while the other moves by "
+             "itself: in round 1 you steer the left block ({left}); in round 2 the right block "
+             "({right}) while the left one does what it learned from you; and so on, alternating."
+             ).format(left=left, right=right.removeprefix("the "))
 
 
 def keymap_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") -> str:
-    return ("W A S D steer the left block, the arrow keys the right block. " + GLYPHS_TEXT + "\n\n"
-            + glide_text(world, tick_ms) + " Walls stop a block (a bump), and so does the other block.\n\n"
-            f"p pause · r restart · ? help · {quit_key} quit")
+    return (_("{left} steer the left block, {right} the right block.").format(
+                left=hand_keys_text(0), right=hand_keys_text(1)) + " " + _(GLYPHS_TEXT) + "\n\n"
+            + glide_text(world, tick_ms) + " " + _("Walls stop a block (a bump), and so does the other block.")
+            + "\n\n" + _("p pause · r restart · ? help · {quit_key} quit").format(quit_key=quit_key))
 
 
 #: Beside the map preview the text gets at least this many columns; narrower screens stack them.
@@ -227,7 +236,7 @@ class InstructionsScreen(Screen[None]):
     scrolls with the arrow keys and Page Up/Down where the screen is too small for it (80 x 24): its
     container is not focusable (Tab would land on nothing visible), so the screen binds them."""
 
-    BINDINGS = [Binding("enter", "begin", "Begin"),
+    BINDINGS = [Binding("enter", "begin", N_("Begin")),
                 Binding("down,j", "scroll('down')", "Scroll", show=False),
                 Binding("up,k", "scroll('up')", show=False),
                 Binding("pagedown,space", "scroll('page_down')", show=False),
@@ -253,10 +262,10 @@ class InstructionsScreen(Screen[None]):
         # what the person must know first (their method) above the map, and how to go on on a line of its
         # own under the scrolling part: both in view at 80 x 24
         with VerticalScroll(id="instructions", can_focus=False):
-            yield Static(Text("How to play", style="bold"), classes="heading")
+            yield Static(Text(_("How to play"), style="bold"), classes="heading")
             if len(set(self.methods)) > 1:
-                yield Static(Text("You will play one game with each method: " +
-                                  " Then: ".join(method_text(m) for m in dict.fromkeys(self.methods))),
+                yield Static(Text(_("You will play one game with each method: ") +
+                                  _(" Then: ").join(method_text(m) for m in dict.fromkeys(self.methods))),
                              classes="para", id="method")
             else:
                 yield Static(Text(method_text(self.methods[0])), classes="para", id="method")
@@ -266,7 +275,7 @@ class InstructionsScreen(Screen[None]):
                     yield Static(Text(keymap_text(self.world, self.tick_ms, self.quit_key)), id="keymap")
             if self.extra:
                 yield Static(Text(self.extra), classes="para")
-        yield Static(Text("Press Enter to begin.", style="bold italic"), id="begin")
+        yield Static(Text(_("Press Enter to begin."), style="bold italic"), id="begin")
         yield Footer()
 
     @property

@@ -1,0 +1,82 @@
+"""Translations (issue 28): the catalogues hold every marked string, each shipped language translates all
+of them (with the same ``{placeholders}``), the compiled ``.mo`` files are those of the ``.po`` files, and an
+unknown language is one line."""
+
+from __future__ import annotations
+
+import gettext
+import re
+from pathlib import Path
+
+import pytest
+from babel.messages.extract import extract_from_dir
+from babel.messages.pofile import read_po
+
+import bibr_tui
+from bibr_tui.errors import KeyMapError
+from bibr_tui.i18n import DOMAIN, LANGUAGES, LOCALE_DIR, check_language, translations
+
+ROOT = Path(bibr_tui.__file__).resolve().parent.parent
+SHIPPED = [lang for lang in LANGUAGES if lang != "en"]
+
+
+def extracted() -> set[str]:
+    """The msgids that ``pybabel extract -F babel.cfg`` finds now (babel.cfg's mapping, read here)."""
+    cfg = (ROOT / "babel.cfg").read_text()
+    patterns = re.findall(r"^\[python: (.+)\]$", cfg, re.M)
+    assert patterns == ["bibr_tui/**.py"], cfg
+    return {msg[2] if isinstance(msg[2], str) else msg[2][0]
+            for msg in extract_from_dir(str(ROOT), method_map=[("bibr_tui/**.py", "python")])
+            if msg[2]}
+
+
+def catalogue(path: Path):
+    with path.open(encoding="utf-8") as f:
+        return read_po(f)
+
+
+def test_the_template_holds_every_marked_string():
+    """A string newly marked _() or N_() without `pybabel extract` (docs/app.md, "Languages") fails here."""
+    pot = {m.id for m in catalogue(LOCALE_DIR / f"{DOMAIN}.pot") if m.id}
+    found = extracted()
+    assert found - pot == set(), "marked but not in bibr_tui/locale/bibr_tui.pot: run pybabel extract"
+    assert pot - found == set(), "in the template but no longer in the code"
+
+
+@pytest.mark.parametrize("lang", SHIPPED)
+def test_every_shipped_catalogue_is_complete(lang):
+    po = catalogue(LOCALE_DIR / lang / "LC_MESSAGES" / f"{DOMAIN}.po")
+    pot = {m.id for m in catalogue(LOCALE_DIR / f"{DOMAIN}.pot") if m.id}
+    translated = {m.id: m.string for m in po if m.id}
+    assert set(translated) == pot, f"{lang}: missing {sorted(pot - set(translated))[:5]}"
+    for msgid, msgstr in translated.items():
+        assert msgstr.strip(), f"{lang}: {msgid!r} has no translation"
+        assert not any(m.fuzzy for m in po if m.id == msgid)
+        assert sorted(re.findall(r"\{\w*\}", msgid)) == sorted(re.findall(r"\{\w*\}", msgstr)), (lang, msgid)
+        for glyph in ("███", "▓▓▓", "┌──┐", "╭──╮", "╱╱╱"):  # the legend's swatches stay as the maze draws them
+            assert (glyph in msgid) == (glyph in msgstr), (lang, msgid)
+
+
+@pytest.mark.parametrize("lang", SHIPPED)
+def test_the_compiled_catalogue_is_the_po_file(lang):
+    po = catalogue(LOCALE_DIR / lang / "LC_MESSAGES" / f"{DOMAIN}.po")
+    mo = gettext.translation(DOMAIN, LOCALE_DIR, languages=[lang])
+    for m in po:
+        if m.id:
+            assert mo.gettext(m.id) == m.string, (lang, m.id)
+    assert isinstance(translations(lang), gettext.GNUTranslations)
+
+
+def test_strings_marked_twice_say_the_same():
+    from bibr_tui.records.store import PARTICIPANT_RULE
+    from bibr_tui.study import protocol
+    from bibr_tui.ui.screens import survey, welcome
+
+    assert welcome.PARTICIPANT_RULE_TEXT == PARTICIPANT_RULE
+    assert (survey.DEFAULT_QUESTION, survey.DEFAULT_COMMENT) == (protocol.DEFAULT_QUESTION, protocol.DEFAULT_COMMENT)
+
+
+def test_an_unknown_language_is_one_line():
+    with pytest.raises(KeyMapError, match=r"^unknown language 'it' \(known: en, fr, de\)$"):
+        check_language("it")
+    assert check_language(" FR ") == "fr"
