@@ -84,6 +84,46 @@ class Tick:
         )
 
 
+#: the JSON text of the strings a tick holds (actions, controllers) and of null, true and false
+_WORDS = {**{w: json.dumps(w) for w in (*ACTIONS, *CONTROLLERS)}, None: "null"}
+
+
+def _tick_text(t: Tick) -> str | None:
+    """``json.dumps(t.to_json(), ensure_ascii=False, separators=(",", ":"))`` for a tick of the types the
+    recorder makes (a float or int ``t_ms``, int coordinates, known words, bools); None for another."""
+    ms = t.t_ms
+    if type(ms) is float and ms - ms == 0:
+        ms_text = float.__repr__(ms)
+    elif type(ms) is int:
+        ms_text = int.__repr__(ms)
+    else:
+        return None
+    if any(type(v) is not int for p in t.positions for v in p) or any(len(p) != 2 for p in t.positions) \
+            or any(type(b) is not bool for b in (*t.bumped, *t.blocked)):
+        return None
+    words = _WORDS
+    try:
+        actions = ",".join([words[a] for a in t.actions])
+        controllers = ",".join([words[c] for c in t.controllers])
+    except (KeyError, TypeError):
+        return None
+    positions = ",".join([f"[{x},{y}]" for x, y in t.positions])
+    bumped = ",".join(["true" if b else "false" for b in t.bumped])
+    blocked = ",".join(["true" if b else "false" for b in t.blocked])
+    return (f'{{"t_ms":{ms_text},"positions":[{positions}],"actions":[{actions}],'
+            f'"controllers":[{controllers}],"bumped":[{bumped}],"blocked":[{blocked}]}}')
+
+
+def ticks_json_text(ticks: list[Tick] | tuple[Tick, ...]) -> str:
+    """The ticks' records as compact JSON, comma-separated: :func:`_tick_text` of each, or ``json.dumps``
+    of its :meth:`Tick.to_json` where that gives None."""
+    out = []
+    for t in ticks:
+        text = _tick_text(t)
+        out.append(text if text is not None else json.dumps(t.to_json(), ensure_ascii=False, separators=(",", ":")))
+    return ",".join(out)
+
+
 @dataclass(frozen=True)
 class Metrics:
     """Per block (two, or three or four), in block order."""
@@ -191,11 +231,14 @@ class Episode:
 
     def to_json_text(self, world: World | GridMap) -> str:
         """:meth:`to_json` as compact JSON text, built once (a session file is rewritten after every
-        demonstration, and at a 20 ms tick its episodes are most of its megabytes)."""
+        demonstration, and at a 20 ms tick its episodes are most of its megabytes). The ticks' text is
+        written by :func:`ticks_json_text` (the same bytes, without a dict a tick)."""
         cached = self.__dict__.get("_text")
         if cached is not None and cached[0] is world:
             return cached[1]
-        text = json.dumps(self.to_json(world), ensure_ascii=False, separators=(",", ":"))
+        text = json.dumps(self._record(world, []), ensure_ascii=False, separators=(",", ":"))
+        # "ticks" follows kind, status and start_positions, whose text cannot hold '"ticks":[]'
+        text = text.replace('"ticks":[]', '"ticks":[' + ticks_json_text(self.ticks) + "]", 1)
         self.__dict__["_text"] = (world, text)
         return text
 
@@ -205,11 +248,17 @@ class Episode:
         cached = self.__dict__.get("_json")
         if cached is not None and cached[0] is world:
             return cached[1]
+        d = self._record(world, [t.to_json() for t in self.ticks])
+        self.__dict__["_json"] = (world, d)
+        return d
+
+    def _record(self, world: World | GridMap, ticks: list) -> dict[str, Any]:
+        """:meth:`to_json`'s dict with ``ticks`` as its ticks."""
         d: dict[str, Any] = {
             "kind": self.kind,
             "status": self.status,
             "start_positions": [list(p) for p in self.start_positions],
-            "ticks": [t.to_json() for t in self.ticks],
+            "ticks": ticks,
             "final_positions": [list(p) for p in self.final_positions],
             "metrics": self.metrics.to_json(),
         }
@@ -226,7 +275,6 @@ class Episode:
         if self.bump_count != "tick":
             d["bump_count"] = self.bump_count
         d.update(self.extra)
-        self.__dict__["_json"] = (world, d)
         return d
 
     @classmethod

@@ -3,6 +3,8 @@ the plain computation gives, on states of real games."""
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import random
 
@@ -12,6 +14,7 @@ from bibr_tui.learning.demonstrator import PixelDemonstrator
 from bibr_tui.learning.policy import fit_policy
 from bibr_tui.study.game import Game, GameSettings
 from bibr_tui.study.participant import Person, play_person_game
+from bibr_tui.world.episode import Tick, ticks_json_text
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import make_world
 
@@ -92,3 +95,33 @@ def test_the_look_ahead_by_regions_is_the_policy_stepped_tick_by_tick(pixel_game
             assert got == want, (i, s)
             moving += got[-1] != got[0]
     assert moving > 50
+
+
+def _plain_text(ep, world) -> str:
+    return json.dumps(ep.to_json(world), ensure_ascii=False, separators=(",", ":"))
+
+
+def test_an_episode_s_text_is_json_dumps_of_its_record(pixel_game):
+    """Episode.to_json_text writes the ticks without a dict a tick: the same bytes as json.dumps of
+    to_json, for every demonstration and rollout of a real game."""
+    w = pixel_game.world
+    episodes = [e for r in pixel_game.rounds for e in (*r.demonstrations, r.rollout) if e is not None]
+    assert len(episodes) >= 10
+    for ep in episodes:
+        assert dataclasses.replace(ep).to_json_text(w) == _plain_text(dataclasses.replace(ep), w)
+
+
+@pytest.mark.parametrize("tick", [
+    Tick(40, ((0, 0), (30, 2)), ("up", None), ("human", "policy"), (False, True), (False, False)),
+    Tick(0.5, ((0, 0), (30, 2), (60, 4)), ("up", None, "left"), ("human", "hold", "done"), (False,) * 3,
+         (True, False, True)),
+    Tick(float("inf"), ((0, 0), (30, 2)), (None, None), ("hold", "hold"), (False, False), (False, False)),
+    Tick(20.0, ((3, 0), (30, 2)), ("ü\"p", None), ("hold", "hold"), (False, False), (False, False)),
+    Tick(20.0, ((3, 0), (30, 2)), (None, None), ("hold", "hold"), (1, False), (False, 0)),
+    Tick(True, ((3, 0), (30, 2)), (None, None), ("hold", "hold"), (False, False), (False, False)),
+])
+def test_a_tick_s_text_is_json_dumps_of_its_record_whatever_its_types(tick):
+    """The fast text where the types are the recorder's, json.dumps where they are not (ints for bools,
+    an infinite or bool time, a word to escape)."""
+    want = json.dumps([tick.to_json()] * 2, ensure_ascii=False, separators=(",", ":"))
+    assert "[" + ticks_json_text([tick, tick]) + "]" == want
