@@ -1,4 +1,4 @@
-"""One game: Algorithm 1 (BIBR) and the joint baseline, free of any UI.
+"""One game: Algorithm 1 (BIBR), the joint baseline and teaching by groups (``ibr``), free of any UI.
 
 A game is a sequence of rounds (paper §V-B/C). In round ``k``:
 
@@ -15,10 +15,19 @@ A game is a sequence of rounds (paper §V-B/C). In round ``k``:
   demonstrated), rows = ticks in which that agent was driven by the person;
 - the learned policies are rolled out. The game ends on a successful rollout
   (when ``stop_on_success``, Experiment 2) or after ``max_rounds``.
+
+Teaching by groups (``ibr``, docs/multilateral.md) is iterated best response on a map of N = 2–4
+blocks: each round the person teaches a group of ``group_size`` blocks (1, or 2 with two hands) while
+every other block follows its policy θ_{k−1} (θ₀ while untaught). The groups go through the blocks'
+sequence — ``0, 1, …, N−1`` (``group_order = "round-robin"``) or a permutation drawn per participant
+from the session seed (``"random"``) — ``group_size`` blocks a round, cyclically: with N = 3 and
+k = 2 the rounds teach {0, 1}, {0, 2}, {1, 2}, … . BIBR is the two-block, k = 1 case and keeps its
+own name and rule (``bibr_first``); ``joint`` is two blocks only.
 """
 
 from __future__ import annotations
 
+import random
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,13 +35,19 @@ from bibr_tui.errors import ResumeError
 from bibr_tui.learning.policy import FEATURES, ForestPolicy, features, fit_policy, own_agent
 from bibr_tui.learning.rollout import HORIZON_RULES, follow_policy, horizon_by_rule, rollout
 from bibr_tui.study.seeds import derive
-from bibr_tui.world.blocks import KEYMAP, key_for
 from bibr_tui.world.dynamics import ACTIONS
 from bibr_tui.world.episode import BUMP_COUNTS, Episode, EpisodeRecorder, Tick
+from bibr_tui.world.keymaps import QWERTY, Binding, KeyMap
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import DEFAULT_MOTION, MOTIONS, World, as_world
 
-METHODS = ("bibr", "joint")
+METHODS = ("bibr", "joint", "ibr")
+#: the methods of two blocks only (``ibr`` teaches 2-4)
+TWO_BLOCK_METHODS = ("bibr", "joint")
+#: ``ibr``: how many blocks the person teaches at once (two hands: at most 2)
+GROUP_SIZES = (1, 2)
+#: ``ibr``: the blocks' sequence the groups go through: 0, 1, … N−1, or a permutation per participant
+GROUP_ORDERS = ("round-robin", "random")
 #: §IV-B leaves open which manipulator is taught first ("i ← 1"): the left block, the right, or a draw
 #: per participant from the session seed
 BIBR_FIRST = ("left", "right", "random")
@@ -63,6 +78,9 @@ class GameSettings:
     horizon_rule: str = "free_cells"
     #: what the forests split on: the joint state ("joint") or the agent's own position ("own")
     features: str = "joint"
+    #: ``ibr`` only: the blocks taught per round (1 or 2) and the sequence the groups go through
+    group_size: int = 1
+    group_order: str = "round-robin"
 
     def __post_init__(self) -> None:
         if self.demos_per_round < 1 or self.max_rounds < 1 or self.n_estimators < 1 or self.horizon_per_free_cell < 1:
@@ -73,18 +91,60 @@ class GameSettings:
             raise ValueError(f"unknown untrained {self.untrained!r} (known: {', '.join(UNTRAINED)})")
         if self.motion not in MOTIONS:
             raise ValueError(f"unknown motion model {self.motion!r} (known: {', '.join(MOTIONS)})")
-        for name, known in (("bump_count", BUMP_COUNTS), ("horizon_rule", HORIZON_RULES), ("features", FEATURES)):
+        for name, known in (("bump_count", BUMP_COUNTS), ("horizon_rule", HORIZON_RULES), ("features", FEATURES),
+                            ("group_order", GROUP_ORDERS)):
             if getattr(self, name) not in known:
                 raise ValueError(f"unknown {name} {getattr(self, name)!r} (known: {', '.join(known)})")
+        if self.group_size not in GROUP_SIZES:
+            raise ValueError(f"group_size must be 1 or 2 (two hands), not {self.group_size!r}")
 
 
-def demonstrated_agents(method: str, round_index: int, first: int = 0) -> tuple[int, ...]:
-    """Who the person drives in round ``round_index`` (1-based); in BIBR block ``first`` starts."""
+def demonstrated_agents(method: str, round_index: int, first: int = 0, *, sequence: tuple[int, ...] = (0, 1),
+                        group_size: int = 1) -> tuple[int, ...]:
+    """Who the person drives in round ``round_index`` (1-based): in BIBR block ``first`` starts; in
+    ``ibr`` the round's group of ``group_size`` blocks of ``sequence`` (:func:`ibr_group`)."""
     if method == "joint":
         return (0, 1)
     if method == "bibr":
         return (first,) if round_index % 2 == 1 else (1 - first,)
+    if method == "ibr":
+        return ibr_group(sequence, group_size, round_index)
     raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+
+
+def check_method(method: str, n_blocks: int, group_size: int = 1) -> None:
+    """ValueError, in words, when ``method`` cannot be played on ``n_blocks`` blocks in groups of
+    ``group_size``: bibr and joint are two blocks; ibr's group is 1 or 2 and at most N."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    if method in TWO_BLOCK_METHODS and n_blocks != 2:
+        raise ValueError(f"method {method} is for maps of 2 blocks, not {n_blocks}: teach 3 or 4 blocks with "
+                         "method ibr (group_size 1 or 2)")
+    if method == "ibr" and group_size > n_blocks:
+        raise ValueError(f"group_size {group_size} is more than the map's {n_blocks} blocks")
+
+
+def ibr_group(sequence: tuple[int, ...], group_size: int, round_index: int) -> tuple[int, ...]:
+    """The blocks taught in round ``round_index`` (1-based), ascending: the next ``group_size`` blocks of
+    ``sequence``, cyclically (N = 3, k = 2, sequence 0 1 2: {0, 1}, {0, 2}, {1, 2}, {0, 1}, …)."""
+    n = len(sequence)
+    if not 1 <= group_size <= min(2, n):
+        raise ValueError(f"a group of {group_size} of {n} blocks: 1 to {min(2, n)}")
+    start = (round_index - 1) * group_size
+    return tuple(sorted(sequence[(start + j) % n] for j in range(group_size)))
+
+
+def block_sequence(settings: "GameSettings", seed: int, n_blocks: int) -> tuple[int, ...]:
+    """``ibr``'s sequence of blocks: 0 … N−1, or a permutation drawn per participant (``random``)."""
+    order = list(range(n_blocks))
+    if settings.group_order == "random":
+        random.Random(derive(seed, "ibr-order", n_blocks)).shuffle(order)
+    return tuple(order)
+
+
+def sweep_rounds(n_blocks: int, group_size: int) -> int:
+    """The rounds of ``ibr``'s first full sweep: every block taught at least once (ceil(N / k))."""
+    return -(-n_blocks // group_size)
 
 
 def first_agent(settings: "GameSettings", seed: int) -> int:
@@ -141,7 +201,8 @@ class RoundResult:
 class LiveDemonstration:
     """A demonstration in progress: latched headings, ticks and the key log.
 
-    The person's key sets the heading of the agent it belongs to; every tick,
+    The person's key sets the heading of the agent it belongs to (the round's
+    :class:`~bibr_tui.world.keymaps.Binding`: key → hand → block); every tick,
     each agent moves one cell in its latched heading (§V-A: constant speed).
     Several keys inside one tick: the last one per agent wins. The clock
     (``t_ms``) starts at the first movement key of a demonstrated agent.
@@ -156,10 +217,12 @@ class LiveDemonstration:
     def __init__(self, game: "Game"):
         self.world = game.world
         self.demonstrated = game.current_round.demonstrated_agents
+        #: this round's keys: which block each movement key steers
+        self.binding = game.binding()
         self.controllers = game.controllers()
-        self.policies = [game.acting(0), game.acting(1)]
+        self.policies = [game.acting(i) for i in range(game.n_blocks)]
         self.recorder = EpisodeRecorder(self.world, "demonstration", bump_count=game.settings.bump_count)
-        self.headings: list[str | None] = [None, None]
+        self.headings: list[str | None] = [None] * game.n_blocks
         self.started = False
         #: the wall-clock time of the clock's start (the first movement key), recorded as the episode's
         #: ``started_at`` when the game has a wall clock (people's sessions; docs/data-format.md)
@@ -176,9 +239,13 @@ class LiveDemonstration:
 
     def press(self, key: str, t_ms: float) -> str:
         """A movement key while the game listens: logged, and its outcome returned — ``applied`` (the
-        heading is latched), ``not_taught`` (the block follows its policy this round) or ``done`` (the
-        block is home). The first key of a demonstrated block starts the clock."""
-        agent, action = KEYMAP[key]
+        heading is latched), ``not_taught`` (the block follows its policy this round, or with 3-4 blocks
+        the key's hand steers no block this round) or ``done`` (the block is home). The first key of a
+        demonstrated block starts the clock. KeyError for a key that is no movement key."""
+        found = self.binding.resolve(key)
+        if found is None and self.binding.keymap.hand_of(key) is None:
+            raise KeyError(key)
+        agent, action = found if found is not None else (None, None)
         taught = agent in self.demonstrated
         if taught and not self.started:
             self.started = True
@@ -200,15 +267,13 @@ class LiveDemonstration:
 
     def set_heading(self, agent: int, action: str, t_ms: float) -> None:
         """Latch a heading as the key for it would (used by scripted participants)."""
-        self.press(key_for(agent, action), t_ms)
+        self.press(self.binding.key_for(agent, action), t_ms)
 
     def tick(self, t_ms: float) -> Tick:
         pos = self.recorder.positions
-        acts: list[str | None] = [None, None]
-        for i in (0, 1):
-            acts[i] = (self.headings[i] if i in self.demonstrated
-                       else follow_policy(self.world, i, self.policies[i], pos))
-        return self.recorder.tick((acts[0], acts[1]), self.controllers, t_ms)
+        acts = tuple(self.headings[i] if i in self.demonstrated else follow_policy(self.world, i, self.policies[i], pos)
+                     for i in range(len(self.headings)))
+        return self.recorder.tick(acts, self.controllers, t_ms)
 
     @property
     def finished(self) -> bool:
@@ -248,11 +313,15 @@ class Game:
     wall_clock = None
 
     def __init__(self, world: World | GridMap, method: str, *, label: str, seed: int, index: int,
-                 practice: bool = False, settings: GameSettings | None = None, tick_ms: float | None = None):
-        if method not in METHODS:
-            raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+                 practice: bool = False, settings: GameSettings | None = None, tick_ms: float | None = None,
+                 keymap: KeyMap = QWERTY):
         world = as_world(world)
+        settings = settings or GameSettings()
+        check_method(method, world.n_blocks, settings.group_size)
         self.world = world
+        self.n_blocks = world.n_blocks
+        #: the keyboard's keys per hand (the round's :meth:`binding` gives each hand its block)
+        self.keymap = keymap
         #: the session's tick: a rollout's t_ms is its animation schedule, k × tick_ms
         self.tick_ms = float(tick_ms) if tick_ms is not None else world.motion.tick_ms
         self.method = method
@@ -260,15 +329,37 @@ class Game:
         self.seed = seed
         self.index = index
         self.practice = practice
-        self.settings = settings or GameSettings()
+        self.settings = settings
+        n = self.n_blocks
         #: the learned policies (None: not taught yet)
-        self.policies: list[ForestPolicy | None] = [None, None]
-        self.first = first_agent(self.settings, seed)
+        self.policies: list[ForestPolicy | None] = [None] * n
+        #: ``ibr``: the blocks' sequence the groups go through (bibr and joint: 0, 1)
+        self.sequence = block_sequence(settings, seed, n) if method == "ibr" else tuple(range(n))
+        #: the block taught first (BIBR: ``bibr_first``; ibr: the sequence's first)
+        self.first = self.sequence[0] if method == "ibr" else first_agent(settings, seed)
         #: θ₀ of each block: what it does before it is taught (None: hold still)
-        self.initial = [ArbitraryPolicy(derive(seed, "theta0", index, i)) if self.settings.untrained == "arbitrary"
-                        else None for i in (0, 1)]
-        self.rounds: list[Round] = [Round(1, demonstrated_agents(method, 1, self.first))]
+        self.initial = [ArbitraryPolicy(derive(seed, "theta0", index, i)) if settings.untrained == "arbitrary"
+                        else None for i in range(n)]
+        self.rounds: list[Round] = [Round(1, self.taught(1))]
         self.status = "in_progress"
+
+    def taught(self, round_index: int) -> tuple[int, ...]:
+        """The blocks the person teaches in round ``round_index`` (1-based), ascending."""
+        return demonstrated_agents(self.method, round_index, self.first, sequence=self.sequence,
+                                   group_size=self.settings.group_size)
+
+    def binding(self, round_index: int | None = None) -> Binding:
+        """The keys of a round (default: the current one): two blocks keep block i on hand i; with 3-4
+        the taught blocks take the left hand, then the right (:func:`~bibr_tui.world.keymaps.hands_for`)."""
+        taught = self.current_round.demonstrated_agents if round_index is None else self.taught(round_index)
+        return Binding.of(self.keymap, self.n_blocks, taught)
+
+    @property
+    def sweep_rounds(self) -> int:
+        """The rounds until every block has been taught once (bibr: 2, joint: 1, ibr: ceil(N / k))."""
+        if self.method == "ibr":
+            return sweep_rounds(self.n_blocks, self.settings.group_size)
+        return 1 if self.method == "joint" else 2
 
     def acting(self, agent: int):
         """The policy that drives ``agent`` when the person does not: learned, else θ₀ (None: hold)."""
@@ -289,9 +380,9 @@ class Game:
     def over(self) -> bool:
         return self.status != "in_progress"
 
-    def controllers(self) -> tuple[str, str]:
+    def controllers(self) -> tuple[str, ...]:
         demo = self.current_round.demonstrated_agents
-        return tuple("human" if i in demo else self.controller_of(i) for i in (0, 1))  # type: ignore[return-value]
+        return tuple("human" if i in demo else self.controller_of(i) for i in range(self.n_blocks))
 
     @property
     def demonstrations_needed(self) -> int:
@@ -343,8 +434,8 @@ class Game:
             new[agent] = fit_policy(X, y, random_state=rs, n_estimators=self.settings.n_estimators,
                                     own=own_agent(self.settings.features, agent))
             info.append(TrainingInfo(agent, rs, len(X), sorted(set(y), key=ACTIONS.index)))
-        policies = tuple(new.get(i, self.acting(i)) for i in (0, 1))
-        controllers = tuple("policy" if i in new else self.controller_of(i) for i in (0, 1))
+        policies = tuple(new.get(i, self.acting(i)) for i in range(self.n_blocks))
+        controllers = tuple("policy" if i in new else self.controller_of(i) for i in range(self.n_blocks))
         s = self.settings
         horizon = horizon_by_rule(self.world, s.horizon_rule, per_free_cell=s.horizon_per_free_cell,
                                   demonstrations=rnd.complete)
@@ -364,8 +455,7 @@ class Game:
         elif rnd.index >= self.settings.max_rounds:
             self.status = "rounds_exhausted"
         else:
-            nxt = rnd.index + 1
-            self.rounds.append(Round(nxt, demonstrated_agents(self.method, nxt, self.first)))
+            self.rounds.append(Round(rnd.index + 1, self.taught(rnd.index + 1)))
 
     def learn(self) -> RoundResult:
         result = self.compute_round()
@@ -379,7 +469,7 @@ class Game:
     # --- resume ---------------------------------------------------------------
     @classmethod
     def from_record(cls, world: World | GridMap, rec: dict[str, Any], *, seed: int, index: int,
-                    settings: GameSettings, tick_ms: float | None = None) -> "Game":
+                    settings: GameSettings, tick_ms: float | None = None, keymap: KeyMap = QWERTY) -> "Game":
         """Rebuild a recorded game; every learned round is retrained from its stored
         demonstrations with its stored seeds, and must reproduce the stored training
         and rollout exactly, so the policies are those before the interruption."""
@@ -394,13 +484,21 @@ class Game:
             if rec.get(key, getattr(GameSettings, key)) != getattr(settings, key):
                 raise ResumeError(f"game {rec['label']!r} was played with {key} = {rec.get(key)!r}, "
                                   f"the protocol says {getattr(settings, key)!r}")
+        if rec["method"] == "ibr":
+            for key in ("group_size", "group_order"):
+                if rec.get(key) != getattr(settings, key):
+                    raise ResumeError(f"game {rec['label']!r} was played with {key} = {rec.get(key)!r}, "
+                                      f"the protocol says {getattr(settings, key)!r}")
         g = cls(world, rec["method"], label=rec["label"], seed=seed, index=index, practice=rec["practice"],
-                settings=settings, tick_ms=tick_ms)
+                settings=settings, tick_ms=tick_ms, keymap=keymap)
+        if rec["method"] == "ibr" and rec.get("block_sequence") != list(g.sequence):
+            raise ResumeError(f"game {rec['label']!r}: its block sequence {rec.get('block_sequence')!r} is not "
+                              f"the one its seed gives ({list(g.sequence)})")
         g.rounds = []
         for r in rec["rounds"]:
             rnd = Round(r["index"], tuple(r["demonstrated_agents"]),
                         [Episode.from_json(e) for e in r["demonstrations"]])
-            if rnd.demonstrated_agents != demonstrated_agents(g.method, rnd.index, g.first):
+            if rnd.demonstrated_agents != g.taught(rnd.index):
                 raise ResumeError(f"round {rnd.index} of {rec['label']!r} names the wrong demonstrator")
             g.rounds.append(rnd)
             if r.get("rollout") is not None:
@@ -460,9 +558,17 @@ class Game:
             "bump_count": self.settings.bump_count,
             "horizon_rule": self.settings.horizon_rule,
             "features": self.settings.features,
+            **self._groups(),
             "practice": self.practice,
             "status": self.status,
         }
+
+    def _groups(self) -> dict[str, Any]:
+        """``ibr``'s record of its groups (absent from bibr and joint games, whose records stay as they were)."""
+        if self.method != "ibr":
+            return {}
+        return {"group_size": self.settings.group_size, "group_order": self.settings.group_order,
+                "block_sequence": list(self.sequence)}
 
     @staticmethod
     def _round_head(r: Round) -> dict[str, Any]:

@@ -11,6 +11,10 @@ A protocol is a TOML file (format: docs/protocols.md). Bundled:
   (condition ``within``).
 
 ``bibr-tui play`` builds a one-game protocol with :func:`play`.
+
+A condition is a method of two blocks (``bibr``, ``joint``) or a group size of teaching by groups
+(``ibr-k1``, ``ibr-k2``: a game whose method is ``participant`` becomes ``ibr`` with that
+``group_size``; docs/multilateral.md).
 """
 
 from __future__ import annotations
@@ -23,12 +27,16 @@ from typing import Any, NoReturn
 
 from bibr_tui.errors import BibrError, ConditionError, NotRegularFile, ProtocolError, ProtocolNotFound, UnsafeInput
 from bibr_tui.safe_io import loads_toml, read_regular
-from bibr_tui.study.game import METHODS, GameSettings
+from bibr_tui.study.game import METHODS, TWO_BLOCK_METHODS, GameSettings, check_method
 from bibr_tui.study.seeds import derive
 from bibr_tui.world.keymaps import KeyMap
 
 ASSIGNMENTS = ("random", "balanced")
 METHOD_RULES = ("participant", *METHODS)
+#: teaching by groups as a condition: ``ibr-k<group size>``
+IBR_CONDITIONS = {"ibr-k1": 1, "ibr-k2": 2}
+#: what ``conditions`` may list (besides ``["within"]``)
+CONDITION_NAMES = (*TWO_BLOCK_METHODS, *IBR_CONDITIONS)
 DEFAULT_QUESTION = "How difficult was it to give the demonstrations in the {label} game?"
 DEFAULT_COMMENT = "Why? (optional)"
 
@@ -58,7 +66,7 @@ class Protocol:
     #: "random" (the paper: equal probability per participant) or "balanced" (permuted blocks)
     assignment: str = "random"
     #: the conditions a participant can be assigned; ("within",) when every game names its method
-    conditions: tuple[str, ...] = METHODS
+    conditions: tuple[str, ...] = TWO_BLOCK_METHODS
     source: str = "<builtin>"
     #: the key map (``keys = "azerty"`` or a ``[keys]`` table; world/keymaps.py); None: not named (QWERTY)
     keys: KeyMap | None = None
@@ -92,13 +100,7 @@ class Protocol:
         random.Random(derive(seed, "order")).shuffle(moved)
         for k, g in zip(slots, moved):
             games[k] = g
-        out = []
-        for spec in games:
-            method = condition if spec.method == "participant" else spec.method
-            if method not in METHODS:
-                raise ValueError(f"game {spec.label!r}: method {method!r} is not one of {', '.join(METHODS)}")
-            out.append(replace(spec, method=method))
-        return out
+        return [resolve_method(spec, condition) for spec in games]
 
     @property
     def settings(self) -> GameSettings:
@@ -107,12 +109,25 @@ class Protocol:
         return main[0].settings
 
 
+def resolve_method(spec: GameSpec, condition: str) -> GameSpec:
+    """``spec`` with its method resolved: a ``participant`` game takes the condition's (``ibr-kK``: ibr
+    with group size K)."""
+    if spec.method != "participant":
+        return spec
+    if condition in IBR_CONDITIONS:
+        return replace(spec, method="ibr", settings=replace(spec.settings, group_size=IBR_CONDITIONS[condition]))
+    if condition not in METHODS:
+        raise ValueError(f"game {spec.label!r}: method {condition!r} is not one of {', '.join(METHODS)}")
+    return replace(spec, method=condition)
+
+
 # --- TOML -------------------------------------------------------------------------------------
 
 TOP_KEYS = {"name", "description", "assignment", "conditions", "consent", "instructions", "defaults",
             "games", "survey", "keys", "language", "calibrate_keys"}
 SETTING_KEYS = {"demos_per_round", "max_rounds", "stop_on_success", "aggregate_rounds", "n_estimators", "motion",
-                "bibr_first", "untrained", "horizon_per_free_cell", "bump_count", "horizon_rule", "features"}
+                "bibr_first", "untrained", "horizon_per_free_cell", "bump_count", "horizon_rule", "features",
+                "group_size", "group_order"}
 GAME_KEYS = {"label", "map", "method", "practice", "order"} | SETTING_KEYS
 SURVEY_KEYS = {"enabled", "question", "comment"}
 #: used with ``fullmatch`` (``$`` would let a trailing newline through: a name ends up in file names)
@@ -195,7 +210,7 @@ class _Reader:
         """``base`` with the game settings that ``obj`` (``[defaults]`` or a game) sets."""
         from bibr_tui.learning.policy import FEATURES
         from bibr_tui.learning.rollout import HORIZON_RULES
-        from bibr_tui.study.game import BIBR_FIRST, UNTRAINED
+        from bibr_tui.study.game import BIBR_FIRST, GROUP_ORDERS, UNTRAINED
         from bibr_tui.world.episode import BUMP_COUNTS
         from bibr_tui.world.motion import MOTIONS
 
@@ -206,12 +221,19 @@ class _Reader:
                 if not 1 <= v <= 100:
                     self.fail(table, k, f"{k} must be between 1 and 100, not {v}")
                 values[k] = v
+        v = self.typed(obj, "group_size", int, table)
+        if v is not None:
+            if v not in (1, 2):
+                self.fail(table, "group_size", f"group_size must be 1 or 2 (two hands teach at most two blocks "
+                                               f"at once), not {v}")
+            values["group_size"] = v
         for k in ("stop_on_success", "aggregate_rounds"):
             v = self.typed(obj, k, bool, table)
             if v is not None:
                 values[k] = v
         for key, known in (("motion", MOTIONS), ("bibr_first", BIBR_FIRST), ("untrained", UNTRAINED),
-                           ("bump_count", BUMP_COUNTS), ("horizon_rule", HORIZON_RULES), ("features", FEATURES)):
+                           ("bump_count", BUMP_COUNTS), ("horizon_rule", HORIZON_RULES), ("features", FEATURES),
+                           ("group_order", GROUP_ORDERS)):
             v = self.one_of(obj, key, known, table)
             if v is not None:
                 values[key] = v
@@ -280,12 +302,12 @@ def _keys_and_language(r: _Reader, data: dict[str, Any]) -> dict[str, Any]:
 
 
 def _conditions(r: _Reader, data: dict[str, Any]) -> list[str]:
-    """``conditions``: distinct methods (between participants), or ``["within"]``."""
-    conditions = r.typed(data, "conditions", list, "", list(METHODS))
+    """``conditions``: distinct conditions of :data:`CONDITION_NAMES` (between participants), or ``["within"]``."""
+    conditions = r.typed(data, "conditions", list, "", list(TWO_BLOCK_METHODS))
     if conditions == ["within"]:
         return conditions
-    if not conditions or any(c not in METHODS for c in conditions) or len(set(conditions)) != len(conditions):
-        r.fail("", "conditions", f"conditions must be distinct methods of {', '.join(METHODS)}, or [\"within\"]")
+    if not conditions or any(c not in CONDITION_NAMES for c in conditions) or len(set(conditions)) != len(conditions):
+        r.fail("", "conditions", f"conditions must be distinct conditions of {', '.join(CONDITION_NAMES)}, or [\"within\"]")
     return conditions
 
 
@@ -329,12 +351,34 @@ def _game(r: _Reader, g: dict[str, Any], n: int, labels: set[str], bundled: dict
         map_ref = str(mp)
     method = r.one_of(g, "method", METHOD_RULES, table, "participant")
     if conditions == ["within"] and method == "participant":
-        r.fail(table, "method", "with conditions = [\"within\"] every game names its method (bibr or joint)")
+        r.fail(table, "method", "with conditions = [\"within\"] every game names its method (bibr, joint or ibr)")
     order = r.typed(g, "order", str, table, "fixed")
     if order not in ("fixed", "shuffle"):
         r.fail(table, "order", f"order must be fixed or shuffle, not {order!r}")
     practice = r.typed(g, "practice", bool, table, False)
-    return GameSpec(label, map_ref, method, practice, r.settings(g, table, defaults), order)
+    spec = GameSpec(label, map_ref, method, practice, r.settings(g, table, defaults), order)
+    _check_blocks(r, table, spec, conditions)
+    return spec
+
+
+def _check_blocks(r: _Reader, table: str, spec: GameSpec, conditions: list[str]) -> None:
+    """The game's method (each condition's, for a ``participant`` game) fits its map's blocks: bibr and
+    joint are 2 blocks, ibr's group at most N. A map that cannot be read is left to the map checks."""
+    from bibr_tui.errors import BibrError
+    from bibr_tui.world.maps import resolve_map
+
+    try:
+        n = resolve_map(spec.map).n_blocks
+    except (BibrError, OSError, ValueError):
+        return
+    for condition in conditions if spec.method == "participant" else [spec.method]:
+        played = resolve_method(spec, condition) if condition != "within" else spec
+        try:
+            check_method(played.method, n, played.settings.group_size)
+        except ValueError as exc:
+            which = f"condition {condition}: " if spec.method == "participant" else ""
+            key = "group_size" if played.method == "ibr" else "method"
+            r.fail(table, key, f"game {spec.label!r} on map {spec.map!r}: {which}{exc}")
 
 
 def bundled_protocols_dir() -> Path:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 
 PURPOSES = ("forest", "demonstrator", "order", "condition", "noise", "participant", "assignment", "bibr-first",
-            "theta0", "replication", "pool")
+            "theta0", "replication", "pool", "ibr-order")
 
 
 def derive(seed: int, purpose: str, *path: int) -> int:

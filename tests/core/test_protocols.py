@@ -35,11 +35,11 @@ P = "/study/p.toml"  # the path only shows in the messages (and anchors relative
 #: docs/protocols.md: the documented keys, in sorted order as the messages list them
 TOP = ("assignment, calibrate_keys, conditions, consent, defaults, description, games, instructions, keys, "
        "language, name, survey")
-SETTINGS = ("aggregate_rounds, bibr_first, bump_count, demos_per_round, features, horizon_per_free_cell, "
-            "horizon_rule, max_rounds, motion, n_estimators, stop_on_success, untrained")
-GAME = ("aggregate_rounds, bibr_first, bump_count, demos_per_round, features, horizon_per_free_cell, "
-        "horizon_rule, label, map, max_rounds, method, motion, n_estimators, order, practice, stop_on_success, "
-        "untrained")
+SETTINGS = ("aggregate_rounds, bibr_first, bump_count, demos_per_round, features, group_order, group_size, "
+            "horizon_per_free_cell, horizon_rule, max_rounds, motion, n_estimators, stop_on_success, untrained")
+GAME = ("aggregate_rounds, bibr_first, bump_count, demos_per_round, features, group_order, group_size, "
+        "horizon_per_free_cell, horizon_rule, label, map, max_rounds, method, motion, n_estimators, order, practice, "
+        "stop_on_success, untrained")
 SURVEY = "comment, enabled, question"
 #: the bundled maps (bibr_tui/maps/*.txt), in the order of their file names ("-" sorts before ".")
 MAPS = ("asymmetric-large, asymmetric, pilot-disjoint, pilot-large, pilot-spiral, pilot, practice, "
@@ -135,7 +135,7 @@ def test_an_unknown_assignment_names_the_two_known_ones():
 
 # --- conditions ----------------------------------------------------------------------------------
 
-CONDITIONS_MSG = 'conditions must be distinct methods of bibr, joint, or ["within"]'
+CONDITIONS_MSG = 'conditions must be distinct conditions of bibr, joint, ibr-k1, ibr-k2, or ["within"]'
 
 
 @pytest.mark.parametrize("value", ['[]', '["bibr", "bibr"]', '["bibr", "sideways"]', '["within", "bibr"]',
@@ -417,7 +417,7 @@ def test_method_order_and_practice_are_read():
 
 
 @pytest.mark.parametrize("key, value, message", [
-    ("method", '"sideways"', "method must be one of participant, bibr, joint, not 'sideways'"),
+    ("method", '"sideways"', "method must be one of participant, bibr, joint, ibr, not 'sideways'"),
     ("method", "1", "method must be a string, not 1"),
     ("order", '"random"', "order must be fixed or shuffle, not 'random'"),
     ("order", "1", "order must be a string, not 1"),
@@ -428,7 +428,7 @@ def test_method_order_and_practice_must_be_documented_values(key, value, message
     assert error(text) == f"{P}:5: {message}"
 
 
-WITHIN = 'with conditions = ["within"] every game names its method (bibr or joint)'
+WITHIN = 'with conditions = ["within"] every game names its method (bibr, joint or ibr)'
 
 
 def test_a_within_protocol_needs_the_method_of_every_game():
@@ -678,7 +678,7 @@ def test_a_plan_resolves_the_participants_method_and_keeps_the_rest_of_each_game
 def test_a_plan_for_a_condition_that_is_no_method_names_the_game():
     with pytest.raises(ValueError) as info:
         factorial().plan(1, "within")
-    assert str(info.value) == "game 'practice': method 'within' is not one of bibr, joint"
+    assert str(info.value) == "game 'practice': method 'within' is not one of bibr, joint, ibr"
 
 
 def test_the_settings_of_a_protocol_are_those_of_its_first_game_that_is_not_practice():
@@ -794,7 +794,14 @@ BAD = Path(__file__).parents[1] / "data" / "bad_protocols"
 
 EXPECTED = {
     "bad_assignment.toml": "2: assignment must be one of random, balanced, not 'alphabetical'",
-    "bad_method.toml": "5: method must be one of participant, bibr, joint, not 'sideways'",
+    "bad_group_order.toml": "5: group_order must be one of round-robin, random, not 'alphabetical'",
+    "bibr_condition_on_three_blocks.toml": "4: game 't' on map 'trio-doorway': condition bibr: method bibr is for "
+                                           "maps of 2 blocks, not 3: teach 3 or 4 blocks with method ibr "
+                                           "(group_size 1 or 2)",
+    "ibr_group_of_three.toml": "8: group_size must be 1 or 2 (two hands teach at most two blocks at once), not 3",
+    "joint_on_four_blocks.toml": "7: game 'q' on map 'quad-doorway': method joint is for maps of 2 blocks, not 4: "
+                                 "teach 3 or 4 blocks with method ibr (group_size 1 or 2)",
+    "bad_method.toml": "5: method must be one of participant, bibr, joint, ibr, not 'sideways'",
     "bad_order.toml": "5: order must be fixed or shuffle, not 'random'",
     "duplicate_label.toml": "6: duplicate game label 'a'",
     "game_without_label.toml": "2: game 1 needs a label",
@@ -807,7 +814,7 @@ EXPECTED = {
     "unknown_map.toml": "4: map 'no-such-map' is neither a bundled map (asymmetric-large, asymmetric, pilot-disjoint, pilot-large, "
                          "pilot-spiral, pilot, practice, quad-doorway, symmetric-large, symmetric, trio-cells, "
                          "trio-doorway) nor a file",
-    "within_without_methods.toml": "3: with conditions = [\"within\"] every game names its method (bibr or joint)",
+    "within_without_methods.toml": "3: with conditions = [\"within\"] every game names its method (bibr, joint or ibr)",
     "zero_rounds.toml": "3: max_rounds must be between 1 and 100, not 0",
 }
 

@@ -1,0 +1,211 @@
+"""Teaching by groups (``ibr``, issue 26 item 2): the rounds' groups, the keys, and whole games of 3-4
+blocks played with hand-made best responses (a breadth-first search of the taught group's headings
+against the others' policies), recorded and rebuilt."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections import deque
+
+import pytest
+
+from bibr_tui.errors import ResumeError
+from bibr_tui.learning.rollout import follow_policy
+from bibr_tui.study.game import (
+    Game,
+    GameSettings,
+    block_sequence,
+    check_method,
+    demonstrated_agents,
+    ibr_group,
+    sweep_rounds,
+)
+from bibr_tui.world.dynamics import ACTIONS
+from bibr_tui.world.maps import resolve_map
+from bibr_tui.world.motion import make_world
+
+CELLS = GameSettings(motion="cells", demos_per_round=2, max_rounds=6)
+
+
+def cells_game(map_name: str = "trio-cells", k: int = 1, order: str = "round-robin", seed: int = 3, **kw) -> Game:
+    settings = GameSettings(**{**CELLS.__dict__, "group_size": k, "group_order": order, **kw})
+    return Game(make_world(resolve_map(map_name), "cells"), "ibr", label="g", seed=seed, index=1, settings=settings)
+
+
+def best_response(game: Game, live) -> list[tuple[str | None, ...]]:
+    """The fewest ticks' headings of the taught blocks that bring them all home while every other block
+    follows what drives it (breadth first over joint positions; the others' policies are functions of
+    the positions, so the positions are the whole state)."""
+    w, taught = game.world, live.demonstrated
+    start = live.positions
+    parent: dict = {start: None}
+    todo = deque([start])
+    while todo:
+        pos = todo.popleft()
+        if all(w.done(i, pos[i]) for i in taught):
+            plan = []
+            while parent[pos] is not None:
+                pos, acts = parent[pos]
+                plan.append(acts)
+            return plan[::-1]
+        for choice in itertools.product(ACTIONS, repeat=len(taught)):
+            mine = dict(zip(taught, choice))
+            acts = tuple(None if w.done(i, pos[i]) else mine[i] if i in mine
+                         else follow_policy(w, i, live.policies[i], pos) for i in range(w.n_blocks))
+            nxt = w.step(pos, acts).positions
+            if nxt not in parent:
+                parent[nxt] = (pos, tuple(mine.get(i) for i in range(w.n_blocks)))
+                todo.append(nxt)
+    raise AssertionError("no best response")
+
+
+def demonstrate_best(game: Game):
+    """One complete demonstration: the best response pressed as keys (a heading set every tick)."""
+    live = game.new_demonstration()
+    plan = best_response(game, live)
+    for n, acts in enumerate(plan):
+        for i, a in enumerate(acts):
+            if a is not None and not live.recorder.done(i):
+                live.set_heading(i, a, n * game.tick_ms)
+        live.tick(n * game.tick_ms)
+    ep = live.finish("complete")
+    game.add_demonstration(ep)
+    return ep
+
+
+def play(game: Game) -> None:
+    while not game.over:
+        while game.demonstrations_needed:
+            demonstrate_best(game)
+        game.learn()
+
+
+# --- the rounds' groups -------------------------------------------------------------------------------
+
+
+def test_round_robin_groups_go_through_the_blocks_cyclically():
+    seq3, seq4 = (0, 1, 2), (0, 1, 2, 3)
+    assert [ibr_group(seq3, 1, r) for r in range(1, 5)] == [(0,), (1,), (2,), (0,)]
+    assert [ibr_group(seq4, 2, r) for r in range(1, 5)] == [(0, 1), (2, 3), (0, 1), (2, 3)]
+    assert [ibr_group(seq3, 2, r) for r in range(1, 5)] == [(0, 1), (0, 2), (1, 2), (0, 1)]
+    assert ibr_group((2, 0, 3, 1), 2, 2) == (1, 3), "a group is the sequence's next blocks, listed ascending"
+    assert demonstrated_agents("ibr", 2, sequence=seq4, group_size=2) == (2, 3)
+    assert demonstrated_agents("bibr", 2) == (1,) and demonstrated_agents("joint", 3) == (0, 1)
+    assert [sweep_rounds(4, 1), sweep_rounds(4, 2), sweep_rounds(3, 2), sweep_rounds(3, 1)] == [4, 2, 2, 3]
+    with pytest.raises(ValueError, match="a group of 3"):
+        ibr_group(seq4, 3, 1)
+
+
+def test_a_random_order_is_a_permutation_per_participant_from_the_seed():
+    s = GameSettings(group_order="random")
+    orders = {block_sequence(s, seed, 4) for seed in range(40)}
+    assert all(sorted(o) == [0, 1, 2, 3] for o in orders) and len(orders) > 10
+    assert block_sequence(s, 7, 4) == block_sequence(s, 7, 4)
+    assert block_sequence(GameSettings(), 7, 4) == (0, 1, 2, 3)
+    g = cells_game("quad-doorway", k=1, order="random", seed=7)
+    assert g.sequence == block_sequence(s, 7, 4) and g.current_round.demonstrated_agents == (g.sequence[0],)
+    assert g.first == g.sequence[0]
+
+
+def test_methods_that_cannot_be_played_are_refused_in_words():
+    trio = resolve_map("trio-doorway")
+    for method in ("bibr", "joint"):
+        with pytest.raises(ValueError, match=f"method {method} is for maps of 2 blocks, not 3"):
+            Game(trio, method, label="t", seed=1, index=1)
+    with pytest.raises(ValueError, match="group_size must be 1 or 2"):
+        GameSettings(group_size=3)
+    with pytest.raises(ValueError, match="unknown group_order"):
+        GameSettings(group_order="alphabetical")
+    with pytest.raises(ValueError, match="more than the map's 1 blocks"):
+        check_method("ibr", 1, 2)
+    check_method("ibr", 2, 2)  # ibr on two blocks is allowed (k = 1 is BIBR's rule from block 0)
+    with pytest.raises(ValueError, match="unknown method"):
+        check_method("sideways", 2)
+
+
+# --- the keys -----------------------------------------------------------------------------------------
+
+
+def test_the_taught_group_takes_the_left_hand_then_the_right():
+    g = cells_game("quad-doorway", k=2)
+    live = g.new_demonstration()
+    assert live.demonstrated == (0, 1) and g.controllers() == ("human", "human", "hold", "hold")
+    assert live.press("w", 0) == "applied" and live.press("left", 10) == "applied"
+    assert live.headings == ["up", "left", None, None]
+    assert g.binding(2).resolve("w") == (2, "up") and g.binding(2).resolve("down") == (3, "down")
+    with pytest.raises(KeyError):
+        live.press("x", 20)
+
+
+def test_with_one_block_taught_the_right_hand_steers_nothing():
+    g = cells_game("trio-cells", k=1)
+    live = g.new_demonstration()
+    assert live.press("up", 0) == "not_taught" and not live.started, "an unbound hand does not start the clock"
+    assert live.press("d", 5) == "applied" and live.headings == ["right", None, None]
+    assert [k["outcome"] for k in live.recorder.keys] == ["not_taught", "applied"]
+    assert [k["key"] for k in live.recorder.keys] == ["up", "d"]
+    live.set_heading(0, "down", 10)
+    assert live.recorder.keys[-1]["key"] == "s"
+
+
+def test_two_blocks_keep_block_i_on_hand_i():
+    g = Game(resolve_map("symmetric"), "bibr", label="s", seed=1, index=1, settings=GameSettings(bibr_first="right"))
+    live = g.new_demonstration()
+    assert live.demonstrated == (1,)
+    assert live.press("w", 0) == "not_taught" and live.press("up", 1) == "applied"
+    assert live.headings == [None, "up"]
+
+
+# --- whole games --------------------------------------------------------------------------------------
+
+
+def test_a_round_teaches_its_group_against_the_others_policies_and_trains_only_the_group():
+    g = cells_game("trio-cells", k=1)
+    ep = demonstrate_best(g)
+    assert {t.controllers[1] for t in ep.ticks} == {"hold"} and {t.actions[2] for t in ep.ticks} == {None}
+    demonstrate_best(g)
+    result = g.learn()
+    assert [t.agent for t in result.training] == [0] and g.policies[1] is None and g.policies[2] is None
+    assert [t.controllers for t in result.rollout.ticks][0] == ("policy", "hold", "hold")
+    assert g.current_round.demonstrated_agents == (1,) and g.controllers() == ("policy", "human", "hold")
+    ep = demonstrate_best(g)
+    policy_ticks = [t for t in ep.ticks if t.controllers[0] == "policy"]
+    assert policy_ticks and all(t.actions[0] == g.policies[0](t.positions) for t in policy_ticks)
+
+
+def test_a_whole_game_of_three_blocks_records_its_groups_and_is_rebuilt_from_its_record():
+    g = cells_game("trio-cells", k=1)
+    play(g)
+    assert [r.demonstrated_agents for r in g.rounds][:3] == [(0,), (1,), (2,)]
+    assert all(r.rollout is not None for r in g.rounds)
+    rec = json.loads(g.to_json_text())
+    assert rec == g.to_json()
+    assert (rec["method"], rec["group_size"], rec["group_order"], rec["block_sequence"]) == \
+        ("ibr", 1, "round-robin", [0, 1, 2])
+    assert all(len(t["positions"]) == 3 for r in rec["rounds"] for t in r["rollout"]["ticks"][:1])
+    again = Game.from_record(g.world, rec, seed=g.seed, index=1, settings=g.settings)
+    assert again.to_json() == rec and again.status == g.status
+    with pytest.raises(ResumeError, match="group_size"):
+        Game.from_record(g.world, rec, seed=g.seed, index=1, settings=GameSettings(**{**g.settings.__dict__,
+                                                                                        "group_size": 2}))
+    with pytest.raises(ResumeError, match="block sequence"):
+        Game.from_record(g.world, {**rec, "block_sequence": [2, 1, 0]}, seed=g.seed, index=1, settings=g.settings)
+
+
+def test_a_game_of_four_blocks_in_pairs():
+    g = cells_game("quad-doorway", k=2, max_rounds=1)
+    play(g)
+    assert [r.demonstrated_agents for r in g.rounds] == [(0, 1)] and g.status == "rounds_exhausted"
+    assert g.binding(2).resolve("a") == (2, "left") and g.taught(2) == (2, 3)
+    first = g.rounds[0]
+    assert [t.agent for t in first.training] == [0, 1]
+    assert first.rollout.ticks[0].controllers == ("policy", "policy", "hold", "hold")
+    assert g.sweep_rounds == 2
+
+
+def test_two_block_records_have_no_group_keys():
+    g = Game(resolve_map("symmetric"), "bibr", label="s", seed=1, index=1)
+    assert list(g.to_json()) == ["label", "map", "map_sha256", "map_rows", "motion", "method", "first_agent",
+                                 "untrained", "bump_count", "horizon_rule", "features", "practice", "status",
+                                 "rounds"]
