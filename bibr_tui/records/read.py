@@ -26,11 +26,14 @@ Every read is bounded (:mod:`bibr_tui.safe_io`): regular files only, at most
 is hand-edited, cut short or hostile is named with its first problem and skipped, never a crash.
 
 Every record handed out is also in the current shape (:func:`upgrade`, the one place that knows
-version 1), for the typed views of :mod:`bibr_tui.records.views`.
+version 1), for the typed views of :mod:`bibr_tui.records.views`. Version 3 (games of 2-4 blocks,
+``game.n_blocks``) needs no upgrade: a version-2 game is a version-3 game of two blocks, and every
+reader takes a game's blocks from ``n_blocks`` (absent: 2); :func:`check_record` ties each per-block
+list to it.
 
-This module imports nothing of the project but the bounded reads and the motion models (for the
-upgrade), so that both the writer (:mod:`bibr_tui.records.store`) and the readers (the report, the
-export, replay) stand on it.
+This module imports nothing of the project but the bounded reads, the maps' block limit and the motion
+models (for the upgrade), so that both the writer (:mod:`bibr_tui.records.store`) and the readers (the
+report, the export, replay) stand on it.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ from typing import Any
 
 from bibr_tui.errors import SessionTooLarge, TooLarge, UnsafeInput
 from bibr_tui.safe_io import loads_json, read_regular
+from bibr_tui.world.maps import MAX_BLOCKS  # the most blocks a game has (maps letter them A-D)
 from bibr_tui.world.motion import get_motion
 
 #: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models; version 3 =
@@ -57,8 +61,6 @@ from bibr_tui.world.motion import get_motion
 READABLE_SCHEMA_VERSIONS = (1, 2, 3)
 #: The first version whose games may have other than two blocks (``game.n_blocks``).
 N_BLOCKS_VERSION = 3
-#: The most blocks a game has (maps letter them A-D).
-MAX_BLOCKS = 4
 #: Session files larger than this are refused rather than loaded.
 MAX_SESSION_BYTES = 64 * 2**20
 #: The folder of a data dir that holds the session files.
