@@ -382,7 +382,6 @@ class PixelDemonstrator:
         self._held: dict[object, int] = {}  # ticks the current visit of each chooser has lasted
         self._moves_of: dict[Cell, list[tuple[str, Cell]]] = {}
         self._under: dict[Position, frozenset[Cell]] = {}  # the cells a block at a position covers
-        self._arrival_cells: dict[Cell, list[tuple[Cell, list[Cell]]]] = {}  # per goal: each other cell's moves
         self._last: dict[object, tuple] = {}
         self.demonstrated = tuple(demonstrated)
         self.others = tuple(others)
@@ -498,8 +497,9 @@ class PixelDemonstrator:
             best = self._arrival({cell: None}, 0, occupied, rest, goal)
             first = None if best is None else best[1]
         else:
-            arrive = self._arrivals(occupied, rest, goal)
-            moves = [(arrive[n], a) for a, n in self._moves(cell) if n not in occupied[1] and n in arrive]
+            options = [(a, n) for a, n in self._moves(cell) if n not in occupied[1]]
+            arrive = self._arrivals_from([n for _, n in options], occupied, rest, goal)
+            moves = [(arrive[n], a) for a, n in options if n in arrive]
             here = self.grid.distances_to(goal).get(cell)
             if min((t for t, a in moves if a != "wait"), default=None) == here:
                 moves = [(t, a) for t, a in moves if a != "wait"]  # the way is clear: nothing to wait for
@@ -604,31 +604,47 @@ class PixelDemonstrator:
                 options.append((a, n))
         return options
 
-    def _arrivals(self, occupied: list[set[Cell]], rest: dict[Cell, int], goal: Cell) -> dict[Cell, int]:
-        """The earliest arrival at ``goal`` from each cell at cell-step 1 (the same rules as
-        :meth:`_arrival`, computed backwards over the time-expanded cells in one pass)."""
+    def _arrivals_from(self, starts: list[Cell], occupied: list[set[Cell]], rest: dict[Cell, int],
+                       goal: Cell) -> dict[Cell, int]:
+        """The earliest arrival at ``goal`` from each cell of ``starts`` at cell-step 1: the cell-step at
+        which a way first reaches the goal before the look-ahead's end, or at its end the end plus the
+        grid distance ``rest`` beyond it (the same rules as :meth:`_arrival`). One forward pass over
+        the time-expanded cells for every start at once, each start a bit of a mask per cell; a start
+        that reaches the goal is dropped from the masks (any later way costs more)."""
         L = self.LOOKAHEAD_CELLS
-        later = {c: L + d for c, d in rest.items()}  # beyond the look-ahead
-        if goal in later:
-            later[goal] = L
-        cells = self._arrival_cells.get(goal)
-        if cells is None:
-            cells = self._arrival_cells[goal] = [(c, [n for _, n in self._moves(c)]) for c in self.grid.free
-                                                 if c != goal]
-        for T in range(L - 1, 0, -1):
-            now: dict[Cell, int] = {goal: T}
+        layer: dict[Cell, int] = {}
+        for k, n in enumerate(starts):
+            layer[n] = layer.get(n, 0) | 1 << k
+        out: dict[Cell, int] = {}
+        settled = 0
+        moves = self._moves_of
+        for T in range(1, L):
+            m = layer.pop(goal, 0) & ~settled
+            if m:
+                settled |= m
+                for k, n in enumerate(starts):
+                    if m >> k & 1:
+                        out[n] = T
             blocked = occupied[T + 1]
-            get = later.get
-            for c, nbrs in cells:
-                best = None
-                for n in nbrs:
-                    v = get(n)
-                    if v is not None and (best is None or v < best) and n not in blocked:
-                        best = v
-                if best is not None:
-                    now[c] = best
-            later = now
-        return later
+            nxt: dict[Cell, int] = {}
+            for c, m in layer.items():
+                m &= ~settled
+                if not m:
+                    continue
+                options = moves.get(c) or self._moves(c)
+                for _, n in options:
+                    if n not in blocked:
+                        nxt[n] = nxt.get(n, 0) | m
+            layer = nxt
+        for c, m in layer.items():  # at the look-ahead's end: beyond it the grid distance
+            d = rest.get(c)
+            m &= ~settled
+            if d is None or not m:
+                continue
+            for k, n in enumerate(starts):
+                if m >> k & 1 and (n not in out or L + d < out[n]):
+                    out[n] = L + d
+        return out
 
     def _arrival(self, layer: dict[Cell, str | None], T0: int, occupied: list[set[Cell]], rest: dict[Cell, int],
                  goal: Cell) -> tuple[int, str | None] | None:

@@ -125,3 +125,48 @@ def test_a_tick_s_text_is_json_dumps_of_its_record_whatever_its_types(tick):
     an infinite or bool time, a word to escape)."""
     want = json.dumps([tick.to_json()] * 2, ensure_ascii=False, separators=(",", ":"))
     assert "[" + ticks_json_text([tick, tick]) + "]" == want
+
+
+def _arrivals_backwards(demo: PixelDemonstrator, occupied, rest, goal):
+    """The earliest arrival at ``goal`` from every cell at cell-step 1, backwards over the time-expanded
+    cells (the demonstrator's computation before the forward pass of _arrivals_from)."""
+    L = demo.LOOKAHEAD_CELLS
+    later = {c: L + d for c, d in rest.items()}
+    if goal in later:
+        later[goal] = L
+    cells = [(c, [n for _, n in demo._moves(c)]) for c in demo.grid.free if c != goal]
+    for T in range(L - 1, 0, -1):
+        now = {goal: T}
+        blocked = occupied[T + 1]
+        for c, nbrs in cells:
+            best = None
+            for n in nbrs:
+                v = later.get(n)
+                if v is not None and (best is None or v < best) and n not in blocked:
+                    best = v
+            if best is not None:
+                now[c] = best
+        later = now
+    return later
+
+
+def test_the_forward_arrivals_are_the_backward_ones(pixel_game):
+    """_arrivals_from (one forward pass from the cells a block can step to) gives each of them the
+    arrival the backward pass over every cell gives, around real predicted paths of the other block."""
+    w = pixel_game.world
+    demo = PixelDemonstrator(w, (0,), tuple(pixel_game.policies), seed=1, temperature=0.5)
+    compared = late = 0
+    for s in _states(w, 200, 14):
+        for i in (0, 1):
+            cell = w.cell_of(s[i])
+            goal = demo.grid.goals[i]
+            if cell == goal:
+                continue
+            occupied, rest = demo._predicted(i, s, cell)
+            starts = [n for _, n in demo._moves(cell) if n not in occupied[1]]
+            want = _arrivals_backwards(demo, occupied, rest, goal)
+            got = demo._arrivals_from(starts, occupied, rest, goal)
+            assert got == {n: want[n] for n in starts if n in want}, (i, s)
+            compared += len(got)
+            late += sum(v >= demo.LOOKAHEAD_CELLS for v in got.values())
+    assert compared > 500 and late > 50  # arrivals inside the look-ahead and beyond it
