@@ -7,9 +7,11 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
 - **planned turns** — a key that turns a moving block by a right angle, measured against the turning
   window it was meant for: the block's distance, along its way, from the middle of the nearest cell
   whose side opening the key turns into, in ms (2 px per 20 ms tick); at a corner, a key pressed after
-  the block came to rest against the wall ahead counts from the tick it was at the middle. A key on
-  the first tick the block's centre is in that cell — the first tick the turn can be decided — is
-  *censored*: the press was due then or earlier. One-handed (BIBR) turns give ``timing_bias_ms``,
+  the block came to rest against the wall ahead counts from the tick it was at the middle. The first
+  tick the turn can be decided is the later of the tick the block's centre entered that cell and the
+  tick after the block's previous key (a correction: the turn is decided after it); a key on that tick
+  is *censored* (the press was due then or earlier), and a turn that could be decided only at or past
+  the window's middle is not timed (it was aimed at no middle). One-handed (BIBR) turns give ``timing_bias_ms``,
   ``timing_sd_ms`` and ``practice_rate`` by maximum likelihood: a press goes out at a whole tick, so a
   measured error has the normal's mass over its tick (N(bias, (sd · n^-rate)²) at the n-th
   demonstration), a censored one the mass below, both divided by the mass inside the window's late
@@ -44,7 +46,8 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
 The spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from each participant's own estimates
 (their variance less their sampling variance), that of ``temperature`` from its random-effects fit.
 Every interval is a 90 % bootstrap interval over participants (for attention, the emulator's own noise
-drawn into each resample; the other parameters' uncertainty is not in it). The other spreads are not
+drawn into each resample; the other parameters' uncertainty is not in it), but for the timing SD, bias
+and practice rate when they are means of the participants' own fits: Student's t over those fits. The other spreads are not
 identified by this calibration (named, with the reason, in its output and the file).
 """
 
@@ -177,15 +180,21 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
     times = [t["t_ms"] for t in ticks]
     keys = _applied(ep, agents)
     wrong = _wrong_keys(world, ticks, times, keys, out.tick_ms)
+    last: dict[int, int] = {}  # each block's previous key (not a wrong first one): its tick
     for idx, (t, i, h) in enumerate(keys):
         j = bisect.bisect_right(times, t)
+        before = last.get(i, -1)
+        if idx not in wrong and 1 <= j < len(ticks) and ticks[j]["actions"][i] == h != ticks[j - 1]["actions"][i]:
+            last[i] = j
         if idx in wrong or not 1 <= j < len(ticks) or ticks[j]["actions"][i] != h:
             continue  # a wrong first key, after the last tick, or overridden within its tick
         err = _turn_error(world, ticks, j, i, h, out.tick_ms)
         if err is None:
             continue
-        first = err < 0 and world.cell_of(tuple(ticks[j - 1]["positions"][i])) != world.cell_of(tuple(ticks[j]["positions"][i]))
-        if first:
+        early = err - (j - max(_entered(world, ticks, j, i), before + 1)) * out.tick_ms
+        if early >= 0:
+            continue  # its earliest decision came at or after the window's middle: not aimed at it
+        if err == early:
             (out.joint_censored if joint else out.censored).append((n, err))
         else:
             (out.joint_turns if joint else out.turns).append((n, err))
@@ -197,6 +206,15 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
         out.corrections += [(n, lat) for lat in _corrections(ticks, times, keys, agents, out.tick_ms)]
         for i in agents:
             out.choices += _route_choices(world, ticks, i)
+
+
+def _entered(world, ticks: list, j: int, i: int) -> int:
+    """The tick from which block ``i``'s centre has been in the cell it is in after tick ``j``."""
+    cell = world.cell_of(tuple(ticks[j]["positions"][i]))
+    k = j
+    while k > 0 and world.cell_of(tuple(ticks[k - 1]["positions"][i])) == cell:
+        k -= 1
+    return k
 
 
 def _joint_episode(out: PersonData, ticks: list, times: list, keys: list, n: int) -> None:
@@ -559,6 +577,34 @@ def _own_means(est: dict[str, float], people: Sequence[PersonData], own_fits: di
     est["practice_rate"] = max(0.0, sum(f["rate"] for f in own) / len(own))
 
 
+#: the population means that are means of the participants' own fits, by their key in those fits
+OWN_MEANS = {"timing_sd_ms": "sd", "timing_bias_ms": "bias", "practice_rate": "rate"}
+
+
+def own_mean_intervals(people: Sequence[PersonData], own_fits: dict) -> dict[str, tuple[float, float]]:
+    """90 % intervals of the means of the participants' own timing fits (:func:`_own_means`): Student's t
+    over those participants (the mean ± t(0.95, k - 1) × their SD / √k). The participants are independent
+    draws of the population, so this is the interval of a mean of k independent estimates; each one's
+    own sampling error (the SD trading off against the rate at a few dozen turns) is in their SD. A
+    percentile bootstrap of the same mean is too narrow at k ≈ 15 (by √((k - 1) / k) and z against t:
+    about 10 %). Empty with fewer than 3 such participants (the pooled fit is used then)."""
+    from scipy.stats import t as student
+
+    own = [own_fits[p.session_id][0] for p in people if p.session_id in own_fits]
+    own = [f for f in own if f["own_rate"]]
+    if len(own) < 3:
+        return {}
+    q = float(student.ppf(0.95, len(own) - 1))
+    out = {}
+    for name, key in OWN_MEANS.items():
+        xs = [float(f[key]) for f in own]
+        m = sum(xs) / len(xs)
+        half = q * math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1) / len(xs))
+        lo, hi = m - half, m + half
+        out[name] = (max(0.0, lo), max(0.0, hi)) if name == "practice_rate" else (lo, hi)
+    return out
+
+
 def own_timing(people: Sequence[PersonData], rate: float) -> dict[str, tuple[dict[str, float], int]]:
     """Each participant's own timing estimate (the practice rate fixed), by session id, for those with
     at least :data:`MIN_OWN_TURNS` one-handed turns."""
@@ -833,6 +879,9 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
             continue  # too few participants behind it for a resampling interval
         xs.sort()
         intervals.setdefault(name, {})[what] = (xs[int(0.05 * (len(xs) - 1))], xs[int(math.ceil(0.95 * (len(xs) - 1)))])
+    for name, iv in own_mean_intervals(people, own_fits).items():
+        if name in intervals:
+            intervals[name]["mean"] = iv
     notes: dict[str, str] = {}
     attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed, spreads)
     if attention is not None:

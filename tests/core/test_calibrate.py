@@ -58,6 +58,30 @@ def test_a_turn_pressed_on_the_first_tick_it_can_be_decided_is_censored():
     assert data.censored == [] and data.turns == [(1, -120.0)]
 
 
+def test_a_turn_pressed_the_tick_after_the_block_s_previous_key_is_censored_there():
+    """The earliest a turn can be decided is the later of the tick the block's centre entered the cell
+    and the tick after the block's previous key (a correction: a person, like the model, decides the
+    turn after it). "up" acting on tick 11 (x = 56), "right" again on tick 13 (x = 58 after it): "down"
+    on tick 14, the first tick it can be decided, finds the block at x = 58, 8 px = 4 ticks before the
+    middle (66): -80 ms, censored; on tick 15, 2 ticks later: -60 ms, an exact one."""
+    _, rec = scripted({1: (0, "right"), 11: (0, "up"), 13: (0, "right"), 14: (0, "down")})
+    data = cal.extract(rec)
+    assert data.censored == [(1, -80.0)] and data.turns == []
+    _, rec = scripted({1: (0, "right"), 11: (0, "up"), 13: (0, "right"), 15: (0, "down")})
+    data = cal.extract(rec)
+    assert data.censored == [] and data.turns == [(1, -60.0)]
+
+
+def test_a_turn_that_could_be_decided_only_past_the_window_s_middle_is_not_timed():
+    """"up" acting on tick 16 (the block at the middle, x = 66), "right" on tick 18: the turn can be
+    decided from tick 19 on, when the block is already past the middle, so it was aimed at no middle:
+    "down" on tick 19 (+20 ms) or on tick 20 (+40 ms) is not measured."""
+    for k in (19, 20):
+        _, rec = scripted({1: (0, "right"), 16: (0, "up"), 18: (0, "right"), k: (0, "down")})
+        data = cal.extract(rec)
+        assert data.censored == [] and data.turns == []
+
+
 def test_a_demonstration_that_did_not_complete_is_not_read():
     """A demonstration that ran into the time limit (in the simulator: the demonstrator caught in a loop
     of presses) says nothing of how the task is done: left out."""
@@ -209,7 +233,7 @@ SMALL_BIBR = """
 name = "bibr-small"
 conditions = ["bibr"]
 [defaults]
-demos_per_round = 3
+demos_per_round = 5
 max_rounds = 2
 stop_on_success = false
 [[games]]
@@ -217,41 +241,84 @@ label = "one"
 map = "symmetric"
 """
 
+#: the small-scale recovery's settings of the timing parameters (the others at their defaults), spanning
+#: benchmarks/recovery.py's ranges; the spreads between participants small (below), so that 20
+#: participants give intervals narrow enough for a 20 % error to show
+SETTINGS = ({"timing_sd_ms": 20.0, "timing_bias_ms": -40.0, "practice_rate": 0.1},
+            {"timing_sd_ms": 50.0, "timing_bias_ms": 10.0, "practice_rate": 0.2},
+            {"timing_sd_ms": 35.0, "timing_bias_ms": -15.0, "practice_rate": 0.05},
+            {"timing_sd_ms": 60.0, "timing_bias_ms": -60.0, "practice_rate": 0.3})
+SPREADS = {"timing_sd_ms": 0.1, "timing_bias_ms": 5.0, "practice_rate": 0.1}
+
 
 @pytest.fixture(scope="module")
-def recovered(tmp_path_factory):
-    """Two known settings of the timing parameters (others at their defaults, spreads 0.1), 8 BIBR
-    participants each (2 rounds of 3 demonstrations on symmetric), calibrated with 60 resamples."""
+def recovery_dirs(tmp_path_factory):
+    """Per setting of :data:`SETTINGS`, 20 BIBR participants of 10 demonstrations each (2 rounds of 5 on
+    symmetric, ≥ 40 turns each, so most get their own fit): (the truth, their data dir)."""
     from bibr_tui.records.store import SessionStore
     from bibr_tui.study.participant import Population
     from bibr_tui.study.protocol import parse_protocol
     from bibr_tui.study.simulate import simulate
 
     out = []
-    for k, truth in enumerate(({"timing_sd_ms": 20.0, "timing_bias_ms": -40.0},
-                               {"timing_sd_ms": 50.0, "timing_bias_ms": 10.0}), 1):
+    for k, truth in enumerate(SETTINGS, 1):
         d = tmp_path_factory.mktemp(f"setting{k}")
-        pop = Population.of(truth, {"timing_sd_ms": 0.1, "timing_bias_ms": 5.0})
-        simulate(parse_protocol(SMALL_BIBR), SessionStore(d), participants=8, seed=k, noise=pop)
-        out.append((truth, cal.calibrate_dirs([d], seed=k, bootstrap=60)))
+        simulate(parse_protocol(SMALL_BIBR), SessionStore(d), participants=20, seed=k,
+                 noise=Population.of(truth, SPREADS))
+        out.append((truth, d))
     return out
 
 
+def calibrate_settings(dirs) -> list:
+    """(truth, calibration) per setting (10 resamples: the timing intervals are Student's t over the
+    participants' own fits, not the bootstrap's)."""
+    return [(truth, cal.calibrate_dirs([d], seed=k, bootstrap=10)) for k, (truth, d) in enumerate(dirs, 1)]
+
+
+@pytest.fixture(scope="module")
+def recovered(recovery_dirs):
+    return calibrate_settings(recovery_dirs)
+
+
+def coverage_misses(recovered) -> list[str]:
+    """What the recovery criterion finds wrong, if anything. A 90 % interval covers its truth with
+    probability 0.9, so over the 4 settings x 3 parameters: at least 8 of the 12 intervals cover (a
+    right estimator has fewer with probability 0.4 %, binomial(12, 0.9)), and each parameter's cover in
+    at least 2 of its 4 settings (fewer: 0.4 % per parameter) — about 1.5 % in all that a right
+    estimator fails, taking the intervals as independent. Not one fixed seed asked to cover 4 of 4
+    (0.66 by design), as before."""
+    per = {name: sum(c.intervals[name]["mean"][0] <= truth[name] <= c.intervals[name]["mean"][1]
+                     for truth, c in recovered) for name in SETTINGS[0]}
+    misses = [f"{name}: {k}/{len(recovered)} covered" for name, k in per.items() if k < 2]
+    if sum(per.values()) < 8:
+        misses.append(f"{sum(per.values())}/12 intervals covered")
+    return misses
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="a known miss (issue 22, docs/simulation.md): since the reversal fix "
-                   "(39d08a3) setting 1's timing-SD interval at 8 participants is [14.48, 19.62] for a true 20 ms "
-                   "(the SD trades off against the practice rate, estimated 0 for 0.1); strict: if it passes again, "
-                   "this mark must go")
 def test_parameter_recovery_at_a_small_scale(recovered):
-    """Each setting's 90 % interval of the timing SD and bias covers the truth, and the estimates keep
-    the settings' order (20 < 50 ms; -40 < 10 ms)."""
-    for truth, c in recovered:
-        for name in ("timing_sd_ms", "timing_bias_ms"):
-            lo, hi = c.intervals[name]["mean"]
-            assert lo <= truth[name] <= hi, (name, truth[name], lo, hi)
-    (_, a), (_, b) = recovered
-    assert a.means["timing_sd_ms"] < b.means["timing_sd_ms"]
-    assert a.means["timing_bias_ms"] < b.means["timing_bias_ms"]
+    """The timing parameters' 90 % intervals cover the truth as often as 90 % intervals do
+    (:func:`coverage_misses`), and the SD's and the bias's estimates keep the settings' order (the
+    practice rate's need not: its truths 0.2 and 0.3 are within its intervals' half-width)."""
+    assert coverage_misses(recovered) == [], [(t, {n: (c.means[n], c.intervals[n]["mean"]) for n in t})
+                                               for t, c in recovered]
+    for name in ("timing_sd_ms", "timing_bias_ms"):
+        truths = [t[name] for t, _ in recovered]
+        got = [c.means[name] for _, c in recovered]
+        assert sorted(range(4), key=truths.__getitem__) == sorted(range(4), key=got.__getitem__), (name, got)
+
+
+@pytest.mark.slow
+def test_the_recovery_criterion_fails_on_an_estimator_whose_sd_is_20_percent_low(recovery_dirs, monkeypatch):
+    """The same sessions, every timing fit's SD multiplied by 0.8: the criterion above says so."""
+    fit = cal.fit_timing
+
+    def low(*args, **kwargs):
+        out = fit(*args, **kwargs)
+        return out | {"sd": 0.8 * out["sd"]} if out else out
+
+    monkeypatch.setattr(cal, "fit_timing", low)
+    assert coverage_misses(calibrate_settings(recovery_dirs)) == ["timing_sd_ms: 1/4 covered"]
 
 
 @pytest.mark.slow  # the same calibration as above (module-scoped): a quick run leaves both out
