@@ -122,7 +122,8 @@ def check_condition(condition: str | None, protocol) -> None:
 
 def check_worlds(protocol, motion: str | None) -> None:
     """Every map of the protocol under its motion model (``--motion`` overrides): a map too large for
-    the pixel model, or of more than two blocks, is an error before the first screen."""
+    the pixel model, or of 3-4 blocks in a game of bibr or joint (two blocks: teach more by groups,
+    method ibr), is an error before the first screen."""
     from bibr_tui.world import maps
     from bibr_tui.world.motion import make_world
 
@@ -132,12 +133,18 @@ def check_worlds(protocol, motion: str | None) -> None:
             make_world(grid, motion or spec.settings.motion)
         except BibrError as exc:  # MapError, MapNotFound, MotionError
             raise UserError(f"game {spec.label!r}: {exc}") from None
-        if grid.n_blocks != 2:
-            # the world, the forests and `maps` know 3-4 blocks; the games (teaching by groups, the
-            # app's keys and screens, the records) are two blocks until the multilateral study lands
-            raise UserError(f"game {spec.label!r}: map {spec.map!r} has {grid.n_blocks} blocks; games are of "
-                            "2 blocks for now (maps of 3 or 4 are for the multilateral study, "
-                            "docs/multilateral.md: `bibr-tui maps` shows them)")
+        two = [m for m in _methods_of(protocol, spec) if m in ("bibr", "joint")]
+        if grid.n_blocks != 2 and two:
+            raise UserError(f"game {spec.label!r}: map {spec.map!r} has {grid.n_blocks} blocks; {' and '.join(two)} "
+                            f"{'is a game' if len(two) == 1 else 'are games'} of 2 blocks (3 or 4 blocks are taught "
+                            "by groups: method = \"ibr\" in a protocol, docs/multilateral.md)")
+
+
+def _methods_of(protocol, spec) -> list[str]:
+    """The methods a game of the protocol is played with: its own, or each condition's (``ibr-kK``: ibr)."""
+    if spec.method != "participant":
+        return [spec.method]
+    return ["ibr" if c.startswith("ibr-") else c for c in protocol.conditions]
 
 
 def require_data_dir(data_dir):

@@ -1,6 +1,5 @@
-"""Maps of 3 or 4 blocks are read by the world, the forests and ``maps``, but no game can be played,
-served or simulated on them until the multilateral study lands (issue 26): every command that starts
-games refuses them in one line, exit 2, before anything starts or is written."""
+"""Maps of 3 or 4 blocks are taught by groups (method ibr, issue 26); a game of bibr or joint on one is
+refused by every command that starts games in one line, exit 2, before anything starts or is written."""
 
 from __future__ import annotations
 
@@ -17,7 +16,7 @@ from bibr_tui.cli import main
 def test_a_game_on_a_map_of_more_than_two_blocks_is_refused_in_one_line(argv, capsys, data_dir):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "blocks; games are of 2 blocks for now" in err[0], err
+    assert len(err) == 1 and "is a game of 2 blocks (3 or 4 blocks are taught by groups" in err[0], err
     assert not data_dir.exists() or not any(data_dir.rglob("*.json"))
 
 
@@ -27,7 +26,7 @@ def test_simulate_refuses_a_protocol_with_a_four_block_game(tmp_path, capsys, da
                      'map = "quad-doorway"\n')
     assert main(["simulate", "--participants", "1", "--seed", "1", "--protocol", str(proto),
                  "--data-dir", str(data_dir)]) == 2
-    assert "map 'quad-doorway' has 4 blocks" in capsys.readouterr().err
+    assert "method bibr is for maps of 2 blocks, not 4" in capsys.readouterr().err
     assert not any(data_dir.rglob("*.json"))
 
 

@@ -520,7 +520,7 @@ def test_protocols_check_prints_one_line_per_bad_file_and_exits_2(tmp_path, caps
     assert capsys.readouterr().out == (
         f"{bad}:5: order must be fixed or shuffle, not 'random'\n"
         f"{tmp_path / 'none.toml'}:1: no bundled protocol or file named {str(tmp_path / 'none.toml')!r} "
-        "(bundled: factorial, pilot)\n")
+        "(bundled: factorial, multilateral, pilot)\n")
 
 
 def test_a_protocol_file_that_is_not_utf8_is_reported_at_line_1(tmp_path, capsys):
@@ -536,11 +536,11 @@ def test_a_protocol_file_that_is_not_utf8_is_reported_at_line_1(tmp_path, capsys
 def test_a_protocol_that_is_neither_bundled_nor_a_file_names_the_bundled_ones(tmp_path):
     with pytest.raises(ProtocolNotFound) as info:
         load_protocol("factorials")
-    assert str(info.value) == "no bundled protocol or file named 'factorials' (bundled: factorial, pilot)"
+    assert str(info.value) == "no bundled protocol or file named 'factorials' (bundled: factorial, multilateral, pilot)"
     assert isinstance(info.value, BibrError) and info.value.exit_code == 2
     with pytest.raises(ProtocolNotFound) as info:
         load_protocol(str(tmp_path))  # a folder is not a protocol file
-    assert str(info.value) == f"no bundled protocol or file named {str(tmp_path)!r} (bundled: factorial, pilot)"
+    assert str(info.value) == f"no bundled protocol or file named {str(tmp_path)!r} (bundled: factorial, multilateral, pilot)"
 
 
 def test_a_protocol_file_is_loaded_with_its_path_as_source(tmp_path):
@@ -560,8 +560,9 @@ def test_a_protocol_file_holds_utf8_text(tmp_path):
 
 def test_the_bundled_protocols_are_the_toml_files_of_the_package_folder():
     folder = Path(bibr_tui.__file__).resolve().parent / "protocols"
-    assert bundled_protocol_paths() == {"factorial": folder / "factorial.toml", "pilot": folder / "pilot.toml"}
-    assert list(bundled_protocol_paths()) == ["factorial", "pilot"]
+    assert bundled_protocol_paths() == {"factorial": folder / "factorial.toml",
+                                        "multilateral": folder / "multilateral.toml", "pilot": folder / "pilot.toml"}
+    assert list(bundled_protocol_paths()) == ["factorial", "multilateral", "pilot"]
 
 
 def test_the_bundled_protocols_load_by_name_with_their_file_as_source():
