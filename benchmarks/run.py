@@ -524,12 +524,15 @@ def bench_report(quick: bool) -> dict:
 
 # --- the served study (bibr-tui serve) ------------------------------------------------------------------
 
-def _children(pid: int) -> list[int]:
+def _children(pid: int, *, learner: bool = False) -> list[int]:
+    """The server's app processes (``learner``: its shared forest fitter instead, bibr_tui.learning.learner)."""
     kids = []
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
             if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid:
-                kids.append(int(stat.parent.name))
+                is_learner = b"bibr_tui.learning.learner" in (stat.parent / "cmdline").read_bytes()
+                if is_learner == learner:
+                    kids.append(int(stat.parent.name))
         except (OSError, IndexError, ValueError):
             pass
     return kids
@@ -557,6 +560,7 @@ def _serve_run(sessions: int, demos: int) -> dict:
     url = re.search(r"http://[^/\s]+/", server.stdout.readline()).group(0)
     samples: dict[int, list[tuple[float, float]]] = {}
     rss: dict[int, float] = {}
+    learner_rss = [0.0]
     received = [0] * sessions
 
     async def client(k: int) -> None:
@@ -577,6 +581,11 @@ def _serve_run(sessions: int, demos: int) -> dict:
                     samples.setdefault(pid, []).append((now, st[0]))
                     rss[pid] = max(rss.get(pid, 0.0), st[1])
             server_st = proc_stats(server.pid)
+            for pid in _children(server.pid, learner=True):  # the shared learner is the server's cost
+                st = proc_stats(pid)
+                if st:
+                    samples.setdefault(-2, []).append((now, st[0]))
+                    learner_rss[0] = max(learner_rss[0], st[1])
             if server_st:
                 samples.setdefault(-1, []).append((now, server_st[0]))
             await asyncio.sleep(0.2)
@@ -619,13 +628,14 @@ def _serve_run(sessions: int, demos: int) -> dict:
                 span += tb - ta
         return 100 * busy / span if span else float("nan")
 
-    apps = [cpu_moving(sm) for pid, sm in samples.items() if pid != -1 and len(sm) > 2]
+    apps = [cpu_moving(sm) for pid, sm in samples.items() if pid >= 0 and len(sm) > 2]
     apps = [c for c in apps if not math.isnan(c)]
     moving_s = sum(z - a for a, z in windows) / sessions
     return {"sessions": sessions, "jitter_p99": p99(jit), "jitter_max": max(jit), "dropped": dropped, "late": late,
             "cpu_per_session_moving": statistics.mean(apps) if apps else float("nan"),
             "cpu_per_session_max": max(apps) if apps else float("nan"),
             "server_cpu_moving": cpu_moving(samples.get(-1, [])),
+            "learner_cpu_moving": cpu_moving(samples.get(-2, [])), "learner_peak_rss_mb": learner_rss[0],
             "ws_bytes_per_s_per_session": statistics.mean(received) / wall, "moving_s_per_session": moving_s,
             "peak_rss_mb_per_session": max(rss.values()) if rss else float("nan"),
             "load_avg_1min_after": os.getloadavg()[0], "wall_s": wall, "processes_sampled": len(apps)}
@@ -672,6 +682,7 @@ def bench_serve_12(quick: bool) -> dict:
         "serve_12_dropped_ticks": (many["dropped"], one["dropped"]),
         "serve_12_rss_mb_per_app": (many["peak_rss_mb_per_session"], one["peak_rss_mb_per_session"]),
         "serve_12_server_cpu_percent": (many["server_cpu_moving"], one["server_cpu_moving"]),
+        "serve_12_learner_rss_mb": (many["learner_peak_rss_mb"], one["learner_peak_rss_mb"]),
         "_serve_12": {"many": many, "one": one},
     }
 
@@ -710,6 +721,8 @@ TARGETS = {
     "serve_12_rss_mb_per_app": ("<=", 120.0),
     #: no target in issue 27 (reported): the server's own CPU per cent of a core while 12 move
     "serve_12_server_cpu_percent": ("<=", 100.0),
+    #: no target (reported): the one process that fits every served app's forests (bibr_tui.learning.learner)
+    "serve_12_learner_rss_mb": ("<=", 400.0),
 }
 
 
@@ -730,7 +743,7 @@ BENCHES = {
     "serve": (bench_serve, ("serve_8_tick_jitter_p99_ms", "serve_8_dropped_ticks",
                             "serve_8_cpu_percent_per_session")),
     "serve_12": (bench_serve_12, ("serve_12_tick_jitter_p99_ms", "serve_12_dropped_ticks", "serve_12_rss_mb_per_app",
-                                  "serve_12_server_cpu_percent")),
+                                  "serve_12_server_cpu_percent", "serve_12_learner_rss_mb")),
 }
 
 

@@ -54,6 +54,8 @@ from textual_serve.app_service import AppService
 from textual_serve.server import Server
 
 from bibr_tui.errors import ServeError
+from bibr_tui.learning.learner import Learner
+from bibr_tui.learning.policy import LEARNER_ENV
 
 log = logging.getLogger("bibr-tui.serve")
 
@@ -649,9 +651,27 @@ class StudyServer(Server):
         asyncio.set_event_loop(loop)
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             loop.add_signal_handler(sig, self.request_exit)
-        web.run_app(self._make_app(), sock=self.sock, handle_signals=False, loop=loop,
-                    print=lambda *args: None, access_log=None,
-                    shutdown_timeout=self.limits.stop_wait_s + self.limits.term_wait_s + 10)
+        learner = start_learner()
+        try:
+            web.run_app(self._make_app(), sock=self.sock, handle_signals=False, loop=loop,
+                        print=lambda *args: None, access_log=None,
+                        shutdown_timeout=self.limits.stop_wait_s + self.limits.term_wait_s + 10)
+        finally:
+            if learner is not None:
+                learner.stop()
+                os.environ.pop(LEARNER_ENV, None)
+
+
+def start_learner() -> Learner | None:
+    """The one process that fits every app's forests (bibr_tui.learning.learner: an app then holds no
+    scikit-learn, about 90 MB less each), its socket put in the environment the apps inherit. Not
+    waited for: an app whose round ends before the learner listens (it imports scikit-learn first), or
+    after it has died, fits its own forests, with the same result. None when one is given from outside."""
+    if os.environ.get(LEARNER_ENV):
+        return None
+    learner = Learner()
+    os.environ[LEARNER_ENV] = learner.path
+    return learner
 
 
 def limits_from(args: argparse.Namespace) -> Limits:

@@ -23,6 +23,7 @@ bit for bit (tested on every joint state):
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -32,6 +33,8 @@ if TYPE_CHECKING:
     from sklearn.ensemble import RandomForestClassifier
 
 ACTION_INDEX = {a: k for k, a in enumerate(ACTIONS)}
+#: set by ``bibr-tui serve`` for its apps: the socket of the learner that fits their forests
+LEARNER_ENV = "BIBR_TUI_LEARNER"
 #: what a forest splits on (module docstring)
 FEATURES = ("joint", "own")
 
@@ -57,21 +60,25 @@ class ForestPolicy:
     """Exact, cached evaluation of a fitted ``RandomForestClassifier``; ``own``: it was fitted on
     that agent's position only (it is still asked with the joint state)."""
 
-    def __init__(self, forest: "RandomForestClassifier", own: int | None = None):
+    def __init__(self, forest: "RandomForestClassifier | None", own: int | None = None, *,
+                 data: dict | None = None):
+        #: the fitted forest (None for one fitted by the served study's learner: ``data`` holds its trees)
         self.forest = forest
         self.own = own
-        self.classes: list[str] = [ACTIONS[int(c)] for c in forest.classes_]
-        self._n_trees = len(forest.estimators_)
-        self._trees = []
-        for est in forest.estimators_:
-            t = est.tree_
-            # per node (feature, threshold, left child, right child), a leaf's left child -1; and the
-            # leaves' class-probability rows (walking one list of tuples: a lookup a node, not four)
-            self._trees.append((
-                list(zip(t.feature.tolist(), t.threshold.tolist(), t.children_left.tolist(),
-                         t.children_right.tolist())),
-                [row[0] for row in t.value.tolist()],
-            ))
+        # per tree: per node (feature, threshold, left child, right child), a leaf's left child -1; and
+        # the leaves' class-probability rows (walking one list of tuples: a lookup a node, not four)
+        if data is not None:  # learner.tree_data's form
+            self.classes: list[str] = [ACTIONS[int(c)] for c in data["classes"]]
+            self._trees = [([tuple(n) for n in t["nodes"]], t["values"]) for t in data["trees"]]
+        else:
+            self.classes = [ACTIONS[int(c)] for c in forest.classes_]
+            self._trees = []
+            for est in forest.estimators_:
+                t = est.tree_
+                self._trees.append((list(zip(t.feature.tolist(), t.threshold.tolist(), t.children_left.tolist(),
+                                             t.children_right.tolist())),
+                                    [row[0] for row in t.value.tolist()]))
+        self._n_trees = len(self._trees)
         self._cache: dict[Positions, str] = {}
         self._regions: dict[Positions, tuple[str, tuple[float, ...], tuple[float, ...]]] = {}
         self._votes: dict[tuple[int, ...], str] = {}
@@ -160,10 +167,18 @@ def fit_policy(X: Sequence[Sequence[int]], y: Sequence[str], *, random_state: in
     """Fit one agent's forest on state rows ``X`` (``own``: rows of that agent's position only) and
     action labels ``y``: ``RandomForestClassifier(n_estimators, random_state=random_state).fit``, the
     very forest (:func:`fit_forest`)."""
-    import numpy as np
-
     if len(X) == 0:
         raise ValueError("no training rows")
+    learner = os.environ.get(LEARNER_ENV)
+    if learner:  # a served study: its one learner process fits (bibr_tui.learning.learner)
+        from bibr_tui.learning.learner import remote_fit
+
+        data = remote_fit(learner, [list(map(int, r)) for r in X], [ACTION_INDEX[a] for a in y],
+                          random_state=random_state, n_estimators=n_estimators)
+        if data is not None:
+            return ForestPolicy(None, own, data=data)
+    import numpy as np
+
     return ForestPolicy(fit_forest(np.asarray(X, dtype=np.int64),
                                    np.asarray([ACTION_INDEX[a] for a in y], dtype=np.int64),
                                    random_state=random_state, n_estimators=n_estimators), own)

@@ -139,8 +139,17 @@ def wait_for(pred, timeout: float = 30, what: str = "condition"):
         time.sleep(0.1)
 
 
-def children(pid: int) -> list[int]:
-    return [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+def children(pid: int, *, learner: bool = False) -> list[int]:
+    """The server's app processes (``learner``: its shared forest fitter, bibr_tui.learning.learner)."""
+    kids = [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    return [p for p in kids if _is_learner(p) == learner]
+
+
+def _is_learner(pid: int) -> bool:
+    try:
+        return b"bibr_tui.learning.learner" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
 
 
 # --- the command ---------------------------------------------------------------------------------
@@ -369,14 +378,56 @@ def test_junk_on_the_websocket_ends_nothing_and_another_session_still_works(tmp_
     assert sorted(statuses(r) for r in sessions(tmp_path)) == [[], ["abandoned"]]
 
 
+def test_served_apps_fit_their_forests_in_the_servers_one_learner_and_never_load_scikit_learn(tmp_path):
+    """bibr_tui.learning.learner: a served app's round is learned by the server's learner process (its
+    policies equal an in-process fit: tests/core/test_learner.py), so the app never maps scikit-learn's
+    libraries; the round's rollout is recorded as usual."""
+    s = serve_play(tmp_path, "--autoplay", "--exit-after", "--motion", "cells", "--demos-per-round", "1",
+                   "--max-rounds", "1")
+    mapped: list[bool] = []
+    apps: list[int] = []
+
+    def watch_app() -> None:
+        for pid in children(s.proc.pid):
+            apps.append(pid) if pid not in apps else None
+            try:
+                mapped.append("/sklearn/" in Path(f"/proc/{pid}/maps").read_text())
+            except OSError:
+                pass
+
+    async def go():
+        async with aiohttp.ClientSession() as session, Client(session, s.url) as c:
+            await c.send("resize", {"width": 100, "height": 32})
+            deadline = time.monotonic() + 90
+            while not c.closed and time.monotonic() < deadline:
+                await asyncio.to_thread(watch_app)
+                await asyncio.sleep(0.1)
+            assert c.closed, "the autoplay session did not end"
+    try:
+        (learner,) = children(s.proc.pid, learner=True)
+        sock = Path(Path(f"/proc/{learner}/cmdline").read_bytes().split(b"\0")[3].decode())
+        wait_for(sock.exists, timeout=60, what="the learner to listen")  # it imports scikit-learn first
+        run(go())
+        wait_for(lambda: sessions(tmp_path) and sessions(tmp_path)[0].get("finished_at"), what="the session saved")
+    finally:
+        code, out, err = s.stop()
+    assert code == 0 and "Traceback" not in out + err
+    (rec,) = sessions(tmp_path)
+    (rnd,) = rec["games"][0]["rounds"]
+    assert rnd["rollout"]["ticks"] and len(rnd["training"]) == 2
+    assert len(apps) == 1 and mapped and not any(mapped)
+
+
 def test_a_server_killed_outright_still_leaves_the_demonstration_abandoned_and_no_app_behind(tmp_path):
     s = serve_play(tmp_path)
     pids: list[int] = []
+    learners: list[int] = []
 
     async def go():
         async with aiohttp.ClientSession() as session, Client(session, s.url) as c:
             await start_demonstration(c)
             pids.extend(await asyncio.to_thread(children, s.proc.pid))
+            learners.extend(await asyncio.to_thread(children, s.proc.pid, learner=True))
             s.proc.kill()  # no handler runs in the server: the kernel hangs the app up (PR_SET_PDEATHSIG)
             await asyncio.sleep(1.0)
     try:
@@ -384,9 +435,9 @@ def test_a_server_killed_outright_still_leaves_the_demonstration_abandoned_and_n
     except (aiohttp.ClientError, ConnectionError):
         pass
     s.proc.wait(timeout=10)
-    assert len(pids) == 1
+    assert len(pids) == 1 and len(learners) == 1
     wait_for(lambda: all(not Path(f"/proc/{p}").exists() or "Z" in Path(f"/proc/{p}/stat").read_text().split()[2]
-                         for p in pids), what="the app to leave")
+                         for p in pids + learners), what="the app and the shared learner to leave")
     (rec,) = sessions(tmp_path)
     assert (rec["stopped_by"], statuses(rec)) == ("SIGHUP", ["abandoned"])
 
