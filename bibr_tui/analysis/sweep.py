@@ -28,9 +28,10 @@ from typing import Any
 from bibr_tui.errors import BibrError, UnsafeInput, UserError
 from bibr_tui.safe_io import loads_toml, read_regular
 from bibr_tui.study import participant as pm
-from bibr_tui.study.game import METHODS
 from bibr_tui.study.protocol import Protocol, load_protocol
 
+#: the methods a sweep compares (its heat map is BIBR - joint), whatever other methods the study has
+METHODS = ("bibr", "joint")
 #: the keys of a grid file's top level, ``[parameters]`` holding the swept values, ``[fixed]`` the means
 #: held fixed (both by SPECS' names)
 GRID_KEYS = {"seed", "protocol", "participants", "task_participants", "replications", "maps", "methods",
