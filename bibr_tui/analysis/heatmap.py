@@ -70,6 +70,17 @@ def columns(grid: Grid) -> tuple[str, ...]:
     return (*(n for n, _ in grid.axes), *COLUMNS)
 
 
+def import_ahead() -> None:
+    """The summary's heavy imports (scipy.stats for its tests, pyarrow for the Parquet file), done while
+    the workers simulate: after the last task they were a serial second of the sweep's wall time."""
+    import scipy.stats  # noqa: F401
+
+    try:
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:
+        pass
+
+
 def write_summary(od: OutDir, rows: list[dict]) -> list[Path]:
     """``summary.csv`` and, with pyarrow installed, ``summary.parquet``; the paths written."""
     cols = columns(od.grid)

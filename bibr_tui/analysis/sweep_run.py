@@ -43,9 +43,14 @@ class Engine:
 
 def run_sweep(grid: Grid, out: Path, engine: Engine, *, force: bool = False,
               progress: Callable[[str, int, int], None] | None = None,
-              started: Callable[[int, int], None] | None = None) -> SweepOutcome:
+              started: Callable[[int, int], None] | None = None,
+              meanwhile: Callable[[], None] | None = None,
+              warn: Callable[[str], None] | None = None) -> SweepOutcome:
     """Run the grid's tasks not done yet into ``out``: ``started(done, total)`` once the engine is up (a
-    scheduler reached), ``progress(task name, done, total)`` after each task."""
+    scheduler reached), ``progress(task name, done, total)`` after each task; ``meanwhile()`` once every
+    task is submitted (work of this process that can overlap the workers', e.g. the summary's imports);
+    ``warn(message)`` when a scheduler has had no worker for ``engine.connect_timeout_s`` (the tasks wait
+    for one: said once per stretch without workers)."""
     od = OutDir(out, grid)
     od.prepare(force)
     tasks = grid.tasks()
@@ -53,18 +58,20 @@ def run_sweep(grid: Grid, out: Path, engine: Engine, *, force: bool = False,
     outcome = SweepOutcome(skipped=len(tasks) - len(todo))
     if not todo:
         return outcome
-    with _submitter(engine) as (submit, wait_first):
+    with _submitter(engine, warn, len(todo)) as (submit, wait_first):
         if started:
             started(outcome.skipped, len(tasks))
         _drive(todo, od, submit, wait_first, outcome,
-               lambda name: progress and progress(name, outcome.skipped + outcome.ran, len(tasks)))
+               lambda name: progress and progress(name, outcome.skipped + outcome.ran, len(tasks)), meanwhile)
     return outcome
 
 
-def _drive(todo: list[Task], od: OutDir, submit, wait_first, outcome: SweepOutcome, step) -> None:
+def _drive(todo: list[Task], od: OutDir, submit, wait_first, outcome: SweepOutcome, step, meanwhile=None) -> None:
     """Submit every task, mark each as it finishes, submit a failed one again (``RETRIES`` times)."""
     attempts = {t.name: 0 for t in todo}
     pending = {submit(od.spec(t), t.name, 0): t for t in todo}
+    if meanwhile:
+        meanwhile()
     while pending:
         for fut in wait_first(list(pending)):
             task = pending.pop(fut)
@@ -95,7 +102,8 @@ def _retry(task: Task, exc: BaseException, attempts: dict[str, int], od: OutDir,
 
 
 @contextmanager
-def _submitter(engine: Engine) -> Iterator[tuple[Callable, Callable]]:
+def _submitter(engine: Engine, warn: Callable[[str], None] | None = None,
+               tasks: int = 0) -> Iterator[tuple[Callable, Callable]]:
     """``submit(spec, name, attempt)`` giving a future, and ``wait_first(futures)`` giving the done ones."""
     if engine.kind == "pool" and engine.jobs == 1:  # in this process, one task at a time, in order
         yield (lambda spec, name, attempt: _Later(spec), _Later.run_first)
@@ -111,12 +119,45 @@ def _submitter(engine: Engine) -> Iterator[tuple[Callable, Callable]]:
         except BaseException:  # Ctrl+C: the tasks not started are dropped, not run before the command ends
             pool.shutdown(wait=False, cancel_futures=True)
             raise
-        pool.shutdown(wait=True)
+        # every task's result is in: the workers exit while this process writes the summary (the
+        # interpreter joins them at its exit; waiting here made their teardown a serial step)
+        pool.shutdown(wait=False)
         return
     distributed = _distributed()
     with _client(distributed, engine) as client:
+        watch = _NoWorkers(client, engine, warn, tasks)
         yield (lambda spec, name, attempt: client.submit(run_task, spec, key=f"sweep-{name}-{attempt}", pure=False),
-               lambda fs: distributed.wait(fs, return_when="FIRST_COMPLETED").done)
+               lambda fs: watch.wait_first(distributed, fs))
+
+
+class _NoWorkers:
+    """Waits on Dask futures, and says so when the scheduler has no worker: without one its tasks wait
+    at 0/N for ever, which looks like a hang. Checked each ``connect_timeout_s`` that nothing finished."""
+
+    def __init__(self, client, engine: Engine, warn: Callable[[str], None] | None, tasks: int):
+        self.client, self.engine, self.warn, self.tasks = client, engine, warn, tasks
+        self.warned = False
+        self.done = 0
+
+    def wait_first(self, distributed, fs: list) -> set:
+        while True:
+            try:
+                done = distributed.wait(fs, timeout=self.engine.connect_timeout_s, return_when="FIRST_COMPLETED").done
+            except TimeoutError:
+                self.check()
+                continue
+            self.done += len(done)
+            return done
+
+    def check(self) -> None:
+        workers = len(self.client.nthreads())
+        if workers and self.warned:
+            self.warned = False  # a worker came: a later stretch without any is said again
+        elif not workers and not self.warned and self.warn:
+            self.warned = True
+            self.warn(f"the Dask scheduler at {self.engine.address or 'the local cluster'} has no workers: "
+                      f"{self.done}/{self.tasks} tasks done, the rest wait until one joins "
+                      f"(dask worker {self.engine.address or 'ADDRESS'})")
 
 
 class _Later:

@@ -26,7 +26,8 @@ def add_parser(sub) -> None:
     p.add_argument("--jobs", type=positive(int), default=None, metavar="J",
                    help="worker processes of the pool or the LocalCluster (default 1)")
     p.add_argument("--connect-timeout", type=positive(float), default=None, metavar="S",
-                   help="seconds to wait for the scheduler (default 10)")
+                   help="seconds to wait for the scheduler (default 10); a scheduler without workers is "
+                        "warned about after as long")
     p.add_argument("--force", action="store_true",
                    help="replace another sweep's results in --out (a resumed sweep needs no --force)")
     p.set_defaults(func=run)
@@ -72,8 +73,13 @@ def _run(grid, out, engine, force, run_sweep):
         bar.update(task, completed=done, total=total)
         bar.start()
 
+    from bibr_tui.analysis.heatmap import import_ahead
+
+    def warn(message: str) -> None:
+        bar.console.print(f"{PROG}: warning: {message}", markup=False, highlight=False, soft_wrap=True)
+
     try:
-        return run_sweep(grid, out, engine, force=force, started=started,
+        return run_sweep(grid, out, engine, force=force, started=started, meanwhile=import_ahead, warn=warn,
                          progress=lambda _name, done, _total: bar.update(task, completed=done))
     finally:
         bar.stop()
