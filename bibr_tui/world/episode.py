@@ -86,6 +86,7 @@ class Tick:
 
 #: the JSON text of the strings a tick holds (actions, controllers) and of null, true and false
 _WORDS = {**{w: json.dumps(w) for w in (*ACTIONS, *CONTROLLERS)}, None: "null"}
+_BOOL = {True: "true", False: "false"}
 
 
 def _tick_text(t: Tick) -> str | None:
@@ -98,10 +99,13 @@ def _tick_text(t: Tick) -> str | None:
         ms_text = int.__repr__(ms)
     else:
         return None
+    fast = _two_block_text(t, ms_text) if len(t.positions) == 2 else None
+    if fast is not None:
+        return fast
+    words = _WORDS
     if any(type(v) is not int for p in t.positions for v in p) or any(len(p) != 2 for p in t.positions) \
             or any(type(b) is not bool for b in (*t.bumped, *t.blocked)):
         return None
-    words = _WORDS
     try:
         actions = ",".join([words[a] for a in t.actions])
         controllers = ",".join([words[c] for c in t.controllers])
@@ -112,6 +116,24 @@ def _tick_text(t: Tick) -> str | None:
     blocked = ",".join(["true" if b else "false" for b in t.blocked])
     return (f'{{"t_ms":{ms_text},"positions":[{positions}],"actions":[{actions}],'
             f'"controllers":[{controllers}],"bumped":[{bumped}],"blocked":[{blocked}]}}')
+
+
+def _two_block_text(t: Tick, ms_text: str) -> str | None:
+    """:func:`_tick_text` of a two-block tick, unrolled (most ticks); None for anything unusual."""
+    words, flag = _WORDS, _BOOL
+    try:
+        (x0, y0), (x1, y1) = t.positions
+        b0, b1 = t.bumped
+        c0, c1 = t.blocked
+        a0, a1 = words[t.actions[0]], words[t.actions[1]]
+        h0, h1 = words[t.controllers[0]], words[t.controllers[1]]
+    except (KeyError, TypeError, ValueError):
+        return None
+    if not (int is type(x0) is type(y0) is type(x1) is type(y1) and bool is type(b0) is type(b1) is type(c0)
+            is type(c1)) or len(t.actions) != 2 or len(t.controllers) != 2:
+        return None
+    return (f'{{"t_ms":{ms_text},"positions":[[{x0},{y0}],[{x1},{y1}]],"actions":[{a0},{a1}],'
+            f'"controllers":[{h0},{h1}],"bumped":[{flag[b0]},{flag[b1]}],"blocked":[{flag[c0]},{flag[c1]}]}}')
 
 
 def ticks_json_text(ticks: list[Tick] | tuple[Tick, ...]) -> str:

@@ -119,6 +119,9 @@ def test_an_episode_s_text_is_json_dumps_of_its_record(pixel_game):
     Tick(20.0, ((3, 0), (30, 2)), ("ü\"p", None), ("hold", "hold"), (False, False), (False, False)),
     Tick(20.0, ((3, 0), (30, 2)), (None, None), ("hold", "hold"), (1, False), (False, 0)),
     Tick(True, ((3, 0), (30, 2)), (None, None), ("hold", "hold"), (False, False), (False, False)),
+    Tick(20.0, ((3, True), (30, 2)), (None, None), ("hold", "hold"), (False, False), (False, False)),
+    Tick(20.0, ((3, 0), (30, 2)), (None, "up", "down"), ("hold", "hold"), (False, False), (False, False)),
+    Tick(20.0, ((3, 0), (30, 2)), (1, True), ("hold", None), (False, False), (False, False)),
 ])
 def test_a_tick_s_text_is_json_dumps_of_its_record_whatever_its_types(tick):
     """The fast text where the types are the recorder's, json.dumps where they are not (ints for bools,
