@@ -18,7 +18,7 @@ from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun, save_error_text
 from bibr_tui.ui.keyinput import set_keymap
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen, SaveFailedScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen
-from bibr_tui.world.keymaps import QWERTY, KeyMap
+from bibr_tui.world.keymaps import QWERTY, KeyMap, keymap_from_json
 
 #: Seconds a card stays up in autoplay.
 AUTO_CARD_S = 1.0
@@ -210,9 +210,11 @@ class BibrApp(App[None]):
             study = await self.new_or_resumed(participant)
             resumed = study.session.games != []
         self.study = study
+        self.record_keys_and_language(study, resumed=resumed)
         self._show_lock_note()
         stage = at or stage_of(study)
         if stage == "instructions":
+            await self.calibrate_keys(study)
             await self.show(InstructionsScreen(world=study.worlds[0], methods=study_methods(study),
                                                extra=self.config.protocol.instructions, tick_ms=study.tick_ms))
             stage = "games"
@@ -227,6 +229,37 @@ class BibrApp(App[None]):
                 comment=self.config.protocol.survey_comment))
             study.set_survey(ratings, comments, save=False)
         await self.thank(study)
+
+    def needs_key_calibration(self) -> bool:
+        """The protocol's ``calibrate_keys``: true, false, or "auto": when neither the protocol nor ``--keys``
+        names the layout and the terminal does not report physical keys (bibr_tui/ui/kitty.py)."""
+        ask = self.config.protocol.calibrate_keys
+        if ask == "auto":
+            return self.config.keys is None and self.config.protocol.keys is None and not self.physical_keys
+        return bool(ask)
+
+    async def calibrate_keys(self, study: StudyRun) -> None:
+        """The key calibration screen, if asked for: its map becomes the session's (and its settings')."""
+        if not self.needs_key_calibration():
+            return
+        from bibr_tui.ui.screens.keys_calibration import KeyCalibrationScreen
+
+        keymap = await self.show(KeyCalibrationScreen())
+        set_keymap(keymap)
+        study.session.settings["keys"] = keymap.to_json()
+
+    def record_keys_and_language(self, study: StudyRun, *, resumed: bool) -> None:
+        """A new session's settings name its key map and language; a resumed one goes on with its own
+        (unless ``--keys`` or ``--lang`` says otherwise: then the settings say so)."""
+        settings = study.session.settings
+        if resumed and "keys" in settings and self.config.keys is None:
+            set_keymap(keymap_from_json(settings["keys"]))
+        else:
+            settings["keys"] = self.config.keymap.to_json()
+        if resumed and "language" in settings and self.config.language is None:
+            set_language(settings["language"])
+        else:
+            settings["language"] = self.config.lang
 
     async def show(self, screen):
         """Push ``screen`` and wait for what it dismisses with."""

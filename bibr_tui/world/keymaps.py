@@ -245,3 +245,9 @@ def protocol_keymap(value) -> KeyMap:
     if isinstance(value, dict):
         return keymap_from_table(value, str(value.get("name", "custom")))
     raise ValueError(f"keys must be a layout name ({', '.join(LAYOUTS)}) or a [keys] table, not {value!r}")
+
+
+def keymap_from_json(data: dict) -> KeyMap:
+    """The map a session's settings keep (:meth:`KeyMap.to_json`), for a resumed session."""
+    hands = tuple(Hand(i, dict(data[name]), hand_text(data[name])) for i, name in enumerate(HAND_NAMES))
+    return KeyMap(str(data["name"]), hands, positional=bool(data.get("positional", False)))  # type: ignore[arg-type]
