@@ -97,7 +97,7 @@ SESSIONS = Table("sessions", "one session file (one participant's run of a proto
     _c("protocol", "string", "", "the protocol's name: `factorial` (Experiment 2), `pilot` (Experiment 1), "
        "`play`, or a protocol file's", "§V-B, §V-C"),
     _c("condition", "string", "", "the participant's method: `bibr`, `joint`, or `within` when each game has "
-       "its own (Experiment 1)", "§V-B, §V-C"),
+       "its own (Experiment 1); `ibr-k1`, `ibr-k2`: teaching 3 or 4 blocks by groups of one or two", "§V-B, §V-C, §VI"),
     _c("seed", "int", "", "the seed every random number of the session derives from"),
     _c("schema_version", "int", "", "the session file's schema version (1: before motion models, cells)"),
     _c("app_version", "string", "", "the bibr-tui version that recorded the session"),
@@ -145,6 +145,13 @@ GAMES = Table("games", "one game of a session", ("session_id", "game"), (
        "by groups, docs/multilateral.md)", "§VI"),
     _c("method", "string", "", "`bibr` (one block demonstrated at a time), `joint` (both at once), or `ibr` "
        "(3 or 4 blocks taught a group of one or two at a time, the others on their policies)", "§IV-B, §V, §VI"),
+    _c("group_size", "int", "", "`ibr`: the blocks taught per round, 1 or 2 (two hands); empty for `bibr` and "
+       "`joint`", "§VI"),
+    _c("group_order", "string", "", "`ibr`: how the groups go through the blocks, `round-robin` (0, 1, … in "
+       "turn) or `random` (a permutation drawn per participant); empty for `bibr` and `joint`", "§VI"),
+    _c("block_sequence", "string", "", "`ibr`: the blocks' sequence the groups go through, space-separated "
+       "(`2 0 3 1`: round 1 teaches block 2, or blocks 0 and 2 with groups of two); empty for `bibr` and `joint`",
+       "§VI"),
     _c("practice", "bool", "", "the practice game (left out of the paper's analysis)", "§V-C"),
     _c("status", "string", "", "`in_progress`, `succeeded` (a rollout succeeded and the protocol stops on "
        "success), `rounds_exhausted`, `abandoned`"),

@@ -116,8 +116,10 @@ def _game_row(sid: str, g: GameRecord) -> Row:
         "session_id": sid, "game": g.number, "label": g.label, "map": g.map,
         "map_sha256": g.map_sha256, "map_rows": len(rows), "map_cols": max((len(r) for r in rows), default=0),
         "motion": m.name, "units": m.units, "cell_px": m.cell_px, "step_px": m.step_px,
-        "block_px": m.block_px, "n_blocks": g.n_blocks, "method": g.method, "practice": g.practice,
-        "status": g.status, "n_rounds": len(g.rounds),
+        "block_px": m.block_px, "n_blocks": g.n_blocks, "method": g.method,
+        "group_size": g.raw.get("group_size"), "group_order": g.raw.get("group_order"),
+        "block_sequence": " ".join(map(str, seq)) if (seq := g.raw.get("block_sequence")) is not None else None,
+        "practice": g.practice, "status": g.status, "n_rounds": len(g.rounds),
     }
 
 

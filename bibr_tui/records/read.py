@@ -31,9 +31,9 @@ version 1), for the typed views of :mod:`bibr_tui.records.views`. Version 3 (gam
 reader takes a game's blocks from ``n_blocks`` (absent: 2); :func:`check_record` ties each per-block
 list to it.
 
-This module imports nothing of the project but the bounded reads, the maps' block limit and the motion
-models (for the upgrade), so that both the writer (:mod:`bibr_tui.records.store`) and the readers (the
-report, the export, replay) stand on it.
+This module imports nothing of the project but the bounded reads and the motion models (for the
+upgrade), so that both the writer (:mod:`bibr_tui.records.store`) and the readers (the report, the
+export, replay) stand on it.
 """
 
 from __future__ import annotations
@@ -53,7 +53,6 @@ from typing import Any
 
 from bibr_tui.errors import SessionTooLarge, TooLarge, UnsafeInput
 from bibr_tui.safe_io import loads_json, read_regular
-from bibr_tui.world.maps import MAX_BLOCKS  # the most blocks a game has (maps letter them A-D)
 from bibr_tui.world.motion import get_motion
 
 #: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models; version 3 =
@@ -61,6 +60,9 @@ from bibr_tui.world.motion import get_motion
 READABLE_SCHEMA_VERSIONS = (1, 2, 3)
 #: The first version whose games may have other than two blocks (``game.n_blocks``).
 N_BLOCKS_VERSION = 3
+#: The most blocks a game has (``bibr_tui.world.maps.MAX_BLOCKS``: maps letter them A-D; not imported, so
+#: that this module stands on the bounded reads and the motion models alone; a test keeps the two equal).
+MAX_BLOCKS = 4
 #: Session files larger than this are refused rather than loaded.
 MAX_SESSION_BYTES = 64 * 2**20
 #: The folder of a data dir that holds the session files.
@@ -260,13 +262,22 @@ _GAME: Spec = {
     "horizon_rule": (_one_of("free_cells", "longest_demonstration"), "?free_cells or longest_demonstration"),
     "features": (_one_of("joint", "own"), "?joint or own"),
 }
+#: a session of schema version 3 may teach by groups (``ibr-k1``, ``ibr-k2``)
+_SESSION_V3: Spec = {
+    **_SESSION,
+    "condition": (_one_of("bibr", "joint", "within", "ibr-k1", "ibr-k2"), "bibr, joint, within, ibr-k1 or ibr-k2"),
+}
 #: a game of schema version 3: ``n_blocks`` (2-4; absent: 2) says how long each per-block list of it is
-#: (its ``first_agent`` one of them), and the method may be ``ibr`` (teaching by groups)
+#: (its ``first_agent`` one of them), and the method may be ``ibr`` (teaching by groups: its group size, the
+#: order of the groups and the blocks' sequence they go through)
 _GAME_V3: Spec = {
     **_GAME,
     "method": (_one_of("bibr", "joint", "ibr"), "bibr, joint or ibr"),
     "n_blocks": (_one_of(*range(2, MAX_BLOCKS + 1)), f"?2 to {MAX_BLOCKS} (the number of blocks)"),
     "first_agent": (_one_of(*range(MAX_BLOCKS)), f"?a block 0-{MAX_BLOCKS - 1}"),
+    "group_size": (_one_of(1, 2), "?1 or 2"),
+    "group_order": (_one_of("round-robin", "random"), "?round-robin or random"),
+    "block_sequence": (_list_of(_is_int), "?a list of the blocks"),
 }
 _DEMONSTRATION: Spec = {
     "status": (_one_of("complete", "abandoned", "timed_out"), "complete, abandoned or timed_out"),
@@ -460,6 +471,8 @@ def _check_game(g: Any, where: str, version: int) -> None:
     specs = _block_specs(n)
     if g.get("first_agent", 0) >= n:
         raise _Bad(f"{where}.first_agent is {g['first_agent']}, not a block of its {n}")
+    if "block_sequence" in g and sorted(g["block_sequence"]) != list(range(n)):
+        raise _Bad(f"{where}.block_sequence is {_show(g['block_sequence'])}, not an order of its {n} blocks")
     if "motion" in g:
         _fields(g["motion"], _MOTION, f"{where}.motion")
     for r, rnd in enumerate(g["rounds"]):
@@ -496,7 +509,7 @@ def check_record(rec: Any) -> str | None:
         return (f"schema_version {_show(version) if 'schema_version' in rec else 'missing'}, this bibr-tui reads "
                 f"{', '.join(map(str, READABLE_SCHEMA_VERSIONS))}")
     try:
-        _fields(rec, _SESSION, "")
+        _fields(rec, _SESSION_V3 if version >= N_BLOCKS_VERSION else _SESSION, "")
         settings = _fields(rec.get("settings", {}), _SETTINGS, "settings")
         if "motion" in settings:  # version 2: the motion model's constants beside its name
             _fields(settings, _MOTION, "settings")

@@ -51,7 +51,11 @@ PARTICIPANT_RULE = "1-40 characters of A-Z a-z 0-9 _ -, starting with a letter o
 #: A session id is a file name in ``sessions/`` (and of its lock and owner file): never a path.
 SESSION_ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,119}")
 SESSION_ID_RULE = "1-120 characters of A-Z a-z 0-9 _ -, starting with a letter or digit"
-CONDITIONS = ("bibr", "joint", "within")
+#: a session's condition: the paper's (``within``: each game has its own method), or teaching by groups of
+#: one or two blocks (``ibr-k1``, ``ibr-k2``: schema version 3)
+CONDITIONS = ("bibr", "joint", "within", "ibr-k1", "ibr-k2")
+#: the game methods of schema version 2 (``ibr``, teaching by groups, is version 3's)
+TWO_BLOCK_METHODS = ("bibr", "joint")
 #: Why a session stopped before its end (``stopped_by``).
 STOP_REASONS = ("quit", "SIGTERM", "SIGHUP", "SIGINT", "exit", "crash")
 
@@ -61,10 +65,13 @@ def n_blocks_of(game: Any) -> int:
     return getattr(getattr(game, "world", None), "n_blocks", 2)
 
 
-def schema_version_for(games: list[Any]) -> int:
+def schema_version_for(games: list[Any], condition: str = "bibr") -> int:
     """The version a session of ``games`` is written in: :data:`SCHEMA_VERSION` (2) while every game has
-    two blocks, :data:`N_BLOCKS_SCHEMA_VERSION` (3) once one has more."""
-    return N_BLOCKS_SCHEMA_VERSION if any(n_blocks_of(g) != 2 for g in games) else SCHEMA_VERSION
+    two blocks and the paper's method, :data:`N_BLOCKS_SCHEMA_VERSION` (3) once one has 3 or 4 blocks or
+    teaches by groups (``ibr``, also on two blocks; an ``ibr-k*`` condition)."""
+    new = (condition not in CONDITIONS[:3]
+           or any(n_blocks_of(g) != 2 or getattr(g, "method", "bibr") not in TWO_BLOCK_METHODS for g in games))
+    return N_BLOCKS_SCHEMA_VERSION if new else SCHEMA_VERSION
 
 
 def default_data_dir() -> Path:
@@ -152,7 +159,7 @@ class Session:
 
     def _head(self) -> dict[str, Any]:
         return {
-            "schema_version": schema_version_for(self.games),
+            "schema_version": schema_version_for(self.games, self.condition),
             "session_id": self.session_id,
             "participant_id": self.participant_id,
             "simulated": self.simulated,

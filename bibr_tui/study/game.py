@@ -237,7 +237,7 @@ class LiveDemonstration:
     def ticks(self) -> list[Tick]:
         return self.recorder.ticks
 
-    def press(self, key: str, t_ms: float) -> str:
+    def press(self, key: str, t_ms: float, **details) -> str:
         """A movement key while the game listens: logged, and its outcome returned — ``applied`` (the
         heading is latched), ``not_taught`` (the block follows its policy this round, or with 3-4 blocks
         the key's hand steers no block this round) or ``done`` (the block is home). The first key of a
@@ -253,17 +253,17 @@ class LiveDemonstration:
             if self._wall_clock is not None:
                 self.started_at = self._wall_clock()
         outcome = "not_taught" if not taught else "done" if self.recorder.done(agent) else "applied"
-        self.recorder.log_key(t_ms if self.started else 0.0, key, outcome)
+        self.recorder.log_key(t_ms if self.started else 0.0, key, outcome, **details)
         if outcome == "applied":
             self.headings[agent] = action
         return outcome
 
-    def note(self, key: str, t_ms: float, outcome: str) -> None:
+    def note(self, key: str, t_ms: float, outcome: str, **details) -> None:
         """A key press that moves nothing (``outcome``: ``paused``, ``countdown``, ``settle``, ``autoplay``,
         ``command``, ``unknown``): logged only, under :func:`key_log_name`."""
         if outcome in ("applied", "not_taught", "done"):
             raise ValueError(f"a key with outcome {outcome!r} goes through press()")
-        self.recorder.log_key(t_ms if self.started else 0.0, key_log_name(key), outcome)
+        self.recorder.log_key(t_ms if self.started else 0.0, key_log_name(key), outcome, **details)
 
     def set_heading(self, agent: int, action: str, t_ms: float) -> None:
         """Latch a heading as the key for it would (used by scripted participants)."""

@@ -373,7 +373,8 @@ class EpisodeRecorder:
         self.positions = result.positions
         return t
 
-    def log_key(self, t_ms: float, key: str, outcome: str = "applied", *, block: Any = _UNRECORDED) -> None:
+    def log_key(self, t_ms: float, key: str, outcome: str = "applied", *, block: Any = _UNRECORDED,
+                **details: Any) -> None:
         """One entry of the key log: a key press and what became of it (one of :data:`KEY_OUTCOMES`); with
         ``block``, the block the key steered (None: none), as games of 3 or 4 blocks record it (their
         keys steer the round's taught blocks; a two-block game's key map says it, and its log leaves it out)."""
@@ -382,6 +383,8 @@ class EpisodeRecorder:
         entry: dict[str, Any] = {"t_ms": t_ms, "key": key, "outcome": outcome}
         if block is not _UNRECORDED:
             entry["block"] = block
+        # the character typed and the physical key, where they say more than ``key`` (bibr_tui/ui/keyinput.py)
+        entry.update((k, v) for k, v in details.items() if v is not None)
         self.keys.append(entry)
 
     def finish(self, status: str, *, horizon: int | None = None, end_reason: str | None = None,

@@ -122,6 +122,9 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                     grow["units"], grow["map_rows"], grow["n_rounds"], grow["n_blocks"]) == \
                 (g["label"], g["map"], g["method"], g["practice"], g["status"], motion,
                  {"pixels": "px", "cells": "cell"}[motion], len(g["map_rows"]), len(g["rounds"]), len(blocks))
+            assert (grow["group_size"], grow["group_order"], grow["block_sequence"]) == \
+                (g.get("group_size"), g.get("group_order"),
+                 " ".join(map(str, g["block_sequence"])) if "block_sequence" in g else None)
             expected["games"] += 1
             for r in g["rounds"]:
                 rrow = keyed["rounds"][(sid, g_no, r["index"])]

@@ -92,13 +92,19 @@ def test_two_block_sessions_stay_version_2_without_the_new_fields(tmp_path):
     assert SCHEMA_VERSION == rec["schema_version"] == 2
     assert '"n_blocks"' not in text and '"block"' not in text
     assert schema_version_for([]) == 2 and READABLE_SCHEMA_VERSIONS == (1, 2, 3)
+    from bibr_tui.records import read
+    from bibr_tui.world import maps
+
+    assert read.MAX_BLOCKS == maps.MAX_BLOCKS == 4  # the reader's own copy of the maps' limit
 
 
-def test_a_session_with_one_n_block_game_among_two_block_ones_is_version_3():
-    two = nb.RecordedGame(nb.world(3, "cells"), "x", [])
-    two.world = nb.make_world(nb.resolve_map("symmetric"), "cells")
+def test_a_session_with_one_n_block_game_or_teaching_by_groups_is_version_3():
+    two = nb.RecordedGame(nb.make_world(nb.resolve_map("symmetric"), "cells"), "x", [], method="bibr")
     three = nb.RecordedGame(nb.world(3, "cells"), "y", [])
+    two_ibr = nb.RecordedGame(two.world, "z", [], method="ibr")
     assert schema_version_for([two]) == 2 and schema_version_for([two, three]) == 3
+    assert schema_version_for([two_ibr]) == 3  # ibr on two blocks: a version-2 reader does not know the method
+    assert schema_version_for([two], "ibr-k1") == 3 and schema_version_for([two], "within") == 2
 
 
 def _mutate(text: str, change) -> dict:
@@ -166,3 +172,48 @@ def test_a_recorded_map_whose_blocks_are_not_the_game_s_is_a_recorded_problem(wr
     assert check_record(rec) is None
     assert recorded_problem(SessionRecord.of(copy.deepcopy(rec))) == \
         "game 1: its recorded map has 4 blocks, the game 3"
+
+
+@pytest.mark.parametrize("map_name, k, rounds, condition", [("trio-cells", 1, 3, "ibr-k1"),
+                                                           ("quad-doorway", 2, 1, "ibr-k2")])
+def test_a_session_of_the_study_s_ibr_game_is_written_read_checked_and_exported(tmp_path, map_name, k, rounds,
+                                                                                 condition):
+    """The study's own Game (study/game.py, teaching by groups) played to its end with the best responses of
+    tests/core/test_ibr_game.py, in a Session: version 3, its group fields checked, every episode
+    replayable, exported one row per block."""
+    import test_ibr_game as ig
+
+    from bibr_tui.cli import main
+    from bibr_tui.records.store import Session, SessionStore
+
+    game = ig.cells_game(map_name, k=k, max_rounds=rounds, order="random", seed=5)
+    ig.play(game)
+    n = game.n_blocks
+    settings = {**game.world.motion.to_json(), "tick_ms": 100.0, "demos_per_round": 2, "max_rounds": rounds,
+                "n_estimators": 10}
+    s = Session(session_id=f"p-ibr_20261221T000000Z_{n:06d}", participant_id="p-ibr", protocol="multilateral",
+                condition=condition, seed=5, settings=settings, games=[game], finished_at="2026-12-21T00:10:00Z")
+    path = SessionStore(tmp_path / "data").save(s)
+    raw = json.loads(path.read_text(encoding="utf-8"))
+    g = raw["games"][0]
+    assert (raw["schema_version"], g["n_blocks"], g["method"], g["group_size"]) == (3, n, "ibr", k)
+    assert sorted(g["block_sequence"]) == list(range(n)) and schema_problem(raw) is None
+    rec, problem = read_session(path)
+    assert problem is None and recorded_problem(SessionRecord.of(rec)) is None
+    bad = copy.deepcopy(raw)
+    bad["games"][0]["block_sequence"] = [0] * n
+    assert check_record(bad) == f"games[0].block_sequence is a list of {n}, not an order of its {n} blocks"
+    bad = copy.deepcopy(raw)
+    bad["games"][0]["group_size"] = 3
+    assert check_record(bad) == "games[0].group_size is 3, not 1 or 2" and schema_problem(bad) is not None
+    assert check_record({**raw, "schema_version": 2, "games": []}) == \
+        f"condition is {condition!r}, not bibr, joint or within"
+    world = world_for_record(g)
+    eps = [e for r in g["rounds"] for e in [*r["demonstrations"], r["rollout"]]]
+    assert all(check_replay(world, Episode.from_json(e)) == [] for e in eps)
+    assert main(["export", str(tmp_path / "out"), "--data-dir", str(tmp_path / "data")]) == 0
+    import csv
+
+    with open(tmp_path / "out" / "episode_blocks.csv", encoding="utf-8", newline="") as f:
+        blocks = list(csv.DictReader(f))
+    assert len(blocks) == n * len(eps) and {b["block"] for b in blocks} == {str(i) for i in range(n)}

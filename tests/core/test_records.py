@@ -220,7 +220,7 @@ def test_session_records_name_their_condition_assignment_and_start_time(monkeypa
     import time
     from datetime import datetime, timezone
 
-    with pytest.raises(ValueError, match=r"^unknown condition 'solo' \(known: bibr, joint, within\)$"):
+    with pytest.raises(ValueError, match=r"^unknown condition 'solo' \(known: bibr, joint, within, ibr-k1, ibr-k2\)$"):
         make_session(condition="solo")
     rec = json.loads(make_session().to_json_text())
     assert rec["assignment"] == "random" and rec["protocol_source"] == "bundled"

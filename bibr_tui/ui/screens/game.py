@@ -38,7 +38,7 @@ from bibr_tui.ui.animation import Frame, RolloutAnimation
 from bibr_tui.ui.autopilot import Autopilot
 from bibr_tui.ui.clock import Ticker
 from bibr_tui.ui.holds import Hold, Holds, stall_steps
-from bibr_tui.ui.keyinput import movement_of_event
+from bibr_tui.ui.keyinput import key_details, movement_of_event
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
 from bibr_tui.ui.widgets import HudLine
@@ -335,24 +335,25 @@ class GameScreen(Screen[Game]):
         the session's stop) and the terminal's or browser's own, not play. Other keys go on to the
         bindings (``p``, ``r``, …) after they are logged."""
         key = movement_of_event(event)  # (the session's key map: bibr_tui/ui/keyinput.py)
+        details = key_details(event, key)  # the character typed, the physical key (where they say more)
         if key is None:
             if "ctrl+" not in event.key:
-                self._note(event.key, "command" if event.key in COMMAND_KEYS else "unknown")
+                self._note(event.key, "command" if event.key in COMMAND_KEYS else "unknown", **details)
             return
         event.stop()
         event.prevent_default()
         if self.autoplay:
-            self._note(key, "autoplay")  # autoplay: the scripted demonstrator has the keys
+            self._note(key, "autoplay", **details)  # autoplay: the scripted demonstrator has the keys
             return
-        self._move_key(key)
+        self._move_key(key, **details)
 
     def _key_ms(self) -> float:
         """A key's time on the demonstration's axis: active time (it stands still while paused)."""
         return self.ticker.now_ms() if self.phase == Phase.RUNNING else 0.0
 
-    def _note(self, key: str, outcome: str) -> None:
+    def _note(self, key: str, outcome: str, **details) -> None:
         if self.phase in (Phase.READY, Phase.RUNNING) and self.live is not None:
-            self.live.note(key, self._key_ms(), outcome)
+            self.live.note(key, self._key_ms(), outcome, **details)
 
     def _held(self) -> str | None:
         """Why a movement key pressed now does not reach the blocks (None: it does). Held keys are
@@ -366,15 +367,15 @@ class GameScreen(Screen[Game]):
             return "settle"
         return None
 
-    def _move_key(self, key: str) -> None:
+    def _move_key(self, key: str, **details) -> None:
         live = self.live
         if self.phase not in (Phase.READY, Phase.RUNNING) or live is None:
             return
         held = self._held()
         if held is not None:
-            live.note(key, self._key_ms(), held)
+            live.note(key, self._key_ms(), held, **details)
             return
-        if live.press(key, self._key_ms()) == "not_taught":
+        if live.press(key, self._key_ms(), **details) == "not_taught":
             now = time.monotonic()
             if now - self._last_hint > 2.0:
                 self._last_hint = now
