@@ -749,8 +749,8 @@ BENCHES = {
 
 # --- bibr-tui sweep (docs/scaling.md): the pool against Dask, 1 worker against 2, Dask's cost per task ---
 
-#: the sweep benchmark's protocol: one game on the symmetric map in the cell world, 2 rounds of 2
-#: demonstrations, forests of 3 trees (so that 400 participants take minutes, not an hour, on 2 cores)
+#: the protocol of dask_ms_per_task's spec (one game on the symmetric map in the cell world, 2 rounds of 2
+#: demonstrations, forests of 3 trees); the sweep rows themselves run factorial participants
 SWEEP_PROTOCOL = """
 name = "bench"
 conditions = ["bibr", "joint"]
@@ -766,9 +766,11 @@ map = "symmetric"
 """
 
 
-def _sweep_wall(grid: Path, *flags: str, cpu: list | None = None) -> float:
+def _sweep_wall(grid: Path, *flags: str, cpu: list | None = None, tasks_cpu: list | None = None) -> float:
     """The sweep's wall time; its CPU time (user + system of the command and the worker processes it
-    waited for) appended to ``cpu``: on a shared machine the wall measures the others' load too."""
+    waited for) appended to ``cpu``: on a shared machine the wall measures the others' load too; the CPU
+    its tasks' simulations took (their markers' ``cpu_s``) to ``tasks_cpu``: the rest is the engine's,
+    the start-up's and the summary's."""
     import resource
 
     exe = shutil.which("bibr-tui", path=str(Path(sys.executable).parent))
@@ -781,6 +783,8 @@ def _sweep_wall(grid: Path, *flags: str, cpu: list | None = None) -> float:
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if cpu is not None:
         cpu.append(round(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime, 2))
+    if tasks_cpu is not None:
+        tasks_cpu.append(round(sum(json.loads(m.read_text())["cpu_s"] for m in Path(out, "done").glob("*.json")), 2))
     shutil.rmtree(out, ignore_errors=True)
     return dt
 
@@ -815,31 +819,36 @@ def _dask_ms_per_task(n: int) -> tuple[float, float]:
 
 
 def bench_sweep(quick: bool) -> dict:
-    """``bibr-tui sweep`` of 400 participants (2 x 2 cells x 2 replications x 50, tasks of 50; --quick: 4
-    participants in tasks of 1) with --jobs 1, --jobs 2 and --dask-local --jobs 2, and Dask's cost per task.
-    Rows: sweep_2_workers_speedup (jobs 1 wall / jobs 2 wall; target >= 1.8), sweep_dask_over_pool
-    (--dask-local wall / pool wall, both 2 workers; target <= 1.2), dask_ms_per_task (baseline: the pool's)."""
+    """``bibr-tui sweep`` of 400 factorial participants (the bundled factorial protocol's practice and its
+    asymmetric game, the pixel world: 2 dwell values x 2 methods x 2 replications x 50, tasks of 50, the
+    issue's definition; --quick: 4 participants in tasks of 1) with --jobs 1, --jobs 2 and --dask-local
+    --jobs 2, and Dask's cost per task. Rows: sweep_2_workers_speedup (jobs 1 wall / jobs 2 wall; target
+    >= 1.8), sweep_dask_over_pool (--dask-local wall / pool wall, both 2 workers; target <= 1.2),
+    dask_ms_per_task (baseline: the pool's). Each run's CPU (all its processes) and its tasks' own CPU are
+    in the details: on a loaded machine the walls measure the other jobs too, the CPU does not."""
     try:
         import distributed  # noqa: F401
     except ImportError:
         raise Unavailable("dask[distributed] is not installed (pip install 'bibr-tui[cluster]')") from None
     d = Path(tempfile.mkdtemp(prefix="bibr-bench-sweep-"))
-    (d / "bench.toml").write_text(SWEEP_PROTOCOL)
     per, task, reps = (1, 1, 1) if quick else (50, 50, 2)
-    (d / "grid.toml").write_text(f'seed = 1\nprotocol = "bench.toml"\nparticipants = {per}\n'
+    (d / "grid.toml").write_text(f'seed = 1\nprotocol = "factorial"\nmaps = ["asymmetric"]\nparticipants = {per}\n'
                                  f'task_participants = {task}\nreplications = {reps}\n'
                                  '[parameters]\nfocus_dwell_ms = [0, 800]\n')
     cpu: list[float] = []
-    one = _sweep_wall(d / "grid.toml", "--jobs", "1", cpu=cpu)
-    two = _sweep_wall(d / "grid.toml", "--jobs", "2", cpu=cpu)
-    dask = _sweep_wall(d / "grid.toml", "--dask-local", "--jobs", "2", cpu=cpu)
+    tasks_cpu: list[float] = []
+    load0 = os.getloadavg()
+    one = _sweep_wall(d / "grid.toml", "--jobs", "1", cpu=cpu, tasks_cpu=tasks_cpu)
+    two = _sweep_wall(d / "grid.toml", "--jobs", "2", cpu=cpu, tasks_cpu=tasks_cpu)
+    dask = _sweep_wall(d / "grid.toml", "--dask-local", "--jobs", "2", cpu=cpu, tasks_cpu=tasks_cpu)
     dask_ms, pool_ms = _dask_ms_per_task(50 if quick else 500)
     shutil.rmtree(d, ignore_errors=True)
+    runs = ("jobs1", "jobs2", "dask_local_2")
     return {"sweep_2_workers_speedup": (one / two, 1.0), "sweep_dask_over_pool": (dask / two, 1.0),
             "dask_ms_per_task": (dask_ms, pool_ms),
             "_sweep": {"participants": 4 * per * reps, "jobs1_s": one, "jobs2_s": two, "dask_local_2_s": dask,
-                       "cpu_s": dict(zip(("jobs1", "jobs2", "dask_local_2"), cpu)),
-                       "load_average": os.getloadavg()}}
+                       "cpu_s": dict(zip(runs, cpu)), "tasks_cpu_s": dict(zip(runs, tasks_cpu)),
+                       "load_average": {"before": load0, "after": os.getloadavg()}}}
 
 
 TARGETS.update({"sweep_2_workers_speedup": (">=", 1.8), "sweep_dask_over_pool": ("<=", 1.2),
