@@ -63,3 +63,18 @@ def keys_text(hands) -> str:
     if len(words) == 2:
         return _("{left} and {right}").format(left=words[0], right=words[1])
     return " and ".join(words)
+
+
+def key_details(event, role_key: str | None) -> dict[str, str]:
+    """What the key log keeps of a key event besides its name: ``typed``, the key the character names,
+    where it is not the role's QWERTY key that the log names (``z`` on AZERTY for ``w``), and ``physical``,
+    the key's place on a US keyboard, where the terminal reported it (bibr_tui/ui/kitty.py). Empty on a
+    QWERTY keyboard without physical keys: those records are as they were."""
+    out = {}
+    typed = typed_key(event.key)
+    if role_key is not None and typed != role_key:
+        out["typed"] = typed
+    physical = getattr(event, "physical", None)
+    if physical is not None:
+        out["physical"] = physical
+    return out

@@ -53,6 +53,10 @@ async def test_azerty_z_q_s_d_steer_the_left_block_and_w_is_ignored(data_dir):
         assert screen.live.headings[0] == "up"
         assert logged(screen.live)[:3] == [("w", "unknown"), ("d", "applied"), ("w", "applied")]
         assert logged(screen.live)[-1] == ("a", "unknown")
+        # the key log names the role by its QWERTY key and keeps the character typed beside it
+        keys = screen.live.recorder.keys
+        assert [k.get("typed") for k in keys] == [None, None, "z", "q", None, "z", None]  # (s is s on both)
+        assert all("physical" not in k for k in keys)
 
 
 def from_terminal(*sequences: str, flags_reply: str | None = None):
@@ -97,6 +101,9 @@ async def test_a_physical_w_on_azerty_moves_the_left_block_up_whatever_the_map(d
             assert app.physical_keys
             assert screen.live.headings == ["up", None], keys.name
             assert logged(screen.live) == [("w", "unknown"), ("w", "applied")]
+            ignored, applied = screen.live.recorder.keys
+            assert (ignored.get("typed"), ignored["physical"]) == (None, "z")
+            assert (applied["typed"], applied["physical"]) == ("z", "w")
 
 
 def test_the_copied_input_loop_is_textuals_own():

@@ -94,4 +94,6 @@ def test_kitty_on_azerty_reports_the_physical_w_and_it_moves_the_left_block_up(f
     rec = json.loads(session.read_text())
     demo = rec["games"][0]["rounds"][0]["demonstrations"][0]
     assert [(k["key"], k["outcome"]) for k in demo["keys"]][:2] == [("w", "unknown"), ("w", "applied")]
+    # the record keeps the character typed and the key's place
+    assert [(k.get("typed"), k.get("physical")) for k in demo["keys"][:2]] == [(None, "z"), ("z", "w")]
     assert demo["ticks"] and demo["ticks"][0]["actions"][0] == "up"
