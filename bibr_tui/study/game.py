@@ -253,7 +253,7 @@ class LiveDemonstration:
             if self._wall_clock is not None:
                 self.started_at = self._wall_clock()
         outcome = "not_taught" if not taught else "done" if self.recorder.done(agent) else "applied"
-        self.recorder.log_key(t_ms if self.started else 0.0, key, outcome, **details)
+        self.recorder.log_key(t_ms if self.started else 0.0, key, outcome, **self._block_of(key), **details)
         if outcome == "applied":
             self.headings[agent] = action
         return outcome
@@ -263,7 +263,16 @@ class LiveDemonstration:
         ``command``, ``unknown``): logged only, under :func:`key_log_name`."""
         if outcome in ("applied", "not_taught", "done"):
             raise ValueError(f"a key with outcome {outcome!r} goes through press()")
-        self.recorder.log_key(t_ms if self.started else 0.0, key_log_name(key), outcome, **details)
+        self.recorder.log_key(t_ms if self.started else 0.0, key_log_name(key), outcome, **self._block_of(key),
+                              **details)
+
+    def _block_of(self, key: str) -> dict[str, Any]:
+        """``{"block": the block the key is for this round, or None}`` in a game of 3 or 4 blocks, whose keys
+        steer the round's taught blocks (schema 3, docs/data-format.md); nothing with two (the key map says it)."""
+        if len(self.headings) == 2:
+            return {}
+        found = self.binding.resolve(key)
+        return {"block": found[0] if found is not None else None}
 
     def set_heading(self, agent: int, action: str, t_ms: float) -> None:
         """Latch a heading as the key for it would (used by scripted participants)."""

@@ -211,6 +211,10 @@ def test_a_session_of_the_study_s_ibr_game_is_written_read_checked_and_exported(
     world = world_for_record(g)
     eps = [e for r in g["rounds"] for e in [*r["demonstrations"], r["rollout"]]]
     assert all(check_replay(world, Episode.from_json(e)) == [] for e in eps)
+    for r in g["rounds"]:  # every press names its block: an applied one a taught block
+        keys = [k for d in r["demonstrations"] for k in d["keys"]]
+        assert keys and all("block" in k for k in keys)
+        assert {k["block"] for k in keys if k["outcome"] == "applied"} <= set(r["demonstrated_agents"])
     assert main(["export", str(tmp_path / "out"), "--data-dir", str(tmp_path / "data")]) == 0
     import csv
 
