@@ -16,6 +16,7 @@ from bibr_tui.report.compute import MALFORMED, session_figures
 from bibr_tui.report.family import with_holm
 from bibr_tui.report.geometry import MapCell
 from bibr_tui.report.levels import PersonValues, PilotPeople, factorial_values, pid_of
+from bibr_tui.report.multilateral import MultilateralSums, multilateral_games
 from bibr_tui.report.results import Exclusions, FactorialMap, Included, Participants, Report
 from bibr_tui.report.select import METHODS
 from bibr_tui.report.stats import Running, binomial, fisher
@@ -43,6 +44,7 @@ class ReportBuilder:
         #: the participant level (:mod:`.levels`): Table I per participant, Fig. 3-7 per map x method
         self.pilot_people = PilotPeople()
         self.factorial_people: dict[str, dict[str, PersonValues]] = {}
+        self.multilateral = MultilateralSums()
 
     def add_unreadable(self, path: str, reason: str) -> None:
         self.unreadable.append((path, reason))
@@ -61,12 +63,14 @@ class ReportBuilder:
         try:
             s = SessionRecord.of(rec)
             figures = session_figures(s, motion=self.motion, include_simulated=self.include_simulated)
+            groups = multilateral_games(s, motion=self.motion, include_simulated=self.include_simulated)
         except MALFORMED as exc:
             self.add_unreadable(path or str(rec.get("session_id", "?")), f"malformed: {exc!r}")
             return
         self.excluded.update(figures.excluded)
         self.counts.update(figures.counts)
         self.people.add(s, figures)
+        self.multilateral.add(groups)
         for m in figures.pilot_subjects:
             self.pilot[m].subjects += 1
         pid = pid_of(s.participant_id)
@@ -103,7 +107,8 @@ class ReportBuilder:
             excluded=Exclusions(unreadable=len(self.unreadable), **self.excluded),
             unreadable=tuple(self.unreadable), participants=self.participants(),
             pilot=pilot_result(self.pilot, self.pilot_people),
-            factorial=factorial, sources=sources, heat=heat, maps=dict(self.maps_rows)))
+            factorial=factorial, sources=sources, heat=heat, maps=dict(self.maps_rows),
+            multilateral=self.multilateral.result()))
 
 
 def build_from_dirs(data_dirs: Sequence[Path], *, include_simulated: bool = False, motion: str = "pixels") -> Report:

@@ -16,6 +16,7 @@ from typing import Any
 from bibr_tui.records.read import SourcesSummary
 from bibr_tui.report.family import family_of, report_tests
 from bibr_tui.report.geometry import MapCell
+from bibr_tui.report.multilateral import print_multilateral
 from bibr_tui.report.paper import PaperRow, Side, bump_count_note, is_table1_bumps, paper_claim, paper_rows
 from bibr_tui.report.results import Participants, Report
 from bibr_tui.report.select import METHODS
@@ -47,6 +48,8 @@ def report_json(report: Report) -> dict[str, Any]:
     sources = out.pop("sources", None)
     out["paper"] = [r.to_json() for r in paper_rows(report)]
     out["paper_claim"] = paper_claim(report)
+    if report.multilateral is not None:
+        out["multilateral"] = report.multilateral.to_json()
     if sources is not None:
         out["sources"] = sources
     return out
@@ -290,6 +293,7 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
         console.print(Text("Fig. 3-7: no between-subject (Experiment 2, factorial) sessions."))
         _print_claim(report, console)
         _print_family(report, console)
+        print_multilateral(report.multilateral, console)
         return
     for map_name, fac in report.factorial.items():
         console.print(factorial_table(map_name, fac))
@@ -297,6 +301,7 @@ def print_text(report: Report, console=None, *, paper: bool = False) -> None:
     console.print(times)
     _print_family(report, console)
     _print_heat_maps(report, console)
+    print_multilateral(report.multilateral, console)
 
 
 def _print_claim(report: Report, console) -> None:

@@ -252,6 +252,8 @@ class Report:
     sources: SourcesSummary | None = None
     heat: Mapping[str, Mapping[str, Mapping[MapCell, float]]] = field(default_factory=dict)
     maps: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    #: the games taught by groups (report/multilateral.py; None without any: not in the JSON then)
+    multilateral: Any = None
 
     def to_json(self) -> dict[str, Any]:
         out = {

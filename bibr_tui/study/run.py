@@ -61,9 +61,10 @@ class GameSummary:
     status: str
     rounds_used: int
     success: bool
-    steps: tuple[int, int] | None
-    turns: tuple[int, int] | None
-    bumps: tuple[int, int] | None
+    #: per block (two, or 3-4 in a game taught by groups)
+    steps: tuple[int, ...] | None
+    turns: tuple[int, ...] | None
+    bumps: tuple[int, ...] | None
 
 
 class StudyRun:
