@@ -235,7 +235,7 @@ class _Shape:
         elif rec.n_blocks != self.blocks:
             raise BibrError(f"the sessions mix games of {self.blocks} blocks ({self.first['blocks']}) and of "
                             f"{rec.n_blocks} ({sid}), whose actions and observations differ in shape; export one "
-                            "number of blocks at a time (blocks=2, 3 or 4)")
+                            "number of blocks at a time (export --blocks N; blocks=N in Python)")
         return None
 
 

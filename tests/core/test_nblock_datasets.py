@@ -50,7 +50,7 @@ def test_npz_arrays_hold_n_codes_and_the_2n_joint_state(lab, tmp_path, n):
 
 def test_a_dataset_holds_one_number_of_blocks(lab, tmp_path, capsys):
     data, recs = lab
-    with pytest.raises(BibrError, match=r"the sessions mix games of 3 blocks .* and of 4 .*blocks=2, 3 or 4"):
+    with pytest.raises(BibrError, match=r"the sessions mix games of 3 blocks .* and of 4 .*\(export --blocks N; blocks=N in Python\)"):
         export_npz([recs[3], recs[4]], tmp_path / "mixed.npz")
     assert not (tmp_path / "mixed.npz").exists()
     summary = export_npz([recs[3], recs[4]], tmp_path / "four.npz", blocks=4)
