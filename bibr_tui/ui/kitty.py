@@ -69,8 +69,9 @@ class KeyboardReport(Message):
 
 
 def split_alternates(sequence: str) -> tuple[str, int | None, bool] | None:
-    """``CSI code:shifted:base ; … u`` → (the sequence without the alternates, the base-layout code or None,
-    whether it had alternates); None when ``sequence`` is not a kitty key."""
+    """``CSI code:shifted:base ; … u`` → (the sequence without the alternates, the base-layout code — None
+    when there is none, 0 when it is no key's —, whether it had alternates); None when ``sequence`` is not a
+    kitty key."""
     match = _re_extended_key.fullmatch(sequence)
     if match is None:
         return None
@@ -78,6 +79,8 @@ def split_alternates(sequence: str) -> tuple[str, int | None, bool] | None:
     first, sep, rest = codes.partition(";")
     code, *alternates = first.split(":")
     base = int(alternates[1]) if len(alternates) > 1 and alternates[1].isdecimal() else None
+    if base is not None and not 0x20 < base <= 0x10FFFF:  # a code no key has: 0, no place
+        base = 0
     return f"\x1b[{code}{sep}{rest}{end}", base, bool(alternates)
 
 
@@ -102,9 +105,9 @@ class KittyParser(XTermParser):
         plain, base, _ = split
         for key in super()._sequence_to_key_events(plain, alt):
             key = key.copy()
-            if base is not None:
+            if base:
                 key.physical = _character_to_key(chr(base))  # type: ignore[attr-defined]
-            elif plain.endswith("u") and not key.key.startswith(("ctrl+", "alt+")):
+            elif base is None and plain.endswith("u") and not key.key.startswith(("ctrl+", "alt+")):
                 # (flag 4 held, no base key sent: the key is at its own place)
                 name = key.key.removeprefix("shift+")
                 key.physical = name.lower() if len(name) == 1 else name  # type: ignore[attr-defined]

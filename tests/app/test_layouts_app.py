@@ -82,6 +82,11 @@ def test_the_parser_reads_the_base_layout_key_and_the_flags_reply():
     assert (d.key, d.physical) == ("d", "d") and shift_d.physical == "d"
 
 
+def test_a_base_key_no_key_has_is_no_place_and_no_crash():
+    (z,) = kitty_keys("\x1b[122::99999999;1;122u", flags_reply="\x1b[?29u")
+    assert z.key == "z" and getattr(z, "physical", None) is None
+
+
 def test_a_terminal_without_the_protocol_gives_no_physical_key():
     plain = kitty_keys("z", "\x1b[A")
     assert [(k.key, getattr(k, "physical", None)) for k in plain] == [("z", None), ("up", None)]
