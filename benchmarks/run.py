@@ -34,6 +34,8 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
                         and ``json.loads`` every file one at a time. Per session: (time - the same command's
                         time on one session) / (sessions - 1). ``--quick``: 50 sessions, the per-session
                         part scaled to 1,000.
+  replicate_20x51_s     ``bibr-tui replicate --jobs 2`` of 2 replications of 12 + 2 participants, scaled to
+                        20 x (51 + 7); baseline: ``simulate --model 2 --jobs 2`` of as many, scaled alike.
   half_core_tick_jitter_p99_ms, half_core_dropped_ticks
                         the pixel autoplay game under a CPU quota of half a core (a cgroup: v2 ``cpu.max``, or
                         v1 ``cpu.cfs_quota_us``; skipped where neither can be made): a slow lab laptop.
@@ -854,6 +856,56 @@ def bench_sweep(quick: bool) -> dict:
 TARGETS.update({"sweep_2_workers_speedup": (">=", 1.8), "sweep_dask_over_pool": ("<=", 1.2),
                 "dask_ms_per_task": ("<=", 50.0)})
 BENCHES["sweep"] = (bench_sweep, ("sweep_2_workers_speedup", "sweep_dask_over_pool", "dask_ms_per_task"))
+
+
+# --- bibr-tui replicate (issue 24): 20 studies of 51 + 7 participants, from a small run scaled ---
+
+#: what the target is of: ``replicate --replications 20 --participants 51`` (and its 7 pilot subjects each)
+REPLICATE_PARTICIPANTS = 20 * (51 + 7)
+
+
+def _timed(argv: list[str]) -> tuple[float, float]:
+    """(wall s, CPU s of the command and every process it waited for)."""
+    import resource
+
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    subprocess.run(argv, check=True, capture_output=True)
+    dt = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return dt, r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime
+
+
+def bench_replicate(quick: bool) -> dict:
+    """replicate_20x51_s: ``bibr-tui replicate --jobs 2`` of 2 replications of 12 + 2 participants (--quick:
+    1 of 2 + 1), its wall scaled to 20 x (51 + 7) participants (start-up scaled too: an over-estimate);
+    baseline: ``bibr-tui simulate --model 2 --jobs 2`` of as many participants (the factorial ones, then
+    the pilot ones: two commands, other seeds), scaled alike. The details: CPU per participant and the
+    2-core extrapolation CPU per participant x 1,160 / 2 (no start-up, no load)."""
+    exe = shutil.which("bibr-tui", path=str(Path(sys.executable).parent))
+    cmd = [exe] if exe else [sys.executable, "-m", "bibr_tui"]
+    reps, n, pilot = (1, 2, 1) if quick else (2, 12, 2)
+    d = Path(tempfile.mkdtemp(prefix="bibr-bench-rep-"))
+    load0 = os.getloadavg()
+    rep_wall, rep_cpu = _timed([*cmd, "replicate", "--replications", str(reps), "--participants", str(n), "--pilot",
+                                str(pilot), "--seed", "1", "--jobs", "2", "--out", str(d / "reps")])
+    sim = [_timed([*cmd, "simulate", "--model", "2", "--participants", str(k * reps), "--protocol", proto,
+                   "--seed", "1", "--jobs", "2", "--data-dir", str(d / f"sim-{proto}")])
+           for proto, k in (("factorial", n), ("pilot", pilot))]
+    shutil.rmtree(d, ignore_errors=True)
+    participants = reps * (n + pilot)
+    scale = REPLICATE_PARTICIPANTS / participants
+    sim_wall, sim_cpu = sum(w for w, _ in sim), sum(c for _, c in sim)
+    return {"replicate_20x51_s": (rep_wall * scale, sim_wall * scale),
+            "_replicate": {"replications": reps, "participants": n, "pilot": pilot, "wall_s": rep_wall,
+                           "cpu_s": rep_cpu, "cpu_s_per_participant": rep_cpu / participants,
+                           "two_core_extrapolation_s": rep_cpu / participants * REPLICATE_PARTICIPANTS / 2,
+                           "simulate_wall_s": sim_wall, "simulate_cpu_s": sim_cpu,
+                           "load_average": {"before": load0, "after": os.getloadavg()}}}
+
+
+TARGETS.update({"replicate_20x51_s": ("<=", 600.0)})
+BENCHES["replicate"] = (bench_replicate, ("replicate_20x51_s",))
 
 
 # --- four blocks (issue 26, Speed): a round of 4 forests on quad-doorway, and its rollout vs predict per step ---
