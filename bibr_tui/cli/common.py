@@ -12,8 +12,10 @@ from bibr_tui.world.motion import MIN_TICK_MS, MOTIONS
 PROG = "bibr-tui"
 #: the motion models, as ``--motion`` offers them
 MOTION_NAMES = tuple(MOTIONS)
-#: ``--condition``: the methods a session may be forced to
-CONDITIONS = ("bibr", "joint")
+#: ``--condition``: the conditions a session may be forced to (:func:`check_condition`: one of its protocol's)
+CONDITIONS = ("bibr", "joint", "ibr-k1", "ibr-k2")
+#: ``play --method``: the methods of a game of two blocks
+PLAY_METHODS = ("bibr", "joint")
 THEME_HELP = "Textual theme, e.g. ansi-dark for the terminal's 16 colours"
 TICK_HELP = "milliseconds per tick (default: the motion model's, 20 for pixels, 100 for cells)"
 DATA_DIR_HELP = "where sessions are stored (default: $BIBR_TUI_DATA_DIR or the user data folder)"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bibr_tui.cli.common import CONDITIONS, check_worlds, positive
+from bibr_tui.cli.common import PLAY_METHODS, check_worlds, positive
 from bibr_tui.cli.session import add_session_flags, app_config, run_app
 from bibr_tui.errors import MapError, UserError
 
@@ -14,7 +14,7 @@ def add_parser(sub) -> None:
     p_play = sub.add_parser("play", help="play one game on any map, no survey",
                             description="Play one game on a bundled map or a map file; recorded with protocol 'play'.")
     p_play.add_argument("map", metavar="MAP", help="a bundled map name (see 'bibr-tui maps') or a map file")
-    p_play.add_argument("--method", choices=CONDITIONS, help="BIBR (one block at a time, the default) or joint")
+    p_play.add_argument("--method", choices=PLAY_METHODS, help="BIBR (one block at a time, the default) or joint")
     p_play.add_argument("--autoplay", action="store_true",
                         help="the scripted demonstrator plays through the real UI at the real tick (a demo for "
                              "lab screens, the load of the benchmarks); cards turn by themselves")
