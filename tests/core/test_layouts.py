@@ -112,3 +112,13 @@ def test_bad_flags_are_one_line_exit_2(capsys, tmp_path, flag, value, message):
         assert exit_.value.code == 2
         last = capsys.readouterr().err.splitlines()[-1]
         assert last.startswith("bibr-tui") and ": error: " + message in last
+
+
+def test_serve_hands_keys_and_language_on_to_every_session(tmp_path):
+    from bibr_tui.cli import build_parser
+    from bibr_tui.serve import served_command
+
+    args = build_parser("serve").parse_args(["serve", "--keys", "azerty", "--lang", "fr",
+                                               "--data-dir", str(tmp_path)])
+    command = served_command(args)
+    assert "--keys azerty" in command and "--lang fr" in command
