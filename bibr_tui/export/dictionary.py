@@ -317,6 +317,10 @@ KEYS = Table("keys", "one key press of a demonstration's raw key log",
        "dropped, never applied later), `settle` (just after the previous demonstration), `autoplay`, "
        "`command` (`p`, `r`, `?`, F1, Enter), `unknown`; empty in older records, whose log holds only "
        "the taught blocks' movement keys", "§IV-B, §V-A"),
+    _c("typed", "string", "", "the key the typed character names, where it is not `key` (the QWERTY key of the "
+       "press's role: `z` for `w` on AZERTY); empty on QWERTY and in older records"),
+    _c("physical", "string", "", "the key's place on a US keyboard, where the terminal reports it (kitty's "
+       "keyboard protocol); empty otherwise"),
 ), parent="episodes")
 
 SURVEY = Table("survey", "one answer of the exit survey: a game's difficulty rating or its comment",

@@ -259,6 +259,7 @@ def _ticks_and_keys(out: dict[str, list[Row]], sid: str, g: GameRecord, ep: Epis
         out["keys"].append({
             "session_id": sid, "game": g_no, "round": r_no, "episode": e_no, "key_index": k_no,
             "t_ms": k["t_ms"], "key": k["key"], "block": block, "heading": heading, "outcome": k.get("outcome"),
+            "typed": k.get("typed"), "physical": k.get("physical"),
         })
 
 

@@ -370,6 +370,9 @@ def _block_specs(n: int) -> _BlockSpecs:
         "t_ms": (_NON_NEG, "a number ≥ 0"),
         "key": (_is_str, "a string"),
         "block": (_optional(_one_of(*range(n))), f"?null or a block {blocks}"),
+        # the keyboard's own words for the press (ui/keyinput.key_details): what it typed, where it is
+        "typed": (_is_str, "?a string"),
+        "physical": (_is_str, "?a string"),
     }
     return _BlockSpecs(n, round_, episode, rollout, metrics, tick, training, key)
 

@@ -199,6 +199,7 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                             block = k.get("block")
                         assert (krow["t_ms"], krow["key"], krow["block"], krow["heading"]) == \
                             (k["t_ms"], k["key"], block, heading)
+                        assert (krow["typed"], krow["physical"]) == (k.get("typed"), k.get("physical"))
                         expected["keys"] += 1
         for label, rating in ((s["survey"] or {}).get("ratings") or {}).items():
             srow = keyed["survey"][(sid, label, "rating")]
