@@ -239,6 +239,8 @@ def session_figures(s: SessionRecord, *, motion: str, include_simulated: bool) -
             excluded=excluded, counts=("within",),
             pilot_subjects=tuple(sorted({g.method for g in games} & set(METHODS))),
             pilot_games=tuple(pilot_game(g) for g in games if g.method in METHODS))
+    if s.condition.startswith("ibr-"):  # teaching by groups: the multilateral section's (report/multilateral.py)
+        return SessionFigures(excluded=excluded, counts=("multilateral",))
     played = tuple(factorial_game(g, _rating(s, g.label)) for g in games if g.method in METHODS)
     counts = ["between"]
     if s.condition in METHODS:

@@ -306,12 +306,14 @@ class Comparison:
 
 @dataclass(frozen=True)
 class Multilateral:
+    #: the sessions used that hold a game taught by groups
+    sessions: int
     groups: tuple[GroupResult, ...]
     comparisons: tuple[Comparison, ...]
 
     def to_json(self) -> dict[str, Any]:
-        return {"definitions": "docs/multilateral.md", "groups": [g.to_json() for g in self.groups],
-                "comparisons": [c.to_json() for c in self.comparisons]}
+        return {"definitions": "docs/multilateral.md", "sessions": self.sessions,
+                "groups": [g.to_json() for g in self.groups], "comparisons": [c.to_json() for c in self.comparisons]}
 
 
 class MultilateralSums:
@@ -319,8 +321,11 @@ class MultilateralSums:
 
     def __init__(self) -> None:
         self.cells: dict[tuple[str, int, str], _Cell] = {}
+        self.sessions = 0
 
     def add(self, games: tuple[IbrGame, ...]) -> None:
+        """The games taught by groups of one session."""
+        self.sessions += bool(games)
         for ig in games:
             self.cells.setdefault(ig.key, _Cell(ig.n_blocks, ig.sweep_rounds)).add(ig)
 
@@ -329,7 +334,7 @@ class MultilateralSums:
         if not self.cells:
             return None
         groups = tuple(_group(key, c) for key, c in sorted(self.cells.items()))
-        return Multilateral(groups, _comparisons(self.cells))
+        return Multilateral(self.sessions, groups, _comparisons(self.cells))
 
 
 def _group(key: tuple[str, int, str], c: _Cell) -> GroupResult:
@@ -366,6 +371,7 @@ def print_multilateral(section: Multilateral | None, console) -> None:
         return
     from rich.text import Text
 
+    console.print(Text(f"Teaching by groups (docs/multilateral.md): {section.sessions} sessions."))
     for g in section.groups:
         console.print(group_table(g))
         console.print(block_table(g))

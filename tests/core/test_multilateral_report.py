@@ -22,11 +22,15 @@ from bibr_tui.world.paths import joint_optimum
 from ibr_builders import play
 
 
-def _session(data_dir, k: int, seed: int, max_rounds: int = 4) -> dict:
+def _session(data_dir, k: int, seed: int, max_rounds: int = 4, *, by_condition: bool = False) -> dict:
+    """A session of one trio-cells game taught k blocks a round: the game's own method, or (by_condition)
+    a ``participant`` game under the condition ``ibr-k<k>``."""
     settings = GameSettings(motion="cells", demos_per_round=2, max_rounds=max_rounds, group_size=k)
-    protocol = Protocol("groups", (GameSpec("trio", "trio-cells", "ibr", settings=settings),), survey=False,
-                        conditions=("within",))
-    run = StudyRun.new(protocol, SessionStore(data_dir), seed=seed, simulated=True)
+    method, conditions = ("participant", ("ibr-k1", "ibr-k2")) if by_condition else ("ibr", ("within",))
+    protocol = Protocol("groups", (GameSpec("trio", "trio-cells", method, settings=settings),), survey=False,
+                        conditions=conditions)
+    run = StudyRun.new(protocol, SessionStore(data_dir), seed=seed, simulated=True,
+                       condition=f"ibr-k{k}" if by_condition else None)
     play(run.next_game(save=False))
     return json.loads(run.finish().read_text())
 
@@ -34,7 +38,7 @@ def _session(data_dir, k: int, seed: int, max_rounds: int = 4) -> dict:
 @pytest.fixture(scope="module")
 def sessions(tmp_path_factory):
     data = tmp_path_factory.mktemp("ml")
-    recs = [_session(data, 1, 1), _session(data, 2, 2), _session(data, 1, 3, max_rounds=2)]
+    recs = [_session(data, 1, 1), _session(data, 2, 2, by_condition=True), _session(data, 1, 3, max_rounds=2)]
     return data, recs
 
 
@@ -55,6 +59,8 @@ def test_the_section_counts_what_the_records_hold(sessions):
     rep, by_k = _groups(data)
     one, two = by_k[1], by_k[2]
     assert (one.games, two.games, one.sweep_rounds, two.sweep_rounds, one.n_blocks) == (2, 1, 3, 2, 3)
+    assert rep.multilateral.sessions == 3 and recs[1]["condition"] == "ibr-k2"
+    assert rep.included.between_sessions == 0, "a session of an ibr-k condition is not Experiment 2's"
     games = {k: [r["games"][0] for r in recs if r["games"][0]["group_size"] == k] for k in (1, 2)}
 
     def first_success(g):
