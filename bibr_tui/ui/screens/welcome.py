@@ -162,20 +162,22 @@ def reentry_text(exc: BibrError, *, kiosk: bool) -> tuple[str, str]:
     pid = exc.participant_id
     prior = exc.resumable
     if prior is not None:
-        return (f"Participant {pid} has an unfinished session",
-                f"Session {prior.session_id} (protocol {prior.protocol}, started {prior.started_at}) is not "
-                "finished. Resume it? It goes on where it stopped, with the same condition and seed.")
+        return (_("Participant {pid} has an unfinished session").format(pid=pid),
+                _("Session {session} (protocol {protocol}, started {started}) is not finished. Resume it? It goes "
+                  "on where it stopped, with the same condition and seed.").format(
+                      session=prior.session_id, protocol=prior.protocol, started=prior.started_at))
     last = exc.prior[-1]
     if last.problem is None and not last.finished:  # (not resumable: found only in a renamed copy)
-        return (f"Participant {pid} has an unfinished session", f"{last.describe()}. Please ask the researcher.")
+        return (_("Participant {pid} has an unfinished session").format(pid=pid),
+                f"{last.describe()}. " + _("Please ask the researcher."))
     if last.problem is not None:
-        return (f"Participant {pid} has a session that cannot be read",
-                f"{last.path}: {last.problem}. Please ask the researcher.")
-    return (f"Participant {pid} has finished a session",
-            f"Session {last.session_id} (protocol {last.protocol}, started {last.started_at}) is finished: a "
-            "participant takes part once. Please ask the researcher (who can start another with "
-            f"bibr-tui study --participant {pid} --allow-repeat; it is recorded).")
-
+        return (_("Participant {pid} has a session that cannot be read").format(pid=pid),
+                f"{last.path}: {last.problem}. " + _("Please ask the researcher."))
+    return (_("Participant {pid} has finished a session").format(pid=pid),
+            _("Session {session} (protocol {protocol}, started {started}) is finished: a participant takes part "
+              "once. Please ask the researcher (who can start another with {command}; it is recorded).").format(
+                  session=last.session_id, protocol=last.protocol, started=last.started_at,
+                  command=f"bibr-tui study --participant {pid} --allow-repeat"))
 
 class ReentryScreen(ModalScreen[str]):
     """A participant id that has a session already: Resume (an unfinished one, not in a kiosk) or Back.

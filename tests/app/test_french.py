@@ -1,0 +1,81 @@
+"""The participant's screens in French (issue 28): no English sentence is left on them — a participant-facing
+string that is not marked for translation (or not translated) shows up here as English words on a French
+screen. The screens are read from the app's own screenshot, everything a participant sees."""
+
+from __future__ import annotations
+
+import html
+import re
+from dataclasses import replace
+
+import pytest
+
+from bibr_tui.i18n import set_language
+from bibr_tui.study.protocol import factorial, play
+from bibr_tui.ui.keyinput import set_keymap
+from bibr_tui.world.keymaps import AZERTY, QWERTY
+from helpers import make_app
+
+#: words of English sentences that French ones do not use (data such as map names is not among them)
+ENGLISH = re.compile(r"\b(the|and|you|your|press|with|block|blocks|keys?|round|steer|quit|help|continue|begin|"
+                     r"start|submit|please|game|games|what|how|why|this|that|is|are|of|to|for|or)\b", re.I)
+
+
+@pytest.fixture(autouse=True)
+def back_to_english():
+    yield
+    set_language("en")
+    set_keymap(QWERTY)
+
+
+def screen_text(app) -> str:
+    svg = app.export_screenshot()
+    return html.unescape(" ".join(re.findall(r">([^<>]*)</text>", svg))).replace("\xa0", " ")
+
+
+def english_in(text: str) -> list[str]:
+    """The English words of ``text``, its file paths left out (a session file's path is data)."""
+    text = " ".join(word for word in text.split() if "/" not in word or " " in word)
+    return sorted(set(m.group(0).lower() for m in ENGLISH.finditer(text)))
+
+
+def french_app(data_dir, **kw):
+    base = dict(protocol=play("symmetric", "bibr"), data_dir=data_dir, seed=5, participant="fr", condition="bibr",
+                skip_welcome=True, language="fr", keys=AZERTY)
+    return make_app(**{**base, **kw})
+
+
+async def test_the_welcome_and_instructions_in_french(data_dir):
+    consent = "En continuant, vous acceptez que vos démonstrations soient enregistrées."  # (the protocol's own)
+    app = french_app(data_dir, protocol=replace(factorial(), consent=consent), skip_welcome=False, kiosk=True,
+                     participant=None)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        welcome = screen_text(app)
+        assert "Identifiant de participant" in welcome and english_in(welcome) == []
+        await pilot.press("ctrl+q")  # the quit dialog, before anything is recorded
+        await pilot.pause()
+        assert "Quitter bibr-tui" in screen_text(app) and english_in(screen_text(app)) == []
+        await pilot.press("n")
+        await pilot.pause()
+        await pilot.press("enter")  # start
+        await pilot.pause()
+        instructions = screen_text(app)
+        assert "Comment jouer" in instructions and "Z Q S D" in instructions
+        assert english_in(instructions) == []
+
+
+async def test_the_calibration_survey_and_thanks_in_french(data_dir):
+    app = french_app(data_dir, protocol=replace(factorial(), calibrate_keys=True), keys=None)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        calibration = screen_text(app)
+        assert "majeur gauche" in calibration and english_in(calibration) == []
+        app.start_flow(at="survey", participant="fr-survey")
+        await pilot.pause()
+        survey = screen_text(app)
+        assert "Questionnaire final" in survey and english_in(survey) == []
+        app.start_flow(at="thanks", participant="fr-thanks")
+        await pilot.pause()
+        thanks = screen_text(app)
+        assert "Merci" in thanks and english_in(thanks) == []
