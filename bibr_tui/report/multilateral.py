@@ -371,7 +371,8 @@ def print_multilateral(section: Multilateral | None, console) -> None:
         return
     from rich.text import Text
 
-    console.print(Text(f"Teaching by groups (docs/multilateral.md): {section.sessions} sessions."))
+    n = section.sessions
+    console.print(Text(f"Teaching by groups (docs/multilateral.md): {n} session{'' if n == 1 else 's'}."))
     for g in section.groups:
         console.print(group_table(g))
         console.print(block_table(g))
@@ -406,9 +407,16 @@ def group_table(g: GroupResult):
 
 
 def block_table(g: GroupResult):
-    t = table(f"{g.map}, {_taught(g.group_size)}: per block, mean ± 1.96 SEM (demonstrations: the blocks "
-              "the person taught; rollouts: every block)", ("", *BLOCK_LETTERS[:g.n_blocks]))
-    for kind, d in (("demonstrations", g.demonstration_blocks), ("rollouts", g.rollout_blocks)):
+    t = table(f"{g.map}, {_taught(g.group_size)}: per block, mean ± 1.96 SEM (demo: the complete "
+              "demonstrations that taught the block; rollout: every rollout)", ("", *BLOCK_LETTERS[:g.n_blocks]))
+    for kind, d in (("demo", g.demonstration_blocks), ("rollout", g.rollout_blocks)):
         for m in METRICS:
-            row(t, f"{kind}: {m}", *(fmt(e) for e in d.get(m, ())))
+            row(t, f"{kind} {m}", *(_short(e, 0 if m == "steps" else 1) for e in d.get(m, ())))
     return t
+
+
+def _short(e: Estimate, digits: int) -> str:
+    """A per-block mean ± half-width to ``digits`` decimals (four blocks fit 80 columns)."""
+    if e.mean is None:
+        return "no data"
+    return f"{e.mean:.{digits}f}" + (f" ± {e.half_width:.{digits}f}" if e.half_width is not None else "")
