@@ -25,9 +25,14 @@ def extracted() -> set[str]:
     cfg = (ROOT / "babel.cfg").read_text()
     patterns = re.findall(r"^\[python: (.+)\]$", cfg, re.M)
     assert patterns == ["bibr_tui/**.py"], cfg
-    return {msg[2] if isinstance(msg[2], str) else msg[2][0]
+    return {msg[2] if isinstance(msg[2], str) else tuple(msg[2][:2])
             for msg in extract_from_dir(str(ROOT), method_map=[("bibr_tui/**.py", "python")])
             if msg[2]}
+
+
+def msgid(m):
+    """A catalogue entry's id: the string, or (singular, plural)."""
+    return m.id if isinstance(m.id, str) else tuple(m.id)
 
 
 def catalogue(path: Path):
@@ -37,7 +42,7 @@ def catalogue(path: Path):
 
 def test_the_template_holds_every_marked_string():
     """A string newly marked _() or N_() without `pybabel extract` (docs/app.md, "Languages") fails here."""
-    pot = {m.id for m in catalogue(LOCALE_DIR / f"{DOMAIN}.pot") if m.id}
+    pot = {msgid(m) for m in catalogue(LOCALE_DIR / f"{DOMAIN}.pot") if m.id}
     found = extracted()
     assert found - pot == set(), "marked but not in bibr_tui/locale/bibr_tui.pot: run pybabel extract"
     assert pot - found == set(), "in the template but no longer in the code"
@@ -46,15 +51,17 @@ def test_the_template_holds_every_marked_string():
 @pytest.mark.parametrize("lang", SHIPPED)
 def test_every_shipped_catalogue_is_complete(lang):
     po = catalogue(LOCALE_DIR / lang / "LC_MESSAGES" / f"{DOMAIN}.po")
-    pot = {m.id for m in catalogue(LOCALE_DIR / f"{DOMAIN}.pot") if m.id}
-    translated = {m.id: m.string for m in po if m.id}
-    assert set(translated) == pot, f"{lang}: missing {sorted(pot - set(translated))[:5]}"
-    for msgid, msgstr in translated.items():
-        assert msgstr.strip(), f"{lang}: {msgid!r} has no translation"
-        assert not any(m.fuzzy for m in po if m.id == msgid)
-        assert sorted(re.findall(r"\{\w*\}", msgid)) == sorted(re.findall(r"\{\w*\}", msgstr)), (lang, msgid)
-        for glyph in ("███", "▓▓▓", "┌──┐", "╭──╮", "╱╱╱"):  # the legend's swatches stay as the maze draws them
-            assert (glyph in msgid) == (glyph in msgstr), (lang, msgid)
+    pot = {msgid(m) for m in catalogue(LOCALE_DIR / f"{DOMAIN}.pot") if m.id}
+    translated = {msgid(m): m for m in po if m.id}
+    assert set(translated) == pot, f"{lang}: missing {sorted(pot - set(translated), key=str)[:5]}"
+    for key, m in translated.items():
+        assert not m.fuzzy, (lang, key)
+        source = key[0] if isinstance(key, tuple) else key
+        for msgstr in (m.string if isinstance(m.string, (list, tuple)) else [m.string]):
+            assert msgstr.strip(), f"{lang}: {key!r} has no translation"
+            assert sorted(re.findall(r"\{\w*\}", source)) == sorted(re.findall(r"\{\w*\}", msgstr)), (lang, key)
+            for glyph in ("███", "▓▓▓", "┌──┐", "╭──╮", "╱╱╱"):  # the legend's swatches stay as the maze draws them
+                assert (glyph in source) == (glyph in msgstr), (lang, key)
 
 
 @pytest.mark.parametrize("lang", SHIPPED)
@@ -62,8 +69,11 @@ def test_the_compiled_catalogue_is_the_po_file(lang):
     po = catalogue(LOCALE_DIR / lang / "LC_MESSAGES" / f"{DOMAIN}.po")
     mo = gettext.translation(DOMAIN, LOCALE_DIR, languages=[lang])
     for m in po:
-        if m.id:
+        if isinstance(m.id, str) and m.id:
             assert mo.gettext(m.id) == m.string, (lang, m.id)
+        elif m.id:  # plural forms: one (French: 0 and 1) and many
+            assert mo.ngettext(m.id[0], m.id[1], 1) == m.string[0]
+            assert mo.ngettext(m.id[0], m.id[1], 5) == m.string[1], (lang, m.id)
     assert isinstance(translations(lang), gettext.GNUTranslations)
 
 
