@@ -586,3 +586,20 @@ def test_an_n_block_export_is_a_valid_data_package_and_parquet_holds_the_same_ro
     assert export(pq_out, "--data-dir", nblock_lab, "--include-simulated", "--format", "parquet") == 0
     for name in ("round_blocks", "episode_blocks", "ticks", "keys"):
         assert pq.read_table(pq_out / f"{name}.parquet").to_pylist() == read_table(out, name)
+
+
+def test_the_version_3_fixtures_export_row_by_row(tmp_path):
+    """tests/data/v3 (the study's schema-3 files, teaching by groups on 3 and 4 blocks): every table row
+    against the files (check_tables), one row per block."""
+    v3 = Path(__file__).parents[1] / "data" / "v3"
+    data = tmp_path / "data" / "sessions"
+    data.mkdir(parents=True)
+    for p in v3.glob("*.json"):
+        shutil.copy(p, data / p.name)
+    out = tmp_path / "export"
+    assert export(out, "--data-dir", data.parent, "--include-simulated") == 0
+    counts = check_tables(out, records(data.parent))
+    recs = records(data.parent)
+    assert counts["episode_blocks"] == sum(g["n_blocks"] * (len(r["demonstrations"]) + (r["rollout"] is not None))
+                                           for s in recs for g in s["games"] for r in g["rounds"])
+    assert {g["group_size"] for g in read_table(out, "games")} == {1, 2}

@@ -95,3 +95,23 @@ def test_n_block_positions_and_the_text_drawing():
         pos = env.positions
         assert len(pos) == 4 and not any(env.world.overlap(pos[i], pos[j]) for i in range(4) for j in range(i))
         assert not any(env.world.done(i, p) for i, p in enumerate(pos))
+
+
+def test_the_version_3_fixtures_replay_exactly_through_the_env():
+    from pathlib import Path
+
+    v3 = Path(__file__).parents[1] / "data" / "v3"
+    n_eps = 0
+    for path in sorted(v3.glob("*.json")):
+        for g in json.loads(path.read_text(encoding="utf-8"))["games"]:
+            names = spaces.agents_for(g["n_blocks"])
+            for e in (e for r in g["rounds"] for e in [*r["demonstrations"], r["rollout"]] if e is not None):
+                env = BibrParallelEnv.from_record(g, max_cycles=len(e["ticks"]) + 1)
+                env.reset(seed=0)
+                for t, acts in zip(e["ticks"], recorded_actions(e)):
+                    assert [list(p) for p in env.positions] == t["positions"]
+                    infos = env.step({a: c for a, c in acts.items() if a in env.agents})[4]
+                    assert [infos[a]["blocked"] if a in infos else False for a in names] == t["blocked"]
+                assert [list(p) for p in env.positions] == e["final_positions"]
+                n_eps += 1
+    assert n_eps >= 20

@@ -221,3 +221,28 @@ def test_a_session_of_the_study_s_ibr_game_is_written_read_checked_and_exported(
     with open(tmp_path / "out" / "episode_blocks.csv", encoding="utf-8", newline="") as f:
         blocks = list(csv.DictReader(f))
     assert len(blocks) == n * len(eps) and {b["block"] for b in blocks} == {str(i) for i in range(n)}
+
+
+#: schema-3 files as the study wrote them on the day version 3 came (bibr-tui simulate of a tiny protocol of
+#: trio-cells and quad-doorway, cells model, conditions ibr-k1 and ibr-k2): later versions must keep reading
+#: and replaying them as they are
+V3 = Path(__file__).parents[1] / "data" / "v3"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in V3.glob("*.json")))
+def test_the_version_3_fixtures_read_check_and_replay_equal(name):
+    path = V3 / name
+    raw = json.loads(path.read_text(encoding="utf-8"))
+    assert raw["schema_version"] == 3 and schema_problem(raw) is None
+    rec, problem = read_session(path)
+    assert problem is None
+    s = SessionRecord.of(rec)
+    assert recorded_problem(s) is None and {g.n_blocks for g in s.games} == {3, 4}
+    n_eps = 0
+    for g in s.games:
+        world = world_for_record(g.raw)
+        for e in g.episodes():
+            episode = Episode.from_json(e.raw)
+            assert check_replay(world, episode) == [] and episode.to_json(world) == e.raw
+            n_eps += 1
+    assert n_eps >= 10
