@@ -99,7 +99,8 @@ SESSIONS = Table("sessions", "one session file (one participant's run of a proto
     _c("condition", "string", "", "the participant's method: `bibr`, `joint`, or `within` when each game has "
        "its own (Experiment 1); `ibr-k1`, `ibr-k2`: teaching 3 or 4 blocks by groups of one or two", "§V-B, §V-C, §VI"),
     _c("seed", "int", "", "the seed every random number of the session derives from"),
-    _c("schema_version", "int", "", "the session file's schema version (1: before motion models, cells)"),
+    _c("schema_version", "int", "", "the session file's schema version (1: before motion models, cells; 2: "
+       "two blocks; 3: a game of 3 or 4 blocks, or teaching by groups)"),
     _c("app_version", "string", "", "the bibr-tui version that recorded the session"),
     _c("started_at", "timestamp", "UTC", "when the session started"),
     _c("finished_at", "timestamp", "UTC", "when the session finished; empty while unfinished"),
