@@ -60,6 +60,15 @@ def ngettext(singular: str, plural: str, n: int) -> str:
     return _active.ngettext(singular, plural, n)
 
 
+#: languages that write a decimal comma
+DECIMAL_COMMA = ("fr", "de")
+
+
+def decimal(text: str) -> str:
+    """A number already formatted (``"0.3"``) as the session's language writes it (``"0,3"``)."""
+    return text.replace(".", ",") if _language in DECIMAL_COMMA else text
+
+
 def N_(message: str) -> str:
     """Marks ``message`` for extraction where it is defined; :func:`_` translates it where it is shown."""
     return message

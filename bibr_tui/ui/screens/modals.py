@@ -10,7 +10,7 @@ from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Static
 
-from bibr_tui.i18n import N_, _
+from bibr_tui.i18n import N_, _, decimal
 from bibr_tui.ui.keyinput import hand_keys_text
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import World, as_world
@@ -62,7 +62,7 @@ def glide_text(world: World | GridMap, tick_ms: float) -> str:
                  "last key: you choose directions, not steps. A turn into a narrow corridor or doorway must be "
                  "timed: press the key while the block is lined up with the opening (a window of about "
                  "{window_ms} ms); too early or too late, it stops against the wall.").format(
-                     cell_s=f"{cell_s:.1f}", window_ms=f"{window_ms:.0f}")
+                     cell_s=decimal(f"{cell_s:.1f}"), window_ms=f"{window_ms:.0f}")
     return _("The blocks keep moving, one cell every {tick_ms} ms, in the direction of their last key: "
              "you choose directions, not steps.").format(tick_ms=f"{tick_ms:.0f}")
 
