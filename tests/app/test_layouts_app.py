@@ -53,6 +53,9 @@ async def test_azerty_z_q_s_d_steer_the_left_block_and_w_is_ignored(data_dir):
         assert screen.live.headings[0] == "up"
         assert logged(screen.live)[:3] == [("w", "unknown"), ("d", "applied"), ("w", "applied")]
         assert logged(screen.live)[-1] == ("a", "unknown")
+        # the game core is given the role's QWERTY key (ui/keyinput.py reads the layout at the app's edge): a
+        # Game given the session's own map as well would read z as nothing
+        assert screen.game.keymap is QWERTY
         # the key log names the role by its QWERTY key and keeps the character typed beside it
         keys = screen.live.recorder.keys
         assert [k.get("typed") for k in keys] == [None, None, "z", "q", None, "z", None]  # (s is s on both)
