@@ -207,8 +207,9 @@ def test_with_a_temperature_the_five_demonstrations_of_a_round_take_different_ro
 
 def test_the_one_pass_arrivals_equal_the_search_from_each_first_step():
     """The softmax of a BIBR round whose other block moves needs the earliest arrival after each first
-    step: :meth:`_arrivals` (one backward pass) equals :meth:`_arrival` (a search per first step) on 40
-    random situations of symmetric, against a policy that goes a random way per position."""
+    step: :meth:`_arrivals_from` (one forward pass for every first step) equals :meth:`_arrival` (a search
+    per first step) on 40 random situations of symmetric, against a policy that goes a random way per
+    position."""
     w = make_world(resolve_map("symmetric"), "pixels")
     moves = ("up", "down", "left", "right")
 
@@ -225,7 +226,7 @@ def test_the_one_pass_arrivals_equal_the_search_from_each_first_step():
             continue
         cell, goal = w.cell_of(p0), w.map.goals[0]
         occupied, rest = d._predicted(0, (p0, p1), cell)
-        arrive = d._arrivals(occupied, rest, goal)
+        arrive = d._arrivals_from([n for _, n in d._moves(cell) if n not in occupied[1]], occupied, rest, goal)
         for a, n in d._moves(cell):
             if n not in occupied[1]:
                 got = d._arrival({n: a}, 1, occupied, rest, goal)
