@@ -139,6 +139,8 @@ class ScriptedDemonstrator:
 
     def __new__(cls, world: World | GridMap, demonstrated: Sequence[int], others: Sequence[Policy | None], *,
                 seed: int = 0, temperature: float = 0.0):
+        if cls is ScriptedDemonstrator and as_world(world).n_blocks > 2:
+            return GroupDemonstrator(as_world(world), demonstrated, others, seed=seed, temperature=temperature)
         if cls is ScriptedDemonstrator and as_world(world).pixels:
             return PixelDemonstrator(as_world(world), demonstrated, others, seed=seed, temperature=temperature)
         return super().__new__(cls)
@@ -747,3 +749,254 @@ class PixelDemonstrator:
             if it is not None:
                 out[i] = it.heading if it.due == 0 else current[i]
         return (out[0], out[1])
+
+
+# --- three and four blocks: the taught group against the others' predicted paths -------------------------
+
+#: the arrival of a block with no way home (more cell-steps than any way has)
+NO_WAY = 10 ** 6
+
+
+class GroupDemonstrator(PixelDemonstrator):
+    """The scripted demonstrator of a world of 3 or 4 blocks (issue 26; both motion models): a best
+    response of the round's taught group (one block, or two: one per hand) against the predicted paths
+    of the other blocks, each following its learned policy or holding while untaught (θ₀).
+
+    Per tick and cell-level situation (every block's cell and whether it is home; cached as in two-block
+    BIBR): the other blocks are rolled forward together by :meth:`World.step` for
+    ``LOOKAHEAD_CELLS`` cell-steps with the taught blocks holding (their policies are functions of the
+    joint state, so once a tick leaves them all where they are, so does every later one), and each
+    taught block takes the first step of its quickest way home around the cells they cover, cell by
+    cell in time (:meth:`_space_time_path`, the two-block look-ahead's layered search with the path
+    kept); beyond the look-ahead the others stay where the prediction leaves them. A group of two is
+    planned one block after the other: the second around the others *and* the first's planned cells;
+    both orders are tried and the one with the fewer total cell-steps home kept (ties: the group's
+    order). That is a prioritised plan, not the exact joint best response of two-block joint play (its
+    cost-to-go table over the joint states of two blocks has no room for moving others). The pixel
+    world executes the cell steps as two-block play does (:meth:`PixelDemonstrator._execute`); in the
+    cells model every step is due at once. With a temperature (model 2's varied routes) each taught
+    block's first step at a first visit is drawn by :func:`softmax_pick` over its options' arrivals, in
+    the group's order."""
+
+    def intents(self, positions: Positions, current: tuple[str | None, ...] = ()) -> tuple[Intent | None, ...]:
+        w = self.world
+        current = tuple(current) or (None,) * len(positions)
+        acts = self._group_actions(positions, current)
+        out: list[Intent | None] = [None] * len(positions)
+        for i in self.demonstrated:
+            if w.done(i, positions[i]):
+                continue
+            if w.pixels:
+                out[i] = self._execute(i, positions[i], w.cell_of(positions[i]), acts[i], current[i])
+            elif acts[i] is not None:
+                out[i] = Intent(acts[i], 0, True)
+        return tuple(out)
+
+    def headings(self, positions: Positions, current: tuple[str | None, ...] = ()) -> Actions:
+        current = tuple(current) or (None,) * len(positions)
+        out: list[str | None] = [None] * len(positions)
+        for i, it in enumerate(self.intents(positions, current)):
+            if it is not None:
+                out[i] = it.heading if it.due == 0 else current[i]
+        return tuple(out)
+
+    def _group_actions(self, positions: Positions, current: tuple[str | None, ...]) -> tuple[str | None, ...]:
+        """The cell-level heading of each taught block not yet home (None for every other block)."""
+        w = self.world
+        cells = tuple(w.cell_of(p) for p in positions)
+        done = tuple(w.done(i, p) for i, p in enumerate(positions))
+        group = tuple(i for i in self.demonstrated if not done[i])
+        if not group:
+            return (None,) * len(positions)
+        first = self._first_visit("group", (cells, done))
+        key = (cells, done, None if first else tuple(current[i] for i in group), first)
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = self._cache[key] = self._plan_group(positions, cells, group, current, first)
+        return hit
+
+    def _plan_group(self, positions: Positions, cells: tuple[Cell, ...], group: tuple[int, ...],
+                    current: tuple[str | None, ...], softmax: bool) -> tuple[str | None, ...]:
+        occupied, final = self._predicted_others(positions, group)
+        orders = [group] if softmax or len(group) == 1 else [group, group[::-1]]
+        best: tuple[int, dict[int, str | None]] | None = None
+        L = self.LOOKAHEAD_CELLS
+        for order in orders:
+            planned: list[set[Cell]] = [set() for _ in range(L + 1)]  # the cells of the group's plans so far
+            occ = [set(s) for s in occupied]
+            rest_cells = set(final)
+            acts: dict[int, str | None] = {}
+            total = 0
+            for i in order:
+                a, arrive, path = self._block_step(i, cells[i], current[i], occ, rest_cells - {cells[i]}, softmax)
+                if arrive >= NO_WAY:
+                    a, arrive, path = self._make_way(i, positions, group, cells[i], current[i], planned,
+                                                     (a, arrive, path))
+                acts[i] = a
+                total += arrive
+                # the block's planned cells, a cell-step either side (a moving block covers two), join
+                # what the next block plans around; after its arrival it stays
+                for T in range(L + 1):
+                    c = path[min(T, len(path) - 1)]
+                    for u in (T - 1, T, T + 1):
+                        if 0 <= u <= L:
+                            occ[u].add(c)
+                            planned[u].add(c)
+                rest_cells.add(path[-1])
+            if best is None or total < best[0]:
+                best = (total, acts)
+        out: list[str | None] = [None] * len(positions)
+        for i, a in best[1].items():  # type: ignore[index]
+            out[i] = a
+        return tuple(out)
+
+    def _predicted_others(self, positions: Positions, group: tuple[int, ...]) -> tuple[list[set[Cell]], frozenset[Cell]]:
+        """The cells the blocks outside ``group`` cover around each cell-step T of the look-ahead (their
+        policies rolled forward together, the group holding), and the cells they cover at its end."""
+        w = self.world
+        n = len(positions)
+        span = w.motion.ticks_per_cell
+        horizon = self.LOOKAHEAD_CELLS * span
+        pos = tuple(positions)
+        trail = [pos]
+        for _ in range(horizon):
+            acts = tuple(None if j in group else follow_policy(w, j, self.others[j], pos) for j in range(n))
+            nxt = w.step(pos, acts).positions if any(a is not None for a in acts) else pos
+            if nxt == pos:
+                break  # nobody moved: the same from now on
+            pos = nxt
+            trail.append(pos)
+        trail.extend([pos] * (horizon + 1 - len(trail)))
+        under = self._under
+        ticks_cells: list[frozenset[Cell]] = []
+        for joint in trail:
+            covered: set[Cell] = set()
+            for j in range(n):
+                if j in group:
+                    continue
+                c = under.get(joint[j])
+                if c is None:
+                    c = under[joint[j]] = frozenset(w.cells_under(joint[j]))
+                covered |= c
+            ticks_cells.append(frozenset(covered))
+        occupied = []
+        for T in range(self.LOOKAHEAD_CELLS + 1):
+            lo, hi = max(0, (T - 1) * span), min(horizon, (T + 1) * span)
+            occupied.append(set().union(*ticks_cells[lo:hi + 1]))
+        return occupied, ticks_cells[-1]
+
+    def _block_step(self, i: int, cell: Cell, heading: str | None, occupied: list[set[Cell]],
+                    final: set[Cell], softmax: bool) -> tuple[str | None, int, list[Cell]]:
+        """Block ``i``'s heading from ``cell``, its arrival (cell-steps home, a large number when there
+        is no way) and its planned cells from now (the quickest way around ``occupied``, the cells
+        ``final`` blocked beyond the look-ahead)."""
+        goal = self.grid.goals[i]
+        if cell == goal:
+            return None, 0, [cell]
+        rest = self.grid.distances_to(goal, frozenset(final))
+        first = None
+        if softmax:
+            options = [(a, n) for a, n in self._moves(cell) if n not in occupied[1]]
+            arrive = self._arrivals_from([n for _, n in options], occupied, rest, goal)
+            moves = [(arrive[n], a) for a, n in options if n in arrive]
+            here = self.grid.distances_to(goal).get(cell)
+            if min((t for t, a in moves if a != "wait"), default=None) == here:
+                moves = [(t, a) for t, a in moves if a != "wait"]
+            first = softmax_pick([(t + (heading is not None and a not in (heading, "wait")), a) for t, a in moves],
+                                 self._rng, self.temperature)
+        found = self._space_time_path(cell, occupied, rest, goal, first)
+        if found is None:
+            return self._solo_step(i, cell, frozenset(), heading), NO_WAY, [cell]
+        arrival, actions, path = found
+        a = actions[0] if actions else None
+        if a == "wait":  # push against a wall of this cell (the current heading first)
+            free = self.grid.free
+            walls = [b for b, (dr, dc) in _CELL_STEP.items() if (cell[0] + dr, cell[1] + dc) not in free]
+            a = heading if heading in walls else walls[0]
+        return a, arrival, path
+
+    #: how far (cells) a block with no way home looks for a place to let the others by
+    MAKE_WAY_CELLS = 4
+
+    def _make_way(self, i: int, positions: Positions, group: tuple[int, ...], cell: Cell, heading: str | None,
+                  planned: list[set[Cell]], stuck: tuple[str | None, int, list[Cell]]
+                  ) -> tuple[str | None, int, list[Cell]]:
+        """No way home around the others as they go while block ``i`` holds (they may be waiting for it:
+        their policies see it, and in a doorway two blocks may meet head on): each cell within
+        ``MAKE_WAY_CELLS`` steps of free cells, with the others predicted again with block ``i`` there,
+        and the quickest way home from it; the first step towards the place of the quickest (``stuck``,
+        the shortest way regardless of the others, when there is none). ``planned``: the cells of the
+        group's blocks planned before this one, per cell-step."""
+        w, goal = self.world, self.grid.goals[i]
+        taken = set().union(*(self._under_of(p) for j, p in enumerate(positions) if j != i))
+        first_step: dict[Cell, tuple[str, int]] = {cell: ("", 0)}
+        layer = [cell]
+        for depth in range(1, self.MAKE_WAY_CELLS + 1):
+            nxt = []
+            for c in sorted(layer):
+                for a, n in self._moves(c):
+                    if a == "wait" or n in first_step or n in taken:
+                        continue
+                    first_step[n] = (first_step[c][0] or a, depth)
+                    nxt.append(n)
+            layer = nxt
+        best = stuck
+        for n, (a, depth) in first_step.items():
+            if n == cell:
+                continue
+            moved = tuple(w.position_in(n) if j == i else p for j, p in enumerate(positions))
+            occupied, final = self._predicted_others(moved, group)
+            occupied = [o | p for o, p in zip(occupied, planned)]
+            found = self._space_time_path(n, occupied, self.grid.distances_to(goal, frozenset(final - {n})), goal)
+            if found is not None and depth + found[0] < best[1]:
+                best = (a, depth + found[0], [cell, *found[2]])
+        return best
+
+    def _under_of(self, pos: Position) -> frozenset[Cell]:
+        hit = self._under.get(pos)
+        if hit is None:
+            hit = self._under[pos] = frozenset(self.world.cells_under(pos))
+        return hit
+
+    def _space_time_path(self, cell: Cell, occupied: list[set[Cell]], rest: dict[Cell, int], goal: Cell,
+                         first: str | None = None) -> tuple[int, list[str], list[Cell]] | None:
+        """The layered search of :meth:`_arrival` over (cell, T) from ``cell`` at cell-step 0 (``first``:
+        the first step fixed), with each cell's step kept: the earliest arrival, the steps and the cells
+        of that way (at the look-ahead's end, to the cell with the fewest cell-steps home beyond it)."""
+        L = self.LOOKAHEAD_CELLS
+        layer: dict[Cell, tuple[Cell, str] | None] = {cell: None}
+        layers = [layer]
+        end: tuple[int, Cell, int] | None = None
+        for T in range(L + 1):
+            if goal in layer:
+                end = (T, goal, T)
+                break
+            if T == L:
+                for c in sorted(layer):
+                    d = rest.get(c)
+                    if d is not None and (end is None or T + d < end[0]):
+                        end = (T + d, c, T)
+                break
+            nxt: dict[Cell, tuple[Cell, str] | None] = {}
+            for c in sorted(layer):
+                for a, n in self._moves(c):
+                    if (T == 0 and first is not None and a != first) or n in occupied[T + 1] or n in nxt:
+                        continue
+                    nxt[n] = (c, a)
+            if not nxt:
+                break
+            layer = nxt
+            layers.append(layer)
+        if end is None:
+            return None
+        arrival, c, last = end
+        steps: list[str] = []
+        path = [c]
+        for T in range(last, 0, -1):
+            prev, a = layers[T][c]  # type: ignore[misc]
+            steps.append(a)
+            path.append(prev)
+            c = prev
+        steps.reverse()
+        path.reverse()
+        return arrival, steps, path

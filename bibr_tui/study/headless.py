@@ -131,14 +131,14 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
         t_key = 0.0 if not live.started else (k - 0.5) * tick_ms
         # the participant's intention (what it has decided to press) breaks ties, not the heading
         # still latched while its reaction is under way
-        intended = (hands.aim.get(0) or live.headings[0], hands.aim.get(1) or live.headings[1])
+        intended = tuple(hands.aim.get(i) or h for i, h in enumerate(live.headings))
         if stuck:
-            wants: tuple = (None, None)
+            wants: tuple = (None,) * len(intended)
         else:
             try:
                 wants = demo.intents(live.positions, intended)
             except NoBestResponse:  # the other block's policy blocks the way for good: the time limit ends it
-                stuck, wants = True, (None, None)
+                stuck, wants = True, (None,) * len(intended)
         for i in live.demonstrated:
             it = wants[i]
             if it is not None and it.heading != hands.aim[i]:
@@ -178,7 +178,7 @@ def _decide_presses(rng: random.Random, live: LiveDemonstration, hands: _Hands, 
         return
     first_key = live.headings[i] is None
     d = _press_delay(rng, it, first_key, noise, tick_ms)
-    j = 1 - i
+    j = next((b for b in live.demonstrated if b != i), 1 - i)  # the other hand's block (two taught)
     other = hands.decided.get(j)
     joint = len(live.demonstrated) == 2
     if joint and not first_key and other is not None and abs(k + d - other[0]) <= noise.bimanual_window_ms / tick_ms \

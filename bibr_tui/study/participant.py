@@ -187,6 +187,7 @@ class Focus:
     ends. With attention not divided every block is always attended."""
 
     def __init__(self, blocks: tuple[int, ...], person: Person, tick_ms: float, first: int):
+        self.blocks = blocks
         self.divided = len(blocks) == 2 and person.divided
         self.dwell = person.focus_dwell_ms / tick_ms
         self.cost = math.ceil(person.switch_cost_ms / tick_ms - 1e-9)
@@ -207,7 +208,7 @@ class Focus:
             if k >= self.arrive:
                 self.on, self.since = self.target, k
             return
-        other = 1 - self.on
+        other = self.blocks[0] if self.on == self.blocks[-1] else self.blocks[-1]  # the other of the two
         if needs.get(other) and not home.get(other) and (home.get(self.on) or k - self.since >= self.dwell):
             self.target, self.on, self.arrive = other, None, k + self.cost
             if self.cost == 0:
@@ -260,8 +261,8 @@ def person_demonstration(game: Game, seed: int, person: Person, *, n: int = 1, t
         # the demonstrator is told the headings the blocks have: a turn decided but not yet pressed leaves
         # its block going as before (told the decided one, it would take the block for pushing into a wall
         # and call the turn off, and the turn would be drawn again every tick until it went out early)
-        intended = (live.headings[0], live.headings[1])
-        wants: tuple = (None, None)
+        intended = tuple(live.headings)
+        wants: tuple = (None,) * len(intended)
         if not stuck:
             try:
                 wants = demo.intents(live.positions, intended)
