@@ -18,6 +18,7 @@ from typing import Any
 
 from bibr_tui.errors import BadTick, LockFailed, ResumeError, SessionBusy, SessionExists
 from bibr_tui.records.store import (
+    N_BLOCKS_SCHEMA_VERSION,
     PARTICIPANT_RE,
     PARTICIPANT_RULE,
     SCHEMA_VERSION,
@@ -500,9 +501,10 @@ def _session_from_record(rec: dict[str, Any], session_id: str, condition: str, s
 
 def _resumable_protocol(rec: dict[str, Any], session_id: str, protocol: Protocol | None) -> Protocol:
     """The protocol to continue the session ``rec`` with; ResumeError when it cannot be continued."""
-    if rec.get("schema_version") != SCHEMA_VERSION:
+    if rec.get("schema_version") not in (SCHEMA_VERSION, N_BLOCKS_SCHEMA_VERSION):  # 3: games of 3-4 blocks, ibr
         raise ResumeError(f"session {session_id}: schema version {rec.get('schema_version')!r}; this bibr-tui "
-                          f"resumes version {SCHEMA_VERSION} (older sessions still load, report and replay)")
+                          f"resumes versions {SCHEMA_VERSION} and {N_BLOCKS_SCHEMA_VERSION} (older sessions still "
+                          "load, report and replay)")
     if rec.get("finished_at"):
         raise ResumeError(f"session {session_id} is finished; nothing to resume")
     if protocol is None:

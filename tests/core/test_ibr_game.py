@@ -158,3 +158,28 @@ def test_two_block_records_have_no_group_keys():
     assert list(g.to_json()) == ["label", "map", "map_sha256", "map_rows", "motion", "method", "first_agent",
                                  "untrained", "bump_count", "horizon_rule", "features", "practice", "status",
                                  "rounds"]
+
+
+def test_a_session_taught_by_groups_is_resumed_where_it_stopped(tmp_path):
+    """A session of schema version 3 (games of 3-4 blocks) resumes: its game retrained from its record."""
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study.protocol import GameSpec, Protocol
+    from bibr_tui.study.run import StudyRun
+
+    settings = GameSettings(motion="cells", demos_per_round=2, max_rounds=4)
+    p = Protocol("groups", (GameSpec("trio", "trio-cells", "participant", settings=settings),), survey=False,
+                 conditions=("ibr-k1", "ibr-k2"))
+    run = StudyRun.new(p, SessionStore(tmp_path), seed=5, simulated=True, condition="ibr-k2")
+    g = run.next_game()
+    demonstrate_best(g)
+    demonstrate_best(g)
+    g.learn()
+    demonstrate_best(g)
+    run.save()
+    run.close()
+    assert json.loads(run.path.read_text())["schema_version"] == 3
+    again = StudyRun.resume(SessionStore(tmp_path), run.session.session_id, p)
+    game = again.games[0]
+    assert game.to_json() == g.to_json() and game.current_round.demonstrated_agents == (0, 2)
+    assert game.settings.group_size == 2 and game.demonstrations_needed == 1
+    again.close()
