@@ -38,6 +38,12 @@ def calibrated_map(keys: dict[str, str]) -> KeyMap:
 class KeyCalibrationScreen(Screen[KeyMap]):
     """Asks for the left hand's four keys, then checks them (module docstring)."""
 
+    DEFAULT_CSS = """
+    #calibration { padding: 1 2; }
+    #calibration-prompt { margin-top: 1; }
+    #calibration-keys { margin-top: 1; }
+    """
+
     def __init__(self) -> None:
         super().__init__()
         self.keys: dict[str, str] = {}
@@ -54,6 +60,7 @@ class KeyCalibrationScreen(Screen[KeyMap]):
                                 "the arrow keys.")), classes="para")
             yield Static(id="calibration-prompt")
             yield Static(id="calibration-note")
+            yield Static(id="calibration-keys")
         yield Footer()
 
     def on_mount(self) -> None:
@@ -68,6 +75,9 @@ class KeyCalibrationScreen(Screen[KeyMap]):
             prompt = _("Check: press the key for {heading} again.").format(heading=_(word))
         self.query_one("#calibration-prompt", Static).update(Text(prompt, style="bold"))
         self.query_one("#calibration-note", Static).update(Text(self.note, style="italic"))
+        chosen = "   ".join(_("{heading}: {key}").format(heading=_(w), key=key_words(self.keys[h]))
+                               for h, w, _f in PROMPTS if h in self.keys)
+        self.query_one("#calibration-keys", Static).update(Text(chosen, style="dim"))
 
     def on_key(self, event: events.Key) -> None:
         if event.key.startswith(("ctrl+", "alt+")):
