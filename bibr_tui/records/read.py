@@ -360,6 +360,12 @@ def _block_specs(n: int) -> _BlockSpecs:
         "bumped": (bools, _pair_words(n, "true / false")),
         "blocked": (bools, _pair_words(n, "true / false")),
     }
+    return _BlockSpecs(n, round_, episode, rollout, metrics, tick, *_training_and_key_specs(n))
+
+
+def _training_and_key_specs(n: int) -> tuple[Spec, Spec]:
+    """A forest's and a key press's specs in a game of ``n`` blocks (both name a block)."""
+    blocks = f"0-{n - 1}"
     training: Spec = {
         "agent": (_one_of(*range(n)), "0 or 1" if n == 2 else f"a block {blocks}"),
         "random_state": (_NON_NEG_INT, "a whole number ≥ 0"),
@@ -374,7 +380,7 @@ def _block_specs(n: int) -> _BlockSpecs:
         "typed": (_is_str, "?a string"),
         "physical": (_is_str, "?a string"),
     }
-    return _BlockSpecs(n, round_, episode, rollout, metrics, tick, training, key)
+    return training, key
 
 
 _STALL: Spec = {"t_ms": (_NON_NEG, "a number ≥ 0"), "length_ms": (_NON_NEG, "a number ≥ 0")}
