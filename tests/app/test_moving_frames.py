@@ -25,10 +25,13 @@ RECORD = bool(os.environ.get("BIBR_RECORD_FRAMES"))
 
 
 async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list, int]:
+    """The frames after each tick, and the bytes sent for them (the ticks' own updates: not the cards' or
+    the learning indicator's, which pulses as long as learning takes)."""
     script = json.loads(KEYS.read_text())
     app = make_app(protocol=play("symmetric", "joint", demos_per_round=len(script), max_rounds=1),
                    data_dir=tmp_path, seed=5, participant="frames", condition="joint", skip_welcome=True)
     frames = []
+    sent = 0
     async with app.run_test(size=size) as pilot:
         with recording(app, *size) as term:
             await pilot.pause()
@@ -39,25 +42,30 @@ async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list,
                 live, keys = screen.live, {int(k): v for k, v in demo.items()}
                 k = 0
                 while screen.live is live:
+                    before = term.bytes
                     if k in keys:
                         await press(pilot, app, keys[k])
                     app.advance(1)
                     await pilot.pause()
                     frames.append(term.frame())
+                    sent += term.bytes - before
                     k += 1
                 await settle(pilot, app)
             if rollout:
                 assert screen.phase == "rollout"
                 while screen.phase == "rollout":
+                    before = term.bytes
                     app.advance(1)
                     await pilot.pause()
                     frames.append(term.frame())
-            sent = term.bytes
+                    sent += term.bytes - before
     return frames, sent
 
 
 @pytest.mark.parametrize(("size", "rollout"), [((80, 24), True), ((160, 48), False)], ids=["80x24", "160x48"])
-async def test_every_frame_equals_the_recorded_one(tmp_path, size, rollout):
+async def test_every_frame_equals_the_recorded_one(tmp_path, monkeypatch, size, rollout):
+    # the learning indicator's dots pulse with the wall clock: stopped, so a frame is the same every run
+    monkeypatch.setattr("textual.widgets._loading_indicator.time", lambda: 0.0)
     frames, sent = await _frames(tmp_path, size, rollout)
     golden = DATA / f"joint_symmetric_{size[0]}x{size[1]}.json.gz"
     if RECORD:
@@ -65,5 +73,10 @@ async def test_every_frame_equals_the_recorded_one(tmp_path, size, rollout):
     want = load_frames(golden)
     assert len(frames) == len(want["frames"])
     for i, (got, exp) in enumerate(zip(frames, want["frames"])):
-        assert got == exp, f"frame {i} differs"
-    assert sent <= want["bytes"], f"{sent} bytes sent, {want['bytes']} when recorded"
+        if got != exp:
+            j = next(j for j, (a, b) in enumerate(zip(got, exp)) if a != b)
+            what = "text" if j % 2 == 0 else "styles"
+            pytest.fail(f"frame {i}, line {j // 2} ({what}) differs:\n{got[j]}\nwas\n{exp[j]}")
+    # (the bytes vary by about 1 % from run to run: Textual's screen also repaints on its own timer, which
+    # splits a tick's changes into one update or two)
+    assert sent <= want["bytes"] * 1.02, f"{sent} bytes sent, {want['bytes']} when recorded"
