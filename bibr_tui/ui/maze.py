@@ -63,10 +63,12 @@ from collections.abc import Iterable
 
 from rich.segment import Segment
 from rich.style import Style
+from textual.color import Color
 from textual.geometry import Region, Size
 from textual.strip import Strip
 from textual.widget import Widget
 
+from bibr_tui.ui.widgets import CachedLines
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import Position, Positions, World, as_world
 
@@ -241,11 +243,62 @@ class MazeTile(Widget):
         self.x0 = 0
         self.columns = 0
 
+        #: this tile's lines as drawn (filters applied), until one changes (:meth:`MazeView._refresh_span`)
+        self.lines: dict[int, Strip] = {}
+        #: the last answer to :meth:`render_lines`: (crop, lines), until a line changes
+        self._memo: tuple[Region, list[Strip]] | None = None
+        self._background: Color | None = None
+
     def render_line(self, y: int) -> Strip:
-        return self.maze.full_line(y).crop(self.x0, self.x0 + self.columns)
+        return self.maze.line_part(y, self.x0, self.x0 + self.columns)
+
+    def render_lines(self, crop: Region) -> list[Strip]:
+        """The compositor's call, answered from :attr:`lines` without Textual's styles cache: a tile has
+        no border, padding, tint or opacity, so its lines are the maze's as they are, through the app's
+        line filters (``NO_COLOR``'s monochrome). (The styles cache re-rendered and re-filtered every
+        refreshed line and walked the tile's ancestors for their backgrounds: most of a moving frame's
+        CPU.)"""
+        memo = self._memo
+        if memo is not None and memo[0] == crop:
+            return memo[1]
+        lines = self.lines
+        out = []
+        for y in crop.line_range:
+            strip = lines.get(y)
+            if strip is None:
+                strip = lines[y] = self._filtered(self.render_line(y))
+            out.append(strip)
+        if crop.column_span != (0, self.columns):
+            x1, x2 = crop.column_span
+            out = [strip.crop(x1, x2) for strip in out]
+        self._memo = (crop, out)
+        return out
+
+    def forget_line(self, y: int) -> None:
+        """Line ``y`` has changed: drawn anew when next asked for."""
+        self.lines.pop(y, None)
+        self._memo = None
+
+    def _filtered(self, strip: Strip) -> Strip:
+        """``strip`` through the app's line filters, as Textual's styles cache passes it."""
+        filters = self.app.get_line_filters()
+        if filters:
+            background = self._background
+            if background is None:
+                background = self._background = self.background_colors[1]
+            for line_filter in filters:
+                strip = strip.apply_filter(line_filter, background)
+        return strip
+
+    def refresh_all(self) -> None:
+        """Every line drawn anew (a new scale, a style or a reset)."""
+        self.lines.clear()
+        self._memo = None
+        self._background = None
+        self.refresh()
 
 
-class MazeView(Widget):
+class MazeView(CachedLines, Widget):
     """A world (either motion model) with two blocks, goals, and (in rollouts) fading trails."""
 
     COMPONENT_CLASSES = {
@@ -416,7 +469,7 @@ class MazeView(Widget):
         self._rows = [[self._char_at(x, y) for x in range(len(line))] for y, line in enumerate(base)]
         self._line_cache.clear()
         for tile in self._tiles:
-            tile.refresh()
+            tile.refresh_all()
 
     def _block(self, agent: int, pos: Position) -> dict[Char, Glyph]:
         cw, ch = self._cell
@@ -475,6 +528,7 @@ class MazeView(Widget):
                 break
             a, b = max(x, tile.x0), min(end, tile.x0 + tile.columns)
             if a < b:
+                tile.forget_line(y)
                 tile.refresh(Region(a - tile.x0, y, b - a, 1))
 
     def _box_chars(self, boxes: Iterable[tuple[int, int, int, int]]) -> set[Char]:
@@ -536,7 +590,7 @@ class MazeView(Widget):
         self._styles = None
         self._line_cache.clear()
         for tile in self._tiles:
-            tile.refresh()
+            tile.refresh_all()
 
     def _style(self, key: str) -> Style:
         if self._styles is None:
@@ -558,6 +612,36 @@ class MazeView(Widget):
 
     def render_line(self, y: int) -> Strip:
         return self.full_line(y)
+
+    def line_part(self, y: int, x0: int, x1: int) -> Strip:
+        """Columns ``x0 … x1 − 1`` of :meth:`full_line` ``y`` (a tile's), built from those columns alone."""
+        ox, oy = self._frame
+        size = self.full_size
+        if oy and y in (0, size.height - 1):
+            glyph = "▁" if y == 0 else "▔"
+            full = " " * ox + glyph * self.map_size.width + " " * ox
+            return Strip([Segment(full[x0:x1], self._style("frame"))], x1 - x0)
+        if not 0 <= y - oy < len(self._rows):
+            return Strip.blank(x1 - x0)
+        row = self._rows[y - oy]
+        cells = row[max(0, x0 - ox):max(0, x1 - ox)]
+        if ox and x0 == 0:
+            cells = [("▕", "frame"), *cells]
+        if ox and x1 > ox + len(row):
+            cells = [*cells, ("▏", "frame")]
+        segments = []
+        run: list[str] = []
+        run_key: str | None = None
+        for text, key in cells:
+            if key != run_key:
+                if run:
+                    segments.append(Segment("".join(run), self._style(run_key)))  # type: ignore[arg-type]
+                run, run_key = [text], key
+            else:
+                run.append(text)
+        if run:
+            segments.append(Segment("".join(run), self._style(run_key)))  # type: ignore[arg-type]
+        return Strip(segments, x1 - x0)
 
     def full_line(self, y: int) -> Strip:
         """Line ``y`` of the widget (frame included), cached until something on it changes."""

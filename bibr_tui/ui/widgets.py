@@ -3,10 +3,42 @@
 from __future__ import annotations
 
 from rich.text import Text
+from textual.containers import Center, Middle
+from textual.geometry import Region
+from textual.strip import Strip
 from textual.widget import Widget
+from textual.widgets import Footer, Static
 
 
-class HudLine(Widget):
+class CachedLines:
+    """A widget's rendered lines kept until it is marked dirty (a mixin, before the widget class).
+
+    Textual 8.2's compositor, for any change on screen, asks every widget whose *clip* (its container's
+    region; the screen's, for the screen's children) overlaps the box around all changes for its whole
+    visible region, and throws away the lines that did not change. The answer comes from the widget's
+    styles cache, but building it (its backgrounds from its ancestors, a crop of every line) cost more
+    than the changed cells themselves: with the blocks moving, the title, the counters, the message line,
+    the footer and the containers around the maze were re-rendered at every tick. Here the last answer is
+    kept for the same crop, size and line filters until Textual marks the widget dirty (``_set_dirty``:
+    every refresh, a new style or theme), which is when its styles cache would change too."""
+
+    _lines_memo: tuple | None = None
+
+    def render_lines(self, crop: Region) -> list[Strip]:
+        key = (crop, self.size, tuple(self.app.get_line_filters()))  # type: ignore[attr-defined]
+        memo = self._lines_memo
+        if memo is not None and memo[0] == key:
+            return memo[1]
+        strips = super().render_lines(crop)  # type: ignore[misc]
+        self._lines_memo = (key, strips)
+        return strips
+
+    def _set_dirty(self, *regions: Region) -> None:
+        self._lines_memo = None
+        super()._set_dirty(*regions)  # type: ignore[misc]
+
+
+class HudLine(CachedLines, Widget):
     """One line of text that changes every tick. Unlike ``Static.update``, which asks for a new
     layout of the whole screen, changing it repaints just this line."""
 
@@ -27,3 +59,19 @@ class HudLine(Widget):
 
     def render(self) -> Text:
         return self._text
+
+
+class CachedStatic(CachedLines, Static):
+    """A :class:`~textual.widgets.Static` whose lines are kept until it changes (:class:`CachedLines`)."""
+
+
+class CachedMiddle(CachedLines, Middle):
+    """:class:`~textual.containers.Middle`, its lines kept (:class:`CachedLines`)."""
+
+
+class CachedCenter(CachedLines, Center):
+    """:class:`~textual.containers.Center`, its lines kept (:class:`CachedLines`)."""
+
+
+class CachedFooter(CachedLines, Footer):
+    """:class:`~textual.widgets.Footer`, its lines kept (:class:`CachedLines`)."""

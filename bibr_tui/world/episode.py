@@ -166,35 +166,61 @@ def _check_bump_count(bump_count: str) -> bool:
     return bump_count == "hit"
 
 
+class MetricsCounter:
+    """The metrics of the module docstring counted tick by tick: :meth:`extend` with the next ticks gives
+    the metrics of all ticks so far (a running count, as the HUD shows it, without a recount from the
+    first tick)."""
+
+    def __init__(self, done, n: int = 2, per_hit: bool = False):
+        self.done, self.per_hit = done, per_hit
+        self.steps = [0] * n
+        self.turns = [0] * n
+        self.bumps = [0] * n
+        self.collisions = [0] * n
+        self.last: list[str | None] = [None] * n
+        #: the action of the run of refused moves block i is in (None: none)
+        self.pushing: list[str | None] = [None] * n
+        #: how many ticks have been counted
+        self.n_ticks = 0
+
+    def metrics(self) -> Metrics:
+        return Metrics(tuple(self.steps), tuple(self.turns), tuple(self.bumps), tuple(self.collisions))
+
+    def extend(self, seq, every: list[Metrics] | None = None) -> Metrics:
+        """Count the ticks ``seq`` (those after the ones counted so far); with ``every``, the metrics after
+        each tick are appended to it too."""
+        done, per_hit = self.done, self.per_hit
+        steps, turns, bumps, collisions, last, pushing = (self.steps, self.turns, self.bumps, self.collisions,
+                                                          self.last, self.pushing)
+        blocks = range(len(steps))
+        k = 0
+        for t in seq:
+            k += 1
+            for i in blocks:
+                if not done(i, t.positions[i]):
+                    steps[i] += 1
+                a = t.actions[i]
+                if a is not None:
+                    if last[i] is not None and a != last[i]:
+                        turns[i] += 1
+                    last[i] = a
+                if t.bumped[i]:
+                    bumps[i] += not per_hit or pushing[i] != a
+                    pushing[i] = a
+                else:
+                    pushing[i] = None
+                collisions[i] += t.blocked[i]
+            if every is not None:
+                every.append(Metrics(tuple(steps), tuple(turns), tuple(bumps), tuple(collisions)))
+        self.n_ticks += k
+        return self.metrics()
+
+
 def _count(done, seq, every: list[Metrics] | None = None, per_hit: bool = False, n: int = 2) -> Metrics:
     """The one counting loop of the metrics (module docstring) over the ticks ``seq`` of ``n`` blocks;
     with ``every``, the metrics after each tick are appended to it too; ``per_hit``: bumps counted once
     per hit."""
-    steps = [0] * n
-    turns = [0] * n
-    bumps = [0] * n
-    collisions = [0] * n
-    last: list[str | None] = [None] * n
-    pushing: list[str | None] = [None] * n  # the action of the run of refused moves i is in (None: none)
-    blocks = range(n)
-    for t in seq:
-        for i in blocks:
-            if not done(i, t.positions[i]):
-                steps[i] += 1
-            a = t.actions[i]
-            if a is not None:
-                if last[i] is not None and a != last[i]:
-                    turns[i] += 1
-                last[i] = a
-            if t.bumped[i]:
-                bumps[i] += not per_hit or pushing[i] != a
-                pushing[i] = a
-            else:
-                pushing[i] = None
-            collisions[i] += t.blocked[i]
-        if every is not None:
-            every.append(Metrics(tuple(steps), tuple(turns), tuple(bumps), tuple(collisions)))
-    return Metrics(tuple(steps), tuple(turns), tuple(bumps), tuple(collisions))  # type: ignore[arg-type]
+    return MetricsCounter(done, n, per_hit).extend(seq, every)
 
 
 def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...], *,
@@ -227,6 +253,13 @@ def metrics_by_tick(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...]
     out = [Metrics(zero, zero, zero, zero)]
     _count(w.done, ticks, out, _check_bump_count(bump_count), n)
     return out
+
+
+def metrics_counter(world: World | GridMap, *, bump_count: str = "tick") -> MetricsCounter:
+    """A :class:`MetricsCounter` for the world's blocks: :meth:`~MetricsCounter.extend` it with the ticks as
+    they come; its metrics equal :func:`compute_metrics` of all ticks so far."""
+    w = as_world(world)
+    return MetricsCounter(w.done, w.n_blocks, _check_bump_count(bump_count))
 
 
 @dataclass

@@ -24,10 +24,9 @@ from rich.text import Text
 from textual import events, work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Center, Middle
 from textual.reactive import reactive
 from textual.screen import Screen
-from textual.widgets import Footer, LoadingIndicator, Static
+from textual.widgets import LoadingIndicator, Static
 from textual.worker import WorkerCancelled, WorkerFailed
 
 from bibr_tui.study.game import Game, LiveDemonstration, RoundResult
@@ -41,9 +40,9 @@ from bibr_tui.ui.holds import Hold, Holds, stall_steps
 from bibr_tui.ui.keyinput import key_details, movement_of_event
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
-from bibr_tui.ui.widgets import HudLine
+from bibr_tui.ui.widgets import CachedCenter, CachedFooter, CachedLines, CachedMiddle, CachedStatic, HudLine
 from bibr_tui.world.blocks import KEYMAP
-from bibr_tui.world.episode import Episode, compute_metrics
+from bibr_tui.world.episode import Episode, MetricsCounter, metrics_counter
 
 #: Lines of the screen that are not the maze: title, stats, message, footer.
 CHROME_LINES = 4
@@ -108,7 +107,7 @@ def movement_key(key: str) -> str | None:
     return key if key in KEYMAP else None
 
 
-class GameScreen(Screen[Game]):
+class GameScreen(CachedLines, Screen[Game]):
     """One game: shows it and turns keys into the core's calls; :meth:`play` runs its rounds. Dismisses
     with the game once it is over. Saving is the app's (``await app.saved()``), awaited where the core
     has recorded something: a demonstration added, a round learned, a rollout's stalls noted."""
@@ -153,6 +152,8 @@ class GameScreen(Screen[Game]):
         self._settle_until = 0.0
         self._last_hint = 0.0
         self._too_small = False
+        #: the HUD's running count of the ticks on screen (:meth:`_stats`)
+        self._counter: MetricsCounter | None = None
         #: which of restart and skip the footer offers (:meth:`check_action`), as last drawn
         self._offered = (False, False)
 
@@ -160,13 +161,13 @@ class GameScreen(Screen[Game]):
     def compose(self) -> ComposeResult:
         yield HudLine(id="hud-title")
         yield HudLine(id="hud-stats")
-        with Middle(id="stage"):
-            with Center():
+        with CachedMiddle(id="stage"):
+            with CachedCenter():
                 yield MazeView(self.world, id="maze")
         yield Static(id="too-small", markup=False)
         yield LoadingIndicator(id="learning")
-        yield Static(id="message", markup=False)
-        yield Footer()
+        yield CachedStatic(id="message", markup=False)
+        yield CachedFooter()
 
     @property
     def maze(self) -> MazeView:
@@ -306,12 +307,19 @@ class GameScreen(Screen[Game]):
         self.query_one("#hud-title", HudLine).show(Text(self._title_text + clock, style="bold"))
 
     def _stats(self, ticks, t_ms: float | None, controllers: tuple[str, str], metrics=None) -> None:
-        m = metrics if metrics is not None else compute_metrics(self.world, ticks,
-                                                                bump_count=self.game.settings.bump_count)
+        """The HUD's counters of ``ticks`` (a demonstration's or a rollout's so far, growing: counted on from
+        the last call, not from the first tick; an empty list starts a new count)."""
+        m = metrics if metrics is not None else self._count(ticks)
         hud = self.query_one("#hud-stats", HudLine)
         hud.show(Text(texts.stats_text(m, controllers, hud.content_size.width or 78)))
         if t_ms is not None and self.phase in (Phase.RUNNING, Phase.ROLLOUT):
             self._clock(t_ms)
+
+    def _count(self, ticks):
+        counter = self._counter
+        if counter is None or not ticks or counter.n_ticks > len(ticks):
+            counter = self._counter = metrics_counter(self.world, bump_count=self.game.settings.bump_count)
+        return counter.extend(ticks[counter.n_ticks:])
 
     def _message(self, text: str) -> None:
         # one line of a fixed height: no new layout of the screen (the first key of a demonstration clears it)
