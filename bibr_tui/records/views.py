@@ -13,6 +13,8 @@ version-1 file), so nothing here, and no reader, knows about older versions. Wra
     s.settings.tick_ms                         # None when the file does not say
     for g in s.games:                          # g.number: 1-based, in the order played
         g.motion.units, g.motion.xy(position)  # "px" | "cell"; (x, y) of a recorded position
+        g.n_blocks, g.blocks                   # 2 (3 or 4 in schema 3), range(n_blocks): every per-block
+                                               # list of the game (positions, metrics, …) has n_blocks values
         for r in g.rounds:
             for e in r.episodes:               # its demonstrations 1 … n, then its rollout n + 1
                 e.kind, e.number, e.attempt, e.metrics.steps, e.ticks
