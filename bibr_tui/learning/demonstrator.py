@@ -255,6 +255,13 @@ class JointValues:
         reverse = coo_matrix((w.astype(float), (dst, src)), shape=(F * F, F * F)).tocsr()
         self.values = dijkstra(reverse, directed=True, indices=g0 * F + g1)
         self.F = F
+        #: per (state, headings): the candidates of best_headings and the softmax's options, and the
+        #: softmax's choices and weights at the last temperature asked (a state recurs across
+        #: demonstrations, and participants)
+        self._best: dict[tuple, list[tuple[int, int, str | None, str | None]]] = {}
+        self._options: dict[tuple, list[tuple[float, Actions]]] = {}
+        self._softmax: dict[tuple, tuple[list, list[float]] | None] = {}
+        self._softmax_t: float | None = None
 
     @classmethod
     def of(cls, world: GridMap) -> "JointValues":
@@ -281,8 +288,23 @@ class JointValues:
         c = sum(1 for i in (0, 1) if positions[i] != world.goals[i])
         if c == 0:
             return (None, None)
+        candidates = self._best.get((positions, headings))
+        if candidates is None:
+            candidates = self._best[(positions, headings)] = self._best_candidates(positions, headings, v, c)
+        best = []
+        for turns, bumps, a0, a1 in candidates:
+            # ints only: str hashes are salted per process, and --jobs must not change results
+            draw = hash((seed, positions, _ACTION_NO.get(a0, -1), _ACTION_NO.get(a1, -1)))
+            best.append(((turns, bumps, draw), (a0, a1)))
+        best.sort()
+        return best[0][1]
+
+    def _best_candidates(self, positions: Positions, headings: tuple[str | None, str | None], v: float,
+                         c: int) -> list[tuple[int, int, str | None, str | None]]:
+        """The joint actions that keep the cost-to-go optimal, each with its turns and bumps + collisions."""
+        world = self.world
         choices = [ACTIONS if positions[i] != world.goals[i] else (None,) for i in (0, 1)]
-        best: list[tuple[tuple, Actions]] = []
+        out = []
         for a0 in choices[0]:
             for a1 in choices[1]:
                 res = step(world, positions, (a0, a1))
@@ -290,12 +312,8 @@ class JointValues:
                     continue
                 turns = sum(1 for a, h in ((a0, headings[0]), (a1, headings[1]))
                             if a is not None and h is not None and a != h)
-                # ints only: str hashes are salted per process, and --jobs must not change results
-                draw = hash((seed, positions, _ACTION_NO.get(a0, -1), _ACTION_NO.get(a1, -1)))
-                key = (turns, sum(res.bumped) + sum(res.blocked), draw)
-                best.append((key, (a0, a1)))
-        best.sort()
-        return best[0][1]
+                out.append((turns, sum(res.bumped) + sum(res.blocked), a0, a1))
+        return out
 
     def softmax_headings(self, positions: Positions, headings: tuple[str | None, str | None],
                          rng: random.Random, temperature: float) -> Actions:
@@ -313,6 +331,23 @@ class JointValues:
         c = sum(1 for i in (0, 1) if positions[i] != world.goals[i])
         if c == 0:
             return (None, None)
+        if temperature != self._softmax_t:  # one participant's temperature at a time (bounded memory)
+            self._softmax, self._softmax_t = {}, temperature
+        key = (positions, headings)
+        table = self._softmax.get(key, False)
+        if table is False:
+            options = self._options.get(key)
+            if options is None:
+                options = self._options[key] = self._softmax_options(positions, headings, v, c)
+            table = self._softmax[key] = softmax_table(options, temperature)
+        return softmax_draw(table, rng)
+
+    def _softmax_options(self, positions: Positions, headings: tuple[str | None, str | None], v: float,
+                         c: int) -> list[tuple[float, Actions]]:
+        """The options of :meth:`softmax_headings`: (energy, joint action), in a fixed order."""
+        import math
+
+        world = self.world
         choices = [ACTIONS if positions[i] != world.goals[i] else (None,) for i in (0, 1)]
         options = []
         for a0 in choices[0]:
@@ -324,22 +359,36 @@ class JointValues:
                 turns = sum(1 for a, h in ((a0, headings[0]), (a1, headings[1]))
                             if a is not None and h is not None and a != h)
                 options.append((c + nv - v + turns, (a0, a1)))
-        return softmax_pick(options, rng, temperature)
+        return options
 
 
 def softmax_pick(options: list[tuple[float, object]], rng: random.Random, temperature: float):
     """One of ``options`` (``(energy, choice)``, in a fixed order) with probability proportional to
     exp(-(energy - least energy) / temperature): a Boltzmann (Luce) choice rule. Temperature 0 or less:
     the first option of least energy."""
+    if not options:
+        return None
+    if temperature <= 0:
+        low = min(e for e, _ in options)
+        return next(c for e, c in options if e == low)
+    return softmax_draw(softmax_table(options, temperature), rng)
+
+
+def softmax_table(options: list[tuple[float, object]], temperature: float) -> tuple[list, list[float]] | None:
+    """The choices and weights of :func:`softmax_pick` at a temperature above 0 (None: no options)."""
     import math
 
     if not options:
         return None
     low = min(e for e, _ in options)
-    if temperature <= 0:
-        return next(c for e, c in options if e == low)
-    weights = [math.exp(-(e - low) / temperature) for e, _ in options]
-    return rng.choices([c for _, c in options], weights=weights)[0]
+    return [c for _, c in options], [math.exp(-(e - low) / temperature) for e, _ in options]
+
+
+def softmax_draw(table: tuple[list, list[float]] | None, rng: random.Random):
+    """One choice of a :func:`softmax_table` (None for none)."""
+    if table is None:
+        return None
+    return rng.choices(table[0], weights=table[1])[0]
 
 
 # --- the pixel world: plan in cells, execute in pixels ------------------------------------------------

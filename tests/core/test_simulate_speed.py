@@ -10,7 +10,7 @@ import random
 
 import pytest
 
-from bibr_tui.learning.demonstrator import PixelDemonstrator
+from bibr_tui.learning.demonstrator import JointValues, PixelDemonstrator
 from bibr_tui.learning.policy import fit_policy
 from bibr_tui.study.game import Game, GameSettings
 from bibr_tui.study.participant import Person, play_person_game
@@ -173,3 +173,24 @@ def test_the_forward_arrivals_are_the_backward_ones(pixel_game):
             compared += len(got)
             late += sum(v >= demo.LOOKAHEAD_CELLS for v in got.values())
     assert compared > 500 and late > 50  # arrivals inside the look-ahead and beyond it
+
+
+def test_joint_play_s_cached_answers_are_the_uncached_ones():
+    """JointValues keeps each state's candidates and softmax options: asked again (also at another
+    temperature, then back), it answers as a fresh table does, draw for draw."""
+    grid = resolve_map("symmetric")
+    cached, rng = JointValues(grid), random.Random(3)
+    cells = sorted(grid.free)
+    heads = [None, "up", "down", "left", "right"]
+    cases = []
+    while len(cases) < 150:
+        a, b = rng.choice(cells), rng.choice(cells)
+        if a != b and not math.isinf(cached.value((a, b))):
+            cases.append(((a, b), (rng.choice(heads), rng.choice(heads))))
+    for temperature in (0.5, 2.0, 0.5):
+        fresh = JointValues(grid)
+        r1, r2 = random.Random(int(temperature * 10)), random.Random(int(temperature * 10))
+        for _ in range(2):
+            for s, h in cases:
+                assert cached.best_headings(s, h, 7) == fresh.best_headings(s, h, 7)
+                assert cached.softmax_headings(s, h, r1, temperature) == fresh.softmax_headings(s, h, r2, temperature)
