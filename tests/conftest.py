@@ -9,8 +9,10 @@ A serial run keeps pytest's own order."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
+import re
 from importlib.resources import files
 
 import pytest
@@ -41,11 +43,61 @@ def session_validator():
 #: modules that must not run beside each other under xdist, by group (see the module docstring)
 GROUPS = {"test_browser.py": "chromium", "test_browser_reentry.py": "chromium"}
 
-#: modules whose tests hold the real clock to a deadline (a 20 ms tick in a browser or a served app, an app
-#: that must end within a second of a signal, a stall of a given length): marked ``realtime``; the README's
-#: line runs them in a phase of their own, after the parallel one, with no other test beside them
-REALTIME = {"test_browser.py", "test_browser_reentry.py", "test_serve.py", "test_signals.py", "test_stalls.py",
+#: modules whose tests hold the real clock to a deadline (a 20 ms tick in a browser, an app that must end
+#: within a second of a signal, a stall of a given length): every test of them marked ``realtime``; the
+#: README's line runs them in a phase of their own, after the parallel one, with no other test beside them.
+#: A module with only some such tests marks those itself (tests/system/test_serve.py: a served app played
+#: at the real tick or held to leaving after a signal; its other tests need processes only)
+REALTIME = {"test_browser.py", "test_browser_reentry.py", "test_signals.py", "test_stalls.py",
             "test_ticker_realtime.py"}
+
+
+#: the names a mark expression may use besides ``and``/``or``/``not`` and parentheses (pytest's own idents)
+_MARK_NAME = re.compile(r"[\w:+\-.\[\]\\/]+")
+
+
+def _may_select(markexpr: str, realtime: bool) -> bool:
+    """Whether ``-m markexpr`` can select a test whose ``realtime`` mark is ``realtime``, whatever its
+    other marks: the expression evaluated for every truth of the other names it uses. True when in
+    doubt (an expression pytest cannot compile, or keyword arguments in it)."""
+    from _pytest.mark.expression import Expression
+
+    if "=" in markexpr:
+        return True
+    names = sorted(set(_MARK_NAME.findall(markexpr)) - {"and", "or", "not", "realtime"})
+    if len(names) > 8:
+        return True
+    try:
+        expr = Expression.compile(markexpr)
+    except Exception:  # noqa: BLE001 (pytest reports a bad expression itself)
+        return True
+    for bits in itertools.product((False, True), repeat=len(names)):
+        truth = {**dict(zip(names, bits)), "realtime": realtime}
+        if expr.evaluate(lambda name, /, **_kw: truth.get(name, False)):
+            return True
+    return False
+
+
+def pytest_ignore_collect(collection_path, config):
+    """Under ``-m``, a test module none of whose tests the expression can select is not imported: the
+    README's second phase (``-m 'realtime and not slow'``) imports the modules that may hold a
+    ``realtime`` test only (importing all of them took as long as that phase's fastest half), and its first
+    phase leaves out the modules that are ``realtime`` whole. A module may hold ``realtime`` tests if it
+    is one of REALTIME or marks tests ``realtime`` itself (its text names ``mark.realtime``). Files named
+    on the command line are always collected (pytest does not ask this hook about them)."""
+    markexpr = config.getoption("markexpr", "")
+    name = collection_path.name
+    if not markexpr or not (name.startswith("test_") and name.endswith(".py")):
+        return None
+    if name in REALTIME:
+        return None if _may_select(markexpr, realtime=True) else True
+    if _may_select(markexpr, realtime=False):
+        return None
+    try:
+        marks_realtime = "mark.realtime" in collection_path.read_text(encoding="utf-8")
+    except OSError:
+        return None
+    return None if marks_realtime else True
 
 
 def pytest_configure(config):

@@ -3,7 +3,12 @@ closed tab or a stopped server does to the demonstration in progress, and junk o
 
 The served sessions here are ``bibr-tui play`` (no welcome screen: Enter twice, then a key starts a
 demonstration), run through ``python -m bibr_tui.serve COMMAND`` — the same server as ``bibr-tui serve``
-with another command."""
+with another command.
+
+The tests that play a demonstration at the real 20 ms tick, or hold a served app to leaving within a
+wait after a signal, are marked ``realtime`` (the README's second phase, alone); the others (bad input,
+the page, the probe app's keys, sizes, frames, origins, places and memory) only need processes and run
+in the parallel phase."""
 
 from __future__ import annotations
 
@@ -292,6 +297,7 @@ def test_the_page_loads_nothing_from_another_origin_and_warns_off_loopback(tmp_p
 
 # --- closed tabs, stopped servers, junk ----------------------------------------------------------
 
+@pytest.mark.realtime
 def test_closing_the_connection_keeps_the_demonstration_in_progress_as_abandoned(tmp_path):
     s = serve_play(tmp_path)
     try:
@@ -310,6 +316,7 @@ def test_closing_the_connection_keeps_the_demonstration_in_progress_as_abandoned
     assert "kept as abandoned" in out + err  # the app's own line, passed on to the server's console
 
 
+@pytest.mark.realtime
 def test_stopping_the_server_keeps_every_session_in_progress(tmp_path):
     s = serve_play(tmp_path)
     try:
@@ -340,6 +347,7 @@ JUNK_TEXT = ["not json", "{", "42", "null", "{}", "[]", "[1, 2]", '["stdin"]', '
 JUNK_BINARY = [b"\x00\xff" * 100, b"M\x00\x00\x00\x10{\"type\": \"quit\"}", b""]
 
 
+@pytest.mark.realtime
 def test_junk_on_the_websocket_ends_nothing_and_another_session_still_works(tmp_path):
     s = serve_play(tmp_path)
     try:
@@ -378,6 +386,7 @@ def test_junk_on_the_websocket_ends_nothing_and_another_session_still_works(tmp_
     assert sorted(statuses(r) for r in sessions(tmp_path)) == [[], ["abandoned"]]
 
 
+@pytest.mark.realtime
 def test_served_apps_fit_their_forests_in_the_servers_one_learner_and_never_load_scikit_learn(tmp_path):
     """bibr_tui.learning.learner: a served app's round is learned by the server's learner process (its
     policies equal an in-process fit: tests/core/test_learner.py), so the app never maps scikit-learn's
@@ -418,6 +427,7 @@ def test_served_apps_fit_their_forests_in_the_servers_one_learner_and_never_load
     assert len(apps) == 1 and mapped and not any(mapped)
 
 
+@pytest.mark.realtime
 def test_a_server_killed_outright_still_leaves_the_demonstration_abandoned_and_no_app_behind(tmp_path):
     s = serve_play(tmp_path)
     pids: list[int] = []
@@ -725,6 +735,7 @@ def test_every_app_runs_under_the_memory_limit(tmp_path):
     assert code == 0 and "MemoryError" not in err and "Traceback" not in err
 
 
+@pytest.mark.realtime
 def test_an_app_that_does_not_leave_after_sighup_is_asked_again_and_saves_before_it_ends(tmp_path):
     """A real app whose loop cannot get to its SIGHUP in time (stopped here: SIGSTOP): the server waits
     ``--stop-wait``, then sends SIGTERM and SIGCONT and waits again; the app saves the demonstration in
