@@ -1,4 +1,4 @@
-"""The participant's screens in French (issue 28): no English sentence is left on them — a participant-facing
+"""The participant's screens in French (and German, issue 28): no English sentence is left on them — a participant-facing
 string that is not marked for translation (or not translated) shows up here as English words on a French
 screen. The screens are read from the app's own screenshot, everything a participant sees."""
 
@@ -18,7 +18,9 @@ from helpers import make_app
 
 #: words of English sentences that French ones do not use (data such as map names is not among them)
 ENGLISH = re.compile(r"\b(the|and|you|your|press|with|block|blocks|keys?|round|steer|quit|help|continue|begin|"
-                     r"start|submit|please|game|games|what|how|why|this|that|is|are|of|to|for|or)\b", re.I)
+                     r"start|submit|please|game|games|what|how|why|this|that|is|are|of|to|for|or|"
+                     r"The|You|Your|Press|Please|How|Why|What|This|That|Game|Round|Help|Quit|Submit|Continue|"
+                     r"Begin|Keys|Left|Right|Rollout|Learning|Next)\b")  # (case matters: German writes "Block")
 
 
 @pytest.fixture(autouse=True)
@@ -36,7 +38,7 @@ def screen_text(app) -> str:
 def english_in(text: str) -> list[str]:
     """The English words of ``text``, its file paths left out (a session file's path is data)."""
     text = " ".join(word for word in text.split() if "/" not in word or " " in word)
-    return sorted(set(m.group(0).lower() for m in ENGLISH.finditer(text)))
+    return sorted(set(m.group(0) for m in ENGLISH.finditer(text)))
 
 
 def french_app(data_dir, **kw):
@@ -79,3 +81,18 @@ async def test_the_calibration_survey_and_thanks_in_french(data_dir):
         await pilot.pause()
         thanks = screen_text(app)
         assert "Merci" in thanks and english_in(thanks) == []
+
+
+async def test_the_instructions_and_survey_in_german_too(data_dir):
+    from bibr_tui.world.keymaps import QWERTZ
+
+    app = french_app(data_dir, protocol=factorial(), language="de", keys=QWERTZ, participant="de")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        instructions = screen_text(app)
+        assert "Spielanleitung" in instructions and "W A S D" in instructions
+        assert english_in(instructions) == []
+        app.start_flow(at="survey", participant="de-survey")
+        await pilot.pause()
+        survey = screen_text(app)
+        assert "Abschlussfragebogen" in survey and english_in(survey) == []
