@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import BadTick, LockFailed, ResumeError, SessionBusy, SessionExists
+from bibr_tui.records.read import check_record
 from bibr_tui.records.store import (
     N_BLOCKS_SCHEMA_VERSION,
     PARTICIPANT_RE,
@@ -465,7 +466,8 @@ def _resume_record(store: SessionStore, session_id: str) -> dict[str, Any]:
     inner = rec.get("session_id")
     if isinstance(inner, str) and inner != session_id:
         raise ResumeError(misnamed_problem(path, inner))
-    problem = schema_problem(rec) or _resume_problem(rec)
+    # check_record: also what the schema cannot say (each per-block list as long as its game's n_blocks)
+    problem = schema_problem(rec) or check_record(rec) or _resume_problem(rec)
     if problem:
         raise ResumeError(f"{path}: {problem}; nothing was changed")
     return rec

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -246,3 +247,40 @@ def test_the_version_3_fixtures_read_check_and_replay_equal(name):
             assert check_replay(world, episode) == [] and episode.to_json(world) == e.raw
             n_eps += 1
     assert n_eps >= 10
+
+
+def test_a_resume_refuses_an_n_block_record_whose_lists_are_not_its_blocks(tmp_path):
+    """study --resume checks a record as every reader does (check_record) beside the JSON Schema, which
+    cannot tie a list's length to n_blocks: a tick of two positions in a 3-block game was a ValueError
+    from numpy, and metrics of two were resumed and saved again, unreadable to the report."""
+    import test_ibr_game as ig
+
+    from bibr_tui.errors import ResumeError
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study.game import GameSettings
+    from bibr_tui.study.protocol import GameSpec, Protocol
+    from bibr_tui.study.run import StudyRun
+
+    settings = GameSettings(motion="cells", demos_per_round=2, max_rounds=4)
+    p = Protocol("groups", (GameSpec("trio", "trio-cells", "participant", settings=settings),), survey=False,
+                 conditions=("ibr-k1", "ibr-k2"))
+    run = StudyRun.new(p, SessionStore(tmp_path), seed=5, simulated=True, condition="ibr-k1")
+    g = run.next_game()
+    ig.demonstrate_best(g)
+    run.save()
+    run.close()
+    good = json.loads(run.path.read_text(encoding="utf-8"))
+    demo = ("games", 0, "rounds", 0, "demonstrations", 0)
+    for path, value, where in (((*demo, "ticks", 0, "positions"), [[1, 1], [1, 2]], "ticks[0].positions"),
+                               ((*demo, "metrics", "steps"), [1, 2], "metrics.steps"),
+                               ((*demo, "keys", 0, "block"), 3, "keys[0].block")):
+        bad = copy.deepcopy(good)
+        parent = bad
+        for k in path[:-1]:
+            parent = parent[k]
+        parent[path[-1]] = value
+        run.path.write_text(json.dumps(bad), encoding="utf-8")
+        with pytest.raises(ResumeError, match=rf"games\[0\]\.rounds\[0\]\.demonstrations\[0\]\.{re.escape(where)} is"):
+            StudyRun.resume(SessionStore(tmp_path), run.session.session_id, p)
+    run.path.write_text(json.dumps(good), encoding="utf-8")
+    StudyRun.resume(SessionStore(tmp_path), run.session.session_id, p).close()

@@ -223,7 +223,7 @@ def test_resume_names_the_first_problem_of_the_record_in_one_line(data_dir, caps
     path = session(data_dir, 2)
     good = json.loads(path.read_text())
     cases = {
-        "schema_version": (True, "schema_version: true is not one of 1 or 2"),
+        "schema_version": (True, "schema_version: true is not one of 1, 2 or 3"),
         "seed": ("7", 'seed: "7" is not of type "integer"'),
         "participant_id": ("p1\n", "participant_id: "),
         "settings": ({**good["settings"], "tick_ms": 0.001}, "settings.tick_ms: 0.001 is shorter than 5 ms"),
