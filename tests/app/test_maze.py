@@ -69,8 +69,10 @@ def test_every_2px_move_changes_the_picture(size, agent):
         return tuple(tuple(row[x0:x1 + 1]) for row in m._rows[y0:y1 + 1])
 
     checked = 0
-    for p in w.all_positions():
-        for dx, dy in ((2, 0), (0, 2)):
+    for dx, dy in ((2, 0), (0, 2)):
+        # each direction along its own axis (rows for x, columns for y): the next p is mostly this q, where
+        # the maze already is, so every position is painted about once a direction instead of twice
+        for p in sorted(w.all_positions(), key=lambda p: (p[1], p[0]) if dx else p):
             q, r = (p[0] + dx, p[1] + dy), (p[0] + 2 * dx, p[1] + 2 * dy)
             x0, y0, _, _ = m.char_box(w.rect(p))
             _, _, x1, y1 = m.char_box(w.rect(r))

@@ -101,7 +101,10 @@ class Tally:
                 + "\n".join([*self.tracebacks, *self.other][:40]))
 
 
-def _all_cases(bases) -> list[tuple[str, fuzz_cases.Case]]:
+@pytest.fixture(scope="module")
+def all_cases(bases) -> list[tuple[str, fuzz_cases.Case]]:
+    """The record cases of both bases, named ``base/index:mutation``: built once for the module's two
+    tests that read them (building them, json.dumps with an indent, took about 2 CPU s)."""
     return [(f"{name}/{k}:{case.name}", case) for b, (name, rec) in enumerate(sorted(bases.items()))
             for k, case in enumerate(fuzz_cases.record_cases(rec, RECORD_CASES, seed=b, prefix=f"{name}-m"))]
 
@@ -132,13 +135,13 @@ def _batch_dir(tmp: Path, k: int, batch, good: dict) -> tuple[Path, list[Path]]:
     return d, paths
 
 
-def test_the_readers_of_a_data_dir_name_and_skip_every_bad_file(bases, tmp_path):
+def test_the_readers_of_a_data_dir_name_and_skip_every_bad_file(bases, all_cases, tmp_path):
     """report (text and json), export (csv, npz) and the welcome screen's list over batches of cases
     beside good sessions: no traceback, exit 0, every file used or named as skipped in one line, the
     good sessions always read, nothing unsafe printed, the CSV files valid UTF-8."""
     from bibr_tui.records.store import SessionStore, scan_sessions
 
-    cases = _all_cases(bases)
+    cases = all_cases
     tally = Tally()
     for k in range(0, len(cases), BATCH):
         batch = cases[k:k + BATCH]
@@ -209,7 +212,7 @@ def screens_built(monkeypatch):
     return built
 
 
-def test_replay_gives_one_line_for_every_bad_session(bases, tmp_path, screens_built):
+def test_replay_gives_one_line_for_every_bad_session(all_cases, tmp_path, screens_built):
     """replay of each case: exit 2 with one line on stderr (``bibr-tui: error: …``), or exit 0 with
     every episode's screen built; never a traceback, nothing unsafe printed."""
     tally = Tally()
@@ -222,7 +225,7 @@ def test_replay_gives_one_line_for_every_bad_session(bases, tmp_path, screens_bu
             return f"exit {rc}, stderr {err[-300:]!r}"
         return None
 
-    for k, (name, case) in enumerate(_all_cases(bases)):
+    for k, (name, case) in enumerate(all_cases):
         path = tmp_path / f"case{k}.json"
         path.write_bytes(case.data)
         tally.cases += 1
