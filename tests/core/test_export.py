@@ -603,3 +603,32 @@ def test_the_version_3_fixtures_export_row_by_row(tmp_path):
     assert counts["episode_blocks"] == sum(g["n_blocks"] * (len(r["demonstrations"]) + (r["rollout"] is not None))
                                            for s in recs for g in s["games"] for r in g["rounds"])
     assert {g["group_size"] for g in read_table(out, "games")} == {1, 2}
+
+
+def test_the_n_block_recipe_of_docs_export_md_runs_on_the_version_3_fixtures(tmp_path, monkeypatch):
+    """docs/export.md's recipe for 3- and 4-block games, run on an export of tests/data/v3: its means equal
+    those worked out from the session files (every block's steps of each map, kind and driver)."""
+    pytest.importorskip("pandas")
+    import test_export_recipes as er
+
+    v3 = Path(__file__).parents[1] / "data" / "v3"
+    data = tmp_path / "data" / "sessions"
+    data.mkdir(parents=True)
+    for p in v3.glob("*.json"):
+        shutil.copy(p, data / p.name)
+    assert export(tmp_path / "results", "--data-dir", data.parent, "--include-simulated") == 0
+    (means,) = er.run_recipe("import pandas as pd\n" + er.recipe("blocks = pd.read_csv"), tmp_path, monkeypatch)
+    drivers = {"human": "person", "policy": "policy", "hold": "waiting", "arbitrary": "arbitrary"}
+    steps: dict[tuple, list[int]] = {}
+    for s in records(data.parent):
+        for g in s["games"]:
+            for r in g["rounds"]:
+                for e in [*r["demonstrations"], *([r["rollout"]] if r["rollout"] else [])]:
+                    for i in range(g["n_blocks"]):
+                        c = next((t["controllers"][i] for t in e["ticks"] if t["controllers"][i] != "done"), None)
+                        if c is not None:
+                            steps.setdefault((g["map"], e["kind"], drivers[c]), []).append(e["metrics"]["steps"][i])
+    assert {tuple(k) for k in means.index} == set(steps)
+    for key, values in steps.items():
+        # the recipe rounds to 2 places (10.625 prints 10.62: the float below it)
+        assert float(means.loc[key, "steps"]) == pytest.approx(sum(values) / len(values), abs=0.0051), key
