@@ -343,7 +343,9 @@ def replay_recovered(dataset_id: str) -> int:
             obs, reward, terminated, truncated, _ = env.step(action)
             assert obs.tolist() == ep.observations[k + 1].tolist(), (meta, k)
             assert reward == ep.rewards[k] and terminated == ep.terminations[k], (meta, k)
-            assert not truncated  # the env's limit is no shorter than the longest episode
+            # the env's limit is no shorter than the longest episode: it truncates only on the last step of an
+            # episode as long as the limit (a demonstration timed out at 60 s), which the dataset truncates too
+            assert not truncated or (k == len(ep.actions) - 1 and ep.truncations[k]), (meta, k)
         n += 1
     return n
 
