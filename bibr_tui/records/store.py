@@ -54,6 +54,8 @@ SESSION_ID_RULE = "1-120 characters of A-Z a-z 0-9 _ -, starting with a letter o
 #: a session's condition: the paper's (``within``: each game has its own method), or teaching by groups of
 #: one or two blocks (``ibr-k1``, ``ibr-k2``: schema version 3)
 CONDITIONS = ("bibr", "joint", "within", "ibr-k1", "ibr-k2")
+#: the conditions of schema version 2 (the paper's)
+TWO_BLOCK_CONDITIONS = ("bibr", "joint", "within")
 #: the game methods of schema version 2 (``ibr``, teaching by groups, is version 3's)
 TWO_BLOCK_METHODS = ("bibr", "joint")
 #: Why a session stopped before its end (``stopped_by``).
@@ -69,7 +71,7 @@ def schema_version_for(games: list[Any], condition: str = "bibr") -> int:
     """The version a session of ``games`` is written in: :data:`SCHEMA_VERSION` (2) while every game has
     two blocks and the paper's method, :data:`N_BLOCKS_SCHEMA_VERSION` (3) once one has 3 or 4 blocks or
     teaches by groups (``ibr``, also on two blocks; an ``ibr-k*`` condition)."""
-    new = (condition not in CONDITIONS[:3]
+    new = (condition not in TWO_BLOCK_CONDITIONS
            or any(n_blocks_of(g) != 2 or getattr(g, "method", "bibr") not in TWO_BLOCK_METHODS for g in games))
     return N_BLOCKS_SCHEMA_VERSION if new else SCHEMA_VERSION
 
