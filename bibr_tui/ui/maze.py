@@ -5,8 +5,8 @@ from the space there is: the largest that fits, with ``ch ≤ cw ≤ 4·ch``). A
 the rectangle :meth:`World.rect` gives, in world units (pixels, or cells for the
 cells model), mapped onto the terminal grid and drawn with eighth-block characters:
 
-* a character the block covers completely is its *fill*: ``█`` (left block) or
-  ``▓`` (right block);
+* a character the block covers completely is its *fill*: ``█`` (left block, A), ``▓`` (right
+  block, B), ``▚`` (C) or ``╋`` (D) (:mod:`bibr_tui.world.blocks`);
 * a character it covers over its whole height but only the left part of its width
   is a left eighth ``▏▎▍▌▋▊▉`` in the block's colour; only the right part: the
   complementary left eighth in ``reverse`` (the colours swap, so the floor is drawn
@@ -20,7 +20,7 @@ cells model), mapped onto the terminal grid and drawn with eighth-block characte
   has only partial lines, bars at its ends would stick out above and below it (an
   "H"). There the block stays a rectangle whose sides snap to whole columns and whose
   top and bottom move in eighths;
-* where both blocks touch one character, the larger coverage wins.
+* where two blocks touch one character, the larger coverage wins (of equals, the lower block).
 
 At 80×24 a cell is 8 × 2 characters: 2 px is 1.07 eighths of a line, so every vertical
 2-px move changes the picture; horizontally 2 px is 0.53 of a column, and with the
@@ -29,11 +29,12 @@ From 3 lines a cell on, blocks have fully covered lines and their sides move in
 eighths too (2 px = 4.3 eighths of a column at 16 × 5): every move changes the picture.
 
 Glyphs read without colour: the left block is solid (``█``), the right one shaded
-(``▓``). When the right block has no fully covered character (at 2 or 3 lines per cell
+(``▓``), C checkered (``▚``), D crossed (``╋``). When a block other than the left one has no fully
+covered character (at 2 or 3 lines per cell
 it is only 1.2–1.8 lines tall, so mostly straddles two lines), the line it covers most
 is drawn ``▓`` across its fully covered columns, so it is always told apart by its
 shading; its other edges keep their eighths. Goals are outlines of their cell: the left
-goal square (``┌┐└┘─│``), the right goal rounded (``╭╮╰╯``). Walls are hatched (``╱``, as
+goal square (``┌┐└┘─│``), the right goal rounded (``╭╮╰╯``), C's double (``╔╗╚╝``), D's heavy (``┏┓┗┛``). Walls are hatched (``╱``, as
 walls are in an architect's section) on a grey background: a text capture of the screen shows the
 maze, and without colour (``NO_COLOR``, where Textual turns every colour into its grey, or drops
 colour altogether in the 16-colour theme) a wall is told from the solid left block by its hatching;
@@ -69,13 +70,14 @@ from textual.strip import Strip
 from textual.widget import Widget
 
 from bibr_tui.ui.widgets import CachedLines
+from bibr_tui.world.blocks import BLOCKS
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import Position, Positions, World, as_world
 
 #: ``LEFT[k]``: the left k eighths of a character; ``LOWER[k]``: the lower k eighths.
 LEFT = " ▏▎▍▌▋▊▉█"
 LOWER = " ▁▂▃▄▅▆▇█"
-FILL = ("█", "▓")
+FILL = tuple(block.glyph for block in BLOCKS)
 #: the glyph of a wall character (hatching, drawn in the wall's foreground on its background)
 WALL = "╱"
 TRAIL_SHADES = ("░", "▒", "▓")
@@ -163,7 +165,7 @@ def _corner_choice(lx: int, ly: int, u: int, h_weight: int, v_weight: int) -> in
 
 def _shade_fullest_line(out: dict[Char, Glyph], rows: list[tuple[int, int, int]], cols: list[tuple[int, int, int]],
                         fill: str, key: str) -> None:
-    """Glyph-only reading: a right block with no fully covered character still shows its shading, as
+    """Glyph-only reading: a block (not the solid left one) with no fully covered character still shows its fill, as
     fill across its fully covered columns on the line it covers most (the first of equals)."""
     cy, ly, _ = max(rows, key=lambda r: (r[1], -r[0]))
     for cx, lx, sx in cols:
@@ -216,18 +218,18 @@ def block_glyphs(agent: int, rect: tuple[int, int, int, int], cw: int, ch: int, 
                     (fill, key) if choice == 3 else None
             if g is not None:
                 out[(cx, cy)] = (g[0], g[1], lx * ly)
-    if agent == 1 and not any_full and rows:
+    if agent != 0 and not any_full and rows:
         _shade_fullest_line(out, rows, cols, fill, key)
     return out
 
 
 def goal_lines(agent: int, cw: int, ch: int) -> list[str]:
-    """The outline of a goal cell, one string per terminal line."""
+    """The outline of a goal cell, one string per terminal line (the block's ``goal_box``)."""
     inner = cw - 2
+    tl, tr, bl, br, hz, vt, left, right = BLOCKS[agent].goal_box
     if ch == 1:
-        return ["[" + " " * inner + "]"] if agent == 0 else ["(" + " " * inner + ")"]
-    tl, tr, bl, br = ("┌", "┐", "└", "┘") if agent == 0 else ("╭", "╮", "╰", "╯")
-    return [tl + "─" * inner + tr, *(["│" + " " * inner + "│"] * (ch - 2)), bl + "─" * inner + br]
+        return [left + " " * inner + right]
+    return [tl + hz * inner + tr, *([vt + " " * inner + vt] * (ch - 2)), bl + hz * inner + br]
 
 
 class MazeTile(Widget):
@@ -299,36 +301,28 @@ class MazeTile(Widget):
 
 
 class MazeView(CachedLines, Widget):
-    """A world (either motion model) with two blocks, goals, and (in rollouts) fading trails."""
+    """A world (either motion model) with its 2-4 blocks, goals, and (in rollouts) fading trails."""
 
-    COMPONENT_CLASSES = {
-        "maze--floor", "maze--wall", "maze--frame", "maze--agent0", "maze--agent1", "maze--goal0", "maze--goal1",
-        "maze--trail0", "maze--trail1",
-    }
+    COMPONENT_CLASSES = {"maze--floor", "maze--wall", "maze--frame",
+                         *(f"maze--{part}{b.index}" for b in BLOCKS for part in ("agent", "goal", "trail"))}
     DEFAULT_CSS = """
     MazeView { width: auto; height: auto; layout: horizontal; }
     MazeView > .maze--floor { background: $surface; }
     MazeView > .maze--wall { color: $foreground 35%; background: $foreground 55%; }
     MazeView > .maze--frame { color: $foreground 55%; background: $surface; }
-    MazeView > .maze--agent0 { color: #3d8bff; background: $surface; }
-    MazeView > .maze--agent1 { color: #ffd21f; background: $surface; }
-    MazeView > .maze--goal0 { color: #3d8bff; background: $surface; text-style: bold; }
-    MazeView > .maze--goal1 { color: #ffd21f; background: $surface; text-style: bold; }
-    MazeView > .maze--trail0 { color: #3d8bff 70%; background: $surface; }
-    MazeView > .maze--trail1 { color: #ffd21f 70%; background: $surface; }
     MazeView:ansi > .maze--floor { background: ansi_default; }
     MazeView:ansi > .maze--wall { color: ansi_bright_black; background: ansi_white; }
     MazeView:ansi > .maze--frame { color: ansi_white; background: ansi_default; }
-    MazeView:ansi > .maze--agent0, MazeView:ansi > .maze--goal0, MazeView:ansi > .maze--trail0 {
-        color: ansi_bright_blue; background: ansi_default;
-    }
-    MazeView:ansi > .maze--agent1, MazeView:ansi > .maze--goal1, MazeView:ansi > .maze--trail1 {
-        color: ansi_bright_yellow; background: ansi_default;
-    }
     MazeView.-no-color > .maze--agent0, MazeView.-no-color > .maze--goal0, MazeView.-no-color > .maze--trail0 {
         color: $foreground;
     }
-    """
+    """ + "".join(f"""
+    MazeView > .maze--agent{b.index} {{ color: {b.colour}; background: $surface; }}
+    MazeView > .maze--goal{b.index} {{ color: {b.colour}; background: $surface; text-style: bold; }}
+    MazeView > .maze--trail{b.index} {{ color: {b.colour} 70%; background: $surface; }}
+    MazeView:ansi > .maze--agent{b.index}, MazeView:ansi > .maze--goal{b.index}, MazeView:ansi > .maze--trail{b.index} {{
+        color: {b.ansi_colour}; background: ansi_default;
+    }}""" for b in BLOCKS)
 
     can_focus = False
 
@@ -346,7 +340,7 @@ class MazeView(CachedLines, Widget):
         #: rollout trails as (agent, shade 0..2, rect in world units), in the order drawn
         self.trails: list[tuple[int, int, tuple[int, int, int, int]]] = []
         self._trail_chars: dict[Char, tuple[int, int]] = {}
-        self._glyphs: list[dict[Char, Glyph]] = [{}, {}]
+        self._glyphs: list[dict[Char, Glyph]] = [{} for _ in range(self.world.n_blocks)]
         self._base: list[list[tuple[str, str]]] = []
         self._rows: list[list[tuple[str, str]]] = []
         self._line_cache: dict[int, Strip] = {}
@@ -453,7 +447,7 @@ class MazeView(CachedLines, Widget):
                 for chr_ in row:
                     line.extend([(WALL, "wall") if chr_ == "#" else (" ", "floor")] * cw)
                 base.append(line)
-        for agent in (0, 1):
+        for agent in range(w.n_blocks):
             gr, gc = w.map.goals[agent]
             for sub, text in enumerate(goal_lines(agent, cw, ch)):
                 line = base[gr * ch + sub]
@@ -465,7 +459,7 @@ class MazeView(CachedLines, Widget):
         for agent, shade, rect in self.trails:
             for c in self._trail_chars_of(rect):
                 self._trail_chars[c] = (agent, shade)
-        self._glyphs = [self._block(i, self.positions[i]) for i in (0, 1)]
+        self._glyphs = [self._block(i, self.positions[i]) for i in range(w.n_blocks)]
         self._rows = [[self._char_at(x, y) for x in range(len(line))] for y, line in enumerate(base)]
         self._line_cache.clear()
         for tile in self._tiles:
@@ -476,9 +470,11 @@ class MazeView(CachedLines, Widget):
         return block_glyphs(agent, self.world.rect(pos), cw, ch, self.world.motion.cell_px)
 
     def _char_at(self, x: int, y: int) -> tuple[str, str]:
-        g0 = self._glyphs[0].get((x, y))
-        g1 = self._glyphs[1].get((x, y))
-        g = (g0 if g0[2] >= g1[2] else g1) if g0 is not None and g1 is not None else g0 or g1
+        g = None
+        for glyphs in self._glyphs:  # the larger coverage wins; of equals, the lower block
+            h = glyphs.get((x, y))
+            if h is not None and (g is None or h[2] > g[2]):
+                g = h
         if g is not None:
             return (g[0], g[1])
         base = self._base[y][x]
@@ -544,12 +540,13 @@ class MazeView(CachedLines, Widget):
         old = self.positions
         self.positions = positions
         boxes = []
-        for i in (0, 1):
+        blocks = range(len(positions))
+        for i in blocks:
             if old[i] != positions[i]:
                 boxes.append(self.char_box(self.world.rect(old[i])))
                 boxes.append(self.char_box(self.world.rect(positions[i])))
         # where the blocks share a character the larger coverage wins: both boxes are recomposed
-        self._glyphs = [self._block(i, positions[i]) if old[i] != positions[i] else self._glyphs[i] for i in (0, 1)]
+        self._glyphs = [self._block(i, positions[i]) if old[i] != positions[i] else self._glyphs[i] for i in blocks]
         if boxes:
             self._update(self._box_chars(boxes))
 

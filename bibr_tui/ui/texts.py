@@ -7,8 +7,10 @@ blocks are named, coloured and keyed by :mod:`bibr_tui.world.blocks` only.
 from __future__ import annotations
 
 from bibr_tui.study.game import Game
-from bibr_tui.world.blocks import BLOCKS, keys_text
+from bibr_tui.ui import keyinput
+from bibr_tui.world.blocks import BLOCKS, block_name, keys_text
 from bibr_tui.world.episode import Episode
+from bibr_tui.world.keymaps import Binding
 from bibr_tui.world.motion import World
 
 #: a block's controller → the HUD's word for it
@@ -19,12 +21,16 @@ def stats_text(m, controllers: tuple[str, str], width: int, roles_words: dict[st
     """The HUD's counters: in words when they fit ``width``, else as steps/turns/bumps. ``roles_words``:
     a controller → the word for it (the game says "you", a replay "person")."""
     roles = [roles_words.get(c, c) for c in controllers]
-    full = " │ ".join(f"{BLOCKS[i].name}, {roles[i]}: {count(m.steps[i], 'step')} {count(m.turns[i], 'turn')} "
-                      f"{count(m.bumps[i], 'bump')}" for i in (0, 1))
+    n = len(controllers)
+    names = [block_name(i, n) for i in range(n)]
+    full = " │ ".join(f"{names[i]}, {roles[i]}: {count(m.steps[i], 'step')} {count(m.turns[i], 'turn')} "
+                      f"{count(m.bumps[i], 'bump')}" for i in range(n))
     if len(full) <= width:
         return full
-    return " │ ".join(f"{BLOCKS[i].name}, {roles[i]}: {m.steps[i]}/{m.turns[i]}/{m.bumps[i]}" for i in (0, 1)) + \
-        "  (steps/turns/bumps)"
+    short = " │ ".join(f"{names[i]}, {roles[i]}: {m.steps[i]}/{m.turns[i]}/{m.bumps[i]}" for i in range(n))
+    if n == 2 or len(short) + 21 <= width:
+        return short + "  (steps/turns/bumps)"
+    return " │ ".join(f"{names[i]} {roles[i]} {m.steps[i]}/{m.turns[i]}/{m.bumps[i]}" for i in range(n))
 
 
 def count(n: int, noun: str) -> str:
@@ -49,8 +55,41 @@ def game_over_card(game: Game, next_label: str) -> tuple[str, str]:
     return f"The {game.label} game is over", f"{end}\n\n{nxt}"
 
 
+def binding_keys(binding: Binding, blocks) -> str:
+    """The keys that steer ``blocks`` this round (the round's ``binding``: block → hand), in words of the
+    session's key map (bibr_tui/ui/keyinput.py): "W A S D", "the arrow keys", "W A S D and the arrow keys"."""
+    return keyinput.keys_text(sorted({binding.hands[b] for b in blocks if b in binding.hands}))
+
+
+def _and(words: list[str]) -> str:
+    """"A", "A and B", "A, B and C"."""
+    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
+
+
+def _group_who(game: Game) -> str:
+    """:func:`who_text` for a game of three or four blocks: the taught blocks and their keys (the round's
+    binding), then those that follow their policies and those that wait."""
+    demo = game.current_round.demonstrated_agents
+    binding = game.binding()
+    steer = _and([f"block {BLOCKS[i].letter} ({BLOCKS[i].colour_words}) with {binding_keys(binding, [i])}"
+                  for i in demo])
+    out = [f"You steer {steer}."]
+    others = [i for i in range(game.n_blocks) if i not in demo]
+    learned = [BLOCKS[i].letter for i in others if game.policies[i] is not None]
+    waiting = [BLOCKS[i].letter for i in others if game.policies[i] is None]
+    if learned:
+        out.append(f"Block {learned[0]} follows what it has learned." if len(learned) == 1 else
+                   f"Blocks {_and(learned)} follow what they have learned.")
+    if waiting:
+        out.append(f"Block {waiting[0]} waits at its start (not taught yet)." if len(waiting) == 1 else
+                   f"Blocks {_and(waiting)} wait at their starts (not taught yet).")
+    return " ".join(out)
+
+
 def who_text(game: Game) -> str:
     """Who steers what in the game's current round."""
+    if game.n_blocks > 2:
+        return _group_who(game)
     demo = game.current_round.demonstrated_agents
     if len(demo) == 2:
         return (f"You steer BOTH blocks at once: the left one ({BLOCKS[0].colour_words}) with "
@@ -65,7 +104,8 @@ def title_text(game: Game, games_total: int, phase: str, round_index: int, demo_
     """The title line: game, map, method, round and (demonstrating) the demonstration's number,
     ("rollout"/"result") "Rollout", ("learning") "Learning"."""
     n_total = game.settings.demos_per_round
-    parts = [*game_words(game, games_total), "BIBR" if game.method == "bibr" else "joint",
+    method = {"bibr": "BIBR", "joint": "joint"}.get(game.method, f"IBR k={game.settings.group_size}")
+    parts = [*game_words(game, games_total), method,
              f"Round {round_index}/{game.settings.max_rounds}"]
     if phase in ("ready", "running") and demo_shown is not None:
         parts.append(f"Demo {min(demo_shown, n_total)}/{n_total}")
@@ -92,27 +132,38 @@ def round_card(game: Game, glide: str) -> tuple[str, str]:
     return title, body
 
 
-def start_prompt(demonstrated, note: str = "") -> str:
-    """Under the maze before a demonstration's first key."""
-    return f"{note}Press {keys_text(demonstrated)} to start."
+def start_prompt(demonstrated, note: str = "", binding: Binding | None = None) -> str:
+    """Under the maze before a demonstration's first key (the keys: the round's ``binding``'s; by default
+    the two-block game's)."""
+    keys = binding_keys(binding, demonstrated) if binding is not None else keys_text(demonstrated)
+    return f"{note}Press {keys} to start."
 
 
-def wrong_block_hint(demonstrated: int) -> str:
-    """A key of the block that moves by itself was pressed."""
-    other = 1 - demonstrated
-    mine = BLOCKS[demonstrated].keys_text
-    return f"The {BLOCKS[other].name.lower()} block moves by itself this round. Steer with {mine}."
+def wrong_block_hint(demonstrated, binding: Binding | None = None, n_blocks: int = 2) -> str:
+    """A key that steers nothing this round was pressed: in the two-block game, a key of the block that
+    moves by itself; with three or four blocks, a key of the hand that has no block this round."""
+    demo = (demonstrated,) if isinstance(demonstrated, int) else tuple(demonstrated)
+    mine = binding_keys(binding, demo) if binding is not None else BLOCKS[demo[0]].keys_text
+    if n_blocks == 2:
+        other = 1 - demo[0]
+        return f"The {BLOCKS[other].name.lower()} block moves by itself this round. Steer with {mine}."
+    blocks = _and([BLOCKS[i].letter for i in demo])
+    return f"This round you steer block{'s' if len(demo) > 1 else ''} {blocks} only, with {mine}."
 
 
 def result_lines(ep: Episode, world: World, game: Game) -> list[str]:
     """The result card of a rollout: who reached the goal, why the animation stopped, the counts, what
     comes next."""
     flags = ep.success_flags(world)
-    lines = [{2: "Both blocks reached their goals.", 1: "One block reached its goal.",
-              0: "Neither block reached its goal."}[sum(flags)]]
-    untaught = [BLOCKS[i].name.lower() for i in (0, 1) if ep.ticks and ep.ticks[0].controllers[i] == "hold"]
-    if untaught:
-        lines.append(f"(The {untaught[0]} block has not been taught yet: it waited at its start.)")
+    n = len(flags)
+    lines = [_reached(flags)]
+    held = [i for i in range(n) if ep.ticks and ep.ticks[0].controllers[i] == "hold"]
+    if n == 2 and held:
+        lines.append(f"(The {BLOCKS[held[0]].name.lower()} block has not been taught yet: it waited at its start.)")
+    elif held:
+        letters = _and([BLOCKS[i].letter for i in held])
+        lines.append(f"(Block {letters} has not been taught yet: it waited at its start.)" if len(held) == 1 else
+                     f"(Blocks {letters} have not been taught yet: they waited at their starts.)")
     if ep.end_reason == "loop" and ep.loop_start is not None:
         cycle = len(ep.ticks) - ep.loop_start
         what = "the blocks no longer move" if cycle == 1 else \
@@ -121,8 +172,8 @@ def result_lines(ep: Episode, world: World, game: Game) -> list[str]:
                      f"run on to the rollout's limit of {ep.horizon} ticks.")
     lines.append("")
     m = ep.metrics
-    for i in (0, 1):
-        lines.append(f"{BLOCKS[i].name:5s}  {'goal' if flags[i] else 'no goal':7s}  steps {m.steps[i]:4d}"
+    for i in range(n):
+        lines.append(f"{block_name(i, n):5s}  {'goal' if flags[i] else 'no goal':7s}  steps {m.steps[i]:4d}"
                      f"  turns {m.turns[i]:3d}  bumps {m.bumps[i]:4d}")
     lines.append("")
     if game.over:
@@ -131,6 +182,18 @@ def result_lines(ep: Episode, world: World, game: Game) -> list[str]:
     else:
         lines.append(f"Next: round {game.current_round.index}. " + who_text(game))
     return lines
+
+
+def _reached(flags) -> str:
+    """The result card's first line: how many blocks reached their goals."""
+    n, home = len(flags), sum(flags)
+    if n == 2:
+        return {2: "Both blocks reached their goals.", 1: "One block reached its goal.",
+                0: "Neither block reached its goal."}[home]
+    if home == n:
+        return f"All {n} blocks reached their goals."
+    return "No block reached its goal." if home == 0 else \
+        f"{home} of {n} blocks reached {'its goal' if home == 1 else 'their goals'}."
 
 
 def duration_text(ms: float) -> str:

@@ -332,7 +332,7 @@ class GameScreen(CachedLines, Screen[Game]):
         self.phase = Phase.READY  # (its watcher writes the title with the demonstration's number)
         self.maze.reset()
         self._stats([], 0.0, self.live.controllers)
-        self._message(texts.start_prompt(self.live.demonstrated, note))
+        self._message(texts.start_prompt(self.live.demonstrated, note, self.live.binding))
         self.autopilot = None
         if self.autoplay:
             self.set_timer(AUTOPLAY_START_S, self._autopilot_start)
@@ -387,7 +387,8 @@ class GameScreen(CachedLines, Screen[Game]):
             now = time.monotonic()
             if now - self._last_hint > 2.0:
                 self._last_hint = now
-                self.notify(texts.wrong_block_hint(live.demonstrated[0]), timeout=2, markup=False)
+                self.notify(texts.wrong_block_hint(live.demonstrated, live.binding, self.game.n_blocks), timeout=2,
+                            markup=False)
         if self.phase == Phase.READY and live.started:
             self.phase = Phase.RUNNING
             self._message("")
@@ -472,7 +473,7 @@ class GameScreen(CachedLines, Screen[Game]):
         self.rollout = anim = RolloutAnimation(result.rollout, self.study.tick_ms)
         self.phase = Phase.ROLLOUT
         self.maze.reset()
-        self._stats([], 0.0, ("policy", "policy"))
+        self._stats([], 0.0, ("policy",) * self.game.n_blocks)
         speed = f" at {anim.stride}x speed" if anim.stride > 1 else ""
         self._message(f"Rollout{speed}: the learned policies play on their own. (Enter skips)")
         self.ticker.start()

@@ -285,9 +285,9 @@ class ReplayScreen(Screen[None]):
         self.frame = k
         self._render_hud()
 
-    def controllers_at(self, k: int) -> tuple[str, str]:
+    def controllers_at(self, k: int) -> tuple[str, ...]:
         if not self.n:
-            return ("done", "done")
+            return ("done",) * self.world.n_blocks
         return self.episode.ticks[min(k, self.n - 1)].controllers
 
     def _render_hud(self) -> None:
