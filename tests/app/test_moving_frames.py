@@ -53,6 +53,11 @@ async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list,
                 await settle(pilot, app)
             if rollout:
                 assert screen.phase == "rollout"
+                # the session saved and the rollout's first frame on screen before its ticks are counted
+                # (otherwise the first frame caught the title as it was while learning, or not, by timing)
+                await app.saved()
+                await pilot.pause()
+                await pilot.pause()
                 while screen.phase == "rollout":
                     before = term.bytes
                     app.advance(1)
