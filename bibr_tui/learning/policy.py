@@ -77,7 +77,7 @@ class ForestPolicy:
                 t = est.tree_
                 self._trees.append((list(zip(t.feature.tolist(), t.threshold.tolist(), t.children_left.tolist(),
                                              t.children_right.tolist())),
-                                    [row[0] for row in t.value.tolist()]))
+                                    t.value[:, 0, :].tolist()))  # (nodes, 1, classes): the rows
         self._n_trees = len(self._trees)
         self._cache: dict[Positions, str] = {}
         self._regions: dict[Positions, tuple[str, tuple[float, ...], tuple[float, ...]]] = {}
