@@ -20,6 +20,7 @@ import pytest
 
 import fuzz_cases
 from bibr_tui import cli
+from bibr_tui.cli import study as cli_study
 from bibr_tui.records import store as records
 from bibr_tui.records.store import SessionStore, find_leftovers
 from bibr_tui.study.protocol import load_protocol
@@ -41,7 +42,7 @@ def app_saves_once(monkeypatch):
             study.close()
         return 0
 
-    monkeypatch.setattr(cli.study, "run_app", run_app)
+    monkeypatch.setattr(cli_study, "run_app", run_app)
     return resumed
 
 
