@@ -82,3 +82,29 @@ def test_the_guard_refuses_a_two_block_method_on_more_blocks_in_one_line():
     with pytest.raises(UserError, match="bibr and joint are games of 2 blocks"):
         check_worlds(both, None)
     check_worlds(Protocol("p", (GameSpec("g", "quad-doorway", "ibr"),), conditions=("within",)), None)
+
+
+def test_simulate_runs_the_multilateral_protocol_and_the_report_reads_it(tmp_path, monkeypatch):
+    """``bibr-tui simulate --protocol multilateral`` (cells model, small): both conditions, every game taught by
+    groups as its condition says, and the report's multilateral section over them."""
+    import json
+
+    from bibr_tui.cli import main
+    from bibr_tui.report.build import build_from_dirs
+
+    monkeypatch.setenv("BIBR_TUI_CACHE_DIR", str(tmp_path / "cache"))
+    data = tmp_path / "data"
+    assert main(["simulate", "--protocol", "multilateral", "--motion", "cells", "--participants", "2", "--seed", "2",
+                 "--data-dir", str(data)]) == 0
+    recs = [json.loads(p.read_text()) for p in sorted((data / "sessions").glob("*.json"))]
+    assert sorted(r["condition"] for r in recs) == ["ibr-k1", "ibr-k2"]
+    for r in recs:
+        k = int(r["condition"][-1])
+        sizes = {g["label"]: (g["method"], g["group_size"], len(g["block_sequence"])) for g in r["games"]}
+        assert sizes == {"practice": ("ibr", k, 2), "trio": ("ibr", 1, 3), "quad": ("ibr", k, 4)}
+        assert r["schema_version"] == 3
+    rep = build_from_dirs([data], include_simulated=True, motion="cells")
+    groups = {(g.map, g.group_size): g for g in rep.multilateral.groups}
+    assert set(groups) == {("trio-doorway", 1), ("quad-doorway", 1), ("quad-doorway", 2)}
+    assert groups[("trio-doorway", 1)].games == 2 and rep.multilateral.sessions == 2
+    assert groups[("quad-doorway", 1)].optimum is None and "joint states" in groups[("quad-doorway", 1)].optimum_note
