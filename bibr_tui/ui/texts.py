@@ -139,6 +139,11 @@ def start_prompt(demonstrated, note: str = "", binding: Binding | None = None) -
     return f"{note}Press {keys} to start."
 
 
+def time_up_note(limit_s: float) -> str:
+    """Before the start prompt of a demonstration that repeats one that ran out of time."""
+    return f"Time is up ({limit_s:g} s), one more try. "
+
+
 def wrong_block_hint(demonstrated, binding: Binding | None = None, n_blocks: int = 2) -> str:
     """A key that steers nothing this round was pressed: in the two-block game, a key of the block that
     moves by itself; with three or four blocks, a key of the hand that has no block this round."""

@@ -156,7 +156,7 @@ async def test_bibr_keys_of_the_automatic_agent_only_show_a_hint(data_dir):
         await pilot.press("left", "up")
         await pilot.pause()
         assert screen.phase == "ready" and screen.live.headings == [None, None]
-        assert any("moves by itself" in n.message for n in app._notifications)
+        assert "moves by itself" in str(screen.query_one("#message").render()), "on the message line, no notice box"
         await pilot.press("D")  # Shift / Caps Lock work too
         assert screen.phase == "running" and screen.live.headings[0] == "right"
 

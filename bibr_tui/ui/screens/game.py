@@ -151,6 +151,7 @@ class GameScreen(CachedLines, Screen[Game]):
         self._rollout_round = None
         self._settle_until = 0.0
         self._last_hint = 0.0
+        self._message_text = ""
         self._too_small = False
         #: the HUD's running count of the ticks on screen (:meth:`_stats`)
         self._counter: MetricsCounter | None = None
@@ -221,10 +222,9 @@ class GameScreen(CachedLines, Screen[Game]):
             status = await self._until_ended()
             await self.app.saved()
             self._settle_until = time.monotonic() + SETTLE_S
-            if status == "timed_out":
-                self.notify(f"Time is up ({self.study.time_limit_s:g} s). This demonstration will be repeated.",
-                            severity="warning", markup=False)
-            note = f"Demonstration {len(self.game.current_round.complete)} done. " if status == "complete" else ""
+            # (said on the message line with the next start prompt: a notice box covered the map)
+            note = f"Demonstration {len(self.game.current_round.complete)} done. " if status == "complete" else \
+                texts.time_up_note(self.study.time_limit_s) if status == "timed_out" else ""
 
     async def _learn(self) -> RoundResult:
         """The round learned (in memory; the caller has it saved)."""
@@ -323,7 +323,20 @@ class GameScreen(CachedLines, Screen[Game]):
 
     def _message(self, text: str) -> None:
         # one line of a fixed height: no new layout of the screen (the first key of a demonstration clears it)
+        self._message_text = text
         self.query_one("#message", Static).update(Text(text), layout=False)
+
+    def _hint(self, text: str, seconds: float = 2.0) -> None:
+        """``text`` on the message line for ``seconds``, then what was there before (unless it changed
+        meanwhile): a hint never covers the map, as a notice box did."""
+        before = self._message_text
+        self._message(text)
+
+        def restore() -> None:
+            if self._message_text == text:
+                self._message(before)
+
+        self.set_timer(seconds, restore)
 
     # --- a demonstration --------------------------------------------------------------------
     def _new_demo(self, note: str = "") -> None:
@@ -387,8 +400,7 @@ class GameScreen(CachedLines, Screen[Game]):
             now = time.monotonic()
             if now - self._last_hint > 2.0:
                 self._last_hint = now
-                self.notify(texts.wrong_block_hint(live.demonstrated, live.binding, self.game.n_blocks), timeout=2,
-                            markup=False)
+                self._hint(texts.wrong_block_hint(live.demonstrated, live.binding, self.game.n_blocks))
         if self.phase == Phase.READY and live.started:
             self.phase = Phase.RUNNING
             self._message("")
