@@ -83,3 +83,23 @@ def test_noisy_participants_of_both_models_finish_a_four_block_demonstration(k):
         assert applied and len(ep.ticks) > 100
         for t in ep.ticks:
             assert all(t.controllers[j] != "human" for j in range(4) if j not in taught)
+
+
+def test_simulate_runs_the_multilateral_protocol(tmp_path):
+    """``simulate --protocol multilateral``: a simulated participant plays the practice, the 3-block and
+    the 4-block game, taught by groups, into a session file that reads back."""
+    import json
+
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study.protocol import load_protocol
+    from bibr_tui.study.simulate import simulate
+
+    [path] = simulate(load_protocol("multilateral"), SessionStore(tmp_path), participants=1, seed=1,
+                      noise=NoiseModel())
+    rec = json.loads(open(path, encoding="utf-8").read())
+    assert rec["simulated"] is True and rec["condition"] in ("ibr-k1", "ibr-k2")
+    blocks = sorted(len(g["rounds"][0]["demonstrations"][0]["start_positions"]) for g in rec["games"])
+    assert blocks == [2, 3, 4]
+    for g in rec["games"]:
+        assert g["method"] == "ibr"
+        assert any(e["status"] == "complete" for r in g["rounds"] for e in r["demonstrations"])
