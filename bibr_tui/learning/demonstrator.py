@@ -625,14 +625,16 @@ class PixelDemonstrator:
         path = [p]
         k = 0 if policy.own is not None else 2 * other  # the other block's features in the forest's row
         a, lo0, lo1, hi0, hi1 = None, 0.0, 0.0, -1.0, -1.0  # an empty box: the first tick asks
+        done, moved, fits, region = w.done, w.moved, w.fits, policy.region
+        b, (mx, my) = w.motion.block_px, mine  # World.overlap of two pixel blocks, inline
         for _ in range(horizon):
-            if w.done(other, p):
+            if done(other, p):
                 break
             if not (lo0 < p[0] <= hi0 and lo1 < p[1] <= hi1):
-                a, lo, hi = policy.region((mine, p) if other == 1 else (p, mine))
+                a, lo, hi = region((mine, p) if other == 1 else (p, mine))
                 lo0, lo1, hi0, hi1 = lo[k], lo[k + 1], hi[k], hi[k + 1]
-            t = w.moved(p, a)
-            if not (w.fits(t) and not w.overlap(t, mine)):
+            t = moved(p, a)
+            if not fits(t) or (abs(t[0] - mx) < b and abs(t[1] - my) < b):
                 break
             p = t
             path.append(p)
