@@ -433,6 +433,7 @@ class PixelDemonstrator:
         self._held: dict[object, int] = {}  # ticks the current visit of each chooser has lasted
         self._moves_of: dict[Cell, list[tuple[str, Cell]]] = {}
         self._under: dict[Position, frozenset[Cell]] = {}  # the cells a block at a position covers
+        self._blocked: dict[tuple[Position, Cell], frozenset[Cell]] = {}  # of those, not this block's cell
         self._last: dict[object, tuple] = {}
         self.demonstrated = tuple(demonstrated)
         self.others = tuple(others)
@@ -483,7 +484,10 @@ class PixelDemonstrator:
                     self._cache[key] = hit
                 out[i] = hit[0]
                 continue
-            blocked = frozenset(c for c in w.cells_under(positions[other]) if c != cells[i])
+            blocked = self._blocked.get((positions[other], cells[i]))
+            if blocked is None:  # the cells the other block covers, but this block's own
+                blocked = self._blocked[(positions[other], cells[i])] = frozenset(
+                    c for c in w.cells_under(positions[other]) if c != cells[i])
             first = self._first_visit(i, (cells[i], blocked))
             key = ("solo", i, cells[i], blocked, None if first else current[i], first)
             hit = self._cache.get(key)
