@@ -1,0 +1,68 @@
+"""tests/conftest.py's choice of modules under ``-m`` (docs/testing.md, "Markers"): a test module is left
+unimported only when the mark expression can select none of its tests, whatever their other marks."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+CONFTEST = Path(__file__).parents[1] / "conftest.py"
+
+
+@pytest.fixture(scope="module")
+def suite():
+    """tests/conftest.py as a plain module (pytest's own instance is not importable by name)."""
+    spec = importlib.util.spec_from_file_location("suite_conftest_under_test", CONFTEST)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("expr, plain, realtime", [
+    ("realtime and not slow", False, True),      # the README's second phase
+    ("not slow and not realtime", True, False),  # its first phase
+    ("slow and realtime", False, True),          # .ci/run's last phase
+    ("slow and not realtime", True, False),
+    ("not slow", True, True),
+    ("slow or realtime", True, True),            # slow may be true of a plain module's test
+    ("realtime and (slow and not slow)", False, False),
+    ("not (realtime or snapshot)", True, False),  # a name no test has may still be true of some
+])
+def test_an_expression_may_select_a_module_when_some_truth_of_its_other_names_selects(suite, expr, plain, realtime):
+    assert suite._may_select(expr, realtime=False) is plain
+    assert suite._may_select(expr, realtime=True) is realtime
+
+
+@pytest.mark.parametrize("expr", ["realtime and foo(x=1)", "realtime and (", "a or b or c or d or e or f or g or h or i"])
+def test_in_doubt_a_module_is_collected(suite, expr):
+    """Keyword arguments, an expression pytest cannot compile (it reports that itself), more than 8 names."""
+    assert suite._may_select(expr, realtime=False) is True
+
+
+def _ignored(suite, path: Path, markexpr: str):
+    config = SimpleNamespace(getoption=lambda name, default=None: markexpr if name == "markexpr" else default)
+    return suite.pytest_ignore_collect(path, config)
+
+
+def test_a_module_is_skipped_only_when_no_test_of_it_can_be_selected(suite, tmp_path):
+    plain = tmp_path / "test_plain.py"
+    plain.write_text("def test_x():\n    pass\n")
+    marked = tmp_path / "test_some_realtime.py"
+    # (spelt in two parts, so that this module does not itself read as one that marks tests realtime)
+    marked.write_text("import pytest\n\n@pytest.mark." + "realtime\ndef test_x():\n    pass\n")
+    whole = tmp_path / sorted(suite.REALTIME)[0]
+    whole.write_text("def test_x():\n    pass\n")
+    helper = tmp_path / "builders.py"
+    helper.write_text("")
+    second = "realtime and not slow"
+    assert _ignored(suite, plain, second) is True
+    assert _ignored(suite, marked, second) is None and _ignored(suite, whole, second) is None
+    first = "not slow and not realtime"
+    assert _ignored(suite, whole, first) is True
+    assert _ignored(suite, plain, first) is None and _ignored(suite, marked, first) is None
+    for path in (plain, marked, whole, helper):
+        assert _ignored(suite, path, "") is None  # no -m: everything as pytest does it
+    assert _ignored(suite, helper, second) is None  # not a test module: not this hook's to judge
