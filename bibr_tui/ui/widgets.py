@@ -40,9 +40,10 @@ class CachedLines:
 
 class HudLine(CachedLines, Widget):
     """One line of text that changes every tick. Unlike ``Static.update``, which asks for a new
-    layout of the whole screen, changing it repaints just this line."""
+    layout of the whole screen, changing it repaints just this line. Not wrapped (the screens choose
+    texts that fit): Textual's word wrap was most of a repaint's cost."""
 
-    DEFAULT_CSS = "HudLine { height: 1; width: 1fr; }"
+    DEFAULT_CSS = "HudLine { height: 1; width: 1fr; text-wrap: nowrap; text-overflow: clip; }"
 
     def __init__(self, *, id: str | None = None):
         super().__init__(id=id)
@@ -58,7 +59,12 @@ class HudLine(CachedLines, Widget):
             self.refresh()
 
     def render(self) -> Text:
-        return self._text
+        width = self.content_size.width
+        text = self._text
+        if width and text.cell_len > width:  # too long: its first line as word-wrapped (as Textual wraps)
+            text = text.wrap(self.app.console, width)[0]
+            text.rstrip()
+        return text
 
 
 class CachedStatic(CachedLines, Static):

@@ -24,14 +24,17 @@ KEYS = DATA / "joint_symmetric_keys.json"
 RECORD = bool(os.environ.get("BIBR_RECORD_FRAMES"))
 
 
-async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list, int]:
-    """The frames after each tick, and the bytes sent for them (the ticks' own updates: not the cards' or
-    the learning indicator's, which pulses as long as learning takes)."""
+async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list, int, set[int]]:
+    """The frames after each tick, the bytes sent for them (the ticks' own updates: not the cards' or
+    the learning indicator's, which pulses as long as learning takes), and the frames whose title line
+    depends on timing (a demonstration's last: "Demo 2/2", "Learning" or "Rollout", as fast as learning
+    goes in its thread)."""
     script = json.loads(KEYS.read_text())
     app = make_app(protocol=play("symmetric", "joint", demos_per_round=len(script), max_rounds=1),
                    data_dir=tmp_path, seed=5, participant="frames", condition="joint", skip_welcome=True)
     frames = []
     sent = 0
+    racy: set[int] = set()
     async with app.run_test(size=size) as pilot:
         with recording(app, *size) as term:
             await pilot.pause()
@@ -50,6 +53,8 @@ async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list,
                     frames.append(term.frame())
                     sent += term.bytes - before
                     k += 1
+                    if screen.live is not live:  # the last tick: the title races with learning's thread
+                        racy.add(len(frames) - 1)
                 await settle(pilot, app)
             if rollout:
                 assert screen.phase == "rollout"
@@ -64,22 +69,23 @@ async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list,
                     await pilot.pause()
                     frames.append(term.frame())
                     sent += term.bytes - before
-    return frames, sent
+    return frames, sent, racy
 
 
 @pytest.mark.parametrize(("size", "rollout"), [((80, 24), True), ((160, 48), False)], ids=["80x24", "160x48"])
 async def test_every_frame_equals_the_recorded_one(tmp_path, monkeypatch, size, rollout):
     # the learning indicator's dots pulse with the wall clock: stopped, so a frame is the same every run
     monkeypatch.setattr("textual.widgets._loading_indicator.time", lambda: 0.0)
-    frames, sent = await _frames(tmp_path, size, rollout)
+    frames, sent, racy = await _frames(tmp_path, size, rollout)
     golden = DATA / f"joint_symmetric_{size[0]}x{size[1]}.json.gz"
     if RECORD:
         save_frames(golden, frames, bytes=sent)
     want = load_frames(golden)
     assert len(frames) == len(want["frames"])
     for i, (got, exp) in enumerate(zip(frames, want["frames"])):
-        if got != exp:
-            j = next(j for j, (a, b) in enumerate(zip(got, exp)) if a != b)
+        skip = 2 if i in racy else 0  # (the title line and its styles)
+        if got[skip:] != exp[skip:]:
+            j = next(j for j, (a, b) in enumerate(zip(got, exp)) if j >= skip and a != b)
             what = "text" if j % 2 == 0 else "styles"
             pytest.fail(f"frame {i}, line {j // 2} ({what}) differs:\n{got[j]}\nwas\n{exp[j]}")
     # (the bytes vary by about 1 % from run to run: Textual's screen also repaints on its own timer, which
