@@ -60,10 +60,12 @@ def resume_card(study: StudyRun) -> tuple[str, str]:
     where = _("Game {game} of {games} ({label}), round {round}, demonstration {demo} of {demos}.").format(
         game=game.index, games=study.games_total, label=game.label, round=rnd.index, demo=len(rnd.complete) + 1,
         demos=game.settings.demos_per_round)
+    # (policies are said to be rebuilt only when this game has learned any: before, there were none)
+    rebuilt = any(p is not None for p in game.policies)
     return (_("Resuming session {session}").format(session=study.session.session_id),
             _("Participant {participant}. Continuing at: {where}").format(
-                participant=study.session.participant_id, where=where) + "\n\n"
-            + _("The learned policies were rebuilt from the stored demonstrations."))
+                participant=study.session.participant_id, where=where)
+            + ("\n\n" + _("The learned policies were rebuilt from the stored demonstrations.") if rebuilt else ""))
 
 
 @dataclass
