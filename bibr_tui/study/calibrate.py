@@ -86,19 +86,21 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 
 
 #: what the parameter-recovery run (docs/simulation.md, *Parameter recovery*) says of an estimate, added to
-#: its note: 5 settings x 30 participants, seed 1, after the simulator's reversal fix (2026-12-20)
+#: its note: 5 settings x 30 participants, seed 1, after the turn-timing fix of issue 22 (2026-12-21)
 RECOVERY = {
-    "timing_sd_ms": "recovery: r 0.99, covered 3/5 (low at the top: 60 -> 50 ms)",
-    "timing_bias_ms": "recovery: r 1.00, covered 3/5 (pulled to the middle at the ends: 20 -> 12.5 ms)",
-    "dual_task_sd_ms": "recovery: r 0.83, covered 4/5, wide intervals",
+    "timing_sd_ms": "recovery: r 0.97, covered 3/5 (48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6])",
+    "timing_bias_ms": "recovery: r 1.00, covered 4/5",
+    "dual_task_sd_ms": "recovery: r 0.80, covered 3/5; joint turns are decided when focus comes back, which the "
+                       "key log does not show: misspecified, not trustworthy as an interval",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71; 0 ms in four settings)",
-    "correction_median_ms": "recovery: not identified at 30 participants (r 0.49)",
-    "correction_sigma": "recovery: not identified at 30 participants (r -0.20)",
+    "correction_median_ms": "recovery: not identified at 30 participants (r 0.50)",
+    "correction_sigma": "recovery: not identified at 30 participants (r -0.22)",
     "wrong_turn": "recovery: r 0.99, covered 5/5",
     "practice_rate": "recovery: r 1.00, covered 5/5",
     "focus_dwell_ms": "recovery: not identified at 30 participants (named so in 3 of 5 settings)",
-    "switch_cost_ms": "recovery: r 0.85, covered 2/5 (its fit leans on the unidentified correction latency)",
-    "temperature": "recovery: r 0.98, covered 3/5 (low at the top: 1.5 -> 1.15)",
+    "switch_cost_ms": "recovery: r 0.87, covered 2/5: not trustworthy as an interval (docs/simulation.md)",
+    "temperature": "recovery: r 0.98, covered 3/5, low at the top (1.5 -> 1.15): a drawn reversal is a correction "
+                   "and mostly called off, which the choice likelihood does not model",
 }
 
 
