@@ -19,6 +19,8 @@ from collections.abc import Callable
 from enum import StrEnum
 from typing import Protocol
 
+from bibr_tui.i18n import N_, _
+
 
 class Hold(StrEnum):
     """Why the clock of a demonstration or a rollout is held. Several may hold at once; the countdown
@@ -32,8 +34,8 @@ class Hold(StrEnum):
 
 
 #: what the message line says while a hold holds (the first of these that does)
-HOLD_TEXT = {Hold.USER: "Paused. Press p to resume.",
-             Hold.BLUR: "Paused: this window is not in front. Click it (or switch back) to go on."}
+HOLD_TEXT = {Hold.USER: N_("Paused. Press p to resume."),
+             Hold.BLUR: N_("Paused: this window is not in front. Click it (or switch back) to go on.")}
 
 
 def stall_steps(length_ms: float, steps: int, step_s: float) -> int:
@@ -135,7 +137,7 @@ class Holds:
         """Say why the clock is held, if a hold has words for it (:data:`HOLD_TEXT`); True if one has."""
         why = next((h for h in HOLD_TEXT if h in self.reasons), None)
         if why is not None:
-            self.say(HOLD_TEXT[why])
+            self.say(_(HOLD_TEXT[why]))
         return why is not None
 
     def _step(self, generation: int) -> None:
@@ -144,7 +146,7 @@ class Holds:
         if self.countdown <= 0:
             self._go_on()
             return
-        self.say(f"{self.note}Moving again in {self.countdown}…")
+        self.say(self.note + _("Moving again in {n}…").format(n=self.countdown))
         self.countdown -= 1
         self.later(self.step_s, lambda: self._step(generation))
 

@@ -7,7 +7,9 @@ from textual.containers import Center, Middle
 from textual.geometry import Region
 from textual.strip import Strip
 from textual.widget import Widget
-from textual.widgets import Footer, Static
+from textual.widgets import Static
+
+from bibr_tui.ui.footer import Footer  # (Textual's, its key descriptions in the session's language)
 
 
 class CachedLines:

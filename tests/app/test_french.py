@@ -96,3 +96,35 @@ async def test_the_instructions_and_survey_in_german_too(data_dir):
         await pilot.pause()
         survey = screen_text(app)
         assert "Abschlussfragebogen" in survey and english_in(survey) == []
+
+
+async def test_a_game_its_cards_and_help_in_french(data_dir):
+    from ui_driver import game_screen, press
+
+    app = french_app(data_dir, protocol=play("symmetric", "joint"), condition="joint", manual_clock=True)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        await pilot.press("enter")  # instructions
+        await pilot.pause()
+        card = screen_text(app)
+        assert "manche 1 sur" in card and english_in(card) == []
+        await pilot.press("enter")  # the round card
+        await pilot.pause()
+        ready = screen_text(app)
+        assert "Appuyez sur Z Q S D et les flèches pour commencer" in ready and english_in(ready) == []
+        await press(pilot, app, ["d", "left"])
+        app.advance(5)
+        await pilot.pause()
+        running = screen_text(app)
+        assert "Gauche, vous" in running and english_in(running) == []
+        await pilot.press("question_mark")
+        await pilot.pause()
+        helped = screen_text(app)
+        assert "Comment ça marche" in helped and english_in(helped) == []
+        await pilot.press("escape")
+        await pilot.pause()
+        await pilot.press("p")
+        await pilot.pause()
+        paused = screen_text(app)
+        assert "En pause" in paused and english_in(paused) == []
+        assert game_screen(app).live is not None

@@ -73,7 +73,7 @@ def test_the_compiled_catalogue_is_the_po_file(lang):
             assert mo.gettext(m.id) == m.string, (lang, m.id)
         elif m.id:  # plural forms: one (French: 0 and 1) and many
             assert mo.ngettext(m.id[0], m.id[1], 1) == m.string[0]
-            assert mo.ngettext(m.id[0], m.id[1], 5) == m.string[1], (lang, m.id)
+            assert mo.ngettext(m.id[0], m.id[1], 5) == m.string[-1], (lang, m.id)  # (the "other" form)
     assert isinstance(translations(lang), gettext.GNUTranslations)
 
 
@@ -90,3 +90,10 @@ def test_an_unknown_language_is_one_line():
     with pytest.raises(KeyMapError, match=r"^unknown language 'it' \(known: en, fr, de\)$"):
         check_language("it")
     assert check_language(" FR ") == "fr"
+
+
+def test_the_blocks_words_are_marked_as_world_blocks_spells_them():
+    from bibr_tui.ui import texts
+    from bibr_tui.world.blocks import BLOCKS
+
+    assert texts.BLOCK_WORDS == (BLOCKS[0].name, BLOCKS[1].name, BLOCKS[0].colour_words, BLOCKS[1].colour_words)

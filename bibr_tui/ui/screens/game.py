@@ -29,6 +29,7 @@ from textual.screen import Screen
 from textual.widgets import LoadingIndicator, Static
 from textual.worker import WorkerCancelled, WorkerFailed
 
+from bibr_tui.i18n import N_, _
 from bibr_tui.study.game import Game, LiveDemonstration, RoundResult
 from bibr_tui.study.run import StudyRun, set_stalls
 from bibr_tui.study.seeds import derive
@@ -113,11 +114,11 @@ class GameScreen(CachedLines, Screen[Game]):
     has recorded something: a demonstration added, a round learned, a rollout's stalls noted."""
 
     BINDINGS = [
-        Binding("p", "pause", "Pause"),
-        Binding("r", "restart", "Restart demo"),
-        Binding("question_mark", "help", "Help", key_display="?"),
-        Binding("f1", "help", "Help", show=False),
-        Binding("enter", "skip", "Skip rollout", show=False),
+        Binding("p", "pause", N_("Pause")),
+        Binding("r", "restart", N_("Restart demo")),
+        Binding("question_mark", "help", N_("Help"), key_display="?"),
+        Binding("f1", "help", N_("Help"), show=False),
+        Binding("enter", "skip", N_("Skip rollout"), show=False),
     ]
 
     phase: reactive[Phase] = reactive(Phase.CARD, init=False)
@@ -223,7 +224,8 @@ class GameScreen(CachedLines, Screen[Game]):
             await self.app.saved()
             self._settle_until = time.monotonic() + SETTLE_S
             # (said on the message line with the next start prompt: a notice box covered the map)
-            note = f"Demonstration {len(self.game.current_round.complete)} done. " if status == "complete" else \
+            note = _("Demonstration {n} done. ").format(n=len(self.game.current_round.complete)) \
+                if status == "complete" else \
                 texts.time_up_note(self.study.time_limit_s) if status == "timed_out" else ""
 
     async def _learn(self) -> RoundResult:
@@ -259,7 +261,8 @@ class GameScreen(CachedLines, Screen[Game]):
         assert ep is not None
         g = self.game
         rnd_index = self._rollout_round.index if self._rollout_round is not None else g.current_round.index
-        await self.app.push_screen_wait(CardScreen(f"{g.label}: rollout of round {rnd_index}",
+        await self.app.push_screen_wait(CardScreen(_("{label}: rollout of round {index}").format(
+                                                       label=g.label, index=rnd_index),
                                                    Text("\n".join(texts.result_lines(ep, self.world, g)))))
 
     async def _until_ended(self):
@@ -292,7 +295,7 @@ class GameScreen(CachedLines, Screen[Game]):
         learning = phase == Phase.LEARNING
         self.query_one("#learning").display = learning
         if learning:
-            self._message("Learning from your demonstrations…")
+            self._message(_("Learning from your demonstrations…"))
 
     def _title(self) -> None:
         g = self.game
@@ -462,7 +465,7 @@ class GameScreen(CachedLines, Screen[Game]):
     def action_restart(self) -> None:
         if self.phase == Phase.RUNNING and self.live is not None and self.live.started:
             self._end_demo("abandoned")
-            self.notify("Demonstration restarted. The partial one is kept as abandoned.", timeout=2, markup=False)
+            self.notify(_("Demonstration restarted. The partial one is kept as abandoned."), timeout=2, markup=False)
 
     # --- autoplay -------------------------------------------------------------------------------
     def _autopilot_start(self) -> None:
@@ -486,8 +489,8 @@ class GameScreen(CachedLines, Screen[Game]):
         self.phase = Phase.ROLLOUT
         self.maze.reset()
         self._stats([], 0.0, ("policy",) * self.game.n_blocks)
-        speed = f" at {anim.stride}x speed" if anim.stride > 1 else ""
-        self._message(f"Rollout{speed}: the learned policies play on their own. (Enter skips)")
+        speed = _(" at {stride}x speed").format(stride=anim.stride) if anim.stride > 1 else ""
+        self._message(_("Rollout{speed}: the learned policies play on their own. (Enter skips)").format(speed=speed))
         self.ticker.start()
 
     def _show_frame(self, frame: Frame, *, hud: bool) -> None:
