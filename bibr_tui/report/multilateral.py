@@ -6,7 +6,8 @@ docs/multilateral.md ("The report's section"). In short, per game:
   first full sweep* when a rollout of a round ≤ the sweep's succeeded (every block home), and *by the
   last round* when any rollout did;
 - **to the first success** (succeeding games): the complete demonstrations of rounds 1 … r* (r*: the
-  first round whose rollout succeeded), and their active time, the last tick's ``t_ms`` of every
+  first round whose rollout succeeded; with a fixed number a round, that number × r*), every
+  demonstration begun in them (also abandoned and timed-out ones), and their active time, the last tick's ``t_ms`` of every
   demonstration of those rounds (also abandoned and timed-out ones), as the report's times;
 - **per-block metrics**: block i's steps / turns / bumps in the complete demonstrations in which the
   person taught it (the others are the computer's), and in every rollout;
@@ -54,6 +55,8 @@ class IbrGame:
     final_success: bool
     demonstrations_to_success: int | None
     seconds_to_success: float | None
+    #: every demonstration begun up to the first success (complete, abandoned, timed out)
+    attempts_to_success: int | None
     #: metric → per block, the values of the complete demonstrations that taught the block
     demonstration_blocks: dict[str, tuple[tuple[int, ...], ...]]
     #: metric → per block, the values of every rollout
@@ -86,9 +89,10 @@ def ibr_game(g: GameRecord, cache: Path | None) -> IbrGame:
     rollouts = [r for r in g.rounds if r.rollout is not None]
     succ = [r.index for r in rollouts if r.rollout.success]
     first = min(succ) if succ else None
-    demos_to = secs_to = None
+    demos_to = secs_to = attempts = None
     if first is not None:
         upto = [d for r in g.rounds if r.index <= first for d in r.demonstrations]
+        attempts = len(upto)
         demos_to = sum(1 for d in upto if d.status == "complete")
         secs_to = sum(float(d.duration_ms or 0.0) for d in upto) / 1000.0
     demo_blocks = {m: tuple(tuple(getattr(d.metrics, m)[i] for r in g.rounds if i in r.demonstrated_agents
@@ -100,7 +104,7 @@ def ibr_game(g: GameRecord, cache: Path | None) -> IbrGame:
     drops = sum(1 for a, b in zip(rates, rates[1:]) if b < a)
     optimum, note = _optimum_of(g, cache)
     return IbrGame(g.map, n, k, str(raw.get("group_order", "round-robin")), sweep,
-                   bool(succ) and min(succ) <= sweep, bool(succ), demos_to, secs_to, demo_blocks, roll_blocks,
+                   bool(succ) and min(succ) <= sweep, bool(succ), demos_to, secs_to, attempts, demo_blocks, roll_blocks,
                    _coverage(g), drops, max(0, len(rates) - 1), optimum,
                    tuple(sum(r.rollout.metrics.steps) for r in rollouts if r.rollout.success), note)
 
@@ -211,6 +215,7 @@ class _Cell:
     final_successes: int = 0
     demos_to: Running = field(default_factory=Running)
     secs_to: Running = field(default_factory=Running)
+    attempts_to: Running = field(default_factory=Running)
     demo_blocks: dict[str, list[Running]] = field(default_factory=dict)
     roll_blocks: dict[str, list[Running]] = field(default_factory=dict)
     coverage: Running = field(default_factory=Running)
@@ -229,6 +234,7 @@ class _Cell:
         if ig.demonstrations_to_success is not None:
             self.demos_to.add(ig.demonstrations_to_success)
             self.secs_to.add(ig.seconds_to_success or 0.0)
+            self.attempts_to.add(ig.attempts_to_success or 0)
         for sums, values in ((self.demo_blocks, ig.demonstration_blocks), (self.roll_blocks, ig.rollout_blocks)):
             for m in METRICS:
                 per = sums.setdefault(m, [Running() for _ in range(self.n_blocks)])
@@ -261,6 +267,7 @@ class GroupResult:
     final_success: Proportion
     demonstrations_to_success: Estimate
     seconds_to_success: Estimate
+    attempts_to_success: Estimate
     demonstration_blocks: dict[str, tuple[Estimate, ...]]
     rollout_blocks: dict[str, tuple[Estimate, ...]]
     coverage: Estimate
@@ -280,6 +287,7 @@ class GroupResult:
             "sweep_success": self.sweep_success.to_json(), "final_success": self.final_success.to_json(),
             "demonstrations_to_success": self.demonstrations_to_success.to_json(),
             "seconds_to_success": self.seconds_to_success.to_json(),
+            "attempts_to_success": self.attempts_to_success.to_json(),
             "per_block": blocks, "coverage": self.coverage.to_json(),
             "team_success_down": self.team_success_down.to_json(),
             "optimum": None if self.optimum is None and self.optimum_note is None else {
@@ -341,7 +349,7 @@ def _group(key: tuple[str, int, str], c: _Cell) -> GroupResult:
     gap = c.gap_steps.n > 0
     return GroupResult(
         key[0], c.n_blocks, key[1], key[2], c.sweep_rounds, c.games, binomial(c.sweep_successes, c.games),
-        binomial(c.final_successes, c.games), c.demos_to.ci(), c.secs_to.ci(),
+        binomial(c.final_successes, c.games), c.demos_to.ci(), c.secs_to.ci(), c.attempts_to.ci(),
         {m: tuple(r.ci() for r in c.demo_blocks.get(m, ())) for m in METRICS},
         {m: tuple(r.ci() for r in c.roll_blocks.get(m, ())) for m in METRICS},
         c.coverage.ci(), binomial(c.drops, c.pairs), c.optimum, c.optimum_note,
@@ -395,6 +403,7 @@ def group_table(g: GroupResult):
     row(t, f"success after the first full sweep (rounds 1-{g.sweep_rounds})", fmt(g.sweep_success, n=True))
     row(t, "success by the last round", fmt(g.final_success, n=True))
     row(t, "demonstrations to the first success", fmt(g.demonstrations_to_success, n=True))
+    row(t, "demonstrations begun (also timed out) to it", fmt(g.attempts_to_success, n=True))
     row(t, "active seconds to the first success", fmt(g.seconds_to_success, n=True))
     row(t, "coverage (share of one block's positions)", fmt(g.coverage, n=True))
     row(t, "rounds whose team success went down", fmt(g.team_success_down, n=True))

@@ -74,6 +74,11 @@ def test_the_section_counts_what_the_records_hold(sessions):
         demos = [sum(1 for r in g["rounds"] if r["index"] <= f for d in r["demonstrations"] if d["status"] == "complete")
                  for g, f in zip(games[k], firsts) if f is not None]
         assert res.demonstrations_to_success.n == len(demos)
+        begun = [sum(len(r["demonstrations"]) for r in g["rounds"] if r["index"] <= f)
+                 for g, f in zip(games[k], firsts) if f is not None]
+        assert res.attempts_to_success.n == len(begun)
+        if begun:
+            assert res.attempts_to_success.mean == pytest.approx(sum(begun) / len(begun))
         if demos:
             assert res.demonstrations_to_success.mean == pytest.approx(sum(demos) / len(demos))
     # the long game: trio-cells taught one block a round succeeds in its sweep (hand-made best responses)
@@ -139,3 +144,26 @@ def test_pixel_games_have_no_optimum_and_a_map_too_large_says_why(tmp_path):
     steps, note = ml._cached_optimum(rows, cache)
     assert steps is None and "joint states; the search takes at most 200000" in note
     assert json.loads(next(cache.glob("*.json")).read_text())["note"] == note
+
+
+def test_demonstrations_begun_count_the_abandoned_ones_and_complete_ones_do_not(tmp_path):
+    from bibr_tui.records.views import GameRecord
+    from bibr_tui.study.game import Game
+    from ibr_builders import demonstrate_best
+
+    settings = GameSettings(motion="cells", demos_per_round=2, max_rounds=4)
+    g = Game(make_world(resolve_map("trio-cells"), "cells"), "ibr", label="t", seed=1, index=1, settings=settings)
+    live = g.new_demonstration()
+    live.press("d", 0)
+    live.tick(0)
+    g.add_demonstration(live.finish("abandoned"))
+    while not g.over:
+        while g.demonstrations_needed:
+            demonstrate_best(g)
+        g.learn()
+    ig = ml.ibr_game(GameRecord.of(g.to_json(), 1), tmp_path)
+    assert g.status == "succeeded" and ig.sweep_success and ig.n_blocks == 3 and ig.sweep_rounds == 3
+    assert (ig.demonstrations_to_success, ig.attempts_to_success) == (6, 7)
+    assert ig.optimum == 24 and ig.successful_steps == (sum(g.rounds[-1].rollout.metrics.steps),)
+    assert ig.seconds_to_success == pytest.approx(sum((d.ticks[-1].t_ms if d.ticks else 0) for r in g.rounds
+                                                      for d in r.demonstrations) / 1000)
