@@ -10,7 +10,6 @@ from __future__ import annotations
 from bibr_tui.errors import NoBestResponse
 from bibr_tui.learning.demonstrator import ScriptedDemonstrator
 from bibr_tui.study.game import LiveDemonstration
-from bibr_tui.world.blocks import key_for
 from bibr_tui.world.motion import World
 
 
@@ -26,8 +25,8 @@ class Autopilot:
         exists the blocks keep their headings, and the demonstration's time limit ends it."""
         live = self.live
         try:
-            heads = self.demonstrator.headings(live.positions, (live.headings[0], live.headings[1]))
+            heads = self.demonstrator.headings(live.positions, tuple(live.headings))
         except NoBestResponse:
             return []
-        return [key_for(i, heads[i]) for i in live.demonstrated
+        return [live.binding.key_for(i, heads[i]) for i in live.demonstrated
                 if heads[i] is not None and heads[i] != live.headings[i]]
