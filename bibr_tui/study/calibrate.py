@@ -98,7 +98,8 @@ RECOVERY = {
     "wrong_turn": "recovery: r 0.99, covered 5/5",
     "practice_rate": "recovery: r 1.00, covered 5/5",
     "focus_dwell_ms": "recovery: not identified at 30 participants (named so in 3 of 5 settings)",
-    "switch_cost_ms": "recovery: r 0.87, covered 2/5: not trustworthy as an interval (docs/simulation.md)",
+    "switch_cost_ms": "recovery: r 0.87, covered 2/5; not identified separately from the correction latency "
+                      "(with that at its truth, one setting's estimate went from 75 to 191 ms for a true 135)",
     "temperature": "recovery: r 0.98, covered 3/5, low at the top (1.5 -> 1.15): a drawn reversal is a correction "
                    "and mostly called off, which the choice likelihood does not model",
 }
