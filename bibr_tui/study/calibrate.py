@@ -99,7 +99,8 @@ RECOVERY = {
     "practice_rate": "recovery: r 1.00, covered 5/5",
     "focus_dwell_ms": "recovery: not identified at 30 participants (named so in 3 of 5 settings)",
     "switch_cost_ms": "recovery: r 0.87, covered 2/5; not identified separately from the correction latency "
-                      "(with that at its truth, one setting's estimate went from 75 to 191 ms for a true 135)",
+                      "and the dwell (with the correction latency at its truth, one setting's estimate went from "
+                      "75 to 191 ms for a true 135; with every other parameter at its truth, 174)",
     "temperature": "recovery: r 0.98, covered 3/5, low at the top (1.5 -> 1.15): a drawn reversal is a correction "
                    "and mostly called off, which the choice likelihood does not model",
 }
