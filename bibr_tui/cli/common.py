@@ -14,8 +14,8 @@ PROG = "bibr-tui"
 MOTION_NAMES = tuple(MOTIONS)
 #: ``--condition``: the conditions a session may be forced to (:func:`check_condition`: one of its protocol's)
 CONDITIONS = ("bibr", "joint", "ibr-k1", "ibr-k2")
-#: ``play --method``: the methods of a game of two blocks
-PLAY_METHODS = ("bibr", "joint")
+#: ``play --method``: BIBR and joint (two blocks), ibr (teaching by groups, 2-4 blocks, ``--group-size``)
+PLAY_METHODS = ("bibr", "joint", "ibr")
 THEME_HELP = "Textual theme, e.g. ansi-dark for the terminal's 16 colours"
 TICK_HELP = "milliseconds per tick (default: the motion model's, 20 for pixels, 100 for cells)"
 DATA_DIR_HELP = "where sessions are stored (default: $BIBR_TUI_DATA_DIR or the user data folder)"
@@ -139,7 +139,7 @@ def check_worlds(protocol, motion: str | None) -> None:
         if grid.n_blocks != 2 and two:
             raise UserError(f"game {spec.label!r}: map {spec.map!r} has {grid.n_blocks} blocks; {' and '.join(two)} "
                             f"{'is a game' if len(two) == 1 else 'are games'} of 2 blocks (3 or 4 blocks are taught "
-                            "by groups: method = \"ibr\" in a protocol, docs/multilateral.md)")
+                            "by groups: play --method ibr, or method = \"ibr\" in a protocol; docs/multilateral.md)")
 
 
 def _methods_of(protocol, spec) -> list[str]:

@@ -14,7 +14,11 @@ def add_parser(sub) -> None:
     p_play = sub.add_parser("play", help="play one game on any map, no survey",
                             description="Play one game on a bundled map or a map file; recorded with protocol 'play'.")
     p_play.add_argument("map", metavar="MAP", help="a bundled map name (see 'bibr-tui maps') or a map file")
-    p_play.add_argument("--method", choices=PLAY_METHODS, help="BIBR (one block at a time, the default) or joint")
+    p_play.add_argument("--method", choices=PLAY_METHODS,
+                        help="bibr (one block at a time, the default on two blocks), joint (both at once), or ibr: "
+                             "teaching by groups on maps of 2-4 blocks (the default there; docs/multilateral.md)")
+    p_play.add_argument("--group-size", type=int, choices=(1, 2), default=None, metavar="K",
+                        help="ibr: the blocks taught each round, 1 or 2 (two hands; default 1)")
     p_play.add_argument("--autoplay", action="store_true",
                         help="the scripted demonstrator plays through the real UI at the real tick (a demo for "
                              "lab screens, the load of the benchmarks); cards turn by themselves")
@@ -35,11 +39,16 @@ def run(args: argparse.Namespace) -> int:
         world = maps.resolve_map(args.map)
     except MapError as exc:  # MapNotFound: a BibrError, caught by main
         raise UserError(f"the map is not valid:\n{exc}") from None
-    method = args.method or args.condition or "bibr"
+    method = args.method or args.condition or ("bibr" if world.n_blocks == 2 else "ibr")
+    if method.startswith("ibr-k"):  # --condition ibr-k2
+        method, args.group_size = "ibr", args.group_size or int(method[len("ibr-k"):])
+    if args.group_size is not None and method != "ibr":
+        raise UserError(f"--group-size is for --method ibr, not {method}")
+    group_size = args.group_size or 1
     map_ref = args.map if args.map in maps.bundled_map_paths() else str(Path(args.map).resolve())
-    args.condition = method
     protocol = play(map_ref, method, label=world.name, demos_per_round=args.demos_per_round,
-                    max_rounds=args.max_rounds)
+                    max_rounds=args.max_rounds, group_size=group_size)
+    args.condition = protocol.conditions[0]
     check_worlds(protocol, args.motion)
     config = app_config(args, protocol, skip_welcome=True)
     config.autoplay = args.autoplay

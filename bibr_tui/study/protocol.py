@@ -416,13 +416,15 @@ def pilot() -> Protocol:
 
 
 def play(map_name: str, method: str, *, label: str | None = None, demos_per_round: int = 5,
-         max_rounds: int = 5, motion: str | None = None) -> Protocol:
-    """One game on any map, no survey (``bibr-tui play``)."""
+         max_rounds: int = 5, motion: str | None = None, group_size: int = 1) -> Protocol:
+    """One game on any map, no survey (``bibr-tui play``); ``ibr`` in groups of ``group_size``, its
+    condition ``ibr-k1`` or ``ibr-k2``."""
     settings = GameSettings(demos_per_round=demos_per_round, max_rounds=max_rounds, stop_on_success=True,
-                            **({"motion": motion} if motion else {}))
+                            **({"motion": motion} if motion else {}),
+                            **({"group_size": group_size} if method == "ibr" else {}))
     return Protocol(
         name="play",
         games=(GameSpec(label or map_name, map_name, method=method, settings=settings),),
         survey=False,
-        conditions=(method,),
+        conditions=(f"ibr-k{group_size}" if method == "ibr" else method,),
     )

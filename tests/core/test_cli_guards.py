@@ -9,15 +9,31 @@ from bibr_tui.cli import main
 
 
 @pytest.mark.parametrize("argv", [
-    ["play", "trio-doorway"],
+    ["play", "trio-doorway", "--method", "bibr"],
     ["play", "quad-doorway", "--method", "joint"],
-    ["play", "trio-cells", "--motion", "cells"],
+    ["play", "trio-cells", "--motion", "cells", "--method", "bibr"],
 ], ids=["play-3", "play-4-joint", "play-cells"])
 def test_a_game_on_a_map_of_more_than_two_blocks_is_refused_in_one_line(argv, capsys, data_dir):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "is a game of 2 blocks (3 or 4 blocks are taught by groups" in err[0], err
     assert not data_dir.exists() or not any(data_dir.rglob("*.json"))
+
+
+def test_play_teaches_a_map_of_three_or_four_blocks_by_groups(monkeypatch, data_dir):
+    """``play MAP`` on 3-4 blocks is method ibr (group size 1 unless --group-size or --condition ibr-k2
+    says 2): the protocol handed to the app, checked without starting it."""
+    from bibr_tui.cli import play as cli_play
+
+    seen = []
+    monkeypatch.setattr(cli_play, "run_app", lambda config: seen.append(config) or 0)
+    for argv, k in ((["play", "quad-doorway"], 1), (["play", "quad-doorway", "--group-size", "2"], 2),
+                    (["play", "trio-doorway", "--condition", "ibr-k2"], 2),
+                    (["play", "trio-doorway", "--method", "ibr", "--group-size", "1"], 1)):
+        assert main([*argv, "--data-dir", str(data_dir)]) == 0
+        (spec,) = seen[-1].protocol.games
+        assert (spec.method, spec.settings.group_size, seen[-1].protocol.conditions) == ("ibr", k, (f"ibr-k{k}",))
+    assert main(["play", "symmetric", "--group-size", "2", "--data-dir", str(data_dir)]) == 2
 
 
 def test_simulate_refuses_a_protocol_with_a_four_block_game(tmp_path, capsys, data_dir):

@@ -76,7 +76,7 @@ def test_the_guard_refuses_a_two_block_method_on_more_blocks_in_one_line():
         with pytest.raises(UserError) as info:
             check_worlds(p, None)
         assert str(info.value) == (f"game 'g': map {map_name!r} has {n} blocks; {method} is a game of 2 blocks "
-                                   "(3 or 4 blocks are taught by groups: method = \"ibr\" in a protocol, "
+                                   "(3 or 4 blocks are taught by groups: play --method ibr, or method = \"ibr\" in a protocol; "
                                    "docs/multilateral.md)")
     both = Protocol("p", (GameSpec("g", "quad-doorway"),), conditions=("bibr", "joint"))
     with pytest.raises(UserError, match="bibr and joint are games of 2 blocks"):
