@@ -49,7 +49,10 @@ def stage_of(study: StudyRun) -> str:
 
 def study_methods(study: StudyRun) -> list[str]:
     """The methods the participant will use (the practice game's only if there is nothing else)."""
-    return [spec.method for spec in study.plan if not spec.practice] or [spec.method for spec in study.plan]
+    def name(spec) -> str:  # teaching by groups in words of its group size (welcome.method_text)
+        return f"ibr-k{spec.settings.group_size}" if spec.method == "ibr" else spec.method
+
+    return [name(spec) for spec in study.plan if not spec.practice] or [name(spec) for spec in study.plan]
 
 
 def resume_card(study: StudyRun) -> tuple[str, str]:
@@ -668,6 +671,10 @@ def write_crash_report(data_dir: Path, error: BaseException, session_id: str | N
             f"time: {stamp}\nsession: {session_id or '-'}\n"
             f"python: {platform.python_version()} ({platform.platform()})\ntextual: {textual.__version__}\n\n"
             + "".join(traceback.format_exception(type(error), error, error.__traceback__)))
+    inner = getattr(error, "error", None)  # textual's WorkerFailed holds the worker's own error, not chained
+    if isinstance(inner, BaseException) and inner is not error.__cause__ and inner is not error.__context__:
+        text += "\nthe worker's error:\n" + "".join(traceback.format_exception(type(inner), inner,
+                                                                               inner.__traceback__))
     atomic_write_text(path, text)
     return path
 

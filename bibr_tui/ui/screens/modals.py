@@ -70,8 +70,23 @@ def glide_text(world: World | GridMap, tick_ms: float) -> str:
 #: (translated where shown: ``_(GLYPHS_TEXT)``)
 GLYPHS_TEXT = N_("The left block is solid blue ███, its goal a square outline ┌──┐; the right block is "
                  "shaded yellow ▓▓▓, its goal a rounded outline ╭──╮. Walls are hatched grey ╱╱╱.")
+#: the legend of a map of three or four blocks (docs/multilateral.md: A and B as above, C and D)
+GLYPHS_TEXT_N = {
+    3: N_("Block A is solid blue ███, its goal a square outline ┌──┐; block B shaded yellow ▓▓▓, its goal a "
+          "rounded outline ╭──╮; block C checkered magenta ▚▚▚, its goal a double outline ╔══╗. Walls are "
+          "hatched grey ╱╱╱."),
+    4: N_("Block A is solid blue ███, its goal a square outline ┌──┐; block B shaded yellow ▓▓▓, its goal a "
+          "rounded outline ╭──╮; block C checkered magenta ▚▚▚, its goal a double outline ╔══╗; block D "
+          "crossed green ╋╋╋, its goal a heavy outline ┏━━┓. Walls are hatched grey ╱╱╱."),
+}
 #: the legend's swatches → the maze's style each is drawn in
-SWATCHES = {"███": "agent0", "┌──┐": "goal0", "▓▓▓": "agent1", "╭──╮": "goal1", "╱╱╱": "wall"}
+SWATCHES = {"███": "agent0", "┌──┐": "goal0", "▓▓▓": "agent1", "╭──╮": "goal1", "▚▚▚": "agent2", "╔══╗": "goal2",
+            "╋╋╋": "agent3", "┏━━┓": "goal3", "╱╱╱": "wall"}
+
+
+def glyphs_text(n_blocks: int) -> str:
+    """The legend of the blocks, their goals and the walls, for a map of ``n_blocks`` (translated)."""
+    return _(GLYPHS_TEXT_N[n_blocks]) if n_blocks in GLYPHS_TEXT_N else _(GLYPHS_TEXT)
 
 
 def with_swatches(text: str, app) -> Text:
@@ -100,8 +115,11 @@ def help_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") 
     left = hand_keys_text(0)
     right = hand_keys_text(1).removeprefix("the ")
     width = max(10, len(left), len(right))
-    rows = ((left, _("steer the left block (solid blue ███)")),
-            (right, _("steer the right block (shaded yellow ▓▓▓)")),
+    n = as_world(world).map.n_blocks
+    steer = ((left, _("steer the left block (solid blue ███)")), (right, _("steer the right block (shaded yellow ▓▓▓)"))) \
+        if n == 2 else ((left, _("steer the first block you teach this round")),
+                        (right, _("steer the second (when you teach two)")))
+    rows = (*steer,
             ("p", _("pause / resume (with a countdown)")),
             ("r", _("restart the demonstration (kept as abandoned)")),
             (_("? or F1"), _("this help")),
@@ -110,8 +128,10 @@ def help_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") 
         _("Keys") + "\n" + "".join(f"  {k:<{width}s}  {what}\n" for k, what in rows) + "\n"
         + _("How it works") + "\n"
         + para(_("A demonstration starts with your first movement key.") + " " + glide_text(world, tick_ms)
-               + " " + _("It ends when your block(s) are inside their goals: the square outline ┌──┐ is the left "
-                         "block's, the rounded ╭──╮ the right block's.")) + "\n"
+               + " " + (_("It ends when your block(s) are inside their goals: the square outline ┌──┐ is the left "
+                          "block's, the rounded ╭──╮ the right block's.") if n == 2 else
+                        _("It ends when the blocks you teach are inside their goals; the round's card says which "
+                          "blocks are yours.") + " " + glyphs_text(n))) + "\n"
         + para(_("After each round of demonstrations the computer learns one policy per block from what you "
                  "did and plays it back: that is the rollout."))
     )

@@ -20,7 +20,7 @@ from bibr_tui.safe_io import terminal_safe
 from bibr_tui.ui.footer import Footer
 from bibr_tui.ui.keyinput import hand_keys_text
 from bibr_tui.ui.maze import MazeView
-from bibr_tui.ui.screens.modals import GLYPHS_TEXT, glide_text, with_swatches
+from bibr_tui.ui.screens.modals import glide_text, glyphs_text, with_swatches
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import World, as_world
 
@@ -211,8 +211,18 @@ class ReentryScreen(ModalScreen[str]):
 
 
 def method_text(method: str) -> str:
-    """The method in words, its keys from the session's key map (bibr_tui/ui/keyinput.py)."""
+    """The method in words, its keys from the session's key map (bibr_tui/ui/keyinput.py); ``ibr-k1``
+    and ``ibr-k2``: teaching by groups of one or two blocks (app.study_methods)."""
     left, right = hand_keys_text(0), hand_keys_text(1)
+    if method == "ibr-k1":
+        return _("Your method: one block at a time. In each round you steer one block with {left} while every "
+                 "other block does what it learned from you (or waits, until it has been taught); the blocks "
+                 "take turns, and the round's card says which one is yours.").format(left=left)
+    if method == "ibr-k2":
+        return _("Your method: two blocks at a time. In each round you steer two blocks, the first with {left} "
+                 "and the second with {right}, while every other block does what it learned from you (or "
+                 "waits, until it has been taught); the round's card says which two are yours."
+                 ).format(left=left, right=right)
     if method == "joint":
         return _("Your method: JOINT. Steer both blocks at once, the left with {left} and the right "
                  "with {right}, in every round.").format(left=left, right=right)
@@ -223,8 +233,11 @@ def method_text(method: str) -> str:
 
 
 def keymap_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") -> str:
-    return (_("{left} steer the left block, {right} the right block.").format(
-                left=hand_keys_text(0), right=hand_keys_text(1)) + " " + _(GLYPHS_TEXT) + "\n\n"
+    n = as_world(world).map.n_blocks
+    keys = (_("{left} steer the left block, {right} the right block.") if n == 2 else
+            _("{left} steer the first block you teach in a round, {right} the second.")).format(
+                left=hand_keys_text(0), right=hand_keys_text(1))
+    return (keys + " " + glyphs_text(n) + "\n\n"
             + glide_text(world, tick_ms) + " " + _("Walls stop a block (a bump), and so does the other block.")
             + "\n\n" + _("p pause · r restart · ? help · {quit_key} quit").format(quit_key=quit_key))
 
