@@ -145,7 +145,8 @@ def _leave_after_a_signal(app, theme: str | None) -> None:
     study = app.study
     if study is not None:
         say(f"{PROG}: stopped by {app.stopped_by}; the session is saved in {study.path} (a demonstration in "
-            f"progress is kept as abandoned). Resume it with:\n  {resume_command(study, theme)}", sys.stderr)
+            f"progress is kept as abandoned)." + (f" Resume it with:\n  {resume_command(study, theme)}"
+                                                   if resumable(study) else ""), sys.stderr)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

@@ -125,16 +125,27 @@ class _Server(socketserver.ThreadingMixIn, socketserver.UnixStreamServer):
     daemon_threads = True
 
 
+#: learners that timed out in this process: asked no more (a hung learner would cost every later fit
+#: the whole timeout); one that is not listening yet is asked again next time
+_given_up: set[str] = set()
+
+
 def remote_fit(path: str, X: list[list[int]], y: list[int], *, random_state: int, n_estimators: int,
                timeout_s: float = TIMEOUT_S) -> dict[str, Any] | None:
     """The learner's :func:`tree_data` for this fit, or None when it cannot be had (no learner at
-    ``path``, a timeout, an error reply): the caller then fits in its own process."""
+    ``path``, a timeout, an error reply): the caller then fits in its own process. After a timeout
+    this process does not ask that learner again."""
+    if path in _given_up:
+        return None
     try:
         with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
             sock.settimeout(timeout_s)
             sock.connect(path)
             _send(sock, {"X": X, "y": y, "random_state": random_state, "n_estimators": n_estimators})
             reply = _recv(sock)
+    except TimeoutError:
+        _given_up.add(path)
+        return None
     except (OSError, ValueError, struct.error):
         return None
     if not isinstance(reply, dict) or "error" in reply or "trees" not in reply:
@@ -157,6 +168,11 @@ def serve_forever(path: str, *, parent: int | None = None) -> None:
         server.serve_forever(poll_interval=0.5)
     finally:
         server.server_close()
+        here = os.path.dirname(path)
+        if parent is not None and os.getppid() != parent and os.path.basename(here).startswith("bibr-learner-"):
+            import shutil  # the server died without stopping us (SIGKILL): its directory is ours to remove
+
+            shutil.rmtree(here, ignore_errors=True)
 
 
 class Learner:

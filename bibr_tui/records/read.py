@@ -480,6 +480,8 @@ def _check_game(g: Any, where: str, version: int) -> None:
     specs = _block_specs(n)
     if g.get("first_agent", 0) >= n:
         raise _Bad(f"{where}.first_agent is {g['first_agent']}, not a block of its {n}")
+    if g["method"] in ("bibr", "joint") and n != 2:  # the writer never makes one: the report would take it
+        raise _Bad(f"{where}.method is {g['method']}, a game of 2 blocks, but the game has {n}")
     if "block_sequence" in g and sorted(g["block_sequence"]) != list(range(n)):
         raise _Bad(f"{where}.block_sequence is {_show(g['block_sequence'])}, not an order of its {n} blocks")
     if "motion" in g:

@@ -118,3 +118,21 @@ def test_check_record_checks_the_rollout_episode():
     bad = copy.deepcopy(rec)
     bad["games"][0]["rounds"][0]["rollout"]["metrics"]["steps"] = 3
     assert check_record(bad) == "games[0].rounds[0].rollout.metrics.steps is 3, not a pair of whole numbers ≥ 0"
+
+
+def test_a_bibr_or_joint_game_of_other_than_two_blocks_is_refused():
+    """The writer never makes one (ibr teaches 3-4 blocks); the report would take it into the paper's
+    figures (a review found a 4-block file edited to method bibr read as an Experiment 2 game)."""
+    import json as _json
+    from pathlib import Path as _Path
+
+    rec = _json.loads(sorted((_Path(__file__).parents[1] / "data" / "v3").glob("*.json"))[0].read_text())
+    assert check_record(rec) is None
+    game = rec["games"][-1]
+    n = game["n_blocks"]
+    assert n > 2
+    for g in rec["games"]:
+        g["method"] = "bibr"
+    problem = check_record(rec)
+    assert problem is not None and problem.endswith(f".method is bibr, a game of 2 blocks, but the game has {n}") \
+        or problem.endswith(".method is bibr, a game of 2 blocks, but the game has 3"), problem

@@ -111,3 +111,33 @@ def test_bad_requests_are_answered_or_dropped_and_the_learner_keeps_working(lear
 
 def test_the_learner_directory_is_private(learner):
     assert os.stat(learner.dir).st_mode & 0o077 == 0
+
+
+def test_a_learner_that_does_not_answer_is_given_up_after_one_timeout(tmp_path, monkeypatch):
+    """A hung learner (here: a socket that is listened on and never answered) costs one timeout, then the
+    app fits in its own process at once for the rest of its life."""
+    import time
+
+    monkeypatch.setattr(L, "_given_up", set())
+    path = str(tmp_path / "hung.sock")
+    with socket.socket(socket.AF_UNIX) as hung:
+        hung.bind(path)
+        hung.listen(8)
+        X, y = rows(3, n=20)
+        t = time.monotonic()
+        assert L.remote_fit(path, X, [ACTION_INDEX[a] for a in y], random_state=1, n_estimators=2,
+                            timeout_s=0.3) is None
+        assert time.monotonic() - t >= 0.3
+        assert path in L._given_up
+
+        def no_socket(*a, **k):
+            raise AssertionError("a given-up learner was asked again")
+
+        monkeypatch.setattr(L.socket, "socket", no_socket)
+        assert L.remote_fit(path, X, [ACTION_INDEX[a] for a in y], random_state=1, n_estimators=2,
+                            timeout_s=0.3) is None
+        monkeypatch.undo()
+    # one that is only not listening yet is asked again
+    missing = str(tmp_path / "later.sock")
+    assert L.remote_fit(missing, X, [0] * len(X), random_state=1, n_estimators=2) is None
+    assert missing not in L._given_up

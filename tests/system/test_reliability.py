@@ -298,3 +298,22 @@ def test_the_logs_and_assignment_folders_are_private(data_dir):
     for d in (data_dir / "assignment", data_dir / "logs"):
         assert oct(os.stat(d).st_mode & 0o777) == "0o700"
     assert oct(os.stat(path).st_mode & 0o777) == "0o600"
+
+
+def test_a_crash_report_of_a_failed_worker_holds_the_workers_own_traceback(data_dir):
+    """textual's WorkerFailed carries the worker's error as an attribute, not as a cause: the report
+    of a crash in the game's worker named only 'WorkerFailed' and no line of ours (a newcomer's run)."""
+    from textual.worker import WorkerFailed
+
+    from bibr_tui.ui.app import write_crash_report
+
+    def inner():
+        raise ValueError("unknown method 'ibr-k2'")
+
+    try:
+        inner()
+    except ValueError as exc:
+        failed = WorkerFailed(exc)
+    text = write_crash_report(data_dir, failed, "s1").read_text()
+    assert "WorkerFailed" in text and "the worker's error:" in text
+    assert "in inner" in text and "ValueError: unknown method 'ibr-k2'" in text

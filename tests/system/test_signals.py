@@ -69,6 +69,24 @@ def test_a_signal_keeps_the_demonstration_as_abandoned_and_ends_the_app_within_a
 
 
 @pytest.mark.slow
+def test_a_signalled_play_session_is_saved_without_a_resume_command_that_would_fail(tmp_path):
+    """``play`` sessions are not resumed (study --resume refuses them): a SIGTERM names where the session
+    is and prints no resume command (it printed one that failed, a newcomer found)."""
+    data = tmp_path / "data"
+    app = PtyApp(["play", "symmetric", "--seed", "5", "--data-dir", str(data)], home=tmp_path)
+    try:
+        mark = app.wait_for("Begin", 60)
+        app.send("\r")
+        app.wait_for("Press Enter to continue", 30, since=mark)
+        before = len(app.output)
+        app.kill(signal.SIGTERM)
+        tail = app.output[before:]
+        assert b"stopped by SIGTERM" in tail and b"the session is saved in" in tail
+        assert b"--resume" not in tail and b"Resume it" not in tail
+    finally:
+        app.close()
+
+
 def test_closing_the_terminal_is_a_sighup_and_the_session_resumes_as_before(tmp_path):
     data = tmp_path / "data"
     app = start_study(tmp_path, data)
