@@ -26,6 +26,22 @@ def _private_data_dir(tmp_path, monkeypatch):
     return data
 
 
+@pytest.fixture(autouse=True)
+def _english_on_qwerty():
+    """The participant's language and key map are the process's (set once per session: bibr_tui/i18n.py,
+    ui/keyinput.py); a test that plays a French or AZERTY session must not leave them to the next test
+    of its worker (under xdist, a 4-block text test then read 'Press Z Q S D')."""
+    yield
+    import sys
+
+    if "bibr_tui.i18n" in sys.modules:
+        sys.modules["bibr_tui.i18n"].set_language("en")
+    if "bibr_tui.ui.keyinput" in sys.modules:
+        from bibr_tui.world.keymaps import QWERTY
+
+        sys.modules["bibr_tui.ui.keyinput"].set_keymap(QWERTY)
+
+
 @pytest.fixture
 def data_dir(_private_data_dir):
     return _private_data_dir

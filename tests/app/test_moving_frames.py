@@ -26,9 +26,9 @@ RECORD = bool(os.environ.get("BIBR_RECORD_FRAMES"))
 
 async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list, int, set[int]]:
     """The frames after each tick, the bytes sent for them (the ticks' own updates: not the cards' or
-    the learning indicator's, which pulses as long as learning takes), and the frames whose title line
-    depends on timing (a demonstration's last: "Demo 2/2", "Learning" or "Rollout", as fast as learning
-    goes in its thread)."""
+    the learning indicator's, which pulses as long as learning takes), and the frames that depend on
+    timing (a demonstration's last: "Demo 2/2", "Learning" or "Rollout" in the title, the HUD's counts,
+    the maze, as fast as learning goes in its thread)."""
     script = json.loads(KEYS.read_text())
     app = make_app(protocol=play("symmetric", "joint", demos_per_round=len(script), max_rounds=1),
                    data_dir=tmp_path, seed=5, participant="frames", condition="joint", skip_welcome=True)
@@ -53,7 +53,8 @@ async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list,
                     frames.append(term.frame())
                     sent += term.bytes - before
                     k += 1
-                    if screen.live is not live:  # the last tick: the title races with learning's thread
+                    if screen.live is not live:  # the last tick: the screen races with learning's thread
+                        # (the title, the HUD's counts or the rollout's "auto: 0", the maze cleared or not)
                         racy.add(len(frames) - 1)
                 await settle(pilot, app)
             if rollout:
@@ -82,12 +83,16 @@ async def test_every_frame_equals_the_recorded_one(tmp_path, monkeypatch, size, 
         save_frames(golden, frames, bytes=sent)
     want = load_frames(golden)
     assert len(frames) == len(want["frames"])
+    assert len(racy) == 2, racy  # one per demonstration (two): the only frames not compared
     for i, (got, exp) in enumerate(zip(frames, want["frames"])):
-        skip = 2 if i in racy else 0  # (the title line and its styles)
-        if got[skip:] != exp[skip:]:
-            j = next(j for j, (a, b) in enumerate(zip(got, exp)) if j >= skip and a != b)
+        if i in racy:  # a demonstration's last tick: title, HUD and maze race with learning's thread
+            continue
+        if got != exp:
+            j = next(j for j, (a, b) in enumerate(zip(got, exp)) if a != b)
             what = "text" if j % 2 == 0 else "styles"
             pytest.fail(f"frame {i}, line {j // 2} ({what}) differs:\n{got[j]}\nwas\n{exp[j]}")
-    # (the bytes vary by about 1 % from run to run: Textual's screen also repaints on its own timer, which
-    # splits a tick's changes into one update or two)
-    assert sent <= want["bytes"] * 1.02, f"{sent} bytes sent, {want['bytes']} when recorded"
+    # The bytes vary with timing: Textual's screen also repaints on its own timer, which splits a tick's
+    # changes into one update or two (about 1 % on a quiet machine; a clean clone's loaded CI sent 47 %
+    # more at 160x48). Bytes per second are a benchmark's (bytes_per_s_moving, docs/benchmarks.md); here
+    # only a gross regression fails, such as the whole screen sent every tick (several times the recording).
+    assert sent <= want["bytes"] * 2, f"{sent} bytes sent, {want['bytes']} when recorded"
