@@ -626,6 +626,10 @@ class MazeView(CachedLines, Widget):
             cells = [("▕", "frame"), *cells]
         if ox and x1 > ox + len(row):
             cells = [*cells, ("▏", "frame")]
+        return Strip(self._segments(cells), x1 - x0)
+
+    def _segments(self, cells) -> list[Segment]:
+        """(text, style key) cells as segments, one per run of the same key."""
         segments = []
         run: list[str] = []
         run_key: str | None = None
@@ -638,7 +642,7 @@ class MazeView(CachedLines, Widget):
                 run.append(text)
         if run:
             segments.append(Segment("".join(run), self._style(run_key)))  # type: ignore[arg-type]
-        return Strip(segments, x1 - x0)
+        return segments
 
     def full_line(self, y: int) -> Strip:
         """Line ``y`` of the widget (frame included), cached until something on it changes."""
@@ -653,20 +657,8 @@ class MazeView(CachedLines, Widget):
         elif not 0 <= y - oy < len(self._rows):
             return Strip.blank(size.width)
         else:
-            segments = []
-            if ox:
-                segments.append(Segment("▕", self._style("frame")))
-            run: list[str] = []
-            run_key: str | None = None
-            for text, key in self._rows[y - oy]:
-                if key != run_key:
-                    if run:
-                        segments.append(Segment("".join(run), self._style(run_key)))  # type: ignore[arg-type]
-                    run, run_key = [text], key
-                else:
-                    run.append(text)
-            if run:
-                segments.append(Segment("".join(run), self._style(run_key)))  # type: ignore[arg-type]
+            segments = [Segment("▕", self._style("frame"))] if ox else []
+            segments += self._segments(self._rows[y - oy])
             if ox:
                 segments.append(Segment("▏", self._style("frame")))
         strip = Strip(segments, size.width)
