@@ -109,3 +109,31 @@ async def play_keys(pilot, app, script) -> None:
                 break
             app.advance(1)
     await settle(pilot, app)
+
+
+async def to_first_key(pilot, app):
+    """From the instructions through the round card to a demonstration waiting for its first key."""
+    await pilot.pause()
+    await pilot.press("enter")  # instructions
+    await pilot.pause()
+    await pilot.press("enter")  # round card
+    await pilot.pause()
+    screen = game_screen(app)
+    assert screen.phase == "ready"
+    return screen
+
+
+async def halfway_between_cells(pilot):
+    """Joint play on symmetric: the left block right to column 3 (45 ticks of 2 px), then 8 ticks
+    down, the right block 8 ticks left: both are halfway between two cells (16 px of 30 over),
+    the left one across rows 0 and 1, the right one across columns 8 and 9 (the keys are the same
+    letters on QWERTY and AZERTY: d, s)."""
+    await pilot.pause()
+    await pilot.press("enter", "enter")
+    await pilot.pause()
+    await pilot.press("d")
+    pilot.app.advance(45)
+    await pilot.press("s", "left")
+    pilot.app.advance(8)
+    await pilot.pause()
+    assert game_screen(pilot.app).live.positions == ((96, 22), (260, 6))

@@ -14,7 +14,7 @@ from bibr_tui.study.protocol import factorial, play
 from bibr_tui.ui.keyinput import set_keymap
 from bibr_tui.world.keymaps import AZERTY, QWERTY
 from helpers import make_app
-from ui_driver import game_screen
+from ui_driver import halfway_between_cells as halfway
 
 CONSENT = ("En continuant, vous acceptez que vos démonstrations soient enregistrées sous un identifiant "
            "pseudonyme. Vous pouvez arrêter à tout moment avec Ctrl+Q.")  # (a French lab's protocol text)
@@ -42,19 +42,6 @@ def test_welcome_fr(snap_compare, rel_data_dir):
 def test_instructions_fr(snap_compare, rel_data_dir):
     app = make(rel_data_dir, protocol=factorial())
     assert snap_compare(app, terminal_size=(80, 24))
-
-
-async def halfway(pilot):
-    """As tests/app/test_snapshots.py's: joint play on symmetric, both blocks between two cells (AZERTY keys)."""
-    await pilot.pause()
-    await pilot.press("enter", "enter")
-    await pilot.pause()
-    await pilot.press("d")
-    pilot.app.advance(45)
-    await pilot.press("s", "left")
-    pilot.app.advance(8)
-    await pilot.pause()
-    assert game_screen(pilot.app).live.positions == ((96, 22), (260, 6))
 
 
 def test_game_fr(snap_compare, rel_data_dir):

@@ -31,25 +31,14 @@ from bibr_tui.world.episode import KEY_OUTCOMES, Episode, check_replay
 from bibr_tui.world.motion import make_world, world_for_record
 from builders import LANES, session_files
 from helpers import make_app
-from ui_driver import game_screen, play_demonstration, press, settle
+from ui_driver import play_demonstration, press, settle
+from ui_driver import to_first_key as start
 
 
 def play_app(data_dir, method: str, **kw):
     """``bibr-tui play symmetric --method METHOD``, seed 3."""
     return make_app(protocol=play("symmetric", method), data_dir=data_dir, seed=3, condition=method,
                     skip_welcome=True, participant="keys", **kw)
-
-
-async def start(pilot, app):
-    """From the instructions through the round card to a demonstration waiting for its first key."""
-    await pilot.pause()
-    await pilot.press("enter")  # instructions
-    await pilot.pause()
-    await pilot.press("enter")  # round card
-    await pilot.pause()
-    screen = game_screen(app)
-    assert screen.phase == "ready"
-    return screen
 
 
 def logged(live) -> list[tuple[float, str, str]]:

@@ -8,7 +8,8 @@ from bibr_tui.study.protocol import play
 from bibr_tui.ui.kitty import KeyboardReport, KittyParser, for_app
 from bibr_tui.world.keymaps import AZERTY, QWERTY
 from helpers import make_app
-from ui_driver import game_screen, press
+from ui_driver import press
+from ui_driver import to_first_key as start
 
 #: a physical W on an AZERTY layout with the kitty flags 1|4|8|16: the code z (122), no shifted key,
 #: the base-layout key w (119); modifiers 1 (none); the text z. The encoding of a layout-aware terminal's
@@ -21,17 +22,6 @@ PHYSICAL_Z_ON_AZERTY = "\x1b[119::122;1;119u"
 def play_app(data_dir, keys=None):
     return make_app(protocol=play("symmetric", "joint"), data_dir=data_dir, seed=3, condition="joint",
                     skip_welcome=True, participant="keys", keys=keys)
-
-
-async def start(pilot, app):
-    await pilot.pause()
-    await pilot.press("enter")  # instructions
-    await pilot.pause()
-    await pilot.press("enter")  # round card
-    await pilot.pause()
-    screen = game_screen(app)
-    assert screen.phase == "ready"
-    return screen
 
 
 def logged(live):

@@ -13,6 +13,7 @@ import pytest
 from bibr_tui.study.protocol import factorial, play
 from helpers import make_app
 from ui_driver import LEFT_PATH_SYMMETRIC, game_screen, play_keys, settle
+from ui_driver import halfway_between_cells as halfway
 
 
 @pytest.fixture
@@ -31,21 +32,6 @@ def make(data_dir, **kw):
 def test_welcome(snap_compare, rel_data_dir):
     app = make(rel_data_dir, protocol=factorial(), skip_welcome=False)
     assert snap_compare(app, terminal_size=(80, 24))
-
-
-async def halfway(pilot):
-    """Joint play on symmetric: the left block right to column 3 (45 ticks of 2 px), then 8 ticks
-    down, the right block 8 ticks left: both are halfway between two cells (16 px of 30 over),
-    the left one across rows 0 and 1, the right one across columns 8 and 9."""
-    await pilot.pause()
-    await pilot.press("enter", "enter")
-    await pilot.pause()
-    await pilot.press("d")
-    pilot.app.advance(45)
-    await pilot.press("s", "left")
-    pilot.app.advance(8)
-    await pilot.pause()
-    assert game_screen(pilot.app).live.positions == ((96, 22), (260, 6))
 
 
 def test_demonstration_halfway_between_cells(snap_compare, rel_data_dir):
