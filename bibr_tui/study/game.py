@@ -20,9 +20,9 @@ Teaching by groups (``ibr``, docs/multilateral.md) is iterated best response on 
 blocks: each round the person teaches a group of ``group_size`` blocks (1, or 2 with two hands) while
 every other block follows its policy θ_{k−1} (θ₀ while untaught). The groups go through the blocks'
 sequence — ``0, 1, …, N−1`` (``group_order = "round-robin"``) or a permutation drawn per participant
-from the session seed (``"random"``) — ``group_size`` blocks a round, cyclically: with N = 3 and
-k = 2 the rounds teach {0, 1}, {0, 2}, {1, 2}, … . BIBR is the two-block, k = 1 case and keeps its
-own name and rule (``bibr_first``); ``joint`` is two blocks only.
+and game from the session seed and the game's index (``"random"``) — ``group_size`` blocks a round,
+cyclically: with N = 3 and k = 2 the rounds teach {0, 1}, {0, 2}, {1, 2}, … . BIBR is the two-block,
+k = 1 case and keeps its own name and rule (``bibr_first``); ``joint`` is two blocks only.
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ TWO_BLOCK_METHODS = ("bibr", "joint")
 #: ``ibr``: how many blocks the person teaches at once (two hands: at most 2)
 GROUP_SIZES = (1, 2)
 #: ``ibr``: the blocks' sequence the groups go through: 0, 1, … N−1, or a permutation per participant
+#: and game
 GROUP_ORDERS = ("round-robin", "random")
 #: §IV-B leaves open which manipulator is taught first ("i ← 1"): the left block, the right, or a draw
 #: per participant from the session seed
@@ -134,11 +135,13 @@ def ibr_group(sequence: tuple[int, ...], group_size: int, round_index: int) -> t
     return tuple(sorted(sequence[(start + j) % n] for j in range(group_size)))
 
 
-def block_sequence(settings: "GameSettings", seed: int, n_blocks: int) -> tuple[int, ...]:
-    """``ibr``'s sequence of blocks: 0 … N−1, or a permutation drawn per participant (``random``)."""
+def block_sequence(settings: "GameSettings", seed: int, n_blocks: int, index: int) -> tuple[int, ...]:
+    """``ibr``'s sequence of blocks: 0 … N−1, or a permutation drawn per participant and game (``random``:
+    from the session seed and the game's index in the session, so two games of one participant draw two
+    orders)."""
     order = list(range(n_blocks))
     if settings.group_order == "random":
-        random.Random(derive(seed, "ibr-order", n_blocks)).shuffle(order)
+        random.Random(derive(seed, "ibr-order", index, n_blocks)).shuffle(order)
     return tuple(order)
 
 
@@ -343,7 +346,7 @@ class Game:
         #: the learned policies (None: not taught yet)
         self.policies: list[ForestPolicy | None] = [None] * n
         #: ``ibr``: the blocks' sequence the groups go through (bibr and joint: 0, 1)
-        self.sequence = block_sequence(settings, seed, n) if method == "ibr" else tuple(range(n))
+        self.sequence = block_sequence(settings, seed, n, index) if method == "ibr" else tuple(range(n))
         #: the block taught first (BIBR: ``bibr_first``; ibr: the sequence's first)
         self.first = self.sequence[0] if method == "ibr" else first_agent(settings, seed)
         #: θ₀ of each block: what it does before it is taught (None: hold still)

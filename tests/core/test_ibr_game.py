@@ -48,13 +48,33 @@ def test_round_robin_groups_go_through_the_blocks_cyclically():
 
 def test_a_random_order_is_a_permutation_per_participant_from_the_seed():
     s = GameSettings(group_order="random")
-    orders = {block_sequence(s, seed, 4) for seed in range(40)}
+    orders = {block_sequence(s, seed, 4, 1) for seed in range(40)}
     assert all(sorted(o) == [0, 1, 2, 3] for o in orders) and len(orders) > 10
-    assert block_sequence(s, 7, 4) == block_sequence(s, 7, 4)
-    assert block_sequence(GameSettings(), 7, 4) == (0, 1, 2, 3)
+    assert block_sequence(s, 7, 4, 1) == block_sequence(s, 7, 4, 1)
+    assert block_sequence(GameSettings(), 7, 4, 1) == (0, 1, 2, 3)
     g = cells_game("quad-doorway", k=1, order="random", seed=7)
-    assert g.sequence == block_sequence(s, 7, 4) and g.current_round.demonstrated_agents == (g.sequence[0],)
+    assert g.sequence == block_sequence(s, 7, 4, 1) and g.current_round.demonstrated_agents == (g.sequence[0],)
     assert g.first == g.sequence[0]
+
+
+def test_a_random_order_is_drawn_per_game_of_a_participant():
+    """Two games of one participant (one session seed, game indexes 2 and 3) draw their orders apart:
+    random.Random(derive(seed, "ibr-order", index, N)).shuffle of 0 … N−1 (docs/multilateral.md)."""
+    import random
+
+    from bibr_tui.study.seeds import derive
+
+    s = GameSettings(group_order="random")
+    for seed in range(20):
+        expected = list(range(4))
+        random.Random(derive(seed, "ibr-order", 3, 4)).shuffle(expected)
+        assert block_sequence(s, seed, 4, 3) == tuple(expected)
+    differ = [seed for seed in range(20) if block_sequence(s, seed, 4, 2) != block_sequence(s, seed, 4, 3)]
+    assert len(differ) >= 15, "two games of a participant got the same order (the game index is ignored)"
+    world = make_world(resolve_map("quad-doorway"), "cells")
+    second, third = (Game(world, "ibr", label="g", seed=11, index=i, settings=s) for i in (2, 3))
+    assert second.sequence == block_sequence(s, 11, 4, 2) and third.sequence == block_sequence(s, 11, 4, 3)
+    assert second.sequence != third.sequence
 
 
 def test_methods_that_cannot_be_played_are_refused_in_words():
