@@ -17,7 +17,9 @@ docs/multilateral.md ("The report's section"). In short, per game:
   home fell; the share of such pairs;
 - **optimality gap** (cells model only): a successful rollout's steps added over the blocks minus the
   exact joint optimum's (:func:`bibr_tui.world.paths.joint_optimum`), in steps and in % of the optimum;
-  cached by map on disk (``$BIBR_TUI_CACHE_DIR/optima``, else the user cache dir).
+  cached by map on disk (``$BIBR_TUI_CACHE_DIR/optima``, else the user cache dir);
+- **k = 1 against k = 2** (a map with both, round-robin): Fisher's exact test of the sweep's success and
+  Welch's t of the demonstrations to the first success, every such test one Holm family (:data:`FAMILY`).
 
 What one session adds is worked out whole (:func:`multilateral_games`), then added
 (:class:`MultilateralSums`): running sums only, nothing grows with the number of sessions.
@@ -27,17 +29,20 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from bibr_tui.records.views import GameRecord, SessionRecord
 from bibr_tui.report.geometry import geometry, motion_key, recorded_world, visited_positions
 from bibr_tui.report.select import games_used, session_exclusion
-from bibr_tui.report.stats import Estimate, MethodTest, Proportion, Running, binomial, fisher, welch
+from bibr_tui.report.stats import Estimate, MethodTest, Proportion, Running, binomial, fisher, holm, welch
 from bibr_tui.report.tables import fmt, fmt_p, row, table
 
 METRICS = ("steps", "turns", "bumps")
+#: the Holm family of the section's tests (k = 1 against k = 2: both tests of every map compared), a
+#: family of its own beside report/family.py's three: exploratory questions of other games than the paper's
+FAMILY = "multilateral"
 #: overrides the cache's folder, as for ``bibr-tui maps``' plans (the optima go beside them)
 ENV_CACHE_DIR = "BIBR_TUI_CACHE_DIR"
 
@@ -301,7 +306,7 @@ class GroupResult:
 @dataclass(frozen=True)
 class Comparison:
     """k = 1 against k = 2 on one map (round-robin): success after the first full sweep (Fisher's exact
-    test) and demonstrations to the first success (Welch's t)."""
+    test) and demonstrations to the first success (Welch's t); ``p_holm`` within :data:`FAMILY`."""
 
     map: str
     sweep_success: MethodTest
@@ -358,6 +363,8 @@ def _group(key: tuple[str, int, str], c: _Cell) -> GroupResult:
 
 
 def _comparisons(cells: dict[tuple[str, int, str], _Cell]) -> tuple[Comparison, ...]:
+    """k = 1 against k = 2 per map with both (round-robin), every test of them one Holm family (:data:`FAMILY`):
+    each keeps its raw ``p`` and gets ``p_holm``, adjusted over the two tests of every map compared."""
     out = []
     for map_name in sorted({m for m, _, _ in cells}):
         one, two = cells.get((map_name, 1, "round-robin")), cells.get((map_name, 2, "round-robin"))
@@ -365,7 +372,10 @@ def _comparisons(cells: dict[tuple[str, int, str], _Cell]) -> tuple[Comparison, 
             continue
         out.append(Comparison(map_name, fisher(one.sweep_successes, one.games, two.sweep_successes, two.games),
                               welch(one.demos_to, two.demos_to)))
-    return tuple(out)
+    adjusted = iter(holm([t.p for c in out for t in (c.sweep_success, c.demonstrations_to_success)]))
+    return tuple(replace(c, sweep_success=replace(c.sweep_success, p_holm=next(adjusted)),
+                         demonstrations_to_success=replace(c.demonstrations_to_success, p_holm=next(adjusted)))
+                 for c in out)
 
 
 # --- the text -----------------------------------------------------------------------------------------
