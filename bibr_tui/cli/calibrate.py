@@ -37,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
     if out is not None and out.exists() and not args.force:
         raise UserError(f"{out} exists; use --force to replace it")
     cal = calibrate_dirs(dirs, seed=args.seed, bootstrap=args.bootstrap,
-                         on_skip=lambda path, why: print(f"{path}: {why}; skipped", file=sys.stderr))
+                         on_skip=lambda path, why: print(f"{path}: {why}; skipped", file=sys.stderr),
+                         on_part=lambda path, what: print(f"{path}: {what}", file=sys.stderr))
     print("\n".join(report_lines(cal)))
     if out is not None:
         source = f"bibr-tui calibrate on {cal.sessions} session(s) of {', '.join(str(d) for d in dirs)}"

@@ -131,15 +131,30 @@ class PersonData:
     # one-handed route choices while the other block holds or is home: (energies of the options, the
     # index of the one taken), for the temperature
     choices: list[tuple[tuple[float, ...], int]] = field(default_factory=list)
+    # what of the session was read only in part, and why (games of 3 or 4 blocks: :data:`N_BLOCKS_LEFT_OUT`)
+    left_out: list[str] = field(default_factory=list)
 
 
 # --- reading the records -----------------------------------------------------------------------------------
 
 
+#: the schema versions with key timing: 2, and 3 (games of 2-4 blocks, teaching by groups; records/store.py)
+KEY_TIMING_VERSIONS = (2, 3)
+#: what a game of 3 or 4 blocks gives calibration, and what not (docs/simulation.md, *Calibration*)
+N_BLOCKS_LEFT_OUT = ("its turn timing (one-handed and two-handed rounds), wrong keys and corrections (while "
+                     "every other block holds or is home) are read; left out: its route choices (the group "
+                     "demonstrator of 3-4 blocks draws a route by its arrival around the other blocks' predicted "
+                     "paths, not by the cost-to-go the temperature's likelihood scores) and its two-handed "
+                     "rounds' hand gaps, bumps and late turns (the attention fit's emulator plays the two-block "
+                     "joint game)")
+
+
 def unusable(rec: dict[str, Any]) -> str | None:
     """Why a session record cannot be calibrated from, or None."""
-    if rec.get("schema_version") != 2:
-        return "a version-1 record (no key timing)"
+    version = rec.get("schema_version")
+    if version not in KEY_TIMING_VERSIONS:
+        return ("a version-1 record (no key timing)" if version == 1 else
+                f"schema version {version!r} (calibrate reads {' and '.join(map(str, KEY_TIMING_VERSIONS))})")
     games = [g for g in rec.get("games", []) if (g.get("motion") or {}).get("motion") == "pixels"]
     if not games:
         return "no game in the pixel world (the cells model has no turning window)"
@@ -152,20 +167,26 @@ def unusable(rec: dict[str, Any]) -> str | None:
 
 
 def extract(rec: dict[str, Any]) -> PersonData:
-    """The turns, corrections and wrong keys of one session (module docstring)."""
+    """The turns, corrections and wrong keys of one session (module docstring). A round that teaches
+    one block is one-handed, one that teaches two (joint play, or teaching by groups of two) two-handed;
+    a game of 3 or 4 blocks is read in part (:data:`N_BLOCKS_LEFT_OUT`, named in ``left_out``)."""
     from bibr_tui.world.motion import world_for_record
 
     out = PersonData(rec["session_id"], tick_ms=float(rec["settings"]["tick_ms"]))
     n = 0
-    for g in rec["games"]:
+    for k, g in enumerate(rec["games"]):
         pixels = (g.get("motion") or {}).get("motion") == "pixels"
         world = world_for_record(g) if pixels else None
+        two = g.get("n_blocks", 2) == 2
+        if world is not None and not two:
+            out.left_out.append(f"games[{k}] {g['label']!r} ({g['n_blocks']} blocks): {N_BLOCKS_LEFT_OUT}")
         for r in g["rounds"]:
+            taught = tuple(r["demonstrated_agents"])
             for ep in r["demonstrations"]:
                 n += 1
                 if world is not None and ep.get("keys") and ep.get("status") == "complete":
-                    _episode(out, world, ep, tuple(r["demonstrated_agents"]), g["method"] == "joint", n)
-                    if g["method"] == "joint":
+                    _episode(out, world, ep, taught, len(taught) == 2, n, two_blocks=two)
+                    if len(taught) == 2 and two:
                         out.joint_maps.setdefault(tuple(g["map_rows"]), [world, 0])[1] += 1
     return out
 
@@ -174,12 +195,20 @@ def _applied(ep: dict[str, Any], agents: tuple[int, ...]) -> list[tuple[float, i
     keys = []
     for k in ep["keys"]:
         name = k["key"].lower() if len(k["key"]) == 1 else k["key"]
-        if k.get("outcome", "applied") == "applied" and name in KEYMAP and KEYMAP[name][0] in agents:
-            keys.append((float(k["t_ms"]), *KEYMAP[name]))
+        if k.get("outcome", "applied") != "applied" or name not in KEYMAP:
+            continue
+        # a game of 3 or 4 blocks records the block a key steered (its hands take the round's taught
+        # blocks); a two-block game's key map says it
+        block = k["block"] if "block" in k else KEYMAP[name][0]
+        if block in agents:
+            keys.append((float(k["t_ms"]), block, KEYMAP[name][1]))
     return keys
 
 
-def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...], joint: bool, n: int) -> None:
+def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...], joint: bool, n: int, *,
+             two_blocks: bool = True) -> None:
+    """One complete demonstration's data into ``out``; ``two_blocks`` False (a game of 3 or 4 blocks):
+    without its route choices and two-handed statistics (:data:`N_BLOCKS_LEFT_OUT`)."""
     ticks = ep["ticks"]
     times = [t["t_ms"] for t in ticks]
     keys = _applied(ep, agents)
@@ -204,11 +233,11 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
             (out.joint_turns if joint else out.turns).append((n, err))
     if not joint:
         out.wrong += len(wrong)
-    else:
-        _joint_episode(out, ticks, times, keys, n)
+    elif two_blocks:
+        _joint_episode(out, ticks, times, keys, agents, n)
     if not joint:
         out.corrections += [(n, lat) for lat in _corrections(ticks, times, keys, agents, out.tick_ms)]
-        for i in agents:
+        for i in agents if two_blocks else ():
             out.choices += _route_choices(world, ticks, i)
 
 
@@ -221,12 +250,12 @@ def _entered(world, ticks: list, j: int, i: int) -> int:
     return k
 
 
-def _joint_episode(out: PersonData, ticks: list, times: list, keys: list, n: int) -> None:
-    """A joint demonstration's latencies after bump onsets (each block), the gaps between consecutive
-    presses of different hands (after the first keys), and its bump onsets."""
+def _joint_episode(out: PersonData, ticks: list, times: list, keys: list, agents: tuple[int, ...], n: int) -> None:
+    """A joint demonstration's latencies after bump onsets (each taught block), the gaps between
+    consecutive presses of different hands (after the first keys), and its bump onsets."""
     out.joint_demos += 1
     out.joint_n.append(n)
-    for i in (0, 1):
+    for i in agents:
         mine = [t for t, a, _ in keys if a == i]
         for j, tk in enumerate(ticks):
             if tk["bumped"][i] and (j == 0 or not ticks[j - 1]["bumped"][i]):
@@ -425,14 +454,13 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple[tuple[float, ...]
 
 
 def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], tick_ms: float) -> list[float]:
-    """Latencies from each bump onset to the block's next key, while the other block holds or is home."""
+    """Latencies from each bump onset to the block's next key, while every other block holds or is home."""
     out = []
     for i in agents:
-        other = 1 - i
         mine = [t for t, a, _ in keys if a == i]
         for j, tk in enumerate(ticks):
             onset = tk["bumped"][i] and (j == 0 or not ticks[j - 1]["bumped"][i])
-            if not onset or tk["controllers"][other] not in ("hold", "done"):
+            if not onset or any(c not in ("hold", "done") for o, c in enumerate(tk["controllers"]) if o != i):
                 continue
             k = bisect.bisect_right(mine, times[j] + tick_ms)  # a key within a tick is no reaction to it
             if k < len(mine):
@@ -828,6 +856,8 @@ class Calibration:
     notes: dict[str, str]
     sessions: int
     skipped: list[tuple[str, str]]
+    #: (session file, what of it was left out and why): games of 3 or 4 blocks, read in part
+    left_out: list[tuple[str, str]] = field(default_factory=list)
 
     def population(self) -> Population:
         return Population.of({n: min(SPECS[n].hi, max(SPECS[n].lo, v)) for n, v in self.means.items()},
@@ -910,12 +940,15 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
 
 
 def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
-                   on_skip: Callable[[str, str], None] | None = None) -> Calibration:
-    """:func:`calibrate_people` on every usable session of the data dirs; CalibrationError if none."""
+                   on_skip: Callable[[str, str], None] | None = None,
+                   on_part: Callable[[str, str], None] | None = None) -> Calibration:
+    """:func:`calibrate_people` on every usable session of the data dirs; CalibrationError if none.
+    ``on_skip``: told each session skipped and why; ``on_part``: each part of a session left out and why."""
     from bibr_tui.records.read import iter_session_sources
 
     people: list[PersonData] = []
     skipped: list[tuple[str, str]] = []
+    left_out: list[tuple[str, str]] = []
     dirs = list(data_dirs)
     for src in iter_session_sources(dirs):
         why = src.problem if src.record is None else unusable(src.record)
@@ -923,6 +956,10 @@ def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int =
             data = extract(src.record)
             if data.turns or data.joint_turns:
                 people.append(data)
+                for what in data.left_out:
+                    left_out.append((str(src.path), what))
+                    if on_part:
+                        on_part(str(src.path), what)
                 continue
             why = "no planned turn in its key logs"
         skipped.append((str(src.path), why))
@@ -933,7 +970,9 @@ def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int =
         reason = (f"{len(skipped)} session file(s), none usable" if skipped else "no session files")
         raise CalibrationError(f"nothing to calibrate from in {where}: {reason} (one-handed demonstrations "
                                "with key logs in the pixel world are needed)")
-    return calibrate_people(people, seed=seed, bootstrap=bootstrap, skipped=skipped)
+    cal = calibrate_people(people, seed=seed, bootstrap=bootstrap, skipped=skipped)
+    cal.left_out = left_out
+    return cal
 
 
 def report_lines(cal: Calibration) -> list[str]:
