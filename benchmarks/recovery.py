@@ -2,7 +2,7 @@
 """Parameter recovery of ``bibr-tui calibrate`` (docs/simulation.md, *Parameter recovery*).
 
     nice -n 19 python benchmarks/recovery.py [--settings 5] [--participants 30] [--jobs 2] [--seed 1]
-        [--bootstrap B] [--keep DIR] [--reuse DIR]
+        [--bootstrap B] [--keep DIR] [--reuse DIR] [--simulate-only]
 
 For each setting of known population means (spread over each parameter's plausible range, the
 spreads at their defaults), simulate that many participants of the factorial protocol with the second
@@ -10,7 +10,8 @@ participant model, calibrate on their sessions, and print a Markdown table per p
 recovered means with the 90 % interval of each setting, the correlation of true and recovered across
 settings, and how many intervals cover the truth. Long: run it niced. ``--keep DIR`` keeps each
 setting's simulated sessions in DIR/setting-K; ``--reuse DIR`` calibrates those again without
-simulating (the same settings and seed).
+simulating (the same settings and seed); ``--keep DIR --simulate-only`` simulates them and stops (the
+sessions do not depend on calibrate, so they can be made while calibrate is worked on).
 """
 
 from __future__ import annotations
@@ -98,7 +99,10 @@ def main() -> int:
     ap.add_argument("--bootstrap", type=int, default=200)
     ap.add_argument("--keep", type=Path, help="keep each setting's sessions in DIR/setting-K")
     ap.add_argument("--reuse", type=Path, help="calibrate the sessions --keep kept in DIR again")
+    ap.add_argument("--simulate-only", action="store_true", help="with --keep: simulate the sessions, no calibration")
     args = ap.parse_args()
+    if args.simulate_only and args.keep is None:
+        ap.error("--simulate-only needs --keep DIR")
 
     from bibr_tui.records.store import SessionStore
     from bibr_tui.study.calibrate import calibrate_dirs
@@ -118,6 +122,9 @@ def main() -> int:
                 simulate(proto, SessionStore(d), participants=args.participants, seed=args.seed * 1000 + k,
                          noise=Population.of(truth), jobs=args.jobs)
             t1, c1 = time.perf_counter(), time.process_time()
+            if args.simulate_only:
+                print(f"setting {k}: simulate {t1 - t0:.0f} s", file=sys.stderr)
+                continue
             cal = calibrate_dirs([d], seed=k, bootstrap=args.bootstrap)
             t2, c2 = time.perf_counter(), time.process_time()
         finally:
@@ -127,6 +134,8 @@ def main() -> int:
         print(f"setting {k}: simulate {t1 - t0:.0f} s, calibrate {t2 - t1:.0f} s ({c2 - c1:.0f} s of CPU)",
               file=sys.stderr)
 
+    if args.simulate_only:
+        return 0
     print(f"{args.settings} settings x {args.participants} participants (factorial, --model 2, seed "
           f"{args.seed}), {time.perf_counter() - started:.0f} s\n")
     print("| parameter | true → recovered [90 % interval], per setting | r | covered | identified |")
