@@ -64,7 +64,7 @@ def pearson(xs: list[float], ys: list[float]) -> float:
 
 def table_row(name: str, rows: list) -> str:
     """One parameter's row: per setting the truth, the estimate and its interval ("—": no estimate;
-    "n.i.": estimated, but calibrate says not identified in that setting); r and coverage over the
+    "n.i.": estimated, but calibrate says not identified in that setting, with or without an interval); r and coverage over the
     settings with an estimate; in how many settings it was identified: calibrate gave it an interval
     and did not name it not identified (an estimate with no interval — fewer than 5 participants
     behind it — is not counted, so the column agrees with the coverage's denominator)."""
@@ -73,7 +73,7 @@ def table_row(name: str, rows: list) -> str:
         iv = cal.intervals.get(name, {}).get("mean")
         got = cal.means[name]
         flagged = cal.notes.get(name, "").startswith("not identified")
-        if iv is None and flagged:
+        if name not in cal.estimated:
             cells.append(f"{truth[name]:.3g} → —")
             continue
         text = f"{truth[name]:.3g} → {got:.3g}"

@@ -40,13 +40,13 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   mean over participants of their own) are simulated — joint demonstrations on the maps the
   participants played, by participants drawn from the other parameters' estimates — on a 3 x 3 grid of
   the searched range, a quadratic surface is fitted to each, and the pair whose surfaces are nearest the
-  observed statistics (each scaled by its standard error) is the estimate; one whose interval reaches
-  an end of the range is named not identified.
+  observed statistics (each scaled by its standard error) is the estimate. Both are named not
+  identified, with no interval (:data:`ATTENTION_NOTE`: not identified apart from the correction latency,
+  nor from each other).
 
 The spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from each participant's own estimates
 (their variance less their sampling variance), that of ``temperature`` from its random-effects fit.
-Every interval is a 90 % bootstrap interval over participants (for attention, the emulator's own noise
-drawn into each resample; the other parameters' uncertainty is not in it), but for the timing SD, bias
+Every interval is a 90 % bootstrap interval over participants (the attention pair gets none), but for the timing SD, bias
 and practice rate when they are means of the participants' own fits: Student's t over those fits. The other spreads are not
 identified by this calibration (named, with the reason, in its output and the file).
 """
@@ -806,10 +806,9 @@ def _solve_attention(coef, obs: list[float], scale: list[float]) -> tuple[float,
 
 
 def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples: list[list[PersonData]],
-                  seed: int, spreads: dict[str, float] | None = None
-                  ) -> tuple[dict[str, float], dict[str, tuple[float, float]]] | None:
-    """Dwell and switch cost by indirect inference (module docstring), with 90 % intervals from the
-    participant bootstrap ``samples`` (the emulator held fixed)."""
+                  seed: int, spreads: dict[str, float] | None = None) -> dict[str, float] | None:
+    """Dwell and switch cost by indirect inference (module docstring): the point estimate only. The
+    participant bootstrap ``samples`` scale the statistics; no interval is given (:data:`ATTENTION_NOTE`)."""
     import numpy as np
 
     obs = attention_stats(people)
@@ -824,26 +823,18 @@ def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples
     coef, emu_se = emulator
     scale = list(np.hypot(np.std(np.array(boot), axis=0), emu_se))
     dwell, switch = _solve_attention(coef, obs, scale)
-    # the interval: the participants resampled, and the emulator's own noise drawn into each resample
-    rng = np.random.default_rng(seed)
-    sols = [_solve_attention(coef, list(np.array(b) + rng.normal(0.0, emu_se)), scale) for b in boot]
-    ds = sorted(x[0] for x in sols)
-    ss = sorted(x[1] for x in sols)
-    q = lambda xs, f: xs[min(len(xs) - 1, int(f * (len(xs) - 1) + 0.5))]  # noqa: E731
-    return ({"focus_dwell_ms": dwell, "switch_cost_ms": switch},
-            {"focus_dwell_ms": (q(ds, 0.05), q(ds, 0.95)), "switch_cost_ms": (q(ss, 0.05), q(ss, 0.95))})
+    return {"focus_dwell_ms": dwell, "switch_cost_ms": switch}
 
 
-def _attention_note(name: str, iv: tuple[float, float]) -> str:
-    """The note of an attention estimate: not identified when its 90 % interval reaches an end of the
-    range searched (the statistics do not bound it there)."""
-    lo, hi = ATTENTION_GRID[0 if name == "focus_dwell_ms" else 1][::2]
-    how = ("indirect inference on joint play's hand gaps, bumps and late turns, the other parameters at "
-           "their estimates (their uncertainty is not in the interval)")
-    if iv[0] <= lo + 1e-6 or iv[1] >= hi - 1e-6:
-        return (f"not identified by these data: its 90 % interval [{iv[0]:.4g}, {iv[1]:.4g}] reaches an end of "
-                f"the range searched ({lo:g}-{hi:g}); {how}")
-    return how
+#: the note of an attention estimate (docs/simulation.md, *Parameter recovery*): the fit holds every other
+#: parameter at its estimate, the correction latency's too, which is not identified, and the emulated
+#: back-offs wait that latency; with it at its truth one setting's switch cost went from 75 to 191 ms (true
+#: 135), with everything else at its truth to 174 ms and the dwell to 167 (true 350). So the pair is not
+#: identified apart from the correction latency, nor the dwell from the switch cost, and a resampling
+#: interval that holds the others fixed would be a pretend one: none is given.
+ATTENTION_NOTE = ("not identified separately from the correction latency (not identified itself) and from each "
+                  "other: no interval; the estimate, kept for simulate, is indirect inference on joint play's "
+                  "hand gaps, bumps and late turns with the other parameters at their estimates")
 
 
 @dataclass
@@ -858,6 +849,8 @@ class Calibration:
     skipped: list[tuple[str, str]]
     #: (session file, what of it was left out and why): games of 3 or 4 blocks, read in part
     left_out: list[tuple[str, str]] = field(default_factory=list)
+    #: the parameters estimated from the data (the others are at their defaults)
+    estimated: set[str] = field(default_factory=set)
 
     def population(self) -> Population:
         return Population.of({n: min(SPECS[n].hi, max(SPECS[n].lo, v)) for n, v in self.means.items()},
@@ -919,15 +912,13 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     notes: dict[str, str] = {}
     attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed, spreads)
     if attention is not None:
-        pooled |= attention[0]
-        for name, iv in attention[1].items():
-            intervals.setdefault(name, {})["mean"] = iv
-            notes[name] = _attention_note(name, iv)
+        pooled |= attention
+        notes |= {name: ATTENTION_NOTE for name in attention}
     notes |= {n: why for n, why in NOT_IDENTIFIED.items() if n not in pooled}
     for name in NAMES:
         if name not in pooled and name not in notes:
             notes[name] = "not identified: too few usable presses in these sessions"
-        elif name in pooled and "mean" not in intervals.get(name, {}):
+        elif name in pooled and "mean" not in intervals.get(name, {}) and notes.get(name) != ATTENTION_NOTE:
             notes[name] = (f"estimated from {contributors(people, name)} participant(s) only: no interval "
                            f"(at least {MIN_PEOPLE} needed)")
         elif name in pooled and name not in spreads:
@@ -936,7 +927,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
         if name in pooled:
             notes[name] = f"{notes[name]}; {said}" if name in notes else said
     means = {n: pooled.get(n, SPECS[n].mean) for n in NAMES}
-    return Calibration(means, spreads, intervals, notes, len(people), list(skipped))
+    return Calibration(means, spreads, intervals, notes, len(people), list(skipped), estimated=set(pooled))
 
 
 def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int = BOOTSTRAP,

@@ -334,3 +334,24 @@ def test_the_params_file_calibrate_writes_is_the_one_simulate_reads(recovered, t
     assert c.notes["focus_dwell_ms"].startswith("not identified")
     assert not c.notes.get("temperature", "").startswith("not identified")  # estimated from the routes
     assert "mean" in c.intervals["temperature"]
+
+
+def test_the_attention_pair_is_estimated_but_named_not_identified_with_no_interval(monkeypatch):
+    """The dwell and the switch cost are not identified apart from the correction latency (and from each
+    other: docs/simulation.md, *Parameter recovery*), so calibrate gives their estimate, which simulate
+    uses, with no interval, each named not identified and written ``identified = false``. The attention
+    fit itself (an emulator of simulated joint play) is replaced here by fixed values: what is checked
+    is what calibrate makes of its estimate."""
+    import random
+
+    monkeypatch.setattr(cal, "fit_attention", lambda *a, **k: {"focus_dwell_ms": 400.0, "switch_cost_ms": 150.0})
+    rng = random.Random(5)
+    people = [cal.PersonData(f"p{k}", turns=[(1, 20.0 * round(rng.gauss(-10, 30) / 20)) for _ in range(12)])
+              for k in range(6)]
+    c = cal.calibrate_people(people, bootstrap=10)
+    text = c.params_text("test")
+    for name, value in (("focus_dwell_ms", 400.0), ("switch_cost_ms", 150.0)):
+        assert c.means[name] == value and "mean" not in c.intervals.get(name, {}) and name in c.estimated
+        assert c.notes[name].startswith("not identified separately from the correction latency")
+        block = text[text.index(f"[{name}]"):].split("\n\n")[0]
+        assert "identified = false" in block and "mean_interval" not in block, block
