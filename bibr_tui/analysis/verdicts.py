@@ -244,31 +244,106 @@ def _share(x: float | None) -> str:
     return "" if x is None else f"{100 * x:.0f} %"
 
 
+#: the wide table's columns; all but ``where`` and ``quantity`` are kept whole (never wrapped)
+TABLE_COLUMNS = ("where", "quantity", "map", "paper", "median", "95 % interval", "direction agrees", "p < 0.05",
+                 "verdict")
+#: the wide table only when ``where`` and ``quantity`` keep at least this many columns of text each
+TEXT_MIN = 28
+
+
+def _cells(v: FigureVerdict) -> tuple[str, ...]:
+    """A figure's cells of the wide table (one per column of :data:`TABLE_COLUMNS`)."""
+    interval = "" if v.low is None else f"{v.low:.2f} … {v.high:.2f}"
+    label = v.quantity + (" (% fewer)" if v.kind == "percent fewer" else "")
+    return (v.where, label, v.map or "", _fmt(v.paper_value), _fmt(v.median), interval, _share(v.direction_agrees),
+            _share(v.significant), v.verdict)
+
+
+def table_fits(rows: Sequence[FigureVerdict], width: int) -> bool:
+    """Whether the wide table reads at ``width`` columns: its numbers, map names and verdicts whole on one line
+    (each column as wide as its widest cell or heading), and ``where`` and ``quantity`` each with at least
+    :data:`TEXT_MIN` columns of text, or its widest cell when that is narrower (rich shares what is left
+    between the two, wrapping them at spaces). Each column takes 3 more (its padding and a border), the table
+    1 (its last border)."""
+    from rich.cells import cell_len
+
+    from bibr_tui.safe_io import terminal_safe
+
+    cells = [_cells(v) for v in rows]
+    natural = [max([cell_len(col)] + [cell_len(terminal_safe(c[k])) for c in cells]) + 3
+               for k, col in enumerate(TABLE_COLUMNS)]
+    return width >= sum(natural[2:]) + sum(min(n, TEXT_MIN + 3) for n in natural[:2]) + 1
+
+
+def _print_table(rows: Sequence[FigureVerdict], console: Any) -> None:
+    """A figure a row, nine columns (where :func:`table_fits`: 160 columns for the paper table, as piped)."""
+    from rich.table import Table
+    from rich.text import Text
+
+    from bibr_tui.safe_io import terminal_safe
+
+    t = Table(show_lines=False)
+    for k, col in enumerate(TABLE_COLUMNS):
+        t.add_column(col, overflow="fold", no_wrap=k >= 2)
+    for v in rows:
+        t.add_row(*(Text(terminal_safe(c)) for c in _cells(v)))
+    console.print(t)
+
+
+def _dash(x: str) -> str:
+    return x or "–"
+
+
+def _lines(fields: Sequence[str], width: int) -> list[str]:
+    """``fields`` three spaces apart, as many to a line as fit in ``width`` (a field is never split; one wider
+    than the line is a line of its own, which the console wraps)."""
+    lines: list[str] = []
+    for f in fields:
+        if lines and len(lines[-1]) + 3 + len(f) <= width:
+            lines[-1] += "   " + f
+        else:
+            lines.append(f)
+    return lines
+
+
+def _print_blocks(rows: Sequence[FigureVerdict], console: Any) -> None:
+    """A block per figure, for a terminal too narrow for the table: the figure (where it is in the paper, the
+    quantity, the map), then its numbers, indented by 2, the interval and the shares each on a line of their
+    own when a line has no room for them."""
+    from rich.text import Text
+
+    from bibr_tui.safe_io import terminal_safe
+
+    for v in rows:
+        where, label, map_name, paper, median, interval, agrees, significant, word = _cells(v)
+        console.print(Text(terminal_safe(f"{where}: {label}" + (f" — {map_name}" if map_name else "")),
+                           style="bold"))
+        for fields in ((f"paper {_dash(paper)}", f"median {_dash(median)}", f"95 % interval {_dash(interval)}"),
+                       (f"direction agrees {_dash(agrees)}", f"p < 0.05 {_dash(significant)}", f"verdict: {word}")):
+            for line in _lines(fields, console.width - 2):
+                console.print(Text("  " + line))
+
+
 def print_text(rows: Sequence[FigureVerdict], header: dict[str, Any], console: Any = None) -> None:
-    """The verdicts as a rich table, after a line of what was read."""
+    """The verdicts after a line of what was read: a table, a figure a row, where it fits (:func:`table_fits`;
+    piped, 160 columns, as the report's tables, bibr_tui/report/render.py), else a block per figure."""
     import os
     import sys
 
     from rich.console import Console
-    from rich.table import Table
+    from rich.text import Text
 
     from bibr_tui.safe_io import terminal_safe
 
     # piped or redirected: 160 columns, as the report's tables (bibr_tui/report/render.py)
     wide = not sys.stdout.isatty() and not os.environ.get("COLUMNS")
     console = console or Console(highlight=False, width=160 if wide else None)
-    console.print(f"{header['replications']} replications in {terminal_safe(str(header['out']))}: "
-                  f"{header['participants']} participants and {header['pilot']} pilot subjects each, model "
-                  f"{header['model']}, seed {header['seed']} (BIBR − joint per replication; docs/report.md)")
+    console.print(Text(f"{header['replications']} replications in {terminal_safe(str(header['out']))}: "
+                       f"{header['participants']} participants and {header['pilot']} pilot subjects each, model "
+                       f"{header['model']}, seed {header['seed']} (BIBR − joint per replication; docs/report.md)"))
     if header.get("note"):
-        console.print(header["note"])
-    t = Table(show_lines=False)
-    for col in ("where", "quantity", "map", "paper", "median", "95 % interval", "direction agrees",
-                "p < 0.05", "verdict"):
-        t.add_column(col, overflow="fold")
-    for v in rows:
-        interval = "" if v.low is None else f"{v.low:.2f} … {v.high:.2f}"
-        label = v.quantity + (" (% fewer)" if v.kind == "percent fewer" else "")
-        t.add_row(v.where, label, v.map or "", _fmt(v.paper_value), _fmt(v.median), interval,
-                  _share(v.direction_agrees), _share(v.significant), v.verdict)
-    console.print(t)
+        console.print(Text(header["note"]))
+    if table_fits(rows, console.width):
+        _print_table(rows, console)
+    else:
+        _print_blocks(rows, console)

@@ -91,6 +91,107 @@ def test_a_paper_that_prints_two_directions_is_named_inconsistent():
     assert v.summarise(f).verdict == "paper inconsistent"
 
 
+# --- the verdicts as text: a block per figure at 80 columns, the table where it fits ------------------------
+
+def _verdict(id_, where, quantity, map_, kind, paper, med, low, high, agrees, sig, word, direction=("bibr<joint",)):
+    return v.FigureVerdict(id=id_, where=where, quantity=quantity, map=map_, kind=kind, unit=None, paper_value=paper,
+                           paper_direction=direction, replications=20 if med is not None else 0, median=med,
+                           low=low, high=high, direction_agrees=agrees, significant=sig, verdict=word)
+
+
+VERDICTS = [  # four rows of the 20 replications of 51 of issue 24's validity run (/tmp/b8-val/reps)
+    _verdict("table1.demonstrations.steps", "Table I", "demonstrations: time steps", None, "difference", -59.57,
+             -128.07, -140.27, -109.49, 1.0, 1.0, "agrees"),
+    _verdict("abstract.steps_fewer", "abstract", "BIBR's steps fewer than joint's, of joint's", "asymmetric",
+             "percent fewer", 8.63, 1.66, -2.77, 5.12, 0.75, 0.2, "inconclusive"),
+    _verdict("fig7.coverage.asymmetric", "§V-C-4, Fig. 7 caption", "coverage of the allowable state space by the "
+             "demonstrations", "asymmetric", "difference", -6.43, -3.16, -19.62, 10.8, 0.7, 0.4, "inconclusive"),
+    _verdict("fig6.difficulty.symmetric", "§V-C-3, Fig. 6", "difficulty rating (1-5, 5 hardest)", "symmetric",
+             "difference", None, None, None, None, None, None, "no data", direction=()),
+]
+HEADER = {"out": "reps", "replications": 20, "participants": 51, "pilot": 7, "model": 2, "seed": 2026}
+
+
+def _text(rows, width, header=HEADER):
+    import io
+
+    from rich.console import Console
+
+    buf = io.StringIO()
+    v.print_text(rows, header, Console(file=buf, width=width, highlight=False))
+    return buf.getvalue()
+
+
+# At 80 columns the nine-column table wrapped inside words and numbers ("-128.0" / "7"; docs/report.md
+# until 2026-12-21). Now a block per figure: the figure as `--paper` names it, then the paper's BIBR − joint,
+# the median and the 95 % interval on one line, the shares and the verdict on the next; "–" for a figure
+# missing. The heading of a long figure wraps at a space; no line is longer than 80.
+AT_80 = """\
+20 replications in reps: 51 participants and 7 pilot subjects each, model 2, 
+seed 2026 (BIBR − joint per replication; docs/report.md)
+Table I: demonstrations: time steps
+  paper -59.57   median -128.07   95 % interval -140.27 … -109.49
+  direction agrees 100 %   p < 0.05 100 %   verdict: agrees
+abstract: BIBR's steps fewer than joint's, of joint's (% fewer) — asymmetric
+  paper 8.63   median 1.66   95 % interval -2.77 … 5.12
+  direction agrees 75 %   p < 0.05 20 %   verdict: inconclusive
+§V-C-4, Fig. 7 caption: coverage of the allowable state space by the 
+demonstrations — asymmetric
+  paper -6.43   median -3.16   95 % interval -19.62 … 10.80
+  direction agrees 70 %   p < 0.05 40 %   verdict: inconclusive
+§V-C-3, Fig. 6: difficulty rating (1-5, 5 hardest) — symmetric
+  paper –   median –   95 % interval –
+  direction agrees –   p < 0.05 –   verdict: no data
+"""
+
+
+def test_replications_text_at_80_columns_is_a_block_per_figure():
+    assert _text(VERDICTS, 80) == AT_80
+
+
+def test_a_narrow_block_puts_each_number_on_a_line_of_its_own_rather_than_split_it():
+    out = _text(VERDICTS[:1], 40).splitlines()
+    assert out[-4:] == ["  paper -59.57   median -128.07", "  95 % interval -140.27 … -109.49",
+                        "  direction agrees 100 %", "  p < 0.05 100 %   verdict: agrees"]
+
+
+# The table where it fits (v.table_fits): its seven columns of numbers, maps and verdicts whole, 3 more
+# each (padding, border): map 10, paper 6 ("-59.57"), median 7 ("-128.07"), interval 17, "direction agrees"
+# 16, "p < 0.05" 8, verdict 12 ("inconclusive"): 76 + 21 = 97; `where` its widest cell, 22 ("§V-C-4, Fig. 7
+# caption") + 3 = 25 (under TEXT_MIN 28 + 3); `quantity` 28 + 3 = 31 (its widest is 54 with "(% fewer)");
+# the last border 1: 154 columns.
+AT_154 = """\
+┏━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━┳━━━━━━━━┳━━━━━━━━━┳━━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━━━━━━━━━┳━━━━━━━━━━┳━━━━━━━━━━━━━━┓
+┃ where                  ┃ quantity                     ┃ map        ┃ paper  ┃ median  ┃ 95 % interval     ┃ direction agrees ┃ p < 0.05 ┃ verdict      ┃
+┡━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━╇━━━━━━━━╇━━━━━━━━━╇━━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━━╇━━━━━━━━━━╇━━━━━━━━━━━━━━┩
+│ Table I                │ demonstrations: time steps   │            │ -59.57 │ -128.07 │ -140.27 … -109.49 │ 100 %            │ 100 %    │ agrees       │
+│ abstract               │ BIBR's steps fewer than      │ asymmetric │ 8.63   │ 1.66    │ -2.77 … 5.12      │ 75 %             │ 20 %     │ inconclusive │
+│                        │ joint's, of joint's (%       │            │        │         │                   │                  │          │              │
+│                        │ fewer)                       │            │        │         │                   │                  │          │              │
+│ §V-C-4, Fig. 7 caption │ coverage of the allowable    │ asymmetric │ -6.43  │ -3.16   │ -19.62 … 10.80    │ 70 %             │ 40 %     │ inconclusive │
+│                        │ state space by the           │            │        │         │                   │                  │          │              │
+│                        │ demonstrations               │            │        │         │                   │                  │          │              │
+│ §V-C-3, Fig. 6         │ difficulty rating (1-5, 5    │ symmetric  │        │         │                   │                  │          │ no data      │
+│                        │ hardest)                     │            │        │         │                   │                  │          │              │
+└────────────────────────┴──────────────────────────────┴────────────┴────────┴─────────┴───────────────────┴──────────────────┴──────────┴──────────────┘
+"""
+
+
+def test_replications_text_is_the_table_from_the_width_where_its_numbers_fit_whole():
+    assert [w for w in range(80, 200) if v.table_fits(VERDICTS, w)][0] == 154
+    assert _text(VERDICTS, 154).split("\n", 1)[1] == AT_154
+    assert "┏" not in _text(VERDICTS, 153) and "  paper -59.57" in _text(VERDICTS, 153)
+
+
+def test_replications_text_prints_names_from_files_literally():
+    row = _verdict("fig3", "Fig. 3b", "success", "[bold]m\x1b[2J", "difference", 26.38, 20.0, 1.0, 30.0, 1.0, 0.5,
+                   "agrees", direction=("bibr>joint",))
+    header = {**HEADER, "out": "[red]reps"}
+    for width in (80, 200):
+        out = _text([row], width, header)
+        assert "[bold]m" in out and "[red]reps" in out and "\x1b" not in out
+
+
 # --- the out dir and the seeds ------------------------------------------------------------------------------
 
 
@@ -133,7 +234,7 @@ def test_replicate_skips_complete_replications_and_redoes_an_interrupted_one(tmp
     assert first[1].sessions[0].startswith(f"sim-factorial-{replication_seed(7, 2)}-")
 
 
-def test_report_paper_replications_reads_an_out_dir(tmp_path, capsys):
+def test_report_paper_replications_reads_an_out_dir(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     replicate(out, _plan(r=2, n=2), load_protocol("factorial"), None, NO_NOISE)
     assert main(["report", "--paper", "--replications", str(out), "--format", "csv"]) == 0
@@ -141,6 +242,16 @@ def test_report_paper_replications_reads_an_out_dir(tmp_path, capsys):
     assert lines[0] == ",".join(v.CSV_COLUMNS)
     fig3b = next(line for line in lines if line.startswith("fig3.first_full_round.asymmetric,"))
     assert fig3b.endswith(("agrees", "inconclusive", "contradicts", "no data"))
+    figures = len(lines) - 1
+    monkeypatch.setenv("COLUMNS", "80")  # a terminal of 80 columns: a block per figure, every line within 80
+    assert main(["report", "--paper", "--replications", str(out)]) == 0
+    text = capsys.readouterr().out.splitlines()
+    assert max(len(line) for line in text) <= 80 and "┃" not in "".join(text)
+    assert sum(line.startswith("  direction agrees ") for line in text) == figures
+    monkeypatch.delenv("COLUMNS")  # piped: 160 columns, the table (one ┃ heading line, every figure a row)
+    assert main(["report", "--paper", "--replications", str(out)]) == 0
+    text = capsys.readouterr().out.splitlines()
+    assert max(len(line) for line in text) == 160 and sum(line.startswith("┃ where") for line in text) == 1
 
 
 def test_report_replications_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
