@@ -129,8 +129,9 @@ class PersonData:
     joint_maps: dict = field(default_factory=dict)
     joint_n: list[int] = field(default_factory=list)
     # one-handed route choices while the other block holds or is home: (energies of the options, the
-    # index of the one taken), for the temperature
-    choices: list[tuple[tuple[float, ...], int]] = field(default_factory=list)
+    # index of the one taken, the index of the way back and of the way straight on, -1 for none), for
+    # the temperature
+    choices: list[tuple[tuple[float, ...], int, int, int]] = field(default_factory=list)
     # what of the session was read only in part, and why (games of 3 or 4 blocks: :data:`N_BLOCKS_LEFT_OUT`)
     left_out: list[str] = field(default_factory=list)
 
@@ -334,12 +335,14 @@ def _late_at_a_corner(world, ticks: list, j: int, i: int, h: str, tick_ms: float
     return None
 
 
-def _route_choices(world, ticks: list, i: int) -> list[tuple[tuple[float, ...], int]]:
+def _route_choices(world, ticks: list, i: int) -> list[tuple[tuple[float, ...], int, int, int]]:
     """Block ``i``'s way out of each cell it enters for the first time, while the other block holds or
     is home: the options' energies as the participant model scores them (1 + the neighbour's distance
     to the goal - this cell's, around the cells the other covers, + 1 for a turn from the heading it
-    came in with) and the one taken. (An overshoot past an opening into the next cell — a turn pressed
-    more than half a cell late — is taken for a choice too.)"""
+    came in with), the one taken, and which options are the way back and the way straight on (-1: none;
+    :func:`fit_temperature_population` needs them: a drawn reversal may be called off). (An overshoot
+    past an opening into the next cell — a turn pressed more than half a cell late — is taken for a
+    choice too.)"""
     grid = world.map
     path: list[tuple] = []  # (cell, heading on entering, the other's cells, tick index)
     for j, tk in enumerate(ticks):
@@ -363,15 +366,18 @@ def _route_choices(world, ticks: list, i: int) -> list[tuple[tuple[float, ...], 
         here = dist.get(cell)
         if here is None:
             continue
-        options, taken = [], None
+        options, taken, back, ahead = [], None, -1, -1
         for a, (dr, dc) in _DELTA.items():
             n = (cell[0] + dr, cell[1] + dc)
             if n in dist:
                 if n == nxt:
                     taken = len(options)
+                if heading is not None:
+                    back = len(options) if a == _OPPOSITE[heading] else back
+                    ahead = len(options) if a == heading else ahead
                 options.append(1 + dist[n] - here + (heading is not None and a != heading))
         if taken is not None and len(options) > 1:
-            out.append((tuple(float(e) for e in options), taken))
+            out.append((tuple(float(e) for e in options), taken, back, ahead))
     return out
 
 
@@ -383,10 +389,10 @@ def fit_temperature(choices: list[tuple[tuple[float, ...], int]]) -> float | Non
 
     if len(choices) < 20:
         return None
-    width = max(len(e) for e, _ in choices)
+    width = max(len(c[0]) for c in choices)
     energy = np.full((len(choices), width), np.inf)
-    taken = np.array([t for _, t in choices])
-    for r, (e, _) in enumerate(choices):
+    taken = np.array([c[1] for c in choices])
+    for r, (e, *_) in enumerate(choices):
         energy[r, :len(e)] = np.array(e) - min(e)
 
     def nll(log_t):
@@ -403,14 +409,41 @@ def fit_temperature(choices: list[tuple[tuple[float, ...], int]]) -> float | Non
 _NODES = 15
 
 
-def fit_temperature_population(groups: Sequence[Sequence[tuple[tuple[float, ...], int]]]) -> dict[str, float] | None:
+def _choice_kinds(groups: Sequence[Sequence[tuple]]):
+    """The distinct route choices — (energies from their least, taken, way back, way straight on; -1:
+    none) — and how often each participant made each (participants x kinds)."""
+    import numpy as np
+
+    def kind(c):
+        back, ahead = c[2:4] if len(c) > 2 else (-1, -1)
+        return tuple(x - min(c[0]) for x in c[0]), c[1], back, ahead
+
+    kinds = sorted({kind(c) for g in groups for c in g})
+    index = {k: u for u, k in enumerate(kinds)}
+    counts = np.zeros((len(groups), len(kinds)))
+    for p, g in enumerate(groups):
+        for c in g:
+            counts[p, index[kind(c)]] += 1
+    return kinds, counts
+
+
+def fit_temperature_population(groups: Sequence[Sequence[tuple]]) -> dict[str, float] | None:
     """Maximum marginal likelihood of the population's temperature — its mean and spread — from each
     participant's route choices: a participant's temperature is drawn as the model draws it (the mean x
     exp(s z - s²/2), z standard normal), the choices are softmax given it, and z is integrated out
     (Gauss-Hermite). A softmax fitted to the choices pooled is not the mean: its choice share e^(-1/T)
     is convex in T at low temperatures and concave at high, so the pooled fit leans to the
-    participants who choose most (or least) freely. None with fewer than :data:`MIN_PEOPLE`
-    participants of at least 10 choices, or fewer than 20 choices in all."""
+    participants who choose most (or least) freely.
+
+    A drawn reversal of a moving block is a correction, pressed after the correction latency, and called
+    off if the block has left the cell by then (participant model, 39d08a3): where the way straight on is
+    open, the block then goes straight on; at a corner it waits against the wall until the cell's visit
+    runs out, and then takes the cheapest way. So a reversal is seen with probability q x its softmax
+    share, and the way it falls back on with its own share + (1 - q) x the reversal's; q, the share of
+    drawn reversals carried out, is fitted with the temperature, one for a way straight on and one for a
+    corner (they depend on the correction latency, not identified). A choice given as (energies, taken)
+    has no way back to call off. None with fewer than :data:`MIN_PEOPLE` participants
+    of at least 10 choices, or fewer than 20 choices in all."""
     import numpy as np
     from scipy.optimize import minimize
     from scipy.special import logsumexp
@@ -419,34 +452,38 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple[tuple[float, ...]
     if len(groups) < MIN_PEOPLE or sum(map(len, groups)) < 20:
         return None
     flat = [c for g in groups for c in g]
-    kinds = sorted({(tuple(x - min(e) for x in e), t) for e, t in flat})  # the distinct choices
-    index = {k: u for u, k in enumerate(kinds)}
-    counts = np.zeros((len(groups), len(kinds)))
-    for p, g in enumerate(groups):
-        for e, t in g:
-            counts[p, index[(tuple(x - min(e) for x in e), t)]] += 1
-    width = max(len(e) for e, _ in kinds)
+    kinds, counts = _choice_kinds(groups)
+    width = max(len(k[0]) for k in kinds)
     energy = np.full((len(kinds), width), np.inf)
-    for u, (e, _) in enumerate(kinds):
-        energy[u, :len(e)] = e
-    taken = np.array([t for _, t in kinds])
+    for u, k in enumerate(kinds):
+        energy[u, :len(k[0])] = k[0]
+    taken, back, ahead = (np.array([k[j] for k in kinds]) for j in (1, 2, 3))
+    # where a called-off reversal goes: straight on, or at a corner the cheapest other way
+    fall = np.array([a if a >= 0 else min((x, j) for j, x in enumerate(e) if j != b)[1] if b >= 0 else -1
+                     for e, _, b, a in kinds])
+    mixed = back >= 0
     z, w = np.polynomial.hermite_e.hermegauss(_NODES)
     logw = np.log(w / w.sum())
     rows = np.arange(len(kinds))
 
     def nll(theta):
         mean, s = math.exp(theta[0]), math.exp(theta[1])
+        q = np.where(ahead >= 0, 1 / (1 + np.exp(-np.clip(theta[2], -50, 50))),
+                     1 / (1 + np.exp(-np.clip(theta[3], -50, 50))))
         temps = np.maximum(mean * np.exp(s * z - s * s / 2), 1e-3)
         a = -energy[None] / temps[:, None, None]
-        logp = a[:, rows, taken] - logsumexp(a, axis=2)  # nodes x kinds of choice
-        per = counts @ logp.T  # participants x nodes
+        logp = a - logsumexp(a, axis=2, keepdims=True)
+        p_taken, p_back = np.exp(logp[:, rows, taken]), np.exp(logp[:, rows, np.maximum(back, 0)])
+        seen = np.where(mixed & (taken == back), q * p_taken,
+                        np.where(mixed & (taken == fall), p_taken + (1 - q) * p_back, p_taken))
+        per = counts @ np.log(np.maximum(seen, 1e-300)).T  # participants x nodes
         return float(-logsumexp(per + logw[None, :], axis=1).sum())
 
     pooled = fit_temperature(flat) or 0.5
     best = None
-    for s0 in (0.1, 0.4):
-        res = minimize(nll, [math.log(pooled), math.log(s0)], method="Nelder-Mead",
-                       options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 400})
+    for s0, q0 in ((0.1, 0.5), (0.4, 0.5), (0.1, 0.05)):
+        res = minimize(nll, [math.log(pooled), math.log(s0)] + [math.log(q0 / (1 - q0))] * 2, method="Nelder-Mead",
+                       options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 800})
         if best is None or res.fun < best.fun:
             best = res
     mean = min(SPECS["temperature"].hi, math.exp(best.x[0]))

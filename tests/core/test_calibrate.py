@@ -182,9 +182,37 @@ def test_route_choices_are_scored_as_the_participant_model_scores_them():
     block holding at (1, 5)): it leaves (1, 1), (1, 2) and (1, 3) to the right. Options, in the order up,
     down, left, right, each 1 + the neighbour's distance - this cell's + 1 for a turn: at (1, 1) (no
     heading yet) down 1 + 5 - 6 = 0, right 0; at (1, 2), coming in going right, down 1 + 4 - 5 + 1 = 1,
-    left 1 + 6 - 5 + 1 = 3, right 0; at (1, 3) the same: 1, 3, 0."""
+    left 1 + 6 - 5 + 1 = 3, right 0; at (1, 3) the same: 1, 3, 0. With a heading, the way back (left,
+    option 1) and the way straight on (right, option 2) are named: a drawn reversal may be called off."""
     _, rec = scripted({1: (0, "right")})
-    assert cal.extract(rec).choices == [((0.0, 0.0), 1), ((1.0, 3.0, 0.0), 2), ((1.0, 3.0, 0.0), 2)]
+    assert cal.extract(rec).choices == [((0.0, 0.0), 1, -1, -1), ((1.0, 3.0, 0.0), 2, 1, 2), ((1.0, 3.0, 0.0), 2, 1, 2)]
+
+
+def test_the_temperature_s_likelihood_knows_a_drawn_reversal_may_be_called_off():
+    """20 participants (temperature mean 1.2, log-SD 0.1), 300 choices each, half in a corridor (straight
+    on 0, back 3), half at a junction (a turn 1, back 3, straight on 0), drawn by softmax; a drawn
+    reversal is carried out 1 time in 10, else the block goes straight on (the participant model: a
+    reversal is a correction, called off once the block has left the cell). The fit that knows it is
+    within 10 % of the participants' mean temperature; the same choices read as plain softmax choices
+    give one more than 20 % low."""
+    import random
+
+    rng = random.Random(1)
+    groups, temps = [], []
+    kinds = (((0.0, 3.0), 1, 0), ((1.0, 3.0, 0.0), 1, 2))  # energies, way back, way straight on
+    for _ in range(20):
+        t = 1.2 * math.exp(0.1 * rng.gauss(0.0, 1.0) - 0.005)
+        temps.append(t)
+        g = []
+        for k in range(300):
+            e, back, ahead = kinds[k % 2]
+            drawn = rng.choices(range(len(e)), [math.exp(-x / t) for x in e])[0]
+            g.append((e, ahead if drawn == back and rng.random() >= 0.1 else drawn, back, ahead))
+        groups.append(g)
+    mean = sum(temps) / len(temps)
+    knows = cal.fit_temperature_population(groups)["mean"]
+    plain = cal.fit_temperature_population([[c[:2] for c in g] for g in groups])["mean"]
+    assert abs(knows - mean) < 0.1 * mean and plain < 0.8 * mean, (mean, knows, plain)
 
 
 def test_the_temperature_is_the_maximum_likelihood_one():
