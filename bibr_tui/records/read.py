@@ -412,6 +412,9 @@ def _each(items: list, spec: Spec, where: str) -> None:
 
 _ACTION_SET = frozenset(("up", "down", "left", "right"))
 _CONTROLLER_SET = frozenset(("human", "policy", "arbitrary", "hold", "done"))
+#: an action or none: a JSON value is in it exactly when it is null or one of the four strings (a number or
+#: a bool never equals a string; a list or an object is unhashable: ``TypeError``)
+_ACTION_OR_NONE = frozenset((None, *_ACTION_SET))
 
 
 def _cell_ok(c: Any) -> bool:
@@ -419,24 +422,37 @@ def _cell_ok(c: Any) -> bool:
             and 0 <= c[0] < _INT64 and 0 <= c[1] < _INT64)
 
 
-def _tick_ok(t: Any) -> bool:
-    """The tick spec of two blocks for one tick, written out: an episode has thousands of ticks, and
-    this is most of the time :func:`check_record` takes (a pixel-model session: about as long as parsing it)."""
-    if type(t) is not dict:
+def _ticks_ok(ticks: list) -> bool:
+    """Every tick meets the tick spec of two blocks (``_block_specs(2).tick``), written out: an episode has
+    thousands of ticks, and this is most of the time :func:`check_record` takes. One loop, no call per
+    tick; a missing key, a value that does not unpack into two, or an unhashable action or controller
+    ends it (False) through the exception. Only the leaves' types are tested where that implies the
+    containers' (two ints unpacked from a cell: it was a list of two ints, as JSON has no other pair
+    of ints); ``actions`` and ``controllers`` are tested as lists (an object's two keys would unpack)."""
+    actions, controllers, top = _ACTION_OR_NONE, _CONTROLLER_SET, _INT64
+    try:
+        for t in ticks:
+            tm, pos, act, ctl = t["t_ms"], t["positions"], t["actions"], t["controllers"]
+            (x0, y0), (x1, y1) = pos
+            a0, a1 = act
+            c0, c1 = ctl
+            b0, b1 = t["bumped"]
+            k0, k1 = t["blocked"]
+            if not ((type(tm) is int or type(tm) is float) and tm >= 0
+                    and type(x0) is int and type(y0) is int and type(x1) is int and type(y1) is int
+                    and 0 <= (x0 | y0 | x1 | y1) < top  # all in [0, 2**63) iff their bitwise or is
+                    and type(act) is list and a0 in actions and a1 in actions
+                    and type(ctl) is list and c0 in controllers and c1 in controllers
+                    and type(b0) is bool and type(b1) is bool and type(k0) is bool and type(k1) is bool
+                    and type(t) is dict and type(pos) is list):
+                return False
+    except (KeyError, TypeError, ValueError):
         return False
-    tm, pos, act, ctl = t.get("t_ms"), t.get("positions"), t.get("actions"), t.get("controllers")
-    bump, block = t.get("bumped"), t.get("blocked")
-    return ((type(tm) is int or type(tm) is float) and tm >= 0
-            and type(pos) is list and len(pos) == 2 and _cell_ok(pos[0]) and _cell_ok(pos[1])
-            and type(act) is list and len(act) == 2 and all((a is None or (type(a) is str and a in _ACTION_SET))
-                                                            for a in act)
-            and type(ctl) is list and len(ctl) == 2 and all(type(c) is str and c in _CONTROLLER_SET for c in ctl)
-            and type(bump) is list and len(bump) == 2 and type(bump[0]) is bool and type(bump[1]) is bool
-            and type(block) is list and len(block) == 2 and type(block[0]) is bool and type(block[1]) is bool)
+    return True
 
 
 def _tick_ok_n(n: int) -> Callable[[Any], bool]:
-    """:func:`_tick_ok` for ticks of ``n`` blocks."""
+    """One tick of ``n`` blocks against the tick spec (``_block_specs(n).tick``), written out."""
     def ok(t: Any) -> bool:
         if type(t) is not dict:
             return False
@@ -452,11 +468,17 @@ def _tick_ok_n(n: int) -> Callable[[Any], bool]:
     return ok
 
 
-_TICK_OK = {2: _tick_ok, **{n: _tick_ok_n(n) for n in range(3, MAX_BLOCKS + 1)}}
+def _ticks_ok_n(n: int) -> Callable[[list], bool]:
+    ok = _tick_ok_n(n)
+    return lambda ticks: all(map(ok, ticks))
+
+
+#: blocks -> whether a list of ticks meets the tick spec (fast; the spec walk only words the first problem)
+_TICKS_OK = {2: _ticks_ok, **{n: _ticks_ok_n(n) for n in range(3, MAX_BLOCKS + 1)}}
 
 
 def _check_ticks(ticks: list, where: str, specs: _BlockSpecs) -> None:
-    if not all(map(_TICK_OK[specs.n], ticks)):  # the slow walk below only to word the first problem
+    if not _TICKS_OK[specs.n](ticks):  # the slow walk below only to word the first problem
         _each(ticks, specs.tick, where)
 
 
