@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import stat
 import unicodedata
 from pathlib import Path
@@ -102,7 +103,10 @@ def nesting_depth(text: str, *, comments: bool = False) -> int:
 
 
 #: JSON texts longer than this are checked with numpy (a 6.6 MB record: about 0.1 s against 1.3 s
-#: for :func:`nesting_depth` and 1 s for the per-number hooks); shorter ones, and TOML, in Python.
+#: for :func:`nesting_depth` and 1 s for the per-number hooks); shorter ones by :func:`json_scan_exact`
+#: (no numpy import; the 41 KB record of tests/data/v1 read in 1.5 ms of CPU against 8.7 ms with the
+#: Python scan and the hooks, 0.9 ms for json.loads alone),
+#: TOML in Python.
 _VECTOR_SCAN_BYTES = 1 << 16
 
 
@@ -171,6 +175,40 @@ def _backslashes_before(data: bytes, pos: int) -> int:
     return run
 
 
+#: A quoted string as :func:`nesting_depth` reads it (``comments=False``): from a quote to the next quote
+#: not taken by a backslash (a backslash takes the character after it, whatever it is), or to the end.
+#: The two alternatives of the loop start differently and ``"?`` always matches: no backtracking.
+_JSON_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"?', re.DOTALL)
+_NOT_BRACKETS = bytes(sorted(set(range(256)) - set(b"[]{}")))
+#: a leaf of the nesting, an opener and its closer next to each other (as :data:`_BRACKETS` writes them)
+_LEAF = b"\x01\xff"
+
+
+def json_scan_exact(text: str, raw: bytes) -> tuple[int, bool]:
+    """For a JSON ``text`` (``raw`` its UTF-8 bytes, lone surrogates ``surrogatepass``-ed): what
+    :func:`json_scan` tells, without numpy, and with the depth exactly :func:`nesting_depth`'s
+    (``comments=False``). The strings are cut out as that loop reads them (split at the quotes where
+    there is no backslash, else :data:`_JSON_STRING`); the brackets left, a balanced sequence, are
+    nested as deep as the number of rounds of removing every adjacent opener and closer that empties
+    them (each round takes one level off every branch). Brackets that no :data:`MAX_DEPTH` + 1 rounds
+    empty (deeper, unclosed, or a closer without an opener) go to :func:`nesting_depth` itself. The
+    second value, whether a number could break a bound: a run of more than :data:`MAX_INT_DIGITS`
+    digits anywhere, or an exponent of three digits outside the strings (every number a parser reads
+    before its first error lies outside them, whole)."""
+    outside = " ".join(text.split('"')[::2]) if "\\" not in text else _JSON_STRING.sub(" ", text)
+    rest = outside.encode("utf-8", "surrogatepass")
+    steps = rest.translate(_BRACKETS, _NOT_BRACKETS)
+    deepest = 0
+    while steps and deepest <= MAX_DEPTH:
+        steps = steps.replace(_LEAF, b"")
+        deepest += 1
+    if steps:
+        deepest = nesting_depth(text)
+    numbers = rest.translate(_NUMBERS)
+    long_number = _LONG_RUN in raw.translate(_DIGITS) or b"0e000" in numbers or b"0e+000" in numbers
+    return deepest, long_number
+
+
 def _check_depth(text: str, max_depth: int, *, comments: bool, depth: int | None = None) -> None:
     if depth is None:
         depth = nesting_depth(text, comments=comments)
@@ -201,17 +239,15 @@ def loads_json(data: bytes | str, *, max_depth: int = MAX_DEPTH) -> Any:
     ``NaN``/``Infinity`` and overflowing floats; ``UnicodeDecodeError`` for bytes that are not UTF-8
     and ``json.JSONDecodeError`` for malformed JSON, as ``json.loads`` raises them.
 
-    The bounds are checked before parsing. A large text is scanned with numpy (:func:`json_scan`) and
-    parsed at C speed, with the per-number hooks only where a number outside the strings could break
-    a bound; a small one is scanned in Python and parsed with the hooks."""
+    The bounds are checked before parsing. A large text is scanned with numpy (:func:`json_scan`), a
+    small one with :func:`json_scan_exact` (its nesting is :func:`nesting_depth`'s, so it is refused
+    when and as it was before that scan), and either is parsed at C speed, with the per-number hooks
+    only where a number could break a bound (tests/core/test_safe_io_scan.py holds the small path to
+    the Python scan and the hooks on every number, over the fuzz corpus and hostile texts)."""
     raw = bytes(data) if isinstance(data, (bytes, bytearray)) else data.encode("utf-8", "surrogatepass")
     text = raw.decode("utf-8") if isinstance(data, (bytes, bytearray)) else data
-    hooks = True
-    if len(raw) > _VECTOR_SCAN_BYTES:
-        depth, hooks = json_scan(raw)
-        _check_depth(text, max_depth, comments=False, depth=depth)
-    else:
-        _check_depth(text, max_depth, comments=False)
+    depth, hooks = json_scan(raw) if len(raw) > _VECTOR_SCAN_BYTES else json_scan_exact(text, raw)
+    _check_depth(text, max_depth, comments=False, depth=depth)
     if not hooks:
         return json.loads(text, parse_constant=_no_constant)
     return json.loads(text, parse_int=_bounded_int, parse_float=_finite_float, parse_constant=_no_constant)
