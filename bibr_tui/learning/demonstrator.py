@@ -864,29 +864,67 @@ class GroupDemonstrator(PixelDemonstrator):
         if not group:
             return (None,) * len(positions)
         first = self._first_visit("group", (cells, done))
-        key = (cells, done, None if first else tuple(current[i] for i in group), first)
+        banned = self._touching(positions, group)
+        key = (cells, done, None if first else tuple(current[i] for i in group), first, banned)
         hit = self._cache.get(key)
         if hit is None:
-            hit = self._cache[key] = self._plan_group(positions, cells, group, current, first)
+            hit = self._cache[key] = self._plan_group(positions, cells, group, current, first, dict(banned))
         return hit
 
+    def _touching(self, positions: Positions, group: tuple[int, ...]) -> tuple[tuple[int, frozenset[str]], ...]:
+        """Pixels: per taught block, the steps into another block that touches it (less than a step away,
+        side by side): the cell-level plan sees cells, and two blocks in one cell (or in a doorway, head
+        on) would each plan through the other, both refused, the same way every tick. Such a step is no
+        block's first step (it may be again once the other has moved). Nothing in the cells model."""
+        w = self.world
+        if not w.pixels:
+            return ()
+        b, s = w.motion.block_px, w.motion.step_px
+        out = []
+        for i in group:
+            xi, yi = positions[i]
+            ban = set()
+            for j, (xj, yj) in enumerate(positions):
+                if j == i:
+                    continue
+                if abs(yj - yi) < b:
+                    if 0 <= xi - (xj + b) < s:
+                        ban.add("left")
+                    if 0 <= xj - (xi + b) < s:
+                        ban.add("right")
+                if abs(xj - xi) < b:
+                    if 0 <= yi - (yj + b) < s:
+                        ban.add("up")
+                    if 0 <= yj - (yi + b) < s:
+                        ban.add("down")
+            if ban:
+                out.append((i, frozenset(ban)))
+        return tuple(out)
+
     def _plan_group(self, positions: Positions, cells: tuple[Cell, ...], group: tuple[int, ...],
-                    current: tuple[str | None, ...], softmax: bool) -> tuple[str | None, ...]:
+                    current: tuple[str | None, ...], softmax: bool,
+                    banned: dict[int, frozenset[str]] | None = None) -> tuple[str | None, ...]:
+        banned = banned or {}
         occupied, final = self._predicted_others(positions, group)
         orders = [group] if softmax or len(group) == 1 else [group, group[::-1]]
-        best: tuple[int, dict[int, str | None]] | None = None
+        best: tuple[int, dict[int, str | None], tuple[int, ...], set[int]] | None = None
         L = self.LOOKAHEAD_CELLS
         for order in orders:
             planned: list[set[Cell]] = [set() for _ in range(L + 1)]  # the cells of the group's plans so far
             occ = [set(s) for s in occupied]
             rest_cells = set(final)
             acts: dict[int, str | None] = {}
+            stuck: set[int] = set()
             total = 0
             for i in order:
-                a, arrive, path = self._block_step(i, cells[i], current[i], occ, rest_cells - {cells[i]}, softmax)
+                ban = banned.get(i, frozenset())
+                a, arrive, path = self._block_step(i, cells[i], current[i], occ, rest_cells - {cells[i]}, softmax,
+                                                   ban)
                 if arrive >= NO_WAY:
                     a, arrive, path = self._make_way(i, positions, group, cells[i], current[i], planned,
-                                                     (a, arrive, path))
+                                                     (a, arrive, path), soon=frozenset(occ[1]), banned=ban)
+                if arrive >= NO_WAY:
+                    stuck.add(i)
                 acts[i] = a
                 total += arrive
                 # the block's planned cells, a cell-step either side (a moving block covers two), join
@@ -899,11 +937,39 @@ class GroupDemonstrator(PixelDemonstrator):
                             planned[u].add(c)
                 rest_cells.add(path[-1])
             if best is None or total < best[0]:
-                best = (total, acts)
+                best = (total, acts, order, stuck)
+        _total, acts, order, stuck = best  # type: ignore[misc]
+        self._untangle(cells, order, acts, stuck)
         out: list[str | None] = [None] * len(positions)
-        for i, a in best[1].items():  # type: ignore[index]
+        for i, a in acts.items():
             out[i] = a
         return tuple(out)
+
+    def _next_cell(self, cell: Cell, a: str | None) -> Cell:
+        if a is None or a == "wait":
+            return cell
+        dr, dc = _CELL_STEP[a]
+        n = (cell[0] + dr, cell[1] + dc)
+        return n if n in self.grid.free else cell
+
+    def _untangle(self, cells: tuple[Cell, ...], order: tuple[int, ...], acts: dict[int, str | None],
+                  stuck: set[int]) -> None:
+        """Two taught blocks whose steps contend (both into one cell, or swapping) are both refused by the
+        dynamics, and the same situation plans the same steps again: a block without a way home takes the
+        shortest way regardless of the others, also into its partner's next cell (a jam that never ends).
+        The one without a way home (both or neither: the later planned) waits instead, pushing against a
+        wall of its cell (in an open cell, with no wall, it keeps its step)."""
+        if len(order) < 2:
+            return
+        i, j = order
+        ni, nj = self._next_cell(cells[i], acts[i]), self._next_cell(cells[j], acts[j])
+        if (ni == cells[i] and nj == cells[j]) or (ni != nj and (ni, nj) != (cells[j], cells[i])):
+            return
+        y = i if i in stuck and j not in stuck else j
+        free = self.grid.free
+        walls = [b for b, (dr, dc) in _CELL_STEP.items() if (cells[y][0] + dr, cells[y][1] + dc) not in free]
+        if walls:
+            acts[y] = acts[y] if acts[y] in walls else walls[0]
 
     def _predicted_others(self, positions: Positions, group: tuple[int, ...]) -> tuple[list[set[Cell]], frozenset[Cell]]:
         """The cells the blocks outside ``group`` cover around each cell-step T of the look-ahead (their
@@ -941,17 +1007,18 @@ class GroupDemonstrator(PixelDemonstrator):
         return occupied, ticks_cells[-1]
 
     def _block_step(self, i: int, cell: Cell, heading: str | None, occupied: list[set[Cell]],
-                    final: set[Cell], softmax: bool) -> tuple[str | None, int, list[Cell]]:
+                    final: set[Cell], softmax: bool, banned: frozenset[str] = frozenset()
+                    ) -> tuple[str | None, int, list[Cell]]:
         """Block ``i``'s heading from ``cell``, its arrival (cell-steps home, a large number when there
         is no way) and its planned cells from now (the quickest way around ``occupied``, the cells
-        ``final`` blocked beyond the look-ahead)."""
+        ``final`` blocked beyond the look-ahead; never a first step in ``banned``)."""
         goal = self.grid.goals[i]
         if cell == goal:
             return None, 0, [cell]
         rest = self.grid.distances_to(goal, frozenset(final))
         first = None
         if softmax:
-            options = [(a, n) for a, n in self._moves(cell) if n not in occupied[1]]
+            options = [(a, n) for a, n in self._moves(cell) if n not in occupied[1] and a not in banned]
             arrive = self._arrivals_from([n for _, n in options], occupied, rest, goal)
             moves = [(arrive[n], a) for a, n in options if n in arrive]
             here = self.grid.distances_to(goal).get(cell)
@@ -959,7 +1026,7 @@ class GroupDemonstrator(PixelDemonstrator):
                 moves = [(t, a) for t, a in moves if a != "wait"]
             first = softmax_pick([(t + (heading is not None and a not in (heading, "wait")), a) for t, a in moves],
                                  self._rng, self.temperature)
-        found = self._space_time_path(cell, occupied, rest, goal, first)
+        found = self._space_time_path(cell, occupied, rest, goal, first, banned)
         if found is None:
             return self._solo_step(i, cell, frozenset(), heading), NO_WAY, [cell]
         arrival, actions, path = found
@@ -974,14 +1041,17 @@ class GroupDemonstrator(PixelDemonstrator):
     MAKE_WAY_CELLS = 4
 
     def _make_way(self, i: int, positions: Positions, group: tuple[int, ...], cell: Cell, heading: str | None,
-                  planned: list[set[Cell]], stuck: tuple[str | None, int, list[Cell]]
+                  planned: list[set[Cell]], stuck: tuple[str | None, int, list[Cell]],
+                  soon: frozenset[Cell] = frozenset(), banned: frozenset[str] = frozenset()
                   ) -> tuple[str | None, int, list[Cell]]:
         """No way home around the others as they go while block ``i`` holds (they may be waiting for it:
         their policies see it, and in a doorway two blocks may meet head on): each cell within
         ``MAKE_WAY_CELLS`` steps of free cells, with the others predicted again with block ``i`` there,
         and the quickest way home from it; the first step towards the place of the quickest (``stuck``,
         the shortest way regardless of the others, when there is none). ``planned``: the cells of the
-        group's blocks planned before this one, per cell-step."""
+        group's blocks planned before this one, per cell-step; ``soon``: the cells the others (and those
+        blocks) cover around the first cell-step, never the first step of a way out (a block on its
+        policy stepping into the same cell would refuse both, the same way every tick)."""
         w, goal = self.world, self.grid.goals[i]
         taken = set().union(*(self._under_of(p) for j, p in enumerate(positions) if j != i))
         first_step: dict[Cell, tuple[str, int]] = {cell: ("", 0)}
@@ -990,7 +1060,7 @@ class GroupDemonstrator(PixelDemonstrator):
             nxt = []
             for c in sorted(layer):
                 for a, n in self._moves(c):
-                    if a == "wait" or n in first_step or n in taken:
+                    if a == "wait" or n in first_step or n in taken or (depth == 1 and (n in soon or a in banned)):
                         continue
                     first_step[n] = (first_step[c][0] or a, depth)
                     nxt.append(n)
@@ -1014,7 +1084,8 @@ class GroupDemonstrator(PixelDemonstrator):
         return hit
 
     def _space_time_path(self, cell: Cell, occupied: list[set[Cell]], rest: dict[Cell, int], goal: Cell,
-                         first: str | None = None) -> tuple[int, list[str], list[Cell]] | None:
+                         first: str | None = None, banned: frozenset[str] = frozenset()
+                         ) -> tuple[int, list[str], list[Cell]] | None:
         """The layered search of :meth:`_arrival` over (cell, T) from ``cell`` at cell-step 0 (``first``:
         the first step fixed), with each cell's step kept: the earliest arrival, the steps and the cells
         of that way (at the look-ahead's end, to the cell with the fewest cell-steps home beyond it)."""
@@ -1035,7 +1106,8 @@ class GroupDemonstrator(PixelDemonstrator):
             nxt: dict[Cell, tuple[Cell, str] | None] = {}
             for c in sorted(layer):
                 for a, n in self._moves(c):
-                    if (T == 0 and first is not None and a != first) or n in occupied[T + 1] or n in nxt:
+                    if (T == 0 and ((first is not None and a != first) or a in banned)) or n in occupied[T + 1] \
+                            or n in nxt:
                         continue
                     nxt[n] = (c, a)
             if not nxt:
