@@ -16,7 +16,8 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
   rollout_speedup_vs_naive   the rollout alone, fitted forests, vs ``predict`` per step (identical asserted).
   save_ms_end_of_pilot  median of the last ten session saves of a full simulated pilot session (20 ms tick);
                         baseline: re-serialising the whole session for each save.
-  startup_ratio_vs_textual   exec → first frame of ``bibr-tui play`` vs a minimal Textual app, both in a pty.
+  startup_ratio_vs_textual   exec → first frame of ``bibr-tui play`` vs a minimal Textual app, both in a pty,
+                        both with their bytecode cached (as installed; the ratio without: in the details).
   light_commands_ms     ``bibr-tui --version`` + ``bibr-tui maps`` (neither imports sklearn nor textual),
                         ``maps`` from its plan cache (a folder of its own, filled by a first, cold run);
                         baseline: ``python -c pass``.
@@ -394,20 +395,45 @@ def bench_save(quick: bool) -> dict:
 
 # --- startup and light commands --------------------------------------------------------------------
 
+def _startup_pair(n: int, tmp: str, env: dict | None) -> tuple[float, float, float, float]:
+    """Medians of ``n`` alternate starts: exec -> the first frame of ``play symmetric`` and of the minimal
+    Textual app (walls, s), and the CPU each had used when its frame came (s; utime + stime from /proc)."""
+    ours, theirs, cpu_ours, cpu_theirs = [], [], [], []
+    for _ in range(n):
+        r = run_pty([sys.executable, "-m", "bibr_tui", "play", "symmetric", "--keys", "qwerty", "--data-dir", tmp],
+                    until=b"How to play", timeout=60, env=env)
+        ours.append(r["found_at"] - r["t_exec"])
+        cpu_ours.append(r["cpu_s"])
+        r = run_pty([sys.executable, str(HERE / "baseline_app.py"), "minimal", "--hold", "5"],
+                    until=b"minimal Textual app", timeout=60, env=env)
+        theirs.append(r["found_at"] - r["t_exec"])
+        cpu_theirs.append(r["cpu_s"])
+    m = statistics.median
+    return m(ours), m(theirs), m(cpu_ours), m(cpu_theirs)
+
+
 def bench_startup(quick: bool) -> dict:
+    """Both apps as installed: with their bytecode cached (``pip install`` compiles it; here a cache folder
+    of the run's own, ``PYTHONPYCACHEPREFIX``, filled by one untimed start of each, also where the
+    environment sets ``PYTHONDONTWRITEBYTECODE``, as this one does). Without a cache our modules are
+    compiled at every start and Textual's are not (site-packages holds its bytecode): the details give
+    that ratio too (``no_bytecode_ratio``). ``--keys qwerty``: the first screen is "How to play" (no key
+    calibration screen, which a pty that answers no terminal query would otherwise get)."""
     n = 3 if quick else 7
     tmp = tempfile.mkdtemp(prefix="bibr-bench-")
-    ours, theirs = [], []
-    for _ in range(n):
-        r = run_pty([sys.executable, "-m", "bibr_tui", "play", "symmetric", "--data-dir", tmp],
-                    until=b"How to play", timeout=60)
-        ours.append(r["found_at"] - r["t_exec"])
-        r = run_pty([sys.executable, str(HERE / "baseline_app.py"), "minimal", "--hold", "5"],
-                    until=b"minimal Textual app", timeout=60)
-        theirs.append(r["found_at"] - r["t_exec"])
+    cache = tempfile.mkdtemp(prefix="bibr-bench-pyc-")
+    warm = {"PYTHONPYCACHEPREFIX": cache, "PYTHONDONTWRITEBYTECODE": ""}
+    _startup_pair(1, tmp, warm)  # fills the bytecode cache of both
+    o, t, co, ct = _startup_pair(n, tmp, warm)
+    # the environment's own bytecode only (none of ours here: this environment sets PYTHONDONTWRITEBYTECODE)
+    cold = _startup_pair(n, tmp, {"PYTHONDONTWRITEBYTECODE": "1"}) if not quick else None
     shutil.rmtree(tmp, ignore_errors=True)
-    o, t = statistics.median(ours), statistics.median(theirs)
-    return {"startup_ratio_vs_textual": (o / t, 1.0), "_startup_s": {"bibr_tui": o, "textual": t}}
+    shutil.rmtree(cache, ignore_errors=True)
+    details = {"bibr_tui": o, "textual": t, "cpu_bibr_tui": co, "cpu_textual": ct, "cpu_ratio": co / ct if ct else None,
+               "bytecode_cached": True}
+    if cold is not None:
+        details.update(no_bytecode_s={"bibr_tui": cold[0], "textual": cold[1]}, no_bytecode_ratio=cold[0] / cold[1])
+    return {"startup_ratio_vs_textual": (o / t, 1.0), "_startup_s": details}
 
 
 def bench_light(quick: bool) -> dict:
@@ -703,7 +729,7 @@ TARGETS = {
     "cells_cpu_percent_moving": ("<=", 15.0),
     "cells_round_learn_ms": ("<=", 35.0),
     "cells_rollout_speedup_vs_naive": (">=", 20.0),
-    "startup_ratio_vs_textual": ("<=", 1.5),
+    "startup_ratio_vs_textual": ("<=", 1.3),
     "light_commands_ms": ("<=", 250.0),
     "simulate_51_s": ("<=", 60.0),
     "simulate_v2_51_s": ("<=", 60.0),
