@@ -13,12 +13,19 @@ def world(*rows: str, name: str = "t"):
 CORRIDOR = ("#######", "#A...B#", "#b###a#", "#######")
 
 
-def make_app(*, data_dir, manual_clock: bool = True, **config):
+def make_app(*, data_dir, manual_clock: bool = True, calibrate_keys=False, **config):
     """The app as the CLI builds it (``create_app`` over an ``AppConfig``), on the manual clock unless
-    ``manual_clock=False``: the one way the tests build it."""
+    ``manual_clock=False``: the one way the tests build it. Its protocol says ``calibrate_keys = false``
+    (a lab that knows its keyboards) unless the test says otherwise (``calibrate_keys=None``: the
+    protocol's own, "auto" by default)."""
+    from dataclasses import replace
+
     from bibr_tui.ui.app import AppConfig, create_app
 
-    return create_app(AppConfig(data_dir=data_dir, manual_clock=manual_clock, **config))
+    cfg = AppConfig(data_dir=data_dir, manual_clock=manual_clock, **config)
+    if calibrate_keys is not None:
+        cfg.protocol = replace(cfg.protocol, calibrate_keys=calibrate_keys)
+    return create_app(cfg)
 
 
 def mount_tmpfs(mnt, size: str) -> None:

@@ -30,6 +30,7 @@ from bibr_tui.errors import BibrError
 from bibr_tui.export.dictionary import TABLES
 from bibr_tui.records.views import EpisodeRecord, GameRecord, KeyJSON, RoundRecord, SessionRecord
 from bibr_tui.world.blocks import KEYMAP
+from bibr_tui.world.episode import OTHER_KEY_OUTCOMES
 from bibr_tui.world.motion import world_for_record
 
 Row = dict[str, Any]
@@ -254,6 +255,8 @@ def _ticks_and_keys(out: dict[str, list[Row]], sid: str, g: GameRecord, ep: Epis
             })
     for k_no, k in enumerate(ep.keys or []):
         block, heading = KEYMAP.get(k["key"], (None, None))
+        if k.get("outcome") in OTHER_KEY_OUTCOMES:  # no movement key of the session's map (AZERTY's w): no role
+            block, heading = None, None
         if "block" in k or g.n_blocks != 2:  # 3 or 4 blocks: the key's block is the recorded one
             block = k.get("block")
         out["keys"].append({

@@ -72,9 +72,9 @@ class Protocol:
     keys: KeyMap | None = None
     #: the participant's screens' language (``language = "fr"``; bibr_tui/i18n.py)
     language: str = "en"
-    #: the key calibration screen before the instructions: true, false, or "auto" (when neither the protocol
-    #: nor ``--keys`` names the layout and the terminal does not report physical keys)
-    calibrate_keys: bool | str = False
+    #: the key calibration screen before the instructions: true, false, or "auto", the default (when neither
+    #: the protocol nor ``--keys`` names the layout and the terminal does not report physical keys)
+    calibrate_keys: bool | str = "auto"
 
     def choose_condition(self, seed: int, forced: str | None = None) -> str:
         """The paper's rule: equal probability per participant (balanced assignment: :mod:`assignment`)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import signal
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,6 +35,9 @@ STOP_SIGNALS = ("SIGTERM", "SIGHUP", "SIGINT")
 EXIT_WATCHDOG_S = {"SIGHUP": 0.5, "other": 2.0, "second": 1.0}
 #: the worker group of the study flow
 FLOW = "flow"
+#: the longest wait for the terminal's answer about physical keys (it comes in milliseconds; a terminal
+#: that answers nothing at all is taken not to report them)
+KEYBOARD_ANSWER_S = 1.0
 
 
 def stage_of(study: StudyRun) -> str:
@@ -154,6 +159,8 @@ class BibrApp(App[None]):
             self.theme = config.theme
         #: the terminal reports each key's physical place (the kitty protocol's base-layout key; ui/kitty.py)
         self.physical_keys = False
+        #: the terminal has answered the driver's kitty questions (or was never asked: bibr_tui/ui/kitty.py)
+        self._keyboard_answered = asyncio.Event()
         set_keymap(config.keymap)
         set_language(config.lang)
 
@@ -164,8 +171,21 @@ class BibrApp(App[None]):
         return driver_class(super().get_driver_class())
 
     def on_keyboard_report(self, message) -> None:
-        """The terminal's kitty flags (bibr_tui/ui/kitty.py): does it report physical keys?"""
-        self.physical_keys = message.physical
+        """The terminal's kitty flags (bibr_tui/ui/kitty.py): does it report physical keys? Its answer to
+        the device attributes query (``flags`` None) says no more flags will come."""
+        if message.flags is not None:
+            self.physical_keys = message.physical
+        self._keyboard_answered.set()
+
+    async def keyboard_answered(self) -> None:
+        """Wait until the terminal has said whether it reports physical keys (at most
+        :data:`KEYBOARD_ANSWER_S`: a terminal that answers nothing, not even its device attributes, is
+        taken not to); at once where the driver did not ask (the web, Windows, headless)."""
+        from bibr_tui.ui import kitty
+
+        if kitty.asks_terminal(self._driver) and not self._keyboard_answered.is_set():
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._keyboard_answered.wait(), KEYBOARD_ANSWER_S)
 
     @property
     def quit_key_text(self) -> str:
@@ -236,15 +256,24 @@ class BibrApp(App[None]):
         await self.thank(study)
 
     def needs_key_calibration(self) -> bool:
-        """The protocol's ``calibrate_keys``: true, false, or "auto": when neither the protocol nor ``--keys``
-        names the layout and the terminal does not report physical keys (bibr_tui/ui/kitty.py)."""
+        """The protocol's ``calibrate_keys``: true, false, or "auto" (the default): when neither the protocol
+        nor ``--keys`` names the layout and the terminal does not report physical keys (bibr_tui/ui/kitty.py).
+        Never with ``--autoplay``: the scripted demonstrator has the keys."""
         ask = self.config.protocol.calibrate_keys
+        if self.config.autoplay:
+            return False
         if ask == "auto":
-            return self.config.keys is None and self.config.protocol.keys is None and not self.physical_keys
+            return not self.layout_named() and not self.physical_keys
         return bool(ask)
+
+    def layout_named(self) -> bool:
+        """``--keys`` or the protocol names the session's key map."""
+        return self.config.keys is not None or self.config.protocol.keys is not None
 
     async def calibrate_keys(self, study: StudyRun) -> None:
         """The key calibration screen, if asked for: its map becomes the session's (and its settings')."""
+        if self.config.protocol.calibrate_keys == "auto" and not self.layout_named() and not self.config.autoplay:
+            await self.keyboard_answered()
         if not self.needs_key_calibration():
             return
         from bibr_tui.ui.screens.keys_calibration import KeyCalibrationScreen

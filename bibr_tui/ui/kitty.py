@@ -9,7 +9,10 @@ an AZERTY keyboard.
 
 :class:`KittyDriver` sets the flags to 1 | 4 | 8 | 16 (``CSI = 29 ; 1 u`` — *set*, not push: Textual's own
 ``CSI < u`` on leaving pops the one entry it pushed) and asks the terminal which flags it holds
-(``CSI ? u``). :class:`KittyParser` reads the answer (``CSI ? flags u``) and every key with its alternates:
+(``CSI ? u``), then for its device attributes (``CSI c``, which every terminal answers, after the answers
+to what came before it: a terminal that answers it but not ``CSI ? u`` does not speak the protocol, so
+the app knows at once, without waiting on a silence). :class:`KittyParser` reads both answers (``CSI ?
+flags u``, ``CSI ? … c``) and every key with its alternates:
 the key event is Textual's own, with one more attribute, ``physical``: the base-layout key's Textual name
 (``"w"``), or the key's own when the terminal holds flag 4 and sent no base key (a terminal leaves it out
 when it is the key itself). A terminal that does not speak the protocol answers nothing and its keys
@@ -42,30 +45,34 @@ from textual.message import Message
 #: Textual's flags and "report alternate keys"
 KITTY_FLAGS: Final = (KITTY_DISAMBIGUATE_ESCAPE_CODES | KITTY_REPORT_ALTERNATE_KEYS | KITTY_REPORT_ALL_KEYS
                       | KITTY_REPORT_ASSOCIATED_TEXT)
-#: set the flags of the stack's top (mode 1: exactly these), then ask which the terminal holds
-REQUEST: Final = f"\x1b[={KITTY_FLAGS};1u\x1b[?u"
+#: set the flags of the stack's top (mode 1: exactly these), ask which the terminal holds, then its device
+#: attributes (answered after the flags by a terminal that speaks the protocol, alone by one that does not)
+REQUEST: Final = f"\x1b[={KITTY_FLAGS};1u\x1b[?u\x1b[c"
 _re_flags_reply: Final = re.compile(r"\x1b\[\?(\d+)u")
+_re_device_attributes: Final = re.compile(r"\x1b\[\?[\d;]*c")
 
 
 class KittyFlagsReply(events.Key):
-    """The terminal's answer to ``CSI ? u``: the flags it holds (a key event only to pass the parser's
-    key path; :class:`KittyDriver` turns it into :class:`KeyboardReport` and never lets it reach a screen)."""
+    """The terminal's answer to ``CSI ? u``: the flags it holds, or (``flags`` None) its answer to ``CSI c``,
+    which ends its answers (a key event only to pass the parser's key path; :class:`KittyDriver` turns it
+    into :class:`KeyboardReport` and never lets it reach a screen)."""
 
-    def __init__(self, flags: int) -> None:
+    def __init__(self, flags: int | None) -> None:
         super().__init__("kitty_flags_reply", None)
         self.flags = flags
 
 
 class KeyboardReport(Message):
-    """Posted to the app: the terminal holds kitty flags ``flags`` (``physical``: it reports base-layout keys)."""
+    """Posted to the app: the terminal holds kitty flags ``flags`` (``physical``: it reports base-layout keys),
+    or (``flags`` None) it has answered all it was asked: flags not reported by now never will be."""
 
-    def __init__(self, flags: int) -> None:
+    def __init__(self, flags: int | None) -> None:
         super().__init__()
         self.flags = flags
 
     @property
     def physical(self) -> bool:
-        return bool(self.flags & KITTY_REPORT_ALTERNATE_KEYS)
+        return self.flags is not None and bool(self.flags & KITTY_REPORT_ALTERNATE_KEYS)
 
 
 def split_alternates(sequence: str) -> tuple[str, int | None, bool] | None:
@@ -97,6 +104,9 @@ class KittyParser(XTermParser):
             flags = int(reply.group(1))
             self.reports_base_keys = bool(flags & KITTY_REPORT_ALTERNATE_KEYS)
             yield KittyFlagsReply(flags)
+            return
+        if _re_device_attributes.fullmatch(sequence) is not None:
+            yield KittyFlagsReply(None)
             return
         split = None if constants.DISABLE_KITTY_KEY else split_alternates(sequence)
         if split is None or not (split[2] or self.reports_base_keys):
@@ -168,6 +178,12 @@ class KittyDriver(LinuxDriver):
                     pass
             except (EOFError, ParseError):
                 pass
+
+
+def asks_terminal(driver: object) -> bool:
+    """The app's driver asked the terminal for its kitty flags (:class:`KittyDriver`, the protocol not
+    turned off by ``TEXTUAL_DISABLE_KITTY_KEY``): a :class:`KeyboardReport` will come."""
+    return isinstance(driver, KittyDriver) and not constants.DISABLE_KITTY_KEY
 
 
 def driver_class(default: type) -> type:

@@ -43,6 +43,9 @@ CONTROLLERS = ("human", "policy", "arbitrary", "hold", "done")
 #: screen (``p``, ``r``, ``?``, F1, Enter) or a key the game does not use
 KEY_OUTCOMES = ("applied", "not_taught", "done", "paused", "countdown", "settle", "autoplay", "command",
                 "unknown")
+#: outcomes of a key that is no movement key of the session's map: its ``key`` is its own name, never a
+#: role (on AZERTY, ``w`` with one of these is the key typed w, not the left hand's up)
+OTHER_KEY_OUTCOMES = ("command", "unknown")
 DEMO_STATUSES = ("complete", "abandoned", "timed_out")
 ROLLOUT_STATUSES = ("success", "failure")
 #: how ``metrics.bumps`` counts (module docstring): every refused tick, or once per run of them (a hit)

@@ -68,7 +68,7 @@ async def test_the_welcome_and_instructions_in_french(data_dir):
 
 
 async def test_the_calibration_survey_and_thanks_in_french(data_dir):
-    app = french_app(data_dir, protocol=replace(factorial(), calibrate_keys=True), keys=None)
+    app = french_app(data_dir, protocol=factorial(), calibrate_keys=True, keys=None)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         calibration = screen_text(app)

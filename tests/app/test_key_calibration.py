@@ -15,9 +15,8 @@ from ui_driver import game_screen, press
 
 
 def calibrating_app(data_dir, **kw):
-    protocol = replace(play("symmetric", "joint"), calibrate_keys=True)
-    return make_app(protocol=protocol, data_dir=data_dir, seed=3, condition="joint", skip_welcome=True,
-                    participant="calib", **kw)
+    return make_app(protocol=play("symmetric", "joint"), calibrate_keys=True, data_dir=data_dir, seed=3,
+                    condition="joint", skip_welcome=True, participant="calib", **kw)
 
 
 async def test_the_keys_shown_become_the_sessions_map(data_dir):
@@ -74,11 +73,16 @@ def test_a_calibrated_map_is_the_keys_it_was_shown():
 def test_auto_calibrates_only_when_the_layout_is_unknown(data_dir):
     from bibr_tui.world.keymaps import AZERTY
 
-    auto = replace(play("symmetric", "joint"), calibrate_keys="auto")
-    assert make_app(protocol=auto, data_dir=data_dir).needs_key_calibration()
-    assert not make_app(protocol=auto, data_dir=data_dir, keys=AZERTY).needs_key_calibration()
-    assert not make_app(protocol=replace(auto, keys=AZERTY), data_dir=data_dir).needs_key_calibration()
-    physical = make_app(protocol=auto, data_dir=data_dir)
+    auto = play("symmetric", "joint")
+    assert auto.calibrate_keys == "auto"  # the default
+    assert make_app(protocol=auto, data_dir=data_dir, calibrate_keys=None).needs_key_calibration()
+    assert not make_app(protocol=auto, data_dir=data_dir, calibrate_keys=None, keys=AZERTY).needs_key_calibration()
+    assert not make_app(protocol=replace(auto, keys=AZERTY), data_dir=data_dir,
+                        calibrate_keys=None).needs_key_calibration()
+    physical = make_app(protocol=auto, data_dir=data_dir, calibrate_keys=None)
     physical.physical_keys = True  # the terminal reports each key's place: no need to ask
     assert not physical.needs_key_calibration()
-    assert not make_app(protocol=play("symmetric", "joint"), data_dir=data_dir).needs_key_calibration()
+    assert not make_app(protocol=auto, data_dir=data_dir, calibrate_keys=None,
+                        autoplay=True).needs_key_calibration()  # (the scripted demonstrator has the keys)
+    assert not make_app(protocol=replace(auto, calibrate_keys=False), data_dir=data_dir,
+                        calibrate_keys=None).needs_key_calibration()

@@ -118,3 +118,67 @@ def test_the_copied_input_loop_is_textuals_own():
     assert hashlib.sha256(source.encode()).hexdigest() == \
         "d796af6d69db337d6fa6bd463984f7d17188d991dbb22f60efb92a8a9619507c"
     assert driver_class(LinuxDriver) is KittyDriver and driver_class(object) is object
+
+
+def test_the_device_attributes_answer_ends_the_terminals_answers():
+    """The driver asks ``CSI ? u`` and then ``CSI c`` (every terminal answers the device attributes, after
+    what came before): one that answers only ``CSI c`` does not speak the protocol; its answer is a
+    KeyboardReport without flags, and the keys after it are read as before."""
+    from bibr_tui.ui.kitty import REQUEST
+
+    assert REQUEST.endswith("\x1b[?u\x1b[c")
+    report, z = from_terminal("z", flags_reply="\x1b[?62;22c")
+    assert isinstance(report, KeyboardReport) and report.flags is None and not report.physical
+    assert z.key == "z" and getattr(z, "physical", None) is None
+    flags, done = from_terminal(flags_reply="\x1b[?29u") + from_terminal(flags_reply="\x1b[?1;2c")
+    assert (flags.flags, flags.physical, done.flags) == (29, True, None)
+
+
+async def test_auto_calibration_waits_for_the_terminals_answer(data_dir, monkeypatch):
+    """``calibrate_keys = "auto"`` (the default) asks for the keys only once the terminal has said it
+    does not report physical keys: a flags reply with flag 4 skips the calibration; the device
+    attributes alone (or no answer within KEYBOARD_ANSWER_S) bring it."""
+    from bibr_tui.ui import app as app_module
+    from bibr_tui.ui import kitty
+    from bibr_tui.ui.screens.keys_calibration import KeyCalibrationScreen
+    from bibr_tui.ui.screens.welcome import InstructionsScreen
+
+    monkeypatch.setattr(kitty, "asks_terminal", lambda driver: True)  # (as the KittyDriver of a real terminal)
+    monkeypatch.setattr(app_module, "KEYBOARD_ANSWER_S", 0.3)
+    # (25 = 1|8|16: a terminal of the protocol that did not take flag 4)
+    for answers, expected in (([29, None], InstructionsScreen), ([25, None], KeyCalibrationScreen),
+                              ([None], KeyCalibrationScreen), ([], KeyCalibrationScreen)):
+        app = make_app(protocol=play("symmetric", "joint"), data_dir=data_dir / str(answers), seed=3,
+                       condition="joint", skip_welcome=True, participant="auto", calibrate_keys=None)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.pause()
+            if answers:
+                assert not isinstance(app.screen, (InstructionsScreen, KeyCalibrationScreen))  # (waiting)
+            for flags in answers:
+                app.post_message(KeyboardReport(flags))
+            await pilot.pause(0.5 if not answers else 0.05)
+            assert isinstance(app.screen, expected), (answers, app.screen)
+            app.study.close()
+
+
+async def test_q_quits_the_thanks_screen_only_where_it_steers_no_block(data_dir):
+    """On AZERTY q is the left hand's Left: a participant still at the keys must not end the app with it
+    on the thanks screen; there Escape quits, and the screen says so (QWERTY: q, as before)."""
+    from bibr_tui.study.protocol import factorial
+
+    for keys, quit_word, q_quits in ((QWERTY, "q", True), (AZERTY, "Esc", False)):
+        app = make_app(protocol=factorial(), data_dir=data_dir / keys.name, participant="thanks", keys=keys)
+        async with app.run_test(size=(100, 40)) as pilot:
+            app.start_flow(at="thanks", participant="thanks")
+            await pilot.pause()
+            await pilot.pause()
+            assert type(app.screen).__name__ == "ThanksScreen"
+            text = " ".join(str(w.render()) for w in app.screen.query("Static"))
+            assert f"{quit_word} to quit" in text, text
+            await pilot.press("q")
+            await pilot.pause()
+            assert (app.return_code is not None) is q_quits, keys.name
+            if not q_quits:
+                await pilot.press("escape")
+                await pilot.pause()
+                assert app.return_code is not None

@@ -317,7 +317,8 @@ async def test_study_allow_repeat_goes_into_the_session(data_dir, monkeypatch):
     first = started(data_dir, pid="cli2", condition="bibr")
     configs = []
     monkeypatch.setattr("bibr_tui.cli.study.run_app", lambda config: configs.append(config) or 0)
-    assert main(["study", "--participant", "cli2", "--allow-repeat", "--data-dir", str(data_dir)]) == 0
+    assert main(["study", "--participant", "cli2", "--allow-repeat", "--keys", "qwerty",  # (no calibration)
+                 "--data-dir", str(data_dir)]) == 0
     (config,) = configs
     assert config.allow_repeat
     config.manual_clock = True

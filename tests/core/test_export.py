@@ -68,6 +68,9 @@ def lab(tmp_path_factory) -> Path:
     rec = json.loads((store.sessions_dir / "sim-small-5-001.json").read_text())
     rec.update(session_id="p-person_20260101T000000Z_abcdef", participant_id="p-person", simulated=False,
                survey=SURVEY)
+    # an AZERTY keyboard's w: no movement key there, logged by its own name (not the left hand's up)
+    first = rec["games"][0]["rounds"][0]["demonstrations"][0]
+    first["keys"].insert(0, {"t_ms": 0.0, "key": "w", "outcome": "unknown"})
     (store.sessions_dir / f"{rec['session_id']}.json").write_text(json.dumps(rec), encoding="utf-8")
     return store.data_dir
 
@@ -195,6 +198,8 @@ def check_tables(out: Path, recs: list[dict]) -> dict[str, int]:
                     for k_no, k in enumerate(ep.get("keys") or []):
                         krow = keyed["keys"][(*key, k_no)]
                         block, heading = KEYS.get(k["key"], (None, None))
+                        if k.get("outcome") in ("command", "unknown"):  # no movement key: no role
+                            block, heading = None, None
                         if len(blocks) != 2:  # 3 or 4 blocks: the recorded block
                             block = k.get("block")
                         assert (krow["t_ms"], krow["key"], krow["block"], krow["heading"]) == \
@@ -229,6 +234,19 @@ def test_every_row_of_every_table_matches_the_session_files(lab, tmp_path, capsy
     assert manifest["rows"] == counts and manifest["sessions"] == 4 and manifest["skipped"] == []
     assert sorted(p.name for p in out.iterdir()) == sorted(
         [f"{t.name}.csv" for t in TABLES] + ["datadictionary.csv", "datapackage.json", "manifest.json"])
+
+
+def test_a_key_that_is_no_movement_key_has_no_block_or_heading(lab):
+    """On AZERTY, ``w`` moves nothing and is logged as ``unknown`` under its own name: the keys table gives
+    it no block and no heading (QWERTY's w would be the left block's up)."""
+    from bibr_tui.export.tables import session_rows
+
+    rec = next(r for r in records(lab) if r["participant_id"] == "p-person")
+    rows = session_rows(rec)["keys"]
+    first = rows[0]
+    assert (first["key"], first["outcome"], first["block"], first["heading"]) == ("w", "unknown", None, None)
+    applied = [r for r in rows if r["outcome"] == "applied"]
+    assert applied and all(r["block"] in (0, 1) and r["heading"] for r in applied)  # (movement keys keep theirs)
 
 
 def test_simulated_sessions_are_left_out_unless_asked(lab, tmp_path):

@@ -76,8 +76,9 @@ def test_an_unknown_layout_is_one_line():
 
 def test_a_protocol_names_its_layout_and_language():
     p = parse_protocol('name = "lab"\nkeys = "azerty"\nlanguage = "fr"\n' + GAMES)
-    assert p.keys is AZERTY and p.language == "fr" and p.calibrate_keys is False
-    assert parse_protocol('name = "lab"\n' + GAMES).keys is None  # not named: QWERTY, as before
+    assert p.keys is AZERTY and p.language == "fr" and p.calibrate_keys == "auto"  # (named: no calibration)
+    assert parse_protocol('name = "lab"\n' + GAMES).keys is None  # not named: QWERTY, or the calibrated keys
+    assert parse_protocol('name = "lab"\ncalibrate_keys = false\n' + GAMES).calibrate_keys is False
     own = parse_protocol('name = "lab"\n[keys]\nname = "ijkl"\nleft = { up = "i", down = "k", left = "j", '
                          'right = "l" }\n' + GAMES)
     assert own.keys.name == "ijkl" and own.keys.hand_of("j") == (0, "left")

@@ -66,7 +66,7 @@ class Served:
 
 def serve_play(data: Path, *extra: str) -> Served:
     cmd = shlex.join([sys.executable, "-m", "bibr_tui", "play", "symmetric", "--method", "joint", "--seed", "1",
-                      "--data-dir", str(data), *extra])
+                      "--keys", "qwerty", "--data-dir", str(data), *extra])
     return Served([sys.executable, "-m", "bibr_tui.serve", cmd])
 
 
@@ -741,7 +741,7 @@ def test_an_app_that_does_not_leave_after_sighup_is_asked_again_and_saves_before
     ``--stop-wait``, then sends SIGTERM and SIGCONT and waits again; the app saves the demonstration in
     progress as abandoned. (It was killed after the first wait, and that save was lost.)"""
     cmd = shlex.join([sys.executable, "-m", "bibr_tui", "play", "symmetric", "--method", "joint", "--seed", "1",
-                      "--data-dir", str(tmp_path)])
+                      "--keys", "qwerty", "--data-dir", str(tmp_path)])
     s = Served([sys.executable, "-m", "bibr_tui.serve", cmd, "--stop-wait", "2", "--term-wait", "40"])
     try:
         async def go():

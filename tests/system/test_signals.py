@@ -27,7 +27,8 @@ RESTORE = (b"\x1b[?1049l", b"\x1b[?25h")
 
 
 def start_study(tmp_path: Path, data: Path) -> PtyApp:
-    app = PtyApp(["study", "--protocol", "pilot", "--participant", "sig", "--seed", "5", "--data-dir", str(data)],
+    app = PtyApp(["study", "--protocol", "pilot", "--participant", "sig", "--seed", "5", "--keys", "qwerty",
+                  "--data-dir", str(data)],
                  home=tmp_path)
     mark = app.wait_for("I agree", 60)
     app.send("\r")                              # I agree — start
@@ -73,7 +74,7 @@ def test_a_signalled_play_session_is_saved_without_a_resume_command_that_would_f
     """``play`` sessions are not resumed (study --resume refuses them): a SIGTERM names where the session
     is and prints no resume command (it printed one that failed, a newcomer found)."""
     data = tmp_path / "data"
-    app = PtyApp(["play", "symmetric", "--seed", "5", "--data-dir", str(data)], home=tmp_path)
+    app = PtyApp(["play", "symmetric", "--seed", "5", "--keys", "qwerty", "--data-dir", str(data)], home=tmp_path)
     try:
         mark = app.wait_for("Begin", 60)
         app.send("\r")

@@ -13,6 +13,7 @@ from textual.widgets import Button, DataTable, Input, RadioButton, RadioSet, Sta
 from bibr_tui.i18n import N_, _
 from bibr_tui.study.run import GameSummary
 from bibr_tui.ui.footer import Footer
+from bibr_tui.ui.keyinput import keymap
 
 RATING_LABELS = ("1", "2", "3", "4", "5")
 #: the protocol's default question and comment (study/protocol.py), translated where shown; a protocol's own
@@ -108,9 +109,17 @@ def _pair(p: tuple[int, int] | None) -> str:
     return "-" if p is None else f"{p[0]} / {p[1]}"
 
 
+def quits_with_q() -> bool:
+    """q quits the thanks screen unless it is a movement key of the session's map (AZERTY's Left: a
+    participant still at the keys must not end the app by it); then Escape does."""
+    return "q" not in keymap().movement_keys
+
+
 class ThanksScreen(Screen[None]):
-    # q quits at once (the screen says so); the footer shows the app's ^q Quit only, not two Quits
-    BINDINGS = [Binding("q", "app.quit", N_("Quit"), show=False), Binding("v", "replay", N_("Watch again"))]
+    # q (or Escape, where q steers a block) quits at once (the screen says which); the footer shows the
+    # app's ^q Quit only, not two Quits
+    BINDINGS = [Binding("q", "quit_by_q", N_("Quit"), show=False), Binding("escape", "app.quit", show=False),
+                Binding("v", "replay", N_("Watch again"))]
 
     def __init__(self, summaries: list[GameSummary], path: str | None, *, title: str = N_("Thank you!"),
                  record: dict | None = None):
@@ -120,6 +129,10 @@ class ThanksScreen(Screen[None]):
         self.title_text = _(title)
         #: the finished session's record: ``v`` lists its demonstrations and rollouts to watch again
         self.record = record
+
+    async def action_quit_by_q(self) -> None:
+        if quits_with_q():
+            await self.app.action_quit()
 
     def action_replay(self) -> None:
         if self.record is None:
@@ -136,8 +149,9 @@ class ThanksScreen(Screen[None]):
             if self.path is not None:  # (not in kiosk mode)
                 yield Static(Text(_("Session file: {path}").format(path=self.path)), classes="para",
                              id="session-path")
-            yield Static(Text(_("Press v to watch a demonstration or rollout again, q to quit.") if self.record
-                              else _("Press q to quit."), style="italic"), classes="para")
+            quit_key = "q" if quits_with_q() else _("Esc")
+            yield Static(Text((_("Press v to watch a demonstration or rollout again, {quit} to quit.") if self.record
+                               else _("Press {quit} to quit.")).format(quit=quit_key), style="italic"), classes="para")
         yield Footer()
 
     def on_mount(self) -> None:
