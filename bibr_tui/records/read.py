@@ -482,6 +482,21 @@ def _check_ticks(ticks: list, where: str, specs: _BlockSpecs) -> None:
         _each(ticks, specs.tick, where)
 
 
+def _keys_ok(keys: list, n: int) -> bool:
+    """Every key press of a demonstration meets the key spec of a game of ``n`` blocks
+    (``_block_specs(n).key``), written out as :func:`_ticks_ok` (a demonstration logs a hundred or more)."""
+    try:
+        for k in keys:
+            tm, key, block = k["t_ms"], k["key"], k.get("block")
+            if not ((type(tm) is int or type(tm) is float) and tm >= 0 and type(key) is str
+                    and (block is None or (type(block) is int and 0 <= block < n))
+                    and type(k.get("typed", "")) is str and type(k.get("physical", "")) is str):
+                return False
+    except (KeyError, TypeError):
+        return False
+    return True
+
+
 def _check_episode(ep: Any, where: str, kind: str, specs: _BlockSpecs) -> None:
     _fields(ep, specs.episode, where)
     if ep["kind"] != kind:
@@ -491,7 +506,8 @@ def _check_episode(ep: Any, where: str, kind: str, specs: _BlockSpecs) -> None:
     _check_ticks(ep["ticks"], f"{where}.ticks", specs)
     _each(ep.get("stalls", ()), _STALL, f"{where}.stalls")
     if kind == "demonstration":
-        _each(ep["keys"], specs.key, f"{where}.keys")
+        if not _keys_ok(ep["keys"], specs.n):  # the spec walk only to word the first problem
+            _each(ep["keys"], specs.key, f"{where}.keys")
     elif ep.get("loop_start", 0) > len(ep["ticks"]):
         raise _Bad(f"{where}.loop_start is {ep['loop_start']}, after its {len(ep['ticks'])} ticks")
 
