@@ -70,33 +70,83 @@ def _copy(value: Any) -> Any:
     return json.loads(json.dumps(value))
 
 
+def _mutation(kind: str) -> tuple[Any, dict[str, str]]:
+    """What ``kind`` does to a parent (dict or list) at its key, and the raw tokens to put in."""
+    raw: dict[str, str] = {}
+
+    def change(parent: Any, last: Any) -> None:
+        if kind == "delete":
+            del parent[last]
+        elif kind == "truncate_list":
+            v = parent[last]
+            parent[last] = v[: len(v) // 2] if isinstance(v, (list, str)) else []
+        elif kind in RAW_VALUES:
+            parent[last] = token
+        else:
+            parent[last] = PLAIN_VALUES[kind]
+
+    token = _RAW.format(0)
+    if kind in RAW_VALUES:
+        raw[json.dumps(token)] = RAW_VALUES[kind]
+    return change, raw
+
+
 def _set(rec: Any, path: tuple, kind: str) -> tuple[Any, dict[str, str]]:
     """A copy of ``rec`` with the value at ``path`` mutated by ``kind``; the raw tokens to put in."""
     rec = _copy(rec)
     parent = rec
     for k in path[:-1]:
         parent = parent[k]
-    last = path[-1]
-    raw: dict[str, str] = {}
-    if kind == "delete":
-        del parent[last]
-    elif kind == "truncate_list":
-        v = parent[last]
-        parent[last] = v[: len(v) // 2] if isinstance(v, (list, str)) else []
-    elif kind in RAW_VALUES:
-        token = _RAW.format(0)
-        raw[json.dumps(token)] = RAW_VALUES[kind]
-        parent[last] = token
-    else:
-        parent[last] = PLAIN_VALUES[kind]
+    change, raw = _mutation(kind)
+    change(parent, path[-1])
     return rec, raw
 
 
-def _dump(rec: Any, raw: dict[str, str]) -> bytes:
-    text = json.dumps(rec, indent=1, ensure_ascii=False)
+def _dump(rec: Any, raw: dict[str, str], text: str | None = None) -> bytes:
+    if text is None:
+        text = json.dumps(rec, indent=1, ensure_ascii=False)
     for token, value in raw.items():
         text = text.replace(token, value)
     return text.encode("utf-8", "surrogatepass")
+
+
+class _Indented:
+    """``json.dumps(value, indent=1, ensure_ascii=False)`` of records that are one base record but at one
+    key path, byte for byte, without encoding the whole record again for every case (Python's encoder
+    with an indent, about 9 ms for a 41 KB record): each subtree off the path is encoded once and reused,
+    its lines indented by its depth (a nested value's text is its own text with the depth's spaces after
+    every newline; a JSON string holds no newline of its own)."""
+
+    def __init__(self) -> None:
+        self._memo: dict[int, tuple[Any, str]] = {}
+
+    def value(self, value: Any, level: int) -> str:
+        if not (isinstance(value, (dict, list)) and value):
+            return json.dumps(value, ensure_ascii=False)
+        held = self._memo.get(id(value))
+        if held is None or held[0] is not value:
+            held = self._memo[id(value)] = (value, json.dumps(value, indent=1, ensure_ascii=False))
+        return held[1].replace("\n", "\n" + " " * level) if level else held[1]
+
+    def container(self, items: list[tuple[Any, str]], is_dict: bool, level: int) -> str:
+        """A dict's or list's text at ``level`` from its items' texts (keys None for a list)."""
+        opener, closer = "{}" if is_dict else "[]"
+        if not items:
+            return opener + closer
+        inner = "\n" + " " * (level + 1)
+        parts = [f"{json.dumps(k, ensure_ascii=False)}: {t}" if is_dict else t for k, t in items]
+        return opener + inner + ("," + inner).join(parts) + "\n" + " " * level + closer
+
+    def along(self, node: Any, path: tuple, change: Any, level: int = 0) -> str:
+        """The text of ``node`` with ``change(parent_copy)`` applied to the parent of ``path``'s last key."""
+        if len(path) == 1:
+            node = dict(node) if isinstance(node, dict) else list(node)
+            change(node)
+        is_dict = isinstance(node, dict)
+        keys = list(node) if is_dict else range(len(node))
+        items = [(k, self.along(node[k], path[1:], change, level + 1) if len(path) > 1 and k == path[0]
+                  else self.value(node[k], level + 1)) for k in keys]
+        return self.container(items, is_dict, level)
 
 
 def semantic_cases(rec: dict[str, Any]) -> list[tuple[tuple, str]]:
@@ -110,9 +160,15 @@ def semantic_cases(rec: dict[str, Any]) -> list[tuple[tuple, str]]:
     return out
 
 
-def semantic_case(rec: dict[str, Any], path: tuple, kind: str) -> Case:
-    mutated, raw = _set(rec, path, kind)
-    return Case(f"{kind} at {'.'.join(map(str, path))}", _dump(mutated, raw))
+def semantic_case(rec: dict[str, Any], path: tuple, kind: str, indented: _Indented | None = None) -> Case:
+    """The case of ``kind`` at ``path``; with ``indented`` (one for all the cases of a base) its text is
+    made from the base's subtrees, the same bytes."""
+    name = f"{kind} at {'.'.join(map(str, path))}"
+    if indented is None:
+        mutated, raw = _set(rec, path, kind)
+        return Case(name, _dump(mutated, raw))
+    change, raw = _mutation(kind)
+    return Case(name, _dump(None, raw, indented.along(rec, path, lambda parent: change(parent, path[-1]))))
 
 
 def structural_case(text: str, kind: str, rng: random.Random) -> Case:
@@ -152,11 +208,13 @@ def record_cases(rec: dict[str, Any], n: int, seed: int, prefix: str = "m") -> l
     kinds = [*STRUCTURAL_KINDS, *["truncated"] * 4]
     chosen = rng.sample(pool, min(len(pool), max(0, n - len(kinds))))
     out = []
+    indented = _Indented()
     for k, kind in enumerate(kinds):
-        text = json.dumps({**rec, "session_id": f"{prefix}{k}"}, indent=1, ensure_ascii=False)
+        text = indented.along({**rec, "session_id": None}, ("session_id",),
+                              lambda parent, k=k: parent.update(session_id=f"{prefix}{k}"))
         out.append(structural_case(text, kind, rng))
     for k, (path, kind) in enumerate(chosen, len(kinds)):
-        out.append(semantic_case({**rec, "session_id": f"{prefix}{k}"}, path, kind))
+        out.append(semantic_case({**rec, "session_id": f"{prefix}{k}"}, path, kind, indented))
     return out[:n]
 
 
