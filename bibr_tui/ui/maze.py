@@ -46,16 +46,13 @@ as world-unit rectangles, so a rescale redraws them.
 Repainting: the picture is kept as one list of ``(glyph, style key)`` per terminal
 line. A move recomputes only the characters under the blocks' old and new rectangles,
 compares them with what is shown, and refreshes the Regions of the characters that
-changed (one region per run of changes on a line); a line becomes a cached Strip.
+changed (one region per run of changes on a line, one refresh per move); a line becomes a
+cached Strip, which the widget hands to Textual's compositor itself (:meth:`MazeView.render_lines`).
 
-The widget is drawn by a row of :class:`MazeTile` children of about ``TILE_COLUMNS``
-characters each (whole map columns: two at 80×24, one at 160×48; and one per frame side),
-each a line-API widget showing its slice of those strips. Why: for a changed span of a
-line, Textual writes the line from the start of the widget that holds it (Textual 8.2,
-``ChopsUpdate.render_segments``), so in one 80-column widget a move of the right block
-re-sent the whole line, twice per frame when both blocks moved. With tiles, a change
-re-sends at most a tile's width. The floor's style carries no foreground colour, which
-keeps its escape codes short.
+On the game screen a partial update sends only the changed characters (:mod:`bibr_tui.ui.paint`):
+Textual 8.2 alone writes a changed span from the start of the widget's part of the line, which is
+why the maze was once drawn by a row of narrow tiles. The floor's style carries no foreground
+colour, which keeps its escape codes short.
 """
 
 from __future__ import annotations
@@ -69,7 +66,6 @@ from textual.geometry import Region, Size
 from textual.strip import Strip
 from textual.widget import Widget
 
-from bibr_tui.ui.widgets import CachedLines
 from bibr_tui.world.blocks import BLOCKS
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import Position, Positions, World, as_world
@@ -86,11 +82,9 @@ TRAIL_SHADES = ("░", "▒", "▓")
 MIN_CELL = {"pixels": (4, 2), "cells": (2, 1)}
 #: A cell is at most this many times as wide (in columns) as it is tall (in lines).
 MAX_ASPECT = 4
-#: About this many characters per tile (whole map columns; see the module docstring): narrower tiles
-#: send fewer bytes per change, fewer tiles cost less CPU per frame. At 80 x 24 (8 columns a cell) a
-#: tile is 2 map columns: 16 KB/s and 13 % of a core measured, against 14.5 KB/s and 16 % with a tile
-#: per map column, and 34 KB/s and 10 % with no tiles.
-TILE_COLUMNS = 16
+#: Changed characters of a line closer than this many unchanged ones are one region: a second region costs
+#: a cursor move and its styles' escape codes (about 45 bytes), an unchanged character 1-3 bytes.
+GAP = 4
 
 Char = tuple[int, int]  # (x, y) of a terminal cell inside the map area
 Glyph = tuple[str, str, int]  # (text, style key, covered area)
@@ -232,81 +226,13 @@ def goal_lines(agent: int, cw: int, ch: int) -> list[str]:
     return [tl + hz * inner + tr, *([vt + " " * inner + vt] * (ch - 2)), bl + hz * inner + br]
 
 
-class MazeTile(Widget):
-    """One vertical slice of a :class:`MazeView`: columns ``x0 … x0 + width`` of its lines."""
-
-    DEFAULT_CSS = "MazeTile { height: 100%; }"
-    can_focus = False
-
-    def __init__(self, maze: "MazeView"):
-        super().__init__()
-        self.maze = maze
-        #: the columns of the maze this tile shows
-        self.x0 = 0
-        self.columns = 0
-
-        #: this tile's lines as drawn (filters applied), until one changes (:meth:`MazeView._refresh_span`)
-        self.lines: dict[int, Strip] = {}
-        #: the last answer to :meth:`render_lines`: (crop, lines), until a line changes
-        self._memo: tuple[Region, list[Strip]] | None = None
-        self._background: Color | None = None
-
-    def render_line(self, y: int) -> Strip:
-        return self.maze.line_part(y, self.x0, self.x0 + self.columns)
-
-    def render_lines(self, crop: Region) -> list[Strip]:
-        """The compositor's call, answered from :attr:`lines` without Textual's styles cache: a tile has
-        no border, padding, tint or opacity, so its lines are the maze's as they are, through the app's
-        line filters (``NO_COLOR``'s monochrome). (The styles cache re-rendered and re-filtered every
-        refreshed line and walked the tile's ancestors for their backgrounds: most of a moving frame's
-        CPU.)"""
-        memo = self._memo
-        if memo is not None and memo[0] == crop:
-            return memo[1]
-        lines = self.lines
-        out = []
-        for y in crop.line_range:
-            strip = lines.get(y)
-            if strip is None:
-                strip = lines[y] = self._filtered(self.render_line(y))
-            out.append(strip)
-        if crop.column_span != (0, self.columns):
-            x1, x2 = crop.column_span
-            out = [strip.crop(x1, x2) for strip in out]
-        self._memo = (crop, out)
-        return out
-
-    def forget_line(self, y: int) -> None:
-        """Line ``y`` has changed: drawn anew when next asked for."""
-        self.lines.pop(y, None)
-        self._memo = None
-
-    def _filtered(self, strip: Strip) -> Strip:
-        """``strip`` through the app's line filters, as Textual's styles cache passes it."""
-        filters = self.app.get_line_filters()
-        if filters:
-            background = self._background
-            if background is None:
-                background = self._background = self.background_colors[1]
-            for line_filter in filters:
-                strip = strip.apply_filter(line_filter, background)
-        return strip
-
-    def refresh_all(self) -> None:
-        """Every line drawn anew (a new scale, a style or a reset)."""
-        self.lines.clear()
-        self._memo = None
-        self._background = None
-        self.refresh()
-
-
-class MazeView(CachedLines, Widget):
+class MazeView(Widget):
     """A world (either motion model) with its 2-4 blocks, goals, and (in rollouts) fading trails."""
 
     COMPONENT_CLASSES = {"maze--floor", "maze--wall", "maze--frame",
                          *(f"maze--{part}{b.index}" for b in BLOCKS for part in ("agent", "goal", "trail"))}
     DEFAULT_CSS = """
-    MazeView { width: auto; height: auto; layout: horizontal; }
+    MazeView { width: auto; height: auto; }
     MazeView > .maze--floor { background: $surface; }
     MazeView > .maze--wall { color: $foreground 35%; background: $foreground 55%; }
     MazeView > .maze--frame { color: $foreground 55%; background: $surface; }
@@ -344,35 +270,23 @@ class MazeView(CachedLines, Widget):
         self._base: list[list[tuple[str, str]]] = []
         self._rows: list[list[tuple[str, str]]] = []
         self._line_cache: dict[int, Strip] = {}
+        #: the lines as drawn (the app's line filters applied), until one changes
+        self._drawn: dict[int, Strip] = {}
+        #: the last answer to :meth:`render_lines`: (crop, lines), until a line changes
+        self._memo: tuple[Region, list[Strip]] | None = None
+        self._background: Color | None = None
         self._styles: dict[str, Style] | None = None
-        #: frame side, one tile per map column, frame side
-        self._tiles = [MazeTile(self) for _ in range(self.world.width + 2)]
-        self._cells_per_tile = 1
-        self._place_tiles()
+        self._resize()
         self._rebuild()
-
-    def compose(self):
-        yield from self._tiles
 
     def on_mount(self) -> None:
         # NO_COLOR: Textual greys every colour, and the left block's blue is the walls' grey
         self.set_class(bool(getattr(self.app, "no_color", False)), "-no-color")
 
-    def _place_tiles(self) -> None:
-        cw, _ = self._cell
-        ox, _ = self._frame
+    def _resize(self) -> None:
         size = self.full_size
         self.styles.width = size.width
         self.styles.height = size.height
-        w = self.world.width
-        per = self._cells_per_tile = max(1, round(TILE_COLUMNS / cw))
-        inner = [(ox + k * cw, cw * min(per, w - k)) for k in range(0, w, per)]
-        # frame side, the map's tiles, frame side, then unused ones (hidden)
-        spans = [(0, ox), *inner, (size.width - ox, ox)] + [(size.width, 0)] * (w - len(inner))
-        for tile, (x0, width) in zip(self._tiles, spans):
-            tile.x0, tile.columns = x0, width
-            tile.styles.width = width
-            tile.display = width > 0
 
     # --- geometry ---------------------------------------------------------------------
     @property
@@ -407,7 +321,7 @@ class MazeView(CachedLines, Widget):
         frame = (top * int(w * cell[0] + 2 <= width), top)  # sides only with top and bottom
         if cell != self._cell or frame != self._frame:
             self._cell, self._frame = cell, frame
-            self._place_tiles()
+            self._resize()
             self._rebuild()
             self.refresh(layout=True)
         return fits
@@ -461,9 +375,7 @@ class MazeView(CachedLines, Widget):
                 self._trail_chars[c] = (agent, shade)
         self._glyphs = [self._block(i, self.positions[i]) for i in range(w.n_blocks)]
         self._rows = [[self._char_at(x, y) for x in range(len(line))] for y, line in enumerate(base)]
-        self._line_cache.clear()
-        for tile in self._tiles:
-            tile.refresh_all()
+        self._redraw()
 
     def _block(self, agent: int, pos: Position) -> dict[Char, Glyph]:
         cw, ch = self._cell
@@ -485,7 +397,7 @@ class MazeView(CachedLines, Widget):
         return base
 
     def _update(self, chars: Iterable[Char]) -> None:
-        """Recompose ``chars`` and refresh the regions of those that changed."""
+        """Recompose ``chars`` and refresh the regions of those that changed (one refresh)."""
         by_line: dict[int, set[int]] = {}
         height = len(self._rows)
         width = len(self._rows[0]) if height else 0
@@ -493,6 +405,7 @@ class MazeView(CachedLines, Widget):
             if 0 <= y < height and 0 <= x < width:
                 by_line.setdefault(y, set()).add(x)
         ox, oy = self._frame
+        regions: list[Region] = []
         for y, xs in by_line.items():
             row = self._rows[y]
             changed = []
@@ -503,29 +416,22 @@ class MazeView(CachedLines, Widget):
                     changed.append(x)
             if not changed:
                 continue
-            self._line_cache.pop(y + oy, None)
+            self._forget_line(y + oy)
             start = prev = changed[0]
             for x in changed[1:]:
-                if x - prev > 4:  # a gap: a separate region, so the unchanged middle is not resent
-                    self._refresh_span(start + ox, y + oy, prev - start + 1)
+                if x - prev > GAP:  # a gap: a separate region, so the unchanged middle is not resent
+                    regions.append(Region(start + ox, y + oy, prev - start + 1, 1))
                     start = x
                 prev = x
-            self._refresh_span(start + ox, y + oy, prev - start + 1)
+            regions.append(Region(start + ox, y + oy, prev - start + 1, 1))
+        if regions:
+            self.refresh(*regions)
 
-    def _refresh_span(self, x: int, y: int, width: int) -> None:
-        """Repaint ``width`` characters of line ``y`` from column ``x`` (in the tiles that show them)."""
-        end = x + width
-        ox = self._frame[0]
-        cw = self._cell[0]
-        # tile 0 is the left frame side, tile k + 1 map columns k·per … (k + 1)·per − 1, then the right side
-        first = 0 if x < ox else min(len(self._tiles) - 1, 1 + (x - ox) // (cw * self._cells_per_tile))
-        for tile in self._tiles[first:]:
-            if tile.x0 >= end:
-                break
-            a, b = max(x, tile.x0), min(end, tile.x0 + tile.columns)
-            if a < b:
-                tile.forget_line(y)
-                tile.refresh(Region(a - tile.x0, y, b - a, 1))
+    def _forget_line(self, y: int) -> None:
+        """Line ``y`` has changed: built and drawn anew when next asked for."""
+        self._line_cache.pop(y, None)
+        self._drawn.pop(y, None)
+        self._memo = None
 
     def _box_chars(self, boxes: Iterable[tuple[int, int, int, int]]) -> set[Char]:
         out: set[Char] = set()
@@ -585,9 +491,15 @@ class MazeView(CachedLines, Widget):
     def notify_style_update(self) -> None:
         super().notify_style_update()
         self._styles = None
+        self._redraw()
+
+    def _redraw(self) -> None:
+        """Every line built and drawn anew (a new scale, a style or a reset)."""
         self._line_cache.clear()
-        for tile in self._tiles:
-            tile.refresh_all()
+        self._drawn.clear()
+        self._memo = None
+        self._background = None
+        self.refresh()
 
     def _style(self, key: str) -> Style:
         if self._styles is None:
@@ -610,23 +522,38 @@ class MazeView(CachedLines, Widget):
     def render_line(self, y: int) -> Strip:
         return self.full_line(y)
 
-    def line_part(self, y: int, x0: int, x1: int) -> Strip:
-        """Columns ``x0 … x1 − 1`` of :meth:`full_line` ``y`` (a tile's), built from those columns alone."""
-        ox, oy = self._frame
-        size = self.full_size
-        if oy and y in (0, size.height - 1):
-            glyph = "▁" if y == 0 else "▔"
-            full = " " * ox + glyph * self.map_size.width + " " * ox
-            return Strip([Segment(full[x0:x1], self._style("frame"))], x1 - x0)
-        if not 0 <= y - oy < len(self._rows):
-            return Strip.blank(x1 - x0)
-        row = self._rows[y - oy]
-        cells = row[max(0, x0 - ox):max(0, x1 - ox)]
-        if ox and x0 == 0:
-            cells = [("▕", "frame"), *cells]
-        if ox and x1 > ox + len(row):
-            cells = [*cells, ("▏", "frame")]
-        return Strip(self._segments(cells), x1 - x0)
+    def render_lines(self, crop: Region) -> list[Strip]:
+        """The compositor's call, answered from the lines as drawn without Textual's styles cache: the maze
+        has no border, padding, tint or opacity, so its lines are :meth:`full_line` as they are, through the
+        app's line filters (``NO_COLOR``'s monochrome). (The styles cache re-rendered and re-filtered every
+        refreshed line and walked the widget's ancestors for their backgrounds: most of a moving frame's
+        CPU.)"""
+        memo = self._memo
+        if memo is not None and memo[0] == crop:
+            return memo[1]
+        drawn = self._drawn
+        out = []
+        for y in crop.line_range:
+            strip = drawn.get(y)
+            if strip is None:
+                strip = drawn[y] = self._filtered(self.full_line(y))
+            out.append(strip)
+        if crop.column_span != (0, self.full_size.width):
+            x1, x2 = crop.column_span
+            out = [strip.crop(x1, x2) for strip in out]
+        self._memo = (crop, out)
+        return out
+
+    def _filtered(self, strip: Strip) -> Strip:
+        """``strip`` through the app's line filters, as Textual's styles cache passes it."""
+        filters = self.app.get_line_filters()
+        if filters:
+            background = self._background
+            if background is None:
+                background = self._background = self.background_colors[1]
+            for line_filter in filters:
+                strip = strip.apply_filter(line_filter, background)
+        return strip
 
     def _segments(self, cells) -> list[Segment]:
         """(text, style key) cells as segments, one per run of the same key."""

@@ -165,11 +165,7 @@ def test_a_move_repaints_only_the_characters_that_changed():
     m = maze_at(w, 80, 20)
     refreshed = []
 
-    def spy(tile):
-        return lambda *regions, **kw: refreshed.extend(r.translate((tile.x0, 0)) for r in regions)
-
-    for tile in m._tiles:
-        tile.refresh = spy(tile)
+    m.refresh = lambda *regions, **kw: refreshed.extend(regions)
     start = w.starts
     m.move(start)
     before = [list(r) for r in m._rows]

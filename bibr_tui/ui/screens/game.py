@@ -40,6 +40,7 @@ from bibr_tui.ui.clock import Ticker
 from bibr_tui.ui.holds import Hold, Holds, stall_steps
 from bibr_tui.ui.keyinput import key_details, movement_of_event
 from bibr_tui.ui.maze import MazeView
+from bibr_tui.ui.paint import send_changes_only
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
 from bibr_tui.ui.widgets import CachedCenter, CachedFooter, CachedLines, CachedMiddle, CachedStatic, HudLine
 from bibr_tui.world.blocks import KEYMAP
@@ -126,6 +127,7 @@ class GameScreen(CachedLines, Screen[Game]):
     def __init__(self, study: StudyRun, game: Game, *, manual: bool = False,
                  intro: tuple[str, str] | None = None, autoplay: bool = False):
         super().__init__()
+        send_changes_only(self)  # a partial update sends the changed characters, not their widget's line up to them
         self.set_reactive(GameScreen.phase, Phase.CARD)
         #: ``--autoplay``: the scripted demonstrator presses the keys (:class:`Autopilot`)
         self.autoplay = autoplay
