@@ -4,6 +4,7 @@ corrupted one and one that cannot be written; a changed map file is recomputed. 
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import shutil
@@ -28,6 +29,26 @@ def folder(tmp_path, monkeypatch):
         shutil.copy(maps.bundled_maps_dir() / f"{name}.txt", d / f"{name}.txt")
     monkeypatch.setattr(maps, "bundled_map_paths", lambda: {p.stem: p for p in sorted(d.glob("*.txt"))})
     return d
+
+
+#: compute_entry's answers by map file name and content, for the module's tests of what the cache reads,
+#: refuses and rewrites (``plan_once``); each planned its three maps two or three times (1.6-1.9 CPU s a
+#: test). The two tests of equal listings plan afresh each time: that planning twice gives the same entry
+#: is theirs to show.
+_PLANNED: dict[tuple[str, bytes], dict] = {}
+
+
+@pytest.fixture
+def plan_once(monkeypatch):
+    compute = maps_cli.compute_entry
+
+    def planned_once(path: Path) -> dict:
+        key = (Path(path).name, Path(path).read_bytes())
+        if key not in _PLANNED:
+            _PLANNED[key] = compute(path)
+        return copy.deepcopy(_PLANNED[key])
+
+    monkeypatch.setattr(maps_cli, "compute_entry", planned_once)
 
 
 def listing(capsys, cache: Path | None, monkeypatch) -> str:
@@ -66,7 +87,7 @@ def test_the_bundled_listing_is_the_same_from_the_cache(tmp_path, capsys, monkey
 
 @pytest.mark.parametrize("garbage", [b"", b'{"title": "sym', b"\xff\xfe\x00binary", b"[]", b'{"title": 1}',
                                      b"null"])
-def test_a_corrupt_cache_file_is_ignored_and_rewritten(folder, tmp_path, capsys, monkeypatch, garbage):
+def test_a_corrupt_cache_file_is_ignored_and_rewritten(plan_once, folder, tmp_path, capsys, monkeypatch, garbage):
     cache = tmp_path / "cache"
     reference = listing(capsys, cache, monkeypatch)
     for f in cache_files(cache):
@@ -77,7 +98,7 @@ def test_a_corrupt_cache_file_is_ignored_and_rewritten(folder, tmp_path, capsys,
         assert maps_cli._well_formed(json.loads(f.read_text()))
 
 
-def test_a_wrong_but_well_shaped_entry_is_refused(folder, tmp_path, capsys, monkeypatch):
+def test_a_wrong_but_well_shaped_entry_is_refused(plan_once, folder, tmp_path, capsys, monkeypatch):
     """Well-formed JSON of the wrong shape (a block more than the map has, a pair out of range, a
     heading that is no heading) is recomputed, not printed."""
     cache = tmp_path / "cache"
@@ -95,7 +116,7 @@ def test_a_wrong_but_well_shaped_entry_is_refused(folder, tmp_path, capsys, monk
     assert listing(capsys, cache, monkeypatch) == reference
 
 
-def test_an_unwritable_cache_still_lists(folder, tmp_path, capsys, monkeypatch):
+def test_an_unwritable_cache_still_lists(plan_once, folder, tmp_path, capsys, monkeypatch):
     reference = listing(capsys, None, monkeypatch)
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")
@@ -111,7 +132,7 @@ def test_an_unwritable_cache_still_lists(folder, tmp_path, capsys, monkeypatch):
         os.chmod(read_only / "plans", 0o700)
 
 
-def test_a_changed_map_is_recomputed(folder, tmp_path, capsys, monkeypatch):
+def test_a_changed_map_is_recomputed(plan_once, folder, tmp_path, capsys, monkeypatch):
     cache = tmp_path / "cache"
     before = listing(capsys, cache, monkeypatch)
     path = folder / "symmetric.txt"
@@ -127,7 +148,7 @@ def test_a_changed_map_is_recomputed(folder, tmp_path, capsys, monkeypatch):
     assert len(cache_files(cache)) == len(SOME) + 1  # the old entry stays (another key), unused
 
 
-def test_a_changed_grid_changes_the_plans(folder, tmp_path, capsys, monkeypatch):
+def test_a_changed_grid_changes_the_plans(plan_once, folder, tmp_path, capsys, monkeypatch):
     cache = tmp_path / "cache"
     before = listing(capsys, cache, monkeypatch)
     path = folder / "symmetric.txt"
