@@ -838,14 +838,28 @@ class GroupDemonstrator(PixelDemonstrator):
         current = tuple(current) or (None,) * len(positions)
         acts = self._group_actions(positions, current)
         out: list[Intent | None] = [None] * len(positions)
+        banned = dict(self._touching(positions, self.demonstrated, current)) if w.pixels else {}
         for i in self.demonstrated:
             if w.done(i, positions[i]):
                 continue
             if w.pixels:
-                out[i] = self._execute(i, positions[i], w.cell_of(positions[i]), acts[i], current[i])
+                it = self._execute(i, positions[i], w.cell_of(positions[i]), acts[i], current[i])
+                ban = banned.get(i, frozenset())
+                if it is not None and (it.heading if it.due == 0 else current[i]) in ban:
+                    it = self._back_off(ban)  # the turn its plan wants is not due yet: out of the way first
+                out[i] = it
             elif acts[i] is not None:
                 out[i] = Intent(acts[i], 0, True)
         return tuple(out)
+
+    @staticmethod
+    def _back_off(banned: frozenset[str]) -> Intent | None:
+        """Away from a block that touches it, at once: the opposite of a banned step (none when both ways
+        along that axis are banned: it holds its heading)."""
+        for a, back in (("left", "right"), ("right", "left"), ("up", "down"), ("down", "up")):
+            if a in banned and back not in banned:
+                return Intent(back, 0, False)
+        return None
 
     def headings(self, positions: Positions, current: tuple[str | None, ...] = ()) -> Actions:
         current = tuple(current) or (None,) * len(positions)
@@ -864,18 +878,20 @@ class GroupDemonstrator(PixelDemonstrator):
         if not group:
             return (None,) * len(positions)
         first = self._first_visit("group", (cells, done))
-        banned = self._touching(positions, group)
+        banned = self._touching(positions, group, current)
         key = (cells, done, None if first else tuple(current[i] for i in group), first, banned)
         hit = self._cache.get(key)
         if hit is None:
             hit = self._cache[key] = self._plan_group(positions, cells, group, current, first, dict(banned))
         return hit
 
-    def _touching(self, positions: Positions, group: tuple[int, ...]) -> tuple[tuple[int, frozenset[str]], ...]:
+    def _touching(self, positions: Positions, group: tuple[int, ...], current: tuple[str | None, ...] = ()
+                  ) -> tuple[tuple[int, frozenset[str]], ...]:
         """Pixels: per taught block, the steps into another block that touches it (less than a step away,
-        side by side): the cell-level plan sees cells, and two blocks in one cell (or in a doorway, head
-        on) would each plan through the other, both refused, the same way every tick. Such a step is no
-        block's first step (it may be again once the other has moved). Nothing in the cells model."""
+        side by side) and is not heading away that way: the cell-level plan sees cells, and two blocks in
+        one cell (or in a doorway, head on) would each plan through the other, both refused, the same way
+        every tick. Such a step is no block's first step (it may be again once the other has moved), and
+        a block about to take it backs off instead (:meth:`intents`). Nothing in the cells model."""
         w = self.world
         if not w.pixels:
             return ()
@@ -887,15 +903,16 @@ class GroupDemonstrator(PixelDemonstrator):
             for j, (xj, yj) in enumerate(positions):
                 if j == i:
                     continue
+                away = current[j] if j < len(current) else None
                 if abs(yj - yi) < b:
-                    if 0 <= xi - (xj + b) < s:
+                    if 0 <= xi - (xj + b) < s and away != "left":
                         ban.add("left")
-                    if 0 <= xj - (xi + b) < s:
+                    if 0 <= xj - (xi + b) < s and away != "right":
                         ban.add("right")
                 if abs(xj - xi) < b:
-                    if 0 <= yi - (yj + b) < s:
+                    if 0 <= yi - (yj + b) < s and away != "up":
                         ban.add("up")
-                    if 0 <= yj - (yi + b) < s:
+                    if 0 <= yj - (yi + b) < s and away != "down":
                         ban.add("down")
             if ban:
                 out.append((i, frozenset(ban)))
@@ -925,6 +942,8 @@ class GroupDemonstrator(PixelDemonstrator):
                                                      (a, arrive, path), soon=frozenset(occ[1]), banned=ban)
                 if arrive >= NO_WAY:
                     stuck.add(i)
+                    if a in ban:
+                        a = self._aside(i, positions, cells[i], ban)
                 acts[i] = a
                 total += arrive
                 # the block's planned cells, a cell-step either side (a moving block covers two), join
@@ -944,6 +963,20 @@ class GroupDemonstrator(PixelDemonstrator):
         for i, a in acts.items():
             out[i] = a
         return tuple(out)
+
+    def _aside(self, i: int, positions: Positions, cell: Cell, banned: frozenset[str]) -> str | None:
+        """A block with no way home whose shortest way is into a block touching it (pixels): a step aside
+        instead, into the free neighbour under no other block nearest its goal, else a push against a
+        wall of its cell (a wait); with neither, no step (it keeps its heading)."""
+        taken = set().union(*(self._under_of(p) for j, p in enumerate(positions) if j != i))
+        dist = self.grid.distances_to(self.grid.goals[i])
+        options = [(dist.get(n, NO_WAY), a) for a, n in self._moves(cell)
+                   if a != "wait" and a not in banned and n not in taken]
+        if options:
+            return min(options)[1]
+        free = self.grid.free
+        walls = [b for b, (dr, dc) in _CELL_STEP.items() if (cell[0] + dr, cell[1] + dc) not in free]
+        return walls[0] if walls else None
 
     def _next_cell(self, cell: Cell, a: str | None) -> Cell:
         if a is None or a == "wait":

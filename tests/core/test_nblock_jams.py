@@ -83,3 +83,19 @@ def test_pixels_a_block_does_not_plan_through_one_that_touches_it():
     assert w.cell_of(positions[0]) == w.cell_of(positions[3]) == (3, 6)
     heads = d.headings(positions, ("right", "down", None, "left"))
     assert heads[3] != "left"
+
+
+def test_pixels_a_touching_block_is_followed_when_it_goes_away_and_backed_off_from_when_it_comes():
+    """The ban is on a step into a touching block that is not heading away that way; a taught block whose
+    heading is such a step (its plan's turn not due yet) backs off at once, the opposite way."""
+    w = make_world(resolve_map("quad-doorway"), "pixels")
+    d = ScriptedDemonstrator(w, (2, 3), (None, None, None, None), seed=1)
+    a, dd = (210, 96), (228, 96)  # A's right edge at 228: touching D's left edge, one row
+    positions = (a, (6, 210), (246, 180), dd)
+    assert dict(d._touching(positions, (2, 3), ("right", None, None, "left"))) == {3: frozenset({"left"})}
+    assert d._touching(positions, (2, 3), ("left", None, None, "left")) == (), "A going left is followed"
+    assert d._back_off(frozenset({"left"})).heading == "right"
+    assert d._back_off(frozenset({"left", "right"})) is None
+    cells = make_world(resolve_map("quad-doorway"), "cells")
+    assert ScriptedDemonstrator(cells, (2, 3), (None,) * 4, seed=1)._touching(((3, 6), (0, 9), (1, 1), (3, 7)),
+                                                                               (2, 3)) == ()
