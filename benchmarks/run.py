@@ -25,6 +25,12 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
                         four blocks (issue 26): the 4 forests of a round of 5 demonstrations on quad-doorway
                         (pixel world, 8 features) + the rollout, against ``fit`` + ``predict`` per step; the
                         rollout alone against ``predict`` per step (identical trajectories asserted).
+  quad_tick_jitter_p99_ms, quad_dropped_ticks, quad_bytes_per_s_moving, quad_cpu_percent_moving
+                        the autoplay rows on four blocks: ``play quad-doorway --method ibr --group-size 2
+                        --autoplay`` (pixels, 20 ms), two rounds (the second: all four blocks move); baseline:
+                        the 2-block row (``play symmetric --method joint``) in the same run, same harness.
+  trio_cells_optimum_s  the exact joint optimum of trio-cells as the report gets it, computed once (A*) and
+                        cached on disk; baseline: the cached read.
   simulate_51_s         ``bibr-tui simulate --participants 51 --jobs 2`` (factorial); baseline: ``--jobs 1``
                         on a sixth of the participants, scaled. simulate_v2_51_s: the same with ``--model 2``
                         (the second participant model), beside the same baseline.
@@ -192,19 +198,21 @@ def in_cgroup(group: Path, argv: list[str]) -> list[str]:
 
 # --- the autoplay group ------------------------------------------------------------------------
 
-def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: Path | None = None) -> dict:
+def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: Path | None = None, *,
+                  method: tuple[str, ...] = ("--method", "joint"), rounds: int = 1) -> dict:
     """One ``--autoplay`` joint game in a real pty (both blocks move in every demonstration), inside
-    ``cgroup`` if given."""
+    ``cgroup`` if given; ``method``, ``rounds``: another game (the four-block rows' ``ibr``)."""
     tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
     demos = "2" if quick else "5"
-    argv = [sys.executable, "-m", "bibr_tui", "play", map_name, "--method", "joint", "--autoplay", "--exit-after",
+    argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--autoplay", "--exit-after",
             "--motion", motion, "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
-            "--demos-per-round", demos, "--max-rounds", "1"]
+            "--demos-per-round", demos, "--max-rounds", str(rounds)]
     run = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=300)
     (path,) = list((tmp / "sessions").glob("*.json"))
     rec = json.loads(path.read_text())
     jit, dropped, n_ticks, late = [], 0, 0, 0
     windows = []
+    statuses = [d["status"] for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
     for g in rec["games"]:
         for r in g["rounds"]:
             for d in r["demonstrations"]:
@@ -227,7 +235,8 @@ def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: 
             span += tb - ta
     return {"jitter_p99": p99(jit), "dropped": dropped, "bytes_per_s": moving_bytes / moving_s if moving_s else 0.0,
             "cpu_moving": 100 * busy / span if span else float("nan"), "cpu_all": 100 * run["cpu_s"] / run["wall_s"],
-            "rss": run["peak_rss_mb"], "ticks": n_ticks, "late": late, "wall_s": run["wall_s"]}
+            "rss": run["peak_rss_mb"], "ticks": n_ticks, "late": late, "wall_s": run["wall_s"],
+            "demonstrations": {s: statuses.count(s) for s in sorted(set(statuses))}}
 
 
 def bench_autoplay(quick: bool) -> dict:
@@ -1026,6 +1035,61 @@ def bench_quad(quick: bool) -> dict:
 
 TARGETS.update({"quad_round_learn_ms": ("<=", 80.0), "quad_rollout_speedup_vs_naive": (">=", 20.0)})
 BENCHES["quad"] = (bench_quad, ("quad_round_learn_ms", "quad_rollout_speedup_vs_naive"))
+
+
+def bench_quad_autoplay(quick: bool) -> dict:
+    """quad_*: the autoplay rows on the 4-block map, ``play quad-doorway --method ibr --group-size 2
+    --autoplay`` at the 20 ms tick (pixels), two rounds: {A, B} taught while C and D wait, then {C, D}
+    taught while A and B follow their learned policies (all four blocks move); baseline: the 2-block
+    row (``play symmetric --method joint``) measured in the same run by the same harness."""
+    two = _autoplay_run(quick, "pixels", 20.0, "symmetric")
+    four = _autoplay_run(quick, "pixels", 20.0, "quad-doorway", method=("--method", "ibr", "--group-size", "2"),
+                         rounds=2)
+    return {"quad_tick_jitter_p99_ms": (four["jitter_p99"], two["jitter_p99"]),
+            "quad_dropped_ticks": (four["dropped"], two["dropped"]),
+            "quad_bytes_per_s_moving": (four["bytes_per_s"], two["bytes_per_s"]),
+            "quad_cpu_percent_moving": (four["cpu_moving"], two["cpu_moving"]),
+            "_quad_autoplay": {"four_blocks": four, "two_blocks": two, "load_average": os.getloadavg()}}
+
+
+TARGETS.update({"quad_tick_jitter_p99_ms": ("<=", 3.0), "quad_dropped_ticks": ("<=", 0),
+                "quad_bytes_per_s_moving": ("<=", 20000), "quad_cpu_percent_moving": ("<=", 15.0)})
+BENCHES["quad_autoplay"] = (bench_quad_autoplay, ("quad_tick_jitter_p99_ms", "quad_dropped_ticks",
+                                                  "quad_bytes_per_s_moving", "quad_cpu_percent_moving"))
+
+
+def bench_optimum(quick: bool) -> dict:
+    """trio_cells_optimum_s: the exact joint optimum of the cells map (``trio-cells``) as the report gets it
+    (report/multilateral.py), computed once (no cache on disk or in the process: the A* search,
+    world/paths.py) and written to a fresh cache folder; baseline: the same call again in a fresh process
+    state, read back from that folder (the report's every later run). ``--quick``: the same (it is one
+    search)."""
+    from bibr_tui.report import multilateral as ml
+    from bibr_tui.world import paths
+    from bibr_tui.world.maps import resolve_map
+
+    rows = tuple(resolve_map("trio-cells").rows)
+    cache = Path(tempfile.mkdtemp(prefix="bibr-bench-optima-"))
+    try:
+        paths._OPTIMA.clear()
+        t, c = time.perf_counter(), time.process_time()
+        cold = ml._cached_optimum(rows, cache)
+        cold_s, cold_cpu = time.perf_counter() - t, time.process_time() - c
+        paths._OPTIMA.clear()
+        t = time.perf_counter()
+        warm = ml._cached_optimum(rows, cache)
+        warm_s = time.perf_counter() - t
+        files = len(list(cache.glob("*.json")))
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+    assert cold == warm == (24, None), f"trio-cells' optimum: {cold} computed, {warm} cached (24 expected)"
+    assert not paths._OPTIMA, "the cached read searched again"
+    return {"trio_cells_optimum_s": (cold_s, warm_s),
+            "_optimum": {"steps": cold[0], "cpu_s": cold_cpu, "cached_s": warm_s, "cache_files": files}}
+
+
+TARGETS.update({"trio_cells_optimum_s": ("<=", 5.0)})
+BENCHES["optimum"] = (bench_optimum, ("trio_cells_optimum_s",))
 
 
 def selected(only: list[str] | None) -> tuple[list[str], list[str]]:
