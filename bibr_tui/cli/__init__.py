@@ -7,6 +7,7 @@ scikit-learn or Textual (each costs over a second to import).
 
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import sys
@@ -46,6 +47,12 @@ def build_parser(only: str | None = None) -> Parser:
     return parser
 
 
+#: the sub-commands that run the app (:func:`main` pauses the garbage collector while they start it)
+APP_COMMANDS = ("study", "play")
+#: :func:`main` paused the cyclic garbage collector for the app's start-up (:func:`resume_collector`)
+_collector_paused = False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(argv if argv is not None else sys.argv[1:])
     if argv == ["--version"]:  # what argparse's version action prints, without building the parser
@@ -57,6 +64,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not argv or (argv[0] not in COMMANDS and argv[0] not in ("-h", "--help", "--version")):
         # `bibr-tui [study flags]` runs a study session with the default protocol.
         argv = ["study", *argv]
+    # study and play: no cyclic garbage collection while the app is imported and set up (the modules,
+    # classes and settings made then live as long as the process, and a collection every 700 new objects
+    # walked all of them: about a tenth of the start-up's CPU); on again as the app starts to run
+    # (cli.session.run_app), and in any case when the command ends
+    global _collector_paused
+    _collector_paused = argv[0] in APP_COMMANDS and gc.isenabled()
+    if _collector_paused:
+        gc.disable()
+    try:
+        return _run(argv)
+    finally:
+        resume_collector()
+
+
+def resume_collector() -> None:
+    """End :func:`main`'s pause of the garbage collector (nothing if it made none)."""
+    global _collector_paused
+    if _collector_paused:
+        _collector_paused = False
+        gc.enable()
+
+
+def _run(argv: list[str]) -> int:
     from bibr_tui.errors import BibrError
     from bibr_tui.safe_io import terminal_safe
 

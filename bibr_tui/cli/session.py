@@ -92,10 +92,12 @@ def _keymap(args: argparse.Namespace):
 
 
 def run_app(config) -> int:
+    from bibr_tui.cli import resume_collector
     from bibr_tui.ui.app import create_app
 
     check_theme(config.theme)
     app = create_app(config)
+    resume_collector()  # the app runs as always, with the garbage collector (bibr_tui.cli.main)
     app.run()
     # after a SIGHUP there may be no terminal left to print to: every line below is best effort
     if app.study is not None and app.study.lock_note:
