@@ -30,8 +30,13 @@ def test_a_world_of_three_or_four_blocks_gets_the_group_demonstrator():
         assert len(demo.intents(live.positions, tuple(live.headings))) == n
 
 
-@pytest.mark.parametrize("name, motion, n", [("trio-doorway", "pixels", 3), ("quad-doorway", "pixels", 4),
-                                              ("trio-cells", "cells", 3)])
+@pytest.mark.parametrize("name, motion, n", [
+    ("trio-doorway", "pixels", 3),
+    # slow (10 CPU s, 8 rounds of 5 demonstrations and their forests): the same rule as trio-doorway's case
+    # on four blocks; a four-block game is played through in the README's line by
+    # test_simulate_runs_the_multilateral_protocol and test_noisy_participants_of_both_models_finish_…
+    pytest.param("quad-doorway", "pixels", 4, marks=pytest.mark.slow),
+    ("trio-cells", "cells", 3)])
 def test_one_block_at_a_time_every_demonstration_of_the_first_sweeps_reaches_home(name, motion, n):
     """k = 1: each round's block is driven home around the others (holding while untaught, then on their
     learned policies), every demonstration of two sweeps complete, and the first sweep's rollouts bring
