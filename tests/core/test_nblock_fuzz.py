@@ -91,6 +91,13 @@ def _cases(bases) -> list[tuple[str, str, fuzz_cases.Case]]:
     return out
 
 
+@pytest.fixture(scope="module")
+def all_cases(bases) -> list[tuple[str, str, fuzz_cases.Case]]:
+    """:func:`_cases`, built once for the module's two tests that read them (0.7 CPU s each time; the
+    data dir test built them once per base)."""
+    return _cases(bases)
+
+
 def test_the_targeted_cases_are_each_refused_by_the_checker(bases):
     """Every targeted case is a bad record (none of them slips through as usable)."""
     from bibr_tui.records.read import check_record
@@ -104,12 +111,12 @@ def test_the_targeted_cases_are_each_refused_by_the_checker(bases):
     assert n_cases == 2 * 79  # per base: 31 values, 16 lists × 3
 
 
-def test_the_readers_of_a_data_dir_name_and_skip_every_bad_n_block_file(bases, tmp_path):
+def test_the_readers_of_a_data_dir_name_and_skip_every_bad_n_block_file(bases, all_cases, tmp_path):
     from bibr_tui.records.store import SessionStore, scan_sessions
 
     tally = Tally()
     for base in sorted(bases):
-        cases = [(name, case) for b, name, case in _cases(bases) if b == base]
+        cases = [(name, case) for b, name, case in all_cases if b == base]
         for k in range(0, len(cases), BATCH):
             batch = cases[k:k + BATCH]
             d, _paths = fr._batch_dir(tmp_path / base, k, batch, bases[base])
@@ -138,7 +145,7 @@ def test_the_readers_of_a_data_dir_name_and_skip_every_bad_n_block_file(bases, t
     assert not tally.tracebacks and not tally.other, tally.verdict()
 
 
-def test_replay_gives_one_line_or_every_screen_for_each_n_block_case(bases, tmp_path, screens_built):
+def test_replay_gives_one_line_or_every_screen_for_each_n_block_case(all_cases, tmp_path, screens_built):
     tally = Tally()
 
     def one_line_or_replayed(rc, out, err):
@@ -149,7 +156,7 @@ def test_replay_gives_one_line_or_every_screen_for_each_n_block_case(bases, tmp_
             return f"exit {rc}, stderr {err[-300:]!r}"
         return None
 
-    for k, (_base, name, case) in enumerate(_cases(bases)):
+    for k, (_base, name, case) in enumerate(all_cases):
         path = tmp_path / f"case{k}.json"
         path.write_bytes(case.data)
         tally.cases += 1
