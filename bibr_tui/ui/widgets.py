@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rich.cells import cell_len
 from rich.text import Text
 from textual.containers import Center, Middle
 from textual.geometry import Region
@@ -56,9 +57,33 @@ class HudLine(CachedLines, Widget):
         return self._text
 
     def show(self, text: Text) -> None:
-        if text != self._text:
-            self._text = text
+        """Show ``text``; repaint only the columns that changed where both texts are plain, fit and keep their
+        styles (a counter or the clock ticking on: the rest of the line is not sent again)."""
+        if text == self._text:
+            return
+        region = self._changed(self._text, text)
+        self._text = text
+        if region is None:
             self.refresh()
+        else:
+            self.refresh(region)
+
+    def _changed(self, old: Text, new: Text) -> Region | None:
+        """The columns (content coordinates) where ``new`` differs from ``old``, or None: the whole line (styles
+        changed, a character not one cell wide, or a text wider than the line, which is cut at a word)."""
+        width = self.content_size.width
+        a, b = old.plain, new.plain
+        if (not width or old.style != new.style or old.spans != new.spans or old.justify != new.justify
+                or self.styles.text_align not in ("left", "start") or max(len(a), len(b)) > width
+                or cell_len(a) != len(a) or cell_len(b) != len(b)):
+            return None
+        n = max(len(a), len(b))
+        a, b = a.ljust(n, "\0"), b.ljust(n, "\0")  # (past a text's end: the line's background, not a space of it)
+        first = next((i for i in range(n) if a[i] != b[i]), None)
+        if first is None:
+            return None
+        last = next(i for i in range(n - 1, -1, -1) if a[i] != b[i])
+        return Region(first, 0, last - first + 1, 1)
 
     def render(self) -> Text:
         width = self.content_size.width
