@@ -386,7 +386,8 @@ def test_junk_on_the_websocket_ends_nothing_and_another_session_still_works(tmp_
     assert sorted(statuses(r) for r in sessions(tmp_path)) == [[], ["abandoned"]]
 
 
-@pytest.mark.realtime
+# not realtime (phase 1 since 2026-12-21): its waits are bounds on events (the learner listening, the autoplay
+# session ending within 90 s), no deadline on the clock; passed three times in a row beside phase 1's workers
 def test_served_apps_fit_their_forests_in_the_servers_one_learner_and_never_load_scikit_learn(tmp_path):
     """bibr_tui.learning.learner: a served app's round is learned by the server's learner process (its
     policies equal an in-process fit: tests/core/test_learner.py), so the app never maps scikit-learn's
