@@ -852,6 +852,11 @@ class GroupDemonstrator(PixelDemonstrator):
                 out[i] = Intent(acts[i], 0, True)
         return tuple(out)
 
+    def _can_move(self, positions: Positions, j: int, heading: str) -> bool:
+        """Whether block ``j`` moves with ``heading`` while every other block holds."""
+        acts = tuple(heading if k == j else None for k in range(len(positions)))
+        return self.world.step(tuple(positions), acts).positions[j] != positions[j]
+
     @staticmethod
     def _back_off(banned: frozenset[str]) -> Intent | None:
         """Away from a block that touches it, at once: the opposite of a banned step (none when both ways
@@ -904,6 +909,8 @@ class GroupDemonstrator(PixelDemonstrator):
                 if j == i:
                     continue
                 away = current[j] if j < len(current) else None
+                if away is not None and not self._can_move(positions, j, away):
+                    away = None  # heading away but pushing a wall (or held): it stays
                 if abs(yj - yi) < b:
                     if 0 <= xi - (xj + b) < s and away != "left":
                         ban.add("left")
