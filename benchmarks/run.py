@@ -517,14 +517,14 @@ def bench_report(quick: bool) -> dict:
     shutil.rmtree(src, ignore_errors=True)
 
     def run(argv):
-        """(wall s, peak RSS MiB) of one process: its own ru_maxrss from wait4."""
+        """(wall s, peak RSS MiB, CPU s) of one process: its own ru_maxrss and rusage from wait4."""
         t = time.perf_counter()
         p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         _, status, usage = os.wait4(p.pid, 0)
         dt = time.perf_counter() - t
         p.returncode = os.waitstatus_to_exitcode(status)
         assert p.returncode == 0, f"{argv} exited {p.returncode}"
-        return dt, usage.ru_maxrss / 1024
+        return dt, usage.ru_maxrss / 1024, usage.ru_utime + usage.ru_stime
 
     base = ("import json, pathlib, sys\n"
             "for p in sorted(pathlib.Path(sys.argv[1]).glob('*.json')):\n"
@@ -534,12 +534,12 @@ def bench_report(quick: bool) -> dict:
     shutil.copy(d / "sessions" / "bench-0000.json", one / "sessions")
     # what is paid once (start-up, imports, the maps' positions, the statistics): the same command on
     # a data dir of one session; per session = (time - that) / (sessions - 1)
-    t0, _ = run([*cmd, "report", "--data-dir", str(one), "--include-simulated"])
-    c0, _ = run([*cmd, "report", "--data-dir", str(one), "--include-simulated", "--format", "csv"])
-    b0, _ = run([sys.executable, "-c", base, str(one / "sessions")])
-    tb, rb = run([sys.executable, "-c", base, str(d / "sessions")])
-    tt, rt = run([*cmd, "report", "--data-dir", str(d), "--include-simulated"])
-    tc, rc = run([*cmd, "report", "--data-dir", str(d), "--include-simulated", "--format", "csv"])
+    t0, _, u0 = run([*cmd, "report", "--data-dir", str(one), "--include-simulated"])
+    c0, _, _ = run([*cmd, "report", "--data-dir", str(one), "--include-simulated", "--format", "csv"])
+    b0, _, v0 = run([sys.executable, "-c", base, str(one / "sessions")])
+    tb, rb, vb = run([sys.executable, "-c", base, str(d / "sessions")])
+    tt, rt, ut = run([*cmd, "report", "--data-dir", str(d), "--include-simulated"])
+    tc, rc, _ = run([*cmd, "report", "--data-dir", str(d), "--include-simulated", "--format", "csv"])
     shutil.rmtree(d, ignore_errors=True)
     shutil.rmtree(one, ignore_errors=True)
 
@@ -555,6 +555,8 @@ def bench_report(quick: bool) -> dict:
         "report_ms_per_session": (per["text"], per["json_loads"]),
         "_report": {"sessions": n, "mb_on_disk": on_disk / 2**20, "text_s": tt, "csv_s": tc, "json_loads_s": tb,
                     "one_session_s": {"text": t0, "csv": c0, "json_loads": b0}, "ms_per_session": per,
+                    # CPU (utime + stime) per session, as the wall figure: what a loaded machine still measures
+                    "cpu_ms_per_session": {"text": 1000 * (ut - u0) / (n - 1), "json_loads": 1000 * (vb - v0) / (n - 1)},
                     "scaled_to_1000": quick},
     }
 
