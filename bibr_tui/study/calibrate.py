@@ -427,7 +427,8 @@ def _choice_kinds(groups: Sequence[Sequence[tuple]]):
     return kinds, counts
 
 
-def fit_temperature_population(groups: Sequence[Sequence[tuple]]) -> dict[str, float] | None:
+def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequence[float] | None = None
+                               ) -> dict[str, Any] | None:
     """Maximum marginal likelihood of the population's temperature — its mean and spread — from each
     participant's route choices: a participant's temperature is drawn as the model draws it (the mean x
     exp(s z - s²/2), z standard normal), the choices are softmax given it, and z is integrated out
@@ -442,8 +443,9 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]]) -> dict[str, f
     share, and the way it falls back on with its own share + (1 - q) x the reversal's; q, the share of
     drawn reversals carried out, is fitted with the temperature, one for a way straight on and one for a
     corner (they depend on the correction latency, not identified). A choice given as (energies, taken)
-    has no way back to call off. None with fewer than :data:`MIN_PEOPLE` participants
-    of at least 10 choices, or fewer than 20 choices in all."""
+    has no way back to call off. ``start``: a fit's ``theta`` to search from, once (a bootstrap
+    resample's, from the full data's fit; else three starts). None with fewer than :data:`MIN_PEOPLE`
+    participants of at least 10 choices, or fewer than 20 choices in all."""
     import numpy as np
     from scipy.optimize import minimize
     from scipy.special import logsumexp
@@ -479,15 +481,19 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]]) -> dict[str, f
         per = counts @ np.log(np.maximum(seen, 1e-300)).T  # participants x nodes
         return float(-logsumexp(per + logw[None, :], axis=1).sum())
 
-    pooled = fit_temperature(flat) or 0.5
+    if start is None:
+        pooled = fit_temperature(flat) or 0.5
+        starts = [[math.log(pooled), math.log(s0)] + [math.log(q0 / (1 - q0))] * 2
+                  for s0, q0 in ((0.1, 0.5), (0.4, 0.5), (0.1, 0.05))]
+    else:
+        starts = [list(start)]
     best = None
-    for s0, q0 in ((0.1, 0.5), (0.4, 0.5), (0.1, 0.05)):
-        res = minimize(nll, [math.log(pooled), math.log(s0)] + [math.log(q0 / (1 - q0))] * 2, method="Nelder-Mead",
-                       options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 800})
+    for x0 in starts:
+        res = minimize(nll, x0, method="Nelder-Mead", options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 800})
         if best is None or res.fun < best.fun:
             best = res
     mean = min(SPECS["temperature"].hi, math.exp(best.x[0]))
-    return {"mean": mean, "spread": min(2.0, math.exp(best.x[1]))}
+    return {"mean": mean, "spread": min(2.0, math.exp(best.x[1])), "theta": [float(x) for x in best.x]}
 
 
 def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], tick_ms: float) -> list[float]:
@@ -616,7 +622,10 @@ def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = Non
                     "correction_sigma": corr["sigma"]}
         wrong = sum(p.wrong for p in people)
         out["wrong_turn"] = wrong / (len(one) + sum(len(p.censored) for p in people) + wrong)
-        temperature = fit_temperature_population([p.choices for p in people])
+        temperature = fit_temperature_population([p.choices for p in people],
+                                                 start=None if starts is None else starts.get("temperature"))
+        if temperature is not None and starts is not None:
+            starts.setdefault("temperature", temperature["theta"])
         if temperature is not None:
             out["temperature"] = temperature["mean"]
             if spreads is not None:
