@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from bibr_tui.cli import main
 from bibr_tui.study.game import GameSettings, ibr_group
 from bibr_tui.study.protocol import GameSpec, Protocol
@@ -32,6 +34,7 @@ def groups_protocol() -> Protocol:
                     conditions=("ibr-k1", "ibr-k2"))
 
 
+@pytest.mark.slow
 async def test_a_whole_multilateral_session_from_welcome_to_thank_you(data_dir, session_validator, capsys):
     app = make_app(protocol=groups_protocol(), data_dir=data_dir, seed=4, condition="ibr-k2", participant="p-ml")
     async with app.run_test(size=(80, 24)) as pilot:
