@@ -66,6 +66,7 @@ from textual.geometry import Region, Size
 from textual.strip import Strip
 from textual.widget import Widget
 
+from bibr_tui.ui.paint import Painter
 from bibr_tui.world.blocks import BLOCKS
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import Position, Positions, World, as_world
@@ -251,6 +252,8 @@ class MazeView(Widget):
     }}""" for b in BLOCKS)
 
     can_focus = False
+    #: the screen's :class:`~bibr_tui.ui.paint.Painter`, if it draws a tick's changes at the tick's end
+    painter: Painter | None = None
 
     def __init__(self, world: World | GridMap, *, minimum: tuple[int, int] | None = None, id: str | None = None,
                  classes: str | None = None):
@@ -425,7 +428,10 @@ class MazeView(Widget):
                 prev = x
             regions.append(Region(start + ox, y + oy, prev - start + 1, 1))
         if regions:
-            self.refresh(*regions)
+            if self.painter is not None:
+                self.painter.refresh(self, *regions)
+            else:
+                self.refresh(*regions)
 
     def _forget_line(self, y: int) -> None:
         """Line ``y`` has changed: built and drawn anew when next asked for."""

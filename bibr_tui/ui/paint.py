@@ -26,7 +26,8 @@ exercised by ``tests/app/test_frames_bytes.py`` (Textual is pinned below 8.3).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from functools import lru_cache
 
 from rich.cells import cell_len
@@ -36,6 +37,7 @@ from rich.control import Control
 from rich.segment import Segment
 from rich.style import Style
 from textual._compositor import ChopsUpdate, Compositor
+from textual.geometry import Region
 from textual.screen import Screen
 from textual.strip import SGR_STYLES, Strip
 
@@ -163,7 +165,23 @@ class SpanUpdate(ChopsUpdate):
 
 
 class SpanCompositor(Compositor):
-    """Textual's compositor, its partial updates :class:`SpanUpdate`."""
+    """Textual's compositor, its partial updates :class:`SpanUpdate`, and a widget rendered for an update only
+    where it shows inside the update's box.
+
+    Textual 8.2 (``Compositor._get_renders``) renders every widget whose *clip* (its container's region)
+    overlaps the box around the changes: with a block moving, the HUD's lines, the message line and the
+    footer (the screen's children: the screen is their clip) were rendered at every frame, to be thrown
+    away. Here a widget whose visible part (its region within its clip) is outside the box is left out:
+    it has no character in the box, and a span update writes no chop outside its spans.
+    """
+
+    def _get_renders(self, crop: Region | None = None) -> Iterable[tuple[Region, Region, list[Strip]]]:
+        intersection = Region.intersection
+        for widget, (region, clip) in self.visible_widgets.items():
+            x, y, width, height = visible = intersection(region, clip)
+            if not (width and height) or (crop is not None and not crop.overlaps(visible)):
+                continue
+            yield region, clip, widget.render_lines(Region(x - region.x, y - region.y, width, height))
 
     def render_partial_update(self) -> ChopsUpdate | None:
         update = super().render_partial_update()
@@ -175,3 +193,60 @@ class SpanCompositor(Compositor):
 def send_changes_only(screen: Screen) -> None:
     """Give ``screen`` (before it is mounted) a :class:`SpanCompositor`."""
     screen._compositor = SpanCompositor()
+
+
+class Painter:
+    """Draws what changed during a tick at the end of the tick: one compositor update, at once.
+
+    Textual repaints a refreshed widget through its message queues: the widget's queue gets a prompt,
+    its idle handler posts an update to the screen, the screen's idle handler wakes its update timer,
+    and the timer draws, up to a frame later (1/60 s). At 50 ticks a second that traffic cost about as
+    much as drawing. Inside :meth:`tick`, widgets that have the painter (the maze, the HUD's lines) mark
+    their regions dirty as :meth:`Widget.refresh` does but post nothing, and at the end the screen draws
+    them as its update timer would (``Screen._on_timer_update``, Textual 8.2). When the screen cannot
+    draw now (not the current screen, a layout or a whole repaint pending, the app batching updates),
+    the widgets go the usual way (their idle handlers post the updates)."""
+
+    def __init__(self, screen: Screen):
+        self.screen = screen
+        self.active = False
+        self._pending: list = []
+
+    def refresh(self, widget, *regions) -> None:
+        """``widget.refresh(*regions)``; inside :meth:`tick`, deferred to the tick's end."""
+        if not self.active or not widget.is_mounted:
+            widget.refresh(*regions)
+            return
+        # Widget.refresh (Textual 8.2) for a repaint, less its prompt to the widget's queue
+        widget._layout_cache.clear()
+        widget._set_dirty(*regions)
+        widget.clear_cached_dimensions()
+        widget._rich_style_cache.clear()
+        widget._repaint_required = True
+        self._pending.append(widget)
+
+    @contextmanager
+    def tick(self) -> Iterator[None]:
+        self.active = True
+        try:
+            yield
+        finally:
+            self.active = False
+            self.paint()
+
+    def paint(self) -> None:
+        widgets = [w for w in dict.fromkeys(self._pending) if w._repaint_required]
+        self._pending.clear()
+        if not widgets:
+            return
+        screen = self.screen
+        if (not screen.is_current or screen.app._batch_count or screen._layout_required or screen._scroll_required
+                or screen._repaint_required or screen._recompose_required):
+            for widget in widgets:
+                widget.check_idle()  # (its idle handler posts the update, as after Widget.refresh)
+            return
+        for widget in widgets:
+            widget._repaint_required = False
+        screen._dirty_widgets.update(widgets)
+        screen._compositor.update_widgets(screen._dirty_widgets)
+        screen._compositor_refresh()

@@ -11,6 +11,7 @@ from textual.widget import Widget
 from textual.widgets import Static
 
 from bibr_tui.ui.footer import Footer  # (Textual's, its key descriptions in the session's language)
+from bibr_tui.ui.paint import Painter
 
 
 class CachedLines:
@@ -47,6 +48,8 @@ class HudLine(CachedLines, Widget):
     texts that fit): Textual's word wrap was most of a repaint's cost."""
 
     DEFAULT_CSS = "HudLine { height: 1; width: 1fr; text-wrap: nowrap; text-overflow: clip; }"
+    #: the screen's :class:`~bibr_tui.ui.paint.Painter`, if it draws a tick's changes at the tick's end
+    painter: Painter | None = None
 
     def __init__(self, *, id: str | None = None):
         super().__init__(id=id)
@@ -63,10 +66,11 @@ class HudLine(CachedLines, Widget):
             return
         region = self._changed(self._text, text)
         self._text = text
-        if region is None:
-            self.refresh()
+        regions = () if region is None else (region,)
+        if self.painter is not None:
+            self.painter.refresh(self, *regions)
         else:
-            self.refresh(region)
+            self.refresh(*regions)
 
     def _changed(self, old: Text, new: Text) -> Region | None:
         """The columns (content coordinates) where ``new`` differs from ``old``, or None: the whole line (styles

@@ -40,7 +40,7 @@ from bibr_tui.ui.clock import Ticker
 from bibr_tui.ui.holds import Hold, Holds, stall_steps
 from bibr_tui.ui.keyinput import key_details, movement_of_event
 from bibr_tui.ui.maze import MazeView
-from bibr_tui.ui.paint import send_changes_only
+from bibr_tui.ui.paint import Painter, send_changes_only
 from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, glide_text
 from bibr_tui.ui.widgets import CachedCenter, CachedFooter, CachedLines, CachedMiddle, CachedStatic, HudLine
 from bibr_tui.world.blocks import KEYMAP
@@ -128,6 +128,8 @@ class GameScreen(CachedLines, Screen[Game]):
                  intro: tuple[str, str] | None = None, autoplay: bool = False):
         super().__init__()
         send_changes_only(self)  # a partial update sends the changed characters, not their widget's line up to them
+        #: a tick's changes (the maze, the HUD) drawn at the tick's end, without Textual's message round
+        self.painter = Painter(self)
         self.set_reactive(GameScreen.phase, Phase.CARD)
         #: ``--autoplay``: the scripted demonstrator presses the keys (:class:`Autopilot`)
         self.autoplay = autoplay
@@ -178,6 +180,8 @@ class GameScreen(CachedLines, Screen[Game]):
         return self.query_one(MazeView)
 
     def on_mount(self) -> None:
+        for widget in (self.maze, *self.query(HudLine)):
+            widget.painter = self.painter
         self.query_one("#learning").display = False
         self.query_one("#too-small").display = False
         self._fit()
@@ -413,6 +417,10 @@ class GameScreen(CachedLines, Screen[Game]):
             self._t0_monotonic = time.monotonic()
 
     def _on_tick(self, k: int, t_ms: float, late: bool) -> None:
+        with self.painter.tick():
+            self._tick(k, t_ms)
+
+    def _tick(self, k: int, t_ms: float) -> None:
         if self.phase == Phase.ROLLOUT:
             assert self.rollout is not None
             self._show_frame(self.rollout.frame(k), hud=k % self._hud_every == 0)
