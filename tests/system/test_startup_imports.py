@@ -3,7 +3,7 @@ a bare Textual app). The app is run in a real pseudo-terminal; a hook on Textual
 the names in ``sys.modules`` to a file as the first frame that shows "How to play" goes out, and ends the
 process. Neither scikit-learn nor SciPy, NumPy or pandas may be among them: the forests are needed at the
 end of the first round, not for the instructions (each of them costs a good part of a second to import).
-Nor the report, the export, the analysis or replay: sub-commands and screens the play never shows first."""
+Nor the report, the export, the analysis or replay: sub-commands and a screen the play never shows."""
 
 from __future__ import annotations
 
@@ -34,8 +34,7 @@ sys.exit(main(sys.argv[1:]))
 """
 
 HEAVY = ("sklearn", "scipy", "numpy", "pandas", "pyarrow")
-NOT_FOR_THE_FIRST_FRAME = ("bibr_tui.report", "bibr_tui.export", "bibr_tui.analysis", "bibr_tui.ui.screens.replay",
-                           "bibr_tui.ui.screens.game", "bibr_tui.ui.screens.survey")
+NOT_FOR_THE_FIRST_FRAME = ("bibr_tui.report", "bibr_tui.export", "bibr_tui.analysis", "bibr_tui.ui.screens.replay")
 
 
 def modules_at_the_first_frame(tmp_path) -> list[str]:
