@@ -86,6 +86,8 @@ MAX_ASPECT = 4
 #: Changed characters of a line closer than this many unchanged ones are one region: a second region costs
 #: a cursor move and its styles' escape codes (about 45 bytes), an unchanged character 1-3 bytes.
 GAP = 4
+#: At most this many blocks' glyphs are kept (:meth:`MazeView._block`); then the cache starts again.
+BLOCK_CACHE = 8192
 
 Char = tuple[int, int]  # (x, y) of a terminal cell inside the map area
 Glyph = tuple[str, str, int]  # (text, style key, covered area)
@@ -270,6 +272,7 @@ class MazeView(Widget):
         self.trails: list[tuple[int, int, tuple[int, int, int, int]]] = []
         self._trail_chars: dict[Char, tuple[int, int]] = {}
         self._glyphs: list[dict[Char, Glyph]] = [{} for _ in range(self.world.n_blocks)]
+        self._block_cache: dict[tuple[int, Position], dict[Char, Glyph]] = {}
         self._base: list[list[tuple[str, str]]] = []
         self._rows: list[list[tuple[str, str]]] = []
         self._line_cache: dict[int, Strip] = {}
@@ -372,6 +375,7 @@ class MazeView(Widget):
                     if glyph != " ":
                         line[gc * cw + j] = (glyph, f"goal{agent}")
         self._base = base
+        self._block_cache.clear()
         self._trail_chars = {}
         for agent, shade, rect in self.trails:
             for c in self._trail_chars_of(rect):
@@ -381,8 +385,17 @@ class MazeView(Widget):
         self._redraw()
 
     def _block(self, agent: int, pos: Position) -> dict[Char, Glyph]:
-        cw, ch = self._cell
-        return block_glyphs(agent, self.world.rect(pos), cw, ch, self.world.motion.cell_px)
+        """:func:`block_glyphs` of ``agent`` at ``pos``, kept per position at this scale (blocks pass the same
+        positions again in later demonstrations and rollouts; the dicts are only read)."""
+        key = (agent, pos)
+        glyphs = self._block_cache.get(key)
+        if glyphs is None:
+            if len(self._block_cache) >= BLOCK_CACHE:
+                self._block_cache.clear()
+            cw, ch = self._cell
+            glyphs = self._block_cache[key] = block_glyphs(agent, self.world.rect(pos), cw, ch,
+                                                           self.world.motion.cell_px)
+        return glyphs
 
     def _char_at(self, x: int, y: int) -> tuple[str, str]:
         g = None

@@ -172,16 +172,21 @@ class SpanCompositor(Compositor):
     overlaps the box around the changes: with a block moving, the HUD's lines, the message line and the
     footer (the screen's children: the screen is their clip) were rendered at every frame, to be thrown
     away. Here a widget whose visible part (its region within its clip) is outside the box is left out:
-    it has no character in the box, and a span update writes no chop outside its spans.
+    it has no character in the box, and a span update writes no chop outside its spans. And once a widget
+    whose visible part holds the whole box is rendered, the widgets behind it are not (the screen and the
+    containers under the maze, for a move): the compositor paints front to back, the first strip of a
+    chop wins, and every chop inside the box is that widget's.
     """
 
     def _get_renders(self, crop: Region | None = None) -> Iterable[tuple[Region, Region, list[Strip]]]:
         intersection = Region.intersection
-        for widget, (region, clip) in self.visible_widgets.items():
+        for widget, (region, clip) in self.visible_widgets.items():  # (front to back)
             x, y, width, height = visible = intersection(region, clip)
             if not (width and height) or (crop is not None and not crop.overlaps(visible)):
                 continue
             yield region, clip, widget.render_lines(Region(x - region.x, y - region.y, width, height))
+            if crop is not None and visible.contains_region(crop):
+                return
 
     def render_partial_update(self) -> ChopsUpdate | None:
         update = super().render_partial_update()
