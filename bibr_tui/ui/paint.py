@@ -244,14 +244,21 @@ class Painter:
         self._pending.clear()
         if not widgets:
             return
-        screen = self.screen
-        if (not screen.is_current or screen.app._batch_count or screen._layout_required or screen._scroll_required
-                or screen._repaint_required or screen._recompose_required):
+        if not self._can_draw():
             for widget in widgets:
                 widget.check_idle()  # (its idle handler posts the update, as after Widget.refresh)
             return
+        screen = self.screen
         for widget in widgets:
             widget._repaint_required = False
         screen._dirty_widgets.update(widgets)
         screen._compositor.update_widgets(screen._dirty_widgets)
         screen._compositor_refresh()
+
+    def _can_draw(self) -> bool:
+        """The screen can draw now: it is the current one, the app is not batching updates, and no layout,
+        scroll, whole repaint or recompose is pending (those go through the screen's update timer)."""
+        screen = self.screen
+        return bool(screen.is_current and not screen.app._batch_count and not (
+            screen._layout_required or screen._scroll_required or screen._repaint_required
+            or screen._recompose_required))

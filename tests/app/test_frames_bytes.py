@@ -19,9 +19,9 @@ from textual._compositor import ChopsUpdate
 from textual.strip import Strip
 
 from bibr_tui.study.protocol import play
-from bibr_tui.ui.paint import SpanUpdate, _Pen
+from bibr_tui.ui.paint import Painter, SpanUpdate, _Pen
 from helpers import make_app
-from screen_frames import DATA
+from screen_frames import DATA, recording
 from ui_driver import game_screen, press
 
 KEYS = DATA / "joint_symmetric_keys.json"
@@ -112,3 +112,34 @@ def test_the_pen_writes_styles_as_textual_would(system):
         stream.feed("".join(written) + "x")  # (a character after the update: it is written reset)
         their_stream.feed("".join(own) + "x")
         assert _cells(ours) == _cells(theirs)
+
+
+async def _frames(tmp_path, ticks: int) -> list[list[str]]:
+    """The screen after each of the first ``ticks`` ticks of the first recorded demonstration, at 80x24."""
+    keys = {int(k): v for k, v in json.loads(KEYS.read_text())[0].items()}
+    app = make_app(protocol=play("symmetric", "joint", demos_per_round=2, max_rounds=1),
+                   data_dir=tmp_path, seed=5, participant="painter", condition="joint", skip_welcome=True)
+    frames = []
+    async with app.run_test(size=(80, 24)) as pilot:
+        with recording(app, 80, 24) as term:
+            await pilot.pause()
+            await pilot.press("enter", "enter")
+            await pilot.pause()
+            for k in range(ticks):
+                if k in keys:
+                    await press(pilot, app, keys[k])
+                app.advance(1)
+                await pilot.pause()
+                frames.append(term.frame())
+    return frames
+
+
+async def test_a_tick_the_screen_cannot_draw_at_once_is_drawn_the_usual_way_alike(tmp_path, monkeypatch):
+    """The painter's two ways (drawn at the tick's end; handed to Textual's refresh when the screen cannot
+    draw then: another screen on top, a layout pending) give the same frames."""
+    direct = await _frames(tmp_path / "direct", ticks=60)
+    monkeypatch.setattr(Painter, "_can_draw", lambda self: False)
+    usual = await _frames(tmp_path / "usual", ticks=60)
+    assert len(direct) == len(usual) == 60
+    assert direct == usual
+    assert len({tuple(f) for f in direct}) > 20, "the blocks moved"
