@@ -17,6 +17,8 @@ from bibr_tui.world.motion import World
 #: world/blocks.py's words for the two blocks, marked for translation here (tests/core/test_translations.py
 #: checks they match)
 BLOCK_WORDS = (N_("Left"), N_("Right"), N_("solid blue"), N_("shaded yellow"))
+#: the colour words of blocks C and D (games of 3 or 4 blocks; checked as BLOCK_WORDS is)
+MORE_COLOUR_WORDS = (N_("checkered magenta"), N_("crossed green"))
 #: a block's controller → the HUD's word for it
 ROLES = {"human": N_("you"), "policy": N_("auto"), "hold": N_("waits"), "done": N_("done"), "arbitrary": N_("auto")}
 
@@ -70,7 +72,9 @@ def binding_keys(binding: Binding, blocks) -> str:
 
 def _and(words: list[str]) -> str:
     """"A", "A and B", "A, B and C"."""
-    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
+    if len(words) == 1:
+        return words[0]
+    return _("{first} and {last}").format(first=", ".join(words[:-1]), last=words[-1])
 
 
 def _group_who(game: Game) -> str:
@@ -78,18 +82,19 @@ def _group_who(game: Game) -> str:
     binding), then those that follow their policies and those that wait."""
     demo = game.current_round.demonstrated_agents
     binding = game.binding()
-    steer = _and([f"block {BLOCKS[i].letter} ({BLOCKS[i].colour_words}) with {binding_keys(binding, [i])}"
-                  for i in demo])
-    out = [f"You steer {steer}."]
+    steer = _and([_("block {letter} ({colour}) with {keys}").format(
+        letter=BLOCKS[i].letter, colour=_(BLOCKS[i].colour_words), keys=binding_keys(binding, [i])) for i in demo])
+    out = [_("You steer {blocks}.").format(blocks=steer)]
     others = [i for i in range(game.n_blocks) if i not in demo]
     learned = [BLOCKS[i].letter for i in others if game.policies[i] is not None]
     waiting = [BLOCKS[i].letter for i in others if game.policies[i] is None]
     if learned:
-        out.append(f"Block {learned[0]} follows what it has learned." if len(learned) == 1 else
-                   f"Blocks {_and(learned)} follow what they have learned.")
+        out.append(ngettext("Block {blocks} follows what it has learned.",
+                            "Blocks {blocks} follow what they have learned.", len(learned)).format(blocks=_and(learned)))
     if waiting:
-        out.append(f"Block {waiting[0]} waits at its start (not taught yet)." if len(waiting) == 1 else
-                   f"Blocks {_and(waiting)} wait at their starts (not taught yet).")
+        out.append(ngettext("Block {blocks} waits at its start (not taught yet).",
+                            "Blocks {blocks} wait at their starts (not taught yet).",
+                            len(waiting)).format(blocks=_and(waiting)))
     return " ".join(out)
 
 
@@ -174,7 +179,8 @@ def wrong_block_hint(demonstrated, binding: Binding | None = None, n_blocks: int
         return (_("The left block moves by itself this round. Steer with {keys}.") if other == 0 else
                 _("The right block moves by itself this round. Steer with {keys}.")).format(keys=mine)
     blocks = _and([BLOCKS[i].letter for i in demo])
-    return f"This round you steer block{'s' if len(demo) > 1 else ''} {blocks} only, with {mine}."
+    return ngettext("This round you steer block {blocks} only, with {keys}.",
+                    "This round you steer blocks {blocks} only, with {keys}.", len(demo)).format(blocks=blocks, keys=mine)
 
 
 def result_lines(ep: Episode, world: World, game: Game) -> list[str]:
@@ -182,15 +188,16 @@ def result_lines(ep: Episode, world: World, game: Game) -> list[str]:
     comes next."""
     flags = ep.success_flags(world)
     n = len(flags)
-    lines = [_reached(flags)]
+    lines = [reached_text(flags)]
     held = [i for i in range(n) if ep.ticks and ep.ticks[0].controllers[i] == "hold"]
     if n == 2 and held:
         lines.append(_("(The left block has not been taught yet: it waited at its start.)") if held[0] == 0
                      else _("(The right block has not been taught yet: it waited at its start.)"))
     elif held:
         letters = _and([BLOCKS[i].letter for i in held])
-        lines.append(f"(Block {letters} has not been taught yet: it waited at its start.)" if len(held) == 1 else
-                     f"(Blocks {letters} have not been taught yet: they waited at their starts.)")
+        lines.append(ngettext("(Block {blocks} has not been taught yet: it waited at its start.)",
+                              "(Blocks {blocks} have not been taught yet: they waited at their starts.)",
+                              len(held)).format(blocks=letters))
     if ep.end_reason == "loop" and ep.loop_start is not None:
         cycle = len(ep.ticks) - ep.loop_start
         what = _("the blocks no longer move") if cycle == 1 else \
@@ -211,16 +218,18 @@ def result_lines(ep: Episode, world: World, game: Game) -> list[str]:
     return lines
 
 
-def _reached(flags) -> str:
+def reached_text(flags) -> str:
     """The result card's first line: how many blocks reached their goals."""
     n, home = len(flags), sum(flags)
     if n == 2:
         return {2: _("Both blocks reached their goals."), 1: _("One block reached its goal."),
                 0: _("Neither block reached its goal.")}[home]
     if home == n:
-        return f"All {n} blocks reached their goals."
-    return "No block reached its goal." if home == 0 else \
-        f"{home} of {n} blocks reached {'its goal' if home == 1 else 'their goals'}."
+        return _("All {n} blocks reached their goals.").format(n=n)
+    if home == 0:
+        return _("No block reached its goal.")
+    return ngettext("{home} of {n} blocks reached its goal.", "{home} of {n} blocks reached their goals.",
+                    home).format(home=home, n=n)
 
 
 def duration_text(ms: float) -> str:

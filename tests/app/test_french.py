@@ -128,3 +128,76 @@ async def test_a_game_its_cards_and_help_in_french(data_dir):
         paused = screen_text(app)
         assert "En pause" in paused and english_in(paused) == []
         assert game_screen(app).live is not None
+
+
+async def test_a_three_block_game_taught_by_groups_and_its_replay_in_french(data_dir):
+    """Games of 3 or 4 blocks have their own sentences (the round card's taught and waiting blocks, the
+    result card's "2 of 3 blocks …", the HUD), and the thanks screen's replay is the participant's too:
+    each screen of a 3-block game taught two blocks at a time, then the replay list and a replay, in French."""
+    from bibr_tui.study.game import GameSettings
+    from bibr_tui.study.protocol import GameSpec, Protocol
+    from bibr_tui.ui.screens.modals import CardScreen
+    from bibr_tui.ui.screens.replay import EpisodeListScreen, ReplayScreen
+    from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
+    from ui_driver import game_screen, play_demonstration, play_rollout, settle
+
+    settings = GameSettings(motion="cells", demos_per_round=1, max_rounds=2, stop_on_success=False)
+    protocol = Protocol("groups", (GameSpec("trio", "trio-cells", "participant", settings=settings),),
+                        conditions=("ibr-k2",), language="fr")
+    # (QWERTY: the scripted demonstrator's keys are the roles' QWERTY keys)
+    app = french_app(data_dir, protocol=protocol, condition="ibr-k2", participant="fr-trio", manual_clock=True,
+                     keys=QWERTY)
+    seen: dict[str, str] = {}
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        seen["instructions"] = screen_text(app)
+        await pilot.press("enter")
+        await pilot.pause()
+        screen = game_screen(app)
+        for r in (1, 2):
+            assert isinstance(app.screen, CardScreen)
+            seen[f"round card {r}"] = screen_text(app)
+            await pilot.press("enter")
+            await pilot.pause()
+            seen[f"ready {r}"] = screen_text(app)
+            n = 0
+            while screen.phase == "ready":
+                await play_demonstration(pilot, app, seed=3 + 100 * (r - 1) + n)
+                n += 1
+            await settle(pilot, app)
+            seen[f"rollout {r}"] = screen_text(app)
+            await play_rollout(pilot, app)
+            seen[f"result card {r}"] = screen_text(app)
+            await pilot.press("enter")
+            await pilot.pause()
+        assert screen.phase == "over" and isinstance(app.screen, SurveyScreen)
+        seen["survey"] = screen_text(app)
+        app.screen.query_one("#rating0").focus()
+        await pilot.press("3")
+        await pilot.click("#submit")
+        await pilot.pause()
+        assert isinstance(app.screen, ThanksScreen)
+        seen["thanks"] = screen_text(app)
+        await pilot.press("v")
+        await pilot.pause()
+        assert isinstance(app.screen, EpisodeListScreen)
+        seen["replay list"] = screen_text(app)
+        await pilot.press("enter")
+        await pilot.pause()
+        assert isinstance(app.screen, ReplayScreen)
+        seen["replay"] = screen_text(app)
+        await pilot.press("end")
+        await pilot.pause()
+        seen["replay end"] = screen_text(app)
+        await pilot.press("escape")
+        await pilot.pause()
+        await pilot.press("down", "enter")  # the first round's rollout of three forests
+        await pilot.pause()
+        assert isinstance(app.screen, ReplayScreen) and app.screen.episode.kind == "rollout"
+        await pilot.press("end")
+        await pilot.pause()
+        seen["rollout replay end"] = screen_text(app)
+        assert "blocs sur 3" in seen["rollout replay end"] or "Aucun bloc" in seen["rollout replay end"] \
+            or "Les 3 blocs" in seen["rollout replay end"]
+    english = {name: english_in(text) for name, text in seen.items() if english_in(text)}
+    assert english == {}, {name: (english[name], seen[name][:400]) for name in english}

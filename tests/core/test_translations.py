@@ -97,3 +97,22 @@ def test_the_blocks_words_are_marked_as_world_blocks_spells_them():
     from bibr_tui.world.blocks import BLOCKS
 
     assert texts.BLOCK_WORDS == (BLOCKS[0].name, BLOCKS[1].name, BLOCKS[0].colour_words, BLOCKS[1].colour_words)
+
+
+def test_the_colour_words_of_blocks_c_and_d_are_marked_as_world_blocks_spells_them():
+    from bibr_tui.ui import texts
+    from bibr_tui.world.blocks import BLOCKS
+
+    assert texts.MORE_COLOUR_WORDS == (BLOCKS[2].colour_words, BLOCKS[3].colour_words)
+
+
+def test_the_replay_viewer_names_every_outcome_and_state_it_can_show():
+    """The thanks screen opens the replay for the participant: every episode outcome (records/episodes.py's
+    statuses and end reasons) and timeline state has its marked word, so none stays English."""
+    from bibr_tui.ui.screens import replay
+    from bibr_tui.world.episode import DEMO_STATUSES, ROLLOUT_STATUSES
+
+    assert set(DEMO_STATUSES) | set(ROLLOUT_STATUSES) | {"loop", "horizon"} <= set(replay.OUTCOME_WORDS)
+    assert replay.outcome_text("failure (loop)") == "failure (loop)"  # (English: as recorded)
+    assert replay.outcome_text("timed out") == "timed out"
+    assert set(replay.ROLES) == {"human", "policy", "hold", "done", "arbitrary"}

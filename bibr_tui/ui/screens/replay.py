@@ -42,13 +42,15 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Center, Middle
 from textual.screen import Screen
-from textual.widgets import DataTable, Footer, Static
+from textual.widgets import DataTable, Static
 
 from bibr_tui.errors import BadId, ReplayError
+from bibr_tui.i18n import N_, _, ngettext
 from bibr_tui.records import episodes
 from bibr_tui.records.views import GameRecord, SessionRecord
 from bibr_tui.ui import texts
 from bibr_tui.ui.animation import trails_between
+from bibr_tui.ui.footer import Footer
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.widgets import HudLine
 from bibr_tui.world.blocks import BLOCKS
@@ -63,7 +65,24 @@ FRAME_S = 0.02
 CHROME_LINES = 5
 SHORT = tuple(block.name for block in BLOCKS)
 #: the controllers of a tick (docs/data-format.md), in the HUD's words
-ROLES = {"human": "person", "policy": "policy", "hold": "waits", "done": "done", "arbitrary": "arbitrary"}
+ROLES = {"human": N_("person"), "policy": N_("policy"), "hold": N_("waits"), "done": N_("done"),
+         "arbitrary": N_("arbitrary")}
+#: an episode's outcome (records/episodes.py) in the viewer's words: the thanks screen opens it for the
+#: participant, in the session's language (``bibr-tui replay`` is English)
+OUTCOME_WORDS = {"complete": N_("complete"), "abandoned": N_("abandoned"), "timed_out": N_("timed out"),
+                 "success": N_("success"), "failure": N_("failure"), "loop": N_("loop"), "horizon": N_("horizon")}
+#: the replay's state on its timeline
+STATE_WORDS = {"playing": N_("playing"), "end": N_("end"), "paused": N_("paused")}
+
+
+def outcome_text(outcome: str) -> str:
+    """``"failure (loop)"`` in the session's language."""
+    head, _sep, rest = outcome.partition(" (")
+    words = _(OUTCOME_WORDS.get(head.replace(" ", "_"), head))
+    if rest:
+        reason = rest.removesuffix(")")
+        words += f" ({_(OUTCOME_WORDS.get(reason, reason))})"
+    return words
 
 
 # --- the record: finding a session and an episode (no Textual here) -----------------------------
@@ -123,7 +142,7 @@ def check_selection(record: dict[str, Any], game: int | None = None, round: int 
 def game_label(game: GameRecord) -> str:
     """A game's label, marked when it is the practice game (and does not say so already)."""
     label = str(game.label)
-    return f"{label} (practice)" if game.practice and "practice" not in label else label
+    return label + _(" (practice)") if game.practice and "practice" not in label else label
 
 
 # --- the episode's timeline and counts ----------------------------------------------------------
@@ -182,14 +201,14 @@ class ReplayScreen(Screen[None]):
                                      color: $text-warning; }
     """
     BINDINGS = [
-        Binding("space", "toggle", "Play/Pause"),
-        Binding("right,full_stop", "step(1)", "Step", key_display="→"),
-        Binding("left,comma", "step(-1)", "Back", key_display="←"),
-        Binding("plus,equals_sign", "speed(1)", "Speed", key_display="+/-"),
-        Binding("minus", "speed(-1)", "Slower", show=False),
-        Binding("home", "jump(0)", "To start", key_display="Home"),
-        Binding("end", "jump(1)", "To end", key_display="End"),  # (not "End End")
-        Binding("escape,q", "close", "Close", key_display="q"),
+        Binding("space", "toggle", N_("Play/Pause")),
+        Binding("right,full_stop", "step(1)", N_("Step"), key_display="→"),
+        Binding("left,comma", "step(-1)", N_("Back"), key_display="←"),
+        Binding("plus,equals_sign", "speed(1)", N_("Speed"), key_display="+/-"),
+        Binding("minus", "speed(-1)", N_("Slower"), show=False),
+        Binding("home", "jump(0)", N_("To start"), key_display="Home"),
+        Binding("end", "jump(1)", N_("To end"), key_display="End"),  # (not "End End")
+        Binding("escape,q", "close", N_("Close"), key_display="q"),
     ]
 
     def __init__(self, record: dict[str, Any], game: int, round: int, episode: int | str, *,
@@ -256,10 +275,12 @@ class ReplayScreen(Screen[None]):
 
     def title_text(self) -> str:
         s, g, ep = self.session, self.game_record, self.episode
-        name = f"Game {self.game_no}/{len(s.games)} {game_label(g)}"
-        what = "Rollout" if ep.kind == "rollout" else f"Demo {self.episode_no}/{len(self.round_record.demonstrations)}"
+        name = _("Game {index}/{total}").format(index=self.game_no, total=len(s.games)) + f" {game_label(g)}"
+        what = _("Rollout") if ep.kind == "rollout" else \
+            _("Demo {index}/{total}").format(index=self.episode_no, total=len(self.round_record.demonstrations))
         method = "BIBR" if g.method == "bibr" else g.method
-        return " · ".join(["Replay", s.participant_id, name, method, f"Round {self.round_no}", what])
+        return " · ".join([_("Replay"), s.participant_id, name, method, _("Round {index}").format(index=self.round_no),
+                           what])
 
     # --- what is shown -----------------------------------------------------------------------
     def positions_at(self, k: int):
@@ -301,8 +322,8 @@ class ReplayScreen(Screen[None]):
     def timeline_text(self) -> Text:
         """``tick 123/456  t 2.46 s  ×1  playing`` and a bar of the part shown."""
         k, n = self.frame, self.n
-        state = "playing" if self.playing else ("end" if k >= n else "paused")
-        head = f"tick {k}/{n}  t {self.times[k] / 1000:.2f} s  {speed_text(self.speed)}  {state}"
+        state = _(STATE_WORDS["playing" if self.playing else ("end" if k >= n else "paused")])
+        head = _("tick {k}/{n}").format(k=k, n=n) + f"  t {self.times[k] / 1000:.2f} s  {speed_text(self.speed)}  {state}"
         width = self.query_one("#replay-timeline", _Line).content_size.width or 78
         bar_w = width - len(head) - 2
         text = Text(head, no_wrap=True, overflow="ellipsis")
@@ -317,20 +338,24 @@ class ReplayScreen(Screen[None]):
         """Before the end: what was recorded; at the end: how it ended."""
         ep = self.episode
         if self.frame < self.n:
+            seconds = f"{self.times[-1] / 1000:.2f}"
             if ep.kind == "rollout":
                 how = ep.status + (f" ({ep.end_reason})" if ep.end_reason and ep.end_reason != ep.status else "")
-                return f"Rollout, {how}: {self.n} ticks, {self.times[-1] / 1000:.2f} s."
-            return (f"{ep.status.replace('_', ' ').capitalize()} demonstration: {self.n} ticks, "
-                    f"{self.times[-1] / 1000:.2f} s.")
+                return _("Rollout, {how}: {ticks} ticks, {seconds} s.").format(how=outcome_text(how), ticks=self.n,
+                                                                             seconds=seconds)
+            line = {"complete": N_("Complete demonstration: {ticks} ticks, {seconds} s."),
+                    "abandoned": N_("Abandoned demonstration: {ticks} ticks, {seconds} s."),
+                    "timed_out": N_("Timed out demonstration: {ticks} ticks, {seconds} s.")}.get(ep.status)
+            return _(line).format(ticks=self.n, seconds=seconds) if line else \
+                f"{ep.status.replace('_', ' ').capitalize()}: {self.n}, {seconds} s."
         if ep.kind == "rollout":
-            flags = ep.success_flags(self.world)
-            head = {2: "Both blocks reached their goals.", 1: "One block reached its goal.",
-                    0: "Neither block reached its goal."}[sum(flags)]
+            head = texts.reached_text(ep.success_flags(self.world))
             if ep.end_reason == "loop" and ep.loop_start is not None:
-                return f"{head} Repeats from tick {ep.loop_start}; counted on to tick {ep.horizon}."
+                return head + " " + _("Repeats from tick {start}; counted on to tick {horizon}.").format(
+                    start=ep.loop_start, horizon=ep.horizon)
             return head
-        return {"complete": "The demonstration is complete.", "abandoned": "The demonstration was abandoned.",
-                "timed_out": "The demonstration timed out."}.get(ep.status, ep.status)
+        return _({"complete": N_("The demonstration is complete."), "abandoned": N_("The demonstration was abandoned."),
+                  "timed_out": N_("The demonstration timed out.")}.get(ep.status, ep.status))
 
     # --- the clock ---------------------------------------------------------------------------
     def advance(self, wall_ms: float) -> None:
@@ -416,9 +441,10 @@ class ReplayScreen(Screen[None]):
         self.query_one("#replay-stage").display = fits
         if not fits:
             need = self.maze.min_size
-            msg.update(Text(f"The terminal is too small for this map: it needs at least {need.width} x "
-                            f"{need.height + CHROME_LINES} (columns x rows); it is {self.size.width} x "
-                            f"{self.size.height}.", justify="center"))
+            msg.update(Text(_("The terminal is too small for this map: it needs at least {need_w} x {need_h} "
+                              "(columns x rows); it is {w} x {h}.").format(
+                                  need_w=need.width, need_h=need.height + CHROME_LINES, w=self.size.width,
+                                  h=self.size.height), justify="center"))
         return fits
 
     def on_resize(self, event: events.Resize) -> None:
@@ -442,8 +468,8 @@ class EpisodeListScreen(Screen[None]):
     EpisodeListScreen #episodes-hint { height: auto; padding: 0 1; color: $text-muted; }
     EpisodeListScreen DataTable { height: 1fr; }
     """
-    BINDINGS = [Binding("escape,q", "close", "Close", key_display="q"),
-                Binding("enter", "replay", "Replay", show=True)]
+    BINDINGS = [Binding("escape,q", "close", N_("Close"), key_display="q"),
+                Binding("enter", "replay", N_("Replay"), show=True)]
 
     def __init__(self, record: dict[str, Any], *, game: int | None = None, round: int | None = None,
                  episode: int | str | None = None, manual_clock: bool = False):
@@ -461,21 +487,23 @@ class EpisodeListScreen(Screen[None]):
 
     def compose(self) -> ComposeResult:
         s = self.session
-        sim = " (simulated)" if s.simulated else ""
-        yield Static(Text(f"Replay · {s.session_id} · participant {s.participant_id}"
-                          f"{sim} · {len(self.refs)} episodes", no_wrap=True, overflow="ellipsis"),
-                     id="episodes-title", markup=False)
+        sim = _(" (simulated)") if s.simulated else ""
+        n = len(self.refs)
+        yield Static(Text(_("Replay") + f" · {s.session_id} · " + _("participant {participant}").format(
+            participant=s.participant_id) + f"{sim} · " + ngettext("{n} episode", "{n} episodes", n).format(n=n),
+            no_wrap=True, overflow="ellipsis"), id="episodes-title", markup=False)
         yield DataTable(id="episodes", cursor_type="row", zebra_stripes=True)
-        yield Static(Text("↑ ↓ choose an episode, Enter replays it, q closes."), id="episodes-hint", markup=False)
+        yield Static(Text(_("↑ ↓ choose an episode, Enter replays it, q closes.")), id="episodes-hint", markup=False)
         yield Footer()
 
     def on_mount(self) -> None:
         t = self.query_one(DataTable)
-        t.add_columns("game", "method", "round", "ep", "kind", "outcome", "ticks", "time")
+        t.add_columns(*(_(c) for c in (N_("game"), N_("method"), N_("round"), N_("ep"), N_("kind"), N_("outcome"),
+                                        N_("ticks"), N_("time"))))
         games = self.session.games
         for e in self.refs:
             t.add_row(f"{e.game} {game_label(games[e.game - 1])}", e.method, str(e.round), str(e.episode),
-                      "demo" if e.kind == "demonstration" else e.kind, e.outcome, str(e.ticks),
+                      _("demo") if e.kind == "demonstration" else _("rollout"), outcome_text(e.outcome), str(e.ticks),
                       f"{e.duration_ms / 1000:.1f} s", key=f"{e.game}:{e.round}:{e.episode}")
         t.focus()
 
