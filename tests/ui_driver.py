@@ -111,6 +111,21 @@ async def play_keys(pilot, app, script) -> None:
     await settle(pilot, app)
 
 
+async def welcome_to_first_card(pilot, app) -> None:
+    """From the welcome screen (its suggested participant id) through the instructions to the first
+    round's card."""
+    from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
+
+    await pilot.pause()
+    assert isinstance(app.screen, WelcomeScreen)
+    await pilot.click("#start")
+    await pilot.pause()
+    assert isinstance(app.screen, InstructionsScreen)
+    await pilot.press("enter")
+    await pilot.pause()
+    assert isinstance(app.screen, CardScreen), "the first round's card"
+
+
 async def to_first_key(pilot, app):
     """From the instructions through the round card to a demonstration waiting for its first key."""
     await pilot.pause()

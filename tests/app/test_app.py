@@ -16,7 +16,7 @@ from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
 from builders import session_files
 from helpers import make_app
-from ui_driver import LEFT_PATH_SYMMETRIC, game_screen, play_game, play_keys, play_rollout
+from ui_driver import LEFT_PATH_SYMMETRIC, game_screen, play_game, play_keys, play_rollout, welcome_to_first_card
 
 
 def study_app(data_dir, **kw):
@@ -53,13 +53,7 @@ async def answer_survey(pilot, app, comments=("", "")):
 async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_dir, session_validator):
     app = study_app(data_dir, condition=condition, participant="p-e2e")
     async with app.run_test(size=(100, 30)) as pilot:
-        await pilot.pause()
-        assert isinstance(app.screen, WelcomeScreen)
-        await pilot.click("#start")
-        await pilot.pause()
-        assert isinstance(app.screen, InstructionsScreen)
-        await pilot.press("enter")
-        await pilot.pause()
+        await welcome_to_first_card(pilot, app)
         for n in range(3):  # practice, then the two games
             screen = game_screen(app)
             assert screen.ticker.period_ms == 20 and screen.maze.world.pixels

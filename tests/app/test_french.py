@@ -178,25 +178,20 @@ async def test_a_three_block_game_taught_by_groups_and_its_replay_in_french(data
         await pilot.pause()
         assert isinstance(app.screen, ThanksScreen)
         seen["thanks"] = screen_text(app)
-        await pilot.press("v")
-        await pilot.pause()
-        assert isinstance(app.screen, EpisodeListScreen)
-        seen["replay list"] = screen_text(app)
-        await pilot.press("enter")
-        await pilot.pause()
-        assert isinstance(app.screen, ReplayScreen)
-        seen["replay"] = screen_text(app)
-        await pilot.press("end")
-        await pilot.pause()
-        seen["replay end"] = screen_text(app)
-        await pilot.press("escape")
-        await pilot.pause()
-        await pilot.press("down", "enter")  # the first round's rollout of three forests
-        await pilot.pause()
-        assert isinstance(app.screen, ReplayScreen) and app.screen.episode.kind == "rollout"
-        await pilot.press("end")
-        await pilot.pause()
-        seen["rollout replay end"] = screen_text(app)
+
+        async def then(name, screen_type, *keys):
+            await pilot.press(*keys)
+            await pilot.pause()
+            assert isinstance(app.screen, screen_type), (name, app.screen)
+            seen[name] = screen_text(app)
+
+        await then("replay list", EpisodeListScreen, "v")
+        await then("replay", ReplayScreen, "enter")
+        await then("replay end", ReplayScreen, "end")
+        await then("replay list again", EpisodeListScreen, "escape")
+        await then("rollout replay", ReplayScreen, "down", "enter")  # the first round's rollout of three forests
+        assert app.screen.episode.kind == "rollout"
+        await then("rollout replay end", ReplayScreen, "end")
         assert "blocs sur 3" in seen["rollout replay end"] or "Aucun bloc" in seen["rollout replay end"] \
             or "Les 3 blocs" in seen["rollout replay end"]
     english = {name: english_in(text) for name, text in seen.items() if english_in(text)}

@@ -16,12 +16,11 @@ from bibr_tui.study.game import GameSettings, ibr_group
 from bibr_tui.study.protocol import GameSpec, Protocol
 from bibr_tui.ui.screens.modals import CardScreen
 from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
-from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import make_world
 from builders import session_files
 from helpers import make_app
-from ui_driver import game_screen, play_game
+from ui_driver import game_screen, play_game, welcome_to_first_card
 
 ROUNDS = 2
 
@@ -38,15 +37,8 @@ def groups_protocol() -> Protocol:
 async def test_a_whole_multilateral_session_from_welcome_to_thank_you(data_dir, session_validator, capsys):
     app = make_app(protocol=groups_protocol(), data_dir=data_dir, seed=4, condition="ibr-k2", participant="p-ml")
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause()
-        assert isinstance(app.screen, WelcomeScreen)
-        await pilot.click("#start")
-        await pilot.pause()
-        assert isinstance(app.screen, InstructionsScreen)
-        await pilot.press("enter")
-        await pilot.pause()
+        await welcome_to_first_card(pilot, app)
         screen = game_screen(app)
-        assert isinstance(app.screen, CardScreen), "the first round's card"
         assert screen.game.n_blocks == 3 and screen.game.method == "ibr" and screen.game.settings.group_size == 2
         assert not screen.maze.world.pixels and screen.ticker.period_ms == screen.study.tick_ms
         cards = []
