@@ -49,7 +49,8 @@ compares them with what is shown, and refreshes the Regions of the characters th
 changed (one region per run of changes on a line, one refresh per move); a line becomes a
 cached Strip, which the widget hands to Textual's compositor itself (:meth:`MazeView.render_lines`).
 
-On the game screen a partial update sends only the changed characters (:mod:`bibr_tui.ui.paint`):
+On the game screen a tick's changes are drawn at the tick's end (:class:`~bibr_tui.ui.paint.Painter`)
+and a partial update sends only the changed characters (:mod:`bibr_tui.ui.paint`):
 Textual 8.2 alone writes a changed span from the start of the widget's part of the line, which is
 why the maze was once drawn by a row of narrow tiles. The floor's style carries no foreground
 colour, which keeps its escape codes short.
