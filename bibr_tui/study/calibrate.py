@@ -86,23 +86,28 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 
 
 #: what the parameter-recovery run (docs/simulation.md, *Parameter recovery*) says of an estimate, added to
-#: its note: 5 settings x 30 participants, seed 1, after the turn-timing fix of issue 22 (2026-12-21)
+#: its note: 5 settings x 30 participants, seed 1, re-run on the same sessions after the temperature's
+#: likelihood took in called-off reversals (issue 22, 2026-12-21)
 RECOVERY = {
-    "timing_sd_ms": "recovery: r 0.97, covered 3/5 (48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6])",
+    "timing_sd_ms": "recovery: r 0.97, covered 3/5; the estimate follows its sample (within 1.8 ms of the "
+                    "participants' drawn mean), the misses two samples below their population (48.8 -> 39.9 for "
+                    "a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3)",
     "timing_bias_ms": "recovery: r 1.00, covered 4/5",
-    "dual_task_sd_ms": "recovery: r 0.80, covered 3/5; joint turns are decided when focus comes back, which the "
-                       "key log does not show: misspecified, not trustworthy as an interval",
+    "dual_task_sd_ms": "recovery: r 0.80, covered 3/5, biased high (14 ms on average past the sample's mean); "
+                       "joint turns are decided when focus comes back, which the key log does not show: "
+                       "misspecified, not trustworthy as an interval",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71; 0 ms in four settings)",
     "correction_median_ms": "recovery: not identified at 30 participants (r 0.50)",
     "correction_sigma": "recovery: not identified at 30 participants (r -0.22)",
     "wrong_turn": "recovery: r 0.99, covered 5/5",
     "practice_rate": "recovery: r 1.00, covered 5/5",
-    "focus_dwell_ms": "recovery: not identified at 30 participants (named so in 3 of 5 settings)",
-    "switch_cost_ms": "recovery: r 0.87, covered 2/5; not identified separately from the correction latency "
-                      "and the dwell (with the correction latency at its truth, one setting's estimate went from "
-                      "75 to 191 ms for a true 135; with every other parameter at its truth, 174)",
-    "temperature": "recovery: r 0.98, covered 3/5, low at the top (1.5 -> 1.15): a drawn reversal is a correction "
-                   "and mostly called off, which the choice likelihood does not model",
+    "focus_dwell_ms": "recovery: r 0.89 over the five estimates (100 for a true 200, 539 for 350), no interval",
+    "switch_cost_ms": "recovery: r 0.88 over the five estimates (60.9 ms for a true 135, 131 for 80), no interval; "
+                      "with the correction latency at its truth one setting's estimate went from 75 to 191 ms for a "
+                      "true 135, with every other parameter at its truth to 174",
+    "temperature": "recovery: r 0.98, covered 3/5, still low at the top (1.5 -> 1.30 for a sample that drew 1.58, "
+                   "1.18 -> 0.89 for 0.97; 1.15 and 0.85 before its likelihood took in called-off reversals): "
+                   "costly turns are seen less often than drawn too, which it does not model",
 }
 
 
