@@ -32,7 +32,8 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
 - **routes** — one-handed, while the other block holds or is home: the way out of each cell a block
   enters for the first time, among the ways it had, scored as the participant model scores them:
   ``temperature``'s mean and spread by maximum marginal likelihood (each participant's temperature
-  drawn as the model draws it, integrated out);
+  drawn as the model draws it, integrated out; a drawn reversal may be called off, the share carried
+  out fitted with it);
 - **attention** — joint play has no tractable likelihood for ``focus_dwell_ms`` and ``switch_cost_ms``
   (the key log shows presses, not where attention was), so they are fitted by indirect inference: four
   summary statistics of joint play (the mean gap between the two hands' presses, the share of gaps
