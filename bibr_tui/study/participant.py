@@ -428,9 +428,17 @@ def format_params(population: Population, *, source: str = "", intervals: dict |
             if iv is not None:
                 out.append(f"{key}_interval = [{iv[0]:.6g}, {iv[1]:.6g}]")
         if name in notes:
-            out.append(f"identified = {'false' if 'not identified' in notes[name] else 'true'}")
+            out.append(f"identified = {'false' if not_identified(notes[name]) else 'true'}")
             out.append(f"note = {_toml_str(notes[name])}")
     return "\n".join(out) + "\n"
+
+
+def not_identified(note: str) -> bool:
+    """calibrate's note names the parameter itself not identified (``"not identified: …"``, ``"recovery:
+    not identified …"``), not only a part of it (``"mean estimated; spread not identified …"``: its mean
+    has an interval, so the parameter is identified)."""
+    return any(part.strip().removeprefix("recovery:").strip().startswith("not identified")
+               for part in note.split(";"))
 
 
 def _toml_str(s: str) -> str:

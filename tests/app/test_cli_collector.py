@@ -61,6 +61,8 @@ def test_a_collector_turned_off_by_the_caller_stays_off(seen, tmp_path):
         gc.enable()
 
 
-def test_other_commands_leave_the_collector_alone(capsys):
+def test_other_commands_leave_the_collector_alone(capsys, monkeypatch):
+    calls = []
+    monkeypatch.setattr(gc, "disable", lambda: calls.append("disable"))  # (main's finally re-enables anyway)
     assert main(["protocols"]) == 0
-    assert gc.isenabled()
+    assert gc.isenabled() and calls == []

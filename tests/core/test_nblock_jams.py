@@ -83,6 +83,11 @@ def test_pixels_a_block_does_not_plan_through_one_that_touches_it():
     assert w.cell_of(positions[0]) == w.cell_of(positions[3]) == (3, 6)
     heads = d.headings(positions, ("right", "down", None, "left"))
     assert heads[3] != "left"
+    # and the jam is over: the next tick with A on its heading, D on its new one, refuses D no move
+    actions = ("right", heads[1], heads[2], heads[3])
+    after = w.step(positions, actions)
+    assert heads[3] is None or (not after.blocked[3] and after.positions[3] != positions[3]), (heads, after)
+    assert not (after.blocked[0] and after.blocked[3]), "A and D no longer refuse each other"
 
 
 def test_pixels_a_touching_block_is_followed_when_it_goes_away_and_backed_off_from_when_it_comes():

@@ -282,6 +282,23 @@ def test_a_params_file_round_trips():
     assert pm.parse_params(text, "p.toml") == pop
 
 
+@pytest.mark.parametrize("note, identified", [
+    ("not identified: no routes", False),
+    ("recovery: not identified at 30 participants (r 0.50)", False),
+    ("not identified separately from the correction latency (not identified itself)", False),
+    ("mean estimated; spread not identified (kept at its default)", True),
+    ("mean estimated; spread not identified (kept at its default); recovery: r 0.99, covered 5/5", True),
+    ("mean estimated; recovery: not identified at 30 participants", False),
+])
+def test_identified_is_false_only_when_the_parameter_itself_is_not(note, identified):
+    """A parameter whose mean has an interval and whose spread alone is not identified is identified (the
+    params file said false for any note holding "not identified": docs/simulation.md says otherwise)."""
+    text = pm.format_params(Population.of({}, {}), notes={"wrong_turn": note},
+                            intervals={"wrong_turn": {"mean": (0.01, 0.03)}})
+    block = text.split("[wrong_turn]")[1].split("\n[")[0]
+    assert f"identified = {'true' if identified else 'false'}" in block
+
+
 @pytest.mark.parametrize("text, line, message", [
     ("model = 2\n\n[focus_dwel_ms]\nmean = 3\n", 3, "unknown parameter 'focus_dwel_ms'"),
     ("[focus_dwell_ms]\nmean = 300\nspred = 0.1\n", 3, "unknown key 'spred' in [focus_dwell_ms]"),

@@ -347,7 +347,7 @@ class ReplayScreen(Screen[None]):
                     "abandoned": N_("Abandoned demonstration: {ticks} ticks, {seconds} s."),
                     "timed_out": N_("Timed out demonstration: {ticks} ticks, {seconds} s.")}.get(ep.status)
             return _(line).format(ticks=self.n, seconds=seconds) if line else \
-                f"{ep.status.replace('_', ' ').capitalize()}: {self.n}, {seconds} s."
+                f"{ep.status.replace('_', ' ').capitalize()} demonstration: {self.n} ticks, {seconds} s."
         if ep.kind == "rollout":
             head = texts.reached_text(ep.success_flags(self.world))
             if ep.end_reason == "loop" and ep.loop_start is not None:
