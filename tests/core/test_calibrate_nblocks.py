@@ -117,3 +117,20 @@ def test_calibrate_names_what_it_left_out_of_a_three_block_session(tmp_path, cap
     assert out.startswith("calibrated from 1 session(s); 0 skipped")
     assert f"{path}: games[0] 'trio' (3 blocks): its turn timing" in err
     assert "version-1" not in err
+
+
+def test_a_participant_whose_turns_are_all_late_gets_no_practice_rate_of_its_own():
+    """The practice rate is the timing SD's slope over log n: 48 one-handed turns all in demonstrations
+    30-45 (a multilateral participant taught by pairs has one-handed turns only in its last game) do not
+    identify it, so the participant's own fit keeps the rate given (0.1); the same turns spread over
+    demonstrations 1-45 get a rate of their own. (One such simulated participant's own fit of both
+    gave an SD of 2,328 ms at n = 1, for 38.8 drawn.)"""
+    import random
+
+    rng = random.Random(2)
+    errors = [20.0 * round(rng.gauss(0.0, 30.0) / 20.0) for _ in range(48)]
+    late = cal.PersonData("late", turns=[(30 + k % 16, e) for k, e in enumerate(errors)])
+    spread = cal.PersonData("spread", turns=[(1 + k % 45, e) for k, e in enumerate(errors)])
+    fits = cal.own_timing([late, spread], 0.1)
+    assert fits["late"][0]["own_rate"] is False and fits["late"][0]["rate"] == 0.1
+    assert fits["spread"][0]["own_rate"] is True
