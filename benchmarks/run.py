@@ -26,9 +26,16 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
                         (pixel world, 8 features) + the rollout, against ``fit`` + ``predict`` per step; the
                         rollout alone against ``predict`` per step (identical trajectories asserted).
   quad_tick_jitter_p99_ms, quad_dropped_ticks, quad_bytes_per_s_moving, quad_cpu_percent_moving
-                        the autoplay rows on four blocks: ``play quad-doorway --method ibr --group-size 2
-                        --autoplay`` (pixels, 20 ms), two rounds (the second: all four blocks move); baseline:
-                        the 2-block row (``play symmetric --method joint``) in the same run, same harness.
+                        four blocks as a participant's app runs them: ``play quad-doorway --group-size 2
+                        --keys qwerty`` (ibr, pixels, 20 ms), two rounds (the second: all four blocks move),
+                        no demonstrator in the process: the keys of the autoplay game below typed into the
+                        pty at their recorded ticks; baseline: ``play symmetric --method joint --keys
+                        qwerty`` driven the same way in the same run.
+  quad_autoplay_tick_jitter_p99_ms, quad_autoplay_dropped_ticks, quad_autoplay_bytes_per_s_moving,
+  quad_autoplay_cpu_percent_moving
+                        the same two games under ``--autoplay``: the app plus the scripted demonstrator
+                        planning on its thread (the key source of the rows above); baseline: the 2-block
+                        autoplay game.
   trio_cells_optimum_s  the exact joint optimum of trio-cells as the report gets it, computed once (A*) and
                         cached on disk; baseline: the cached read.
   simulate_51_s         ``bibr-tui simulate --participants 51 --jobs 2`` (factorial); baseline: ``--jobs 1``
@@ -199,9 +206,11 @@ def in_cgroup(group: Path, argv: list[str]) -> list[str]:
 # --- the autoplay group ------------------------------------------------------------------------
 
 def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: Path | None = None, *,
-                  method: tuple[str, ...] = ("--method", "joint"), rounds: int = 1) -> dict:
+                  method: tuple[str, ...] = ("--method", "joint"), rounds: int = 1,
+                  record: list | None = None) -> dict:
     """One ``--autoplay`` joint game in a real pty (both blocks move in every demonstration), inside
-    ``cgroup`` if given; ``method``, ``rounds``: another game (the four-block rows' ``ibr``)."""
+    ``cgroup`` if given; ``method``, ``rounds``: another game (the four-block rows' ``ibr``); ``record``:
+    a list to append the game's session record to (its demonstrations' keys)."""
     tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
     demos = "2" if quick else "5"
     argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--autoplay", "--exit-after",
@@ -210,6 +219,16 @@ def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: 
     run = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=300)
     (path,) = list((tmp / "sessions").glob("*.json"))
     rec = json.loads(path.read_text())
+    shutil.rmtree(tmp, ignore_errors=True)
+    if record is not None:
+        record.append(rec)
+    return _demo_stats(rec, run, tick)
+
+
+def _demo_stats(rec: dict, run: dict, tick: float) -> dict:
+    """The moving figures of a game's session record ``rec`` played in the pty run ``run`` (run_pty's
+    dict: chunks, samples, cpu_s, wall_s, peak_rss_mb): tick jitter p99, dropped ticks, bytes/s and CPU
+    percent while blocks move (inside a demonstration), over every demonstration of the game."""
     jit, dropped, n_ticks, late = [], 0, 0, 0
     windows = []
     statuses = [d["status"] for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
@@ -225,7 +244,6 @@ def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: 
                 windows.append((t0, t0 + ts[-1] / 1000))
     moving_s = sum(z - a for a, z in windows)
     moving_bytes = sum(bytes_in(run["chunks"], a, z) for a, z in windows)
-    shutil.rmtree(tmp, ignore_errors=True)
     # CPU while the blocks move: cpu-time samples (every 0.1 s) that fall inside demonstrations
     sm = run["samples"]
     busy = span = 0.0
@@ -1039,25 +1057,215 @@ TARGETS.update({"quad_round_learn_ms": ("<=", 80.0), "quad_rollout_speedup_vs_na
 BENCHES["quad"] = (bench_quad, ("quad_round_learn_ms", "quad_rollout_speedup_vs_naive"))
 
 
-def bench_quad_autoplay(quick: bool) -> dict:
-    """quad_*: the autoplay rows on the 4-block map, ``play quad-doorway --method ibr --group-size 2
-    --autoplay`` at the 20 ms tick (pixels), two rounds: {A, B} taught while C and D wait, then {C, D}
-    taught while A and B follow their learned policies (all four blocks move); baseline: the 2-block
-    row (``play symmetric --method joint``) measured in the same run by the same harness."""
-    two = _autoplay_run(quick, "pixels", 20.0, "symmetric")
-    four = _autoplay_run(quick, "pixels", 20.0, "quad-doorway", method=("--method", "ibr", "--group-size", "2"),
-                         rounds=2)
+#: the escape sequences a terminal sends for the arrow keys; the letters are sent as themselves
+_KEY_BYTES = {"up": b"\x1b[A", "down": b"\x1b[B", "right": b"\x1b[C", "left": b"\x1b[D"}
+
+
+#: the direction of each movement key of ``--keys qwerty``
+_QWERTY_HEADING = {"w": "up", "a": "left", "s": "down", "d": "right",
+                   "up": "up", "down": "down", "left": "left", "right": "right"}
+
+
+def _key_schedule(demo: dict, tick: float) -> list[tuple[float, bytes]]:
+    """A recorded demonstration's keys as a terminal would type them: (seconds after the first key, bytes).
+    A key's tick is the first tick, from the previous key's on, whose action for the key's block turns to
+    the key's direction (the tick records the latched heading of a steered block): the autopilot presses
+    inside a tick, before its step, and its planning may outlast a tick and stall the clock, so the
+    keys' and ticks' times do not order them. A key of tick 1 goes with the first key (which starts the
+    demonstration); a later one is typed half a tick before its tick's slot, so clock noise of less than
+    half a tick on either side still lands it on the same step."""
+    acts = [t["actions"] for t in demo["ticks"]]
+    out: list[tuple[float, bytes]] = []
+    at_tick = 0
+    for key in demo["keys"]:
+        b, heading = key.get("block"), _QWERTY_HEADING.get(key["key"])
+        at_tick = next((i for i in range(at_tick, len(acts)) if b is not None and acts[i][b] == heading
+                        and (i == 0 or acts[i - 1][b] != heading)), at_tick)
+        at = 0.0 if at_tick == 0 else (at_tick + 0.5) * tick / 1000
+        out.append((at, _KEY_BYTES.get(key["key"], key["key"].encode())))
+    return out
+
+
+class _Terminal:
+    """A participant's terminal on ``argv`` (a pty of 24x80): every output chunk kept with its time (the
+    app never blocks on a full pty), CPU samples of the app every 0.1 s, and the screen as pyte draws it
+    (fed only when asked, so the harness costs nothing while blocks move)."""
+
+    def __init__(self, argv: list[str]):
+        import pyte
+        from ptyprocess import PtyProcess
+
+        self.p = PtyProcess.spawn(argv, dimensions=(24, 80),
+                                  env=dict(os.environ, TERM="xterm-256color", COLORTERM="truecolor"))
+        self.t_exec = time.monotonic()
+        self.chunks: list[tuple[float, bytes]] = []
+        self.samples: list[tuple[float, float]] = []
+        self.last = (0.0, 0.0)
+        self._t_stat = 0.0
+        self._fed = 0
+        self.screen = pyte.Screen(80, 24)
+        self._stream = pyte.ByteStream(self.screen)
+        self.open = True
+
+    def pump(self, until: float) -> None:
+        """Read the app's output until monotonic time ``until`` (or its end)."""
+        while self.open:
+            now = time.monotonic()
+            if now - self._t_stat > 0.1:
+                st = proc_stats(self.p.pid)
+                if st:
+                    self.last = st
+                    self.samples.append((now, st[0]))
+                self._t_stat = now
+            if now >= until:
+                return
+            r, _, _ = select.select([self.p.fd], [], [], min(0.05, until - now))
+            if r:
+                try:
+                    data = os.read(self.p.fd, 65536)
+                except OSError:
+                    data = b""
+                if not data:
+                    self.open = False
+                    return
+                self.chunks.append((time.monotonic(), data))
+
+    def shows(self, text: str) -> bool:
+        for _t, data in self.chunks[self._fed:]:
+            self._stream.feed(data)
+        self._fed = len(self.chunks)
+        return any(text in line for line in self.screen.display)
+
+    def send(self, data: bytes) -> None:
+        os.write(self.p.fd, data)
+
+    def close(self) -> dict:
+        st = proc_stats(self.p.pid)
+        if st:
+            self.last = st
+        if self.p.isalive():
+            self.p.terminate(force=True)
+        self.p.close(force=True)
+        return {"chunks": self.chunks, "samples": self.samples, "cpu_s": self.last[0], "peak_rss_mb": self.last[1],
+                "wall_s": (self.chunks[-1][0] if self.chunks else time.monotonic()) - self.t_exec}
+
+
+#: a little over the game screen's SETTLE_S (0.6 s): movement keys right after a demonstration are ignored
+_SETTLE_S = 0.7
+
+
+def _drive(term: _Terminal, demos: list[dict], tick: float, timeout: float) -> int:
+    """Play ``demos`` (recorded demonstrations, in order) through ``term`` as a participant: Enter on every
+    card; when the screen asks for a first movement key, wait out the settle time, then type the next
+    demonstration's keys at their times and wait out its recorded length. Returns the demonstrations
+    typed."""
+    queue = list(demos)
+    deadline = time.monotonic() + timeout
+    typed = 0
+    while term.open:
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"the participant's game ran over {timeout} s")
+        term.pump(time.monotonic() + 0.1)
+        if term.shows("to start."):
+            if not queue:
+                break  # a demonstration to give that the key source has not: the replay went elsewhere
+            demo = queue.pop(0)
+            term.pump(time.monotonic() + _SETTLE_S)  # the app ignores movement keys this long after one ends
+            t0 = time.monotonic()
+            for at, data in _key_schedule(demo, tick):
+                term.pump(t0 + at)
+                term.send(data)
+            typed += 1
+            term.pump(t0 + demo["ticks"][-1]["t_ms"] / 1000 + 0.3)
+        elif term.shows("Press Enter"):
+            term.send(b"\r")
+            term.pump(time.monotonic() + 0.4)
+    return typed
+
+
+def _participant_run(quick: bool, map_name: str, method: tuple[str, ...], rounds: int, source: dict,
+                     tick: float = 20.0) -> dict:
+    """``bibr-tui play MAP --keys qwerty`` as a participant plays it: no autoplay, no demonstrator in the
+    process; the keys of ``source`` (an autoplay game's session record with the same settings and seed)
+    typed into the pty at their recorded ticks, every card turned with Enter. The figures as
+    :func:`_demo_stats`' over the demonstrations the app recorded, and ``replayed``: how many of them
+    ended where their source did (the keys are timed on the wall clock: a stall of the app's clock,
+    paused and counted down, puts the later keys out of step, and such a demonstration runs to its time
+    limit, set to its source's longest plus 5 s)."""
+    tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
+    demos = [d for g in source["games"] for r in g["rounds"] for d in r["demonstrations"]]
+    limit = max(d["ticks"][-1]["t_ms"] for d in demos) / 1000 + 5
+    argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--keys", "qwerty", "--exit-after",
+            "--motion", "pixels", "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
+            "--demos-per-round", "2" if quick else "5", "--max-rounds", str(rounds), "--time-limit", f"{limit:.0f}"]
+    term = _Terminal(argv)
+    try:
+        typed = _drive(term, demos, tick, timeout=600)
+    finally:
+        run = term.close()
+    (path,) = list((tmp / "sessions").glob("*.json"))
+    rec = json.loads(path.read_text())
+    shutil.rmtree(tmp, ignore_errors=True)
+    got = [d for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
+    return {**_demo_stats(rec, run, tick), "typed": typed, "source_demonstrations": len(demos),
+            "replayed": sum(a["final_positions"] == b["final_positions"] for a, b in zip(got, demos)),
+            "stalls": sum(len(d.get("stalls", [])) for d in got)}
+
+
+_QUAD_METHOD = ("--method", "ibr", "--group-size", "2")
+_autoplay_games: dict[bool, tuple] = {}
+
+
+def _quad_autoplay_games(quick: bool) -> tuple:
+    """The 2-block (``play symmetric --method joint``) and the 4-block (``play quad-doorway --method ibr
+    --group-size 2``, two rounds) autoplay games, each (figures, session record); run once per process
+    (both quad benchmarks use them)."""
+    if quick not in _autoplay_games:
+        two_rec: list = []
+        four_rec: list = []
+        two = _autoplay_run(quick, "pixels", 20.0, "symmetric", record=two_rec)
+        four = _autoplay_run(quick, "pixels", 20.0, "quad-doorway", method=_QUAD_METHOD, rounds=2, record=four_rec)
+        _autoplay_games[quick] = ((two, two_rec[0]), (four, four_rec[0]))
+    return _autoplay_games[quick]
+
+
+def bench_quad_app(quick: bool) -> dict:
+    """quad_*: four blocks at 50 Hz as a participant's app runs them: ``play quad-doorway --group-size 2
+    --keys qwerty`` (ibr, pixels, 20 ms, two rounds: {A, B} taught while C and D wait, then {C, D} while
+    A and B follow their round-1 forests), the keys of the autoplay game typed from outside the process
+    at their recorded ticks; baseline: ``play symmetric --method joint --keys qwerty`` driven the same
+    way (its autoplay game's keys) in the same run."""
+    (_two_ap, two_src), (_four_ap, four_src) = _quad_autoplay_games(quick)
+    two = _participant_run(quick, "symmetric", ("--method", "joint"), 1, two_src)
+    four = _participant_run(quick, "quad-doorway", _QUAD_METHOD, 2, four_src)
     return {"quad_tick_jitter_p99_ms": (four["jitter_p99"], two["jitter_p99"]),
             "quad_dropped_ticks": (four["dropped"], two["dropped"]),
             "quad_bytes_per_s_moving": (four["bytes_per_s"], two["bytes_per_s"]),
             "quad_cpu_percent_moving": (four["cpu_moving"], two["cpu_moving"]),
+            "_quad_app": {"four_blocks": four, "two_blocks": two, "load_average": os.getloadavg()}}
+
+
+def bench_quad_autoplay(quick: bool) -> dict:
+    """quad_autoplay_*: the same two games under ``--autoplay``, the scripted demonstrator planning on the
+    app's thread before each tick (for a pair of four blocks a space-time search): the app plus its
+    planner; baseline: the 2-block autoplay game of the same run."""
+    (two, _s2), (four, _s4) = _quad_autoplay_games(quick)
+    return {"quad_autoplay_tick_jitter_p99_ms": (four["jitter_p99"], two["jitter_p99"]),
+            "quad_autoplay_dropped_ticks": (four["dropped"], two["dropped"]),
+            "quad_autoplay_bytes_per_s_moving": (four["bytes_per_s"], two["bytes_per_s"]),
+            "quad_autoplay_cpu_percent_moving": (four["cpu_moving"], two["cpu_moving"]),
             "_quad_autoplay": {"four_blocks": four, "two_blocks": two, "load_average": os.getloadavg()}}
 
 
 TARGETS.update({"quad_tick_jitter_p99_ms": ("<=", 3.0), "quad_dropped_ticks": ("<=", 0),
                 "quad_bytes_per_s_moving": ("<=", 20000), "quad_cpu_percent_moving": ("<=", 15.0)})
-BENCHES["quad_autoplay"] = (bench_quad_autoplay, ("quad_tick_jitter_p99_ms", "quad_dropped_ticks",
-                                                  "quad_bytes_per_s_moving", "quad_cpu_percent_moving"))
+BENCHES["quad_app"] = (bench_quad_app, ("quad_tick_jitter_p99_ms", "quad_dropped_ticks",
+                                        "quad_bytes_per_s_moving", "quad_cpu_percent_moving"))
+TARGETS.update({"quad_autoplay_tick_jitter_p99_ms": ("<=", 3.0), "quad_autoplay_dropped_ticks": ("<=", 0),
+                "quad_autoplay_bytes_per_s_moving": ("<=", 20000), "quad_autoplay_cpu_percent_moving": ("<=", 15.0)})
+BENCHES["quad_autoplay"] = (bench_quad_autoplay, ("quad_autoplay_tick_jitter_p99_ms", "quad_autoplay_dropped_ticks",
+                                                  "quad_autoplay_bytes_per_s_moving",
+                                                  "quad_autoplay_cpu_percent_moving"))
 
 
 def bench_optimum(quick: bool) -> dict:
