@@ -75,10 +75,11 @@ BOOTSTRAP = 100
 MIN_OWN_TURNS = 8
 #: ... and of its own practice rate too, this many (else the rate is the pooled fit's)
 MIN_OWN_RATE_TURNS = 40
-#: ... spread over demonstrations from the n-th to at least this many times n: the rate is the SD's slope
-#: over log n, not identified by turns all late in a session (a 3-4-block study taught by pairs has its
-#: one-handed turns only in a later game: one such participant's own fit gave an SD of 2,328 ms at n = 1)
-MIN_OWN_RATE_SPAN = 10.0
+#: ... whose demonstration numbers n have at least this SD of log n: the rate is the SD's slope over
+#: log n, not identified by turns all late in a session (a 3-4-block study taught by pairs has its
+#: one-handed turns only in a later game: one such participant's own fit gave an SD of 2,328 ms at n = 1;
+#: turns over demonstrations 1-10 have 0.7, over 30-45 0.12)
+MIN_OWN_RATE_LOG_SD = 0.3
 
 NOT_IDENTIFIED = {
     "focus_dwell_ms": "not identified: too little joint play (its fit needs joint demonstrations of at least "
@@ -696,13 +697,14 @@ def own_mean_intervals(people: Sequence[PersonData], own_fits: dict) -> dict[str
 def own_timing(people: Sequence[PersonData], rate: float) -> dict[str, tuple[dict[str, float], int]]:
     """Each participant's own timing estimate, by session id, for those with at least
     :data:`MIN_OWN_TURNS` one-handed turns: its own practice rate too with :data:`MIN_OWN_RATE_TURNS`
-    over demonstrations spanning :data:`MIN_OWN_RATE_SPAN`, else the rate fixed at ``rate``."""
+    over demonstrations spread as :data:`MIN_OWN_RATE_LOG_SD` says, else the rate fixed at ``rate``."""
     out = {}
     for p in people:
         k = len(p.turns) + len(p.censored)
         if k >= MIN_OWN_TURNS:
-            ns = [n for n, _ in p.turns] + [n for n, _ in p.censored]
-            own = k >= MIN_OWN_RATE_TURNS and max(ns) >= MIN_OWN_RATE_SPAN * min(ns)
+            logs = [math.log(n) for n, _ in p.turns + p.censored]
+            m = sum(logs) / k
+            own = k >= MIN_OWN_RATE_TURNS and math.sqrt(sum((x - m) ** 2 for x in logs) / k) >= MIN_OWN_RATE_LOG_SD
             fit = fit_timing(p.turns, p.tick_ms, {} if own else {"rate": rate}, censored=p.censored)
             fit["own_rate"] = own
             if fit:
