@@ -52,6 +52,7 @@ from bibr_tui.ui import texts
 from bibr_tui.ui.animation import trails_between
 from bibr_tui.ui.footer import Footer
 from bibr_tui.ui.maze import MazeView
+from bibr_tui.ui.paint import send_changes_only
 from bibr_tui.ui.widgets import HudLine
 from bibr_tui.world.blocks import BLOCKS
 from bibr_tui.world.episode import Episode, Metrics, compute_metrics, metrics_by_tick
@@ -221,6 +222,7 @@ class ReplayScreen(Screen[None]):
         if speed not in SPEEDS:
             raise ValueError(f"speed {speed} is not one of {SPEEDS}")
         super().__init__()
+        send_changes_only(self)  # (as the game screen: a move sends the changed characters, not the maze's line)
         self.record = record
         self.session = SessionRecord.of(record)
         g, rnd, ep = episodes.find_episode(self.session, game, round, episode)
