@@ -1069,7 +1069,8 @@ _QWERTY_HEADING = {"w": "up", "a": "left", "s": "down", "d": "right",
 def _key_schedule(demo: dict, tick: float) -> list[tuple[float, bytes]]:
     """A recorded demonstration's keys as a terminal would type them: (seconds after the first key, bytes).
     A key's tick is the first tick, from the previous key's on, whose action for the key's block turns to
-    the key's direction (the tick records the latched heading of a steered block): the autopilot presses
+    the key's direction (the tick records the latched heading of a steered block; a joint game's key
+    log names no block: W A S D steer A, the arrows B): the autopilot presses
     inside a tick, before its step, and its planning may outlast a tick and stall the clock, so the
     keys' and ticks' times do not order them. A key of tick 1 goes with the first key (which starts the
     demonstration); a later one is typed half a tick before its tick's slot, so clock noise of less than
@@ -1078,7 +1079,8 @@ def _key_schedule(demo: dict, tick: float) -> list[tuple[float, bytes]]:
     out: list[tuple[float, bytes]] = []
     at_tick = 0
     for key in demo["keys"]:
-        b, heading = key.get("block"), _QWERTY_HEADING.get(key["key"])
+        heading = _QWERTY_HEADING.get(key["key"])
+        b = key.get("block", 0 if key["key"] in "wasd" else 1)  # a joint game's log: the hand's block
         at_tick = next((i for i in range(at_tick, len(acts)) if b is not None and acts[i][b] == heading
                         and (i == 0 or acts[i - 1][b] != heading)), at_tick)
         at = 0.0 if at_tick == 0 else (at_tick + 0.5) * tick / 1000

@@ -54,6 +54,14 @@ def test_a_key_planned_past_the_next_slot_stays_on_its_tick(bench):
     assert bench._key_schedule(demo, 20.0) == [(0.0, b"d"), (1.23, b"\x1b[B")]
 
 
+def test_a_joint_games_keys_name_no_block_the_hand_tells(bench):
+    demo = _demo([(0.0, "d", 0), (0.04, "left", 1), (90.5, "s", 0), (150.0, "down", 1)],
+                 turns=[(5, 0, "down"), (8, 1, "down")])
+    for key in demo["keys"]:
+        del key["block"]
+    assert bench._key_schedule(demo, 20.0) == [(0.0, b"d"), (0.0, b"\x1b[D"), (0.09, b"s"), (0.15, b"\x1b[B")]
+
+
 def test_a_key_no_tick_took_stays_with_the_key_before(bench):
     demo = _demo([(0.0, "left", 1), (100.0, "s", 0), (5000.0, "down", 1)], n_ticks=10, turns=[(5, 0, "down")])
     assert bench._key_schedule(demo, 20.0) == [(0.0, b"\x1b[D"), (0.09, b"s"), (0.09, b"\x1b[B")]
