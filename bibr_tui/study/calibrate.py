@@ -464,20 +464,11 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
     groups = [g for g in groups if len(g) >= 10]
     if len(groups) < MIN_PEOPLE or sum(map(len, groups)) < 20:
         return None
-    flat = [c for g in groups for c in g]
-    kinds, counts = _choice_kinds(groups)
-    width = max(len(k[0]) for k in kinds)
-    energy = np.full((len(kinds), width), np.inf)
-    for u, k in enumerate(kinds):
-        energy[u, :len(k[0])] = k[0]
-    taken, back, ahead = (np.array([k[j] for k in kinds]) for j in (1, 2, 3))
-    # where a called-off reversal goes: straight on, or at a corner the cheapest other way
-    fall = np.array([a if a >= 0 else min((x, j) for j, x in enumerate(e) if j != b)[1] if b >= 0 else -1
-                     for e, _, b, a in kinds])
+    energy, taken, back, ahead, fall, counts = _choice_arrays(groups)
     mixed = back >= 0
     z, w = np.polynomial.hermite_e.hermegauss(_NODES)
     logw = np.log(w / w.sum())
-    rows = np.arange(len(kinds))
+    rows = np.arange(len(taken))
 
     def nll(theta):
         mean, s = math.exp(theta[0]), math.exp(theta[1])
@@ -493,7 +484,7 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
         return float(-logsumexp(per + logw[None, :], axis=1).sum())
 
     if start is None:
-        pooled = fit_temperature(flat) or 0.5
+        pooled = fit_temperature([c for g in groups for c in g]) or 0.5
         starts = [[math.log(pooled), math.log(s0)] + [math.log(q0 / (1 - q0))] * 2
                   for s0, q0 in ((0.1, 0.5), (0.4, 0.5), (0.1, 0.05))]
     else:
@@ -505,6 +496,24 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
             best = res
     mean = min(SPECS["temperature"].hi, math.exp(best.x[0]))
     return {"mean": mean, "spread": min(2.0, math.exp(best.x[1])), "theta": [float(x) for x in best.x]}
+
+
+def _choice_arrays(groups: Sequence[Sequence[tuple]]):
+    """The distinct choices of :func:`fit_temperature_population` as arrays: each option's energy (inf
+    past its options), the way taken, the way back (a reversal; -1: none), the way straight on (-1: a
+    corner), where a called-off reversal falls back on (straight on, or at a corner the cheapest other
+    way), and each participant's count of each choice."""
+    import numpy as np
+
+    kinds, counts = _choice_kinds(groups)
+    width = max(len(k[0]) for k in kinds)
+    energy = np.full((len(kinds), width), np.inf)
+    for u, k in enumerate(kinds):
+        energy[u, :len(k[0])] = k[0]
+    taken, back, ahead = (np.array([k[j] for k in kinds]) for j in (1, 2, 3))
+    fall = np.array([a if a >= 0 else min((x, j) for j, x in enumerate(e) if j != b)[1] if b >= 0 else -1
+                     for e, _, b, a in kinds])
+    return energy, taken, back, ahead, fall, counts
 
 
 def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], tick_ms: float) -> list[float]:
