@@ -1193,10 +1193,10 @@ def _participant_run(quick: bool, map_name: str, method: tuple[str, ...], rounds
     :func:`_demo_stats`' over the demonstrations the app recorded, and ``replayed``: how many of them
     ended where their source did (the keys are timed on the wall clock: a stall of the app's clock,
     paused and counted down, puts the later keys out of step, and such a demonstration runs to its time
-    limit, set to its source's longest plus 5 s)."""
+    limit, set to the source's longest complete demonstration plus 5 s)."""
     tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
     demos = [d for g in source["games"] for r in g["rounds"] for d in r["demonstrations"]]
-    limit = max(d["ticks"][-1]["t_ms"] for d in demos) / 1000 + 5
+    limit = max((d["ticks"][-1]["t_ms"] for d in demos if d["status"] == "complete"), default=55_000) / 1000 + 5
     argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--keys", "qwerty", "--exit-after",
             "--motion", "pixels", "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
             "--demos-per-round", "2" if quick else "5", "--max-rounds", str(rounds), "--time-limit", f"{limit:.0f}"]
