@@ -442,9 +442,8 @@ def _startup_pair(n: int, tmp: str, env: dict | None) -> tuple[float, float, flo
 def bench_startup(quick: bool) -> dict:
     """Both apps as installed: with their bytecode cached (``pip install`` compiles it; here a cache folder
     of the run's own, ``PYTHONPYCACHEPREFIX``, filled by one untimed start of each, also where the
-    environment sets ``PYTHONDONTWRITEBYTECODE``, as this one does). Without a cache our modules are
-    compiled at every start and Textual's are not (site-packages holds its bytecode): the details give
-    that ratio too (``no_bytecode_ratio``). ``--keys qwerty``: the first screen is "How to play" (no key
+    environment sets ``PYTHONDONTWRITEBYTECODE``, as this one does). The details give the ratio with no
+    bytecode for either app too (``no_bytecode_ratio``: an empty cache folder, every module compiled). ``--keys qwerty``: the first screen is "How to play" (no key
     calibration screen, which a pty that answers no terminal query would otherwise get)."""
     n = 3 if quick else 7
     tmp = tempfile.mkdtemp(prefix="bibr-bench-")
@@ -453,7 +452,11 @@ def bench_startup(quick: bool) -> dict:
     _startup_pair(1, tmp, warm)  # fills the bytecode cache of both
     o, t, co, ct = _startup_pair(n, tmp, warm)
     # the environment's own bytecode only (none of ours here: this environment sets PYTHONDONTWRITEBYTECODE)
-    cold = _startup_pair(n, tmp, {"PYTHONDONTWRITEBYTECODE": "1"}) if not quick else None
+    # no bytecode for either app: an empty cache folder, nothing written (a checkout's own __pycache__ would
+    # otherwise be read: PYTHONDONTWRITEBYTECODE stops writes, not reads)
+    empty = tempfile.mkdtemp(prefix="bibr-bench-nopyc-")
+    cold = _startup_pair(n, tmp, {"PYTHONPYCACHEPREFIX": empty, "PYTHONDONTWRITEBYTECODE": "1"}) if not quick else None
+    shutil.rmtree(empty, ignore_errors=True)
     shutil.rmtree(tmp, ignore_errors=True)
     shutil.rmtree(cache, ignore_errors=True)
     details = {"bibr_tui": o, "textual": t, "cpu_bibr_tui": co, "cpu_textual": ct, "cpu_ratio": co / ct if ct else None,
