@@ -39,16 +39,26 @@ async def settle(pilot, app) -> None:
     await pilot.pause()
 
 
+#: the most ticks :func:`play_demonstration` runs (5 minutes of 20 ms ticks): a demonstration whose keys
+#: never start it (keys its map does not know) has no time limit on the manual clock, and would run forever
+MAX_DEMO_TICKS = 15_000
+
+
 async def play_demonstration(pilot, app, seed: int = 0) -> None:
     screen = game_screen(app)
     live = screen.live
     assert live is not None and screen.phase == "ready"
     autopilot = Autopilot(screen.world, live, seed=seed)
-    while screen.live is live:
+    for _ in range(MAX_DEMO_TICKS):
+        if screen.live is not live:
+            break
         keys = autopilot.keys()
         if keys:
             await press(pilot, app, keys)
         app.advance(1)
+    else:
+        raise AssertionError(f"the demonstration did not end in {MAX_DEMO_TICKS} ticks (started: {live.started}; "
+                             "do the scripted demonstrator's QWERTY keys steer on this key map?)")
     await settle(pilot, app)
 
 

@@ -175,6 +175,10 @@ async def test_q_quits_the_thanks_screen_only_where_it_steers_no_block(data_dir)
             assert type(app.screen).__name__ == "ThanksScreen"
             text = " ".join(str(w.render()) for w in app.screen.query("Static"))
             assert f"{quit_word} to quit" in text, text
+            if q_quits:
+                await pilot.press("escape")  # (Escape quits only where q cannot: a key storm's Escape stays)
+                await pilot.pause()
+                assert app.return_code is None
             await pilot.press("q")
             await pilot.pause()
             assert (app.return_code is not None) is q_quits, keys.name

@@ -116,9 +116,9 @@ def quits_with_q() -> bool:
 
 
 class ThanksScreen(Screen[None]):
-    # q (or Escape, where q steers a block) quits at once (the screen says which); the footer shows the
+    # q (Escape instead where q steers a block) quits at once (the screen says which); the footer shows the
     # app's ^q Quit only, not two Quits
-    BINDINGS = [Binding("q", "quit_by_q", N_("Quit"), show=False), Binding("escape", "app.quit", show=False),
+    BINDINGS = [Binding("q", "quit_by_q", N_("Quit"), show=False), Binding("escape", "quit_by_escape", show=False),
                 Binding("v", "replay", N_("Watch again"))]
 
     def __init__(self, summaries: list[GameSummary], path: str | None, *, title: str = N_("Thank you!"),
@@ -132,6 +132,10 @@ class ThanksScreen(Screen[None]):
 
     async def action_quit_by_q(self) -> None:
         if quits_with_q():
+            await self.app.action_quit()
+
+    async def action_quit_by_escape(self) -> None:
+        if not quits_with_q():  # (only where q steers a block: elsewhere Escape does nothing here, as before)
             await self.app.action_quit()
 
     def action_replay(self) -> None:
