@@ -48,9 +48,12 @@ def chromium(profile: Path):
 
 
 def start_server(data: Path, *flags: str) -> tuple[subprocess.Popen, str]:
-    """``bibr-tui serve --port 0 --data-dir DATA FLAGS…``: the process and the URL it printed."""
+    """``bibr-tui serve --port 0 --data-dir DATA FLAGS…``: the process and the URL it printed. ``--keys qwerty``
+    unless FLAGS name a layout: a browser reports no physical keys, so a layout left unnamed would start
+    every session with the key calibration (the tests here type W A S D)."""
+    keys = [] if "--keys" in flags else ["--keys", "qwerty"]
     proc = subprocess.Popen([sys.executable, "-m", "bibr_tui", "serve", "--port", "0", "--data-dir", str(data),
-                             *flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             *keys, *flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
     line = proc.stdout.readline()
     m = re.search(r"http://[^/\s]+/", line)
