@@ -62,3 +62,18 @@ def fill_disk(disk):
     finally:
         os.close(fd)
     return filler
+
+
+def load_benchmarks(monkeypatch, name: str):
+    """benchmarks/run.py as a module named ``name`` (it is a script, not a package), in ``sys.modules`` for the
+    test's duration (its dataclasses look their module up there)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    run_py = Path(__file__).resolve().parent.parent / "benchmarks" / "run.py"
+    spec = importlib.util.spec_from_file_location(name, run_py)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, name, module)
+    spec.loader.exec_module(module)
+    return module

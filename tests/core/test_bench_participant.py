@@ -4,23 +4,16 @@ screen asks. No timing is asserted: a fake terminal stands for the pty."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 import time
-from pathlib import Path
 
 import pytest
 
-RUN_PY = Path(__file__).resolve().parents[2] / "benchmarks" / "run.py"
+from helpers import load_benchmarks
 
 
 @pytest.fixture
 def bench(monkeypatch):
-    spec = importlib.util.spec_from_file_location("bench_run_participant", RUN_PY)
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "bench_run_participant", module)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmarks(monkeypatch, "bench_run_participant")
 
 
 def _demo(keys, n_ticks=60, turns=(), times=None, tick=20.0):

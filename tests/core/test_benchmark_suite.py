@@ -3,23 +3,17 @@ others still run, and the exit status counts the failures (issue 27 item 6). No 
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
-from pathlib import Path
 
 import pytest
 
-RUN_PY = Path(__file__).resolve().parents[2] / "benchmarks" / "run.py"
+from helpers import load_benchmarks
 
 
 @pytest.fixture
 def bench(monkeypatch):
-    spec = importlib.util.spec_from_file_location("bench_run", RUN_PY)
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "bench_run", module)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmarks(monkeypatch, "bench_run")
 
 
 def test_every_row_belongs_to_exactly_one_benchmark(bench):
