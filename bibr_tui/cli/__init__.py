@@ -51,6 +51,8 @@ def build_parser(only: str | None = None) -> Parser:
 APP_COMMANDS = ("study", "play")
 #: :func:`main` paused the cyclic garbage collector for the app's start-up (:func:`resume_collector`)
 _collector_paused = False
+#: :func:`resume_collector` froze what the start-up made (:func:`main` unfreezes it when the command ends)
+_collector_frozen = False
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -67,7 +69,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # study and play: no cyclic garbage collection while the app is imported and set up (the modules,
     # classes and settings made then live as long as the process, and a collection every 700 new objects
     # walked all of them: about a tenth of the start-up's CPU); on again as the app starts to run
-    # (cli.session.run_app), and in any case when the command ends
+    # (cli.session.run_app), with what was made until then out of its sight (resume_collector), and in
+    # any case when the command ends
     global _collector_paused
     _collector_paused = argv[0] in APP_COMMANDS and gc.isenabled()
     if _collector_paused:
@@ -75,12 +78,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(argv)
     finally:
-        resume_collector()
+        _end_pause()
 
 
 def resume_collector() -> None:
-    """End :func:`main`'s pause of the garbage collector (nothing if it made none)."""
-    global _collector_paused
+    """End :func:`main`'s pause of the garbage collector (nothing if it made none). What the set-up made
+    (modules, classes, the app) is frozen first (:func:`gc.freeze`): left in the youngest generation, it
+    made the app's first two collections walk all of it, about 100 ms of CPU before the first frame (issue
+    27 item 4); frozen, no collection looks at it while the app runs. :func:`main` unfreezes it when the
+    command ends."""
+    global _collector_paused, _collector_frozen
+    if _collector_paused:
+        _collector_paused = False
+        gc.freeze()
+        _collector_frozen = True
+        gc.enable()
+
+
+def _end_pause() -> None:
+    """The collector as :func:`main` found it: on again if the command ended before the app ran, and
+    what :func:`resume_collector` froze back in the collector's sight (a caller of :func:`main` in the
+    same process, the tests, keeps collecting it)."""
+    global _collector_paused, _collector_frozen
+    if _collector_frozen:
+        _collector_frozen = False
+        gc.unfreeze()
     if _collector_paused:
         _collector_paused = False
         gc.enable()
