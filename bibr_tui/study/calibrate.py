@@ -250,7 +250,7 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
     if not joint:
         out.corrections += [(n, lat) for lat in _corrections(ticks, times, keys, agents, out.tick_ms)]
         for i in agents if two_blocks else ():
-            out.choices += _route_choices(world, ticks, i)
+            out.choices += _route_choices(world, ticks, i, _heading_keys(ticks, times, keys, wrong, i))
 
 
 def _entered(world, ticks: list, j: int, i: int) -> int:
@@ -346,14 +346,37 @@ def _late_at_a_corner(world, ticks: list, j: int, i: int, h: str, tick_ms: float
     return None
 
 
-def _route_choices(world, ticks: list, i: int) -> list[tuple[tuple[float, ...], int, int, int]]:
+def _heading_keys(ticks: list, times: list, keys: list, wrong: set[int], i: int) -> dict[int, str]:
+    """Block ``i``'s keys that changed its heading, by the tick they acted on (not a wrong first key,
+    nor one overridden within its tick): the ways it was steered, for :func:`_route_choices`."""
+    out: dict[int, str] = {}
+    for idx, (t, b, h) in enumerate(keys):
+        j = bisect.bisect_right(times, t)
+        if b != i or idx in wrong or not 0 <= j < len(ticks) or ticks[j]["actions"][i] != h:
+            continue
+        if j == 0 or ticks[j - 1]["actions"][i] != h:
+            out.setdefault(j, h)
+    return out
+
+
+def _route_choices(world, ticks: list, i: int, steered: dict[int, str] | None = None
+                   ) -> list[tuple[tuple[float, ...], int, int, int]]:
     """Block ``i``'s way out of each cell it enters for the first time, while the other block holds or
     is home: the options' energies as the participant model scores them (1 + the neighbour's distance
     to the goal - this cell's, around the cells the other covers, + 1 for a turn from the heading it
     came in with), the one taken, and which options are the way back and the way straight on (-1: none;
-    :func:`fit_temperature_population` needs them: a drawn reversal may be called off). (An overshoot
-    past an opening into the next cell — a turn pressed more than half a cell late — is taken for a
-    choice too.)"""
+    :func:`fit_temperature_population` needs them: a drawn reversal may be called off).
+
+    The way taken is the way the block was *steered* in the cell — the first key (``steered``: by the
+    tick it acted on, :func:`_heading_keys`) that changed its heading into one of the options while its
+    centre was in the cell — and, with no such key, the way it left the cell. A turn pressed too early or
+    too late runs into a wall; the participant model's correction comes after the correction latency,
+    and if its visit of the cell has run out by then (two cell steps' time) it takes the cheapest way
+    instead: the block leaves by a way it did not choose (docs/simulation.md, *Parameter recovery*; on
+    the seed-1 recovery run's setting 3, 10 of 51 drawn costly turns left straight on). (An overshoot
+    past an opening into the next cell — a turn pressed more than half a cell late — is still read as
+    the way it left.)"""
+    steered = steered or {}
     grid = world.map
     path: list[tuple] = []  # (cell, heading on entering, the other's cells, tick index)
     for j, tk in enumerate(ticks):
@@ -367,8 +390,9 @@ def _route_choices(world, ticks: list, i: int) -> list[tuple[tuple[float, ...], 
     seen: set = set()
     out = []
     for k in range(len(path) - 1):
-        cell, heading, other, _ = path[k]
+        cell, heading, other, entered = path[k]
         nxt = path[k + 1][0]
+        key = next((steered[j] for j in range(entered, path[k + 1][3]) if j in steered), None)
         if cell in seen or other is None or cell == grid.goals[i]:
             seen.add(cell)
             continue
@@ -378,6 +402,8 @@ def _route_choices(world, ticks: list, i: int) -> list[tuple[tuple[float, ...], 
         if here is None:
             continue
         options, taken, back, ahead = [], None, -1, -1
+        if key is not None and (cell[0] + _DELTA[key][0], cell[1] + _DELTA[key][1]) in dist:
+            nxt = (cell[0] + _DELTA[key][0], cell[1] + _DELTA[key][1])  # the way steered, not the way out
         for a, (dr, dc) in _DELTA.items():
             n = (cell[0] + dr, cell[1] + dc)
             if n in dist:

@@ -188,6 +188,19 @@ def test_route_choices_are_scored_as_the_participant_model_scores_them():
     assert cal.extract(rec).choices == [((0.0, 0.0), 1, -1, -1), ((1.0, 3.0, 0.0), 2, 1, 2), ((1.0, 3.0, 0.0), 2, 1, 2)]
 
 
+def test_a_route_choice_is_the_way_the_block_was_steered_not_the_way_it_left():
+    """As above, but "down" acts on tick 16 in the middle of cell (1, 2) and "right" on tick 18 takes the
+    block on before it has left the cell (4 px down, its centre still in row 1): it leaves (1, 2) straight
+    on, yet the way it was steered there, the choice, is down (option 0) — as a participant model's drawn
+    turn into a wall is left for the cheapest way once the cell's visit runs out. A wrong first key is no
+    way steered: "left" (the way back) on tick 16 followed by "down" on tick 17 reads as down."""
+    _, rec = scripted({1: (0, "right"), 16: (0, "down"), 18: (0, "right")})
+    assert cal.extract(rec).choices[:2] == [((0.0, 0.0), 1, -1, -1), ((1.0, 3.0, 0.0), 0, 1, 2)]
+    _, rec = scripted({1: (0, "right"), 16: (0, "left"), 17: (0, "down"), 19: (0, "right")})
+    data = cal.extract(rec)
+    assert data.wrong == 1 and data.choices[1] == ((1.0, 3.0, 0.0), 0, 1, 2)
+
+
 def test_the_temperature_s_likelihood_knows_a_drawn_reversal_may_be_called_off():
     """20 participants (temperature mean 1.2, log-SD 0.1), 300 choices each, half in a corridor (straight
     on 0, back 3), half at a junction (a turn 1, back 3, straight on 0), drawn by softmax; a drawn
