@@ -448,6 +448,10 @@ class PixelDemonstrator:
         self._hold_ticks = 2 * -(-m.cell_px // m.step_px)
         self._cache: dict[tuple, tuple[str | None, str | None]] = {}
         self._joint: JointValues | None = None
+        #: GroupDemonstrator: the others' predicted cells per (positions, group), and the cells a set of
+        #: blocks covers per their positions
+        self._predictions: dict[tuple, tuple[list[set[Cell]], frozenset[Cell]]] = {}
+        self._covers: dict[tuple[Position, ...], frozenset[Cell]] = {}
 
     # --- cell level ------------------------------------------------------------------------------
     def _cell_actions(self, positions: Positions, current: tuple[str | None, str | None]
@@ -1013,38 +1017,79 @@ class GroupDemonstrator(PixelDemonstrator):
 
     def _predicted_others(self, positions: Positions, group: tuple[int, ...]) -> tuple[list[set[Cell]], frozenset[Cell]]:
         """The cells the blocks outside ``group`` cover around each cell-step T of the look-ahead (their
-        policies rolled forward together, the group holding), and the cells they cover at its end."""
+        policies rolled forward together, the group holding), and the cells they cover at its end.
+        Kept per (positions, group) for the demonstration (callers never change them): one plan asks
+        again for both of a pair's orders, and a way out's places recur from tick to tick."""
+        key = (positions, group)
+        hit = self._predictions.get(key)
+        if hit is not None:
+            return hit
         w = self.world
         n = len(positions)
         span = w.motion.ticks_per_cell
         horizon = self.LOOKAHEAD_CELLS * span
-        pos = tuple(positions)
-        trail = [pos]
-        for _ in range(horizon):
-            acts = tuple(None if j in group else follow_policy(w, j, self.others[j], pos) for j in range(n))
-            nxt = w.step(pos, acts).positions if any(a is not None for a in acts) else pos
-            if nxt == pos:
-                break  # nobody moved: the same from now on
-            pos = nxt
-            trail.append(pos)
-        trail.extend([pos] * (horizon + 1 - len(trail)))
+        trail = self._others_trail(tuple(positions), group, horizon)
         under = self._under
+        covers = self._covers
         ticks_cells: list[frozenset[Cell]] = []
         for joint in trail:
-            covered: set[Cell] = set()
-            for j in range(n):
-                if j in group:
-                    continue
-                c = under.get(joint[j])
-                if c is None:
-                    c = under[joint[j]] = frozenset(w.cells_under(joint[j]))
-                covered |= c
-            ticks_cells.append(frozenset(covered))
+            outside = tuple(joint[j] for j in range(n) if j not in group)
+            covered = covers.get(outside)
+            if covered is None:
+                cells: set[Cell] = set()
+                for p in outside:
+                    c = under.get(p)
+                    if c is None:
+                        c = under[p] = frozenset(w.cells_under(p))
+                    cells |= c
+                covered = covers[outside] = frozenset(cells)
+            ticks_cells.append(covered)
+        ticks_cells.extend([ticks_cells[-1]] * (horizon + 1 - len(ticks_cells)))
         occupied = []
         for T in range(self.LOOKAHEAD_CELLS + 1):
             lo, hi = max(0, (T - 1) * span), min(horizon, (T + 1) * span)
             occupied.append(set().union(*ticks_cells[lo:hi + 1]))
-        return occupied, ticks_cells[-1]
+        hit = self._predictions[key] = (occupied, ticks_cells[-1])
+        return hit
+
+    def _others_trail(self, pos: Positions, group: tuple[int, ...], horizon: int) -> list[Positions]:
+        """The joint positions of :meth:`_predicted_others`' roll-forward, up to the tick after which nobody
+        moves (or ``horizon`` ticks): each block outside ``group`` on :func:`follow_policy`, one tick of
+        :meth:`World.step` at a time. A tick in which no block's move meets another block (neither its
+        place nor its move; a move into a wall is no move) is every move taken, which is what
+        :meth:`World.step`'s rules give then (tests/core/test_autopilot_plan.py compares the two); any
+        other tick is :meth:`World.step`'s."""
+        w = self.world
+        n = len(pos)
+        movers = [j for j in range(n) if j not in group and self.others[j] is not None]
+        policies = self.others
+        done, moved, fits, overlap = w.done, w.moved, w.fits, w.overlap
+        trail = [pos]
+        for _ in range(horizon):
+            acts: list[str | None] = [None] * n
+            targets: list[tuple[int, Position]] = []
+            for j in movers:
+                if not done(j, pos[j]):
+                    a = acts[j] = policies[j](pos)  # type: ignore[misc]
+                    t = moved(pos[j], a)
+                    if fits(t):
+                        targets.append((j, t))
+            if not targets:
+                break  # nobody moves: the same from now on
+            free = all(not overlap(t, pos[k]) for j, t in targets for k in range(n) if k != j) and \
+                all(not overlap(t, u) for x, (j, t) in enumerate(targets) for _k, u in targets[x + 1:])
+            if free:
+                nxt = list(pos)
+                for j, t in targets:
+                    nxt[j] = t
+                nxt_t = tuple(nxt)
+            else:
+                nxt_t = w.step(pos, tuple(acts)).positions
+                if nxt_t == pos:
+                    break
+            pos = nxt_t
+            trail.append(pos)
+        return trail
 
     def _block_step(self, i: int, cell: Cell, heading: str | None, occupied: list[set[Cell]],
                     final: set[Cell], softmax: bool, banned: frozenset[str] = frozenset()

@@ -357,6 +357,7 @@ class GameScreen(CachedLines, Screen[Game]):
         self._message(texts.start_prompt(self.live.demonstrated, note, self.live.binding))
         self.autopilot = None
         if self.autoplay:
+            self._plan_autopilot()
             self.set_timer(AUTOPLAY_START_S, self._autopilot_start)
 
     def on_key(self, event: events.Key) -> None:
@@ -478,13 +479,27 @@ class GameScreen(CachedLines, Screen[Game]):
             self.notify(_("Demonstration restarted. The partial one is kept as abandoned."), timeout=2, markup=False)
 
     # --- autoplay -------------------------------------------------------------------------------
+    def _plan_autopilot(self) -> None:
+        """The new demonstration's keys planned ahead in a daemon thread while it waits for its first key
+        (:meth:`Autopilot.plan`): no planning on the tick."""
+        import threading
+
+        n = len(self.game.current_round.demonstrations)
+        pilot = self._next_autopilot = Autopilot(
+            self.world, self.live, seed=derive(self.study.seed, "demonstrator", self.game.index, 1000 + n))
+        ticks = int(self.study.time_limit_s * 1000 / self.study.tick_ms) + 2
+        threading.Thread(target=pilot.plan, args=(ticks, lambda: self.live is not pilot.live),
+                         name="bibr-autopilot", daemon=True).start()
+
     def _autopilot_start(self) -> None:
         live = self.live
-        if live is None or self.phase != Phase.READY:
+        pilot = self._next_autopilot
+        if live is None or self.phase != Phase.READY or pilot.live is not live:
             return
-        n = len(self.game.current_round.demonstrations)
-        self.autopilot = Autopilot(self.world, live,
-                                   seed=derive(self.study.seed, "demonstrator", self.game.index, 1000 + n))
+        if not pilot.planned:  # still planning: start once the keys are ready
+            self.set_timer(0.05, self._autopilot_start)
+            return
+        self.autopilot = pilot
         for key in self.autopilot.keys():
             self._move_key(key)
 
