@@ -1364,14 +1364,16 @@ def table(results: dict, row_names: list[str], skipped: dict[str, str] | None = 
 
 
 def print_table(rows: list[tuple]) -> None:
+    """The rows in columns; the figure column as wide as the longest name (``quad_autoplay_*``: 32)."""
     head = ("figure", "value", "baseline", "ratio", "target", "pass")
-    print(f"{head[0]:31s} {head[1]:>10s} {head[2]:>10s} {head[3]:>7s} {head[4]:>9s}  {head[5]}")
+    w = max([31, *(len(r[0]) for r in rows)])
+    print(f"{head[0]:{w}s} {head[1]:>10s} {head[2]:>10s} {head[3]:>7s} {head[4]:>9s}  {head[5]}")
     for key, value, baseline, ratio, target, ok in rows:
         if value is None:
-            print(f"{key:31s} {'null':>10s} {'null':>10s} {'–':>7s} {target:>9s}  {ok}")
+            print(f"{key:{w}s} {'null':>10s} {'null':>10s} {'–':>7s} {target:>9s}  {ok}")
             continue
         r = f"{ratio:7.2f}" if ratio is not None else "      –"
-        print(f"{key:31s} {value:10.2f} {baseline:10.2f} {r} {target:>9s}  {'yes' if ok else 'NO'}")
+        print(f"{key:{w}s} {value:10.2f} {baseline:10.2f} {r} {target:>9s}  {'yes' if ok else 'NO'}")
 
 
 def main(argv: list[str] | None = None) -> int:
