@@ -1069,7 +1069,7 @@ _QWERTY_HEADING = {"w": "up", "a": "left", "s": "down", "d": "right",
                    "up": "up", "down": "down", "left": "left", "right": "right"}
 
 
-def _key_schedule(demo: dict, tick: float) -> list[tuple[float, bytes]]:
+def _key_schedule(demo: dict, tick: float, limit_s: float | None = None) -> list[tuple[float, bytes]]:
     """A recorded demonstration's keys as a terminal would type them: (seconds after the first key, bytes).
     A key's tick is the first tick, from the previous key's on, whose action for the key's block turns to
     the key's direction (the tick records the latched heading of a steered block; a joint game's key
@@ -1077,7 +1077,9 @@ def _key_schedule(demo: dict, tick: float) -> list[tuple[float, bytes]]:
     inside a tick, before its step, and its planning may outlast a tick and stall the clock, so the
     keys' and ticks' times do not order them. A key of tick 1 goes with the first key (which starts the
     demonstration); a later one is typed half a tick before its tick's slot, so clock noise of less than
-    half a tick on either side still lands it on the same step."""
+    half a tick on either side still lands it on the same step. ``limit_s``: the time limit of the game
+    the keys are typed into; a key due after its last tick is left out (the app has ended that
+    demonstration by then, and the key would start the next one)."""
     acts = [t["actions"] for t in demo["ticks"]]
     out: list[tuple[float, bytes]] = []
     at_tick = 0
@@ -1087,6 +1089,8 @@ def _key_schedule(demo: dict, tick: float) -> list[tuple[float, bytes]]:
         at_tick = next((i for i in range(at_tick, len(acts)) if b is not None and acts[i][b] == heading
                         and (i == 0 or acts[i - 1][b] != heading)), at_tick)
         at = 0.0 if at_tick == 0 else (at_tick + 0.5) * tick / 1000
+        if limit_s is not None and at >= limit_s - tick / 1000:
+            break
         out.append((at, _KEY_BYTES.get(key["key"], key["key"].encode())))
     return out
 
@@ -1159,11 +1163,11 @@ class _Terminal:
 _SETTLE_S = 0.7
 
 
-def _drive(term: _Terminal, demos: list[dict], tick: float, timeout: float) -> int:
+def _drive(term: _Terminal, demos: list[dict], tick: float, timeout: float, limit_s: float | None = None) -> int:
     """Play ``demos`` (recorded demonstrations, in order) through ``term`` as a participant: Enter on every
     card; when the screen asks for a first movement key, wait out the settle time, then type the next
-    demonstration's keys at their times and wait out its recorded length. Returns the demonstrations
-    typed."""
+    demonstration's keys at their times and wait out its recorded length (at most ``limit_s``, the
+    game's time limit: :func:`_key_schedule`). Returns the demonstrations typed."""
     queue = list(demos)
     deadline = time.monotonic() + timeout
     typed = 0
@@ -1177,11 +1181,12 @@ def _drive(term: _Terminal, demos: list[dict], tick: float, timeout: float) -> i
             demo = queue.pop(0)
             term.pump(time.monotonic() + _SETTLE_S)  # the app ignores movement keys this long after one ends
             t0 = time.monotonic()
-            for at, data in _key_schedule(demo, tick):
+            for at, data in _key_schedule(demo, tick, limit_s):
                 term.pump(t0 + at)
                 term.send(data)
             typed += 1
-            term.pump(t0 + demo["ticks"][-1]["t_ms"] / 1000 + 0.3)
+            length = demo["ticks"][-1]["t_ms"] / 1000
+            term.pump(t0 + (length if limit_s is None else min(length, limit_s)) + 0.3)
         elif term.shows("Press Enter"):
             term.send(b"\r")
             term.pump(time.monotonic() + 0.4)
@@ -1205,7 +1210,7 @@ def _participant_run(quick: bool, map_name: str, method: tuple[str, ...], rounds
             "--demos-per-round", "2" if quick else "5", "--max-rounds", str(rounds), "--time-limit", f"{limit:.0f}"]
     term = _Terminal(argv)
     try:
-        typed = _drive(term, demos, tick, timeout=600)
+        typed = _drive(term, demos, tick, timeout=600, limit_s=float(f"{limit:.0f}"))
     finally:
         run = term.close()
     (path,) = list((tmp / "sessions").glob("*.json"))
@@ -1213,8 +1218,17 @@ def _participant_run(quick: bool, map_name: str, method: tuple[str, ...], rounds
     shutil.rmtree(tmp, ignore_errors=True)
     got = [d for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
     return {**_demo_stats(rec, run, tick), "typed": typed, "source_demonstrations": len(demos),
-            "replayed": sum(a["final_positions"] == b["final_positions"] for a, b in zip(got, demos)),
+            "replayed": sum(_replayed(a, b) for a, b in zip(got, demos)),
             "stalls": sum(len(d.get("stalls", [])) for d in got)}
+
+
+def _replayed(got: dict, source: dict) -> bool:
+    """A typed demonstration ended where its source did; or both timed out (the typed game's limit is
+    shorter) and the typed one ended where the source was after as many ticks."""
+    n = len(got["ticks"])
+    if got["status"] == source["status"] == "timed_out" and n < len(source["ticks"]):
+        return got["final_positions"] == source["ticks"][n]["positions"]
+    return got["final_positions"] == source["final_positions"]
 
 
 _QUAD_METHOD = ("--method", "ibr", "--group-size", "2")

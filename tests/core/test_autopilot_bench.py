@@ -36,3 +36,33 @@ def test_a_short_table_prints_as_before(bench, capsys):
     assert capsys.readouterr().out.splitlines() == [
         "figure                               value   baseline   ratio    target  pass",
         "tick_jitter_p99_ms                    2.00       7.00    0.29      <= 3  yes"]
+
+
+def _demo(n_ticks: int, turns: dict[int, str], keys: list[tuple[float, str]], status: str = "complete") -> dict:
+    """A recorded 2-block demonstration: block 0 heading right, turning at the ticks of ``turns`` (1-based)."""
+    head, ticks = "right", []
+    for k in range(1, n_ticks + 1):
+        head = turns.get(k, head)
+        ticks.append({"t_ms": 20.0 * k, "actions": [head, None], "positions": [[k, 0], [9, 9]]})
+    return {"ticks": ticks, "keys": [{"t_ms": t, "key": key, "block": 0} for t, key in keys], "status": status,
+            "final_positions": [[n_ticks + 1, 0], [9, 9]]}
+
+
+def test_keys_due_after_the_typed_games_time_limit_are_left_out(bench):
+    # a source demonstration of 60 s (a time-out) typed into a game whose limit is 2 s: the keys of ticks
+    # 10 and 90 are typed, that of tick 2,000 (40 s) is not, nor is one in the limit's last tick
+    demo = _demo(3000, {10: "down", 90: "up", 100: "down", 2000: "up"},
+                 [(0.0, "d"), (190.0, "s"), (1790.0, "w"), (1990.0, "s"), (39990.0, "w")], status="timed_out")
+    assert [b for _, b in bench._key_schedule(demo, 20.0)] == [b"d", b"s", b"w", b"s", b"w"]
+    assert bench._key_schedule(demo, 20.0, 2.0) == [(0.0, b"d"), (0.19, b"s"), (1.79, b"w")]
+
+
+def test_a_time_out_shorter_than_its_sources_is_replayed_when_it_is_the_sources_first_ticks(bench):
+    source = _demo(3000, {}, [(0.0, "d")], status="timed_out")
+    typed = _demo(100, {}, [(0.0, "d")], status="timed_out")
+    assert bench._replayed(typed, source)
+    typed["final_positions"] = [[100, 0], [9, 9]]  # one tick short of where the source was
+    assert not bench._replayed(typed, source)
+    complete = _demo(100, {}, [(0.0, "d")])
+    assert bench._replayed(complete, _demo(100, {}, [(0.0, "d")]))
+    assert not bench._replayed(typed | {"status": "complete"}, source)
