@@ -63,9 +63,9 @@ GROUPS = {"test_browser.py": "chromium", "test_browser_reentry.py": "chromium"}
 #: within a second of a signal, a stall of a given length): every test of them marked ``realtime``; the
 #: README's line runs them in a phase of their own, after the parallel one, with no other test beside them.
 #: A module with only some such tests marks those itself (tests/system/test_serve.py: a served app played
-#: at the real tick or held to leaving after a signal; its other tests need processes only)
-REALTIME = {"test_browser.py", "test_browser_reentry.py", "test_signals.py", "test_stalls.py",
-            "test_ticker_realtime.py"}
+#: at the real tick or held to leaving after a signal; its other tests need processes only;
+#: tests/system/test_stalls.py: its rollout-stall record needs no clock)
+REALTIME = {"test_browser.py", "test_browser_reentry.py", "test_signals.py", "test_ticker_realtime.py"}
 
 
 #: the names a mark expression may use besides ``and``/``or``/``not`` and parentheses (pytest's own idents)

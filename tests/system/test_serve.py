@@ -34,6 +34,7 @@ pytest.importorskip("textual_serve", reason="the web extra (bibr-tui[web]) is no
 
 from bibr_tui import serve
 from bibr_tui.cli import build_parser, main
+from pty_app import ANSI
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 
@@ -77,6 +78,7 @@ class Client:
     def __init__(self, session, url: str, width: int = 100, height: int = 32):
         self.session, self.url, self.size = session, url, (width, height)
         self.received = 0
+        self.output = bytearray()  # the terminal's bytes, as received
         self.closed = False
 
     async def __aenter__(self):
@@ -89,6 +91,7 @@ class Client:
         async for m in self.ws:
             if m.type == aiohttp.WSMsgType.BINARY:
                 self.received += len(m.data)
+                self.output += m.data
         self.closed = True
 
     async def send(self, *envelope):
@@ -107,6 +110,19 @@ class Client:
             await asyncio.sleep(0.05)
         return self.received - start
 
+    async def shown(self, text: str, since: int, timeout: float = 30) -> int:
+        """Wait until ``text`` is in the screen's text drawn since byte ``since`` (escape sequences left out,
+        runs of white space matching any run, as tests/pty_app.py's ``wait_for``); returns the bytes so far."""
+        words = " ".join(text.split())
+        deadline = time.monotonic() + timeout
+        while True:
+            drawn = ANSI.sub(b"", bytes(self.output[since:])).decode("utf-8", "replace")
+            if words in " ".join(drawn.split()):
+                return len(self.output)
+            assert time.monotonic() < deadline, f"{text!r} not drawn in {timeout} s: {drawn[-800:]!r}"
+            assert not self.closed, "the connection was closed"
+            await asyncio.sleep(0.05)
+
     async def __aexit__(self, *exc):
         await self.ws.close()
         await self._reader
@@ -117,12 +133,14 @@ def run(coro):
 
 
 async def start_demonstration(c: Client) -> None:
-    """From the game's first card to a running demonstration (both blocks moving right)."""
+    """From the game's first card to a running demonstration (both blocks moving right). Each key is sent
+    once the screen that takes it is drawn (they were sent 1 s apart: 2 s of each call's 2.5)."""
     await c.send("resize", {"width": 100, "height": 32})
-    await c.drawn()
-    for _ in range(2):  # the game's card, the round's card
-        await c.keys("\r")
-        await asyncio.sleep(1.0)
+    mark = await c.shown("Begin", 0)  # the game's card (the instructions' footer)
+    await c.keys("\r")
+    mark = await c.shown("round 1 of", mark)  # the round's card
+    await c.keys("\r")
+    await c.shown("to start", mark)  # the start prompt under the maze
     await c.keys("d")
     await c.keys("\x1b[C")
     await c.drawn(more_than=500, timeout=10)  # the blocks move

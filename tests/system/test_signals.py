@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from bibr_tui.records.store import SessionStore
+from bibr_tui.records.store import SessionStore, release_lock
 from bibr_tui.study.run import StudyRun
 from builders import demos, only_record
 from pty_app import PtyApp
@@ -48,7 +48,9 @@ def check_stopped(rec: dict, data: Path, name: str, n_abandoned: int = 1) -> Non
     assert demos(rec)[-1]["ticks"], "the demonstration in progress, with its ticks"
     sid = rec["session_id"]
     assert not (data / "sessions" / f".{sid}.owner").exists(), "the lock's owner file is gone"
-    SessionStore(data).lock(sid).release(force=True)  # and the lock is free
+    # and the lock is free; released with its owner file, as the app releases it (a bare release left the
+    # test's own owner file, and the resumed app's 'took over session' note covered its start prompt for 10 s)
+    release_lock(SessionStore(data).lock(sid))
 
 
 @pytest.mark.parametrize("name", ["SIGTERM", "SIGHUP", "SIGINT"])

@@ -5,6 +5,9 @@ fired, the demonstration (or rollout animation) pauses as after ``p`` and counts
 recorded in the episode. Ticks only a little late fire as before. Three levels: the ticker on a real
 event loop blocked for real; the app under Pilot on the real clock, for both motion models; and the
 app in a pseudo-terminal stopped with SIGSTOP and continued with SIGCONT, its record read back.
+
+The tests on the real clock are marked ``realtime`` (the README's second phase, alone); the rollout's
+recorded stalls and their resume need no clock and run in the parallel phase.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from helpers import make_app
 
 # --- the ticker -------------------------------------------------------------------------------------
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("period", [20.0, 100.0])
 async def test_a_block_of_a_few_periods_fires_the_late_ticks_and_a_longer_one_is_a_stall(period):
     loop = asyncio.get_running_loop()
@@ -60,6 +64,7 @@ async def test_a_block_of_a_few_periods_fires_the_late_ticks_and_a_longer_one_is
     print(f"period {period:g} ms: stall at {t_stall:g} ms of {length:.0f} ms; late ticks {ticker.late}")
 
 
+@pytest.mark.realtime
 async def test_without_on_stall_the_ticker_fires_every_missed_tick_as_before():
     fired = []
 
@@ -77,6 +82,7 @@ async def test_without_on_stall_the_ticker_fires_every_missed_tick_as_before():
 
 # --- the app under Pilot, on the real clock ----------------------------------------------------------
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("motion", ["pixels", "cells"])
 async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_dir, motion, monkeypatch):
     from bibr_tui.study.protocol import play
@@ -107,6 +113,7 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
                 time.sleep(blocked_s)
 
         gs.ticker.callback = block_once
+        live = gs.live
         await pilot.press("s")  # down: into the wall at once; bumping until the time limit
         await pilot.pause(0.05 + 3 * period / 1000)
         for _ in range(200):
@@ -119,7 +126,9 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
         await asyncio.sleep(0.2)  # the countdown lasts 0.9 s here
         assert gs.ticker.k == k_at_stall, "no tick during the countdown"
         for _ in range(300):  # to the time limit (2 s of active time)
-            if gs.live is None:
+            # (ended: None until it is saved, then the repeat's new demonstration; a poll for None alone
+            # missed that moment and waited out all 300 rounds, 6 s)
+            if gs.live is not live:
                 break
             await asyncio.sleep(0.02)
         await settle(pilot, app)
@@ -134,6 +143,7 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
     print(f"{motion}: stall {stall}, {len(d['ticks'])} ticks, late {d['late_ticks']}")
 
 
+# not realtime: a record written and resumed, no clock (the README's parallel phase)
 def test_rollout_stalls_are_kept_and_a_session_with_them_still_resumes(data_dir):
     from bibr_tui.records.store import SessionStore
     from bibr_tui.study.headless import scripted_demonstration
@@ -166,6 +176,7 @@ def test_rollout_stalls_are_kept_and_a_session_with_them_still_resumes(data_dir)
 # --- the app in a pty, stopped and continued -----------------------------------------------------------
 
 @pytest.mark.slow
+@pytest.mark.realtime
 @pytest.mark.parametrize("motion,stop_s", [("pixels", 1.0), ("cells", 1.5)])
 def test_sigstop_sigcont_of_the_app_pauses_the_blocks_and_the_record_says_so(tmp_path, motion, stop_s):
     from pty_app import PtyApp
