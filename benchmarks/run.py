@@ -33,9 +33,10 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
                         qwerty`` driven the same way in the same run.
   quad_autoplay_tick_jitter_p99_ms, quad_autoplay_dropped_ticks, quad_autoplay_bytes_per_s_moving,
   quad_autoplay_cpu_percent_moving
-                        the same two games under ``--autoplay``: the app plus the scripted demonstrator
-                        planning on its thread (the key source of the rows above); baseline: the 2-block
-                        autoplay game.
+                        the same two games under ``--autoplay``: the app plus the scripted demonstrator,
+                        which plans each demonstration ahead (in a thread, before its clock starts) and
+                        looks its keys up on the tick (the key source of the rows above); baseline: the
+                        2-block autoplay game.
   trio_cells_optimum_s  the exact joint optimum of trio-cells as the report gets it, computed once (A*) and
                         cached on disk; baseline: the cached read.
   simulate_51_s         ``bibr-tui simulate --participants 51 --jobs 2`` (factorial); baseline: ``--jobs 1``
@@ -1265,9 +1266,10 @@ def bench_quad_app(quick: bool) -> dict:
 
 
 def bench_quad_autoplay(quick: bool) -> dict:
-    """quad_autoplay_*: the same two games under ``--autoplay``, the scripted demonstrator planning on the
-    app's thread before each tick (for a pair of four blocks a space-time search): the app plus its
-    planner; baseline: the 2-block autoplay game of the same run."""
+    """quad_autoplay_*: the same two games under ``--autoplay``: the scripted demonstrator plans each
+    demonstration ahead (for a pair of four blocks a space-time search per new situation), in a thread
+    while the demonstration waits for its first key, and each tick looks its keys up
+    (ui/autopilot.py): the app plus its autopilot; baseline: the 2-block autoplay game of the same run."""
     (two, _s2), (four, _s4) = _quad_autoplay_games(quick)
     return {"quad_autoplay_tick_jitter_p99_ms": (four["jitter_p99"], two["jitter_p99"]),
             "quad_autoplay_dropped_ticks": (four["dropped"], two["dropped"]),
