@@ -478,8 +478,8 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
     open, the block then goes straight on; at a corner it waits against the wall until the cell's visit
     runs out, and then takes the cheapest way. So a reversal is seen with probability q x its softmax
     share, and the way it falls back on with its own share + (1 - q) x the reversal's; q, the share of
-    drawn reversals carried out, is fitted with the temperature, one for a way straight on and one for a
-    corner (they depend on the correction latency, not identified). A choice given as (energies, taken)
+    drawn reversals carried out, is fitted with the temperature, three of them (:func:`_carried_out`:
+    they depend on the correction latency, not identified). A choice given as (energies, taken)
     has no way back to call off. ``start``: a fit's ``theta`` to search from, once (a bootstrap
     resample's, from the full data's fit; else three starts). None with fewer than :data:`MIN_PEOPLE`
     participants of at least 10 choices, or fewer than 20 choices in all."""
@@ -495,11 +495,11 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
     z, w = np.polynomial.hermite_e.hermegauss(_NODES)
     logw = np.log(w / w.sum())
     rows = np.arange(len(taken))
+    cheapest_back = mixed & (energy[rows, np.maximum(back, 0)] == 0)
 
     def nll(theta):
         mean, s = math.exp(theta[0]), math.exp(theta[1])
-        q = np.where(ahead >= 0, 1 / (1 + np.exp(-np.clip(theta[2], -50, 50))),
-                     1 / (1 + np.exp(-np.clip(theta[3], -50, 50))))
+        q = _carried_out(theta, ahead, cheapest_back)
         temps = np.maximum(mean * np.exp(s * z - s * s / 2), 1e-3)
         a = -energy[None] / temps[:, None, None]
         logp = a - logsumexp(a, axis=2, keepdims=True)
@@ -511,7 +511,7 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
 
     if start is None:
         pooled = fit_temperature([c for g in groups for c in g]) or 0.5
-        starts = [[math.log(pooled), math.log(s0)] + [math.log(q0 / (1 - q0))] * 2
+        starts = [[math.log(pooled), math.log(s0)] + [math.log(q0 / (1 - q0))] * 3
                   for s0, q0 in ((0.1, 0.5), (0.4, 0.5), (0.1, 0.05))]
     else:
         starts = [list(start)]
@@ -522,6 +522,20 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
             best = res
     mean = min(SPECS["temperature"].hi, math.exp(best.x[0]))
     return {"mean": mean, "spread": min(2.0, math.exp(best.x[1])), "theta": [float(x) for x in best.x]}
+
+
+def _carried_out(theta, ahead, cheapest_back):
+    """The share of drawn reversals carried out, per choice (:func:`fit_temperature_population`'s
+    ``theta[2:5]``): one where the way straight on is open and going back is not the cheapest way, one
+    where it is the cheapest, one at a corner. (Two, straight on and corner, read setting 3 of the seed-1
+    recovery run at 1.40 for a sample that drew 1.58; split as here, the share carried out came out
+    0.20 and 0.36 and the temperature 1.49: docs/simulation.md, *Parameter recovery*.)"""
+    import numpy as np
+
+    def share(x):
+        return 1 / (1 + np.exp(-np.clip(x, -50, 50)))
+
+    return np.where(ahead >= 0, np.where(cheapest_back, share(theta[4]), share(theta[2])), share(theta[3]))
 
 
 def _choice_arrays(groups: Sequence[Sequence[tuple]]):
