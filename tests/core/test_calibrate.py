@@ -228,6 +228,37 @@ def test_the_temperature_s_likelihood_knows_a_drawn_reversal_may_be_called_off()
     assert abs(knows - mean) < 0.1 * mean and plain < 0.8 * mean, (mean, knows, plain)
 
 
+def test_the_share_of_reversals_carried_out_is_fitted_apart_where_going_back_is_the_cheapest_way(monkeypatch):
+    """20 participants (temperature mean 1.2), 300 choices each, a third in each of three kinds: a
+    corridor (straight on 0, back 3) and a junction (a turn 1, back 3, straight on 0), where a drawn
+    reversal is carried out 1 time in 20, and a cell where going back is the cheapest way (back 0,
+    straight on 1, a turn 2), where it is carried out 6 times in 10 (else the block goes straight on).
+    The fit, with a share of its own for that kind, is within 10 % of the participants' mean; with one
+    share for every way straight on (a corner's apart), as before, it is more than 15 % low."""
+    import random
+
+    import numpy as np
+
+    rng = random.Random(1)
+    groups, temps = [], []
+    kinds = (((0.0, 3.0), 1, 0, 0.05), ((1.0, 3.0, 0.0), 1, 2, 0.05), ((0.0, 1.0, 2.0), 0, 1, 0.6))
+    for _ in range(20):
+        t = 1.2 * math.exp(0.1 * rng.gauss(0.0, 1.0) - 0.005)
+        temps.append(t)
+        g = []
+        for k in range(300):
+            e, back, ahead, q = kinds[k % 3]
+            drawn = rng.choices(range(len(e)), [math.exp(-x / t) for x in e])[0]
+            g.append((e, ahead if drawn == back and rng.random() >= q else drawn, back, ahead))
+        groups.append(g)
+    mean = sum(temps) / len(temps)
+    apart = cal.fit_temperature_population(groups)["mean"]
+    carried_out = cal._carried_out
+    monkeypatch.setattr(cal, "_carried_out", lambda theta, ahead, cheapest: carried_out(theta, ahead, np.zeros_like(cheapest)))
+    together = cal.fit_temperature_population(groups)["mean"]
+    assert abs(apart - mean) < 0.1 * mean and together < 0.85 * mean, (mean, apart, together)
+
+
 def test_the_temperature_is_the_maximum_likelihood_one():
     """Two options of energy 0 and 1, the second taken 18 times in 68: e^(-1/T) = 18 / 50, T = 1 / ln(50 / 18)
     = 0.979; every choice the cheapest: near the least temperature searched (0.01)."""
