@@ -423,9 +423,10 @@ def bench_save(quick: bool) -> dict:
 
 # --- startup and light commands --------------------------------------------------------------------
 
-def _startup_pair(n: int, tmp: str, env: dict | None) -> tuple[float, float, float, float]:
+def _startup_pair(n: int, tmp: str, env: dict | None) -> tuple[float, float, float, float, float]:
     """Medians of ``n`` alternate starts: exec -> the first frame of ``play symmetric`` and of the minimal
-    Textual app (walls, s), and the CPU each had used when its frame came (s; utime + stime from /proc)."""
+    Textual app (walls, s), the CPU each had used when its frame came (s; utime + stime from /proc), and
+    the median of each pair's wall ratio (the two starts side by side: less moved by a load that drifts)."""
     ours, theirs, cpu_ours, cpu_theirs = [], [], [], []
     for _ in range(n):
         r = run_pty([sys.executable, "-m", "bibr_tui", "play", "symmetric", "--keys", "qwerty", "--data-dir", tmp],
@@ -437,7 +438,7 @@ def _startup_pair(n: int, tmp: str, env: dict | None) -> tuple[float, float, flo
         theirs.append(r["found_at"] - r["t_exec"])
         cpu_theirs.append(r["cpu_s"])
     m = statistics.median
-    return m(ours), m(theirs), m(cpu_ours), m(cpu_theirs)
+    return m(ours), m(theirs), m(cpu_ours), m(cpu_theirs), m(a / b for a, b in zip(ours, theirs, strict=True))
 
 
 def bench_startup(quick: bool) -> dict:
@@ -451,7 +452,7 @@ def bench_startup(quick: bool) -> dict:
     cache = tempfile.mkdtemp(prefix="bibr-bench-pyc-")
     warm = {"PYTHONPYCACHEPREFIX": cache, "PYTHONDONTWRITEBYTECODE": ""}
     _startup_pair(1, tmp, warm)  # fills the bytecode cache of both
-    o, t, co, ct = _startup_pair(n, tmp, warm)
+    o, t, co, ct, pairs = _startup_pair(n, tmp, warm)
     # the environment's own bytecode only (none of ours here: this environment sets PYTHONDONTWRITEBYTECODE)
     # no bytecode for either app: an empty cache folder, nothing written (a checkout's own __pycache__ would
     # otherwise be read: PYTHONDONTWRITEBYTECODE stops writes, not reads)
@@ -461,7 +462,7 @@ def bench_startup(quick: bool) -> dict:
     shutil.rmtree(tmp, ignore_errors=True)
     shutil.rmtree(cache, ignore_errors=True)
     details = {"bibr_tui": o, "textual": t, "cpu_bibr_tui": co, "cpu_textual": ct, "cpu_ratio": co / ct if ct else None,
-               "bytecode_cached": True}
+               "pair_ratio_median": pairs, "bytecode_cached": True}
     if cold is not None:
         details.update(no_bytecode_s={"bibr_tui": cold[0], "textual": cold[1]}, no_bytecode_ratio=cold[0] / cold[1])
     return {"startup_ratio_vs_textual": (o / t, 1.0), "_startup_s": details}
