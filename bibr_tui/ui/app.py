@@ -19,7 +19,7 @@ from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.run import DEFAULT_TIME_LIMIT_S, StudyRun, save_error_text
 from bibr_tui.ui.keyinput import set_keymap
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen, SaveFailedScreen
-from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
+from bibr_tui.ui.screens.welcome import InstructionsScreen
 from bibr_tui.world.keymaps import QWERTY, KeyMap, keymap_from_json
 
 #: Seconds a card stays up in autoplay.
@@ -128,7 +128,7 @@ TRANSPORTS = ("terminal", "web")
 
 
 class BibrApp(App[None]):
-    #: the first screens' rules (welcome, instructions), parsed before the first frame
+    #: the first screens' rules (welcome, key calibration, instructions), parsed before the first frame
     CSS_PATH = "app.tcss"
     #: the other screens' rules (the game's HUD, the cards and dialogs, the survey, the thanks), added when
     #: the first of them is pushed (:meth:`push_screen`): about 5 ms of CPU less before the first frame
@@ -169,15 +169,16 @@ class BibrApp(App[None]):
         set_language(config.lang)
 
     def push_screen(self, screen, *args, **kwargs):
-        """Textual's, with :data:`LATER_CSS_PATH` added first for any screen but welcome and instructions."""
-        if not isinstance(screen, WelcomeScreen | InstructionsScreen):
+        """Textual's, with :data:`LATER_CSS_PATH` added first for a screen that needs it: any but the first
+        screens, which say ``APP_CSS_ONLY`` (welcome, key calibration, instructions)."""
+        if not getattr(screen, "APP_CSS_ONLY", False):
             self.add_later_css()
         return super().push_screen(screen, *args, **kwargs)
 
     def add_later_css(self) -> None:
         """Add :data:`LATER_CSS_PATH`'s rules (once), after app.tcss's: no rule there and rule here set one
-        property of one node with the same specificity (tests/app/test_startup_css.py), so their order
-        decides no style; and no rule there matches a node of the first screens, so those need no restyle."""
+        property of one node with the same specificity, so their order decides no style; and no rule there
+        matches a node of the first screens, so those need no restyle (tests/app/test_startup_css.py)."""
         path = str(self.LATER_CSS_PATH)
         if not self.stylesheet.has_source(path):
             self.stylesheet.add_source(self.LATER_CSS_PATH.read_text(encoding="utf-8"), read_from=(path, ""))
@@ -349,6 +350,8 @@ class BibrApp(App[None]):
 
     async def welcome(self, suggest: str | None) -> tuple[str, str]:
         """The welcome screen: ``("start", participant_id)`` or ``("resume", session_id)`` (not in a kiosk)."""
+        from bibr_tui.ui.screens.welcome import WelcomeScreen
+
         while True:
             kiosk = self.config.kiosk
             unfinished, unreadable = ([], []) if kiosk else scan_sessions(self.store)

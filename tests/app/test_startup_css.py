@@ -1,21 +1,26 @@
 """The app's stylesheet in two files (issue 27 item 4: less before the first frame). ``app.tcss`` holds the
-first screens' rules (welcome, instructions) and Textual parses it before the first frame;
-``screens.tcss`` holds the other screens' rules and ``BibrApp.push_screen`` adds it when the first of them
-is pushed. Its rules come after app.tcss's, where some came before in the one file of before: that changes
-no style only while no rule of one file and rule of the other set the same property of one node with the
-same specificity. The first test holds every such pair to a reason (a node has one id; the others are
-named), so a rule added to either file that could change a style by the order fails here."""
+first screens' rules (welcome, key calibration, instructions: the screens marked ``APP_CSS_ONLY``) and
+Textual parses it before the first frame; ``screens.tcss`` holds the other screens' rules and
+``BibrApp.push_screen`` adds it when the first of them is pushed. Its rules come after app.tcss's, where
+some came before in the one file of before: that changes no style only while no rule of one file and rule
+of the other set the same property of one node with the same specificity. The first test holds every such
+pair to a reason (a node has one id; the others are named), so a rule added to either file that could
+change a style by the order fails here. And no rule of screens.tcss may match a node of a first screen,
+which is drawn without it."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from textual.app import App
+from textual.css.match import match
 from textual.css.model import SelectorType
 from textual.css.stylesheet import Stylesheet
 
 from bibr_tui.study.protocol import factorial, play
 from bibr_tui.ui import app as ui_app
+from bibr_tui.ui.screens.keys_calibration import KeyCalibrationScreen
 from bibr_tui.ui.screens.modals import CardScreen, QuitScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
 from helpers import make_app
@@ -98,3 +103,27 @@ async def test_a_dialog_on_the_welcome_screen_has_its_rules(data_dir):
         await pilot.pause()
         assert isinstance(app.screen, QuitScreen) and sources(app) == {"app.tcss", "screens.tcss"}
         assert app.screen.styles.align_horizontal == "center"  # CardScreen, HelpScreen, QuitScreen, ... rule
+
+
+
+def later_rules_matching(screen) -> list[str]:
+    """The selectors of screens.tcss that match the screen or one of its nodes."""
+    later = rules("screens.tcss")
+    nodes = [screen, *screen.walk_children(with_self=False)]
+    return sorted({s.css for node in nodes for rule in later for s in rule.selector_set if match([s], node)})
+
+
+@pytest.mark.parametrize("first", ["welcome", "key calibration", "instructions"])
+async def test_no_rule_of_screens_tcss_matches_a_node_of_a_first_screen(data_dir, first):
+    if first == "welcome":
+        app, kind = make_app(protocol=factorial(), data_dir=data_dir, seed=3), WelcomeScreen
+    else:
+        app = make_app(protocol=play("symmetric", "bibr"), condition="bibr", data_dir=data_dir, skip_welcome=True,
+                       calibrate_keys=first == "key calibration")
+        kind = KeyCalibrationScreen if first == "key calibration" else InstructionsScreen
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert isinstance(app.screen, kind) and kind.APP_CSS_ONLY
+        assert sources(app) == {"app.tcss"}
+        assert len(list(app.screen.walk_children())) > 5
+        assert later_rules_matching(app.screen) == []

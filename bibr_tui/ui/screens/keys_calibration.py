@@ -38,6 +38,8 @@ def calibrated_map(keys: dict[str, str]) -> KeyMap:
 class KeyCalibrationScreen(Screen[KeyMap]):
     """Asks for the left hand's four keys, then checks them (module docstring)."""
 
+    #: every rule its nodes need is in app.tcss: pushing it does not add screens.tcss (BibrApp.push_screen)
+    APP_CSS_ONLY = True
     DEFAULT_CSS = """
     #calibration { padding: 1 2; }
     #calibration-prompt { margin-top: 1; }

@@ -34,6 +34,8 @@ class WelcomeScreen(Screen[tuple[str, str]]):
     """Consent and the participant id. Dismisses with ``("start", participant_id)`` or, for the
     researcher, ``("resume", session_id)`` of an unfinished session."""
 
+    #: every rule its nodes need is in app.tcss: pushing it does not add screens.tcss (BibrApp.push_screen)
+    APP_CSS_ONLY = True
     BINDINGS = [Binding("ctrl+s", "start", "Start")]
 
     def __init__(self, *, participant: str, consent: str, data_dir: str | None,
@@ -251,6 +253,8 @@ class InstructionsScreen(Screen[None]):
     scrolls with the arrow keys and Page Up/Down where the screen is too small for it (80 x 24): its
     container is not focusable (Tab would land on nothing visible), so the screen binds them."""
 
+    #: every rule its nodes need is in app.tcss: pushing it does not add screens.tcss (BibrApp.push_screen)
+    APP_CSS_ONLY = True
     BINDINGS = [Binding("enter", "begin", N_("Begin")),
                 Binding("down,j", "scroll('down')", "Scroll", show=False),
                 Binding("up,k", "scroll('up')", show=False),
