@@ -1151,9 +1151,13 @@ class GroupDemonstrator(PixelDemonstrator):
                     nxt.append(n)
             layer = nxt
         best = stuck
+        home = self.grid.distances_to(goal)
         for n, (a, depth) in first_step.items():
             if n == cell:
                 continue
+            d = home.get(n)
+            if d is None or depth + d >= best[1]:
+                continue  # no way from n beats the best: a way home is never shorter than the grid's distance
             moved = tuple(w.position_in(n) if j == i else p for j, p in enumerate(positions))
             occupied, final = self._predicted_others(moved, group)
             occupied = [o | p for o, p in zip(occupied, planned)]
