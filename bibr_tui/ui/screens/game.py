@@ -499,6 +499,11 @@ class GameScreen(CachedLines, Screen[Game]):
         if not pilot.planned:  # still planning: start once the keys are ready
             self.set_timer(0.05, self._autopilot_start)
             return
+        import gc
+
+        # the clock has not started: a full collection now, so that what planning made and left (the
+        # forests' caches, the plan) does not bring one on while the blocks move (one took 90-330 ms)
+        gc.collect()
         self.autopilot = pilot
         for key in self.autopilot.keys():
             self._move_key(key)
