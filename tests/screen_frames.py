@@ -28,6 +28,8 @@ class Terminal:
         self.cells = [[(" ", "")] * width for _ in range(height)]
         #: bytes the updates would have written
         self.bytes = 0
+        #: each row's two lines of :meth:`frame` as last worked out, None where a cell changed since
+        self._lines: list[tuple[str, str] | None] = [None] * height
 
     def apply(self, update: CompositorUpdate, console) -> None:
         self.bytes += len(update.render_segments(console).encode())
@@ -41,24 +43,34 @@ class Terminal:
             if seg.text == "\n":
                 continue
             style = str(seg.style) if seg.style is not None else ""
+            if 0 <= y < self.height:
+                self._lines[y] = None
             for ch in seg.text:
                 if 0 <= y < self.height and 0 <= x < self.width:
                     self.cells[y][x] = (ch, style)
                 x += 1
 
     def frame(self) -> list[str]:
-        """The screen as lines of text, each followed by its style runs (``style×count|…``)."""
+        """The screen as lines of text, each followed by its style runs (``style×count|…``). A row no
+        update wrote to since the last frame is not worked out again (most of a moving frame's rows)."""
         out = []
-        for row in self.cells:
-            out.append("".join(ch for ch, _ in row))
-            runs: list[list] = []
-            for _, style in row:
-                if runs and runs[-1][0] == style:
-                    runs[-1][1] += 1
-                else:
-                    runs.append([style, 1])
-            out.append("|".join(f"{s}×{n}" for s, n in runs))
+        for y, row in enumerate(self.cells):
+            lines = self._lines[y]
+            if lines is None:
+                lines = self._lines[y] = _row_lines(row)
+            out += lines
         return out
+
+
+def _row_lines(row: list[tuple[str, str]]) -> tuple[str, str]:
+    """A row's text and its style runs."""
+    runs: list[list] = []
+    for _, style in row:
+        if runs and runs[-1][0] == style:
+            runs[-1][1] += 1
+        else:
+            runs.append([style, 1])
+    return "".join(ch for ch, _ in row), "|".join(f"{s}×{n}" for s, n in runs)
 
 
 @contextmanager

@@ -10,6 +10,7 @@ by checking nothing (a contract naming a module that does not exist, a config th
 from __future__ import annotations
 
 import ast
+import functools
 import os
 import shutil
 import subprocess
@@ -97,13 +98,20 @@ def long_functions(package: Path) -> list[str]:
     ``path:line name (N lines)``."""
     found = []
     for path in sorted(package.rglob("*.py")):
-        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-        for node in ast.walk(tree):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                lines = node.end_lineno - node.lineno + 1
-                if lines > MAX_FUNCTION_LINES:
-                    found.append(f"{path.relative_to(package.parent)}:{node.lineno} {node.name} ({lines} lines)")
+        rel = str(path.relative_to(package.parent))
+        found += [f"{rel}:{line} {name} ({lines} lines)"
+                  for line, name, lines in _long_in(path.read_text(encoding="utf-8"), rel)]
     return found
+
+
+@functools.lru_cache(maxsize=None)
+def _long_in(text: str, filename: str) -> tuple[tuple[int, str, int], ...]:
+    """The functions of one module's ``text`` over the limit: (line, name, length). By text: a copy of the
+    package (the planted tests below) is parsed once with the package itself, not again (1.5 CPU s a time)."""
+    return tuple((node.lineno, node.name, node.end_lineno - node.lineno + 1)
+                 for node in ast.walk(ast.parse(text, filename=filename))
+                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                 and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES)
 
 
 def test_no_function_in_the_package_is_over_60_lines():
