@@ -5,10 +5,11 @@ The served sessions here are ``bibr-tui play`` (no welcome screen: Enter twice, 
 demonstration), run through ``python -m bibr_tui.serve COMMAND`` — the same server as ``bibr-tui serve``
 with another command.
 
-The tests that play a demonstration at the real 20 ms tick, or hold a served app to leaving within a
-wait after a signal, are marked ``realtime`` (the README's second phase, alone); the others (bad input,
-the page, the probe app's keys, sizes, frames, origins, places and memory) only need processes and run
-in the parallel phase."""
+The test of a server killed outright is marked ``realtime`` (the README's second phase, alone: beside
+other tests its app once recorded ``crash``, not ``SIGHUP``); the others (bad input, the page, the probe
+app's keys, sizes, frames, origins, places and memory, and the served apps held to leaving after a closed
+tab, a stopped server or junk, whose one deadline is the server's 15 s ``--stop-wait``) only need processes
+and run in the parallel phase."""
 
 from __future__ import annotations
 
@@ -315,7 +316,8 @@ def test_the_page_loads_nothing_from_another_origin_and_warns_off_loopback(tmp_p
 
 # --- closed tabs, stopped servers, junk ----------------------------------------------------------
 
-@pytest.mark.realtime
+# not realtime (phase 1 since 2026-12-21, third round): its one deadline is the server's --stop-wait, 15 s
+# for the app to leave after SIGHUP (it takes well under 1 s); its other waits are 10-40 s bounds on events
 def test_closing_the_connection_keeps_the_demonstration_in_progress_as_abandoned(tmp_path):
     s = serve_play(tmp_path)
     try:
@@ -334,7 +336,8 @@ def test_closing_the_connection_keeps_the_demonstration_in_progress_as_abandoned
     assert "kept as abandoned" in out + err  # the app's own line, passed on to the server's console
 
 
-@pytest.mark.realtime
+# not realtime (phase 1 since 2026-12-21, third round): its one deadline is the server's --stop-wait, 15 s
+# for the app to leave after SIGHUP (it takes well under 1 s); its other waits are 10-40 s bounds on events
 def test_stopping_the_server_keeps_every_session_in_progress(tmp_path):
     s = serve_play(tmp_path)
     try:
@@ -365,7 +368,8 @@ JUNK_TEXT = ["not json", "{", "42", "null", "{}", "[]", "[1, 2]", '["stdin"]', '
 JUNK_BINARY = [b"\x00\xff" * 100, b"M\x00\x00\x00\x10{\"type\": \"quit\"}", b""]
 
 
-@pytest.mark.realtime
+# not realtime (phase 1 since 2026-12-21, third round): its one deadline is the server's --stop-wait, 15 s
+# for the app to leave after SIGHUP (it takes well under 1 s); its other waits are 10-40 s bounds on events
 def test_junk_on_the_websocket_ends_nothing_and_another_session_still_works(tmp_path):
     s = serve_play(tmp_path)
     try:
@@ -432,6 +436,9 @@ def test_served_apps_fit_their_forests_in_the_servers_one_learner_and_never_load
                 await asyncio.sleep(0.1)
             assert c.closed, "the autoplay session did not end"
     try:
+        # (a child just forked still shows the server's command line: under load the learner was not yet
+        # one when the URL came, and this unpacked an empty list)
+        wait_for(lambda: children(s.proc.pid, learner=True), timeout=60, what="the server's learner process")
         (learner,) = children(s.proc.pid, learner=True)
         sock = Path(Path(f"/proc/{learner}/cmdline").read_bytes().split(b"\0")[3].decode())
         wait_for(sock.exists, timeout=60, what="the learner to listen")  # it imports scikit-learn first
@@ -458,7 +465,9 @@ def test_a_server_killed_outright_still_leaves_the_demonstration_abandoned_and_n
             pids.extend(await asyncio.to_thread(children, s.proc.pid))
             learners.extend(await asyncio.to_thread(children, s.proc.pid, learner=True))
             s.proc.kill()  # no handler runs in the server: the kernel hangs the app up (PR_SET_PDEATHSIG)
-            await asyncio.sleep(1.0)
+            t = time.monotonic()  # up to 1 s as before, until the kernel has closed the dead server's socket
+            while not c.closed and time.monotonic() - t < 1.0:
+                await asyncio.sleep(0.05)
     try:
         run(go())
     except (aiohttp.ClientError, ConnectionError):
@@ -754,7 +763,8 @@ def test_every_app_runs_under_the_memory_limit(tmp_path):
     assert code == 0 and "MemoryError" not in err and "Traceback" not in err
 
 
-@pytest.mark.realtime
+# not realtime (phase 1 since 2026-12-21, third round): the app is stopped on purpose, so its 2 s --stop-wait
+# runs out by construction; after SIGCONT it has --term-wait 40 s to save
 def test_an_app_that_does_not_leave_after_sighup_is_asked_again_and_saves_before_it_ends(tmp_path):
     """A real app whose loop cannot get to its SIGHUP in time (stopped here: SIGSTOP): the server waits
     ``--stop-wait``, then sends SIGTERM and SIGCONT and waits again; the app saves the demonstration in
