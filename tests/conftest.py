@@ -3,9 +3,10 @@
 Under pytest-xdist (the README's test line: ``-n 2 --dist loadgroup``) the unit of work is a module: each
 goes whole to one worker, so a module-scoped fixture (a simulated data dir, a calibration) is built once,
 not once per worker. The two Chromium modules are one unit: each drives a headless browser against a server,
-its waits bounded in wall time, and two at once would take that margin from each other. The units holding a ``slow`` test are handed out first, in collection
-order: the longest tests start at once, beside the others, instead of ending the run alone on one worker.
-A serial run keeps pytest's own order."""
+its waits bounded in wall time, and two at once would take that margin from each other. The longest
+units (LONGEST, measured) are handed out first, then the units holding a ``slow`` test, then the rest in
+collection order: the longest start at once, beside the others, instead of ending the run alone on one
+worker. A serial run keeps pytest's own order."""
 
 from __future__ import annotations
 
@@ -68,6 +69,18 @@ GROUPS = {"test_browser.py": "chromium", "test_browser_reentry.py": "chromium"}
 REALTIME = {"test_browser.py", "test_browser_reentry.py", "test_signals.py", "test_ticker_realtime.py"}
 
 
+#: the modules that take longest in the README's first phase, longest first (the wall of each in a phase-1
+#: run at ``-n 2`` on 2026-12-21, 06:03 UTC, load 4-6: 76 s for test_app.py down to 22 s for
+#: test_reliability.py, of 1,130 s in all). Only the order they are handed out in: a module missing here
+#: (renamed, or grown since) is handed out in collection order, and a name here that no longer exists does
+#: nothing. Handed out last (collection order: tests/system after tests/core), test_serve.py and
+#: test_save_failures.py ended a run on one worker while the others had nothing left
+LONGEST = ("test_app.py", "test_export.py", "test_fuzz_readers.py", "test_key_log.py", "test_save_failures.py",
+           "test_moving_frames.py", "test_serve.py", "test_snapshots.py", "test_power.py",
+           "test_nblock_demonstrator.py", "test_maze.py", "test_frames_bytes.py", "test_kiosk.py",
+           "test_screens.py", "test_nblock_fuzz.py", "test_nblock_dynamics.py", "test_reliability.py")
+
+
 #: the names a mark expression may use besides ``and``/``or``/``not`` and parentheses (pytest's own idents)
 _MARK_NAME = re.compile(r"[\w:+\-.\[\]\\/]+")
 
@@ -116,17 +129,28 @@ def pytest_ignore_collect(collection_path, config):
     return None if marks_realtime else True
 
 
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto`` (the README's line): two workers a core, not one. The suite's tests wait about half their
+    wall time (Pilot's ``pause`` sleeps 20 ms at a time while the app is idle, pty and served apps start up,
+    subprocesses run on the other core), so one worker a core left the cores idle nearly half the time
+    (docs/testing.md, "In parallel"). ``PYTEST_XDIST_AUTO_NUM_WORKERS`` still decides when set."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None  # xdist's own hook reads it
+    return 2 * len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 2 * (os.cpu_count() or 1)
+
+
 def pytest_configure(config):
-    # the slow units first (below), not xdist's default of the units with the most tests first
+    # the longest and the slow units first (below), not xdist's default of the units with the most tests first
     if hasattr(config.option, "loadscopereorder"):
         config.option.loadscopereorder = False
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    """Every test of a REALTIME module marked ``realtime`` (before ``-m`` selects: tryfirst). In an xdist worker: every test in the group of its module (or of GROUPS), and the groups holding a
-    ``slow`` test first, in collection order (every worker orders its identical collection the same way,
-    as xdist requires)."""
+    """Every test of a REALTIME module marked ``realtime`` (before ``-m`` selects: tryfirst). In an xdist
+    worker: every test in the group of its module (or of GROUPS); the groups of LONGEST first, in its
+    order, then the groups holding a ``slow`` test, then the rest, each part in collection order (every
+    worker orders its identical collection the same way, as xdist requires)."""
     for item in items:
         if item.path.name in REALTIME:
             item.add_marker(pytest.mark.realtime)
@@ -137,4 +161,11 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.xdist_group(GROUPS.get(item.path.name, item.path.name)))
     group = {item: item.get_closest_marker("xdist_group").args[0] for item in items}
     slow = {group[item] for item in items if item.get_closest_marker("slow")}
-    items.sort(key=lambda item: group[item] not in slow)  # stable: the order within each part is kept
+    rank = {name: i for i, name in enumerate(LONGEST)}
+
+    def part(item) -> tuple[int, int]:
+        if item.path.name in rank and group[item] == item.path.name:
+            return 0, rank[item.path.name]
+        return (1 if group[item] in slow else 2), 0
+
+    items.sort(key=part)  # stable: the order within each part is kept

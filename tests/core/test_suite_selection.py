@@ -66,3 +66,36 @@ def test_a_module_is_skipped_only_when_no_test_of_it_can_be_selected(suite, tmp_
     for path in (plain, marked, whole, helper):
         assert _ignored(suite, path, "") is None  # no -m: everything as pytest does it
     assert _ignored(suite, helper, second) is None  # not a test module: not this hook's to judge
+
+
+class _Item:
+    """What tests/conftest.py's ordering reads of a collected test: its file and its marks."""
+
+    def __init__(self, name: str, *marks: str):
+        self.path = Path("tests") / name
+        self.marks = {m: SimpleNamespace(args=()) for m in marks}
+
+    def get_closest_marker(self, name):
+        return self.marks.get(name)
+
+    def add_marker(self, mark):
+        self.marks[mark.name] = SimpleNamespace(args=mark.args)
+
+
+def test_an_xdist_worker_hands_out_the_longest_modules_first_then_the_slow_ones_then_the_rest(suite, monkeypatch):
+    """The groups of LONGEST in its order (not the collection's), then the groups holding a slow test, then the
+    others; the order of each module's own tests is kept. A serial run keeps the collection's order."""
+    first, second = suite.LONGEST[0], suite.LONGEST[1]
+    names = ["test_a.py", second, "test_b.py", first, second, "test_s.py", "test_a.py"]
+    items = [_Item(n, "slow") if n == "test_s.py" else _Item(n) for n in names]
+    for i, item in enumerate(items):
+        item.index = i
+    serial = list(items)
+    monkeypatch.delenv("PYTEST_XDIST_WORKER", raising=False)
+    suite.pytest_collection_modifyitems(None, serial)
+    assert serial == items
+    monkeypatch.setenv("PYTEST_XDIST_WORKER", "gw0")
+    suite.pytest_collection_modifyitems(None, items)
+    assert [(item.path.name, item.index) for item in items] == [
+        (first, 3), (second, 1), (second, 4), ("test_s.py", 5), ("test_a.py", 0), ("test_b.py", 2), ("test_a.py", 6)]
+    assert [item.get_closest_marker("xdist_group").args[0] for item in items] == [i.path.name for i in items]
