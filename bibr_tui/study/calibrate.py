@@ -29,11 +29,11 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   practice, the pooled rate) and ``correction_sigma``;
 - **wrong keys** — a key that leaves the heading, followed one tick later by the block's key for a
   right angle to the old heading, a third way: ``wrong_turn``, their share of planned turns.
-- **routes** — one-handed, while the other block holds or is home: the way out of each cell a block
-  enters for the first time, among the ways it had, scored as the participant model scores them:
-  ``temperature``'s mean and spread by maximum marginal likelihood (each participant's temperature
-  drawn as the model draws it, integrated out; a drawn reversal may be called off, the share carried
-  out fitted with it);
+- **routes** — one-handed, while the other block holds or is home: the way chosen in each cell a block
+  enters for the first time (the first key there that changed its heading into a way out, else the way
+  it left), among the ways it had, scored as the participant model scores them: ``temperature``'s mean
+  and spread by maximum marginal likelihood (each participant's temperature drawn as the model draws
+  it, integrated out; a drawn reversal may be called off, the shares carried out fitted with it);
 - **attention** — joint play has no tractable likelihood for ``focus_dwell_ms`` and ``switch_cost_ms``
   (the key log shows presses, not where attention was), so they are fitted by indirect inference: four
   summary statistics of joint play (the mean gap between the two hands' presses, the share of gaps
@@ -91,29 +91,30 @@ _OPPOSITE = {"up": "down", "down": "up", "left": "right", "right": "left"}
 _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 
 
-#: what the parameter-recovery run (docs/simulation.md, *Parameter recovery*) says of an estimate, added to
-#: its note: 5 settings x 30 participants, seed 1, re-run on the same sessions after the temperature's
-#: likelihood took in called-off reversals (issue 22, 2026-12-21)
+#: what the parameter-recovery runs (docs/simulation.md, *Parameter recovery*) say of an estimate, added to
+#: its note: 5 settings x 30 participants, seed 1 (the sessions the estimators were developed on) and a
+#: fresh seed 3, after the temperature's choices were read as the way steered and its likelihood got
+#: three shares of reversals carried out (issue 22, 2026-12-21)
 RECOVERY = {
-    "timing_sd_ms": "recovery: r 0.97, covered 3/5; the estimate follows its sample (within 1.8 ms of the "
-                    "participants' drawn mean), the misses two samples below their population (48.8 -> 39.9 for "
-                    "a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3)",
-    "timing_bias_ms": "recovery: r 1.00, covered 4/5",
-    "dual_task_sd_ms": "recovery: r 0.80, covered 3/5, biased high (14 ms on average past the sample's mean); "
-                       "joint turns are decided when focus comes back, which the key log does not show: "
-                       "misspecified, not trustworthy as an interval",
-    "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71; 0 ms in four settings)",
-    "correction_median_ms": "recovery: not identified at 30 participants (r 0.50)",
-    "correction_sigma": "recovery: not identified at 30 participants (r -0.22)",
-    "wrong_turn": "recovery: r 0.99, covered 5/5",
-    "practice_rate": "recovery: r 1.00, covered 5/5",
-    "focus_dwell_ms": "recovery: r 0.89 over the five estimates (100 for a true 200, 539 for 350), no interval",
-    "switch_cost_ms": "recovery: r 0.88 over the five estimates (60.9 ms for a true 135, 131 for 80), no interval; "
-                      "with the correction latency at its truth one setting's estimate went from 75 to 191 ms for a "
-                      "true 135, with every other parameter at its truth to 174",
-    "temperature": "recovery: r 0.98, covered 3/5, still low at the top (1.5 -> 1.30 for a sample that drew 1.58, "
-                   "1.18 -> 0.89 for 0.97; 1.15 and 0.85 before its likelihood took in called-off reversals): "
-                   "costly turns are seen less often than drawn too, which it does not model",
+    "timing_sd_ms": "recovery: r 0.97, covered 3/5 on seed 1 (the misses two samples below their population: "
+                    "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3",
+    "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3",
+    "dual_task_sd_ms": "recovery: r 0.80, covered 3/5 on seed 1 (biased high, 14 ms on average past the sample's "
+                       "mean); r 0.63, 4/5 on seed 3 (10 -> 48.2 for a sample that drew 10.4); joint turns are "
+                       "decided when focus comes back, which this fit leaves out: misspecified, not trustworthy",
+    "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3; 0 ms "
+                           "in four settings of each)",
+    "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3)",
+    "correction_sigma": "recovery: not identified at 30 participants (r -0.22 and 0.72 on seeds 1 and 3)",
+    "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3",
+    "practice_rate": "recovery: r 1.00, covered 5/5 on seed 1; r 0.99, 4/5 on seed 3",
+    "focus_dwell_ms": "recovery: r 0.91 and 0.71 over the five estimates on seeds 1 and 3 (100 for a true 500 on "
+                      "seed 3), no interval",
+    "switch_cost_ms": "recovery: r 0.89 and 0.73 over the five estimates on seeds 1 and 3 (198 ms for a true 80 on "
+                      "seed 3), no interval; with the correction latency at its truth one setting's estimate went "
+                      "from 75 to 191 ms for a true 135, with every other parameter at its truth to 174",
+    "temperature": "recovery: r 0.98, covered 4/5 on seed 1 (1.18 -> 0.95 for a sample that drew 0.97); r 1.00, "
+                   "4/5 on seed 3 (0.2 -> 0.281 [0.216, 0.334] for a sample that drew 0.25)",
 }
 
 
