@@ -16,6 +16,7 @@ Enter skips the rest.
 from __future__ import annotations
 
 import asyncio
+import gc
 import time
 from collections.abc import Callable
 from enum import StrEnum
@@ -356,6 +357,11 @@ class GameScreen(CachedLines, Screen[Game]):
         self._stats([], 0.0, self.live.controllers)
         self._message(texts.start_prompt(self.live.demonstrated, note, self.live.binding))
         self.autopilot = None
+        # the clock starts at the first key: a full collection now, while the blocks stand, so that what
+        # learning and the rollout left (the forests, the last demonstration's ticks) does not bring a
+        # gen-2 collection on while they move (one took 87 ms inside a round-2 demonstration of the
+        # 4-block game, docs/benchmarks.md)
+        gc.collect()
         if self.autoplay:
             self._plan_autopilot()
             self.set_timer(AUTOPLAY_START_S, self._autopilot_start)
@@ -499,8 +505,6 @@ class GameScreen(CachedLines, Screen[Game]):
         if not pilot.planned:  # still planning: start once the keys are ready
             self.set_timer(0.05, self._autopilot_start)
             return
-        import gc
-
         # the clock has not started: a full collection now, so that what planning made and left (the
         # forests' caches, the plan) does not bring one on while the blocks move (one took 90-330 ms)
         gc.collect()
