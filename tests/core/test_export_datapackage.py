@@ -4,6 +4,7 @@ keys — and that catches a broken table."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -16,7 +17,9 @@ from bibr_tui.study.protocol import parse_protocol
 from bibr_tui.study.simulate import NoiseModel, simulate
 from builders import SMALL_PROTOCOL
 
-frictionless = pytest.importorskip("frictionless")
+# (found, not imported, at collection: every xdist worker collects this module, and only one of them runs it)
+if importlib.util.find_spec("frictionless") is None:
+    pytest.skip("could not import 'frictionless' (in the test extra)", allow_module_level=True)
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +38,8 @@ def export_dir(tmp_path_factory) -> Path:
 
 
 def validate(folder: Path):
+    import frictionless
+
     return frictionless.validate(str(folder / "datapackage.json"))
 
 

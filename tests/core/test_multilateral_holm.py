@@ -7,7 +7,6 @@ from __future__ import annotations
 import io
 
 import pytest
-from scipy.stats import fisher_exact, ttest_ind
 
 from bibr_tui.report import multilateral as ml
 from bibr_tui.report.tables import p_text
@@ -40,6 +39,8 @@ def _sums() -> ml.MultilateralSums:
 def _by_hand() -> dict[tuple[str, str], tuple[float, float]]:
     """(map, test) → (raw p, Holm p): the i-th smallest of m raw p's is max over j <= i of
     min(1, (m − j + 1) · p_(j)), written out over the four tests."""
+    from scipy.stats import fisher_exact, ttest_ind  # (here: at the top every xdist worker imported scipy.stats)
+
     raw = {}
     for map_name in ("quad-doorway", "trio-doorway"):
         (w1, n1, d1), (w2, n2, d2) = DATA[(map_name, 1)], DATA[(map_name, 2)]

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from statsmodels.stats.power import NormalIndPower, TTestIndPower
-from statsmodels.stats.proportion import proportion_effectsize
 
 from bibr_tui.analysis import power
 from bibr_tui.analysis.power_report import PowerRun, prereg_markdown, table_text, write_image
@@ -26,6 +24,9 @@ def test_the_z_tests_power_is_statsmodels_normal_approximation_within_2_points()
     # the paper's headline shares (55.6 % vs 29.2 %), rounded to a pool of 100 per method; n where the normal
     # approximation holds (n p(1-p) >= 10 on both sides); 4000 resamples: Monte Carlo SE <= 0.8 points
     ns = [60, 100, 150]
+    from statsmodels.stats.power import NormalIndPower  # (in the tests: every xdist worker collects this module)
+    from statsmodels.stats.proportion import proportion_effectsize
+
     curve = power.power_curve(_binary_pool(55, 30), ns, kind="binary", test="z", replications=4000, seed=3)
     h = proportion_effectsize(0.55, 0.30)
     for pt in curve:
@@ -42,6 +43,8 @@ def test_fishers_exact_test_is_the_conservative_one():
 
 def test_welchs_power_by_resampling_is_statsmodels_t_test_power_within_3_points():
     # 4000 resamples: Monte Carlo SE <= 0.8 points, the tolerance about 4 of them
+    from statsmodels.stats.power import TTestIndPower
+
     rng = np.random.default_rng(11)
     pool = {"bibr": rng.normal(0.5, 1.0, 4000), "joint": rng.normal(0.0, 1.0, 4000)}
     d = (pool["bibr"].mean() - pool["joint"].mean()) / np.sqrt((pool["bibr"].var(ddof=1) + pool["joint"].var(ddof=1)) / 2)

@@ -5,6 +5,7 @@ sweep's out dir are one line each, exit 2."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import signal
@@ -18,7 +19,9 @@ import pytest
 
 from builders import TINY_PROTOCOL  # one game on the symmetric map in the cell world, 2 x 2 demonstrations
 
-pytest.importorskip("distributed")
+# (found, not imported: every xdist worker collects this module, and only one of them runs it)
+if importlib.util.find_spec("distributed") is None:
+    pytest.skip("could not import 'distributed' (dask[distributed], in the test extra)", allow_module_level=True)
 
 #: 2 values x 1 map x 2 methods = 4 cells of 2 participants, in tasks of 1: 8 tasks
 TINY_GRID = """

@@ -4,6 +4,7 @@ hang; now a warning says so after --connect-timeout, the sweep keeps waiting, an
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 import time
@@ -13,7 +14,9 @@ import pytest
 
 from builders import TINY_PROTOCOL
 
-pytest.importorskip("distributed")
+# (found, not imported: every xdist worker collects this module, and only one of them runs it)
+if importlib.util.find_spec("distributed") is None:
+    pytest.skip("could not import 'distributed' (dask[distributed], in the test extra)", allow_module_level=True)
 
 #: 1 value x 1 map x 2 methods, 1 participant each: 2 tasks
 GRID = """
