@@ -10,6 +10,8 @@ Prints a table (figure, value, baseline, ratio, target, pass). The figures (docs
       the pixel world at 20 ms; the ``cells_*`` rows: the same with ``--motion cells`` at 100 ms. Tick
       times from the session file it writes, bytes from the pty master, CPU from /proc while the blocks
       move. Baseline: a Static re-rendered every 20 ms by ``set_interval`` (benchmarks/baseline_app.py).
+  large_tick_jitter_p99_ms, large_dropped_ticks, large_bytes_per_s_moving, large_cpu_percent_moving
+                        the same pixel autoplay game in a 160x48 pty; baseline: the game at 80x24, same run.
   round_learn_ms        fit both forests of a round of 5 demonstrations + the full rollout (median over
                         the bundled maps, pixel world; cells_*: the cells model); baseline: the same with
                         sklearn ``predict`` per step.
@@ -208,16 +210,17 @@ def in_cgroup(group: Path, argv: list[str]) -> list[str]:
 
 def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: Path | None = None, *,
                   method: tuple[str, ...] = ("--method", "joint"), rounds: int = 1,
-                  record: list | None = None) -> dict:
+                  record: list | None = None, size: tuple[int, int] = (24, 80)) -> dict:
     """One ``--autoplay`` joint game in a real pty (both blocks move in every demonstration), inside
     ``cgroup`` if given; ``method``, ``rounds``: another game (the four-block rows' ``ibr``); ``record``:
-    a list to append the game's session record to (its demonstrations' keys)."""
+    a list to append the game's session record to (its demonstrations' keys); ``size``: the terminal's
+    (rows, columns)."""
     tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
     demos = "2" if quick else "5"
     argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--autoplay", "--exit-after",
             "--motion", motion, "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
             "--demos-per-round", demos, "--max-rounds", str(rounds)]
-    run = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=300)
+    run = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=300, size=size)
     (path,) = list((tmp / "sessions").glob("*.json"))
     rec = json.loads(path.read_text())
     shutil.rmtree(tmp, ignore_errors=True)
@@ -283,6 +286,20 @@ def bench_autoplay(quick: bool) -> dict:
         "cells_bytes_per_s_moving": (cl["bytes_per_s"], b_bytes_s),
         "cells_cpu_percent_moving": (cl["cpu_moving"], bcpu),
         "_autoplay": {"pixels": px, "cells": cl, "baseline_ticks": len(bt_ms)},
+    }
+
+
+def bench_autoplay_large(quick: bool) -> dict:
+    """The pixel autoplay game of ``bench_autoplay`` in a 160x48 terminal (the maze scaled up to fill
+    it: more cells change per tick), beside the same game at 80x24 in the same run."""
+    large = _autoplay_run(quick, "pixels", 20.0, "symmetric", size=(48, 160))
+    small = _autoplay_run(quick, "pixels", 20.0, "symmetric")
+    return {
+        "large_tick_jitter_p99_ms": (large["jitter_p99"], small["jitter_p99"]),
+        "large_dropped_ticks": (large["dropped"], small["dropped"]),
+        "large_bytes_per_s_moving": (large["bytes_per_s"], small["bytes_per_s"]),
+        "large_cpu_percent_moving": (large["cpu_moving"], small["cpu_moving"]),
+        "_autoplay_large": {"160x48": large, "80x24": small},
     }
 
 
@@ -753,7 +770,11 @@ TARGETS = {
     "tick_jitter_p99_ms": ("<=", 3.0),
     "dropped_ticks": ("<=", 0),
     "bytes_per_s_moving": ("<=", 20000),
-    "cpu_percent_moving": ("<=", 15.0),
+    "cpu_percent_moving": ("<=", 10.0),
+    "large_tick_jitter_p99_ms": ("<=", 3.0),
+    "large_dropped_ticks": ("<=", 0),
+    "large_bytes_per_s_moving": ("<=", 20000),
+    "large_cpu_percent_moving": ("<=", 14.0),
     "round_learn_ms": ("<=", 35.0),
     "rollout_speedup_vs_naive": (">=", 20.0),
     "save_ms_end_of_pilot": ("<=", 50.0),
@@ -798,6 +819,8 @@ BENCHES = {
     "autoplay": (bench_autoplay, ("tick_jitter_p99_ms", "dropped_ticks", "bytes_per_s_moving", "cpu_percent_moving",
                                   "peak_rss_mb", "cells_tick_jitter_p99_ms", "cells_dropped_ticks",
                                   "cells_bytes_per_s_moving", "cells_cpu_percent_moving")),
+    "autoplay_large": (bench_autoplay_large, ("large_tick_jitter_p99_ms", "large_dropped_ticks",
+                                              "large_bytes_per_s_moving", "large_cpu_percent_moving")),
     "simulate": (bench_simulate, ("simulate_51_s", "simulate_v2_51_s")),
     "report": (bench_report, ("report_1000_s", "report_1000_rss_mb", "report_1000_csv_s", "report_1000_csv_rss_mb",
                               "report_ms_per_session")),
