@@ -73,8 +73,8 @@ REALTIME = {"test_browser.py", "test_browser_reentry.py", "test_signals.py", "te
 #: run at ``-n 2`` on 2026-12-21, 06:03 UTC, load 4-6: 76 s for test_app.py down to 22 s for
 #: test_reliability.py, of 1,130 s in all). Only the order they are handed out in: a module missing here
 #: (renamed, or grown since) is handed out in collection order, and a name here that no longer exists does
-#: nothing. Handed out last (collection order: tests/system after tests/core), test_serve.py and
-#: test_save_failures.py ended a run on one worker while the others had nothing left
+#: nothing. In collection order tests/system comes last, and with it test_serve.py (25 CPU s) and
+#: test_save_failures.py: a long unit handed out last ends the run on one worker while the others idle
 LONGEST = ("test_app.py", "test_export.py", "test_fuzz_readers.py", "test_key_log.py", "test_save_failures.py",
            "test_moving_frames.py", "test_serve.py", "test_snapshots.py", "test_power.py",
            "test_nblock_demonstrator.py", "test_maze.py", "test_frames_bytes.py", "test_kiosk.py",
@@ -130,9 +130,9 @@ def pytest_ignore_collect(collection_path, config):
 
 
 def pytest_xdist_auto_num_workers(config):
-    """``-n auto`` (the README's line): two workers a core, not one. The suite's tests wait about half their
-    wall time (Pilot's ``pause`` sleeps 20 ms at a time while the app is idle, pty and served apps start up,
-    subprocesses run on the other core), so one worker a core left the cores idle nearly half the time
+    """``-n auto`` (the README's line): two workers a core, not one. Phase 1's tests wait a third to a half of
+    their wall time (Pilot's ``pause`` sleeps rounds of 20 ms until the app is idle; tests poll pty and
+    served apps and subprocesses), so one worker a core left the cores idle that much
     (docs/testing.md, "In parallel"). ``PYTEST_XDIST_AUTO_NUM_WORKERS`` still decides when set."""
     if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
         return None  # xdist's own hook reads it
