@@ -51,7 +51,12 @@ class Autopilot:
 
     def keys(self) -> list[str]:
         """The movement keys to press before the next tick (none: keep going). When no best response
-        exists the blocks keep their headings, and the demonstration's time limit ends it."""
+        exists the blocks keep their headings, and the demonstration's time limit ends it.
+
+        The first call off the plan catches the demonstrator up on every state asked about so far, on
+        this call (seconds deep into a 4-block demonstration, a stall of the tick). ``--autoplay`` leaves
+        the plan only if a key is held back while the clock runs, and no hold of the game screen does
+        that (a hold stops the clock); the tests that leave it on purpose run on the manual clock."""
         live = self.live
         state = (live.positions, tuple(live.headings))
         k = len(self._asked)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import asyncio
 import gc
+import threading
 import time
 from collections.abc import Callable
 from enum import StrEnum
@@ -158,6 +159,8 @@ class GameScreen(CachedLines, Screen[Game]):
         self._settle_until = 0.0
         self._last_hint = 0.0
         self._message_text = ""
+        #: set when the screen goes (read by the autopilot's planning thread)
+        self._unmounted = threading.Event()
         self._too_small = False
         #: the HUD's running count of the ticks on screen (:meth:`_stats`)
         self._counter: MetricsCounter | None = None
@@ -359,9 +362,11 @@ class GameScreen(CachedLines, Screen[Game]):
         self.autopilot = None
         # the clock starts at the first key: a full collection now, while the blocks stand, so that what
         # learning and the rollout left (the forests, the last demonstration's ticks) does not bring a
-        # gen-2 collection on while they move (one took 87 ms inside a round-2 demonstration of the
-        # 4-block game, docs/benchmarks.md)
-        gc.collect()
+        # gen-2 collection on while they move (one took 86.6 ms inside a round-2 demonstration of the
+        # 4-block game, docs/benchmarks.md). Not on the manual clock (tests, replays): no tick of it can
+        # be late, and a collection walks the test process's whole heap (about 0.2 s each)
+        if not self.manual:
+            gc.collect()
         if self.autoplay:
             self._plan_autopilot()
             self.set_timer(AUTOPLAY_START_S, self._autopilot_start)
@@ -488,13 +493,12 @@ class GameScreen(CachedLines, Screen[Game]):
     def _plan_autopilot(self) -> None:
         """The new demonstration's keys planned ahead in a daemon thread while it waits for its first key
         (:meth:`Autopilot.plan`): no planning on the tick."""
-        import threading
-
         n = len(self.game.current_round.demonstrations)
         pilot = self._next_autopilot = Autopilot(
             self.world, self.live, seed=derive(self.study.seed, "demonstrator", self.game.index, 1000 + n))
         ticks = int(self.study.time_limit_s * 1000 / self.study.tick_ms) + 2
-        threading.Thread(target=pilot.plan, args=(ticks, lambda: self.live is not pilot.live),
+        gone = self._unmounted
+        threading.Thread(target=pilot.plan, args=(ticks, lambda: gone.is_set() or self.live is not pilot.live),
                          name="bibr-autopilot", daemon=True).start()
 
     def _autopilot_start(self) -> None:
@@ -502,7 +506,9 @@ class GameScreen(CachedLines, Screen[Game]):
         pilot = self._next_autopilot
         if live is None or self.phase != Phase.READY or pilot.live is not live:
             return
-        if not pilot.planned:  # still planning: start once the keys are ready
+        if not pilot.planned or self.app.screen is not self:
+            # still planning, or a dialog (quit, help) is over the game: start once the keys are ready and
+            # the game is on top
             self.set_timer(0.05, self._autopilot_start)
             return
         # the clock has not started: a full collection now, so that what planning made and left (the
@@ -630,6 +636,7 @@ class GameScreen(CachedLines, Screen[Game]):
         return fits
 
     def on_unmount(self) -> None:
+        self._unmounted.set()  # (an autopilot still planning gives up: :meth:`_plan_autopilot`)
         self.ticker.stop()
 
     # --- leaving ---------------------------------------------------------------------------------
