@@ -30,8 +30,8 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
 - **wrong keys** — a key that leaves the heading, followed one tick later by the block's key for a
   right angle to the old heading, a third way: ``wrong_turn``, their share of planned turns.
 - **routes** — one-handed, while the other block holds or is home: the way chosen in each cell a block
-  enters for the first time (the first key there that changed its heading into a way out, else the way
-  it left), among the ways it had, scored as the participant model scores them: ``temperature``'s mean
+  enters for the first time (the first key there that changed its heading, if it points into a way out;
+  else the way it left), among the ways it had, scored as the participant model scores them: ``temperature``'s mean
   and spread by maximum marginal likelihood (each participant's temperature drawn as the model draws
   it, integrated out; a drawn reversal may be called off, the shares carried out fitted with it);
 - **attention** — joint play has no tractable likelihood for ``focus_dwell_ms`` and ``switch_cost_ms``
@@ -369,8 +369,9 @@ def _route_choices(world, ticks: list, i: int, steered: dict[int, str] | None = 
     :func:`fit_temperature_population` needs them: a drawn reversal may be called off).
 
     The way taken is the way the block was *steered* in the cell — the first key (``steered``: by the
-    tick it acted on, :func:`_heading_keys`) that changed its heading into one of the options while its
-    centre was in the cell — and, with no such key, the way it left the cell. A turn pressed too early or
+    tick it acted on, :func:`_heading_keys`) that changed its heading while its centre was in the cell,
+    if it points into one of the options — and otherwise (no such key, or a first key into a wall: a
+    later key into an option is not looked for) the way it left the cell. A turn pressed too early or
     too late runs into a wall; the participant model's correction comes after the correction latency,
     and if its visit of the cell has run out by then (two cell steps' time) it takes the cheapest way
     instead: the block leaves by a way it did not choose (docs/simulation.md, *Parameter recovery*; on
