@@ -360,16 +360,21 @@ class GameScreen(CachedLines, Screen[Game]):
         self._stats([], 0.0, self.live.controllers)
         self._message(texts.start_prompt(self.live.demonstrated, note, self.live.binding))
         self.autopilot = None
-        # the clock starts at the first key: a full collection now, while the blocks stand, so that what
-        # learning and the rollout left (the forests, the last demonstration's ticks) does not bring a
-        # gen-2 collection on while they move (one took 86.6 ms inside a round-2 demonstration of the
-        # 4-block game, docs/benchmarks.md). Not on the manual clock (tests, replays): no tick of it can
-        # be late, and a collection walks the test process's whole heap (about 0.2 s each)
-        if not self.manual:
-            gc.collect()
         if self.autoplay:
             self._plan_autopilot()
-            self.set_timer(AUTOPLAY_START_S, self._autopilot_start)
+            self.set_timer(AUTOPLAY_START_S, self._autopilot_start)  # (it collects once the plan is made)
+        else:
+            self._collect_before_clock()
+
+    def _collect_before_clock(self) -> None:
+        """A full collection while the blocks stand (the clock starts at the first key), so that what
+        learning, the rollout and planning left (the forests and their caches, the last demonstration's
+        ticks, the plan) does not bring a gen-2 collection on while they move: one took 86.6 ms inside a
+        round-2 demonstration of the 4-block game, others 90-330 ms after planning (docs/benchmarks.md).
+        Not on the manual clock (tests, replays): no tick of it can be late, and a collection walks the
+        test process's whole heap (about 0.2 s each)."""
+        if not self.manual:
+            gc.collect()
 
     def on_key(self, event: events.Key) -> None:
         """Every key that reaches the screen while a demonstration is on it goes into its key log (with
@@ -511,9 +516,7 @@ class GameScreen(CachedLines, Screen[Game]):
             # the game is on top
             self.set_timer(0.05, self._autopilot_start)
             return
-        # the clock has not started: a full collection now, so that what planning made and left (the
-        # forests' caches, the plan) does not bring one on while the blocks move (one took 90-330 ms)
-        gc.collect()
+        self._collect_before_clock()
         self.autopilot = pilot
         for key in self.autopilot.keys():
             self._move_key(key)
