@@ -42,6 +42,7 @@ async def test_a_demonstration_on_the_real_clock_collects_the_garbage_before_its
         screen = game_screen(app)
         assert screen.phase == "running" and screen.live.ticks, "the blocks moved"
         assert phases == [("ready", False)], "nothing collected while the blocks moved"
+        screen.ticker.stop()  # (leaving with the real clock running: a tick could fire as the screen goes)
 
 
 async def test_the_manual_clock_makes_no_collection(data_dir, monkeypatch):
