@@ -81,7 +81,11 @@ async def test_autoplay_does_not_start_a_demonstration_under_a_dialog_and_starts
         assert screen.autopilot is not None and screen.autopilot._on_plan
 
 
-async def test_a_plan_still_running_when_the_game_screen_goes_gives_up(data_dir):
+async def test_a_plan_still_running_when_the_game_screen_goes_gives_up(data_dir, monkeypatch):
+    import bibr_tui.ui.screens.game as game_module
+
+    # the screen's own autoplay must not start (0.4 s) before the poll sees it ready: a loaded machine polls late
+    monkeypatch.setattr(game_module, "AUTOPLAY_START_S", 600.0)
     app = make_app(protocol=play("symmetric", "joint", demos_per_round=2, max_rounds=1), data_dir=data_dir,
                    seed=4, skip_welcome=True, autoplay=True)
     async with app.run_test(size=(80, 24)) as pilot:
