@@ -183,6 +183,8 @@ def cpu_quota_cgroup(fraction: float) -> Path:
     name = f"bibr-bench-{os.getpid()}"
     root = Path("/sys/fs/cgroup")
     v2 = root / "cgroup.controllers"
+    for parent in (root, root / "cpu"):
+        remove_stale_cgroups(parent)
     try:
         if v2.exists() and "cpu" in v2.read_text().split():
             group = root / name
@@ -198,6 +200,36 @@ def cpu_quota_cgroup(fraction: float) -> Path:
     except OSError as exc:
         raise Unavailable(f"cannot make a cgroup with a CPU quota here ({exc})") from exc
     raise Unavailable("no cgroup cpu controller (v2 cpu.max or v1 cpu.cfs_quota_us) on this machine")
+
+
+def remove_cgroup(group: Path, tries: int = 20) -> bool:
+    """Remove an empty cgroup, retrying for a while: the kernel may refuse (EBUSY) for a moment after its last
+    process has exited. False if it is still there."""
+    for _ in range(tries):
+        try:
+            group.rmdir()
+            return True
+        except FileNotFoundError:
+            return True
+        except OSError:
+            time.sleep(0.1)
+    return False
+
+
+def remove_stale_cgroups(parent: Path) -> list[Path]:
+    """The groups ``bibr-bench-PID`` under ``parent`` that an earlier run left (its process ``PID`` is gone: killed
+    before its cleanup, or its rmdir refused) and that hold no process: removed, and returned."""
+    gone = []
+    for group in parent.glob("bibr-bench-*"):
+        pid = group.name.rsplit("-", 1)[1]
+        try:
+            if not pid.isdigit() or Path(f"/proc/{pid}").exists() or (group / "cgroup.procs").read_text().strip():
+                continue
+        except OSError:
+            continue
+        if remove_cgroup(group, tries=1):
+            gone.append(group)
+    return gone
 
 
 def in_cgroup(group: Path, argv: list[str]) -> list[str]:
@@ -220,10 +252,12 @@ def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: 
     argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--autoplay", "--exit-after",
             "--motion", motion, "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
             "--demos-per-round", demos, "--max-rounds", str(rounds)]
-    run = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=300, size=size)
-    (path,) = list((tmp / "sessions").glob("*.json"))
-    rec = json.loads(path.read_text())
-    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        run = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=300, size=size)
+        (path,) = list((tmp / "sessions").glob("*.json"))
+        rec = json.loads(path.read_text())
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     if record is not None:
         record.append(rec)
     return _demo_stats(rec, run, tick)
@@ -308,12 +342,15 @@ def bench_autoplay_large(quick: bool) -> dict:
 def _baseline_ticks(quick: bool, cgroup: Path | None = None) -> tuple[dict, dict]:
     """The naive Static maze re-rendered every 20 ms tick by ``set_interval``, in a pty (inside ``cgroup``
     if given): (the pty run, its tick file)."""
-    bt = Path(tempfile.mkdtemp()) / "ticks.json"
+    bt = Path(tempfile.mkdtemp(prefix="bibr-bench-")) / "ticks.json"
     seconds = 5.0 if quick else 15.0
     argv = [sys.executable, str(HERE / "baseline_app.py"), "static", "--tick-ms", "20.0", "--seconds", str(seconds),
             "--ticks-out", str(bt)]
-    base = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=120)
-    return base, json.loads(bt.read_text())
+    try:
+        base = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=120)
+        return base, json.loads(bt.read_text())
+    finally:
+        shutil.rmtree(bt.parent, ignore_errors=True)
 
 
 def bench_slow_laptop(quick: bool) -> dict:
@@ -324,16 +361,13 @@ def bench_slow_laptop(quick: bool) -> dict:
         px = _autoplay_run(quick, "pixels", 20.0, "symmetric", cgroup=group)
         _base, b = _baseline_ticks(quick, cgroup=group)
     finally:
-        try:
-            group.rmdir()
-        except OSError:
-            pass
+        removed = remove_cgroup(group)
     tick = 20.0
     bjit = [abs(t - round(t / tick) * tick) for t in b["t_ms"]]
     bdropped = max(0, round(b["t_ms"][-1] / tick) - len(b["t_ms"]))
     return {"half_core_tick_jitter_p99_ms": (px["jitter_p99"], p99(bjit)),
             "half_core_dropped_ticks": (px["dropped"], bdropped),
-            "_half_core": {"cgroup": str(group), "quota": "0.5 core", **px}}
+            "_half_core": {"cgroup": str(group), "cgroup_removed": removed, "quota": "0.5 core", **px}}
 
 
 def _round_ready_game(map_name: str, seed: int, motion: str = "pixels"):
@@ -903,6 +937,17 @@ def _dask_ms_per_task(n: int) -> tuple[float, float]:
     return dask_ms, pool_ms
 
 
+def _dask_ms_per_task_apart(n: int) -> tuple[float, float]:
+    """:func:`_dask_ms_per_task` in a process of its own: the cluster, its event-loop threads and the
+    resource tracker that the spawned pool starts all end with it, none is left in the runner (the
+    tracker was, for the rest of the run, before 2026-12-21)."""
+    code = (f"import json, sys; sys.path.insert(0, {str(HERE)!r}); import run; "
+            f"print(json.dumps(run._dask_ms_per_task({n})))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    dask_ms, pool_ms = json.loads(out.strip().splitlines()[-1])
+    return dask_ms, pool_ms
+
+
 def bench_sweep(quick: bool) -> dict:
     """``bibr-tui sweep`` of 400 factorial participants (the bundled factorial protocol's practice and its
     asymmetric game, the pixel world: 2 dwell values x 2 methods x 2 replications x 50, tasks of 50, the
@@ -926,7 +971,7 @@ def bench_sweep(quick: bool) -> dict:
     one = _sweep_wall(d / "grid.toml", "--jobs", "1", cpu=cpu, tasks_cpu=tasks_cpu)
     two = _sweep_wall(d / "grid.toml", "--jobs", "2", cpu=cpu, tasks_cpu=tasks_cpu)
     dask = _sweep_wall(d / "grid.toml", "--dask-local", "--jobs", "2", cpu=cpu, tasks_cpu=tasks_cpu)
-    dask_ms, pool_ms = _dask_ms_per_task(50 if quick else 500)
+    dask_ms, pool_ms = _dask_ms_per_task_apart(50 if quick else 500)
     shutil.rmtree(d, ignore_errors=True)
     runs = ("jobs1", "jobs2", "dask_local_2")
     return {"sweep_2_workers_speedup": (one / two, 1.0), "sweep_dask_over_pool": (dask / two, 1.0),
@@ -1361,28 +1406,90 @@ def selected(only: list[str] | None) -> tuple[list[str], list[str]]:
     return benches, rows
 
 
+#: set in the runner's environment for the run: every process a benchmark starts inherits it, so one left
+#: behind (reparented to init once its parent is gone) is still found by it (:func:`leftover_processes`)
+RUN_MARK = "BIBR_BENCH_RUN"
+
+
+def leftover_processes(mark: str, grace_s: float = 3.0) -> dict[int, str]:
+    """The live processes (pid -> command line) whose environment carries ``RUN_MARK=mark``, other than this
+    one, after waiting up to ``grace_s`` for those still exiting; zombies are not counted (their
+    environment is gone with their memory)."""
+    needle = f"{RUN_MARK}={mark}".encode()
+    deadline = time.monotonic() + grace_s
+    while True:
+        found = {}
+        for env in Path("/proc").glob("[0-9]*/environ"):
+            pid = int(env.parent.name)
+            try:
+                if pid != os.getpid() and needle in env.read_bytes().split(b"\0"):
+                    found[pid] = env.parent.joinpath("cmdline").read_bytes().replace(b"\0", b" ").decode(
+                        errors="replace").strip()[:200]
+            except OSError:
+                pass
+        if not found or time.monotonic() > deadline:
+            return found
+        time.sleep(0.2)
+
+
+def end_processes(pids) -> None:
+    """SIGTERM, then after 2 s SIGKILL, to each of ``pids`` (processes the run itself started)."""
+    import signal
+
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for pid in pids:
+            try:
+                os.kill(pid, sig)
+            except OSError:
+                pass
+        deadline = time.monotonic() + 2
+        while time.monotonic() < deadline and any(Path(f"/proc/{pid}/environ").exists() for pid in pids):
+            time.sleep(0.1)
+
+
+def steal_s() -> float:
+    """The machine's CPU time stolen by its host so far (all CPUs, /proc/stat's 8th field), in seconds: what
+    a virtual machine's neighbours take from it; 0.0 where not reported."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+        return int(fields[8]) / CLOCK_TICKS if len(fields) > 8 else 0.0
+    except (OSError, ValueError):
+        return 0.0
+
+
 def run_guarded(names: list[str], quick: bool) -> tuple[dict, dict[str, str], dict[str, str]]:
     """Each benchmark in its own guard: one that raises (or whose command fails) is named with its error,
     its rows stay empty, and the others still run; one this machine cannot run (:class:`Unavailable`) is
-    skipped, saying why. Returns (figures, failed: name -> error, skipped: name -> why)."""
-    results: dict = {}
+    skipped, saying why; one that leaves a process behind fails (its figures stay), the processes named
+    and ended so that they cannot disturb the next rows. Returns (figures, failed: name -> error,
+    skipped: name -> why); the figures' ``_rows`` give each benchmark's wall, the load average before and
+    after it and the CPU seconds the host stole from this machine meanwhile."""
+    results: dict = {"_rows": {}}
     failed: dict[str, str] = {}
     skipped: dict[str, str] = {}
+    mark = os.environ.setdefault(RUN_MARK, f"{os.getpid()}-{time.time_ns()}")
     for name in names:
         bench = BENCHES[name][0]
-        t = time.perf_counter()
+        t, load0, steal0 = time.perf_counter(), os.getloadavg(), steal_s()
         try:
             results.update(bench(quick))
         except Unavailable as exc:
             skipped[name] = str(exc)
             print(f"  {bench.__name__}: skipped: {exc}", file=sys.stderr)
-            continue
         except Exception as exc:  # noqa: BLE001 - a benchmark's failure is reported, never fatal to the run
             failed[name] = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
             print(f"  {bench.__name__}: FAILED after {time.perf_counter() - t:.1f} s: {failed[name]}",
                   file=sys.stderr)
-            continue
-        print(f"  {bench.__name__}: {time.perf_counter() - t:.1f} s", file=sys.stderr)
+        else:
+            print(f"  {bench.__name__}: {time.perf_counter() - t:.1f} s", file=sys.stderr)
+        left = leftover_processes(mark)
+        results["_rows"][name] = {"wall_s": round(time.perf_counter() - t, 1), "load_before": load0,
+                                  "load_after": os.getloadavg(), "steal_s": round(steal_s() - steal0, 2),
+                                  "left_behind": sorted(left.values())}
+        if left:
+            end_processes(list(left))
+            failed.setdefault(name, f"left {len(left)} process(es) behind: " + "; ".join(sorted(left.values()))[:300])
+            print(f"  {bench.__name__}: LEFT BEHIND {sorted(left.values())}", file=sys.stderr)
     return results, failed, skipped
 
 
