@@ -1,10 +1,12 @@
 """Builders shared by the tests of every folder (no test module imports another): the hand-made maps
 several tests play on, a demonstration given by key presses, a study run played up to a number of
-demonstrations, simulated sessions, and session files read back as the tests check them."""
+demonstrations, a game ready for its first round's learning, simulated sessions, session files read
+back as the tests check them, and docs/export.md's recipes run as written."""
 
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -129,3 +131,35 @@ def play_until(run, demos_total):
         run.save()
         n += 1
     return game
+
+
+def round_ready_game(map_name, seed, motion):
+    """A game with its first round's 5 noisy demonstrations (as benchmarks/run.py's learning bench)."""
+    from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
+    from bibr_tui.world.maps import resolve_map
+    from bibr_tui.world.motion import get_motion, make_world
+
+    g = Game(make_world(resolve_map(map_name), motion), "joint", label=map_name, seed=seed, index=1)
+    for k in range(5):
+        g.add_demonstration(noisy_demonstration(g, k, NoiseModel(), tick_ms=get_motion(motion).tick_ms))
+    return g
+
+
+#: docs/export.md, whose Python blocks (the pandas recipes) the export tests run as written
+EXPORT_DOC = Path(__file__).parents[1] / "docs" / "export.md"
+
+
+def recipe(name_start: str) -> str:
+    """The docs' first Python block that begins with ``name_start``."""
+    for block in re.findall(r"```python\n(.*?)```", EXPORT_DOC.read_text(encoding="utf-8"), re.S):
+        if block.startswith(name_start):
+            return block
+    raise AssertionError(f"no python block beginning {name_start!r} in {EXPORT_DOC}")
+
+
+def run_recipe(code: str, folder: Path, monkeypatch) -> list:
+    """The recipe run in ``folder`` (which holds ``results/``); what it prints, as the objects printed."""
+    monkeypatch.chdir(folder)
+    printed: list = []
+    exec(compile(code, str(EXPORT_DOC), "exec"), {"print": printed.append})
+    return printed

@@ -57,6 +57,29 @@ def session_validator():
     return jsonschema.Draft202012Validator(schema)
 
 
+@pytest.fixture
+def screens_built(monkeypatch):
+    """``ReplayApp.run`` builds the screen of every episode (and the list) instead of running the app:
+    the data path of each screen, in-process and fast (the readers' fuzz: tests/fuzz_harness.py). Returns
+    the list of sessions built."""
+    from bibr_tui.records.episodes import episode_refs
+    from bibr_tui.records.views import SessionRecord
+    from bibr_tui.ui import replay_app
+    from bibr_tui.ui.screens import replay
+
+    built: list[str] = []
+
+    def run_app(self, *args, **kwargs):
+        replay.EpisodeListScreen(self.record)
+        for ref in episode_refs(SessionRecord.of(self.record)):
+            screen = replay.ReplayScreen(self.record, ref.game, ref.round, ref.episode, manual_clock=True)
+            screen.title_text()
+        built.append(self.record["session_id"])
+
+    monkeypatch.setattr(replay_app.ReplayApp, "run", run_app)
+    return built
+
+
 #: modules that must not run beside each other under xdist, by group (see the module docstring)
 GROUPS = {"test_browser.py": "chromium", "test_browser_reentry.py": "chromium"}
 

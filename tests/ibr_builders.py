@@ -1,5 +1,6 @@
 """Games taught by groups played by hand-made best responses (tests of issue 26): a breadth-first
-search of the taught group's headings against the others' policies, pressed as keys."""
+search of the taught group's headings against the others' policies, pressed as keys; the study's own
+game of teaching by groups in the cells model (:func:`cells_game`)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,19 @@ import itertools
 from collections import deque
 
 from bibr_tui.learning.rollout import follow_policy
-from bibr_tui.study.game import Game
+from bibr_tui.study.game import Game, GameSettings
 from bibr_tui.world.dynamics import ACTIONS
+from bibr_tui.world.maps import resolve_map
+from bibr_tui.world.motion import make_world
+
+#: the cells model, two demonstrations a round, at most six rounds
+CELLS = GameSettings(motion="cells", demos_per_round=2, max_rounds=6)
+
+
+def cells_game(map_name: str = "trio-cells", k: int = 1, order: str = "round-robin", seed: int = 3, **kw) -> Game:
+    """The study's game taught by groups of ``k`` (``order`` of the blocks) on ``map_name``, cells model."""
+    settings = GameSettings(**{**CELLS.__dict__, "group_size": k, "group_order": order, **kw})
+    return Game(make_world(resolve_map(map_name), "cells"), "ibr", label="g", seed=seed, index=1, settings=settings)
 
 
 def best_response(game: Game, live) -> list[tuple[str | None, ...]]:

@@ -627,7 +627,7 @@ def test_the_n_block_recipe_of_docs_export_md_runs_on_the_version_3_fixtures(tmp
     """docs/export.md's recipe for 3- and 4-block games, run on an export of tests/data/v3: its means equal
     those worked out from the session files (every block's steps of each map, kind and driver)."""
     pytest.importorskip("pandas")
-    import test_export_recipes as er
+    from builders import recipe, run_recipe
 
     v3 = Path(__file__).parents[1] / "data" / "v3"
     data = tmp_path / "data" / "sessions"
@@ -635,7 +635,7 @@ def test_the_n_block_recipe_of_docs_export_md_runs_on_the_version_3_fixtures(tmp
     for p in v3.glob("*.json"):
         shutil.copy(p, data / p.name)
     assert export(tmp_path / "results", "--data-dir", data.parent, "--include-simulated") == 0
-    (means,) = er.run_recipe("import pandas as pd\n" + er.recipe("blocks = pd.read_csv"), tmp_path, monkeypatch)
+    (means,) = run_recipe("import pandas as pd\n" + recipe("blocks = pd.read_csv"), tmp_path, monkeypatch)
     drivers = {"human": "person", "policy": "policy", "hold": "waiting", "arbitrary": "arbitrary"}
     steps: dict[tuple, list[int]] = {}
     for s in records(data.parent):

@@ -5,7 +5,6 @@
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import pytest
@@ -14,11 +13,11 @@ from bibr_tui.cli import main
 from bibr_tui.records.store import SessionStore
 from bibr_tui.study.protocol import parse_protocol
 from bibr_tui.study.simulate import NoiseModel, simulate
+from builders import recipe, run_recipe
 
 pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
 
-DOC = Path(__file__).parents[2] / "docs" / "export.md"
 #: the cells model: the same recipes, a tenth of the ticks of pixels (docs/export.md's output is of pixels)
 MOTION = "cells"
 
@@ -92,22 +91,6 @@ def report(exported):
     with contextlib.redirect_stdout(buf):
         assert main(["report", "--data-dir", str(exported / "data"), "--format", "json", "--motion", MOTION]) == 0
     return json.loads(buf.getvalue())
-
-
-def recipe(name_start: str) -> str:
-    """The docs' first Python block that begins with ``name_start``."""
-    for block in re.findall(r"```python\n(.*?)```", DOC.read_text(encoding="utf-8"), re.S):
-        if block.startswith(name_start):
-            return block
-    raise AssertionError(f"no python block beginning {name_start!r} in {DOC}")
-
-
-def run_recipe(code: str, folder: Path, monkeypatch) -> list:
-    """The recipe run in ``folder`` (which holds ``results/``); what it prints, as the objects printed."""
-    monkeypatch.chdir(folder)
-    printed: list = []
-    exec(compile(code, str(DOC), "exec"), {"print": printed.append})
-    return printed
 
 
 def test_the_pandas_recipes_print_the_reports_table_i_and_fig_4_5(exported, report, monkeypatch):

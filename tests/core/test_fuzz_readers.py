@@ -22,8 +22,6 @@ made terminal-safe). Each test counts its cases and tracebacks and fails naming 
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import subprocess
@@ -35,13 +33,12 @@ from pathlib import Path
 import pytest
 
 import fuzz_cases
-from bibr_tui.cli import main
 from builders import SMALL_PROTOCOL
+from fuzz_harness import BATCH, Tally, batch_dir, run, skipped_lines
 
 SCALE = int(os.environ.get("BIBR_FUZZ_SCALE", "1"))
 RECORD_CASES = 150 * SCALE  # per base record
 PROTOCOL_CASES = 300 * SCALE  # per bundled protocol
-BATCH = 50
 DATA = Path(__file__).parents[1] / "data"
 REPO = Path(__file__).parents[2]
 
@@ -61,78 +58,12 @@ def bases(tmp_path_factory) -> dict[str, dict]:
             "v2": json.loads(Path(path).read_text())}
 
 
-def run(argv: list[str]) -> tuple[int | str, str, str]:
-    """``bibr-tui ARGV`` in-process: (exit status or "traceback", stdout, stderr + the traceback)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc: int | str = main(argv)
-        except SystemExit as exc:
-            rc = exc.code if isinstance(exc.code, int) else 1
-        except BaseException:  # noqa: BLE001 (counted: a traceback is what the test looks for)
-            rc = "traceback"
-            err.write(traceback.format_exc())
-    return rc, out.getvalue(), err.getvalue()
-
-
-def unsafe(text: str) -> set[str]:
-    """The characters of ``text`` that could drive a terminal (all but printable ones, space, newline)."""
-    return {c for c in set(text) if not c.isprintable() and c not in " \n"}
-
-
-class Tally:
-    """Cases run and what broke, per reader."""
-
-    def __init__(self) -> None:
-        self.cases = 0
-        self.tracebacks: list[str] = []
-        self.other: list[str] = []
-
-    def check(self, reader: str, what: str, rc, out: str, err: str, ok) -> None:
-        if rc == "traceback":
-            self.tracebacks.append(f"{reader} {what}: {err.strip().splitlines()[-1][:200]}")
-        elif bad := unsafe(out + err):
-            self.other.append(f"{reader} {what}: printed control characters {sorted(map(hex, map(ord, bad)))}")
-        elif (why := ok(rc, out, err)) is not None:
-            self.other.append(f"{reader} {what}: {why}")
-
-    def verdict(self) -> str:
-        return (f"{self.cases} cases, {len(self.tracebacks)} tracebacks, {len(self.other)} other failures\n"
-                + "\n".join([*self.tracebacks, *self.other][:40]))
-
-
 @pytest.fixture(scope="module")
 def all_cases(bases) -> list[tuple[str, fuzz_cases.Case]]:
     """The record cases of both bases, named ``base/index:mutation``: built once for the module's two
     tests that read them (building them, json.dumps with an indent, took about 2 CPU s)."""
     return [(f"{name}/{k}:{case.name}", case) for b, (name, rec) in enumerate(sorted(bases.items()))
             for k, case in enumerate(fuzz_cases.record_cases(rec, RECORD_CASES, seed=b, prefix=f"{name}-m"))]
-
-
-def _skipped(err: str) -> dict[str, str]:
-    """``path: reason`` of every ``bibr-tui: skipped PATH: REASON`` line."""
-    out = {}
-    for line in err.splitlines():
-        if line.startswith("bibr-tui: skipped "):
-            path, _, why = line[len("bibr-tui: skipped "):].partition(".json: ")
-            out[path + ".json"] = why
-    return out
-
-
-def _batch_dir(tmp: Path, k: int, batch, good: dict) -> tuple[Path, list[Path]]:
-    d = tmp / f"batch{k}"
-    (d / "sessions").mkdir(parents=True)
-    (d / "sessions" / "good.json").write_text(json.dumps({**good, "session_id": "good"}))
-    # file names a terminal would obey, and one that is not UTF-8: a good session each
-    (d / "sessions" / "\x1b]0;x\x07\x1b[2J.json").write_text(json.dumps({**good, "session_id": "esc"}))
-    with open(os.path.join(os.fsencode(d / "sessions"), b"\xff\xfe.json"), "w") as f:
-        f.write(json.dumps({**good, "session_id": "notutf8"}))
-    paths = []
-    for j, (_name, case) in enumerate(batch):
-        p = d / "sessions" / f"case{j:03d}.json"
-        p.write_bytes(case.data)
-        paths.append(p)
-    return d, paths
 
 
 def test_the_readers_of_a_data_dir_name_and_skip_every_bad_file(bases, all_cases, tmp_path):
@@ -145,14 +76,14 @@ def test_the_readers_of_a_data_dir_name_and_skip_every_bad_file(bases, all_cases
     tally = Tally()
     for k in range(0, len(cases), BATCH):
         batch = cases[k:k + BATCH]
-        d, paths = _batch_dir(tmp_path, k, batch, bases["v2"])
+        d, paths = batch_dir(tmp_path, k, batch, bases["v2"])
         tally.cases += len(batch)
         names = {str(p): name for p, (name, _c) in zip(paths, batch)}
 
         def each_file_once(rc, out, err, expect_good=True):
             if rc != 0:
                 return f"exit {rc}: {err[-300:]}"
-            skipped = _skipped(err)
+            skipped = skipped_lines(err)
             if expect_good and any("good.json" in p or "esc" in p for p in skipped):
                 return f"a good session was skipped: {skipped}"
             lines = [ln for ln in err.splitlines() if ln and not ln.startswith("bibr-tui: ")]
@@ -188,28 +119,6 @@ def test_the_readers_of_a_data_dir_name_and_skip_every_bad_file(bases, all_cases
                     tally.other.append(f"welcome {names.get(path)}: a reason of several lines")
     print(f"data dir readers: {tally.verdict()}")
     assert not tally.tracebacks and not tally.other, tally.verdict()
-
-
-@pytest.fixture
-def screens_built(monkeypatch):
-    """``ReplayApp.run`` builds the screen of every episode (and the list) instead of running the app:
-    the data path of each screen, in-process and fast. Returns the list of sessions built."""
-    from bibr_tui.records.episodes import episode_refs
-    from bibr_tui.records.views import SessionRecord
-    from bibr_tui.ui import replay_app
-    from bibr_tui.ui.screens import replay
-
-    built: list[str] = []
-
-    def run_app(self, *args, **kwargs):
-        replay.EpisodeListScreen(self.record)
-        for ref in episode_refs(SessionRecord.of(self.record)):
-            screen = replay.ReplayScreen(self.record, ref.game, ref.round, ref.episode, manual_clock=True)
-            screen.title_text()
-        built.append(self.record["session_id"])
-
-    monkeypatch.setattr(replay_app.ReplayApp, "run", run_app)
-    return built
 
 
 def test_replay_gives_one_line_for_every_bad_session(all_cases, tmp_path, screens_built):

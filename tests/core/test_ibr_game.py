@@ -20,15 +20,7 @@ from bibr_tui.study.game import (
 )
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import make_world
-from ibr_builders import demonstrate_best, play
-
-CELLS = GameSettings(motion="cells", demos_per_round=2, max_rounds=6)
-
-
-def cells_game(map_name: str = "trio-cells", k: int = 1, order: str = "round-robin", seed: int = 3, **kw) -> Game:
-    settings = GameSettings(**{**CELLS.__dict__, "group_size": k, "group_order": order, **kw})
-    return Game(make_world(resolve_map(map_name), "cells"), "ibr", label="g", seed=seed, index=1, settings=settings)
-
+from ibr_builders import cells_game, demonstrate_best, play
 
 # --- the rounds' groups -------------------------------------------------------------------------------
 

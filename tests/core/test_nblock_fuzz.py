@@ -12,14 +12,11 @@ import json
 import os
 
 import pytest
-import test_fuzz_readers as fr
 
 import fuzz_cases
 import nblock_sessions as nb
+from fuzz_harness import BATCH, Tally, batch_dir, run, skipped_lines
 
-BATCH, Tally, run = fr.BATCH, fr.Tally, fr.run
-#: the replay fixture of the two-block fuzz: ReplayApp.run builds every episode's screen instead
-screens_built = fr.screens_built
 SCALE = int(os.environ.get("BIBR_FUZZ_SCALE", "1"))
 GENERIC_CASES = 60 * SCALE  # per base record
 
@@ -119,13 +116,13 @@ def test_the_readers_of_a_data_dir_name_and_skip_every_bad_n_block_file(bases, a
         cases = [(name, case) for b, name, case in all_cases if b == base]
         for k in range(0, len(cases), BATCH):
             batch = cases[k:k + BATCH]
-            d, _paths = fr._batch_dir(tmp_path / base, k, batch, bases[base])
+            d, _paths = batch_dir(tmp_path / base, k, batch, bases[base])
             tally.cases += len(batch)
 
             def each_file_once(rc, out, err):
                 if rc != 0:
                     return f"exit {rc}: {err[-300:]}"
-                skipped = fr._skipped(err)
+                skipped = skipped_lines(err)
                 if any("good.json" in p or "esc" in p for p in skipped):
                     return f"a good session was skipped: {skipped}"
                 lines = [ln for ln in err.splitlines() if ln and not ln.startswith("bibr-tui: ")]

@@ -18,6 +18,7 @@ from bibr_tui.records.store import SCHEMA_VERSION, schema_problem, schema_versio
 from bibr_tui.records.views import SessionRecord
 from bibr_tui.world.episode import Episode, check_replay
 from bibr_tui.world.motion import world_for_record
+from ibr_builders import cells_game, demonstrate_best, play
 
 CASES = [(3, "cells", 1), (4, "cells", 2), (3, "pixels", 1), (4, "pixels", 2)]
 
@@ -180,15 +181,13 @@ def test_a_recorded_map_whose_blocks_are_not_the_game_s_is_a_recorded_problem(wr
 def test_a_session_of_the_study_s_ibr_game_is_written_read_checked_and_exported(tmp_path, map_name, k, rounds,
                                                                                  condition):
     """The study's own Game (study/game.py, teaching by groups) played to its end with the best responses of
-    tests/core/test_ibr_game.py, in a Session: version 3, its group fields checked, every episode
+    tests/ibr_builders.py, in a Session: version 3, its group fields checked, every episode
     replayable, exported one row per block."""
-    import test_ibr_game as ig
-
     from bibr_tui.cli import main
     from bibr_tui.records.store import Session, SessionStore
 
-    game = ig.cells_game(map_name, k=k, max_rounds=rounds, order="random", seed=5)
-    ig.play(game)
+    game = cells_game(map_name, k=k, max_rounds=rounds, order="random", seed=5)
+    play(game)
     n = game.n_blocks
     settings = {**game.world.motion.to_json(), "tick_ms": 100.0, "demos_per_round": 2, "max_rounds": rounds,
                 "n_estimators": 10}
@@ -253,8 +252,6 @@ def test_a_resume_refuses_an_n_block_record_whose_lists_are_not_its_blocks(tmp_p
     """study --resume checks a record as every reader does (check_record) beside the JSON Schema, which
     cannot tie a list's length to n_blocks: a tick of two positions in a 3-block game was a ValueError
     from numpy, and metrics of two were resumed and saved again, unreadable to the report."""
-    import test_ibr_game as ig
-
     from bibr_tui.errors import ResumeError
     from bibr_tui.records.store import SessionStore
     from bibr_tui.study.game import GameSettings
@@ -266,7 +263,7 @@ def test_a_resume_refuses_an_n_block_record_whose_lists_are_not_its_blocks(tmp_p
                  conditions=("ibr-k1", "ibr-k2"))
     run = StudyRun.new(p, SessionStore(tmp_path), seed=5, simulated=True, condition="ibr-k1")
     g = run.next_game()
-    ig.demonstrate_best(g)
+    demonstrate_best(g)
     run.save()
     run.close()
     good = json.loads(run.path.read_text(encoding="utf-8"))

@@ -12,6 +12,7 @@ from bibr_tui.study.game import Game
 from bibr_tui.study.headless import play_game
 from bibr_tui.world.dynamics import ACTIONS
 from bibr_tui.world.maps import resolve_map
+from builders import round_ready_game
 
 
 def all_joint_states(w):
@@ -91,17 +92,6 @@ def test_the_forest_has_the_paper_s_ten_trees_and_a_fixed_seed():
     assert len(a.forest.estimators_) == 10 and a.forest.random_state == 3
     states = [((r, c), (5, 5)) for r in range(4) for c in range(4)]
     assert a.predict_many(states) == b.predict_many(states)
-
-
-def round_ready_game(map_name, seed, motion):
-    """A game with its first round's 5 noisy demonstrations (as benchmarks/run.py's learning bench)."""
-    from bibr_tui.study.simulate import NoiseModel, noisy_demonstration
-    from bibr_tui.world.motion import get_motion, make_world
-
-    g = Game(make_world(resolve_map(map_name), motion), "joint", label=map_name, seed=seed, index=1)
-    for k in range(5):
-        g.add_demonstration(noisy_demonstration(g, k, NoiseModel(), tick_ms=get_motion(motion).tick_ms))
-    return g
 
 
 # --- the fast fit (issue 27 item 4): the very forest RandomForestClassifier.fit gives ----------------------

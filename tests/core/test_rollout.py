@@ -140,10 +140,10 @@ def test_a_round_s_rollout_is_the_same_with_the_fast_fit(map_name, motion):
     rollout that calls ``predict`` every step."""
     import numpy as np
     from sklearn.ensemble import RandomForestClassifier
-    from test_policy import round_ready_game
 
     from bibr_tui.learning.policy import ACTION_INDEX, ForestPolicy, features, fit_policy
     from bibr_tui.world.dynamics import ACTIONS
+    from builders import round_ready_game
 
     g = round_ready_game(map_name, 2, motion)
     fast, slow, naive = [], [], []
