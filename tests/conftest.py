@@ -10,10 +10,12 @@ worker. A serial run keeps pytest's own order."""
 
 from __future__ import annotations
 
+import gc
 import itertools
 import json
 import os
 import re
+import sys
 from importlib.resources import files
 
 import pytest
@@ -162,10 +164,35 @@ def pytest_xdist_auto_num_workers(config):
     return 2 * len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 2 * (os.cpu_count() or 1)
 
 
+#: the cyclic collector's thresholds in a test process (Python's are 700, 10, 10): a young collection every
+#: 10,000 new container objects instead of 700, so the old generation, which holds every module, class
+#: and module-scoped fixture of the worker, is walked about 14 times less often. Measured on
+#: test_screens, test_key_log and test_export in one process (71 tests; 2026-12-21, load 5-6): with the
+#: cache cleared below, 28.1 -> 25.1 CPU s, the collector's share 7.3 -> 3.7 s (5,383 -> 299 young
+#: collections, 44 -> 13 full ones). Only when a collection runs changes: what is garbage, and what the
+#: package's own gc calls do (cli's pause and freeze, the game screen's collection), do not
+TEST_GC_THRESHOLD = (10_000, 10, 10)
+
+
 def pytest_configure(config):
     # the longest and the slow units first (below), not xdist's default of the units with the most tests first
     if hasattr(config.option, "loadscopereorder"):
         config.option.loadscopereorder = False
+    gc.set_threshold(*TEST_GC_THRESHOLD)
+
+
+def pytest_runtest_teardown(item, nextitem):
+    """Textual's ``StylesCache.get_inner_outer`` is an ``lru_cache`` of 1,024 entries on a method (textual
+    8.2: ``@lru_cache(1024) def get_inner_outer(cls, ...)`` without ``classmethod``), so its key holds the
+    widget's StylesCache, and with it every line that widget last drew (Strips, each with its own caches):
+    after each app test, the widgets of up to 1,024 closed apps' styles stayed alive, and every full
+    collection walked them. In one process over test_screens, test_key_log and test_export the objects
+    alive after a test grew from 118,000 to 458,000 with it, and stay near 190,000 with it cleared after
+    each test; 38.7 -> 28.1 CPU s, the collector's share 11.5 -> 7.3 s. A cache of two colours' styles:
+    clearing it changes nothing drawn."""
+    styles_cache = sys.modules.get("textual._styles_cache")
+    if styles_cache is not None:
+        styles_cache.StylesCache.get_inner_outer.cache_clear()
 
 
 @pytest.hookimpl(tryfirst=True)
