@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Held-out prediction of ``bibr-tui calibrate`` (docs/simulation.md, *Held-out prediction*).
 
-    nice -n 19 python benchmarks/heldout.py [--participants 30] [--jobs 2] [--seed 7]
+    nice -n 19 python benchmarks/heldout.py [--participants 30] [--jobs 2] [--seed 7] [--bootstrap B]
+        [--keep DIR [--simulate-only] | --reuse DIR]
 
 "Observed" participants (the second model at its defaults: simulated, since no people's key logs are
 at hand) play the factorial protocol; calibrate sees only their symmetric game (the asymmetric game
@@ -10,7 +11,10 @@ drawn from the calibrated population play the asymmetric game alone, and their d
 90 % predictive interval (5th-95th percentile) of each demonstration's turns, bumps and time steps
 (per taught block), per method. Printed: the intervals and the share of the observed asymmetric
 demonstrations inside them (90 % if the prediction is right), and the same for the participants'
-means against the predicted participants' means.
+means against the predicted participants' means. ``--keep DIR`` keeps the observed participants'
+sessions in DIR/observed (``--simulate-only``: and stops there); ``--reuse DIR`` calibrates and
+predicts from those again without simulating them (the same seed gives the same sessions: they do not
+depend on calibrate).
 """
 
 from __future__ import annotations
@@ -88,7 +92,12 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--bootstrap", type=int, default=100)
+    ap.add_argument("--keep", type=Path, help="keep the observed participants' sessions in DIR/observed")
+    ap.add_argument("--reuse", type=Path, help="calibrate and predict from the sessions --keep kept in DIR")
+    ap.add_argument("--simulate-only", action="store_true", help="with --keep: simulate the observed, no more")
     args = ap.parse_args()
+    if args.simulate_only and args.keep is None:
+        ap.error("--simulate-only needs --keep DIR")
 
     from bibr_tui.records.store import SessionStore
     from bibr_tui.study.calibrate import calibrate_dirs
@@ -98,9 +107,14 @@ def main() -> int:
 
     tmp = Path(tempfile.mkdtemp(prefix="bibr-heldout-"))
     try:
-        observed, cut, predicted = tmp / "observed", tmp / "symmetric", tmp / "predicted"
-        simulate(load_protocol("factorial"), SessionStore(observed), participants=args.participants,
-                 seed=args.seed, noise=Population(), jobs=args.jobs)
+        kept = args.keep or args.reuse
+        observed = kept / "observed" if kept else tmp / "observed"
+        cut, predicted = tmp / "symmetric", tmp / "predicted"
+        if args.reuse is None:
+            simulate(load_protocol("factorial"), SessionStore(observed), participants=args.participants,
+                     seed=args.seed, noise=Population(), jobs=args.jobs)
+        if args.simulate_only:
+            return 0
         symmetric_only(observed, cut)
         cal = calibrate_dirs([cut], seed=args.seed, bootstrap=args.bootstrap)
         simulate(parse_protocol(ASYMMETRIC_ONLY), SessionStore(predicted), participants=args.participants,

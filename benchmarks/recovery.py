@@ -62,6 +62,16 @@ def pearson(xs: list[float], ys: list[float]) -> float:
     return sxy / (sx * sy) if sx and sy else float("nan")
 
 
+def bound(x: float, truth: float) -> str:
+    """An interval's bound to 3 significant digits, or more where at 3 it reads as the truth while it
+    is not (whether the interval covers the truth must be read from the table: 0.2 → 0.24 [0.2, 0.276]
+    is 0.2 → 0.24 [0.2004, 0.276], not covered)."""
+    digits = 3
+    while f"{x:.{digits}g}" == f"{truth:.{digits}g}" and x != truth and digits < 12:
+        digits += 1
+    return f"{x:.{digits}g}"
+
+
 def table_row(name: str, rows: list) -> str:
     """One parameter's row: per setting the truth, the estimate and its interval ("—": no estimate;
     "n.i.": estimated, but calibrate says not identified in that setting, with or without an interval); r and coverage over the
@@ -78,7 +88,7 @@ def table_row(name: str, rows: list) -> str:
             continue
         text = f"{truth[name]:.3g} → {got:.3g}"
         if iv is not None:
-            text += f" [{iv[0]:.3g}, {iv[1]:.3g}]"
+            text += f" [{bound(iv[0], truth[name])}, {bound(iv[1], truth[name])}]"
             n_iv += 1
             cover += iv[0] <= truth[name] <= iv[1]
         cells.append(text + (" n.i." if flagged else ""))

@@ -24,6 +24,8 @@ def add_parser(sub) -> None:
 
     p.add_argument("--bootstrap", type=positive(int), default=BOOTSTRAP, metavar="B",
                    help=f"bootstrap resamples of the participants for the intervals (default {BOOTSTRAP})")
+    p.add_argument("--jobs", type=positive(int), default=1, metavar="J",
+                   help="processes simulating the attention fit's joint play (default 1; the same estimates)")
     p.set_defaults(func=run)
 
 
@@ -36,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not args.force:
         raise UserError(f"{out} exists; use --force to replace it")
-    cal = calibrate_dirs(dirs, seed=args.seed, bootstrap=args.bootstrap,
+    cal = calibrate_dirs(dirs, seed=args.seed, bootstrap=args.bootstrap, jobs=args.jobs,
                          on_skip=lambda path, why: print(f"{path}: {why}; skipped", file=sys.stderr),
                          on_part=lambda path, what: print(f"{path}: {what}", file=sys.stderr))
     print("\n".join(report_lines(cal)))

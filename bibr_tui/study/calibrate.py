@@ -485,14 +485,31 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
     has no way back to call off. ``start``: a fit's ``theta`` to search from, once (a bootstrap
     resample's, from the full data's fit; else three starts). None with fewer than :data:`MIN_PEOPLE`
     participants of at least 10 choices, or fewer than 20 choices in all."""
-    import numpy as np
-    from scipy.optimize import minimize
-    from scipy.special import logsumexp
-
     groups = [g for g in groups if len(g) >= 10]
     if len(groups) < MIN_PEOPLE or sum(map(len, groups)) < 20:
         return None
-    energy, taken, back, ahead, fall, counts = _choice_arrays(groups)
+    return _fit_temperature(_choice_arrays(groups), groups, start)
+
+
+def _logsumexp(a, axis: int, keepdims: bool = False):
+    """log(sum(exp(a))) along ``axis``, as scipy.special.logsumexp gives it for real arrays with -inf
+    entries, at a fraction of its cost per call (the temperature's fits call it some 60,000 times in a
+    calibration: 88 of calibrate's 545 s under pyinstrument, 2026-12-21)."""
+    import numpy as np
+
+    m = np.max(a, axis=axis, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    out = np.log(np.sum(np.exp(a - m), axis=axis, keepdims=True)) + m
+    return out if keepdims else np.squeeze(out, axis=axis)
+
+
+def _fit_temperature(arrays, groups: Sequence[Sequence[tuple]], start: Sequence[float] | None):
+    """:func:`fit_temperature_population` on the choices' arrays (:func:`_choice_arrays`); ``groups``:
+    the participants' choices, for the pooled fit the searches start from when ``start`` is None."""
+    import numpy as np
+    from scipy.optimize import minimize
+
+    energy, taken, back, ahead, fall, counts = arrays
     mixed = back >= 0
     z, w = np.polynomial.hermite_e.hermegauss(_NODES)
     logw = np.log(w / w.sum())
@@ -504,12 +521,12 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
         q = _carried_out(theta, ahead, cheapest_back)
         temps = np.maximum(mean * np.exp(s * z - s * s / 2), 1e-3)
         a = -energy[None] / temps[:, None, None]
-        logp = a - logsumexp(a, axis=2, keepdims=True)
+        logp = a - _logsumexp(a, axis=2, keepdims=True)
         p_taken, p_back = np.exp(logp[:, rows, taken]), np.exp(logp[:, rows, np.maximum(back, 0)])
         seen = np.where(mixed & (taken == back), q * p_taken,
                         np.where(mixed & (taken == fall), p_taken + (1 - q) * p_back, p_taken))
         per = counts @ np.log(np.maximum(seen, 1e-300)).T  # participants x nodes
-        return float(-logsumexp(per + logw[None, :], axis=1).sum())
+        return float(-_logsumexp(per + logw[None, :], axis=1).sum())
 
     if start is None:
         pooled = fit_temperature([c for g in groups for c in g]) or 0.5
@@ -524,6 +541,30 @@ def fit_temperature_population(groups: Sequence[Sequence[tuple]], start: Sequenc
             best = res
     mean = min(SPECS["temperature"].hi, math.exp(best.x[0]))
     return {"mean": mean, "spread": min(2.0, math.exp(best.x[1])), "theta": [float(x) for x in best.x]}
+
+
+
+class ChoiceTable:
+    """The route choices of a set of participants as :func:`_choice_arrays` gives them, made once, so a
+    bootstrap resample's temperature fit (:meth:`fit`) takes its participants' rows of the counts and
+    the choices they made instead of building the arrays again (10.7 of calibrate's 545 s under
+    pyinstrument). A resample's arrays are then the same as :func:`_choice_arrays` would build from it:
+    the same choices in the same order (the kinds no participant of the resample made are left out)."""
+
+    def __init__(self, people: Sequence[PersonData]):
+        self.arrays = _choice_arrays([p.choices for p in people]) if any(p.choices for p in people) else None
+        self.row = {id(p): k for k, p in enumerate(people)}
+
+    def fit(self, people: Sequence[PersonData], start: Sequence[float] | None = None) -> dict[str, Any] | None:
+        """:func:`fit_temperature_population` of ``people`` (each one of the table's)."""
+        groups = [p.choices for p in people if len(p.choices) >= 10]
+        if self.arrays is None or len(groups) < MIN_PEOPLE or sum(map(len, groups)) < 20:
+            return None
+        rows = [self.row[id(p)] for p in people if len(p.choices) >= 10]
+        *per_kind, counts = self.arrays
+        counts = counts[rows]
+        made = counts.sum(axis=0) > 0
+        return _fit_temperature([x[made] for x in per_kind] + [counts[:, made]], groups, start)
 
 
 def _carried_out(theta, ahead, cheapest_back):
@@ -660,10 +701,11 @@ def fit_correction(data: list[tuple[int, float]], rate: float) -> dict[str, floa
 
 
 def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = None,
-            starts: dict[str, dict] | None = None) -> dict[str, float]:
+            starts: dict[str, dict] | None = None, choices: ChoiceTable | None = None) -> dict[str, float]:
     """The population means of one sample of participants (and into ``spreads`` the temperature's
     spread, estimated with its mean). ``starts``: the one-handed timing fit is kept there on the first
-    call and later calls (bootstrap resamples) start their search from it."""
+    call and later calls (bootstrap resamples) start their search from it; ``choices``: the route
+    choices of every participant the sample is drawn from (:class:`ChoiceTable`)."""
     tick = people[0].tick_ms if people else 20.0
     one = [t for p in people for t in p.turns]
     out: dict[str, float] = {}
@@ -684,8 +726,9 @@ def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = Non
                     "correction_sigma": corr["sigma"]}
         wrong = sum(p.wrong for p in people)
         out["wrong_turn"] = wrong / (len(one) + sum(len(p.censored) for p in people) + wrong)
-        temperature = fit_temperature_population([p.choices for p in people],
-                                                 start=None if starts is None else starts.get("temperature"))
+        start = None if starts is None else starts.get("temperature")
+        temperature = (fit_temperature_population([p.choices for p in people], start=start) if choices is None
+                       else choices.fit(people, start=start))
         if temperature is not None and starts is not None:
             starts.setdefault("temperature", temperature["theta"])
         if temperature is not None:
@@ -831,16 +874,15 @@ def _person_stats(p: PersonData) -> list[float] | None:
             sum(e > LATE_MS for e in turns) / len(turns)]
 
 
-def _emulator(people: Sequence[PersonData], means: dict[str, float], seed: int, spreads: dict[str, float]):
+def _emulator(people: Sequence[PersonData], means: dict[str, float], seed: int, spreads: dict[str, float],
+              jobs: int = 1):
     """Response surfaces (quadratic) of :func:`attention_stats` over (dwell, switch), from joint play
     simulated at the 3 x 3 grid :data:`ATTENTION_DESIGN` on the maps the participants played: each
     simulated demonstration by a participant drawn from the population of the other parameters'
     estimates (the spreads estimated, the others at their defaults), at a demonstration number drawn from
-    the participants' own, with common random numbers across the grid."""
+    the participants' own, with common random numbers across the grid. ``jobs`` processes simulate the
+    grid's points (each point its own seeded draws: the same surfaces from any number of processes)."""
     import numpy as np
-
-    from bibr_tui.study.game import Game
-    from bibr_tui.study.participant import person_demonstration
 
     counts: dict = {}
     for p in people:
@@ -849,32 +891,58 @@ def _emulator(people: Sequence[PersonData], means: dict[str, float], seed: int, 
     maps = [counts[rows][0] for rows in sorted(counts)]
     weights = [counts[rows][1] for rows in sorted(counts)]
     ns = [n for p in people for n in p.joint_n] or [1]
-    tick = people[0].tick_ms
     base = {k: min(SPECS[k].hi, max(SPECS[k].lo, v)) for k, v in means.items()}
-    xs, ys, ses = [], [], []
-    for dwell, switch in ATTENTION_DESIGN:
-        pop = Population.of(base | {"focus_dwell_ms": dwell, "switch_cost_ms": switch}, spreads)
-        rng = random.Random(seed)
-        emulated = []
-        for _ in range(EMULATOR_PEOPLE):
-            person, pd = pop.draw(rng), PersonData("emulator", tick_ms=tick)
-            for _ in range(EMULATOR_DEMOS):
-                world = rng.choices(maps, weights)[0]  # the maps in the participants' proportions
-                n = ns[rng.randrange(len(ns))]
-                ep = person_demonstration(Game(world, "joint", label="e", seed=seed, index=1),
-                                          rng.randrange(1 << 30), person, n=n, tick_ms=tick)
-                if ep.status == "complete":  # as extract reads the records
-                    _episode(pd, world, ep.to_json(world), (0, 1), True, n)
-            emulated.append(pd)
-        stats = attention_stats(emulated)
-        if stats is not None:
-            xs.append(_features(dwell, switch))
-            ys.append(stats)
-            ses.append(_stats_se(emulated))
+    size = (EMULATOR_PEOPLE, EMULATOR_DEMOS)
+    tasks = [(maps, weights, ns, people[0].tick_ms, base, spreads, dwell, switch, seed, size)
+             for dwell, switch in ATTENTION_DESIGN]
+    if jobs <= 1:
+        points = list(map(_emulate_point, tasks))
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=mp.get_context("spawn")) as pool:
+            points = list(pool.map(_emulate_point, tasks))
+    xs = [_features(dwell, switch) for (dwell, switch), pt in zip(ATTENTION_DESIGN, points) if pt is not None]
     if len(xs) < len(ATTENTION_DESIGN):
         return None
-    coef, *_ = np.linalg.lstsq(np.array(xs), np.array(ys), rcond=None)
-    return coef, np.mean(np.array(ses), axis=0)
+    coef, *_ = np.linalg.lstsq(np.array(xs), np.array([pt[0] for pt in points]), rcond=None)
+    return coef, np.mean(np.array([pt[1] for pt in points]), axis=0)
+
+
+def _emulate_point(task) -> tuple[list[float], list[float]] | None:
+    """:func:`_emulator`'s simulated joint play at one (dwell, switch) of the grid: its statistics and
+    their standard errors, or None with too few data."""
+    from bibr_tui.study.game import Game
+    from bibr_tui.study.participant import person_demonstration
+
+    maps, weights, ns, tick, base, spreads, dwell, switch, seed, (n_people, n_demos) = task
+    pop = Population.of(base | {"focus_dwell_ms": dwell, "switch_cost_ms": switch}, spreads)
+    rng = random.Random(seed)
+    emulated = []
+    for _ in range(n_people):
+        person, pd = pop.draw(rng), PersonData("emulator", tick_ms=tick)
+        for _ in range(n_demos):
+            world = rng.choices(maps, weights)[0]  # the maps in the participants' proportions
+            n = ns[rng.randrange(len(ns))]
+            ep = person_demonstration(Game(world, "joint", label="e", seed=seed, index=1),
+                                      rng.randrange(1 << 30), person, n=n, tick_ms=tick)
+            if ep.status == "complete":  # as extract reads the records
+                _episode(pd, world, _light_record(ep), (0, 1), True, n)
+        emulated.append(pd)
+    stats = attention_stats(emulated)
+    return None if stats is None else (stats, _stats_se(emulated))
+
+
+def _light_record(ep) -> dict[str, Any]:
+    """What :func:`_episode` reads of a joint demonstration's record (its ticks and keys), made from the
+    episode without :meth:`~bibr_tui.world.episode.Episode.to_json`'s lists: the ticks' tuples as they
+    are (47 of calibrate's 545 s under pyinstrument went into to_json for the emulator, 2026-12-21).
+    :func:`_episode` of a joint demonstration compares a tick's positions only with another tick's, so
+    it reads the same from either (``test_the_emulator_s_light_record_reads_as_the_record``)."""
+    ticks = [{"t_ms": t.t_ms, "positions": t.positions, "actions": t.actions, "controllers": t.controllers,
+              "bumped": t.bumped, "blocked": t.blocked} for t in ep.ticks]
+    return {"ticks": ticks, "keys": list(ep.keys or [])}
 
 
 def _stats_se(people: Sequence[PersonData]) -> list[float]:
@@ -917,7 +985,7 @@ def _solve_attention(coef, obs: list[float], scale: list[float]) -> tuple[float,
 
 
 def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples: list[list[PersonData]],
-                  seed: int, spreads: dict[str, float] | None = None) -> dict[str, float] | None:
+                  seed: int, spreads: dict[str, float] | None = None, jobs: int = 1) -> dict[str, float] | None:
     """Dwell and switch cost by indirect inference (module docstring): the point estimate only. The
     participant bootstrap ``samples`` scale the statistics; no interval is given (:data:`ATTENTION_NOTE`)."""
     import numpy as np
@@ -928,7 +996,7 @@ def fit_attention(people: Sequence[PersonData], means: dict[str, float], samples
     boot = [st for st in (attention_stats(smp) for smp in samples) if st is not None]
     if len(boot) < 10:
         return None
-    emulator = _emulator(people, means, seed, spreads or {})
+    emulator = _emulator(people, means, seed, spreads or {}, jobs)
     if emulator is None:
         return None
     coef, emu_se = emulator
@@ -989,11 +1057,13 @@ def contributors(people: Sequence[PersonData], name: str) -> int:
 
 
 def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
-                     skipped: Sequence[tuple[str, str]] = ()) -> Calibration:
-    """Estimates from the participants' data, with bootstrap intervals over participants."""
+                     skipped: Sequence[tuple[str, str]] = (), jobs: int = 1) -> Calibration:
+    """Estimates from the participants' data, with bootstrap intervals over participants; ``jobs``
+    processes simulate the attention fit's joint play (the same estimates from any number)."""
     fitted: dict[str, float] = {}
     starts: dict[str, dict] = {}
-    pooled = _pooled(people, fitted, starts)
+    choices = ChoiceTable(people)
+    pooled = _pooled(people, fitted, starts, choices)
     own_fits = own_timing(people, pooled.get("practice_rate", 0.0))  # fitted once; resampled below
     spreads = _spreads(people, own_fits) | fitted
     _own_means(pooled, people, own_fits, spreads)
@@ -1004,7 +1074,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
         sample = [people[rng.randrange(len(people))] for _ in people]
         samples.append(sample)
         fitted = {}
-        est = _pooled(sample, fitted, starts)
+        est = _pooled(sample, fitted, starts, choices)
         sp = _spreads(sample, own_fits) | fitted
         _own_means(est, sample, own_fits, sp)
         for name, v in est.items():
@@ -1021,7 +1091,8 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
         if name in intervals:
             intervals[name]["mean"] = iv
     notes: dict[str, str] = {}
-    attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed, spreads)
+    attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed, spreads,
+                              jobs)
     if attention is not None:
         pooled |= attention
         notes |= {name: ATTENTION_NOTE for name in attention}
@@ -1043,7 +1114,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
 
 def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
                    on_skip: Callable[[str, str], None] | None = None,
-                   on_part: Callable[[str, str], None] | None = None) -> Calibration:
+                   on_part: Callable[[str, str], None] | None = None, jobs: int = 1) -> Calibration:
     """:func:`calibrate_people` on every usable session of the data dirs; CalibrationError if none.
     ``on_skip``: told each session skipped and why; ``on_part``: each part of a session left out and why."""
     from bibr_tui.records.read import iter_session_sources
@@ -1072,7 +1143,7 @@ def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int =
         reason = (f"{len(skipped)} session file(s), none usable" if skipped else "no session files")
         raise CalibrationError(f"nothing to calibrate from in {where}: {reason} (one-handed demonstrations "
                                "with key logs in the pixel world are needed)")
-    cal = calibrate_people(people, seed=seed, bootstrap=bootstrap, skipped=skipped)
+    cal = calibrate_people(people, seed=seed, bootstrap=bootstrap, skipped=skipped, jobs=jobs)
     cal.left_out = left_out
     return cal
 

@@ -427,3 +427,98 @@ def test_the_attention_pair_is_estimated_but_named_not_identified_with_no_interv
         assert c.notes[name].startswith("not identified separately from the correction latency")
         block = text[text.index(f"[{name}]"):].split("\n\n")[0]
         assert "identified = false" in block and "mean_interval" not in block, block
+
+
+def test_a_resample_s_temperature_fit_from_the_choice_table_is_the_fit_of_its_own_choices():
+    """The bootstrap takes a resample's counts from the table of every participant's route choices
+    (:class:`ChoiceTable`, made once) instead of building its arrays again: the same fit to the last
+    digit, kinds one resample lacks left out. 12 participants over three kinds of choice, one kind made
+    only by participant 0 (left out of the resample), one participant with fewer than 10 choices."""
+    import random
+
+    rng = random.Random(4)
+    kinds = (((0.0, 3.0), 1, 0), ((1.0, 3.0, 0.0), 1, 2), ((0.0, 1.0, 2.0, 2.0), -1, -1))
+    people = []
+    for k in range(12):
+        g = []
+        for j in range(6 if k == 11 else 40):
+            e, back, ahead = kinds[j % 3 if k == 0 else j % 2]  # only participant 0 has the third kind
+            g.append((e, rng.choices(range(len(e)), [math.exp(-x / 0.8) for x in e])[0], back, ahead))
+        people.append(cal.PersonData(f"p{k}", choices=g))
+    table = cal.ChoiceTable(people)
+    sample = [people[j] for j in (1, 2, 2, 3, 5, 5, 5, 7, 8, 9, 10, 11)]
+    direct = cal.fit_temperature_population([p.choices for p in sample], start=[0.0, -1.0, 0.0, 0.0, 0.0])
+    assert table.fit(sample, start=[0.0, -1.0, 0.0, 0.0, 0.0]) == direct and direct is not None
+    assert table.fit(people) == cal.fit_temperature_population([p.choices for p in people])
+    assert table.fit(people[:4]) is None  # fewer than 5 participants with 10 choices
+
+
+def test_the_log_sum_exp_is_scipy_s():
+    import numpy as np
+    from scipy.special import logsumexp
+
+    a = np.array([[[0.0, -1.5, -np.inf], [-700.0, -800.0, -np.inf]], [[3.0, 2.0, 1.0], [-np.inf, 0.5, -2.0]]])
+    with np.errstate(divide="ignore"):  # log(0) = -inf where every entry is -inf, as scipy's
+        for axis in (0, 1, 2):
+            assert np.allclose(cal._logsumexp(a, axis=axis), logsumexp(a, axis=axis), rtol=1e-15, atol=1e-300)
+        assert np.allclose(cal._logsumexp(a, axis=2, keepdims=True), logsumexp(a, axis=2, keepdims=True),
+                           rtol=1e-15, atol=1e-300)
+
+
+def test_the_emulator_s_light_record_reads_as_the_record():
+    """The attention emulator reads its simulated joint demonstrations from the episodes' ticks as they
+    are (:func:`_light_record`), not from their records: :func:`_episode` gives the same from both, on
+    four joint demonstrations of the symmetric map by a noisy participant (a late turn, bumps, gaps)."""
+    import dataclasses
+    import random
+
+    from bibr_tui.study.participant import Population, person_demonstration
+    from bibr_tui.world.maps import resolve_map
+
+    world = make_world(resolve_map("symmetric"), "pixels")
+    person = Population.of({"timing_sd_ms": 60.0, "switch_cost_ms": 250.0}).draw(random.Random(2))
+    via_record, light = cal.PersonData("a"), cal.PersonData("a")
+    for n in range(1, 5):
+        ep = person_demonstration(Game(world, "joint", label="e", seed=n, index=1), n, person, n=n)
+        cal._episode(via_record, world, ep.to_json(world), (0, 1), True, n)
+        cal._episode(light, world, cal._light_record(ep), (0, 1), True, n)
+    assert via_record.joint_turns and via_record.gaps and via_record.joint_onsets
+    assert dataclasses.asdict(light) == dataclasses.asdict(via_record)
+
+
+def test_the_attention_emulator_gives_the_same_surfaces_from_two_processes(monkeypatch):
+    """``jobs`` processes simulate the emulator's grid points, each from its own seeded draws: the same
+    surfaces as one process (a small emulator: 3 participants of 1 demonstration a point)."""
+    import numpy as np
+
+    from bibr_tui.world.maps import resolve_map
+
+    monkeypatch.setattr(cal, "EMULATOR_PEOPLE", 3)
+    monkeypatch.setattr(cal, "EMULATOR_DEMOS", 2)
+    world = make_world(resolve_map("symmetric"), "pixels")
+    people = [cal.PersonData("p", joint_maps={("rows",): [world, 1]}, joint_n=[1, 2])]
+    means = {n: cal.SPECS[n].mean for n in cal.NAMES}
+    one = cal._emulator(people, means, 3, {}, jobs=1)
+    assert one is not None
+    two = cal._emulator(people, means, 3, {}, jobs=2)
+    assert np.array_equal(one[0], two[0]) and np.array_equal(one[1], two[1])
+
+
+def test_the_recovery_table_prints_a_bound_that_reads_as_the_truth_with_more_digits():
+    """benchmarks/recovery.py's cells: a bound that at 3 digits reads as the truth but is not gets
+    digits until it does not, so the table says whether the interval covers it; other bounds keep 3."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "recovery.py"
+    spec = importlib.util.spec_from_file_location("recovery_for_test", path)
+    recovery = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(recovery)
+    assert [recovery.bound(x, t) for x, t in ((0.2004, 0.2), (0.19996, 0.2), (0.0, 0.0), (27.61, 10.0),
+                                              (-59.98, -60.0), (0.276, 0.2))] == \
+        ["0.2004", "0.19996", "0", "27.6", "-59.98", "0.276"]
+    truth = {n: 0.2 for n in recovery.RANGES}
+    c = cal.Calibration({"temperature": 0.24}, {}, {"temperature": {"mean": (0.2004, 0.276)}}, {}, 30, [],
+                        estimated={"temperature"})
+    assert "0.2 → 0.24 [0.2004, 0.276]" in recovery.table_row("temperature", [(truth, c)] * 3)
+
