@@ -18,9 +18,14 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   edge (a later press is not measured), plus a uniform share for presses not aimed at that window.
   Each participant with at least 40 turns is fitted on its own, its own rate too; the population's
   means are the means of those fits (a fit of the turns pooled over participants is not: its rate, in
-  particular, came out low), or with fewer than 3 such participants the pooled fit's; joint turns give the joint SD (bias and rate fixed; the
-  uniform share also takes presses that focus made late), and ``dual_task_sd_ms`` = √(joint SD² -
-  one-handed SD²);
+  particular, came out low), or with fewer than 3 such participants the pooled fit's. Joint turns give
+  each joint participant's own joint SD (:func:`fit_joint_timing`: a turn of the block focus is not on
+  is pressed when focus comes back, a switch cost after the earliest decision, so a participant's turns
+  pile up on one tick, found as the sharpest peak; the likelihood is of the presses by that tick, each
+  decided on the earliest tick or on the pile's), and ``dual_task_sd_ms`` = √(the mean joint SD² - the
+  mean one-handed SD² of the own fits) / exp(s²/2), s its spread's default (:func:`_own_dual`); with
+  fewer than 3 of either, the pooled joint fit's √(joint SD² - one-handed SD²) (bias and rate fixed;
+  the uniform share also takes presses that focus made late);
 - **corrections** — one-handed, while the other block holds or is home (so no bump is a deliberate
   wait): the time from the tick a block starts pushing into a wall to the block's next key, one tick
   less (a decision is made at the tick after the one seen); a key within a tick of the onset is no
@@ -129,6 +134,9 @@ class PersonData:
     # turn can be decided: censored (the press was due then or earlier); one-handed and joint
     censored: list[tuple[int, float]] = field(default_factory=list)
     joint_censored: list[tuple[int, float]] = field(default_factory=list)
+    # every joint turn as (demo n, error ms, the error a press on its earliest decision tick would have):
+    # the focus-return likelihood (:func:`fit_joint_timing`) needs where each turn could first be decided
+    joint_timed: list[tuple[int, float, float]] = field(default_factory=list)
     corrections: list[tuple[int, float]] = field(default_factory=list)  # one-handed: (demo n, latency ms)
     wrong: int = 0  # one-handed turns that began with the wrong key
     tick_ms: float = 20.0
@@ -244,6 +252,8 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
             (out.joint_censored if joint else out.censored).append((n, err))
         else:
             (out.joint_turns if joint else out.turns).append((n, err))
+        if joint:
+            out.joint_timed.append((n, err, early))
     if not joint:
         out.wrong += len(wrong)
     elif two_blocks:
@@ -668,6 +678,112 @@ def _iqr_sd(xs: list[float]) -> float:
     return (q3 - q1) / 1.349
 
 
+#: a joint participant's turns are fitted on their own (:func:`fit_joint_timing`) with at least this many
+#: pressed before focus could have come back
+MIN_JOINT_TURNS = 20
+
+
+def switch_ticks(rows: Sequence[tuple[int, float, float]], tick_ms: float) -> int | None:
+    """Where a joint participant's pile of turns is: the tick after the earliest decision, ``k`` ≥ 1,
+    whose count of presses stands highest above the mean of its two neighbours'. A turn of the block
+    focus is not on is decided when focus comes back, a switch cost after the earliest decision, and a
+    press due by then goes out on that tick: ceil(switch cost / tick) ticks after the earliest decision,
+    the same for every turn of a participant (docs/simulation.md, *Parameter recovery*: 123 of a
+    participant's 597 joint turns on that one tick). ``rows``: (demo n, error ms, the earliest
+    decision's error ms); None with no tick past the first."""
+    ks = [round((e - a) / tick_ms) for _, e, a in rows]
+    if not ks or max(ks) < 1:
+        return None
+    counts = [0] * (max(ks) + 2)
+    for k in ks:
+        counts[k] += 1
+    return max(range(1, len(counts) - 1), key=lambda j: counts[j] - (counts[j - 1] + counts[j + 1]) / 2)
+
+
+def _joint_nll(theta, n, e, a, k, c: int, tick_ms: float, rate: float) -> float:
+    """:func:`fit_joint_timing`'s negative log-likelihood (``k``: each turn's ticks from its earliest
+    decision to its press, every one at most ``c``)."""
+    import numpy as np
+    from scipy.special import ndtr
+
+    bias, log_sd, logit_here, logit_p = theta
+    sd = math.exp(min(8.0, max(-5.0, log_sd))) * n ** -rate
+    here = 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_here))))
+    p = 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p))))
+    half = tick_ms / 2
+    upper = ndtr((e + half - bias) / sd)
+    mass = upper - ndtr((e - half - bias) / sd)
+    by_c = ndtr((a + c * tick_ms + half - bias) / sd)  # the press due by the tick focus came back
+    lik = np.where(k == 0, here * upper, np.where(k < c, here * mass, here * mass + (1 - here) * by_c))
+    lik = lik / np.maximum(by_c, 1e-300)
+    return float(-np.log(np.maximum(p * lik + (1 - p) / (c + 1), 1e-300)).sum())
+
+
+def fit_joint_timing(rows: Sequence[tuple[int, float, float]], tick_ms: float, rate: float,
+                     bias0: float = -20.0) -> dict[str, float]:
+    """One participant's joint-play turn timing by maximum likelihood, from the turns pressed before
+    focus could have come back from the other block. A joint turn is decided when focus is on its
+    block: at its earliest decision tick (focus there) or, focus on the other block, ``c`` ticks later
+    at the soonest (the switch cost: :func:`switch_ticks`) — or later still (the dwell on the other block
+    not over), or past the turning band, where the decision is a correction. The press goes out at the
+    later of the decision and the due moment + N(bias, (sd · n^-rate)²). So of the presses at most ``c``
+    ticks after the earliest decision, one on the earliest tick was due then or before (censored, as
+    one-handed), one before ``c`` is the normal's mass over its tick, one on ``c`` that mass or (focus back
+    then) the mass below it; every later decision gives a press past ``c``: left out, the likelihood
+    conditioned on the press coming by ``c`` (divided by the mass below ``c``). What comes after ``c`` — the
+    dwell, a correction past the band, a later return — needs no model. Plus a uniform share over the
+    ``c + 1`` ticks for presses aimed at no window. The SD is the joint one, √(timing SD² + dual-task SD²)
+    at n = 1, with the practice rate at ``rate`` (the population's). ``rows``: (demo n, error ms, the
+    earliest decision's error ms). {} with fewer than :data:`MIN_JOINT_TURNS` turns by ``c``."""
+    import numpy as np
+    from scipy.optimize import minimize
+
+    c = switch_ticks(rows, tick_ms)
+    if c is None:
+        return {}
+    n = np.array([r[0] for r in rows], dtype=float)
+    e = np.array([r[1] for r in rows], dtype=float)
+    a = np.array([r[2] for r in rows], dtype=float)
+    k = np.round((e - a) / tick_ms).astype(int)
+    by = k <= c
+    if by.sum() < MIN_JOINT_TURNS:
+        return {}
+    args = (n[by], e[by], a[by], k[by], c, tick_ms, rate)
+    best = None
+    for bias, sd in ((bias0 - 30, 20.0), (bias0 - 30, 60.0), (bias0 + 30, 20.0), (bias0 + 30, 60.0)):
+        res = minimize(_joint_nll, [bias, math.log(sd), 1.0, 3.0], args=args, method="Nelder-Mead",
+                       options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
+        if best is None or res.fun < best.fun:
+            best = res
+    return {"bias": float(best.x[0]), "sd": math.exp(min(8.0, max(-5.0, best.x[1]))), "switch_ticks": c,
+            "turns": int(by.sum())}
+
+
+def own_joint(people: Sequence[PersonData], rate: float, bias0: float) -> dict[str, dict[str, float]]:
+    """Each participant's own :func:`fit_joint_timing`, by session id (those with enough joint turns)."""
+    out = {}
+    for p in people:
+        fit = fit_joint_timing(p.joint_timed, p.tick_ms, rate, bias0)
+        if fit:
+            out[p.session_id] = fit
+    return out
+
+
+def _own_dual(est: dict[str, float], people: Sequence[PersonData], own_fits: dict, joint_fits: dict) -> None:
+    """The dual-task SD of a sample from the participants' own fits: √(the mean joint SD² of those with a
+    joint fit of their own (:func:`own_joint`) - the mean one-handed SD² of those with a timing fit of
+    their own rate (:func:`own_timing`)), at least 3 of each, divided by exp(s²/2), s the dual-task SD's
+    spread (its default: not identified): that root mean square is mean × exp(s²/2) for values drawn as
+    the model draws them (:func:`_mean_of_sd`). Else ``est`` keeps the pooled fit's. (The factorial
+    study's joint and BIBR participants are different people: a difference of two samples' means.)"""
+    joint = [joint_fits[p.session_id]["sd"] ** 2 for p in people if p.session_id in joint_fits]
+    one = [own_fits[p.session_id][0]["sd"] ** 2 for p in people
+           if p.session_id in own_fits and own_fits[p.session_id][0]["own_rate"]]
+    if len(joint) >= 3 and len(one) >= 3 and "dual_task_sd_ms" in est:
+        root = math.sqrt(max(0.0, sum(joint) / len(joint) - sum(one) / len(one)))
+        est["dual_task_sd_ms"] = root / math.exp(SPECS["dual_task_sd_ms"].spread ** 2 / 2)
+
+
 def fit_correction(data: list[tuple[int, float]], rate: float) -> dict[str, float]:
     """Maximum likelihood of the shifted lognormal — floor, median above it (at n = 1), sigma — plus a
     small uniform share for latencies that are not reactions to the bump (a press already under way)."""
@@ -1067,6 +1183,8 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     own_fits = own_timing(people, pooled.get("practice_rate", 0.0))  # fitted once; resampled below
     spreads = _spreads(people, own_fits) | fitted
     _own_means(pooled, people, own_fits, spreads)
+    joint_fits = own_joint(people, pooled.get("practice_rate", 0.0), pooled.get("timing_bias_ms", 0.0))
+    _own_dual(pooled, people, own_fits, joint_fits)  # fitted once; resampled below
     rng = random.Random(seed)
     draws: dict[tuple[str, str], list[float]] = {}
     samples = []
@@ -1077,6 +1195,7 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
         est = _pooled(sample, fitted, starts, choices)
         sp = _spreads(sample, own_fits) | fitted
         _own_means(est, sample, own_fits, sp)
+        _own_dual(est, sample, own_fits, joint_fits)
         for name, v in est.items():
             draws.setdefault((name, "mean"), []).append(v)
         for name, v in sp.items():

@@ -522,3 +522,53 @@ def test_the_recovery_table_prints_a_bound_that_reads_as_the_truth_with_more_dig
                         estimated={"temperature"})
     assert "0.2 → 0.24 [0.2004, 0.276]" in recovery.table_row("temperature", [(truth, c)] * 3)
 
+
+def joint_turns(rng, n: int, sd: float, bias: float, c: int, tick: float = TICK) -> list[tuple[int, float, float]]:
+    """Joint turns as the participant model makes them, each (demo n, error ms, the earliest decision's
+    error ms): decidable from 140 ms before the window's middle (7 ticks), decided then (focus on the
+    block, 3 in 10), ``c`` ticks later (focus back from the other block, 5 in 10) or later still (the
+    dwell not over: 1-20 ticks more), pressed at the later of the decision and the middle + N(bias, sd²)
+    (to the tick); kept if within the window (150 ms past the middle)."""
+    out = []
+    while len(out) < n:
+        u = rng.random()
+        decided = 0 if u < 0.3 else c if u < 0.8 else c + rng.randint(1, 20)
+        press = max(decided, 7 + round(rng.gauss(bias, sd) / tick))
+        e = -140.0 + press * tick
+        if e <= 150.0:
+            out.append((1, e, -140.0))
+    return out
+
+
+def test_the_joint_fit_knows_a_turn_is_pressed_when_focus_comes_back():
+    """600 joint turns (SD 40 ms, bias -40 ms), half decided when focus came back 9 ticks after the
+    earliest decision, a fifth later still (:func:`joint_turns`): :func:`switch_ticks` finds the pile at
+    9 and the joint fit's SD is within 15 % of 40 (over seeds 0-7 it gave 34.8-40.2: its likelihood
+    conditioned on a press by the pile has a few log-likelihood units between 36 and 40); the timing fit
+    of one-handed turns (censored on the first tick, the bias at its truth), as the pooled joint fit
+    reads them, is more than 50 % high (66-69 over those seeds: the pile is its late side)."""
+    import random
+
+    rows = joint_turns(random.Random(7), 600, 40.0, -40.0, 9)
+    assert cal.switch_ticks(rows, TICK) == 9
+    fit = cal.fit_joint_timing(rows, TICK, 0.0, bias0=-20.0)
+    assert fit["switch_ticks"] == 9 and abs(fit["sd"] - 40.0) < 6.0 and abs(fit["bias"] + 40.0) < 8.0, fit
+    plain = cal.fit_timing([(n, e) for n, e, a in rows if e != a], TICK, {"rate": 0.0, "bias": -40.0},
+                           censored=[(n, e) for n, e, a in rows if e == a])
+    assert plain["sd"] > 60.0, plain
+
+
+def test_the_dual_task_sd_is_the_joint_participants_mean_square_less_the_one_handed_ones():
+    """√(mean joint SD² - mean one-handed SD²) / exp(0.3²/2) over the participants' own fits (0.3: the
+    dual-task SD's default spread): joint SDs 50, 50 and 60, one-handed 40, 40 and 40 → √(2,866.7 -
+    1,600) / 1.046 = 34.0 ms; with 2 joint fits of their own, the pooled fit's value is kept."""
+    est = {"dual_task_sd_ms": 99.0}
+    people = [cal.PersonData(f"p{k}") for k in range(6)]
+    joint = {"p0": {"sd": 50.0}, "p1": {"sd": 50.0}, "p2": {"sd": 60.0}}
+    own = {f"p{k}": ({"sd": 40.0, "own_rate": True}, 50) for k in (3, 4, 5)}
+    cal._own_dual(est, people, own, joint)
+    worked = math.sqrt((2500 + 2500 + 3600) / 3 - 1600) / math.exp(0.045)
+    assert est["dual_task_sd_ms"] == pytest.approx(worked)
+    few = {"dual_task_sd_ms": 99.0}
+    cal._own_dual(few, people, own, {"p0": {"sd": 50.0}, "p1": {"sd": 50.0}})
+    assert few["dual_task_sd_ms"] == 99.0  # fewer than 3 joint fits of their own: the pooled fit's
