@@ -75,6 +75,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import select
 import shutil
 import statistics
@@ -1165,10 +1166,20 @@ def _key_schedule(demo: dict, tick: float, limit_s: float | None = None) -> list
     return out
 
 
+#: the game screen's HUD_PERIOD_MS (bibr_tui/ui/screens/game.py; a test keeps them equal): the title's clock is
+#: redrawn every this many ms of the demonstration's clock, on the tick whose number is a multiple of it
+_HUD_PERIOD_MS = 200
+#: the title's clock, "· 12.4 s" at its end, and its round and demonstration ("Game 1/2 · … · Round 2/6 · Demo 3/5")
+_TITLE_CLOCK = re.compile(r"·\s+(\d+\.\d) s\s*$")
+_TITLE_DEMO = re.compile(r"Game (\d+)/\d+\b.*· Round (\d+)/\d+ · Demo (\d+)/\d+")
+
+
 class _Terminal:
     """A participant's terminal on ``argv`` (a pty of 24x80): every output chunk kept with its time (the
-    app never blocks on a full pty), CPU samples of the app every 0.1 s, and the screen as pyte draws it
-    (fed only when asked, so the harness costs nothing while blocks move)."""
+    app never blocks on a full pty), CPU samples of the app every 0.1 s, and the screen as pyte draws it,
+    fed as the chunks come (about 1 % of a core at the game's 8 KB/s) so that each new value of the
+    title's clock is kept with the time its chunk came (``clock``: the app's own clock, seen from
+    outside: :meth:`clock_offset`)."""
 
     def __init__(self, argv: list[str]):
         import pyte
@@ -1181,9 +1192,10 @@ class _Terminal:
         self.samples: list[tuple[float, float]] = []
         self.last = (0.0, 0.0)
         self._t_stat = 0.0
-        self._fed = 0
         self.screen = pyte.Screen(80, 24)
         self._stream = pyte.ByteStream(self.screen)
+        #: (seconds the title's clock showed, monotonic time of the chunk that drew it), each change
+        self.clock: list[tuple[float, float]] = []
         self.open = True
 
     def pump(self, until: float) -> None:
@@ -1207,12 +1219,49 @@ class _Terminal:
                 if not data:
                     self.open = False
                     return
-                self.chunks.append((time.monotonic(), data))
+                at = time.monotonic()
+                self.chunks.append((at, data))
+                self._stream.feed(data)
+                m = _TITLE_CLOCK.search(self.title())
+                if m and (not self.clock or self.clock[-1][0] != float(m.group(1))):
+                    self.clock.append((float(m.group(1)), at))
+
+    def title(self) -> str:
+        row = self.screen.buffer[0]
+        return "".join(row[x].data for x in range(self.screen.columns))
+
+    def title_demo(self) -> tuple[int, int, int] | None:
+        """(game, round, demonstration) as the title shows them while a demonstration waits or runs."""
+        m = _TITLE_DEMO.search(self.title())
+        return (int(m.group(1)), int(m.group(2)), int(m.group(3))) if m else None
+
+    def app_clock(self, t0: float, tick: float) -> tuple[float, int]:
+        """The app's clock as its title shows it since ``t0`` (the monotonic time the demonstration's first key
+        was typed): (how much later than ``t0`` + k x tick its tick k is now due, in seconds; the last tick it
+        was seen at). Each value the clock shows is the time of tick k = value / tick (k a multiple of the
+        HUD's period in ticks: any other is a last tick's, or a tick 50 ms late), drawn 2-20 ms after that
+        tick (Textual's refresh): too loose to time keys by, tight enough to see the clock pause (a stall,
+        counted down: its ticks are due that much later from then on), which moves (chunk time - t0 - k x
+        tick) up by more than 5 ticks; the delay is then the median of that after the pause less the median
+        before it. (0.0, 0) until the first value (the first 200 ms)."""
+        every = max(1, round(_HUD_PERIOD_MS / tick))
+        runs: list[list[float]] = []
+        low, last = 0.0, 0
+        for shown, at in self.clock:
+            k = round(shown * 1000 / tick)
+            if at < t0 or k <= 0 or k % every or abs(shown * 1000 - k * tick) >= 50:
+                continue
+            o = at - t0 - k * tick / 1000
+            if not runs or o > low + 5 * tick / 1000:
+                runs.append([])
+                low = o
+            low = min(low, o)
+            runs[-1].append(o)
+            last = k
+        delay = statistics.median(runs[-1]) - statistics.median(runs[0]) if len(runs) > 1 else 0.0
+        return delay, last
 
     def shows(self, text: str) -> bool:
-        for _t, data in self.chunks[self._fed:]:
-            self._stream.feed(data)
-        self._fed = len(self.chunks)
         return any(text in line for line in self.screen.display)
 
     def send(self, data: bytes) -> None:
@@ -1231,65 +1280,135 @@ class _Terminal:
 
 #: a little over the game screen's SETTLE_S (0.6 s): movement keys right after a demonstration are ignored
 _SETTLE_S = 0.7
+#: how many times one recorded demonstration is typed again when the app asks for it again (its typed
+#: replay timed out where the source did not: the app repeats a timed-out demonstration)
+_RETYPES = 2
 
 
-def _drive(term: _Terminal, demos: list[dict], tick: float, timeout: float, limit_s: float | None = None) -> int:
-    """Play ``demos`` (recorded demonstrations, in order) through ``term`` as a participant: Enter on every
-    card; when the screen asks for a first movement key, wait out the settle time, then type the next
-    demonstration's keys at their times and wait out its recorded length (at most ``limit_s``, the
-    game's time limit: :func:`_key_schedule`). Returns the demonstrations typed."""
-    queue = list(demos)
+#: a key waits for the app's clock to be seen (its title) at most this many ticks before the key's own tick,
+#: for at most _HOLD_S past its time (the longest countdown after a stall, 3 x 0.5 s, and 1 s more)
+_SEEN_WITHIN = 11
+_HOLD_S = 2.5
+
+
+def _pump_on_app_clock(term, t0: float, at: float, tick: float, *, seen: bool = True) -> None:
+    """Pump ``term`` until ``at`` seconds after the demonstration's start on the app's clock: ``t0`` + ``at`` +
+    the delay of a clock that paused (:meth:`_Terminal.app_clock`), asked again after each wait; with
+    ``seen``, also until its title has shown a tick at most :data:`_SEEN_WITHIN` ticks before ``at``'s (the
+    title shows every 10th: a clock that stops showing, the app stalled, holds the key back until it shows
+    again, at most :data:`_HOLD_S`, so that a key is not typed into a paused or frozen app, which notes it
+    without taking it). A terminal without a clock (tests' fakes): ``t0`` + ``at``."""
+    clock = getattr(term, "app_clock", None)
+    k_at = at * 1000 / tick - 0.5
+    while term.open:
+        delay, last = clock(t0, tick) if clock else (0.0, k_at)
+        due = t0 + at + delay
+        now = time.monotonic()
+        if now >= due and (not seen or last >= k_at - _SEEN_WITHIN or now > due + _HOLD_S):
+            return
+        term.pump(due if now < due else now + 0.005)
+
+
+def _source_index(demos: list[dict], shown: tuple[int, int, int] | None, typed: list[int]) -> int | None:
+    """The recorded demonstration to type for the one the app asks for: with the title's (game, round,
+    demonstration) ``shown``, the first of that number not typed yet (the source's own repeats after a
+    time-out come in order), else the last of it again, at most :data:`_RETYPES` more times (the typed one
+    timed out: the app repeats it); without a title, the next in order. None: none left."""
+    if not demos:
+        return None
+    if shown is None or "_shown" not in demos[0]:
+        nxt = max(typed, default=-1) + 1
+        return nxt if nxt < len(demos) else None
+    same = [i for i, d in enumerate(demos) if d["_shown"] == shown]
+    fresh = [i for i in same if i not in typed]
+    if fresh:
+        return fresh[0]
+    if same and typed.count(same[-1]) <= _RETYPES:
+        return same[-1]
+    return None
+
+
+def _shown_numbers(source: dict) -> list[dict]:
+    """The source's demonstrations in order, each with ``_shown``: the (game, round, demonstration) its
+    title showed (a demonstration's number is one more than the complete ones before it in its round)."""
+    out = []
+    for gi, g in enumerate(source["games"], 1):
+        for ri, r in enumerate(g["rounds"], 1):
+            complete = 0
+            for d in r["demonstrations"]:
+                out.append({**d, "_shown": (gi, ri, complete + 1)})
+                complete += d["status"] == "complete"
+    return out
+
+
+def _drive(term: _Terminal, demos: list[dict], tick: float, timeout: float, limit_s: float | None = None,
+           order: list[int] | None = None) -> int:
+    """Play ``demos`` (recorded demonstrations, in order; :func:`_shown_numbers`' for the title's numbers)
+    through ``term`` as a participant: Enter on every card; when the screen asks for a first movement key,
+    wait out the settle time, then type the demonstration it asks for (:func:`_source_index`) key by key at
+    its tick on the app's own clock (:func:`_pump_on_app_clock`) and wait out its recorded length (at most
+    ``limit_s``, the game's time limit: :func:`_key_schedule`). Returns the demonstrations typed; ``order``
+    gets the index in ``demos`` of each."""
+    typed_idx: list[int] = [] if order is None else order
     deadline = time.monotonic() + timeout
-    typed = 0
     while term.open:
         if time.monotonic() > deadline:
             raise TimeoutError(f"the participant's game ran over {timeout} s")
         term.pump(time.monotonic() + 0.1)
         if term.shows("to start."):
-            if not queue:
+            i = _source_index(demos, getattr(term, "title_demo", lambda: None)(), typed_idx)
+            if i is None:
                 break  # a demonstration to give that the key source has not: the replay went elsewhere
-            demo = queue.pop(0)
+            demo = demos[i]
             term.pump(time.monotonic() + _SETTLE_S)  # the app ignores movement keys this long after one ends
             t0 = time.monotonic()
             for at, data in _key_schedule(demo, tick, limit_s):
-                term.pump(t0 + at)
+                _pump_on_app_clock(term, t0, at, tick)
                 term.send(data)
-            typed += 1
+            typed_idx.append(i)
             length = demo["ticks"][-1]["t_ms"] / 1000
-            term.pump(t0 + (length if limit_s is None else min(length, limit_s)) + 0.3)
+            _pump_on_app_clock(term, t0, (length if limit_s is None else min(length, limit_s)) + 0.3, tick, seen=False)
         elif term.shows("Press Enter"):
             term.send(b"\r")
             term.pump(time.monotonic() + 0.4)
-    return typed
+    return len(typed_idx)
 
 
 def _participant_run(quick: bool, map_name: str, method: tuple[str, ...], rounds: int, source: dict,
                      tick: float = 20.0) -> dict:
     """``bibr-tui play MAP --keys qwerty`` as a participant plays it: no autoplay, no demonstrator in the
     process; the keys of ``source`` (an autoplay game's session record with the same settings and seed)
-    typed into the pty at their recorded ticks, every card turned with Enter. The figures as
-    :func:`_demo_stats`' over the demonstrations the app recorded, and ``replayed``: how many of them
-    ended where their source did (the keys are timed on the wall clock: a stall of the app's clock,
-    paused and counted down, puts the later keys out of step, and such a demonstration runs to its time
-    limit, set to the source's longest complete demonstration plus 5 s)."""
+    typed into the pty at their recorded ticks on the app's own clock (:func:`_drive`: a stall of the
+    app's clock, paused and counted down, holds the keys back and delays the later ones as long), every
+    card turned with Enter. The figures as :func:`_demo_stats`' over the demonstrations the app recorded;
+    ``replayed``: how many of them ended where their source did (a demonstration that did not runs to its
+    time limit, the source's longest complete demonstration plus 5 s, and is typed again when the app
+    repeats it: ``retyped``); ``replayed_tick_for_tick``: how many went through every tick's positions
+    as their source did."""
     tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
-    demos = [d for g in source["games"] for r in g["rounds"] for d in r["demonstrations"]]
+    demos = _shown_numbers(source)
     limit = max((d["ticks"][-1]["t_ms"] for d in demos if d["status"] == "complete"), default=55_000) / 1000 + 5
     argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--keys", "qwerty", "--exit-after",
             "--motion", "pixels", "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
             "--demos-per-round", "2" if quick else "5", "--max-rounds", str(rounds), "--time-limit", f"{limit:.0f}"]
     term = _Terminal(argv)
+    order: list[int] = []
     try:
-        typed = _drive(term, demos, tick, timeout=600, limit_s=float(f"{limit:.0f}"))
+        typed = _drive(term, demos, tick, timeout=600, limit_s=float(f"{limit:.0f}"), order=order)
     finally:
         run = term.close()
-    (path,) = list((tmp / "sessions").glob("*.json"))
-    rec = json.loads(path.read_text())
-    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        (path,) = list((tmp / "sessions").glob("*.json"))
+        rec = json.loads(path.read_text())
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     got = [d for g in rec["games"] for r in g["rounds"] for d in r["demonstrations"]]
+    pairs = [(a, demos[i]) for a, i in zip(got, order)]
     return {**_demo_stats(rec, run, tick), "typed": typed, "source_demonstrations": len(demos),
-            "replayed": sum(_replayed(a, b) for a, b in zip(got, demos)),
-            "stalls": sum(len(d.get("stalls", [])) for d in got)}
+            "replayed": sum(_replayed(a, b) for a, b in pairs),
+            "replayed_tick_for_tick": sum([t["positions"] for t in a["ticks"]] == [t["positions"] for t in b["ticks"]]
+                                          for a, b in pairs),
+            "retyped": len(order) - len(set(order)), "stalls": sum(len(d.get("stalls", [])) for d in got)}
 
 
 def _replayed(got: dict, source: dict) -> bool:
