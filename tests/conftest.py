@@ -179,6 +179,37 @@ def pytest_configure(config):
     if hasattr(config.option, "loadscopereorder"):
         config.option.loadscopereorder = False
     gc.set_threshold(*TEST_GC_THRESHOLD)
+    if getattr(config.option, "numprocesses", None) and not os.environ.get("PYTEST_XDIST_WORKER"):
+        _rewrite_ahead(config)
+
+
+def _rewrite_ahead(config) -> None:
+    """In the controller of an xdist run, before its workers start: every test module and conftest of
+    tests/ whose assert-rewritten bytecode pytest has not cached yet (a fresh clone) is rewritten and cached
+    once, as pytest's import hook would (its own functions, its own file names), instead of by every worker
+    at once: collecting phase 1 in one process took 13.8 CPU s with the tests' cache empty and 7.0 s with it
+    (2026-12-21, load 4), and each of the four workers collects. Nothing when the cache is there (a stat of
+    each file) or cannot be written (PYTHONDONTWRITEBYTECODE), or where pytest's internals differ."""
+    if sys.dont_write_bytecode or config.getoption("assertmode", "rewrite") != "rewrite":
+        return
+    from pathlib import Path
+
+    try:
+        from _pytest.assertion import rewrite
+
+        state = config.stash[rewrite.assertstate_key]
+        for fn in sorted(Path(__file__).parent.rglob("*.py")):
+            if not (fn.name.startswith("test_") or fn.name == "conftest.py"):
+                continue
+            cache_dir = rewrite.get_cache_dir(fn)
+            if not rewrite.try_makedirs(cache_dir):
+                return
+            pyc = cache_dir / (fn.name[:-3] + rewrite.PYC_TAIL)
+            if rewrite._read_pyc(fn, pyc, state.trace) is None:
+                source_stat, code = rewrite._rewrite_test(fn, config)
+                rewrite._write_pyc(state, code, source_stat, pyc)
+    except (ImportError, AttributeError, KeyError, TypeError, SyntaxError, OSError):
+        return  # the workers rewrite for themselves, as without this
 
 
 def pytest_runtest_teardown(item, nextitem):
