@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
-from bibr_tui.cli.common import MOTION_NAMES, PROG
+from bibr_tui.cli.common import MOTION_NAMES, PROG, positive
 from bibr_tui.errors import UserError
 from bibr_tui.safe_io import terminal_safe
 
@@ -34,7 +35,19 @@ def add_parser(sub) -> None:
                        help="with --paper: every figure over the replications of bibr-tui replicate --out DIR (the "
                             "median and 95 %% interval of BIBR - joint, the shares agreeing and significant, a "
                             "verdict; docs/report.md); --data-dir is not read")
+    p_rep.add_argument("--jobs", type=positive(int), default=None, metavar="J",
+                       help="read the session files in J processes (default: the CPUs this process may use, at "
+                            "most 4; a data dir of fewer than 32 files is read in this one); the same report")
     p_rep.set_defaults(func=run)
+
+
+def default_jobs() -> int:
+    """``--jobs`` when not given: the CPUs this process may use, at most 4."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # (not on Linux)
+        cpus = os.cpu_count() or 1
+    return max(1, min(4, cpus))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,10 +65,12 @@ def run(args: argparse.Namespace) -> int:
     if not any(d.is_dir() for d in data_dirs):
         raise UserError("no data dir to read" if len(data_dirs) > 1 else f"no data dir {data_dirs[0]}")  # exit 2
     if args.format == "csv" and not args.paper:
-        written = report.write_episode_csv(data_dirs, sys.stdout, include_simulated=args.include_simulated)
+        written = report.write_episode_csv(data_dirs, sys.stdout, include_simulated=args.include_simulated,
+                                           jobs=args.jobs or default_jobs())
         unreadable, sources = written.unreadable, written.sources
     else:
-        built = report.build_from_dirs(data_dirs, include_simulated=args.include_simulated, motion=args.motion)
+        built = report.build_from_dirs(data_dirs, include_simulated=args.include_simulated, motion=args.motion,
+                                       jobs=args.jobs or default_jobs())
         unreadable, sources = built.unreadable, built.sources
         if args.format == "json":
             print(report.to_json(built))

@@ -17,8 +17,9 @@ listing (the file name carries the id) before any record is read:
   ``moves``), or two sessions may share an id by mistake — so the person who knows the machines
   decides (pass only the data dir that holds the copy to use).
 
-One record is in memory at a time; the listing (paths only) and the set of session ids read so far
-are all that grows with the number of sessions.
+One record is in memory at a time (with :func:`iter_prepared`'s worker processes, one in each); the
+listing (paths only) and the set of session ids read so far are all that grows with the number of
+sessions.
 
 Every read is bounded (:mod:`bibr_tui.safe_io`): regular files only, at most
 :data:`MAX_SESSION_BYTES`, nesting, integers and numbers bounded; and every record is checked by
@@ -719,6 +720,86 @@ def iter_session_sources(data_dirs: Sequence[Path], *, include_simulated: bool =
             if src.record is None or include_simulated or not src.record["simulated"]:
                 yield src
             del src
+
+
+@dataclass(frozen=True)
+class PreparedSource:
+    """A session file as :func:`iter_prepared` hands it out: what its ``prepare`` made of the record
+    (``value``), or, as :class:`SessionSource` says it, the ``problem`` why the file is not used."""
+
+    path: Path
+    data_dir: Path
+    session_id: str
+    value: Any
+    problem: str | None
+    duplicate_of: tuple[Path, ...] = ()
+
+    skipped = SessionSource.skipped
+    conflict = SessionSource.conflict
+
+
+#: :func:`iter_prepared` reads in worker processes from this many files on (fewer: the start is not repaid)
+PARALLEL_FILES = 32
+#: sessions a worker process reads before it is replaced by a fresh one: a worker's heap, left with the
+#: few objects each record's figures keep between the freed records, made later parses slower (json.loads
+#: and the free of a 1.3 MB record about 1.3x and 1.5x after 150 records, docs/benchmarks.md)
+TASKS_PER_WORKER = 25
+
+
+def _prepared_task(task: tuple[str, list[tuple[Path, Path]], Callable[[dict], Any]]) -> list[tuple]:
+    """One listed session id read (its copies decided as :func:`iter_session_sources` does) and each
+    record prepared: ``(PreparedSource, (session id, simulated) of the record or None)``."""
+    sid, copies, prepare = task
+    sources = [_read_one(*copies[0])] if len(copies) == 1 else _read_copies(sid, copies)
+    out = []
+    for src in sources:
+        rec = src.record
+        head = None if rec is None else (rec["session_id"], rec["simulated"])
+        value = None if rec is None else prepare(rec)
+        out.append((PreparedSource(src.path, src.data_dir, src.session_id, value, src.problem, src.duplicate_of),
+                    head))
+        del src, rec
+    return out
+
+
+def _prepared_tasks(tasks: Iterator, jobs: int) -> Iterator[list[tuple]]:
+    """:func:`_prepared_task` of each task in order: in this process, or in ``jobs`` worker processes,
+    forked (the parent's modules already imported; their CPU time is the parent's children's, as the
+    benchmarks read it) and each replaced by a fresh one after :data:`TASKS_PER_WORKER` sessions."""
+    if jobs > 1:
+        import multiprocessing
+
+        if not multiprocessing.current_process().daemon:  # (a daemon, a pool's worker, has no children)
+            with multiprocessing.get_context("fork").Pool(jobs, maxtasksperchild=TASKS_PER_WORKER) as pool:
+                yield from pool.imap(_prepared_task, tasks)
+            return
+    yield from map(_prepared_task, tasks)
+
+
+def iter_prepared(data_dirs: Sequence[Path], prepare: Callable[[dict], Any], *, include_simulated: bool = True,
+                  jobs: int = 1) -> Iterator[PreparedSource]:
+    """:func:`iter_session_sources` with each record handed to ``prepare`` where it is read, in order:
+    the same files, duplicates, conflicts, problems and order, each with ``prepare(record)`` as ``value``
+    (a record skipped as another file's session or as simulated is prepared too, and its value dropped).
+    ``jobs`` > 1 and at least :data:`PARALLEL_FILES` files: read in that many worker processes, each
+    holding one record at a time (``prepare`` must then be picklable, a module's function or a
+    :func:`functools.partial` of one, and its value small: it is sent back)."""
+    listing = _listing(distinct_data_dirs(data_dirs))
+    if len(listing) < PARALLEL_FILES:
+        jobs = 1
+    seen: dict[str, Path] = {}
+    tasks = ((sid, copies, prepare) for sid, copies in listing.items())
+    for sources in _prepared_tasks(tasks, jobs):
+        for src, head in sources:
+            if head is not None:
+                inner, simulated = head
+                if inner in seen:
+                    src = replace(src, value=None,
+                                  problem=f"holds session {inner}, already read from {seen[inner]}; skipped")
+                else:
+                    seen[inner] = src.path
+            if src.problem is not None or include_simulated or not simulated:
+                yield src
 
 
 def _once(src: SessionSource, seen: dict[str, Path]) -> SessionSource:

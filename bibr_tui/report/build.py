@@ -7,20 +7,49 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
-from bibr_tui.records.read import SessionSource, SourceLog, SourcesSummary, gc_paused, iter_session_sources
+from bibr_tui.records.read import SessionSource, SourceLog, SourcesSummary, gc_paused, iter_prepared
 from bibr_tui.records.views import SessionRecord
-from bibr_tui.report.compute import MALFORMED, session_figures
+from bibr_tui.report.compute import MALFORMED, SessionFigures, session_figures
 from bibr_tui.report.family import with_holm
 from bibr_tui.report.geometry import MapCell
 from bibr_tui.report.levels import PersonValues, PilotPeople, factorial_values, pid_of
-from bibr_tui.report.multilateral import MultilateralSums, multilateral_games
+from bibr_tui.report.multilateral import IbrGame, MultilateralSums, multilateral_games
 from bibr_tui.report.results import Exclusions, FactorialMap, Included, Participants, Report
 from bibr_tui.report.select import METHODS
 from bibr_tui.report.stats import Running, binomial, fisher
 from bibr_tui.report.sums import FactorialSums, People, PilotSums, map_result, pilot_result
+
+
+class Who(NamedTuple):
+    """A session's participant, start and id: what the report counts of it beyond its figures."""
+
+    participant_id: Any
+    started_at: Any
+    session_id: Any
+
+
+class SessionPart(NamedTuple):
+    """What one session adds to the report (:func:`session_part`), worked out whole."""
+
+    who: Who
+    figures: SessionFigures
+    groups: tuple[IbrGame, ...]
+
+
+def session_part(rec: dict[str, Any], *, motion: str, include_simulated: bool) -> SessionPart | str:
+    """One checked record's :class:`SessionPart`, or why it is unreadable (``malformed: …``): a record
+    that breaks half-way through adds nothing. Small, so that a worker process sends it back."""
+    try:
+        s = SessionRecord.of(rec)
+        figures = session_figures(s, motion=motion, include_simulated=include_simulated)
+        groups = multilateral_games(s, motion=motion, include_simulated=include_simulated)
+    except MALFORMED as exc:
+        return f"malformed: {exc!r}"
+    return SessionPart(Who(s.participant_id, s.started_at, s.session_id), figures, groups)
 
 
 class ReportBuilder:
@@ -60,13 +89,15 @@ class ReportBuilder:
         """One session record, checked and in the current shape (as :mod:`bibr_tui.records.read` hands
         it out). A record that breaks half-way through is counted as unreadable and changes no figure:
         its :class:`~bibr_tui.report.compute.SessionFigures` are computed whole, then added."""
-        try:
-            s = SessionRecord.of(rec)
-            figures = session_figures(s, motion=self.motion, include_simulated=self.include_simulated)
-            groups = multilateral_games(s, motion=self.motion, include_simulated=self.include_simulated)
-        except MALFORMED as exc:
-            self.add_unreadable(path or str(rec.get("session_id", "?")), f"malformed: {exc!r}")
+        self.add_part(session_part(rec, motion=self.motion, include_simulated=self.include_simulated),
+                      path or str(rec.get("session_id", "?")))
+
+    def add_part(self, part: SessionPart | str, path: str) -> None:
+        """What :func:`session_part` made of the session file at ``path``."""
+        if isinstance(part, str):
+            self.add_unreadable(path, part)
             return
+        s, figures, groups = part
         self.excluded.update(figures.excluded)
         self.counts.update(figures.counts)
         self.people.add(s, figures)
@@ -111,18 +142,24 @@ class ReportBuilder:
             multilateral=self.multilateral.result()))
 
 
-def build_from_dirs(data_dirs: Sequence[Path], *, include_simulated: bool = False, motion: str = "pixels") -> Report:
+def build_from_dirs(data_dirs: Sequence[Path], *, include_simulated: bool = False, motion: str = "pixels",
+                    jobs: int = 1) -> Report:
     """The report over the sessions of one motion model (the others are counted as excluded: a step of
     2 px and a step of one cell do not average), reading the data dirs one session file at a time
-    (memory: one record); the report's ``sources`` say what each dir held, the duplicates, the
+    (memory: one record; with ``jobs`` > 1, one per worker process: :func:`~bibr_tui.records.read.iter_prepared`,
+    the same report); the report's ``sources`` say what each dir held, the duplicates, the
     conflicts and what was skipped."""
     b = ReportBuilder(include_simulated=include_simulated, motion=motion)
     log = SourceLog(data_dirs)
+    prepare = partial(session_part, motion=motion, include_simulated=include_simulated)
     with gc_paused():
         # every session is read (also simulated ones): the report counts what it leaves out
-        for src in iter_session_sources(data_dirs):
+        for src in iter_prepared(data_dirs, prepare, jobs=jobs):
             log.add(src)
-            b.add_source(src)
+            if src.problem is not None:
+                b.add_unreadable(*src.skipped)
+            else:
+                b.add_part(src.value, str(src.path))
             del src
     return b.result(log.summary())
 

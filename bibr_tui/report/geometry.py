@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from operator import itemgetter
 from typing import TYPE_CHECKING, Any
@@ -32,6 +32,14 @@ class Geometry:
     allowable: frozenset
     cell_of: Mapping[Any, MapCell]
     positions_per_cell: Counter
+    #: the arguments of :func:`geometry` that made it: sent to another process (the report's workers,
+    #: :func:`bibr_tui.records.read.iter_prepared`) by them, the receiver's own cached one is used
+    source: tuple | None = field(default=None, compare=False, repr=False)
+
+    def __reduce__(self):
+        if self.source is None:
+            return Geometry, (self.motion, self.allowable, self.cell_of, self.positions_per_cell)
+        return geometry, self.source
 
     @property
     def units(self) -> str:
@@ -79,7 +87,7 @@ def geometry(rows: tuple[str, ...], key: tuple) -> Geometry | None:
     except (MapError, MotionError, TypeError, ValueError):
         return None
     cell_of = {p: world.cell_of(p) for p in positions}
-    return Geometry(key[0], frozenset(positions), cell_of, Counter(cell_of.values()))
+    return Geometry(key[0], frozenset(positions), cell_of, Counter(cell_of.values()), (rows, key))
 
 
 _POSITIONS = itemgetter("positions")

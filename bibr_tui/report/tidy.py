@@ -20,7 +20,7 @@ from typing import TextIO
 from bibr_tui.export.dictionary import TABLE_BY_NAME
 from bibr_tui.export.tables import episode_rows
 from bibr_tui.export.writers import csv_fields, prepare
-from bibr_tui.records.read import SourceLog, SourcesSummary, gc_paused, iter_session_sources
+from bibr_tui.records.read import SourceLog, SourcesSummary, gc_paused, iter_prepared
 from bibr_tui.report.compute import MALFORMED
 
 EPISODES = TABLE_BY_NAME["episodes"]
@@ -36,10 +36,23 @@ class EpisodeCsv:
     sources: SourcesSummary
 
 
+def episode_csv_rows(rec: dict) -> list | str | None:
+    """The CSV fields of a checked record's episodes; None for an unfinished session, or why it is
+    unreadable (``malformed: …``)."""
+    if not rec["finished_at"]:
+        return None
+    try:
+        rows = prepare(EPISODES, episode_rows(rec))
+    except MALFORMED as exc:
+        return f"malformed: {exc!r}"
+    return list(map(csv_fields, rows))
+
+
 def write_episode_csv(data_dirs: Path | Sequence[Path], out: TextIO, *,
-                      include_simulated: bool = False) -> EpisodeCsv:
+                      include_simulated: bool = False, jobs: int = 1) -> EpisodeCsv:
     """The export's episodes table of the finished sessions of ``data_dirs`` (simulated ones only with
-    ``include_simulated``), as CSV, written as each session file is read."""
+    ``include_simulated``), as CSV, written as each session file is read (``jobs`` > 1: read in that
+    many worker processes, :func:`~bibr_tui.records.read.iter_prepared`, the same rows)."""
     dirs = [Path(data_dirs)] if isinstance(data_dirs, (str, Path)) else [Path(d) for d in data_dirs]
     unreadable: list[tuple[str, str]] = []
     log = SourceLog(dirs)
@@ -47,20 +60,15 @@ def write_episode_csv(data_dirs: Path | Sequence[Path], out: TextIO, *,
     w = csv.writer(out, lineterminator="\n")
     w.writerow(EPISODES.names)
     with gc_paused():
-        for src in iter_session_sources(dirs, include_simulated=include_simulated):
+        for src in iter_prepared(dirs, episode_csv_rows, include_simulated=include_simulated, jobs=jobs):
             log.add(src)
-            rec = src.record
-            if rec is None:
+            rows = src.value
+            if src.problem is not None:
                 unreadable.append(src.skipped)
-                continue
-            if not rec["finished_at"]:
-                continue
-            try:
-                rows = prepare(EPISODES, episode_rows(rec))
-            except MALFORMED as exc:
-                unreadable.append((str(src.path), f"malformed: {exc!r}"))
-                continue
-            w.writerows(map(csv_fields, rows))
-            n += len(rows)
-            del src, rec, rows
+            elif isinstance(rows, str):
+                unreadable.append((str(src.path), rows))
+            elif rows is not None:
+                w.writerows(rows)
+                n += len(rows)
+            del src, rows
     return EpisodeCsv(n, tuple(unreadable), log.summary())

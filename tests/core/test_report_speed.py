@@ -1,0 +1,107 @@
+"""The report's worker processes (records.read.iter_prepared, ``report --jobs``): the same report, the
+same CSV, the same messages and the same sources as reading in one process, which reads as
+``iter_session_sources`` does. No timing is asserted (docs/benchmarks.md has the figures)."""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import shutil
+from functools import partial
+
+import pytest
+
+from bibr_tui.cli import main
+from bibr_tui.records import read
+from bibr_tui.records.read import PARALLEL_FILES, iter_prepared, iter_session_sources
+from bibr_tui.report.build import build_from_dirs, session_part
+from bibr_tui.report.geometry import geometry
+from bibr_tui.report.render import to_json
+from builders import simulated_sessions
+from report_data import write_hand_made, write_two_laptops
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """Two laptops (tests/report_data.py: a duplicate, a conflict, broken and corrupt files, a simulated
+    session) and, on the first, copies of its sessions and of two simulated pixel-world sessions under
+    new ids, past PARALLEL_FILES files; one copy keeps its record's id under another file name."""
+    tmp = tmp_path_factory.mktemp("lab")
+    one, two = write_two_laptops(write_hand_made(tmp / "hand"), tmp)
+    records = [json.loads(p.read_text()) for p in sorted((one / "sessions").glob("[A-Z].json"))]
+    records += simulated_sessions(tmp / "sim", "pixels", seed=3)
+    for k in range(PARALLEL_FILES):
+        rec = dict(records[k % len(records)])
+        rec["session_id"] = rec["participant_id"] = f"copy-{k:02d}"
+        (one / "sessions" / f"copy-{k:02d}.json").write_text(json.dumps(rec))
+    shutil.copy(one / "sessions" / "copy-03.json", one / "sessions" / "renamed.json")
+    return [one, two]
+
+
+def _sources(it):
+    return [(str(s.path), s.session_id, s.problem, s.duplicate_of) for s in it]
+
+
+@pytest.mark.parametrize("include_simulated", [True, False])
+def test_prepared_sources_are_the_session_sources_in_one_process_and_in_workers(lab, include_simulated):
+    want = _sources(iter_session_sources(lab, include_simulated=include_simulated))
+    assert any("already read from" in (p or "") for *_, p, _ in want)  # the renamed copy
+    assert any(p and p.startswith(read.CONFLICT) for *_, p, _ in want)
+    for jobs in (1, 2):
+        got = list(iter_prepared(lab, _session_id_and_pid, include_simulated=include_simulated, jobs=jobs))
+        assert _sources(got) == want
+        assert all((s.value is None) == (s.problem is not None) for s in got)
+        assert all(s.value[0] == json.loads(s.path.read_text())["session_id"] for s in got if s.value)
+
+
+def _session_id_and_pid(rec):
+    return rec["session_id"], os.getpid()
+
+
+def test_workers_read_in_other_processes_and_are_replaced(lab, monkeypatch):
+    monkeypatch.setattr(read, "TASKS_PER_WORKER", 4)
+    pids = {s.value[1] for s in iter_prepared(lab, _session_id_and_pid, jobs=2) if s.value}
+    assert os.getpid() not in pids
+    assert len(pids) >= 40 // 4  # a fresh worker every 4 files
+
+
+def test_a_data_dir_of_few_files_is_read_in_this_process(tmp_path):
+    one = write_hand_made(tmp_path / "hand")
+    pids = {s.value[1] for s in iter_prepared([one], _session_id_and_pid, jobs=2) if s.value}
+    assert pids == {os.getpid()}
+
+
+@pytest.mark.parametrize("include_simulated", [True, False])
+def test_the_report_is_the_same_with_workers(lab, include_simulated):
+    reports = [to_json(build_from_dirs(lab, include_simulated=include_simulated, jobs=j)) for j in (1, 2)]
+    assert reports[0] == reports[1]
+    assert json.loads(reports[0])["sources"]["skipped"]
+
+
+@pytest.mark.parametrize("args", [["--format", "text"], ["--format", "json"], ["--format", "csv"],
+                                  ["--paper"], ["--paper", "--format", "csv"], ["--motion", "cells"]])
+def test_report_jobs_prints_the_same_bytes(lab, capsys, args):
+    argv = ["report", "--data-dir", str(lab[0]), "--data-dir", str(lab[1]), "--include-simulated", *args]
+    out = []
+    for jobs in ("1", "2", None):
+        assert main(argv + (["--jobs", jobs] if jobs else [])) == 0
+        out.append(capsys.readouterr())
+    assert out[0].out and out[0].err
+    assert out[0] == out[1] == out[2]
+
+
+def test_a_geometry_is_sent_by_its_key_and_received_as_the_cached_one(lab):
+    rec, _ = read.read_session(lab[0] / "sessions" / "copy-07.json")  # a simulated pixel-world session
+    part = session_part(rec, motion="pixels", include_simulated=True)
+    geo = part.figures.factorial_games[0].geometry
+    assert geo is not None and geo.source is not None
+    assert pickle.loads(pickle.dumps(geo)) is geo is geometry(*geo.source)
+    again = pickle.loads(pickle.dumps(part))
+    assert again == part
+
+
+def test_a_worker_prepares_with_a_partial_of_a_module_function(lab):
+    prepare = partial(session_part, motion="pixels", include_simulated=True)
+    values = [s.value for s in iter_prepared(lab, prepare, jobs=2) if s.value is not None]
+    assert len(values) > PARALLEL_FILES
