@@ -570,6 +570,12 @@ def bench_simulate(quick: bool) -> dict:
                           "scaled_to_51": quick}}
 
 
+def _report_jobs() -> int:
+    from bibr_tui.cli.report import default_jobs
+
+    return default_jobs()
+
+
 def bench_report(quick: bool) -> dict:
     exe = shutil.which("bibr-tui", path=str(Path(sys.executable).parent))
     cmd = [exe] if exe else [sys.executable, "-m", "bibr_tui"]
@@ -615,6 +621,9 @@ def bench_report(quick: bool) -> dict:
     tb, rb, vb = run([sys.executable, "-c", base, str(d / "sessions")])
     tt, rt, ut = run([*cmd, "report", "--data-dir", str(d), "--include-simulated"])
     tc, rc, _ = run([*cmd, "report", "--data-dir", str(d), "--include-simulated", "--format", "csv"])
+    # the figures above read in the report's worker processes (--jobs's default: the usable CPUs, at most
+    # 4; their CPU is in ut, wait4 counting the reaped workers); the same report in one process:
+    tj, rj, uj = run([*cmd, "report", "--data-dir", str(d), "--include-simulated", "--jobs", "1"])
     shutil.rmtree(d, ignore_errors=True)
     shutil.rmtree(one, ignore_errors=True)
 
@@ -632,7 +641,9 @@ def bench_report(quick: bool) -> dict:
                     "one_session_s": {"text": t0, "csv": c0, "json_loads": b0}, "ms_per_session": per,
                     # CPU (utime + stime) per session, as the wall figure: what a loaded machine still measures
                     "cpu_ms_per_session": {"text": 1000 * (ut - u0) / (n - 1), "json_loads": 1000 * (vb - v0) / (n - 1)},
-                    "scaled_to_1000": quick},
+                    "scaled_to_1000": quick,
+                    "jobs": _report_jobs(), "one_process": {"text_s": at_1000(tj, t0), "rss_mb": rj,
+                                                            "cpu_ms_per_session": 1000 * (uj - u0) / (n - 1)}},
     }
 
 
