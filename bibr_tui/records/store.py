@@ -21,6 +21,7 @@ import secrets
 import stat
 import tempfile
 import time
+import weakref
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -306,14 +307,14 @@ class SessionStore:
         Beside it, ``.<session_id>.owner`` names the holder (pid, host, since). A process that died
         holding the lock (kill -9, a power cut) leaves its owner file behind; the next holder takes
         over and says so in ``lock.note``."""
-        from filelock import FileLock, Timeout
+        from filelock import Timeout
 
         validate_session_id(session_id)
         path = self._inside(f".{session_id}.lock")
         self.ensure()
         # mode: the lock file is made 0600 (filelock's default is 0644 under the usual umask); filelock
         # opens it with O_NOFOLLOW, so a symbolic link put there is refused (ELOOP), never followed
-        lock = FileLock(str(path), timeout=0, mode=0o600)
+        lock = _session_lock_class()(str(path), timeout=0, mode=0o600)
         try:
             lock.acquire()
         except Timeout:
@@ -334,6 +335,7 @@ class SessionStore:
             pass  # the owner file is a courtesy; the OS lock is what protects the session
         lock.note = note  # type: ignore[attr-defined]
         lock.owner_path = owner  # type: ignore[attr-defined]
+        _HELD.add(lock)
         return lock
 
     def load(self, session_id: str) -> Any:
@@ -499,6 +501,46 @@ def misnamed_problem(path: Path, inner: str) -> str:
         return (f"{path} holds session {inner}, whose own file {own.name} is there too (this one is a copy); "
                 f"resume {inner}")
     return f"{path} holds session {inner}; rename it back to {own.name}, then resume {inner}"
+
+
+#: the session locks this process holds (weakly): released with their owner files when it exits
+_HELD: weakref.WeakSet = weakref.WeakSet()
+
+
+@functools.cache
+def _session_lock_class():
+    """filelock's FileLock, whose owner file (``lock.owner_path``) goes with it however it is let go. filelock
+    releases a lock itself when its last reference goes (a :class:`~bibr_tui.study.run.StudyRun` never
+    closed: ``study --resume ID --theme nope`` took the lock, then refused the theme) and at the process's
+    exit; before, the owner file stayed there naming a process that had let the session go, and the next
+    resume said it "took over" from it. Registered after filelock's own exit handler, so it runs first."""
+    import atexit
+
+    from filelock import FileLock
+
+    class SessionLock(FileLock):
+        def __del__(self, _getpid=os.getpid) -> None:
+            if self.__dict__.get("_creator_pid") == _getpid():
+                _drop_owner(self)
+            super().__del__()
+
+    atexit.register(_release_held)
+    return SessionLock
+
+
+def _drop_owner(lock) -> None:
+    """Remove a lock's owner file while the lock is still held (best effort: the folder may be gone)."""
+    owner = lock.__dict__.get("owner_path")
+    try:
+        if owner is not None and lock.is_locked:
+            owner.unlink()
+    except Exception:  # noqa: BLE001 (from a finalizer or at exit: nothing to report to)
+        pass
+
+
+def _release_held() -> None:
+    for lock in list(_HELD):
+        release_lock(lock)
 
 
 def release_lock(lock) -> None:

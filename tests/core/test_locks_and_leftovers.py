@@ -137,3 +137,47 @@ def test_release_lock_releases_a_lock_however_often_it_was_acquired(tmp_path):
     assert not (store.sessions_dir / ".s1.owner").exists()
     other = store.lock("s1")  # would raise SessionBusy while the first were held
     release_lock(other)
+
+
+def test_a_lock_let_go_without_release_lock_takes_its_owner_file_with_it(tmp_path):
+    """A lock whose last reference goes (a study run never closed) is released by filelock itself: its owner
+    file goes too, before the OS lock, so that no owner file names a process that let the session go."""
+    import gc
+
+    store = SessionStore(tmp_path)
+    lock = store.lock("s1")
+    owner = store.sessions_dir / ".s1.owner"
+    assert owner.exists()
+    del lock
+    gc.collect()
+    assert not owner.exists()
+    other = store.lock("s1")  # free again, and nothing taken over
+    assert other.note is None
+    release_lock(other)
+
+
+def test_a_resume_refused_after_its_lock_leaves_no_owner_file_behind(tmp_path):
+    """``study --resume ID --theme nope`` takes the session's lock, then refuses the theme (exit 2): the
+    process ends without closing the run. Its owner file was left there, and the next resume said it "took
+    over session ID from process N … which is no longer running" (a process that never had it open for a
+    participant). In a real process, whose exit releases the lock (filelock's own exit handler)."""
+    import subprocess
+    import sys
+
+    from bibr_tui.study.protocol import load_protocol
+    from bibr_tui.study.run import StudyRun
+
+    store = SessionStore(tmp_path)
+    run = StudyRun.new(load_protocol("factorial"), store, participant_id="p1", seed=3)
+    run.next_game()
+    run.save()
+    run.close()
+    sid = run.session.session_id
+    r = subprocess.run([sys.executable, "-m", "bibr_tui", "study", "--resume", sid, "--theme", "nope",
+                        "--data-dir", str(tmp_path)], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[2])})
+    assert r.returncode == 2 and "unknown theme 'nope'" in r.stderr
+    assert not (store.sessions_dir / f".{sid}.owner").exists()
+    again = StudyRun.resume(store, sid)
+    assert again.lock_note is None
+    again.close()
