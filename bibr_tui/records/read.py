@@ -722,17 +722,21 @@ def iter_session_sources(data_dirs: Sequence[Path], *, include_simulated: bool =
             del src
 
 
-@dataclass(frozen=True)
 class PreparedSource:
     """A session file as :func:`iter_prepared` hands it out: what its ``prepare`` made of the record
-    (``value``), or, as :class:`SessionSource` says it, the ``problem`` why the file is not used."""
+    (``value``), or, as :class:`SessionSource` says it, the ``problem`` why the file is not used. (A
+    plain class, not a dataclass: this module is imported before the app's first frame, and making a
+    dataclass runs its generated methods' code, about 1 ms each.)"""
 
-    path: Path
-    data_dir: Path
-    session_id: str
-    value: Any
-    problem: str | None
-    duplicate_of: tuple[Path, ...] = ()
+    __slots__ = ("path", "data_dir", "session_id", "value", "problem", "duplicate_of")
+
+    def __init__(self, path: Path, data_dir: Path, session_id: str, value: Any, problem: str | None,
+                 duplicate_of: tuple[Path, ...] = ()):
+        self.path, self.data_dir, self.session_id = path, data_dir, session_id
+        self.value, self.problem, self.duplicate_of = value, problem, duplicate_of
+
+    def __repr__(self) -> str:
+        return f"PreparedSource({self.path!r}, problem={self.problem!r})"
 
     skipped = SessionSource.skipped
     conflict = SessionSource.conflict
@@ -794,8 +798,9 @@ def iter_prepared(data_dirs: Sequence[Path], prepare: Callable[[dict], Any], *, 
             if head is not None:
                 inner, simulated = head
                 if inner in seen:
-                    src = replace(src, value=None,
-                                  problem=f"holds session {inner}, already read from {seen[inner]}; skipped")
+                    src = PreparedSource(src.path, src.data_dir, src.session_id, None,
+                                         f"holds session {inner}, already read from {seen[inner]}; skipped",
+                                         src.duplicate_of)
                 else:
                     seen[inner] = src.path
             if src.problem is not None or include_simulated or not simulated:

@@ -36,6 +36,8 @@ def lab(tmp_path_factory):
         rec["session_id"] = rec["participant_id"] = f"copy-{k:02d}"
         (one / "sessions" / f"copy-{k:02d}.json").write_text(json.dumps(rec))
     shutil.copy(one / "sessions" / "copy-03.json", one / "sessions" / "renamed.json")
+    # (the leftover's line says its age in minutes, which may turn between two reports of one test)
+    (one / "sessions" / ".A.json.x.tmp").unlink()
     return [one, two]
 
 
