@@ -767,13 +767,20 @@ def _prepared_task(task: tuple[str, list[tuple[Path, Path]], Callable[[dict], An
 
 
 def _prepared_tasks(tasks: Iterator, jobs: int) -> Iterator[list[tuple]]:
-    """:func:`_prepared_task` of each task in order: in this process, or in ``jobs`` worker processes,
-    forked (the parent's modules already imported; their CPU time is the parent's children's, as the
-    benchmarks read it) and each replaced by a fresh one after :data:`TASKS_PER_WORKER` sessions."""
+    """:func:`_prepared_task` of each task in order: in this process, or (after the first) in ``jobs``
+    worker processes, forked (the parent's modules already imported; their CPU time is the parent's
+    children's, as the benchmarks read it), each replaced by a fresh one after :data:`TASKS_PER_WORKER`
+    sessions."""
     if jobs > 1:
         import multiprocessing
 
         if not multiprocessing.current_process().daemon:  # (a daemon, a pool's worker, has no children)
+            # the first here: what reading and preparing import on first use (numpy, for one) is then
+            # imported once, before the workers are forked, not again in each fresh worker
+            first = next(tasks, None)
+            if first is None:
+                return
+            yield _prepared_task(first)
             with multiprocessing.get_context("fork").Pool(jobs, maxtasksperchild=TASKS_PER_WORKER) as pool:
                 yield from pool.imap(_prepared_task, tasks)
             return

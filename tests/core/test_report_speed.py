@@ -63,9 +63,10 @@ def _session_id_and_pid(rec):
 
 def test_workers_read_in_other_processes_and_are_replaced(lab, monkeypatch):
     monkeypatch.setattr(read, "TASKS_PER_WORKER", 4)
-    pids = {s.value[1] for s in iter_prepared(lab, _session_id_and_pid, jobs=2) if s.value}
-    assert os.getpid() not in pids
-    assert len(pids) >= 40 // 4  # a fresh worker every 4 files
+    pids = [s.value[1] for s in iter_prepared(lab, _session_id_and_pid, jobs=2) if s.value]
+    assert pids[0] == os.getpid()  # the first file here (what the workers import lazily, imported once)
+    assert os.getpid() not in pids[1:]
+    assert len(set(pids[1:])) >= 40 // 4  # a fresh worker every 4 files
 
 
 def test_a_data_dir_of_few_files_is_read_in_this_process(tmp_path):
