@@ -766,6 +766,14 @@ def _prepared_task(task: tuple[str, list[tuple[Path, Path]], Callable[[dict], An
     return out
 
 
+def _worker_start() -> None:
+    """A worker leaves Ctrl+C to the reading process (which ends the workers as it stops): no
+    traceback of each worker under the command's one line."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _prepared_tasks(tasks: Iterator, jobs: int) -> Iterator[list[tuple]]:
     """:func:`_prepared_task` of each task in order: in this process, or (after the first) in ``jobs``
     worker processes, forked (the parent's modules already imported; their CPU time is the parent's
@@ -781,7 +789,7 @@ def _prepared_tasks(tasks: Iterator, jobs: int) -> Iterator[list[tuple]]:
             if first is None:
                 return
             yield _prepared_task(first)
-            with multiprocessing.get_context("fork").Pool(jobs, maxtasksperchild=TASKS_PER_WORKER) as pool:
+            with multiprocessing.get_context("fork").Pool(jobs, _worker_start, maxtasksperchild=TASKS_PER_WORKER) as pool:
                 yield from pool.imap(_prepared_task, tasks)
             return
     yield from map(_prepared_task, tasks)
