@@ -1055,39 +1055,21 @@ class GroupDemonstrator(PixelDemonstrator):
     def _others_trail(self, pos: Positions, group: tuple[int, ...], horizon: int) -> list[Positions]:
         """The joint positions of :meth:`_predicted_others`' roll-forward, up to the tick after which nobody
         moves (or ``horizon`` ticks): each block outside ``group`` on :func:`follow_policy`, one tick of
-        :meth:`World.step` at a time. A tick in which no block's move meets another block (neither its
-        place nor its move; a move into a wall is no move) is every move taken, which is what
-        :meth:`World.step`'s rules give then (tests/core/test_autopilot_plan.py compares the two); any
-        other tick is :meth:`World.step`'s."""
+        :meth:`World.step` at a time (whose rules take every move at once in a tick where no move meets
+        another block, :meth:`World.moves_free`: most of a roll-forward's)."""
         w = self.world
         n = len(pos)
         movers = [j for j in range(n) if j not in group and self.others[j] is not None]
         policies = self.others
-        done, moved, fits, overlap = w.done, w.moved, w.fits, w.overlap
         trail = [pos]
         for _ in range(horizon):
             acts: list[str | None] = [None] * n
-            targets: list[tuple[int, Position]] = []
             for j in movers:
-                if not done(j, pos[j]):
-                    a = acts[j] = policies[j](pos)  # type: ignore[misc]
-                    t = moved(pos[j], a)
-                    if fits(t):
-                        targets.append((j, t))
-            if not targets:
+                acts[j] = follow_policy(w, j, policies[j], pos)
+            nxt = w.step(pos, tuple(acts)).positions
+            if nxt == pos:
                 break  # nobody moves: the same from now on
-            free = all(not overlap(t, pos[k]) for j, t in targets for k in range(n) if k != j) and \
-                all(not overlap(t, u) for x, (j, t) in enumerate(targets) for _k, u in targets[x + 1:])
-            if free:
-                nxt = list(pos)
-                for j, t in targets:
-                    nxt[j] = t
-                nxt_t = tuple(nxt)
-            else:
-                nxt_t = w.step(pos, tuple(acts)).positions
-                if nxt_t == pos:
-                    break
-            pos = nxt_t
+            pos = nxt
             trail.append(pos)
         return trail
 

@@ -27,6 +27,7 @@ k = 1 case and keeps its own name and rule (``bibr_first``); ``joint`` is two bl
 
 from __future__ import annotations
 
+import copy
 import random
 from dataclasses import dataclass, field
 from typing import Any
@@ -260,6 +261,17 @@ class LiveDemonstration:
         if outcome == "applied":
             self.headings[agent] = action
         return outcome
+
+    def shadow(self) -> "LiveDemonstration":
+        """A copy to play ahead on (the autopilot's plan, ui/autopilot.py): its own recorder from the
+        positions now, its own headings, no wall clock (it records no start time); it shares the rest
+        (world, binding, policies), so pressing and ticking it leave this one as it was."""
+        twin = copy.copy(self)
+        twin.recorder = EpisodeRecorder(self.world, "demonstration", start=self.positions,
+                                        bump_count=self.recorder.bump_count)
+        twin.headings = list(self.headings)
+        twin._wall_clock = None
+        return twin
 
     def note(self, key: str, t_ms: float, outcome: str, **details) -> None:
         """A key press that moves nothing (``outcome``: ``paused``, ``countdown``, ``settle``, ``autoplay``,

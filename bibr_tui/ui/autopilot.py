@@ -16,13 +16,11 @@ those of planning at each tick, always.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
 
 from bibr_tui.errors import NoBestResponse
 from bibr_tui.learning.demonstrator import ScriptedDemonstrator
 from bibr_tui.study.game import LiveDemonstration
-from bibr_tui.world.episode import EpisodeRecorder
 from bibr_tui.world.motion import World
 
 #: what a call of :meth:`Autopilot.keys` sees: the blocks' positions and the latched headings
@@ -83,12 +81,7 @@ class Autopilot:
             self.planned = True
 
     def _shadow_plan(self, max_ticks: int, cancelled: Callable[[], bool]) -> list[tuple[State, list[str]]]:
-        live = self.live
-        shadow = copy.copy(live)
-        shadow.recorder = EpisodeRecorder(live.world, "demonstration", start=live.positions,
-                                          bump_count=live.recorder.bump_count)
-        shadow.headings = list(live.headings)
-        shadow._wall_clock = None
+        shadow = self.live.shadow()
         demonstrator = self._new_demonstrator()
         plan: list[tuple[State, list[str]]] = []
 

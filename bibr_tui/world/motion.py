@@ -318,6 +318,9 @@ class World:
         :meth:`step`'s rule 2 exactly; ``step`` keeps its own loop for two, the hot path)."""
         n = len(positions)
         targets, bumped = self._targets(positions, actions)
+        if self.moves_free(positions, targets):  # (a)-(c) refuse nothing then: every move is taken
+            return StepResult(tuple(t if t is not None else p for t, p in zip(targets, positions)),
+                              tuple(bumped), (False,) * n)
         blocked = self._pair_refusals(positions, targets)
         changed = True
         while changed:  # (c): to the fixed point; refusals only grow, so the order of the scan is free
@@ -331,6 +334,15 @@ class World:
                     blocked[i] = changed = True
         new = tuple(t if t is not None and not blocked[i] else positions[i] for i, t in enumerate(targets))
         return StepResult(new, tuple(bumped), tuple(blocked))
+
+    def moves_free(self, positions: Positions, targets: list[Position | None]) -> bool:
+        """No block's move (``targets``: :meth:`_targets`' first answer) meets another block, neither its
+        place nor its move: rules (a)-(c) refuse no move then (a swap, a head-on meeting and a move into a
+        block that stays all overlap one of those), so :meth:`step_many` takes every move."""
+        overlap = self.overlap
+        movers = [(i, t) for i, t in enumerate(targets) if t is not None]
+        return all(not overlap(t, p) for i, t in movers for k, p in enumerate(positions) if k != i) and \
+            all(not overlap(t, u) for x, (_i, t) in enumerate(movers) for _j, u in movers[x + 1:])
 
     def _pair_refusals(self, positions: Positions, targets: list[Position | None]) -> list[bool]:
         """Rules (a) and (b): every pair of movers decided on the proposed moves, a refusal by any pair kept."""

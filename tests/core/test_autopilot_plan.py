@@ -214,3 +214,39 @@ def test_the_fast_roll_forward_is_world_steps(name, motion):
         met += any(any(w.step(a, tuple(None if j in group else follow_policy(w, j, others[j], a)
                                        for j in range(n))).blocked) for a in want)
     assert checked == cases and met > cases // 3  # blocks refused by another: World.step's rules, not every move taken
+
+
+@pytest.mark.parametrize("motion", ["pixels", "cells"])
+def test_a_tick_of_free_moves_is_what_the_rules_give(motion, monkeypatch):
+    """World.step's every-move-taken answer for a tick in which no move meets another block
+    (World.moves_free, which the roll-forward above leans on) against the rules alone: blocks close
+    together (a step or two apart: swaps, head-on meetings, following, pushing into one that waits),
+    random actions; the same positions, bumps and refusals, and both answers are exercised."""
+    from bibr_tui.world.motion import World
+
+    w = make_world(resolve_map("quad-doorway"), motion)
+    rng = random.Random(11)
+    spots = w.all_positions()
+    places = set(spots)
+    # another block's place: up to 3 steps past touching one already placed (pixels: a block's side plus
+    # 3 steps; cells: 3 cells)
+    unit, reach = (w.motion.step_px, w.motion.block_px // w.motion.step_px + 3) if w.pixels else (1, 3)
+    seen = {True: 0, False: 0}
+    for _ in range(3000):
+        pos: list = [rng.choice(spots)]
+        while len(pos) < w.n_blocks:
+            x, y = rng.choice(pos)
+            p = (x + unit * rng.randint(-reach, reach), y + unit * rng.randint(-reach, reach))
+            if p not in places:
+                p = rng.choice(spots)
+            if not any(w.overlap(p, q) for q in pos):
+                pos.append(p)
+        acts = tuple(rng.choice([None, "up", "down", "left", "right"]) for _ in pos)
+        free = w.moves_free(tuple(pos), w._targets(tuple(pos), acts)[0])
+        seen[free] += 1
+        got = w.step_many(tuple(pos), acts)
+        with monkeypatch.context() as m:
+            m.setattr(World, "moves_free", lambda self, positions, targets: False)
+            want = w.step_many(tuple(pos), acts)
+        assert got == want, (pos, acts)
+    assert min(seen.values()) > 300, seen
