@@ -782,7 +782,8 @@ def _prepared_tasks(tasks: Iterator, jobs: int) -> Iterator[list[tuple]]:
     if jobs > 1:
         import multiprocessing
 
-        if not multiprocessing.current_process().daemon:  # (a daemon, a pool's worker, has no children)
+        # (a daemon, a pool's worker, has no children; where processes cannot fork, Windows, in this one)
+        if not multiprocessing.current_process().daemon and "fork" in multiprocessing.get_all_start_methods():
             # the first here: what reading and preparing import on first use (numpy, for one) is then
             # imported once, before the workers are forked, not again in each fresh worker
             first = next(tasks, None)
