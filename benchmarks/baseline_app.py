@@ -3,8 +3,8 @@
 - ``minimal``: the smallest Textual app (one Static); it exits after its first frame is drawn
   plus ``--hold`` seconds. Startup, RSS and idle CPU baseline.
 - ``static``: the naive maze: a Static holding the whole map as text, re-rendered every tick by
-  Textual's ``set_interval`` while an agent walks; it writes each tick's time since start to
-  ``--ticks-out``. Jitter, bytes-per-tick and CPU baseline.
+  Textual's ``set_interval`` while an agent walks, for ``--seconds``; it writes each tick's time since
+  start to ``--ticks-out``. Jitter, bytes-per-tick and CPU baseline.
 """
 
 from __future__ import annotations
@@ -35,7 +35,10 @@ class StaticMaze(App):
         self.rows = rows
         self.cw, self.ch = cw, ch
         self.tick_ms = tick_ms
-        self.n = int(seconds * 1000 / tick_ms)
+        #: the run's length in ms: the last tick is the first at or after it (it was a number of fired ticks,
+        #: seconds / tick: set_interval skips the slots of late ticks, so a 15 s run took 46 s on a quiet
+        #: machine and 76 s under half a core, docs/benchmarks.md)
+        self.length_ms = seconds * 1000
         self.ticks_out = ticks_out
         self.times: list[float] = []
         self.free = [(r, c) for r, row in enumerate(rows) for c, ch in enumerate(row) if ch != "#"]
@@ -62,7 +65,7 @@ class StaticMaze(App):
         self.k += 1
         self.times.append((time.monotonic() - self.t0) * 1000)
         self.query_one("#maze", Static).update(self.text(self.k))
-        if self.k >= self.n:
+        if self.times[-1] >= self.length_ms:
             with open(self.ticks_out, "w") as f:
                 json.dump({"t0_monotonic_s": self.t0, "tick_ms": self.tick_ms, "t_ms": self.times}, f)
             self.exit()

@@ -296,8 +296,23 @@ def _demo_stats(rec: dict, run: dict, tick: float) -> dict:
             "demonstrations": {s: statuses.count(s) for s in sorted(set(statuses))}}
 
 
+_two_block_games: dict[bool, tuple[dict, dict]] = {}
+
+
+def _two_block_game(quick: bool) -> tuple[dict, dict]:
+    """The 2-block pixel autoplay game at 80x24 (``play symmetric --method joint --autoplay``, seed 1): (its
+    figures, its session record), played once per process: the ``autoplay`` rows' game, the baseline of
+    ``autoplay_large`` and ``quad_autoplay``, and the keys of ``quad_app``'s typed 2-block game (they ran
+    it three times before 2026-12-21, 41 s each; they run one after the other, :data:`ORDER`)."""
+    if quick not in _two_block_games:
+        rec: list = []
+        figures = _autoplay_run(quick, "pixels", 20.0, "symmetric", record=rec)
+        _two_block_games[quick] = (figures, rec[0])
+    return _two_block_games[quick]
+
+
 def bench_autoplay(quick: bool) -> dict:
-    px = _autoplay_run(quick, "pixels", 20.0, "symmetric")
+    px = _two_block_game(quick)[0]
     cl = _autoplay_run(quick, "cells", 100.0, "symmetric")
     # Baseline: the naive Static maze re-rendered every 20 ms tick by set_interval, in the same pty.
     tick = 20.0
@@ -326,9 +341,9 @@ def bench_autoplay(quick: bool) -> dict:
 
 def bench_autoplay_large(quick: bool) -> dict:
     """The pixel autoplay game of ``bench_autoplay`` in a 160x48 terminal (the maze scaled up to fill
-    it: more cells change per tick), beside the same game at 80x24 in the same run."""
+    it: more cells change per tick), beside the same game at 80x24 in the same run (:func:`_two_block_game`)."""
+    small = _two_block_game(quick)[0]
     large = _autoplay_run(quick, "pixels", 20.0, "symmetric", size=(48, 160))
-    small = _autoplay_run(quick, "pixels", 20.0, "symmetric")
     return {
         "large_tick_jitter_p99_ms": (large["jitter_p99"], small["jitter_p99"]),
         "large_dropped_ticks": (large["dropped"], small["dropped"]),
@@ -766,6 +781,17 @@ def _serve_run(sessions: int, demos: int) -> dict:
             "load_avg_1min_after": os.getloadavg()[0], "wall_s": wall, "processes_sampled": len(apps)}
 
 
+_alone: dict[int, dict] = {}
+
+
+def _served_alone(demos: int) -> dict:
+    """One browser served alone (:func:`_serve_run`), ``demos`` demonstrations: the baseline of both serve
+    benchmarks, served once per process (each served its own before 2026-12-21, 40 s)."""
+    if demos not in _alone:
+        _alone[demos] = _serve_run(1, demos)
+    return _alone[demos]
+
+
 def bench_serve(quick: bool) -> dict:
     """8 browsers at once (quick: 2, one demonstration each), beside one alone; targets at the default tick."""
     try:
@@ -780,7 +806,7 @@ def bench_serve(quick: bool) -> dict:
               file=sys.stderr)
         one = {"jitter_p99": float("nan"), "dropped": float("nan"), "cpu_per_session_moving": float("nan")}
     else:
-        one = _serve_run(1, demos)
+        one = _served_alone(demos)
     return {
         "serve_8_tick_jitter_p99_ms": (many["jitter_p99"], one["jitter_p99"]),
         "serve_8_dropped_ticks": (many["dropped"], one["dropped"]),
@@ -801,7 +827,7 @@ def bench_serve_12(quick: bool) -> dict:
     if quick:
         raise Unavailable("a full run only (12 served apps for ~1 min; --quick's serve covers the path)")
     many = _serve_run(12, 5)
-    one = _serve_run(1, 5)
+    one = _served_alone(5)
     return {
         "serve_12_tick_jitter_p99_ms": (many["jitter_p99"], one["jitter_p99"]),
         "serve_12_dropped_ticks": (many["dropped"], one["dropped"]),
@@ -960,37 +986,57 @@ def _dask_ms_per_task_apart(n: int) -> tuple[float, float]:
     return dask_ms, pool_ms
 
 
+#: the sweep row's grid: participants per (dwell, method) cell and task, replications (x 2 dwell values x 2
+#: methods: 80 participants in 8 tasks; it was 50 per cell, 400 in 8 tasks, 644 s of the full run's 31 min)
+SWEEP_PER, SWEEP_REPS = 10, 2
+
+
+def _sweep_passes(d: Path, per: int, reps: int) -> dict:
+    """The three passes of a sweep of ``4 x per x reps`` factorial participants in tasks of ``per``: walls (s),
+    each pass's CPU and its tasks' own CPU."""
+    grid = d / f"grid-{per}.toml"
+    grid.write_text(f'seed = 1\nprotocol = "factorial"\nmaps = ["asymmetric"]\nparticipants = {per}\n'
+                    f'task_participants = {per}\nreplications = {reps}\n[parameters]\nfocus_dwell_ms = [0, 800]\n')
+    cpu: list[float] = []
+    tasks_cpu: list[float] = []
+    walls = [_sweep_wall(grid, *flags, cpu=cpu, tasks_cpu=tasks_cpu)
+             for flags in (("--jobs", "1"), ("--jobs", "2"), ("--dask-local", "--jobs", "2"))]
+    runs = ("jobs1", "jobs2", "dask_local_2")
+    return {"participants": 4 * per * reps, **{f"{r}_s": w for r, w in zip(runs, walls)},
+            "cpu_s": dict(zip(runs, cpu)), "tasks_cpu_s": dict(zip(runs, tasks_cpu))}
+
+
 def bench_sweep(quick: bool) -> dict:
-    """``bibr-tui sweep`` of 400 factorial participants (the bundled factorial protocol's practice and its
-    asymmetric game, the pixel world: 2 dwell values x 2 methods x 2 replications x 50, tasks of 50, the
-    issue's definition; --quick: 4 participants in tasks of 1) with --jobs 1, --jobs 2 and --dask-local
-    --jobs 2, and Dask's cost per task. Rows: sweep_2_workers_speedup (jobs 1 wall / jobs 2 wall; target
-    >= 1.8), sweep_dask_over_pool (--dask-local wall / pool wall, both 2 workers; target <= 1.2),
-    dask_ms_per_task (baseline: the pool's). Each run's CPU (all its processes) and its tasks' own CPU are
-    in the details: on a loaded machine the walls measure the other jobs too, the CPU does not."""
+    """``bibr-tui sweep`` of 80 factorial participants (the bundled factorial protocol's practice and its
+    asymmetric game, the pixel world: 2 dwell values x 2 methods x 2 replications x 10, 8 tasks of 10, as
+    the issue's 400 in 8 tasks of 50; --quick: 4 participants in tasks of 1) with --jobs 1, --jobs 2 and
+    --dask-local --jobs 2, and Dask's cost per task. Rows: sweep_2_workers_speedup (jobs 1 wall / jobs 2
+    wall; target >= 1.8), sweep_dask_over_pool (--dask-local wall / pool wall, both 2 workers; target <=
+    1.2), dask_ms_per_task (baseline: the pool's). Each run's CPU (all its processes) and its tasks' own
+    CPU are in the details: on a loaded machine the walls measure the other jobs too, the CPU does not.
+    The full run also sweeps 8 participants in the same 8 tasks (``floor``): what each pass pays whatever
+    the participants (start-up, workers, summary), and the details' ``marginal`` ratios without it (the
+    large-sweep limit)."""
     try:
         import distributed  # noqa: F401
     except ImportError:
         raise Unavailable("dask[distributed] is not installed (pip install 'bibr-tui[cluster]')") from None
     d = Path(tempfile.mkdtemp(prefix="bibr-bench-sweep-"))
-    per, task, reps = (1, 1, 1) if quick else (50, 50, 2)
-    (d / "grid.toml").write_text(f'seed = 1\nprotocol = "factorial"\nmaps = ["asymmetric"]\nparticipants = {per}\n'
-                                 f'task_participants = {task}\nreplications = {reps}\n'
-                                 '[parameters]\nfocus_dwell_ms = [0, 800]\n')
-    cpu: list[float] = []
-    tasks_cpu: list[float] = []
     load0 = os.getloadavg()
-    one = _sweep_wall(d / "grid.toml", "--jobs", "1", cpu=cpu, tasks_cpu=tasks_cpu)
-    two = _sweep_wall(d / "grid.toml", "--jobs", "2", cpu=cpu, tasks_cpu=tasks_cpu)
-    dask = _sweep_wall(d / "grid.toml", "--dask-local", "--jobs", "2", cpu=cpu, tasks_cpu=tasks_cpu)
-    dask_ms, pool_ms = _dask_ms_per_task_apart(50 if quick else 500)
-    shutil.rmtree(d, ignore_errors=True)
-    runs = ("jobs1", "jobs2", "dask_local_2")
+    try:
+        main = _sweep_passes(d, *((1, 1) if quick else (SWEEP_PER, SWEEP_REPS)))
+        floor = None if quick else _sweep_passes(d, 1, SWEEP_REPS)
+        dask_ms, pool_ms = _dask_ms_per_task_apart(50 if quick else 500)
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    one, two, dask = main["jobs1_s"], main["jobs2_s"], main["dask_local_2_s"]
+    details = {**main, "load_average": {"before": load0, "after": os.getloadavg()}}
+    if floor is not None:
+        d1, d2, dd = (main[k] - floor[k] for k in ("jobs1_s", "jobs2_s", "dask_local_2_s"))
+        details.update(floor=floor, marginal={"speedup": d1 / d2 if d2 > 0 else None,
+                                              "dask_over_pool": dd / d2 if d2 > 0 else None})
     return {"sweep_2_workers_speedup": (one / two, 1.0), "sweep_dask_over_pool": (dask / two, 1.0),
-            "dask_ms_per_task": (dask_ms, pool_ms),
-            "_sweep": {"participants": 4 * per * reps, "jobs1_s": one, "jobs2_s": two, "dask_local_2_s": dask,
-                       "cpu_s": dict(zip(runs, cpu)), "tasks_cpu_s": dict(zip(runs, tasks_cpu)),
-                       "load_average": {"before": load0, "after": os.getloadavg()}}}
+            "dask_ms_per_task": (dask_ms, pool_ms), "_sweep": details}
 
 
 TARGETS.update({"sweep_2_workers_speedup": (">=", 1.8), "sweep_dask_over_pool": ("<=", 1.2),
@@ -1438,13 +1484,11 @@ _autoplay_games: dict[bool, tuple] = {}
 def _quad_autoplay_games(quick: bool) -> tuple:
     """The 2-block (``play symmetric --method joint``) and the 4-block (``play quad-doorway --method ibr
     --group-size 2``, two rounds) autoplay games, each (figures, session record); run once per process
-    (both quad benchmarks use them)."""
+    (both quad benchmarks use them; the 2-block one is :func:`_two_block_game`)."""
     if quick not in _autoplay_games:
-        two_rec: list = []
         four_rec: list = []
-        two = _autoplay_run(quick, "pixels", 20.0, "symmetric", record=two_rec)
         four = _autoplay_run(quick, "pixels", 20.0, "quad-doorway", method=_QUAD_METHOD, rounds=2, record=four_rec)
-        _autoplay_games[quick] = ((two, two_rec[0]), (four, four_rec[0]))
+        _autoplay_games[quick] = (_two_block_game(quick), (four, four_rec[0]))
     return _autoplay_games[quick]
 
 
@@ -1520,6 +1564,14 @@ def bench_optimum(quick: bool) -> dict:
 
 TARGETS.update({"trio_cells_optimum_s": ("<=", 5.0)})
 BENCHES["optimum"] = (bench_optimum, ("trio_cells_optimum_s",))
+
+
+#: the order the benchmarks run in: the games that share :func:`_two_block_game` one after the other (it is
+#: the baseline of the two after it), the served ones together (one served alone is both their baselines),
+#: the sweep and the report (the longest, on both cores) last
+ORDER = ("light", "learning", "save", "startup", "quad", "optimum", "autoplay", "autoplay_large", "quad_autoplay",
+         "quad_app", "slow_laptop", "serve", "serve_12", "simulate", "replicate", "sweep", "report")
+BENCHES = {name: BENCHES[name] for name in (*ORDER, *(n for n in BENCHES if n not in ORDER))}
 
 
 def selected(only: list[str] | None) -> tuple[list[str], list[str]]:
