@@ -104,18 +104,18 @@ RECOVERY = {
     "timing_sd_ms": "recovery: r 0.97, covered 3/5 on seed 1 (the misses two samples below their population: "
                     "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3",
     "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3",
-    "dual_task_sd_ms": "recovery: r 0.80, covered 3/5 on seed 1 (biased high, 14 ms on average past the sample's "
-                       "mean); r 0.63, 4/5 on seed 3 (10 -> 48.2 for a sample that drew 10.4); joint turns are "
-                       "decided when focus comes back, which this fit leaves out: misspecified, not trustworthy",
+    "dual_task_sd_ms": "recovery (each joint participant's own fit, 2026-12-21): r 0.89, covered 3/5 on seed 1 "
+                       "(60 -> 77.0 [63.7, 92.3], 10 -> 20.1 [13.4, 25.7]); r 0.18, 4/5 on seed 3 (35 -> 135 [0, 223]: "
+                       "one participant whose pile lies past the window, its fit run away); not met, not trustworthy",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3; 0 ms "
                            "in four settings of each)",
     "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3)",
     "correction_sigma": "recovery: not identified at 30 participants (r -0.22 and 0.72 on seeds 1 and 3)",
     "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3",
     "practice_rate": "recovery: r 1.00, covered 5/5 on seed 1; r 0.99, 4/5 on seed 3",
-    "focus_dwell_ms": "recovery: r 0.91 and 0.71 over the five estimates on seeds 1 and 3 (100 for a true 500 on "
-                      "seed 3), no interval",
-    "switch_cost_ms": "recovery: r 0.89 and 0.73 over the five estimates on seeds 1 and 3 (198 ms for a true 80 on "
+    "focus_dwell_ms": "recovery: r 0.92 and 0.70 over the five estimates on seeds 1 and 3 (1,100 for a true 800 on "
+                      "both), no interval",
+    "switch_cost_ms": "recovery: r 0.88 and 0.80 over the five estimates on seeds 1 and 3 (161 ms for a true 80 on "
                       "seed 3), no interval; with the correction latency at its truth one setting's estimate went "
                       "from 75 to 191 ms for a true 135, with every other parameter at its truth to 174",
     "temperature": "recovery: r 0.98, covered 4/5 on seed 1 (1.18 -> 0.95 for a sample that drew 0.97); r 1.00, "
