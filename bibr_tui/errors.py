@@ -254,6 +254,12 @@ class SaveFailed(BibrError):
     exit_code = 1
 
 
+class ReaderDied(BibrError):
+    """A worker process reading session files died (``report --jobs``: the out-of-memory killer, a signal)."""
+
+    exit_code = 1
+
+
 class CalibrationError(BibrError):
     """Nothing to calibrate from (a data dir with no usable sessions)."""
 

@@ -52,7 +52,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.errors import SessionTooLarge, TooLarge, UnsafeInput
+from bibr_tui.errors import ReaderDied, SessionTooLarge, TooLarge, UnsafeInput
 from bibr_tui.safe_io import loads_json, read_regular
 from bibr_tui.world.motion import get_motion
 
@@ -767,18 +767,24 @@ def _prepared_task(task: tuple[str, list[tuple[Path, Path]], Callable[[dict], An
 
 
 def _worker_start() -> None:
-    """A worker leaves Ctrl+C to the reading process (which ends the workers as it stops): no
-    traceback of each worker under the command's one line."""
+    """A worker leaves Ctrl+C to the reading process (which ends the workers as it stops), and writes
+    nothing to the command's output: no traceback of each worker under the command's one line, and no
+    copy of what the parent had buffered for stdout when it forked flushed a second time at the worker's
+    exit (``sys.__stdout__`` keeps the copy's buffer, unflushed)."""
     import signal
+    import sys
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.stdout = None
 
 
 def _prepared_tasks(tasks: Iterator, jobs: int) -> Iterator[list[tuple]]:
     """:func:`_prepared_task` of each task in order: in this process, or (after the first) in ``jobs``
     worker processes, forked (the parent's modules already imported; their CPU time is the parent's
-    children's, as the benchmarks read it), each replaced by a fresh one after :data:`TASKS_PER_WORKER`
-    sessions."""
+    children's, as the benchmarks read it), in batches of ``jobs`` x :data:`TASKS_PER_WORKER` sessions,
+    each batch in a fresh pool (a worker's heap slows its later parses; at most one batch's values wait
+    in this process when the consumer is slow). A worker that dies (the out-of-memory killer, a signal)
+    ends the read with :class:`~bibr_tui.errors.ReaderDied`, not a wait for a result that never comes."""
     if jobs > 1:
         import multiprocessing
 
@@ -790,10 +796,30 @@ def _prepared_tasks(tasks: Iterator, jobs: int) -> Iterator[list[tuple]]:
             if first is None:
                 return
             yield _prepared_task(first)
-            with multiprocessing.get_context("fork").Pool(jobs, _worker_start, maxtasksperchild=TASKS_PER_WORKER) as pool:
-                yield from pool.imap(_prepared_task, tasks)
+            yield from _in_workers(tasks, jobs, multiprocessing.get_context("fork"))
             return
     yield from map(_prepared_task, tasks)
+
+
+def _in_workers(tasks: Iterator, jobs: int, context) -> Iterator[list[tuple]]:
+    """The tasks' results in order, each batch of ``jobs`` x :data:`TASKS_PER_WORKER` in a fresh process
+    pool forked from this thread (concurrent.futures: a worker's death breaks the pool at once)."""
+    import itertools
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    while batch := list(itertools.islice(tasks, jobs * TASKS_PER_WORKER)):
+        pool = ProcessPoolExecutor(jobs, mp_context=context, initializer=_worker_start)
+        done = False
+        try:
+            yield from pool.map(_prepared_task, batch)
+            done = True
+        except BrokenProcessPool as broken:
+            raise ReaderDied(f"a worker process reading the session files died ({broken}); the reading "
+                             "stopped there: run again, or with --jobs 1") from None
+        finally:
+            # stopped early (Ctrl+C, an error, a consumer that went): the sessions not begun are dropped
+            pool.shutdown(wait=done, cancel_futures=not done)
 
 
 def iter_prepared(data_dirs: Sequence[Path], prepare: Callable[[dict], Any], *, include_simulated: bool = True,

@@ -8,11 +8,13 @@ import json
 import os
 import pickle
 import shutil
+import signal
 from functools import partial
 
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.errors import ReaderDied
 from bibr_tui.records import read
 from bibr_tui.records.read import PARALLEL_FILES, iter_prepared, iter_session_sources
 from bibr_tui.report.build import build_from_dirs, session_part
@@ -108,3 +110,21 @@ def test_a_worker_prepares_with_a_partial_of_a_module_function(lab):
     prepare = partial(session_part, motion="pixels", include_simulated=True)
     values = [s.value for s in iter_prepared(lab, prepare, jobs=2) if s.value is not None]
     assert len(values) > PARALLEL_FILES
+
+
+def _dies_on(session_id, rec):
+    if rec["session_id"] == session_id:
+        os.kill(os.getpid(), signal.SIGKILL)  # the out-of-memory killer's way: no exception, no result
+    return rec["session_id"]
+
+
+def test_a_worker_that_dies_ends_the_read_with_a_clear_error_not_a_wait(lab):
+    """A worker killed mid-task: multiprocessing.Pool.imap waited for its result for ever (reproduced in
+    review: the report stopped, no message); the read now ends with ReaderDied, the sessions before it
+    given in order."""
+    got = []
+    with pytest.raises(ReaderDied, match="died .*run again, or with --jobs 1"):
+        for s in iter_prepared(lab, partial(_dies_on, "copy-10"), jobs=2):
+            got.append(s.value)
+    want = [s.value for s in iter_prepared(lab, partial(_dies_on, None), jobs=1)]
+    assert got == want[:len(got)] and len(got) <= want.index("copy-10")  # in order, and none past it
