@@ -313,8 +313,10 @@ class SessionStore:
         path = self._inside(f".{session_id}.lock")
         self.ensure()
         # mode: the lock file is made 0600 (filelock's default is 0644 under the usual umask); filelock
-        # opens it with O_NOFOLLOW, so a symbolic link put there is refused (ELOOP), never followed
-        lock = _session_lock_class()(str(path), timeout=0, mode=0o600)
+        # opens it with O_NOFOLLOW, so a symbolic link put there is refused (ELOOP), never followed;
+        # thread_local=False: the lock is the process's (filelock's default keeps its state per thread, so
+        # a lock taken in one thread looked unlocked from another, and its owner file stayed at release)
+        lock = _session_lock_class()(str(path), timeout=0, mode=0o600, thread_local=False)
         try:
             lock.acquire()
         except Timeout:
@@ -335,6 +337,7 @@ class SessionStore:
             pass  # the owner file is a courtesy; the OS lock is what protects the session
         lock.note = note  # type: ignore[attr-defined]
         lock.owner_path = owner  # type: ignore[attr-defined]
+        lock.owner_pid = os.getpid()  # type: ignore[attr-defined]  (a forked child's copy is not the holder)
         _HELD.add(lock)
         return lock
 
@@ -520,7 +523,7 @@ def _session_lock_class():
 
     class SessionLock(FileLock):
         def __del__(self, _getpid=os.getpid) -> None:
-            if self.__dict__.get("_creator_pid") == _getpid():
+            if self.__dict__.get("owner_pid") == _getpid():
                 _drop_owner(self)
             super().__del__()
 
@@ -540,7 +543,8 @@ def _drop_owner(lock) -> None:
 
 def _release_held() -> None:
     for lock in list(_HELD):
-        release_lock(lock)
+        if lock.__dict__.get("owner_pid") == os.getpid():  # never a forked child's copy of the parent's
+            release_lock(lock)
 
 
 def release_lock(lock) -> None:

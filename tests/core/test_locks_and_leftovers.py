@@ -181,3 +181,51 @@ def test_a_resume_refused_after_its_lock_leaves_no_owner_file_behind(tmp_path):
     again = StudyRun.resume(store, sid)
     assert again.lock_note is None
     again.close()
+
+
+def test_a_lock_taken_in_another_thread_is_released_with_its_owner_file(tmp_path):
+    """A session lock is the process's, not a thread's: filelock's default (thread-local state) made a
+    lock taken in a worker thread look unlocked from the main thread, so release_lock did nothing there
+    and the owner file stayed (found in review)."""
+    import threading
+
+    store = SessionStore(tmp_path)
+    box = []
+    t = threading.Thread(target=lambda: box.append(store.lock("s1")))
+    t.start()
+    t.join()
+    (lock,) = box
+    assert lock.is_locked
+    release_lock(lock)
+    assert not (store.sessions_dir / ".s1.owner").exists()
+    again = store.lock("s1")
+    assert again.note is None
+    release_lock(again)
+
+
+def test_a_forked_child_s_exit_leaves_the_parent_s_lock_and_owner_file(tmp_path):
+    """A child forked while the parent holds a session lock (a pool's worker) runs the exit handlers when
+    it ends normally: it must not remove the parent's owner file nor let go of the parent's OS lock."""
+    import atexit
+
+    from bibr_tui.errors import SessionBusy
+
+    store = SessionStore(tmp_path)
+    lock = store.lock("s1")
+    owner = store.sessions_dir / ".s1.owner"
+    pid = os.fork()
+    if pid == 0:  # the child: every exit handler of the process (ours and filelock's), as a normal exit runs them
+        try:
+            atexit._run_exitfuncs()
+        finally:
+            os._exit(0)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0 and owner.exists() and lock.is_locked
+    try:
+        store.lock("s1")
+    except SessionBusy:
+        pass
+    else:
+        raise AssertionError("the session was free after the child's exit")
+    release_lock(lock)
+    assert not owner.exists()
