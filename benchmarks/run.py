@@ -1649,7 +1649,9 @@ def run_guarded(names: list[str], quick: bool) -> tuple[dict, dict[str, str], di
     results: dict = {"_rows": {}}
     failed: dict[str, str] = {}
     skipped: dict[str, str] = {}
-    mark = os.environ.setdefault(RUN_MARK, f"{os.getpid()}-{time.time_ns()}")
+    # a fresh mark each run, never one inherited (a nested run, an exported variable): the leftovers named
+    # and ended below must be this run's own
+    mark = os.environ[RUN_MARK] = f"{os.getpid()}-{time.time_ns()}"
     for name in names:
         bench = BENCHES[name][0]
         t, load0, steal0 = time.perf_counter(), os.getloadavg(), steal_s()
