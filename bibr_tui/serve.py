@@ -54,8 +54,8 @@ from textual_serve.app_service import AppService
 from textual_serve.server import Server
 
 from bibr_tui.errors import ServeError
+from bibr_tui.learning.forest import LEARNER_ENV
 from bibr_tui.learning.learner import Learner
-from bibr_tui.learning.policy import LEARNER_ENV
 
 log = logging.getLogger("bibr-tui.serve")
 

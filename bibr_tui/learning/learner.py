@@ -7,7 +7,7 @@ has Textual and NumPy). So the server starts one *learner* process that imports 
 listens on a Unix socket in a private directory (mode 0700), and fits the forests of every app; the
 apps find it through the environment variable :data:`ENV` and never import scikit-learn.
 
-The learner fits with the same :func:`~bibr_tui.learning.policy.fit_forest` and sends each tree's node
+The learner fits with the same :func:`~bibr_tui.learning.forest.fit_forest` and sends each tree's node
 arrays back as JSON (Python's JSON writes a float as its shortest round-tripping repr, so the
 thresholds and leaf values arrive bit for bit), so a policy fitted there equals one fitted in the app
 (tests/core/test_learner.py). An app that cannot reach the learner fits in its own process: same
@@ -31,7 +31,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from bibr_tui.learning.policy import LEARNER_ENV as ENV  # noqa: F401 - the socket path's variable, here too
+from bibr_tui.learning.forest import LEARNER_ENV as ENV  # noqa: F401 - the socket path's variable, here too
 
 #: the largest frame either side reads (a round's rows are a few hundred kB as JSON)
 MAX_FRAME = 64 * 1024 * 1024
@@ -96,7 +96,7 @@ def fit_reply(req: Any) -> dict[str, Any]:
     """The learner's answer to one request: the fitted forest's :func:`tree_data`, or an error."""
     import numpy as np
 
-    from bibr_tui.learning.policy import fit_forest
+    from bibr_tui.learning.forest import fit_forest
 
     try:
         X, y, rs, n = _request_args(req)

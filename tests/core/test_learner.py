@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from bibr_tui.learning import learner as L
-from bibr_tui.learning.policy import ACTION_INDEX, LEARNER_ENV, ForestPolicy, fit_forest, fit_policy
+from bibr_tui.learning.forest import LEARNER_ENV, fit_forest
+from bibr_tui.learning.policy import ACTION_INDEX, ForestPolicy, fit_policy
 from bibr_tui.world.dynamics import ACTIONS
 
 

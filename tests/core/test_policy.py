@@ -7,7 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-from bibr_tui.learning.policy import ACTION_INDEX, fast_fit_release, fast_forest, features, fit_policy
+from bibr_tui.learning.forest import fast_fit_release, fast_forest
+from bibr_tui.learning.policy import ACTION_INDEX, features, fit_policy
 from bibr_tui.study.game import Game
 from bibr_tui.study.headless import play_game
 from bibr_tui.world.dynamics import ACTIONS

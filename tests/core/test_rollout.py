@@ -136,7 +136,7 @@ def test_rollout_ticks_are_on_the_animation_schedule():
 @pytest.mark.parametrize("motion", ["pixels", "cells"])
 def test_a_round_s_rollout_is_the_same_with_the_fast_fit(map_name, motion):
     """Issue 27 item 4: a round's rollout, tick for tick, whether its forests come from the fast fit
-    (:func:`~bibr_tui.learning.policy.fast_forest`) or from scikit-learn's ``fit``, and both as the
+    (:func:`~bibr_tui.learning.forest.fast_forest`) or from scikit-learn's ``fit``, and both as the
     rollout that calls ``predict`` every step."""
     import numpy as np
     from sklearn.ensemble import RandomForestClassifier
