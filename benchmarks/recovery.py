@@ -100,6 +100,18 @@ def table_row(name: str, rows: list) -> str:
     return f"| `{name}` | {'; '.join(cells)} | {r} | {covered} | {ident}/{len(rows)} |"
 
 
+def refusals(cal) -> str:
+    """How many joint participants calibrate gave no joint fit of their own (the dual-task SD's), by why."""
+    kinds: dict[str, int] = {}
+    for why in cal.refused.values():
+        why = why.split("(dual_task_sd_ms): ", 1)[-1]
+        kind = ("pile at the window's edge" if why.startswith("its pile at tick") else
+                "too few turns by the pile" if "joint turns by its pile's tick" in why else why.split(" (", 1)[0])
+        kinds[kind] = kinds.get(kind, 0) + 1
+    said = "; ".join(f"{n} {kind}" for kind, n in sorted(kinds.items()))
+    return f"joint fits refused: {len(cal.refused)}" + (f" ({said})" if said else "")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--settings", type=int, default=5)
@@ -141,8 +153,8 @@ def main() -> int:
             if not kept:
                 shutil.rmtree(d, ignore_errors=True)
         rows.append((truth, cal))
-        print(f"setting {k}: simulate {t1 - t0:.0f} s, calibrate {t2 - t1:.0f} s ({c2 - c1:.0f} s of CPU)",
-              file=sys.stderr)
+        print(f"setting {k}: simulate {t1 - t0:.0f} s, calibrate {t2 - t1:.0f} s ({c2 - c1:.0f} s of CPU); "
+              f"{refusals(cal)}", file=sys.stderr)
 
     if args.simulate_only:
         return 0

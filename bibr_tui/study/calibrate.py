@@ -22,7 +22,9 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   each joint participant's own joint SD (:func:`fit_joint_timing`: a turn of the block focus is not on
   is pressed when focus comes back, a switch cost after the earliest decision, so a participant's turns
   pile up on one tick, found as the sharpest peak; the likelihood is of the presses by that tick, each
-  decided on the earliest tick or on the pile's), and ``dual_task_sd_ms`` = √(the mean joint SD² - the
+  decided on the earliest tick or on the pile's; a pile is accepted only when this model beats the same
+  without a pile by a likelihood-ratio test, and a fit that ran away is no estimate: such a participant
+  gives no joint fit of its own, named on stderr), and ``dual_task_sd_ms`` = √(the mean joint SD² - the
   mean one-handed SD² of the own fits) / exp(s²/2), s its spread's default (:func:`_own_dual`); with
   fewer than 3 of either, the pooled joint fit's √(joint SD² - one-handed SD²) (bias and rate fixed;
   the uniform share also takes presses that focus made late);
@@ -719,8 +721,82 @@ def _joint_nll(theta, n, e, a, k, c: int, tick_ms: float, rate: float) -> float:
     return float(-np.log(np.maximum(p * lik + (1 - p) / (c + 1), 1e-300)).sum())
 
 
+#: the pile test's level (:func:`pile_test`): the chance that a participant whose turns have no pile by the
+#: tick :func:`switch_ticks` reads is given one anyway, over all the ticks it could have read (Bonferroni)
+PILE_LEVEL = 0.01
+#: a participant's own joint SD (at n = 1) outside these bounds is no estimate (:func:`runaway`): above, a
+#: normal wider than the turning window (the turns the likelihood sees lie inside it) is flat over them and
+#: not told from the uniform share; below, every press falls on one tick (1/20 of a tick)
+JOINT_SD_BOUNDS = (1.0, 2 * WINDOW_MS)
+
+
+def _joint_nll_no_pile(theta, *args) -> float:
+    """:func:`_joint_nll` with every turn decided on its earliest tick (no pile: ``here`` = 1)."""
+    return _joint_nll([theta[0], theta[1], 50.0, theta[2]], *args)
+
+
+def _grid_starts(args: tuple, pile: bool, count: int = 2) -> list[list[float]]:
+    """The ``count`` best points of a coarse grid — the bias on every tick from the median earliest decision
+    to the pile's, SDs of 5-150 ms, the uniform share 5 % or 50 % — as starting points: the likelihood
+    has a local optimum for a normal narrow enough to take a single tick's count, wherever that tick is, and
+    a search from a bias near the default does not leave it (presses spread uniformly over the window
+    gave a likelihood ratio of 15 for a noise tick where the no-pile fit was stuck)."""
+    import numpy as np
+
+    a, c, tick_ms = args[2], args[4], args[5]
+    first = float(np.median(a))
+    grid = [[first + j * tick_ms, math.log(sd)] + ([1.0] if pile else []) + [lp]
+            for j in range(-1, c + 2) for sd in (5.0, 20.0, 60.0, 150.0) for lp in (3.0, 0.0)]
+    f = _joint_nll if pile else _joint_nll_no_pile
+    return sorted(grid, key=lambda x: f(x, *args))[:count]
+
+
+def _best_joint(args: tuple, bias0: float, pile: bool, extra=()):
+    """The best of Nelder-Mead searches of the joint likelihood from four starts around ``bias0``, the
+    best points of a grid (:func:`_grid_starts`) and ``extra``, with the pile (:func:`_joint_nll`) or
+    without it (:func:`_joint_nll_no_pile`)."""
+    from scipy.optimize import minimize
+
+    f = _joint_nll if pile else _joint_nll_no_pile
+    starts = [[b, math.log(sd)] + ([1.0, 3.0] if pile else [3.0])
+              for b, sd in ((bias0 - 30, 20.0), (bias0 - 30, 60.0), (bias0 + 30, 20.0), (bias0 + 30, 60.0))]
+    best = None
+    for x0 in [*starts, *_grid_starts(args, pile), *extra]:
+        res = minimize(f, x0, args=args, method="Nelder-Mead", options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
+        if best is None or res.fun < best.fun:
+            best = res
+    return best
+
+
+def pile_test(candidates: int) -> float:
+    """The likelihood ratio (2 × the log-likelihood gained) a pile must reach to be accepted: the pile's
+    share of turns (1 - ``here``) is 0 under no pile, at the edge of its range, so for one tick fixed in
+    advance the ratio is ½χ²₀ + ½χ²₁ under no pile (Self and Liang 1987); :func:`switch_ticks` chose the
+    tick from the same presses among ``candidates`` ticks, so each is tested at :data:`PILE_LEVEL` /
+    ``candidates`` (Bonferroni: the chance that any of them passes by chance is at most the level)."""
+    from scipy.stats import chi2
+
+    return float(chi2.isf(2 * PILE_LEVEL / max(1, candidates), 1))
+
+
+def runaway(fit: dict[str, float], c: int, earliest: float, tick_ms: float) -> str | None:
+    """Why a joint fit is no estimate, or None: its SD at a bound (:data:`JOINT_SD_BOUNDS`), its bias
+    outside the turning window (the normal's middle where no turn is measured), or its pile at the
+    window's late edge — the tick after ``c`` past the window for a turn decidable at ``earliest`` ms (the
+    turns' median), so the pile's later neighbour, against which it stands out, is not measured."""
+    lo, hi = JOINT_SD_BOUNDS
+    if not lo < fit["sd"] < hi:
+        return f"its fit ran away (SD {fit['sd']:.3g} ms, outside {lo:g}-{hi:g})"
+    if abs(fit["bias"]) >= WINDOW_MS:
+        return f"its fit ran away (bias {fit['bias']:+.4g} ms, outside the turning window's ±{WINDOW_MS:g})"
+    if earliest + (c + 1) * tick_ms > WINDOW_MS:
+        return (f"its pile at tick {c} lies at the turning window's late edge ({earliest + c * tick_ms:+.0f} ms for "
+                "the median turn: the tick after it is not measured)")
+    return None
+
+
 def fit_joint_timing(rows: Sequence[tuple[int, float, float]], tick_ms: float, rate: float,
-                     bias0: float = -20.0) -> dict[str, float]:
+                     bias0: float = -20.0) -> dict[str, Any]:
     """One participant's joint-play turn timing by maximum likelihood, from the turns pressed before
     focus could have come back from the other block. A joint turn is decided when focus is on its
     block: at its earliest decision tick (focus there) or, focus on the other block, ``c`` ticks later
@@ -734,47 +810,59 @@ def fit_joint_timing(rows: Sequence[tuple[int, float, float]], tick_ms: float, r
     dwell, a correction past the band, a later return — needs no model. Plus a uniform share over the
     ``c + 1`` ticks for presses aimed at no window. The SD is the joint one, √(timing SD² + dual-task SD²)
     at n = 1, with the practice rate at ``rate`` (the population's). ``rows``: (demo n, error ms, the
-    earliest decision's error ms). {} with fewer than :data:`MIN_JOINT_TURNS` turns by ``c``."""
+    earliest decision's error ms).
+
+    The pile is accepted only when it stands out beyond chance: the likelihood ratio of this model
+    against the same without a pile (every turn decided on its earliest tick) must pass :func:`pile_test`
+    (a count against its neighbours' would not do: a normal of SD about a tick has its mode's tick 1.6
+    times its neighbours' mean, and the pile sits beside the censored spike of the earliest tick), and
+    the fit must not have run away (:func:`runaway`). Else, or with fewer than :data:`MIN_JOINT_TURNS`
+    turns by ``c``, ``{"refused": why}``: the participant gives no joint fit of its own."""
     import numpy as np
-    from scipy.optimize import minimize
 
     c = switch_ticks(rows, tick_ms)
     if c is None:
-        return {}
-    n = np.array([r[0] for r in rows], dtype=float)
-    e = np.array([r[1] for r in rows], dtype=float)
-    a = np.array([r[2] for r in rows], dtype=float)
+        return {"refused": "no joint turn pressed after its earliest decision tick"}
+    n, e, a = (np.array([r[i] for r in rows], dtype=float) for i in range(3))
     k = np.round((e - a) / tick_ms).astype(int)
     by = k <= c
     if by.sum() < MIN_JOINT_TURNS:
-        return {}
+        return {"refused": f"{int(by.sum())} joint turns by its pile's tick {c} (at least {MIN_JOINT_TURNS} needed)"}
     args = (n[by], e[by], a[by], k[by], c, tick_ms, rate)
-    best = None
-    for bias, sd in ((bias0 - 30, 20.0), (bias0 - 30, 60.0), (bias0 + 30, 20.0), (bias0 + 30, 60.0)):
-        res = minimize(_joint_nll, [bias, math.log(sd), 1.0, 3.0], args=args, method="Nelder-Mead",
-                       options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
-        if best is None or res.fun < best.fun:
-            best = res
-    return {"bias": float(best.x[0]), "sd": math.exp(min(8.0, max(-5.0, best.x[1]))), "switch_ticks": c,
-            "turns": int(by.sum())}
+    none = _best_joint(args, bias0, pile=False)
+    best = _best_joint(args, bias0, pile=True, extra=[[none.x[0], none.x[1], 3.0, none.x[2]]])
+    fit = {"bias": float(best.x[0]), "sd": math.exp(min(8.0, max(-5.0, best.x[1]))), "switch_ticks": c,
+           "turns": int(by.sum()), "lr": 2 * max(0.0, float(none.fun - best.fun)), "needs": pile_test(int(k.max()))}
+    if fit["lr"] < fit["needs"]:
+        return {"refused": f"no pile beyond chance (at tick {c}: likelihood ratio {fit['lr']:.3g} against no pile, "
+                           f"{fit['needs']:.3g} needed)"} | fit
+    why = runaway(fit, c, float(np.median(a)), tick_ms)
+    return fit if why is None else {"refused": why} | fit
 
 
-def own_joint(people: Sequence[PersonData], rate: float, bias0: float) -> dict[str, dict[str, float]]:
-    """Each participant's own :func:`fit_joint_timing`, by session id (those with enough joint turns)."""
+def own_joint(people: Sequence[PersonData], rate: float, bias0: float,
+              refused: dict[str, str] | None = None) -> dict[str, dict[str, float]]:
+    """Each participant's own :func:`fit_joint_timing`, by session id (those with enough joint turns and
+    an accepted pile); into ``refused`` why each participant with joint turns got none."""
     out = {}
     for p in people:
+        if not p.joint_timed:
+            continue
         fit = fit_joint_timing(p.joint_timed, p.tick_ms, rate, bias0)
-        if fit:
+        if "refused" in fit:
+            if refused is not None:
+                refused[p.session_id] = f"no joint fit of its own (dual_task_sd_ms): {fit['refused']}"
+        else:
             out[p.session_id] = fit
     return out
 
 
-def _own_dual(est: dict[str, float], people: Sequence[PersonData], own_fits: dict, joint_fits: dict) -> None:
+def _own_dual(est: dict[str, float], people: Sequence[PersonData], own_fits: dict, joint_fits: dict) -> bool:
     """The dual-task SD of a sample from the participants' own fits: √(the mean joint SD² of those with a
     joint fit of their own (:func:`own_joint`) - the mean one-handed SD² of those with a timing fit of
     their own rate (:func:`own_timing`)), at least 3 of each, divided by exp(s²/2), s the dual-task SD's
     spread (its default: not identified): that root mean square is mean × exp(s²/2) for values drawn as
-    the model draws them (:func:`_mean_of_sd`). Else ``est`` keeps the pooled fit's. (The factorial
+    the model draws them (:func:`_mean_of_sd`); True then. Else ``est`` keeps the pooled fit's. (The factorial
     study's joint and BIBR participants are different people: a difference of two samples' means.)"""
     joint = [joint_fits[p.session_id]["sd"] ** 2 for p in people if p.session_id in joint_fits]
     one = [own_fits[p.session_id][0]["sd"] ** 2 for p in people
@@ -782,6 +870,8 @@ def _own_dual(est: dict[str, float], people: Sequence[PersonData], own_fits: dic
     if len(joint) >= 3 and len(one) >= 3 and "dual_task_sd_ms" in est:
         root = math.sqrt(max(0.0, sum(joint) / len(joint) - sum(one) / len(one)))
         est["dual_task_sd_ms"] = root / math.exp(SPECS["dual_task_sd_ms"].spread ** 2 / 2)
+        return True
+    return False
 
 
 def fit_correction(data: list[tuple[int, float]], rate: float) -> dict[str, float]:
@@ -1146,6 +1236,8 @@ class Calibration:
     left_out: list[tuple[str, str]] = field(default_factory=list)
     #: the parameters estimated from the data (the others are at their defaults)
     estimated: set[str] = field(default_factory=set)
+    #: session id -> why that participant's joint turns gave no joint fit of its own (:func:`own_joint`)
+    refused: dict[str, str] = field(default_factory=dict)
 
     def population(self) -> Population:
         return Population.of({n: min(SPECS[n].hi, max(SPECS[n].lo, v)) for n, v in self.means.items()},
@@ -1172,6 +1264,37 @@ def contributors(people: Sequence[PersonData], name: str) -> int:
     return sum(1 for p in people if p.turns)
 
 
+def _joint_said(own: bool, fits: int, refused: int) -> str | None:
+    """What the dual-task SD's note says of the joint participants' own fits (:func:`own_joint`)."""
+    if not fits and not refused:
+        return None
+    if own:
+        return f"from {fits} joint participants' own fits ({refused} refused: named on stderr)"
+    return (f"the pooled joint fit: {fits} joint participant(s) with a fit of their own, 3 needed ({refused} "
+            "refused: named on stderr)")
+
+
+def _notes(notes: dict[str, str], people: Sequence[PersonData], pooled: dict[str, float], intervals: dict,
+           spreads: dict[str, float], joint_said: str | None) -> None:
+    """Each parameter's note into ``notes``: why it is not identified, or what stands behind it, and what the
+    recovery runs said of it (:data:`RECOVERY`)."""
+    notes |= {n: why for n, why in NOT_IDENTIFIED.items() if n not in pooled}
+    for name in NAMES:
+        if name not in pooled and name not in notes:
+            notes[name] = "not identified: too few usable presses in these sessions"
+        elif name in pooled and "mean" not in intervals.get(name, {}) and notes.get(name) != ATTENTION_NOTE:
+            notes[name] = (f"estimated from {contributors(people, name)} participant(s) only: no interval "
+                           f"(at least {MIN_PEOPLE} needed)")
+        elif name in pooled and name not in spreads:
+            notes.setdefault(name, "mean estimated; spread not identified (kept at its default)")
+    said = dict(RECOVERY)
+    if joint_said is not None:
+        said["dual_task_sd_ms"] = f"{joint_said}; {said['dual_task_sd_ms']}"
+    for name, text in said.items():
+        if name in pooled:
+            notes[name] = f"{notes[name]}; {text}" if name in notes else text
+
+
 def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
                      skipped: Sequence[tuple[str, str]] = (), jobs: int = 1) -> Calibration:
     """Estimates from the participants' data, with bootstrap intervals over participants; ``jobs``
@@ -1183,8 +1306,10 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     own_fits = own_timing(people, pooled.get("practice_rate", 0.0))  # fitted once; resampled below
     spreads = _spreads(people, own_fits) | fitted
     _own_means(pooled, people, own_fits, spreads)
-    joint_fits = own_joint(people, pooled.get("practice_rate", 0.0), pooled.get("timing_bias_ms", 0.0))
-    _own_dual(pooled, people, own_fits, joint_fits)  # fitted once; resampled below
+    refused: dict[str, str] = {}
+    joint_fits = own_joint(people, pooled.get("practice_rate", 0.0), pooled.get("timing_bias_ms", 0.0), refused)
+    own_dual = _own_dual(pooled, people, own_fits, joint_fits)  # fitted once; resampled below
+    joint_said = _joint_said(own_dual, len(joint_fits), len(refused))
     rng = random.Random(seed)
     draws: dict[tuple[str, str], list[float]] = {}
     samples = []
@@ -1215,20 +1340,10 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     if attention is not None:
         pooled |= attention
         notes |= {name: ATTENTION_NOTE for name in attention}
-    notes |= {n: why for n, why in NOT_IDENTIFIED.items() if n not in pooled}
-    for name in NAMES:
-        if name not in pooled and name not in notes:
-            notes[name] = "not identified: too few usable presses in these sessions"
-        elif name in pooled and "mean" not in intervals.get(name, {}) and notes.get(name) != ATTENTION_NOTE:
-            notes[name] = (f"estimated from {contributors(people, name)} participant(s) only: no interval "
-                           f"(at least {MIN_PEOPLE} needed)")
-        elif name in pooled and name not in spreads:
-            notes.setdefault(name, "mean estimated; spread not identified (kept at its default)")
-    for name, said in RECOVERY.items():
-        if name in pooled:
-            notes[name] = f"{notes[name]}; {said}" if name in notes else said
+    _notes(notes, people, pooled, intervals, spreads, joint_said)
     means = {n: pooled.get(n, SPECS[n].mean) for n in NAMES}
-    return Calibration(means, spreads, intervals, notes, len(people), list(skipped), estimated=set(pooled))
+    return Calibration(means, spreads, intervals, notes, len(people), list(skipped), estimated=set(pooled),
+                       refused=refused)
 
 
 def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
@@ -1241,6 +1356,7 @@ def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int =
     people: list[PersonData] = []
     skipped: list[tuple[str, str]] = []
     left_out: list[tuple[str, str]] = []
+    paths: dict[str, str] = {}  # session id -> its file
     dirs = list(data_dirs)
     for src in iter_session_sources(dirs):
         why = src.problem if src.record is None else unusable(src.record)
@@ -1248,6 +1364,7 @@ def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int =
             data = extract(src.record)
             if data.turns or data.joint_turns:
                 people.append(data)
+                paths[data.session_id] = str(src.path)
                 for what in data.left_out:
                     left_out.append((str(src.path), what))
                     if on_part:
@@ -1263,6 +1380,10 @@ def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int =
         raise CalibrationError(f"nothing to calibrate from in {where}: {reason} (one-handed demonstrations "
                                "with key logs in the pixel world are needed)")
     cal = calibrate_people(people, seed=seed, bootstrap=bootstrap, skipped=skipped, jobs=jobs)
+    for sid, why in cal.refused.items():
+        left_out.append((paths.get(sid, sid), why))
+        if on_part:
+            on_part(paths.get(sid, sid), why)
     cal.left_out = left_out
     return cal
 
