@@ -105,7 +105,7 @@ def refusals(cal) -> str:
     kinds: dict[str, int] = {}
     for why in cal.refused.values():
         why = why.split("(dual_task_sd_ms): ", 1)[-1]
-        kind = ("pile at the window's edge" if why.startswith("its pile at tick") else
+        kind = ("pile past the window" if why.startswith("its pile at tick") else
                 "too few turns by the pile" if "joint turns by its pile's tick" in why else why.split(" (", 1)[0])
         kinds[kind] = kinds.get(kind, 0) + 1
     said = "; ".join(f"{n} {kind}" for kind, n in sorted(kinds.items()))

@@ -781,17 +781,19 @@ def pile_test(candidates: int) -> float:
 
 def runaway(fit: dict[str, float], c: int, earliest: float, tick_ms: float) -> str | None:
     """Why a joint fit is no estimate, or None: its SD at a bound (:data:`JOINT_SD_BOUNDS`), its bias
-    outside the turning window (the normal's middle where no turn is measured), or its pile at the
-    window's late edge — the tick after ``c`` past the window for a turn decidable at ``earliest`` ms (the
-    turns' median), so the pile's later neighbour, against which it stands out, is not measured."""
+    outside the turning window (the normal's middle where no turn is measured), or its pile past the
+    window's late edge for a turn decidable at ``earliest`` ms (the turns' median). (A pile on the window's
+    last tick is kept: its later neighbour is not measured, which makes :func:`switch_ticks` read that
+    tick more readily, but the likelihood-ratio test does not lean on neighbours; on seed 1's sessions a
+    participant's true pile at +140 ms passed it with a ratio of 74.)"""
     lo, hi = JOINT_SD_BOUNDS
     if not lo < fit["sd"] < hi:
         return f"its fit ran away (SD {fit['sd']:.3g} ms, outside {lo:g}-{hi:g})"
     if abs(fit["bias"]) >= WINDOW_MS:
         return f"its fit ran away (bias {fit['bias']:+.4g} ms, outside the turning window's ±{WINDOW_MS:g})"
-    if earliest + (c + 1) * tick_ms > WINDOW_MS:
-        return (f"its pile at tick {c} lies at the turning window's late edge ({earliest + c * tick_ms:+.0f} ms for "
-                "the median turn: the tick after it is not measured)")
+    if earliest + c * tick_ms > WINDOW_MS:
+        return (f"its pile at tick {c} lies past the turning window ({earliest + c * tick_ms:+.0f} ms for the "
+                f"median turn, the window's edge +{WINDOW_MS:g})")
     return None
 
 

@@ -88,14 +88,14 @@ def test_presses_spread_uniformly_have_no_pile():
 def test_a_fit_that_runs_away_is_no_estimate():
     """The participant of seed 3's setting 4 (docs/simulation.md): its pile past the window, the peak
     read at tick 4, its fit SD 514 ms and bias +1,517 ms — a normal centred a second past the window. Refused
-    for its bias; an SD at the bound (300 ms, the window's width) or a pile whose later neighbour lies
-    past the window's late edge (tick 14: +140 ms, the next at +160 past the +150 ms edge) too; a fit
-    inside them is kept."""
+    for its bias; an SD at the bound (300 ms, the window's width) or a pile past the window's late edge
+    (tick 15 after a turn decidable at -140 ms: +160 ms, past +150) too; a fit inside them is kept, its
+    pile on the window's last tick (14: +140 ms) too."""
     assert cal.runaway({"sd": 514.0, "bias": -20.0}, 4, -140.0, TICK).startswith("its fit ran away (SD 514 ms")
     assert cal.runaway({"sd": 40.0, "bias": 1517.0}, 4, -140.0, TICK).startswith("its fit ran away (bias +1517 ms")
     assert cal.runaway({"sd": 300.0, "bias": -20.0}, 4, -140.0, TICK) is not None
-    assert cal.runaway({"sd": 40.0, "bias": -20.0}, 14, -140.0, TICK).startswith("its pile at tick 14 lies at")
-    assert cal.runaway({"sd": 40.0, "bias": -20.0}, 13, -140.0, TICK) is None
+    assert cal.runaway({"sd": 40.0, "bias": -20.0}, 15, -140.0, TICK).startswith("its pile at tick 15 lies past")
+    assert cal.runaway({"sd": 40.0, "bias": -20.0}, 14, -140.0, TICK) is None
 
 
 def test_own_joint_names_whom_it_refused():
