@@ -744,7 +744,8 @@ class PreparedSource:
 
 #: :func:`iter_prepared` reads in worker processes from this many files on (fewer: the start is not repaid)
 PARALLEL_FILES = 32
-#: sessions a worker process reads before it is replaced by a fresh one: a worker's heap, left with the
+#: sessions a worker process reads, about, before it is replaced by a fresh one (a pool of J workers reads
+#: J x this many and is replaced: a fast worker may take a few more than this, a slow one fewer): a worker's heap, left with the
 #: few objects each record's figures keep between the freed records, made later parses slower (json.loads
 #: and the free of a 1.3 MB record about 1.3x and 1.5x after 150 records, docs/benchmarks.md)
 TASKS_PER_WORKER = 25
@@ -766,16 +767,26 @@ def _prepared_task(task: tuple[str, list[tuple[Path, Path]], Callable[[dict], An
     return out
 
 
-def _worker_start() -> None:
-    """A worker leaves Ctrl+C to the reading process (which ends the workers as it stops), and writes
-    nothing to the command's output: no traceback of each worker under the command's one line, and no
+def _worker_start(parent: int) -> None:
+    """A worker leaves Ctrl+C to the reading process (which ends the workers as it stops), writes
+    nothing to the command's output (no traceback of each worker under the command's one line, and no
     copy of what the parent had buffered for stdout when it forked flushed a second time at the worker's
-    exit (``sys.__stdout__`` keeps the copy's buffer, unflushed)."""
+    exit: ``sys.__stdout__`` keeps the copy's buffer, unflushed), and ends when the reading process
+    ``parent`` is gone (killed on its own: ``kill PID``, the out-of-memory killer): a concurrent.futures
+    worker would wait on its task queue for ever, holding the command's output open."""
     import signal
     import sys
+    import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     sys.stdout = None
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            threading.Event().wait(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="bibr-reader-parent", daemon=True).start()
 
 
 def _prepared_tasks(tasks: Iterator, jobs: int) -> Iterator[list[tuple]]:
@@ -809,7 +820,7 @@ def _in_workers(tasks: Iterator, jobs: int, context) -> Iterator[list[tuple]]:
     from concurrent.futures.process import BrokenProcessPool
 
     while batch := list(itertools.islice(tasks, jobs * TASKS_PER_WORKER)):
-        pool = ProcessPoolExecutor(jobs, mp_context=context, initializer=_worker_start)
+        pool = ProcessPoolExecutor(jobs, mp_context=context, initializer=_worker_start, initargs=(os.getpid(),))
         done = False
         try:
             yield from pool.map(_prepared_task, batch)
@@ -818,8 +829,20 @@ def _in_workers(tasks: Iterator, jobs: int, context) -> Iterator[list[tuple]]:
             raise ReaderDied(f"a worker process reading the session files died ({broken}); the reading "
                              "stopped there: run again, or with --jobs 1") from None
         finally:
-            # stopped early (Ctrl+C, an error, a consumer that went): the sessions not begun are dropped
-            pool.shutdown(wait=done, cancel_futures=not done)
+            _close_pool(pool, done)
+
+
+def _close_pool(pool, done: bool) -> None:
+    """A batch's pool shut down: waited for when its work is done; else (Ctrl+C, an error, a consumer that
+    went) its sessions not begun dropped and its workers ended at once (one forked before a Ctrl+C let the
+    pool start its manager would otherwise never be told to stop, and this process would wait for it at
+    exit). ``_processes`` is the pool's own table of its workers (CPython 3.11-3.13)."""
+    workers = [] if done else list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=done, cancel_futures=not done)
+    for worker in workers:
+        worker.terminate()
+    for worker in workers:
+        worker.join(5)
 
 
 def iter_prepared(data_dirs: Sequence[Path], prepare: Callable[[dict], Any], *, include_simulated: bool = True,

@@ -65,10 +65,14 @@ def _session_id_and_pid(rec):
 
 def test_workers_read_in_other_processes_and_are_replaced(lab, monkeypatch):
     monkeypatch.setattr(read, "TASKS_PER_WORKER", 4)
-    pids = [s.value[1] for s in iter_prepared(lab, _session_id_and_pid, jobs=2) if s.value]
+    got = [s for s in iter_prepared(lab, _session_id_and_pid, jobs=2) if s.value]
+    pids = [s.value[1] for s in got]
     assert pids[0] == os.getpid()  # the first file here (what the workers import lazily, imported once)
     assert os.getpid() not in pids[1:]
-    assert len(set(pids[1:])) >= 40 // 4  # a fresh worker every 4 files
+    # a fresh pool of 2 workers every 2 x 4 session ids: at least one new process a batch (which worker
+    # takes how many of a batch's 8 is the pool's: one may take them all)
+    tasks = len(dict.fromkeys(s.session_id for s in got[1:]))
+    assert tasks > 4 * 8 and len(set(pids[1:])) >= -(-tasks // 8)
 
 
 def test_a_data_dir_of_few_files_is_read_in_this_process(tmp_path):
@@ -128,3 +132,64 @@ def test_a_worker_that_dies_ends_the_read_with_a_clear_error_not_a_wait(lab):
             got.append(s.value)
     want = [s.value for s in iter_prepared(lab, partial(_dies_on, None), jobs=1)]
     assert got == want[:len(got)] and len(got) <= want.index("copy-10")  # in order, and none past it
+
+
+_KILLED_PARENT = """
+import sys, time
+from pathlib import Path
+from bibr_tui.records.read import iter_prepared
+
+def slow(rec):
+    time.sleep(0.2)
+    return rec["session_id"]
+
+print("reading", flush=True)
+for _ in iter_prepared([Path(p) for p in sys.argv[1:]], slow, jobs=2):
+    pass
+"""
+
+
+def test_workers_end_when_the_reading_process_is_killed_on_its_own(lab):
+    """``kill PID`` of a report reading in workers (or the out-of-memory killer choosing it): its workers
+    end too, and with them their hold on the command's output (concurrent.futures' workers waited on
+    their task queue for ever, reparented, and a pipe from the report never closed: found in review)."""
+    import subprocess
+    import sys
+
+    import psutil
+
+    p = subprocess.Popen([sys.executable, "-c", _KILLED_PARENT, *map(str, lab)], stdout=subprocess.PIPE,
+                         stderr=subprocess.DEVNULL)
+    try:
+        assert p.stdout.readline() == b"reading\n"
+        parent, workers = psutil.Process(p.pid), []
+        for _ in range(600):  # its two workers forked (after the first session, read in the parent)
+            workers = parent.children()
+            if len(workers) == 2:
+                break
+            psutil.wait_procs([parent], timeout=0.05)
+        assert len(workers) == 2, f"{len(workers)} workers"
+        p.terminate()  # to the reading process alone, not its group
+        p.wait(timeout=60)
+        gone, alive = psutil.wait_procs(workers, timeout=30)
+        assert not alive, f"{len(alive)} of 2 workers outlived the reading process"
+        assert p.stdout.read() == b""  # the pipe closed: nobody holds it open any more
+    finally:
+        if p.poll() is None:
+            p.kill()
+
+
+def test_a_consumer_that_stops_early_ends_the_batch_s_workers_at_once(lab):
+    """A reader that stops mid-batch (the report's consumer gone, an error in it): the batch's workers are
+    ended as the generator closes, not left to finish or to wait on their queue."""
+    import psutil
+
+    me = psutil.Process()
+    before = {c.pid for c in me.children()}
+    it = iter_prepared(lab, partial(_dies_on, None), jobs=2)
+    got = [next(it).value for _ in range(3)]
+    workers = [c for c in me.children() if c.pid not in before]
+    assert got and len(workers) == 2
+    it.close()
+    gone, alive = psutil.wait_procs(workers, timeout=30)
+    assert not alive
