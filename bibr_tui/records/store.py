@@ -523,7 +523,12 @@ def _session_lock_class():
 
     class SessionLock(FileLock):
         def __del__(self, _getpid=os.getpid) -> None:
-            if self.__dict__.get("owner_pid") == _getpid():
+            owner_pid = self.__dict__.get("owner_pid")
+            if owner_pid is not None and owner_pid != _getpid():
+                # a forked child's copy of the parent's lock: filelock 3.x's own __del__ would unlock the
+                # open file the child shares with the parent (4.x checks this itself)
+                return
+            if owner_pid is not None:
                 _drop_owner(self)
             super().__del__()
 

@@ -204,21 +204,24 @@ def test_a_lock_taken_in_another_thread_is_released_with_its_owner_file(tmp_path
 
 
 def test_a_forked_child_s_exit_leaves_the_parent_s_lock_and_owner_file(tmp_path):
-    """A child forked while the parent holds a session lock (a pool's worker) runs the exit handlers when
-    it ends normally: it must not remove the parent's owner file nor let go of the parent's OS lock."""
-    import atexit
-
+    """A child forked while the parent holds a session lock (a pool's worker) runs our exit handler and
+    finalises its copy of the lock when it ends normally: it must not remove the parent's owner file nor
+    let go of the parent's OS lock (filelock 3.x's own finaliser unlocked the shared open file)."""
     from bibr_tui.errors import SessionBusy
+    from bibr_tui.records.store import _release_held
 
     store = SessionStore(tmp_path)
     lock = store.lock("s1")
     owner = store.sessions_dir / ".s1.owner"
     pid = os.fork()
-    if pid == 0:  # the child: every exit handler of the process (ours and filelock's), as a normal exit runs them
+    if pid == 0:  # the child: what its normal exit does with the lock (not pytest's own exit handlers)
+        code = 1
         try:
-            atexit._run_exitfuncs()
+            _release_held()
+            lock.__del__()  # its finaliser, as the child's last reference going runs it
+            code = 0
         finally:
-            os._exit(0)
+            os._exit(code)
     _, status = os.waitpid(pid, 0)
     assert os.waitstatus_to_exitcode(status) == 0 and owner.exists() and lock.is_locked
     try:
