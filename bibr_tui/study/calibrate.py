@@ -101,23 +101,24 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 #: what the parameter-recovery runs (docs/simulation.md, *Parameter recovery*) say of an estimate, added to
 #: its note: 5 settings x 30 participants, seed 1 (the sessions the estimators were developed on) and a
 #: fresh seed 3, after the temperature's choices were read as the way steered and its likelihood got
-#: three shares of reversals carried out (issue 22, 2026-12-21)
+#: three shares of reversals carried out (issue 22, 2026-12-21); the dual-task SD's also on seed 4, held
+#: back until its pile test was made (commit 87ce300)
 RECOVERY = {
     "timing_sd_ms": "recovery: r 0.97, covered 3/5 on seed 1 (the misses two samples below their population: "
                     "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3",
     "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3",
-    "dual_task_sd_ms": "recovery (each joint participant's own fit, 2026-12-21): r 0.89, covered 3/5 on seed 1 "
-                       "(60 -> 77.0 [63.7, 92.3], 10 -> 20.1 [13.4, 25.7]); r 0.18, 4/5 on seed 3 (35 -> 135 [0, 223]: "
-                       "one participant whose pile lies past the window, its fit run away); not met, not trustworthy",
+    "dual_task_sd_ms": "recovery (own joint fits with the pile test, else the pooled fit, 2026-12-21, commit "
+                       "87ce300): r 0.96, covered 4/5 on seed 1; r 0.98, 5/5 on seed 3; r 0.61, 4/5 on the held-back "
+                       "seed 4 (47.5 -> 175 [101, 223]); not met, not trustworthy",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3; 0 ms "
                            "in four settings of each)",
     "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3)",
     "correction_sigma": "recovery: not identified at 30 participants (r -0.22 and 0.72 on seeds 1 and 3)",
     "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3",
     "practice_rate": "recovery: r 1.00, covered 5/5 on seed 1; r 0.99, 4/5 on seed 3",
-    "focus_dwell_ms": "recovery: r 0.92 and 0.70 over the five estimates on seeds 1 and 3 (1,100 for a true 800 on "
+    "focus_dwell_ms": "recovery: r 0.94 and 0.73 over the five estimates on seeds 1 and 3 (1,100 for a true 800 on "
                       "both), no interval",
-    "switch_cost_ms": "recovery: r 0.88 and 0.80 over the five estimates on seeds 1 and 3 (161 ms for a true 80 on "
+    "switch_cost_ms": "recovery: r 0.91 and 0.72 over the five estimates on seeds 1 and 3 (198 ms for a true 80 on "
                       "seed 3), no interval; with the correction latency at its truth one setting's estimate went "
                       "from 75 to 191 ms for a true 135, with every other parameter at its truth to 174",
     "temperature": "recovery: r 0.98, covered 4/5 on seed 1 (1.18 -> 0.95 for a sample that drew 0.97); r 1.00, "
