@@ -295,6 +295,14 @@ class LiveDemonstration:
 
     def tick(self, t_ms: float) -> Tick:
         pos = self.recorder.positions
+        if len(self.headings) == 2:  # unrolled: every tick of a two-block demonstration
+            h0, h1 = self.headings
+            demonstrated = self.demonstrated
+            if 0 not in demonstrated:
+                h0 = follow_policy(self.world, 0, self.policies[0], pos)
+            if 1 not in demonstrated:
+                h1 = follow_policy(self.world, 1, self.policies[1], pos)
+            return self.recorder.tick((h0, h1), self.controllers, t_ms)
         acts = tuple(self.headings[i] if i in self.demonstrated else follow_policy(self.world, i, self.policies[i], pos)
                      for i in range(len(self.headings)))
         return self.recorder.tick(acts, self.controllers, t_ms)

@@ -87,6 +87,29 @@ class Tick:
         )
 
 
+def _tick_setters():
+    """The slots' setters of :class:`Tick` (frozen: its ``__init__`` goes through ``object.__setattr__``
+    field by field)."""
+    return tuple(Tick.__dict__[f].__set__ for f in Tick.__slots__)
+
+
+_SET_TICK = _tick_setters()
+
+
+def _new_tick(t_ms, positions, actions, controllers, bumped, blocked) -> Tick:
+    """``Tick(t_ms, positions, actions, controllers, bumped, blocked)``, its slots set directly (the
+    recorder makes one a tick)."""
+    t = object.__new__(Tick)
+    s0, s1, s2, s3, s4, s5 = _SET_TICK
+    s0(t, t_ms)
+    s1(t, positions)
+    s2(t, actions)
+    s3(t, controllers)
+    s4(t, bumped)
+    s5(t, blocked)
+    return t
+
+
 #: the JSON text of the strings a tick holds (actions, controllers) and of null, true and false
 _WORDS = {**{w: json.dumps(w) for w in (*ACTIONS, *CONTROLLERS)}, None: "null"}
 _BOOL = {True: "true", False: "false"}
@@ -387,6 +410,8 @@ class EpisodeRecorder:
 
     def tick(self, actions: Actions, controllers: tuple[str, ...], t_ms: float) -> Tick:
         """Record one tick: done agents get a null action and the controller ``done``."""
+        if len(self.positions) == 2 and len(actions) == 2 and len(controllers) == 2:
+            return self._tick_two(actions, controllers, t_ms)
         acts = list(actions)
         ctrl = list(controllers)
         for i in range(len(self.positions)):
@@ -407,6 +432,28 @@ class EpisodeRecorder:
         )
         self.ticks.append(t)
         self.positions = result.positions
+        return t
+
+    def _tick_two(self, actions: Actions, controllers: tuple[str, ...], t_ms: float) -> Tick:
+        """:meth:`tick` of two blocks, unrolled (every tick of a two-block game; the same ticks:
+        tests/core/test_motion_fast.py)."""
+        pos = self.positions
+        done = self.world.done
+        a0, a1 = actions
+        c0, c1 = controllers
+        if done(0, pos[0]):
+            a0, c0 = None, "done"
+        elif a0 is not None and a0 not in ACTIONS:
+            raise ValueError(f"unknown action {a0!r}")
+        if done(1, pos[1]):
+            a1, c1 = None, "done"
+        elif a1 is not None and a1 not in ACTIONS:
+            raise ValueError(f"unknown action {a1!r}")
+        acts = (a0, a1)
+        result = self.world.step(pos, acts)
+        t = _new_tick(t_ms, pos, acts, (c0, c1), result[1], result[2])
+        self.ticks.append(t)
+        self.positions = result[0]
         return t
 
     def log_key(self, t_ms: float, key: str, outcome: str = "applied", *, block: Any = _UNRECORDED,

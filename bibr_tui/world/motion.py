@@ -271,6 +271,13 @@ class World:
         """Apply one tick of the module's rules. Actions of done blocks are ignored."""
         if len(positions) != 2:
             return self.step_many(positions, actions)
+        if self.pixels and len(actions) == 2:
+            return self._step_two_pixels(positions, actions)
+        return self._step_two(positions, actions)
+
+    def _step_two(self, positions: Positions, actions: Actions) -> StepResult:
+        """:meth:`step` of two blocks, rule by rule (the cells model's; :meth:`_step_two_pixels` is the same
+        rules for two pixel blocks, inline: tests/core/test_motion_fast.py compares them)."""
         targets, bumped = self._targets(positions, actions)
         t0, t1 = targets
         p0, p1 = positions
@@ -294,6 +301,46 @@ class World:
         n0 = t0 if t0 is not None and not blocked[0] else p0
         n1 = t1 if t1 is not None and not blocked[1] else p1
         return StepResult((n0, n1), (bumped[0], bumped[1]), (blocked[0], blocked[1]))
+
+    def _step_two_pixels(self, positions: Positions, actions: Actions) -> StepResult:
+        """:meth:`_step_two` for two pixel blocks with :meth:`done`, :meth:`moved`, :meth:`fits` and
+        :meth:`overlap` inline (the hot path: every tick of every demonstration and rollout)."""
+        (x0, y0), (x1, y1) = p0, p1 = positions
+        a0, a1 = actions
+        g0, g1 = self._goal_boxes[0], self._goal_boxes[1]
+        deltas, fits_of, b = self._deltas, self._fits, self.motion.block_px
+        t0 = t1 = None
+        bump0 = bump1 = False
+        if a0 is not None and not (g0[0] <= x0 <= g0[2] and g0[1] <= y0 <= g0[3]):
+            dx, dy = deltas[a0]
+            t0 = (x0 + dx, y0 + dy)
+            fit = fits_of.get(t0)
+            if not (self.fits(t0) if fit is None else fit):
+                t0, bump0 = None, True
+        if a1 is not None and not (g1[0] <= x1 <= g1[2] and g1[1] <= y1 <= g1[3]):
+            dx, dy = deltas[a1]
+            t1 = (x1 + dx, y1 + dy)
+            fit = fits_of.get(t1)
+            if not (self.fits(t1) if fit is None else fit):
+                t1, bump1 = None, True
+        block0 = block1 = False
+        if t0 is not None and t1 is not None:
+            if t0 == p1 and t1 == p0:
+                block0 = block1 = True
+            elif abs(t0[0] - t1[0]) < b and abs(t0[1] - t1[1]) < b:
+                into0 = abs(t0[0] - x1) < b and abs(t0[1] - y1) < b
+                into1 = abs(t1[0] - x0) < b and abs(t1[1] - y0) < b
+                if into0 == into1:
+                    block0 = block1 = True
+                else:  # only the one running into the other's current place waits
+                    block0, block1 = into0, into1
+        elif t0 is not None:
+            block0 = abs(t0[0] - x1) < b and abs(t0[1] - y1) < b
+        elif t1 is not None:
+            block1 = abs(t1[0] - x0) < b and abs(t1[1] - y0) < b
+        n0 = t0 if t0 is not None and not block0 else p0
+        n1 = t1 if t1 is not None and not block1 else p1
+        return StepResult((n0, n1), (bump0, bump1), (block0, block1))
 
 
     def _targets(self, positions: Positions, actions: Actions) -> tuple[list[Position | None], list[bool]]:
