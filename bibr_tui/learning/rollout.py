@@ -88,9 +88,13 @@ def rollout(world: World | GridMap, policies: tuple[Policy | None, ...], *,
         controllers = tuple("policy" if p is not None else "hold" for p in policies)  # type: ignore[assignment]
     end = "horizon"
     loop_start = None
+    two = len(policies) == 2
     while len(rec.ticks) < horizon:
         pos = rec.positions
-        actions = tuple(follow_policy(w, i, p, pos) for i, p in enumerate(policies))
+        if two:  # unrolled: a tick of every rollout of a two-block game
+            actions = (follow_policy(w, 0, policies[0], pos), follow_policy(w, 1, policies[1], pos))
+        else:
+            actions = tuple(follow_policy(w, i, p, pos) for i, p in enumerate(policies))
         rec.tick(actions, controllers, len(rec.ticks) * tick_ms)  # type: ignore[arg-type]
         if rec.all_done:
             end = "success"

@@ -310,6 +310,9 @@ class LiveDemonstration:
     @property
     def finished(self) -> bool:
         """All demonstrated agents are done (§V-B: "until the goal is reached")."""
+        demonstrated, done = self.demonstrated, self.recorder.done
+        if len(demonstrated) == 1:  # BIBR: one taught block, every tick
+            return done(demonstrated[0])
         return all(self.recorder.done(i) for i in self.demonstrated)
 
     def finish(self, status: str, extra: dict[str, Any] | None = None) -> Episode:

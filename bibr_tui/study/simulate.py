@@ -101,6 +101,26 @@ def play_noisy_game(game: Game, seed: int, noise: NoiseModel, *, on_change: Call
               demonstrate=lambda g, s: noisy_demonstration(g, s, noise, tick_ms=tick_ms))
 
 
+#: what the workers' server imports once (``forkserver``): the simulator and the forest fit's scikit-learn
+#: (with SciPy and pandas, which scikit-learn imports: about 3 s of CPU, which ``spawn`` paid in every worker)
+PRELOAD = ("bibr_tui.study.simulate", "bibr_tui.learning.policy", "sklearn.ensemble", "sklearn.tree._tree",
+           "sklearn.tree._splitter", "sklearn.tree._criterion")
+
+
+def pool_context():
+    """The workers' start method: ``forkserver`` where the platform has it (Linux, macOS), with
+    :data:`PRELOAD` imported once in its server, each worker a fork of it (not of this process, whose
+    progress bar runs a thread); ``spawn`` elsewhere. Either way a worker starts from no session's state,
+    so the files are the same as one process makes."""
+    import multiprocessing as mp
+
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(list(PRELOAD))
+    return ctx
+
+
 def _worker(args: tuple) -> str:
     protocol, data_dir, seed, number, noise, tick_ms, condition, motion = args
     return str(simulate_participant(protocol, SessionStore(Path(data_dir)), seed, number, noise,
@@ -127,10 +147,9 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
             if progress:
                 progress(out[-1])
         return out
-    import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=pool_context()) as pool:
         for path in pool.map(_worker, tasks):
             out.append(path)
             if progress:

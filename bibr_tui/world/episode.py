@@ -406,6 +406,9 @@ class EpisodeRecorder:
 
     @property
     def all_done(self) -> bool:
+        if len(self.positions) == 2:
+            done, (p0, p1) = self.world.done, self.positions
+            return done(0, p0) and done(1, p1)
         return all(self.done(i) for i in range(len(self.positions)))
 
     def tick(self, actions: Actions, controllers: tuple[str, ...], t_ms: float) -> Tick:

@@ -129,6 +129,11 @@ def get_motion(name: str) -> Motion:
         raise MotionError(f"unknown motion model {name!r} (known: {', '.join(MOTIONS)})") from None
 
 
+#: :meth:`World.fits`' answers per (map rows, free cells, motion model), of which they are a function:
+#: shared by the worlds of one map (a study makes a world per game, and refilled its table every game)
+_FITS_OF: dict[tuple, dict[Position, bool]] = {}
+
+
 @dataclass(eq=False)
 class World:
     """A map under a motion model: the positions, ``step`` and ``done`` of the game.
@@ -155,6 +160,8 @@ class World:
         b = self.motion.block_px
         cp = self.motion.cell_px
         self._goal_boxes = tuple((g[1] * cp, g[0] * cp, g[1] * cp + cp - b, g[0] * cp + cp - b) for g in m.goals)
+        if self.pixels and not self._fits:  # the map's shared table (not one handed in)
+            self._fits = _FITS_OF.setdefault((m.rows, m.free, self.motion), self._fits)
 
     # --- the map, as the rest of the code knows it ------------------------------------------
     @property
