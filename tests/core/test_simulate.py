@@ -173,8 +173,8 @@ def test_simulate_clashes_only_with_the_sessions_it_would_write(tmp_path):
 
 
 def test_simulate_with_two_jobs_and_nothing_to_do_returns_nothing(tmp_path):
-    """jobs=2 takes the process-pool path (forkserver, or spawn where there is none); with 0 participants no process is started
-    and the result is []."""
+    """jobs=2 takes the process-pool path (forkserver, or spawn where there is none); with 0 participants no
+    process is started and the result is []."""
     proto = parse_protocol(SMALL_PROTOCOL, "<protocol>")
     assert simulate(proto, SessionStore(tmp_path), participants=0, seed=5, noise=NoiseModel(), jobs=2) == []
 
