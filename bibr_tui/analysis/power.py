@@ -28,6 +28,7 @@ distribution as n draws with replacement, at no cost.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -201,12 +202,36 @@ def _sample_p(xb: np.ndarray, xj: np.ndarray, test: str) -> float:
 def _resampled_power(values: dict[str, np.ndarray], n: int, reps: int, test: str, alpha: float,
                      rng: np.random.Generator) -> float:
     vb, vj = values["bibr"], values["joint"]
-    hits = 0
-    for _ in range(reps):
-        xb = vb[rng.integers(0, len(vb), n)]
-        xj = vj[rng.integers(0, len(vj), n)]
-        hits += _sample_p(xb[~np.isnan(xb)], xj[~np.isnan(xj)], test) < alpha
-    return hits / reps
+    draws = [(vb[rng.integers(0, len(vb), n)], vj[rng.integers(0, len(vj), n)]) for _ in range(reps)]
+    if test == "welch":
+        return float(np.mean(welch_hits(draws, alpha)))
+    return sum(_sample_p(xb[~np.isnan(xb)], xj[~np.isnan(xj)], test) < alpha for xb, xj in draws) / reps
+
+
+def welch_hits(draws: Sequence[tuple[np.ndarray, np.ndarray]], alpha: float) -> np.ndarray:
+    """Whether each resampled study's Welch test gives p < alpha, as :func:`_sample_p` decides it one study
+    at a time (NaN: a participant without a value, left out), for all studies at once: Welch's t and
+    Satterthwaite's df from each row's count, mean and variance, p from Student's t (two sides without
+    spread and apart: t infinite, p 0). A p that is NaN (a side of fewer than 2 values, or two sides without
+    spread and equal: ``_sample_p``'s p of 1) is no hit; one within 1e-9 of alpha, where the vectorised sums
+    could round apart from scipy's, is decided by ``_sample_p`` itself, so the decisions, and the power,
+    are the same (tests/core/test_power.py)."""
+    from scipy.special import stdtr
+
+    xb = np.array([d[0] for d in draws], dtype=float)
+    xj = np.array([d[1] for d in draws], dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # rows of fewer than 2 values: NaN, no hit
+        (nb, mb, vb), (nj, mj, vj) = ((np.sum(~np.isnan(x), axis=1), np.nanmean(x, axis=1),
+                                      np.nanvar(x, axis=1, ddof=1)) for x in (xb, xj))
+        sb, sj = vb / nb, vj / nj
+        t = (mb - mj) / np.sqrt(sb + sj)
+        df = (sb + sj) ** 2 / (sb ** 2 / (nb - 1) + sj ** 2 / (nj - 1))
+        p = 2 * stdtr(np.where(np.isnan(df), 1.0, df), -np.abs(t))
+    for i in np.flatnonzero(np.abs(p - alpha) < 1e-9):
+        b, j = draws[i]
+        p[i] = _sample_p(b[~np.isnan(b)], j[~np.isnan(j)], "welch")
+    return p < alpha
 
 
 @dataclass(frozen=True)
