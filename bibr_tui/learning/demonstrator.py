@@ -30,6 +30,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import random
+from bisect import bisect_right
 from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
@@ -407,6 +408,13 @@ _SIGN = {"up": -1, "down": 1, "left": -1, "right": 1}
 _CELL_STEP = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 
 
+def _world_table(world: World, name: str) -> dict:
+    """The demonstrators' table ``name`` of answers that depend on the world alone (a position's cells, a
+    cell's moves), kept on the world: the demonstrations of a game share it (each had its own, refilled
+    every demonstration)."""
+    return world.__dict__.setdefault(f"_demonstrator_{name}", {})
+
+
 class PixelDemonstrator:
     """The scripted demonstrator of the pixel world (module docstring).
 
@@ -431,9 +439,11 @@ class PixelDemonstrator:
         self._rng = random.Random(f"softmax:{seed}")  # a stream of its own (the participant draws from seed)
         self._visits: dict[tuple, int] = {}
         self._held: dict[object, int] = {}  # ticks the current visit of each chooser has lasted
-        self._moves_of: dict[Cell, list[tuple[str, Cell]]] = {}
-        self._under: dict[Position, frozenset[Cell]] = {}  # the cells a block at a position covers
-        self._blocked: dict[tuple[Position, Cell], frozenset[Cell]] = {}  # of those, not this block's cell
+        # functions of the world alone, kept in tables of the world (shared by a game's demonstrations)
+        self._moves_of: dict[Cell, list[tuple[str, Cell]]] = _world_table(world, "moves_of")
+        self._under: dict[Position, frozenset[Cell]] = _world_table(world, "under")  # the cells a block covers
+        #: of those, not this block's cell
+        self._blocked: dict[tuple[Position, Cell], frozenset[Cell]] = _world_table(world, "blocked")
         self._last: dict[object, tuple] = {}
         self.demonstrated = tuple(demonstrated)
         self.others = tuple(others)
@@ -581,17 +591,24 @@ class PixelDemonstrator:
         horizon = self.LOOKAHEAD_CELLS * span
         path = self._other_path(i, positions, horizon)
         under = self._under
-        ticks_cells: list[frozenset[Cell]] = []
-        for p in path:
+        # the path as runs of ticks that cover the same cells (a block crosses a cell in 15 ticks): each
+        # run's first tick and its cells; a cell-step's cells are the union of the runs its ticks meet
+        starts: list[int] = []
+        runs: list[frozenset[Cell]] = []
+        prev = None
+        for k, p in enumerate(path):
             c = under.get(p)
             if c is None:
                 c = under[p] = frozenset(w.cells_under(p))
-            ticks_cells.append(c)
+            if c != prev:
+                starts.append(k)
+                runs.append(c)
+                prev = c
         occupied: list[set[Cell]] = []
         for T in range(self.LOOKAHEAD_CELLS + 1):
             lo, hi = max(0, (T - 1) * span), min(horizon, (T + 1) * span)
-            occupied.append(set().union(*ticks_cells[lo:hi + 1]))
-        final = frozenset(c for c in ticks_cells[-1] if c != cell)
+            occupied.append(set().union(*runs[bisect_right(starts, lo) - 1:bisect_right(starts, hi)]))
+        final = frozenset(c for c in runs[-1] if c != cell)
         return occupied, self.grid.distances_to(self.grid.goals[i], final)
 
     def _other_path(self, i: int, positions: Positions, horizon: int) -> list[Position]:
@@ -723,9 +740,10 @@ class PixelDemonstrator:
                         best = (T + d, first)
                 break
             nxt: dict[Cell, str | None] = {}
+            blocked, moves = occupied[T + 1], self._moves_of
             for c, first in sorted(layer.items()):
-                for a, n in self._moves(c):
-                    if n in occupied[T + 1] or n in nxt:
+                for a, n in moves.get(c) or self._moves(c):
+                    if n in blocked or n in nxt:
                         continue
                     nxt[n] = first if first is not None else a
             layer = nxt

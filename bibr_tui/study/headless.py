@@ -131,7 +131,11 @@ def noisy_demonstration(game: Game, seed: int, noise: NoiseModel, *, tick_ms: fl
         t_key = 0.0 if not live.started else (k - 0.5) * tick_ms
         # the participant's intention (what it has decided to press) breaks ties, not the heading
         # still latched while its reaction is under way
-        intended = tuple(hands.aim.get(i) or h for i, h in enumerate(live.headings))
+        aim, headings = hands.aim, live.headings
+        if len(headings) == 2:
+            intended: tuple = (aim.get(0) or headings[0], aim.get(1) or headings[1])
+        else:
+            intended = tuple(aim.get(i) or h for i, h in enumerate(headings))
         if stuck:
             wants: tuple = (None,) * len(intended)
         else:

@@ -97,6 +97,34 @@ def test_the_look_ahead_by_regions_is_the_policy_stepped_tick_by_tick(pixel_game
     assert moving > 50
 
 
+def _plain_predicted(demo, i, positions, cell):
+    """PixelDemonstrator._predicted as first written: every tick's cells, each cell-step's the union of
+    its ticks'."""
+    w = demo.world
+    span = w.motion.ticks_per_cell
+    horizon = demo.LOOKAHEAD_CELLS * span
+    ticks_cells = [frozenset(w.cells_under(p)) for p in demo._other_path(i, positions, horizon)]
+    occupied = [set().union(*ticks_cells[max(0, (T - 1) * span):min(horizon, (T + 1) * span) + 1])
+                for T in range(demo.LOOKAHEAD_CELLS + 1)]
+    final = frozenset(c for c in ticks_cells[-1] if c != cell)
+    return occupied, demo.grid.distances_to(demo.grid.goals[i], final)
+
+
+def test_the_look_ahead_s_cells_by_runs_are_those_tick_by_tick(pixel_game):
+    """_predicted, which unites the runs of ticks that cover the same cells, gives each cell-step the
+    cells the union over its ticks gives, and the same distances beyond the look-ahead."""
+    w = pixel_game.world
+    demo = PixelDemonstrator(w, (0,), tuple(pixel_game.policies), seed=1)
+    moving = 0
+    for s in _states(w, 300, 15):
+        for i in (0, 1):
+            cell = w.cell_of(s[i])
+            got, want = demo._predicted(i, s, cell), _plain_predicted(demo, i, s, cell)
+            assert got == want, (i, s)
+            moving += len(set().union(*got[0])) > 4
+    assert moving > 50
+
+
 def _plain_text(ep, world) -> str:
     return json.dumps(ep.to_json(world), ensure_ascii=False, separators=(",", ":"))
 
