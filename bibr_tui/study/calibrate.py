@@ -997,10 +997,33 @@ def own_mean_intervals(people: Sequence[PersonData], own_fits: dict) -> dict[str
     return out
 
 
-def own_timing(people: Sequence[PersonData], rate: float) -> dict[str, tuple[dict[str, float], int]]:
+def rate_runaway(fit: dict[str, float]) -> str | None:
+    """Why a participant's own fit of its practice rate is no estimate of it, or None: the rate at or past
+    the model's bound (``SPECS["practice_rate"].hi``, 2: no participant is drawn past it) either way — the
+    lower edge, 0, is a value fits scatter around, so a rate a little below it is kept (half the own fits
+    of a population at 0 are negative, and refusing them would lift the mean) — or its SD at n = 1 outside
+    :data:`JOINT_SD_BOUNDS` (as for a joint fit: wider than the window, flat over the turns it sees; under
+    1 ms, every press on one tick). A rate runs away where the SD at the later demonstrations falls under
+    a tick's resolution: every press lands on the tick or two its bias puts it on, an SD of 0 fits them as
+    well as a few ms, and the likelihood has no bound in the rate (docs/simulation.md, *Parameter
+    recovery*: a participant of seed 4's setting 4, drawn rate 0.625, its bias -30 ms between two ticks,
+    its turns after the first demonstration 56 and 60 on those two: its own rate 9.13)."""
+    hi = SPECS["practice_rate"].hi
+    if abs(fit["rate"]) >= hi:
+        return f"its fit ran away (rate {fit['rate']:.3g}, at or past the model's ±{hi:g})"
+    lo, top = JOINT_SD_BOUNDS
+    if not lo < fit["sd"] < top:
+        return f"its fit ran away (SD {fit['sd']:.3g} ms at n = 1, outside {lo:g}-{top:g})"
+    return None
+
+
+def own_timing(people: Sequence[PersonData], rate: float,
+               refused: dict[str, str] | None = None) -> dict[str, tuple[dict[str, float], int]]:
     """Each participant's own timing estimate, by session id, for those with at least
     :data:`MIN_OWN_TURNS` one-handed turns: its own practice rate too with :data:`MIN_OWN_RATE_TURNS`
-    over demonstrations spread as :data:`MIN_OWN_RATE_LOG_SD` says, else the rate fixed at ``rate``."""
+    over demonstrations spread as :data:`MIN_OWN_RATE_LOG_SD` says and a fit that did not run away
+    (:func:`rate_runaway`), else the rate fixed at ``rate`` (the pooled fit's); into ``refused`` why each
+    participant whose own rate ran away got none."""
     out = {}
     for p in people:
         k = len(p.turns) + len(p.censored)
@@ -1009,6 +1032,12 @@ def own_timing(people: Sequence[PersonData], rate: float) -> dict[str, tuple[dic
             m = sum(logs) / k
             own = k >= MIN_OWN_RATE_TURNS and math.sqrt(sum((x - m) ** 2 for x in logs) / k) >= MIN_OWN_RATE_LOG_SD
             fit = fit_timing(p.turns, p.tick_ms, {} if own else {"rate": rate}, censored=p.censored)
+            why = rate_runaway(fit) if own and fit else None
+            if why is not None:
+                own = False
+                fit = fit_timing(p.turns, p.tick_ms, {"rate": rate}, censored=p.censored)
+                if refused is not None:
+                    refused[p.session_id] = f"no practice rate of its own: {why}"
             fit["own_rate"] = own
             if fit:
                 out[p.session_id] = (fit, len(p.turns) + len(p.censored))
@@ -1241,6 +1270,8 @@ class Calibration:
     estimated: set[str] = field(default_factory=set)
     #: session id -> why that participant's joint turns gave no joint fit of its own (:func:`own_joint`)
     refused: dict[str, str] = field(default_factory=dict)
+    #: session id -> why that participant's own practice rate was refused (:func:`own_timing`)
+    rate_refused: dict[str, str] = field(default_factory=dict)
 
     def population(self) -> Population:
         return Population.of({n: min(SPECS[n].hi, max(SPECS[n].lo, v)) for n, v in self.means.items()},
@@ -1277,10 +1308,20 @@ def _joint_said(own: bool, fits: int, refused: int) -> str | None:
             "refused: named on stderr)")
 
 
+def _rate_said(own_fits: dict, refused: dict[str, str]) -> str | None:
+    """What the practice rate's note says of the participants' own rates (:func:`own_timing`), when any
+    was refused."""
+    if not refused:
+        return None
+    kept = sum(1 for f, _ in own_fits.values() if f["own_rate"])
+    return (f"{len(refused)} participant(s)' own rate ran away (named on stderr; refitted at the pooled rate, "
+            f"left out of the means), {kept} kept")
+
+
 def _notes(notes: dict[str, str], people: Sequence[PersonData], pooled: dict[str, float], intervals: dict,
-           spreads: dict[str, float], joint_said: str | None) -> None:
-    """Each parameter's note into ``notes``: why it is not identified, or what stands behind it, and what the
-    recovery runs said of it (:data:`RECOVERY`)."""
+           spreads: dict[str, float], said_first: dict[str, str]) -> None:
+    """Each parameter's note into ``notes``: why it is not identified, or what stands behind it, what
+    ``said_first`` says of it, and what the recovery runs said of it (:data:`RECOVERY`)."""
     notes |= {n: why for n, why in NOT_IDENTIFIED.items() if n not in pooled}
     for name in NAMES:
         if name not in pooled and name not in notes:
@@ -1291,8 +1332,8 @@ def _notes(notes: dict[str, str], people: Sequence[PersonData], pooled: dict[str
         elif name in pooled and name not in spreads:
             notes.setdefault(name, "mean estimated; spread not identified (kept at its default)")
     said = dict(RECOVERY)
-    if joint_said is not None:
-        said["dual_task_sd_ms"] = f"{joint_said}; {said['dual_task_sd_ms']}"
+    for name, first in said_first.items():
+        said[name] = f"{first}; {said[name]}"
     for name, text in said.items():
         if name in pooled:
             notes[name] = f"{notes[name]}; {text}" if name in notes else text
@@ -1306,13 +1347,15 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     starts: dict[str, dict] = {}
     choices = ChoiceTable(people)
     pooled = _pooled(people, fitted, starts, choices)
-    own_fits = own_timing(people, pooled.get("practice_rate", 0.0))  # fitted once; resampled below
+    rate_refused: dict[str, str] = {}
+    own_fits = own_timing(people, pooled.get("practice_rate", 0.0), rate_refused)  # fitted once; resampled below
     spreads = _spreads(people, own_fits) | fitted
     _own_means(pooled, people, own_fits, spreads)
     refused: dict[str, str] = {}
     joint_fits = own_joint(people, pooled.get("practice_rate", 0.0), pooled.get("timing_bias_ms", 0.0), refused)
     own_dual = _own_dual(pooled, people, own_fits, joint_fits)  # fitted once; resampled below
-    joint_said = _joint_said(own_dual, len(joint_fits), len(refused))
+    said = {n: t for n, t in (("dual_task_sd_ms", _joint_said(own_dual, len(joint_fits), len(refused))),
+                              ("practice_rate", _rate_said(own_fits, rate_refused))) if t is not None}
     rng = random.Random(seed)
     draws: dict[tuple[str, str], list[float]] = {}
     samples = []
@@ -1343,10 +1386,10 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     if attention is not None:
         pooled |= attention
         notes |= {name: ATTENTION_NOTE for name in attention}
-    _notes(notes, people, pooled, intervals, spreads, joint_said)
+    _notes(notes, people, pooled, intervals, spreads, said)
     means = {n: pooled.get(n, SPECS[n].mean) for n in NAMES}
     return Calibration(means, spreads, intervals, notes, len(people), list(skipped), estimated=set(pooled),
-                       refused=refused)
+                       refused=refused, rate_refused=rate_refused)
 
 
 def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int = BOOTSTRAP,
@@ -1383,7 +1426,7 @@ def calibrate_dirs(data_dirs: Iterable[Path], *, seed: int = 0, bootstrap: int =
         raise CalibrationError(f"nothing to calibrate from in {where}: {reason} (one-handed demonstrations "
                                "with key logs in the pixel world are needed)")
     cal = calibrate_people(people, seed=seed, bootstrap=bootstrap, skipped=skipped, jobs=jobs)
-    for sid, why in cal.refused.items():
+    for sid, why in [*cal.rate_refused.items(), *cal.refused.items()]:
         left_out.append((paths.get(sid, sid), why))
         if on_part:
             on_part(paths.get(sid, sid), why)
