@@ -154,7 +154,7 @@ def main() -> int:
                 shutil.rmtree(d, ignore_errors=True)
         rows.append((truth, cal))
         print(f"setting {k}: simulate {t1 - t0:.0f} s, calibrate {t2 - t1:.0f} s ({c2 - c1:.0f} s of CPU); "
-              f"{refusals(cal)}", file=sys.stderr)
+              f"{refusals(cal)}; own practice rates refused: {len(cal.rate_refused)}", file=sys.stderr)
 
     if args.simulate_only:
         return 0
