@@ -561,11 +561,10 @@ class PixelDemonstrator:
         goal = self.grid.goals[i]
         if cell == goal:
             return None
-        occupied, rest = self._predicted(i, positions, cell)
         if not softmax:
-            best = self._arrival({cell: None}, 0, occupied, rest, goal)
-            first = None if best is None else best[1]
+            first = self._quickest_first(i, positions, cell, goal)
         else:
+            occupied, rest = self._predicted(i, positions, cell)
             options = [(a, n) for a, n in self._moves(cell) if n not in occupied[1]]
             arrive = self._arrivals_from([n for _, n in options], occupied, rest, goal)
             moves = [(arrive[n], a) for a, n in options if n in arrive]
@@ -583,9 +582,48 @@ class PixelDemonstrator:
         walls = [a for a, (dr, dc) in _CELL_STEP.items() if (cell[0] + dr, cell[1] + dc) not in free]
         return heading if heading in walls else walls[0]
 
+    def _quickest_first(self, i: int, positions: Positions, cell: Cell, goal: Cell) -> str | None:
+        """The first step of :meth:`_arrival`'s quickest way from ``cell`` around the prediction (None: no
+        way), kept for the other block's forest with the prediction (:meth:`_predicted`)."""
+        table = self._look_ahead_table(i)
+        key = ("first", i, positions, self.LOOKAHEAD_CELLS)
+        if table is None or key not in table:
+            occupied, rest = self._predicted(i, positions, cell)
+            best = self._arrival({cell: None}, 0, occupied, rest, goal)
+            if table is None:
+                return None if best is None else best[1]
+            table[key] = None if best is None else best[1]
+        return table[key]
+
+    def _look_ahead_table(self, i: int) -> dict | None:
+        """The look-ahead's answers around the other block's policy, when it is a forest: functions of the
+        policy, the positions and the map alone (the forest is a fixed function of the joint state), so
+        the demonstrations of a game that meet a state again share them (about 60 % of a BIBR
+        participant's look-aheads). None for another policy (a callable is not known to be one)."""
+        policy = self.others[1 - i]
+        if getattr(policy, "region", None) is None:
+            return None
+        tables = _world_table(self.world, "look_ahead")
+        hit = tables.get(id(policy))
+        if hit is None or hit[0] is not policy:  # the policy held in the entry: its id is not reused
+            hit = tables[id(policy)] = (policy, {})
+        return hit[1]
+
     def _predicted(self, i: int, positions: Positions, cell: Cell) -> tuple[list[set[Cell]], dict[Cell, int]]:
         """The cells the other block covers around each cell-step T of the look-ahead, and the grid
-        distances to block ``i``'s goal around where the prediction leaves it."""
+        distances to block ``i``'s goal around where the prediction leaves it (do not mutate: kept for the
+        other block's forest, :meth:`_look_ahead_table`)."""
+        table = self._look_ahead_table(i)
+        key = ("predicted", i, positions, self.LOOKAHEAD_CELLS)
+        hit = None if table is None else table.get(key)
+        if hit is None:
+            hit = self._predict(i, positions, cell)
+            if table is not None:
+                table[key] = hit
+        return hit
+
+    def _predict(self, i: int, positions: Positions, cell: Cell) -> tuple[list[set[Cell]], dict[Cell, int]]:
+        """:meth:`_predicted`, computed."""
         w = self.world
         span = w.motion.ticks_per_cell
         horizon = self.LOOKAHEAD_CELLS * span

@@ -313,6 +313,8 @@ class LiveDemonstration:
         demonstrated, done = self.demonstrated, self.recorder.done
         if len(demonstrated) == 1:  # BIBR: one taught block, every tick
             return done(demonstrated[0])
+        if len(demonstrated) == 2:  # joint play
+            return done(demonstrated[0]) and done(demonstrated[1])
         return all(self.recorder.done(i) for i in self.demonstrated)
 
     def finish(self, status: str, extra: dict[str, Any] | None = None) -> Episode:

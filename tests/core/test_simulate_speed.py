@@ -125,6 +125,27 @@ def test_the_look_ahead_s_cells_by_runs_are_those_tick_by_tick(pixel_game):
     assert moving > 50
 
 
+def test_the_look_ahead_s_answers_kept_for_the_forest_are_those_computed_afresh(pixel_game):
+    """Demonstrations of one game share the look-ahead's answers around the other block's forest: each
+    demonstrator (its own seed) gives, on states met before by others, the first step a demonstrator on
+    a world of its own (no shared answers) computes."""
+    w = pixel_game.world
+    policies = tuple(pixel_game.policies)
+    states = _states(w, 150, 16)
+    met = 0
+    for seed in (1, 2, 3):
+        shared = PixelDemonstrator(w, (0,), policies, seed=seed)
+        fresh = PixelDemonstrator(make_world(resolve_map("symmetric"), "pixels"), (0,), policies, seed=seed)
+        for s in states:
+            for i in (0, 1):
+                cell = w.cell_of(s[i])
+                for heading in (None, "up", "left"):
+                    got = shared._space_time_step(i, s, cell, heading)
+                    assert got == fresh._space_time_step(i, s, cell, heading), (seed, i, s, heading)
+                met += ("first", i, s, shared.LOOKAHEAD_CELLS) in shared._look_ahead_table(i)
+    assert met > 500
+
+
 def _plain_text(ep, world) -> str:
     return json.dumps(ep.to_json(world), ensure_ascii=False, separators=(",", ":"))
 
