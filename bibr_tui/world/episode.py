@@ -215,6 +215,8 @@ class MetricsCounter:
     def extend(self, seq, every: list[Metrics] | None = None) -> Metrics:
         """Count the ticks ``seq`` (those after the ones counted so far); with ``every``, the metrics after
         each tick are appended to it too."""
+        if every is None and len(self.steps) == 2:
+            return self._extend_two(seq)
         done, per_hit = self.done, self.per_hit
         steps, turns, bumps, collisions, last, pushing = (self.steps, self.turns, self.bumps, self.collisions,
                                                           self.last, self.pushing)
@@ -238,6 +240,53 @@ class MetricsCounter:
                 collisions[i] += t.blocked[i]
             if every is not None:
                 every.append(Metrics(tuple(steps), tuple(turns), tuple(bumps), tuple(collisions)))
+        self.n_ticks += k
+        return self.metrics()
+
+
+    def _extend_two(self, seq) -> Metrics:
+        """:meth:`extend` of two blocks' ticks, unrolled (every finished episode is counted so; the same
+        counts: tests/core/test_motion_fast.py)."""
+        done, per_hit = self.done, self.per_hit
+        s0, s1 = self.steps
+        u0, u1 = self.turns
+        b0, b1 = self.bumps
+        k0, k1 = self.collisions
+        l0, l1 = self.last
+        q0, q1 = self.pushing
+        k = 0
+        for t in seq:
+            k += 1
+            p0, p1 = t.positions
+            a0, a1 = t.actions
+            x0, x1 = t.bumped
+            c0, c1 = t.blocked
+            if not done(0, p0):
+                s0 += 1
+            if not done(1, p1):
+                s1 += 1
+            if a0 is not None:
+                if l0 is not None and a0 != l0:
+                    u0 += 1
+                l0 = a0
+            if a1 is not None:
+                if l1 is not None and a1 != l1:
+                    u1 += 1
+                l1 = a1
+            if x0:
+                b0 += not per_hit or q0 != a0
+                q0 = a0
+            else:
+                q0 = None
+            if x1:
+                b1 += not per_hit or q1 != a1
+                q1 = a1
+            else:
+                q1 = None
+            k0 += c0
+            k1 += c1
+        self.steps[:], self.turns[:], self.bumps[:], self.collisions[:] = (s0, s1), (u0, u1), (b0, b1), (k0, k1)
+        self.last[:], self.pushing[:] = (l0, l1), (q0, q1)
         self.n_ticks += k
         return self.metrics()
 

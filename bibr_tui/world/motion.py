@@ -85,6 +85,10 @@ class StepResult(NamedTuple):
     blocked: tuple[bool, ...]
 
 
+#: ``StepResult(*fields)`` without its ``__new__``'s Python frame (the hot path makes one a tick)
+_new_result = tuple.__new__
+
+
 @dataclass(frozen=True)
 class Motion:
     """A motion model and its constants (recorded in every session)."""
@@ -347,7 +351,7 @@ class World:
             block1 = abs(t1[0] - x0) < b and abs(t1[1] - y0) < b
         n0 = t0 if t0 is not None and not block0 else p0
         n1 = t1 if t1 is not None and not block1 else p1
-        return StepResult((n0, n1), (bump0, bump1), (block0, block1))
+        return _new_result(StepResult, ((n0, n1), (bump0, bump1), (block0, block1)))
 
 
     def _targets(self, positions: Positions, actions: Actions) -> tuple[list[Position | None], list[bool]]:

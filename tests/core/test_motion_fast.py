@@ -1,7 +1,8 @@
 """Equality tests of the two-block fast paths of a tick (issue 27 item 3): ``World._step_two_pixels`` gives
 what the rule-by-rule ``World._step_two`` gives, and ``EpisodeRecorder``'s unrolled two-block tick records
 what the general one records, on every bundled two-block map, on positions near each other (where the
-rules between the blocks decide) and far apart."""
+rules between the blocks decide) and far apart; the unrolled two-block count of the metrics counts what
+the general loop counts."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import random
 
 import pytest
 
-from bibr_tui.world.episode import EpisodeRecorder, Tick, _new_tick
+from bibr_tui.world.episode import EpisodeRecorder, MetricsCounter, Tick, _new_tick
 from bibr_tui.world.maps import bundled_map_paths, resolve_map
 from bibr_tui.world.motion import ACTIONS, MAX_PIXEL_COLS, MAX_PIXEL_ROWS, make_world
 
@@ -89,3 +90,33 @@ def test_the_unrolled_tick_refuses_an_unknown_action_as_the_general_one_does():
     with pytest.raises(ValueError, match="unknown action 'south'"):
         rec.tick(("up", "south"), ("human", "policy"), 0.0)
     assert rec.ticks == [] and rec.positions == w.starts
+
+
+def _random_ticks(world, rng: random.Random, n: int) -> list[Tick]:
+    """``n`` recorded ticks of a random walk (runs of one action, so that bumps come in runs), with
+    jumps near the goals now and then."""
+    rec = EpisodeRecorder(world, "demonstration")
+    acts = [None, None]
+    for k in range(n):
+        if k % 300 == 0:
+            rec.positions = rng.choice(_pairs(world, 20, seed=k))
+        for i in (0, 1):
+            if rng.random() < 0.15:
+                acts[i] = rng.choice(CHOICES)
+        rec.tick(tuple(acts), ("human", "policy"), k * 20.0)
+    return rec.ticks
+
+
+@pytest.mark.parametrize("per_hit", [False, True])
+def test_the_unrolled_two_block_count_is_the_general_count(per_hit):
+    """MetricsCounter.extend of two blocks (unrolled) against the general loop (which ``every`` takes),
+    in one go and in pieces, per tick and per hit."""
+    w = make_world(resolve_map("symmetric"), "pixels")
+    ticks = _random_ticks(w, random.Random(per_hit), 3000)
+    fast, plain = MetricsCounter(w.done, 2, per_hit), MetricsCounter(w.done, 2, per_hit)
+    every: list = []
+    for lo in range(0, len(ticks), 700):
+        got, want = fast.extend(ticks[lo:lo + 700]), plain.extend(ticks[lo:lo + 700], every)
+        assert got == want and every[-1] == want
+        assert (fast.last, fast.pushing, fast.n_ticks) == (plain.last, plain.pushing, plain.n_ticks)
+    assert all(v > 0 for v in (*got.steps, *got.turns, *got.bumps, *got.collisions))
