@@ -108,13 +108,15 @@ PRELOAD = ("bibr_tui.study.simulate", "bibr_tui.learning.policy", "sklearn.ensem
 
 
 def pool_context():
-    """The workers' start method: ``forkserver`` where the platform has it (Linux, macOS), with
-    :data:`PRELOAD` imported once in its server, each worker a fork of it (not of this process, whose
-    progress bar runs a thread); ``spawn`` elsewhere. Either way a worker starts from no session's state,
+    """The workers' start method: on Linux ``forkserver``, with :data:`PRELOAD` imported once in its
+    server, each worker a fork of it (not of this process, whose progress bar runs a thread); ``spawn``
+    elsewhere (macOS's default: its system libraries may start threads, and a fork of a process with
+    threads is not safe there, Python's docs say). Either way a worker starts from no session's state,
     so the files are the same as one process makes."""
     import multiprocessing as mp
+    import sys
 
-    if "forkserver" not in mp.get_all_start_methods():
+    if not sys.platform.startswith("linux") or "forkserver" not in mp.get_all_start_methods():
         return mp.get_context("spawn")
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(list(PRELOAD))

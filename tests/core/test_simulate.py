@@ -172,6 +172,18 @@ def test_simulate_clashes_only_with_the_sessions_it_would_write(tmp_path):
     assert simulate(proto, store, participants=0, seed=5, noise=NoiseModel()) == []
 
 
+def test_the_workers_are_forks_of_a_server_that_imported_what_they_need():
+    """On Linux the --jobs workers come from a forkserver that imported PRELOAD once (its server drops a
+    module it cannot import without a word, so each must be importable); spawn elsewhere."""
+    import importlib
+    import sys
+
+    expected = "forkserver" if sys.platform.startswith("linux") else "spawn"
+    assert simulate_module.pool_context().get_start_method() == expected
+    for name in simulate_module.PRELOAD:
+        importlib.import_module(name)
+
+
 def test_simulate_with_two_jobs_and_nothing_to_do_returns_nothing(tmp_path):
     """jobs=2 takes the process-pool path (forkserver, or spawn where there is none); with 0 participants no
     process is started and the result is []."""
