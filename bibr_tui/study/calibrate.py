@@ -16,7 +16,9 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   measured error has the normal's mass over its tick (N(bias, (sd · n^-rate)²) at the n-th
   demonstration), a censored one the mass below, both divided by the mass inside the window's late
   edge (a later press is not measured), plus a uniform share for presses not aimed at that window.
-  Each participant with at least 40 turns is fitted on its own, its own rate too; the population's
+  Each participant with at least 40 turns is fitted on its own, its own rate too, unless that fit ran
+  away (:func:`rate_runaway`: its rate at the model's bound, or its SD at n = 1 outside 1-300 ms; then
+  it is fitted at the pooled rate and named on stderr); the population's
   means are the means of those fits (a fit of the turns pooled over participants is not: its rate, in
   particular, came out low), or with fewer than 3 such participants the pooled fit's. Joint turns give
   each joint participant's own joint SD (:func:`fit_joint_timing`: a turn of the block focus is not on
@@ -102,20 +104,27 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 #: its note: 5 settings x 30 participants, seed 1 (the sessions the estimators were developed on) and a
 #: fresh seed 3, after the temperature's choices were read as the way steered and its likelihood got
 #: three shares of reversals carried out (issue 22, 2026-12-21); the dual-task SD's also on seed 4, held
-#: back until its pile test was made (commit 87ce300)
+#: back until its pile test was made (commit 87ce300); the timing parameters', the dual-task SD's and the
+#: practice rate's also on seed 4 again and on seed 5, held back until the practice rate's runaway guard
+#: was made (commit 6389e61)
 RECOVERY = {
     "timing_sd_ms": "recovery: r 0.97, covered 3/5 on seed 1 (the misses two samples below their population: "
-                    "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3",
-    "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3",
-    "dual_task_sd_ms": "recovery (own joint fits with the pile test, else the pooled fit, 2026-12-21, commit "
-                       "87ce300): r 0.96, covered 4/5 on seed 1; r 0.98, 5/5 on seed 3; r 0.61, 4/5 on the held-back "
-                       "seed 4 (47.5 -> 175 [101, 223]); not met, not trustworthy",
+                    "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3; "
+                    "r 1.00, 4/5 on seed 4; r 0.99, 4/5 on the held-back seed 5",
+    "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3; r 1.00, 5/5 on seed 4; r 0.99, 4/5 on the "
+                      "held-back seed 5",
+    "dual_task_sd_ms": "recovery (own joint fits with the pile test, else the pooled fit, 2026-12-21, commits "
+                       "87ce300 and 6389e61): r 0.96, covered 4/5 on seed 1; r 0.98, 5/5 on seed 3; r 0.90, 5/5 on "
+                       "seed 4 (0.61, 4/5 before the practice rate's guard); r 0.92, 3/5 on the held-back seed 5 "
+                       "(35 -> 19 [11.6, 33.4], 47.5 -> 65.8 [51, 77.5]); not met, not trustworthy",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3; 0 ms "
                            "in four settings of each)",
     "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3)",
     "correction_sigma": "recovery: not identified at 30 participants (r -0.22 and 0.72 on seeds 1 and 3)",
     "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3",
-    "practice_rate": "recovery: r 1.00, covered 5/5 on seed 1; r 0.99, 4/5 on seed 3",
+    "practice_rate": "recovery: r 1.00, covered 5/5 on seed 1; r 0.99, 4/5 on seed 3; with the runaway guard "
+                     "(commit 6389e61) r 0.99, 5/5 on seed 4 (0.84 before it: 0.3 -> 0.944 [0, 2.16]) and r 0.94, "
+                     "4/5 on the held-back seed 5",
     "focus_dwell_ms": "recovery: r 0.94 and 0.73 over the five estimates on seeds 1 and 3 (1,100 for a true 800 on "
                       "both), no interval",
     "switch_cost_ms": "recovery: r 0.91 and 0.72 over the five estimates on seeds 1 and 3 (198 ms for a true 80 on "
@@ -1314,7 +1323,7 @@ def _rate_said(own_fits: dict, refused: dict[str, str]) -> str | None:
     if not refused:
         return None
     kept = sum(1 for f, _ in own_fits.values() if f["own_rate"])
-    return (f"{len(refused)} participant(s)' own rate ran away (named on stderr; refitted at the pooled rate, "
+    return (f"{len(refused)} participant(s)' own rate ran away (named on stderr, refitted at the pooled rate, "
             f"left out of the means), {kept} kept")
 
 
