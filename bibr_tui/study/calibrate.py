@@ -1047,9 +1047,8 @@ def own_timing(people: Sequence[PersonData], rate: float,
                 fit = fit_timing(p.turns, p.tick_ms, {"rate": rate}, censored=p.censored)
                 if refused is not None:
                     refused[p.session_id] = f"no practice rate of its own: {why}"
-            fit["own_rate"] = own
-            if fit:
-                out[p.session_id] = (fit, len(p.turns) + len(p.censored))
+            if fit:  # (empty under 3 turns: MIN_OWN_TURNS keeps that from happening here)
+                out[p.session_id] = (fit | {"own_rate": own}, len(p.turns) + len(p.censored))
     return out
 
 
