@@ -13,6 +13,7 @@ version (divided attention, human timing, varied routes, participants that diffe
 
 from __future__ import annotations
 
+import os
 import random
 from collections.abc import Callable
 from dataclasses import asdict
@@ -151,9 +152,40 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
         return out
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=pool_context()) as pool:
-        for path in pool.map(_worker, tasks):
-            out.append(path)
-            if progress:
-                progress(path)
+    ctx = pool_context()
+    try:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            for path in pool.map(_worker, tasks):
+                out.append(path)
+                if progress:
+                    progress(path)
+    finally:
+        _stop_server(ctx)
     return out
+
+
+def _stop_server(ctx) -> None:
+    """Stop the workers' forkserver and wait for it, as a pool's workers are waited for: else it outlives
+    the simulation (until this process exits), and as nobody waits for it, neither its CPU nor its
+    workers' (its children, waited by it) is counted among this process's children (``time``,
+    ``getrusage(RUSAGE_CHILDREN)``, the benchmarks: `simulate --jobs 2` showed 0.38 s of CPU for 3.9 s of
+    two workers' wall). Its workers have been joined, so it has nothing left to do: SIGTERM ends it at once
+    (closing its pipe, the polite way, had it shut its interpreter down, scikit-learn's modules and all:
+    0.55 s more of the command's wall). Python has no public call for this; ``_stop`` is the one its own
+    tests use, and without it the server is left as before."""
+    if ctx.get_start_method() != "forkserver":
+        return
+    import signal
+    from multiprocessing import forkserver
+
+    server = getattr(forkserver, "_forkserver", None)
+    stop = getattr(server, "_stop", None)
+    if stop is None:
+        return
+    pid = getattr(server, "_forkserver_pid", None)
+    if pid is not None:
+        try:
+            os.kill(pid, signal.SIGTERM)
+        except OSError:
+            pass
+    stop()  # waits for it and forgets it: a later pool starts a new one

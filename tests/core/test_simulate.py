@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -176,12 +177,35 @@ def test_the_workers_are_forks_of_a_server_that_imported_what_they_need():
     """On Linux the --jobs workers come from a forkserver that imported PRELOAD once (its server drops a
     module it cannot import without a word, so each must be importable); spawn elsewhere."""
     import importlib
-    import sys
 
     expected = "forkserver" if sys.platform.startswith("linux") else "spawn"
     assert simulate_module.pool_context().get_start_method() == expected
     for name in simulate_module.PRELOAD:
         importlib.import_module(name)
+
+
+def _children() -> set[int]:
+    import glob
+
+    kids: set[int] = set()
+    for f in glob.glob(f"/proc/{os.getpid()}/task/*/children"):
+        kids |= {int(x) for x in open(f).read().split()}
+    return kids
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the forkserver and /proc are Linux's")
+def test_two_jobs_leave_no_process_and_their_workers_cpu_is_this_processs_childrens(tmp_path):
+    """After simulate(jobs=2) returns, no process it started is left (the forkserver outlived it, and as
+    nobody waited for it its workers' CPU was nobody's child CPU: `time bibr-tui simulate --jobs 2` showed
+    the parent's alone); the workers' CPU is among this process's children's."""
+    import resource
+
+    proto = parse_protocol(TINY_BALANCED, "<protocol>")
+    before, cpu0 = _children(), resource.getrusage(resource.RUSAGE_CHILDREN)
+    assert len(simulate(proto, SessionStore(tmp_path), participants=2, seed=5, noise=NoiseModel(), jobs=2)) == 2
+    assert _children() <= before
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    assert cpu1.ru_utime + cpu1.ru_stime > cpu0.ru_utime + cpu0.ru_stime
 
 
 def test_simulate_with_two_jobs_and_nothing_to_do_returns_nothing(tmp_path):
