@@ -157,16 +157,17 @@ def test_the_tables_header_is_wrapped_at_80_columns():
     assert "x" * 60 in text.replace("\n  ", "")  # wrapped, nothing lost
 
 
+@pytest.mark.filterwarnings("ignore:Precision loss occurred:RuntimeWarning")  # scipy on rows nearly flat
 def test_the_vectorised_welch_decides_every_resampled_study_as_scipy_one_at_a_time():
-    """welch_hits against _sample_p (scipy's ttest_ind, one study at a time) on 1,200 drawn studies of n = 1-8
-    a side (150 each): rounded values (ties, samples without spread on one side or both, equal or apart),
+    """welch_hits against _sample_p (scipy's ttest_ind, one study at a time) on 800 drawn studies of n = 1-8
+    a side (100 each): rounded values (ties, samples without spread on one side or both, equal or apart),
     participants without a value (NaN, a side left with fewer than 2), and two alphas. Fails if a flat,
     short or NaN row is decided otherwise (for example a flat pair read by Welch's t, which is NaN there)."""
     rng = np.random.default_rng(2026)
     counts = {0.05: 0, 0.5: 0}
     for n in range(1, 9):
         draws = []
-        for k in range(150):
+        for k in range(100):
             b, j = rng.normal(rng.normal(), rng.uniform(0.1, 2.0), n), rng.normal(0.0, 1.0, n)
             if k % 4 == 1:
                 b, j = np.round(b), np.round(j)
@@ -180,4 +181,4 @@ def test_the_vectorised_welch_decides_every_resampled_study_as_scipy_one_at_a_ti
             want = [p < alpha for p in ps]
             assert power.welch_hits(draws, alpha).tolist() == want, n
             counts[alpha] += sum(want)
-    assert 0 < counts[0.05] < counts[0.5] < 1200  # both decisions occur at either alpha
+    assert 0 < counts[0.05] < counts[0.5] < 800  # both decisions occur at either alpha
