@@ -585,14 +585,19 @@ class PixelDemonstrator:
     def _quickest_first(self, i: int, positions: Positions, cell: Cell, goal: Cell) -> str | None:
         """The first step of :meth:`_arrival`'s quickest way from ``cell`` around the prediction (None: no
         way), kept for the other block's forest with the prediction (:meth:`_predicted`)."""
+        def first() -> str | None:
+            best = self._arrival({cell: None}, 0, *self._predicted(i, positions, cell), goal)
+            return None if best is None else best[1]
+
+        return self._kept(i, ("first", i, positions, self.LOOKAHEAD_CELLS), first)
+
+    def _kept(self, i: int, key: tuple, compute):
+        """``compute()``, kept in :meth:`_look_ahead_table` under ``key`` when there is one."""
         table = self._look_ahead_table(i)
-        key = ("first", i, positions, self.LOOKAHEAD_CELLS)
-        if table is None or key not in table:
-            occupied, rest = self._predicted(i, positions, cell)
-            best = self._arrival({cell: None}, 0, occupied, rest, goal)
-            if table is None:
-                return None if best is None else best[1]
-            table[key] = None if best is None else best[1]
+        if table is None:
+            return compute()
+        if key not in table:
+            table[key] = compute()
         return table[key]
 
     def _look_ahead_table(self, i: int) -> dict | None:
@@ -613,14 +618,8 @@ class PixelDemonstrator:
         """The cells the other block covers around each cell-step T of the look-ahead, and the grid
         distances to block ``i``'s goal around where the prediction leaves it (do not mutate: kept for the
         other block's forest, :meth:`_look_ahead_table`)."""
-        table = self._look_ahead_table(i)
-        key = ("predicted", i, positions, self.LOOKAHEAD_CELLS)
-        hit = None if table is None else table.get(key)
-        if hit is None:
-            hit = self._predict(i, positions, cell)
-            if table is not None:
-                table[key] = hit
-        return hit
+        return self._kept(i, ("predicted", i, positions, self.LOOKAHEAD_CELLS),
+                          lambda: self._predict(i, positions, cell))
 
     def _predict(self, i: int, positions: Positions, cell: Cell) -> tuple[list[set[Cell]], dict[Cell, int]]:
         """:meth:`_predicted`, computed."""

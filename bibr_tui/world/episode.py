@@ -243,7 +243,6 @@ class MetricsCounter:
         self.n_ticks += k
         return self.metrics()
 
-
     def _extend_two(self, seq) -> Metrics:
         """:meth:`extend` of two blocks' ticks, unrolled (every finished episode is counted so; the same
         counts: tests/core/test_motion_fast.py)."""
