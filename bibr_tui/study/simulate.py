@@ -124,6 +124,14 @@ def pool_context():
     return ctx
 
 
+def worker_pool(jobs: int, ctx):
+    """The pool of ``jobs`` workers of :func:`simulate`: each freezes its imports as it starts
+    (:func:`freeze_imports`)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=freeze_imports)
+
+
 def _worker(args: tuple) -> str:
     protocol, data_dir, seed, number, noise, tick_ms, condition, motion = args
     return str(simulate_participant(protocol, SessionStore(Path(data_dir)), seed, number, noise,
@@ -145,16 +153,21 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
              for n in range(1, participants + 1)]
     out: list[str] = []
     if jobs <= 1:
-        for t in tasks:
-            out.append(_worker(t))
-            if progress:
-                progress(out[-1])
-        return out
-    from concurrent.futures import ProcessPoolExecutor
+        froze = freeze_imports()
+        try:
+            for t in tasks:
+                out.append(_worker(t))
+                if progress:
+                    progress(out[-1])
+        finally:
+            if froze:
+                import gc
 
+                gc.unfreeze()
+        return out
     ctx = pool_context()
     try:
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        with worker_pool(jobs, ctx) as pool:
             for path in pool.map(_worker, tasks):
                 out.append(path)
                 if progress:
@@ -162,6 +175,27 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
     finally:
         _stop_server(ctx)
     return out
+
+
+def freeze_imports() -> bool:
+    """Import what a participant needs (:data:`PRELOAD`) and move every object there is to the cyclic
+    garbage collector's permanent generation (``gc.freeze``), unless something is frozen already; whether
+    it froze. The imports (scikit-learn, SciPy, pandas) are some 130,000 objects that live as long as the
+    process, and each full collection walked them all again: 0.15-0.2 s each, about one a participant of
+    model 2 (a fifth of its CPU) and one every fourth participant of model 1. A pool's worker freezes
+    once, as it starts, for good; :func:`simulate` with one job unfreezes when it is done (its caller's
+    objects back in the collector's sight). Frozen objects that become garbage in a cycle meanwhile stay
+    until then (the imports' and the caller's: a participant's own objects come after the freeze). What
+    is computed is the same: the collector frees memory, it decides nothing."""
+    import gc
+    import importlib
+
+    for name in PRELOAD:
+        importlib.import_module(name)
+    if gc.get_freeze_count():
+        return False
+    gc.freeze()
+    return True
 
 
 def _stop_server(ctx) -> None:

@@ -243,3 +243,58 @@ def test_joint_play_s_cached_answers_are_the_uncached_ones():
             for s, h in cases:
                 assert cached.best_headings(s, h, 7) == fresh.best_headings(s, h, 7)
                 assert cached.softmax_headings(s, h, r1, temperature) == fresh.softmax_headings(s, h, r2, temperature)
+
+
+# --- the collector: the imports frozen while participants are simulated ----------------------------------
+
+
+def test_one_job_simulates_with_the_imports_frozen_and_unfreezes_them_after(tmp_path, monkeypatch):
+    """simulate(jobs=1) runs its participants with what was there before them out of the cyclic collector's
+    sight (gc.freeze: each full collection walked scikit-learn's 130,000 objects again), and puts it back
+    when it is done; the files are those of the golden tests (test_simulate_golden.py)."""
+    import gc
+
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study import simulate as sim
+    from bibr_tui.study.protocol import parse_protocol
+    from builders import SMALL_PROTOCOL
+
+    seen = []
+    worker = sim._worker
+    monkeypatch.setattr(sim, "_worker", lambda t: (seen.append(gc.get_freeze_count()), worker(t))[1])
+    assert gc.get_freeze_count() == 0
+    sim.simulate(parse_protocol(SMALL_PROTOCOL, "<protocol>"), SessionStore(tmp_path), participants=2, seed=5,
+                 noise=sim.NoiseModel())
+    assert len(seen) == 2 and min(seen) > 1000
+    assert gc.get_freeze_count() == 0
+
+
+def test_freezing_leaves_what_another_froze_alone():
+    """freeze_imports freezes nothing when something is frozen already (the caller's), so that its caller
+    does not unfreeze what it did not freeze."""
+    import gc
+
+    from bibr_tui.study.simulate import freeze_imports
+
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        assert freeze_imports() is False and gc.get_freeze_count() == frozen
+    finally:
+        gc.unfreeze()
+    assert freeze_imports() is True and gc.get_freeze_count() > 0
+    gc.unfreeze()
+
+
+def test_the_pool_s_workers_start_with_the_imports_frozen():
+    """Each worker of simulate's pool freezes its imports as it starts (the forkserver's fork has them)."""
+    import gc
+
+    from bibr_tui.study import simulate as sim
+
+    ctx = sim.pool_context()
+    try:
+        with sim.worker_pool(1, ctx) as pool:
+            assert pool.submit(gc.get_freeze_count).result() > 1000
+    finally:
+        sim._stop_server(ctx)
