@@ -685,6 +685,61 @@ def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None
             "aimed": fixed.get("aimed", 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p)))))}
 
 
+#: the own timing fit's starts besides the data's own (:func:`fit_own_timing`), from the model, not from
+#: recovery figures: an SD at n = 1 of one tick (a press goes out at a whole tick: a normal narrower than
+#: that can put nearly every press on one tick, the spike the search falls into from a start under it) and
+#: of three (the turning band's ±60 ms), each with the practice rate at the model's lower bound (0: none)
+#: and at its default (``SPECS["practice_rate"].mean``); the bias at the errors' median, the share aimed at
+#: the data start's
+OWN_START_TICKS = (1.0, 3.0)
+OWN_START_RATES = (0.0, SPECS["practice_rate"].mean)
+#: a later start's end replaces the best so far only when its -log L is lower by more than the search's own
+#: tolerance (``fatol``): within it the ends are ties (a rate running away along a flat ridge ends at 6.1
+#: from one start and 4.1 from another, -log L equal to 1e-11), and the earlier start, the data's first, is kept
+OWN_START_TIE = 1e-4
+
+
+def timing_nll(fit: dict[str, float], data: Sequence[tuple[int, float]], tick_ms: float,
+               censored: Sequence[tuple[int, float]] = ()) -> float:
+    """The negative log-likelihood of :func:`fit_timing`'s model at ``fit`` (bias, sd, rate, aimed)."""
+    import numpy as np
+
+    both = list(data) + list(censored)
+    n = np.array([d[0] for d in both], dtype=float)
+    e = np.array([d[1] for d in both], dtype=float)
+    c = np.array([False] * len(data) + [True] * len(censored))
+    aimed = min(max(fit["aimed"], 1e-12), 1 - 1e-12)
+    theta = [fit["bias"], math.log(fit["sd"]), fit["rate"], math.log(aimed / (1 - aimed))]
+    return _timing_nll(theta, n, e, c, tick_ms, {})
+
+
+def fit_own_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None = None,
+                   censored: Sequence[tuple[int, float]] = ()) -> dict[str, float]:
+    """A participant's own :func:`fit_timing`, the best (lowest -log L) of Nelder-Mead searches from the
+    data's start and from the fixed starts :data:`OWN_START_TICKS` × :data:`OWN_START_RATES` (the rates
+    only where the rate is free). One start is not enough: a participant whose presses nearly all fall on
+    one tick has a spike of SD ~ 0 beside its sane optimum, and the search from an SD under a tick (the
+    data start's, from the errors' spread) collapses onto it (docs/simulation.md, *Parameter recovery*:
+    three of seed 5's setting 1, SDs at n = 1 of 0.02-0.77 ms where a fit at a fixed rate found 6-10 ms
+    with a lower -log L); the runaway guard (:func:`rate_runaway`) stays the last line after it."""
+    fixed = fixed or {}
+    best = fit_timing(data, tick_ms, fixed, censored=censored)
+    if not best:
+        return best
+    errors = sorted(e for _, e in [*data, *censored])
+    bias = errors[len(errors) // 2]
+    rates = OWN_START_RATES if "rate" not in fixed else (fixed["rate"],)
+    score, aimed = timing_nll(best, data, tick_ms, censored), best["aimed"]
+    for ticks in OWN_START_TICKS:
+        for rate in rates:
+            start = {"bias": bias, "sd": ticks * tick_ms, "rate": rate, "aimed": aimed}
+            fit = fit_timing(data, tick_ms, fixed, censored=censored, start=start)
+            nll = timing_nll(fit, data, tick_ms, censored)
+            if nll < score - OWN_START_TIE:
+                best, score = fit, nll
+    return best
+
+
 def _iqr_sd(xs: list[float]) -> float:
     q1, q3 = xs[len(xs) // 4], xs[(3 * len(xs)) // 4]
     return (q3 - q1) / 1.349
@@ -1040,11 +1095,11 @@ def own_timing(people: Sequence[PersonData], rate: float,
             logs = [math.log(n) for n, _ in p.turns + p.censored]
             m = sum(logs) / k
             own = k >= MIN_OWN_RATE_TURNS and math.sqrt(sum((x - m) ** 2 for x in logs) / k) >= MIN_OWN_RATE_LOG_SD
-            fit = fit_timing(p.turns, p.tick_ms, {} if own else {"rate": rate}, censored=p.censored)
+            fit = fit_own_timing(p.turns, p.tick_ms, {} if own else {"rate": rate}, censored=p.censored)
             why = rate_runaway(fit) if own and fit else None
             if why is not None:
                 own = False
-                fit = fit_timing(p.turns, p.tick_ms, {"rate": rate}, censored=p.censored)
+                fit = fit_own_timing(p.turns, p.tick_ms, {"rate": rate}, censored=p.censored)
                 if refused is not None:
                     refused[p.session_id] = f"no practice rate of its own: {why}"
             if fit:  # (empty under 3 turns: MIN_OWN_TURNS keeps that from happening here)
