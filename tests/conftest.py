@@ -45,6 +45,17 @@ def _english_on_qwerty():
         sys.modules["bibr_tui.ui.keyinput"].set_keymap(QWERTY)
 
 
+@pytest.fixture(autouse=True)
+def _steady_cursor(request, monkeypatch):
+    """In a snapshot test, an input's cursor stays shown: its blink toggles it every 0.5 s, and on a
+    loaded machine the screenshot came after the first toggle (the welcome snapshot mismatched on the
+    participant id's cursor alone)."""
+    if "snap_compare" in request.fixturenames:
+        from textual.widgets import Input
+
+        monkeypatch.setattr(Input, "_toggle_cursor", lambda self: None)
+
+
 @pytest.fixture
 def data_dir(_private_data_dir):
     return _private_data_dir
