@@ -416,10 +416,13 @@ def pilot() -> Protocol:
 
 
 def play(map_name: str, method: str, *, label: str | None = None, demos_per_round: int = 5,
-         max_rounds: int = 5, motion: str | None = None, group_size: int = 1) -> Protocol:
+         max_rounds: int = 5, motion: str | None = None, group_size: int = 1,
+         bump_count: str = "hit") -> Protocol:
     """One game on any map, no survey (``bibr-tui play``); ``ibr`` in groups of ``group_size``, its
-    condition ``ibr-k1`` or ``ibr-k2``."""
+    condition ``ibr-k1`` or ``ibr-k2``. Bumps are counted per hit by default, the paper's meaning, as
+    in the bundled protocols (docs/model.md)."""
     settings = GameSettings(demos_per_round=demos_per_round, max_rounds=max_rounds, stop_on_success=True,
+                            bump_count=bump_count,
                             **({"motion": motion} if motion else {}),
                             **({"group_size": group_size} if method == "ibr" else {}))
     return Protocol(

@@ -191,7 +191,9 @@ async def test_a_demonstration_over_the_time_limit_times_out_and_is_repeated(dat
         await pilot.pause()
         demos = screen.game.current_round.demonstrations
         assert [d.status for d in demos] == ["timed_out"]
-        assert len(demos[0].ticks) == 50 and demos[0].metrics.bumps[0] == 47
+        # 47 ticks pushing on the edge, one hit: `play` counts bumps per hit, as the paper does
+        assert len(demos[0].ticks) == 50 and sum(t.bumped[0] for t in demos[0].ticks) == 47
+        assert demos[0].metrics.bumps[0] == 1 and demos[0].bump_count == "hit"
         assert screen.phase == "ready" and screen.game.demonstrations_needed == 5
 
 

@@ -30,7 +30,9 @@ async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list,
     timing (a demonstration's last: "Demo 2/2", "Learning" or "Rollout" in the title, the HUD's counts,
     the maze, as fast as learning goes in its thread)."""
     script = json.loads(KEYS.read_text())
-    app = make_app(protocol=play("symmetric", "joint", demos_per_round=len(script), max_rounds=1),
+    # bumps per tick, as when the frames were recorded (`play` counts per hit since): the HUD's figures
+    app = make_app(protocol=play("symmetric", "joint", demos_per_round=len(script), max_rounds=1,
+                                 bump_count="tick"),
                    data_dir=tmp_path, seed=5, participant="frames", condition="joint", skip_welcome=True)
     frames = []
     sent = 0

@@ -695,11 +695,13 @@ def test_the_settings_of_a_protocol_are_those_of_its_first_game_that_is_not_prac
 
 def test_play_is_one_game_of_5_by_5_that_stops_on_success_without_a_survey():
     """`bibr-tui play --help`: 5 demonstrations per round (as in the paper), at most 5 rounds; README: one game,
-    no survey, protocol "play"; the method given is the only condition."""
+    no survey, protocol "play"; the method given is the only condition; bumps per hit, as in the bundled
+    protocols (the paper's "when the agents hit the wall", docs/model.md)."""
     p = play("pilot", "joint")
     assert (p.name, p.survey, p.conditions) == ("play", False, ("joint",))
     assert p.games == (GameSpec("pilot", "pilot", "joint", False,
-                                GameSettings(demos_per_round=5, max_rounds=5, stop_on_success=True), "fixed"),)
+                                GameSettings(demos_per_round=5, max_rounds=5, stop_on_success=True,
+                                             bump_count="hit"), "fixed"),)
     assert p.choose_condition(9) == "joint" and p.plan(9, "joint")[0].method == "joint"
 
 
@@ -707,7 +709,7 @@ def test_play_takes_a_label_counts_and_a_motion_model():
     p = play("/maps/m.txt", "bibr", label="m", demos_per_round=2, max_rounds=3, motion="cells")
     assert p.games == (GameSpec("m", "/maps/m.txt", "bibr", False,
                                 GameSettings(demos_per_round=2, max_rounds=3, stop_on_success=True,
-                                             motion="cells"), "fixed"),)
+                                             motion="cells", bump_count="hit"), "fixed"),)
     assert play("pilot", "bibr", motion=None).games[0].settings.motion == "pixels"
 
 
