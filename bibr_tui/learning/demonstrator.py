@@ -404,6 +404,9 @@ class Intent(NamedTuple):
     planned: bool
 
 
+#: ``Intent(a, 0, True)`` of each action, made once (most ticks' answer: keep going, or turn now)
+_NOW = {a: Intent(a, 0, True) for a in ACTIONS}
+
 _SIGN = {"up": -1, "down": 1, "left": -1, "right": 1}
 _CELL_STEP = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 
@@ -464,11 +467,15 @@ class PixelDemonstrator:
         self._covers: dict[tuple[Position, ...], frozenset[Cell]] = {}
 
     # --- cell level ------------------------------------------------------------------------------
-    def _cell_actions(self, positions: Positions, current: tuple[str | None, str | None]
+    def _cell_actions(self, positions: Positions, current: tuple[str | None, str | None],
+                      cells: tuple[Cell, Cell] | None = None, done: tuple[bool, bool] | None = None
                       ) -> tuple[str | None, str | None]:
+        """The cell-level step of each demonstrated block (``cells``, ``done``: the blocks' cells and
+        whether each is home, when the caller has them: :meth:`intents`)."""
         w = self.world
-        cells = (w.cell_of(positions[0]), w.cell_of(positions[1]))
-        done = (w.done(0, positions[0]), w.done(1, positions[1]))
+        if cells is None or done is None:
+            cells = (w.cell_of(positions[0]), w.cell_of(positions[1]))
+            done = (w.done(0, positions[0]), w.done(1, positions[1]))
         if len(self.demonstrated) == 2 and cells[0] != cells[1]:
             first = self._first_visit("joint", (cells, done))
             key = ("joint", cells, done, None if first else current, first)
@@ -519,15 +526,18 @@ class PixelDemonstrator:
         cheapest way, so a demonstration never loops, nor waits, for good."""
         if self.temperature <= 0:
             return False
+        visits, key = self._visits, (who, state)
         if self._last.get(who) != state:
             self._last[who] = state
-            self._visits[(who, state)] = self._visits.get((who, state), 0) + 1
-            self._held[who] = 0
-        self._held[who] += 1
-        if self._held[who] > self._hold_ticks:  # held too long (a wait for a block that stays put):
-            self._visits[(who, state)] += 1      # the state counts as visited again: the cheapest way
-            self._held[who] = 0
-        return self._visits[(who, state)] == 1
+            visits[key] = visits.get(key, 0) + 1
+            held = 1
+        else:
+            held = self._held[who] + 1
+        if held > self._hold_ticks:  # held too long (a wait for a block that stays put):
+            visits[key] += 1         # the state counts as visited again: the cheapest way
+            held = 0
+        self._held[who] = held
+        return visits[key] == 1
 
     def _solo_softmax(self, i: int, cell: Cell, blocked: frozenset[Cell], heading: str | None) -> str | None:
         """One cell step drawn by :func:`softmax_pick` over the neighbouring cells: the energy of a step
@@ -809,12 +819,15 @@ class PixelDemonstrator:
     def intents(self, positions: Positions, current: tuple[str | None, str | None] = (None, None)
                 ) -> tuple[Intent | None, Intent | None]:
         w = self.world
-        acts = self._cell_actions(positions, current)
+        p0, p1 = positions
+        cells = (w.cell_of(p0), w.cell_of(p1))
+        done = (w.done(0, p0), w.done(1, p1))
+        acts = self._cell_actions(positions, current, cells, done)
         out: list[Intent | None] = [None, None]
         for i in self.demonstrated:
-            if w.done(i, positions[i]):
+            if done[i]:
                 continue
-            out[i] = self._execute(i, positions[i], w.cell_of(positions[i]), acts[i], current[i])
+            out[i] = self._execute(i, positions[i], cells[i], acts[i], current[i])
         return (out[0], out[1])
 
     def _execute(self, i: int, pos: tuple[int, int], cell: Cell, a: str | None, h: str | None) -> Intent | None:
@@ -837,16 +850,16 @@ class PixelDemonstrator:
         to_centre = lo + centre - cross
         if h == a:
             if self.world.fits(self.world.moved(pos, a)) or lo <= cross <= lo + slack:
-                return Intent(a, 0, True)
+                return _NOW.get(a) or Intent(a, 0, True)
             # pushing into a wall out of line (an early turn): back towards the middle of the cell
             return Intent(self._towards(horizontal, to_centre), 0, False)
         if h is None or not cross_moves:
-            return Intent(a, 0, True)  # the first key, or a reversal
+            return _NOW.get(a) or Intent(a, 0, True)  # the first key, or a reversal
         # moving across ``a``'s direction: turn in the middle of the window
         if to_centre != 0 and (to_centre > 0) == (_SIGN[h] > 0):
             return Intent(a, abs(to_centre) // step, True)
         if lo <= cross <= lo + slack:
-            return Intent(a, 0, True)
+            return _NOW.get(a) or Intent(a, 0, True)
         # past the opening (a late turn): back towards it
         return Intent(self._towards(horizontal, to_centre), 0, False)
 

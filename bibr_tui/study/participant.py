@@ -268,9 +268,9 @@ def person_demonstration(game: Game, seed: int, person: Person, *, n: int = 1, t
                 wants = demo.intents(live.positions, intended)
             except NoBestResponse:  # the other block's policy blocks the way for good: the time limit ends it
                 stuck = True
-        home = {i: live.recorder.done(i) for i in live.demonstrated}
         needs = {i: _needs(hands[i], wants[i], live.headings[i]) for i in live.demonstrated}
-        focus.update(k, needs, home)
+        if focus.divided:  # (else attention goes nowhere: every block is attended)
+            focus.update(k, needs, {i: live.recorder.done(i) for i in live.demonstrated})
         for i in live.demonstrated:
             if needs[i] and (live.headings[i] is None or focus.attended(i)):
                 _decide(hands[i], wants[i], live, i, k, rng, person, joint, practice, tick_ms)

@@ -115,12 +115,22 @@ _WORDS = {**{w: json.dumps(w) for w in (*ACTIONS, *CONTROLLERS)}, None: "null"}
 _BOOL = {True: "true", False: "false"}
 
 
+#: the text of a float ``t_ms`` seen before (a tick's times are multiples of the tick: the same few
+#: thousand in every session, and ``repr`` of a float was a third of a tick's text); keyed by floats only
+_MS_TEXT: dict[float, str] = {}
+_MS_TEXT_MAX = 100_000
+
+
 def _tick_text(t: Tick) -> str | None:
     """``json.dumps(t.to_json(), ensure_ascii=False, separators=(",", ":"))`` for a tick of the types the
     recorder makes (a float or int ``t_ms``, int coordinates, known words, bools); None for another."""
     ms = t.t_ms
     if type(ms) is float and ms - ms == 0:
-        ms_text = float.__repr__(ms)
+        ms_text = _MS_TEXT.get(ms) if ms else None  # 0.0 and -0.0 are one key but not one text
+        if ms_text is None:
+            ms_text = float.__repr__(ms)
+            if ms and len(_MS_TEXT) < _MS_TEXT_MAX:
+                _MS_TEXT[ms] = ms_text
     elif type(ms) is int:
         ms_text = int.__repr__(ms)
     else:

@@ -298,3 +298,68 @@ def test_the_pool_s_workers_start_with_the_imports_frozen():
             assert pool.submit(gc.get_freeze_count).result() > 1000
     finally:
         sim._stop_server(ctx)
+
+
+# --- fifth round: a tick's time text, the demonstrator's tick ---------------------------------------------
+
+
+@pytest.mark.parametrize("times", [(0.0, -0.0, 0.0), (-0.0, 0.0), (20.0, 20, 20.0), (1e16, 0.1 + 0.2, 5e-324, 1e16),
+                                   (40.0, 40.0, 1.0, True, 1.0)])
+def test_a_tick_s_time_text_kept_from_before_is_json_dumps_of_it(times):
+    """_tick_text keeps the text of a float time it has written (the same few thousand times in every
+    session): a time written again, an int or bool equal to a kept float, -0.0 beside 0.0 — each is
+    json.dumps's text."""
+    for ms in times:
+        tick = Tick(ms, ((3, 0), (30, 2)), ("up", None), ("human", "policy"), (False, False), (False, True))
+        want = json.dumps([tick.to_json()], ensure_ascii=False, separators=(",", ":"))
+        assert "[" + ticks_json_text([tick]) + "]" == want, ms
+
+
+class _PlainDemonstrator(PixelDemonstrator):
+    """The demonstrator's tick as written before the fifth round: intents asks _cell_actions for the
+    blocks' cells and homes anew, _first_visit keeps its counts key by key."""
+
+    def intents(self, positions, current=(None, None)):
+        w = self.world
+        acts = self._cell_actions(positions, current)
+        out = [None, None]
+        for i in self.demonstrated:
+            if w.done(i, positions[i]):
+                continue
+            out[i] = self._execute(i, positions[i], w.cell_of(positions[i]), acts[i], current[i])
+        return (out[0], out[1])
+
+    def _first_visit(self, who, state):
+        if self.temperature <= 0:
+            return False
+        if self._last.get(who) != state:
+            self._last[who] = state
+            self._visits[(who, state)] = self._visits.get((who, state), 0) + 1
+            self._held[who] = 0
+        self._held[who] += 1
+        if self._held[who] > self._hold_ticks:
+            self._visits[(who, state)] += 1
+            self._held[who] = 0
+        return self._visits[(who, state)] == 1
+
+
+@pytest.mark.parametrize("demonstrated,temperature", [((0,), 0.0), ((1,), 0.7), ((0, 1), 0.7), ((0, 1), 0.0)])
+def test_the_demonstrator_s_tick_is_the_plain_one(pixel_game, demonstrated, temperature):
+    """PixelDemonstrator.intents (the blocks' cells and homes worked out once a tick, an intent to go on
+    made once) and _first_visit (its counts in fewer look-ups) answer as the plain code does, tick for
+    tick, along every recorded tick of a real game (states met again, held, home), and keep the same
+    counts."""
+    w = pixel_game.world
+    policies = tuple(pixel_game.policies)
+    fast = PixelDemonstrator(w, demonstrated, policies, seed=4, temperature=temperature)
+    plain = _PlainDemonstrator(w, demonstrated, policies, seed=4, temperature=temperature)
+    ticks = [t for r in pixel_game.rounds for e in r.demonstrations for t in e.ticks]
+    assert len(ticks) > 1000
+    turns = 0
+    for t in ticks:
+        current = (t.actions[0], t.actions[1])
+        got, want = fast.intents(t.positions, current), plain.intents(t.positions, current)
+        assert got == want, t
+        turns += any(it is not None and it.heading != c for it, c in zip(got, current))
+    assert (fast._visits, fast._held, fast._last) == (plain._visits, plain._held, plain._last)
+    assert turns > 20
