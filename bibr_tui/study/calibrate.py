@@ -941,6 +941,36 @@ def _own_dual(est: dict[str, float], people: Sequence[PersonData], own_fits: dic
     return False
 
 
+def own_dual_interval(people: Sequence[PersonData], own_fits: dict, joint_fits: dict) -> tuple[float, float] | None:
+    """The 90 % interval of :func:`_own_dual`'s estimate when it is made from the participants' own fits:
+    Welch's t interval of the difference of the two means — the joint participants' own joint SD² and the
+    others' own one-handed SD² (k_J and k_O of them, independent draws of the population, each one's own
+    sampling error in their spread) — on (k_J, k_O) Welch-Satterthwaite degrees of freedom, its ends taken
+    through the estimate's √(·) / exp(s²/2) (monotone: the interval of the difference gives the interval of
+    the SD). Not the participant bootstrap: at k_J ≈ 5 its resamples hold fewer than 3 joint fits in about
+    one of ten, and those fall back on the pooled fit, another estimator, whose values set the percentile's
+    tail (docs/simulation.md, *Parameter recovery*: seed 5's setting 1, [13.0, 38.5] where the resamples of
+    the own fits alone give [13.8, 26.0]); and a percentile interval of a mean of 5 is too narrow (z
+    against t, as for :func:`own_mean_intervals`). None when :func:`_own_dual` would not use the own fits."""
+    from scipy.stats import t as student
+
+    joint = [joint_fits[p.session_id]["sd"] ** 2 for p in people if p.session_id in joint_fits]
+    one = [own_fits[p.session_id][0]["sd"] ** 2 for p in people
+           if p.session_id in own_fits and own_fits[p.session_id][0]["own_rate"]]
+    if len(joint) < 3 or len(one) < 3:
+        return None
+    parts = []
+    for xs in (joint, one):
+        m = sum(xs) / len(xs)
+        parts.append((m, sum((x - m) ** 2 for x in xs) / (len(xs) - 1) / len(xs), len(xs)))
+    (mj, vj, kj), (mo, vo, ko) = parts
+    se2 = vj + vo
+    df = se2 ** 2 / (vj ** 2 / (kj - 1) + vo ** 2 / (ko - 1)) if se2 > 0 else float(kj + ko - 2)
+    half = float(student.ppf(0.95, df)) * math.sqrt(se2)
+    scale = math.exp(SPECS["dual_task_sd_ms"].spread ** 2 / 2)
+    return tuple(math.sqrt(max(0.0, mj - mo + s * half)) / scale for s in (-1, 1))
+
+
 def fit_correction(data: list[tuple[int, float]], rate: float) -> dict[str, float]:
     """Maximum likelihood of the shifted lognormal — floor, median above it (at n = 1), sigma — plus a
     small uniform share for latencies that are not reactions to the bump (a press already under way)."""
@@ -1443,6 +1473,9 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     for name, iv in own_mean_intervals(people, own_fits).items():
         if name in intervals:
             intervals[name]["mean"] = iv
+    dual = own_dual_interval(people, own_fits, joint_fits) if own_dual else None
+    if dual is not None and "dual_task_sd_ms" in intervals:
+        intervals["dual_task_sd_ms"]["mean"] = dual
     notes: dict[str, str] = {}
     attention = fit_attention(people, {n: pooled.get(n, SPECS[n].mean) for n in NAMES}, samples, seed, spreads,
                               jobs)
