@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from rich.cells import cell_len
 from rich.text import Text
 from textual.containers import Center, Middle
@@ -112,3 +114,19 @@ class CachedCenter(CachedLines, Center):
 
 class CachedFooter(CachedLines, Footer):
     """:class:`~textual.widgets.Footer`, its lines kept (:class:`CachedLines`)."""
+
+
+def more_below(box: Widget, show: Callable[[bool], object]) -> Callable[..., None]:
+    """``show(True)`` while the scrolling ``box`` has text below its view, ``show(False)`` once it has
+    not: after the next refresh, as it scrolls and as its content changes (How to play and Help at 80 x
+    24 end below the fold, and their scroll bar's thumb alone read as a stray glyph). Returns the
+    check, for the screen's resize (after a refresh: the new size's layout)."""
+
+    def update(*_) -> None:
+        show(box.scroll_y < box.max_scroll_y - 0.5)
+
+    box.screen.watch(box, "scroll_y", update, init=False)
+    box.screen.watch(box, "virtual_size", update, init=False)
+    box.call_after_refresh(update)
+    return update
+

@@ -451,6 +451,44 @@ async def test_help_and_instructions_describe_the_pixel_world(data_dir):
             assert words in text, words
 
 
+async def test_how_to_play_and_help_say_there_is_more_below_until_it_is_seen(data_dir):
+    """At 80 x 24 How to play and Help end below the fold (the bump rule, the keys' summary): the line
+    under the text and the card's border say so, and stop saying it once the end is in view; at 160 x 48
+    everything fits and nothing is said (a newcomer read the scroll bar's thumb as a stray glyph)."""
+    def begin_line():
+        return str(app.screen.query_one("#begin").render())
+
+    app = play_app(data_dir)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert isinstance(app.screen, InstructionsScreen)
+        assert begin_line() == "More below: Down or Page Down. Press Enter to begin."
+        await pilot.press("end")
+        await pilot.pause()
+        assert begin_line() == "Press Enter to begin."
+        await pilot.press("home")
+        await pilot.pause()
+        assert begin_line().startswith("More below")
+        await pilot.press("enter", "enter")
+        await pilot.pause()
+        await pilot.press("question_mark")
+        await pilot.pause()
+        card = app.screen.query_one("#card")
+        assert isinstance(app.screen, HelpScreen) and card.border_subtitle == "More below: Down · Enter, ? or Esc: close"
+        card.scroll_end(animate=False)
+        await pilot.pause()
+        assert card.border_subtitle == "Enter, ? or Esc: close"
+    app = play_app(data_dir)
+    async with app.run_test(size=(160, 48)) as pilot:
+        await pilot.pause()
+        assert isinstance(app.screen, InstructionsScreen) and begin_line() == "Press Enter to begin."
+        await pilot.press("enter", "enter")
+        await pilot.pause()
+        await pilot.press("question_mark")
+        await pilot.pause()
+        assert app.screen.query_one("#card").border_subtitle == "Enter, ? or Esc: close"
+
+
 async def test_a_protocol_without_consent_text_shows_no_consent_heading_and_a_plain_start(data_dir):
     """A protocol file may leave consent out (docs/protocols.md): the welcome then has no "Consent" heading
     over nothing, and its button says "Start", not "I agree"; one demonstration a round is singular."""

@@ -159,7 +159,16 @@ class HelpScreen(ModalScreen[None]):
             yield Static(Text(self.text), id="card-body")
 
     def on_mount(self) -> None:
+        from bibr_tui.ui.widgets import more_below
+
         self.query_one("#card-body", Static).update(with_swatches(self.text, self.app))
+        card = self.query_one("#card", VerticalScroll)
+        self._more_below = more_below(card, lambda more: setattr(card, "border_subtitle", _(
+            "More below: Down · Enter, ? or Esc: close") if more else _("Enter, ? or Esc: close")))
+
+    def on_resize(self) -> None:
+        if hasattr(self, "_more_below"):
+            self.call_after_refresh(self._more_below)
 
     def action_close(self) -> None:
         self.dismiss(None)

@@ -21,6 +21,7 @@ from bibr_tui.ui.footer import Footer
 from bibr_tui.ui.keyinput import hand_keys_text
 from bibr_tui.ui.maze import MazeView
 from bibr_tui.ui.screens.modals import glide_text, glyphs_text, with_swatches
+from bibr_tui.ui.widgets import more_below
 from bibr_tui.world.maps import GridMap
 from bibr_tui.world.motion import World, as_world
 
@@ -273,6 +274,7 @@ class InstructionsScreen(Screen[None]):
 
     def on_mount(self) -> None:
         self.call_after_refresh(self._swatches)  # (the maze's styles are there once it is mounted)
+        self._more_below = more_below(self.query_one("#instructions", VerticalScroll), self._begin_line)
         auto = getattr(self.app, "auto_continue_s", None)
         if auto is not None:
             self.set_timer(auto, self.action_begin)
@@ -301,6 +303,11 @@ class InstructionsScreen(Screen[None]):
     def quit_key(self) -> str:
         return getattr(self.app, "quit_key_text", "Ctrl+Q")
 
+    def _begin_line(self, more: bool) -> None:
+        """How to go on; while the text goes on below the view (80 x 24), that it does, and how to see it."""
+        text = _("More below: Down or Page Down. Press Enter to begin.") if more else _("Press Enter to begin.")
+        self.query_one("#begin", Static).update(Text(text, style="bold italic"))
+
     def _swatches(self) -> None:
         self.query_one("#keymap", Static).update(
             with_swatches(keymap_text(self.world, self.tick_ms, self.quit_key), self.app))
@@ -322,6 +329,8 @@ class InstructionsScreen(Screen[None]):
         above = 1 + len(method.wrap(self.app.console, inner)) + 1 if isinstance(method, Text) else 6
         height = min(self.size.height - above - 2, (cw // 2) * self.world.height + 2)
         maze.fit(width, max(maze.min_size.height, height))
+        if hasattr(self, "_more_below"):
+            self.call_after_refresh(self._more_below)
 
     def action_scroll(self, how: str) -> None:
         getattr(self.query_one("#instructions", VerticalScroll), f"scroll_{how}")(animate=False)
