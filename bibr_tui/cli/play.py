@@ -39,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
         world = maps.resolve_map(args.map)
     except MapError as exc:  # MapNotFound: a BibrError, caught by main
         raise UserError(f"the map is not valid:\n{exc}") from None
+    if args.method and args.condition and args.condition.split("-k")[0] != args.method:
+        raise UserError(f"--method {args.method} and --condition {args.condition} disagree: give one of them")
     method = args.method or args.condition or ("bibr" if world.n_blocks == 2 else "ibr")
     if method.startswith("ibr-k"):  # --condition ibr-k2
         method, args.group_size = "ibr", args.group_size or int(method[len("ibr-k"):])

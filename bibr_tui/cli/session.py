@@ -44,8 +44,10 @@ def language_name(text: str) -> str:
 def add_layout_flags(p: argparse.ArgumentParser) -> None:
     """``--keys`` and ``--lang`` (docs/app.md, "Keyboard layouts" and "Languages")."""
     p.add_argument("--keys", type=layout_name, metavar="LAYOUT",
-                   help="the keyboard layout: qwerty, azerty, qwertz or dvorak (default: the protocol's, else "
-                        "qwerty); the left hand's keys are the four at QWERTY's W A S D places")
+                   help="the keyboard layout: qwerty, azerty, qwertz or dvorak; the left hand's keys are the four "
+                        "at QWERTY's W A S D places (default: the protocol's; where neither names one, the "
+                        "participant is asked to press their four keys first, unless the terminal reports "
+                        "physical keys)")
     p.add_argument("--lang", type=language_name, metavar="LANG",
                    help="the language of the participant's screens: en, fr or de (default: the protocol's, "
                         "else en); this command line stays English")

@@ -5,8 +5,9 @@ block 1 the right one (yellow, the arrow keys). Games of three or four blocks (t
 docs/multilateral.md) add block C (magenta, checkered ``▚``) and D (green, crossed ``╋``), and call
 every block by its map letter; their keys are the round's :class:`~bibr_tui.world.keymaps.Binding`'s
 (the taught blocks take the hands), so C and D have none of their own here. Each block is told apart
-without colour by its fill glyph and its goal's outline (square, rounded, double, heavy); none uses
-the rollout trails' shades ``░ ▒``. Everything that names a block, draws it or maps a
+without colour by its fill glyph and its goal's outline (square, rounded, double, heavy); the rollout
+trails' shades ``░ ▒ ▓`` are every block's, and their darkest is B's fill, so a trail is told by colour
+only (README). Everything that names a block, draws it or maps a
 key to it reads this module: the game (key → heading), the scripted demonstrator (heading → key),
 the screens (labels, key hints) and the maze (colours, glyphs).
 """

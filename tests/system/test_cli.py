@@ -60,6 +60,16 @@ def test_usage_errors_exit_2_without_traceback():
     assert r.returncode == 2 and "bibr-tui: error:" in r.stderr and "Traceback" not in r.stderr
 
 
+@pytest.mark.parametrize("flags", [["--method", "joint", "--condition", "bibr"],
+                                   ["--method", "bibr", "--condition", "ibr-k2"]])
+def test_play_refuses_a_method_and_a_condition_that_disagree(flags, tmp_path, capsys):
+    """`play --method joint --condition bibr` played joint, the condition silently dropped."""
+    rc = main(["play", "symmetric", *flags, "--data-dir", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and f"--method {flags[1]} and --condition {flags[3]} disagree" in err
+    assert not (tmp_path / "sessions").exists()
+
+
 @pytest.mark.parametrize("args", [["--version"], ["maps"]])
 def test_light_commands_import_neither_sklearn_nor_textual(args):
     code = ("import sys, runpy; sys.argv=['bibr-tui', *%r]\n"
