@@ -203,12 +203,24 @@ async def test_pause_stops_the_clock(data_dir):
         screen = await start_play(pilot, app)
         await pilot.press("d")
         app.advance(2)
+        assert footer_keys(screen)["p"] == "Pause"
         await pilot.press("p")
         app.advance(5)
         assert len(screen.live.ticks) == 2
+        await pilot.pause()
+        assert footer_keys(screen)["p"] == "Resume"  # (it said Pause while paused)
         await pilot.press("p")
         app.advance(1)
         assert len(screen.live.ticks) == 3
+        await pilot.pause()
+        assert footer_keys(screen)["p"] == "Pause"
+
+
+def footer_keys(screen) -> dict[str, str]:
+    """The footer's keys and what it says each does, as shown."""
+    from textual.widgets._footer import FooterKey
+
+    return {k.key: k.description for k in screen.query(FooterKey)}
 
 
 async def test_quit_asks_first_and_keeps_the_partial_demonstration(data_dir):

@@ -101,7 +101,8 @@ async def test_instructions_show_the_method_and_how_to_begin_at_80x24(tmp_path):
         for widget in (screen.query_one("#method"), screen.query_one("#begin")):
             assert fully_visible(screen, widget), widget
         assert "Your method: BIBR" in str(screen.query_one("#method", Static).render())
-        assert str(screen.query_one("#begin", Static).render()) == "Press Enter to begin."
+        # (the text goes on below the view at 80 x 24, and the line says so: test_app.py)
+        assert str(screen.query_one("#begin", Static).render()).endswith("Press Enter to begin.")
         maze = screen.query_one(MazeView)
         assert fully_visible(screen, maze), "the whole map preview"
 
@@ -201,7 +202,7 @@ async def test_the_helps_way_out_is_always_in_view(tmp_path):
         await pilot.press("question_mark")
         await pilot.pause()
         card = app.screen.query_one("#card")
-        assert card.border_subtitle == "Enter, ? or Esc: close"
+        assert card.border_subtitle.endswith("Enter, ? or Esc: close")  # (after "More below: Down · " here)
         assert fully_visible(app.screen, card)
 
 

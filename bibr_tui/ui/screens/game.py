@@ -118,6 +118,8 @@ class GameScreen(CachedLines, Screen[Game]):
 
     BINDINGS = [
         Binding("p", "pause", N_("Pause")),
+        # (while the participant's pause holds the clock, the footer says what p does then)
+        Binding("p", "resume", N_("Resume")),
         Binding("r", "restart", N_("Restart demo")),
         Binding("question_mark", "help", N_("Help"), key_display="?"),
         Binding("f1", "help", N_("Help"), show=False),
@@ -148,7 +150,9 @@ class GameScreen(CachedLines, Screen[Game]):
         self._hud_every = max(1, round(HUD_PERIOD_MS / study.tick_ms)) if not manual else 1
         self.live: LiveDemonstration | None = None
         #: why the clock is held, and the countdown that lets it go on (the manual clock's is immediate)
-        self.holds = Holds(self.ticker, say=self._message, later=lambda s, step: self.set_timer(s, step),
+        #: whether the footer shows p as Resume (the participant's pause holds the clock)
+        self._shown_paused = False
+        self.holds = Holds(self.ticker, say=self._hold_said, later=lambda s, step: self.set_timer(s, step),
                            steps=COUNTDOWN_STEPS, step_s=COUNTDOWN_STEP_S, countdown=not manual)
         #: the rollout animated on screen (or last shown)
         self.rollout: RolloutAnimation | None = None
@@ -302,6 +306,7 @@ class GameScreen(CachedLines, Screen[Game]):
         if offered != self._offered:  # (not on a demonstration's first key: nothing to redraw then)
             self._offered = offered
             self.refresh_bindings()  # the footer shows what the keys do now (no "Restart demo" in a rollout)
+        self._pause_key_shown()  # (a demonstration that ends while paused ends the pause: Holds.end)
         learning = phase == Phase.LEARNING
         self.query_one("#learning").display = learning
         if learning:
@@ -482,7 +487,10 @@ class GameScreen(CachedLines, Screen[Game]):
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         """``r`` (restart) is a demonstration's and Enter (skip) a rollout's: elsewhere the footer leaves
-        them out (the keys still reach the key log)."""
+        them out (the keys still reach the key log). ``p`` is shown as Pause, or as Resume while the
+        participant's pause holds the clock."""
+        if action in ("pause", "resume"):
+            return (Hold.USER in self.holds) == (action == "resume")
         if action == "restart":
             return self.phase in (Phase.READY, Phase.RUNNING)
         if action == "skip":
@@ -586,6 +594,20 @@ class GameScreen(CachedLines, Screen[Game]):
             self.holds.release(Hold.USER)
         elif self._clock_on() and not self.ticker.paused:
             self.holds.hold(Hold.USER)
+
+    action_resume = action_pause
+
+    def _hold_said(self, text: str) -> None:
+        """What the holds say goes to the message line; when the participant's pause began or ended, the
+        footer's p says what it does now (Pause, Resume)."""
+        self._message(text)
+        self._pause_key_shown()
+
+    def _pause_key_shown(self) -> None:
+        paused = Hold.USER in self.holds
+        if paused != self._shown_paused:
+            self._shown_paused = paused
+            self.refresh_bindings()
 
     def action_help(self) -> None:
         self.app.push_screen(HelpScreen(self.world, self.study.tick_ms, quit_key=self.app.quit_key_text))
