@@ -16,7 +16,8 @@ from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
 from builders import session_files
 from helpers import make_app
-from ui_driver import LEFT_PATH_SYMMETRIC, game_screen, play_game, play_keys, play_rollout, welcome_to_first_card
+from ui_driver import (LEFT_PATH_SYMMETRIC, game_screen, play_game, play_keys, play_rollout, settle,
+                       welcome_to_first_card)
 
 
 def study_app(data_dir, **kw):
@@ -214,6 +215,29 @@ async def test_pause_stops_the_clock(data_dir):
         assert len(screen.live.ticks) == 3
         await pilot.pause()
         assert footer_keys(screen)["p"] == "Pause"
+
+
+async def test_m_puts_the_result_card_aside_and_back_and_enter_still_goes_on(data_dir):
+    app = play_app(data_dir)
+    async with app.run_test(size=(80, 24)) as pilot:
+        screen = await start_play(pilot, app)
+        while screen.phase == "ready":
+            await play_keys(pilot, app, LEFT_PATH_SYMMETRIC)
+        await settle(pilot, app)
+        await play_rollout(pilot, app)
+        card = app.screen
+        assert isinstance(card, CardScreen) and "M to see the map" in str(card.query_one("#card-hint").render())
+        await pilot.press("m")
+        await pilot.pause()
+        assert not card.query_one("#card").display and card.query_one("#peek-hint").display
+        await pilot.press("m")
+        await pilot.pause()
+        assert card.query_one("#card").display and not card.query_one("#peek-hint").display
+        await pilot.press("m", "enter")
+        await pilot.pause()
+        assert app.screen is not card
+    # a card without peek (a round's) says nothing of M (its snapshots: unchanged)
+    assert CardScreen("t", "b").hint == "Press Enter to continue"
 
 
 def footer_keys(screen) -> dict[str, str]:

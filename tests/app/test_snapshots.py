@@ -85,6 +85,21 @@ def test_rollout_result(snap_compare, rel_data_dir):
     assert snap_compare(app, terminal_size=(80, 24), run_before=run_before)
 
 
+def test_rollout_result_put_aside_shows_the_map(snap_compare, rel_data_dir):
+    """M on the result card: the map as the rollout left it (at 80 x 24 the card covers all of it), a
+    line saying how to get the card back."""
+    async def run_before(pilot):
+        screen = await demonstrate_round_1(pilot)
+        while screen.phase == "rollout":
+            pilot.app.advance(1)
+        await pilot.pause()
+        await pilot.press("m")
+        await pilot.pause()
+
+    app = make(rel_data_dir)
+    assert snap_compare(app, terminal_size=(80, 24), run_before=run_before)
+
+
 def test_instructions_with_the_map(snap_compare, rel_data_dir):
     app = make(rel_data_dir)
     assert snap_compare(app, terminal_size=(80, 24))

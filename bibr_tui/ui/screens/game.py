@@ -277,7 +277,8 @@ class GameScreen(CachedLines, Screen[Game]):
         rnd_index = self._rollout_round.index if self._rollout_round is not None else g.current_round.index
         await self.app.push_screen_wait(CardScreen(_("{label}: rollout of round {index}").format(
                                                        label=g.label, index=rnd_index),
-                                                   Text("\n".join(texts.result_lines(ep, self.world, g)))))
+                                                   Text("\n".join(texts.result_lines(ep, self.world, g))),
+                                                   peek=True))
 
     async def _until_ended(self):
         """What the demonstration or the rollout on screen ends with (:meth:`_ended`)."""

@@ -17,25 +17,37 @@ from bibr_tui.world.motion import World, as_world
 
 
 class CardScreen(ModalScreen[None]):
-    """A card between phases: Enter or Space continues."""
+    """A card between phases: Enter or Space continues. A card with ``peek`` (the rollout's result) is
+    put aside with M to show the map under it as the rollout left it, and back with M again (at 80 x 24
+    the card covers the whole map)."""
 
     BINDINGS = [
         Binding("enter", "continue", N_("Continue")),
         Binding("space", "continue", N_("Continue"), show=False),
+        Binding("m", "peek", N_("Map"), show=False),
     ]
 
     def __init__(self, title: str, body: Text | str, *, hint: str = N_("Press Enter to continue"),
-                 classes: str | None = None):
+                 classes: str | None = None, peek: bool = False):
         super().__init__(classes=classes)
         self.card_title = title
         self.body = body if isinstance(body, Text) else Text(body)
-        self.hint = _(hint)
+        self.peek = peek
+        self.hint = _("Press Enter to continue, M to see the map") if peek and hint == "Press Enter to continue" \
+            else _(hint)
 
     def compose(self) -> ComposeResult:
         with Vertical(id="card"):
             yield Static(Text(self.card_title, style="bold"), id="card-title")
             yield Static(self.body, id="card-body")
             yield Static(Text(self.hint, style="italic"), id="card-hint")
+        if self.peek:
+            yield Static(Text(_("The map as the rollout left it. M: the card again; Enter: continue."),
+                              style="bold"), id="peek-hint")
+
+    def action_peek(self) -> None:
+        if self.peek:
+            self.toggle_class("peeking")
 
     def on_mount(self) -> None:
         # autoplay (a demo on a lab screen, the benchmarks' load) turns the cards by itself
