@@ -16,8 +16,15 @@ from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
 from builders import session_files
 from helpers import make_app
-from ui_driver import (LEFT_PATH_SYMMETRIC, game_screen, play_game, play_keys, play_rollout, settle,
-                       welcome_to_first_card)
+from ui_driver import (
+    LEFT_PATH_SYMMETRIC,
+    game_screen,
+    play_game,
+    play_keys,
+    play_rollout,
+    settle,
+    welcome_to_first_card,
+)
 
 
 def study_app(data_dir, **kw):
