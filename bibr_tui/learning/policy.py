@@ -81,11 +81,35 @@ class ForestPolicy:
         self._cache: dict[Positions, str] = {}
         self._regions: dict[Positions, tuple[str, tuple[float, ...], tuple[float, ...]]] = {}
         self._votes: dict[tuple[int, ...], str] = {}
+        #: the last region :meth:`__call__` walked (None: none yet)
+        self._box: tuple[str, tuple[float, ...], tuple[float, ...]] | None = None
 
     def __call__(self, positions: Positions) -> str:
+        """The forest's action for ``positions``. A state not asked before is first tried against the box of
+        the last one that was walked (:meth:`region`: every state inside it gets its action), then walked,
+        its box kept: a block that follows the policy moves a step a tick, and nine in ten new states of a
+        simulated participant lie in the last box (a walk is ten trees' paths, the box eight comparisons)."""
         hit = self._cache.get(positions)
         if hit is not None:
             return hit
+        x = self._x(positions)
+        box = self._box
+        if box is not None:
+            action, lo, hi = box
+            if len(x) == 4:
+                inside = lo[0] < x[0] <= hi[0] and lo[1] < x[1] <= hi[1] and lo[2] < x[2] <= hi[2] \
+                    and lo[3] < x[3] <= hi[3]
+            else:
+                inside = all(lo[f] < v <= hi[f] for f, v in enumerate(x))
+            if inside:
+                self._cache[positions] = action
+                return action
+        box = self._box = self.region(positions)
+        return box[0]
+
+    def walk(self, positions: Positions) -> str:
+        """The forest's action for ``positions`` by walking every tree (what :meth:`__call__` gives; not
+        cached: the plain computation the tests compare with)."""
         x = self._x(positions)
         leaves = []
         for nodes, _ in self._trees:
@@ -95,8 +119,7 @@ class ForestPolicy:
                 node = left if x[f] <= t else right
                 f, t, left, right = nodes[node]
             leaves.append(node)
-        action = self._cache[positions] = self._vote(tuple(leaves))
-        return action
+        return self._vote(tuple(leaves))
 
     def _vote(self, leaves: tuple[int, ...]) -> str:
         """The forest's answer for one leaf of each tree (cached: the states of a region share their

@@ -14,6 +14,7 @@ from bibr_tui.learning.demonstrator import JointValues, PixelDemonstrator
 from bibr_tui.learning.policy import fit_policy
 from bibr_tui.study.game import Game, GameSettings
 from bibr_tui.study.participant import Person, play_person_game
+from bibr_tui.world.dynamics import ACTIONS
 from bibr_tui.world.episode import Tick, ticks_json_text
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import make_world
@@ -363,3 +364,44 @@ def test_the_demonstrator_s_tick_is_the_plain_one(pixel_game, demonstrated, temp
         turns += any(it is not None and it.heading != c for it, c in zip(got, current))
     assert (fast._visits, fast._held, fast._last) == (plain._visits, plain._held, plain._last)
     assert turns > 20
+
+
+@pytest.mark.parametrize("own", [None, 1])
+@pytest.mark.parametrize("labels", ["game", "random"])
+@pytest.mark.parametrize("agent,seed", [(0, 2), (1, 3)])
+def test_a_forest_asked_along_a_path_answers_as_its_trees_walked(pixel_game, own, labels, agent, seed):
+    """ForestPolicy.__call__ answers a new state inside the last walked state's box without a walk: along
+    every recorded tick of a real game, forwards and (a fresh policy) backwards, as a policy is asked in
+    demonstrations and rollouts (a block a step a tick), its answers are those of every tree walked
+    (ForestPolicy.walk) and of scikit-learn's predict, and most new states were answered by the box (a game's
+    actions). The forests learn the game's actions of a block, or random ones (whose votes change at most splits)."""
+    import numpy as np
+
+    rng = random.Random(seed)
+    rows, ys = [], []
+    for r in pixel_game.rounds:
+        for e in r.demonstrations:
+            for t in e.ticks:
+                if t.actions[agent] is not None:
+                    rows.append([*t.positions[0], *t.positions[1]] if own is None else list(t.positions[own]))
+                    ys.append(t.actions[agent] if labels == "game" else rng.choice(ACTIONS))
+    path = [t.positions for r in pixel_game.rounds for e in (*r.demonstrations, r.rollout) if e is not None
+            for t in e.ticks]
+    assert len(path) > 2000
+    for states in (path, path[::-1]):
+        policy = fit_policy(rows, ys, random_state=seed, own=own)
+        walks = 0
+        region = policy.region
+
+        def counted(positions, region=region):
+            nonlocal walks
+            walks += 1
+            return region(positions)
+
+        policy.region = counted
+        got = [policy(s) for s in states]
+        assert got == [policy.walk(s) for s in states]
+        xs = np.asarray([[*s[0], *s[1]] if own is None else list(s[own]) for s in states], dtype=np.int64)
+        assert got == [ACTIONS[int(k)] for k in policy.forest.predict(xs)]  # the classes: action indices
+        if labels == "game":  # (random labels split almost every state from the next: a box a state)
+            assert walks < len(set(states)) / 2
