@@ -153,7 +153,7 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
              for n in range(1, participants + 1)]
     out: list[str] = []
     if jobs <= 1:
-        froze = freeze_imports()
+        froze = freeze_imports() if tasks else False  # (no participant: nothing to import)
         try:
             for t in tasks:
                 out.append(_worker(t))

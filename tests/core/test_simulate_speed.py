@@ -405,3 +405,17 @@ def test_a_forest_asked_along_a_path_answers_as_its_trees_walked(pixel_game, own
         assert got == [ACTIONS[int(k)] for k in policy.forest.predict(xs)]  # the classes: action indices
         if labels == "game":  # (random labels split almost every state from the next: a box a state)
             assert walks < len(set(states)) / 2
+
+
+def test_no_participant_freezes_nothing(tmp_path, monkeypatch):
+    """simulate with nothing to do imports and freezes nothing (scikit-learn's import is seconds of CPU)."""
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study import simulate as sim
+    from bibr_tui.study.protocol import parse_protocol
+    from builders import SMALL_PROTOCOL
+
+    calls = []
+    monkeypatch.setattr(sim, "freeze_imports", lambda: calls.append(1) or True)
+    assert sim.simulate(parse_protocol(SMALL_PROTOCOL, "<protocol>"), SessionStore(tmp_path), participants=0,
+                        seed=5, noise=sim.NoiseModel()) == []
+    assert calls == []
