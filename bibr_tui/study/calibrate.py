@@ -57,7 +57,9 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
 The spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from each participant's own estimates
 (their variance less their sampling variance), that of ``temperature`` from its random-effects fit.
 Every interval is a 90 % bootstrap interval over participants (the attention pair gets none), but for the timing SD, bias
-and practice rate when they are means of the participants' own fits: Student's t over those fits. The other spreads are not
+and practice rate when they are means of the participants' own fits: Student's t over those fits; and for the
+dual-task SD when it is made from the own fits: Welch's t interval of its difference of mean squares
+(:func:`own_dual_interval`). Each own timing fit is the best of a few fixed starts (:func:`fit_own_timing`). The other spreads are not
 identified by this calibration (named, with the reason, in its output and the file).
 """
 
@@ -106,32 +108,37 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 #: three shares of reversals carried out (issue 22, 2026-12-21); the dual-task SD's also on seed 4, held
 #: back until its pile test was made (commit 87ce300); the timing parameters', the dual-task SD's and the
 #: practice rate's also on seed 4 again and on seed 5, held back until the practice rate's runaway guard
-#: was made (commit 6389e61)
+#: was made (commit 6389e61); every one's on seed 6, held back until the own timing fits searched from
+#: several starts and the dual-task SD got its Welch interval (commits 923b35b, fd59984)
 RECOVERY = {
     "timing_sd_ms": "recovery: r 0.97, covered 3/5 on seed 1 (the misses two samples below their population: "
                     "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3; "
-                    "r 1.00, 4/5 on seed 4; r 0.99, 4/5 on the held-back seed 5",
-    "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3; r 1.00, 5/5 on seed 4; r 0.99, 4/5 on the "
-                      "held-back seed 5",
-    "dual_task_sd_ms": "recovery (own joint fits with the pile test, else the pooled fit, 2026-12-21, commits "
-                       "87ce300 and 6389e61): r 0.96, covered 4/5 on seed 1; r 0.98, 5/5 on seed 3; r 0.90, 5/5 on "
-                       "seed 4 (0.61, 4/5 before the practice rate's guard); r 0.92, 3/5 on the held-back seed 5 "
-                       "(35 -> 19 [11.6, 33.4], 47.5 -> 65.8 [51, 77.5]); not met, not trustworthy",
-    "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3; 0 ms "
-                           "in four settings of each)",
-    "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3)",
-    "correction_sigma": "recovery: not identified at 30 participants (r -0.22 and 0.72 on seeds 1 and 3)",
-    "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3",
+                    "r 1.00, 4/5 on seed 4; r 0.99, 4/5 on seed 5 and on the held-back seed 6",
+    "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3; r 1.00, 5/5 on seed 4; r 0.99, 4/5 on "
+                      "seed 5 and on the held-back seed 6",
+    "dual_task_sd_ms": "recovery (own joint fits with the pile test, else the pooled fit; commits 87ce300, 6389e61, "
+                       "and fd59984, the Welch interval): r 0.96, covered 4/5 on seed 1; r 0.98, 5/5 on seed 3; r "
+                       "0.90, 5/5 on seed 4; r 0.92, 3/5 on seed 5; r 0.66, 5/5 on the held-back seed 6 (wide "
+                       "intervals: 10 -> 31.7 [0, 47.4]); not met, not trustworthy",
+    "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3, -0.89 "
+                           "on seed 6; 0 ms in four settings of each)",
+    "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3, 0.33 "
+                            "on seed 6)",
+    "correction_sigma": "recovery: not identified at 30 participants (r -0.22 and 0.72 on seeds 1 and 3, -0.42 on "
+                        "seed 6)",
+    "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3; r 0.97, 5/5 on the held-back seed 6",
     "practice_rate": "recovery: r 1.00, covered 5/5 on seed 1; r 0.99, 4/5 on seed 3; with the runaway guard "
                      "(commit 6389e61) r 0.99, 5/5 on seed 4 (0.84 before it: 0.3 -> 0.944 [0, 2.16]) and r 0.94, "
-                     "4/5 on the held-back seed 5",
+                     "4/5 on seed 5; r 0.94, 3/5 on the held-back seed 6 (0.075 -> 0.0176 [0, 0.0494] for a sample "
+                     "that drew 0.0698): not met there",
     "focus_dwell_ms": "recovery: r 0.94 and 0.73 over the five estimates on seeds 1 and 3 (1,100 for a true 800 on "
-                      "both), no interval",
+                      "both), 0.62 on seed 6, no interval",
     "switch_cost_ms": "recovery: r 0.91 and 0.72 over the five estimates on seeds 1 and 3 (198 ms for a true 80 on "
-                      "seed 3), no interval; with the correction latency at its truth one setting's estimate went "
-                      "from 75 to 191 ms for a true 135, with every other parameter at its truth to 174",
+                      "seed 3), 0.94 on seed 6, no interval; with the correction latency at its truth one setting's "
+                      "estimate went from 75 to 191 ms for a true 135, with every other parameter at its truth to 174",
     "temperature": "recovery: r 0.98, covered 4/5 on seed 1 (1.18 -> 0.95 for a sample that drew 0.97); r 1.00, "
-                   "4/5 on seed 3 (0.2 -> 0.281 [0.216, 0.334] for a sample that drew 0.25)",
+                   "4/5 on seed 3 (0.2 -> 0.281 [0.216, 0.334] for a sample that drew 0.25); r 0.99, 5/5 on the "
+                   "held-back seed 6",
 }
 
 
