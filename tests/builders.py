@@ -163,3 +163,27 @@ def run_recipe(code: str, folder: Path, monkeypatch) -> list:
     printed: list = []
     exec(compile(code, str(EXPORT_DOC), "exec"), {"print": printed.append})
     return printed
+
+
+def strip_times(rec: dict) -> dict:
+    """A session record without its wall-clock times (started_at, finished_at): what two runs of one seed share."""
+    rec = dict(rec)
+    rec.pop("started_at")
+    rec.pop("finished_at")
+    return rec
+
+
+def child_pids() -> set[int]:
+    """This process's children now (Linux: /proc), after starting multiprocessing's resource tracker: the
+    tracker is a child for the rest of the process's life once any pool has started it (by design), so a
+    test that looks for what a pool left behind counts it in its "before" whatever ran before it."""
+    import glob
+    import os
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    kids: set[int] = set()
+    for f in glob.glob(f"/proc/{os.getpid()}/task/*/children"):
+        kids |= {int(x) for x in open(f).read().split()}
+    return kids
+

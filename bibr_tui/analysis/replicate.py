@@ -37,7 +37,7 @@ from bibr_tui.study.headless import NoiseModel
 from bibr_tui.study.participant import Population
 from bibr_tui.study.protocol import Protocol
 from bibr_tui.study.seeds import derive
-from bibr_tui.study.simulate import session_id_for, simulate_participant
+from bibr_tui.study.simulate import participant_map, session_id_for, simulate_participant
 
 #: the plan file of an out dir (what makes a dir an out dir of replications, or of a power pool)
 PLAN_FILE = "plan.json"
@@ -218,7 +218,9 @@ def run_batches(out: Path, batches: Sequence[Batch], noise: NoiseModel | Populat
         SessionStore(out / b.name).ensure()
         todo.append(b)
     remaining = {b.name: sum(r.participants for r in b.runs) for b in todo}
-    for name, path, cpu in _map(_task, _tasks(out, todo, noise), jobs):
+    # as simulate runs them: one process with its imports frozen, or forks of one forkserver that
+    # imported them (study/simulate.py); each replication's CPU is its participants' own either way
+    for name, path, cpu in participant_map(_task, _tasks(out, todo, noise), jobs):
         res = results[name]
         res.sessions.append(Path(path).name)
         res.cpu_s += cpu
@@ -229,17 +231,6 @@ def run_batches(out: Path, batches: Sequence[Batch], noise: NoiseModel | Populat
         if progress:
             progress(path)
     return [results[b.name] for b in batches]
-
-
-def _map(fn: Callable, tasks: Iterator[tuple], jobs: int) -> Iterator:
-    if jobs <= 1:
-        yield from map(fn, tasks)
-        return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
-        yield from pool.map(fn, tasks)
 
 
 def replicate(out: Path, plan: Plan, protocol: Protocol, pilot: Protocol | None, noise: NoiseModel | Population,

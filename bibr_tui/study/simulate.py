@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import random
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict
 from pathlib import Path
 
@@ -152,29 +152,36 @@ def simulate(protocol: Protocol, store: SessionStore, *, participants: int, seed
     tasks = [(protocol, str(store.data_dir), seed, n, noise, tick_ms, condition, motion)
              for n in range(1, participants + 1)]
     out: list[str] = []
+    for path in participant_map(_worker, tasks, jobs):
+        out.append(path)
+        if progress:
+            progress(path)
+    return out
+
+
+def participant_map(fn: Callable, tasks: Iterable, jobs: int) -> Iterator:
+    """``fn`` of each task (simulated participants), in order: in this process with its imports frozen
+    (:func:`freeze_imports`; unfrozen when done), or in ``jobs`` workers of :func:`worker_pool` (forks of
+    one forkserver that imported them, on Linux), the server stopped when done. ``fn`` must be a module's
+    function (it is pickled by name). :func:`simulate` and ``replicate`` run their participants so."""
+    if isinstance(tasks, (list, tuple)) and not tasks:  # (no participant: nothing to import)
+        return
     if jobs <= 1:
-        froze = freeze_imports() if tasks else False  # (no participant: nothing to import)
+        froze = freeze_imports()
         try:
-            for t in tasks:
-                out.append(_worker(t))
-                if progress:
-                    progress(out[-1])
+            yield from map(fn, tasks)
         finally:
             if froze:
                 import gc
 
                 gc.unfreeze()
-        return out
+        return
     ctx = pool_context()
     try:
         with worker_pool(jobs, ctx) as pool:
-            for path in pool.map(_worker, tasks):
-                out.append(path)
-                if progress:
-                    progress(path)
+            yield from pool.map(fn, tasks)
     finally:
         _stop_server(ctx)
-    return out
 
 
 def freeze_imports() -> bool:

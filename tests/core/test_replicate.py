@@ -234,6 +234,23 @@ def test_replicate_skips_complete_replications_and_redoes_an_interrupted_one(tmp
     assert first[1].sessions[0].startswith(f"sim-factorial-{replication_seed(7, 2)}-")
 
 
+def test_two_jobs_replicate_the_same_sessions_as_one_and_leave_no_process(tmp_path):
+    """replicate's workers are simulate's (forks of one forkserver, imports frozen: participant_map); the
+    sessions are those of one process, timestamps aside, and neither the server nor a worker is left."""
+    from builders import child_pids, strip_times
+
+    proto = load_protocol("factorial")
+    before = child_pids()
+    one = replicate(tmp_path / "one", _plan(), proto, None, NO_NOISE, jobs=1)
+    two = replicate(tmp_path / "two", _plan(), proto, None, NO_NOISE, jobs=2)
+    assert child_pids() <= before
+    assert [r.sessions for r in one] == [r.sessions for r in two]
+    for r in one:
+        for name in r.sessions:
+            a, b = (json.loads((tmp_path / d / r.name / "sessions" / name).read_text()) for d in ("one", "two"))
+            assert strip_times(a) == strip_times(b), name
+
+
 def test_report_paper_replications_reads_an_out_dir(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     replicate(out, _plan(r=2, n=2), load_protocol("factorial"), None, NO_NOISE)

@@ -17,16 +17,7 @@ from bibr_tui.study.headless import NO_NOISE, geometric
 from bibr_tui.study.protocol import load_protocol, parse_protocol
 from bibr_tui.study.simulate import NoiseModel, simulate
 from bibr_tui.world.motion import make_world
-from builders import SMALL_PROTOCOL, read_record
-
-
-def strip_times(rec):
-    rec = dict(rec)
-    rec.pop("started_at")
-    rec.pop("finished_at")
-    return rec
-
-
+from builders import SMALL_PROTOCOL, child_pids, read_record, strip_times
 
 
 @pytest.mark.slow
@@ -184,13 +175,6 @@ def test_the_workers_are_forks_of_a_server_that_imported_what_they_need():
         importlib.import_module(name)
 
 
-def _children() -> set[int]:
-    import glob
-
-    kids: set[int] = set()
-    for f in glob.glob(f"/proc/{os.getpid()}/task/*/children"):
-        kids |= {int(x) for x in open(f).read().split()}
-    return kids
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the forkserver and /proc are Linux's")
@@ -201,9 +185,9 @@ def test_two_jobs_leave_no_process_and_their_workers_cpu_is_this_processs_childr
     import resource
 
     proto = parse_protocol(TINY_BALANCED, "<protocol>")
-    before, cpu0 = _children(), resource.getrusage(resource.RUSAGE_CHILDREN)
+    before, cpu0 = child_pids(), resource.getrusage(resource.RUSAGE_CHILDREN)
     assert len(simulate(proto, SessionStore(tmp_path), participants=2, seed=5, noise=NoiseModel(), jobs=2)) == 2
-    assert _children() <= before
+    assert child_pids() <= before
     cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     assert cpu1.ru_utime + cpu1.ru_stime > cpu0.ru_utime + cpu0.ru_stime
 
