@@ -118,7 +118,8 @@ RECOVERY = {
                       "seed 5 and on the held-back seed 6",
     "dual_task_sd_ms": "recovery (own joint fits with the pile test, else the pooled fit; commits 87ce300, 6389e61, "
                        "and fd59984, the Welch interval): r 0.96, covered 4/5 on seed 1; r 0.98, 5/5 on seed 3; r "
-                       "0.90, 5/5 on seed 4; r 0.92, 3/5 on seed 5; r 0.66, 5/5 on the held-back seed 6 (wide "
+                       "0.90, 5/5 on seed 4; r 0.92, 3/5 on seed 5 (4/5 with the Welch interval); r 0.66, 5/5 on the "
+                       "held-back seed 6 (wide "
                        "intervals: 10 -> 31.7 [0, 47.4]); not met, not trustworthy",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3, -0.89 "
                            "on seed 6; 0 ms in four settings of each)",
