@@ -27,14 +27,15 @@ class CardScreen(ModalScreen[None]):
         Binding("m", "peek", N_("Map"), show=False),
     ]
 
-    def __init__(self, title: str, body: Text | str, *, hint: str = N_("Press Enter to continue"),
+    def __init__(self, title: str, body: Text | str, *, hint: str | None = None,
                  classes: str | None = None, peek: bool = False):
         super().__init__(classes=classes)
         self.card_title = title
         self.body = body if isinstance(body, Text) else Text(body)
         self.peek = peek
-        self.hint = _("Press Enter to continue, M to see the map") if peek and hint == "Press Enter to continue" \
-            else _(hint)
+        if hint is None:
+            hint = N_("Press Enter to continue, M to see the map") if peek else N_("Press Enter to continue")
+        self.hint = _(hint)
 
     def compose(self) -> ComposeResult:
         with Vertical(id="card"):
