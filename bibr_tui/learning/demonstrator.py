@@ -850,16 +850,16 @@ class PixelDemonstrator:
         to_centre = lo + centre - cross
         if h == a:
             if self.world.fits(self.world.moved(pos, a)) or lo <= cross <= lo + slack:
-                return _NOW.get(a) or Intent(a, 0, True)
+                return _NOW[a]
             # pushing into a wall out of line (an early turn): back towards the middle of the cell
             return Intent(self._towards(horizontal, to_centre), 0, False)
         if h is None or not cross_moves:
-            return _NOW.get(a) or Intent(a, 0, True)  # the first key, or a reversal
+            return _NOW[a]  # the first key, or a reversal
         # moving across ``a``'s direction: turn in the middle of the window
         if to_centre != 0 and (to_centre > 0) == (_SIGN[h] > 0):
             return Intent(a, abs(to_centre) // step, True)
         if lo <= cross <= lo + slack:
-            return _NOW.get(a) or Intent(a, 0, True)
+            return _NOW[a]
         # past the opening (a late turn): back towards it
         return Intent(self._towards(horizontal, to_centre), 0, False)
 

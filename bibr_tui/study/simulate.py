@@ -164,8 +164,13 @@ def participant_map(fn: Callable, tasks: Iterable, jobs: int) -> Iterator:
     (:func:`freeze_imports`; unfrozen when done), or in ``jobs`` workers of :func:`worker_pool` (forks of
     one forkserver that imported them, on Linux), the server stopped when done. ``fn`` must be a module's
     function (it is pickled by name). :func:`simulate` and ``replicate`` run their participants so."""
-    if isinstance(tasks, (list, tuple)) and not tasks:  # (no participant: nothing to import)
+    import itertools
+
+    it = iter(tasks)
+    first = next(it, None)
+    if first is None:  # (no participant: nothing to import, nothing to start)
         return
+    tasks = itertools.chain([first], it)
     if jobs <= 1:
         froze = freeze_imports()
         try:
