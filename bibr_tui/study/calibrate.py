@@ -262,6 +262,8 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
             last[i] = j
         if idx in wrong or not 1 <= j < len(ticks) or ticks[j]["actions"][i] != h:
             continue  # a wrong first key, after the last tick, or overridden within its tick
+        if idx - 1 in wrong:  # a turn begun by a wrong first key: timed from that key's tick (_wrong_keys)
+            j -= 1
         err = _turn_error(world, ticks, j, i, h, out.tick_ms)
         if err is None:
             continue
@@ -313,7 +315,17 @@ def _joint_episode(out: PersonData, ticks: list, times: list, keys: list, agents
 def _wrong_keys(world, ticks: list, times: list, keys: list, tick_ms: float) -> set[int]:
     """The wrong first keys of timed turns (their indices in ``keys``): a key that left the heading of
     a moving block, followed the next tick by the block's key for a turn at a window (measured as the
-    turn would have been from the first key's tick), a third way."""
+    turn would have been from the first key's tick), a third way.
+
+    The turn such a key begins is timed from the wrong key's tick, as if the right key had gone out then
+    (:func:`_episode`): the participant model presses the wrong key on the tick its planned offset puts
+    the turn on and the right one a tick later (``participant._decide``), so the offset is the first
+    key's. Timed at the right key's own tick, as before 2026-12-21, a turn after a reversal came out as
+    the mirror image of its offset, 20 ms - offset (the block had moved a step back, and the error is
+    read along the reversed heading), and one after a key into the other side was not timed (a turn to
+    the reversed heading); the mirror images sat far from a participant's late, practised presses and
+    took its practice rate low (docs/simulation.md, *Parameter recovery*, 2026-12-21, the practice
+    rate's low bias). ``wrong_turn`` is their share of the timed turns, these among them."""
     out = set()
     for idx, ((t1, i1, h1), (t2, i2, h2)) in enumerate(zip(keys, keys[1:])):
         j = bisect.bisect_right(times, t1)
@@ -1036,7 +1048,8 @@ def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = Non
             out |= {"correction_floor_ms": max(0.0, corr["floor"]), "correction_median_ms": corr["median"],
                     "correction_sigma": corr["sigma"]}
         wrong = sum(p.wrong for p in people)
-        out["wrong_turn"] = wrong / (len(one) + sum(len(p.censored) for p in people) + wrong)
+        # the share of the timed turns, those begun by a wrong key among them (:func:`_wrong_keys`)
+        out["wrong_turn"] = wrong / max(1, len(one) + sum(len(p.censored) for p in people))
         start = None if starts is None else starts.get("temperature")
         temperature = (fit_temperature_population([p.choices for p in people], start=start) if choices is None
                        else choices.fit(people, start=start))
