@@ -699,8 +699,9 @@ class PixelDemonstrator:
         a, lo0, lo1, hi0, hi1 = None, 0.0, 0.0, -1.0, -1.0  # an empty box: the first tick asks
         done, moved, fits, region = w.done, w.moved, w.fits, policy.region
         b, (mx, my) = w.motion.block_px, mine  # World.overlap of two pixel blocks, inline
+        box = w.goal_boxes[other] if w.goal_boxes is not None else None  # and World.done
         for _ in range(horizon):
-            if done(other, p):
+            if (box[0] <= p[0] <= box[2] and box[1] <= p[1] <= box[3]) if box is not None else done(other, p):
                 break
             if not (lo0 < p[0] <= hi0 and lo1 < p[1] <= hi1):
                 a, lo, hi = region((mine, p) if other == 1 else (p, mine))
@@ -821,7 +822,12 @@ class PixelDemonstrator:
         w = self.world
         p0, p1 = positions
         cells = (w.cell_of(p0), w.cell_of(p1))
-        done = (w.done(0, p0), w.done(1, p1))
+        boxes = w.goal_boxes
+        if boxes is not None and len(boxes) == 2:  # World.done of two pixel blocks, inline
+            (gx0, gy0, gx1, gy1), (hx0, hy0, hx1, hy1) = boxes
+            done = (gx0 <= p0[0] <= gx1 and gy0 <= p0[1] <= gy1, hx0 <= p1[0] <= hx1 and hy0 <= p1[1] <= hy1)
+        else:
+            done = (w.done(0, p0), w.done(1, p1))
         acts = self._cell_actions(positions, current, cells, done)
         out: list[Intent | None] = [None, None]
         for i in self.demonstrated:

@@ -45,9 +45,13 @@ def follow_policy(world: World, agent: int, policy: Policy | None, positions: Po
 
     The one rule for the other block of a BIBR demonstration, both blocks of a rollout and the blocks
     the scripted demonstrator plans around."""
-    if policy is None or world.done(agent, positions[agent]):
+    if policy is None:
         return None
-    return policy(positions)
+    boxes = world.goal_boxes
+    if boxes is not None:  # World.done of a pixel block, inline (asked a tick per block, and in the look-ahead)
+        (x, y), (x0, y0, x1, y1) = positions[agent], boxes[agent]
+        return None if x0 <= x <= x1 and y0 <= y <= y1 else policy(positions)
+    return None if world.done(agent, positions[agent]) else policy(positions)
 
 
 def horizon_for(world: World | GridMap, per_free_cell: int = HORIZON_PER_FREE_CELL) -> int:

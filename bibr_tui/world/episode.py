@@ -174,11 +174,29 @@ def _two_block_text(t: Tick, ms_text: str) -> str | None:
 
 def ticks_json_text(ticks: list[Tick] | tuple[Tick, ...]) -> str:
     """The ticks' records as compact JSON, comma-separated: :func:`_tick_text` of each, or ``json.dumps``
-    of its :meth:`Tick.to_json` where that gives None."""
+    of its :meth:`Tick.to_json` where that gives None. The usual tick (two blocks, a float time whose text
+    is kept, the recorder's types) is written here, :func:`_two_block_text` inline: two calls a tick less."""
     out = []
+    append, kept, words, flag = out.append, _MS_TEXT, _WORDS, _BOOL
     for t in ticks:
+        ms = t.t_ms
+        if type(ms) is float and ms and (ms_text := kept.get(ms)) is not None:
+            try:
+                (x0, y0), (x1, y1) = t.positions
+                (b0, b1), (c0, c1) = t.bumped, t.blocked
+                (a0, a1), (h0, h1) = t.actions, t.controllers
+                a0, a1, h0, h1 = words[a0], words[a1], words[h0], words[h1]
+            except (KeyError, TypeError, ValueError):
+                pass
+            else:
+                if int is type(x0) is type(y0) is type(x1) is type(y1) and bool is type(b0) is type(b1) \
+                        is type(c0) is type(c1):
+                    append(f'{{"t_ms":{ms_text},"positions":[[{x0},{y0}],[{x1},{y1}]],"actions":[{a0},{a1}],'
+                           f'"controllers":[{h0},{h1}],"bumped":[{flag[b0]},{flag[b1]}],'
+                           f'"blocked":[{flag[c0]},{flag[c1]}]}}')
+                    continue
         text = _tick_text(t)
-        out.append(text if text is not None else json.dumps(t.to_json(), ensure_ascii=False, separators=(",", ":")))
+        append(text if text is not None else json.dumps(t.to_json(), ensure_ascii=False, separators=(",", ":")))
     return ",".join(out)
 
 
@@ -207,8 +225,10 @@ class MetricsCounter:
     the metrics of all ticks so far (a running count, as the HUD shows it, without a recount from the
     first tick)."""
 
-    def __init__(self, done, n: int = 2, per_hit: bool = False):
+    def __init__(self, done, n: int = 2, per_hit: bool = False, boxes: tuple | None = None):
         self.done, self.per_hit = done, per_hit
+        #: two pixel blocks' goal boxes (:attr:`World.goal_boxes`): ``done`` tested inline (it is the world's)
+        self.boxes = boxes if n == 2 and boxes is not None and len(boxes) == 2 else None
         self.steps = [0] * n
         self.turns = [0] * n
         self.bumps = [0] * n
@@ -256,7 +276,8 @@ class MetricsCounter:
     def _extend_two(self, seq) -> Metrics:
         """:meth:`extend` of two blocks' ticks, unrolled (every finished episode is counted so; the same
         counts: tests/core/test_motion_fast.py)."""
-        done, per_hit = self.done, self.per_hit
+        done, per_hit, boxes = self.done, self.per_hit, self.boxes
+        (gx0, gy0, gx1, gy1), (hx0, hy0, hx1, hy1) = boxes or ((0, 0, 0, 0), (0, 0, 0, 0))
         s0, s1 = self.steps
         u0, u1 = self.turns
         b0, b1 = self.bumps
@@ -270,10 +291,16 @@ class MetricsCounter:
             a0, a1 = t.actions
             x0, x1 = t.bumped
             c0, c1 = t.blocked
-            if not done(0, p0):
-                s0 += 1
-            if not done(1, p1):
-                s1 += 1
+            if boxes is None:
+                if not done(0, p0):
+                    s0 += 1
+                if not done(1, p1):
+                    s1 += 1
+            else:  # World.done, inline
+                if not (gx0 <= p0[0] <= gx1 and gy0 <= p0[1] <= gy1):
+                    s0 += 1
+                if not (hx0 <= p1[0] <= hx1 and hy0 <= p1[1] <= hy1):
+                    s1 += 1
             if a0 is not None:
                 if l0 is not None and a0 != l0:
                     u0 += 1
@@ -300,11 +327,12 @@ class MetricsCounter:
         return self.metrics()
 
 
-def _count(done, seq, every: list[Metrics] | None = None, per_hit: bool = False, n: int = 2) -> Metrics:
+def _count(done, seq, every: list[Metrics] | None = None, per_hit: bool = False, n: int = 2,
+           boxes: tuple | None = None) -> Metrics:
     """The one counting loop of the metrics (module docstring) over the ticks ``seq`` of ``n`` blocks;
     with ``every``, the metrics after each tick are appended to it too; ``per_hit``: bumps counted once
-    per hit."""
-    return MetricsCounter(done, n, per_hit).extend(seq, every)
+    per hit; ``boxes``: ``done``'s goal boxes, when it is a pixel world's (:class:`MetricsCounter`)."""
+    return MetricsCounter(done, n, per_hit, boxes).extend(seq, every)
 
 
 def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...], *,
@@ -320,7 +348,7 @@ def compute_metrics(world: World | GridMap, ticks: list[Tick] | tuple[Tick, ...]
         if not 0 <= loop_start < n:
             raise ValueError(f"loop_start {loop_start} outside the {n} recorded ticks")
         seq = [*ticks, *(ticks[loop_start + (j - n) % cycle] for j in range(n, horizon))]
-    return _count(w.done, seq, per_hit=per_hit, n=_blocks_of(w, ticks))
+    return _count(w.done, seq, per_hit=per_hit, n=_blocks_of(w, ticks), boxes=w.goal_boxes)
 
 
 def _blocks_of(world: World, ticks) -> int:
@@ -458,8 +486,14 @@ class EpisodeRecorder:
         self.positions: Positions = self.start
         self.ticks: list[Tick] = []
         self.keys: list[dict[str, Any]] = []
+        #: the two pixel blocks' goal boxes (:attr:`World.goal_boxes`), tested inline; None: ``World.done``
+        boxes = world.goal_boxes
+        self._boxes = boxes if boxes is not None and len(boxes) == 2 == len(self.start) else None
 
     def done(self, agent: int) -> bool:
+        if self._boxes is not None:
+            (x, y), (x0, y0, x1, y1) = self.positions[agent], self._boxes[agent]
+            return x0 <= x <= x1 and y0 <= y <= y1
         return self.world.done(agent, self.positions[agent])
 
     @property
@@ -499,19 +533,25 @@ class EpisodeRecorder:
         """:meth:`tick` of two blocks, unrolled (every tick of a two-block game; the same ticks:
         tests/core/test_motion_fast.py)."""
         pos = self.positions
-        done = self.world.done
         a0, a1 = actions
         c0, c1 = controllers
-        if done(0, pos[0]):
+        boxes = self._boxes
+        if boxes is not None:  # World.done of two pixel blocks, inline
+            (x, y), (u, v) = pos
+            (gx0, gy0, gx1, gy1), (hx0, hy0, hx1, hy1) = boxes
+            done0, done1 = gx0 <= x <= gx1 and gy0 <= y <= gy1, hx0 <= u <= hx1 and hy0 <= v <= hy1
+        else:
+            done0, done1 = self.world.done(0, pos[0]), self.world.done(1, pos[1])
+        if done0:
             a0, c0 = None, "done"
         elif a0 is not None and a0 not in ACTIONS:
             raise ValueError(f"unknown action {a0!r}")
-        if done(1, pos[1]):
+        if done1:
             a1, c1 = None, "done"
         elif a1 is not None and a1 not in ACTIONS:
             raise ValueError(f"unknown action {a1!r}")
         acts = (a0, a1)
-        result = self.world.step(pos, acts)
+        result = self.world._step_two_pixels(pos, acts) if boxes is not None else self.world.step(pos, acts)
         t = _new_tick(t_ms, pos, acts, (c0, c1), result[1], result[2])
         self.ticks.append(t)
         self.positions = result[0]

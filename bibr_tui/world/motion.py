@@ -164,6 +164,9 @@ class World:
         b = self.motion.block_px
         cp = self.motion.cell_px
         self._goal_boxes = tuple((g[1] * cp, g[0] * cp, g[1] * cp + cp - b, g[0] * cp + cp - b) for g in m.goals)
+        #: per block ``(x0, y0, x1, y1)``: :meth:`done` is ``x0 <= x <= x1 and y0 <= y <= y1`` (pixels; None for
+        #: cells), for the hot loops that ask it several times a tick to test inline, without a call
+        self.goal_boxes = self._goal_boxes if self.pixels else None
         if self.pixels and not self._fits:  # the map's shared table (not one handed in)
             self._fits = _FITS_OF.setdefault((m.rows, m.free, self.motion), self._fits)
 

@@ -120,3 +120,58 @@ def test_the_unrolled_two_block_count_is_the_general_count(per_hit):
         assert got == want and every[-1] == want
         assert (fast.last, fast.pushing, fast.n_ticks) == (plain.last, plain.pushing, plain.n_ticks)
     assert all(v > 0 for v in (*got.steps, *got.turns, *got.bumps, *got.collisions))
+
+
+# --- sixth round: World.done inline (the goal boxes) --------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", TWO_BLOCK_MAPS)
+def test_the_inline_home_tests_are_world_done(name):
+    """The recorder's tick, ``done`` and ``all_done`` and ``follow_policy``, which test a pixel block's goal
+    box inline (``World.goal_boxes``), answer as ``World.done`` (and the general tick) on ~600 pairs of
+    positions, every goal position among them, and on the boxes' edges (a pixel and a step either side)."""
+    from bibr_tui.learning.rollout import follow_policy
+
+    w = make_world(resolve_map(name), "pixels")
+    rec = EpisodeRecorder(w, "demonstration")
+    pairs = _pairs(w, 300, seed=len(name) + 1)
+    s = w.motion.step_px
+    for x0, y0, x1, y1 in w.goal_boxes:  # just inside and just outside each edge of each box
+        edges = [(x, y) for x in (x0 - s, x0 - 1, x0, x1, x1 + 1, x1 + s) for y in (y0 - s, y0 - 1, y0, y1, y1 + 1)]
+        pairs += [(p, q) for p in edges for q in (w.starts[1], (x0, y0))]
+        pairs += [(q, p) for p in edges for q in (w.starts[0], (x0, y0))]
+    homes = 0
+    for k, positions in enumerate(pairs):
+        actions = (CHOICES[k % 5], CHOICES[(k // 5) % 5])
+        expect, after = _plain_tick(w, positions, actions, ("human", "policy"), 20.0)
+        rec.positions = positions
+        assert rec.tick(actions, ("human", "policy"), 20.0) == expect and rec.positions == after, positions
+        rec.positions = positions
+        want = (w.done(0, positions[0]), w.done(1, positions[1]))
+        assert (rec.done(0), rec.done(1)) == want, positions
+        assert rec.all_done == (want[0] and want[1])
+        for i in (0, 1):
+            assert follow_policy(w, i, lambda _s: "up", positions) == (None if want[i] else "up"), (i, positions)
+        assert follow_policy(w, 0, None, positions) is None
+        homes += want[0] + want[1]
+    assert homes > 50
+
+
+@pytest.mark.parametrize("per_hit", [False, True])
+@pytest.mark.parametrize("name", ["symmetric", "asymmetric"])
+def test_the_metrics_count_with_the_goal_boxes_is_the_count_with_done(name, per_hit):
+    """MetricsCounter with the world's goal boxes (done inline, as compute_metrics counts a pixel
+    episode) counts what it counts with ``World.done`` alone, and compute_metrics is that count."""
+    from bibr_tui.world.episode import compute_metrics
+
+    w = make_world(resolve_map(name), "pixels")
+    ticks = _random_ticks(w, random.Random(name + str(per_hit)), 3000)
+    boxed, plain = MetricsCounter(w.done, 2, per_hit, w.goal_boxes), MetricsCounter(w.done, 2, per_hit)
+    assert boxed.boxes is not None and plain.boxes is None
+    for lo in range(0, len(ticks), 700):
+        assert boxed.extend(ticks[lo:lo + 700]) == plain.extend(ticks[lo:lo + 700])
+    got = boxed.metrics()
+    assert got.steps[0] < len(ticks) and got.steps[1] < len(ticks)  # some ticks at home
+    assert compute_metrics(w, ticks, bump_count="hit" if per_hit else "tick") == got
+    cells = make_world(resolve_map(name), "cells")
+    assert cells.goal_boxes is None and MetricsCounter(cells.done, 2, per_hit, cells.goal_boxes).boxes is None
