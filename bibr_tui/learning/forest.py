@@ -7,6 +7,7 @@ process, or in a served study by its one learner process (:data:`LEARNER_ENV`,
 
 from __future__ import annotations
 
+import threading
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -39,6 +40,20 @@ def fast_fit_release() -> bool:
     return ".".join(sklearn.__version__.split(".")[:2]) in FAST_FIT_RELEASES
 
 
+#: this thread's three generators of :func:`fast_forest`, made once: each is seeded before every use (a
+#: ``RandomState()`` drew its seed from the OS, 0.28 ms, and ``RandomState(seed)`` 0.15 ms, against 2 µs for
+#: ``seed``: three a fit were 1 % of a simulated participant); per thread, as the learner fits in threads
+_GENERATORS = threading.local()
+
+
+def _generators(np) -> tuple:
+    """This thread's ``(seeds, draw, split)`` generators (``numpy.random.RandomState``, to be seeded)."""
+    gens = getattr(_GENERATORS, "gens", None)
+    if gens is None:
+        gens = _GENERATORS.gens = (np.random.RandomState(), np.random.RandomState(), np.random.RandomState())
+    return gens
+
+
 def fast_forest(X, y, *, random_state: int, n_estimators: int = 10) -> "RandomForestClassifier":
     """The forest ``RandomForestClassifier(n_estimators, random_state).fit(X, y)`` gives (default
     parameters: bootstrap, Gini, ``max_features="sqrt"``, depth unbounded), built by the same Cython
@@ -64,7 +79,8 @@ def fast_forest(X, y, *, random_state: int, n_estimators: int = 10) -> "RandomFo
     yf = np.ascontiguousarray(encoded.reshape(-1, 1), dtype=np.float64)
     n_classes = np.array([classes.shape[0]], dtype=np.intp)
     max_features = max(1, int(np.sqrt(n_features)))
-    seeds, draw, split = np.random.RandomState(random_state), np.random.RandomState(), np.random.RandomState()
+    seeds, draw, split = _generators(np)
+    seeds.seed(random_state)  # the state of RandomState(random_state)
     forest._validate_estimator()
     trees = []
     for _ in range(n_estimators):

@@ -13,6 +13,7 @@ version (divided attention, human timing, varied routes, participants that diffe
 
 from __future__ import annotations
 
+import functools
 import os
 import random
 from collections.abc import Callable, Iterable, Iterator
@@ -174,7 +175,7 @@ def participant_map(fn: Callable, tasks: Iterable, jobs: int) -> Iterator:
     if jobs <= 1:
         froze = freeze_imports()
         try:
-            yield from map(fn, tasks)
+            yield from map(collector_off, itertools.repeat(fn), tasks)
         finally:
             if froze:
                 import gc
@@ -184,9 +185,28 @@ def participant_map(fn: Callable, tasks: Iterable, jobs: int) -> Iterator:
     ctx = pool_context()
     try:
         with worker_pool(jobs, ctx) as pool:
-            yield from pool.map(fn, tasks)
+            yield from pool.map(functools.partial(collector_off, fn), tasks)
     finally:
         _stop_server(ctx)
+
+
+def collector_off(fn: Callable, task):
+    """``fn(task)`` (a simulated participant) with the cyclic garbage collector off, on again after (unless
+    it was off before). A participant makes no cyclic garbage (``gc.collect()`` after one found 0 objects,
+    10 participants of model 1, 8 of model 2), so the collector only walked its live objects again and
+    again (the episodes' ticks, growing): 7 % of a model-1 participant's CPU, 10 % of a model-2 one's
+    (participant by participant on and off in one process). What becomes garbage is freed as before, by
+    reference counting; a cycle, if one were made, waits for the collections after the participant. What is
+    computed is the same: the collector frees memory, it decides nothing."""
+    import gc
+
+    if not gc.isenabled():
+        return fn(task)
+    gc.disable()
+    try:
+        return fn(task)
+    finally:
+        gc.enable()
 
 
 def freeze_imports() -> bool:

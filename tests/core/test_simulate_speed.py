@@ -419,3 +419,117 @@ def test_no_participant_freezes_nothing(tmp_path, monkeypatch):
     assert sim.simulate(parse_protocol(SMALL_PROTOCOL, "<protocol>"), SessionStore(tmp_path), participants=0,
                         seed=5, noise=sim.NoiseModel()) == []
     assert calls == []
+
+
+# --- sixth round: the fit's generators made once --------------------------------------------------------------
+
+
+def test_forests_fitted_one_after_another_and_in_threads_are_sklearn_s():
+    """fast_forest seeds this thread's three generators, made once, before every use (it made three a fit):
+    fits in a row (the generators left as the last fit left them) and in two threads at once (the learner
+    fits in threads) give the forests of scikit-learn's fit, tree by tree."""
+    import threading
+
+    import numpy as np
+    from sklearn.ensemble import RandomForestClassifier
+
+    from bibr_tui.learning.forest import fast_fit_release, fast_forest
+
+    if not fast_fit_release():
+        pytest.skip("this scikit-learn release is fitted by its own fit")
+    rng = np.random.default_rng(8)
+    cases = []
+    for k in range(6):
+        X = rng.integers(0, 300, (200 + 50 * k, 4))
+        X[: 60] = X[0]
+        cases.append((X, rng.choice(4, len(X)), 3 + k))
+
+    def same(X, y, seed) -> bool:
+        fast = fast_forest(X, y, random_state=seed)
+        slow = RandomForestClassifier(n_estimators=10, random_state=seed).fit(X, y)
+        return all(np.array_equal(getattr(a.tree_, f), getattr(b.tree_, f)) for a, b in
+                   zip(fast.estimators_, slow.estimators_) for f in ("feature", "threshold", "children_left", "value"))
+
+    assert all(same(*c) for c in cases + cases[::-1])
+    results: list[bool] = []
+    threads = [threading.Thread(target=lambda c=c: results.extend(same(*c) for _ in range(3))) for c in cases[:2]]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert results == [True] * 6
+
+
+# --- sixth round: the cyclic collector off while a participant runs -------------------------------------------
+
+
+def _collector_on(_task) -> bool:
+    import gc
+
+    return gc.isenabled()
+
+
+def test_one_job_simulates_each_participant_with_the_collector_off_and_on_again_after(tmp_path, monkeypatch):
+    """simulate(jobs=1) runs each participant with the cyclic collector off (it walked a participant's live
+    objects again and again and found no garbage) and turns it on again after each; the files are those of
+    the golden tests (test_simulate_golden.py)."""
+    import gc
+
+    from bibr_tui.records.store import SessionStore
+    from bibr_tui.study import simulate as sim
+    from bibr_tui.study.protocol import parse_protocol
+    from builders import SMALL_PROTOCOL
+
+    seen, between = [], []
+    worker = sim._worker
+    monkeypatch.setattr(sim, "_worker", lambda t: (seen.append(gc.isenabled()), worker(t))[1])
+    assert gc.isenabled()
+    sim.simulate(parse_protocol(SMALL_PROTOCOL, "<protocol>"), SessionStore(tmp_path), participants=3, seed=5,
+                 noise=sim.NoiseModel(), progress=lambda _p: between.append(gc.isenabled()))
+    assert seen == [False] * 3 and between == [True] * 3 and gc.isenabled()
+
+
+def test_a_collector_turned_off_by_the_caller_stays_off():
+    import gc
+
+    from bibr_tui.study.simulate import collector_off, participant_map
+
+    gc.disable()
+    try:
+        assert collector_off(_collector_on, None) is False and not gc.isenabled()
+        assert list(participant_map(_collector_on, [1, 2], 1)) == [False, False] and not gc.isenabled()
+    finally:
+        gc.enable()
+    assert collector_off(_collector_on, None) is False and gc.isenabled()
+
+
+def test_the_pool_s_workers_run_each_participant_with_the_collector_off():
+    """participant_map with two jobs: in the workers too each task runs with the collector off."""
+    from bibr_tui.study.simulate import participant_map
+
+    assert list(participant_map(_collector_on, range(4), 2)) == [False] * 4
+
+
+@pytest.mark.parametrize("demonstrated", [(0,), (1,), (0, 1)])
+def test_the_demonstrator_s_tick_is_the_plain_one_on_the_edges_of_home(pixel_game, demonstrated):
+    """intents tests the blocks' goal boxes inline: on each box's edges (a pixel and a step either side), the
+    other block anywhere it does not overlap, the plain code's answers."""
+    w = pixel_game.world
+    policies = tuple(pixel_game.policies)
+    fast = PixelDemonstrator(w, demonstrated, policies, seed=4)
+    plain = _PlainDemonstrator(w, demonstrated, policies, seed=4)
+    s = w.motion.step_px
+    others = _states(w, 40, 21)
+    homes = 0
+    for i, (x0, y0, x1, y1) in enumerate(w.goal_boxes):
+        for x in (x0 - s, x0 - 1, x0, x1, x1 + 1, x1 + s):
+            for y in (y0 - s, y0 - 1, y0, y1, y1 + 1, y1 + s):
+                for o in others:
+                    q = o[1 - i]
+                    if w.overlap((x, y), q):
+                        continue
+                    positions = ((x, y), q) if i == 0 else (q, (x, y))
+                    for current in ((None, None), ("up", "left"), ("right", "down")):
+                        assert fast.intents(positions, current) == plain.intents(positions, current), positions
+                    homes += w.done(i, (x, y))
+    assert homes > 100
