@@ -11,9 +11,10 @@ from bibr_tui.study.protocol import factorial, play
 from bibr_tui.ui import animation
 from bibr_tui.ui.animation import rollout_stride
 from bibr_tui.ui.maze import WALL, MazeView
-from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, QuitScreen
+from bibr_tui.ui.screens.modals import CardScreen, HelpScreen, QuitScreen, help_text
 from bibr_tui.ui.screens.survey import SurveyScreen, ThanksScreen
 from bibr_tui.ui.screens.welcome import InstructionsScreen, WelcomeScreen
+from bibr_tui.world.maps import bundled_map_paths, load_map
 from builders import session_files
 from helpers import make_app
 from ui_driver import (
@@ -490,8 +491,27 @@ async def test_help_and_instructions_describe_the_pixel_world(data_dir):
         await pilot.pause()
         assert isinstance(app.screen, HelpScreen)
         text = " ".join(str(app.screen.query_one("#card-body").render()).split())
-        for words in ("solid blue", "shaded yellow", "constant speed", "140 ms", "╭──╮", "┌──┐"):
+        for words in ("solid blue", "constant speed", "140 ms", "╭──╮", "┌──┐"):
             assert words in text, words
+        # BIBR's first round teaches the left block: the arrows steer nothing, and Help says so
+        assert "W A S D steer the left block (solid blue ███)" in text
+        assert "arrow keys nothing: the computer steers the right block now" in text and "shaded yellow" not in text
+
+
+@pytest.mark.parametrize("taught, left, right", [
+    (None, "steer the left block (solid blue", "steer the right block (shaded yellow"),
+    ((0, 1), "steer the left block (solid blue", "steer the right block (shaded yellow"),
+    ((0,), "steer the left block (solid blue", "nothing: the computer steers the right block now"),
+    ((1,), "nothing: the computer steers the left block now", "steer the right block (shaded yellow"),
+])
+def test_help_names_what_each_hand_steers_this_round(taught, left, right):
+    """Joint rounds (and no round) give each hand its block; a BIBR round gives the untaught block's hand
+    nothing to steer, and Help says that the computer steers that block (a participant who pressed the
+    other hand's keys read 'steer the right block' there)."""
+    rows = [line for line in help_text(load_map(bundled_map_paths()["symmetric"]), 20.0, taught=taught).splitlines()
+            if line.startswith(("  W A S D", "  arrow keys"))]
+    assert len(rows) == 2 and left in rows[0] and right in rows[1], rows
+    assert all(len(line) <= 66 for line in rows), "one line each in the card's 66 columns"
 
 
 async def test_how_to_play_and_help_say_there_is_more_below_until_it_is_seen(data_dir):

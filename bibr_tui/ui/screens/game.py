@@ -611,7 +611,8 @@ class GameScreen(CachedLines, Screen[Game]):
             self.refresh_bindings()
 
     def action_help(self) -> None:
-        self.app.push_screen(HelpScreen(self.world, self.study.tick_ms, quit_key=self.app.quit_key_text))
+        self.app.push_screen(HelpScreen(self.world, self.study.tick_ms, quit_key=self.app.quit_key_text,
+                                        taught=self.game.current_round.demonstrated_agents))
 
     def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
         """A dialog over the screen holds the clock (a countdown under way too: it ended under the dialog,

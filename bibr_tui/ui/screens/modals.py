@@ -119,7 +119,11 @@ def with_swatches(text: str, app) -> Text:
     return out
 
 
-def help_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") -> str:
+def help_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q",
+              taught: tuple[int, ...] | None = None) -> str:
+    """The help's text; ``taught``: the blocks the participant teaches this round (None: every block's keys
+    steer it). With two blocks and one taught (a BIBR round), the other hand's keys say that they do
+    nothing this round and that the computer steers that block."""
     import textwrap
 
     def para(text: str) -> str:
@@ -129,9 +133,15 @@ def help_text(world: World | GridMap, tick_ms: float, quit_key: str = "Ctrl+Q") 
     right = hand_keys_text(1).removeprefix("the ")
     width = max(10, len(left), len(right))
     n = as_world(world).map.n_blocks
-    steer = ((left, _("steer the left block (solid blue ███)")), (right, _("steer the right block (shaded yellow ▓▓▓)"))) \
-        if n == 2 else ((left, _("steer the first block you teach this round")),
-                        (right, _("steer the second (when you teach two)")))
+    if n == 2:
+        own = (_("steer the left block (solid blue ███)"), _("steer the right block (shaded yellow ▓▓▓)"))
+        computer = (_("nothing: the computer steers the left block now"),
+                    _("nothing: the computer steers the right block now"))
+        steer = tuple((keys, own[b] if taught is None or b in taught else computer[b])
+                      for b, keys in enumerate((left, right)))
+    else:
+        steer = ((left, _("steer the first block you teach this round")),
+                 (right, _("steer the second (when you teach two)")))
     rows = (*steer,
             ("p", _("pause / resume (with a countdown)")),
             ("r", _("restart the demonstration (kept as abandoned)")),
@@ -160,9 +170,10 @@ class HelpScreen(ModalScreen[None]):
         Binding("enter", "close", "Close", show=False),
     ]
 
-    def __init__(self, world: World | GridMap, tick_ms: float, *, quit_key: str = "Ctrl+Q"):
+    def __init__(self, world: World | GridMap, tick_ms: float, *, quit_key: str = "Ctrl+Q",
+                 taught: tuple[int, ...] | None = None):
         super().__init__()
-        self.text = help_text(world, tick_ms, quit_key)
+        self.text = help_text(world, tick_ms, quit_key, taught)
 
     def compose(self) -> ComposeResult:
         # scrolls when the terminal is too short for it; the way out is on its border, always in view
