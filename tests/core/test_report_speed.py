@@ -14,6 +14,7 @@ from functools import partial
 import pytest
 
 from bibr_tui.cli import main
+from bibr_tui.cli.report import default_jobs
 from bibr_tui.errors import ReaderDied
 from bibr_tui.records import read
 from bibr_tui.records.read import PARALLEL_FILES, iter_prepared, iter_session_sources
@@ -91,13 +92,16 @@ def test_the_report_is_the_same_with_workers(lab, include_simulated):
 @pytest.mark.parametrize("args", [["--format", "text"], ["--format", "json"], ["--format", "csv"],
                                   ["--paper"], ["--paper", "--format", "csv"], ["--motion", "cells"]])
 def test_report_jobs_prints_the_same_bytes(lab, capsys, args):
+    """One process, the default (``default_jobs()``: the CPUs, at most 4) and two workers, which on two
+    CPUs is the default already: that run is not made twice (six reports of 18 a run of this test)."""
     argv = ["report", "--data-dir", str(lab[0]), "--data-dir", str(lab[1]), "--include-simulated", *args]
+    assert 1 <= default_jobs() <= 4
     out = []
-    for jobs in ("1", "2", None):
+    for jobs in ("1", None) + (("2",) if default_jobs() != 2 else ()):
         assert main(argv + (["--jobs", jobs] if jobs else [])) == 0
         out.append(capsys.readouterr())
     assert out[0].out and out[0].err
-    assert out[0] == out[1] == out[2]
+    assert all(o == out[0] for o in out[1:]) and len(out) >= 2
 
 
 def test_a_geometry_is_sent_by_its_key_and_received_as_the_cached_one(lab):
