@@ -159,6 +159,9 @@ class PersonData:
     joint_timed: list[tuple[int, float, float]] = field(default_factory=list)
     corrections: list[tuple[int, float]] = field(default_factory=list)  # one-handed: (demo n, latency ms)
     wrong: int = 0  # one-handed turns that began with the wrong key
+    # one-handed turns timed whatever the other block did (``turns`` and ``censored`` hold those made while
+    # it held or was home: :func:`_others_still`): ``wrong_turn``'s denominator
+    timed: int = 0
     tick_ms: float = 20.0
     # joint play, for the attention fit: latencies after bump onsets, gaps between the two hands'
     # presses, and the maps played (map rows -> [the world, joint demonstrations on it])
@@ -267,9 +270,14 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
         err = _turn_error(world, ticks, j, i, h, out.tick_ms)
         if err is None:
             continue
-        early = err - (j - max(_entered(world, ticks, j, i), before + 1)) * out.tick_ms
+        earliest = max(_entered(world, ticks, j, i), before + 1)
+        early = err - (j - earliest) * out.tick_ms
         if early >= 0:
             continue  # its earliest decision came at or after the window's middle: not aimed at it
+        if not joint:
+            out.timed += 1
+            if not _others_still(ticks, i, earliest - 1, j):
+                continue  # another block moved on its own while the turn was due: not timed (_others_still)
         if err == early:
             (out.joint_censored if joint else out.censored).append((n, err))
         else:
@@ -284,6 +292,21 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
         out.corrections += [(n, lat) for lat in _corrections(ticks, times, keys, agents, out.tick_ms)]
         for i in agents if two_blocks else ():
             out.choices += _route_choices(world, ticks, i, _heading_keys(ticks, times, keys, wrong, i))
+
+
+def _others_still(ticks: list, i: int, first: int, last: int) -> bool:
+    """Whether every block but ``i`` held or was home (``hold``, ``done``) on ticks ``first``..``last``: a
+    one-handed turn is timed only then. While the other block moves by its learned policy the demonstrator
+    plans around it, and a move of it can change the plan on any tick: the turn is then decided late, at
+    or past the window's middle (the participant model's intent due at once, ``due`` 0), and pressed on
+    that tick, where calibrate, which cannot see the decision, counts its error from the cell's entry as
+    a planned press aimed at the middle (docs/simulation.md, *Parameter recovery*, 2026-12-21, the
+    practice rate's low bias: in one seen session 30 of 236 such turns against 0 of 120 with the other
+    block held; a participant whose practised SD is 5 ms had presses at +20 to +60 ms from them, and its
+    own rate came out 0.05 for a drawn 0.45). The route choices and corrections are read under the same
+    condition for the same reason."""
+    return all(c in ("hold", "done") for k in range(max(0, first), last + 1)
+               for o, c in enumerate(ticks[k]["controllers"]) if o != i)
 
 
 def _entered(world, ticks: list, j: int, i: int) -> int:
@@ -1049,7 +1072,8 @@ def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = Non
                     "correction_sigma": corr["sigma"]}
         wrong = sum(p.wrong for p in people)
         # the share of the timed turns, those begun by a wrong key among them (:func:`_wrong_keys`)
-        out["wrong_turn"] = wrong / max(1, len(one) + sum(len(p.censored) for p in people))
+        timed = sum(p.timed or len(p.turns) + len(p.censored) for p in people)
+        out["wrong_turn"] = wrong / max(1, timed)
         start = None if starts is None else starts.get("temperature")
         temperature = (fit_temperature_population([p.choices for p in people], start=start) if choices is None
                        else choices.fit(people, start=start))
