@@ -11,7 +11,10 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   tick the turn can be decided is the later of the tick the block's centre entered that cell and the
   tick after the block's previous key (a correction: the turn is decided after it); a key on that tick
   is *censored* (the press was due then or earlier), and a turn that could be decided only at or past
-  the window's middle is not timed (it was aimed at no middle). One-handed (BIBR) turns give ``timing_bias_ms``,
+  the window's middle is not timed (it was aimed at no middle). A turn begun by a wrong first key is
+  timed from that key's tick (:func:`_wrong_keys`), and a one-handed turn only while every other block
+  holds or is home (:func:`_others_still`: while it moves by its policy, the plan can change on any
+  tick). One-handed (BIBR) turns give ``timing_bias_ms``,
   ``timing_sd_ms`` and ``practice_rate`` by maximum likelihood: a press goes out at a whole tick, so a
   measured error has the normal's mass over its tick (N(bias, (sd · n^-rate)²) at the n-th
   demonstration), a censored one the mass below, both divided by the mass inside the window's late
@@ -37,7 +40,8 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   ``correction_floor_ms``, ``correction_median_ms`` (at the first demonstration; it shrinks with
   practice, the pooled rate) and ``correction_sigma``;
 - **wrong keys** — a key that leaves the heading, followed one tick later by the block's key for a
-  right angle to the old heading, a third way: ``wrong_turn``, their share of planned turns.
+  right angle to the old heading, a third way: ``wrong_turn``, their share of the timed one-handed turns
+  (whatever the other block did).
 - **routes** — one-handed, while the other block holds or is home: the way chosen in each cell a block
   enters for the first time (the first key there that changed its heading, if it points into a way out;
   else the way it left), among the ways it had, scored as the participant model scores them: ``temperature``'s mean
@@ -109,37 +113,47 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 #: back until its pile test was made (commit 87ce300); the timing parameters', the dual-task SD's and the
 #: practice rate's also on seed 4 again and on seed 5, held back until the practice rate's runaway guard
 #: was made (commit 6389e61); every one's on seed 6, held back until the own timing fits searched from
-#: several starts and the dual-task SD got its Welch interval (commits 923b35b, fd59984)
+#: several starts and the dual-task SD got its Welch interval (commits 923b35b, fd59984); every one's on seed
+#: 7, held back until turns begun by a wrong key were timed from its tick and one-handed turns only while the
+#: other block holds or is home (commits d094dc5, 0617e67)
 RECOVERY = {
     "timing_sd_ms": "recovery: r 0.97, covered 3/5 on seed 1 (the misses two samples below their population: "
                     "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3; "
-                    "r 1.00, 4/5 on seed 4; r 0.99, 4/5 on seed 5 and on the held-back seed 6",
+                    "r 1.00, 4/5 on seed 4; r 0.99, 4/5 on seed 5 and on the held-back seed 6; r 0.91, 3/5 on the held-back "
+                    "seed 7 (48.8 -> 33.1 [28.5, 37.7] for 11 participants who drew 34.8; 26.2 -> 23.0 [20.0, 25.9] for a "
+                    "sample of 23.9): not met there",
     "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3; r 1.00, 5/5 on seed 4; r 0.99, 4/5 on "
-                      "seed 5 and on the held-back seed 6",
+                      "seed 5 and on the held-back seed 6; r 1.00, 5/5 on the held-back seed 7",
     "dual_task_sd_ms": "recovery (own joint fits with the pile test, else the pooled fit; commits 87ce300, 6389e61, "
                        "and fd59984, the Welch interval): r 0.96, covered 4/5 on seed 1; r 0.98, 5/5 on seed 3; r "
                        "0.90, 5/5 on seed 4; r 0.92, 3/5 on seed 5 (4/5 with the Welch interval); r 0.66, 5/5 on the "
                        "held-back seed 6 (wide "
-                       "intervals: 10 -> 31.7 [0, 47.4]); not met, not trustworthy",
+                       "intervals: 10 -> 31.7 [0, 47.4]); r 0.74, 5/5 on the held-back seed 7 (10 -> 33.6 [0, 50]); not met, "
+                       "not trustworthy",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3, -0.89 "
                            "on seed 6; 0 ms in four settings of each)",
     "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3, 0.33 "
                             "on seed 6)",
     "correction_sigma": "recovery: not identified at 30 participants (r -0.22 and 0.72 on seeds 1 and 3, -0.42 on "
                         "seed 6)",
-    "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3; r 0.97, 5/5 on the held-back seed 6",
+    "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3; r 0.97, 5/5 on the held-back seed 6; "
+                  "r 0.92, 3/5 on the held-back seed 7 (0.0625 -> 0.0501 [0.0418, 0.0587] for a sample of 0.0524, 0.045 "
+                  "-> 0.060 [0.048, 0.071] for 0.0515): not met there",
     "practice_rate": "recovery: r 1.00, covered 5/5 on seed 1; r 0.99, 4/5 on seed 3; with the runaway guard "
                      "(commit 6389e61) r 0.99, 5/5 on seed 4 (0.84 before it: 0.3 -> 0.944 [0, 2.16]) and r 0.94, "
                      "4/5 on seed 5; r 0.94, 3/5 on the held-back seed 6 (0.075 -> 0.0176 [0, 0.0494] for a sample "
-                     "that drew 0.0698): not met there",
+                     "that drew 0.0698): not met there; with turns begun by a wrong key timed from its tick and one-handed "
+                     "turns only while the other block holds or is home (commits d094dc5, 0617e67) the own rates' mean "
+                     "error on seeds 5 and 6 went from -0.012 to +0.001, seed 6 (scripts) 5/5, and r 0.94, 5/5 on the "
+                     "held-back seed 7 (0.3 -> 0.433 [0.266, 0.6] for a sample of 0.319)",
     "focus_dwell_ms": "recovery: r 0.94 and 0.73 over the five estimates on seeds 1 and 3 (1,100 for a true 800 on "
-                      "both), 0.62 on seed 6, no interval",
+                      "both), 0.62 on seed 6, 0.67 on seed 7, no interval",
     "switch_cost_ms": "recovery: r 0.91 and 0.72 over the five estimates on seeds 1 and 3 (198 ms for a true 80 on "
-                      "seed 3), 0.94 on seed 6, no interval; with the correction latency at its truth one setting's "
+                      "seed 3), 0.94 on seed 6, 0.75 on seed 7, no interval; with the correction latency at its truth one setting's "
                       "estimate went from 75 to 191 ms for a true 135, with every other parameter at its truth to 174",
     "temperature": "recovery: r 0.98, covered 4/5 on seed 1 (1.18 -> 0.95 for a sample that drew 0.97); r 1.00, "
                    "4/5 on seed 3 (0.2 -> 0.281 [0.216, 0.334] for a sample that drew 0.25); r 0.99, 5/5 on the "
-                   "held-back seed 6",
+                   "held-back seed 6; r 1.00, 5/5 on the held-back seed 7",
 }
 
 
