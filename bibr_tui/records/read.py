@@ -53,21 +53,19 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import ReaderDied, SessionTooLarge, TooLarge, UnsafeInput
+
+# the versions read, the size limit and the sessions folder (bibr_tui/records/__init__.py), named here too
+from bibr_tui.records import MAX_SESSION_BYTES as MAX_SESSION_BYTES
+from bibr_tui.records import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VERSIONS
+from bibr_tui.records import SESSIONS_FOLDER as SESSIONS_FOLDER
 from bibr_tui.safe_io import loads_json, read_regular
 from bibr_tui.world.motion import get_motion
 
-#: Versions this bibr-tui reads (version 1 = the cells model at 100 ms, before motion models; version 3 =
-#: version 2 with games of 2-4 blocks, each game's ``n_blocks`` saying how many: docs/data-format.md).
-READABLE_SCHEMA_VERSIONS = (1, 2, 3)
 #: The first version whose games may have other than two blocks (``game.n_blocks``).
 N_BLOCKS_VERSION = 3
 #: The most blocks a game has (``bibr_tui.world.maps.MAX_BLOCKS``: maps letter them A-D; not imported, so
 #: that this module stands on the bounded reads and the motion models alone; a test keeps the two equal).
 MAX_BLOCKS = 4
-#: Session files larger than this are refused rather than loaded.
-MAX_SESSION_BYTES = 64 * 2**20
-#: The folder of a data dir that holds the session files.
-SESSIONS_FOLDER = "sessions"
 #: How the problem of a file in conflict begins (:attr:`SessionSource.conflict`).
 CONFLICT = "conflict: "
 

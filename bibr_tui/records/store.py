@@ -30,10 +30,11 @@ from typing import Any
 from bibr_tui import __version__
 from bibr_tui.errors import BadId, BadRecord, BibrError, LockFailed, SessionBusy, SessionTooLarge, TooLarge, UnsafeInput
 
-# the limits of what is read are records/read.py's, named here too (records.MAX_SESSION_BYTES)
-from bibr_tui.records.read import MAX_SESSION_BYTES as MAX_SESSION_BYTES
-from bibr_tui.records.read import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VERSIONS
-from bibr_tui.records.read import SESSIONS_FOLDER, iter_session_sources, session_paths
+# the limits of what is read (bibr_tui/records/__init__.py), named here too (records.MAX_SESSION_BYTES); the
+# reader itself (records.read) is imported where a data dir is listed, not at start-up
+from bibr_tui.records import MAX_SESSION_BYTES as MAX_SESSION_BYTES
+from bibr_tui.records import READABLE_SCHEMA_VERSIONS as READABLE_SCHEMA_VERSIONS
+from bibr_tui.records import SESSIONS_FOLDER
 from bibr_tui.safe_io import MAX_DEPTH, loads_json, read_regular, terminal_safe
 
 #: 2: the motion model (pixels by default) in settings and games; positions in its units. The version
@@ -362,6 +363,8 @@ class SessionStore:
             raise BadRecord(f"{path}: cannot read: {exc.strerror or exc}") from None
 
     def session_files(self) -> list[Path]:
+        from bibr_tui.records.read import session_paths
+
         return session_paths(self.data_dir)
 
 
@@ -481,6 +484,8 @@ def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple
     """Unfinished sessions a participant could resume (not simulated, not ``play``), and the files
     of the sessions folder that cannot be read, each with the reason (they are never touched)."""
     unfinished: list[dict[str, Any]] = []
+    from bibr_tui.records.read import iter_session_sources
+
     unreadable: list[tuple[str, str]] = []
     for src in iter_session_sources([store.data_dir], include_simulated=False):
         r = src.record

@@ -26,7 +26,7 @@ import secrets
 from pathlib import Path
 
 from bibr_tui.errors import AssignmentMismatch, AssignmentStateError, BadId, BibrError, LockFailed, SessionBusy
-from bibr_tui.records.read import MAX_SESSION_BYTES
+from bibr_tui.records import MAX_SESSION_BYTES
 from bibr_tui.records.store import atomic_write_text
 
 #: the largest assignment state read (a line per participant: some 150 bytes each)

@@ -37,7 +37,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bibr_tui.errors import ParticipantBusy, ParticipantHasSession
-from bibr_tui.records.read import read_session, session_paths
 from bibr_tui.records.store import PARTICIPANT_RE, PARTICIPANT_RULE, SessionStore, validate_participant_id
 
 #: The protocol of ``bibr-tui play``: not a study; its sessions are not guarded and do not count.
@@ -114,6 +113,8 @@ def prior_sessions(data_dir: Path, participant_id: str) -> list[PriorSession]:
     """The sessions of ``participant_id`` in the data dir (not ``play``), oldest first (module docstring:
     which files). Only reads; a file that cannot be read is listed with its problem if its name is of
     this participant's session-id form, else ignored."""
+    from bibr_tui.records.read import read_session, session_paths  # (the reader: not needed at start-up)
+
     if not PARTICIPANT_RE.fullmatch(participant_id):
         return []
     own_name = _session_id_re(participant_id)

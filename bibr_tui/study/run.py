@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 from bibr_tui.errors import BadTick, LockFailed, ResumeError, SessionBusy, SessionExists
-from bibr_tui.records.read import check_record
 from bibr_tui.records.store import (
     N_BLOCKS_SCHEMA_VERSION,
     PARTICIPANT_RE,
@@ -466,7 +465,10 @@ def _resume_record(store: SessionStore, session_id: str) -> dict[str, Any]:
     inner = rec.get("session_id")
     if isinstance(inner, str) and inner != session_id:
         raise ResumeError(misnamed_problem(path, inner))
-    # check_record: also what the schema cannot say (each per-block list as long as its game's n_blocks)
+    # check_record: also what the schema cannot say (each per-block list as long as its game's n_blocks); the
+    # reader is imported here, on resume, not at start-up
+    from bibr_tui.records.read import check_record
+
     problem = schema_problem(rec) or check_record(rec) or _resume_problem(rec)
     if problem:
         raise ResumeError(f"{path}: {problem}; nothing was changed")

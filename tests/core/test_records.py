@@ -312,5 +312,9 @@ def test_records_and_report_do_not_import_each_other():
     assert "bibr_tui.report" not in imported(records)
     assert "bibr_tui.records.store" not in imported(report)
     assert {m for m in imported(sources) if m.startswith("bibr_tui")} <= {"bibr_tui.safe_io", "bibr_tui.errors",
-                                                                         "bibr_tui.world.motion"}, \
-        "the reader imports nothing of the project but the bounded reads, the errors and the motion models"
+                                                                         "bibr_tui.world.motion", "bibr_tui.records"}, \
+        "the reader imports nothing of the project but the bounded reads, the errors, the motion models and " \
+        "its package's constants"
+    import bibr_tui.records as package
+
+    assert imported(package) == set(), "the package holds constants only (the versions read, the limits)"
