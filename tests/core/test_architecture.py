@@ -128,3 +128,24 @@ def test_the_length_guard_names_a_planted_long_function(package_copy, length, na
         "class Planted:\n    @staticmethod\n    async def long_one():\n" + body + "        return None\n")
     expected = [f"bibr_tui/world/planted_long.py:3 long_one ({length} lines)"] if named else []
     assert long_functions(package_copy / "bibr_tui") == expected
+
+
+def test_no_test_module_imports_another(tmp_path):
+    """The tests' own rule (docs/testing.md, Layout): what several test modules share is in the builders
+    beside the folders, never imported from another test module (five calibrate tests had come to import
+    ``test_calibrate``, ``test_calibrate_nblocks`` and ``test_calibrate_rate``). The check itself names a
+    planted one."""
+    def importers(root: Path) -> list[str]:
+        found = []
+        for path in sorted(root.rglob("test_*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                names = [node.module or ""] if isinstance(node, ast.ImportFrom) else \
+                    [a.name for a in node.names] if isinstance(node, ast.Import) else []
+                found += [f"{path.relative_to(root)} imports {n}" for n in names if n.split(".")[0].startswith("test_")]
+        return found
+
+    assert importers(ROOT / "tests") == []
+    (tmp_path / "core").mkdir()
+    (tmp_path / "core" / "test_a.py").write_text("from test_b import shared\n")
+    (tmp_path / "core" / "test_c.py").write_text("import test_b\nimport json\n")
+    assert importers(tmp_path) == ["core/test_a.py imports test_b", "core/test_c.py imports test_b"]

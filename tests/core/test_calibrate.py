@@ -11,27 +11,11 @@ import pytest
 
 from bibr_tui.cli import main
 from bibr_tui.study import calibrate as cal
-from bibr_tui.study.game import Game, GameSettings
+from bibr_tui.study.game import Game
 from bibr_tui.world.motion import make_world
-from builders import OPEN
+from calibrate_builders import SMALL_BIBR, joint_turns, scripted
 
 TICK = 20.0
-
-
-def scripted(presses: dict[int, tuple[int, str]], method: str = "bibr", ticks: int = 40) -> tuple[Game, dict]:
-    """A pixel-world game on OPEN whose one demonstration has the key ``presses[k]`` (block, heading) acting
-    on tick ``k`` (logged at ``(k - 0.5) × 20`` ms, the first at 0), ``ticks`` ticks long; and its record."""
-    g = Game(make_world(OPEN, "pixels"), method, label="open", seed=0, index=1, settings=GameSettings())
-    live = g.new_demonstration()
-    for k in range(1, ticks + 1):
-        if k in presses:
-            live.set_heading(presses[k][0], presses[k][1], 0.0 if k == 1 else (k - 0.5) * TICK)
-        live.tick(k * TICK)
-    g.add_demonstration(live.finish("timed_out"))
-    rec = {"schema_version": 2, "session_id": "t", "simulated": True, "settings": {"tick_ms": TICK},
-           "games": [g.to_json()]}
-    rec["games"][0]["rounds"][0]["demonstrations"][0]["status"] = "complete"  # calibrate reads only these
-    return g, rec
 
 
 def test_a_turn_two_pixels_past_the_window_s_middle_is_20_ms_late():
@@ -301,18 +285,6 @@ def test_calibrate_refuses_to_overwrite_its_out_file(tmp_path, capsys):
     assert "exists; use --force" in capsys.readouterr().err and out.read_text() == "x"
 
 
-SMALL_BIBR = """
-name = "bibr-small"
-conditions = ["bibr"]
-[defaults]
-demos_per_round = 5
-max_rounds = 2
-stop_on_success = false
-[[games]]
-label = "one"
-map = "symmetric"
-"""
-
 #: the small-scale recovery's settings of the timing parameters (the others at their defaults), spanning
 #: benchmarks/recovery.py's ranges; the spreads between participants small (below), so that 20
 #: participants give intervals narrow enough for a 20 % error to show
@@ -524,23 +496,6 @@ def test_the_recovery_table_prints_a_bound_that_reads_as_the_truth_with_more_dig
     c = cal.Calibration({"temperature": 0.24}, {}, {"temperature": {"mean": (0.2004, 0.276)}}, {}, 30, [],
                         estimated={"temperature"})
     assert "0.2 → 0.24 [0.2004, 0.276]" in recovery.table_row("temperature", [(truth, c)] * 3)
-
-
-def joint_turns(rng, n: int, sd: float, bias: float, c: int, tick: float = TICK) -> list[tuple[int, float, float]]:
-    """Joint turns as the participant model makes them, each (demo n, error ms, the earliest decision's
-    error ms): decidable from 140 ms before the window's middle (7 ticks), decided then (focus on the
-    block, 3 in 10), ``c`` ticks later (focus back from the other block, 5 in 10) or later still (the
-    dwell not over: 1-20 ticks more), pressed at the later of the decision and the middle + N(bias, sd²)
-    (to the tick); kept if within the window (150 ms past the middle)."""
-    out = []
-    while len(out) < n:
-        u = rng.random()
-        decided = 0 if u < 0.3 else c if u < 0.8 else c + rng.randint(1, 20)
-        press = max(decided, 7 + round(rng.gauss(bias, sd) / tick))
-        e = -140.0 + press * tick
-        if e <= 150.0:
-            out.append((1, e, -140.0))
-    return out
 
 
 def test_the_joint_fit_knows_a_turn_is_pressed_when_focus_comes_back():

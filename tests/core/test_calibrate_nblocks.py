@@ -6,9 +6,8 @@ from __future__ import annotations
 
 from bibr_tui.cli import main
 from bibr_tui.study import calibrate as cal
-from bibr_tui.world.episode import EpisodeRecorder
-from bibr_tui.world.keymaps import QWERTY, hands_for
 from bibr_tui.world.motion import make_world
+from calibrate_builders import demonstration
 from helpers import world
 from nblock_sessions import RecordedGame, nblock_session, write_session
 
@@ -24,22 +23,6 @@ TRIO_OPEN = world(
     "#######",
     name="trio-open",
 )
-
-
-def demonstration(w, taught: tuple[int, ...], presses: dict[int, list[tuple[int, str]]], ticks: int = 40):
-    """A complete demonstration on ``w`` in which the blocks ``taught`` take the headings ``presses[k]``
-    (block, heading) on tick ``k`` — each key logged at ``(k - 0.5) × 20`` ms (the first at 0) with the
-    block it steered, by the hand :func:`hands_for` gives it —, every other block holding."""
-    rec = EpisodeRecorder(w, "demonstration")
-    hands = hands_for(w.n_blocks, taught)
-    heading: dict[int, str | None] = {i: None for i in taught}
-    for k in range(1, ticks + 1):
-        for i, h in presses.get(k, ()):
-            rec.log_key(0.0 if k == 1 else (k - 0.5) * TICK, QWERTY.hands[hands[i]].key_for(h), "applied", block=i)
-            heading[i] = h
-        acts = tuple(heading.get(j) for j in range(w.n_blocks))
-        rec.tick(acts, tuple("human" if j in taught else "hold" for j in range(w.n_blocks)), k * TICK)
-    return rec.finish("complete")
 
 
 def trio_record(rounds: list[tuple[tuple[int, ...], dict]]) -> dict:

@@ -8,12 +8,10 @@ from __future__ import annotations
 import random
 from collections import Counter
 
-from test_calibrate import joint_turns
-from test_calibrate_nblocks import demonstration
-
 from bibr_tui.cli import main
 from bibr_tui.study import calibrate as cal
 from bibr_tui.world.motion import make_world
+from calibrate_builders import demonstration, joint_turns
 from helpers import world
 from nblock_sessions import RecordedGame, nblock_session, write_session
 

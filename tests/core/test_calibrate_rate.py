@@ -9,24 +9,14 @@ from __future__ import annotations
 import math
 import random
 
-from test_calibrate_nblocks import demonstration
-
 from bibr_tui.cli import main
 from bibr_tui.study import calibrate as cal
 from bibr_tui.world.motion import make_world
+from calibrate_builders import demonstration, runaway_turns
 from helpers import world
 from nblock_sessions import RecordedGame, nblock_session, write_session
 
 TICK = 20.0
-
-
-def runaway_turns() -> list[tuple[int, float]]:
-    """88 one-handed turns: 8 in the first demonstration spread over -80..+40 ms, then 80 over
-    demonstrations 2-41 alternating -40 and -20 ms — the presses of a bias of -30 ms (halfway between two
-    ticks) with an SD under a tick's resolution. An SD of 0 after the first demonstration puts half of
-    them on each tick, exactly what is seen, so the likelihood rises with the rate without bound."""
-    first = [0.0, 40.0, 20.0, 0.0, -60.0, 20.0, -20.0, -80.0]
-    return [(1, e) for e in first] + [(2 + k // 2, -40.0 if k % 2 else -20.0) for k in range(80)]
 
 
 def sane_turns(seed: int, sd: float = 40.0, rate: float = 0.3, bias: float = -20.0) -> list[tuple[int, float]]:

@@ -8,9 +8,8 @@ from __future__ import annotations
 
 from collections import Counter
 
-from test_calibrate_rate import runaway_turns
-
 from bibr_tui.study import calibrate as cal
+from calibrate_builders import runaway_turns
 
 TICK = 20.0
 

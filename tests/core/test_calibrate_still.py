@@ -8,21 +8,8 @@ from __future__ import annotations
 
 import json
 
-from test_calibrate import scripted
-
 from bibr_tui.study import calibrate as cal
-
-SMALL = """
-name = "bibr-small"
-conditions = ["bibr"]
-[defaults]
-demos_per_round = 5
-max_rounds = 2
-stop_on_success = false
-[[games]]
-label = "one"
-map = "symmetric"
-"""
+from calibrate_builders import SMALL_BIBR, scripted
 
 
 def test_a_turn_made_while_the_other_block_moves_by_its_policy_is_counted_but_not_timed():
@@ -53,7 +40,7 @@ def test_every_turn_timed_from_the_model_is_at_its_offset(tmp_path):
     from bibr_tui.study.simulate import simulate
 
     pop = Population.of({"timing_sd_ms": 0.0, "timing_bias_ms": -20.0, "wrong_turn": 0.0}, dict.fromkeys(NAMES, 0.0))
-    simulate(parse_protocol(SMALL), SessionStore(tmp_path), participants=3, seed=3, noise=pop)
+    simulate(parse_protocol(SMALL_BIBR), SessionStore(tmp_path), participants=3, seed=3, noise=pop)
     errors, timed = set(), 0
     for f in sorted((tmp_path / "sessions").glob("*.json")):
         data = cal.extract(json.loads(f.read_text()))

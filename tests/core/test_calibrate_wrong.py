@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import random
 
-from test_calibrate import scripted
-
 from bibr_tui.study import calibrate as cal
 from bibr_tui.study import participant as pm
 from bibr_tui.study.game import Game
 from bibr_tui.study.participant import Person, person_demonstration
 from bibr_tui.world.maps import resolve_map
 from bibr_tui.world.motion import make_world
+from calibrate_builders import scripted
 
 
 def test_a_turn_begun_by_a_reversal_is_timed_from_the_reversal_s_tick():
