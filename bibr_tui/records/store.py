@@ -483,9 +483,9 @@ def _held_by_a_live_process(owner: Path) -> bool:
 def scan_sessions(store: SessionStore) -> tuple[list[dict[str, Any]], list[tuple[str, str]]]:
     """Unfinished sessions a participant could resume (not simulated, not ``play``), and the files
     of the sessions folder that cannot be read, each with the reason (they are never touched)."""
-    unfinished: list[dict[str, Any]] = []
     from bibr_tui.records.read import iter_session_sources
 
+    unfinished: list[dict[str, Any]] = []
     unreadable: list[tuple[str, str]] = []
     for src in iter_session_sources([store.data_dir], include_simulated=False):
         r = src.record
