@@ -172,10 +172,11 @@ def participant_map(fn: Callable, tasks: Iterable, jobs: int) -> Iterator:
     if first is None:  # (no participant: nothing to import, nothing to start)
         return
     tasks = itertools.chain([first], it)
+    run = functools.partial(collector_off, fn)
     if jobs <= 1:
         froze = freeze_imports()
         try:
-            yield from map(collector_off, itertools.repeat(fn), tasks)
+            yield from map(run, tasks)
         finally:
             if froze:
                 import gc
@@ -185,7 +186,7 @@ def participant_map(fn: Callable, tasks: Iterable, jobs: int) -> Iterator:
     ctx = pool_context()
     try:
         with worker_pool(jobs, ctx) as pool:
-            yield from pool.map(functools.partial(collector_off, fn), tasks)
+            yield from pool.map(run, tasks)
     finally:
         _stop_server(ctx)
 

@@ -175,26 +175,15 @@ def _two_block_text(t: Tick, ms_text: str) -> str | None:
 def ticks_json_text(ticks: list[Tick] | tuple[Tick, ...]) -> str:
     """The ticks' records as compact JSON, comma-separated: :func:`_tick_text` of each, or ``json.dumps``
     of its :meth:`Tick.to_json` where that gives None. The usual tick (two blocks, a float time whose text
-    is kept, the recorder's types) is written here, :func:`_two_block_text` inline: two calls a tick less."""
+    is kept, the recorder's types) goes to :func:`_two_block_text` directly: a call a tick less."""
     out = []
-    append, kept, words, flag = out.append, _MS_TEXT, _WORDS, _BOOL
+    append, kept = out.append, _MS_TEXT
     for t in ticks:
         ms = t.t_ms
-        if type(ms) is float and ms and (ms_text := kept.get(ms)) is not None:
-            try:
-                (x0, y0), (x1, y1) = t.positions
-                (b0, b1), (c0, c1) = t.bumped, t.blocked
-                (a0, a1), (h0, h1) = t.actions, t.controllers
-                a0, a1, h0, h1 = words[a0], words[a1], words[h0], words[h1]
-            except (KeyError, TypeError, ValueError):
-                pass
-            else:
-                if int is type(x0) is type(y0) is type(x1) is type(y1) and bool is type(b0) is type(b1) \
-                        is type(c0) is type(c1):
-                    append(f'{{"t_ms":{ms_text},"positions":[[{x0},{y0}],[{x1},{y1}]],"actions":[{a0},{a1}],'
-                           f'"controllers":[{h0},{h1}],"bumped":[{flag[b0]},{flag[b1]}],'
-                           f'"blocked":[{flag[c0]},{flag[c1]}]}}')
-                    continue
+        if type(ms) is float and ms and (ms_text := kept.get(ms)) is not None \
+                and (text := _two_block_text(t, ms_text)) is not None:
+            append(text)
+            continue
         text = _tick_text(t)
         append(text if text is not None else json.dumps(t.to_json(), ensure_ascii=False, separators=(",", ":")))
     return ",".join(out)
