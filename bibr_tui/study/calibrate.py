@@ -63,7 +63,8 @@ The spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from each participan
 Every interval is a 90 % bootstrap interval over participants (the attention pair gets none), but for the timing SD, bias
 and practice rate when they are means of the participants' own fits: Student's t over those fits; and for the
 dual-task SD when it is made from the own fits: Welch's t interval of its difference of mean squares
-(:func:`own_dual_interval`). Each own timing fit is the best of a few fixed starts (:func:`fit_own_timing`). The other spreads are not
+(:func:`own_dual_interval`); and for ``wrong_turn``: the share's delta-method interval on the log scale with
+Student's t (:func:`wrong_turn_interval`). Each own timing fit is the best of a few fixed starts (:func:`fit_own_timing`). The other spreads are not
 identified by this calibration (named, with the reason, in its output and the file).
 """
 
@@ -1150,6 +1151,33 @@ def own_mean_intervals(people: Sequence[PersonData], own_fits: dict) -> dict[str
     return out
 
 
+def wrong_turn_interval(people: Sequence[PersonData]) -> tuple[float, float] | None:
+    """The 90 % interval of ``wrong_turn``, the share of the timed one-handed turns begun by a wrong key
+    (:func:`_pooled`: R = Σ wrong / Σ timed over the k participants with timed turns): R × exp(±t(0.95,
+    k - 1) × SE / R), SE the ratio's delta-method (linearised) standard error, √(Σ (wrong_i - R
+    timed_i)² / ((k - 1) k)) / mean timed. On the log scale, because each participant's wrong-key rate is
+    drawn lognormal (the model's ``scale`` draw): the share's sampling distribution is right-skewed, and a
+    symmetric interval misses a population above it more often than one below; Student's t, because at k
+    ≈ 15 a percentile bootstrap of the share is too narrow (by √((k - 1) / k) and z against t).
+    Participants drawn as the simulator draws them, wrong keys binomial over real participants' timed turns
+    (docs/simulation.md, *Parameter recovery*, 2026-12-22): the percentile bootstrap over participants
+    covered the population's mean in 86.6 % of 2,000 populations (truth above it 176 times, below 92), this
+    interval in 89.5 % (122, 87). None with fewer than 3 such participants, or no wrong key at all (the
+    bootstrap's interval is kept then)."""
+    from scipy.stats import t as student
+
+    rows = [(p.wrong, p.timed or len(p.turns) + len(p.censored)) for p in people]
+    rows = [(a, b) for a, b in rows if b]
+    k = len(rows)
+    if k < 3 or not sum(a for a, _ in rows):
+        return None
+    share = sum(a for a, _ in rows) / sum(b for _, b in rows)
+    mean_timed = sum(b for _, b in rows) / k
+    se = math.sqrt(sum((a - share * b) ** 2 for a, b in rows) / ((k - 1) * k)) / mean_timed
+    half = float(student.ppf(0.95, k - 1)) * se / share
+    return share * math.exp(-half), share * math.exp(half)
+
+
 def rate_runaway(fit: dict[str, float]) -> str | None:
     """Why a participant's own fit of its practice rate is no estimate of it, or None: the rate at or past
     the model's bound (``SPECS["practice_rate"].hi``, 2: no participant is drawn past it) either way — the
@@ -1532,6 +1560,9 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     for name, iv in own_mean_intervals(people, own_fits).items():
         if name in intervals:
             intervals[name]["mean"] = iv
+    wrong = wrong_turn_interval(people)
+    if wrong is not None and "wrong_turn" in intervals:
+        intervals["wrong_turn"]["mean"] = wrong
     dual = own_dual_interval(people, own_fits, joint_fits) if own_dual else None
     if dual is not None and "dual_task_sd_ms" in intervals:
         intervals["dual_task_sd_ms"]["mean"] = dual
