@@ -169,10 +169,15 @@ def pytest_xdist_auto_num_workers(config):
     """``-n auto`` (the README's line): two workers a core, not one. Phase 1's tests wait a third to a half of
     their wall time (Pilot's ``pause`` sleeps rounds of 20 ms until the app is idle; tests poll pty and
     served apps and subprocesses), so one worker a core left the cores idle that much
-    (docs/testing.md, "In parallel"). ``PYTEST_XDIST_AUTO_NUM_WORKERS`` still decides when set."""
+    (docs/testing.md, "In parallel"). A run whose ``-m`` can select only ``realtime`` tests (the README's
+    second phase) gets one worker a core: each of its tests, which mostly wait on the real clock, has a
+    core of its own, and none runs beside a CPU-bound test. ``PYTEST_XDIST_AUTO_NUM_WORKERS`` still
+    decides when set."""
     if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
         return None  # xdist's own hook reads it
-    return 2 * len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 2 * (os.cpu_count() or 1)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    markexpr = config.getoption("markexpr", "")
+    return cores if markexpr and not _may_select(markexpr, realtime=False) else 2 * cores
 
 
 #: the cyclic collector's thresholds in a test process (Python's are 700, 10, 10): a young collection every

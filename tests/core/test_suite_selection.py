@@ -47,6 +47,22 @@ def _ignored(suite, path: Path, markexpr: str):
     return suite.pytest_ignore_collect(path, config)
 
 
+@pytest.mark.parametrize("markexpr, per_core", [
+    ("not slow and not realtime", 2),  # the README's first phase: its tests wait a third to a half of the time
+    ("realtime and not slow", 1),      # its second: a core for each real-clock test
+    ("slow and realtime", 1),
+    ("", 2),
+    ("not slow", 2),                   # may select a plain test: two a core
+])
+def test_auto_gives_one_worker_a_core_only_to_a_run_of_realtime_tests(suite, monkeypatch, markexpr, per_core):
+    monkeypatch.delenv("PYTEST_XDIST_AUTO_NUM_WORKERS", raising=False)
+    monkeypatch.setattr(suite.os, "sched_getaffinity", lambda pid: {0, 1, 2}, raising=False)
+    config = SimpleNamespace(getoption=lambda name, default=None: markexpr if name == "markexpr" else default)
+    assert suite.pytest_xdist_auto_num_workers(config) == 3 * per_core
+    monkeypatch.setenv("PYTEST_XDIST_AUTO_NUM_WORKERS", "5")
+    assert suite.pytest_xdist_auto_num_workers(config) is None  # xdist's own hook reads the variable
+
+
 def test_a_module_is_skipped_only_when_no_test_of_it_can_be_selected(suite, tmp_path):
     plain = tmp_path / "test_plain.py"
     plain.write_text("def test_x():\n    pass\n")

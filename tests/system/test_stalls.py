@@ -91,7 +91,7 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
 
     monkeypatch.setattr(game_module, "COUNTDOWN_STEP_S", 0.3)
     app = make_app(protocol=play("symmetric", "joint", demos_per_round=2), data_dir=data_dir, manual_clock=False,
-                   skip_welcome=True, condition="joint", participant="stall", motion=motion, time_limit_s=2.0)
+                   skip_welcome=True, condition="joint", participant="stall", motion=motion, time_limit_s=1.2)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         await pilot.press("enter")
@@ -125,7 +125,7 @@ async def test_a_stalled_demonstration_counts_down_and_records_the_stall(data_di
         k_at_stall = gs.ticker.k
         await asyncio.sleep(0.2)  # the countdown lasts 0.9 s here
         assert gs.ticker.k == k_at_stall, "no tick during the countdown"
-        for _ in range(300):  # to the time limit (2 s of active time)
+        for _ in range(300):  # to the time limit (1.2 s of active time)
             # (ended: None until it is saved, then the repeat's new demonstration; a poll for None alone
             # missed that moment and waited out all 300 rounds, 6 s)
             if gs.live is not live:
