@@ -61,7 +61,8 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
 The spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from each participant's own estimates
 (their variance less their sampling variance), that of ``temperature`` from its random-effects fit.
 Every interval is a 90 % bootstrap interval over participants (the attention pair gets none), but for the timing SD, bias
-and practice rate when they are means of the participants' own fits: Student's t over those fits; and for the
+and practice rate when they are means of the participants' own fits: Student's t over those fits (for the SD,
+Cox's interval of a lognormal mean: :func:`cox_interval`); and for the
 dual-task SD when it is made from the own fits: Welch's t interval of its difference of mean squares
 (:func:`own_dual_interval`); and for ``wrong_turn``: the share's delta-method interval on the log scale with
 Student's t (:func:`wrong_turn_interval`). Each own timing fit is the best of a few fixed starts (:func:`fit_own_timing`). The other spreads are not
@@ -1129,7 +1130,8 @@ OWN_MEANS = {"timing_sd_ms": "sd", "timing_bias_ms": "bias", "practice_rate": "r
 
 def own_mean_intervals(people: Sequence[PersonData], own_fits: dict) -> dict[str, tuple[float, float]]:
     """90 % intervals of the means of the participants' own timing fits (:func:`_own_means`): Student's t
-    over those participants (the mean ± t(0.95, k - 1) × their SD / √k). The participants are independent
+    over those participants (the mean ± t(0.95, k - 1) × their SD / √k), but for the timing SD Cox's
+    interval of a lognormal mean (:func:`cox_interval`). The participants are independent
     draws of the population, so this is the interval of a mean of k independent estimates; each one's
     own sampling error (the SD trading off against the rate at a few dozen turns) is in their SD. A
     percentile bootstrap of the same mean is too narrow at k ≈ 15 (by √((k - 1) / k) and z against t:
@@ -1144,11 +1146,33 @@ def own_mean_intervals(people: Sequence[PersonData], own_fits: dict) -> dict[str
     out = {}
     for name, key in OWN_MEANS.items():
         xs = [float(f[key]) for f in own]
+        if name == "timing_sd_ms" and min(xs) > 0:
+            out[name] = cox_interval(xs, q)
+            continue
         m = sum(xs) / len(xs)
         half = q * math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1) / len(xs))
         lo, hi = m - half, m + half
         out[name] = (max(0.0, lo), max(0.0, hi)) if name == "practice_rate" else (lo, hi)
     return out
+
+
+def cox_interval(xs: Sequence[float], q: float) -> tuple[float, float]:
+    """The interval of the mean of positive values drawn lognormal (Cox's, with Student's ``q`` for z): exp(ȳ
+    + S²/2 ± q √(S²/k + S⁴/(2(k - 1)))), ȳ and S² the mean and variance of the k values' logs. The timing
+    SD's (:func:`own_mean_intervals`): each participant's SD is drawn lognormal (the model's ``scale``
+    draw), so the mean of k ≈ 15 of them is right-skewed, and a sample whose mean fell low has its spread
+    low too: a symmetric t interval misses a population above it more often than one below. Participants
+    drawn as the simulator draws them, presses from the likelihood's own model, calibrate's own fits
+    (docs/simulation.md, *Parameter recovery*, 2026-12-22): the t interval covered the population's mean
+    in 431 of 490 populations (0.88), the truth above it 50 times and below 9 (this interval, on the 190 of
+    them whose fits were kept: 0.916, 10 and 6, where t gave 0.884, 17 and 5); the draws alone (20,000
+    samples) t 0.888, 1,604 above and 626 below, this interval 0.896, 1,258 and 827."""
+    k = len(xs)
+    logs = [math.log(x) for x in xs]
+    m = sum(logs) / k
+    s2 = sum((y - m) ** 2 for y in logs) / (k - 1)
+    half = q * math.sqrt(s2 / k + s2 * s2 / (2 * (k - 1)))
+    return math.exp(m + s2 / 2 - half), math.exp(m + s2 / 2 + half)
 
 
 def wrong_turn_interval(people: Sequence[PersonData]) -> tuple[float, float] | None:
