@@ -45,14 +45,42 @@ def test_the_family_is_all_there_is_more_than_a_handful_of():
     assert len(names) >= 30
 
 
-@pytest.mark.parametrize("cls", _family(), ids=lambda c: c.__name__)
-def test_every_bibr_error_is_defined_in_errors_with_no_built_in_base_and_its_exit_code(cls):
-    assert cls.__module__ == "bibr_tui.errors", f"{cls.__name__} is defined in {cls.__module__}, not errors.py"
+def _faults(cls: type[BibrError]) -> list[str]:
+    faults = []
+    if cls.__module__ != "bibr_tui.errors":
+        faults.append(f"{cls.__name__} is defined in {cls.__module__}, not errors.py")
     built_in = [b.__name__ for b in cls.__mro__ if b.__module__ == "builtins" and b not in (Exception, BaseException,
                                                                                             object)]
-    assert built_in == [], f"{cls.__name__} also derives from {built_in}"
-    assert "exit_code" in vars(cls), f"{cls.__name__} does not say its exit code"
-    assert cls.exit_code in (1, 2)
+    if built_in:
+        faults.append(f"{cls.__name__} also derives from {built_in}")
+    if "exit_code" not in vars(cls):
+        faults.append(f"{cls.__name__} does not say its exit code")
+    elif cls.exit_code not in (1, 2):
+        faults.append(f"{cls.__name__}'s exit code is {cls.exit_code!r}, not 1 or 2")
+    return faults
+
+
+def test_every_bibr_error_is_defined_in_errors_with_no_built_in_base_and_its_exit_code():
+    """One test over the whole family (the package imported when it runs, not when every xdist worker
+    collects this module: a parametrize over it imported aiohttp, textual and gymnasium in each)."""
+    faults = [fault for cls in _family() for fault in _faults(cls)]
+    assert faults == []
+
+
+class _Probe(Exception):
+    """A stand-in base for the broken classes below (a subclass of BibrError here would join the family)."""
+
+
+@pytest.mark.parametrize("bases, attrs, says", [
+    ((_Probe,), {"exit_code": 2, "__module__": "bibr_tui.cli"}, "not errors.py"),
+    ((_Probe, ValueError), {"exit_code": 2, "__module__": "bibr_tui.errors"}, "derives from ['ValueError']"),
+    ((_Probe,), {"__module__": "bibr_tui.errors"}, "does not say its exit code"),
+    ((_Probe,), {"exit_code": 3, "__module__": "bibr_tui.errors"}, "not 1 or 2"),
+])
+def test_each_rule_of_the_family_names_a_class_that_breaks_it(bases, attrs, says):
+    bad = type("Broken", bases, attrs)
+    (fault,) = _faults(bad)
+    assert fault.startswith("Broken") and says in fault
 
 
 def test_the_built_in_handlers_catch_none_of_the_family():

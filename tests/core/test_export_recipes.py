@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -15,8 +16,11 @@ from bibr_tui.study.protocol import parse_protocol
 from bibr_tui.study.simulate import NoiseModel, simulate
 from builders import recipe, run_recipe
 
-pd = pytest.importorskip("pandas")
-pytest.importorskip("pyarrow")
+# (found, not imported: every xdist worker collects this module and one of them runs it; pandas and pyarrow
+# took 0.7 CPU s to import in each)
+for _name in ("pandas", "pyarrow"):
+    if importlib.util.find_spec(_name) is None:
+        pytest.skip(f"could not import {_name!r} (in the test extra)", allow_module_level=True)
 
 #: the cells model: the same recipes, a tenth of the ticks of pixels (docs/export.md's output is of pixels)
 MOTION = "cells"
@@ -118,6 +122,8 @@ def test_the_pandas_recipes_print_the_reports_table_i_and_fig_4_5(exported, repo
 
 
 def test_the_csv_read_gives_the_same_numbers(exported, monkeypatch):
+    import pandas as pd
+
     code = recipe("import pandas as pd")
     parquet = run_recipe(code, exported, monkeypatch)
     csv_code = code.replace('pd.read_parquet("results/episode_blocks.parquet", dtype_backend="pyarrow")',
@@ -129,6 +135,8 @@ def test_the_csv_read_gives_the_same_numbers(exported, monkeypatch):
 
 
 def test_parquet_read_with_pyarrow_types_keeps_integers_booleans_and_times(exported):
+    import pandas as pd
+
     eps = pd.read_parquet(exported / "results" / "episodes.parquet", dtype_backend="pyarrow")
     rollouts = eps[eps.kind == "rollout"]
     failures = int((rollouts.status == "failure").sum())

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from bibr_tui.learning.forest import fast_fit_release, fast_forest
+from bibr_tui.learning.forest import fast_fit_release, fast_forest  # noqa: F401 (the skipif strings read it, at setup)
 from bibr_tui.learning.policy import ACTION_INDEX, features, fit_policy
 from bibr_tui.study.game import Game
 from bibr_tui.study.headless import play_game
@@ -126,7 +126,7 @@ def assert_same_forest(fast, slow, X):
     assert np.array_equal(fast.predict_proba(X), slow.predict_proba(X))
 
 
-@pytest.mark.skipif(not fast_fit_release(), reason="this scikit-learn release is fitted by its own fit")
+@pytest.mark.skipif("not fast_fit_release()", reason="this scikit-learn release is fitted by its own fit")
 @pytest.mark.parametrize("n_features, n_rows, labels, seed, trees", [
     (4, 1200, 4, 0, 10), (4, 400, 4, 7, 10), (2, 300, 4, 3, 10),  # joint and own features
     (8, 900, 4, 11, 10), (6, 500, 3, 5, 10),  # four and three blocks
@@ -141,7 +141,7 @@ def test_the_fast_fit_is_the_forest_of_sklearn_s_fit(n_features, n_rows, labels,
     assert_same_forest(fast, sklearn_forest(X, y, seed, trees), X)
 
 
-@pytest.mark.skipif(not fast_fit_release(), reason="this scikit-learn release is fitted by its own fit")
+@pytest.mark.skipif("not fast_fit_release()", reason="this scikit-learn release is fitted by its own fit")
 @pytest.mark.parametrize("map_name, motion", [("symmetric", "pixels"), ("asymmetric", "pixels"),
                                               ("pilot", "cells"), ("symmetric", "cells")])
 def test_a_round_s_forests_are_sklearn_s_on_the_bundled_maps(map_name, motion):

@@ -6,29 +6,37 @@ release differs — before a browser session silently runs textual-serve's own c
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import inspect
 from importlib.metadata import version
 
 import pytest
 
-pytest.importorskip("textual_serve")
+# (found, not imported: every xdist worker collects this module and one of them runs it; textual-serve
+# imports aiohttp, 0.35 CPU s)
+if importlib.util.find_spec("textual_serve") is None:
+    pytest.skip("could not import 'textual_serve' (the web extra)", allow_module_level=True)
 
-from textual_serve.app_service import AppService  # noqa: E402
-from textual_serve.server import Server  # noqa: E402
-
+#: textual-serve's classes by the names the tables below use
+OWNERS = {"Server": "textual_serve.server", "AppService": "textual_serve.app_service"}
 #: the private methods serve.py overrides or calls, with the parameters it relies on
 EXPECTED = {
-    (Server, "_make_app"): ["self"],
-    (Server, "_process_messages"): ["self", "websocket", "app_service"],
-    (AppService, "_open_app_process"): ["self", "width", "height"],
-    (AppService, "_build_environment"): ["self", "width", "height"],
+    ("Server", "_make_app"): ["self"],
+    ("Server", "_process_messages"): ["self", "websocket", "app_service"],
+    ("AppService", "_open_app_process"): ["self", "width", "height"],
+    ("AppService", "_build_environment"): ["self", "width", "height"],
 }
 #: where textual-serve itself calls them: if these calls go, our overrides are never reached
 CALLS = {
-    (Server, "serve"): "self._make_app()",
-    (Server, "handle_websocket"): "self._process_messages(websocket, app_service)",
-    (AppService, "start"): "self._open_app_process(width, height)",
+    ("Server", "serve"): "self._make_app()",
+    ("Server", "handle_websocket"): "self._process_messages(websocket, app_service)",
+    ("AppService", "start"): "self._open_app_process(width, height)",
 }
+
+
+def _class(name: str) -> type:
+    return getattr(importlib.import_module(OWNERS[name]), name)
 
 
 def test_the_installed_textual_serve_is_in_the_pinned_range():
@@ -46,28 +54,30 @@ def test_the_installed_textual_serve_is_in_the_pinned_range():
         assert version("textual-serve") in req.specifier, (version("textual-serve"), str(req))
 
 
-@pytest.mark.parametrize(("owner", "name"), list(EXPECTED), ids=lambda x: getattr(x, "__name__", x))
-def test_the_private_methods_serve_py_overrides_are_there_with_their_signature(owner, name):
+@pytest.mark.parametrize(("owner_name", "name"), list(EXPECTED))
+def test_the_private_methods_serve_py_overrides_are_there_with_their_signature(owner_name, name):
+    owner = _class(owner_name)
     method = getattr(owner, name, None)
     assert method is not None, f"textual-serve {version('textual-serve')}: {owner.__name__}.{name} is gone"
     params = list(inspect.signature(method).parameters)
-    assert params == EXPECTED[(owner, name)], \
+    assert params == EXPECTED[(owner_name, name)], \
         f"textual-serve {version('textual-serve')}: {owner.__name__}.{name}{inspect.signature(method)} changed"
     if name == "_open_app_process":
         defaults = {k: p.default for k, p in inspect.signature(method).parameters.items() if k != "self"}
         assert defaults == {"width": 80, "height": 24}
 
 
-@pytest.mark.parametrize(("owner", "name"), list(CALLS), ids=lambda x: getattr(x, "__name__", x))
-def test_textual_serve_still_calls_them(owner, name):
-    source = inspect.getsource(getattr(owner, name))
-    assert CALLS[(owner, name)] in source, \
-        f"textual-serve {version('textual-serve')}: {owner.__name__}.{name} no longer calls {CALLS[(owner, name)]}"
+@pytest.mark.parametrize(("owner_name", "name"), list(CALLS))
+def test_textual_serve_still_calls_them(owner_name, name):
+    source = inspect.getsource(getattr(_class(owner_name), name))
+    call = CALLS[(owner_name, name)]
+    assert call in source, f"textual-serve {version('textual-serve')}: {owner_name}.{name} no longer calls {call}"
 
 
 def test_the_app_service_keeps_the_process_and_stdin_where_our_override_puts_them():
     """StudyAppService._open_app_process sets ``self._process`` and ``self._stdin`` as textual-serve's does;
     the rest of AppService (send_bytes, stop) reads them there."""
+    AppService = _class("AppService")
     source = inspect.getsource(AppService)
     for attr in ("self._process", "self._stdin"):
         assert attr in inspect.getsource(AppService._open_app_process), attr
@@ -77,6 +87,7 @@ def test_the_app_service_keeps_the_process_and_stdin_where_our_override_puts_the
 def test_serve_py_overrides_exactly_these():
     from bibr_tui import serve
 
+    AppService, Server = _class("AppService"), _class("Server")
     assert serve.StudyAppService._open_app_process is not AppService._open_app_process
     server = next(c for c in vars(serve).values() if isinstance(c, type) and issubclass(c, Server) and c is not Server)
     for name in ("_make_app", "_process_messages"):
