@@ -130,6 +130,39 @@ def test_the_length_guard_names_a_planted_long_function(package_copy, length, na
     assert long_functions(package_copy / "bibr_tui") == expected
 
 
+#: libraries a test module imports where its tests run, never at its top: every xdist worker collects every
+#: module (importing scikit-learn took 1.8 CPU s, statsmodels 2.1, SciPy's stats 1.0, pandas with pyarrow 0.7)
+HEAVY_AT_COLLECTION = ("scipy", "sklearn", "statsmodels", "pandas", "pyarrow", "dask", "distributed")
+
+
+def test_no_test_module_imports_a_heavy_library_at_its_top(tmp_path):
+    """A module's top-level statements run when each of the four workers collects it; its tests run in one.
+    What only some tests need is imported in them (or found with ``importlib.util.find_spec``, to skip).
+    The check names a planted top-level import, and passes one inside a function."""
+    def at_top(root: Path) -> list[str]:
+        found = []
+        for path in sorted(root.rglob("test_*.py")):
+            todo = list(ast.parse(path.read_text(encoding="utf-8")).body)
+            while todo:  # the module's statements and what they hold, but not the bodies of functions and classes
+                node = todo.pop(0)
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Lambda)):
+                    continue
+                todo += list(ast.iter_child_nodes(node))
+                names = [node.module or ""] if isinstance(node, ast.ImportFrom) else \
+                    [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                    [node.args[0].value] if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                    and node.func.attr == "importorskip" and node.args and isinstance(node.args[0], ast.Constant) else []
+                found += [f"{path.relative_to(root)} imports {n}" for n in names
+                          if n.split(".")[0] in HEAVY_AT_COLLECTION]
+        return found
+
+    assert at_top(ROOT / "tests") == []
+    (tmp_path / "test_a.py").write_text("from scipy.stats import t\nimport json\n")
+    (tmp_path / "test_b.py").write_text("import pytest\npd = pytest.importorskip('pandas')\n")
+    (tmp_path / "test_c.py").write_text("def test_x():\n    import sklearn\n")
+    assert at_top(tmp_path) == ["test_a.py imports scipy.stats", "test_b.py imports pandas"]
+
+
 def test_no_test_module_imports_another(tmp_path):
     """The tests' own rule (docs/testing.md, Layout): what several test modules share is in the builders
     beside the folders, never imported from another test module (five calibrate tests had come to import

@@ -8,7 +8,6 @@ import math
 import random
 
 import pytest
-from scipy.stats import t as student
 
 from bibr_tui.study import calibrate as cal
 from bibr_tui.study.participant import Population
@@ -23,6 +22,8 @@ def _own(sds: list[float], biases: list[float] | None = None):
 
 
 def test_cox_s_interval_worked_by_hand():
+    from scipy.stats import t as student
+
     # logs of 20, 30, 40, 50, 60: mean 3.618435, variance S² 0.188149 (sum of squares 0.752597 / 4);
     # half = t(0.95, 4) 2.131847 × √(0.188149 / 5 + 0.188149² / 8) = 2.131847 × 0.205073 = 0.437185;
     # exp(3.618435 + 0.094075 ∓ 0.437185)
@@ -32,6 +33,8 @@ def test_cox_s_interval_worked_by_hand():
 
 
 def test_the_timing_sd_gets_cox_s_interval_and_the_bias_student_s():
+    from scipy.stats import t as student
+
     people, fits = _own([20.0, 30.0, 40.0, 50.0, 60.0], [-30.0, -25.0, -20.0, -15.0, -10.0])
     ivs = cal.own_mean_intervals(people, fits)
     assert ivs["timing_sd_ms"] == pytest.approx((26.4518, 63.4146), rel=1e-5)  # t's: [24.9, 55.1]
