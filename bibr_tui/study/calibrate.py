@@ -117,45 +117,56 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 #: was made (commit 6389e61); every one's on seed 6, held back until the own timing fits searched from
 #: several starts and the dual-task SD got its Welch interval (commits 923b35b, fd59984); every one's on seed
 #: 7, held back until turns begun by a wrong key were timed from its tick and one-handed turns only while the
-#: other block holds or is home (commits d094dc5, 0617e67)
+#: other block holds or is home (commits d094dc5, 0617e67); every one's on seed 8, held back until wrong_turn's
+#: and the timing SD's intervals were made to cover the population (commits f2ba203, 17c97d7)
 RECOVERY = {
     "timing_sd_ms": "recovery: r 0.97, covered 3/5 on seed 1 (the misses two samples below their population: "
                     "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3; "
                     "r 1.00, 4/5 on seed 4; r 0.99, 4/5 on seed 5 and on the held-back seed 6; r 0.91, 3/5 on the held-back "
-                    "seed 7 (48.8 -> 33.1 [28.5, 37.7] for 11 participants who drew 34.8; 26.2 -> 23.0 [20.0, 25.9] for a "
-                    "sample of 23.9): not met there",
+                    "seed 7 (48.8 -> 33.1 [28.5, 37.7] for 11 participants who drew 34.8, a one-in-6,700 sample; 26.2 -> 23.0 "
+                    "[20.0, 25.9] for a sample of 23.9): not met there, 4/5 with Cox's interval (commit 17c97d7: "
+                    "Student's t covered 0.88 of 500 synthetic populations, 50 misses above the truth for 9 below); "
+                    "r 0.99, 4/5 on the held-back seed 8 (60 -> 49.8 [44.5, 56.1]: a sample of 54.8, own fits low "
+                    "at wide SDs)",
     "timing_bias_ms": "recovery: r 1.00, covered 4/5 on seeds 1 and 3; r 1.00, 5/5 on seed 4; r 0.99, 4/5 on "
-                      "seed 5 and on the held-back seed 6; r 1.00, 5/5 on the held-back seed 7",
+                      "seed 5 and on the held-back seed 6; r 1.00, 5/5 on the held-back seed 7; r 1.00, 4/5 on the held-back "
+                      "seed 8",
     "dual_task_sd_ms": "recovery (own joint fits with the pile test, else the pooled fit; commits 87ce300, 6389e61, "
                        "and fd59984, the Welch interval): r 0.96, covered 4/5 on seed 1; r 0.98, 5/5 on seed 3; r "
                        "0.90, 5/5 on seed 4; r 0.92, 3/5 on seed 5 (4/5 with the Welch interval); r 0.66, 5/5 on the "
                        "held-back seed 6 (wide "
-                       "intervals: 10 -> 31.7 [0, 47.4]); r 0.74, 5/5 on the held-back seed 7 (10 -> 33.6 [0, 50]); not met, "
-                       "not trustworthy",
+                       "intervals: 10 -> 31.7 [0, 47.4]); r 0.74, 5/5 on the held-back seed 7 (10 -> 33.6 [0, 50]); "
+                       "r 0.85, 3/5 on the held-back seed 8 (47.5 -> 76.1 [52.5, 93.9], 22.5 -> 0 [0, 14.2]); not met, "
+                       "not trustworthy: few joint fits pass the pile test (0-9 of 13-19 a setting on seeds 6 and 7) and "
+                       "some settings' are 1.6-1.8 x as wide as drawn, where the participants' exact values give r "
+                       "0.99, 0.78, 0.96 on seeds 6-8",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3, -0.89 "
-                           "on seed 6; 0 ms in four settings of each)",
+                           "on seed 6, 0.73 on seed 8; 0 ms in four settings of each, three of seed 8's)",
     "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3, 0.33 "
-                            "on seed 6)",
+                            "on seed 6, 0.62 on seed 8)",
     "correction_sigma": "recovery: not identified at 30 participants (r -0.22 and 0.72 on seeds 1 and 3, -0.42 on "
-                        "seed 6)",
+                        "seed 6, 0.26 on seed 8)",
     "wrong_turn": "recovery: r 0.99, covered 5/5 on seed 1 and 4/5 on seed 3; r 0.97, 5/5 on the held-back seed 6; "
                   "r 0.92, 3/5 on the held-back seed 7 (0.0625 -> 0.0501 [0.0418, 0.0587] for a sample of 0.0524, 0.045 "
-                  "-> 0.060 [0.048, 0.071] for 0.0515): not met there",
+                  "-> 0.060 [0.048, 0.071] for 0.0515): not met there, nor with the log-scale t interval (commit f2ba203: "
+                  "the percentile bootstrap covered 0.864 of 2,000 synthetic populations, it 0.895); r 0.99, 5/5 on the "
+                  "held-back seed 8",
     "practice_rate": "recovery: r 1.00, covered 5/5 on seed 1; r 0.99, 4/5 on seed 3; with the runaway guard "
                      "(commit 6389e61) r 0.99, 5/5 on seed 4 (0.84 before it: 0.3 -> 0.944 [0, 2.16]) and r 0.94, "
                      "4/5 on seed 5; r 0.94, 3/5 on the held-back seed 6 (0.075 -> 0.0176 [0, 0.0494] for a sample "
                      "that drew 0.0698): not met there; with turns begun by a wrong key timed from its tick and one-handed "
                      "turns only while the other block holds or is home (commits d094dc5, 0617e67) the own rates' mean "
                      "error on seeds 5 and 6 went from -0.012 to +0.001, seed 6 (scripts) 5/5, and r 0.94, 5/5 on the "
-                     "held-back seed 7 (0.3 -> 0.433 [0.266, 0.6] for a sample of 0.319)",
+                     "held-back seed 7 (0.3 -> 0.433 [0.266, 0.6] for a sample of 0.319); r 0.99, 4/5 on the "
+                     "held-back seed 8",
     "focus_dwell_ms": "recovery: r 0.94 and 0.73 over the five estimates on seeds 1 and 3 (1,100 for a true 800 on "
-                      "both), 0.62 on seed 6, 0.67 on seed 7, no interval",
+                      "both), 0.62 on seed 6, 0.67 on seed 7, 0.34 on seed 8, no interval",
     "switch_cost_ms": "recovery: r 0.91 and 0.72 over the five estimates on seeds 1 and 3 (198 ms for a true 80 on "
-                      "seed 3), 0.94 on seed 6, 0.75 on seed 7, no interval; with the correction latency at its truth one setting's "
+                      "seed 3), 0.94 on seed 6, 0.75 on seed 7, 0.27 on seed 8, no interval; with the correction latency at its truth one setting's "
                       "estimate went from 75 to 191 ms for a true 135, with every other parameter at its truth to 174",
     "temperature": "recovery: r 0.98, covered 4/5 on seed 1 (1.18 -> 0.95 for a sample that drew 0.97); r 1.00, "
                    "4/5 on seed 3 (0.2 -> 0.281 [0.216, 0.334] for a sample that drew 0.25); r 0.99, 5/5 on the "
-                   "held-back seed 6; r 1.00, 5/5 on the held-back seed 7",
+                   "held-back seed 6; r 1.00, 5/5 on the held-back seed 7; r 0.99, 5/5 on the held-back seed 8",
 }
 
 
@@ -1164,8 +1175,8 @@ def cox_interval(xs: Sequence[float], q: float) -> tuple[float, float]:
     low too: a symmetric t interval misses a population above it more often than one below. Participants
     drawn as the simulator draws them, presses from the likelihood's own model, calibrate's own fits
     (docs/simulation.md, *Parameter recovery*, 2026-12-22): the t interval covered the population's mean
-    in 431 of 490 populations (0.88), the truth above it 50 times and below 9 (this interval, on the 190 of
-    them whose fits were kept: 0.916, 10 and 6, where t gave 0.884, 17 and 5); the draws alone (20,000
+    in 441 of 500 populations (0.88), the truth above it 50 times and below 9 (this interval, on the 200 of
+    them whose fits were kept: 0.920, 10 and 6, where t gave 0.890, 17 and 5); the draws alone (20,000
     samples) t 0.888, 1,604 above and 626 below, this interval 0.896, 1,258 and 827."""
     k = len(xs)
     logs = [math.log(x) for x in xs]
@@ -1185,7 +1196,7 @@ def wrong_turn_interval(people: Sequence[PersonData]) -> tuple[float, float] | N
     ≈ 15 a percentile bootstrap of the share is too narrow (by √((k - 1) / k) and z against t).
     Participants drawn as the simulator draws them, wrong keys binomial over real participants' timed turns
     (docs/simulation.md, *Parameter recovery*, 2026-12-22): the percentile bootstrap over participants
-    covered the population's mean in 86.6 % of 2,000 populations (truth above it 176 times, below 92), this
+    covered the population's mean in 86.4 % of 2,000 populations (truth above it 178 times, below 94), this
     interval in 89.5 % (122, 87). None with fewer than 3 such participants, or no wrong key at all (the
     bootstrap's interval is kept then)."""
     from scipy.stats import t as student
