@@ -195,8 +195,27 @@ def pytest_configure(config):
     if hasattr(config.option, "loadscopereorder"):
         config.option.loadscopereorder = False
     gc.set_threshold(*TEST_GC_THRESHOLD)
+    _closing_collections(config)
     if getattr(config.option, "numprocesses", None) and not os.environ.get("PYTEST_XDIST_WORKER"):
         _rewrite_ahead(config)
+
+
+#: full collections pytest runs when a process's session ends, to find objects whose ``__del__`` raised
+#: (pytest 8.4's unraisableexception plugin: 5, "determined experimentally by the Trio project"). In each
+#: phase-1 worker the first collected 3,600-224,000 objects and the other four none, at 0.25 CPU s and
+#: 0.45 s of wall each (2026-12-22, a quiet run: the five took 2.2-2.4 s a worker, after its last test);
+#: the second is kept for objects a finalizer let go.
+CLOSING_COLLECTIONS = 2
+
+
+def _closing_collections(config) -> None:
+    """The number of pytest's closing collections (:data:`CLOSING_COLLECTIONS`), through the stash key its
+    own pytester sets; nothing where pytest's internals differ."""
+    try:
+        from _pytest.unraisableexception import gc_collect_iterations_key
+    except ImportError:
+        return
+    config.stash[gc_collect_iterations_key] = CLOSING_COLLECTIONS
 
 
 def _rewrite_ahead(config) -> None:

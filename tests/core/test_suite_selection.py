@@ -115,3 +115,10 @@ def test_an_xdist_worker_hands_out_the_longest_modules_first_then_the_slow_ones_
     assert [(item.path.name, item.index) for item in items] == [
         (first, 3), (second, 1), (second, 4), ("test_s.py", 5), ("test_a.py", 0), ("test_b.py", 2), ("test_a.py", 6)]
     assert [item.get_closest_marker("xdist_group").args[0] for item in items] == [i.path.name for i in items]
+
+
+def test_the_closing_collections_are_the_conftests_number(suite, request):
+    """pytest's unraisableexception plugin reads its number of closing collections from this stash key
+    (5 by default): tests/conftest.py sets :data:`CLOSING_COLLECTIONS` there, for this very run."""
+    key = pytest.importorskip("_pytest.unraisableexception").gc_collect_iterations_key
+    assert request.config.stash.get(key, 5) == suite.CLOSING_COLLECTIONS == 2
