@@ -203,7 +203,7 @@ def pytest_configure(config):
 #: full collections pytest runs when a process's session ends, to find objects whose ``__del__`` raised
 #: (pytest 8.4's unraisableexception plugin: 5, "determined experimentally by the Trio project"). In each
 #: phase-1 worker the first collected 3,600-224,000 objects and the other four none, at 0.25 CPU s and
-#: 0.45 s of wall each (2026-12-22, a quiet run: the five took 2.2-2.4 s a worker, after its last test);
+#: 0.45 s of wall each (2026-12-21 23:37 UTC, a quiet run: the five took 2.2-2.4 s a worker, after its last test);
 #: the second is kept for objects a finalizer let go.
 CLOSING_COLLECTIONS = 2
 

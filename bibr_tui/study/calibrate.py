@@ -1174,7 +1174,7 @@ def cox_interval(xs: Sequence[float], q: float) -> tuple[float, float]:
     draw), so the mean of k ≈ 15 of them is right-skewed, and a sample whose mean fell low has its spread
     low too: a symmetric t interval misses a population above it more often than one below. Participants
     drawn as the simulator draws them, presses from the likelihood's own model, calibrate's own fits
-    (docs/simulation.md, *Parameter recovery*, 2026-12-22): the t interval covered the population's mean
+    (docs/simulation.md, *Parameter recovery*, 2026-12-21): the t interval covered the population's mean
     in 441 of 500 populations (0.88), the truth above it 50 times and below 9 (this interval, on the 200 of
     them whose fits were kept: 0.920, 10 and 6, where t gave 0.890, 17 and 5); the draws alone (20,000
     samples) t 0.888, 1,604 above and 626 below, this interval 0.896, 1,258 and 827."""
@@ -1195,7 +1195,7 @@ def wrong_turn_interval(people: Sequence[PersonData]) -> tuple[float, float] | N
     symmetric interval misses a population above it more often than one below; Student's t, because at k
     ≈ 15 a percentile bootstrap of the share is too narrow (by √((k - 1) / k) and z against t).
     Participants drawn as the simulator draws them, wrong keys binomial over real participants' timed turns
-    (docs/simulation.md, *Parameter recovery*, 2026-12-22): the percentile bootstrap over participants
+    (docs/simulation.md, *Parameter recovery*, 2026-12-21): the percentile bootstrap over participants
     covered the population's mean in 86.4 % of 2,000 populations (truth above it 178 times, below 94), this
     interval in 89.5 % (122, 87). None with fewer than 3 such participants, or no wrong key at all (the
     bootstrap's interval is kept then)."""

@@ -1,6 +1,6 @@
 """The timing SD's 90 % interval (:func:`calibrate.own_mean_intervals`): Cox's interval of a lognormal mean
 over the participants' own SDs (:func:`calibrate.cox_interval`), not Student's t (docs/simulation.md,
-*Parameter recovery*, 2026-12-22)."""
+*Parameter recovery*, 2026-12-21)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """wrong_turn's 90 % interval (:func:`calibrate.wrong_turn_interval`): the share's delta-method interval on
 the log scale with Student's t, not a percentile bootstrap over participants (docs/simulation.md,
-*Parameter recovery*, 2026-12-22)."""
+*Parameter recovery*, 2026-12-21)."""
 
 from __future__ import annotations
 
