@@ -205,6 +205,11 @@ class PersonData:
     # what of the session was read only in part, and why (games of 3 or 4 blocks: :data:`N_BLOCKS_LEFT_OUT`)
     left_out: list[str] = field(default_factory=list)
 
+    def timed_turns(self) -> int:
+        """``wrong_turn``'s denominator: :attr:`timed`, or for a participant built without it (by hand)
+        the turns and censored turns it holds."""
+        return self.timed or len(self.turns) + len(self.censored)
+
 
 # --- reading the records -----------------------------------------------------------------------------------
 
@@ -1099,7 +1104,7 @@ def _pooled(people: Sequence[PersonData], spreads: dict[str, float] | None = Non
                     "correction_sigma": corr["sigma"]}
         wrong = sum(p.wrong for p in people)
         # the share of the timed turns, those begun by a wrong key among them (:func:`_wrong_keys`)
-        timed = sum(p.timed or len(p.turns) + len(p.censored) for p in people)
+        timed = sum(p.timed_turns() for p in people)
         out["wrong_turn"] = wrong / max(1, timed)
         start = None if starts is None else starts.get("temperature")
         temperature = (fit_temperature_population([p.choices for p in people], start=start) if choices is None
@@ -1201,7 +1206,7 @@ def wrong_turn_interval(people: Sequence[PersonData]) -> tuple[float, float] | N
     bootstrap's interval is kept then)."""
     from scipy.stats import t as student
 
-    rows = [(p.wrong, p.timed or len(p.turns) + len(p.censored)) for p in people]
+    rows = [(p.wrong, p.timed_turns()) for p in people]
     rows = [(a, b) for a, b in rows if b]
     k = len(rows)
     if k < 3 or not sum(a for a, _ in rows):

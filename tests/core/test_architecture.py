@@ -130,6 +130,13 @@ def test_the_length_guard_names_a_planted_long_function(package_copy, length, na
     assert long_functions(package_copy / "bibr_tui") == expected
 
 
+def _imported(node: ast.AST) -> list[str]:
+    """The modules an ``import`` or ``from … import`` statement names (none for any other node)."""
+    if isinstance(node, ast.ImportFrom):
+        return [node.module or ""]
+    return [a.name for a in node.names] if isinstance(node, ast.Import) else []
+
+
 #: libraries a test module imports where its tests run, never at its top: every xdist worker collects every
 #: module (importing scikit-learn took 1.8 CPU s, statsmodels 2.1, SciPy's stats 1.0, pandas with pyarrow 0.7)
 HEAVY_AT_COLLECTION = ("scipy", "sklearn", "statsmodels", "pandas", "pyarrow", "dask", "distributed")
@@ -148,11 +155,9 @@ def test_no_test_module_imports_a_heavy_library_at_its_top(tmp_path):
                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Lambda)):
                     continue
                 todo += list(ast.iter_child_nodes(node))
-                names = [node.module or ""] if isinstance(node, ast.ImportFrom) else \
-                    [a.name for a in node.names] if isinstance(node, ast.Import) else \
-                    [node.args[0].value] if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                skips = [node.args[0].value] if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
                     and node.func.attr == "importorskip" and node.args and isinstance(node.args[0], ast.Constant) else []
-                found += [f"{path.relative_to(root)} imports {n}" for n in names
+                found += [f"{path.relative_to(root)} imports {n}" for n in _imported(node) + skips
                           if n.split(".")[0] in HEAVY_AT_COLLECTION]
         return found
 
@@ -172,9 +177,8 @@ def test_no_test_module_imports_another(tmp_path):
         found = []
         for path in sorted(root.rglob("test_*.py")):
             for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-                names = [node.module or ""] if isinstance(node, ast.ImportFrom) else \
-                    [a.name for a in node.names] if isinstance(node, ast.Import) else []
-                found += [f"{path.relative_to(root)} imports {n}" for n in names if n.split(".")[0].startswith("test_")]
+                found += [f"{path.relative_to(root)} imports {n}" for n in _imported(node)
+                          if n.split(".")[0].startswith("test_")]
         return found
 
     assert importers(ROOT / "tests") == []
