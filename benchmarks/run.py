@@ -241,18 +241,39 @@ def in_cgroup(group: Path, argv: list[str]) -> list[str]:
 
 # --- the autoplay group ------------------------------------------------------------------------
 
+#: demonstrations a round in the full run's pixel games (autoplay, typed, served; 2-block and 4-block): 3,
+#: 774 ticks a 2-block game (p99: its 8th latest), 5 until 2026-12-22 (1,290: the 13th); ``--quick``: 2.
+#: In a steady run the p99 of any 3 of a game's 5 demonstrations was within 0.35 ms of all five's, where
+#: the same game moved by 2.3 ms from one run to the next (docs/benchmarks.md, 2026-12-22)
+GAME_DEMOS = 3
+#: the cells game keeps 5 (18 ticks a demonstration at 100 ms: its p99 over 90 ticks is near the maximum)
+CELLS_DEMOS = 5
+#: the 4-block autoplay game's time limit (s; the app's default is 60): a demonstration its scripted
+#: demonstrator does not bring home (one of round 2 in every run of 2026-12-21/22) ran 60 s of the row's
+#: 153; the complete ones take 6-6.5 s. The typed game's limit is its source's longest complete one + 5 s
+QUAD_TIME_LIMIT_S = 15
+
+
+def game_demos(quick: bool) -> int:
+    """Demonstrations a round of a full run's (or ``--quick``'s) pixel game: :data:`GAME_DEMOS`, or 2."""
+    return 2 if quick else GAME_DEMOS
+
+
 def _autoplay_run(quick: bool, motion: str, tick: float, map_name: str, cgroup: Path | None = None, *,
                   method: tuple[str, ...] = ("--method", "joint"), rounds: int = 1,
-                  record: list | None = None, size: tuple[int, int] = (24, 80)) -> dict:
+                  record: list | None = None, size: tuple[int, int] = (24, 80), demos: int | None = None,
+                  time_limit: float | None = None) -> dict:
     """One ``--autoplay`` joint game in a real pty (both blocks move in every demonstration), inside
     ``cgroup`` if given; ``method``, ``rounds``: another game (the four-block rows' ``ibr``); ``record``:
     a list to append the game's session record to (its demonstrations' keys); ``size``: the terminal's
-    (rows, columns)."""
+    (rows, columns); ``demos``: a round's demonstrations (default :func:`game_demos`); ``time_limit``:
+    the game's ``--time-limit`` (default the app's)."""
     tmp = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
-    demos = "2" if quick else "5"
+    demos = game_demos(quick) if demos is None else demos
     argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--autoplay", "--exit-after",
             "--motion", motion, "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
-            "--demos-per-round", demos, "--max-rounds", str(rounds)]
+            "--demos-per-round", str(demos), "--max-rounds", str(rounds),
+            *(["--time-limit", f"{time_limit:g}"] if time_limit is not None else [])]
     try:
         run = run_pty(in_cgroup(cgroup, argv) if cgroup is not None else argv, timeout=300, size=size)
         (path,) = list((tmp / "sessions").glob("*.json"))
@@ -313,7 +334,7 @@ def _two_block_game(quick: bool) -> tuple[dict, dict]:
 
 def bench_autoplay(quick: bool) -> dict:
     px = _two_block_game(quick)[0]
-    cl = _autoplay_run(quick, "cells", 100.0, "symmetric")
+    cl = _autoplay_run(quick, "cells", 100.0, "symmetric", demos=2 if quick else CELLS_DEMOS)
     # Baseline: the naive Static maze re-rendered every 20 ms tick by set_interval, in the same pty.
     tick = 20.0
     base, b = _baseline_ticks(quick)
@@ -420,13 +441,13 @@ def _learning(quick: bool, motion: str) -> dict:
             res = g.compute_round()
             learn.append((time.perf_counter() - t) * 1000)
             forests = [res.policies[i].forest for i in (0, 1)]
+            # the naive round: the same fits, then a rollout calling predict per step (timed once, below: it
+            # is also the naive rollout alone; the two were timed apart, the rollout twice, until 2026-12-22)
             t = time.perf_counter()
-            # the naive round: the same fits, a rollout calling predict per step
             for i in (0, 1):
                 X, y = g.training_rows(i)
                 fit_policy(X, y, random_state=g.forest_seed(1, i))
-            naive = rollout(g.world, (naive_policy(forests[0]), naive_policy(forests[1])))
-            learn_naive.append((time.perf_counter() - t) * 1000)
+            fits_ms = (time.perf_counter() - t) * 1000
             # the rollout alone: policies prepared after fitting (that is part of round_learn_ms), cold caches
             prepared = (ForestPolicy(forests[0]), ForestPolicy(forests[1]))
             t = time.perf_counter()
@@ -435,6 +456,7 @@ def _learning(quick: bool, motion: str) -> dict:
             t = time.perf_counter()
             naive = rollout(g.world, (naive_policy(forests[0]), naive_policy(forests[1])))
             naive_ms.append((time.perf_counter() - t) * 1000)
+            learn_naive.append(fits_ms + naive_ms[-1])
             assert [tk.positions for tk in naive.ticks] == [tk.positions for tk in fast.ticks], "trajectories differ"
             assert naive.final_positions == fast.final_positions
     fm, nm = statistics.median(fast_ms), statistics.median(naive_ms)
@@ -508,6 +530,10 @@ def _startup_pair(n: int, tmp: str, env: dict | None) -> tuple[float, float, flo
     return m(ours), m(theirs), m(cpu_ours), m(cpu_theirs), m(a / b for a, b in zip(ours, theirs, strict=True))
 
 
+#: the pairs of starts of the start-up row's ``no_bytecode_ratio`` (the details)
+NO_BYTECODE_PAIRS = 3
+
+
 def bench_startup(quick: bool) -> dict:
     """Both apps as installed: with their bytecode cached (``pip install`` compiles it; here a cache folder
     of the run's own, ``PYTHONPYCACHEPREFIX``, filled by one untimed start of each, also where the
@@ -524,7 +550,9 @@ def bench_startup(quick: bool) -> dict:
     # no bytecode for either app: an empty cache folder, nothing written (a checkout's own __pycache__ would
     # otherwise be read: PYTHONDONTWRITEBYTECODE stops writes, not reads)
     empty = tempfile.mkdtemp(prefix="bibr-bench-nopyc-")
-    cold = _startup_pair(n, tmp, {"PYTHONPYCACHEPREFIX": empty, "PYTHONDONTWRITEBYTECODE": "1"}) if not quick else None
+    # (3 pairs, 2.4 s each: 7 until 2026-12-22; a detail, the figure is the cached ratio's 7)
+    cold = _startup_pair(NO_BYTECODE_PAIRS, tmp, {"PYTHONPYCACHEPREFIX": empty, "PYTHONDONTWRITEBYTECODE": "1"}) \
+        if not quick else None
     shutil.rmtree(empty, ignore_errors=True)
     shutil.rmtree(tmp, ignore_errors=True)
     shutil.rmtree(cache, ignore_errors=True)
@@ -591,6 +619,19 @@ def _report_jobs() -> int:
     return default_jobs()
 
 
+#: the sessions of the report row's one-process run (``--jobs 1``, in the details), of the 1,000
+ONE_PROCESS_SESSIONS = 200
+
+
+def _linked_subset(d: Path, m: int) -> Path:
+    """A new data dir whose sessions are hard links to the first ``m`` (by name) of data dir ``d``'s."""
+    part = Path(tempfile.mkdtemp(prefix="bibr-bench-"))
+    (part / "sessions").mkdir()
+    for path in sorted((d / "sessions").glob("*.json"))[:m]:
+        os.link(path, part / "sessions" / path.name)
+    return part
+
+
 def bench_report(quick: bool) -> dict:
     exe = shutil.which("bibr-tui", path=str(Path(sys.executable).parent))
     cmd = [exe] if exe else [sys.executable, "-m", "bibr_tui"]
@@ -637,10 +678,14 @@ def bench_report(quick: bool) -> dict:
     tt, rt, ut = run([*cmd, "report", "--data-dir", str(d), "--include-simulated"])
     tc, rc, _ = run([*cmd, "report", "--data-dir", str(d), "--include-simulated", "--format", "csv"])
     # the figures above read in the report's worker processes (--jobs's default: the usable CPUs, at most
-    # 4; their CPU is in ut, wait4 counting the reaped workers); the same report in one process:
-    tj, rj, uj = run([*cmd, "report", "--data-dir", str(d), "--include-simulated", "--jobs", "1"])
-    shutil.rmtree(d, ignore_errors=True)
-    shutil.rmtree(one, ignore_errors=True)
+    # 4; their CPU is in ut, wait4 counting the reaped workers); the same report in one process, over the
+    # first ONE_PROCESS_SESSIONS of them (hard links), its per-session part scaled to 1,000 as --quick's
+    # (over all 1,000 until 2026-12-22: 71 s of the row's 162)
+    m = min(n, ONE_PROCESS_SESSIONS)
+    part = _linked_subset(d, m)
+    tj, rj, uj = run([*cmd, "report", "--data-dir", str(part), "--include-simulated", "--jobs", "1"])
+    for folder in (d, one, part):
+        shutil.rmtree(folder, ignore_errors=True)
 
     def at_1000(t, once):  # quick: the one-session run plus the per-session part scaled to 1,000 sessions
         return once + (t - once) * 999 / (n - 1)
@@ -657,8 +702,9 @@ def bench_report(quick: bool) -> dict:
                     # CPU (utime + stime) per session, as the wall figure: what a loaded machine still measures
                     "cpu_ms_per_session": {"text": 1000 * (ut - u0) / (n - 1), "json_loads": 1000 * (vb - v0) / (n - 1)},
                     "scaled_to_1000": quick,
-                    "jobs": _report_jobs(), "one_process": {"text_s": at_1000(tj, t0), "rss_mb": rj,
-                                                            "cpu_ms_per_session": 1000 * (uj - u0) / (n - 1)}},
+                    "jobs": _report_jobs(), "one_process": {
+                        "sessions": m, "text_s": t0 + (tj - t0) * 999 / (m - 1), "rss_mb": rj,
+                        "cpu_ms_per_session": 1000 * (uj - u0) / (m - 1)}},
     }
 
 
@@ -799,7 +845,7 @@ def bench_serve(quick: bool) -> dict:
         import textual_serve  # noqa: F401
     except ImportError as exc:
         raise Unavailable(f"the web extra is not installed ({exc.name})") from None
-    demos = 1 if quick else 5
+    demos = 1 if quick else GAME_DEMOS
     many = _serve_run(2 if quick else 8, demos)
     if quick:  # a smoke check: no baseline run
         print("  bench_serve: --quick serves 2 browsers (not 8), one demonstration each, no baseline",
@@ -816,8 +862,8 @@ def bench_serve(quick: bool) -> dict:
 
 
 def bench_serve_12(quick: bool) -> dict:
-    """12 browsers moving at once (issue 27's target for these 2 cores), beside one alone, 5 demonstrations
-    each: tick lateness, dropped ticks, the peak memory of a participant's app, and the server's own CPU
+    """12 browsers moving at once (issue 27's target for these 2 cores), beside one alone, :data:`GAME_DEMOS`
+    demonstrations each (5 until 2026-12-22): tick lateness, dropped ticks, the peak memory of a participant's app, and the server's own CPU
     while they move. A full run only: --quick's serve benchmark already smoke-tests the path."""
     try:
         import aiohttp  # noqa: F401
@@ -826,8 +872,8 @@ def bench_serve_12(quick: bool) -> dict:
         raise Unavailable(f"the web extra is not installed ({exc.name})") from None
     if quick:
         raise Unavailable("a full run only (12 served apps for ~1 min; --quick's serve covers the path)")
-    many = _serve_run(12, 5)
-    one = _served_alone(5)
+    many = _serve_run(12, GAME_DEMOS)
+    one = _served_alone(GAME_DEMOS)
     return {
         "serve_12_tick_jitter_p99_ms": (many["jitter_p99"], one["jitter_p99"]),
         "serve_12_dropped_ticks": (many["dropped"], one["dropped"]),
@@ -1148,33 +1194,35 @@ def bench_quad(quick: bool) -> dict:
     w = make_world(resolve_map("quad-doorway"), "pixels")
     rows = [_quad_rows(_quad_demonstrations(w), i) for i in range(w.n_blocks)]
 
-    def learn(fast: bool):
-        if fast:
-            pols = tuple(fit_policy(X, y, random_state=100 + i) for i, (X, y) in enumerate(rows))
-            return pols, rollout(w, pols)
-        forests = [RandomForestClassifier(n_estimators=10, random_state=100 + i).fit(
+    def learn():
+        pols = tuple(fit_policy(X, y, random_state=100 + i) for i, (X, y) in enumerate(rows))
+        return pols, rollout(w, pols)
+
+    def naive_fits():
+        return [RandomForestClassifier(n_estimators=10, random_state=100 + i).fit(
             np.asarray(X, dtype=np.int64), np.asarray([ACTION_INDEX[a] for a in y], dtype=np.int64))
             for i, (X, y) in enumerate(rows)]
-        return forests, rollout(w, tuple(naive_policy(f) for f in forests))
 
-    learn(True)  # warm up imports
+    learn()  # warm up imports
     reps = 3 if quick else 9
     fast_ms, slow_ms, roll_fast, roll_naive = [], [], [], []
     for _ in range(reps):
         t = time.perf_counter()
-        pols, ep = learn(True)
+        pols, ep = learn()
         fast_ms.append((time.perf_counter() - t) * 1000)
         t = time.perf_counter()
-        forests, naive_ep = learn(False)
-        slow_ms.append((time.perf_counter() - t) * 1000)
-        assert [tk.positions for tk in ep.ticks] == [tk.positions for tk in naive_ep.ticks], "rounds differ"
+        forests = naive_fits()
+        fits_ms = (time.perf_counter() - t) * 1000
         prepared = tuple(ForestPolicy(p.forest) for p in pols)  # cold caches
         t = time.perf_counter()
         fast = rollout(w, prepared)
         roll_fast.append((time.perf_counter() - t) * 1000)
+        # the naive round is those fits and this rollout (timed apart, the rollout twice, until 2026-12-22)
         t = time.perf_counter()
         naive = rollout(w, tuple(naive_policy(f) for f in forests))
         roll_naive.append((time.perf_counter() - t) * 1000)
+        slow_ms.append(fits_ms + roll_naive[-1])
+        assert [tk.positions for tk in ep.ticks] == [tk.positions for tk in naive.ticks], "rounds differ"
         assert [tk.positions for tk in naive.ticks] == [tk.positions for tk in fast.ticks], "trajectories differ"
     fm, nm = statistics.median(roll_fast), statistics.median(roll_naive)
     return {"quad_round_learn_ms": (statistics.median(fast_ms), statistics.median(slow_ms)),
@@ -1447,7 +1495,7 @@ def _participant_run(quick: bool, map_name: str, method: tuple[str, ...], rounds
     limit = max((d["ticks"][-1]["t_ms"] for d in demos if d["status"] == "complete"), default=55_000) / 1000 + 5
     argv = [sys.executable, "-m", "bibr_tui", "play", map_name, *method, "--keys", "qwerty", "--exit-after",
             "--motion", "pixels", "--tick-ms", str(tick), "--seed", "1", "--data-dir", str(tmp),
-            "--demos-per-round", "2" if quick else "5", "--max-rounds", str(rounds), "--time-limit", f"{limit:.0f}"]
+            "--demos-per-round", str(game_demos(quick)), "--max-rounds", str(rounds), "--time-limit", f"{limit:.0f}"]
     term = _Terminal(argv)
     order: list[int] = []
     try:
@@ -1487,7 +1535,8 @@ def _quad_autoplay_games(quick: bool) -> tuple:
     (both quad benchmarks use them; the 2-block one is :func:`_two_block_game`)."""
     if quick not in _autoplay_games:
         four_rec: list = []
-        four = _autoplay_run(quick, "pixels", 20.0, "quad-doorway", method=_QUAD_METHOD, rounds=2, record=four_rec)
+        four = _autoplay_run(quick, "pixels", 20.0, "quad-doorway", method=_QUAD_METHOD, rounds=2, record=four_rec,
+                             time_limit=QUAD_TIME_LIMIT_S)
         _autoplay_games[quick] = (_two_block_game(quick), (four, four_rec[0]))
     return _autoplay_games[quick]
 

@@ -27,7 +27,7 @@ def test_the_two_block_game_is_played_once_for_all_that_use_it(bench, monkeypatc
     played = []
 
     def fake_run(quick, motion, tick, map_name, cgroup=None, *, method=("--method", "joint"), rounds=1, record=None,
-                 size=(24, 80)):
+                 size=(24, 80), demos=None, time_limit=None):
         played.append((map_name, motion, size))
         if record is not None:
             record.append({"map": map_name})
