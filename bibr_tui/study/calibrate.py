@@ -26,8 +26,10 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   particular, came out low), or with fewer than 3 such participants the pooled fit's. Joint turns give
   each joint participant's own joint SD (:func:`fit_joint_timing`: a turn of the block focus is not on
   is pressed when focus comes back, a switch cost after the earliest decision, so a participant's turns
-  pile up on one tick, found as the sharpest peak; the likelihood is of the presses by that tick, each
-  decided on the earliest tick or on the pile's; a pile is accepted only when this model beats the same
+  pile up on one tick; every timed joint turn is in the likelihood, decided on the earliest tick, on
+  the pile's, later, or aimed at no window, and a press on a tick another block entered a new cell is
+  censored there (the joint demonstrator decides again then); the pile's tick is the likelihood's best
+  (:func:`pile_search`); a pile is accepted only when this model beats the same
   without a pile by a likelihood-ratio test, and a fit that ran away is no estimate: such a participant
   gives no joint fit of its own, named on stderr), and ``dual_task_sd_ms`` = √(the mean joint SD² - the
   mean one-handed SD² of the own fits) / exp(s²/2), s its spread's default (:func:`_own_dual`); with
@@ -181,9 +183,10 @@ class PersonData:
     # turn can be decided: censored (the press was due then or earlier); one-handed and joint
     censored: list[tuple[int, float]] = field(default_factory=list)
     joint_censored: list[tuple[int, float]] = field(default_factory=list)
-    # every joint turn as (demo n, error ms, the error a press on its earliest decision tick would have):
-    # the focus-return likelihood (:func:`fit_joint_timing`) needs where each turn could first be decided
-    joint_timed: list[tuple[int, float, float]] = field(default_factory=list)
+    # every joint turn as (demo n, error ms, the error a press on its earliest decision tick would have,
+    # whether another block entered a new cell on the press's tick): the focus-return likelihood
+    # (:func:`fit_joint_timing`) needs where each turn could first be decided, and where again
+    joint_timed: list[tuple] = field(default_factory=list)
     corrections: list[tuple[int, float]] = field(default_factory=list)  # one-handed: (demo n, latency ms)
     wrong: int = 0  # one-handed turns that began with the wrong key
     # one-handed turns timed whatever the other block did (``turns`` and ``censored`` hold those made while
@@ -315,7 +318,7 @@ def _episode(out: PersonData, world, ep: dict[str, Any], agents: tuple[int, ...]
         else:
             (out.joint_turns if joint else out.turns).append((n, err))
         if joint:
-            out.joint_timed.append((n, err, early))
+            out.joint_timed.append((n, err, early, _moved(world, ticks, j, i)))
     if not joint:
         out.wrong += len(wrong)
     elif two_blocks:
@@ -339,6 +342,16 @@ def _others_still(ticks: list, i: int, first: int, last: int) -> bool:
     condition for the same reason."""
     return all(c in ("hold", "done") for k in range(max(0, first), last + 1)
                for o, c in enumerate(ticks[k]["controllers"]) if o != i)
+
+
+def _moved(world, ticks: list, j: int, i: int) -> bool:
+    """Whether a block other than ``i`` entered a new cell on tick ``j``: the joint demonstrator decides
+    again then (:func:`fit_joint_timing`). In K10's decision logs (seed 6's setting 3, seed 7's setting 2;
+    docs/simulation.md, *Parameter recovery*, 2026-12-22) 329 of 448 and 168 of 235 turns re-decided and
+    pressed on the tick of their decision were pressed on such a tick, and 123 of 9,771 and 103 of 6,778
+    other timed joint turns."""
+    return any(world.cell_of(tuple(now)) != world.cell_of(tuple(before))
+               for o, (now, before) in enumerate(zip(ticks[j]["positions"], ticks[j - 1]["positions"])) if o != i)
 
 
 def _entered(world, ticks: list, j: int, i: int) -> int:
@@ -821,48 +834,54 @@ def _iqr_sd(xs: list[float]) -> float:
 
 
 #: a joint participant's turns are fitted on their own (:func:`fit_joint_timing`) with at least this many
-#: pressed before focus could have come back
 MIN_JOINT_TURNS = 20
 
 
-def switch_ticks(rows: Sequence[tuple[int, float, float]], tick_ms: float) -> int | None:
-    """Where a joint participant's pile of turns is: the tick after the earliest decision, ``k`` ≥ 1,
-    whose count of presses stands highest above the mean of its two neighbours'. A turn of the block
-    focus is not on is decided when focus comes back, a switch cost after the earliest decision, and a
-    press due by then goes out on that tick: ceil(switch cost / tick) ticks after the earliest decision,
-    the same for every turn of a participant (docs/simulation.md, *Parameter recovery*: 123 of a
-    participant's 597 joint turns on that one tick). ``rows``: (demo n, error ms, the earliest
-    decision's error ms); None with no tick past the first."""
-    ks = [round((e - a) / tick_ms) for _, e, a in rows]
-    if not ks or max(ks) < 1:
-        return None
-    counts = [0] * (max(ks) + 2)
-    for k in ks:
-        counts[k] += 1
-    return max(range(1, len(counts) - 1), key=lambda j: counts[j] - (counts[j - 1] + counts[j + 1]) / 2)
+def _joint_arrays(rows: Sequence[tuple], tick_ms: float):
+    """A joint participant's turns as arrays, each distinct turn once with its count: demo n, error ms, the
+    earliest decision's error ms, ``K`` (its ticks from the earliest decision to the press), ``kmax`` (the
+    last tick inside the window), ``moved`` (another block entered a new cell on the press's tick: the
+    fourth item of a row, False when a row has three) and the count."""
+    import numpy as np
+
+    keyed = np.array([(r[0], r[1], r[2], bool(r[3]) if len(r) > 3 else False) for r in rows], dtype=float)
+    rows_u, count = np.unique(keyed, axis=0, return_counts=True)
+    n, e, a, moved = rows_u[:, 0], rows_u[:, 1], rows_u[:, 2], rows_u[:, 3] > 0
+    k = np.round((e - a) / tick_ms).astype(int)
+    kmax = np.floor((WINDOW_MS - a) / tick_ms + 1e-9).astype(int)
+    return n, e, a, k, np.maximum(kmax, k), moved, count.astype(float)
 
 
-def _joint_nll(theta, n, e, a, k, c: int, tick_ms: float, rate: float) -> float:
-    """:func:`fit_joint_timing`'s negative log-likelihood (``k``: each turn's ticks from its earliest
-    decision to its press, every one at most ``c``)."""
+def _joint_nll(theta, arrays: tuple, c: int, tick_ms: float, rate: float) -> float:
+    """:func:`fit_joint_timing`'s negative log-likelihood of every timed joint turn (``arrays``:
+    :func:`_joint_arrays`) at the pile tick ``c`` (0: no pile, nothing returned). ``theta``: bias, log SD,
+    and the logits (against the attended share's 0) of the shares returned at ``c``, returned later and
+    aimed at no window."""
     import numpy as np
     from scipy.special import ndtr
 
-    bias, log_sd, logit_here, logit_p = theta
+    n, e, a, k, kmax, moved, count = arrays
+    bias, log_sd = float(theta[0]), float(theta[1])
+    logits = [0.0] + [min(50.0, max(-50.0, float(x))) for x in theta[2:5]]
+    top_logit = max(logits) if c else max(0.0, logits[3])
+    w = [math.exp(x - top_logit) if c or j in (0, 3) else 0.0 for j, x in enumerate(logits)]
+    w0, w1, w2, u = (x / sum(w) for x in w)
     sd = math.exp(min(8.0, max(-5.0, log_sd))) * n ** -rate
-    here = 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_here))))
-    p = 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p))))
     half = tick_ms / 2
-    upper = ndtr((e + half - bias) / sd)
-    mass = upper - ndtr((e - half - bias) / sd)
-    by_c = ndtr((a + c * tick_ms + half - bias) / sd)  # the press due by the tick focus came back
-    lik = np.where(k == 0, here * upper, np.where(k < c, here * mass, here * mass + (1 - here) * by_c))
-    lik = lik / np.maximum(by_c, 1e-300)
-    return float(-np.log(np.maximum(p * lik + (1 - p) / (c + 1), 1e-300)).sum())
+    below = ndtr((e + half - bias) / sd)  # the press due by its tick (censored there)
+    mass = below - ndtr((e - half - bias) / sd)  # the normal's mass over its tick
+    top = ndtr((a + kmax * tick_ms + half - bias) / sd)  # a press inside the window
+    attended = np.where((k == 0) | moved, below, mass)
+    returned = np.where(k < c, 0.0, np.where((k == c) | moved, below, mass))
+    later = np.maximum(kmax - c, 1)  # decided on one of the ticks c + 1 .. kmax, each as likely
+    late = np.where(k > c, (below + (k - c - 1) * mass) / later, 0.0)
+    lik = w0 * attended + w1 * returned + w2 * late + u / (kmax + 1)
+    seen = w0 * top + w1 * np.where(c <= kmax, top, 0.0) + w2 * np.where(kmax > c, top, 0.0) + u
+    return float(-(count * np.log(np.maximum(lik / seen, 1e-300))).sum())
 
 
-#: the pile test's level (:func:`pile_test`): the chance that a participant whose turns have no pile by the
-#: tick :func:`switch_ticks` reads is given one anyway, over all the ticks it could have read (Bonferroni)
+#: the pile test's level (:func:`pile_test`): the chance that a participant whose turns have no pile is given
+#: one anyway, over all the pile ticks the likelihood chose among (Bonferroni)
 PILE_LEVEL = 0.01
 #: a participant's own joint SD (at n = 1) outside these bounds is no estimate (:func:`runaway`): above, a
 #: normal wider than the turning window (the turns the likelihood sees lie inside it) is flat over them and
@@ -870,53 +889,95 @@ PILE_LEVEL = 0.01
 JOINT_SD_BOUNDS = (1.0, 2 * WINDOW_MS)
 
 
-def _joint_nll_no_pile(theta, *args) -> float:
-    """:func:`_joint_nll` with every turn decided on its earliest tick (no pile: ``here`` = 1)."""
-    return _joint_nll([theta[0], theta[1], 50.0, theta[2]], *args)
-
-
-def _grid_starts(args: tuple, pile: bool, count: int = 2) -> list[list[float]]:
-    """The ``count`` best points of a coarse grid — the bias on every tick from the median earliest decision
-    to the pile's, SDs of 5-150 ms, the uniform share 5 % or 50 % — as starting points: the likelihood
-    has a local optimum for a normal narrow enough to take a single tick's count, wherever that tick is, and
-    a search from a bias near the default does not leave it (presses spread uniformly over the window
-    gave a likelihood ratio of 15 for a noise tick where the no-pile fit was stuck)."""
-    import numpy as np
-
-    a, c, tick_ms = args[2], args[4], args[5]
-    first = float(np.median(a))
-    grid = [[first + j * tick_ms, math.log(sd)] + ([1.0] if pile else []) + [lp]
-            for j in range(-1, c + 2) for sd in (5.0, 20.0, 60.0, 150.0) for lp in (3.0, 0.0)]
-    f = _joint_nll if pile else _joint_nll_no_pile
-    return sorted(grid, key=lambda x: f(x, *args))[:count]
-
-
-def _best_joint(args: tuple, bias0: float, pile: bool, extra=()):
-    """The best of Nelder-Mead searches of the joint likelihood from four starts around ``bias0``, the
-    best points of a grid (:func:`_grid_starts`) and ``extra``, with the pile (:func:`_joint_nll`) or
-    without it (:func:`_joint_nll_no_pile`)."""
+def _search(args: tuple, c: int, starts: list[list[float]], xatol: float = 1e-3):
+    """The best of Nelder-Mead searches of :func:`_joint_nll` at pile tick ``c`` from ``starts``
+    (``args``: the arrays, the tick, the rate)."""
     from scipy.optimize import minimize
 
-    f = _joint_nll if pile else _joint_nll_no_pile
-    starts = [[b, math.log(sd)] + ([1.0, 3.0] if pile else [3.0])
-              for b, sd in ((bias0 - 30, 20.0), (bias0 - 30, 60.0), (bias0 + 30, 20.0), (bias0 + 30, 60.0))]
     best = None
-    for x0 in [*starts, *_grid_starts(args, pile), *extra]:
-        res = minimize(f, x0, args=args, method="Nelder-Mead", options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
+    for x0 in starts:
+        res = minimize(_joint_nll, x0, args=(args[0], c, *args[1:]), method="Nelder-Mead",
+                       options={"xatol": xatol, "fatol": 10 * xatol / 100, "maxiter": 2000})
         if best is None or res.fun < best.fun:
             best = res
     return best
 
 
+def _grid(args: tuple, c: int, count: int = 2, shares: Sequence[float] = (-2.2, 0.0, 2.2),
+          uniform: Sequence[float] = (-3.0, 0.0)) -> list[list[float]]:
+    """The ``count`` best points at pile tick ``c`` of a coarse grid — the bias on every tick from the median
+    earliest decision to the window's late edge, SDs of 20-150 ms, the shares returned at ``c`` and later
+    about 10 %, 33 % or 66 % (none at ``c`` 0), the uniform share 5 % or 50 % — as starting points: the
+    likelihood has a local optimum for a normal narrow enough to take one tick's count, wherever that tick
+    is (the pile's too), and a search from a bias near the default does not leave it; none narrower than
+    a tick (a search from there falls into such a spike: 600 turns of SD 40 ms half of them piled on tick
+    9, at c 9 -log L 1,055 from the spike, 999 from the truth)."""
+    import numpy as np
+
+    a, tick_ms = args[0][2], args[1]
+    first = float(np.median(a))
+    grid = [[first + j * tick_ms, math.log(sd), lb, lb - 1.0, lu]
+            for j in range(-1, int((WINDOW_MS - first) / tick_ms) + 2) for sd in (20.0, 60.0, 150.0)
+            for lb in ((0.0,) if c == 0 else shares) for lu in uniform]
+    return sorted(grid, key=lambda x: _joint_nll(x, args[0], c, *args[1:]))[:count]
+
+
+def _no_pile(args: tuple, bias0: float):
+    """The fit without a pile (every aimed press decided on its earliest tick): the best of searches from
+    an SD of 40 ms at ``bias0`` and the two best points of a grid (:func:`_grid`)."""
+    return _search(args, 0, [[bias0, math.log(40.0), 0.0, 0.0, -3.0], *_grid(args, 0)])
+
+
+#: how many candidate pile ticks :func:`pile_search` searches closely (the best by a rough search)
+CLOSE_CANDIDATES = 2
+
+
+def pile_search(rows: Sequence[tuple], tick_ms: float, rate: float = 0.0, bias0: float = -20.0):
+    """The pile tick ``c`` of a joint participant's turns by maximum likelihood (:func:`fit_joint_timing`'s
+    likelihood, every timed turn in it at every candidate, so the candidates' likelihoods compare), with
+    the fit at it and the fit without a pile: ``(c, fit at c, no-pile fit, candidates)``, or None with no
+    turn pressed after its earliest decision tick. The candidates are the ticks 1 .. the latest press;
+    each is searched roughly (a tolerance of 0.05) from the best of an SD of 40 ms at ``bias0``, the best
+    point of a grid (:func:`_grid`) and the no-pile fit with the pile's share at 10 % (unless its SD is
+    under half a tick: a spike on one tick, the trap :func:`_grid` names), and the
+    :data:`CLOSE_CANDIDATES` best again closely from their rough ends."""
+    arrays = _joint_arrays(rows, tick_ms)
+    k = arrays[3]
+    if not len(k) or int(k.max()) < 1:
+        return None
+    args = (arrays, tick_ms, rate)
+    none = _no_pile(args, bias0)
+    b, s, _, _, u = none.x
+    plain = [bias0, math.log(40.0), 0.0, -1.0, -3.0]
+    rough = {}
+    for c in range(1, int(k.max()) + 1):
+        starts = [plain, *_grid(args, c, 1, (0.0,), (-3.0,))] + ([[b, s, -2.2, -3.2, u]] if s > math.log(tick_ms / 2) else [])
+        rough[c] = _search(args, c, [min(starts, key=lambda x: _joint_nll(x, arrays, c, tick_ms, rate))], 0.05)
+    close = {c: _search(args, c, [list(rough[c].x)])
+             for c in sorted(rough, key=lambda j: rough[j].fun)[:CLOSE_CANDIDATES]}
+    c = min(close, key=lambda j: (close[j].fun, j))
+    return c, close[c], none, len(rough)
+
+
+def switch_ticks(rows: Sequence[tuple], tick_ms: float, rate: float = 0.0, bias0: float = -20.0) -> int | None:
+    """The pile tick of :func:`pile_search` (the ticks from a turn's earliest decision to focus's return),
+    or None."""
+    found = pile_search(rows, tick_ms, rate, bias0)
+    return None if found is None else found[0]
+
+
 def pile_test(candidates: int) -> float:
-    """The likelihood ratio (2 × the log-likelihood gained) a pile must reach to be accepted: the pile's
-    share of turns (1 - ``here``) is 0 under no pile, at the edge of its range, so for one tick fixed in
-    advance the ratio is ½χ²₀ + ½χ²₁ under no pile (Self and Liang 1987); :func:`switch_ticks` chose the
-    tick from the same presses among ``candidates`` ticks, so each is tested at :data:`PILE_LEVEL` /
-    ``candidates`` (Bonferroni: the chance that any of them passes by chance is at most the level)."""
+    """The likelihood ratio (2 × the log-likelihood gained) a pile must reach to be accepted: under no pile
+    the shares returned at the pile tick and later are both 0, at the edge of their ranges, so for one
+    tick fixed in advance the ratio is ¼χ²₀ + ½χ²₁ + ¼χ²₂ (Self and Liang 1987, two parameters on the
+    boundary); :func:`pile_search` chose the tick from the same presses among ``candidates`` ticks, so each
+    is tested at :data:`PILE_LEVEL` / ``candidates`` (Bonferroni: the chance that any of them passes by
+    chance is at most the level)."""
+    from scipy.optimize import brentq
     from scipy.stats import chi2
 
-    return float(chi2.isf(2 * PILE_LEVEL / max(1, candidates), 1))
+    level = PILE_LEVEL / max(1, candidates)
+    return float(brentq(lambda x: chi2.sf(x, 1) / 2 + chi2.sf(x, 2) / 4 - level, 1e-6, 200.0))
 
 
 def runaway(fit: dict[str, float], c: int, earliest: float, tick_ms: float) -> str | None:
@@ -937,48 +998,45 @@ def runaway(fit: dict[str, float], c: int, earliest: float, tick_ms: float) -> s
     return None
 
 
-def fit_joint_timing(rows: Sequence[tuple[int, float, float]], tick_ms: float, rate: float,
-                     bias0: float = -20.0) -> dict[str, Any]:
-    """One participant's joint-play turn timing by maximum likelihood, from the turns pressed before
-    focus could have come back from the other block. A joint turn is decided when focus is on its
-    block: at its earliest decision tick (focus there) or, focus on the other block, ``c`` ticks later
-    at the soonest (the switch cost: :func:`switch_ticks`) — or later still (the dwell on the other block
-    not over), or past the turning band, where the decision is a correction. The press goes out at the
-    later of the decision and the due moment + N(bias, (sd · n^-rate)²). So of the presses at most ``c``
-    ticks after the earliest decision, one on the earliest tick was due then or before (censored, as
-    one-handed), one before ``c`` is the normal's mass over its tick, one on ``c`` that mass or (focus back
-    then) the mass below it; every later decision gives a press past ``c``: left out, the likelihood
-    conditioned on the press coming by ``c`` (divided by the mass below ``c``). What comes after ``c`` — the
-    dwell, a correction past the band, a later return — needs no model. Plus a uniform share over the
-    ``c + 1`` ticks for presses aimed at no window. The SD is the joint one, √(timing SD² + dual-task SD²)
-    at n = 1, with the practice rate at ``rate`` (the population's). ``rows``: (demo n, error ms, the
-    earliest decision's error ms).
+def fit_joint_timing(rows: Sequence[tuple], tick_ms: float, rate: float, bias0: float = -20.0) -> dict[str, Any]:
+    """One participant's joint-play turn timing by maximum likelihood, every timed joint turn in it, as the
+    participant model makes them (``participant.Focus``, ``_decide``). A turn's intent appears on its
+    earliest decision tick (the block's centre in the window's cell); it is decided there when focus is
+    on its block, and the press goes out at the later of that tick and the due moment + N(bias, (sd ·
+    n^-rate)²), to the tick: on the earliest tick the mass below it (censored), on a later tick the
+    normal's mass over it (*attended*). When focus is on the other block, its dwell over, the move starts
+    that tick and ends ``c`` ticks later (ceil(switch cost / tick)), when the turn is decided: the press
+    is at the later of ``c`` and the due moment — no press before ``c``, on ``c`` the mass below it, later
+    the mass over its tick (*returned*; ``c`` is the participant's own, one for all its turns). A later
+    decision (the dwell not over, focus moving away), or a press aimed at no window, falls anywhere in the
+    window: a uniform share over its ticks. And the joint demonstrator decides again when another block
+    enters a new cell (its joint cost-to-go changes): a turn so re-decided after its due moment is pressed
+    on that tick, so a press on a tick another block entered a new cell is read as censored there in
+    either component (the mass below it; the records say which ticks, ``rows``' fourth item). Each
+    component is conditioned on its press coming inside the window (a later one is not timed).
 
-    The pile is accepted only when it stands out beyond chance: the likelihood ratio of this model
-    against the same without a pile (every turn decided on its earliest tick) must pass :func:`pile_test`
-    (a count against its neighbours' would not do: a normal of SD about a tick has its mode's tick 1.6
-    times its neighbours' mean, and the pile sits beside the censored spike of the earliest tick), and
-    the fit must not have run away (:func:`runaway`). Else, or with fewer than :data:`MIN_JOINT_TURNS`
-    turns by ``c``, ``{"refused": why}``: the participant gives no joint fit of its own."""
+    The pile tick ``c`` is chosen by maximum likelihood over the ticks 1 .. the latest press
+    (:func:`pile_search`): every candidate's likelihood is of the same turns. The pile is accepted only
+    when its likelihood beats the same without it (no turn returned) by :func:`pile_test`, and the fit
+    must not have run away (:func:`runaway`). Else, or with fewer than :data:`MIN_JOINT_TURNS` turns,
+    ``{"refused": why}``: the participant gives no joint fit of its own. The SD is the joint one, √(timing
+    SD² + dual-task SD²) at n = 1, with the practice rate at ``rate`` (the population's). ``rows``: (demo
+    n, error ms, the earliest decision's error ms[, another block entered a new cell on the press's
+    tick])."""
     import numpy as np
 
-    c = switch_ticks(rows, tick_ms)
-    if c is None:
+    if len(rows) < MIN_JOINT_TURNS:
+        return {"refused": f"{len(rows)} timed joint turns (at least {MIN_JOINT_TURNS} needed)"}
+    found = pile_search(rows, tick_ms, rate, bias0)
+    if found is None:
         return {"refused": "no joint turn pressed after its earliest decision tick"}
-    n, e, a = (np.array([r[i] for r in rows], dtype=float) for i in range(3))
-    k = np.round((e - a) / tick_ms).astype(int)
-    by = k <= c
-    if by.sum() < MIN_JOINT_TURNS:
-        return {"refused": f"{int(by.sum())} joint turns by its pile's tick {c} (at least {MIN_JOINT_TURNS} needed)"}
-    args = (n[by], e[by], a[by], k[by], c, tick_ms, rate)
-    none = _best_joint(args, bias0, pile=False)
-    best = _best_joint(args, bias0, pile=True, extra=[[none.x[0], none.x[1], 3.0, none.x[2]]])
+    c, best, none, candidates = found
     fit = {"bias": float(best.x[0]), "sd": math.exp(min(8.0, max(-5.0, best.x[1]))), "switch_ticks": c,
-           "turns": int(by.sum()), "lr": 2 * max(0.0, float(none.fun - best.fun)), "needs": pile_test(int(k.max()))}
+           "turns": len(rows), "lr": 2 * max(0.0, float(none.fun - best.fun)), "needs": pile_test(candidates)}
     if fit["lr"] < fit["needs"]:
         return {"refused": f"no pile beyond chance (at tick {c}: likelihood ratio {fit['lr']:.3g} against no pile, "
                            f"{fit['needs']:.3g} needed)"} | fit
-    why = runaway(fit, c, float(np.median(a)), tick_ms)
+    why = runaway(fit, c, float(np.median([r[2] for r in rows])), tick_ms)
     return fit if why is None else {"refused": why} | fit
 
 

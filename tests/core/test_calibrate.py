@@ -502,8 +502,8 @@ def test_the_recovery_table_prints_a_bound_that_reads_as_the_truth_with_more_dig
 def test_the_joint_fit_knows_a_turn_is_pressed_when_focus_comes_back():
     """600 joint turns (SD 40 ms, bias -40 ms), half decided when focus came back 9 ticks after the
     earliest decision, a fifth later still (:func:`joint_turns`): :func:`switch_ticks` finds the pile at
-    9 and the joint fit's SD is within 15 % of 40 (over seeds 0-7 it gave 34.8-40.2: its likelihood
-    conditioned on a press by the pile has a few log-likelihood units between 36 and 40); the timing fit
+    9 and the joint fit's SD is within 15 % of 40 (over seeds 0-7 it gave 34.7-41.8; 34.8-40.2 before
+    2026-12-22, when its likelihood was of the presses by the pile only); the timing fit
     of one-handed turns (censored on the first tick, the bias at its truth), as the pooled joint fit
     reads them, is more than 50 % high (66-69 over those seeds: the pile is its late side)."""
     import random

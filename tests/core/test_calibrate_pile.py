@@ -39,36 +39,39 @@ def test_a_clear_pile_is_accepted_at_its_tick():
     """600 joint turns (SD 40 ms, bias -40 ms), half decided when focus came back 9 ticks after the
     earliest decision: 354 presses on tick 9 against 12 and 9 beside it. The pile model against no pile
     (every turn decided on its earliest tick, the best normal and uniform share) gains a likelihood ratio
-    of 69 where 10.2 is needed (½χ²₁ at 0.01 / 14: the 14 ticks 1-14 switch_ticks could have read), and
-    the fit is kept: SD within 15 % of 40."""
+    of 111 (69 before 2026-12-22, of the turns by the pile only) where 12.4 is needed (¼χ²₀ + ½χ²₁ + ¼χ²₂
+    at 0.01 / 14: the 14 candidate ticks 1-14; 10.2 before, ½χ²₁ for one share), and the fit is kept: SD
+    within 15 % of 40."""
     rows = joint_turns(random.Random(0), 600, 40.0, -40.0, 9)
     assert counts(rows)[8:11] == [12, 354, 9]
     fit = cal.fit_joint_timing(rows, TICK, 0.0, bias0=-20.0)
     assert "refused" not in fit and fit["switch_ticks"] == 9
-    assert abs(fit["needs"] - 10.17) < 0.01 and fit["lr"] > 50.0, fit
+    assert abs(fit["needs"] - 12.42) < 0.01 and fit["lr"] > 50.0, fit
     assert abs(fit["sd"] - 40.0) < 6.0, fit
 
 
 def test_a_normal_without_a_pile_is_refused_though_its_mode_stands_above_its_neighbours():
-    """400 turns decided on their earliest tick (SD 20 ms, about a tick; no pile): switch_ticks reads
-    the normal's mode, tick 5, with 145 presses against 110 and 89 beside it. A count against its
-    neighbours' would call that a pile (binomial(344, 1/3) of at least 145: p = 0.0004, under 0.01 / 9
-    for the 9 ticks it could have read); the likelihood ratio against no pile is 0.02 (9.36 needed): no
-    joint fit of its own, and why. (Before this test the fit was kept: an SD of 15 ms.)"""
+    """400 turns decided on their earliest tick (SD 20 ms, about a tick; no pile): the normal's mode, tick
+    5, has 145 presses against 110 and 89 beside it. A count against its neighbours' would call that a
+    pile (binomial(344, 1/3) of at least 145: p = 0.0004, under 0.01 / 9 for the 9 ticks it could have
+    read); the likelihood's best pile tick is 4 (calibrate read tick 5, the mode, before 2026-12-22), and
+    its likelihood ratio against no pile is 3.4 (11.6 needed; 0.02 at tick 5 before, the likelihood of
+    the turns by the tick): no joint fit of its own, and why. (Before this test the fit was kept: an SD
+    of 15 ms.)"""
     from scipy.stats import binom
 
     rows = no_pile(random.Random(0), 400, 20.0, -40.0)
-    assert counts(rows)[3:8] == [22, 110, 145, 89, 30] and cal.switch_ticks(rows, TICK) == 5
+    assert counts(rows)[3:8] == [22, 110, 145, 89, 30] and cal.switch_ticks(rows, TICK) == 4
     assert binom.sf(144, 110 + 145 + 89, 1 / 3) < 0.01 / 9
     fit = cal.fit_joint_timing(rows, TICK, 0.0, bias0=-20.0)
-    assert fit["refused"].startswith("no pile beyond chance (at tick 5: likelihood ratio"), fit
-    assert fit["lr"] < 1.0 and abs(fit["needs"] - 9.36) < 0.01
+    assert fit["refused"].startswith("no pile beyond chance (at tick 4: likelihood ratio"), fit
+    assert fit["lr"] < 5.0 and abs(fit["needs"] - 11.56) < 0.01
 
 
 def test_presses_spread_uniformly_have_no_pile():
     """300 turns pressed uniformly over the window's 15 ticks (no normal, no pile): the sharpest peak is
-    tick 13's 34 presses (17 and 25 beside it), a fluctuation; the likelihood ratio is 5.6, under the
-    10.2 needed, so the participant gets no joint fit of its own. (A search of the no-pile model from a
+    tick 13's 34 presses (17 and 25 beside it), a fluctuation; the likelihood's best pile tick is 13 too,
+    its likelihood ratio 5.6, under the 12.4 needed, so the participant gets no joint fit of its own. (A search of the no-pile model from a
     bias near the default alone stays in a local optimum here and gave a ratio of 15: the searches
     start from a grid of biases too.) On eight such seeds none is accepted."""
     def uniform(seed):
@@ -125,4 +128,4 @@ def test_calibrate_names_a_refused_joint_participant_on_stderr(tmp_path, capsys,
     monkeypatch.setattr(cal, "extract", with_joint_turns)
     assert main(["calibrate", "--data-dir", str(tmp_path), "--bootstrap", "2"]) == 0
     err = capsys.readouterr().err
-    assert f"{path}: no joint fit of its own (dual_task_sd_ms): no pile beyond chance (at tick 5" in err
+    assert f"{path}: no joint fit of its own (dual_task_sd_ms): no pile beyond chance (at tick 4" in err
