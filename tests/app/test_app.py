@@ -33,9 +33,10 @@ def study_app(data_dir, **kw):
     return make_app(**{"protocol": factorial(), "data_dir": data_dir, "seed": 3, **kw})
 
 
-def play_app(data_dir, method="bibr", map_name="symmetric", **kw):
+def play_app(data_dir, method="bibr", map_name="symmetric", demos_per_round=5, **kw):
     """The app as `bibr-tui play MAP --method METHOD` builds it, on the manual clock."""
-    return study_app(data_dir, protocol=play(map_name, method), condition=method, skip_welcome=True, **kw)
+    return study_app(data_dir, protocol=play(map_name, method, demos_per_round=demos_per_round), condition=method,
+                     skip_welcome=True, **kw)
 
 
 def typed(text: str) -> list[str]:
@@ -107,7 +108,9 @@ async def test_a_whole_study_session_from_welcome_to_thank_you(condition, data_d
 
 
 async def test_play_runs_one_game_without_survey(data_dir, session_validator):
-    app = study_app(data_dir, protocol=play("asymmetric", "joint"), condition="joint", skip_welcome=True)
+    # (two demonstrations a round, not five: the rule is the game's end without a survey)
+    app = study_app(data_dir, protocol=play("asymmetric", "joint", demos_per_round=2), condition="joint",
+                    skip_welcome=True)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         await pilot.press("enter")
@@ -226,7 +229,7 @@ async def test_pause_stops_the_clock(data_dir):
 
 
 async def test_m_puts_the_result_card_aside_and_back_and_enter_still_goes_on(data_dir):
-    app = play_app(data_dir)
+    app = play_app(data_dir, demos_per_round=1)  # (one demonstration a round: the rule is the card's, not the policy's)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start_play(pilot, app)
         while screen.phase == "ready":

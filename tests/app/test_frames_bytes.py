@@ -59,7 +59,9 @@ async def _updates(tmp_path, size: tuple[int, int], ticks: int) -> list:
     return [(u, console) for u in updates]
 
 
-@pytest.mark.parametrize("size", [(80, 24), (160, 48)], ids=["80x24", "160x48"])
+# 160x48 is slow (docs/testing.md, "Markers"): 80x24 holds the same rule in the README's line
+@pytest.mark.parametrize("size", [pytest.param((80, 24), id="80x24"),
+                                  pytest.param((160, 48), id="160x48", marks=pytest.mark.slow)])
 async def test_the_written_updates_paint_what_textuals_would(tmp_path, size):
     updates = await _updates(tmp_path, size, ticks=120)
     spans = [u for u, _ in updates if isinstance(u, SpanUpdate)]

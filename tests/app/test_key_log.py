@@ -35,10 +35,10 @@ from ui_driver import play_demonstration, press, settle
 from ui_driver import to_first_key as start
 
 
-def play_app(data_dir, method: str, **kw):
+def play_app(data_dir, method: str, demos_per_round: int = 5, **kw):
     """``bibr-tui play symmetric --method METHOD``, seed 3."""
-    return make_app(protocol=play("symmetric", method), data_dir=data_dir, seed=3, condition=method,
-                    skip_welcome=True, participant="keys", **kw)
+    return make_app(protocol=play("symmetric", method, demos_per_round=demos_per_round), data_dir=data_dir, seed=3,
+                    condition=method, skip_welcome=True, participant="keys", **kw)
 
 
 def logged(live) -> list[tuple[float, str, str]]:
@@ -272,7 +272,7 @@ async def test_a_rollout_skipped_while_paused_leaves_no_pause_behind(data_dir):
     """Found when the round flow became one coroutine: p during a rollout, then Enter to skip it: the pause
     outlived the rollout, and every key of the next round's first demonstration was logged as paused, none
     applied (under a start prompt that did not say so)."""
-    app = play_app(data_dir, "bibr")
+    app = play_app(data_dir, "bibr", demos_per_round=1)  # (one a round: the rule is the pause's, not the policy's)
     async with app.run_test(size=(80, 24)) as pilot:
         screen = await start(pilot, app)
         n = 0

@@ -49,7 +49,8 @@ def test_a_too_small_space_is_refused_and_names_the_minimum():
     assert cells.fit(80, 20) and cells.cell_size == (2, 1)
 
 
-@pytest.mark.parametrize("size", [(80, 20), (120, 32), (160, 44)])
+# 160x44 is slow (docs/testing.md, "Markers"): 120x32 holds its rule (every move shows) in the README's line
+@pytest.mark.parametrize("size", [(80, 20), (120, 32), pytest.param((160, 44), marks=pytest.mark.slow)])
 @pytest.mark.parametrize("agent", [0, 1])
 def test_every_2px_move_changes_the_picture(size, agent):
     """Vertically every 2-px move shows; horizontally every move from 3 lines a cell on, and at

@@ -75,7 +75,9 @@ async def _frames(tmp_path, size: tuple[int, int], rollout: bool) -> tuple[list,
     return frames, sent, racy
 
 
-@pytest.mark.parametrize(("size", "rollout"), [((80, 24), True), ((160, 48), False)], ids=["80x24", "160x48"])
+# 160x48 is slow (docs/testing.md, "Markers"): 80x24 holds the same rule in the README's line
+@pytest.mark.parametrize(("size", "rollout"), [pytest.param((80, 24), True, id="80x24"),
+                                             pytest.param((160, 48), False, id="160x48", marks=pytest.mark.slow)])
 async def test_every_frame_equals_the_recorded_one(tmp_path, monkeypatch, size, rollout):
     # the learning indicator's dots pulse with the wall clock: stopped, so a frame is the same every run
     monkeypatch.setattr("textual.widgets._loading_indicator.time", lambda: 0.0)

@@ -340,7 +340,7 @@ def footer_keys(screen) -> dict[str, str]:
 
 
 async def test_restart_is_offered_only_in_a_demonstration_and_enter_skips_only_a_rollout(tmp_path):
-    app = make(tmp_path)
+    app = make(tmp_path, protocol=play("symmetric", "bibr", demos_per_round=1))  # (one demonstration: the footer's rule)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.press("enter", "enter")
         await pilot.pause()

@@ -90,7 +90,9 @@ def test_the_report_is_the_same_with_workers(lab, include_simulated):
 
 
 @pytest.mark.parametrize("args", [["--format", "text"], ["--format", "json"], ["--format", "csv"],
-                                  ["--paper"], ["--paper", "--format", "csv"], ["--motion", "cells"]])
+                                  ["--paper"], ["--paper", "--format", "csv"],
+                                  # slow (docs/testing.md, "Markers"): the cells world's mixed models, 3.6 CPU s
+                                  pytest.param(["--motion", "cells"], marks=pytest.mark.slow)])
 def test_report_jobs_prints_the_same_bytes(lab, capsys, args):
     """One process, the default (``default_jobs()``: the CPUs, at most 4) and two workers, which on two
     CPUs is the default already: that run is not made twice (six reports of 18 a run of this test)."""
