@@ -21,9 +21,14 @@ the task; in the simulator they are the demonstrator caught in a loop of presses
   edge (a later press is not measured), plus a uniform share for presses not aimed at that window.
   Each participant with at least 40 turns is fitted on its own, its own rate too, unless that fit ran
   away (:func:`rate_runaway`: its rate at the model's bound, or its SD at n = 1 outside 1-300 ms; then
-  it is fitted at the pooled rate and named on stderr); the population's
-  means are the means of those fits (a fit of the turns pooled over participants is not: its rate, in
-  particular, came out low), or with fewer than 3 such participants the pooled fit's. Joint turns give
+  it is fitted at the pooled rate and named on stderr). Then the rates are partially pooled
+  (:func:`pooled_partially`): every participant with at least 8 turns has its rate estimated freely, with
+  its sampling variance, each is shrunk toward the population's random-effects mean by how little its
+  turns tell (an empirical-Bayes shrinkage; a rate that ran away, or turns too little spread over the
+  session, tell nothing), and its SD and bias are fitted at the shrunk rate; the population's
+  means are the means of those fits, the rate the random-effects mean (a fit of the turns pooled over
+  participants is not: its rate, in particular, came out low), or with fewer than 3 rates of finite
+  variance the means of the fits with 40 turns, or with fewer than 3 of them the pooled fit's. Joint turns give
   each joint participant's own joint SD (:func:`fit_joint_timing`: a turn of the block focus is not on
   is pressed when focus comes back, a switch cost after the earliest decision, so a participant's turns
   pile up on one tick; every timed joint turn is in the likelihood, decided on the earliest tick, on
@@ -64,7 +69,8 @@ The spreads of ``timing_sd_ms`` and ``timing_bias_ms`` come from each participan
 (their variance less their sampling variance), that of ``temperature`` from its random-effects fit.
 Every interval is a 90 % bootstrap interval over participants (the attention pair gets none), but for the timing SD, bias
 and practice rate when they are means of the participants' own fits: Student's t over those fits (for the SD,
-Cox's interval of a lognormal mean: :func:`cox_interval`); and for the
+Cox's interval of a lognormal mean: :func:`cox_interval`; for a partially pooled rate, the random-effects
+mean ± t × its SE); and for the
 dual-task SD when it is made from the own fits: Welch's t interval of its difference of mean squares
 (:func:`own_dual_interval`); and for ``wrong_turn``: the share's delta-method interval on the log scale with
 Student's t (:func:`wrong_turn_interval`). Each own timing fit is the best of a few fixed starts (:func:`fit_own_timing`). The other spreads are not
@@ -998,6 +1004,13 @@ def runaway(fit: dict[str, float], c: int, earliest: float, tick_ms: float) -> s
     return None
 
 
+#: a joint participant without a pile beyond chance gets the fit without a pile unless its uniform share (presses
+#: aimed at no window) is at least this: presses spread uniformly over the window gave 0.64-0.97 (seeds 0-3 of
+#: ``test_presses_spread_uniformly_have_no_pile``), the seen participants of seed 6's and seed 7's setting 4
+#: whose piles were refused 0-0.06 (docs/simulation.md, *Parameter recovery*, 2026-12-22)
+NO_PILE_AIMLESS = 0.5
+
+
 def fit_joint_timing(rows: Sequence[tuple], tick_ms: float, rate: float, bias0: float = -20.0) -> dict[str, Any]:
     """One participant's joint-play turn timing by maximum likelihood, every timed joint turn in it, as the
     participant model makes them (``participant.Focus``, ``_decide``). A turn's intent appears on its
@@ -1017,9 +1030,14 @@ def fit_joint_timing(rows: Sequence[tuple], tick_ms: float, rate: float, bias0: 
 
     The pile tick ``c`` is chosen by maximum likelihood over the ticks 1 .. the latest press
     (:func:`pile_search`): every candidate's likelihood is of the same turns. The pile is accepted only
-    when its likelihood beats the same without it (no turn returned) by :func:`pile_test`, and the fit
-    must not have run away (:func:`runaway`). Else, or with fewer than :data:`MIN_JOINT_TURNS` turns,
-    ``{"refused": why}``: the participant gives no joint fit of its own. The SD is the joint one, √(timing
+    when its likelihood beats the same without it (no turn returned) by :func:`pile_test`; else the fit is
+    the one without a pile (``switch_ticks`` 0: in the model focus that comes back before a turn is due
+    leaves no pile, and every press is then an attended one's; before 2026-12-22, when the likelihood
+    kept only the turns pressed by the pile, such a participant got no fit), unless that fit puts at
+    least :data:`NO_PILE_AIMLESS` of the presses in the uniform share (then its normal is of a few
+    presses, not of the participant's timing: no fit). The fit must not have run
+    away (:func:`runaway`). Else, or with fewer than :data:`MIN_JOINT_TURNS` turns, ``{"refused": why}``:
+    the participant gives no joint fit of its own. The SD is the joint one, √(timing
     SD² + dual-task SD²) at n = 1, with the practice rate at ``rate`` (the population's). ``rows``: (demo
     n, error ms, the earliest decision's error ms[, another block entered a new cell on the press's
     tick])."""
@@ -1033,10 +1051,14 @@ def fit_joint_timing(rows: Sequence[tuple], tick_ms: float, rate: float, bias0: 
     c, best, none, candidates = found
     fit = {"bias": float(best.x[0]), "sd": math.exp(min(8.0, max(-5.0, best.x[1]))), "switch_ticks": c,
            "turns": len(rows), "lr": 2 * max(0.0, float(none.fun - best.fun)), "needs": pile_test(candidates)}
-    if fit["lr"] < fit["needs"]:
-        return {"refused": f"no pile beyond chance (at tick {c}: likelihood ratio {fit['lr']:.3g} against no pile, "
-                           f"{fit['needs']:.3g} needed)"} | fit
-    why = runaway(fit, c, float(np.median([r[2] for r in rows])), tick_ms)
+    if fit["lr"] < fit["needs"]:  # no pile beyond chance: focus came back before the turns were due
+        aimless = 1 / (1 + math.exp(-min(50.0, max(-50.0, float(none.x[4])))))  # the uniform share, no pile
+        if aimless >= NO_PILE_AIMLESS:
+            return {"refused": f"no pile beyond chance (at tick {c}: likelihood ratio {fit['lr']:.3g} against no pile, "
+                               f"{fit['needs']:.3g} needed), and without one {aimless:.0%} of its presses aimed at "
+                               "no window"} | fit
+        fit |= {"bias": float(none.x[0]), "sd": math.exp(min(8.0, max(-5.0, none.x[1]))), "switch_ticks": 0}
+    why = runaway(fit, fit["switch_ticks"], float(np.median([r[2] for r in rows])), tick_ms)
     return fit if why is None else {"refused": why} | fit
 
 
@@ -1186,7 +1208,9 @@ def _mean_of_sd(est: dict[str, float], spreads: dict[str, float]) -> None:
 def _own_means(est: dict[str, float], people: Sequence[PersonData], own_fits: dict, spreads: dict[str, float]) -> None:
     """The population's mean timing SD, bias and practice rate: the means of the own estimates of the
     participants with enough turns to fit their own rate (:data:`MIN_OWN_RATE_TURNS`; each participant's
-    values are drawn with the population's means as their means), with at least 3 of them; else the
+    values are drawn with the population's means as their means), with at least 3 of them — partially
+    pooled (:func:`pooled_partially`), every participant's fit at its shrunk rate, and the rate the
+    random-effects mean of their free rates (:func:`_rate_pool`); else the
     pooled fit, its SD divided by the spread's factor (:func:`_mean_of_sd`)."""
     own = [own_fits[p.session_id][0] for p in people if p.session_id in own_fits]
     own = [f for f in own if f["own_rate"]]
@@ -1196,6 +1220,17 @@ def _own_means(est: dict[str, float], people: Sequence[PersonData], own_fits: di
     est["timing_sd_ms"] = sum(f["sd"] for f in own) / len(own)
     est["timing_bias_ms"] = sum(f["bias"] for f in own) / len(own)
     est["practice_rate"] = max(0.0, sum(f["rate"] for f in own) / len(own))
+    pool = _rate_pool(own)
+    if pool is not None:
+        est["practice_rate"] = max(0.0, pool[0])
+
+
+def _rate_pool(own: Sequence[dict]) -> tuple[float, float, float] | None:
+    """The random-effects pool (:func:`dersimonian_laird`) of partially pooled fits' free rates
+    (:func:`pooled_partially`), or None (fits made without it)."""
+    if not own or any("rate_var" not in f for f in own):
+        return None
+    return dersimonian_laird([(f["rate_free"], f["rate_var"]) for f in own])
 
 
 #: the population means that are means of the participants' own fits, by their key in those fits
@@ -1218,7 +1253,12 @@ def own_mean_intervals(people: Sequence[PersonData], own_fits: dict) -> dict[str
         return {}
     q = float(student.ppf(0.95, len(own) - 1))
     out = {}
+    pool = _rate_pool(own)
+    if pool is not None:  # partially pooled: the random-effects mean ± t × its SE
+        out["practice_rate"] = (max(0.0, pool[0] - q * pool[2]), max(0.0, pool[0] + q * pool[2]))
     for name, key in OWN_MEANS.items():
+        if name in out:
+            continue
         xs = [float(f[key]) for f in own]
         if name == "timing_sd_ms" and min(xs) > 0:
             out[name] = cox_interval(xs, q)
@@ -1319,6 +1359,100 @@ def own_timing(people: Sequence[PersonData], rate: float,
                     refused[p.session_id] = f"no practice rate of its own: {why}"
             if fit:  # (empty under 3 turns: MIN_OWN_TURNS keeps that from happening here)
                 out[p.session_id] = (fit | {"own_rate": own}, len(p.turns) + len(p.censored))
+    return out
+
+
+def rate_variance(fit: dict[str, float], data: Sequence[tuple[int, float]], tick_ms: float,
+                  censored: Sequence[tuple[int, float]] = ()) -> float:
+    """The sampling variance of a participant's own practice rate: the rate's element of the inverse of
+    the observed information (the Hessian of :func:`timing_nll` in bias, log SD and rate, by central
+    differences, the share aimed held at its estimate); infinite when that is not positive definite (a
+    rate the turns do not bound: turns all late in a session, a fit along a flat ridge)."""
+    import numpy as np
+
+    x0 = np.array([fit["bias"], math.log(max(fit["sd"], 1e-9)), fit["rate"]])
+    steps = np.array([0.5, 0.01, 0.005])
+
+    def f(x):
+        return timing_nll({"bias": x[0], "sd": math.exp(x[1]), "rate": x[2], "aimed": fit["aimed"]}, data, tick_ms,
+                          censored)
+
+    h = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            di, dj = np.eye(3)[i] * steps[i], np.eye(3)[j] * steps[j]
+            h[i, j] = h[j, i] = (f(x0 + di + dj) - f(x0 + di - dj) - f(x0 - di + dj) + f(x0 - di - dj)) / (
+                4 * steps[i] * steps[j])
+    if not np.all(np.isfinite(h)) or np.any(np.linalg.eigvalsh(h) <= 0):
+        return math.inf
+    return float(np.linalg.inv(h)[2, 2])
+
+
+def dersimonian_laird(pairs: Sequence[tuple[float, float]]) -> tuple[float, float, float] | None:
+    """The random-effects mean μ, between-participant variance τ² and μ's standard error of estimates with
+    sampling variances ``pairs`` ((estimate, variance); those of infinite variance left out), by
+    DerSimonian and Laird's method of moments: weights 1 / v give the fixed-effect mean and Cochran's Q,
+    τ² = max(0, (Q - (k - 1)) / (Σw - Σw² / Σw)), then weights 1 / (v + τ²) give μ, its SE 1 / √Σ them.
+    None with fewer than 3 of finite variance."""
+    known = [(r, v) for r, v in pairs if math.isfinite(v) and v > 0]
+    if len(known) < 3:
+        return None
+    w = [1 / v for _, v in known]
+    fixed = sum(wi * r for wi, (r, _) in zip(w, known)) / sum(w)
+    q = sum(wi * (r - fixed) ** 2 for wi, (r, _) in zip(w, known))
+    scale = sum(w) - sum(x * x for x in w) / sum(w)
+    tau2 = max(0.0, (q - (len(known) - 1)) / scale) if scale > 0 else 0.0
+    wr = [1 / (v + tau2) for _, v in known]
+    return sum(wi * r for wi, (r, _) in zip(wr, known)) / sum(wr), tau2, 1 / math.sqrt(sum(wr))
+
+
+def shrunk_rates(estimates: dict[str, tuple[float, float]]) -> dict[str, float]:
+    """Partial pooling of the participants' own practice rates (an empirical-Bayes shrinkage): ``estimates``
+    maps a participant to its own rate and that rate's sampling variance v (infinite: no information); the
+    population's mean μ and between-participant variance τ² by :func:`dersimonian_laird`; each
+    participant's rate (τ² r + v μ) / (τ² + v): its own where its turns tell it well, the population's
+    where they tell it little. Empty with fewer than 3 participants of finite variance."""
+    pool = dersimonian_laird(list(estimates.values()))
+    if pool is None:
+        return {}
+    mu, tau2, _ = pool
+    return {s: mu if not math.isfinite(v) else (tau2 * r + v * mu) / (tau2 + v) for s, (r, v) in estimates.items()}
+
+
+def pooled_partially(people: Sequence[PersonData], own_fits: dict) -> dict:
+    """:func:`own_timing`'s fits with every participant's practice rate partially pooled
+    (:func:`shrunk_rates`) and its SD and bias fitted again at that rate: each participant with at least
+    :data:`MIN_OWN_TURNS` turns has its own rate estimated freely (its variance from :func:`rate_variance`;
+    infinite when the fit ran away, :func:`rate_runaway`, or its demonstrations are too little spread,
+    :data:`MIN_OWN_RATE_LOG_SD`), so a participant with fewer than :data:`MIN_OWN_RATE_TURNS` turns counts
+    in the population's means by what its turns tell (before 2026-12-22 it did not: with fewer than 3 at 40
+    turns the pooled fit stood for all). Every returned fit is marked ``own_rate`` (it counts in the means)
+    and keeps its free rate and that rate's variance (``rate_free``, ``rate_var``): the population's rate
+    is their random-effects mean (:func:`_own_means`, :func:`own_mean_intervals`), not the mean of the
+    shrunk rates, whose spread is less than the participants'. ``own_fits`` unchanged with fewer than 3
+    rates of finite variance."""
+    estimates, free = {}, {}
+    for p in people:
+        if p.session_id not in own_fits:
+            continue
+        fit, k = own_fits[p.session_id]
+        logs = [math.log(n) for n, _ in p.turns + p.censored]
+        spread = math.sqrt(sum((x - sum(logs) / k) ** 2 for x in logs) / k) >= MIN_OWN_RATE_LOG_SD
+        if not fit["own_rate"]:  # a search of the free rate from the fit at the pooled rate
+            fit = fit_timing(p.turns, p.tick_ms, censored=p.censored, start=fit)
+        free[p.session_id] = fit
+        ok = spread and rate_runaway(fit) is None
+        estimates[p.session_id] = (fit["rate"], rate_variance(fit, p.turns, p.tick_ms, p.censored) if ok else math.inf)
+    rates = shrunk_rates(estimates)
+    if not rates:
+        return own_fits
+    out = {}
+    for p in people:
+        if p.session_id in rates:
+            fit = fit_timing(p.turns, p.tick_ms, {"rate": rates[p.session_id]}, censored=p.censored,
+                             start=free[p.session_id] | {"rate": rates[p.session_id]})
+            out[p.session_id] = (fit | {"own_rate": True, "rate_free": estimates[p.session_id][0],
+                                        "rate_var": estimates[p.session_id][1]}, own_fits[p.session_id][1])
     return out
 
 
@@ -1592,6 +1726,9 @@ def _rate_said(own_fits: dict, refused: dict[str, str]) -> str | None:
     if not refused:
         return None
     kept = sum(1 for f, _ in own_fits.values() if f["own_rate"])
+    if any("rate_var" in f for f, _ in own_fits.values()):  # partially pooled (:func:`pooled_partially`)
+        return (f"{len(refused)} participant(s)' own rate ran away (named on stderr; each refitted at the population's "
+                f"rate, by partial pooling), {kept} in the means")
     return (f"{len(refused)} participant(s)' own rate ran away (named on stderr, refitted at the pooled rate, "
             f"left out of the means), {kept} kept")
 
@@ -1626,7 +1763,8 @@ def calibrate_people(people: Sequence[PersonData], *, seed: int = 0, bootstrap: 
     choices = ChoiceTable(people)
     pooled = _pooled(people, fitted, starts, choices)
     rate_refused: dict[str, str] = {}
-    own_fits = own_timing(people, pooled.get("practice_rate", 0.0), rate_refused)  # fitted once; resampled below
+    own_fits = own_timing(people, pooled.get("practice_rate", 0.0), rate_refused)
+    own_fits = pooled_partially(people, own_fits)  # fitted once; resampled below
     spreads = _spreads(people, own_fits) | fitted
     _own_means(pooled, people, own_fits, spreads)
     refused: dict[str, str] = {}

@@ -355,7 +355,8 @@ def test_parameter_recovery_at_a_small_scale(recovered):
 @pytest.mark.slow
 def test_the_recovery_criterion_fails_on_an_estimator_whose_sd_is_20_percent_low(recovery_dirs, monkeypatch):
     """The same sessions, every timing fit's SD multiplied by 0.8: the criterion above says so (the SD's
-    intervals cover in 1 of 4, and 5 of the 12 cover; with Student's t for the SD's interval, before Cox's
+    intervals cover in 0 of 4, and 5 of the 12 cover; 1 of 4 before the practice rates were partially
+    pooled, 2026-12-22, when participants under 40 turns were left out; with Student's t for the SD's interval, before Cox's
     interval of a lognormal mean, 0 of 4 and 4 of 12; before the turns begun by a wrong key were timed
     from its tick and one-handed turns only while the other block held or was home, 1 of 4 and at least
     8 of 12)."""
@@ -366,7 +367,7 @@ def test_the_recovery_criterion_fails_on_an_estimator_whose_sd_is_20_percent_low
         return out | {"sd": 0.8 * out["sd"]} if out else out
 
     monkeypatch.setattr(cal, "fit_timing", low)
-    assert coverage_misses(calibrate_settings(recovery_dirs)) == ["timing_sd_ms: 1/4 covered", "5/12 intervals covered"]
+    assert coverage_misses(calibrate_settings(recovery_dirs)) == ["timing_sd_ms: 0/4 covered", "5/12 intervals covered"]
 
 
 @pytest.mark.slow  # the same calibration as above (module-scoped): a quick run leaves both out

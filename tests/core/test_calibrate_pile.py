@@ -30,6 +30,12 @@ def no_pile(rng: random.Random, n: int, sd: float, bias: float) -> list[tuple[in
     return out
 
 
+def uniform(seed: int) -> list[tuple[int, float, float]]:
+    """300 joint turns pressed uniformly over the window's 15 ticks (no normal, no pile)."""
+    rng = random.Random(seed)
+    return [(1 + rng.randrange(10), -140.0 + TICK * rng.randrange(15), -140.0) for _ in range(300)]
+
+
 def counts(rows) -> list[int]:
     by = Counter(round((e - a) / TICK) for _, e, a in rows)
     return [by[k] for k in range(15)]
@@ -50,38 +56,37 @@ def test_a_clear_pile_is_accepted_at_its_tick():
     assert abs(fit["sd"] - 40.0) < 6.0, fit
 
 
-def test_a_normal_without_a_pile_is_refused_though_its_mode_stands_above_its_neighbours():
+def test_a_normal_without_a_pile_gets_no_pile_though_its_mode_stands_above_its_neighbours():
     """400 turns decided on their earliest tick (SD 20 ms, about a tick; no pile): the normal's mode, tick
     5, has 145 presses against 110 and 89 beside it. A count against its neighbours' would call that a
     pile (binomial(344, 1/3) of at least 145: p = 0.0004, under 0.01 / 9 for the 9 ticks it could have
     read); the likelihood's best pile tick is 4 (calibrate read tick 5, the mode, before 2026-12-22), and
     its likelihood ratio against no pile is 3.4 (11.6 needed; 0.02 at tick 5 before, the likelihood of
-    the turns by the tick): no joint fit of its own, and why. (Before this test the fit was kept: an SD
-    of 15 ms.)"""
+    the turns by the tick): no pile, and the fit is the one without it, SD 20.4 ms (``switch_ticks`` 0;
+    from 2026-12-19 to 2026-12-22 such a participant got no joint fit of its own; before the pile test
+    the pile was kept, an SD of 15 ms)."""
     from scipy.stats import binom
 
     rows = no_pile(random.Random(0), 400, 20.0, -40.0)
     assert counts(rows)[3:8] == [22, 110, 145, 89, 30] and cal.switch_ticks(rows, TICK) == 4
     assert binom.sf(144, 110 + 145 + 89, 1 / 3) < 0.01 / 9
     fit = cal.fit_joint_timing(rows, TICK, 0.0, bias0=-20.0)
-    assert fit["refused"].startswith("no pile beyond chance (at tick 4: likelihood ratio"), fit
+    assert "refused" not in fit and fit["switch_ticks"] == 0 and abs(fit["sd"] - 20.0) < 2.0, fit
     assert fit["lr"] < 5.0 and abs(fit["needs"] - 11.56) < 0.01
 
 
 def test_presses_spread_uniformly_have_no_pile():
     """300 turns pressed uniformly over the window's 15 ticks (no normal, no pile): the sharpest peak is
     tick 13's 34 presses (17 and 25 beside it), a fluctuation; the likelihood's best pile tick is 13 too,
-    its likelihood ratio 5.6, under the 12.4 needed, so the participant gets no joint fit of its own. (A search of the no-pile model from a
+    its likelihood ratio 5.6, under the 12.4 needed, and without a pile 93 % of the presses fall to the
+    uniform share (presses aimed at no window), so the participant gets no joint fit of its own. (A search of the no-pile model from a
     bias near the default alone stays in a local optimum here and gave a ratio of 15: the searches
     start from a grid of biases too.) On eight such seeds none is accepted."""
-    def uniform(seed):
-        rng = random.Random(seed)
-        return [(1 + rng.randrange(10), -140.0 + TICK * rng.randrange(15), -140.0) for _ in range(300)]
-
     rows = uniform(0)
     assert counts(rows)[12:15] == [17, 34, 25] and cal.switch_ticks(rows, TICK) == 13
     fit = cal.fit_joint_timing(rows, TICK, 0.0)
     assert fit["refused"].startswith("no pile beyond chance (at tick 13"), fit
+    assert fit["refused"].endswith("needed), and without one 93% of its presses aimed at no window"), fit
     assert 5.0 < fit["lr"] < 6.5
     assert all("refused" in cal.fit_joint_timing(uniform(s), TICK, 0.0) for s in range(1, 8))
 
@@ -104,16 +109,17 @@ def test_own_joint_names_whom_it_refused():
     (one without joint turns, a BIBR participant, is not named)."""
     people = [cal.PersonData("pile", joint_timed=joint_turns(random.Random(0), 600, 40.0, -40.0, 9)),
               cal.PersonData("flat", joint_timed=no_pile(random.Random(0), 400, 20.0, -40.0)),
+              cal.PersonData("aimless", joint_timed=uniform(0)),
               cal.PersonData("bibr")]
     refused: dict[str, str] = {}
     fits = cal.own_joint(people, 0.0, -20.0, refused)
-    assert list(fits) == ["pile"] and list(refused) == ["flat"]
-    assert refused["flat"].startswith("no joint fit of its own (dual_task_sd_ms): no pile beyond chance")
+    assert list(fits) == ["pile", "flat"] and list(refused) == ["aimless"]
+    assert refused["aimless"].startswith("no joint fit of its own (dual_task_sd_ms): no pile beyond chance")
 
 
 def test_calibrate_names_a_refused_joint_participant_on_stderr(tmp_path, capsys, monkeypatch):
     """The CLI says on stderr, after the session's file, that its joint turns gave no joint fit of its
-    own, and why (the session's joint turns are the no-pile ones above, put in by a wrapped extract)."""
+    own, and why (the session's joint turns are the uniform ones above, put in by a wrapped extract)."""
     w = make_world(world("#######", "#A...B#", "#.....#", "#b...a#", "#######", name="open"), "pixels")
     game = RecordedGame(w, "open", [{"index": 1, "taught": (0,), "training": [], "rollout": None,
                                      "demonstrations": [demonstration(w, (0,), {1: [(0, "right")], 15: [(0, "down")]})]}])
@@ -122,10 +128,10 @@ def test_calibrate_names_a_refused_joint_participant_on_stderr(tmp_path, capsys,
 
     def with_joint_turns(rec):
         data = real(rec)
-        data.joint_timed = no_pile(random.Random(0), 400, 20.0, -40.0)
+        data.joint_timed = uniform(0)
         return data
 
     monkeypatch.setattr(cal, "extract", with_joint_turns)
     assert main(["calibrate", "--data-dir", str(tmp_path), "--bootstrap", "2"]) == 0
     err = capsys.readouterr().err
-    assert f"{path}: no joint fit of its own (dual_task_sd_ms): no pile beyond chance (at tick 4" in err
+    assert f"{path}: no joint fit of its own (dual_task_sd_ms): no pile beyond chance (at tick 13" in err
