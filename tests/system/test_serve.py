@@ -35,9 +35,32 @@ pytest.importorskip("textual_serve", reason="the web extra (bibr-tui[web]) is no
 
 from bibr_tui import serve
 from bibr_tui.cli import build_parser, main
+from bibr_tui.learning.forest import LEARNER_ENV
+from bibr_tui.learning.learner import Learner
 from pty_app import ANSI
 
-ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
+ENV = {k: v for k, v in os.environ.items() if k != LEARNER_ENV} | {"PYTHONUNBUFFERED": "1"}
+#: the module's one learner process, started for the first server that takes it (below)
+_SHARED: list[Learner] = []
+
+
+def server_env(own_learner: bool = False) -> dict[str, str]:
+    """A server's environment. A server starts its own learner process, which imports scikit-learn at once
+    (about 2 CPU s; 14 servers here), unless the environment names one, as ``bibr-tui serve`` allows
+    (``serve.start_learner``): the servers share one, started for the first of them in this process. The
+    two tests of the server's own learner (``own_learner``) go without it."""
+    if own_learner:
+        return ENV
+    if not _SHARED:
+        _SHARED.append(Learner())
+    return {**ENV, LEARNER_ENV: _SHARED[0].path}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _shared_learner_stopped():
+    yield
+    while _SHARED:
+        _SHARED.pop().stop()
 
 
 # --- helpers -------------------------------------------------------------------------------------
@@ -45,8 +68,9 @@ ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 class Served:
     """A server process and its URL (read from its first line)."""
 
-    def __init__(self, argv: list[str]):
-        self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    def __init__(self, argv: list[str], own_learner: bool = False):
+        self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                     env=server_env(own_learner))
         deadline = time.monotonic() + 30
         line = ""
         while time.monotonic() < deadline:
@@ -66,10 +90,10 @@ class Served:
         return self.proc.returncode, out, err
 
 
-def serve_play(data: Path, *extra: str) -> Served:
+def serve_play(data: Path, *extra: str, own_learner: bool = False) -> Served:
     cmd = shlex.join([sys.executable, "-m", "bibr_tui", "play", "symmetric", "--method", "joint", "--seed", "1",
                       "--keys", "qwerty", "--data-dir", str(data), *extra])
-    return Served([sys.executable, "-m", "bibr_tui.serve", cmd])
+    return Served([sys.executable, "-m", "bibr_tui.serve", cmd], own_learner=own_learner)
 
 
 class Client:
@@ -415,7 +439,7 @@ def test_served_apps_fit_their_forests_in_the_servers_one_learner_and_never_load
     policies equal an in-process fit: tests/core/test_learner.py), so the app never maps scikit-learn's
     libraries; the round's rollout is recorded as usual."""
     s = serve_play(tmp_path, "--autoplay", "--exit-after", "--motion", "cells", "--demos-per-round", "1",
-                   "--max-rounds", "1")
+                   "--max-rounds", "1", own_learner=True)
     mapped: list[bool] = []
     apps: list[int] = []
 
@@ -455,7 +479,7 @@ def test_served_apps_fit_their_forests_in_the_servers_one_learner_and_never_load
 
 @pytest.mark.realtime
 def test_a_server_killed_outright_still_leaves_the_demonstration_abandoned_and_no_app_behind(tmp_path):
-    s = serve_play(tmp_path)
+    s = serve_play(tmp_path, own_learner=True)
     pids: list[int] = []
     learners: list[int] = []
 
@@ -800,7 +824,7 @@ def test_the_apps_stderr_reaches_the_servers_console_while_the_app_runs(tmp_path
     cmd = shlex.join([sys.executable, str(PROBE), str(log)])
     with console.open("w") as sink:
         proc = subprocess.Popen([sys.executable, "-m", "bibr_tui.serve", cmd], stdout=subprocess.PIPE, stderr=sink,
-                                text=True, env=ENV)
+                                text=True, env=server_env())
     try:
         url = re.search(r"http://\S+/", proc.stdout.readline()).group(0)
 
