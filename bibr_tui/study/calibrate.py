@@ -1426,7 +1426,12 @@ def pooled_partially(people: Sequence[PersonData], own_fits: dict) -> dict:
     infinite when the fit ran away, :func:`rate_runaway`, or its demonstrations are too little spread,
     :data:`MIN_OWN_RATE_LOG_SD`), so a participant with fewer than :data:`MIN_OWN_RATE_TURNS` turns counts
     in the population's means by what its turns tell (before 2026-12-22 it did not: with fewer than 3 at 40
-    turns the pooled fit stood for all). Every returned fit is marked ``own_rate`` (it counts in the means)
+    turns the pooled fit stood for all). A participant whose SD at n = 1 at its shrunk rate is outside
+    :data:`JOINT_SD_BOUNDS` keeps its fit from ``own_fits``, left out of the means (its presses nearly all
+    on one or two ticks, an SD of 0.0007 or 4e-7 ms: no estimate, and in Cox's interval of the mean SD,
+    over the logs, it took seed 9's setting 2 to [128, 2e8] ms for an estimate of 12.5; docs/simulation.md,
+    *Parameter recovery*, 2026-12-22).
+    Every other returned fit is marked ``own_rate`` (it counts in the means)
     and keeps its free rate and that rate's variance (``rate_free``, ``rate_var``): the population's rate
     is their random-effects mean (:func:`_own_means`, :func:`own_mean_intervals`), not the mean of the
     shrunk rates, whose spread is less than the participants'. ``own_fits`` unchanged with fewer than 3
@@ -1447,10 +1452,14 @@ def pooled_partially(people: Sequence[PersonData], own_fits: dict) -> dict:
     if not rates:
         return own_fits
     out = {}
+    lo, hi = JOINT_SD_BOUNDS
     for p in people:
         if p.session_id in rates:
             fit = fit_timing(p.turns, p.tick_ms, {"rate": rates[p.session_id]}, censored=p.censored,
                              start=free[p.session_id] | {"rate": rates[p.session_id]})
+            if not lo < fit["sd"] < hi:  # no estimate (as :func:`rate_runaway`): left out of the means
+                out[p.session_id] = (own_fits[p.session_id][0] | {"own_rate": False}, own_fits[p.session_id][1])
+                continue
             out[p.session_id] = (fit | {"own_rate": True, "rate_free": estimates[p.session_id][0],
                                         "rate_var": estimates[p.session_id][1]}, own_fits[p.session_id][1])
     return out

@@ -72,3 +72,17 @@ def test_participants_under_forty_turns_count_in_the_means():
     assert math.isclose(est["practice_rate"], max(0.0, mu)) and 0.0 < mu < 1.0, mu
     lo, hi = cal.own_mean_intervals(people, pooled)["practice_rate"]
     assert math.isclose(hi, mu + 2.015048 * se, rel_tol=1e-6), (lo, hi, mu, se)
+
+
+def test_a_participant_whose_presses_fall_on_one_tick_stays_out_of_the_means():
+    """Five participants as above and one whose 30 presses all fall on one tick (-20 ms): its fit at any rate
+    is a spike (an SD at n = 1 far under 1 ms, outside the runaway bounds of 1-300 ms), no estimate, so it
+    is left out of the means, as it was before partial pooling; with it in, Cox's interval of the mean SD
+    (over the logs) ran off as seed 9's setting 2 did ([128, 2e8] ms for an estimate of 12.5)."""
+    people = [cal.PersonData(f"p{k}", turns=turns(k, 6)) for k in range(5)]
+    people.append(cal.PersonData("tick", turns=[(n, -20.0) for n in range(1, 7) for _ in range(5)]))
+    pooled = cal.pooled_partially(people, cal.own_timing(people, 0.1))
+    assert pooled["tick"][0]["own_rate"] is False and pooled["tick"][0]["sd"] < 1.0, pooled["tick"]
+    assert all(pooled[f"p{k}"][0]["own_rate"] for k in range(5))
+    lo, hi = cal.own_mean_intervals(people, pooled)["timing_sd_ms"]
+    assert 20.0 < lo < 40.0 < hi < 80.0, (lo, hi)
