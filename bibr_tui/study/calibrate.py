@@ -126,7 +126,9 @@ _DELTA = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 #: several starts and the dual-task SD got its Welch interval (commits 923b35b, fd59984); every one's on seed
 #: 7, held back until turns begun by a wrong key were timed from its tick and one-handed turns only while the
 #: other block holds or is home (commits d094dc5, 0617e67); every one's on seed 8, held back until wrong_turn's
-#: and the timing SD's intervals were made to cover the population (commits f2ba203, 17c97d7)
+#: and the timing SD's intervals were made to cover the population (commits f2ba203, 17c97d7); the dual-task
+#: SD's on seed 9, held back until its pile tick was chosen by likelihood and the rates partially pooled
+#: (commits 3c3a705, b7e8760)
 RECOVERY = {
     "timing_sd_ms": "recovery: r 0.97, covered 3/5 on seed 1 (the misses two samples below their population: "
                     "48.8 -> 39.9 for a sample that drew 39.0; 60 -> 52.5 [45.3, 59.6] for 54.3); r 1.00, 5/5 on seed 3; "
@@ -144,10 +146,11 @@ RECOVERY = {
                        "0.90, 5/5 on seed 4; r 0.92, 3/5 on seed 5 (4/5 with the Welch interval); r 0.66, 5/5 on the "
                        "held-back seed 6 (wide "
                        "intervals: 10 -> 31.7 [0, 47.4]); r 0.74, 5/5 on the held-back seed 7 (10 -> 33.6 [0, 50]); "
-                       "r 0.85, 3/5 on the held-back seed 8 (47.5 -> 76.1 [52.5, 93.9], 22.5 -> 0 [0, 14.2]); not met, "
-                       "not trustworthy: few joint fits pass the pile test (0-9 of 13-19 a setting on seeds 6 and 7) and "
-                       "some settings' are 1.6-1.8 x as wide as drawn, where the participants' exact values give r "
-                       "0.99, 0.78, 0.96 on seeds 6-8",
+                       "r 0.85, 3/5 on the held-back seed 8 (47.5 -> 76.1 [52.5, 93.9], 22.5 -> 0 [0, 14.2]); with the "
+                       "pile tick by likelihood over every joint turn and the rates partially pooled (commits 3c3a705, "
+                       "b7e8760; no joint fit refused) r 0.96, 5/5 on seed 6 and r 0.81, 4/5 on seed 7, and r 0.68, 1/5 "
+                       "on the held-back seed 9 (35 -> 56.2 [37.6, 69.9], 10 -> 36.5 [18.5, 48.1]): not met, not "
+                       "trustworthy",
     "correction_floor_ms": "recovery: not identified at 30 participants (r -0.71 and -0.35 on seeds 1 and 3, -0.89 "
                            "on seed 6, 0.73 on seed 8; 0 ms in four settings of each, three of seed 8's)",
     "correction_median_ms": "recovery: not identified at 30 participants (r 0.50 and -0.29 on seeds 1 and 3, 0.33 "
