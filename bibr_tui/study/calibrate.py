@@ -858,7 +858,52 @@ def _joint_arrays(rows: Sequence[tuple], tick_ms: float):
     n, e, a, moved = rows_u[:, 0], rows_u[:, 1], rows_u[:, 2], rows_u[:, 3] > 0
     k = np.round((e - a) / tick_ms).astype(int)
     kmax = np.floor((WINDOW_MS - a) / tick_ms + 1e-9).astype(int)
-    return n, e, a, k, np.maximum(kmax, k), moved, count.astype(float)
+    return JointArrays((n, e, a, k, np.maximum(kmax, k), moved, count.astype(float)))
+
+
+class JointArrays(tuple):
+    """:func:`_joint_arrays`' seven arrays, keeping what :func:`_joint_nll` computes of them that no parameter
+    changes — the tick's edges, the window's top, the masks of each pile tick ``c``, the SD's scale at each
+    practice rate — so that each of a search's evaluations (about 10^5 a participant: :func:`pile_search`)
+    does not make them again: the same numbers from the same operations, fewer of them a call."""
+
+    def __new__(cls, arrays: tuple):
+        from scipy.special import ndtr
+
+        self = super().__new__(cls, arrays)
+        self.ndtr = ndtr
+        self._kept: dict = {}
+        return self
+
+    def fixed(self, tick_ms: float) -> tuple:
+        """The tick's late and early edges (``e`` ± half a tick), the window's top, ``(k == 0) | moved`` and
+        ``kmax + 1``."""
+        got = self._kept.get(("fixed", tick_ms))
+        if got is None:
+            _n, e, a, k, kmax, moved, _count = self
+            half = tick_ms / 2
+            got = self._kept[("fixed", tick_ms)] = (e + half, e - half, a + kmax * tick_ms + half,
+                                                     (k == 0) | moved, kmax + 1)
+        return got
+
+    def at(self, c: int) -> tuple:
+        """The masks and counts of pile tick ``c``: ``k < c``, ``(k == c) | moved``, the later ticks
+        ``max(kmax - c, 1)``, ``k > c``, ``k - c - 1``, ``c <= kmax``, ``kmax > c``."""
+        got = self._kept.get(c)
+        if got is None:
+            import numpy as np
+
+            _n, _e, _a, k, kmax, moved, _count = self
+            got = self._kept[c] = (k < c, (k == c) | moved, np.maximum(kmax - c, 1), k > c, k - c - 1, c <= kmax,
+                                   kmax > c)
+        return got
+
+    def scale(self, rate: float):
+        """``n ** -rate``: the SD's factor at each turn's demonstration."""
+        got = self._kept.get(("rate", rate))
+        if got is None:
+            got = self._kept[("rate", rate)] = self[0] ** -rate
+        return got
 
 
 def _joint_nll(theta, arrays: tuple, c: int, tick_ms: float, rate: float) -> float:
@@ -867,25 +912,28 @@ def _joint_nll(theta, arrays: tuple, c: int, tick_ms: float, rate: float) -> flo
     and the logits (against the attended share's 0) of the shares returned at ``c``, returned later and
     aimed at no window."""
     import numpy as np
-    from scipy.special import ndtr
 
-    n, e, a, k, kmax, moved, count = arrays
+    if not isinstance(arrays, JointArrays):
+        arrays = JointArrays(arrays)
+    count = arrays[6]
+    e_late, e_early, window_top, first_or_moved, span = arrays.fixed(tick_ms)
+    before_c, at_c_or_moved, later, after_c, beyond, c_inside, room_after = arrays.at(c)
+    ndtr = arrays.ndtr
     bias, log_sd = float(theta[0]), float(theta[1])
     logits = [0.0] + [min(50.0, max(-50.0, float(x))) for x in theta[2:5]]
     top_logit = max(logits) if c else max(0.0, logits[3])
     w = [math.exp(x - top_logit) if c or j in (0, 3) else 0.0 for j, x in enumerate(logits)]
     w0, w1, w2, u = (x / sum(w) for x in w)
-    sd = math.exp(min(8.0, max(-5.0, log_sd))) * n ** -rate
-    half = tick_ms / 2
-    below = ndtr((e + half - bias) / sd)  # the press due by its tick (censored there)
-    mass = below - ndtr((e - half - bias) / sd)  # the normal's mass over its tick
-    top = ndtr((a + kmax * tick_ms + half - bias) / sd)  # a press inside the window
-    attended = np.where((k == 0) | moved, below, mass)
-    returned = np.where(k < c, 0.0, np.where((k == c) | moved, below, mass))
-    later = np.maximum(kmax - c, 1)  # decided on one of the ticks c + 1 .. kmax, each as likely
-    late = np.where(k > c, (below + (k - c - 1) * mass) / later, 0.0)
-    lik = w0 * attended + w1 * returned + w2 * late + u / (kmax + 1)
-    seen = w0 * top + w1 * np.where(c <= kmax, top, 0.0) + w2 * np.where(kmax > c, top, 0.0) + u
+    sd = math.exp(min(8.0, max(-5.0, log_sd))) * arrays.scale(rate)
+    below = ndtr((e_late - bias) / sd)  # the press due by its tick (censored there)
+    mass = below - ndtr((e_early - bias) / sd)  # the normal's mass over its tick
+    top = ndtr((window_top - bias) / sd)  # a press inside the window
+    attended = np.where(first_or_moved, below, mass)
+    returned = np.where(before_c, 0.0, np.where(at_c_or_moved, below, mass))
+    # (later: decided on one of the ticks c + 1 .. kmax, each as likely)
+    late = np.where(after_c, (below + beyond * mass) / later, 0.0)
+    lik = w0 * attended + w1 * returned + w2 * late + u / span
+    seen = w0 * top + w1 * np.where(c_inside, top, 0.0) + w2 * np.where(room_after, top, 0.0) + u
     return float(-(count * np.log(np.maximum(lik / seen, 1e-300))).sum())
 
 

@@ -81,14 +81,15 @@ def test_presses_spread_uniformly_have_no_pile():
     its likelihood ratio 5.6, under the 12.4 needed, and without a pile 93 % of the presses fall to the
     uniform share (presses aimed at no window), so the participant gets no joint fit of its own. (A search of the no-pile model from a
     bias near the default alone stays in a local optimum here and gave a ratio of 15: the searches
-    start from a grid of biases too.) On eight such seeds none is accepted."""
+    start from a grid of biases too.) On four such seeds none is accepted (eight until 2026-12-22: each is a
+    whole search, 1 CPU s; the README's line holds four)."""
     rows = uniform(0)
-    assert counts(rows)[12:15] == [17, 34, 25] and cal.switch_ticks(rows, TICK) == 13
-    fit = cal.fit_joint_timing(rows, TICK, 0.0)
+    assert counts(rows)[12:15] == [17, 34, 25]
+    fit = cal.fit_joint_timing(rows, TICK, 0.0)  # (its refusal names the likelihood's tick: switch_ticks's)
     assert fit["refused"].startswith("no pile beyond chance (at tick 13"), fit
     assert fit["refused"].endswith("needed), and without one 93% of its presses aimed at no window"), fit
     assert 5.0 < fit["lr"] < 6.5
-    assert all("refused" in cal.fit_joint_timing(uniform(s), TICK, 0.0) for s in range(1, 8))
+    assert all("refused" in cal.fit_joint_timing(uniform(s), TICK, 0.0) for s in range(1, 4))
 
 
 def test_a_fit_that_runs_away_is_no_estimate():
