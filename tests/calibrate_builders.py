@@ -70,6 +70,22 @@ def runaway_turns() -> list[tuple[int, float]]:
     return [(1, e) for e in first] + [(2 + k // 2, -40.0 if k % 2 else -20.0) for k in range(80)]
 
 
+def drawn_turns(seed: int, demos: int = 40, sd: float = 40.0, rate: float = 0.3,
+                bias: float = -20.0) -> list[tuple[int, float]]:
+    """5 one-handed turns in each of demonstrations 1..``demos``, pressed at bias + N(0, (sd · n^-rate)²) to
+    the tick, those inside -140..+150 ms kept (the measured window)."""
+    import random
+
+    rng = random.Random(seed)
+    out = []
+    for n in range(1, demos + 1):
+        for _ in range(5):
+            e = TICK * round(rng.gauss(bias, sd * n ** -rate) / TICK)
+            if -140.0 <= e <= 150.0:
+                out.append((n, e))
+    return out
+
+
 SMALL_BIBR = """
 name = "bibr-small"
 conditions = ["bibr"]

@@ -8,24 +8,11 @@ turns the pooled fit stood for all (the held-out prediction's symmetric game: 2 
 from __future__ import annotations
 
 import math
-import random
 
 from bibr_tui.study import calibrate as cal
+from calibrate_builders import drawn_turns as turns
 
 TICK = 20.0
-
-
-def turns(seed: int, demos: int, sd: float = 40.0, rate: float = 0.3, bias: float = -20.0) -> list[tuple[int, float]]:
-    """5 turns in each of demonstrations 1..``demos``, pressed at bias + N(0, (sd · n^-rate)²) to the tick,
-    those inside -140..+150 ms kept."""
-    rng = random.Random(seed)
-    out = []
-    for n in range(1, demos + 1):
-        for _ in range(5):
-            e = TICK * round(rng.gauss(bias, sd * n ** -rate) / TICK)
-            if -140.0 <= e <= 150.0:
-                out.append((n, e))
-    return out
 
 
 def test_the_rates_shrink_by_dersimonian_and_laird_by_hand():

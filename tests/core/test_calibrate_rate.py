@@ -7,29 +7,15 @@ own rate came out 9.13 (drawn 0.625)."""
 from __future__ import annotations
 
 import math
-import random
 
 from bibr_tui.cli import main
 from bibr_tui.study import calibrate as cal
 from bibr_tui.world.motion import make_world
-from calibrate_builders import demonstration, runaway_turns
+from calibrate_builders import demonstration, drawn_turns, runaway_turns
 from helpers import world
 from nblock_sessions import RecordedGame, nblock_session, write_session
 
 TICK = 20.0
-
-
-def sane_turns(seed: int, sd: float = 40.0, rate: float = 0.3, bias: float = -20.0) -> list[tuple[int, float]]:
-    """5 turns in each of demonstrations 1-40, pressed at bias + N(0, (sd · n^-rate)²) to the tick, those
-    inside -140..+150 ms kept (the measured window)."""
-    rng = random.Random(seed)
-    out = []
-    for n in range(1, 41):
-        for _ in range(5):
-            e = TICK * round(rng.gauss(bias, sd * n ** -rate) / TICK)
-            if -140.0 <= e <= 150.0:
-                out.append((n, e))
-    return out
 
 
 def test_turns_on_two_ticks_after_the_first_demonstration_run_the_rate_away():
@@ -60,7 +46,7 @@ def test_a_runaway_rate_is_refused_and_refitted_at_the_pooled_rate_and_a_sane_on
     """:func:`own_timing` with the pooled rate 0.1: the runaway participant gets no rate of its own — its
     fit is the one with the rate fixed at 0.1, named in ``refused`` —; the sane one (drawn rate 0.3) keeps
     its own rate, 0.25, and is not named."""
-    people = [cal.PersonData("runaway", turns=runaway_turns()), cal.PersonData("sane", turns=sane_turns(1))]
+    people = [cal.PersonData("runaway", turns=runaway_turns()), cal.PersonData("sane", turns=drawn_turns(1))]
     refused: dict[str, str] = {}
     fits = cal.own_timing(people, 0.1, refused)
     run, sane = fits["runaway"][0], fits["sane"][0]
@@ -75,7 +61,7 @@ def test_the_population_rate_is_the_mean_of_the_rates_kept():
     """Three sane participants and the runaway one: the population's practice rate is the mean of the three
     own rates (0.31 for a drawn 0.3), not pulled to 1.76 by the runaway's 6.1; the SD and bias means leave
     it out too, as they leave out every participant fitted at the pooled rate."""
-    people = [cal.PersonData(f"s{k}", turns=sane_turns(k)) for k in (1, 2, 3)]
+    people = [cal.PersonData(f"s{k}", turns=drawn_turns(k)) for k in (1, 2, 3)]
     people.append(cal.PersonData("runaway", turns=runaway_turns()))
     fits = cal.own_timing(people, 0.1)
     kept = [fits[f"s{k}"][0] for k in (1, 2, 3)]
