@@ -736,6 +736,16 @@ def _corrections(ticks: list, times: list, keys: list, agents: tuple[int, ...], 
 # --- the fits ------------------------------------------------------------------------------------------------
 
 
+def _share(logit) -> float:
+    """A share from its logit, the logit bounded to ±50 (where the logistic is 0 or 1 to the float)."""
+    return 1 / (1 + math.exp(-min(50.0, max(-50.0, logit))))
+
+
+def _joint_sd(log_sd) -> float:
+    """A joint fit's SD from its log, the log bounded to -5..8 (an SD of 0.0067 ms to 2,981 ms)."""
+    return math.exp(min(8.0, max(-5.0, log_sd)))
+
+
 def _timing_nll(theta, n, e, c, tick_ms: float, fixed: dict) -> float:
     import numpy as np
     from scipy.special import ndtr
@@ -743,7 +753,7 @@ def _timing_nll(theta, n, e, c, tick_ms: float, fixed: dict) -> float:
     bias, log_sd, rate, logit_p = theta
     bias = fixed.get("bias", bias)
     rate = fixed.get("rate", rate)
-    p = fixed.get("aimed", 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p)))))
+    p = fixed.get("aimed", _share(logit_p))
     sd = math.exp(log_sd) * n ** -rate
     # a press goes out at a whole tick: the error e (a multiple of the tick) is the due moment plus the
     # offset rounded to the tick, so its probability is the normal's mass over that tick. The late side is
@@ -779,7 +789,7 @@ def fit_timing(data: list[tuple[int, float]], tick_ms: float, fixed: dict | None
                    options={"xatol": 1e-3, "fatol": 1e-4, "maxiter": 2000})
     bias, log_sd, rate, logit_p = res.x
     return {"bias": fixed.get("bias", bias), "sd": math.exp(log_sd), "rate": fixed.get("rate", rate),
-            "aimed": fixed.get("aimed", 1 / (1 + math.exp(-min(50.0, max(-50.0, logit_p)))))}
+            "aimed": fixed.get("aimed", _share(logit_p))}
 
 
 #: the own timing fit's starts besides the data's own (:func:`fit_own_timing`), from the model, not from
@@ -924,7 +934,7 @@ def _joint_nll(theta, arrays: tuple, c: int, tick_ms: float, rate: float) -> flo
     top_logit = max(logits) if c else max(0.0, logits[3])
     w = [math.exp(x - top_logit) if c or j in (0, 3) else 0.0 for j, x in enumerate(logits)]
     w0, w1, w2, u = (x / sum(w) for x in w)
-    sd = math.exp(min(8.0, max(-5.0, log_sd))) * arrays.scale(rate)
+    sd = _joint_sd(log_sd) * arrays.scale(rate)
     below = ndtr((e_late - bias) / sd)  # the press due by its tick (censored there)
     mass = below - ndtr((e_early - bias) / sd)  # the normal's mass over its tick
     top = ndtr((window_top - bias) / sd)  # a press inside the window
@@ -1100,15 +1110,15 @@ def fit_joint_timing(rows: Sequence[tuple], tick_ms: float, rate: float, bias0: 
     if found is None:
         return {"refused": "no joint turn pressed after its earliest decision tick"}
     c, best, none, candidates = found
-    fit = {"bias": float(best.x[0]), "sd": math.exp(min(8.0, max(-5.0, best.x[1]))), "switch_ticks": c,
+    fit = {"bias": float(best.x[0]), "sd": _joint_sd(best.x[1]), "switch_ticks": c,
            "turns": len(rows), "lr": 2 * max(0.0, float(none.fun - best.fun)), "needs": pile_test(candidates)}
     if fit["lr"] < fit["needs"]:  # no pile beyond chance: focus came back before the turns were due
-        aimless = 1 / (1 + math.exp(-min(50.0, max(-50.0, float(none.x[4])))))  # the uniform share, no pile
+        aimless = _share(float(none.x[4]))  # the uniform share, no pile
         if aimless >= NO_PILE_AIMLESS:
             return {"refused": f"no pile beyond chance (at tick {c}: likelihood ratio {fit['lr']:.3g} against no pile, "
                                f"{fit['needs']:.3g} needed), and without one {aimless:.0%} of its presses aimed at "
                                "no window"} | fit
-        fit |= {"bias": float(none.x[0]), "sd": math.exp(min(8.0, max(-5.0, none.x[1]))), "switch_ticks": 0}
+        fit |= {"bias": float(none.x[0]), "sd": _joint_sd(none.x[1]), "switch_ticks": 0}
     why = runaway(fit, fit["switch_ticks"], float(np.median([r[2] for r in rows])), tick_ms)
     return fit if why is None else {"refused": why} | fit
 
@@ -1192,7 +1202,7 @@ def fit_correction(data: list[tuple[int, float]], rate: float) -> dict[str, floa
 
     def nll(theta):
         floor, mu, sigma = theta[0], theta[1], math.exp(theta[2])
-        eps = 1 / (1 + math.exp(-min(50.0, max(-50.0, theta[3]))))
+        eps = _share(theta[3])
         y = np.maximum(x - floor, 1e-9)
         logn = np.exp(-(np.log(y) - mu + shrink) ** 2 / (2 * sigma ** 2)) / (y * sigma * math.sqrt(2 * math.pi))
         dens = (1 - eps) * np.where(x > floor, logn, 0.0) + eps / top
